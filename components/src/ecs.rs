@@ -1,0 +1,231 @@
+//! The GWR as ECS data: a network is an entity, and so is each of its
+//! neurons.
+//!
+//! The network entity owns the contiguous storage (a [`Network`]) that the
+//! BMU search streams; it is the one writer of every neuron value. A neuron
+//! entity carries [`NeuronOf`] (a bevy relationship to its network, whose
+//! target [`Neurons`] lists them) and its [`NeuronSlot`], the index of its
+//! rows in the storage, so neurons can be queried and recorded. The step's
+//! transient state lives in [`GwrStep`], one per network, so that the phases
+//! can run as separate systems.
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+
+use bevy_ecs::prelude::*;
+
+use crate::gwr::{EpochOrder, EpochStats, GwrError, GwrParams, Network, Outcome, Samples, Winners};
+use crate::real::Real;
+
+/// Links a neuron entity to its network entity.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+#[relationship(relationship_target = Neurons)]
+pub struct NeuronOf(pub Entity);
+
+/// The neuron entities of a network (kept by bevy from [`NeuronOf`]);
+/// despawning the network despawns them.
+#[derive(Component, Debug, Default)]
+#[relationship_target(relationship = NeuronOf, linked_spawn)]
+pub struct Neurons(Vec<Entity>);
+
+impl Neurons {
+    /// The neuron entities.
+    pub fn entities(&self) -> &[Entity] {
+        &self.0
+    }
+}
+
+/// A neuron's index into its network's storage. Kept current by the system
+/// that compacts the storage when neurons are removed.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NeuronSlot(pub u32);
+
+/// A network's human-readable name (the scenario's key for it).
+#[derive(Component, Clone, Debug, PartialEq, Eq)]
+pub struct NetworkName(pub String);
+
+/// A GWR or Gamma-GWR network: its parameters and, once seeded by two
+/// samples, its storage.
+#[derive(Component, Debug)]
+pub struct GwrNetwork<F: Real> {
+    params: GwrParams,
+    dim: usize,
+    label_dim: usize,
+    seed: Option<Vec<F>>,
+    network: Option<Network<F>>,
+    /// The neuron entity of each storage slot; `Entity::PLACEHOLDER` until
+    /// the sync phase spawns it.
+    pub entities: Vec<Entity>,
+}
+
+impl<F: Real> GwrNetwork<F> {
+    /// An empty network that seeds itself from its first two samples.
+    pub fn new(params: GwrParams, dim: usize, label_dim: usize) -> Result<Self, GwrError> {
+        params.validate()?;
+        if dim == 0 {
+            return Err(GwrError::ZeroDimension);
+        }
+        Ok(GwrNetwork {
+            params,
+            dim,
+            label_dim,
+            seed: None,
+            network: None,
+            entities: Vec::new(),
+        })
+    }
+
+    /// Wraps an already seeded or trained network.
+    pub fn from_network(network: Network<F>) -> Self {
+        GwrNetwork {
+            params: *network.params(),
+            dim: network.dim(),
+            label_dim: network.label_dim(),
+            seed: None,
+            entities: vec![Entity::PLACEHOLDER; network.len()],
+            network: Some(network),
+        }
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &GwrParams {
+        &self.params
+    }
+    /// Input dimension.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+    /// Label length.
+    pub fn label_dim(&self) -> usize {
+        self.label_dim
+    }
+    /// The storage, once seeded.
+    pub fn network(&self) -> Option<&Network<F>> {
+        self.network.as_ref()
+    }
+    /// The storage, once seeded, for writing. Structural changes made through
+    /// this bypass the entity bookkeeping; use the systems for those.
+    pub fn network_mut(&mut self) -> Option<&mut Network<F>> {
+        self.network.as_mut()
+    }
+    /// Takes the storage out (for saving), leaving the network unseeded.
+    pub fn into_network(self) -> Option<Network<F>> {
+        self.network
+    }
+
+    /// Offers a sample to an unseeded network. Returns the sample to train on
+    /// now, if any: nothing for the first sample (kept as a seed); for the
+    /// second, the network is seeded with both and the first is returned,
+    /// while the second goes back to the front of `queue`.
+    pub fn seed_with(
+        &mut self,
+        x: Vec<F>,
+        queue: &mut VecDeque<Vec<F>>,
+    ) -> Result<Option<Vec<F>>, GwrError> {
+        match self.seed.take() {
+            None => {
+                crate::gwr::network::check_sample(&x, self.dim)?;
+                self.seed = Some(x);
+                Ok(None)
+            }
+            Some(first) => {
+                let net = Network::from_seeds(self.params, self.label_dim, &first, &x)?;
+                self.entities = vec![Entity::PLACEHOLDER; 2];
+                self.network = Some(net);
+                queue.push_front(x);
+                Ok(Some(first))
+            }
+        }
+    }
+}
+
+/// Samples waiting to be learned online, one per step, oldest first.
+#[derive(Component, Debug)]
+pub struct SampleQueue<F>(pub VecDeque<Vec<F>>);
+
+impl<F> Default for SampleQueue<F> {
+    fn default() -> Self {
+        SampleQueue(VecDeque::new())
+    }
+}
+
+/// Batch training on a data set for a number of epochs.
+#[derive(Component, Debug)]
+pub struct TrainingStream<F> {
+    /// The data set (shared between networks that train on the same data).
+    pub data: Arc<Samples<F>>,
+    /// Epochs to run.
+    pub epochs: usize,
+    /// The visiting order.
+    pub order: EpochOrder,
+    /// Epochs finished so far.
+    pub epoch: usize,
+    /// Position within the current epoch.
+    pub cursor: usize,
+    /// Sum of BMU distances so far in this epoch.
+    pub epoch_distance: f64,
+    /// One entry per finished epoch.
+    pub history: Vec<EpochStats>,
+}
+
+impl<F> TrainingStream<F> {
+    /// A stream that starts its first epoch (the order is drawn now).
+    pub fn new(data: Arc<Samples<F>>, epochs: usize, mut order: EpochOrder) -> Self {
+        order.next_epoch();
+        TrainingStream {
+            data,
+            epochs,
+            order,
+            epoch: 0,
+            cursor: 0,
+            epoch_distance: 0.0,
+            history: Vec::new(),
+        }
+    }
+    /// All epochs are done.
+    pub fn is_finished(&self) -> bool {
+        self.epoch >= self.epochs
+    }
+}
+
+/// The transient state of one network's current step, passed between phases.
+#[derive(Component, Debug)]
+pub struct GwrStep<F> {
+    /// The sample this step learns (valid while `active`).
+    pub input: Vec<F>,
+    /// Whether the network steps in this tick.
+    pub active: bool,
+    /// The global context G.
+    pub context: Vec<F>,
+    /// The search result.
+    pub winners: Option<Winners<F>>,
+    /// Insert or update.
+    pub outcome: Outcome,
+    /// Slot of the neuron inserted in this step.
+    pub inserted: Option<u32>,
+    /// Edges pruned in this step.
+    pub pruned: usize,
+    /// Neuron entities whose neurons were removed in this tick.
+    pub despawn: Vec<Entity>,
+    /// Lowest slot whose neuron was renumbered by a removal in this tick.
+    pub renumbered_from: Option<u32>,
+    /// A sample that the network refused, with the reason.
+    pub rejected: Option<GwrError>,
+}
+
+impl<F> Default for GwrStep<F> {
+    fn default() -> Self {
+        GwrStep {
+            input: Vec::new(),
+            active: false,
+            context: Vec::new(),
+            winners: None,
+            outcome: Outcome::Update,
+            inserted: None,
+            pruned: 0,
+            despawn: Vec::new(),
+            renumbered_from: None,
+            rejected: None,
+        }
+    }
+}

@@ -1,0 +1,20 @@
+//! GWR and Gamma-GWR: one core, with every point on which the paper and the
+//! reference code disagree a named option (see [`params`]).
+
+pub mod edges;
+pub mod kernel;
+pub mod network;
+pub mod params;
+pub mod train;
+
+pub use edges::{Edge, EdgeGraph};
+pub use kernel::Winners;
+pub use network::{GwrError, Nearest, Network, Outcome, PartsError, StepReport};
+pub use params::{
+    BmuOrder, ContextRule, Distance, EdgeAging, GwrOptions, GwrParams, InvalidParam,
+    IsolatedRemoval, PaperModel, Preset, Pruning,
+};
+pub use train::{
+    EpochOrder, EpochStats, Samples, Seeding, TrainConfig, TrainError, quantization_error,
+    seed_network, train,
+};

@@ -1,0 +1,640 @@
+//! One GWR / Gamma-GWR network on contiguous storage, and the phases of its
+//! learning step.
+//!
+//! The step is split into the phases that the ECS schedules as systems
+//! (context, search, aging, insertion or adaptation, pruning, isolated-neuron
+//! removal); [`Network::step`] runs the same functions in the same order, so
+//! the math is usable without a World and both paths give identical maps.
+//! The order within a step is the one `spec/gwr.md` fixes: global context,
+//! distances, b and s, P <- W_b, aging, then insertion or update, then
+//! per-step pruning and per-step isolated removal.
+
+use super::edges::{EdgeGraph, remove_rows};
+use super::kernel::{Winners, nearest_weight, squared_euclidean, winners};
+use super::params::{
+    BmuOrder, ContextRule, EdgeAging, GwrParams, InvalidParam, IsolatedRemoval, Pruning,
+};
+use crate::real::Real;
+
+/// Why a network operation failed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum GwrError {
+    /// A parameter is out of range.
+    #[error(transparent)]
+    Param(#[from] InvalidParam),
+    /// An input vector of the wrong length.
+    #[error("input has {found} values, the network expects {expected}")]
+    Dimension {
+        /// The network's input dimension.
+        expected: usize,
+        /// The input's length.
+        found: usize,
+    },
+    /// An input value that is NaN or infinite.
+    #[error("input value {index} is {value}, which is not a finite number")]
+    NonFinite {
+        /// Position within the vector.
+        index: usize,
+        /// The value, as text.
+        value: String,
+    },
+    /// The network's input dimension is zero.
+    #[error("a network needs an input dimension of at least 1")]
+    ZeroDimension,
+}
+
+/// What a step did with the sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// A new neuron was inserted between b and s; nothing was adapted.
+    Insert,
+    /// b and its neighbours were adapted and habituated.
+    Update,
+}
+
+/// What one learning step found and changed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepReport<F> {
+    /// The BMU and second-best unit, with distances taken before any update.
+    pub winners: Winners<F>,
+    /// Insertion or update.
+    pub outcome: Outcome,
+    /// Index of the inserted neuron, if any.
+    pub inserted: Option<u32>,
+    /// Edges removed by per-step pruning.
+    pub pruned: usize,
+    /// Indices (before removal, ascending) of neurons removed for being isolated.
+    pub removed: Vec<u32>,
+}
+
+/// One neuron found by a nearest-neuron query.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Nearest<'a, F> {
+    /// The neuron's index.
+    pub index: u32,
+    /// Euclidean distance from the query to the neuron's weight.
+    pub distance: F,
+    /// The neuron's label vector (empty if the network has none).
+    pub label: &'a [F],
+}
+
+/// Parameters converted once to the network's precision.
+#[derive(Clone, Debug, PartialEq)]
+struct Constants<F> {
+    activation_threshold: F,
+    habituation_threshold: F,
+    tau_b: F,
+    tau_n: F,
+    kappa: F,
+    habituation_floor: F,
+    eps_b: F,
+    eps_n: F,
+    beta: F,
+    one_minus_beta: F,
+    factor: F,
+    one_minus_factor: F,
+}
+
+impl<F: Real> Constants<F> {
+    fn new(p: &GwrParams) -> Self {
+        let f = F::from_f64;
+        Constants {
+            activation_threshold: f(p.activation_threshold),
+            habituation_threshold: f(p.habituation_threshold),
+            tau_b: f(p.tau_b),
+            tau_n: f(p.tau_n),
+            kappa: f(p.kappa),
+            habituation_floor: f(1.0 - 1.0 / p.kappa),
+            eps_b: f(p.eps_b),
+            eps_n: f(p.eps_n),
+            beta: f(p.beta),
+            one_minus_beta: f(1.0 - p.beta),
+            factor: f(p.new_node_factor),
+            one_minus_factor: f(1.0 - p.new_node_factor),
+        }
+    }
+}
+
+/// A GWR network (K = 0) or Gamma-GWR network (K > 0) with at least two
+/// neurons.
+///
+/// Storage is structure-of-arrays: `weights` holds every neuron's K+1 rows
+/// back to back (`rows() * dim()` values a neuron), `habituation` one counter
+/// a neuron, `labels` `label_dim()` values a neuron. This is the one copy of
+/// each value; the ECS neuron entities refer to it by index.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Network<F: Real> {
+    params: GwrParams,
+    dim: usize,
+    label_dim: usize,
+    alphas: Vec<F>,
+    c: Constants<F>,
+    weights: Vec<F>,
+    habituation: Vec<F>,
+    labels: Vec<F>,
+    edges: EdgeGraph,
+    previous_bmu: Vec<F>,
+    isolated_pending: bool,
+}
+
+/// Checks that `x` has `dim` finite values.
+pub fn check_sample<F: Real>(x: &[F], dim: usize) -> Result<(), GwrError> {
+    if x.len() != dim {
+        return Err(GwrError::Dimension {
+            expected: dim,
+            found: x.len(),
+        });
+    }
+    match x.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(GwrError::NonFinite {
+            index,
+            value: x[index].to_string(),
+        }),
+        None => Ok(()),
+    }
+}
+
+impl<F: Real> Network<F> {
+    /// A network of two neurons with weights `first` and `second`, contexts 0,
+    /// h = 1, and one edge between them; P = 0.
+    pub fn from_seeds(
+        params: GwrParams,
+        label_dim: usize,
+        first: &[F],
+        second: &[F],
+    ) -> Result<Self, GwrError> {
+        params.validate()?;
+        let dim = first.len();
+        if dim == 0 {
+            return Err(GwrError::ZeroDimension);
+        }
+        check_sample(first, dim)?;
+        check_sample(second, dim)?;
+        let rows = params.contexts + 1;
+        let mut weights = vec![F::ZERO; 2 * rows * dim];
+        weights[..dim].copy_from_slice(first);
+        weights[rows * dim..rows * dim + dim].copy_from_slice(second);
+        let mut edges = EdgeGraph::new(2);
+        edges.connect(0, 1);
+        Ok(Network {
+            alphas: params.alphas().into_iter().map(F::from_f64).collect(),
+            c: Constants::new(&params),
+            params,
+            dim,
+            label_dim,
+            weights,
+            habituation: vec![F::ONE; 2],
+            labels: vec![F::ZERO; 2 * label_dim],
+            edges,
+            previous_bmu: vec![F::ZERO; rows * dim],
+            isolated_pending: false,
+        })
+    }
+
+    /// Rebuilds a network from its parts, checking every invariant. Used by
+    /// the file loader; the error names the offending part.
+    #[expect(clippy::too_many_arguments, reason = "one argument per stored field")]
+    pub fn from_parts(
+        params: GwrParams,
+        dim: usize,
+        label_dim: usize,
+        weights: Vec<F>,
+        habituation: Vec<F>,
+        labels: Vec<F>,
+        edges: &[(u32, u32, u64)],
+        previous_bmu: Vec<F>,
+    ) -> Result<Self, PartsError> {
+        params.validate().map_err(PartsError::Param)?;
+        let bad = |field: &'static str, reason: String| Err(PartsError::Field { field, reason });
+        if dim == 0 {
+            return bad("dim", "must be at least 1".into());
+        }
+        let rows = params.contexts + 1;
+        let n = habituation.len();
+        if n < 2 {
+            return bad("habituation", format!("has {n} neurons, a network needs 2"));
+        }
+        if weights.len() != n * rows * dim {
+            return bad(
+                "weights",
+                format!(
+                    "has {} values, {n} neurons x {rows} rows x {dim} dims need {}",
+                    weights.len(),
+                    n * rows * dim
+                ),
+            );
+        }
+        if labels.len() != n * label_dim {
+            return bad(
+                "labels",
+                format!("has {} values, expected {}", labels.len(), n * label_dim),
+            );
+        }
+        if previous_bmu.len() != rows * dim {
+            return bad(
+                "previous_bmu",
+                format!("has {} values, expected {}", previous_bmu.len(), rows * dim),
+            );
+        }
+        for (field, values) in [
+            ("weights", &weights),
+            ("labels", &labels),
+            ("previous_bmu", &previous_bmu),
+            ("habituation", &habituation),
+        ] {
+            if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+                return bad(field, format!("value {i} is {}", values[i]));
+            }
+        }
+        let floor = F::from_f64(1.0 - 1.0 / params.kappa);
+        if let Some(i) = habituation.iter().position(|&h| h < floor || h > F::ONE) {
+            return bad(
+                "habituation",
+                format!("value {i} is {}, outside [1 - 1/kappa, 1]", habituation[i]),
+            );
+        }
+        let mut graph = EdgeGraph::new(n);
+        for (e, &(a, b, age)) in edges.iter().enumerate() {
+            if a as usize >= n || b as usize >= n || a == b {
+                return bad(
+                    "edges",
+                    format!("edge {e} ({a}, {b}) does not join two of the {n} neurons"),
+                );
+            }
+            if graph.contains(a, b) {
+                return bad("edges", format!("edge {e} ({a}, {b}) appears twice"));
+            }
+            graph.connect_aged(a, b, age);
+        }
+        Ok(Network {
+            alphas: params.alphas().into_iter().map(F::from_f64).collect(),
+            c: Constants::new(&params),
+            params,
+            dim,
+            label_dim,
+            weights,
+            habituation,
+            labels,
+            isolated_pending: !graph.isolated().is_empty(),
+            edges: graph,
+            previous_bmu,
+        })
+    }
+
+    /// The network's parameters.
+    pub fn params(&self) -> &GwrParams {
+        &self.params
+    }
+    /// Number of neurons N.
+    pub fn len(&self) -> usize {
+        self.habituation.len()
+    }
+    /// Always false: a network keeps at least two neurons.
+    pub fn is_empty(&self) -> bool {
+        self.habituation.is_empty()
+    }
+    /// Input dimension.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+    /// Number of context descriptors K.
+    pub fn contexts(&self) -> usize {
+        self.params.contexts
+    }
+    /// Rows per neuron, K + 1.
+    pub fn rows(&self) -> usize {
+        self.params.contexts + 1
+    }
+    /// Length of each neuron's label vector (0 = no labels).
+    pub fn label_dim(&self) -> usize {
+        self.label_dim
+    }
+    /// Number of edges.
+    pub fn edge_count(&self) -> usize {
+        self.edges.len()
+    }
+    /// The edge graph.
+    pub fn edges(&self) -> &EdgeGraph {
+        &self.edges
+    }
+    /// The context coefficients alpha_0..alpha_K in this precision.
+    pub fn alphas(&self) -> &[F] {
+        &self.alphas
+    }
+    /// All neurons' rows, `rows() * dim()` values a neuron.
+    pub fn weights(&self) -> &[F] {
+        &self.weights
+    }
+    /// Neuron `i`'s weight w_i (row 0).
+    pub fn weight(&self, i: u32) -> &[F] {
+        let start = i as usize * self.rows() * self.dim;
+        &self.weights[start..start + self.dim]
+    }
+    /// Neuron `i`'s K+1 rows: weight, then context descriptors c_i^1..c_i^K.
+    pub fn neuron_rows(&self, i: u32) -> &[F] {
+        let stride = self.rows() * self.dim;
+        &self.weights[i as usize * stride..(i as usize + 1) * stride]
+    }
+    /// Every neuron's habituation h_i.
+    pub fn habituation(&self) -> &[F] {
+        &self.habituation
+    }
+    /// All labels, `label_dim()` values a neuron.
+    pub fn labels(&self) -> &[F] {
+        &self.labels
+    }
+    /// Neuron `i`'s label vector.
+    pub fn label(&self, i: u32) -> &[F] {
+        let start = i as usize * self.label_dim;
+        &self.labels[start..start + self.label_dim]
+    }
+    /// The previous BMU's rows P (taken before that BMU was updated).
+    pub fn previous_bmu(&self) -> &[F] {
+        &self.previous_bmu
+    }
+
+    /// Sets neuron `i`'s label.
+    pub fn set_label(&mut self, i: u32, label: &[F]) {
+        let start = i as usize * self.label_dim;
+        self.labels[start..start + self.label_dim].copy_from_slice(label);
+    }
+
+    /// Recomputes every label from its neuron's weight (for the
+    /// Perception-GWR: the MCCNN output layer applied to the 200-d weight).
+    pub fn relabel(&mut self, mut readout: impl FnMut(&[F], &mut [F])) {
+        let (rows, dim, ld) = (self.rows(), self.dim, self.label_dim);
+        for (i, label) in self.labels.chunks_exact_mut(ld.max(1)).enumerate() {
+            let start = i * rows * dim;
+            readout(&self.weights[start..start + dim], label);
+        }
+    }
+
+    /// Checks a sample's length and values.
+    pub fn check_sample(&self, x: &[F]) -> Result<(), GwrError> {
+        check_sample(x, self.dim)
+    }
+
+    /// Phase 1, context: writes the global context G (K+1 rows) for input `x`
+    /// into `g`: G_0 = x, G_k from the previous BMU's rows P.
+    pub fn global_context(&self, x: &[F], g: &mut Vec<F>) {
+        let (dim, rows) = (self.dim, self.rows());
+        g.clear();
+        g.extend_from_slice(x);
+        let p = &self.previous_bmu;
+        let (beta, rest) = (self.c.beta, self.c.one_minus_beta);
+        for k in 1..rows {
+            let anchor = match self.params.options.context_rule {
+                ContextRule::PreviousRows => k,
+                ContextRule::PaperEq3 => 0,
+            };
+            for d in 0..dim {
+                g.push(beta * p[anchor * dim + d] + rest * p[(k - 1) * dim + d]);
+            }
+        }
+    }
+
+    /// Phase 2, search: the BMU b and second-best s for the global context `g`.
+    pub fn find_winners(&self, g: &[F]) -> Winners<F> {
+        winners(
+            &self.weights,
+            self.dim,
+            g,
+            &self.alphas,
+            self.params.options.distance,
+        )
+    }
+
+    /// Phase 2, search (cont.): P <- W_b, taken before b is updated, and the
+    /// decision: insert iff exp(-d_b) < a_T, h_b < h_T and N < max_nodes.
+    pub fn remember_and_decide(&mut self, w: &Winners<F>) -> Outcome {
+        let stride = self.rows() * self.dim;
+        let start = w.b as usize * stride;
+        self.previous_bmu
+            .copy_from_slice(&self.weights[start..start + stride]);
+        let activation = (-w.d_b).exp();
+        let room = self.params.max_nodes.is_none_or(|max| self.len() < max);
+        if activation < self.c.activation_threshold
+            && self.habituation[w.b as usize] < self.c.habituation_threshold
+            && room
+        {
+            Outcome::Insert
+        } else {
+            Outcome::Update
+        }
+    }
+
+    /// Phase 3, aging: every edge (reference), or b's edges on a step without
+    /// insertion (Marsland).
+    pub fn age_edges(&mut self, b: u32, outcome: Outcome) {
+        match self.params.options.aging {
+            EdgeAging::EveryEdge => self.edges.age_all(),
+            EdgeAging::Marsland => {
+                if outcome == Outcome::Update {
+                    self.edges.age_edges_of(b);
+                }
+            }
+        }
+    }
+
+    /// Phase 4a, insertion: a new neuron r with rows f W_b + (1 - f) G, h = 1,
+    /// the label of b; edge b-s replaced by b-r and s-r. Returns r.
+    pub fn insert(&mut self, w: &Winners<F>, g: &[F]) -> u32 {
+        let stride = self.rows() * self.dim;
+        let start = w.b as usize * stride;
+        let (f, rest) = (self.c.factor, self.c.one_minus_factor);
+        for i in 0..stride {
+            let value = f * self.weights[start + i] + rest * g[i];
+            self.weights.push(value);
+        }
+        self.habituation.push(F::ONE);
+        let label_start = w.b as usize * self.label_dim;
+        self.labels
+            .extend_from_within(label_start..label_start + self.label_dim);
+        let r = self.edges.push_neuron();
+        self.edges.disconnect(w.b, w.s);
+        self.edges.connect(w.b, r);
+        self.edges.connect(w.s, r);
+        r
+    }
+
+    fn habituate(&mut self, i: u32, tau: F) {
+        let h = &mut self.habituation[i as usize];
+        let next = *h + tau * self.c.kappa * (F::ONE - *h) - tau;
+        // Rounding can carry h one ulp past the fixed point 1 - 1/kappa.
+        *h = if next < self.c.habituation_floor {
+            self.c.habituation_floor
+        } else {
+            next
+        };
+    }
+
+    fn move_towards(&mut self, i: u32, rate: F, g: &[F]) {
+        let stride = self.rows() * self.dim;
+        let rows = &mut self.weights[i as usize * stride..(i as usize + 1) * stride];
+        for (w, &target) in rows.iter_mut().zip(g) {
+            *w += rate * (target - *w);
+        }
+    }
+
+    /// Phase 4b, adaptation and habituation: edge b-s created or refreshed to
+    /// age 0; b habituated and moved towards G on every row (order per
+    /// option); then every neighbour j of b moved with its current h_j and
+    /// habituated with tau_n.
+    pub fn adapt(&mut self, w: &Winners<F>, g: &[F]) {
+        self.edges.connect(w.b, w.s);
+        let b = w.b;
+        match self.params.options.bmu_order {
+            BmuOrder::HabituateThenAdapt => {
+                self.habituate(b, self.c.tau_b);
+                self.move_towards(b, self.c.eps_b * self.habituation[b as usize], g);
+            }
+            BmuOrder::AdaptThenHabituate => {
+                self.move_towards(b, self.c.eps_b * self.habituation[b as usize], g);
+                self.habituate(b, self.c.tau_b);
+            }
+        }
+        for slot in 0..self.edges.degree(b) {
+            let j = self.edges.neighbour_at(b, slot);
+            self.move_towards(j, self.c.eps_n * self.habituation[j as usize], g);
+            self.habituate(j, self.c.tau_n);
+        }
+    }
+
+    /// Phase 5, per-step pruning: removes edges older than max_age (only b's
+    /// edges can have aged under Marsland's rule). Returns how many.
+    pub fn prune_after_step(&mut self, b: u32) -> usize {
+        if self.params.options.pruning != Pruning::EveryStep {
+            return 0;
+        }
+        let max_age = self.params.max_age;
+        let pruned = match self.params.options.aging {
+            EdgeAging::Marsland => self.edges.prune_edges_of(b, max_age),
+            EdgeAging::EveryEdge => self.edges.prune_all(max_age),
+        };
+        if pruned > 0 {
+            self.isolated_pending = true;
+        }
+        pruned
+    }
+
+    /// Phase 6, per-step isolated removal: neurons without an edge are
+    /// removed, unless fewer than two would remain. Returns the removed
+    /// indices (before removal, ascending); survivors keep their order.
+    pub fn remove_isolated_after_step(&mut self) -> Vec<u32> {
+        if self.params.options.isolated != IsolatedRemoval::EveryStep || !self.isolated_pending {
+            return Vec::new();
+        }
+        self.remove_isolated()
+    }
+
+    fn remove_isolated(&mut self) -> Vec<u32> {
+        let isolated = self.edges.isolated();
+        if isolated.is_empty() {
+            self.isolated_pending = false;
+            return isolated;
+        }
+        if self.len() - isolated.len() < 2 {
+            // Keep-two rule: remove none, and look again after the next step.
+            self.isolated_pending = true;
+            return Vec::new();
+        }
+        let stride = self.rows() * self.dim;
+        remove_rows(&mut self.weights, stride, &isolated);
+        remove_rows(&mut self.habituation, 1, &isolated);
+        remove_rows(&mut self.labels, self.label_dim, &isolated);
+        self.edges.remove_isolated_neurons(&isolated);
+        self.isolated_pending = false;
+        isolated
+    }
+
+    /// The end of an epoch: with end-of-epoch pruning, removes every edge
+    /// older than max_age. Returns how many.
+    pub fn end_epoch(&mut self) -> usize {
+        if self.params.options.pruning != Pruning::EndOfEpoch {
+            return 0;
+        }
+        let pruned = self.edges.prune_all(self.params.max_age);
+        if pruned > 0 {
+            self.isolated_pending = true;
+        }
+        pruned
+    }
+
+    /// The end of training: with end-of-training removal, removes the neurons
+    /// without an edge (keeping two). Returns the removed indices.
+    pub fn end_training(&mut self) -> Vec<u32> {
+        if self.params.options.isolated != IsolatedRemoval::EndOfTraining {
+            return Vec::new();
+        }
+        self.remove_isolated()
+    }
+
+    /// One learning step on sample `x`, all phases in order. `g` is scratch
+    /// space for the global context (kept by the caller to avoid allocating).
+    pub fn step(&mut self, x: &[F], g: &mut Vec<F>) -> Result<StepReport<F>, GwrError> {
+        self.check_sample(x)?;
+        self.global_context(x, g);
+        let winners = self.find_winners(g);
+        let outcome = self.remember_and_decide(&winners);
+        self.age_edges(winners.b, outcome);
+        let inserted = match outcome {
+            Outcome::Insert => Some(self.insert(&winners, g)),
+            Outcome::Update => {
+                self.adapt(&winners, g);
+                None
+            }
+        };
+        let pruned = self.prune_after_step(winners.b);
+        let removed = self.remove_isolated_after_step();
+        Ok(StepReport {
+            winners,
+            outcome,
+            inserted,
+            pruned,
+            removed,
+        })
+    }
+
+    /// The neuron whose weight is nearest to `x` and the Euclidean distance.
+    pub fn nearest_weight(&self, x: &[F]) -> (u32, F) {
+        nearest_weight(&self.weights, self.rows(), self.dim, x)
+    }
+
+    /// The `k` neurons whose weights are nearest to `x`, nearest first (ties
+    /// by lower index), with their labels.
+    pub fn nearest(&self, x: &[F], k: usize) -> Vec<Nearest<'_, F>> {
+        let mut all: Vec<(F, u32)> = (0..self.len() as u32)
+            .map(|i| (squared_euclidean(self.weight(i), x), i))
+            .collect();
+        let k = k.min(all.len());
+        all.sort_by(|a, b| {
+            a.0.partial_cmp(&b.0)
+                .unwrap_or(std::cmp::Ordering::Equal)
+                .then(a.1.cmp(&b.1))
+        });
+        all.truncate(k);
+        all.into_iter()
+            .map(|(sq, index)| Nearest {
+                index,
+                distance: sq.sqrt(),
+                label: self.label(index),
+            })
+            .collect()
+    }
+}
+
+/// A stored network part that breaks an invariant.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PartsError {
+    /// The stored parameters are invalid.
+    #[error("field `params`: {0}")]
+    Param(InvalidParam),
+    /// A field's value is inconsistent.
+    #[error("field `{field}`: {reason}")]
+    Field {
+        /// The field's name in the file format.
+        field: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+}

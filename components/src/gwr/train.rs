@@ -1,0 +1,253 @@
+//! Training data, epoch order and the ECS-free training loop.
+//!
+//! A data set is a flat row-major buffer. The epoch order is the file order,
+//! or a fresh Fisher-Yates permutation each epoch drawn from the network's own
+//! seeded ChaCha8 stream, so a run depends on its seed and on nothing else
+//! (not on thread count or on which other networks train beside it).
+
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use super::network::{GwrError, Network};
+use super::params::GwrParams;
+use crate::real::Real;
+
+/// A set of samples of one dimension, row-major.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Samples<F> {
+    dim: usize,
+    values: Vec<F>,
+}
+
+impl<F: Real> Samples<F> {
+    /// Wraps `values` as rows of `dim`; the length must be a multiple of `dim`.
+    pub fn new(dim: usize, values: Vec<F>) -> Result<Self, GwrError> {
+        if dim == 0 {
+            return Err(GwrError::ZeroDimension);
+        }
+        if values.len() % dim != 0 {
+            return Err(GwrError::Dimension {
+                expected: dim,
+                found: values.len() % dim,
+            });
+        }
+        Ok(Samples { dim, values })
+    }
+    /// Converts every value to another precision.
+    pub fn convert<G: Real>(&self) -> Samples<G> {
+        Samples {
+            dim: self.dim,
+            values: self
+                .values
+                .iter()
+                .map(|v| G::from_f64(v.to_f64()))
+                .collect(),
+        }
+    }
+    /// Dimension of each sample.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.values.len() / self.dim
+    }
+    /// No samples.
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+    /// Sample `i`.
+    pub fn get(&self, i: usize) -> &[F] {
+        &self.values[i * self.dim..(i + 1) * self.dim]
+    }
+    /// All values, row-major.
+    pub fn values(&self) -> &[F] {
+        &self.values
+    }
+    /// The samples one after another.
+    pub fn iter(&self) -> impl Iterator<Item = &[F]> {
+        self.values.chunks_exact(self.dim)
+    }
+}
+
+/// Which two samples seed a map.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Seeding {
+    /// Samples 0 and 1.
+    #[default]
+    FirstTwo,
+    /// Two distinct samples drawn with the seeded RNG.
+    Random,
+}
+
+/// How a network is trained on a data set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct TrainConfig {
+    /// Passes over the data.
+    pub epochs: usize,
+    /// Reshuffle the order each epoch (file order otherwise).
+    pub shuffle: bool,
+    /// Seed of the network's RNG (seeding draws and shuffles).
+    pub seed: u64,
+    /// Which samples seed the map.
+    pub seeding: Seeding,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            epochs: 1,
+            shuffle: false,
+            seed: 0,
+            seeding: Seeding::FirstTwo,
+        }
+    }
+}
+
+/// A uniform index in 0..n from one 64-bit draw (multiply-shift; exact and
+/// portable, with a bias below 2^-40 for any realistic n).
+fn below(rng: &mut ChaCha8Rng, n: usize) -> usize {
+    ((u128::from(rng.next_u64()) * n as u128) >> 64) as usize
+}
+
+/// The order in which a network visits its samples, epoch after epoch.
+#[derive(Clone, Debug)]
+pub struct EpochOrder {
+    rng: ChaCha8Rng,
+    order: Vec<u32>,
+    shuffle: bool,
+}
+
+impl EpochOrder {
+    /// The order for `n` samples; draws from the RNG seeded with `seed`.
+    pub fn new(n: usize, shuffle: bool, seed: u64) -> Self {
+        EpochOrder {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            order: (0..n as u32).collect(),
+            shuffle,
+        }
+    }
+
+    /// The two seed samples' indices.
+    pub fn seeds(&mut self, seeding: Seeding) -> (usize, usize) {
+        let n = self.order.len();
+        match seeding {
+            Seeding::FirstTwo => (0, 1),
+            Seeding::Random => {
+                let first = below(&mut self.rng, n);
+                let mut second = below(&mut self.rng, n - 1);
+                if second >= first {
+                    second += 1;
+                }
+                (first, second)
+            }
+        }
+    }
+
+    /// Starts an epoch: reshuffles if asked, and returns the order.
+    pub fn next_epoch(&mut self) -> &[u32] {
+        if self.shuffle {
+            for i in (1..self.order.len()).rev() {
+                let j = below(&mut self.rng, i + 1);
+                self.order.swap(i, j);
+            }
+        }
+        &self.order
+    }
+
+    /// The current epoch's order.
+    pub fn current(&self) -> &[u32] {
+        &self.order
+    }
+}
+
+/// What one finished epoch left.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct EpochStats {
+    /// Epoch number, from 1.
+    pub epoch: usize,
+    /// Neurons after the epoch's end-of-epoch pass.
+    pub neurons: usize,
+    /// Edges after the epoch's end-of-epoch pass.
+    pub edges: usize,
+    /// Mean BMU (training) distance over the epoch's samples.
+    pub qe_train: f64,
+}
+
+/// Builds a network from the configured seed samples of `data`.
+pub fn seed_network<F: Real>(
+    params: GwrParams,
+    label_dim: usize,
+    data: &Samples<F>,
+    order: &mut EpochOrder,
+    seeding: Seeding,
+) -> Result<Network<F>, TrainError> {
+    if data.len() < 2 {
+        return Err(TrainError::TooFewSamples(data.len()));
+    }
+    let (a, b) = order.seeds(seeding);
+    Ok(Network::from_seeds(
+        params,
+        label_dim,
+        data.get(a),
+        data.get(b),
+    )?)
+}
+
+/// Why training could not run.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum TrainError {
+    /// Fewer than the two samples that seed a map.
+    #[error("training needs at least 2 samples, got {0}")]
+    TooFewSamples(usize),
+    /// A bad parameter or sample.
+    #[error(transparent)]
+    Gwr(#[from] GwrError),
+}
+
+/// Trains a new network on `data` without a World: seeds it, runs
+/// `config.epochs` epochs of [`Network::step`], the end-of-epoch pass after
+/// each and the end-of-training pass after the last. Calls `on_epoch` after
+/// every epoch.
+pub fn train<F: Real>(
+    params: GwrParams,
+    label_dim: usize,
+    data: &Samples<F>,
+    config: &TrainConfig,
+    mut on_epoch: impl FnMut(&EpochStats),
+) -> Result<(Network<F>, Vec<EpochStats>), TrainError> {
+    let mut order = EpochOrder::new(data.len(), config.shuffle, config.seed);
+    let mut net = seed_network(params, label_dim, data, &mut order, config.seeding)?;
+    let mut g = Vec::new();
+    let mut history = Vec::with_capacity(config.epochs);
+    for epoch in 1..=config.epochs {
+        let mut distance = 0.0;
+        for &i in order.next_epoch() {
+            let report = net.step(data.get(i as usize), &mut g)?;
+            distance += report.winners.d_b.to_f64();
+        }
+        net.end_epoch();
+        if epoch == config.epochs {
+            net.end_training();
+        }
+        let stats = EpochStats {
+            epoch,
+            neurons: net.len(),
+            edges: net.edge_count(),
+            qe_train: distance / data.len() as f64,
+        };
+        on_epoch(&stats);
+        history.push(stats);
+    }
+    Ok((net, history))
+}
+
+/// Mean Euclidean distance of each sample to the nearest neuron weight (row
+/// 0 only), summed in sample order.
+pub fn quantization_error<F: Real>(net: &Network<F>, data: &Samples<F>) -> f64 {
+    let total: f64 = data.iter().map(|x| net.nearest_weight(x).1.to_f64()).sum();
+    total / data.len() as f64
+}

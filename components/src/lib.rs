@@ -1,0 +1,15 @@
+//! Data and pure math of affcore.
+//!
+//! Everything here works on slices and plain structs, without a World, so
+//! that the math can be tested and benchmarked on its own and reused by any
+//! back-end (the ECS systems, the CLI, a GPU search that reads the same
+//! contiguous neuron storage). The `ecs` feature adds the component types
+//! that the systems crate schedules; this crate does no I/O.
+
+pub mod decay;
+#[cfg(feature = "ecs")]
+pub mod ecs;
+pub mod gwr;
+pub mod real;
+
+pub use real::Real;
