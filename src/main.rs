@@ -1,1 +1,384 @@
-fn main() {}
+//! The `affcore` command line: scenario runner, scenario checker, and GWR
+//! tools.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+
+use affcore::components::Real;
+use affcore::components::gwr::{
+    BmuOrder, ContextRule, Distance, EdgeAging, IsolatedRemoval, ParamOverrides, Preset, Pruning,
+    Seeding, TrainConfig,
+};
+use affcore::runner::{RunOptions, run};
+use affcore::scenario::{default_scenario, load_scenario};
+use affcore::training::{TrainJob, train_in_world};
+use affcore::{csv, netfile, progress, threads};
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use serde::de::DeserializeOwned;
+
+#[derive(Parser)]
+#[command(
+    name = "affcore",
+    version,
+    about = "An ECS engine that gives social robots an affect-driven personality"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario (default: scenarios/paper.toml) and write its outputs.
+    Run {
+        /// The scenario file.
+        scenario: Option<PathBuf>,
+        /// Output folder (default runs/<scenario name>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Seed replacing the scenario's.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Validate scenarios (fields, parameters, data) without running them.
+    Check {
+        /// Scenario files.
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+    },
+    /// GWR tools.
+    #[command(subcommand)]
+    Gwr(GwrCommand),
+}
+
+#[derive(Subcommand)]
+enum GwrCommand {
+    /// Train a GWR / Gamma-GWR on a CSV file (one vector per row) in file
+    /// order and print neurons, edges, qe_train and qe.
+    Train(TrainArgs),
+    /// Print the k nearest neurons (and their labels) of each row of a CSV.
+    Nearest {
+        /// A saved network.
+        #[arg(long)]
+        model: PathBuf,
+        /// Query vectors, one per row.
+        #[arg(long)]
+        data: PathBuf,
+        /// Neurons per query.
+        #[arg(long, default_value_t = 2)]
+        k: usize,
+        /// Print JSON lines instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print a saved network's size and parameters as JSON.
+    Info {
+        /// A saved network.
+        #[arg(long)]
+        model: PathBuf,
+    },
+}
+
+fn parse_kebab<T: DeserializeOwned>(s: &str) -> Result<T, String> {
+    serde_json::from_value(serde_json::Value::String(s.to_owned())).map_err(|e| e.to_string())
+}
+
+#[derive(Args)]
+struct TrainArgs {
+    /// Training data: CSV, one vector per row, optional header row.
+    #[arg(long)]
+    data: PathBuf,
+    /// Base parameters: `reference` (GDM numerics, h_T 0.1, a_T 0.95, max
+    /// age 600) or `paper` (Marsland aging, per-step pruning and removal;
+    /// the Perception-GWR row h_T 0.2, a_T 0.5, max age 50).
+    #[arg(long, default_value = "reference", value_parser = parse_kebab::<Preset>)]
+    preset: Preset,
+    /// Context descriptors K (0 = plain GWR).
+    #[arg(long)]
+    contexts: Option<usize>,
+    /// Epochs.
+    #[arg(long, default_value_t = 1)]
+    epochs: usize,
+    /// Insertion threshold a_T.
+    #[arg(long)]
+    activation_threshold: Option<f64>,
+    /// Habituation threshold h_T.
+    #[arg(long)]
+    habituation_threshold: Option<f64>,
+    /// Maximum edge age.
+    #[arg(long)]
+    max_age: Option<u32>,
+    /// Largest number of neurons (default unlimited).
+    #[arg(long)]
+    max_nodes: Option<usize>,
+    /// BMU learning rate epsilon_b.
+    #[arg(long)]
+    eps_b: Option<f64>,
+    /// Neighbour learning rate epsilon_n.
+    #[arg(long)]
+    eps_n: Option<f64>,
+    /// Context blending beta.
+    #[arg(long)]
+    beta: Option<f64>,
+    /// BMU habituation rate tau_b.
+    #[arg(long)]
+    tau_b: Option<f64>,
+    /// Neighbour habituation rate tau_n.
+    #[arg(long)]
+    tau_n: Option<f64>,
+    /// Habituation constant kappa.
+    #[arg(long)]
+    kappa: Option<f64>,
+    /// Distance: weighted-sum-norm, squared-rows (paper eq. 2), sum-of-norms.
+    #[arg(long, value_parser = parse_kebab::<Distance>)]
+    distance: Option<Distance>,
+    /// Context rule: previous-rows (reference) or paper-eq3.
+    #[arg(long, value_parser = parse_kebab::<ContextRule>)]
+    context_rule: Option<ContextRule>,
+    /// Edge aging: every-edge (reference) or marsland.
+    #[arg(long, value_parser = parse_kebab::<EdgeAging>)]
+    aging: Option<EdgeAging>,
+    /// Pruning: end-of-epoch (reference) or every-step.
+    #[arg(long, value_parser = parse_kebab::<Pruning>)]
+    pruning: Option<Pruning>,
+    /// Isolated-neuron removal: end-of-training, every-step or never.
+    #[arg(long, value_parser = parse_kebab::<IsolatedRemoval>)]
+    isolated: Option<IsolatedRemoval>,
+    /// BMU order: habituate-then-adapt (reference) or adapt-then-habituate.
+    #[arg(long, value_parser = parse_kebab::<BmuOrder>)]
+    bmu_order: Option<BmuOrder>,
+    /// Precision: f64 (default; golden comparisons) or f32 (sessions).
+    #[arg(long, default_value = "f64", value_parser = ["f32", "f64"])]
+    precision: String,
+    /// Seed of the network's RNG (shuffling, random seeding).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Reshuffle the samples every epoch.
+    #[arg(long)]
+    shuffle: bool,
+    /// Seed the map with two random samples instead of samples 0 and 1.
+    #[arg(long)]
+    random_seeding: bool,
+    /// Save the trained network here.
+    #[arg(long)]
+    save: Option<PathBuf>,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+impl TrainArgs {
+    fn overrides(&self) -> ParamOverrides {
+        ParamOverrides {
+            contexts: self.contexts,
+            activation_threshold: self.activation_threshold,
+            habituation_threshold: self.habituation_threshold,
+            tau_b: self.tau_b,
+            tau_n: self.tau_n,
+            kappa: self.kappa,
+            eps_b: self.eps_b,
+            eps_n: self.eps_n,
+            beta: self.beta,
+            max_age: self.max_age,
+            max_nodes: self.max_nodes,
+            new_node_factor: None,
+            distance: self.distance,
+            context_rule: self.context_rule,
+            aging: self.aging,
+            pruning: self.pruning,
+            isolated: self.isolated,
+            bmu_order: self.bmu_order,
+        }
+    }
+}
+
+fn gwr_train<F: Real>(args: &TrainArgs) -> Result<()> {
+    if args.epochs == 0 {
+        bail!("--epochs 0: must be at least 1");
+    }
+    let params = args.overrides().apply(args.preset.params());
+    params.validate()?;
+    let data = csv::read_csv(&args.data)?;
+    if data.len() < 2 {
+        bail!(
+            "{}: has {} rows; a map needs at least 2",
+            args.data.display(),
+            data.len()
+        );
+    }
+    let data = Arc::new(data.convert::<F>());
+    let job = TrainJob {
+        name: "gwr".into(),
+        params,
+        label_dim: 0,
+        data: Arc::clone(&data),
+        config: TrainConfig {
+            epochs: args.epochs,
+            shuffle: args.shuffle,
+            seed: args.seed,
+            seeding: if args.random_seeding {
+                Seeding::Random
+            } else {
+                Seeding::FirstTwo
+            },
+        },
+    };
+    let bar = progress::bar(std::io::stderr().is_terminal(), "epochs");
+    bar.set_length(args.epochs as u64);
+    let samples = data.len() as u64;
+    let mut trained = train_in_world(vec![job], |done, _| bar.set_position(done / samples))?;
+    bar.finish_and_clear();
+    let t = trained.pop().context("training produced no network")?;
+    if let Some(path) = &args.save {
+        netfile::save(&t.network, path)?;
+    }
+    let (neurons, edges, qe_train, qe) =
+        (t.network.len(), t.network.edge_count(), t.qe_train(), t.qe);
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({"neurons": neurons, "edges": edges, "qe_train": qe_train, "qe": qe})
+        );
+    } else {
+        println!(
+            "neurons   {neurons}\nedges     {edges}\nqe_train  {qe_train:.6}\nqe        {qe:.6}"
+        );
+    }
+    Ok(())
+}
+
+fn gwr_nearest<F: Real>(model: &Path, data: &Path, k: usize, json: bool) -> Result<()> {
+    let net = netfile::load::<F>(model)?;
+    let queries = csv::read_csv(data)?.convert::<F>();
+    if queries.dim() != net.dim() {
+        bail!(
+            "{}: rows have {} values, the network {} expects {}",
+            data.display(),
+            queries.dim(),
+            model.display(),
+            net.dim()
+        );
+    }
+    for (row, x) in queries.iter().enumerate() {
+        let found = net.nearest(x, k);
+        if json {
+            let list: Vec<_> = found
+                .iter()
+                .map(|n| {
+                    serde_json::json!({
+                        "neuron": n.index,
+                        "distance": n.distance.to_f64(),
+                        "label": n.label.iter().map(|v| v.to_f64()).collect::<Vec<_>>(),
+                    })
+                })
+                .collect();
+            println!("{}", serde_json::json!({"row": row, "nearest": list}));
+        } else {
+            let text: Vec<String> = found
+                .iter()
+                .map(|n| format!("{} ({:.6}) {:?}", n.index, n.distance, n.label))
+                .collect();
+            println!("{row}: {}", text.join(", "));
+        }
+    }
+    Ok(())
+}
+
+fn main_result() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run {
+            scenario,
+            out,
+            seed,
+            threads,
+        } => {
+            let used = threads::init_threads(threads);
+            let loaded = match scenario {
+                Some(path) => load_scenario(&path)?,
+                None => default_scenario()?,
+            };
+            eprintln!(
+                "running scenario `{}` from {} on {used} thread(s)",
+                loaded.scenario.name,
+                loaded.source.display()
+            );
+            let options = RunOptions {
+                out,
+                seed,
+                progress: std::io::stderr().is_terminal(),
+            };
+            let (summary, dir) = run(&loaded, &options)?;
+            for n in &summary.networks {
+                println!(
+                    "{:<28} neurons {:>6}  edges {:>6}  qe_train {:.6}  qe {:.6}",
+                    n.name, n.neurons, n.edges, n.qe_train, n.qe
+                );
+            }
+            println!("outputs in {}", dir.display());
+        }
+        Command::Check { scenarios } => {
+            for path in scenarios {
+                let loaded = load_scenario(&path)?;
+                let planned = loaded.plan(None)?;
+                println!(
+                    "{}: ok (scenario `{}`, {} network(s))",
+                    path.display(),
+                    loaded.scenario.name,
+                    planned.len()
+                );
+            }
+        }
+        Command::Gwr(GwrCommand::Train(args)) => {
+            threads::init_threads(args.threads);
+            match args.precision.as_str() {
+                "f32" => gwr_train::<f32>(&args)?,
+                _ => gwr_train::<f64>(&args)?,
+            }
+        }
+        Command::Gwr(GwrCommand::Nearest {
+            model,
+            data,
+            k,
+            json,
+        }) => {
+            threads::init_threads(None);
+            match netfile::precision_of(&model)?.as_str() {
+                "f32" => gwr_nearest::<f32>(&model, &data, k, json)?,
+                _ => gwr_nearest::<f64>(&model, &data, k, json)?,
+            }
+        }
+        Command::Gwr(GwrCommand::Info { model }) => {
+            let net = netfile::load::<f64>(&model)?;
+            let info = serde_json::json!({
+                "neurons": net.len(),
+                "edges": net.edge_count(),
+                "dim": net.dim(),
+                "contexts": net.contexts(),
+                "label_dim": net.label_dim(),
+                "params": net.params(),
+            });
+            println!("{}", serde_json::to_string_pretty(&info)?);
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match main_result() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

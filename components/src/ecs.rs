@@ -229,3 +229,15 @@ impl<F> Default for GwrStep<F> {
         }
     }
 }
+
+impl<F> GwrStep<F> {
+    /// Clears the per-step results at the start of a tick.
+    pub fn reset(&mut self) {
+        self.active = false;
+        self.winners = None;
+        self.outcome = Outcome::Update;
+        self.inserted = None;
+        self.pruned = 0;
+        self.rejected = None;
+    }
+}

@@ -11,5 +11,6 @@ pub mod decay;
 pub mod ecs;
 pub mod gwr;
 pub mod real;
+pub mod synth;
 
 pub use real::Real;

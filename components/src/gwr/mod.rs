@@ -12,7 +12,7 @@ pub use kernel::Winners;
 pub use network::{GwrError, Nearest, Network, Outcome, PartsError, StepReport};
 pub use params::{
     BmuOrder, ContextRule, Distance, EdgeAging, GwrOptions, GwrParams, InvalidParam,
-    IsolatedRemoval, PaperModel, Preset, Pruning,
+    IsolatedRemoval, PaperModel, ParamBase, ParamOverrides, Preset, Pruning,
 };
 pub use train::{
     EpochOrder, EpochStats, Samples, Seeding, TrainConfig, TrainError, quantization_error,

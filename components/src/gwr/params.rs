@@ -351,3 +351,115 @@ impl GwrParams {
         raw.into_iter().map(|a| a / total).collect()
     }
 }
+
+/// What a network's parameters start from before overrides: a preset or one
+/// of the paper's models.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ParamBase {
+    /// [`Preset::Reference`].
+    Reference,
+    /// [`Preset::Paper`] (the Perception-GWR row).
+    Paper,
+    /// [`PaperModel::PerceptionGwr`].
+    PerceptionGwr,
+    /// [`PaperModel::AffectiveMemory`].
+    AffectiveMemory,
+    /// [`PaperModel::TimePerception`].
+    TimePerception,
+    /// [`PaperModel::SocialConditioning`].
+    SocialConditioning,
+    /// [`PaperModel::Mood`].
+    Mood,
+}
+
+impl ParamBase {
+    /// The base parameters.
+    pub fn params(self) -> GwrParams {
+        match self {
+            ParamBase::Reference => Preset::Reference.params(),
+            ParamBase::Paper => Preset::Paper.params(),
+            ParamBase::PerceptionGwr => PaperModel::PerceptionGwr.params(),
+            ParamBase::AffectiveMemory => PaperModel::AffectiveMemory.params(),
+            ParamBase::TimePerception => PaperModel::TimePerception.params(),
+            ParamBase::SocialConditioning => PaperModel::SocialConditioning.params(),
+            ParamBase::Mood => PaperModel::Mood.params(),
+        }
+    }
+}
+
+/// Values that replace a base's parameters; shared by the CLI flags and the
+/// scenario files, so both spell every parameter the same way.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct ParamOverrides {
+    /// K.
+    pub contexts: Option<usize>,
+    /// a_T.
+    pub activation_threshold: Option<f64>,
+    /// h_T.
+    pub habituation_threshold: Option<f64>,
+    /// tau_b.
+    pub tau_b: Option<f64>,
+    /// tau_n.
+    pub tau_n: Option<f64>,
+    /// kappa.
+    pub kappa: Option<f64>,
+    /// epsilon_b.
+    pub eps_b: Option<f64>,
+    /// epsilon_n.
+    pub eps_n: Option<f64>,
+    /// beta.
+    pub beta: Option<f64>,
+    /// Maximum edge age.
+    pub max_age: Option<u32>,
+    /// Largest number of neurons.
+    pub max_nodes: Option<usize>,
+    /// New-neuron factor.
+    pub new_node_factor: Option<f64>,
+    /// Distance measure.
+    pub distance: Option<Distance>,
+    /// Context rule.
+    pub context_rule: Option<ContextRule>,
+    /// Edge aging.
+    pub aging: Option<EdgeAging>,
+    /// Pruning.
+    pub pruning: Option<Pruning>,
+    /// Isolated-neuron removal.
+    pub isolated: Option<IsolatedRemoval>,
+    /// BMU habituation versus update order.
+    pub bmu_order: Option<BmuOrder>,
+}
+
+impl ParamOverrides {
+    /// `base` with every given value replaced.
+    pub fn apply(&self, base: GwrParams) -> GwrParams {
+        let o = base.options;
+        GwrParams {
+            contexts: self.contexts.unwrap_or(base.contexts),
+            activation_threshold: self
+                .activation_threshold
+                .unwrap_or(base.activation_threshold),
+            habituation_threshold: self
+                .habituation_threshold
+                .unwrap_or(base.habituation_threshold),
+            tau_b: self.tau_b.unwrap_or(base.tau_b),
+            tau_n: self.tau_n.unwrap_or(base.tau_n),
+            kappa: self.kappa.unwrap_or(base.kappa),
+            eps_b: self.eps_b.unwrap_or(base.eps_b),
+            eps_n: self.eps_n.unwrap_or(base.eps_n),
+            beta: self.beta.unwrap_or(base.beta),
+            max_age: self.max_age.unwrap_or(base.max_age),
+            max_nodes: self.max_nodes.or(base.max_nodes),
+            new_node_factor: self.new_node_factor.unwrap_or(base.new_node_factor),
+            options: GwrOptions {
+                distance: self.distance.unwrap_or(o.distance),
+                context_rule: self.context_rule.unwrap_or(o.context_rule),
+                aging: self.aging.unwrap_or(o.aging),
+                pruning: self.pruning.unwrap_or(o.pruning),
+                isolated: self.isolated.unwrap_or(o.isolated),
+                bmu_order: self.bmu_order.unwrap_or(o.bmu_order),
+            },
+        }
+    }
+}

@@ -1,0 +1,281 @@
+//! Scenario files: TOML that declares what a run builds and trains.
+//!
+//! Unknown fields are errors (with the field's name and line), because a
+//! misspelt parameter that is silently ignored would make a run mean
+//! something other than what its file says. Relative paths are resolved
+//! against the scenario file's folder. See `scenarios/` for examples and the
+//! README for every field.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use affcore_components::decay::{INITIAL_STATE, decay_trajectory};
+use affcore_components::gwr::{
+    GwrParams, ParamBase, ParamOverrides, Samples, Seeding, TrainConfig,
+};
+use affcore_components::synth::{derive_seed, gaussian_blobs};
+use anyhow::{Context, Result, bail};
+use serde::Deserialize;
+
+/// The default scenario, built in so that `affcore run` works from any
+/// folder; `scenarios/paper.toml` is the same file.
+pub const DEFAULT_SCENARIO: &str = include_str!("../scenarios/paper.toml");
+/// Where the default scenario lives in a checkout.
+pub const DEFAULT_SCENARIO_PATH: &str = "scenarios/paper.toml";
+
+/// Floating-point precision of a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Precision {
+    /// Single precision (sessions).
+    #[default]
+    F32,
+    /// Double precision (golden comparisons).
+    F64,
+}
+
+/// A scenario file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name; outputs go to `runs/<name>/` by default.
+    pub name: String,
+    /// What the scenario is for.
+    #[serde(default)]
+    pub description: String,
+    /// Run seed; every network derives its own seed from it and its name.
+    #[serde(default)]
+    pub seed: u64,
+    /// Precision of the networks.
+    #[serde(default)]
+    pub precision: Precision,
+    /// The networks to train.
+    #[serde(default, rename = "network")]
+    pub networks: Vec<NetworkSpec>,
+}
+
+/// One network of a scenario.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct NetworkSpec {
+    /// Unique name; the saved file is `<name>.gwr.json`.
+    pub name: String,
+    /// Preset or paper model the parameters start from.
+    pub base: ParamBase,
+    /// Parameter overrides.
+    #[serde(default)]
+    pub params: ParamOverrides,
+    /// Epochs.
+    #[serde(default = "one")]
+    pub epochs: usize,
+    /// Reshuffle every epoch with the network's seeded RNG.
+    #[serde(default)]
+    pub shuffle: bool,
+    /// Which samples seed the map.
+    #[serde(default)]
+    pub seeding: Seeding,
+    /// The training data.
+    pub data: DataSource,
+}
+
+fn one() -> usize {
+    1
+}
+
+/// Where a network's training data comes from.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DataSource {
+    /// A CSV file (one vector per row, optional header).
+    Csv(PathBuf),
+    /// The time-perception decay `initial * exp(-tau t)`, t = 0..steps.
+    Decay(DecaySpec),
+    /// Gaussian blobs.
+    Blobs(BlobsSpec),
+}
+
+/// Parameters of a decay trajectory.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DecaySpec {
+    /// Decay rate tau (patient 0.01, impatient 0.08).
+    pub tau: f64,
+    /// Number of time steps.
+    pub steps: usize,
+    /// Initial state (default (0.5, 0.5)).
+    #[serde(default)]
+    pub initial: Option<Vec<f64>>,
+}
+
+/// Parameters of a Gaussian-blob data set.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BlobsSpec {
+    /// Number of blobs.
+    pub centers: usize,
+    /// Number of points.
+    pub points: usize,
+    /// Dimension.
+    #[serde(default = "two")]
+    pub dim: usize,
+    /// Standard deviation around each centre.
+    pub spread: f64,
+}
+
+fn two() -> usize {
+    2
+}
+
+/// A scenario read from a file, with the folder its paths are relative to.
+#[derive(Clone, Debug)]
+pub struct LoadedScenario {
+    /// Where it came from (for error messages).
+    pub source: PathBuf,
+    /// The folder relative paths start from.
+    pub dir: PathBuf,
+    /// The parsed file.
+    pub scenario: Scenario,
+}
+
+/// Parses scenario text; `source` names it in errors.
+pub fn parse_scenario(text: &str, source: &Path, dir: &Path) -> Result<LoadedScenario> {
+    let scenario: Scenario =
+        toml::from_str(text).with_context(|| format!("{}: invalid scenario", source.display()))?;
+    Ok(LoadedScenario {
+        source: source.to_owned(),
+        dir: dir.to_owned(),
+        scenario,
+    })
+}
+
+/// Reads a scenario file.
+pub fn load_scenario(path: &Path) -> Result<LoadedScenario> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read scenario", path.display()))?;
+    let dir = path.parent().unwrap_or(Path::new(".")).to_owned();
+    parse_scenario(&text, path, &dir)
+}
+
+/// The default scenario: `scenarios/paper.toml` if it exists here, else the
+/// built-in copy.
+pub fn default_scenario() -> Result<LoadedScenario> {
+    let path = Path::new(DEFAULT_SCENARIO_PATH);
+    if path.exists() {
+        load_scenario(path)
+    } else {
+        parse_scenario(
+            DEFAULT_SCENARIO,
+            Path::new("<built-in paper.toml>"),
+            Path::new("."),
+        )
+    }
+}
+
+/// A network ready to train: validated parameters and loaded data.
+#[derive(Clone, Debug)]
+pub struct PlannedNetwork {
+    /// The network's name.
+    pub name: String,
+    /// Its base.
+    pub base: ParamBase,
+    /// Its final parameters.
+    pub params: GwrParams,
+    /// Its data, in double precision.
+    pub data: Arc<Samples<f64>>,
+    /// Epochs, order and seed.
+    pub config: TrainConfig,
+}
+
+impl LoadedScenario {
+    /// Validates every network and loads its data, without training.
+    /// Errors name the file, the network and the field.
+    pub fn plan(&self, seed: Option<u64>) -> Result<Vec<PlannedNetwork>> {
+        let source = self.source.display();
+        let seed = seed.unwrap_or(self.scenario.seed);
+        let mut planned: Vec<PlannedNetwork> = Vec::new();
+        for spec in &self.scenario.networks {
+            let at = || format!("{source}: network `{}`", spec.name);
+            if spec.name.is_empty()
+                || !spec
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+            {
+                bail!(
+                    "{source}: network name {:?} must be non-empty letters, digits, `-` or `_`",
+                    spec.name
+                );
+            }
+            if planned.iter().any(|p| p.name == spec.name) {
+                bail!("{}: field `name`: the name is used twice", at());
+            }
+            if spec.epochs == 0 {
+                bail!("{}: field `epochs` = 0: must be at least 1", at());
+            }
+            let params = spec.params.apply(spec.base.params());
+            params
+                .validate()
+                .with_context(|| format!("{}: field `params`", at()))?;
+            let data = self
+                .load_data(
+                    &spec.data,
+                    derive_seed(seed, &format!("{}/data", spec.name)),
+                )
+                .with_context(|| format!("{}: field `data`", at()))?;
+            if data.len() < 2 {
+                bail!(
+                    "{}: field `data` has {} samples; a map needs at least 2",
+                    at(),
+                    data.len()
+                );
+            }
+            planned.push(PlannedNetwork {
+                name: spec.name.clone(),
+                base: spec.base,
+                params,
+                data: Arc::new(data),
+                config: TrainConfig {
+                    epochs: spec.epochs,
+                    shuffle: spec.shuffle,
+                    seed: derive_seed(seed, &spec.name),
+                    seeding: spec.seeding,
+                },
+            });
+        }
+        Ok(planned)
+    }
+
+    fn load_data(&self, source: &DataSource, seed: u64) -> Result<Samples<f64>> {
+        match source {
+            DataSource::Csv(path) => Ok(crate::csv::read_csv(&self.dir.join(path))?),
+            DataSource::Decay(d) => {
+                let initial = d.initial.clone().unwrap_or_else(|| INITIAL_STATE.to_vec());
+                if initial.is_empty() {
+                    bail!("`decay.initial` is empty");
+                }
+                if !d.tau.is_finite() || d.tau < 0.0 {
+                    bail!("`decay.tau` = {}: must be a finite number >= 0", d.tau);
+                }
+                Ok(Samples::new(
+                    initial.len(),
+                    decay_trajectory(&initial, d.tau, d.steps),
+                )?)
+            }
+            DataSource::Blobs(b) => {
+                if b.dim == 0 || b.centers == 0 {
+                    bail!("`blobs.dim` and `blobs.centers` must be at least 1");
+                }
+                if !b.spread.is_finite() || b.spread < 0.0 {
+                    bail!(
+                        "`blobs.spread` = {}: must be a finite number >= 0",
+                        b.spread
+                    );
+                }
+                Ok(Samples::new(
+                    b.dim,
+                    gaussian_blobs(b.centers, b.points, b.dim, b.spread, seed),
+                )?)
+            }
+        }
+    }
+}

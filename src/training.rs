@@ -1,0 +1,135 @@
+//! Batch training of networks inside a World.
+//!
+//! Each network becomes an entity with a [`TrainingStream`]; the GWR step
+//! schedule runs one tick per sample until every stream is done, and its
+//! neurons become entities as they are inserted. Networks train side by side
+//! and independently, so a network's result does not depend on what trains
+//! beside it nor on the thread count.
+
+use std::sync::Arc;
+
+use affcore_components::Real;
+use affcore_components::ecs::{GwrNetwork, GwrStep, NetworkName, TrainingStream};
+use affcore_components::gwr::{
+    EpochOrder, EpochStats, GwrParams, Network, Samples, TrainConfig, seed_network,
+};
+use affcore_systems::gwr_step_schedule;
+use anyhow::{Context, Result};
+use bevy_ecs::world::World;
+use rayon::prelude::*;
+
+/// One network to train.
+#[derive(Clone, Debug)]
+pub struct TrainJob<F> {
+    /// The network's name.
+    pub name: String,
+    /// Its parameters.
+    pub params: GwrParams,
+    /// Label length per neuron (0 = none).
+    pub label_dim: usize,
+    /// Its data.
+    pub data: Arc<Samples<F>>,
+    /// Epochs, order and seed.
+    pub config: TrainConfig,
+}
+
+/// A trained network and its figures.
+#[derive(Debug)]
+pub struct Trained<F: Real> {
+    /// The network's name.
+    pub name: String,
+    /// The map.
+    pub network: Network<F>,
+    /// One entry per epoch.
+    pub history: Vec<EpochStats>,
+    /// Mean distance of each sample to the nearest weight after training.
+    pub qe: f64,
+}
+
+impl<F: Real> Trained<F> {
+    /// Mean BMU distance over the last epoch.
+    pub fn qe_train(&self) -> f64 {
+        self.history.last().map_or(f64::NAN, |s| s.qe_train)
+    }
+}
+
+/// Mean Euclidean distance of each sample to its nearest neuron weight,
+/// computed in parallel and summed in sample order (deterministic).
+pub fn quantization_error<F: Real>(net: &Network<F>, data: &Samples<F>) -> f64 {
+    let distances: Vec<f64> = data
+        .values()
+        .par_chunks(data.dim())
+        .map(|x| net.nearest_weight(x).1.to_f64())
+        .collect();
+    distances.iter().sum::<f64>() / data.len() as f64
+}
+
+/// Trains every job in one World. `on_progress(done, total)` is called
+/// every few thousand ticks, counted in samples.
+pub fn train_in_world<F: Real>(
+    jobs: Vec<TrainJob<F>>,
+    mut on_progress: impl FnMut(u64, u64),
+) -> Result<Vec<Trained<F>>> {
+    let mut world = World::new();
+    let mut entities = Vec::with_capacity(jobs.len());
+    let mut ticks = 0u64;
+    let mut total = 0u64;
+    for job in jobs {
+        let mut order = EpochOrder::new(job.data.len(), job.config.shuffle, job.config.seed);
+        let net = seed_network(
+            job.params,
+            job.label_dim,
+            &job.data,
+            &mut order,
+            job.config.seeding,
+        )
+        .with_context(|| format!("network `{}`", job.name))?;
+        let steps = (job.config.epochs * job.data.len()) as u64;
+        ticks = ticks.max(steps);
+        total += steps;
+        let entity = world
+            .spawn((
+                NetworkName(job.name),
+                GwrNetwork::from_network(net),
+                TrainingStream::new(job.data, job.config.epochs, order),
+                GwrStep::<F>::default(),
+            ))
+            .id();
+        entities.push(entity);
+    }
+    let mut schedule = gwr_step_schedule::<F>();
+    schedule
+        .initialize(&mut world)
+        .map_err(|e| anyhow::anyhow!("building the GWR schedule: {e}"))?;
+    let mut streams = world.query::<&TrainingStream<F>>();
+    for tick in 0..ticks {
+        schedule.run(&mut world);
+        if tick % 4096 == 4095 || tick + 1 == ticks {
+            let done: u64 = streams
+                .iter(&world)
+                .map(|s| (s.epoch * s.data.len() + s.cursor) as u64)
+                .sum();
+            on_progress(done, total);
+        }
+    }
+    let mut out = Vec::with_capacity(entities.len());
+    for entity in entities {
+        let mut e = world.entity_mut(entity);
+        let name = e.take::<NetworkName>().map(|n| n.0).unwrap_or_default();
+        let stream = e
+            .take::<TrainingStream<F>>()
+            .context("a training stream vanished")?;
+        let network = e
+            .take::<GwrNetwork<F>>()
+            .and_then(GwrNetwork::into_network)
+            .context("a network vanished")?;
+        let qe = quantization_error(&network, &stream.data);
+        out.push(Trained {
+            name,
+            network,
+            history: stream.history,
+            qe,
+        });
+    }
+    Ok(out)
+}

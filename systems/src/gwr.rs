@@ -1,0 +1,308 @@
+//! The GWR step as systems, one per phase of [`crate::GwrSystems`].
+//!
+//! Each system calls the matching phase function of
+//! [`affcore_components::gwr::Network`] for every network with a sample this
+//! tick, so the ECS path and the World-free [`Network::step`] are the same
+//! math in the same order (a test holds them to bit-identical maps). The
+//! per-network work runs in parallel across networks when there are enough
+//! of them to pay for the task pool; with a handful it stays on one thread.
+
+use affcore_components::Real;
+use affcore_components::ecs::{
+    GwrNetwork, GwrStep, NeuronOf, NeuronSlot, SampleQueue, TrainingStream,
+};
+use affcore_components::gwr::edges::remove_rows;
+use affcore_components::gwr::{EpochStats, Network, Outcome};
+use bevy_ecs::prelude::*;
+
+/// Below this many networks a phase runs on one thread: the task pool's
+/// scope costs more than one small network's step.
+pub const PARALLEL_MIN_NETWORKS: usize = 16;
+
+/// Runs `$body` on every item of `$query`, in parallel when it is large.
+macro_rules! for_each_network {
+    ($query:ident, $body:expr) => {{
+        let body = $body;
+        if $query.iter().len() < PARALLEL_MIN_NETWORKS {
+            $query.iter_mut().for_each(body);
+        } else {
+            $query.par_iter_mut().for_each(body);
+        }
+    }};
+}
+
+/// Feed: takes the next sample of each unfinished training stream.
+pub fn feed_training_streams<F: Real>(
+    mut networks: Query<(&GwrNetwork<F>, &mut TrainingStream<F>, &mut GwrStep<F>)>,
+) {
+    for_each_network!(networks, |(network, stream, mut step): (
+        &GwrNetwork<F>,
+        Mut<TrainingStream<F>>,
+        Mut<GwrStep<F>>
+    )| {
+        step.reset();
+        if stream.is_finished() || network.network().is_none() {
+            return;
+        }
+        let index = stream.order.current()[stream.cursor] as usize;
+        let step = &mut *step;
+        step.input.clear();
+        step.input.extend_from_slice(stream.data.get(index));
+        step.active = true;
+    });
+}
+
+/// Feed: takes the oldest queued sample of each online network; the first
+/// two samples seed an unseeded network.
+pub fn feed_sample_queues<F: Real>(
+    mut networks: Query<
+        (&mut GwrNetwork<F>, &mut SampleQueue<F>, &mut GwrStep<F>),
+        Without<TrainingStream<F>>,
+    >,
+) {
+    for_each_network!(networks, |(mut network, mut queue, mut step): (
+        Mut<GwrNetwork<F>>,
+        Mut<SampleQueue<F>>,
+        Mut<GwrStep<F>>
+    )| {
+        step.reset();
+        while let Some(x) = queue.0.pop_front() {
+            if network.network().is_some() {
+                match network.network().map(|n| n.check_sample(&x)) {
+                    Some(Err(e)) => step.rejected = Some(e),
+                    _ => {
+                        step.input = x;
+                        step.active = true;
+                    }
+                }
+                return;
+            }
+            match network.seed_with(x, &mut queue.0) {
+                Ok(Some(first)) => {
+                    step.input = first;
+                    step.active = true;
+                    return;
+                }
+                Ok(None) => {}
+                Err(e) => {
+                    step.rejected = Some(e);
+                    return;
+                }
+            }
+        }
+    });
+}
+
+fn ready<'a, F: Real>(network: &'a GwrNetwork<F>, step: &GwrStep<F>) -> Option<&'a Network<F>> {
+    if step.active { network.network() } else { None }
+}
+
+/// Context: G from the sample and the previous BMU's rows.
+pub fn compute_context<F: Real>(mut networks: Query<(&GwrNetwork<F>, &mut GwrStep<F>)>) {
+    for_each_network!(networks, |(network, mut step): (
+        &GwrNetwork<F>,
+        Mut<GwrStep<F>>
+    )| {
+        if let Some(net) = ready(network, &step) {
+            let step = &mut *step;
+            net.global_context(&step.input, &mut step.context);
+        }
+    });
+}
+
+/// Search: b and s, P <- W_b, and the insert-or-update decision.
+pub fn find_bmus<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<F>)>) {
+    for_each_network!(networks, |(mut network, mut step): (
+        Mut<GwrNetwork<F>>,
+        Mut<GwrStep<F>>
+    )| {
+        if !step.active {
+            return;
+        }
+        if let Some(net) = network.network_mut() {
+            let winners = net.find_winners(&step.context);
+            step.outcome = net.remember_and_decide(&winners);
+            step.winners = Some(winners);
+        }
+    });
+}
+
+/// Age: edge aging according to the network's rule.
+pub fn age_edges<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &GwrStep<F>)>) {
+    for_each_network!(networks, |(mut network, step): (
+        Mut<GwrNetwork<F>>,
+        &GwrStep<F>
+    )| {
+        if let (Some(w), true) = (step.winners, step.active)
+            && let Some(net) = network.network_mut()
+        {
+            net.age_edges(w.b, step.outcome);
+        }
+    });
+}
+
+/// Insert: a new neuron between b and s; its entity is spawned in the sync
+/// phase.
+pub fn insert_neurons<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<F>)>) {
+    for_each_network!(networks, |(mut network, mut step): (
+        Mut<GwrNetwork<F>>,
+        Mut<GwrStep<F>>
+    )| {
+        let Some(w) = step.winners else { return };
+        if !step.active || step.outcome != Outcome::Insert {
+            return;
+        }
+        let network = &mut *network;
+        if let Some(net) = network.network_mut() {
+            let r = net.insert(&w, &step.context);
+            network.entities.push(Entity::PLACEHOLDER);
+            step.inserted = Some(r);
+        }
+    });
+}
+
+/// Adapt: b and its neighbours move towards G and habituate.
+pub fn adapt_neurons<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &GwrStep<F>)>) {
+    for_each_network!(networks, |(mut network, step): (
+        Mut<GwrNetwork<F>>,
+        &GwrStep<F>
+    )| {
+        let Some(w) = step.winners else { return };
+        if !step.active || step.outcome != Outcome::Update {
+            return;
+        }
+        if let Some(net) = network.network_mut() {
+            net.adapt(&w, &step.context);
+        }
+    });
+}
+
+/// Prune: per-step removal of edges older than the maximum age.
+pub fn prune_edges<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<F>)>) {
+    for_each_network!(networks, |(mut network, mut step): (
+        Mut<GwrNetwork<F>>,
+        Mut<GwrStep<F>>
+    )| {
+        let Some(w) = step.winners else { return };
+        if !step.active {
+            return;
+        }
+        if let Some(net) = network.network_mut() {
+            step.pruned = net.prune_after_step(w.b);
+        }
+    });
+}
+
+/// Compacts the entity list like the storage and queues the removed
+/// neurons' entities for despawning.
+fn forget_removed<F: Real>(network: &mut GwrNetwork<F>, step: &mut GwrStep<F>, removed: &[u32]) {
+    let Some(&first) = removed.first() else {
+        return;
+    };
+    step.despawn.extend(
+        removed
+            .iter()
+            .map(|&i| network.entities[i as usize])
+            .filter(|&e| e != Entity::PLACEHOLDER),
+    );
+    remove_rows(&mut network.entities, 1, removed);
+    step.renumbered_from = Some(step.renumbered_from.map_or(first, |r| r.min(first)));
+}
+
+/// Remove isolated: per-step removal of neurons without an edge.
+pub fn remove_isolated_neurons<F: Real>(
+    mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<F>)>,
+) {
+    for_each_network!(networks, |(mut network, mut step): (
+        Mut<GwrNetwork<F>>,
+        Mut<GwrStep<F>>
+    )| {
+        if !step.active {
+            return;
+        }
+        let removed = match network.network_mut() {
+            Some(net) => net.remove_isolated_after_step(),
+            None => return,
+        };
+        forget_removed(&mut network, &mut step, &removed);
+    });
+}
+
+/// End epoch: after the last sample of an epoch, the end-of-epoch pass and
+/// the epoch's statistics; after the last epoch, the end-of-training pass.
+pub fn finish_epochs<F: Real>(
+    mut networks: Query<(&mut GwrNetwork<F>, &mut TrainingStream<F>, &mut GwrStep<F>)>,
+) {
+    for_each_network!(networks, |(mut network, mut stream, mut step): (
+        Mut<GwrNetwork<F>>,
+        Mut<TrainingStream<F>>,
+        Mut<GwrStep<F>>
+    )| {
+        let Some(w) = step.winners else { return };
+        if !step.active {
+            return;
+        }
+        let stream = &mut *stream;
+        stream.epoch_distance += w.d_b.to_f64();
+        stream.cursor += 1;
+        if stream.cursor < stream.data.len() {
+            return;
+        }
+        let Some(net) = network.network_mut() else {
+            return;
+        };
+        net.end_epoch();
+        stream.epoch += 1;
+        let removed = if stream.is_finished() {
+            net.end_training()
+        } else {
+            Vec::new()
+        };
+        let stats = EpochStats {
+            epoch: stream.epoch,
+            neurons: net.len(),
+            edges: net.edge_count(),
+            qe_train: stream.epoch_distance / stream.data.len() as f64,
+        };
+        stream.history.push(stats);
+        stream.cursor = 0;
+        stream.epoch_distance = 0.0;
+        if !stream.is_finished() {
+            stream.order.next_epoch();
+        }
+        forget_removed(&mut network, &mut step, &removed);
+    });
+}
+
+/// Sync entities: despawns removed neurons, spawns entities for new ones
+/// (in slot order, so entity creation is deterministic), and renumbers the
+/// slots of survivors that moved.
+pub fn sync_neuron_entities<F: Real>(
+    mut commands: Commands,
+    mut networks: Query<(Entity, &mut GwrNetwork<F>, &mut GwrStep<F>)>,
+    mut slots: Query<&mut NeuronSlot>,
+) {
+    for (owner, mut network, mut step) in &mut networks {
+        for entity in step.despawn.drain(..) {
+            commands.entity(entity).despawn();
+        }
+        let from = step.renumbered_from.take();
+        let placeholders = network.entities.iter().any(|&e| e == Entity::PLACEHOLDER);
+        if from.is_none() && !placeholders {
+            continue;
+        }
+        let start = from.map_or(0, |f| f as usize);
+        let network = &mut *network;
+        for (slot, entity) in network.entities.iter_mut().enumerate() {
+            if *entity == Entity::PLACEHOLDER {
+                *entity = commands
+                    .spawn((NeuronOf(owner), NeuronSlot(slot as u32)))
+                    .id();
+            } else if slot >= start
+                && let Ok(mut s) = slots.get_mut(*entity)
+            {
+                s.0 = slot as u32;
+            }
+        }
+    }
+}

@@ -1,0 +1,91 @@
+//! The phase sets and the schedules built from them.
+
+use affcore_components::Real;
+use bevy_ecs::prelude::*;
+use bevy_ecs::schedule::{LogLevel, ScheduleBuildSettings, ScheduleLabel, SingleThreadedExecutor};
+
+use crate::gwr::*;
+
+/// The phases of one GWR learning step, in order. Every network with a
+/// sample this tick takes exactly one step.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum GwrSystems {
+    /// Moves each network's next sample (from its training stream or its
+    /// online queue) into its step; seeds unseeded networks.
+    Feed,
+    /// Computes the global context G from the sample and the previous BMU.
+    Context,
+    /// Finds the BMU and second-best unit, stores P <- W_b, and decides
+    /// between insertion and update.
+    Search,
+    /// Ages edges (every edge, or the BMU's on update steps).
+    Age,
+    /// Inserts a neuron between b and s where the step decided so.
+    Insert,
+    /// Adapts and habituates b and its neighbours on update steps.
+    Adapt,
+    /// Per-step pruning of edges older than the maximum age.
+    Prune,
+    /// Per-step removal of neurons left without an edge.
+    RemoveIsolated,
+    /// Epoch and training boundaries of batch streams: end-of-epoch pruning,
+    /// end-of-training removal, epoch statistics.
+    EndEpoch,
+    /// Structural changes to neuron entities: spawns the inserted, despawns
+    /// the removed, renumbers the survivors' slots.
+    SyncEntities,
+}
+
+/// The schedule that runs one GWR step on every network with a sample.
+#[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
+pub struct GwrStepSchedule;
+
+/// Adds the GWR systems for precision `F` to `schedule`, in [`GwrSystems`]
+/// order. Can be called for both precisions on one schedule: their systems
+/// touch disjoint components.
+pub fn add_gwr_systems<F: Real>(schedule: &mut Schedule) {
+    use GwrSystems::*;
+    schedule.configure_sets(
+        (
+            Feed,
+            Context,
+            Search,
+            Age,
+            Insert,
+            Adapt,
+            Prune,
+            RemoveIsolated,
+            EndEpoch,
+            SyncEntities,
+        )
+            .chain(),
+    );
+    schedule.add_systems((
+        (feed_training_streams::<F>, feed_sample_queues::<F>)
+            .chain()
+            .in_set(Feed),
+        compute_context::<F>.in_set(Context),
+        find_bmus::<F>.in_set(Search),
+        age_edges::<F>.in_set(Age),
+        insert_neurons::<F>.in_set(Insert),
+        adapt_neurons::<F>.in_set(Adapt),
+        prune_edges::<F>.in_set(Prune),
+        remove_isolated_neurons::<F>.in_set(RemoveIsolated),
+        finish_epochs::<F>.in_set(EndEpoch),
+        sync_neuron_entities::<F>.in_set(SyncEntities),
+    ));
+}
+
+/// A schedule with the GWR systems for precision `F`, ambiguity detection
+/// set to error. The phases are chained, so a multi-threaded executor would
+/// only add overhead; parallelism is inside the systems.
+pub fn gwr_step_schedule<F: Real>() -> Schedule {
+    let mut schedule = Schedule::new(GwrStepSchedule);
+    schedule.set_build_settings(ScheduleBuildSettings {
+        ambiguity_detection: LogLevel::Error,
+        ..Default::default()
+    });
+    schedule.set_executor(SingleThreadedExecutor::new());
+    add_gwr_systems::<F>(&mut schedule);
+    schedule
+}
