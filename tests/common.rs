@@ -1,20 +1,33 @@
 //! Fixtures shared by the test modules.
 
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use affcore_components::gwr::Samples;
 
-/// A data file shipped with the tests, parsed as comma-separated rows.
+/// The path of a data file shipped with the tests.
+pub fn data_path(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+/// A data file shipped with the tests, parsed by the project's CSV reader.
 pub fn data(name: &str) -> Samples<f64> {
-    let path = format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).expect("test data file");
-    let mut dim = 0;
-    let mut values = Vec::new();
-    for line in text.lines().filter(|l| !l.trim().is_empty()) {
-        let row: Vec<f64> = line
-            .split(',')
-            .map(|v| v.trim().parse().expect("number"))
-            .collect();
-        dim = row.len();
-        values.extend(row);
-    }
-    Samples::new(dim, values).expect("rectangular data")
+    affcore::csv::read_csv(&data_path(name)).expect("test data parses")
+}
+
+/// A fresh, empty folder under the system's temporary folder.
+pub fn temp_dir(tag: &str) -> PathBuf {
+    static COUNTER: AtomicUsize = AtomicUsize::new(0);
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("affcore-test-{}-{tag}-{n}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+/// Makes sure the compute task pool exists (tests run without an App).
+pub fn init_pools() {
+    affcore::threads::init_threads(Some(2));
 }

@@ -1,17 +1,41 @@
 //! The golden cases of `spec/gwr.md`, in f64, from an independent
-//! implementation: neuron and edge counts exactly, errors to 1e-6.
+//! implementation: neuron and edge counts exactly, errors to 1e-6. Each case
+//! runs both World-free and through the ECS schedule.
 
+use std::sync::Arc;
+
+use affcore::training::{TrainJob, train_in_world};
 use affcore_components::gwr::{
     GwrParams, PaperModel, Preset, TrainConfig, quantization_error, train,
 };
 
-use crate::common::data;
+use crate::common::{data, init_pools};
 
 struct Golden {
     neurons: usize,
     edges: usize,
     qe_train: f64,
     qe: f64,
+}
+
+fn assert_golden(what: &str, got: (usize, usize, f64, f64), want: &Golden) {
+    assert_eq!(
+        (got.0, got.1),
+        (want.neurons, want.edges),
+        "{what}: neurons and edges"
+    );
+    assert!(
+        (got.2 - want.qe_train).abs() < 1e-6,
+        "{what}: qe_train {} vs {}",
+        got.2,
+        want.qe_train
+    );
+    assert!(
+        (got.3 - want.qe).abs() < 1e-6,
+        "{what}: qe {} vs {}",
+        got.3,
+        want.qe
+    );
 }
 
 fn check(file: &str, params: GwrParams, epochs: usize, want: Golden) {
@@ -23,17 +47,32 @@ fn check(file: &str, params: GwrParams, epochs: usize, want: Golden) {
     let (net, history) = train(params, 0, &samples, &config, |_| {}).expect("training runs");
     let qe_train = history.last().expect("one epoch at least").qe_train;
     let qe = quantization_error(&net, &samples);
+    assert_golden(
+        "without a World",
+        (net.len(), net.edge_count(), qe_train, qe),
+        &want,
+    );
+
+    init_pools();
+    let job = TrainJob {
+        name: "golden".into(),
+        params,
+        label_dim: 0,
+        data: Arc::new(samples),
+        config,
+    };
+    let t = train_in_world(vec![job], |_, _| {})
+        .expect("ECS training runs")
+        .remove(0);
+    assert_golden(
+        "in a World",
+        (t.network.len(), t.network.edge_count(), t.qe_train(), t.qe),
+        &want,
+    );
     assert_eq!(
-        (net.len(), net.edge_count()),
-        (want.neurons, want.edges),
-        "neurons and edges"
+        t.network, net,
+        "the ECS path and the World-free path give identical maps"
     );
-    assert!(
-        (qe_train - want.qe_train).abs() < 1e-6,
-        "qe_train {qe_train} vs {}",
-        want.qe_train
-    );
-    assert!((qe - want.qe).abs() < 1e-6, "qe {qe} vs {}", want.qe);
 }
 
 fn blobs_reference(contexts: usize) -> GwrParams {
@@ -94,4 +133,29 @@ fn paper_time_perception_core_on_patient_decay() {
         qe: 0.060027,
     };
     check("decay-patient.csv", params, 10, want);
+}
+
+#[test]
+fn alphas_match_the_spec() {
+    let alphas = GwrParams {
+        contexts: 5,
+        ..GwrParams::reference()
+    }
+    .alphas();
+    let want = [0.6337, 0.2331, 0.0858, 0.0315, 0.0116, 0.0043];
+    for (a, w) in alphas.iter().zip(want) {
+        assert!((a - w).abs() < 5e-5, "{alphas:?}");
+    }
+    assert!((alphas.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn generated_decay_matches_the_shipped_trajectory() {
+    use affcore_components::decay::{INITIAL_STATE, PATIENT_TAU, decay_trajectory};
+    let shipped = data("decay-patient.csv");
+    let generated = decay_trajectory(&INITIAL_STATE, PATIENT_TAU, 100);
+    assert_eq!(shipped.values().len(), generated.len());
+    for (a, b) in shipped.values().iter().zip(&generated) {
+        assert!((a - b).abs() < 1e-9);
+    }
 }

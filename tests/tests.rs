@@ -1,4 +1,9 @@
 //! The one integration-test binary (one link instead of one per file).
 
+mod cli;
 mod common;
+mod ecs;
+mod files;
 mod golden;
+mod options;
+mod properties;

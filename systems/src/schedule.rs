@@ -41,8 +41,8 @@ pub enum GwrSystems {
 pub struct GwrStepSchedule;
 
 /// Adds the GWR systems for precision `F` to `schedule`, in [`GwrSystems`]
-/// order. Can be called for both precisions on one schedule: their systems
-/// touch disjoint components.
+/// order. One precision per schedule: the entity-sync systems of two
+/// precisions would both write [`affcore_components::ecs::NeuronSlot`].
 pub fn add_gwr_systems<F: Real>(schedule: &mut Schedule) {
     use GwrSystems::*;
     schedule.configure_sets(

@@ -33,8 +33,10 @@ struct Link {
     slot: u32,
 }
 
-/// The edges of one network.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// The edges of one network. Two graphs are equal when they span the same
+/// neurons and hold the same edges with the same ages, however their slots
+/// are laid out.
+#[derive(Clone, Debug, Default)]
 pub struct EdgeGraph {
     links: Vec<Vec<Link>>,
     slots: Vec<Slot>,
@@ -247,6 +249,12 @@ impl EdgeGraph {
             .collect();
         edges.sort_unstable();
         edges
+    }
+}
+
+impl PartialEq for EdgeGraph {
+    fn eq(&self, other: &Self) -> bool {
+        self.neurons() == other.neurons() && self.edges() == other.edges()
     }
 }
 

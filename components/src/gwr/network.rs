@@ -121,8 +121,9 @@ impl<F: Real> Constants<F> {
 /// Storage is structure-of-arrays: `weights` holds every neuron's K+1 rows
 /// back to back (`rows() * dim()` values a neuron), `habituation` one counter
 /// a neuron, `labels` `label_dim()` values a neuron. This is the one copy of
-/// each value; the ECS neuron entities refer to it by index.
-#[derive(Clone, Debug, PartialEq)]
+/// each value; the ECS neuron entities refer to it by index. Two networks are
+/// equal when every stored value is bit-for-bit the same.
+#[derive(Clone, Debug)]
 pub struct Network<F: Real> {
     params: GwrParams,
     dim: usize,
@@ -135,6 +136,19 @@ pub struct Network<F: Real> {
     edges: EdgeGraph,
     previous_bmu: Vec<F>,
     isolated_pending: bool,
+}
+
+impl<F: Real> PartialEq for Network<F> {
+    fn eq(&self, other: &Self) -> bool {
+        self.params == other.params
+            && self.dim == other.dim
+            && self.label_dim == other.label_dim
+            && self.weights == other.weights
+            && self.habituation == other.habituation
+            && self.labels == other.labels
+            && self.edges == other.edges
+            && self.previous_bmu == other.previous_bmu
+    }
 }
 
 /// Checks that `x` has `dim` finite values.

@@ -1,0 +1,166 @@
+//! The command line, end to end: the binary as a user runs it.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use crate::common::{data_path, temp_dir};
+
+fn affcore(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_affcore"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(out: &Output) -> String {
+    assert!(
+        out.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn gwr_train_prints_the_golden_figures_as_json() {
+    let dir = temp_dir("cli-train");
+    let blobs = data_path("gwr-blobs.csv");
+    let save = dir.join("net.gwr.json");
+    let args = [
+        "gwr",
+        "train",
+        "--data",
+        blobs.to_str().expect("utf-8"),
+        "--epochs",
+        "10",
+        "--contexts",
+        "5",
+        "--json",
+        "--save",
+        save.to_str().expect("utf-8"),
+    ];
+    let out = ok(&affcore(&args, &dir));
+    let v: serde_json::Value = serde_json::from_str(out.trim()).expect("one JSON object");
+    assert_eq!(v["neurons"], 66);
+    assert_eq!(v["edges"], 114);
+    assert!((v["qe_train"].as_f64().expect("number") - 0.016689).abs() < 1e-6);
+    assert!((v["qe"].as_f64().expect("number") - 0.021999).abs() < 1e-6);
+    let info = ok(&affcore(
+        &["gwr", "info", "--model", save.to_str().expect("utf-8")],
+        &dir,
+    ));
+    assert!(info.contains("\"neurons\": 66"), "{info}");
+    let near = ok(&affcore(
+        &[
+            "gwr",
+            "nearest",
+            "--model",
+            save.to_str().expect("utf-8"),
+            "--data",
+            blobs.to_str().expect("utf-8"),
+            "--k",
+            "2",
+            "--json",
+        ],
+        &dir,
+    ));
+    assert_eq!(near.lines().count(), 2000);
+}
+
+#[test]
+fn gwr_train_refuses_a_bad_csv_naming_the_line() {
+    let dir = temp_dir("cli-bad");
+    std::fs::write(dir.join("bad.csv"), "1,2\n3,4\n5,oops\n").expect("writes");
+    let out = affcore(&["gwr", "train", "--data", "bad.csv"], &dir);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.csv:3: column 2: `oops` is not a number"),
+        "{err}"
+    );
+}
+
+fn many_networks_scenario(dir: &Path) -> std::path::PathBuf {
+    let mut text = String::from("name = \"many\"\nseed = 5\n");
+    for i in 0..20 {
+        text.push_str(&format!(
+            "[[network]]\nname = \"n{i}\"\nbase = \"{}\"\nepochs = 2\nshuffle = true\nseeding = \"random\"\n\
+             data = {{ blobs = {{ centers = 3, points = {}, spread = 0.05 }} }}\n",
+            if i % 2 == 0 { "reference" } else { "mood" },
+            200 + 10 * i
+        ));
+    }
+    let path = dir.join("many.toml");
+    std::fs::write(&path, text).expect("writes");
+    path
+}
+
+#[test]
+fn runs_are_identical_with_one_and_two_threads() {
+    let dir = temp_dir("cli-determinism");
+    let scenario = many_networks_scenario(&dir);
+    let s = scenario.to_str().expect("utf-8");
+    ok(&affcore(&["check", s], &dir));
+    ok(&affcore(
+        &["run", s, "--threads", "1", "--out", "one"],
+        &dir,
+    ));
+    ok(&affcore(
+        &["run", s, "--threads", "2", "--out", "two"],
+        &dir,
+    ));
+    let mut files: Vec<_> = std::fs::read_dir(dir.join("one"))
+        .expect("outputs")
+        .map(|e| e.expect("entry").file_name())
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), 22, "20 networks, summary and report");
+    for f in files {
+        let a = std::fs::read(dir.join("one").join(&f)).expect("reads");
+        let b = std::fs::read(dir.join("two").join(&f)).expect("reads");
+        assert!(a == b, "{f:?} differs between 1 and 2 threads");
+    }
+    // Another seed gives other maps.
+    ok(&affcore(&["run", s, "--seed", "6", "--out", "other"], &dir));
+    let a = std::fs::read(dir.join("one/n0.gwr.json")).expect("reads");
+    let c = std::fs::read(dir.join("other/n0.gwr.json")).expect("reads");
+    assert!(a != c);
+}
+
+#[test]
+fn the_default_run_trains_the_declared_networks() {
+    let dir = temp_dir("cli-default");
+    let out = ok(&affcore(&["run", "--out", "out"], &dir));
+    assert!(out.contains("time-perception-patient"), "{out}");
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("out/summary.json")).expect("summary"))
+            .expect("json");
+    let nets = summary["networks"].as_array().expect("networks");
+    assert_eq!(nets.len(), 3);
+    // The patient core under the paper's table: grows, then is pruned back to two.
+    assert_eq!(nets[0]["neurons"], 2);
+    assert_eq!(nets[0]["edges"], 1);
+    for n in nets {
+        let file = dir.join("out").join(n["file"].as_str().expect("file"));
+        affcore::netfile::load::<f32>(&file).expect("saved network loads");
+    }
+    assert!(
+        std::fs::read_to_string(dir.join("out/report.md"))
+            .expect("report")
+            .contains("| time-perception-patient |")
+    );
+}
+
+#[test]
+fn check_refuses_an_unknown_field_with_its_line() {
+    let dir = temp_dir("cli-check");
+    std::fs::write(dir.join("s.toml"), "name = \"s\"\nsede = 3\n").expect("writes");
+    let out = affcore(&["check", "s.toml"], &dir);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("s.toml") && err.contains("line 2") && err.contains("unknown field `sede`"),
+        "{err}"
+    );
+}

@@ -1,0 +1,221 @@
+//! Saved networks, CSV input and scenario files: round trips and clear errors.
+
+use std::path::Path;
+
+use affcore::{csv, netfile, scenario};
+use affcore_components::gwr::{GwrParams, Network, TrainConfig, train};
+
+use crate::common::{data, temp_dir};
+
+fn trained(contexts: usize) -> Network<f64> {
+    let params = GwrParams {
+        contexts,
+        ..GwrParams::reference()
+    };
+    let config = TrainConfig {
+        epochs: 2,
+        ..TrainConfig::default()
+    };
+    train(params, 0, &data("gwr-blobs.csv"), &config, |_| {})
+        .expect("trains")
+        .0
+}
+
+#[test]
+fn a_saved_network_loads_identically_and_continues_identically() {
+    let dir = temp_dir("save");
+    for contexts in [0, 3] {
+        let mut original = trained(contexts);
+        let path = dir.join(format!("k{contexts}.gwr.json"));
+        netfile::save(&original, &path).expect("saves");
+        let mut loaded = netfile::load::<f64>(&path).expect("loads");
+        assert_eq!(loaded.weights(), original.weights());
+        assert_eq!(loaded.habituation(), original.habituation());
+        assert_eq!(loaded.edges().edges(), original.edges().edges());
+        assert_eq!(loaded.previous_bmu(), original.previous_bmu());
+        // The context state travels with the file: learning continues exactly.
+        let (mut g1, mut g2) = (Vec::new(), Vec::new());
+        for x in data("gwr-blobs.csv").iter().take(500) {
+            let a = original.step(x, &mut g1).expect("steps");
+            let b = loaded.step(x, &mut g2).expect("steps");
+            assert_eq!(a, b);
+        }
+        assert_eq!(loaded.weights(), original.weights());
+        assert_eq!(loaded.edges().edges(), original.edges().edges());
+    }
+    // f32 round trip.
+    let params = GwrParams::reference();
+    let samples = data("gwr-blobs.csv").convert::<f32>();
+    let net = train(params, 0, &samples, &TrainConfig::default(), |_| {})
+        .expect("trains")
+        .0;
+    let path = dir.join("f32.gwr.json");
+    netfile::save(&net, &path).expect("saves");
+    assert_eq!(netfile::precision_of(&path).expect("reads"), "f32");
+    assert_eq!(netfile::load::<f32>(&path).expect("loads"), net);
+    assert!(
+        !dir.join("f32.gwr.json.tmp").exists(),
+        "no temporary file is left behind"
+    );
+}
+
+fn load_error(text: &str) -> String {
+    netfile::parse::<f64>(text, Path::new("net.gwr.json"))
+        .expect_err("must be refused")
+        .to_string()
+}
+
+#[test]
+fn a_broken_network_file_is_a_clear_error() {
+    let good = serde_json::to_value(netfile::to_file(&trained(0))).expect("serialises");
+    let with = |field: &str, value: serde_json::Value| {
+        let mut v = good.clone();
+        v[field] = value;
+        v.to_string()
+    };
+    let text = good.to_string();
+    let cases = [
+        (
+            text[..text.len() / 2].to_owned(),
+            "not an affcore network file",
+        ),
+        ("{\"hello\": 1}".to_owned(), "unknown field `hello`"),
+        (with("format", "other".into()), "field `format`"),
+        (with("version", 9.into()), "field `version` is 9"),
+        (with("precision", "f16".into()), "field `precision`"),
+        (
+            with("weights", serde_json::json!([1.0, 2.0])),
+            "field `weights`",
+        ),
+        (
+            with("edges", serde_json::json!([[0, 999, 1]])),
+            "field `edges`: edge 0 (0, 999)",
+        ),
+        (
+            with("edges", serde_json::json!([[0, 1, 1], [1, 0, 2]])),
+            "appears twice",
+        ),
+        (with("neurons", 3.into()), "field `neurons` is 3"),
+        (
+            with("previous_bmu", serde_json::json!([0.0])),
+            "field `previous_bmu`",
+        ),
+    ];
+    for (text, want) in cases {
+        let err = load_error(&text);
+        assert!(err.starts_with("net.gwr.json: "), "{err}");
+        assert!(err.contains(want), "{err:?} should mention {want:?}");
+    }
+    let mut v = good.clone();
+    v["habituation"][0] = serde_json::json!(2.0);
+    assert!(load_error(&v.to_string()).contains("field `habituation`: value 0 is 2"));
+    let mut v = good.clone();
+    v["params"]["activation-threshold"] = serde_json::json!(7.0);
+    assert!(load_error(&v.to_string()).contains("activation-threshold"));
+    let missing = netfile::load::<f64>(Path::new("/nonexistent/x.gwr.json")).expect_err("no file");
+    assert!(missing.to_string().starts_with("/nonexistent/x.gwr.json: "));
+}
+
+fn csv_error(text: &str) -> String {
+    csv::parse_csv(text, Path::new("in.csv"))
+        .expect_err("must be refused")
+        .to_string()
+}
+
+#[test]
+fn csv_input_is_parsed_or_refused_with_the_line() {
+    let s = csv::parse_csv("x,y\n1, 2\n\n3,4\n", Path::new("in.csv")).expect("parses");
+    assert_eq!(
+        (s.dim(), s.len(), s.values()),
+        (2, 2, &[1.0, 2.0, 3.0, 4.0][..])
+    );
+    let s = csv::parse_csv("1,2\n3,4", Path::new("in.csv")).expect("no header");
+    assert_eq!(s.len(), 2);
+    assert_eq!(
+        csv_error("1,2\n3,4,5\n"),
+        "in.csv:2: row has 3 values, but line 1 has 2"
+    );
+    assert_eq!(
+        csv_error("a,b\n1,2\n3,zz\n"),
+        "in.csv:3: column 2: `zz` is not a number"
+    );
+    assert_eq!(
+        csv_error("1,2\nNaN,2\n"),
+        "in.csv:2: column 1: `NaN` is not a finite number"
+    );
+    assert_eq!(
+        csv_error("1,inf\n"),
+        "in.csv:1: column 2: `inf` is not a finite number"
+    );
+    assert_eq!(
+        csv_error("1,x\n"),
+        "in.csv:1: column 2: `x` is not a number"
+    );
+    assert!(csv_error("").contains("no data rows"));
+    assert!(csv_error("a,b\n").contains("no data rows"));
+}
+
+#[test]
+fn every_shipped_scenario_parses_and_plans() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).expect("scenarios folder") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let loaded = scenario::load_scenario(&path).expect("parses");
+            loaded
+                .plan(None)
+                .unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
+            seen += 1;
+        }
+    }
+    assert!(seen >= 1);
+    let builtin = scenario::parse_scenario(scenario::DEFAULT_SCENARIO, Path::new("b"), &dir)
+        .expect("the built-in default parses");
+    assert!(!builtin.plan(None).expect("plans").is_empty());
+}
+
+fn scenario_error(text: &str) -> String {
+    let loaded = scenario::parse_scenario(text, Path::new("s.toml"), Path::new("."));
+    match loaded {
+        Err(e) => format!("{e:#}"),
+        Ok(l) => format!("{:#}", l.plan(None).expect_err("must be refused")),
+    }
+}
+
+#[test]
+fn scenario_mistakes_name_the_field_and_line() {
+    let net = "[[network]]\nname = \"a\"\nbase = \"mood\"\ndata = { decay = { tau = 0.01, steps = 9 } }\n";
+    let err = scenario_error(&format!("name = \"x\"\n{net}colour = 3\n"));
+    assert!(
+        err.contains("s.toml") && err.contains("line 6") && err.contains("unknown field `colour`"),
+        "{err}"
+    );
+    let err = scenario_error(&format!(
+        "name = \"x\"\n{net}[network.params]\nmax-agee = 3\n"
+    ));
+    assert!(
+        err.contains("line 7") && err.contains("unknown field `max-agee`"),
+        "{err}"
+    );
+    let err = scenario_error(&format!(
+        "name = \"x\"\n{net}[network.params]\nbeta = 3.0\n"
+    ));
+    assert!(
+        err.contains("network `a`") && err.contains("`beta` = 3"),
+        "{err}"
+    );
+    let err = scenario_error(&format!("name = \"x\"\n{net}{net}"));
+    assert!(err.contains("used twice"), "{err}");
+    let err = scenario_error(
+        "name = \"x\"\n[[network]]\nname = \"a\"\nbase = \"mood\"\ndata = { csv = \"nope.csv\" }\n",
+    );
+    assert!(
+        err.contains("network `a`: field `data`") && err.contains("nope.csv"),
+        "{err}"
+    );
+    let err = scenario_error(
+        "name = \"x\"\n[[network]]\nname = \"a\"\nbase = \"moood\"\ndata = { csv = \"n.csv\" }\n",
+    );
+    assert!(err.contains("line 4") && err.contains("moood"), "{err}");
+}

@@ -1,0 +1,156 @@
+//! Properties that hold for any valid parameters and any input sequence.
+
+use std::collections::BTreeSet;
+
+use affcore_components::Real;
+use affcore_components::gwr::{
+    BmuOrder, ContextRule, Distance, EdgeAging, GwrOptions, GwrParams, IsolatedRemoval, Network,
+    Pruning,
+};
+use proptest::prelude::*;
+
+fn options() -> impl Strategy<Value = GwrOptions> {
+    (
+        prop_oneof![
+            Just(Distance::WeightedSumNorm),
+            Just(Distance::SquaredRows),
+            Just(Distance::SumOfNorms)
+        ],
+        prop_oneof![Just(ContextRule::PreviousRows), Just(ContextRule::PaperEq3)],
+        prop_oneof![Just(EdgeAging::EveryEdge), Just(EdgeAging::Marsland)],
+        prop_oneof![Just(Pruning::EndOfEpoch), Just(Pruning::EveryStep)],
+        prop_oneof![
+            Just(IsolatedRemoval::EndOfTraining),
+            Just(IsolatedRemoval::EveryStep),
+            Just(IsolatedRemoval::Never)
+        ],
+        prop_oneof![
+            Just(BmuOrder::HabituateThenAdapt),
+            Just(BmuOrder::AdaptThenHabituate)
+        ],
+    )
+        .prop_map(
+            |(distance, context_rule, aging, pruning, isolated, bmu_order)| GwrOptions {
+                distance,
+                context_rule,
+                aging,
+                pruning,
+                isolated,
+                bmu_order,
+            },
+        )
+}
+
+fn params() -> impl Strategy<Value = GwrParams> {
+    (
+        0usize..4,
+        0.3f64..0.999,
+        0.05f64..0.95,
+        0.05f64..0.9,
+        1u32..20,
+        prop::option::of(2usize..40),
+        options(),
+    )
+        .prop_map(
+            |(contexts, a_t, h_t, tau_b, max_age, max_nodes, options)| GwrParams {
+                contexts,
+                activation_threshold: a_t,
+                habituation_threshold: h_t,
+                tau_b,
+                max_age,
+                max_nodes,
+                options,
+                ..GwrParams::reference()
+            },
+        )
+}
+
+fn case() -> impl Strategy<Value = (GwrParams, usize, Vec<f64>, usize)> {
+    (params(), 1usize..4, 1usize..3).prop_flat_map(|(p, dim, epochs)| {
+        (
+            Just(p),
+            Just(dim),
+            prop::collection::vec(-2.0f64..2.0, 2 * dim..120 * dim).prop_map(move |mut v| {
+                v.truncate(v.len() / dim * dim);
+                v
+            }),
+            Just(epochs),
+        )
+    })
+}
+
+fn assert_invariants<F: Real>(net: &Network<F>, params: &GwrParams) -> Result<(), TestCaseError> {
+    let n = net.len();
+    prop_assert!(n >= 2, "{n} neurons");
+    if let Some(max) = params.max_nodes {
+        prop_assert!(n <= max.max(2), "{n} neurons above max_nodes {max}");
+    }
+    let floor = F::from_f64(1.0 - 1.0 / params.kappa);
+    for &h in net.habituation() {
+        prop_assert!(
+            h >= floor && h <= F::ONE,
+            "habituation {h} outside [{floor}, 1]"
+        );
+    }
+    prop_assert!(
+        net.weights().iter().all(|w| w.is_finite()),
+        "a weight is not finite"
+    );
+    let edges: BTreeSet<(u32, u32)> = net.edges().edges().iter().map(|e| (e.a, e.b)).collect();
+    prop_assert_eq!(edges.len(), net.edge_count());
+    let mut links = 0;
+    for i in 0..n as u32 {
+        let mut seen = BTreeSet::new();
+        for j in net.edges().neighbours(i) {
+            prop_assert!(
+                (j as usize) < n && j != i,
+                "edge {i}-{j} leaves the live neurons"
+            );
+            prop_assert!(seen.insert(j), "edge {i}-{j} twice");
+            prop_assert!(
+                edges.contains(&(i.min(j), i.max(j))),
+                "edge {i}-{j} one-sided"
+            );
+            links += 1;
+        }
+    }
+    prop_assert_eq!(links, 2 * edges.len(), "every edge is seen from both ends");
+    Ok(())
+}
+
+fn run_case<F: Real>(
+    params: GwrParams,
+    dim: usize,
+    values: &[f64],
+    epochs: usize,
+) -> Result<(), TestCaseError> {
+    let samples: Vec<Vec<F>> = values
+        .chunks_exact(dim)
+        .map(|c| c.iter().map(|&v| F::from_f64(v)).collect())
+        .collect();
+    let mut net = Network::from_seeds(params, 0, &samples[0], &samples[1]).expect("valid");
+    assert_invariants(&net, &params)?;
+    let mut g = Vec::new();
+    for epoch in 0..epochs {
+        for x in &samples {
+            net.step(x, &mut g).expect("finite input");
+            assert_invariants(&net, &params)?;
+        }
+        net.end_epoch();
+        if epoch + 1 == epochs {
+            net.end_training();
+        }
+        assert_invariants(&net, &params)?;
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+
+    #[test]
+    fn any_sequence_keeps_the_map_valid((params, dim, values, epochs) in case()) {
+        run_case::<f64>(params, dim, &values, epochs)?;
+        run_case::<f32>(params, dim, &values, epochs)?;
+    }
+}
