@@ -1,1 +1,224 @@
-fn main() {}
+//! Benchmarks of the GWR hot paths (run with `cargo bench --bench gwr`).
+//!
+//! - `bmu_search`: best and second-best unit, 458 neurons x 200 dims (the
+//!   Perception-GWR's size) and 2-d inputs with K = 5 and K = 10.
+//! - `stream_weights`: summing the same weight buffer once, the floor that a
+//!   search streaming its weights from cache cannot beat.
+//! - `train_step`: one full learning step (context, search, aging, update,
+//!   pruning, removal) without a World, and the same step through the ECS
+//!   schedule, whose difference is the ECS bookkeeping per step.
+//! - `train_perception_size`: training on 20,000 samples x 200 dims for 50
+//!   epochs with the paper preset, the Perception-GWR's workload.
+//!
+//! The networks are fixed (a_T = 0 never inserts), so every iteration does
+//! the same work.
+
+use std::hint::black_box;
+
+use affcore_components::ecs::{GwrNetwork, GwrStep, SampleQueue};
+use affcore_components::gwr::{GwrParams, Network, PaperModel, Samples, TrainConfig, train};
+use affcore_components::synth::gaussian_blobs;
+use bevy_ecs::world::World;
+use divan::Bencher;
+
+fn main() {
+    affcore::threads::init_threads(Some(1));
+    divan::main();
+}
+
+/// (neurons, dim, contexts) of each benchmarked shape.
+const SHAPES: [(usize, usize, usize); 3] = [(458, 200, 0), (100, 2, 5), (100, 2, 10)];
+
+fn fixed_network(neurons: usize, dim: usize, contexts: usize) -> Network<f32> {
+    let params = GwrParams {
+        contexts,
+        activation_threshold: 0.0,
+        ..PaperModel::PerceptionGwr.params()
+    };
+    let rows = contexts + 1;
+    let weights: Vec<f32> = gaussian_blobs(16, neurons * rows, dim, 0.1, 1)
+        .into_iter()
+        .map(|v| v as f32)
+        .collect();
+    let edges: Vec<(u32, u32, u64)> = (1..neurons as u32).map(|i| (i - 1, i, 0)).collect();
+    Network::from_parts(
+        params,
+        dim,
+        0,
+        weights,
+        vec![1.0; neurons],
+        Vec::new(),
+        &edges,
+        vec![0.0; rows * dim],
+    )
+    .expect("a valid network")
+}
+
+fn queries(dim: usize, n: usize) -> Vec<Vec<f32>> {
+    gaussian_blobs(16, n, dim, 0.1, 2)
+        .chunks_exact(dim)
+        .map(|c| c.iter().map(|&v| v as f32).collect())
+        .collect()
+}
+
+fn shape_name(shape: &(usize, usize, usize)) -> String {
+    format!("{}x{}_K{}", shape.0, shape.1, shape.2)
+}
+
+#[divan::bench(args = SHAPES.iter().map(shape_name))]
+fn bmu_search(bencher: Bencher, shape: &str) {
+    let &(n, dim, k) = SHAPES
+        .iter()
+        .find(|s| shape_name(s) == shape)
+        .expect("shape");
+    let net = fixed_network(n, dim, k);
+    let qs = queries(dim, 64);
+    let contexts: Vec<Vec<f32>> = qs
+        .iter()
+        .map(|x| {
+            let mut g = Vec::new();
+            net.global_context(x, &mut g);
+            g
+        })
+        .collect();
+    let mut i = 0;
+    bencher.bench_local(|| {
+        i = (i + 1) % contexts.len();
+        black_box(net.find_winners(black_box(&contexts[i])))
+    });
+}
+
+#[inline(always)]
+fn sum_all(weights: &[f32]) -> [[f32; 8]; 4] {
+    let (chunks, _) = weights.as_chunks::<32>();
+    let mut acc = [[0f32; 8]; 4];
+    for c in chunks {
+        let (groups, _) = c.as_chunks::<8>();
+        for j in 0..4 {
+            for l in 0..8 {
+                acc[j][l] += groups[j][l];
+            }
+        }
+    }
+    acc
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn sum_all_wide(weights: &[f32]) -> [[f32; 8]; 4] {
+    sum_all(weights)
+}
+
+/// Reads the 458 x 200 weights once (the L2 streaming floor of a search),
+/// with AVX2 vectors, as the search does.
+#[divan::bench]
+fn stream_weights(bencher: Bencher) {
+    let net = fixed_network(458, 200, 0);
+    let weights = net.weights();
+    bencher.bench_local(|| {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present, checked on the line above.
+            return black_box(unsafe { sum_all_wide(black_box(weights)) });
+        }
+        black_box(sum_all(black_box(weights)))
+    });
+}
+
+#[divan::bench(args = SHAPES.iter().map(shape_name))]
+fn train_step(bencher: Bencher, shape: &str) {
+    let &(n, dim, k) = SHAPES
+        .iter()
+        .find(|s| shape_name(s) == shape)
+        .expect("shape");
+    let mut net = fixed_network(n, dim, k);
+    let qs = queries(dim, 64);
+    let mut g = Vec::new();
+    let mut i = 0;
+    bencher.bench_local(|| {
+        i = (i + 1) % qs.len();
+        black_box(net.step(&qs[i], &mut g).expect("steps"))
+    });
+}
+
+#[divan::bench(args = SHAPES.iter().map(shape_name))]
+fn train_step_ecs(bencher: Bencher, shape: &str) {
+    let &(n, dim, k) = SHAPES
+        .iter()
+        .find(|s| shape_name(s) == shape)
+        .expect("shape");
+    let mut world = World::new();
+    let entity = world
+        .spawn((
+            GwrNetwork::from_network(fixed_network(n, dim, k)),
+            SampleQueue::<f32>::default(),
+            GwrStep::<f32>::default(),
+        ))
+        .id();
+    let mut schedule = affcore_systems::gwr_step_schedule::<f32>();
+    schedule.run(&mut world);
+    let qs = queries(dim, 64);
+    let mut i = 0;
+    bencher.bench_local(|| {
+        i = (i + 1) % qs.len();
+        if let Some(mut queue) = world.get_mut::<SampleQueue<f32>>(entity) {
+            queue.0.push_back(qs[i].clone());
+        }
+        schedule.run(&mut world);
+    });
+}
+
+#[divan::bench(sample_count = 1, sample_size = 1)]
+fn train_perception_size(bencher: Bencher) {
+    let data = perception_size_data();
+    let config = TrainConfig {
+        epochs: 50,
+        ..TrainConfig::default()
+    };
+    bencher.bench_local(|| {
+        let (net, _) = train(
+            PaperModel::PerceptionGwr.params(),
+            0,
+            &data,
+            &config,
+            |_| {},
+        )
+        .expect("trains");
+        eprintln!(
+            "perception-size map: {} neurons, {} edges",
+            net.len(),
+            net.edge_count()
+        );
+        black_box(net)
+    });
+}
+
+/// The same training through the ECS schedule (what `affcore gwr train` runs).
+#[divan::bench(sample_count = 1, sample_size = 1)]
+fn train_perception_size_ecs(bencher: Bencher) {
+    let data = std::sync::Arc::new(perception_size_data());
+    bencher.bench_local(|| {
+        let job = affcore::training::TrainJob {
+            name: "perception".into(),
+            params: PaperModel::PerceptionGwr.params(),
+            label_dim: 0,
+            data: std::sync::Arc::clone(&data),
+            config: TrainConfig {
+                epochs: 50,
+                ..TrainConfig::default()
+            },
+        };
+        black_box(affcore::training::train_in_world(vec![job], |_, _| {}).expect("trains"))
+    });
+}
+
+/// 20,000 samples of 200 dims in 150 Gaussian blobs (spread 0.04): under the
+/// paper preset's Perception-GWR row this grows to about 450 neurons, the
+/// size the paper reports (458) for its real features.
+fn perception_size_data() -> Samples<f32> {
+    let values: Vec<f32> = gaussian_blobs(150, 20_000, 200, 0.04, 3)
+        .into_iter()
+        .map(|v| v as f32)
+        .collect();
+    Samples::new(200, values).expect("rows")
+}

@@ -54,14 +54,14 @@ enum Command {
     },
     /// GWR tools.
     #[command(subcommand)]
-    Gwr(GwrCommand),
+    Gwr(Box<GwrCommand>),
 }
 
 #[derive(Subcommand)]
 enum GwrCommand {
     /// Train a GWR / Gamma-GWR on a CSV file (one vector per row) in file
     /// order and print neurons, edges, qe_train and qe.
-    Train(TrainArgs),
+    Train(Box<TrainArgs>),
     /// Print the k nearest neurons (and their labels) of each row of a CSV.
     Nearest {
         /// A saved network.
@@ -338,37 +338,39 @@ fn main_result() -> Result<()> {
                 );
             }
         }
-        Command::Gwr(GwrCommand::Train(args)) => {
-            threads::init_threads(args.threads);
-            match args.precision.as_str() {
-                "f32" => gwr_train::<f32>(&args)?,
-                _ => gwr_train::<f64>(&args)?,
+        Command::Gwr(gwr) => match *gwr {
+            GwrCommand::Train(args) => {
+                threads::init_threads(args.threads);
+                match args.precision.as_str() {
+                    "f32" => gwr_train::<f32>(&args)?,
+                    _ => gwr_train::<f64>(&args)?,
+                }
             }
-        }
-        Command::Gwr(GwrCommand::Nearest {
-            model,
-            data,
-            k,
-            json,
-        }) => {
-            threads::init_threads(None);
-            match netfile::precision_of(&model)?.as_str() {
-                "f32" => gwr_nearest::<f32>(&model, &data, k, json)?,
-                _ => gwr_nearest::<f64>(&model, &data, k, json)?,
+            GwrCommand::Nearest {
+                model,
+                data,
+                k,
+                json,
+            } => {
+                threads::init_threads(None);
+                match netfile::precision_of(&model)?.as_str() {
+                    "f32" => gwr_nearest::<f32>(&model, &data, k, json)?,
+                    _ => gwr_nearest::<f64>(&model, &data, k, json)?,
+                }
             }
-        }
-        Command::Gwr(GwrCommand::Info { model }) => {
-            let net = netfile::load::<f64>(&model)?;
-            let info = serde_json::json!({
-                "neurons": net.len(),
-                "edges": net.edge_count(),
-                "dim": net.dim(),
-                "contexts": net.contexts(),
-                "label_dim": net.label_dim(),
-                "params": net.params(),
-            });
-            println!("{}", serde_json::to_string_pretty(&info)?);
-        }
+            GwrCommand::Info { model } => {
+                let net = netfile::load::<f64>(&model)?;
+                let info = serde_json::json!({
+                    "neurons": net.len(),
+                    "edges": net.edge_count(),
+                    "dim": net.dim(),
+                    "contexts": net.contexts(),
+                    "label_dim": net.label_dim(),
+                    "params": net.params(),
+                });
+                println!("{}", serde_json::to_string_pretty(&info)?);
+            }
+        },
     }
     Ok(())
 }

@@ -19,14 +19,15 @@ use bevy_ecs::prelude::*;
 /// scope costs more than one small network's step.
 pub const PARALLEL_MIN_NETWORKS: usize = 16;
 
-/// Runs `$body` on every item of `$query`, in parallel when it is large.
+/// Runs the closure `$body` on every item of `$query`, in parallel when the
+/// query is large. The closure is expanded once per branch so that each
+/// expansion takes its item type from its iterator.
 macro_rules! for_each_network {
     ($query:ident, $body:expr) => {{
-        let body = $body;
         if $query.iter().len() < PARALLEL_MIN_NETWORKS {
-            $query.iter_mut().for_each(body);
+            $query.iter_mut().for_each($body);
         } else {
-            $query.par_iter_mut().for_each(body);
+            $query.par_iter_mut().for_each($body);
         }
     }};
 }
@@ -35,11 +36,7 @@ macro_rules! for_each_network {
 pub fn feed_training_streams<F: Real>(
     mut networks: Query<(&GwrNetwork<F>, &mut TrainingStream<F>, &mut GwrStep<F>)>,
 ) {
-    for_each_network!(networks, |(network, stream, mut step): (
-        &GwrNetwork<F>,
-        Mut<TrainingStream<F>>,
-        Mut<GwrStep<F>>
-    )| {
+    for_each_network!(networks, |(network, stream, mut step)| {
         step.reset();
         if stream.is_finished() || network.network().is_none() {
             return;
@@ -52,19 +49,22 @@ pub fn feed_training_streams<F: Real>(
     });
 }
 
+/// The networks that learn online from a [`SampleQueue`].
+pub type OnlineNetworks<'w, 's, F> = Query<
+    'w,
+    's,
+    (
+        &'static mut GwrNetwork<F>,
+        &'static mut SampleQueue<F>,
+        &'static mut GwrStep<F>,
+    ),
+    Without<TrainingStream<F>>,
+>;
+
 /// Feed: takes the oldest queued sample of each online network; the first
 /// two samples seed an unseeded network.
-pub fn feed_sample_queues<F: Real>(
-    mut networks: Query<
-        (&mut GwrNetwork<F>, &mut SampleQueue<F>, &mut GwrStep<F>),
-        Without<TrainingStream<F>>,
-    >,
-) {
-    for_each_network!(networks, |(mut network, mut queue, mut step): (
-        Mut<GwrNetwork<F>>,
-        Mut<SampleQueue<F>>,
-        Mut<GwrStep<F>>
-    )| {
+pub fn feed_sample_queues<F: Real>(mut networks: OnlineNetworks<F>) {
+    for_each_network!(networks, |(mut network, mut queue, mut step)| {
         step.reset();
         while let Some(x) = queue.0.pop_front() {
             if network.network().is_some() {
@@ -99,10 +99,7 @@ fn ready<'a, F: Real>(network: &'a GwrNetwork<F>, step: &GwrStep<F>) -> Option<&
 
 /// Context: G from the sample and the previous BMU's rows.
 pub fn compute_context<F: Real>(mut networks: Query<(&GwrNetwork<F>, &mut GwrStep<F>)>) {
-    for_each_network!(networks, |(network, mut step): (
-        &GwrNetwork<F>,
-        Mut<GwrStep<F>>
-    )| {
+    for_each_network!(networks, |(network, mut step)| {
         if let Some(net) = ready(network, &step) {
             let step = &mut *step;
             net.global_context(&step.input, &mut step.context);
@@ -112,10 +109,7 @@ pub fn compute_context<F: Real>(mut networks: Query<(&GwrNetwork<F>, &mut GwrSte
 
 /// Search: b and s, P <- W_b, and the insert-or-update decision.
 pub fn find_bmus<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<F>)>) {
-    for_each_network!(networks, |(mut network, mut step): (
-        Mut<GwrNetwork<F>>,
-        Mut<GwrStep<F>>
-    )| {
+    for_each_network!(networks, |(mut network, mut step)| {
         if !step.active {
             return;
         }
@@ -129,10 +123,7 @@ pub fn find_bmus<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<
 
 /// Age: edge aging according to the network's rule.
 pub fn age_edges<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &GwrStep<F>)>) {
-    for_each_network!(networks, |(mut network, step): (
-        Mut<GwrNetwork<F>>,
-        &GwrStep<F>
-    )| {
+    for_each_network!(networks, |(mut network, step)| {
         if let (Some(w), true) = (step.winners, step.active)
             && let Some(net) = network.network_mut()
         {
@@ -144,10 +135,7 @@ pub fn age_edges<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &GwrStep<F>)>
 /// Insert: a new neuron between b and s; its entity is spawned in the sync
 /// phase.
 pub fn insert_neurons<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<F>)>) {
-    for_each_network!(networks, |(mut network, mut step): (
-        Mut<GwrNetwork<F>>,
-        Mut<GwrStep<F>>
-    )| {
+    for_each_network!(networks, |(mut network, mut step)| {
         let Some(w) = step.winners else { return };
         if !step.active || step.outcome != Outcome::Insert {
             return;
@@ -163,10 +151,7 @@ pub fn insert_neurons<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut Gwr
 
 /// Adapt: b and its neighbours move towards G and habituate.
 pub fn adapt_neurons<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &GwrStep<F>)>) {
-    for_each_network!(networks, |(mut network, step): (
-        Mut<GwrNetwork<F>>,
-        &GwrStep<F>
-    )| {
+    for_each_network!(networks, |(mut network, step)| {
         let Some(w) = step.winners else { return };
         if !step.active || step.outcome != Outcome::Update {
             return;
@@ -179,10 +164,7 @@ pub fn adapt_neurons<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &GwrStep<
 
 /// Prune: per-step removal of edges older than the maximum age.
 pub fn prune_edges<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<F>)>) {
-    for_each_network!(networks, |(mut network, mut step): (
-        Mut<GwrNetwork<F>>,
-        Mut<GwrStep<F>>
-    )| {
+    for_each_network!(networks, |(mut network, mut step)| {
         let Some(w) = step.winners else { return };
         if !step.active {
             return;
@@ -213,10 +195,7 @@ fn forget_removed<F: Real>(network: &mut GwrNetwork<F>, step: &mut GwrStep<F>, r
 pub fn remove_isolated_neurons<F: Real>(
     mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<F>)>,
 ) {
-    for_each_network!(networks, |(mut network, mut step): (
-        Mut<GwrNetwork<F>>,
-        Mut<GwrStep<F>>
-    )| {
+    for_each_network!(networks, |(mut network, mut step)| {
         if !step.active {
             return;
         }
@@ -233,11 +212,7 @@ pub fn remove_isolated_neurons<F: Real>(
 pub fn finish_epochs<F: Real>(
     mut networks: Query<(&mut GwrNetwork<F>, &mut TrainingStream<F>, &mut GwrStep<F>)>,
 ) {
-    for_each_network!(networks, |(mut network, mut stream, mut step): (
-        Mut<GwrNetwork<F>>,
-        Mut<TrainingStream<F>>,
-        Mut<GwrStep<F>>
-    )| {
+    for_each_network!(networks, |(mut network, mut stream, mut step)| {
         let Some(w) = step.winners else { return };
         if !step.active {
             return;
@@ -287,7 +262,7 @@ pub fn sync_neuron_entities<F: Real>(
             commands.entity(entity).despawn();
         }
         let from = step.renumbered_from.take();
-        let placeholders = network.entities.iter().any(|&e| e == Entity::PLACEHOLDER);
+        let placeholders = network.entities.contains(&Entity::PLACEHOLDER);
         if from.is_none() && !placeholders {
             continue;
         }

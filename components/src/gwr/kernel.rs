@@ -3,12 +3,15 @@
 //!
 //! A network stores neuron i's K+1 rows (weight, then contexts) back to back,
 //! `rows * dim` values per neuron, so one search streams one flat buffer. The
-//! squared-distance kernel keeps 32 independent accumulator lanes so that the
-//! compiler turns it into SIMD code with enough independent add chains to hide
-//! the adder's latency; the search is compiled twice, for the baseline target
-//! and for AVX2, and picks one at run time. Rust never contracts `a * b + c`
-//! into a fused multiply-add, so both compilations round identically: results
-//! do not depend on the CPU's features.
+//! squared-distance kernel keeps four independent 8-lane accumulators, so
+//! that the compiler turns it into SIMD code with enough independent chains to
+//! hide the latency, and accumulates with fused multiply-adds (one rounding per
+//! element, half the floating-point instructions). The search is compiled
+//! twice, for the baseline target and for AVX2 + FMA, and picks one at run
+//! time. `mul_add` rounds the same whether the CPU fuses it in hardware or
+//! the baseline build computes it in software, and the lane structure is the
+//! same in both builds, so results do not depend on the CPU's features; only
+//! the baseline build is slower.
 
 use super::params::Distance;
 use crate::real::Real;
@@ -36,11 +39,34 @@ fn sum_lanes<F: Real, const N: usize>(mut acc: [F; N]) -> F {
     while width > 1 {
         width /= 2;
         for l in 0..width {
-            acc[l] = acc[l] + acc[l + width];
+            acc[l] += acc[l + width];
         }
     }
     acc[0]
 }
+
+/// One 8-lane step: acc += (x - y)^2, written so that each call becomes one
+/// SIMD subtract, multiply and add.
+#[inline(always)]
+fn accumulate8<F: Real>(acc: &mut [F; TAIL_LANES], x: &[F; TAIL_LANES], y: &[F; TAIL_LANES]) {
+    for l in 0..TAIL_LANES {
+        let d = x[l] - y[l];
+        acc[l] = d.mul_add(d, acc[l]);
+    }
+}
+
+#[inline(always)]
+fn reduce<F: Real>(acc: &[[F; TAIL_LANES]; GROUPS], tail: F) -> F {
+    let mut total = [F::ZERO; TAIL_LANES];
+    for group in acc {
+        for l in 0..TAIL_LANES {
+            total[l] += group[l];
+        }
+    }
+    sum_lanes(total) + tail
+}
+
+const GROUPS: usize = LANES / TAIL_LANES;
 
 /// ||a - b||^2 over two slices of equal length.
 #[inline(always)]
@@ -48,54 +74,94 @@ pub fn squared_euclidean<F: Real>(a: &[F], b: &[F]) -> F {
     debug_assert_eq!(a.len(), b.len());
     let (wide_a, rest_a) = a.as_chunks::<LANES>();
     let (wide_b, rest_b) = b.as_chunks::<LANES>();
-    let mut acc = [F::ZERO; LANES];
+    // Four independent 8-lane accumulators hide the adder's latency.
+    let mut acc = [[F::ZERO; TAIL_LANES]; GROUPS];
     for (x, y) in wide_a.iter().zip(wide_b) {
-        for l in 0..LANES {
-            let d = x[l] - y[l];
-            acc[l] += d * d;
+        let (xs, _) = x.as_chunks::<TAIL_LANES>();
+        let (ys, _) = y.as_chunks::<TAIL_LANES>();
+        for j in 0..GROUPS {
+            accumulate8(&mut acc[j], &xs[j], &ys[j]);
         }
     }
     let (mid_a, tail_a) = rest_a.as_chunks::<TAIL_LANES>();
     let (mid_b, tail_b) = rest_b.as_chunks::<TAIL_LANES>();
-    let mut acc8 = [F::ZERO; TAIL_LANES];
-    for (x, y) in mid_a.iter().zip(mid_b) {
-        for l in 0..TAIL_LANES {
-            let d = x[l] - y[l];
-            acc8[l] += d * d;
-        }
+    for (j, (x, y)) in mid_a.iter().zip(mid_b).enumerate() {
+        accumulate8(&mut acc[j % GROUPS], x, y);
     }
     let mut tail = F::ZERO;
     for (x, y) in tail_a.iter().zip(tail_b) {
         let d = *x - *y;
-        tail += d * d;
+        tail = d.mul_add(d, tail);
     }
-    sum_lanes(acc) + sum_lanes(acc8) + tail
+    reduce(&acc, tail)
+}
+
+/// ||a0 - b||^2 and ||a1 - b||^2 in one pass over `b`, each rounded exactly
+/// as [`squared_euclidean`] rounds it. Two neurons at once load the query
+/// once for both and keep two weight streams in flight.
+#[inline(always)]
+fn squared_euclidean_pair<F: Real>(a0: &[F], a1: &[F], b: &[F]) -> (F, F) {
+    let (wide_0, rest_0) = a0.as_chunks::<LANES>();
+    let (wide_1, rest_1) = a1.as_chunks::<LANES>();
+    let (wide_b, rest_b) = b.as_chunks::<LANES>();
+    let mut acc0 = [[F::ZERO; TAIL_LANES]; GROUPS];
+    let mut acc1 = [[F::ZERO; TAIL_LANES]; GROUPS];
+    for ((x0, x1), y) in wide_0.iter().zip(wide_1).zip(wide_b) {
+        let (x0s, _) = x0.as_chunks::<TAIL_LANES>();
+        let (x1s, _) = x1.as_chunks::<TAIL_LANES>();
+        let (ys, _) = y.as_chunks::<TAIL_LANES>();
+        for j in 0..GROUPS {
+            accumulate8(&mut acc0[j], &x0s[j], &ys[j]);
+            accumulate8(&mut acc1[j], &x1s[j], &ys[j]);
+        }
+    }
+    let (mid_0, tail_0) = rest_0.as_chunks::<TAIL_LANES>();
+    let (mid_1, tail_1) = rest_1.as_chunks::<TAIL_LANES>();
+    let (mid_b, tail_b) = rest_b.as_chunks::<TAIL_LANES>();
+    for (j, ((x0, x1), y)) in mid_0.iter().zip(mid_1).zip(mid_b).enumerate() {
+        accumulate8(&mut acc0[j % GROUPS], x0, y);
+        accumulate8(&mut acc1[j % GROUPS], x1, y);
+    }
+    let (mut tail0, mut tail1) = (F::ZERO, F::ZERO);
+    for ((x0, x1), y) in tail_0.iter().zip(tail_1).zip(tail_b) {
+        let (d0, d1) = (*x0 - *y, *x1 - *y);
+        tail0 = d0.mul_add(d0, tail0);
+        tail1 = d1.mul_add(d1, tail1);
+    }
+    (reduce(&acc0, tail0), reduce(&acc1, tail1))
 }
 
 /// || sum_k alpha_k (w_k - g_k) ||^2 for one neuron's rows `w` and the global
-/// context `g`, both `alphas.len()` rows of `dim` values.
+/// context `g`, both `alphas.len()` rows of `dim` values: 8-lane blocks of
+/// dimensions, then the remaining dimensions one by one (2-d inputs, the
+/// affective core's and mood's, take only that path).
 #[inline(always)]
 fn squared_weighted_sum<F: Real>(w: &[F], g: &[F], alphas: &[F], dim: usize) -> F {
-    let mut total = F::ZERO;
-    let mut start = 0;
-    while start < dim {
-        let width = LANES.min(dim - start);
-        let mut acc = [F::ZERO; LANES];
+    let blocks = dim / TAIL_LANES;
+    let mut lanes = [F::ZERO; TAIL_LANES];
+    for block in 0..blocks {
+        let start = block * TAIL_LANES;
+        let mut acc = [F::ZERO; TAIL_LANES];
         for (k, &alpha) in alphas.iter().enumerate() {
-            let wk = &w[k * dim + start..k * dim + start + width];
-            let gk = &g[k * dim + start..k * dim + start + width];
-            for l in 0..width {
+            let at = k * dim + start;
+            let (wk, gk) = (&w[at..at + TAIL_LANES], &g[at..at + TAIL_LANES]);
+            for l in 0..TAIL_LANES {
                 acc[l] += alpha * (wk[l] - gk[l]);
             }
         }
-        let mut sq = [F::ZERO; LANES];
-        for l in 0..width {
-            sq[l] = acc[l] * acc[l];
+        for l in 0..TAIL_LANES {
+            lanes[l] = acc[l].mul_add(acc[l], lanes[l]);
         }
-        total += sum_lanes(sq);
-        start += width;
     }
-    total
+    let mut tail = F::ZERO;
+    for d in blocks * TAIL_LANES..dim {
+        let mut acc = F::ZERO;
+        for (k, &alpha) in alphas.iter().enumerate() {
+            acc += alpha * (w[k * dim + d] - g[k * dim + d]);
+        }
+        tail = acc.mul_add(acc, tail);
+    }
+    sum_lanes(lanes) + tail
 }
 
 /// The distance key that the search compares (monotone in the distance) and
@@ -128,31 +194,9 @@ fn key_to_distance<F: Real>(key: F, contexts: usize, distance: Distance) -> F {
     }
 }
 
-/// Scans `n` keys in index order; ties go to the lower index.
-#[inline(always)]
-fn scan<F: Real>(n: usize, mut key_of: impl FnMut(usize) -> F) -> (u32, u32, F, F) {
-    let k0 = key_of(0);
-    let k1 = key_of(1);
-    let (mut b, mut s, mut kb, mut ks) = if k1 < k0 {
-        (1, 0, k1, k0)
-    } else {
-        (0, 1, k0, k1)
-    };
-    for i in 2..n {
-        let k = key_of(i);
-        if k < kb {
-            s = b;
-            ks = kb;
-            b = i;
-            kb = k;
-        } else if k < ks {
-            s = i;
-            ks = k;
-        }
-    }
-    (b as u32, s as u32, kb, ks)
-}
-
+/// The search loop. Heavy work stays out of closures: a closure that is not
+/// inlined is compiled as a function of its own, without the caller's target
+/// features (the small `offer` closure is always inlined).
 #[inline(always)]
 fn winners_inline<F: Real>(
     weights: &[F],
@@ -163,26 +207,53 @@ fn winners_inline<F: Real>(
 ) -> Winners<F> {
     let stride = alphas.len() * dim;
     let n = weights.len() / stride;
-    let (b, s, kb, ks) = scan(n, |i| {
-        key(
-            &weights[i * stride..(i + 1) * stride],
-            g,
-            alphas,
-            dim,
-            distance,
-        )
-    });
+    let k0 = key(&weights[..stride], g, alphas, dim, distance);
+    let k1 = key(&weights[stride..2 * stride], g, alphas, dim, distance);
+    let (mut b, mut s, mut kb, mut ks) = if k1 < k0 {
+        (1, 0, k1, k0)
+    } else {
+        (0, 1, k0, k1)
+    };
+    // Ties go to the lower index: only a strictly smaller key displaces.
+    let mut offer = |i: usize, k: F| {
+        if k < ks {
+            if k < kb {
+                s = b;
+                ks = kb;
+                b = i;
+                kb = k;
+            } else {
+                s = i;
+                ks = k;
+            }
+        }
+    };
+    let mut i = 2;
+    if alphas.len() == 1 {
+        // K = 0: two neurons per pass (identical rounding, see the pair kernel).
+        while i + 1 < n {
+            let w0 = &weights[i * stride..(i + 1) * stride];
+            let w1 = &weights[(i + 1) * stride..(i + 2) * stride];
+            let (k0, k1) = squared_euclidean_pair(w0, w1, g);
+            offer(i, k0);
+            offer(i + 1, k1);
+            i += 2;
+        }
+    }
+    for (j, w) in weights.chunks_exact(stride).enumerate().skip(i) {
+        offer(j, key(w, g, alphas, dim, distance));
+    }
     let contexts = alphas.len() - 1;
     Winners {
-        b,
-        s,
+        b: b as u32,
+        s: s as u32,
         d_b: key_to_distance(kb, contexts, distance),
         d_s: key_to_distance(ks, contexts, distance),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 fn winners_avx2<F: Real>(
     weights: &[F],
     dim: usize,
@@ -204,8 +275,8 @@ pub fn winners<F: Real>(
 ) -> Winners<F> {
     debug_assert!(weights.len() >= 2 * alphas.len() * dim);
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the running CPU supports AVX2, checked on the line above.
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the running CPU supports AVX2 and FMA, checked on the line above.
         return unsafe { winners_avx2(weights, dim, g, alphas, distance) };
     }
     winners_inline(weights, dim, g, alphas, distance)
@@ -214,10 +285,9 @@ pub fn winners<F: Real>(
 #[inline(always)]
 fn nearest_weight_inline<F: Real>(weights: &[F], rows: usize, dim: usize, x: &[F]) -> (u32, F) {
     let stride = rows * dim;
-    let n = weights.len() / stride;
     let mut best = (0u32, squared_euclidean(&weights[..dim], x));
-    for i in 1..n {
-        let k = squared_euclidean(&weights[i * stride..i * stride + dim], x);
+    for (i, w) in weights.chunks_exact(stride).enumerate().skip(1) {
+        let k = squared_euclidean(&w[..dim], x);
         if k < best.1 {
             best = (i as u32, k);
         }
@@ -226,7 +296,7 @@ fn nearest_weight_inline<F: Real>(weights: &[F], rows: usize, dim: usize, x: &[F
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 fn nearest_weight_avx2<F: Real>(weights: &[F], rows: usize, dim: usize, x: &[F]) -> (u32, F) {
     nearest_weight_inline(weights, rows, dim, x)
 }
@@ -235,8 +305,8 @@ fn nearest_weight_avx2<F: Real>(weights: &[F], rows: usize, dim: usize, x: &[F])
 /// distance to it. Needs one neuron or more.
 pub fn nearest_weight<F: Real>(weights: &[F], rows: usize, dim: usize, x: &[F]) -> (u32, F) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the running CPU supports AVX2, checked on the line above.
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the running CPU supports AVX2 and FMA, checked on the line above.
         return unsafe { nearest_weight_avx2(weights, rows, dim, x) };
     }
     nearest_weight_inline(weights, rows, dim, x)

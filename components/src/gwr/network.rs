@@ -456,8 +456,8 @@ impl<F: Real> Network<F> {
         let stride = self.rows() * self.dim;
         let start = w.b as usize * stride;
         let (f, rest) = (self.c.factor, self.c.one_minus_factor);
-        for i in 0..stride {
-            let value = f * self.weights[start + i] + rest * g[i];
+        for (i, &target) in g.iter().enumerate().take(stride) {
+            let value = f * self.weights[start + i] + rest * target;
             self.weights.push(value);
         }
         self.habituation.push(F::ONE);

@@ -26,7 +26,7 @@ impl<F: Real> Samples<F> {
         if dim == 0 {
             return Err(GwrError::ZeroDimension);
         }
-        if values.len() % dim != 0 {
+        if !values.len().is_multiple_of(dim) {
             return Err(GwrError::Dimension {
                 expected: dim,
                 found: values.len() % dim,
