@@ -244,3 +244,69 @@ fn many_networks_in_parallel_match_each_alone() {
         assert_eq!(t.network, alone, "network {}", job.name);
     }
 }
+
+#[test]
+fn a_trained_stream_keeps_its_entities_through_end_of_training_removal() {
+    use affcore_components::ecs::TrainingStream;
+    use affcore_components::gwr::{EpochOrder, Seeding, seed_network};
+    init_pools();
+    let mut world = World::new();
+    let mut schedule = test_schedule();
+    // A short max age prunes at each epoch end; the end of training then
+    // removes the neurons left without an edge.
+    let params = GwrParams {
+        max_age: 30,
+        ..GwrParams::reference()
+    };
+    let samples = Arc::new(data("gwr-blobs.csv"));
+    let mut order = EpochOrder::new(samples.len(), false, 0);
+    let net = seed_network(params, 0, &samples, &mut order, Seeding::FirstTwo).expect("seeds");
+    let entity = world
+        .spawn((
+            GwrNetwork::from_network(net),
+            TrainingStream::new(Arc::clone(&samples), 2, order),
+            GwrStep::<f64>::default(),
+        ))
+        .id();
+    let ticks = 2 * samples.len();
+    for tick in 0..ticks {
+        if tick + 1 == ticks {
+            let before = world
+                .get::<GwrNetwork<f64>>(entity)
+                .and_then(|g| g.network().map(|n| n.len()));
+            schedule.run(&mut world);
+            let after = world
+                .get::<GwrNetwork<f64>>(entity)
+                .and_then(|g| g.network().map(|n| n.len()));
+            assert!(
+                after < before,
+                "end of training removed neurons: {before:?} -> {after:?}"
+            );
+        } else {
+            schedule.run(&mut world);
+        }
+        if tick % 97 == 0 || tick + 1 == ticks {
+            assert_entities_match(&mut world, entity);
+        }
+    }
+    let stream = world.get::<TrainingStream<f64>>(entity).expect("stream");
+    assert!(stream.is_finished());
+    assert_eq!(stream.history.len(), 2);
+    let (pure, _) = train(
+        params,
+        0,
+        &samples,
+        &TrainConfig {
+            epochs: 2,
+            ..TrainConfig::default()
+        },
+        |_| {},
+    )
+    .expect("trains");
+    assert_eq!(
+        world
+            .get::<GwrNetwork<f64>>(entity)
+            .and_then(|g| g.network()),
+        Some(&pure)
+    );
+}

@@ -159,3 +159,51 @@ fn generated_decay_matches_the_shipped_trajectory() {
         assert!((a - b).abs() < 1e-9);
     }
 }
+
+/// FNV-1a over the bits of every stored value.
+fn state_hash(net: &affcore_components::gwr::Network<f64>) -> u64 {
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bits: u64| {
+        for byte in bits.to_le_bytes() {
+            hash ^= u64::from(byte);
+            hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    };
+    for v in net
+        .weights()
+        .iter()
+        .chain(net.habituation())
+        .chain(net.previous_bmu())
+    {
+        eat(v.to_bits());
+    }
+    for e in net.edges().edges() {
+        eat(u64::from(e.a) << 32 | u64::from(e.b));
+        eat(e.age);
+    }
+    hash
+}
+
+/// Any change to the numerics (operation order, rounding, the kernel's lane
+/// structure) changes this hash: such a change must be deliberate, and the
+/// golden cases above must still hold when the constant is updated.
+#[test]
+fn golden_hash_over_four_thousand_steps() {
+    let params = GwrParams {
+        contexts: 2,
+        ..blobs_reference(0)
+    };
+    let config = TrainConfig {
+        epochs: 2,
+        shuffle: true,
+        seed: 11,
+        ..TrainConfig::default()
+    };
+    let (net, _) = train(params, 0, &data("gwr-blobs.csv"), &config, |_| {}).expect("trains");
+    assert_eq!(
+        state_hash(&net),
+        3_792_213_273_398_119_133,
+        "state hash of {} neurons",
+        net.len()
+    );
+}

@@ -54,8 +54,11 @@ pub struct GwrNetwork<F: Real> {
     seed: Option<Vec<F>>,
     network: Option<Network<F>>,
     /// The neuron entity of each storage slot; `Entity::PLACEHOLDER` until
-    /// the sync phase spawns it.
+    /// a system spawns it.
     pub entities: Vec<Entity>,
+    /// Some slot still has no entity (set by whatever adds neurons, cleared
+    /// by the system that spawns them).
+    pub needs_spawn: bool,
 }
 
 impl<F: Real> GwrNetwork<F> {
@@ -72,6 +75,7 @@ impl<F: Real> GwrNetwork<F> {
             seed: None,
             network: None,
             entities: Vec::new(),
+            needs_spawn: false,
         })
     }
 
@@ -83,6 +87,7 @@ impl<F: Real> GwrNetwork<F> {
             label_dim: network.label_dim(),
             seed: None,
             entities: vec![Entity::PLACEHOLDER; network.len()],
+            needs_spawn: true,
             network: Some(network),
         }
     }
@@ -131,6 +136,7 @@ impl<F: Real> GwrNetwork<F> {
             Some(first) => {
                 let net = Network::from_seeds(self.params, self.label_dim, &first, &x)?;
                 self.entities = vec![Entity::PLACEHOLDER; 2];
+                self.needs_spawn = true;
                 self.network = Some(net);
                 queue.push_front(x);
                 Ok(Some(first))
@@ -205,9 +211,10 @@ pub struct GwrStep<F> {
     pub inserted: Option<u32>,
     /// Edges pruned in this step.
     pub pruned: usize,
-    /// Neuron entities whose neurons were removed in this tick.
+    /// Neuron entities whose neurons were removed and are not yet despawned.
     pub despawn: Vec<Entity>,
-    /// Lowest slot whose neuron was renumbered by a removal in this tick.
+    /// Lowest slot whose neuron was renumbered by a removal and whose entity
+    /// does not know it yet.
     pub renumbered_from: Option<u32>,
     /// A sample that the network refused, with the reason.
     pub rejected: Option<GwrError>,

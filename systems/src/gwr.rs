@@ -32,11 +32,22 @@ macro_rules! for_each_network {
     }};
 }
 
-/// Feed: takes the next sample of each unfinished training stream.
-pub fn feed_training_streams<F: Real>(
-    mut networks: Query<(&GwrNetwork<F>, &mut TrainingStream<F>, &mut GwrStep<F>)>,
-) {
-    for_each_network!(networks, |(network, stream, mut step)| {
+/// The networks that train on a data set through a [`TrainingStream`].
+pub type BatchNetworks<'w, 's, F> = Query<
+    'w,
+    's,
+    (
+        Entity,
+        &'static mut GwrNetwork<F>,
+        &'static mut TrainingStream<F>,
+        &'static mut GwrStep<F>,
+    ),
+>;
+
+/// Feed: takes the next sample of each unfinished training stream; gives
+/// the neurons of networks added with storage their entities.
+pub fn feed_training_streams<F: Real>(mut commands: Commands, mut networks: BatchNetworks<F>) {
+    for_each_network!(networks, |(_, network, stream, mut step)| {
         step.reset();
         if stream.is_finished() || network.network().is_none() {
             return;
@@ -47,6 +58,9 @@ pub fn feed_training_streams<F: Real>(
         step.input.extend_from_slice(stream.data.get(index));
         step.active = true;
     });
+    for (owner, mut network, _, _) in &mut networks {
+        spawn_neuron_entities(&mut commands, owner, &mut network);
+    }
 }
 
 /// The networks that learn online from a [`SampleQueue`].
@@ -54,6 +68,7 @@ pub type OnlineNetworks<'w, 's, F> = Query<
     'w,
     's,
     (
+        Entity,
         &'static mut GwrNetwork<F>,
         &'static mut SampleQueue<F>,
         &'static mut GwrStep<F>,
@@ -62,9 +77,9 @@ pub type OnlineNetworks<'w, 's, F> = Query<
 >;
 
 /// Feed: takes the oldest queued sample of each online network; the first
-/// two samples seed an unseeded network.
-pub fn feed_sample_queues<F: Real>(mut networks: OnlineNetworks<F>) {
-    for_each_network!(networks, |(mut network, mut queue, mut step)| {
+/// two samples seed an unseeded network, whose two neurons get entities.
+pub fn feed_sample_queues<F: Real>(mut commands: Commands, mut networks: OnlineNetworks<F>) {
+    for_each_network!(networks, |(_, mut network, mut queue, mut step)| {
         step.reset();
         while let Some(x) = queue.0.pop_front() {
             if network.network().is_some() {
@@ -91,6 +106,9 @@ pub fn feed_sample_queues<F: Real>(mut networks: OnlineNetworks<F>) {
             }
         }
     });
+    for (owner, mut network, _, _) in &mut networks {
+        spawn_neuron_entities(&mut commands, owner, &mut network);
+    }
 }
 
 fn ready<'a, F: Real>(network: &'a GwrNetwork<F>, step: &GwrStep<F>) -> Option<&'a Network<F>> {
@@ -132,10 +150,12 @@ pub fn age_edges<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &GwrStep<F>)>
     });
 }
 
-/// Insert: a new neuron between b and s; its entity is spawned in the sync
-/// phase.
-pub fn insert_neurons<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<F>)>) {
-    for_each_network!(networks, |(mut network, mut step)| {
+/// Insert: a new neuron between b and s, and its entity.
+pub fn insert_neurons<F: Real>(
+    mut commands: Commands,
+    mut networks: Query<(Entity, &mut GwrNetwork<F>, &mut GwrStep<F>)>,
+) {
+    for_each_network!(networks, |(_, mut network, mut step)| {
         let Some(w) = step.winners else { return };
         if !step.active || step.outcome != Outcome::Insert {
             return;
@@ -144,9 +164,13 @@ pub fn insert_neurons<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut Gwr
         if let Some(net) = network.network_mut() {
             let r = net.insert(&w, &step.context);
             network.entities.push(Entity::PLACEHOLDER);
+            network.needs_spawn = true;
             step.inserted = Some(r);
         }
     });
+    for (owner, mut network, _) in &mut networks {
+        spawn_neuron_entities(&mut commands, owner, &mut network);
+    }
 }
 
 /// Adapt: b and its neighbours move towards G and habituate.
@@ -191,9 +215,12 @@ fn forget_removed<F: Real>(network: &mut GwrNetwork<F>, step: &mut GwrStep<F>, r
     step.renumbered_from = Some(step.renumbered_from.map_or(first, |r| r.min(first)));
 }
 
-/// Remove isolated: per-step removal of neurons without an edge.
+/// Remove isolated: per-step removal of neurons without an edge, and of
+/// their entities.
 pub fn remove_isolated_neurons<F: Real>(
+    mut commands: Commands,
     mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<F>)>,
+    mut slots: Query<&mut NeuronSlot>,
 ) {
     for_each_network!(networks, |(mut network, mut step)| {
         if !step.active {
@@ -205,12 +232,18 @@ pub fn remove_isolated_neurons<F: Real>(
         };
         forget_removed(&mut network, &mut step, &removed);
     });
+    for (network, mut step) in &mut networks {
+        despawn_neuron_entities(&mut commands, &network, &mut step, &mut slots);
+    }
 }
 
 /// End epoch: after the last sample of an epoch, the end-of-epoch pass and
-/// the epoch's statistics; after the last epoch, the end-of-training pass.
+/// the epoch's statistics; after the last epoch, the end-of-training pass
+/// (and the despawning of the neurons it removes).
 pub fn finish_epochs<F: Real>(
+    mut commands: Commands,
     mut networks: Query<(&mut GwrNetwork<F>, &mut TrainingStream<F>, &mut GwrStep<F>)>,
+    mut slots: Query<&mut NeuronSlot>,
 ) {
     for_each_network!(networks, |(mut network, mut stream, mut step)| {
         let Some(w) = step.winners else { return };
@@ -247,37 +280,47 @@ pub fn finish_epochs<F: Real>(
         }
         forget_removed(&mut network, &mut step, &removed);
     });
+    for (network, _, mut step) in &mut networks {
+        despawn_neuron_entities(&mut commands, &network, &mut step, &mut slots);
+    }
 }
 
-/// Sync entities: despawns removed neurons, spawns entities for new ones
-/// (in slot order, so entity creation is deterministic), and renumbers the
-/// slots of survivors that moved.
-pub fn sync_neuron_entities<F: Real>(
-    mut commands: Commands,
-    mut networks: Query<(Entity, &mut GwrNetwork<F>, &mut GwrStep<F>)>,
-    mut slots: Query<&mut NeuronSlot>,
+/// Spawns an entity for every slot that has none (in slot order, so entity
+/// creation is deterministic).
+fn spawn_neuron_entities<F: Real>(
+    commands: &mut Commands,
+    owner: Entity,
+    network: &mut GwrNetwork<F>,
 ) {
-    for (owner, mut network, mut step) in &mut networks {
-        for entity in step.despawn.drain(..) {
-            commands.entity(entity).despawn();
+    if !std::mem::take(&mut network.needs_spawn) {
+        return;
+    }
+    for (slot, entity) in network.entities.iter_mut().enumerate() {
+        if *entity == Entity::PLACEHOLDER {
+            *entity = commands
+                .spawn((NeuronOf(owner), NeuronSlot(slot as u32)))
+                .id();
         }
-        let from = step.renumbered_from.take();
-        let placeholders = network.entities.contains(&Entity::PLACEHOLDER);
-        if from.is_none() && !placeholders {
-            continue;
-        }
-        let start = from.map_or(0, |f| f as usize);
-        let network = &mut *network;
-        for (slot, entity) in network.entities.iter_mut().enumerate() {
-            if *entity == Entity::PLACEHOLDER {
-                *entity = commands
-                    .spawn((NeuronOf(owner), NeuronSlot(slot as u32)))
-                    .id();
-            } else if slot >= start
-                && let Ok(mut s) = slots.get_mut(*entity)
-            {
-                s.0 = slot as u32;
-            }
+    }
+}
+
+/// Despawns the entities of removed neurons and tells the survivors that
+/// moved their new slots.
+fn despawn_neuron_entities<F: Real>(
+    commands: &mut Commands,
+    network: &GwrNetwork<F>,
+    step: &mut GwrStep<F>,
+    slots: &mut Query<&mut NeuronSlot>,
+) {
+    for entity in step.despawn.drain(..) {
+        commands.entity(entity).despawn();
+    }
+    let Some(from) = step.renumbered_from.take() else {
+        return;
+    };
+    for (slot, &entity) in network.entities.iter().enumerate().skip(from as usize) {
+        if let Ok(mut s) = slots.get_mut(entity) {
+            s.0 = slot as u32;
         }
     }
 }

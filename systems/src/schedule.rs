@@ -11,7 +11,8 @@ use crate::gwr::*;
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum GwrSystems {
     /// Moves each network's next sample (from its training stream or its
-    /// online queue) into its step; seeds unseeded networks.
+    /// online queue) into its step; seeds unseeded networks and spawns the
+    /// entities of neurons that have none yet.
     Feed,
     /// Computes the global context G from the sample and the previous BMU.
     Context,
@@ -20,20 +21,19 @@ pub enum GwrSystems {
     Search,
     /// Ages edges (every edge, or the BMU's on update steps).
     Age,
-    /// Inserts a neuron between b and s where the step decided so.
+    /// Inserts a neuron between b and s where the step decided so, and
+    /// spawns its entity.
     Insert,
     /// Adapts and habituates b and its neighbours on update steps.
     Adapt,
     /// Per-step pruning of edges older than the maximum age.
     Prune,
-    /// Per-step removal of neurons left without an edge.
+    /// Per-step removal of neurons left without an edge; despawns their
+    /// entities and renumbers the survivors' slots.
     RemoveIsolated,
     /// Epoch and training boundaries of batch streams: end-of-epoch pruning,
-    /// end-of-training removal, epoch statistics.
+    /// end-of-training removal (with despawning), epoch statistics.
     EndEpoch,
-    /// Structural changes to neuron entities: spawns the inserted, despawns
-    /// the removed, renumbers the survivors' slots.
-    SyncEntities,
 }
 
 /// The schedule that runs one GWR step on every network with a sample.
@@ -41,8 +41,8 @@ pub enum GwrSystems {
 pub struct GwrStepSchedule;
 
 /// Adds the GWR systems for precision `F` to `schedule`, in [`GwrSystems`]
-/// order. One precision per schedule: the entity-sync systems of two
-/// precisions would both write [`affcore_components::ecs::NeuronSlot`].
+/// order. One precision per schedule: the removal systems of two precisions
+/// would both write [`affcore_components::ecs::NeuronSlot`].
 pub fn add_gwr_systems<F: Real>(schedule: &mut Schedule) {
     use GwrSystems::*;
     schedule.configure_sets(
@@ -56,7 +56,6 @@ pub fn add_gwr_systems<F: Real>(schedule: &mut Schedule) {
             Prune,
             RemoveIsolated,
             EndEpoch,
-            SyncEntities,
         )
             .chain(),
     );
@@ -72,7 +71,6 @@ pub fn add_gwr_systems<F: Real>(schedule: &mut Schedule) {
         prune_edges::<F>.in_set(Prune),
         remove_isolated_neurons::<F>.in_set(RemoveIsolated),
         finish_epochs::<F>.in_set(EndEpoch),
-        sync_neuron_entities::<F>.in_set(SyncEntities),
     ));
 }
 

@@ -275,10 +275,29 @@ pub fn winners<F: Real>(
 ) -> Winners<F> {
     debug_assert!(weights.len() >= 2 * alphas.len() * dim);
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+    if has_avx2_fma() {
         // SAFETY: the running CPU supports AVX2 and FMA, checked on the line above.
         return unsafe { winners_avx2(weights, dim, g, alphas, distance) };
     }
+    winners_baseline(weights, dim, g, alphas, distance)
+}
+
+/// Whether the running CPU has AVX2 and FMA (detected once, then cached).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+fn has_avx2_fma() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+}
+
+/// The search as compiled for the baseline target, whatever the CPU: the
+/// reference that the dispatched search must match bit for bit.
+pub fn winners_baseline<F: Real>(
+    weights: &[F],
+    dim: usize,
+    g: &[F],
+    alphas: &[F],
+    distance: Distance,
+) -> Winners<F> {
     winners_inline(weights, dim, g, alphas, distance)
 }
 
