@@ -324,7 +324,7 @@ fn nearest_weight_avx2<F: Real>(weights: &[F], rows: usize, dim: usize, x: &[F])
 /// distance to it. Needs one neuron or more.
 pub fn nearest_weight<F: Real>(weights: &[F], rows: usize, dim: usize, x: &[F]) -> (u32, F) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+    if has_avx2_fma() {
         // SAFETY: the running CPU supports AVX2 and FMA, checked on the line above.
         return unsafe { nearest_weight_avx2(weights, rows, dim, x) };
     }
