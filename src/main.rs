@@ -43,7 +43,7 @@ enum Command {
         #[arg(long)]
         seed: Option<u64>,
         /// Worker threads (default: all cores). Results do not depend on it.
-        #[arg(long)]
+        #[arg(long, value_parser = at_least_one)]
         threads: Option<usize>,
     },
     /// Validate scenarios (fields, parameters, data) without running them.
@@ -85,6 +85,14 @@ enum GwrCommand {
     },
 }
 
+fn at_least_one(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 fn parse_kebab<T: DeserializeOwned>(s: &str) -> Result<T, String> {
     serde_json::from_value(serde_json::Value::String(s.to_owned())).map_err(|e| e.to_string())
 }
@@ -103,7 +111,7 @@ struct TrainArgs {
     #[arg(long)]
     contexts: Option<usize>,
     /// Epochs.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = at_least_one)]
     epochs: usize,
     /// Insertion threshold a_T.
     #[arg(long)]
@@ -172,7 +180,7 @@ struct TrainArgs {
     #[arg(long)]
     json: bool,
     /// Worker threads (default: all cores). Results do not depend on it.
-    #[arg(long)]
+    #[arg(long, value_parser = at_least_one)]
     threads: Option<usize>,
 }
 
@@ -202,9 +210,6 @@ impl TrainArgs {
 }
 
 fn gwr_train<F: Real>(args: &TrainArgs) -> Result<()> {
-    if args.epochs == 0 {
-        bail!("--epochs 0: must be at least 1");
-    }
     let params = args.overrides().apply(args.preset.params());
     params.validate()?;
     let data = csv::read_csv(&args.data)?;
