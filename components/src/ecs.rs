@@ -238,6 +238,11 @@ impl<F> Default for GwrStep<F> {
 }
 
 impl<F> GwrStep<F> {
+    /// Removed neurons whose entities still need despawning or renumbering.
+    pub fn has_removals(&self) -> bool {
+        !self.despawn.is_empty() || self.renumbered_from.is_some()
+    }
+
     /// Clears the per-step results at the start of a tick.
     pub fn reset(&mut self) {
         self.active = false;

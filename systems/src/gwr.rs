@@ -59,7 +59,9 @@ pub fn feed_training_streams<F: Real>(mut commands: Commands, mut networks: Batc
         step.active = true;
     });
     for (owner, mut network, _, _) in &mut networks {
-        spawn_neuron_entities(&mut commands, owner, &mut network);
+        if network.needs_spawn {
+            spawn_neuron_entities(&mut commands, owner, &mut network);
+        }
     }
 }
 
@@ -107,7 +109,9 @@ pub fn feed_sample_queues<F: Real>(mut commands: Commands, mut networks: OnlineN
         }
     });
     for (owner, mut network, _, _) in &mut networks {
-        spawn_neuron_entities(&mut commands, owner, &mut network);
+        if network.needs_spawn {
+            spawn_neuron_entities(&mut commands, owner, &mut network);
+        }
     }
 }
 
@@ -169,7 +173,9 @@ pub fn insert_neurons<F: Real>(
         }
     });
     for (owner, mut network, _) in &mut networks {
-        spawn_neuron_entities(&mut commands, owner, &mut network);
+        if network.needs_spawn {
+            spawn_neuron_entities(&mut commands, owner, &mut network);
+        }
     }
 }
 
@@ -233,7 +239,9 @@ pub fn remove_isolated_neurons<F: Real>(
         forget_removed(&mut network, &mut step, &removed);
     });
     for (network, mut step) in &mut networks {
-        despawn_neuron_entities(&mut commands, &network, &mut step, &mut slots);
+        if step.has_removals() {
+            despawn_neuron_entities(&mut commands, &network, &mut step, &mut slots);
+        }
     }
 }
 
@@ -281,20 +289,21 @@ pub fn finish_epochs<F: Real>(
         forget_removed(&mut network, &mut step, &removed);
     });
     for (network, _, mut step) in &mut networks {
-        despawn_neuron_entities(&mut commands, &network, &mut step, &mut slots);
+        if step.has_removals() {
+            despawn_neuron_entities(&mut commands, &network, &mut step, &mut slots);
+        }
     }
 }
 
 /// Spawns an entity for every slot that has none (in slot order, so entity
-/// creation is deterministic).
+/// creation is deterministic). Callers check `needs_spawn` first through a
+/// shared reference, so that networks without news are not marked changed.
 fn spawn_neuron_entities<F: Real>(
     commands: &mut Commands,
     owner: Entity,
     network: &mut GwrNetwork<F>,
 ) {
-    if !std::mem::take(&mut network.needs_spawn) {
-        return;
-    }
+    network.needs_spawn = false;
     for (slot, entity) in network.entities.iter_mut().enumerate() {
         if *entity == Entity::PLACEHOLDER {
             *entity = commands
