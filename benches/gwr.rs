@@ -65,12 +65,16 @@ fn shape_name(shape: &(usize, usize, usize)) -> String {
     format!("{}x{}_K{}", shape.0, shape.1, shape.2)
 }
 
+fn shape_of(name: &str) -> (usize, usize, usize) {
+    *SHAPES
+        .iter()
+        .find(|s| shape_name(s) == name)
+        .expect("a benchmarked shape")
+}
+
 #[divan::bench(args = SHAPES.iter().map(shape_name))]
 fn bmu_search(bencher: Bencher, shape: &str) {
-    let &(n, dim, k) = SHAPES
-        .iter()
-        .find(|s| shape_name(s) == shape)
-        .expect("shape");
+    let (n, dim, k) = shape_of(shape);
     let net = fixed_network(n, dim, k);
     let qs = queries(dim, 64);
     let contexts: Vec<Vec<f32>> = qs
@@ -127,10 +131,7 @@ fn stream_weights(bencher: Bencher) {
 
 #[divan::bench(args = SHAPES.iter().map(shape_name))]
 fn train_step(bencher: Bencher, shape: &str) {
-    let &(n, dim, k) = SHAPES
-        .iter()
-        .find(|s| shape_name(s) == shape)
-        .expect("shape");
+    let (n, dim, k) = shape_of(shape);
     let mut net = fixed_network(n, dim, k);
     let qs = queries(dim, 64);
     let mut g = Vec::new();
@@ -143,10 +144,7 @@ fn train_step(bencher: Bencher, shape: &str) {
 
 #[divan::bench(args = SHAPES.iter().map(shape_name))]
 fn train_step_ecs(bencher: Bencher, shape: &str) {
-    let &(n, dim, k) = SHAPES
-        .iter()
-        .find(|s| shape_name(s) == shape)
-        .expect("shape");
+    let (n, dim, k) = shape_of(shape);
     let mut world = World::new();
     let entity = world
         .spawn((

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use affcore_components::gwr::Samples;
+use affcore_components::gwr::{GwrParams, Preset, Samples};
 
 /// The path of a data file shipped with the tests.
 pub fn data_path(name: &str) -> PathBuf {
@@ -30,4 +30,16 @@ pub fn temp_dir(tag: &str) -> PathBuf {
 /// Makes sure the compute task pool exists (tests run without an App).
 pub fn init_pools() {
     affcore::threads::init_threads(Some(2));
+}
+
+/// The golden case of the `paper` preset on the blobs: h_T 0.2, a_T 0.95,
+/// max age 50, K 0.
+pub fn paper_blobs_params() -> GwrParams {
+    GwrParams {
+        activation_threshold: 0.95,
+        habituation_threshold: 0.2,
+        max_age: 50,
+        options: Preset::Paper.options(),
+        ..GwrParams::reference()
+    }
 }

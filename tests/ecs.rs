@@ -5,15 +5,13 @@ use std::sync::Arc;
 
 use affcore::training::{TrainJob, train_in_world};
 use affcore_components::ecs::{GwrNetwork, GwrStep, NeuronOf, NeuronSlot, Neurons, SampleQueue};
-use affcore_components::gwr::{
-    GwrError, GwrParams, PaperModel, Preset, Samples, TrainConfig, train,
-};
+use affcore_components::gwr::{GwrError, GwrParams, PaperModel, Samples, TrainConfig, train};
 use affcore_systems::gwr::PARALLEL_MIN_NETWORKS;
 use affcore_systems::{GwrSystems, add_gwr_systems};
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::{LogLevel, ScheduleBuildSettings};
 
-use crate::common::{data, init_pools};
+use crate::common::{data, init_pools, paper_blobs_params};
 
 fn test_schedule() -> Schedule {
     let mut schedule = Schedule::default();
@@ -134,13 +132,7 @@ fn online_learning_equals_one_batch_epoch_on_blobs() {
     init_pools();
     let mut world = World::new();
     let mut schedule = test_schedule();
-    let params = GwrParams {
-        activation_threshold: 0.95,
-        habituation_threshold: 0.2,
-        max_age: 50,
-        options: Preset::Paper.options(),
-        ..GwrParams::reference()
-    };
+    let params = paper_blobs_params();
     let net = spawn_online(&mut world, params, 2);
     let samples = data("gwr-blobs.csv");
     feed_and_drain(&mut world, &mut schedule, net, &samples);

@@ -9,7 +9,7 @@ use affcore_components::gwr::{
     GwrParams, PaperModel, Preset, TrainConfig, quantization_error, train,
 };
 
-use crate::common::{data, init_pools};
+use crate::common::{data, init_pools, paper_blobs_params};
 
 struct Golden {
     neurons: usize,
@@ -107,13 +107,7 @@ fn reference_gamma_gwr_k5_on_blobs() {
 
 #[test]
 fn paper_preset_on_blobs() {
-    let params = GwrParams {
-        activation_threshold: 0.95,
-        habituation_threshold: 0.2,
-        max_age: 50,
-        options: Preset::Paper.options(),
-        ..GwrParams::reference()
-    };
+    let params = paper_blobs_params();
     let want = Golden {
         neurons: 91,
         edges: 178,
