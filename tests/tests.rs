@@ -7,3 +7,4 @@ mod files;
 mod golden;
 mod options;
 mod properties;
+mod stats;

@@ -11,6 +11,7 @@ pub mod decay;
 pub mod ecs;
 pub mod gwr;
 pub mod real;
+pub mod stats;
 pub mod synth;
 
 pub use real::Real;
