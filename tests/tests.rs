@@ -6,5 +6,6 @@ mod ecs;
 mod files;
 mod golden;
 mod options;
+mod perception;
 mod properties;
 mod stats;

@@ -10,6 +10,7 @@ pub mod decay;
 #[cfg(feature = "ecs")]
 pub mod ecs;
 pub mod gwr;
+pub mod perception;
 pub mod real;
 pub mod stats;
 pub mod synth;

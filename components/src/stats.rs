@@ -67,6 +67,14 @@ pub enum StatsError {
         /// The value.
         value: f64,
     },
+    /// Paired samples of different lengths.
+    #[error("paired samples differ in length: {x} and {y}")]
+    LengthMismatch {
+        /// Length of the first.
+        x: usize,
+        /// Length of the second.
+        y: usize,
+    },
     /// The exact method was asked for samples with ties.
     #[error("the exact Mann-Whitney distribution assumes no ties; the samples have ties")]
     TiesInExact,
@@ -232,4 +240,28 @@ pub fn median(values: &[f64]) -> Result<f64, StatsError> {
     } else {
         sorted[mid]
     })
+}
+
+/// Lin's concordance correlation coefficient of `x` and `y` (population
+/// moments): 2 cov / (var_x + var_y + (mean_x - mean_y)^2). 1 is perfect
+/// agreement; it penalises bias and scale as well as scatter.
+pub fn ccc(x: &[f64], y: &[f64]) -> Result<f64, StatsError> {
+    check(1, x, 2)?;
+    check(2, y, 2)?;
+    if x.len() != y.len() {
+        return Err(StatsError::LengthMismatch {
+            x: x.len(),
+            y: y.len(),
+        });
+    }
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let (mut vx, mut vy, mut cov) = (0.0, 0.0, 0.0);
+    for (a, b) in x.iter().zip(y) {
+        vx += (a - mx) * (a - mx);
+        vy += (b - my) * (b - my);
+        cov += (a - mx) * (b - my);
+    }
+    let (vx, vy, cov) = (vx / n, vy / n, cov / n);
+    Ok(2.0 * cov / (vx + vy + (mx - my) * (mx - my)))
 }

@@ -1,0 +1,247 @@
+//! Synthetic perception: a seeded feature space that renders arousal-valence
+//! into 200-d fused features, per-person variation, and the linear readout
+//! (the MCCNN's 2-unit output layer) fitted by least squares.
+//!
+//! The feature space stands in for the MCCNN's 200-unit fused layer when no
+//! media are used. It is fixed by its seed and deliberately not linear in
+//! arousal-valence, so that a linear readout recovers affect well but not
+//! perfectly and a Perception-GWR has real prototyping to do. Feature k of a
+//! person's expression of (a, v) is
+//!
+//! ```text
+//! f_k = tanh( sum_j M_kj cos(w_j . z + b_j) + L_k . z + o_k ) + sigma e_k
+//! z   = g (a, v)
+//! ```
+//!
+//! with J = 48 random Fourier components (frequencies w_j ~ N(0, 1.5^2 I),
+//! phases b_j ~ U[0, 2 pi), mixing M_kj ~ N(0, 1/J)), a linear part
+//! L_k ~ N(0, 0.5^2 I) that carries most of the affect, and per person an
+//! offset o (N(0, 0.15^2) per feature: how this person's face and voice
+//! differ from others'), an expressiveness g (U[0.6, 1.2]: how strongly the
+//! person shows affect) and a noise level sigma (U[0.02, 0.08]). Arousal and
+//! valence lie in [-1, 1], as in the paper.
+
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::{Rng, SeedableRng};
+
+use crate::synth::derive_seed;
+
+/// Dimension of the fused feature (the MCCNN's 200-unit layer).
+pub const FEATURE_DIM: usize = 200;
+/// Random Fourier components of the feature space.
+const COMPONENTS: usize = 48;
+
+/// Uniform in [0, 1) from 53 random bits.
+pub fn unit(rng: &mut ChaCha8Rng) -> f64 {
+    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+/// A standard normal draw (Box-Muller, one of the pair).
+pub fn normal(rng: &mut ChaCha8Rng) -> f64 {
+    let (u1, u2) = (1.0 - unit(rng), unit(rng));
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// The fixed map from arousal-valence to features.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FeatureSpace {
+    frequencies: Vec<[f64; 2]>,
+    phases: Vec<f64>,
+    mixing: Vec<f64>,
+    linear: Vec<[f64; 2]>,
+}
+
+/// How one person expresses affect.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Person {
+    /// Per-feature offset o.
+    pub offset: Vec<f64>,
+    /// Expressiveness g: how strongly affect shows.
+    pub expressiveness: f64,
+    /// Feature noise sigma.
+    pub noise: f64,
+}
+
+impl Person {
+    /// A person drawn from the seeded population.
+    pub fn sample(seed: u64) -> Person {
+        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(seed, "person"));
+        Person {
+            offset: (0..FEATURE_DIM).map(|_| 0.15 * normal(&mut rng)).collect(),
+            expressiveness: 0.6 + 0.6 * unit(&mut rng),
+            noise: 0.02 + 0.06 * unit(&mut rng),
+        }
+    }
+}
+
+impl FeatureSpace {
+    /// The feature space of `seed`.
+    pub fn new(seed: u64) -> FeatureSpace {
+        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(seed, "feature-space"));
+        let frequencies = (0..COMPONENTS)
+            .map(|_| [1.5 * normal(&mut rng), 1.5 * normal(&mut rng)])
+            .collect();
+        let phases = (0..COMPONENTS)
+            .map(|_| std::f64::consts::TAU * unit(&mut rng))
+            .collect();
+        let scale = 1.0 / (COMPONENTS as f64).sqrt();
+        let mixing = (0..FEATURE_DIM * COMPONENTS)
+            .map(|_| scale * normal(&mut rng))
+            .collect();
+        let linear = (0..FEATURE_DIM)
+            .map(|_| [0.5 * normal(&mut rng), 0.5 * normal(&mut rng)])
+            .collect();
+        FeatureSpace {
+            frequencies,
+            phases,
+            mixing,
+            linear,
+        }
+    }
+
+    /// Renders `person`'s expression of `av` = (arousal, valence) into `out`
+    /// (200 values), drawing the noise from `rng`.
+    pub fn render(&self, av: [f64; 2], person: &Person, rng: &mut ChaCha8Rng, out: &mut [f64]) {
+        let z = [person.expressiveness * av[0], person.expressiveness * av[1]];
+        let basis: Vec<f64> = self
+            .frequencies
+            .iter()
+            .zip(&self.phases)
+            .map(|(w, b)| (w[0] * z[0] + w[1] * z[1] + b).cos())
+            .collect();
+        for (k, value) in out.iter_mut().enumerate().take(FEATURE_DIM) {
+            let row = &self.mixing[k * COMPONENTS..(k + 1) * COMPONENTS];
+            let nonlinear: f64 = row.iter().zip(&basis).map(|(m, p)| m * p).sum();
+            let lin = self.linear[k][0] * z[0] + self.linear[k][1] * z[1];
+            *value = (nonlinear + lin + person.offset[k]).tanh() + person.noise * normal(rng);
+        }
+    }
+}
+
+/// The MCCNN's 2-unit linear output layer: arousal-valence = W f + c.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Readout {
+    /// Row-major 2 x dim weights.
+    pub weights: Vec<f64>,
+    /// Biases (arousal, valence).
+    pub bias: [f64; 2],
+}
+
+/// Why a readout cannot be fitted.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ReadoutError {
+    /// Features and labels disagree in number, or there are none.
+    #[error("{features} feature vectors but {labels} labels")]
+    Mismatch {
+        /// Feature vectors.
+        features: usize,
+        /// Labels.
+        labels: usize,
+    },
+    /// The normal equations are singular even with the ridge term.
+    #[error("the least-squares system is singular; add a ridge term")]
+    Singular,
+}
+
+impl Readout {
+    /// Input dimension.
+    pub fn dim(&self) -> usize {
+        self.weights.len() / 2
+    }
+
+    /// Arousal-valence of a feature vector (any precision).
+    pub fn apply<F: crate::Real>(&self, feature: &[F]) -> [f64; 2] {
+        let dim = self.dim();
+        let mut out = self.bias;
+        for (o, row) in out.iter_mut().zip(self.weights.chunks_exact(dim)) {
+            *o += row
+                .iter()
+                .zip(feature)
+                .map(|(w, x)| w * x.to_f64())
+                .sum::<f64>();
+        }
+        out
+    }
+
+    /// Least squares (with ridge penalty `ridge` on the weights, not the
+    /// bias) of `labels` on `features` (row-major, `dim` values a row),
+    /// solved through the Cholesky factor of the normal equations.
+    pub fn fit(
+        features: &[f64],
+        dim: usize,
+        labels: &[[f64; 2]],
+        ridge: f64,
+    ) -> Result<Readout, ReadoutError> {
+        let n = labels.len();
+        if n == 0 || dim == 0 || features.len() != n * dim {
+            return Err(ReadoutError::Mismatch {
+                features: features.len() / dim.max(1),
+                labels: n,
+            });
+        }
+        // Augmented design [f, 1]: normal matrix A (p x p) and right sides B (p x 2).
+        let p = dim + 1;
+        let mut a = vec![0.0; p * p];
+        let mut b = vec![0.0; p * 2];
+        for (row, y) in features.chunks_exact(dim).zip(labels) {
+            for i in 0..p {
+                let xi = if i < dim { row[i] } else { 1.0 };
+                for j in 0..=i {
+                    let xj = if j < dim { row[j] } else { 1.0 };
+                    a[i * p + j] += xi * xj;
+                }
+                b[i * 2] += xi * y[0];
+                b[i * 2 + 1] += xi * y[1];
+            }
+        }
+        for i in 0..dim {
+            a[i * p + i] += ridge;
+        }
+        // Cholesky A = L L^T in the lower triangle.
+        for j in 0..p {
+            let mut d = a[j * p + j];
+            for k in 0..j {
+                d -= a[j * p + k] * a[j * p + k];
+            }
+            if d <= 0.0 || !d.is_finite() {
+                return Err(ReadoutError::Singular);
+            }
+            let d = d.sqrt();
+            a[j * p + j] = d;
+            for i in j + 1..p {
+                let mut s = a[i * p + j];
+                for k in 0..j {
+                    s -= a[i * p + k] * a[j * p + k];
+                }
+                a[i * p + j] = s / d;
+            }
+        }
+        // Solve L y = b, then L^T x = y, for both columns.
+        let mut x = b;
+        for c in 0..2 {
+            for i in 0..p {
+                let mut s = x[i * 2 + c];
+                for k in 0..i {
+                    s -= a[i * p + k] * x[k * 2 + c];
+                }
+                x[i * 2 + c] = s / a[i * p + i];
+            }
+            for i in (0..p).rev() {
+                let mut s = x[i * 2 + c];
+                for k in i + 1..p {
+                    s -= a[k * p + i] * x[k * 2 + c];
+                }
+                x[i * 2 + c] = s / a[i * p + i];
+            }
+        }
+        let mut weights = vec![0.0; 2 * dim];
+        for i in 0..dim {
+            weights[i] = x[i * 2];
+            weights[dim + i] = x[i * 2 + 1];
+        }
+        Ok(Readout {
+            weights,
+            bias: [x[dim * 2], x[dim * 2 + 1]],
+        })
+    }
+}

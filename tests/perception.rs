@@ -1,0 +1,120 @@
+//! The synthetic perception source and the readout.
+
+use affcore_components::perception::{FEATURE_DIM, FeatureSpace, Person, Readout, unit};
+use affcore_components::stats::ccc;
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+
+/// `n` samples: features, labels, from `persons` people starting at `first`.
+fn generate(
+    space: &FeatureSpace,
+    first: u64,
+    persons: u64,
+    n: usize,
+    seed: u64,
+) -> (Vec<f64>, Vec<[f64; 2]>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let people: Vec<Person> = (first..first + persons).map(Person::sample).collect();
+    let mut features = vec![0.0; n * FEATURE_DIM];
+    let mut labels = Vec::with_capacity(n);
+    for (i, out) in features.chunks_exact_mut(FEATURE_DIM).enumerate() {
+        let av = [2.0 * unit(&mut rng) - 1.0, 2.0 * unit(&mut rng) - 1.0];
+        space.render(av, &people[i % people.len()], &mut rng, out);
+        labels.push(av);
+    }
+    (features, labels)
+}
+
+#[test]
+fn least_squares_recovers_a_linear_readout_exactly() {
+    let dim = 6;
+    let truth = Readout {
+        weights: (0..2 * dim).map(|i| (i as f64 * 0.37).sin()).collect(),
+        bias: [0.25, -0.5],
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let features: Vec<f64> = (0..200 * dim).map(|_| unit(&mut rng) - 0.5).collect();
+    let labels: Vec<[f64; 2]> = features.chunks_exact(dim).map(|f| truth.apply(f)).collect();
+    let fitted = Readout::fit(&features, dim, &labels, 0.0).expect("fits");
+    for (a, b) in fitted.weights.iter().zip(&truth.weights) {
+        assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+    }
+    assert!((fitted.bias[0] - 0.25).abs() < 1e-9 && (fitted.bias[1] + 0.5).abs() < 1e-9);
+    assert!(Readout::fit(&features, dim, &labels[1..], 0.0).is_err());
+}
+
+#[test]
+fn the_feature_space_is_seeded_bounded_and_personal() {
+    let space = FeatureSpace::new(9);
+    assert_eq!(space, FeatureSpace::new(9));
+    assert_ne!(space, FeatureSpace::new(10));
+    let (alice, bob) = (Person::sample(1), Person::sample(2));
+    let render = |person: &Person, av| {
+        let mut out = vec![0.0; FEATURE_DIM];
+        space.render(av, person, &mut ChaCha8Rng::seed_from_u64(5), &mut out);
+        out
+    };
+    let a = render(&alice, [0.5, -0.2]);
+    assert_eq!(
+        a,
+        render(&alice, [0.5, -0.2]),
+        "same person, affect and noise stream"
+    );
+    assert!(a.iter().all(|v| v.abs() < 1.5));
+    let distance = |x: &[f64], y: &[f64]| {
+        x.iter()
+            .zip(y)
+            .map(|(p, q)| (p - q) * (p - q))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let other_person = distance(&a, &render(&bob, [0.5, -0.2]));
+    let other_affect = distance(&a, &render(&alice, [-0.5, 0.6]));
+    assert!(
+        other_person > 0.5 && other_affect > 0.5,
+        "{other_person} {other_affect}"
+    );
+}
+
+#[test]
+fn a_fitted_readout_generalises_to_new_people() {
+    let space = FeatureSpace::new(2020);
+    let (train_x, train_y) = generate(&space, 0, 24, 6000, 1);
+    let (test_x, test_y) = generate(&space, 100, 8, 2000, 2);
+    let readout = Readout::fit(&train_x, FEATURE_DIM, &train_y, 1e-3).expect("fits");
+    let predicted: Vec<[f64; 2]> = test_x
+        .chunks_exact(FEATURE_DIM)
+        .map(|f| readout.apply(f))
+        .collect();
+    let column = |v: &[[f64; 2]], c: usize| v.iter().map(|p| p[c]).collect::<Vec<f64>>();
+    let arousal = ccc(&column(&predicted, 0), &column(&test_y, 0)).expect("ccc");
+    let valence = ccc(&column(&predicted, 1), &column(&test_y, 1)).expect("ccc");
+    eprintln!("held-out CCC: arousal {arousal:.3}, valence {valence:.3}");
+    assert!(
+        arousal > 0.8 && valence > 0.8,
+        "arousal {arousal}, valence {valence}"
+    );
+    assert!(
+        arousal < 0.999 && valence < 0.999,
+        "the space must not be linear"
+    );
+}
+
+#[test]
+fn ccc_matches_its_definition() {
+    // numpy: x, y below; 2*cov/(var_x+var_y+(mx-my)^2) with population moments.
+    let x = [1.0, 2.0, 3.0, 4.0, 5.0];
+    let y = [1.2, 1.9, 3.3, 3.7, 5.4];
+    let want = 0.9812409812409811;
+    assert!((ccc(&x, &y).expect("ccc") - want).abs() < 1e-12);
+    assert_eq!(ccc(&x, &x), Ok(1.0));
+    let negated: Vec<f64> = x.iter().map(|v| -v + 6.0).collect();
+    assert!((ccc(&x, &negated).expect("ccc") + 1.0).abs() < 1e-12);
+    let shifted: Vec<f64> = x.iter().map(|v| v + 1.0).collect();
+    // var 2 each, squared bias 1: 2 * 2 / (2 + 2 + 1); correlation alone would say 1.
+    assert!(
+        (ccc(&x, &shifted).expect("ccc") - 0.8).abs() < 1e-12,
+        "bias is penalised"
+    );
+    assert!(ccc(&x, &y[..4]).is_err());
+}
