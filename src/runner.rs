@@ -11,13 +11,15 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use affcore_components::Real;
-use affcore_components::gwr::ParamBase;
+use affcore_components::gwr::{Network, ParamBase};
+use affcore_components::perception::{FEATURE_DIM, FeatureSpace, Readout, labelled_features};
+use affcore_components::stats::ccc;
 use anyhow::{Context, Result};
 use serde::Serialize;
 
 use crate::netfile;
 use crate::output::write_atomic;
-use crate::scenario::{LoadedScenario, PlannedNetwork, Precision};
+use crate::scenario::{LoadedScenario, PlannedNetwork, Precision, ReadoutPlan};
 use crate::training::{TrainJob, Trained, train_in_world};
 
 /// How to run a scenario.
@@ -56,6 +58,75 @@ pub struct NetworkSummary {
     pub neurons_per_epoch: Vec<usize>,
     /// The saved network, relative to the output folder.
     pub file: String,
+    /// The readout that labels the neurons, for networks on synthetic features.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub readout: Option<ReadoutSummary>,
+}
+
+/// A fitted readout and its held-out quality.
+#[derive(Clone, Debug, Serialize)]
+pub struct ReadoutSummary {
+    /// Concordance of predicted and true arousal on people not seen in fitting.
+    pub ccc_arousal: f64,
+    /// The same for valence.
+    pub ccc_valence: f64,
+    /// The saved readout, relative to the output folder.
+    pub file: String,
+}
+
+/// A readout file: the 2 x dim weights and the biases.
+#[derive(Serialize)]
+struct ReadoutFile<'a> {
+    format: &'static str,
+    dim: usize,
+    weights: &'a [f64],
+    bias: [f64; 2],
+    ccc_arousal: f64,
+    ccc_valence: f64,
+}
+
+/// Fits the readout of a synthetic-feature network, labels its neurons with
+/// it, and saves it.
+fn label_with_readout<F: Real>(
+    network: &mut Network<F>,
+    plan: &ReadoutPlan,
+    samples: usize,
+    out: &Path,
+    name: &str,
+) -> Result<ReadoutSummary> {
+    let space = FeatureSpace::new(plan.space_seed);
+    let fit_n = samples.clamp(4000, 8000);
+    let (x, y) = labelled_features(&space, plan.persons, plan.persons, fit_n, plan.seed);
+    let readout = Readout::fit(&x, FEATURE_DIM, &y, 1e-3)?;
+    let (tx, ty) = labelled_features(&space, 2 * plan.persons, 8, 2000, plan.seed ^ 1);
+    let predicted: Vec<[f64; 2]> = tx
+        .chunks_exact(FEATURE_DIM)
+        .map(|f| readout.apply(f))
+        .collect();
+    let column = |v: &[[f64; 2]], c: usize| v.iter().map(|p| p[c]).collect::<Vec<f64>>();
+    let ccc_arousal = ccc(&column(&predicted, 0), &column(&ty, 0))?;
+    let ccc_valence = ccc(&column(&predicted, 1), &column(&ty, 1))?;
+    network.relabel(|w, label| {
+        let av = readout.apply(w);
+        label[0] = F::from_f64(av[0]);
+        label[1] = F::from_f64(av[1]);
+    });
+    let file = format!("{name}.readout.json");
+    let json = serde_json::to_vec(&ReadoutFile {
+        format: "affcore-readout",
+        dim: readout.dim(),
+        weights: &readout.weights,
+        bias: readout.bias,
+        ccc_arousal,
+        ccc_valence,
+    })?;
+    let path = out.join(&file);
+    write_atomic(&path, &json).with_context(|| format!("{}: cannot write", path.display()))?;
+    Ok(ReadoutSummary {
+        ccc_arousal,
+        ccc_valence,
+        file,
+    })
 }
 
 /// What a run produced.
@@ -108,7 +179,7 @@ fn run_typed<F: Real>(
         .map(|p| TrainJob {
             name: p.name.clone(),
             params: p.params,
-            label_dim: 0,
+            label_dim: if p.readout.is_some() { 2 } else { 0 },
             data: Arc::new(p.data.convert()),
             config: p.config,
         })
@@ -120,10 +191,20 @@ fn run_typed<F: Real>(
     })?;
     bar.finish_and_clear();
     let mut networks = Vec::with_capacity(trained.len());
-    for (t, p) in trained.iter().zip(planned) {
+    for (mut t, p) in trained.into_iter().zip(planned) {
+        let readout = match &p.readout {
+            Some(plan) => Some(
+                label_with_readout(&mut t.network, plan, p.data.len(), out, &t.name)
+                    .with_context(|| format!("network `{}`: fitting its readout", t.name))?,
+            ),
+            None => None,
+        };
         let file = format!("{}.gwr.json", t.name);
         netfile::save(&t.network, &out.join(&file))?;
-        networks.push(summarise(t, p, file));
+        networks.push(NetworkSummary {
+            readout,
+            ..summarise(&t, p, file)
+        });
     }
     Ok(RunSummary {
         scenario: loaded.scenario.name.clone(),
@@ -146,6 +227,7 @@ fn summarise<F: Real>(t: &Trained<F>, p: &PlannedNetwork, file: String) -> Netwo
         qe: t.qe,
         neurons_per_epoch: t.history.iter().map(|h| h.neurons).collect(),
         file,
+        readout: None,
     }
 }
 
@@ -188,6 +270,33 @@ fn report(loaded: &LoadedScenario, summary: &RunSummary) -> String {
     );
     for n in &summary.networks {
         let _ = writeln!(md, "- {}: {:?}", n.name, n.neurons_per_epoch);
+    }
+    let labelled: Vec<&NetworkSummary> = summary
+        .networks
+        .iter()
+        .filter(|n| n.readout.is_some())
+        .collect();
+    if !labelled.is_empty() {
+        let _ = writeln!(
+            md,
+            "\n## Readouts\n\nNetworks on synthetic 200-d features carry arousal-valence \
+             labels: the linear readout (the MCCNN's output layer), fitted by least \
+             squares on other people's features and applied to each neuron's weight. \
+             Its concordance (CCC) on people seen neither in training nor in fitting \
+             (the paper's MCCNN reached 0.75 for arousal and 0.53 for valence on real \
+             data):\n"
+        );
+        let _ = writeln!(md, "| network | neurons | CCC arousal | CCC valence |");
+        let _ = writeln!(md, "|---|---|---|---|");
+        for n in labelled {
+            if let Some(r) = &n.readout {
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {:.3} | {:.3} |",
+                    n.name, n.neurons, r.ccc_arousal, r.ccc_valence
+                );
+            }
+        }
     }
     md
 }

@@ -13,6 +13,7 @@ use affcore_components::decay::{INITIAL_STATE, decay_trajectory};
 use affcore_components::gwr::{
     GwrParams, ParamBase, ParamOverrides, Samples, Seeding, TrainConfig,
 };
+use affcore_components::perception::{FEATURE_DIM, FeatureSpace, labelled_features};
 use affcore_components::synth::{derive_seed, gaussian_blobs};
 use anyhow::{Context, Result, bail};
 use serde::Deserialize;
@@ -92,6 +93,25 @@ pub enum DataSource {
     Decay(DecaySpec),
     /// Gaussian blobs.
     Blobs(BlobsSpec),
+    /// Synthetic 200-d fused features of arousal-valence (the stand-in for
+    /// the MCCNN's features); the trained neurons are labelled by a readout
+    /// fitted on other people's features.
+    Features(FeaturesSpec),
+}
+
+/// Parameters of a synthetic-feature data set.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FeaturesSpec {
+    /// Number of feature vectors.
+    pub samples: usize,
+    /// Number of people expressing them (in turn).
+    #[serde(default = "default_persons")]
+    pub persons: u64,
+}
+
+fn default_persons() -> u64 {
+    24
 }
 
 /// Parameters of a decay trajectory.
@@ -184,6 +204,20 @@ pub struct PlannedNetwork {
     pub data: Arc<Samples<f64>>,
     /// Epochs, order and seed.
     pub config: TrainConfig,
+    /// For synthetic features: label the neurons with a fitted readout.
+    pub readout: Option<ReadoutPlan>,
+}
+
+/// How a network trained on synthetic features gets its labels.
+#[derive(Clone, Copy, Debug)]
+pub struct ReadoutPlan {
+    /// Seed of the scenario's feature space.
+    pub space_seed: u64,
+    /// People in the training data (ids 0..persons); the readout is fitted
+    /// on the next `persons` people and evaluated on 8 more.
+    pub persons: u64,
+    /// Seed of the readout's data.
+    pub seed: u64,
 }
 
 impl LoadedScenario {
@@ -216,12 +250,18 @@ impl LoadedScenario {
             params
                 .validate()
                 .with_context(|| format!("{}: field `params`", at()))?;
+            let data_seed = derive_seed(seed, &format!("{}/data", spec.name));
             let data = self
-                .load_data(
-                    &spec.data,
-                    derive_seed(seed, &format!("{}/data", spec.name)),
-                )
+                .load_data(&spec.data, seed, data_seed)
                 .with_context(|| format!("{}: field `data`", at()))?;
+            let readout = match &spec.data {
+                DataSource::Features(f) => Some(ReadoutPlan {
+                    space_seed: derive_seed(seed, "feature-space"),
+                    persons: f.persons,
+                    seed: derive_seed(data_seed, "readout"),
+                }),
+                _ => None,
+            };
             if data.len() < 2 {
                 bail!(
                     "{}: field `data` has {} samples; a map needs at least 2",
@@ -240,12 +280,13 @@ impl LoadedScenario {
                     seed: derive_seed(seed, &spec.name),
                     seeding: spec.seeding,
                 },
+                readout,
             });
         }
         Ok(planned)
     }
 
-    fn load_data(&self, source: &DataSource, seed: u64) -> Result<Samples<f64>> {
+    fn load_data(&self, source: &DataSource, run_seed: u64, seed: u64) -> Result<Samples<f64>> {
         match source {
             DataSource::Csv(path) => Ok(crate::csv::read_csv(&self.dir.join(path))?),
             DataSource::Decay(d) => {
@@ -275,6 +316,14 @@ impl LoadedScenario {
                     b.dim,
                     gaussian_blobs(b.centers, b.points, b.dim, b.spread, seed),
                 )?)
+            }
+            DataSource::Features(f) => {
+                if f.persons == 0 {
+                    bail!("`features.persons` = 0: must be at least 1");
+                }
+                let space = FeatureSpace::new(derive_seed(run_seed, "feature-space"));
+                let (values, _) = labelled_features(&space, 0, f.persons, f.samples, seed);
+                Ok(Samples::new(FEATURE_DIM, values)?)
             }
         }
     }

@@ -137,19 +137,45 @@ fn the_default_run_trains_the_declared_networks() {
         serde_json::from_slice(&std::fs::read(dir.join("out/summary.json")).expect("summary"))
             .expect("json");
     let nets = summary["networks"].as_array().expect("networks");
-    assert_eq!(nets.len(), 3);
+    let names: Vec<&str> = nets
+        .iter()
+        .map(|n| n["name"].as_str().expect("name"))
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "perception-gwr",
+            "time-perception-patient",
+            "time-perception-impatient",
+            "blobs-reference"
+        ]
+    );
     // The patient core under the paper's table: grows, then is pruned back to two.
-    assert_eq!(nets[0]["neurons"], 2);
-    assert_eq!(nets[0]["edges"], 1);
+    assert_eq!(
+        (nets[1]["neurons"].as_u64(), nets[1]["edges"].as_u64()),
+        (Some(2), Some(1))
+    );
     for n in nets {
         let file = dir.join("out").join(n["file"].as_str().expect("file"));
         affcore::netfile::load::<f32>(&file).expect("saved network loads");
     }
+    // The Perception-GWR carries arousal-valence labels from its readout.
+    let perception = &nets[0];
+    assert!(perception["readout"]["ccc_arousal"].as_f64().expect("ccc") > 0.8);
+    assert!(perception["readout"]["ccc_valence"].as_f64().expect("ccc") > 0.8);
+    let net =
+        affcore::netfile::load::<f32>(&dir.join("out/perception-gwr.gwr.json")).expect("loads");
+    assert_eq!(net.label_dim(), 2);
     assert!(
-        std::fs::read_to_string(dir.join("out/report.md"))
-            .expect("report")
-            .contains("| time-perception-patient |")
+        net.labels().iter().all(|v| v.abs() < 1.5) && net.labels().iter().any(|v| v.abs() > 0.3)
     );
+    let readout: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(dir.join("out/perception-gwr.readout.json")).expect("readout"),
+    )
+    .expect("json");
+    assert_eq!(readout["dim"], 200);
+    let report = std::fs::read_to_string(dir.join("out/report.md")).expect("report");
+    assert!(report.contains("| time-perception-patient |") && report.contains("## Readouts"));
 }
 
 #[test]

@@ -1,11 +1,12 @@
 //! The synthetic perception source and the readout.
 
-use affcore_components::perception::{FEATURE_DIM, FeatureSpace, Person, Readout, unit};
+use affcore_components::perception::{
+    ACTIVATION_SCALE, FEATURE_DIM, FeatureSpace, Person, Readout, labelled_features, unit,
+};
 use affcore_components::stats::ccc;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 
-/// `n` samples: features, labels, from `persons` people starting at `first`.
 fn generate(
     space: &FeatureSpace,
     first: u64,
@@ -13,16 +14,7 @@ fn generate(
     n: usize,
     seed: u64,
 ) -> (Vec<f64>, Vec<[f64; 2]>) {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let people: Vec<Person> = (first..first + persons).map(Person::sample).collect();
-    let mut features = vec![0.0; n * FEATURE_DIM];
-    let mut labels = Vec::with_capacity(n);
-    for (i, out) in features.chunks_exact_mut(FEATURE_DIM).enumerate() {
-        let av = [2.0 * unit(&mut rng) - 1.0, 2.0 * unit(&mut rng) - 1.0];
-        space.render(av, &people[i % people.len()], &mut rng, out);
-        labels.push(av);
-    }
-    (features, labels)
+    labelled_features(space, first, persons, n, seed)
 }
 
 #[test]
@@ -60,7 +52,7 @@ fn the_feature_space_is_seeded_bounded_and_personal() {
         render(&alice, [0.5, -0.2]),
         "same person, affect and noise stream"
     );
-    assert!(a.iter().all(|v| v.abs() < 1.5));
+    assert!(a.iter().all(|v| v.abs() < 1.5 * ACTIVATION_SCALE));
     let distance = |x: &[f64], y: &[f64]| {
         x.iter()
             .zip(y)

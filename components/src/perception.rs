@@ -9,7 +9,7 @@
 //! person's expression of (a, v) is
 //!
 //! ```text
-//! f_k = tanh( sum_j M_kj cos(w_j . z + b_j) + L_k . z + o_k ) + sigma e_k
+//! f_k = s ( tanh( sum_j M_kj cos(w_j . z + b_j) + L_k . z + o_k ) + sigma e_k )
 //! z   = g (a, v)
 //! ```
 //!
@@ -18,8 +18,8 @@
 //! L_k ~ N(0, 0.5^2 I) that carries most of the affect, and per person an
 //! offset o (N(0, 0.15^2) per feature: how this person's face and voice
 //! differ from others'), an expressiveness g (U[0.6, 1.2]: how strongly the
-//! person shows affect) and a noise level sigma (U[0.02, 0.08]). Arousal and
-//! valence lie in [-1, 1], as in the paper.
+//! person shows affect) and a noise level sigma (U[0.02, 0.08]); s is
+//! [`ACTIVATION_SCALE`]. Arousal and valence lie in [-1, 1], as in the paper.
 
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
@@ -30,6 +30,12 @@ use crate::synth::derive_seed;
 pub const FEATURE_DIM: usize = 200;
 /// Random Fourier components of the feature space.
 const COMPONENTS: usize = 48;
+/// Overall scale s of the activations. At 0.25 one person's expression noise
+/// (a distance of about 0.1 to 0.3 between two renderings of the same affect)
+/// lies below the Perception-GWR's insertion distance ln 2 = 0.69 (a_T 0.5),
+/// while a change of affect or of person lies above it, so the map
+/// prototypes affect and people rather than noise.
+pub const ACTIVATION_SCALE: f64 = 0.25;
 
 /// Uniform in [0, 1) from 53 random bits.
 pub fn unit(rng: &mut ChaCha8Rng) -> f64 {
@@ -113,7 +119,9 @@ impl FeatureSpace {
             let row = &self.mixing[k * COMPONENTS..(k + 1) * COMPONENTS];
             let nonlinear: f64 = row.iter().zip(&basis).map(|(m, p)| m * p).sum();
             let lin = self.linear[k][0] * z[0] + self.linear[k][1] * z[1];
-            *value = (nonlinear + lin + person.offset[k]).tanh() + person.noise * normal(rng);
+            let activation =
+                (nonlinear + lin + person.offset[k]).tanh() + person.noise * normal(rng);
+            *value = ACTIVATION_SCALE * activation;
         }
     }
 }
@@ -244,4 +252,28 @@ impl Readout {
             bias: [x[dim * 2], x[dim * 2 + 1]],
         })
     }
+}
+
+/// Labelled features: `n` expressions of arousal-valence drawn uniformly from
+/// [-1, 1]^2, by the people `first..first + persons` in turn, with the noise
+/// stream of `seed`. Returns row-major features and their labels.
+pub fn labelled_features(
+    space: &FeatureSpace,
+    first: u64,
+    persons: u64,
+    n: usize,
+    seed: u64,
+) -> (Vec<f64>, Vec<[f64; 2]>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let people: Vec<Person> = (first..first + persons.max(1))
+        .map(Person::sample)
+        .collect();
+    let mut features = vec![0.0; n * FEATURE_DIM];
+    let mut labels = Vec::with_capacity(n);
+    for (i, out) in features.chunks_exact_mut(FEATURE_DIM).enumerate() {
+        let av = [2.0 * unit(&mut rng) - 1.0, 2.0 * unit(&mut rng) - 1.0];
+        space.render(av, &people[i % people.len()], &mut rng, out);
+        labels.push(av);
+    }
+    (features, labels)
 }
