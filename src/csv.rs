@@ -15,12 +15,12 @@ use affcore_components::gwr::Samples;
 #[derive(Debug, thiserror::Error)]
 pub enum CsvError {
     /// The file cannot be read.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The reason.
-        source: std::io::Error,
+        /// The reason (shown in the message, so not chained as a source).
+        error: std::io::Error,
     },
     /// A row with a different number of values than the first data row.
     #[error("{path}:{line}: row has {found} values, but line {first_line} has {expected}")]
@@ -60,9 +60,9 @@ pub enum CsvError {
 
 /// Reads and parses a CSV file.
 pub fn read_csv(path: &Path) -> Result<Samples<f64>, CsvError> {
-    let text = std::fs::read_to_string(path).map_err(|source| CsvError::Io {
+    let text = std::fs::read_to_string(path).map_err(|error| CsvError::Io {
         path: path.to_owned(),
-        source,
+        error,
     })?;
     parse_csv(&text, path)
 }

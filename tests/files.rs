@@ -153,6 +153,14 @@ fn csv_input_is_parsed_or_refused_with_the_line() {
     );
     assert!(csv_error("").contains("no data rows"));
     assert!(csv_error("a,b\n").contains("no data rows"));
+    let missing = csv::read_csv(Path::new("/nonexistent/in.csv")).expect_err("no file");
+    let text = format!("{:#}", anyhow::Error::from(missing));
+    assert!(text.starts_with("/nonexistent/in.csv: "), "{text}");
+    assert_eq!(
+        text.matches("os error").count(),
+        1,
+        "the reason is said once: {text}"
+    );
 }
 
 #[test]

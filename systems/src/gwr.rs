@@ -84,10 +84,10 @@ pub fn feed_sample_queues<F: Real>(mut commands: Commands, mut networks: OnlineN
     for_each_network!(networks, |(_, mut network, mut queue, mut step)| {
         step.reset();
         while let Some(x) = queue.0.pop_front() {
-            if network.network().is_some() {
-                match network.network().map(|n| n.check_sample(&x)) {
-                    Some(Err(e)) => step.rejected = Some(e),
-                    _ => {
+            if let Some(net) = network.network() {
+                match net.check_sample(&x) {
+                    Err(e) => step.rejected = Some(e),
+                    Ok(()) => {
                         step.input = x;
                         step.active = true;
                     }
