@@ -11,15 +11,20 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use affcore_components::Real;
-use affcore_components::gwr::{Network, ParamBase};
-use affcore_components::perception::{FEATURE_DIM, FeatureSpace, Readout, labelled_features};
+use affcore_components::clips::generate_clips;
+use affcore_components::gwr::{Network, ParamBase, Samples};
+use affcore_components::perception::{
+    FEATURE_DIM, FeatureSpace, Readout, labelled_features, perceive_clip,
+};
 use affcore_components::stats::ccc;
 use anyhow::{Context, Result};
 use serde::Serialize;
 
 use crate::netfile;
 use crate::output::write_atomic;
-use crate::scenario::{LoadedScenario, PlannedNetwork, Precision, ReadoutPlan};
+use crate::scenario::{
+    LoadedScenario, PerceivedPlan, PlannedData, PlannedNetwork, Precision, ReadoutPlan,
+};
 use crate::training::{TrainJob, Trained, train_in_world};
 
 /// How to run a scenario.
@@ -61,6 +66,22 @@ pub struct NetworkSummary {
     /// The readout that labels the neurons, for networks on synthetic features.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub readout: Option<ReadoutSummary>,
+    /// Prototype arousal, for networks on perceived clips.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prototype_arousal: Option<ArousalSummary>,
+}
+
+/// How the arousal of a network's prototypes (weight row 0) is spread.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct ArousalSummary {
+    /// Lowest prototype arousal.
+    pub min: f64,
+    /// Highest prototype arousal.
+    pub max: f64,
+    /// Share of prototypes with arousal above 0.3 (the paper's excitatory core).
+    pub above_0_3: f64,
+    /// Share of prototypes with arousal below 0.05 (the paper's inhibitory core).
+    pub below_0_05: f64,
 }
 
 /// A fitted readout and its held-out quality.
@@ -167,6 +188,32 @@ pub fn run(loaded: &LoadedScenario, options: &RunOptions) -> Result<(RunSummary,
     Ok((summary, out))
 }
 
+fn job<F: Real>(p: &PlannedNetwork, data: &Samples<f64>) -> TrainJob<F> {
+    TrainJob {
+        name: p.name.clone(),
+        params: p.params,
+        label_dim: if p.readout.is_some() { 2 } else { 0 },
+        data: Arc::new(data.convert()),
+        config: p.config,
+    }
+}
+
+/// The 2-d samples of perceived clips: the winner labels of every chunk.
+fn perceived_samples<F: Real>(plan: &PerceivedPlan, through: &Network<F>) -> Result<Samples<f64>> {
+    let spec = &plan.spec;
+    let space = FeatureSpace::new(plan.space_seed);
+    // People 10,000 and up: nobody whose features trained or fitted anything.
+    let clips = generate_clips(spec.clips, spec.arousal, spec.chunks, 10_000, plan.seed);
+    let mut values = Vec::with_capacity(spec.clips * spec.chunks * spec.winners * 2);
+    for (i, clip) in clips.iter().enumerate() {
+        let seed = affcore_components::synth::derive_seed(plan.seed, &format!("clip-{i}"));
+        for av in perceive_clip(&space, clip, through, spec.winners, seed) {
+            values.extend(av);
+        }
+    }
+    Ok(Samples::new(2, values)?)
+}
+
 fn run_typed<F: Real>(
     loaded: &LoadedScenario,
     planned: &[PlannedNetwork],
@@ -174,35 +221,65 @@ fn run_typed<F: Real>(
     out: &Path,
     progress: bool,
 ) -> Result<RunSummary> {
-    let jobs: Vec<TrainJob<F>> = planned
-        .iter()
-        .map(|p| TrainJob {
-            name: p.name.clone(),
-            params: p.params,
-            label_dim: if p.readout.is_some() { 2 } else { 0 },
-            data: Arc::new(p.data.convert()),
-            config: p.config,
-        })
-        .collect();
-    let bar = crate::progress::bar(progress, "samples");
-    let trained = train_in_world(jobs, |done, total| {
-        bar.set_length(total);
-        bar.set_position(done);
-    })?;
-    bar.finish_and_clear();
-    let mut networks = Vec::with_capacity(trained.len());
-    for (mut t, p) in trained.into_iter().zip(planned) {
-        let readout = match &p.readout {
-            Some(plan) => Some(
-                label_with_readout(&mut t.network, plan, p.data.len(), out, &t.name)
-                    .with_context(|| format!("network `{}`: fitting its readout", t.name))?,
-            ),
-            None => None,
-        };
+    // Wave 1: networks with data of their own; wave 2: networks that learn
+    // what a wave-1 network perceives.
+    let mut done: Vec<Option<(Trained<F>, Option<ReadoutSummary>)>> =
+        (0..planned.len()).map(|_| None).collect();
+    for wave in 0..2 {
+        let mut indices = Vec::new();
+        let mut jobs = Vec::new();
+        for (i, p) in planned.iter().enumerate() {
+            match (&p.data, wave) {
+                (PlannedData::Samples(data), 0) => jobs.push(job::<F>(p, data)),
+                (PlannedData::Perceived(plan), 1) => {
+                    let through = done
+                        .iter()
+                        .flatten()
+                        .find(|(t, _)| t.name == plan.through)
+                        .map(|(t, _)| &t.network)
+                        .with_context(|| format!("network `{}` is not trained", plan.through))?;
+                    let data = perceived_samples(plan, through)
+                        .with_context(|| format!("network `{}`: perceiving clips", p.name))?;
+                    jobs.push(job::<F>(p, &data));
+                }
+                _ => continue,
+            }
+            indices.push(i);
+        }
+        if jobs.is_empty() {
+            continue;
+        }
+        let bar = crate::progress::bar(progress, "samples");
+        let trained = train_in_world(jobs, |done, total| {
+            bar.set_length(total);
+            bar.set_position(done);
+        })?;
+        bar.finish_and_clear();
+        for (i, mut t) in indices.into_iter().zip(trained) {
+            let p = &planned[i];
+            let readout = match &p.readout {
+                Some(plan) => Some(
+                    label_with_readout(&mut t.network, plan, t.samples, out, &t.name)
+                        .with_context(|| format!("network `{}`: fitting its readout", t.name))?,
+                ),
+                None => None,
+            };
+            done[i] = Some((t, readout));
+        }
+    }
+    let mut networks = Vec::with_capacity(planned.len());
+    for (p, entry) in planned.iter().zip(done) {
+        let (t, readout) =
+            entry.with_context(|| format!("network `{}` was not trained", p.name))?;
         let file = format!("{}.gwr.json", t.name);
         netfile::save(&t.network, &out.join(&file))?;
+        let prototype_arousal = match p.data {
+            PlannedData::Perceived(_) => Some(arousal_range(&t.network)),
+            PlannedData::Samples(_) => None,
+        };
         networks.push(NetworkSummary {
             readout,
+            prototype_arousal,
             ..summarise(&t, p, file)
         });
     }
@@ -214,13 +291,29 @@ fn run_typed<F: Real>(
     })
 }
 
+/// The spread of arousal (weight row 0, value 0) over the neurons.
+fn arousal_range<F: Real>(net: &Network<F>) -> ArousalSummary {
+    let arousal: Vec<f64> = (0..net.len() as u32)
+        .map(|i| net.weight(i)[0].to_f64())
+        .collect();
+    let share = |keep: &dyn Fn(f64) -> bool| {
+        arousal.iter().filter(|&&a| keep(a)).count() as f64 / arousal.len() as f64
+    };
+    ArousalSummary {
+        min: arousal.iter().copied().fold(f64::INFINITY, f64::min),
+        max: arousal.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        above_0_3: share(&|a| a > 0.3),
+        below_0_05: share(&|a| a < 0.05),
+    }
+}
+
 fn summarise<F: Real>(t: &Trained<F>, p: &PlannedNetwork, file: String) -> NetworkSummary {
     NetworkSummary {
         name: t.name.clone(),
         base: p.base,
         contexts: p.params.contexts,
         epochs: p.config.epochs,
-        samples: p.data.len(),
+        samples: t.samples,
         neurons: t.network.len(),
         edges: t.network.edge_count(),
         qe_train: t.qe_train(),
@@ -228,6 +321,7 @@ fn summarise<F: Real>(t: &Trained<F>, p: &PlannedNetwork, file: String) -> Netwo
         neurons_per_epoch: t.history.iter().map(|h| h.neurons).collect(),
         file,
         readout: None,
+        prototype_arousal: None,
     }
 }
 
@@ -270,6 +364,46 @@ fn report(loaded: &LoadedScenario, summary: &RunSummary) -> String {
     );
     for n in &summary.networks {
         let _ = writeln!(md, "- {}: {:?}", n.name, n.neurons_per_epoch);
+    }
+    let perceived: Vec<&NetworkSummary> = summary
+        .networks
+        .iter()
+        .filter(|n| n.prototype_arousal.is_some())
+        .collect();
+    if !perceived.is_empty() {
+        let _ = writeln!(
+            md,
+            "\n## Networks on perceived clips\n\nGenerated clips rendered into features, \
+             perceived through the Perception-GWR (the labels of its winner neurons per \
+             chunk) and learned by the network. The paper's excitatory core holds only \
+             prototypes with arousal A > 0.3, its inhibitory core only A < 0.05.\n"
+        );
+        let _ = writeln!(
+            md,
+            "| network | samples | neurons | lowest A | highest A | A > 0.3 | A < 0.05 |"
+        );
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+        for n in perceived {
+            if let Some(a) = n.prototype_arousal {
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {} | {:.3} | {:.3} | {:.0} % | {:.0} % |",
+                    n.name,
+                    n.samples,
+                    n.neurons,
+                    a.min,
+                    a.max,
+                    100.0 * a.above_0_3,
+                    100.0 * a.below_0_05
+                );
+            }
+        }
+        let _ = writeln!(
+            md,
+            "\nClips start from a neutral expression (their onset), so a core learns some \
+             near-neutral prototypes too; the table shows how far this run is from the \
+             paper's clean separation."
+        );
     }
     let labelled: Vec<&NetworkSummary> = summary
         .networks

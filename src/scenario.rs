@@ -9,6 +9,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use affcore_components::clips::ArousalBand;
 use affcore_components::decay::{INITIAL_STATE, decay_trajectory};
 use affcore_components::gwr::{
     GwrParams, ParamBase, ParamOverrides, Samples, Seeding, TrainConfig,
@@ -97,6 +98,32 @@ pub enum DataSource {
     /// the MCCNN's features); the trained neurons are labelled by a readout
     /// fitted on other people's features.
     Features(FeaturesSpec),
+    /// Generated clips perceived through a trained Perception-GWR: per chunk
+    /// the arousal-valence labels of its winner neurons (the input of the
+    /// social-conditioning core).
+    Perceived(PerceivedSpec),
+}
+
+/// Parameters of a perceived-clips data set.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PerceivedSpec {
+    /// The network (earlier in the file, trained on `features`) to perceive with.
+    pub through: String,
+    /// Number of clips.
+    pub clips: usize,
+    /// The clips' arousal band: `high`, `low` or `any`.
+    pub arousal: ArousalBand,
+    /// Chunks of 500 ms per clip.
+    #[serde(default = "default_chunks")]
+    pub chunks: usize,
+    /// Winner neurons per chunk (the paper uses 2).
+    #[serde(default = "two")]
+    pub winners: usize,
+}
+
+fn default_chunks() -> usize {
+    16
 }
 
 /// Parameters of a synthetic-feature data set.
@@ -200,12 +227,35 @@ pub struct PlannedNetwork {
     pub base: ParamBase,
     /// Its final parameters.
     pub params: GwrParams,
-    /// Its data, in double precision.
-    pub data: Arc<Samples<f64>>,
+    /// Its data.
+    pub data: PlannedData,
     /// Epochs, order and seed.
     pub config: TrainConfig,
     /// For synthetic features: label the neurons with a fitted readout.
     pub readout: Option<ReadoutPlan>,
+}
+
+/// A network's training data: ready now, or made from another network's
+/// output once that network is trained.
+#[derive(Clone, Debug)]
+pub enum PlannedData {
+    /// Samples in double precision.
+    Samples(Arc<Samples<f64>>),
+    /// Clips to perceive through a trained network.
+    Perceived(PerceivedPlan),
+}
+
+/// Clips to perceive through a trained Perception-GWR.
+#[derive(Clone, Debug)]
+pub struct PerceivedPlan {
+    /// The perceiving network's name.
+    pub through: String,
+    /// What to generate and how many winners to read.
+    pub spec: PerceivedSpec,
+    /// Seed of the scenario's feature space.
+    pub space_seed: u64,
+    /// Seed of the clips and their rendering.
+    pub seed: u64,
 }
 
 /// How a network trained on synthetic features gets its labels.
@@ -251,9 +301,46 @@ impl LoadedScenario {
                 .validate()
                 .with_context(|| format!("{}: field `params`", at()))?;
             let data_seed = derive_seed(seed, &format!("{}/data", spec.name));
-            let data = self
-                .load_data(&spec.data, seed, data_seed)
-                .with_context(|| format!("{}: field `data`", at()))?;
+            let data = match &spec.data {
+                DataSource::Perceived(p) => {
+                    let labelled = planned
+                        .iter()
+                        .any(|n| n.name == p.through && n.readout.is_some());
+                    if !labelled {
+                        bail!(
+                            "{}: field `data.perceived.through` = {:?}: must name an earlier \
+                             network trained on `features`",
+                            at(),
+                            p.through
+                        );
+                    }
+                    if p.clips == 0 || p.chunks == 0 || p.winners == 0 {
+                        bail!(
+                            "{}: field `data.perceived`: clips, chunks and winners must be at least 1",
+                            at()
+                        );
+                    }
+                    PlannedData::Perceived(PerceivedPlan {
+                        through: p.through.clone(),
+                        spec: p.clone(),
+                        space_seed: derive_seed(seed, "feature-space"),
+                        seed: data_seed,
+                    })
+                }
+                source => {
+                    let data = self
+                        .load_data(source, seed, data_seed)
+                        .with_context(|| format!("{}: field `data`", at()))?;
+                    if data.len() < 2 {
+                        bail!(
+                            "{}: field `data` has {} samples; a map needs at least 2",
+                            at(),
+                            data.len()
+                        );
+                    }
+                    PlannedData::Samples(Arc::new(data))
+                }
+            };
             let readout = match &spec.data {
                 DataSource::Features(f) => Some(ReadoutPlan {
                     space_seed: derive_seed(seed, "feature-space"),
@@ -262,18 +349,11 @@ impl LoadedScenario {
                 }),
                 _ => None,
             };
-            if data.len() < 2 {
-                bail!(
-                    "{}: field `data` has {} samples; a map needs at least 2",
-                    at(),
-                    data.len()
-                );
-            }
             planned.push(PlannedNetwork {
                 name: spec.name.clone(),
                 base: spec.base,
                 params,
-                data: Arc::new(data),
+                data,
                 config: TrainConfig {
                     epochs: spec.epochs,
                     shuffle: spec.shuffle,
@@ -316,6 +396,12 @@ impl LoadedScenario {
                     b.dim,
                     gaussian_blobs(b.centers, b.points, b.dim, b.spread, seed),
                 )?)
+            }
+            DataSource::Perceived(p) => {
+                bail!(
+                    "perceived data needs the trained network `{}` first",
+                    p.through
+                )
             }
             DataSource::Features(f) => {
                 if f.persons == 0 {

@@ -44,6 +44,8 @@ pub struct Trained<F: Real> {
     pub history: Vec<EpochStats>,
     /// Mean distance of each sample to the nearest weight after training.
     pub qe: f64,
+    /// Samples per epoch.
+    pub samples: usize,
 }
 
 impl<F: Real> Trained<F> {
@@ -129,6 +131,7 @@ pub fn train_in_world<F: Real>(
             network,
             history: stream.history,
             qe,
+            samples: stream.data.len(),
         });
     }
     Ok(out)

@@ -145,6 +145,8 @@ fn the_default_run_trains_the_declared_networks() {
         names,
         [
             "perception-gwr",
+            "social-conditioning-excitatory",
+            "social-conditioning-inhibitory",
             "time-perception-patient",
             "time-perception-impatient",
             "blobs-reference"
@@ -152,9 +154,24 @@ fn the_default_run_trains_the_declared_networks() {
     );
     // The patient core under the paper's table: grows, then is pruned back to two.
     assert_eq!(
-        (nets[1]["neurons"].as_u64(), nets[1]["edges"].as_u64()),
+        (nets[3]["neurons"].as_u64(), nets[3]["edges"].as_u64()),
         (Some(2), Some(1))
     );
+    // Social conditioning: most excitatory prototypes are high-arousal, most
+    // inhibitory ones low-arousal.
+    assert!(
+        nets[1]["prototype_arousal"]["above_0_3"]
+            .as_f64()
+            .expect("share")
+            > 0.5
+    );
+    assert!(
+        nets[2]["prototype_arousal"]["below_0_05"]
+            .as_f64()
+            .expect("share")
+            > 0.5
+    );
+    assert!(nets[0].get("prototype_arousal").is_none());
     for n in nets {
         let file = dir.join("out").join(n["file"].as_str().expect("file"));
         affcore::netfile::load::<f32>(&file).expect("saved network loads");

@@ -110,3 +110,62 @@ fn ccc_matches_its_definition() {
     );
     assert!(ccc(&x, &y[..4]).is_err());
 }
+
+#[test]
+fn clips_follow_their_arousal_band_and_envelope() {
+    use affcore_components::clips::{ArousalBand, generate_clips};
+    for (band, lo, hi) in [
+        (ArousalBand::High, 0.4, 1.0),
+        (ArousalBand::Low, -1.0, -0.2),
+        (ArousalBand::Any, -1.0, 1.0),
+    ] {
+        let clips = generate_clips(30, band, 16, 7, 3);
+        assert_eq!(clips, generate_clips(30, band, 16, 7, 3), "seeded");
+        assert_eq!(clips.len(), 30);
+        assert_eq!(clips[4].person, 11);
+        for clip in &clips {
+            assert!(
+                (lo..=hi).contains(&clip.target[0]),
+                "{band:?} {:?}",
+                clip.target
+            );
+            assert_eq!(clip.chunks.len(), 16);
+            assert!(clip.chunks.iter().flatten().all(|v| v.abs() <= 1.0));
+            // Onset near neutral, apex near the target.
+            let (first, apex) = (clip.chunks[0], clip.chunks[8]);
+            assert!(first[0].abs() < 0.3, "{first:?}");
+            assert!(
+                (apex[0] - clip.target[0]).abs() < 0.25,
+                "{apex:?} vs {:?}",
+                clip.target
+            );
+        }
+    }
+}
+
+#[test]
+fn perceiving_a_clip_reads_the_winners_labels() {
+    use affcore_components::clips::{ArousalBand, generate_clips};
+    use affcore_components::gwr::{GwrParams, Network};
+    use affcore_components::perception::perceive_clip;
+    // A two-neuron map labelled (+0.5, 0) and (-0.5, 0).
+    let space = FeatureSpace::new(1);
+    let (features, _) = labelled_features(&space, 0, 2, 2, 9);
+    let mut net = Network::<f64>::from_seeds(
+        GwrParams::reference(),
+        2,
+        &features[..FEATURE_DIM],
+        &features[FEATURE_DIM..],
+    )
+    .expect("seeds");
+    net.set_label(0, &[0.5, 0.0]);
+    net.set_label(1, &[-0.5, 0.0]);
+    let clip = &generate_clips(1, ArousalBand::High, 5, 0, 4)[0];
+    let perceived = perceive_clip(&space, clip, &net, 2, 8);
+    assert_eq!(perceived.len(), 10, "two winners for each of five chunks");
+    for pair in perceived.chunks_exact(2) {
+        assert_ne!(pair[0], pair[1], "the two winners are different neurons");
+        assert!(pair.iter().all(|l| *l == [0.5, 0.0] || *l == [-0.5, 0.0]));
+    }
+    assert_eq!(perceived, perceive_clip(&space, clip, &net, 2, 8), "seeded");
+}

@@ -6,6 +6,7 @@
 //! contiguous neuron storage). The `ecs` feature adds the component types
 //! that the systems crate schedules; this crate does no I/O.
 
+pub mod clips;
 pub mod decay;
 #[cfg(feature = "ecs")]
 pub mod ecs;

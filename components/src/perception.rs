@@ -277,3 +277,31 @@ pub fn labelled_features(
     }
     (features, labels)
 }
+
+/// Perceives a clip as the paper's pipeline does: each chunk's expression is
+/// rendered into a feature, and the `winners` Perception-GWR neurons nearest
+/// to it give their arousal-valence labels. Returns the labels, chunk after
+/// chunk (`winners` per chunk). The network must carry 2-d labels.
+pub fn perceive_clip<F: crate::Real>(
+    space: &FeatureSpace,
+    clip: &crate::clips::Clip,
+    perception: &crate::gwr::Network<F>,
+    winners: usize,
+    seed: u64,
+) -> Vec<[f64; 2]> {
+    let person = Person::sample(clip.person);
+    let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(seed, "perceive"));
+    let mut feature = vec![0.0; FEATURE_DIM];
+    let mut query = vec![F::ZERO; FEATURE_DIM];
+    let mut out = Vec::with_capacity(clip.chunks.len() * winners);
+    for &av in &clip.chunks {
+        space.render(av, &person, &mut rng, &mut feature);
+        for (q, f) in query.iter_mut().zip(&feature) {
+            *q = F::from_f64(*f);
+        }
+        for n in perception.nearest(&query, winners) {
+            out.push([n.label[0].to_f64(), n.label[1].to_f64()]);
+        }
+    }
+    out
+}
