@@ -207,3 +207,21 @@ fn check_refuses_an_unknown_field_with_its_line() {
         "{err}"
     );
 }
+
+#[test]
+fn the_default_run_is_identical_with_one_and_two_threads() {
+    let dir = temp_dir("cli-default-determinism");
+    ok(&affcore(&["run", "--threads", "1", "--out", "one"], &dir));
+    ok(&affcore(&["run", "--threads", "2", "--out", "two"], &dir));
+    let mut files: Vec<_> = std::fs::read_dir(dir.join("one"))
+        .expect("outputs")
+        .map(|e| e.expect("entry").file_name())
+        .collect();
+    files.sort();
+    assert!(files.len() >= 8, "{files:?}");
+    for f in files {
+        let a = std::fs::read(dir.join("one").join(&f)).expect("reads");
+        let b = std::fs::read(dir.join("two").join(&f)).expect("reads");
+        assert!(a == b, "{f:?} differs between 1 and 2 threads");
+    }
+}
