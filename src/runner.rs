@@ -16,7 +16,6 @@ use affcore_components::gwr::{Network, ParamBase, Samples};
 use affcore_components::perception::{
     FEATURE_DIM, FeatureSpace, Readout, labelled_features, perceive_clip,
 };
-use affcore_components::stats::ccc;
 use anyhow::{Context, Result};
 use serde::Serialize;
 
@@ -120,13 +119,7 @@ fn label_with_readout<F: Real>(
     let (x, y) = labelled_features(&space, plan.persons, plan.persons, fit_n, plan.seed);
     let readout = Readout::fit(&x, FEATURE_DIM, &y, 1e-3)?;
     let (tx, ty) = labelled_features(&space, 2 * plan.persons, 8, 2000, plan.seed ^ 1);
-    let predicted: Vec<[f64; 2]> = tx
-        .chunks_exact(FEATURE_DIM)
-        .map(|f| readout.apply(f))
-        .collect();
-    let column = |v: &[[f64; 2]], c: usize| v.iter().map(|p| p[c]).collect::<Vec<f64>>();
-    let ccc_arousal = ccc(&column(&predicted, 0), &column(&ty, 0))?;
-    let ccc_valence = ccc(&column(&predicted, 1), &column(&ty, 1))?;
+    let [ccc_arousal, ccc_valence] = readout.concordance(&tx, &ty)?;
     network.relabel(|w, label| {
         let av = readout.apply(w);
         label[0] = F::from_f64(av[0]);

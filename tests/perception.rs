@@ -7,16 +7,6 @@ use affcore_components::stats::ccc;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 
-fn generate(
-    space: &FeatureSpace,
-    first: u64,
-    persons: u64,
-    n: usize,
-    seed: u64,
-) -> (Vec<f64>, Vec<[f64; 2]>) {
-    labelled_features(space, first, persons, n, seed)
-}
-
 #[test]
 fn least_squares_recovers_a_linear_readout_exactly() {
     let dim = 6;
@@ -71,16 +61,10 @@ fn the_feature_space_is_seeded_bounded_and_personal() {
 #[test]
 fn a_fitted_readout_generalises_to_new_people() {
     let space = FeatureSpace::new(2020);
-    let (train_x, train_y) = generate(&space, 0, 24, 6000, 1);
-    let (test_x, test_y) = generate(&space, 100, 8, 2000, 2);
+    let (train_x, train_y) = labelled_features(&space, 0, 24, 6000, 1);
+    let (test_x, test_y) = labelled_features(&space, 100, 8, 2000, 2);
     let readout = Readout::fit(&train_x, FEATURE_DIM, &train_y, 1e-3).expect("fits");
-    let predicted: Vec<[f64; 2]> = test_x
-        .chunks_exact(FEATURE_DIM)
-        .map(|f| readout.apply(f))
-        .collect();
-    let column = |v: &[[f64; 2]], c: usize| v.iter().map(|p| p[c]).collect::<Vec<f64>>();
-    let arousal = ccc(&column(&predicted, 0), &column(&test_y, 0)).expect("ccc");
-    let valence = ccc(&column(&predicted, 1), &column(&test_y, 1)).expect("ccc");
+    let [arousal, valence] = readout.concordance(&test_x, &test_y).expect("ccc");
     eprintln!("held-out CCC: arousal {arousal:.3}, valence {valence:.3}");
     assert!(
         arousal > 0.8 && valence > 0.8,

@@ -171,6 +171,24 @@ impl Readout {
         out
     }
 
+    /// The concordance correlation coefficient (arousal, valence) of the
+    /// readout's predictions for `features` (row-major) against `labels`.
+    pub fn concordance(
+        &self,
+        features: &[f64],
+        labels: &[[f64; 2]],
+    ) -> Result<[f64; 2], crate::stats::StatsError> {
+        let predicted: Vec<[f64; 2]> = features
+            .chunks_exact(self.dim())
+            .map(|f| self.apply(f))
+            .collect();
+        let column = |v: &[[f64; 2]], c: usize| v.iter().map(|p| p[c]).collect::<Vec<f64>>();
+        Ok([
+            crate::stats::ccc(&column(&predicted, 0), &column(labels, 0))?,
+            crate::stats::ccc(&column(&predicted, 1), &column(labels, 1))?,
+        ])
+    }
+
     /// Least squares (with ridge penalty `ridge` on the weights, not the
     /// bias) of `labels` on `features` (row-major, `dim` values a row),
     /// solved through the Cholesky factor of the normal equations.
