@@ -302,3 +302,39 @@ fn a_trained_stream_keeps_its_entities_through_end_of_training_removal() {
         Some(&pure)
     );
 }
+
+#[test]
+fn a_network_without_input_does_not_step() {
+    use affcore_components::ecs::TrainingStream;
+    use affcore_components::gwr::{EpochOrder, Seeding, seed_network};
+    init_pools();
+    let mut world = World::new();
+    let mut schedule = test_schedule();
+    let samples = Arc::new(data("gwr-blobs.csv"));
+    let mut order = EpochOrder::new(samples.len(), false, 0);
+    let params = GwrParams::reference();
+    let net = seed_network(params, 0, &samples, &mut order, Seeding::FirstTwo).expect("seeds");
+    let entity = world
+        .spawn((
+            GwrNetwork::from_network(net),
+            TrainingStream::new(Arc::clone(&samples), 1, order),
+            GwrStep::<f64>::default(),
+        ))
+        .id();
+    for _ in 0..100 {
+        schedule.run(&mut world);
+    }
+    // Freeze the map mid-epoch: without its stream it must not change.
+    world.entity_mut(entity).remove::<TrainingStream<f64>>();
+    let frozen = world
+        .get::<GwrNetwork<f64>>(entity)
+        .and_then(|g| g.network().cloned());
+    for _ in 0..10 {
+        schedule.run(&mut world);
+    }
+    let after = world
+        .get::<GwrNetwork<f64>>(entity)
+        .and_then(|g| g.network().cloned());
+    assert_eq!(frozen, after);
+    assert!(!world.get::<GwrStep<f64>>(entity).expect("step").active);
+}

@@ -32,6 +32,13 @@ macro_rules! for_each_network {
     }};
 }
 
+/// Feed: clears every network's step, so that a network with no input this
+/// tick (an empty queue, a finished or removed stream: a frozen map) does
+/// not step again on an old sample.
+pub fn reset_steps<F: Real>(mut steps: Query<&mut GwrStep<F>>) {
+    for_each_network!(steps, |mut step| step.reset());
+}
+
 /// The networks that train on a data set through a [`TrainingStream`].
 pub type BatchNetworks<'w, 's, F> = Query<
     'w,
@@ -48,7 +55,6 @@ pub type BatchNetworks<'w, 's, F> = Query<
 /// the neurons of networks added with storage their entities.
 pub fn feed_training_streams<F: Real>(mut commands: Commands, mut networks: BatchNetworks<F>) {
     for_each_network!(networks, |(_, network, stream, mut step)| {
-        step.reset();
         if stream.is_finished() || network.network().is_none() {
             return;
         }
@@ -82,7 +88,6 @@ pub type OnlineNetworks<'w, 's, F> = Query<
 /// two samples seed an unseeded network, whose two neurons get entities.
 pub fn feed_sample_queues<F: Real>(mut commands: Commands, mut networks: OnlineNetworks<F>) {
     for_each_network!(networks, |(_, mut network, mut queue, mut step)| {
-        step.reset();
         while let Some(x) = queue.0.pop_front() {
             if let Some(net) = network.network() {
                 match net.check_sample(&x) {

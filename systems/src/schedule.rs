@@ -60,7 +60,11 @@ pub fn add_gwr_systems<F: Real>(schedule: &mut Schedule) {
             .chain(),
     );
     schedule.add_systems((
-        (feed_training_streams::<F>, feed_sample_queues::<F>)
+        (
+            reset_steps::<F>,
+            feed_training_streams::<F>,
+            feed_sample_queues::<F>,
+        )
             .chain()
             .in_set(Feed),
         compute_context::<F>.in_set(Context),
