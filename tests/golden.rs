@@ -1,4 +1,4 @@
-//! The golden cases of `spec/gwr.md`, in f64, from an independent
+//! The golden cases of the GWR specification, in f64, from an independent
 //! implementation: neuron and edge counts exactly, errors to 1e-6. Each case
 //! runs both World-free and through the ECS schedule.
 

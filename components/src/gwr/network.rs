@@ -5,9 +5,9 @@
 //! (context, search, aging, insertion or adaptation, pruning, isolated-neuron
 //! removal); [`Network::step`] runs the same functions in the same order, so
 //! the math is usable without a World and both paths give identical maps.
-//! The order within a step is the one `spec/gwr.md` fixes: global context,
-//! distances, b and s, P <- W_b, aging, then insertion or update, then
-//! per-step pruning and per-step isolated removal.
+//! The order within a step is the one the GWR specification fixes: global
+//! context, distances, b and s, P <- W_b, aging, then insertion or update,
+//! then per-step pruning and per-step isolated removal.
 
 use super::edges::{EdgeGraph, remove_rows};
 use super::kernel::{Winners, nearest_weight, squared_euclidean, winners};
