@@ -62,6 +62,27 @@ fn assert_entities_match(world: &mut World, net: Entity) {
     assert_eq!(owned, len, "no neuron entity outlives its neuron");
 }
 
+/// A network seeded from samples 0 and 1 that trains on `samples` in file
+/// order for `epochs` epochs.
+fn spawn_stream(
+    world: &mut World,
+    params: GwrParams,
+    samples: &Arc<Samples<f64>>,
+    epochs: usize,
+) -> Entity {
+    use affcore_components::ecs::TrainingStream;
+    use affcore_components::gwr::{EpochOrder, Seeding, seed_network};
+    let mut order = EpochOrder::new(samples.len(), false, 0);
+    let net = seed_network(params, 0, samples, &mut order, Seeding::FirstTwo).expect("seeds");
+    world
+        .spawn((
+            GwrNetwork::from_network(net),
+            TrainingStream::new(Arc::clone(samples), epochs, order),
+            GwrStep::<f64>::default(),
+        ))
+        .id()
+}
+
 fn feed_and_drain(
     world: &mut World,
     schedule: &mut Schedule,
@@ -240,7 +261,6 @@ fn many_networks_in_parallel_match_each_alone() {
 #[test]
 fn a_trained_stream_keeps_its_entities_through_end_of_training_removal() {
     use affcore_components::ecs::TrainingStream;
-    use affcore_components::gwr::{EpochOrder, Seeding, seed_network};
     init_pools();
     let mut world = World::new();
     let mut schedule = test_schedule();
@@ -251,15 +271,7 @@ fn a_trained_stream_keeps_its_entities_through_end_of_training_removal() {
         ..GwrParams::reference()
     };
     let samples = Arc::new(data("gwr-blobs.csv"));
-    let mut order = EpochOrder::new(samples.len(), false, 0);
-    let net = seed_network(params, 0, &samples, &mut order, Seeding::FirstTwo).expect("seeds");
-    let entity = world
-        .spawn((
-            GwrNetwork::from_network(net),
-            TrainingStream::new(Arc::clone(&samples), 2, order),
-            GwrStep::<f64>::default(),
-        ))
-        .id();
+    let entity = spawn_stream(&mut world, params, &samples, 2);
     let ticks = 2 * samples.len();
     for tick in 0..ticks {
         if tick + 1 == ticks {
@@ -306,21 +318,11 @@ fn a_trained_stream_keeps_its_entities_through_end_of_training_removal() {
 #[test]
 fn a_network_without_input_does_not_step() {
     use affcore_components::ecs::TrainingStream;
-    use affcore_components::gwr::{EpochOrder, Seeding, seed_network};
     init_pools();
     let mut world = World::new();
     let mut schedule = test_schedule();
     let samples = Arc::new(data("gwr-blobs.csv"));
-    let mut order = EpochOrder::new(samples.len(), false, 0);
-    let params = GwrParams::reference();
-    let net = seed_network(params, 0, &samples, &mut order, Seeding::FirstTwo).expect("seeds");
-    let entity = world
-        .spawn((
-            GwrNetwork::from_network(net),
-            TrainingStream::new(Arc::clone(&samples), 1, order),
-            GwrStep::<f64>::default(),
-        ))
-        .id();
+    let entity = spawn_stream(&mut world, GwrParams::reference(), &samples, 1);
     for _ in 0..100 {
         schedule.run(&mut world);
     }
