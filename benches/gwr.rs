@@ -9,6 +9,9 @@
 //!   schedule, whose difference is the ECS bookkeeping per step.
 //! - `train_perception_size`: training on 20,000 samples x 200 dims for 50
 //!   epochs with the paper preset, the Perception-GWR's workload.
+//! - `crowd_tick`: one tick of 1,000 small online Gamma-GWRs (2-d, K = 10,
+//!   mood-sized), each learning one sample: the parallel path across
+//!   networks. Run it with `AFFCORE_BENCH_THREADS=1` and `=2` to compare.
 //!
 //! The networks are fixed (a_T = 0 never inserts), so every iteration does
 //! the same work.
@@ -22,7 +25,13 @@ use bevy_ecs::world::World;
 use divan::Bencher;
 
 fn main() {
-    affcore::threads::init_threads(Some(1));
+    // One thread unless AFFCORE_BENCH_THREADS says otherwise (`crowd_tick`
+    // compares 1 and 2).
+    let threads = std::env::var("AFFCORE_BENCH_THREADS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1);
+    affcore::threads::init_threads(Some(threads));
     divan::main();
 }
 
@@ -219,4 +228,58 @@ fn perception_size_data() -> Samples<f32> {
         .map(|v| v as f32)
         .collect();
     Samples::new(200, values).expect("rows")
+}
+
+/// One tick of 1,000 online mood-sized networks (2-d, K = 10, 40 neurons),
+/// each with one queued sample.
+#[divan::bench]
+fn crowd_tick(bencher: Bencher) {
+    const NETWORKS: usize = 1000;
+    let mut world = World::new();
+    let params = GwrParams {
+        contexts: 10,
+        activation_threshold: 0.0,
+        ..PaperModel::Mood.params()
+    };
+    let entities: Vec<_> = (0..NETWORKS)
+        .map(|i| {
+            let mut net = fixed_network(40, 2, 10);
+            // Each network its own weights, so the work is not identical.
+            net = Network::from_parts(
+                params,
+                2,
+                0,
+                net.weights().iter().map(|w| w + 0.001 * i as f32).collect(),
+                net.habituation().to_vec(),
+                Vec::new(),
+                &net.edges()
+                    .edges()
+                    .iter()
+                    .map(|e| (e.a, e.b, e.age))
+                    .collect::<Vec<_>>(),
+                net.previous_bmu().to_vec(),
+            )
+            .expect("valid");
+            world
+                .spawn((
+                    GwrNetwork::from_network(net),
+                    SampleQueue::<f32>::default(),
+                    GwrStep::<f32>::default(),
+                ))
+                .id()
+        })
+        .collect();
+    let mut schedule = affcore_systems::gwr_step_schedule::<f32>();
+    schedule.run(&mut world);
+    let qs = queries(2, 64);
+    let mut i = 0;
+    bencher.bench_local(|| {
+        i = (i + 1) % qs.len();
+        for &e in &entities {
+            if let Some(mut queue) = world.get_mut::<SampleQueue<f32>>(e) {
+                queue.0.push_back(qs[i].clone());
+            }
+        }
+        schedule.run(&mut world);
+    });
 }
