@@ -39,13 +39,25 @@ fn main() {
 const SHAPES: [(usize, usize, usize); 3] = [(458, 200, 0), (100, 2, 5), (100, 2, 10)];
 
 fn fixed_network(neurons: usize, dim: usize, contexts: usize) -> Network<f32> {
+    fixed_network_of(PaperModel::PerceptionGwr, neurons, dim, contexts, 1)
+}
+
+/// A fixed network with `model`'s parameters (a_T = 0: it never inserts) and
+/// weights drawn with `seed`.
+fn fixed_network_of(
+    model: PaperModel,
+    neurons: usize,
+    dim: usize,
+    contexts: usize,
+    seed: u64,
+) -> Network<f32> {
     let params = GwrParams {
         contexts,
         activation_threshold: 0.0,
-        ..PaperModel::PerceptionGwr.params()
+        ..model.params()
     };
     let rows = contexts + 1;
-    let weights: Vec<f32> = gaussian_blobs(16, neurons * rows, dim, 0.1, 1)
+    let weights: Vec<f32> = gaussian_blobs(16, neurons * rows, dim, 0.1, seed)
         .into_iter()
         .map(|v| v as f32)
         .collect();
@@ -236,30 +248,10 @@ fn perception_size_data() -> Samples<f32> {
 fn crowd_tick(bencher: Bencher) {
     const NETWORKS: usize = 1000;
     let mut world = World::new();
-    let params = GwrParams {
-        contexts: 10,
-        activation_threshold: 0.0,
-        ..PaperModel::Mood.params()
-    };
     let entities: Vec<_> = (0..NETWORKS)
         .map(|i| {
-            let mut net = fixed_network(40, 2, 10);
             // Each network its own weights, so the work is not identical.
-            net = Network::from_parts(
-                params,
-                2,
-                0,
-                net.weights().iter().map(|w| w + 0.001 * i as f32).collect(),
-                net.habituation().to_vec(),
-                Vec::new(),
-                &net.edges()
-                    .edges()
-                    .iter()
-                    .map(|e| (e.a, e.b, e.age))
-                    .collect::<Vec<_>>(),
-                net.previous_bmu().to_vec(),
-            )
-            .expect("valid");
+            let net = fixed_network_of(PaperModel::Mood, 40, 2, 10, 100 + i as u64);
             world
                 .spawn((
                     GwrNetwork::from_network(net),

@@ -120,6 +120,7 @@ fn label_with_readout<F: Real>(
     let readout = Readout::fit(&x, FEATURE_DIM, &y, 1e-3)?;
     let (tx, ty) = labelled_features(&space, 2 * plan.persons, 8, 2000, plan.seed ^ 1);
     let [ccc_arousal, ccc_valence] = readout.concordance(&tx, &ty)?;
+    network.set_label_dim(2);
     network.relabel(|w, label| {
         let av = readout.apply(w);
         label[0] = F::from_f64(av[0]);
@@ -185,7 +186,7 @@ fn job<F: Real>(p: &PlannedNetwork, data: &Samples<f64>) -> TrainJob<F> {
     TrainJob {
         name: p.name.clone(),
         params: p.params,
-        label_dim: if p.readout.is_some() { 2 } else { 0 },
+        label_dim: 0,
         data: Arc::new(data.convert()),
         config: p.config,
     }

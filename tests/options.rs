@@ -222,21 +222,8 @@ fn invalid_parameters_are_named() {
 fn nearest_returns_labels_in_distance_order() {
     let net = blobs(reference(), 1);
     // A label from the weight: here the weight's sum and difference.
-    let mut labelled = Network::from_parts(
-        *net.params(),
-        net.dim(),
-        2,
-        net.weights().to_vec(),
-        net.habituation().to_vec(),
-        vec![0.0; 2 * net.len()],
-        &net.edges()
-            .edges()
-            .iter()
-            .map(|e| (e.a, e.b, e.age))
-            .collect::<Vec<_>>(),
-        net.previous_bmu().to_vec(),
-    )
-    .expect("valid parts");
+    let mut labelled = net.clone();
+    labelled.set_label_dim(2);
     labelled.relabel(|w, label| {
         label[0] = w[0] + w[1];
         label[1] = w[0] - w[1];

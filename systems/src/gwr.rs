@@ -64,10 +64,8 @@ pub fn feed_training_streams<F: Real>(mut commands: Commands, mut networks: Batc
         step.input.extend_from_slice(stream.data.get(index));
         step.active = true;
     });
-    for (owner, mut network, _, _) in &mut networks {
-        if network.needs_spawn {
-            spawn_neuron_entities(&mut commands, owner, &mut network);
-        }
+    for (owner, network, _, _) in &mut networks {
+        spawn_neuron_entities(&mut commands, owner, network);
     }
 }
 
@@ -113,10 +111,8 @@ pub fn feed_sample_queues<F: Real>(mut commands: Commands, mut networks: OnlineN
             }
         }
     });
-    for (owner, mut network, _, _) in &mut networks {
-        if network.needs_spawn {
-            spawn_neuron_entities(&mut commands, owner, &mut network);
-        }
+    for (owner, network, _, _) in &mut networks {
+        spawn_neuron_entities(&mut commands, owner, network);
     }
 }
 
@@ -177,10 +173,8 @@ pub fn insert_neurons<F: Real>(
             step.inserted = Some(r);
         }
     });
-    for (owner, mut network, _) in &mut networks {
-        if network.needs_spawn {
-            spawn_neuron_entities(&mut commands, owner, &mut network);
-        }
+    for (owner, network, _) in &mut networks {
+        spawn_neuron_entities(&mut commands, owner, network);
     }
 }
 
@@ -243,10 +237,8 @@ pub fn remove_isolated_neurons<F: Real>(
         };
         forget_removed(&mut network, &mut step, &removed);
     });
-    for (network, mut step) in &mut networks {
-        if step.has_removals() {
-            despawn_neuron_entities(&mut commands, &network, &mut step, &mut slots);
-        }
+    for (network, step) in &mut networks {
+        despawn_neuron_entities(&mut commands, &network, step, &mut slots);
     }
 }
 
@@ -293,21 +285,23 @@ pub fn finish_epochs<F: Real>(
         }
         forget_removed(&mut network, &mut step, &removed);
     });
-    for (network, _, mut step) in &mut networks {
-        if step.has_removals() {
-            despawn_neuron_entities(&mut commands, &network, &mut step, &mut slots);
-        }
+    for (network, _, step) in &mut networks {
+        despawn_neuron_entities(&mut commands, &network, step, &mut slots);
     }
 }
 
 /// Spawns an entity for every slot that has none (in slot order, so entity
-/// creation is deterministic). Callers check `needs_spawn` first through a
-/// shared reference, so that networks without news are not marked changed.
+/// creation is deterministic). Reads the flag through a shared reference
+/// first, so that networks without news are not marked changed.
 fn spawn_neuron_entities<F: Real>(
     commands: &mut Commands,
     owner: Entity,
-    network: &mut GwrNetwork<F>,
+    mut network: Mut<GwrNetwork<F>>,
 ) {
+    if !network.needs_spawn {
+        return;
+    }
+    let network = &mut *network;
     network.needs_spawn = false;
     for (slot, entity) in network.entities.iter_mut().enumerate() {
         if *entity == Entity::PLACEHOLDER {
@@ -323,9 +317,12 @@ fn spawn_neuron_entities<F: Real>(
 fn despawn_neuron_entities<F: Real>(
     commands: &mut Commands,
     network: &GwrNetwork<F>,
-    step: &mut GwrStep<F>,
+    mut step: Mut<GwrStep<F>>,
     slots: &mut Query<&mut NeuronSlot>,
 ) {
+    if !step.has_removals() {
+        return;
+    }
     for entity in step.despawn.drain(..) {
         commands.entity(entity).despawn();
     }

@@ -373,6 +373,13 @@ impl<F: Real> Network<F> {
         self.labels[start..start + self.label_dim].copy_from_slice(label);
     }
 
+    /// Gives every neuron a label vector of `label_dim` values, all zero
+    /// (for a map trained without labels that a readout will label).
+    pub fn set_label_dim(&mut self, label_dim: usize) {
+        self.label_dim = label_dim;
+        self.labels = vec![F::ZERO; self.len() * label_dim];
+    }
+
     /// Recomputes every label from its neuron's weight (for the
     /// Perception-GWR: the MCCNN output layer applied to the 200-d weight).
     pub fn relabel(&mut self, mut readout: impl FnMut(&[F], &mut [F])) {
@@ -621,12 +628,17 @@ impl<F: Real> Network<F> {
             .map(|i| (squared_euclidean(self.weight(i), x), i))
             .collect();
         let k = k.min(all.len());
-        all.sort_by(|a, b| {
+        let order = |a: &(F, u32), b: &(F, u32)| {
             a.0.partial_cmp(&b.0)
                 .unwrap_or(std::cmp::Ordering::Equal)
                 .then(a.1.cmp(&b.1))
-        });
+        };
+        // Per-chunk queries ask for 2 of hundreds: select, then sort the k.
+        if k > 0 && k < all.len() {
+            all.select_nth_unstable_by(k - 1, order);
+        }
         all.truncate(k);
+        all.sort_by(order);
         all.into_iter()
             .map(|(sq, index)| Nearest {
                 index,
