@@ -9,8 +9,10 @@
 //! point one way (components <- systems <- this crate).
 
 pub mod csv;
+pub mod mood_experiment;
 pub mod netfile;
 pub mod output;
+pub mod plots;
 pub mod progress;
 pub mod runner;
 pub mod scenario;

@@ -14,11 +14,16 @@ use affcore_components::Real;
 use affcore_components::clips::generate_clips;
 use affcore_components::gwr::{Network, ParamBase, Samples};
 use affcore_components::perception::{
-    FEATURE_DIM, FeatureSpace, Readout, labelled_features, perceive_clip,
+    FEATURE_DIM, FeatureSpace, PerceptionModel, Readout, labelled_features, perceive_clip,
 };
+use affcore_components::synth::derive_seed;
 use anyhow::{Context, Result};
 use serde::Serialize;
 
+use crate::mood_experiment::{
+    ExperimentNetworks, MoodExperimentSpec, MoodResults, report_section, run_sessions,
+    write_outputs,
+};
 use crate::netfile;
 use crate::output::write_atomic;
 use crate::scenario::{
@@ -113,7 +118,7 @@ fn label_with_readout<F: Real>(
     samples: usize,
     out: &Path,
     name: &str,
-) -> Result<ReadoutSummary> {
+) -> Result<(ReadoutSummary, Readout)> {
     let space = FeatureSpace::new(plan.space_seed);
     let fit_n = samples.clamp(4000, 8000);
     let (x, y) = labelled_features(&space, plan.persons, plan.persons, fit_n, plan.seed);
@@ -137,11 +142,14 @@ fn label_with_readout<F: Real>(
     })?;
     let path = out.join(&file);
     write_atomic(&path, &json).with_context(|| format!("{}: cannot write", path.display()))?;
-    Ok(ReadoutSummary {
-        ccc_arousal,
-        ccc_valence,
-        file,
-    })
+    Ok((
+        ReadoutSummary {
+            ccc_arousal,
+            ccc_valence,
+            file,
+        },
+        readout,
+    ))
 }
 
 /// What a run produced.
@@ -155,6 +163,10 @@ pub struct RunSummary {
     pub precision: &'static str,
     /// One entry per network, in scenario order.
     pub networks: Vec<NetworkSummary>,
+    /// The mood-under-cores experiment, if the scenario has one (also in
+    /// `results.json`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mood_experiment: Option<MoodResults>,
 }
 
 /// Runs a scenario and writes its outputs; returns the summary and the
@@ -195,7 +207,7 @@ fn job<F: Real>(p: &PlannedNetwork, data: &Samples<f64>) -> TrainJob<F> {
 /// The 2-d samples of perceived clips: the winner labels of every chunk.
 fn perceived_samples<F: Real>(plan: &PerceivedPlan, through: &Network<F>) -> Result<Samples<f64>> {
     let spec = &plan.spec;
-    let space = FeatureSpace::new(plan.space_seed);
+    let space = Arc::new(FeatureSpace::new(plan.space_seed));
     // People 10,000 and up: nobody whose features trained or fitted anything.
     let clips = generate_clips(spec.clips, spec.arousal, spec.chunks, 10_000, plan.seed);
     let mut values = Vec::with_capacity(spec.clips * spec.chunks * spec.winners * 2);
@@ -217,8 +229,7 @@ fn run_typed<F: Real>(
 ) -> Result<RunSummary> {
     // Wave 1: networks with data of their own; wave 2: networks that learn
     // what a wave-1 network perceives.
-    let mut done: Vec<Option<(Trained<F>, Option<ReadoutSummary>)>> =
-        (0..planned.len()).map(|_| None).collect();
+    let mut done: Vec<Option<TrainedEntry<F>>> = (0..planned.len()).map(|_| None).collect();
     for wave in 0..2 {
         let mut indices = Vec::new();
         let mut jobs = Vec::new();
@@ -261,10 +272,18 @@ fn run_typed<F: Real>(
             done[i] = Some((t, readout));
         }
     }
+    let mood_experiment = match &loaded.scenario.mood_experiment {
+        Some(spec) => Some(
+            mood_experiment::<F>(spec, planned, &done, seed, out, progress)
+                .context("the mood experiment")?,
+        ),
+        None => None,
+    };
     let mut networks = Vec::with_capacity(planned.len());
     for (p, entry) in planned.iter().zip(done) {
         let (t, readout) =
             entry.with_context(|| format!("network `{}` was not trained", p.name))?;
+        let readout = readout.map(|(summary, _)| summary);
         let file = format!("{}.gwr.json", t.name);
         netfile::save(&t.network, &out.join(&file))?;
         let prototype_arousal = match p.data {
@@ -282,7 +301,58 @@ fn run_typed<F: Real>(
         seed,
         precision: F::NAME,
         networks,
+        mood_experiment,
     })
+}
+
+/// A trained network and, for networks on synthetic features, its readout.
+type TrainedEntry<F> = (Trained<F>, Option<(ReadoutSummary, Readout)>);
+type Done<F> = [Option<TrainedEntry<F>>];
+
+/// Runs the mood experiment on the trained networks and writes its outputs.
+fn mood_experiment<F: Real>(
+    spec: &MoodExperimentSpec,
+    planned: &[PlannedNetwork],
+    done: &Done<F>,
+    seed: u64,
+    out: &Path,
+    progress: bool,
+) -> Result<MoodResults> {
+    let get = |name: &str| -> Result<&TrainedEntry<F>> {
+        planned
+            .iter()
+            .position(|p| p.name == name)
+            .and_then(|i| done[i].as_ref())
+            .with_context(|| format!("network `{name}` is not trained"))
+    };
+    let (perception, readout) = get(&spec.perception)?;
+    let readout = readout
+        .as_ref()
+        .map(|(_, r)| r.clone())
+        .with_context(|| format!("network `{}` has no readout", spec.perception))?;
+    let core = |name: &str| -> Result<Network<F>> { Ok(get(name)?.0.network.clone()) };
+    let networks = ExperimentNetworks {
+        perception: Arc::new(PerceptionModel {
+            network: perception.network.clone(),
+            readout,
+        }),
+        time: [core(&spec.patient)?, core(&spec.impatient)?],
+        social: [core(&spec.excitatory)?, core(&spec.inhibitory)?],
+    };
+    let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
+    let bar = crate::progress::bar(progress, "chunks");
+    let run = run_sessions(
+        spec,
+        &networks,
+        &space,
+        derive_seed(seed, "mood-experiment"),
+        |done, total| {
+            bar.set_length(total);
+            bar.set_position(done);
+        },
+    )?;
+    bar.finish_and_clear();
+    write_outputs(out, spec, &run, &networks)
 }
 
 /// The spread of arousal (weight row 0, value 0) over the neurons.
@@ -425,6 +495,9 @@ fn report(loaded: &LoadedScenario, summary: &RunSummary) -> String {
                 );
             }
         }
+    }
+    if let Some(results) = &summary.mood_experiment {
+        md.push_str(&report_section(results));
     }
     md
 }

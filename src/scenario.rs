@@ -54,6 +54,9 @@ pub struct Scenario {
     /// The networks to train.
     #[serde(default, rename = "network")]
     pub networks: Vec<NetworkSpec>,
+    /// The mood-under-cores experiment, run on networks of this scenario.
+    #[serde(default, rename = "mood-experiment")]
+    pub mood_experiment: Option<crate::mood_experiment::MoodExperimentSpec>,
 }
 
 /// One network of a scenario.
@@ -362,6 +365,31 @@ impl LoadedScenario {
                 },
                 readout,
             });
+        }
+        if let Some(experiment) = &self.scenario.mood_experiment {
+            experiment
+                .validate()
+                .with_context(|| format!("{source}: section `mood-experiment`"))?;
+            for (field, name) in experiment.network_refs() {
+                let Some(network) = planned.iter().find(|p| p.name == name) else {
+                    bail!("{source}: field `mood-experiment.{field}` = {name:?}: no such network");
+                };
+                let fits = match (field, &network.data) {
+                    ("perception", _) => network.readout.is_some(),
+                    (_, PlannedData::Samples(data)) => data.dim() == 2,
+                    (_, PlannedData::Perceived(_)) => true,
+                };
+                if !fits {
+                    bail!(
+                        "{source}: field `mood-experiment.{field}` = {name:?}: {}",
+                        if field == "perception" {
+                            "must be a network trained on `features`"
+                        } else {
+                            "must be a network of 2-d arousal-valence data"
+                        }
+                    );
+                }
+            }
         }
         Ok(planned)
     }

@@ -133,7 +133,7 @@ fn perceiving_a_clip_reads_the_winners_labels() {
     use affcore_components::gwr::{GwrParams, Network};
     use affcore_components::perception::perceive_clip;
     // A two-neuron map labelled (+0.5, 0) and (-0.5, 0).
-    let space = FeatureSpace::new(1);
+    let space = std::sync::Arc::new(FeatureSpace::new(1));
     let (features, _) = labelled_features(&space, 0, 2, 2, 9);
     let mut net = Network::<f64>::from_seeds(
         GwrParams::reference(),

@@ -6,13 +6,19 @@
 //! contiguous neuron storage). The `ecs` feature adds the component types
 //! that the systems crate schedules; this crate does no I/O.
 
+pub mod affect;
+pub mod affective_core;
 pub mod clips;
 pub mod decay;
 #[cfg(feature = "ecs")]
 pub mod ecs;
 pub mod gwr;
+pub mod memory;
+pub mod mood;
 pub mod perception;
 pub mod real;
+#[cfg(feature = "ecs")]
+pub mod session;
 pub mod stats;
 pub mod synth;
 

@@ -296,24 +296,157 @@ pub fn labelled_features(
     (features, labels)
 }
 
+/// What a perception source delivered for one 500 ms chunk.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Chunk {
+    /// A fused feature was written.
+    Feature,
+    /// The chunk passed without a usable feature (a modality was missing:
+    /// no face found, silence); the pipeline skips what depends on it.
+    Missing,
+    /// The source has nothing more to show.
+    Ended,
+}
+
+/// A source of fused 200-d features, one per 500 ms chunk of one user. The
+/// synthetic stimulus source is one; a media source (face frames and voice
+/// through the MCCNN) is another.
+pub trait PerceptionSource: Send + Sync {
+    /// Writes the next chunk's feature into `out` ([`FEATURE_DIM`] values)
+    /// and says whether it did.
+    fn next_chunk(&mut self, out: &mut [f64]) -> Chunk;
+    /// Chunks still queued (a source that cannot tell returns 0 once ended).
+    fn pending(&self) -> usize;
+}
+
+/// Synthetic stimuli: one person expressing queued arousal-valence
+/// trajectories, rendered through the feature space with that person's
+/// offset, expressiveness and noise. Each chunk is missing with probability
+/// `missing` (drawn from the source's own stream, like the noise), so runs
+/// with the same seed see the same chunks.
+#[derive(Clone, Debug)]
+pub struct SyntheticSource {
+    space: std::sync::Arc<FeatureSpace>,
+    person: Person,
+    rng: ChaCha8Rng,
+    queue: std::collections::VecDeque<[f64; 2]>,
+    missing: f64,
+}
+
+impl SyntheticSource {
+    /// Person `person` of the population, noise and gaps from `seed`.
+    pub fn new(space: std::sync::Arc<FeatureSpace>, person: u64, seed: u64, missing: f64) -> Self {
+        SyntheticSource {
+            space,
+            person: Person::sample(person),
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            queue: std::collections::VecDeque::new(),
+            missing: missing.clamp(0.0, 1.0),
+        }
+    }
+
+    /// Queues a trajectory of true (arousal, valence), one per chunk.
+    pub fn express(&mut self, trajectory: &[[f64; 2]]) {
+        self.queue.extend(trajectory.iter().copied());
+    }
+}
+
+impl PerceptionSource for SyntheticSource {
+    fn next_chunk(&mut self, out: &mut [f64]) -> Chunk {
+        let Some(av) = self.queue.pop_front() else {
+            return Chunk::Ended;
+        };
+        // No draw when nothing can be missing, so that a gap-free source
+        // renders exactly the stream it would without this option.
+        if self.missing > 0.0 && unit(&mut self.rng) < self.missing {
+            return Chunk::Missing;
+        }
+        self.space.render(av, &self.person, &mut self.rng, out);
+        Chunk::Feature
+    }
+
+    fn pending(&self) -> usize {
+        self.queue.len()
+    }
+}
+
+/// The Perception-GWR with its labels and the readout that made them: what
+/// turns a fused feature into prototypes and their arousal-valence.
+#[derive(Clone, Debug)]
+pub struct PerceptionModel<F: crate::Real> {
+    /// The Perception-GWR; each neuron's label is the readout of its weight.
+    pub network: crate::gwr::Network<F>,
+    /// The MCCNN's 2-unit output layer.
+    pub readout: Readout,
+}
+
+/// What the Perception-GWR made of one chunk.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Percept<F> {
+    /// The winner neurons' weights, back to back (the affective memory's input).
+    pub prototypes: Vec<F>,
+    /// The winners' (arousal, valence) labels, nearest first.
+    pub affect: Vec<[f64; 2]>,
+}
+
+impl<F: crate::Real> Percept<F> {
+    /// Mean (arousal, valence) of the winners, if there are any.
+    pub fn mean_affect(&self) -> Option<[f64; 2]> {
+        mean_affect(&self.affect)
+    }
+}
+
+/// Mean of a list of (arousal, valence) pairs; `None` when empty.
+pub fn mean_affect(values: &[[f64; 2]]) -> Option<[f64; 2]> {
+    if values.is_empty() {
+        return None;
+    }
+    let n = values.len() as f64;
+    let sum = values
+        .iter()
+        .fold([0.0, 0.0], |s, v| [s[0] + v[0], s[1] + v[1]]);
+    Some([sum[0] / n, sum[1] / n])
+}
+
+impl<F: crate::Real> PerceptionModel<F> {
+    /// The `winners` prototypes nearest to `feature` and their affect,
+    /// written into `percept` (cleared first).
+    pub fn perceive(&self, feature: &[F], winners: usize, percept: &mut Percept<F>) {
+        percept.prototypes.clear();
+        percept.affect.clear();
+        for n in self.network.nearest(feature, winners) {
+            percept
+                .prototypes
+                .extend_from_slice(self.network.weight(n.index));
+            percept
+                .affect
+                .push([n.label[0].to_f64(), n.label[1].to_f64()]);
+        }
+    }
+}
+
 /// Perceives a clip as the paper's pipeline does: each chunk's expression is
 /// rendered into a feature, and the `winners` Perception-GWR neurons nearest
 /// to it give their arousal-valence labels. Returns the labels, chunk after
 /// chunk (`winners` per chunk). The network must carry 2-d labels.
 pub fn perceive_clip<F: crate::Real>(
-    space: &FeatureSpace,
+    space: &std::sync::Arc<FeatureSpace>,
     clip: &crate::clips::Clip,
     perception: &crate::gwr::Network<F>,
     winners: usize,
     seed: u64,
 ) -> Vec<[f64; 2]> {
-    let person = Person::sample(clip.person);
-    let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(seed, "perceive"));
+    let mut source = SyntheticSource::new(
+        space.clone(),
+        clip.person,
+        derive_seed(seed, "perceive"),
+        0.0,
+    );
+    source.express(&clip.chunks);
     let mut feature = vec![0.0; FEATURE_DIM];
     let mut query = vec![F::ZERO; FEATURE_DIM];
     let mut out = Vec::with_capacity(clip.chunks.len() * winners);
-    for &av in &clip.chunks {
-        space.render(av, &person, &mut rng, &mut feature);
+    while source.next_chunk(&mut feature) == Chunk::Feature {
         for (q, f) in query.iter_mut().zip(&feature) {
             *q = F::from_f64(*f);
         }

@@ -19,19 +19,6 @@ use bevy_ecs::prelude::*;
 /// scope costs more than one small network's step.
 pub const PARALLEL_MIN_NETWORKS: usize = 16;
 
-/// Runs the closure `$body` on every item of `$query`, in parallel when the
-/// query is large. The closure is expanded once per branch so that each
-/// expansion takes its item type from its iterator.
-macro_rules! for_each_network {
-    ($query:ident, $body:expr) => {{
-        if $query.iter().len() < PARALLEL_MIN_NETWORKS {
-            $query.iter_mut().for_each($body);
-        } else {
-            $query.par_iter_mut().for_each($body);
-        }
-    }};
-}
-
 /// Feed: clears every network's step, so that a network with no input this
 /// tick (an empty queue, a finished or removed stream: a frozen map) does
 /// not step again on an old sample.

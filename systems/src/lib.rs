@@ -8,7 +8,24 @@
 //! splitting one network over threads, so results do not depend on the
 //! thread count.
 
+/// Runs the closure `$body` on every item of `$query`, in parallel when the
+/// query is large. The closure is expanded once per branch so that each
+/// expansion takes its item type from its iterator.
+macro_rules! for_each_network {
+    ($query:ident, $body:expr) => {{
+        if $query.iter().len() < $crate::gwr::PARALLEL_MIN_NETWORKS {
+            $query.iter_mut().for_each($body);
+        } else {
+            $query.par_iter_mut().for_each($body);
+        }
+    }};
+}
+
+pub mod affect;
 pub mod gwr;
 pub mod schedule;
 
-pub use schedule::{GwrStepSchedule, GwrSystems, add_gwr_systems, gwr_step_schedule};
+pub use schedule::{
+    AffectChunkSchedule, AffectSystems, GwrStepSchedule, GwrSystems, add_gwr_systems,
+    affect_chunk_schedule, gwr_step_schedule, install_affect_schedules,
+};

@@ -82,12 +82,90 @@ pub fn add_gwr_systems<F: Real>(schedule: &mut Schedule) {
 /// set to error. The phases are chained, so a multi-threaded executor would
 /// only add overhead; parallelism is inside the systems.
 pub fn gwr_step_schedule<F: Real>() -> Schedule {
-    let mut schedule = Schedule::new(GwrStepSchedule);
+    let mut schedule = strict_schedule(GwrStepSchedule);
+    add_gwr_systems::<F>(&mut schedule);
+    schedule
+}
+
+/// An empty schedule with ambiguity detection set to error, on the
+/// single-threaded executor: its phases are chained, so a multi-threaded
+/// executor would only add overhead; parallelism is inside the systems.
+fn strict_schedule(label: impl ScheduleLabel) -> Schedule {
+    let mut schedule = Schedule::new(label);
     schedule.set_build_settings(ScheduleBuildSettings {
         ambiguity_detection: LogLevel::Error,
         ..Default::default()
     });
     schedule.set_executor(SingleThreadedExecutor::new());
-    add_gwr_systems::<F>(&mut schedule);
     schedule
+}
+
+/// The phases of one 500 ms chunk for every user and robot, in order.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum AffectSystems {
+    /// Reads each user's chunk from its source and finds the
+    /// Perception-GWR's winners.
+    Perceive,
+    /// Queues each user's winner prototypes into its affective memory.
+    FeedMemory,
+    /// Runs GWR steps until the memories have learned them.
+    LearnMemory,
+    /// Reads each memory's mean arousal-valence.
+    ReadMemory,
+    /// Each engaged robot gathers its mood inputs (perception, memory,
+    /// cores).
+    Gather,
+    /// Queues each robot's mood inputs, every pass, into its mood.
+    FeedMood,
+    /// Runs GWR steps until the moods have learned them.
+    LearnMood,
+    /// Reads each robot's mood.
+    ReadMood,
+    /// Advances the sessions' clocks.
+    Advance,
+}
+
+/// The schedule that runs one chunk.
+#[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
+pub struct AffectChunkSchedule;
+
+/// A schedule with the affect-chunk systems for precision `F`, ambiguity
+/// detection set to error. Its learn phases run [`GwrStepSchedule`], which
+/// [`install_affect_schedules`] adds to the World.
+pub fn affect_chunk_schedule<F: Real>() -> Schedule {
+    use AffectSystems::*;
+    let mut schedule = strict_schedule(AffectChunkSchedule);
+    schedule.configure_sets(
+        (
+            Perceive,
+            FeedMemory,
+            LearnMemory,
+            ReadMemory,
+            Gather,
+            FeedMood,
+            LearnMood,
+            ReadMood,
+            Advance,
+        )
+            .chain(),
+    );
+    use crate::affect::*;
+    schedule.add_systems((
+        perceive_users::<F>.in_set(Perceive),
+        feed_affective_memories::<F>.in_set(FeedMemory),
+        learn_queued_samples::<F>.in_set(LearnMemory),
+        read_affective_memories::<F>.in_set(ReadMemory),
+        gather_mood_inputs::<F>.in_set(Gather),
+        feed_moods::<F>.in_set(FeedMood),
+        learn_queued_samples::<F>.in_set(LearnMood),
+        read_moods::<F>.in_set(ReadMood),
+        advance_clocks::<F>.in_set(Advance),
+    ));
+    schedule
+}
+
+/// Adds the GWR step and affect chunk schedules for precision `F` to `world`.
+pub fn install_affect_schedules<F: Real>(world: &mut World) {
+    world.add_schedule(gwr_step_schedule::<F>());
+    world.add_schedule(affect_chunk_schedule::<F>());
 }

@@ -194,6 +194,13 @@ fn key_to_distance<F: Real>(key: F, contexts: usize, distance: Distance) -> F {
     }
 }
 
+/// The distance between a neuron (`alphas.len()` rows of `dim`) and the
+/// global context `g`, the same value the search compares. For ranking all
+/// neurons of a small network (the affective cores' k best units).
+pub fn distance<F: Real>(w: &[F], g: &[F], alphas: &[F], dim: usize, distance: Distance) -> F {
+    key_to_distance(key(w, g, alphas, dim, distance), alphas.len() - 1, distance)
+}
+
 /// The search loop. Heavy work stays out of closures: a closure that is not
 /// inlined is compiled as a function of its own, without the caller's target
 /// features (the small `offer` closure is always inlined).

@@ -15,6 +15,6 @@ pub use params::{
     IsolatedRemoval, PaperModel, ParamBase, ParamOverrides, Preset, Pruning,
 };
 pub use train::{
-    EpochOrder, EpochStats, Samples, Seeding, TrainConfig, TrainError, quantization_error,
-    seed_network, train,
+    EpochOrder, EpochStats, OnlineNetwork, Samples, Seeding, TrainConfig, TrainError,
+    quantization_error, seed_network, train,
 };

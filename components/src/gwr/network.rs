@@ -10,7 +10,7 @@
 //! then per-step pruning and per-step isolated removal.
 
 use super::edges::{EdgeGraph, remove_rows};
-use super::kernel::{Winners, nearest_weight, squared_euclidean, winners};
+use super::kernel::{Winners, distance, nearest_weight, squared_euclidean, winners};
 use super::params::{
     BmuOrder, ContextRule, EdgeAging, GwrParams, InvalidParam, IsolatedRemoval, Pruning,
 };
@@ -614,6 +614,43 @@ impl<F: Real> Network<F> {
             pruned,
             removed,
         })
+    }
+
+    /// The `k` neurons nearest to `x` in the Gamma distance (the global
+    /// context from `x` and the previous BMU, as a training step computes
+    /// it), nearest first, ties by lower index, as `(index, distance)` pairs.
+    /// Changes nothing; `g` is scratch space for the global context.
+    pub fn rank(&self, x: &[F], k: usize, g: &mut Vec<F>) -> Result<Vec<(u32, F)>, GwrError> {
+        self.check_sample(x)?;
+        self.global_context(x, g);
+        let stride = self.rows() * self.dim;
+        let measure = self.params.options.distance;
+        let mut ranked: Vec<(u32, F)> = self
+            .weights
+            .chunks_exact(stride)
+            .enumerate()
+            .map(|(i, w)| (i as u32, distance(w, g, &self.alphas, self.dim, measure)))
+            .collect();
+        ranked.sort_by(|a, b| {
+            a.1.partial_cmp(&b.1)
+                .unwrap_or(std::cmp::Ordering::Equal)
+                .then(a.0.cmp(&b.0))
+        });
+        ranked.truncate(k);
+        Ok(ranked)
+    }
+
+    /// Recall without learning: [`Network::rank`], then P <- W_b, so that
+    /// the next recall sees this input as its past. This is how a frozen
+    /// recurrent network follows a sequence.
+    pub fn recall(&mut self, x: &[F], k: usize, g: &mut Vec<F>) -> Result<Vec<(u32, F)>, GwrError> {
+        let mut ranked = self.rank(x, k.max(1), g)?;
+        let stride = self.rows() * self.dim;
+        let start = ranked[0].0 as usize * stride;
+        self.previous_bmu
+            .copy_from_slice(&self.weights[start..start + stride]);
+        ranked.truncate(k);
+        Ok(ranked)
     }
 
     /// The neuron whose weight is nearest to `x` and the Euclidean distance.

@@ -251,3 +251,59 @@ pub fn quantization_error<F: Real>(net: &Network<F>, data: &Samples<F>) -> f64 {
     let total: f64 = data.iter().map(|x| net.nearest_weight(x).1.to_f64()).sum();
     total / data.len() as f64
 }
+
+/// A network that learns online, one sample at a time, without a World: the
+/// first sample waits, the second seeds the map with both, and then each is
+/// stepped on in arrival order (the first, then the second, then every later
+/// one), as the ECS online queue does.
+#[derive(Clone, Debug)]
+pub struct OnlineNetwork<F: Real> {
+    params: GwrParams,
+    label_dim: usize,
+    first: Option<Vec<F>>,
+    network: Option<Network<F>>,
+    g: Vec<F>,
+}
+
+impl<F: Real> OnlineNetwork<F> {
+    /// An empty network; `params` must be valid.
+    pub fn new(params: GwrParams, label_dim: usize) -> Result<Self, GwrError> {
+        params.validate()?;
+        Ok(OnlineNetwork {
+            params,
+            label_dim,
+            first: None,
+            network: None,
+            g: Vec::new(),
+        })
+    }
+
+    /// Learns one sample.
+    pub fn learn(&mut self, x: &[F]) -> Result<(), GwrError> {
+        if let Some(net) = &mut self.network {
+            net.step(x, &mut self.g)?;
+            return Ok(());
+        }
+        match self.first.take() {
+            None => {
+                if x.is_empty() {
+                    return Err(GwrError::ZeroDimension);
+                }
+                super::network::check_sample(x, x.len())?;
+                self.first = Some(x.to_vec());
+            }
+            Some(first) => {
+                let mut net = Network::from_seeds(self.params, self.label_dim, &first, x)?;
+                net.step(&first, &mut self.g)?;
+                net.step(x, &mut self.g)?;
+                self.network = Some(net);
+            }
+        }
+        Ok(())
+    }
+
+    /// The map, once two samples have arrived.
+    pub fn network(&self) -> Option<&Network<F>> {
+        self.network.as_ref()
+    }
+}

@@ -1,0 +1,226 @@
+//! One user's chunk through the whole affective pipeline, without a World:
+//! perception (a source's fused feature, the Perception-GWR's winners), the
+//! user's affective memory, the session's affective cores, and the mood.
+//!
+//! The ECS systems run the same functions ([`perceive_chunk`],
+//! [`AffectiveCores::gather`], [`memory_affect`], [`mood_affect`]) on users and
+//! sessions as entities, with the memory and mood networks learning through
+//! the GWR systems; this type is the reference they are tested against and
+//! what the per-chunk benchmark measures.
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use crate::Real;
+use crate::affective_core::AffectiveCores;
+use crate::gwr::{GwrError, GwrParams, OnlineNetwork, PaperModel};
+use crate::memory::memory_affect;
+use crate::mood::{MOOD_EPOCHS, MoodInputs, MoodOrder, mood_affect};
+use crate::perception::{Chunk, FEATURE_DIM, Percept, PerceptionModel, PerceptionSource};
+
+/// How the pipeline turns chunks into mood.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct AffectConfig {
+    /// Perception-GWR winners per chunk (the paper's 2).
+    #[serde(default = "default_winners")]
+    pub winners: usize,
+    /// Passes over each chunk's mood inputs (the paper's 10 epochs).
+    #[serde(default = "default_epochs")]
+    pub mood_epochs: usize,
+    /// The order of the mood inputs within a pass.
+    #[serde(default)]
+    pub order: MoodOrder,
+}
+
+fn default_winners() -> usize {
+    2
+}
+
+fn default_epochs() -> usize {
+    MOOD_EPOCHS
+}
+
+impl Default for AffectConfig {
+    fn default() -> Self {
+        AffectConfig {
+            winners: default_winners(),
+            mood_epochs: default_epochs(),
+            order: MoodOrder::PAPER,
+        }
+    }
+}
+
+/// Scratch buffers for turning a source's chunk into a percept.
+#[derive(Clone, Debug)]
+pub struct PerceptBuffers<F> {
+    feature: Vec<f64>,
+    query: Vec<F>,
+}
+
+impl<F> Default for PerceptBuffers<F> {
+    fn default() -> Self {
+        PerceptBuffers {
+            feature: Vec::new(),
+            query: Vec::new(),
+        }
+    }
+}
+
+/// Reads one chunk from `source` and, if it has a feature, writes the
+/// Perception-GWR's `winners` into `percept` (left empty otherwise).
+pub fn perceive_chunk<F: Real>(
+    source: &mut dyn PerceptionSource,
+    model: &PerceptionModel<F>,
+    winners: usize,
+    buffers: &mut PerceptBuffers<F>,
+    percept: &mut Percept<F>,
+) -> Chunk {
+    percept.prototypes.clear();
+    percept.affect.clear();
+    buffers.feature.resize(FEATURE_DIM, 0.0);
+    let chunk = source.next_chunk(&mut buffers.feature);
+    if chunk == Chunk::Feature {
+        buffers.query.clear();
+        buffers
+            .query
+            .extend(buffers.feature.iter().map(|&v| F::from_f64(v)));
+        model.perceive(&buffers.query, winners, percept);
+    }
+    chunk
+}
+
+/// What one chunk did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ChunkOutcome {
+    /// Whether the user was perceived in this chunk.
+    pub perceived: bool,
+    /// The memory's mean after the chunk, once the memory exists.
+    pub memory: Option<[f64; 2]>,
+    /// The mood after the chunk, once the mood exists.
+    pub mood: Option<[f64; 2]>,
+}
+
+/// One user with one session, without a World.
+#[derive(Clone, Debug)]
+pub struct AffectPipeline<F: Real> {
+    model: Arc<PerceptionModel<F>>,
+    config: AffectConfig,
+    memory_params: GwrParams,
+    memory: OnlineNetwork<F>,
+    cores: AffectiveCores<F>,
+    clock: usize,
+    mood: OnlineNetwork<F>,
+    buffers: PerceptBuffers<F>,
+    percept: Percept<F>,
+    inputs: MoodInputs,
+    x: Vec<F>,
+}
+
+impl<F: Real> AffectPipeline<F> {
+    /// A new robot (empty mood) with `cores`, meeting a new user (empty memory),
+    /// memory and mood with the paper's parameters.
+    pub fn new(
+        model: Arc<PerceptionModel<F>>,
+        cores: AffectiveCores<F>,
+        config: AffectConfig,
+    ) -> Result<Self, GwrError> {
+        Self::with_params(
+            model,
+            cores,
+            config,
+            PaperModel::AffectiveMemory.params(),
+            PaperModel::Mood.params(),
+        )
+    }
+
+    /// The same with other memory and mood parameters.
+    pub fn with_params(
+        model: Arc<PerceptionModel<F>>,
+        cores: AffectiveCores<F>,
+        config: AffectConfig,
+        memory: GwrParams,
+        mood: GwrParams,
+    ) -> Result<Self, GwrError> {
+        Ok(AffectPipeline {
+            model,
+            config,
+            memory_params: memory,
+            memory: OnlineNetwork::new(memory, 0)?,
+            cores,
+            clock: 0,
+            mood: OnlineNetwork::new(mood, 0)?,
+            buffers: PerceptBuffers::default(),
+            percept: Percept {
+                prototypes: Vec::new(),
+                affect: Vec::new(),
+            },
+            inputs: MoodInputs::default(),
+            x: Vec::new(),
+        })
+    }
+
+    /// Starts a new interaction with a new user: the memory starts empty and
+    /// the cores' clock from zero; the mood carries on.
+    pub fn meet(&mut self) -> Result<(), GwrError> {
+        self.memory = OnlineNetwork::new(self.memory_params, 0)?;
+        self.clock = 0;
+        Ok(())
+    }
+
+    /// The mood network, once seeded.
+    pub fn mood(&self) -> Option<&crate::gwr::Network<F>> {
+        self.mood.network()
+    }
+
+    /// The affective memory, once seeded.
+    pub fn memory(&self) -> Option<&crate::gwr::Network<F>> {
+        self.memory.network()
+    }
+
+    /// The last chunk's mood inputs.
+    pub fn inputs(&self) -> &MoodInputs {
+        &self.inputs
+    }
+
+    /// Runs one chunk of `source`; `None` once the source has ended.
+    pub fn chunk(
+        &mut self,
+        source: &mut dyn PerceptionSource,
+    ) -> Result<Option<ChunkOutcome>, GwrError> {
+        let chunk = perceive_chunk(
+            source,
+            &self.model,
+            self.config.winners,
+            &mut self.buffers,
+            &mut self.percept,
+        );
+        if chunk == Chunk::Ended {
+            return Ok(None);
+        }
+        let dim = self.model.network.dim();
+        for prototype in self.percept.prototypes.chunks_exact(dim) {
+            self.memory.learn(prototype)?;
+        }
+        let memory = self
+            .memory
+            .network()
+            .map(|m| memory_affect(m, &self.model.readout));
+        self.cores
+            .gather(self.clock, &self.percept.affect, memory, &mut self.inputs)?;
+        self.clock += 1;
+        for _ in 0..self.config.mood_epochs {
+            for av in self.inputs.ordered(self.config.order) {
+                self.x.clear();
+                self.x.extend(av.iter().map(|&v| F::from_f64(v)));
+                self.mood.learn(&self.x)?;
+            }
+        }
+        Ok(Some(ChunkOutcome {
+            perceived: chunk == Chunk::Feature,
+            memory,
+            mood: self.mood.network().map(mood_affect),
+        }))
+    }
+}

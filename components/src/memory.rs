@@ -1,0 +1,24 @@
+//! The affective memory: one Gamma-GWR per user (K = 10; h_T 0.5, a_T 0.8,
+//! max age 5) that learns, online, the two Perception-GWR winners (200-d
+//! prototypes) of every chunk in which the user was perceived. It is the
+//! robot's expectation of this user: noise and misclassifications in one
+//! chunk move it little, a change that lasts moves it. Its read-out is the
+//! mean arousal-valence of its neurons, each neuron's weight classified by
+//! the MCCNN's output layer (the readout), as the authors' lab code reads an
+//! affective memory. A memory belongs to the user, not to a session: it
+//! carries over from one interaction to the next.
+
+use crate::Real;
+use crate::gwr::Network;
+use crate::perception::Readout;
+
+/// The memory's read-out: the mean over its neurons of the readout applied
+/// to each neuron's weight (row 0).
+pub fn memory_affect<F: Real>(memory: &Network<F>, readout: &Readout) -> [f64; 2] {
+    let n = memory.len() as f64;
+    let sum = (0..memory.len() as u32).fold([0.0, 0.0], |s, i| {
+        let av = readout.apply(memory.weight(i));
+        [s[0] + av[0], s[1] + av[1]]
+    });
+    [sum[0] / n, sum[1] / n]
+}

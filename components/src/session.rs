@@ -1,0 +1,131 @@
+//! Users, robots and sessions as ECS data.
+//!
+//! - A **user** entity carries its perception source ([`Stimulus`]), what
+//!   was perceived of it this chunk ([`Perception`]) and its
+//!   [`AffectiveMemory`], whose Gamma-GWR is a network entity of its own
+//!   ([`MemoryOf`] points back to the user). The memory belongs to the user,
+//!   so it outlives any one session.
+//! - A **robot** entity carries its personality ([`Cores`]), the chunk's
+//!   mood inputs ([`MoodFusion`]) and its [`RobotMood`], whose Gamma-GWR is
+//!   a network entity ([`MoodOf`] points back to the robot), and the session
+//!   it is in ([`Engaged`]).
+//! - A **session** entity is one interaction: a robot and a user
+//!   ([`Session`]) and the time since it began ([`InteractionClock`]).
+//!
+//! Memory and mood networks learn through the GWR systems like any other
+//! network (their neurons are entities); the systems of the affect chunk
+//! only move data between these components.
+
+use std::sync::Arc;
+
+use bevy_ecs::prelude::*;
+
+use crate::Real;
+use crate::affect::PerceptBuffers;
+use crate::affective_core::{AffectiveCores, CoreCondition};
+use crate::gwr::GwrError;
+use crate::mood::{MoodInputs, MoodOrder};
+use crate::perception::{Chunk, Percept, PerceptionModel, PerceptionSource};
+
+/// The Perception-GWR and readout that every user is perceived through, and
+/// the number of winners per chunk.
+#[derive(Resource, Clone, Debug)]
+pub struct Perceiver<F: Real> {
+    /// The labelled Perception-GWR and its readout.
+    pub model: Arc<PerceptionModel<F>>,
+    /// Winners per chunk (the paper's 2).
+    pub winners: usize,
+}
+
+/// Where a user's 500 ms chunks come from.
+#[derive(Component)]
+pub struct Stimulus(pub Box<dyn PerceptionSource>);
+
+/// What was perceived of a user in the current chunk.
+#[derive(Component, Debug)]
+pub struct Perception<F> {
+    /// What the source delivered.
+    pub chunk: Chunk,
+    /// The Perception-GWR's winners (empty unless `chunk` is a feature).
+    pub percept: Percept<F>,
+    /// Scratch space.
+    pub buffers: PerceptBuffers<F>,
+}
+
+impl<F> Default for Perception<F> {
+    fn default() -> Self {
+        Perception {
+            chunk: Chunk::Ended,
+            percept: Percept {
+                prototypes: Vec::new(),
+                affect: Vec::new(),
+            },
+            buffers: PerceptBuffers::default(),
+        }
+    }
+}
+
+/// A user's affective memory: its network entity and its read-out.
+#[derive(Component, Clone, Copy, Debug)]
+pub struct AffectiveMemory {
+    /// The memory's Gamma-GWR (a network entity).
+    pub network: Entity,
+    /// Mean arousal-valence of the memory, once it has neurons.
+    pub affect: Option<[f64; 2]>,
+}
+
+/// Marks a network entity as the affective memory of a user.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MemoryOf(pub Entity);
+
+/// A robot's personality: its affective cores.
+#[derive(Component, Clone, Debug)]
+pub struct Cores<F: Real> {
+    /// Which traits these are.
+    pub condition: CoreCondition,
+    /// The cores themselves.
+    pub cores: AffectiveCores<F>,
+}
+
+/// A robot's mood inputs for the current chunk, and how it learns them.
+#[derive(Component, Clone, Debug)]
+pub struct MoodFusion {
+    /// This chunk's inputs.
+    pub inputs: MoodInputs,
+    /// Their order within a pass.
+    pub order: MoodOrder,
+    /// Passes per chunk.
+    pub epochs: usize,
+    /// A core refused its query (non-finite perception); the run stops on it.
+    pub error: Option<GwrError>,
+}
+
+/// A robot's mood: its network entity and its read-out.
+#[derive(Component, Clone, Copy, Debug)]
+pub struct RobotMood {
+    /// The mood's Gamma-GWR (a network entity).
+    pub network: Entity,
+    /// Mean arousal-valence over the mood neurons, once it has neurons.
+    pub affect: Option<[f64; 2]>,
+}
+
+/// Marks a network entity as the mood of a robot.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MoodOf(pub Entity);
+
+/// The session a robot is in, if any.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Engaged(pub Option<Entity>);
+
+/// One interaction between a robot and a user.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Session {
+    /// The robot.
+    pub robot: Entity,
+    /// The user.
+    pub user: Entity,
+}
+
+/// Chunks since the session began (the time-perception clock).
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct InteractionClock(pub usize);
