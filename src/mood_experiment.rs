@@ -277,6 +277,25 @@ impl MoodRun {
     }
 }
 
+/// The source that shows clip `index` of a run: the clip's person, with the
+/// noise and gaps of the run's seed.
+pub fn clip_source(
+    space: &Arc<FeatureSpace>,
+    clip: &Clip,
+    index: usize,
+    seed: u64,
+    missing: f64,
+) -> SyntheticSource {
+    let mut source = SyntheticSource::new(
+        space.clone(),
+        clip.person,
+        derive_seed(seed, &format!("clip-{index}")),
+        missing,
+    );
+    source.express(&clip.chunks);
+    source
+}
+
 fn spawn_network<F: Real>(world: &mut World, params: GwrParams, dim: usize) -> Result<Entity> {
     let network = GwrNetwork::<F>::new(params, dim, 0)?;
     Ok(world
@@ -342,13 +361,7 @@ pub fn run_sessions<F: Real>(
     let total = (clips.len() * spec.chunks) as u64;
     let mut per_condition: Vec<Vec<MoodSample>> = vec![Vec::new(); conditions.len()];
     for (c, clip) in clips.iter().enumerate() {
-        let mut source = SyntheticSource::new(
-            space.clone(),
-            clip.person,
-            derive_seed(seed, &format!("clip-{c}")),
-            spec.missing,
-        );
-        source.express(&clip.chunks);
+        let source = clip_source(space, clip, c, seed, spec.missing);
         let user = world
             .spawn((Stimulus(Box::new(source)), Perception::<F>::default()))
             .id();

@@ -193,6 +193,12 @@ fn the_default_run_trains_the_declared_networks() {
     assert_eq!(readout["dim"], 200);
     let report = std::fs::read_to_string(dir.join("out/report.md")).expect("report");
     assert!(report.contains("| time-perception-patient |") && report.contains("## Readouts"));
+    // The default run includes the mood-under-cores experiment.
+    let mood = &summary["mood_experiment"];
+    assert_eq!(mood["conditions"].as_array().map(Vec::len), Some(9));
+    assert_eq!(mood["samples_per_condition"], 40);
+    assert!(dir.join("out/mood_samples.csv").exists() && dir.join("out/results.json").exists());
+    assert!(report.contains("## Mood formation under affective core influence"));
 }
 
 #[test]
@@ -223,5 +229,88 @@ fn the_default_run_is_identical_with_one_and_two_threads() {
         let a = std::fs::read(dir.join("one").join(&f)).expect("reads");
         let b = std::fs::read(dir.join("two").join(&f)).expect("reads");
         assert!(a == b, "{f:?} differs between 1 and 2 threads");
+    }
+}
+
+#[test]
+fn the_mood_experiment_writes_its_table_samples_and_figures() {
+    let dir = temp_dir("cli-mood");
+    let scenario = data_path("mood-small.toml");
+    let scenario = scenario.to_str().expect("utf-8");
+    ok(&affcore(
+        &["run", scenario, "--threads", "1", "--out", "one"],
+        &dir,
+    ));
+    ok(&affcore(
+        &["run", scenario, "--threads", "2", "--out", "two"],
+        &dir,
+    ));
+    let out = dir.join("one");
+    let results: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("results.json")).expect("results"))
+            .expect("json");
+    let conditions = results["conditions"].as_array().expect("conditions");
+    let names: Vec<&str> = conditions
+        .iter()
+        .map(|c| c["name"].as_str().expect("name"))
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "no-core",
+            "excitatory",
+            "inhibitory",
+            "patient",
+            "impatient",
+            "patient-excitatory",
+            "patient-inhibitory",
+            "impatient-excitatory",
+            "impatient-inhibitory"
+        ]
+    );
+    assert_eq!(conditions[0]["time_perception"], "none");
+    assert!(conditions[0]["arousal"]["u"].is_null());
+    assert_eq!(conditions[8]["time_perception"], "impatient");
+    assert_eq!(conditions[8]["social_conditioning"], "inhibitory");
+    for c in &conditions[1..] {
+        for v in ["arousal", "valence"] {
+            let u = c[v]["u"].as_f64().expect("u");
+            let p = c[v]["p"].as_f64().expect("p");
+            assert!((0.0..=64.0).contains(&u) && (0.0..=1.0).contains(&p), "{c}");
+            assert!(c[v]["median"].as_f64().expect("median").abs() <= 1.0);
+        }
+    }
+    let csv = std::fs::read_to_string(out.join("mood_samples.csv")).expect("samples");
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("condition,clip,chunk,arousal,valence"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 9 * 8, "one sample per clip and condition");
+    assert!(rows.iter().all(|r| r.len() == 5 && r[2] == "7"));
+    for png in [
+        "mood_arousal.png",
+        "mood_valence.png",
+        "mood_over_interaction.png",
+        "time_perception.png",
+        "social_conditioning.png",
+    ] {
+        let bytes = std::fs::read(out.join(png)).expect(png);
+        assert!(bytes.starts_with(b"\x89PNG"), "{png}");
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).expect("report");
+    assert!(
+        report.contains("## Mood formation under affective core influence")
+            && report.contains("| impatient-inhibitory |")
+            && report.contains("What this run shows"),
+        "{report}"
+    );
+    for f in [
+        "results.json",
+        "mood_samples.csv",
+        "mood_arousal.png",
+        "report.md",
+    ] {
+        let a = std::fs::read(out.join(f)).expect("reads");
+        let b = std::fs::read(dir.join("two").join(f)).expect("reads");
+        assert!(a == b, "{f} differs between 1 and 2 threads");
     }
 }

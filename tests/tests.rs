@@ -1,5 +1,6 @@
 //! The one integration-test binary (one link instead of one per file).
 
+mod affect;
 mod cli;
 mod common;
 mod ecs;
