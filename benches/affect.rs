@@ -1,0 +1,196 @@
+//! One 500 ms chunk of one user through the whole affective pipeline:
+//! perception (render a 200-d feature, the Perception-GWR's two winners),
+//! the affective memory (a 200-d Gamma-GWR, K = 10, learning both
+//! winners), the affective cores (an impatient time-perception core and an
+//! inhibitory social-conditioning core answering their queries) and the
+//! mood (a Gamma-GWR, K = 10, learning the ten inputs in 10 passes). Run
+//! with `cargo bench --bench affect`.
+//!
+//! - `affect_chunk`: the World-free pipeline.
+//! - `affect_chunk_ecs`: the same chunk as one run of the chunk schedule
+//!   on a World with one user, one robot and their session; the difference
+//!   is the ECS bookkeeping of a chunk (about a hundred GWR schedule runs).
+//!
+//! Each measured chunk starts from the same state: a user and robot 32
+//! chunks into their interaction.
+
+use std::sync::Arc;
+
+use affcore::mood_experiment::ExperimentNetworks;
+use affcore_components::affect::{AffectConfig, AffectPipeline};
+use affcore_components::affective_core::{
+    CoreCondition, Plasticity, SocialConditioning, TimePerception,
+};
+use affcore_components::clips::{ArousalBand, generate_clips};
+use affcore_components::decay::{INITIAL_STATE, decay_trajectory};
+use affcore_components::ecs::{GwrNetwork, GwrStep, SampleQueue};
+use affcore_components::gwr::{GwrParams, Network, PaperModel, Samples, TrainConfig, train};
+use affcore_components::mood::{MoodInputs, MoodOrder};
+use affcore_components::perception::{
+    FEATURE_DIM, FeatureSpace, PerceptionModel, Readout, SyntheticSource, labelled_features,
+};
+use affcore_components::session::{
+    AffectiveMemory, Cores, Engaged, InteractionClock, MemoryOf, MoodFusion, MoodOf, Perceiver,
+    Perception, RobotMood, Session, Stimulus,
+};
+use affcore_systems::{AffectChunkSchedule, install_affect_schedules};
+use bevy_ecs::world::World;
+use divan::Bencher;
+
+fn main() {
+    affcore::threads::init_threads(Some(1));
+    divan::main();
+}
+
+const WARM_CHUNKS: usize = 32;
+
+fn trained(model: PaperModel, dim: usize, values: Vec<f64>, epochs: usize) -> Network<f32> {
+    let data = Samples::new(dim, values).expect("samples").convert::<f32>();
+    let config = TrainConfig {
+        epochs,
+        ..TrainConfig::default()
+    };
+    train(model.params(), 0, &data, &config, |_| {})
+        .expect("trains")
+        .0
+}
+
+struct Fixture {
+    networks: ExperimentNetworks<f32>,
+    space: Arc<FeatureSpace>,
+    condition: CoreCondition,
+}
+
+fn fixture() -> &'static Fixture {
+    static FIXTURE: std::sync::OnceLock<Fixture> = std::sync::OnceLock::new();
+    FIXTURE.get_or_init(|| {
+        let space = Arc::new(FeatureSpace::new(2020));
+        let (x, _) = labelled_features(&space, 0, 24, 20_000, 1);
+        let mut network = trained(PaperModel::PerceptionGwr, FEATURE_DIM, x, 10);
+        let (fx, fy) = labelled_features(&space, 24, 24, 6000, 2);
+        let readout = Readout::fit(&fx, FEATURE_DIM, &fy, 1e-3).expect("fits");
+        network.set_label_dim(2);
+        network.relabel(|w, label| {
+            let av = readout.apply(w);
+            label[0] = av[0] as f32;
+            label[1] = av[1] as f32;
+        });
+        eprintln!("Perception-GWR: {} neurons", network.len());
+        let clips = |band| -> Vec<f64> {
+            generate_clips(20, band, 16, 500, 3)
+                .iter()
+                .flat_map(|c| c.chunks.iter().flatten().copied().collect::<Vec<_>>())
+                .collect()
+        };
+        let decay = |tau| decay_trajectory(&INITIAL_STATE, tau, 100);
+        Fixture {
+            networks: ExperimentNetworks {
+                perception: Arc::new(PerceptionModel { network, readout }),
+                time: [
+                    trained(PaperModel::TimePerception, 2, decay(0.01), 10),
+                    trained(PaperModel::TimePerception, 2, decay(0.08), 10),
+                ],
+                social: [
+                    trained(PaperModel::SocialConditioning, 2, clips(ArousalBand::High), 10),
+                    trained(PaperModel::SocialConditioning, 2, clips(ArousalBand::Low), 10),
+                ],
+            },
+            space,
+            condition: CoreCondition {
+                time_perception: Some(TimePerception::Impatient),
+                social_conditioning: Some(SocialConditioning::Inhibitory),
+            },
+        }
+    })
+}
+
+fn source(f: &Fixture) -> SyntheticSource {
+    let clip = &generate_clips(1, ArousalBand::Any, 2 * WARM_CHUNKS, 900, 4)[0];
+    let mut source = SyntheticSource::new(f.space.clone(), clip.person, 5, 0.0);
+    source.express(&clip.chunks);
+    source
+}
+
+#[divan::bench]
+fn affect_chunk(bencher: Bencher) {
+    let f = fixture();
+    let mut pipe = AffectPipeline::new(
+        f.networks.perception.clone(),
+        f.networks.cores(f.condition, Plasticity::Frozen),
+        AffectConfig::default(),
+    )
+    .expect("pipeline");
+    let mut src = source(f);
+    for _ in 0..WARM_CHUNKS {
+        pipe.chunk(&mut src).expect("chunk");
+    }
+    bencher
+        .with_inputs(|| (pipe.clone(), src.clone()))
+        .bench_local_values(|(mut pipe, mut src)| pipe.chunk(&mut src).expect("chunk"));
+}
+
+fn online(world: &mut World, params: GwrParams, dim: usize) -> bevy_ecs::entity::Entity {
+    world
+        .spawn((
+            GwrNetwork::<f32>::new(params, dim, 0).expect("network"),
+            SampleQueue::<f32>::default(),
+            GwrStep::<f32>::default(),
+        ))
+        .id()
+}
+
+fn warm_world(f: &Fixture) -> World {
+    let mut world = World::new();
+    world.insert_resource(Perceiver {
+        model: f.networks.perception.clone(),
+        winners: 2,
+    });
+    install_affect_schedules::<f32>(&mut world);
+    let user = world
+        .spawn((Stimulus(Box::new(source(f))), Perception::<f32>::default()))
+        .id();
+    let memory = online(&mut world, PaperModel::AffectiveMemory.params(), FEATURE_DIM);
+    world.entity_mut(memory).insert(MemoryOf(user));
+    world.entity_mut(user).insert(AffectiveMemory {
+        network: memory,
+        affect: None,
+    });
+    let robot = world
+        .spawn((
+            Cores {
+                condition: f.condition,
+                cores: f.networks.cores(f.condition, Plasticity::Frozen),
+            },
+            MoodFusion {
+                inputs: MoodInputs::default(),
+                order: MoodOrder::PAPER,
+                epochs: 10,
+                error: None,
+            },
+        ))
+        .id();
+    let mood = online(&mut world, PaperModel::Mood.params(), 2);
+    world.entity_mut(mood).insert(MoodOf(robot));
+    let session = world
+        .spawn((Session { robot, user }, InteractionClock(0)))
+        .id();
+    world.entity_mut(robot).insert((
+        RobotMood {
+            network: mood,
+            affect: None,
+        },
+        Engaged(Some(session)),
+    ));
+    for _ in 0..WARM_CHUNKS {
+        world.run_schedule(AffectChunkSchedule);
+    }
+    world
+}
+
+#[divan::bench(sample_count = 100, sample_size = 1)]
+fn affect_chunk_ecs(bencher: Bencher) {
+    let f = fixture();
+    bencher
+        .with_inputs(|| warm_world(f))
+        .bench_local_refs(|world| world.run_schedule(AffectChunkSchedule));
+}
