@@ -91,8 +91,18 @@ fn fixture() -> &'static Fixture {
                     trained(PaperModel::TimePerception, 2, decay(0.08), 10),
                 ],
                 social: [
-                    trained(PaperModel::SocialConditioning, 2, clips(ArousalBand::High), 10),
-                    trained(PaperModel::SocialConditioning, 2, clips(ArousalBand::Low), 10),
+                    trained(
+                        PaperModel::SocialConditioning,
+                        2,
+                        clips(ArousalBand::High),
+                        10,
+                    ),
+                    trained(
+                        PaperModel::SocialConditioning,
+                        2,
+                        clips(ArousalBand::Low),
+                        10,
+                    ),
                 ],
             },
             space,
@@ -149,7 +159,11 @@ fn warm_world(f: &Fixture) -> World {
     let user = world
         .spawn((Stimulus(Box::new(source(f))), Perception::<f32>::default()))
         .id();
-    let memory = online(&mut world, PaperModel::AffectiveMemory.params(), FEATURE_DIM);
+    let memory = online(
+        &mut world,
+        PaperModel::AffectiveMemory.params(),
+        FEATURE_DIM,
+    );
     world.entity_mut(memory).insert(MemoryOf(user));
     world.entity_mut(user).insert(AffectiveMemory {
         network: memory,

@@ -107,8 +107,15 @@ pub struct MoodExperimentSpec {
     /// Overrides of the mood's parameters.
     #[serde(default)]
     pub mood_params: ParamOverrides,
+    /// Runs of the whole experiment, each on its own clips (the first is
+    /// the main run; the others show how much a result rests on the clips).
+    #[serde(default = "one")]
+    pub replications: usize,
 }
 
+fn one() -> usize {
+    1
+}
 fn forty() -> usize {
     40
 }
@@ -156,6 +163,7 @@ impl MoodExperimentSpec {
         field("chunks", self.chunks)?;
         field("winners", self.winners)?;
         field("mood-epochs", self.mood_epochs)?;
+        field("replications", self.replications)?;
         if !(0.0..=1.0).contains(&self.missing) {
             bail!(
                 "field `mood-experiment.missing` = {}: must lie in [0, 1]",
@@ -562,6 +570,11 @@ pub struct MoodResults {
     pub order: MoodOrder,
     /// One row per condition, No Core first.
     pub conditions: Vec<ConditionResult>,
+    /// The paper's findings checked against this run.
+    pub findings: Vec<Finding>,
+    /// The experiment repeated on other clips, when asked for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub replications: Option<Replications>,
 }
 
 fn p_text(p: f64) -> String {
@@ -647,8 +660,44 @@ pub fn report_section(results: &MoodResults) -> String {
         );
     }
     let _ = writeln!(md, "\n### What this run shows (alpha = 0.05)\n");
-    for line in findings(results) {
-        let _ = writeln!(md, "- {line}");
+    for f in findings(results) {
+        let verdict = if f.holds {
+            "reproduced"
+        } else {
+            "not reproduced"
+        };
+        let _ = writeln!(
+            md,
+            "- {}: **{verdict}** ({}).",
+            capitalised(&f.claim),
+            f.detail
+        );
+    }
+    if let Some(r) = &results.replications {
+        let _ = writeln!(
+            md,
+            "\n### Across {} replications\n\nThe same experiment with {} other sets of \
+             clips (other people, targets and noise; the networks unchanged): how often each \
+             finding holds, and how often each condition differs from No Core (p < 0.05). \
+             A finding that holds in one run but rarely across replications rests on the \
+             clips, not on the cores.\n",
+            r.count,
+            r.count - 1
+        );
+        let _ = writeln!(md, "| finding | holds in |");
+        let _ = writeln!(md, "|---|---|");
+        for f in &r.findings {
+            let _ = writeln!(md, "| {} | {} of {} |", f.claim, f.holds, r.count);
+        }
+        let _ = writeln!(md, "\n| condition | arousal differs | valence differs |");
+        let _ = writeln!(md, "|---|---|---|");
+        for c in &r.conditions {
+            let _ = writeln!(
+                md,
+                "| {} | {} of {} | {} of {} |",
+                c.name, c.arousal, r.count, c.valence, r.count
+            );
+        }
     }
     let _ = writeln!(
         md,
@@ -661,6 +710,85 @@ pub fn report_section(results: &MoodResults) -> String {
     md
 }
 
+fn capitalised(text: &str) -> String {
+    let mut chars = text.chars();
+    chars
+        .next()
+        .map_or_else(String::new, |c| c.to_uppercase().chain(chars).collect())
+}
+
+/// How a finding fared over the replications.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FindingTally {
+    /// What the paper found.
+    pub claim: String,
+    /// In how many replications it holds.
+    pub holds: usize,
+}
+
+/// How often a condition differed from No Core over the replications.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ConditionTally {
+    /// The condition.
+    pub name: String,
+    /// Replications with arousal p < 0.05.
+    pub arousal: usize,
+    /// Replications with valence p < 0.05.
+    pub valence: usize,
+}
+
+/// The experiment repeated on other clips.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Replications {
+    /// Runs, the main one included.
+    pub count: usize,
+    /// Each finding's tally.
+    pub findings: Vec<FindingTally>,
+    /// Each condition's tally (No Core excluded).
+    pub conditions: Vec<ConditionTally>,
+}
+
+impl Replications {
+    /// Tallies the runs' per-condition results (each No Core first).
+    pub fn tally(runs: &[MoodResults]) -> Replications {
+        let mut tallies: Vec<FindingTally> = Vec::new();
+        let mut conditions: Vec<ConditionTally> = Vec::new();
+        for run in runs {
+            for f in findings(run) {
+                match tallies.iter_mut().find(|t| t.claim == f.claim) {
+                    Some(t) => t.holds += usize::from(f.holds),
+                    None => tallies.push(FindingTally {
+                        claim: f.claim,
+                        holds: usize::from(f.holds),
+                    }),
+                }
+            }
+            for c in run.conditions.iter().skip(1) {
+                let (a, v) = (
+                    usize::from(significant(&c.arousal)),
+                    usize::from(significant(&c.valence)),
+                );
+                match conditions.iter_mut().find(|t| t.name == c.name) {
+                    Some(t) => {
+                        t.arousal += a;
+                        t.valence += v;
+                    }
+                    None => conditions.push(ConditionTally {
+                        name: c.name.clone(),
+                        arousal: a,
+                        valence: v,
+                    }),
+                }
+            }
+        }
+        Replications {
+            count: runs.len(),
+            findings: tallies,
+            conditions,
+        }
+    }
+}
+
 fn find<'a>(results: &'a MoodResults, name: &str) -> Option<&'a ConditionResult> {
     results.conditions.iter().find(|c| c.name == name)
 }
@@ -669,64 +797,97 @@ fn significant(s: &Comparison) -> bool {
     s.p.is_some_and(|p| p < 0.05)
 }
 
-/// Each of the paper's findings, checked against this run, as sentences.
-pub fn findings(results: &MoodResults) -> Vec<String> {
+/// One of the paper's findings, checked against a run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Finding {
+    /// What the paper found.
+    pub claim: String,
+    /// Whether this run shows it (alpha = 0.05).
+    pub holds: bool,
+    /// The figures it rests on.
+    pub detail: String,
+}
+
+/// Each of the paper's findings, and the directions the mood must take,
+/// checked against one run.
+pub fn findings(results: &MoodResults) -> Vec<Finding> {
     let mut out = Vec::new();
     let Some(none) = find(results, "no-core") else {
         return out;
     };
-    let verdict = |ok: bool| if ok { "reproduced" } else { "not reproduced" };
-    let sig = |s: &Comparison| format!("p = {}", s.p.map_or("-".to_owned(), p_text));
-    for (name, expect) in [("excitatory", "raises"), ("inhibitory", "lowers")] {
+    let p = |s: &Comparison| s.p.map_or("-".to_owned(), p_text);
+    let mut push = |claim: String, holds: bool, detail: String| {
+        out.push(Finding {
+            claim,
+            holds,
+            detail,
+        })
+    };
+    for (name, raises) in [("excitatory", true), ("inhibitory", false)] {
         if let Some(c) = find(results, name) {
-            let arousal_only = significant(&c.arousal) && !significant(&c.valence);
-            let direction = if expect == "raises" {
-                c.arousal.median > none.arousal.median
-            } else {
-                c.arousal.median < none.arousal.median
-            };
-            out.push(format!(
-                "The {name} core changes the mood's arousal and not its valence: {} \
-                 (arousal {}, valence {}). It {expect} arousal against No Core: {} \
-                 (median {:.3} against {:.3}).",
-                verdict(arousal_only),
-                sig(&c.arousal),
-                sig(&c.valence),
-                verdict(direction),
-                c.arousal.median,
-                none.arousal.median
-            ));
+            push(
+                format!("the {name} core changes the mood's arousal, not its valence"),
+                significant(&c.arousal) && !significant(&c.valence),
+                format!(
+                    "arousal p = {}, valence p = {}",
+                    p(&c.arousal),
+                    p(&c.valence)
+                ),
+            );
+            push(
+                format!(
+                    "the {name} core {} arousal against No Core",
+                    if raises { "raises" } else { "lowers" }
+                ),
+                (c.arousal.median > none.arousal.median) == raises
+                    && c.arousal.median != none.arousal.median,
+                format!(
+                    "median {:.3} against {:.3}",
+                    c.arousal.median, none.arousal.median
+                ),
+            );
         }
     }
-    if let Some(c) = find(results, "impatient") {
-        out.push(format!(
-            "The impatient core changes both arousal and valence: {} (arousal {}, valence {}). \
-             It lowers valence over an interaction: {} (mean change {:+.4} against No Core's \
-             {:+.4}).",
-            verdict(significant(&c.arousal) && significant(&c.valence)),
-            sig(&c.arousal),
-            sig(&c.valence),
-            verdict(c.valence.change_over_interaction < none.valence.change_over_interaction),
-            c.valence.change_over_interaction,
-            none.valence.change_over_interaction
-        ));
-    }
     if let Some(c) = find(results, "patient") {
-        out.push(format!(
-            "The patient core changes valence a little and arousal not: {} (arousal {}, \
-             valence {}).",
-            verdict(!significant(&c.arousal) && significant(&c.valence)),
-            sig(&c.arousal),
-            sig(&c.valence)
-        ));
+        push(
+            "the patient core changes valence a little, arousal not".to_owned(),
+            !significant(&c.arousal) && significant(&c.valence),
+            format!(
+                "arousal p = {}, valence p = {}",
+                p(&c.arousal),
+                p(&c.valence)
+            ),
+        );
+    }
+    if let Some(c) = find(results, "impatient") {
+        push(
+            "the impatient core changes both arousal and valence".to_owned(),
+            significant(&c.arousal) && significant(&c.valence),
+            format!(
+                "arousal p = {}, valence p = {}",
+                p(&c.arousal),
+                p(&c.valence)
+            ),
+        );
+        push(
+            "the impatient core lowers valence over an interaction".to_owned(),
+            c.valence.change_over_interaction < none.valence.change_over_interaction,
+            format!(
+                "mean change {:+.4} against No Core's {:+.4}",
+                c.valence.change_over_interaction, none.valence.change_over_interaction
+            ),
+        );
     }
     if let Some(c) = find(results, "impatient-inhibitory") {
-        out.push(format!(
-            "Impatient with inhibitory changes both strongly: {} (arousal {}, valence {}).",
-            verdict(significant(&c.arousal) && significant(&c.valence)),
-            sig(&c.arousal),
-            sig(&c.valence)
-        ));
+        push(
+            "impatient with inhibitory changes both arousal and valence".to_owned(),
+            significant(&c.arousal) && significant(&c.valence),
+            format!(
+                "arousal p = {}, valence p = {}",
+                p(&c.arousal),
+                p(&c.valence)
+            ),
+        );
     }
     out
 }
@@ -749,19 +910,10 @@ fn short(c: &CoreCondition) -> String {
     }
 }
 
-/// Writes `results.json`, `mood_samples.csv` and the figures into `out`.
-pub fn write_outputs<F: Real>(
-    out: &std::path::Path,
-    spec: &MoodExperimentSpec,
-    run: &MoodRun,
-    networks: &ExperimentNetworks<F>,
-) -> Result<MoodResults> {
-    use crate::output::write_atomic;
-    use crate::plots::{Line, box_plots, figure, line_chart};
-    use std::fmt::Write as _;
+/// The statistics and findings of one run (without replications).
+pub fn results_of(spec: &MoodExperimentSpec, run: &MoodRun) -> Result<MoodResults> {
     let conditions = compare(run, spec.sampling)?;
-    let samples = run.samples(spec.sampling);
-    let results = MoodResults {
+    let mut results = MoodResults {
         samples_per_condition: conditions.first().map_or(0, |c| c.samples),
         sampling: spec.sampling,
         mood: spec.mood,
@@ -769,9 +921,28 @@ pub fn write_outputs<F: Real>(
         chunks: spec.chunks,
         order: spec.order,
         conditions,
+        findings: Vec::new(),
+        replications: None,
     };
+    results.findings = findings(&results);
+    Ok(results)
+}
+
+/// Writes `results.json`, `mood_samples.csv` and the figures of the main
+/// run into `out`.
+pub fn write_outputs<F: Real>(
+    out: &std::path::Path,
+    spec: &MoodExperimentSpec,
+    run: &MoodRun,
+    results: &MoodResults,
+    networks: &ExperimentNetworks<F>,
+) -> Result<()> {
+    use crate::output::write_atomic;
+    use crate::plots::{Line, box_plots, figure, line_chart};
+    use std::fmt::Write as _;
+    let samples = run.samples(spec.sampling);
     let path = out.join("results.json");
-    write_atomic(&path, &serde_json::to_vec_pretty(&results)?)
+    write_atomic(&path, &serde_json::to_vec_pretty(results)?)
         .with_context(|| format!("{}: cannot write", path.display()))?;
     let mut csv = String::from("condition,clip,chunk,arousal,valence\n");
     for s in &samples {
@@ -935,5 +1106,5 @@ pub fn write_outputs<F: Real>(
         }
         Ok(())
     })?;
-    Ok(results)
+    Ok(())
 }

@@ -21,8 +21,8 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 
 use crate::mood_experiment::{
-    ExperimentNetworks, MoodExperimentSpec, MoodResults, report_section, run_sessions,
-    write_outputs,
+    ExperimentNetworks, MoodExperimentSpec, MoodResults, MoodRun, Replications, report_section,
+    results_of, run_sessions, write_outputs,
 };
 use crate::netfile;
 use crate::output::write_atomic;
@@ -30,6 +30,7 @@ use crate::scenario::{
     LoadedScenario, PerceivedPlan, PlannedData, PlannedNetwork, Precision, ReadoutPlan,
 };
 use crate::training::{TrainJob, Trained, train_in_world};
+use rayon::prelude::*;
 
 /// How to run a scenario.
 #[derive(Clone, Debug, Default)]
@@ -340,19 +341,32 @@ fn mood_experiment<F: Real>(
         social: [core(&spec.excitatory)?, core(&spec.inhibitory)?],
     };
     let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
-    let bar = crate::progress::bar(progress, "chunks");
-    let run = run_sessions(
-        spec,
-        &networks,
-        &space,
-        derive_seed(seed, "mood-experiment"),
-        |done, total| {
-            bar.set_length(total);
-            bar.set_position(done);
-        },
-    )?;
+    // Replication 0 is the main run; each other one draws its own clips.
+    // They are independent Worlds, run side by side and collected in order.
+    let bar = crate::progress::bar(progress, "replications");
+    bar.set_length(spec.replications as u64);
+    let runs: Vec<Result<(MoodRun, MoodResults)>> = (0..spec.replications)
+        .into_par_iter()
+        .map(|r| {
+            let name = match r {
+                0 => "mood-experiment".to_owned(),
+                r => format!("mood-experiment/replication-{r}"),
+            };
+            let run = run_sessions(spec, &networks, &space, derive_seed(seed, &name), |_, _| {})?;
+            let results = results_of(spec, &run)?;
+            bar.inc(1);
+            Ok((run, results))
+        })
+        .collect();
     bar.finish_and_clear();
-    write_outputs(out, spec, &run, &networks)
+    let mut runs = runs.into_iter().collect::<Result<Vec<_>>>()?;
+    let all: Vec<MoodResults> = runs.iter().map(|(_, r)| r.clone()).collect();
+    let (run, mut results) = runs.swap_remove(0);
+    if spec.replications > 1 {
+        results.replications = Some(Replications::tally(&all));
+    }
+    write_outputs(out, spec, &run, &results, &networks)?;
+    Ok(results)
 }
 
 /// The spread of arousal (weight row 0, value 0) over the neurons.

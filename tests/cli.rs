@@ -197,6 +197,7 @@ fn the_default_run_trains_the_declared_networks() {
     let mood = &summary["mood_experiment"];
     assert_eq!(mood["conditions"].as_array().map(Vec::len), Some(9));
     assert_eq!(mood["samples_per_condition"], 40);
+    assert_eq!(mood["replications"]["count"], 20);
     assert!(dir.join("out/mood_samples.csv").exists() && dir.join("out/results.json").exists());
     assert!(report.contains("## Mood formation under affective core influence"));
 }
@@ -278,6 +279,21 @@ fn the_mood_experiment_writes_its_table_samples_and_figures() {
             let p = c[v]["p"].as_f64().expect("p");
             assert!((0.0..=64.0).contains(&u) && (0.0..=1.0).contains(&p), "{c}");
             assert!(c[v]["median"].as_f64().expect("median").abs() <= 1.0);
+        }
+    }
+    let findings = results["findings"].as_array().expect("findings");
+    assert_eq!(findings.len(), 8);
+    let replications = &results["replications"];
+    assert_eq!(replications["count"], 3);
+    for (f, tally) in findings
+        .iter()
+        .zip(replications["findings"].as_array().expect("tallies"))
+    {
+        assert_eq!(f["claim"], tally["claim"]);
+        let holds = tally["holds"].as_u64().expect("count");
+        assert!(holds <= 3);
+        if f["holds"] == true {
+            assert!(holds >= 1, "the main run is one of the replications");
         }
     }
     let csv = std::fs::read_to_string(out.join("mood_samples.csv")).expect("samples");

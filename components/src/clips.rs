@@ -9,9 +9,16 @@
 //! arousal band: `high` (arousal in [0.4, 1]) for the excitatory conditioning
 //! clips, `low` (arousal in [-1, -0.2]) for the inhibitory ones, `any`
 //! ([-1, 1]^2) for general contexts; valence is free in [-1, 1] in every band.
+//!
+//! A set of clips covers its band evenly: arousal and valence targets are
+//! each stratified (one target in each of `count` equal slices of the
+//! range, at a random place within it, the slices matched at random), so
+//! that a few clips cannot lean by chance towards positive or negative
+//! valence, or towards one end of the band. A conditioning set then differs
+//! from another only in its arousal band.
 
 use rand_chacha::ChaCha8Rng;
-use rand_chacha::rand_core::SeedableRng;
+use rand_chacha::rand_core::{Rng, SeedableRng};
 use serde::Deserialize;
 
 use crate::perception::{normal, unit};
@@ -40,6 +47,16 @@ pub struct Clip {
     pub chunks: Vec<[f64; 2]>,
 }
 
+/// 0..n in a random order (Fisher-Yates).
+fn permutation(n: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..n).collect();
+    for i in (1..n).rev() {
+        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+        order.swap(i, j);
+    }
+    order
+}
+
 fn envelope(t: usize, chunks: usize) -> f64 {
     let x = (t as f64 + 0.5) / chunks as f64;
     if x < 0.3 {
@@ -62,14 +79,19 @@ pub fn generate_clips(
     seed: u64,
 ) -> Vec<Clip> {
     let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(seed, "clips"));
+    let (low, width) = match band {
+        ArousalBand::High => (0.4, 0.6),
+        ArousalBand::Low => (-1.0, 0.8),
+        ArousalBand::Any => (-1.0, 2.0),
+    };
+    let arousal_slices = permutation(count, &mut rng);
+    let valence_slices = permutation(count, &mut rng);
     (0..count)
         .map(|i| {
-            let arousal = match band {
-                ArousalBand::High => 0.4 + 0.6 * unit(&mut rng),
-                ArousalBand::Low => -1.0 + 0.8 * unit(&mut rng),
-                ArousalBand::Any => 2.0 * unit(&mut rng) - 1.0,
-            };
-            let target = [arousal, 2.0 * unit(&mut rng) - 1.0];
+            let slot =
+                |slice: usize, rng: &mut ChaCha8Rng| (slice as f64 + unit(rng)) / count as f64;
+            let arousal = low + width * slot(arousal_slices[i], &mut rng);
+            let target = [arousal, -1.0 + 2.0 * slot(valence_slices[i], &mut rng)];
             let mut jitter = [0.0, 0.0];
             let trajectory = (0..chunks)
                 .map(|t| {
