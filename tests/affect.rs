@@ -1,7 +1,7 @@
 //! The affective pipeline: each network's role, the ECS sessions against the
 //! World-free reference, and the mood-under-cores experiment.
 
-use affcore::mood_experiment::{MoodExperimentSpec, clip_source, run_sessions};
+use affcore::mood_experiment::{MoodExperimentSpec, Sampling, clip_source, run_sessions};
 use affcore_components::affect::{AffectConfig, AffectPipeline};
 use affcore_components::affective_core::{
     AffectiveCore, AffectiveCores, CoreCondition, Plasticity, SocialConditioning, TimePerception,
@@ -276,38 +276,50 @@ fn the_sessions_in_the_world_match_the_world_free_pipeline() {
     init_pools();
     let (_, space) = small_perception();
     let networks = small_cores();
-    let spec = small_spec();
     let seed = 31;
-    let run = run_sessions(&spec, &networks, &space, seed, |_, _| {}).expect("runs");
-    assert_eq!(run.conditions, CoreCondition::paper_conditions());
-    for (k, &condition) in run.conditions.iter().enumerate() {
-        let mut pipe = AffectPipeline::with_params(
-            networks.perception.clone(),
-            networks.cores(condition, spec.cores),
-            spec.affect(),
-            spec.memory(),
-            spec.mood(),
-        )
-        .expect("pipeline");
-        let mut expected = Vec::new();
-        for (c, clip) in run.clips.iter().enumerate() {
-            pipe.meet().expect("meets");
-            let mut source = clip_source(&space, clip, c, seed, spec.missing);
-            let mut chunk = 0;
-            while let Some(o) = pipe.chunk(&mut source).expect("chunk") {
-                if let Some(m) = o.mood {
-                    expected.push((c, chunk, m));
+    for mood in ["continuous", "per-clip"] {
+        let spec = spec(&format!(
+            "clips = 5\nchunks = 7\nmissing = 0.2\nmood = \"{mood}\"\n"
+        ));
+        let run = run_sessions(&spec, &networks, &space, seed, |_, _| {}).expect("runs");
+        assert_eq!(run.conditions, CoreCondition::paper_conditions());
+        for (k, &condition) in run.conditions.iter().enumerate() {
+            let mut pipe = AffectPipeline::with_params(
+                networks.perception.clone(),
+                networks.cores(condition, spec.cores),
+                spec.affect(),
+                spec.memory(),
+                spec.mood(),
+            )
+            .expect("pipeline");
+            let mut expected = Vec::new();
+            for (c, clip) in run.clips.iter().enumerate() {
+                if mood == "per-clip" {
+                    pipe.forget_mood().expect("forgets");
                 }
-                chunk += 1;
+                pipe.meet().expect("meets");
+                let mut source = clip_source(&space, clip, c, seed, spec.missing);
+                let mut chunk = 0;
+                while let Some(o) = pipe.chunk(&mut source).expect("chunk") {
+                    if let Some(m) = o.mood {
+                        expected.push((c, chunk, m));
+                    }
+                    chunk += 1;
+                }
             }
+            let got: Vec<_> = run
+                .trajectory
+                .iter()
+                .filter(|s| s.condition == k)
+                .map(|s| (s.clip, s.chunk, [s.arousal, s.valence]))
+                .collect();
+            assert_eq!(got, expected, "{mood}: condition {}", condition.name());
         }
-        let got: Vec<_> = run
-            .trajectory
-            .iter()
-            .filter(|s| s.condition == k)
-            .map(|s| (s.clip, s.chunk, [s.arousal, s.valence]))
-            .collect();
-        assert_eq!(got, expected, "condition {}", condition.name());
+        let every = run.samples(Sampling::EveryChunk);
+        let ends = run.samples(Sampling::ClipEnd);
+        assert_eq!(every.len(), run.trajectory.len());
+        assert_eq!(ends.len(), 9 * 5, "one sample per condition and clip");
+        assert!(ends.iter().all(|s| s.chunk == 6));
     }
 }
 

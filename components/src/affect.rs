@@ -108,6 +108,7 @@ pub struct AffectPipeline<F: Real> {
     model: Arc<PerceptionModel<F>>,
     config: AffectConfig,
     memory_params: GwrParams,
+    mood_params: GwrParams,
     memory: OnlineNetwork<F>,
     cores: AffectiveCores<F>,
     clock: usize,
@@ -147,6 +148,7 @@ impl<F: Real> AffectPipeline<F> {
             model,
             config,
             memory_params: memory,
+            mood_params: mood,
             memory: OnlineNetwork::new(memory, 0)?,
             cores,
             clock: 0,
@@ -166,6 +168,12 @@ impl<F: Real> AffectPipeline<F> {
     pub fn meet(&mut self) -> Result<(), GwrError> {
         self.memory = OnlineNetwork::new(self.memory_params, 0)?;
         self.clock = 0;
+        Ok(())
+    }
+
+    /// Starts the mood afresh (the cores and the memory carry on).
+    pub fn forget_mood(&mut self) -> Result<(), GwrError> {
+        self.mood = OnlineNetwork::new(self.mood_params, 0)?;
         Ok(())
     }
 
