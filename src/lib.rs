@@ -10,6 +10,7 @@
 
 pub mod csv;
 pub mod mood_experiment;
+pub mod negotiation;
 pub mod netfile;
 pub mod output;
 pub mod plots;

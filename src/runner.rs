@@ -24,6 +24,10 @@ use crate::mood_experiment::{
     ExperimentNetworks, MoodExperimentSpec, MoodResults, MoodRun, Replications, report_section,
     results_of, run_sessions, write_outputs,
 };
+use crate::negotiation::pretrain::{
+    Evaluation, PretrainResults, PretrainSpec, compare, pretrain,
+    report_section as pretrain_report, start_states, write_outputs as write_pretrain_outputs,
+};
 use crate::netfile;
 use crate::output::write_atomic;
 use crate::scenario::{
@@ -168,6 +172,23 @@ pub struct RunSummary {
     /// `results.json`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mood_experiment: Option<MoodResults>,
+    /// The pre-trained policy's figures, if the scenario has a `[pretrain]`
+    /// section (the curve is in its `results.json`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pretrain: Option<PretrainSummary>,
+}
+
+/// The pre-trained policy's figures as `summary.json` stores them.
+#[derive(Clone, Debug, Serialize)]
+pub struct PretrainSummary {
+    /// The trained policy without noise.
+    #[serde(rename = "final")]
+    pub final_: Evaluation,
+    /// The fixed-increment baseline on the same episodes.
+    pub baseline: Evaluation,
+    /// The report section.
+    #[serde(skip)]
+    pub report: String,
 }
 
 /// Runs a scenario and writes its outputs; returns the summary and the
@@ -273,11 +294,35 @@ fn run_typed<F: Real>(
             done[i] = Some((t, readout));
         }
     }
+    // With several experiments in one scenario each writes into a folder
+    // of its own, so that their files keep their names.
+    let both = loaded.scenario.mood_experiment.is_some() && loaded.scenario.pretrain.is_some();
     let mood_experiment = match &loaded.scenario.mood_experiment {
-        Some(spec) => Some(
-            mood_experiment::<F>(spec, planned, &done, seed, out, progress)
-                .context("the mood experiment")?,
-        ),
+        Some(spec) => {
+            let dir = if both {
+                out.join("mood")
+            } else {
+                out.to_owned()
+            };
+            Some(
+                mood_experiment::<F>(spec, planned, &done, seed, &dir, progress)
+                    .context("the mood experiment")?,
+            )
+        }
+        None => None,
+    };
+    let pretrain = match &loaded.scenario.pretrain {
+        Some(spec) => {
+            let dir = if both {
+                out.join("pretrain")
+            } else {
+                out.to_owned()
+            };
+            Some(
+                pretrain_policy::<F>(spec, planned, &done, seed, &dir, progress)
+                    .context("pre-training the negotiation policy")?,
+            )
+        }
         None => None,
     };
     let mut networks = Vec::with_capacity(planned.len());
@@ -303,6 +348,49 @@ fn run_typed<F: Real>(
         precision: F::NAME,
         networks,
         mood_experiment,
+        pretrain,
+    })
+}
+
+/// Pre-trains the policy on start states perceived through the scenario's
+/// Perception-GWR, and writes its outputs.
+fn pretrain_policy<F: Real>(
+    spec: &PretrainSpec,
+    planned: &[PlannedNetwork],
+    done: &Done<F>,
+    seed: u64,
+    out: &Path,
+    progress: bool,
+) -> Result<PretrainSummary> {
+    let perception = planned
+        .iter()
+        .position(|p| p.name == spec.perception)
+        .and_then(|i| done[i].as_ref())
+        .map(|(t, _)| &t.network)
+        .with_context(|| format!("network `{}` is not trained", spec.perception))?;
+    let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
+    let seed = derive_seed(seed, "pretrain");
+    let starts = start_states(spec, perception, &space, seed);
+    let bar = crate::progress::bar(progress, "episodes");
+    bar.set_length(spec.episodes as u64);
+    let trained = pretrain(spec, &starts, seed, |done| bar.set_position(done as u64))?;
+    bar.finish_and_clear();
+    let comparison = compare(spec, &starts, seed, &trained.ddpg);
+    let results = PretrainResults {
+        final_: comparison.policy,
+        baseline: comparison.baseline,
+        baseline_step: spec.baseline_step,
+        start_states: [starts.len() - spec.random, spec.random],
+        updates: trained.ddpg.updates,
+        curve: trained.curve,
+    };
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    write_pretrain_outputs(out, &results, &trained.ddpg, spec.env.max_step)?;
+    Ok(PretrainSummary {
+        report: pretrain_report(&results, spec.episodes),
+        final_: results.final_,
+        baseline: results.baseline,
     })
 }
 
@@ -512,6 +600,9 @@ fn report(loaded: &LoadedScenario, summary: &RunSummary) -> String {
     }
     if let Some(results) = &summary.mood_experiment {
         md.push_str(&report_section(results));
+    }
+    if let Some(p) = &summary.pretrain {
+        md.push_str(&p.report);
     }
     md
 }

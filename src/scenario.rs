@@ -57,6 +57,9 @@ pub struct Scenario {
     /// The mood-under-cores experiment, run on networks of this scenario.
     #[serde(default, rename = "mood-experiment")]
     pub mood_experiment: Option<crate::mood_experiment::MoodExperimentSpec>,
+    /// Offline pre-training of the negotiation policy.
+    #[serde(default)]
+    pub pretrain: Option<crate::negotiation::pretrain::PretrainSpec>,
 }
 
 /// One network of a scenario.
@@ -389,6 +392,21 @@ impl LoadedScenario {
                         }
                     );
                 }
+            }
+        }
+        if let Some(pretrain) = &self.scenario.pretrain {
+            pretrain
+                .validate()
+                .with_context(|| format!("{source}: section `pretrain`"))?;
+            let labelled = planned
+                .iter()
+                .any(|p| p.name == pretrain.perception && p.readout.is_some());
+            if !labelled {
+                bail!(
+                    "{source}: field `pretrain.perception` = {:?}: must name a network trained \
+                     on `features`",
+                    pretrain.perception
+                );
             }
         }
         Ok(planned)

@@ -198,8 +198,13 @@ fn the_default_run_trains_the_declared_networks() {
     assert_eq!(mood["conditions"].as_array().map(Vec::len), Some(9));
     assert_eq!(mood["samples_per_condition"], 40);
     assert_eq!(mood["replications"]["count"], 20);
-    assert!(dir.join("out/mood_samples.csv").exists() && dir.join("out/results.json").exists());
+    // With both experiments, each writes into a folder of its own.
+    assert!(dir.join("out/mood/mood_samples.csv").exists());
+    assert!(dir.join("out/mood/results.json").exists());
+    assert!(dir.join("out/pretrain/policy.safetensors").exists());
+    assert!(dir.join("out/pretrain/learning.png").exists());
     assert!(report.contains("## Mood formation under affective core influence"));
+    assert!(report.contains("## Pre-training the negotiation policy"));
 }
 
 #[test]
@@ -215,17 +220,36 @@ fn check_refuses_an_unknown_field_with_its_line() {
     );
 }
 
+/// Every file under `root`, relative to it, sorted.
+fn files_under(root: &Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    let mut folders = vec![root.to_owned()];
+    while let Some(folder) = folders.pop() {
+        for entry in std::fs::read_dir(&folder).expect("outputs") {
+            let path = entry.expect("entry").path();
+            if path.is_dir() {
+                folders.push(path);
+            } else {
+                out.push(path.strip_prefix(root).expect("inside").to_owned());
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
 #[test]
 fn the_default_run_is_identical_with_one_and_two_threads() {
     let dir = temp_dir("cli-default-determinism");
     ok(&affcore(&["run", "--threads", "1", "--out", "one"], &dir));
     ok(&affcore(&["run", "--threads", "2", "--out", "two"], &dir));
-    let mut files: Vec<_> = std::fs::read_dir(dir.join("one"))
-        .expect("outputs")
-        .map(|e| e.expect("entry").file_name())
-        .collect();
-    files.sort();
+    let files = files_under(&dir.join("one"));
     assert!(files.len() >= 8, "{files:?}");
+    assert!(
+        files
+            .iter()
+            .any(|f| f.ends_with("pretrain/policy.safetensors"))
+    );
     for f in files {
         let a = std::fs::read(dir.join("one").join(&f)).expect("reads");
         let b = std::fs::read(dir.join("two").join(&f)).expect("reads");
@@ -329,4 +353,49 @@ fn the_mood_experiment_writes_its_table_samples_and_figures() {
         let b = std::fs::read(dir.join("two").join(f)).expect("reads");
         assert!(a == b, "{f} differs between 1 and 2 threads");
     }
+}
+
+#[test]
+fn pretraining_writes_the_policy_the_curve_and_the_figure() {
+    let dir = temp_dir("cli-pretrain");
+    let scenario = data_path("pretrain-small.toml");
+    ok(&affcore(
+        &["run", scenario.to_str().expect("utf-8"), "--out", "out"],
+        &dir,
+    ));
+    let out = dir.join("out");
+    let results: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("results.json")).expect("results"))
+            .expect("json");
+    let f = &results["final"];
+    let offer = f["mean_offer"].as_f64().expect("offer");
+    let rounds = f["mean_rounds"].as_f64().expect("rounds");
+    let rate = f["acceptance_rate"].as_f64().expect("rate");
+    assert!((0.0..=1.0).contains(&offer) && (1.0..=20.0).contains(&rounds));
+    assert!((0.0..=1.0).contains(&rate));
+    let curve = results["curve"].as_array().expect("curve");
+    assert_eq!(curve.len(), 150);
+    assert_eq!(curve[0]["episode"], 1);
+    for key in ["reward", "rounds", "offer"] {
+        assert!(curve[149][key].is_number(), "{key}");
+    }
+    // 4 clips x 8 chunks x 2 winners perceived, 50 random.
+    assert_eq!(results["start_states"], serde_json::json!([64, 50]));
+    assert!(
+        std::fs::read(out.join("learning.png"))
+            .expect("figure")
+            .starts_with(b"\x89PNG")
+    );
+    let device = affcore::negotiation::ddpg::learning_device();
+    affcore::negotiation::policy_file::load(&out.join("policy.safetensors"), &device)
+        .expect("the policy loads");
+    let report = std::fs::read_to_string(out.join("report.md")).expect("report");
+    assert!(
+        report.contains("## Pre-training the negotiation policy"),
+        "{report}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary"))
+            .expect("json");
+    assert_eq!(summary["pretrain"]["final"], results["final"]);
 }

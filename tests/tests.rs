@@ -6,6 +6,7 @@ mod common;
 mod ecs;
 mod files;
 mod golden;
+mod negotiation;
 mod options;
 mod perception;
 mod properties;

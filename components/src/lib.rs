@@ -15,6 +15,7 @@ pub mod ecs;
 pub mod gwr;
 pub mod memory;
 pub mod mood;
+pub mod negotiation;
 pub mod perception;
 pub mod real;
 #[cfg(feature = "ecs")]

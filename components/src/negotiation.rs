@@ -1,0 +1,361 @@
+//! The Ultimatum Game as the paper plays it, and the offline environment
+//! the negotiation policy is pre-trained in.
+//!
+//! NICO and the participant split 100 points (5 points buy a bonbon). NICO
+//! proposes; its first offer is random with at most 20 points for the
+//! participant. On a rejection NICO asks for reasons, watches the
+//! participant's affect, and updates its offer; the negotiation ends on
+//! acceptance, or is aborted with no points for anyone after 20 consecutive
+//! rejections. Shares are fractions of the 100 points in [0, 1].
+//!
+//! # The offline environment
+//! The paper pre-trains with a stochastic acceptance model (p = 1 for a
+//! participant share >= 0.7, p = the share in [0.5, 0.7), 0.1 in
+//! [0.4, 0.5), 0 below) and states built from perceived clips plus 500
+//! random arousal-valence samples, "each decayed into a trajectory" as a
+//! respondent facing consecutive unfair offers. It gives neither the decay
+//! nor how an offer moves the respondent; here (every constant is a field of
+//! [`PretrainEnvConfig`]):
+//!
+//! - a start state s0 (a perceived arousal-valence, or a standard-normal
+//!   draw clipped to [-1, 1]) decays over consecutive rejections towards the
+//!   affect of a wronged respondent, `unfair` = (0.5, -0.8) (aroused,
+//!   displeased): s_k = unfair + (s0 - unfair) exp(-`decay` k);
+//! - the offer itself moves the respondent: the mood after rejecting an offer
+//!   with participant share h is s_k + `fairness` (h - 0.5) (-0.5, 1), clipped
+//!   to [-1, 1]: a fairer offer calms and pleases, an unfair one agitates and
+//!   displeases. The robot's mood follows the respondent's affect (the mood
+//!   pipeline's job), so this is the mood the policy sees.
+
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+use serde::{Deserialize, Serialize};
+
+use crate::perception::{normal, unit};
+
+/// Points to split.
+pub const POINTS: u32 = 100;
+/// Points a bonbon costs.
+pub const POINTS_PER_BONBON: u32 = 5;
+/// Consecutive rejections after which the negotiation is aborted.
+pub const MAX_REJECTIONS: usize = 20;
+/// The first offer gives the participant at most this share.
+pub const FIRST_OFFER_MAX: f64 = 0.2;
+
+/// An offer: the robot's and the participant's shares (summing to 1).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Split {
+    /// The robot's share r.
+    pub robot: f64,
+    /// The participant's share h.
+    pub participant: f64,
+}
+
+impl Split {
+    /// The split that gives the participant `h` (clipped to [0, 1]).
+    pub fn offering(h: f64) -> Split {
+        let h = h.clamp(0.0, 1.0);
+        Split {
+            robot: 1.0 - h,
+            participant: h,
+        }
+    }
+
+    /// The participant's points, rounded to whole bonbons' worth of 5.
+    pub fn participant_points(&self) -> u32 {
+        let points = (self.participant * f64::from(POINTS) / f64::from(POINTS_PER_BONBON)).round()
+            as u32
+            * POINTS_PER_BONBON;
+        points.min(POINTS)
+    }
+}
+
+/// The paper's acceptance model: the probability that a participant accepts
+/// a share `h`.
+pub fn paper_acceptance(h: f64) -> f64 {
+    if h >= 0.7 {
+        1.0
+    } else if h >= 0.5 {
+        h
+    } else if h >= 0.4 {
+        0.1
+    } else {
+        0.0
+    }
+}
+
+/// How a negotiation ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Outcome {
+    /// The participant accepted an offer.
+    Accepted,
+    /// 20 consecutive rejections: nobody gets anything.
+    Aborted,
+}
+
+/// The reward's weights (the paper names the terms, not their scales).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RewardConfig {
+    /// Offer reward: paid when a new offer raises the participant's share
+    /// while the robot keeps more than half.
+    #[serde(default = "offer_reward")]
+    pub offer: f64,
+    /// Mood reward: the cosine distance between the previous and the new
+    /// mood, signed by the change of valence (a positive change rewarded),
+    /// times this.
+    #[serde(default = "mood_reward")]
+    pub mood: f64,
+    /// On acceptance: the robot's share times this.
+    #[serde(default = "one")]
+    pub accepted: f64,
+    /// On abort: minus this.
+    #[serde(default = "one")]
+    pub aborted: f64,
+}
+
+fn offer_reward() -> f64 {
+    0.05
+}
+fn mood_reward() -> f64 {
+    // The cosine distance between two moods near neutral can swing by up to
+    // 2 from one chunk to the next; at weight 0.5 that noise drowns the
+    // payoff (at most 1) and training settles on over-generous offers.
+    0.1
+}
+fn one() -> f64 {
+    1.0
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        RewardConfig {
+            offer: offer_reward(),
+            mood: mood_reward(),
+            accepted: 1.0,
+            aborted: 1.0,
+        }
+    }
+}
+
+/// 1 - cos(a, b), 0 when either is the zero vector.
+pub fn cosine_distance(a: [f64; 2], b: [f64; 2]) -> f64 {
+    let na = (a[0] * a[0] + a[1] * a[1]).sqrt();
+    let nb = (b[0] * b[0] + b[1] * b[1]).sqrt();
+    if na == 0.0 || nb == 0.0 {
+        return 0.0;
+    }
+    1.0 - (a[0] * b[0] + a[1] * b[1]) / (na * nb)
+}
+
+impl RewardConfig {
+    /// The offer reward for moving from `previous` to `next`.
+    pub fn offer_reward(&self, previous: Split, next: Split) -> f64 {
+        if next.participant > previous.participant && next.robot > 0.5 {
+            self.offer
+        } else {
+            0.0
+        }
+    }
+
+    /// The mood reward for a change of mood (arousal, valence).
+    pub fn mood_reward(&self, previous: [f64; 2], next: [f64; 2]) -> f64 {
+        let sign = (next[1] - previous[1]).signum();
+        if next[1] == previous[1] {
+            return 0.0;
+        }
+        self.mood * sign * cosine_distance(previous, next)
+    }
+}
+
+/// The offline environment's dynamics.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct PretrainEnvConfig {
+    /// Where consecutive rejections drive a respondent's affect.
+    #[serde(default = "unfair")]
+    pub unfair: [f64; 2],
+    /// Rate of that decay per rejection.
+    #[serde(default = "decay")]
+    pub decay: f64,
+    /// How far an offer's fairness moves the affect.
+    #[serde(default = "fairness")]
+    pub fairness: f64,
+    /// Largest change of the participant's share per update (the action
+    /// range: the actor's output in [-1, 1] times this).
+    #[serde(default = "max_step")]
+    pub max_step: f64,
+}
+
+fn unfair() -> [f64; 2] {
+    [0.5, -0.8]
+}
+fn decay() -> f64 {
+    0.15
+}
+fn fairness() -> f64 {
+    0.8
+}
+fn max_step() -> f64 {
+    0.2
+}
+
+impl Default for PretrainEnvConfig {
+    fn default() -> Self {
+        PretrainEnvConfig {
+            unfair: unfair(),
+            decay: decay(),
+            fairness: fairness(),
+            max_step: max_step(),
+        }
+    }
+}
+
+/// The state the policy sees: the mood and the rejected offer, as
+/// (arousal, valence, robot share, participant share).
+pub fn policy_state(mood: [f64; 2], offer: Split) -> [f32; 4] {
+    [
+        mood[0] as f32,
+        mood[1] as f32,
+        offer.robot as f32,
+        offer.participant as f32,
+    ]
+}
+
+/// Standard-normal arousal-valence samples clipped to [-1, 1] (the paper's
+/// 500 random start states).
+pub fn random_starts(n: usize, seed: u64) -> Vec<[f64; 2]> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            [
+                normal(&mut rng).clamp(-1.0, 1.0),
+                normal(&mut rng).clamp(-1.0, 1.0),
+            ]
+        })
+        .collect()
+}
+
+/// One step of an episode, as the policy learns it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transition {
+    /// The state before the action.
+    pub state: [f32; 4],
+    /// The action in [-1, 1].
+    pub action: f32,
+    /// The reward.
+    pub reward: f32,
+    /// The state after it (meaningless when `done`).
+    pub next: [f32; 4],
+    /// Whether the negotiation ended.
+    pub done: bool,
+}
+
+/// One negotiation in the offline environment.
+#[derive(Clone, Debug)]
+pub struct PretrainEpisode {
+    config: PretrainEnvConfig,
+    start: [f64; 2],
+    /// The current (rejected) offer.
+    pub offer: Split,
+    /// The current mood.
+    pub mood: [f64; 2],
+    /// Offers made so far (the first included).
+    pub rounds: usize,
+    /// Consecutive rejections so far.
+    pub rejections: usize,
+    /// How it ended, once it has.
+    pub outcome: Option<Outcome>,
+    rng: ChaCha8Rng,
+}
+
+impl PretrainEpisode {
+    /// A negotiation with start state `start`, responses and the first offer
+    /// drawn from `seed`. The first offer has already been rejected or
+    /// accepted when this returns (check `outcome`).
+    pub fn new(config: PretrainEnvConfig, start: [f64; 2], seed: u64) -> PretrainEpisode {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let offer = Split::offering(FIRST_OFFER_MAX * unit(&mut rng));
+        let mut episode = PretrainEpisode {
+            config,
+            start,
+            offer,
+            mood: start,
+            rounds: 0,
+            rejections: 0,
+            outcome: None,
+            rng,
+        };
+        episode.respond();
+        episode
+    }
+
+    fn affect_after(&self, rejections: usize, offer: Split) -> [f64; 2] {
+        let c = &self.config;
+        let y = (-c.decay * rejections as f64).exp();
+        let shift = c.fairness * (offer.participant - 0.5);
+        [
+            (c.unfair[0] + (self.start[0] - c.unfair[0]) * y - 0.5 * shift).clamp(-1.0, 1.0),
+            (c.unfair[1] + (self.start[1] - c.unfair[1]) * y + shift).clamp(-1.0, 1.0),
+        ]
+    }
+
+    /// The participant answers the current offer.
+    fn respond(&mut self) {
+        self.rounds += 1;
+        if unit(&mut self.rng) < paper_acceptance(self.offer.participant) {
+            self.outcome = Some(Outcome::Accepted);
+            return;
+        }
+        self.rejections += 1;
+        self.mood = self.affect_after(self.rejections, self.offer);
+        if self.rejections >= MAX_REJECTIONS {
+            self.outcome = Some(Outcome::Aborted);
+        }
+    }
+
+    /// The policy's state now.
+    pub fn state(&self) -> [f32; 4] {
+        policy_state(self.mood, self.offer)
+    }
+
+    /// Applies `action` (in [-1, 1]) to the rejected offer, lets the
+    /// participant answer, and returns the transition.
+    pub fn step(&mut self, action: f32, rewards: &RewardConfig) -> Transition {
+        let state = self.state();
+        let action = action.clamp(-1.0, 1.0);
+        let previous = self.offer;
+        let previous_mood = self.mood;
+        self.offer =
+            Split::offering(previous.participant + self.config.max_step * f64::from(action));
+        let mut reward = rewards.offer_reward(previous, self.offer);
+        self.respond();
+        match self.outcome {
+            Some(Outcome::Accepted) => reward += rewards.accepted * self.offer.robot,
+            Some(Outcome::Aborted) => reward -= rewards.aborted,
+            None => reward += rewards.mood_reward(previous_mood, self.mood),
+        }
+        Transition {
+            state,
+            action,
+            reward: reward as f32,
+            next: self.state(),
+            done: self.outcome.is_some(),
+        }
+    }
+
+    /// The robot's payoff so far: its share if accepted, else 0.
+    pub fn robot_payoff(&self) -> f64 {
+        match self.outcome {
+            Some(Outcome::Accepted) => self.offer.robot,
+            _ => 0.0,
+        }
+    }
+}
+
+/// A policy that raises the participant's share by a fixed step after every
+/// rejection (the baseline the learned policy must beat).
+pub fn fixed_increment_action(step: f64, config: &PretrainEnvConfig) -> f32 {
+    (step / config.max_step).clamp(-1.0, 1.0) as f32
+}

@@ -1,0 +1,428 @@
+//! Offline pre-training of the negotiation policy ("Pre-Training Robot
+//! Behaviour Model Off-line"): DDPG on the offline environment of
+//! [`affcore_components::negotiation`], with start states from perceived
+//! clips and 500 random arousal-valence samples; then evaluation on fresh
+//! episodes without exploration noise, against a fixed-increment baseline
+//! on the very same episodes.
+
+use std::sync::Arc;
+
+use affcore_components::Real;
+use affcore_components::clips::{ArousalBand, generate_clips};
+use affcore_components::gwr::Network;
+use affcore_components::negotiation::{
+    Outcome, PretrainEnvConfig, PretrainEpisode, RewardConfig, fixed_increment_action,
+    random_starts,
+};
+use affcore_components::perception::{FeatureSpace, perceive_clip};
+use affcore_components::synth::derive_seed;
+use anyhow::{Result, bail};
+use serde::{Deserialize, Serialize};
+
+use super::ddpg::{Ddpg, DdpgConfig};
+
+/// The `[pretrain]` section of a scenario.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct PretrainSpec {
+    /// The Perception-GWR the clips are perceived through (a network of the
+    /// scenario trained on `features`).
+    pub perception: String,
+    /// Clips perceived for start states (the paper's 20 videos).
+    #[serde(default = "twenty")]
+    pub clips: usize,
+    /// Chunks per clip.
+    #[serde(default = "sixteen")]
+    pub chunks: usize,
+    /// Random standard-normal start states (the paper's 500).
+    #[serde(default = "five_hundred")]
+    pub random: usize,
+    /// Training episodes.
+    #[serde(default = "episodes")]
+    pub episodes: usize,
+    /// Evaluation episodes (no exploration noise).
+    #[serde(default = "five_hundred")]
+    pub evaluation: usize,
+    /// The baseline policy's fixed increment of the participant's share.
+    #[serde(default = "baseline_step")]
+    pub baseline_step: f64,
+    /// The environment's dynamics.
+    #[serde(default)]
+    pub env: PretrainEnvConfig,
+    /// The reward's weights.
+    #[serde(default)]
+    pub rewards: RewardConfig,
+    /// DDPG's hyper-parameters (its seed is derived from the run's).
+    #[serde(default)]
+    pub ddpg: DdpgConfig,
+}
+
+fn twenty() -> usize {
+    20
+}
+fn sixteen() -> usize {
+    16
+}
+fn five_hundred() -> usize {
+    500
+}
+fn episodes() -> usize {
+    3000
+}
+fn baseline_step() -> f64 {
+    0.05
+}
+
+impl PretrainSpec {
+    /// Checks the numbers; errors name the field.
+    pub fn validate(&self) -> Result<()> {
+        for (name, value) in [
+            ("episodes", self.episodes),
+            ("evaluation", self.evaluation),
+            ("ddpg.batch", self.ddpg.batch),
+            ("ddpg.replay", self.ddpg.replay),
+        ] {
+            if value == 0 {
+                bail!("field `pretrain.{name}` = 0: must be at least 1");
+            }
+        }
+        if self.clips + self.random == 0 {
+            bail!("fields `pretrain.clips` and `pretrain.random` are both 0: no start states");
+        }
+        let unit = |name: &str, v: f64| -> Result<()> {
+            if !(0.0..=1.0).contains(&v) {
+                bail!("field `pretrain.{name}` = {v}: must lie in [0, 1]");
+            }
+            Ok(())
+        };
+        unit("ddpg.gamma", f64::from(self.ddpg.gamma))?;
+        unit("ddpg.tau", f64::from(self.ddpg.tau))?;
+        unit("baseline-step", self.baseline_step)?;
+        if !(self.env.max_step > 0.0 && self.env.max_step <= 1.0) {
+            bail!(
+                "field `pretrain.env.max-step` = {}: must lie in (0, 1]",
+                self.env.max_step
+            );
+        }
+        for (name, v) in [
+            ("ddpg.actor-lr", self.ddpg.actor_lr),
+            ("ddpg.critic-lr", self.ddpg.critic_lr),
+            ("env.decay", self.env.decay),
+            ("env.fairness", self.env.fairness),
+        ] {
+            if !v.is_finite() || v < 0.0 {
+                bail!("field `pretrain.{name}` = {v}: must be a finite number >= 0");
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The start states: the perceived winners of generated clips, then the
+/// random samples.
+pub fn start_states<F: Real>(
+    spec: &PretrainSpec,
+    perception: &Network<F>,
+    space: &Arc<FeatureSpace>,
+    seed: u64,
+) -> Vec<[f64; 2]> {
+    // People 40,000 and up: nobody else's clips.
+    let clips = generate_clips(
+        spec.clips,
+        ArousalBand::Any,
+        spec.chunks,
+        40_000,
+        derive_seed(seed, "clips"),
+    );
+    let mut starts = Vec::new();
+    for (i, clip) in clips.iter().enumerate() {
+        starts.extend(perceive_clip(
+            space,
+            clip,
+            perception,
+            2,
+            derive_seed(seed, &format!("clip-{i}")),
+        ));
+    }
+    starts.extend(random_starts(spec.random, derive_seed(seed, "random")));
+    starts
+}
+
+/// One training episode's figures.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct EpisodeStats {
+    /// 1-based.
+    pub episode: usize,
+    /// Sum of rewards.
+    pub reward: f64,
+    /// Offers made.
+    pub rounds: usize,
+    /// The participant's share of the last offer.
+    pub offer: f64,
+}
+
+/// Figures over evaluation episodes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Evaluation {
+    /// Mean participant share of the final offer (0..1).
+    pub mean_offer: f64,
+    /// Mean offers per negotiation.
+    pub mean_rounds: f64,
+    /// Share of negotiations that ended in acceptance.
+    pub acceptance_rate: f64,
+    /// Mean robot payoff: its share when accepted, 0 when aborted.
+    pub mean_payoff: f64,
+}
+
+fn episode_seed(seed: u64, kind: &str, i: usize) -> u64 {
+    derive_seed(seed, &format!("{kind}-{i}"))
+}
+
+fn start_of(starts: &[[f64; 2]], seed: u64) -> [f64; 2] {
+    starts[(seed % starts.len() as u64) as usize]
+}
+
+/// Plays `n` evaluation episodes with `policy` (state -> action).
+pub fn evaluate(
+    spec: &PretrainSpec,
+    starts: &[[f64; 2]],
+    seed: u64,
+    n: usize,
+    mut policy: impl FnMut([f32; 4]) -> f32,
+) -> Evaluation {
+    let (mut offer, mut rounds, mut accepted, mut payoff) = (0.0, 0.0, 0.0, 0.0);
+    for i in 0..n {
+        let s = episode_seed(seed, "eval", i);
+        let mut episode = PretrainEpisode::new(spec.env, start_of(starts, s), s);
+        while episode.outcome.is_none() {
+            let action = policy(episode.state());
+            episode.step(action, &spec.rewards);
+        }
+        offer += episode.offer.participant;
+        rounds += episode.rounds as f64;
+        accepted += f64::from(u8::from(episode.outcome == Some(Outcome::Accepted)));
+        payoff += episode.robot_payoff();
+    }
+    let n = n.max(1) as f64;
+    Evaluation {
+        mean_offer: offer / n,
+        mean_rounds: rounds / n,
+        acceptance_rate: accepted / n,
+        mean_payoff: payoff / n,
+    }
+}
+
+/// What pre-training produced.
+pub struct Pretrained {
+    /// The learner (its actor is the policy).
+    pub ddpg: Ddpg,
+    /// One entry per training episode.
+    pub curve: Vec<EpisodeStats>,
+}
+
+/// Trains the policy for `spec.episodes` episodes. `on_episode(done)`
+/// reports progress.
+pub fn pretrain(
+    spec: &PretrainSpec,
+    starts: &[[f64; 2]],
+    seed: u64,
+    mut on_episode: impl FnMut(usize),
+) -> Result<Pretrained> {
+    spec.validate()?;
+    if starts.is_empty() {
+        bail!("no start states");
+    }
+    let mut ddpg = Ddpg::new(DdpgConfig {
+        seed: derive_seed(seed, "ddpg"),
+        ..spec.ddpg
+    });
+    let mut curve = Vec::with_capacity(spec.episodes);
+    let last = (spec.episodes - 1).max(1) as f64;
+    for i in 0..spec.episodes {
+        let sigma = spec.ddpg.noise_start
+            + (spec.ddpg.noise_end - spec.ddpg.noise_start) * (i as f64 / last);
+        let s = episode_seed(seed, "train", i);
+        let mut episode = PretrainEpisode::new(spec.env, start_of(starts, s), s);
+        let mut reward = 0.0;
+        while episode.outcome.is_none() {
+            let state = episode.state();
+            let action = if ddpg.replay.len() < spec.ddpg.warmup {
+                ddpg.random_action()
+            } else {
+                ddpg.explore(state, sigma)
+            };
+            let t = episode.step(action, &spec.rewards);
+            reward += f64::from(t.reward);
+            ddpg.observe(t);
+        }
+        curve.push(EpisodeStats {
+            episode: i + 1,
+            reward,
+            rounds: episode.rounds,
+            offer: episode.offer.participant,
+        });
+        on_episode(i + 1);
+    }
+    Ok(Pretrained { ddpg, curve })
+}
+
+/// The trained policy and the baseline, each over the same evaluation
+/// episodes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Comparison {
+    /// The trained policy, without noise.
+    pub policy: Evaluation,
+    /// The fixed-increment baseline.
+    pub baseline: Evaluation,
+}
+
+/// Evaluates the trained policy and the baseline on the same episodes.
+pub fn compare(spec: &PretrainSpec, starts: &[[f64; 2]], seed: u64, ddpg: &Ddpg) -> Comparison {
+    let baseline = fixed_increment_action(spec.baseline_step, &spec.env);
+    Comparison {
+        policy: evaluate(spec, starts, seed, spec.evaluation, |s| ddpg.act(s)),
+        baseline: evaluate(spec, starts, seed, spec.evaluation, |_| baseline),
+    }
+}
+
+/// `results.json` of a pre-training run.
+#[derive(Clone, Debug, Serialize)]
+pub struct PretrainResults {
+    /// The trained policy on fresh episodes without noise.
+    #[serde(rename = "final")]
+    pub final_: Evaluation,
+    /// The fixed-increment baseline on the same episodes.
+    pub baseline: Evaluation,
+    /// The baseline's increment.
+    pub baseline_step: f64,
+    /// Start states: perceived, random.
+    pub start_states: [usize; 2],
+    /// DDPG updates done.
+    pub updates: usize,
+    /// One entry per training episode.
+    pub curve: Vec<EpisodeStats>,
+}
+
+/// Means of `f` over windows of `width` episodes, at each window's last
+/// episode.
+pub fn moving_average(
+    curve: &[EpisodeStats],
+    width: usize,
+    f: impl Fn(&EpisodeStats) -> f64,
+) -> Vec<(f64, f64)> {
+    let width = width.max(1);
+    let mut out = Vec::new();
+    let mut sum = 0.0;
+    for (i, e) in curve.iter().enumerate() {
+        sum += f(e);
+        if i >= width {
+            sum -= f(&curve[i - width]);
+        }
+        if i + 1 >= width {
+            out.push((e.episode as f64, sum / width as f64));
+        }
+    }
+    out
+}
+
+/// The width of the moving averages of the learning curves.
+pub fn smoothing(episodes: usize) -> usize {
+    (episodes / 30).clamp(1, 100)
+}
+
+/// The report section.
+pub fn report_section(r: &PretrainResults, episodes: usize) -> String {
+    use std::fmt::Write as _;
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "\n## Pre-training the negotiation policy\n\n\
+         DDPG (actor 4-50-1, critic 4-50 + 1-50 -> 10 -> 1) on {episodes} offline episodes \
+         of the paper's stochastic acceptance model, start states from {} perceived \
+         Perception-GWR winners and {} random samples, {} learning updates. Evaluation on \
+         fresh episodes without exploration noise; the baseline raises the participant's \
+         share by {:.0} points after every rejection, on the same episodes.\n",
+        r.start_states[0],
+        r.start_states[1],
+        r.updates,
+        100.0 * r.baseline_step
+    );
+    let _ = writeln!(
+        md,
+        "| policy | mean final offer (participant share) | mean rounds | acceptance rate | mean robot payoff |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|");
+    for (name, e) in [("trained", &r.final_), ("baseline", &r.baseline)] {
+        let _ = writeln!(
+            md,
+            "| {name} | {:.3} | {:.2} | {:.3} | {:.3} |",
+            e.mean_offer, e.mean_rounds, e.acceptance_rate, e.mean_payoff
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nThe paper's model converged to offering 40-60 % of the points in about 10 \
+         rounds. Here the trained policy's final offers average {:.0} % ({}), in {:.1} \
+         rounds ({}). `learning.png` shows the average number of negotiation rounds and the \
+         average reward per episode (moving averages over {} episodes).",
+        100.0 * r.final_.mean_offer,
+        if (0.4..=0.6).contains(&r.final_.mean_offer) {
+            "inside the paper's range"
+        } else {
+            "outside the paper's range"
+        },
+        r.final_.mean_rounds,
+        if r.final_.mean_rounds <= 10.0 {
+            "no more than the paper's"
+        } else {
+            "more than the paper's"
+        },
+        smoothing(episodes)
+    );
+    md
+}
+
+/// Writes the pre-training outputs into `out`: `policy.safetensors`,
+/// `results.json`, `learning.png`.
+pub fn write_outputs(
+    out: &std::path::Path,
+    r: &PretrainResults,
+    ddpg: &Ddpg,
+    max_step: f64,
+) -> Result<()> {
+    use crate::output::write_atomic;
+    use crate::plots::{Line, figure, line_chart};
+    use anyhow::Context as _;
+    super::policy_file::save(&ddpg.actor, max_step, &out.join("policy.safetensors"))?;
+    let path = out.join("results.json");
+    write_atomic(&path, &serde_json::to_vec_pretty(r)?)
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    let width = smoothing(r.curve.len());
+    figure(&out.join("learning.png"), (1200, 520), |root| {
+        let areas = root.split_evenly((1, 2));
+        line_chart(
+            &areas[0],
+            "Average negotiations per episode",
+            ("episode", "rounds"),
+            &[Line {
+                label: "rounds (moving average)",
+                points: moving_average(&r.curve, width, |e| e.rounds as f64),
+                colour: 5,
+            }],
+            &[],
+            None,
+        )?;
+        line_chart(
+            &areas[1],
+            "Average reward per episode",
+            ("episode", "reward"),
+            &[Line {
+                label: "reward (moving average)",
+                points: moving_average(&r.curve, width, |e| e.reward),
+                colour: 4,
+            }],
+            &[],
+            None,
+        )
+    })
+}

@@ -1,0 +1,172 @@
+//! The Ultimatum Game, the offline environment, the DDPG policy and its
+//! file.
+
+use affcore::negotiation::ddpg::learning_device;
+use affcore::negotiation::policy_file;
+use affcore::negotiation::pretrain::{PretrainSpec, compare, evaluate, pretrain};
+use affcore_components::negotiation::{
+    MAX_REJECTIONS, Outcome, PretrainEnvConfig, PretrainEpisode, RewardConfig, Split,
+    cosine_distance, fixed_increment_action, paper_acceptance, random_starts,
+};
+
+use crate::common::temp_dir;
+
+#[test]
+fn the_acceptance_model_is_the_papers() {
+    for (h, p) in [
+        (1.0, 1.0),
+        (0.7, 1.0),
+        (0.69, 0.69),
+        (0.5, 0.5),
+        (0.49, 0.1),
+        (0.4, 0.1),
+        (0.39, 0.0),
+        (0.0, 0.0),
+    ] {
+        assert_eq!(paper_acceptance(h), p, "share {h}");
+    }
+    let s = Split::offering(0.42);
+    assert!((s.robot + s.participant - 1.0).abs() < 1e-12);
+    assert_eq!(s.participant_points(), 40);
+    assert_eq!(Split::offering(0.43).participant_points(), 45);
+    assert_eq!(Split::offering(1.7).participant, 1.0);
+}
+
+#[test]
+fn a_negotiation_starts_low_and_is_aborted_after_twenty_rejections() {
+    let env = PretrainEnvConfig::default();
+    let rewards = RewardConfig::default();
+    for seed in 0..50 {
+        let mut e = PretrainEpisode::new(env, [0.2, 0.1], seed);
+        assert!(e.offer.participant <= 0.2, "first offer {:?}", e.offer);
+        // A robot that only ever lowers its offer is never accepted.
+        let mut last = None;
+        while e.outcome.is_none() {
+            last = Some(e.step(-1.0, &rewards));
+        }
+        assert_eq!(e.outcome, Some(Outcome::Aborted));
+        assert_eq!(e.rejections, MAX_REJECTIONS);
+        assert_eq!(e.rounds, MAX_REJECTIONS);
+        assert_eq!(e.robot_payoff(), 0.0);
+        let last = last.expect("stepped");
+        assert!(last.done && last.reward <= -0.99, "{last:?}");
+    }
+}
+
+#[test]
+fn rewards_follow_the_paper() {
+    let r = RewardConfig::default();
+    let (a, b, c) = (
+        Split::offering(0.2),
+        Split::offering(0.3),
+        Split::offering(0.6),
+    );
+    assert_eq!(
+        r.offer_reward(a, b),
+        r.offer,
+        "a raise while keeping more than half"
+    );
+    assert_eq!(r.offer_reward(b, a), 0.0, "a cut");
+    assert_eq!(r.offer_reward(b, c), 0.0, "the robot keeps less than half");
+    assert!(r.mood_reward([0.2, -0.5], [0.1, 0.4]) > 0.0, "valence up");
+    assert!(r.mood_reward([0.1, 0.4], [0.2, -0.5]) < 0.0, "valence down");
+    assert_eq!(cosine_distance([1.0, 0.0], [2.0, 0.0]), 0.0);
+    assert!((cosine_distance([1.0, 0.0], [0.0, 1.0]) - 1.0).abs() < 1e-12);
+    // A fairer offer leaves the respondent in a better mood.
+    let env = PretrainEnvConfig::default();
+    let mut fair = PretrainEpisode::new(env, [0.0, 0.0], 3);
+    let mut unfair = fair.clone();
+    if fair.outcome.is_none() {
+        fair.step(1.0, &r);
+        unfair.step(-1.0, &r);
+        if fair.outcome.is_none() && unfair.outcome.is_none() {
+            assert!(fair.mood[1] > unfair.mood[1]);
+        }
+    }
+}
+
+fn small_spec(episodes: usize) -> PretrainSpec {
+    toml::from_str(&format!(
+        "perception = \"p\"\nepisodes = {episodes}\nevaluation = 300\n"
+    ))
+    .expect("spec")
+}
+
+#[test]
+fn the_trained_policy_beats_the_fixed_increment_baseline() {
+    let spec = small_spec(3000);
+    let starts = random_starts(500, 1);
+    let trained = pretrain(&spec, &starts, 9, |_| {}).expect("trains");
+    let c = compare(&spec, &starts, 9, &trained.ddpg);
+    assert!(
+        c.policy.mean_payoff > c.baseline.mean_payoff,
+        "trained {:?} against baseline {:?}",
+        c.policy,
+        c.baseline
+    );
+    // The baseline really is the fixed increment.
+    let step = fixed_increment_action(spec.baseline_step, &spec.env);
+    let again = evaluate(&spec, &starts, 9, spec.evaluation, |_| step);
+    assert_eq!(again, c.baseline);
+}
+
+#[test]
+fn pretraining_is_deterministic_and_the_policy_file_round_trips() {
+    let spec = small_spec(120);
+    let starts = random_starts(50, 2);
+    let a = pretrain(&spec, &starts, 4, |_| {}).expect("trains");
+    let b = pretrain(&spec, &starts, 4, |_| {}).expect("trains");
+    assert_eq!(a.curve, b.curve);
+    let probes = [[0.1f32, -0.3, 0.8, 0.2], [-0.6, 0.5, 0.55, 0.45]];
+    for p in probes {
+        assert_eq!(a.ddpg.act(p).to_bits(), b.ddpg.act(p).to_bits());
+    }
+    assert!(a.ddpg.updates > 0);
+    let dir = temp_dir("policy");
+    let path = dir.join("policy.safetensors");
+    policy_file::save(&a.ddpg.actor, spec.env.max_step, &path).expect("saves");
+    let device = learning_device();
+    let loaded = policy_file::load(&path, &device).expect("loads");
+    assert_eq!(loaded.max_step, spec.env.max_step);
+    for p in probes {
+        let x = affcore::negotiation::ddpg::act(&loaded.actor, p, &device);
+        assert_eq!(x.to_bits(), a.ddpg.act(p).to_bits());
+    }
+    // Broken files are clear errors naming the file and what is wrong.
+    let bytes = std::fs::read(&path).expect("reads");
+    let broken = |data: &[u8]| -> String {
+        match policy_file::parse(data, "p.safetensors", &device) {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("accepted a broken file"),
+        }
+    };
+    let err = broken(&bytes[..bytes.len() / 2]);
+    assert!(err.contains("p.safetensors"), "{err}");
+    let err = broken(b"not a policy");
+    assert!(
+        err.contains("p.safetensors") && err.contains("safetensors"),
+        "{err}"
+    );
+    // Same-length edits of the header keep the file well-formed.
+    let edit = |from: &[u8], to: &[u8]| -> Vec<u8> {
+        let mut out = bytes.clone();
+        let at = out
+            .windows(from.len())
+            .position(|w| w == from)
+            .expect("the header holds it");
+        out[at..at + from.len()].copy_from_slice(to);
+        out
+    };
+    let err = broken(&edit(b"affcore-policy", b"affcore-xolicy"));
+    assert!(
+        err.contains("field `affcore-policy`") && err.contains("missing"),
+        "{err}"
+    );
+    let err = broken(&edit(b"actor.hidden.bias", b"actor.hidden.bixs"));
+    assert!(
+        err.contains("field `actor.hidden.bias`") && err.contains("missing"),
+        "{err}"
+    );
+    let missing = policy_file::load(&dir.join("none.safetensors"), &device);
+    assert!(missing.is_err_and(|e| e.to_string().contains("none.safetensors")));
+}
