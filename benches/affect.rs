@@ -23,17 +23,11 @@ use affcore_components::affective_core::{
 };
 use affcore_components::clips::{ArousalBand, generate_clips};
 use affcore_components::decay::{INITIAL_STATE, decay_trajectory};
-use affcore_components::ecs::{GwrNetwork, GwrStep, SampleQueue};
-use affcore_components::gwr::{GwrParams, Network, PaperModel, Samples, TrainConfig, train};
-use affcore_components::mood::{MoodInputs, MoodOrder};
+use affcore_components::gwr::{Network, PaperModel, Samples, TrainConfig, train};
 use affcore_components::perception::{
     FEATURE_DIM, FeatureSpace, PerceptionModel, Readout, SyntheticSource, labelled_features,
 };
-use affcore_components::session::{
-    AffectiveMemory, Cores, Engaged, InteractionClock, MemoryOf, MoodFusion, MoodOf, Perceiver,
-    Perception, RobotMood, Session, Stimulus,
-};
-use affcore_systems::{AffectChunkSchedule, install_affect_schedules};
+use affcore_systems::AffectChunkSchedule;
 use bevy_ecs::world::World;
 use divan::Bencher;
 
@@ -139,62 +133,24 @@ fn affect_chunk(bencher: Bencher) {
         .bench_local_values(|(mut pipe, mut src)| pipe.chunk(&mut src).expect("chunk"));
 }
 
-fn online(world: &mut World, params: GwrParams, dim: usize) -> bevy_ecs::entity::Entity {
-    world
-        .spawn((
-            GwrNetwork::<f32>::new(params, dim, 0).expect("network"),
-            SampleQueue::<f32>::default(),
-            GwrStep::<f32>::default(),
-        ))
-        .id()
-}
-
 fn warm_world(f: &Fixture) -> World {
-    let mut world = World::new();
-    world.insert_resource(Perceiver {
-        model: f.networks.perception.clone(),
-        winners: 2,
-    });
-    install_affect_schedules::<f32>(&mut world);
-    let user = world
-        .spawn((Stimulus(Box::new(source(f))), Perception::<f32>::default()))
-        .id();
-    let memory = online(
+    use affcore::world::{affect_world, spawn_robot, spawn_user, start_session};
+    let mut world = affect_world(f.networks.perception.clone(), 2);
+    let user = spawn_user::<f32>(
         &mut world,
+        Box::new(source(f)),
         PaperModel::AffectiveMemory.params(),
-        FEATURE_DIM,
-    );
-    world.entity_mut(memory).insert(MemoryOf(user));
-    world.entity_mut(user).insert(AffectiveMemory {
-        network: memory,
-        affect: None,
-    });
-    let robot = world
-        .spawn((
-            Cores {
-                condition: f.condition,
-                cores: f.networks.cores(f.condition, Plasticity::Frozen),
-            },
-            MoodFusion {
-                inputs: MoodInputs::default(),
-                order: MoodOrder::PAPER,
-                epochs: 10,
-                error: None,
-            },
-        ))
-        .id();
-    let mood = online(&mut world, PaperModel::Mood.params(), 2);
-    world.entity_mut(mood).insert(MoodOf(robot));
-    let session = world
-        .spawn((Session { robot, user }, InteractionClock(0)))
-        .id();
-    world.entity_mut(robot).insert((
-        RobotMood {
-            network: mood,
-            affect: None,
-        },
-        Engaged(Some(session)),
-    ));
+    )
+    .expect("user");
+    let robot = spawn_robot::<f32>(
+        &mut world,
+        f.condition,
+        f.networks.cores(f.condition, Plasticity::Frozen),
+        AffectConfig::default(),
+        PaperModel::Mood.params(),
+    )
+    .expect("robot");
+    start_session(&mut world, robot, user);
     for _ in 0..WARM_CHUNKS {
         world.run_schedule(AffectChunkSchedule);
     }

@@ -19,6 +19,7 @@ pub mod runner;
 pub mod scenario;
 pub mod threads;
 pub mod training;
+pub mod world;
 
 pub use affcore_components as components;
 pub use affcore_systems as systems;

@@ -28,6 +28,7 @@ use crate::negotiation::pretrain::{
     Evaluation, PretrainResults, PretrainSpec, compare, pretrain,
     report_section as pretrain_report, start_states, write_outputs as write_pretrain_outputs,
 };
+use crate::negotiation::sessions::{LoadedPolicy, SessionSettings, run_negotiations};
 use crate::netfile;
 use crate::output::write_atomic;
 use crate::scenario::{
@@ -362,12 +363,12 @@ fn pretrain_policy<F: Real>(
     out: &Path,
     progress: bool,
 ) -> Result<PretrainSummary> {
-    let perception = planned
+    let (trained_perception, readout) = planned
         .iter()
         .position(|p| p.name == spec.perception)
         .and_then(|i| done[i].as_ref())
-        .map(|(t, _)| &t.network)
         .with_context(|| format!("network `{}` is not trained", spec.perception))?;
+    let perception = &trained_perception.network;
     let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
     let seed = derive_seed(seed, "pretrain");
     let starts = start_states(spec, perception, &space, seed);
@@ -376,17 +377,57 @@ fn pretrain_policy<F: Real>(
     let trained = pretrain(spec, &starts, seed, |done| bar.set_position(done as u64))?;
     bar.finish_and_clear();
     let comparison = compare(spec, &starts, seed, &trained.ddpg);
-    let results = PretrainResults {
+    let mut results = PretrainResults {
         final_: comparison.policy,
         baseline: comparison.baseline,
         baseline_step: spec.baseline_step,
         start_states: [starts.len() - spec.random, spec.random],
         updates: trained.ddpg.updates,
+        sessions: None,
         curve: trained.curve,
     };
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     write_pretrain_outputs(out, &results, &trained.ddpg, spec.env.max_step)?;
+    if spec.sessions > 0 {
+        let readout = readout
+            .as_ref()
+            .map(|(_, r)| r.clone())
+            .with_context(|| format!("network `{}` has no readout", spec.perception))?;
+        let model = Arc::new(PerceptionModel {
+            network: perception.clone(),
+            readout,
+        });
+        let file = out.join("policy.safetensors");
+        let device = crate::negotiation::ddpg::learning_device();
+        let loaded = crate::negotiation::policy_file::load(&file, &device)?;
+        let policy: Box<dyn affcore_systems::negotiation::NegotiationPolicy> = if spec.online {
+            Box::new(LoadedPolicy::learning(trained.ddpg, loaded.max_step))
+        } else {
+            Box::new(LoadedPolicy::frozen(loaded.actor, loaded.max_step))
+        };
+        let picks: Vec<[f64; 2]> = (0..spec.sessions)
+            .map(|i| {
+                starts[(derive_seed(seed, &format!("session-{i}")) % starts.len() as u64) as usize]
+            })
+            .collect();
+        results.sessions = Some(run_negotiations(
+            &model,
+            &space,
+            policy,
+            SessionSettings {
+                rewards: spec.rewards,
+                reaction: spec.env,
+                watch: spec.watch,
+            },
+            &picks,
+            derive_seed(seed, "sessions"),
+        )?);
+        // The results now include the sessions.
+        let path = out.join("results.json");
+        crate::output::write_atomic(&path, &serde_json::to_vec_pretty(&results)?)
+            .with_context(|| format!("{}: cannot write", path.display()))?;
+    }
     Ok(PretrainSummary {
         report: pretrain_report(&results, spec.episodes),
         final_: results.final_,

@@ -8,17 +8,13 @@ use affcore_components::affective_core::{
     time_query,
 };
 use affcore_components::clips::{ArousalBand, generate_clips};
-use affcore_components::ecs::{GwrNetwork, GwrStep, Neurons, SampleQueue};
-use affcore_components::gwr::{GwrParams, PaperModel};
+use affcore_components::ecs::{GwrNetwork, Neurons};
+use affcore_components::gwr::PaperModel;
 use affcore_components::memory::memory_affect;
 use affcore_components::mood::{MoodInput, MoodInputs, MoodOrder};
 use affcore_components::perception::{FEATURE_DIM, SyntheticSource, mean_affect};
-use affcore_components::session::{
-    AffectiveMemory, Cores, Engaged, InteractionClock, MemoryOf, MoodFusion, MoodOf, Perceiver,
-    Perception, RobotMood, Session, Stimulus,
-};
-use affcore_systems::{AffectChunkSchedule, install_affect_schedules};
-use bevy_ecs::prelude::*;
+use affcore_components::session::{AffectiveMemory, Engaged, InteractionClock, RobotMood};
+use affcore_systems::AffectChunkSchedule;
 
 use crate::common::{init_pools, small_cores, small_perception};
 
@@ -370,60 +366,28 @@ const GOLDEN_MOOD_HASH: u64 = 3_479_678_993_052_253_312;
 fn a_memory_outlives_the_session_and_the_clock_restarts() {
     init_pools();
     let (model, space) = small_perception();
-    let mut world = World::new();
-    world.insert_resource(Perceiver { model, winners: 2 });
-    install_affect_schedules::<f32>(&mut world);
+    let mut world = affcore::world::affect_world(model, 2);
     let clip = &generate_clips(1, ArousalBand::Any, 16, 900, 2)[0];
     let mut source = SyntheticSource::new(space, clip.person, 3, 0.0);
     source.express(&clip.chunks);
-    let user = world
-        .spawn((Stimulus(Box::new(source)), Perception::<f32>::default()))
-        .id();
-    let online = |world: &mut World, params: GwrParams, dim| {
-        world
-            .spawn((
-                GwrNetwork::<f32>::new(params, dim, 0).expect("network"),
-                SampleQueue::<f32>::default(),
-                GwrStep::<f32>::default(),
-            ))
-            .id()
-    };
-    let memory = online(
+    let user = affcore::world::spawn_user::<f32>(
         &mut world,
+        Box::new(source),
         PaperModel::AffectiveMemory.params(),
-        FEATURE_DIM,
-    );
-    world.entity_mut(memory).insert(MemoryOf(user));
-    world.entity_mut(user).insert(AffectiveMemory {
-        network: memory,
-        affect: None,
-    });
-    let robot = world
-        .spawn((
-            Cores::<f32> {
-                condition: CoreCondition::NO_CORE,
-                cores: AffectiveCores::none(),
-            },
-            MoodFusion {
-                inputs: MoodInputs::default(),
-                order: MoodOrder::PAPER,
-                epochs: 10,
-                error: None,
-            },
-        ))
-        .id();
-    let mood = online(&mut world, PaperModel::Mood.params(), 2);
-    world.entity_mut(mood).insert(MoodOf(robot));
-    world.entity_mut(robot).insert(RobotMood {
-        network: mood,
-        affect: None,
-    });
+    )
+    .expect("user");
+    let memory = world.get::<AffectiveMemory>(user).expect("memory").network;
+    let robot = affcore::world::spawn_robot::<f32>(
+        &mut world,
+        CoreCondition::NO_CORE,
+        AffectiveCores::none(),
+        AffectConfig::default(),
+        PaperModel::Mood.params(),
+    )
+    .expect("robot");
     let mut sizes = Vec::new();
     for round in 0..2 {
-        let session = world
-            .spawn((Session { robot, user }, InteractionClock(0)))
-            .id();
-        world.entity_mut(robot).insert(Engaged(Some(session)));
+        let session = affcore::world::start_session(&mut world, robot, user);
         for _ in 0..8 {
             world.run_schedule(AffectChunkSchedule);
         }

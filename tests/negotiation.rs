@@ -170,3 +170,77 @@ fn pretraining_is_deterministic_and_the_policy_file_round_trips() {
     let missing = policy_file::load(&dir.join("none.safetensors"), &device);
     assert!(missing.is_err_and(|e| e.to_string().contains("none.safetensors")));
 }
+
+/// A fixed policy that records what it is taught.
+struct Fixed {
+    action: f32,
+    taught: std::sync::Arc<std::sync::Mutex<Vec<affcore_components::negotiation::Transition>>>,
+}
+
+impl affcore_systems::negotiation::NegotiationPolicy for Fixed {
+    fn act(&mut self, _state: [f32; 4]) -> f32 {
+        self.action
+    }
+    fn max_step(&self) -> f64 {
+        0.1
+    }
+    fn learn(&mut self, t: affcore_components::negotiation::Transition) {
+        self.taught.lock().expect("lock").push(t);
+    }
+}
+
+fn play(
+    action: f32,
+    n: usize,
+) -> (
+    affcore::negotiation::sessions::SessionFigures,
+    Vec<affcore_components::negotiation::Transition>,
+) {
+    use affcore::negotiation::sessions::{SessionSettings, run_negotiations};
+    let (model, space) = crate::common::small_perception();
+    let taught = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let policy = Fixed {
+        action,
+        taught: taught.clone(),
+    };
+    let figures = run_negotiations(
+        &model,
+        &space,
+        Box::new(policy),
+        SessionSettings {
+            rewards: RewardConfig::default(),
+            reaction: PretrainEnvConfig::default(),
+            watch: 2,
+        },
+        &random_starts(n, 3),
+        8,
+    )
+    .expect("sessions run");
+    let taught = taught.lock().expect("lock").clone();
+    (figures, taught)
+}
+
+#[test]
+fn sessions_in_the_world_follow_the_rules_with_a_mock_policy() {
+    crate::common::init_pools();
+    // A robot that only lowers its offer: every session is aborted after
+    // 20 rejections, 20 offer entities each, nobody gets anything.
+    let (never, taught) = play(-1.0, 4);
+    assert_eq!(never.acceptance_rate, 0.0);
+    assert_eq!(never.mean_payoff, 0.0);
+    assert_eq!(never.mean_rounds, 20.0);
+    assert_eq!(never.offers, 4 * 20);
+    // Each update is taught once its answer is known; the last one ends the
+    // negotiation with the abort penalty.
+    assert_eq!(taught.len(), 4 * 19);
+    assert_eq!(taught.iter().filter(|t| t.done).count(), 4);
+    assert!(taught.iter().filter(|t| t.done).all(|t| t.reward <= -0.99));
+    // The mood follows each participant's reaction while the robot watches.
+    assert!(taught.iter().any(|t| t.next[0] != 0.0 || t.next[1] != 0.0));
+    // A robot that raises by 10 points a round reaches 70 % within 8 offers,
+    // which is always accepted.
+    let (generous, _) = play(1.0, 4);
+    assert_eq!(generous.acceptance_rate, 1.0);
+    assert!(generous.mean_rounds <= 8.0, "{generous:?}");
+    assert!(generous.mean_offer <= 0.9 && generous.mean_offer >= 0.4);
+}

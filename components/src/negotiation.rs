@@ -212,6 +212,24 @@ impl Default for PretrainEnvConfig {
     }
 }
 
+/// The affect of a respondent who started at `start` after rejecting
+/// `rejections` offers, the last of them `offer` (see the module
+/// documentation).
+pub fn respondent_affect(
+    config: &PretrainEnvConfig,
+    start: [f64; 2],
+    rejections: usize,
+    offer: Split,
+) -> [f64; 2] {
+    let y = (-config.decay * rejections as f64).exp();
+    let shift = config.fairness * (offer.participant - 0.5);
+    let u = config.unfair;
+    [
+        (u[0] + (start[0] - u[0]) * y - 0.5 * shift).clamp(-1.0, 1.0),
+        (u[1] + (start[1] - u[1]) * y + shift).clamp(-1.0, 1.0),
+    ]
+}
+
 /// The state the policy sees: the mood and the rejected offer, as
 /// (arousal, valence, robot share, participant share).
 pub fn policy_state(mood: [f64; 2], offer: Split) -> [f32; 4] {
@@ -292,13 +310,7 @@ impl PretrainEpisode {
     }
 
     fn affect_after(&self, rejections: usize, offer: Split) -> [f64; 2] {
-        let c = &self.config;
-        let y = (-c.decay * rejections as f64).exp();
-        let shift = c.fairness * (offer.participant - 0.5);
-        [
-            (c.unfair[0] + (self.start[0] - c.unfair[0]) * y - 0.5 * shift).clamp(-1.0, 1.0),
-            (c.unfair[1] + (self.start[1] - c.unfair[1]) * y + shift).clamp(-1.0, 1.0),
-        ]
+        respondent_affect(&self.config, self.start, rejections, offer)
     }
 
     /// The participant answers the current offer.
@@ -329,13 +341,15 @@ impl PretrainEpisode {
         let previous_mood = self.mood;
         self.offer =
             Split::offering(previous.participant + self.config.max_step * f64::from(action));
-        let mut reward = rewards.offer_reward(previous, self.offer);
         self.respond();
-        match self.outcome {
-            Some(Outcome::Accepted) => reward += rewards.accepted * self.offer.robot,
-            Some(Outcome::Aborted) => reward -= rewards.aborted,
-            None => reward += rewards.mood_reward(previous_mood, self.mood),
-        }
+        let reward = session_reward(
+            rewards,
+            previous,
+            self.offer,
+            previous_mood,
+            self.mood,
+            self.outcome,
+        );
         Transition {
             state,
             action,
@@ -352,6 +366,23 @@ impl PretrainEpisode {
             _ => 0.0,
         }
     }
+}
+
+/// What the robot learns from one update of its offer in a session.
+pub fn session_reward(
+    rewards: &RewardConfig,
+    previous: Split,
+    next: Split,
+    mood_before: [f64; 2],
+    mood_after: [f64; 2],
+    outcome: Option<Outcome>,
+) -> f64 {
+    rewards.offer_reward(previous, next)
+        + match outcome {
+            Some(Outcome::Accepted) => rewards.accepted * next.robot,
+            Some(Outcome::Aborted) => -rewards.aborted,
+            None => rewards.mood_reward(mood_before, mood_after),
+        }
 }
 
 /// A policy that raises the participant's share by a fixed step after every

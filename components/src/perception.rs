@@ -317,6 +317,13 @@ pub trait PerceptionSource: Send + Sync {
     fn next_chunk(&mut self, out: &mut [f64]) -> Chunk;
     /// Chunks still queued (a source that cannot tell returns 0 once ended).
     fn pending(&self) -> usize;
+    /// Queues what the person shows next, one true (arousal, valence) per
+    /// chunk, if this source renders affect (a simulated person); a source
+    /// of recorded media returns false and ignores it.
+    fn express(&mut self, trajectory: &[[f64; 2]]) -> bool {
+        let _ = trajectory;
+        false
+    }
 }
 
 /// Synthetic stimuli: one person expressing queued arousal-valence
@@ -367,6 +374,11 @@ impl PerceptionSource for SyntheticSource {
 
     fn pending(&self) -> usize {
         self.queue.len()
+    }
+
+    fn express(&mut self, trajectory: &[[f64; 2]]) -> bool {
+        SyntheticSource::express(self, trajectory);
+        true
     }
 }
 

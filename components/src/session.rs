@@ -129,3 +129,61 @@ pub struct Session {
 /// Chunks since the session began (the time-perception clock).
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct InteractionClock(pub usize);
+
+/// Where a negotiation stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    /// An offer is out; the participant answers it this chunk.
+    Proposing,
+    /// The offer was rejected; the robot watches the participant's affect
+    /// for this many more chunks before it updates its offer.
+    Watching(usize),
+    /// Accepted or aborted.
+    Done,
+}
+
+/// A session's Ultimatum Game.
+#[derive(Component, Clone, Debug)]
+pub struct Negotiation {
+    /// The current offer.
+    pub offer: crate::negotiation::Split,
+    /// Offers made so far.
+    pub rounds: usize,
+    /// Consecutive rejections.
+    pub rejections: usize,
+    /// Where it stands.
+    pub phase: Phase,
+    /// How it ended.
+    pub outcome: Option<crate::negotiation::Outcome>,
+    /// Chunks the robot watches after a rejection.
+    pub watch: usize,
+    /// The policy's last decision, until the answer to it gives its
+    /// reward: state, action, the offer it replaced, the mood before.
+    pub pending: Option<([f32; 4], f32, crate::negotiation::Split, [f64; 2])>,
+}
+
+/// One offer made in a session (an entity of its own).
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct OfferMade {
+    /// The session.
+    pub session: Entity,
+    /// 1 for the first offer.
+    pub round: usize,
+    /// The split offered.
+    pub split: crate::negotiation::Split,
+    /// The session's clock when it was made (chunks).
+    pub chunk: usize,
+    /// Whether the participant accepted it, once answered.
+    pub accepted: Option<bool>,
+}
+
+/// How a simulated participant answers offers and reacts to them.
+#[derive(Component, Clone, Debug)]
+pub struct Respondent {
+    /// The participant's affect when the negotiation began.
+    pub start: [f64; 2],
+    /// How rejections and offers move the participant's affect.
+    pub reaction: crate::negotiation::PretrainEnvConfig,
+    /// The participant's own random stream (answers).
+    pub rng: rand_chacha::ChaCha8Rng,
+}

@@ -20,18 +20,15 @@ use affcore_components::affective_core::{
     AffectiveCore, AffectiveCores, CoreCondition, Plasticity, SocialConditioning, TimePerception,
 };
 use affcore_components::clips::{ArousalBand, Clip, generate_clips};
-use affcore_components::ecs::{GwrNetwork, GwrStep, SampleQueue};
 use affcore_components::gwr::{GwrParams, Network, PaperModel, ParamOverrides};
-use affcore_components::mood::{MoodInputs, MoodOrder};
-use affcore_components::perception::{FEATURE_DIM, FeatureSpace, PerceptionModel, SyntheticSource};
-use affcore_components::session::{
-    AffectiveMemory, Cores, Engaged, InteractionClock, MemoryOf, MoodFusion, MoodOf, Perceiver,
-    Perception, RobotMood, Session, Stimulus,
-};
+use affcore_components::mood::MoodOrder;
+use affcore_components::perception::{FeatureSpace, PerceptionModel, SyntheticSource};
+use affcore_components::session::{AffectiveMemory, Engaged, MoodFusion, RobotMood};
 use affcore_components::synth::derive_seed;
-use affcore_systems::{AffectChunkSchedule, install_affect_schedules};
+use affcore_systems::AffectChunkSchedule;
+
+use crate::world::{affect_world, renew_mood, spawn_robot, spawn_user, start_session};
 use anyhow::{Context, Result, bail};
-use bevy_ecs::prelude::{Entity, World};
 use serde::{Deserialize, Serialize};
 
 mod analysis;
@@ -312,17 +309,6 @@ pub fn clip_source(
     source
 }
 
-fn spawn_network<F: Real>(world: &mut World, params: GwrParams, dim: usize) -> Result<Entity> {
-    let network = GwrNetwork::<F>::new(params, dim, 0)?;
-    Ok(world
-        .spawn((
-            network,
-            SampleQueue::<F>::default(),
-            GwrStep::<F>::default(),
-        ))
-        .id())
-}
-
 /// Runs the sessions: every clip shown to one robot per condition, in one
 /// World. `on_chunk(done, total)` reports progress in chunks.
 pub fn run_sessions<F: Real>(
@@ -342,71 +328,34 @@ pub fn run_sessions<F: Real>(
         30_000,
         derive_seed(seed, "clips"),
     );
-    let mut world = World::new();
-    world.insert_resource(Perceiver {
-        model: networks.perception.clone(),
-        winners: spec.winners,
-    });
-    install_affect_schedules::<F>(&mut world);
+    let mut world = affect_world(networks.perception.clone(), spec.winners);
     let affect = spec.affect();
     let mut robots = Vec::with_capacity(conditions.len());
     for &condition in &conditions {
-        let robot = world
-            .spawn((
-                Cores {
-                    condition,
-                    cores: networks.cores(condition, spec.cores),
-                },
-                MoodFusion {
-                    inputs: MoodInputs::default(),
-                    order: affect.order,
-                    epochs: affect.mood_epochs,
-                    error: None,
-                },
-                Engaged(None),
-            ))
-            .id();
-        let mood = spawn_network::<F>(&mut world, spec.mood(), 2)?;
-        world.entity_mut(mood).insert(MoodOf(robot));
-        world.entity_mut(robot).insert(RobotMood {
-            network: mood,
-            affect: None,
-        });
-        robots.push(robot);
+        let cores = networks.cores(condition, spec.cores);
+        robots.push(spawn_robot::<F>(
+            &mut world,
+            condition,
+            cores,
+            affect,
+            spec.mood(),
+        )?);
     }
     let total = (clips.len() * spec.chunks) as u64;
     let mut per_condition: Vec<Vec<MoodSample>> = vec![Vec::new(); conditions.len()];
     for (c, clip) in clips.iter().enumerate() {
         let source = clip_source(space, clip, c, seed, spec.missing);
-        let user = world
-            .spawn((Stimulus(Box::new(source)), Perception::<F>::default()))
-            .id();
-        let memory = spawn_network::<F>(&mut world, spec.memory(), FEATURE_DIM)?;
-        world.entity_mut(memory).insert(MemoryOf(user));
-        world.entity_mut(user).insert(AffectiveMemory {
-            network: memory,
-            affect: None,
-        });
+        let user = spawn_user::<F>(&mut world, Box::new(source), spec.memory())?;
+        let memory = world
+            .get::<AffectiveMemory>(user)
+            .map(|m| m.network)
+            .context("a user without memory")?;
         let mut sessions = Vec::with_capacity(robots.len());
         for &robot in &robots {
             if c > 0 && spec.mood == MoodCarryover::PerClip {
-                let old = world
-                    .get::<RobotMood>(robot)
-                    .map(|m| m.network)
-                    .context("a robot lost its mood")?;
-                world.despawn(old);
-                let mood = spawn_network::<F>(&mut world, spec.mood(), 2)?;
-                world.entity_mut(mood).insert(MoodOf(robot));
-                world.entity_mut(robot).insert(RobotMood {
-                    network: mood,
-                    affect: None,
-                });
+                renew_mood::<F>(&mut world, robot, spec.mood())?;
             }
-            let session = world
-                .spawn((Session { robot, user }, InteractionClock(0)))
-                .id();
-            world.entity_mut(robot).insert(Engaged(Some(session)));
-            sessions.push(session);
+            sessions.push(start_session(&mut world, robot, user));
         }
         for chunk in 0..clip.chunks.len() {
             world.run_schedule(AffectChunkSchedule);

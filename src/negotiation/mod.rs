@@ -4,3 +4,4 @@
 pub mod ddpg;
 pub mod policy_file;
 pub mod pretrain;
+pub mod sessions;

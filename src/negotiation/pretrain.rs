@@ -55,6 +55,23 @@ pub struct PretrainSpec {
     /// DDPG's hyper-parameters (its seed is derived from the run's).
     #[serde(default)]
     pub ddpg: DdpgConfig,
+    /// Negotiation sessions played in the World with the saved policy,
+    /// loaded back from its file (0: none).
+    #[serde(default = "hundred")]
+    pub sessions: usize,
+    /// Chunks the robot watches the participant after a rejection.
+    #[serde(default = "three")]
+    pub watch: usize,
+    /// Whether the policy keeps learning during those sessions.
+    #[serde(default)]
+    pub online: bool,
+}
+
+fn hundred() -> usize {
+    100
+}
+fn three() -> usize {
+    3
 }
 
 fn twenty() -> usize {
@@ -299,6 +316,9 @@ pub struct PretrainResults {
     pub start_states: [usize; 2],
     /// DDPG updates done.
     pub updates: usize,
+    /// The saved policy, loaded back, negotiating in sessions in the World.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sessions: Option<super::sessions::SessionFigures>,
     /// One entry per training episode.
     pub curve: Vec<EpisodeStats>,
 }
@@ -357,6 +377,21 @@ pub fn report_section(r: &PretrainResults, episodes: usize) -> String {
             md,
             "| {name} | {:.3} | {:.2} | {:.3} | {:.3} |",
             e.mean_offer, e.mean_rounds, e.acceptance_rate, e.mean_payoff
+        );
+    }
+    if let Some(s) = &r.sessions {
+        let _ = writeln!(
+            md,
+            "| trained, in {} sessions in the World | {:.3} | {:.2} | {:.3} | {:.3} |",
+            s.sessions, s.mean_offer, s.mean_rounds, s.acceptance_rate, s.mean_payoff
+        );
+        let _ = writeln!(
+            md,
+            "\nThe last row: the saved policy loaded back from `policy.safetensors` and \
+             negotiating with simulated participants in the World, its state the robot's \
+             mood as perception, memory and mood made it from each participant's reaction \
+             ({} offers as entities).",
+            s.offers
         );
     }
     let _ = writeln!(

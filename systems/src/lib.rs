@@ -23,9 +23,11 @@ macro_rules! for_each_network {
 
 pub mod affect;
 pub mod gwr;
+pub mod negotiation;
 pub mod schedule;
 
 pub use schedule::{
-    AffectChunkSchedule, AffectSystems, GwrStepSchedule, GwrSystems, add_gwr_systems,
-    affect_chunk_schedule, gwr_step_schedule, install_affect_schedules,
+    AffectChunkSchedule, AffectSystems, GwrStepSchedule, GwrSystems, NegotiationSchedule,
+    NegotiationSystems, add_gwr_systems, affect_chunk_schedule, gwr_step_schedule,
+    install_affect_schedules, negotiation_schedule,
 };

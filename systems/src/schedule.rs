@@ -169,3 +169,34 @@ pub fn install_affect_schedules<F: Real>(world: &mut World) {
     world.add_schedule(gwr_step_schedule::<F>());
     world.add_schedule(affect_chunk_schedule::<F>());
 }
+
+/// The phases of the Ultimatum Game, run after each affect chunk.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum NegotiationSystems {
+    /// Participants answer the offers that are out; rejections start the
+    /// participants' reactions; a learning policy learns from the answer.
+    Answer,
+    /// Robots that have watched long enough update their offers.
+    Update,
+    /// Robots whose negotiation is over leave their session.
+    End,
+}
+
+/// The schedule of one negotiation tick.
+#[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
+pub struct NegotiationSchedule;
+
+/// The negotiation systems in [`NegotiationSystems`] order, ambiguity
+/// detection set to error.
+pub fn negotiation_schedule() -> Schedule {
+    use crate::negotiation::*;
+    use NegotiationSystems::*;
+    let mut schedule = strict_schedule(NegotiationSchedule);
+    schedule.configure_sets((Answer, Update, End).chain());
+    schedule.add_systems((
+        answer_offers.in_set(Answer),
+        update_offers.in_set(Update),
+        end_negotiations.in_set(End),
+    ));
+    schedule
+}

@@ -1,0 +1,178 @@
+//! The Ultimatum Game as systems, run after each affect chunk: the
+//! participant answers the offer that is out; after a rejection the robot
+//! watches the participant's reaction (which flows through perception,
+//! memory, cores and mood in the following chunks) and then its policy
+//! updates the offer, which becomes a new offer entity.
+//!
+//! The policy is a seam ([`NegotiationPolicy`]): the learning back-end plugs
+//! a trained actor in; tests plug in fixed policies.
+
+use affcore_components::negotiation::{
+    FIRST_OFFER_MAX, MAX_REJECTIONS, Outcome, RewardConfig, Split, Transition, paper_acceptance,
+    policy_state, respondent_affect, session_reward,
+};
+use affcore_components::perception::unit;
+use affcore_components::session::{
+    Engaged, InteractionClock, Negotiation, OfferMade, Phase, Respondent, RobotMood, Session,
+    Stimulus,
+};
+use bevy_ecs::prelude::*;
+
+/// Chooses offer updates from the robot's state, and may learn.
+pub trait NegotiationPolicy: Send + Sync {
+    /// The update in [-1, 1] (times the action range) for a state
+    /// (mood arousal, mood valence, robot share, participant share).
+    fn act(&mut self, state: [f32; 4]) -> f32;
+    /// The action range: the largest change of the participant's share.
+    fn max_step(&self) -> f64;
+    /// Learns from a transition of a live session (online learning);
+    /// a frozen policy ignores it.
+    fn learn(&mut self, transition: Transition) {
+        let _ = transition;
+    }
+}
+
+/// The policy every session's robot negotiates with, and the reward it
+/// learns from when it learns online.
+#[derive(Resource)]
+pub struct Policy {
+    /// The policy.
+    pub policy: Box<dyn NegotiationPolicy>,
+    /// The reward's weights.
+    pub rewards: RewardConfig,
+}
+
+/// The first offer of a session: at most 20 points for the participant,
+/// drawn from the participant's stream.
+pub fn first_offer(respondent: &mut Respondent) -> Split {
+    Split::offering(FIRST_OFFER_MAX * unit(&mut respondent.rng))
+}
+
+/// Answer: each participant answers the offer that is out; a rejection
+/// starts the robot's watching and the participant's reaction.
+pub fn answer_offers(
+    mut policy: ResMut<Policy>,
+    mut sessions: Query<(&Session, &mut Negotiation)>,
+    mut users: Query<(&mut Respondent, &mut Stimulus)>,
+    robots: Query<&RobotMood>,
+    mut offers: Query<&mut OfferMade>,
+) {
+    for mut offer in &mut offers {
+        if offer.accepted.is_some() {
+            continue;
+        }
+        let Ok((session, mut game)) = sessions.get_mut(offer.session) else {
+            continue;
+        };
+        if game.phase != Phase::Proposing {
+            continue;
+        }
+        let Ok((mut respondent, mut stimulus)) = users.get_mut(session.user) else {
+            continue;
+        };
+        let accepted = unit(&mut respondent.rng) < paper_acceptance(offer.split.participant);
+        offer.accepted = Some(accepted);
+        if accepted {
+            game.outcome = Some(Outcome::Accepted);
+            game.phase = Phase::Done;
+        } else {
+            game.rejections += 1;
+            if game.rejections >= MAX_REJECTIONS {
+                game.outcome = Some(Outcome::Aborted);
+                game.phase = Phase::Done;
+            } else {
+                let target = respondent_affect(
+                    &respondent.reaction,
+                    respondent.start,
+                    game.rejections,
+                    offer.split,
+                );
+                // The reaction builds up over the first two chunks.
+                let reaction: Vec<[f64; 2]> = (0..game.watch)
+                    .map(|k| {
+                        let w = ((k + 1) as f64 / 2.0).min(1.0);
+                        [w * target[0], w * target[1]]
+                    })
+                    .collect();
+                stimulus.0.express(&reaction);
+                game.phase = Phase::Watching(game.watch);
+            }
+        }
+        if let Some((state, action, previous, mood_before)) = game.pending.take() {
+            let mood_after = robots
+                .get(session.robot)
+                .ok()
+                .and_then(|m| m.affect)
+                .unwrap_or(mood_before);
+            let reward = session_reward(
+                &policy.rewards,
+                previous,
+                offer.split,
+                mood_before,
+                mood_after,
+                game.outcome,
+            );
+            policy.policy.learn(Transition {
+                state,
+                action,
+                reward: reward as f32,
+                next: policy_state(mood_after, offer.split),
+                done: game.outcome.is_some(),
+            });
+        }
+    }
+}
+
+/// Update: after watching, each robot's policy updates its offer from its
+/// mood and the rejected offer; the new offer is a new entity.
+pub fn update_offers(
+    mut commands: Commands,
+    mut policy: ResMut<Policy>,
+    mut sessions: Query<(Entity, &Session, &InteractionClock, &mut Negotiation)>,
+    robots: Query<&RobotMood>,
+) {
+    for (entity, session, clock, mut game) in &mut sessions {
+        let Phase::Watching(left) = game.phase else {
+            continue;
+        };
+        if left > 1 {
+            game.phase = Phase::Watching(left - 1);
+            continue;
+        }
+        let mood = robots
+            .get(session.robot)
+            .ok()
+            .and_then(|m| m.affect)
+            .unwrap_or([0.0, 0.0]);
+        let state = policy_state(mood, game.offer);
+        let action = policy.policy.act(state).clamp(-1.0, 1.0);
+        let previous = game.offer;
+        game.offer =
+            Split::offering(previous.participant + policy.policy.max_step() * f64::from(action));
+        game.pending = Some((state, action, previous, mood));
+        game.rounds += 1;
+        game.phase = Phase::Proposing;
+        commands.spawn(OfferMade {
+            session: entity,
+            round: game.rounds,
+            split: game.offer,
+            chunk: clock.0,
+            accepted: None,
+        });
+    }
+}
+
+/// End: robots whose negotiation is over leave their session.
+pub fn end_negotiations(
+    sessions: Query<(Entity, &Session, &Negotiation)>,
+    mut robots: Query<&mut Engaged>,
+) {
+    for (entity, session, game) in &sessions {
+        if game.phase == Phase::Done
+            && let Ok(mut engaged) = robots.get_mut(session.robot)
+            && engaged.0 == Some(entity)
+        {
+            engaged.0 = None;
+        }
+    }
+}
