@@ -244,3 +244,65 @@ fn sessions_in_the_world_follow_the_rules_with_a_mock_policy() {
     assert!(generous.mean_rounds <= 8.0, "{generous:?}");
     assert!(generous.mean_offer <= 0.9 && generous.mean_offer >= 0.4);
 }
+
+#[test]
+fn a_learning_policy_keeps_learning_in_sessions() {
+    use affcore::negotiation::sessions::{LoadedPolicy, SessionSettings, run_negotiations};
+    crate::common::init_pools();
+    let spec = small_spec(60);
+    let starts = random_starts(20, 5);
+    let trained = pretrain(&spec, &starts, 6, |_| {}).expect("trains");
+    let before = trained.ddpg.updates;
+    let probe = [0.0f32, 0.0, 0.9, 0.1];
+    let acted = trained.ddpg.act(probe);
+    let (model, space) = crate::common::small_perception();
+    let settings = SessionSettings {
+        rewards: spec.rewards,
+        reaction: spec.env,
+        watch: 2,
+    };
+    let figures = run_negotiations(
+        &model,
+        &space,
+        Box::new(LoadedPolicy::learning(trained.ddpg, spec.env.max_step)),
+        settings,
+        &starts[..6],
+        2,
+    )
+    .expect("sessions run");
+    assert_eq!(figures.sessions, 6);
+    assert!(figures.offers >= 6);
+    assert!(
+        figures.policy_updates > before,
+        "it learned from the sessions: {} -> {}",
+        before,
+        figures.policy_updates
+    );
+    // A frozen copy of the same actor plays the same sessions the same way.
+    let again = pretrain(&spec, &starts, 6, |_| {}).expect("trains");
+    assert_eq!(again.ddpg.updates, before);
+    assert_eq!(again.ddpg.act(probe).to_bits(), acted.to_bits());
+    let frozen = run_negotiations(
+        &model,
+        &space,
+        Box::new(LoadedPolicy::frozen(
+            again.ddpg.actor.clone(),
+            spec.env.max_step,
+        )),
+        settings,
+        &starts[..6],
+        2,
+    )
+    .expect("sessions run");
+    let replay = run_negotiations(
+        &model,
+        &space,
+        Box::new(LoadedPolicy::frozen(again.ddpg.actor, spec.env.max_step)),
+        settings,
+        &starts[..6],
+        2,
+    )
+    .expect("sessions run");
+    assert_eq!(frozen, replay, "frozen sessions are deterministic");
+    assert_eq!(frozen.policy_updates, 0);
+}

@@ -74,6 +74,10 @@ impl NegotiationPolicy for LoadedPolicy {
             l.observe(transition);
         }
     }
+
+    fn updates(&self) -> usize {
+        self.learner.as_ref().map_or(0, |l| l.updates)
+    }
 }
 
 /// Figures over the sessions.
@@ -91,6 +95,9 @@ pub struct SessionFigures {
     pub mean_payoff: f64,
     /// Offer entities made over all sessions.
     pub offers: usize,
+    /// The policy's learning updates when the sessions ended (it learns
+    /// online only when asked to).
+    pub policy_updates: usize,
 }
 
 /// How the sessions are played.
@@ -193,6 +200,9 @@ pub fn run_negotiations<F: Real>(
         }
     }
     let offers = world.query::<&OfferMade>().iter(&world).count();
+    let policy_updates = world
+        .get_resource::<Policy>()
+        .map_or(0, |p| p.policy.updates());
     let n = sessions.len().max(1) as f64;
     Ok(SessionFigures {
         sessions: sessions.len(),
@@ -201,5 +211,6 @@ pub fn run_negotiations<F: Real>(
         acceptance_rate: accepted / n,
         mean_payoff: payoff / n,
         offers,
+        policy_updates,
     })
 }

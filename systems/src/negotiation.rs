@@ -30,6 +30,10 @@ pub trait NegotiationPolicy: Send + Sync {
     fn learn(&mut self, transition: Transition) {
         let _ = transition;
     }
+    /// Learning updates done so far (0 for a frozen policy).
+    fn updates(&self) -> usize {
+        0
+    }
 }
 
 /// The policy every session's robot negotiates with, and the reward it
