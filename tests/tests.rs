@@ -10,4 +10,5 @@ mod negotiation;
 mod options;
 mod perception;
 mod properties;
+mod respondents;
 mod stats;

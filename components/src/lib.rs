@@ -18,6 +18,7 @@ pub mod mood;
 pub mod negotiation;
 pub mod perception;
 pub mod real;
+pub mod respondents;
 #[cfg(feature = "ecs")]
 pub mod session;
 pub mod stats;

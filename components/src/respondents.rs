@@ -1,0 +1,203 @@
+//! Simulated Ultimatum-Game participants: how they answer offers and how
+//! they react to a rejected one, calibrated to what real people do
+//! (the project's respondent specification) with the paper's own rule as
+//! one option. Every participant draws from its own seeded stream.
+//!
+//! Acceptance models, for the participant's share s:
+//! - **paper**: 1 if s >= 0.7; s in [0.5, 0.7); 0.1 in [0.4, 0.5); else 0.
+//! - **logistic**: 1 / (1 + exp(-k (s - s50))), by default s50 = 0.17 and
+//!   k = 10 (about half of 10-20 % offers rejected).
+//! - **inequity aversion** (Fehr and Schmidt 1999): accept iff
+//!   s >= alpha / (1 + 2 alpha); the population draws alpha = 0, 0.5, 1, 4
+//!   with shares 30, 30, 30, 10 %.
+//! - **reference-dependent**: logistic, but the best offer seen so far
+//!   raises the bar: the midpoint is max(s50, best + `margin`), so a
+//!   participant who saw 40 expects more than 40.
+//! - **hold-out**: rejects until the offer reaches a personal target, and
+//!   raises the target by `greed` times every raise it sees (people who
+//!   exhaust the 20 rounds when the robot keeps giving in).
+//!
+//! The affective reaction to a rejected offer (an arousal-valence trajectory
+//! over the chunks the robot watches): valence falls as the offer falls
+//! below what the person wants, arousal rises with repeated unfair offers
+//! (anger), scaled by the person's expressiveness, with noise; a
+//! **commanding** person argues (higher arousal, sharper displeasure), a
+//! **fawning** one smiles and requests (calmer, valence held up).
+
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+use serde::{Deserialize, Serialize};
+
+use crate::negotiation::paper_acceptance;
+use crate::perception::{normal, unit};
+
+/// How a participant decides.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", tag = "model")]
+pub enum AcceptanceModel {
+    /// The paper's pre-training rule.
+    Paper,
+    /// Logistic in the share.
+    Logistic {
+        /// The share accepted half of the time.
+        s50: f64,
+        /// Steepness.
+        k: f64,
+    },
+    /// Fehr-Schmidt inequity aversion.
+    InequityAversion {
+        /// Aversion to disadvantageous inequality.
+        alpha: f64,
+    },
+    /// Logistic with the best offer seen so far as a reference.
+    ReferenceDependent {
+        /// The share accepted half of the time before any offer.
+        s50: f64,
+        /// Steepness.
+        k: f64,
+        /// How much more than the best offer seen is expected.
+        margin: f64,
+    },
+    /// Holds out for a target that grows as the robot gives in.
+    HoldOut {
+        /// The share first asked for.
+        target: f64,
+        /// How much of each raise seen is added to the target.
+        greed: f64,
+    },
+}
+
+impl AcceptanceModel {
+    /// The specification's logistic calibration (s50 0.17, k 10).
+    pub const LOGISTIC: AcceptanceModel = AcceptanceModel::Logistic { s50: 0.17, k: 10.0 };
+
+    /// The Fehr-Schmidt threshold share for aversion `alpha`.
+    pub fn inequity_threshold(alpha: f64) -> f64 {
+        alpha / (1.0 + 2.0 * alpha)
+    }
+
+    /// Draws alpha from Fehr and Schmidt's illustrative population.
+    pub fn fehr_schmidt_population(rng: &mut ChaCha8Rng) -> AcceptanceModel {
+        let u = unit(rng);
+        let alpha = if u < 0.3 {
+            0.0
+        } else if u < 0.6 {
+            0.5
+        } else if u < 0.9 {
+            1.0
+        } else {
+            4.0
+        };
+        AcceptanceModel::InequityAversion { alpha }
+    }
+}
+
+fn logistic(s: f64, s50: f64, k: f64) -> f64 {
+    1.0 / (1.0 + (-k * (s - s50)).exp())
+}
+
+/// How a participant shows displeasure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Style {
+    /// Argues strongly: higher arousal, sharper displeasure.
+    Commanding,
+    /// Smiles and requests: calmer, valence held up.
+    Fawning,
+}
+
+/// One simulated participant.
+#[derive(Clone, Debug)]
+pub struct Participant {
+    /// How it decides.
+    pub model: AcceptanceModel,
+    /// How it shows displeasure.
+    pub style: Style,
+    /// How strongly affect shows, in [0.5, 1.2].
+    pub expressiveness: f64,
+    /// The share it wants (where valence turns negative).
+    pub wanted: f64,
+    best_seen: Option<f64>,
+    last_seen: Option<f64>,
+    unfair: usize,
+    rng: ChaCha8Rng,
+}
+
+impl Participant {
+    /// A participant with `model`, the rest of its traits drawn from `seed`.
+    pub fn new(model: AcceptanceModel, seed: u64) -> Participant {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let style = if unit(&mut rng) < 0.5 {
+            Style::Commanding
+        } else {
+            Style::Fawning
+        };
+        Participant {
+            model,
+            style,
+            expressiveness: 0.5 + 0.7 * unit(&mut rng),
+            wanted: 0.4 + 0.1 * unit(&mut rng),
+            best_seen: None,
+            last_seen: None,
+            unfair: 0,
+            rng,
+        }
+    }
+
+    /// The probability of accepting share `s` now.
+    pub fn acceptance(&self, s: f64) -> f64 {
+        match self.model {
+            AcceptanceModel::Paper => paper_acceptance(s),
+            AcceptanceModel::Logistic { s50, k } => logistic(s, s50, k),
+            AcceptanceModel::InequityAversion { alpha } => {
+                f64::from(u8::from(s >= AcceptanceModel::inequity_threshold(alpha)))
+            }
+            AcceptanceModel::ReferenceDependent { s50, k, margin } => {
+                let bar = self.best_seen.map_or(s50, |b| s50.max(b + margin));
+                logistic(s, bar, k)
+            }
+            AcceptanceModel::HoldOut { target, .. } => f64::from(u8::from(s >= target)),
+        }
+    }
+
+    /// Answers an offer of share `s` (true: accepted), drawing from the
+    /// participant's stream, and remembers it.
+    pub fn answer(&mut self, s: f64) -> bool {
+        let accepted = unit(&mut self.rng) < self.acceptance(s);
+        if !accepted {
+            if s < self.wanted {
+                self.unfair += 1;
+            }
+            if let AcceptanceModel::HoldOut { target, greed } = &mut self.model
+                && let Some(last) = self.last_seen
+                && s > last
+            {
+                *target = (*target + *greed * (s - last)).min(1.0);
+            }
+        }
+        self.best_seen = Some(self.best_seen.map_or(s, |b| b.max(s)));
+        self.last_seen = Some(s);
+        accepted
+    }
+
+    /// The true (arousal, valence) over `chunks` chunks while the person
+    /// explains rejecting share `s` (answer it first).
+    pub fn react(&mut self, s: f64, chunks: usize) -> Vec<[f64; 2]> {
+        let gap = self.wanted - s;
+        let anger = 1.0 - (-0.3 * self.unfair as f64).exp();
+        let (arousal, valence) = match self.style {
+            Style::Commanding => (0.2 + 0.7 * anger, -(2.0 * gap).tanh() - 0.2 * anger),
+            Style::Fawning => (-0.1 + 0.4 * anger, 0.3 - (1.2 * gap).tanh()),
+        };
+        let g = self.expressiveness;
+        (0..chunks)
+            .map(|k| {
+                let onset = ((k + 1) as f64 / 2.0).min(1.0);
+                [
+                    (g * onset * arousal + 0.05 * normal(&mut self.rng)).clamp(-1.0, 1.0),
+                    (g * onset * valence + 0.05 * normal(&mut self.rng)).clamp(-1.0, 1.0),
+                ]
+            })
+            .collect()
+    }
+}
