@@ -419,6 +419,7 @@ fn pretrain_policy<F: Real>(
                 rewards: spec.rewards,
                 reaction: spec.env,
                 watch: spec.watch,
+                participants: None,
             },
             &picks,
             derive_seed(seed, "sessions"),

@@ -189,13 +189,20 @@ impl affcore_systems::negotiation::NegotiationPolicy for Fixed {
     }
 }
 
-fn play(
-    action: f32,
-    n: usize,
-) -> (
+type Played = (
     affcore::negotiation::sessions::SessionFigures,
     Vec<affcore_components::negotiation::Transition>,
-) {
+);
+
+fn play(action: f32, n: usize) -> Played {
+    play_with(action, n, None)
+}
+
+fn play_with(
+    action: f32,
+    n: usize,
+    participants: Option<affcore_components::respondents::AcceptanceModel>,
+) -> Played {
     use affcore::negotiation::sessions::{SessionSettings, run_negotiations};
     let (model, space) = crate::common::small_perception();
     let taught = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
@@ -211,6 +218,7 @@ fn play(
             rewards: RewardConfig::default(),
             reaction: PretrainEnvConfig::default(),
             watch: 2,
+            participants,
         },
         &random_starts(n, 3),
         8,
@@ -243,6 +251,17 @@ fn sessions_in_the_world_follow_the_rules_with_a_mock_policy() {
     assert_eq!(generous.acceptance_rate, 1.0);
     assert!(generous.mean_rounds <= 8.0, "{generous:?}");
     assert!(generous.mean_offer <= 0.9 && generous.mean_offer >= 0.4);
+    // Simulated participants answer through their own models: a hold-out
+    // who wants 95 % accepts once ten-point raises reach it, never a cut.
+    let holdout = affcore_components::respondents::AcceptanceModel::HoldOut {
+        target: 0.95,
+        greed: 0.0,
+    };
+    let (held, _) = play_with(1.0, 3, Some(holdout));
+    assert_eq!(held.acceptance_rate, 1.0);
+    assert!(held.mean_offer >= 0.95, "{held:?}");
+    let (stingy, _) = play_with(-1.0, 3, Some(holdout));
+    assert_eq!(stingy.acceptance_rate, 0.0);
 }
 
 #[test]
@@ -260,6 +279,7 @@ fn a_learning_policy_keeps_learning_in_sessions() {
         rewards: spec.rewards,
         reaction: spec.env,
         watch: 2,
+        participants: None,
     };
     let figures = run_negotiations(
         &model,

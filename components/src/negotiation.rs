@@ -70,6 +70,12 @@ impl Split {
     }
 }
 
+/// The robot's first offer: at most 20 points for the participant, drawn
+/// from `rng`.
+pub fn first_offer(rng: &mut ChaCha8Rng) -> Split {
+    Split::offering(FIRST_OFFER_MAX * unit(rng))
+}
+
 /// The paper's acceptance model: the probability that a participant accepts
 /// a share `h`.
 pub fn paper_acceptance(h: f64) -> f64 {
@@ -294,7 +300,7 @@ impl PretrainEpisode {
     /// accepted when this returns (check `outcome`).
     pub fn new(config: PretrainEnvConfig, start: [f64; 2], seed: u64) -> PretrainEpisode {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let offer = Split::offering(FIRST_OFFER_MAX * unit(&mut rng));
+        let offer = first_offer(&mut rng);
         let mut episode = PretrainEpisode {
             config,
             start,

@@ -179,11 +179,56 @@ pub struct OfferMade {
 
 /// How a simulated participant answers offers and reacts to them.
 #[derive(Component, Clone, Debug)]
-pub struct Respondent {
-    /// The participant's affect when the negotiation began.
-    pub start: [f64; 2],
-    /// How rejections and offers move the participant's affect.
-    pub reaction: crate::negotiation::PretrainEnvConfig,
-    /// The participant's own random stream (answers).
-    pub rng: rand_chacha::ChaCha8Rng,
+pub enum Respondent {
+    /// The pre-training environment's respondent: the paper's acceptance
+    /// rule, and the affect of [`crate::negotiation::respondent_affect`].
+    Pretrain {
+        /// The participant's affect when the negotiation began.
+        start: [f64; 2],
+        /// How rejections and offers move the participant's affect.
+        reaction: crate::negotiation::PretrainEnvConfig,
+        /// The participant's own random stream (answers).
+        rng: rand_chacha::ChaCha8Rng,
+    },
+    /// A simulated participant of [`crate::respondents`].
+    Participant(crate::respondents::Participant),
+}
+
+impl Respondent {
+    /// Answers an offer (true: accepted).
+    pub fn answer(&mut self, offer: crate::negotiation::Split) -> bool {
+        match self {
+            Respondent::Pretrain { rng, .. } => {
+                crate::perception::unit(rng)
+                    < crate::negotiation::paper_acceptance(offer.participant)
+            }
+            Respondent::Participant(p) => p.answer(offer.participant),
+        }
+    }
+
+    /// What the participant shows over `chunks` chunks after rejecting
+    /// `offer`, the `rejections`-th rejection in a row.
+    pub fn react(
+        &mut self,
+        offer: crate::negotiation::Split,
+        rejections: usize,
+        chunks: usize,
+    ) -> Vec<[f64; 2]> {
+        match self {
+            Respondent::Pretrain {
+                start, reaction, ..
+            } => {
+                let target =
+                    crate::negotiation::respondent_affect(reaction, *start, rejections, offer);
+                // The reaction builds up over the first two chunks.
+                (0..chunks)
+                    .map(|k| {
+                        let w = ((k + 1) as f64 / 2.0).min(1.0);
+                        [w * target[0], w * target[1]]
+                    })
+                    .collect()
+            }
+            Respondent::Participant(p) => p.react(offer.participant, chunks),
+        }
+    }
 }

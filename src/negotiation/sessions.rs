@@ -11,12 +11,13 @@ use affcore_components::affect::AffectConfig;
 use affcore_components::affective_core::{AffectiveCores, CoreCondition};
 use affcore_components::gwr::PaperModel;
 use affcore_components::negotiation::{
-    MAX_REJECTIONS, Outcome, PretrainEnvConfig, RewardConfig, Transition,
+    MAX_REJECTIONS, Outcome, PretrainEnvConfig, RewardConfig, Transition, first_offer,
 };
 use affcore_components::perception::{FeatureSpace, PerceptionModel, SyntheticSource};
+use affcore_components::respondents::{AcceptanceModel, Participant};
 use affcore_components::session::{Negotiation, OfferMade, Phase, Respondent};
 use affcore_components::synth::derive_seed;
-use affcore_systems::negotiation::{NegotiationPolicy, Policy, first_offer};
+use affcore_systems::negotiation::{NegotiationPolicy, Policy};
 use affcore_systems::{AffectChunkSchedule, NegotiationSchedule, negotiation_schedule};
 use anyhow::Result;
 use rand_chacha::ChaCha8Rng;
@@ -109,6 +110,9 @@ pub struct SessionSettings {
     pub reaction: PretrainEnvConfig,
     /// Chunks the robot watches the participant after a rejection.
     pub watch: usize,
+    /// Simulated participants of this acceptance model; `None`: the
+    /// pre-training environment's respondent.
+    pub participants: Option<AcceptanceModel>,
 }
 
 /// Runs `starts.len()` negotiation sessions side by side, participant `i`
@@ -125,6 +129,7 @@ pub fn run_negotiations<F: Real>(
         rewards,
         reaction,
         watch,
+        participants,
     } = settings;
     let mut world = affect_world(model.clone(), 2);
     world.insert_resource(Policy { policy, rewards });
@@ -137,12 +142,19 @@ pub fn run_negotiations<F: Real>(
             derive_seed(seed, &format!("participant-{i}")),
             0.0,
         );
-        let mut respondent = Respondent {
-            start,
-            reaction,
-            rng: ChaCha8Rng::seed_from_u64(derive_seed(seed, &format!("respondent-{i}"))),
+        let respondent_seed = derive_seed(seed, &format!("respondent-{i}"));
+        let respondent = match participants {
+            None => Respondent::Pretrain {
+                start,
+                reaction,
+                rng: ChaCha8Rng::seed_from_u64(respondent_seed),
+            },
+            Some(model) => Respondent::Participant(Participant::new(model, respondent_seed)),
         };
-        let offer = first_offer(&mut respondent);
+        let offer = first_offer(&mut ChaCha8Rng::seed_from_u64(derive_seed(
+            seed,
+            &format!("first-offer-{i}"),
+        )));
         let user = spawn_user::<F>(
             &mut world,
             Box::new(source),

@@ -8,10 +8,8 @@
 //! a trained actor in; tests plug in fixed policies.
 
 use affcore_components::negotiation::{
-    FIRST_OFFER_MAX, MAX_REJECTIONS, Outcome, RewardConfig, Split, Transition, paper_acceptance,
-    policy_state, respondent_affect, session_reward,
+    MAX_REJECTIONS, Outcome, RewardConfig, Split, Transition, policy_state, session_reward,
 };
-use affcore_components::perception::unit;
 use affcore_components::session::{
     Engaged, InteractionClock, Negotiation, OfferMade, Phase, Respondent, RobotMood, Session,
     Stimulus,
@@ -46,12 +44,6 @@ pub struct Policy {
     pub rewards: RewardConfig,
 }
 
-/// The first offer of a session: at most 20 points for the participant,
-/// drawn from the participant's stream.
-pub fn first_offer(respondent: &mut Respondent) -> Split {
-    Split::offering(FIRST_OFFER_MAX * unit(&mut respondent.rng))
-}
-
 /// Answer: each participant answers the offer that is out; a rejection
 /// starts the robot's watching and the participant's reaction.
 pub fn answer_offers(
@@ -74,7 +66,7 @@ pub fn answer_offers(
         let Ok((mut respondent, mut stimulus)) = users.get_mut(session.user) else {
             continue;
         };
-        let accepted = unit(&mut respondent.rng) < paper_acceptance(offer.split.participant);
+        let accepted = respondent.answer(offer.split);
         offer.accepted = Some(accepted);
         if accepted {
             game.outcome = Some(Outcome::Accepted);
@@ -85,19 +77,7 @@ pub fn answer_offers(
                 game.outcome = Some(Outcome::Aborted);
                 game.phase = Phase::Done;
             } else {
-                let target = respondent_affect(
-                    &respondent.reaction,
-                    respondent.start,
-                    game.rejections,
-                    offer.split,
-                );
-                // The reaction builds up over the first two chunks.
-                let reaction: Vec<[f64; 2]> = (0..game.watch)
-                    .map(|k| {
-                        let w = ((k + 1) as f64 / 2.0).min(1.0);
-                        [w * target[0], w * target[1]]
-                    })
-                    .collect();
+                let reaction = respondent.react(offer.split, game.rejections, game.watch);
                 stimulus.0.express(&reaction);
                 game.phase = Phase::Watching(game.watch);
             }
