@@ -22,8 +22,7 @@ use affcore_components::affective_core::{
     CoreCondition, Plasticity, SocialConditioning, TimePerception,
 };
 use affcore_components::clips::{ArousalBand, generate_clips};
-use affcore_components::decay::{INITIAL_STATE, decay_trajectory};
-use affcore_components::gwr::{Network, PaperModel, Samples, TrainConfig, train};
+use affcore_components::gwr::PaperModel;
 use affcore_components::perception::{
     FEATURE_DIM, FeatureSpace, PerceptionModel, Readout, SyntheticSource, labelled_features,
 };
@@ -38,17 +37,6 @@ fn main() {
 
 const WARM_CHUNKS: usize = 32;
 
-fn trained(model: PaperModel, dim: usize, values: Vec<f64>, epochs: usize) -> Network<f32> {
-    let data = Samples::new(dim, values).expect("samples").convert::<f32>();
-    let config = TrainConfig {
-        epochs,
-        ..TrainConfig::default()
-    };
-    train(model.params(), 0, &data, &config, |_| {})
-        .expect("trains")
-        .0
-}
-
 struct Fixture {
     networks: ExperimentNetworks<f32>,
     space: Arc<FeatureSpace>,
@@ -60,7 +48,9 @@ fn fixture() -> &'static Fixture {
     FIXTURE.get_or_init(|| {
         let space = Arc::new(FeatureSpace::new(2020));
         let (x, _) = labelled_features(&space, 0, 24, 20_000, 1);
-        let mut network = trained(PaperModel::PerceptionGwr, FEATURE_DIM, x, 10);
+        let mut network =
+            affcore::training::train_paper_model(PaperModel::PerceptionGwr, FEATURE_DIM, x, 10)
+                .expect("trains");
         let (fx, fy) = labelled_features(&space, 24, 24, 6000, 2);
         let readout = Readout::fit(&fx, FEATURE_DIM, &fy, 1e-3).expect("fits");
         network.set_label_dim(2);
@@ -70,35 +60,12 @@ fn fixture() -> &'static Fixture {
             label[1] = av[1] as f32;
         });
         eprintln!("Perception-GWR: {} neurons", network.len());
-        let clips = |band| -> Vec<f64> {
-            generate_clips(20, band, 16, 500, 3)
-                .iter()
-                .flat_map(|c| c.chunks.iter().flatten().copied().collect::<Vec<_>>())
-                .collect()
-        };
-        let decay = |tau| decay_trajectory(&INITIAL_STATE, tau, 100);
         Fixture {
-            networks: ExperimentNetworks {
-                perception: Arc::new(PerceptionModel { network, readout }),
-                time: [
-                    trained(PaperModel::TimePerception, 2, decay(0.01), 10),
-                    trained(PaperModel::TimePerception, 2, decay(0.08), 10),
-                ],
-                social: [
-                    trained(
-                        PaperModel::SocialConditioning,
-                        2,
-                        clips(ArousalBand::High),
-                        10,
-                    ),
-                    trained(
-                        PaperModel::SocialConditioning,
-                        2,
-                        clips(ArousalBand::Low),
-                        10,
-                    ),
-                ],
-            },
+            networks: ExperimentNetworks::with_cores_on_truth(Arc::new(PerceptionModel {
+                network,
+                readout,
+            }))
+            .expect("cores train"),
             space,
             condition: CoreCondition {
                 time_perception: Some(TimePerception::Impatient),

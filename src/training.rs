@@ -136,3 +136,20 @@ pub fn train_in_world<F: Real>(
     }
     Ok(out)
 }
+
+/// Trains a network of one of the paper's models on `values` (rows of
+/// `dim`), without a World, in file order for `epochs` epochs.
+pub fn train_paper_model(
+    model: affcore_components::gwr::PaperModel,
+    dim: usize,
+    values: Vec<f64>,
+    epochs: usize,
+) -> Result<Network<f32>> {
+    let data = Samples::new(dim, values)?.convert::<f32>();
+    let config = TrainConfig {
+        epochs,
+        ..TrainConfig::default()
+    };
+    let (network, _) = affcore_components::gwr::train(model.params(), 0, &data, &config, |_| {})?;
+    Ok(network)
+}

@@ -44,24 +44,6 @@ pub fn paper_blobs_params() -> GwrParams {
     }
 }
 
-/// Trains a network of the paper's model on `values` (rows of `dim`).
-pub fn train_model(
-    model: affcore_components::gwr::PaperModel,
-    dim: usize,
-    values: Vec<f64>,
-    epochs: usize,
-) -> affcore_components::gwr::Network<f32> {
-    use affcore_components::gwr::{Samples, TrainConfig, train};
-    let data = Samples::new(dim, values).expect("samples").convert::<f32>();
-    let config = TrainConfig {
-        epochs,
-        ..TrainConfig::default()
-    };
-    train(model.params(), 0, &data, &config, |_| {})
-        .expect("trains")
-        .0
-}
-
 /// A small labelled Perception-GWR (3,000 features of 8 people, 3 epochs)
 /// with its readout, and the feature space it lives in; built once.
 pub fn small_perception() -> (
@@ -79,7 +61,9 @@ pub fn small_perception() -> (
         .get_or_init(|| {
             let space = Arc::new(FeatureSpace::new(11));
             let (x, _) = labelled_features(&space, 0, 8, 3000, 1);
-            let mut network = train_model(PaperModel::PerceptionGwr, FEATURE_DIM, x, 3);
+            let mut network =
+                affcore::training::train_paper_model(PaperModel::PerceptionGwr, FEATURE_DIM, x, 3)
+                    .expect("trains");
             let (fx, fy) = labelled_features(&space, 8, 8, 3000, 2);
             let readout = Readout::fit(&fx, FEATURE_DIM, &fy, 1e-3).expect("fits");
             network.set_label_dim(2);
@@ -93,39 +77,10 @@ pub fn small_perception() -> (
         .clone()
 }
 
-/// Time-perception cores (patient, impatient) and social-conditioning cores
-/// (excitatory, inhibitory; trained on the true affect of generated clips),
-/// with the paper's parameters; built once.
+/// The four cores trained on true affect (see
+/// `ExperimentNetworks::with_cores_on_truth`) beside the small
+/// Perception-GWR.
 pub fn small_cores() -> affcore::mood_experiment::ExperimentNetworks<f32> {
-    use affcore_components::clips::{ArousalBand, generate_clips};
-    use affcore_components::decay::{INITIAL_STATE, decay_trajectory};
-    use affcore_components::gwr::PaperModel;
-    let decay = |tau| decay_trajectory(&INITIAL_STATE, tau, 100);
-    let clips = |band| -> Vec<f64> {
-        generate_clips(20, band, 16, 500, 3)
-            .iter()
-            .flat_map(|c| c.chunks.iter().flatten().copied().collect::<Vec<_>>())
-            .collect()
-    };
-    affcore::mood_experiment::ExperimentNetworks {
-        perception: small_perception().0,
-        time: [
-            train_model(PaperModel::TimePerception, 2, decay(0.01), 10),
-            train_model(PaperModel::TimePerception, 2, decay(0.08), 10),
-        ],
-        social: [
-            train_model(
-                PaperModel::SocialConditioning,
-                2,
-                clips(ArousalBand::High),
-                10,
-            ),
-            train_model(
-                PaperModel::SocialConditioning,
-                2,
-                clips(ArousalBand::Low),
-                10,
-            ),
-        ],
-    }
+    affcore::mood_experiment::ExperimentNetworks::with_cores_on_truth(small_perception().0)
+        .expect("cores train")
 }

@@ -214,6 +214,46 @@ pub struct ExperimentNetworks<F: Real> {
     pub social: [Network<F>; 2],
 }
 
+impl ExperimentNetworks<f32> {
+    /// The four cores trained directly on true affect, with the paper's
+    /// parameters and 10 epochs: time perception on the decay of (0.5, 0.5),
+    /// social conditioning on the true trajectories of 20 generated high- or
+    /// low-arousal clips (no Perception-GWR in between). For tests and
+    /// benchmarks that need cores without a whole scenario.
+    pub fn with_cores_on_truth(perception: Arc<PerceptionModel<f32>>) -> Result<Self> {
+        use crate::training::train_paper_model;
+        use affcore_components::decay::{INITIAL_STATE, decay_trajectory};
+        let decay = |tau| decay_trajectory(&INITIAL_STATE, tau, 100);
+        let clips = |band| -> Vec<f64> {
+            generate_clips(20, band, 16, 500, 3)
+                .iter()
+                .flat_map(|c| c.chunks.iter().flatten().copied().collect::<Vec<_>>())
+                .collect()
+        };
+        Ok(ExperimentNetworks {
+            perception,
+            time: [
+                train_paper_model(PaperModel::TimePerception, 2, decay(0.01), 10)?,
+                train_paper_model(PaperModel::TimePerception, 2, decay(0.08), 10)?,
+            ],
+            social: [
+                train_paper_model(
+                    PaperModel::SocialConditioning,
+                    2,
+                    clips(ArousalBand::High),
+                    10,
+                )?,
+                train_paper_model(
+                    PaperModel::SocialConditioning,
+                    2,
+                    clips(ArousalBand::Low),
+                    10,
+                )?,
+            ],
+        })
+    }
+}
+
 impl<F: Real> ExperimentNetworks<F> {
     fn time_core(&self, t: TimePerception) -> &Network<F> {
         &self.time[TimePerception::ALL
