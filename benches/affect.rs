@@ -23,9 +23,7 @@ use affcore_components::affective_core::{
 };
 use affcore_components::clips::{ArousalBand, generate_clips};
 use affcore_components::gwr::PaperModel;
-use affcore_components::perception::{
-    FEATURE_DIM, FeatureSpace, PerceptionModel, Readout, SyntheticSource, labelled_features,
-};
+use affcore_components::perception::{FeatureSpace, SyntheticSource};
 use affcore_systems::AffectChunkSchedule;
 use bevy_ecs::world::World;
 use divan::Bencher;
@@ -47,25 +45,12 @@ fn fixture() -> &'static Fixture {
     static FIXTURE: std::sync::OnceLock<Fixture> = std::sync::OnceLock::new();
     FIXTURE.get_or_init(|| {
         let space = Arc::new(FeatureSpace::new(2020));
-        let (x, _) = labelled_features(&space, 0, 24, 20_000, 1);
-        let mut network =
-            affcore::training::train_paper_model(PaperModel::PerceptionGwr, FEATURE_DIM, x, 10)
-                .expect("trains");
-        let (fx, fy) = labelled_features(&space, 24, 24, 6000, 2);
-        let readout = Readout::fit(&fx, FEATURE_DIM, &fy, 1e-3).expect("fits");
-        network.set_label_dim(2);
-        network.relabel(|w, label| {
-            let av = readout.apply(w);
-            label[0] = av[0] as f32;
-            label[1] = av[1] as f32;
-        });
-        eprintln!("Perception-GWR: {} neurons", network.len());
+        let model = affcore::training::synthetic_perception(&space, 24, 20_000, 10)
+            .expect("trains and fits");
+        eprintln!("Perception-GWR: {} neurons", model.network.len());
         Fixture {
-            networks: ExperimentNetworks::with_cores_on_truth(Arc::new(PerceptionModel {
-                network,
-                readout,
-            }))
-            .expect("cores train"),
+            networks: ExperimentNetworks::with_cores_on_truth(Arc::new(model))
+                .expect("cores train"),
             space,
             condition: CoreCondition {
                 time_perception: Some(TimePerception::Impatient),

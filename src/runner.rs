@@ -131,12 +131,7 @@ fn label_with_readout<F: Real>(
     let readout = Readout::fit(&x, FEATURE_DIM, &y, 1e-3)?;
     let (tx, ty) = labelled_features(&space, 2 * plan.persons, 8, 2000, plan.seed ^ 1);
     let [ccc_arousal, ccc_valence] = readout.concordance(&tx, &ty)?;
-    network.set_label_dim(2);
-    network.relabel(|w, label| {
-        let av = readout.apply(w);
-        label[0] = F::from_f64(av[0]);
-        label[1] = F::from_f64(av[1]);
-    });
+    readout.label(network);
     let file = format!("{name}.readout.json");
     let json = serde_json::to_vec(&ReadoutFile {
         format: "affcore-readout",
@@ -298,32 +293,19 @@ fn run_typed<F: Real>(
     // With several experiments in one scenario each writes into a folder
     // of its own, so that their files keep their names.
     let both = loaded.scenario.mood_experiment.is_some() && loaded.scenario.pretrain.is_some();
+    let folder = |name: &str| if both { out.join(name) } else { out.to_owned() };
     let mood_experiment = match &loaded.scenario.mood_experiment {
-        Some(spec) => {
-            let dir = if both {
-                out.join("mood")
-            } else {
-                out.to_owned()
-            };
-            Some(
-                mood_experiment::<F>(spec, planned, &done, seed, &dir, progress)
-                    .context("the mood experiment")?,
-            )
-        }
+        Some(spec) => Some(
+            mood_experiment::<F>(spec, planned, &done, seed, &folder("mood"), progress)
+                .context("the mood experiment")?,
+        ),
         None => None,
     };
     let pretrain = match &loaded.scenario.pretrain {
-        Some(spec) => {
-            let dir = if both {
-                out.join("pretrain")
-            } else {
-                out.to_owned()
-            };
-            Some(
-                pretrain_policy::<F>(spec, planned, &done, seed, &dir, progress)
-                    .context("pre-training the negotiation policy")?,
-            )
-        }
+        Some(spec) => Some(
+            pretrain_policy::<F>(spec, planned, &done, seed, &folder("pretrain"), progress)
+                .context("pre-training the negotiation policy")?,
+        ),
         None => None,
     };
     let mut networks = Vec::with_capacity(planned.len());

@@ -153,3 +153,25 @@ pub fn train_paper_model(
     let (network, _) = affcore_components::gwr::train(model.params(), 0, &data, &config, |_| {})?;
     Ok(network)
 }
+
+/// A Perception-GWR trained for `epochs` epochs on `samples` synthetic
+/// features of people 0..`persons`, labelled by a readout fitted on the
+/// next `persons` people (`samples` features, ridge 1e-3), without a World;
+/// for tests and benchmarks (scenarios train it as a `features` network).
+pub fn synthetic_perception(
+    space: &affcore_components::perception::FeatureSpace,
+    persons: u64,
+    samples: usize,
+    epochs: usize,
+) -> Result<affcore_components::perception::PerceptionModel<f32>> {
+    use affcore_components::gwr::PaperModel;
+    use affcore_components::perception::{
+        FEATURE_DIM, PerceptionModel, Readout, labelled_features,
+    };
+    let (x, _) = labelled_features(space, 0, persons, samples, 1);
+    let mut network = train_paper_model(PaperModel::PerceptionGwr, FEATURE_DIM, x, epochs)?;
+    let (fx, fy) = labelled_features(space, persons, persons, samples, 2);
+    let readout = Readout::fit(&fx, FEATURE_DIM, &fy, 1e-3)?;
+    readout.label(&mut network);
+    Ok(PerceptionModel { network, readout })
+}

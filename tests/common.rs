@@ -50,29 +50,16 @@ pub fn small_perception() -> (
     std::sync::Arc<affcore_components::perception::PerceptionModel<f32>>,
     std::sync::Arc<affcore_components::perception::FeatureSpace>,
 ) {
-    use affcore_components::gwr::PaperModel;
-    use affcore_components::perception::{
-        FEATURE_DIM, FeatureSpace, PerceptionModel, Readout, labelled_features,
-    };
+    use affcore_components::perception::{FeatureSpace, PerceptionModel};
     use std::sync::{Arc, OnceLock};
     type Fixture = (Arc<PerceptionModel<f32>>, Arc<FeatureSpace>);
     static MODEL: OnceLock<Fixture> = OnceLock::new();
     MODEL
         .get_or_init(|| {
             let space = Arc::new(FeatureSpace::new(11));
-            let (x, _) = labelled_features(&space, 0, 8, 3000, 1);
-            let mut network =
-                affcore::training::train_paper_model(PaperModel::PerceptionGwr, FEATURE_DIM, x, 3)
-                    .expect("trains");
-            let (fx, fy) = labelled_features(&space, 8, 8, 3000, 2);
-            let readout = Readout::fit(&fx, FEATURE_DIM, &fy, 1e-3).expect("fits");
-            network.set_label_dim(2);
-            network.relabel(|w, label| {
-                let av = readout.apply(w);
-                label[0] = av[0] as f32;
-                label[1] = av[1] as f32;
-            });
-            (Arc::new(PerceptionModel { network, readout }), space)
+            let model = affcore::training::synthetic_perception(&space, 8, 3000, 3)
+                .expect("trains and fits");
+            (Arc::new(model), space)
         })
         .clone()
 }

@@ -171,6 +171,17 @@ impl Readout {
         out
     }
 
+    /// Gives every neuron of `network` the arousal-valence of its weight as
+    /// its label (the Perception-GWR's labels).
+    pub fn label<F: crate::Real>(&self, network: &mut crate::gwr::Network<F>) {
+        network.set_label_dim(2);
+        network.relabel(|w, label| {
+            let av = self.apply(w);
+            label[0] = F::from_f64(av[0]);
+            label[1] = F::from_f64(av[1]);
+        });
+    }
+
     /// The concordance correlation coefficient (arousal, valence) of the
     /// readout's predictions for `features` (row-major) against `labels`.
     pub fn concordance(
