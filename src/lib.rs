@@ -17,6 +17,7 @@ pub mod plots;
 pub mod progress;
 pub mod runner;
 pub mod scenario;
+pub mod study;
 pub mod threads;
 pub mod training;
 pub mod world;

@@ -34,6 +34,10 @@ use crate::output::write_atomic;
 use crate::scenario::{
     LoadedScenario, PerceivedPlan, PlannedData, PlannedNetwork, Precision, ReadoutPlan,
 };
+use crate::study::{
+    StudySpec, report_section as study_report, results_of as study_results, run_study,
+    write_outputs as study_outputs,
+};
 use crate::training::{TrainJob, Trained, train_in_world};
 use rayon::prelude::*;
 
@@ -172,6 +176,24 @@ pub struct RunSummary {
     /// section (the curve is in its `results.json`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pretrain: Option<PretrainSummary>,
+    /// The user study's figures per condition, if the scenario has a
+    /// `[study]` section (every negotiation is in its `results.json`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub study: Option<StudySummary>,
+}
+
+/// The user study's figures as `summary.json` stores them.
+#[derive(Clone, Debug, Serialize)]
+pub struct StudySummary {
+    /// Participants.
+    pub participants: usize,
+    /// The paper's table's figures per condition.
+    pub conditions: crate::study::report::Conditions,
+    /// Hedges' g between the conditions.
+    pub hedges_g: crate::study::report::EffectSizes,
+    /// The report section.
+    #[serde(skip)]
+    pub report: String,
 }
 
 /// The pre-trained policy's figures as `summary.json` stores them.
@@ -185,6 +207,9 @@ pub struct PretrainSummary {
     /// The report section.
     #[serde(skip)]
     pub report: String,
+    /// The saved policy.
+    #[serde(skip)]
+    pub policy_file: PathBuf,
 }
 
 /// Runs a scenario and writes its outputs; returns the summary and the
@@ -292,8 +317,7 @@ fn run_typed<F: Real>(
     }
     // With several experiments in one scenario each writes into a folder
     // of its own, so that their files keep their names.
-    let both = loaded.scenario.mood_experiment.is_some() && loaded.scenario.pretrain.is_some();
-    let folder = |name: &str| if both { out.join(name) } else { out.to_owned() };
+    let folder = |name: &str| out.join(loaded.experiment_folder(name));
     let mood_experiment = match &loaded.scenario.mood_experiment {
         Some(spec) => Some(
             mood_experiment::<F>(spec, planned, &done, seed, &folder("mood"), progress)
@@ -306,6 +330,20 @@ fn run_typed<F: Real>(
             pretrain_policy::<F>(spec, planned, &done, seed, &folder("pretrain"), progress)
                 .context("pre-training the negotiation policy")?,
         ),
+        None => None,
+    };
+    let study = match &loaded.scenario.study {
+        Some(spec) => {
+            let policy = match (&spec.policy, &pretrain) {
+                (Some(file), _) => loaded.dir.join(file),
+                (None, Some(p)) => p.policy_file.clone(),
+                (None, None) => anyhow::bail!("the study has no policy to play"),
+            };
+            Some(
+                user_study::<F>(spec, planned, &done, seed, &policy, &folder("study"))
+                    .context("the user study")?,
+            )
+        }
         None => None,
     };
     let mut networks = Vec::with_capacity(planned.len());
@@ -332,6 +370,7 @@ fn run_typed<F: Real>(
         networks,
         mood_experiment,
         pretrain,
+        study,
     })
 }
 
@@ -412,6 +451,7 @@ fn pretrain_policy<F: Real>(
             .with_context(|| format!("{}: cannot write", path.display()))?;
     }
     Ok(PretrainSummary {
+        policy_file: out.join("policy.safetensors"),
         report: pretrain_report(&results, spec.episodes),
         final_: results.final_,
         baseline: results.baseline,
@@ -422,6 +462,69 @@ fn pretrain_policy<F: Real>(
 type TrainedEntry<F> = (Trained<F>, Option<(ReadoutSummary, Readout)>);
 type Done<F> = [Option<TrainedEntry<F>>];
 
+/// The Perception-GWR and the four cores an experiment names (perception,
+/// patient, impatient, excitatory, inhibitory), from the trained networks.
+fn experiment_networks<F: Real>(
+    refs: [(&'static str, &str); 5],
+    planned: &[PlannedNetwork],
+    done: &Done<F>,
+) -> Result<ExperimentNetworks<F>> {
+    let get = |name: &str| -> Result<&TrainedEntry<F>> {
+        planned
+            .iter()
+            .position(|p| p.name == name)
+            .and_then(|i| done[i].as_ref())
+            .with_context(|| format!("network `{name}` is not trained"))
+    };
+    let [
+        (_, perception),
+        (_, patient),
+        (_, impatient),
+        (_, excitatory),
+        (_, inhibitory),
+    ] = refs;
+    let (trained, readout) = get(perception)?;
+    let readout = readout
+        .as_ref()
+        .map(|(_, r)| r.clone())
+        .with_context(|| format!("network `{perception}` has no readout"))?;
+    let core = |name: &str| -> Result<Network<F>> { Ok(get(name)?.0.network.clone()) };
+    Ok(ExperimentNetworks {
+        perception: Arc::new(PerceptionModel {
+            network: trained.network.clone(),
+            readout,
+        }),
+        time: [core(patient)?, core(impatient)?],
+        social: [core(excitatory)?, core(inhibitory)?],
+    })
+}
+
+/// Runs the user study with the policy saved at `policy` and writes its
+/// outputs.
+fn user_study<F: Real>(
+    spec: &StudySpec,
+    planned: &[PlannedNetwork],
+    done: &Done<F>,
+    seed: u64,
+    policy: &Path,
+    out: &Path,
+) -> Result<StudySummary> {
+    let networks = experiment_networks(spec.network_refs(), planned, done)?;
+    let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
+    let device = crate::negotiation::ddpg::learning_device();
+    let loaded = crate::negotiation::policy_file::load(policy, &device)?;
+    let policy = Box::new(LoadedPolicy::frozen(loaded.actor, loaded.max_step));
+    let run = run_study(spec, &networks, &space, policy, derive_seed(seed, "study"))?;
+    let results = study_results(spec, &run);
+    study_outputs(out, &results)?;
+    Ok(StudySummary {
+        participants: results.participants,
+        conditions: results.conditions,
+        hedges_g: results.hedges_g,
+        report: study_report(&results),
+    })
+}
+
 /// Runs the mood experiment on the trained networks and writes its outputs.
 fn mood_experiment<F: Real>(
     spec: &MoodExperimentSpec,
@@ -431,27 +534,7 @@ fn mood_experiment<F: Real>(
     out: &Path,
     progress: bool,
 ) -> Result<MoodResults> {
-    let get = |name: &str| -> Result<&TrainedEntry<F>> {
-        planned
-            .iter()
-            .position(|p| p.name == name)
-            .and_then(|i| done[i].as_ref())
-            .with_context(|| format!("network `{name}` is not trained"))
-    };
-    let (perception, readout) = get(&spec.perception)?;
-    let readout = readout
-        .as_ref()
-        .map(|(_, r)| r.clone())
-        .with_context(|| format!("network `{}` has no readout", spec.perception))?;
-    let core = |name: &str| -> Result<Network<F>> { Ok(get(name)?.0.network.clone()) };
-    let networks = ExperimentNetworks {
-        perception: Arc::new(PerceptionModel {
-            network: perception.network.clone(),
-            readout,
-        }),
-        time: [core(&spec.patient)?, core(&spec.impatient)?],
-        social: [core(&spec.excitatory)?, core(&spec.inhibitory)?],
-    };
+    let networks = experiment_networks(spec.network_refs(), planned, done)?;
     let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
     // Replication 0 is the main run; each other one draws its own clips.
     // They are independent Worlds, run side by side and collected in order.
@@ -627,6 +710,9 @@ fn report(loaded: &LoadedScenario, summary: &RunSummary) -> String {
     }
     if let Some(p) = &summary.pretrain {
         md.push_str(&p.report);
+    }
+    if let Some(s) = &summary.study {
+        md.push_str(&s.report);
     }
     md
 }

@@ -60,6 +60,9 @@ pub struct Scenario {
     /// Offline pre-training of the negotiation policy.
     #[serde(default)]
     pub pretrain: Option<crate::negotiation::pretrain::PretrainSpec>,
+    /// The user study with simulated participants.
+    #[serde(default)]
+    pub study: Option<crate::study::StudySpec>,
 }
 
 /// One network of a scenario.
@@ -373,25 +376,39 @@ impl LoadedScenario {
             experiment
                 .validate()
                 .with_context(|| format!("{source}: section `mood-experiment`"))?;
-            for (field, name) in experiment.network_refs() {
-                let Some(network) = planned.iter().find(|p| p.name == name) else {
-                    bail!("{source}: field `mood-experiment.{field}` = {name:?}: no such network");
-                };
-                let fits = match (field, &network.data) {
-                    ("perception", _) => network.readout.is_some(),
-                    (_, PlannedData::Samples(data)) => data.dim() == 2,
-                    (_, PlannedData::Perceived(_)) => true,
-                };
-                if !fits {
-                    bail!(
-                        "{source}: field `mood-experiment.{field}` = {name:?}: {}",
-                        if field == "perception" {
-                            "must be a network trained on `features`"
-                        } else {
-                            "must be a network of 2-d arousal-valence data"
-                        }
-                    );
+            check_network_refs(
+                &source.to_string(),
+                "mood-experiment",
+                &experiment.network_refs(),
+                &planned,
+            )?;
+        }
+        if let Some(study) = &self.scenario.study {
+            study
+                .validate()
+                .with_context(|| format!("{source}: section `study`"))?;
+            check_network_refs(
+                &source.to_string(),
+                "study",
+                &study.network_refs(),
+                &planned,
+            )?;
+            match &study.policy {
+                Some(file) => {
+                    let path = self.dir.join(file);
+                    if !path.is_file() {
+                        bail!(
+                            "{source}: field `study.policy` = {:?}: no such file ({})",
+                            file.display().to_string(),
+                            path.display()
+                        );
+                    }
                 }
+                None if self.scenario.pretrain.is_none() => bail!(
+                    "{source}: section `study`: no policy; name a saved one in `study.policy` \
+                     or add a `[pretrain]` section"
+                ),
+                None => {}
             }
         }
         if let Some(pretrain) = &self.scenario.pretrain {
@@ -410,6 +427,27 @@ impl LoadedScenario {
             }
         }
         Ok(planned)
+    }
+
+    /// The folder, inside the run's output folder, that `experiment`
+    /// (`mood`, `pretrain` or `study`) writes into: its own sub-folder when
+    /// the scenario has more than one experiment, unless the study names
+    /// one with `study.folder`.
+    pub fn experiment_folder(&self, experiment: &str) -> PathBuf {
+        let s = &self.scenario;
+        if experiment == "study"
+            && let Some(folder) = s.study.as_ref().and_then(|st| st.folder.as_ref())
+        {
+            return PathBuf::from(folder);
+        }
+        let count = usize::from(s.mood_experiment.is_some())
+            + usize::from(s.pretrain.is_some())
+            + usize::from(s.study.is_some());
+        if count > 1 {
+            PathBuf::from(experiment)
+        } else {
+            PathBuf::new()
+        }
     }
 
     fn load_data(&self, source: &DataSource, run_seed: u64, seed: u64) -> Result<Samples<f64>> {
@@ -459,4 +497,36 @@ impl LoadedScenario {
             }
         }
     }
+}
+
+/// Checks that each network an experiment section names exists and fits
+/// its role: the Perception-GWR must be trained on features (it has a
+/// readout), the cores on 2-d arousal-valence.
+fn check_network_refs(
+    source: &str,
+    section: &str,
+    refs: &[(&'static str, &str)],
+    planned: &[PlannedNetwork],
+) -> Result<()> {
+    for &(field, name) in refs {
+        let Some(network) = planned.iter().find(|p| p.name == name) else {
+            bail!("{source}: field `{section}.{field}` = {name:?}: no such network");
+        };
+        let fits = match (field, &network.data) {
+            ("perception", _) => network.readout.is_some(),
+            (_, PlannedData::Samples(data)) => data.dim() == 2,
+            (_, PlannedData::Perceived(_)) => true,
+        };
+        if !fits {
+            bail!(
+                "{source}: field `{section}.{field}` = {name:?}: {}",
+                if field == "perception" {
+                    "must be a network trained on `features`"
+                } else {
+                    "must be a network of 2-d arousal-valence data"
+                }
+            );
+        }
+    }
+    Ok(())
 }

@@ -9,13 +9,14 @@ use affcore_components::affective_core::{AffectiveCores, CoreCondition};
 use affcore_components::ecs::{GwrNetwork, GwrStep, SampleQueue};
 use affcore_components::gwr::GwrParams;
 use affcore_components::mood::MoodInputs;
+use affcore_components::negotiation::Split;
 use affcore_components::perception::{FEATURE_DIM, PerceptionModel, PerceptionSource};
 use affcore_components::session::{
-    AffectiveMemory, Cores, Engaged, InteractionClock, MemoryOf, MoodFusion, MoodOf, Perceiver,
-    Perception, RobotMood, Session, Stimulus,
+    AffectiveMemory, Cores, Engaged, InteractionClock, MemoryOf, MoodFusion, MoodOf, Negotiation,
+    OfferMade, Perceiver, Perception, Phase, RobotMood, Session, Stimulus,
 };
 use affcore_systems::install_affect_schedules;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use bevy_ecs::prelude::{Entity, World};
 
 /// A World with the perceiver and the GWR and affect-chunk schedules.
@@ -102,5 +103,59 @@ pub fn start_session(world: &mut World, robot: Entity, user: Entity) -> Entity {
         .spawn((Session { robot, user }, InteractionClock(0)))
         .id();
     world.entity_mut(robot).insert(Engaged(Some(session)));
+    session
+}
+
+/// Gives `to` a mood that starts as a copy of `from`'s (the study's
+/// introduction round builds one mood that both sub-conditions start
+/// from); an unseeded mood is copied as a fresh one.
+pub fn copy_mood<F: Real>(world: &mut World, from: Entity, to: Entity) -> Result<()> {
+    let source = world
+        .get::<RobotMood>(from)
+        .and_then(|m| world.get::<GwrNetwork<F>>(m.network))
+        .with_context(|| format!("robot {from:?} has no mood network"))?;
+    let (params, seeded) = (*source.params(), source.network().cloned());
+    renew_mood::<F>(world, to, params)?;
+    if let Some(network) = seeded
+        && let Some(mood) = world.get::<RobotMood>(to).map(|m| m.network)
+    {
+        world
+            .entity_mut(mood)
+            .insert(GwrNetwork::<F>::from_network(network));
+    }
+    let affect = world.get::<RobotMood>(from).and_then(|m| m.affect);
+    if let Some(mut mood) = world.get_mut::<RobotMood>(to) {
+        mood.affect = affect;
+    }
+    Ok(())
+}
+
+/// Starts a negotiation session between `robot` and `user`: the first
+/// offer is out (an offer entity of its own), the robot watches `watch`
+/// chunks after each rejection.
+pub fn start_negotiation(
+    world: &mut World,
+    robot: Entity,
+    user: Entity,
+    offer: Split,
+    watch: usize,
+) -> Entity {
+    let session = start_session(world, robot, user);
+    world.entity_mut(session).insert(Negotiation {
+        offer,
+        rounds: 1,
+        rejections: 0,
+        phase: Phase::Proposing,
+        outcome: None,
+        watch: watch.max(1),
+        pending: None,
+    });
+    world.spawn(OfferMade {
+        session,
+        round: 1,
+        split: offer,
+        chunk: 0,
+        accepted: None,
+    });
     session
 }

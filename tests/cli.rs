@@ -5,7 +5,7 @@ use std::process::{Command, Output};
 
 use crate::common::{data_path, temp_dir};
 
-fn affcore(args: &[&str], cwd: &Path) -> Output {
+pub fn affcore(args: &[&str], cwd: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_affcore"))
         .args(args)
         .current_dir(cwd)
@@ -13,7 +13,7 @@ fn affcore(args: &[&str], cwd: &Path) -> Output {
         .expect("the binary runs")
 }
 
-fn ok(out: &Output) -> String {
+pub fn ok(out: &Output) -> String {
     assert!(
         out.status.success(),
         "failed: {}",
@@ -257,19 +257,33 @@ fn the_default_run_is_identical_with_one_and_two_threads() {
     }
 }
 
+/// Runs the test scenario `name` with 1 thread into `one/` and with 2 into
+/// `two/` of a fresh folder, which it returns.
+pub fn run_on_one_and_two_threads(name: &str, tag: &str) -> std::path::PathBuf {
+    let dir = temp_dir(tag);
+    let scenario = data_path(name);
+    let scenario = scenario.to_str().expect("utf-8");
+    for (threads, out) in [("1", "one"), ("2", "two")] {
+        ok(&affcore(
+            &["run", scenario, "--threads", threads, "--out", out],
+            &dir,
+        ));
+    }
+    dir
+}
+
+/// Asserts that `files` are byte-identical in `one/` and `two/` of `dir`.
+pub fn same_in_both(dir: &Path, files: &[&str]) {
+    for f in files {
+        let a = std::fs::read(dir.join("one").join(f)).expect("reads");
+        let b = std::fs::read(dir.join("two").join(f)).expect("reads");
+        assert!(a == b, "{f} differs between 1 and 2 threads");
+    }
+}
+
 #[test]
 fn the_mood_experiment_writes_its_table_samples_and_figures() {
-    let dir = temp_dir("cli-mood");
-    let scenario = data_path("mood-small.toml");
-    let scenario = scenario.to_str().expect("utf-8");
-    ok(&affcore(
-        &["run", scenario, "--threads", "1", "--out", "one"],
-        &dir,
-    ));
-    ok(&affcore(
-        &["run", scenario, "--threads", "2", "--out", "two"],
-        &dir,
-    ));
+    let dir = run_on_one_and_two_threads("mood-small.toml", "cli-mood");
     let out = dir.join("one");
     let results: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("results.json")).expect("results"))
@@ -343,16 +357,15 @@ fn the_mood_experiment_writes_its_table_samples_and_figures() {
             && report.contains("What this run shows"),
         "{report}"
     );
-    for f in [
-        "results.json",
-        "mood_samples.csv",
-        "mood_arousal.png",
-        "report.md",
-    ] {
-        let a = std::fs::read(out.join(f)).expect("reads");
-        let b = std::fs::read(dir.join("two").join(f)).expect("reads");
-        assert!(a == b, "{f} differs between 1 and 2 threads");
-    }
+    same_in_both(
+        &dir,
+        &[
+            "results.json",
+            "mood_samples.csv",
+            "mood_arousal.png",
+            "report.md",
+        ],
+    );
 }
 
 #[test]

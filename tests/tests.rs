@@ -12,3 +12,4 @@ mod perception;
 mod properties;
 mod respondents;
 mod stats;
+mod study;

@@ -33,7 +33,7 @@ use crate::perception::{normal, unit};
 
 /// How a participant decides.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case", tag = "model")]
+#[serde(rename_all = "kebab-case", tag = "model", deny_unknown_fields)]
 pub enum AcceptanceModel {
     /// The paper's pre-training rule.
     Paper,
@@ -58,6 +58,10 @@ pub enum AcceptanceModel {
         /// How much more than the best offer seen is expected.
         margin: f64,
     },
+    /// Inequity aversion with alpha drawn, per participant, from Fehr and
+    /// Schmidt's illustrative population (resolved when the participant is
+    /// created).
+    FehrSchmidtPopulation,
     /// Holds out for a target that grows as the robot gives in.
     HoldOut {
         /// The share first asked for.
@@ -74,6 +78,61 @@ impl AcceptanceModel {
     /// The Fehr-Schmidt threshold share for aversion `alpha`.
     pub fn inequity_threshold(alpha: f64) -> f64 {
         alpha / (1.0 + 2.0 * alpha)
+    }
+
+    /// A short name for tables (`paper`, `logistic`, `inequity-aversion`,
+    /// `reference-dependent`, `hold-out`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            AcceptanceModel::Paper => "paper",
+            AcceptanceModel::Logistic { .. } => "logistic",
+            AcceptanceModel::InequityAversion { .. } | AcceptanceModel::FehrSchmidtPopulation => {
+                "inequity-aversion"
+            }
+            AcceptanceModel::ReferenceDependent { .. } => "reference-dependent",
+            AcceptanceModel::HoldOut { .. } => "hold-out",
+        }
+    }
+
+    /// Checks the parameters; the error names the field and the value.
+    pub fn validate(&self) -> Result<(), String> {
+        let unit = |name: &str, v: f64| {
+            if (0.0..=1.0).contains(&v) {
+                Ok(())
+            } else {
+                Err(format!("field `{name}` = {v}: must lie in [0, 1]"))
+            }
+        };
+        let positive = |name: &str, v: f64| {
+            if v > 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(format!("field `{name}` = {v}: must be positive"))
+            }
+        };
+        match *self {
+            AcceptanceModel::Paper | AcceptanceModel::FehrSchmidtPopulation => Ok(()),
+            AcceptanceModel::Logistic { s50, k } => {
+                unit("s50", s50)?;
+                positive("k", k)
+            }
+            AcceptanceModel::InequityAversion { alpha } => {
+                if alpha >= 0.0 && alpha.is_finite() {
+                    Ok(())
+                } else {
+                    Err(format!("field `alpha` = {alpha}: must be at least 0"))
+                }
+            }
+            AcceptanceModel::ReferenceDependent { s50, k, margin } => {
+                unit("s50", s50)?;
+                positive("k", k)?;
+                unit("margin", margin)
+            }
+            AcceptanceModel::HoldOut { target, greed } => {
+                unit("target", target)?;
+                unit("greed", greed)
+            }
+        }
     }
 
     /// Draws alpha from Fehr and Schmidt's illustrative population.
@@ -127,6 +186,12 @@ impl Participant {
     /// A participant with `model`, the rest of its traits drawn from `seed`.
     pub fn new(model: AcceptanceModel, seed: u64) -> Participant {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let model = match model {
+            AcceptanceModel::FehrSchmidtPopulation => {
+                AcceptanceModel::fehr_schmidt_population(&mut rng)
+            }
+            other => other,
+        };
         let style = if unit(&mut rng) < 0.5 {
             Style::Commanding
         } else {
@@ -151,6 +216,11 @@ impl Participant {
             AcceptanceModel::Logistic { s50, k } => logistic(s, s50, k),
             AcceptanceModel::InequityAversion { alpha } => {
                 f64::from(u8::from(s >= AcceptanceModel::inequity_threshold(alpha)))
+            }
+            // Resolved in `new`; an unresolved one behaves as the
+            // population's most common members (alpha = 0.5).
+            AcceptanceModel::FehrSchmidtPopulation => {
+                f64::from(u8::from(s >= AcceptanceModel::inequity_threshold(0.5)))
             }
             AcceptanceModel::ReferenceDependent { s50, k, margin } => {
                 let bar = self.best_seen.map_or(s50, |b| s50.max(b + margin));
@@ -181,6 +251,26 @@ impl Participant {
     }
 
     /// The true (arousal, valence) over `chunks` chunks while the person
+    /// tells the robot how excited they are to take part (the study's
+    /// introduction round): a pleasant expression of a personal
+    /// excitement, building up over the first chunks, scaled by
+    /// expressiveness, with noise.
+    pub fn introduce(&mut self, chunks: usize) -> Vec<[f64; 2]> {
+        let excitement = 0.6 * unit(&mut self.rng) - 0.1;
+        let pleasure = 0.2 + 0.4 * unit(&mut self.rng);
+        let g = self.expressiveness;
+        (0..chunks)
+            .map(|k| {
+                let onset = ((k + 1) as f64 / 3.0).min(1.0);
+                [
+                    (g * onset * excitement + 0.05 * normal(&mut self.rng)).clamp(-1.0, 1.0),
+                    (g * onset * pleasure + 0.05 * normal(&mut self.rng)).clamp(-1.0, 1.0),
+                ]
+            })
+            .collect()
+    }
+
+    /// The true (arousal, valence) over `chunks` chunks while the person
     /// explains rejecting share `s` (answer it first).
     pub fn react(&mut self, s: f64, chunks: usize) -> Vec<[f64; 2]> {
         let gap = self.wanted - s;
@@ -200,4 +290,30 @@ impl Participant {
             })
             .collect()
     }
+}
+
+/// One kind of participant in a population, and its share.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PopulationShare {
+    /// The fraction of participants of this kind (shares are normalised).
+    pub share: f64,
+    /// How they decide.
+    pub acceptance: AcceptanceModel,
+}
+
+/// Draws a participant's acceptance model from `population` (shares
+/// normalised to sum to 1) with one uniform draw from `rng`.
+pub fn draw_acceptance(population: &[PopulationShare], rng: &mut ChaCha8Rng) -> AcceptanceModel {
+    let total: f64 = population.iter().map(|p| p.share).sum();
+    let mut u = unit(rng) * total;
+    for p in population {
+        if u < p.share {
+            return p.acceptance;
+        }
+        u -= p.share;
+    }
+    population
+        .last()
+        .map_or(AcceptanceModel::Paper, |p| p.acceptance)
 }

@@ -25,7 +25,7 @@ use rand_chacha::rand_core::SeedableRng;
 use serde::Serialize;
 
 use super::ddpg::{Actor, Ddpg, act};
-use crate::world::{affect_world, spawn_robot, spawn_user, start_session};
+use crate::world::{affect_world, spawn_robot, spawn_user, start_negotiation};
 
 /// A trained actor as a session's policy; with a learner it keeps learning
 /// from the sessions (online learning).
@@ -168,23 +168,7 @@ pub fn run_negotiations<F: Real>(
             AffectConfig::default(),
             PaperModel::Mood.params(),
         )?;
-        let session = start_session(&mut world, robot, user);
-        world.entity_mut(session).insert(Negotiation {
-            offer,
-            rounds: 1,
-            rejections: 0,
-            phase: Phase::Proposing,
-            outcome: None,
-            watch: watch.max(1),
-            pending: None,
-        });
-        world.spawn(OfferMade {
-            session,
-            round: 1,
-            split: offer,
-            chunk: 0,
-            accepted: None,
-        });
+        let session = start_negotiation(&mut world, robot, user, offer, watch);
         sessions.push(session);
     }
     let most = MAX_REJECTIONS * (watch.max(1) + 1) + 2;

@@ -1,0 +1,308 @@
+//! The user study with simulated participants: its figures, its files and
+//! its determinism.
+
+use affcore::study::report::{Estimate, results_of};
+use affcore::study::{
+    Group, NegotiationRecord, ParticipantRecord, StudyCondition, StudyRun, StudySpec,
+};
+use affcore_components::negotiation::Outcome;
+use affcore_components::respondents::{
+    AcceptanceModel, Participant, PopulationShare, Style, draw_acceptance,
+};
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+
+use crate::cli::{affcore, run_on_one_and_two_threads, same_in_both};
+use crate::common::{data_path, temp_dir};
+
+#[test]
+fn an_estimate_is_the_mean_and_its_standard_error() {
+    let e = Estimate::of(&[1.0, 2.0, 3.0, 6.0]);
+    assert_eq!(e.mean, Some(3.0));
+    // Sample sd sqrt(14 / 3), over sqrt(4).
+    assert!((e.se.expect("se") - (14.0f64 / 3.0).sqrt() / 2.0).abs() < 1e-12);
+    assert_eq!(e.n, 4);
+    let one = Estimate::of(&[5.0]);
+    assert_eq!((one.mean, one.se), (Some(5.0), None));
+    assert_eq!(Estimate::of(&[]).mean, None);
+}
+
+fn record(
+    participant: usize,
+    condition: StudyCondition,
+    outcome: Outcome,
+    offers: &[f64],
+) -> NegotiationRecord {
+    NegotiationRecord {
+        participant,
+        group: Group::PatientHighArousal,
+        condition,
+        order: 1,
+        outcome,
+        rejections: match outcome {
+            Outcome::Accepted => offers.len() - 1,
+            Outcome::Aborted => offers.len(),
+        },
+        offers: offers.to_vec(),
+        moods: vec![None; offers.len()],
+    }
+}
+
+fn spec() -> StudySpec {
+    toml::from_str(
+        "perception = \"p\"\npatient = \"a\"\nimpatient = \"b\"\nexcitatory = \"c\"\n\
+         inhibitory = \"d\"\n",
+    )
+    .expect("a study section")
+}
+
+#[test]
+fn the_tables_figures_follow_the_papers_definitions() {
+    use Outcome::{Aborted, Accepted};
+    use StudyCondition::{Baseline, ImpatientLowArousal, PatientHighArousal};
+    let run = StudyRun {
+        participants: (0..4)
+            .map(|i| ParticipantRecord {
+                participant: i,
+                group: Group::PatientHighArousal,
+                acceptance: "paper",
+                style: Style::Fawning,
+                expressiveness: 1.0,
+                baseline_first: true,
+                mood_after_introduction: None,
+            })
+            .collect(),
+        negotiations: vec![
+            record(0, Baseline, Accepted, &[10.0, 30.0, 45.0]),
+            record(1, Baseline, Accepted, &[20.0, 40.0]),
+            record(2, Baseline, Aborted, &[5.0; 20]),
+            record(3, Baseline, Accepted, &[15.0, 55.0, 50.0, 48.0]),
+            record(0, PatientHighArousal, Accepted, &[10.0, 20.0]),
+            record(1, PatientHighArousal, Accepted, &[12.0]),
+            record(2, ImpatientLowArousal, Aborted, &[60.0; 20]),
+            record(3, ImpatientLowArousal, Aborted, &[52.0; 20]),
+        ],
+    };
+    let r = results_of(&spec(), &run);
+    let b = &r.conditions.baseline;
+    assert_eq!(b.negotiations, 4);
+    // Rejections before acceptance, accepted negotiations only: 2, 1, 3.
+    assert_eq!(b.interactions.mean, Some(2.0));
+    assert_eq!(b.interactions.n, 3);
+    assert_eq!(b.rejections_all.mean, Some((2.0 + 1.0 + 20.0 + 3.0) / 4.0));
+    assert_eq!(b.first_offer.mean, Some(12.5));
+    assert_eq!(b.accepted_offer.mean, Some((45.0 + 40.0 + 48.0) / 3.0));
+    assert_eq!(b.final_offer_if_rejected.mean, Some(5.0));
+    assert_eq!(
+        b.final_offer_if_rejected.se, None,
+        "one aborted negotiation"
+    );
+    // Only the fourth reached 50 points (and went back down).
+    assert_eq!(b.offered_at_least_50, 0.25);
+    assert_eq!(b.success_rate, 0.75);
+    let p = &r.conditions.patient_high_arousal;
+    assert_eq!((p.success_rate, p.offered_at_least_50), (1.0, 0.0));
+    assert_eq!(p.final_offer_if_rejected.n, 0);
+    let i = &r.conditions.impatient_low_arousal;
+    assert_eq!((i.success_rate, i.interactions.n), (0.0, 0));
+    assert_eq!(i.final_offer_if_rejected.mean, Some(56.0));
+    // Hedges' g of interactions: baseline (2, 1, 3) against patient (1, 0).
+    let g = r
+        .hedges_g
+        .interactions
+        .baseline_vs_patient_high_arousal
+        .expect("g");
+    let expected = affcore_components::stats::hedges_g(&[1.0, 0.0], &[2.0, 1.0, 3.0]).expect("g");
+    assert!((g - expected).abs() < 1e-12 && g < 0.0, "{g}");
+    assert!(
+        r.hedges_g
+            .interactions
+            .baseline_vs_impatient_low_arousal
+            .is_none()
+    );
+    let json = serde_json::to_value(&r).expect("json");
+    for key in ["interactions", "first_offer", "accepted_offer"] {
+        assert!(
+            json["conditions"]["baseline"][key]["mean"].is_number(),
+            "{key}"
+        );
+        assert!(
+            json["conditions"]["baseline"][key]["se"].is_number(),
+            "{key}"
+        );
+    }
+    let rejected = &json["conditions"]["baseline"]["final_offer_if_rejected"];
+    assert!(rejected["mean"].is_number() && rejected["se"].is_null());
+    assert!(json["conditions"]["impatient_low_arousal"]["accepted_offer"]["mean"].is_null());
+}
+
+#[test]
+fn populations_draw_by_share_and_fehr_schmidt_resolves_per_person() {
+    let population = [
+        PopulationShare {
+            share: 3.0,
+            acceptance: AcceptanceModel::Paper,
+        },
+        PopulationShare {
+            share: 1.0,
+            acceptance: AcceptanceModel::FehrSchmidtPopulation,
+        },
+    ];
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let draws: Vec<AcceptanceModel> = (0..4000)
+        .map(|_| draw_acceptance(&population, &mut rng))
+        .collect();
+    let paper = draws
+        .iter()
+        .filter(|m| **m == AcceptanceModel::Paper)
+        .count();
+    assert!(
+        (2850..3150).contains(&paper),
+        "{paper} of 4000, expected 3000"
+    );
+    let mut alphas = std::collections::BTreeMap::new();
+    for seed in 0..2000 {
+        let p = Participant::new(AcceptanceModel::FehrSchmidtPopulation, seed);
+        let AcceptanceModel::InequityAversion { alpha } = p.model else {
+            panic!("resolved to {:?}", p.model);
+        };
+        *alphas.entry((alpha * 10.0) as u32).or_insert(0usize) += 1;
+    }
+    assert_eq!(alphas.keys().copied().collect::<Vec<_>>(), [0, 5, 10, 40]);
+    assert!((140..260).contains(&alphas[&40]), "{alphas:?}");
+}
+
+#[test]
+fn the_introduction_is_pleasant_and_bounded() {
+    let mut p = Participant::new(AcceptanceModel::Paper, 3);
+    let intro = p.introduce(8);
+    assert_eq!(intro.len(), 8);
+    assert!(intro.iter().flatten().all(|v| (-1.0..=1.0).contains(v)));
+    let valence: f64 = intro[3..].iter().map(|av| av[1]).sum::<f64>() / 5.0;
+    assert!(valence > 0.05, "{valence}");
+}
+
+#[test]
+fn a_study_without_a_policy_or_with_a_bad_population_is_refused() {
+    let dir = temp_dir("study-refused");
+    let text = std::fs::read_to_string(data_path("study-small.toml")).expect("reads");
+    let no_pretrain = text.replace("[pretrain]", "[unused]");
+    let cut = no_pretrain.find("[unused]").expect("section");
+    let end = no_pretrain.find("[study]").expect("section");
+    let no_policy = format!("{}{}", &no_pretrain[..cut], &no_pretrain[end..]);
+    std::fs::write(dir.join("a.toml"), no_policy).expect("writes");
+    let out = affcore(&["check", "a.toml"], &dir);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("a.toml") && err.contains("study.policy"),
+        "{err}"
+    );
+
+    let missing = text.replace("folder = \".\"", "policy = \"nowhere.safetensors\"");
+    std::fs::write(dir.join("b.toml"), missing).expect("writes");
+    let err = String::from_utf8_lossy(&affcore(&["check", "b.toml"], &dir).stderr).into_owned();
+    assert!(
+        err.contains("field `study.policy` = \"nowhere.safetensors\": no such file"),
+        "{err}"
+    );
+
+    let bad =
+        format!("{text}population = [{{ share = -1.0, acceptance = {{ model = \"paper\" }} }}]\n");
+    std::fs::write(dir.join("c.toml"), bad).expect("writes");
+    let err = String::from_utf8_lossy(&affcore(&["check", "c.toml"], &dir).stderr).into_owned();
+    assert!(
+        err.contains("field `study.population[0].share` = -1"),
+        "{err}"
+    );
+
+    let typo = format!(
+        "{text}population = [{{ share = 1.0, acceptance = {{ model = \"logistic\", s50 = 0.2, kk = 3.0 }} }}]\n"
+    );
+    std::fs::write(dir.join("d.toml"), typo).expect("writes");
+    let err = String::from_utf8_lossy(&affcore(&["check", "d.toml"], &dir).stderr).into_owned();
+    assert!(err.contains("d.toml") && err.contains("kk"), "{err}");
+}
+
+#[test]
+fn the_study_writes_its_table_and_figures_the_same_on_one_and_two_threads() {
+    let dir = run_on_one_and_two_threads("study-small.toml", "cli-study");
+    let out = dir.join("one");
+    let results: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("results.json")).expect("results"))
+            .expect("json");
+    assert_eq!(results["participants"], 7);
+    let conditions = &results["conditions"];
+    for (key, n) in [
+        ("baseline", 7),
+        ("patient_high_arousal", 4),
+        ("impatient_low_arousal", 3),
+    ] {
+        let c = &conditions[key];
+        assert_eq!(c["negotiations"], n, "{key}");
+        for share in ["offered_at_least_50", "success_rate"] {
+            let v = c[share].as_f64().expect("share");
+            assert!((0.0..=1.0).contains(&v), "{key}.{share} = {v}");
+        }
+        let first = c["first_offer"]["mean"].as_f64().expect("first offer");
+        assert!((0.0..=20.0).contains(&first), "{key}: {first}");
+    }
+    for key in [
+        "baseline_vs_patient_high_arousal",
+        "baseline_vs_impatient_low_arousal",
+        "patient_high_arousal_vs_impatient_low_arousal",
+    ] {
+        assert!(
+            results["hedges_g"]["interactions"]
+                .as_object()
+                .expect("effects")
+                .contains_key(key)
+        );
+    }
+    let negotiations = results["negotiations"].as_array().expect("negotiations");
+    assert_eq!(negotiations.len(), 14);
+    for pair in negotiations.chunks(2) {
+        assert_eq!(pair[0]["participant"], pair[1]["participant"]);
+        assert_eq!(
+            (pair[0]["order"].as_u64(), pair[1]["order"].as_u64()),
+            (Some(1), Some(2))
+        );
+        let baselines = pair.iter().filter(|n| n["condition"] == "baseline").count();
+        assert_eq!(baselines, 1, "one baseline negotiation each: {pair:?}");
+    }
+    for n in negotiations {
+        let offers = n["offers"].as_array().expect("offers").len() as u64;
+        let rejections = n["rejections"].as_u64().expect("rejections");
+        match n["outcome"].as_str().expect("outcome") {
+            "accepted" => assert_eq!(offers, rejections + 1, "{n}"),
+            "aborted" => assert_eq!((offers, rejections), (20, 20), "{n}"),
+            other => panic!("outcome {other}"),
+        }
+        assert_eq!(n["moods"].as_array().expect("moods").len() as u64, offers);
+    }
+    for png in ["offer_trajectories.png", "mood_over_rounds.png"] {
+        assert!(
+            std::fs::read(out.join(png))
+                .expect(png)
+                .starts_with(b"\x89PNG"),
+            "{png}"
+        );
+    }
+    assert!(out.join("pretrain/policy.safetensors").is_file());
+    let report = std::fs::read_to_string(out.join("report.md")).expect("report");
+    assert!(
+        report.contains("## User study with simulated participants")
+            && report.contains("| Interactions |")
+            && report.contains("What the gaps come from"),
+        "{report}"
+    );
+    same_in_both(
+        &dir,
+        &[
+            "results.json",
+            "negotiations.csv",
+            "report.md",
+            "summary.json",
+        ],
+    );
+}
