@@ -45,6 +45,9 @@ enum Command {
         /// Worker threads (default: all cores). Results do not depend on it.
         #[arg(long, value_parser = at_least_one)]
         threads: Option<usize>,
+        /// Record the study's sessions to this MCAP file.
+        #[arg(long)]
+        record: Option<PathBuf>,
     },
     /// Validate scenarios (fields, parameters, data) without running them.
     Check {
@@ -306,6 +309,7 @@ fn main_result() -> Result<()> {
             out,
             seed,
             threads,
+            record,
         } => {
             let used = threads::init_threads(threads);
             let loaded = match scenario {
@@ -321,15 +325,31 @@ fn main_result() -> Result<()> {
                 out,
                 seed,
                 progress: std::io::stderr().is_terminal(),
+                record,
             };
             let (summary, dir) = run(&loaded, &options)?;
+            // With NICO's commands on standard output, the summary goes to
+            // standard error so that the output stays JSON lines.
+            let commands_on_stdout = loaded
+                .scenario
+                .nico
+                .as_ref()
+                .and_then(|n| n.sink.as_deref())
+                == Some("-");
+            let say = |line: String| {
+                if commands_on_stdout {
+                    eprintln!("{line}");
+                } else {
+                    println!("{line}");
+                }
+            };
             for n in &summary.networks {
-                println!(
+                say(format!(
                     "{:<28} neurons {:>6}  edges {:>6}  qe_train {:.6}  qe {:.6}",
                     n.name, n.neurons, n.edges, n.qe_train, n.qe
-                );
+                ));
             }
-            println!("outputs in {}", dir.display());
+            say(format!("outputs in {}", dir.display()));
         }
         Command::Check { scenarios } => {
             for path in scenarios {

@@ -30,12 +30,14 @@ use crate::negotiation::pretrain::{
 };
 use crate::negotiation::sessions::{LoadedPolicy, SessionSettings, run_negotiations};
 use crate::netfile;
+use crate::nico::CommandSink;
 use crate::output::write_atomic;
+use crate::recording::{Recorder, RunInfo};
 use crate::scenario::{
     LoadedScenario, PerceivedPlan, PlannedData, PlannedNetwork, Precision, ReadoutPlan,
 };
 use crate::study::{
-    StudySpec, report_section as study_report, results_of as study_results, run_study,
+    StudyIo, StudySpec, report_section as study_report, results_of as study_results, run_study,
     write_outputs as study_outputs,
 };
 use crate::training::{TrainJob, Trained, train_in_world};
@@ -50,6 +52,9 @@ pub struct RunOptions {
     pub seed: Option<u64>,
     /// Show a progress bar on a terminal.
     pub progress: bool,
+    /// Record the study's sessions to this MCAP file (instead of, or
+    /// without, the scenario's `[recording]`).
+    pub record: Option<PathBuf>,
 }
 
 /// The figures of one trained network, as `summary.json` stores them.
@@ -191,6 +196,11 @@ pub struct StudySummary {
     pub conditions: crate::study::report::Conditions,
     /// Hedges' g between the conditions.
     pub hedges_g: crate::study::report::EffectSizes,
+    /// NICO commands made.
+    pub nico: crate::study::NicoCounts,
+    /// The recording, if the run made one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recording: Option<crate::recording::RecordingSummary>,
     /// The report section.
     #[serde(skip)]
     pub report: String,
@@ -223,9 +233,15 @@ pub fn run(loaded: &LoadedScenario, options: &RunOptions) -> Result<(RunSummary,
     std::fs::create_dir_all(&out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     let seed = options.seed.unwrap_or(loaded.scenario.seed);
+    if options.record.is_some() && loaded.scenario.study.is_none() {
+        anyhow::bail!(
+            "{}: --record: the scenario has no `[study]` whose sessions it would record",
+            loaded.source.display()
+        );
+    }
     let summary = match loaded.scenario.precision {
-        Precision::F32 => run_typed::<f32>(loaded, &planned, seed, &out, options.progress)?,
-        Precision::F64 => run_typed::<f64>(loaded, &planned, seed, &out, options.progress)?,
+        Precision::F32 => run_typed::<f32>(loaded, &planned, seed, &out, options)?,
+        Precision::F64 => run_typed::<f64>(loaded, &planned, seed, &out, options)?,
     };
     let json = serde_json::to_vec_pretty(&summary)?;
     let summary_path = out.join("summary.json");
@@ -268,8 +284,9 @@ fn run_typed<F: Real>(
     planned: &[PlannedNetwork],
     seed: u64,
     out: &Path,
-    progress: bool,
+    options: &RunOptions,
 ) -> Result<RunSummary> {
+    let progress = options.progress;
     // Wave 1: networks with data of their own; wave 2: networks that learn
     // what a wave-1 network perceives.
     let mut done: Vec<Option<TrainedEntry<F>>> = (0..planned.len()).map(|_| None).collect();
@@ -340,8 +357,15 @@ fn run_typed<F: Real>(
                 (None, None) => anyhow::bail!("the study has no policy to play"),
             };
             Some(
-                user_study::<F>(spec, planned, &done, seed, &policy, &folder("study"))
-                    .context("the user study")?,
+                user_study::<F>(
+                    loaded,
+                    (spec, planned, &done),
+                    seed,
+                    &policy,
+                    &folder("study"),
+                    options,
+                )
+                .context("the user study")?,
             )
         }
         None => None,
@@ -500,27 +524,84 @@ fn experiment_networks<F: Real>(
 }
 
 /// Runs the user study with the policy saved at `policy` and writes its
-/// outputs.
+/// outputs (NICO's commands to the sink and the sessions to the recording
+/// when asked for).
 fn user_study<F: Real>(
-    spec: &StudySpec,
-    planned: &[PlannedNetwork],
-    done: &Done<F>,
+    loaded: &LoadedScenario,
+    (spec, planned, done): (&StudySpec, &[PlannedNetwork], &Done<F>),
     seed: u64,
     policy: &Path,
     out: &Path,
+    options: &RunOptions,
 ) -> Result<StudySummary> {
     let networks = experiment_networks(spec.network_refs(), planned, done)?;
     let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
     let device = crate::negotiation::ddpg::learning_device();
-    let loaded = crate::negotiation::policy_file::load(policy, &device)?;
-    let policy = Box::new(LoadedPolicy::frozen(loaded.actor, loaded.max_step));
-    let run = run_study(spec, &networks, &space, policy, derive_seed(seed, "study"))?;
-    let results = study_results(spec, &run);
+    let loaded_policy = crate::negotiation::policy_file::load(policy, &device)?;
+    let policy = Box::new(LoadedPolicy::frozen(
+        loaded_policy.actor,
+        loaded_policy.max_step,
+    ));
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    let nico = loaded.scenario.nico.clone().unwrap_or_default();
+    let recording = loaded.scenario.recording.clone().unwrap_or_default();
+    let record_to = match (&options.record, &loaded.scenario.recording) {
+        (Some(path), _) => Some(path.clone()),
+        (None, Some(r)) => Some(out.join(&r.file)),
+        (None, None) => None,
+    };
+    let recorder = match &record_to {
+        Some(path) => Some(Recorder::create(
+            path,
+            &RunInfo {
+                seed,
+                scenario: loaded.scenario.name.clone(),
+                source: (
+                    loaded.source.file_name().map_or_else(
+                        || "scenario.toml".to_owned(),
+                        |n| n.to_string_lossy().into_owned(),
+                    ),
+                    loaded.text.clone(),
+                ),
+            },
+            recording.face_images,
+        )?),
+        None => None,
+    };
+    let mut io = StudyIo {
+        nico: nico.config(),
+        limits: nico.load_limits(&loaded.dir)?,
+        sink: match &nico.sink {
+            Some(target) => Some(CommandSink::open(target, out)?),
+            None => None,
+        },
+        recorder,
+    };
+    let run = run_study(
+        spec,
+        &networks,
+        &space,
+        policy,
+        derive_seed(seed, "study"),
+        &mut io,
+    );
+    // The recording is finished whether or not the study succeeded.
+    let recording = match io.recorder.take() {
+        Some(r) => Some(r.finish(out)?),
+        None => None,
+    };
+    let run = run?;
+    let mut results = study_results(spec, &run);
+    results.recording = recording;
+    results.command_sink = io.sink.as_ref().map(|s| s.lines());
     study_outputs(out, &results)?;
     Ok(StudySummary {
         participants: results.participants,
         conditions: results.conditions,
         hedges_g: results.hedges_g,
+        nico: results.nico,
+        recording: results.recording.clone(),
         report: study_report(&results),
     })
 }

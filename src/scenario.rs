@@ -63,6 +63,12 @@ pub struct Scenario {
     /// The user study with simulated participants.
     #[serde(default)]
     pub study: Option<crate::study::StudySpec>,
+    /// NICO output of the study's sessions.
+    #[serde(default)]
+    pub nico: Option<crate::nico::NicoSpec>,
+    /// Recording the study's sessions to MCAP.
+    #[serde(default)]
+    pub recording: Option<crate::recording::RecordingSpec>,
 }
 
 /// One network of a scenario.
@@ -191,6 +197,8 @@ pub struct LoadedScenario {
     pub dir: PathBuf,
     /// The parsed file.
     pub scenario: Scenario,
+    /// The file's text (attached to recordings).
+    pub text: String,
 }
 
 /// Parses scenario text; `source` names it in errors.
@@ -201,6 +209,7 @@ pub fn parse_scenario(text: &str, source: &Path, dir: &Path) -> Result<LoadedSce
         source: source.to_owned(),
         dir: dir.to_owned(),
         scenario,
+        text: text.to_owned(),
     })
 }
 
@@ -410,6 +419,22 @@ impl LoadedScenario {
                 ),
                 None => {}
             }
+        }
+        if let Some(nico) = &self.scenario.nico {
+            nico.validate()
+                .with_context(|| format!("{source}: section `nico`"))?;
+            nico.load_limits(&self.dir)
+                .with_context(|| format!("{source}: field `nico.limits`"))?;
+            if self.scenario.study.is_none() {
+                bail!(
+                    "{source}: section `nico`: the scenario has no `[study]` whose sessions it would drive"
+                );
+            }
+        }
+        if self.scenario.recording.is_some() && self.scenario.study.is_none() {
+            bail!(
+                "{source}: section `recording`: the scenario has no `[study]` whose sessions it would record"
+            );
         }
         if let Some(pretrain) = &self.scenario.pretrain {
             pretrain

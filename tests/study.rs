@@ -82,6 +82,7 @@ fn the_tables_figures_follow_the_papers_definitions() {
             record(2, ImpatientLowArousal, Aborted, &[60.0; 20]),
             record(3, ImpatientLowArousal, Aborted, &[52.0; 20]),
         ],
+        nico: Default::default(),
     };
     let r = results_of(&spec(), &run);
     let b = &r.conditions.baseline;
@@ -207,8 +208,8 @@ fn a_study_without_a_policy_or_with_a_bad_population_is_refused() {
         "{err}"
     );
 
-    let bad =
-        format!("{text}population = [{{ share = -1.0, acceptance = {{ model = \"paper\" }} }}]\n");
+    let in_study = |line: &str| text.replace("[study]\n", &format!("[study]\n{line}\n"));
+    let bad = in_study("population = [{ share = -1.0, acceptance = { model = \"paper\" } }]");
     std::fs::write(dir.join("c.toml"), bad).expect("writes");
     let err = String::from_utf8_lossy(&affcore(&["check", "c.toml"], &dir).stderr).into_owned();
     assert!(
@@ -216,8 +217,8 @@ fn a_study_without_a_policy_or_with_a_bad_population_is_refused() {
         "{err}"
     );
 
-    let typo = format!(
-        "{text}population = [{{ share = 1.0, acceptance = {{ model = \"logistic\", s50 = 0.2, kk = 3.0 }} }}]\n"
+    let typo = in_study(
+        "population = [{ share = 1.0, acceptance = { model = \"logistic\", s50 = 0.2, kk = 3.0 } }]",
     );
     std::fs::write(dir.join("d.toml"), typo).expect("writes");
     let err = String::from_utf8_lossy(&affcore(&["check", "d.toml"], &dir).stderr).into_owned();

@@ -16,6 +16,7 @@ pub mod gwr;
 pub mod memory;
 pub mod mood;
 pub mod negotiation;
+pub mod nico;
 pub mod perception;
 pub mod real;
 pub mod respondents;

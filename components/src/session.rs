@@ -126,6 +126,10 @@ pub struct Session {
     pub user: Entity,
 }
 
+/// A session's name in recordings and command sinks (`p03-baseline`).
+#[derive(Component, Clone, Debug, PartialEq, Eq)]
+pub struct SessionName(pub String);
+
 /// Chunks since the session began (the time-perception clock).
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct InteractionClock(pub usize);

@@ -31,14 +31,19 @@ use affcore_components::affective_core::{
 };
 use affcore_components::gwr::PaperModel;
 use affcore_components::negotiation::{MAX_REJECTIONS, Outcome, RewardConfig, first_offer};
+use affcore_components::nico::{JointLimits, NicoCommand, NicoConfig};
 use affcore_components::perception::{FeatureSpace, SyntheticSource, unit};
 use affcore_components::respondents::{
     AcceptanceModel, Participant, PopulationShare, Style, draw_acceptance,
 };
+use affcore_components::session::SessionName;
 use affcore_components::session::{Engaged, Negotiation, Phase, Respondent, RobotMood};
 use affcore_components::synth::derive_seed;
 use affcore_systems::negotiation::{NegotiationPolicy, Policy};
-use affcore_systems::{AffectChunkSchedule, NegotiationSchedule, negotiation_schedule};
+use affcore_systems::nico::{NicoCues, NicoOutput};
+use affcore_systems::{
+    AffectChunkSchedule, NegotiationSchedule, NicoSchedule, negotiation_schedule, nico_schedule,
+};
 use anyhow::{Context, Result, bail};
 use bevy_ecs::prelude::{Entity, World};
 use rand_chacha::ChaCha8Rng;
@@ -46,6 +51,8 @@ use rand_chacha::rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 
 use crate::mood_experiment::ExperimentNetworks;
+use crate::nico::CommandSink;
+use crate::recording::Recorder;
 use crate::world::{
     affect_world, copy_mood, spawn_robot, spawn_user, start_negotiation, start_session,
 };
@@ -330,6 +337,127 @@ pub struct StudyRun {
     pub participants: Vec<ParticipantRecord>,
     /// Every negotiation, participant by participant, in the order played.
     pub negotiations: Vec<NegotiationRecord>,
+    /// The NICO commands the sessions produced.
+    pub nico: NicoCounts,
+}
+
+/// NICO commands made, by kind.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct NicoCounts {
+    /// `SayText` requests.
+    pub speech: usize,
+    /// Face presets.
+    pub face: usize,
+    /// `setAngle` commands.
+    pub motion: usize,
+}
+
+/// Where the study's NICO commands and recording go.
+pub struct StudyIo {
+    /// Face, gestures and voice.
+    pub nico: NicoConfig,
+    /// The joint limits.
+    pub limits: Arc<JointLimits>,
+    /// The JSON-lines command sink, if any.
+    pub sink: Option<CommandSink>,
+    /// The MCAP recording, if any.
+    pub recorder: Option<Recorder>,
+}
+
+/// 500 ms chunks in nanoseconds of the simulated clock.
+pub const CHUNK_NS: u64 = 500_000_000;
+
+/// The simulated clock and the outputs each chunk goes to.
+struct Ticker<'a> {
+    io: &'a mut StudyIo,
+    chunk: u64,
+    counts: NicoCounts,
+}
+
+impl Ticker<'_> {
+    fn now(&self) -> u64 {
+        self.chunk * CHUNK_NS
+    }
+
+    /// Runs one chunk (the affect schedule and, in negotiations, the
+    /// negotiation schedule), then NICO and the recording.
+    fn tick<F: Real>(&mut self, world: &mut World, negotiate: bool) -> Result<()> {
+        world.run_schedule(AffectChunkSchedule);
+        if negotiate {
+            world.run_schedule(NegotiationSchedule);
+        }
+        self.chunk += 1;
+        self.express::<F>(world, true)
+    }
+
+    /// NICO acts on what changed; the commands and (after a chunk) the
+    /// sessions' state are recorded.
+    fn express<F: Real>(&mut self, world: &mut World, after_chunk: bool) -> Result<()> {
+        let now = self.now();
+        if let Some(mut out) = world.get_resource_mut::<NicoOutput>() {
+            out.now_ns = now;
+        }
+        world.run_schedule(NicoSchedule);
+        let (events, error) = match world.get_resource_mut::<NicoOutput>() {
+            Some(mut out) => (std::mem::take(&mut out.outbox), out.error.take()),
+            None => (Vec::new(), None),
+        };
+        if let Some(e) = error {
+            bail!("NICO output: {e}");
+        }
+        for event in &events {
+            match event.command {
+                NicoCommand::Say(_) => self.counts.speech += 1,
+                NicoCommand::Face(_) => self.counts.face += 1,
+                NicoCommand::SetAngle(_) => self.counts.motion += 1,
+            }
+            let name = world
+                .get::<SessionName>(event.session)
+                .map_or_else(|| format!("{:?}", event.session), |n| n.0.clone());
+            if let Some(sink) = &mut self.io.sink {
+                sink.write(&name, event)?;
+            }
+            if let Some(recorder) = &mut self.io.recorder {
+                recorder.nico(&name, event)?;
+            }
+        }
+        if let Some(sink) = &mut self.io.sink {
+            sink.flush()?;
+        }
+        if let Some(recorder) = &mut self.io.recorder {
+            if after_chunk {
+                recorder.record_tick::<F>(world, now)?;
+            }
+            recorder.end_chunk()?;
+        }
+        Ok(())
+    }
+
+    /// Names a session (for the sink and the recording), lets NICO act in
+    /// it, and records its metadata.
+    fn name_session(
+        &mut self,
+        world: &mut World,
+        session: Entity,
+        name: String,
+        fields: &[(&str, String)],
+    ) -> Result<()> {
+        if let Some(r) = &mut self.io.recorder {
+            r.session(&name, fields)?;
+        }
+        world
+            .entity_mut(session)
+            .insert((SessionName(name), NicoCues::default()));
+        Ok(())
+    }
+
+    fn log(&mut self, message: &str) -> Result<()> {
+        let now = self.now();
+        match &mut self.io.recorder {
+            Some(r) => r.log(now, 2, message),
+            None => Ok(()),
+        }
+    }
 }
 
 /// The participants' points of a share.
@@ -352,6 +480,7 @@ pub fn run_study<F: Real>(
     space: &Arc<FeatureSpace>,
     policy: Box<dyn NegotiationPolicy>,
     seed: u64,
+    io: &mut StudyIo,
 ) -> Result<StudyRun> {
     spec.validate()?;
     let mut world = affect_world(networks.perception.clone(), 2);
@@ -360,6 +489,13 @@ pub fn run_study<F: Real>(
         rewards: RewardConfig::default(),
     });
     world.add_schedule(negotiation_schedule());
+    world.insert_resource(NicoOutput::new(io.nico.clone(), io.limits.clone()));
+    world.add_schedule(nico_schedule());
+    let mut ticker = Ticker {
+        io,
+        chunk: 0,
+        counts: NicoCounts::default(),
+    };
     let n = spec.patient_high_arousal + spec.impatient_low_arousal;
     let mut seats = Vec::with_capacity(n);
     let mut participants = Vec::with_capacity(n);
@@ -414,7 +550,17 @@ pub fn run_study<F: Real>(
             AffectConfig::default(),
             PaperModel::Mood.params(),
         )?;
-        start_session(&mut world, intro_robot, user);
+        let session = start_session(&mut world, intro_robot, user);
+        ticker.name_session(
+            &mut world,
+            session,
+            format!("p{i:02}-introduction"),
+            &[
+                ("participant", i.to_string()),
+                ("group", format!("{group:?}")),
+                ("condition", CoreCondition::NO_CORE.name()),
+            ],
+        )?;
         seats.push(Seat {
             user,
             intro_robot,
@@ -423,8 +569,10 @@ pub fn run_study<F: Real>(
         });
     }
     // The introduction round: affect only, no offers.
+    ticker.log(&format!("introduction round: {n} participants"))?;
+    ticker.express::<F>(&mut world, false)?;
     for _ in 0..spec.introduction {
-        world.run_schedule(AffectChunkSchedule);
+        ticker.tick::<F>(&mut world, false)?;
     }
     for (seat, record) in seats.iter().zip(&mut participants) {
         record.mood_after_introduction = world
@@ -452,6 +600,17 @@ pub fn run_study<F: Real>(
                 &format!("first-offer-{i}-{stage}"),
             )));
             let session = start_negotiation(&mut world, robot, seat.user, offer, spec.watch);
+            ticker.name_session(
+                &mut world,
+                session,
+                format!("p{i:02}-{}", condition.key()),
+                &[
+                    ("participant", i.to_string()),
+                    ("group", format!("{:?}", seat.group)),
+                    ("condition", condition.cores().name()),
+                    ("order", (stage + 1).to_string()),
+                ],
+            )?;
             let mood = world.get::<RobotMood>(robot).and_then(|m| m.affect);
             open.push((
                 session,
@@ -469,9 +628,10 @@ pub fn run_study<F: Real>(
             ));
         }
         let most = MAX_REJECTIONS * (spec.watch + 1) + 2;
+        ticker.log(&format!("negotiation {} of 2 begins", stage + 1))?;
+        ticker.express::<F>(&mut world, false)?;
         for _ in 0..most {
-            world.run_schedule(AffectChunkSchedule);
-            world.run_schedule(NegotiationSchedule);
+            ticker.tick::<F>(&mut world, true)?;
             let mut running = false;
             for (session, robot, record) in &mut open {
                 let Some(game) = world.get::<Negotiation>(*session) else {
@@ -501,6 +661,14 @@ pub fn run_study<F: Real>(
             }
             record.outcome = game.outcome.unwrap_or(Outcome::Aborted);
             record.rejections = game.rejections;
+            if record.outcome == Outcome::Aborted {
+                ticker.log(&format!(
+                    "p{:02}-{}: aborted after {} rejections",
+                    record.participant,
+                    record.condition.key(),
+                    record.rejections
+                ))?;
+            }
             negotiations.push(record);
         }
     }
@@ -509,6 +677,7 @@ pub fn run_study<F: Real>(
     Ok(StudyRun {
         participants,
         negotiations,
+        nico: ticker.counts,
     })
 }
 

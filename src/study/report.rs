@@ -130,6 +130,14 @@ pub struct StudyResults {
     pub population: Vec<PopulationShare>,
     /// How each figure is computed.
     pub method: String,
+    /// NICO commands the sessions made.
+    pub nico: super::NicoCounts,
+    /// Lines written to the command sink, if there was one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub command_sink: Option<usize>,
+    /// The recording, if the run made one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recording: Option<crate::recording::RecordingSummary>,
     /// Every participant.
     pub participant_records: Vec<ParticipantRecord>,
     /// Every negotiation.
@@ -253,6 +261,9 @@ pub fn results_of(spec: &StudySpec, run: &StudyRun) -> StudyResults {
         },
         population: spec.population.clone(),
         method: METHOD.to_owned(),
+        nico: run.nico,
+        command_sink: None,
+        recording: None,
         participant_records: run.participants.clone(),
         negotiations: run.negotiations.clone(),
     }
@@ -377,6 +388,26 @@ pub fn report_section(results: &StudyResults) -> String {
     for line in gaps(results) {
         let _ = writeln!(md, "- {line}");
     }
+    let _ = writeln!(
+        md,
+        "\nNICO's output over the study: {} speech requests, {} face presets, {} head \
+         movements{}{}.",
+        results.nico.speech,
+        results.nico.face,
+        results.nico.motion,
+        results
+            .command_sink
+            .map(|n| format!("; {n} lines to the command sink"))
+            .unwrap_or_default(),
+        results
+            .recording
+            .as_ref()
+            .map(|r| format!(
+                "; recorded to `{}` ({} messages on {} channels)",
+                r.file, r.messages, r.channels
+            ))
+            .unwrap_or_default(),
+    );
     let _ = writeln!(
         md,
         "\nFigures: `offer_trajectories.png` (every negotiation's offers, round by round, \

@@ -24,10 +24,11 @@ macro_rules! for_each_network {
 pub mod affect;
 pub mod gwr;
 pub mod negotiation;
+pub mod nico;
 pub mod schedule;
 
 pub use schedule::{
     AffectChunkSchedule, AffectSystems, GwrStepSchedule, GwrSystems, NegotiationSchedule,
-    NegotiationSystems, add_gwr_systems, affect_chunk_schedule, gwr_step_schedule,
-    install_affect_schedules, negotiation_schedule,
+    NegotiationSystems, NicoSchedule, add_gwr_systems, affect_chunk_schedule, gwr_step_schedule,
+    install_affect_schedules, negotiation_schedule, nico_schedule,
 };

@@ -200,3 +200,15 @@ pub fn negotiation_schedule() -> Schedule {
     ));
     schedule
 }
+
+/// The schedule that turns sessions into NICO commands, run after each
+/// negotiation tick (and once when sessions begin).
+#[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
+pub struct NicoSchedule;
+
+/// The NICO output system.
+pub fn nico_schedule() -> Schedule {
+    let mut schedule = strict_schedule(NicoSchedule);
+    schedule.add_systems(crate::nico::express_sessions);
+    schedule
+}
