@@ -48,6 +48,19 @@ enum Command {
         /// Record the study's sessions to this MCAP file.
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Play only part I of N of the crowd's sessions (0 <= I < N) and
+        /// write its records for `affcore merge`.
+        #[arg(long, value_parser = affcore::crowd::Shard::parse)]
+        shard: Option<affcore::crowd::Shard>,
+    },
+    /// Merge the shards of a crowd run into the results one run would give.
+    Merge {
+        /// Output folder for results.json, sessions.csv and report.md.
+        #[arg(long)]
+        out: PathBuf,
+        /// Shard folders (or their crowd-shard.json files), all N of them.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
     },
     /// Validate scenarios (fields, parameters, data) without running them.
     Check {
@@ -310,6 +323,7 @@ fn main_result() -> Result<()> {
             seed,
             threads,
             record,
+            shard,
         } => {
             let used = threads::init_threads(threads);
             let loaded = match scenario {
@@ -326,6 +340,7 @@ fn main_result() -> Result<()> {
                 seed,
                 progress: std::io::stderr().is_terminal(),
                 record,
+                shard,
             };
             let (summary, dir) = run(&loaded, &options)?;
             // With NICO's commands on standard output, the summary goes to
@@ -350,6 +365,25 @@ fn main_result() -> Result<()> {
                 ));
             }
             say(format!("outputs in {}", dir.display()));
+        }
+        Command::Merge { out, shards } => {
+            let (crowd, scenario, seed, records) = affcore::crowd::read_shards(&shards)?;
+            let results = affcore::crowd::crowd_results(&crowd, &scenario, seed, &records);
+            affcore::crowd::write_outputs(&out, &results, &records)?;
+            let report = format!(
+                "# {scenario}: merged from {} shards\n{}",
+                shards.len(),
+                affcore::crowd::report_section(&results)
+            );
+            let path = out.join("report.md");
+            affcore::output::write_atomic(&path, report.as_bytes())
+                .with_context(|| format!("{}: cannot write", path.display()))?;
+            println!(
+                "merged {} sessions from {} shards into {}",
+                records.len(),
+                shards.len(),
+                out.display()
+            );
         }
         Command::Check { scenarios } => {
             for path in scenarios {

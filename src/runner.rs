@@ -20,6 +20,10 @@ use affcore_components::synth::derive_seed;
 use anyhow::{Context, Result};
 use serde::Serialize;
 
+use crate::crowd::{
+    CrowdResults, CrowdSpec, Shard, ShardFile, crowd_results, report_section as crowd_report,
+    run_crowd, write_outputs as write_crowd_outputs, write_shard,
+};
 use crate::mood_experiment::{
     ExperimentNetworks, MoodExperimentSpec, MoodResults, MoodRun, Replications, report_section,
     results_of, run_sessions, write_outputs,
@@ -55,6 +59,9 @@ pub struct RunOptions {
     /// Record the study's sessions to this MCAP file (instead of, or
     /// without, the scenario's `[recording]`).
     pub record: Option<PathBuf>,
+    /// Play only this part of the crowd's sessions (and nothing but the
+    /// networks and pre-training that the crowd needs).
+    pub shard: Option<Shard>,
 }
 
 /// The figures of one trained network, as `summary.json` stores them.
@@ -185,6 +192,24 @@ pub struct RunSummary {
     /// `[study]` section (every negotiation is in its `results.json`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub study: Option<StudySummary>,
+    /// The crowd's figures (every session is in its `sessions.csv`), or,
+    /// for a shard, where its records went.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub crowd: Option<CrowdSummary>,
+}
+
+/// The crowd as `summary.json` stores it.
+#[derive(Clone, Debug, Serialize)]
+pub struct CrowdSummary {
+    /// The figures of the whole crowd (absent for a shard).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub results: Option<CrowdResults>,
+    /// The shard this run played, if it was one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shard: Option<Shard>,
+    /// The report section.
+    #[serde(skip)]
+    pub report: String,
 }
 
 /// The user study's figures as `summary.json` stores them.
@@ -233,6 +258,12 @@ pub fn run(loaded: &LoadedScenario, options: &RunOptions) -> Result<(RunSummary,
     std::fs::create_dir_all(&out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     let seed = options.seed.unwrap_or(loaded.scenario.seed);
+    if options.shard.is_some() && loaded.scenario.crowd.is_none() {
+        anyhow::bail!(
+            "{}: --shard: the scenario has no `[crowd]` to split",
+            loaded.source.display()
+        );
+    }
     if options.record.is_some() && loaded.scenario.study.is_none() {
         anyhow::bail!(
             "{}: --record: the scenario has no `[study]` whose sessions it would record",
@@ -335,12 +366,13 @@ fn run_typed<F: Real>(
     // With several experiments in one scenario each writes into a folder
     // of its own, so that their files keep their names.
     let folder = |name: &str| out.join(loaded.experiment_folder(name));
+    let sharded = options.shard.is_some_and(|s| s.count > 1);
     let mood_experiment = match &loaded.scenario.mood_experiment {
-        Some(spec) => Some(
+        Some(spec) if !sharded => Some(
             mood_experiment::<F>(spec, planned, &done, seed, &folder("mood"), progress)
                 .context("the mood experiment")?,
         ),
-        None => None,
+        _ => None,
     };
     let pretrain = match &loaded.scenario.pretrain {
         Some(spec) => Some(
@@ -350,7 +382,7 @@ fn run_typed<F: Real>(
         None => None,
     };
     let study = match &loaded.scenario.study {
-        Some(spec) => {
+        Some(spec) if !sharded => {
             let policy = match (&spec.policy, &pretrain) {
                 (Some(file), _) => loaded.dir.join(file),
                 (None, Some(p)) => p.policy_file.clone(),
@@ -366,6 +398,27 @@ fn run_typed<F: Real>(
                     options,
                 )
                 .context("the user study")?,
+            )
+        }
+        _ => None,
+    };
+    let crowd = match &loaded.scenario.crowd {
+        Some(spec) => {
+            let policy = match (&spec.policy, &pretrain) {
+                (Some(file), _) => loaded.dir.join(file),
+                (None, Some(p)) => p.policy_file.clone(),
+                (None, None) => anyhow::bail!("the crowd has no policy to play"),
+            };
+            Some(
+                crowd_run::<F>(
+                    loaded,
+                    (spec, planned, &done),
+                    seed,
+                    &policy,
+                    &folder("crowd"),
+                    options,
+                )
+                .context("the crowd")?,
             )
         }
         None => None,
@@ -395,6 +448,7 @@ fn run_typed<F: Real>(
         mood_experiment,
         pretrain,
         study,
+        crowd,
     })
 }
 
@@ -606,6 +660,79 @@ fn user_study<F: Real>(
     })
 }
 
+/// Plays the crowd (or this run's shard of it) with the policy saved at
+/// `policy` and writes its outputs (or the shard's records).
+fn crowd_run<F: Real>(
+    loaded: &LoadedScenario,
+    (spec, planned, done): (&CrowdSpec, &[PlannedNetwork], &Done<F>),
+    seed: u64,
+    policy: &Path,
+    out: &Path,
+    options: &RunOptions,
+) -> Result<CrowdSummary> {
+    let networks = experiment_networks(spec.network_refs(), planned, done)?;
+    let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
+    let device = crate::negotiation::ddpg::learning_device();
+    let actor = crate::negotiation::policy_file::load(policy, &device)?.plain;
+    let shard = options.shard.unwrap_or(Shard::WHOLE);
+    let bar = crate::progress::bar(options.progress, "sessions");
+    let (records, timing) = run_crowd(
+        spec,
+        &networks,
+        &space,
+        actor,
+        derive_seed(seed, "crowd"),
+        shard,
+        |done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        },
+    )?;
+    bar.finish_and_clear();
+    eprintln!(
+        "crowd: {} sessions, {} session-chunks in {:.2} s ({:.0} session-chunks/s on {} thread(s))",
+        timing.sessions,
+        timing.session_chunks,
+        timing.seconds,
+        timing.session_chunks as f64 / timing.seconds.max(1e-9),
+        rayon::current_num_threads()
+    );
+    let name = &loaded.scenario.name;
+    if shard.count > 1 {
+        let path = write_shard(
+            out,
+            &ShardFile {
+                format: crate::crowd::SHARD_FORMAT.to_owned(),
+                scenario: name.clone(),
+                seed,
+                shard,
+                crowd: spec.clone(),
+                records,
+            },
+        )?;
+        return Ok(CrowdSummary {
+            results: None,
+            shard: Some(shard),
+            report: format!(
+                "\n## Crowd: shard {}/{}\n\n{} of the crowd's {} sessions, their records in \
+                 `{}`; `affcore merge` combines the shards into the crowd's results.\n",
+                shard.part,
+                shard.count,
+                timing.sessions,
+                spec.sessions,
+                path.display()
+            ),
+        });
+    }
+    let results = crowd_results(spec, name, seed, &records);
+    write_crowd_outputs(out, &results, &records)?;
+    Ok(CrowdSummary {
+        report: crowd_report(&results),
+        results: Some(results),
+        shard: None,
+    })
+}
+
 /// Runs the mood experiment on the trained networks and writes its outputs.
 fn mood_experiment<F: Real>(
     spec: &MoodExperimentSpec,
@@ -794,6 +921,9 @@ fn report(loaded: &LoadedScenario, summary: &RunSummary) -> String {
     }
     if let Some(s) = &summary.study {
         md.push_str(&s.report);
+    }
+    if let Some(c) = &summary.crowd {
+        md.push_str(&c.report);
     }
     md
 }

@@ -63,6 +63,9 @@ pub struct Scenario {
     /// The user study with simulated participants.
     #[serde(default)]
     pub study: Option<crate::study::StudySpec>,
+    /// Thousands of concurrent sessions.
+    #[serde(default)]
+    pub crowd: Option<crate::crowd::CrowdSpec>,
     /// NICO output of the study's sessions.
     #[serde(default)]
     pub nico: Option<crate::nico::NicoSpec>,
@@ -420,6 +423,29 @@ impl LoadedScenario {
                 None => {}
             }
         }
+        if let Some(crowd) = &self.scenario.crowd {
+            crowd
+                .validate()
+                .with_context(|| format!("{source}: section `crowd`"))?;
+            check_network_refs(
+                &source.to_string(),
+                "crowd",
+                &crowd.network_refs(),
+                &planned,
+            )?;
+            match &crowd.policy {
+                Some(file) if !self.dir.join(file).is_file() => bail!(
+                    "{source}: field `crowd.policy` = {:?}: no such file ({})",
+                    file.display().to_string(),
+                    self.dir.join(file).display()
+                ),
+                None if self.scenario.pretrain.is_none() => bail!(
+                    "{source}: section `crowd`: no policy; name a saved one in `crowd.policy` \
+                     or add a `[pretrain]` section"
+                ),
+                _ => {}
+            }
+        }
         if let Some(nico) = &self.scenario.nico {
             nico.validate()
                 .with_context(|| format!("{source}: section `nico`"))?;
@@ -455,19 +481,23 @@ impl LoadedScenario {
     }
 
     /// The folder, inside the run's output folder, that `experiment`
-    /// (`mood`, `pretrain` or `study`) writes into: its own sub-folder when
-    /// the scenario has more than one experiment, unless the study names
-    /// one with `study.folder`.
+    /// (`mood`, `pretrain`, `study` or `crowd`) writes into: its own
+    /// sub-folder when the scenario has more than one experiment, unless
+    /// the study or the crowd names one with `folder`.
     pub fn experiment_folder(&self, experiment: &str) -> PathBuf {
         let s = &self.scenario;
-        if experiment == "study"
-            && let Some(folder) = s.study.as_ref().and_then(|st| st.folder.as_ref())
-        {
+        let named = match experiment {
+            "study" => s.study.as_ref().and_then(|st| st.folder.as_ref()),
+            "crowd" => s.crowd.as_ref().and_then(|c| c.folder.as_ref()),
+            _ => None,
+        };
+        if let Some(folder) = named {
             return PathBuf::from(folder);
         }
         let count = usize::from(s.mood_experiment.is_some())
             + usize::from(s.pretrain.is_some())
-            + usize::from(s.study.is_some());
+            + usize::from(s.study.is_some())
+            + usize::from(s.crowd.is_some());
         if count > 1 {
             PathBuf::from(experiment)
         } else {

@@ -3,6 +3,7 @@
 mod affect;
 mod cli;
 mod common;
+mod crowd;
 mod ecs;
 mod files;
 mod golden;

@@ -171,6 +171,12 @@ impl<F: Real> AffectPipeline<F> {
         Ok(())
     }
 
+    /// Starts a new session with the same user: the cores' clock from zero;
+    /// memory and mood carry on.
+    pub fn restart_clock(&mut self) {
+        self.clock = 0;
+    }
+
     /// Starts the mood afresh (the cores and the memory carry on).
     pub fn forget_mood(&mut self) -> Result<(), GwrError> {
         self.mood = OnlineNetwork::new(self.mood_params, 0)?;

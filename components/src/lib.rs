@@ -9,6 +9,8 @@
 pub mod affect;
 pub mod affective_core;
 pub mod clips;
+#[cfg(feature = "ecs")]
+pub mod crowd;
 pub mod decay;
 #[cfg(feature = "ecs")]
 pub mod ecs;

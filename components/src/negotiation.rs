@@ -396,3 +396,55 @@ pub fn session_reward(
 pub fn fixed_increment_action(step: f64, config: &PretrainEnvConfig) -> f32 {
     (step / config.max_step).clamp(-1.0, 1.0) as f32
 }
+
+/// The trained actor as plain arrays (state -> FC 50, ReLU -> FC 1, tanh),
+/// for many sessions at once: no autodiff graph, no allocation, `&self`,
+/// so thousands of sessions can act in parallel. Weights are stored
+/// inputs x outputs, row-major, as the policy file holds them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlainActor {
+    hidden_weight: Vec<f32>,
+    hidden_bias: Vec<f32>,
+    output_weight: Vec<f32>,
+    output_bias: f32,
+    /// The action range: the largest change of the participant's share.
+    pub max_step: f64,
+}
+
+/// The actor's hidden width.
+pub const ACTOR_HIDDEN: usize = 50;
+
+impl PlainActor {
+    /// From the two layers' weights (4 x 50 and 50 x 1) and biases;
+    /// `None` if a shape is wrong.
+    pub fn new(
+        hidden: (Vec<f32>, Vec<f32>),
+        output: (Vec<f32>, Vec<f32>),
+        max_step: f64,
+    ) -> Option<PlainActor> {
+        let ok = hidden.0.len() == 4 * ACTOR_HIDDEN
+            && hidden.1.len() == ACTOR_HIDDEN
+            && output.0.len() == ACTOR_HIDDEN
+            && output.1.len() == 1;
+        ok.then(|| PlainActor {
+            hidden_weight: hidden.0,
+            hidden_bias: hidden.1,
+            output_weight: output.0,
+            output_bias: output.1[0],
+            max_step,
+        })
+    }
+
+    /// The action in [-1, 1] for a state.
+    pub fn act(&self, state: [f32; 4]) -> f32 {
+        let mut y = self.output_bias;
+        for j in 0..ACTOR_HIDDEN {
+            let mut h = self.hidden_bias[j];
+            for (i, s) in state.iter().enumerate() {
+                h += s * self.hidden_weight[i * ACTOR_HIDDEN + j];
+            }
+            y += h.max(0.0) * self.output_weight[j];
+        }
+        y.tanh()
+    }
+}

@@ -54,6 +54,8 @@ pub struct PolicyFile {
     pub actor: Actor,
     /// Largest change of the participant's share per update.
     pub max_step: f64,
+    /// The same actor as plain arrays (for many sessions at once).
+    pub plain: affcore_components::negotiation::PlainActor,
 }
 
 /// The metadata key of the policy's header.
@@ -204,11 +206,21 @@ pub fn parse(data: &[u8], shown: &str, device: &Device) -> Result<PolicyFile, Po
         Ok(values)
     };
     let mut layers = Vec::with_capacity(2);
+    let mut raw = Vec::with_capacity(2);
     for (name, [inputs, outputs]) in LAYERS {
         let weight = read(&format!("actor.{name}.weight"), &[inputs, outputs])?;
         let bias = read(&format!("actor.{name}.bias"), &[outputs])?;
+        raw.push((weight.clone(), bias.clone()));
         layers.push(linear_from(weight, bias, [inputs, outputs], device));
     }
+    let output_raw = raw
+        .pop()
+        .ok_or_else(|| field("actor", "no layers".to_owned()))?;
+    let hidden_raw = raw
+        .pop()
+        .ok_or_else(|| field("actor", "no layers".to_owned()))?;
+    let plain = affcore_components::negotiation::PlainActor::new(hidden_raw, output_raw, max_step)
+        .ok_or_else(|| field("actor", "layer shapes do not match the actor".to_owned()))?;
     let output = layers
         .pop()
         .ok_or_else(|| field("actor", "no layers".to_owned()))?;
@@ -218,5 +230,6 @@ pub fn parse(data: &[u8], shown: &str, device: &Device) -> Result<PolicyFile, Po
     Ok(PolicyFile {
         actor: Actor::from_layers(hidden, output),
         max_step,
+        plain,
     })
 }

@@ -22,13 +22,15 @@ macro_rules! for_each_network {
 }
 
 pub mod affect;
+pub mod crowd;
 pub mod gwr;
 pub mod negotiation;
 pub mod nico;
 pub mod schedule;
 
 pub use schedule::{
-    AffectChunkSchedule, AffectSystems, GwrStepSchedule, GwrSystems, NegotiationSchedule,
-    NegotiationSystems, NicoSchedule, add_gwr_systems, affect_chunk_schedule, gwr_step_schedule,
-    install_affect_schedules, negotiation_schedule, nico_schedule,
+    AffectChunkSchedule, AffectSystems, CrowdSchedule, CrowdSystems, GwrStepSchedule, GwrSystems,
+    NegotiationSchedule, NegotiationSystems, NicoSchedule, add_gwr_systems, affect_chunk_schedule,
+    crowd_schedule, gwr_step_schedule, install_affect_schedules, negotiation_schedule,
+    nico_schedule,
 };

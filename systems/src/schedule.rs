@@ -212,3 +212,29 @@ pub fn nico_schedule() -> Schedule {
     schedule.add_systems(crate::nico::express_sessions);
     schedule
 }
+
+/// The phases of a crowd chunk.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum CrowdSystems {
+    /// Every open session runs its chunk, in parallel.
+    Step,
+    /// Their offers become entities.
+    Offers,
+}
+
+/// The schedule of one crowd chunk.
+#[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
+pub struct CrowdSchedule;
+
+/// The crowd systems for precision `F` in [`CrowdSystems`] order.
+pub fn crowd_schedule<F: affcore_components::Real>() -> Schedule {
+    use crate::crowd::*;
+    use CrowdSystems::*;
+    let mut schedule = strict_schedule(CrowdSchedule);
+    schedule.configure_sets((Step, Offers).chain());
+    schedule.add_systems((
+        step_crowd_sessions::<F>.in_set(Step),
+        record_crowd_offers::<F>.in_set(Offers),
+    ));
+    schedule
+}

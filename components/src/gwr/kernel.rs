@@ -337,3 +337,94 @@ pub fn nearest_weight<F: Real>(weights: &[F], rows: usize, dim: usize, x: &[F]) 
     }
     nearest_weight_inline(weights, rows, dim, x)
 }
+
+#[inline(always)]
+fn weight_distances_inline<F: Real>(
+    weights: &[F],
+    rows: usize,
+    dim: usize,
+    x: &[F],
+    out: &mut Vec<(F, u32)>,
+) {
+    out.clear();
+    for (i, w) in weights.chunks_exact(rows * dim).enumerate() {
+        out.push((squared_euclidean(&w[..dim], x), i as u32));
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn weight_distances_avx2<F: Real>(
+    weights: &[F],
+    rows: usize,
+    dim: usize,
+    x: &[F],
+    out: &mut Vec<(F, u32)>,
+) {
+    weight_distances_inline(weights, rows, dim, x, out);
+}
+
+/// The squared Euclidean distance of `x` to every neuron's weight (row 0),
+/// as (distance, index) in neuron order, into `out` (the same values on
+/// every CPU, faster with AVX2 and FMA).
+pub fn weight_distances<F: Real>(
+    weights: &[F],
+    rows: usize,
+    dim: usize,
+    x: &[F],
+    out: &mut Vec<(F, u32)>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2_fma() {
+        // SAFETY: the running CPU supports AVX2 and FMA, checked on the line above.
+        return unsafe { weight_distances_avx2(weights, rows, dim, x, out) };
+    }
+    weight_distances_inline(weights, rows, dim, x, out);
+}
+
+#[inline(always)]
+fn gamma_distances_inline<F: Real>(
+    weights: &[F],
+    dim: usize,
+    g: &[F],
+    alphas: &[F],
+    measure: Distance,
+    out: &mut Vec<(u32, F)>,
+) {
+    out.clear();
+    for (i, w) in weights.chunks_exact(g.len()).enumerate() {
+        out.push((i as u32, distance(w, g, alphas, dim, measure)));
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn gamma_distances_avx2<F: Real>(
+    weights: &[F],
+    dim: usize,
+    g: &[F],
+    alphas: &[F],
+    measure: Distance,
+    out: &mut Vec<(u32, F)>,
+) {
+    gamma_distances_inline(weights, dim, g, alphas, measure, out);
+}
+
+/// The Gamma distance of the global context `g` (K + 1 rows) to every
+/// neuron, as (index, distance) in neuron order, into `out` (the same
+/// values on every CPU, faster with AVX2 and FMA).
+pub fn gamma_distances<F: Real>(
+    weights: &[F],
+    dim: usize,
+    g: &[F],
+    alphas: &[F],
+    measure: Distance,
+    out: &mut Vec<(u32, F)>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2_fma() {
+        // SAFETY: the running CPU supports AVX2 and FMA, checked on the line above.
+        return unsafe { gamma_distances_avx2(weights, dim, g, alphas, measure, out) };
+    }
+    gamma_distances_inline(weights, dim, g, alphas, measure, out);
+}

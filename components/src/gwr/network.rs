@@ -10,7 +10,7 @@
 //! then per-step pruning and per-step isolated removal.
 
 use super::edges::{EdgeGraph, remove_rows};
-use super::kernel::{Winners, distance, nearest_weight, squared_euclidean, winners};
+use super::kernel::{Winners, gamma_distances, nearest_weight, weight_distances, winners};
 use super::params::{
     BmuOrder, ContextRule, EdgeAging, GwrParams, InvalidParam, IsolatedRemoval, Pruning,
 };
@@ -623,14 +623,16 @@ impl<F: Real> Network<F> {
     pub fn rank(&self, x: &[F], k: usize, g: &mut Vec<F>) -> Result<Vec<(u32, F)>, GwrError> {
         self.check_sample(x)?;
         self.global_context(x, g);
-        let stride = self.rows() * self.dim;
         let measure = self.params.options.distance;
-        let mut ranked: Vec<(u32, F)> = self
-            .weights
-            .chunks_exact(stride)
-            .enumerate()
-            .map(|(i, w)| (i as u32, distance(w, g, &self.alphas, self.dim, measure)))
-            .collect();
+        let mut ranked = Vec::with_capacity(self.len());
+        gamma_distances(
+            &self.weights,
+            self.dim,
+            g,
+            &self.alphas,
+            measure,
+            &mut ranked,
+        );
         ranked.sort_by(|a, b| {
             a.1.partial_cmp(&b.1)
                 .unwrap_or(std::cmp::Ordering::Equal)
@@ -661,9 +663,8 @@ impl<F: Real> Network<F> {
     /// The `k` neurons whose weights are nearest to `x`, nearest first (ties
     /// by lower index), with their labels.
     pub fn nearest(&self, x: &[F], k: usize) -> Vec<Nearest<'_, F>> {
-        let mut all: Vec<(F, u32)> = (0..self.len() as u32)
-            .map(|i| (squared_euclidean(self.weight(i), x), i))
-            .collect();
+        let mut all = Vec::with_capacity(self.len());
+        weight_distances(&self.weights, self.rows(), self.dim, x, &mut all);
         let k = k.min(all.len());
         let order = |a: &(F, u32), b: &(F, u32)| {
             a.0.partial_cmp(&b.0)

@@ -1,0 +1,625 @@
+//! Thousands of concurrent sessions: simulated participants (each with its
+//! own perception source, answers and affective memory) negotiating with
+//! robots of several core conditions, all in one World, every chunk one
+//! parallel pass over the sessions ([`affcore_systems::crowd`]).
+//!
+//! Session `i` of the crowd draws everything from the run's seed and `i`
+//! alone, so a shard (`--shard I/N` runs the sessions with `i % N == I`)
+//! produces exactly the records the whole run would, and `affcore merge`
+//! turns the shards' records into the same results as one run.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use affcore_components::Real;
+use affcore_components::affect::{AffectConfig, AffectPipeline};
+use affcore_components::affective_core::{CoreCondition, Plasticity};
+use affcore_components::crowd::{CrowdRecord, CrowdSession};
+use affcore_components::negotiation::{MAX_REJECTIONS, Outcome, PlainActor, first_offer};
+use affcore_components::perception::{FeatureSpace, SyntheticSource};
+use affcore_components::respondents::{Participant, PopulationShare, draw_acceptance};
+use affcore_components::synth::derive_seed;
+use affcore_systems::crowd::CrowdPolicy;
+use affcore_systems::{CrowdSchedule, crowd_schedule};
+use anyhow::{Context, Result, bail};
+use bevy_ecs::prelude::World;
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+use serde::{Deserialize, Serialize};
+
+use crate::mood_experiment::ExperimentNetworks;
+use crate::output::write_atomic;
+use crate::study::default_population;
+use crate::study::report::Estimate;
+
+/// The `[crowd]` section of a scenario.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct CrowdSpec {
+    /// The Perception-GWR (a network trained on `features`).
+    pub perception: String,
+    /// The patient time-perception core.
+    pub patient: String,
+    /// The impatient time-perception core.
+    pub impatient: String,
+    /// The excitatory social-conditioning core.
+    pub excitatory: String,
+    /// The inhibitory social-conditioning core.
+    pub inhibitory: String,
+    /// A saved policy, relative to the scenario file; without it the
+    /// policy the scenario's `[pretrain]` trains.
+    #[serde(default)]
+    pub policy: Option<PathBuf>,
+    /// Concurrent sessions.
+    pub sessions: usize,
+    /// The robots' core conditions, assigned to sessions in turn.
+    #[serde(default = "default_conditions")]
+    pub conditions: Vec<String>,
+    /// Chunks of each session's introduction round.
+    #[serde(default = "four")]
+    pub introduction: usize,
+    /// Chunks the robot watches a participant explain a rejection.
+    #[serde(default = "three")]
+    pub watch: usize,
+    /// Probability that a chunk of a participant is missing.
+    #[serde(default)]
+    pub missing: f64,
+    /// Who the participants are (as in the study).
+    #[serde(default = "default_population")]
+    pub population: Vec<PopulationShare>,
+    /// The folder, inside the run's, for the crowd's files.
+    #[serde(default)]
+    pub folder: Option<String>,
+}
+
+fn default_conditions() -> Vec<String> {
+    vec![
+        "no-core".to_owned(),
+        "patient-excitatory".to_owned(),
+        "impatient-inhibitory".to_owned(),
+    ]
+}
+fn four() -> usize {
+    4
+}
+fn three() -> usize {
+    3
+}
+
+impl CrowdSpec {
+    /// Checks the numbers and names; errors name the field and the value.
+    pub fn validate(&self) -> Result<()> {
+        if self.sessions == 0 {
+            bail!("field `crowd.sessions` = 0: must be at least 1");
+        }
+        if self.watch == 0 {
+            bail!("field `crowd.watch` = 0: must be at least 1");
+        }
+        if !(0.0..1.0).contains(&self.missing) {
+            bail!(
+                "field `crowd.missing` = {}: must lie in [0, 1)",
+                self.missing
+            );
+        }
+        if self.conditions.is_empty() {
+            bail!("field `crowd.conditions` is empty");
+        }
+        for (i, name) in self.conditions.iter().enumerate() {
+            if condition(name).is_none() {
+                bail!(
+                    "field `crowd.conditions[{i}]` = {name:?}: not a core condition (no-core, \
+                     patient, impatient, excitatory, inhibitory, or time-social such as \
+                     patient-excitatory)"
+                );
+            }
+        }
+        if self.population.is_empty() || self.population.iter().map(|p| p.share).sum::<f64>() <= 0.0
+        {
+            bail!("field `crowd.population`: no participants with a positive share");
+        }
+        for (i, p) in self.population.iter().enumerate() {
+            if !(p.share >= 0.0 && p.share.is_finite()) {
+                bail!(
+                    "field `crowd.population[{i}].share` = {}: must be at least 0",
+                    p.share
+                );
+            }
+            p.acceptance
+                .validate()
+                .map_err(|e| anyhow::anyhow!("`crowd.population[{i}].acceptance`: {e}"))?;
+        }
+        Ok(())
+    }
+
+    /// The networks the crowd needs, with the field that names each.
+    pub fn network_refs(&self) -> [(&'static str, &str); 5] {
+        [
+            ("perception", &self.perception),
+            ("patient", &self.patient),
+            ("impatient", &self.impatient),
+            ("excitatory", &self.excitatory),
+            ("inhibitory", &self.inhibitory),
+        ]
+    }
+}
+
+/// The core condition called `name`.
+pub fn condition(name: &str) -> Option<CoreCondition> {
+    CoreCondition::paper_conditions()
+        .into_iter()
+        .find(|c| c.name() == name)
+}
+
+/// Which part of the sessions a run plays: those with `index % count ==
+/// part`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// This shard, from 0.
+    pub part: usize,
+    /// Shards in all.
+    pub count: usize,
+}
+
+impl Shard {
+    /// The whole crowd.
+    pub const WHOLE: Shard = Shard { part: 0, count: 1 };
+
+    /// Parses `I/N` (0 <= I < N).
+    pub fn parse(text: &str) -> Result<Shard, String> {
+        let (i, n) = text
+            .split_once('/')
+            .ok_or_else(|| format!("`{text}`: expected I/N, e.g. 0/4"))?;
+        let part: usize = i
+            .trim()
+            .parse()
+            .map_err(|_| format!("`{text}`: `{i}` is not a shard number"))?;
+        let count: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("`{text}`: `{n}` is not a shard count"))?;
+        if count == 0 || part >= count {
+            return Err(format!("`{text}`: need 0 <= I < N"));
+        }
+        Ok(Shard { part, count })
+    }
+
+    /// Whether session `index` belongs to this shard.
+    pub fn holds(&self, index: usize) -> bool {
+        index % self.count == self.part
+    }
+}
+
+/// Throughput of a crowd run (not part of its results: it depends on the
+/// machine).
+#[derive(Clone, Copy, Debug)]
+pub struct CrowdTiming {
+    /// Sessions played.
+    pub sessions: usize,
+    /// Session-chunks run.
+    pub session_chunks: usize,
+    /// Wall-clock seconds of the chunks.
+    pub seconds: f64,
+}
+
+/// Plays the crowd's sessions of `shard`; returns their records in index
+/// order and the timing. `progress(done, total)` after every chunk.
+pub fn run_crowd<F: Real>(
+    spec: &CrowdSpec,
+    networks: &ExperimentNetworks<F>,
+    space: &Arc<FeatureSpace>,
+    actor: PlainActor,
+    seed: u64,
+    shard: Shard,
+    progress: impl Fn(usize, usize),
+) -> Result<(Vec<CrowdRecord>, CrowdTiming)> {
+    spec.validate()?;
+    let mut world = World::new();
+    world.insert_resource(CrowdPolicy(actor));
+    world.add_schedule(crowd_schedule::<F>());
+    let conditions: Vec<CoreCondition> = spec
+        .conditions
+        .iter()
+        .map(|c| condition(c).with_context(|| format!("unknown condition {c:?}")))
+        .collect::<Result<_>>()?;
+    let mut total = 0;
+    for i in (0..spec.sessions).filter(|&i| shard.holds(i)) {
+        let core = conditions[i % conditions.len()];
+        let mut draws =
+            ChaCha8Rng::seed_from_u64(derive_seed(seed, &format!("crowd-participant-{i}")));
+        let acceptance = draw_acceptance(&spec.population, &mut draws);
+        let mut participant = Participant::new(
+            acceptance,
+            derive_seed(seed, &format!("crowd-respondent-{i}")),
+        );
+        let mut source = SyntheticSource::new(
+            space.clone(),
+            1_000_000 + i as u64,
+            derive_seed(seed, &format!("crowd-face-and-voice-{i}")),
+            spec.missing,
+        );
+        source.express(&participant.introduce(spec.introduction));
+        let pipeline = AffectPipeline::new(
+            networks.perception.clone(),
+            networks.cores(core, Plasticity::Frozen),
+            AffectConfig::default(),
+        )?;
+        let first = first_offer(&mut ChaCha8Rng::seed_from_u64(derive_seed(
+            seed,
+            &format!("crowd-first-offer-{i}"),
+        )));
+        let record = CrowdRecord {
+            index: i,
+            condition: core.name(),
+            acceptance: participant.model.name().to_owned(),
+            style: participant.style,
+            outcome: None,
+            rejections: 0,
+            offers: Vec::new(),
+            mood: None,
+            chunks: 0,
+        };
+        world.spawn(CrowdSession::new(
+            pipeline,
+            source,
+            participant,
+            spec.introduction,
+            first,
+            spec.watch,
+            record,
+        ));
+        total += 1;
+    }
+    let most = spec.introduction + MAX_REJECTIONS * (spec.watch + 1) + 2;
+    let start = std::time::Instant::now();
+    let mut query = world.query::<&CrowdSession<F>>();
+    for _ in 0..most {
+        world.run_schedule(CrowdSchedule);
+        let done = query.iter(&world).filter(|s| s.is_done()).count();
+        progress(done, total);
+        if done == total {
+            break;
+        }
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    let mut records = Vec::with_capacity(total);
+    for s in query.iter(&world) {
+        if let Some(e) = &s.error {
+            bail!("crowd session {}: {e}", s.record.index);
+        }
+        records.push(s.record.clone());
+    }
+    records.sort_by_key(|r| r.index);
+    let session_chunks = records.iter().map(|r| r.chunks).sum();
+    Ok((
+        records,
+        CrowdTiming {
+            sessions: total,
+            session_chunks,
+            seconds,
+        },
+    ))
+}
+
+/// One condition's figures over the crowd (points are the participant's).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CrowdCondition {
+    /// The condition.
+    pub condition: String,
+    /// Sessions.
+    pub sessions: usize,
+    /// Share that ended in acceptance.
+    pub success_rate: f64,
+    /// Rejections before acceptance (accepted sessions).
+    pub interactions: Estimate,
+    /// The first offer.
+    pub first_offer: Estimate,
+    /// The accepted offer.
+    pub accepted_offer: Estimate,
+    /// The last offer of aborted sessions.
+    pub final_offer_if_rejected: Estimate,
+    /// Share in which some offer reached 50 points.
+    pub offered_at_least_50: f64,
+    /// The robot's final mood arousal.
+    pub mood_arousal: Estimate,
+    /// The robot's final mood valence.
+    pub mood_valence: Estimate,
+}
+
+/// Everything a crowd's `results.json` holds.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CrowdResults {
+    /// The scenario.
+    pub scenario: String,
+    /// The run's seed.
+    pub seed: u64,
+    /// Sessions.
+    pub sessions: usize,
+    /// Session-chunks run.
+    pub session_chunks: usize,
+    /// Offers made.
+    pub offers: usize,
+    /// Per condition, in the scenario's order.
+    pub conditions: Vec<CrowdCondition>,
+    /// Participants per acceptance model.
+    pub acceptance_models: BTreeMap<String, usize>,
+}
+
+/// The figures of a crowd's records (all of its sessions, in index order).
+pub fn crowd_results(
+    spec: &CrowdSpec,
+    scenario: &str,
+    seed: u64,
+    records: &[CrowdRecord],
+) -> CrowdResults {
+    let mut conditions = Vec::new();
+    let mut seen = Vec::new();
+    for name in &spec.conditions {
+        if seen.contains(name) {
+            continue;
+        }
+        seen.push(name.clone());
+        let of: Vec<&CrowdRecord> = records.iter().filter(|r| &r.condition == name).collect();
+        let accepted: Vec<&&CrowdRecord> = of
+            .iter()
+            .filter(|r| r.outcome == Some(Outcome::Accepted))
+            .collect();
+        let aborted: Vec<&&CrowdRecord> = of
+            .iter()
+            .filter(|r| r.outcome == Some(Outcome::Aborted))
+            .collect();
+        let last = |r: &CrowdRecord| r.offers.last().copied().unwrap_or(0.0);
+        let n = of.len().max(1) as f64;
+        conditions.push(CrowdCondition {
+            condition: name.clone(),
+            sessions: of.len(),
+            success_rate: accepted.len() as f64 / n,
+            interactions: Estimate::of(
+                &accepted
+                    .iter()
+                    .map(|r| r.rejections as f64)
+                    .collect::<Vec<_>>(),
+            ),
+            first_offer: Estimate::of(
+                &of.iter()
+                    .filter_map(|r| r.offers.first().copied())
+                    .collect::<Vec<_>>(),
+            ),
+            accepted_offer: Estimate::of(&accepted.iter().map(|r| last(r)).collect::<Vec<_>>()),
+            final_offer_if_rejected: Estimate::of(
+                &aborted.iter().map(|r| last(r)).collect::<Vec<_>>(),
+            ),
+            offered_at_least_50: of
+                .iter()
+                .filter(|r| r.offers.iter().any(|&o| o >= 50.0 - 1e-9))
+                .count() as f64
+                / n,
+            mood_arousal: Estimate::of(
+                &of.iter()
+                    .filter_map(|r| r.mood.map(|m| m[0]))
+                    .collect::<Vec<_>>(),
+            ),
+            mood_valence: Estimate::of(
+                &of.iter()
+                    .filter_map(|r| r.mood.map(|m| m[1]))
+                    .collect::<Vec<_>>(),
+            ),
+        });
+    }
+    let mut acceptance_models = BTreeMap::new();
+    for r in records {
+        *acceptance_models.entry(r.acceptance.clone()).or_insert(0) += 1;
+    }
+    CrowdResults {
+        scenario: scenario.to_owned(),
+        seed,
+        sessions: records.len(),
+        session_chunks: records.iter().map(|r| r.chunks).sum(),
+        offers: records.iter().map(|r| r.offers.len()).sum(),
+        conditions,
+        acceptance_models,
+    }
+}
+
+fn estimate(e: &Estimate) -> String {
+    match (e.mean, e.se) {
+        (Some(m), Some(s)) => format!("{m:.2} ± {s:.2}"),
+        (Some(m), None) => format!("{m:.2}"),
+        _ => "–".to_owned(),
+    }
+}
+
+/// The crowd's report section.
+pub fn report_section(results: &CrowdResults) -> String {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "\n## Crowd: {} concurrent sessions\n\n{} session-chunks, {} offers. Each session: a \
+         new simulated participant (its own perception source, answers and affective memory), \
+         an introduction round, then one negotiation with a robot of the session's condition. \
+         Points are the participant's; mean ± standard error.\n",
+        results.sessions, results.session_chunks, results.offers
+    );
+    let _ = writeln!(
+        md,
+        "| condition | sessions | success | interactions | first offer | accepted offer | final \
+         offer (if rejected) | offered >= 50 | mood arousal | mood valence |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
+    for c in &results.conditions {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.1} % | {} | {} | {} | {} | {:.1} % | {} | {} |",
+            c.condition,
+            c.sessions,
+            100.0 * c.success_rate,
+            estimate(&c.interactions),
+            estimate(&c.first_offer),
+            estimate(&c.accepted_offer),
+            estimate(&c.final_offer_if_rejected),
+            100.0 * c.offered_at_least_50,
+            estimate(&c.mood_arousal),
+            estimate(&c.mood_valence),
+        );
+    }
+    let models: Vec<String> = results
+        .acceptance_models
+        .iter()
+        .map(|(m, n)| format!("{m} {n}"))
+        .collect();
+    let _ = writeln!(
+        md,
+        "\nParticipants by acceptance model: {}.",
+        models.join(", ")
+    );
+    md
+}
+
+/// Writes `results.json` and `sessions.csv` of a whole crowd into `out`.
+pub fn write_outputs(out: &Path, results: &CrowdResults, records: &[CrowdRecord]) -> Result<()> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    let path = out.join("results.json");
+    write_atomic(&path, &serde_json::to_vec_pretty(results)?)
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    let mut csv = String::from(
+        "session,condition,acceptance,style,outcome,rejections,first_offer,final_offer,chunks,mood_arousal,mood_valence\n",
+    );
+    for r in records {
+        let mood = |k: usize| r.mood.map_or_else(String::new, |m| format!("{:.6}", m[k]));
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{:.3},{:.3},{},{},{}",
+            r.index,
+            r.condition,
+            r.acceptance,
+            match r.style {
+                affcore_components::respondents::Style::Commanding => "commanding",
+                affcore_components::respondents::Style::Fawning => "fawning",
+            },
+            match r.outcome {
+                Some(Outcome::Accepted) => "accepted",
+                Some(Outcome::Aborted) => "aborted",
+                None => "unfinished",
+            },
+            r.rejections,
+            r.offers.first().copied().unwrap_or(0.0),
+            r.offers.last().copied().unwrap_or(0.0),
+            r.chunks,
+            mood(0),
+            mood(1),
+        );
+    }
+    let path = out.join("sessions.csv");
+    write_atomic(&path, csv.as_bytes())
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    Ok(())
+}
+
+/// What a shard writes (`crowd-shard.json`): its records and what must
+/// match across the shards of one crowd.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ShardFile {
+    /// `affcore-crowd-shard`.
+    pub format: String,
+    /// The scenario.
+    pub scenario: String,
+    /// The run's seed.
+    pub seed: u64,
+    /// Which shard.
+    pub shard: Shard,
+    /// The crowd section the shard ran (all shards must agree).
+    pub crowd: CrowdSpec,
+    /// The shard's records, in index order.
+    pub records: Vec<CrowdRecord>,
+}
+
+/// The shard file's format tag.
+pub const SHARD_FORMAT: &str = "affcore-crowd-shard";
+
+/// Writes a shard's file into `out`.
+pub fn write_shard(out: &Path, file: &ShardFile) -> Result<PathBuf> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    let path = out.join("crowd-shard.json");
+    write_atomic(&path, &serde_json::to_vec(file)?)
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    Ok(path)
+}
+
+/// Reads shard files (each a `crowd-shard.json` or a folder holding one),
+/// checks that they are the complete set of one crowd's shards, and returns
+/// the crowd section, scenario, seed and all records in index order.
+pub fn read_shards(paths: &[PathBuf]) -> Result<(CrowdSpec, String, u64, Vec<CrowdRecord>)> {
+    let mut files: Vec<(PathBuf, ShardFile)> = Vec::new();
+    for p in paths {
+        let path = if p.is_dir() {
+            p.join("crowd-shard.json")
+        } else {
+            p.clone()
+        };
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("{}: cannot read the shard", path.display()))?;
+        let file: ShardFile = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a crowd shard file", path.display()))?;
+        if file.format != SHARD_FORMAT {
+            bail!(
+                "{}: field `format` = {:?}: expected {SHARD_FORMAT:?}",
+                path.display(),
+                file.format
+            );
+        }
+        files.push((path, file));
+    }
+    let Some((first_path, first)) = files.first() else {
+        bail!("no shards to merge");
+    };
+    let (crowd, scenario, seed) = (first.crowd.clone(), first.scenario.clone(), first.seed);
+    let crowd_json = serde_json::to_string(&first.crowd)?;
+    for (path, f) in &files[1..] {
+        let same = f.scenario == first.scenario
+            && f.seed == first.seed
+            && f.shard.count == first.shard.count
+            && serde_json::to_string(&f.crowd)? == crowd_json;
+        if !same {
+            bail!(
+                "{}: not a shard of the same crowd as {} (scenario {:?} seed {} of {} shards, \
+                 against {:?} seed {} of {})",
+                path.display(),
+                first_path.display(),
+                f.scenario,
+                f.seed,
+                f.shard.count,
+                first.scenario,
+                first.seed,
+                first.shard.count
+            );
+        }
+    }
+    let count = first.shard.count;
+    let mut have = vec![None; count];
+    for (path, f) in &files {
+        if let Some(other) = have[f.shard.part].replace(path.clone()) {
+            bail!(
+                "{} and {}: both are shard {}/{count}",
+                other.display(),
+                path.display(),
+                f.shard.part
+            );
+        }
+    }
+    if let Some(missing) = have.iter().position(Option::is_none) {
+        bail!("shard {missing}/{count} is missing");
+    }
+    let mut records: Vec<CrowdRecord> = files.into_iter().flat_map(|(_, f)| f.records).collect();
+    records.sort_by_key(|r| r.index);
+    if records.len() != crowd.sessions || records.iter().enumerate().any(|(i, r)| r.index != i) {
+        bail!(
+            "the shards hold {} sessions, not the crowd's {} exactly once each",
+            records.len(),
+            crowd.sessions
+        );
+    }
+    Ok((crowd, scenario, seed, records))
+}
