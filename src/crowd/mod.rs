@@ -214,6 +214,20 @@ pub fn run_crowd<F: Real>(
     shard: Shard,
     progress: impl Fn(usize, usize),
 ) -> Result<(Vec<CrowdRecord>, CrowdTiming)> {
+    let mut world = build_crowd(spec, networks, space, actor, seed, shard)?;
+    play_crowd::<F>(&mut world, spec, progress)
+}
+
+/// The World of the crowd's sessions of `shard`, every session at its
+/// start.
+pub fn build_crowd<F: Real>(
+    spec: &CrowdSpec,
+    networks: &ExperimentNetworks<F>,
+    space: &Arc<FeatureSpace>,
+    actor: PlainActor,
+    seed: u64,
+    shard: Shard,
+) -> Result<World> {
     spec.validate()?;
     let mut world = World::new();
     world.insert_resource(CrowdPolicy(actor));
@@ -223,7 +237,6 @@ pub fn run_crowd<F: Real>(
         .iter()
         .map(|c| condition(c).with_context(|| format!("unknown condition {c:?}")))
         .collect::<Result<_>>()?;
-    let mut total = 0;
     for i in (0..spec.sessions).filter(|&i| shard.holds(i)) {
         let core = conditions[i % conditions.len()];
         let mut draws =
@@ -269,14 +282,24 @@ pub fn run_crowd<F: Real>(
             spec.watch,
             record,
         ));
-        total += 1;
     }
+    Ok(world)
+}
+
+/// Runs the crowd in `world` until every session is done (on the current
+/// rayon pool); returns the records in index order and the timing.
+pub fn play_crowd<F: Real>(
+    world: &mut World,
+    spec: &CrowdSpec,
+    progress: impl Fn(usize, usize),
+) -> Result<(Vec<CrowdRecord>, CrowdTiming)> {
     let most = spec.introduction + MAX_REJECTIONS * (spec.watch + 1) + 2;
     let start = std::time::Instant::now();
     let mut query = world.query::<&CrowdSession<F>>();
+    let total = query.iter(world).count();
     for _ in 0..most {
         world.run_schedule(CrowdSchedule);
-        let done = query.iter(&world).filter(|s| s.is_done()).count();
+        let done = query.iter(world).filter(|s| s.is_done()).count();
         progress(done, total);
         if done == total {
             break;
@@ -284,7 +307,7 @@ pub fn run_crowd<F: Real>(
     }
     let seconds = start.elapsed().as_secs_f64();
     let mut records = Vec::with_capacity(total);
-    for s in query.iter(&world) {
+    for s in query.iter(world) {
         if let Some(e) = &s.error {
             bail!("crowd session {}: {e}", s.record.index);
         }

@@ -1,0 +1,151 @@
+//! Crowds of concurrent sessions, start to finish: 1,000 and 10,000
+//! sessions (each a new simulated participant with an introduction of 4
+//! chunks and one negotiation with a robot of No Core, patient-excitatory
+//! or impatient-inhibitory cores, in turn), on a rayon pool of 1 and of 2
+//! threads. Run with `cargo bench --bench crowd`.
+//!
+//! Besides divan's times, each run prints its session-chunks per second,
+//! and each crowd the heap it holds per session: live bytes once all
+//! sessions are built, and the peak while they run (a counting allocator
+//! wraps the system's). The speed-up from 1 to 2 threads is the ratio of
+//! the two runs' times.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use affcore::crowd::{CrowdSpec, Shard, build_crowd, play_crowd};
+use affcore::mood_experiment::ExperimentNetworks;
+use affcore_components::negotiation::PlainActor;
+use affcore_components::perception::FeatureSpace;
+use divan::Bencher;
+
+struct Counting;
+
+static LIVE: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: every call forwards to the system allocator unchanged; the
+// counters only observe sizes.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let live = LIVE.fetch_add(layout.size(), Ordering::Relaxed) + layout.size();
+        PEAK.fetch_max(live, Ordering::Relaxed);
+        // SAFETY: the caller's layout is passed on as it came.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
+        // SAFETY: `ptr` came from `alloc` above with this layout.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if new_size > layout.size() {
+            let live = LIVE.fetch_add(new_size - layout.size(), Ordering::Relaxed)
+                + (new_size - layout.size());
+            PEAK.fetch_max(live, Ordering::Relaxed);
+        } else {
+            LIVE.fetch_sub(layout.size() - new_size, Ordering::Relaxed);
+        }
+        // SAFETY: as for `alloc` and `dealloc`.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+fn main() {
+    affcore::threads::init_threads(Some(2));
+    divan::main();
+}
+
+struct Fixture {
+    networks: ExperimentNetworks<f32>,
+    space: Arc<FeatureSpace>,
+    actor: PlainActor,
+}
+
+fn fixture() -> &'static Fixture {
+    static FIXTURE: std::sync::OnceLock<Fixture> = std::sync::OnceLock::new();
+    FIXTURE.get_or_init(|| {
+        let space = Arc::new(FeatureSpace::new(2020));
+        let model = affcore::training::synthetic_perception(&space, 24, 20_000, 10)
+            .expect("trains and fits");
+        // An untrained actor through the policy file, as a run loads one.
+        let device = affcore::negotiation::ddpg::learning_device();
+        let ddpg = affcore::negotiation::ddpg::Ddpg::new(Default::default());
+        let path =
+            std::env::temp_dir().join(format!("affcore-bench-{}.safetensors", std::process::id()));
+        affcore::negotiation::policy_file::save(&ddpg.actor, 0.2, &path).expect("saves");
+        let actor = affcore::negotiation::policy_file::load(&path, &device)
+            .expect("loads")
+            .plain;
+        let _ = std::fs::remove_file(&path);
+        Fixture {
+            networks: ExperimentNetworks::with_cores_on_truth(Arc::new(model))
+                .expect("cores train"),
+            space,
+            actor,
+        }
+    })
+}
+
+fn spec(sessions: usize) -> CrowdSpec {
+    toml::from_str(&format!(
+        "perception = \"p\"\npatient = \"a\"\nimpatient = \"b\"\nexcitatory = \"c\"\n\
+         inhibitory = \"d\"\nsessions = {sessions}\n"
+    ))
+    .expect("a crowd section")
+}
+
+fn crowd(bencher: Bencher, sessions: usize, threads: usize) {
+    let f = fixture();
+    let spec = spec(sessions);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a pool");
+    bencher
+        .with_inputs(|| {
+            let before = LIVE.load(Ordering::Relaxed);
+            let world = build_crowd(
+                &spec,
+                &f.networks,
+                &f.space,
+                f.actor.clone(),
+                2020,
+                Shard::WHOLE,
+            )
+            .expect("builds");
+            let built = LIVE.load(Ordering::Relaxed).saturating_sub(before);
+            PEAK.store(LIVE.load(Ordering::Relaxed), Ordering::Relaxed);
+            (world, before, built)
+        })
+        .bench_local_values(|(mut world, before, built)| {
+            let (records, timing) = pool
+                .install(|| play_crowd::<f32>(&mut world, &spec, |_, _| {}))
+                .expect("plays");
+            let peak = PEAK.load(Ordering::Relaxed).saturating_sub(before);
+            eprintln!(
+                "crowd {sessions} sessions, {threads} thread(s): {} session-chunks in {:.2} s = \
+                 {:.0} session-chunks/s; heap per session {:.1} KiB built, {:.1} KiB at peak",
+                timing.session_chunks,
+                timing.seconds,
+                timing.session_chunks as f64 / timing.seconds,
+                built as f64 / sessions as f64 / 1024.0,
+                peak as f64 / sessions as f64 / 1024.0,
+            );
+            (records, world)
+        });
+}
+
+#[divan::bench(args = [1000, 10000], sample_count = 1, sample_size = 1)]
+fn crowd_1_thread(bencher: Bencher, sessions: usize) {
+    crowd(bencher, sessions, 1);
+}
+
+#[divan::bench(args = [1000, 10000], sample_count = 1, sample_size = 1)]
+fn crowd_2_threads(bencher: Bencher, sessions: usize) {
+    crowd(bencher, sessions, 2);
+}
