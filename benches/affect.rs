@@ -28,6 +28,9 @@ use affcore_systems::AffectChunkSchedule;
 use bevy_ecs::world::World;
 use divan::Bencher;
 
+#[path = "common/mod.rs"]
+mod common;
+
 fn main() {
     affcore::threads::init_threads(Some(1));
     divan::main();
@@ -44,13 +47,9 @@ struct Fixture {
 fn fixture() -> &'static Fixture {
     static FIXTURE: std::sync::OnceLock<Fixture> = std::sync::OnceLock::new();
     FIXTURE.get_or_init(|| {
-        let space = Arc::new(FeatureSpace::new(2020));
-        let model = affcore::training::synthetic_perception(&space, 24, 20_000, 10)
-            .expect("trains and fits");
-        eprintln!("Perception-GWR: {} neurons", model.network.len());
+        let (networks, space) = common::trained_networks();
         Fixture {
-            networks: ExperimentNetworks::with_cores_on_truth(Arc::new(model))
-                .expect("cores train"),
+            networks,
             space,
             condition: CoreCondition {
                 time_perception: Some(TimePerception::Impatient),

@@ -20,6 +20,9 @@ use affcore_components::negotiation::PlainActor;
 use affcore_components::perception::FeatureSpace;
 use divan::Bencher;
 
+#[path = "common/mod.rs"]
+mod common;
+
 struct Counting;
 
 static LIVE: AtomicUsize = AtomicUsize::new(0);
@@ -69,9 +72,7 @@ struct Fixture {
 fn fixture() -> &'static Fixture {
     static FIXTURE: std::sync::OnceLock<Fixture> = std::sync::OnceLock::new();
     FIXTURE.get_or_init(|| {
-        let space = Arc::new(FeatureSpace::new(2020));
-        let model = affcore::training::synthetic_perception(&space, 24, 20_000, 10)
-            .expect("trains and fits");
+        let (networks, space) = common::trained_networks();
         // An untrained actor through the policy file, as a run loads one.
         let device = affcore::negotiation::ddpg::learning_device();
         let ddpg = affcore::negotiation::ddpg::Ddpg::new(Default::default());
@@ -83,8 +84,7 @@ fn fixture() -> &'static Fixture {
             .plain;
         let _ = std::fs::remove_file(&path);
         Fixture {
-            networks: ExperimentNetworks::with_cores_on_truth(Arc::new(model))
-                .expect("cores train"),
+            networks,
             space,
             actor,
         }

@@ -115,21 +115,7 @@ impl CrowdSpec {
                 );
             }
         }
-        if self.population.is_empty() || self.population.iter().map(|p| p.share).sum::<f64>() <= 0.0
-        {
-            bail!("field `crowd.population`: no participants with a positive share");
-        }
-        for (i, p) in self.population.iter().enumerate() {
-            if !(p.share >= 0.0 && p.share.is_finite()) {
-                bail!(
-                    "field `crowd.population[{i}].share` = {}: must be at least 0",
-                    p.share
-                );
-            }
-            p.acceptance
-                .validate()
-                .map_err(|e| anyhow::anyhow!("`crowd.population[{i}].acceptance`: {e}"))?;
-        }
+        crate::study::validate_population("crowd", &self.population)?;
         Ok(())
     }
 

@@ -155,6 +155,30 @@ pub fn default_population() -> Vec<PopulationShare> {
     ]
 }
 
+/// Checks a population (`section.population`): at least one kind with a
+/// positive share, no negative shares, valid acceptance models; errors name
+/// the field and the value.
+pub fn validate_population(section: &str, population: &[PopulationShare]) -> Result<()> {
+    if population.is_empty() {
+        bail!("field `{section}.population` is empty: name at least one kind of participant");
+    }
+    for (i, p) in population.iter().enumerate() {
+        if !(p.share >= 0.0 && p.share.is_finite()) {
+            bail!(
+                "field `{section}.population[{i}].share` = {}: must be at least 0",
+                p.share
+            );
+        }
+        p.acceptance
+            .validate()
+            .map_err(|e| anyhow::anyhow!("`{section}.population[{i}].acceptance`: {e}"))?;
+    }
+    if population.iter().map(|p| p.share).sum::<f64>() <= 0.0 {
+        bail!("field `{section}.population`: the shares sum to 0");
+    }
+    Ok(())
+}
+
 impl StudySpec {
     /// Checks the numbers; errors name the field and the value.
     pub fn validate(&self) -> Result<()> {
@@ -173,23 +197,7 @@ impl StudySpec {
                 self.missing
             );
         }
-        if self.population.is_empty() {
-            bail!("field `study.population` is empty: name at least one kind of participant");
-        }
-        for (i, p) in self.population.iter().enumerate() {
-            if !(p.share >= 0.0 && p.share.is_finite()) {
-                bail!(
-                    "field `study.population[{i}].share` = {}: must be at least 0",
-                    p.share
-                );
-            }
-            p.acceptance
-                .validate()
-                .map_err(|e| anyhow::anyhow!("`study.population[{i}].acceptance`: {e}"))?;
-        }
-        if self.population.iter().map(|p| p.share).sum::<f64>() <= 0.0 {
-            bail!("field `study.population`: the shares sum to 0");
-        }
+        validate_population("study", &self.population)?;
         Ok(())
     }
 
