@@ -30,6 +30,7 @@ def main(path):
         summary = reader.get_summary()
         schemas = {s.name for s in summary.schemas.values()}
         topics = Counter()
+        schema_of = {}
         kinds = Counter()
         last = 0
         for schema, channel, message in reader.iter_messages(log_time_order=True):
@@ -40,6 +41,7 @@ def main(path):
             assert message.log_time >= last
             last = message.log_time
             topics[channel.topic] += 1
+            schema_of[channel.topic] = schema.name
             if channel.topic == "/log":
                 kinds["log"] += 1
                 assert schema.name == "foxglove.Log" and 0 <= body["level"] <= 5
@@ -62,6 +64,9 @@ def main(path):
           f"schemas {sorted(schemas)}, metadata {sorted(metadata)}, attachments {attachments}")
     for kind in sorted(kinds):
         print(f"  {kind}: {kinds[kind]}")
+    print("channels:")
+    for topic in sorted(topics):
+        print(f"  {topic} [{schema_of[topic]}]: {topics[topic]} messages")
 
 
 if __name__ == "__main__":
