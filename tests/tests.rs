@@ -1,6 +1,7 @@
 //! The one integration-test binary (one link instead of one per file).
 
 mod affect;
+mod batch;
 mod cli;
 mod common;
 mod crowd;

@@ -1,6 +1,7 @@
 //! GWR and Gamma-GWR: one core, with every point on which the paper and the
 //! reference code disagree a named option (see [`params`]).
 
+pub mod batch;
 pub mod edges;
 pub mod kernel;
 pub mod network;

@@ -1,0 +1,332 @@
+//! Batched best-matching-unit search: many queries against one network, as
+//! inference, labelling a data set or a large network's training needs it.
+//!
+//! Both distances that compare one vector per neuron reduce to a plain
+//! squared Euclidean distance on prepared vectors:
+//!
+//! - `weighted-sum-norm` (the reference code): || sum_k a_k (W_k - G_k) ||
+//!   = || w~ - g~ || with w~ = sum_k a_k W_k and g~ = sum_k a_k G_k
+//!   (dim values per neuron, whatever K);
+//! - `squared-rows` (the paper's eq. 2): sum_k a_k ||W_k - G_k||^2
+//!   = || w' - g' ||^2 with w' = (sqrt a_k W_k)_k concatenated ((K+1) dim).
+//!
+//! (`sum-of-norms` needs one norm per row and is not batched.) The search
+//! then computes ||x||^2 + ||w||^2 - 2 x.w as a small matrix product: the
+//! neurons are stored in blocks of 8, dimension by dimension (one SIMD
+//! lane per neuron, so no horizontal sums), and 6 queries meet 16 neurons
+//! at a time in 12 accumulator registers, over tiles of neurons that stay
+//! in the L2 cache while every query of the batch passes; it keeps each query's four nearest candidates and
+//! recomputes their distances directly (no cancellation), so that the
+//! winners are those of the direct search except where two candidates lie
+//! within the dot-product form's rounding of each other.
+
+use super::kernel::{Winners, squared_euclidean};
+use super::params::Distance;
+
+/// Neurons per SIMD block (one lane each).
+const LANES: usize = 8;
+/// Queries per register block.
+const QB: usize = 6;
+/// SIMD blocks of neurons per register block.
+const NB: usize = 2;
+/// Neurons per cache tile (a multiple of `LANES * NB`).
+const TILE: usize = 256;
+/// Candidates kept per query before the exact recomputation.
+const CANDIDATES: usize = 4;
+
+/// Why a network cannot be searched in batches.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BatchError {
+    /// `sum-of-norms` takes one norm per context row.
+    #[error("the sum-of-norms distance is not batched (one norm per context row)")]
+    SumOfNorms,
+    /// Fewer than two neurons.
+    #[error("a batched search needs two neurons or more, not {0}")]
+    TooFew(usize),
+    /// A query of the wrong length.
+    #[error("queries have {expected} values each, not {got}")]
+    QueryLength {
+        /// Values a query needs.
+        expected: usize,
+        /// Values it has.
+        got: usize,
+    },
+}
+
+/// A network's neurons prepared for batched search (f32).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BatchIndex {
+    dim: usize,
+    rows: usize,
+    alphas: Vec<f32>,
+    distance: Distance,
+    /// Prepared length (dim, or rows x dim).
+    padded: usize,
+    neurons: usize,
+    /// Prepared vectors, `padded` values each, neuron by neuron (for the
+    /// exact distances).
+    vectors: Vec<f32>,
+    /// The same in blocks of [`LANES`] neurons, dimension by dimension;
+    /// neurons rounded up to `LANES * NB` (padding neurons are zero with
+    /// an infinite norm).
+    lanes: Vec<f32>,
+    norms: Vec<f32>,
+}
+
+impl BatchIndex {
+    /// Prepares `weights` (each neuron `alphas.len()` rows of `dim`).
+    pub fn new(
+        weights: &[f32],
+        dim: usize,
+        alphas: &[f32],
+        distance: Distance,
+    ) -> Result<BatchIndex, BatchError> {
+        if distance == Distance::SumOfNorms {
+            return Err(BatchError::SumOfNorms);
+        }
+        let rows = alphas.len();
+        let neurons = weights.len() / (rows * dim).max(1);
+        if neurons < 2 {
+            return Err(BatchError::TooFew(neurons));
+        }
+        let len = match distance {
+            Distance::SquaredRows => rows * dim,
+            _ => dim,
+        };
+        let padded = len;
+        let slots = neurons.div_ceil(LANES * NB) * LANES * NB;
+        let mut index = BatchIndex {
+            dim,
+            rows,
+            alphas: alphas.to_vec(),
+            distance,
+            padded,
+            neurons,
+            vectors: vec![0.0; neurons * padded],
+            lanes: vec![0.0; slots * padded],
+            norms: vec![f32::INFINITY; slots],
+        };
+        for (i, w) in weights.chunks_exact(rows * dim).enumerate() {
+            index.set(i, w);
+        }
+        Ok(index)
+    }
+
+    /// Neurons.
+    pub fn len(&self) -> usize {
+        self.neurons
+    }
+
+    /// Whether there are none (never, once built).
+    pub fn is_empty(&self) -> bool {
+        self.neurons == 0
+    }
+
+    /// Values of one prepared query (what [`BatchIndex::prepare`] writes).
+    pub fn query_len(&self) -> usize {
+        self.padded
+    }
+
+    /// Values of one raw query or neuron: K + 1 rows of dim.
+    pub fn raw_len(&self) -> usize {
+        self.rows * self.dim
+    }
+
+    /// Prepares a raw vector (K + 1 rows of dim) into `out` (`padded`
+    /// values).
+    fn prepare_into(&self, raw: &[f32], out: &mut [f32]) {
+        out.fill(0.0);
+        match self.distance {
+            Distance::SquaredRows => {
+                for (k, &a) in self.alphas.iter().enumerate() {
+                    let s = a.sqrt();
+                    for d in 0..self.dim {
+                        out[k * self.dim + d] = s * raw[k * self.dim + d];
+                    }
+                }
+            }
+            _ => {
+                for (k, &a) in self.alphas.iter().enumerate() {
+                    for d in 0..self.dim {
+                        out[d] += a * raw[k * self.dim + d];
+                    }
+                }
+            }
+        }
+    }
+
+    /// Replaces neuron `i`'s rows (an incremental update after a training
+    /// step changed it).
+    pub fn set(&mut self, i: usize, raw: &[f32]) {
+        let p = self.padded;
+        let mut v = vec![0.0; p];
+        self.prepare_into(raw, &mut v);
+        self.norms[i] = v.iter().map(|x| x * x).sum();
+        let (block, lane) = (i / LANES, i % LANES);
+        for (d, &x) in v.iter().enumerate() {
+            self.lanes[(block * p + d) * LANES + lane] = x;
+        }
+        self.vectors[i * p..(i + 1) * p].copy_from_slice(&v);
+    }
+
+    /// Prepares raw queries (each K + 1 rows of dim, back to back) for
+    /// [`BatchIndex::search`].
+    pub fn prepare(&self, raw: &[f32]) -> Result<Vec<f32>, BatchError> {
+        let n = self.raw_len();
+        if !raw.len().is_multiple_of(n) {
+            return Err(BatchError::QueryLength {
+                expected: n,
+                got: raw.len() % n,
+            });
+        }
+        let count = raw.len() / n;
+        let mut out = vec![0.0; count * self.padded];
+        for (q, r) in out.chunks_exact_mut(self.padded).zip(raw.chunks_exact(n)) {
+            self.prepare_into(r, q);
+        }
+        Ok(out)
+    }
+
+    /// The winners of each prepared query in `queries` (one thread; split
+    /// the batch across threads for more).
+    pub fn search(&self, queries: &[f32]) -> Result<Vec<Winners<f32>>, BatchError> {
+        if !queries.len().is_multiple_of(self.padded) {
+            return Err(BatchError::QueryLength {
+                expected: self.padded,
+                got: queries.len() % self.padded,
+            });
+        }
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the running CPU supports AVX2 and FMA, checked above.
+            return Ok(unsafe { search_avx2(self, queries) });
+        }
+        Ok(search_inline(self, queries))
+    }
+
+    /// The distance of prepared query `q` to neuron `i`, computed directly.
+    fn exact(&self, q: &[f32], i: usize) -> f32 {
+        let key = squared_euclidean(q, &self.vectors[i * self.padded..(i + 1) * self.padded]);
+        match self.distance {
+            Distance::SquaredRows => key,
+            _ => key.sqrt(),
+        }
+    }
+}
+
+/// Dot products of `QB` queries with `NB` blocks of `LANES` neurons:
+/// `q[i]` a query (`p` values), `w` the blocks' lanes (`NB * p * LANES`
+/// values: block, then dimension, then lane).
+#[inline(always)]
+fn dots(q: [&[f32]; QB], w: &[[f32; LANES]], p: usize) -> [[[f32; LANES]; NB]; QB] {
+    let mut acc = [[[0.0f32; LANES]; NB]; QB];
+    let (w0, w1) = w.split_at(p);
+    for d in 0..p {
+        let wv = [w0[d], w1[d]];
+        for i in 0..QB {
+            let x = q[i][d];
+            for j in 0..NB {
+                for l in 0..LANES {
+                    acc[i][j][l] = x.mul_add(wv[j][l], acc[i][j][l]);
+                }
+            }
+        }
+    }
+    acc
+}
+
+/// A query's best candidates so far (estimated squared distance, index),
+/// nearest first.
+#[derive(Clone, Copy)]
+struct Top([(f32, u32); CANDIDATES]);
+
+impl Top {
+    const EMPTY: Top = Top([(f32::INFINITY, u32::MAX); CANDIDATES]);
+
+    #[inline(always)]
+    fn offer(&mut self, key: f32, i: u32) {
+        if key < self.0[CANDIDATES - 1].0 {
+            let mut at = CANDIDATES - 1;
+            while at > 0 && key < self.0[at - 1].0 {
+                self.0[at] = self.0[at - 1];
+                at -= 1;
+            }
+            self.0[at] = (key, i);
+        }
+    }
+}
+
+#[inline(always)]
+fn search_inline(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
+    let p = index.padded;
+    let count = queries.len() / p;
+    let blocks = count.div_ceil(QB);
+    // Queries padded to whole register blocks (the padding is dropped).
+    let mut qs = vec![0.0f32; blocks * QB * p];
+    qs[..queries.len()].copy_from_slice(queries);
+    let qnorm: Vec<f32> = qs
+        .chunks_exact(p)
+        .map(|q| q.iter().map(|v| v * v).sum())
+        .collect();
+    let (wv, _) = index.lanes.as_chunks::<LANES>();
+    let slots = index.norms.len();
+    let step = LANES * NB;
+    let mut top = vec![Top::EMPTY; blocks * QB];
+    for tile in (0..slots).step_by(TILE) {
+        let end = (tile + TILE).min(slots);
+        for b in 0..blocks {
+            let q: [&[f32]; QB] =
+                std::array::from_fn(|i| &qs[(b * QB + i) * p..(b * QB + i + 1) * p]);
+            let mut j = tile;
+            while j < end {
+                let w = &wv[(j / LANES) * p..(j / LANES + NB) * p];
+                let d = dots(q, w, p);
+                for (i, di) in d.iter().enumerate() {
+                    let t = &mut top[b * QB + i];
+                    let qn = qnorm[b * QB + i];
+                    for (k, dk) in di.iter().enumerate() {
+                        for (l, &dot) in dk.iter().enumerate() {
+                            let n = j + k * LANES + l;
+                            t.offer(qn + index.norms[n] - 2.0 * dot, n as u32);
+                        }
+                    }
+                }
+                j += step;
+            }
+        }
+    }
+    top.iter()
+        .take(count)
+        .enumerate()
+        .map(|(qi, t)| {
+            let q = &queries[qi * p..(qi + 1) * p];
+            let mut exact: Vec<(f32, u32)> =
+                t.0.iter()
+                    .filter(|(_, i)| (*i as usize) < index.neurons)
+                    .map(|&(_, i)| (index.exact(q, i as usize), i))
+                    .collect();
+            if exact.len() < 2 {
+                // Only where the estimates were not numbers (a query of NaN).
+                exact = (0..2).map(|i| (index.exact(q, i), i as u32)).collect();
+            }
+            exact.sort_by(|a, b| {
+                a.0.partial_cmp(&b.0)
+                    .unwrap_or(std::cmp::Ordering::Equal)
+                    .then(a.1.cmp(&b.1))
+            });
+            Winners {
+                b: exact[0].1,
+                s: exact[1].1,
+                d_b: exact[0].0,
+                d_s: exact[1].0,
+            }
+        })
+        .collect()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn search_avx2(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
+    search_inline(index, queries)
+}
