@@ -68,3 +68,18 @@ fn search_direct(bencher: Bencher, neurons: usize) {
             .collect::<Vec<_>>()
     });
 }
+
+#[divan::bench(args = [100_000], sample_count = 5, sample_size = 1)]
+fn search_batched_2_threads(bencher: Bencher, neurons: usize) {
+    let w = random(neurons * DIM, 1);
+    let index = BatchIndex::new(&w, DIM, &[1.0], Distance::WeightedSumNorm).expect("index");
+    let q = queries_for(neurons);
+    let queries = index.prepare(&random(q * DIM, 2)).expect("queries");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("a pool");
+    bencher.counter(ItemsCount::new(q)).bench_local(|| {
+        pool.install(|| affcore::bmu::search_parallel(&index, &queries).expect("search"))
+    });
+}

@@ -8,6 +8,7 @@
 //! `affcore-components` and the systems in `affcore-systems`; dependencies
 //! point one way (components <- systems <- this crate).
 
+pub mod bmu;
 pub mod crowd;
 pub mod csv;
 pub mod mood_experiment;

@@ -99,3 +99,25 @@ fn what_cannot_be_batched_is_refused() {
         Err(BatchError::QueryLength { expected: 2, .. })
     ));
 }
+
+#[test]
+fn the_parallel_search_gives_the_one_thread_results() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let (neurons, dim, queries) = (700, 40, 1000);
+    let w = random(neurons * dim, &mut rng);
+    let index = BatchIndex::new(&w, dim, &[1.0], Distance::WeightedSumNorm).expect("index");
+    let q = index
+        .prepare(&random(queries * dim, &mut rng))
+        .expect("queries");
+    let one = index.search(&q).expect("search");
+    for threads in [1, 2, 3] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a pool");
+        let many = pool
+            .install(|| affcore::bmu::search_parallel(&index, &q))
+            .expect("search");
+        assert_eq!(many, one, "{threads} threads");
+    }
+}
