@@ -15,5 +15,6 @@ mod perception;
 mod properties;
 mod recording;
 mod respondents;
+mod shaders;
 mod stats;
 mod study;
