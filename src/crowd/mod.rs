@@ -32,7 +32,7 @@ use serde::{Deserialize, Serialize};
 use crate::mood_experiment::ExperimentNetworks;
 use crate::output::write_atomic;
 use crate::study::default_population;
-use crate::study::report::Estimate;
+use crate::study::report::{ConditionResults, Estimate, Game, estimate_text, negotiation_figures};
 
 /// The `[crowd]` section of a scenario.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -121,13 +121,13 @@ impl CrowdSpec {
 
     /// The networks the crowd needs, with the field that names each.
     pub fn network_refs(&self) -> [(&'static str, &str); 5] {
-        [
-            ("perception", &self.perception),
-            ("patient", &self.patient),
-            ("impatient", &self.impatient),
-            ("excitatory", &self.excitatory),
-            ("inhibitory", &self.inhibitory),
-        ]
+        crate::mood_experiment::core_refs([
+            &self.perception,
+            &self.patient,
+            &self.impatient,
+            &self.excitatory,
+            &self.inhibitory,
+        ])
     }
 }
 
@@ -318,18 +318,9 @@ pub struct CrowdCondition {
     pub condition: String,
     /// Sessions.
     pub sessions: usize,
-    /// Share that ended in acceptance.
-    pub success_rate: f64,
-    /// Rejections before acceptance (accepted sessions).
-    pub interactions: Estimate,
-    /// The first offer.
-    pub first_offer: Estimate,
-    /// The accepted offer.
-    pub accepted_offer: Estimate,
-    /// The last offer of aborted sessions.
-    pub final_offer_if_rejected: Estimate,
-    /// Share in which some offer reached 50 points.
-    pub offered_at_least_50: f64,
+    /// The study's figures: success rate, interactions, offers.
+    #[serde(flatten)]
+    pub figures: ConditionResults,
     /// The robot's final mood arousal.
     pub mood_arousal: Estimate,
     /// The robot's final mood valence.
@@ -370,40 +361,18 @@ pub fn crowd_results(
         }
         seen.push(name.clone());
         let of: Vec<&CrowdRecord> = records.iter().filter(|r| &r.condition == name).collect();
-        let accepted: Vec<&&CrowdRecord> = of
+        let games: Vec<Game<'_>> = of
             .iter()
-            .filter(|r| r.outcome == Some(Outcome::Accepted))
+            .map(|r| Game {
+                outcome: r.outcome,
+                rejections: r.rejections,
+                offers: &r.offers,
+            })
             .collect();
-        let aborted: Vec<&&CrowdRecord> = of
-            .iter()
-            .filter(|r| r.outcome == Some(Outcome::Aborted))
-            .collect();
-        let last = |r: &CrowdRecord| r.offers.last().copied().unwrap_or(0.0);
-        let n = of.len().max(1) as f64;
         conditions.push(CrowdCondition {
             condition: name.clone(),
             sessions: of.len(),
-            success_rate: accepted.len() as f64 / n,
-            interactions: Estimate::of(
-                &accepted
-                    .iter()
-                    .map(|r| r.rejections as f64)
-                    .collect::<Vec<_>>(),
-            ),
-            first_offer: Estimate::of(
-                &of.iter()
-                    .filter_map(|r| r.offers.first().copied())
-                    .collect::<Vec<_>>(),
-            ),
-            accepted_offer: Estimate::of(&accepted.iter().map(|r| last(r)).collect::<Vec<_>>()),
-            final_offer_if_rejected: Estimate::of(
-                &aborted.iter().map(|r| last(r)).collect::<Vec<_>>(),
-            ),
-            offered_at_least_50: of
-                .iter()
-                .filter(|r| r.offers.iter().any(|&o| o >= 50.0 - 1e-9))
-                .count() as f64
-                / n,
+            figures: negotiation_figures(&games),
             mood_arousal: Estimate::of(
                 &of.iter()
                     .filter_map(|r| r.mood.map(|m| m[0]))
@@ -431,14 +400,6 @@ pub fn crowd_results(
     }
 }
 
-fn estimate(e: &Estimate) -> String {
-    match (e.mean, e.se) {
-        (Some(m), Some(s)) => format!("{m:.2} ± {s:.2}"),
-        (Some(m), None) => format!("{m:.2}"),
-        _ => "–".to_owned(),
-    }
-}
-
 /// The crowd's report section.
 pub fn report_section(results: &CrowdResults) -> String {
     let mut md = String::new();
@@ -462,14 +423,14 @@ pub fn report_section(results: &CrowdResults) -> String {
             "| {} | {} | {:.1} % | {} | {} | {} | {} | {:.1} % | {} | {} |",
             c.condition,
             c.sessions,
-            100.0 * c.success_rate,
-            estimate(&c.interactions),
-            estimate(&c.first_offer),
-            estimate(&c.accepted_offer),
-            estimate(&c.final_offer_if_rejected),
-            100.0 * c.offered_at_least_50,
-            estimate(&c.mood_arousal),
-            estimate(&c.mood_valence),
+            100.0 * c.figures.success_rate,
+            estimate_text(&c.figures.interactions, 2),
+            estimate_text(&c.figures.first_offer, 2),
+            estimate_text(&c.figures.accepted_offer, 2),
+            estimate_text(&c.figures.final_offer_if_rejected, 2),
+            100.0 * c.figures.offered_at_least_50,
+            estimate_text(&c.mood_arousal, 2),
+            estimate_text(&c.mood_valence, 2),
         );
     }
     let models: Vec<String> = results

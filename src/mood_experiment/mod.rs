@@ -194,14 +194,28 @@ impl MoodExperimentSpec {
     /// The names of the networks the experiment needs, with the field that
     /// names each.
     pub fn network_refs(&self) -> [(&'static str, &str); 5] {
-        [
-            ("perception", &self.perception),
-            ("patient", &self.patient),
-            ("impatient", &self.impatient),
-            ("excitatory", &self.excitatory),
-            ("inhibitory", &self.inhibitory),
-        ]
+        crate::mood_experiment::core_refs([
+            &self.perception,
+            &self.patient,
+            &self.impatient,
+            &self.excitatory,
+            &self.inhibitory,
+        ])
     }
+}
+
+/// The fields that name the Perception-GWR and the four cores (in every
+/// experiment section that uses them), each with the name it holds:
+/// perception, patient, impatient, excitatory, inhibitory.
+pub fn core_refs(names: [&str; 5]) -> [(&'static str, &str); 5] {
+    let [p, a, b, c, d] = names;
+    [
+        ("perception", p),
+        ("patient", a),
+        ("impatient", b),
+        ("excitatory", c),
+        ("inhibitory", d),
+    ]
 }
 
 /// The trained networks the experiment runs on.

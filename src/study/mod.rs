@@ -204,13 +204,13 @@ impl StudySpec {
     /// The names of the networks the study needs, with the field that names
     /// each.
     pub fn network_refs(&self) -> [(&'static str, &str); 5] {
-        [
-            ("perception", &self.perception),
-            ("patient", &self.patient),
-            ("impatient", &self.impatient),
-            ("excitatory", &self.excitatory),
-            ("inhibitory", &self.inhibitory),
-        ]
+        crate::mood_experiment::core_refs([
+            &self.perception,
+            &self.patient,
+            &self.impatient,
+            &self.excitatory,
+            &self.inhibitory,
+        ])
     }
 }
 

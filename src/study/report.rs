@@ -175,42 +175,73 @@ pub const PAPER_TABLE: [PaperRow; 3] = [
 /// patient against impatient (the text gives magnitudes and directions).
 pub const PAPER_G_INTERACTIONS: [f64; 3] = [0.77, -0.44, -0.87];
 
-fn condition_results(records: &[&NegotiationRecord]) -> ConditionResults {
-    let accepted: Vec<&&NegotiationRecord> = records
-        .iter()
-        .filter(|r| r.outcome == Outcome::Accepted)
-        .collect();
-    let aborted: Vec<&&NegotiationRecord> = records
-        .iter()
-        .filter(|r| r.outcome == Outcome::Aborted)
-        .collect();
-    let n = records.len().max(1) as f64;
+/// One negotiation as the table's figures see it.
+#[derive(Clone, Copy, Debug)]
+pub struct Game<'a> {
+    /// How it ended (none: still running when the run stopped).
+    pub outcome: Option<Outcome>,
+    /// Rejections.
+    pub rejections: usize,
+    /// The participant's points of every offer.
+    pub offers: &'a [f64],
+}
+
+impl Game<'_> {
+    fn last(&self) -> f64 {
+        self.offers.last().copied().unwrap_or(0.0)
+    }
+}
+
+/// The paper's table's figures over `games` (the study's conditions and the
+/// crowd's share this one definition).
+pub fn negotiation_figures(games: &[Game<'_>]) -> ConditionResults {
+    let with =
+        |o: Outcome| -> Vec<&Game<'_>> { games.iter().filter(|g| g.outcome == Some(o)).collect() };
+    let (accepted, aborted) = (with(Outcome::Accepted), with(Outcome::Aborted));
+    let n = games.len().max(1) as f64;
     ConditionResults {
-        negotiations: records.len(),
+        negotiations: games.len(),
         interactions: Estimate::of(
             &accepted
                 .iter()
-                .map(|r| r.rejections as f64)
+                .map(|g| g.rejections as f64)
                 .collect::<Vec<_>>(),
         ),
-        first_offer: Estimate::of(&records.iter().map(|r| r.first_offer()).collect::<Vec<_>>()),
-        accepted_offer: Estimate::of(&accepted.iter().map(|r| r.final_offer()).collect::<Vec<_>>()),
-        final_offer_if_rejected: Estimate::of(
-            &aborted.iter().map(|r| r.final_offer()).collect::<Vec<_>>(),
+        first_offer: Estimate::of(
+            &games
+                .iter()
+                .filter_map(|g| g.offers.first().copied())
+                .collect::<Vec<_>>(),
         ),
-        offered_at_least_50: records
+        accepted_offer: Estimate::of(&accepted.iter().map(|g| g.last()).collect::<Vec<_>>()),
+        final_offer_if_rejected: Estimate::of(
+            &aborted.iter().map(|g| g.last()).collect::<Vec<_>>(),
+        ),
+        offered_at_least_50: games
             .iter()
-            .filter(|r| r.offers.iter().any(|&o| o >= 50.0 - 1e-9))
+            .filter(|g| g.offers.iter().any(|&o| o >= 50.0 - 1e-9))
             .count() as f64
             / n,
         success_rate: accepted.len() as f64 / n,
         rejections_all: Estimate::of(
-            &records
+            &games
                 .iter()
-                .map(|r| r.rejections as f64)
+                .map(|g| g.rejections as f64)
                 .collect::<Vec<_>>(),
         ),
     }
+}
+
+fn condition_results(records: &[&NegotiationRecord]) -> ConditionResults {
+    let games: Vec<Game<'_>> = records
+        .iter()
+        .map(|r| Game {
+            outcome: Some(r.outcome),
+            rejections: r.rejections,
+            offers: &r.offers,
+        })
+        .collect();
+    negotiation_figures(&games)
 }
 
 fn effects(run: &StudyRun, value: impl Fn(&NegotiationRecord) -> Option<f64>) -> Effects {
@@ -279,7 +310,8 @@ const METHOD: &str = "Points are the participant's, out of 100. interactions: re
     success_rate: the share that ended in acceptance. Hedges' g for a_vs_b: \
     (mean b - mean a) / pooled sd, times 1 - 3 / (4 (n_a + n_b) - 9).";
 
-fn estimate_text(e: &Estimate, digits: usize) -> String {
+/// `mean ± se` with `digits` decimals (`–` without a mean).
+pub fn estimate_text(e: &Estimate, digits: usize) -> String {
     match (e.mean, e.se) {
         (Some(m), Some(s)) => format!("{m:.digits$} ± {s:.digits$}"),
         (Some(m), None) => format!("{m:.digits$}"),
