@@ -11,6 +11,8 @@
 pub mod bmu;
 pub mod crowd;
 pub mod csv;
+#[cfg(feature = "wgpu")]
+pub mod gpu;
 pub mod mood_experiment;
 pub mod negotiation;
 pub mod netfile;

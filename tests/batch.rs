@@ -7,13 +7,13 @@ use affcore_components::gwr::kernel::winners;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 
-fn random(n: usize, rng: &mut ChaCha8Rng) -> Vec<f32> {
+pub fn random(n: usize, rng: &mut ChaCha8Rng) -> Vec<f32> {
     (0..n)
         .map(|_| (2.0 * affcore_components::perception::unit(rng) - 1.0) as f32)
         .collect()
 }
 
-fn alphas(rows: usize) -> Vec<f32> {
+pub fn alphas(rows: usize) -> Vec<f32> {
     // The Gamma-GWR's decaying context weights, normalised.
     let raw: Vec<f32> = (0..rows).map(|k| (-(k as f32)).exp()).collect();
     let sum: f32 = raw.iter().sum();
@@ -120,4 +120,76 @@ fn the_parallel_search_gives_the_one_thread_results() {
             .expect("search");
         assert_eq!(many, one, "{threads} threads");
     }
+}
+
+/// Batched training with the CPU back-end builds the network sequential
+/// training builds, bit for bit, under both presets (the paper's removes
+/// isolated neurons mid-batch, which renumbers the snapshot), and pushes
+/// only changed neurons between batches.
+#[test]
+fn batched_training_equals_sequential_training() {
+    use affcore::bmu::CpuSearch;
+    use affcore_components::gwr::bulk::{BatchPlan, BulkError, train_batched};
+    use affcore_components::gwr::{GwrParams, Preset, Samples, TrainConfig, train};
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let data = Samples::new(5, random(5 * 4000, &mut rng)).expect("samples");
+    for preset in [Preset::Reference, Preset::Paper] {
+        let params = GwrParams {
+            habituation_threshold: 0.3,
+            // Short-lived edges under the paper's per-step pruning isolate
+            // neurons (about 130 of 550 here), whose removal renumbers the
+            // snapshot mid-batch.
+            activation_threshold: if preset == Preset::Paper { 0.6 } else { 0.92 },
+            max_age: if preset == Preset::Paper { 1 } else { 30 },
+            options: preset.options(),
+            ..GwrParams::reference()
+        };
+        let config = TrainConfig {
+            epochs: 2,
+            shuffle: true,
+            seed: 3,
+            ..TrainConfig::default()
+        };
+        let (want, want_epochs) = train(params, 0, &data, &config, |_| {}).expect("sequential");
+        for plan in [
+            BatchPlan {
+                neurons_per_sample: 2,
+                max_batch: 500,
+            },
+            BatchPlan {
+                neurons_per_sample: 16,
+                max_batch: 32,
+            },
+        ] {
+            let mut search = CpuSearch::default();
+            let (got, epochs, stats) =
+                train_batched(params, 0, &data, &config, plan, &mut search, |_, _| {})
+                    .expect("batched");
+            let what = format!("{preset:?} {plan:?} {stats:?}");
+            assert!(stats.batched > 1000, "{what}");
+            assert!(stats.updated_neurons > 0, "{what}");
+            assert_eq!(stats.steps, 8000, "{what}");
+            assert_eq!(got.weights(), want.weights(), "{what}");
+            assert_eq!(got.edges(), want.edges(), "{what}");
+            assert_eq!(got.habituation(), want.habituation(), "{what}");
+            assert_eq!(epochs, want_epochs, "{what}");
+            if preset == Preset::Paper {
+                assert!(stats.loads > 1, "removals force full loads: {what}");
+            }
+        }
+    }
+    let gamma = GwrParams {
+        contexts: 2,
+        ..GwrParams::reference()
+    };
+    let refused = train_batched(
+        gamma,
+        0,
+        &data,
+        &TrainConfig::default(),
+        BatchPlan::default(),
+        &mut CpuSearch::default(),
+        |_, _| {},
+    );
+    assert!(matches!(refused, Err(BulkError::Contexts(2))));
 }

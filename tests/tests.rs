@@ -8,6 +8,7 @@ mod crowd;
 mod ecs;
 mod files;
 mod golden;
+mod gpu;
 mod negotiation;
 mod nico;
 mod options;

@@ -53,13 +53,104 @@ pub enum BatchError {
     },
 }
 
+/// How raw neurons and queries (K + 1 rows of dim) become the prepared
+/// vectors that every back-end of the batched search compares with a plain
+/// squared Euclidean distance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    dim: usize,
+    alphas: Vec<f32>,
+    distance: Distance,
+    len: usize,
+}
+
+impl Layout {
+    /// The layout for neurons of `alphas.len()` rows of `dim` under
+    /// `distance` (`sum-of-norms` is refused).
+    pub fn new(dim: usize, alphas: &[f32], distance: Distance) -> Result<Layout, BatchError> {
+        if distance == Distance::SumOfNorms {
+            return Err(BatchError::SumOfNorms);
+        }
+        let len = match distance {
+            Distance::SquaredRows => alphas.len() * dim,
+            _ => dim,
+        };
+        Ok(Layout {
+            dim,
+            alphas: alphas.to_vec(),
+            distance,
+            len,
+        })
+    }
+
+    /// Values of one prepared vector.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether a prepared vector is empty (a zero dimension).
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Values of one raw query or neuron: K + 1 rows of dim.
+    pub fn raw_len(&self) -> usize {
+        self.alphas.len() * self.dim
+    }
+
+    /// Whether the search reports the squared prepared distance (the
+    /// paper's squared-rows measure) rather than its square root.
+    pub fn squared(&self) -> bool {
+        self.distance == Distance::SquaredRows
+    }
+
+    /// Prepares a raw vector (K + 1 rows of dim) into `out` (`len` values).
+    pub fn prepare_into(&self, raw: &[f32], out: &mut [f32]) {
+        out.fill(0.0);
+        match self.distance {
+            Distance::SquaredRows => {
+                for (k, &a) in self.alphas.iter().enumerate() {
+                    let s = a.sqrt();
+                    for d in 0..self.dim {
+                        out[k * self.dim + d] = s * raw[k * self.dim + d];
+                    }
+                }
+            }
+            _ => {
+                for (k, &a) in self.alphas.iter().enumerate() {
+                    for d in 0..self.dim {
+                        out[d] += a * raw[k * self.dim + d];
+                    }
+                }
+            }
+        }
+    }
+
+    /// Prepares raw vectors (each K + 1 rows of dim, back to back).
+    pub fn prepare(&self, raw: &[f32]) -> Result<Vec<f32>, BatchError> {
+        let n = self.raw_len();
+        if n == 0 || !raw.len().is_multiple_of(n) {
+            return Err(BatchError::QueryLength {
+                expected: n,
+                got: raw.len() % n.max(1),
+            });
+        }
+        let count = raw.len() / n;
+        let mut out = vec![0.0; count * self.len];
+        for (q, r) in out
+            .chunks_exact_mut(self.len.max(1))
+            .zip(raw.chunks_exact(n))
+        {
+            self.prepare_into(r, q);
+        }
+        Ok(out)
+    }
+}
+
 /// A network's neurons prepared for batched search (f32).
 #[derive(Clone, Debug, PartialEq)]
 pub struct BatchIndex {
-    dim: usize,
-    rows: usize,
-    alphas: Vec<f32>,
-    distance: Distance,
+    layout: Layout,
     /// Prepared length (dim, or rows x dim).
     padded: usize,
     neurons: usize,
@@ -81,35 +172,31 @@ impl BatchIndex {
         alphas: &[f32],
         distance: Distance,
     ) -> Result<BatchIndex, BatchError> {
-        if distance == Distance::SumOfNorms {
-            return Err(BatchError::SumOfNorms);
-        }
-        let rows = alphas.len();
-        let neurons = weights.len() / (rows * dim).max(1);
+        let layout = Layout::new(dim, alphas, distance)?;
+        let raw = layout.raw_len();
+        let neurons = weights.len() / raw.max(1);
         if neurons < 2 {
             return Err(BatchError::TooFew(neurons));
         }
-        let len = match distance {
-            Distance::SquaredRows => rows * dim,
-            _ => dim,
-        };
-        let padded = len;
+        let padded = layout.len();
         let slots = neurons.div_ceil(LANES * NB) * LANES * NB;
         let mut index = BatchIndex {
-            dim,
-            rows,
-            alphas: alphas.to_vec(),
-            distance,
+            layout,
             padded,
             neurons,
             vectors: vec![0.0; neurons * padded],
             lanes: vec![0.0; slots * padded],
             norms: vec![f32::INFINITY; slots],
         };
-        for (i, w) in weights.chunks_exact(rows * dim).enumerate() {
+        for (i, w) in weights.chunks_exact(raw).enumerate() {
             index.set(i, w);
         }
         Ok(index)
+    }
+
+    /// The preparation of its vectors.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
     }
 
     /// Neurons.
@@ -129,30 +216,7 @@ impl BatchIndex {
 
     /// Values of one raw query or neuron: K + 1 rows of dim.
     pub fn raw_len(&self) -> usize {
-        self.rows * self.dim
-    }
-
-    /// Prepares a raw vector (K + 1 rows of dim) into `out` (`padded`
-    /// values).
-    fn prepare_into(&self, raw: &[f32], out: &mut [f32]) {
-        out.fill(0.0);
-        match self.distance {
-            Distance::SquaredRows => {
-                for (k, &a) in self.alphas.iter().enumerate() {
-                    let s = a.sqrt();
-                    for d in 0..self.dim {
-                        out[k * self.dim + d] = s * raw[k * self.dim + d];
-                    }
-                }
-            }
-            _ => {
-                for (k, &a) in self.alphas.iter().enumerate() {
-                    for d in 0..self.dim {
-                        out[d] += a * raw[k * self.dim + d];
-                    }
-                }
-            }
-        }
+        self.layout.raw_len()
     }
 
     /// Replaces neuron `i`'s rows (an incremental update after a training
@@ -160,7 +224,7 @@ impl BatchIndex {
     pub fn set(&mut self, i: usize, raw: &[f32]) {
         let p = self.padded;
         let mut v = vec![0.0; p];
-        self.prepare_into(raw, &mut v);
+        self.layout.prepare_into(raw, &mut v);
         self.norms[i] = v.iter().map(|x| x * x).sum();
         let (block, lane) = (i / LANES, i % LANES);
         for (d, &x) in v.iter().enumerate() {
@@ -169,22 +233,23 @@ impl BatchIndex {
         self.vectors[i * p..(i + 1) * p].copy_from_slice(&v);
     }
 
+    /// Appends a neuron (its K + 1 rows), as an insertion adds one.
+    pub fn push(&mut self, raw: &[f32]) {
+        let i = self.neurons;
+        self.neurons += 1;
+        let slots = self.neurons.div_ceil(LANES * NB) * LANES * NB;
+        if slots > self.norms.len() {
+            self.lanes.resize(slots * self.padded, 0.0);
+            self.norms.resize(slots, f32::INFINITY);
+        }
+        self.vectors.resize(self.neurons * self.padded, 0.0);
+        self.set(i, raw);
+    }
+
     /// Prepares raw queries (each K + 1 rows of dim, back to back) for
     /// [`BatchIndex::search`].
     pub fn prepare(&self, raw: &[f32]) -> Result<Vec<f32>, BatchError> {
-        let n = self.raw_len();
-        if !raw.len().is_multiple_of(n) {
-            return Err(BatchError::QueryLength {
-                expected: n,
-                got: raw.len() % n,
-            });
-        }
-        let count = raw.len() / n;
-        let mut out = vec![0.0; count * self.padded];
-        for (q, r) in out.chunks_exact_mut(self.padded).zip(raw.chunks_exact(n)) {
-            self.prepare_into(r, q);
-        }
-        Ok(out)
+        self.layout.prepare(raw)
     }
 
     /// The winners of each prepared query in `queries` (one thread; split
@@ -208,9 +273,10 @@ impl BatchIndex {
     /// The distance of prepared query `q` to neuron `i`, computed directly.
     fn exact(&self, q: &[f32], i: usize) -> f32 {
         let key = squared_euclidean(q, &self.vectors[i * self.padded..(i + 1) * self.padded]);
-        match self.distance {
-            Distance::SquaredRows => key,
-            _ => key.sqrt(),
+        if self.layout.squared() {
+            key
+        } else {
+            key.sqrt()
         }
     }
 }

@@ -428,3 +428,74 @@ pub fn gamma_distances<F: Real>(
     }
     gamma_distances_inline(weights, dim, g, alphas, measure, out);
 }
+
+#[inline(always)]
+fn winners_among_inline<F: Real>(
+    weights: &[F],
+    dim: usize,
+    g: &[F],
+    alphas: &[F],
+    distance: Distance,
+    candidates: &[u32],
+) -> Winners<F> {
+    let stride = alphas.len() * dim;
+    // (key, index) pairs compared lexicographically: the order the full
+    // search's "only a strictly smaller key displaces" rule induces.
+    let far = F::from_f64(f64::INFINITY);
+    let mut best = (far, u32::MAX);
+    let mut second = (far, u32::MAX);
+    let less = |a: (F, u32), b: (F, u32)| a.0 < b.0 || (a.0 == b.0 && a.1 < b.1);
+    for &i in candidates {
+        let at = i as usize * stride;
+        let k = (key(&weights[at..at + stride], g, alphas, dim, distance), i);
+        if less(k, second) {
+            if less(k, best) {
+                second = best;
+                best = k;
+            } else {
+                second = k;
+            }
+        }
+    }
+    let contexts = alphas.len() - 1;
+    Winners {
+        b: best.1,
+        s: second.1,
+        d_b: key_to_distance(best.0, contexts, distance),
+        d_s: key_to_distance(second.0, contexts, distance),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn winners_among_avx2<F: Real>(
+    weights: &[F],
+    dim: usize,
+    g: &[F],
+    alphas: &[F],
+    distance: Distance,
+    candidates: &[u32],
+) -> Winners<F> {
+    winners_among_inline(weights, dim, g, alphas, distance, candidates)
+}
+
+/// The best and second-best of the distinct neurons `candidates` (two or
+/// more), with exactly the keys, distances and tie rule of [`winners`]: over
+/// a set that holds the full search's b and s, it returns the full search's
+/// result bit for bit.
+pub fn winners_among<F: Real>(
+    weights: &[F],
+    dim: usize,
+    g: &[F],
+    alphas: &[F],
+    distance: Distance,
+    candidates: &[u32],
+) -> Winners<F> {
+    debug_assert!(candidates.len() >= 2);
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2_fma() {
+        // SAFETY: the running CPU supports AVX2 and FMA, checked on the line above.
+        return unsafe { winners_among_avx2(weights, dim, g, alphas, distance, candidates) };
+    }
+    winners_among_inline(weights, dim, g, alphas, distance, candidates)
+}

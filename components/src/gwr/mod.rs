@@ -2,6 +2,7 @@
 //! reference code disagree a named option (see [`params`]).
 
 pub mod batch;
+pub mod bulk;
 pub mod edges;
 pub mod kernel;
 pub mod network;

@@ -208,6 +208,27 @@ pub enum TrainError {
     Gwr(#[from] GwrError),
 }
 
+/// The end of epoch `epoch` of `epochs`: the end-of-epoch pass, after the
+/// last the end-of-training pass, and the epoch's figures (`qe_train`: the
+/// mean BMU distance over its samples).
+pub fn finish_epoch<F: Real>(
+    net: &mut Network<F>,
+    epoch: usize,
+    epochs: usize,
+    qe_train: f64,
+) -> EpochStats {
+    net.end_epoch();
+    if epoch == epochs {
+        net.end_training();
+    }
+    EpochStats {
+        epoch,
+        neurons: net.len(),
+        edges: net.edge_count(),
+        qe_train,
+    }
+}
+
 /// Trains a new network on `data` without a World: seeds it, runs
 /// `config.epochs` epochs of [`Network::step`], the end-of-epoch pass after
 /// each and the end-of-training pass after the last. Calls `on_epoch` after
@@ -229,16 +250,7 @@ pub fn train<F: Real>(
             let report = net.step(data.get(i as usize), &mut g)?;
             distance += report.winners.d_b.to_f64();
         }
-        net.end_epoch();
-        if epoch == config.epochs {
-            net.end_training();
-        }
-        let stats = EpochStats {
-            epoch,
-            neurons: net.len(),
-            edges: net.edge_count(),
-            qe_train: distance / data.len() as f64,
-        };
+        let stats = finish_epoch(&mut net, epoch, config.epochs, distance / data.len() as f64);
         on_epoch(&stats);
         history.push(stats);
     }
