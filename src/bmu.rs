@@ -199,6 +199,13 @@ impl BmuSearch for GpuSearch {
     }
 }
 
+/// A shared GPU (nothing can be one in a build without the GPU back-end).
+#[cfg(feature = "wgpu")]
+pub type GpuHandle = std::sync::Arc<crate::gpu::Gpu>;
+/// A shared GPU (nothing can be one in a build without the GPU back-end).
+#[cfg(not(feature = "wgpu"))]
+pub type GpuHandle = std::convert::Infallible;
+
 /// What [`open_gpu`] found.
 #[derive(Debug)]
 pub enum GpuAvailability {

@@ -9,10 +9,12 @@
 //! point one way (components <- systems <- this crate).
 
 pub mod bmu;
+pub mod bmu_bench;
 pub mod crowd;
 pub mod csv;
 #[cfg(feature = "wgpu")]
 pub mod gpu;
+pub mod large_gwr;
 pub mod mood_experiment;
 pub mod negotiation;
 pub mod netfile;

@@ -52,6 +52,10 @@ enum Command {
         /// write its records for `affcore merge`.
         #[arg(long, value_parser = affcore::crowd::Shard::parse)]
         shard: Option<affcore::crowd::Shard>,
+        /// The batched BMU search's back-end for the large-scale GWR
+        /// experiment (default: the scenario's, else auto).
+        #[arg(long, value_enum)]
+        backend: Option<affcore::bmu::BackendChoice>,
     },
     /// Merge the shards of a crowd run into the results one run would give.
     Merge {
@@ -90,6 +94,28 @@ enum GwrCommand {
         #[arg(long, default_value_t = 2)]
         k: usize,
         /// Print JSON lines instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Benchmark the batched BMU search: CPU and GPU over network sizes,
+    /// the crossover, and the GPU's bandwidth against its copy bandwidth.
+    BenchBmu {
+        /// Network sizes (neurons).
+        #[arg(long, value_delimiter = ',', default_values_t = [1000, 4000, 16000, 64000, 100000])]
+        sizes: Vec<usize>,
+        /// Values per vector.
+        #[arg(long, default_value_t = 200)]
+        dim: usize,
+        /// Queries per batch.
+        #[arg(long, default_value_t = 1024)]
+        queries: usize,
+        /// Timed repetitions (the best counts).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        /// Time only this back-end.
+        #[arg(long, value_enum)]
+        backend: Option<affcore::bmu::BackendChoice>,
+        /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
     },
@@ -324,6 +350,7 @@ fn main_result() -> Result<()> {
             threads,
             record,
             shard,
+            backend,
         } => {
             let used = threads::init_threads(threads);
             let loaded = match scenario {
@@ -341,6 +368,7 @@ fn main_result() -> Result<()> {
                 progress: std::io::stderr().is_terminal(),
                 record,
                 shard,
+                backend,
             };
             let (summary, dir) = run(&loaded, &options)?;
             // With NICO's commands on standard output, the summary goes to
@@ -415,6 +443,34 @@ fn main_result() -> Result<()> {
                 match netfile::precision_of(&model)?.as_str() {
                     "f32" => gwr_nearest::<f32>(&model, &data, k, json)?,
                     _ => gwr_nearest::<f64>(&model, &data, k, json)?,
+                }
+            }
+            GwrCommand::BenchBmu {
+                sizes,
+                dim,
+                queries,
+                repeats,
+                backend,
+                json,
+            } => {
+                threads::init_threads(None);
+                if dim == 0 || queries == 0 || sizes.is_empty() {
+                    bail!("--dim, --queries and --sizes need at least 1");
+                }
+                use affcore::bmu::BackendChoice as B;
+                let config = affcore::bmu_bench::BenchConfig {
+                    sizes,
+                    dim,
+                    queries,
+                    repeats,
+                    cpu: backend != Some(B::Wgpu),
+                    gpu: backend != Some(B::Cpu),
+                };
+                let results = affcore::bmu_bench::bench(&config)?;
+                if json {
+                    println!("{}", serde_json::to_string_pretty(&results)?);
+                } else {
+                    print!("{}", affcore::bmu_bench::table(&results));
                 }
             }
             GwrCommand::Info { model } => {

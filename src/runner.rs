@@ -62,6 +62,9 @@ pub struct RunOptions {
     /// Play only this part of the crowd's sessions (and nothing but the
     /// networks and pre-training that the crowd needs).
     pub shard: Option<Shard>,
+    /// The batched search's back-end for the large-scale GWR experiment
+    /// (replacing the scenario's `backend`).
+    pub backend: Option<crate::bmu::BackendChoice>,
 }
 
 /// The figures of one trained network, as `summary.json` stores them.
@@ -196,6 +199,12 @@ pub struct RunSummary {
     /// for a shard, where its records went.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub crowd: Option<CrowdSummary>,
+    /// The large-scale GWR experiment's results (also its `results.json`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub large_gwr: Option<crate::large_gwr::LargeGwrResults>,
+    /// Its section of the report.
+    #[serde(skip)]
+    pub large_gwr_report: Option<String>,
 }
 
 /// The crowd as `summary.json` stores it.
@@ -423,6 +432,20 @@ fn run_typed<F: Real>(
         }
         None => None,
     };
+    let large = match &loaded.scenario.large_gwr {
+        Some(spec) if options.shard.is_none() => {
+            let backend = options.backend.unwrap_or(spec.backend);
+            Some(
+                crate::large_gwr::run_large_gwr(spec, seed, backend, &folder("large-gwr"))
+                    .with_context(|| format!("{}: section `large-gwr`", loaded.source.display()))?,
+            )
+        }
+        _ => None,
+    };
+    let (large_gwr, large_gwr_report) = match large {
+        Some((results, report)) => (Some(results), Some(report)),
+        None => (None, None),
+    };
     let mut networks = Vec::with_capacity(planned.len());
     for (p, entry) in planned.iter().zip(done) {
         let (t, readout) =
@@ -449,6 +472,8 @@ fn run_typed<F: Real>(
         pretrain,
         study,
         crowd,
+        large_gwr,
+        large_gwr_report,
     })
 }
 
@@ -924,6 +949,9 @@ fn report(loaded: &LoadedScenario, summary: &RunSummary) -> String {
     }
     if let Some(c) = &summary.crowd {
         md.push_str(&c.report);
+    }
+    if let Some(r) = &summary.large_gwr_report {
+        md.push_str(r);
     }
     md
 }

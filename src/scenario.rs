@@ -66,6 +66,9 @@ pub struct Scenario {
     /// Thousands of concurrent sessions.
     #[serde(default)]
     pub crowd: Option<crate::crowd::CrowdSpec>,
+    /// The large-scale GWR experiment (batched search on every back-end).
+    #[serde(default, rename = "large-gwr")]
+    pub large_gwr: Option<crate::large_gwr::LargeGwrSpec>,
     /// NICO output of the study's sessions.
     #[serde(default)]
     pub nico: Option<crate::nico::NicoSpec>,
@@ -481,7 +484,7 @@ impl LoadedScenario {
     }
 
     /// The folder, inside the run's output folder, that `experiment`
-    /// (`mood`, `pretrain`, `study` or `crowd`) writes into: its own
+    /// (`mood`, `pretrain`, `study`, `crowd` or `large-gwr`) writes into: its own
     /// sub-folder when the scenario has more than one experiment, unless
     /// the study or the crowd names one with `folder`.
     pub fn experiment_folder(&self, experiment: &str) -> PathBuf {
@@ -497,7 +500,8 @@ impl LoadedScenario {
         let count = usize::from(s.mood_experiment.is_some())
             + usize::from(s.pretrain.is_some())
             + usize::from(s.study.is_some())
-            + usize::from(s.crowd.is_some());
+            + usize::from(s.crowd.is_some())
+            + usize::from(s.large_gwr.is_some());
         if count > 1 {
             PathBuf::from(experiment)
         } else {

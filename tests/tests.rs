@@ -9,6 +9,7 @@ mod ecs;
 mod files;
 mod golden;
 mod gpu;
+mod large_gwr;
 mod negotiation;
 mod nico;
 mod options;

@@ -48,7 +48,7 @@ pub trait BmuSearch {
 }
 
 /// How the batches are sized and what the correction did.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct BulkStats {
     /// Steps taken.
     pub steps: u64,
