@@ -7,12 +7,18 @@
 // queries walks the neurons in tiles of 32, loading each tile into
 // workgroup memory 64 dimensions at a time, so a weight is read from
 // global memory once per 64 queries.
+//
+// One dispatch covers the neurons first..end; the host dispatches range
+// after range, and each carries on from the best two the previous range
+// left in `results` (a long network in one dispatch would outlast a
+// driver's loop or time limits). Distances are reported squared; the host
+// takes the square roots where the measure needs them.
 
 struct Params {
     dim: u32,        // values per prepared vector
-    neurons: u32,    // neurons in `weights`
+    end: u32,        // one past the last neuron of this dispatch's range
     queries: u32,    // queries in `queries`
-    squared: u32,    // 1: report squared distances, 0: their square roots
+    first: u32,      // the range's first neuron (0: start afresh)
 }
 
 struct Winners {
@@ -43,8 +49,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>,
     var second = 0xffffffffu;
     var d_best = 3.4e38;
     var d_second = 3.4e38;
+    if (live && params.first > 0u) {
+        let carried = results[q];
+        best = carried.b;
+        second = carried.s;
+        d_best = carried.d_b;
+        d_second = carried.d_s;
+    }
     var acc: array<f32, 32>;
-    for (var base = 0u; base < params.neurons; base += TILE_N) {
+    for (var base = params.first; base < params.end; base += TILE_N) {
         for (var k = 0u; k < TILE_N; k++) {
             acc[k] = 0.0;
         }
@@ -54,7 +67,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>,
                 let n = base + t / TILE_D;
                 let d = d0 + t % TILE_D;
                 var v = 0.0;
-                if (n < params.neurons && d < dim) {
+                if (n < params.end && d < dim) {
                     v = weights[n * dim + d];
                 }
                 tile[t] = v;
@@ -73,7 +86,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>,
             workgroupBarrier();
         }
         if (live) {
-            let count = min(TILE_N, params.neurons - base);
+            let count = min(TILE_N, params.end - base);
             for (var k = 0u; k < count; k++) {
                 let key = acc[k];
                 let n = base + k;
@@ -96,13 +109,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>,
         var r: Winners;
         r.b = best;
         r.s = second;
-        if (params.squared == 1u) {
-            r.d_b = d_best;
-            r.d_s = d_second;
-        } else {
-            r.d_b = sqrt(d_best);
-            r.d_s = sqrt(d_second);
-        }
+        r.d_b = d_best;
+        r.d_s = d_second;
         results[q] = r;
     }
 }

@@ -6,12 +6,16 @@
 // starts at neuron `offsets[i]` and has `counts[i]` neurons (two or more),
 // all of `dim` values. One invocation per session; `b` and `s` are indices
 // within the session's own network.
+//
+// One dispatch covers neurons first..first+span of every network; the host
+// dispatches range after range, each carrying on from the best two the
+// previous one left in `results`. Distances are reported squared.
 
 struct Params {
     dim: u32,
     sessions: u32,
-    squared: u32,
-    _pad: u32,
+    first: u32,   // the range's first neuron within each network (0: afresh)
+    span: u32,    // neurons per range
 }
 
 struct Winners {
@@ -41,7 +45,18 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     var second = 0xffffffffu;
     var d_best = 3.4e38;
     var d_second = 3.4e38;
-    for (var k = 0u; k < count; k++) {
+    if (params.first > 0u) {
+        if (params.first >= count) {
+            return; // this network ended in an earlier range
+        }
+        let carried = results[i];
+        best = carried.b;
+        second = carried.s;
+        d_best = carried.d_b;
+        d_second = carried.d_s;
+    }
+    let stop = min(count, params.first + params.span);
+    for (var k = params.first; k < stop; k++) {
         var key = 0.0;
         let row = (start + k) * dim;
         for (var d = 0u; d < dim; d++) {
@@ -63,12 +78,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     var r: Winners;
     r.b = best;
     r.s = second;
-    if (params.squared == 1u) {
-        r.d_b = d_best;
-        r.d_s = d_second;
-    } else {
-        r.d_b = sqrt(d_best);
-        r.d_s = sqrt(d_second);
-    }
+    r.d_b = d_best;
+    r.d_s = d_second;
     results[i] = r;
 }

@@ -239,7 +239,8 @@ pub fn table(r: &BenchResults) -> String {
             num(z.cpu_gflops, 1.0),
             ms(z.gpu_seconds),
             num(z.gpu_gflops, 1.0),
-            num(z.gpu_bandwidth, 1e9),
+            z.gpu_bandwidth
+                .map_or("-".to_owned(), |x| format!("{:.2}", x / 1e9)),
             z.share_of_copy_bandwidth
                 .map_or("-".to_owned(), |x| format!("{:.1} %", 100.0 * x)),
         );

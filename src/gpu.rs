@@ -216,16 +216,20 @@ impl Gpu {
         Ok(out)
     }
 
-    /// Runs `pipeline` over `groups` workgroups with `buffers` bound in
-    /// order and reads `results` winners back.
+    /// Runs `pipeline` over `groups` workgroups once per entry of
+    /// `chunks` (written to `buffers[0]`, the parameters, before each),
+    /// with `buffers` bound in order, and reads `results` winners back,
+    /// their distances as square roots unless `squared`.
+    #[allow(clippy::too_many_arguments)]
     fn dispatch(
         &self,
         pipeline: &wgpu::ComputePipeline,
         buffers: &[&wgpu::Buffer],
+        chunks: &[[u32; 4]],
         groups: u32,
         results: usize,
-        out: &wgpu::Buffer,
-        readback: &wgpu::Buffer,
+        squared: bool,
+        scratch: &Scratch,
     ) -> Result<Vec<Winners<f32>>, GpuError> {
         let layout = pipeline.get_bind_group_layout(0);
         let entries: Vec<wgpu::BindGroupEntry> = buffers
@@ -242,19 +246,34 @@ impl Gpu {
             entries: &entries,
         });
         let bytes = results as u64 * RESULT_BYTES;
-        let mut encoder = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
-        {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
-            pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, &group, &[]);
-            pass.dispatch_workgroups(groups, 1, 1);
+        // One submission per chunk: a parameter write lands at the start of
+        // the next submission, so each dispatch sees its own range.
+        for (i, chunk) in chunks.iter().enumerate() {
+            self.queue
+                .write_buffer(buffers[0], 0, bytemuck::cast_slice(chunk));
+            let mut encoder = self
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+            {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
+                pass.set_pipeline(pipeline);
+                pass.set_bind_group(0, &group, &[]);
+                pass.dispatch_workgroups(groups, 1, 1);
+            }
+            if i + 1 == chunks.len() {
+                encoder.copy_buffer_to_buffer(&scratch.results, 0, &scratch.readback, 0, bytes);
+            }
+            self.queue.submit([encoder.finish()]);
         }
-        encoder.copy_buffer_to_buffer(out, 0, readback, 0, bytes);
-        self.queue.submit([encoder.finish()]);
-        let raw = self.read(readback, bytes)?;
-        Ok(decode(&raw))
+        let raw = self.read(&scratch.readback, bytes)?;
+        let mut found = decode(&raw);
+        if !squared {
+            for w in &mut found {
+                w.d_b = w.d_b.sqrt();
+                w.d_s = w.d_s.sqrt();
+            }
+        }
+        Ok(found)
     }
 
     /// Device-to-device copy bandwidth in bytes per second: the best of
@@ -310,6 +329,27 @@ fn decode(raw: &[u8]) -> Vec<Winners<f32>> {
             }
         })
         .collect()
+}
+
+/// Loop iterations one invocation may run in one dispatch. Mesa's lavapipe
+/// stops a shader's loops after 65,535 iterations (a guard against hangs;
+/// a larger network was searched in part only, tested), and a desktop
+/// driver's watchdog ends a long dispatch, so a search walks the neurons in
+/// ranges, one dispatch each, carrying each query's best two from range to
+/// range.
+const ITERATIONS: usize = 32_768;
+
+/// Neurons one batched dispatch covers: its loops run about
+/// `p + 33 * ceil(p / 64) + 40` iterations per tile of 32 neurons.
+fn batch_span(p: usize) -> usize {
+    let per_tile = p + 33 * p.div_ceil(64) + 40;
+    (ITERATIONS / per_tile).max(1) * 32
+}
+
+/// Neurons of each session's network one ragged dispatch covers (about
+/// `p + 2` iterations each).
+fn ragged_span(p: usize) -> usize {
+    (ITERATIONS / (p + 2)).max(1)
 }
 
 /// Query buffers sized for one dispatch, reused between searches.
@@ -382,7 +422,9 @@ impl GpuIndex {
             )));
         }
         let p = layout.len();
-        let capacity = capacity.max(neurons);
+        // Room to grow, as far as one binding allows.
+        let fit = (gpu.max_binding() / (p.max(1) as u64 * 4)) as usize;
+        let capacity = capacity.min(fit).max(neurons);
         gpu.fits("the network's weights", (capacity * p * 4) as u64)?;
         let prepared = layout
             .prepare(weights)
@@ -457,7 +499,8 @@ impl GpuIndex {
     pub fn push(&mut self, raw: &[f32]) -> Result<(), GpuError> {
         if self.neurons == self.capacity {
             let p = self.layout.len() as u64;
-            let capacity = self.capacity * 2;
+            let fit = (self.gpu.max_binding() / (p.max(1) * 4)) as usize;
+            let capacity = (self.capacity * 2).min(fit).max(self.capacity + 1);
             self.gpu
                 .fits("the network's weights", capacity as u64 * p * 4)?;
             let bigger = self.gpu.storage(
@@ -514,17 +557,17 @@ impl GpuIndex {
             let Some(scratch) = self.scratch.as_ref() else {
                 unreachable!("scratch buffers are made above");
             };
-            let params = [
-                p as u32,
-                self.neurons as u32,
-                n as u32,
-                u32::from(self.layout.squared()),
-            ];
-            gpu.queue
-                .write_buffer(&self.params, 0, bytemuck::cast_slice(&params));
             gpu.queue
                 .write_buffer(&scratch.queries, 0, bytemuck::cast_slice(part));
             self.uploaded += (part.len() * 4) as u64;
+            let span = batch_span(p);
+            let chunks: Vec<[u32; 4]> = (0..self.neurons)
+                .step_by(span)
+                .map(|first| {
+                    let end = (first + span).min(self.neurons);
+                    [p as u32, end as u32, n as u32, first as u32]
+                })
+                .collect();
             let groups = (n as u32).div_ceil(GROUP);
             out.extend(gpu.dispatch(
                 &gpu.batch,
@@ -534,10 +577,11 @@ impl GpuIndex {
                     &scratch.queries,
                     &scratch.results,
                 ],
+                &chunks,
                 groups,
                 n,
-                &scratch.results,
-                &scratch.readback,
+                self.layout.squared(),
+                scratch,
             )?);
         }
         Ok(out)
@@ -653,14 +697,14 @@ impl RaggedIndex {
             q.write_buffer(&self.counts_buffer, 0, bytemuck::cast_slice(&self.counts));
             self.counts_dirty = false;
         }
-        let params = [
-            self.layout.len() as u32,
-            sessions as u32,
-            u32::from(self.layout.squared()),
-            0,
-        ];
-        q.write_buffer(&self.params, 0, bytemuck::cast_slice(&params));
         q.write_buffer(&self.scratch.queries, 0, bytemuck::cast_slice(&prepared));
+        let p = self.layout.len();
+        let span = ragged_span(p);
+        let longest = self.counts.iter().copied().max().unwrap_or(0) as usize;
+        let chunks: Vec<[u32; 4]> = (0..longest)
+            .step_by(span)
+            .map(|first| [p as u32, sessions as u32, first as u32, span as u32])
+            .collect();
         let groups = (sessions as u32).div_ceil(GROUP);
         self.gpu.dispatch(
             &self.gpu.ragged,
@@ -672,10 +716,11 @@ impl RaggedIndex {
                 &self.counts_buffer,
                 &self.scratch.results,
             ],
+            &chunks,
             groups,
             sessions,
-            &self.scratch.results,
-            &self.scratch.readback,
+            self.layout.squared(),
+            &self.scratch,
         )
     }
 }

@@ -14,7 +14,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-use affcore_components::gwr::bulk::{BatchPlan, BmuSearch, BulkStats, train_batched};
+use affcore_components::gwr::bulk::{BatchPlan, BmuSearch, BulkStats, Progress, train_batched};
 use affcore_components::gwr::{
     GwrParams, Network, ParamBase, ParamOverrides, Samples, TrainConfig, Winners,
 };
@@ -157,6 +157,18 @@ pub struct LargeGwrResults {
     pub training: TrainingResult,
     /// Every back-end that labelled, the chosen one first.
     pub backends: Vec<BackendResult>,
+    /// Back-ends that could have been compared but failed.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub skipped: Vec<Skipped>,
+}
+
+/// A compared back-end that failed, and why.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Skipped {
+    /// `cpu` or `wgpu`.
+    pub name: String,
+    /// The error.
+    pub reason: String,
 }
 
 /// A back-end ready to train and label.
@@ -198,12 +210,21 @@ impl Engine {
         data: &Samples<f32>,
         config: &TrainConfig,
         plan: BatchPlan,
+        progress: bool,
     ) -> Result<(Network<f32>, BulkStats)> {
-        let (net, _, stats) = match self {
-            Engine::Cpu(s) => train_batched(params, 0, data, config, plan, s, |_, _| {})?,
-            #[cfg(feature = "wgpu")]
-            Engine::Gpu(s) => train_batched(params, 0, data, config, plan, s, |_, _| {})?,
+        let bar = crate::progress::bar(progress, "steps");
+        bar.set_length((data.len() * config.epochs) as u64);
+        let show = |p: Progress<'_>| {
+            if let Progress::Steps(n) = p {
+                bar.set_position(n);
+            }
         };
+        let (net, _, stats) = match self {
+            Engine::Cpu(s) => train_batched(params, 0, data, config, plan, s, show)?,
+            #[cfg(feature = "wgpu")]
+            Engine::Gpu(s) => train_batched(params, 0, data, config, plan, s, show)?,
+        };
+        bar.finish_and_clear();
         Ok((net, stats))
     }
 }
@@ -243,6 +264,7 @@ pub fn run_large_gwr(
     seed: u64,
     backend: BackendChoice,
     out: &Path,
+    progress: bool,
 ) -> Result<(LargeGwrResults, String)> {
     if spec.samples < 2 || spec.neurons < 2 || spec.queries == 0 || spec.block == 0 {
         bail!(
@@ -338,7 +360,7 @@ pub fn run_large_gwr(
         ..TrainConfig::default()
     };
     let started = Instant::now();
-    let (net, stats) = primary.train(params, &data, &config, spec.batch)?;
+    let (net, stats) = primary.train(params, &data, &config, spec.batch, progress)?;
     let train_seconds = started.elapsed().as_secs_f64();
     drop(data);
     let training = TrainingResult {
@@ -364,6 +386,8 @@ pub fn run_large_gwr(
     let mut hits = vec![false; net.len()];
     let mut distance = 0.0f64;
     let mut primary_seconds = 0.0;
+    let bar = crate::progress::bar(progress, "queries");
+    bar.set_length(spec.queries as u64);
     for block in 0..blocks {
         let q = query_block(&space, spec, seed, block);
         let t = Instant::now();
@@ -373,12 +397,14 @@ pub fn run_large_gwr(
             hits[w.b as usize] = true;
             distance += f64::from(w.d_b);
         }
+        bar.inc(found.len() as u64);
         let start = block * spec.block;
         if start < compare {
             let take = (compare - start).min(found.len());
             primary_bmus.extend(found[..take].iter().map(|w| w.b));
         }
     }
+    bar.finish_and_clear();
     let throughput = |name: &str, adapter: String, queries: usize, seconds: f64| BackendResult {
         name: name.to_owned(),
         adapter,
@@ -414,10 +440,22 @@ pub fn run_large_gwr(
     } else if gpu.is_some() && backend == BackendChoice::Auto {
         others.push(make(true));
     }
+    let mut skipped = Vec::new();
     for mut engine in others {
-        engine.load(&net)?;
+        // A back-end that is only compared cannot fail the run: it is
+        // reported as skipped, with the reason.
         let t = Instant::now();
-        let found = engine.search(sample)?;
+        let found = match engine.load(&net).and_then(|()| engine.search(sample)) {
+            Ok(found) => found,
+            Err(e) => {
+                eprintln!("warning: the {} back-end was skipped: {e:#}", engine.name());
+                skipped.push(Skipped {
+                    name: engine.name().to_owned(),
+                    reason: format!("{e:#}"),
+                });
+                continue;
+            }
+        };
         let seconds = t.elapsed().as_secs_f64();
         bmus[usize::from(engine.name() == "wgpu")] = Some(found.iter().map(|w| w.b).collect());
         backends.push(throughput(
@@ -442,6 +480,7 @@ pub fn run_large_gwr(
         neurons_hit: hits.iter().filter(|&&h| h).count() as f64 / net.len() as f64,
         training,
         backends,
+        skipped,
     };
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
@@ -497,6 +536,9 @@ pub fn report_section(r: &LargeGwrResults) -> String {
             b.gflops,
             b.bmu_agreement_with_cpu
         );
+    }
+    for k in &r.skipped {
+        let _ = writeln!(md, "\nSkipped: {} ({}).", k.name, k.reason);
     }
     md.push_str(
         "\nGFLOP/s counts 2 x dim operations per query-neuron pair. A back-end other than \

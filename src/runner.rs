@@ -436,8 +436,14 @@ fn run_typed<F: Real>(
         Some(spec) if options.shard.is_none() => {
             let backend = options.backend.unwrap_or(spec.backend);
             Some(
-                crate::large_gwr::run_large_gwr(spec, seed, backend, &folder("large-gwr"))
-                    .with_context(|| format!("{}: section `large-gwr`", loaded.source.display()))?,
+                crate::large_gwr::run_large_gwr(
+                    spec,
+                    seed,
+                    backend,
+                    &folder("large-gwr"),
+                    options.progress,
+                )
+                .with_context(|| format!("{}: section `large-gwr`", loaded.source.display()))?,
             )
         }
         _ => None,

@@ -163,7 +163,7 @@ fn batched_training_equals_sequential_training() {
         ] {
             let mut search = CpuSearch::default();
             let (got, epochs, stats) =
-                train_batched(params, 0, &data, &config, plan, &mut search, |_, _| {})
+                train_batched(params, 0, &data, &config, plan, &mut search, |_| {})
                     .expect("batched");
             let what = format!("{preset:?} {plan:?} {stats:?}");
             assert!(stats.batched > 1000, "{what}");
@@ -189,7 +189,59 @@ fn batched_training_equals_sequential_training() {
         &TrainConfig::default(),
         BatchPlan::default(),
         &mut CpuSearch::default(),
-        |_, _| {},
+        |_| {},
     );
     assert!(matches!(refused, Err(BulkError::Contexts(2))));
+}
+
+/// 20,000 neurons and 600 queries of the synthetic affect features: dense,
+/// far from the origin, where a dot-product form cancels and a partial
+/// search is caught at once.
+pub fn dense_features() -> (Vec<f32>, Vec<f32>) {
+    use affcore_components::perception::{FeatureSpace, labelled_features};
+    let space = FeatureSpace::new(11);
+    let (w, _) = labelled_features(&space, 0, 24, 20_000, 5);
+    let (q, _) = labelled_features(&space, 100, 24, 600, 6);
+    let f32s = |v: Vec<f64>| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+    (f32s(w), f32s(q))
+}
+
+/// Asserts that every query's BMU in `got` is the direct search's.
+pub fn assert_direct_bmus(got: &[affcore_components::gwr::Winners<f32>], w: &[f32], q: &[f32]) {
+    use affcore_components::perception::FEATURE_DIM;
+    let wrong: Vec<String> = got
+        .iter()
+        .enumerate()
+        .filter_map(|(i, g)| {
+            let x = &q[i * FEATURE_DIM..(i + 1) * FEATURE_DIM];
+            let want = winners(w, FEATURE_DIM, x, &[1.0], Distance::WeightedSumNorm);
+            (g.b != want.b).then(|| {
+                format!(
+                    "query {i}: {} ({}) for {} ({})",
+                    g.b, g.d_b, want.b, want.d_b
+                )
+            })
+        })
+        .collect();
+    assert!(
+        wrong.is_empty(),
+        "{} of {} differ: {:?}",
+        wrong.len(),
+        got.len(),
+        &wrong[..wrong.len().min(5)]
+    );
+}
+
+/// On the synthetic affect features the batched search finds the direct
+/// search's winners: the dot-product form's cancellation must not pick
+/// other candidates.
+#[test]
+fn batched_winners_match_on_dense_offset_features() {
+    use affcore_components::perception::FEATURE_DIM;
+    let (w, q) = dense_features();
+    let index = BatchIndex::new(&w, FEATURE_DIM, &[1.0], Distance::WeightedSumNorm).expect("index");
+    let got = index
+        .search(&index.prepare(&q).expect("queries"))
+        .expect("search");
+    assert_direct_bmus(&got, &w, &q);
 }

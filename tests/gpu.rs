@@ -217,9 +217,72 @@ fn batched_training_on_the_gpu_equals_sequential_training() {
     };
     let mut search = GpuSearch::new(gpu, 16);
     let (got, _, stats) =
-        train_batched(params, 0, &data, &config, plan, &mut search, |_, _| {}).expect("batched");
+        train_batched(params, 0, &data, &config, plan, &mut search, |_| {}).expect("batched");
     assert!(stats.batched > 1000, "{stats:?}");
     assert_eq!(got.weights(), want.weights());
     assert_eq!(got.edges(), want.edges());
     assert_eq!(got.habituation(), want.habituation());
+}
+
+/// The same on the synthetic affect features (20,000 neurons: several
+/// dispatch ranges).
+#[test]
+fn gpu_winners_match_on_dense_offset_features() {
+    use affcore_components::perception::FEATURE_DIM;
+    let Some(gpu) = gpu() else { return };
+    let (w, q) = crate::batch::dense_features();
+    let layout = Layout::new(FEATURE_DIM, &[1.0], Distance::WeightedSumNorm).expect("layout");
+    let mut index = GpuIndex::new(gpu, layout, &w, 20_000).expect("index");
+    let got = index.search(&q).expect("search");
+    crate::batch::assert_direct_bmus(&got, &w, &q);
+}
+
+/// Networks longer than one dispatch's range are searched to their last
+/// neuron (a driver's loop limit once cut the search short), in the batched
+/// and the ragged search, with ragged networks ending in different ranges.
+#[test]
+fn networks_longer_than_one_dispatch_are_searched_in_full() {
+    let Some(gpu) = gpu() else { return };
+    let mut rng = ChaCha8Rng::seed_from_u64(35);
+    let dim = 200;
+    let layout = Layout::new(dim, &[1.0], Distance::WeightedSumNorm).expect("layout");
+    for n in [6000usize, 20_000] {
+        let w = random(n * dim, &mut rng);
+        let mut index = GpuIndex::new(Arc::clone(&gpu), layout.clone(), &w, n).expect("index");
+        let picks = [0, n / 2, n - 33, n - 1];
+        let q: Vec<f32> = picks
+            .iter()
+            .flat_map(|&p| w[p * dim..(p + 1) * dim].iter().copied())
+            .collect();
+        let got = index.search(&q).expect("search");
+        let found: Vec<(u32, f32)> = got.iter().map(|g| (g.b, g.d_b)).collect();
+        let want: Vec<(u32, f32)> = picks.iter().map(|&p| (p as u32, 0.0)).collect();
+        assert_eq!(found, want, "{n} neurons");
+    }
+    let sizes = [2usize, 400, 5000, 163];
+    let mut ragged = RaggedIndex::new(Arc::clone(&gpu), layout, sizes.len(), 5000).expect("ragged");
+    let mut q = Vec::new();
+    let mut nets = Vec::new();
+    for (i, &n) in sizes.iter().enumerate() {
+        let w = random(n * dim, &mut rng);
+        ragged.set_network(i, &w).expect("set");
+        q.extend_from_slice(&w[(n - 1) * dim..n * dim]);
+        nets.push(w);
+    }
+    let got = ragged.search(&q).expect("search");
+    for (i, (g, &n)) in got.iter().zip(&sizes).enumerate() {
+        assert_eq!(
+            (g.b, g.d_b),
+            ((n - 1) as u32, 0.0),
+            "network {i} of {n} neurons"
+        );
+        let want = winners(
+            &nets[i],
+            dim,
+            &q[i * dim..(i + 1) * dim],
+            &[1.0],
+            Distance::WeightedSumNorm,
+        );
+        agree(g, &want, &format!("network {i}"));
+    }
 }

@@ -88,6 +88,15 @@ impl<E: std::error::Error + 'static> From<GwrError> for BulkError<E> {
     }
 }
 
+/// What [`train_batched`] reports while it runs.
+#[derive(Debug)]
+pub enum Progress<'a> {
+    /// Steps taken so far (after each batch).
+    Steps(u64),
+    /// An epoch ended (after its end-of-epoch pass).
+    Epoch(&'a EpochStats, &'a Network<f32>),
+}
+
 /// A trained network, its epochs and what the batching did.
 pub type BulkTrained = (Network<f32>, Vec<EpochStats>, BulkStats);
 
@@ -233,7 +242,7 @@ pub fn train_batched<S: BmuSearch>(
     config: &TrainConfig,
     plan: BatchPlan,
     search: &mut S,
-    mut on_epoch: impl FnMut(&EpochStats, &Network<f32>),
+    mut on_progress: impl FnMut(Progress<'_>),
 ) -> Result<BulkTrained, BulkError<S::Error>> {
     if params.contexts != 0 {
         return Err(BulkError::Contexts(params.contexts));
@@ -315,10 +324,11 @@ pub fn train_batched<S: BmuSearch>(
             }
             pending = (!track.removed).then_some(track.touched);
             at += part.len();
+            on_progress(Progress::Steps(stats.steps));
         }
         let epoch_stats =
             finish_epoch(&mut net, epoch, config.epochs, distance / data.len() as f64);
-        on_epoch(&epoch_stats, &net);
+        on_progress(Progress::Epoch(&epoch_stats, &net));
         history.push(epoch_stats);
     }
     Ok((net, history, stats))
