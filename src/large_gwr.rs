@@ -444,8 +444,15 @@ pub fn run_large_gwr(
     for mut engine in others {
         // A back-end that is only compared cannot fail the run: it is
         // reported as skipped, with the reason.
-        let t = Instant::now();
-        let found = match engine.load(&net).and_then(|()| engine.search(sample)) {
+        // The upload is not timed, as for the chosen back-end.
+        let mut seconds = 0.0;
+        let timed = engine.load(&net).and_then(|()| {
+            let t = Instant::now();
+            let found = engine.search(sample);
+            seconds = t.elapsed().as_secs_f64();
+            found
+        });
+        let found = match timed {
             Ok(found) => found,
             Err(e) => {
                 eprintln!("warning: the {} back-end was skipped: {e:#}", engine.name());
@@ -456,7 +463,6 @@ pub fn run_large_gwr(
                 continue;
             }
         };
-        let seconds = t.elapsed().as_secs_f64();
         bmus[usize::from(engine.name() == "wgpu")] = Some(found.iter().map(|w| w.b).collect());
         backends.push(throughput(
             engine.name(),
