@@ -15,6 +15,7 @@ pub mod decay;
 #[cfg(feature = "ecs")]
 pub mod ecs;
 pub mod gwr;
+pub mod media;
 pub mod memory;
 pub mod mood;
 pub mod negotiation;

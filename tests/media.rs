@@ -1,0 +1,197 @@
+//! The MCCNN's front ends: mono mixing, resampling, the 64 x 65 log-Mel
+//! spectrogram of a 500 ms chunk, and the 64 x 64 greyscale mean face.
+
+use affcore_components::media::{
+    CHUNK_SAMPLES, FACE_SIDE, FRAMES, Frame, MEL_BINS, MelSpectrogram, SAMPLE_RATE, face_image,
+    mean_faces, mix_to_mono, resample,
+};
+
+fn tone(freq: f64, rate: u32, seconds: f64, amplitude: f32) -> Vec<f32> {
+    let n = (f64::from(rate) * seconds) as usize;
+    (0..n)
+        .map(|i| {
+            amplitude * (std::f64::consts::TAU * freq * i as f64 / f64::from(rate)).sin() as f32
+        })
+        .collect()
+}
+
+fn rms(x: &[f32]) -> f32 {
+    (x.iter().map(|v| v * v).sum::<f32>() / x.len() as f32).sqrt()
+}
+
+/// The largest difference of 1 s at 16 kHz from a 440 Hz tone of
+/// amplitude 0.5, away from the edges.
+fn error_from_tone(x: &[f32]) -> f32 {
+    let want = tone(440.0, SAMPLE_RATE, 1.0, 0.5);
+    x[400..15_600]
+        .iter()
+        .zip(&want[400..15_600])
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max)
+}
+
+#[test]
+fn channels_are_mixed_to_mono() {
+    assert_eq!(mix_to_mono(&[1.0, 3.0, -2.0, 2.0], 2), vec![2.0, 0.0]);
+    assert_eq!(mix_to_mono(&[0.5, 0.25], 1), vec![0.5, 0.25]);
+}
+
+#[test]
+fn resampling_keeps_a_tone_and_removes_what_lies_above_nyquist() {
+    for from in [44_100u32, 48_000, 8_000, 22_050] {
+        let x = tone(440.0, from, 1.0, 0.5);
+        let y = resample(&x, from, SAMPLE_RATE);
+        assert_eq!(y.len(), SAMPLE_RATE as usize, "from {from} Hz");
+        // Away from the edges, within 1 % of the amplitude.
+        let worst = error_from_tone(&y);
+        assert!(worst < 0.005, "from {from} Hz: worst error {worst}");
+    }
+    // A 12 kHz tone cannot exist at 16 kHz: the low-pass removes it.
+    let high = resample(&tone(12_000.0, 48_000, 0.5, 0.5), 48_000, SAMPLE_RATE);
+    assert!(rms(&high[400..7_600]) < 0.01, "{}", rms(&high[400..7_600]));
+    assert_eq!(resample(&[1.0, 2.0], 16_000, 16_000), vec![1.0, 2.0]);
+}
+
+#[test]
+fn a_tone_lights_its_mel_bin_and_silence_is_the_floor() {
+    let mel = MelSpectrogram::new();
+    let silence = mel.chunk(&[0.0; CHUNK_SAMPLES]);
+    assert_eq!(silence.len(), MEL_BINS * FRAMES);
+    let floor = (1e-6f32).ln();
+    assert!(silence.iter().all(|&v| (v - floor).abs() < 1e-6));
+    let mean_row =
+        |s: &[f32], m: usize| s[m * FRAMES..(m + 1) * FRAMES].iter().sum::<f32>() / FRAMES as f32;
+    let mut peaks = Vec::new();
+    for freq in [300.0, 1_000.0, 4_000.0] {
+        let s = mel.chunk(&tone(freq, SAMPLE_RATE, 0.5, 0.3));
+        let peak = (0..MEL_BINS)
+            .max_by(|&a, &b| mean_row(&s, a).total_cmp(&mean_row(&s, b)))
+            .expect("bins");
+        peaks.push(peak);
+    }
+    assert!(peaks[0] < peaks[1] && peaks[1] < peaks[2], "{peaks:?}");
+    // Louder is more energy in the same bin; a short chunk is padded.
+    let quiet = mel.chunk(&tone(1_000.0, SAMPLE_RATE, 0.5, 0.03));
+    let loud = mel.chunk(&tone(1_000.0, SAMPLE_RATE, 0.5, 0.3));
+    assert!(mean_row(&loud, peaks[1]) > mean_row(&quiet, peaks[1]) + 4.0);
+    assert_eq!(mel.chunk(&[0.1; 100]).len(), MEL_BINS * FRAMES);
+    // 1.3 s: two whole chunks and a 300 ms one (kept); 1.1 s: the 100 ms tail is dropped.
+    assert_eq!(mel.chunks(&vec![0.0; 20_800]).len(), 3);
+    assert_eq!(mel.chunks(&vec![0.0; 17_600]).len(), 2);
+}
+
+#[test]
+fn faces_become_64_by_64_grey_and_are_averaged_in_twelves() {
+    // A uniform RGB frame: BT.601 luma.
+    let rgb = Frame {
+        width: 100,
+        height: 80,
+        channels: 3,
+        pixels: [200u8, 100, 50].repeat(8000),
+    };
+    let grey = face_image(&rgb);
+    assert_eq!(grey.len(), FACE_SIDE * FACE_SIDE);
+    let want = (0.299 * 200.0 + 0.587 * 100.0 + 0.114 * 50.0) / 255.0;
+    assert!(grey.iter().all(|&v| (v - want).abs() < 1e-5));
+    // A 128 x 128 checkerboard of single pixels averages to grey.
+    let checker: Vec<u8> = (0..128 * 128)
+        .map(|i| if (i % 128 + i / 128) % 2 == 0 { 255 } else { 0 })
+        .collect();
+    let small = face_image(&Frame {
+        width: 128,
+        height: 128,
+        channels: 1,
+        pixels: checker,
+    });
+    assert!(small.iter().all(|&v| (v - 0.5).abs() < 1e-5));
+    // A 64 x 64 grey frame passes unchanged; alpha is ignored.
+    let ramp: Vec<u8> = (0..64 * 64).flat_map(|i| [(i % 256) as u8, 7]).collect();
+    let same = face_image(&Frame {
+        width: 64,
+        height: 64,
+        channels: 2,
+        pixels: ramp,
+    });
+    for (i, v) in same.iter().enumerate() {
+        assert!((v - (i % 256) as f32 / 255.0).abs() < 1e-6);
+    }
+    let frames: Vec<Vec<f32>> = (0..30)
+        .map(|i| vec![i as f32; FACE_SIDE * FACE_SIDE])
+        .collect();
+    let means = mean_faces(&frames);
+    assert_eq!(means.len(), 3, "12 + 12 + a group of 6 (half) is kept");
+    assert!((means[0][0] - 5.5).abs() < 1e-6 && (means[2][0] - 26.5).abs() < 1e-6);
+    assert_eq!(
+        mean_faces(&frames[..17]).len(),
+        1,
+        "a group of 5 is dropped"
+    );
+}
+
+#[test]
+fn wav_files_of_any_rate_depth_and_channels_become_16_khz_mono() {
+    let dir = crate::common::temp_dir("media-wav");
+    let cases: [(u32, u16, u16, hound::SampleFormat); 3] = [
+        (44_100, 2, 16, hound::SampleFormat::Int),
+        (8_000, 1, 24, hound::SampleFormat::Int),
+        (48_000, 3, 32, hound::SampleFormat::Float),
+    ];
+    for (rate, channels, bits, format) in cases {
+        let path = dir.join(format!("tone-{rate}-{channels}-{bits}.wav"));
+        let spec = hound::WavSpec {
+            channels,
+            sample_rate: rate,
+            bits_per_sample: bits,
+            sample_format: format,
+        };
+        let mut w = hound::WavWriter::create(&path, spec).expect("writer");
+        for v in tone(440.0, rate, 1.0, 0.5) {
+            for _ in 0..channels {
+                match format {
+                    hound::SampleFormat::Float => w.write_sample(v).expect("sample"),
+                    hound::SampleFormat::Int => {
+                        let scale = 2f32.powi(i32::from(bits) - 1);
+                        w.write_sample((v * scale) as i32).expect("sample")
+                    }
+                }
+            }
+        }
+        w.finalize().expect("finalize");
+        let x = affcore::media::read_wav(&path).expect("reads");
+        assert_eq!(x.len(), 16_000, "{}", path.display());
+        let worst = error_from_tone(&x);
+        assert!(worst < 0.006, "{}: {worst}", path.display());
+    }
+    let bad = dir.join("broken.wav");
+    std::fs::write(&bad, b"RIFF\x10\x00\x00\x00WAVEjunk").expect("writes");
+    let err = format!("{:#}", affcore::media::read_wav(&bad).expect_err("refused"));
+    assert!(err.contains("broken.wav"), "{err}");
+}
+
+#[test]
+fn a_folder_of_frames_becomes_mean_faces() {
+    let dir = crate::common::temp_dir("media-frames");
+    for i in 0..24u8 {
+        let value = if i < 12 { 40 } else { 200 };
+        let img = image::RgbImage::from_pixel(96, 96, image::Rgb([value, value, value]));
+        img.save(dir.join(format!("frame-{i:03}.png")))
+            .expect("saves");
+    }
+    std::fs::write(dir.join("notes.txt"), "not a frame").expect("writes");
+    let faces = affcore::media::read_mean_faces(&dir).expect("reads");
+    assert_eq!(faces.len(), 2);
+    assert!(faces[0].iter().all(|&v| (v - 40.0 / 255.0).abs() < 1e-5));
+    assert!(faces[1].iter().all(|&v| (v - 200.0 / 255.0).abs() < 1e-5));
+    std::fs::write(dir.join("frame-999.png"), b"\x89PNG broken").expect("writes");
+    let err = format!(
+        "{:#}",
+        affcore::media::read_mean_faces(&dir).expect_err("refused")
+    );
+    assert!(err.contains("frame-999.png"), "{err}");
+    let empty = crate::common::temp_dir("media-empty");
+    let err = format!(
+        "{:#}",
+        affcore::media::read_mean_faces(&empty).expect_err("refused")
+    );
+    assert!(err.contains("no PNG or JPEG"), "{err}");
+}
