@@ -75,6 +75,32 @@ enum Command {
     /// GWR tools.
     #[command(subcommand)]
     Gwr(Box<GwrCommand>),
+    /// The MCCNN's data.
+    #[command(subcommand)]
+    Mccnn(MccnnCommand),
+}
+
+#[derive(Subcommand)]
+enum MccnnCommand {
+    /// Write generated audio-visual clips with arousal-valence labels
+    /// (WAV audio, PNG face frames, labels.csv).
+    Synth {
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Clips.
+        #[arg(long, default_value_t = 200)]
+        clips: usize,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Synthetic actors (clips go to them in turn).
+        #[arg(long, default_value_t = 10)]
+        actors: u64,
+        /// Seconds per clip.
+        #[arg(long, default_value_t = 2.0)]
+        seconds: f64,
+    },
 }
 
 #[derive(Subcommand)]
@@ -424,6 +450,23 @@ fn main_result() -> Result<()> {
                     planned.len()
                 );
             }
+        }
+        Command::Mccnn(MccnnCommand::Synth {
+            out,
+            clips,
+            seed,
+            actors,
+            seconds,
+        }) => {
+            threads::init_threads(None);
+            let summary = affcore::media::write_synthetic(&out, clips, seed, actors, seconds)?;
+            println!(
+                "wrote {} clips of {} s by {} actors; labels in {}",
+                summary.clips,
+                summary.seconds,
+                summary.actors,
+                summary.labels.display()
+            );
         }
         Command::Gwr(gwr) => match *gwr {
             GwrCommand::Train(args) => {

@@ -87,3 +87,95 @@ pub fn read_mean_faces(dir: &Path) -> Result<Vec<Vec<f32>>> {
         .collect::<Result<Vec<_>>>()?;
     Ok(mean_faces(&faces))
 }
+
+/// What `affcore mccnn synth` wrote.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SynthSummary {
+    /// Clips written.
+    pub clips: usize,
+    /// Actors they were spread over.
+    pub actors: u64,
+    /// Seconds per clip.
+    pub seconds: f64,
+    /// The labels file.
+    pub labels: PathBuf,
+}
+
+/// Writes `clips` generated clips into `out` as a user's data would look:
+/// `clips/clip-NNNN/audio.wav` (22,050 Hz, 16-bit mono),
+/// `clips/clip-NNNN/frames/frame-NNN.png` (96 x 96 grey, 25 fps) and
+/// `labels.csv` (`clip,actor,arousal,valence,audio,frames`, paths relative
+/// to `out`). Every clip draws from its own seed, so the files are the same
+/// for any thread count.
+pub fn write_synthetic(
+    out: &Path,
+    clips: usize,
+    seed: u64,
+    actors: u64,
+    seconds: f64,
+) -> Result<SynthSummary> {
+    use affcore_components::media_synth::{
+        AUDIO_RATE, Actor, FPS, FRAME_SIDE, clip_labels, clip_rng, face_frame, voice,
+    };
+    use rayon::prelude::*;
+    if clips == 0 || actors == 0 || !(0.5..=600.0).contains(&seconds) {
+        bail!(
+            "--clips ({clips}) and --actors ({actors}) must be at least 1 and --seconds ({seconds}) 0.5 to 600"
+        );
+    }
+    let labels = clip_labels(seed, clips, actors);
+    let cast: Vec<Actor> = (0..actors).map(|a| Actor::new(seed, a)).collect();
+    labels.par_iter().try_for_each(|l| -> Result<()> {
+        let dir = out.join("clips").join(format!("clip-{:04}", l.clip));
+        let frames_dir = dir.join("frames");
+        std::fs::create_dir_all(&frames_dir)
+            .with_context(|| format!("{}: cannot create", frames_dir.display()))?;
+        let actor = &cast[l.actor as usize];
+        let mut rng = clip_rng(seed, l.clip);
+        let audio = voice(actor, l.arousal, l.valence, seconds, &mut rng);
+        let wav = dir.join("audio.wav");
+        let spec = hound::WavSpec {
+            channels: 1,
+            sample_rate: AUDIO_RATE,
+            bits_per_sample: 16,
+            sample_format: hound::SampleFormat::Int,
+        };
+        let mut writer = hound::WavWriter::create(&wav, spec)
+            .with_context(|| format!("{}: cannot write", wav.display()))?;
+        for v in audio {
+            writer
+                .write_sample((v.clamp(-1.0, 1.0) * 32_767.0) as i16)
+                .with_context(|| format!("{}: cannot write", wav.display()))?;
+        }
+        writer
+            .finalize()
+            .with_context(|| format!("{}: cannot write", wav.display()))?;
+        let frames = (seconds * f64::from(FPS)).round() as usize;
+        for t in 0..frames {
+            let pixels = face_frame(actor, l.arousal, l.valence, t, &mut rng);
+            let path = frames_dir.join(format!("frame-{t:03}.png"));
+            image::GrayImage::from_raw(FRAME_SIDE as u32, FRAME_SIDE as u32, pixels)
+                .context("a frame of the wrong size")?
+                .save(&path)
+                .with_context(|| format!("{}: cannot write", path.display()))?;
+        }
+        Ok(())
+    })?;
+    let mut csv = String::from("clip,actor,arousal,valence,audio,frames\n");
+    for l in &labels {
+        let dir = format!("clips/clip-{:04}", l.clip);
+        csv.push_str(&format!(
+            "{},{},{:.6},{:.6},{dir}/audio.wav,{dir}/frames\n",
+            l.clip, l.actor, l.arousal, l.valence
+        ));
+    }
+    let path = out.join("labels.csv");
+    crate::output::write_atomic(&path, csv.as_bytes())
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    Ok(SynthSummary {
+        clips,
+        actors,
+        seconds,
+        labels: path,
+    })
+}

@@ -195,3 +195,73 @@ fn a_folder_of_frames_becomes_mean_faces() {
     );
     assert!(err.contains("no PNG or JPEG"), "{err}");
 }
+
+/// `affcore mccnn synth` writes clips a user's data would look like, the
+/// same every time, whose voices carry arousal and faces valence.
+#[test]
+fn generated_clips_carry_their_labels() {
+    let dir = crate::common::temp_dir("media-synth");
+    for out in ["a", "b"] {
+        crate::cli::ok(&crate::cli::affcore(
+            &[
+                "mccnn", "synth", "--out", out, "--clips", "16", "--seed", "4", "--actors", "4",
+            ],
+            &dir,
+        ));
+    }
+    let labels = std::fs::read_to_string(dir.join("a/labels.csv")).expect("labels");
+    assert_eq!(
+        labels,
+        std::fs::read_to_string(dir.join("b/labels.csv")).expect("labels")
+    );
+    let wav = |o: &str| std::fs::read(dir.join(o).join("clips/clip-0007/audio.wav")).expect("wav");
+    assert_eq!(wav("a"), wav("b"), "the same seed writes the same audio");
+    let mel = MelSpectrogram::new();
+    let (mut arousal, mut energy, mut valence, mut smile) = (vec![], vec![], vec![], vec![]);
+    for line in labels.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        assert_eq!(f.len(), 6, "{line}");
+        let audio = affcore::media::read_wav(&dir.join("a").join(f[4])).expect("audio");
+        let chunks = mel.chunks(&audio);
+        assert_eq!(chunks.len(), 4, "2 s are four 500 ms chunks");
+        let faces = affcore::media::read_mean_faces(&dir.join("a").join(f[5])).expect("faces");
+        assert_eq!(faces.len(), 4, "50 frames are four mean faces of 12");
+        arousal.push(f[2].parse::<f64>().expect("arousal"));
+        valence.push(f[3].parse::<f64>().expect("valence"));
+        // Loudness (the spectrogram's energy also follows pitch and
+        // brightness, through the pre-emphasis).
+        energy.push(f64::from(rms(&audio)));
+        // The mouth's centre sits lower (a smile) with valence: the dark
+        // rows of the lower face's middle column, weighted by height.
+        let face = &faces[0];
+        let (mut weight, mut dark) = (0.0, 0.0);
+        for y in 36..60 {
+            let d = 1.0 - f64::from(face[y * FACE_SIDE + FACE_SIDE / 2]);
+            weight += d * y as f64;
+            dark += d;
+        }
+        smile.push(weight / dark);
+    }
+    let r = |a: &[f64], b: &[f64]| {
+        let (ma, mb) = (
+            a.iter().sum::<f64>() / a.len() as f64,
+            b.iter().sum::<f64>() / b.len() as f64,
+        );
+        let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+        let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
+        let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
+        cov / (va * vb).sqrt()
+    };
+    assert!(
+        r(&arousal, &energy) > 0.7,
+        "arousal-energy r = {}",
+        r(&arousal, &energy)
+    );
+    assert!(
+        r(&valence, &smile) > 0.5,
+        "valence-mouth r = {}",
+        r(&valence, &smile)
+    );
+    let bad = crate::cli::affcore(&["mccnn", "synth", "--out", "c", "--clips", "0"], &dir);
+    assert!(!bad.status.success());
+}

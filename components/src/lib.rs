@@ -16,6 +16,7 @@ pub mod decay;
 pub mod ecs;
 pub mod gwr;
 pub mod media;
+pub mod media_synth;
 pub mod memory;
 pub mod mood;
 pub mod negotiation;
