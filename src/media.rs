@@ -179,3 +179,108 @@ pub fn write_synthetic(
         labels: path,
     })
 }
+
+/// One clip of a RAVDESS-style folder.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct MediaClip {
+    /// The name without its modality field (`01-06-01-02-01-12`: vocal
+    /// channel, emotion, intensity, statement, repetition, actor).
+    pub name: String,
+    /// Its WAV file, if there is one.
+    pub audio: Option<PathBuf>,
+    /// Its folder of face frames, if there is one.
+    pub frames: Option<PathBuf>,
+    /// The actor (seventh field).
+    pub actor: u32,
+    /// The emotion category.
+    pub emotion: affcore_components::media_synth::Emotion,
+    /// 1 normal, 2 strong.
+    pub intensity: u32,
+    /// Arousal in [-1, 1] (the category's table value).
+    pub arousal: f64,
+    /// Valence in [-1, 1].
+    pub valence: f64,
+}
+
+/// The clips of a RAVDESS-style folder (searched to any depth): files
+/// `MM-VV-EE-II-SS-RR-AA.wav` (modality, vocal channel, emotion, intensity,
+/// statement, repetition, actor; two digits each) and folders of face
+/// frames named the same way (pre-extracted from the videos), joined by
+/// every field but the modality (audio-only and video files of one
+/// performance differ only there), in name order. Names of
+/// another shape are not clips and are skipped; a clip name with an unknown
+/// emotion or intensity is an error that names the file and the field.
+pub fn ravdess_clips(dir: &Path) -> Result<Vec<MediaClip>> {
+    use affcore_components::media_synth::ravdess_label;
+    let mut found: std::collections::BTreeMap<String, MediaClip> = Default::default();
+    let mut pending = vec![dir.to_path_buf()];
+    while let Some(d) = pending.pop() {
+        let entries = std::fs::read_dir(&d)
+            .with_context(|| format!("{}: cannot read the folder", d.display()))?;
+        for entry in entries {
+            let path = entry
+                .with_context(|| format!("{}: cannot read the folder", d.display()))?
+                .path();
+            let is_dir = path.is_dir();
+            let stem = if is_dir {
+                path.file_name()
+            } else if path
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| e.eq_ignore_ascii_case("wav"))
+            {
+                path.file_stem()
+            } else {
+                None
+            };
+            let Some(stem) = stem.and_then(|s| s.to_str()) else {
+                continue;
+            };
+            let fields: Vec<&str> = stem.split('-').collect();
+            let numeric = fields.len() == 7
+                && fields
+                    .iter()
+                    .all(|f| f.len() == 2 && f.bytes().all(|b| b.is_ascii_digit()));
+            if !numeric {
+                if is_dir {
+                    pending.push(path);
+                }
+                continue;
+            }
+            let code = |i: usize| fields[i].parse::<u32>().unwrap_or(0);
+            let (emotion, intensity, actor) = (code(2), code(3), code(6));
+            let Some((category, arousal, valence)) = ravdess_label(emotion, intensity) else {
+                bail!(
+                    "{}: fields `emotion` = {:02} and `intensity` = {:02}: emotions are 01 to 08, \
+                     intensities 01 or 02 (neutral only 01)",
+                    path.display(),
+                    emotion,
+                    intensity
+                );
+            };
+            let key = fields[1..].join("-");
+            let clip = found.entry(key.clone()).or_insert_with(|| MediaClip {
+                name: key,
+                audio: None,
+                frames: None,
+                actor,
+                emotion: category,
+                intensity,
+                arousal,
+                valence,
+            });
+            if is_dir {
+                clip.frames = Some(path);
+            } else {
+                clip.audio = Some(path);
+            }
+        }
+    }
+    if found.is_empty() {
+        bail!(
+            "{}: no RAVDESS-style clips (MM-VV-EE-II-SS-RR-AA.wav or frame folders)",
+            dir.display()
+        );
+    }
+    Ok(found.into_values().collect())
+}

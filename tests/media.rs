@@ -265,3 +265,69 @@ fn generated_clips_carry_their_labels() {
     let bad = crate::cli::affcore(&["mccnn", "synth", "--out", "c", "--clips", "0"], &dir);
     assert!(!bad.status.success());
 }
+
+/// A RAVDESS-style folder: clips found at any depth, audio and frame
+/// folders of one performance joined across modalities, labels from the
+/// documented table, other names skipped, bad codes named.
+#[test]
+fn a_ravdess_style_folder_is_read_with_its_labels() {
+    use affcore_components::media_synth::{Emotion, ravdess_label};
+    let dir = crate::common::temp_dir("media-ravdess");
+    let actor = dir.join("Actor_01");
+    std::fs::create_dir_all(actor.join("01-01-03-02-01-01-01")).expect("frames folder");
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: 48_000,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    for name in [
+        "03-01-03-02-01-01-01",
+        "03-01-01-01-02-02-01",
+        "03-01-04-01-01-01-01",
+    ] {
+        let mut w =
+            hound::WavWriter::create(actor.join(format!("{name}.wav")), spec).expect("writer");
+        for _ in 0..4800 {
+            w.write_sample(0i16).expect("sample");
+        }
+        w.finalize().expect("finalize");
+    }
+    std::fs::write(actor.join("README.txt"), "not a clip").expect("writes");
+    std::fs::write(actor.join("notes-01.wav"), "not a clip name").expect("writes");
+    let clips = affcore::media::ravdess_clips(&dir).expect("reads");
+    assert_eq!(clips.len(), 3, "{clips:?}");
+    let happy = clips
+        .iter()
+        .find(|c| c.emotion == Emotion::Happy)
+        .expect("happy");
+    assert!(
+        happy.audio.is_some() && happy.frames.is_some(),
+        "joined across modalities: {happy:?}"
+    );
+    assert_eq!((happy.intensity, happy.actor), (2, 1));
+    let (_, a, v) = ravdess_label(3, 2).expect("label");
+    assert_eq!((happy.arousal, happy.valence), (a, v));
+    assert!(
+        a > Emotion::Happy.arousal_valence().0,
+        "strong intensity is more aroused"
+    );
+    let sad = clips
+        .iter()
+        .find(|c| c.emotion == Emotion::Sad)
+        .expect("sad");
+    assert!(sad.arousal < 0.0 && sad.valence < 0.0 && sad.frames.is_none());
+    assert!(
+        ravdess_label(1, 2).is_none(),
+        "neutral has no strong intensity"
+    );
+    std::fs::write(actor.join("03-01-09-01-01-01-01.wav"), "").expect("writes");
+    let err = format!(
+        "{:#}",
+        affcore::media::ravdess_clips(&dir).expect_err("refused")
+    );
+    assert!(
+        err.contains("03-01-09-01-01-01-01.wav") && err.contains("emotion") && err.contains("09"),
+        "{err}"
+    );
+}

@@ -207,3 +207,81 @@ pub fn clip_labels(seed: u64, clips: usize, actors: u64) -> Vec<ClipLabel> {
 pub fn clip_rng(seed: u64, clip: usize) -> ChaCha8Rng {
     ChaCha8Rng::seed_from_u64(derive_seed(seed, &format!("clip-{clip}")))
 }
+
+/// A RAVDESS emotion category (the third field of its file names).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Emotion {
+    /// 01.
+    Neutral,
+    /// 02.
+    Calm,
+    /// 03.
+    Happy,
+    /// 04.
+    Sad,
+    /// 05.
+    Angry,
+    /// 06.
+    Fearful,
+    /// 07.
+    Disgust,
+    /// 08.
+    Surprised,
+}
+
+impl Emotion {
+    /// The category of a RAVDESS emotion code (1 to 8).
+    pub fn from_code(code: u32) -> Option<Emotion> {
+        Some(match code {
+            1 => Emotion::Neutral,
+            2 => Emotion::Calm,
+            3 => Emotion::Happy,
+            4 => Emotion::Sad,
+            5 => Emotion::Angry,
+            6 => Emotion::Fearful,
+            7 => Emotion::Disgust,
+            8 => Emotion::Surprised,
+            _ => return None,
+        })
+    }
+
+    /// (arousal, valence) in [-1, 1] at normal intensity: this project's
+    /// placement of the category on Russell's circumplex (happy and
+    /// surprised aroused and pleasant, calm calm and pleasant, sad calm
+    /// and unpleasant, angry, fearful and disgust aroused and unpleasant,
+    /// neutral slightly below the middle of the arousal axis). Strong
+    /// intensity (code 02) moves arousal a quarter further from neutral's
+    /// and valence a tenth further from 0 (see [`ravdess_label`]).
+    pub fn arousal_valence(self) -> (f64, f64) {
+        match self {
+            Emotion::Neutral => (-0.35, 0.0),
+            Emotion::Calm => (-0.65, 0.45),
+            Emotion::Happy => (0.45, 0.8),
+            Emotion::Sad => (-0.3, -0.7),
+            Emotion::Angry => (0.65, -0.6),
+            Emotion::Fearful => (0.6, -0.65),
+            Emotion::Disgust => (0.3, -0.6),
+            Emotion::Surprised => (0.7, 0.3),
+        }
+    }
+}
+
+/// The label of a RAVDESS clip from its emotion and intensity codes
+/// (intensity 1 normal, 2 strong; neutral has only normal).
+pub fn ravdess_label(emotion: u32, intensity: u32) -> Option<(Emotion, f64, f64)> {
+    let e = Emotion::from_code(emotion)?;
+    let (a, v) = e.arousal_valence();
+    match intensity {
+        1 => Some((e, a, v)),
+        2 if e != Emotion::Neutral => {
+            let (na, _) = Emotion::Neutral.arousal_valence();
+            Some((
+                e,
+                (a + 0.25 * (a - na)).clamp(-1.0, 1.0),
+                (1.1 * v).clamp(-1.0, 1.0),
+            ))
+        }
+        _ => None,
+    }
+}
