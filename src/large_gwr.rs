@@ -243,6 +243,34 @@ pub fn cpu_name() -> String {
     format!("{model}, {} thread(s)", rayon::current_num_threads())
 }
 
+impl LargeGwrSpec {
+    /// Checks the section and returns the network's parameters.
+    pub fn params(&self) -> Result<GwrParams> {
+        if self.samples < 2 || self.neurons < 2 || self.queries == 0 || self.block == 0 {
+            bail!(
+                "fields `samples` ({}), `neurons` ({}), `queries` ({}) and `block` ({}): need at \
+                 least 2, 2, 1 and 1",
+                self.samples,
+                self.neurons,
+                self.queries,
+                self.block
+            );
+        }
+        let params = GwrParams {
+            max_nodes: Some(self.neurons),
+            ..self.params.apply(self.base.params())
+        };
+        params.validate().context("field `params`")?;
+        if params.contexts != 0 {
+            bail!(
+                "field `params.contexts` = {}: the large experiment grows a plain GWR (0)",
+                params.contexts
+            );
+        }
+        Ok(params)
+    }
+}
+
 /// Block `block` of the run's queries (fresh people, one seed per block):
 /// the same values whichever back-end asks.
 fn query_block(space: &FeatureSpace, spec: &LargeGwrSpec, seed: u64, block: usize) -> Vec<f32> {
@@ -266,27 +294,7 @@ pub fn run_large_gwr(
     out: &Path,
     progress: bool,
 ) -> Result<(LargeGwrResults, String)> {
-    if spec.samples < 2 || spec.neurons < 2 || spec.queries == 0 || spec.block == 0 {
-        bail!(
-            "fields `samples` ({}), `neurons` ({}), `queries` ({}) and `block` ({}): need at \
-             least 2, 2, 1 and 1",
-            spec.samples,
-            spec.neurons,
-            spec.queries,
-            spec.block
-        );
-    }
-    let params = GwrParams {
-        max_nodes: Some(spec.neurons),
-        ..spec.params.apply(spec.base.params())
-    };
-    params.validate().context("field `params`")?;
-    if params.contexts != 0 {
-        bail!(
-            "field `params.contexts` = {}: the large experiment grows a plain GWR (0)",
-            params.contexts
-        );
-    }
+    let params = spec.params()?;
     let space = FeatureSpace::new(derive_seed(seed, "feature-space"));
     let (train_values, _) = labelled_features(
         &space,

@@ -426,6 +426,11 @@ impl LoadedScenario {
                 None => {}
             }
         }
+        if let Some(large) = &self.scenario.large_gwr {
+            large
+                .params()
+                .with_context(|| format!("{source}: section `large-gwr`"))?;
+        }
         if let Some(crowd) = &self.scenario.crowd {
             crowd
                 .validate()

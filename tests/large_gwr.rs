@@ -125,6 +125,14 @@ fn a_bad_large_gwr_section_names_the_field() {
         err.contains("params.contexts") && err.contains("large-gwr"),
         "{err}"
     );
+    // `check` finds it without running anything.
+    let out = affcore(&["check", "gamma.toml"], &dir);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("params.contexts") && err.contains("large-gwr"),
+        "{err}"
+    );
     let out = affcore(&["run", "bad.toml", "--backend", "tpu"], &dir);
     assert!(!out.status.success());
 }
