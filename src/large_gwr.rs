@@ -391,6 +391,8 @@ pub fn run_large_gwr(
     let blocks = spec.queries.div_ceil(spec.block);
     let compare = spec.compare.min(spec.queries).min(spec.block);
     let mut primary_bmus: Vec<u32> = Vec::with_capacity(compare);
+    // The first `compare` queries, kept for the other back-ends.
+    let mut sample = Vec::new();
     let mut hits = vec![false; net.len()];
     let mut distance = 0.0f64;
     let mut primary_seconds = 0.0;
@@ -398,6 +400,9 @@ pub fn run_large_gwr(
     bar.set_length(spec.queries as u64);
     for block in 0..blocks {
         let q = query_block(&space, spec, seed, block);
+        if block == 0 {
+            sample = q[..compare * FEATURE_DIM].to_vec();
+        }
         let t = Instant::now();
         let found = primary.search(&q)?;
         primary_seconds += t.elapsed().as_secs_f64();
@@ -438,8 +443,6 @@ pub fn run_large_gwr(
 
     // Every other back-end labels the first `compare` queries; agreement
     // is the share of those whose BMU the GPU and the CPU agree on.
-    let sample = query_block(&space, spec, seed, 0);
-    let sample = &sample[..compare * FEATURE_DIM];
     let mut bmus = [None, None]; // cpu, wgpu
     bmus[usize::from(chosen_gpu)] = Some(primary_bmus);
     let mut others = Vec::new();
@@ -456,7 +459,7 @@ pub fn run_large_gwr(
         let mut seconds = 0.0;
         let timed = engine.load(&net).and_then(|()| {
             let t = Instant::now();
-            let found = engine.search(sample);
+            let found = engine.search(&sample);
             seconds = t.elapsed().as_secs_f64();
             found
         });
