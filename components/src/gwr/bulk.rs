@@ -219,8 +219,7 @@ fn play(net: &mut Network<f32>, x: &[f32], w: &Winners<f32>, track: &mut Tracker
         Outcome::Update => {
             net.adapt(w, x);
             track.touch(w.b);
-            let moved: Vec<u32> = net.edges().neighbours(w.b).collect();
-            for j in moved {
+            for j in net.edges().neighbours(w.b) {
                 track.touch(j);
             }
         }
