@@ -15,6 +15,7 @@ pub mod csv;
 #[cfg(feature = "wgpu")]
 pub mod gpu;
 pub mod large_gwr;
+pub mod mccnn;
 pub mod media;
 pub mod mood_experiment;
 pub mod negotiation;

@@ -75,7 +75,7 @@ enum Command {
     /// GWR tools.
     #[command(subcommand)]
     Gwr(Box<GwrCommand>),
-    /// The MCCNN's data.
+    /// The MCCNN: its data, training, evaluation and features.
     #[command(subcommand)]
     Mccnn(MccnnCommand),
 }
@@ -101,6 +101,83 @@ enum MccnnCommand {
         #[arg(long, default_value_t = 2.0)]
         seconds: f64,
     },
+    /// Train the MCCNN on a folder of labelled clips (60/20/20 split by
+    /// clip), writing the model and, after every epoch, MODEL.checkpoint.
+    Train(Box<MccnnTrainArgs>),
+    /// The CCC of arousal and valence of a model on a split of a folder.
+    Eval {
+        /// A trained model.
+        #[arg(long)]
+        model: PathBuf,
+        /// A folder of labelled clips.
+        #[arg(long)]
+        data: PathBuf,
+        /// Which clips (the held-out test split by default; `all` for data
+        /// the model was not trained on).
+        #[arg(long, value_enum, default_value = "test")]
+        split: affcore::mccnn::Split,
+        /// Which channels the network is given.
+        #[arg(long, value_enum, default_value = "both")]
+        modalities: affcore::mccnn::Modalities,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write the fused 200-d features of every chunk (features.csv, the
+    /// Perception-GWR's training data) and what each row is (chunks.csv).
+    Features {
+        /// A trained model.
+        #[arg(long)]
+        model: PathBuf,
+        /// A folder of labelled clips.
+        #[arg(long)]
+        data: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Which clips.
+        #[arg(long, value_enum, default_value = "all")]
+        split: affcore::mccnn::Split,
+    },
+}
+
+#[derive(Args)]
+struct MccnnTrainArgs {
+    /// A folder of labelled clips (`affcore mccnn synth` output or
+    /// RAVDESS-style files).
+    #[arg(long)]
+    data: PathBuf,
+    /// The model file to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Passes over the training split.
+    #[arg(long, default_value_t = 30)]
+    epochs: usize,
+    /// Chunks per minibatch.
+    #[arg(long, default_value_t = 32)]
+    batch: usize,
+    /// Adam's learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    learning_rate: f64,
+    /// Probability that a chunk with both modalities loses one.
+    #[arg(long, default_value_t = 0.3)]
+    modality_dropout: f64,
+    /// Filters of the face channel's two conv layers.
+    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [8, 16])]
+    face_filters: Vec<usize>,
+    /// Filters of the audio channel's two conv layers.
+    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [8, 16])]
+    audio_filters: Vec<usize>,
+    /// Seed of the weights, the split, the shuffles and the dropouts.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Go on from OUT.checkpoint (same settings and data) instead of
+    /// starting over.
+    #[arg(long)]
+    resume: bool,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Subcommand)]
@@ -468,6 +545,43 @@ fn main_result() -> Result<()> {
                 summary.labels.display()
             );
         }
+        Command::Mccnn(MccnnCommand::Train(args)) => mccnn_train(&args)?,
+        Command::Mccnn(MccnnCommand::Eval {
+            model,
+            data,
+            split,
+            modalities,
+            json,
+        }) => {
+            threads::init_threads(None);
+            let scores = affcore::mccnn::train::evaluate(&model, &data, split, modalities)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&scores)?);
+            } else {
+                println!(
+                    "{}: CCC arousal {:.4}, valence {:.4} on {} clips ({} chunks, {split:?} split, {modalities:?})",
+                    data.display(),
+                    scores.ccc_arousal,
+                    scores.ccc_valence,
+                    scores.clips,
+                    scores.chunks
+                );
+            }
+        }
+        Command::Mccnn(MccnnCommand::Features {
+            model,
+            data,
+            out,
+            split,
+        }) => {
+            threads::init_threads(None);
+            let rows = affcore::mccnn::train::write_features(&model, &data, split, &out)?;
+            println!(
+                "wrote {rows} feature rows to {} and {}",
+                out.join("features.csv").display(),
+                out.join("chunks.csv").display()
+            );
+        }
         Command::Gwr(gwr) => match *gwr {
             GwrCommand::Train(args) => {
                 threads::init_threads(args.threads);
@@ -529,6 +643,68 @@ fn main_result() -> Result<()> {
                 println!("{}", serde_json::to_string_pretty(&info)?);
             }
         },
+    }
+    Ok(())
+}
+
+fn mccnn_train(args: &MccnnTrainArgs) -> Result<()> {
+    use affcore::mccnn::train::TrainProgress;
+    threads::init_threads(None);
+    let pair = |v: &[usize]| [v[0], v[1]];
+    let config = affcore::mccnn::TrainConfig {
+        architecture: affcore::mccnn::Architecture {
+            face_filters: pair(&args.face_filters),
+            audio_filters: pair(&args.audio_filters),
+        },
+        epochs: args.epochs,
+        batch: args.batch,
+        learning_rate: args.learning_rate,
+        modality_dropout: args.modality_dropout,
+        seed: args.seed,
+    };
+    config.validate()?;
+    let loading = std::time::Instant::now();
+    let data = affcore::mccnn::Dataset::load(&args.data)?;
+    let load_seconds = loading.elapsed().as_secs_f64();
+    let bar = progress::bar(!args.json && std::io::stderr().is_terminal(), "batches");
+    let trained = affcore::mccnn::train(&data, &config, &args.out, args.resume, |p| match p {
+        TrainProgress::Start(n) => bar.set_length(n),
+        TrainProgress::Batch => bar.inc(1),
+        TrainProgress::Epoch(r) => bar.println(format!(
+            "epoch {}: loss {:.4}, validation CCC arousal {:.4}, valence {:.4}",
+            r.epoch, r.loss, r.validation[0], r.validation[1]
+        )),
+    })?;
+    bar.finish_and_clear();
+    let t = &trained.model.header.training;
+    if args.json {
+        let out = serde_json::json!({
+            "model": args.out,
+            "clips": data.clips.len(),
+            "train_chunks": trained.train_chunks,
+            "validation_chunks": trained.validation_chunks,
+            "epochs": t.epochs_done,
+            "resumed_from": trained.resumed_from,
+            "best_epoch": t.best_epoch,
+            "load_seconds": load_seconds,
+            "train_seconds": trained.seconds,
+            "test": trained.test,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "{}: {} epochs ({} this run, {:.1} s; data read in {:.1} s), kept epoch {}; \
+             held-out CCC arousal {:.4}, valence {:.4} on {} clips",
+            args.out.display(),
+            t.epochs_done,
+            t.epochs_done - trained.resumed_from,
+            trained.seconds,
+            load_seconds,
+            t.best_epoch,
+            trained.test.ccc_arousal,
+            trained.test.ccc_valence,
+            trained.test.clips
+        );
     }
     Ok(())
 }

@@ -1,0 +1,71 @@
+//! MCCNN inference on one core (run with `cargo bench --bench mccnn`); the
+//! Flex backend runs single-threaded, so these are one-core times.
+//!
+//! - `chunk_both`: one 500 ms chunk (mean face and Mel spectrogram) through
+//!   both channels, the fusion and the output: the per-chunk latency of a
+//!   live session (target: under 5 ms).
+//! - `chunk_face`, `chunk_audio`: one channel alone.
+//! - `batch_64`: 64 chunks in one batch (divide by 64 for the throughput of
+//!   feature extraction).
+//! - `front_end`: the Mel spectrogram of 500 ms of 16 kHz audio and the mean
+//!   of 12 face frames, the work before the network.
+
+use affcore::mccnn::network::{AUDIO_VALUES, FACE_VALUES};
+use affcore::mccnn::train::untrained;
+use affcore::mccnn::{Architecture, Mccnn};
+use affcore_components::media::{CHUNK_SAMPLES, FACE_FRAMES, MelSpectrogram, mean_faces};
+use divan::Bencher;
+
+fn main() {
+    divan::main();
+}
+
+fn inputs() -> (Vec<f32>, Vec<f32>) {
+    let face = (0..FACE_VALUES)
+        .map(|i| ((i * 37) % 256) as f32 / 255.0)
+        .collect();
+    let audio = (0..AUDIO_VALUES)
+        .map(|i| ((i * 11) % 97) as f32 / 10.0 - 8.0)
+        .collect();
+    (face, audio)
+}
+
+fn net() -> Mccnn {
+    Mccnn::new(untrained(Architecture::default(), 1))
+}
+
+#[divan::bench]
+fn chunk_both(bencher: Bencher) {
+    let (net, (face, audio)) = (net(), inputs());
+    bencher.bench_local(|| net.predict([(Some(face.as_slice()), Some(audio.as_slice()))]));
+}
+
+#[divan::bench]
+fn chunk_face(bencher: Bencher) {
+    let (net, (face, _)) = (net(), inputs());
+    bencher.bench_local(|| net.predict([(Some(face.as_slice()), None)]));
+}
+
+#[divan::bench]
+fn chunk_audio(bencher: Bencher) {
+    let (net, (_, audio)) = (net(), inputs());
+    bencher.bench_local(|| net.predict([(None, Some(audio.as_slice()))]));
+}
+
+#[divan::bench]
+fn batch_64(bencher: Bencher) {
+    let (net, (face, audio)) = (net(), inputs());
+    bencher.bench_local(|| {
+        net.predict((0..64).map(|_| (Some(face.as_slice()), Some(audio.as_slice()))))
+    });
+}
+
+#[divan::bench]
+fn front_end(bencher: Bencher) {
+    let mel = MelSpectrogram::new();
+    let samples: Vec<f32> = (0..CHUNK_SAMPLES)
+        .map(|i| (i as f32 * 0.05).sin() * 0.3)
+        .collect();
+    let frames: Vec<Vec<f32>> = (0..FACE_FRAMES).map(|_| inputs().0).collect();
+    bencher.bench_local(|| (mel.chunk(&samples), mean_faces(&frames)));
+}
