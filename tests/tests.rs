@@ -10,6 +10,7 @@ mod files;
 mod golden;
 mod gpu;
 mod large_gwr;
+mod mccnn;
 mod media;
 mod negotiation;
 mod nico;
