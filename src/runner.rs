@@ -24,6 +24,7 @@ use crate::crowd::{
     CrowdResults, CrowdSpec, Shard, ShardFile, crowd_results, report_section as crowd_report,
     run_crowd, write_outputs as write_crowd_outputs, write_shard,
 };
+use crate::mccnn::perception::{MediaPerception, MediaResults, StimulusSource};
 use crate::mood_experiment::{
     ExperimentNetworks, MoodExperimentSpec, MoodResults, MoodRun, Replications, report_section,
     results_of, run_sessions, write_outputs,
@@ -149,7 +150,19 @@ fn label_with_readout<F: Real>(
     let (x, y) = labelled_features(&space, plan.persons, plan.persons, fit_n, plan.seed);
     let readout = Readout::fit(&x, FEATURE_DIM, &y, 1e-3)?;
     let (tx, ty) = labelled_features(&space, 2 * plan.persons, 8, 2000, plan.seed ^ 1);
-    let [ccc_arousal, ccc_valence] = readout.concordance(&tx, &ty)?;
+    let ccc = readout.concordance(&tx, &ty)?;
+    save_readout(network, readout, ccc, out, name)
+}
+
+/// Labels the neurons of `network` with `readout` and saves the readout
+/// with its held-out concordance `[ccc_arousal, ccc_valence]`.
+fn save_readout<F: Real>(
+    network: &mut Network<F>,
+    readout: Readout,
+    [ccc_arousal, ccc_valence]: [f64; 2],
+    out: &Path,
+    name: &str,
+) -> Result<(ReadoutSummary, Readout)> {
     readout.label(network);
     let file = format!("{name}.readout.json");
     let json = serde_json::to_vec(&ReadoutFile {
@@ -205,6 +218,10 @@ pub struct RunSummary {
     /// Its section of the report.
     #[serde(skip)]
     pub large_gwr_report: Option<String>,
+    /// The MCCNN's figures, if the scenario has a `[media]` section (also
+    /// `media/mccnn.json`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub media: Option<MediaResults>,
 }
 
 /// The crowd as `summary.json` stores it.
@@ -319,6 +336,39 @@ fn perceived_samples<F: Real>(plan: &PerceivedPlan, through: &Network<F>) -> Res
     Ok(Samples::new(2, values)?)
 }
 
+/// The 2-d samples of recorded clips of the band (the `[media]` clips of
+/// the train and validation splits) perceived through `through`: the
+/// winner labels of every chunk.
+fn perceived_media_samples<F: Real>(
+    plan: &PerceivedPlan,
+    media: &MediaPerception,
+    through: &Network<F>,
+) -> Result<Samples<f64>> {
+    use crate::mccnn::Split;
+    use affcore_components::perception::{RecordedSource, perceive_source};
+    let spec = &plan.spec;
+    let clips = media.pick(
+        &[Split::Train, Split::Validation],
+        spec.arousal,
+        spec.clips,
+        plan.seed,
+    );
+    if clips.is_empty() {
+        anyhow::bail!(
+            "no media clip of the train and validation splits has an arousal in the band {:?}",
+            spec.arousal
+        );
+    }
+    let mut values = Vec::new();
+    for clip in clips {
+        let mut source = RecordedSource::new(clip.features.clone(), plan.seed, 0.0);
+        for av in perceive_source(&mut source, through, spec.winners) {
+            values.extend(av);
+        }
+    }
+    Ok(Samples::new(2, values)?)
+}
+
 fn run_typed<F: Real>(
     loaded: &LoadedScenario,
     planned: &[PlannedNetwork],
@@ -327,6 +377,19 @@ fn run_typed<F: Real>(
     options: &RunOptions,
 ) -> Result<RunSummary> {
     let progress = options.progress;
+    // Media first: the networks on MCCNN features need them.
+    let media = match &loaded.scenario.media {
+        Some(spec) => Some(
+            crate::mccnn::perception::prepare(spec, &loaded.dir, out, progress)
+                .with_context(|| format!("{}: section `media`", loaded.source.display()))?,
+        ),
+        None => None,
+    };
+    let media_ref = || {
+        media
+            .as_ref()
+            .context("the scenario has no `[media]` section")
+    };
     // Wave 1: networks with data of their own; wave 2: networks that learn
     // what a wave-1 network perceives.
     let mut done: Vec<Option<TrainedEntry<F>>> = (0..planned.len()).map(|_| None).collect();
@@ -336,6 +399,18 @@ fn run_typed<F: Real>(
         for (i, p) in planned.iter().enumerate() {
             match (&p.data, wave) {
                 (PlannedData::Samples(data), 0) => jobs.push(job::<F>(p, data)),
+                (PlannedData::Media(split), 0) => {
+                    let data = media_ref()?.samples(*split)?;
+                    if data.len() < 2 {
+                        anyhow::bail!(
+                            "network `{}`: the {split:?} split of the media holds {} chunks; \
+                             a map needs at least 2",
+                            p.name,
+                            data.len()
+                        );
+                    }
+                    jobs.push(job::<F>(p, &data));
+                }
                 (PlannedData::Perceived(plan), 1) => {
                     let through = done
                         .iter()
@@ -343,8 +418,13 @@ fn run_typed<F: Real>(
                         .find(|(t, _)| t.name == plan.through)
                         .map(|(t, _)| &t.network)
                         .with_context(|| format!("network `{}` is not trained", plan.through))?;
-                    let data = perceived_samples(plan, through)
-                        .with_context(|| format!("network `{}`: perceiving clips", p.name))?;
+                    let data = match plan.spec.source {
+                        StimulusSource::Generated => perceived_samples(plan, through),
+                        StimulusSource::Media => {
+                            perceived_media_samples(plan, media_ref()?, through)
+                        }
+                    }
+                    .with_context(|| format!("network `{}`: perceiving clips", p.name))?;
                     jobs.push(job::<F>(p, &data));
                 }
                 _ => continue,
@@ -362,12 +442,23 @@ fn run_typed<F: Real>(
         bar.finish_and_clear();
         for (i, mut t) in indices.into_iter().zip(trained) {
             let p = &planned[i];
-            let readout = match &p.readout {
-                Some(plan) => Some(
+            let readout = match (&p.readout, &p.data) {
+                (Some(plan), _) => Some(
                     label_with_readout(&mut t.network, plan, t.samples, out, &t.name)
                         .with_context(|| format!("network `{}`: fitting its readout", t.name))?,
                 ),
-                None => None,
+                (None, PlannedData::Media(_)) => {
+                    let m = media_ref()?;
+                    let test = &m.results.test[0];
+                    Some(save_readout(
+                        &mut t.network,
+                        m.readout.clone(),
+                        [test.ccc_arousal, test.ccc_valence],
+                        out,
+                        &t.name,
+                    )?)
+                }
+                (None, _) => None,
             };
             done[i] = Some((t, readout));
         }
@@ -378,8 +469,15 @@ fn run_typed<F: Real>(
     let sharded = options.shard.is_some_and(|s| s.count > 1);
     let mood_experiment = match &loaded.scenario.mood_experiment {
         Some(spec) if !sharded => Some(
-            mood_experiment::<F>(spec, planned, &done, seed, &folder("mood"), progress)
-                .context("the mood experiment")?,
+            mood_experiment::<F>(
+                spec,
+                (planned, &done),
+                media.as_ref(),
+                seed,
+                &folder("mood"),
+                progress,
+            )
+            .context("the mood experiment")?,
         ),
         _ => None,
     };
@@ -461,7 +559,7 @@ fn run_typed<F: Real>(
         netfile::save(&t.network, &out.join(&file))?;
         let prototype_arousal = match p.data {
             PlannedData::Perceived(_) => Some(arousal_range(&t.network)),
-            PlannedData::Samples(_) => None,
+            PlannedData::Samples(_) | PlannedData::Media(_) => None,
         };
         networks.push(NetworkSummary {
             readout,
@@ -480,6 +578,7 @@ fn run_typed<F: Real>(
         crowd,
         large_gwr,
         large_gwr_report,
+        media: media.map(|m| m.results),
     })
 }
 
@@ -767,8 +866,8 @@ fn crowd_run<F: Real>(
 /// Runs the mood experiment on the trained networks and writes its outputs.
 fn mood_experiment<F: Real>(
     spec: &MoodExperimentSpec,
-    planned: &[PlannedNetwork],
-    done: &Done<F>,
+    (planned, done): (&[PlannedNetwork], &Done<F>),
+    media: Option<&MediaPerception>,
     seed: u64,
     out: &Path,
     progress: bool,
@@ -786,7 +885,14 @@ fn mood_experiment<F: Real>(
                 0 => "mood-experiment".to_owned(),
                 r => format!("mood-experiment/replication-{r}"),
             };
-            let run = run_sessions(spec, &networks, &space, derive_seed(seed, &name), |_, _| {})?;
+            let run = run_sessions(
+                spec,
+                &networks,
+                &space,
+                media,
+                derive_seed(seed, &name),
+                |_, _| {},
+            )?;
             let results = results_of(spec, &run)?;
             bar.inc(1);
             Ok((run, results))
@@ -851,6 +957,9 @@ fn report(loaded: &LoadedScenario, summary: &RunSummary) -> String {
         summary.precision,
         loaded.source.display()
     );
+    if let Some(m) = &summary.media {
+        md.push_str(&crate::mccnn::perception::report_section(m));
+    }
     let _ = writeln!(md, "## Self-organising networks\n");
     let _ = writeln!(
         md,
@@ -885,8 +994,8 @@ fn report(loaded: &LoadedScenario, summary: &RunSummary) -> String {
     if !perceived.is_empty() {
         let _ = writeln!(
             md,
-            "\n## Networks on perceived clips\n\nGenerated clips rendered into features, \
-             perceived through the Perception-GWR (the labels of its winner neurons per \
+            "\n## Networks on perceived clips\n\nGenerated clips rendered into features \
+             (or recorded clips through the MCCNN), perceived through the Perception-GWR (the labels of its winner neurons per \
              chunk) and learned by the network. The paper's excitatory core holds only \
              prototypes with arousal A > 0.3, its inhibitory core only A < 0.05.\n"
         );
@@ -930,7 +1039,8 @@ fn report(loaded: &LoadedScenario, summary: &RunSummary) -> String {
              squares on other people's features and applied to each neuron's weight. \
              Its concordance (CCC) on people seen neither in training nor in fitting \
              (the paper's MCCNN reached 0.75 for arousal and 0.53 for valence on real \
-             data):\n"
+             data). Networks on media features are labelled by the trained MCCNN's own \
+             output layer; their CCC is the MCCNN's on the held-out clips:\n"
         );
         let _ = writeln!(md, "| network | neurons | CCC arousal | CCC valence |");
         let _ = writeln!(md, "|---|---|---|---|");

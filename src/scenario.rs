@@ -66,6 +66,9 @@ pub struct Scenario {
     /// Thousands of concurrent sessions.
     #[serde(default)]
     pub crowd: Option<crate::crowd::CrowdSpec>,
+    /// Media perception: clips through the MCCNN.
+    #[serde(default)]
+    pub media: Option<crate::mccnn::perception::MediaSpec>,
     /// The large-scale GWR experiment (batched search on every back-end).
     #[serde(default, rename = "large-gwr")]
     pub large_gwr: Option<crate::large_gwr::LargeGwrSpec>,
@@ -119,10 +122,27 @@ pub enum DataSource {
     /// the MCCNN's features); the trained neurons are labelled by a readout
     /// fitted on other people's features.
     Features(FeaturesSpec),
+    /// The fused features the MCCNN extracts from the `[media]` clips of a
+    /// split; the trained neurons are labelled by the MCCNN's output layer.
+    Media(MediaDataSpec),
     /// Generated clips perceived through a trained Perception-GWR: per chunk
     /// the arousal-valence labels of its winner neurons (the input of the
     /// social-conditioning core).
     Perceived(PerceivedSpec),
+}
+
+/// Which `[media]` clips a network trains on.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MediaDataSpec {
+    /// The split (`train` by default: the clips the MCCNN learnt from, as
+    /// in the paper).
+    #[serde(default = "train_split")]
+    pub split: crate::mccnn::Split,
+}
+
+fn train_split() -> crate::mccnn::Split {
+    crate::mccnn::Split::Train
 }
 
 /// Parameters of a perceived-clips data set.
@@ -141,6 +161,11 @@ pub struct PerceivedSpec {
     /// Winner neurons per chunk (the paper uses 2).
     #[serde(default = "two")]
     pub winners: usize,
+    /// Generated clips (default), or `media`: recorded clips of the band
+    /// from the `[media]` section's train and validation splits (their own
+    /// lengths; `chunks` does not apply).
+    #[serde(default)]
+    pub source: crate::mccnn::perception::StimulusSource,
 }
 
 fn default_chunks() -> usize {
@@ -267,6 +292,17 @@ pub enum PlannedData {
     Samples(Arc<Samples<f64>>),
     /// Clips to perceive through a trained network.
     Perceived(PerceivedPlan),
+    /// MCCNN features of a split of the `[media]` clips (known once the
+    /// MCCNN has run).
+    Media(crate::mccnn::Split),
+}
+
+impl PlannedNetwork {
+    /// Whether its neurons carry arousal-valence labels (trained on
+    /// synthetic or media features): what a Perception-GWR needs.
+    pub fn labelled(&self) -> bool {
+        self.readout.is_some() || matches!(self.data, PlannedData::Media(_))
+    }
 }
 
 /// Clips to perceive through a trained Perception-GWR.
@@ -327,15 +363,22 @@ impl LoadedScenario {
             let data_seed = derive_seed(seed, &format!("{}/data", spec.name));
             let data = match &spec.data {
                 DataSource::Perceived(p) => {
-                    let labelled = planned
-                        .iter()
-                        .any(|n| n.name == p.through && n.readout.is_some());
+                    let labelled = planned.iter().any(|n| n.name == p.through && n.labelled());
                     if !labelled {
                         bail!(
                             "{}: field `data.perceived.through` = {:?}: must name an earlier \
-                             network trained on `features`",
+                             network trained on `features` or `media`",
                             at(),
                             p.through
+                        );
+                    }
+                    if p.source == crate::mccnn::perception::StimulusSource::Media
+                        && self.scenario.media.is_none()
+                    {
+                        bail!(
+                            "{}: field `data.perceived.source` = \"media\": the scenario has no \
+                             `[media]` section",
+                            at()
                         );
                     }
                     if p.clips == 0 || p.chunks == 0 || p.winners == 0 {
@@ -350,6 +393,15 @@ impl LoadedScenario {
                         space_seed: derive_seed(seed, "feature-space"),
                         seed: data_seed,
                     })
+                }
+                DataSource::Media(m) => {
+                    if self.scenario.media.is_none() {
+                        bail!(
+                            "{}: field `data.media`: the scenario has no `[media]` section",
+                            at()
+                        );
+                    }
+                    PlannedData::Media(m.split)
                 }
                 source => {
                     let data = self
@@ -387,6 +439,11 @@ impl LoadedScenario {
                 readout,
             });
         }
+        if let Some(media) = &self.scenario.media {
+            media
+                .validate(&self.dir)
+                .with_context(|| format!("{source}: section `media`"))?;
+        }
         if let Some(experiment) = &self.scenario.mood_experiment {
             experiment
                 .validate()
@@ -396,7 +453,16 @@ impl LoadedScenario {
                 "mood-experiment",
                 &experiment.network_refs(),
                 &planned,
+                true,
             )?;
+            if experiment.source == crate::mccnn::perception::StimulusSource::Media
+                && self.scenario.media.is_none()
+            {
+                bail!(
+                    "{source}: field `mood-experiment.source` = \"media\": the scenario has no \
+                     `[media]` section"
+                );
+            }
         }
         if let Some(study) = &self.scenario.study {
             study
@@ -407,6 +473,7 @@ impl LoadedScenario {
                 "study",
                 &study.network_refs(),
                 &planned,
+                false,
             )?;
             match &study.policy {
                 Some(file) => {
@@ -440,6 +507,7 @@ impl LoadedScenario {
                 "crowd",
                 &crowd.network_refs(),
                 &planned,
+                false,
             )?;
             match &crowd.policy {
                 Some(file) if !self.dir.join(file).is_file() => bail!(
@@ -551,6 +619,7 @@ impl LoadedScenario {
                     p.through
                 )
             }
+            DataSource::Media(_) => bail!("media features need the MCCNN to run first"),
             DataSource::Features(f) => {
                 if f.persons == 0 {
                     bail!("`features.persons` = 0: must be at least 1");
@@ -564,28 +633,35 @@ impl LoadedScenario {
 }
 
 /// Checks that each network an experiment section names exists and fits
-/// its role: the Perception-GWR must be trained on features (it has a
-/// readout), the cores on 2-d arousal-valence.
+/// its role: the Perception-GWR must be trained on synthetic features (or,
+/// where `media` allows it, on MCCNN features), the cores on 2-d
+/// arousal-valence. Sections whose simulated participants are rendered
+/// through the synthetic feature space need a Perception-GWR of that space.
 fn check_network_refs(
     source: &str,
     section: &str,
     refs: &[(&'static str, &str)],
     planned: &[PlannedNetwork],
+    media: bool,
 ) -> Result<()> {
     for &(field, name) in refs {
         let Some(network) = planned.iter().find(|p| p.name == name) else {
             bail!("{source}: field `{section}.{field}` = {name:?}: no such network");
         };
         let fits = match (field, &network.data) {
-            ("perception", _) => network.readout.is_some(),
+            ("perception", _) => network.readout.is_some() || (media && network.labelled()),
             (_, PlannedData::Samples(data)) => data.dim() == 2,
             (_, PlannedData::Perceived(_)) => true,
+            (_, PlannedData::Media(_)) => false,
         };
         if !fits {
             bail!(
                 "{source}: field `{section}.{field}` = {name:?}: {}",
-                if field == "perception" {
-                    "must be a network trained on `features`"
+                if field == "perception" && media {
+                    "must be a network trained on `features` or `media`"
+                } else if field == "perception" {
+                    "must be a network trained on `features` (simulated participants are \
+                     rendered through the synthetic feature space)"
                 } else {
                     "must be a network of 2-d arousal-valence data"
                 }

@@ -277,7 +277,7 @@ fn the_sessions_in_the_world_match_the_world_free_pipeline() {
         let spec = spec(&format!(
             "clips = 5\nchunks = 7\nmissing = 0.2\nmood = \"{mood}\"\n"
         ));
-        let run = run_sessions(&spec, &networks, &space, seed, |_, _| {}).expect("runs");
+        let run = run_sessions(&spec, &networks, &space, None, seed, |_, _| {}).expect("runs");
         assert_eq!(run.conditions, CoreCondition::paper_conditions());
         for (k, &condition) in run.conditions.iter().enumerate() {
             let mut pipe = AffectPipeline::with_params(
@@ -345,10 +345,10 @@ fn the_experiment_is_deterministic_to_the_bit() {
     let (_, space) = small_perception();
     let networks = small_cores();
     let spec = small_spec();
-    let run = run_sessions(&spec, &networks, &space, 31, |_, _| {}).expect("runs");
+    let run = run_sessions(&spec, &networks, &space, None, 31, |_, _| {}).expect("runs");
     // A mood exists from the first chunk with two inputs on.
     assert!(run.trajectory.len() > 9 * 5 * 6 && run.trajectory.len() <= 9 * 5 * 7);
-    let again = run_sessions(&spec, &networks, &space, 31, |_, _| {}).expect("runs");
+    let again = run_sessions(&spec, &networks, &space, None, 31, |_, _| {}).expect("runs");
     assert_eq!(hash_run(&run), hash_run(&again));
     assert_eq!(
         hash_run(&run),

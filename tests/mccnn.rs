@@ -369,3 +369,106 @@ fn bad_labels_files_are_named() {
             .all(|c| c.face.is_none() && c.audio.is_some())
     );
 }
+
+/// The mood experiment on media: clips generated, the MCCNN trained, the
+/// Perception-GWR on its features (labelled by its output layer), the
+/// social cores on recorded clips of their band, the nine robots on the
+/// held-out clips; the same files on one thread and two (`mccnn.json`
+/// differs only in the training time and the folder).
+#[test]
+fn the_mood_experiment_runs_on_media_perception() {
+    let dir = crate::cli::run_on_one_and_two_threads("mood-media-small.toml", "mccnn-mood");
+    crate::cli::same_in_both(
+        &dir,
+        &[
+            "results.json",
+            "mood_samples.csv",
+            "perception-gwr.gwr.json",
+            "excitatory.gwr.json",
+            "media/mccnn.safetensors",
+            "media/clips/labels.csv",
+        ],
+    );
+    let out = dir.join("one");
+    let json = |f: &str| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(out.join(f)).expect("reads")).expect("json")
+    };
+    let media = json("media/mccnn.json");
+    assert_eq!(media["clips"], serde_json::json!([24, 8, 8]));
+    assert_eq!(media["epochs"][0], 4);
+    assert!(!checkpoint_path(&out.join("media/mccnn.safetensors")).exists());
+    let summary = json("summary.json");
+    let perception = &summary["networks"][0];
+    assert_eq!(perception["name"], "perception-gwr");
+    // 24 training clips of 2 s: 4 chunks each (50 frames: 4 faces of 12).
+    assert_eq!(perception["samples"], 96);
+    assert_eq!(
+        perception["readout"]["ccc_arousal"],
+        media["test"][0]["ccc_arousal"]
+    );
+    let bands = [("excitatory", 0.0, 1.0), ("inhibitory", -1.0, 0.0)];
+    for (i, (name, lo, hi)) in bands.iter().enumerate() {
+        let net = &summary["networks"][1 + i];
+        assert_eq!(net["name"], *name);
+        let a = &net["prototype_arousal"];
+        let mid = 0.5 * (a["min"].as_f64().expect("min") + a["max"].as_f64().expect("max"));
+        assert!((*lo..=*hi).contains(&mid), "{name}: {a}");
+    }
+    let results = json("results.json");
+    assert_eq!(results["source"], "media");
+    assert_eq!(results["clips"], 8, "every held-out clip");
+    assert_eq!(results["chunks"], 4);
+    assert_eq!(
+        results["conditions"].as_array().expect("conditions").len(),
+        9
+    );
+    let report = std::fs::read_to_string(out.join("report.md")).expect("report");
+    assert!(report.contains("## Media perception (MCCNN)"), "{report}");
+    assert!(report.contains("held-out recorded"), "{report}");
+}
+
+/// A scenario's media fields are checked before anything runs.
+#[test]
+fn media_scenario_mistakes_are_named() {
+    let dir = temp_dir("mccnn-scenario");
+    let base =
+        std::fs::read_to_string(crate::common::data_path("mood-media-small.toml")).expect("reads");
+    let check = |text: &str, needles: &[&str]| {
+        let path = dir.join("s.toml");
+        std::fs::write(&path, text).expect("writes");
+        let e = format!(
+            "{:#}",
+            affcore::scenario::load_scenario(&path)
+                .and_then(|l| l.plan(None))
+                .expect_err("refused")
+        );
+        for n in needles {
+            assert!(e.contains(n), "{e} lacks {n}");
+        }
+    };
+    let without_media = base.replace(
+        "[media]\nsynth = { clips = 40, seed = 3, actors = 4, seconds = 2 }\ntrain = { epochs = 4, batch = 8, seed = 1 }\n",
+        "",
+    );
+    assert_ne!(without_media, base);
+    check(&without_media, &["data.media", "no `[media]` section"]);
+    check(
+        &base.replace("synth = {", "data = \"missing\"\nsynth = {"),
+        &["media.data", "media.synth", "exactly one"],
+    );
+    check(
+        &base.replace(
+            "synth = { clips = 40, seed = 3, actors = 4, seconds = 2 }",
+            "data = \"nowhere\"",
+        ),
+        &["media.data", "nowhere", "no such folder"],
+    );
+    check(
+        &base.replace("epochs = 4, batch = 8", "epochs = 4, batch = 0"),
+        &["media.train", "batch"],
+    );
+    check(
+        &format!("{base}\n[pretrain]\nperception = \"perception-gwr\"\nepisodes = 10\n"),
+        &["pretrain.perception", "features"],
+    );
+}

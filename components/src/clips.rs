@@ -36,6 +36,18 @@ pub enum ArousalBand {
     Any,
 }
 
+impl ArousalBand {
+    /// Whether an arousal lies in the band (for picking recorded clips by
+    /// their label).
+    pub fn contains(self, arousal: f64) -> bool {
+        match self {
+            ArousalBand::High => arousal >= 0.4,
+            ArousalBand::Low => arousal <= -0.2,
+            ArousalBand::Any => (-1.0..=1.0).contains(&arousal),
+        }
+    }
+}
+
 /// One clip: who expresses it and the true (arousal, valence) per chunk.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Clip {

@@ -466,10 +466,26 @@ pub fn perceive_clip<F: crate::Real>(
         0.0,
     );
     source.express(&clip.chunks);
+    perceive_source(&mut source, perception, winners)
+}
+
+/// The arousal-valence labels of the `winners` Perception-GWR neurons
+/// nearest to each feature `source` delivers, until it ends (chunks without
+/// a feature give none).
+pub fn perceive_source<F: crate::Real>(
+    source: &mut dyn PerceptionSource,
+    perception: &crate::gwr::Network<F>,
+    winners: usize,
+) -> Vec<[f64; 2]> {
     let mut feature = vec![0.0; FEATURE_DIM];
     let mut query = vec![F::ZERO; FEATURE_DIM];
-    let mut out = Vec::with_capacity(clip.chunks.len() * winners);
-    while source.next_chunk(&mut feature) == Chunk::Feature {
+    let mut out = Vec::with_capacity(source.pending() * winners);
+    loop {
+        match source.next_chunk(&mut feature) {
+            Chunk::Ended => break,
+            Chunk::Missing => continue,
+            Chunk::Feature => {}
+        }
         for (q, f) in query.iter_mut().zip(&feature) {
             *q = F::from_f64(*f);
         }
@@ -478,4 +494,46 @@ pub fn perceive_clip<F: crate::Real>(
         }
     }
     out
+}
+
+/// Recorded media: the fused features the MCCNN extracted from a clip's
+/// chunks, played back in order. Each chunk is missing with probability
+/// `missing` (drawn from the source's own stream), as with the synthetic
+/// source.
+#[derive(Clone, Debug)]
+pub struct RecordedSource {
+    features: std::sync::Arc<Vec<Vec<f64>>>,
+    next: usize,
+    rng: ChaCha8Rng,
+    missing: f64,
+}
+
+impl RecordedSource {
+    /// Plays `features` (one 200-d row per chunk), gaps drawn from `seed`.
+    pub fn new(features: std::sync::Arc<Vec<Vec<f64>>>, seed: u64, missing: f64) -> Self {
+        RecordedSource {
+            features,
+            next: 0,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            missing: missing.clamp(0.0, 1.0),
+        }
+    }
+}
+
+impl PerceptionSource for RecordedSource {
+    fn next_chunk(&mut self, out: &mut [f64]) -> Chunk {
+        let Some(f) = self.features.get(self.next) else {
+            return Chunk::Ended;
+        };
+        self.next += 1;
+        if self.missing > 0.0 && unit(&mut self.rng) < self.missing {
+            return Chunk::Missing;
+        }
+        out.copy_from_slice(f);
+        Chunk::Feature
+    }
+
+    fn pending(&self) -> usize {
+        self.features.len() - self.next
+    }
 }

@@ -5,10 +5,12 @@
 //! - [`data`]: labelled clips, their chunks, the 60/20/20 split.
 //! - [`train`]: training, evaluation and inference.
 //! - [`file`]: model and checkpoint files.
+//! - [`perception`]: the `[media]` section of a scenario.
 
 pub mod data;
 pub mod file;
 pub mod network;
+pub mod perception;
 pub mod train;
 
 pub use data::{Dataset, LabelledClip, Split};

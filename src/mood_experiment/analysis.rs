@@ -121,9 +121,11 @@ pub struct MoodResults {
     pub sampling: Sampling,
     /// Whether the mood carried over between clips.
     pub mood: MoodCarryover,
-    /// Clips and chunks per clip.
+    /// Where the clips came from.
+    pub source: crate::mccnn::perception::StimulusSource,
+    /// Clips shown.
     pub clips: usize,
-    /// Chunks per clip.
+    /// Chunks per clip (the longest clip's, for recorded clips).
     pub chunks: usize,
     /// The order of the mood inputs.
     pub order: MoodOrder,
@@ -318,8 +320,9 @@ pub fn results_of(spec: &MoodExperimentSpec, run: &MoodRun) -> Result<MoodResult
         samples_per_condition: conditions.first().map_or(0, |c| c.samples),
         sampling: spec.sampling,
         mood: spec.mood,
-        clips: spec.clips,
-        chunks: spec.chunks,
+        source: spec.source,
+        clips: run.clips.len(),
+        chunks: run.clips.iter().map(|c| c.chunks.len()).max().unwrap_or(0),
         order: spec.order,
         conditions,
         findings: Vec::new(),

@@ -22,11 +22,15 @@ use affcore_components::affective_core::{
 use affcore_components::clips::{ArousalBand, Clip, generate_clips};
 use affcore_components::gwr::{GwrParams, Network, PaperModel, ParamOverrides};
 use affcore_components::mood::MoodOrder;
-use affcore_components::perception::{FeatureSpace, PerceptionModel, SyntheticSource};
+use affcore_components::perception::{
+    FeatureSpace, PerceptionModel, PerceptionSource, RecordedSource, SyntheticSource,
+};
 use affcore_components::session::{AffectiveMemory, Engaged, MoodFusion, RobotMood};
 use affcore_components::synth::derive_seed;
 use affcore_systems::AffectChunkSchedule;
 
+use crate::mccnn::Split;
+use crate::mccnn::perception::{ClipFeatures, MediaPerception, StimulusSource};
 use crate::world::{affect_world, renew_mood, spawn_robot, spawn_user, start_session};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
@@ -116,6 +120,11 @@ pub struct MoodExperimentSpec {
     /// the main run; the others show how much a result rests on the clips).
     #[serde(default = "one")]
     pub replications: usize,
+    /// Generated clips (default), or `media`: the `[media]` section's
+    /// held-out clips of the band through the MCCNN (up to `clips` of
+    /// them, each its own length; `chunks` does not apply).
+    #[serde(default)]
+    pub source: crate::mccnn::perception::StimulusSource,
 }
 
 fn one() -> usize {
@@ -364,24 +373,57 @@ pub fn clip_source(
 }
 
 /// Runs the sessions: every clip shown to one robot per condition, in one
-/// World. `on_chunk(done, total)` reports progress in chunks.
+/// World. `on_chunk(done, total)` reports progress in chunks. With
+/// `source = "media"` the clips are `media`'s held-out clips of the band
+/// (up to `clips`, in an order drawn from `seed`), each a new user.
 pub fn run_sessions<F: Real>(
     spec: &MoodExperimentSpec,
     networks: &ExperimentNetworks<F>,
     space: &Arc<FeatureSpace>,
+    media: Option<&MediaPerception>,
     seed: u64,
     mut on_chunk: impl FnMut(u64, u64),
 ) -> Result<MoodRun> {
     spec.validate()?;
     let conditions = CoreCondition::paper_conditions();
-    // People 30,000 and up: nobody whose features trained the networks.
-    let clips = generate_clips(
-        spec.clips,
-        spec.arousal,
-        spec.chunks,
-        30_000,
-        derive_seed(seed, "clips"),
-    );
+    let recorded: Option<Vec<&ClipFeatures>> = match spec.source {
+        StimulusSource::Generated => None,
+        StimulusSource::Media => {
+            let media = media.context("`source = \"media\"` without a `[media]` section")?;
+            let picked = media.pick(
+                &[Split::Test],
+                spec.arousal,
+                spec.clips,
+                derive_seed(seed, "clips"),
+            );
+            if picked.is_empty() {
+                bail!(
+                    "no held-out media clip has an arousal in the band {:?}",
+                    spec.arousal
+                );
+            }
+            Some(picked)
+        }
+    };
+    let clips = match &recorded {
+        Some(r) => r
+            .iter()
+            .enumerate()
+            .map(|(i, c)| Clip {
+                person: i as u64,
+                target: c.label,
+                chunks: vec![c.label; c.features.len()],
+            })
+            .collect(),
+        // People 30,000 and up: nobody whose features trained the networks.
+        None => generate_clips(
+            spec.clips,
+            spec.arousal,
+            spec.chunks,
+            30_000,
+            derive_seed(seed, "clips"),
+        ),
+    };
     let mut world = affect_world(networks.perception.clone(), spec.winners);
     let affect = spec.affect();
     let mut robots = Vec::with_capacity(conditions.len());
@@ -395,11 +437,19 @@ pub fn run_sessions<F: Real>(
             spec.mood(),
         )?);
     }
-    let total = (clips.len() * spec.chunks) as u64;
+    let total = clips.iter().map(|c| c.chunks.len() as u64).sum();
+    let mut played = 0;
     let mut per_condition: Vec<Vec<MoodSample>> = vec![Vec::new(); conditions.len()];
     for (c, clip) in clips.iter().enumerate() {
-        let source = clip_source(space, clip, c, seed, spec.missing);
-        let user = spawn_user::<F>(&mut world, Box::new(source), spec.memory())?;
+        let source: Box<dyn PerceptionSource> = match &recorded {
+            Some(r) => Box::new(RecordedSource::new(
+                r[c].features.clone(),
+                derive_seed(seed, &format!("clip-{c}")),
+                spec.missing,
+            )),
+            None => Box::new(clip_source(space, clip, c, seed, spec.missing)),
+        };
+        let user = spawn_user::<F>(&mut world, source, spec.memory())?;
         let memory = world
             .get::<AffectiveMemory>(user)
             .map(|m| m.network)
@@ -432,7 +482,8 @@ pub fn run_sessions<F: Real>(
                     });
                 }
             }
-            on_chunk((c * spec.chunks + chunk + 1) as u64, total);
+            played += 1;
+            on_chunk(played, total);
         }
         for (&robot, session) in robots.iter().zip(sessions) {
             world.entity_mut(robot).insert(Engaged(None));

@@ -37,7 +37,7 @@ pub fn report_section(results: &MoodResults) -> String {
     let _ = writeln!(
         md,
         "\n## Mood formation under affective core influence\n\n\
-         {} generated clips of {} chunks (500 ms each), each a new person, shown to nine \
+         {} {} clips of {} chunks (500 ms each), each a new person, shown to nine \
          robots, one per core condition; mood {} and sampled {} ({} samples per condition). \
          Two-sided Mann-Whitney U of each condition's mood against No Core's. `U` is the \
          condition's U (above {:.0} = n1 n2 / 2: the condition's mood tends higher); \
@@ -45,6 +45,12 @@ pub fn report_section(results: &MoodResults) -> String {
          reports. Δ is the mean change of the mood over an interaction (last chunk minus \
          first).\n",
         results.clips,
+        match results.source {
+            crate::mccnn::perception::StimulusSource::Generated => "generated",
+            crate::mccnn::perception::StimulusSource::Media => {
+                "held-out recorded (MCCNN-perceived)"
+            }
+        },
         results.chunks,
         match results.mood {
             MoodCarryover::Continuous => "carried over from clip to clip",
@@ -231,7 +237,7 @@ pub fn write_outputs<F: Real>(
 
     // Mean mood per chunk of a clip, per condition.
     let per_chunk = |k: usize, v: usize| -> Vec<(f64, f64)> {
-        (0..spec.chunks)
+        (0..results.chunks)
             .filter_map(|t| {
                 let values: Vec<f64> = run
                     .trajectory
