@@ -171,6 +171,10 @@ struct MccnnTrainArgs {
     /// Seed of the weights, the split, the shuffles and the dropouts.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Split clips (held-out clips by actors seen in training) or actors
+    /// (held-out people).
+    #[arg(long, value_enum, default_value = "clip")]
+    split_by: affcore::mccnn::data::SplitBy,
     /// Go on from OUT.checkpoint (same settings and data) instead of
     /// starting over.
     #[arg(long)]
@@ -661,6 +665,7 @@ fn mccnn_train(args: &MccnnTrainArgs) -> Result<()> {
         learning_rate: args.learning_rate,
         modality_dropout: args.modality_dropout,
         seed: args.seed,
+        split_by: args.split_by,
     };
     config.validate()?;
     let loading = std::time::Instant::now();

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use affcore::mccnn::data::{Dataset, read_clips, split};
+use affcore::mccnn::data::{Dataset, SplitBy, read_clips, split};
 use affcore::mccnn::file::{load_checkpoint, load_model, parse_model, save_model};
 use affcore::mccnn::train::{Modalities, checkpoint_path, evaluate, train, untrained};
 use affcore::mccnn::{Architecture, Mccnn, Split, TrainConfig};
@@ -303,13 +303,23 @@ fn eval_and_features_from_the_command_line() {
 #[test]
 fn clips_split_60_20_20_and_load_the_same_on_any_thread_count() {
     let clips = read_clips(clips()).expect("reads");
-    let [a, b, c] = split(&clips, 7);
+    let [a, b, c] = split(&clips, 7, SplitBy::Clip);
     assert_eq!((a.len(), b.len(), c.len()), (48, 16, 16));
     let mut all: Vec<usize> = a.iter().chain(&b).chain(&c).copied().collect();
     all.sort_unstable();
     assert_eq!(all, (0..80).collect::<Vec<_>>());
-    assert_eq!(split(&clips, 7), [a, b, c.clone()]);
-    assert_ne!(split(&clips, 8)[2], c);
+    assert_eq!(split(&clips, 7, SplitBy::Clip), [a, b, c.clone()]);
+    assert_ne!(split(&clips, 8, SplitBy::Clip)[2], c);
+    // By actor: 4 actors make 2 / 1 / 1 actors, each wholly in one split.
+    let parts = split(&clips, 7, SplitBy::Actor);
+    let actors = |p: &[usize]| {
+        let mut a: Vec<&str> = p.iter().map(|&i| clips[i].actor.as_str()).collect();
+        a.sort_unstable();
+        a.dedup();
+        a
+    };
+    assert_eq!(parts.each_ref().map(|p| actors(p).len()), [2, 1, 1]);
+    assert_eq!(parts.iter().map(Vec::len).sum::<usize>(), 80);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()

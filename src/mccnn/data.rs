@@ -263,27 +263,60 @@ pub enum Split {
     All,
 }
 
+/// What the 60/20/20 split divides.
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum SplitBy {
+    /// Clips: the held-out clips are by actors the network has seen.
+    #[default]
+    Clip,
+    /// Actors: every clip of an actor falls in one split, so the held-out
+    /// clips are by people the network has never seen.
+    Actor,
+}
+
 /// The clips of each split (train, validation, test), 60/20/20: the clips
-/// ordered by a hash of their name and `seed`, cut at 60 % and 80 %
-/// (rounded; at least one clip in each when there are three or more).
-pub fn split(clips: &[LabelledClip], seed: u64) -> [Vec<usize>; 3] {
-    let mut order: Vec<(u64, usize)> = clips
-        .iter()
-        .enumerate()
-        .map(|(i, c)| (derive_seed(seed, &c.name), i))
+/// (or the actors, `by`) ordered by a hash of their name and `seed`, cut at
+/// 60 % and 80 % (rounded; at least one in each when there are three or
+/// more).
+pub fn split(clips: &[LabelledClip], seed: u64, by: SplitBy) -> [Vec<usize>; 3] {
+    let key = |c: &LabelledClip| match by {
+        SplitBy::Clip => c.name.clone(),
+        SplitBy::Actor => c.actor.clone(),
+    };
+    let mut keys: Vec<String> = clips.iter().map(key).collect();
+    keys.sort_unstable();
+    keys.dedup();
+    let mut order: Vec<(u64, String)> = keys
+        .into_iter()
+        .map(|k| (derive_seed(seed, &k), k))
         .collect();
     order.sort_unstable();
-    let n = clips.len();
+    let n = order.len();
     let mut a = (n as f64 * 0.6).round() as usize;
     let mut b = (n as f64 * 0.8).round() as usize;
     if n >= 3 {
         a = a.clamp(1, n - 2);
         b = b.clamp(a + 1, n - 1);
     }
-    let take = |r: std::ops::Range<usize>| {
-        let mut v: Vec<usize> = order[r].iter().map(|&(_, i)| i).collect();
-        v.sort_unstable();
-        v
-    };
-    [take(0..a), take(a..b), take(b..n)]
+    let part: std::collections::HashMap<&str, usize> = order
+        .iter()
+        .enumerate()
+        .map(|(i, (_, k))| (k.as_str(), usize::from(i >= a) + usize::from(i >= b)))
+        .collect();
+    let mut out: [Vec<usize>; 3] = Default::default();
+    for (i, c) in clips.iter().enumerate() {
+        out[part[key(c).as_str()]].push(i);
+    }
+    out
 }

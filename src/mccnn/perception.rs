@@ -19,7 +19,7 @@ use affcore_components::clips::ArousalBand;
 use affcore_components::perception::{FEATURE_DIM, Readout};
 use affcore_components::synth::derive_seed;
 
-use super::data::{Dataset, Split, split};
+use super::data::{Dataset, Split};
 use super::file::load_model;
 use super::train::{Mccnn, Modalities, Scores, TrainConfig, TrainProgress, scores, train};
 
@@ -230,7 +230,7 @@ pub fn prepare(
         }
     };
     let training = &model.header.training;
-    let parts = split(&data.clips, derive_seed(training.config.seed, "split"));
+    let parts = super::train::config_split(&data, &training.config);
     let mut which = vec![Split::Train; data.clips.len()];
     for (part, s) in parts
         .iter()

@@ -28,7 +28,7 @@ use affcore_components::perception::unit;
 use affcore_components::stats::ccc;
 use affcore_components::synth::derive_seed;
 
-use super::data::{ChunkInputs, Dataset, Split, split};
+use super::data::{ChunkInputs, Dataset, Split, SplitBy, split};
 use super::file::{
     Checkpoint, FileKind, Header, Model, TrainingInfo, VERSION, load_checkpoint, save_checkpoint,
     save_model,
@@ -57,6 +57,9 @@ pub struct TrainConfig {
     /// Seed of the initial weights, the split, the shuffles and dropouts.
     #[serde(default)]
     pub seed: u64,
+    /// Whether the split divides clips or actors.
+    #[serde(default)]
+    pub split_by: SplitBy,
 }
 
 fn epochs() -> usize {
@@ -81,6 +84,7 @@ impl Default for TrainConfig {
             learning_rate: learning_rate(),
             modality_dropout: modality_dropout(),
             seed: 0,
+            split_by: SplitBy::Clip,
         }
     }
 }
@@ -254,9 +258,23 @@ pub fn scores(data: &Dataset, chunks: &[&ChunkInputs], predicted: &[[f32; 2]]) -
     })
 }
 
+/// The clip indices of each split (train, validation, test) a training
+/// configuration makes of `data`.
+pub fn config_split(data: &Dataset, config: &TrainConfig) -> [Vec<usize>; 3] {
+    split(
+        &data.clips,
+        derive_seed(config.seed, "split"),
+        config.split_by,
+    )
+}
+
 /// The chunks of a split, in data order.
-pub fn split_chunks(data: &Dataset, seed: u64, which: Split) -> Vec<&ChunkInputs> {
-    let parts = split(&data.clips, seed);
+pub fn split_chunks<'a>(
+    data: &'a Dataset,
+    config: &TrainConfig,
+    which: Split,
+) -> Vec<&'a ChunkInputs> {
+    let parts = config_split(data, config);
     let mut member = vec![false; data.clips.len()];
     let chosen: Vec<usize> = match which {
         Split::Train => parts[0].clone(),
@@ -382,15 +400,18 @@ pub fn train(
     config.validate()?;
     let started = Instant::now();
     let arch = config.architecture;
-    let split_seed = derive_seed(config.seed, "split");
-    let train_set = split_chunks(data, split_seed, Split::Train);
-    let val_set = split_chunks(data, split_seed, Split::Validation);
-    let test_set = split_chunks(data, split_seed, Split::Test);
+    let train_set = split_chunks(data, config, Split::Train);
+    let val_set = split_chunks(data, config, Split::Validation);
+    let test_set = split_chunks(data, config, Split::Test);
     if train_set.is_empty() || val_set.is_empty() || test_set.is_empty() {
         bail!(
-            "{}: {} clips: need at least 3 (60/20/20 split into train, validation and test)",
+            "{}: {} clips: need at least 3 {}s (60/20/20 split into train, validation and test)",
             data.dir.display(),
-            data.clips.len()
+            data.clips.len(),
+            match config.split_by {
+                SplitBy::Clip => "clip",
+                SplitBy::Actor => "actor",
+            }
         );
     }
     let normalisation = Normalisation {
@@ -581,7 +602,7 @@ pub fn evaluation_chunks<'a>(
             t.clips
         );
     }
-    let chunks = split_chunks(data, derive_seed(t.config.seed, "split"), which);
+    let chunks = split_chunks(data, &t.config, which);
     if chunks.is_empty() {
         bail!("{}: the {which:?} split holds no chunk", data.dir.display());
     }

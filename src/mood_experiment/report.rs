@@ -119,12 +119,20 @@ pub fn report_section(results: &MoodResults) -> String {
         let _ = writeln!(
             md,
             "\n### Across {} replications\n\nThe same experiment with {} other sets of \
-             clips (other people, targets and noise; the networks unchanged): how often each \
+             clips ({}; the networks unchanged): how often each \
              finding holds, and how often each condition differs from No Core (p < 0.05). \
              A finding that holds in one run but rarely across replications rests on the \
              clips, not on the cores.\n",
             r.count,
-            r.count - 1
+            r.count - 1,
+            match results.source {
+                crate::mccnn::perception::StimulusSource::Generated => {
+                    "other people, targets and noise"
+                }
+                crate::mccnn::perception::StimulusSource::Media => {
+                    "other draws and orders of the held-out recorded clips, and other gaps"
+                }
+            }
         );
         let _ = writeln!(md, "| finding | holds in |");
         let _ = writeln!(md, "|---|---|");
