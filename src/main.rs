@@ -119,6 +119,9 @@ enum MccnnCommand {
         /// Which channels the network is given.
         #[arg(long, value_enum, default_value = "both")]
         modalities: affcore::mccnn::Modalities,
+        /// The burn backend.
+        #[arg(long, value_enum, default_value = "cpu")]
+        backend: affcore::mccnn::train::Backend,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -138,6 +141,9 @@ enum MccnnCommand {
         /// Which clips.
         #[arg(long, value_enum, default_value = "all")]
         split: affcore::mccnn::Split,
+        /// The burn backend.
+        #[arg(long, value_enum, default_value = "cpu")]
+        backend: affcore::mccnn::train::Backend,
     },
 }
 
@@ -179,6 +185,9 @@ struct MccnnTrainArgs {
     /// starting over.
     #[arg(long)]
     resume: bool,
+    /// The burn backend.
+    #[arg(long, value_enum, default_value = "cpu")]
+    backend: affcore::mccnn::train::Backend,
     /// Print the result as JSON.
     #[arg(long)]
     json: bool,
@@ -555,10 +564,12 @@ fn main_result() -> Result<()> {
             data,
             split,
             modalities,
+            backend,
             json,
         }) => {
             threads::init_threads(None);
-            let scores = affcore::mccnn::train::evaluate(&model, &data, split, modalities)?;
+            let scores =
+                affcore::mccnn::train::evaluate_on(&model, &data, split, modalities, backend)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&scores)?);
             } else {
@@ -577,9 +588,10 @@ fn main_result() -> Result<()> {
             data,
             out,
             split,
+            backend,
         }) => {
             threads::init_threads(None);
-            let rows = affcore::mccnn::train::write_features(&model, &data, split, &out)?;
+            let rows = affcore::mccnn::train::write_features(&model, &data, split, &out, backend)?;
             println!(
                 "wrote {rows} feature rows to {} and {}",
                 out.join("features.csv").display(),
@@ -668,18 +680,26 @@ fn mccnn_train(args: &MccnnTrainArgs) -> Result<()> {
         split_by: args.split_by,
     };
     config.validate()?;
+    let device = args.backend.device()?;
     let loading = std::time::Instant::now();
     let data = affcore::mccnn::Dataset::load(&args.data)?;
     let load_seconds = loading.elapsed().as_secs_f64();
     let bar = progress::bar(!args.json && std::io::stderr().is_terminal(), "batches");
-    let trained = affcore::mccnn::train(&data, &config, &args.out, args.resume, |p| match p {
-        TrainProgress::Start(n) => bar.set_length(n),
-        TrainProgress::Batch => bar.inc(1),
-        TrainProgress::Epoch(r) => bar.println(format!(
-            "epoch {}: loss {:.4}, validation CCC arousal {:.4}, valence {:.4}",
-            r.epoch, r.loss, r.validation[0], r.validation[1]
-        )),
-    })?;
+    let trained = affcore::mccnn::train::train_on(
+        &data,
+        &config,
+        &args.out,
+        args.resume,
+        &device,
+        |p| match p {
+            TrainProgress::Start(n) => bar.set_length(n),
+            TrainProgress::Batch => bar.inc(1),
+            TrainProgress::Epoch(r) => bar.println(format!(
+                "epoch {}: loss {:.4}, validation CCC arousal {:.4}, valence {:.4}",
+                r.epoch, r.loss, r.validation[0], r.validation[1]
+            )),
+        },
+    )?;
     bar.finish_and_clear();
     let t = &trained.model.header.training;
     if args.json {

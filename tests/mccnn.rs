@@ -267,6 +267,24 @@ fn eval_and_features_from_the_command_line() {
             "{av:?} vs {predicted:?}"
         );
     }
+    // burn's wgpu backend is a build option.
+    if !cfg!(feature = "mccnn-wgpu") {
+        let out = affcore(
+            &[
+                "mccnn",
+                "eval",
+                "--model",
+                model,
+                "--data",
+                data,
+                "--backend",
+                "wgpu",
+            ],
+            &dir,
+        );
+        assert!(!out.status.success());
+        assert!(String::from_utf8_lossy(&out.stderr).contains("--features mccnn-wgpu"));
+    }
     // Other data than the model's: the held-out split is unknown.
     let other = temp_dir("mccnn-other");
     affcore::media::write_synthetic(&other, 5, 9, 2, 1.0).expect("writes");

@@ -21,7 +21,9 @@ use affcore_components::synth::derive_seed;
 
 use super::data::{Dataset, Split};
 use super::file::load_model;
-use super::train::{Mccnn, Modalities, Scores, TrainConfig, TrainProgress, scores, train};
+use super::train::{
+    Backend, Mccnn, Modalities, Scores, TrainConfig, TrainProgress, scores, train_on,
+};
 
 /// Where a scenario's stimuli come from.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
@@ -75,6 +77,9 @@ pub struct MediaSpec {
     /// How to train it.
     #[serde(default)]
     pub train: TrainConfig,
+    /// The burn backend that trains and runs it.
+    #[serde(default)]
+    pub backend: Backend,
 }
 
 impl MediaSpec {
@@ -210,6 +215,7 @@ pub fn prepare(
         (None, None) => bail!("field `media`: no clips"),
     };
     let data = Dataset::load(&data_dir)?;
+    let device = spec.backend.device()?;
     let (model, model_path, train_seconds) = match &spec.model {
         Some(m) => {
             let path = dir.join(m);
@@ -218,7 +224,7 @@ pub fn prepare(
         None => {
             let path = media.join("mccnn.safetensors");
             let bar = crate::progress::bar(progress, "MCCNN batches");
-            let t = train(&data, &spec.train, &path, false, |p| match p {
+            let t = train_on(&data, &spec.train, &path, false, &device, |p| match p {
                 TrainProgress::Start(n) => bar.set_length(n),
                 TrainProgress::Batch => bar.inc(1),
                 TrainProgress::Epoch(_) => {}
@@ -241,7 +247,7 @@ pub fn prepare(
         }
     }
     let epochs = [training.epochs_done, training.best_epoch];
-    let net = Mccnn::new(model);
+    let net = Mccnn::on(model, &device);
     let all: Vec<_> = data.chunks.iter().collect();
     let predicted = net.predict_chunks(&all, Modalities::Both);
     let mut per_clip: Vec<Vec<Vec<f64>>> = vec![Vec::new(); data.clips.len()];

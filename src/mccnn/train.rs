@@ -162,7 +162,56 @@ pub enum Modalities {
     Audio,
 }
 
-/// The network ready for inference on the Flex CPU backend.
+/// Which burn backend the network runs on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Backend {
+    /// Flex, burn's pure-Rust CPU backend, on one thread: the same numbers
+    /// on every machine.
+    #[default]
+    Cpu,
+    /// burn's wgpu backend (a build with the `mccnn-wgpu` feature): the
+    /// default adapter (`CUBECL_WGPU_DEFAULT_DEVICE` picks another). Its
+    /// kernels sum in another order than the CPU's, so its models are close
+    /// to, not bit-identical with, the CPU's.
+    Wgpu,
+}
+
+impl Backend {
+    /// The backend's device (without autodiff). The wgpu device is probed
+    /// with a small computation, so that a machine without an adapter gets
+    /// an error here rather than a panic later.
+    pub fn device(self) -> Result<Device> {
+        match self {
+            Backend::Cpu => Ok(Device::flex()),
+            Backend::Wgpu => wgpu_device(),
+        }
+    }
+}
+
+#[cfg(feature = "mccnn-wgpu")]
+fn wgpu_device() -> Result<Device> {
+    let probe = std::panic::catch_unwind(|| {
+        let device = Device::wgpu(burn::tensor::DeviceKind::DefaultDevice);
+        let t = Tensor::<1>::from_data(TensorData::new(vec![1.0f32, 2.0], [2]), &device);
+        let sum = values(t.clone().sum());
+        (device, sum)
+    });
+    match probe {
+        Ok((device, sum)) if sum.first() == Some(&3.0) => Ok(device),
+        Ok((_, sum)) => bail!("--backend wgpu: the adapter computed 1 + 2 = {sum:?}"),
+        Err(_) => bail!("--backend wgpu: no usable wgpu adapter (see the message above)"),
+    }
+}
+
+#[cfg(not(feature = "mccnn-wgpu"))]
+fn wgpu_device() -> Result<Device> {
+    bail!(
+        "--backend wgpu: this build has no burn wgpu backend (build with `--features mccnn-wgpu`)"
+    )
+}
+
+/// The network ready for inference.
 pub struct Mccnn {
     /// The model it was built from.
     pub model: Model,
@@ -185,9 +234,17 @@ const INFERENCE_BATCH: usize = 64;
 impl Mccnn {
     /// The model's network on the CPU.
     pub fn new(model: Model) -> Mccnn {
-        let device = Device::flex();
-        let net = Net::new(model.header.architecture, &model.params, &device, false);
-        Mccnn { model, net, device }
+        Mccnn::on(model, &Device::flex())
+    }
+
+    /// The model's network on `device` (one without autodiff).
+    pub fn on(model: Model, device: &Device) -> Mccnn {
+        let net = Net::new(model.header.architecture, &model.params, device, false);
+        Mccnn {
+            model,
+            net,
+            device: device.clone(),
+        }
     }
 
     /// The output layer as a readout of the fused features.
@@ -387,14 +444,26 @@ pub enum TrainProgress<'a> {
     Epoch(&'a EpochRecord),
 }
 
-/// Trains on `data` and writes the model to `out` (and its checkpoint
-/// after every epoch). With `resume`, a checkpoint of the same settings and
-/// data continues where it stopped.
+/// Trains on `data` on the CPU and writes the model to `out` (and its
+/// checkpoint after every epoch). With `resume`, a checkpoint of the same
+/// settings and data continues where it stopped.
 pub fn train(
     data: &Dataset,
     config: &TrainConfig,
     out: &Path,
     resume: bool,
+    progress: impl FnMut(TrainProgress<'_>),
+) -> Result<Trained> {
+    train_on(data, config, out, resume, &Device::flex(), progress)
+}
+
+/// [`train`] on `device` (one without autodiff; training adds it).
+pub fn train_on(
+    data: &Dataset,
+    config: &TrainConfig,
+    out: &Path,
+    resume: bool,
+    base: &Device,
     mut progress: impl FnMut(TrainProgress<'_>),
 ) -> Result<Trained> {
     config.validate()?;
@@ -480,7 +549,7 @@ pub fn train(
     progress(TrainProgress::Start(
         batches * config.epochs.saturating_sub(resumed_from) as u64,
     ));
-    let device = Device::flex().autodiff();
+    let device = base.clone().autodiff();
     let mut adam = Adam {
         lr: config.learning_rate,
         m: std::mem::take(&mut state.m),
@@ -536,10 +605,13 @@ pub fn train(
                 config.learning_rate
             );
         }
-        let current = Mccnn::new(Model {
-            header: state.header.clone(),
-            params: state.params.clone(),
-        });
+        let current = Mccnn::on(
+            Model {
+                header: state.header.clone(),
+                params: state.params.clone(),
+            },
+            base,
+        );
         let predicted = current.predict_chunks(&val_set, Modalities::Both);
         let val = scores(data, &val_set, &predicted.affect)?;
         let record = EpochRecord {
@@ -570,7 +642,7 @@ pub fn train(
         params: state.best.clone(),
     };
     save_model(&model, out)?;
-    let net = Mccnn::new(model.clone());
+    let net = Mccnn::on(model.clone(), base);
     let predicted = net.predict_chunks(&test_set, Modalities::Both);
     let test = scores(data, &test_set, &predicted.affect)?;
     Ok(Trained {
@@ -611,10 +683,22 @@ pub fn evaluation_chunks<'a>(
 
 /// The scores of the model file `model` on `which` of the folder `data`.
 pub fn evaluate(model: &Path, data: &Path, which: Split, modalities: Modalities) -> Result<Scores> {
+    evaluate_on(model, data, which, modalities, Backend::Cpu)
+}
+
+/// [`evaluate`] on a backend.
+pub fn evaluate_on(
+    model: &Path,
+    data: &Path,
+    which: Split,
+    modalities: Modalities,
+    backend: Backend,
+) -> Result<Scores> {
+    let device = backend.device()?;
     let model = super::file::load_model(model)?;
     let data = Dataset::load(data)?;
     let chunks = evaluation_chunks(&model, &data, which)?;
-    let net = Mccnn::new(model);
+    let net = Mccnn::on(model, &device);
     let predicted = net.predict_chunks(&chunks, modalities);
     scores(&data, &chunks, &predicted.affect)
 }
@@ -623,12 +707,19 @@ pub fn evaluate(model: &Path, data: &Path, which: Split, modalities: Modalities)
 /// features per chunk) and `chunks.csv` (`clip,chunk,arousal,valence,
 /// predicted_arousal,predicted_valence,face,audio`, row for row) into
 /// `out`; returns the rows written.
-pub fn write_features(model: &Path, data: &Path, which: Split, out: &Path) -> Result<usize> {
+pub fn write_features(
+    model: &Path,
+    data: &Path,
+    which: Split,
+    out: &Path,
+    backend: Backend,
+) -> Result<usize> {
     use std::fmt::Write as _;
+    let device = backend.device()?;
     let model = super::file::load_model(model)?;
     let data = Dataset::load(data)?;
     let chunks = evaluation_chunks(&model, &data, which)?;
-    let net = Mccnn::new(model);
+    let net = Mccnn::on(model, &device);
     let predicted = net.predict_chunks(&chunks, Modalities::Both);
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
     let dim = affcore_components::perception::FEATURE_DIM;
