@@ -425,6 +425,10 @@ fn the_mood_experiment_runs_on_media_perception() {
     assert_eq!(media["clips"], serde_json::json!([24, 8, 8]));
     assert_eq!(media["epochs"][0], 4);
     assert!(!checkpoint_path(&out.join("media/mccnn.safetensors")).exists());
+    assert!(
+        !out.join("media/clips/clips").exists() && out.join("media/clips/labels.csv").exists(),
+        "the generated media are removed once read, their labels kept"
+    );
     let summary = json("summary.json");
     let perception = &summary["networks"][0];
     assert_eq!(perception["name"], "perception-gwr");

@@ -51,6 +51,11 @@ pub struct SynthMedia {
     /// Seconds per clip.
     #[serde(default = "eight")]
     pub seconds: f64,
+    /// Keep the generated WAV and PNG files once the front ends have read
+    /// them (200 clips of 8 s are about 40,000 files and 380 MB); by
+    /// default only their `labels.csv` stays.
+    #[serde(default)]
+    pub keep: bool,
 }
 
 fn ten() -> u64 {
@@ -215,6 +220,13 @@ pub fn prepare(
         (None, None) => bail!("field `media`: no clips"),
     };
     let data = Dataset::load(&data_dir)?;
+    if let Some(s) = &spec.synth
+        && !s.keep
+    {
+        let files = data_dir.join("clips");
+        std::fs::remove_dir_all(&files)
+            .with_context(|| format!("{}: cannot remove", files.display()))?;
+    }
     let device = spec.backend.device()?;
     let (model, model_path, train_seconds) = match &spec.model {
         Some(m) => {
