@@ -28,6 +28,7 @@ pub mod recording;
 pub mod runner;
 pub mod scenario;
 pub mod study;
+pub mod tensor_file;
 pub mod threads;
 pub mod training;
 pub mod world;

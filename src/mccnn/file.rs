@@ -12,46 +12,17 @@
 //! checks the format, the header, every name, dtype, shape and value, and
 //! names the file and the field of the first problem.
 
-use std::collections::HashMap;
 use std::path::Path;
 
-use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use safetensors::tensor::SafeTensors;
 use serde::{Deserialize, Serialize};
 
 use super::network::{Architecture, Normalisation};
 use super::train::{EpochRecord, TrainConfig};
-use crate::output::write_atomic;
+use crate::tensor_file::{field, format, metadata_entry, read_bytes, read_f32, write};
 
 /// Why an MCCNN file cannot be used.
-#[derive(Debug, thiserror::Error)]
-pub enum ModelFileError {
-    /// The file cannot be read or written.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// The reason.
-        source: std::io::Error,
-    },
-    /// The file is not a safetensors file.
-    #[error("{path}: not a safetensors file: {reason}")]
-    Format {
-        /// The file.
-        path: String,
-        /// The reason.
-        reason: String,
-    },
-    /// A field of the file is wrong.
-    #[error("{path}: field `{field}`: {reason}")]
-    Field {
-        /// The file.
-        path: String,
-        /// The tensor or metadata key.
-        field: String,
-        /// What is wrong with it.
-        reason: String,
-    },
-}
+pub use crate::tensor_file::TensorFileError as ModelFileError;
 
 /// The metadata key of the header.
 pub const METADATA_KEY: &str = "affcore-mccnn";
@@ -131,45 +102,24 @@ pub struct Checkpoint {
     pub best: Vec<Vec<f32>>,
 }
 
-fn bytes(values: &[f32]) -> Vec<u8> {
-    values.iter().flat_map(|v| v.to_le_bytes()).collect()
-}
-
 fn encode(
     header: &Header,
     groups: &[(&str, &[Vec<f32>])],
     path: &Path,
 ) -> Result<(), ModelFileError> {
-    let shown = path.display().to_string();
-    let format = |reason: String| ModelFileError::Format {
-        path: shown.clone(),
-        reason,
-    };
     let shapes = header.architecture.parameters();
-    let mut buffers: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+    let mut tensors = Vec::new();
     for (prefix, values) in groups {
         for (shape, v) in shapes.iter().zip(values.iter()) {
-            buffers.push((
+            tensors.push((
                 format!("{prefix}{}", shape.name),
                 shape.shape.clone(),
-                bytes(v),
+                v.clone(),
             ));
         }
     }
-    let mut views = Vec::with_capacity(buffers.len());
-    for (name, shape, data) in &buffers {
-        let view =
-            TensorView::new(Dtype::F32, shape.clone(), data).map_err(|e| format(e.to_string()))?;
-        views.push((name.clone(), view));
-    }
-    let json = serde_json::to_string(header).map_err(|e| format(e.to_string()))?;
-    let metadata = HashMap::from([(METADATA_KEY.to_owned(), json)]);
-    let encoded =
-        safetensors::serialize(views, Some(metadata)).map_err(|e| format(e.to_string()))?;
-    write_atomic(path, &encoded).map_err(|source| ModelFileError::Io {
-        path: shown,
-        source,
-    })
+    let json = serde_json::to_string(header).map_err(|e| format(&path.display().to_string(), e))?;
+    write(path, &tensors, METADATA_KEY, json)
 }
 
 /// Saves a model.
@@ -197,29 +147,10 @@ struct Parsed<'a> {
     shown: String,
 }
 
-fn field(shown: &str, field: &str, reason: impl Into<String>) -> ModelFileError {
-    ModelFileError::Field {
-        path: shown.to_owned(),
-        field: field.to_owned(),
-        reason: reason.into(),
-    }
-}
-
 fn parse<'a>(data: &'a [u8], shown: &str, kind: FileKind) -> Result<Parsed<'a>, ModelFileError> {
-    let tensors = SafeTensors::deserialize(data).map_err(|e| ModelFileError::Format {
-        path: shown.to_owned(),
-        reason: e.to_string(),
-    })?;
-    let (_, metadata) = SafeTensors::read_metadata(data).map_err(|e| ModelFileError::Format {
-        path: shown.to_owned(),
-        reason: e.to_string(),
-    })?;
-    let json = metadata
-        .metadata()
-        .as_ref()
-        .and_then(|m| m.get(METADATA_KEY))
-        .ok_or_else(|| field(shown, METADATA_KEY, "missing: not an MCCNN file"))?;
-    let header: Header = serde_json::from_str(json)
+    let tensors = SafeTensors::deserialize(data).map_err(|e| format(shown, e))?;
+    let json = metadata_entry(data, shown, METADATA_KEY, "not an MCCNN file")?;
+    let header: Header = serde_json::from_str(&json)
         .map_err(|e| field(shown, METADATA_KEY, format!("not a valid header: {e}")))?;
     if header.version != VERSION {
         return Err(field(
@@ -269,36 +200,7 @@ impl Parsed<'_> {
         let mut out = Vec::new();
         for shape in self.header.architecture.parameters() {
             let name = format!("{prefix}{}", shape.name);
-            let view = self
-                .tensors
-                .tensor(&name)
-                .map_err(|_| field(shown, &name, "missing"))?;
-            if view.dtype() != Dtype::F32 {
-                return Err(field(
-                    shown,
-                    &name,
-                    format!("dtype {:?}: expected F32", view.dtype()),
-                ));
-            }
-            if view.shape() != shape.shape.as_slice() {
-                return Err(field(
-                    shown,
-                    &name,
-                    format!(
-                        "shape {:?}: expected {:?} for this architecture",
-                        view.shape(),
-                        shape.shape
-                    ),
-                ));
-            }
-            let values: Vec<f32> = view
-                .data()
-                .chunks_exact(4)
-                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-                .collect();
-            if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-                return Err(field(shown, &name, format!("value {i} is {}", values[i])));
-            }
+            let values = read_f32(&self.tensors, shown, &name, &shape.shape)?;
             out.push(values);
         }
         Ok(out)
@@ -324,15 +226,6 @@ impl Parsed<'_> {
     }
 }
 
-fn read(path: &Path) -> Result<(Vec<u8>, String), ModelFileError> {
-    let shown = path.display().to_string();
-    let data = std::fs::read(path).map_err(|source| ModelFileError::Io {
-        path: shown.clone(),
-        source,
-    })?;
-    Ok((data, shown))
-}
-
 /// Parses model bytes; `shown` names the source in errors.
 pub fn parse_model(data: &[u8], shown: &str) -> Result<Model, ModelFileError> {
     let p = parse(data, shown, FileKind::Model)?;
@@ -345,13 +238,13 @@ pub fn parse_model(data: &[u8], shown: &str) -> Result<Model, ModelFileError> {
 
 /// Loads a model saved by [`save_model`].
 pub fn load_model(path: &Path) -> Result<Model, ModelFileError> {
-    let (data, shown) = read(path)?;
-    parse_model(&data, &shown)
+    parse_model(&read_bytes(path)?, &path.display().to_string())
 }
 
 /// Loads a checkpoint saved by [`save_checkpoint`].
 pub fn load_checkpoint(path: &Path) -> Result<Checkpoint, ModelFileError> {
-    let (data, shown) = read(path)?;
+    let data = read_bytes(path)?;
+    let shown = path.display().to_string();
     let p = parse(&data, &shown, FileKind::Checkpoint)?;
     p.no_others(&["", "adam.m.", "adam.v.", "best."])?;
     Ok(Checkpoint {

@@ -8,45 +8,18 @@
 //! (complete or absent); loading checks the format, every name, dtype, shape
 //! and value, and names the file and tensor of the first problem.
 
-use std::collections::HashMap;
 use std::path::Path;
 
 use burn::prelude::*;
-use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use safetensors::tensor::SafeTensors;
 
 use super::ddpg::{Actor, HIDDEN, STATE, linear_from};
-use crate::output::write_atomic;
+use crate::tensor_file::{
+    field as field_error, format, metadata_entry, read_bytes, read_f32, write,
+};
 
 /// Why a policy file cannot be used.
-#[derive(Debug, thiserror::Error)]
-pub enum PolicyFileError {
-    /// The file cannot be read or written.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// The reason.
-        source: std::io::Error,
-    },
-    /// The file is not a safetensors file.
-    #[error("{path}: not a safetensors file: {reason}")]
-    Format {
-        /// The file.
-        path: String,
-        /// The reason.
-        reason: String,
-    },
-    /// A field of the file is wrong.
-    #[error("{path}: field `{field}`: {reason}")]
-    Field {
-        /// The file.
-        path: String,
-        /// The tensor or metadata key.
-        field: String,
-        /// What is wrong with it.
-        reason: String,
-    },
-}
+pub use crate::tensor_file::TensorFileError as PolicyFileError;
 
 /// A policy as saved: the actor and the action range.
 pub struct PolicyFile {
@@ -77,20 +50,16 @@ fn values(t: &Tensor<2>) -> Vec<f32> {
         .unwrap_or_default()
 }
 
-fn bytes(values: &[f32]) -> Vec<u8> {
-    values.iter().flat_map(|v| v.to_le_bytes()).collect()
-}
-
 /// Saves `actor` with its action range.
 pub fn save(actor: &Actor, max_step: f64, path: &Path) -> Result<(), PolicyFileError> {
     let shown = path.display().to_string();
-    let mut buffers: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+    let mut tensors: Vec<(String, Vec<usize>, Vec<f32>)> = Vec::new();
     for (name, layer) in [("hidden", &actor.hidden), ("output", &actor.output)] {
         let w = layer.weight.val();
-        buffers.push((
+        tensors.push((
             format!("actor.{name}.weight"),
             w.dims().to_vec(),
-            bytes(&values(&w)),
+            values(&w),
         ));
         if let Some(b) = &layer.bias {
             let b = b.val();
@@ -99,67 +68,28 @@ pub fn save(actor: &Actor, max_step: f64, path: &Path) -> Result<(), PolicyFileE
                 .into_data()
                 .try_to_vec::<f32>()
                 .unwrap_or_default();
-            buffers.push((format!("actor.{name}.bias"), b.dims().to_vec(), bytes(&v)));
+            tensors.push((format!("actor.{name}.bias"), b.dims().to_vec(), v));
         }
-    }
-    let mut views = Vec::with_capacity(buffers.len());
-    for (name, shape, data) in &buffers {
-        let view = TensorView::new(Dtype::F32, shape.clone(), data).map_err(|e| {
-            PolicyFileError::Format {
-                path: shown.clone(),
-                reason: e.to_string(),
-            }
-        })?;
-        views.push((name.clone(), view));
     }
     let header = serde_json::to_string(&PolicyHeader {
         version: 1,
         max_step,
     })
-    .map_err(|e| PolicyFileError::Format {
-        path: shown.clone(),
-        reason: e.to_string(),
-    })?;
-    let metadata = HashMap::from([(METADATA_KEY.to_owned(), header)]);
-    let encoded =
-        safetensors::serialize(views, Some(metadata)).map_err(|e| PolicyFileError::Format {
-            path: shown.clone(),
-            reason: e.to_string(),
-        })?;
-    write_atomic(path, &encoded).map_err(|source| PolicyFileError::Io {
-        path: shown,
-        source,
-    })
+    .map_err(|e| format(&shown, e))?;
+    write(path, &tensors, METADATA_KEY, header)
 }
 
 /// Loads a policy saved by [`save`] onto `device`.
 pub fn load(path: &Path, device: &Device) -> Result<PolicyFile, PolicyFileError> {
-    let shown = path.display().to_string();
-    let data = std::fs::read(path).map_err(|source| PolicyFileError::Io {
-        path: shown.clone(),
-        source,
-    })?;
-    parse(&data, &shown, device)
+    let data = read_bytes(path)?;
+    parse(&data, &path.display().to_string(), device)
 }
 
 /// Parses policy bytes; `shown` names the source in errors.
 pub fn parse(data: &[u8], shown: &str, device: &Device) -> Result<PolicyFile, PolicyFileError> {
-    let field = |field: &str, reason: String| PolicyFileError::Field {
-        path: shown.to_owned(),
-        field: field.to_owned(),
-        reason,
-    };
-    let (_, metadata) = SafeTensors::read_metadata(data).map_err(|e| PolicyFileError::Format {
-        path: shown.to_owned(),
-        reason: e.to_string(),
-    })?;
-    let meta = metadata.metadata().clone().unwrap_or_default();
-    let header = meta.get(METADATA_KEY).ok_or_else(|| {
-        field(
-            METADATA_KEY,
-            "missing: not an affcore policy file".to_owned(),
-        )
-    })?;
+    let field = |field: &str, reason: String| field_error(shown, field, reason);
+    let header = metadata_entry(data, shown, METADATA_KEY, "not an affcore policy file")?;
+    let header = header.as_str();
     let header: PolicyHeader = serde_json::from_str(header)
         .map_err(|e| field(METADATA_KEY, format!("{e}: {header:?}")))?;
     if header.version != 1 {
@@ -175,36 +105,8 @@ pub fn parse(data: &[u8], shown: &str, device: &Device) -> Result<PolicyFile, Po
             format!("is {max_step}, expected a positive number"),
         ));
     }
-    let tensors = SafeTensors::deserialize(data).map_err(|e| PolicyFileError::Format {
-        path: shown.to_owned(),
-        reason: e.to_string(),
-    })?;
-    let read = |name: &str, shape: &[usize]| -> Result<Vec<f32>, PolicyFileError> {
-        let view = tensors
-            .tensor(name)
-            .map_err(|_| field(name, "missing".to_owned()))?;
-        if view.dtype() != Dtype::F32 {
-            return Err(field(
-                name,
-                format!("dtype {:?}, expected F32", view.dtype()),
-            ));
-        }
-        if view.shape() != shape {
-            return Err(field(
-                name,
-                format!("shape {:?}, expected {shape:?}", view.shape()),
-            ));
-        }
-        let values: Vec<f32> = view
-            .data()
-            .chunks_exact(4)
-            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-            .collect();
-        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-            return Err(field(name, format!("value {i} is {}", values[i])));
-        }
-        Ok(values)
-    };
+    let tensors = SafeTensors::deserialize(data).map_err(|e| format(shown, e))?;
+    let read = |name: &str, shape: &[usize]| read_f32(&tensors, shown, name, shape);
     let mut layers = Vec::with_capacity(2);
     let mut raw = Vec::with_capacity(2);
     for (name, [inputs, outputs]) in LAYERS {
