@@ -694,13 +694,33 @@ pub fn evaluate_on(
     modalities: Modalities,
     backend: Backend,
 ) -> Result<Scores> {
+    with_predictions(
+        model,
+        data,
+        which,
+        modalities,
+        backend,
+        |data, chunks, p| scores(data, chunks, &p.affect),
+    )
+}
+
+/// Runs `f` on the predictions of the model file `model` for `which` of
+/// the folder `data` (with the data and the chunks predicted).
+fn with_predictions<T>(
+    model: &Path,
+    data: &Path,
+    which: Split,
+    modalities: Modalities,
+    backend: Backend,
+    f: impl FnOnce(&Dataset, &[&ChunkInputs], Predictions) -> Result<T>,
+) -> Result<T> {
     let device = backend.device()?;
     let model = super::file::load_model(model)?;
     let data = Dataset::load(data)?;
     let chunks = evaluation_chunks(&model, &data, which)?;
     let net = Mccnn::on(model, &device);
     let predicted = net.predict_chunks(&chunks, modalities);
-    scores(&data, &chunks, &predicted.affect)
+    f(&data, &chunks, predicted)
 }
 
 /// Writes `features.csv` (a header `f000,...,f199`, one row of fused
@@ -714,13 +734,23 @@ pub fn write_features(
     out: &Path,
     backend: Backend,
 ) -> Result<usize> {
+    with_predictions(
+        model,
+        data,
+        which,
+        Modalities::Both,
+        backend,
+        |data, chunks, p| write_feature_files(data, chunks, &p, out),
+    )
+}
+
+fn write_feature_files(
+    data: &Dataset,
+    chunks: &[&ChunkInputs],
+    predicted: &Predictions,
+    out: &Path,
+) -> Result<usize> {
     use std::fmt::Write as _;
-    let device = backend.device()?;
-    let model = super::file::load_model(model)?;
-    let data = Dataset::load(data)?;
-    let chunks = evaluation_chunks(&model, &data, which)?;
-    let net = Mccnn::on(model, &device);
-    let predicted = net.predict_chunks(&chunks, Modalities::Both);
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
     let dim = affcore_components::perception::FEATURE_DIM;
     let mut features = (0..dim)
