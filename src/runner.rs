@@ -30,8 +30,9 @@ use crate::mood_experiment::{
     results_of, run_sessions, write_outputs,
 };
 use crate::negotiation::pretrain::{
-    Evaluation, PretrainResults, PretrainSpec, compare, pretrain,
-    report_section as pretrain_report, start_states, write_outputs as write_pretrain_outputs,
+    Evaluation, PretrainResults, PretrainSpec, Replication, compare, curve_ends, pretrain,
+    replicate, report_section as pretrain_report, sensitivity, start_states, visited_states,
+    write_outputs as write_pretrain_outputs,
 };
 use crate::negotiation::sessions::{LoadedPolicy, SessionSettings, run_negotiations};
 use crate::netfile;
@@ -601,12 +602,39 @@ fn pretrain_policy<F: Real>(
     let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
     let seed = derive_seed(seed, "pretrain");
     let starts = start_states(spec, perception, &space, seed);
+    // Each replication draws from its own seed, so the thread count does
+    // not change them.
+    let further: Vec<Replication> = (0..spec.replications)
+        .into_par_iter()
+        .map(|i| {
+            replicate(
+                spec,
+                perception,
+                &space,
+                derive_seed(seed, &format!("replication-{i}")),
+            )
+        })
+        .collect::<Result<_>>()?;
     let bar = crate::progress::bar(progress, "episodes");
     bar.set_length(spec.episodes as u64);
     let trained = pretrain(spec, &starts, seed, |done| bar.set_position(done as u64))?;
     bar.finish_and_clear();
     let comparison = compare(spec, &starts, seed, &trained.ddpg);
+    let actor = trained.ddpg.actor.plain(spec.env.max_step);
+    let visited = visited_states(spec, &starts, seed, spec.evaluation, |s| actor.act(s));
+    let sensitivity = sensitivity(&visited, spec.env.max_step, |s| actor.act(s));
+    let (rounds_first, rounds_last) = curve_ends(&trained.curve);
+    let mut replications = vec![Replication {
+        seed,
+        final_: comparison.policy,
+        rounds_first,
+        rounds_last,
+        sensitivity,
+    }];
+    replications.extend(further);
     let mut results = PretrainResults {
+        sensitivity,
+        replications,
         final_: comparison.policy,
         baseline: comparison.baseline,
         baseline_step: spec.baseline_step,

@@ -370,13 +370,10 @@ fn the_mood_experiment_writes_its_table_samples_and_figures() {
 
 #[test]
 fn pretraining_writes_the_policy_the_curve_and_the_figure() {
-    let dir = temp_dir("cli-pretrain");
-    let scenario = data_path("pretrain-small.toml");
-    ok(&affcore(
-        &["run", scenario.to_str().expect("utf-8"), "--out", "out"],
-        &dir,
-    ));
-    let out = dir.join("out");
+    // The replications run in parallel: the same on one and two threads.
+    let dir = run_on_one_and_two_threads("pretrain-small.toml", "cli-pretrain");
+    same_in_both(&dir, &["results.json", "policy.safetensors"]);
+    let out = dir.join("one");
     let results: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("results.json")).expect("results"))
             .expect("json");
@@ -386,6 +383,24 @@ fn pretraining_writes_the_policy_the_curve_and_the_figure() {
     let rate = f["acceptance_rate"].as_f64().expect("rate");
     assert!((0.0..=1.0).contains(&offer) && (1.0..=20.0).contains(&rounds));
     assert!((0.0..=1.0).contains(&rate));
+    // The policy and two replications from other seeds, each with its
+    // figures and slopes.
+    let reps = results["replications"].as_array().expect("replications");
+    assert_eq!(reps.len(), 3);
+    assert_ne!(reps[1]["seed"], reps[2]["seed"]);
+    for r in reps {
+        assert!(
+            r["final"]["mean_rounds"]
+                .as_f64()
+                .is_some_and(|x| (1.0..=20.0).contains(&x))
+        );
+        assert!(
+            r["sensitivity"]["valence"]
+                .as_f64()
+                .is_some_and(f64::is_finite)
+        );
+    }
+    assert_eq!(reps[0]["final"], results["final"]);
     let curve = results["curve"].as_array().expect("curve");
     assert_eq!(curve.len(), 150);
     assert_eq!(curve[0]["episode"], 1);

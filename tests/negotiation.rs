@@ -2,11 +2,15 @@
 //! file.
 
 use affcore::negotiation::ddpg::learning_device;
+use affcore::negotiation::ddpg::{Ddpg, DdpgConfig, OutputInit};
 use affcore::negotiation::policy_file;
-use affcore::negotiation::pretrain::{PretrainSpec, compare, evaluate, pretrain};
+use affcore::negotiation::pretrain::{
+    PretrainSpec, compare, curve_ends, evaluate, pretrain, sensitivity,
+};
 use affcore_components::negotiation::{
-    MAX_REJECTIONS, Outcome, PretrainEnvConfig, PretrainEpisode, RewardConfig, Split,
-    cosine_distance, fixed_increment_action, paper_acceptance, random_starts,
+    DecayTarget, MAX_REJECTIONS, OfferRule, Outcome, PretrainEnvConfig, PretrainEpisode,
+    RewardConfig, Split, cosine_distance, fixed_increment_action, paper_acceptance, random_starts,
+    respondent_affect,
 };
 
 use crate::common::temp_dir;
@@ -61,13 +65,26 @@ fn rewards_follow_the_paper() {
         Split::offering(0.3),
         Split::offering(0.6),
     );
-    assert_eq!(
-        r.offer_reward(a, b),
-        r.offer,
-        "a raise while keeping more than half"
+    assert!(
+        (r.offer_reward(a, b) - 0.1 * r.offer).abs() < 1e-12,
+        "a raise of 10 points while keeping more than half"
     );
     assert_eq!(r.offer_reward(b, a), 0.0, "a cut");
-    assert_eq!(r.offer_reward(b, c), 0.0, "the robot keeps less than half");
+    assert!(
+        (r.offer_reward(b, c) - 0.2 * r.offer).abs() < 1e-12,
+        "only the part below half counts"
+    );
+    assert_eq!(
+        r.offer_reward(c, Split::offering(0.7)),
+        0.0,
+        "the robot keeps less than half"
+    );
+    let per_raise = RewardConfig {
+        offer_rule: OfferRule::PerRaise,
+        ..r
+    };
+    assert_eq!(per_raise.offer_reward(a, b), per_raise.offer);
+    assert_eq!(per_raise.offer_reward(b, c), 0.0);
     assert!(r.mood_reward([0.2, -0.5], [0.1, 0.4]) > 0.0, "valence up");
     assert!(r.mood_reward([0.1, 0.4], [0.2, -0.5]) < 0.0, "valence down");
     assert_eq!(cosine_distance([1.0, 0.0], [2.0, 0.0]), 0.0);
@@ -93,8 +110,134 @@ fn small_spec(episodes: usize) -> PretrainSpec {
 }
 
 #[test]
+fn the_offer_reward_per_point_pays_the_same_however_many_raises() {
+    // From 10 to 50 points in 2, 8 or 40 raises: the per-point rule pays
+    // offer x 0.4 each time; the per-raise rule pays for every raise, so a
+    // policy that creeps up in small steps earns more.
+    for rule in [OfferRule::PerPoint, OfferRule::PerRaise] {
+        let r = RewardConfig {
+            offer_rule: rule,
+            ..RewardConfig::default()
+        };
+        let total = |raises: usize| -> f64 {
+            (0..raises)
+                .map(|i| {
+                    let at = |k: usize| Split::offering(0.1 + 0.4 * k as f64 / raises as f64);
+                    r.offer_reward(at(i), at(i + 1))
+                })
+                .sum()
+        };
+        let sums = [total(2), total(8), total(40)];
+        match rule {
+            OfferRule::PerPoint => {
+                for s in sums {
+                    assert!((s - 0.4 * r.offer).abs() < 1e-9, "{sums:?}");
+                }
+            }
+            // The last raise reaches half: the robot no longer keeps more.
+            OfferRule::PerRaise => assert_eq!(sums, [1.0, 7.0, 39.0].map(|n| n * r.offer)),
+        }
+    }
+}
+
+#[test]
+fn the_start_state_decays_towards_its_target() {
+    let start = [0.6, 0.7];
+    let even = Split::offering(0.5);
+    for target in [DecayTarget::Unfair, DecayTarget::Neutral] {
+        let env = PretrainEnvConfig {
+            decay_towards: target,
+            ..PretrainEnvConfig::default()
+        };
+        let goal = match target {
+            DecayTarget::Unfair => env.unfair,
+            DecayTarget::Neutral => [0.0, 0.0],
+        };
+        let distance = |k: usize| {
+            let a = respondent_affect(&env, start, k, even);
+            ((a[0] - goal[0]).powi(2) + (a[1] - goal[1]).powi(2)).sqrt()
+        };
+        // s_k - u = (s_0 - u) exp(-decay k) for an even split (no shift).
+        for k in [1, 5, 19] {
+            let expected = distance(0) * (-env.decay * k as f64).exp();
+            assert!((distance(k) - expected).abs() < 1e-12, "{target:?} {k}");
+        }
+    }
+}
+
+#[test]
+fn an_untrained_actor_barely_moves_the_offer_with_lillicraps_initialisation() {
+    let states: Vec<[f32; 4]> = random_starts(200, 4)
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let h = (i % 10) as f32 / 10.0;
+            [m[0] as f32, m[1] as f32, 1.0 - h, h]
+        })
+        .collect();
+    let largest = |init: OutputInit| {
+        let ddpg = Ddpg::new(DdpgConfig {
+            init,
+            seed: 3,
+            ..DdpgConfig::default()
+        });
+        states
+            .iter()
+            .map(|s| ddpg.act(*s).abs())
+            .fold(0.0f32, f32::max)
+    };
+    assert!(largest(OutputInit::Lillicrap) < 0.05);
+    assert!(largest(OutputInit::FanIn) > 0.1);
+}
+
+#[test]
+fn the_plain_actor_is_the_trained_actor_without_its_graph() {
+    let spec = small_spec(60);
+    let starts = random_starts(50, 2);
+    let trained = pretrain(&spec, &starts, 4, |_| {}).expect("trains");
+    let plain = trained.ddpg.actor.plain(spec.env.max_step);
+    assert_eq!(plain.max_step, spec.env.max_step);
+    for (i, m) in starts.iter().enumerate() {
+        let h = (i % 10) as f32 / 10.0;
+        let s = [m[0] as f32, m[1] as f32, 1.0 - h, h];
+        assert!((plain.act(s) - trained.ddpg.act(s)).abs() < 1e-5, "{s:?}");
+    }
+}
+
+#[test]
+fn sensitivity_recovers_the_slopes_of_a_linear_policy() {
+    let states = [[0.1f32, -0.2, 0.7, 0.3], [-0.4, 0.3, 0.55, 0.45]];
+    let policy = |s: [f32; 4]| 0.1 * s[0] - 0.2 * s[1] + 0.3 * s[3];
+    let v = sensitivity(&states, 0.05, policy);
+    // Points: 100 x max step x the coefficient.
+    assert!((v.arousal - 0.5).abs() < 1e-3, "{v:?}");
+    assert!((v.valence + 1.0).abs() < 1e-3, "{v:?}");
+    assert!((v.offer - 1.5).abs() < 1e-3, "{v:?}");
+    assert_eq!(v.states, 2);
+}
+
+#[test]
+fn pretraining_learns_the_papers_curve_with_steps_of_a_bonbon() {
+    // The paper: negotiations per episode fall to about 10 as the policy
+    // learns, with final offers of 40-60 %.
+    let mut spec = small_spec(1500);
+    spec.env.max_step = 0.05;
+    let starts = random_starts(500, 1);
+    let trained = pretrain(&spec, &starts, 9, |_| {}).expect("trains");
+    let (first, last) = curve_ends(&trained.curve);
+    assert!(first > last + 2.0, "rounds {first} -> {last}");
+    let c = compare(&spec, &starts, 9, &trained.ddpg);
+    assert!(c.policy.mean_rounds <= 11.0, "{:?}", c.policy);
+    assert!((0.4..=0.6).contains(&c.policy.mean_offer), "{:?}", c.policy);
+}
+
+#[test]
 fn the_trained_policy_beats_the_fixed_increment_baseline() {
+    // With room for an interior optimum (up to 20 points an update, the
+    // default) DDPG learns more than a fixed raise; with a bonbon's worth
+    // it learns to raise by the whole bonbon, which is the baseline.
     let spec = small_spec(3000);
+    assert_eq!(spec.env.max_step, 0.2);
     let starts = random_starts(500, 1);
     let trained = pretrain(&spec, &starts, 9, |_| {}).expect("trains");
     let c = compare(&spec, &starts, 9, &trained.ddpg);

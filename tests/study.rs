@@ -1,7 +1,7 @@
 //! The user study with simulated participants: its figures, its files and
 //! its determinism.
 
-use affcore::study::report::{Estimate, results_of};
+use affcore::study::report::{Estimate, chain_of, paper_implied_g_interactions, results_of};
 use affcore::study::{
     Group, NegotiationRecord, ParticipantRecord, StudyCondition, StudyRun, StudySpec,
 };
@@ -54,6 +54,71 @@ fn spec() -> StudySpec {
          inhibitory = \"d\"\n",
     )
     .expect("a study section")
+}
+
+#[test]
+fn the_papers_table_implies_smaller_effects_than_its_text() {
+    // Interactions 8.71 +- 0.64 (28 accepted of 31), 9.35 +- 1.13 (14 of
+    // 16), 8.33 +- 1.20 (12 of 15): standard deviations 3.39, 4.23, 4.16.
+    let g = paper_implied_g_interactions();
+    let expected = [0.17, -0.10, -0.24];
+    for (g, e) in g.iter().zip(expected) {
+        assert!((g - e).abs() < 0.01, "{g} against {e}");
+    }
+}
+
+#[test]
+fn the_chain_averages_mood_and_updates_per_negotiation() {
+    use Outcome::Accepted;
+    use StudyCondition::{Baseline, ImpatientLowArousal, PatientHighArousal};
+    let with_moods = |participant, condition, offers: &[f64], moods: &[[f64; 2]]| {
+        let mut r = record(participant, condition, Accepted, offers);
+        r.moods = moods.iter().map(|m| Some(*m)).collect();
+        r
+    };
+    let run = StudyRun {
+        participants: Vec::new(),
+        negotiations: vec![
+            // The first offer's mood is not an update's: it is left out.
+            with_moods(
+                0,
+                Baseline,
+                &[10.0, 20.0, 40.0],
+                &[[9.0, 9.0], [0.2, 0.1], [0.4, 0.3]],
+            ),
+            with_moods(1, Baseline, &[10.0, 16.0], &[[9.0, 9.0], [0.1, 0.0]]),
+            with_moods(
+                0,
+                PatientHighArousal,
+                &[0.0, 5.0],
+                &[[9.0, 9.0], [0.5, 0.2]],
+            ),
+            with_moods(
+                1,
+                PatientHighArousal,
+                &[0.0, 5.0, 10.0],
+                &[[9.0, 9.0], [0.6, 0.3], [0.6, 0.1]],
+            ),
+            with_moods(2, ImpatientLowArousal, &[20.0], &[[9.0, 9.0]]),
+        ],
+        nico: Default::default(),
+    };
+    let chain = chain_of(&run);
+    let close = |a: Option<f64>, b: f64| a.is_some_and(|a| (a - b).abs() < 1e-12);
+    assert!(close(chain.mood_arousal.baseline.mean, (0.3 + 0.1) / 2.0));
+    assert!(close(chain.mood_valence.baseline.mean, (0.2 + 0.0) / 2.0));
+    assert!(close(chain.update.baseline.mean, (15.0 + 6.0) / 2.0));
+    assert!(close(
+        chain.mood_arousal.patient_high_arousal.mean,
+        (0.5 + 0.6) / 2.0
+    ));
+    assert!(close(chain.update.patient_high_arousal.mean, 5.0));
+    // A negotiation without updates has neither.
+    assert_eq!(chain.update.impatient_low_arousal.n, 0);
+    assert_eq!(chain.mood_arousal.impatient_low_arousal.n, 0);
+    let g = chain.mood_arousal.hedges_g.baseline_vs_patient_high_arousal;
+    let expected = affcore_components::stats::hedges_g(&[0.5, 0.6], &[0.3, 0.1]).expect("g");
+    assert!(g.is_some_and(|g| (g - expected).abs() < 1e-12 && g > 0.0));
 }
 
 #[test]

@@ -18,9 +18,11 @@
 //! [`PretrainEnvConfig`]):
 //!
 //! - a start state s0 (a perceived arousal-valence, or a standard-normal
-//!   draw clipped to [-1, 1]) decays over consecutive rejections towards the
+//!   draw clipped to [-1, 1]) decays over consecutive rejections towards a
+//!   target u: s_k = u + (s0 - u) exp(-`decay` k). By default u is the
 //!   affect of a wronged respondent, `unfair` = (0.5, -0.8) (aroused,
-//!   displeased): s_k = unfair + (s0 - unfair) exp(-`decay` k);
+//!   displeased); the option `neutral` decays towards (0, 0) as the paper's
+//!   decay function y = exp(-tau t) does (see [`DecayTarget`]);
 //! - the offer itself moves the respondent: the mood after rejecting an offer
 //!   with participant share h is s_k + `fairness` (h - 0.5) (-0.5, 1), clipped
 //!   to [-1, 1]: a fairer offer calms and pleases, an unfair one agitates and
@@ -119,10 +121,33 @@ pub struct RewardConfig {
     /// On abort: minus this.
     #[serde(default = "one")]
     pub aborted: f64,
+    /// How the offer reward is counted.
+    #[serde(default)]
+    pub offer_rule: OfferRule,
+}
+
+/// How the offer reward is counted (the paper: "intermediate positive
+/// rewards if the new offer increases the respondent's share while keeping
+/// the robot's share > 50 %"; it gives no scale).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OfferRule {
+    /// `offer` times the rise of the participant's share below one half:
+    /// the shaping of a whole negotiation is at most `offer` / 2 however
+    /// many raises it takes, so it guides the policy towards fair offers
+    /// without paying it to creep up in small steps.
+    #[default]
+    PerPoint,
+    /// `offer` for every raise, however small: the sum grows with the
+    /// number of raises, and the learned policy takes more rounds as it
+    /// learns (kept to show the difference).
+    PerRaise,
 }
 
 fn offer_reward() -> f64 {
-    0.05
+    // Per point (the default rule): at most 0.25 over a negotiation, half
+    // of what an accepted even split pays the robot.
+    0.5
 }
 fn mood_reward() -> f64 {
     // The cosine distance between two moods near neutral can swing by up to
@@ -141,6 +166,7 @@ impl Default for RewardConfig {
             mood: mood_reward(),
             accepted: 1.0,
             aborted: 1.0,
+            offer_rule: OfferRule::PerPoint,
         }
     }
 }
@@ -158,10 +184,17 @@ pub fn cosine_distance(a: [f64; 2], b: [f64; 2]) -> f64 {
 impl RewardConfig {
     /// The offer reward for moving from `previous` to `next`.
     pub fn offer_reward(&self, previous: Split, next: Split) -> f64 {
-        if next.participant > previous.participant && next.robot > 0.5 {
-            self.offer
-        } else {
-            0.0
+        match self.offer_rule {
+            OfferRule::PerPoint => {
+                self.offer * (next.participant.min(0.5) - previous.participant.min(0.5)).max(0.0)
+            }
+            OfferRule::PerRaise => {
+                if next.participant > previous.participant && next.robot > 0.5 {
+                    self.offer
+                } else {
+                    0.0
+                }
+            }
         }
     }
 
@@ -179,7 +212,11 @@ impl RewardConfig {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct PretrainEnvConfig {
-    /// Where consecutive rejections drive a respondent's affect.
+    /// What consecutive rejections decay a respondent's affect towards.
+    #[serde(default)]
+    pub decay_towards: DecayTarget,
+    /// The affect of a wronged respondent (the target of
+    /// [`DecayTarget::Unfair`]).
     #[serde(default = "unfair")]
     pub unfair: [f64; 2],
     /// Rate of that decay per rejection.
@@ -194,6 +231,26 @@ pub struct PretrainEnvConfig {
     pub max_step: f64,
 }
 
+/// What the start state of a pre-training episode decays towards over
+/// consecutive rejections (the paper: "each added sample undergoes an
+/// interaction decay (forming a trajectory) simulating robot mood").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DecayTarget {
+    /// The affect of a wronged respondent, `unfair`: every rejection turns
+    /// the affect towards aroused displeasure, whatever the offer (the
+    /// paper: "a respondent that witnesses consecutive unfair offers from
+    /// the robot and rejects them"). The mood then tells how long the
+    /// negotiation has run, which the offer alone does not.
+    #[default]
+    Unfair,
+    /// Neutral (0, 0): the paper's one decay function, y = exp(-tau t),
+    /// which scales a state towards neutral as the interaction goes on (its
+    /// time perception). The displeasure comes from the offers themselves
+    /// (the `fairness` shift).
+    Neutral,
+}
+
 fn unfair() -> [f64; 2] {
     [0.5, -0.8]
 }
@@ -204,12 +261,21 @@ fn fairness() -> f64 {
     0.8
 }
 fn max_step() -> f64 {
+    // 20 points. The paper gives no range. With it the policy learns an
+    // offer it aims at (about an even split) and how far to move towards
+    // it, and stops there. With one bonbon's worth (0.05) pre-training
+    // gives the paper's learning curve (about 15 negotiations per episode
+    // falling to about 10), but the actor saturates at its bound: it
+    // raises by 5 points in every state, the fixed-increment baseline,
+    // and never stops raising (a hold-out participant is offered 97
+    // points).
     0.2
 }
 
 impl Default for PretrainEnvConfig {
     fn default() -> Self {
         PretrainEnvConfig {
+            decay_towards: DecayTarget::Unfair,
             unfair: unfair(),
             decay: decay(),
             fairness: fairness(),
@@ -229,7 +295,10 @@ pub fn respondent_affect(
 ) -> [f64; 2] {
     let y = (-config.decay * rejections as f64).exp();
     let shift = config.fairness * (offer.participant - 0.5);
-    let u = config.unfair;
+    let u = match config.decay_towards {
+        DecayTarget::Neutral => [0.0, 0.0],
+        DecayTarget::Unfair => config.unfair,
+    };
     [
         (u[0] + (start[0] - u[0]) * y - 0.5 * shift).clamp(-1.0, 1.0),
         (u[1] + (start[1] - u[1]) * y + shift).clamp(-1.0, 1.0),

@@ -20,6 +20,7 @@ use affcore_components::crowd::{CrowdRecord, CrowdSession};
 use affcore_components::negotiation::{MAX_REJECTIONS, Outcome, PlainActor, first_offer};
 use affcore_components::perception::{FeatureSpace, SyntheticSource};
 use affcore_components::respondents::{Participant, PopulationShare, draw_acceptance};
+use affcore_components::stats::hedges_g;
 use affcore_components::synth::derive_seed;
 use affcore_systems::crowd::CrowdPolicy;
 use affcore_systems::{CrowdSchedule, crowd_schedule};
@@ -325,6 +326,24 @@ pub struct CrowdCondition {
     pub mood_arousal: Estimate,
     /// The robot's final mood valence.
     pub mood_valence: Estimate,
+    /// Points added to the participant's share per update, one value per
+    /// negotiation with an update.
+    pub update: Estimate,
+}
+
+/// Hedges' g between two conditions, over their sessions: for `a` against
+/// `b`, (mean b - mean a) over the pooled standard deviation, small-sample
+/// corrected.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ConditionPair {
+    /// The first condition.
+    pub a: String,
+    /// The second.
+    pub b: String,
+    /// Interactions (rejections before acceptance, accepted negotiations).
+    pub interactions: Option<f64>,
+    /// Points added per update.
+    pub update: Option<f64>,
 }
 
 /// Everything a crowd's `results.json` holds.
@@ -342,6 +361,8 @@ pub struct CrowdResults {
     pub offers: usize,
     /// Per condition, in the scenario's order.
     pub conditions: Vec<CrowdCondition>,
+    /// Hedges' g between every pair of conditions, in the scenario's order.
+    pub hedges_g: Vec<ConditionPair>,
     /// Participants per acceptance model.
     pub acceptance_models: BTreeMap<String, usize>,
 }
@@ -355,6 +376,19 @@ pub fn crowd_results(
 ) -> CrowdResults {
     let mut conditions = Vec::new();
     let mut seen = Vec::new();
+    let interactions =
+        |r: &CrowdRecord| (r.outcome == Some(Outcome::Accepted)).then_some(r.rejections as f64);
+    let update = |r: &CrowdRecord| match r.offers.as_slice() {
+        [first, .., last] => Some((last - first) / (r.offers.len() - 1) as f64),
+        _ => None,
+    };
+    let values = |name: &str, f: &dyn Fn(&CrowdRecord) -> Option<f64>| -> Vec<f64> {
+        records
+            .iter()
+            .filter(|r| r.condition == name)
+            .filter_map(f)
+            .collect()
+    };
     for name in &spec.conditions {
         if seen.contains(name) {
             continue;
@@ -383,7 +417,24 @@ pub fn crowd_results(
                     .filter_map(|r| r.mood.map(|m| m[1]))
                     .collect::<Vec<_>>(),
             ),
+            update: Estimate::of(&values(name, &update)),
         });
+    }
+    let g = |a: &str, b: &str, f: &dyn Fn(&CrowdRecord) -> Option<f64>| {
+        hedges_g(&values(b, f), &values(a, f))
+            .ok()
+            .filter(|g| g.is_finite())
+    };
+    let mut hedges = Vec::new();
+    for (i, a) in seen.iter().enumerate() {
+        for b in &seen[i + 1..] {
+            hedges.push(ConditionPair {
+                a: a.clone(),
+                b: b.clone(),
+                interactions: g(a, b, &interactions),
+                update: g(a, b, &update),
+            });
+        }
     }
     let mut acceptance_models = BTreeMap::new();
     for r in records {
@@ -396,6 +447,7 @@ pub fn crowd_results(
         session_chunks: records.iter().map(|r| r.chunks).sum(),
         offers: records.iter().map(|r| r.offers.len()).sum(),
         conditions,
+        hedges_g: hedges,
         acceptance_models,
     }
 }
@@ -432,6 +484,26 @@ pub fn report_section(results: &CrowdResults) -> String {
             estimate_text(&c.mood_arousal, 2),
             estimate_text(&c.mood_valence, 2),
         );
+    }
+    if !results.hedges_g.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nHedges' g between the conditions (positive: the second is higher), of \
+             interactions and of the points added per update:\n"
+        );
+        let _ = writeln!(md, "| conditions | interactions | points per update |");
+        let _ = writeln!(md, "|---|---|---|");
+        let text = |g: Option<f64>| g.map_or_else(|| "–".to_owned(), |g| format!("{g:+.2}"));
+        for p in &results.hedges_g {
+            let _ = writeln!(
+                md,
+                "| {} vs {} | {} | {} |",
+                p.a,
+                p.b,
+                text(p.interactions),
+                text(p.update)
+            );
+        }
     }
     let models: Vec<String> = results
         .acceptance_models

@@ -25,7 +25,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use affcore_components::negotiation::Transition;
+use affcore_components::negotiation::{PlainActor, Transition};
 use affcore_components::perception::{normal, unit};
 
 /// DDPG's hyper-parameters (the paper gives none of them).
@@ -59,9 +59,28 @@ pub struct DdpgConfig {
     /// ... and at the last.
     #[serde(default = "noise_end")]
     pub noise_end: f64,
+    /// How the output layers start.
+    #[serde(default)]
+    pub init: OutputInit,
     /// Seed of the initial weights, the replay sampling and the noise.
     #[serde(default)]
     pub seed: u64,
+}
+
+/// How the output layers of the actor and the critic are initialised.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OutputInit {
+    /// Lillicrap et al.'s: U(-3e-3, 3e-3), "to ensure the initial outputs
+    /// for the policy and value estimates were near zero". The untrained
+    /// policy barely moves its offer, so learning starts from negotiations
+    /// that run long and often abort, as the paper's learning curve does.
+    #[default]
+    Lillicrap,
+    /// U(-k, k) with k = 1 / sqrt(fan-in), as the hidden layers: the
+    /// untrained policy already raises or cuts its offer by a large step
+    /// every round, whichever its draw gives.
+    FanIn,
 }
 
 fn gamma() -> f32 {
@@ -107,6 +126,7 @@ impl Default for DdpgConfig {
             warmup: warmup(),
             noise_start: noise_start(),
             noise_end: noise_end(),
+            init: OutputInit::Lillicrap,
             seed: 0,
         }
     }
@@ -134,7 +154,17 @@ pub struct Actor {
 /// the weights depend on the seed alone, not on a backend's global
 /// generator that other threads may draw from.
 pub fn linear(inputs: usize, outputs: usize, rng: &mut ChaCha8Rng, device: &Device) -> Linear {
-    let k = 1.0 / (inputs as f64).sqrt();
+    linear_within(inputs, outputs, 1.0 / (inputs as f64).sqrt(), rng, device)
+}
+
+/// A fully connected layer with weights and biases drawn from U(-k, k).
+pub fn linear_within(
+    inputs: usize,
+    outputs: usize,
+    k: f64,
+    rng: &mut ChaCha8Rng,
+    device: &Device,
+) -> Linear {
     let mut draw = |n: usize| -> Vec<f32> {
         (0..n)
             .map(|_| (k * (2.0 * unit(rng) - 1.0)) as f32)
@@ -165,12 +195,22 @@ pub fn linear_from(
     }
 }
 
+impl OutputInit {
+    /// The output layer of `inputs` inputs and one output.
+    fn output(self, inputs: usize, rng: &mut ChaCha8Rng, device: &Device) -> Linear {
+        match self {
+            OutputInit::Lillicrap => linear_within(inputs, 1, 3e-3, rng, device),
+            OutputInit::FanIn => linear(inputs, 1, rng, device),
+        }
+    }
+}
+
 impl Actor {
     /// A freshly initialised actor.
-    pub fn new(rng: &mut ChaCha8Rng, device: &Device) -> Actor {
+    pub fn new(init: OutputInit, rng: &mut ChaCha8Rng, device: &Device) -> Actor {
         Actor {
             hidden: linear(STATE, HIDDEN, rng, device),
-            output: linear(HIDDEN, 1, rng, device),
+            output: init.output(HIDDEN, rng, device),
             relu: Relu::new(),
         }
     }
@@ -204,12 +244,12 @@ pub struct Critic {
 
 impl Critic {
     /// A freshly initialised critic.
-    pub fn new(rng: &mut ChaCha8Rng, device: &Device) -> Critic {
+    pub fn new(init: OutputInit, rng: &mut ChaCha8Rng, device: &Device) -> Critic {
         Critic {
             state: linear(STATE, HIDDEN, rng, device),
             action: linear(1, HIDDEN, rng, device),
             joint: linear(2 * HIDDEN, JOINT, rng, device),
-            q: linear(JOINT, 1, rng, device),
+            q: init.output(JOINT, rng, device),
             relu: Relu::new(),
         }
     }
@@ -350,8 +390,8 @@ impl Ddpg {
         let device = learning_device();
         let mut init =
             ChaCha8Rng::seed_from_u64(affcore_components::synth::derive_seed(config.seed, "init"));
-        let actor = Actor::new(&mut init, &device);
-        let critic = Critic::new(&mut init, &device);
+        let actor = Actor::new(config.init, &mut init, &device);
+        let critic = Critic::new(config.init, &mut init, &device);
         Ddpg {
             actor_target: actor.clone(),
             critic_target: critic.clone(),
@@ -448,6 +488,28 @@ fn scalar(t: &Tensor<1>) -> f32 {
         .ok()
         .and_then(|v| v.first().copied())
         .unwrap_or(f32::NAN)
+}
+
+impl Actor {
+    /// The actor as plain arrays: the same function without the autodiff
+    /// graph, for evaluating many states (every forward pass of a tracked
+    /// actor leaves nodes in burn's autodiff graph that only a backward
+    /// pass frees, and a learner trained after many such passes slows down
+    /// by orders of magnitude).
+    pub fn plain(&self, max_step: f64) -> PlainActor {
+        let values = |t: Tensor<2>| t.into_data().try_to_vec::<f32>().unwrap_or_default();
+        let bias = |l: &Linear| {
+            l.bias
+                .as_ref()
+                .map(|b| b.val().into_data().try_to_vec::<f32>().unwrap_or_default())
+                .unwrap_or_default()
+        };
+        let hidden = (values(self.hidden.weight.val()), bias(&self.hidden));
+        let output = (values(self.output.weight.val()), bias(&self.output));
+        // The shapes are the actor's own, so `new` cannot refuse them.
+        PlainActor::new(hidden, output, max_step)
+            .unwrap_or_else(|| unreachable!("the actor's layers have the plain actor's shapes"))
+    }
 }
 
 /// The action of `actor` for one state.

@@ -65,6 +65,11 @@ pub struct PretrainSpec {
     /// Whether the policy keeps learning during those sessions.
     #[serde(default)]
     pub online: bool,
+    /// Further policies pre-trained as this one from other seeds (start
+    /// states, episodes, weights and noise all drawn anew; the networks
+    /// stay), to show how far the result rests on the seed.
+    #[serde(default)]
+    pub replications: usize,
 }
 
 fn hundred() -> usize {
@@ -102,6 +107,12 @@ impl PretrainSpec {
             if value == 0 {
                 bail!("field `pretrain.{name}` = 0: must be at least 1");
             }
+        }
+        if self.replications > 1000 {
+            bail!(
+                "field `pretrain.replications` = {}: must be at most 1,000",
+                self.replications
+            );
         }
         if self.clips + self.random == 0 {
             bail!("fields `pretrain.clips` and `pretrain.random` are both 0: no start states");
@@ -205,14 +216,29 @@ pub fn evaluate(
     starts: &[[f64; 2]],
     seed: u64,
     n: usize,
+    policy: impl FnMut([f32; 4]) -> f32,
+) -> Evaluation {
+    play_evaluation(spec, starts, seed, n, policy, |_| {})
+}
+
+/// Plays `n` evaluation episodes, showing `visit` every state the policy
+/// acts in.
+fn play_evaluation(
+    spec: &PretrainSpec,
+    starts: &[[f64; 2]],
+    seed: u64,
+    n: usize,
     mut policy: impl FnMut([f32; 4]) -> f32,
+    mut visit: impl FnMut([f32; 4]),
 ) -> Evaluation {
     let (mut offer, mut rounds, mut accepted, mut payoff) = (0.0, 0.0, 0.0, 0.0);
     for i in 0..n {
         let s = episode_seed(seed, "eval", i);
         let mut episode = PretrainEpisode::new(spec.env, start_of(starts, s), s);
         while episode.outcome.is_none() {
-            let action = policy(episode.state());
+            let state = episode.state();
+            visit(state);
+            let action = policy(state);
             episode.step(action, &spec.rewards);
         }
         offer += episode.offer.participant;
@@ -227,6 +253,74 @@ pub fn evaluate(
         acceptance_rate: accepted / n,
         mean_payoff: payoff / n,
     }
+}
+
+/// How the policy's offer update responds to each part of its state,
+/// measured on the states it meets: the mean slope of the update (points
+/// added to the participant's share) per unit of mood arousal, of mood
+/// valence and of the participant's share already offered, by central
+/// differences of +-0.05 around each state.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Sensitivity {
+    /// Points per unit of arousal.
+    pub arousal: f64,
+    /// Points per unit of valence.
+    pub valence: f64,
+    /// Points per unit of the participant's share.
+    pub offer: f64,
+    /// The mean update, in points.
+    pub mean_update: f64,
+    /// States measured.
+    pub states: usize,
+}
+
+/// The slopes of `policy` (state -> action in [-1, 1], times `max_step`)
+/// over `states`.
+pub fn sensitivity(
+    states: &[[f32; 4]],
+    max_step: f64,
+    mut policy: impl FnMut([f32; 4]) -> f32,
+) -> Sensitivity {
+    const H: f32 = 0.05;
+    let points = |a: f32| 100.0 * max_step * f64::from(a);
+    let mut sum = Sensitivity::default();
+    for &s in states {
+        let mut slope = |i: usize| {
+            let (mut up, mut down) = (s, s);
+            up[i] += H;
+            down[i] -= H;
+            if i == 3 {
+                up[2] = 1.0 - up[3];
+                down[2] = 1.0 - down[3];
+            }
+            (points(policy(up)) - points(policy(down))) / f64::from(2.0 * H)
+        };
+        sum.arousal += slope(0);
+        sum.valence += slope(1);
+        sum.offer += slope(3);
+        sum.mean_update += points(policy(s));
+    }
+    let n = states.len().max(1) as f64;
+    Sensitivity {
+        arousal: sum.arousal / n,
+        valence: sum.valence / n,
+        offer: sum.offer / n,
+        mean_update: sum.mean_update / n,
+        states: states.len(),
+    }
+}
+
+/// The states `policy` meets over `n` evaluation episodes (no noise).
+pub fn visited_states(
+    spec: &PretrainSpec,
+    starts: &[[f64; 2]],
+    seed: u64,
+    n: usize,
+    policy: impl FnMut([f32; 4]) -> f32,
+) -> Vec<[f32; 4]> {
+    let mut states = Vec::new();
+    play_evaluation(spec, starts, seed, n, policy, |s| states.push(s));
+    states
 }
 
 /// What pre-training produced.
@@ -296,10 +390,72 @@ pub struct Comparison {
 /// Evaluates the trained policy and the baseline on the same episodes.
 pub fn compare(spec: &PretrainSpec, starts: &[[f64; 2]], seed: u64, ddpg: &Ddpg) -> Comparison {
     let baseline = fixed_increment_action(spec.baseline_step, &spec.env);
+    let actor = ddpg.actor.plain(spec.env.max_step);
     Comparison {
-        policy: evaluate(spec, starts, seed, spec.evaluation, |s| ddpg.act(s)),
+        policy: evaluate(spec, starts, seed, spec.evaluation, |s| actor.act(s)),
         baseline: evaluate(spec, starts, seed, spec.evaluation, |_| baseline),
     }
+}
+
+/// One replication's figures.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Replication {
+    /// The seed its start states, episodes and learner were drawn from.
+    pub seed: u64,
+    /// The trained policy on fresh episodes without noise.
+    #[serde(rename = "final")]
+    pub final_: Evaluation,
+    /// Mean rounds over the first and the last window of training episodes
+    /// (the learning curve's two ends; [`smoothing`] episodes each).
+    pub rounds_first: f64,
+    /// ... and over the last window.
+    pub rounds_last: f64,
+    /// How its update responds to its state.
+    pub sensitivity: Sensitivity,
+}
+
+impl Replication {
+    /// Whether it learned what the paper describes: negotiations per
+    /// episode falling, to at most 11 rounds, with final offers of 40-60 %.
+    pub fn as_the_paper(&self) -> bool {
+        self.rounds_last < self.rounds_first
+            && self.final_.mean_rounds <= 11.0
+            && (0.4..=0.6).contains(&self.final_.mean_offer)
+    }
+}
+
+/// The mean rounds of the first and the last window of a learning curve.
+pub fn curve_ends(curve: &[EpisodeStats]) -> (f64, f64) {
+    let width = smoothing(curve.len()).min(curve.len()).max(1);
+    let mean =
+        |w: &[EpisodeStats]| w.iter().map(|e| e.rounds as f64).sum::<f64>() / w.len().max(1) as f64;
+    (
+        mean(&curve[..width.min(curve.len())]),
+        mean(&curve[curve.len().saturating_sub(width)..]),
+    )
+}
+
+/// Pre-trains and evaluates one policy from `seed` (start states perceived
+/// through `perception`): what a replication reports.
+pub fn replicate<F: Real>(
+    spec: &PretrainSpec,
+    perception: &Network<F>,
+    space: &Arc<FeatureSpace>,
+    seed: u64,
+) -> Result<Replication> {
+    let starts = start_states(spec, perception, space, seed);
+    let trained = pretrain(spec, &starts, seed, |_| {})?;
+    let actor = trained.ddpg.actor.plain(spec.env.max_step);
+    let evaluation = evaluate(spec, &starts, seed, spec.evaluation, |s| actor.act(s));
+    let visited = visited_states(spec, &starts, seed, spec.evaluation, |s| actor.act(s));
+    let (rounds_first, rounds_last) = curve_ends(&trained.curve);
+    Ok(Replication {
+        seed,
+        final_: evaluation,
+        rounds_first,
+        rounds_last,
+        sensitivity: sensitivity(&visited, spec.env.max_step, |s| actor.act(s)),
+    })
 }
 
 /// `results.json` of a pre-training run.
@@ -312,6 +468,9 @@ pub struct PretrainResults {
     pub baseline: Evaluation,
     /// The baseline's increment.
     pub baseline_step: f64,
+    /// How the trained policy's update responds to its state, on the
+    /// states of the evaluation episodes.
+    pub sensitivity: Sensitivity,
     /// Start states: perceived, random.
     pub start_states: [usize; 2],
     /// DDPG updates done.
@@ -319,6 +478,9 @@ pub struct PretrainResults {
     /// The saved policy, loaded back, negotiating in sessions in the World.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sessions: Option<super::sessions::SessionFigures>,
+    /// The main policy's figures as a replication's (seed: the run's
+    /// pre-training seed), then each further replication's.
+    pub replications: Vec<Replication>,
     /// One entry per training episode.
     pub curve: Vec<EpisodeStats>,
 }
@@ -394,6 +556,18 @@ pub fn report_section(r: &PretrainResults, episodes: usize) -> String {
             s.offers
         );
     }
+    if r.replications.len() > 1 {
+        replications_section(&mut md, &r.replications);
+    }
+    let v = &r.sensitivity;
+    let _ = writeln!(
+        md,
+        "\nOn the {} states the trained policy meets in evaluation its offer update averages \
+         {:+.2} points; it changes by {:+.2} points per unit of mood arousal, {:+.2} per unit \
+         of mood valence and {:+.2} per unit of the participant's share already offered \
+         (mean slopes by central differences).",
+        v.states, v.mean_update, v.arousal, v.valence, v.offer
+    );
     let _ = writeln!(
         md,
         "\nThe paper's model converged to offering 40-60 % of the points in about 10 \
@@ -415,6 +589,50 @@ pub fn report_section(r: &PretrainResults, episodes: usize) -> String {
         smoothing(episodes)
     );
     md
+}
+
+fn replications_section(md: &mut String, reps: &[Replication]) {
+    use std::fmt::Write as _;
+    let spread = |f: &dyn Fn(&Replication) -> f64| {
+        let mut v: Vec<f64> = reps.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        (v[0], v[v.len() / 2], v[v.len() - 1])
+    };
+    let _ = writeln!(
+        md,
+        "\nAcross {} seeds (this policy and {} more, each with its own start states, \
+         episodes and initial weights):\n",
+        reps.len(),
+        reps.len() - 1
+    );
+    let _ = writeln!(md, "| figure | min | median | max |");
+    let _ = writeln!(md, "|---|---|---|---|");
+    let rows: [(&str, &dyn Fn(&Replication) -> f64); 7] = [
+        ("final offer (participant share)", &|r| r.final_.mean_offer),
+        ("final rounds", &|r| r.final_.mean_rounds),
+        ("rounds, first training episodes", &|r| r.rounds_first),
+        ("rounds, last training episodes", &|r| r.rounds_last),
+        ("update per unit of arousal (points)", &|r| {
+            r.sensitivity.arousal
+        }),
+        ("update per unit of valence (points)", &|r| {
+            r.sensitivity.valence
+        }),
+        ("update per unit of the share offered (points)", &|r| {
+            r.sensitivity.offer
+        }),
+    ];
+    for (name, f) in rows {
+        let (lo, mid, hi) = spread(f);
+        let _ = writeln!(md, "| {name} | {lo:.3} | {mid:.3} | {hi:.3} |");
+    }
+    let _ = writeln!(
+        md,
+        "\n{} of {} learn what the paper describes (negotiations per episode falling, to at \
+         most 11 rounds, final offers of 40-60 %).",
+        reps.iter().filter(|r| r.as_the_paper()).count(),
+        reps.len()
+    );
 }
 
 /// Writes the pre-training outputs into `out`: `policy.safetensors`,

@@ -105,6 +105,60 @@ pub struct EffectSizes {
     pub final_offer_if_rejected: Effects,
 }
 
+/// One figure of the causal chain per condition: the mean over
+/// negotiations (one value each) and its standard error.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ChainFigure {
+    /// No Core.
+    pub baseline: Estimate,
+    /// Patient High-arousal.
+    pub patient_high_arousal: Estimate,
+    /// Impatient Low-arousal.
+    pub impatient_low_arousal: Estimate,
+    /// Hedges' g between the conditions over negotiations.
+    pub hedges_g: Effects,
+}
+
+/// The paper's chain, link by link, in the study's own negotiations: how
+/// far each robot's core moves its mood while it negotiates (the mood when
+/// it updates an offer, averaged per negotiation), and how far its offer
+/// updates differ (points added per update, averaged per negotiation).
+/// The behaviour (interactions) is the table's.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Chain {
+    /// Mood arousal at the robot's updates.
+    pub mood_arousal: ChainFigure,
+    /// Mood valence at the robot's updates.
+    pub mood_valence: ChainFigure,
+    /// Points added to the participant's share per update.
+    pub update: ChainFigure,
+}
+
+/// The Hedges' g of interactions that the paper's own table implies
+/// (means and standard errors over the accepted negotiations, their number
+/// from the success rate and the group sizes 31, 16 and 15), signed as
+/// [`Effects`]: baseline against Patient High-arousal, baseline against
+/// Impatient Low-arousal, Patient High-arousal against Impatient
+/// Low-arousal.
+pub fn paper_implied_g_interactions() -> [f64; 3] {
+    let sizes = [31.0, 16.0, 15.0];
+    let stats: Vec<(f64, f64, f64)> = PAPER_TABLE
+        .iter()
+        .zip(sizes)
+        .map(|(row, size): (&PaperRow, f64)| {
+            let (mean, se) = row.0[0];
+            let n = (row.2 * size).round();
+            (mean, se * n.sqrt(), n)
+        })
+        .collect();
+    let g = |a: usize, b: usize| {
+        let ((ma, sa, na), (mb, sb, nb)) = (stats[a], stats[b]);
+        let pooled = (((na - 1.0) * sa * sa + (nb - 1.0) * sb * sb) / (na + nb - 2.0)).sqrt();
+        (mb - ma) / pooled * (1.0 - 3.0 / (4.0 * (na + nb) - 9.0))
+    };
+    [g(0, 1), g(0, 2), g(1, 2)]
+}
+
 /// Participants per group.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Groups {
@@ -126,6 +180,8 @@ pub struct StudyResults {
     pub conditions: Conditions,
     /// Hedges' g between the conditions.
     pub hedges_g: EffectSizes,
+    /// The chain from core to mood to offer updates.
+    pub chain: Chain,
     /// The participants' acceptance models and their shares.
     pub population: Vec<PopulationShare>,
     /// How each figure is computed.
@@ -261,6 +317,45 @@ fn effects(run: &StudyRun, value: impl Fn(&NegotiationRecord) -> Option<f64>) ->
     }
 }
 
+fn chain_figure(run: &StudyRun, value: impl Fn(&NegotiationRecord) -> Option<f64>) -> ChainFigure {
+    let of = |c: StudyCondition| -> Estimate {
+        let values: Vec<f64> = run
+            .negotiations
+            .iter()
+            .filter(|r| r.condition == c)
+            .filter_map(&value)
+            .collect();
+        Estimate::of(&values)
+    };
+    ChainFigure {
+        baseline: of(StudyCondition::Baseline),
+        patient_high_arousal: of(StudyCondition::PatientHighArousal),
+        impatient_low_arousal: of(StudyCondition::ImpatientLowArousal),
+        hedges_g: effects(run, value),
+    }
+}
+
+/// The mean of component `k` of the robot's mood over the updates of a
+/// negotiation (the moods of its offers after the first).
+fn mean_update_mood(r: &NegotiationRecord, k: usize) -> Option<f64> {
+    let moods: Vec<f64> = r.moods.iter().skip(1).flatten().map(|m| m[k]).collect();
+    (!moods.is_empty()).then(|| moods.iter().sum::<f64>() / moods.len() as f64)
+}
+
+/// The points a negotiation's updates added per update.
+fn mean_update(r: &NegotiationRecord) -> Option<f64> {
+    (r.offers.len() > 1).then(|| (r.final_offer() - r.first_offer()) / (r.offers.len() - 1) as f64)
+}
+
+/// The chain of a study run.
+pub fn chain_of(run: &StudyRun) -> Chain {
+    Chain {
+        mood_arousal: chain_figure(run, |r| mean_update_mood(r, 0)),
+        mood_valence: chain_figure(run, |r| mean_update_mood(r, 1)),
+        update: chain_figure(run, mean_update),
+    }
+}
+
 /// The figures of a study run.
 pub fn results_of(spec: &StudySpec, run: &StudyRun) -> StudyResults {
     let of = |c: StudyCondition| {
@@ -290,6 +385,7 @@ pub fn results_of(spec: &StudySpec, run: &StudyRun) -> StudyResults {
             interactions: effects(run, interactions),
             final_offer_if_rejected: effects(run, final_rejected),
         },
+        chain: chain_of(run),
         population: spec.population.clone(),
         method: METHOD.to_owned(),
         nico: run.nico,
@@ -416,6 +512,16 @@ pub fn report_section(results: &StudyResults) -> String {
                 .patient_high_arousal_vs_impatient_low_arousal
         ),
     );
+    let implied = paper_implied_g_interactions();
+    let _ = writeln!(
+        md,
+        "The paper's g cannot be recovered from its own table: its means and standard \
+         errors of interactions (over the accepted negotiations, their number from the \
+         success rates and the group sizes) imply {:+.2}, {:+.2} and {:+.2} for the three \
+         comparisons, a third to a fifth of the g its text reports.\n",
+        implied[0], implied[1], implied[2]
+    );
+    chain_section(&mut md, &results.chain);
     let _ = writeln!(md, "What the gaps come from:\n");
     for line in gaps(results) {
         let _ = writeln!(md, "- {line}");
@@ -448,6 +554,39 @@ pub fn report_section(results: &StudyResults) -> String {
          `results.json`."
     );
     md
+}
+
+fn chain_section(md: &mut String, chain: &Chain) {
+    let _ = writeln!(
+        md,
+        "The chain from personality to behaviour, link by link (one value per \
+         negotiation: the robot's mood when it updated its offer, averaged over the \
+         negotiation's updates; the points each update added; mean ± se, and Hedges' g \
+         against the baseline and between the two personalities):\n"
+    );
+    let _ = writeln!(
+        md,
+        "| link | Baseline | Patient High-arousal | Impatient Low-arousal | g baseline vs \
+         patient | g baseline vs impatient | g patient vs impatient |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    for (name, f) in [
+        ("mood arousal at updates", &chain.mood_arousal),
+        ("mood valence at updates", &chain.mood_valence),
+        ("points added per update", &chain.update),
+    ] {
+        let _ = writeln!(
+            md,
+            "| {name} | {} | {} | {} | {} | {} | {} |",
+            estimate_text(&f.baseline, 3),
+            estimate_text(&f.patient_high_arousal, 3),
+            estimate_text(&f.impatient_low_arousal, 3),
+            g_text(f.hedges_g.baseline_vs_patient_high_arousal),
+            g_text(f.hedges_g.baseline_vs_impatient_low_arousal),
+            g_text(f.hedges_g.patient_high_arousal_vs_impatient_low_arousal),
+        );
+    }
+    let _ = writeln!(md);
 }
 
 /// Where the simulated table departs from the paper's, and why, from this
