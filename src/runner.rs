@@ -42,9 +42,9 @@ use crate::recording::{Recorder, RunInfo};
 use crate::scenario::{
     LoadedScenario, PerceivedPlan, PlannedData, PlannedNetwork, Precision, ReadoutPlan,
 };
+use crate::study::report::{StudyReplication, paper_directions, write_outputs as study_outputs};
 use crate::study::{
     StudyIo, StudySpec, report_section as study_report, results_of as study_results, run_study,
-    write_outputs as study_outputs,
 };
 use crate::training::{TrainJob, Trained, train_in_world};
 use rayon::prelude::*;
@@ -750,7 +750,7 @@ fn user_study<F: Real>(
     let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
     let device = crate::negotiation::ddpg::learning_device();
     let loaded_policy = crate::negotiation::policy_file::load(policy, &device)?;
-    let policy = Box::new(LoadedPolicy::frozen(
+    let frozen = Box::new(LoadedPolicy::frozen(
         loaded_policy.actor,
         loaded_policy.max_step,
     ));
@@ -794,7 +794,7 @@ fn user_study<F: Real>(
         spec,
         &networks,
         &space,
-        policy,
+        frozen,
         derive_seed(seed, "study"),
         &mut io,
     );
@@ -805,6 +805,33 @@ fn user_study<F: Real>(
     };
     let run = run?;
     let mut results = study_results(spec, &run);
+    results.replications = (0..spec.replications)
+        .map(|i| {
+            let again = crate::negotiation::policy_file::load(policy, &device)?;
+            let mut io = StudyIo {
+                nico: nico.config(),
+                limits: io.limits.clone(),
+                sink: None,
+                recorder: None,
+            };
+            let seed = derive_seed(seed, &format!("study-replication-{i}"));
+            let run = run_study(
+                spec,
+                &networks,
+                &space,
+                Box::new(LoadedPolicy::frozen(again.actor, again.max_step)),
+                seed,
+                &mut io,
+            )?;
+            let r = study_results(spec, &run);
+            Ok(StudyReplication {
+                seed,
+                directions: paper_directions(&r.conditions),
+                conditions: r.conditions,
+                hedges_g: r.hedges_g,
+            })
+        })
+        .collect::<Result<_>>()?;
     results.recording = recording;
     results.command_sink = io.sink.as_ref().map(|s| s.lines());
     study_outputs(out, &results)?;

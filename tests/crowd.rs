@@ -42,6 +42,35 @@ fn a_crowd_is_the_same_on_one_and_two_threads() {
     );
     let offers: u64 = results["offers"].as_u64().expect("offers");
     assert!(offers >= 60);
+    // The first link of the paper's chain: the personality moves the
+    // robot's mood in its direction. The patient, excitatory robot ends
+    // more aroused than the No Core robot, the impatient, inhibitory one
+    // calmer, and the two personalities differ by a large effect (here
+    // about g = -2.2; at least 1 is asked).
+    let arousal = |i: usize| {
+        let e = &conditions[i]["mood_arousal"];
+        let n = e["n"].as_f64().expect("n");
+        let (m, se) = (
+            e["mean"].as_f64().expect("mean"),
+            e["se"].as_f64().expect("se"),
+        );
+        (m, se * n.sqrt(), n)
+    };
+    let (none, patient, impatient) = (arousal(0), arousal(1), arousal(2));
+    assert!(patient.0 > none.0 && impatient.0 < none.0, "{conditions:?}");
+    let pooled = (((patient.2 - 1.0) * patient.1.powi(2)
+        + (impatient.2 - 1.0) * impatient.1.powi(2))
+        / (patient.2 + impatient.2 - 2.0))
+        .sqrt();
+    let d = (impatient.0 - patient.0) / pooled;
+    assert!(d <= -1.0, "arousal d {d}");
+    // Every pair of conditions has its g.
+    let pairs = results["hedges_g"].as_array().expect("pairs");
+    assert_eq!(pairs.len(), 3);
+    assert_eq!(
+        (pairs[2]["a"].as_str(), pairs[2]["b"].as_str()),
+        (Some("patient-excitatory"), Some("impatient-inhibitory"))
+    );
 }
 
 #[test]

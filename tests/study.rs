@@ -325,6 +325,20 @@ fn the_study_writes_its_table_and_figures_the_same_on_one_and_two_threads() {
                 .contains_key(key)
         );
     }
+    // Two more studies with new participants, each with the paper's
+    // directions checked, tallied in the report.
+    let reps = results["replications"].as_array().expect("replications");
+    assert_eq!(reps.len(), 2);
+    assert_ne!(reps[0]["seed"], reps[1]["seed"]);
+    assert_ne!(reps[0]["conditions"], results["conditions"]);
+    for r in reps {
+        assert_eq!(r["directions"].as_array().map(Vec::len), Some(6));
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).expect("report");
+    assert!(report.contains("| the paper's direction | this study | holds in |"));
+    assert!(report.contains("imply +0.17, -0.10 and -0.24"), "{report}");
+    let chain = &results["chain"]["mood_arousal"]["baseline"]["mean"];
+    assert!(chain.as_f64().is_some_and(|a| (-1.0..=1.0).contains(&a)));
     let negotiations = results["negotiations"].as_array().expect("negotiations");
     assert_eq!(negotiations.len(), 14);
     for pair in negotiations.chunks(2) {

@@ -101,6 +101,11 @@ pub struct StudySpec {
     /// `study` otherwise).
     #[serde(default)]
     pub folder: Option<String>,
+    /// Further studies of the same size with new participants (drawn from
+    /// other seeds; the networks and the policy stay), to show how often
+    /// each of the paper's directions appears at its sample size.
+    #[serde(default)]
+    pub replications: usize,
 }
 
 fn sixteen() -> usize {
@@ -182,6 +187,12 @@ pub fn validate_population(section: &str, population: &[PopulationShare]) -> Res
 impl StudySpec {
     /// Checks the numbers; errors name the field and the value.
     pub fn validate(&self) -> Result<()> {
+        if self.replications > 1000 {
+            bail!(
+                "field `study.replications` = {}: must be at most 1,000",
+                self.replications
+            );
+        }
         if self.patient_high_arousal + self.impatient_low_arousal == 0 {
             bail!(
                 "fields `study.patient-high-arousal` and `study.impatient-low-arousal` are \

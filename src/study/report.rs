@@ -159,6 +159,52 @@ pub fn paper_implied_g_interactions() -> [f64; 3] {
     [g(0, 1), g(0, 2), g(1, 2)]
 }
 
+/// The paper's directions in its table "Quantitative Analysis", each
+/// checked on one study's figures: `None` where a study cannot tell (too
+/// few accepted or aborted negotiations on a side).
+pub const PAPER_DIRECTIONS: [&str; 6] = [
+    "Patient High-arousal needs more interactions than Impatient Low-arousal",
+    "Patient High-arousal needs more interactions than the baseline",
+    "Impatient Low-arousal needs fewer interactions than the baseline",
+    "Impatient Low-arousal offers >= 50 % more often than Patient High-arousal",
+    "Impatient Low-arousal ends aborted negotiations on higher offers",
+    "Patient High-arousal succeeds at least as often as Impatient Low-arousal",
+];
+
+/// Whether each of [`PAPER_DIRECTIONS`] holds in `conditions`.
+pub fn paper_directions(conditions: &Conditions) -> [Option<bool>; 6] {
+    let (b, p, i) = (
+        &conditions.baseline,
+        &conditions.patient_high_arousal,
+        &conditions.impatient_low_arousal,
+    );
+    let more = |x: &Estimate, y: &Estimate| match (x.mean, y.mean) {
+        (Some(x), Some(y)) => Some(x > y),
+        _ => None,
+    };
+    [
+        more(&p.interactions, &i.interactions),
+        more(&p.interactions, &b.interactions),
+        more(&b.interactions, &i.interactions),
+        Some(i.offered_at_least_50 > p.offered_at_least_50),
+        more(&i.final_offer_if_rejected, &p.final_offer_if_rejected),
+        Some(p.success_rate >= i.success_rate),
+    ]
+}
+
+/// One further study of a run's replications.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct StudyReplication {
+    /// The seed its participants were drawn from.
+    pub seed: u64,
+    /// Its table.
+    pub conditions: Conditions,
+    /// Its effect sizes.
+    pub hedges_g: EffectSizes,
+    /// Whether each of the paper's directions holds.
+    pub directions: [Option<bool>; 6],
+}
+
 /// Participants per group.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Groups {
@@ -182,6 +228,9 @@ pub struct StudyResults {
     pub hedges_g: EffectSizes,
     /// The chain from core to mood to offer updates.
     pub chain: Chain,
+    /// Further studies from other seeds, if the scenario asks for them.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub replications: Vec<StudyReplication>,
     /// The participants' acceptance models and their shares.
     pub population: Vec<PopulationShare>,
     /// How each figure is computed.
@@ -386,6 +435,7 @@ pub fn results_of(spec: &StudySpec, run: &StudyRun) -> StudyResults {
             final_offer_if_rejected: effects(run, final_rejected),
         },
         chain: chain_of(run),
+        replications: Vec::new(),
         population: spec.population.clone(),
         method: METHOD.to_owned(),
         nico: run.nico,
@@ -522,6 +572,9 @@ pub fn report_section(results: &StudyResults) -> String {
         implied[0], implied[1], implied[2]
     );
     chain_section(&mut md, &results.chain);
+    if !results.replications.is_empty() {
+        directions_section(&mut md, results);
+    }
     let _ = writeln!(md, "What the gaps come from:\n");
     for line in gaps(results) {
         let _ = writeln!(md, "- {line}");
@@ -554,6 +607,60 @@ pub fn report_section(results: &StudyResults) -> String {
          `results.json`."
     );
     md
+}
+
+fn directions_section(md: &mut String, results: &StudyResults) {
+    let main = paper_directions(&results.conditions);
+    let n = results.replications.len();
+    let _ = writeln!(
+        md,
+        "The paper's directions in this study and in {n} more of the same size, each with \
+         new participants (networks and policy unchanged):\n"
+    );
+    let _ = writeln!(md, "| the paper's direction | this study | holds in |");
+    let _ = writeln!(md, "|---|---|---|");
+    let yes = |d: Option<bool>| match d {
+        Some(true) => "yes",
+        Some(false) => "no",
+        None => "cannot tell",
+    };
+    for (k, name) in PAPER_DIRECTIONS.iter().enumerate() {
+        let told: Vec<bool> = results
+            .replications
+            .iter()
+            .filter_map(|r| r.directions[k])
+            .collect();
+        let holds = told.iter().filter(|h| **h).count();
+        let _ = writeln!(
+            md,
+            "| {name} | {} | {holds} of {}{} |",
+            yes(main[k]),
+            told.len(),
+            if told.len() < n {
+                format!(" ({} cannot tell)", n - told.len())
+            } else {
+                String::new()
+            }
+        );
+    }
+    let mut g: Vec<f64> = results
+        .replications
+        .iter()
+        .filter_map(|r| {
+            r.hedges_g
+                .interactions
+                .patient_high_arousal_vs_impatient_low_arousal
+        })
+        .collect();
+    g.sort_by(f64::total_cmp);
+    if let (Some(lo), Some(hi)) = (g.first(), g.last()) {
+        let _ = writeln!(
+            md,
+            "\nHedges' g of interactions between the two personalities over the replications: \
+             {lo:+.2} to {hi:+.2} (median {:+.2}; the paper: -0.87).\n",
+            g[g.len() / 2]
+        );
+    }
 }
 
 fn chain_section(md: &mut String, chain: &Chain) {
