@@ -321,8 +321,36 @@ fn the_mood_experiment_writes_its_table_samples_and_figures() {
     }
     let findings = results["findings"].as_array().expect("findings");
     assert_eq!(findings.len(), 8);
+    // The paper's significance pattern, counted again from the table.
+    let paper: [(&str, bool, bool); 8] = [
+        ("excitatory", true, false),
+        ("inhibitory", true, false),
+        ("patient", false, true),
+        ("impatient", true, true),
+        ("patient-excitatory", true, false),
+        ("patient-inhibitory", true, false),
+        ("impatient-excitatory", false, true),
+        ("impatient-inhibitory", true, true),
+    ];
+    let significant = |c: &serde_json::Value, v: &str| c[v]["p"].as_f64().is_some_and(|p| p < 0.05);
+    let matches: u64 = paper
+        .iter()
+        .map(|(name, a, v)| {
+            let c = conditions
+                .iter()
+                .find(|c| c["name"] == *name)
+                .expect("condition");
+            u64::from(significant(c, "arousal") == *a) + u64::from(significant(c, "valence") == *v)
+        })
+        .sum();
+    assert_eq!(results["pattern_matches"].as_u64(), Some(matches));
     let replications = &results["replications"];
     assert_eq!(replications["count"], 3);
+    let patterns = replications["pattern_matches"]
+        .as_array()
+        .expect("patterns");
+    assert_eq!(patterns.len(), 3);
+    assert_eq!(patterns[0].as_u64(), Some(matches), "the main run first");
     for (f, tally) in findings
         .iter()
         .zip(replications["findings"].as_array().expect("tallies"))

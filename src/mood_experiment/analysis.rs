@@ -133,6 +133,9 @@ pub struct MoodResults {
     pub conditions: Vec<ConditionResult>,
     /// The paper's findings checked against this run.
     pub findings: Vec<Finding>,
+    /// Cells of the paper's table (8 conditions, arousal and valence) whose
+    /// significance at p < 0.05 is the paper's, of 16.
+    pub pattern_matches: usize,
     /// The experiment repeated on other clips, when asked for.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub replications: Option<Replications>,
@@ -167,6 +170,9 @@ pub struct Replications {
     pub findings: Vec<FindingTally>,
     /// Each condition's tally (No Core excluded).
     pub conditions: Vec<ConditionTally>,
+    /// Each run's cells matching the paper's significance pattern (of 16),
+    /// the main run first.
+    pub pattern_matches: Vec<usize>,
 }
 
 impl Replications {
@@ -206,8 +212,24 @@ impl Replications {
             count: runs.len(),
             findings: tallies,
             conditions,
+            pattern_matches: runs.iter().map(|r| r.pattern_matches).collect(),
         }
     }
+}
+
+/// How many of the paper's 16 cells (its table's conditions, arousal and
+/// valence) have the paper's significance at p < 0.05 in `results`; a
+/// condition the run lacks matches in none of its cells.
+pub fn pattern_matches(results: &MoodResults) -> usize {
+    super::report::PAPER_TABLE
+        .iter()
+        .map(|&(name, _, pa, _, pv)| {
+            find(results, name).map_or(0, |c| {
+                usize::from(significant(&c.arousal) == (pa < 0.05))
+                    + usize::from(significant(&c.valence) == (pv < 0.05))
+            })
+        })
+        .sum()
 }
 
 fn find<'a>(results: &'a MoodResults, name: &str) -> Option<&'a ConditionResult> {
@@ -326,9 +348,11 @@ pub fn results_of(spec: &MoodExperimentSpec, run: &MoodRun) -> Result<MoodResult
         order: spec.order,
         conditions,
         findings: Vec::new(),
+        pattern_matches: 0,
         replications: None,
     };
     results.findings = findings(&results);
+    results.pattern_matches = pattern_matches(&results);
     Ok(results)
 }
 

@@ -115,6 +115,12 @@ pub fn report_section(results: &MoodResults) -> String {
             f.detail
         );
     }
+    let _ = writeln!(
+        md,
+        "\nThe significance pattern at p < 0.05 matches the paper's table in {} of its 16 \
+         cells.",
+        results.pattern_matches
+    );
     if let Some(r) = &results.replications {
         let _ = writeln!(
             md,
@@ -138,6 +144,20 @@ pub fn report_section(results: &MoodResults) -> String {
         let _ = writeln!(md, "|---|---|");
         for f in &r.findings {
             let _ = writeln!(md, "| {} | {} of {} |", f.claim, f.holds, r.count);
+        }
+        let mut patterns = r.pattern_matches.clone();
+        patterns.sort_unstable();
+        if let (Some(lo), Some(hi)) = (patterns.first(), patterns.last()) {
+            let _ = writeln!(
+                md,
+                "\nThe paper's significance pattern (which of its 16 cells have p < 0.05): \
+                 matched in {lo} to {hi} cells over the {} runs (median {}); in at least 14 \
+                 of 16 in {} of {}.",
+                r.count,
+                patterns[patterns.len() / 2],
+                patterns.iter().filter(|m| **m >= 14).count(),
+                r.count
+            );
         }
         let _ = writeln!(md, "\n| condition | arousal differs | valence differs |");
         let _ = writeln!(md, "|---|---|---|");

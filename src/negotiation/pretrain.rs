@@ -591,9 +591,12 @@ pub fn report_section(r: &PretrainResults, episodes: usize) -> String {
     md
 }
 
+/// One figure of a replication, for the spread table.
+type ReplicationFigure = fn(&Replication) -> f64;
+
 fn replications_section(md: &mut String, reps: &[Replication]) {
     use std::fmt::Write as _;
-    let spread = |f: &dyn Fn(&Replication) -> f64| {
+    let spread = |f: ReplicationFigure| {
         let mut v: Vec<f64> = reps.iter().map(f).collect();
         v.sort_by(f64::total_cmp);
         (v[0], v[v.len() / 2], v[v.len() - 1])
@@ -607,18 +610,18 @@ fn replications_section(md: &mut String, reps: &[Replication]) {
     );
     let _ = writeln!(md, "| figure | min | median | max |");
     let _ = writeln!(md, "|---|---|---|---|");
-    let rows: [(&str, &dyn Fn(&Replication) -> f64); 7] = [
-        ("final offer (participant share)", &|r| r.final_.mean_offer),
-        ("final rounds", &|r| r.final_.mean_rounds),
-        ("rounds, first training episodes", &|r| r.rounds_first),
-        ("rounds, last training episodes", &|r| r.rounds_last),
-        ("update per unit of arousal (points)", &|r| {
+    let rows: [(&str, ReplicationFigure); 7] = [
+        ("final offer (participant share)", |r| r.final_.mean_offer),
+        ("final rounds", |r| r.final_.mean_rounds),
+        ("rounds, first training episodes", |r| r.rounds_first),
+        ("rounds, last training episodes", |r| r.rounds_last),
+        ("update per unit of arousal (points)", |r| {
             r.sensitivity.arousal
         }),
-        ("update per unit of valence (points)", &|r| {
+        ("update per unit of valence (points)", |r| {
             r.sensitivity.valence
         }),
-        ("update per unit of the share offered (points)", &|r| {
+        ("update per unit of the share offered (points)", |r| {
             r.sensitivity.offer
         }),
     ];
