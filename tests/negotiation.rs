@@ -205,6 +205,26 @@ fn the_plain_actor_is_the_trained_actor_without_its_graph() {
 }
 
 #[test]
+fn a_pretraining_section_with_a_bad_reward_or_too_many_replications_is_refused() {
+    let mut spec = small_spec(10);
+    spec.rewards.mood = f64::NAN;
+    let err = spec.validate().expect_err("NaN mood reward").to_string();
+    assert!(
+        err.contains("pretrain.rewards.mood") && err.contains("NaN"),
+        "{err}"
+    );
+    let mut spec = small_spec(10);
+    spec.replications = 1001;
+    let err = spec.validate().expect_err("too many").to_string();
+    assert!(
+        err.contains("pretrain.replications") && err.contains("1001"),
+        "{err}"
+    );
+    spec.replications = 9;
+    assert!(spec.validate().is_ok());
+}
+
+#[test]
 fn sensitivity_recovers_the_slopes_of_a_linear_policy() {
     let states = [[0.1f32, -0.2, 0.7, 0.3], [-0.4, 0.3, 0.55, 0.45]];
     let policy = |s: [f32; 4]| 0.1 * s[0] - 0.2 * s[1] + 0.3 * s[3];

@@ -108,6 +108,16 @@ impl PretrainSpec {
                 bail!("field `pretrain.{name}` = 0: must be at least 1");
             }
         }
+        for (name, v) in [
+            ("rewards.offer", self.rewards.offer),
+            ("rewards.mood", self.rewards.mood),
+            ("rewards.accepted", self.rewards.accepted),
+            ("rewards.aborted", self.rewards.aborted),
+        ] {
+            if !v.is_finite() {
+                bail!("field `pretrain.{name}` = {v}: must be a finite number");
+            }
+        }
         if self.replications > 1000 {
             bail!(
                 "field `pretrain.replications` = {}: must be at most 1,000",
