@@ -360,7 +360,11 @@ fn the_study_writes_its_table_and_figures_the_same_on_one_and_two_threads() {
         }
         assert_eq!(n["moods"].as_array().expect("moods").len() as u64, offers);
     }
-    for png in ["offer_trajectories.png", "mood_over_rounds.png"] {
+    for png in [
+        "offer_trajectories.png",
+        "mood_over_rounds.png",
+        "replications.png",
+    ] {
         assert!(
             std::fs::read(out.join(png))
                 .expect(png)

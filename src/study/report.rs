@@ -657,7 +657,8 @@ fn directions_section(md: &mut String, results: &StudyResults) {
         let _ = writeln!(
             md,
             "\nHedges' g of interactions between the two personalities over the replications: \
-             {lo:+.2} to {hi:+.2} (median {:+.2}; the paper: -0.87).\n",
+             {lo:+.2} to {hi:+.2} (median {:+.2}; the paper: -0.87). `replications.png` shows \
+             every study's g of the three comparisons beside the paper's.\n",
             g[g.len() / 2]
         );
     }
@@ -870,7 +871,76 @@ pub fn write_outputs(out: &Path, results: &StudyResults) -> Result<()> {
         .with_context(|| format!("{}: cannot write", path.display()))?;
     offer_figure(&out.join("offer_trajectories.png"), results)?;
     mood_figure(&out.join("mood_over_rounds.png"), results)?;
+    if !results.replications.is_empty() {
+        replications_figure(&out.join("replications.png"), results)?;
+    }
     Ok(())
+}
+
+/// Hedges' g of interactions of every study (this one at 0, the
+/// replications after it) for the three comparisons, beside the g the
+/// paper reports and the g its table implies.
+fn replications_figure(path: &Path, results: &StudyResults) -> Result<()> {
+    use crate::plots::{Line, figure, line_chart};
+    let studies: Vec<&EffectSizes> = std::iter::once(&results.hedges_g)
+        .chain(results.replications.iter().map(|r| &r.hedges_g))
+        .collect();
+    let last = (studies.len() - 1) as f64;
+    let implied = paper_implied_g_interactions();
+    type Pick = fn(&Effects) -> Option<f64>;
+    let comparisons: [(&str, Pick); 3] = [
+        ("baseline vs Patient High-arousal", |e| {
+            e.baseline_vs_patient_high_arousal
+        }),
+        ("baseline vs Impatient Low-arousal", |e| {
+            e.baseline_vs_impatient_low_arousal
+        }),
+        ("Patient High-arousal vs Impatient Low-arousal", |e| {
+            e.patient_high_arousal_vs_impatient_low_arousal
+        }),
+    ];
+    let reach = studies
+        .iter()
+        .flat_map(|e| comparisons.map(|(_, pick)| pick(&e.interactions)))
+        .flatten()
+        .chain(PAPER_G_INTERACTIONS)
+        .fold(1.0f64, |m, g| m.max(g.abs()))
+        + 0.2;
+    figure(path, (1500, 480), |root| {
+        let panels = root.split_evenly((1, 3));
+        for (k, (panel, (name, pick))) in panels.iter().zip(comparisons).enumerate() {
+            let dots: Vec<(f64, f64)> = studies
+                .iter()
+                .enumerate()
+                .filter_map(|(i, e)| pick(&e.interactions).map(|g| (i as f64, g)))
+                .collect();
+            let flat = |g: f64| vec![(0.0, g), (last.max(1.0), g)];
+            line_chart(
+                panel,
+                name,
+                ("study (0: this one)", "Hedges' g of interactions"),
+                &[
+                    Line {
+                        label: "the paper reports",
+                        points: flat(PAPER_G_INTERACTIONS[k]),
+                        colour: 3,
+                    },
+                    Line {
+                        label: "the paper's table implies",
+                        points: flat(implied[k]),
+                        colour: 2,
+                    },
+                ],
+                &[Line {
+                    label: "simulated studies",
+                    points: dots,
+                    colour: 0,
+                }],
+                Some((-0.5..last.max(1.0) + 0.5, -reach..reach)),
+            )?;
+        }
+        Ok(())
+    })
 }
 
 fn offer_figure(path: &Path, results: &StudyResults) -> Result<()> {
