@@ -252,6 +252,26 @@ fn pretraining_learns_the_papers_curve_with_steps_of_a_bonbon() {
 }
 
 #[test]
+fn with_cheap_waiting_the_policy_reads_displeasure_as_time_to_give() {
+    // With gamma 0.99 the policy raises its offer in small steps and learns
+    // from the pre-training decay (towards aroused displeasure with every
+    // rejection) that a displeased respondent means a long negotiation:
+    // the lower the valence, the larger its raise (the paper's direction).
+    let mut spec = small_spec(3000);
+    spec.ddpg.gamma = 0.99;
+    let starts = random_starts(500, 1);
+    let trained = pretrain(&spec, &starts, 9, |_| {}).expect("trains");
+    let actor = trained.ddpg.actor.plain(spec.env.max_step);
+    let states =
+        affcore::negotiation::pretrain::visited_states(&spec, &starts, 9, 300, |s| actor.act(s));
+    let v = sensitivity(&states, spec.env.max_step, |s| actor.act(s));
+    // At least 3 points more per unit of valence lost (here about 6.4;
+    // about 0 with the default discount), in steps of a few points.
+    assert!(v.valence < -3.0, "{v:?}");
+    assert!(v.mean_update < 5.0, "{v:?}");
+}
+
+#[test]
 fn the_trained_policy_beats_the_fixed_increment_baseline() {
     // With room for an interior optimum (up to 20 points an update, the
     // default) DDPG learns more than a fixed raise; with a bonbon's worth
