@@ -30,8 +30,8 @@ use crate::mood_experiment::{
     results_of, run_sessions, write_outputs,
 };
 use crate::negotiation::pretrain::{
-    Evaluation, PretrainResults, PretrainSpec, Replication, compare, curve_ends, pretrain,
-    replicate, report_section as pretrain_report, sensitivity, start_states, visited_states,
+    Evaluation, PretrainResults, PretrainSpec, Replication, assess, evaluate_baseline, pretrain,
+    replicate, report_section as pretrain_report, start_states,
     write_outputs as write_pretrain_outputs,
 };
 use crate::negotiation::sessions::{LoadedPolicy, SessionSettings, run_negotiations};
@@ -619,24 +619,12 @@ fn pretrain_policy<F: Real>(
     bar.set_length(spec.episodes as u64);
     let trained = pretrain(spec, &starts, seed, |done| bar.set_position(done as u64))?;
     bar.finish_and_clear();
-    let comparison = compare(spec, &starts, seed, &trained.ddpg);
-    let actor = trained.ddpg.actor.plain(spec.env.max_step);
-    let visited = visited_states(spec, &starts, seed, spec.evaluation, |s| actor.act(s));
-    let sensitivity = sensitivity(&visited, spec.env.max_step, |s| actor.act(s));
-    let (rounds_first, rounds_last) = curve_ends(&trained.curve);
-    let mut replications = vec![Replication {
-        seed,
-        final_: comparison.policy,
-        rounds_first,
-        rounds_last,
-        sensitivity,
-    }];
-    replications.extend(further);
+    let main = assess(spec, &starts, seed, &trained);
     let mut results = PretrainResults {
-        sensitivity,
-        replications,
-        final_: comparison.policy,
-        baseline: comparison.baseline,
+        sensitivity: main.sensitivity,
+        replications: std::iter::once(main).chain(further).collect(),
+        final_: main.final_,
+        baseline: evaluate_baseline(spec, &starts, seed),
         baseline_step: spec.baseline_step,
         start_states: [starts.len() - spec.random, spec.random],
         updates: trained.ddpg.updates,
@@ -751,7 +739,7 @@ fn user_study<F: Real>(
     let device = crate::negotiation::ddpg::learning_device();
     let loaded_policy = crate::negotiation::policy_file::load(policy, &device)?;
     let frozen = Box::new(LoadedPolicy::frozen(
-        loaded_policy.actor,
+        loaded_policy.actor.clone(),
         loaded_policy.max_step,
     ));
     std::fs::create_dir_all(out)
@@ -805,33 +793,14 @@ fn user_study<F: Real>(
     };
     let run = run?;
     let mut results = study_results(spec, &run);
-    results.replications = (0..spec.replications)
-        .map(|i| {
-            let again = crate::negotiation::policy_file::load(policy, &device)?;
-            let mut io = StudyIo {
-                nico: nico.config(),
-                limits: io.limits.clone(),
-                sink: None,
-                recorder: None,
-            };
-            let seed = derive_seed(seed, &format!("study-replication-{i}"));
-            let run = run_study(
-                spec,
-                &networks,
-                &space,
-                Box::new(LoadedPolicy::frozen(again.actor, again.max_step)),
-                seed,
-                &mut io,
-            )?;
-            let r = study_results(spec, &run);
-            Ok(StudyReplication {
-                seed,
-                directions: paper_directions(&r.conditions),
-                conditions: r.conditions,
-                hedges_g: r.hedges_g,
-            })
-        })
-        .collect::<Result<_>>()?;
+    let bare_io = || StudyIo {
+        nico: nico.config(),
+        limits: io.limits.clone(),
+        sink: None,
+        recorder: None,
+    };
+    results.replications =
+        study_replications(spec, &networks, &space, &loaded_policy, seed, bare_io)?;
     results.recording = recording;
     results.command_sink = io.sink.as_ref().map(|s| s.lines());
     study_outputs(out, &results)?;
@@ -843,6 +812,33 @@ fn user_study<F: Real>(
         recording: results.recording.clone(),
         report: study_report(&results),
     })
+}
+
+/// The study's further runs with new participants (seeds derived from
+/// `seed`), each with the same networks and a fresh copy of the policy,
+/// NICO's commands going to a fresh `io()` (no sink, no recording).
+fn study_replications<F: Real>(
+    spec: &StudySpec,
+    networks: &ExperimentNetworks<F>,
+    space: &Arc<FeatureSpace>,
+    policy: &crate::negotiation::policy_file::PolicyFile,
+    seed: u64,
+    io: impl Fn() -> StudyIo,
+) -> Result<Vec<StudyReplication>> {
+    (0..spec.replications)
+        .map(|i| {
+            let seed = derive_seed(seed, &format!("study-replication-{i}"));
+            let frozen = LoadedPolicy::frozen(policy.actor.clone(), policy.max_step);
+            let run = run_study(spec, networks, space, Box::new(frozen), seed, &mut io())?;
+            let r = study_results(spec, &run);
+            Ok(StudyReplication {
+                seed,
+                directions: paper_directions(&r.conditions),
+                conditions: r.conditions,
+                hedges_g: r.hedges_g,
+            })
+        })
+        .collect()
 }
 
 /// Plays the crowd (or this run's shard of it) with the policy saved at

@@ -5,7 +5,7 @@ use affcore::negotiation::ddpg::learning_device;
 use affcore::negotiation::ddpg::{Ddpg, DdpgConfig, OutputInit};
 use affcore::negotiation::policy_file;
 use affcore::negotiation::pretrain::{
-    PretrainSpec, compare, curve_ends, evaluate, pretrain, sensitivity,
+    PretrainSpec, Pretrained, assess, compare, evaluate, pretrain, sensitivity,
 };
 use affcore_components::negotiation::{
     DecayTarget, MAX_REJECTIONS, OfferRule, Outcome, PretrainEnvConfig, PretrainEpisode,
@@ -236,19 +236,25 @@ fn sensitivity_recovers_the_slopes_of_a_linear_policy() {
     assert_eq!(v.states, 2);
 }
 
+/// Pre-trains `spec` on 500 random start states (seed 1) with seed 9.
+fn pretrained(spec: &PretrainSpec) -> (Vec<[f64; 2]>, Pretrained) {
+    let starts = random_starts(500, 1);
+    let trained = pretrain(spec, &starts, 9, |_| {}).expect("trains");
+    (starts, trained)
+}
+
 #[test]
 fn pretraining_learns_the_papers_curve_with_steps_of_a_bonbon() {
     // The paper: negotiations per episode fall to about 10 as the policy
     // learns, with final offers of 40-60 %.
     let mut spec = small_spec(1500);
     spec.env.max_step = 0.05;
-    let starts = random_starts(500, 1);
-    let trained = pretrain(&spec, &starts, 9, |_| {}).expect("trains");
-    let (first, last) = curve_ends(&trained.curve);
+    let (starts, trained) = pretrained(&spec);
+    let r = assess(&spec, &starts, 9, &trained);
+    let (first, last) = (r.rounds_first, r.rounds_last);
     assert!(first > last + 2.0, "rounds {first} -> {last}");
-    let c = compare(&spec, &starts, 9, &trained.ddpg);
-    assert!(c.policy.mean_rounds <= 11.0, "{:?}", c.policy);
-    assert!((0.4..=0.6).contains(&c.policy.mean_offer), "{:?}", c.policy);
+    assert!(r.final_.mean_rounds <= 11.0, "{:?}", r.final_);
+    assert!((0.4..=0.6).contains(&r.final_.mean_offer), "{:?}", r.final_);
 }
 
 #[test]
@@ -259,12 +265,8 @@ fn with_cheap_waiting_the_policy_reads_displeasure_as_time_to_give() {
     // the lower the valence, the larger its raise (the paper's direction).
     let mut spec = small_spec(3000);
     spec.ddpg.gamma = 0.99;
-    let starts = random_starts(500, 1);
-    let trained = pretrain(&spec, &starts, 9, |_| {}).expect("trains");
-    let actor = trained.ddpg.actor.plain(spec.env.max_step);
-    let states =
-        affcore::negotiation::pretrain::visited_states(&spec, &starts, 9, 300, |s| actor.act(s));
-    let v = sensitivity(&states, spec.env.max_step, |s| actor.act(s));
+    let (starts, trained) = pretrained(&spec);
+    let v = assess(&spec, &starts, 9, &trained).sensitivity;
     // At least 3 points more per unit of valence lost (here about 6.4;
     // about 0 with the default discount), in steps of a few points.
     assert!(v.valence < -3.0, "{v:?}");
@@ -278,8 +280,7 @@ fn the_trained_policy_beats_the_fixed_increment_baseline() {
     // it learns to raise by the whole bonbon, which is the baseline.
     let spec = small_spec(3000);
     assert_eq!(spec.env.max_step, 0.2);
-    let starts = random_starts(500, 1);
-    let trained = pretrain(&spec, &starts, 9, |_| {}).expect("trains");
+    let (starts, trained) = pretrained(&spec);
     let c = compare(&spec, &starts, 9, &trained.ddpg);
     assert!(
         c.policy.mean_payoff > c.baseline.mean_payoff,

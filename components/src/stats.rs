@@ -221,12 +221,23 @@ fn mean_and_variance(values: &[f64]) -> (f64, f64) {
 pub fn hedges_g(x: &[f64], y: &[f64]) -> Result<f64, StatsError> {
     check(1, x, 2)?;
     check(2, y, 2)?;
-    let (n1, n2) = (x.len() as f64, y.len() as f64);
     let (m1, v1) = mean_and_variance(x);
     let (m2, v2) = mean_and_variance(y);
+    Ok(pooled_g((m1, v1, x.len() as f64), (m2, v2, y.len() as f64)))
+}
+
+/// Hedges' g of two samples known only by their (mean, sample standard
+/// deviation, size), as a published table gives them; the same formula as
+/// [`hedges_g`].
+pub fn hedges_g_of((m1, s1, n1): (f64, f64, f64), (m2, s2, n2): (f64, f64, f64)) -> f64 {
+    pooled_g((m1, s1 * s1, n1), (m2, s2 * s2, n2))
+}
+
+/// Hedges' g from (mean, variance, size) of each side.
+fn pooled_g((m1, v1, n1): (f64, f64, f64), (m2, v2, n2): (f64, f64, f64)) -> f64 {
     let pooled = (((n1 - 1.0) * v1 + (n2 - 1.0) * v2) / (n1 + n2 - 2.0)).sqrt();
     let d = (m1 - m2) / pooled;
-    Ok(d * (1.0 - 3.0 / (4.0 * (n1 + n2) - 9.0)))
+    d * (1.0 - 3.0 / (4.0 * (n1 + n2) - 9.0))
 }
 
 /// The median (the mean of the two middle values for an even count).

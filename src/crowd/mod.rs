@@ -33,7 +33,9 @@ use serde::{Deserialize, Serialize};
 use crate::mood_experiment::ExperimentNetworks;
 use crate::output::write_atomic;
 use crate::study::default_population;
-use crate::study::report::{ConditionResults, Estimate, Game, estimate_text, negotiation_figures};
+use crate::study::report::{
+    ConditionResults, Estimate, Game, estimate_text, g_text, negotiation_figures, points_per_update,
+};
 
 /// The `[crowd]` section of a scenario.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -378,10 +380,7 @@ pub fn crowd_results(
     let mut seen = Vec::new();
     let interactions =
         |r: &CrowdRecord| (r.outcome == Some(Outcome::Accepted)).then_some(r.rejections as f64);
-    let update = |r: &CrowdRecord| match r.offers.as_slice() {
-        [first, .., last] => Some((last - first) / (r.offers.len() - 1) as f64),
-        _ => None,
-    };
+    let update = |r: &CrowdRecord| points_per_update(&r.offers);
     let values = |name: &str, f: &dyn Fn(&CrowdRecord) -> Option<f64>| -> Vec<f64> {
         records
             .iter()
@@ -493,15 +492,14 @@ pub fn report_section(results: &CrowdResults) -> String {
         );
         let _ = writeln!(md, "| conditions | interactions | points per update |");
         let _ = writeln!(md, "|---|---|---|");
-        let text = |g: Option<f64>| g.map_or_else(|| "–".to_owned(), |g| format!("{g:+.2}"));
         for p in &results.hedges_g {
             let _ = writeln!(
                 md,
                 "| {} vs {} | {} | {} |",
                 p.a,
                 p.b,
-                text(p.interactions),
-                text(p.update)
+                g_text(p.interactions),
+                g_text(p.update)
             );
         }
     }

@@ -232,7 +232,7 @@ pub fn evaluate(
 }
 
 /// Plays `n` evaluation episodes, showing `visit` every state the policy
-/// acts in.
+/// acts in (for [`assess`], which measures its slopes there).
 fn play_evaluation(
     spec: &PretrainSpec,
     starts: &[[f64; 2]],
@@ -320,19 +320,6 @@ pub fn sensitivity(
     }
 }
 
-/// The states `policy` meets over `n` evaluation episodes (no noise).
-pub fn visited_states(
-    spec: &PretrainSpec,
-    starts: &[[f64; 2]],
-    seed: u64,
-    n: usize,
-    policy: impl FnMut([f32; 4]) -> f32,
-) -> Vec<[f32; 4]> {
-    let mut states = Vec::new();
-    play_evaluation(spec, starts, seed, n, policy, |s| states.push(s));
-    states
-}
-
 /// What pre-training produced.
 pub struct Pretrained {
     /// The learner (its actor is the policy).
@@ -399,12 +386,17 @@ pub struct Comparison {
 
 /// Evaluates the trained policy and the baseline on the same episodes.
 pub fn compare(spec: &PretrainSpec, starts: &[[f64; 2]], seed: u64, ddpg: &Ddpg) -> Comparison {
-    let baseline = fixed_increment_action(spec.baseline_step, &spec.env);
     let actor = ddpg.actor.plain(spec.env.max_step);
     Comparison {
         policy: evaluate(spec, starts, seed, spec.evaluation, |s| actor.act(s)),
-        baseline: evaluate(spec, starts, seed, spec.evaluation, |_| baseline),
+        baseline: evaluate_baseline(spec, starts, seed),
     }
+}
+
+/// The fixed-increment baseline on the evaluation episodes.
+pub fn evaluate_baseline(spec: &PretrainSpec, starts: &[[f64; 2]], seed: u64) -> Evaluation {
+    let step = fixed_increment_action(spec.baseline_step, &spec.env);
+    evaluate(spec, starts, seed, spec.evaluation, |_| step)
 }
 
 /// One replication's figures.
@@ -435,7 +427,7 @@ impl Replication {
 }
 
 /// The mean rounds of the first and the last window of a learning curve.
-pub fn curve_ends(curve: &[EpisodeStats]) -> (f64, f64) {
+fn curve_ends(curve: &[EpisodeStats]) -> (f64, f64) {
     let width = smoothing(curve.len()).min(curve.len()).max(1);
     let mean =
         |w: &[EpisodeStats]| w.iter().map(|e| e.rounds as f64).sum::<f64>() / w.len().max(1) as f64;
@@ -443,6 +435,35 @@ pub fn curve_ends(curve: &[EpisodeStats]) -> (f64, f64) {
         mean(&curve[..width.min(curve.len())]),
         mean(&curve[curve.len().saturating_sub(width)..]),
     )
+}
+
+/// Evaluates a trained policy as a replication reports it: one pass over
+/// the evaluation episodes gives both its figures and the states its slopes
+/// are measured on.
+pub fn assess(
+    spec: &PretrainSpec,
+    starts: &[[f64; 2]],
+    seed: u64,
+    trained: &Pretrained,
+) -> Replication {
+    let actor = trained.ddpg.actor.plain(spec.env.max_step);
+    let mut visited = Vec::new();
+    let final_ = play_evaluation(
+        spec,
+        starts,
+        seed,
+        spec.evaluation,
+        |s| actor.act(s),
+        |s| visited.push(s),
+    );
+    let (rounds_first, rounds_last) = curve_ends(&trained.curve);
+    Replication {
+        seed,
+        final_,
+        rounds_first,
+        rounds_last,
+        sensitivity: sensitivity(&visited, spec.env.max_step, |s| actor.act(s)),
+    }
 }
 
 /// Pre-trains and evaluates one policy from `seed` (start states perceived
@@ -455,17 +476,7 @@ pub fn replicate<F: Real>(
 ) -> Result<Replication> {
     let starts = start_states(spec, perception, space, seed);
     let trained = pretrain(spec, &starts, seed, |_| {})?;
-    let actor = trained.ddpg.actor.plain(spec.env.max_step);
-    let evaluation = evaluate(spec, &starts, seed, spec.evaluation, |s| actor.act(s));
-    let visited = visited_states(spec, &starts, seed, spec.evaluation, |s| actor.act(s));
-    let (rounds_first, rounds_last) = curve_ends(&trained.curve);
-    Ok(Replication {
-        seed,
-        final_: evaluation,
-        rounds_first,
-        rounds_last,
-        sensitivity: sensitivity(&visited, spec.env.max_step, |s| actor.act(s)),
-    })
+    Ok(assess(spec, &starts, seed, &trained))
 }
 
 /// `results.json` of a pre-training run.

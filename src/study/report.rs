@@ -6,7 +6,7 @@ use std::path::Path;
 
 use affcore_components::negotiation::Outcome;
 use affcore_components::respondents::PopulationShare;
-use affcore_components::stats::hedges_g;
+use affcore_components::stats::{hedges_g, hedges_g_of};
 use anyhow::{Context, Result};
 use serde::Serialize;
 
@@ -151,11 +151,8 @@ pub fn paper_implied_g_interactions() -> [f64; 3] {
             (mean, se * n.sqrt(), n)
         })
         .collect();
-    let g = |a: usize, b: usize| {
-        let ((ma, sa, na), (mb, sb, nb)) = (stats[a], stats[b]);
-        let pooled = (((na - 1.0) * sa * sa + (nb - 1.0) * sb * sb) / (na + nb - 2.0)).sqrt();
-        (mb - ma) / pooled * (1.0 - 3.0 / (4.0 * (na + nb) - 9.0))
-    };
+    // For a against b, g of b over a (as [`Effects`] signs it).
+    let g = |a: usize, b: usize| hedges_g_of(stats[b], stats[a]);
     [g(0, 1), g(0, 2), g(1, 2)]
 }
 
@@ -391,9 +388,14 @@ fn mean_update_mood(r: &NegotiationRecord, k: usize) -> Option<f64> {
     (!moods.is_empty()).then(|| moods.iter().sum::<f64>() / moods.len() as f64)
 }
 
-/// The points a negotiation's updates added per update.
-fn mean_update(r: &NegotiationRecord) -> Option<f64> {
-    (r.offers.len() > 1).then(|| (r.final_offer() - r.first_offer()) / (r.offers.len() - 1) as f64)
+/// The points a negotiation's updates added per update, from its offers in
+/// the participant's points (none without an update); the study's and the
+/// crowd's one definition.
+pub fn points_per_update(offers: &[f64]) -> Option<f64> {
+    match offers {
+        [first, .., last] => Some((last - first) / (offers.len() - 1) as f64),
+        _ => None,
+    }
 }
 
 /// The chain of a study run.
@@ -401,7 +403,7 @@ pub fn chain_of(run: &StudyRun) -> Chain {
     Chain {
         mood_arousal: chain_figure(run, |r| mean_update_mood(r, 0)),
         mood_valence: chain_figure(run, |r| mean_update_mood(r, 1)),
-        update: chain_figure(run, mean_update),
+        update: chain_figure(run, |r| points_per_update(&r.offers)),
     }
 }
 
@@ -465,7 +467,8 @@ pub fn estimate_text(e: &Estimate, digits: usize) -> String {
     }
 }
 
-fn g_text(g: Option<f64>) -> String {
+/// A signed g with two decimals (`–` without one).
+pub fn g_text(g: Option<f64>) -> String {
     g.map_or_else(|| "–".to_owned(), |g| format!("{g:+.2}"))
 }
 
