@@ -5,7 +5,7 @@ use affcore_components::Real;
 use affcore_components::affective_core::{CoreCondition, SocialConditioning, TimePerception};
 use anyhow::{Context, Result};
 
-use super::analysis::{Comparison, MoodResults, findings, p_text};
+use super::analysis::{Comparison, MoodResults, Replications, findings, p_text};
 use super::{ExperimentNetworks, MoodCarryover, MoodExperimentSpec, MoodRun, Sampling};
 
 /// The paper's table (U as the paper reports it, the smaller of the two U
@@ -26,6 +26,58 @@ fn paper_p(p: f64) -> String {
         "<<0.05".to_owned()
     } else {
         format!("{p}")
+    }
+}
+
+/// The tallies over the replications: each finding, the significance
+/// pattern, each condition.
+fn replications_section(md: &mut String, results: &MoodResults, r: &Replications) {
+    use std::fmt::Write as _;
+    let _ = writeln!(
+        md,
+        "\n### Across {} replications\n\nThe same experiment with {} other sets of \
+         clips ({}; the networks unchanged): how often each \
+         finding holds, and how often each condition differs from No Core (p < 0.05). \
+         A finding that holds in one run but rarely across replications rests on the \
+         clips, not on the cores.\n",
+        r.count,
+        r.count - 1,
+        match results.source {
+            crate::mccnn::perception::StimulusSource::Generated => {
+                "other people, targets and noise"
+            }
+            crate::mccnn::perception::StimulusSource::Media => {
+                "other draws and orders of the held-out recorded clips, and other gaps"
+            }
+        }
+    );
+    let _ = writeln!(md, "| finding | holds in |");
+    let _ = writeln!(md, "|---|---|");
+    for f in &r.findings {
+        let _ = writeln!(md, "| {} | {} of {} |", f.claim, f.holds, r.count);
+    }
+    let mut patterns = r.pattern_matches.clone();
+    patterns.sort_unstable();
+    if let (Some(lo), Some(hi)) = (patterns.first(), patterns.last()) {
+        let _ = writeln!(
+            md,
+            "\nThe paper's significance pattern (which of its 16 cells have p < 0.05): \
+             matched in {lo} to {hi} cells over the {} runs (median {}); in at least 14 \
+             of 16 in {} of {}.",
+            r.count,
+            patterns[patterns.len() / 2],
+            patterns.iter().filter(|m| **m >= 14).count(),
+            r.count
+        );
+    }
+    let _ = writeln!(md, "\n| condition | arousal differs | valence differs |");
+    let _ = writeln!(md, "|---|---|---|");
+    for c in &r.conditions {
+        let _ = writeln!(
+            md,
+            "| {} | {} of {} | {} of {} |",
+            c.name, c.arousal, r.count, c.valence, r.count
+        );
     }
 }
 
@@ -122,52 +174,7 @@ pub fn report_section(results: &MoodResults) -> String {
         results.pattern_matches
     );
     if let Some(r) = &results.replications {
-        let _ = writeln!(
-            md,
-            "\n### Across {} replications\n\nThe same experiment with {} other sets of \
-             clips ({}; the networks unchanged): how often each \
-             finding holds, and how often each condition differs from No Core (p < 0.05). \
-             A finding that holds in one run but rarely across replications rests on the \
-             clips, not on the cores.\n",
-            r.count,
-            r.count - 1,
-            match results.source {
-                crate::mccnn::perception::StimulusSource::Generated => {
-                    "other people, targets and noise"
-                }
-                crate::mccnn::perception::StimulusSource::Media => {
-                    "other draws and orders of the held-out recorded clips, and other gaps"
-                }
-            }
-        );
-        let _ = writeln!(md, "| finding | holds in |");
-        let _ = writeln!(md, "|---|---|");
-        for f in &r.findings {
-            let _ = writeln!(md, "| {} | {} of {} |", f.claim, f.holds, r.count);
-        }
-        let mut patterns = r.pattern_matches.clone();
-        patterns.sort_unstable();
-        if let (Some(lo), Some(hi)) = (patterns.first(), patterns.last()) {
-            let _ = writeln!(
-                md,
-                "\nThe paper's significance pattern (which of its 16 cells have p < 0.05): \
-                 matched in {lo} to {hi} cells over the {} runs (median {}); in at least 14 \
-                 of 16 in {} of {}.",
-                r.count,
-                patterns[patterns.len() / 2],
-                patterns.iter().filter(|m| **m >= 14).count(),
-                r.count
-            );
-        }
-        let _ = writeln!(md, "\n| condition | arousal differs | valence differs |");
-        let _ = writeln!(md, "|---|---|---|");
-        for c in &r.conditions {
-            let _ = writeln!(
-                md,
-                "| {} | {} of {} | {} of {} |",
-                c.name, c.arousal, r.count, c.valence, r.count
-            );
-        }
+        replications_section(&mut md, results, r);
     }
     let _ = writeln!(
         md,

@@ -489,6 +489,67 @@ pub fn report_section(results: &StudyResults) -> String {
         results.groups.patient_high_arousal,
         results.groups.impatient_low_arousal,
     );
+    table_section(&mut md, c);
+    let g = &results.hedges_g;
+    let _ = writeln!(
+        md,
+        "\nHedges' g of interactions (positive: the second condition needs more; \
+         simulated | paper): baseline vs Patient High-arousal {} | {:+.2}; baseline vs \
+         Impatient Low-arousal {} | {:+.2}; Patient High-arousal vs Impatient Low-arousal \
+         {} | {:+.2}. Of the final offer of aborted negotiations, Patient High-arousal vs \
+         Impatient Low-arousal: {} (paper: above +2.0).\n",
+        g_text(g.interactions.baseline_vs_patient_high_arousal),
+        PAPER_G_INTERACTIONS[0],
+        g_text(g.interactions.baseline_vs_impatient_low_arousal),
+        PAPER_G_INTERACTIONS[1],
+        g_text(g.interactions.patient_high_arousal_vs_impatient_low_arousal),
+        PAPER_G_INTERACTIONS[2],
+        g_text(
+            g.final_offer_if_rejected
+                .patient_high_arousal_vs_impatient_low_arousal
+        ),
+    );
+    implied_g_section(&mut md);
+    chain_section(&mut md, &results.chain);
+    if !results.replications.is_empty() {
+        directions_section(&mut md, results);
+    }
+    let _ = writeln!(md, "What the gaps come from:\n");
+    for line in gaps(results) {
+        let _ = writeln!(md, "- {line}");
+    }
+    let _ = writeln!(
+        md,
+        "\nNICO's output over the study: {} speech requests, {} face presets, {} head \
+         movements{}{}.",
+        results.nico.speech,
+        results.nico.face,
+        results.nico.motion,
+        results
+            .command_sink
+            .map(|n| format!("; {n} lines to the command sink"))
+            .unwrap_or_default(),
+        results
+            .recording
+            .as_ref()
+            .map(|r| format!(
+                "; recorded to `{}` ({} messages on {} channels)",
+                r.file, r.messages, r.channels
+            ))
+            .unwrap_or_default(),
+    );
+    let _ = writeln!(
+        md,
+        "\nFigures: `offer_trajectories.png` (every negotiation's offers, round by round, \
+         with the mean), `mood_over_rounds.png` (the robot's mood when it made each offer, \
+         mean per condition). Every negotiation is in `negotiations.csv` and in \
+         `results.json`."
+    );
+    md
+}
+
+/// The simulated table beside the paper's.
+fn table_section(md: &mut String, c: &Conditions) {
     let _ = writeln!(
         md,
         "| parameter | Baseline | paper | Patient High-arousal | paper | Impatient \
@@ -546,25 +607,9 @@ pub fn report_section(results: &StudyResults) -> String {
         );
     }
     let _ = writeln!(md, "{line}");
-    let g = &results.hedges_g;
-    let _ = writeln!(
-        md,
-        "\nHedges' g of interactions (positive: the second condition needs more; \
-         simulated | paper): baseline vs Patient High-arousal {} | {:+.2}; baseline vs \
-         Impatient Low-arousal {} | {:+.2}; Patient High-arousal vs Impatient Low-arousal \
-         {} | {:+.2}. Of the final offer of aborted negotiations, Patient High-arousal vs \
-         Impatient Low-arousal: {} (paper: above +2.0).\n",
-        g_text(g.interactions.baseline_vs_patient_high_arousal),
-        PAPER_G_INTERACTIONS[0],
-        g_text(g.interactions.baseline_vs_impatient_low_arousal),
-        PAPER_G_INTERACTIONS[1],
-        g_text(g.interactions.patient_high_arousal_vs_impatient_low_arousal),
-        PAPER_G_INTERACTIONS[2],
-        g_text(
-            g.final_offer_if_rejected
-                .patient_high_arousal_vs_impatient_low_arousal
-        ),
-    );
+}
+
+fn implied_g_section(md: &mut String) {
     let implied = paper_implied_g_interactions();
     let _ = writeln!(
         md,
@@ -574,42 +619,6 @@ pub fn report_section(results: &StudyResults) -> String {
          comparisons, a third to a fifth of the g its text reports.\n",
         implied[0], implied[1], implied[2]
     );
-    chain_section(&mut md, &results.chain);
-    if !results.replications.is_empty() {
-        directions_section(&mut md, results);
-    }
-    let _ = writeln!(md, "What the gaps come from:\n");
-    for line in gaps(results) {
-        let _ = writeln!(md, "- {line}");
-    }
-    let _ = writeln!(
-        md,
-        "\nNICO's output over the study: {} speech requests, {} face presets, {} head \
-         movements{}{}.",
-        results.nico.speech,
-        results.nico.face,
-        results.nico.motion,
-        results
-            .command_sink
-            .map(|n| format!("; {n} lines to the command sink"))
-            .unwrap_or_default(),
-        results
-            .recording
-            .as_ref()
-            .map(|r| format!(
-                "; recorded to `{}` ({} messages on {} channels)",
-                r.file, r.messages, r.channels
-            ))
-            .unwrap_or_default(),
-    );
-    let _ = writeln!(
-        md,
-        "\nFigures: `offer_trajectories.png` (every negotiation's offers, round by round, \
-         with the mean), `mood_over_rounds.png` (the robot's mood when it made each offer, \
-         mean per condition). Every negotiation is in `negotiations.csv` and in \
-         `results.json`."
-    );
-    md
 }
 
 fn directions_section(md: &mut String, results: &StudyResults) {
