@@ -27,6 +27,7 @@ pub mod progress;
 pub mod recording;
 pub mod runner;
 pub mod scenario;
+pub mod sensitivity;
 pub mod study;
 pub mod tensor_file;
 pub mod threads;

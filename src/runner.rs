@@ -223,6 +223,9 @@ pub struct RunSummary {
     /// `media/mccnn.json`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub media: Option<MediaResults>,
+    /// The findings under each `[[variant]]` (also `sensitivity.json`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sensitivity: Option<Sensitivity>,
 }
 
 /// The crowd as `summary.json` stores it.
@@ -256,6 +259,9 @@ pub struct StudySummary {
     /// The report section.
     #[serde(skip)]
     pub report: String,
+    /// Its findings and its replications', for a sensitivity table.
+    #[serde(skip)]
+    pub findings: crate::sensitivity::StudyFindings,
 }
 
 /// The pre-trained policy's figures as `summary.json` stores them.
@@ -272,6 +278,9 @@ pub struct PretrainSummary {
     /// The saved policy.
     #[serde(skip)]
     pub policy_file: PathBuf,
+    /// Its findings and its replications', for a sensitivity table.
+    #[serde(skip)]
+    pub findings: Option<crate::sensitivity::PretrainFindings>,
 }
 
 /// Runs a scenario and writes its outputs; returns the summary and the
@@ -464,73 +473,28 @@ fn run_typed<F: Real>(
             done[i] = Some((t, readout));
         }
     }
-    // With several experiments in one scenario each writes into a folder
-    // of its own, so that their files keep their names.
-    let folder = |name: &str| out.join(loaded.experiment_folder(name));
-    let sharded = options.shard.is_some_and(|s| s.count > 1);
-    let mood_experiment = match &loaded.scenario.mood_experiment {
-        Some(spec) if !sharded => Some(
-            mood_experiment::<F>(
-                spec,
-                (planned, &done),
-                media.as_ref(),
-                seed,
-                &folder("mood"),
-                progress,
-            )
-            .context("the mood experiment")?,
-        ),
-        _ => None,
+    let done_ref = (planned, &done[..], media.as_ref());
+    let main = experiments::<F>(loaded, done_ref, seed, out, options, None)?;
+    // The readings of the open choices, on the same networks (a shard of a
+    // crowd plays none of them).
+    let variants = if options.shard.is_some() {
+        Vec::new()
+    } else {
+        crate::sensitivity::variants(loaded)?
     };
-    let pretrain = match &loaded.scenario.pretrain {
-        Some(spec) => Some(
-            pretrain_policy::<F>(spec, planned, &done, seed, &folder("pretrain"), progress)
-                .context("pre-training the negotiation policy")?,
-        ),
-        None => None,
+    let sensitivity = if variants.is_empty() {
+        None
+    } else {
+        Some(sensitivity::<F>(
+            &variants, &main, done_ref, seed, out, options,
+        )?)
     };
-    let study = match &loaded.scenario.study {
-        Some(spec) if !sharded => {
-            let policy = match (&spec.policy, &pretrain) {
-                (Some(file), _) => loaded.dir.join(file),
-                (None, Some(p)) => p.policy_file.clone(),
-                (None, None) => anyhow::bail!("the study has no policy to play"),
-            };
-            Some(
-                user_study::<F>(
-                    loaded,
-                    (spec, planned, &done),
-                    seed,
-                    &policy,
-                    &folder("study"),
-                    options,
-                )
-                .context("the user study")?,
-            )
-        }
-        _ => None,
-    };
-    let crowd = match &loaded.scenario.crowd {
-        Some(spec) => {
-            let policy = match (&spec.policy, &pretrain) {
-                (Some(file), _) => loaded.dir.join(file),
-                (None, Some(p)) => p.policy_file.clone(),
-                (None, None) => anyhow::bail!("the crowd has no policy to play"),
-            };
-            Some(
-                crowd_run::<F>(
-                    loaded,
-                    (spec, planned, &done),
-                    seed,
-                    &policy,
-                    &folder("crowd"),
-                    options,
-                )
-                .context("the crowd")?,
-            )
-        }
-        None => None,
-    };
+    let Experiments {
+        mood: mood_experiment,
+        pretrain,
+        study,
+        crowd,
+    } = main;
     let large = match &loaded.scenario.large_gwr {
         Some(spec) if options.shard.is_none() => {
             let backend = options.backend.unwrap_or(spec.backend);
@@ -539,7 +503,7 @@ fn run_typed<F: Real>(
                     spec,
                     seed,
                     backend,
-                    &folder("large-gwr"),
+                    &out.join(loaded.experiment_folder("large-gwr")),
                     options.progress,
                 )
                 .with_context(|| format!("{}: section `large-gwr`", loaded.source.display()))?,
@@ -580,7 +544,214 @@ fn run_typed<F: Real>(
         large_gwr,
         large_gwr_report,
         media: media.map(|m| m.results),
+        sensitivity,
     })
+}
+
+/// The experiments of one run: the scenario's own, or a variant's.
+struct Experiments {
+    mood: Option<MoodResults>,
+    pretrain: Option<PretrainSummary>,
+    study: Option<StudySummary>,
+    crowd: Option<CrowdSummary>,
+}
+
+/// The trained networks and the media an experiment reads.
+type Inputs<'a, F> = (
+    &'a [PlannedNetwork],
+    &'a Done<F>,
+    Option<&'a MediaPerception>,
+);
+
+/// Runs the scenario's experiments (mood, pre-training, study, crowd) on
+/// the trained networks; for a variant (with the default run's policy
+/// file), only those its changes reach.
+fn experiments<F: Real>(
+    loaded: &LoadedScenario,
+    (planned, done, media): Inputs<'_, F>,
+    seed: u64,
+    out: &Path,
+    options: &RunOptions,
+    variant: Option<(&crate::sensitivity::Variant, &Path)>,
+) -> Result<Experiments> {
+    let progress = options.progress;
+    let runs = |section: &str| variant.is_none_or(|(v, _)| v.reruns(section));
+    // With several experiments in one scenario each writes into a folder
+    // of its own, so that their files keep their names.
+    let folder = |name: &str| out.join(loaded.experiment_folder(name));
+    let sharded = options.shard.is_some_and(|s| s.count > 1);
+    let mood = match &loaded.scenario.mood_experiment {
+        Some(spec) if !sharded && runs("mood-experiment") => Some(
+            mood_experiment::<F>(
+                spec,
+                (planned, done),
+                media,
+                seed,
+                &folder("mood"),
+                progress,
+            )
+            .context("the mood experiment")?,
+        ),
+        _ => None,
+    };
+    let pretrain = match &loaded.scenario.pretrain {
+        Some(spec) if runs("pretrain") => Some(
+            pretrain_policy::<F>(spec, planned, done, seed, &folder("pretrain"), progress)
+                .context("pre-training the negotiation policy")?,
+        ),
+        _ => None,
+    };
+    let policy_of = |named: &Option<PathBuf>, what: &str| -> Result<PathBuf> {
+        match (named, &pretrain, variant) {
+            (Some(file), _, _) => Ok(loaded.dir.join(file)),
+            (None, Some(p), _) => Ok(p.policy_file.clone()),
+            (None, None, Some((_, default))) => Ok(default.to_owned()),
+            (None, None, None) => anyhow::bail!("the {what} has no policy to play"),
+        }
+    };
+    let study = match &loaded.scenario.study {
+        Some(spec) if !sharded && runs("study") => Some(
+            user_study::<F>(
+                loaded,
+                (spec, planned, done),
+                seed,
+                &policy_of(&spec.policy, "study")?,
+                &folder("study"),
+                options,
+            )
+            .context("the user study")?,
+        ),
+        _ => None,
+    };
+    let crowd = match &loaded.scenario.crowd {
+        Some(spec) if runs("crowd") => Some(
+            crowd_run::<F>(
+                loaded,
+                (spec, planned, done),
+                seed,
+                &policy_of(&spec.policy, "crowd")?,
+                &folder("crowd"),
+                options,
+            )
+            .context("the crowd")?,
+        ),
+        _ => None,
+    };
+    Ok(Experiments {
+        mood,
+        pretrain,
+        study,
+        crowd,
+    })
+}
+
+/// The findings of one run's experiments, each taken from `default` where
+/// the run did not play it again.
+fn findings_of(
+    name: &str,
+    choice: &str,
+    run: &Experiments,
+    default: Option<&crate::sensitivity::Findings>,
+) -> crate::sensitivity::Findings {
+    use crate::sensitivity::{CrowdFindings, Findings, MoodFindings};
+    let mood = run.mood.as_ref().map(MoodFindings::of);
+    let pretrain = run.pretrain.as_ref().map(|p| p.findings.clone());
+    let study = run.study.as_ref().map(|s| s.findings.clone());
+    let crowd = run
+        .crowd
+        .as_ref()
+        .map(|c| c.results.as_ref().and_then(CrowdFindings::of));
+    let reran = [
+        ("mood-experiment", mood.is_some()),
+        ("pretrain", pretrain.is_some()),
+        ("study", study.is_some()),
+        ("crowd", crowd.is_some()),
+    ]
+    .into_iter()
+    .filter(|&(_, ran)| ran && default.is_some())
+    .map(|(name, _)| name.to_owned())
+    .collect();
+    let mood = mood.or_else(|| default.and_then(|d| d.mood.clone()));
+    let pretrain = pretrain.unwrap_or_else(|| default.and_then(|d| d.pretrain.clone()));
+    let study = study.or_else(|| default.and_then(|d| d.study.clone()));
+    let crowd = crowd.unwrap_or_else(|| default.and_then(|d| d.crowd.clone()));
+    Findings {
+        variant: name.to_owned(),
+        choice: choice.to_owned(),
+        set: Vec::new(),
+        description: String::new(),
+        reran,
+        mood,
+        pretrain,
+        study,
+        crowd,
+    }
+}
+
+/// Runs every variant on the same networks, beside the default run
+/// (`main`), and writes `sensitivity.json` and `sensitivity.png`.
+fn sensitivity<F: Real>(
+    variants: &[crate::sensitivity::Variant],
+    main: &Experiments,
+    inputs: Inputs<'_, F>,
+    seed: u64,
+    out: &Path,
+    options: &RunOptions,
+) -> Result<Sensitivity> {
+    let default = findings_of("default", "(the scenario as written)", main, None);
+    let policy = main.pretrain.as_ref().map(|p| p.policy_file.clone());
+    let mut rows = vec![default.clone()];
+    for (k, v) in variants.iter().enumerate() {
+        eprintln!(
+            "variant {} of {}: {} ({})",
+            k + 1,
+            variants.len(),
+            v.spec.name,
+            v.spec.choice
+        );
+        let dir = out.join("variants").join(&v.spec.name);
+        let options = RunOptions {
+            record: None,
+            ..options.clone()
+        };
+        let no_policy = PathBuf::new();
+        let run = experiments::<F>(
+            &v.loaded,
+            inputs,
+            seed,
+            &dir,
+            &options,
+            Some((v, policy.as_deref().unwrap_or(&no_policy))),
+        )
+        .with_context(|| format!("variant `{}`", v.spec.name))?;
+        let mut row = findings_of(&v.spec.name, &v.spec.choice, &run, Some(&default));
+        row.set = v
+            .spec
+            .set
+            .iter()
+            .map(|(key, value)| format!("{key} = {}", crate::sensitivity::value_text(value)))
+            .collect();
+        row.description = v.spec.description.clone();
+        rows.push(row);
+    }
+    let path = out.join("sensitivity.json");
+    write_atomic(&path, &serde_json::to_vec_pretty(&rows)?)
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    crate::sensitivity::figure(&out.join("sensitivity.png"), &rows)?;
+    Ok(Sensitivity {
+        report: crate::sensitivity::report_section(&rows),
+        rows,
+    })
+}
+
+/// The readings of a scenario's open choices, as `summary.json` stores them.
+#[derive(Clone, Debug, Serialize)]
+pub struct Sensitivity {
+    /// One row per reading, the scenario's own first.
+    pub rows: Vec<crate::sensitivity::Findings>,
+    /// The report section.
+    #[serde(skip)]
+    pub report: String,
 }
 
 /// Pre-trains the policy on start states perceived through the scenario's
@@ -677,6 +848,7 @@ fn pretrain_policy<F: Real>(
     Ok(PretrainSummary {
         policy_file: out.join("policy.safetensors"),
         report: pretrain_report(&results, spec.episodes),
+        findings: crate::sensitivity::PretrainFindings::of(&results.replications),
         final_: results.final_,
         baseline: results.baseline,
     })
@@ -811,6 +983,15 @@ fn user_study<F: Real>(
         nico: results.nico,
         recording: results.recording.clone(),
         report: study_report(&results),
+        findings: crate::sensitivity::StudyFindings::of(
+            &StudyReplication {
+                seed: derive_seed(seed, "study"),
+                directions: paper_directions(&results.conditions),
+                conditions: results.conditions,
+                hedges_g: results.hedges_g,
+            },
+            &results.replications,
+        ),
     })
 }
 
@@ -1119,6 +1300,9 @@ fn report(loaded: &LoadedScenario, summary: &RunSummary) -> String {
     }
     if let Some(r) = &summary.large_gwr_report {
         md.push_str(r);
+    }
+    if let Some(r) = &summary.sensitivity {
+        md.push_str(&r.report);
     }
     md
 }

@@ -78,6 +78,10 @@ pub struct Scenario {
     /// Recording the study's sessions to MCAP.
     #[serde(default)]
     pub recording: Option<crate::recording::RecordingSpec>,
+    /// Other readings of the experiments' open choices, each run beside the
+    /// scenario's own on the same networks (see [`crate::sensitivity`]).
+    #[serde(default, rename = "variant")]
+    pub variants: Vec<crate::sensitivity::VariantSpec>,
 }
 
 /// One network of a scenario.
@@ -552,6 +556,9 @@ impl LoadedScenario {
                     pretrain.perception
                 );
             }
+        }
+        for variant in crate::sensitivity::variants(self)? {
+            variant.loaded.plan(Some(seed))?;
         }
         Ok(planned)
     }

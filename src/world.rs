@@ -88,6 +88,7 @@ pub fn spawn_robot<F: Real>(
                 inputs: MoodInputs::default(),
                 order: affect.order,
                 epochs: affect.mood_epochs,
+                clock: affect.clock,
                 error: None,
             },
             Engaged(None),

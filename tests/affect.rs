@@ -2,7 +2,7 @@
 //! World-free reference, and the mood-under-cores experiment.
 
 use affcore::mood_experiment::{MoodExperimentSpec, Sampling, clip_source, run_sessions};
-use affcore_components::affect::{AffectConfig, AffectPipeline};
+use affcore_components::affect::{AffectConfig, AffectPipeline, CoreClock};
 use affcore_components::affective_core::{
     AffectiveCore, AffectiveCores, CoreCondition, Plasticity, SocialConditioning, TimePerception,
     time_query,
@@ -213,6 +213,56 @@ fn a_missed_percept_still_moves_the_mood() {
     assert!(
         moods[0][1] - moods[15][1] > 0.01,
         "the impatient clock runs: {moods:?}"
+    );
+}
+
+#[test]
+fn a_rejections_clock_holds_the_time_core_until_a_rejection() {
+    let (model, space) = small_perception();
+    let cores = small_cores();
+    let impatient = CoreCondition {
+        time_perception: Some(TimePerception::Impatient),
+        social_conditioning: None,
+    };
+    let clip = &generate_clips(1, ArousalBand::Any, 12, 900, 4)[0];
+    // The time core's answers per chunk, with a rejection after chunk 4.
+    let answers = |clock| -> Vec<Vec<[f64; 2]>> {
+        let config = AffectConfig {
+            clock,
+            ..AffectConfig::default()
+        };
+        let mut pipe = AffectPipeline::new(
+            model.clone(),
+            cores.cores(impatient, Plasticity::Frozen),
+            config,
+        )
+        .expect("pipeline");
+        let mut source = SyntheticSource::new(space.clone(), clip.person, 5, 0.0);
+        source.express(&clip.chunks);
+        let mut out = Vec::new();
+        while pipe.chunk(&mut source).expect("chunk").is_some() {
+            out.push(pipe.inputs().time_perception.clone());
+            if out.len() == 4 {
+                pipe.rejected();
+            }
+        }
+        out
+    };
+    let by_rejections = answers(CoreClock::Rejections);
+    assert_eq!(by_rejections.len(), 12);
+    // t = 0 for the first four chunks, t = 1 after: two answers only.
+    assert!(by_rejections[..4].iter().all(|a| *a == by_rejections[0]));
+    assert!(by_rejections[4..].iter().all(|a| *a == by_rejections[4]));
+    let by_chunks = answers(CoreClock::Chunks);
+    assert_eq!(by_chunks[0], by_rejections[0], "both start at t = 0");
+    // Counting chunks, the impatient core has sunk by chunk 12 (t = 11,
+    // y = 0.41) below where one rejection leaves it (t = 1, y = 0.92).
+    let arousal = |a: &[[f64; 2]]| a.iter().map(|v| v[0]).sum::<f64>() / a.len() as f64;
+    assert!(
+        arousal(&by_chunks[11]) < arousal(&by_rejections[11]) - 0.05,
+        "{:?} vs {:?}",
+        by_chunks[11],
+        by_rejections[11]
     );
 }
 

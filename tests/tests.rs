@@ -19,6 +19,7 @@ mod perception;
 mod properties;
 mod recording;
 mod respondents;
+mod sensitivity;
 mod shaders;
 mod stats;
 mod study;

@@ -32,6 +32,27 @@ pub struct AffectConfig {
     /// The order of the mood inputs within a pass.
     #[serde(default)]
     pub order: MoodOrder,
+    /// What the time-perception core's clock counts.
+    #[serde(default)]
+    pub clock: CoreClock,
+}
+
+/// What the time-perception core's clock counts: the t of the decay
+/// y = exp(-tau t) that the core is queried at. The paper's time-steps are
+/// not defined; its decay is "smooth over a minimum of 90 time-steps",
+/// more than a negotiation of at most 20 offers has, so chunks are the
+/// default.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CoreClock {
+    /// Chunks (500 ms each) since the interaction began, whether or not
+    /// the user is perceived.
+    #[default]
+    Chunks,
+    /// The participant's rejections so far in this negotiation: the clock
+    /// of the pre-training's decay, which models a respondent rejecting
+    /// consecutive unfair offers.
+    Rejections,
 }
 
 fn default_winners() -> usize {
@@ -48,6 +69,7 @@ impl Default for AffectConfig {
             winners: default_winners(),
             mood_epochs: default_epochs(),
             order: MoodOrder::PAPER,
+            clock: CoreClock::Chunks,
         }
     }
 }
@@ -112,6 +134,7 @@ pub struct AffectPipeline<F: Real> {
     memory: OnlineNetwork<F>,
     cores: AffectiveCores<F>,
     clock: usize,
+    rejections: usize,
     mood: OnlineNetwork<F>,
     buffers: PerceptBuffers<F>,
     percept: Percept<F>,
@@ -152,6 +175,7 @@ impl<F: Real> AffectPipeline<F> {
             memory: OnlineNetwork::new(memory, 0)?,
             cores,
             clock: 0,
+            rejections: 0,
             mood: OnlineNetwork::new(mood, 0)?,
             buffers: PerceptBuffers::default(),
             percept: Percept {
@@ -167,7 +191,7 @@ impl<F: Real> AffectPipeline<F> {
     /// the cores' clock from zero; the mood carries on.
     pub fn meet(&mut self) -> Result<(), GwrError> {
         self.memory = OnlineNetwork::new(self.memory_params, 0)?;
-        self.clock = 0;
+        self.restart_clock();
         Ok(())
     }
 
@@ -175,6 +199,13 @@ impl<F: Real> AffectPipeline<F> {
     /// memory and mood carry on.
     pub fn restart_clock(&mut self) {
         self.clock = 0;
+        self.rejections = 0;
+    }
+
+    /// The participant rejected an offer (the clock of
+    /// [`CoreClock::Rejections`]).
+    pub fn rejected(&mut self) {
+        self.rejections += 1;
     }
 
     /// Starts the mood afresh (the cores and the memory carry on).
@@ -221,8 +252,12 @@ impl<F: Real> AffectPipeline<F> {
             .memory
             .network()
             .map(|m| memory_affect(m, &self.model.readout));
+        let t = match self.config.clock {
+            CoreClock::Chunks => self.clock,
+            CoreClock::Rejections => self.rejections,
+        };
         self.cores
-            .gather(self.clock, &self.percept.affect, memory, &mut self.inputs)?;
+            .gather(t, &self.percept.affect, memory, &mut self.inputs)?;
         self.clock += 1;
         for _ in 0..self.config.mood_epochs {
             for av in self.inputs.ordered(self.config.order) {

@@ -30,7 +30,9 @@
 //!   state it learned for that moment, and answers with the prototypes of
 //!   that stage of the decay. An impatient core's answer sinks towards
 //!   neutral within a few seconds; a patient core's stays near its start.
-//!   The clock runs whether or not the user is perceived.
+//!   The clock runs whether or not the user is perceived. In a
+//!   negotiation it may count the participant's rejections instead
+//!   ([`crate::affect::CoreClock`]), the clock of the pre-training decay.
 //!
 //! A core is frozen (recall only, as in the paper's study) or keeps
 //! learning (each query is also a training step).

@@ -181,6 +181,7 @@ impl<F: Real> CrowdSession<F> {
                     return;
                 }
                 self.record.rejections += 1;
+                self.pipeline.rejected();
                 if self.record.rejections >= MAX_REJECTIONS {
                     self.finish(Outcome::Aborted, mood);
                     return;

@@ -96,6 +96,8 @@ pub struct MoodFusion {
     pub order: MoodOrder,
     /// Passes per chunk.
     pub epochs: usize,
+    /// What the time-perception core's clock counts.
+    pub clock: crate::affect::CoreClock,
     /// A core refused its query (non-finite perception); the run stops on it.
     pub error: Option<GwrError>,
 }

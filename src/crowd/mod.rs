@@ -66,6 +66,10 @@ pub struct CrowdSpec {
     /// Chunks the robot watches a participant explain a rejection.
     #[serde(default = "three")]
     pub watch: usize,
+    /// What the time-perception core's clock counts: `chunks` (since the
+    /// negotiation began) or the participant's `rejections` so far.
+    #[serde(default)]
+    pub clock: affcore_components::affect::CoreClock,
     /// Probability that a chunk of a participant is missing.
     #[serde(default)]
     pub missing: f64,
@@ -245,7 +249,10 @@ pub fn build_crowd<F: Real>(
         let pipeline = AffectPipeline::new(
             networks.perception.clone(),
             networks.cores(core, Plasticity::Frozen),
-            AffectConfig::default(),
+            AffectConfig {
+                clock: spec.clock,
+                ..AffectConfig::default()
+            },
         )?;
         let first = first_offer(&mut ChaCha8Rng::seed_from_u64(derive_seed(
             seed,

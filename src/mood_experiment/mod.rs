@@ -162,6 +162,8 @@ impl MoodExperimentSpec {
             winners: self.winners,
             mood_epochs: self.mood_epochs,
             order: self.order,
+            // No negotiation: the clock counts chunks of the clips.
+            clock: affcore_components::affect::CoreClock::Chunks,
         }
     }
 

@@ -89,6 +89,10 @@ pub struct StudySpec {
     /// Chunks the robot watches a participant explain a rejection.
     #[serde(default = "three")]
     pub watch: usize,
+    /// What the time-perception core's clock counts: `chunks` (since the
+    /// negotiation began) or the participant's `rejections` so far.
+    #[serde(default)]
+    pub clock: affcore_components::affect::CoreClock,
     /// Probability that a chunk of a participant is missing (face or voice
     /// lost).
     #[serde(default)]
@@ -610,7 +614,10 @@ pub fn run_study<F: Real>(
                 &mut world,
                 condition.cores(),
                 networks.cores(condition.cores(), Plasticity::Frozen),
-                AffectConfig::default(),
+                AffectConfig {
+                    clock: spec.clock,
+                    ..AffectConfig::default()
+                },
                 PaperModel::Mood.params(),
             )?;
             copy_mood::<F>(&mut world, seat.intro_robot, robot)?;

@@ -7,14 +7,14 @@
 //! each phase iterates them in parallel when there are many.
 
 use affcore_components::Real;
-use affcore_components::affect::perceive_chunk;
+use affcore_components::affect::{CoreClock, perceive_chunk};
 use affcore_components::ecs::{GwrNetwork, SampleQueue};
 use affcore_components::memory::memory_affect;
 use affcore_components::mood::mood_affect;
 use affcore_components::perception::Chunk;
 use affcore_components::session::{
-    AffectiveMemory, Cores, Engaged, InteractionClock, MemoryOf, MoodFusion, MoodOf, Perceiver,
-    Perception, RobotMood, Session, Stimulus,
+    AffectiveMemory, Cores, Engaged, InteractionClock, MemoryOf, MoodFusion, MoodOf, Negotiation,
+    Perceiver, Perception, RobotMood, Session, Stimulus,
 };
 use bevy_ecs::prelude::*;
 
@@ -84,15 +84,19 @@ pub fn read_affective_memories<F: Real>(
 /// Gather: each engaged robot assembles its mood inputs from its user's
 /// percept and memory and from its cores, at its session's clock.
 pub fn gather_mood_inputs<F: Real>(
-    sessions: Query<(&Session, &InteractionClock)>,
+    sessions: Query<(&Session, &InteractionClock, Option<&Negotiation>)>,
     users: Query<(&Perception<F>, &AffectiveMemory)>,
     mut robots: Query<(&Engaged, &mut Cores<F>, &mut MoodFusion)>,
 ) {
     for_each_network!(robots, |(engaged, mut cores, mut fusion)| {
         let fusion = &mut *fusion;
         fusion.inputs.clear();
-        let Some((session, clock)) = engaged.0.and_then(|s| sessions.get(s).ok()) else {
+        let Some((session, clock, game)) = engaged.0.and_then(|s| sessions.get(s).ok()) else {
             return;
+        };
+        let t = match fusion.clock {
+            CoreClock::Chunks => clock.0,
+            CoreClock::Rejections => game.map_or(0, |g| g.rejections),
         };
         let Ok((perception, memory)) = users.get(session.user) else {
             return;
@@ -101,7 +105,7 @@ pub fn gather_mood_inputs<F: Real>(
             return;
         }
         if let Err(e) = cores.cores.gather(
-            clock.0,
+            t,
             &perception.percept.affect,
             memory.affect,
             &mut fusion.inputs,
