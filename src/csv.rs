@@ -1,11 +1,14 @@
 //! Reading sample vectors from CSV: one vector per row, comma-separated, an
 //! optional header row.
 //!
-//! The first row is a header when none of its fields is a number. Blank lines
-//! are skipped. Every other problem (a ragged row, a field that is not a
-//! number, NaN or infinity, no data at all) is an error that names the file,
-//! the line and the column, because a silently skipped or zero-filled row
-//! would change what a map learns.
+//! The first row is a header when none of its fields is a number. A header
+//! whose first name is empty marks an index column (what pandas'
+//! `DataFrame.to_csv()` writes), which is left out. Blank lines are skipped.
+//! Every other problem (a ragged row, a field that is not a number, NaN or
+//! infinity, a value so large that squared distances between samples would
+//! overflow single precision, no data at all) is an error that names the
+//! file, the line and the column, because a silently skipped or zero-filled
+//! row would change what a map learns.
 
 use std::path::{Path, PathBuf};
 
@@ -72,6 +75,8 @@ pub fn parse_csv(text: &str, path: &Path) -> Result<Samples<f64>, CsvError> {
     let mut values = Vec::new();
     let mut shape: Option<(usize, usize)> = None;
     let mut first_row = true;
+    // Columns left out at the start of every row (a pandas index).
+    let mut skip = 0;
     for (index, raw) in text.lines().enumerate() {
         let line = index + 1;
         let raw = raw.trim();
@@ -80,6 +85,7 @@ pub fn parse_csv(text: &str, path: &Path) -> Result<Samples<f64>, CsvError> {
         }
         let fields: Vec<&str> = raw.split(',').map(str::trim).collect();
         if std::mem::take(&mut first_row) && fields.iter().all(|f| f.parse::<f64>().is_err()) {
+            skip = usize::from(fields.len() > 1 && fields[0].is_empty());
             continue;
         }
         let (expected, first_line) = *shape.get_or_insert((fields.len(), line));
@@ -92,7 +98,7 @@ pub fn parse_csv(text: &str, path: &Path) -> Result<Samples<f64>, CsvError> {
                 first_line,
             });
         }
-        for (column, field) in fields.iter().enumerate() {
+        for (column, field) in fields.iter().enumerate().skip(skip) {
             let bad = |what| CsvError::Value {
                 path: path.to_owned(),
                 line,
@@ -104,15 +110,28 @@ pub fn parse_csv(text: &str, path: &Path) -> Result<Samples<f64>, CsvError> {
             if !value.is_finite() {
                 return Err(bad("not a finite number"));
             }
+            if value.abs() > max_magnitude(expected - skip) {
+                return Err(bad(
+                    "too large: squared distances between samples would overflow single \
+                     precision",
+                ));
+            }
             values.push(value);
         }
     }
-    let Some((dim, _)) = shape else {
+    let Some((columns, _)) = shape else {
         return Err(CsvError::Empty {
             path: path.to_owned(),
         });
     };
-    Samples::new(dim, values).map_err(|_| CsvError::Empty {
+    Samples::new(columns - skip, values).map_err(|_| CsvError::Empty {
         path: path.to_owned(),
     })
+}
+
+/// The largest magnitude a value of a `dim`-dimensional sample may have:
+/// the squared distance between two samples, up to `dim` (2 v)^2, then
+/// stays finite in single precision (the engine's default).
+pub fn max_magnitude(dim: usize) -> f64 {
+    (f64::from(f32::MAX) / (4.0 * dim.max(1) as f64)).sqrt()
 }

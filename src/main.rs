@@ -19,6 +19,15 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use serde::de::DeserializeOwned;
 
+/// Writes a line to standard output. A closed pipe (`affcore ... | head`)
+/// comes back as an error that [`main`] ends on quietly.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*)?;
+    }};
+}
+
 #[derive(Parser)]
 #[command(
     name = "affcore",
@@ -407,14 +416,12 @@ fn gwr_train<F: Real>(args: &TrainArgs) -> Result<()> {
     let (neurons, edges, qe_train, qe) =
         (t.network.len(), t.network.edge_count(), t.qe_train(), t.qe);
     if args.json {
-        println!(
+        out!(
             "{}",
             serde_json::json!({"neurons": neurons, "edges": edges, "qe_train": qe_train, "qe": qe})
         );
     } else {
-        println!(
-            "neurons   {neurons}\nedges     {edges}\nqe_train  {qe_train:.6}\nqe        {qe:.6}"
-        );
+        out!("neurons   {neurons}\nedges     {edges}\nqe_train  {qe_train:.6}\nqe        {qe:.6}");
     }
     Ok(())
 }
@@ -444,13 +451,13 @@ fn gwr_nearest<F: Real>(model: &Path, data: &Path, k: usize, json: bool) -> Resu
                     })
                 })
                 .collect();
-            println!("{}", serde_json::json!({"row": row, "nearest": list}));
+            out!("{}", serde_json::json!({"row": row, "nearest": list}));
         } else {
             let text: Vec<String> = found
                 .iter()
                 .map(|n| format!("{} ({:.6}) {:?}", n.index, n.distance, n.label))
                 .collect();
-            println!("{row}: {}", text.join(", "));
+            out!("{row}: {}", text.join(", "));
         }
     }
     Ok(())
@@ -495,20 +502,21 @@ fn main_result() -> Result<()> {
                 .as_ref()
                 .and_then(|n| n.sink.as_deref())
                 == Some("-");
-            let say = |line: String| {
+            let say = |line: String| -> Result<()> {
                 if commands_on_stdout {
                     eprintln!("{line}");
                 } else {
-                    println!("{line}");
+                    out!("{line}");
                 }
+                Ok(())
             };
             for n in &summary.networks {
                 say(format!(
                     "{:<28} neurons {:>6}  edges {:>6}  qe_train {:.6}  qe {:.6}",
                     n.name, n.neurons, n.edges, n.qe_train, n.qe
-                ));
+                ))?;
             }
-            say(format!("outputs in {}", dir.display()));
+            say(format!("outputs in {}", dir.display()))?;
         }
         Command::Merge { out, shards } => {
             let (crowd, scenario, seed, records) = affcore::crowd::read_shards(&shards)?;
@@ -522,7 +530,7 @@ fn main_result() -> Result<()> {
             let path = out.join("report.md");
             affcore::output::write_atomic(&path, report.as_bytes())
                 .with_context(|| format!("{}: cannot write", path.display()))?;
-            println!(
+            out!(
                 "merged {} sessions from {} shards into {}",
                 records.len(),
                 shards.len(),
@@ -533,7 +541,7 @@ fn main_result() -> Result<()> {
             for path in scenarios {
                 let loaded = load_scenario(&path)?;
                 let planned = loaded.plan(None)?;
-                println!(
+                out!(
                     "{}: ok (scenario `{}`, {} network(s))",
                     path.display(),
                     loaded.scenario.name,
@@ -550,7 +558,7 @@ fn main_result() -> Result<()> {
         }) => {
             threads::init_threads(None);
             let summary = affcore::media::write_synthetic(&out, clips, seed, actors, seconds)?;
-            println!(
+            out!(
                 "wrote {} clips of {} s by {} actors; labels in {}",
                 summary.clips,
                 summary.seconds,
@@ -571,9 +579,9 @@ fn main_result() -> Result<()> {
             let scores =
                 affcore::mccnn::train::evaluate_on(&model, &data, split, modalities, backend)?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&scores)?);
+                out!("{}", serde_json::to_string_pretty(&scores)?);
             } else {
-                println!(
+                out!(
                     "{}: CCC arousal {:.4}, valence {:.4} on {} clips ({} chunks, {split:?} split, {modalities:?})",
                     data.display(),
                     scores.ccc_arousal,
@@ -592,7 +600,7 @@ fn main_result() -> Result<()> {
         }) => {
             threads::init_threads(None);
             let rows = affcore::mccnn::train::write_features(&model, &data, split, &out, backend)?;
-            println!(
+            out!(
                 "wrote {rows} feature rows to {} and {}",
                 out.join("features.csv").display(),
                 out.join("chunks.csv").display()
@@ -641,7 +649,7 @@ fn main_result() -> Result<()> {
                 };
                 let results = affcore::bmu_bench::bench(&config)?;
                 if json {
-                    println!("{}", serde_json::to_string_pretty(&results)?);
+                    out!("{}", serde_json::to_string_pretty(&results)?);
                 } else {
                     print!("{}", affcore::bmu_bench::table(&results));
                 }
@@ -656,7 +664,7 @@ fn main_result() -> Result<()> {
                     "label_dim": net.label_dim(),
                     "params": net.params(),
                 });
-                println!("{}", serde_json::to_string_pretty(&info)?);
+                out!("{}", serde_json::to_string_pretty(&info)?);
             }
         },
     }
@@ -715,9 +723,9 @@ fn mccnn_train(args: &MccnnTrainArgs) -> Result<()> {
             "train_seconds": trained.seconds,
             "test": trained.test,
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        out!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        println!(
+        out!(
             "{}: {} epochs ({} this run, {:.1} s; data read in {:.1} s), kept epoch {}; \
              held-out CCC arousal {:.4}, valence {:.4} on {} clips",
             args.out.display(),
@@ -737,6 +745,13 @@ fn mccnn_train(args: &MccnnTrainArgs) -> Result<()> {
 fn main() -> ExitCode {
     match main_result() {
         Ok(()) => ExitCode::SUCCESS,
+        // The reader of standard output has gone (`| head`): nothing is lost.
+        Err(e)
+            if e.downcast_ref::<std::io::Error>()
+                .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe) =>
+        {
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE

@@ -66,6 +66,40 @@ fn gwr_train_prints_the_golden_figures_as_json() {
         &dir,
     ));
     assert_eq!(near.lines().count(), 2000);
+    // A reader that stops early (`| head -1`) ends the command quietly.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_affcore"))
+        .args([
+            "gwr",
+            "nearest",
+            "--model",
+            save.to_str().expect("utf-8"),
+            "--data",
+            blobs.to_str().expect("utf-8"),
+            "--k",
+            "2",
+            "--json",
+        ])
+        .current_dir(&dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the binary runs");
+    let mut first = String::new();
+    {
+        use std::io::BufRead as _;
+        let stdout = child.stdout.take().expect("piped");
+        std::io::BufReader::new(stdout)
+            .read_line(&mut first)
+            .expect("reads a line");
+    }
+    let done = child.wait_with_output().expect("ends");
+    assert!(first.starts_with("{\"nearest\""), "{first}");
+    assert!(
+        done.status.success(),
+        "a closed pipe: {:?} {}",
+        done.status,
+        String::from_utf8_lossy(&done.stderr)
+    );
 }
 
 #[test]

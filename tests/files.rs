@@ -153,6 +153,22 @@ fn csv_input_is_parsed_or_refused_with_the_line() {
     );
     assert!(csv_error("").contains("no data rows"));
     assert!(csv_error("a,b\n").contains("no data rows"));
+    // pandas' to_csv(): an index column under an empty name is left out.
+    let s = csv::parse_csv(",a,b\n0,1.5,2\n1,3,4\n", Path::new("in.csv")).expect("parses");
+    assert_eq!((s.dim(), s.values()), (2, &[1.5, 2.0, 3.0, 4.0][..]));
+    assert_eq!(
+        csv_error(",a,b\n0,1.5,x\n"),
+        "in.csv:2: column 3: `x` is not a number"
+    );
+    // Values whose squared distances would overflow: refused, named.
+    assert!(csv::max_magnitude(2) > 1e18 && csv::max_magnitude(2) < 1e19);
+    let err = csv_error("1e308,1e308\n-1e308,-1e308\n");
+    assert!(
+        err.starts_with("in.csv:1: column 1: `1e308` is too large"),
+        "{err}"
+    );
+    let at_bound = format!("{},0\n0,0\n", csv::max_magnitude(2));
+    assert!(csv::parse_csv(&at_bound, Path::new("in.csv")).is_ok());
     let missing = csv::read_csv(Path::new("/nonexistent/in.csv")).expect_err("no file");
     let text = format!("{:#}", anyhow::Error::from(missing));
     assert!(text.starts_with("/nonexistent/in.csv: "), "{text}");

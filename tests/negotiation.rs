@@ -351,6 +351,13 @@ fn pretraining_is_deterministic_and_the_policy_file_round_trips() {
         err.contains("field `actor.hidden.bias`") && err.contains("missing"),
         "{err}"
     );
+    // A step beyond the 100 points (a share above 1) is refused.
+    // (The header's metadata is a JSON string inside JSON: quotes escaped.)
+    let key = "max_step\\\":";
+    let step = format!("{key}{}", spec.env.max_step);
+    let huge = format!("{key}{}", "9".repeat(step.len() - key.len()));
+    let err = broken(&edit(step.as_bytes(), huge.as_bytes()));
+    assert!(err.contains("max_step") && err.contains("(0, 1]"), "{err}");
     let missing = policy_file::load(&dir.join("none.safetensors"), &device);
     assert!(missing.is_err_and(|e| e.to_string().contains("none.safetensors")));
 }

@@ -161,3 +161,57 @@ fn ranks_and_medians() {
     assert_eq!(median(&[3.0, 1.0, 2.0]), Ok(2.0));
     assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), Ok(2.5));
 }
+
+/// 600 cases of `.ci/mannwhitney_scipy.py` (sizes 3 to 12 on both sides,
+/// with and without ties, three alternatives), each with SciPy's
+/// `method="auto"` U, p and the method it chose; CI checks the table
+/// against the installed SciPy.
+#[test]
+fn auto_chooses_and_computes_as_scipy_at_every_size_from_3_to_12() {
+    let text =
+        std::fs::read_to_string(crate::common::data_path("mannwhitney-scipy.csv")).expect("reads");
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("n1,n2,alternative,x,y,u,p,method"),
+        "header"
+    );
+    let mut cases = 0;
+    let mut exact_at_8 = 0;
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        assert_eq!(f.len(), 8, "{line}");
+        let values =
+            |s: &str| -> Vec<f64> { s.split(' ').map(|v| v.parse().expect("a number")).collect() };
+        let (x, y) = (values(f[3]), values(f[4]));
+        assert_eq!(
+            (x.len(), y.len()),
+            (f[0].parse().expect("n1"), f[1].parse().expect("n2"))
+        );
+        let alternative = match f[2] {
+            "two-sided" => Alternative::TwoSided,
+            "less" => Alternative::Less,
+            "greater" => Alternative::Greater,
+            other => panic!("alternative {other}"),
+        };
+        let want_method = match f[7] {
+            "exact" => Method::Exact,
+            "asymptotic" => Method::Asymptotic,
+            other => panic!("method {other}"),
+        };
+        let (u, p): (f64, f64) = (f[5].parse().expect("u"), f[6].parse().expect("p"));
+        let got = mann_whitney_u(&x, &y, alternative, Method::Auto).expect("test");
+        assert_eq!(got.method, want_method, "{line}");
+        assert_eq!(got.u, u, "{line}");
+        assert!(
+            (got.p - p).abs() <= 1e-12 + 1e-10 * p,
+            "{line}: p {} vs SciPy's {p}",
+            got.p
+        );
+        cases += 1;
+        exact_at_8 += usize::from(x.len().min(y.len()) == 8 && want_method == Method::Exact);
+    }
+    assert_eq!(cases, 600);
+    // The boundary: SciPy is exact when either sample has 8 values.
+    assert!(exact_at_8 > 0);
+}

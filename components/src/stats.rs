@@ -3,7 +3,7 @@
 //! The conventions follow SciPy's `mannwhitneyu`, so that figures can be
 //! checked against it: the statistic is U of the first sample (ranks with
 //! mid-ranks for ties); `Auto` uses the exact null distribution when there
-//! are no ties and either sample has fewer than 8 values, and otherwise the
+//! are no ties and either sample has at most 8 values, and otherwise the
 //! normal approximation with the tie correction and the continuity
 //! correction; the two-sided p is twice the one-sided p of the larger U,
 //! clipped to 1 (when every value is tied the variance is zero, and p is 1,
@@ -171,7 +171,7 @@ pub fn mann_whitney_u(
         Alternative::TwoSided => u1.max(u2),
     };
     let method = match method {
-        Method::Auto if ties.is_empty() && n1.min(n2) < 8 => Method::Exact,
+        Method::Auto if ties.is_empty() && n1.min(n2) <= 8 => Method::Exact,
         Method::Auto => Method::Asymptotic,
         other => other,
     };

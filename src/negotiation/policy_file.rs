@@ -99,10 +99,12 @@ pub fn parse(data: &[u8], shown: &str, device: &Device) -> Result<PolicyFile, Po
         ));
     }
     let max_step = header.max_step;
-    if !(max_step.is_finite() && max_step > 0.0) {
+    // The range pre-training accepts (`pretrain.env.max-step`): a step
+    // is a share of the 100 points.
+    if !(max_step.is_finite() && max_step > 0.0 && max_step <= 1.0) {
         return Err(field(
             &format!("{METADATA_KEY}.max_step"),
-            format!("is {max_step}, expected a positive number"),
+            format!("is {max_step}, expected a share of the points in (0, 1]"),
         ));
     }
     let tensors = SafeTensors::deserialize(data).map_err(|e| format(shown, e))?;
