@@ -51,34 +51,22 @@ fn gwr_train_prints_the_golden_figures_as_json() {
         &dir,
     ));
     assert!(info.contains("\"neurons\": 66"), "{info}");
-    let near = ok(&affcore(
-        &[
-            "gwr",
-            "nearest",
-            "--model",
-            save.to_str().expect("utf-8"),
-            "--data",
-            blobs.to_str().expect("utf-8"),
-            "--k",
-            "2",
-            "--json",
-        ],
-        &dir,
-    ));
+    let nearest = [
+        "gwr",
+        "nearest",
+        "--model",
+        save.to_str().expect("utf-8"),
+        "--data",
+        blobs.to_str().expect("utf-8"),
+        "--k",
+        "2",
+        "--json",
+    ];
+    let near = ok(&affcore(&nearest, &dir));
     assert_eq!(near.lines().count(), 2000);
     // A reader that stops early (`| head -1`) ends the command quietly.
     let mut child = Command::new(env!("CARGO_BIN_EXE_affcore"))
-        .args([
-            "gwr",
-            "nearest",
-            "--model",
-            save.to_str().expect("utf-8"),
-            "--data",
-            blobs.to_str().expect("utf-8"),
-            "--k",
-            "2",
-            "--json",
-        ])
+        .args(nearest)
         .current_dir(&dir)
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
