@@ -772,6 +772,22 @@ fn pretrain_policy<F: Real>(
     let perception = &trained_perception.network;
     let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
     let seed = derive_seed(seed, "pretrain");
+    let mut spec = spec.clone();
+    if spec.env.mood == affcore_components::negotiation::EpisodeMoodSource::Robot {
+        let readout = readout
+            .as_ref()
+            .map(|(_, r)| r.clone())
+            .with_context(|| format!("network `{}` has no readout", spec.perception))?;
+        spec.robot_mood = Some(Arc::new(crate::negotiation::pretrain::RobotMoodMaker {
+            model: Arc::new(PerceptionModel {
+                network: perception.clone(),
+                readout,
+            }),
+            space: space.clone(),
+            watch: spec.watch,
+        }));
+    }
+    let spec = &spec;
     let starts = start_states(spec, perception, &space, seed);
     // Each replication draws from its own seed, so the thread count does
     // not change them.

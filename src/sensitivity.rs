@@ -30,9 +30,7 @@ use crate::crowd::CrowdResults;
 use crate::mood_experiment::MoodResults;
 use crate::negotiation::pretrain::Replication;
 use crate::scenario::LoadedScenario;
-use crate::study::report::{
-    ConditionResults, Conditions, PAPER_DIRECTIONS, StudyReplication, paper_directions,
-};
+use crate::study::report::{Conditions, PAPER_DIRECTIONS, StudyReplication, paper_directions};
 
 /// The sections a variant may change.
 pub const SECTIONS: [&str; 4] = ["mood-experiment", "pretrain", "study", "crowd"];
@@ -402,8 +400,13 @@ pub struct CrowdFindings {
     /// Interactions per condition (No Core, Patient High-arousal,
     /// Impatient Low-arousal).
     pub interactions: [Option<f64>; 3],
+    /// Success rate per condition.
+    pub success_rate: [Option<f64>; 3],
+    /// Points added to the participant's share per update, per condition.
+    pub update: [Option<f64>; 3],
     /// Hedges' g of interactions, Patient High-arousal against Impatient
-    /// Low-arousal (the issue's target: at most -0.3).
+    /// Low-arousal (at most -0.3 where Patient High-arousal needs more, by
+    /// at least a small-to-medium effect).
     pub g_interactions: Option<f64>,
     /// Each of the paper's directions at scale.
     pub directions: [Option<bool>; 6],
@@ -416,14 +419,9 @@ impl CrowdFindings {
     /// From a crowd's results; `None` unless it has the study's three
     /// conditions.
     pub fn of(results: &CrowdResults) -> Option<CrowdFindings> {
-        let get = |name: &str| -> Option<&ConditionResults> {
-            results
-                .conditions
-                .iter()
-                .find(|c| c.condition == name)
-                .map(|c| &c.figures)
-        };
-        let [b, p, i] = CROWD_CONDITIONS.map(get);
+        let condition = |name: &str| results.conditions.iter().find(|c| c.condition == name);
+        let found = CROWD_CONDITIONS.map(condition);
+        let [b, p, i] = found.map(|c| c.map(|c| &c.figures));
         let conditions = Conditions {
             baseline: *b?,
             patient_high_arousal: *p?,
@@ -432,6 +430,8 @@ impl CrowdFindings {
         Some(CrowdFindings {
             sessions: results.sessions,
             interactions: [b, p, i].map(|c| c.and_then(|c| c.interactions.mean)),
+            success_rate: [b, p, i].map(|c| c.map(|c| c.success_rate)),
+            update: found.map(|c| c.and_then(|c| c.update.mean)),
             g_interactions: results
                 .hedges_g
                 .iter()
@@ -576,22 +576,28 @@ pub fn report_section(rows: &[Findings]) -> String {
         );
         let _ = write!(
             md,
-            "| reading | sessions | interactions No Core | Patient High-arousal | Impatient \
-             Low-arousal | g PH vs IL |"
+            "| reading | sessions | success (No Core, PH, IL) | points per update | \
+             interactions No Core | Patient High-arousal | Impatient Low-arousal | g PH vs IL |"
         );
         for c in DIRECTION_COLUMNS {
             let _ = write!(md, " {c} |");
         }
         let _ = writeln!(md);
-        let _ = writeln!(md, "|---|---|---|---|---|---|{}", "---|".repeat(6));
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|{}", "---|".repeat(6));
         for r in rows {
             let Some(c) = &r.crowd else { continue };
             let num = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.2}"));
+            let three = |v: [Option<f64>; 3], scale: f64, digits: usize| {
+                v.map(|x| x.map_or("-".to_owned(), |x| format!("{:.digits$}", scale * x)))
+                    .join(" / ")
+            };
             let _ = write!(
                 md,
-                "| {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} % | {} | {} | {} | {} | {} |",
                 r.variant,
                 c.sessions,
+                three(c.success_rate, 100.0, 0),
+                three(c.update, 1.0, 1),
                 num(c.interactions[0]),
                 num(c.interactions[1]),
                 num(c.interactions[2]),

@@ -92,7 +92,7 @@ fn rewards_follow_the_paper() {
     // A fairer offer leaves the respondent in a better mood.
     let env = PretrainEnvConfig::default();
     let mut fair = PretrainEpisode::new(env, [0.0, 0.0], 3);
-    let mut unfair = fair.clone();
+    let mut unfair = PretrainEpisode::new(env, [0.0, 0.0], 3);
     if fair.outcome.is_none() {
         fair.step(1.0, &r);
         unfair.step(-1.0, &r);
@@ -516,4 +516,59 @@ fn a_learning_policy_keeps_learning_in_sessions() {
     .expect("sessions run");
     assert_eq!(frozen, replay, "frozen sessions are deterministic");
     assert_eq!(frozen.policy_updates, 0);
+}
+
+#[test]
+fn the_robots_own_mood_follows_the_respondent_compressed() {
+    use affcore::negotiation::pretrain::RobotMoodMaker;
+    use affcore_components::negotiation::{EpisodeMoodMaker, EpisodeMoodSource};
+    let (model, space) = crate::common::small_perception();
+    let env = PretrainEnvConfig {
+        mood: EpisodeMoodSource::Robot,
+        ..PretrainEnvConfig::default()
+    };
+    let maker = RobotMoodMaker {
+        model,
+        space,
+        watch: 3,
+    };
+    let rewards = RewardConfig::default();
+    // A robot that never raises: twenty rejections, the respondent's
+    // affect decaying towards a wronged respondent's (0.5, -0.8).
+    let play = |seed: u64| -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+        let mut robot = PretrainEpisode::watched(env, [0.0, 0.6], seed, maker.make(seed));
+        let mut respondent = PretrainEpisode::new(env, [0.0, 0.6], seed);
+        let (mut a, mut b) = (vec![robot.mood], vec![respondent.mood]);
+        while robot.outcome.is_none() {
+            robot.step(-1.0, &rewards);
+            respondent.step(-1.0, &rewards);
+            a.push(robot.mood);
+            b.push(respondent.mood);
+        }
+        (a, b)
+    };
+    let (robot, respondent) = play(5);
+    assert_eq!(robot.len(), respondent.len());
+    // The same negotiation, another mood: the respondent's ends near
+    // (0.5, -0.8); the robot's mean over its mood neurons follows it from
+    // the pleased start, more slowly.
+    let (r_end, p_end) = (robot[robot.len() - 1], respondent[respondent.len() - 1]);
+    assert!(p_end[1] < -0.7, "{p_end:?}");
+    assert!(robot[0][1] > 0.2, "starts pleased: {:?}", robot[0]);
+    assert!(
+        r_end[1] < robot[0][1] - 0.3,
+        "falls: {:?} -> {r_end:?}",
+        robot[0]
+    );
+    assert!(r_end[1] > p_end[1], "compressed: {r_end:?} vs {p_end:?}");
+    assert_eq!(play(5).0, robot, "deterministic");
+    assert_ne!(play(6).0, robot, "another respondent");
+    // Pre-training refuses the robot's mood without its pipeline.
+    let mut spec = small_spec(10);
+    spec.env.mood = EpisodeMoodSource::Robot;
+    let err = pretrain(&spec, &random_starts(5, 1), 1, |_| {})
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(err.contains("pretrain.env.mood"), "{err}");
 }

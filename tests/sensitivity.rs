@@ -31,7 +31,8 @@ fn variants_run_again_only_the_experiments_their_changes_reach() {
             "gamma-0.99",
             "watch-6",
             "every-chunk",
-            "rejections-clock"
+            "rejections-clock",
+            "robot-mood"
         ]
     );
     let reran = |name: &str| -> Vec<String> {
@@ -47,6 +48,7 @@ fn variants_run_again_only_the_experiments_their_changes_reach() {
     assert_eq!(reran("watch-6"), ["study", "crowd"]);
     assert_eq!(reran("every-chunk"), ["mood-experiment"]);
     assert_eq!(reran("rejections-clock"), ["study", "crowd"]);
+    assert_eq!(reran("robot-mood"), ["pretrain", "study", "crowd"]);
     let default = row(&rows, "default");
     let variants = out.join("variants");
     // What a variant does not reach is the default's, figure for figure.
@@ -67,6 +69,7 @@ fn variants_run_again_only_the_experiments_their_changes_reach() {
     // What it reaches was played again with its change: another discount
     // trains other policies, and the sessions differ with what they watch.
     assert_ne!(row(&rows, "gamma-0.99")["pretrain"], default["pretrain"]);
+    assert_ne!(row(&rows, "robot-mood")["pretrain"], default["pretrain"]);
     assert_ne!(row(&rows, "watch-6")["crowd"], default["crowd"]);
     assert_ne!(row(&rows, "every-chunk")["mood"], default["mood"]);
     // The time core's clock reaches the impatient robots' moods (the
@@ -97,6 +100,7 @@ fn variants_run_again_only_the_experiments_their_changes_reach() {
         ("watch-6", &["study", "crowd"][..]),
         ("every-chunk", &["mood"][..]),
         ("rejections-clock", &["study", "crowd"][..]),
+        ("robot-mood", &["pretrain", "study", "crowd"][..]),
     ] {
         let mut found: Vec<String> = std::fs::read_dir(variants.join(name))
             .expect("variant folder")

@@ -229,6 +229,50 @@ pub struct PretrainEnvConfig {
     /// range: the actor's output in [-1, 1] times this).
     #[serde(default = "max_step")]
     pub max_step: f64,
+    /// Which mood the policy sees in an episode.
+    #[serde(default)]
+    pub mood: EpisodeMoodSource,
+}
+
+/// Which mood the policy sees in a pre-training episode. The paper builds
+/// its pre-training states from the Perception-GWR's winners on videos and
+/// decayed random samples, without the mood network; in its sessions the
+/// policy sees the mood network's mean.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EpisodeMoodSource {
+    /// The respondent's affect itself ([`respondent_affect`]): the robot's
+    /// mood is taken to follow it.
+    #[default]
+    Respondent,
+    /// The robot's own pipeline watching the respondent: the respondent's
+    /// affect rendered into features, perceived, remembered and learned by
+    /// a No Core mood, as a session does ([`EpisodeMood`]); so the policy
+    /// learns on moods like those it meets in sessions.
+    Robot,
+}
+
+/// The robot's mood in a pre-training episode when it comes from the
+/// robot's own pipeline ([`EpisodeMoodSource::Robot`]).
+pub trait EpisodeMood: Send {
+    /// The robot's mood after watching the respondent show `affect` (a
+    /// reaction that builds up over the chunks the robot watches).
+    fn watch(&mut self, affect: [f64; 2]) -> [f64; 2];
+}
+
+/// Makes one episode's [`EpisodeMood`] from the episode's seed.
+pub trait EpisodeMoodMaker: Send + Sync + std::fmt::Debug {
+    /// The robot's pipeline for the episode of `seed` (a new respondent).
+    fn make(&self, seed: u64) -> Box<dyn EpisodeMood>;
+}
+
+/// An episode's pipeline (shown by name only).
+struct Watcher(Box<dyn EpisodeMood>);
+
+impl std::fmt::Debug for Watcher {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("the robot's mood pipeline")
+    }
 }
 
 /// What the start state of a pre-training episode decays towards over
@@ -280,6 +324,7 @@ impl Default for PretrainEnvConfig {
             decay: decay(),
             fairness: fairness(),
             max_step: max_step(),
+            mood: EpisodeMoodSource::Respondent,
         }
     }
 }
@@ -303,6 +348,17 @@ pub fn respondent_affect(
         (u[0] + (start[0] - u[0]) * y - 0.5 * shift).clamp(-1.0, 1.0),
         (u[1] + (start[1] - u[1]) * y + shift).clamp(-1.0, 1.0),
     ]
+}
+
+/// What a respondent shows over `chunks` chunks after a rejection whose
+/// affect is `target`: the reaction builds up over the first two chunks.
+pub fn reaction_chunks(target: [f64; 2], chunks: usize) -> Vec<[f64; 2]> {
+    (0..chunks)
+        .map(|k| {
+            let w = ((k + 1) as f64 / 2.0).min(1.0);
+            [w * target[0], w * target[1]]
+        })
+        .collect()
 }
 
 /// The state the policy sees: the mood and the rejected offer, as
@@ -346,10 +402,11 @@ pub struct Transition {
 }
 
 /// One negotiation in the offline environment.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct PretrainEpisode {
     config: PretrainEnvConfig,
     start: [f64; 2],
+    watcher: Option<Watcher>,
     /// The current (rejected) offer.
     pub offer: Split,
     /// The current mood.
@@ -368,13 +425,39 @@ impl PretrainEpisode {
     /// drawn from `seed`. The first offer has already been rejected or
     /// accepted when this returns (check `outcome`).
     pub fn new(config: PretrainEnvConfig, start: [f64; 2], seed: u64) -> PretrainEpisode {
+        Self::begin(config, start, seed, None)
+    }
+
+    /// The same, with the mood the robot's own pipeline makes of the
+    /// respondent's affect: it first watches the respondent's start state
+    /// (the introduction), then each reaction to a rejection.
+    pub fn watched(
+        config: PretrainEnvConfig,
+        start: [f64; 2],
+        seed: u64,
+        mood: Box<dyn EpisodeMood>,
+    ) -> PretrainEpisode {
+        Self::begin(config, start, seed, Some(Watcher(mood)))
+    }
+
+    fn begin(
+        config: PretrainEnvConfig,
+        start: [f64; 2],
+        seed: u64,
+        mut watcher: Option<Watcher>,
+    ) -> PretrainEpisode {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let offer = first_offer(&mut rng);
+        let mood = match &mut watcher {
+            Some(w) => w.0.watch(start),
+            None => start,
+        };
         let mut episode = PretrainEpisode {
             config,
             start,
+            watcher,
             offer,
-            mood: start,
+            mood,
             rounds: 0,
             rejections: 0,
             outcome: None,
@@ -396,7 +479,11 @@ impl PretrainEpisode {
             return;
         }
         self.rejections += 1;
-        self.mood = self.affect_after(self.rejections, self.offer);
+        let affect = self.affect_after(self.rejections, self.offer);
+        self.mood = match &mut self.watcher {
+            Some(w) => w.0.watch(affect),
+            None => affect,
+        };
         if self.rejections >= MAX_REJECTIONS {
             self.outcome = Some(Outcome::Aborted);
         }

@@ -226,13 +226,7 @@ impl Respondent {
             } => {
                 let target =
                     crate::negotiation::respondent_affect(reaction, *start, rejections, offer);
-                // The reaction builds up over the first two chunks.
-                (0..chunks)
-                    .map(|k| {
-                        let w = ((k + 1) as f64 / 2.0).min(1.0);
-                        [w * target[0], w * target[1]]
-                    })
-                    .collect()
+                crate::negotiation::reaction_chunks(target, chunks)
             }
             Respondent::Participant(p) => p.react(offer.participant, chunks),
         }

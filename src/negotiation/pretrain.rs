@@ -8,13 +8,17 @@
 use std::sync::Arc;
 
 use affcore_components::Real;
+use affcore_components::affect::{AffectConfig, AffectPipeline};
+use affcore_components::affective_core::AffectiveCores;
 use affcore_components::clips::{ArousalBand, generate_clips};
 use affcore_components::gwr::Network;
+use affcore_components::mood::mood_affect;
 use affcore_components::negotiation::{
-    Outcome, PretrainEnvConfig, PretrainEpisode, RewardConfig, fixed_increment_action,
-    random_starts,
+    EpisodeMood, EpisodeMoodMaker, EpisodeMoodSource, Outcome, PretrainEnvConfig, PretrainEpisode,
+    RewardConfig, fixed_increment_action, random_starts, reaction_chunks,
 };
 use affcore_components::perception::{FeatureSpace, perceive_clip};
+use affcore_components::perception::{PerceptionModel, SyntheticSource};
 use affcore_components::synth::derive_seed;
 use anyhow::{Result, bail};
 use serde::{Deserialize, Serialize};
@@ -70,6 +74,81 @@ pub struct PretrainSpec {
     /// stay), to show how far the result rests on the seed.
     #[serde(default)]
     pub replications: usize,
+    /// The robot's pipeline for `env.mood = "robot"`, set by the runner
+    /// from the scenario's Perception-GWR (not a field of the file).
+    #[serde(skip)]
+    pub robot_mood: Option<Arc<dyn EpisodeMoodMaker>>,
+}
+
+impl PretrainSpec {
+    /// An episode from `start` drawn from `seed`, its mood as `env.mood`
+    /// says ([`pretrain`] refuses the robot's mood without its pipeline).
+    pub fn episode(&self, start: [f64; 2], seed: u64) -> PretrainEpisode {
+        match (&self.robot_mood, self.env.mood) {
+            (Some(maker), EpisodeMoodSource::Robot) => {
+                PretrainEpisode::watched(self.env, start, seed, maker.make(seed))
+            }
+            _ => PretrainEpisode::new(self.env, start, seed),
+        }
+    }
+}
+
+/// The robot's No Core pipeline (Perception-GWR, affective memory, mood)
+/// watching a pre-training respondent: `env.mood = "robot"`.
+#[derive(Debug)]
+pub struct RobotMoodMaker<F: Real> {
+    /// The Perception-GWR and its readout.
+    pub model: Arc<PerceptionModel<F>>,
+    /// The feature space the respondents' affect is rendered in.
+    pub space: Arc<FeatureSpace>,
+    /// Chunks the robot watches each reaction (`pretrain.watch`).
+    pub watch: usize,
+}
+
+impl<F: Real> EpisodeMoodMaker for RobotMoodMaker<F> {
+    fn make(&self, seed: u64) -> Box<dyn EpisodeMood> {
+        let pipeline = AffectPipeline::new(
+            self.model.clone(),
+            AffectiveCores::none(),
+            AffectConfig::default(),
+        );
+        Box::new(RobotMood {
+            pipeline: pipeline.ok(),
+            source: SyntheticSource::new(
+                self.space.clone(),
+                derive_seed(seed, "pretrain-respondent"),
+                derive_seed(seed, "pretrain-face-and-voice"),
+                0.0,
+            ),
+            watch: self.watch.max(1),
+        })
+    }
+}
+
+/// One episode's pipeline.
+struct RobotMood<F: Real> {
+    /// `None` only if the paper's memory and mood parameters were refused,
+    /// which they are not; the mood then stays the respondent's affect.
+    pipeline: Option<AffectPipeline<F>>,
+    source: SyntheticSource,
+    watch: usize,
+}
+
+impl<F: Real> EpisodeMood for RobotMood<F> {
+    fn watch(&mut self, affect: [f64; 2]) -> [f64; 2] {
+        let Some(pipeline) = &mut self.pipeline else {
+            return affect;
+        };
+        self.source.express(&reaction_chunks(affect, self.watch));
+        for _ in 0..self.watch {
+            // The affect is clipped to [-1, 1], so every feature is finite
+            // and no network refuses it.
+            if !matches!(pipeline.chunk(&mut self.source), Ok(Some(_))) {
+                break;
+            }
+        }
+        pipeline.mood().map_or(affect, mood_affect)
+    }
 }
 
 fn hundred() -> usize {
@@ -244,7 +323,7 @@ fn play_evaluation(
     let (mut offer, mut rounds, mut accepted, mut payoff) = (0.0, 0.0, 0.0, 0.0);
     for i in 0..n {
         let s = episode_seed(seed, "eval", i);
-        let mut episode = PretrainEpisode::new(spec.env, start_of(starts, s), s);
+        let mut episode = spec.episode(start_of(starts, s), s);
         while episode.outcome.is_none() {
             let state = episode.state();
             visit(state);
@@ -340,6 +419,12 @@ pub fn pretrain(
     if starts.is_empty() {
         bail!("no start states");
     }
+    if spec.env.mood == EpisodeMoodSource::Robot && spec.robot_mood.is_none() {
+        bail!(
+            "field `pretrain.env.mood` = \"robot\": the robot's mood needs its Perception-GWR \
+             (run the pre-training from a scenario)"
+        );
+    }
     let mut ddpg = Ddpg::new(DdpgConfig {
         seed: derive_seed(seed, "ddpg"),
         ..spec.ddpg
@@ -350,7 +435,7 @@ pub fn pretrain(
         let sigma = spec.ddpg.noise_start
             + (spec.ddpg.noise_end - spec.ddpg.noise_start) * (i as f64 / last);
         let s = episode_seed(seed, "train", i);
-        let mut episode = PretrainEpisode::new(spec.env, start_of(starts, s), s);
+        let mut episode = spec.episode(start_of(starts, s), s);
         let mut reward = 0.0;
         while episode.outcome.is_none() {
             let state = episode.state();
