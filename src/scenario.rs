@@ -340,6 +340,7 @@ impl LoadedScenario {
     pub fn plan(&self, seed: Option<u64>) -> Result<Vec<PlannedNetwork>> {
         let source = self.source.display();
         let seed = seed.unwrap_or(self.scenario.seed);
+        self.check_output_paths()?;
         let mut planned: Vec<PlannedNetwork> = Vec::new();
         for spec in &self.scenario.networks {
             let at = || format!("{source}: network `{}`", spec.name);
@@ -561,6 +562,59 @@ impl LoadedScenario {
             variant.loaded.plan(Some(seed))?;
         }
         Ok(planned)
+    }
+
+    /// Refuses output paths that would leave the run's output folder: the
+    /// scenario's name (the default folder `runs/<name>/`), the study's and
+    /// the crowd's `folder`, the recording's `file` and NICO's `sink`
+    /// (`-` is standard output) must be relative and must not climb with
+    /// `..`.
+    fn check_output_paths(&self) -> Result<()> {
+        let source = self.source.display();
+        let s = &self.scenario;
+        let name = &s.name;
+        if name.is_empty()
+            || name == "."
+            || name == ".."
+            || name.contains(['/', '\\'])
+            || name.chars().any(char::is_control)
+        {
+            bail!(
+                "{source}: field `name` = {name:?}: must be a plain folder name (no `/`, `\\`, \
+                 `.` or `..`), because outputs go to runs/<name>/"
+            );
+        }
+        let mut paths: Vec<(&str, &Path)> = Vec::new();
+        if let Some(f) = s.study.as_ref().and_then(|st| st.folder.as_deref()) {
+            paths.push(("study.folder", Path::new(f)));
+        }
+        if let Some(f) = s.crowd.as_ref().and_then(|c| c.folder.as_deref()) {
+            paths.push(("crowd.folder", Path::new(f)));
+        }
+        if let Some(r) = &s.recording {
+            paths.push(("recording.file", &r.file));
+        }
+        if let Some(sink) = s.nico.as_ref().and_then(|n| n.sink.as_deref())
+            && sink != "-"
+        {
+            paths.push(("nico.sink", Path::new(sink)));
+        }
+        for (field, p) in paths {
+            let path = p.display().to_string();
+            let climbs = p.components().any(|c| {
+                !matches!(
+                    c,
+                    std::path::Component::Normal(_) | std::path::Component::CurDir
+                )
+            });
+            if path.is_empty() || climbs {
+                bail!(
+                    "{source}: field `{field}` = {path:?}: must be a path inside the output \
+                     folder (relative, without `..`)"
+                );
+            }
+        }
+        Ok(())
     }
 
     /// The folder, inside the run's output folder, that `experiment`

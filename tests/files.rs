@@ -243,3 +243,48 @@ fn scenario_mistakes_name_the_field_and_line() {
     );
     assert!(err.contains("line 4") && err.contains("moood"), "{err}");
 }
+
+#[test]
+fn output_paths_stay_inside_the_output_folder() {
+    let net = "[[network]]\nname = \"a\"\nbase = \"mood\"\ndata = { decay = { tau = 0.01, steps = 9 } }\n";
+    for name in ["../up", "/abs", "a/b", "..", ""] {
+        let err = scenario_error(&format!("name = {name:?}\n{net}"));
+        assert!(
+            err.contains("field `name`") && err.contains("plain folder name"),
+            "{name}: {err}"
+        );
+    }
+    // A study's files, its recording and NICO's sink stay inside too.
+    let text =
+        std::fs::read_to_string(crate::common::data_path("study-small.toml")).expect("reads");
+    for (from, to, field) in [
+        (
+            "folder = \".\"",
+            "folder = \"../elsewhere\"",
+            "study.folder",
+        ),
+        (
+            "file = \"recording.mcap\"",
+            "file = \"/tmp/x.mcap\"",
+            "recording.file",
+        ),
+        (
+            "sink = \"nico-commands.jsonl\"",
+            "sink = \"a/../../b.jsonl\"",
+            "nico.sink",
+        ),
+    ] {
+        assert!(text.contains(from), "{from}");
+        let err = scenario_error(&text.replace(from, to));
+        assert!(
+            err.contains(&format!("field `{field}`")) && err.contains("inside the output folder"),
+            "{field}: {err}"
+        );
+    }
+    // Standard output stays a sink.
+    let ok = text.replace("sink = \"nico-commands.jsonl\"", "sink = \"-\"");
+    let loaded =
+        affcore::scenario::parse_scenario(&ok, Path::new("s.toml"), &crate::common::data_path(""))
+            .expect("parses");
+    loaded.plan(None).expect("plans");
+}
