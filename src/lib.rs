@@ -25,6 +25,7 @@ pub mod output;
 pub mod plots;
 pub mod progress;
 pub mod recording;
+pub mod resources;
 pub mod runner;
 pub mod scenario;
 pub mod sensitivity;

@@ -651,6 +651,12 @@ impl LoadedScenario {
                 if initial.is_empty() {
                     bail!("`decay.initial` is empty");
                 }
+                crate::resources::check_memory(
+                    "data.decay.steps",
+                    d.steps as u128,
+                    d.steps as u128 + 1,
+                    8 * initial.len() as u128,
+                )?;
                 if !d.tau.is_finite() || d.tau < 0.0 {
                     bail!("`decay.tau` = {}: must be a finite number >= 0", d.tau);
                 }
@@ -669,6 +675,12 @@ impl LoadedScenario {
                         b.spread
                     );
                 }
+                crate::resources::check_memory(
+                    "data.blobs.points",
+                    b.points as u128,
+                    b.points as u128,
+                    8 * b.dim as u128,
+                )?;
                 Ok(Samples::new(
                     b.dim,
                     gaussian_blobs(b.centers, b.points, b.dim, b.spread, seed),
@@ -685,6 +697,13 @@ impl LoadedScenario {
                 if f.persons == 0 {
                     bail!("`features.persons` = 0: must be at least 1");
                 }
+                // The features and their labels, and the map's copy.
+                crate::resources::check_memory(
+                    "data.features.samples",
+                    f.samples as u128,
+                    f.samples as u128,
+                    2 * 8 * (FEATURE_DIM as u128 + 2),
+                )?;
                 let space = FeatureSpace::new(derive_seed(run_seed, "feature-space"));
                 let (values, _) = labelled_features(&space, 0, f.persons, f.samples, seed);
                 Ok(Samples::new(FEATURE_DIM, values)?)

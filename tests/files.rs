@@ -245,6 +245,55 @@ fn scenario_mistakes_name_the_field_and_line() {
 }
 
 #[test]
+fn sizes_the_machine_cannot_hold_are_refused_before_anything_runs() {
+    let err = scenario_error(
+        "name = \"x\"\n[[network]]\nname = \"p\"\nbase = \"perception-gwr\"\n\
+         data = { features = { samples = 1000000000000 } }\n",
+    );
+    assert!(
+        err.contains("field `data.features.samples` = 1000000000000")
+            && err.contains("needs about 2.9 PiB")
+            && err.contains("available"),
+        "{err}"
+    );
+    let err = scenario_error(
+        "name = \"x\"\n[[network]]\nname = \"b\"\nbase = \"reference\"\n\
+         data = { blobs = { centers = 2, points = 1000000000000, dim = 200, spread = 0.1 } }\n",
+    );
+    assert!(err.contains("field `data.blobs.points`"), "{err}");
+    let text =
+        std::fs::read_to_string(crate::common::data_path("crowd-small.toml")).expect("reads");
+    for (from, to, expected) in [
+        (
+            "sessions = 60",
+            "sessions = 1000000000",
+            "field `crowd.sessions` = 1000000000: needs about 204.9 TiB",
+        ),
+        (
+            "introduction = 2",
+            "introduction = 1000000000000",
+            "field `crowd.introduction` = 1000000000000: at most 100000 chunks",
+        ),
+        (
+            "random = 50",
+            "random = 1000000000000",
+            "field `pretrain.random` = 1000000000000: needs about 14.6 TiB",
+        ),
+        (
+            "episodes = 150",
+            "episodes = 100000000000000",
+            "field `pretrain.episodes`",
+        ),
+    ] {
+        assert!(text.contains(from), "{from}");
+        let err = scenario_error(&text.replace(from, to));
+        assert!(err.contains(expected), "{to}: {err}");
+    }
+    assert_eq!(affcore::resources::bytes_text(512), "512 B");
+    assert_eq!(affcore::resources::bytes_text(3 << 29), "1.5 GiB");
+}
+
+#[test]
 fn output_paths_stay_inside_the_output_folder() {
     let net = "[[network]]\nname = \"a\"\nbase = \"mood\"\ndata = { decay = { tau = 0.01, steps = 9 } }\n";
     for name in ["../up", "/abs", "a/b", "..", ""] {

@@ -101,6 +101,16 @@ impl CrowdSpec {
         if self.sessions == 0 {
             bail!("field `crowd.sessions` = 0: must be at least 1");
         }
+        // Every session is open at once: about 220 KiB each at its peak
+        // (its memory and mood networks, its queues), measured.
+        crate::resources::check_memory(
+            "crowd.sessions",
+            self.sessions as u128,
+            self.sessions as u128,
+            220 * 1024,
+        )?;
+        crate::resources::check_chunks("crowd.introduction", self.introduction)?;
+        crate::resources::check_chunks("crowd.watch", self.watch)?;
         if self.watch == 0 {
             bail!("field `crowd.watch` = 0: must be at least 1");
         }

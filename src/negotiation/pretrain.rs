@@ -203,6 +203,20 @@ impl PretrainSpec {
                 self.replications
             );
         }
+        // The start states (perceived chunks and random samples), and one
+        // record of the learning curve per episode.
+        crate::resources::check_memory(
+            "pretrain.random",
+            self.random as u128,
+            self.random as u128 + (self.clips as u128) * (self.chunks as u128),
+            16,
+        )?;
+        crate::resources::check_memory(
+            "pretrain.episodes",
+            self.episodes as u128,
+            self.episodes as u128,
+            64,
+        )?;
         if self.clips + self.random == 0 {
             bail!("fields `pretrain.clips` and `pretrain.random` are both 0: no start states");
         }

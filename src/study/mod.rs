@@ -191,6 +191,8 @@ pub fn validate_population(section: &str, population: &[PopulationShare]) -> Res
 impl StudySpec {
     /// Checks the numbers; errors name the field and the value.
     pub fn validate(&self) -> Result<()> {
+        crate::resources::check_chunks("study.introduction", self.introduction)?;
+        crate::resources::check_chunks("study.watch", self.watch)?;
         if self.replications > 1000 {
             bail!(
                 "field `study.replications` = {}: must be at most 1,000",
