@@ -572,3 +572,23 @@ fn the_robots_own_mood_follows_the_respondent_compressed() {
         .to_string();
     assert!(err.contains("pretrain.env.mood"), "{err}");
 }
+
+#[test]
+fn non_finite_or_out_of_range_settings_are_refused_with_their_field() {
+    for (extra, field) in [
+        ("rewards = { mood = nan }", "pretrain.rewards.mood"),
+        ("rewards = { accepted = inf }", "pretrain.rewards.accepted"),
+        ("ddpg = { actor-lr = nan }", "pretrain.ddpg.actor-lr"),
+        ("ddpg = { critic-lr = -1.0 }", "pretrain.ddpg.critic-lr"),
+        ("ddpg = { noise-start = inf }", "pretrain.ddpg.noise-start"),
+        ("env = { decay = nan }", "pretrain.env.decay"),
+        ("env = { fairness = -0.5 }", "pretrain.env.fairness"),
+        ("env = { unfair = [0.5, -2.0] }", "pretrain.env.unfair[1]"),
+        ("env = { max-step = 5.0 }", "pretrain.env.max-step"),
+    ] {
+        let spec: PretrainSpec =
+            toml::from_str(&format!("perception = \"p\"\n{extra}\n")).expect("parses");
+        let err = spec.validate().expect_err("refused").to_string();
+        assert!(err.contains(&format!("field `{field}`")), "{extra}: {err}");
+    }
+}

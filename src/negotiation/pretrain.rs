@@ -197,6 +197,25 @@ impl PretrainSpec {
                 bail!("field `pretrain.{name}` = {v}: must be a finite number");
             }
         }
+        // Learning rates, noise and the environment's dynamics: a NaN or an
+        // infinity here trains an all-NaN policy.
+        for (name, v) in [
+            ("ddpg.actor-lr", self.ddpg.actor_lr),
+            ("ddpg.critic-lr", self.ddpg.critic_lr),
+            ("ddpg.noise-start", self.ddpg.noise_start),
+            ("ddpg.noise-end", self.ddpg.noise_end),
+            ("env.decay", self.env.decay),
+            ("env.fairness", self.env.fairness),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                bail!("field `pretrain.{name}` = {v}: must be a finite number >= 0");
+            }
+        }
+        for (k, v) in self.env.unfair.iter().enumerate() {
+            if !(-1.0..=1.0).contains(v) {
+                bail!("field `pretrain.env.unfair[{k}]` = {v}: must lie in [-1, 1]");
+            }
+        }
         if self.replications > 1000 {
             bail!(
                 "field `pretrain.replications` = {}: must be at most 1,000",
