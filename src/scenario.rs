@@ -490,6 +490,8 @@ impl LoadedScenario {
                             path.display()
                         );
                     }
+                    check_policy_file("study.policy", &path)
+                        .with_context(|| format!("{source}: section `study`"))?;
                 }
                 None if self.scenario.pretrain.is_none() => bail!(
                     "{source}: section `study`: no policy; name a saved one in `study.policy` \
@@ -520,6 +522,8 @@ impl LoadedScenario {
                     file.display().to_string(),
                     self.dir.join(file).display()
                 ),
+                Some(file) => check_policy_file("crowd.policy", &self.dir.join(file))
+                    .with_context(|| format!("{source}: section `crowd`"))?,
                 None if self.scenario.pretrain.is_none() => bail!(
                     "{source}: section `crowd`: no policy; name a saved one in `crowd.policy` \
                      or add a `[pretrain]` section"
@@ -710,6 +714,15 @@ impl LoadedScenario {
             }
         }
     }
+}
+
+/// Opens and checks a saved policy (names, shapes, values, its step) as
+/// the study and the crowd will load it.
+fn check_policy_file(field: &str, path: &Path) -> Result<()> {
+    let device = crate::negotiation::ddpg::learning_device();
+    crate::negotiation::policy_file::load(path, &device)
+        .map(|_| ())
+        .with_context(|| format!("field `{field}`"))
 }
 
 /// Checks that each network an experiment section names exists and fits

@@ -272,6 +272,13 @@ fn a_study_without_a_policy_or_with_a_bad_population_is_refused() {
         err.contains("field `study.policy` = \"nowhere.safetensors\": no such file"),
         "{err}"
     );
+    // A file that is there but not a policy is opened and refused by check.
+    std::fs::write(dir.join("nowhere.safetensors"), b"not a policy").expect("writes");
+    let err = String::from_utf8_lossy(&affcore(&["check", "b.toml"], &dir).stderr).into_owned();
+    assert!(
+        err.contains("field `study.policy`") && err.contains("nowhere.safetensors"),
+        "{err}"
+    );
 
     let in_study = |line: &str| text.replace("[study]\n", &format!("[study]\n{line}\n"));
     let bad = in_study("population = [{ share = -1.0, acceptance = { model = \"paper\" } }]");
