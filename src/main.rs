@@ -59,7 +59,7 @@ enum Command {
         record: Option<PathBuf>,
         /// Play only part I of N of the crowd's sessions (0 <= I < N) and
         /// write its records for `affcore merge`.
-        #[arg(long, value_parser = affcore::crowd::Shard::parse)]
+        #[arg(long, value_parser = affcore::crowd::Shard::parse, allow_hyphen_values = true)]
         shard: Option<affcore::crowd::Shard>,
         /// The batched BMU search's back-end for the large-scale GWR
         /// experiment (default: the scenario's, else auto).

@@ -43,6 +43,16 @@ pub fn read_wav(path: &Path) -> Result<Vec<f32>> {
                 .with_context(|| format!("{}: damaged sample data", path.display()))?
         }
     };
+    // Float WAV may hold NaN or infinities, which would reach every
+    // feature downstream.
+    if let Some(i) = samples.iter().position(|v| !v.is_finite()) {
+        bail!(
+            "{}: sample {i} (channel {}) is {}: samples must be finite",
+            path.display(),
+            i % usize::from(spec.channels),
+            samples[i]
+        );
+    }
     let mono = mix_to_mono(&samples, usize::from(spec.channels));
     Ok(resample(&mono, spec.sample_rate, SAMPLE_RATE))
 }

@@ -140,6 +140,14 @@ fn shard_arguments_are_checked() {
     assert!(!out.status.success());
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(e.contains("--shard") && e.contains("no `[crowd]`"), "{e}");
+    // A negative part is the shard's own error, not an unknown argument.
+    let out = affcore(
+        &["run", study.to_str().expect("utf-8"), "--shard", "-1/4"],
+        &dir,
+    );
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("`-1` is not a shard number"), "{e}");
 }
 
 #[test]

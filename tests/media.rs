@@ -166,6 +166,24 @@ fn wav_files_of_any_rate_depth_and_channels_become_16_khz_mono() {
     std::fs::write(&bad, b"RIFF\x10\x00\x00\x00WAVEjunk").expect("writes");
     let err = format!("{:#}", affcore::media::read_wav(&bad).expect_err("refused"));
     assert!(err.contains("broken.wav"), "{err}");
+    // A float WAV holding NaN is refused, naming the sample and channel.
+    let nan = dir.join("nan.wav");
+    let spec = hound::WavSpec {
+        channels: 2,
+        sample_rate: 16_000,
+        bits_per_sample: 32,
+        sample_format: hound::SampleFormat::Float,
+    };
+    let mut w = hound::WavWriter::create(&nan, spec).expect("writer");
+    for v in [0.1f32, 0.2, 0.3, f32::NAN, 0.5, 0.6] {
+        w.write_sample(v).expect("sample");
+    }
+    w.finalize().expect("finishes");
+    let err = format!("{:#}", affcore::media::read_wav(&nan).expect_err("refused"));
+    assert!(
+        err.contains("nan.wav") && err.contains("sample 3 (channel 1) is NaN"),
+        "{err}"
+    );
 }
 
 #[test]
