@@ -154,6 +154,20 @@ pub fn parse<F: Real>(text: &str, path: &Path) -> Result<Network<F>, NetFileErro
                 "field `edges`: edge {i} has an index out of range"
             )));
         };
+        if a >= b {
+            return Err(fail(format!(
+                "field `edges`: edge {i} is ({a}, {b}): the smaller index comes first, and a \
+                 neuron has no edge to itself"
+            )));
+        }
+        if let Some(&(pa, pb, _)) = edges.last()
+            && (pa, pb) >= (a, b)
+        {
+            return Err(fail(format!(
+                "field `edges`: edge {i} ({a}, {b}) follows ({pa}, {pb}): edges are sorted and \
+                 each pair appears once"
+            )));
+        }
         edges.push((a, b, age));
     }
     Network::from_parts(

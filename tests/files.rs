@@ -93,7 +93,19 @@ fn a_broken_network_file_is_a_clear_error() {
         ),
         (
             with("edges", serde_json::json!([[0, 1, 1], [1, 0, 2]])),
-            "appears twice",
+            "edge 1 is (1, 0): the smaller index comes first",
+        ),
+        (
+            with("edges", serde_json::json!([[0, 1, 1], [0, 1, 2]])),
+            "edge 1 (0, 1) follows (0, 1)",
+        ),
+        (
+            with("edges", serde_json::json!([[0, 2, 1], [0, 1, 2]])),
+            "edges are sorted",
+        ),
+        (
+            with("edges", serde_json::json!([[1, 1, 1]])),
+            "no edge to itself",
         ),
         (with("neurons", 3.into()), "field `neurons` is 3"),
         (
