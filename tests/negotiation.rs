@@ -592,3 +592,30 @@ fn non_finite_or_out_of_range_settings_are_refused_with_their_field() {
         assert!(err.contains(&format!("field `{field}`")), "{extra}: {err}");
     }
 }
+
+#[test]
+fn on_the_robots_own_mood_a_patient_discount_raises_more_the_less_pleased() {
+    use affcore::negotiation::pretrain::RobotMoodMaker;
+    use affcore_components::negotiation::EpisodeMoodSource;
+    // Pre-trained on the moods the robot's pipeline makes (as in sessions)
+    // with Lillicrap et al.'s discount: the less pleased its mood, the more
+    // it raises (the paper's direction), and its negotiations shorten as it
+    // learns. (In sessions it then adds about 14 points an update, where
+    // the same discount on the respondent's affect adds about 0:
+    // docs/personality-chain.md.)
+    let (model, space) = crate::common::small_perception();
+    let mut spec = small_spec(3000);
+    spec.ddpg.gamma = 0.99;
+    spec.env.mood = EpisodeMoodSource::Robot;
+    spec.robot_mood = Some(std::sync::Arc::new(RobotMoodMaker {
+        model,
+        space,
+        watch: 3,
+    }));
+    let (starts, trained) = pretrained(&spec);
+    let a = assess(&spec, &starts, 9, &trained);
+    let v = a.sensitivity;
+    // At least a point more per unit of valence lost (here about 3.3).
+    assert!(v.valence < -1.0, "{v:?}");
+    assert!(a.rounds_last < a.rounds_first, "{a:?}");
+}
