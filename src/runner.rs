@@ -772,22 +772,7 @@ fn pretrain_policy<F: Real>(
     let perception = &trained_perception.network;
     let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
     let seed = derive_seed(seed, "pretrain");
-    let mut spec = spec.clone();
-    if spec.env.mood == affcore_components::negotiation::EpisodeMoodSource::Robot {
-        let readout = readout
-            .as_ref()
-            .map(|(_, r)| r.clone())
-            .with_context(|| format!("network `{}` has no readout", spec.perception))?;
-        spec.robot_mood = Some(Arc::new(crate::negotiation::pretrain::RobotMoodMaker {
-            model: Arc::new(PerceptionModel {
-                network: perception.clone(),
-                readout,
-            }),
-            space: space.clone(),
-            watch: spec.watch,
-        }));
-    }
-    let spec = &spec;
+    let spec = &with_robot_mood(spec, perception, readout.as_ref(), &space)?;
     let starts = start_states(spec, perception, &space, seed);
     // Each replication draws from its own seed, so the thread count does
     // not change them.
@@ -868,6 +853,31 @@ fn pretrain_policy<F: Real>(
         final_: results.final_,
         baseline: results.baseline,
     })
+}
+
+/// `spec`, with the robot's pipeline on `perception` wired in where
+/// `env.mood = "robot"` asks for it.
+fn with_robot_mood<F: Real>(
+    spec: &PretrainSpec,
+    perception: &Network<F>,
+    readout: Option<&(ReadoutSummary, Readout)>,
+    space: &Arc<FeatureSpace>,
+) -> Result<PretrainSpec> {
+    let mut spec = spec.clone();
+    if spec.env.mood == affcore_components::negotiation::EpisodeMoodSource::Robot {
+        let readout = readout
+            .map(|(_, r)| r.clone())
+            .with_context(|| format!("network `{}` has no readout", spec.perception))?;
+        spec.robot_mood = Some(Arc::new(crate::negotiation::pretrain::RobotMoodMaker {
+            model: Arc::new(PerceptionModel {
+                network: perception.clone(),
+                readout,
+            }),
+            space: space.clone(),
+            watch: spec.watch,
+        }));
+    }
+    Ok(spec)
 }
 
 /// A trained network and, for networks on synthetic features, its readout.

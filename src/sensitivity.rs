@@ -214,21 +214,11 @@ pub struct Spread {
 impl Spread {
     /// The spread of `values` (`None` when there are none).
     pub fn of(values: impl IntoIterator<Item = f64>) -> Option<Spread> {
-        let mut v: Vec<f64> = values.into_iter().filter(|x| x.is_finite()).collect();
-        if v.is_empty() {
-            return None;
-        }
-        v.sort_by(f64::total_cmp);
-        let n = v.len();
-        let median = if n % 2 == 1 {
-            v[n / 2]
-        } else {
-            (v[n / 2 - 1] + v[n / 2]) / 2.0
-        };
+        let v: Vec<f64> = values.into_iter().filter(|x| x.is_finite()).collect();
         Some(Spread {
-            min: v[0],
-            median,
-            max: v[n - 1],
+            median: affcore_components::stats::median(&v).ok()?,
+            min: v.iter().copied().fold(f64::INFINITY, f64::min),
+            max: v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         })
     }
 }
@@ -545,71 +535,83 @@ pub fn report_section(rows: &[Findings]) -> String {
             spread_text(pre.map(|p| p.valence_slope), 1),
         );
     }
-    if rows.iter().any(|r| r.study.is_some()) {
-        let _ = writeln!(
-            md,
-            "\nThe study at the paper's size: in how many studies each of the paper's \
-             directions holds (of those that can tell), and Hedges' g of interactions \
-             between the personalities (the paper reports -0.87; its table implies -0.24).\n"
-        );
-        let _ = write!(md, "| reading |");
-        for c in DIRECTION_COLUMNS {
-            let _ = write!(md, " {c} |");
-        }
-        let _ = writeln!(md, " g PH vs IL (median, range) |");
-        let _ = writeln!(md, "|---|{}---|", "---|".repeat(DIRECTION_COLUMNS.len()));
-        for r in rows {
-            let Some(s) = &r.study else { continue };
-            let _ = write!(md, "| {} |", r.variant);
-            for t in &s.directions {
-                let _ = write!(md, " {t} |");
-            }
-            let _ = writeln!(md, " {} |", spread_text(s.g_interactions, 2));
-        }
+    study_table(&mut md, rows);
+    crowd_table(&mut md, rows);
+    md
+}
+
+/// The study's rows: each direction's tally and g.
+fn study_table(md: &mut String, rows: &[Findings]) {
+    if !rows.iter().any(|r| r.study.is_some()) {
+        return;
     }
-    if rows.iter().any(|r| r.crowd.is_some()) {
-        let _ = writeln!(
-            md,
-            "\nThe crowd: interactions per condition, Hedges' g between the personalities \
-             (target: at most -0.3, Patient High-arousal needing more) and the paper's \
-             directions at scale.\n"
-        );
+    let _ = writeln!(
+        md,
+        "\nThe study at the paper's size: in how many studies each of the paper's \
+         directions holds (of those that can tell), and Hedges' g of interactions \
+         between the personalities (the paper reports -0.87; its table implies -0.24).\n"
+    );
+    let _ = write!(md, "| reading |");
+    for c in DIRECTION_COLUMNS {
+        let _ = write!(md, " {c} |");
+    }
+    let _ = writeln!(md, " g PH vs IL (median, range) |");
+    let _ = writeln!(md, "|---|{}---|", "---|".repeat(DIRECTION_COLUMNS.len()));
+    for r in rows {
+        let Some(s) = &r.study else { continue };
+        let _ = write!(md, "| {} |", r.variant);
+        for t in &s.directions {
+            let _ = write!(md, " {t} |");
+        }
+        let _ = writeln!(md, " {} |", spread_text(s.g_interactions, 2));
+    }
+}
+
+/// The crowd's rows: success, updates, interactions, g and directions.
+fn crowd_table(md: &mut String, rows: &[Findings]) {
+    if !rows.iter().any(|r| r.crowd.is_some()) {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "\nThe crowd: interactions per condition, Hedges' g between the personalities \
+         (target: at most -0.3, Patient High-arousal needing more) and the paper's \
+         directions at scale.\n"
+    );
+    let _ = write!(
+        md,
+        "| reading | sessions | success (No Core, PH, IL) | points per update | \
+         interactions No Core | Patient High-arousal | Impatient Low-arousal | g PH vs IL |"
+    );
+    for c in DIRECTION_COLUMNS {
+        let _ = write!(md, " {c} |");
+    }
+    let _ = writeln!(md);
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|{}", "---|".repeat(6));
+    for r in rows {
+        let Some(c) = &r.crowd else { continue };
+        let num = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.2}"));
+        let three = |v: [Option<f64>; 3], scale: f64, digits: usize| {
+            v.map(|x| x.map_or("-".to_owned(), |x| format!("{:.digits$}", scale * x)))
+                .join(" / ")
+        };
         let _ = write!(
             md,
-            "| reading | sessions | success (No Core, PH, IL) | points per update | \
-             interactions No Core | Patient High-arousal | Impatient Low-arousal | g PH vs IL |"
+            "| {} | {} | {} % | {} | {} | {} | {} | {} |",
+            r.variant,
+            c.sessions,
+            three(c.success_rate, 100.0, 0),
+            three(c.update, 1.0, 1),
+            num(c.interactions[0]),
+            num(c.interactions[1]),
+            num(c.interactions[2]),
+            num(c.g_interactions),
         );
-        for c in DIRECTION_COLUMNS {
-            let _ = write!(md, " {c} |");
+        for d in c.directions {
+            let _ = write!(md, " {} |", yes_no(d));
         }
         let _ = writeln!(md);
-        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|{}", "---|".repeat(6));
-        for r in rows {
-            let Some(c) = &r.crowd else { continue };
-            let num = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.2}"));
-            let three = |v: [Option<f64>; 3], scale: f64, digits: usize| {
-                v.map(|x| x.map_or("-".to_owned(), |x| format!("{:.digits$}", scale * x)))
-                    .join(" / ")
-            };
-            let _ = write!(
-                md,
-                "| {} | {} | {} % | {} | {} | {} | {} | {} |",
-                r.variant,
-                c.sessions,
-                three(c.success_rate, 100.0, 0),
-                three(c.update, 1.0, 1),
-                num(c.interactions[0]),
-                num(c.interactions[1]),
-                num(c.interactions[2]),
-                num(c.g_interactions),
-            );
-            for d in c.directions {
-                let _ = write!(md, " {} |", yes_no(d));
-            }
-            let _ = writeln!(md);
-        }
     }
-    md
 }
 
 /// One cell of the figure: a share in [0, 1] and its text.
