@@ -7,9 +7,9 @@
 //! with `cargo bench --bench affect`.
 //!
 //! - `affect_chunk`: the World-free pipeline.
-//! - `affect_chunk_ecs`: the same chunk as one run of the chunk schedule
+//! - `affect_chunk_ecs`: the same chunk as one run of the session schedule
 //!   on a World with one user, one robot and their session; the difference
-//!   is the ECS bookkeeping of a chunk (about a hundred GWR schedule runs).
+//!   is the ECS bookkeeping of a chunk (queues, neuron entities, faults).
 //!
 //! Each measured chunk starts from the same state: a user and robot 32
 //! chunks into their interaction.
@@ -24,7 +24,6 @@ use affcore_components::affective_core::{
 use affcore_components::clips::{ArousalBand, generate_clips};
 use affcore_components::gwr::PaperModel;
 use affcore_components::perception::{FeatureSpace, SyntheticSource};
-use affcore_systems::AffectChunkSchedule;
 use bevy_ecs::world::World;
 use divan::Bencher;
 
@@ -85,8 +84,8 @@ fn affect_chunk(bencher: Bencher) {
 }
 
 fn warm_world(f: &Fixture) -> World {
-    use affcore::world::{affect_world, spawn_robot, spawn_user, start_session};
-    let mut world = affect_world(f.networks.perception.clone(), 2);
+    use affcore::world::{run_chunk, session_world, spawn_robot, spawn_user, start_session};
+    let mut world = session_world(f.networks.perception.clone(), 2);
     let user = spawn_user::<f32>(
         &mut world,
         Box::new(source(f)),
@@ -103,7 +102,7 @@ fn warm_world(f: &Fixture) -> World {
     .expect("robot");
     start_session(&mut world, robot, user);
     for _ in 0..WARM_CHUNKS {
-        world.run_schedule(AffectChunkSchedule);
+        run_chunk(&mut world).expect("a chunk");
     }
     world
 }
@@ -113,5 +112,5 @@ fn affect_chunk_ecs(bencher: Bencher) {
     let f = fixture();
     bencher
         .with_inputs(|| warm_world(f))
-        .bench_local_refs(|world| world.run_schedule(AffectChunkSchedule));
+        .bench_local_refs(|world| affcore::world::run_chunk(world).expect("a chunk"));
 }

@@ -2,7 +2,10 @@
 //! sessions (each a new simulated participant with an introduction of 4
 //! chunks and one negotiation with a robot of No Core, patient-excitatory
 //! or impatient-inhibitory cores, in turn), on a rayon pool of 1 and of 2
-//! threads. Run with `cargo bench --bench crowd`.
+//! threads, and 100,000 on 2 threads, all through the session schedule
+//! that the study runs. Run with `cargo bench --bench crowd` (the 100,000
+//! take several minutes and about 17 GiB: `cargo bench --bench crowd --
+//! crowd_2` leaves the 1-thread runs out).
 //!
 //! Besides divan's times, each run prints its session-chunks per second,
 //! and each crowd the heap it holds per session: live bytes once all
@@ -145,7 +148,7 @@ fn crowd_1_thread(bencher: Bencher, sessions: usize) {
     crowd(bencher, sessions, 1);
 }
 
-#[divan::bench(args = [1000, 10000], sample_count = 1, sample_size = 1)]
+#[divan::bench(args = [1000, 10000, 100000], sample_count = 1, sample_size = 1)]
 fn crowd_2_threads(bencher: Bencher, sessions: usize) {
     crowd(bencher, sessions, 2);
 }

@@ -1,42 +1,120 @@
-//! Building the affect World: users, robots and sessions with their memory
-//! and mood networks, the way every runner, test and benchmark builds them.
+//! Building and running the session World: users, robots and sessions with
+//! their memory and mood networks, the way every runner, test and benchmark
+//! builds them, and the one way every runner plays a chunk
+//! ([`run_chunk`]: the session schedule, then its faults).
 
 use std::sync::Arc;
 
 use affcore_components::Real;
-use affcore_components::affect::AffectConfig;
+use affcore_components::affect::{AffectConfig, CoreClock};
 use affcore_components::affective_core::{AffectiveCores, CoreCondition};
-use affcore_components::ecs::{GwrNetwork, GwrStep, SampleQueue};
-use affcore_components::gwr::GwrParams;
+use affcore_components::ecs::{GwrNetwork, SampleQueue};
+use affcore_components::fault::{Fault, FaultSite};
+use affcore_components::gwr::{GwrParams, PaperModel};
 use affcore_components::mood::MoodInputs;
 use affcore_components::negotiation::Split;
 use affcore_components::perception::{FEATURE_DIM, PerceptionModel, PerceptionSource};
 use affcore_components::session::{
     AffectiveMemory, Cores, Engaged, InteractionClock, MemoryOf, MoodFusion, MoodOf, Negotiation,
-    OfferMade, Perceiver, Perception, Phase, RobotMood, Session, Stimulus,
+    OfferMade, Perceiver, Perception, Phase, Respondent, RobotMood, Session, Stimulus,
 };
-use affcore_systems::install_affect_schedules;
-use anyhow::{Context, Result};
-use bevy_ecs::prelude::{Entity, World};
+use affcore_components::session::{ChunkCount, SessionName};
+use affcore_systems::{SessionSchedule, install_session_schedules};
+use anyhow::{Context, Result, anyhow};
+use bevy_ecs::prelude::{Entity, Messages, World};
 
-/// A World with the perceiver and the GWR and affect-chunk schedules.
-pub fn affect_world<F: Real>(model: Arc<PerceptionModel<F>>, winners: usize) -> World {
+/// A World with the perceiver and the session schedule.
+pub fn session_world<F: Real>(model: Arc<PerceptionModel<F>>, winners: usize) -> World {
     let mut world = World::new();
     world.insert_resource(Perceiver { model, winners });
-    install_affect_schedules::<F>(&mut world);
+    install_session_schedules::<F>(&mut world);
     world
+}
+
+/// Runs one chunk of every session ([`SessionSchedule`]) and returns the
+/// faults it wrote, in the order written. A World without the schedule is
+/// an error, not a panic.
+pub fn step_sessions(world: &mut World) -> Result<Vec<Fault>> {
+    world
+        .try_run_schedule(SessionSchedule)
+        .map_err(|e| anyhow!("{e}: build the World with session_world"))?;
+    Ok(world
+        .get_resource_mut::<Messages<Fault>>()
+        .map(|mut m| m.drain().collect())
+        .unwrap_or_default())
+}
+
+/// Runs one chunk of every session; the first fault stops it with an
+/// error that names the session, the network and the chunk.
+pub fn run_chunk(world: &mut World) -> Result<()> {
+    let faults = step_sessions(world)?;
+    match faults.first() {
+        Some(fault) => Err(anyhow!("{}", describe_fault(world, fault))),
+        None => Ok(()),
+    }
+}
+
+/// The session a fault belongs to, if any: a network's user or robot and
+/// the session it is in.
+pub fn fault_session(world: &mut World, fault: &Fault) -> Option<Entity> {
+    let in_session_of = |world: &mut World, user: Entity| {
+        let mut sessions = world.query::<(Entity, &Session)>();
+        // The user's latest session (entities are spawned in order).
+        sessions
+            .iter(world)
+            .filter(|(_, s)| s.user == user)
+            .map(|(e, _)| e)
+            .max()
+    };
+    let engaged = |world: &World, robot: Entity| world.get::<Engaged>(robot).and_then(|e| e.0);
+    match fault.at {
+        FaultSite::Session(session) => Some(session),
+        FaultSite::User(user) => in_session_of(world, user),
+        FaultSite::Robot(robot) => engaged(world, robot),
+        FaultSite::Network(network) => {
+            if let Some(user) = world.get::<MemoryOf>(network).map(|m| m.0) {
+                in_session_of(world, user)
+            } else {
+                let robot = world.get::<MoodOf>(network).map(|m| m.0)?;
+                engaged(world, robot)
+            }
+        }
+    }
+}
+
+/// A fault in words: the chunk, the session (by name where it has one),
+/// the network or entity, and what went wrong.
+pub fn describe_fault(world: &mut World, fault: &Fault) -> String {
+    let chunk = world.get_resource::<ChunkCount>().map_or(0, |c| c.0);
+    let session = fault_session(world, fault).map(|s| {
+        world
+            .get::<SessionName>(s)
+            .map_or_else(|| format!("session {s}"), |n| format!("session {}", n.0))
+    });
+    let site = match fault.at {
+        FaultSite::User(e) => format!("the perception of user {e}"),
+        FaultSite::Robot(e) => format!("the cores of robot {e}"),
+        FaultSite::Session(_) => "the negotiation".to_owned(),
+        FaultSite::Network(e) => {
+            if let Some(user) = world.get::<MemoryOf>(e) {
+                format!("the affective memory (network {e}) of user {}", user.0)
+            } else if let Some(robot) = world.get::<MoodOf>(e) {
+                format!("the mood (network {e}) of robot {}", robot.0)
+            } else {
+                format!("network {e}")
+            }
+        }
+    };
+    match session {
+        Some(s) => format!("chunk {chunk}, {s}, {site}: {}", fault.error),
+        None => format!("chunk {chunk}, {site}: {}", fault.error),
+    }
 }
 
 /// Spawns an empty online network (memory or mood) as an entity.
 pub fn spawn_network<F: Real>(world: &mut World, params: GwrParams, dim: usize) -> Result<Entity> {
     let network = GwrNetwork::<F>::new(params, dim, 0)?;
-    Ok(world
-        .spawn((
-            network,
-            SampleQueue::<F>::default(),
-            GwrStep::<F>::default(),
-        ))
-        .id())
+    Ok(world.spawn((network, SampleQueue::<F>::default())).id())
 }
 
 /// Spawns a user perceived through `source`, with an empty affective
@@ -56,6 +134,47 @@ pub fn spawn_user<F: Real>(
         affect: None,
     });
     Ok(user)
+}
+
+/// Spawns a participant: a user perceived through `source`, with an empty
+/// affective memory of the paper's parameters, who answers offers and
+/// reacts to rejections as `respondent`.
+pub fn spawn_participant<F: Real>(
+    world: &mut World,
+    source: Box<dyn PerceptionSource>,
+    respondent: Respondent,
+) -> Result<Entity> {
+    let user = spawn_user::<F>(world, source, PaperModel::AffectiveMemory.params())?;
+    world.entity_mut(user).insert(respondent);
+    Ok(user)
+}
+
+/// Spawns a robot of `condition` with `cores` and an empty mood of the
+/// paper's parameters, its time-perception core on `clock`; in no
+/// session yet.
+pub fn spawn_paper_robot<F: Real>(
+    world: &mut World,
+    condition: CoreCondition,
+    cores: AffectiveCores<F>,
+    clock: CoreClock,
+) -> Result<Entity> {
+    let affect = AffectConfig {
+        clock,
+        ..AffectConfig::default()
+    };
+    spawn_robot::<F>(world, condition, cores, affect, PaperModel::Mood.params())
+}
+
+/// Spawns a robot without affective cores (the paper's No Core
+/// condition, as the pre-training's sessions negotiate with), with an empty
+/// mood of the paper's parameters.
+pub fn spawn_no_core_robot<F: Real>(world: &mut World) -> Result<Entity> {
+    spawn_paper_robot::<F>(
+        world,
+        CoreCondition::NO_CORE,
+        AffectiveCores::none(),
+        CoreClock::Chunks,
+    )
 }
 
 /// Gives `robot` a fresh, empty mood of `params` (despawning an old one).
@@ -89,7 +208,6 @@ pub fn spawn_robot<F: Real>(
                 order: affect.order,
                 epochs: affect.mood_epochs,
                 clock: affect.clock,
-                error: None,
             },
             Engaged(None),
         ))

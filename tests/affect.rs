@@ -14,7 +14,6 @@ use affcore_components::memory::memory_affect;
 use affcore_components::mood::{MoodInput, MoodInputs, MoodOrder};
 use affcore_components::perception::{FEATURE_DIM, SyntheticSource, mean_affect};
 use affcore_components::session::{AffectiveMemory, Engaged, InteractionClock, RobotMood};
-use affcore_systems::AffectChunkSchedule;
 
 use crate::common::{init_pools, small_cores, small_perception};
 
@@ -416,7 +415,7 @@ const GOLDEN_MOOD_HASH: u64 = 3_479_678_993_052_253_312;
 fn a_memory_outlives_the_session_and_the_clock_restarts() {
     init_pools();
     let (model, space) = small_perception();
-    let mut world = affcore::world::affect_world(model, 2);
+    let mut world = affcore::world::session_world(model, 2);
     let clip = &generate_clips(1, ArousalBand::Any, 16, 900, 2)[0];
     let mut source = SyntheticSource::new(space, clip.person, 3, 0.0);
     source.express(&clip.chunks);
@@ -427,19 +426,12 @@ fn a_memory_outlives_the_session_and_the_clock_restarts() {
     )
     .expect("user");
     let memory = world.get::<AffectiveMemory>(user).expect("memory").network;
-    let robot = affcore::world::spawn_robot::<f32>(
-        &mut world,
-        CoreCondition::NO_CORE,
-        AffectiveCores::none(),
-        AffectConfig::default(),
-        PaperModel::Mood.params(),
-    )
-    .expect("robot");
+    let robot = affcore::world::spawn_no_core_robot::<f32>(&mut world).expect("robot");
     let mut sizes = Vec::new();
     for round in 0..2 {
         let session = affcore::world::start_session(&mut world, robot, user);
         for _ in 0..8 {
-            world.run_schedule(AffectChunkSchedule);
+            affcore::world::run_chunk(&mut world).expect("a chunk");
         }
         assert_eq!(
             world.get::<InteractionClock>(session),

@@ -177,3 +177,226 @@ fn the_plain_actor_acts_as_the_trained_network() {
         assert!((a - b).abs() < 1e-5, "{state:?}: {a} against {b}");
     }
 }
+
+/// A fixed actor with weights drawn from `seed` (its actions are far from
+/// zero, so offers move).
+fn drawn_actor(seed: u64) -> PlainActor {
+    use affcore_components::negotiation::ACTOR_HIDDEN;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut draw = |n: usize, scale: f64| -> Vec<f32> {
+        (0..n)
+            .map(|_| (scale * (2.0 * affcore_components::perception::unit(&mut rng) - 1.0)) as f32)
+            .collect()
+    };
+    PlainActor::new(
+        (draw(4 * ACTOR_HIDDEN, 1.0), draw(ACTOR_HIDDEN, 0.5)),
+        (draw(ACTOR_HIDDEN, 0.4), vec![0.3]),
+        0.1,
+    )
+    .expect("shapes")
+}
+
+fn small_crowd_spec(sessions: usize, introduction: usize) -> affcore::crowd::CrowdSpec {
+    toml::from_str(&format!(
+        "perception = \"p\"\npatient = \"a\"\nimpatient = \"b\"\nexcitatory = \"c\"\n\
+         inhibitory = \"d\"\nsessions = {sessions}\nintroduction = {introduction}\n\
+         missing = 0.1\n"
+    ))
+    .expect("a crowd section")
+}
+
+/// One crowd session without a World: the World-free affect pipeline and
+/// the negotiation's rules written out here (answer after the chunk's
+/// affect; after a rejection the participant's reaction for `watch`
+/// chunks, then the policy's update from the mood and the rejected offer).
+fn oracle_session(
+    spec: &affcore::crowd::CrowdSpec,
+    networks: &affcore::mood_experiment::ExperimentNetworks<f32>,
+    space: &std::sync::Arc<affcore_components::perception::FeatureSpace>,
+    actor: &PlainActor,
+    seed: u64,
+    i: usize,
+) -> affcore::crowd::CrowdRecord {
+    use affcore_components::affect::{AffectConfig, AffectPipeline};
+    use affcore_components::affective_core::Plasticity;
+    use affcore_components::mood::mood_affect;
+    use affcore_components::negotiation::{MAX_REJECTIONS, Outcome, Split, policy_state};
+    let core = affcore::crowd::condition(&spec.conditions[i % spec.conditions.len()])
+        .expect("a condition");
+    let affcore::crowd::CrowdParticipant {
+        mut participant,
+        mut source,
+        first: mut offer,
+    } = affcore::crowd::draw_participant(spec, space, seed, i);
+    let mut pipe = AffectPipeline::new(
+        networks.perception.clone(),
+        networks.cores(core, Plasticity::Frozen),
+        AffectConfig {
+            clock: spec.clock,
+            ..AffectConfig::default()
+        },
+    )
+    .expect("a pipeline");
+    let mut chunks = 0;
+    for _ in 0..spec.introduction {
+        pipe.chunk(&mut source).expect("a chunk");
+        chunks += 1;
+    }
+    pipe.restart_clock();
+    let mut offers = vec![100.0 * offer.participant];
+    let (mut rejections, mut outcome, mut watching) = (0, None, None::<usize>);
+    let mut mood = None;
+    for _ in 0..MAX_REJECTIONS * (spec.watch + 1) + 2 {
+        pipe.chunk(&mut source).expect("a chunk");
+        chunks += 1;
+        mood = pipe.mood().map(mood_affect);
+        if watching.is_none() {
+            if participant.answer(offer.participant) {
+                outcome = Some(Outcome::Accepted);
+                break;
+            }
+            rejections += 1;
+            pipe.rejected();
+            if rejections >= MAX_REJECTIONS {
+                outcome = Some(Outcome::Aborted);
+                break;
+            }
+            source.express(&participant.react(offer.participant, spec.watch));
+            watching = Some(spec.watch);
+        }
+        match watching {
+            Some(left) if left > 1 => watching = Some(left - 1),
+            Some(_) => {
+                let state = policy_state(mood.unwrap_or([0.0, 0.0]), offer);
+                let action = actor.act(state).clamp(-1.0, 1.0);
+                offer = Split::offering(offer.participant + actor.max_step * f64::from(action));
+                offers.push(100.0 * offer.participant);
+                watching = None;
+            }
+            None => {}
+        }
+    }
+    affcore::crowd::CrowdRecord {
+        index: i,
+        condition: core.name(),
+        acceptance: participant.model.name().to_owned(),
+        style: participant.style,
+        outcome,
+        rejections,
+        offers,
+        mood,
+        chunks,
+        fault: None,
+    }
+}
+
+#[test]
+fn a_crowd_session_is_the_world_free_pipeline_and_the_rules_of_the_game() {
+    crate::common::init_pools();
+    let networks = crate::common::small_cores();
+    let (_, space) = crate::common::small_perception();
+    let actor = drawn_actor(5);
+    for introduction in [0, 3] {
+        let spec = small_crowd_spec(9, introduction);
+        let (records, timing) = affcore::crowd::run_crowd(
+            &spec,
+            &networks,
+            &space,
+            actor.clone(),
+            17,
+            Shard::WHOLE,
+            |_, _| {},
+        )
+        .expect("plays");
+        assert_eq!(timing.sessions, 9);
+        let mut raised = false;
+        for record in &records {
+            let oracle = oracle_session(&spec, &networks, &space, &actor, 17, record.index);
+            assert_eq!(record, &oracle, "session {}", record.index);
+            raised |= record.offers.len() > 1;
+        }
+        assert!(raised, "some negotiation saw an update");
+    }
+}
+
+/// A source that delivers good features and then, at chunk `bad`, one
+/// whose first value is NaN.
+pub(crate) struct BrokenSource {
+    pub(crate) inner: affcore_components::perception::SyntheticSource,
+    pub(crate) chunk: usize,
+    pub(crate) bad: usize,
+}
+
+impl affcore_components::perception::PerceptionSource for BrokenSource {
+    fn next_chunk(&mut self, out: &mut [f64]) -> affcore_components::perception::Chunk {
+        let chunk = self.inner.next_chunk(out);
+        self.chunk += 1;
+        if self.chunk == self.bad {
+            out[0] = f64::NAN;
+            return affcore_components::perception::Chunk::Feature;
+        }
+        chunk
+    }
+    fn pending(&self) -> usize {
+        self.inner.pending()
+    }
+    fn express(&mut self, trajectory: &[[f64; 2]]) -> bool {
+        affcore_components::perception::PerceptionSource::express(&mut self.inner, trajectory)
+    }
+}
+
+#[test]
+fn a_fault_in_a_crowd_stops_it_or_skips_its_session() {
+    use affcore::crowd::{FaultHandling, build_crowd, crowd_results, play_crowd};
+    use affcore_components::perception::SyntheticSource;
+    use affcore_components::session::Stimulus;
+    crate::common::init_pools();
+    let networks = crate::common::small_cores();
+    let (_, space) = crate::common::small_perception();
+    for handling in [FaultHandling::Stop, FaultHandling::Skip] {
+        let mut spec = small_crowd_spec(6, 2);
+        spec.faults = handling;
+        let mut world = build_crowd(&spec, &networks, &space, drawn_actor(5), 17, Shard::WHOLE)
+            .expect("builds");
+        // Session 4's participant shows a broken feature in its second
+        // chunk (of its introduction).
+        let mut seats = world.query::<(bevy_ecs::prelude::Entity, &affcore::crowd::CrowdSeat)>();
+        let user = seats
+            .iter(&world)
+            .find(|(_, s)| s.index == 4)
+            .map(|(e, _)| e)
+            .expect("session 4");
+        let mut inner = SyntheticSource::new(space.clone(), 77, 3, 0.0);
+        inner.express(&[[0.2, 0.1]; 40]);
+        world
+            .entity_mut(user)
+            .insert(Stimulus(Box::new(BrokenSource {
+                inner,
+                chunk: 0,
+                bad: 2,
+            })));
+        let played = play_crowd::<f32>(&mut world, &spec, |_, _| {});
+        match handling {
+            FaultHandling::Stop => {
+                let e = format!("{:#}", played.expect_err("stops"));
+                assert!(e.contains("crowd session 4: chunk 2,"), "{e}");
+                assert!(e.contains("perception of user"), "{e}");
+                assert!(e.contains("not a finite number"), "{e}");
+            }
+            FaultHandling::Skip => {
+                let (records, _) = played.expect("plays on");
+                assert_eq!(records.len(), 6);
+                for r in &records {
+                    assert_eq!(r.fault.is_some(), r.index == 4, "session {}", r.index);
+                    assert_eq!(r.outcome.is_some(), r.index != 4, "session {}", r.index);
+                }
+                let results = crowd_results(&spec, "t", 17, &records);
+                assert_eq!(results.skipped.len(), 1);
+                assert_eq!(results.skipped[0].index, 4);
+                assert_eq!(results.sessions, 5);
+                let report = affcore::crowd::report_section(&results);
+                assert!(report.contains("1 sessions were skipped"), "{report}");
+            }
+        }
+    }
+}

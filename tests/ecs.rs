@@ -1,12 +1,17 @@
-//! The GWR systems on a bare World with a schedule built in the test.
+//! The GWR systems on a bare World with a schedule built in the test: batch
+//! streams through the phase systems, online queues through the learning
+//! system and the neuron projection.
 
 use std::collections::BTreeSet;
 use std::sync::Arc;
 
 use affcore::training::{TrainJob, train_in_world};
 use affcore_components::ecs::{GwrNetwork, GwrStep, NeuronOf, NeuronSlot, Neurons, SampleQueue};
+use affcore_components::fault::{Fault, FaultError, FaultSite};
 use affcore_components::gwr::{GwrError, GwrParams, PaperModel, Samples, TrainConfig, train};
-use affcore_systems::gwr::PARALLEL_MIN_NETWORKS;
+use affcore_systems::gwr::{
+    NeuronEntities, PARALLEL_MIN_NETWORKS, learn_sample_queues, sync_neuron_entities,
+};
 use affcore_systems::{GwrSystems, add_gwr_systems};
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::{LogLevel, ScheduleBuildSettings};
@@ -23,12 +28,29 @@ fn test_schedule() -> Schedule {
     schedule
 }
 
+/// Online learning as the session schedule runs it: every queue learned,
+/// then the neuron entities brought in line.
+fn online_schedule() -> Schedule {
+    let mut schedule = Schedule::default();
+    schedule.set_build_settings(ScheduleBuildSettings {
+        ambiguity_detection: LogLevel::Error,
+        ..Default::default()
+    });
+    schedule.add_systems((learn_sample_queues::<f64>, sync_neuron_entities::<f64>).chain());
+    schedule
+}
+
+fn online_world() -> World {
+    let mut world = World::new();
+    world.init_resource::<Messages<Fault>>();
+    world
+}
+
 fn spawn_online(world: &mut World, params: GwrParams, dim: usize) -> Entity {
     world
         .spawn((
             GwrNetwork::<f64>::new(params, dim, 0).expect("valid parameters"),
             SampleQueue::<f64>::default(),
-            GwrStep::<f64>::default(),
         ))
         .id()
 }
@@ -83,6 +105,8 @@ fn spawn_stream(
         .id()
 }
 
+/// Queues the samples one a tick (each learned in its tick), checking the
+/// entities after every tick; returns the most neurons the map had.
 fn feed_and_drain(
     world: &mut World,
     schedule: &mut Schedule,
@@ -97,21 +121,18 @@ fn feed_and_drain(
             .0
             .push_back(x.to_vec());
         schedule.run(world);
+        assert!(
+            world
+                .get::<SampleQueue<f64>>(net)
+                .expect("queue")
+                .0
+                .is_empty()
+        );
         assert_entities_match(world, net);
         let n = world
             .get::<GwrNetwork<f64>>(net)
             .and_then(|g| g.network().map(|n| n.len()));
         most = most.max(n.unwrap_or(0));
-    }
-    // The seeding step trains the first sample and queues the second again.
-    while !world
-        .get::<SampleQueue<f64>>(net)
-        .expect("queue")
-        .0
-        .is_empty()
-    {
-        schedule.run(world);
-        assert_entities_match(world, net);
     }
     most
 }
@@ -129,8 +150,8 @@ fn batch_one_epoch(
 #[test]
 fn neurons_are_spawned_and_despawned_as_entities() {
     init_pools();
-    let mut world = World::new();
-    let mut schedule = test_schedule();
+    let mut world = online_world();
+    let mut schedule = online_schedule();
     let params = PaperModel::TimePerception.params();
     let net = spawn_online(&mut world, params, 2);
     let samples = data("decay-patient.csv");
@@ -151,8 +172,8 @@ fn neurons_are_spawned_and_despawned_as_entities() {
 #[test]
 fn online_learning_equals_one_batch_epoch_on_blobs() {
     init_pools();
-    let mut world = World::new();
-    let mut schedule = test_schedule();
+    let mut world = online_world();
+    let mut schedule = online_schedule();
     let params = paper_blobs_params();
     let net = spawn_online(&mut world, params, 2);
     let samples = data("gwr-blobs.csv");
@@ -162,10 +183,10 @@ fn online_learning_equals_one_batch_epoch_on_blobs() {
 }
 
 #[test]
-fn a_bad_sample_is_rejected_and_changes_nothing() {
+fn a_bad_sample_is_a_fault_and_changes_nothing() {
     init_pools();
-    let mut world = World::new();
-    let mut schedule = test_schedule();
+    let mut world = online_world();
+    let mut schedule = online_schedule();
     let net = spawn_online(&mut world, GwrParams::reference(), 2);
     for x in [vec![0.1, 0.2], vec![0.3, 0.4], vec![0.5, 0.6]] {
         world
@@ -174,34 +195,121 @@ fn a_bad_sample_is_rejected_and_changes_nothing() {
             .0
             .push_back(x);
     }
-    for _ in 0..3 {
-        schedule.run(&mut world);
-    }
+    schedule.run(&mut world);
     let before = world
         .get::<GwrNetwork<f64>>(net)
         .and_then(|g| g.network().cloned());
     assert!(before.is_some());
     for (bad, want_dim) in [(vec![1.0], true), (vec![f64::NAN, 0.0], false)] {
-        world
-            .get_mut::<SampleQueue<f64>>(net)
-            .expect("queue")
-            .0
-            .push_back(bad);
+        let mut queue = world.get_mut::<SampleQueue<f64>>(net).expect("queue");
+        queue.0.push_back(bad);
+        queue.0.push_back(vec![0.7, 0.8]);
         schedule.run(&mut world);
-        let step = world.get::<GwrStep<f64>>(net).expect("step");
-        match &step.rejected {
-            Some(GwrError::Dimension {
-                expected: 2,
-                found: 1,
-            }) => assert!(want_dim),
-            Some(GwrError::NonFinite { index: 0, .. }) => assert!(!want_dim),
-            other => panic!("expected a rejection, got {other:?}"),
+        let faults: Vec<Fault> = world.resource_mut::<Messages<Fault>>().drain().collect();
+        assert_eq!(faults.len(), 1, "one fault: {faults:?}");
+        assert_eq!(faults[0].at, FaultSite::Network(net));
+        match &faults[0].error {
+            FaultError::Sample {
+                sample: 0,
+                error:
+                    GwrError::Dimension {
+                        expected: 2,
+                        found: 1,
+                    },
+            } => assert!(want_dim),
+            FaultError::Sample {
+                sample: 0,
+                error: GwrError::NonFinite { index: 0, .. },
+            } => assert!(!want_dim),
+            other => panic!("expected a refused sample, got {other:?}"),
         }
+        // The bad sample and what followed it in the chunk are not learned.
         let after = world
             .get::<GwrNetwork<f64>>(net)
             .and_then(|g| g.network().cloned());
         assert_eq!(before, after);
+        assert!(
+            world
+                .get::<SampleQueue<f64>>(net)
+                .expect("queue")
+                .0
+                .is_empty()
+        );
     }
+    // The faults are gone once read: a clean tick writes none.
+    schedule.run(&mut world);
+    assert!(
+        world
+            .resource_mut::<Messages<Fault>>()
+            .drain()
+            .next()
+            .is_none()
+    );
+}
+
+#[test]
+fn many_online_networks_learn_in_parallel_as_each_alone() {
+    init_pools();
+    let samples = data("gwr-blobs.csv");
+    let count = PARALLEL_MIN_NETWORKS + 4;
+    let params = |i: usize| GwrParams {
+        contexts: i % 3,
+        ..paper_blobs_params()
+    };
+    let mut world = online_world();
+    let mut schedule = online_schedule();
+    let nets: Vec<Entity> = (0..count)
+        .map(|i| spawn_online(&mut world, params(i), 2))
+        .collect();
+    // Ten samples a tick, each network from its own offset.
+    for tick in 0..30 {
+        for (i, &net) in nets.iter().enumerate() {
+            let mut queue = world.get_mut::<SampleQueue<f64>>(net).expect("queue");
+            for k in 0..10 {
+                let row = (i * 7 + tick * 10 + k) % samples.len();
+                queue.0.push_back(samples.get(row).to_vec());
+            }
+        }
+        schedule.run(&mut world);
+    }
+    for (i, &net) in nets.iter().enumerate() {
+        let mut alone = affcore_components::gwr::OnlineNetwork::<f64>::new(params(i), 0)
+            .expect("valid parameters");
+        for tick in 0..30 {
+            for k in 0..10 {
+                let row = (i * 7 + tick * 10 + k) % samples.len();
+                alone.learn(samples.get(row)).expect("learns");
+            }
+        }
+        assert_eq!(
+            world.get::<GwrNetwork<f64>>(net).and_then(|g| g.network()),
+            alone.network(),
+            "network {i}"
+        );
+        assert_entities_match(&mut world, net);
+    }
+}
+
+#[test]
+fn neuron_entities_can_be_left_out() {
+    init_pools();
+    let mut world = online_world();
+    world.insert_resource(NeuronEntities(false));
+    let mut schedule = online_schedule();
+    let net = spawn_online(&mut world, paper_blobs_params(), 2);
+    let samples = data("gwr-blobs.csv");
+    world
+        .get_mut::<SampleQueue<f64>>(net)
+        .expect("queue")
+        .0
+        .extend(samples.iter().take(200).map(<[f64]>::to_vec));
+    schedule.run(&mut world);
+    let len = world
+        .get::<GwrNetwork<f64>>(net)
+        .and_then(|g| g.network().map(|n| n.len()))
+        .expect("seeded");
+    assert!(len > 2);
+    assert_eq!(world.query::<&NeuronOf>().iter(&world).count(), 0);
 }
 
 #[test]

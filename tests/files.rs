@@ -279,7 +279,7 @@ fn sizes_the_machine_cannot_hold_are_refused_before_anything_runs() {
         (
             "sessions = 60",
             "sessions = 1000000000",
-            "field `crowd.sessions` = 1000000000: needs about 204.9 TiB",
+            "field `crowd.sessions` = 1000000000: needs about 163.0 TiB",
         ),
         (
             "introduction = 2",

@@ -397,3 +397,133 @@ fn the_study_writes_its_table_and_figures_the_same_on_one_and_two_threads() {
         ],
     );
 }
+
+/// A policy whose action is NaN.
+struct Broken;
+
+/// A policy that always raises by half its range.
+struct Steady;
+
+impl affcore_systems::negotiation::NegotiationPolicy for Steady {
+    fn act(&mut self, _state: [f32; 4]) -> f32 {
+        0.5
+    }
+    fn max_step(&self) -> f64 {
+        0.1
+    }
+}
+
+impl affcore_systems::negotiation::NegotiationPolicy for Broken {
+    fn act(&mut self, _state: [f32; 4]) -> f32 {
+        f32::NAN
+    }
+    fn max_step(&self) -> f64 {
+        0.1
+    }
+}
+
+/// A World built as the study builds it: one participant (whose source is
+/// `source`) negotiating with a No Core robot that plays `policy`, in a
+/// session named `p00-baseline`.
+fn study_world(
+    source: Box<dyn affcore_components::perception::PerceptionSource>,
+    policy: Box<dyn affcore_systems::negotiation::NegotiationPolicy>,
+) -> (bevy_ecs::world::World, bevy_ecs::entity::Entity) {
+    use affcore::world::{session_world, spawn_user, start_negotiation};
+    use affcore_components::gwr::PaperModel;
+    use affcore_components::negotiation::{RewardConfig, Split};
+    use affcore_components::session::{Respondent, SessionName};
+    crate::common::init_pools();
+    let (model, _) = crate::common::small_perception();
+    let mut world = session_world(model, 2);
+    world.insert_resource(affcore_systems::negotiation::Policy {
+        policy,
+        rewards: RewardConfig::default(),
+    });
+    let user =
+        spawn_user::<f32>(&mut world, source, PaperModel::AffectiveMemory.params()).expect("user");
+    // Someone who never accepts, so the negotiation runs on.
+    world
+        .entity_mut(user)
+        .insert(Respondent::Participant(Participant::new(
+            AcceptanceModel::Logistic { s50: 2.0, k: 10.0 },
+            3,
+        )));
+    let robot = affcore::world::spawn_no_core_robot::<f32>(&mut world).expect("robot");
+    let session = start_negotiation(&mut world, robot, user, Split::offering(0.3), 2);
+    world
+        .entity_mut(session)
+        .insert(SessionName("p00-baseline".to_owned()));
+    (world, user)
+}
+
+fn calm_source() -> affcore_components::perception::SyntheticSource {
+    let (_, space) = crate::common::small_perception();
+    let mut source = affcore_components::perception::SyntheticSource::new(space, 70_000, 3, 0.0);
+    source.express(&[[0.1, 0.1]; 60]);
+    source
+}
+
+#[test]
+fn a_nan_in_a_study_session_stops_the_run_naming_session_network_and_chunk() {
+    use affcore::world::run_chunk;
+    use affcore_components::ecs::SampleQueue;
+    use affcore_components::session::AffectiveMemory;
+    // A feature with a NaN, in the third chunk.
+    let source = crate::crowd::BrokenSource {
+        inner: calm_source(),
+        chunk: 0,
+        bad: 3,
+    };
+    let (mut world, _) = study_world(Box::new(source), Box::new(Steady));
+    run_chunk(&mut world).expect("chunk 1");
+    run_chunk(&mut world).expect("chunk 2");
+    let e = format!("{:#}", run_chunk(&mut world).expect_err("chunk 3 stops"));
+    assert!(
+        e.starts_with("chunk 3, session p00-baseline, the perception of user"),
+        "{e}"
+    );
+    assert!(e.contains("value 0 is NaN"), "{e}");
+    // A NaN sample reaching the memory.
+    let (mut world, user) = study_world(Box::new(calm_source()), Box::new(Steady));
+    run_chunk(&mut world).expect("chunk 1");
+    let memory = world.get::<AffectiveMemory>(user).expect("memory").network;
+    world
+        .get_mut::<SampleQueue<f32>>(memory)
+        .expect("queue")
+        .0
+        .push_back(vec![f32::NAN; 200]);
+    let e = format!("{:#}", run_chunk(&mut world).expect_err("chunk 2 stops"));
+    assert!(
+        e.starts_with("chunk 2, session p00-baseline, the affective memory (network"),
+        "{e}"
+    );
+    assert!(e.contains("sample 0 of the chunk was refused"), "{e}");
+    // A policy whose action is NaN: the first update (after one rejection
+    // and two chunks of watching) stops the run.
+    let (mut world, _) = study_world(Box::new(calm_source()), Box::new(Broken));
+    let mut stopped = None;
+    for chunk in 1..=5 {
+        if let Err(e) = run_chunk(&mut world) {
+            stopped = Some((chunk, format!("{e:#}")));
+            break;
+        }
+    }
+    let (chunk, e) = stopped.expect("the policy stops the run");
+    assert_eq!(chunk, 2, "{e}");
+    assert!(
+        e.contains("session p00-baseline, the negotiation: the policy's action is NaN"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_world_without_the_session_schedule_is_an_error_not_a_panic() {
+    let mut world = bevy_ecs::world::World::new();
+    let e = format!(
+        "{:#}",
+        affcore::world::run_chunk(&mut world).expect_err("no schedule")
+    );
+    assert!(e.contains("SessionSchedule"), "{e}");
+    assert!(e.contains("session_world"), "{e}");
+}

@@ -91,26 +91,29 @@ impl<F> Default for PerceptBuffers<F> {
 }
 
 /// Reads one chunk from `source` and, if it has a feature, writes the
-/// Perception-GWR's `winners` into `percept` (left empty otherwise).
+/// Perception-GWR's `winners` into `percept` (left empty otherwise). A
+/// feature with a value that is not a finite number is refused (the
+/// percept stays empty).
 pub fn perceive_chunk<F: Real>(
     source: &mut dyn PerceptionSource,
     model: &PerceptionModel<F>,
     winners: usize,
     buffers: &mut PerceptBuffers<F>,
     percept: &mut Percept<F>,
-) -> Chunk {
+) -> Result<Chunk, GwrError> {
     percept.prototypes.clear();
     percept.affect.clear();
     buffers.feature.resize(FEATURE_DIM, 0.0);
     let chunk = source.next_chunk(&mut buffers.feature);
     if chunk == Chunk::Feature {
+        crate::gwr::network::check_sample(&buffers.feature, FEATURE_DIM)?;
         buffers.query.clear();
         buffers
             .query
             .extend(buffers.feature.iter().map(|&v| F::from_f64(v)));
         model.perceive(&buffers.query, winners, percept);
     }
-    chunk
+    Ok(chunk)
 }
 
 /// What one chunk did.
@@ -240,7 +243,7 @@ impl<F: Real> AffectPipeline<F> {
             self.config.winners,
             &mut self.buffers,
             &mut self.percept,
-        );
+        )?;
         if chunk == Chunk::Ended {
             return Ok(None);
         }

@@ -59,6 +59,13 @@ pub struct GwrNetwork<F: Real> {
     /// Some slot still has no entity (set by whatever adds neurons, cleared
     /// by the system that spawns them).
     pub needs_spawn: bool,
+    /// Entities of removed neurons, not yet despawned.
+    pub despawn: Vec<Entity>,
+    /// Lowest slot whose neuron was renumbered by a removal and whose entity
+    /// does not know it yet.
+    pub renumbered_from: Option<u32>,
+    /// Scratch space for the global context of online steps.
+    context: Vec<F>,
 }
 
 impl<F: Real> GwrNetwork<F> {
@@ -76,6 +83,9 @@ impl<F: Real> GwrNetwork<F> {
             network: None,
             entities: Vec::new(),
             needs_spawn: false,
+            despawn: Vec::new(),
+            renumbered_from: None,
+            context: Vec::new(),
         })
     }
 
@@ -88,6 +98,9 @@ impl<F: Real> GwrNetwork<F> {
             seed: None,
             entities: vec![Entity::PLACEHOLDER; network.len()],
             needs_spawn: true,
+            despawn: Vec::new(),
+            renumbered_from: None,
+            context: Vec::new(),
             network: Some(network),
         }
     }
@@ -142,6 +155,86 @@ impl<F: Real> GwrNetwork<F> {
                 Ok(Some(first))
             }
         }
+    }
+
+    /// Learns every sample of `queue`, oldest first, one [`Network::step`]
+    /// each (the first two seed an unseeded network, as
+    /// [`crate::gwr::OnlineNetwork`] does), keeping the entity list in step
+    /// with the storage: a slot for every inserted neuron, the entities of
+    /// removed ones queued for despawning. Returns the steps taken; at a
+    /// sample the network refuses, stops with the sample's index in the
+    /// queue and the reason, and drops the rest of the queue (the map keeps
+    /// every step before it).
+    pub fn learn_queue(
+        &mut self,
+        queue: &mut VecDeque<Vec<F>>,
+    ) -> Result<usize, (usize, GwrError)> {
+        let mut steps = 0;
+        let mut index = 0;
+        while let Some(x) = queue.pop_front() {
+            // The seeding step replays the first sample, already counted;
+            // the second goes back to the queue and is counted when it
+            // comes round.
+            let (sample, counted) = if self.network.is_some() {
+                (x, false)
+            } else {
+                match self.seed_with(x, queue) {
+                    Ok(Some(first)) => (first, true),
+                    Ok(None) => {
+                        index += 1;
+                        continue;
+                    }
+                    Err(e) => {
+                        queue.clear();
+                        return Err((index, e));
+                    }
+                }
+            };
+            let Some(net) = self.network.as_mut() else {
+                continue;
+            };
+            match net.step(&sample, &mut self.context) {
+                Ok(report) => {
+                    if report.inserted.is_some() {
+                        self.entities.push(Entity::PLACEHOLDER);
+                        self.needs_spawn = true;
+                    }
+                    self.forget_removed(&report.removed);
+                    steps += 1;
+                }
+                Err(e) => {
+                    queue.clear();
+                    return Err((index, e));
+                }
+            }
+            if !counted {
+                index += 1;
+            }
+        }
+        Ok(steps)
+    }
+
+    /// Compacts the entity list like the storage after the neurons of slots
+    /// `removed` (ascending) were removed, and queues their entities for
+    /// despawning.
+    pub fn forget_removed(&mut self, removed: &[u32]) {
+        let Some(&first) = removed.first() else {
+            return;
+        };
+        self.despawn.extend(
+            removed
+                .iter()
+                .map(|&i| self.entities[i as usize])
+                .filter(|&e| e != Entity::PLACEHOLDER),
+        );
+        crate::gwr::edges::remove_rows(&mut self.entities, 1, removed);
+        self.renumbered_from = Some(self.renumbered_from.map_or(first, |r| r.min(first)));
+    }
+
+    /// Whether the neuron entities lag behind the storage (neurons without
+    /// an entity, removed neurons' entities, renumbered slots).
+    pub fn entities_stale(&self) -> bool {
+        self.needs_spawn || !self.despawn.is_empty() || self.renumbered_from.is_some()
     }
 }
 
@@ -211,13 +304,6 @@ pub struct GwrStep<F> {
     pub inserted: Option<u32>,
     /// Edges pruned in this step.
     pub pruned: usize,
-    /// Neuron entities whose neurons were removed and are not yet despawned.
-    pub despawn: Vec<Entity>,
-    /// Lowest slot whose neuron was renumbered by a removal and whose entity
-    /// does not know it yet.
-    pub renumbered_from: Option<u32>,
-    /// A sample that the network refused, with the reason.
-    pub rejected: Option<GwrError>,
 }
 
 impl<F> Default for GwrStep<F> {
@@ -230,19 +316,11 @@ impl<F> Default for GwrStep<F> {
             outcome: Outcome::Update,
             inserted: None,
             pruned: 0,
-            despawn: Vec::new(),
-            renumbered_from: None,
-            rejected: None,
         }
     }
 }
 
 impl<F> GwrStep<F> {
-    /// Removed neurons whose entities still need despawning or renumbering.
-    pub fn has_removals(&self) -> bool {
-        !self.despawn.is_empty() || self.renumbered_from.is_some()
-    }
-
     /// Clears the per-step results at the start of a tick.
     pub fn reset(&mut self) {
         self.active = false;
@@ -250,6 +328,5 @@ impl<F> GwrStep<F> {
         self.outcome = Outcome::Update;
         self.inserted = None;
         self.pruned = 0;
-        self.rejected = None;
     }
 }

@@ -9,11 +9,11 @@
 pub mod affect;
 pub mod affective_core;
 pub mod clips;
-#[cfg(feature = "ecs")]
-pub mod crowd;
 pub mod decay;
 #[cfg(feature = "ecs")]
 pub mod ecs;
+#[cfg(feature = "ecs")]
+pub mod fault;
 pub mod gwr;
 pub mod media;
 pub mod media_synth;

@@ -23,7 +23,6 @@ use bevy_ecs::prelude::*;
 use crate::Real;
 use crate::affect::PerceptBuffers;
 use crate::affective_core::{AffectiveCores, CoreCondition};
-use crate::gwr::GwrError;
 use crate::mood::{MoodInputs, MoodOrder};
 use crate::perception::{Chunk, Percept, PerceptionModel, PerceptionSource};
 
@@ -98,8 +97,6 @@ pub struct MoodFusion {
     pub epochs: usize,
     /// What the time-perception core's clock counts.
     pub clock: crate::affect::CoreClock,
-    /// A core refused its query (non-finite perception); the run stops on it.
-    pub error: Option<GwrError>,
 }
 
 /// A robot's mood: its network entity and its read-out.
@@ -127,6 +124,17 @@ pub struct Session {
     /// The user.
     pub user: Entity,
 }
+
+/// Marks a session whose user leaves when its negotiation ends (a crowd's
+/// participant; a study's participant stays for a second negotiation):
+/// the user is no longer perceived and its memory stops learning.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Departs;
+
+/// Chunks the session schedule has run in this World (the chunk that
+/// faults name).
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ChunkCount(pub usize);
 
 /// A session's name in recordings and command sinks (`p03-baseline`).
 #[derive(Component, Clone, Debug, PartialEq, Eq)]

@@ -1,31 +1,36 @@
 //! Thousands of concurrent sessions: simulated participants (each with its
 //! own perception source, answers and affective memory) negotiating with
-//! robots of several core conditions, all in one World, every chunk one
-//! parallel pass over the sessions ([`affcore_systems::crowd`]).
+//! robots of several core conditions, all in one World. A crowd's sessions
+//! are the study's: users, robots, sessions and offers as entities, every
+//! chunk one run of the session schedule ([`crate::world::run_chunk`]),
+//! whose phases run over the sessions in parallel.
 //!
 //! Session `i` of the crowd draws everything from the run's seed and `i`
 //! alone, so a shard (`--shard I/N` runs the sessions with `i % N == I`)
 //! produces exactly the records the whole run would, and `affcore merge`
 //! turns the shards' records into the same results as one run.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashSet};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use affcore_components::Real;
-use affcore_components::affect::{AffectConfig, AffectPipeline};
 use affcore_components::affective_core::{CoreCondition, Plasticity};
-use affcore_components::crowd::{CrowdRecord, CrowdSession};
-use affcore_components::negotiation::{MAX_REJECTIONS, Outcome, PlainActor, first_offer};
-use affcore_components::perception::{FeatureSpace, SyntheticSource};
-use affcore_components::respondents::{Participant, PopulationShare, draw_acceptance};
+use affcore_components::negotiation::{
+    MAX_REJECTIONS, Outcome, PlainActor, RewardConfig, Split, first_offer,
+};
+use affcore_components::perception::{Chunk, FeatureSpace, SyntheticSource};
+use affcore_components::respondents::{Participant, PopulationShare, Style, draw_acceptance};
+use affcore_components::session::{
+    Departs, Engaged, Negotiation, OfferMade, Perception, Phase, Respondent, RobotMood, Stimulus,
+};
 use affcore_components::stats::hedges_g;
 use affcore_components::synth::derive_seed;
-use affcore_systems::crowd::CrowdPolicy;
-use affcore_systems::{CrowdSchedule, crowd_schedule};
+use affcore_systems::gwr::NeuronEntities;
+use affcore_systems::negotiation::Policy;
 use anyhow::{Context, Result, bail};
-use bevy_ecs::prelude::World;
+use bevy_ecs::prelude::{Component, Entity, World};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
@@ -36,6 +41,54 @@ use crate::study::default_population;
 use crate::study::report::{
     ConditionResults, Estimate, Game, estimate_text, g_text, negotiation_figures, points_per_update,
 };
+use crate::world::{
+    describe_fault, fault_session, session_world, spawn_paper_robot, spawn_participant,
+    start_negotiation, start_session, step_sessions,
+};
+
+/// What a crowd session produced (one row of the results).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CrowdRecord {
+    /// The session's index in the whole crowd (not just its shard).
+    pub index: usize,
+    /// The robot's core condition (`no-core`, `patient-excitatory`, ...).
+    pub condition: String,
+    /// The participant's acceptance model.
+    pub acceptance: String,
+    /// Commanding or fawning.
+    pub style: Style,
+    /// How it ended (none: still running when the run stopped, or skipped
+    /// for a fault).
+    pub outcome: Option<Outcome>,
+    /// Rejections.
+    pub rejections: usize,
+    /// The participant's points of every offer.
+    pub offers: Vec<f64>,
+    /// The robot's mood at the end.
+    pub mood: Option<[f64; 2]>,
+    /// Chunks the session ran.
+    pub chunks: usize,
+    /// The fault it was skipped for (with `faults = "skip"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fault: Option<String>,
+}
+
+/// What a crowd does when a session faults (a feature, sample, query or
+/// action that is not a number).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FaultHandling {
+    /// The run stops, naming the session, the network and the chunk.
+    #[default]
+    Stop,
+    /// That session ends where it is, its record says why, and the others
+    /// go on; the results list the skipped sessions.
+    Skip,
+}
+
+fn yes() -> bool {
+    true
+}
 
 /// The `[crowd]` section of a scenario.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -79,6 +132,15 @@ pub struct CrowdSpec {
     /// The folder, inside the run's, for the crowd's files.
     #[serde(default)]
     pub folder: Option<String>,
+    /// Whether the neurons of the sessions' memories and moods are
+    /// entities (queryable and recordable), as everywhere else; `false`
+    /// leaves them out, which saves their bookkeeping.
+    #[serde(default = "yes")]
+    pub neuron_entities: bool,
+    /// What a fault in one session does: `stop` the run or `skip` that
+    /// session.
+    #[serde(default)]
+    pub faults: FaultHandling,
 }
 
 fn default_conditions() -> Vec<String> {
@@ -101,13 +163,14 @@ impl CrowdSpec {
         if self.sessions == 0 {
             bail!("field `crowd.sessions` = 0: must be at least 1");
         }
-        // Every session is open at once: about 220 KiB each at its peak
-        // (its memory and mood networks, its queues), measured.
+        // Every session is open at once: about 175 KiB each at its peak
+        // (its memory and mood networks, its queues, its entities; measured
+        // by `cargo bench --bench crowd`).
         crate::resources::check_memory(
             "crowd.sessions",
             self.sessions as u128,
             self.sessions as u128,
-            220 * 1024,
+            175 * 1024,
         )?;
         crate::resources::check_chunks("crowd.introduction", self.introduction)?;
         crate::resources::check_chunks("crowd.watch", self.watch)?;
@@ -221,8 +284,79 @@ pub fn run_crowd<F: Real>(
     play_crowd::<F>(&mut world, spec, progress)
 }
 
+/// A crowd session's seat, on its user: who it is, the robot it meets and
+/// the first offer it will get.
+#[derive(Component, Clone, Debug)]
+pub struct CrowdSeat {
+    /// The session's index in the whole crowd.
+    pub index: usize,
+    /// The robot's core condition.
+    pub condition: CoreCondition,
+    /// The robot.
+    pub robot: Entity,
+    /// The introduction's session, while it runs.
+    pub introduction: Option<Entity>,
+    /// The negotiation's session, once it began.
+    pub negotiation: Option<Entity>,
+    /// The first offer.
+    pub first: Split,
+    /// The fault the session was skipped for.
+    pub fault: Option<String>,
+    /// Chunks run while the session was open (whether or not its
+    /// participant was perceived in them).
+    pub chunks: usize,
+    /// Its negotiation ended or it was skipped.
+    pub done: bool,
+}
+
+/// The draws of crowd session `i`: its participant (acceptance model,
+/// style and answers), its perception source (introduced for the
+/// introduction round) and the robot's first offer, each from its own
+/// stream of `seed`.
+pub struct CrowdParticipant {
+    /// The simulated participant.
+    pub participant: Participant,
+    /// Its face and voice, already expressing the introduction.
+    pub source: SyntheticSource,
+    /// The robot's first offer.
+    pub first: Split,
+}
+
+/// Draws crowd session `i`'s participant, source and first offer.
+pub fn draw_participant(
+    spec: &CrowdSpec,
+    space: &Arc<FeatureSpace>,
+    seed: u64,
+    i: usize,
+) -> CrowdParticipant {
+    let mut draws = ChaCha8Rng::seed_from_u64(derive_seed(seed, &format!("crowd-participant-{i}")));
+    let acceptance = draw_acceptance(&spec.population, &mut draws);
+    let mut participant = Participant::new(
+        acceptance,
+        derive_seed(seed, &format!("crowd-respondent-{i}")),
+    );
+    let mut source = SyntheticSource::new(
+        space.clone(),
+        1_000_000 + i as u64,
+        derive_seed(seed, &format!("crowd-face-and-voice-{i}")),
+        spec.missing,
+    );
+    source.express(&participant.introduce(spec.introduction));
+    let first = first_offer(&mut ChaCha8Rng::seed_from_u64(derive_seed(
+        seed,
+        &format!("crowd-first-offer-{i}"),
+    )));
+    CrowdParticipant {
+        participant,
+        source,
+        first,
+    }
+}
+
 /// The World of the crowd's sessions of `shard`, every session at its
-/// start.
+/// start: a user (the participant), a robot of the session's condition and
+/// the introduction's session (or, without an introduction, the
+/// negotiation's), as in the study.
 pub fn build_crowd<F: Real>(
     spec: &CrowdSpec,
     networks: &ExperimentNetworks<F>,
@@ -232,9 +366,12 @@ pub fn build_crowd<F: Real>(
     shard: Shard,
 ) -> Result<World> {
     spec.validate()?;
-    let mut world = World::new();
-    world.insert_resource(CrowdPolicy(actor));
-    world.add_schedule(crowd_schedule::<F>());
+    let mut world = session_world(networks.perception.clone(), 2);
+    world.insert_resource(Policy {
+        policy: Box::new(actor),
+        rewards: RewardConfig::default(),
+    });
+    world.insert_resource(NeuronEntities(spec.neuron_entities));
     let conditions: Vec<CoreCondition> = spec
         .conditions
         .iter()
@@ -242,54 +379,102 @@ pub fn build_crowd<F: Real>(
         .collect::<Result<_>>()?;
     for i in (0..spec.sessions).filter(|&i| shard.holds(i)) {
         let core = conditions[i % conditions.len()];
-        let mut draws =
-            ChaCha8Rng::seed_from_u64(derive_seed(seed, &format!("crowd-participant-{i}")));
-        let acceptance = draw_acceptance(&spec.population, &mut draws);
-        let mut participant = Participant::new(
-            acceptance,
-            derive_seed(seed, &format!("crowd-respondent-{i}")),
-        );
-        let mut source = SyntheticSource::new(
-            space.clone(),
-            1_000_000 + i as u64,
-            derive_seed(seed, &format!("crowd-face-and-voice-{i}")),
-            spec.missing,
-        );
-        source.express(&participant.introduce(spec.introduction));
-        let pipeline = AffectPipeline::new(
-            networks.perception.clone(),
-            networks.cores(core, Plasticity::Frozen),
-            AffectConfig {
-                clock: spec.clock,
-                ..AffectConfig::default()
-            },
-        )?;
-        let first = first_offer(&mut ChaCha8Rng::seed_from_u64(derive_seed(
-            seed,
-            &format!("crowd-first-offer-{i}"),
-        )));
-        let record = CrowdRecord {
-            index: i,
-            condition: core.name(),
-            acceptance: participant.model.name().to_owned(),
-            style: participant.style,
-            outcome: None,
-            rejections: 0,
-            offers: Vec::new(),
-            mood: None,
-            chunks: 0,
-        };
-        world.spawn(CrowdSession::new(
-            pipeline,
-            source,
+        let CrowdParticipant {
             participant,
-            spec.introduction,
+            source,
             first,
-            spec.watch,
-            record,
-        ));
+        } = draw_participant(spec, space, seed, i);
+        let user = spawn_participant::<F>(
+            &mut world,
+            Box::new(source),
+            Respondent::Participant(participant),
+        )?;
+        let robot = spawn_paper_robot::<F>(
+            &mut world,
+            core,
+            networks.cores(core, Plasticity::Frozen),
+            spec.clock,
+        )?;
+        let mut seat = CrowdSeat {
+            index: i,
+            condition: core,
+            robot,
+            introduction: None,
+            negotiation: None,
+            first,
+            fault: None,
+            chunks: 0,
+            done: false,
+        };
+        if spec.introduction > 0 {
+            seat.introduction = Some(start_session(&mut world, robot, user));
+        } else {
+            begin_negotiation(&mut world, user, &mut seat, spec.watch);
+        }
+        world.entity_mut(user).insert(seat);
     }
     Ok(world)
+}
+
+/// The introduction is over: its session goes, the negotiation's begins
+/// with the first offer out, and the participant leaves when it ends.
+fn begin_negotiation(world: &mut World, user: Entity, seat: &mut CrowdSeat, watch: usize) {
+    if let Some(intro) = seat.introduction.take() {
+        world.despawn(intro);
+    }
+    let session = start_negotiation(world, seat.robot, user, seat.first, watch);
+    world.entity_mut(session).insert(Departs);
+    seat.negotiation = Some(session);
+}
+
+/// A session skipped for a fault ends where it is: its robot leaves, its
+/// user is no longer perceived, its negotiation (if any) is over.
+fn abandon<F: Real>(world: &mut World, user: Entity, why: String) {
+    let Some(mut seat) = world.get_mut::<CrowdSeat>(user) else {
+        return;
+    };
+    if seat.fault.is_some() {
+        return;
+    }
+    seat.fault = Some(why);
+    let (robot, negotiation) = (seat.robot, seat.negotiation);
+    if let Some(intro) = seat.introduction.take() {
+        world.despawn(intro);
+    }
+    if let Some(mut game) = negotiation.and_then(|s| world.get_mut::<Negotiation>(s)) {
+        game.phase = Phase::Done;
+    }
+    if let Some(mut engaged) = world.get_mut::<Engaged>(robot) {
+        engaged.0 = None;
+    }
+    if let Some(mut perception) = world.get_mut::<Perception<F>>(user) {
+        perception.chunk = Chunk::Ended;
+        perception.percept.prototypes.clear();
+        perception.percept.affect.clear();
+    }
+    world.entity_mut(user).remove::<Stimulus>();
+}
+
+/// One chunk of the crowd; a fault stops the run or skips its session.
+fn crowd_chunk<F: Real>(world: &mut World, handling: FaultHandling) -> Result<()> {
+    for fault in step_sessions(world)? {
+        let why = describe_fault(world, &fault);
+        let user = fault_session(world, &fault)
+            .and_then(|s| world.get::<affcore_components::session::Session>(s))
+            .map(|s| s.user);
+        let index = user
+            .and_then(|u| world.get::<CrowdSeat>(u))
+            .map(|s| s.index);
+        let (Some(user), Some(index)) = (user, index) else {
+            bail!("{why} (in no crowd session)");
+        };
+        let why = format!("crowd session {index}: {why}");
+        if handling == FaultHandling::Stop {
+            bail!("{why}");
+        }
+        abandon::<F>(world, user, why);
+    }
+    Ok(())
 }
 
 /// Runs the crowd in `world` until every session is done (on the current
@@ -301,25 +486,46 @@ pub fn play_crowd<F: Real>(
 ) -> Result<(Vec<CrowdRecord>, CrowdTiming)> {
     let most = spec.introduction + MAX_REJECTIONS * (spec.watch + 1) + 2;
     let start = std::time::Instant::now();
-    let mut query = world.query::<&CrowdSession<F>>();
-    let total = query.iter(world).count();
-    for _ in 0..most {
-        world.run_schedule(CrowdSchedule);
-        let done = query.iter(world).filter(|s| s.is_done()).count();
+    let mut seats = world.query::<(Entity, &mut CrowdSeat)>();
+    let total = seats.iter(world).count();
+    let mut games = world.query::<(Entity, &Negotiation)>();
+    for chunk in 0..most {
+        if chunk > 0 && chunk == spec.introduction {
+            let users: Vec<Entity> = seats
+                .iter(world)
+                .filter(|(_, s)| s.introduction.is_some())
+                .map(|(e, _)| e)
+                .collect();
+            for user in users {
+                let Some(mut seat) = world.get::<CrowdSeat>(user).cloned() else {
+                    continue;
+                };
+                begin_negotiation(world, user, &mut seat, spec.watch);
+                world.entity_mut(user).insert(seat);
+            }
+        }
+        crowd_chunk::<F>(world, spec.faults)?;
+        let over: HashSet<Entity> = games
+            .iter(world)
+            .filter(|(_, g)| g.phase == Phase::Done)
+            .map(|(e, _)| e)
+            .collect();
+        let mut done = 0;
+        for (_, mut seat) in seats.iter_mut(world) {
+            if !seat.done {
+                seat.chunks += 1;
+                seat.done =
+                    seat.fault.is_some() || seat.negotiation.is_some_and(|n| over.contains(&n));
+            }
+            done += usize::from(seat.done);
+        }
         progress(done, total);
-        if done == total {
+        if chunk + 1 >= spec.introduction && done == total {
             break;
         }
     }
     let seconds = start.elapsed().as_secs_f64();
-    let mut records = Vec::with_capacity(total);
-    for s in query.iter(world) {
-        if let Some(e) = &s.error {
-            bail!("crowd session {}: {e}", s.record.index);
-        }
-        records.push(s.record.clone());
-    }
-    records.sort_by_key(|r| r.index);
+    let records = crowd_records(world);
     let session_chunks = records.iter().map(|r| r.chunks).sum();
     Ok((
         records,
@@ -329,6 +535,50 @@ pub fn play_crowd<F: Real>(
             seconds,
         },
     ))
+}
+
+/// The records of a played crowd, in index order: each negotiation's
+/// outcome, its offers (from the offer entities), the robot's mood.
+fn crowd_records(world: &mut World) -> Vec<CrowdRecord> {
+    let mut offers: BTreeMap<Entity, Vec<(usize, f64)>> = BTreeMap::new();
+    for offer in world.query::<&OfferMade>().iter(world) {
+        offers
+            .entry(offer.session)
+            .or_default()
+            .push((offer.round, 100.0 * offer.split.participant));
+    }
+    let mut seats = world.query::<(&CrowdSeat, &Respondent)>();
+    let mut records: Vec<CrowdRecord> = seats
+        .iter(world)
+        .map(|(seat, respondent)| {
+            let (acceptance, style) = match respondent {
+                Respondent::Participant(p) => (p.model.name().to_owned(), p.style),
+                Respondent::Pretrain { .. } => (String::new(), Style::Commanding),
+            };
+            let game = seat.negotiation.and_then(|s| world.get::<Negotiation>(s));
+            let mut made = seat
+                .negotiation
+                .and_then(|s| offers.remove(&s))
+                .unwrap_or_default();
+            made.sort_by_key(|&(round, _)| round);
+            CrowdRecord {
+                index: seat.index,
+                condition: seat.condition.name(),
+                acceptance,
+                style,
+                outcome: game
+                    .filter(|_| seat.fault.is_none())
+                    .and_then(|g| g.outcome),
+                rejections: game.map_or(0, |g| g.rejections),
+                offers: made.into_iter().map(|(_, points)| points).collect(),
+                mood: world.get::<RobotMood>(seat.robot).and_then(|m| m.affect),
+                chunks: seat.chunks,
+                fault: seat.fault.clone(),
+            }
+        })
+        .collect();
+    records.sort_by_key(|r| r.index);
+    records
 }
 
 /// One condition's figures over the crowd (points are the participant's).
@@ -384,6 +634,19 @@ pub struct CrowdResults {
     pub hedges_g: Vec<ConditionPair>,
     /// Participants per acceptance model.
     pub acceptance_models: BTreeMap<String, usize>,
+    /// Sessions skipped for a fault (with `faults = "skip"`), left out of
+    /// the figures above.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub skipped: Vec<SkippedSession>,
+}
+
+/// A session skipped for a fault.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SkippedSession {
+    /// The session's index.
+    pub index: usize,
+    /// The fault, in words.
+    pub fault: String,
 }
 
 /// The figures of a crowd's records (all of its sessions, in index order).
@@ -393,6 +656,21 @@ pub fn crowd_results(
     seed: u64,
     records: &[CrowdRecord],
 ) -> CrowdResults {
+    let skipped = records
+        .iter()
+        .filter_map(|r| {
+            r.fault.as_ref().map(|f| SkippedSession {
+                index: r.index,
+                fault: f.clone(),
+            })
+        })
+        .collect();
+    let records: Vec<CrowdRecord> = records
+        .iter()
+        .filter(|r| r.fault.is_none())
+        .cloned()
+        .collect();
+    let records = &records[..];
     let mut conditions = Vec::new();
     let mut seen = Vec::new();
     let interactions =
@@ -465,6 +743,7 @@ pub fn crowd_results(
         conditions,
         hedges_g: hedges,
         acceptance_models,
+        skipped,
     }
 }
 
@@ -530,6 +809,19 @@ pub fn report_section(results: &CrowdResults) -> String {
         "\nParticipants by acceptance model: {}.",
         models.join(", ")
     );
+    if !results.skipped.is_empty() {
+        let _ = writeln!(
+            md,
+            "\n{} sessions were skipped for a fault and are left out of the figures:\n",
+            results.skipped.len()
+        );
+        for s in results.skipped.iter().take(20) {
+            let _ = writeln!(md, "- session {}: {}", s.index, s.fault);
+        }
+        if results.skipped.len() > 20 {
+            let _ = writeln!(md, "- ... and {} more", results.skipped.len() - 20);
+        }
+    }
     md
 }
 

@@ -25,13 +25,12 @@ use affcore_components::mood::MoodOrder;
 use affcore_components::perception::{
     FeatureSpace, PerceptionModel, PerceptionSource, RecordedSource, SyntheticSource,
 };
-use affcore_components::session::{AffectiveMemory, Engaged, MoodFusion, RobotMood};
+use affcore_components::session::{AffectiveMemory, Engaged, RobotMood, SessionName};
 use affcore_components::synth::derive_seed;
-use affcore_systems::AffectChunkSchedule;
 
 use crate::mccnn::Split;
 use crate::mccnn::perception::{ClipFeatures, MediaPerception, StimulusSource};
-use crate::world::{affect_world, renew_mood, spawn_robot, spawn_user, start_session};
+use crate::world::{renew_mood, run_chunk, session_world, spawn_robot, spawn_user, start_session};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
@@ -426,7 +425,7 @@ pub fn run_sessions<F: Real>(
             derive_seed(seed, "clips"),
         ),
     };
-    let mut world = affect_world(networks.perception.clone(), spec.winners);
+    let mut world = session_world(networks.perception.clone(), spec.winners);
     let affect = spec.affect();
     let mut robots = Vec::with_capacity(conditions.len());
     for &condition in &conditions {
@@ -457,21 +456,19 @@ pub fn run_sessions<F: Real>(
             .map(|m| m.network)
             .context("a user without memory")?;
         let mut sessions = Vec::with_capacity(robots.len());
-        for &robot in &robots {
+        for (&robot, condition) in robots.iter().zip(&conditions) {
             if c > 0 && spec.mood == MoodCarryover::PerClip {
                 renew_mood::<F>(&mut world, robot, spec.mood())?;
             }
-            sessions.push(start_session(&mut world, robot, user));
+            let session = start_session(&mut world, robot, user);
+            world
+                .entity_mut(session)
+                .insert(SessionName(format!("clip{c}-{}", condition.name())));
+            sessions.push(session);
         }
         for chunk in 0..clip.chunks.len() {
-            world.run_schedule(AffectChunkSchedule);
+            run_chunk(&mut world).with_context(|| format!("clip {c}, chunk {chunk}"))?;
             for (k, &robot) in robots.iter().enumerate() {
-                if let Some(e) = world.get::<MoodFusion>(robot).and_then(|f| f.error.clone()) {
-                    bail!(
-                        "condition `{}`, clip {c}, chunk {chunk}: {e}",
-                        conditions[k].name()
-                    );
-                }
                 if let Some([arousal, valence]) =
                     world.get::<RobotMood>(robot).and_then(|m| m.affect)
                 {

@@ -8,22 +8,22 @@
 use std::sync::Arc;
 
 use affcore_components::Real;
-use affcore_components::affect::{AffectConfig, AffectPipeline};
-use affcore_components::affective_core::AffectiveCores;
 use affcore_components::clips::{ArousalBand, generate_clips};
-use affcore_components::gwr::Network;
-use affcore_components::mood::mood_affect;
+use affcore_components::gwr::{Network, PaperModel};
 use affcore_components::negotiation::{
     EpisodeMood, EpisodeMoodMaker, EpisodeMoodSource, Outcome, PretrainEnvConfig, PretrainEpisode,
     RewardConfig, fixed_increment_action, random_starts, reaction_chunks,
 };
 use affcore_components::perception::{FeatureSpace, perceive_clip};
 use affcore_components::perception::{PerceptionModel, SyntheticSource};
+use affcore_components::session::Stimulus;
 use affcore_components::synth::derive_seed;
 use anyhow::{Result, bail};
+use bevy_ecs::prelude::{Entity, World};
 use serde::{Deserialize, Serialize};
 
 use super::ddpg::{Ddpg, DdpgConfig};
+use crate::world::{run_chunk, session_world, spawn_no_core_robot, spawn_user, start_session};
 
 /// The `[pretrain]` section of a scenario.
 #[derive(Clone, Debug, Deserialize)]
@@ -107,47 +107,70 @@ pub struct RobotMoodMaker<F: Real> {
 
 impl<F: Real> EpisodeMoodMaker for RobotMoodMaker<F> {
     fn make(&self, seed: u64) -> Box<dyn EpisodeMood> {
-        let pipeline = AffectPipeline::new(
-            self.model.clone(),
-            AffectiveCores::none(),
-            AffectConfig::default(),
+        let source = SyntheticSource::new(
+            self.space.clone(),
+            derive_seed(seed, "pretrain-respondent"),
+            derive_seed(seed, "pretrain-face-and-voice"),
+            0.0,
         );
         Box::new(RobotMood {
-            pipeline: pipeline.ok(),
-            source: SyntheticSource::new(
-                self.space.clone(),
-                derive_seed(seed, "pretrain-respondent"),
-                derive_seed(seed, "pretrain-face-and-voice"),
-                0.0,
-            ),
+            session: EpisodeSession::new::<F>(self.model.clone(), source).ok(),
             watch: self.watch.max(1),
         })
     }
 }
 
+/// One episode's robot and respondent: a World with a user (the
+/// respondent's face and voice), a No Core robot and their session, run
+/// by the session schedule like every other session.
+struct EpisodeSession {
+    world: World,
+    user: Entity,
+    robot: Entity,
+}
+
+impl EpisodeSession {
+    fn new<F: Real>(model: Arc<PerceptionModel<F>>, source: SyntheticSource) -> Result<Self> {
+        let mut world = session_world(model, 2);
+        let user = spawn_user::<F>(
+            &mut world,
+            Box::new(source),
+            PaperModel::AffectiveMemory.params(),
+        )?;
+        let robot = spawn_no_core_robot::<F>(&mut world)?;
+        start_session(&mut world, robot, user);
+        Ok(EpisodeSession { world, user, robot })
+    }
+}
+
 /// One episode's pipeline.
-struct RobotMood<F: Real> {
+struct RobotMood {
     /// `None` only if the paper's memory and mood parameters were refused,
     /// which they are not; the mood then stays the respondent's affect.
-    pipeline: Option<AffectPipeline<F>>,
-    source: SyntheticSource,
+    session: Option<EpisodeSession>,
     watch: usize,
 }
 
-impl<F: Real> EpisodeMood for RobotMood<F> {
+impl EpisodeMood for RobotMood {
     fn watch(&mut self, affect: [f64; 2]) -> [f64; 2] {
-        let Some(pipeline) = &mut self.pipeline else {
+        let Some(session) = &mut self.session else {
             return affect;
         };
-        self.source.express(&reaction_chunks(affect, self.watch));
+        let world = &mut session.world;
+        if let Some(mut stimulus) = world.get_mut::<Stimulus>(session.user) {
+            stimulus.0.express(&reaction_chunks(affect, self.watch));
+        }
         for _ in 0..self.watch {
             // The affect is clipped to [-1, 1], so every feature is finite
             // and no network refuses it.
-            if !matches!(pipeline.chunk(&mut self.source), Ok(Some(_))) {
+            if run_chunk(world).is_err() {
                 break;
             }
         }
-        pipeline.mood().map_or(affect, mood_affect)
+        world
+            .get::<affcore_components::session::RobotMood>(session.robot)
+            .and_then(|m| m.affect)
+            .unwrap_or(affect)
     }
 }
 

@@ -7,9 +7,6 @@
 use std::sync::Arc;
 
 use affcore_components::Real;
-use affcore_components::affect::AffectConfig;
-use affcore_components::affective_core::{AffectiveCores, CoreCondition};
-use affcore_components::gwr::PaperModel;
 use affcore_components::negotiation::{
     MAX_REJECTIONS, Outcome, PretrainEnvConfig, RewardConfig, Transition, first_offer,
 };
@@ -18,14 +15,15 @@ use affcore_components::respondents::{AcceptanceModel, Participant};
 use affcore_components::session::{Negotiation, OfferMade, Phase, Respondent};
 use affcore_components::synth::derive_seed;
 use affcore_systems::negotiation::{NegotiationPolicy, Policy};
-use affcore_systems::{AffectChunkSchedule, NegotiationSchedule, negotiation_schedule};
 use anyhow::Result;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 use serde::Serialize;
 
 use super::ddpg::{Actor, Ddpg, act};
-use crate::world::{affect_world, spawn_robot, spawn_user, start_negotiation};
+use crate::world::{
+    run_chunk, session_world, spawn_no_core_robot, spawn_participant, start_negotiation,
+};
 
 /// A trained actor as a session's policy; with a learner it keeps learning
 /// from the sessions (online learning).
@@ -131,9 +129,8 @@ pub fn run_negotiations<F: Real>(
         watch,
         participants,
     } = settings;
-    let mut world = affect_world(model.clone(), 2);
+    let mut world = session_world(model.clone(), 2);
     world.insert_resource(Policy { policy, rewards });
-    world.add_schedule(negotiation_schedule());
     let mut sessions = Vec::with_capacity(starts.len());
     for (i, &start) in starts.iter().enumerate() {
         let source = SyntheticSource::new(
@@ -155,26 +152,14 @@ pub fn run_negotiations<F: Real>(
             seed,
             &format!("first-offer-{i}"),
         )));
-        let user = spawn_user::<F>(
-            &mut world,
-            Box::new(source),
-            PaperModel::AffectiveMemory.params(),
-        )?;
-        world.entity_mut(user).insert(respondent);
-        let robot = spawn_robot::<F>(
-            &mut world,
-            CoreCondition::NO_CORE,
-            AffectiveCores::none(),
-            AffectConfig::default(),
-            PaperModel::Mood.params(),
-        )?;
+        let user = spawn_participant::<F>(&mut world, Box::new(source), respondent)?;
+        let robot = spawn_no_core_robot::<F>(&mut world)?;
         let session = start_negotiation(&mut world, robot, user, offer, watch);
         sessions.push(session);
     }
     let most = MAX_REJECTIONS * (watch.max(1) + 1) + 2;
     for _ in 0..most {
-        world.run_schedule(AffectChunkSchedule);
-        world.run_schedule(NegotiationSchedule);
+        run_chunk(&mut world)?;
         let open = sessions.iter().any(|&s| {
             world
                 .get::<Negotiation>(s)

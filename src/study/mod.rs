@@ -25,7 +25,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use affcore_components::Real;
-use affcore_components::affect::AffectConfig;
+use affcore_components::affect::{AffectConfig, CoreClock};
 use affcore_components::affective_core::{
     CoreCondition, Plasticity, SocialConditioning, TimePerception,
 };
@@ -41,9 +41,7 @@ use affcore_components::session::{Engaged, Negotiation, Phase, Respondent, Robot
 use affcore_components::synth::derive_seed;
 use affcore_systems::negotiation::{NegotiationPolicy, Policy};
 use affcore_systems::nico::{NicoCues, NicoOutput};
-use affcore_systems::{
-    AffectChunkSchedule, NegotiationSchedule, NicoSchedule, negotiation_schedule, nico_schedule,
-};
+use affcore_systems::{NicoSchedule, nico_schedule};
 use anyhow::{Context, Result, bail};
 use bevy_ecs::prelude::{Entity, World};
 use rand_chacha::ChaCha8Rng;
@@ -54,7 +52,8 @@ use crate::mood_experiment::ExperimentNetworks;
 use crate::nico::CommandSink;
 use crate::recording::Recorder;
 use crate::world::{
-    affect_world, copy_mood, spawn_robot, spawn_user, start_negotiation, start_session,
+    copy_mood, run_chunk, session_world, spawn_paper_robot, spawn_participant, spawn_robot,
+    start_negotiation, start_session,
 };
 
 pub use report::{PAPER_TABLE, StudyResults, report_section, results_of, write_outputs};
@@ -404,25 +403,34 @@ impl Ticker<'_> {
         self.chunk * CHUNK_NS
     }
 
-    /// Runs one chunk (the affect schedule and, in negotiations, the
-    /// negotiation schedule), then NICO and the recording.
-    fn tick<F: Real>(&mut self, world: &mut World, negotiate: bool) -> Result<()> {
-        world.run_schedule(AffectChunkSchedule);
-        if negotiate {
-            world.run_schedule(NegotiationSchedule);
-        }
+    /// Runs one chunk of every session (the session schedule: affect,
+    /// negotiation, NICO), then hands NICO's commands and the sessions'
+    /// state on.
+    fn tick<F: Real>(&mut self, world: &mut World) -> Result<()> {
         self.chunk += 1;
-        self.express::<F>(world, true)
+        self.set_clock(world);
+        run_chunk(world)?;
+        self.hand_on::<F>(world, true)
     }
 
-    /// NICO acts on what changed; the commands and (after a chunk) the
-    /// sessions' state are recorded.
-    fn express<F: Real>(&mut self, world: &mut World, after_chunk: bool) -> Result<()> {
+    /// NICO acts on the sessions as they begin (before their first chunk).
+    fn express<F: Real>(&mut self, world: &mut World) -> Result<()> {
+        self.set_clock(world);
+        world.try_run_schedule(NicoSchedule)?;
+        self.hand_on::<F>(world, false)
+    }
+
+    fn set_clock(&self, world: &mut World) {
         let now = self.now();
         if let Some(mut out) = world.get_resource_mut::<NicoOutput>() {
             out.now_ns = now;
         }
-        world.run_schedule(NicoSchedule);
+    }
+
+    /// NICO's commands go to the sink and the recording, and (after a
+    /// chunk) the sessions' state to the recording.
+    fn hand_on<F: Real>(&mut self, world: &mut World, after_chunk: bool) -> Result<()> {
+        let now = self.now();
         let (events, error) = match world.get_resource_mut::<NicoOutput>() {
             Some(mut out) => (std::mem::take(&mut out.outbox), out.error.take()),
             None => (Vec::new(), None),
@@ -508,12 +516,11 @@ pub fn run_study<F: Real>(
     io: &mut StudyIo,
 ) -> Result<StudyRun> {
     spec.validate()?;
-    let mut world = affect_world(networks.perception.clone(), 2);
+    let mut world = session_world(networks.perception.clone(), 2);
     world.insert_resource(Policy {
         policy,
         rewards: RewardConfig::default(),
     });
-    world.add_schedule(negotiation_schedule());
     world.insert_resource(NicoOutput::new(io.nico.clone(), io.limits.clone()));
     world.add_schedule(nico_schedule());
     let mut ticker = Ticker {
@@ -560,20 +567,16 @@ pub fn run_study<F: Real>(
             baseline_first,
             mood_after_introduction: None,
         });
-        let user = spawn_user::<F>(
+        let user = spawn_participant::<F>(
             &mut world,
             Box::new(source),
-            PaperModel::AffectiveMemory.params(),
+            Respondent::Participant(person),
         )?;
-        world
-            .entity_mut(user)
-            .insert(Respondent::Participant(person));
-        let intro_robot = spawn_robot::<F>(
+        let intro_robot = spawn_paper_robot::<F>(
             &mut world,
             CoreCondition::NO_CORE,
             networks.cores(CoreCondition::NO_CORE, Plasticity::Frozen),
-            AffectConfig::default(),
-            PaperModel::Mood.params(),
+            CoreClock::Chunks,
         )?;
         let session = start_session(&mut world, intro_robot, user);
         ticker.name_session(
@@ -595,9 +598,9 @@ pub fn run_study<F: Real>(
     }
     // The introduction round: affect only, no offers.
     ticker.log(&format!("introduction round: {n} participants"))?;
-    ticker.express::<F>(&mut world, false)?;
+    ticker.express::<F>(&mut world)?;
     for _ in 0..spec.introduction {
-        ticker.tick::<F>(&mut world, false)?;
+        ticker.tick::<F>(&mut world)?;
     }
     for (seat, record) in seats.iter().zip(&mut participants) {
         record.mood_after_introduction = world
@@ -657,9 +660,9 @@ pub fn run_study<F: Real>(
         }
         let most = MAX_REJECTIONS * (spec.watch + 1) + 2;
         ticker.log(&format!("negotiation {} of 2 begins", stage + 1))?;
-        ticker.express::<F>(&mut world, false)?;
+        ticker.express::<F>(&mut world)?;
         for _ in 0..most {
-            ticker.tick::<F>(&mut world, true)?;
+            ticker.tick::<F>(&mut world)?;
             let mut running = false;
             for (session, robot, record) in &mut open {
                 let Some(game) = world.get::<Negotiation>(*session) else {
@@ -700,20 +703,10 @@ pub fn run_study<F: Real>(
             negotiations.push(record);
         }
     }
-    check_world(&mut world)?;
     negotiations.sort_by_key(|r| (r.participant, r.order));
     Ok(StudyRun {
         participants,
         negotiations,
         nico: ticker.counts,
     })
-}
-
-/// A core that refused its query stops the run with its error.
-fn check_world(world: &mut World) -> Result<()> {
-    let mut fusions = world.query::<&affcore_components::session::MoodFusion>();
-    if let Some(e) = fusions.iter(world).find_map(|f| f.error.clone()) {
-        bail!("an affective core refused its query: {e}");
-    }
-    Ok(())
 }

@@ -1,43 +1,53 @@
-//! The affect chunk as systems: every user is perceived, its memory learns,
-//! every engaged robot gathers its mood inputs from its user and its cores,
-//! and its mood learns them; one run of the chunk schedule is one 500 ms
-//! chunk for everyone. The systems call the same functions as the World-free
+//! The affect half of a session chunk as systems: every user is perceived,
+//! its memory learns, every engaged robot gathers its mood inputs from its
+//! user and its cores, and its mood learns them. The systems call the same
+//! functions as the World-free
 //! [`affcore_components::affect::AffectPipeline`], which a test holds them
 //! to. Users and robots are independent of each other within a phase, so
-//! each phase iterates them in parallel when there are many.
+//! each phase iterates them in parallel when there are many; what goes
+//! wrong is written as a [`Fault`].
 
 use affcore_components::Real;
 use affcore_components::affect::{CoreClock, perceive_chunk};
 use affcore_components::ecs::{GwrNetwork, SampleQueue};
+use affcore_components::fault::{Fault, FaultError, FaultSink, FaultSite};
 use affcore_components::memory::memory_affect;
 use affcore_components::mood::mood_affect;
 use affcore_components::perception::Chunk;
 use affcore_components::session::{
-    AffectiveMemory, Cores, Engaged, InteractionClock, MemoryOf, MoodFusion, MoodOf, Negotiation,
-    Perceiver, Perception, RobotMood, Session, Stimulus,
+    AffectiveMemory, ChunkCount, Cores, Engaged, InteractionClock, MemoryOf, MoodFusion, MoodOf,
+    Negotiation, Perceiver, Perception, RobotMood, Session, Stimulus,
 };
 use bevy_ecs::prelude::*;
 
-use crate::schedule::GwrStepSchedule;
-
 /// Perceive: reads each user's next chunk and finds its Perception-GWR
-/// winners.
+/// winners. A feature that cannot be perceived is a fault (and the chunk
+/// counts as missing).
 pub fn perceive_users<F: Real>(
     perceiver: Res<Perceiver<F>>,
-    mut users: Query<(&mut Stimulus, &mut Perception<F>)>,
+    mut users: Query<(Entity, &mut Stimulus, &mut Perception<F>)>,
+    mut faults: MessageWriter<Fault>,
 ) {
     let model = &*perceiver.model;
     let winners = perceiver.winners;
-    for_each_network!(users, |(mut stimulus, mut perception)| {
+    let sink = FaultSink::default();
+    for_each_network!(users, |(user, mut stimulus, mut perception)| {
         let perception = &mut *perception;
-        perception.chunk = perceive_chunk(
+        perception.chunk = match perceive_chunk(
             &mut *stimulus.0,
             model,
             winners,
             &mut perception.buffers,
             &mut perception.percept,
-        );
+        ) {
+            Ok(chunk) => chunk,
+            Err(e) => {
+                sink.push(FaultSite::User(user), FaultError::Feature(e));
+                Chunk::Missing
+            }
+        };
     });
+    sink.write(&mut faults);
 }
 
 /// Feed memory: each memory queues its user's winner prototypes.
@@ -54,15 +64,6 @@ pub fn feed_affective_memories<F: Real>(
             }
         }
     });
-}
-
-/// Learn: runs GWR steps until every online network has learned its queue
-/// (one sample per network per step).
-pub fn learn_queued_samples<F: Real>(world: &mut World) {
-    let mut queues = world.query::<&SampleQueue<F>>();
-    while queues.iter(world).any(|q| !q.0.is_empty()) {
-        world.run_schedule(GwrStepSchedule);
-    }
 }
 
 /// Read memory: each user's memory mean through the readout.
@@ -82,13 +83,16 @@ pub fn read_affective_memories<F: Real>(
 }
 
 /// Gather: each engaged robot assembles its mood inputs from its user's
-/// percept and memory and from its cores, at its session's clock.
+/// percept and memory and from its cores, at its session's clock. A core
+/// that refuses its query is a fault.
 pub fn gather_mood_inputs<F: Real>(
     sessions: Query<(&Session, &InteractionClock, Option<&Negotiation>)>,
     users: Query<(&Perception<F>, &AffectiveMemory)>,
-    mut robots: Query<(&Engaged, &mut Cores<F>, &mut MoodFusion)>,
+    mut robots: Query<(Entity, &Engaged, &mut Cores<F>, &mut MoodFusion)>,
+    mut faults: MessageWriter<Fault>,
 ) {
-    for_each_network!(robots, |(engaged, mut cores, mut fusion)| {
+    let sink = FaultSink::default();
+    for_each_network!(robots, |(robot, engaged, mut cores, mut fusion)| {
         let fusion = &mut *fusion;
         fusion.inputs.clear();
         let Some((session, clock, game)) = engaged.0.and_then(|s| sessions.get(s).ok()) else {
@@ -110,9 +114,10 @@ pub fn gather_mood_inputs<F: Real>(
             memory.affect,
             &mut fusion.inputs,
         ) {
-            fusion.error = Some(e);
+            sink.push(FaultSite::Robot(robot), FaultError::Core(e));
         }
     });
+    sink.write(&mut faults);
 }
 
 /// Feed mood: each mood queues its robot's inputs, all passes in order.
@@ -143,11 +148,14 @@ pub fn read_moods<F: Real>(networks: Query<&GwrNetwork<F>>, mut robots: Query<&m
     });
 }
 
-/// Advance: the clock of every session whose user is still there.
+/// Advance: the clock of every session whose user is still there, and the
+/// World's chunk count.
 pub fn advance_clocks<F: Real>(
     users: Query<&Perception<F>>,
     mut sessions: Query<(&Session, &mut InteractionClock)>,
+    mut count: ResMut<ChunkCount>,
 ) {
+    count.0 += 1;
     for (session, mut clock) in &mut sessions {
         if users
             .get(session.user)

@@ -11,7 +11,7 @@ use affcore_components::Real;
 use affcore_components::ecs::{
     GwrNetwork, GwrStep, NeuronOf, NeuronSlot, SampleQueue, TrainingStream,
 };
-use affcore_components::gwr::edges::remove_rows;
+use affcore_components::fault::{Fault, FaultError, FaultSink, FaultSite};
 use affcore_components::gwr::{EpochStats, Network, Outcome};
 use bevy_ecs::prelude::*;
 
@@ -38,9 +38,8 @@ pub type BatchNetworks<'w, 's, F> = Query<
     ),
 >;
 
-/// Feed: takes the next sample of each unfinished training stream; gives
-/// the neurons of networks added with storage their entities.
-pub fn feed_training_streams<F: Real>(mut commands: Commands, mut networks: BatchNetworks<F>) {
+/// Feed: takes the next sample of each unfinished training stream.
+pub fn feed_training_streams<F: Real>(mut networks: BatchNetworks<F>) {
     for_each_network!(networks, |(_, network, stream, mut step)| {
         if stream.is_finished() || network.network().is_none() {
             return;
@@ -51,9 +50,6 @@ pub fn feed_training_streams<F: Real>(mut commands: Commands, mut networks: Batc
         step.input.extend_from_slice(stream.data.get(index));
         step.active = true;
     });
-    for (owner, network, _, _) in &mut networks {
-        spawn_neuron_entities(&mut commands, owner, network);
-    }
 }
 
 /// The networks that learn online from a [`SampleQueue`].
@@ -64,42 +60,81 @@ pub type OnlineNetworks<'w, 's, F> = Query<
         Entity,
         &'static mut GwrNetwork<F>,
         &'static mut SampleQueue<F>,
-        &'static mut GwrStep<F>,
     ),
     Without<TrainingStream<F>>,
 >;
 
-/// Feed: takes the oldest queued sample of each online network; the first
-/// two samples seed an unseeded network, whose two neurons get entities.
-pub fn feed_sample_queues<F: Real>(mut commands: Commands, mut networks: OnlineNetworks<F>) {
-    for_each_network!(networks, |(_, mut network, mut queue, mut step)| {
-        while let Some(x) = queue.0.pop_front() {
-            if let Some(net) = network.network() {
-                match net.check_sample(&x) {
-                    Err(e) => step.rejected = Some(e),
-                    Ok(()) => {
-                        step.input = x;
-                        step.active = true;
-                    }
-                }
-                return;
-            }
-            match network.seed_with(x, &mut queue.0) {
-                Ok(Some(first)) => {
-                    step.input = first;
-                    step.active = true;
-                    return;
-                }
-                Ok(None) => {}
-                Err(e) => {
-                    step.rejected = Some(e);
-                    return;
+/// Learn: every online network learns its whole queue, one
+/// [`Network::step`] a sample in arrival order (the first two seed an
+/// unseeded network), the networks in parallel when there are many. A
+/// network that refuses a sample writes a [`Fault`] naming it and the
+/// sample; the faults of a chunk are written in entity order, whatever the
+/// thread count. Only networks with samples are touched.
+pub fn learn_sample_queues<F: Real>(
+    mut networks: OnlineNetworks<F>,
+    mut faults: MessageWriter<Fault>,
+) {
+    let sink = FaultSink::default();
+    for_each_network!(networks, |(entity, mut network, mut queue)| {
+        if queue.0.is_empty() {
+            return;
+        }
+        if let Err((sample, error)) = network.learn_queue(&mut queue.0) {
+            sink.push(
+                FaultSite::Network(entity),
+                FaultError::Sample { sample, error },
+            );
+        }
+    });
+    sink.write(&mut faults);
+}
+
+/// Whether neurons are projected as entities (on unless a World says
+/// otherwise: a crowd may leave them out).
+#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NeuronEntities(pub bool);
+
+/// Project: brings every network's neuron entities in line with its
+/// storage, in batches: the entities of removed neurons are despawned, the
+/// survivors that moved learn their new slots, and every slot without an
+/// entity gets one (in network and slot order, so entity creation is
+/// deterministic). Networks without news are read, not marked changed.
+pub fn sync_neuron_entities<F: Real>(
+    mut commands: Commands,
+    projection: Option<Res<NeuronEntities>>,
+    mut networks: Query<(Entity, &mut GwrNetwork<F>)>,
+    mut slots: Query<&mut NeuronSlot>,
+) {
+    let project = projection.is_none_or(|p| p.0);
+    for (owner, mut network) in &mut networks {
+        if !network.entities_stale() {
+            continue;
+        }
+        let network = &mut *network;
+        for entity in network.despawn.drain(..) {
+            commands.entity(entity).despawn();
+        }
+        if let Some(from) = network.renumbered_from.take() {
+            for (slot, &entity) in network.entities.iter().enumerate().skip(from as usize) {
+                if let Ok(mut s) = slots.get_mut(entity) {
+                    s.0 = slot as u32;
                 }
             }
         }
-    });
-    for (owner, network, _, _) in &mut networks {
-        spawn_neuron_entities(&mut commands, owner, network);
+        if !network.needs_spawn {
+            continue;
+        }
+        network.needs_spawn = false;
+        if !project {
+            continue;
+        }
+        for (slot, entity) in network.entities.iter_mut().enumerate() {
+            if *entity == Entity::PLACEHOLDER {
+                *entity = commands
+                    .spawn((NeuronOf(owner), NeuronSlot(slot as u32)))
+                    .id();
+            }
+        }
     }
 }
 
@@ -142,12 +177,9 @@ pub fn age_edges<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &GwrStep<F>)>
     });
 }
 
-/// Insert: a new neuron between b and s, and its entity.
-pub fn insert_neurons<F: Real>(
-    mut commands: Commands,
-    mut networks: Query<(Entity, &mut GwrNetwork<F>, &mut GwrStep<F>)>,
-) {
-    for_each_network!(networks, |(_, mut network, mut step)| {
+/// Insert: a new neuron between b and s (its entity comes at Project).
+pub fn insert_neurons<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<F>)>) {
+    for_each_network!(networks, |(mut network, mut step)| {
         let Some(w) = step.winners else { return };
         if !step.active || step.outcome != Outcome::Insert {
             return;
@@ -160,9 +192,6 @@ pub fn insert_neurons<F: Real>(
             step.inserted = Some(r);
         }
     });
-    for (owner, network, _) in &mut networks {
-        spawn_neuron_entities(&mut commands, owner, network);
-    }
 }
 
 /// Adapt: b and its neighbours move towards G and habituate.
@@ -191,30 +220,10 @@ pub fn prune_edges<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut GwrSte
     });
 }
 
-/// Compacts the entity list like the storage and queues the removed
-/// neurons' entities for despawning.
-fn forget_removed<F: Real>(network: &mut GwrNetwork<F>, step: &mut GwrStep<F>, removed: &[u32]) {
-    let Some(&first) = removed.first() else {
-        return;
-    };
-    step.despawn.extend(
-        removed
-            .iter()
-            .map(|&i| network.entities[i as usize])
-            .filter(|&e| e != Entity::PLACEHOLDER),
-    );
-    remove_rows(&mut network.entities, 1, removed);
-    step.renumbered_from = Some(step.renumbered_from.map_or(first, |r| r.min(first)));
-}
-
-/// Remove isolated: per-step removal of neurons without an edge, and of
-/// their entities.
-pub fn remove_isolated_neurons<F: Real>(
-    mut commands: Commands,
-    mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<F>)>,
-    mut slots: Query<&mut NeuronSlot>,
-) {
-    for_each_network!(networks, |(mut network, mut step)| {
+/// Remove isolated: per-step removal of neurons without an edge (their
+/// entities go at Project).
+pub fn remove_isolated_neurons<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &GwrStep<F>)>) {
+    for_each_network!(networks, |(mut network, step)| {
         if !step.active {
             return;
         }
@@ -222,22 +231,17 @@ pub fn remove_isolated_neurons<F: Real>(
             Some(net) => net.remove_isolated_after_step(),
             None => return,
         };
-        forget_removed(&mut network, &mut step, &removed);
+        network.forget_removed(&removed);
     });
-    for (network, step) in &mut networks {
-        despawn_neuron_entities(&mut commands, &network, step, &mut slots);
-    }
 }
 
 /// End epoch: after the last sample of an epoch, the end-of-epoch pass and
 /// the epoch's statistics; after the last epoch, the end-of-training pass
-/// (and the despawning of the neurons it removes).
+/// (whose removed neurons' entities go at Project).
 pub fn finish_epochs<F: Real>(
-    mut commands: Commands,
-    mut networks: Query<(&mut GwrNetwork<F>, &mut TrainingStream<F>, &mut GwrStep<F>)>,
-    mut slots: Query<&mut NeuronSlot>,
+    mut networks: Query<(&mut GwrNetwork<F>, &mut TrainingStream<F>, &GwrStep<F>)>,
 ) {
-    for_each_network!(networks, |(mut network, mut stream, mut step)| {
+    for_each_network!(networks, |(mut network, mut stream, step)| {
         let Some(w) = step.winners else { return };
         if !step.active {
             return;
@@ -270,55 +274,6 @@ pub fn finish_epochs<F: Real>(
         if !stream.is_finished() {
             stream.order.next_epoch();
         }
-        forget_removed(&mut network, &mut step, &removed);
+        network.forget_removed(&removed);
     });
-    for (network, _, step) in &mut networks {
-        despawn_neuron_entities(&mut commands, &network, step, &mut slots);
-    }
-}
-
-/// Spawns an entity for every slot that has none (in slot order, so entity
-/// creation is deterministic). Reads the flag through a shared reference
-/// first, so that networks without news are not marked changed.
-fn spawn_neuron_entities<F: Real>(
-    commands: &mut Commands,
-    owner: Entity,
-    mut network: Mut<GwrNetwork<F>>,
-) {
-    if !network.needs_spawn {
-        return;
-    }
-    let network = &mut *network;
-    network.needs_spawn = false;
-    for (slot, entity) in network.entities.iter_mut().enumerate() {
-        if *entity == Entity::PLACEHOLDER {
-            *entity = commands
-                .spawn((NeuronOf(owner), NeuronSlot(slot as u32)))
-                .id();
-        }
-    }
-}
-
-/// Despawns the entities of removed neurons and tells the survivors that
-/// moved their new slots.
-fn despawn_neuron_entities<F: Real>(
-    commands: &mut Commands,
-    network: &GwrNetwork<F>,
-    mut step: Mut<GwrStep<F>>,
-    slots: &mut Query<&mut NeuronSlot>,
-) {
-    if !step.has_removals() {
-        return;
-    }
-    for entity in step.despawn.drain(..) {
-        commands.entity(entity).despawn();
-    }
-    let Some(from) = step.renumbered_from.take() else {
-        return;
-    };
-    for (slot, &entity) in network.entities.iter().enumerate().skip(from as usize) {
-        if let Ok(mut s) = slots.get_mut(entity) {
-            s.0 = slot as u32;
-        }
-    }
 }

@@ -8,29 +8,34 @@
 //! splitting one network over threads, so results do not depend on the
 //! thread count.
 
-/// Runs the closure `$body` on every item of `$query`, in parallel when the
-/// query is large. The closure is expanded once per branch so that each
-/// expansion takes its item type from its iterator.
+/// Runs the closure `$body` on every item of `$query`, in parallel on the
+/// current rayon pool when the query is large and the pool has more than
+/// one thread (so `--threads`, and a benchmark's pool, decide). The items
+/// are collected first and handed to rayon, whose work stealing evens out
+/// networks and sessions of different sizes. The closure is expanded once
+/// per branch so that each expansion takes its item type from its
+/// iterator.
 macro_rules! for_each_network {
     ($query:ident, $body:expr) => {{
-        if $query.iter().len() < $crate::gwr::PARALLEL_MIN_NETWORKS {
+        if $query.iter().len() < $crate::gwr::PARALLEL_MIN_NETWORKS
+            || rayon::current_num_threads() < 2
+        {
             $query.iter_mut().for_each($body);
         } else {
-            $query.par_iter_mut().for_each($body);
+            use rayon::prelude::*;
+            let items: Vec<_> = $query.iter_mut().collect();
+            items.into_par_iter().for_each($body);
         }
     }};
 }
 
 pub mod affect;
-pub mod crowd;
 pub mod gwr;
 pub mod negotiation;
 pub mod nico;
 pub mod schedule;
 
 pub use schedule::{
-    AffectChunkSchedule, AffectSystems, CrowdSchedule, CrowdSystems, GwrStepSchedule, GwrSystems,
-    NegotiationSchedule, NegotiationSystems, NicoSchedule, add_gwr_systems, affect_chunk_schedule,
-    crowd_schedule, gwr_step_schedule, install_affect_schedules, negotiation_schedule,
-    nico_schedule,
+    GwrStepSchedule, GwrSystems, NicoSchedule, SessionSchedule, SessionSystems, add_gwr_systems,
+    gwr_step_schedule, install_session_schedules, nico_schedule, session_schedule,
 };

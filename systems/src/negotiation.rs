@@ -7,12 +7,16 @@
 //! The policy is a seam ([`NegotiationPolicy`]): the learning back-end plugs
 //! a trained actor in; tests plug in fixed policies.
 
+use affcore_components::Real;
+use affcore_components::fault::{Fault, FaultError, FaultSite};
 use affcore_components::negotiation::{
-    MAX_REJECTIONS, Outcome, RewardConfig, Split, Transition, policy_state, session_reward,
+    MAX_REJECTIONS, Outcome, PlainActor, RewardConfig, Split, Transition, policy_state,
+    session_reward,
 };
+use affcore_components::perception::Chunk;
 use affcore_components::session::{
-    Engaged, InteractionClock, Negotiation, OfferMade, Phase, Respondent, RobotMood, Session,
-    Stimulus,
+    AffectiveMemory, Departs, Engaged, InteractionClock, Negotiation, OfferMade, Perception, Phase,
+    Respondent, RobotMood, Session, Stimulus,
 };
 use bevy_ecs::prelude::*;
 
@@ -31,6 +35,17 @@ pub trait NegotiationPolicy: Send + Sync {
     /// Learning updates done so far (0 for a frozen policy).
     fn updates(&self) -> usize {
         0
+    }
+}
+
+/// A frozen actor as plain arrays: what a crowd's robots play.
+impl NegotiationPolicy for PlainActor {
+    fn act(&mut self, state: [f32; 4]) -> f32 {
+        PlainActor::act(self, state)
+    }
+
+    fn max_step(&self) -> f64 {
+        self.max_step
     }
 }
 
@@ -108,12 +123,14 @@ pub fn answer_offers(
 }
 
 /// Update: after watching, each robot's policy updates its offer from its
-/// mood and the rejected offer; the new offer is a new entity.
+/// mood and the rejected offer; the new offer is a new entity. An action
+/// that is not a number is a fault (the offer stays as it was).
 pub fn update_offers(
     mut commands: Commands,
     mut policy: ResMut<Policy>,
     mut sessions: Query<(Entity, &Session, &InteractionClock, &mut Negotiation)>,
     robots: Query<&RobotMood>,
+    mut faults: MessageWriter<Fault>,
 ) {
     for (entity, session, clock, mut game) in &mut sessions {
         let Phase::Watching(left) = game.phase else {
@@ -129,7 +146,15 @@ pub fn update_offers(
             .and_then(|m| m.affect)
             .unwrap_or([0.0, 0.0]);
         let state = policy_state(mood, game.offer);
-        let action = policy.policy.act(state).clamp(-1.0, 1.0);
+        let action = policy.policy.act(state);
+        if !action.is_finite() {
+            faults.write(Fault {
+                at: FaultSite::Session(entity),
+                error: FaultError::Policy(action),
+            });
+            continue;
+        }
+        let action = action.clamp(-1.0, 1.0);
         let previous = game.offer;
         game.offer =
             Split::offering(previous.participant + policy.policy.max_step() * f64::from(action));
@@ -146,17 +171,33 @@ pub fn update_offers(
     }
 }
 
-/// End: robots whose negotiation is over leave their session.
-pub fn end_negotiations(
-    sessions: Query<(Entity, &Session, &Negotiation)>,
+/// End: robots whose negotiation is over leave their session; the user of
+/// a session that [`Departs`] leaves too: its source is dropped, it is no
+/// longer perceived, and its affective memory (with its neuron entities)
+/// is despawned, since nobody meets it again.
+pub fn end_negotiations<F: Real>(
+    mut commands: Commands,
+    sessions: Query<(Entity, &Session, &Negotiation, Has<Departs>)>,
     mut robots: Query<&mut Engaged>,
+    mut users: Query<(&mut Perception<F>, Option<&AffectiveMemory>), With<Stimulus>>,
 ) {
-    for (entity, session, game) in &sessions {
-        if game.phase == Phase::Done
-            && let Ok(mut engaged) = robots.get_mut(session.robot)
+    for (entity, session, game, departs) in &sessions {
+        if game.phase != Phase::Done {
+            continue;
+        }
+        if let Ok(mut engaged) = robots.get_mut(session.robot)
             && engaged.0 == Some(entity)
         {
             engaged.0 = None;
+        }
+        if departs && let Ok((mut perception, memory)) = users.get_mut(session.user) {
+            perception.chunk = Chunk::Ended;
+            perception.percept.prototypes.clear();
+            perception.percept.affect.clear();
+            commands.entity(session.user).remove::<Stimulus>();
+            if let Some(memory) = memory {
+                commands.entity(memory.network).despawn();
+            }
         }
     }
 }

@@ -10,9 +10,7 @@ use crate::gwr::*;
 /// sample this tick takes exactly one step.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum GwrSystems {
-    /// Moves each network's next sample (from its training stream or its
-    /// online queue) into its step; seeds unseeded networks and spawns the
-    /// entities of neurons that have none yet.
+    /// Moves each training stream's next sample into its network's step.
     Feed,
     /// Computes the global context G from the sample and the previous BMU.
     Context,
@@ -21,22 +19,25 @@ pub enum GwrSystems {
     Search,
     /// Ages edges (every edge, or the BMU's on update steps).
     Age,
-    /// Inserts a neuron between b and s where the step decided so, and
-    /// spawns its entity.
+    /// Inserts a neuron between b and s where the step decided so.
     Insert,
     /// Adapts and habituates b and its neighbours on update steps.
     Adapt,
     /// Per-step pruning of edges older than the maximum age.
     Prune,
-    /// Per-step removal of neurons left without an edge; despawns their
-    /// entities and renumbers the survivors' slots.
+    /// Per-step removal of neurons left without an edge.
     RemoveIsolated,
     /// Epoch and training boundaries of batch streams: end-of-epoch pruning,
-    /// end-of-training removal (with despawning), epoch statistics.
+    /// end-of-training removal, epoch statistics.
     EndEpoch,
+    /// The neuron entities follow the storage: new neurons get entities,
+    /// removed ones lose theirs, moved ones learn their slots.
+    Project,
 }
 
-/// The schedule that runs one GWR step on every network with a sample.
+/// The schedule that runs one GWR step on every network with a training
+/// stream (batch training, phase by phase; online networks learn through
+/// [`SessionSchedule`]).
 #[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
 pub struct GwrStepSchedule;
 
@@ -56,15 +57,12 @@ pub fn add_gwr_systems<F: Real>(schedule: &mut Schedule) {
             Prune,
             RemoveIsolated,
             EndEpoch,
+            Project,
         )
             .chain(),
     );
     schedule.add_systems((
-        (
-            reset_steps::<F>,
-            feed_training_streams::<F>,
-            feed_sample_queues::<F>,
-        )
+        (reset_steps::<F>, feed_training_streams::<F>)
             .chain()
             .in_set(Feed),
         compute_context::<F>.in_set(Context),
@@ -75,6 +73,7 @@ pub fn add_gwr_systems<F: Real>(schedule: &mut Schedule) {
         prune_edges::<F>.in_set(Prune),
         remove_isolated_neurons::<F>.in_set(RemoveIsolated),
         finish_epochs::<F>.in_set(EndEpoch),
+        sync_neuron_entities::<F>.in_set(Project),
     ));
 }
 
@@ -100,109 +99,105 @@ fn strict_schedule(label: impl ScheduleLabel) -> Schedule {
     schedule
 }
 
-/// The phases of one 500 ms chunk for every user and robot, in order.
+/// The phases of one 500 ms chunk of every session, in the order of the
+/// paper's data flow. Every session runs through them: a study's
+/// participants, a mood experiment's clips, the pre-training's sessions and
+/// a crowd of 100,000 alike.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum AffectSystems {
+pub enum SessionSystems {
     /// Reads each user's chunk from its source and finds the
     /// Perception-GWR's winners.
     Perceive,
-    /// Queues each user's winner prototypes into its affective memory.
-    FeedMemory,
-    /// Runs GWR steps until the memories have learned them.
-    LearnMemory,
-    /// Reads each memory's mean arousal-valence.
-    ReadMemory,
-    /// Each engaged robot gathers its mood inputs (perception, memory,
-    /// cores).
-    Gather,
-    /// Queues each robot's mood inputs, every pass, into its mood.
-    FeedMood,
-    /// Runs GWR steps until the moods have learned them.
-    LearnMood,
-    /// Reads each robot's mood.
-    ReadMood,
-    /// Advances the sessions' clocks.
+    /// Each user's affective memory learns its winner prototypes (queued,
+    /// learned network by network, read out).
+    Remember,
+    /// Each engaged robot's affective cores appraise the chunk: its mood
+    /// inputs from its user's percept and memory and from its cores.
+    Appraise,
+    /// Each robot's mood learns its inputs, every pass, and is read out;
+    /// then the neuron entities of every memory and mood follow their
+    /// storage, in one batch.
+    Feel,
+    /// The sessions' clocks advance.
     Advance,
-}
-
-/// The schedule that runs one chunk.
-#[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
-pub struct AffectChunkSchedule;
-
-/// A schedule with the affect-chunk systems for precision `F`, ambiguity
-/// detection set to error. Its learn phases run [`GwrStepSchedule`], which
-/// [`install_affect_schedules`] adds to the World.
-pub fn affect_chunk_schedule<F: Real>() -> Schedule {
-    use AffectSystems::*;
-    let mut schedule = strict_schedule(AffectChunkSchedule);
-    schedule.configure_sets(
-        (
-            Perceive,
-            FeedMemory,
-            LearnMemory,
-            ReadMemory,
-            Gather,
-            FeedMood,
-            LearnMood,
-            ReadMood,
-            Advance,
-        )
-            .chain(),
-    );
-    use crate::affect::*;
-    schedule.add_systems((
-        perceive_users::<F>.in_set(Perceive),
-        feed_affective_memories::<F>.in_set(FeedMemory),
-        learn_queued_samples::<F>.in_set(LearnMemory),
-        read_affective_memories::<F>.in_set(ReadMemory),
-        gather_mood_inputs::<F>.in_set(Gather),
-        feed_moods::<F>.in_set(FeedMood),
-        learn_queued_samples::<F>.in_set(LearnMood),
-        read_moods::<F>.in_set(ReadMood),
-        advance_clocks::<F>.in_set(Advance),
-    ));
-    schedule
-}
-
-/// Adds the GWR step and affect chunk schedules for precision `F` to `world`.
-pub fn install_affect_schedules<F: Real>(world: &mut World) {
-    world.add_schedule(gwr_step_schedule::<F>());
-    world.add_schedule(affect_chunk_schedule::<F>());
-}
-
-/// The phases of the Ultimatum Game, run after each affect chunk.
-#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum NegotiationSystems {
     /// Participants answer the offers that are out; rejections start the
     /// participants' reactions; a learning policy learns from the answer.
     Answer,
     /// Robots that have watched long enough update their offers.
-    Update,
-    /// Robots whose negotiation is over leave their session.
-    End,
+    Offer,
+    /// Robots whose negotiation is over leave their session (and a
+    /// departing user its World's perception).
+    Leave,
+    /// NICO acts on what changed (where the World has a NICO output).
+    Express,
 }
 
-/// The schedule of one negotiation tick.
+/// The schedule that runs one chunk of every session.
 #[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
-pub struct NegotiationSchedule;
+pub struct SessionSchedule;
 
-/// The negotiation systems in [`NegotiationSystems`] order, ambiguity
-/// detection set to error.
-pub fn negotiation_schedule() -> Schedule {
+/// The session schedule for precision `F`, ambiguity detection set to
+/// error. The negotiation phases run where the World has a
+/// [`crate::negotiation::Policy`], NICO where it has a
+/// [`crate::nico::NicoOutput`]; a World without them runs the affect
+/// phases alone (a mood experiment).
+pub fn session_schedule<F: Real>() -> Schedule {
+    use crate::affect::*;
     use crate::negotiation::*;
-    use NegotiationSystems::*;
-    let mut schedule = strict_schedule(NegotiationSchedule);
-    schedule.configure_sets((Answer, Update, End).chain());
+    use SessionSystems::*;
+    let mut schedule = strict_schedule(SessionSchedule);
+    schedule.configure_sets(
+        (
+            Perceive, Remember, Appraise, Feel, Advance, Answer, Offer, Leave, Express,
+        )
+            .chain(),
+    );
+    schedule.configure_sets(
+        (Answer, Offer, Leave).run_if(resource_exists::<crate::negotiation::Policy>),
+    );
+    schedule.configure_sets(Express.run_if(resource_exists::<crate::nico::NicoOutput>));
     schedule.add_systems((
+        perceive_users::<F>.in_set(Perceive),
+        (
+            feed_affective_memories::<F>,
+            learn_sample_queues::<F>,
+            read_affective_memories::<F>,
+        )
+            .chain()
+            .in_set(Remember),
+        gather_mood_inputs::<F>.in_set(Appraise),
+        (
+            feed_moods::<F>,
+            learn_sample_queues::<F>,
+            sync_neuron_entities::<F>,
+            read_moods::<F>,
+        )
+            .chain()
+            .in_set(Feel),
+        advance_clocks::<F>.in_set(Advance),
         answer_offers.in_set(Answer),
-        update_offers.in_set(Update),
-        end_negotiations.in_set(End),
+        update_offers.in_set(Offer),
+        end_negotiations::<F>.in_set(Leave),
+        crate::nico::express_sessions.in_set(Express),
     ));
     schedule
 }
 
-/// The schedule that turns sessions into NICO commands, run after each
-/// negotiation tick (and once when sessions begin).
+/// Adds the session schedule for precision `F` (and the GWR step schedule
+/// of batch training) to `world`, with the [`Fault`] messages its systems
+/// write and the chunk count.
+///
+/// [`Fault`]: affcore_components::fault::Fault
+pub fn install_session_schedules<F: Real>(world: &mut World) {
+    world.init_resource::<Messages<affcore_components::fault::Fault>>();
+    world.init_resource::<affcore_components::session::ChunkCount>();
+    world.add_schedule(gwr_step_schedule::<F>());
+    world.add_schedule(session_schedule::<F>());
+}
+
+/// The schedule that turns sessions into NICO commands on its own (when
+/// sessions begin, before their first chunk); after each chunk the
+/// session schedule's Express phase does it.
 #[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
 pub struct NicoSchedule;
 
@@ -210,31 +205,5 @@ pub struct NicoSchedule;
 pub fn nico_schedule() -> Schedule {
     let mut schedule = strict_schedule(NicoSchedule);
     schedule.add_systems(crate::nico::express_sessions);
-    schedule
-}
-
-/// The phases of a crowd chunk.
-#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum CrowdSystems {
-    /// Every open session runs its chunk, in parallel.
-    Step,
-    /// Their offers become entities.
-    Offers,
-}
-
-/// The schedule of one crowd chunk.
-#[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
-pub struct CrowdSchedule;
-
-/// The crowd systems for precision `F` in [`CrowdSystems`] order.
-pub fn crowd_schedule<F: affcore_components::Real>() -> Schedule {
-    use crate::crowd::*;
-    use CrowdSystems::*;
-    let mut schedule = strict_schedule(CrowdSchedule);
-    schedule.configure_sets((Step, Offers).chain());
-    schedule.add_systems((
-        step_crowd_sessions::<F>.in_set(Step),
-        record_crowd_offers::<F>.in_set(Offers),
-    ));
     schedule
 }

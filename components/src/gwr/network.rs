@@ -151,6 +151,16 @@ impl<F: Real> PartialEq for Network<F> {
     }
 }
 
+/// Makes room for `extra` more values, growing by an eighth of the length
+/// at least: a map of a few dozen neurons of 11 rows (an affective memory)
+/// then holds about 6 % more than it needs on average, not the 50 % of
+/// doubling, and a large map still grows in amortised constant time.
+fn grow<T>(values: &mut Vec<T>, extra: usize) {
+    if values.capacity() - values.len() < extra {
+        values.reserve_exact(extra.max(values.len() / 8));
+    }
+}
+
 /// Checks that `x` has `dim` finite values.
 pub fn check_sample<F: Real>(x: &[F], dim: usize) -> Result<(), GwrError> {
     if x.len() != dim {
@@ -463,6 +473,7 @@ impl<F: Real> Network<F> {
         let stride = self.rows() * self.dim;
         let start = w.b as usize * stride;
         let (f, rest) = (self.c.factor, self.c.one_minus_factor);
+        grow(&mut self.weights, stride);
         for (i, &target) in g.iter().enumerate().take(stride) {
             let value = f * self.weights[start + i] + rest * target;
             self.weights.push(value);
