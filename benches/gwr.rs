@@ -19,8 +19,11 @@
 use std::hint::black_box;
 
 use affcore_components::ecs::{GwrNetwork, GwrStep, SampleQueue};
+use affcore_components::fault::Fault;
 use affcore_components::gwr::{GwrParams, Network, PaperModel, Samples, TrainConfig, train};
 use affcore_components::synth::gaussian_blobs;
+use bevy_ecs::message::Messages;
+use bevy_ecs::schedule::{IntoScheduleConfigs, Schedule};
 use bevy_ecs::world::World;
 use divan::Bencher;
 
@@ -253,15 +256,22 @@ fn crowd_tick(bencher: Bencher) {
             // Each network its own weights, so the work is not identical.
             let net = fixed_network_of(PaperModel::Mood, 40, 2, 10, 100 + i as u64);
             world
-                .spawn((
-                    GwrNetwork::from_network(net),
-                    SampleQueue::<f32>::default(),
-                    GwrStep::<f32>::default(),
-                ))
+                .spawn((GwrNetwork::from_network(net), SampleQueue::<f32>::default()))
                 .id()
         })
         .collect();
-    let mut schedule = affcore_systems::gwr_step_schedule::<f32>();
+    // Online networks learn as in a session's Remember and Feel phases:
+    // each drains its queue through `Network::step`, then the neuron
+    // entities follow.
+    world.init_resource::<Messages<Fault>>();
+    let mut schedule = Schedule::default();
+    schedule.add_systems(
+        (
+            affcore_systems::gwr::learn_sample_queues::<f32>,
+            affcore_systems::gwr::sync_neuron_entities::<f32>,
+        )
+            .chain(),
+    );
     schedule.run(&mut world);
     let qs = queries(2, 64);
     let mut i = 0;
