@@ -18,12 +18,12 @@
 
 use std::hint::black_box;
 
-use affcore_components::ecs::{GwrNetwork, GwrStep, SampleQueue};
+use affcore_components::ecs::{GwrNetwork, SampleQueue};
 use affcore_components::fault::Fault;
 use affcore_components::gwr::{GwrParams, Network, PaperModel, Samples, TrainConfig, train};
 use affcore_components::synth::gaussian_blobs;
 use bevy_ecs::message::Messages;
-use bevy_ecs::schedule::{IntoScheduleConfigs, Schedule};
+use bevy_ecs::schedule::{IntoScheduleConfigs, Schedule, SingleThreadedExecutor};
 use bevy_ecs::world::World;
 use divan::Bencher;
 
@@ -166,6 +166,26 @@ fn train_step(bencher: Bencher, shape: &str) {
     });
 }
 
+/// The systems by which online networks learn in a session's Remember and
+/// Feel phases: each drains its queue through `Network::step`, then the
+/// neuron entities follow. Run once, so the neurons have their entities.
+fn online_schedule(world: &mut World) -> Schedule {
+    world.init_resource::<Messages<Fault>>();
+    // Chained systems: the single-threaded executor, as the session schedule
+    // uses (the multi-threaded one adds about 10 us a run here).
+    let mut schedule = Schedule::default();
+    schedule.set_executor(SingleThreadedExecutor::new());
+    schedule.add_systems(
+        (
+            affcore_systems::gwr::learn_sample_queues::<f32>,
+            affcore_systems::gwr::sync_neuron_entities::<f32>,
+        )
+            .chain(),
+    );
+    schedule.run(world);
+    schedule
+}
+
 #[divan::bench(args = SHAPES.iter().map(shape_name))]
 fn train_step_ecs(bencher: Bencher, shape: &str) {
     let (n, dim, k) = shape_of(shape);
@@ -174,11 +194,9 @@ fn train_step_ecs(bencher: Bencher, shape: &str) {
         .spawn((
             GwrNetwork::from_network(fixed_network(n, dim, k)),
             SampleQueue::<f32>::default(),
-            GwrStep::<f32>::default(),
         ))
         .id();
-    let mut schedule = affcore_systems::gwr_step_schedule::<f32>();
-    schedule.run(&mut world);
+    let mut schedule = online_schedule(&mut world);
     let qs = queries(dim, 64);
     let mut i = 0;
     bencher.bench_local(|| {
@@ -260,19 +278,7 @@ fn crowd_tick(bencher: Bencher) {
                 .id()
         })
         .collect();
-    // Online networks learn as in a session's Remember and Feel phases:
-    // each drains its queue through `Network::step`, then the neuron
-    // entities follow.
-    world.init_resource::<Messages<Fault>>();
-    let mut schedule = Schedule::default();
-    schedule.add_systems(
-        (
-            affcore_systems::gwr::learn_sample_queues::<f32>,
-            affcore_systems::gwr::sync_neuron_entities::<f32>,
-        )
-            .chain(),
-    );
-    schedule.run(&mut world);
+    let mut schedule = online_schedule(&mut world);
     let qs = queries(2, 64);
     let mut i = 0;
     bencher.bench_local(|| {
