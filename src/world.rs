@@ -54,6 +54,20 @@ pub fn run_chunk(world: &mut World) -> Result<()> {
     }
 }
 
+/// Whose a network is: a user's (its affective memory) or a robot's (its
+/// mood).
+enum NetworkOf {
+    User(Entity),
+    Robot(Entity),
+}
+
+fn network_of(world: &World, network: Entity) -> Option<NetworkOf> {
+    if let Some(user) = world.get::<MemoryOf>(network) {
+        return Some(NetworkOf::User(user.0));
+    }
+    world.get::<MoodOf>(network).map(|r| NetworkOf::Robot(r.0))
+}
+
 /// The session a fault belongs to, if any: a network's user or robot and
 /// the session it is in.
 pub fn fault_session(world: &mut World, fault: &Fault) -> Option<Entity> {
@@ -71,14 +85,10 @@ pub fn fault_session(world: &mut World, fault: &Fault) -> Option<Entity> {
         FaultSite::Session(session) => Some(session),
         FaultSite::User(user) => in_session_of(world, user),
         FaultSite::Robot(robot) => engaged(world, robot),
-        FaultSite::Network(network) => {
-            if let Some(user) = world.get::<MemoryOf>(network).map(|m| m.0) {
-                in_session_of(world, user)
-            } else {
-                let robot = world.get::<MoodOf>(network).map(|m| m.0)?;
-                engaged(world, robot)
-            }
-        }
+        FaultSite::Network(network) => match network_of(world, network)? {
+            NetworkOf::User(user) => in_session_of(world, user),
+            NetworkOf::Robot(robot) => engaged(world, robot),
+        },
     }
 }
 
@@ -95,15 +105,13 @@ pub fn describe_fault(world: &mut World, fault: &Fault) -> String {
         FaultSite::User(e) => format!("the perception of user {e}"),
         FaultSite::Robot(e) => format!("the cores of robot {e}"),
         FaultSite::Session(_) => "the negotiation".to_owned(),
-        FaultSite::Network(e) => {
-            if let Some(user) = world.get::<MemoryOf>(e) {
-                format!("the affective memory (network {e}) of user {}", user.0)
-            } else if let Some(robot) = world.get::<MoodOf>(e) {
-                format!("the mood (network {e}) of robot {}", robot.0)
-            } else {
-                format!("network {e}")
+        FaultSite::Network(e) => match network_of(world, e) {
+            Some(NetworkOf::User(user)) => {
+                format!("the affective memory (network {e}) of user {user}")
             }
-        }
+            Some(NetworkOf::Robot(robot)) => format!("the mood (network {e}) of robot {robot}"),
+            None => format!("network {e}"),
+        },
     };
     match session {
         Some(s) => format!("chunk {chunk}, {s}, {site}: {}", fault.error),

@@ -429,8 +429,7 @@ fn study_world(
     source: Box<dyn affcore_components::perception::PerceptionSource>,
     policy: Box<dyn affcore_systems::negotiation::NegotiationPolicy>,
 ) -> (bevy_ecs::world::World, bevy_ecs::entity::Entity) {
-    use affcore::world::{session_world, spawn_user, start_negotiation};
-    use affcore_components::gwr::PaperModel;
+    use affcore::world::{session_world, spawn_participant, start_negotiation};
     use affcore_components::negotiation::{RewardConfig, Split};
     use affcore_components::session::{Respondent, SessionName};
     crate::common::init_pools();
@@ -440,15 +439,16 @@ fn study_world(
         policy,
         rewards: RewardConfig::default(),
     });
-    let user =
-        spawn_user::<f32>(&mut world, source, PaperModel::AffectiveMemory.params()).expect("user");
     // Someone who never accepts, so the negotiation runs on.
-    world
-        .entity_mut(user)
-        .insert(Respondent::Participant(Participant::new(
+    let user = spawn_participant::<f32>(
+        &mut world,
+        source,
+        Respondent::Participant(Participant::new(
             AcceptanceModel::Logistic { s50: 2.0, k: 10.0 },
             3,
-        )));
+        )),
+    )
+    .expect("user");
     let robot = affcore::world::spawn_no_core_robot::<f32>(&mut world).expect("robot");
     let session = start_negotiation(&mut world, robot, user, Split::offering(0.3), 2);
     world

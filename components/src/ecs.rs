@@ -131,32 +131,6 @@ impl<F: Real> GwrNetwork<F> {
         self.network
     }
 
-    /// Offers a sample to an unseeded network. Returns the sample to train on
-    /// now, if any: nothing for the first sample (kept as a seed); for the
-    /// second, the network is seeded with both and the first is returned,
-    /// while the second goes back to the front of `queue`.
-    pub fn seed_with(
-        &mut self,
-        x: Vec<F>,
-        queue: &mut VecDeque<Vec<F>>,
-    ) -> Result<Option<Vec<F>>, GwrError> {
-        match self.seed.take() {
-            None => {
-                crate::gwr::network::check_sample(&x, self.dim)?;
-                self.seed = Some(x);
-                Ok(None)
-            }
-            Some(first) => {
-                let net = Network::from_seeds(self.params, self.label_dim, &first, &x)?;
-                self.entities = vec![Entity::PLACEHOLDER; 2];
-                self.needs_spawn = true;
-                self.network = Some(net);
-                queue.push_front(x);
-                Ok(Some(first))
-            }
-        }
-    }
-
     /// Learns every sample of `queue`, oldest first, one [`Network::step`]
     /// each (the first two seed an unseeded network, as
     /// [`crate::gwr::OnlineNetwork`] does), keeping the entity list in step
@@ -170,48 +144,50 @@ impl<F: Real> GwrNetwork<F> {
         queue: &mut VecDeque<Vec<F>>,
     ) -> Result<usize, (usize, GwrError)> {
         let mut steps = 0;
-        let mut index = 0;
-        while let Some(x) = queue.pop_front() {
-            // The seeding step replays the first sample, already counted;
-            // the second goes back to the queue and is counted when it
-            // comes round.
-            let (sample, counted) = if self.network.is_some() {
-                (x, false)
-            } else {
-                match self.seed_with(x, queue) {
-                    Ok(Some(first)) => (first, true),
-                    Ok(None) => {
-                        index += 1;
-                        continue;
-                    }
-                    Err(e) => {
-                        queue.clear();
-                        return Err((index, e));
-                    }
-                }
-            };
-            let Some(net) = self.network.as_mut() else {
-                continue;
-            };
-            match net.step(&sample, &mut self.context) {
-                Ok(report) => {
-                    if report.inserted.is_some() {
-                        self.entities.push(Entity::PLACEHOLDER);
-                        self.needs_spawn = true;
-                    }
-                    self.forget_removed(&report.removed);
-                    steps += 1;
-                }
-                Err(e) => {
-                    queue.clear();
-                    return Err((index, e));
-                }
-            }
-            if !counted {
-                index += 1;
-            }
+        for (index, x) in queue.drain(..).enumerate() {
+            steps += self.learn(x).map_err(|e| (index, e))?;
         }
         Ok(steps)
+    }
+
+    /// Learns one sample; returns the steps taken: none for an unseeded
+    /// network's first sample (kept as a seed), two for its second (the
+    /// network is seeded with both and steps on each in turn), one after.
+    fn learn(&mut self, x: Vec<F>) -> Result<usize, GwrError> {
+        if self.network.is_some() {
+            self.step(&x)?;
+            return Ok(1);
+        }
+        match self.seed.take() {
+            None => {
+                crate::gwr::network::check_sample(&x, self.dim)?;
+                self.seed = Some(x);
+                Ok(0)
+            }
+            Some(first) => {
+                let net = Network::from_seeds(self.params, self.label_dim, &first, &x)?;
+                self.entities = vec![Entity::PLACEHOLDER; 2];
+                self.needs_spawn = true;
+                self.network = Some(net);
+                self.step(&first)?;
+                self.step(&x)?;
+                Ok(2)
+            }
+        }
+    }
+
+    /// One step of the seeded network on `x`, with its entity bookkeeping.
+    fn step(&mut self, x: &[F]) -> Result<(), GwrError> {
+        let Some(net) = self.network.as_mut() else {
+            return Ok(());
+        };
+        let report = net.step(x, &mut self.context)?;
+        if report.inserted.is_some() {
+            self.entities.push(Entity::PLACEHOLDER);
+            self.needs_spawn = true;
+        }
+        self.forget_removed(&report.removed);
+        Ok(())
     }
 
     /// Compacts the entity list like the storage after the neurons of slots

@@ -51,6 +51,15 @@ pub struct Perception<F> {
     pub buffers: PerceptBuffers<F>,
 }
 
+impl<F> Perception<F> {
+    /// The user has left: nothing more is perceived of them.
+    pub fn end(&mut self) {
+        self.chunk = Chunk::Ended;
+        self.percept.prototypes.clear();
+        self.percept.affect.clear();
+    }
+}
+
 impl<F> Default for Perception<F> {
     fn default() -> Self {
         Perception {

@@ -20,7 +20,7 @@ use affcore_components::affective_core::{CoreCondition, Plasticity};
 use affcore_components::negotiation::{
     MAX_REJECTIONS, Outcome, PlainActor, RewardConfig, Split, first_offer,
 };
-use affcore_components::perception::{Chunk, FeatureSpace, SyntheticSource};
+use affcore_components::perception::{FeatureSpace, SyntheticSource};
 use affcore_components::respondents::{Participant, PopulationShare, Style, draw_acceptance};
 use affcore_components::session::{
     Departs, Engaged, Negotiation, OfferMade, Perception, Phase, Respondent, RobotMood, Stimulus,
@@ -448,9 +448,7 @@ fn abandon<F: Real>(world: &mut World, user: Entity, why: String) {
         engaged.0 = None;
     }
     if let Some(mut perception) = world.get_mut::<Perception<F>>(user) {
-        perception.chunk = Chunk::Ended;
-        perception.percept.prototypes.clear();
-        perception.percept.affect.clear();
+        perception.end();
     }
     world.entity_mut(user).remove::<Stimulus>();
 }

@@ -25,11 +25,10 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use affcore_components::Real;
-use affcore_components::affect::{AffectConfig, CoreClock};
+use affcore_components::affect::CoreClock;
 use affcore_components::affective_core::{
     CoreCondition, Plasticity, SocialConditioning, TimePerception,
 };
-use affcore_components::gwr::PaperModel;
 use affcore_components::negotiation::{MAX_REJECTIONS, Outcome, RewardConfig, first_offer};
 use affcore_components::nico::{JointLimits, NicoCommand, NicoConfig};
 use affcore_components::perception::{FeatureSpace, SyntheticSource, unit};
@@ -52,8 +51,8 @@ use crate::mood_experiment::ExperimentNetworks;
 use crate::nico::CommandSink;
 use crate::recording::Recorder;
 use crate::world::{
-    copy_mood, run_chunk, session_world, spawn_paper_robot, spawn_participant, spawn_robot,
-    start_negotiation, start_session,
+    copy_mood, run_chunk, session_world, spawn_paper_robot, spawn_participant, start_negotiation,
+    start_session,
 };
 
 pub use report::{PAPER_TABLE, StudyResults, report_section, results_of, write_outputs};
@@ -528,6 +527,52 @@ pub fn run_study<F: Real>(
         chunk: 0,
         counts: NicoCounts::default(),
     };
+    let (seats, mut participants) =
+        seat_participants::<F>(&mut world, &mut ticker, spec, networks, space, seed)?;
+    // The introduction round: affect only, no offers.
+    ticker.log(&format!("introduction round: {} participants", seats.len()))?;
+    ticker.express::<F>(&mut world)?;
+    for _ in 0..spec.introduction {
+        ticker.tick::<F>(&mut world)?;
+    }
+    for (seat, record) in seats.iter().zip(&mut participants) {
+        record.mood_after_introduction = world
+            .get::<RobotMood>(seat.intro_robot)
+            .and_then(|m| m.affect);
+        if let Some(mut engaged) = world.get_mut::<Engaged>(seat.intro_robot) {
+            engaged.0 = None;
+        }
+    }
+    let mut negotiations = Vec::with_capacity(2 * seats.len());
+    for stage in 0..2 {
+        negotiations.extend(play_stage::<F>(
+            &mut world,
+            &mut ticker,
+            spec,
+            networks,
+            &seats,
+            stage,
+            seed,
+        )?);
+    }
+    negotiations.sort_by_key(|r| (r.participant, r.order));
+    Ok(StudyRun {
+        participants,
+        negotiations,
+        nico: ticker.counts,
+    })
+}
+
+/// Seats the participants: each a user with its source and answers, in
+/// an introduction session with a No Core robot of its own.
+fn seat_participants<F: Real>(
+    world: &mut World,
+    ticker: &mut Ticker<'_>,
+    spec: &StudySpec,
+    networks: &ExperimentNetworks<F>,
+    space: &Arc<FeatureSpace>,
+    seed: u64,
+) -> Result<(Vec<Seat>, Vec<ParticipantRecord>)> {
     let n = spec.patient_high_arousal + spec.impatient_low_arousal;
     let mut seats = Vec::with_capacity(n);
     let mut participants = Vec::with_capacity(n);
@@ -567,20 +612,17 @@ pub fn run_study<F: Real>(
             baseline_first,
             mood_after_introduction: None,
         });
-        let user = spawn_participant::<F>(
-            &mut world,
-            Box::new(source),
-            Respondent::Participant(person),
-        )?;
+        let user =
+            spawn_participant::<F>(world, Box::new(source), Respondent::Participant(person))?;
         let intro_robot = spawn_paper_robot::<F>(
-            &mut world,
+            world,
             CoreCondition::NO_CORE,
             networks.cores(CoreCondition::NO_CORE, Plasticity::Frozen),
             CoreClock::Chunks,
         )?;
-        let session = start_session(&mut world, intro_robot, user);
+        let session = start_session(world, intro_robot, user);
         ticker.name_session(
-            &mut world,
+            world,
             session,
             format!("p{i:02}-introduction"),
             &[
@@ -596,117 +638,109 @@ pub fn run_study<F: Real>(
             order,
         });
     }
-    // The introduction round: affect only, no offers.
-    ticker.log(&format!("introduction round: {n} participants"))?;
-    ticker.express::<F>(&mut world)?;
-    for _ in 0..spec.introduction {
-        ticker.tick::<F>(&mut world)?;
+    Ok((seats, participants))
+}
+
+/// Negotiation `stage` (0 or 1) of every participant, with a robot of its
+/// condition for that stage that starts from the introduction's mood;
+/// returns the negotiations' records.
+#[allow(clippy::too_many_arguments)]
+fn play_stage<F: Real>(
+    world: &mut World,
+    ticker: &mut Ticker<'_>,
+    spec: &StudySpec,
+    networks: &ExperimentNetworks<F>,
+    seats: &[Seat],
+    stage: usize,
+    seed: u64,
+) -> Result<Vec<NegotiationRecord>> {
+    let n = seats.len();
+    let mut records = Vec::with_capacity(n);
+    let mut open = Vec::with_capacity(n);
+    for (i, seat) in seats.iter().enumerate() {
+        let condition = seat.order[stage];
+        let robot = spawn_paper_robot::<F>(
+            world,
+            condition.cores(),
+            networks.cores(condition.cores(), Plasticity::Frozen),
+            spec.clock,
+        )?;
+        copy_mood::<F>(world, seat.intro_robot, robot)?;
+        let offer = first_offer(&mut ChaCha8Rng::seed_from_u64(derive_seed(
+            seed,
+            &format!("first-offer-{i}-{stage}"),
+        )));
+        let session = start_negotiation(world, robot, seat.user, offer, spec.watch);
+        ticker.name_session(
+            world,
+            session,
+            format!("p{i:02}-{}", condition.key()),
+            &[
+                ("participant", i.to_string()),
+                ("group", format!("{:?}", seat.group)),
+                ("condition", condition.cores().name()),
+                ("order", (stage + 1).to_string()),
+            ],
+        )?;
+        let mood = world.get::<RobotMood>(robot).and_then(|m| m.affect);
+        open.push((
+            session,
+            robot,
+            NegotiationRecord {
+                participant: i,
+                group: seat.group,
+                condition,
+                order: stage + 1,
+                outcome: Outcome::Aborted,
+                rejections: 0,
+                offers: vec![points(offer.participant)],
+                moods: vec![mood],
+            },
+        ));
     }
-    for (seat, record) in seats.iter().zip(&mut participants) {
-        record.mood_after_introduction = world
-            .get::<RobotMood>(seat.intro_robot)
-            .and_then(|m| m.affect);
-        if let Some(mut engaged) = world.get_mut::<Engaged>(seat.intro_robot) {
-            engaged.0 = None;
+    let most = MAX_REJECTIONS * (spec.watch + 1) + 2;
+    ticker.log(&format!("negotiation {} of 2 begins", stage + 1))?;
+    ticker.express::<F>(world)?;
+    for _ in 0..most {
+        ticker.tick::<F>(world)?;
+        let mut running = false;
+        for (session, robot, record) in &mut open {
+            let Some(game) = world.get::<Negotiation>(*session) else {
+                continue;
+            };
+            if game.rounds > record.offers.len() {
+                record.offers.push(points(game.offer.participant));
+                record
+                    .moods
+                    .push(world.get::<RobotMood>(*robot).and_then(|m| m.affect));
+            }
+            running |= game.phase != Phase::Done;
         }
-    }
-    let mut negotiations = Vec::with_capacity(2 * n);
-    for stage in 0..2 {
-        let mut open = Vec::with_capacity(n);
-        for (i, seat) in seats.iter().enumerate() {
-            let condition = seat.order[stage];
-            let robot = spawn_robot::<F>(
-                &mut world,
-                condition.cores(),
-                networks.cores(condition.cores(), Plasticity::Frozen),
-                AffectConfig {
-                    clock: spec.clock,
-                    ..AffectConfig::default()
-                },
-                PaperModel::Mood.params(),
-            )?;
-            copy_mood::<F>(&mut world, seat.intro_robot, robot)?;
-            let offer = first_offer(&mut ChaCha8Rng::seed_from_u64(derive_seed(
-                seed,
-                &format!("first-offer-{i}-{stage}"),
-            )));
-            let session = start_negotiation(&mut world, robot, seat.user, offer, spec.watch);
-            ticker.name_session(
-                &mut world,
-                session,
-                format!("p{i:02}-{}", condition.key()),
-                &[
-                    ("participant", i.to_string()),
-                    ("group", format!("{:?}", seat.group)),
-                    ("condition", condition.cores().name()),
-                    ("order", (stage + 1).to_string()),
-                ],
-            )?;
-            let mood = world.get::<RobotMood>(robot).and_then(|m| m.affect);
-            open.push((
-                session,
-                robot,
-                NegotiationRecord {
-                    participant: i,
-                    group: seat.group,
-                    condition,
-                    order: stage + 1,
-                    outcome: Outcome::Aborted,
-                    rejections: 0,
-                    offers: vec![points(offer.participant)],
-                    moods: vec![mood],
-                },
-            ));
-        }
-        let most = MAX_REJECTIONS * (spec.watch + 1) + 2;
-        ticker.log(&format!("negotiation {} of 2 begins", stage + 1))?;
-        ticker.express::<F>(&mut world)?;
-        for _ in 0..most {
-            ticker.tick::<F>(&mut world)?;
-            let mut running = false;
-            for (session, robot, record) in &mut open {
-                let Some(game) = world.get::<Negotiation>(*session) else {
-                    continue;
-                };
-                if game.rounds > record.offers.len() {
-                    record.offers.push(points(game.offer.participant));
-                    record
-                        .moods
-                        .push(world.get::<RobotMood>(*robot).and_then(|m| m.affect));
-                }
-                running |= game.phase != Phase::Done;
-            }
-            if !running {
-                break;
-            }
-        }
-        for (session, _, mut record) in open {
-            let game = world.get::<Negotiation>(session).with_context(|| {
-                format!("participant {}: the session is gone", record.participant)
-            })?;
-            if game.phase != Phase::Done {
-                bail!(
-                    "participant {}: the negotiation did not end in {most} chunks",
-                    record.participant
-                );
-            }
-            record.outcome = game.outcome.unwrap_or(Outcome::Aborted);
-            record.rejections = game.rejections;
-            if record.outcome == Outcome::Aborted {
-                ticker.log(&format!(
-                    "p{:02}-{}: aborted after {} rejections",
-                    record.participant,
-                    record.condition.key(),
-                    record.rejections
-                ))?;
-            }
-            negotiations.push(record);
+        if !running {
+            break;
         }
     }
-    negotiations.sort_by_key(|r| (r.participant, r.order));
-    Ok(StudyRun {
-        participants,
-        negotiations,
-        nico: ticker.counts,
-    })
+    for (session, _, mut record) in open {
+        let game = world
+            .get::<Negotiation>(session)
+            .with_context(|| format!("participant {}: the session is gone", record.participant))?;
+        if game.phase != Phase::Done {
+            bail!(
+                "participant {}: the negotiation did not end in {most} chunks",
+                record.participant
+            );
+        }
+        record.outcome = game.outcome.unwrap_or(Outcome::Aborted);
+        record.rejections = game.rejections;
+        if record.outcome == Outcome::Aborted {
+            ticker.log(&format!(
+                "p{:02}-{}: aborted after {} rejections",
+                record.participant,
+                record.condition.key(),
+                record.rejections
+            ))?;
+        }
+        records.push(record);
+    }
+    Ok(records)
 }

@@ -13,7 +13,6 @@ use affcore_components::negotiation::{
     MAX_REJECTIONS, Outcome, PlainActor, RewardConfig, Split, Transition, policy_state,
     session_reward,
 };
-use affcore_components::perception::Chunk;
 use affcore_components::session::{
     AffectiveMemory, Departs, Engaged, InteractionClock, Negotiation, OfferMade, Perception, Phase,
     Respondent, RobotMood, Session, Stimulus,
@@ -191,9 +190,7 @@ pub fn end_negotiations<F: Real>(
             engaged.0 = None;
         }
         if departs && let Ok((mut perception, memory)) = users.get_mut(session.user) {
-            perception.chunk = Chunk::Ended;
-            perception.percept.prototypes.clear();
-            perception.percept.affect.clear();
+            perception.end();
             commands.entity(session.user).remove::<Stimulus>();
             if let Some(memory) = memory {
                 commands.entity(memory.network).despawn();
