@@ -1,6 +1,6 @@
 //! Saving and loading trained networks.
 //!
-//! The format is one JSON object (documented in the README), chosen so that
+//! The format is one JSON object (documented in docs/gwr.md), chosen so that
 //! a trained Perception-GWR can be read by other tools and diffed:
 //! `format` = "affcore-gwr", `version` = 1, `precision`, `dim`, `label_dim`,
 //! `params` (every GWR parameter and option, kebab-case), `neurons`,

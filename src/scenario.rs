@@ -3,8 +3,8 @@
 //! Unknown fields are errors (with the field's name and line), because a
 //! misspelt parameter that is silently ignored would make a run mean
 //! something other than what its file says. Relative paths are resolved
-//! against the scenario file's folder. See `scenarios/` for examples and the
-//! README for every field.
+//! against the scenario file's folder. See `scenarios/` for examples and
+//! `docs/usage.md` for every field.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
