@@ -16,7 +16,7 @@
 
 use std::sync::Arc;
 
-use affcore::mood_experiment::ExperimentNetworks;
+use affcore::experiments::mood::ExperimentNetworks;
 use affcore_components::affect::{AffectConfig, AffectPipeline};
 use affcore_components::affective_core::{
     CoreCondition, Plasticity, SocialConditioning, TimePerception,
@@ -31,7 +31,7 @@ use divan::Bencher;
 mod common;
 
 fn main() {
-    affcore::threads::init_threads(Some(1));
+    affcore::engine::threads::init_threads(Some(1));
     divan::main();
 }
 
@@ -84,7 +84,9 @@ fn affect_chunk(bencher: Bencher) {
 }
 
 fn warm_world(f: &Fixture) -> World {
-    use affcore::world::{run_chunk, session_world, spawn_robot, spawn_user, start_session};
+    use affcore::engine::world::{
+        run_chunk, session_world, spawn_robot, spawn_user, start_session,
+    };
     let mut world = session_world(f.networks.perception.clone(), 2);
     let user = spawn_user::<f32>(
         &mut world,
@@ -112,5 +114,5 @@ fn affect_chunk_ecs(bencher: Bencher) {
     let f = fixture();
     bencher
         .with_inputs(|| warm_world(f))
-        .bench_local_refs(|world| affcore::world::run_chunk(world).expect("a chunk"));
+        .bench_local_refs(|world| affcore::engine::world::run_chunk(world).expect("a chunk"));
 }

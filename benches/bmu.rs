@@ -80,6 +80,6 @@ fn search_batched_2_threads(bencher: Bencher, neurons: usize) {
         .build()
         .expect("a pool");
     bencher.counter(ItemsCount::new(q)).bench_local(|| {
-        pool.install(|| affcore::bmu::search_parallel(&index, &queries).expect("search"))
+        pool.install(|| affcore::backends::bmu::search_parallel(&index, &queries).expect("search"))
     });
 }

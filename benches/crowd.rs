@@ -17,8 +17,8 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use affcore::crowd::{CrowdSpec, Shard, build_crowd, play_crowd};
-use affcore::mood_experiment::ExperimentNetworks;
+use affcore::experiments::crowd::{CrowdSpec, Shard, build_crowd, play_crowd};
+use affcore::experiments::mood::ExperimentNetworks;
 use affcore_components::negotiation::PlainActor;
 use affcore_components::perception::FeatureSpace;
 use divan::Bencher;
@@ -62,7 +62,7 @@ unsafe impl GlobalAlloc for Counting {
 static ALLOCATOR: Counting = Counting;
 
 fn main() {
-    affcore::threads::init_threads(Some(2));
+    affcore::engine::threads::init_threads(Some(2));
     divan::main();
 }
 
@@ -77,12 +77,12 @@ fn fixture() -> &'static Fixture {
     FIXTURE.get_or_init(|| {
         let (networks, space) = common::trained_networks();
         // An untrained actor through the policy file, as a run loads one.
-        let device = affcore::negotiation::ddpg::learning_device();
-        let ddpg = affcore::negotiation::ddpg::Ddpg::new(Default::default());
+        let device = affcore::learning::ddpg::learning_device();
+        let ddpg = affcore::learning::ddpg::Ddpg::new(Default::default());
         let path =
             std::env::temp_dir().join(format!("affcore-bench-{}.safetensors", std::process::id()));
-        affcore::negotiation::policy_file::save(&ddpg.actor, 0.2, &path).expect("saves");
-        let actor = affcore::negotiation::policy_file::load(&path, &device)
+        affcore::learning::policy_file::save(&ddpg.actor, 0.2, &path).expect("saves");
+        let actor = affcore::learning::policy_file::load(&path, &device)
             .expect("loads")
             .plain;
         let _ = std::fs::remove_file(&path);

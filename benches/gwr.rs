@@ -34,7 +34,7 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(1);
-    affcore::threads::init_threads(Some(threads));
+    affcore::engine::threads::init_threads(Some(threads));
     divan::main();
 }
 
@@ -238,7 +238,7 @@ fn train_perception_size(bencher: Bencher) {
 fn train_perception_size_ecs(bencher: Bencher) {
     let data = std::sync::Arc::new(perception_size_data());
     bencher.bench_local(|| {
-        let job = affcore::training::TrainJob {
+        let job = affcore::engine::training::TrainJob {
             name: "perception".into(),
             params: PaperModel::PerceptionGwr.params(),
             label_dim: 0,
@@ -248,7 +248,7 @@ fn train_perception_size_ecs(bencher: Bencher) {
                 ..TrainConfig::default()
             },
         };
-        black_box(affcore::training::train_in_world(vec![job], |_, _| {}).expect("trains"))
+        black_box(affcore::engine::training::train_in_world(vec![job], |_, _| {}).expect("trains"))
     });
 }
 

@@ -10,9 +10,9 @@
 //! - `front_end`: the Mel spectrogram of 500 ms of 16 kHz audio and the mean
 //!   of 12 face frames, the work before the network.
 
-use affcore::mccnn::network::{AUDIO_VALUES, FACE_VALUES};
-use affcore::mccnn::train::untrained;
-use affcore::mccnn::{Architecture, Mccnn};
+use affcore::learning::mccnn::network::{AUDIO_VALUES, FACE_VALUES};
+use affcore::learning::mccnn::train::untrained;
+use affcore::learning::mccnn::{Architecture, Mccnn};
 use affcore_components::media::{CHUNK_SAMPLES, FACE_FRAMES, MelSpectrogram, mean_faces};
 use divan::Bencher;
 

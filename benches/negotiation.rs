@@ -7,8 +7,8 @@
 //!   learning from the first 500 transitions on (scale linearly for the
 //!   scenario's 3,000).
 
-use affcore::negotiation::ddpg::{Ddpg, DdpgConfig};
-use affcore::negotiation::pretrain::{PretrainSpec, pretrain};
+use affcore::experiments::pretrain::{PretrainSpec, pretrain};
+use affcore::learning::ddpg::{Ddpg, DdpgConfig};
 use affcore_components::negotiation::{PretrainEpisode, random_starts};
 use divan::Bencher;
 

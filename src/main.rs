@@ -11,10 +11,11 @@ use affcore::components::gwr::{
     BmuOrder, ContextRule, Distance, EdgeAging, IsolatedRemoval, ParamOverrides, Preset, Pruning,
     Seeding, TrainConfig,
 };
-use affcore::runner::{RunOptions, run};
-use affcore::scenario::{default_scenario, load_scenario};
-use affcore::training::{TrainJob, train_in_world};
-use affcore::{csv, netfile, progress, threads};
+use affcore::engine::runner::{RunOptions, run};
+use affcore::engine::scenario::{default_scenario, load_scenario};
+use affcore::engine::training::{TrainJob, train_in_world};
+use affcore::engine::{progress, threads};
+use affcore::io::{csv, netfile};
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use serde::de::DeserializeOwned;
@@ -59,12 +60,12 @@ enum Command {
         record: Option<PathBuf>,
         /// Play only part I of N of the crowd's sessions (0 <= I < N) and
         /// write its records for `affcore merge`.
-        #[arg(long, value_parser = affcore::crowd::Shard::parse, allow_hyphen_values = true)]
-        shard: Option<affcore::crowd::Shard>,
+        #[arg(long, value_parser = affcore::experiments::crowd::Shard::parse, allow_hyphen_values = true)]
+        shard: Option<affcore::experiments::crowd::Shard>,
         /// The batched BMU search's back-end for the large-scale GWR
         /// experiment (default: the scenario's, else auto).
         #[arg(long, value_enum)]
-        backend: Option<affcore::bmu::BackendChoice>,
+        backend: Option<affcore::backends::bmu::BackendChoice>,
     },
     /// Merge the shards of a crowd run into the results one run would give.
     Merge {
@@ -124,13 +125,13 @@ enum MccnnCommand {
         /// Which clips (the held-out test split by default; `all` for data
         /// the model was not trained on).
         #[arg(long, value_enum, default_value = "test")]
-        split: affcore::mccnn::Split,
+        split: affcore::learning::mccnn::Split,
         /// Which channels the network is given.
         #[arg(long, value_enum, default_value = "both")]
-        modalities: affcore::mccnn::Modalities,
+        modalities: affcore::learning::mccnn::Modalities,
         /// The burn backend.
         #[arg(long, value_enum, default_value = "cpu")]
-        backend: affcore::mccnn::train::Backend,
+        backend: affcore::learning::mccnn::train::Backend,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -149,10 +150,10 @@ enum MccnnCommand {
         out: PathBuf,
         /// Which clips.
         #[arg(long, value_enum, default_value = "all")]
-        split: affcore::mccnn::Split,
+        split: affcore::learning::mccnn::Split,
         /// The burn backend.
         #[arg(long, value_enum, default_value = "cpu")]
-        backend: affcore::mccnn::train::Backend,
+        backend: affcore::learning::mccnn::train::Backend,
     },
 }
 
@@ -189,14 +190,14 @@ struct MccnnTrainArgs {
     /// Split clips (held-out clips by actors seen in training) or actors
     /// (held-out people).
     #[arg(long, value_enum, default_value = "clip")]
-    split_by: affcore::mccnn::data::SplitBy,
+    split_by: affcore::learning::mccnn::data::SplitBy,
     /// Go on from OUT.checkpoint (same settings and data) instead of
     /// starting over.
     #[arg(long)]
     resume: bool,
     /// The burn backend.
     #[arg(long, value_enum, default_value = "cpu")]
-    backend: affcore::mccnn::train::Backend,
+    backend: affcore::learning::mccnn::train::Backend,
     /// Print the result as JSON.
     #[arg(long)]
     json: bool,
@@ -239,7 +240,7 @@ enum GwrCommand {
         repeats: usize,
         /// Time only this back-end.
         #[arg(long, value_enum)]
-        backend: Option<affcore::bmu::BackendChoice>,
+        backend: Option<affcore::backends::bmu::BackendChoice>,
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
@@ -519,16 +520,18 @@ fn main_result() -> Result<()> {
             say(format!("outputs in {}", dir.display()))?;
         }
         Command::Merge { out, shards } => {
-            let (crowd, scenario, seed, records) = affcore::crowd::read_shards(&shards)?;
-            let results = affcore::crowd::crowd_results(&crowd, &scenario, seed, &records);
-            affcore::crowd::write_outputs(&out, &results, &records)?;
+            let (crowd, scenario, seed, records) =
+                affcore::experiments::crowd::read_shards(&shards)?;
+            let results =
+                affcore::experiments::crowd::crowd_results(&crowd, &scenario, seed, &records);
+            affcore::experiments::crowd::write_outputs(&out, &results, &records)?;
             let report = format!(
                 "# {scenario}: merged from {} shards\n{}",
                 shards.len(),
-                affcore::crowd::report_section(&results)
+                affcore::experiments::crowd::report_section(&results)
             );
             let path = out.join("report.md");
-            affcore::output::write_atomic(&path, report.as_bytes())
+            affcore::io::output::write_atomic(&path, report.as_bytes())
                 .with_context(|| format!("{}: cannot write", path.display()))?;
             out!(
                 "merged {} sessions from {} shards into {}",
@@ -557,7 +560,7 @@ fn main_result() -> Result<()> {
             seconds,
         }) => {
             threads::init_threads(None);
-            let summary = affcore::media::write_synthetic(&out, clips, seed, actors, seconds)?;
+            let summary = affcore::io::media::write_synthetic(&out, clips, seed, actors, seconds)?;
             out!(
                 "wrote {} clips of {} s by {} actors; labels in {}",
                 summary.clips,
@@ -576,8 +579,9 @@ fn main_result() -> Result<()> {
             json,
         }) => {
             threads::init_threads(None);
-            let scores =
-                affcore::mccnn::train::evaluate_on(&model, &data, split, modalities, backend)?;
+            let scores = affcore::learning::mccnn::train::evaluate_on(
+                &model, &data, split, modalities, backend,
+            )?;
             if json {
                 out!("{}", serde_json::to_string_pretty(&scores)?);
             } else {
@@ -599,7 +603,9 @@ fn main_result() -> Result<()> {
             backend,
         }) => {
             threads::init_threads(None);
-            let rows = affcore::mccnn::train::write_features(&model, &data, split, &out, backend)?;
+            let rows = affcore::learning::mccnn::train::write_features(
+                &model, &data, split, &out, backend,
+            )?;
             out!(
                 "wrote {rows} feature rows to {} and {}",
                 out.join("features.csv").display(),
@@ -638,8 +644,8 @@ fn main_result() -> Result<()> {
                 if dim == 0 || queries == 0 || sizes.is_empty() {
                     bail!("--dim, --queries and --sizes need at least 1");
                 }
-                use affcore::bmu::BackendChoice as B;
-                let config = affcore::bmu_bench::BenchConfig {
+                use affcore::backends::bmu::BackendChoice as B;
+                let config = affcore::backends::bench::BenchConfig {
                     sizes,
                     dim,
                     queries,
@@ -647,11 +653,11 @@ fn main_result() -> Result<()> {
                     cpu: backend != Some(B::Wgpu),
                     gpu: backend != Some(B::Cpu),
                 };
-                let results = affcore::bmu_bench::bench(&config)?;
+                let results = affcore::backends::bench::bench(&config)?;
                 if json {
                     out!("{}", serde_json::to_string_pretty(&results)?);
                 } else {
-                    print!("{}", affcore::bmu_bench::table(&results));
+                    print!("{}", affcore::backends::bench::table(&results));
                 }
             }
             GwrCommand::Info { model } => {
@@ -672,11 +678,11 @@ fn main_result() -> Result<()> {
 }
 
 fn mccnn_train(args: &MccnnTrainArgs) -> Result<()> {
-    use affcore::mccnn::train::TrainProgress;
+    use affcore::learning::mccnn::train::TrainProgress;
     threads::init_threads(None);
     let pair = |v: &[usize]| [v[0], v[1]];
-    let config = affcore::mccnn::TrainConfig {
-        architecture: affcore::mccnn::Architecture {
+    let config = affcore::learning::mccnn::TrainConfig {
+        architecture: affcore::learning::mccnn::Architecture {
             face_filters: pair(&args.face_filters),
             audio_filters: pair(&args.audio_filters),
         },
@@ -690,10 +696,10 @@ fn mccnn_train(args: &MccnnTrainArgs) -> Result<()> {
     config.validate()?;
     let device = args.backend.device()?;
     let loading = std::time::Instant::now();
-    let data = affcore::mccnn::Dataset::load(&args.data)?;
+    let data = affcore::learning::mccnn::Dataset::load(&args.data)?;
     let load_seconds = loading.elapsed().as_secs_f64();
     let bar = progress::bar(!args.json && std::io::stderr().is_terminal(), "batches");
-    let trained = affcore::mccnn::train::train_on(
+    let trained = affcore::learning::mccnn::train::train_on(
         &data,
         &config,
         &args.out,

@@ -1,7 +1,7 @@
 //! The affective pipeline: each network's role, the ECS sessions against the
 //! World-free reference, and the mood-under-cores experiment.
 
-use affcore::mood_experiment::{MoodExperimentSpec, Sampling, clip_source, run_sessions};
+use affcore::experiments::mood::{MoodExperimentSpec, Sampling, clip_source, run_sessions};
 use affcore_components::affect::{AffectConfig, AffectPipeline, CoreClock};
 use affcore_components::affective_core::{
     AffectiveCore, AffectiveCores, CoreCondition, Plasticity, SocialConditioning, TimePerception,
@@ -369,7 +369,7 @@ fn the_sessions_in_the_world_match_the_world_free_pipeline() {
 }
 
 /// FNV-1a over the bits of every mood sample.
-fn hash_run(run: &affcore::mood_experiment::MoodRun) -> u64 {
+fn hash_run(run: &affcore::experiments::mood::MoodRun) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for s in &run.trajectory {
         for v in [
@@ -415,23 +415,23 @@ const GOLDEN_MOOD_HASH: u64 = 3_479_678_993_052_253_312;
 fn a_memory_outlives_the_session_and_the_clock_restarts() {
     init_pools();
     let (model, space) = small_perception();
-    let mut world = affcore::world::session_world(model, 2);
+    let mut world = affcore::engine::world::session_world(model, 2);
     let clip = &generate_clips(1, ArousalBand::Any, 16, 900, 2)[0];
     let mut source = SyntheticSource::new(space, clip.person, 3, 0.0);
     source.express(&clip.chunks);
-    let user = affcore::world::spawn_user::<f32>(
+    let user = affcore::engine::world::spawn_user::<f32>(
         &mut world,
         Box::new(source),
         PaperModel::AffectiveMemory.params(),
     )
     .expect("user");
     let memory = world.get::<AffectiveMemory>(user).expect("memory").network;
-    let robot = affcore::world::spawn_no_core_robot::<f32>(&mut world).expect("robot");
+    let robot = affcore::engine::world::spawn_no_core_robot::<f32>(&mut world).expect("robot");
     let mut sizes = Vec::new();
     for round in 0..2 {
-        let session = affcore::world::start_session(&mut world, robot, user);
+        let session = affcore::engine::world::start_session(&mut world, robot, user);
         for _ in 0..8 {
-            affcore::world::run_chunk(&mut world).expect("a chunk");
+            affcore::engine::world::run_chunk(&mut world).expect("a chunk");
         }
         assert_eq!(
             world.get::<InteractionClock>(session),
@@ -496,7 +496,7 @@ fn the_experiment_must_name_networks_that_fit_their_role() {
     let text = |section: &str| format!("name = \"x\"\n{nets}[mood-experiment]\n{section}");
     let refs = "patient = \"a\"\nimpatient = \"b\"\nexcitatory = \"c\"\ninhibitory = \"d\"\n";
     let plan = |t: String| {
-        affcore::scenario::parse_scenario(
+        affcore::engine::scenario::parse_scenario(
             &t,
             std::path::Path::new("s.toml"),
             std::path::Path::new("."),

@@ -116,7 +116,7 @@ fn the_parallel_search_gives_the_one_thread_results() {
             .build()
             .expect("a pool");
         let many = pool
-            .install(|| affcore::bmu::search_parallel(&index, &q))
+            .install(|| affcore::backends::bmu::search_parallel(&index, &q))
             .expect("search");
         assert_eq!(many, one, "{threads} threads");
     }
@@ -128,7 +128,7 @@ fn the_parallel_search_gives_the_one_thread_results() {
 /// only changed neurons between batches.
 #[test]
 fn batched_training_equals_sequential_training() {
-    use affcore::bmu::CpuSearch;
+    use affcore::backends::bmu::CpuSearch;
     use affcore_components::gwr::bulk::{BatchPlan, BulkError, train_batched};
     use affcore_components::gwr::{GwrParams, Preset, Samples, TrainConfig, train};
     let mut rng = ChaCha8Rng::seed_from_u64(21);

@@ -196,14 +196,14 @@ fn the_default_run_trains_the_declared_networks() {
     assert!(nets[0].get("prototype_arousal").is_none());
     for n in nets {
         let file = dir.join("out").join(n["file"].as_str().expect("file"));
-        affcore::netfile::load::<f32>(&file).expect("saved network loads");
+        affcore::io::netfile::load::<f32>(&file).expect("saved network loads");
     }
     // The Perception-GWR carries arousal-valence labels from its readout.
     let perception = &nets[0];
     assert!(perception["readout"]["ccc_arousal"].as_f64().expect("ccc") > 0.8);
     assert!(perception["readout"]["ccc_valence"].as_f64().expect("ccc") > 0.8);
     let net =
-        affcore::netfile::load::<f32>(&dir.join("out/perception-gwr.gwr.json")).expect("loads");
+        affcore::io::netfile::load::<f32>(&dir.join("out/perception-gwr.gwr.json")).expect("loads");
     assert_eq!(net.label_dim(), 2);
     assert!(
         net.labels().iter().all(|v| v.abs() < 1.5) && net.labels().iter().any(|v| v.abs() > 0.3)
@@ -464,8 +464,8 @@ fn pretraining_writes_the_policy_the_curve_and_the_figure() {
             .expect("figure")
             .starts_with(b"\x89PNG")
     );
-    let device = affcore::negotiation::ddpg::learning_device();
-    affcore::negotiation::policy_file::load(&out.join("policy.safetensors"), &device)
+    let device = affcore::learning::ddpg::learning_device();
+    affcore::learning::policy_file::load(&out.join("policy.safetensors"), &device)
         .expect("the policy loads");
     let report = std::fs::read_to_string(out.join("report.md")).expect("report");
     assert!(

@@ -14,7 +14,7 @@ pub fn data_path(name: &str) -> PathBuf {
 
 /// A data file shipped with the tests, parsed by the project's CSV reader.
 pub fn data(name: &str) -> Samples<f64> {
-    affcore::csv::read_csv(&data_path(name)).expect("test data parses")
+    affcore::io::csv::read_csv(&data_path(name)).expect("test data parses")
 }
 
 /// A fresh, empty folder under the system's temporary folder.
@@ -29,7 +29,7 @@ pub fn temp_dir(tag: &str) -> PathBuf {
 
 /// Makes sure the compute task pool exists (tests run without an App).
 pub fn init_pools() {
-    affcore::threads::init_threads(Some(2));
+    affcore::engine::threads::init_threads(Some(2));
 }
 
 /// The golden case of the `paper` preset on the blobs: h_T 0.2, a_T 0.95,
@@ -57,7 +57,7 @@ pub fn small_perception() -> (
     MODEL
         .get_or_init(|| {
             let space = Arc::new(FeatureSpace::new(11));
-            let model = affcore::training::synthetic_perception(&space, 8, 3000, 3)
+            let model = affcore::engine::training::synthetic_perception(&space, 8, 3000, 3)
                 .expect("trains and fits");
             (Arc::new(model), space)
         })
@@ -67,7 +67,7 @@ pub fn small_perception() -> (
 /// The four cores trained on true affect (see
 /// `ExperimentNetworks::with_cores_on_truth`) beside the small
 /// Perception-GWR.
-pub fn small_cores() -> affcore::mood_experiment::ExperimentNetworks<f32> {
-    affcore::mood_experiment::ExperimentNetworks::with_cores_on_truth(small_perception().0)
+pub fn small_cores() -> affcore::experiments::mood::ExperimentNetworks<f32> {
+    affcore::experiments::mood::ExperimentNetworks::with_cores_on_truth(small_perception().0)
         .expect("cores train")
 }

@@ -2,7 +2,7 @@
 //! count and however they are sharded, the plain actor that plays them,
 //! and the errors of shards that do not belong together.
 
-use affcore::crowd::Shard;
+use affcore::experiments::crowd::Shard;
 use affcore_components::negotiation::PlainActor;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
@@ -152,16 +152,16 @@ fn shard_arguments_are_checked() {
 
 #[test]
 fn the_plain_actor_acts_as_the_trained_network() {
-    use affcore::negotiation::ddpg::{Ddpg, DdpgConfig};
+    use affcore::learning::ddpg::{Ddpg, DdpgConfig};
     let dir = temp_dir("plain-actor");
-    let device = affcore::negotiation::ddpg::learning_device();
+    let device = affcore::learning::ddpg::learning_device();
     let ddpg = Ddpg::new(DdpgConfig {
         seed: 11,
         ..DdpgConfig::default()
     });
     let path = dir.join("p.safetensors");
-    affcore::negotiation::policy_file::save(&ddpg.actor, 0.2, &path).expect("saves");
-    let loaded = affcore::negotiation::policy_file::load(&path, &device).expect("loads");
+    affcore::learning::policy_file::save(&ddpg.actor, 0.2, &path).expect("saves");
+    let loaded = affcore::learning::policy_file::load(&path, &device).expect("loads");
     let plain: &PlainActor = &loaded.plain;
     assert_eq!(plain.max_step, 0.2);
     let mut rng = ChaCha8Rng::seed_from_u64(3);
@@ -196,7 +196,10 @@ fn drawn_actor(seed: u64) -> PlainActor {
     .expect("shapes")
 }
 
-fn small_crowd_spec(sessions: usize, introduction: usize) -> affcore::crowd::CrowdSpec {
+fn small_crowd_spec(
+    sessions: usize,
+    introduction: usize,
+) -> affcore::experiments::crowd::CrowdSpec {
     toml::from_str(&format!(
         "perception = \"p\"\npatient = \"a\"\nimpatient = \"b\"\nexcitatory = \"c\"\n\
          inhibitory = \"d\"\nsessions = {sessions}\nintroduction = {introduction}\n\
@@ -210,24 +213,24 @@ fn small_crowd_spec(sessions: usize, introduction: usize) -> affcore::crowd::Cro
 /// affect; after a rejection the participant's reaction for `watch`
 /// chunks, then the policy's update from the mood and the rejected offer).
 fn oracle_session(
-    spec: &affcore::crowd::CrowdSpec,
-    networks: &affcore::mood_experiment::ExperimentNetworks<f32>,
+    spec: &affcore::experiments::crowd::CrowdSpec,
+    networks: &affcore::experiments::mood::ExperimentNetworks<f32>,
     space: &std::sync::Arc<affcore_components::perception::FeatureSpace>,
     actor: &PlainActor,
     seed: u64,
     i: usize,
-) -> affcore::crowd::CrowdRecord {
+) -> affcore::experiments::crowd::CrowdRecord {
     use affcore_components::affect::{AffectConfig, AffectPipeline};
     use affcore_components::affective_core::Plasticity;
     use affcore_components::mood::mood_affect;
     use affcore_components::negotiation::{MAX_REJECTIONS, Outcome, Split, policy_state};
-    let core = affcore::crowd::condition(&spec.conditions[i % spec.conditions.len()])
+    let core = affcore::experiments::crowd::condition(&spec.conditions[i % spec.conditions.len()])
         .expect("a condition");
-    let affcore::crowd::CrowdParticipant {
+    let affcore::experiments::crowd::CrowdParticipant {
         mut participant,
         mut source,
         first: mut offer,
-    } = affcore::crowd::draw_participant(spec, space, seed, i);
+    } = affcore::experiments::crowd::draw_participant(spec, space, seed, i);
     let mut pipe = AffectPipeline::new(
         networks.perception.clone(),
         networks.cores(core, Plasticity::Frozen),
@@ -276,7 +279,7 @@ fn oracle_session(
             None => {}
         }
     }
-    affcore::crowd::CrowdRecord {
+    affcore::experiments::crowd::CrowdRecord {
         index: i,
         condition: core.name(),
         acceptance: participant.model.name().to_owned(),
@@ -298,7 +301,7 @@ fn a_crowd_session_is_the_world_free_pipeline_and_the_rules_of_the_game() {
     let actor = drawn_actor(5);
     for introduction in [0, 3] {
         let spec = small_crowd_spec(9, introduction);
-        let (records, timing) = affcore::crowd::run_crowd(
+        let (records, timing) = affcore::experiments::crowd::run_crowd(
             &spec,
             &networks,
             &space,
@@ -347,7 +350,7 @@ impl affcore_components::perception::PerceptionSource for BrokenSource {
 
 #[test]
 fn a_fault_in_a_crowd_stops_it_or_skips_its_session() {
-    use affcore::crowd::{FaultHandling, build_crowd, crowd_results, play_crowd};
+    use affcore::experiments::crowd::{FaultHandling, build_crowd, crowd_results, play_crowd};
     use affcore_components::perception::SyntheticSource;
     use affcore_components::session::Stimulus;
     crate::common::init_pools();
@@ -360,7 +363,10 @@ fn a_fault_in_a_crowd_stops_it_or_skips_its_session() {
             .expect("builds");
         // Session 4's participant shows a broken feature in its second
         // chunk (of its introduction).
-        let mut seats = world.query::<(bevy_ecs::prelude::Entity, &affcore::crowd::CrowdSeat)>();
+        let mut seats = world.query::<(
+            bevy_ecs::prelude::Entity,
+            &affcore::experiments::crowd::CrowdSeat,
+        )>();
         let user = seats
             .iter(&world)
             .find(|(_, s)| s.index == 4)
@@ -394,7 +400,7 @@ fn a_fault_in_a_crowd_stops_it_or_skips_its_session() {
                 assert_eq!(results.skipped.len(), 1);
                 assert_eq!(results.skipped[0].index, 4);
                 assert_eq!(results.sessions, 5);
-                let report = affcore::crowd::report_section(&results);
+                let report = affcore::experiments::crowd::report_section(&results);
                 assert!(report.contains("1 sessions were skipped"), "{report}");
             }
         }

@@ -5,7 +5,7 @@
 use std::collections::BTreeSet;
 use std::sync::Arc;
 
-use affcore::training::{TrainJob, train_in_world};
+use affcore::engine::training::{TrainJob, train_in_world};
 use affcore_components::ecs::{GwrNetwork, GwrStep, NeuronOf, NeuronSlot, Neurons, SampleQueue};
 use affcore_components::fault::{Fault, FaultError, FaultSite};
 use affcore_components::gwr::{GwrError, GwrParams, PaperModel, Samples, TrainConfig, train};

@@ -2,7 +2,8 @@
 
 use std::path::Path;
 
-use affcore::{csv, netfile, scenario};
+use affcore::engine::scenario;
+use affcore::io::{csv, netfile};
 use affcore_components::gwr::{GwrParams, Network, TrainConfig, train};
 
 use crate::common::{data, temp_dir};
@@ -301,8 +302,8 @@ fn sizes_the_machine_cannot_hold_are_refused_before_anything_runs() {
         let err = scenario_error(&text.replace(from, to));
         assert!(err.contains(expected), "{to}: {err}");
     }
-    assert_eq!(affcore::resources::bytes_text(512), "512 B");
-    assert_eq!(affcore::resources::bytes_text(3 << 29), "1.5 GiB");
+    assert_eq!(affcore::engine::resources::bytes_text(512), "512 B");
+    assert_eq!(affcore::engine::resources::bytes_text(3 << 29), "1.5 GiB");
 }
 
 #[test]
@@ -344,8 +345,11 @@ fn output_paths_stay_inside_the_output_folder() {
     }
     // Standard output stays a sink.
     let ok = text.replace("sink = \"nico-commands.jsonl\"", "sink = \"-\"");
-    let loaded =
-        affcore::scenario::parse_scenario(&ok, Path::new("s.toml"), &crate::common::data_path(""))
-            .expect("parses");
+    let loaded = affcore::engine::scenario::parse_scenario(
+        &ok,
+        Path::new("s.toml"),
+        &crate::common::data_path(""),
+    )
+    .expect("parses");
     loaded.plan(None).expect("plans");
 }

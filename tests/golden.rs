@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use affcore::training::{TrainJob, train_in_world};
+use affcore::engine::training::{TrainJob, train_in_world};
 use affcore_components::gwr::{
     GwrParams, PaperModel, Preset, TrainConfig, quantization_error, train,
 };

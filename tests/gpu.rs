@@ -12,8 +12,8 @@
 
 use std::sync::Arc;
 
-use affcore::bmu::GpuSearch;
-use affcore::gpu::{Gpu, GpuIndex, RaggedIndex};
+use affcore::backends::bmu::GpuSearch;
+use affcore::backends::gpu::{Gpu, GpuIndex, RaggedIndex};
 use affcore_components::gwr::batch::Layout;
 use affcore_components::gwr::bulk::{BatchPlan, train_batched};
 use affcore_components::gwr::kernel::winners;

@@ -5,10 +5,10 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use affcore::mccnn::data::{Dataset, SplitBy, read_clips, split};
-use affcore::mccnn::file::{load_checkpoint, load_model, parse_model, save_model};
-use affcore::mccnn::train::{Modalities, checkpoint_path, evaluate, train, untrained};
-use affcore::mccnn::{Architecture, Mccnn, Split, TrainConfig};
+use affcore::learning::mccnn::data::{Dataset, SplitBy, read_clips, split};
+use affcore::learning::mccnn::file::{load_checkpoint, load_model, parse_model, save_model};
+use affcore::learning::mccnn::train::{Modalities, checkpoint_path, evaluate, train, untrained};
+use affcore::learning::mccnn::{Architecture, Mccnn, Split, TrainConfig};
 
 use crate::cli::{affcore, ok};
 use crate::common::temp_dir;
@@ -18,7 +18,7 @@ fn clips() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
         let dir = temp_dir("mccnn-data");
-        affcore::media::write_synthetic(&dir, 80, 3, 4, 1.0).expect("writes clips");
+        affcore::io::media::write_synthetic(&dir, 80, 3, 4, 1.0).expect("writes clips");
         dir
     })
 }
@@ -205,8 +205,8 @@ fn broken_model_files_are_named() {
     );
     assert!(e.contains("kind") && e.contains("checkpoint"), "{e}");
     let policy = dir.join("policy.safetensors");
-    let actor = affcore::negotiation::ddpg::Ddpg::new(Default::default()).actor;
-    affcore::negotiation::policy_file::save(&actor, 0.1, &policy).expect("saves");
+    let actor = affcore::learning::ddpg::Ddpg::new(Default::default()).actor;
+    affcore::learning::policy_file::save(&actor, 0.1, &policy).expect("saves");
     let e = format!("{}", load_model(&policy).expect_err("refused"));
     assert!(
         e.contains("affcore-mccnn") && e.contains("not an MCCNN"),
@@ -252,7 +252,7 @@ fn eval_and_features_from_the_command_line() {
         ],
         &dir,
     ));
-    let features = affcore::csv::read_csv(&dir.join("f/features.csv")).expect("features");
+    let features = affcore::io::csv::read_csv(&dir.join("f/features.csv")).expect("features");
     assert_eq!(features.dim(), 200);
     assert_eq!(features.len(), dataset().chunks.len());
     let rows = std::fs::read_to_string(dir.join("f/chunks.csv")).expect("chunks");
@@ -287,7 +287,7 @@ fn eval_and_features_from_the_command_line() {
     }
     // Other data than the model's: the held-out split is unknown.
     let other = temp_dir("mccnn-other");
-    affcore::media::write_synthetic(&other, 5, 9, 2, 1.0).expect("writes");
+    affcore::io::media::write_synthetic(&other, 5, 9, 2, 1.0).expect("writes");
     let out = affcore(
         &[
             "mccnn",
@@ -470,7 +470,7 @@ fn media_scenario_mistakes_are_named() {
         std::fs::write(&path, text).expect("writes");
         let e = format!(
             "{:#}",
-            affcore::scenario::load_scenario(&path)
+            affcore::engine::scenario::load_scenario(&path)
                 .and_then(|l| l.plan(None))
                 .expect_err("refused")
         );

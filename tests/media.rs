@@ -157,14 +157,17 @@ fn wav_files_of_any_rate_depth_and_channels_become_16_khz_mono() {
             }
         }
         w.finalize().expect("finalize");
-        let x = affcore::media::read_wav(&path).expect("reads");
+        let x = affcore::io::media::read_wav(&path).expect("reads");
         assert_eq!(x.len(), 16_000, "{}", path.display());
         let worst = error_from_tone(&x);
         assert!(worst < 0.006, "{}: {worst}", path.display());
     }
     let bad = dir.join("broken.wav");
     std::fs::write(&bad, b"RIFF\x10\x00\x00\x00WAVEjunk").expect("writes");
-    let err = format!("{:#}", affcore::media::read_wav(&bad).expect_err("refused"));
+    let err = format!(
+        "{:#}",
+        affcore::io::media::read_wav(&bad).expect_err("refused")
+    );
     assert!(err.contains("broken.wav"), "{err}");
     // A float WAV holding NaN is refused, naming the sample and channel.
     let nan = dir.join("nan.wav");
@@ -179,7 +182,10 @@ fn wav_files_of_any_rate_depth_and_channels_become_16_khz_mono() {
         w.write_sample(v).expect("sample");
     }
     w.finalize().expect("finishes");
-    let err = format!("{:#}", affcore::media::read_wav(&nan).expect_err("refused"));
+    let err = format!(
+        "{:#}",
+        affcore::io::media::read_wav(&nan).expect_err("refused")
+    );
     assert!(
         err.contains("nan.wav") && err.contains("sample 3 (channel 1) is NaN"),
         "{err}"
@@ -196,20 +202,20 @@ fn a_folder_of_frames_becomes_mean_faces() {
             .expect("saves");
     }
     std::fs::write(dir.join("notes.txt"), "not a frame").expect("writes");
-    let faces = affcore::media::read_mean_faces(&dir).expect("reads");
+    let faces = affcore::io::media::read_mean_faces(&dir).expect("reads");
     assert_eq!(faces.len(), 2);
     assert!(faces[0].iter().all(|&v| (v - 40.0 / 255.0).abs() < 1e-5));
     assert!(faces[1].iter().all(|&v| (v - 200.0 / 255.0).abs() < 1e-5));
     std::fs::write(dir.join("frame-999.png"), b"\x89PNG broken").expect("writes");
     let err = format!(
         "{:#}",
-        affcore::media::read_mean_faces(&dir).expect_err("refused")
+        affcore::io::media::read_mean_faces(&dir).expect_err("refused")
     );
     assert!(err.contains("frame-999.png"), "{err}");
     let empty = crate::common::temp_dir("media-empty");
     let err = format!(
         "{:#}",
-        affcore::media::read_mean_faces(&empty).expect_err("refused")
+        affcore::io::media::read_mean_faces(&empty).expect_err("refused")
     );
     assert!(err.contains("no PNG or JPEG"), "{err}");
 }
@@ -239,10 +245,10 @@ fn generated_clips_carry_their_labels() {
     for line in labels.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
         assert_eq!(f.len(), 6, "{line}");
-        let audio = affcore::media::read_wav(&dir.join("a").join(f[4])).expect("audio");
+        let audio = affcore::io::media::read_wav(&dir.join("a").join(f[4])).expect("audio");
         let chunks = mel.chunks(&audio);
         assert_eq!(chunks.len(), 4, "2 s are four 500 ms chunks");
-        let faces = affcore::media::read_mean_faces(&dir.join("a").join(f[5])).expect("faces");
+        let faces = affcore::io::media::read_mean_faces(&dir.join("a").join(f[5])).expect("faces");
         assert_eq!(faces.len(), 4, "50 frames are four mean faces of 12");
         arousal.push(f[2].parse::<f64>().expect("arousal"));
         valence.push(f[3].parse::<f64>().expect("valence"));
@@ -313,7 +319,7 @@ fn a_ravdess_style_folder_is_read_with_its_labels() {
     }
     std::fs::write(actor.join("README.txt"), "not a clip").expect("writes");
     std::fs::write(actor.join("notes-01.wav"), "not a clip name").expect("writes");
-    let clips = affcore::media::ravdess_clips(&dir).expect("reads");
+    let clips = affcore::io::media::ravdess_clips(&dir).expect("reads");
     assert_eq!(clips.len(), 3, "{clips:?}");
     let happy = clips
         .iter()
@@ -342,7 +348,7 @@ fn a_ravdess_style_folder_is_read_with_its_labels() {
     std::fs::write(actor.join("03-01-09-01-01-01-01.wav"), "").expect("writes");
     let err = format!(
         "{:#}",
-        affcore::media::ravdess_clips(&dir).expect_err("refused")
+        affcore::io::media::ravdess_clips(&dir).expect_err("refused")
     );
     assert!(
         err.contains("03-01-09-01-01-01-01.wav") && err.contains("emotion") && err.contains("09"),

@@ -1,12 +1,12 @@
 //! The Ultimatum Game, the offline environment, the DDPG policy and its
 //! file.
 
-use affcore::negotiation::ddpg::learning_device;
-use affcore::negotiation::ddpg::{Ddpg, DdpgConfig, OutputInit};
-use affcore::negotiation::policy_file;
-use affcore::negotiation::pretrain::{
+use affcore::experiments::pretrain::{
     PretrainSpec, Pretrained, assess, compare, evaluate, pretrain, sensitivity,
 };
+use affcore::learning::ddpg::learning_device;
+use affcore::learning::ddpg::{Ddpg, DdpgConfig, OutputInit};
+use affcore::learning::policy_file;
 use affcore_components::negotiation::{
     DecayTarget, MAX_REJECTIONS, OfferRule, Outcome, PretrainEnvConfig, PretrainEpisode,
     RewardConfig, Split, cosine_distance, fixed_increment_action, paper_acceptance, random_starts,
@@ -313,7 +313,7 @@ fn pretraining_is_deterministic_and_the_policy_file_round_trips() {
     let loaded = policy_file::load(&path, &device).expect("loads");
     assert_eq!(loaded.max_step, spec.env.max_step);
     for p in probes {
-        let x = affcore::negotiation::ddpg::act(&loaded.actor, p, &device);
+        let x = affcore::learning::ddpg::act(&loaded.actor, p, &device);
         assert_eq!(x.to_bits(), a.ddpg.act(p).to_bits());
     }
     // Broken files are clear errors naming the file and what is wrong.
@@ -381,7 +381,7 @@ impl affcore_systems::negotiation::NegotiationPolicy for Fixed {
 }
 
 type Played = (
-    affcore::negotiation::sessions::SessionFigures,
+    affcore::learning::sessions::SessionFigures,
     Vec<affcore_components::negotiation::Transition>,
 );
 
@@ -394,7 +394,7 @@ fn play_with(
     n: usize,
     participants: Option<affcore_components::respondents::AcceptanceModel>,
 ) -> Played {
-    use affcore::negotiation::sessions::{SessionSettings, run_negotiations};
+    use affcore::learning::sessions::{SessionSettings, run_negotiations};
     let (model, space) = crate::common::small_perception();
     let taught = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
     let policy = Fixed {
@@ -457,7 +457,7 @@ fn sessions_in_the_world_follow_the_rules_with_a_mock_policy() {
 
 #[test]
 fn a_learning_policy_keeps_learning_in_sessions() {
-    use affcore::negotiation::sessions::{LoadedPolicy, SessionSettings, run_negotiations};
+    use affcore::learning::sessions::{LoadedPolicy, SessionSettings, run_negotiations};
     crate::common::init_pools();
     let spec = small_spec(60);
     let starts = random_starts(20, 5);
@@ -520,7 +520,7 @@ fn a_learning_policy_keeps_learning_in_sessions() {
 
 #[test]
 fn the_robots_own_mood_follows_the_respondent_compressed() {
-    use affcore::negotiation::pretrain::RobotMoodMaker;
+    use affcore::experiments::pretrain::RobotMoodMaker;
     use affcore_components::negotiation::{EpisodeMoodMaker, EpisodeMoodSource};
     let (model, space) = crate::common::small_perception();
     let env = PretrainEnvConfig {
@@ -595,7 +595,7 @@ fn non_finite_or_out_of_range_settings_are_refused_with_their_field() {
 
 #[test]
 fn on_the_robots_own_mood_a_patient_discount_raises_more_the_less_pleased() {
-    use affcore::negotiation::pretrain::RobotMoodMaker;
+    use affcore::experiments::pretrain::RobotMoodMaker;
     use affcore_components::negotiation::EpisodeMoodSource;
     // Pre-trained on the moods the robot's pipeline makes (as in sessions)
     // with Lillicrap et al.'s discount: the less pleased its mood, the more

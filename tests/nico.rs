@@ -1,7 +1,7 @@
 //! NICO output: joint limits that no command leaves, the mood-to-face
 //! mapping, the configuration file's errors, and the JSON-lines sink.
 
-use affcore::nico::{DEFAULT_LIMITS, parse_limits};
+use affcore::io::nico::{DEFAULT_LIMITS, parse_limits};
 use affcore_components::nico::{
     Cue, Face, FacePreset, Gestures, JointLimits, NicoCommand, NicoConfig, commands_for,
     face_for_mood, face_image, line,

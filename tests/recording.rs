@@ -3,7 +3,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use affcore::recording::{Recorder, RunInfo, base64};
+use affcore::io::recording::{Recorder, RunInfo, base64};
 use serde_json::json;
 
 use crate::cli::{affcore, ok};

@@ -203,7 +203,7 @@ fn a_bad_variant_is_refused_with_its_name_and_field() {
 
 #[test]
 fn a_path_sets_one_field_of_a_section() {
-    use affcore::sensitivity::set_path;
+    use affcore::experiments::sensitivity::set_path;
     let mut t: toml::Table = toml::from_str("[pretrain]\nepisodes = 3\n").expect("parses");
     set_path(&mut t, "pretrain.ddpg.gamma", toml::Value::Float(0.99)).expect("sets");
     assert_eq!(t["pretrain"]["ddpg"]["gamma"].as_float(), Some(0.99));

@@ -1,8 +1,10 @@
 //! The user study with simulated participants: its figures, its files and
 //! its determinism.
 
-use affcore::study::report::{Estimate, chain_of, paper_implied_g_interactions, results_of};
-use affcore::study::{
+use affcore::experiments::study::report::{
+    Estimate, chain_of, paper_implied_g_interactions, results_of,
+};
+use affcore::experiments::study::{
     Group, NegotiationRecord, ParticipantRecord, StudyCondition, StudyRun, StudySpec,
 };
 use affcore_components::negotiation::Outcome;
@@ -429,7 +431,7 @@ fn study_world(
     source: Box<dyn affcore_components::perception::PerceptionSource>,
     policy: Box<dyn affcore_systems::negotiation::NegotiationPolicy>,
 ) -> (bevy_ecs::world::World, bevy_ecs::entity::Entity) {
-    use affcore::world::{session_world, spawn_participant, start_negotiation};
+    use affcore::engine::world::{session_world, spawn_participant, start_negotiation};
     use affcore_components::negotiation::{RewardConfig, Split};
     use affcore_components::session::{Respondent, SessionName};
     crate::common::init_pools();
@@ -449,7 +451,7 @@ fn study_world(
         )),
     )
     .expect("user");
-    let robot = affcore::world::spawn_no_core_robot::<f32>(&mut world).expect("robot");
+    let robot = affcore::engine::world::spawn_no_core_robot::<f32>(&mut world).expect("robot");
     let session = start_negotiation(&mut world, robot, user, Split::offering(0.3), 2);
     world
         .entity_mut(session)
@@ -466,7 +468,7 @@ fn calm_source() -> affcore_components::perception::SyntheticSource {
 
 #[test]
 fn a_nan_in_a_study_session_stops_the_run_naming_session_network_and_chunk() {
-    use affcore::world::run_chunk;
+    use affcore::engine::world::run_chunk;
     use affcore_components::ecs::SampleQueue;
     use affcore_components::session::AffectiveMemory;
     // A feature with a NaN, in the third chunk.
@@ -522,7 +524,7 @@ fn a_world_without_the_session_schedule_is_an_error_not_a_panic() {
     let mut world = bevy_ecs::world::World::new();
     let e = format!(
         "{:#}",
-        affcore::world::run_chunk(&mut world).expect_err("no schedule")
+        affcore::engine::world::run_chunk(&mut world).expect_err("no schedule")
     );
     assert!(e.contains("SessionSchedule"), "{e}");
     assert!(e.contains("session_world"), "{e}");

@@ -4,14 +4,14 @@
 
 use std::sync::Arc;
 
-use affcore::mood_experiment::ExperimentNetworks;
+use affcore::experiments::mood::ExperimentNetworks;
 use affcore_components::perception::FeatureSpace;
 
 /// The feature space (seed 2020) and the networks trained in it.
 pub fn trained_networks() -> (ExperimentNetworks<f32>, Arc<FeatureSpace>) {
     let space = Arc::new(FeatureSpace::new(2020));
-    let model =
-        affcore::training::synthetic_perception(&space, 24, 20_000, 10).expect("trains and fits");
+    let model = affcore::engine::training::synthetic_perception(&space, 24, 20_000, 10)
+        .expect("trains and fits");
     eprintln!("Perception-GWR: {} neurons", model.network.len());
     let networks = ExperimentNetworks::with_cores_on_truth(Arc::new(model)).expect("cores train");
     (networks, space)

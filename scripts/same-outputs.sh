@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Runs every scenario of scenarios/ and tests/data/ with two affcore binaries
+# and compares their output folders file by file (byte for byte, and the
+# list of files). A refactoring that changes no behaviour passes it.
+#
+#   scripts/same-outputs.sh BEFORE_BIN AFTER_BIN [SCENARIO.toml...]
+#
+# Without scenarios it runs all of them (about 10 minutes on 2 cores, release
+# builds). Exit status 0 when every folder is the same, 1 otherwise.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if [ $# -lt 2 ]; then
+  echo "usage: $0 BEFORE_BIN AFTER_BIN [SCENARIO.toml...]" >&2
+  exit 2
+fi
+before="$(realpath "$1")"
+after="$(realpath "$2")"
+shift 2
+if [ $# -gt 0 ]; then
+  scenarios=("$@")
+else
+  scenarios=(scenarios/*.toml tests/data/*.toml)
+fi
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+status=0
+for scenario in "${scenarios[@]}"; do
+  name="$(basename "$scenario" .toml)"
+  for side in before after; do
+    bin="$before"
+    [ "$side" = after ] && bin="$after"
+    dir="$work/$side/$name"
+    if ! "$bin" run "$scenario" --out "$dir" >"$work/$side-$name.log" 2>&1; then
+      echo "$scenario: the $side binary failed:" >&2
+      tail -5 "$work/$side-$name.log" >&2
+      status=1
+      continue 2
+    fi
+  done
+  if diff -r "$work/before/$name" "$work/after/$name" >"$work/$name.diff"; then
+    echo "same  $scenario ($(find "$work/after/$name" -type f | wc -l) files)"
+  else
+    echo "DIFF  $scenario"
+    head -20 "$work/$name.diff"
+    status=1
+  fi
+done
+exit "$status"

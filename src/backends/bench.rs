@@ -1,0 +1,259 @@
+//! `affcore gwr bench-bmu`: the batched BMU search on every back-end
+//! across network sizes, where the GPU overtakes the CPU, and what share
+//! of the device's memory bandwidth the GPU search reaches.
+//!
+//! Bandwidth: one batch must at least read every prepared weight once and
+//! the queries, and write the results, so its floor is those bytes at the
+//! device's own copy bandwidth (measured with a device-to-device copy). The
+//! achieved bandwidth is the same bytes over the search's time; their ratio
+//! is the share of the floor reached.
+
+use std::fmt::Write as _;
+use std::time::Instant;
+
+use affcore_components::gwr::Distance;
+use affcore_components::gwr::batch::BatchIndex;
+use affcore_components::synth::derive_seed;
+use anyhow::Result;
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+use serde::Serialize;
+
+use crate::backends::bmu::search_parallel;
+
+/// What to measure.
+#[derive(Clone, Debug)]
+pub struct BenchConfig {
+    /// Network sizes (neurons), ascending.
+    pub sizes: Vec<usize>,
+    /// Values per neuron and query.
+    pub dim: usize,
+    /// Queries per batch.
+    pub queries: usize,
+    /// Timed repetitions per size (the best is kept).
+    pub repeats: usize,
+    /// Whether to time the CPU back-end too.
+    pub cpu: bool,
+    /// Whether to time the GPU back-end.
+    pub gpu: bool,
+}
+
+/// One size's timings.
+#[derive(Clone, Debug, Serialize)]
+pub struct SizeResult {
+    /// Neurons.
+    pub neurons: usize,
+    /// Multiply-adds of one batch (queries x neurons x dim).
+    pub work: f64,
+    /// CPU seconds per batch (best of the repeats).
+    pub cpu_seconds: Option<f64>,
+    /// CPU GFLOP/s (2 x dim per query-neuron pair).
+    pub cpu_gflops: Option<f64>,
+    /// GPU seconds per batch, upload of the queries and read-back included.
+    pub gpu_seconds: Option<f64>,
+    /// GPU GFLOP/s.
+    pub gpu_gflops: Option<f64>,
+    /// Bytes one batch must move at least (weights, queries, results).
+    pub floor_bytes: f64,
+    /// Those bytes over the GPU's time, bytes per second.
+    pub gpu_bandwidth: Option<f64>,
+    /// `gpu_bandwidth` over the device's copy bandwidth.
+    pub share_of_copy_bandwidth: Option<f64>,
+}
+
+/// The whole benchmark.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchResults {
+    /// The CPU and its threads.
+    pub cpu: String,
+    /// The GPU adapter, if one was found.
+    pub adapter: Option<String>,
+    /// Whether that adapter is a CPU driver (lavapipe and the like).
+    pub adapter_is_cpu_driver: bool,
+    /// Why there is no GPU figure, if there is none.
+    pub gpu_missing: Option<String>,
+    /// Device-to-device copy bandwidth, bytes per second.
+    pub copy_bandwidth: Option<f64>,
+    /// Values per vector.
+    pub dim: usize,
+    /// Queries per batch.
+    pub queries: usize,
+    /// One entry per network size.
+    pub sizes: Vec<SizeResult>,
+    /// The smallest measured size at which the GPU was faster.
+    pub crossover_neurons: Option<usize>,
+}
+
+fn random(n: usize, rng: &mut ChaCha8Rng) -> Vec<f32> {
+    (0..n)
+        .map(|_| (2.0 * affcore_components::perception::unit(rng) - 1.0) as f32)
+        .collect()
+}
+
+fn best(repeats: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
+    f()?; // warm-up: first touch, pipeline and cache set-up
+    let mut best = f64::INFINITY;
+    for _ in 0..repeats.max(1) {
+        let t = Instant::now();
+        f()?;
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    Ok(best)
+}
+
+/// Runs the benchmark.
+pub fn bench(config: &BenchConfig) -> Result<BenchResults> {
+    let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(1, "bench-bmu"));
+    let dim = config.dim;
+    let largest = config.sizes.iter().copied().max().unwrap_or(2).max(2);
+    let weights = random(largest * dim, &mut rng);
+    let queries = random(config.queries * dim, &mut rng);
+    #[cfg(feature = "wgpu")]
+    let (gpu, gpu_missing) = if config.gpu {
+        match crate::backends::gpu::Gpu::open() {
+            Ok(g) => (Some(std::sync::Arc::new(g)), None),
+            Err(e) => (None, Some(e.to_string())),
+        }
+    } else {
+        (None, Some("not asked for".to_owned()))
+    };
+    #[cfg(not(feature = "wgpu"))]
+    let gpu_missing = Some("this build has no GPU back-end (the `wgpu` feature is off)".to_owned());
+    #[cfg(feature = "wgpu")]
+    let copy_bandwidth = match &gpu {
+        Some(g) => Some(g.copy_bandwidth((largest * dim * 4) as u64, config.repeats.max(3))?),
+        None => None,
+    };
+    #[cfg(not(feature = "wgpu"))]
+    let copy_bandwidth: Option<f64> = None;
+    let mut sizes = Vec::new();
+    for &n in &config.sizes {
+        let n = n.max(2);
+        let w = &weights[..n * dim];
+        let work = config.queries as f64 * n as f64 * dim as f64;
+        let flops = |s: f64| 2.0 * work / s / 1e9;
+        let floor_bytes = (n * dim * 4 + config.queries * dim * 4 + config.queries * 16) as f64;
+        let cpu_seconds = if config.cpu {
+            let index = BatchIndex::new(w, dim, &[1.0], Distance::WeightedSumNorm)?;
+            Some(best(config.repeats, || {
+                search_parallel(&index, &queries)?;
+                Ok(())
+            })?)
+        } else {
+            None
+        };
+        #[cfg(feature = "wgpu")]
+        let gpu_seconds = match &gpu {
+            Some(g) => {
+                let layout = affcore_components::gwr::batch::Layout::new(
+                    dim,
+                    &[1.0],
+                    Distance::WeightedSumNorm,
+                )?;
+                let mut index =
+                    crate::backends::gpu::GpuIndex::new(std::sync::Arc::clone(g), layout, w, n)?;
+                Some(best(config.repeats, || {
+                    index.search_prepared(&queries)?;
+                    Ok(())
+                })?)
+            }
+            None => None,
+        };
+        #[cfg(not(feature = "wgpu"))]
+        let gpu_seconds: Option<f64> = None;
+        let gpu_bandwidth = gpu_seconds.map(|s| floor_bytes / s);
+        sizes.push(SizeResult {
+            neurons: n,
+            work,
+            cpu_seconds,
+            cpu_gflops: cpu_seconds.map(flops),
+            gpu_seconds,
+            gpu_gflops: gpu_seconds.map(flops),
+            floor_bytes,
+            gpu_bandwidth,
+            share_of_copy_bandwidth: gpu_bandwidth.zip(copy_bandwidth).map(|(a, c)| a / c),
+        });
+    }
+    let crossover_neurons = sizes
+        .iter()
+        .find(|s| matches!((s.cpu_seconds, s.gpu_seconds), (Some(c), Some(g)) if g < c))
+        .map(|s| s.neurons);
+    #[cfg(feature = "wgpu")]
+    let (adapter, adapter_is_cpu_driver) = match &gpu {
+        Some(g) => (Some(g.adapter()), g.is_cpu_driver()),
+        None => (None, false),
+    };
+    #[cfg(not(feature = "wgpu"))]
+    let (adapter, adapter_is_cpu_driver) = (None, false);
+    Ok(BenchResults {
+        cpu: crate::experiments::large_gwr::cpu_name(),
+        adapter,
+        adapter_is_cpu_driver,
+        gpu_missing,
+        copy_bandwidth,
+        dim,
+        queries: config.queries,
+        sizes,
+        crossover_neurons,
+    })
+}
+
+/// The results as a table.
+pub fn table(r: &BenchResults) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "CPU: {}", r.cpu);
+    match (&r.adapter, &r.gpu_missing) {
+        (Some(a), _) => {
+            let _ = writeln!(
+                s,
+                "GPU: {a}{}",
+                if r.adapter_is_cpu_driver {
+                    " -- a CPU driver: its figures are not a GPU's"
+                } else {
+                    ""
+                }
+            );
+        }
+        (None, Some(why)) => {
+            let _ = writeln!(s, "GPU: none ({why})");
+        }
+        (None, None) => {}
+    }
+    if let Some(c) = r.copy_bandwidth {
+        let _ = writeln!(s, "device copy bandwidth: {:.1} GB/s", c / 1e9);
+    }
+    let _ = writeln!(s, "{} queries of {} values a batch", r.queries, r.dim);
+    let _ = writeln!(
+        s,
+        "{:>9} {:>11} {:>9} {:>11} {:>9} {:>10} {:>9}",
+        "neurons", "cpu ms", "GFLOP/s", "gpu ms", "GFLOP/s", "GB/s", "of copy"
+    );
+    let ms = |v: Option<f64>| v.map_or("-".to_owned(), |x| format!("{:.2}", 1e3 * x));
+    let num =
+        |v: Option<f64>, scale: f64| v.map_or("-".to_owned(), |x| format!("{:.1}", x / scale));
+    for z in &r.sizes {
+        let _ = writeln!(
+            s,
+            "{:>9} {:>11} {:>9} {:>11} {:>9} {:>10} {:>9}",
+            z.neurons,
+            ms(z.cpu_seconds),
+            num(z.cpu_gflops, 1.0),
+            ms(z.gpu_seconds),
+            num(z.gpu_gflops, 1.0),
+            z.gpu_bandwidth
+                .map_or("-".to_owned(), |x| format!("{:.2}", x / 1e9)),
+            z.share_of_copy_bandwidth
+                .map_or("-".to_owned(), |x| format!("{:.1} %", 100.0 * x)),
+        );
+    }
+    match (r.crossover_neurons, r.adapter.is_some()) {
+        (Some(n), _) => {
+            let _ = writeln!(s, "crossover: the GPU is faster from {n} neurons");
+        }
+        (None, true) => {
+            let _ = writeln!(s, "crossover: the GPU was slower at every size measured");
+        }
+        (None, false) => {}
+    }
+    s
+}

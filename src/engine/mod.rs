@@ -1,0 +1,19 @@
+//! The engine: scenario files, the World and its schedules, training
+//! networks in it, and the runner that plays a scenario's experiments.
+//!
+//! - [`scenario`]: the TOML file, checked and planned before anything runs.
+//! - [`world`]: the session World (users, robots, sessions, offers, neurons
+//!   as entities) and its `SessionSchedule`.
+//! - [`training`]: batch training of a scenario's networks in a World.
+//! - [`runner`]: `affcore run`: trains the networks, runs every registered
+//!   experiment, writes `summary.json` and `report.md`.
+//! - [`resources`], [`threads`], [`progress`]: the machine: memory
+//!   estimates, thread pools, progress bars.
+
+pub mod progress;
+pub mod resources;
+pub mod runner;
+pub mod scenario;
+pub mod threads;
+pub mod training;
+pub mod world;

@@ -1,0 +1,765 @@
+//! Scenario files: TOML that declares what a run builds and trains.
+//!
+//! Unknown fields are errors (with the field's name and line), because a
+//! misspelt parameter that is silently ignored would make a run mean
+//! something other than what its file says. Relative paths are resolved
+//! against the scenario file's folder. See `scenarios/` for examples and
+//! `docs/usage.md` for every field.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use affcore_components::clips::ArousalBand;
+use affcore_components::decay::{INITIAL_STATE, decay_trajectory};
+use affcore_components::gwr::{
+    GwrParams, ParamBase, ParamOverrides, Samples, Seeding, TrainConfig,
+};
+use affcore_components::perception::{FEATURE_DIM, FeatureSpace, labelled_features};
+use affcore_components::synth::{derive_seed, gaussian_blobs};
+use anyhow::{Context, Result, bail};
+use serde::Deserialize;
+
+/// The default scenario, built in so that `affcore run` works from any
+/// folder; `scenarios/paper.toml` is the same file.
+pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/paper.toml");
+/// Where the default scenario lives in a checkout.
+pub const DEFAULT_SCENARIO_PATH: &str = "scenarios/paper.toml";
+
+/// Floating-point precision of a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Precision {
+    /// Single precision (sessions).
+    #[default]
+    F32,
+    /// Double precision (golden comparisons).
+    F64,
+}
+
+/// A scenario file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name; outputs go to `runs/<name>/` by default.
+    pub name: String,
+    /// What the scenario is for.
+    #[serde(default)]
+    pub description: String,
+    /// Run seed; every network derives its own seed from it and its name.
+    #[serde(default)]
+    pub seed: u64,
+    /// Precision of the networks.
+    #[serde(default)]
+    pub precision: Precision,
+    /// The networks to train.
+    #[serde(default, rename = "network")]
+    pub networks: Vec<NetworkSpec>,
+    /// The mood-under-cores experiment, run on networks of this scenario.
+    #[serde(default, rename = "mood-experiment")]
+    pub mood_experiment: Option<crate::experiments::mood::MoodExperimentSpec>,
+    /// Offline pre-training of the negotiation policy.
+    #[serde(default)]
+    pub pretrain: Option<crate::experiments::pretrain::PretrainSpec>,
+    /// The user study with simulated participants.
+    #[serde(default)]
+    pub study: Option<crate::experiments::study::StudySpec>,
+    /// Thousands of concurrent sessions.
+    #[serde(default)]
+    pub crowd: Option<crate::experiments::crowd::CrowdSpec>,
+    /// Media perception: clips through the MCCNN.
+    #[serde(default)]
+    pub media: Option<crate::experiments::media::MediaSpec>,
+    /// The large-scale GWR experiment (batched search on every back-end).
+    #[serde(default, rename = "large-gwr")]
+    pub large_gwr: Option<crate::experiments::large_gwr::LargeGwrSpec>,
+    /// NICO output of the study's sessions.
+    #[serde(default)]
+    pub nico: Option<crate::io::nico::NicoSpec>,
+    /// Recording the study's sessions to MCAP.
+    #[serde(default)]
+    pub recording: Option<crate::io::recording::RecordingSpec>,
+    /// Other readings of the experiments' open choices, each run beside the
+    /// scenario's own on the same networks (see [`crate::experiments::sensitivity`]).
+    #[serde(default, rename = "variant")]
+    pub variants: Vec<crate::experiments::sensitivity::VariantSpec>,
+}
+
+/// One network of a scenario.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct NetworkSpec {
+    /// Unique name; the saved file is `<name>.gwr.json`.
+    pub name: String,
+    /// Preset or paper model the parameters start from.
+    pub base: ParamBase,
+    /// Parameter overrides.
+    #[serde(default)]
+    pub params: ParamOverrides,
+    /// Epochs.
+    #[serde(default = "one")]
+    pub epochs: usize,
+    /// Reshuffle every epoch with the network's seeded RNG.
+    #[serde(default)]
+    pub shuffle: bool,
+    /// Which samples seed the map.
+    #[serde(default)]
+    pub seeding: Seeding,
+    /// The training data.
+    pub data: DataSource,
+}
+
+fn one() -> usize {
+    1
+}
+
+/// Where a network's training data comes from.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DataSource {
+    /// A CSV file (one vector per row, optional header).
+    Csv(PathBuf),
+    /// The time-perception decay `initial * exp(-tau t)`, t = 0..steps.
+    Decay(DecaySpec),
+    /// Gaussian blobs.
+    Blobs(BlobsSpec),
+    /// Synthetic 200-d fused features of arousal-valence (the stand-in for
+    /// the MCCNN's features); the trained neurons are labelled by a readout
+    /// fitted on other people's features.
+    Features(FeaturesSpec),
+    /// The fused features the MCCNN extracts from the `[media]` clips of a
+    /// split; the trained neurons are labelled by the MCCNN's output layer.
+    Media(MediaDataSpec),
+    /// Generated clips perceived through a trained Perception-GWR: per chunk
+    /// the arousal-valence labels of its winner neurons (the input of the
+    /// social-conditioning core).
+    Perceived(PerceivedSpec),
+}
+
+/// Which `[media]` clips a network trains on.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MediaDataSpec {
+    /// The split (`train` by default: the clips the MCCNN learnt from, as
+    /// in the paper).
+    #[serde(default = "train_split")]
+    pub split: crate::learning::mccnn::Split,
+}
+
+fn train_split() -> crate::learning::mccnn::Split {
+    crate::learning::mccnn::Split::Train
+}
+
+/// Parameters of a perceived-clips data set.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PerceivedSpec {
+    /// The network (earlier in the file, trained on `features`) to perceive with.
+    pub through: String,
+    /// Number of clips.
+    pub clips: usize,
+    /// The clips' arousal band: `high`, `low` or `any`.
+    pub arousal: ArousalBand,
+    /// Chunks of 500 ms per clip.
+    #[serde(default = "default_chunks")]
+    pub chunks: usize,
+    /// Winner neurons per chunk (the paper uses 2).
+    #[serde(default = "two")]
+    pub winners: usize,
+    /// Generated clips (default), or `media`: recorded clips of the band
+    /// from the `[media]` section's train and validation splits (their own
+    /// lengths; `chunks` does not apply).
+    #[serde(default)]
+    pub source: crate::experiments::media::StimulusSource,
+}
+
+fn default_chunks() -> usize {
+    16
+}
+
+/// Parameters of a synthetic-feature data set.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FeaturesSpec {
+    /// Number of feature vectors.
+    pub samples: usize,
+    /// Number of people expressing them (in turn).
+    #[serde(default = "default_persons")]
+    pub persons: u64,
+}
+
+fn default_persons() -> u64 {
+    24
+}
+
+/// Parameters of a decay trajectory.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DecaySpec {
+    /// Decay rate tau (patient 0.01, impatient 0.08).
+    pub tau: f64,
+    /// Number of time steps.
+    pub steps: usize,
+    /// Initial state (default (0.5, 0.5)).
+    #[serde(default)]
+    pub initial: Option<Vec<f64>>,
+}
+
+/// Parameters of a Gaussian-blob data set.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BlobsSpec {
+    /// Number of blobs.
+    pub centers: usize,
+    /// Number of points.
+    pub points: usize,
+    /// Dimension.
+    #[serde(default = "two")]
+    pub dim: usize,
+    /// Standard deviation around each centre.
+    pub spread: f64,
+}
+
+fn two() -> usize {
+    2
+}
+
+/// A scenario read from a file, with the folder its paths are relative to.
+#[derive(Clone, Debug)]
+pub struct LoadedScenario {
+    /// Where it came from (for error messages).
+    pub source: PathBuf,
+    /// The folder relative paths start from.
+    pub dir: PathBuf,
+    /// The parsed file.
+    pub scenario: Scenario,
+    /// The file's text (attached to recordings).
+    pub text: String,
+}
+
+/// Parses scenario text; `source` names it in errors.
+pub fn parse_scenario(text: &str, source: &Path, dir: &Path) -> Result<LoadedScenario> {
+    let scenario: Scenario =
+        toml::from_str(text).with_context(|| format!("{}: invalid scenario", source.display()))?;
+    Ok(LoadedScenario {
+        source: source.to_owned(),
+        dir: dir.to_owned(),
+        scenario,
+        text: text.to_owned(),
+    })
+}
+
+/// Reads a scenario file.
+pub fn load_scenario(path: &Path) -> Result<LoadedScenario> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read scenario", path.display()))?;
+    let dir = path.parent().unwrap_or(Path::new(".")).to_owned();
+    parse_scenario(&text, path, &dir)
+}
+
+/// The default scenario: `scenarios/paper.toml` if it exists here, else the
+/// built-in copy.
+pub fn default_scenario() -> Result<LoadedScenario> {
+    let path = Path::new(DEFAULT_SCENARIO_PATH);
+    if path.exists() {
+        load_scenario(path)
+    } else {
+        parse_scenario(
+            DEFAULT_SCENARIO,
+            Path::new("<built-in paper.toml>"),
+            Path::new("."),
+        )
+    }
+}
+
+/// A network ready to train: validated parameters and loaded data.
+#[derive(Clone, Debug)]
+pub struct PlannedNetwork {
+    /// The network's name.
+    pub name: String,
+    /// Its base.
+    pub base: ParamBase,
+    /// Its final parameters.
+    pub params: GwrParams,
+    /// Its data.
+    pub data: PlannedData,
+    /// Epochs, order and seed.
+    pub config: TrainConfig,
+    /// For synthetic features: label the neurons with a fitted readout.
+    pub readout: Option<ReadoutPlan>,
+}
+
+/// A network's training data: ready now, or made from another network's
+/// output once that network is trained.
+#[derive(Clone, Debug)]
+pub enum PlannedData {
+    /// Samples in double precision.
+    Samples(Arc<Samples<f64>>),
+    /// Clips to perceive through a trained network.
+    Perceived(PerceivedPlan),
+    /// MCCNN features of a split of the `[media]` clips (known once the
+    /// MCCNN has run).
+    Media(crate::learning::mccnn::Split),
+}
+
+impl PlannedNetwork {
+    /// Whether its neurons carry arousal-valence labels (trained on
+    /// synthetic or media features): what a Perception-GWR needs.
+    pub fn labelled(&self) -> bool {
+        self.readout.is_some() || matches!(self.data, PlannedData::Media(_))
+    }
+}
+
+/// Clips to perceive through a trained Perception-GWR.
+#[derive(Clone, Debug)]
+pub struct PerceivedPlan {
+    /// The perceiving network's name.
+    pub through: String,
+    /// What to generate and how many winners to read.
+    pub spec: PerceivedSpec,
+    /// Seed of the scenario's feature space.
+    pub space_seed: u64,
+    /// Seed of the clips and their rendering.
+    pub seed: u64,
+}
+
+/// How a network trained on synthetic features gets its labels.
+#[derive(Clone, Copy, Debug)]
+pub struct ReadoutPlan {
+    /// Seed of the scenario's feature space.
+    pub space_seed: u64,
+    /// People in the training data (ids 0..persons); the readout is fitted
+    /// on the next `persons` people and evaluated on 8 more.
+    pub persons: u64,
+    /// Seed of the readout's data.
+    pub seed: u64,
+}
+
+impl LoadedScenario {
+    /// Validates every network and loads its data, without training.
+    /// Errors name the file, the network and the field.
+    pub fn plan(&self, seed: Option<u64>) -> Result<Vec<PlannedNetwork>> {
+        let source = self.source.display();
+        let seed = seed.unwrap_or(self.scenario.seed);
+        self.check_output_paths()?;
+        let mut planned: Vec<PlannedNetwork> = Vec::new();
+        for spec in &self.scenario.networks {
+            let at = || format!("{source}: network `{}`", spec.name);
+            if spec.name.is_empty()
+                || !spec
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+            {
+                bail!(
+                    "{source}: network name {:?} must be non-empty letters, digits, `-` or `_`",
+                    spec.name
+                );
+            }
+            if planned.iter().any(|p| p.name == spec.name) {
+                bail!("{}: field `name`: the name is used twice", at());
+            }
+            if spec.epochs == 0 {
+                bail!("{}: field `epochs` = 0: must be at least 1", at());
+            }
+            let params = spec.params.apply(spec.base.params());
+            params
+                .validate()
+                .with_context(|| format!("{}: field `params`", at()))?;
+            let data_seed = derive_seed(seed, &format!("{}/data", spec.name));
+            let data = match &spec.data {
+                DataSource::Perceived(p) => {
+                    let labelled = planned.iter().any(|n| n.name == p.through && n.labelled());
+                    if !labelled {
+                        bail!(
+                            "{}: field `data.perceived.through` = {:?}: must name an earlier \
+                             network trained on `features` or `media`",
+                            at(),
+                            p.through
+                        );
+                    }
+                    if p.source == crate::experiments::media::StimulusSource::Media
+                        && self.scenario.media.is_none()
+                    {
+                        bail!(
+                            "{}: field `data.perceived.source` = \"media\": the scenario has no \
+                             `[media]` section",
+                            at()
+                        );
+                    }
+                    if p.clips == 0 || p.chunks == 0 || p.winners == 0 {
+                        bail!(
+                            "{}: field `data.perceived`: clips, chunks and winners must be at least 1",
+                            at()
+                        );
+                    }
+                    PlannedData::Perceived(PerceivedPlan {
+                        through: p.through.clone(),
+                        spec: p.clone(),
+                        space_seed: derive_seed(seed, "feature-space"),
+                        seed: data_seed,
+                    })
+                }
+                DataSource::Media(m) => {
+                    if self.scenario.media.is_none() {
+                        bail!(
+                            "{}: field `data.media`: the scenario has no `[media]` section",
+                            at()
+                        );
+                    }
+                    PlannedData::Media(m.split)
+                }
+                source => {
+                    let data = self
+                        .load_data(source, seed, data_seed)
+                        .with_context(|| format!("{}: field `data`", at()))?;
+                    if data.len() < 2 {
+                        bail!(
+                            "{}: field `data` has {} samples; a map needs at least 2",
+                            at(),
+                            data.len()
+                        );
+                    }
+                    PlannedData::Samples(Arc::new(data))
+                }
+            };
+            let readout = match &spec.data {
+                DataSource::Features(f) => Some(ReadoutPlan {
+                    space_seed: derive_seed(seed, "feature-space"),
+                    persons: f.persons,
+                    seed: derive_seed(data_seed, "readout"),
+                }),
+                _ => None,
+            };
+            planned.push(PlannedNetwork {
+                name: spec.name.clone(),
+                base: spec.base,
+                params,
+                data,
+                config: TrainConfig {
+                    epochs: spec.epochs,
+                    shuffle: spec.shuffle,
+                    seed: derive_seed(seed, &spec.name),
+                    seeding: spec.seeding,
+                },
+                readout,
+            });
+        }
+        if let Some(media) = &self.scenario.media {
+            media
+                .validate(&self.dir)
+                .with_context(|| format!("{source}: section `media`"))?;
+        }
+        if let Some(experiment) = &self.scenario.mood_experiment {
+            experiment
+                .validate()
+                .with_context(|| format!("{source}: section `mood-experiment`"))?;
+            check_network_refs(
+                &source.to_string(),
+                "mood-experiment",
+                &experiment.network_refs(),
+                &planned,
+                true,
+            )?;
+            if experiment.source == crate::experiments::media::StimulusSource::Media
+                && self.scenario.media.is_none()
+            {
+                bail!(
+                    "{source}: field `mood-experiment.source` = \"media\": the scenario has no \
+                     `[media]` section"
+                );
+            }
+        }
+        if let Some(study) = &self.scenario.study {
+            study
+                .validate()
+                .with_context(|| format!("{source}: section `study`"))?;
+            check_network_refs(
+                &source.to_string(),
+                "study",
+                &study.network_refs(),
+                &planned,
+                false,
+            )?;
+            match &study.policy {
+                Some(file) => {
+                    let path = self.dir.join(file);
+                    if !path.is_file() {
+                        bail!(
+                            "{source}: field `study.policy` = {:?}: no such file ({})",
+                            file.display().to_string(),
+                            path.display()
+                        );
+                    }
+                    check_policy_file("study.policy", &path)
+                        .with_context(|| format!("{source}: section `study`"))?;
+                }
+                None if self.scenario.pretrain.is_none() => bail!(
+                    "{source}: section `study`: no policy; name a saved one in `study.policy` \
+                     or add a `[pretrain]` section"
+                ),
+                None => {}
+            }
+        }
+        if let Some(large) = &self.scenario.large_gwr {
+            large
+                .params()
+                .with_context(|| format!("{source}: section `large-gwr`"))?;
+        }
+        if let Some(crowd) = &self.scenario.crowd {
+            crowd
+                .validate()
+                .with_context(|| format!("{source}: section `crowd`"))?;
+            check_network_refs(
+                &source.to_string(),
+                "crowd",
+                &crowd.network_refs(),
+                &planned,
+                false,
+            )?;
+            match &crowd.policy {
+                Some(file) if !self.dir.join(file).is_file() => bail!(
+                    "{source}: field `crowd.policy` = {:?}: no such file ({})",
+                    file.display().to_string(),
+                    self.dir.join(file).display()
+                ),
+                Some(file) => check_policy_file("crowd.policy", &self.dir.join(file))
+                    .with_context(|| format!("{source}: section `crowd`"))?,
+                None if self.scenario.pretrain.is_none() => bail!(
+                    "{source}: section `crowd`: no policy; name a saved one in `crowd.policy` \
+                     or add a `[pretrain]` section"
+                ),
+                _ => {}
+            }
+        }
+        if let Some(nico) = &self.scenario.nico {
+            nico.validate()
+                .with_context(|| format!("{source}: section `nico`"))?;
+            nico.load_limits(&self.dir)
+                .with_context(|| format!("{source}: field `nico.limits`"))?;
+            if self.scenario.study.is_none() {
+                bail!(
+                    "{source}: section `nico`: the scenario has no `[study]` whose sessions it would drive"
+                );
+            }
+        }
+        if self.scenario.recording.is_some() && self.scenario.study.is_none() {
+            bail!(
+                "{source}: section `recording`: the scenario has no `[study]` whose sessions it would record"
+            );
+        }
+        if let Some(pretrain) = &self.scenario.pretrain {
+            pretrain
+                .validate()
+                .with_context(|| format!("{source}: section `pretrain`"))?;
+            let labelled = planned
+                .iter()
+                .any(|p| p.name == pretrain.perception && p.readout.is_some());
+            if !labelled {
+                bail!(
+                    "{source}: field `pretrain.perception` = {:?}: must name a network trained \
+                     on `features`",
+                    pretrain.perception
+                );
+            }
+        }
+        for variant in crate::experiments::sensitivity::variants(self)? {
+            variant.loaded.plan(Some(seed))?;
+        }
+        Ok(planned)
+    }
+
+    /// Refuses output paths that would leave the run's output folder: the
+    /// scenario's name (the default folder `runs/<name>/`), the study's and
+    /// the crowd's `folder`, the recording's `file` and NICO's `sink`
+    /// (`-` is standard output) must be relative and must not climb with
+    /// `..`.
+    fn check_output_paths(&self) -> Result<()> {
+        let source = self.source.display();
+        let s = &self.scenario;
+        let name = &s.name;
+        if name.is_empty()
+            || name == "."
+            || name == ".."
+            || name.contains(['/', '\\'])
+            || name.chars().any(char::is_control)
+        {
+            bail!(
+                "{source}: field `name` = {name:?}: must be a plain folder name (no `/`, `\\`, \
+                 `.` or `..`), because outputs go to runs/<name>/"
+            );
+        }
+        let mut paths: Vec<(&str, &Path)> = Vec::new();
+        if let Some(f) = s.study.as_ref().and_then(|st| st.folder.as_deref()) {
+            paths.push(("study.folder", Path::new(f)));
+        }
+        if let Some(f) = s.crowd.as_ref().and_then(|c| c.folder.as_deref()) {
+            paths.push(("crowd.folder", Path::new(f)));
+        }
+        if let Some(r) = &s.recording {
+            paths.push(("recording.file", &r.file));
+        }
+        if let Some(sink) = s.nico.as_ref().and_then(|n| n.sink.as_deref())
+            && sink != "-"
+        {
+            paths.push(("nico.sink", Path::new(sink)));
+        }
+        for (field, p) in paths {
+            let path = p.display().to_string();
+            let climbs = p.components().any(|c| {
+                !matches!(
+                    c,
+                    std::path::Component::Normal(_) | std::path::Component::CurDir
+                )
+            });
+            if path.is_empty() || climbs {
+                bail!(
+                    "{source}: field `{field}` = {path:?}: must be a path inside the output \
+                     folder (relative, without `..`)"
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// The folder, inside the run's output folder, that `experiment`
+    /// (`mood`, `pretrain`, `study`, `crowd` or `large-gwr`) writes into: its own
+    /// sub-folder when the scenario has more than one experiment, unless
+    /// the study or the crowd names one with `folder`.
+    pub fn experiment_folder(&self, experiment: &str) -> PathBuf {
+        let s = &self.scenario;
+        let named = match experiment {
+            "study" => s.study.as_ref().and_then(|st| st.folder.as_ref()),
+            "crowd" => s.crowd.as_ref().and_then(|c| c.folder.as_ref()),
+            _ => None,
+        };
+        if let Some(folder) = named {
+            return PathBuf::from(folder);
+        }
+        let count = usize::from(s.mood_experiment.is_some())
+            + usize::from(s.pretrain.is_some())
+            + usize::from(s.study.is_some())
+            + usize::from(s.crowd.is_some())
+            + usize::from(s.large_gwr.is_some());
+        if count > 1 {
+            PathBuf::from(experiment)
+        } else {
+            PathBuf::new()
+        }
+    }
+
+    fn load_data(&self, source: &DataSource, run_seed: u64, seed: u64) -> Result<Samples<f64>> {
+        match source {
+            DataSource::Csv(path) => Ok(crate::io::csv::read_csv(&self.dir.join(path))?),
+            DataSource::Decay(d) => {
+                let initial = d.initial.clone().unwrap_or_else(|| INITIAL_STATE.to_vec());
+                if initial.is_empty() {
+                    bail!("`decay.initial` is empty");
+                }
+                crate::engine::resources::check_memory(
+                    "data.decay.steps",
+                    d.steps as u128,
+                    d.steps as u128 + 1,
+                    8 * initial.len() as u128,
+                )?;
+                if !d.tau.is_finite() || d.tau < 0.0 {
+                    bail!("`decay.tau` = {}: must be a finite number >= 0", d.tau);
+                }
+                Ok(Samples::new(
+                    initial.len(),
+                    decay_trajectory(&initial, d.tau, d.steps),
+                )?)
+            }
+            DataSource::Blobs(b) => {
+                if b.dim == 0 || b.centers == 0 {
+                    bail!("`blobs.dim` and `blobs.centers` must be at least 1");
+                }
+                if !b.spread.is_finite() || b.spread < 0.0 {
+                    bail!(
+                        "`blobs.spread` = {}: must be a finite number >= 0",
+                        b.spread
+                    );
+                }
+                crate::engine::resources::check_memory(
+                    "data.blobs.points",
+                    b.points as u128,
+                    b.points as u128,
+                    8 * b.dim as u128,
+                )?;
+                Ok(Samples::new(
+                    b.dim,
+                    gaussian_blobs(b.centers, b.points, b.dim, b.spread, seed),
+                )?)
+            }
+            DataSource::Perceived(p) => {
+                bail!(
+                    "perceived data needs the trained network `{}` first",
+                    p.through
+                )
+            }
+            DataSource::Media(_) => bail!("media features need the MCCNN to run first"),
+            DataSource::Features(f) => {
+                if f.persons == 0 {
+                    bail!("`features.persons` = 0: must be at least 1");
+                }
+                // The features and their labels, and the map's copy.
+                crate::engine::resources::check_memory(
+                    "data.features.samples",
+                    f.samples as u128,
+                    f.samples as u128,
+                    2 * 8 * (FEATURE_DIM as u128 + 2),
+                )?;
+                let space = FeatureSpace::new(derive_seed(run_seed, "feature-space"));
+                let (values, _) = labelled_features(&space, 0, f.persons, f.samples, seed);
+                Ok(Samples::new(FEATURE_DIM, values)?)
+            }
+        }
+    }
+}
+
+/// Opens and checks a saved policy (names, shapes, values, its step) as
+/// the study and the crowd will load it.
+fn check_policy_file(field: &str, path: &Path) -> Result<()> {
+    let device = crate::learning::ddpg::learning_device();
+    crate::learning::policy_file::load(path, &device)
+        .map(|_| ())
+        .with_context(|| format!("field `{field}`"))
+}
+
+/// Checks that each network an experiment section names exists and fits
+/// its role: the Perception-GWR must be trained on synthetic features (or,
+/// where `media` allows it, on MCCNN features), the cores on 2-d
+/// arousal-valence. Sections whose simulated participants are rendered
+/// through the synthetic feature space need a Perception-GWR of that space.
+fn check_network_refs(
+    source: &str,
+    section: &str,
+    refs: &[(&'static str, &str)],
+    planned: &[PlannedNetwork],
+    media: bool,
+) -> Result<()> {
+    for &(field, name) in refs {
+        let Some(network) = planned.iter().find(|p| p.name == name) else {
+            bail!("{source}: field `{section}.{field}` = {name:?}: no such network");
+        };
+        let fits = match (field, &network.data) {
+            ("perception", _) => network.readout.is_some() || (media && network.labelled()),
+            (_, PlannedData::Samples(data)) => data.dim() == 2,
+            (_, PlannedData::Perceived(_)) => true,
+            (_, PlannedData::Media(_)) => false,
+        };
+        if !fits {
+            bail!(
+                "{source}: field `{section}.{field}` = {name:?}: {}",
+                if field == "perception" && media {
+                    "must be a network trained on `features` or `media`"
+                } else if field == "perception" {
+                    "must be a network trained on `features` (simulated participants are \
+                     rendered through the synthetic feature space)"
+                } else {
+                    "must be a network of 2-d arousal-valence data"
+                }
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,972 @@
+//! Thousands of concurrent sessions: simulated participants (each with its
+//! own perception source, answers and affective memory) negotiating with
+//! robots of several core conditions, all in one World. A crowd's sessions
+//! are the study's: users, robots, sessions and offers as entities, every
+//! chunk one run of the session schedule ([`crate::engine::world::run_chunk`]),
+//! whose phases run over the sessions in parallel.
+//!
+//! Session `i` of the crowd draws everything from the run's seed and `i`
+//! alone, so a shard (`--shard I/N` runs the sessions with `i % N == I`)
+//! produces exactly the records the whole run would, and `affcore merge`
+//! turns the shards' records into the same results as one run.
+
+use std::collections::{BTreeMap, HashSet};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use affcore_components::Real;
+use affcore_components::affective_core::{CoreCondition, Plasticity};
+use affcore_components::negotiation::{
+    MAX_REJECTIONS, Outcome, PlainActor, RewardConfig, Split, first_offer,
+};
+use affcore_components::perception::{FeatureSpace, SyntheticSource};
+use affcore_components::respondents::{Participant, PopulationShare, Style, draw_acceptance};
+use affcore_components::session::{
+    Departs, Engaged, Negotiation, OfferMade, Perception, Phase, Respondent, RobotMood, Stimulus,
+};
+use affcore_components::stats::hedges_g;
+use affcore_components::synth::derive_seed;
+use affcore_systems::gwr::NeuronEntities;
+use affcore_systems::negotiation::Policy;
+use anyhow::{Context, Result, bail};
+use bevy_ecs::prelude::{Component, Entity, World};
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+use serde::{Deserialize, Serialize};
+
+use crate::engine::world::{
+    describe_fault, fault_session, session_world, spawn_paper_robot, spawn_participant,
+    start_negotiation, start_session, step_sessions,
+};
+use crate::experiments::mood::ExperimentNetworks;
+use crate::experiments::study::default_population;
+use crate::experiments::study::report::{
+    ConditionResults, Estimate, Game, estimate_text, g_text, negotiation_figures, points_per_update,
+};
+use crate::io::output::write_atomic;
+
+/// What a crowd session produced (one row of the results).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CrowdRecord {
+    /// The session's index in the whole crowd (not just its shard).
+    pub index: usize,
+    /// The robot's core condition (`no-core`, `patient-excitatory`, ...).
+    pub condition: String,
+    /// The participant's acceptance model.
+    pub acceptance: String,
+    /// Commanding or fawning.
+    pub style: Style,
+    /// How it ended (none: still running when the run stopped, or skipped
+    /// for a fault).
+    pub outcome: Option<Outcome>,
+    /// Rejections.
+    pub rejections: usize,
+    /// The participant's points of every offer.
+    pub offers: Vec<f64>,
+    /// The robot's mood at the end.
+    pub mood: Option<[f64; 2]>,
+    /// Chunks the session ran.
+    pub chunks: usize,
+    /// The fault it was skipped for (with `faults = "skip"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fault: Option<String>,
+}
+
+/// What a crowd does when a session faults (a feature, sample, query or
+/// action that is not a number).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FaultHandling {
+    /// The run stops, naming the session, the network and the chunk.
+    #[default]
+    Stop,
+    /// That session ends where it is, its record says why, and the others
+    /// go on; the results list the skipped sessions.
+    Skip,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// The `[crowd]` section of a scenario.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct CrowdSpec {
+    /// The Perception-GWR (a network trained on `features`).
+    pub perception: String,
+    /// The patient time-perception core.
+    pub patient: String,
+    /// The impatient time-perception core.
+    pub impatient: String,
+    /// The excitatory social-conditioning core.
+    pub excitatory: String,
+    /// The inhibitory social-conditioning core.
+    pub inhibitory: String,
+    /// A saved policy, relative to the scenario file; without it the
+    /// policy the scenario's `[pretrain]` trains.
+    #[serde(default)]
+    pub policy: Option<PathBuf>,
+    /// Concurrent sessions.
+    pub sessions: usize,
+    /// The robots' core conditions, assigned to sessions in turn.
+    #[serde(default = "default_conditions")]
+    pub conditions: Vec<String>,
+    /// Chunks of each session's introduction round.
+    #[serde(default = "four")]
+    pub introduction: usize,
+    /// Chunks the robot watches a participant explain a rejection.
+    #[serde(default = "three")]
+    pub watch: usize,
+    /// What the time-perception core's clock counts: `chunks` (since the
+    /// negotiation began) or the participant's `rejections` so far.
+    #[serde(default)]
+    pub clock: affcore_components::affect::CoreClock,
+    /// Probability that a chunk of a participant is missing.
+    #[serde(default)]
+    pub missing: f64,
+    /// Who the participants are (as in the study).
+    #[serde(default = "default_population")]
+    pub population: Vec<PopulationShare>,
+    /// The folder, inside the run's, for the crowd's files.
+    #[serde(default)]
+    pub folder: Option<String>,
+    /// Whether the neurons of the sessions' memories and moods are
+    /// entities (queryable and recordable), as everywhere else; `false`
+    /// leaves them out, which saves their bookkeeping.
+    #[serde(default = "yes")]
+    pub neuron_entities: bool,
+    /// What a fault in one session does: `stop` the run or `skip` that
+    /// session.
+    #[serde(default)]
+    pub faults: FaultHandling,
+}
+
+fn default_conditions() -> Vec<String> {
+    vec![
+        "no-core".to_owned(),
+        "patient-excitatory".to_owned(),
+        "impatient-inhibitory".to_owned(),
+    ]
+}
+fn four() -> usize {
+    4
+}
+fn three() -> usize {
+    3
+}
+
+impl CrowdSpec {
+    /// Checks the numbers and names; errors name the field and the value.
+    pub fn validate(&self) -> Result<()> {
+        if self.sessions == 0 {
+            bail!("field `crowd.sessions` = 0: must be at least 1");
+        }
+        // Every session is open at once: about 175 KiB each at its peak
+        // (its memory and mood networks, its queues, its entities; measured
+        // by `cargo bench --bench crowd`).
+        crate::engine::resources::check_memory(
+            "crowd.sessions",
+            self.sessions as u128,
+            self.sessions as u128,
+            175 * 1024,
+        )?;
+        crate::engine::resources::check_chunks("crowd.introduction", self.introduction)?;
+        crate::engine::resources::check_chunks("crowd.watch", self.watch)?;
+        if self.watch == 0 {
+            bail!("field `crowd.watch` = 0: must be at least 1");
+        }
+        if !(0.0..1.0).contains(&self.missing) {
+            bail!(
+                "field `crowd.missing` = {}: must lie in [0, 1)",
+                self.missing
+            );
+        }
+        if self.conditions.is_empty() {
+            bail!("field `crowd.conditions` is empty");
+        }
+        for (i, name) in self.conditions.iter().enumerate() {
+            if condition(name).is_none() {
+                bail!(
+                    "field `crowd.conditions[{i}]` = {name:?}: not a core condition (no-core, \
+                     patient, impatient, excitatory, inhibitory, or time-social such as \
+                     patient-excitatory)"
+                );
+            }
+        }
+        crate::experiments::study::validate_population("crowd", &self.population)?;
+        Ok(())
+    }
+
+    /// The networks the crowd needs, with the field that names each.
+    pub fn network_refs(&self) -> [(&'static str, &str); 5] {
+        crate::experiments::mood::core_refs([
+            &self.perception,
+            &self.patient,
+            &self.impatient,
+            &self.excitatory,
+            &self.inhibitory,
+        ])
+    }
+}
+
+/// The core condition called `name`.
+pub fn condition(name: &str) -> Option<CoreCondition> {
+    CoreCondition::paper_conditions()
+        .into_iter()
+        .find(|c| c.name() == name)
+}
+
+/// Which part of the sessions a run plays: those with `index % count ==
+/// part`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// This shard, from 0.
+    pub part: usize,
+    /// Shards in all.
+    pub count: usize,
+}
+
+impl Shard {
+    /// The whole crowd.
+    pub const WHOLE: Shard = Shard { part: 0, count: 1 };
+
+    /// Parses `I/N` (0 <= I < N).
+    pub fn parse(text: &str) -> Result<Shard, String> {
+        let (i, n) = text
+            .split_once('/')
+            .ok_or_else(|| format!("`{text}`: expected I/N, e.g. 0/4"))?;
+        let part: usize = i
+            .trim()
+            .parse()
+            .map_err(|_| format!("`{text}`: `{i}` is not a shard number"))?;
+        let count: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("`{text}`: `{n}` is not a shard count"))?;
+        if count == 0 || part >= count {
+            return Err(format!("`{text}`: need 0 <= I < N"));
+        }
+        Ok(Shard { part, count })
+    }
+
+    /// Whether session `index` belongs to this shard.
+    pub fn holds(&self, index: usize) -> bool {
+        index % self.count == self.part
+    }
+}
+
+/// Throughput of a crowd run (not part of its results: it depends on the
+/// machine).
+#[derive(Clone, Copy, Debug)]
+pub struct CrowdTiming {
+    /// Sessions played.
+    pub sessions: usize,
+    /// Session-chunks run.
+    pub session_chunks: usize,
+    /// Wall-clock seconds of the chunks.
+    pub seconds: f64,
+}
+
+/// Plays the crowd's sessions of `shard`; returns their records in index
+/// order and the timing. `progress(done, total)` after every chunk.
+pub fn run_crowd<F: Real>(
+    spec: &CrowdSpec,
+    networks: &ExperimentNetworks<F>,
+    space: &Arc<FeatureSpace>,
+    actor: PlainActor,
+    seed: u64,
+    shard: Shard,
+    progress: impl Fn(usize, usize),
+) -> Result<(Vec<CrowdRecord>, CrowdTiming)> {
+    let mut world = build_crowd(spec, networks, space, actor, seed, shard)?;
+    play_crowd::<F>(&mut world, spec, progress)
+}
+
+/// A crowd session's seat, on its user: who it is, the robot it meets and
+/// the first offer it will get.
+#[derive(Component, Clone, Debug)]
+pub struct CrowdSeat {
+    /// The session's index in the whole crowd.
+    pub index: usize,
+    /// The robot's core condition.
+    pub condition: CoreCondition,
+    /// The robot.
+    pub robot: Entity,
+    /// The introduction's session, while it runs.
+    pub introduction: Option<Entity>,
+    /// The negotiation's session, once it began.
+    pub negotiation: Option<Entity>,
+    /// The first offer.
+    pub first: Split,
+    /// The fault the session was skipped for.
+    pub fault: Option<String>,
+    /// Chunks run while the session was open (whether or not its
+    /// participant was perceived in them).
+    pub chunks: usize,
+    /// Its negotiation ended or it was skipped.
+    pub done: bool,
+}
+
+/// The draws of crowd session `i`: its participant (acceptance model,
+/// style and answers), its perception source (introduced for the
+/// introduction round) and the robot's first offer, each from its own
+/// stream of `seed`.
+pub struct CrowdParticipant {
+    /// The simulated participant.
+    pub participant: Participant,
+    /// Its face and voice, already expressing the introduction.
+    pub source: SyntheticSource,
+    /// The robot's first offer.
+    pub first: Split,
+}
+
+/// Draws crowd session `i`'s participant, source and first offer.
+pub fn draw_participant(
+    spec: &CrowdSpec,
+    space: &Arc<FeatureSpace>,
+    seed: u64,
+    i: usize,
+) -> CrowdParticipant {
+    let mut draws = ChaCha8Rng::seed_from_u64(derive_seed(seed, &format!("crowd-participant-{i}")));
+    let acceptance = draw_acceptance(&spec.population, &mut draws);
+    let mut participant = Participant::new(
+        acceptance,
+        derive_seed(seed, &format!("crowd-respondent-{i}")),
+    );
+    let mut source = SyntheticSource::new(
+        space.clone(),
+        1_000_000 + i as u64,
+        derive_seed(seed, &format!("crowd-face-and-voice-{i}")),
+        spec.missing,
+    );
+    source.express(&participant.introduce(spec.introduction));
+    let first = first_offer(&mut ChaCha8Rng::seed_from_u64(derive_seed(
+        seed,
+        &format!("crowd-first-offer-{i}"),
+    )));
+    CrowdParticipant {
+        participant,
+        source,
+        first,
+    }
+}
+
+/// The World of the crowd's sessions of `shard`, every session at its
+/// start: a user (the participant), a robot of the session's condition and
+/// the introduction's session (or, without an introduction, the
+/// negotiation's), as in the study.
+pub fn build_crowd<F: Real>(
+    spec: &CrowdSpec,
+    networks: &ExperimentNetworks<F>,
+    space: &Arc<FeatureSpace>,
+    actor: PlainActor,
+    seed: u64,
+    shard: Shard,
+) -> Result<World> {
+    spec.validate()?;
+    let mut world = session_world(networks.perception.clone(), 2);
+    world.insert_resource(Policy {
+        policy: Box::new(actor),
+        rewards: RewardConfig::default(),
+    });
+    world.insert_resource(NeuronEntities(spec.neuron_entities));
+    let conditions: Vec<CoreCondition> = spec
+        .conditions
+        .iter()
+        .map(|c| condition(c).with_context(|| format!("unknown condition {c:?}")))
+        .collect::<Result<_>>()?;
+    for i in (0..spec.sessions).filter(|&i| shard.holds(i)) {
+        let core = conditions[i % conditions.len()];
+        let CrowdParticipant {
+            participant,
+            source,
+            first,
+        } = draw_participant(spec, space, seed, i);
+        let user = spawn_participant::<F>(
+            &mut world,
+            Box::new(source),
+            Respondent::Participant(participant),
+        )?;
+        let robot = spawn_paper_robot::<F>(
+            &mut world,
+            core,
+            networks.cores(core, Plasticity::Frozen),
+            spec.clock,
+        )?;
+        let mut seat = CrowdSeat {
+            index: i,
+            condition: core,
+            robot,
+            introduction: None,
+            negotiation: None,
+            first,
+            fault: None,
+            chunks: 0,
+            done: false,
+        };
+        if spec.introduction > 0 {
+            seat.introduction = Some(start_session(&mut world, robot, user));
+        } else {
+            begin_negotiation(&mut world, user, &mut seat, spec.watch);
+        }
+        world.entity_mut(user).insert(seat);
+    }
+    Ok(world)
+}
+
+/// The introduction is over: its session goes, the negotiation's begins
+/// with the first offer out, and the participant leaves when it ends.
+fn begin_negotiation(world: &mut World, user: Entity, seat: &mut CrowdSeat, watch: usize) {
+    if let Some(intro) = seat.introduction.take() {
+        world.despawn(intro);
+    }
+    let session = start_negotiation(world, seat.robot, user, seat.first, watch);
+    world.entity_mut(session).insert(Departs);
+    seat.negotiation = Some(session);
+}
+
+/// A session skipped for a fault ends where it is: its robot leaves, its
+/// user is no longer perceived, its negotiation (if any) is over.
+fn abandon<F: Real>(world: &mut World, user: Entity, why: String) {
+    let Some(mut seat) = world.get_mut::<CrowdSeat>(user) else {
+        return;
+    };
+    if seat.fault.is_some() {
+        return;
+    }
+    seat.fault = Some(why);
+    let (robot, negotiation) = (seat.robot, seat.negotiation);
+    if let Some(intro) = seat.introduction.take() {
+        world.despawn(intro);
+    }
+    if let Some(mut game) = negotiation.and_then(|s| world.get_mut::<Negotiation>(s)) {
+        game.phase = Phase::Done;
+    }
+    if let Some(mut engaged) = world.get_mut::<Engaged>(robot) {
+        engaged.0 = None;
+    }
+    if let Some(mut perception) = world.get_mut::<Perception<F>>(user) {
+        perception.end();
+    }
+    world.entity_mut(user).remove::<Stimulus>();
+}
+
+/// One chunk of the crowd; a fault stops the run or skips its session.
+fn crowd_chunk<F: Real>(world: &mut World, handling: FaultHandling) -> Result<()> {
+    for fault in step_sessions(world)? {
+        let why = describe_fault(world, &fault);
+        let user = fault_session(world, &fault)
+            .and_then(|s| world.get::<affcore_components::session::Session>(s))
+            .map(|s| s.user);
+        let index = user
+            .and_then(|u| world.get::<CrowdSeat>(u))
+            .map(|s| s.index);
+        let (Some(user), Some(index)) = (user, index) else {
+            bail!("{why} (in no crowd session)");
+        };
+        let why = format!("crowd session {index}: {why}");
+        if handling == FaultHandling::Stop {
+            bail!("{why}");
+        }
+        abandon::<F>(world, user, why);
+    }
+    Ok(())
+}
+
+/// Runs the crowd in `world` until every session is done (on the current
+/// rayon pool); returns the records in index order and the timing.
+pub fn play_crowd<F: Real>(
+    world: &mut World,
+    spec: &CrowdSpec,
+    progress: impl Fn(usize, usize),
+) -> Result<(Vec<CrowdRecord>, CrowdTiming)> {
+    let most = spec.introduction + MAX_REJECTIONS * (spec.watch + 1) + 2;
+    let start = std::time::Instant::now();
+    let mut seats = world.query::<(Entity, &mut CrowdSeat)>();
+    let total = seats.iter(world).count();
+    let mut games = world.query::<(Entity, &Negotiation)>();
+    for chunk in 0..most {
+        if chunk > 0 && chunk == spec.introduction {
+            let users: Vec<Entity> = seats
+                .iter(world)
+                .filter(|(_, s)| s.introduction.is_some())
+                .map(|(e, _)| e)
+                .collect();
+            for user in users {
+                let Some(mut seat) = world.get::<CrowdSeat>(user).cloned() else {
+                    continue;
+                };
+                begin_negotiation(world, user, &mut seat, spec.watch);
+                world.entity_mut(user).insert(seat);
+            }
+        }
+        crowd_chunk::<F>(world, spec.faults)?;
+        let over: HashSet<Entity> = games
+            .iter(world)
+            .filter(|(_, g)| g.phase == Phase::Done)
+            .map(|(e, _)| e)
+            .collect();
+        let mut done = 0;
+        for (_, mut seat) in seats.iter_mut(world) {
+            if !seat.done {
+                seat.chunks += 1;
+                seat.done =
+                    seat.fault.is_some() || seat.negotiation.is_some_and(|n| over.contains(&n));
+            }
+            done += usize::from(seat.done);
+        }
+        progress(done, total);
+        if chunk + 1 >= spec.introduction && done == total {
+            break;
+        }
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    let records = crowd_records(world);
+    let session_chunks = records.iter().map(|r| r.chunks).sum();
+    Ok((
+        records,
+        CrowdTiming {
+            sessions: total,
+            session_chunks,
+            seconds,
+        },
+    ))
+}
+
+/// The records of a played crowd, in index order: each negotiation's
+/// outcome, its offers (from the offer entities), the robot's mood.
+fn crowd_records(world: &mut World) -> Vec<CrowdRecord> {
+    let mut offers: BTreeMap<Entity, Vec<(usize, f64)>> = BTreeMap::new();
+    for offer in world.query::<&OfferMade>().iter(world) {
+        offers
+            .entry(offer.session)
+            .or_default()
+            .push((offer.round, 100.0 * offer.split.participant));
+    }
+    let mut seats = world.query::<(&CrowdSeat, &Respondent)>();
+    let mut records: Vec<CrowdRecord> = seats
+        .iter(world)
+        .map(|(seat, respondent)| {
+            let (acceptance, style) = match respondent {
+                Respondent::Participant(p) => (p.model.name().to_owned(), p.style),
+                Respondent::Pretrain { .. } => (String::new(), Style::Commanding),
+            };
+            let game = seat.negotiation.and_then(|s| world.get::<Negotiation>(s));
+            let mut made = seat
+                .negotiation
+                .and_then(|s| offers.remove(&s))
+                .unwrap_or_default();
+            made.sort_by_key(|&(round, _)| round);
+            CrowdRecord {
+                index: seat.index,
+                condition: seat.condition.name(),
+                acceptance,
+                style,
+                outcome: game
+                    .filter(|_| seat.fault.is_none())
+                    .and_then(|g| g.outcome),
+                rejections: game.map_or(0, |g| g.rejections),
+                offers: made.into_iter().map(|(_, points)| points).collect(),
+                mood: world.get::<RobotMood>(seat.robot).and_then(|m| m.affect),
+                chunks: seat.chunks,
+                fault: seat.fault.clone(),
+            }
+        })
+        .collect();
+    records.sort_by_key(|r| r.index);
+    records
+}
+
+/// One condition's figures over the crowd (points are the participant's).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CrowdCondition {
+    /// The condition.
+    pub condition: String,
+    /// Sessions.
+    pub sessions: usize,
+    /// The study's figures: success rate, interactions, offers.
+    #[serde(flatten)]
+    pub figures: ConditionResults,
+    /// The robot's final mood arousal.
+    pub mood_arousal: Estimate,
+    /// The robot's final mood valence.
+    pub mood_valence: Estimate,
+    /// Points added to the participant's share per update, one value per
+    /// negotiation with an update.
+    pub update: Estimate,
+}
+
+/// Hedges' g between two conditions, over their sessions: for `a` against
+/// `b`, (mean b - mean a) over the pooled standard deviation, small-sample
+/// corrected.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ConditionPair {
+    /// The first condition.
+    pub a: String,
+    /// The second.
+    pub b: String,
+    /// Interactions (rejections before acceptance, accepted negotiations).
+    pub interactions: Option<f64>,
+    /// Points added per update.
+    pub update: Option<f64>,
+}
+
+/// Everything a crowd's `results.json` holds.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CrowdResults {
+    /// The scenario.
+    pub scenario: String,
+    /// The run's seed.
+    pub seed: u64,
+    /// Sessions.
+    pub sessions: usize,
+    /// Session-chunks run.
+    pub session_chunks: usize,
+    /// Offers made.
+    pub offers: usize,
+    /// Per condition, in the scenario's order.
+    pub conditions: Vec<CrowdCondition>,
+    /// Hedges' g between every pair of conditions, in the scenario's order.
+    pub hedges_g: Vec<ConditionPair>,
+    /// Participants per acceptance model.
+    pub acceptance_models: BTreeMap<String, usize>,
+    /// Sessions skipped for a fault (with `faults = "skip"`), left out of
+    /// the figures above.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub skipped: Vec<SkippedSession>,
+}
+
+/// A session skipped for a fault.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SkippedSession {
+    /// The session's index.
+    pub index: usize,
+    /// The fault, in words.
+    pub fault: String,
+}
+
+/// The figures of a crowd's records (all of its sessions, in index order).
+pub fn crowd_results(
+    spec: &CrowdSpec,
+    scenario: &str,
+    seed: u64,
+    records: &[CrowdRecord],
+) -> CrowdResults {
+    let skipped = records
+        .iter()
+        .filter_map(|r| {
+            r.fault.as_ref().map(|f| SkippedSession {
+                index: r.index,
+                fault: f.clone(),
+            })
+        })
+        .collect();
+    let records: Vec<CrowdRecord> = records
+        .iter()
+        .filter(|r| r.fault.is_none())
+        .cloned()
+        .collect();
+    let records = &records[..];
+    let mut conditions = Vec::new();
+    let mut seen = Vec::new();
+    let interactions =
+        |r: &CrowdRecord| (r.outcome == Some(Outcome::Accepted)).then_some(r.rejections as f64);
+    let update = |r: &CrowdRecord| points_per_update(&r.offers);
+    let values = |name: &str, f: &dyn Fn(&CrowdRecord) -> Option<f64>| -> Vec<f64> {
+        records
+            .iter()
+            .filter(|r| r.condition == name)
+            .filter_map(f)
+            .collect()
+    };
+    for name in &spec.conditions {
+        if seen.contains(name) {
+            continue;
+        }
+        seen.push(name.clone());
+        let of: Vec<&CrowdRecord> = records.iter().filter(|r| &r.condition == name).collect();
+        let games: Vec<Game<'_>> = of
+            .iter()
+            .map(|r| Game {
+                outcome: r.outcome,
+                rejections: r.rejections,
+                offers: &r.offers,
+            })
+            .collect();
+        conditions.push(CrowdCondition {
+            condition: name.clone(),
+            sessions: of.len(),
+            figures: negotiation_figures(&games),
+            mood_arousal: Estimate::of(
+                &of.iter()
+                    .filter_map(|r| r.mood.map(|m| m[0]))
+                    .collect::<Vec<_>>(),
+            ),
+            mood_valence: Estimate::of(
+                &of.iter()
+                    .filter_map(|r| r.mood.map(|m| m[1]))
+                    .collect::<Vec<_>>(),
+            ),
+            update: Estimate::of(&values(name, &update)),
+        });
+    }
+    let g = |a: &str, b: &str, f: &dyn Fn(&CrowdRecord) -> Option<f64>| {
+        hedges_g(&values(b, f), &values(a, f))
+            .ok()
+            .filter(|g| g.is_finite())
+    };
+    let mut hedges = Vec::new();
+    for (i, a) in seen.iter().enumerate() {
+        for b in &seen[i + 1..] {
+            hedges.push(ConditionPair {
+                a: a.clone(),
+                b: b.clone(),
+                interactions: g(a, b, &interactions),
+                update: g(a, b, &update),
+            });
+        }
+    }
+    let mut acceptance_models = BTreeMap::new();
+    for r in records {
+        *acceptance_models.entry(r.acceptance.clone()).or_insert(0) += 1;
+    }
+    CrowdResults {
+        scenario: scenario.to_owned(),
+        seed,
+        sessions: records.len(),
+        session_chunks: records.iter().map(|r| r.chunks).sum(),
+        offers: records.iter().map(|r| r.offers.len()).sum(),
+        conditions,
+        hedges_g: hedges,
+        acceptance_models,
+        skipped,
+    }
+}
+
+/// The crowd's report section.
+pub fn report_section(results: &CrowdResults) -> String {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "\n## Crowd: {} concurrent sessions\n\n{} session-chunks, {} offers. Each session: a \
+         new simulated participant (its own perception source, answers and affective memory), \
+         an introduction round, then one negotiation with a robot of the session's condition. \
+         Points are the participant's; mean ± standard error.\n",
+        results.sessions, results.session_chunks, results.offers
+    );
+    let _ = writeln!(
+        md,
+        "| condition | sessions | success | interactions | first offer | accepted offer | final \
+         offer (if rejected) | offered >= 50 | mood arousal | mood valence |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
+    for c in &results.conditions {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.1} % | {} | {} | {} | {} | {:.1} % | {} | {} |",
+            c.condition,
+            c.sessions,
+            100.0 * c.figures.success_rate,
+            estimate_text(&c.figures.interactions, 2),
+            estimate_text(&c.figures.first_offer, 2),
+            estimate_text(&c.figures.accepted_offer, 2),
+            estimate_text(&c.figures.final_offer_if_rejected, 2),
+            100.0 * c.figures.offered_at_least_50,
+            estimate_text(&c.mood_arousal, 2),
+            estimate_text(&c.mood_valence, 2),
+        );
+    }
+    if !results.hedges_g.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nHedges' g between the conditions (positive: the second is higher), of \
+             interactions and of the points added per update:\n"
+        );
+        let _ = writeln!(md, "| conditions | interactions | points per update |");
+        let _ = writeln!(md, "|---|---|---|");
+        for p in &results.hedges_g {
+            let _ = writeln!(
+                md,
+                "| {} vs {} | {} | {} |",
+                p.a,
+                p.b,
+                g_text(p.interactions),
+                g_text(p.update)
+            );
+        }
+    }
+    let models: Vec<String> = results
+        .acceptance_models
+        .iter()
+        .map(|(m, n)| format!("{m} {n}"))
+        .collect();
+    let _ = writeln!(
+        md,
+        "\nParticipants by acceptance model: {}.",
+        models.join(", ")
+    );
+    if !results.skipped.is_empty() {
+        let _ = writeln!(
+            md,
+            "\n{} sessions were skipped for a fault and are left out of the figures:\n",
+            results.skipped.len()
+        );
+        for s in results.skipped.iter().take(20) {
+            let _ = writeln!(md, "- session {}: {}", s.index, s.fault);
+        }
+        if results.skipped.len() > 20 {
+            let _ = writeln!(md, "- ... and {} more", results.skipped.len() - 20);
+        }
+    }
+    md
+}
+
+/// Writes `results.json` and `sessions.csv` of a whole crowd into `out`.
+pub fn write_outputs(out: &Path, results: &CrowdResults, records: &[CrowdRecord]) -> Result<()> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    let path = out.join("results.json");
+    write_atomic(&path, &serde_json::to_vec_pretty(results)?)
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    let mut csv = String::from(
+        "session,condition,acceptance,style,outcome,rejections,first_offer,final_offer,chunks,mood_arousal,mood_valence\n",
+    );
+    for r in records {
+        let mood = |k: usize| r.mood.map_or_else(String::new, |m| format!("{:.6}", m[k]));
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{:.3},{:.3},{},{},{}",
+            r.index,
+            r.condition,
+            r.acceptance,
+            match r.style {
+                affcore_components::respondents::Style::Commanding => "commanding",
+                affcore_components::respondents::Style::Fawning => "fawning",
+            },
+            match r.outcome {
+                Some(Outcome::Accepted) => "accepted",
+                Some(Outcome::Aborted) => "aborted",
+                None => "unfinished",
+            },
+            r.rejections,
+            r.offers.first().copied().unwrap_or(0.0),
+            r.offers.last().copied().unwrap_or(0.0),
+            r.chunks,
+            mood(0),
+            mood(1),
+        );
+    }
+    let path = out.join("sessions.csv");
+    write_atomic(&path, csv.as_bytes())
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    Ok(())
+}
+
+/// What a shard writes (`crowd-shard.json`): its records and what must
+/// match across the shards of one crowd.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ShardFile {
+    /// `affcore-crowd-shard`.
+    pub format: String,
+    /// The scenario.
+    pub scenario: String,
+    /// The run's seed.
+    pub seed: u64,
+    /// Which shard.
+    pub shard: Shard,
+    /// The crowd section the shard ran (all shards must agree).
+    pub crowd: CrowdSpec,
+    /// The shard's records, in index order.
+    pub records: Vec<CrowdRecord>,
+}
+
+/// The shard file's format tag.
+pub const SHARD_FORMAT: &str = "affcore-crowd-shard";
+
+/// Writes a shard's file into `out`.
+pub fn write_shard(out: &Path, file: &ShardFile) -> Result<PathBuf> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    let path = out.join("crowd-shard.json");
+    write_atomic(&path, &serde_json::to_vec(file)?)
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    Ok(path)
+}
+
+/// Reads shard files (each a `crowd-shard.json` or a folder holding one),
+/// checks that they are the complete set of one crowd's shards, and returns
+/// the crowd section, scenario, seed and all records in index order.
+pub fn read_shards(paths: &[PathBuf]) -> Result<(CrowdSpec, String, u64, Vec<CrowdRecord>)> {
+    let mut files: Vec<(PathBuf, ShardFile)> = Vec::new();
+    for p in paths {
+        let path = if p.is_dir() {
+            p.join("crowd-shard.json")
+        } else {
+            p.clone()
+        };
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("{}: cannot read the shard", path.display()))?;
+        let file: ShardFile = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a crowd shard file", path.display()))?;
+        if file.format != SHARD_FORMAT {
+            bail!(
+                "{}: field `format` = {:?}: expected {SHARD_FORMAT:?}",
+                path.display(),
+                file.format
+            );
+        }
+        files.push((path, file));
+    }
+    let Some((first_path, first)) = files.first() else {
+        bail!("no shards to merge");
+    };
+    let (crowd, scenario, seed) = (first.crowd.clone(), first.scenario.clone(), first.seed);
+    let crowd_json = serde_json::to_string(&first.crowd)?;
+    for (path, f) in &files[1..] {
+        let same = f.scenario == first.scenario
+            && f.seed == first.seed
+            && f.shard.count == first.shard.count
+            && serde_json::to_string(&f.crowd)? == crowd_json;
+        if !same {
+            bail!(
+                "{}: not a shard of the same crowd as {} (scenario {:?} seed {} of {} shards, \
+                 against {:?} seed {} of {})",
+                path.display(),
+                first_path.display(),
+                f.scenario,
+                f.seed,
+                f.shard.count,
+                first.scenario,
+                first.seed,
+                first.shard.count
+            );
+        }
+    }
+    let count = first.shard.count;
+    let mut have = vec![None; count];
+    for (path, f) in &files {
+        if let Some(other) = have[f.shard.part].replace(path.clone()) {
+            bail!(
+                "{} and {}: both are shard {}/{count}",
+                other.display(),
+                path.display(),
+                f.shard.part
+            );
+        }
+    }
+    if let Some(missing) = have.iter().position(Option::is_none) {
+        bail!("shard {missing}/{count} is missing");
+    }
+    let mut records: Vec<CrowdRecord> = files.into_iter().flat_map(|(_, f)| f.records).collect();
+    records.sort_by_key(|r| r.index);
+    if records.len() != crowd.sessions || records.iter().enumerate().any(|(i, r)| r.index != i) {
+        bail!(
+            "the shards hold {} sessions, not the crowd's {} exactly once each",
+            records.len(),
+            crowd.sessions
+        );
+    }
+    Ok((crowd, scenario, seed, records))
+}

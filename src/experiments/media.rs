@@ -1,0 +1,359 @@
+//! Media perception in a scenario: the `[media]` section.
+//!
+//! Clips (a folder of the user's, or generated into the run folder) go
+//! through the MCCNN (a trained model named by the scenario, or one trained
+//! in the run); every chunk's fused 200-d feature is kept with its clip and
+//! split. Networks then train on those features (`data = { media = { split
+//! = "train" } }`, labelled by the MCCNN's output layer as in the paper),
+//! social conditioning perceives recorded clips of an arousal band
+//! (`perceived = { ..., source = "media" }`), and the mood experiment shows
+//! the held-out clips (`source = "media"`) in place of generated stimuli.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+
+use affcore_components::clips::ArousalBand;
+use affcore_components::perception::{FEATURE_DIM, Readout};
+use affcore_components::synth::derive_seed;
+
+use crate::learning::mccnn::data::{Dataset, Split};
+use crate::learning::mccnn::file::load_model;
+use crate::learning::mccnn::train::{
+    Backend, Mccnn, Modalities, Scores, TrainConfig, TrainProgress, scores, train_on,
+};
+
+/// Where a scenario's stimuli come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StimulusSource {
+    /// Generated clips rendered through the synthetic feature space.
+    #[default]
+    Generated,
+    /// The `[media]` section's clips through the MCCNN.
+    Media,
+}
+
+/// Generated clips for a scenario (what `affcore mccnn synth` writes).
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SynthMedia {
+    /// Clips.
+    pub clips: usize,
+    /// Seed.
+    #[serde(default)]
+    pub seed: u64,
+    /// Synthetic actors.
+    #[serde(default = "ten")]
+    pub actors: u64,
+    /// Seconds per clip.
+    #[serde(default = "eight")]
+    pub seconds: f64,
+    /// Keep the generated WAV and PNG files once the front ends have read
+    /// them (200 clips of 8 s are about 40,000 files and 380 MB); by
+    /// default only their `labels.csv` stays.
+    #[serde(default)]
+    pub keep: bool,
+}
+
+fn ten() -> u64 {
+    10
+}
+fn eight() -> f64 {
+    8.0
+}
+
+/// The `[media]` section.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct MediaSpec {
+    /// A folder of labelled clips, relative to the scenario.
+    #[serde(default)]
+    pub data: Option<PathBuf>,
+    /// Or clips generated into `<out>/media/clips`.
+    #[serde(default)]
+    pub synth: Option<SynthMedia>,
+    /// A trained model, relative to the scenario; without one the MCCNN is
+    /// trained in the run (`train`) and saved to `<out>/media/`.
+    #[serde(default)]
+    pub model: Option<PathBuf>,
+    /// How to train it.
+    #[serde(default)]
+    pub train: TrainConfig,
+    /// The burn backend that trains and runs it.
+    #[serde(default)]
+    pub backend: Backend,
+}
+
+impl MediaSpec {
+    /// Checks the section against the scenario folder; errors name the field.
+    pub fn validate(&self, dir: &Path) -> Result<()> {
+        match (&self.data, &self.synth) {
+            (Some(_), Some(_)) | (None, None) => {
+                bail!("fields `media.data` and `media.synth`: give exactly one")
+            }
+            (Some(d), None) if !dir.join(d).is_dir() => bail!(
+                "field `media.data` = {:?}: no such folder ({})",
+                d.display().to_string(),
+                dir.join(d).display()
+            ),
+            (_, Some(s)) if s.clips < 3 || s.actors == 0 || !(0.5..=600.0).contains(&s.seconds) => {
+                bail!(
+                    "field `media.synth`: clips ({}) must be at least 3, actors ({}) at least 1, \
+                     seconds ({}) 0.5 to 600",
+                    s.clips,
+                    s.actors,
+                    s.seconds
+                )
+            }
+            _ => {}
+        }
+        if let Some(m) = &self.model
+            && !dir.join(m).is_file()
+        {
+            bail!(
+                "field `media.model` = {:?}: no such file ({})",
+                m.display().to_string(),
+                dir.join(m).display()
+            );
+        }
+        self.train.validate().context("field `media.train`")
+    }
+}
+
+/// One clip's features.
+#[derive(Clone, Debug)]
+pub struct ClipFeatures {
+    /// The clip's name.
+    pub name: String,
+    /// Its label (arousal, valence).
+    pub label: [f64; 2],
+    /// Its split.
+    pub split: Split,
+    /// One fused feature per chunk.
+    pub features: Arc<Vec<Vec<f64>>>,
+}
+
+/// What the MCCNN made of the clips.
+#[derive(Clone, Debug, Serialize)]
+pub struct MediaResults {
+    /// The clips' folder.
+    pub data: PathBuf,
+    /// The model used.
+    pub model: PathBuf,
+    /// Whether it was trained in this run.
+    pub trained_here: bool,
+    /// Seconds the training took (when trained here).
+    pub train_seconds: Option<f64>,
+    /// Epochs the model was trained for and the one it keeps.
+    pub epochs: [usize; 2],
+    /// Clips per split (train, validation, test).
+    pub clips: [usize; 3],
+    /// Chunks in all.
+    pub chunks: usize,
+    /// Held-out scores with both channels, the face alone, the voice alone.
+    pub test: [Scores; 3],
+}
+
+/// The media through the MCCNN.
+pub struct MediaPerception {
+    /// Every clip, in folder order.
+    pub clips: Vec<ClipFeatures>,
+    /// The MCCNN's output layer.
+    pub readout: Readout,
+    /// Figures for the report.
+    pub results: MediaResults,
+}
+
+impl MediaPerception {
+    /// The features of every chunk of a split, as GWR samples.
+    pub fn samples(&self, which: Split) -> Result<affcore_components::gwr::Samples<f64>> {
+        let values: Vec<f64> = self
+            .clips
+            .iter()
+            .filter(|c| which == Split::All || c.split == which)
+            .flat_map(|c| c.features.iter().flatten().copied())
+            .collect();
+        Ok(affcore_components::gwr::Samples::new(FEATURE_DIM, values)?)
+    }
+
+    /// Up to `count` clips of `splits` whose label lies in `band`, in an
+    /// order drawn from `seed`.
+    pub fn pick(
+        &self,
+        splits: &[Split],
+        band: ArousalBand,
+        count: usize,
+        seed: u64,
+    ) -> Vec<&ClipFeatures> {
+        let mut chosen: Vec<(u64, &ClipFeatures)> = self
+            .clips
+            .iter()
+            .filter(|c| splits.contains(&c.split) && band.contains(c.label[0]))
+            .map(|c| (derive_seed(seed, &c.name), c))
+            .collect();
+        chosen.sort_by_key(|(k, _)| *k);
+        chosen.into_iter().take(count).map(|(_, c)| c).collect()
+    }
+}
+
+/// Reads or generates the clips, trains or loads the MCCNN, and extracts
+/// every chunk's feature. Writes `<out>/media/` (the clips when generated,
+/// the model when trained, `mccnn.json`).
+pub fn prepare(
+    spec: &MediaSpec,
+    dir: &Path,
+    out: &Path,
+    progress: bool,
+) -> Result<MediaPerception> {
+    spec.validate(dir)?;
+    let media = out.join("media");
+    let data_dir = match (&spec.data, &spec.synth) {
+        (Some(d), _) => dir.join(d),
+        (None, Some(s)) => {
+            let clips = media.join("clips");
+            crate::io::media::write_synthetic(&clips, s.clips, s.seed, s.actors, s.seconds)?;
+            clips
+        }
+        (None, None) => bail!("field `media`: no clips"),
+    };
+    let data = Dataset::load(&data_dir)?;
+    if let Some(s) = &spec.synth
+        && !s.keep
+    {
+        let files = data_dir.join("clips");
+        std::fs::remove_dir_all(&files)
+            .with_context(|| format!("{}: cannot remove", files.display()))?;
+    }
+    let device = spec.backend.device()?;
+    let (model, model_path, train_seconds) = match &spec.model {
+        Some(m) => {
+            let path = dir.join(m);
+            (load_model(&path)?, path, None)
+        }
+        None => {
+            let path = media.join("mccnn.safetensors");
+            let bar = crate::engine::progress::bar(progress, "MCCNN batches");
+            let t = train_on(&data, &spec.train, &path, false, &device, |p| match p {
+                TrainProgress::Start(n) => bar.set_length(n),
+                TrainProgress::Batch => bar.inc(1),
+                TrainProgress::Epoch(_) => {}
+            })
+            .context("training the MCCNN")?;
+            bar.finish_and_clear();
+            let _ = std::fs::remove_file(crate::learning::mccnn::train::checkpoint_path(&path));
+            (t.model, path, Some(t.seconds))
+        }
+    };
+    let training = &model.header.training;
+    let parts = crate::learning::mccnn::train::config_split(&data, &training.config);
+    let mut which = vec![Split::Train; data.clips.len()];
+    for (part, s) in parts
+        .iter()
+        .zip([Split::Train, Split::Validation, Split::Test])
+    {
+        for &c in part {
+            which[c] = s;
+        }
+    }
+    let epochs = [training.epochs_done, training.best_epoch];
+    let net = Mccnn::on(model, &device);
+    let all: Vec<_> = data.chunks.iter().collect();
+    let predicted = net.predict_chunks(&all, Modalities::Both);
+    let mut per_clip: Vec<Vec<Vec<f64>>> = vec![Vec::new(); data.clips.len()];
+    for (c, f) in data
+        .chunks
+        .iter()
+        .zip(predicted.features.chunks_exact(FEATURE_DIM))
+    {
+        per_clip[c.clip].push(f.iter().map(|&v| f64::from(v)).collect());
+    }
+    let test: Vec<_> = data
+        .chunks
+        .iter()
+        .filter(|c| which[c.clip] == Split::Test)
+        .collect();
+    if test.is_empty() {
+        bail!("{}: no held-out clips", data_dir.display());
+    }
+    let score = |m: Modalities| -> Result<Scores> {
+        let p = net.predict_chunks(&test, m);
+        scores(&data, &test, &p.affect)
+    };
+    let results = MediaResults {
+        data: data_dir.clone(),
+        model: model_path,
+        trained_here: train_seconds.is_some(),
+        train_seconds,
+        epochs,
+        clips: parts.each_ref().map(Vec::len),
+        chunks: data.chunks.len(),
+        test: [
+            score(Modalities::Both)?,
+            score(Modalities::Face)?,
+            score(Modalities::Audio)?,
+        ],
+    };
+    std::fs::create_dir_all(&media)
+        .with_context(|| format!("{}: cannot create", media.display()))?;
+    let path = media.join("mccnn.json");
+    crate::io::output::write_atomic(&path, &serde_json::to_vec_pretty(&results)?)
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    let clips = data
+        .clips
+        .iter()
+        .zip(per_clip)
+        .zip(which)
+        .map(|((c, features), split)| ClipFeatures {
+            name: c.name.clone(),
+            label: [c.arousal, c.valence],
+            split,
+            features: Arc::new(features),
+        })
+        .collect();
+    Ok(MediaPerception {
+        clips,
+        readout: net.readout(),
+        results,
+    })
+}
+
+/// The report's section on the MCCNN.
+pub fn report_section(r: &MediaResults) -> String {
+    let mut s = String::from("## Media perception (MCCNN)\n\n");
+    s.push_str(&format!(
+        "Clips from `{}` ({} train / {} validation / {} test, {} chunks of 500 ms); model `{}` \
+         ({}, {} epochs, kept epoch {}).\n\n",
+        r.data.display(),
+        r.clips[0],
+        r.clips[1],
+        r.clips[2],
+        r.chunks,
+        r.model.display(),
+        match r.train_seconds {
+            Some(t) => format!("trained in this run in {t:.1} s"),
+            None => "trained before".to_owned(),
+        },
+        r.epochs[0],
+        r.epochs[1]
+    ));
+    s.push_str("| Held-out CCC | Arousal | Valence | Paper (real data) |\n|---|---|---|---|\n");
+    for (name, sc, paper) in [
+        ("Face and voice", &r.test[0], "0.75 / 0.53"),
+        (
+            "Face alone",
+            &r.test[1],
+            "0.68 / 0.57 (face channel, Aff-Wild + AFEW-VA)",
+        ),
+        ("Voice alone", &r.test[2], "-"),
+    ] {
+        s.push_str(&format!(
+            "| {name} | {:.3} | {:.3} | {paper} |\n",
+            sc.ccc_arousal, sc.ccc_valence
+        ));
+    }
+    s.push('\n');
+    s
+}

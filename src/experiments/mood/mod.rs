@@ -1,0 +1,501 @@
+//! The experiment "Mood Formation under Affective Core Influence": the same
+//! generated clips are shown to nine robots at once, one per core condition
+//! (No Core; excitatory; inhibitory; patient; impatient; the four time x
+//! social combinations), and each robot's mood is compared with the No Core
+//! robot's by a two-sided Mann-Whitney U test, for arousal and for valence.
+//!
+//! Each clip is a new user (a new person with an empty affective memory)
+//! meeting every robot in a session of its own; the robots' moods run side by
+//! side in one World, one chunk schedule run per 500 ms. By default a robot's
+//! mood carries on from clip to clip (one robot watching a sequence of
+//! videos, as in the paper) and is sampled at the end of each clip, so each
+//! condition has one mood sample per clip (40, the sample size that the
+//! paper's U statistics imply); both are scenario options.
+
+use std::sync::Arc;
+
+use affcore_components::Real;
+use affcore_components::affect::AffectConfig;
+use affcore_components::affective_core::{
+    AffectiveCore, AffectiveCores, CoreCondition, Plasticity, SocialConditioning, TimePerception,
+};
+use affcore_components::clips::{ArousalBand, Clip, generate_clips};
+use affcore_components::gwr::{GwrParams, Network, PaperModel, ParamOverrides};
+use affcore_components::mood::MoodOrder;
+use affcore_components::perception::{
+    FeatureSpace, PerceptionModel, PerceptionSource, RecordedSource, SyntheticSource,
+};
+use affcore_components::session::{AffectiveMemory, Engaged, RobotMood, SessionName};
+use affcore_components::synth::derive_seed;
+
+use crate::engine::world::{
+    renew_mood, run_chunk, session_world, spawn_robot, spawn_user, start_session,
+};
+use crate::experiments::media::{ClipFeatures, MediaPerception, StimulusSource};
+use crate::learning::mccnn::Split;
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+
+mod analysis;
+mod report;
+
+pub use analysis::{
+    Comparison, ConditionResult, ConditionTally, Finding, FindingTally, MoodResults, Replications,
+    compare, findings, results_of,
+};
+pub use report::{PAPER_TABLE, report_section, write_outputs};
+
+/// Whether a robot's mood carries over from one clip to the next.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MoodCarryover {
+    /// One mood for the whole sequence of clips.
+    #[default]
+    Continuous,
+    /// A fresh mood for every clip.
+    PerClip,
+}
+
+/// Which moods the tests use.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Sampling {
+    /// The mood at the end of each clip (one sample per clip).
+    #[default]
+    ClipEnd,
+    /// The mood after every chunk.
+    EveryChunk,
+}
+
+/// The `[mood-experiment]` section of a scenario.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct MoodExperimentSpec {
+    /// The Perception-GWR (a network of the scenario trained on `features`).
+    pub perception: String,
+    /// The patient time-perception core (a network of the scenario).
+    pub patient: String,
+    /// The impatient time-perception core.
+    pub impatient: String,
+    /// The excitatory social-conditioning core.
+    pub excitatory: String,
+    /// The inhibitory social-conditioning core.
+    pub inhibitory: String,
+    /// Number of clips (the paper's 40).
+    #[serde(default = "forty")]
+    pub clips: usize,
+    /// Chunks of 500 ms per clip.
+    #[serde(default = "sixteen")]
+    pub chunks: usize,
+    /// Where the clips' affective targets lie.
+    #[serde(default = "any_band")]
+    pub arousal: ArousalBand,
+    /// Probability that a chunk has no usable feature.
+    #[serde(default)]
+    pub missing: f64,
+    /// Whether the mood carries over between clips.
+    #[serde(default)]
+    pub mood: MoodCarryover,
+    /// Which moods the tests use.
+    #[serde(default)]
+    pub sampling: Sampling,
+    /// Whether the cores keep learning during the clips.
+    #[serde(default)]
+    pub cores: Plasticity,
+    /// Perception-GWR winners per chunk.
+    #[serde(default = "two")]
+    pub winners: usize,
+    /// Passes over each chunk's mood inputs.
+    #[serde(default = "ten")]
+    pub mood_epochs: usize,
+    /// Order of the mood inputs within a pass.
+    #[serde(default)]
+    pub order: MoodOrder,
+    /// Overrides of the affective memory's parameters.
+    #[serde(default)]
+    pub memory_params: ParamOverrides,
+    /// Overrides of the mood's parameters.
+    #[serde(default)]
+    pub mood_params: ParamOverrides,
+    /// Runs of the whole experiment, each on its own clips (the first is
+    /// the main run; the others show how much a result rests on the clips).
+    #[serde(default = "one")]
+    pub replications: usize,
+    /// Generated clips (default), or `media`: the `[media]` section's
+    /// held-out clips of the band through the MCCNN (up to `clips` of
+    /// them, each its own length; `chunks` does not apply).
+    #[serde(default)]
+    pub source: crate::experiments::media::StimulusSource,
+}
+
+fn one() -> usize {
+    1
+}
+fn forty() -> usize {
+    40
+}
+fn sixteen() -> usize {
+    16
+}
+fn two() -> usize {
+    2
+}
+fn ten() -> usize {
+    10
+}
+fn any_band() -> ArousalBand {
+    ArousalBand::Any
+}
+
+impl MoodExperimentSpec {
+    /// The memory's parameters.
+    pub fn memory(&self) -> GwrParams {
+        self.memory_params
+            .apply(PaperModel::AffectiveMemory.params())
+    }
+    /// The mood's parameters.
+    pub fn mood(&self) -> GwrParams {
+        self.mood_params.apply(PaperModel::Mood.params())
+    }
+    /// The pipeline settings.
+    pub fn affect(&self) -> AffectConfig {
+        AffectConfig {
+            winners: self.winners,
+            mood_epochs: self.mood_epochs,
+            order: self.order,
+            // No negotiation: the clock counts chunks of the clips.
+            clock: affcore_components::affect::CoreClock::Chunks,
+        }
+    }
+
+    /// Checks every number and the order; errors name the field.
+    pub fn validate(&self) -> Result<()> {
+        let field = |name: &str, value: usize| -> Result<()> {
+            if value == 0 {
+                bail!("field `mood-experiment.{name}` = 0: must be at least 1");
+            }
+            Ok(())
+        };
+        field("clips", self.clips)?;
+        field("chunks", self.chunks)?;
+        field("winners", self.winners)?;
+        field("mood-epochs", self.mood_epochs)?;
+        field("replications", self.replications)?;
+        if !(0.0..=1.0).contains(&self.missing) {
+            bail!(
+                "field `mood-experiment.missing` = {}: must lie in [0, 1]",
+                self.missing
+            );
+        }
+        if !self.order.is_permutation() {
+            bail!(
+                "field `mood-experiment.order` = {:?}: must name each of perception, memory, \
+                 social-conditioning and time-perception once",
+                self.order.0
+            );
+        }
+        self.memory()
+            .validate()
+            .context("field `mood-experiment.memory-params`")?;
+        self.mood()
+            .validate()
+            .context("field `mood-experiment.mood-params`")?;
+        Ok(())
+    }
+
+    /// The names of the networks the experiment needs, with the field that
+    /// names each.
+    pub fn network_refs(&self) -> [(&'static str, &str); 5] {
+        crate::experiments::mood::core_refs([
+            &self.perception,
+            &self.patient,
+            &self.impatient,
+            &self.excitatory,
+            &self.inhibitory,
+        ])
+    }
+}
+
+/// The fields that name the Perception-GWR and the four cores (in every
+/// experiment section that uses them), each with the name it holds:
+/// perception, patient, impatient, excitatory, inhibitory.
+pub fn core_refs(names: [&str; 5]) -> [(&'static str, &str); 5] {
+    let [p, a, b, c, d] = names;
+    [
+        ("perception", p),
+        ("patient", a),
+        ("impatient", b),
+        ("excitatory", c),
+        ("inhibitory", d),
+    ]
+}
+
+/// The trained networks the experiment runs on.
+pub struct ExperimentNetworks<F: Real> {
+    /// The labelled Perception-GWR and its readout.
+    pub perception: Arc<PerceptionModel<F>>,
+    /// Time-perception cores: patient, impatient.
+    pub time: [Network<F>; 2],
+    /// Social-conditioning cores: excitatory, inhibitory.
+    pub social: [Network<F>; 2],
+}
+
+impl ExperimentNetworks<f32> {
+    /// The four cores trained directly on true affect, with the paper's
+    /// parameters and 10 epochs: time perception on the decay of (0.5, 0.5),
+    /// social conditioning on the true trajectories of 20 generated high- or
+    /// low-arousal clips (no Perception-GWR in between). For tests and
+    /// benchmarks that need cores without a whole scenario.
+    pub fn with_cores_on_truth(perception: Arc<PerceptionModel<f32>>) -> Result<Self> {
+        use crate::engine::training::train_paper_model;
+        use affcore_components::decay::{INITIAL_STATE, decay_trajectory};
+        let decay = |tau| decay_trajectory(&INITIAL_STATE, tau, 100);
+        let clips = |band| -> Vec<f64> {
+            generate_clips(20, band, 16, 500, 3)
+                .iter()
+                .flat_map(|c| c.chunks.iter().flatten().copied().collect::<Vec<_>>())
+                .collect()
+        };
+        Ok(ExperimentNetworks {
+            perception,
+            time: [
+                train_paper_model(PaperModel::TimePerception, 2, decay(0.01), 10)?,
+                train_paper_model(PaperModel::TimePerception, 2, decay(0.08), 10)?,
+            ],
+            social: [
+                train_paper_model(
+                    PaperModel::SocialConditioning,
+                    2,
+                    clips(ArousalBand::High),
+                    10,
+                )?,
+                train_paper_model(
+                    PaperModel::SocialConditioning,
+                    2,
+                    clips(ArousalBand::Low),
+                    10,
+                )?,
+            ],
+        })
+    }
+}
+
+impl<F: Real> ExperimentNetworks<F> {
+    fn time_core(&self, t: TimePerception) -> &Network<F> {
+        &self.time[TimePerception::ALL
+            .iter()
+            .position(|x| *x == t)
+            .unwrap_or(0)]
+    }
+    fn social_core(&self, s: SocialConditioning) -> &Network<F> {
+        &self.social[SocialConditioning::ALL
+            .iter()
+            .position(|x| *x == s)
+            .unwrap_or(0)]
+    }
+
+    /// The cores of one condition, each the robot's own copy.
+    pub fn cores(&self, condition: CoreCondition, plasticity: Plasticity) -> AffectiveCores<F> {
+        AffectiveCores {
+            time_perception: condition
+                .time_perception
+                .map(|t| (t, AffectiveCore::new(self.time_core(t).clone(), plasticity))),
+            social_conditioning: condition
+                .social_conditioning
+                .map(|s| AffectiveCore::new(self.social_core(s).clone(), plasticity)),
+        }
+    }
+}
+
+/// One mood reading.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct MoodSample {
+    /// Index into the conditions.
+    pub condition: usize,
+    /// The clip.
+    pub clip: usize,
+    /// The chunk within the clip after which the mood was read.
+    pub chunk: usize,
+    /// Mood arousal.
+    pub arousal: f64,
+    /// Mood valence.
+    pub valence: f64,
+}
+
+/// What the experiment's sessions produced.
+#[derive(Clone, Debug)]
+pub struct MoodRun {
+    /// The conditions, No Core first.
+    pub conditions: Vec<CoreCondition>,
+    /// The clips shown.
+    pub clips: Vec<Clip>,
+    /// The mood after every chunk of every clip, for every condition
+    /// (condition-major, then clip, then chunk); chunks before the mood had
+    /// two inputs are absent.
+    pub trajectory: Vec<MoodSample>,
+}
+
+impl MoodRun {
+    /// The samples the tests use.
+    pub fn samples(&self, sampling: Sampling) -> Vec<MoodSample> {
+        match sampling {
+            Sampling::EveryChunk => self.trajectory.clone(),
+            Sampling::ClipEnd => {
+                let mut out: Vec<MoodSample> = Vec::new();
+                for s in &self.trajectory {
+                    match out.last_mut() {
+                        Some(last) if last.condition == s.condition && last.clip == s.clip => {
+                            *last = *s;
+                        }
+                        _ => out.push(*s),
+                    }
+                }
+                out
+            }
+        }
+    }
+}
+
+/// The source that shows clip `index` of a run: the clip's person, with the
+/// noise and gaps of the run's seed.
+pub fn clip_source(
+    space: &Arc<FeatureSpace>,
+    clip: &Clip,
+    index: usize,
+    seed: u64,
+    missing: f64,
+) -> SyntheticSource {
+    let mut source = SyntheticSource::new(
+        space.clone(),
+        clip.person,
+        derive_seed(seed, &format!("clip-{index}")),
+        missing,
+    );
+    source.express(&clip.chunks);
+    source
+}
+
+/// Runs the sessions: every clip shown to one robot per condition, in one
+/// World. `on_chunk(done, total)` reports progress in chunks. With
+/// `source = "media"` the clips are `media`'s held-out clips of the band
+/// (up to `clips`, in an order drawn from `seed`), each a new user.
+pub fn run_sessions<F: Real>(
+    spec: &MoodExperimentSpec,
+    networks: &ExperimentNetworks<F>,
+    space: &Arc<FeatureSpace>,
+    media: Option<&MediaPerception>,
+    seed: u64,
+    mut on_chunk: impl FnMut(u64, u64),
+) -> Result<MoodRun> {
+    spec.validate()?;
+    let conditions = CoreCondition::paper_conditions();
+    let recorded: Option<Vec<&ClipFeatures>> = match spec.source {
+        StimulusSource::Generated => None,
+        StimulusSource::Media => {
+            let media = media.context("`source = \"media\"` without a `[media]` section")?;
+            let picked = media.pick(
+                &[Split::Test],
+                spec.arousal,
+                spec.clips,
+                derive_seed(seed, "clips"),
+            );
+            if picked.is_empty() {
+                bail!(
+                    "no held-out media clip has an arousal in the band {:?}",
+                    spec.arousal
+                );
+            }
+            Some(picked)
+        }
+    };
+    let clips = match &recorded {
+        Some(r) => r
+            .iter()
+            .enumerate()
+            .map(|(i, c)| Clip {
+                person: i as u64,
+                target: c.label,
+                chunks: vec![c.label; c.features.len()],
+            })
+            .collect(),
+        // People 30,000 and up: nobody whose features trained the networks.
+        None => generate_clips(
+            spec.clips,
+            spec.arousal,
+            spec.chunks,
+            30_000,
+            derive_seed(seed, "clips"),
+        ),
+    };
+    let mut world = session_world(networks.perception.clone(), spec.winners);
+    let affect = spec.affect();
+    let mut robots = Vec::with_capacity(conditions.len());
+    for &condition in &conditions {
+        let cores = networks.cores(condition, spec.cores);
+        robots.push(spawn_robot::<F>(
+            &mut world,
+            condition,
+            cores,
+            affect,
+            spec.mood(),
+        )?);
+    }
+    let total = clips.iter().map(|c| c.chunks.len() as u64).sum();
+    let mut played = 0;
+    let mut per_condition: Vec<Vec<MoodSample>> = vec![Vec::new(); conditions.len()];
+    for (c, clip) in clips.iter().enumerate() {
+        let source: Box<dyn PerceptionSource> = match &recorded {
+            Some(r) => Box::new(RecordedSource::new(
+                r[c].features.clone(),
+                derive_seed(seed, &format!("clip-{c}")),
+                spec.missing,
+            )),
+            None => Box::new(clip_source(space, clip, c, seed, spec.missing)),
+        };
+        let user = spawn_user::<F>(&mut world, source, spec.memory())?;
+        let memory = world
+            .get::<AffectiveMemory>(user)
+            .map(|m| m.network)
+            .context("a user without memory")?;
+        let mut sessions = Vec::with_capacity(robots.len());
+        for (&robot, condition) in robots.iter().zip(&conditions) {
+            if c > 0 && spec.mood == MoodCarryover::PerClip {
+                renew_mood::<F>(&mut world, robot, spec.mood())?;
+            }
+            let session = start_session(&mut world, robot, user);
+            world
+                .entity_mut(session)
+                .insert(SessionName(format!("clip{c}-{}", condition.name())));
+            sessions.push(session);
+        }
+        for chunk in 0..clip.chunks.len() {
+            run_chunk(&mut world).with_context(|| format!("clip {c}, chunk {chunk}"))?;
+            for (k, &robot) in robots.iter().enumerate() {
+                if let Some([arousal, valence]) =
+                    world.get::<RobotMood>(robot).and_then(|m| m.affect)
+                {
+                    per_condition[k].push(MoodSample {
+                        condition: k,
+                        clip: c,
+                        chunk,
+                        arousal,
+                        valence,
+                    });
+                }
+            }
+            played += 1;
+            on_chunk(played, total);
+        }
+        for (&robot, session) in robots.iter().zip(sessions) {
+            world.entity_mut(robot).insert(Engaged(None));
+            world.despawn(session);
+        }
+        world.despawn(memory);
+        world.despawn(user);
+    }
+    Ok(MoodRun {
+        conditions,
+        clips,
+        trajectory: per_condition.into_iter().flatten().collect(),
+    })
+}

@@ -1,0 +1,296 @@
+//! Media files for the MCCNN's front ends: WAV audio (any rate, depth and
+//! channel count, to 16 kHz mono) and face frames (PNG or JPEG files, or a
+//! folder of them in name order, at 25 fps). Every error names the file.
+
+use std::path::{Path, PathBuf};
+
+use affcore_components::media::{
+    Frame, SAMPLE_RATE, face_image, mean_faces, mix_to_mono, resample,
+};
+use anyhow::{Context, Result, bail};
+
+/// A WAV file's samples as 16 kHz mono in [-1, 1].
+pub fn read_wav(path: &Path) -> Result<Vec<f32>> {
+    let mut reader = hound::WavReader::open(path)
+        .with_context(|| format!("{}: not a readable WAV file", path.display()))?;
+    let spec = reader.spec();
+    if spec.channels == 0 || spec.sample_rate == 0 {
+        bail!(
+            "{}: field `channels` = {}, `sample_rate` = {}: both must be positive",
+            path.display(),
+            spec.channels,
+            spec.sample_rate
+        );
+    }
+    let samples: Vec<f32> = match spec.sample_format {
+        hound::SampleFormat::Float => reader
+            .samples::<f32>()
+            .collect::<Result<_, _>>()
+            .with_context(|| format!("{}: damaged sample data", path.display()))?,
+        hound::SampleFormat::Int => {
+            if !(1..=32).contains(&spec.bits_per_sample) {
+                bail!(
+                    "{}: field `bits_per_sample` = {}: 1 to 32 expected",
+                    path.display(),
+                    spec.bits_per_sample
+                );
+            }
+            let scale = 2f32.powi(i32::from(spec.bits_per_sample) - 1);
+            reader
+                .samples::<i32>()
+                .map(|s| s.map(|v| v as f32 / scale))
+                .collect::<Result<_, _>>()
+                .with_context(|| format!("{}: damaged sample data", path.display()))?
+        }
+    };
+    // Float WAV may hold NaN or infinities, which would reach every
+    // feature downstream.
+    if let Some(i) = samples.iter().position(|v| !v.is_finite()) {
+        bail!(
+            "{}: sample {i} (channel {}) is {}: samples must be finite",
+            path.display(),
+            i % usize::from(spec.channels),
+            samples[i]
+        );
+    }
+    let mono = mix_to_mono(&samples, usize::from(spec.channels));
+    Ok(resample(&mono, spec.sample_rate, SAMPLE_RATE))
+}
+
+/// One image file as a frame.
+pub fn read_frame(path: &Path) -> Result<Frame> {
+    let image = image::open(path)
+        .with_context(|| format!("{}: not a readable PNG or JPEG image", path.display()))?;
+    let rgb = image.to_rgb8();
+    Ok(Frame {
+        width: rgb.width() as usize,
+        height: rgb.height() as usize,
+        channels: 3,
+        pixels: rgb.into_raw(),
+    })
+}
+
+/// The image files of a folder (`.png`, `.jpg`, `.jpeg`), in name order.
+pub fn frame_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("{}: cannot read the folder of frames", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
+        })
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        bail!("{}: no PNG or JPEG frames in the folder", dir.display());
+    }
+    Ok(files)
+}
+
+/// The 64 x 64 mean faces of a folder of pre-cropped face frames at 25
+/// fps, one per 12 frames (500 ms).
+pub fn read_mean_faces(dir: &Path) -> Result<Vec<Vec<f32>>> {
+    let faces = frame_files(dir)?
+        .iter()
+        .map(|f| read_frame(f).map(|frame| face_image(&frame)))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(mean_faces(&faces))
+}
+
+/// What `affcore mccnn synth` wrote.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SynthSummary {
+    /// Clips written.
+    pub clips: usize,
+    /// Actors they were spread over.
+    pub actors: u64,
+    /// Seconds per clip.
+    pub seconds: f64,
+    /// The labels file.
+    pub labels: PathBuf,
+}
+
+/// Writes `clips` generated clips into `out` as a user's data would look:
+/// `clips/clip-NNNN/audio.wav` (22,050 Hz, 16-bit mono),
+/// `clips/clip-NNNN/frames/frame-NNN.png` (96 x 96 grey, 25 fps) and
+/// `labels.csv` (`clip,actor,arousal,valence,audio,frames`, paths relative
+/// to `out`). Every clip draws from its own seed, so the files are the same
+/// for any thread count.
+pub fn write_synthetic(
+    out: &Path,
+    clips: usize,
+    seed: u64,
+    actors: u64,
+    seconds: f64,
+) -> Result<SynthSummary> {
+    use affcore_components::media_synth::{
+        AUDIO_RATE, Actor, FPS, FRAME_SIDE, clip_labels, clip_rng, face_frame, voice,
+    };
+    use rayon::prelude::*;
+    if clips == 0 || actors == 0 || !(0.5..=600.0).contains(&seconds) {
+        bail!(
+            "--clips ({clips}) and --actors ({actors}) must be at least 1 and --seconds ({seconds}) 0.5 to 600"
+        );
+    }
+    let labels = clip_labels(seed, clips, actors);
+    let cast: Vec<Actor> = (0..actors).map(|a| Actor::new(seed, a)).collect();
+    labels.par_iter().try_for_each(|l| -> Result<()> {
+        let dir = out.join("clips").join(format!("clip-{:04}", l.clip));
+        let frames_dir = dir.join("frames");
+        std::fs::create_dir_all(&frames_dir)
+            .with_context(|| format!("{}: cannot create", frames_dir.display()))?;
+        let actor = &cast[l.actor as usize];
+        let mut rng = clip_rng(seed, l.clip);
+        let audio = voice(actor, l.arousal, l.valence, seconds, &mut rng);
+        let wav = dir.join("audio.wav");
+        let spec = hound::WavSpec {
+            channels: 1,
+            sample_rate: AUDIO_RATE,
+            bits_per_sample: 16,
+            sample_format: hound::SampleFormat::Int,
+        };
+        let mut writer = hound::WavWriter::create(&wav, spec)
+            .with_context(|| format!("{}: cannot write", wav.display()))?;
+        for v in audio {
+            writer
+                .write_sample((v.clamp(-1.0, 1.0) * 32_767.0) as i16)
+                .with_context(|| format!("{}: cannot write", wav.display()))?;
+        }
+        writer
+            .finalize()
+            .with_context(|| format!("{}: cannot write", wav.display()))?;
+        let frames = (seconds * f64::from(FPS)).round() as usize;
+        for t in 0..frames {
+            let pixels = face_frame(actor, l.arousal, l.valence, t, &mut rng);
+            let path = frames_dir.join(format!("frame-{t:03}.png"));
+            image::GrayImage::from_raw(FRAME_SIDE as u32, FRAME_SIDE as u32, pixels)
+                .context("a frame of the wrong size")?
+                .save(&path)
+                .with_context(|| format!("{}: cannot write", path.display()))?;
+        }
+        Ok(())
+    })?;
+    let mut csv = String::from("clip,actor,arousal,valence,audio,frames\n");
+    for l in &labels {
+        let dir = format!("clips/clip-{:04}", l.clip);
+        csv.push_str(&format!(
+            "{},{},{:.6},{:.6},{dir}/audio.wav,{dir}/frames\n",
+            l.clip, l.actor, l.arousal, l.valence
+        ));
+    }
+    let path = out.join("labels.csv");
+    crate::io::output::write_atomic(&path, csv.as_bytes())
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    Ok(SynthSummary {
+        clips,
+        actors,
+        seconds,
+        labels: path,
+    })
+}
+
+/// One clip of a RAVDESS-style folder.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct MediaClip {
+    /// The name without its modality field (`01-06-01-02-01-12`: vocal
+    /// channel, emotion, intensity, statement, repetition, actor).
+    pub name: String,
+    /// Its WAV file, if there is one.
+    pub audio: Option<PathBuf>,
+    /// Its folder of face frames, if there is one.
+    pub frames: Option<PathBuf>,
+    /// The actor (seventh field).
+    pub actor: u32,
+    /// The emotion category.
+    pub emotion: affcore_components::media_synth::Emotion,
+    /// 1 normal, 2 strong.
+    pub intensity: u32,
+    /// Arousal in [-1, 1] (the category's table value).
+    pub arousal: f64,
+    /// Valence in [-1, 1].
+    pub valence: f64,
+}
+
+/// The clips of a RAVDESS-style folder (searched to any depth): files
+/// `MM-VV-EE-II-SS-RR-AA.wav` (modality, vocal channel, emotion, intensity,
+/// statement, repetition, actor; two digits each) and folders of face
+/// frames named the same way (pre-extracted from the videos), joined by
+/// every field but the modality (audio-only and video files of one
+/// performance differ only there), in name order. Names of
+/// another shape are not clips and are skipped; a clip name with an unknown
+/// emotion or intensity is an error that names the file and the field.
+pub fn ravdess_clips(dir: &Path) -> Result<Vec<MediaClip>> {
+    use affcore_components::media_synth::ravdess_label;
+    let mut found: std::collections::BTreeMap<String, MediaClip> = Default::default();
+    let mut pending = vec![dir.to_path_buf()];
+    while let Some(d) = pending.pop() {
+        let entries = std::fs::read_dir(&d)
+            .with_context(|| format!("{}: cannot read the folder", d.display()))?;
+        for entry in entries {
+            let path = entry
+                .with_context(|| format!("{}: cannot read the folder", d.display()))?
+                .path();
+            let is_dir = path.is_dir();
+            let stem = if is_dir {
+                path.file_name()
+            } else if path
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| e.eq_ignore_ascii_case("wav"))
+            {
+                path.file_stem()
+            } else {
+                None
+            };
+            let Some(stem) = stem.and_then(|s| s.to_str()) else {
+                continue;
+            };
+            let fields: Vec<&str> = stem.split('-').collect();
+            let numeric = fields.len() == 7
+                && fields
+                    .iter()
+                    .all(|f| f.len() == 2 && f.bytes().all(|b| b.is_ascii_digit()));
+            if !numeric {
+                if is_dir {
+                    pending.push(path);
+                }
+                continue;
+            }
+            let code = |i: usize| fields[i].parse::<u32>().unwrap_or(0);
+            let (emotion, intensity, actor) = (code(2), code(3), code(6));
+            let Some((category, arousal, valence)) = ravdess_label(emotion, intensity) else {
+                bail!(
+                    "{}: fields `emotion` = {:02} and `intensity` = {:02}: emotions are 01 to 08, \
+                     intensities 01 or 02 (neutral only 01)",
+                    path.display(),
+                    emotion,
+                    intensity
+                );
+            };
+            let key = fields[1..].join("-");
+            let clip = found.entry(key.clone()).or_insert_with(|| MediaClip {
+                name: key,
+                audio: None,
+                frames: None,
+                actor,
+                emotion: category,
+                intensity,
+                arousal,
+                valence,
+            });
+            if is_dir {
+                clip.frames = Some(path);
+            } else {
+                clip.audio = Some(path);
+            }
+        }
+    }
+    if found.is_empty() {
+        bail!(
+            "{}: no RAVDESS-style clips (MM-VV-EE-II-SS-RR-AA.wav or frame folders)",
+            dir.display()
+        );
+    }
+    Ok(found.into_values().collect())
+}

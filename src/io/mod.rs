@@ -1,0 +1,12 @@
+//! Files in and out: CSV samples, network and tensor files, WAV and image
+//! front ends, MCAP recordings, NICO's command sink, figures, and writing
+//! each output completely or not at all.
+
+pub mod csv;
+pub mod media;
+pub mod netfile;
+pub mod nico;
+pub mod output;
+pub mod plots;
+pub mod recording;
+pub mod tensor_file;

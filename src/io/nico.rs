@@ -1,0 +1,228 @@
+//! NICO output around the system: the `[nico]` scenario section, the joint
+//! limits file, and the JSON-lines command sink that a bridge to the robot
+//! reads.
+//!
+//! The limits file has the shape of the NICO software's motor
+//! configuration (`nico_humanoid_upper.json`): `motors.<joint>.angle_limit`
+//! = [lower, upper] in degrees; other fields are ignored, so the robot's own
+//! file can be named instead of the copy in `config/`.
+//!
+//! The sink writes one JSON object per command and line:
+//! `{"t_ns": 4500000000, "session": "p03-baseline", "topic":
+//! "/nico/text_to_speech/say", "type": "nicomsg/SayText", "msg": {...}}`,
+//! `msg` holding exactly the fields of the ROS message or service request.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use affcore_components::nico::{Face, Gestures, JointLimits, NicoCommand, NicoConfig, NicoError};
+use affcore_systems::nico::NicoEvent;
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+
+/// The built-in joint limits (`config/nico-joint-limits.json`).
+pub const DEFAULT_LIMITS: &str = include_str!("../../config/nico-joint-limits.json");
+
+/// The `[nico]` section of a scenario.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
+pub struct NicoSpec {
+    /// The joint limits file, relative to the scenario (default: the
+    /// built-in copy of NICO's default configuration).
+    pub limits: Option<PathBuf>,
+    /// Where commands go besides the recording: a file (relative to the
+    /// output folder) or `-` for standard output; none by default.
+    pub sink: Option<String>,
+    /// The face: `{ mode = "fixed", preset = "happiness" }` (the paper: the
+    /// same in every condition) or `{ mode = "mood" }`.
+    pub face: Face,
+    /// Head gestures: `fixed` or `mood`.
+    pub gestures: Gestures,
+    /// Speech language.
+    pub language: String,
+    /// Speech pitch shift in octaves.
+    pub pitch: f64,
+    /// Speech speed factor.
+    pub speed: f64,
+}
+
+impl Default for NicoSpec {
+    fn default() -> Self {
+        let c = NicoConfig::default();
+        NicoSpec {
+            limits: None,
+            sink: None,
+            face: c.face,
+            gestures: c.gestures,
+            language: c.language,
+            pitch: c.pitch,
+            speed: c.speed,
+        }
+    }
+}
+
+impl NicoSpec {
+    /// The output system's settings.
+    pub fn config(&self) -> NicoConfig {
+        NicoConfig {
+            face: self.face,
+            gestures: self.gestures,
+            language: self.language.clone(),
+            pitch: self.pitch,
+            speed: self.speed,
+        }
+    }
+
+    /// Checks the numbers; errors name the field and the value.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.pitch.is_finite() && (-2.0..=2.0).contains(&self.pitch)) {
+            bail!(
+                "field `nico.pitch` = {}: must lie in [-2, 2] octaves",
+                self.pitch
+            );
+        }
+        if !(self.speed.is_finite() && self.speed > 0.0 && self.speed <= 4.0) {
+            bail!("field `nico.speed` = {}: must lie in (0, 4]", self.speed);
+        }
+        if self.language.trim().is_empty() {
+            bail!("field `nico.language` is empty");
+        }
+        Ok(())
+    }
+
+    /// Loads the joint limits (`dir`: the scenario's folder).
+    pub fn load_limits(&self, dir: &Path) -> Result<Arc<JointLimits>> {
+        Ok(Arc::new(match &self.limits {
+            Some(file) => {
+                let path = dir.join(file);
+                let text = std::fs::read_to_string(&path)
+                    .with_context(|| format!("{}: cannot read the joint limits", path.display()))?;
+                parse_limits(&text, &path.display().to_string())?
+            }
+            None => parse_limits(DEFAULT_LIMITS, "<built-in nico-joint-limits.json>")?,
+        }))
+    }
+}
+
+#[derive(Deserialize)]
+struct MotorConfig {
+    motors: Option<BTreeMap<String, serde_json::Value>>,
+}
+
+/// Parses a limits file; errors name `source`, the field and the value.
+pub fn parse_limits(text: &str, source: &str) -> Result<JointLimits> {
+    let config: MotorConfig = serde_json::from_str(text)
+        .with_context(|| format!("{source}: not a motor configuration"))?;
+    let Some(motors) = config.motors else {
+        bail!("{source}: field `motors` is missing");
+    };
+    let mut limits = Vec::with_capacity(motors.len());
+    for (joint, motor) in &motors {
+        let limit = &motor["angle_limit"];
+        let pair = limit
+            .as_array()
+            .filter(|a| a.len() == 2)
+            .and_then(|a| Some((a[0].as_f64()?, a[1].as_f64()?)));
+        let Some((lo, hi)) = pair else {
+            bail!(
+                "{source}: field `motors.{joint}.angle_limit` = {limit}: must be [lower, upper] \
+                 in degrees"
+            );
+        };
+        limits.push((joint.clone(), lo, hi));
+    }
+    JointLimits::new(limits).map_err(|e| match e {
+        NicoError::BadLimit { joint, lo, hi } => anyhow::anyhow!(
+            "{source}: field `motors.{joint}.angle_limit` = [{lo}, {hi}]: must be a finite \
+             interval, lower first"
+        ),
+        NicoError::MissingJoint(joint) => anyhow::anyhow!(
+            "{source}: field `motors.{joint}` is missing: the output system moves it"
+        ),
+    })
+}
+
+/// The ROS message of a command, as JSON.
+pub fn message_json(command: &NicoCommand) -> serde_json::Value {
+    let value = match command {
+        NicoCommand::SetAngle(m) => serde_json::to_value(m),
+        NicoCommand::Face(m) => serde_json::to_value(m),
+        NicoCommand::Say(m) => serde_json::to_value(m),
+    };
+    value.unwrap_or(serde_json::Value::Null)
+}
+
+#[derive(Serialize)]
+struct SinkLine<'a> {
+    t_ns: u64,
+    session: &'a str,
+    topic: &'static str,
+    #[serde(rename = "type")]
+    ros_type: &'static str,
+    msg: serde_json::Value,
+}
+
+/// The JSON-lines command sink.
+pub struct CommandSink {
+    out: Box<dyn Write + Send>,
+    name: String,
+    lines: usize,
+}
+
+impl CommandSink {
+    /// `-` is standard output; anything else a file in `out_dir`.
+    pub fn open(target: &str, out_dir: &Path) -> Result<CommandSink> {
+        if target == "-" {
+            return Ok(CommandSink {
+                out: Box::new(std::io::stdout()),
+                name: "standard output".to_owned(),
+                lines: 0,
+            });
+        }
+        let path = out_dir.join(target);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("{}: cannot create the folder", parent.display()))?;
+        }
+        let file = std::fs::File::create(&path)
+            .with_context(|| format!("{}: cannot create the command sink", path.display()))?;
+        Ok(CommandSink {
+            out: Box::new(std::io::BufWriter::new(file)),
+            name: path.display().to_string(),
+            lines: 0,
+        })
+    }
+
+    /// Writes one command of session `session`.
+    pub fn write(&mut self, session: &str, event: &NicoEvent) -> Result<()> {
+        let line = SinkLine {
+            t_ns: event.t_ns,
+            session,
+            topic: event.command.topic(),
+            ros_type: event.command.ros_type(),
+            msg: message_json(&event.command),
+        };
+        serde_json::to_writer(&mut self.out, &line)
+            .with_context(|| format!("{}: cannot write", self.name))?;
+        self.out
+            .write_all(b"\n")
+            .with_context(|| format!("{}: cannot write", self.name))?;
+        self.lines += 1;
+        Ok(())
+    }
+
+    /// Flushes what was written (after every chunk, so a bridge sees the
+    /// commands as they are made).
+    pub fn flush(&mut self) -> Result<()> {
+        self.out
+            .flush()
+            .with_context(|| format!("{}: cannot write", self.name))
+    }
+
+    /// Lines written.
+    pub fn lines(&self) -> usize {
+        self.lines
+    }
+}

@@ -1,0 +1,20 @@
+//! The MCCNN (multi-channel convolutional neural network): face and voice
+//! fused into a 200-d feature and read out as arousal-valence.
+//!
+//! - [`network`]: the layers on burn.
+//! - [`data`]: labelled clips, their chunks, the 60/20/20 split.
+//! - [`train`]: training, evaluation and inference.
+//! - [`file`]: model and checkpoint files.
+//!
+//! The `[media]` section of a scenario, which runs it on clips, is the
+//! experiment [`crate::experiments::media`].
+
+pub mod data;
+pub mod file;
+pub mod network;
+pub mod train;
+
+pub use data::{Dataset, LabelledClip, Split};
+pub use file::{Model, ModelFileError, load_model};
+pub use network::Architecture;
+pub use train::{Mccnn, Modalities, Scores, TrainConfig, train};
