@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Runs every scenario of scenarios/ and tests/data/ with two affcore binaries
 # and compares their output folders file by file (byte for byte, and the
-# list of files). A refactoring that changes no behaviour passes it.
+# list of files), apart from lines of wall-clock timings (seconds,
+# throughput, GFLOP/s, the large-scale experiment's back-end rows). Both
+# runs write to the same path, so the paths inside the outputs agree. A
+# refactoring that changes no behaviour passes it.
 #
 #   scripts/same-outputs.sh BEFORE_BIN AFTER_BIN [SCENARIO.toml...]
 #
@@ -29,15 +32,18 @@ for scenario in "${scenarios[@]}"; do
   for side in before after; do
     bin="$before"
     [ "$side" = after ] && bin="$after"
-    dir="$work/$side/$name"
-    if ! "$bin" run "$scenario" --out "$dir" >"$work/$side-$name.log" 2>&1; then
+    mkdir -p "$work/$side"
+    if ! "$bin" run "$scenario" --out "$work/run/$name" >"$work/$side-$name.log" 2>&1; then
       echo "$scenario: the $side binary failed:" >&2
       tail -5 "$work/$side-$name.log" >&2
       status=1
       continue 2
     fi
+    mv "$work/run/$name" "$work/$side/$name"
   done
-  if diff -r "$work/before/$name" "$work/after/$name" >"$work/$name.diff"; then
+  # A basic regular expression (GNU diff's -I): `\|` separates alternatives.
+  timings='seconds"\|queries_per_second"\|"gflops"\|trained in this run in\|^| \(cpu\|wgpu\) |'
+  if diff -r -I "$timings" "$work/before/$name" "$work/after/$name" >"$work/$name.diff"; then
     echo "same  $scenario ($(find "$work/after/$name" -type f | wc -l) files)"
   else
     echo "DIFF  $scenario"

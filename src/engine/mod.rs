@@ -4,12 +4,15 @@
 //! - [`scenario`]: the TOML file, checked and planned before anything runs.
 //! - [`world`]: the session World (users, robots, sessions, offers, neurons
 //!   as entities) and its `SessionSchedule`.
-//! - [`training`]: batch training of a scenario's networks in a World.
+//! - [`training`]: batch training of networks in a World.
+//! - [`networks`]: a scenario's networks trained, their readouts, lookups
+//!   and figures.
 //! - [`runner`]: `affcore run`: trains the networks, runs every registered
 //!   experiment, writes `summary.json` and `report.md`.
 //! - [`resources`], [`threads`], [`progress`]: the machine: memory
 //!   estimates, thread pools, progress bars.
 
+pub mod networks;
 pub mod progress;
 pub mod resources;
 pub mod runner;

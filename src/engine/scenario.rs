@@ -25,14 +25,16 @@ pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/paper.toml");
 /// Where the default scenario lives in a checkout.
 pub const DEFAULT_SCENARIO_PATH: &str = "scenarios/paper.toml";
 
-/// Floating-point precision of a run.
+/// Floating-point precision of a run: `f32`, the only one a scenario
+/// runs in (`f64` is refused with a pointer to `affcore gwr train
+/// --precision f64`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Precision {
     /// Single precision (sessions).
     #[default]
     F32,
-    /// Double precision (golden comparisons).
+    /// Double precision: refused (see the type's documentation).
     F64,
 }
 
@@ -341,6 +343,13 @@ impl LoadedScenario {
         let source = self.source.display();
         let seed = seed.unwrap_or(self.scenario.seed);
         self.check_output_paths()?;
+        if self.scenario.precision == Precision::F64 {
+            bail!(
+                "{source}: field `precision` = \"f64\": scenario runs are single precision \
+                 (`f32`), as the session systems and the GPU search are; `affcore gwr train \
+                 --precision f64` trains a network in double precision"
+            );
+        }
         let mut planned: Vec<PlannedNetwork> = Vec::new();
         for spec in &self.scenario.networks {
             let at = || format!("{source}: network `{}`", spec.name);
@@ -444,93 +453,10 @@ impl LoadedScenario {
                 readout,
             });
         }
-        if let Some(media) = &self.scenario.media {
-            media
-                .validate(&self.dir)
-                .with_context(|| format!("{source}: section `media`"))?;
-        }
-        if let Some(experiment) = &self.scenario.mood_experiment {
-            experiment
-                .validate()
-                .with_context(|| format!("{source}: section `mood-experiment`"))?;
-            check_network_refs(
-                &source.to_string(),
-                "mood-experiment",
-                &experiment.network_refs(),
-                &planned,
-                true,
-            )?;
-            if experiment.source == crate::experiments::media::StimulusSource::Media
-                && self.scenario.media.is_none()
-            {
-                bail!(
-                    "{source}: field `mood-experiment.source` = \"media\": the scenario has no \
-                     `[media]` section"
-                );
-            }
-        }
-        if let Some(study) = &self.scenario.study {
-            study
-                .validate()
-                .with_context(|| format!("{source}: section `study`"))?;
-            check_network_refs(
-                &source.to_string(),
-                "study",
-                &study.network_refs(),
-                &planned,
-                false,
-            )?;
-            match &study.policy {
-                Some(file) => {
-                    let path = self.dir.join(file);
-                    if !path.is_file() {
-                        bail!(
-                            "{source}: field `study.policy` = {:?}: no such file ({})",
-                            file.display().to_string(),
-                            path.display()
-                        );
-                    }
-                    check_policy_file("study.policy", &path)
-                        .with_context(|| format!("{source}: section `study`"))?;
-                }
-                None if self.scenario.pretrain.is_none() => bail!(
-                    "{source}: section `study`: no policy; name a saved one in `study.policy` \
-                     or add a `[pretrain]` section"
-                ),
-                None => {}
-            }
-        }
-        if let Some(large) = &self.scenario.large_gwr {
-            large
-                .params()
-                .with_context(|| format!("{source}: section `large-gwr`"))?;
-        }
-        if let Some(crowd) = &self.scenario.crowd {
-            crowd
-                .validate()
-                .with_context(|| format!("{source}: section `crowd`"))?;
-            check_network_refs(
-                &source.to_string(),
-                "crowd",
-                &crowd.network_refs(),
-                &planned,
-                false,
-            )?;
-            match &crowd.policy {
-                Some(file) if !self.dir.join(file).is_file() => bail!(
-                    "{source}: field `crowd.policy` = {:?}: no such file ({})",
-                    file.display().to_string(),
-                    self.dir.join(file).display()
-                ),
-                Some(file) => check_policy_file("crowd.policy", &self.dir.join(file))
-                    .with_context(|| format!("{source}: section `crowd`"))?,
-                None if self.scenario.pretrain.is_none() => bail!(
-                    "{source}: section `crowd`: no policy; name a saved one in `crowd.policy` \
-                     or add a `[pretrain]` section"
-                ),
-                _ => {}
-            }
-        }
+        crate::experiments::check_all(&crate::experiments::Plan {
+            loaded: self,
+            planned: &planned,
+        })?;
         if let Some(nico) = &self.scenario.nico {
             nico.validate()
                 .with_context(|| format!("{source}: section `nico`"))?;
@@ -546,21 +472,6 @@ impl LoadedScenario {
             bail!(
                 "{source}: section `recording`: the scenario has no `[study]` whose sessions it would record"
             );
-        }
-        if let Some(pretrain) = &self.scenario.pretrain {
-            pretrain
-                .validate()
-                .with_context(|| format!("{source}: section `pretrain`"))?;
-            let labelled = planned
-                .iter()
-                .any(|p| p.name == pretrain.perception && p.readout.is_some());
-            if !labelled {
-                bail!(
-                    "{source}: field `pretrain.perception` = {:?}: must name a network trained \
-                     on `features`",
-                    pretrain.perception
-                );
-            }
         }
         for variant in crate::experiments::sensitivity::variants(self)? {
             variant.loaded.plan(Some(seed))?;
@@ -635,12 +546,7 @@ impl LoadedScenario {
         if let Some(folder) = named {
             return PathBuf::from(folder);
         }
-        let count = usize::from(s.mood_experiment.is_some())
-            + usize::from(s.pretrain.is_some())
-            + usize::from(s.study.is_some())
-            + usize::from(s.crowd.is_some())
-            + usize::from(s.large_gwr.is_some());
-        if count > 1 {
+        if crate::experiments::count(s) > 1 {
             PathBuf::from(experiment)
         } else {
             PathBuf::new()
@@ -714,52 +620,4 @@ impl LoadedScenario {
             }
         }
     }
-}
-
-/// Opens and checks a saved policy (names, shapes, values, its step) as
-/// the study and the crowd will load it.
-fn check_policy_file(field: &str, path: &Path) -> Result<()> {
-    let device = crate::learning::ddpg::learning_device();
-    crate::learning::policy_file::load(path, &device)
-        .map(|_| ())
-        .with_context(|| format!("field `{field}`"))
-}
-
-/// Checks that each network an experiment section names exists and fits
-/// its role: the Perception-GWR must be trained on synthetic features (or,
-/// where `media` allows it, on MCCNN features), the cores on 2-d
-/// arousal-valence. Sections whose simulated participants are rendered
-/// through the synthetic feature space need a Perception-GWR of that space.
-fn check_network_refs(
-    source: &str,
-    section: &str,
-    refs: &[(&'static str, &str)],
-    planned: &[PlannedNetwork],
-    media: bool,
-) -> Result<()> {
-    for &(field, name) in refs {
-        let Some(network) = planned.iter().find(|p| p.name == name) else {
-            bail!("{source}: field `{section}.{field}` = {name:?}: no such network");
-        };
-        let fits = match (field, &network.data) {
-            ("perception", _) => network.readout.is_some() || (media && network.labelled()),
-            (_, PlannedData::Samples(data)) => data.dim() == 2,
-            (_, PlannedData::Perceived(_)) => true,
-            (_, PlannedData::Media(_)) => false,
-        };
-        if !fits {
-            bail!(
-                "{source}: field `{section}.{field}` = {name:?}: {}",
-                if field == "perception" && media {
-                    "must be a network trained on `features` or `media`"
-                } else if field == "perception" {
-                    "must be a network trained on `features` (simulated participants are \
-                     rendered through the synthetic feature space)"
-                } else {
-                    "must be a network of 2-d arousal-valence data"
-                }
-            );
-        }
-    }
-    Ok(())
 }

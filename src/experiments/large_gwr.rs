@@ -293,7 +293,7 @@ pub fn run_large_gwr(
     backend: BackendChoice,
     out: &Path,
     progress: bool,
-) -> Result<(LargeGwrResults, String)> {
+) -> Result<LargeGwrResults> {
     let params = spec.params()?;
     let space = FeatureSpace::new(derive_seed(seed, "feature-space"));
     let (train_values, _) = labelled_features(
@@ -504,8 +504,7 @@ pub fn run_large_gwr(
     let path = out.join("results.json");
     write_atomic(&path, &serde_json::to_vec_pretty(&results)?)
         .with_context(|| format!("{}: cannot write", path.display()))?;
-    let report = report_section(&results);
-    Ok((results, report))
+    Ok(results)
 }
 
 /// The experiment's section of `report.md`.
@@ -563,4 +562,43 @@ pub fn report_section(r: &LargeGwrResults) -> String {
          those.\n",
     );
     md
+}
+
+/// The large-scale GWR experiment as one of a scenario's experiments.
+pub struct LargeGwr;
+
+impl crate::experiments::Experiment for LargeGwr {
+    const SECTION: &'static str = "large-gwr";
+    const FOLDER: &'static str = "large-gwr";
+    type Spec = LargeGwrSpec;
+    type Output = LargeGwrResults;
+    type Summary = LargeGwrResults;
+
+    fn spec(scenario: &crate::engine::scenario::Scenario) -> Option<&LargeGwrSpec> {
+        scenario.large_gwr.as_ref()
+    }
+
+    fn check(spec: &LargeGwrSpec, plan: &crate::experiments::Plan<'_>) -> Result<()> {
+        spec.params()
+            .map(|_| ())
+            .with_context(|| format!("{}: section `large-gwr`", plan.loaded.source.display()))
+    }
+
+    fn run(spec: &LargeGwrSpec, cx: &crate::experiments::Context<'_>) -> Result<LargeGwrResults> {
+        let backend = cx.options.backend.unwrap_or(spec.backend);
+        run_large_gwr(spec, cx.seed, backend, &cx.folder, cx.options.progress)
+            .with_context(|| format!("{}: section `large-gwr`", cx.loaded.source.display()))
+    }
+
+    fn summary(output: &LargeGwrResults) -> LargeGwrResults {
+        output.clone()
+    }
+
+    fn slot(summaries: &mut crate::experiments::Summaries) -> &mut Option<LargeGwrResults> {
+        &mut summaries.large_gwr
+    }
+
+    fn report(output: &LargeGwrResults) -> String {
+        report_section(output)
+    }
 }

@@ -137,7 +137,7 @@ pub struct ClipFeatures {
 }
 
 /// What the MCCNN made of the clips.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct MediaResults {
     /// The clips' folder.
     pub data: PathBuf,
@@ -200,8 +200,8 @@ impl MediaPerception {
 }
 
 /// Reads or generates the clips, trains or loads the MCCNN, and extracts
-/// every chunk's feature. Writes `<out>/media/` (the clips when generated,
-/// the model when trained, `mccnn.json`).
+/// every chunk's feature. Writes into `out` (`media/` of a run: the clips
+/// when generated, the model when trained, `mccnn.json`).
 pub fn prepare(
     spec: &MediaSpec,
     dir: &Path,
@@ -209,7 +209,7 @@ pub fn prepare(
     progress: bool,
 ) -> Result<MediaPerception> {
     spec.validate(dir)?;
-    let media = out.join("media");
+    let media = out;
     let data_dir = match (&spec.data, &spec.synth) {
         (Some(d), _) => dir.join(d),
         (None, Some(s)) => {
@@ -296,7 +296,7 @@ pub fn prepare(
             score(Modalities::Audio)?,
         ],
     };
-    std::fs::create_dir_all(&media)
+    std::fs::create_dir_all(media)
         .with_context(|| format!("{}: cannot create", media.display()))?;
     let path = media.join("mccnn.json");
     crate::io::output::write_atomic(&path, &serde_json::to_vec_pretty(&results)?)
@@ -356,4 +356,52 @@ pub fn report_section(r: &MediaResults) -> String {
     }
     s.push('\n');
     s
+}
+
+/// The media perception as an experiment: it runs before the networks are
+/// trained, because networks on `media` data learn its features.
+pub struct Media;
+
+impl crate::experiments::Experiment for Media {
+    const SECTION: &'static str = "media";
+    const FOLDER: &'static str = "media";
+    const STAGE: crate::experiments::Stage = crate::experiments::Stage::BeforeNetworks;
+    const IN_SHARD: bool = true;
+    type Spec = MediaSpec;
+    type Output = MediaPerception;
+    type Summary = MediaResults;
+
+    fn spec(scenario: &crate::engine::scenario::Scenario) -> Option<&MediaSpec> {
+        scenario.media.as_ref()
+    }
+
+    fn folder(_loaded: &crate::engine::scenario::LoadedScenario) -> std::path::PathBuf {
+        std::path::PathBuf::from("media")
+    }
+
+    fn check(spec: &MediaSpec, plan: &crate::experiments::Plan<'_>) -> Result<()> {
+        spec.validate(&plan.loaded.dir)
+            .with_context(|| format!("{}: section `media`", plan.loaded.source.display()))
+    }
+
+    fn run(spec: &MediaSpec, cx: &crate::experiments::Context<'_>) -> Result<MediaPerception> {
+        prepare(spec, &cx.loaded.dir, &cx.folder, cx.options.progress)
+            .with_context(|| format!("{}: section `media`", cx.loaded.source.display()))
+    }
+
+    fn summary(output: &MediaPerception) -> MediaResults {
+        output.results.clone()
+    }
+
+    fn slot(summaries: &mut crate::experiments::Summaries) -> &mut Option<MediaResults> {
+        &mut summaries.media
+    }
+
+    fn report(output: &MediaPerception) -> String {
+        report_section(&output.results)
+    }
+
+    fn provide(output: MediaPerception, provided: &mut crate::experiments::Provided) {
+        provided.media = Some(output);
+    }
 }

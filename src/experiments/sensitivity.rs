@@ -203,7 +203,7 @@ pub fn value_text(value: &toml::Value) -> String {
 }
 
 /// The low, middle and high value of a set of figures.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Spread {
     /// Smallest.
     pub min: f64,
@@ -226,7 +226,7 @@ impl Spread {
 }
 
 /// A count out of a number of runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Tally {
     /// Runs where it holds.
     pub holds: usize,
@@ -247,7 +247,7 @@ impl std::fmt::Display for Tally {
 }
 
 /// Table III's findings under one reading.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MoodFindings {
     /// Cells matching the paper's significance pattern (of 16), over the
     /// runs (the main one and its replications).
@@ -321,7 +321,7 @@ impl MoodFindings {
 
 /// The pre-training's findings under one reading, over its policies (the
 /// main one and its replications).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PretrainFindings {
     /// Policies that learned as the paper describes (rounds falling, to at
     /// most 11, final offers of 40-60 %).
@@ -354,7 +354,7 @@ impl PretrainFindings {
 
 /// The study's findings at the paper's size under one reading, over its
 /// studies (the main one and its replications).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StudyFindings {
     /// Each of the paper's directions ([`PAPER_DIRECTIONS`]): studies where
     /// it holds, of those that can tell.
@@ -385,7 +385,7 @@ impl StudyFindings {
 }
 
 /// The crowd's findings under one reading.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CrowdFindings {
     /// Sessions.
     pub sessions: usize,
@@ -435,7 +435,7 @@ impl CrowdFindings {
 }
 
 /// What one reading gives.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Findings {
     /// The variant (`default` for the scenario as written).
     pub variant: String,
@@ -460,6 +460,40 @@ pub struct Findings {
     /// The crowd.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub crowd: Option<CrowdFindings>,
+}
+
+impl Findings {
+    /// The row of the scenario as written, before its experiments fill it.
+    pub fn default_run() -> Findings {
+        Findings {
+            variant: "default".to_owned(),
+            choice: "(the scenario as written)".to_owned(),
+            set: Vec::new(),
+            description: String::new(),
+            reran: Vec::new(),
+            mood: None,
+            pretrain: None,
+            study: None,
+            crowd: None,
+        }
+    }
+
+    /// The row of `variant` before it runs: the default's findings, which
+    /// the experiments it runs again replace.
+    pub fn for_variant(&self, variant: &VariantSpec) -> Findings {
+        Findings {
+            variant: variant.name.clone(),
+            choice: variant.choice.clone(),
+            set: variant
+                .set
+                .iter()
+                .map(|(key, value)| format!("{key} = {}", value_text(value)))
+                .collect(),
+            description: variant.description.clone(),
+            reran: Vec::new(),
+            ..self.clone()
+        }
+    }
 }
 
 /// The short column names of the paper's study directions.

@@ -42,7 +42,7 @@ use affcore_components::session::{
 use affcore_systems::nico::NicoEvent;
 use anyhow::{Context, Result};
 use bevy_ecs::prelude::{Entity, World};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 /// The `[recording]` section of a scenario: record the sessions of the
@@ -157,7 +157,7 @@ fn stamp(t_ns: u64) -> Value {
 }
 
 /// What a finished recording holds.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RecordingSummary {
     /// The file, relative to the run's output folder when inside it.
     pub file: String,

@@ -46,6 +46,10 @@ use crate::experiments::study::report::{
 };
 use crate::io::output::write_atomic;
 
+mod experiment;
+
+pub use experiment::{Crowd, CrowdRun, CrowdSummary};
+
 /// What a crowd session produced (one row of the results).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CrowdRecord {
@@ -580,7 +584,7 @@ fn crowd_records(world: &mut World) -> Vec<CrowdRecord> {
 }
 
 /// One condition's figures over the crowd (points are the participant's).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CrowdCondition {
     /// The condition.
     pub condition: String,
@@ -601,7 +605,7 @@ pub struct CrowdCondition {
 /// Hedges' g between two conditions, over their sessions: for `a` against
 /// `b`, (mean b - mean a) over the pooled standard deviation, small-sample
 /// corrected.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ConditionPair {
     /// The first condition.
     pub a: String,
@@ -614,7 +618,7 @@ pub struct ConditionPair {
 }
 
 /// Everything a crowd's `results.json` holds.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CrowdResults {
     /// The scenario.
     pub scenario: String,
@@ -639,7 +643,7 @@ pub struct CrowdResults {
 }
 
 /// A session skipped for a fault.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SkippedSession {
     /// The session's index.
     pub index: usize,

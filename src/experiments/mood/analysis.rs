@@ -4,13 +4,13 @@
 
 use affcore_components::stats::{Alternative, Method, mann_whitney_u, median};
 use anyhow::{Context, Result};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::{MoodCarryover, MoodExperimentSpec, MoodRun, Sampling};
 use affcore_components::mood::MoodOrder;
 
 /// One side of a condition's comparison with No Core.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Comparison {
     /// Median of the condition's samples.
     pub median: f64,
@@ -21,21 +21,21 @@ pub struct Comparison {
     /// Two-sided p-value.
     pub p: Option<f64>,
     /// How the p-value was computed.
-    pub method: Option<&'static str>,
+    pub method: Option<String>,
     /// Mean change over an interaction: the mood at a clip's last chunk
     /// minus the mood at its first, averaged over clips.
     pub change_over_interaction: f64,
 }
 
 /// One condition's row of the results.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ConditionResult {
     /// `no-core`, `patient`, `impatient-inhibitory`, ...
     pub name: String,
     /// `none`, `patient` or `impatient`.
-    pub time_perception: &'static str,
+    pub time_perception: String,
     /// `none`, `excitatory` or `inhibitory`.
-    pub social_conditioning: &'static str,
+    pub social_conditioning: String,
     /// Samples per variable.
     pub samples: usize,
     /// Arousal against No Core.
@@ -93,27 +93,36 @@ pub fn compare(run: &MoodRun, sampling: Sampling) -> Result<Vec<ConditionResult>
                     .with_context(|| format!("condition `{}` has no mood", condition.name()))?,
                 u: test.map(|t| t.u),
                 p: test.map(|t| t.p),
-                method: test.map(|t| match t.method {
-                    Method::Exact => "exact",
-                    _ => "asymptotic",
+                method: test.map(|t| {
+                    match t.method {
+                        Method::Exact => "exact",
+                        _ => "asymptotic",
+                    }
+                    .to_owned()
                 }),
                 change_over_interaction: change(k, v),
             });
         }
         out.push(ConditionResult {
             name: condition.name(),
-            time_perception: condition.time_perception.map_or("none", |t| t.name()),
-            social_conditioning: condition.social_conditioning.map_or("none", |s| s.name()),
+            time_perception: condition
+                .time_perception
+                .map_or("none", |t| t.name())
+                .to_owned(),
+            social_conditioning: condition
+                .social_conditioning
+                .map_or("none", |s| s.name())
+                .to_owned(),
             samples: column(k, 0).len(),
-            arousal: sides[0],
-            valence: sides[1],
+            arousal: sides[0].clone(),
+            valence: sides[1].clone(),
         });
     }
     Ok(out)
 }
 
 /// `results.json`.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct MoodResults {
     /// Samples per condition and variable.
     pub samples_per_condition: usize,
@@ -142,7 +151,7 @@ pub struct MoodResults {
 }
 
 /// How a finding fared over the replications.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FindingTally {
     /// What the paper found.
     pub claim: String,
@@ -151,7 +160,7 @@ pub struct FindingTally {
 }
 
 /// How often a condition differed from No Core over the replications.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ConditionTally {
     /// The condition.
     pub name: String,
@@ -162,7 +171,7 @@ pub struct ConditionTally {
 }
 
 /// The experiment repeated on other clips.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Replications {
     /// Runs, the main one included.
     pub count: usize,
@@ -241,7 +250,7 @@ fn significant(s: &Comparison) -> bool {
 }
 
 /// One of the paper's findings, checked against a run.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Finding {
     /// What the paper found.
     pub claim: String,

@@ -37,12 +37,14 @@ use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
 mod analysis;
+mod experiment;
 mod report;
 
 pub use analysis::{
     Comparison, ConditionResult, ConditionTally, Finding, FindingTally, MoodResults, Replications,
     compare, findings, results_of,
 };
+pub use experiment::Mood;
 pub use report::{PAPER_TABLE, report_section, write_outputs};
 
 /// Whether a robot's mood carries over from one clip to the next.

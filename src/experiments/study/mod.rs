@@ -19,7 +19,10 @@
 //! as in any session run. The robots play the pre-trained policy, frozen
 //! (the paper used its pre-trained model; its cores are frozen too).
 
+mod experiment;
 pub mod report;
+
+pub use experiment::{Study, StudySummary};
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -365,7 +368,7 @@ pub struct StudyRun {
 }
 
 /// NICO commands made, by kind.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct NicoCounts {
     /// `SayText` requests.
     pub speech: usize,

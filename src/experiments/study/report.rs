@@ -8,14 +8,14 @@ use affcore_components::negotiation::Outcome;
 use affcore_components::respondents::PopulationShare;
 use affcore_components::stats::{hedges_g, hedges_g_of};
 use anyhow::{Context, Result};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::{NegotiationRecord, ParticipantRecord, StudyCondition, StudyRun, StudySpec};
 use crate::io::output::write_atomic;
 
 /// A mean and its standard error over `n` values (absent below one and two
 /// values).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Estimate {
     /// The mean.
     pub mean: Option<f64>,
@@ -40,7 +40,7 @@ impl Estimate {
 }
 
 /// One condition's figures, as the paper's table has them.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ConditionResults {
     /// Negotiations in this condition.
     pub negotiations: usize,
@@ -62,7 +62,7 @@ pub struct ConditionResults {
 }
 
 /// The three conditions.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Conditions {
     /// No Core, in both groups.
     pub baseline: ConditionResults,
@@ -86,7 +86,7 @@ impl Conditions {
 /// Hedges' g between the conditions: for `a_vs_b`, g = (mean b - mean a)
 /// over the pooled standard deviation, small-sample corrected (positive:
 /// b is higher). Absent where a side has fewer than two values.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Effects {
     /// Baseline against Patient High-arousal.
     pub baseline_vs_patient_high_arousal: Option<f64>,
@@ -97,7 +97,7 @@ pub struct Effects {
 }
 
 /// Effect sizes of the figures the paper tests.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EffectSizes {
     /// Interactions (rejections before acceptance).
     pub interactions: Effects,

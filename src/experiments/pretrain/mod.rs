@@ -27,6 +27,10 @@ use crate::engine::world::{
 };
 use crate::learning::ddpg::{Ddpg, DdpgConfig};
 
+mod experiment;
+
+pub use experiment::{Pretrain, PretrainRun, PretrainSummary};
+
 /// The `[pretrain]` section of a scenario.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
@@ -337,7 +341,7 @@ pub struct EpisodeStats {
 }
 
 /// Figures over evaluation episodes.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Evaluation {
     /// Mean participant share of the final offer (0..1).
     pub mean_offer: f64,

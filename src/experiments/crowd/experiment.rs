@@ -1,0 +1,178 @@
+//! The crowd behind the [`Experiment`] interface: the whole crowd, or one
+//! shard of it whose records `affcore merge` combines.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use affcore_components::perception::FeatureSpace;
+use affcore_components::synth::derive_seed;
+use anyhow::{Context as _, Result};
+use serde::{Deserialize, Serialize};
+
+use super::{
+    CrowdResults, CrowdSpec, SHARD_FORMAT, Shard, ShardFile, crowd_results, report_section,
+    run_crowd, write_outputs, write_shard,
+};
+use crate::engine::scenario::Scenario;
+use crate::experiments::sensitivity::{CrowdFindings, Findings};
+use crate::experiments::{Context, Experiment, Plan, Summaries};
+
+/// The crowd as one of a scenario's experiments.
+pub struct Crowd;
+
+/// What a crowd run made.
+pub enum CrowdRun {
+    /// The whole crowd's results (its files written).
+    Whole(CrowdResults),
+    /// One shard's records, written for `affcore merge`.
+    Shard {
+        /// The shard.
+        shard: Shard,
+        /// Sessions it played.
+        sessions: usize,
+        /// Sessions of the whole crowd.
+        of: usize,
+        /// Its records file.
+        records: PathBuf,
+    },
+}
+
+/// The crowd as `summary.json` keeps it.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CrowdSummary {
+    /// The figures of the whole crowd (absent for a shard).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub results: Option<CrowdResults>,
+    /// The shard this run played, if it was one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shard: Option<Shard>,
+}
+
+impl Experiment for Crowd {
+    const SECTION: &'static str = "crowd";
+    const FOLDER: &'static str = "crowd";
+    const IN_SHARD: bool = true;
+    type Spec = CrowdSpec;
+    type Output = CrowdRun;
+    type Summary = CrowdSummary;
+
+    fn spec(scenario: &Scenario) -> Option<&CrowdSpec> {
+        scenario.crowd.as_ref()
+    }
+
+    fn networks(spec: &CrowdSpec) -> Vec<(&'static str, &str)> {
+        spec.network_refs().to_vec()
+    }
+
+    fn check(spec: &CrowdSpec, plan: &Plan<'_>) -> Result<()> {
+        let source = plan.loaded.source.display();
+        spec.validate()
+            .with_context(|| format!("{source}: section `crowd`"))?;
+        plan.check_roles("crowd", &spec.network_refs(), false)?;
+        plan.check_policy("crowd", spec.policy.as_deref())
+    }
+
+    fn run(spec: &CrowdSpec, cx: &Context<'_>) -> Result<CrowdRun> {
+        let policy = cx.policy(spec.policy.as_deref(), "crowd")?;
+        play(spec, cx, policy).context("the crowd")
+    }
+
+    fn summary(output: &CrowdRun) -> CrowdSummary {
+        match output {
+            CrowdRun::Whole(results) => CrowdSummary {
+                results: Some(results.clone()),
+                shard: None,
+            },
+            CrowdRun::Shard { shard, .. } => CrowdSummary {
+                results: None,
+                shard: Some(*shard),
+            },
+        }
+    }
+
+    fn slot(summaries: &mut Summaries) -> &mut Option<CrowdSummary> {
+        &mut summaries.crowd
+    }
+
+    fn report(output: &CrowdRun) -> String {
+        match output {
+            CrowdRun::Whole(results) => report_section(results),
+            CrowdRun::Shard {
+                shard,
+                sessions,
+                of,
+                records,
+            } => format!(
+                "\n## Crowd: shard {}/{}\n\n{sessions} of the crowd's {of} sessions, their \
+                 records in `{}`; `affcore merge` combines the shards into the crowd's \
+                 results.\n",
+                shard.part,
+                shard.count,
+                records.display()
+            ),
+        }
+    }
+
+    fn findings(output: &CrowdRun, findings: &mut Findings) {
+        findings.crowd = match output {
+            CrowdRun::Whole(results) => CrowdFindings::of(results),
+            CrowdRun::Shard { .. } => None,
+        };
+    }
+}
+
+/// Plays the crowd (or this run's shard of it) with the policy saved at
+/// `policy` and writes its outputs (or the shard's records).
+fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun> {
+    let (seed, out) = (cx.seed, &cx.folder);
+    let networks = cx.networks.for_experiment(spec.network_refs())?;
+    let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
+    let device = crate::learning::ddpg::learning_device();
+    let actor = crate::learning::policy_file::load(&policy, &device)?.plain;
+    let shard = cx.options.shard.unwrap_or(Shard::WHOLE);
+    let bar = crate::engine::progress::bar(cx.options.progress, "sessions");
+    let (records, timing) = run_crowd(
+        spec,
+        &networks,
+        &space,
+        actor,
+        derive_seed(seed, "crowd"),
+        shard,
+        |done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        },
+    )?;
+    bar.finish_and_clear();
+    eprintln!(
+        "crowd: {} sessions, {} session-chunks in {:.2} s ({:.0} session-chunks/s on {} thread(s))",
+        timing.sessions,
+        timing.session_chunks,
+        timing.seconds,
+        timing.session_chunks as f64 / timing.seconds.max(1e-9),
+        rayon::current_num_threads()
+    );
+    let name = &cx.loaded.scenario.name;
+    if shard.count > 1 {
+        let path = write_shard(
+            out,
+            &ShardFile {
+                format: SHARD_FORMAT.to_owned(),
+                scenario: name.clone(),
+                seed,
+                shard,
+                crowd: spec.clone(),
+                records,
+            },
+        )?;
+        return Ok(CrowdRun::Shard {
+            shard,
+            sessions: timing.sessions,
+            of: spec.sessions,
+            records: path,
+        });
+    }
+    let results = crowd_results(spec, name, seed, &records);
+    write_outputs(out, &results, &records)?;
+    Ok(CrowdRun::Whole(results))
+}

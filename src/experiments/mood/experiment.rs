@@ -1,0 +1,104 @@
+//! The mood experiment behind the [`Experiment`] interface: its check, and
+//! its replications run side by side.
+
+use std::sync::Arc;
+
+use affcore_components::perception::FeatureSpace;
+use affcore_components::synth::derive_seed;
+use anyhow::{Context as _, Result, bail};
+use rayon::prelude::*;
+
+use super::{
+    MoodExperimentSpec, MoodResults, MoodRun, Replications, report_section, results_of,
+    run_sessions, write_outputs,
+};
+use crate::engine::scenario::Scenario;
+use crate::experiments::media::StimulusSource;
+use crate::experiments::sensitivity::{Findings, MoodFindings};
+use crate::experiments::{Context, Experiment, Plan, Summaries};
+
+/// The mood experiment as one of a scenario's experiments.
+pub struct Mood;
+
+impl Experiment for Mood {
+    const SECTION: &'static str = "mood-experiment";
+    const FOLDER: &'static str = "mood";
+    type Spec = MoodExperimentSpec;
+    type Output = MoodResults;
+    type Summary = MoodResults;
+
+    fn spec(scenario: &Scenario) -> Option<&MoodExperimentSpec> {
+        scenario.mood_experiment.as_ref()
+    }
+
+    fn networks(spec: &MoodExperimentSpec) -> Vec<(&'static str, &str)> {
+        spec.network_refs().to_vec()
+    }
+
+    fn check(spec: &MoodExperimentSpec, plan: &Plan<'_>) -> Result<()> {
+        let source = plan.loaded.source.display();
+        spec.validate()
+            .with_context(|| format!("{source}: section `mood-experiment`"))?;
+        plan.check_roles("mood-experiment", &spec.network_refs(), true)?;
+        if spec.source == StimulusSource::Media && plan.loaded.scenario.media.is_none() {
+            bail!(
+                "{source}: field `mood-experiment.source` = \"media\": the scenario has no \
+                 `[media]` section"
+            );
+        }
+        Ok(())
+    }
+
+    /// Runs the replications side by side (replication 0 is the main run;
+    /// each other one draws its own clips, in a World of its own) and writes
+    /// the main run's outputs with the replications' tally.
+    fn run(spec: &MoodExperimentSpec, cx: &Context<'_>) -> Result<MoodResults> {
+        let run = || -> Result<MoodResults> {
+            let networks = cx.networks.for_experiment(spec.network_refs())?;
+            let space = Arc::new(FeatureSpace::new(derive_seed(cx.seed, "feature-space")));
+            let media = cx.media;
+            let bar = crate::engine::progress::bar(cx.options.progress, "replications");
+            bar.set_length(spec.replications as u64);
+            let runs: Vec<Result<(MoodRun, MoodResults)>> = (0..spec.replications)
+                .into_par_iter()
+                .map(|r| {
+                    let name = match r {
+                        0 => "mood-experiment".to_owned(),
+                        r => format!("mood-experiment/replication-{r}"),
+                    };
+                    let seed = derive_seed(cx.seed, &name);
+                    let run = run_sessions(spec, &networks, &space, media, seed, |_, _| {})?;
+                    let results = results_of(spec, &run)?;
+                    bar.inc(1);
+                    Ok((run, results))
+                })
+                .collect();
+            bar.finish_and_clear();
+            let mut runs = runs.into_iter().collect::<Result<Vec<_>>>()?;
+            let all: Vec<MoodResults> = runs.iter().map(|(_, r)| r.clone()).collect();
+            let (run, mut results) = runs.swap_remove(0);
+            if spec.replications > 1 {
+                results.replications = Some(Replications::tally(&all));
+            }
+            write_outputs(&cx.folder, spec, &run, &results, &networks)?;
+            Ok(results)
+        };
+        run().context("the mood experiment")
+    }
+
+    fn summary(output: &MoodResults) -> MoodResults {
+        output.clone()
+    }
+
+    fn slot(summaries: &mut Summaries) -> &mut Option<MoodResults> {
+        &mut summaries.mood_experiment
+    }
+
+    fn report(output: &MoodResults) -> String {
+        report_section(output)
+    }
+
+    fn findings(output: &MoodResults, findings: &mut Findings) {
+        findings.mood = Some(MoodFindings::of(output));
+    }
+}

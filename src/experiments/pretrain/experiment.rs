@@ -1,0 +1,209 @@
+//! The pre-training behind the [`Experiment`] interface: start states
+//! perceived through the scenario's Perception-GWR, the policy trained and
+//! assessed beside its replications, and the saved policy negotiating in
+//! sessions.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use affcore_components::negotiation::EpisodeMoodSource;
+use affcore_components::perception::{FeatureSpace, PerceptionModel};
+use affcore_components::synth::derive_seed;
+use anyhow::{Context as _, Result, bail};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::{
+    Evaluation, PretrainResults, PretrainSpec, Replication, RobotMoodMaker, assess,
+    evaluate_baseline, pretrain, replicate, report_section, start_states, write_outputs,
+};
+use crate::engine::scenario::Scenario;
+use crate::experiments::sensitivity::{Findings, PretrainFindings};
+use crate::experiments::{Context, Experiment, Plan, Provided, Summaries};
+use crate::learning::sessions::{LoadedPolicy, SessionSettings, run_negotiations};
+
+/// The pre-training as one of a scenario's experiments.
+pub struct Pretrain;
+
+/// A pre-training run: its results, and the policy it saved.
+pub struct PretrainRun {
+    /// Everything `results.json` holds.
+    pub results: PretrainResults,
+    /// Training episodes (the report's smoothing depends on them).
+    pub episodes: usize,
+    /// The saved policy.
+    pub policy_file: PathBuf,
+}
+
+/// The pre-trained policy's figures as `summary.json` keeps them.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PretrainSummary {
+    /// The trained policy without noise.
+    #[serde(rename = "final")]
+    pub final_: Evaluation,
+    /// The fixed-increment baseline on the same episodes.
+    pub baseline: Evaluation,
+}
+
+impl Experiment for Pretrain {
+    const SECTION: &'static str = "pretrain";
+    const FOLDER: &'static str = "pretrain";
+    const IN_SHARD: bool = true;
+    type Spec = PretrainSpec;
+    type Output = PretrainRun;
+    type Summary = PretrainSummary;
+
+    fn spec(scenario: &Scenario) -> Option<&PretrainSpec> {
+        scenario.pretrain.as_ref()
+    }
+
+    fn networks(spec: &PretrainSpec) -> Vec<(&'static str, &str)> {
+        vec![("perception", &spec.perception)]
+    }
+
+    fn check(spec: &PretrainSpec, plan: &Plan<'_>) -> Result<()> {
+        let source = plan.loaded.source.display();
+        spec.validate()
+            .with_context(|| format!("{source}: section `pretrain`"))?;
+        let labelled = plan
+            .planned
+            .iter()
+            .any(|p| p.name == spec.perception && p.readout.is_some());
+        if !labelled {
+            bail!(
+                "{source}: field `pretrain.perception` = {:?}: must name a network trained \
+                 on `features`",
+                spec.perception
+            );
+        }
+        Ok(())
+    }
+
+    fn run(spec: &PretrainSpec, cx: &Context<'_>) -> Result<PretrainRun> {
+        pretrain_policy(spec, cx).context("pre-training the negotiation policy")
+    }
+
+    fn summary(output: &PretrainRun) -> PretrainSummary {
+        PretrainSummary {
+            final_: output.results.final_,
+            baseline: output.results.baseline,
+        }
+    }
+
+    fn slot(summaries: &mut Summaries) -> &mut Option<PretrainSummary> {
+        &mut summaries.pretrain
+    }
+
+    fn report(output: &PretrainRun) -> String {
+        report_section(&output.results, output.episodes)
+    }
+
+    fn findings(output: &PretrainRun, findings: &mut Findings) {
+        findings.pretrain = PretrainFindings::of(&output.results.replications);
+    }
+
+    fn provide(output: PretrainRun, provided: &mut Provided) {
+        provided.policy = Some(output.policy_file);
+    }
+}
+
+/// Pre-trains the policy on start states perceived through the scenario's
+/// Perception-GWR, and writes its outputs.
+fn pretrain_policy(spec: &PretrainSpec, cx: &Context<'_>) -> Result<PretrainRun> {
+    let out = &cx.folder;
+    let trained_perception = cx.networks.get(&spec.perception)?;
+    let perception = &trained_perception.trained.network;
+    let space = Arc::new(FeatureSpace::new(derive_seed(cx.seed, "feature-space")));
+    let seed = derive_seed(cx.seed, "pretrain");
+    let spec = &with_robot_mood(spec, cx, &space)?;
+    let starts = start_states(spec, perception, &space, seed);
+    // Each replication draws from its own seed, so the thread count does
+    // not change them.
+    let further: Vec<Replication> = (0..spec.replications)
+        .into_par_iter()
+        .map(|i| {
+            replicate(
+                spec,
+                perception,
+                &space,
+                derive_seed(seed, &format!("replication-{i}")),
+            )
+        })
+        .collect::<Result<_>>()?;
+    let bar = crate::engine::progress::bar(cx.options.progress, "episodes");
+    bar.set_length(spec.episodes as u64);
+    let trained = pretrain(spec, &starts, seed, |done| bar.set_position(done as u64))?;
+    bar.finish_and_clear();
+    let main = assess(spec, &starts, seed, &trained);
+    let mut results = PretrainResults {
+        sensitivity: main.sensitivity,
+        replications: std::iter::once(main).chain(further).collect(),
+        final_: main.final_,
+        baseline: evaluate_baseline(spec, &starts, seed),
+        baseline_step: spec.baseline_step,
+        start_states: [starts.len() - spec.random, spec.random],
+        updates: trained.ddpg.updates,
+        sessions: None,
+        curve: trained.curve,
+    };
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    write_outputs(out, &results, &trained.ddpg, spec.env.max_step)?;
+    let policy_file = out.join("policy.safetensors");
+    if spec.sessions > 0 {
+        let model = Arc::new(cx.networks.perception(&spec.perception)?);
+        let device = crate::learning::ddpg::learning_device();
+        let loaded = crate::learning::policy_file::load(&policy_file, &device)?;
+        let policy: Box<dyn affcore_systems::negotiation::NegotiationPolicy> = if spec.online {
+            Box::new(LoadedPolicy::learning(trained.ddpg, loaded.max_step))
+        } else {
+            Box::new(LoadedPolicy::frozen(loaded.actor, loaded.max_step))
+        };
+        let picks: Vec<[f64; 2]> = (0..spec.sessions)
+            .map(|i| {
+                starts[(derive_seed(seed, &format!("session-{i}")) % starts.len() as u64) as usize]
+            })
+            .collect();
+        results.sessions = Some(run_negotiations(
+            &model,
+            &space,
+            policy,
+            SessionSettings {
+                rewards: spec.rewards,
+                reaction: spec.env,
+                watch: spec.watch,
+                participants: None,
+            },
+            &picks,
+            derive_seed(seed, "sessions"),
+        )?);
+        // The results now include the sessions.
+        let path = out.join("results.json");
+        crate::io::output::write_atomic(&path, &serde_json::to_vec_pretty(&results)?)
+            .with_context(|| format!("{}: cannot write", path.display()))?;
+    }
+    Ok(PretrainRun {
+        results,
+        episodes: spec.episodes,
+        policy_file,
+    })
+}
+
+/// `spec`, with the robot's pipeline on its Perception-GWR wired in where
+/// `env.mood = "robot"` asks for it.
+fn with_robot_mood(
+    spec: &PretrainSpec,
+    cx: &Context<'_>,
+    space: &Arc<FeatureSpace>,
+) -> Result<PretrainSpec> {
+    let mut spec = spec.clone();
+    if spec.env.mood == EpisodeMoodSource::Robot {
+        let model: PerceptionModel<f32> = cx.networks.perception(&spec.perception)?;
+        spec.robot_mood = Some(Arc::new(RobotMoodMaker {
+            model: Arc::new(model),
+            space: space.clone(),
+            watch: spec.watch,
+        }));
+    }
+    Ok(spec)
+}

@@ -1,0 +1,215 @@
+//! The user study behind the [`Experiment`] interface: the study with the
+//! frozen policy, NICO's commands to the sink and the sessions to the
+//! recording when asked for, then its replications with new participants.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use affcore_components::perception::FeatureSpace;
+use affcore_components::synth::derive_seed;
+use anyhow::{Context as _, Result};
+use serde::{Deserialize, Serialize};
+
+use super::report::{
+    Conditions, EffectSizes, StudyReplication, StudyResults, paper_directions, write_outputs,
+};
+use super::{NicoCounts, StudyIo, StudySpec, report_section, results_of, run_study};
+use crate::engine::scenario::Scenario;
+use crate::experiments::mood::ExperimentNetworks;
+use crate::experiments::sensitivity::{Findings, StudyFindings};
+use crate::experiments::{Context, Experiment, Plan, Summaries};
+use crate::io::nico::CommandSink;
+use crate::io::recording::{Recorder, RecordingSummary, RunInfo};
+use crate::learning::sessions::LoadedPolicy;
+
+/// The user study as one of a scenario's experiments.
+pub struct Study;
+
+/// A study run: its results and its findings beside its replications'.
+pub struct StudyRun {
+    /// Everything its `results.json` holds.
+    pub results: StudyResults,
+    /// Its findings and its replications', for a sensitivity table.
+    pub findings: StudyFindings,
+}
+
+/// The user study's figures as `summary.json` keeps them.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct StudySummary {
+    /// Participants.
+    pub participants: usize,
+    /// The paper's table's figures per condition.
+    pub conditions: Conditions,
+    /// Hedges' g between the conditions.
+    pub hedges_g: EffectSizes,
+    /// NICO commands made.
+    pub nico: NicoCounts,
+    /// The recording, if the run made one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recording: Option<RecordingSummary>,
+}
+
+impl Experiment for Study {
+    const SECTION: &'static str = "study";
+    const FOLDER: &'static str = "study";
+    type Spec = StudySpec;
+    type Output = StudyRun;
+    type Summary = StudySummary;
+
+    fn spec(scenario: &Scenario) -> Option<&StudySpec> {
+        scenario.study.as_ref()
+    }
+
+    fn networks(spec: &StudySpec) -> Vec<(&'static str, &str)> {
+        spec.network_refs().to_vec()
+    }
+
+    fn check(spec: &StudySpec, plan: &Plan<'_>) -> Result<()> {
+        let source = plan.loaded.source.display();
+        spec.validate()
+            .with_context(|| format!("{source}: section `study`"))?;
+        plan.check_roles("study", &spec.network_refs(), false)?;
+        plan.check_policy("study", spec.policy.as_deref())
+    }
+
+    fn run(spec: &StudySpec, cx: &Context<'_>) -> Result<StudyRun> {
+        let policy = cx.policy(spec.policy.as_deref(), "study")?;
+        user_study(spec, cx, &policy).context("the user study")
+    }
+
+    fn summary(output: &StudyRun) -> StudySummary {
+        let r = &output.results;
+        StudySummary {
+            participants: r.participants,
+            conditions: r.conditions,
+            hedges_g: r.hedges_g,
+            nico: r.nico,
+            recording: r.recording.clone(),
+        }
+    }
+
+    fn slot(summaries: &mut Summaries) -> &mut Option<StudySummary> {
+        &mut summaries.study
+    }
+
+    fn report(output: &StudyRun) -> String {
+        report_section(&output.results)
+    }
+
+    fn findings(output: &StudyRun, findings: &mut Findings) {
+        findings.study = Some(output.findings.clone());
+    }
+}
+
+/// Runs the user study with the policy saved at `policy` and writes its
+/// outputs (NICO's commands to the sink and the sessions to the recording
+/// when asked for).
+fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<StudyRun> {
+    let (loaded, seed, out) = (cx.loaded, cx.seed, &cx.folder);
+    let networks = cx.networks.for_experiment(spec.network_refs())?;
+    let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
+    let device = crate::learning::ddpg::learning_device();
+    let loaded_policy = crate::learning::policy_file::load(policy, &device)?;
+    let frozen = Box::new(LoadedPolicy::frozen(
+        loaded_policy.actor.clone(),
+        loaded_policy.max_step,
+    ));
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    let nico = loaded.scenario.nico.clone().unwrap_or_default();
+    let recording = loaded.scenario.recording.clone().unwrap_or_default();
+    let record_to = match (&cx.options.record, &loaded.scenario.recording) {
+        (Some(path), _) => Some(path.clone()),
+        (None, Some(r)) => Some(out.join(&r.file)),
+        (None, None) => None,
+    };
+    let recorder = match &record_to {
+        Some(path) => Some(Recorder::create(
+            path,
+            &RunInfo {
+                seed,
+                scenario: loaded.scenario.name.clone(),
+                source: (
+                    loaded.source.file_name().map_or_else(
+                        || "scenario.toml".to_owned(),
+                        |n| n.to_string_lossy().into_owned(),
+                    ),
+                    loaded.text.clone(),
+                ),
+            },
+            recording.face_images,
+        )?),
+        None => None,
+    };
+    let mut io = StudyIo {
+        nico: nico.config(),
+        limits: nico.load_limits(&loaded.dir)?,
+        sink: match &nico.sink {
+            Some(target) => Some(CommandSink::open(target, out)?),
+            None => None,
+        },
+        recorder,
+    };
+    let run = run_study(
+        spec,
+        &networks,
+        &space,
+        frozen,
+        derive_seed(seed, "study"),
+        &mut io,
+    );
+    // The recording is finished whether or not the study succeeded.
+    let recording = match io.recorder.take() {
+        Some(r) => Some(r.finish(out)?),
+        None => None,
+    };
+    let run = run?;
+    let mut results = results_of(spec, &run);
+    let bare_io = || StudyIo {
+        nico: nico.config(),
+        limits: io.limits.clone(),
+        sink: None,
+        recorder: None,
+    };
+    results.replications = replications(spec, &networks, &space, &loaded_policy, seed, bare_io)?;
+    results.recording = recording;
+    results.command_sink = io.sink.as_ref().map(|s| s.lines());
+    write_outputs(out, &results)?;
+    let findings = StudyFindings::of(
+        &StudyReplication {
+            seed: derive_seed(seed, "study"),
+            directions: paper_directions(&results.conditions),
+            conditions: results.conditions,
+            hedges_g: results.hedges_g,
+        },
+        &results.replications,
+    );
+    Ok(StudyRun { results, findings })
+}
+
+/// The study's further runs with new participants (seeds derived from
+/// `seed`), each with the same networks and a fresh copy of the policy,
+/// NICO's commands going to a fresh `io()` (no sink, no recording).
+fn replications(
+    spec: &StudySpec,
+    networks: &ExperimentNetworks<f32>,
+    space: &Arc<FeatureSpace>,
+    policy: &crate::learning::policy_file::PolicyFile,
+    seed: u64,
+    io: impl Fn() -> StudyIo,
+) -> Result<Vec<StudyReplication>> {
+    (0..spec.replications)
+        .map(|i| {
+            let seed = derive_seed(seed, &format!("study-replication-{i}"));
+            let frozen = LoadedPolicy::frozen(policy.actor.clone(), policy.max_step);
+            let run = run_study(spec, networks, space, Box::new(frozen), seed, &mut io())?;
+            let r = results_of(spec, &run);
+            Ok(StudyReplication {
+                seed,
+                directions: paper_directions(&r.conditions),
+                conditions: r.conditions,
+                hedges_g: r.hedges_g,
+            })
+        })
+        .collect()
+}
