@@ -1,0 +1,42 @@
+//! `affcore merge`: the shards of a crowd into the results one run gives.
+
+use std::path::PathBuf;
+
+use affcore::experiments::crowd::{crowd_results, read_shards, report_section, write_outputs};
+use anyhow::{Context, Result};
+use clap::Args;
+
+/// `affcore merge`'s arguments.
+#[derive(Args)]
+pub struct MergeArgs {
+    /// Output folder for results.json, sessions.csv and report.md.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Shard folders (or their crowd-shard.json files), all N of them.
+    #[arg(required = true)]
+    pub shards: Vec<PathBuf>,
+}
+
+/// Reads every shard (all N of them), checks that they belong together, and
+/// writes the crowd's `results.json`, `sessions.csv` and `report.md`.
+pub fn command(args: MergeArgs) -> Result<()> {
+    let MergeArgs { out, shards } = args;
+    let (crowd, scenario, seed, records) = read_shards(&shards)?;
+    let results = crowd_results(&crowd, &scenario, seed, &records);
+    write_outputs(&out, &results, &records)?;
+    let report = format!(
+        "# {scenario}: merged from {} shards\n{}",
+        shards.len(),
+        report_section(&results)
+    );
+    let path = out.join("report.md");
+    affcore::io::output::write_atomic(&path, report.as_bytes())
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    out!(
+        "merged {} sessions from {} shards into {}",
+        records.len(),
+        shards.len(),
+        out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,96 @@
+//! `affcore run`: a scenario's networks and experiments, and its outputs.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+use affcore::engine::runner::{RunOptions, run};
+use affcore::engine::scenario::{default_scenario, load_scenario};
+use affcore::engine::threads;
+use anyhow::Result;
+use clap::Args;
+
+use super::at_least_one;
+
+/// `affcore run`'s arguments.
+#[derive(Args)]
+pub struct RunArgs {
+    /// The scenario file.
+    pub scenario: Option<PathBuf>,
+    /// Output folder (default runs/<scenario name>/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Seed replacing the scenario's.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long, value_parser = at_least_one)]
+    pub threads: Option<usize>,
+    /// Record the study's sessions to this MCAP file.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Play only part I of N of the crowd's sessions (0 <= I < N) and
+    /// write its records for `affcore merge`.
+    #[arg(long, value_parser = affcore::experiments::crowd::Shard::parse, allow_hyphen_values = true)]
+    pub shard: Option<affcore::experiments::crowd::Shard>,
+    /// The batched BMU search's back-end for the large-scale GWR
+    /// experiment (default: the scenario's, else auto).
+    #[arg(long, value_enum)]
+    pub backend: Option<affcore::backends::bmu::BackendChoice>,
+}
+
+/// Runs the scenario (the default one without a path) and prints each
+/// network's figures and where the outputs went.
+pub fn command(args: RunArgs) -> Result<()> {
+    let RunArgs {
+        scenario,
+        out,
+        seed,
+        threads,
+        record,
+        shard,
+        backend,
+    } = args;
+    let used = threads::init_threads(threads);
+    let loaded = match scenario {
+        Some(path) => load_scenario(&path)?,
+        None => default_scenario()?,
+    };
+    eprintln!(
+        "running scenario `{}` from {} on {used} thread(s)",
+        loaded.scenario.name,
+        loaded.source.display()
+    );
+    let options = RunOptions {
+        out,
+        seed,
+        progress: std::io::stderr().is_terminal(),
+        record,
+        shard,
+        backend,
+    };
+    let (summary, dir) = run(&loaded, &options)?;
+    // With NICO's commands on standard output, the summary goes to
+    // standard error so that the output stays JSON lines.
+    let commands_on_stdout = loaded
+        .scenario
+        .nico
+        .as_ref()
+        .and_then(|n| n.sink.as_deref())
+        == Some("-");
+    let say = |line: String| -> Result<()> {
+        if commands_on_stdout {
+            eprintln!("{line}");
+        } else {
+            out!("{line}");
+        }
+        Ok(())
+    };
+    for n in &summary.networks {
+        say(format!(
+            "{:<28} neurons {:>6}  edges {:>6}  qe_train {:.6}  qe {:.6}",
+            n.name, n.neurons, n.edges, n.qe_train, n.qe
+        ))?;
+    }
+    say(format!("outputs in {}", dir.display()))?;
+    Ok(())
+}
