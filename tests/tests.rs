@@ -9,6 +9,7 @@ mod ecs;
 mod files;
 mod golden;
 mod gpu;
+mod house;
 mod large_gwr;
 mod mccnn;
 mod media;

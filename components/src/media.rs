@@ -5,7 +5,7 @@
 //! spectrogram of 500 ms): any rate and channel count is mixed to mono and
 //! resampled to 16 kHz with a windowed-sinc interpolator (low-passed below
 //! the lower Nyquist frequency when downsampling), cut into chunks of 8,000
-//! samples, pre-emphasised (y[n] = x[n] - 0.97 x[n-1]), and framed into 65
+//! samples, pre-emphasised (`y[n] = x[n] - 0.97 x[n-1]`), and framed into 65
 //! Hamming-windowed frames of 512 samples (32 ms) every 117 samples
 //! (7.3 ms; 512 + 64 x 117 = 8,000), each a 512-point real FFT whose power
 //! spectrum goes through 64 triangular Mel filters (HTK Mel scale, 0 to 8

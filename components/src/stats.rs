@@ -151,6 +151,17 @@ fn exact_counts(m: usize, n: usize) -> Vec<i128> {
 }
 
 /// The two-sample Mann-Whitney U test of `x` against `y`.
+///
+/// ```
+/// use affcore_components::stats::{Alternative, Method, mann_whitney_u};
+///
+/// let x = [1.0, 2.0, 3.0, 4.0];
+/// let y = [5.0, 6.0, 7.0, 8.0];
+/// let r = mann_whitney_u(&x, &y, Alternative::TwoSided, Method::Exact).unwrap();
+/// assert_eq!(r.u, 0.0);
+/// // SciPy: mannwhitneyu(x, y, method="exact").pvalue == 2/70.
+/// assert!((r.p - 2.0 / 70.0).abs() < 1e-12);
+/// ```
 pub fn mann_whitney_u(
     x: &[f64],
     y: &[f64],

@@ -220,7 +220,10 @@ impl Gpu {
     /// `chunks` (written to `buffers[0]`, the parameters, before each),
     /// with `buffers` bound in order, and reads `results` winners back,
     /// their distances as square roots unless `squared`.
-    #[allow(clippy::too_many_arguments)]
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "one dispatch is a pipeline, its bindings, its chunks, its workgroups and its read-back: a struct of them would be built at its one caller and taken apart here"
+    )]
     fn dispatch(
         &self,
         pipeline: &wgpu::ComputePipeline,

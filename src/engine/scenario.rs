@@ -239,6 +239,29 @@ pub struct LoadedScenario {
 }
 
 /// Parses scenario text; `source` names it in errors.
+///
+/// ```
+/// use std::path::Path;
+/// use affcore::engine::scenario::parse_scenario;
+///
+/// let text = r#"
+/// name = "blobs"
+/// [[network]]
+/// name = "map"
+/// base = "reference"
+/// epochs = 2
+/// data = { blobs = { centers = 3, points = 200, spread = 0.05 } }
+/// "#;
+/// let loaded = parse_scenario(text, Path::new("blobs.toml"), Path::new(".")).unwrap();
+/// // Planning checks every field and makes the data, without training.
+/// let planned = loaded.plan(None).unwrap();
+/// assert_eq!(planned[0].name, "map");
+///
+/// // A misspelt field is an error that names it.
+/// let bad = text.replace("epochs", "epoch");
+/// let err = parse_scenario(&bad, Path::new("blobs.toml"), Path::new(".")).unwrap_err();
+/// assert!(format!("{err:#}").contains("epoch"));
+/// ```
 pub fn parse_scenario(text: &str, source: &Path, dir: &Path) -> Result<LoadedScenario> {
     let scenario: Scenario =
         toml::from_str(text).with_context(|| format!("{}: invalid scenario", source.display()))?;

@@ -177,6 +177,24 @@ pub trait Visit {
 
 /// Visits every registered experiment, in the order they run and are
 /// reported.
+///
+/// ```
+/// use affcore::experiments::{Experiment, Visit, each};
+///
+/// struct Sections(Vec<&'static str>);
+/// impl Visit for Sections {
+///     fn visit<E: Experiment>(&mut self) -> anyhow::Result<()> {
+///         self.0.push(E::SECTION);
+///         Ok(())
+///     }
+/// }
+/// let mut sections = Sections(Vec::new());
+/// each(&mut sections).unwrap();
+/// assert_eq!(
+///     sections.0,
+///     ["media", "mood-experiment", "pretrain", "study", "crowd", "large-gwr"]
+/// );
+/// ```
 pub fn each(v: &mut impl Visit) -> Result<()> {
     v.visit::<media::Media>()?;
     v.visit::<mood::Mood>()?;

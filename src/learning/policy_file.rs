@@ -1,6 +1,6 @@
 //! The trained policy on disk: a safetensors file with the actor's four
-//! tensors (`actor.hidden.weight` [4, 50], `actor.hidden.bias` [50],
-//! `actor.output.weight` [50, 1], `actor.output.bias` [1], little-endian
+//! tensors (`actor.hidden.weight` `[4, 50]`, `actor.hidden.bias` `[50]`,
+//! `actor.output.weight` `[50, 1]`, `actor.output.bias` `[1]`, little-endian
 //! f32) and one metadata entry, `affcore-policy` = `{"version":1,
 //! "max_step":<the action range it was trained with>}` (one entry, because
 //! the format stores metadata as an unordered map and the file must be the

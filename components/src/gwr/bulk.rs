@@ -1,5 +1,5 @@
 //! Training a large plain GWR (K = 0) with a batched best-matching-unit
-//! search, step for step the same as [`super::train`].
+//! search, step for step the same as [`super::train()`].
 //!
 //! A GWR step needs the winners of its sample against the network as the
 //! previous step left it, so a batch of samples cannot simply be searched
@@ -14,7 +14,7 @@
 //! searches the whole network directly. Removals renumber the snapshot's
 //! neurons without moving them, so they stay usable until the batch ends.
 //!
-//! The result is the network [`super::train`] builds, bit for bit, except
+//! The result is the network [`super::train()`] builds, bit for bit, except
 //! where the back-end and the sequential kernel order two neurons whose
 //! distances lie within rounding of each other. After a batch, the back-end
 //! receives only the neurons the batch moved or inserted; after a removal it
@@ -231,7 +231,7 @@ fn play(net: &mut Network<f32>, x: &[f32], w: &Winners<f32>, track: &mut Tracker
     }
 }
 
-/// [`super::train`] with a batched search: the same seeding, epochs, order,
+/// [`super::train()`] with a batched search: the same seeding, epochs, order,
 /// end-of-epoch and end-of-training passes, and the same network (see the
 /// module's documentation), in batches that `plan` sizes.
 pub fn train_batched<S: BmuSearch>(

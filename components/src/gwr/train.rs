@@ -233,6 +233,20 @@ pub fn finish_epoch<F: Real>(
 /// `config.epochs` epochs of [`Network::step`], the end-of-epoch pass after
 /// each and the end-of-training pass after the last. Calls `on_epoch` after
 /// every epoch.
+///
+/// ```
+/// use affcore_components::gwr::{GwrParams, Samples, TrainConfig, train};
+/// use affcore_components::synth::gaussian_blobs;
+///
+/// // 300 points around 3 centres in 2-d, 5 epochs in file order.
+/// let data = Samples::new(2, gaussian_blobs(3, 300, 2, 0.05, 7)).unwrap();
+/// let config = TrainConfig { epochs: 5, ..TrainConfig::default() };
+/// let (network, history) = train(GwrParams::reference(), 0, &data, &config, |_| {}).unwrap();
+/// assert_eq!(history.len(), 5);
+/// assert!(network.len() >= 2);
+/// // Every sample now lies near one of the network's prototypes.
+/// assert!(history[4].qe_train < 0.2);
+/// ```
 pub fn train<F: Real>(
     params: GwrParams,
     label_dim: usize,

@@ -638,7 +638,7 @@ pub struct CrowdResults {
     pub acceptance_models: BTreeMap<String, usize>,
     /// Sessions skipped for a fault (with `faults = "skip"`), left out of
     /// the figures above.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub skipped: Vec<SkippedSession>,
 }
 

@@ -647,7 +647,6 @@ fn seat_participants<F: Real>(
 /// Negotiation `stage` (0 or 1) of every participant, with a robot of its
 /// condition for that stage that starts from the introduction's mood;
 /// returns the negotiations' records.
-#[allow(clippy::too_many_arguments)]
 fn play_stage<F: Real>(
     world: &mut World,
     ticker: &mut Ticker<'_>,

@@ -226,7 +226,7 @@ pub struct StudyResults {
     /// The chain from core to mood to offer updates.
     pub chain: Chain,
     /// Further studies from other seeds, if the scenario asks for them.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub replications: Vec<StudyReplication>,
     /// The participants' acceptance models and their shares.
     pub population: Vec<PopulationShare>,

@@ -3,8 +3,8 @@
 //!
 //! - [`network`]: the layers on burn.
 //! - [`data`]: labelled clips, their chunks, the 60/20/20 split.
-//! - [`train`]: training, evaluation and inference.
-//! - [`file`]: model and checkpoint files.
+//! - [`train`](mod@train): training, evaluation and inference.
+//! - [`file`](mod@file): model and checkpoint files.
 //!
 //! The `[media]` section of a scenario, which runs it on clips, is the
 //! experiment [`crate::experiments::media`].

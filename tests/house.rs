@@ -1,0 +1,249 @@
+//! The house rules: every scenario field documented, no unit test where it
+//! would never run, summaries that read back as their types, and the
+//! experiments behind one interface.
+
+use std::path::Path;
+
+use affcore::engine::runner::{RunOptions, RunSummary, run};
+use affcore::engine::scenario::{NetworkSpec, Scenario, load_scenario, parse_scenario};
+use affcore::experiments::{Experiment, Visit, each};
+use serde::de::{self, Deserialize, Deserializer, Visitor};
+
+use crate::common::{data_path, temp_dir};
+
+/// A deserializer that records the field names a struct asks for.
+struct FieldNames<'a>(&'a mut Vec<&'static str>);
+
+impl<'de> Deserializer<'de> for FieldNames<'_> {
+    type Error = de::value::Error;
+
+    fn deserialize_any<V: Visitor<'de>>(self, _visitor: V) -> Result<V::Value, Self::Error> {
+        Err(de::Error::custom("not a struct"))
+    }
+
+    fn deserialize_struct<V: Visitor<'de>>(
+        self,
+        _name: &'static str,
+        fields: &'static [&'static str],
+        _visitor: V,
+    ) -> Result<V::Value, Self::Error> {
+        self.0.extend_from_slice(fields);
+        Err(de::Error::custom("fields recorded"))
+    }
+
+    serde::forward_to_deserialize_any! {
+        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes
+        byte_buf option unit unit_struct newtype_struct seq tuple tuple_struct map
+        enum identifier ignored_any
+    }
+}
+
+/// The serialised field names of `T`.
+fn fields_of<T: for<'de> Deserialize<'de>>() -> Vec<&'static str> {
+    let mut names = Vec::new();
+    let _ = T::deserialize(FieldNames(&mut names));
+    assert!(
+        !names.is_empty(),
+        "{} is not a struct",
+        std::any::type_name::<T>()
+    );
+    names
+}
+
+/// The scenario-file example of docs/usage.md, by section: the top level
+/// under "", every `[section]` (or `[[section]]`) under its name.
+fn documented_sections() -> Vec<(String, String)> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/usage.md");
+    let text = std::fs::read_to_string(&path).expect("docs/usage.md");
+    let start = text
+        .find("## Scenario files")
+        .expect("a scenario-files section");
+    let block = &text[start..];
+    let open = block.find("```toml\n").expect("a TOML example") + 8;
+    let close = open + block[open..].find("```").expect("its end");
+    let mut sections = vec![(String::new(), String::new())];
+    for line in block[open..close].lines() {
+        let header = line.trim_start();
+        if header.starts_with('[') {
+            let name = header
+                .trim_start_matches('[')
+                .split(']')
+                .next()
+                .unwrap_or_default()
+                .to_owned();
+            sections.push((name, String::new()));
+        }
+        let last = sections.last_mut().expect("a section");
+        last.1.push_str(line);
+        last.1.push('\n');
+    }
+    sections
+}
+
+fn is_documented(sections: &[(String, String)], section: &str, field: &str) -> bool {
+    let own = sections
+        .iter()
+        .filter(|(name, _)| name == section)
+        .any(|(_, text)| {
+            text.lines().any(|line| {
+                let line = line.trim_start().trim_start_matches('#').trim_start();
+                line.strip_prefix(field)
+                    .is_some_and(|rest| rest.trim_start().starts_with('='))
+                    || line.contains(&format!(" {field} ="))
+                    || line.contains(&format!("{{ {field} ="))
+            })
+        });
+    let sub_table = sections
+        .iter()
+        .any(|(name, _)| *name == format!("{section}.{field}"));
+    let top_level_section = section.is_empty() && sections.iter().any(|(name, _)| name == field);
+    own || sub_table || top_level_section
+}
+
+#[test]
+fn every_field_of_a_scenario_section_is_documented_in_the_usage_reference() {
+    use affcore::experiments::crowd::CrowdSpec;
+    use affcore::experiments::large_gwr::LargeGwrSpec;
+    use affcore::experiments::media::MediaSpec;
+    use affcore::experiments::mood::MoodExperimentSpec;
+    use affcore::experiments::pretrain::PretrainSpec;
+    use affcore::experiments::sensitivity::VariantSpec;
+    use affcore::experiments::study::StudySpec;
+    use affcore::io::nico::NicoSpec;
+    use affcore::io::recording::RecordingSpec;
+    let sections = documented_sections();
+    let tables: [(&str, Vec<&'static str>); 11] = [
+        ("", fields_of::<Scenario>()),
+        ("network", fields_of::<NetworkSpec>()),
+        ("media", fields_of::<MediaSpec>()),
+        ("mood-experiment", fields_of::<MoodExperimentSpec>()),
+        ("pretrain", fields_of::<PretrainSpec>()),
+        ("study", fields_of::<StudySpec>()),
+        ("crowd", fields_of::<CrowdSpec>()),
+        ("nico", fields_of::<NicoSpec>()),
+        ("recording", fields_of::<RecordingSpec>()),
+        ("large-gwr", fields_of::<LargeGwrSpec>()),
+        ("variant", fields_of::<VariantSpec>()),
+    ];
+    let missing: Vec<String> = tables
+        .iter()
+        .flat_map(|(section, fields)| {
+            fields
+                .iter()
+                .filter(|field| !is_documented(&sections, section, field))
+                .map(move |field| format!("[{section}] {field}"))
+        })
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "fields missing from docs/usage.md's scenario example: {missing:?}"
+    );
+}
+
+#[test]
+fn the_field_check_finds_an_undocumented_field() {
+    let sections = documented_sections();
+    assert!(is_documented(&sections, "study", "watch"));
+    assert!(is_documented(&sections, "network", "params"));
+    assert!(!is_documented(&sections, "study", "no-such-field"));
+    assert!(!is_documented(&sections, "nico", "watch"));
+}
+
+#[test]
+fn no_unit_test_hides_in_a_crate_where_it_would_never_run() {
+    // The crates build with `test = false`: their tests live here.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut found = Vec::new();
+    let mut stack: Vec<_> = ["src", "components/src", "systems/src"]
+        .iter()
+        .map(|d| root.join(d))
+        .collect();
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).expect("a source folder") {
+            let path = entry.expect("an entry").path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if path.extension().is_some_and(|e| e == "rs") {
+                let text = std::fs::read_to_string(&path).expect("a source file");
+                if text.contains("#[test]") || text.contains("#[cfg(test)]") {
+                    found.push(path.display().to_string());
+                }
+            }
+        }
+    }
+    assert!(found.is_empty(), "unit tests that never run: {found:?}");
+}
+
+#[test]
+fn every_registered_experiment_has_a_section_and_a_folder_of_its_own() {
+    struct Names(Vec<(&'static str, &'static str)>);
+    impl Visit for Names {
+        fn visit<E: Experiment>(&mut self) -> anyhow::Result<()> {
+            self.0.push((E::SECTION, E::FOLDER));
+            Ok(())
+        }
+    }
+    let mut names = Names(Vec::new());
+    each(&mut names).expect("visits");
+    let scenario_fields = fields_of::<Scenario>();
+    for (i, (section, folder)) in names.0.iter().enumerate() {
+        assert!(
+            scenario_fields.contains(section),
+            "`{section}` is not a scenario section"
+        );
+        assert!(
+            names.0[..i]
+                .iter()
+                .all(|(s, f)| s != section && f != folder),
+            "`{section}` or `{folder}` registered twice"
+        );
+    }
+    assert_eq!(names.0.len(), 6);
+}
+
+#[test]
+fn a_run_summary_reads_back_as_its_type_and_writes_the_same_bytes() {
+    let loaded = load_scenario(&data_path("sensitivity-small.toml")).expect("loads");
+    let out = temp_dir("summary-type");
+    let (summary, dir) = run(
+        &loaded,
+        &RunOptions {
+            out: Some(out.clone()),
+            ..RunOptions::default()
+        },
+    )
+    .expect("runs");
+    let bytes = std::fs::read(dir.join("summary.json")).expect("summary.json");
+    let read: RunSummary = serde_json::from_slice(&bytes).expect("reads back as a RunSummary");
+    assert_eq!(serde_json::to_vec_pretty(&read).expect("writes"), bytes);
+    let experiments = &read.experiments;
+    let study = experiments.study.as_ref().expect("the study's figures");
+    assert_eq!(
+        study.participants,
+        summary
+            .experiments
+            .study
+            .as_ref()
+            .map_or(0, |s| s.participants)
+    );
+    assert!(experiments.mood_experiment.is_some() && experiments.pretrain.is_some());
+    let crowd = experiments.crowd.as_ref().expect("the crowd's figures");
+    assert!(crowd.results.is_some() && crowd.shard.is_none());
+    let rows = &read.sensitivity.as_ref().expect("the variants' rows").rows;
+    assert_eq!(rows.len(), 1 + loaded.scenario.variants.len());
+    assert_eq!(rows[0].variant, "default");
+    let _ = std::fs::remove_dir_all(out);
+}
+
+#[test]
+fn a_double_precision_scenario_is_refused_with_the_way_to_double_precision() {
+    let text = "name = \"f64\"\nprecision = \"f64\"\n";
+    let loaded = parse_scenario(text, Path::new("f64.toml"), Path::new(".")).expect("parses");
+    let err = format!("{:#}", loaded.plan(None).expect_err("refused"));
+    assert!(
+        err.contains("f64.toml")
+            && err.contains("`precision` = \"f64\"")
+            && err.contains("gwr train"),
+        "{err}"
+    );
+}
