@@ -375,106 +375,8 @@ impl LoadedScenario {
         }
         let mut planned: Vec<PlannedNetwork> = Vec::new();
         for spec in &self.scenario.networks {
-            let at = || format!("{source}: network `{}`", spec.name);
-            if spec.name.is_empty()
-                || !spec
-                    .name
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-            {
-                bail!(
-                    "{source}: network name {:?} must be non-empty letters, digits, `-` or `_`",
-                    spec.name
-                );
-            }
-            if planned.iter().any(|p| p.name == spec.name) {
-                bail!("{}: field `name`: the name is used twice", at());
-            }
-            if spec.epochs == 0 {
-                bail!("{}: field `epochs` = 0: must be at least 1", at());
-            }
-            let params = spec.params.apply(spec.base.params());
-            params
-                .validate()
-                .with_context(|| format!("{}: field `params`", at()))?;
-            let data_seed = derive_seed(seed, &format!("{}/data", spec.name));
-            let data = match &spec.data {
-                DataSource::Perceived(p) => {
-                    let labelled = planned.iter().any(|n| n.name == p.through && n.labelled());
-                    if !labelled {
-                        bail!(
-                            "{}: field `data.perceived.through` = {:?}: must name an earlier \
-                             network trained on `features` or `media`",
-                            at(),
-                            p.through
-                        );
-                    }
-                    if p.source == crate::experiments::media::StimulusSource::Media
-                        && self.scenario.media.is_none()
-                    {
-                        bail!(
-                            "{}: field `data.perceived.source` = \"media\": the scenario has no \
-                             `[media]` section",
-                            at()
-                        );
-                    }
-                    if p.clips == 0 || p.chunks == 0 || p.winners == 0 {
-                        bail!(
-                            "{}: field `data.perceived`: clips, chunks and winners must be at least 1",
-                            at()
-                        );
-                    }
-                    PlannedData::Perceived(PerceivedPlan {
-                        through: p.through.clone(),
-                        spec: p.clone(),
-                        space_seed: derive_seed(seed, "feature-space"),
-                        seed: data_seed,
-                    })
-                }
-                DataSource::Media(m) => {
-                    if self.scenario.media.is_none() {
-                        bail!(
-                            "{}: field `data.media`: the scenario has no `[media]` section",
-                            at()
-                        );
-                    }
-                    PlannedData::Media(m.split)
-                }
-                source => {
-                    let data = self
-                        .load_data(source, seed, data_seed)
-                        .with_context(|| format!("{}: field `data`", at()))?;
-                    if data.len() < 2 {
-                        bail!(
-                            "{}: field `data` has {} samples; a map needs at least 2",
-                            at(),
-                            data.len()
-                        );
-                    }
-                    PlannedData::Samples(Arc::new(data))
-                }
-            };
-            let readout = match &spec.data {
-                DataSource::Features(f) => Some(ReadoutPlan {
-                    space_seed: derive_seed(seed, "feature-space"),
-                    persons: f.persons,
-                    seed: derive_seed(data_seed, "readout"),
-                }),
-                _ => None,
-            };
-            planned.push(PlannedNetwork {
-                name: spec.name.clone(),
-                base: spec.base,
-                params,
-                data,
-                config: TrainConfig {
-                    epochs: spec.epochs,
-                    shuffle: spec.shuffle,
-                    seed: derive_seed(seed, &spec.name),
-                    seeding: spec.seeding,
-                },
-                readout,
-            });
+            let network = self.plan_network(spec, &planned, seed)?;
+            planned.push(network);
         }
         crate::experiments::check_all(&crate::experiments::Plan {
             loaded: self,
@@ -500,6 +402,132 @@ impl LoadedScenario {
             variant.loaded.plan(Some(seed))?;
         }
         Ok(planned)
+    }
+
+    /// Validates one network (`planned` are the networks before it) and
+    /// loads or plans its data.
+    fn plan_network(
+        &self,
+        spec: &NetworkSpec,
+        planned: &[PlannedNetwork],
+        seed: u64,
+    ) -> Result<PlannedNetwork> {
+        let source = self.source.display();
+        let at = || format!("{source}: network `{}`", spec.name);
+        if spec.name.is_empty()
+            || !spec
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+        {
+            bail!(
+                "{source}: network name {:?} must be non-empty letters, digits, `-` or `_`",
+                spec.name
+            );
+        }
+        if planned.iter().any(|p| p.name == spec.name) {
+            bail!("{}: field `name`: the name is used twice", at());
+        }
+        if spec.epochs == 0 {
+            bail!("{}: field `epochs` = 0: must be at least 1", at());
+        }
+        let params = spec.params.apply(spec.base.params());
+        params
+            .validate()
+            .with_context(|| format!("{}: field `params`", at()))?;
+        let data_seed = derive_seed(seed, &format!("{}/data", spec.name));
+        let data = self.plan_data(spec, planned, seed, data_seed)?;
+        let readout = match &spec.data {
+            DataSource::Features(f) => Some(ReadoutPlan {
+                space_seed: derive_seed(seed, "feature-space"),
+                persons: f.persons,
+                seed: derive_seed(data_seed, "readout"),
+            }),
+            _ => None,
+        };
+        Ok(PlannedNetwork {
+            name: spec.name.clone(),
+            base: spec.base,
+            params,
+            data,
+            config: TrainConfig {
+                epochs: spec.epochs,
+                shuffle: spec.shuffle,
+                seed: derive_seed(seed, &spec.name),
+                seeding: spec.seeding,
+            },
+            readout,
+        })
+    }
+
+    /// A network's data: loaded or generated now, or planned for when the
+    /// network it needs (a trained Perception-GWR, the MCCNN) is ready.
+    fn plan_data(
+        &self,
+        spec: &NetworkSpec,
+        planned: &[PlannedNetwork],
+        seed: u64,
+        data_seed: u64,
+    ) -> Result<PlannedData> {
+        let source = self.source.display();
+        let at = || format!("{source}: network `{}`", spec.name);
+        let data = match &spec.data {
+            DataSource::Perceived(p) => {
+                let labelled = planned.iter().any(|n| n.name == p.through && n.labelled());
+                if !labelled {
+                    bail!(
+                        "{}: field `data.perceived.through` = {:?}: must name an earlier \
+                         network trained on `features` or `media`",
+                        at(),
+                        p.through
+                    );
+                }
+                if p.source == crate::experiments::media::StimulusSource::Media
+                    && self.scenario.media.is_none()
+                {
+                    bail!(
+                        "{}: field `data.perceived.source` = \"media\": the scenario has no \
+                         `[media]` section",
+                        at()
+                    );
+                }
+                if p.clips == 0 || p.chunks == 0 || p.winners == 0 {
+                    bail!(
+                        "{}: field `data.perceived`: clips, chunks and winners must be at least 1",
+                        at()
+                    );
+                }
+                PlannedData::Perceived(PerceivedPlan {
+                    through: p.through.clone(),
+                    spec: p.clone(),
+                    space_seed: derive_seed(seed, "feature-space"),
+                    seed: data_seed,
+                })
+            }
+            DataSource::Media(m) => {
+                if self.scenario.media.is_none() {
+                    bail!(
+                        "{}: field `data.media`: the scenario has no `[media]` section",
+                        at()
+                    );
+                }
+                PlannedData::Media(m.split)
+            }
+            source => {
+                let data = self
+                    .load_data(source, seed, data_seed)
+                    .with_context(|| format!("{}: field `data`", at()))?;
+                if data.len() < 2 {
+                    bail!(
+                        "{}: field `data` has {} samples; a map needs at least 2",
+                        at(),
+                        data.len()
+                    );
+                }
+                PlannedData::Samples(Arc::new(data))
+            }
+        };
+        Ok(data)
     }
 
     /// Refuses output paths that would leave the run's output folder: the

@@ -320,28 +320,7 @@ pub fn run_large_gwr(
         #[cfg(feature = "wgpu")]
         GpuAvailability::Found(gpu) => Some(gpu),
     };
-    #[cfg(feature = "wgpu")]
-    let work = spec.block.min(spec.queries) as f64 * spec.neurons as f64 * FEATURE_DIM as f64;
-    #[cfg(feature = "wgpu")]
-    let (chosen_gpu, chosen) = match (&gpu, backend) {
-        (None, _) => (false, "cpu: no GPU adapter".to_owned()),
-        (Some(_), BackendChoice::Cpu) => (false, "cpu: asked for".to_owned()),
-        (Some(_), BackendChoice::Wgpu) => (true, "wgpu: asked for".to_owned()),
-        (Some(g), BackendChoice::Auto) if g.is_cpu_driver() => (
-            false,
-            format!("cpu: the adapter {} is a CPU driver", g.adapter()),
-        ),
-        (Some(_), BackendChoice::Auto) if work < spec.gpu_min_work => (
-            false,
-            format!(
-                "cpu: {work:.3e} multiply-adds a search, below gpu-min-work {:.3e}",
-                spec.gpu_min_work
-            ),
-        ),
-        (Some(_), BackendChoice::Auto) => (true, "wgpu: auto".to_owned()),
-    };
-    #[cfg(not(feature = "wgpu"))]
-    let (chosen_gpu, chosen) = (false, "cpu: no GPU back-end in this build".to_owned());
+    let (chosen_gpu, chosen) = choose_backend(spec, backend, gpu.as_ref());
 
     let make = |use_gpu: bool| -> Engine {
         #[cfg(feature = "wgpu")]
@@ -387,37 +366,14 @@ pub fn run_large_gwr(
     );
 
     // The chosen back-end labels every query.
-    primary.load(&net)?;
-    let blocks = spec.queries.div_ceil(spec.block);
     let compare = spec.compare.min(spec.queries).min(spec.block);
-    let mut primary_bmus: Vec<u32> = Vec::with_capacity(compare);
-    // The first `compare` queries, kept for the other back-ends.
-    let mut sample = Vec::new();
-    let mut hits = vec![false; net.len()];
-    let mut distance = 0.0f64;
-    let mut primary_seconds = 0.0;
-    let bar = crate::engine::progress::bar(progress, "queries");
-    bar.set_length(spec.queries as u64);
-    for block in 0..blocks {
-        let q = query_block(&space, spec, seed, block);
-        if block == 0 {
-            sample = q[..compare * FEATURE_DIM].to_vec();
-        }
-        let t = Instant::now();
-        let found = primary.search(&q)?;
-        primary_seconds += t.elapsed().as_secs_f64();
-        for w in &found {
-            hits[w.b as usize] = true;
-            distance += f64::from(w.d_b);
-        }
-        bar.inc(found.len() as u64);
-        let start = block * spec.block;
-        if start < compare {
-            let take = (compare - start).min(found.len());
-            primary_bmus.extend(found[..take].iter().map(|w| w.b));
-        }
-    }
-    bar.finish_and_clear();
+    let Labelled {
+        first: primary_bmus,
+        sample,
+        hits,
+        distance,
+        seconds: primary_seconds,
+    } = label_queries(&mut primary, &net, &space, spec, seed, compare, progress)?;
     let throughput = |name: &str, adapter: String, queries: usize, seconds: f64| BackendResult {
         name: name.to_owned(),
         adapter,
@@ -505,6 +461,105 @@ pub fn run_large_gwr(
     write_atomic(&path, &serde_json::to_vec_pretty(&results)?)
         .with_context(|| format!("{}: cannot write", path.display()))?;
     Ok(results)
+}
+
+/// What labelling every query with the chosen back-end gives.
+struct Labelled {
+    /// The BMUs of the first `compare` queries.
+    first: Vec<u32>,
+    /// Those queries, for the other back-ends.
+    sample: Vec<f32>,
+    /// Which neurons are some query's BMU.
+    hits: Vec<bool>,
+    /// The sum of the BMU distances.
+    distance: f64,
+    /// Seconds in the search (the queries' generation not counted).
+    seconds: f64,
+}
+
+/// Labels the experiment's queries, block by block, with `primary`.
+fn label_queries(
+    primary: &mut Engine,
+    net: &Network<f32>,
+    space: &FeatureSpace,
+    spec: &LargeGwrSpec,
+    seed: u64,
+    compare: usize,
+    progress: bool,
+) -> Result<Labelled> {
+    primary.load(net)?;
+    let blocks = spec.queries.div_ceil(spec.block);
+    let mut primary_bmus: Vec<u32> = Vec::with_capacity(compare);
+    // The first `compare` queries, kept for the other back-ends.
+    let mut sample = Vec::new();
+    let mut hits = vec![false; net.len()];
+    let mut distance = 0.0f64;
+    let mut primary_seconds = 0.0;
+    let bar = crate::engine::progress::bar(progress, "queries");
+    bar.set_length(spec.queries as u64);
+    for block in 0..blocks {
+        let q = query_block(space, spec, seed, block);
+        if block == 0 {
+            sample = q[..compare * FEATURE_DIM].to_vec();
+        }
+        let t = Instant::now();
+        let found = primary.search(&q)?;
+        primary_seconds += t.elapsed().as_secs_f64();
+        for w in &found {
+            hits[w.b as usize] = true;
+            distance += f64::from(w.d_b);
+        }
+        bar.inc(found.len() as u64);
+        let start = block * spec.block;
+        if start < compare {
+            let take = (compare - start).min(found.len());
+            primary_bmus.extend(found[..take].iter().map(|w| w.b));
+        }
+    }
+    bar.finish_and_clear();
+    Ok(Labelled {
+        first: primary_bmus,
+        sample,
+        hits,
+        distance,
+        seconds: primary_seconds,
+    })
+}
+
+/// Which back-end labels the queries (`true`: the GPU), and why: the one
+/// asked for, or with `auto` the GPU when there is a hardware adapter and
+/// a search is at least `gpu-min-work` multiply-adds.
+fn choose_backend(
+    spec: &LargeGwrSpec,
+    backend: BackendChoice,
+    gpu: Option<&crate::backends::bmu::GpuHandle>,
+) -> (bool, String) {
+    #[cfg(feature = "wgpu")]
+    let work = spec.block.min(spec.queries) as f64 * spec.neurons as f64 * FEATURE_DIM as f64;
+    #[cfg(feature = "wgpu")]
+    let choice = match (gpu, backend) {
+        (None, _) => (false, "cpu: no GPU adapter".to_owned()),
+        (Some(_), BackendChoice::Cpu) => (false, "cpu: asked for".to_owned()),
+        (Some(_), BackendChoice::Wgpu) => (true, "wgpu: asked for".to_owned()),
+        (Some(g), BackendChoice::Auto) if g.is_cpu_driver() => (
+            false,
+            format!("cpu: the adapter {} is a CPU driver", g.adapter()),
+        ),
+        (Some(_), BackendChoice::Auto) if work < spec.gpu_min_work => (
+            false,
+            format!(
+                "cpu: {work:.3e} multiply-adds a search, below gpu-min-work {:.3e}",
+                spec.gpu_min_work
+            ),
+        ),
+        (Some(_), BackendChoice::Auto) => (true, "wgpu: auto".to_owned()),
+    };
+    #[cfg(not(feature = "wgpu"))]
+    let choice = {
+        let _ = (spec, backend, gpu);
+        (false, "cpu: no GPU back-end in this build".to_owned())
+    };
+    choice
 }
 
 /// The experiment's section of `report.md`.
