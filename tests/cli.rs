@@ -3,6 +3,9 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
+use affcore::engine::runner::RunSummary;
+use affcore::experiments::mood::{Comparison, MoodResults};
+
 use crate::common::{data_path, temp_dir};
 
 pub fn affcore(args: &[&str], cwd: &Path) -> Output {
@@ -155,14 +158,11 @@ fn the_default_run_trains_the_declared_networks() {
     let dir = temp_dir("cli-default");
     let out = ok(&affcore(&["run", "--out", "out"], &dir));
     assert!(out.contains("time-perception-patient"), "{out}");
-    let summary: serde_json::Value =
+    let summary: RunSummary =
         serde_json::from_slice(&std::fs::read(dir.join("out/summary.json")).expect("summary"))
-            .expect("json");
-    let nets = summary["networks"].as_array().expect("networks");
-    let names: Vec<&str> = nets
-        .iter()
-        .map(|n| n["name"].as_str().expect("name"))
-        .collect();
+            .expect("a run summary");
+    let nets = &summary.networks;
+    let names: Vec<&str> = nets.iter().map(|n| n.name.as_str()).collect();
     assert_eq!(
         names,
         [
@@ -175,33 +175,20 @@ fn the_default_run_trains_the_declared_networks() {
         ]
     );
     // The patient core under the paper's table: grows, then is pruned back to two.
-    assert_eq!(
-        (nets[3]["neurons"].as_u64(), nets[3]["edges"].as_u64()),
-        (Some(2), Some(1))
-    );
+    assert_eq!((nets[3].neurons, nets[3].edges), (2, 1));
     // Social conditioning: most excitatory prototypes are high-arousal, most
     // inhibitory ones low-arousal.
-    assert!(
-        nets[1]["prototype_arousal"]["above_0_3"]
-            .as_f64()
-            .expect("share")
-            > 0.5
-    );
-    assert!(
-        nets[2]["prototype_arousal"]["below_0_05"]
-            .as_f64()
-            .expect("share")
-            > 0.5
-    );
-    assert!(nets[0].get("prototype_arousal").is_none());
+    let arousal = |i: usize| nets[i].prototype_arousal.expect("prototype arousal");
+    assert!(arousal(1).above_0_3 > 0.5);
+    assert!(arousal(2).below_0_05 > 0.5);
+    assert!(nets[0].prototype_arousal.is_none());
     for n in nets {
-        let file = dir.join("out").join(n["file"].as_str().expect("file"));
+        let file = dir.join("out").join(&n.file);
         affcore::io::netfile::load::<f32>(&file).expect("saved network loads");
     }
     // The Perception-GWR carries arousal-valence labels from its readout.
-    let perception = &nets[0];
-    assert!(perception["readout"]["ccc_arousal"].as_f64().expect("ccc") > 0.8);
-    assert!(perception["readout"]["ccc_valence"].as_f64().expect("ccc") > 0.8);
+    let readout = nets[0].readout.as_ref().expect("a readout");
+    assert!(readout.ccc_arousal > 0.8 && readout.ccc_valence > 0.8);
     let net =
         affcore::io::netfile::load::<f32>(&dir.join("out/perception-gwr.gwr.json")).expect("loads");
     assert_eq!(net.label_dim(), 2);
@@ -216,10 +203,14 @@ fn the_default_run_trains_the_declared_networks() {
     let report = std::fs::read_to_string(dir.join("out/report.md")).expect("report");
     assert!(report.contains("| time-perception-patient |") && report.contains("## Readouts"));
     // The default run includes the mood-under-cores experiment.
-    let mood = &summary["mood_experiment"];
-    assert_eq!(mood["conditions"].as_array().map(Vec::len), Some(9));
-    assert_eq!(mood["samples_per_condition"], 40);
-    assert_eq!(mood["replications"]["count"], 20);
+    let mood = summary
+        .experiments
+        .mood_experiment
+        .as_ref()
+        .expect("the mood experiment");
+    assert_eq!(mood.conditions.len(), 9);
+    assert_eq!(mood.samples_per_condition, 40);
+    assert_eq!(mood.replications.as_ref().map(|r| r.count), Some(20));
     // With both experiments, each writes into a folder of its own.
     assert!(dir.join("out/mood/mood_samples.csv").exists());
     assert!(dir.join("out/mood/results.json").exists());
@@ -307,14 +298,11 @@ pub fn same_in_both(dir: &Path, files: &[&str]) {
 fn the_mood_experiment_writes_its_table_samples_and_figures() {
     let dir = run_on_one_and_two_threads("mood-small.toml", "cli-mood");
     let out = dir.join("one");
-    let results: serde_json::Value =
+    let results: MoodResults =
         serde_json::from_slice(&std::fs::read(out.join("results.json")).expect("results"))
-            .expect("json");
-    let conditions = results["conditions"].as_array().expect("conditions");
-    let names: Vec<&str> = conditions
-        .iter()
-        .map(|c| c["name"].as_str().expect("name"))
-        .collect();
+            .expect("the mood experiment's results");
+    let conditions = &results.conditions;
+    let names: Vec<&str> = conditions.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(
         names,
         [
@@ -329,19 +317,22 @@ fn the_mood_experiment_writes_its_table_samples_and_figures() {
             "impatient-inhibitory"
         ]
     );
-    assert_eq!(conditions[0]["time_perception"], "none");
-    assert!(conditions[0]["arousal"]["u"].is_null());
-    assert_eq!(conditions[8]["time_perception"], "impatient");
-    assert_eq!(conditions[8]["social_conditioning"], "inhibitory");
+    assert_eq!(conditions[0].time_perception, "none");
+    assert!(conditions[0].arousal.u.is_none());
+    assert_eq!(conditions[8].time_perception, "impatient");
+    assert_eq!(conditions[8].social_conditioning, "inhibitory");
     for c in &conditions[1..] {
-        for v in ["arousal", "valence"] {
-            let u = c[v]["u"].as_f64().expect("u");
-            let p = c[v]["p"].as_f64().expect("p");
-            assert!((0.0..=64.0).contains(&u) && (0.0..=1.0).contains(&p), "{c}");
-            assert!(c[v]["median"].as_f64().expect("median").abs() <= 1.0);
+        for side in [&c.arousal, &c.valence] {
+            let u = side.u.expect("u");
+            let p = side.p.expect("p");
+            assert!(
+                (0.0..=64.0).contains(&u) && (0.0..=1.0).contains(&p),
+                "{c:?}"
+            );
+            assert!(side.median.abs() <= 1.0);
         }
     }
-    let findings = results["findings"].as_array().expect("findings");
+    let findings = &results.findings;
     assert_eq!(findings.len(), 8);
     // The paper's significance pattern, counted again from the table.
     let paper: [(&str, bool, bool); 8] = [
@@ -354,34 +345,30 @@ fn the_mood_experiment_writes_its_table_samples_and_figures() {
         ("impatient-excitatory", false, true),
         ("impatient-inhibitory", true, true),
     ];
-    let significant = |c: &serde_json::Value, v: &str| c[v]["p"].as_f64().is_some_and(|p| p < 0.05);
-    let matches: u64 = paper
+    let significant = |c: &Comparison| c.p.is_some_and(|p| p < 0.05);
+    let matches: usize = paper
         .iter()
         .map(|(name, a, v)| {
             let c = conditions
                 .iter()
-                .find(|c| c["name"] == *name)
+                .find(|c| c.name == *name)
                 .expect("condition");
-            u64::from(significant(c, "arousal") == *a) + u64::from(significant(c, "valence") == *v)
+            usize::from(significant(&c.arousal) == *a) + usize::from(significant(&c.valence) == *v)
         })
         .sum();
-    assert_eq!(results["pattern_matches"].as_u64(), Some(matches));
-    let replications = &results["replications"];
-    assert_eq!(replications["count"], 3);
-    let patterns = replications["pattern_matches"]
-        .as_array()
-        .expect("patterns");
-    assert_eq!(patterns.len(), 3);
-    assert_eq!(patterns[0].as_u64(), Some(matches), "the main run first");
-    for (f, tally) in findings
-        .iter()
-        .zip(replications["findings"].as_array().expect("tallies"))
-    {
-        assert_eq!(f["claim"], tally["claim"]);
-        let holds = tally["holds"].as_u64().expect("count");
-        assert!(holds <= 3);
-        if f["holds"] == true {
-            assert!(holds >= 1, "the main run is one of the replications");
+    assert_eq!(results.pattern_matches, matches);
+    let replications = results.replications.as_ref().expect("replications");
+    assert_eq!(replications.count, 3);
+    assert_eq!(replications.pattern_matches.len(), 3);
+    assert_eq!(
+        replications.pattern_matches[0], matches,
+        "the main run first"
+    );
+    for (f, tally) in findings.iter().zip(&replications.findings) {
+        assert_eq!(f.claim, tally.claim);
+        assert!(tally.holds <= 3);
+        if f.holds {
+            assert!(tally.holds >= 1, "the main run is one of the replications");
         }
     }
     let csv = std::fs::read_to_string(out.join("mood_samples.csv")).expect("samples");

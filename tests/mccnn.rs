@@ -8,7 +8,7 @@ use std::sync::OnceLock;
 use affcore::learning::mccnn::data::{Dataset, SplitBy, read_clips, split};
 use affcore::learning::mccnn::file::{load_checkpoint, load_model, parse_model, save_model};
 use affcore::learning::mccnn::train::{Modalities, checkpoint_path, evaluate, train, untrained};
-use affcore::learning::mccnn::{Architecture, Mccnn, Split, TrainConfig};
+use affcore::learning::mccnn::{Architecture, DataSplit, Mccnn, MccnnConfig};
 
 use crate::cli::{affcore, ok};
 use crate::common::temp_dir;
@@ -28,12 +28,12 @@ fn dataset() -> &'static Dataset {
     DATA.get_or_init(|| Dataset::load(clips()).expect("loads"))
 }
 
-fn config(epochs: usize) -> TrainConfig {
-    TrainConfig {
+fn config(epochs: usize) -> MccnnConfig {
+    MccnnConfig {
         epochs,
         batch: 8,
         seed: 5,
-        ..TrainConfig::default()
+        ..MccnnConfig::default()
     }
 }
 
@@ -58,7 +58,7 @@ fn training_on_generated_clips_reads_held_out_affect() {
     let t = &model.header.training;
     assert_eq!(t.history.len(), 8);
     assert!(t.history[7].loss < t.history[0].loss, "{:?}", t.history);
-    let scores = evaluate(trained(), clips(), Split::Test, Modalities::Both).expect("scores");
+    let scores = evaluate(trained(), clips(), DataSplit::Test, Modalities::Both).expect("scores");
     assert_eq!(scores.clips, 16, "20 % of 80 clips are held out");
     assert_eq!(scores.chunks, 32);
     assert!(
@@ -70,7 +70,7 @@ fn training_on_generated_clips_reads_held_out_affect() {
     untrained.header.training.data_fingerprint = dataset().fingerprint();
     untrained.header.training.config.seed = 5;
     save_model(&untrained, &blank).expect("saves");
-    let before = evaluate(&blank, clips(), Split::Test, Modalities::Both).expect("scores");
+    let before = evaluate(&blank, clips(), DataSplit::Test, Modalities::Both).expect("scores");
     assert!(
         before.ccc_arousal.abs() < 0.3 && before.ccc_valence.abs() < 0.3,
         "{before:?}"
@@ -81,11 +81,11 @@ fn training_on_generated_clips_reads_held_out_affect() {
 /// channel both dimensions, the voice at least arousal.
 #[test]
 fn either_channel_alone_reads_affect() {
-    let face = evaluate(trained(), clips(), Split::Test, Modalities::Face).expect("face");
-    let audio = evaluate(trained(), clips(), Split::Test, Modalities::Audio).expect("audio");
+    let face = evaluate(trained(), clips(), DataSplit::Test, Modalities::Face).expect("face");
+    let audio = evaluate(trained(), clips(), DataSplit::Test, Modalities::Audio).expect("audio");
     assert!(face.ccc_arousal > 0.4 && face.ccc_valence > 0.4, "{face:?}");
     assert!(audio.ccc_arousal > 0.4, "{audio:?}");
-    let both = evaluate(trained(), clips(), Split::Test, Modalities::Both).expect("both");
+    let both = evaluate(trained(), clips(), DataSplit::Test, Modalities::Both).expect("both");
     assert!(both.mean() > audio.mean(), "{both:?} {audio:?}");
     // A missing modality is the same as no input on that channel.
     let net = Mccnn::new(load_model(trained()).expect("loads"));
@@ -103,7 +103,7 @@ fn either_channel_alone_reads_affect() {
 #[test]
 fn a_resumed_run_ends_with_the_uninterrupted_model() {
     let dir = temp_dir("mccnn-resume");
-    let small = |epochs| TrainConfig {
+    let small = |epochs| MccnnConfig {
         architecture: Architecture {
             face_filters: [2, 4],
             audio_filters: [2, 4],
@@ -187,7 +187,7 @@ fn broken_model_files_are_named() {
     let ck = dir.join("c.safetensors");
     train(
         dataset(),
-        &TrainConfig {
+        &MccnnConfig {
             architecture: Architecture {
                 face_filters: [1, 1],
                 audio_filters: [1, 1],

@@ -461,7 +461,12 @@ fn study_world(
 
 fn calm_source() -> affcore_components::perception::SyntheticSource {
     let (_, space) = crate::common::small_perception();
-    let mut source = affcore_components::perception::SyntheticSource::new(space, 70_000, 3, 0.0);
+    let mut source = affcore_components::perception::SyntheticSource::new(
+        space,
+        affcore::engine::persons::STUDY,
+        3,
+        0.0,
+    );
     source.express(&[[0.1, 0.1]; 60]);
     source
 }

@@ -14,7 +14,9 @@ use std::sync::Arc;
 
 use bevy_ecs::prelude::*;
 
-use crate::gwr::{EpochOrder, EpochStats, GwrError, GwrParams, Network, Outcome, Samples, Winners};
+use crate::gwr::{
+    EpochOrder, EpochStats, GwrError, GwrParams, Network, Samples, StepKind, Winners,
+};
 use crate::real::Real;
 
 /// Links a neuron entity to its network entity.
@@ -275,7 +277,7 @@ pub struct GwrStep<F> {
     /// The search result.
     pub winners: Option<Winners<F>>,
     /// Insert or update.
-    pub outcome: Outcome,
+    pub outcome: StepKind,
     /// Slot of the neuron inserted in this step.
     pub inserted: Option<u32>,
     /// Edges pruned in this step.
@@ -289,7 +291,7 @@ impl<F> Default for GwrStep<F> {
             active: false,
             context: Vec::new(),
             winners: None,
-            outcome: Outcome::Update,
+            outcome: StepKind::Update,
             inserted: None,
             pruned: 0,
         }
@@ -301,7 +303,7 @@ impl<F> GwrStep<F> {
     pub fn reset(&mut self) {
         self.active = false;
         self.winners = None;
-        self.outcome = Outcome::Update;
+        self.outcome = StepKind::Update;
         self.inserted = None;
         self.pruned = 0;
     }

@@ -42,7 +42,7 @@ pub enum MccnnCommand {
         /// Which clips (the held-out test split by default; `all` for data
         /// the model was not trained on).
         #[arg(long, value_enum, default_value = "test")]
-        split: affcore::learning::mccnn::Split,
+        split: affcore::learning::mccnn::DataSplit,
         /// Which channels the network is given.
         #[arg(long, value_enum, default_value = "both")]
         modalities: affcore::learning::mccnn::Modalities,
@@ -67,7 +67,7 @@ pub enum MccnnCommand {
         out: PathBuf,
         /// Which clips.
         #[arg(long, value_enum, default_value = "all")]
-        split: affcore::learning::mccnn::Split,
+        split: affcore::learning::mccnn::DataSplit,
         /// The burn backend.
         #[arg(long, value_enum, default_value = "cpu")]
         backend: affcore::learning::mccnn::train::Backend,
@@ -193,7 +193,7 @@ fn train(args: &MccnnTrainArgs) -> Result<()> {
     use affcore::learning::mccnn::train::TrainProgress;
     threads::init_threads(None);
     let pair = |v: &[usize]| [v[0], v[1]];
-    let config = affcore::learning::mccnn::TrainConfig {
+    let config = affcore::learning::mccnn::MccnnConfig {
         architecture: affcore::learning::mccnn::Architecture {
             face_filters: pair(&args.face_filters),
             audio_filters: pair(&args.audio_filters),

@@ -9,10 +9,12 @@
 //!   and figures.
 //! - [`runner`]: `affcore run`: trains the networks, runs every registered
 //!   experiment, writes `summary.json` and `report.md`.
+//! - [`persons`]: the simulated people's id ranges, one per use.
 //! - [`resources`], [`threads`], [`progress`]: the machine: memory
 //!   estimates, thread pools, progress bars.
 
 pub mod networks;
+pub mod persons;
 pub mod progress;
 pub mod resources;
 pub mod runner;

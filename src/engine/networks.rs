@@ -336,8 +336,13 @@ fn job<F: Real>(p: &PlannedNetwork, data: &Samples<f64>) -> TrainJob<F> {
 fn perceived_samples<F: Real>(plan: &PerceivedPlan, through: &Network<F>) -> Result<Samples<f64>> {
     let spec = &plan.spec;
     let space = Arc::new(FeatureSpace::new(plan.space_seed));
-    // People 10,000 and up: nobody whose features trained or fitted anything.
-    let clips = generate_clips(spec.clips, spec.arousal, spec.chunks, 10_000, plan.seed);
+    let clips = generate_clips(
+        spec.clips,
+        spec.arousal,
+        spec.chunks,
+        crate::engine::persons::PERCEIVED_CLIPS,
+        plan.seed,
+    );
     let mut values = Vec::with_capacity(spec.clips * spec.chunks * spec.winners * 2);
     for (i, clip) in clips.iter().enumerate() {
         let seed = affcore_components::synth::derive_seed(plan.seed, &format!("clip-{i}"));
@@ -356,11 +361,11 @@ fn perceived_media_samples<F: Real>(
     media: &MediaPerception,
     through: &Network<F>,
 ) -> Result<Samples<f64>> {
-    use crate::learning::mccnn::Split;
+    use crate::learning::mccnn::DataSplit;
     use affcore_components::perception::{RecordedSource, perceive_source};
     let spec = &plan.spec;
     let clips = media.pick(
-        &[Split::Train, Split::Validation],
+        &[DataSplit::Train, DataSplit::Validation],
         spec.arousal,
         spec.clips,
         plan.seed,

@@ -144,11 +144,11 @@ pub struct MediaDataSpec {
     /// The split (`train` by default: the clips the MCCNN learnt from, as
     /// in the paper).
     #[serde(default = "train_split")]
-    pub split: crate::learning::mccnn::Split,
+    pub split: crate::learning::mccnn::DataSplit,
 }
 
-fn train_split() -> crate::learning::mccnn::Split {
-    crate::learning::mccnn::Split::Train
+fn train_split() -> crate::learning::mccnn::DataSplit {
+    crate::learning::mccnn::DataSplit::Train
 }
 
 /// Parameters of a perceived-clips data set.
@@ -323,7 +323,7 @@ pub enum PlannedData {
     Perceived(PerceivedPlan),
     /// MCCNN features of a split of the `[media]` clips (known once the
     /// MCCNN has run).
-    Media(crate::learning::mccnn::Split),
+    Media(crate::learning::mccnn::DataSplit),
 }
 
 impl PlannedNetwork {

@@ -278,7 +278,7 @@ fn query_block(space: &FeatureSpace, spec: &LargeGwrSpec, seed: u64, block: usiz
     let n = spec.block.min(spec.queries - start);
     let (values, _) = labelled_features(
         space,
-        1_000_000 + block as u64 * spec.persons,
+        crate::engine::persons::LARGE_GWR_QUERIES + block as u64 * spec.persons,
         spec.persons,
         n,
         derive_seed(seed, &format!("large-gwr-queries-{block}")),

@@ -19,10 +19,10 @@ use affcore_components::clips::ArousalBand;
 use affcore_components::perception::{FEATURE_DIM, Readout};
 use affcore_components::synth::derive_seed;
 
-use crate::learning::mccnn::data::{Dataset, Split};
+use crate::learning::mccnn::data::{DataSplit, Dataset};
 use crate::learning::mccnn::file::load_model;
 use crate::learning::mccnn::train::{
-    Backend, Mccnn, Modalities, Scores, TrainConfig, TrainProgress, scores, train_on,
+    Backend, Mccnn, MccnnConfig, Modalities, Scores, TrainProgress, scores, train_on,
 };
 
 /// Where a scenario's stimuli come from.
@@ -81,7 +81,7 @@ pub struct MediaSpec {
     pub model: Option<PathBuf>,
     /// How to train it.
     #[serde(default)]
-    pub train: TrainConfig,
+    pub train: MccnnConfig,
     /// The burn backend that trains and runs it.
     #[serde(default)]
     pub backend: Backend,
@@ -131,7 +131,7 @@ pub struct ClipFeatures {
     /// Its label (arousal, valence).
     pub label: [f64; 2],
     /// Its split.
-    pub split: Split,
+    pub split: DataSplit,
     /// One fused feature per chunk.
     pub features: Arc<Vec<Vec<f64>>>,
 }
@@ -169,11 +169,11 @@ pub struct MediaPerception {
 
 impl MediaPerception {
     /// The features of every chunk of a split, as GWR samples.
-    pub fn samples(&self, which: Split) -> Result<affcore_components::gwr::Samples<f64>> {
+    pub fn samples(&self, which: DataSplit) -> Result<affcore_components::gwr::Samples<f64>> {
         let values: Vec<f64> = self
             .clips
             .iter()
-            .filter(|c| which == Split::All || c.split == which)
+            .filter(|c| which == DataSplit::All || c.split == which)
             .flat_map(|c| c.features.iter().flatten().copied())
             .collect();
         Ok(affcore_components::gwr::Samples::new(FEATURE_DIM, values)?)
@@ -183,7 +183,7 @@ impl MediaPerception {
     /// order drawn from `seed`.
     pub fn pick(
         &self,
-        splits: &[Split],
+        splits: &[DataSplit],
         band: ArousalBand,
         count: usize,
         seed: u64,
@@ -249,10 +249,10 @@ pub fn prepare(
     };
     let training = &model.header.training;
     let parts = crate::learning::mccnn::train::config_split(&data, &training.config);
-    let mut which = vec![Split::Train; data.clips.len()];
+    let mut which = vec![DataSplit::Train; data.clips.len()];
     for (part, s) in parts
         .iter()
-        .zip([Split::Train, Split::Validation, Split::Test])
+        .zip([DataSplit::Train, DataSplit::Validation, DataSplit::Test])
     {
         for &c in part {
             which[c] = s;
@@ -273,7 +273,7 @@ pub fn prepare(
     let test: Vec<_> = data
         .chunks
         .iter()
-        .filter(|c| which[c.clip] == Split::Test)
+        .filter(|c| which[c.clip] == DataSplit::Test)
         .collect();
     if test.is_empty() {
         bail!("{}: no held-out clips", data_dir.display());

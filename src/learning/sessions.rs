@@ -135,7 +135,7 @@ pub fn run_negotiations<F: Real>(
     for (i, &start) in starts.iter().enumerate() {
         let source = SyntheticSource::new(
             space.clone(),
-            50_000 + i as u64,
+            crate::engine::persons::PRETRAIN_SESSIONS + i as u64,
             derive_seed(seed, &format!("participant-{i}")),
             0.0,
         );

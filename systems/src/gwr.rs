@@ -12,7 +12,7 @@ use affcore_components::ecs::{
     GwrNetwork, GwrStep, NeuronOf, NeuronSlot, SampleQueue, TrainingStream,
 };
 use affcore_components::fault::{Fault, FaultError, FaultSink, FaultSite};
-use affcore_components::gwr::{EpochStats, Network, Outcome};
+use affcore_components::gwr::{EpochStats, Network, StepKind};
 use bevy_ecs::prelude::*;
 
 /// Below this many networks a phase runs on one thread: the task pool's
@@ -181,7 +181,7 @@ pub fn age_edges<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &GwrStep<F>)>
 pub fn insert_neurons<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<F>)>) {
     for_each_network!(networks, |(mut network, mut step)| {
         let Some(w) = step.winners else { return };
-        if !step.active || step.outcome != Outcome::Insert {
+        if !step.active || step.outcome != StepKind::Insert {
             return;
         }
         let network = &mut *network;
@@ -198,7 +198,7 @@ pub fn insert_neurons<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut Gwr
 pub fn adapt_neurons<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &GwrStep<F>)>) {
     for_each_network!(networks, |(mut network, step)| {
         let Some(w) = step.winners else { return };
-        if !step.active || step.outcome != Outcome::Update {
+        if !step.active || step.outcome != StepKind::Update {
             return;
         }
         if let Some(net) = network.network_mut() {

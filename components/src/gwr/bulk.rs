@@ -22,7 +22,7 @@
 
 use super::edges::renumbering;
 use super::kernel::{Winners, winners_among};
-use super::network::{GwrError, Network, Outcome};
+use super::network::{GwrError, Network, StepKind};
 use super::params::GwrParams;
 use super::train::{
     EpochOrder, EpochStats, Samples, TrainConfig, TrainError, finish_epoch, seed_network,
@@ -212,11 +212,11 @@ fn play(net: &mut Network<f32>, x: &[f32], w: &Winners<f32>, track: &mut Tracker
     let outcome = net.remember_and_decide(w);
     net.age_edges(w.b, outcome);
     match outcome {
-        Outcome::Insert => {
+        StepKind::Insert => {
             let r = net.insert(w, x);
             track.insert(r);
         }
-        Outcome::Update => {
+        StepKind::Update => {
             net.adapt(w, x);
             track.touch(w.b);
             for j in net.edges().neighbours(w.b) {

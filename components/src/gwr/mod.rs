@@ -11,7 +11,7 @@ pub mod train;
 
 pub use edges::{Edge, EdgeGraph};
 pub use kernel::Winners;
-pub use network::{GwrError, Nearest, Network, Outcome, PartsError, StepReport};
+pub use network::{GwrError, Nearest, Network, PartsError, StepKind, StepReport};
 pub use params::{
     BmuOrder, ContextRule, Distance, EdgeAging, GwrOptions, GwrParams, InvalidParam,
     IsolatedRemoval, PaperModel, ParamBase, ParamOverrides, Preset, Pruning,

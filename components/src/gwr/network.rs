@@ -45,7 +45,7 @@ pub enum GwrError {
 
 /// What a step did with the sample.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Outcome {
+pub enum StepKind {
     /// A new neuron was inserted between b and s; nothing was adapted.
     Insert,
     /// b and its neighbours were adapted and habituated.
@@ -58,7 +58,7 @@ pub struct StepReport<F> {
     /// The BMU and second-best unit, with distances taken before any update.
     pub winners: Winners<F>,
     /// Insertion or update.
-    pub outcome: Outcome,
+    pub outcome: StepKind,
     /// Index of the inserted neuron, if any.
     pub inserted: Option<u32>,
     /// Edges removed by per-step pruning.
@@ -437,7 +437,7 @@ impl<F: Real> Network<F> {
 
     /// Phase 2, search (cont.): P <- W_b, taken before b is updated, and the
     /// decision: insert iff exp(-d_b) < a_T, h_b < h_T and N < max_nodes.
-    pub fn remember_and_decide(&mut self, w: &Winners<F>) -> Outcome {
+    pub fn remember_and_decide(&mut self, w: &Winners<F>) -> StepKind {
         let stride = self.rows() * self.dim;
         let start = w.b as usize * stride;
         self.previous_bmu
@@ -448,19 +448,19 @@ impl<F: Real> Network<F> {
             && self.habituation[w.b as usize] < self.c.habituation_threshold
             && room
         {
-            Outcome::Insert
+            StepKind::Insert
         } else {
-            Outcome::Update
+            StepKind::Update
         }
     }
 
     /// Phase 3, aging: every edge (reference), or b's edges on a step without
     /// insertion (Marsland).
-    pub fn age_edges(&mut self, b: u32, outcome: Outcome) {
+    pub fn age_edges(&mut self, b: u32, outcome: StepKind) {
         match self.params.options.aging {
             EdgeAging::EveryEdge => self.edges.age_all(),
             EdgeAging::Marsland => {
-                if outcome == Outcome::Update {
+                if outcome == StepKind::Update {
                     self.edges.age_edges_of(b);
                 }
             }
@@ -610,8 +610,8 @@ impl<F: Real> Network<F> {
         let outcome = self.remember_and_decide(&winners);
         self.age_edges(winners.b, outcome);
         let inserted = match outcome {
-            Outcome::Insert => Some(self.insert(&winners, g)),
-            Outcome::Update => {
+            StepKind::Insert => Some(self.insert(&winners, g)),
+            StepKind::Update => {
                 self.adapt(&winners, g);
                 None
             }

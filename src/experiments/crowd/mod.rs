@@ -341,7 +341,7 @@ pub fn draw_participant(
     );
     let mut source = SyntheticSource::new(
         space.clone(),
-        1_000_000 + i as u64,
+        crate::engine::persons::CROWD + i as u64,
         derive_seed(seed, &format!("crowd-face-and-voice-{i}")),
         spec.missing,
     );

@@ -32,7 +32,7 @@ use crate::engine::world::{
     renew_mood, run_chunk, session_world, spawn_robot, spawn_user, start_session,
 };
 use crate::experiments::media::{ClipFeatures, MediaPerception, StimulusSource};
-use crate::learning::mccnn::Split;
+use crate::learning::mccnn::DataSplit;
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
@@ -253,7 +253,7 @@ impl ExperimentNetworks<f32> {
         use affcore_components::decay::{INITIAL_STATE, decay_trajectory};
         let decay = |tau| decay_trajectory(&INITIAL_STATE, tau, 100);
         let clips = |band| -> Vec<f64> {
-            generate_clips(20, band, 16, 500, 3)
+            generate_clips(20, band, 16, crate::engine::persons::TRUTH_CORES, 3)
                 .iter()
                 .flat_map(|c| c.chunks.iter().flatten().copied().collect::<Vec<_>>())
                 .collect()
@@ -396,7 +396,7 @@ pub fn run_sessions<F: Real>(
         StimulusSource::Media => {
             let media = media.context("`source = \"media\"` without a `[media]` section")?;
             let picked = media.pick(
-                &[Split::Test],
+                &[DataSplit::Test],
                 spec.arousal,
                 spec.clips,
                 derive_seed(seed, "clips"),
@@ -420,12 +420,11 @@ pub fn run_sessions<F: Real>(
                 chunks: vec![c.label; c.features.len()],
             })
             .collect(),
-        // People 30,000 and up: nobody whose features trained the networks.
         None => generate_clips(
             spec.clips,
             spec.arousal,
             spec.chunks,
-            30_000,
+            crate::engine::persons::MOOD_CLIPS,
             derive_seed(seed, "clips"),
         ),
     };

@@ -305,12 +305,11 @@ pub fn start_states<F: Real>(
     space: &Arc<FeatureSpace>,
     seed: u64,
 ) -> Vec<[f64; 2]> {
-    // People 40,000 and up: nobody else's clips.
     let clips = generate_clips(
         spec.clips,
         ArousalBand::Any,
         spec.chunks,
-        40_000,
+        crate::engine::persons::PRETRAIN_CLIPS,
         derive_seed(seed, "clips"),
     );
     let mut starts = Vec::new();

@@ -601,7 +601,7 @@ fn seat_participants<F: Real>(
             Participant::new(acceptance, derive_seed(seed, &format!("respondent-{i}")));
         let mut source = SyntheticSource::new(
             space.clone(),
-            70_000 + i as u64,
+            crate::engine::persons::STUDY + i as u64,
             derive_seed(seed, &format!("face-and-voice-{i}")),
             spec.missing,
         );

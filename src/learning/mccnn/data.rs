@@ -252,7 +252,7 @@ pub fn fingerprint(clips: &[LabelledClip]) -> String {
     Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
 )]
 #[serde(rename_all = "kebab-case")]
-pub enum Split {
+pub enum DataSplit {
     /// 60 % of the clips: what the network learns from.
     Train,
     /// 20 %: what picks the epoch to keep.

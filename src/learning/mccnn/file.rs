@@ -18,7 +18,7 @@ use safetensors::tensor::SafeTensors;
 use serde::{Deserialize, Serialize};
 
 use super::network::{Architecture, Normalisation};
-use super::train::{EpochRecord, TrainConfig};
+use super::train::{EpochRecord, MccnnConfig};
 use crate::io::tensor_file::{field, format, metadata_entry, read_bytes, read_f32, write};
 
 /// Why an MCCNN file cannot be used.
@@ -44,7 +44,7 @@ pub enum FileKind {
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct TrainingInfo {
     /// The training configuration.
-    pub config: TrainConfig,
+    pub config: MccnnConfig,
     /// Fingerprint of the training folder's clips (see
     /// [`super::data::fingerprint`]).
     pub data_fingerprint: String,

@@ -14,7 +14,7 @@ pub mod file;
 pub mod network;
 pub mod train;
 
-pub use data::{Dataset, LabelledClip, Split};
+pub use data::{DataSplit, Dataset, LabelledClip};
 pub use file::{Model, ModelFileError, load_model};
 pub use network::Architecture;
-pub use train::{Mccnn, Modalities, Scores, TrainConfig, train};
+pub use train::{Mccnn, MccnnConfig, Modalities, Scores, train};

@@ -28,7 +28,7 @@ use affcore_components::perception::unit;
 use affcore_components::stats::ccc;
 use affcore_components::synth::derive_seed;
 
-use super::data::{ChunkInputs, Dataset, Split, SplitBy, split};
+use super::data::{ChunkInputs, DataSplit, Dataset, SplitBy, split};
 use super::file::{
     Checkpoint, FileKind, Header, Model, TrainingInfo, VERSION, load_checkpoint, save_checkpoint,
     save_model,
@@ -38,7 +38,7 @@ use super::network::{Architecture, Batch, Net, Normalisation, values};
 /// Training settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
-pub struct TrainConfig {
+pub struct MccnnConfig {
     /// Filter counts.
     #[serde(default)]
     pub architecture: Architecture,
@@ -75,9 +75,9 @@ fn modality_dropout() -> f64 {
     0.3
 }
 
-impl Default for TrainConfig {
+impl Default for MccnnConfig {
     fn default() -> Self {
-        TrainConfig {
+        MccnnConfig {
             architecture: Architecture::default(),
             epochs: epochs(),
             batch: batch(),
@@ -89,7 +89,7 @@ impl Default for TrainConfig {
     }
 }
 
-impl TrainConfig {
+impl MccnnConfig {
     /// Checks every field; errors name it.
     pub fn validate(&self) -> Result<()> {
         self.architecture
@@ -317,7 +317,7 @@ pub fn scores(data: &Dataset, chunks: &[&ChunkInputs], predicted: &[[f32; 2]]) -
 
 /// The clip indices of each split (train, validation, test) a training
 /// configuration makes of `data`.
-pub fn config_split(data: &Dataset, config: &TrainConfig) -> [Vec<usize>; 3] {
+pub fn config_split(data: &Dataset, config: &MccnnConfig) -> [Vec<usize>; 3] {
     split(
         &data.clips,
         derive_seed(config.seed, "split"),
@@ -328,16 +328,16 @@ pub fn config_split(data: &Dataset, config: &TrainConfig) -> [Vec<usize>; 3] {
 /// The chunks of a split, in data order.
 pub fn split_chunks<'a>(
     data: &'a Dataset,
-    config: &TrainConfig,
-    which: Split,
+    config: &MccnnConfig,
+    which: DataSplit,
 ) -> Vec<&'a ChunkInputs> {
     let parts = config_split(data, config);
     let mut member = vec![false; data.clips.len()];
     let chosen: Vec<usize> = match which {
-        Split::Train => parts[0].clone(),
-        Split::Validation => parts[1].clone(),
-        Split::Test => parts[2].clone(),
-        Split::All => (0..data.clips.len()).collect(),
+        DataSplit::Train => parts[0].clone(),
+        DataSplit::Validation => parts[1].clone(),
+        DataSplit::Test => parts[2].clone(),
+        DataSplit::All => (0..data.clips.len()).collect(),
     };
     for c in chosen {
         member[c] = true;
@@ -419,7 +419,7 @@ pub fn checkpoint_path(model: &Path) -> PathBuf {
 
 /// What training did.
 #[derive(Clone, Debug)]
-pub struct Trained {
+pub struct TrainedMccnn {
     /// The model written.
     pub model: Model,
     /// The epoch training started from (0 when fresh).
@@ -449,29 +449,29 @@ pub enum TrainProgress<'a> {
 /// settings and data continues where it stopped.
 pub fn train(
     data: &Dataset,
-    config: &TrainConfig,
+    config: &MccnnConfig,
     out: &Path,
     resume: bool,
     progress: impl FnMut(TrainProgress<'_>),
-) -> Result<Trained> {
+) -> Result<TrainedMccnn> {
     train_on(data, config, out, resume, &Device::flex(), progress)
 }
 
 /// [`train`] on `device` (one without autodiff; training adds it).
 pub fn train_on(
     data: &Dataset,
-    config: &TrainConfig,
+    config: &MccnnConfig,
     out: &Path,
     resume: bool,
     base: &Device,
     mut progress: impl FnMut(TrainProgress<'_>),
-) -> Result<Trained> {
+) -> Result<TrainedMccnn> {
     config.validate()?;
     let started = Instant::now();
     let arch = config.architecture;
-    let train_set = split_chunks(data, config, Split::Train);
-    let val_set = split_chunks(data, config, Split::Validation);
-    let test_set = split_chunks(data, config, Split::Test);
+    let train_set = split_chunks(data, config, DataSplit::Train);
+    let val_set = split_chunks(data, config, DataSplit::Validation);
+    let test_set = split_chunks(data, config, DataSplit::Test);
     if train_set.is_empty() || val_set.is_empty() || test_set.is_empty() {
         bail!(
             "{}: {} clips: need at least 3 {}s (60/20/20 split into train, validation and test)",
@@ -645,7 +645,7 @@ pub fn train_on(
     let net = Mccnn::on(model.clone(), base);
     let predicted = net.predict_chunks(&test_set, Modalities::Both);
     let test = scores(data, &test_set, &predicted.affect)?;
-    Ok(Trained {
+    Ok(TrainedMccnn {
         model,
         resumed_from,
         seconds: started.elapsed().as_secs_f64(),
@@ -660,10 +660,10 @@ pub fn train_on(
 pub fn evaluation_chunks<'a>(
     model: &Model,
     data: &'a Dataset,
-    which: Split,
+    which: DataSplit,
 ) -> Result<Vec<&'a ChunkInputs>> {
     let t = &model.header.training;
-    if which != Split::All && t.data_fingerprint != data.fingerprint() {
+    if which != DataSplit::All && t.data_fingerprint != data.fingerprint() {
         bail!(
             "{}: not this model's training data (fingerprint {} of {} clips, the model's {} of {}), \
              so its splits are unknown; use --split all",
@@ -682,7 +682,12 @@ pub fn evaluation_chunks<'a>(
 }
 
 /// The scores of the model file `model` on `which` of the folder `data`.
-pub fn evaluate(model: &Path, data: &Path, which: Split, modalities: Modalities) -> Result<Scores> {
+pub fn evaluate(
+    model: &Path,
+    data: &Path,
+    which: DataSplit,
+    modalities: Modalities,
+) -> Result<Scores> {
     evaluate_on(model, data, which, modalities, Backend::Cpu)
 }
 
@@ -690,7 +695,7 @@ pub fn evaluate(model: &Path, data: &Path, which: Split, modalities: Modalities)
 pub fn evaluate_on(
     model: &Path,
     data: &Path,
-    which: Split,
+    which: DataSplit,
     modalities: Modalities,
     backend: Backend,
 ) -> Result<Scores> {
@@ -709,7 +714,7 @@ pub fn evaluate_on(
 fn with_predictions<T>(
     model: &Path,
     data: &Path,
-    which: Split,
+    which: DataSplit,
     modalities: Modalities,
     backend: Backend,
     f: impl FnOnce(&Dataset, &[&ChunkInputs], Predictions) -> Result<T>,
@@ -730,7 +735,7 @@ fn with_predictions<T>(
 pub fn write_features(
     model: &Path,
     data: &Path,
-    which: Split,
+    which: DataSplit,
     out: &Path,
     backend: Backend,
 ) -> Result<usize> {
@@ -794,10 +799,10 @@ fn write_feature_files(
 /// A model with fresh weights from `seed` and no training (for
 /// benchmarks and tests of the plumbing; its outputs mean nothing).
 pub fn untrained(architecture: Architecture, seed: u64) -> Model {
-    let config = TrainConfig {
+    let config = MccnnConfig {
         architecture,
         seed,
-        ..TrainConfig::default()
+        ..MccnnConfig::default()
     };
     Model {
         header: Header {
