@@ -1,0 +1,289 @@
+//! A crowd's figures from its sessions' records (the study's figures, one
+//! definition for both), its report section and its files.
+
+use super::*;
+
+/// One condition's figures over the crowd (points are the participant's).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CrowdCondition {
+    /// The condition.
+    pub condition: String,
+    /// Sessions.
+    pub sessions: usize,
+    /// The study's figures: success rate, interactions, offers.
+    #[serde(flatten)]
+    pub figures: ConditionResults,
+    /// The robot's final mood arousal.
+    pub mood_arousal: Estimate,
+    /// The robot's final mood valence.
+    pub mood_valence: Estimate,
+    /// Points added to the participant's share per update, one value per
+    /// negotiation with an update.
+    pub update: Estimate,
+}
+
+/// Hedges' g between two conditions, over their sessions: for `a` against
+/// `b`, (mean b - mean a) over the pooled standard deviation, small-sample
+/// corrected.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ConditionPair {
+    /// The first condition.
+    pub a: String,
+    /// The second.
+    pub b: String,
+    /// Interactions (rejections before acceptance, accepted negotiations).
+    pub interactions: Option<f64>,
+    /// Points added per update.
+    pub update: Option<f64>,
+}
+
+/// Everything a crowd's `results.json` holds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CrowdResults {
+    /// The scenario.
+    pub scenario: String,
+    /// The run's seed.
+    pub seed: u64,
+    /// Sessions.
+    pub sessions: usize,
+    /// Session-chunks run.
+    pub session_chunks: usize,
+    /// Offers made.
+    pub offers: usize,
+    /// Per condition, in the scenario's order.
+    pub conditions: Vec<CrowdCondition>,
+    /// Hedges' g between every pair of conditions, in the scenario's order.
+    pub hedges_g: Vec<ConditionPair>,
+    /// Participants per acceptance model.
+    pub acceptance_models: BTreeMap<String, usize>,
+    /// Sessions skipped for a fault (with `faults = "skip"`), left out of
+    /// the figures above.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub skipped: Vec<SkippedSession>,
+}
+
+/// A session skipped for a fault.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SkippedSession {
+    /// The session's index.
+    pub index: usize,
+    /// The fault, in words.
+    pub fault: String,
+}
+
+/// The figures of a crowd's records (all of its sessions, in index order).
+pub fn crowd_results(
+    spec: &CrowdSpec,
+    scenario: &str,
+    seed: u64,
+    records: &[CrowdRecord],
+) -> CrowdResults {
+    let skipped = records
+        .iter()
+        .filter_map(|r| {
+            r.fault.as_ref().map(|f| SkippedSession {
+                index: r.index,
+                fault: f.clone(),
+            })
+        })
+        .collect();
+    let records: Vec<CrowdRecord> = records
+        .iter()
+        .filter(|r| r.fault.is_none())
+        .cloned()
+        .collect();
+    let records = &records[..];
+    let mut conditions = Vec::new();
+    let mut seen = Vec::new();
+    let interactions =
+        |r: &CrowdRecord| (r.outcome == Some(Outcome::Accepted)).then_some(r.rejections as f64);
+    let update = |r: &CrowdRecord| points_per_update(&r.offers);
+    let values = |name: &str, f: &dyn Fn(&CrowdRecord) -> Option<f64>| -> Vec<f64> {
+        records
+            .iter()
+            .filter(|r| r.condition == name)
+            .filter_map(f)
+            .collect()
+    };
+    for name in &spec.conditions {
+        if seen.contains(name) {
+            continue;
+        }
+        seen.push(name.clone());
+        let of: Vec<&CrowdRecord> = records.iter().filter(|r| &r.condition == name).collect();
+        let games: Vec<Game<'_>> = of
+            .iter()
+            .map(|r| Game {
+                outcome: r.outcome,
+                rejections: r.rejections,
+                offers: &r.offers,
+            })
+            .collect();
+        conditions.push(CrowdCondition {
+            condition: name.clone(),
+            sessions: of.len(),
+            figures: negotiation_figures(&games),
+            mood_arousal: Estimate::of(
+                &of.iter()
+                    .filter_map(|r| r.mood.map(|m| m[0]))
+                    .collect::<Vec<_>>(),
+            ),
+            mood_valence: Estimate::of(
+                &of.iter()
+                    .filter_map(|r| r.mood.map(|m| m[1]))
+                    .collect::<Vec<_>>(),
+            ),
+            update: Estimate::of(&values(name, &update)),
+        });
+    }
+    let g = |a: &str, b: &str, f: &dyn Fn(&CrowdRecord) -> Option<f64>| {
+        hedges_g(&values(b, f), &values(a, f))
+            .ok()
+            .filter(|g| g.is_finite())
+    };
+    let mut hedges = Vec::new();
+    for (i, a) in seen.iter().enumerate() {
+        for b in &seen[i + 1..] {
+            hedges.push(ConditionPair {
+                a: a.clone(),
+                b: b.clone(),
+                interactions: g(a, b, &interactions),
+                update: g(a, b, &update),
+            });
+        }
+    }
+    let mut acceptance_models = BTreeMap::new();
+    for r in records {
+        *acceptance_models.entry(r.acceptance.clone()).or_insert(0) += 1;
+    }
+    CrowdResults {
+        scenario: scenario.to_owned(),
+        seed,
+        sessions: records.len(),
+        session_chunks: records.iter().map(|r| r.chunks).sum(),
+        offers: records.iter().map(|r| r.offers.len()).sum(),
+        conditions,
+        hedges_g: hedges,
+        acceptance_models,
+        skipped,
+    }
+}
+
+/// The crowd's report section.
+pub fn report_section(results: &CrowdResults) -> String {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "\n## Crowd: {} concurrent sessions\n\n{} session-chunks, {} offers. Each session: a \
+         new simulated participant (its own perception source, answers and affective memory), \
+         an introduction round, then one negotiation with a robot of the session's condition. \
+         Points are the participant's; mean ± standard error.\n",
+        results.sessions, results.session_chunks, results.offers
+    );
+    let _ = writeln!(
+        md,
+        "| condition | sessions | success | interactions | first offer | accepted offer | final \
+         offer (if rejected) | offered >= 50 | mood arousal | mood valence |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
+    for c in &results.conditions {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.1} % | {} | {} | {} | {} | {:.1} % | {} | {} |",
+            c.condition,
+            c.sessions,
+            100.0 * c.figures.success_rate,
+            estimate_text(&c.figures.interactions, 2),
+            estimate_text(&c.figures.first_offer, 2),
+            estimate_text(&c.figures.accepted_offer, 2),
+            estimate_text(&c.figures.final_offer_if_rejected, 2),
+            100.0 * c.figures.offered_at_least_50,
+            estimate_text(&c.mood_arousal, 2),
+            estimate_text(&c.mood_valence, 2),
+        );
+    }
+    if !results.hedges_g.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nHedges' g between the conditions (positive: the second is higher), of \
+             interactions and of the points added per update:\n"
+        );
+        let _ = writeln!(md, "| conditions | interactions | points per update |");
+        let _ = writeln!(md, "|---|---|---|");
+        for p in &results.hedges_g {
+            let _ = writeln!(
+                md,
+                "| {} vs {} | {} | {} |",
+                p.a,
+                p.b,
+                g_text(p.interactions),
+                g_text(p.update)
+            );
+        }
+    }
+    let models: Vec<String> = results
+        .acceptance_models
+        .iter()
+        .map(|(m, n)| format!("{m} {n}"))
+        .collect();
+    let _ = writeln!(
+        md,
+        "\nParticipants by acceptance model: {}.",
+        models.join(", ")
+    );
+    if !results.skipped.is_empty() {
+        let _ = writeln!(
+            md,
+            "\n{} sessions were skipped for a fault and are left out of the figures:\n",
+            results.skipped.len()
+        );
+        for s in results.skipped.iter().take(20) {
+            let _ = writeln!(md, "- session {}: {}", s.index, s.fault);
+        }
+        if results.skipped.len() > 20 {
+            let _ = writeln!(md, "- ... and {} more", results.skipped.len() - 20);
+        }
+    }
+    md
+}
+
+/// Writes `results.json` and `sessions.csv` of a whole crowd into `out`.
+pub fn write_outputs(out: &Path, results: &CrowdResults, records: &[CrowdRecord]) -> Result<()> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    let path = out.join("results.json");
+    write_atomic(&path, &serde_json::to_vec_pretty(results)?)
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    let mut csv = String::from(
+        "session,condition,acceptance,style,outcome,rejections,first_offer,final_offer,chunks,mood_arousal,mood_valence\n",
+    );
+    for r in records {
+        let mood = |k: usize| r.mood.map_or_else(String::new, |m| format!("{:.6}", m[k]));
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{:.3},{:.3},{},{},{}",
+            r.index,
+            r.condition,
+            r.acceptance,
+            match r.style {
+                affcore_components::respondents::Style::Commanding => "commanding",
+                affcore_components::respondents::Style::Fawning => "fawning",
+            },
+            match r.outcome {
+                Some(Outcome::Accepted) => "accepted",
+                Some(Outcome::Aborted) => "aborted",
+                None => "unfinished",
+            },
+            r.rejections,
+            r.offers.first().copied().unwrap_or(0.0),
+            r.offers.last().copied().unwrap_or(0.0),
+            r.chunks,
+            mood(0),
+            mood(1),
+        );
+    }
+    let path = out.join("sessions.csv");
+    write_atomic(&path, csv.as_bytes())
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    Ok(())
+}
