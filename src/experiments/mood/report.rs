@@ -6,7 +6,11 @@ use affcore_components::affective_core::{CoreCondition, SocialConditioning, Time
 use anyhow::{Context, Result};
 
 use super::analysis::{Comparison, MoodResults, Replications, findings, p_text};
-use super::{ExperimentNetworks, MoodCarryover, MoodExperimentSpec, MoodRun, Sampling};
+use super::{ExperimentNetworks, MoodCarryover, MoodExperimentSpec, MoodRun, MoodSample, Sampling};
+use crate::io::output::write_atomic;
+use crate::io::plots::{Line, box_plots, figure, line_chart};
+use std::fmt::Write as _;
+use std::path::Path;
 
 /// The paper's table (U as the paper reports it, the smaller of the two U
 /// statistics; p, with "<<0.05" as 0.0): arousal U, p, valence U, p.
@@ -32,7 +36,6 @@ fn paper_p(p: f64) -> String {
 /// The tallies over the replications: each finding, the significance
 /// pattern, each condition.
 fn replications_section(md: &mut String, results: &MoodResults, r: &Replications) {
-    use std::fmt::Write as _;
     let _ = writeln!(
         md,
         "\n### Across {} replications\n\nThe same experiment with {} other sets of \
@@ -83,7 +86,6 @@ fn replications_section(md: &mut String, results: &MoodResults, r: &Replications
 
 /// The report section: the table beside the paper's and what it shows.
 pub fn report_section(results: &MoodResults) -> String {
-    use std::fmt::Write as _;
     let mut md = String::new();
     let n = results.samples_per_condition as f64;
     let _ = writeln!(
@@ -221,15 +223,22 @@ pub fn write_outputs<F: Real>(
     results: &MoodResults,
     networks: &ExperimentNetworks<F>,
 ) -> Result<()> {
-    use crate::io::output::write_atomic;
-    use crate::io::plots::{Line, box_plots, figure, line_chart};
-    use std::fmt::Write as _;
     let samples = run.samples(spec.sampling);
     let path = out.join("results.json");
     write_atomic(&path, &serde_json::to_vec_pretty(results)?)
         .with_context(|| format!("{}: cannot write", path.display()))?;
+    write_samples(out, run, &samples)?;
+    let labels: Vec<String> = run.conditions.iter().map(short).collect();
+    write_box_plots(out, run, &samples, &labels)?;
+    write_mood_over_interaction(out, run, results, &labels)?;
+    write_time_perception(out, networks)?;
+    write_social_conditioning(out, networks)
+}
+
+/// `mood_samples.csv`: every mood sample the tests use.
+fn write_samples(out: &Path, run: &MoodRun, samples: &[MoodSample]) -> Result<()> {
     let mut csv = String::from("condition,clip,chunk,arousal,valence\n");
-    for s in &samples {
+    for s in samples {
         let _ = writeln!(
             csv,
             "{},{},{},{},{}",
@@ -244,7 +253,16 @@ pub fn write_outputs<F: Real>(
     write_atomic(&path, csv.as_bytes())
         .with_context(|| format!("{}: cannot write", path.display()))?;
 
-    let labels: Vec<String> = run.conditions.iter().map(short).collect();
+    Ok(())
+}
+
+/// The mood's arousal and valence per condition, as box plots.
+fn write_box_plots(
+    out: &Path,
+    run: &MoodRun,
+    samples: &[MoodSample],
+    labels: &[String],
+) -> Result<()> {
     for (v, (file, name)) in [
         ("mood_arousal.png", "arousal"),
         ("mood_valence.png", "valence"),
@@ -265,12 +283,21 @@ pub fn write_outputs<F: Real>(
             &out.join(file),
             &format!("Mood {name} per affective core condition"),
             &format!("mood {name}"),
-            &labels,
+            labels,
             &groups,
         )?;
     }
 
-    // Mean mood per chunk of a clip, per condition.
+    Ok(())
+}
+
+/// The mean mood per chunk of a clip, per condition.
+fn write_mood_over_interaction(
+    out: &Path,
+    run: &MoodRun,
+    results: &MoodResults,
+    labels: &[String],
+) -> Result<()> {
     let per_chunk = |k: usize, v: usize| -> Vec<(f64, f64)> {
         (0..results.chunks)
             .filter_map(|t| {
@@ -311,9 +338,12 @@ pub fn write_outputs<F: Real>(
             }
             Ok(())
         },
-    )?;
+    )
+}
 
-    // Decay curves and learned time-perception prototypes (paper fig. 2).
+/// Decay curves and the learned time-perception prototypes (the paper's
+/// figure 2).
+fn write_time_perception<F: Real>(out: &Path, networks: &ExperimentNetworks<F>) -> Result<()> {
     figure(&out.join("time_perception.png"), (1200, 900), |root| {
         let areas = root.split_evenly((2, 2));
         for (i, t) in TimePerception::ALL.into_iter().enumerate() {
@@ -360,9 +390,11 @@ pub fn write_outputs<F: Real>(
             )?;
         }
         Ok(())
-    })?;
+    })
+}
 
-    // Learned social-conditioning prototypes (paper fig. 3).
+/// The learned social-conditioning prototypes (the paper's figure 3).
+fn write_social_conditioning<F: Real>(out: &Path, networks: &ExperimentNetworks<F>) -> Result<()> {
     figure(&out.join("social_conditioning.png"), (1200, 560), |root| {
         let areas = root.split_evenly((1, 2));
         for (i, s) in SocialConditioning::ALL.into_iter().enumerate() {
@@ -389,6 +421,5 @@ pub fn write_outputs<F: Real>(
             )?;
         }
         Ok(())
-    })?;
-    Ok(())
+    })
 }
