@@ -85,6 +85,10 @@ fn replications_section(md: &mut String, results: &MoodResults, r: &Replications
 }
 
 /// The report section: the table beside the paper's and what it shows.
+///
+/// Over 100 lines because it is the section's text from top to bottom: how
+/// the moods were sampled, the table (a row per condition), a line per
+/// finding and the notes after them, all reading the same results.
 pub fn report_section(results: &MoodResults) -> String {
     let mut md = String::new();
     let n = results.samples_per_condition as f64;

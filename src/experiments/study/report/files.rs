@@ -113,6 +113,13 @@ fn replications_figure(path: &Path, results: &StudyResults) -> Result<()> {
     })
 }
 
+/// `offer_trajectories.png`: one panel per condition, every negotiation's
+/// offers round by round (coloured by its outcome) and the mean of those
+/// still negotiating.
+///
+/// Over 100 lines because it is one figure's drawing calls in order (panel,
+/// axes, each negotiation, the mean, the legend), which read best as one
+/// sequence.
 fn offer_figure(path: &Path, results: &StudyResults) -> Result<()> {
     use crate::io::plots::{colour, figure, plot_err};
     use plotters::prelude::*;

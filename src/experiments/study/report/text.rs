@@ -259,6 +259,11 @@ fn chain_section(md: &mut String, chain: &Chain) {
 
 /// Where the simulated table departs from the paper's, and why, from this
 /// run's figures.
+///
+/// One function over 100 lines because it is a list: one paragraph per gap,
+/// each a few lines of prose around its figures, in the order the report
+/// prints them; split up, the paragraphs would lose their order and the
+/// figures they share.
 fn gaps(results: &StudyResults) -> Vec<String> {
     let c = &results.conditions;
     let mut out = Vec::new();
