@@ -131,15 +131,16 @@ pub fn run(loaded: &LoadedScenario, options: &RunOptions) -> Result<(RunSummary,
     } else {
         Some(sensitivity(&variants, &play)?)
     };
+    let sensitivity_section = sensitivity
+        .as_deref()
+        .map(crate::experiments::sensitivity::report_section);
     let summary = RunSummary {
         scenario: loaded.scenario.name.clone(),
         seed,
         precision: "f32".to_owned(),
         networks: play.networks.save(&out)?,
         experiments: play.summaries,
-        sensitivity: sensitivity
-            .as_ref()
-            .map(|rows| Sensitivity { rows: rows.clone() }),
+        sensitivity: sensitivity.map(|rows| Sensitivity { rows }),
     };
     let json = serde_json::to_vec_pretty(&summary)?;
     let summary_path = out.join("summary.json");
@@ -148,9 +149,7 @@ pub fn run(loaded: &LoadedScenario, options: &RunOptions) -> Result<(RunSummary,
     let mut sections = before;
     sections.push(networks_section(&summary.networks));
     sections.extend(play.reports);
-    if let Some(rows) = &sensitivity {
-        sections.push(crate::experiments::sensitivity::report_section(rows));
-    }
+    sections.extend(sensitivity_section);
     let report_path = out.join("report.md");
     write_atomic(&report_path, report(loaded, &summary, &sections).as_bytes())
         .with_context(|| format!("{}: cannot write", report_path.display()))?;

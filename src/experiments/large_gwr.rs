@@ -374,25 +374,10 @@ pub fn run_large_gwr(
         distance,
         seconds: primary_seconds,
     } = label_queries(&mut primary, &net, &space, spec, seed, compare, progress)?;
-    let throughput = |name: &str, adapter: String, queries: usize, seconds: f64| BackendResult {
-        name: name.to_owned(),
-        adapter,
-        queries,
-        seconds,
-        queries_per_second: queries as f64 / seconds.max(1e-12),
-        gflops: 2.0 * FEATURE_DIM as f64 * net.len() as f64 * queries as f64
-            / seconds.max(1e-12)
-            / 1e9,
-        bmu_agreement_with_cpu: 1.0,
-    };
-    let adapter_of = |engine: &Engine| match engine {
-        Engine::Cpu(_) => cpu_name(),
-        #[cfg(feature = "wgpu")]
-        Engine::Gpu(_) => gpu.as_ref().map_or_else(String::new, |g| g.adapter()),
-    };
     let mut backends = vec![throughput(
         primary.name(),
-        adapter_of(&primary),
+        adapter_of(&primary, gpu.as_ref()),
+        net.len(),
         spec.queries,
         primary_seconds,
     )];
@@ -411,32 +396,26 @@ pub fn run_large_gwr(
     for mut engine in others {
         // A back-end that is only compared cannot fail the run: it is
         // reported as skipped, with the reason.
-        // The upload is not timed, as for the chosen back-end.
-        let mut seconds = 0.0;
-        let timed = engine.load(&net).and_then(|()| {
-            let t = Instant::now();
-            let found = engine.search(&sample);
-            seconds = t.elapsed().as_secs_f64();
-            found
-        });
-        let found = match timed {
-            Ok(found) => found,
+        match time_search(&mut engine, &net, &sample) {
+            Ok((found, seconds)) => {
+                bmus[usize::from(engine.name() == "wgpu")] =
+                    Some(found.iter().map(|w| w.b).collect());
+                backends.push(throughput(
+                    engine.name(),
+                    adapter_of(&engine, gpu.as_ref()),
+                    net.len(),
+                    compare,
+                    seconds,
+                ));
+            }
             Err(e) => {
                 eprintln!("warning: the {} back-end was skipped: {e:#}", engine.name());
                 skipped.push(Skipped {
                     name: engine.name().to_owned(),
                     reason: format!("{e:#}"),
                 });
-                continue;
             }
-        };
-        bmus[usize::from(engine.name() == "wgpu")] = Some(found.iter().map(|w| w.b).collect());
-        backends.push(throughput(
-            engine.name(),
-            adapter_of(&engine),
-            compare,
-            seconds,
-        ));
+        }
     }
     if let [Some(cpu), Some(wgpu)] = &bmus {
         let agree = cpu.iter().zip(wgpu).filter(|(a, b)| a == b).count();
@@ -461,6 +440,51 @@ pub fn run_large_gwr(
     write_atomic(&path, &serde_json::to_vec_pretty(&results)?)
         .with_context(|| format!("{}: cannot write", path.display()))?;
     Ok(results)
+}
+
+/// Loads `net` into `engine` (not timed, as for the chosen back-end) and
+/// times its search of `queries`.
+fn time_search(
+    engine: &mut Engine,
+    net: &Network<f32>,
+    queries: &[f32],
+) -> Result<(Vec<Winners<f32>>, f64)> {
+    engine.load(net)?;
+    let t = Instant::now();
+    let found = engine.search(queries)?;
+    Ok((found, t.elapsed().as_secs_f64()))
+}
+
+/// A back-end's row: `queries` searched in `seconds` over `neurons`.
+fn throughput(
+    name: &str,
+    adapter: String,
+    neurons: usize,
+    queries: usize,
+    seconds: f64,
+) -> BackendResult {
+    BackendResult {
+        name: name.to_owned(),
+        adapter,
+        queries,
+        seconds,
+        queries_per_second: queries as f64 / seconds.max(1e-12),
+        gflops: 2.0 * FEATURE_DIM as f64 * neurons as f64 * queries as f64
+            / seconds.max(1e-12)
+            / 1e9,
+        bmu_agreement_with_cpu: 1.0,
+    }
+}
+
+/// The name of the device an engine searches on.
+fn adapter_of(engine: &Engine, gpu: Option<&crate::backends::bmu::GpuHandle>) -> String {
+    #[cfg(not(feature = "wgpu"))]
+    let _ = gpu;
+    match engine {
+        Engine::Cpu(_) => cpu_name(),
+        #[cfg(feature = "wgpu")]
+        Engine::Gpu(_) => gpu.map_or_else(String::new, |g| g.adapter()),
+    }
 }
 
 /// What labelling every query with the chosen back-end gives.
