@@ -9,11 +9,17 @@
 //!   feature extraction).
 //! - `front_end`: the Mel spectrogram of 500 ms of 16 kHz audio and the mean
 //!   of 12 face frames, the work before the network.
+//! - `resample_polyphase`, `resample_direct_per_tap`: one second of audio at 48,
+//!   44.1 and 22.05 kHz to 16 kHz, by the polyphase table (with its
+//!   construction) and by the direct evaluation it replaced (the kernel
+//!   computed at every tap); 1 s over the time is the multiple of real time.
 
 use affcore::learning::mccnn::network::{AUDIO_VALUES, FACE_VALUES};
 use affcore::learning::mccnn::train::untrained;
 use affcore::learning::mccnn::{Architecture, Mccnn};
-use affcore_components::media::{CHUNK_SAMPLES, FACE_FRAMES, MelSpectrogram, mean_faces};
+use affcore_components::media::{
+    CHUNK_SAMPLES, FACE_FRAMES, MelSpectrogram, SAMPLE_RATE, mean_faces, resample, resample_direct,
+};
 use divan::Bencher;
 
 fn main() {
@@ -68,4 +74,23 @@ fn front_end(bencher: Bencher) {
         .collect();
     let frames: Vec<Vec<f32>> = (0..FACE_FRAMES).map(|_| inputs().0).collect();
     bencher.bench_local(|| (mel.chunk(&samples), mean_faces(&frames)));
+}
+
+/// One second of a 440 Hz tone at `rate`.
+fn second_at(rate: u32) -> Vec<f32> {
+    (0..rate)
+        .map(|i| (std::f64::consts::TAU * 440.0 * f64::from(i) / f64::from(rate)).sin() as f32)
+        .collect()
+}
+
+#[divan::bench(args = [48_000, 44_100, 22_050])]
+fn resample_polyphase(bencher: Bencher, rate: u32) {
+    let x = second_at(rate);
+    bencher.bench_local(|| resample(&x, rate, SAMPLE_RATE));
+}
+
+#[divan::bench(args = [48_000, 44_100, 22_050], sample_count = 5)]
+fn resample_direct_per_tap(bencher: Bencher, rate: u32) {
+    let x = second_at(rate);
+    bencher.bench_local(|| resample_direct(&x, rate, SAMPLE_RATE));
 }

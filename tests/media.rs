@@ -2,9 +2,11 @@
 //! spectrogram of a 500 ms chunk, and the 64 x 64 greyscale mean face.
 
 use affcore_components::media::{
-    CHUNK_SAMPLES, FACE_SIDE, FRAMES, Frame, MEL_BINS, MelSpectrogram, SAMPLE_RATE, face_image,
-    mean_faces, mix_to_mono, resample,
+    CHUNK_SAMPLES, FACE_SIDE, FRAMES, Frame, MEL_BINS, MelSpectrogram, Resampler, SAMPLE_RATE,
+    face_image, mean_faces, mix_to_mono, resample, resample_direct,
 };
+
+use crate::common::data_path;
 
 fn tone(freq: f64, rate: u32, seconds: f64, amplitude: f32) -> Vec<f32> {
     let n = (f64::from(rate) * seconds) as usize;
@@ -354,4 +356,198 @@ fn a_ravdess_style_folder_is_read_with_its_labels() {
         err.contains("03-01-09-01-01-01-01.wav") && err.contains("emotion") && err.contains("09"),
         "{err}"
     );
+}
+
+/// Deterministic noise in [-0.5, 0.5] (a full-band signal).
+fn noise(n: usize, seed: u64) -> Vec<f32> {
+    let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    (0..n)
+        .map(|_| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5
+        })
+        .collect()
+}
+
+#[test]
+fn the_polyphase_resampler_is_the_direct_windowed_sinc() {
+    // Common rates both ways, a ratio with many phases (160 / 441), a
+    // coprime one (16,000 phases), and a tiny input shorter than the kernel.
+    for (from, to, len) in [
+        (44_100u32, 16_000u32, 4_410usize),
+        (48_000, 16_000, 4_800),
+        (22_050, 16_000, 2_205),
+        (8_000, 16_000, 800),
+        (11_025, 16_000, 1_103),
+        (96_000, 16_000, 9_600),
+        (44_101, 16_000, 4_410),
+        (16_000, 44_100, 1_600),
+        (44_100, 16_000, 7),
+    ] {
+        let x = noise(len, u64::from(from));
+        let fast = Resampler::new(from, to).process(&x);
+        let slow = resample_direct(&x, from, to);
+        assert_eq!(fast.len(), slow.len(), "{from} -> {to}");
+        assert_eq!(fast.len(), Resampler::new(from, to).output_len(len));
+        let worst = fast
+            .iter()
+            .zip(&slow)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        // Single-precision table and sums against double precision.
+        assert!(worst < 2e-6, "{from} -> {to}: worst difference {worst}");
+    }
+    // Output lengths round len to / from to the nearest sample.
+    assert_eq!(Resampler::new(44_100, 16_000).output_len(44_100), 16_000);
+    assert_eq!(Resampler::new(48_000, 16_000).output_len(4), 1);
+    assert_eq!(Resampler::new(48_000, 16_000).output_len(1), 0);
+    assert_eq!(Resampler::new(48_000, 16_000).output_len(2), 1);
+}
+
+/// The samples of a float WAV file as they are.
+fn float_wav(name: &str) -> Vec<f32> {
+    let mut reader = hound::WavReader::open(data_path(name)).expect("reference WAV");
+    assert_eq!(reader.spec().sample_rate, SAMPLE_RATE);
+    reader
+        .samples::<f32>()
+        .collect::<Result<_, _>>()
+        .expect("samples")
+}
+
+/// The root-mean-square difference of `a` from `b` over `b`'s RMS, away
+/// from `edge` samples at both ends.
+fn relative_rms(a: &[f32], b: &[f32], edge: usize) -> f32 {
+    let (a, b) = (&a[edge..a.len() - edge], &b[edge..b.len() - edge]);
+    let diff: Vec<f32> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+    rms(&diff) / rms(b)
+}
+
+#[test]
+fn recorded_sound_resamples_as_soxr_does() {
+    // Inputs recorded with espeak-ng and sox, references from soxr at its
+    // very-high quality (.ci/frontends_reference.py, rechecked in CI).
+    for (input, reference, tolerance) in [
+        (
+            "frontends/sweep-44100.wav",
+            "frontends/sweep-soxr-16000.wav",
+            2e-4,
+        ),
+        (
+            "frontends/speech-22050.wav",
+            "frontends/speech-soxr-16000.wav",
+            0.02,
+        ),
+    ] {
+        let ours = affcore::io::media::read_wav(&data_path(input)).expect("reads");
+        let soxr = float_wav(reference);
+        assert_eq!(ours.len(), soxr.len(), "{input}");
+        let error = relative_rms(&ours, &soxr, 64);
+        eprintln!("{input}: relative RMS difference from soxr {error}");
+        assert!(
+            error < tolerance,
+            "{input}: relative RMS difference {error}"
+        );
+    }
+    // The speech differs more because it has energy up to 11 kHz: the two
+    // low-pass filters' transition bands below 8 kHz differ (this one's
+    // Blackman window rolls off from about 6.5 kHz). Below that, the
+    // spectrograms of the two resamplings agree.
+    let ours =
+        affcore::io::media::read_wav(&data_path("frontends/speech-22050.wav")).expect("reads");
+    let soxr = float_wav("frontends/speech-soxr-16000.wav");
+    let mel = MelSpectrogram::new();
+    let (a, b) = (mel.chunks(&ours), mel.chunks(&soxr));
+    // Mel bins whose upper edge lies below 6.5 kHz (HTK scale, 66 edges
+    // from 0 to 8 kHz).
+    let mel_of = |hz: f64| 2595.0 * (1.0 + hz / 700.0).log10();
+    let below = ((MEL_BINS + 1) as f64 * mel_of(6_500.0) / mel_of(8_000.0)).floor() as usize - 2;
+    assert_eq!(below, 58);
+    let mut worst = 0.0f32;
+    for (x, y) in a.iter().zip(&b) {
+        for i in 0..(below + 1) * FRAMES {
+            // Away from the 1e-6 floor, where the energy is the signal's.
+            if y[i] > -6.0 {
+                worst = worst.max((x[i] - y[i]).abs());
+            }
+        }
+    }
+    eprintln!("speech below 6.5 kHz: worst log-Mel difference from soxr's {worst}");
+    // 0.05 in the log is 5 % of a bin's energy.
+    assert!(
+        worst < 0.05,
+        "worst log-Mel difference below 6.5 kHz {worst}"
+    );
+}
+
+/// The reference spectrogram rows of `.ci/frontends_reference.py`: per
+/// chunk, 64 Mel bins of 65 log energies.
+fn librosa_spectrogram() -> Vec<Vec<f32>> {
+    let rows = crate::common::data("frontends/speech-spectrogram-librosa.csv");
+    assert_eq!(rows.dim(), 2 + FRAMES);
+    let mut chunks: Vec<Vec<f32>> = Vec::new();
+    for row in rows.iter() {
+        let chunk = row[0] as usize;
+        if chunks.len() <= chunk {
+            chunks.push(Vec::with_capacity(MEL_BINS * FRAMES));
+        }
+        chunks[chunk].extend(row[2..].iter().map(|&v| v as f32));
+    }
+    chunks
+}
+
+#[test]
+fn the_spectrogram_of_recorded_speech_is_librosas() {
+    let speech =
+        affcore::io::media::read_wav(&data_path("frontends/speech-soxr-16000.wav")).expect("reads");
+    let ours = MelSpectrogram::new().chunks(&speech);
+    let theirs = librosa_spectrogram();
+    assert_eq!(ours.len(), theirs.len());
+    let (mut worst, mut worst_loud) = (0.0f32, 0.0f32);
+    for (a, b) in ours.iter().zip(&theirs) {
+        assert_eq!(a.len(), b.len());
+        for (x, y) in a.iter().zip(b) {
+            worst = worst.max((x - y).abs());
+            // Bins well above the 1e-6 floor, where single precision is
+            // relative to the energy.
+            if *y > -6.0 {
+                worst_loud = worst_loud.max((x - y).abs());
+            }
+        }
+    }
+    eprintln!("spectrogram: worst {worst}, worst above the floor {worst_loud}");
+    assert!(worst < 1e-3, "worst log-energy difference {worst}");
+    assert!(
+        worst_loud < 1e-4,
+        "worst log-energy difference above the floor {worst_loud}"
+    );
+}
+
+#[test]
+fn a_wav_header_outside_audio_rates_is_refused() {
+    let dir = crate::common::temp_dir("media-rate");
+    for rate in [1u32, 3_999, 768_001] {
+        let path = dir.join(format!("rate-{rate}.wav"));
+        let spec = hound::WavSpec {
+            channels: 1,
+            sample_rate: rate,
+            bits_per_sample: 16,
+            sample_format: hound::SampleFormat::Int,
+        };
+        let mut w = hound::WavWriter::create(&path, spec).expect("writer");
+        for i in 0..100 {
+            w.write_sample(i as i16).expect("sample");
+        }
+        w.finalize().expect("finishes");
+        let err = format!(
+            "{:#}",
+            affcore::io::media::read_wav(&path).expect_err("refused")
+        );
+        assert!(
+            err.contains(&format!("rate-{rate}.wav"))
+                && err.contains(&format!("field `sample_rate` = {rate} Hz")),
+            "{err}"
+        );
+    }
 }

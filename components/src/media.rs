@@ -3,8 +3,8 @@
 //!
 //! Audio (the paper: 16 kHz, pre-emphasis, Hamming window, a Mel
 //! spectrogram of 500 ms): any rate and channel count is mixed to mono and
-//! resampled to 16 kHz with a windowed-sinc interpolator (low-passed below
-//! the lower Nyquist frequency when downsampling), cut into chunks of 8,000
+//! resampled to 16 kHz with a polyphase windowed-sinc interpolator
+//! (low-passed below the lower Nyquist frequency when downsampling), cut into chunks of 8,000
 //! samples, pre-emphasised (`y[n] = x[n] - 0.97 x[n-1]`), and framed into 65
 //! Hamming-windowed frames of 512 samples (32 ms) every 117 samples
 //! (7.3 ms; 512 + 64 x 117 = 8,000), each a 512-point real FFT whose power
@@ -52,35 +52,191 @@ pub fn mix_to_mono(interleaved: &[f32], channels: usize) -> Vec<f32> {
         .collect()
 }
 
-/// `x` at `from` Hz resampled to `to` Hz (windowed sinc, Blackman window,
-/// 16 zero-crossings a side, cut-off at the lower Nyquist frequency).
+/// The resampling kernel at offset `t` input samples from the output
+/// sample's centre: a sinc cut off at `cutoff` (in units of the input's
+/// Nyquist frequency) under a Blackman window over [-half, half].
+fn kernel(t: f64, cutoff: f64, half: f64) -> f64 {
+    if t.abs() > half {
+        return 0.0;
+    }
+    let arg = t * cutoff;
+    let sinc = if arg.abs() < 1e-12 {
+        1.0
+    } else {
+        (std::f64::consts::PI * arg).sin() / (std::f64::consts::PI * arg)
+    };
+    let u = (t / half + 1.0) / 2.0;
+    let window = 0.42 - 0.5 * (std::f64::consts::TAU * u).cos()
+        + 0.08 * (2.0 * std::f64::consts::TAU * u).cos();
+    cutoff * sinc * window
+}
+
+fn gcd(a: u64, b: u64) -> u64 {
+    if b == 0 { a } else { gcd(b, a % b) }
+}
+
+/// The most kernel values a polyphase table may hold (16 MiB of `f32`);
+/// rate pairs whose table would be larger (coprime rates far above the
+/// target, which no audio file has) are evaluated directly.
+const MAX_TABLE: usize = 1 << 22;
+
+/// A rational resampler from `from` Hz to `to` Hz: the windowed sinc of
+/// [`resample_direct`] (Blackman window, 16 zero-crossings a side, cut off
+/// at the lower Nyquist frequency), tabulated once per phase.
+///
+/// With `to / from = up / down` in lowest terms, output sample `n` lies at
+/// input position `n down / up`, whose fractional part is one of `up`
+/// phases `p / up`; the kernel's values at each phase are computed once,
+/// so an output sample costs one dot product of the input with a table row
+/// instead of a sine and two cosines per tap. Positions are exact integers
+/// (no drift over long files).
+#[derive(Clone, Debug)]
+pub struct Resampler {
+    from: u32,
+    to: u32,
+    up: u64,
+    down: u64,
+    /// The first tap of every row, relative to the integer input position.
+    first: i64,
+    /// Taps per row.
+    width: usize,
+    /// `up` rows of `width` kernel values, row `p` for phase `p / up`;
+    /// empty when the table would exceed [`MAX_TABLE`].
+    table: Vec<f32>,
+}
+
+impl Resampler {
+    /// The resampler from `from` Hz to `to` Hz (both positive).
+    pub fn new(from: u32, to: u32) -> Resampler {
+        let (f, t) = (u64::from(from.max(1)), u64::from(to.max(1)));
+        let g = gcd(f, t);
+        let (up, down) = (t / g, f / g);
+        let cutoff = (t as f64 / f as f64).min(1.0);
+        let half = TAPS as f64 / cutoff;
+        let reach = half.ceil() as i64;
+        let first = -reach;
+        // Taps j in [-reach, reach + 1]: every j with |p / up - j| <= half.
+        let width = (2 * reach + 2) as usize;
+        let table = if from == to || (up as usize).saturating_mul(width) > MAX_TABLE {
+            Vec::new()
+        } else {
+            (0..up)
+                .flat_map(|p| {
+                    let frac = p as f64 / up as f64;
+                    (0..width as i64)
+                        .map(move |j| kernel(frac - (first + j) as f64, cutoff, half) as f32)
+                })
+                .collect()
+        };
+        Resampler {
+            from,
+            to,
+            up,
+            down,
+            first,
+            width,
+            table,
+        }
+    }
+
+    /// The number of output samples for `len` input samples: `len to / from`
+    /// rounded to the nearest integer (halves up).
+    pub fn output_len(&self, len: usize) -> usize {
+        let num = u128::from(len as u64) * u128::from(self.up) * 2 + u128::from(self.down);
+        (num / (2 * u128::from(self.down))) as usize
+    }
+
+    /// `x` resampled.
+    pub fn process(&self, x: &[f32]) -> Vec<f32> {
+        if self.from == self.to || x.is_empty() {
+            return x.to_vec();
+        }
+        if self.table.is_empty() {
+            return resample_direct(x, self.from, self.to);
+        }
+        let len = x.len() as i64;
+        let out_len = self.output_len(x.len());
+        let mut out = Vec::with_capacity(out_len);
+        // The output sample's input position as integer part and phase.
+        let (step_whole, step_phase) = ((self.down / self.up) as i64, self.down % self.up);
+        let (mut whole, mut phase) = (0i64, 0u64);
+        for _ in 0..out_len {
+            let row = &self.table[phase as usize * self.width..][..self.width];
+            let start = whole + self.first;
+            let value = if start >= 0 && start + self.width as i64 <= len {
+                dot(&x[start as usize..][..self.width], row)
+            } else {
+                // Near the edges, taps outside the input are silence.
+                let lo = (-start).clamp(0, self.width as i64) as usize;
+                let hi = (len - start).clamp(0, self.width as i64) as usize;
+                if lo < hi {
+                    let from = (start + lo as i64) as usize;
+                    dot(&x[from..from + (hi - lo)], &row[lo..hi])
+                } else {
+                    0.0
+                }
+            };
+            out.push(value);
+            whole += step_whole;
+            phase += step_phase;
+            if phase >= self.up {
+                phase -= self.up;
+                whole += 1;
+            }
+        }
+        out
+    }
+}
+
+/// The dot product of two slices of equal length, in eight lanes so that
+/// it vectorises.
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut lanes = [0.0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f32 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for l in 0..8 {
+            lanes[l] += x[l] * y[l];
+        }
+    }
+    lanes.iter().sum::<f32>() + tail
+}
+
+/// `x` at `from` Hz resampled to `to` Hz by a [`Resampler`] (windowed sinc,
+/// Blackman window, 16 zero-crossings a side, cut-off at the lower Nyquist
+/// frequency).
 pub fn resample(x: &[f32], from: u32, to: u32) -> Vec<f32> {
+    Resampler::new(from, to).process(x)
+}
+
+/// The same resampling evaluated directly: the kernel computed in double
+/// precision at every tap of every output sample. The tests' oracle for
+/// [`Resampler`], and its fallback for rate pairs whose table would be too
+/// large.
+pub fn resample_direct(x: &[f32], from: u32, to: u32) -> Vec<f32> {
     if from == to || x.is_empty() {
         return x.to_vec();
     }
-    let ratio = f64::from(to) / f64::from(from);
-    let cutoff = ratio.min(1.0);
-    let out_len = ((x.len() as f64) * ratio).round() as usize;
+    let (f, t) = (u64::from(from.max(1)), u64::from(to.max(1)));
+    let cutoff = (t as f64 / f as f64).min(1.0);
     let half = TAPS as f64 / cutoff;
+    let out_len = ((u128::from(x.len() as u64) * u128::from(t) * 2 + u128::from(f))
+        / (2 * u128::from(f))) as usize;
     let mut out = Vec::with_capacity(out_len);
     for n in 0..out_len {
-        let centre = n as f64 / ratio;
+        // The exact position n from / to, as integer part and fraction.
+        let pos = u128::from(n as u64) * u128::from(f);
+        let centre = (pos / u128::from(t)) as f64 + (pos % u128::from(t)) as f64 / t as f64;
         let lo = (centre - half).ceil().max(0.0) as usize;
         let hi = ((centre + half).floor() as usize).min(x.len() - 1);
         let mut acc = 0.0f64;
         for (k, &v) in x.iter().enumerate().take(hi + 1).skip(lo) {
-            let t = centre - k as f64;
-            let arg = t * cutoff;
-            let sinc = if arg.abs() < 1e-12 {
-                1.0
-            } else {
-                (std::f64::consts::PI * arg).sin() / (std::f64::consts::PI * arg)
-            };
-            // Blackman window over [-half, half].
-            let u = (t / half + 1.0) / 2.0;
-            let window = 0.42 - 0.5 * (std::f64::consts::TAU * u).cos()
-                + 0.08 * (2.0 * std::f64::consts::TAU * u).cos();
-            acc += f64::from(v) * cutoff * sinc * window;
+            acc += f64::from(v) * kernel(centre - k as f64, cutoff, half);
         }
         out.push(acc as f32);
     }

@@ -9,17 +9,31 @@ use affcore_components::media::{
 };
 use anyhow::{Context, Result, bail};
 
+/// The sample rates a WAV file may declare: from telephone-band 4 kHz to
+/// 768 kHz, the highest rate recording hardware offers. A header outside
+/// them is damaged or hostile (a 44 kB file that claims 1 Hz would be
+/// resampled into hours of audio).
+pub const WAV_RATES: std::ops::RangeInclusive<u32> = 4_000..=768_000;
+
 /// A WAV file's samples as 16 kHz mono in [-1, 1].
 pub fn read_wav(path: &Path) -> Result<Vec<f32>> {
     let mut reader = hound::WavReader::open(path)
         .with_context(|| format!("{}: not a readable WAV file", path.display()))?;
     let spec = reader.spec();
-    if spec.channels == 0 || spec.sample_rate == 0 {
+    if spec.channels == 0 {
         bail!(
-            "{}: field `channels` = {}, `sample_rate` = {}: both must be positive",
+            "{}: field `channels` = 0: at least 1 expected",
+            path.display()
+        );
+    }
+    if !WAV_RATES.contains(&spec.sample_rate) {
+        bail!(
+            "{}: field `sample_rate` = {} Hz: {} to {} Hz expected (the rates audio is \
+             recorded at; a header outside them is damaged)",
             path.display(),
-            spec.channels,
-            spec.sample_rate
+            spec.sample_rate,
+            WAV_RATES.start(),
+            WAV_RATES.end()
         );
     }
     let samples: Vec<f32> = match spec.sample_format {
