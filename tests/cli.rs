@@ -140,7 +140,11 @@ fn runs_are_identical_with_one_and_two_threads() {
         .map(|e| e.expect("entry").file_name())
         .collect();
     files.sort();
-    assert_eq!(files.len(), 22, "20 networks, summary and report");
+    assert_eq!(
+        files.len(),
+        23,
+        "20 networks, summary, report and the list of outputs"
+    );
     for f in files {
         let a = std::fs::read(dir.join("one").join(&f)).expect("reads");
         let b = std::fs::read(dir.join("two").join(&f)).expect("reads");

@@ -161,12 +161,17 @@ fn a_killed_run_leaves_a_file_readable_up_to_its_last_chunk() {
         }
         recorder.end_chunk().expect("flushed");
     }
-    // What a killed process leaves: everything flushed so far, no summary.
-    let flushed = std::fs::read(&path).expect("reads");
+    // What a killed process leaves: everything flushed so far, no summary,
+    // in the partial file beside the recording's place.
+    let partial = affcore::io::recording::partial_path(&path);
+    assert!(!path.exists());
+    let flushed = std::fs::read(&partial).expect("reads");
     recorder
         .json("/session/s/mood", "affcore.Mood", 9, &json!({"arousal": 9}))
         .expect("written");
-    drop(recorder);
+    let summary = recorder.finish(&dir, |p| p.to_owned()).expect("finished");
+    assert_eq!(summary.file, "cut.mcap");
+    assert!(path.exists() && !partial.exists());
     let cut = dir.join("cut-copy.mcap");
     std::fs::write(&cut, &flushed).expect("writes");
     let bytes = std::fs::read(&cut).expect("reads");
@@ -188,7 +193,20 @@ fn a_killed_run_leaves_a_file_readable_up_to_its_last_chunk() {
         }
     }
     assert_eq!(read, 15, "every flushed chunk reads back");
-    // The finished file (dropping the recorder finishes it) has all 16.
+    // Recovered, the cut copy is a complete recording of those 15.
+    let recovered = dir.join("recovered.mcap");
+    let r = affcore::io::recover::recover(&cut, &recovered, false).expect("recovers");
+    assert_eq!((r.messages, r.complete), (15, false));
+    let bytes = std::fs::read(&recovered).expect("reads");
+    let summary = mcap::read::Summary::read(&bytes)
+        .expect("a summary")
+        .expect("present");
+    assert_eq!(summary.stats.expect("statistics").message_count, 15);
+    assert_eq!(
+        mcap::MessageStream::new(&bytes).expect("a stream").count(),
+        15
+    );
+    // The finished file has all 16.
     let whole = std::fs::read(&path).expect("reads");
     assert_eq!(
         mcap::MessageStream::new(&whole)

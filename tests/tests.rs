@@ -6,6 +6,7 @@ mod cli;
 mod common;
 mod crowd;
 mod ecs;
+mod faults;
 mod files;
 mod golden;
 mod gpu;

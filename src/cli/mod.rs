@@ -8,6 +8,7 @@ pub mod check;
 pub mod gwr;
 pub mod mccnn;
 pub mod merge;
+pub mod recover;
 pub mod run;
 
 #[derive(Parser)]
@@ -27,6 +28,9 @@ enum Command {
     Run(run::RunArgs),
     /// Merge the shards of a crowd run into the results one run would give.
     Merge(merge::MergeArgs),
+    /// Write an interrupted recording's complete chunks as a complete
+    /// recording.
+    Recover(recover::RecoverArgs),
     /// Validate scenarios (fields, parameters, data) without running them.
     Check(check::CheckArgs),
     /// GWR tools.
@@ -43,6 +47,7 @@ pub fn main() -> Result<()> {
         Command::Run(args) => run::command(args),
         Command::Merge(args) => merge::command(args),
         Command::Check(args) => check::command(args),
+        Command::Recover(args) => recover::command(args),
         Command::Gwr(command) => gwr::command(*command),
         Command::Mccnn(command) => mccnn::command(command),
     }

@@ -21,7 +21,7 @@ use crate::experiments::crowd::Shard;
 use crate::experiments::media::MediaPerception;
 use crate::experiments::sensitivity::{Findings, SECTIONS, Variant};
 use crate::experiments::{Context, Experiment, Provided, Stage, Summaries, Visit};
-use crate::io::output::write_atomic;
+use crate::io::output::{Staging, write_atomic};
 
 /// How to run a scenario.
 #[derive(Clone, Debug, Default)]
@@ -73,13 +73,10 @@ pub struct Sensitivity {
 /// output folder.
 pub fn run(loaded: &LoadedScenario, options: &RunOptions) -> Result<(RunSummary, PathBuf)> {
     let planned = loaded.plan(options.seed)?;
-    let out = options
+    let final_out = options
         .out
         .clone()
         .unwrap_or_else(|| Path::new("runs").join(&loaded.scenario.name));
-    std::fs::create_dir_all(&out)
-        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
-    let seed = options.seed.unwrap_or(loaded.scenario.seed);
     if options.shard.is_some() && loaded.scenario.crowd.is_none() {
         anyhow::bail!(
             "{}: --shard: the scenario has no `[crowd]` to split",
@@ -92,10 +89,41 @@ pub fn run(loaded: &LoadedScenario, options: &RunOptions) -> Result<(RunSummary,
             loaded.source.display()
         );
     }
+    if let Some(record) = &options.record {
+        crate::io::output::check_writable(record)
+            .with_context(|| format!("--record {}", record.display()))?;
+    }
+    // Everything is written into a fresh folder and moved into place once
+    // complete, so a failed or killed run leaves the earlier results whole.
+    let staging = Staging::begin(&final_out)?;
+    match run_staged(loaded, options, planned, &staging) {
+        Ok(summary) => {
+            staging.commit()?;
+            Ok((summary, final_out))
+        }
+        Err(e) => Err(e.context(format!(
+            "the run did not finish; the earlier results in {} are as they were, and this \
+             run's partial outputs are in {}",
+            final_out.display(),
+            staging.dir().display()
+        ))),
+    }
+}
+
+/// [`run`] writing into the stage of `staging`.
+fn run_staged(
+    loaded: &LoadedScenario,
+    options: &RunOptions,
+    planned: Vec<crate::engine::scenario::PlannedNetwork>,
+    staging: &Staging,
+) -> Result<RunSummary> {
+    let out = staging.dir().to_owned();
+    let seed = options.seed.unwrap_or(loaded.scenario.seed);
     let untrained = Networks::default();
     let mut play = Play {
         loaded,
         options: options.clone(),
+        staging,
         seed,
         out: out.clone(),
         networks: &untrained,
@@ -153,7 +181,7 @@ pub fn run(loaded: &LoadedScenario, options: &RunOptions) -> Result<(RunSummary,
     let report_path = out.join("report.md");
     write_atomic(&report_path, report(loaded, &summary, &sections).as_bytes())
         .with_context(|| format!("{}: cannot write", report_path.display()))?;
-    Ok((summary, out))
+    Ok(summary)
 }
 
 /// Plays a scenario's experiments of one stage (or a variant's), keeping
@@ -161,6 +189,8 @@ pub fn run(loaded: &LoadedScenario, options: &RunOptions) -> Result<(RunSummary,
 struct Play<'a> {
     loaded: &'a LoadedScenario,
     options: RunOptions,
+    /// The run's outputs on their way into place.
+    staging: &'a Staging,
     seed: u64,
     /// The output folder (a variant's own).
     out: PathBuf,
@@ -196,6 +226,7 @@ impl Visit for Play<'_> {
             policy: self.provided.policy.as_deref().or(self.policy.as_deref()),
             seed: self.seed,
             options: &self.options,
+            outputs: self.staging,
             folder: self.out.join(E::folder(loaded)),
         };
         let output = E::run(spec, &cx)?;
@@ -229,6 +260,7 @@ fn sensitivity(variants: &[Variant], main: &Play<'_>) -> Result<Vec<Findings>> {
                 record: None,
                 ..main.options.clone()
             },
+            staging: main.staging,
             seed: main.seed,
             out: main.out.join("variants").join(&v.spec.name),
             networks: main.networks,

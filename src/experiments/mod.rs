@@ -118,7 +118,10 @@ pub struct Context<'a> {
     pub seed: u64,
     /// The run's options.
     pub options: &'a RunOptions,
-    /// The folder this experiment writes into.
+    /// The run's outputs on their way into place: paths the user named map
+    /// into the stage the run writes into, and back for display.
+    pub outputs: &'a crate::io::output::Staging,
+    /// The folder this experiment writes into (inside the stage).
     pub folder: PathBuf,
 }
 

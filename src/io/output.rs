@@ -1,18 +1,89 @@
-//! Writing output files so that each is complete or absent.
+//! Writing outputs so that a crash never damages earlier results.
+//!
+//! - [`write_atomic`]: one file, written beside its place and renamed over
+//!   it, so it is complete or absent (the old file stays until the new one
+//!   is whole).
+//! - [`Staging`]: a run's whole output folder. The run writes into a fresh
+//!   hidden folder inside it (`.affcore-partial-<pid>/`); when every output
+//!   is complete, [`Staging::commit`] moves them into place, file by file
+//!   (renames within one file system: milliseconds), and removes the files
+//!   an earlier run made that this one did not (listed in
+//!   `.affcore-outputs.json`). A run that fails or is killed leaves the
+//!   earlier results as they were and its partial outputs in the hidden
+//!   folder (an interrupted recording there is readable after
+//!   `affcore recover`).
+//! - Writes refuse anything that is not a regular file (a device node, a
+//!   folder, a socket), naming it; a symbolic link is followed to its target.
 
+use std::collections::BTreeSet;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+
+/// The hidden folder of a run in progress, inside its output folder.
+pub const STAGE_PREFIX: &str = ".affcore-partial-";
+/// The list of files the last complete run wrote, inside its output folder.
+pub const MANIFEST: &str = ".affcore-outputs.json";
+
+/// An error unless `path` is absent or a regular file (following links).
+pub fn check_writable(path: &Path) -> Result<()> {
+    match std::fs::metadata(path) {
+        Ok(m) if !m.is_file() => bail!(
+            "{}: exists and is not a regular file ({}); outputs are written only to regular \
+             files",
+            path.display(),
+            kind_of(&m)
+        ),
+        _ => Ok(()),
+    }
+}
+
+fn kind_of(m: &std::fs::Metadata) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    let t = m.file_type();
+    if t.is_dir() {
+        "a folder"
+    } else if t.is_char_device() || t.is_block_device() {
+        "a device"
+    } else if t.is_fifo() {
+        "a named pipe"
+    } else if t.is_socket() {
+        "a socket"
+    } else {
+        "not a file"
+    }
+}
+
+/// A fresh name beside `path` for writing it before it is renamed into
+/// place (`.NAME.tmp-<pid>`).
+pub fn fresh_beside(path: &Path) -> PathBuf {
+    let name = path.file_name().unwrap_or_default().to_string_lossy();
+    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+}
+
+/// Where writing `path` lands: `path` itself, or the target of the
+/// symbolic link it is.
+fn resolve(path: &Path) -> PathBuf {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => path.canonicalize().unwrap_or_else(|_| path.into()),
+        _ => path.to_owned(),
+    }
+}
 
 /// Writes `bytes` to a temporary file beside `path`, syncs it, and renames it
 /// over `path`; creates the folder if needed. A crash leaves the old file or
-/// none, never a half-written one.
+/// none, never a half-written one. Refuses a `path` that is not a regular
+/// file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let path = &resolve(path);
+    if let Err(e) = check_writable(path) {
+        return Err(std::io::Error::other(format!("{e:#}")));
+    }
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
-    let mut tmp_name = path.file_name().unwrap_or_default().to_owned();
-    tmp_name.push(".tmp");
-    let tmp = path.with_file_name(tmp_name);
+    let tmp = fresh_beside(path);
     let result = (|| {
         let mut file = std::fs::File::create(&tmp)?;
         file.write_all(bytes)?;
@@ -23,4 +94,189 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// A run's output folder while the run writes into a fresh folder inside
+/// it (see the module's documentation).
+#[derive(Debug)]
+pub struct Staging {
+    out: PathBuf,
+    stage: PathBuf,
+}
+
+impl Staging {
+    /// Creates `out` if needed and a fresh stage inside it. Earlier
+    /// interrupted runs' stages are left alone (they may hold a recording
+    /// to recover) and named on standard error.
+    pub fn begin(out: &Path) -> Result<Staging> {
+        check_writable_dir(out)?;
+        std::fs::create_dir_all(out)
+            .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+        let stage = out.join(format!("{STAGE_PREFIX}{}", std::process::id()));
+        if stage.exists() {
+            std::fs::remove_dir_all(&stage)
+                .with_context(|| format!("{}: cannot clear", stage.display()))?;
+        }
+        for left in interrupted(out) {
+            eprintln!(
+                "note: {} holds the partial outputs of an interrupted run (a recording there \
+                 opens after `affcore recover`); remove it when done",
+                left.display()
+            );
+        }
+        std::fs::create_dir(&stage)
+            .with_context(|| format!("{}: cannot create", stage.display()))?;
+        Ok(Staging {
+            out: out.to_owned(),
+            stage,
+        })
+    }
+
+    /// The folder the run writes into.
+    pub fn dir(&self) -> &Path {
+        &self.stage
+    }
+
+    /// The output folder the results go to.
+    pub fn out(&self) -> &Path {
+        &self.out
+    }
+
+    /// Where to write a file meant for `path`: inside the stage when
+    /// `path` lies in the output folder, else `path` itself.
+    pub fn place(&self, path: &Path) -> PathBuf {
+        match relative_to(path, &self.out) {
+            Some(rel) => self.stage.join(rel),
+            None => path.to_owned(),
+        }
+    }
+
+    /// The path a staged file will have once in place (the inverse of
+    /// [`Staging::place`]).
+    pub fn shown(&self, path: &Path) -> PathBuf {
+        match path.strip_prefix(&self.stage) {
+            Ok(rel) => self.out.join(rel),
+            Err(_) => path.to_owned(),
+        }
+    }
+
+    /// Moves every staged file into place, removes the files of the earlier
+    /// run that this one did not write, records this run's files and
+    /// removes the stage.
+    pub fn commit(self) -> Result<()> {
+        let mut files = Vec::new();
+        list_files(&self.stage, Path::new(""), &mut files)?;
+        for rel in &files {
+            let target = self.out.join(rel);
+            check_writable(&target)?;
+            if let Some(parent) = target.parent() {
+                std::fs::create_dir_all(parent)
+                    .with_context(|| format!("{}: cannot create the folder", parent.display()))?;
+            }
+            std::fs::rename(self.stage.join(rel), &target)
+                .with_context(|| format!("{}: cannot move into place", target.display()))?;
+        }
+        let manifest = self.out.join(MANIFEST);
+        let earlier = read_manifest(&manifest);
+        let now: BTreeSet<String> = files.iter().map(|p| p.display().to_string()).collect();
+        let json = serde_json::to_vec_pretty(&now)?;
+        write_atomic(&manifest, &json)
+            .with_context(|| format!("{}: cannot write", manifest.display()))?;
+        for stale in earlier.difference(&now) {
+            let path = self.out.join(stale);
+            // Only files the earlier run listed, and only regular files.
+            if relative_to(&path, &self.out).is_some()
+                && std::fs::symlink_metadata(&path).is_ok_and(|m| m.is_file())
+            {
+                let _ = std::fs::remove_file(&path);
+                remove_empty_parents(&path, &self.out);
+            }
+        }
+        std::fs::remove_dir_all(&self.stage)
+            .with_context(|| format!("{}: cannot remove", self.stage.display()))
+    }
+}
+
+/// An error if `out` exists and is not a folder.
+fn check_writable_dir(out: &Path) -> Result<()> {
+    match std::fs::metadata(out) {
+        Ok(m) if !m.is_dir() => bail!(
+            "{}: exists and is not a folder ({}); choose another output folder",
+            out.display(),
+            if m.is_file() { "a file" } else { kind_of(&m) }
+        ),
+        _ => Ok(()),
+    }
+}
+
+/// Interrupted runs' stages in `out` (those whose process is gone, where
+/// that can be told).
+fn interrupted(out: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(out) else {
+        return Vec::new();
+    };
+    let mut left: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok())
+        .filter(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            match name.strip_prefix(STAGE_PREFIX) {
+                Some(pid) => !Path::new("/proc").join(pid).exists(),
+                None => false,
+            }
+        })
+        .map(|e| e.path())
+        .collect();
+    left.sort();
+    left
+}
+
+/// `path` relative to `base` when it lies inside it (compared as absolute
+/// paths, lexically; a path through `..` counts as outside).
+fn relative_to(path: &Path, base: &Path) -> Option<PathBuf> {
+    let (p, b) = (
+        std::path::absolute(path).ok()?,
+        std::path::absolute(base).ok()?,
+    );
+    let rel = p.strip_prefix(&b).ok()?;
+    let plain = rel
+        .components()
+        .all(|c| matches!(c, std::path::Component::Normal(_)));
+    (plain && !rel.as_os_str().is_empty()).then(|| rel.to_owned())
+}
+
+/// The regular files under `dir/rel`, as paths relative to `dir`, sorted.
+fn list_files(dir: &Path, rel: &Path, files: &mut Vec<PathBuf>) -> Result<()> {
+    let here = dir.join(rel);
+    let mut entries: Vec<_> = std::fs::read_dir(&here)
+        .with_context(|| format!("{}: cannot read", here.display()))?
+        .collect::<std::io::Result<_>>()
+        .with_context(|| format!("{}: cannot read", here.display()))?;
+    entries.sort_by_key(|e| e.file_name());
+    for e in entries {
+        let path = rel.join(e.file_name());
+        if e.file_type().is_ok_and(|t| t.is_dir()) {
+            list_files(dir, &path, files)?;
+        } else {
+            files.push(path);
+        }
+    }
+    Ok(())
+}
+
+fn read_manifest(path: &Path) -> BTreeSet<String> {
+    std::fs::read(path)
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .unwrap_or_default()
+}
+
+/// Removes the empty folders between `path` and `out`.
+fn remove_empty_parents(path: &Path, out: &Path) {
+    let mut dir = path.parent();
+    while let Some(d) = dir {
+        if d == out || std::fs::remove_dir(d).is_err() {
+            break;
+        }
+        dir = d.parent();
+    }
 }

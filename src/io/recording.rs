@@ -167,6 +167,13 @@ pub struct RecordingSummary {
     pub channels: usize,
 }
 
+/// Where a recording meant for `path` is written until it is complete.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_owned();
+    name.push(".partial");
+    path.with_file_name(name)
+}
+
 /// An open recording.
 pub struct Recorder {
     writer: mcap::Writer<BufWriter<File>>,
@@ -196,13 +203,20 @@ const SCHEMAS: [&str; 11] = [
 impl Recorder {
     /// Creates the file, writes the run's metadata and attaches the
     /// scenario.
+    ///
+    /// The recording is written to `PATH.partial` and renamed to `path` by
+    /// [`Recorder::finish`], so an earlier recording at `path` stays whole
+    /// until the new one is; an interrupted one opens after
+    /// `affcore recover PATH.partial`.
     pub fn create(path: &Path, info: &RunInfo, face_images: bool) -> Result<Recorder> {
-        if let Some(parent) = path.parent() {
+        crate::io::output::check_writable(path)?;
+        if let Some(parent) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(parent)
                 .with_context(|| format!("{}: cannot create the folder", parent.display()))?;
         }
-        let file = File::create(path)
-            .with_context(|| format!("{}: cannot create the recording", path.display()))?;
+        let partial = partial_path(path);
+        let file = File::create(&partial)
+            .with_context(|| format!("{}: cannot create the recording", partial.display()))?;
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Lz4))
             .profile("")
@@ -465,15 +479,27 @@ impl Recorder {
         self.writer.flush().map_err(|e| self.err(e))
     }
 
-    /// Writes the summary and closes the file.
-    pub fn finish(mut self, out_dir: &Path) -> Result<RecordingSummary> {
+    /// Writes the summary, closes the file and renames it into place; the
+    /// summary names it relative to `out_dir` when inside it, else as
+    /// `shown` displays it.
+    pub fn finish(
+        mut self,
+        out_dir: &Path,
+        shown: impl Fn(&Path) -> PathBuf,
+    ) -> Result<RecordingSummary> {
         self.writer.finish().map_err(|e| self.err(e))?;
-        let file = self
-            .path
-            .strip_prefix(out_dir)
-            .unwrap_or(&self.path)
-            .display()
-            .to_string();
+        let partial = partial_path(&self.path);
+        self.writer
+            .into_inner()
+            .into_inner()
+            .map_err(|e| e.into_error())
+            .and_then(|f| f.sync_all())
+            .and_then(|()| std::fs::rename(&partial, &self.path))
+            .with_context(|| format!("{}: cannot write", self.path.display()))?;
+        let file = match self.path.strip_prefix(out_dir) {
+            Ok(rel) => rel.display().to_string(),
+            Err(_) => shown(&self.path).display().to_string(),
+        };
         Ok(RecordingSummary {
             file,
             messages: self.messages,

@@ -119,7 +119,7 @@ fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<Study
     let nico = loaded.scenario.nico.clone().unwrap_or_default();
     let recording = loaded.scenario.recording.clone().unwrap_or_default();
     let record_to = match (&cx.options.record, &loaded.scenario.recording) {
-        (Some(path), _) => Some(path.clone()),
+        (Some(path), _) => Some(cx.outputs.place(path)),
         (None, Some(r)) => Some(out.join(&r.file)),
         (None, None) => None,
     };
@@ -160,7 +160,7 @@ fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<Study
     );
     // The recording is finished whether or not the study succeeded.
     let recording = match io.recorder.take() {
-        Some(r) => Some(r.finish(out)?),
+        Some(r) => Some(r.finish(out, |p| cx.outputs.shown(p))?),
         None => None,
     };
     let run = run?;

@@ -1,0 +1,376 @@
+//! Faults: a run killed while it records, reruns into the same folder,
+//! interrupted recordings recovered, writes onto what is not a file.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use crate::cli::{affcore, ok};
+use crate::common::{data_path, temp_dir};
+
+/// Every file under `root` with its bytes, leaving out interrupted runs'
+/// stages.
+fn snapshot(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut files = BTreeMap::new();
+    let mut folders = vec![root.to_owned()];
+    while let Some(folder) = folders.pop() {
+        for entry in std::fs::read_dir(&folder).expect("outputs") {
+            let path = entry.expect("entry").path();
+            let name = path.file_name().expect("name").to_string_lossy();
+            if name.starts_with(affcore::io::output::STAGE_PREFIX) {
+                continue;
+            }
+            if path.is_dir() {
+                folders.push(path);
+            } else {
+                let bytes = std::fs::read(&path).expect("reads");
+                files.insert(path.strip_prefix(root).expect("inside").to_owned(), bytes);
+            }
+        }
+    }
+    files
+}
+
+/// The small study with `n` participants in each condition: long enough
+/// to be killed while it records.
+fn long_study(dir: &Path, n: usize) -> PathBuf {
+    let text = std::fs::read_to_string(data_path("study-small.toml")).expect("scenario");
+    let text = text
+        .replace(
+            "patient-high-arousal = 4",
+            &format!("patient-high-arousal = {n}"),
+        )
+        .replace(
+            "impatient-low-arousal = 3",
+            &format!("impatient-low-arousal = {n}"),
+        )
+        .replace("name = \"study-small\"", "name = \"study-long\"");
+    let path = dir.join("study-long.toml");
+    std::fs::write(&path, text).expect("writes");
+    path
+}
+
+/// The stages of interrupted runs in `out`.
+fn stages(out: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(out)
+        .expect("out")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name().is_some_and(|n| {
+                n.to_string_lossy()
+                    .starts_with(affcore::io::output::STAGE_PREFIX)
+            })
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+/// Messages in a recording read strictly (footer, summary and end magic
+/// required, as the official readers' default mode does).
+fn strict_messages(path: &Path) -> Result<usize, String> {
+    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+    let summary = mcap::Summary::read(&bytes)
+        .map_err(|e| e.to_string())?
+        .ok_or("no summary")?;
+    let mut n = 0;
+    for m in mcap::MessageStream::new(&bytes).map_err(|e| e.to_string())? {
+        m.map_err(|e| e.to_string())?;
+        n += 1;
+    }
+    let counted = summary.stats.map_or(0, |s| s.message_count as usize);
+    if counted != n {
+        return Err(format!(
+            "statistics count {counted} messages, the file holds {n}"
+        ));
+    }
+    Ok(n)
+}
+
+/// A fresh folder with the small study run into its `out`.
+fn small_study_run(tag: &str) -> (PathBuf, PathBuf) {
+    let dir = temp_dir(tag);
+    let out = dir.join("out");
+    let small = data_path("study-small.toml");
+    ok(&affcore(
+        &[
+            "run",
+            small.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+        ],
+        &dir,
+    ));
+    (dir, out)
+}
+
+#[test]
+fn a_killed_run_leaves_the_earlier_results_whole_and_its_recording_recoverable() {
+    // The earlier results: the small study with its recording and NICO's
+    // commands.
+    let (dir, out) = small_study_run("faults-kill");
+    let out_arg = out.to_str().expect("utf-8");
+    let small = data_path("study-small.toml");
+    let before = snapshot(&out);
+    assert!(
+        before.contains_key(Path::new("recording.mcap")),
+        "{:?}",
+        before.keys()
+    );
+    assert!(before.contains_key(Path::new("nico-commands.jsonl")));
+    // A longer study into the same folder, killed once its recording has
+    // written a few chunks.
+    let long = long_study(&dir, 2_000);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_affcore"))
+        .args(["run", long.to_str().expect("utf-8"), "--out", out_arg])
+        .current_dir(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("starts");
+    let started = Instant::now();
+    let partial = loop {
+        let found = stages(&out)
+            .into_iter()
+            .map(|s| s.join("recording.mcap.partial"))
+            .find(|p| std::fs::metadata(p).is_ok_and(|m| m.len() > 3 << 20));
+        if let Some(p) = found {
+            break p;
+        }
+        if let Some(status) = child.try_wait().expect("waits") {
+            panic!("the long run ended ({status}) before it could be killed");
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(300),
+            "no recording after 300 s"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    child.kill().expect("killed");
+    child.wait().expect("reaped");
+    // The earlier results are byte for byte as they were.
+    assert_eq!(
+        snapshot(&out),
+        before,
+        "the killed run changed the earlier results"
+    );
+    // The cut recording does not open strictly; recovered, it does.
+    assert!(strict_messages(&partial).is_err());
+    let said = ok(&affcore(
+        &["recover", partial.to_str().expect("utf-8")],
+        &dir,
+    ));
+    let recovered = partial.with_file_name("recording.mcap");
+    // Cut inside a record or between records (the writer keeps a chunk in
+    // memory until it is whole), never complete.
+    assert!(
+        said.contains("reading stopped at") || said.contains("ended without its summary"),
+        "{said}"
+    );
+    let n = strict_messages(&recovered).expect("the recovered recording opens");
+    assert!(n > 1000, "{n} messages");
+    assert!(said.contains(&format!("recovered {n} messages")), "{said}");
+    // Recovering again refuses to overwrite without --force.
+    let again = affcore(&["recover", partial.to_str().expect("utf-8")], &dir);
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+    // A complete recording recovers as itself, message for message.
+    let complete = out.join("recording.mcap");
+    let copy = dir.join("copy.mcap");
+    let said = ok(&affcore(
+        &[
+            "recover",
+            complete.to_str().expect("utf-8"),
+            "--out",
+            copy.to_str().expect("utf-8"),
+        ],
+        &dir,
+    ));
+    assert!(said.contains("the input was complete"), "{said}");
+    assert_eq!(strict_messages(&copy), strict_messages(&complete));
+    // A rerun names the interrupted run's folder and leaves it alone.
+    let rerun = affcore(
+        &["run", small.to_str().expect("utf-8"), "--out", out_arg],
+        &dir,
+    );
+    ok(&rerun);
+    let stderr = String::from_utf8_lossy(&rerun.stderr);
+    assert!(stderr.contains("interrupted run"), "{stderr}");
+    assert!(partial.exists());
+    assert_eq!(
+        snapshot(&out),
+        before,
+        "the same run again gives the same files"
+    );
+}
+
+#[test]
+fn a_rerun_replaces_the_files_of_the_earlier_run_and_keeps_the_users() {
+    let (dir, out) = small_study_run("faults-rerun");
+    let out_arg = out.to_str().expect("utf-8");
+    let small = data_path("study-small.toml");
+    std::fs::write(out.join("my-notes.txt"), "mine").expect("writes");
+    // A scenario without the study: the study's files go, the user's stay.
+    let text = std::fs::read_to_string(&small).expect("scenario");
+    let cut = text.find("[pretrain]").expect("pretrain section");
+    let networks_only = dir.join("networks-only.toml");
+    std::fs::write(&networks_only, &text[..cut]).expect("writes");
+    ok(&affcore(
+        &[
+            "run",
+            networks_only.to_str().expect("utf-8"),
+            "--out",
+            out_arg,
+        ],
+        &dir,
+    ));
+    let files = snapshot(&out);
+    assert!(files.contains_key(Path::new("my-notes.txt")));
+    assert!(files.contains_key(Path::new("summary.json")));
+    for gone in [
+        "recording.mcap",
+        "nico-commands.jsonl",
+        "results.json",
+        "pretrain/policy.safetensors",
+    ] {
+        assert!(
+            !files.contains_key(Path::new(gone)),
+            "{gone} left from the earlier run"
+        );
+    }
+    assert!(
+        !out.join("pretrain").exists(),
+        "an empty folder left behind"
+    );
+    assert!(stages(&out).is_empty());
+}
+
+#[test]
+fn a_failed_run_says_where_its_partial_outputs_are() {
+    let dir = temp_dir("faults-failed");
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).expect("out");
+    std::fs::write(out.join("summary.json"), "earlier").expect("writes");
+    // The recording's folder cannot be made (a file is in its way): the run
+    // fails at the study, after the networks and the pre-training.
+    std::fs::write(dir.join("in-the-way"), "x").expect("writes");
+    let small = data_path("study-small.toml");
+    let run = affcore(
+        &[
+            "run",
+            small.to_str().expect("utf-8"),
+            "--out",
+            "out",
+            "--record",
+            "in-the-way/study.mcap",
+        ],
+        &dir,
+    );
+    assert!(!run.status.success());
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        err.contains("in-the-way") && err.contains("partial outputs are in"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(out.join("summary.json")).expect("kept"),
+        b"earlier"
+    );
+    // The partial outputs: the pre-trained policy, not moved into place.
+    let staged = stages(&out);
+    assert_eq!(staged.len(), 1, "{staged:?}");
+    assert!(staged[0].join("pretrain/policy.safetensors").is_file());
+    assert!(!out.join("pretrain").exists());
+}
+
+#[test]
+fn writes_refuse_what_is_not_a_regular_file() {
+    use std::os::unix::net::UnixListener;
+    let dir = temp_dir("faults-special");
+    let socket = dir.join("a.sock");
+    let _listener = UnixListener::bind(&socket).expect("socket");
+    // A network saved onto a socket, a folder; the run's recording onto a
+    // socket; an output folder that is a file.
+    let blobs = data_path("gwr-blobs.csv");
+    for target in [socket.clone(), dir.clone()] {
+        let r = affcore(
+            &[
+                "gwr",
+                "train",
+                "--data",
+                blobs.to_str().expect("utf-8"),
+                "--save",
+                target.to_str().expect("utf-8"),
+            ],
+            &dir,
+        );
+        assert!(!r.status.success(), "{}", target.display());
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            err.contains(&target.display().to_string()) && err.contains("not a regular file"),
+            "{err}"
+        );
+    }
+    assert!(std::fs::symlink_metadata(&socket).is_ok_and(|m| !m.is_file()));
+    let small = data_path("study-small.toml");
+    let r = affcore(
+        &[
+            "run",
+            small.to_str().expect("utf-8"),
+            "--out",
+            "out",
+            "--record",
+            socket.to_str().expect("utf-8"),
+        ],
+        &dir,
+    );
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success() && err.contains("a socket"), "{err}");
+    std::fs::write(dir.join("plain"), "x").expect("writes");
+    let r = affcore(
+        &["run", small.to_str().expect("utf-8"), "--out", "plain"],
+        &dir,
+    );
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("plain") && err.contains("is not a folder"),
+        "{err}"
+    );
+    // Through a symbolic link the target is written and the link kept.
+    let target = dir.join("target.json");
+    std::fs::write(&target, "old").expect("writes");
+    let link = dir.join("link.json");
+    std::os::unix::fs::symlink(&target, &link).expect("link");
+    affcore::io::output::write_atomic(&link, b"new").expect("writes through the link");
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .expect("link")
+            .file_type()
+            .is_symlink()
+    );
+    assert_eq!(std::fs::read(&target).expect("target"), b"new");
+}
+
+#[test]
+fn recover_refuses_what_is_not_a_recording() {
+    let dir = temp_dir("faults-recover");
+    std::fs::write(dir.join("notes.mcap"), b"plain text").expect("writes");
+    let r = affcore(&["recover", "notes.mcap"], &dir);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("notes.mcap") && err.contains("not an MCAP"),
+        "{err}"
+    );
+    let r = affcore(&["recover", "missing.mcap"], &dir);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success() && err.contains("missing.mcap"), "{err}");
+    assert_eq!(
+        affcore::io::recover::default_output(Path::new("a/b.mcap.partial")),
+        Path::new("a/b.mcap")
+    );
+    assert_eq!(
+        affcore::io::recover::default_output(Path::new("b.mcap")),
+        Path::new("b.recovered.mcap")
+    );
+}
