@@ -117,6 +117,106 @@ fn shards_merge_into_the_results_of_one_run() {
         e.contains("not a shard of the same crowd") && e.contains("other"),
         "{e}"
     );
+    // Shards whose records or scenario were changed: each change is named.
+    let shard: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(dir.join("shard-1/crowd-shard.json")).expect("reads"),
+    )
+    .expect("json");
+    let accepted = shard["records"]
+        .as_array()
+        .expect("records")
+        .iter()
+        .position(|r| r["outcome"] == "accepted" && r["rejections"].as_u64() > Some(0))
+        .expect("an accepted session with rejections");
+    type Change = Box<dyn Fn(&mut serde_json::Value)>;
+    let cases: Vec<(&str, Change, &str)> = vec![
+        (
+            "offer",
+            Box::new(|f| f["records"][0]["offers"][1] = 999.0.into()),
+            "field `offers[1]` = 999",
+        ),
+        (
+            "outcome",
+            Box::new(move |f| f["records"][accepted]["outcome"] = "aborted".into()),
+            "field `outcome` = Some(Aborted)",
+        ),
+        (
+            "answers",
+            Box::new(move |f| {
+                let offers = f["records"][accepted]["offers"]
+                    .as_array_mut()
+                    .expect("offers");
+                let last = offers.len() - 1;
+                offers[last] = 0.0.into();
+            }),
+            "the participant's answers",
+        ),
+        (
+            "condition",
+            Box::new(|f| f["records"][0]["condition"] = "no-core".into()),
+            "field `condition` = \"no-core\"",
+        ),
+        (
+            "style",
+            Box::new(|f| {
+                let style = if f["records"][0]["style"] == "fawning" {
+                    "commanding"
+                } else {
+                    "fawning"
+                };
+                f["records"][0]["style"] = style.into();
+            }),
+            "field `style`",
+        ),
+        (
+            "first-offer",
+            Box::new(|f| f["records"][0]["offers"][0] = 50.0.into()),
+            "the robot's first offer is",
+        ),
+        (
+            "records",
+            Box::new(|f| {
+                f["records"].as_array_mut().expect("records").pop();
+            }),
+            "field `records`",
+        ),
+        (
+            "index",
+            Box::new(|f| f["records"][0]["index"] = 0.into()),
+            "field `records[0].index` = 0",
+        ),
+        (
+            "network",
+            Box::new(|f| {
+                let text = f["scenario_text"].as_str().expect("text").replacen(
+                    "epochs = 10",
+                    "epochs = 11",
+                    1,
+                );
+                f["scenario_text"] = text.into();
+            }),
+            "the scenarios differ in `network`",
+        ),
+        (
+            "policy",
+            Box::new(|f| f["policy_digest"] = "0000000000000000".into()),
+            "field `policy_digest`",
+        ),
+    ];
+    for (name, change, says) in cases {
+        let mut file = shard.clone();
+        change(&mut file);
+        let folder = dir.join(format!("tampered-{name}"));
+        std::fs::create_dir_all(&folder).expect("folder");
+        std::fs::write(
+            folder.join("crowd-shard.json"),
+            serde_json::to_vec(&file).expect("json"),
+        )
+        .expect("writes");
+        let folder = folder.to_str().expect("utf-8").to_owned();
+        let e = err(&["merge", "--out", "m5", "shard-0", &folder, "shard-2"]);
+        assert!(e.contains(says) && e.contains("tampered"), "{name}: {e}");
+    }
     std::fs::write(dir.join("junk.json"), "{\"format\": 3}").expect("writes");
     let e = err(&["merge", "--out", "m4", "junk.json"]);
     assert!(

@@ -17,21 +17,26 @@ pub struct MergeArgs {
     pub shards: Vec<PathBuf>,
 }
 
-/// Reads every shard (all N of them), checks that they belong together, and
-/// writes the crowd's `results.json`, `sessions.csv` and `report.md`.
+/// Reads every shard (all N of them), checks that they belong together and
+/// that their records are what the scenario and seed imply, and writes the
+/// crowd's `results.json`, `sessions.csv` and `report.md`.
 pub fn command(args: MergeArgs) -> Result<()> {
     let MergeArgs { out, shards } = args;
     let (crowd, scenario, seed, records) = read_shards(&shards)?;
     let results = crowd_results(&crowd, &scenario, seed, &records);
-    write_outputs(&out, &results, &records)?;
+    // As a run's, the files go into place together once all are written.
+    let staging = affcore::io::output::Staging::begin(&out)?;
+    let staged = staging.dir().to_owned();
+    write_outputs(&staged, &results, &records)?;
     let report = format!(
         "# {scenario}: merged from {} shards\n{}",
         shards.len(),
         report_section(&results)
     );
-    let path = out.join("report.md");
+    let path = staged.join("report.md");
     affcore::io::output::write_atomic(&path, report.as_bytes())
         .with_context(|| format!("{}: cannot write", path.display()))?;
+    staging.commit()?;
     out!(
         "merged {} sessions from {} shards into {}",
         records.len(),

@@ -9,6 +9,7 @@ use affcore_components::synth::derive_seed;
 use anyhow::{Context as _, Result};
 use serde::{Deserialize, Serialize};
 
+use super::shards::fnv1a_hex;
 use super::{
     CrowdResults, CrowdSpec, SHARD_FORMAT, Shard, ShardFile, crowd_results, report_section,
     run_crowd, write_outputs, write_shard,
@@ -162,6 +163,12 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
                 seed,
                 shard,
                 crowd: spec.clone(),
+                version: env!("CARGO_PKG_VERSION").to_owned(),
+                scenario_text: cx.loaded.text.clone(),
+                policy_digest: fnv1a_hex(
+                    &std::fs::read(&policy)
+                        .with_context(|| format!("{}: cannot read the policy", policy.display()))?,
+                ),
                 records,
             },
         )?;

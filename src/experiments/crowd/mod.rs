@@ -333,6 +333,23 @@ pub struct CrowdParticipant {
     pub first: Split,
 }
 
+/// Crowd session `i`'s participant as drawn (before its introduction) and
+/// the robot's first offer: what the session's record must agree with,
+/// which `affcore merge` replays.
+pub fn drawn_participant(spec: &CrowdSpec, seed: u64, i: usize) -> (Participant, Split) {
+    let mut draws = ChaCha8Rng::seed_from_u64(derive_seed(seed, &format!("crowd-participant-{i}")));
+    let acceptance = draw_acceptance(&spec.population, &mut draws);
+    let participant = Participant::new(
+        acceptance,
+        derive_seed(seed, &format!("crowd-respondent-{i}")),
+    );
+    let first = first_offer(&mut ChaCha8Rng::seed_from_u64(derive_seed(
+        seed,
+        &format!("crowd-first-offer-{i}"),
+    )));
+    (participant, first)
+}
+
 /// Draws crowd session `i`'s participant, source and first offer.
 pub fn draw_participant(
     spec: &CrowdSpec,
@@ -340,12 +357,7 @@ pub fn draw_participant(
     seed: u64,
     i: usize,
 ) -> CrowdParticipant {
-    let mut draws = ChaCha8Rng::seed_from_u64(derive_seed(seed, &format!("crowd-participant-{i}")));
-    let acceptance = draw_acceptance(&spec.population, &mut draws);
-    let mut participant = Participant::new(
-        acceptance,
-        derive_seed(seed, &format!("crowd-respondent-{i}")),
-    );
+    let (mut participant, first) = drawn_participant(spec, seed, i);
     let mut source = SyntheticSource::new(
         space.clone(),
         crate::engine::persons::CROWD + i as u64,
@@ -353,10 +365,6 @@ pub fn draw_participant(
         spec.missing,
     );
     source.express(&participant.introduce(spec.introduction));
-    let first = first_offer(&mut ChaCha8Rng::seed_from_u64(derive_seed(
-        seed,
-        &format!("crowd-first-offer-{i}"),
-    )));
     CrowdParticipant {
         participant,
         source,

@@ -1,7 +1,21 @@
 //! A shard's records on disk, and merging all N shards back into the
 //! records one run would have made.
+//!
+//! Merging trusts nothing it can check. Every shard must hold the same
+//! scenario (its whole text, compared as parsed TOML, so comments and
+//! layout may differ), seed, shard count, engine version and policy (the
+//! FNV-1a digest of the policy file's bytes); each shard exactly the
+//! sessions `i % N == I`; and each record what the scenario and seed imply:
+//! the session's core condition, its participant's acceptance model and
+//! style, the robot's first offer, offers in [0, 100] points, a mood in
+//! [-1, 1]^2, and the participant's answers replayed from its own seed
+//! against the recorded offers (every offer but the last rejected, the last
+//! accepted or the twentieth rejection, the outcome and rejections as
+//! recorded). Only the robot's later offers and mood, which need the trained
+//! networks, are taken as recorded.
 
 use super::*;
+use crate::engine::scenario::Scenario;
 
 /// What a shard writes (`crowd-shard.json`): its records and what must
 /// match across the shards of one crowd.
@@ -17,6 +31,13 @@ pub struct ShardFile {
     pub shard: Shard,
     /// The crowd section the shard ran (all shards must agree).
     pub crowd: CrowdSpec,
+    /// The engine's version that ran the shard.
+    pub version: String,
+    /// The scenario file's text.
+    pub scenario_text: String,
+    /// The FNV-1a 64 digest of the policy file the crowd played, in hex
+    /// (to tell policy files apart; not a cryptographic hash).
+    pub policy_digest: String,
     /// The shard's records, in index order.
     pub records: Vec<CrowdRecord>,
 }
@@ -34,9 +55,21 @@ pub fn write_shard(out: &Path, file: &ShardFile) -> Result<PathBuf> {
     Ok(path)
 }
 
+/// The FNV-1a 64 digest of `bytes`, in hex.
+pub fn fnv1a_hex(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
 /// Reads shard files (each a `crowd-shard.json` or a folder holding one),
-/// checks that they are the complete set of one crowd's shards, and returns
-/// the crowd section, scenario, seed and all records in index order.
+/// checks that they are the complete set of one crowd's shards and that
+/// every record is what the scenario and seed imply (see the module's
+/// documentation), and returns the crowd section, scenario, seed and all
+/// records in index order.
 pub fn read_shards(paths: &[PathBuf]) -> Result<(CrowdSpec, String, u64, Vec<CrowdRecord>)> {
     let mut files: Vec<(PathBuf, ShardFile)> = Vec::new();
     for p in paths {
@@ -62,26 +95,9 @@ pub fn read_shards(paths: &[PathBuf]) -> Result<(CrowdSpec, String, u64, Vec<Cro
         bail!("no shards to merge");
     };
     let (crowd, scenario, seed) = (first.crowd.clone(), first.scenario.clone(), first.seed);
-    let crowd_json = serde_json::to_string(&first.crowd)?;
-    for (path, f) in &files[1..] {
-        let same = f.scenario == first.scenario
-            && f.seed == first.seed
-            && f.shard.count == first.shard.count
-            && serde_json::to_string(&f.crowd)? == crowd_json;
-        if !same {
-            bail!(
-                "{}: not a shard of the same crowd as {} (scenario {:?} seed {} of {} shards, \
-                 against {:?} seed {} of {})",
-                path.display(),
-                first_path.display(),
-                f.scenario,
-                f.seed,
-                f.shard.count,
-                first.scenario,
-                first.seed,
-                first.shard.count
-            );
-        }
+    let first_scenario = scenario_table(first_path, first)?;
+    for (path, f) in &files {
+        check_same(path, f, first_path, first, &first_scenario)?;
     }
     let count = first.shard.count;
     let mut have = vec![None; count];
@@ -98,6 +114,10 @@ pub fn read_shards(paths: &[PathBuf]) -> Result<(CrowdSpec, String, u64, Vec<Cro
     if let Some(missing) = have.iter().position(Option::is_none) {
         bail!("shard {missing}/{count} is missing");
     }
+    let crowd_seed = derive_seed(seed, "crowd");
+    for (path, f) in &files {
+        check_records(path, f, crowd_seed)?;
+    }
     let mut records: Vec<CrowdRecord> = files.into_iter().flat_map(|(_, f)| f.records).collect();
     records.sort_by_key(|r| r.index);
     if records.len() != crowd.sessions || records.iter().enumerate().any(|(i, r)| r.index != i) {
@@ -108,4 +128,230 @@ pub fn read_shards(paths: &[PathBuf]) -> Result<(CrowdSpec, String, u64, Vec<Cro
         );
     }
     Ok((crowd, scenario, seed, records))
+}
+
+/// The shard's scenario text as parsed TOML, its `[crowd]` checked against
+/// the shard's `crowd`.
+fn scenario_table(path: &Path, f: &ShardFile) -> Result<toml::Table> {
+    f.crowd
+        .validate()
+        .with_context(|| format!("{}: field `crowd`", path.display()))?;
+    let table: toml::Table = toml::from_str(&f.scenario_text).with_context(|| {
+        format!(
+            "{}: field `scenario_text`: not a scenario file",
+            path.display()
+        )
+    })?;
+    let parsed: Scenario = toml::from_str(&f.scenario_text).with_context(|| {
+        format!(
+            "{}: field `scenario_text`: not a scenario file",
+            path.display()
+        )
+    })?;
+    let same_crowd = match &parsed.crowd {
+        Some(c) => serde_json::to_value(c)? == serde_json::to_value(&f.crowd)?,
+        None => false,
+    };
+    if !same_crowd {
+        bail!(
+            "{}: field `crowd` is not the `[crowd]` of the shard's own scenario",
+            path.display()
+        );
+    }
+    Ok(table)
+}
+
+/// An error unless shard `f` belongs to the same crowd as `first`.
+fn check_same(
+    path: &Path,
+    f: &ShardFile,
+    first_path: &Path,
+    first: &ShardFile,
+    first_scenario: &toml::Table,
+) -> Result<()> {
+    let against = || {
+        format!(
+            "{}: not a shard of the same crowd as {}",
+            path.display(),
+            first_path.display()
+        )
+    };
+    let fields: [(&str, String, String); 5] = [
+        ("scenario", f.scenario.clone(), first.scenario.clone()),
+        ("seed", f.seed.to_string(), first.seed.to_string()),
+        (
+            "shard.count",
+            f.shard.count.to_string(),
+            first.shard.count.to_string(),
+        ),
+        ("version", f.version.clone(), first.version.clone()),
+        (
+            "policy_digest",
+            f.policy_digest.clone(),
+            first.policy_digest.clone(),
+        ),
+    ];
+    for (field, a, b) in fields {
+        if a != b {
+            bail!("{}: field `{field}` = {a:?}, against {b:?}", against());
+        }
+    }
+    let table = scenario_table(path, f)?;
+    if &table != first_scenario {
+        let mut keys: Vec<&String> = table.keys().chain(first_scenario.keys()).collect();
+        keys.sort();
+        keys.dedup();
+        let differ: Vec<String> = keys
+            .into_iter()
+            .filter(|k| table.get(*k) != first_scenario.get(*k))
+            .map(|k| format!("`{k}`"))
+            .collect();
+        bail!(
+            "{}: field `scenario_text`: the scenarios differ in {}",
+            against(),
+            differ.join(", ")
+        );
+    }
+    Ok(())
+}
+
+/// An error unless shard `f` holds exactly its sessions, each what the
+/// scenario and the crowd's seed imply.
+fn check_records(path: &Path, f: &ShardFile, crowd_seed: u64) -> Result<()> {
+    let spec = &f.crowd;
+    let expected = (0..spec.sessions).filter(|&i| f.shard.holds(i));
+    let mut n = 0;
+    for (k, (record, i)) in f.records.iter().zip(expected.clone()).enumerate() {
+        if record.index != i {
+            bail!(
+                "{}: field `records[{k}].index` = {}: shard {}/{} holds session {i} there",
+                path.display(),
+                record.index,
+                f.shard.part,
+                f.shard.count
+            );
+        }
+        check_record(spec, crowd_seed, record).map_err(|e| {
+            anyhow::anyhow!("{}: session {i} (`records[{k}]`): {e}", path.display())
+        })?;
+        n += 1;
+    }
+    let want = expected.count();
+    if n != want || f.records.len() != want {
+        bail!(
+            "{}: field `records`: {} records, where shard {}/{} holds {want} of the crowd's {} \
+             sessions",
+            path.display(),
+            f.records.len(),
+            f.shard.part,
+            f.shard.count,
+            spec.sessions
+        );
+    }
+    Ok(())
+}
+
+/// The share whose points the record shows (the record keeps 100 times the
+/// share; the nearest share that gives exactly those points).
+fn share_of(points: f64) -> f64 {
+    let s = points / 100.0;
+    [s, s.next_up(), s.next_down()]
+        .into_iter()
+        .find(|c| 100.0 * c == points)
+        .unwrap_or(s)
+}
+
+/// An error naming the field unless `r` is what session `r.index` of the
+/// crowd implies.
+fn check_record(spec: &CrowdSpec, crowd_seed: u64, r: &CrowdRecord) -> Result<()> {
+    let i = r.index;
+    let condition = &spec.conditions[i % spec.conditions.len()];
+    if &r.condition != condition {
+        bail!(
+            "field `condition` = {:?}: the crowd gives it {condition:?}",
+            r.condition
+        );
+    }
+    let (mut participant, first) = drawn_participant(spec, crowd_seed, i);
+    if r.acceptance != participant.model.name() {
+        bail!(
+            "field `acceptance` = {:?}: its participant is drawn {:?}",
+            r.acceptance,
+            participant.model.name()
+        );
+    }
+    if r.style != participant.style {
+        bail!(
+            "field `style` = {:?}: its participant is drawn {:?}",
+            r.style,
+            participant.style
+        );
+    }
+    if let Some(k) = r.offers.iter().position(|p| !(0.0..=100.0).contains(p)) {
+        bail!(
+            "field `offers[{k}]` = {}: points lie in [0, 100]",
+            r.offers[k]
+        );
+    }
+    if let Some(m) = r.mood
+        && m.iter().any(|v| !(-1.0..=1.0).contains(v))
+    {
+        bail!("field `mood` = {m:?}: arousal and valence lie in [-1, 1]");
+    }
+    if r.fault.is_some() {
+        // A skipped session stopped anywhere; only its start is known.
+        if r.outcome.is_some() {
+            bail!(
+                "field `outcome` = {:?}: a skipped session has none",
+                r.outcome
+            );
+        }
+    }
+    if let Some(&points) = r.offers.first()
+        && points != 100.0 * first.participant
+    {
+        bail!(
+            "field `offers[0]` = {points}: the robot's first offer is {}",
+            100.0 * first.participant
+        );
+    }
+    // The participant's answers, replayed from its own seed.
+    participant.introduce(spec.introduction);
+    let mut rejections = 0;
+    let mut ended = None;
+    for (k, &points) in r.offers.iter().enumerate() {
+        if ended.is_some() {
+            bail!(
+                "field `offers[{k}]` = {points}: the negotiation ended ({:?}) at offer {}",
+                ended,
+                k - 1
+            );
+        }
+        let s = share_of(points);
+        if participant.answer(s) {
+            ended = Some(Outcome::Accepted);
+        } else {
+            rejections += 1;
+            if rejections >= MAX_REJECTIONS {
+                ended = Some(Outcome::Aborted);
+            } else {
+                participant.react(s, spec.watch);
+            }
+        }
+    }
+    let outcome = if r.fault.is_some() { r.outcome } else { ended };
+    if r.fault.is_none() && r.outcome != outcome {
+        bail!(
+            "field `outcome` = {:?}: the participant's answers to its offers give {:?}",
+            r.outcome,
+            outcome
+        );
+    }
+    if r.fault.is_none() && r.rejections != rejections {
+        bail!(
+            "field `rejections` = {}: the participant rejects {rejections} of its offers",
+            r.rejections
+        );
+    }
+    Ok(())
 }
