@@ -374,3 +374,121 @@ fn recover_refuses_what_is_not_a_recording() {
         Path::new("b.recovered.mcap")
     );
 }
+
+#[test]
+fn inputs_too_large_to_hold_are_refused_before_they_are_read() {
+    let dir = temp_dir("faults-large");
+    // A scenario of one 2 MiB array.
+    let mut text = String::from("name = \"big\"\nseed = [");
+    while text.len() < 2 << 20 {
+        text.push_str("1, ");
+    }
+    text.push_str("1]\n");
+    std::fs::write(dir.join("big.toml"), text).expect("writes");
+    let r = affcore(&["check", "big.toml"], &dir);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("big.toml") && err.contains("at most 1048576 bytes"),
+        "{err}"
+    );
+    // 10^12 generated clips.
+    let r = affcore(
+        &[
+            "mccnn",
+            "synth",
+            "--out",
+            "clips",
+            "--clips",
+            "1000000000000",
+        ],
+        &dir,
+    );
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("`--clips` = 1000000000000") && err.contains("memory"),
+        "{err}"
+    );
+    assert!(!dir.join("clips").exists());
+    // The filters of the MCCNN's layers come as two numbers, 8,16.
+    let train_with = |filters: &str| {
+        let args = ["mccnn", "train", "--data", "none", "--out", "m.safetensors"];
+        let mut args: Vec<&str> = args.to_vec();
+        args.extend(["--face-filters", filters]);
+        affcore(&args, &dir)
+    };
+    let r = train_with("8");
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("--face-filters 8: two numbers"),
+        "{err}"
+    );
+    let r = train_with("4,8");
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("none") && !err.contains("--face-filters"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_diverged_pretraining_names_the_settings_that_caused_it() {
+    let dir = temp_dir("faults-diverged");
+    let text = std::fs::read_to_string(data_path("pretrain-small.toml")).expect("scenario");
+    let text = text.replace(
+        "[pretrain]",
+        "[pretrain]\nddpg = { actor-lr = 1e30, critic-lr = 1e30 }",
+    );
+    std::fs::write(dir.join("d.toml"), text).expect("writes");
+    let r = affcore(&["run", "d.toml", "--out", "out"], &dir);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success()
+            && err.contains("pre-training diverged")
+            && err.contains("`pretrain.ddpg.actor-lr`"),
+        "{err}"
+    );
+    assert!(!dir.join("out/pretrain").exists());
+}
+
+/// Inputs the fuzz targets found (`fuzz/`), each refused with its field.
+#[test]
+fn inputs_the_fuzzers_found_are_refused() {
+    // A policy whose weights are finite but so large that its offers
+    // overflow to NaN.
+    let device = affcore::learning::ddpg::learning_device();
+    let path = data_path("fuzz/policy-overflowing-weight.safetensors");
+    let err = affcore::learning::policy_file::load(&path, &device)
+        .err()
+        .expect("refused");
+    let err = format!("{err:#}");
+    assert!(
+        err.contains("policy-overflowing-weight.safetensors")
+            && err.contains("field `actor.")
+            && err.contains("lie within +-1e6"),
+        "{err}"
+    );
+    // A float WAV whose samples are finite but far past full scale.
+    let path = data_path("fuzz/wav-float-past-full-scale.wav");
+    let err = format!(
+        "{:#}",
+        affcore::io::media::read_wav(&path).expect_err("refused")
+    );
+    assert!(
+        err.contains("wav-float-past-full-scale.wav") && err.contains("past +-16"),
+        "{err}"
+    );
+    // A shard file whose part is not below its count.
+    let path = data_path("fuzz/shard-part-past-count.json");
+    let dir = temp_dir("faults-fuzz-found");
+    let r = affcore(
+        &["merge", "--out", "m", path.to_str().expect("utf-8")],
+        &dir,
+    );
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success()
+            && err.contains("shard-part-past-count.json")
+            && err.contains("field `shard`"),
+        "{err}"
+    );
+}

@@ -210,7 +210,19 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
 /// `x` at `from` Hz resampled to `to` Hz by a [`Resampler`] (windowed sinc,
 /// Blackman window, 16 zero-crossings a side, cut-off at the lower Nyquist
 /// frequency).
+///
+/// When the input is shorter than the table has rows (rates with many
+/// phases, such as a coprime pair, on a short clip), building the table
+/// would cost more than the resampling: the kernel is then evaluated
+/// directly, as [`resample_direct`] (equal within 2e-6).
 pub fn resample(x: &[f32], from: u32, to: u32) -> Vec<f32> {
+    let (f, t) = (u64::from(from.max(1)), u64::from(to.max(1)));
+    let up = t / gcd(f, t);
+    let out_len =
+        (u128::from(x.len() as u64) * u128::from(t) * 2 + u128::from(f)) / (2 * u128::from(f));
+    if out_len < u128::from(up) {
+        return resample_direct(x, from, to);
+    }
     Resampler::new(from, to).process(x)
 }
 

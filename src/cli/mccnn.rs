@@ -95,11 +95,11 @@ pub struct MccnnTrainArgs {
     /// Probability that a chunk with both modalities loses one.
     #[arg(long, default_value_t = 0.3)]
     modality_dropout: f64,
-    /// Filters of the face channel's two conv layers.
-    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [8, 16])]
+    /// Filters of the face channel's two conv layers (two numbers: 8,16).
+    #[arg(long, value_delimiter = ',', default_values_t = [8, 16])]
     face_filters: Vec<usize>,
-    /// Filters of the audio channel's two conv layers.
-    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [8, 16])]
+    /// Filters of the audio channel's two conv layers (two numbers: 8,16).
+    #[arg(long, value_delimiter = ',', default_values_t = [8, 16])]
     audio_filters: Vec<usize>,
     /// Seed of the weights, the split, the shuffles and the dropouts.
     #[arg(long, default_value_t = 0)]
@@ -192,11 +192,22 @@ pub fn command(command: MccnnCommand) -> Result<()> {
 fn train(args: &MccnnTrainArgs) -> Result<()> {
     use affcore::learning::mccnn::train::TrainProgress;
     threads::init_threads(None);
-    let pair = |v: &[usize]| [v[0], v[1]];
+    let pair = |flag: &str, v: &[usize]| -> Result<[usize; 2]> {
+        match v {
+            &[a, b] => Ok([a, b]),
+            _ => anyhow::bail!(
+                "--{flag} {}: two numbers expected (the two conv layers' filters, e.g. 8,16)",
+                v.iter()
+                    .map(ToString::to_string)
+                    .collect::<Vec<_>>()
+                    .join(",")
+            ),
+        }
+    };
     let config = affcore::learning::mccnn::MccnnConfig {
         architecture: affcore::learning::mccnn::Architecture {
-            face_filters: pair(&args.face_filters),
-            audio_filters: pair(&args.audio_filters),
+            face_filters: pair("face-filters", &args.face_filters)?,
+            audio_filters: pair("audio-filters", &args.audio_filters)?,
         },
         epochs: args.epochs,
         batch: args.batch,

@@ -4,13 +4,28 @@
 
 use anyhow::{Result, bail};
 
+/// The environment variable that caps the memory a run may plan for, in
+/// bytes (for a job given less than the machine has, such as a Slurm job's
+/// `--mem`).
+pub const MEMORY_LIMIT_VAR: &str = "AFFCORE_MEMORY_LIMIT";
+
 /// Memory the machine can give a run now (`MemAvailable` of
-/// `/proc/meminfo`), or `None` where the system does not say.
+/// `/proc/meminfo`, capped by `AFFCORE_MEMORY_LIMIT` bytes when set), or
+/// `None` where neither says.
 pub fn available_memory() -> Option<u64> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kib.saturating_mul(1024))
+    let limit = std::env::var(MEMORY_LIMIT_VAR)
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok());
+    let machine = (|| {
+        let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+        let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+        let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+        Some(kib.saturating_mul(1024))
+    })();
+    match (machine, limit) {
+        (Some(m), Some(l)) => Some(m.min(l)),
+        (m, l) => m.or(l),
+    }
 }
 
 /// A byte count as a person reads it (1.5 GiB).

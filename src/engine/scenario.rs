@@ -273,8 +273,23 @@ pub fn parse_scenario(text: &str, source: &Path, dir: &Path) -> Result<LoadedSce
     })
 }
 
+/// The largest scenario file read: 1 MiB. A scenario holds settings, and
+/// its data goes in the files it names; a larger file is refused before it
+/// is parsed (TOML parsing takes about 70 times a file's size in memory).
+pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
+
 /// Reads a scenario file.
 pub fn load_scenario(path: &Path) -> Result<LoadedScenario> {
+    let size = std::fs::metadata(path)
+        .with_context(|| format!("{}: cannot read scenario", path.display()))?
+        .len();
+    if size > MAX_SCENARIO_BYTES {
+        bail!(
+            "{}: {size} bytes: a scenario file holds settings, at most {MAX_SCENARIO_BYTES} bytes \
+             (1 MiB); put data in the CSV files it names",
+            path.display()
+        );
+    }
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{}: cannot read scenario", path.display()))?;
     let dir = path.parent().unwrap_or(Path::new(".")).to_owned();

@@ -15,10 +15,25 @@ use anyhow::{Context, Result, bail};
 /// resampled into hours of audio).
 pub const WAV_RATES: std::ops::RangeInclusive<u32> = 4_000..=768_000;
 
+/// The largest float sample a WAV file may hold: 16 times full scale.
+pub const MAX_FLOAT_SAMPLE: f32 = 16.0;
+
 /// A WAV file's samples as 16 kHz mono in [-1, 1].
 pub fn read_wav(path: &Path) -> Result<Vec<f32>> {
-    let mut reader = hound::WavReader::open(path)
+    let reader = hound::WavReader::open(path)
         .with_context(|| format!("{}: not a readable WAV file", path.display()))?;
+    wav_samples(reader, path)
+}
+
+/// A WAV file's bytes as 16 kHz mono in [-1, 1]; `shown` names it in
+/// errors.
+pub fn decode_wav(bytes: &[u8], shown: &Path) -> Result<Vec<f32>> {
+    let reader = hound::WavReader::new(std::io::Cursor::new(bytes))
+        .with_context(|| format!("{}: not a readable WAV file", shown.display()))?;
+    wav_samples(reader, shown)
+}
+
+fn wav_samples<R: std::io::Read>(mut reader: hound::WavReader<R>, path: &Path) -> Result<Vec<f32>> {
     let spec = reader.spec();
     if spec.channels == 0 {
         bail!(
@@ -57,11 +72,21 @@ pub fn read_wav(path: &Path) -> Result<Vec<f32>> {
                 .with_context(|| format!("{}: damaged sample data", path.display()))?
         }
     };
-    // Float WAV may hold NaN or infinities, which would reach every
-    // feature downstream.
+    // Float WAV may hold NaN, infinities or values far past full scale,
+    // which would reach every feature downstream (and overflow the
+    // resampler's sums).
     if let Some(i) = samples.iter().position(|v| !v.is_finite()) {
         bail!(
             "{}: sample {i} (channel {}) is {}: samples must be finite",
+            path.display(),
+            i % usize::from(spec.channels),
+            samples[i]
+        );
+    }
+    if let Some(i) = samples.iter().position(|v| v.abs() > MAX_FLOAT_SAMPLE) {
+        bail!(
+            "{}: sample {i} (channel {}) is {}: full scale is +-1, and a sample past \
+             +-{MAX_FLOAT_SAMPLE} (24 dB over it) means a damaged or unnormalised file",
             path.display(),
             i % usize::from(spec.channels),
             samples[i]
@@ -71,10 +96,34 @@ pub fn read_wav(path: &Path) -> Result<Vec<f32>> {
     Ok(resample(&mono, spec.sample_rate, SAMPLE_RATE))
 }
 
+/// The largest face frame read: 8,192 pixels a side, 256 MiB decoded (a
+/// header that claims more is refused before anything is allocated).
+pub const MAX_FRAME_SIDE: u32 = 8_192;
+
+fn frame_limits() -> image::Limits {
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_FRAME_SIDE);
+    limits.max_image_height = Some(MAX_FRAME_SIDE);
+    limits.max_alloc = Some(256 << 20);
+    limits
+}
+
 /// One image file as a frame.
 pub fn read_frame(path: &Path) -> Result<Frame> {
-    let image = image::open(path)
-        .with_context(|| format!("{}: not a readable PNG or JPEG image", path.display()))?;
+    let bytes = std::fs::read(path)
+        .with_context(|| format!("{}: cannot read the image", path.display()))?;
+    decode_frame(&bytes, path)
+}
+
+/// An image's bytes (PNG or JPEG) as a frame; `shown` names it in errors.
+pub fn decode_frame(bytes: &[u8], shown: &Path) -> Result<Frame> {
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .with_context(|| format!("{}: not a readable PNG or JPEG image", shown.display()))?;
+    reader.limits(frame_limits());
+    let image = reader
+        .decode()
+        .with_context(|| format!("{}: not a readable PNG or JPEG image", shown.display()))?;
     let rgb = image.to_rgb8();
     Ok(Frame {
         width: rgb.width() as usize,
@@ -147,6 +196,19 @@ pub fn write_synthetic(
             "--clips ({clips}) and --actors ({actors}) must be at least 1 and --seconds ({seconds}) 0.5 to 600"
         );
     }
+    // The labels and actors are held at once; the clips go to disk one by one.
+    crate::engine::resources::check_memory(
+        "--clips",
+        clips as u128,
+        clips as u128,
+        std::mem::size_of::<affcore_components::media_synth::ClipLabel>() as u128,
+    )?;
+    crate::engine::resources::check_memory(
+        "--actors",
+        u128::from(actors),
+        u128::from(actors),
+        std::mem::size_of::<Actor>() as u128,
+    )?;
     let labels = clip_labels(seed, clips, actors);
     let cast: Vec<Actor> = (0..actors).map(|a| Actor::new(seed, a)).collect();
     labels.par_iter().try_for_each(|l| -> Result<()> {

@@ -50,6 +50,22 @@ fn values(t: &Tensor<2>) -> Vec<f32> {
         .unwrap_or_default()
 }
 
+/// Whether every weight and bias of `actor` is a finite number (training
+/// that diverged leaves NaN or infinities).
+pub fn is_finite(actor: &Actor) -> bool {
+    [&actor.hidden, &actor.output].into_iter().all(|layer| {
+        values(&layer.weight.val()).iter().all(|v| v.is_finite())
+            && layer.bias.as_ref().is_none_or(|b| {
+                b.val()
+                    .into_data()
+                    .try_to_vec::<f32>()
+                    .unwrap_or_default()
+                    .iter()
+                    .all(|v| v.is_finite())
+            })
+    })
+}
+
 /// Saves `actor` with its action range.
 pub fn save(actor: &Actor, max_step: f64, path: &Path) -> Result<(), PolicyFileError> {
     let shown = path.display().to_string();
@@ -85,6 +101,12 @@ pub fn load(path: &Path, device: &Device) -> Result<PolicyFile, PolicyFileError>
     parse(&data, &path.display().to_string(), device)
 }
 
+/// The largest weight or bias a policy file may hold. The policy's state
+/// lies in [-1, 1]^4, so with every weight within 1e6 its hidden units stay
+/// below 5e6 and its output below 3e14: finite in single precision, where a
+/// weight of 1e30 makes the offer NaN. Trained weights are of order 1.
+pub const MAX_WEIGHT: f32 = 1e6;
+
 /// Parses policy bytes; `shown` names the source in errors.
 pub fn parse(data: &[u8], shown: &str, device: &Device) -> Result<PolicyFile, PolicyFileError> {
     let field = |field: &str, reason: String| field_error(shown, field, reason);
@@ -114,6 +136,18 @@ pub fn parse(data: &[u8], shown: &str, device: &Device) -> Result<PolicyFile, Po
     for (name, [inputs, outputs]) in LAYERS {
         let weight = read(&format!("actor.{name}.weight"), &[inputs, outputs])?;
         let bias = read(&format!("actor.{name}.bias"), &[outputs])?;
+        for (tensor, values) in [("weight", &weight), ("bias", &bias)] {
+            if let Some(i) = values.iter().position(|v| v.abs() > MAX_WEIGHT) {
+                return Err(field(
+                    &format!("actor.{name}.{tensor}[{i}]"),
+                    format!(
+                        "is {}: a trained policy's weights lie within +-{MAX_WEIGHT:e} (larger \
+                         ones overflow its offers)",
+                        values[i]
+                    ),
+                ));
+            }
+        }
         raw.push((weight.clone(), bias.clone()));
         layers.push(linear_from(weight, bias, [inputs, outputs], device));
     }

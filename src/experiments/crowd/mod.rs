@@ -55,7 +55,7 @@ pub use results::{
     ConditionPair, CrowdCondition, CrowdResults, SkippedSession, crowd_results, report_section,
     write_outputs,
 };
-pub use shards::{SHARD_FORMAT, ShardFile, read_shards, write_shard};
+pub use shards::{SHARD_FORMAT, ShardFile, merge_shards, read_shards, write_shard};
 
 /// What a crowd session produced (one row of the results).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

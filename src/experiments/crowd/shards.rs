@@ -82,6 +82,16 @@ pub fn read_shards(paths: &[PathBuf]) -> Result<(CrowdSpec, String, u64, Vec<Cro
             .with_context(|| format!("{}: cannot read the shard", path.display()))?;
         let file: ShardFile = serde_json::from_str(&text)
             .with_context(|| format!("{}: not a crowd shard file", path.display()))?;
+        files.push((path, file));
+    }
+    merge_shards(files)
+}
+
+/// [`read_shards`] on shard files already read: `(path, file)` pairs.
+pub fn merge_shards(
+    files: Vec<(PathBuf, ShardFile)>,
+) -> Result<(CrowdSpec, String, u64, Vec<CrowdRecord>)> {
+    for (path, file) in &files {
         if file.format != SHARD_FORMAT {
             bail!(
                 "{}: field `format` = {:?}: expected {SHARD_FORMAT:?}",
@@ -89,7 +99,13 @@ pub fn read_shards(paths: &[PathBuf]) -> Result<(CrowdSpec, String, u64, Vec<Cro
                 file.format
             );
         }
-        files.push((path, file));
+        let Shard { part, count } = file.shard;
+        if count == 0 || part >= count {
+            bail!(
+                "{}: field `shard` = {part}/{count}: need 0 <= part < count",
+                path.display()
+            );
+        }
     }
     let Some((first_path, first)) = files.first() else {
         bail!("no shards to merge");
@@ -100,9 +116,9 @@ pub fn read_shards(paths: &[PathBuf]) -> Result<(CrowdSpec, String, u64, Vec<Cro
         check_same(path, f, first_path, first, &first_scenario)?;
     }
     let count = first.shard.count;
-    let mut have = vec![None; count];
+    let mut have: BTreeMap<usize, &Path> = BTreeMap::new();
     for (path, f) in &files {
-        if let Some(other) = have[f.shard.part].replace(path.clone()) {
+        if let Some(other) = have.insert(f.shard.part, path) {
             bail!(
                 "{} and {}: both are shard {}/{count}",
                 other.display(),
@@ -111,7 +127,9 @@ pub fn read_shards(paths: &[PathBuf]) -> Result<(CrowdSpec, String, u64, Vec<Cro
             );
         }
     }
-    if let Some(missing) = have.iter().position(Option::is_none) {
+    // Parts are distinct and below count: one is missing unless there are
+    // count of them.
+    if let Some(missing) = (0..count).find(|p| !have.contains_key(p)) {
         bail!("shard {missing}/{count} is missing");
     }
     let crowd_seed = derive_seed(seed, "crowd");

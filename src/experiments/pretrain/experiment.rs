@@ -148,6 +148,16 @@ fn pretrain_policy(spec: &PretrainSpec, cx: &Context<'_>) -> Result<PretrainRun>
     };
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    if !crate::learning::policy_file::is_finite(&trained.ddpg.actor) {
+        anyhow::bail!(
+            "pre-training diverged: the actor's weights are not finite after {} updates; \
+             lower field `pretrain.ddpg.actor-lr` (= {}) or `pretrain.ddpg.critic-lr` (= {}), \
+             or the rewards' scale",
+            trained.ddpg.updates,
+            spec.ddpg.actor_lr,
+            spec.ddpg.critic_lr
+        );
+    }
     write_outputs(out, &results, &trained.ddpg, spec.env.max_step)?;
     let policy_file = out.join("policy.safetensors");
     if spec.sessions > 0 {
