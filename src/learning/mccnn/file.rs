@@ -243,9 +243,12 @@ pub fn load_model(path: &Path) -> Result<Model, ModelFileError> {
 
 /// Loads a checkpoint saved by [`save_checkpoint`].
 pub fn load_checkpoint(path: &Path) -> Result<Checkpoint, ModelFileError> {
-    let data = read_bytes(path)?;
-    let shown = path.display().to_string();
-    let p = parse(&data, &shown, FileKind::Checkpoint)?;
+    parse_checkpoint(&read_bytes(path)?, &path.display().to_string())
+}
+
+/// Parses checkpoint bytes; `shown` names the source in errors.
+pub fn parse_checkpoint(data: &[u8], shown: &str) -> Result<Checkpoint, ModelFileError> {
+    let p = parse(data, shown, FileKind::Checkpoint)?;
     p.no_others(&["", "adam.m.", "adam.v.", "best."])?;
     Ok(Checkpoint {
         params: p.group("")?,
