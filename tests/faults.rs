@@ -409,6 +409,17 @@ fn inputs_too_large_to_hold_are_refused_before_they_are_read() {
         "{err}"
     );
     assert!(!dir.join("clips").exists());
+    // The same in a scenario's [media] section: `check` refuses it.
+    let media = std::fs::read_to_string(data_path("mood-media-small.toml"))
+        .expect("scenario")
+        .replace("clips = 40,", "clips = 1000000000000,");
+    std::fs::write(dir.join("media.toml"), media).expect("writes");
+    let r = affcore(&["check", "media.toml"], &dir);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("`media.synth.clips` = 1000000000000"),
+        "{err}"
+    );
     // The filters of the MCCNN's layers come as two numbers, 8,16.
     let train_with = |filters: &str| {
         let args = ["mccnn", "train", "--data", "none", "--out", "m.safetensors"];

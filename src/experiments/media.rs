@@ -108,6 +108,9 @@ impl MediaSpec {
                     s.seconds
                 )
             }
+            (_, Some(s)) => {
+                crate::io::media::check_synth_sizes("media.synth.clips", s.clips, s.actors)?
+            }
             _ => {}
         }
         if let Some(m) = &self.model
