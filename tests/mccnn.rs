@@ -423,6 +423,20 @@ fn the_mood_experiment_runs_on_media_perception() {
     };
     let media = json("media/mccnn.json");
     assert_eq!(media["clips"], serde_json::json!([24, 8, 8]));
+    // The files it names are where the run's outputs went, not where the
+    // run wrote them before moving them into place.
+    let model = std::path::PathBuf::from(media["model"].as_str().expect("model"));
+    assert!(
+        model.ends_with("one/media/mccnn.safetensors") && dir.join(&model).is_file(),
+        "{model:?}"
+    );
+    for f in ["media/mccnn.json", "summary.json", "report.md"] {
+        let text = std::fs::read_to_string(out.join(f)).expect("reads");
+        assert!(
+            !text.contains(affcore::io::output::STAGE_PREFIX),
+            "{f} names the stage"
+        );
+    }
     assert_eq!(media["epochs"][0], 4);
     assert!(!checkpoint_path(&out.join("media/mccnn.safetensors")).exists());
     assert!(

@@ -204,12 +204,15 @@ impl MediaPerception {
 
 /// Reads or generates the clips, trains or loads the MCCNN, and extracts
 /// every chunk's feature. Writes into `out` (`media/` of a run: the clips
-/// when generated, the model when trained, `mccnn.json`).
+/// when generated, the model when trained, `mccnn.json`); `shown` maps a
+/// path written in `out` to the one it will have once the run's outputs
+/// are in place (the results name those).
 pub fn prepare(
     spec: &MediaSpec,
     dir: &Path,
     out: &Path,
     progress: bool,
+    shown: &dyn Fn(&Path) -> PathBuf,
 ) -> Result<MediaPerception> {
     spec.validate(dir)?;
     let media = out;
@@ -286,8 +289,8 @@ pub fn prepare(
         scores(&data, &test, &p.affect)
     };
     let results = MediaResults {
-        data: data_dir.clone(),
-        model: model_path,
+        data: shown(&data_dir),
+        model: shown(&model_path),
         trained_here: train_seconds.is_some(),
         train_seconds,
         epochs,
@@ -388,8 +391,14 @@ impl crate::experiments::Experiment for Media {
     }
 
     fn run(spec: &MediaSpec, cx: &crate::experiments::Context<'_>) -> Result<MediaPerception> {
-        prepare(spec, &cx.loaded.dir, &cx.folder, cx.options.progress)
-            .with_context(|| format!("{}: section `media`", cx.loaded.source.display()))
+        prepare(
+            spec,
+            &cx.loaded.dir,
+            &cx.folder,
+            cx.options.progress,
+            &|p| cx.outputs.shown(p),
+        )
+        .with_context(|| format!("{}: section `media`", cx.loaded.source.display()))
     }
 
     fn summary(output: &MediaPerception) -> MediaResults {
