@@ -9,6 +9,13 @@ use std::time::{Duration, Instant};
 use crate::cli::{affcore, ok};
 use crate::common::{data_path, temp_dir};
 
+/// The error output of a command that must fail.
+fn refused(args: &[&str], dir: &Path) -> String {
+    let r = affcore(args, dir);
+    assert!(!r.status.success(), "{args:?} succeeded");
+    String::from_utf8_lossy(&r.stderr).into_owned()
+}
+
 /// Every file under `root` with its bytes, leaving out interrupted runs'
 /// stages.
 fn snapshot(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
@@ -314,7 +321,7 @@ fn writes_refuse_what_is_not_a_regular_file() {
     }
     assert!(std::fs::symlink_metadata(&socket).is_ok_and(|m| !m.is_file()));
     let small = data_path("study-small.toml");
-    let r = affcore(
+    let err = refused(
         &[
             "run",
             small.to_str().expect("utf-8"),
@@ -325,16 +332,14 @@ fn writes_refuse_what_is_not_a_regular_file() {
         ],
         &dir,
     );
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert!(!r.status.success() && err.contains("a socket"), "{err}");
+    assert!(err.contains("a socket"), "{err}");
     std::fs::write(dir.join("plain"), "x").expect("writes");
-    let r = affcore(
+    let err = refused(
         &["run", small.to_str().expect("utf-8"), "--out", "plain"],
         &dir,
     );
-    let err = String::from_utf8_lossy(&r.stderr);
     assert!(
-        !r.status.success() && err.contains("plain") && err.contains("is not a folder"),
+        err.contains("plain") && err.contains("is not a folder"),
         "{err}"
     );
     // Through a symbolic link the target is written and the link kept.
@@ -356,15 +361,13 @@ fn writes_refuse_what_is_not_a_regular_file() {
 fn recover_refuses_what_is_not_a_recording() {
     let dir = temp_dir("faults-recover");
     std::fs::write(dir.join("notes.mcap"), b"plain text").expect("writes");
-    let r = affcore(&["recover", "notes.mcap"], &dir);
-    let err = String::from_utf8_lossy(&r.stderr);
+    let err = refused(&["recover", "notes.mcap"], &dir);
     assert!(
-        !r.status.success() && err.contains("notes.mcap") && err.contains("not an MCAP"),
+        err.contains("notes.mcap") && err.contains("not an MCAP"),
         "{err}"
     );
-    let r = affcore(&["recover", "missing.mcap"], &dir);
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert!(!r.status.success() && err.contains("missing.mcap"), "{err}");
+    let err = refused(&["recover", "missing.mcap"], &dir);
+    assert!(err.contains("missing.mcap"), "{err}");
     assert_eq!(
         affcore::io::recover::default_output(Path::new("a/b.mcap.partial")),
         Path::new("a/b.mcap")
@@ -385,14 +388,13 @@ fn inputs_too_large_to_hold_are_refused_before_they_are_read() {
     }
     text.push_str("1]\n");
     std::fs::write(dir.join("big.toml"), text).expect("writes");
-    let r = affcore(&["check", "big.toml"], &dir);
-    let err = String::from_utf8_lossy(&r.stderr);
+    let err = refused(&["check", "big.toml"], &dir);
     assert!(
-        !r.status.success() && err.contains("big.toml") && err.contains("at most 1048576 bytes"),
+        err.contains("big.toml") && err.contains("at most 1048576 bytes"),
         "{err}"
     );
     // 10^12 generated clips.
-    let r = affcore(
+    let err = refused(
         &[
             "mccnn",
             "synth",
@@ -403,9 +405,8 @@ fn inputs_too_large_to_hold_are_refused_before_they_are_read() {
         ],
         &dir,
     );
-    let err = String::from_utf8_lossy(&r.stderr);
     assert!(
-        !r.status.success() && err.contains("`--clips` = 1000000000000") && err.contains("memory"),
+        err.contains("`--clips` = 1000000000000") && err.contains("memory"),
         "{err}"
     );
     assert!(!dir.join("clips").exists());
@@ -414,12 +415,8 @@ fn inputs_too_large_to_hold_are_refused_before_they_are_read() {
         .expect("scenario")
         .replace("clips = 40,", "clips = 1000000000000,");
     std::fs::write(dir.join("media.toml"), media).expect("writes");
-    let r = affcore(&["check", "media.toml"], &dir);
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert!(
-        !r.status.success() && err.contains("`media.synth.clips` = 1000000000000"),
-        "{err}"
-    );
+    let err = refused(&["check", "media.toml"], &dir);
+    assert!(err.contains("`media.synth.clips` = 1000000000000"), "{err}");
     // The filters of the MCCNN's layers come as two numbers, 8,16.
     let train_with = |filters: &str| {
         let args = ["mccnn", "train", "--data", "none", "--out", "m.safetensors"];
@@ -450,12 +447,9 @@ fn a_diverged_pretraining_names_the_settings_that_caused_it() {
         "[pretrain]\nddpg = { actor-lr = 1e30, critic-lr = 1e30 }",
     );
     std::fs::write(dir.join("d.toml"), text).expect("writes");
-    let r = affcore(&["run", "d.toml", "--out", "out"], &dir);
-    let err = String::from_utf8_lossy(&r.stderr);
+    let err = refused(&["run", "d.toml", "--out", "out"], &dir);
     assert!(
-        !r.status.success()
-            && err.contains("pre-training diverged")
-            && err.contains("`pretrain.ddpg.actor-lr`"),
+        err.contains("pre-training diverged") && err.contains("`pretrain.ddpg.actor-lr`"),
         "{err}"
     );
     assert!(!dir.join("out/pretrain").exists());
@@ -491,15 +485,12 @@ fn inputs_the_fuzzers_found_are_refused() {
     // A shard file whose part is not below its count.
     let path = data_path("fuzz/shard-part-past-count.json");
     let dir = temp_dir("faults-fuzz-found");
-    let r = affcore(
+    let err = refused(
         &["merge", "--out", "m", path.to_str().expect("utf-8")],
         &dir,
     );
-    let err = String::from_utf8_lossy(&r.stderr);
     assert!(
-        !r.status.success()
-            && err.contains("shard-part-past-count.json")
-            && err.contains("field `shard`"),
+        err.contains("shard-part-past-count.json") && err.contains("field `shard`"),
         "{err}"
     );
 }

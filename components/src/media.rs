@@ -75,6 +75,12 @@ fn gcd(a: u64, b: u64) -> u64 {
     if b == 0 { a } else { gcd(b, a % b) }
 }
 
+/// `len to / from` rounded to the nearest integer (halves up), exactly.
+fn output_len(len: usize, from: u64, to: u64) -> usize {
+    let num = u128::from(len as u64) * u128::from(to) * 2 + u128::from(from);
+    (num / (2 * u128::from(from))) as usize
+}
+
 /// The most kernel values a polyphase table may hold (16 MiB of `f32`);
 /// rate pairs whose table would be larger (coprime rates far above the
 /// target, which no audio file has) are evaluated directly.
@@ -142,8 +148,7 @@ impl Resampler {
     /// The number of output samples for `len` input samples: `len to / from`
     /// rounded to the nearest integer (halves up).
     pub fn output_len(&self, len: usize) -> usize {
-        let num = u128::from(len as u64) * u128::from(self.up) * 2 + u128::from(self.down);
-        (num / (2 * u128::from(self.down))) as usize
+        output_len(len, self.down, self.up)
     }
 
     /// `x` resampled.
@@ -217,10 +222,7 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
 /// directly, as [`resample_direct`] (equal within 2e-6).
 pub fn resample(x: &[f32], from: u32, to: u32) -> Vec<f32> {
     let (f, t) = (u64::from(from.max(1)), u64::from(to.max(1)));
-    let up = t / gcd(f, t);
-    let out_len =
-        (u128::from(x.len() as u64) * u128::from(t) * 2 + u128::from(f)) / (2 * u128::from(f));
-    if out_len < u128::from(up) {
+    if (output_len(x.len(), f, t) as u64) < t / gcd(f, t) {
         return resample_direct(x, from, to);
     }
     Resampler::new(from, to).process(x)
@@ -237,8 +239,7 @@ pub fn resample_direct(x: &[f32], from: u32, to: u32) -> Vec<f32> {
     let (f, t) = (u64::from(from.max(1)), u64::from(to.max(1)));
     let cutoff = (t as f64 / f as f64).min(1.0);
     let half = TAPS as f64 / cutoff;
-    let out_len = ((u128::from(x.len() as u64) * u128::from(t) * 2 + u128::from(f))
-        / (2 * u128::from(f))) as usize;
+    let out_len = output_len(x.len(), f, t);
     let mut out = Vec::with_capacity(out_len);
     for n in 0..out_len {
         // The exact position n from / to, as integer part and fraction.

@@ -108,9 +108,11 @@ impl MediaSpec {
                     s.seconds
                 )
             }
-            (_, Some(s)) => {
-                crate::io::media::check_synth_sizes("media.synth.clips", s.clips, s.actors)?
-            }
+            (_, Some(s)) => crate::io::media::check_synth_sizes(
+                ["media.synth.clips", "media.synth.actors"],
+                s.clips,
+                s.actors,
+            )?,
             _ => {}
         }
         if let Some(m) = &self.model

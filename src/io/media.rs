@@ -110,18 +110,21 @@ fn frame_limits() -> image::Limits {
 
 /// Refuses `clips` generated clips of `actors` actors that the machine
 /// cannot hold: their labels and actors are held at once (the clips go to
-/// disk one by one); `field` names the clips' setting in the message.
-pub fn check_synth_sizes(field: &str, clips: usize, actors: u64) -> Result<()> {
+/// disk one by one); the fields name the two settings in the message.
+pub fn check_synth_sizes(
+    [clips_field, actors_field]: [&str; 2],
+    clips: usize,
+    actors: u64,
+) -> Result<()> {
     use affcore_components::media_synth::{Actor, ClipLabel};
     crate::engine::resources::check_memory(
-        field,
+        clips_field,
         clips as u128,
         clips as u128,
         std::mem::size_of::<ClipLabel>() as u128,
     )?;
-    let actors_field = field.replace("clips", "actors");
     crate::engine::resources::check_memory(
-        &actors_field,
+        actors_field,
         u128::from(actors),
         u128::from(actors),
         std::mem::size_of::<Actor>() as u128,
@@ -216,7 +219,7 @@ pub fn write_synthetic(
             "--clips ({clips}) and --actors ({actors}) must be at least 1 and --seconds ({seconds}) 0.5 to 600"
         );
     }
-    check_synth_sizes("--clips", clips, actors)?;
+    check_synth_sizes(["--clips", "--actors"], clips, actors)?;
     let labels = clip_labels(seed, clips, actors);
     let cast: Vec<Actor> = (0..actors).map(|a| Actor::new(seed, a)).collect();
     labels.par_iter().try_for_each(|l| -> Result<()> {

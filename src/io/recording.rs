@@ -167,6 +167,15 @@ pub struct RecordingSummary {
     pub channels: usize,
 }
 
+/// Flushes a finished MCAP writer's file and syncs it to disk.
+pub fn sync_finished(writer: mcap::Writer<BufWriter<File>>) -> std::io::Result<()> {
+    writer
+        .into_inner()
+        .into_inner()
+        .map_err(|e| e.into_error())
+        .and_then(|f| f.sync_all())
+}
+
 /// Where a recording meant for `path` is written until it is complete.
 pub fn partial_path(path: &Path) -> PathBuf {
     let mut name = path.file_name().unwrap_or_default().to_owned();
@@ -489,11 +498,7 @@ impl Recorder {
     ) -> Result<RecordingSummary> {
         self.writer.finish().map_err(|e| self.err(e))?;
         let partial = partial_path(&self.path);
-        self.writer
-            .into_inner()
-            .into_inner()
-            .map_err(|e| e.into_error())
-            .and_then(|f| f.sync_all())
+        sync_finished(self.writer)
             .and_then(|()| std::fs::rename(&partial, &self.path))
             .with_context(|| format!("{}: cannot write", self.path.display()))?;
         let file = match self.path.strip_prefix(out_dir) {

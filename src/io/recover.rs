@@ -76,10 +76,9 @@ pub fn recover(input: &Path, output: &Path, replace: bool) -> Result<Recovered> 
     let tmp = fresh_beside(output);
     let result = copy_records(&bytes, &tmp, output);
     match result {
-        Ok(mut recovered) => {
+        Ok(recovered) => {
             std::fs::rename(&tmp, output)
                 .with_context(|| format!("{}: cannot write", output.display()))?;
-            recovered.file = output.to_owned();
             Ok(recovered)
         }
         Err(e) => {
@@ -156,10 +155,7 @@ fn copy_records(bytes: &[u8], tmp: &Path, output: &Path) -> Result<Recovered> {
         bail!("no MCAP header record: nothing to recover");
     };
     w.finish().map_err(err)?;
-    w.into_inner()
-        .into_inner()
-        .map_err(|e| e.into_error())
-        .and_then(|f| f.sync_all())
+    crate::io::recording::sync_finished(w)
         .with_context(|| format!("{}: cannot write", tmp.display()))?;
     Ok(Recovered {
         file: output.to_owned(),

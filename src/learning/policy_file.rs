@@ -43,7 +43,7 @@ struct PolicyHeader {
 
 const LAYERS: [(&str, [usize; 2]); 2] = [("hidden", [STATE, HIDDEN]), ("output", [HIDDEN, 1])];
 
-fn values(t: &Tensor<2>) -> Vec<f32> {
+fn values<const D: usize>(t: &Tensor<D>) -> Vec<f32> {
     t.clone()
         .into_data()
         .try_to_vec::<f32>()
@@ -55,14 +55,10 @@ fn values(t: &Tensor<2>) -> Vec<f32> {
 pub fn is_finite(actor: &Actor) -> bool {
     [&actor.hidden, &actor.output].into_iter().all(|layer| {
         values(&layer.weight.val()).iter().all(|v| v.is_finite())
-            && layer.bias.as_ref().is_none_or(|b| {
-                b.val()
-                    .into_data()
-                    .try_to_vec::<f32>()
-                    .unwrap_or_default()
-                    .iter()
-                    .all(|v| v.is_finite())
-            })
+            && layer
+                .bias
+                .as_ref()
+                .is_none_or(|b| values(&b.val()).iter().all(|v| v.is_finite()))
     })
 }
 
@@ -79,12 +75,7 @@ pub fn save(actor: &Actor, max_step: f64, path: &Path) -> Result<(), PolicyFileE
         ));
         if let Some(b) = &layer.bias {
             let b = b.val();
-            let v = b
-                .clone()
-                .into_data()
-                .try_to_vec::<f32>()
-                .unwrap_or_default();
-            tensors.push((format!("actor.{name}.bias"), b.dims().to_vec(), v));
+            tensors.push((format!("actor.{name}.bias"), b.dims().to_vec(), values(&b)));
         }
     }
     let header = serde_json::to_string(&PolicyHeader {

@@ -111,9 +111,12 @@ pub fn merge_shards(
         bail!("no shards to merge");
     };
     let (crowd, scenario, seed) = (first.crowd.clone(), first.scenario.clone(), first.seed);
-    let first_scenario = scenario_table(first_path, first)?;
-    for (path, f) in &files {
-        check_same(path, f, first_path, first, &first_scenario)?;
+    let tables: Vec<toml::Table> = files
+        .iter()
+        .map(|(path, f)| scenario_table(path, f))
+        .collect::<Result<_>>()?;
+    for ((path, f), table) in files.iter().zip(&tables) {
+        check_same(path, f, table, first_path, first, &tables[0])?;
     }
     let count = first.shard.count;
     let mut have: BTreeMap<usize, &Path> = BTreeMap::new();
@@ -154,18 +157,16 @@ fn scenario_table(path: &Path, f: &ShardFile) -> Result<toml::Table> {
     f.crowd
         .validate()
         .with_context(|| format!("{}: field `crowd`", path.display()))?;
-    let table: toml::Table = toml::from_str(&f.scenario_text).with_context(|| {
+    let not_a_scenario = || {
         format!(
             "{}: field `scenario_text`: not a scenario file",
             path.display()
         )
-    })?;
-    let parsed: Scenario = toml::from_str(&f.scenario_text).with_context(|| {
-        format!(
-            "{}: field `scenario_text`: not a scenario file",
-            path.display()
-        )
-    })?;
+    };
+    let table: toml::Table = toml::from_str(&f.scenario_text).with_context(not_a_scenario)?;
+    let parsed: Scenario = toml::Value::Table(table.clone())
+        .try_into()
+        .with_context(not_a_scenario)?;
     let same_crowd = match &parsed.crowd {
         Some(c) => serde_json::to_value(c)? == serde_json::to_value(&f.crowd)?,
         None => false,
@@ -183,6 +184,7 @@ fn scenario_table(path: &Path, f: &ShardFile) -> Result<toml::Table> {
 fn check_same(
     path: &Path,
     f: &ShardFile,
+    table: &toml::Table,
     first_path: &Path,
     first: &ShardFile,
     first_scenario: &toml::Table,
@@ -214,8 +216,7 @@ fn check_same(
             bail!("{}: field `{field}` = {a:?}, against {b:?}", against());
         }
     }
-    let table = scenario_table(path, f)?;
-    if &table != first_scenario {
+    if table != first_scenario {
         let mut keys: Vec<&String> = table.keys().chain(first_scenario.keys()).collect();
         keys.sort();
         keys.dedup();
@@ -357,19 +358,21 @@ fn check_record(spec: &CrowdSpec, crowd_seed: u64, r: &CrowdRecord) -> Result<()
             }
         }
     }
-    let outcome = if r.fault.is_some() { r.outcome } else { ended };
-    if r.fault.is_none() && r.outcome != outcome {
-        bail!(
-            "field `outcome` = {:?}: the participant's answers to its offers give {:?}",
-            r.outcome,
-            outcome
-        );
-    }
-    if r.fault.is_none() && r.rejections != rejections {
-        bail!(
-            "field `rejections` = {}: the participant rejects {rejections} of its offers",
-            r.rejections
-        );
+    // A skipped session stopped anywhere: its outcome and rejections are
+    // not the replay's to judge.
+    if r.fault.is_none() {
+        if r.outcome != ended {
+            bail!(
+                "field `outcome` = {:?}: the participant's answers to its offers give {ended:?}",
+                r.outcome
+            );
+        }
+        if r.rejections != rejections {
+            bail!(
+                "field `rejections` = {}: the participant rejects {rejections} of its offers",
+                r.rejections
+            );
+        }
     }
     Ok(())
 }
