@@ -170,10 +170,7 @@ fn run_staged(
         experiments: play.summaries,
         sensitivity: sensitivity.map(|rows| Sensitivity { rows }),
     };
-    let json = serde_json::to_vec_pretty(&summary)?;
-    let summary_path = out.join("summary.json");
-    write_atomic(&summary_path, &json)
-        .with_context(|| format!("{}: cannot write", summary_path.display()))?;
+    crate::io::output::write_json(&out.join("summary.json"), &summary)?;
     let mut sections = before;
     sections.push(networks_section(&summary.networks));
     sections.extend(play.reports);
@@ -278,8 +275,7 @@ fn sensitivity(variants: &[Variant], main: &Play<'_>) -> Result<Vec<Findings>> {
         rows.push(play.findings);
     }
     let path = main.out.join("sensitivity.json");
-    write_atomic(&path, &serde_json::to_vec_pretty(&rows)?)
-        .with_context(|| format!("{}: cannot write", path.display()))?;
+    crate::io::output::write_json(&path, &rows)?;
     crate::experiments::sensitivity::figure(&main.out.join("sensitivity.png"), &rows)?;
     Ok(rows)
 }

@@ -24,7 +24,6 @@ use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
 use crate::backends::bmu::{BackendChoice, CpuSearch, GpuAvailability, open_gpu};
-use crate::io::output::write_atomic;
 
 /// The `[large-gwr]` section of a scenario.
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -437,8 +436,7 @@ pub fn run_large_gwr(
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     let path = out.join("results.json");
-    write_atomic(&path, &serde_json::to_vec_pretty(&results)?)
-        .with_context(|| format!("{}: cannot write", path.display()))?;
+    crate::io::output::write_json(&path, &results)?;
     Ok(results)
 }
 

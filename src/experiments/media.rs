@@ -218,43 +218,9 @@ pub fn prepare(
 ) -> Result<MediaPerception> {
     spec.validate(dir)?;
     let media = out;
-    let data_dir = match (&spec.data, &spec.synth) {
-        (Some(d), _) => dir.join(d),
-        (None, Some(s)) => {
-            let clips = media.join("clips");
-            crate::io::media::write_synthetic(&clips, s.clips, s.seed, s.actors, s.seconds)?;
-            clips
-        }
-        (None, None) => bail!("field `media`: no clips"),
-    };
-    let data = Dataset::load(&data_dir)?;
-    if let Some(s) = &spec.synth
-        && !s.keep
-    {
-        let files = data_dir.join("clips");
-        std::fs::remove_dir_all(&files)
-            .with_context(|| format!("{}: cannot remove", files.display()))?;
-    }
+    let (data_dir, data) = clip_data(spec, dir, media)?;
     let device = spec.backend.device()?;
-    let (model, model_path, train_seconds) = match &spec.model {
-        Some(m) => {
-            let path = dir.join(m);
-            (load_model(&path)?, path, None)
-        }
-        None => {
-            let path = media.join("mccnn.safetensors");
-            let bar = crate::engine::progress::bar(progress, "MCCNN batches");
-            let t = train_on(&data, &spec.train, &path, false, &device, |p| match p {
-                TrainProgress::Start(n) => bar.set_length(n),
-                TrainProgress::Batch => bar.inc(1),
-                TrainProgress::Epoch(_) => {}
-            })
-            .context("training the MCCNN")?;
-            bar.finish_and_clear();
-            let _ = std::fs::remove_file(crate::learning::mccnn::train::checkpoint_path(&path));
-            (t.model, path, Some(t.seconds))
-        }
-    };
+    let (model, model_path, train_seconds) = mccnn_for(spec, dir, media, &data, progress, &device)?;
     let training = &model.header.training;
     let parts = crate::learning::mccnn::train::config_split(&data, &training.config);
     let mut which = vec![DataSplit::Train; data.clips.len()];
@@ -307,8 +273,7 @@ pub fn prepare(
     std::fs::create_dir_all(media)
         .with_context(|| format!("{}: cannot create", media.display()))?;
     let path = media.join("mccnn.json");
-    crate::io::output::write_atomic(&path, &serde_json::to_vec_pretty(&results)?)
-        .with_context(|| format!("{}: cannot write", path.display()))?;
+    crate::io::output::write_json(&path, &results)?;
     let clips = data
         .clips
         .iter()
@@ -326,6 +291,57 @@ pub fn prepare(
         readout: net.readout(),
         results,
     })
+}
+
+/// The clips' folder and the clips: the scenario's, or generated into
+/// `media/clips` (whose audio and frames go once read, unless kept).
+fn clip_data(spec: &MediaSpec, dir: &Path, media: &Path) -> Result<(PathBuf, Dataset)> {
+    let data_dir = match (&spec.data, &spec.synth) {
+        (Some(d), _) => dir.join(d),
+        (None, Some(s)) => {
+            let clips = media.join("clips");
+            crate::io::media::write_synthetic(&clips, s.clips, s.seed, s.actors, s.seconds)?;
+            clips
+        }
+        (None, None) => bail!("field `media`: no clips"),
+    };
+    let data = Dataset::load(&data_dir)?;
+    if let Some(s) = &spec.synth
+        && !s.keep
+    {
+        let files = data_dir.join("clips");
+        std::fs::remove_dir_all(&files)
+            .with_context(|| format!("{}: cannot remove", files.display()))?;
+    }
+    Ok((data_dir, data))
+}
+
+/// The MCCNN: the scenario's trained model, or one trained here on `data`
+/// into `media/mccnn.safetensors`; with its file and the training's
+/// seconds (none when loaded).
+fn mccnn_for(
+    spec: &MediaSpec,
+    dir: &Path,
+    media: &Path,
+    data: &Dataset,
+    progress: bool,
+    device: &burn::prelude::Device,
+) -> Result<(crate::learning::mccnn::file::Model, PathBuf, Option<f64>)> {
+    if let Some(m) = &spec.model {
+        let path = dir.join(m);
+        return Ok((load_model(&path)?, path, None));
+    }
+    let path = media.join("mccnn.safetensors");
+    let bar = crate::engine::progress::bar(progress, "MCCNN batches");
+    let t = train_on(data, &spec.train, &path, false, device, |p| match p {
+        TrainProgress::Start(n) => bar.set_length(n),
+        TrainProgress::Batch => bar.inc(1),
+        TrainProgress::Epoch(_) => {}
+    })
+    .context("training the MCCNN")?;
+    bar.finish_and_clear();
+    let _ = std::fs::remove_file(crate::learning::mccnn::train::checkpoint_path(&path));
+    Ok((t.model, path, Some(t.seconds)))
 }
 
 /// The report's section on the MCCNN.

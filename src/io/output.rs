@@ -96,6 +96,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     result
 }
 
+/// Writes `value` as pretty-printed JSON to `path` with [`write_atomic`];
+/// the error names the file.
+pub fn write_json<T: serde::Serialize + ?Sized>(path: &Path, value: &T) -> Result<()> {
+    write_atomic(path, &serde_json::to_vec_pretty(value)?)
+        .with_context(|| format!("{}: cannot write", path.display()))
+}
+
 /// A run's output folder while the run writes into a fresh folder inside
 /// it (see the module's documentation).
 #[derive(Debug)]
@@ -179,9 +186,7 @@ impl Staging {
         let manifest = self.out.join(MANIFEST);
         let earlier = read_manifest(&manifest);
         let now: BTreeSet<String> = files.iter().map(|p| p.display().to_string()).collect();
-        let json = serde_json::to_vec_pretty(&now)?;
-        write_atomic(&manifest, &json)
-            .with_context(|| format!("{}: cannot write", manifest.display()))?;
+        write_json(&manifest, &now)?;
         for stale in earlier.difference(&now) {
             let path = self.out.join(stale);
             // Only files the earlier run listed, and only regular files.

@@ -370,6 +370,12 @@ impl Recorder {
     /// a chunk at `t_ns`: perception, memory, cores and mood; and every
     /// offer made or answered since the last call.
     pub fn record_tick<F: Real>(&mut self, world: &mut World, t_ns: u64) -> Result<()> {
+        self.record_sessions::<F>(world, t_ns)?;
+        self.record_offers(world, t_ns)
+    }
+
+    /// Perception, memory, cores and mood of every live named session.
+    fn record_sessions<F: Real>(&mut self, world: &mut World, t_ns: u64) -> Result<()> {
         let mut sessions = world.query::<(Entity, &Session, &SessionName, &InteractionClock)>();
         let live: Vec<(Entity, Session, String, usize)> = sessions
             .iter(world)
@@ -435,6 +441,12 @@ impl Recorder {
                 self.json(&format!("/session/{name}/{kind}"), schema, t_ns, &value)?;
             }
         }
+        Ok(())
+    }
+
+    /// Every offer made or answered since the last call (and a log line for
+    /// each accepted one).
+    fn record_offers(&mut self, world: &mut World, t_ns: u64) -> Result<()> {
         let names: HashMap<Entity, String> = world
             .query::<(Entity, &SessionName)>()
             .iter(world)

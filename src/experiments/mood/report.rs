@@ -229,8 +229,7 @@ pub fn write_outputs<F: Real>(
 ) -> Result<()> {
     let samples = run.samples(spec.sampling);
     let path = out.join("results.json");
-    write_atomic(&path, &serde_json::to_vec_pretty(results)?)
-        .with_context(|| format!("{}: cannot write", path.display()))?;
+    crate::io::output::write_json(&path, results)?;
     write_samples(out, run, &samples)?;
     let labels: Vec<String> = run.conditions.iter().map(short).collect();
     write_box_plots(out, run, &samples, &labels)?;

@@ -189,8 +189,7 @@ fn pretrain_policy(spec: &PretrainSpec, cx: &Context<'_>) -> Result<PretrainRun>
         )?);
         // The results now include the sessions.
         let path = out.join("results.json");
-        crate::io::output::write_atomic(&path, &serde_json::to_vec_pretty(&results)?)
-            .with_context(|| format!("{}: cannot write", path.display()))?;
+        crate::io::output::write_json(&path, &results)?;
     }
     Ok(PretrainRun {
         results,

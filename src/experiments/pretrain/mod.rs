@@ -813,13 +813,10 @@ pub fn write_outputs(
     ddpg: &Ddpg,
     max_step: f64,
 ) -> Result<()> {
-    use crate::io::output::write_atomic;
     use crate::io::plots::{Line, figure, line_chart};
-    use anyhow::Context as _;
     crate::learning::policy_file::save(&ddpg.actor, max_step, &out.join("policy.safetensors"))?;
     let path = out.join("results.json");
-    write_atomic(&path, &serde_json::to_vec_pretty(r)?)
-        .with_context(|| format!("{}: cannot write", path.display()))?;
+    crate::io::output::write_json(&path, r)?;
     let width = smoothing(r.curve.len());
     figure(&out.join("learning.png"), (1200, 520), |root| {
         let areas = root.split_evenly((1, 2));

@@ -12,8 +12,7 @@ pub fn write_outputs(out: &Path, results: &StudyResults) -> Result<()> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     let path = out.join("results.json");
-    write_atomic(&path, &serde_json::to_vec_pretty(results)?)
-        .with_context(|| format!("{}: cannot write", path.display()))?;
+    crate::io::output::write_json(&path, results)?;
     let mut csv = String::from(
         "participant,group,condition,order,outcome,rejections,first_offer,final_offer,offers\n",
     );
