@@ -202,7 +202,7 @@ fn train_step_ecs(bencher: Bencher, shape: &str) {
     bencher.bench_local(|| {
         i = (i + 1) % qs.len();
         if let Some(mut queue) = world.get_mut::<SampleQueue<f32>>(entity) {
-            queue.0.push_back(qs[i].clone());
+            queue.push(&qs[i]);
         }
         schedule.run(&mut world);
     });
@@ -285,7 +285,7 @@ fn crowd_tick(bencher: Bencher) {
         i = (i + 1) % qs.len();
         for &e in &entities {
             if let Some(mut queue) = world.get_mut::<SampleQueue<f32>>(e) {
-                queue.0.push_back(qs[i].clone());
+                queue.push(&qs[i]);
             }
         }
         schedule.run(&mut world);

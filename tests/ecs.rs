@@ -118,14 +118,12 @@ fn feed_and_drain(
         world
             .get_mut::<SampleQueue<f64>>(net)
             .expect("queue")
-            .0
-            .push_back(x.to_vec());
+            .push(x);
         schedule.run(world);
         assert!(
             world
                 .get::<SampleQueue<f64>>(net)
                 .expect("queue")
-                .0
                 .is_empty()
         );
         assert_entities_match(world, net);
@@ -192,8 +190,7 @@ fn a_bad_sample_is_a_fault_and_changes_nothing() {
         world
             .get_mut::<SampleQueue<f64>>(net)
             .expect("queue")
-            .0
-            .push_back(x);
+            .push(&x);
     }
     schedule.run(&mut world);
     let before = world
@@ -202,8 +199,8 @@ fn a_bad_sample_is_a_fault_and_changes_nothing() {
     assert!(before.is_some());
     for (bad, want_dim) in [(vec![1.0], true), (vec![f64::NAN, 0.0], false)] {
         let mut queue = world.get_mut::<SampleQueue<f64>>(net).expect("queue");
-        queue.0.push_back(bad);
-        queue.0.push_back(vec![0.7, 0.8]);
+        queue.push(&bad);
+        queue.push(&[0.7, 0.8]);
         schedule.run(&mut world);
         let faults: Vec<Fault> = world.resource_mut::<Messages<Fault>>().drain().collect();
         assert_eq!(faults.len(), 1, "one fault: {faults:?}");
@@ -232,7 +229,6 @@ fn a_bad_sample_is_a_fault_and_changes_nothing() {
             world
                 .get::<SampleQueue<f64>>(net)
                 .expect("queue")
-                .0
                 .is_empty()
         );
     }
@@ -267,7 +263,7 @@ fn many_online_networks_learn_in_parallel_as_each_alone() {
             let mut queue = world.get_mut::<SampleQueue<f64>>(net).expect("queue");
             for k in 0..10 {
                 let row = (i * 7 + tick * 10 + k) % samples.len();
-                queue.0.push_back(samples.get(row).to_vec());
+                queue.push(samples.get(row));
             }
         }
         schedule.run(&mut world);
@@ -298,11 +294,10 @@ fn neuron_entities_can_be_left_out() {
     let mut schedule = online_schedule();
     let net = spawn_online(&mut world, paper_blobs_params(), 2);
     let samples = data("gwr-blobs.csv");
-    world
-        .get_mut::<SampleQueue<f64>>(net)
-        .expect("queue")
-        .0
-        .extend(samples.iter().take(200).map(<[f64]>::to_vec));
+    let mut queue = world.get_mut::<SampleQueue<f64>>(net).expect("queue");
+    for x in samples.iter().take(200) {
+        queue.push(x);
+    }
     schedule.run(&mut world);
     let len = world
         .get::<GwrNetwork<f64>>(net)

@@ -3,6 +3,7 @@
 use std::collections::BTreeSet;
 
 use affcore_components::Real;
+use affcore_components::gwr::kernel::collapse;
 use affcore_components::gwr::{
     BmuOrder, ContextRule, Distance, EdgeAging, GwrOptions, GwrParams, IsolatedRemoval, Network,
     Pruning,
@@ -115,6 +116,24 @@ fn assert_invariants<F: Real>(net: &Network<F>, params: &GwrParams) -> Result<()
         }
     }
     prop_assert_eq!(links, 2 * edges.len(), "every edge is seen from both ends");
+    // The collapsed rows follow the weights exactly: after every insertion,
+    // adaptation and removal they are what the rows give.
+    let searches_collapsed =
+        params.contexts > 0 && params.options.distance == Distance::WeightedSumNorm;
+    if searches_collapsed {
+        let (dim, alphas) = (net.dim(), net.alphas());
+        let mut r = vec![F::ZERO; dim];
+        prop_assert_eq!(net.collapsed().len(), n * dim);
+        for i in 0..n as u32 {
+            collapse(net.neuron_rows(i), alphas, dim, &mut r);
+            prop_assert!(
+                net.collapsed()[i as usize * dim..][..dim] == r[..],
+                "neuron {i}'s collapsed rows are stale"
+            );
+        }
+    } else {
+        prop_assert!(net.collapsed().is_empty());
+    }
     Ok(())
 }
 
@@ -157,6 +176,37 @@ proptest! {
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// A Gamma-GWR under the reference distance searches on its collapsed
+    /// rows: the same distances as the K + 1 rows give, to rounding, and the
+    /// same winners wherever the two are not within rounding of a tie.
+    #[test]
+    fn collapsed_search_matches_the_rows(
+        (neurons, dim, contexts) in (2usize..40, 1usize..70, 1usize..11),
+        seed in 0u64..1000,
+    ) {
+        use affcore_components::gwr::kernel::winners;
+        use affcore_components::synth::gaussian_blobs;
+        let params = GwrParams { contexts, ..GwrParams::reference() };
+        let rows = contexts + 1;
+        let weights: Vec<f64> = gaussian_blobs(3, neurons * rows, dim, 0.3, seed);
+        let previous: Vec<f64> = gaussian_blobs(1, rows, dim, 0.3, seed + 1);
+        let x: Vec<f64> = gaussian_blobs(1, 1, dim, 0.3, seed + 2);
+        let net = Network::from_parts(
+            params, dim, 0, weights, vec![1.0; neurons], Vec::new(), &[(0, 1, 0)], previous,
+        ).expect("valid parts");
+        let mut g = Vec::new();
+        net.global_context(&x, &mut g);
+        prop_assert_eq!(g.len(), (rows + 1) * dim);
+        let collapsed = net.find_winners(&g);
+        let full = winners(net.weights(), dim, &g[..rows * dim], net.alphas(), params.options.distance);
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1e-3);
+        prop_assert!(close(collapsed.d_b, full.d_b), "{} vs {}", collapsed.d_b, full.d_b);
+        prop_assert!(close(collapsed.d_s, full.d_s), "{} vs {}", collapsed.d_s, full.d_s);
+        if !close(full.d_b, full.d_s) {
+            prop_assert_eq!(collapsed.b, full.b);
+        }
+    }
 
     /// The run-time-dispatched search (AVX2 + FMA where present) and the
     /// baseline build find the same units with bit-identical distances.

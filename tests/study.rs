@@ -498,8 +498,7 @@ fn a_nan_in_a_study_session_stops_the_run_naming_session_network_and_chunk() {
     world
         .get_mut::<SampleQueue<f32>>(memory)
         .expect("queue")
-        .0
-        .push_back(vec![f32::NAN; 200]);
+        .push(&[f32::NAN; 200]);
     let e = format!("{:#}", run_chunk(&mut world).expect_err("chunk 2 stops"));
     assert!(
         e.starts_with("chunk 2, session p00-baseline, the affective memory (network"),

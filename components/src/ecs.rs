@@ -9,7 +9,6 @@
 //! transient state lives in [`GwrStep`], one per network, so that the phases
 //! can run as separate systems.
 
-use std::collections::VecDeque;
 use std::sync::Arc;
 
 use bevy_ecs::prelude::*;
@@ -141,38 +140,38 @@ impl<F: Real> GwrNetwork<F> {
     /// sample the network refuses, stops with the sample's index in the
     /// queue and the reason, and drops the rest of the queue (the map keeps
     /// every step before it).
-    pub fn learn_queue(
-        &mut self,
-        queue: &mut VecDeque<Vec<F>>,
-    ) -> Result<usize, (usize, GwrError)> {
+    pub fn learn_queue(&mut self, queue: &mut SampleQueue<F>) -> Result<usize, (usize, GwrError)> {
         let mut steps = 0;
-        for (index, x) in queue.drain(..).enumerate() {
-            steps += self.learn(x).map_err(|e| (index, e))?;
-        }
+        let learned = (0..queue.len()).try_for_each(|index| {
+            steps += self.learn(queue.get(index)).map_err(|e| (index, e))?;
+            Ok(())
+        });
+        queue.clear();
+        learned?;
         Ok(steps)
     }
 
     /// Learns one sample; returns the steps taken: none for an unseeded
     /// network's first sample (kept as a seed), two for its second (the
     /// network is seeded with both and steps on each in turn), one after.
-    fn learn(&mut self, x: Vec<F>) -> Result<usize, GwrError> {
+    fn learn(&mut self, x: &[F]) -> Result<usize, GwrError> {
         if self.network.is_some() {
-            self.step(&x)?;
+            self.step(x)?;
             return Ok(1);
         }
         match self.seed.take() {
             None => {
-                crate::gwr::network::check_sample(&x, self.dim)?;
-                self.seed = Some(x);
+                crate::gwr::network::check_sample(x, self.dim)?;
+                self.seed = Some(x.to_vec());
                 Ok(0)
             }
             Some(first) => {
-                let net = Network::from_seeds(self.params, self.label_dim, &first, &x)?;
+                let net = Network::from_seeds(self.params, self.label_dim, &first, x)?;
                 self.entities = vec![Entity::PLACEHOLDER; 2];
                 self.needs_spawn = true;
                 self.network = Some(net);
                 self.step(&first)?;
-                self.step(&x)?;
+                self.step(x)?;
                 Ok(2)
             }
         }
@@ -216,13 +215,49 @@ impl<F: Real> GwrNetwork<F> {
     }
 }
 
-/// Samples waiting to be learned online, one per step, oldest first.
+/// Samples waiting to be learned online, one per step, oldest first. Their
+/// values lie back to back in one buffer that the queue keeps between
+/// chunks, so queuing a sample allocates nothing once the buffer has grown
+/// (a mood queues about 70 samples a chunk).
 #[derive(Component, Debug)]
-pub struct SampleQueue<F>(pub VecDeque<Vec<F>>);
+pub struct SampleQueue<F> {
+    values: Vec<F>,
+    ends: Vec<usize>,
+}
 
 impl<F> Default for SampleQueue<F> {
     fn default() -> Self {
-        SampleQueue(VecDeque::new())
+        SampleQueue {
+            values: Vec::new(),
+            ends: Vec::new(),
+        }
+    }
+}
+
+impl<F: Copy> SampleQueue<F> {
+    /// Queues a copy of `x` (of any length: the network checks it when it
+    /// learns it).
+    pub fn push(&mut self, x: &[F]) {
+        self.values.extend_from_slice(x);
+        self.ends.push(self.values.len());
+    }
+    /// Number of samples waiting.
+    pub fn len(&self) -> usize {
+        self.ends.len()
+    }
+    /// Whether no sample is waiting.
+    pub fn is_empty(&self) -> bool {
+        self.ends.is_empty()
+    }
+    /// The `i`-th waiting sample, oldest first.
+    pub fn get(&self, i: usize) -> &[F] {
+        let start = if i == 0 { 0 } else { self.ends[i - 1] };
+        &self.values[start..self.ends[i]]
+    }
+    /// Drops every waiting sample (the buffer stays).
+    pub fn clear(&mut self) {
+        self.values.clear();
+        self.ends.clear();
     }
 }
 

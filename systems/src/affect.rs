@@ -60,7 +60,7 @@ pub fn feed_affective_memories<F: Real>(
     for_each_network!(memories, |(of, mut queue)| {
         if let Ok(perception) = users.get(of.0) {
             for prototype in perception.percept.prototypes.chunks_exact(dim) {
-                queue.0.push_back(prototype.to_vec());
+                queue.push(prototype);
             }
         }
     });
@@ -129,9 +129,7 @@ pub fn feed_moods<F: Real>(
         let Ok(fusion) = robots.get(of.0) else { return };
         for _ in 0..fusion.epochs {
             for av in fusion.inputs.ordered(fusion.order) {
-                queue
-                    .0
-                    .push_back(vec![F::from_f64(av[0]), F::from_f64(av[1])]);
+                queue.push(&[F::from_f64(av[0]), F::from_f64(av[1])]);
             }
         }
     });

@@ -76,10 +76,10 @@ pub fn learn_sample_queues<F: Real>(
 ) {
     let sink = FaultSink::default();
     for_each_network!(networks, |(entity, mut network, mut queue)| {
-        if queue.0.is_empty() {
+        if queue.is_empty() {
             return;
         }
-        if let Err((sample, error)) = network.learn_queue(&mut queue.0) {
+        if let Err((sample, error)) = network.learn_queue(&mut queue) {
             sink.push(
                 FaultSite::Network(entity),
                 FaultError::Sample { sample, error },

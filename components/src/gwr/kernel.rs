@@ -72,6 +72,16 @@ const GROUPS: usize = LANES / TAIL_LANES;
 #[inline(always)]
 pub fn squared_euclidean<F: Real>(a: &[F], b: &[F]) -> F {
     debug_assert_eq!(a.len(), b.len());
+    if a.len() < TAIL_LANES {
+        // Short vectors (the moods' and cores' 2-d rows): the tail alone,
+        // the value the general path gives (its lane sums are all zero).
+        let mut tail = F::ZERO;
+        for (x, y) in a.iter().zip(b) {
+            let d = *x - *y;
+            tail = d.mul_add(d, tail);
+        }
+        return tail;
+    }
     let (wide_a, rest_a) = a.as_chunks::<LANES>();
     let (wide_b, rest_b) = b.as_chunks::<LANES>();
     // Four independent 8-lane accumulators hide the adder's latency.
@@ -101,6 +111,9 @@ pub fn squared_euclidean<F: Real>(a: &[F], b: &[F]) -> F {
 /// once for both and keep two weight streams in flight.
 #[inline(always)]
 fn squared_euclidean_pair<F: Real>(a0: &[F], a1: &[F], b: &[F]) -> (F, F) {
+    if b.len() < TAIL_LANES {
+        return (squared_euclidean(a0, b), squared_euclidean(a1, b));
+    }
     let (wide_0, rest_0) = a0.as_chunks::<LANES>();
     let (wide_1, rest_1) = a1.as_chunks::<LANES>();
     let (wide_b, rest_b) = b.as_chunks::<LANES>();
@@ -162,6 +175,35 @@ fn squared_weighted_sum<F: Real>(w: &[F], g: &[F], alphas: &[F], dim: usize) -> 
         tail = acc.mul_add(acc, tail);
     }
     sum_lanes(lanes) + tail
+}
+
+/// r = sum_k alpha_k rows_k for one neuron's (or the global context's)
+/// `alphas.len()` rows of `dim` values, into `r`: the collapsed rows on
+/// which the reference distance with contexts is a plain Euclidean distance,
+/// || sum_k alpha_k (W_k - G_k) || = || r(W) - r(G) ||. The terms are added
+/// in the order k = 0, 1, ..., K, multiply then add (no fused step), so the
+/// value is the same on every CPU.
+#[inline]
+pub fn collapse<F: Real>(rows: &[F], alphas: &[F], dim: usize, r: &mut [F]) {
+    debug_assert!(rows.len() >= alphas.len() * dim && r.len() == dim);
+    if dim == 2 {
+        // The moods' and cores' 2-d rows, unrolled (the same sums).
+        let mut acc = [alphas[0] * rows[0], alphas[0] * rows[1]];
+        for (row, &alpha) in rows[2..alphas.len() * 2].chunks_exact(2).zip(&alphas[1..]) {
+            acc[0] += alpha * row[0];
+            acc[1] += alpha * row[1];
+        }
+        r.copy_from_slice(&acc);
+        return;
+    }
+    for (r, &w) in r.iter_mut().zip(&rows[..dim]) {
+        *r = alphas[0] * w;
+    }
+    for (k, &alpha) in alphas.iter().enumerate().skip(1) {
+        for (r, &w) in r.iter_mut().zip(&rows[k * dim..(k + 1) * dim]) {
+            *r += alpha * w;
+        }
+    }
 }
 
 /// The distance key that the search compares (monotone in the distance) and

@@ -10,9 +10,11 @@
 //! then per-step pruning and per-step isolated removal.
 
 use super::edges::{EdgeGraph, remove_rows};
-use super::kernel::{Winners, gamma_distances, nearest_weight, weight_distances, winners};
+use super::kernel::{
+    Winners, collapse, gamma_distances, nearest_weight, weight_distances, winners,
+};
 use super::params::{
-    BmuOrder, ContextRule, EdgeAging, GwrParams, InvalidParam, IsolatedRemoval, Pruning,
+    BmuOrder, ContextRule, Distance, EdgeAging, GwrParams, InvalidParam, IsolatedRemoval, Pruning,
 };
 use crate::real::Real;
 
@@ -123,6 +125,14 @@ impl<F: Real> Constants<F> {
 /// a neuron, `labels` `label_dim()` values a neuron. This is the one copy of
 /// each value; the ECS neuron entities refer to it by index. Two networks are
 /// equal when every stored value is bit-for-bit the same.
+///
+/// Under the reference distance with contexts (K > 0), the network also
+/// keeps each neuron's collapsed rows r_i = sum_k alpha_k W_{i,k} (`dim`
+/// values a neuron), recomputed from the rows whenever they change: the
+/// distance || sum_k alpha_k (W_{i,k} - G_k) || is then || r_i - g~ || with
+/// g~ = sum_k alpha_k G_k, so a search reads `dim` values a neuron instead of
+/// (K + 1) `dim`. The collapsed rows are a function of the weights, not a
+/// stored part of the network (files and equality leave them out).
 #[derive(Clone, Debug)]
 pub struct Network<F: Real> {
     params: GwrParams,
@@ -133,6 +143,7 @@ pub struct Network<F: Real> {
     weights: Vec<F>,
     habituation: Vec<F>,
     labels: Vec<F>,
+    collapsed: Vec<F>,
     edges: EdgeGraph,
     previous_bmu: Vec<F>,
     isolated_pending: bool,
@@ -159,6 +170,27 @@ fn grow<T>(values: &mut Vec<T>, extra: usize) {
     if values.capacity() - values.len() < extra {
         values.reserve_exact(extra.max(values.len() / 8));
     }
+}
+
+/// Whether a network with these parameters searches on collapsed rows: the
+/// reference distance (the norm of the alpha-weighted sum) with K > 0. The
+/// paper's squared distance and the sum of norms do not collapse to one row.
+fn searches_collapsed(params: &GwrParams) -> bool {
+    params.contexts > 0 && params.options.distance == Distance::WeightedSumNorm
+}
+
+/// Every neuron's collapsed rows (empty where the network does not search
+/// on them).
+fn collapsed_rows<F: Real>(params: &GwrParams, alphas: &[F], weights: &[F], dim: usize) -> Vec<F> {
+    if !searches_collapsed(params) {
+        return Vec::new();
+    }
+    let stride = alphas.len() * dim;
+    let mut out = vec![F::ZERO; weights.len() / stride * dim];
+    for (rows, r) in weights.chunks_exact(stride).zip(out.chunks_exact_mut(dim)) {
+        collapse(rows, alphas, dim, r);
+    }
+    out
 }
 
 /// Checks that `x` has `dim` finite values.
@@ -200,8 +232,10 @@ impl<F: Real> Network<F> {
         weights[rows * dim..rows * dim + dim].copy_from_slice(second);
         let mut edges = EdgeGraph::new(2);
         edges.connect(0, 1);
+        let alphas: Vec<F> = params.alphas().into_iter().map(F::from_f64).collect();
         Ok(Network {
-            alphas: params.alphas().into_iter().map(F::from_f64).collect(),
+            collapsed: collapsed_rows(&params, &alphas, &weights, dim),
+            alphas,
             c: Constants::new(&params),
             params,
             dim,
@@ -290,8 +324,10 @@ impl<F: Real> Network<F> {
             }
             graph.connect_aged(a, b, age);
         }
+        let alphas: Vec<F> = params.alphas().into_iter().map(F::from_f64).collect();
         Ok(Network {
-            alphas: params.alphas().into_iter().map(F::from_f64).collect(),
+            collapsed: collapsed_rows(&params, &alphas, &weights, dim),
+            alphas,
             c: Constants::new(&params),
             params,
             dim,
@@ -376,6 +412,12 @@ impl<F: Real> Network<F> {
     pub fn previous_bmu(&self) -> &[F] {
         &self.previous_bmu
     }
+    /// Every neuron's collapsed rows r_i = sum_k alpha_k W_{i,k}, `dim()`
+    /// values a neuron, where the network searches on them (the reference
+    /// distance with K > 0); empty otherwise.
+    pub fn collapsed(&self) -> &[F] {
+        &self.collapsed
+    }
 
     /// Sets neuron `i`'s label.
     pub fn set_label(&mut self, i: u32, label: &[F]) {
@@ -406,33 +448,51 @@ impl<F: Real> Network<F> {
     }
 
     /// Phase 1, context: writes the global context G (K+1 rows) for input `x`
-    /// into `g`: G_0 = x, G_k from the previous BMU's rows P.
+    /// into `g`: G_0 = x, G_k from the previous BMU's rows P; where the
+    /// network searches on collapsed rows, followed by g~ = sum_k alpha_k G_k
+    /// (`dim` values more).
     pub fn global_context(&self, x: &[F], g: &mut Vec<F>) {
         let (dim, rows) = (self.dim, self.rows());
-        g.clear();
-        g.extend_from_slice(x);
+        let stride = rows * dim;
+        let extra = if self.collapsed.is_empty() { 0 } else { dim };
+        g.resize(stride + extra, F::ZERO);
+        let (context, summary) = g.split_at_mut(stride);
+        context[..dim].copy_from_slice(x);
         let p = &self.previous_bmu;
         let (beta, rest) = (self.c.beta, self.c.one_minus_beta);
-        for k in 1..rows {
-            let anchor = match self.params.options.context_rule {
-                ContextRule::PreviousRows => k,
-                ContextRule::PaperEq3 => 0,
-            };
-            for d in 0..dim {
-                g.push(beta * p[anchor * dim + d] + rest * p[(k - 1) * dim + d]);
+        match self.params.options.context_rule {
+            // G_k = beta P_k + (1 - beta) P_{k-1}: one pass over rows 1..K.
+            ContextRule::PreviousRows => {
+                let (anchor, previous) = (&p[dim..stride], &p[..stride - dim]);
+                let out = &mut context[dim..];
+                for ((o, &a), &b) in out.iter_mut().zip(anchor).zip(previous) {
+                    *o = beta * a + rest * b;
+                }
             }
+            // G_k = beta P_0 + (1 - beta) P_{k-1}.
+            ContextRule::PaperEq3 => {
+                for (k, out) in context.chunks_exact_mut(dim).enumerate().skip(1) {
+                    let previous = &p[(k - 1) * dim..k * dim];
+                    for ((o, &a), &b) in out.iter_mut().zip(&p[..dim]).zip(previous) {
+                        *o = beta * a + rest * b;
+                    }
+                }
+            }
+        }
+        if extra > 0 {
+            collapse(context, &self.alphas, dim, summary);
         }
     }
 
-    /// Phase 2, search: the BMU b and second-best s for the global context `g`.
+    /// Phase 2, search: the BMU b and second-best s for the global context `g`
+    /// (as [`Network::global_context`] writes it).
     pub fn find_winners(&self, g: &[F]) -> Winners<F> {
-        winners(
-            &self.weights,
-            self.dim,
-            g,
-            &self.alphas,
-            self.params.options.distance,
-        )
+        let distance = self.params.options.distance;
+        if self.collapsed.is_empty() {
+            return winners(&self.weights, self.dim, g, &self.alphas, distance);
+        }
+        let summary = &g[self.rows() * self.dim..];
+        winners(&self.collapsed, self.dim, summary, &[F::ONE], distance)
     }
 
     /// Phase 2, search (cont.): P <- W_b, taken before b is updated, and the
@@ -474,11 +534,20 @@ impl<F: Real> Network<F> {
         let start = w.b as usize * stride;
         let (f, rest) = (self.c.factor, self.c.one_minus_factor);
         grow(&mut self.weights, stride);
-        for (i, &target) in g.iter().enumerate().take(stride) {
-            let value = f * self.weights[start + i] + rest * target;
-            self.weights.push(value);
+        let at = self.weights.len();
+        self.weights.extend_from_within(start..start + stride);
+        for (w, &target) in self.weights[at..].iter_mut().zip(&g[..stride]) {
+            *w = f * *w + rest * target;
         }
         self.habituation.push(F::ONE);
+        if !self.collapsed.is_empty() {
+            let dim = self.dim;
+            grow(&mut self.collapsed, dim);
+            let at = self.collapsed.len();
+            self.collapsed.resize(at + dim, F::ZERO);
+            let new_rows = &self.weights[self.weights.len() - stride..];
+            collapse(new_rows, &self.alphas, dim, &mut self.collapsed[at..]);
+        }
         let label_start = w.b as usize * self.label_dim;
         self.labels
             .extend_from_within(label_start..label_start + self.label_dim);
@@ -501,10 +570,14 @@ impl<F: Real> Network<F> {
     }
 
     fn move_towards(&mut self, i: u32, rate: F, g: &[F]) {
-        let stride = self.rows() * self.dim;
+        let (dim, stride) = (self.dim, self.rows() * self.dim);
         let rows = &mut self.weights[i as usize * stride..(i as usize + 1) * stride];
         for (w, &target) in rows.iter_mut().zip(g) {
             *w += rate * (target - *w);
+        }
+        if !self.collapsed.is_empty() {
+            let r = &mut self.collapsed[i as usize * dim..(i as usize + 1) * dim];
+            collapse(rows, &self.alphas, dim, r);
         }
     }
 
@@ -574,6 +647,9 @@ impl<F: Real> Network<F> {
         remove_rows(&mut self.weights, stride, &isolated);
         remove_rows(&mut self.habituation, 1, &isolated);
         remove_rows(&mut self.labels, self.label_dim, &isolated);
+        if !self.collapsed.is_empty() {
+            remove_rows(&mut self.collapsed, self.dim, &isolated);
+        }
         self.edges.remove_isolated_neurons(&isolated);
         self.isolated_pending = false;
         isolated
@@ -636,14 +712,28 @@ impl<F: Real> Network<F> {
         self.global_context(x, g);
         let measure = self.params.options.distance;
         let mut ranked = Vec::with_capacity(self.len());
-        gamma_distances(
-            &self.weights,
-            self.dim,
-            g,
-            &self.alphas,
-            measure,
-            &mut ranked,
-        );
+        let stride = self.rows() * self.dim;
+        if self.collapsed.is_empty() {
+            let g = &g[..stride];
+            gamma_distances(
+                &self.weights,
+                self.dim,
+                g,
+                &self.alphas,
+                measure,
+                &mut ranked,
+            );
+        } else {
+            let summary = &g[stride..];
+            gamma_distances(
+                &self.collapsed,
+                self.dim,
+                summary,
+                &[F::ONE],
+                measure,
+                &mut ranked,
+            );
+        }
         ranked.sort_by(|a, b| {
             a.1.partial_cmp(&b.1)
                 .unwrap_or(std::cmp::Ordering::Equal)
