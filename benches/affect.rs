@@ -10,6 +10,10 @@
 //! - `affect_chunk_ecs`: the same chunk as one run of the session schedule
 //!   on a World with one user, one robot and their session; the difference
 //!   is the ECS bookkeeping of a chunk (queues, neuron entities, faults).
+//! - `stimulus_chunk`: the simulated participant's part of it alone, its
+//!   200-d feature rendered (the feature space's mixing, 200 `tanh` and 200
+//!   normal draws): what every session-chunk of a simulated crowd costs
+//!   before the robot perceives anything.
 //!
 //! Each measured chunk starts from the same state: a user and robot 32
 //! chunks into their interaction.
@@ -115,4 +119,14 @@ fn affect_chunk_ecs(bencher: Bencher) {
     bencher
         .with_inputs(|| warm_world(f))
         .bench_local_refs(|world| affcore::engine::world::run_chunk(world).expect("a chunk"));
+}
+
+#[divan::bench]
+fn stimulus_chunk(bencher: Bencher) {
+    use affcore_components::perception::{FEATURE_DIM, PerceptionSource};
+    let f = fixture();
+    let mut feature = vec![0.0; FEATURE_DIM];
+    bencher
+        .with_inputs(|| source(f))
+        .bench_local_refs(|src| src.next_chunk(&mut feature));
 }
