@@ -293,32 +293,8 @@ pub fn run_large_gwr(
     out: &Path,
     progress: bool,
 ) -> Result<LargeGwrResults> {
-    let params = spec.params()?;
     let space = FeatureSpace::new(derive_seed(seed, "feature-space"));
-    let (train_values, _) = labelled_features(
-        &space,
-        0,
-        spec.persons,
-        spec.samples,
-        derive_seed(seed, "large-gwr-train"),
-    );
-    let data = Samples::new(
-        FEATURE_DIM,
-        train_values.iter().map(|&v| v as f32).collect(),
-    )?;
-    drop(train_values);
-
-    // The back-ends this run can use.
-    let gpu: Option<crate::backends::bmu::GpuHandle> = match open_gpu() {
-        GpuAvailability::Missing(why) => {
-            if backend != BackendChoice::Cpu {
-                eprintln!("warning: {why}; the batched search runs on the CPU");
-            }
-            None
-        }
-        #[cfg(feature = "wgpu")]
-        GpuAvailability::Found(gpu) => Some(gpu),
-    };
+    let gpu = usable_gpu(backend);
     let (chosen_gpu, chosen) = choose_backend(spec, backend, gpu.as_ref());
 
     let make = |use_gpu: bool| -> Engine {
@@ -333,36 +309,7 @@ pub fn run_large_gwr(
         Engine::Cpu(CpuSearch::default())
     };
     let mut primary = make(chosen_gpu);
-    eprintln!(
-        "large-gwr: growing a GWR to at most {} neurons on {} samples ({} back-end)",
-        spec.neurons,
-        spec.samples,
-        primary.name()
-    );
-    let config = TrainConfig {
-        epochs: spec.epochs,
-        shuffle: true,
-        seed: derive_seed(seed, "large-gwr"),
-        ..TrainConfig::default()
-    };
-    let started = Instant::now();
-    let (net, stats) = primary.train(params, &data, &config, spec.batch, progress)?;
-    let train_seconds = started.elapsed().as_secs_f64();
-    drop(data);
-    let training = TrainingResult {
-        backend: primary.name().to_owned(),
-        samples: spec.samples,
-        epochs: spec.epochs,
-        seconds: train_seconds,
-        stats,
-        edges: net.edge_count(),
-    };
-    eprintln!(
-        "large-gwr: {} neurons after {} steps in {train_seconds:.1} s; labelling {} queries",
-        net.len(),
-        stats.steps,
-        spec.queries
-    );
+    let (net, training) = grow(&mut primary, spec, &space, seed, progress)?;
 
     // The chosen back-end labels every query.
     let compare = spec.compare.min(spec.queries).min(spec.block);
@@ -391,31 +338,14 @@ pub fn run_large_gwr(
     } else if gpu.is_some() && backend == BackendChoice::Auto {
         others.push(make(true));
     }
-    let mut skipped = Vec::new();
-    for mut engine in others {
-        // A back-end that is only compared cannot fail the run: it is
-        // reported as skipped, with the reason.
-        match time_search(&mut engine, &net, &sample) {
-            Ok((found, seconds)) => {
-                bmus[usize::from(engine.name() == "wgpu")] =
-                    Some(found.iter().map(|w| w.b).collect());
-                backends.push(throughput(
-                    engine.name(),
-                    adapter_of(&engine, gpu.as_ref()),
-                    net.len(),
-                    compare,
-                    seconds,
-                ));
-            }
-            Err(e) => {
-                eprintln!("warning: the {} back-end was skipped: {e:#}", engine.name());
-                skipped.push(Skipped {
-                    name: engine.name().to_owned(),
-                    reason: format!("{e:#}"),
-                });
-            }
-        }
-    }
+    let skipped = compare_others(
+        others,
+        &net,
+        &sample,
+        gpu.as_ref(),
+        &mut bmus,
+        &mut backends,
+    );
     if let [Some(cpu), Some(wgpu)] = &bmus {
         let agree = cpu.iter().zip(wgpu).filter(|(a, b)| a == b).count();
         for b in backends.iter_mut().filter(|b| b.name == "wgpu") {
@@ -438,6 +368,117 @@ pub fn run_large_gwr(
     let path = out.join("results.json");
     crate::io::output::write_json(&path, &results)?;
     Ok(results)
+}
+
+/// Grows the network on the chosen back-end, timed.
+fn grow(
+    primary: &mut Engine,
+    spec: &LargeGwrSpec,
+    space: &FeatureSpace,
+    seed: u64,
+    progress: bool,
+) -> Result<(Network<f32>, TrainingResult)> {
+    let params = spec.params()?;
+    let data = training_data(spec, space, seed)?;
+    eprintln!(
+        "large-gwr: growing a GWR to at most {} neurons on {} samples ({} back-end)",
+        spec.neurons,
+        spec.samples,
+        primary.name()
+    );
+    let config = TrainConfig {
+        epochs: spec.epochs,
+        shuffle: true,
+        seed: derive_seed(seed, "large-gwr"),
+        ..TrainConfig::default()
+    };
+    let started = Instant::now();
+    let (net, stats) = primary.train(params, &data, &config, spec.batch, progress)?;
+    let train_seconds = started.elapsed().as_secs_f64();
+    let training = TrainingResult {
+        backend: primary.name().to_owned(),
+        samples: spec.samples,
+        epochs: spec.epochs,
+        seconds: train_seconds,
+        stats,
+        edges: net.edge_count(),
+    };
+    eprintln!(
+        "large-gwr: {} neurons after {} steps in {train_seconds:.1} s; labelling {} queries",
+        net.len(),
+        stats.steps,
+        spec.queries
+    );
+    Ok((net, training))
+}
+
+/// The training samples: `spec.samples` features of `spec.persons` people.
+fn training_data(spec: &LargeGwrSpec, space: &FeatureSpace, seed: u64) -> Result<Samples<f32>> {
+    let (train_values, _) = labelled_features(
+        space,
+        0,
+        spec.persons,
+        spec.samples,
+        derive_seed(seed, "large-gwr-train"),
+    );
+    Ok(Samples::new(
+        FEATURE_DIM,
+        train_values.iter().map(|&v| v as f32).collect(),
+    )?)
+}
+
+/// The GPU this run can use, if any (a warning where one was wanted and
+/// none is there).
+fn usable_gpu(backend: BackendChoice) -> Option<crate::backends::bmu::GpuHandle> {
+    match open_gpu() {
+        GpuAvailability::Missing(why) => {
+            if backend != BackendChoice::Cpu {
+                eprintln!("warning: {why}; the batched search runs on the CPU");
+            }
+            None
+        }
+        #[cfg(feature = "wgpu")]
+        GpuAvailability::Found(gpu) => Some(gpu),
+    }
+}
+
+/// Every back-end besides the chosen one labels the `sample` queries: its
+/// BMUs go into `bmus` (cpu, wgpu) and its throughput into `backends`. A
+/// back-end that is only compared cannot fail the run: it is returned as
+/// skipped, with the reason.
+fn compare_others(
+    others: Vec<Engine>,
+    net: &Network<f32>,
+    sample: &[f32],
+    gpu: Option<&crate::backends::bmu::GpuHandle>,
+    bmus: &mut [Option<Vec<u32>>; 2],
+    backends: &mut Vec<BackendResult>,
+) -> Vec<Skipped> {
+    let compare = sample.len() / FEATURE_DIM;
+    let mut skipped = Vec::new();
+    for mut engine in others {
+        match time_search(&mut engine, net, sample) {
+            Ok((found, seconds)) => {
+                bmus[usize::from(engine.name() == "wgpu")] =
+                    Some(found.iter().map(|w| w.b).collect());
+                backends.push(throughput(
+                    engine.name(),
+                    adapter_of(&engine, gpu),
+                    net.len(),
+                    compare,
+                    seconds,
+                ));
+            }
+            Err(e) => {
+                eprintln!("warning: the {} back-end was skipped: {e:#}", engine.name());
+                skipped.push(Skipped {
+                    name: engine.name().to_owned(),
+                    reason: format!("{e:#}"),
+                });
+            }
+        }
+    }
+    skipped
 }
 
 /// Loads `net` into `engine` (not timed, as for the chosen back-end) and

@@ -116,13 +116,8 @@ impl Layout {
                     }
                 }
             }
-            _ => {
-                for (k, &a) in self.alphas.iter().enumerate() {
-                    for d in 0..self.dim {
-                        out[d] += a * raw[k * self.dim + d];
-                    }
-                }
-            }
+            // The collapsed rows, as the sequential search keeps them.
+            _ => super::kernel::collapse(raw, &self.alphas, self.dim, &mut out[..self.dim]),
         }
     }
 

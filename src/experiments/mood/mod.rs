@@ -34,6 +34,8 @@ use crate::engine::world::{
 use crate::experiments::media::{ClipFeatures, MediaPerception, StimulusSource};
 use crate::learning::mccnn::DataSplit;
 use anyhow::{Context, Result, bail};
+use bevy_ecs::entity::Entity;
+use bevy_ecs::world::World;
 use serde::{Deserialize, Serialize};
 
 mod analysis;
@@ -391,6 +393,66 @@ pub fn run_sessions<F: Real>(
 ) -> Result<MoodRun> {
     spec.validate()?;
     let conditions = CoreCondition::paper_conditions();
+    let (recorded, clips) = stimuli(spec, media, seed)?;
+    let mut world = session_world(networks.perception.clone(), spec.winners);
+    let affect = spec.affect();
+    let mut robots = Vec::with_capacity(conditions.len());
+    for &condition in &conditions {
+        let cores = networks.cores(condition, spec.cores);
+        robots.push(spawn_robot::<F>(
+            &mut world,
+            condition,
+            cores,
+            affect,
+            spec.mood(),
+        )?);
+    }
+    let total = clips.iter().map(|c| c.chunks.len() as u64).sum();
+    let mut played = 0;
+    let mut per_condition: Vec<Vec<MoodSample>> = vec![Vec::new(); conditions.len()];
+    for (c, clip) in clips.iter().enumerate() {
+        let source: Box<dyn PerceptionSource> = match &recorded {
+            Some(r) => Box::new(RecordedSource::new(
+                r[c].features.clone(),
+                derive_seed(seed, &format!("clip-{c}")),
+                spec.missing,
+            )),
+            None => Box::new(clip_source(space, clip, c, seed, spec.missing)),
+        };
+        let user = spawn_user::<F>(&mut world, source, spec.memory())?;
+        let memory = world
+            .get::<AffectiveMemory>(user)
+            .map(|m| m.network)
+            .context("a user without memory")?;
+        let sessions = start_clip_sessions::<F>(&mut world, spec, &robots, &conditions, user, c)?;
+        for chunk in 0..clip.chunks.len() {
+            run_chunk(&mut world).with_context(|| format!("clip {c}, chunk {chunk}"))?;
+            record_moods(&world, &robots, c, chunk, &mut per_condition);
+            played += 1;
+            on_chunk(played, total);
+        }
+        for (&robot, session) in robots.iter().zip(sessions) {
+            world.entity_mut(robot).insert(Engaged(None));
+            world.despawn(session);
+        }
+        world.despawn(memory);
+        world.despawn(user);
+    }
+    Ok(MoodRun {
+        conditions,
+        clips,
+        trajectory: per_condition.into_iter().flatten().collect(),
+    })
+}
+
+/// The clips the sessions show: `media`'s held-out clips of the band for
+/// `source = "media"` (with their recorded features), generated
+/// trajectories otherwise.
+fn stimuli<'m>(
+    spec: &MoodExperimentSpec,
+    media: Option<&'m MediaPerception>,
+    seed: u64,
+) -> Result<(Option<Vec<&'m ClipFeatures>>, Vec<Clip>)> {
     let recorded: Option<Vec<&ClipFeatures>> = match spec.source {
         StimulusSource::Generated => None,
         StimulusSource::Media => {
@@ -428,75 +490,51 @@ pub fn run_sessions<F: Real>(
             derive_seed(seed, "clips"),
         ),
     };
-    let mut world = session_world(networks.perception.clone(), spec.winners);
-    let affect = spec.affect();
-    let mut robots = Vec::with_capacity(conditions.len());
-    for &condition in &conditions {
-        let cores = networks.cores(condition, spec.cores);
-        robots.push(spawn_robot::<F>(
-            &mut world,
-            condition,
-            cores,
-            affect,
-            spec.mood(),
-        )?);
+    Ok((recorded, clips))
+}
+
+/// Starts clip `c`'s session of `user` with every robot (renewing the
+/// robots' moods first where each clip starts afresh), each named after
+/// the clip and the robot's condition.
+fn start_clip_sessions<F: Real>(
+    world: &mut World,
+    spec: &MoodExperimentSpec,
+    robots: &[Entity],
+    conditions: &[CoreCondition],
+    user: Entity,
+    c: usize,
+) -> Result<Vec<Entity>> {
+    let mut sessions = Vec::with_capacity(robots.len());
+    for (&robot, condition) in robots.iter().zip(conditions) {
+        if c > 0 && spec.mood == MoodCarryover::PerClip {
+            renew_mood::<F>(world, robot, spec.mood())?;
+        }
+        let session = start_session(world, robot, user);
+        world
+            .entity_mut(session)
+            .insert(SessionName(format!("clip{c}-{}", condition.name())));
+        sessions.push(session);
     }
-    let total = clips.iter().map(|c| c.chunks.len() as u64).sum();
-    let mut played = 0;
-    let mut per_condition: Vec<Vec<MoodSample>> = vec![Vec::new(); conditions.len()];
-    for (c, clip) in clips.iter().enumerate() {
-        let source: Box<dyn PerceptionSource> = match &recorded {
-            Some(r) => Box::new(RecordedSource::new(
-                r[c].features.clone(),
-                derive_seed(seed, &format!("clip-{c}")),
-                spec.missing,
-            )),
-            None => Box::new(clip_source(space, clip, c, seed, spec.missing)),
-        };
-        let user = spawn_user::<F>(&mut world, source, spec.memory())?;
-        let memory = world
-            .get::<AffectiveMemory>(user)
-            .map(|m| m.network)
-            .context("a user without memory")?;
-        let mut sessions = Vec::with_capacity(robots.len());
-        for (&robot, condition) in robots.iter().zip(&conditions) {
-            if c > 0 && spec.mood == MoodCarryover::PerClip {
-                renew_mood::<F>(&mut world, robot, spec.mood())?;
-            }
-            let session = start_session(&mut world, robot, user);
-            world
-                .entity_mut(session)
-                .insert(SessionName(format!("clip{c}-{}", condition.name())));
-            sessions.push(session);
+    Ok(sessions)
+}
+
+/// Each robot's mood after chunk `chunk` of clip `c`, once it has one.
+fn record_moods(
+    world: &World,
+    robots: &[Entity],
+    c: usize,
+    chunk: usize,
+    per_condition: &mut [Vec<MoodSample>],
+) {
+    for (k, &robot) in robots.iter().enumerate() {
+        if let Some([arousal, valence]) = world.get::<RobotMood>(robot).and_then(|m| m.affect) {
+            per_condition[k].push(MoodSample {
+                condition: k,
+                clip: c,
+                chunk,
+                arousal,
+                valence,
+            });
         }
-        for chunk in 0..clip.chunks.len() {
-            run_chunk(&mut world).with_context(|| format!("clip {c}, chunk {chunk}"))?;
-            for (k, &robot) in robots.iter().enumerate() {
-                if let Some([arousal, valence]) =
-                    world.get::<RobotMood>(robot).and_then(|m| m.affect)
-                {
-                    per_condition[k].push(MoodSample {
-                        condition: k,
-                        clip: c,
-                        chunk,
-                        arousal,
-                        valence,
-                    });
-                }
-            }
-            played += 1;
-            on_chunk(played, total);
-        }
-        for (&robot, session) in robots.iter().zip(sessions) {
-            world.entity_mut(robot).insert(Engaged(None));
-            world.despawn(session);
-        }
-        world.despawn(memory);
-        world.despawn(user);
     }
-    Ok(MoodRun {
-        conditions,
-        clips,
-        trajectory: per_condition.into_iter().flatten().collect(),
-    })
 }

@@ -469,79 +469,13 @@ pub fn train_on(
     config.validate()?;
     let started = Instant::now();
     let arch = config.architecture;
-    let train_set = split_chunks(data, config, DataSplit::Train);
-    let val_set = split_chunks(data, config, DataSplit::Validation);
-    let test_set = split_chunks(data, config, DataSplit::Test);
-    if train_set.is_empty() || val_set.is_empty() || test_set.is_empty() {
-        bail!(
-            "{}: {} clips: need at least 3 {}s (60/20/20 split into train, validation and test)",
-            data.dir.display(),
-            data.clips.len(),
-            match config.split_by {
-                SplitBy::Clip => "clip",
-                SplitBy::Actor => "actor",
-            }
-        );
-    }
+    let [train_set, val_set, test_set] = three_splits(data, config)?;
     let normalisation = Normalisation {
         face: moments(train_set.iter().filter_map(|c| c.face.as_deref())),
         audio: moments(train_set.iter().filter_map(|c| c.audio.as_deref())),
     };
     let ck_path = checkpoint_path(out);
-    let fresh_header = Header {
-        version: VERSION,
-        kind: FileKind::Checkpoint,
-        architecture: arch,
-        normalisation,
-        training: TrainingInfo {
-            config: config.clone(),
-            data_fingerprint: data.fingerprint(),
-            clips: data.clips.len(),
-            epochs_done: 0,
-            steps: 0,
-            best_epoch: 0,
-            best_score: f64::NEG_INFINITY,
-            history: Vec::new(),
-        },
-    };
-    let mut state = if resume && ck_path.exists() {
-        let ck = load_checkpoint(&ck_path)?;
-        let t = &ck.header.training;
-        let mut expect = config.clone();
-        expect.epochs = t.config.epochs;
-        if t.config != expect {
-            bail!(
-                "{}: made with other settings ({}) than these ({}); train without --resume to start over",
-                ck_path.display(),
-                serde_json::to_string(&t.config)?,
-                serde_json::to_string(config)?
-            );
-        }
-        if t.data_fingerprint != data.fingerprint() {
-            bail!(
-                "{}: made on other data (fingerprint {}, {} clips) than {} ({}, {} clips)",
-                ck_path.display(),
-                t.data_fingerprint,
-                t.clips,
-                data.dir.display(),
-                data.fingerprint(),
-                data.clips.len()
-            );
-        }
-        let mut ck = ck;
-        ck.header.training.config.epochs = config.epochs;
-        ck
-    } else {
-        let params = arch.initialise(derive_seed(config.seed, "mccnn-init"));
-        let zeros: Vec<Vec<f32>> = params.iter().map(|p| vec![0.0; p.len()]).collect();
-        Checkpoint {
-            header: fresh_header,
-            best: params.clone(),
-            m: zeros.clone(),
-            v: zeros,
-            params,
-        }
-    };
+    let mut state = starting_state(data, config, normalisation, &ck_path, resume)?;
     let resumed_from = state.header.training.epochs_done;
     let norm = state.header.normalisation;
     let labels: Vec<[f32; 2]> = train_set.iter().map(|c| data.label(c)).collect();
@@ -559,29 +493,10 @@ pub fn train_on(
     for epoch in resumed_from..config.epochs {
         let mut rng =
             ChaCha8Rng::seed_from_u64(derive_seed(config.seed, &format!("mccnn-epoch-{epoch}")));
-        let mut order: Vec<usize> = (0..train_set.len()).collect();
-        for i in (1..order.len()).rev() {
-            let j = (unit(&mut rng) * (i + 1) as f64) as usize;
-            order.swap(i, j.min(i));
-        }
+        let order = shuffled(train_set.len(), &mut rng);
         let mut loss_sum = 0.0;
         for idx in order.chunks(config.batch) {
-            let mut batch = Batch::default();
-            let mut target = Vec::with_capacity(idx.len() * 2);
-            for &i in idx {
-                let c = train_set[i];
-                let (mut face, mut audio) = (c.face.as_deref(), c.audio.as_deref());
-                if face.is_some() && audio.is_some() {
-                    let u = unit(&mut rng);
-                    if u < config.modality_dropout / 2.0 {
-                        face = None;
-                    } else if u < config.modality_dropout {
-                        audio = None;
-                    }
-                }
-                batch.push(face, audio, &norm);
-                target.extend(labels[i]);
-            }
+            let (batch, target) = minibatch(idx, &train_set, &labels, config, &norm, &mut rng);
             let net = Net::new(arch, &state.params, &device, true);
             let f = net.forward(&batch, &device);
             let y = Tensor::<2>::from_data(TensorData::new(target, [idx.len(), 2]), &device);
@@ -619,20 +534,7 @@ pub fn train_on(
             loss,
             validation: [val.ccc_arousal, val.ccc_valence],
         };
-        let t = &mut state.header.training;
-        if val.mean() > t.best_score || t.best_epoch == 0 {
-            t.best_score = val.mean();
-            t.best_epoch = epoch + 1;
-            state.best = state.params.clone();
-        }
-        t.epochs_done = epoch + 1;
-        t.steps = adam.t;
-        t.history.push(record.clone());
-        state.m = std::mem::take(&mut adam.m);
-        state.v = std::mem::take(&mut adam.v);
-        save_checkpoint(&state, &ck_path)?;
-        adam.m = std::mem::take(&mut state.m);
-        adam.v = std::mem::take(&mut state.v);
+        end_epoch(&mut state, &mut adam, &record, val.mean(), &ck_path)?;
         progress(TrainProgress::Epoch(&record));
     }
     let mut header = state.header.clone();
@@ -652,6 +554,157 @@ pub fn train_on(
         train_chunks: train_set.len(),
         validation_chunks: val_set.len(),
         test,
+    })
+}
+
+/// The training, validation and test chunks, none of them empty.
+fn three_splits<'a>(data: &'a Dataset, config: &MccnnConfig) -> Result<[Vec<&'a ChunkInputs>; 3]> {
+    let sets = [DataSplit::Train, DataSplit::Validation, DataSplit::Test]
+        .map(|which| split_chunks(data, config, which));
+    if sets.iter().any(Vec::is_empty) {
+        bail!(
+            "{}: {} clips: need at least 3 {}s (60/20/20 split into train, validation and test)",
+            data.dir.display(),
+            data.clips.len(),
+            match config.split_by {
+                SplitBy::Clip => "clip",
+                SplitBy::Actor => "actor",
+            }
+        );
+    }
+    Ok(sets)
+}
+
+/// 0..n in the order of a Fisher-Yates shuffle drawn from `rng`.
+fn shuffled(n: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..n).collect();
+    for i in (1..order.len()).rev() {
+        let j = (unit(rng) * (i + 1) as f64) as usize;
+        order.swap(i, j.min(i));
+    }
+    order
+}
+
+/// One minibatch of the training chunks `idx`: their inputs (with modality
+/// dropout drawn from `rng`) and their labels.
+fn minibatch(
+    idx: &[usize],
+    train_set: &[&ChunkInputs],
+    labels: &[[f32; 2]],
+    config: &MccnnConfig,
+    norm: &Normalisation,
+    rng: &mut ChaCha8Rng,
+) -> (Batch, Vec<f32>) {
+    let mut batch = Batch::default();
+    let mut target = Vec::with_capacity(idx.len() * 2);
+    for &i in idx {
+        let c = train_set[i];
+        let (mut face, mut audio) = (c.face.as_deref(), c.audio.as_deref());
+        if face.is_some() && audio.is_some() {
+            let u = unit(rng);
+            if u < config.modality_dropout / 2.0 {
+                face = None;
+            } else if u < config.modality_dropout {
+                audio = None;
+            }
+        }
+        batch.push(face, audio, norm);
+        target.extend(labels[i]);
+    }
+    (batch, target)
+}
+
+/// The end of an epoch: its record in the history, the best parameters
+/// kept if it scored best so far, and the checkpoint written (complete or
+/// absent) with Adam's moments.
+fn end_epoch(
+    state: &mut Checkpoint,
+    adam: &mut Adam,
+    record: &EpochRecord,
+    score: f64,
+    ck_path: &Path,
+) -> Result<()> {
+    let t = &mut state.header.training;
+    if score > t.best_score || t.best_epoch == 0 {
+        t.best_score = score;
+        t.best_epoch = record.epoch;
+        state.best = state.params.clone();
+    }
+    t.epochs_done = record.epoch;
+    t.steps = adam.t;
+    t.history.push(record.clone());
+    state.m = std::mem::take(&mut adam.m);
+    state.v = std::mem::take(&mut adam.v);
+    save_checkpoint(state, ck_path)?;
+    adam.m = std::mem::take(&mut state.m);
+    adam.v = std::mem::take(&mut state.v);
+    Ok(())
+}
+
+/// Where training starts: the checkpoint at `ck_path` with `resume` (made
+/// with the same settings, apart from the number of epochs, and the same
+/// data), fresh parameters otherwise.
+fn starting_state(
+    data: &Dataset,
+    config: &MccnnConfig,
+    normalisation: Normalisation,
+    ck_path: &Path,
+    resume: bool,
+) -> Result<Checkpoint> {
+    let arch = config.architecture;
+    let fresh_header = Header {
+        version: VERSION,
+        kind: FileKind::Checkpoint,
+        architecture: arch,
+        normalisation,
+        training: TrainingInfo {
+            config: config.clone(),
+            data_fingerprint: data.fingerprint(),
+            clips: data.clips.len(),
+            epochs_done: 0,
+            steps: 0,
+            best_epoch: 0,
+            best_score: f64::NEG_INFINITY,
+            history: Vec::new(),
+        },
+    };
+    Ok(if resume && ck_path.exists() {
+        let ck = load_checkpoint(ck_path)?;
+        let t = &ck.header.training;
+        let mut expect = config.clone();
+        expect.epochs = t.config.epochs;
+        if t.config != expect {
+            bail!(
+                "{}: made with other settings ({}) than these ({}); train without --resume to start over",
+                ck_path.display(),
+                serde_json::to_string(&t.config)?,
+                serde_json::to_string(config)?
+            );
+        }
+        if t.data_fingerprint != data.fingerprint() {
+            bail!(
+                "{}: made on other data (fingerprint {}, {} clips) than {} ({}, {} clips)",
+                ck_path.display(),
+                t.data_fingerprint,
+                t.clips,
+                data.dir.display(),
+                data.fingerprint(),
+                data.clips.len()
+            );
+        }
+        let mut ck = ck;
+        ck.header.training.config.epochs = config.epochs;
+        ck
+    } else {
+        let params = arch.initialise(derive_seed(config.seed, "mccnn-init"));
+        let zeros: Vec<Vec<f32>> = params.iter().map(|p| vec![0.0; p.len()]).collect();
+        Checkpoint {
+            header: fresh_header,
+            best: params.clone(),
+            m: zeros.clone(),
+            v: zeros,
+            params,
+        }
     })
 }
 
