@@ -109,20 +109,42 @@ impl FeatureSpace {
     /// (200 values), drawing the noise from `rng`.
     pub fn render(&self, av: [f64; 2], person: &Person, rng: &mut ChaCha8Rng, out: &mut [f64]) {
         let z = [person.expressiveness * av[0], person.expressiveness * av[1]];
-        let basis: Vec<f64> = self
-            .frequencies
-            .iter()
-            .zip(&self.phases)
-            .map(|(w, b)| (w[0] * z[0] + w[1] * z[1] + b).cos())
-            .collect();
+        let mut basis = [0.0; COMPONENTS];
+        for ((p, w), b) in basis.iter_mut().zip(&self.frequencies).zip(&self.phases) {
+            *p = (w[0] * z[0] + w[1] * z[1] + b).cos();
+        }
+        let mixed = self.mix(&basis);
         for (k, value) in out.iter_mut().enumerate().take(FEATURE_DIM) {
-            let row = &self.mixing[k * COMPONENTS..(k + 1) * COMPONENTS];
-            let nonlinear: f64 = row.iter().zip(&basis).map(|(m, p)| m * p).sum();
+            let nonlinear = mixed[k];
             let lin = self.linear[k][0] * z[0] + self.linear[k][1] * z[1];
             let activation =
                 (nonlinear + lin + person.offset[k]).tanh() + person.noise * normal(rng);
             *value = ACTIVATION_SCALE * activation;
         }
+    }
+}
+
+impl FeatureSpace {
+    /// The mixing rows' dot products with `basis`, each summed in component
+    /// order from -0.0 as `Iterator::sum` sums it, four rows at a time: four
+    /// independent chains of additions keep the adder busy where one row
+    /// after another waits on each addition (the same values, about a
+    /// third of the time).
+    fn mix(&self, basis: &[f64; COMPONENTS]) -> [f64; FEATURE_DIM] {
+        const ROWS: usize = 4;
+        const _: () = assert!(FEATURE_DIM.is_multiple_of(ROWS));
+        let mut mixed = [0.0; FEATURE_DIM];
+        let rows = self.mixing.chunks_exact(ROWS * COMPONENTS);
+        for (block, out) in rows.zip(mixed.chunks_exact_mut(ROWS)) {
+            let mut acc = [-0.0; ROWS];
+            for (c, &p) in basis.iter().enumerate() {
+                for (r, acc) in acc.iter_mut().enumerate() {
+                    *acc += block[r * COMPONENTS + c] * p;
+                }
+            }
+            out.copy_from_slice(&acc);
+        }
+        mixed
     }
 }
 
