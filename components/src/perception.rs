@@ -181,16 +181,17 @@ impl Readout {
 
     /// Arousal-valence of a feature vector (any precision).
     pub fn apply<F: crate::Real>(&self, feature: &[F]) -> [f64; 2] {
-        let dim = self.dim();
-        let mut out = self.bias;
-        for (o, row) in out.iter_mut().zip(self.weights.chunks_exact(dim)) {
-            *o += row
-                .iter()
-                .zip(feature)
-                .map(|(w, x)| w * x.to_f64())
-                .sum::<f64>();
+        let (arousal, valence) = self.weights.split_at(self.dim());
+        // Both rows in one pass: two independent chains of additions, each
+        // in feature order from -0.0 as `Iterator::sum` sums it, so the
+        // values are those of one row after the other.
+        let mut sum = [-0.0f64; 2];
+        for ((a, v), x) in arousal.iter().zip(valence).zip(feature) {
+            let x = x.to_f64();
+            sum[0] += a * x;
+            sum[1] += v * x;
         }
-        out
+        [self.bias[0] + sum[0], self.bias[1] + sum[1]]
     }
 
     /// Gives every neuron of `network` the arousal-valence of its weight as
