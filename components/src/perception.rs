@@ -122,9 +122,7 @@ impl FeatureSpace {
             *value = ACTIVATION_SCALE * activation;
         }
     }
-}
 
-impl FeatureSpace {
     /// The mixing rows' dot products with `basis`, each summed in component
     /// order from -0.0 as `Iterator::sum` sums it, four rows at a time: four
     /// independent chains of additions keep the adder busy where one row

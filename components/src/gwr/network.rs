@@ -487,12 +487,28 @@ impl<F: Real> Network<F> {
     /// Phase 2, search: the BMU b and second-best s for the global context `g`
     /// (as [`Network::global_context`] writes it).
     pub fn find_winners(&self, g: &[F]) -> Winners<F> {
-        let distance = self.params.options.distance;
+        self.searched(g, |neurons, query, alphas| {
+            winners(
+                neurons,
+                self.dim,
+                query,
+                alphas,
+                self.params.options.distance,
+            )
+        })
+    }
+
+    /// Runs `search(neurons, query, alphas)` on what a search compares for
+    /// the global context `g`: every neuron's K + 1 rows against G with the
+    /// alphas, or, where the network keeps them, the collapsed rows against
+    /// g~ with the one weight 1.
+    fn searched<R>(&self, g: &[F], search: impl FnOnce(&[F], &[F], &[F]) -> R) -> R {
+        let stride = self.rows() * self.dim;
         if self.collapsed.is_empty() {
-            return winners(&self.weights, self.dim, g, &self.alphas, distance);
+            search(&self.weights, &g[..stride], &self.alphas)
+        } else {
+            search(&self.collapsed, &g[stride..], &[F::ONE])
         }
-        let summary = &g[self.rows() * self.dim..];
-        winners(&self.collapsed, self.dim, summary, &[F::ONE], distance)
     }
 
     /// Phase 2, search (cont.): P <- W_b, taken before b is updated, and the
@@ -541,12 +557,10 @@ impl<F: Real> Network<F> {
         }
         self.habituation.push(F::ONE);
         if !self.collapsed.is_empty() {
-            let dim = self.dim;
-            grow(&mut self.collapsed, dim);
-            let at = self.collapsed.len();
-            self.collapsed.resize(at + dim, F::ZERO);
-            let new_rows = &self.weights[self.weights.len() - stride..];
-            collapse(new_rows, &self.alphas, dim, &mut self.collapsed[at..]);
+            grow(&mut self.collapsed, self.dim);
+            self.collapsed
+                .resize(self.collapsed.len() + self.dim, F::ZERO);
+            self.recollapse(self.habituation.len() as u32 - 1);
         }
         let label_start = w.b as usize * self.label_dim;
         self.labels
@@ -570,15 +584,22 @@ impl<F: Real> Network<F> {
     }
 
     fn move_towards(&mut self, i: u32, rate: F, g: &[F]) {
-        let (dim, stride) = (self.dim, self.rows() * self.dim);
+        let stride = self.rows() * self.dim;
         let rows = &mut self.weights[i as usize * stride..(i as usize + 1) * stride];
         for (w, &target) in rows.iter_mut().zip(g) {
             *w += rate * (target - *w);
         }
         if !self.collapsed.is_empty() {
-            let r = &mut self.collapsed[i as usize * dim..(i as usize + 1) * dim];
-            collapse(rows, &self.alphas, dim, r);
+            self.recollapse(i);
         }
+    }
+
+    /// Recomputes neuron `i`'s collapsed rows from its rows.
+    fn recollapse(&mut self, i: u32) {
+        let (dim, stride) = (self.dim, self.rows() * self.dim);
+        let rows = &self.weights[i as usize * stride..(i as usize + 1) * stride];
+        let r = &mut self.collapsed[i as usize * dim..(i as usize + 1) * dim];
+        collapse(rows, &self.alphas, dim, r);
     }
 
     /// Phase 4b, adaptation and habituation: edge b-s created or refreshed to
@@ -712,28 +733,9 @@ impl<F: Real> Network<F> {
         self.global_context(x, g);
         let measure = self.params.options.distance;
         let mut ranked = Vec::with_capacity(self.len());
-        let stride = self.rows() * self.dim;
-        if self.collapsed.is_empty() {
-            let g = &g[..stride];
-            gamma_distances(
-                &self.weights,
-                self.dim,
-                g,
-                &self.alphas,
-                measure,
-                &mut ranked,
-            );
-        } else {
-            let summary = &g[stride..];
-            gamma_distances(
-                &self.collapsed,
-                self.dim,
-                summary,
-                &[F::ONE],
-                measure,
-                &mut ranked,
-            );
-        }
+        self.searched(g, |neurons, query, alphas| {
+            gamma_distances(neurons, self.dim, query, alphas, measure, &mut ranked);
+        });
         ranked.sort_by(|a, b| {
             a.1.partial_cmp(&b.1)
                 .unwrap_or(std::cmp::Ordering::Equal)

@@ -84,11 +84,8 @@ fn replications_section(md: &mut String, results: &MoodResults, r: &Replications
     }
 }
 
-/// The report section: the table beside the paper's and what it shows.
-///
-/// Over 100 lines because it is the section's text from top to bottom: how
-/// the moods were sampled, the table (a row per condition), a line per
-/// finding and the notes after them, all reading the same results.
+/// The report section: how the moods were sampled, the table beside the
+/// paper's, a line per finding and the notes after them.
 pub fn report_section(results: &MoodResults) -> String {
     let mut md = String::new();
     let n = results.samples_per_condition as f64;
@@ -121,6 +118,45 @@ pub fn report_section(results: &MoodResults) -> String {
         results.samples_per_condition,
         n * n / 2.0,
     );
+    conditions_table(&mut md, results);
+    let _ = writeln!(md, "\n### What this run shows (alpha = 0.05)\n");
+    for f in findings(results) {
+        let verdict = if f.holds {
+            "reproduced"
+        } else {
+            "not reproduced"
+        };
+        let _ = writeln!(
+            md,
+            "- {}: **{verdict}** ({}).",
+            capitalised(&f.claim),
+            f.detail
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nThe significance pattern at p < 0.05 matches the paper's table in {} of its 16 \
+         cells.",
+        results.pattern_matches
+    );
+    if let Some(r) = &results.replications {
+        replications_section(&mut md, results, r);
+    }
+    let _ = writeln!(
+        md,
+        "\nFigures: `mood_arousal.png`, `mood_valence.png` (box plots per condition, the \
+         paper's figures of arousal and valence), `mood_over_interaction.png` (mean mood per \
+         chunk of a clip), `time_perception.png` (decay curves and the learned prototypes), \
+         `social_conditioning.png` (the learned prototypes). Every mood sample the tests \
+         used is in `mood_samples.csv`."
+    );
+    md
+}
+
+/// The table: a row per condition, this run's medians, U statistics and
+/// p-values beside the paper's, and the mean change over an interaction.
+fn conditions_table(md: &mut String, results: &MoodResults) {
+    let n = results.samples_per_condition as f64;
     let _ = writeln!(
         md,
         "| condition | median A | U A | U min A | p A | paper U A | paper p A | median V | U V | U min V | p V | paper U V | paper p V | Δ A | Δ V |"
@@ -159,38 +195,6 @@ pub fn report_section(results: &MoodResults) -> String {
             c.valence.change_over_interaction
         );
     }
-    let _ = writeln!(md, "\n### What this run shows (alpha = 0.05)\n");
-    for f in findings(results) {
-        let verdict = if f.holds {
-            "reproduced"
-        } else {
-            "not reproduced"
-        };
-        let _ = writeln!(
-            md,
-            "- {}: **{verdict}** ({}).",
-            capitalised(&f.claim),
-            f.detail
-        );
-    }
-    let _ = writeln!(
-        md,
-        "\nThe significance pattern at p < 0.05 matches the paper's table in {} of its 16 \
-         cells.",
-        results.pattern_matches
-    );
-    if let Some(r) = &results.replications {
-        replications_section(&mut md, results, r);
-    }
-    let _ = writeln!(
-        md,
-        "\nFigures: `mood_arousal.png`, `mood_valence.png` (box plots per condition, the \
-         paper's figures of arousal and valence), `mood_over_interaction.png` (mean mood per \
-         chunk of a clip), `time_perception.png` (decay curves and the learned prototypes), \
-         `social_conditioning.png` (the learned prototypes). Every mood sample the tests \
-         used is in `mood_samples.csv`."
-    );
-    md
 }
 
 fn capitalised(text: &str) -> String {

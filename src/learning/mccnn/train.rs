@@ -651,23 +651,6 @@ fn starting_state(
     ck_path: &Path,
     resume: bool,
 ) -> Result<Checkpoint> {
-    let arch = config.architecture;
-    let fresh_header = Header {
-        version: VERSION,
-        kind: FileKind::Checkpoint,
-        architecture: arch,
-        normalisation,
-        training: TrainingInfo {
-            config: config.clone(),
-            data_fingerprint: data.fingerprint(),
-            clips: data.clips.len(),
-            epochs_done: 0,
-            steps: 0,
-            best_epoch: 0,
-            best_score: f64::NEG_INFINITY,
-            history: Vec::new(),
-        },
-    };
     Ok(if resume && ck_path.exists() {
         let ck = load_checkpoint(ck_path)?;
         let t = &ck.header.training;
@@ -696,10 +679,27 @@ fn starting_state(
         ck.header.training.config.epochs = config.epochs;
         ck
     } else {
+        let arch = config.architecture;
         let params = arch.initialise(derive_seed(config.seed, "mccnn-init"));
         let zeros: Vec<Vec<f32>> = params.iter().map(|p| vec![0.0; p.len()]).collect();
+        let header = Header {
+            version: VERSION,
+            kind: FileKind::Checkpoint,
+            architecture: arch,
+            normalisation,
+            training: TrainingInfo {
+                config: config.clone(),
+                data_fingerprint: data.fingerprint(),
+                clips: data.clips.len(),
+                epochs_done: 0,
+                steps: 0,
+                best_epoch: 0,
+                best_score: f64::NEG_INFINITY,
+                history: Vec::new(),
+            },
+        };
         Checkpoint {
-            header: fresh_header,
+            header,
             best: params.clone(),
             m: zeros.clone(),
             v: zeros,

@@ -115,10 +115,6 @@ fn replications_figure(path: &Path, results: &StudyResults) -> Result<()> {
 /// `offer_trajectories.png`: one panel per condition, every negotiation's
 /// offers round by round (coloured by its outcome) and the mean of those
 /// still negotiating.
-///
-/// Over 100 lines because it is one figure's drawing calls in order (panel,
-/// axes, each negotiation, the mean, the legend), which read best as one
-/// sequence.
 fn offer_figure(path: &Path, results: &StudyResults) -> Result<()> {
     use crate::io::plots::{colour, figure, plot_err};
     use plotters::prelude::*;
@@ -169,44 +165,33 @@ fn offer_figure(path: &Path, results: &StudyResults) -> Result<()> {
                     ))
                     .map_err(plot_err)?;
             }
-            let mean: Vec<(f64, f64)> = (0..most)
-                .filter_map(|i| {
-                    let at: Vec<f64> = records
-                        .iter()
-                        .filter_map(|r| r.offers.get(i))
-                        .copied()
-                        .collect();
-                    (!at.is_empty())
-                        .then(|| ((i + 1) as f64, at.iter().sum::<f64>() / at.len() as f64))
-                })
-                .collect();
             chart
-                .draw_series(LineSeries::new(mean, colour(0).stroke_width(3)))
+                .draw_series(LineSeries::new(
+                    mean_offers(&records, most),
+                    colour(0).stroke_width(3),
+                ))
                 .map_err(plot_err)?
                 .label("mean of those still negotiating")
                 .legend(|(x, y)| {
                     PathElement::new(vec![(x, y), (x + 18, y)], colour(0).stroke_width(3))
                 });
-            if k == 0 {
+            // The outcomes' colours, in the first panel, as legend entries
+            // of no data.
+            let outcomes = if k == 0 {
+                &[(5, "accepted"), (4, "aborted after 20 rejections")][..]
+            } else {
+                &[]
+            };
+            for &(c, label) in outcomes {
                 chart
                     .draw_series(std::iter::once(PathElement::new(
                         Vec::<(f64, f64)>::new(),
-                        colour(5),
+                        colour(c),
                     )))
                     .map_err(plot_err)?
-                    .label("accepted")
-                    .legend(|(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], colour(5).stroke_width(2))
-                    });
-                chart
-                    .draw_series(std::iter::once(PathElement::new(
-                        Vec::<(f64, f64)>::new(),
-                        colour(4),
-                    )))
-                    .map_err(plot_err)?
-                    .label("aborted after 20 rejections")
-                    .legend(|(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], colour(4).stroke_width(2))
+                    .label(label)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], colour(c).stroke_width(2))
                     });
             }
             chart
@@ -220,6 +205,20 @@ fn offer_figure(path: &Path, results: &StudyResults) -> Result<()> {
         }
         Ok(())
     })
+}
+
+/// The mean offer of each round over the negotiations that reached it.
+fn mean_offers(records: &[&NegotiationRecord], most: usize) -> Vec<(f64, f64)> {
+    (0..most)
+        .filter_map(|i| {
+            let at: Vec<f64> = records
+                .iter()
+                .filter_map(|r| r.offers.get(i))
+                .copied()
+                .collect();
+            (!at.is_empty()).then(|| ((i + 1) as f64, at.iter().sum::<f64>() / at.len() as f64))
+        })
+        .collect()
 }
 
 fn mood_figure(path: &Path, results: &StudyResults) -> Result<()> {

@@ -258,12 +258,8 @@ fn chain_section(md: &mut String, chain: &Chain) {
 }
 
 /// Where the simulated table departs from the paper's, and why, from this
-/// run's figures.
-///
-/// One function over 100 lines because it is a list: one paragraph per gap,
-/// each a few lines of prose around its figures, in the order the report
-/// prints them; split up, the paragraphs would lose their order and the
-/// figures they share.
+/// run's figures: one paragraph per gap, in the order the report prints
+/// them.
 fn gaps(results: &StudyResults) -> Vec<String> {
     let c = &results.conditions;
     let mut out = Vec::new();
@@ -296,21 +292,7 @@ fn gaps(results: &StudyResults) -> Vec<String> {
         .iter()
         .map(|k| format!("{:.0} %", 100.0 * c.get(*k).success_rate))
         .collect();
-    let mut aborted_by: Vec<(&str, usize)> = Vec::new();
-    for r in results
-        .negotiations
-        .iter()
-        .filter(|r| r.outcome == Outcome::Aborted)
-    {
-        let model = results
-            .participant_records
-            .get(r.participant)
-            .map_or("?", |p| p.acceptance);
-        match aborted_by.iter_mut().find(|(m, _)| *m == model) {
-            Some((_, n)) => *n += 1,
-            None => aborted_by.push((model, 1)),
-        }
-    }
+    let aborted_by = aborted_by_model(results);
     let by: Vec<String> = aborted_by
         .iter()
         .map(|(m, n)| format!("{n} with {m} participants"))
@@ -336,7 +318,56 @@ fn gaps(results: &StudyResults) -> Vec<String> {
          offer.",
         fifty.join(", ")
     ));
-    // Which way the two measured conditions differ, here and in the paper.
+    let (same, other) = directions(c);
+    out.push(format!(
+        "Impatient Low-arousal against Patient High-arousal: the same direction as in the \
+         paper for {}; the other direction for {}.",
+        if same.is_empty() {
+            "none".to_owned()
+        } else {
+            same.join(", ")
+        },
+        if other.is_empty() {
+            "none".to_owned()
+        } else {
+            other.join(", ")
+        },
+    ));
+    out.push(
+        "Differences between conditions: the cores change the robot's mood and the mood \
+         is half of the policy's state, so the conditions differ only as much as the \
+         moods do; with 15 and 16 simulated people (as in the paper) effect sizes are \
+         noisy, so compare them across seeds before reading much into them."
+            .to_owned(),
+    );
+    out
+}
+
+/// How many negotiations were aborted, by the acceptance model of their
+/// participant, in order of first appearance.
+fn aborted_by_model(results: &StudyResults) -> Vec<(&str, usize)> {
+    let mut aborted_by: Vec<(&str, usize)> = Vec::new();
+    for r in results
+        .negotiations
+        .iter()
+        .filter(|r| r.outcome == Outcome::Aborted)
+    {
+        let model = results
+            .participant_records
+            .get(r.participant)
+            .map_or("?", |p| p.acceptance);
+        match aborted_by.iter_mut().find(|(m, _)| *m == model) {
+            Some((_, n)) => *n += 1,
+            None => aborted_by.push((model, 1)),
+        }
+    }
+    aborted_by
+}
+
+/// The measures on which Impatient Low-arousal differs from Patient
+/// High-arousal in the paper's direction, and those on which it differs the
+/// other way.
+fn directions(c: &Conditions) -> (Vec<&'static str>, Vec<&'static str>) {
     let (p, i) = (&c.patient_high_arousal, &c.impatient_low_arousal);
     let directions = [
         (
@@ -378,26 +409,5 @@ fn gaps(results: &StudyResults) -> Vec<String> {
             }
         }
     }
-    out.push(format!(
-        "Impatient Low-arousal against Patient High-arousal: the same direction as in the \
-         paper for {}; the other direction for {}.",
-        if same.is_empty() {
-            "none".to_owned()
-        } else {
-            same.join(", ")
-        },
-        if other.is_empty() {
-            "none".to_owned()
-        } else {
-            other.join(", ")
-        },
-    ));
-    out.push(
-        "Differences between conditions: the cores change the robot's mood and the mood \
-         is half of the policy's state, so the conditions differ only as much as the \
-         moods do; with 15 and 16 simulated people (as in the paper) effect sizes are \
-         noisy, so compare them across seeds before reading much into them."
-            .to_owned(),
-    );
-    out
+    (same, other)
 }
