@@ -3,10 +3,13 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
+use affcore::engine::networks::ReadoutFile;
 use affcore::engine::runner::RunSummary;
+use affcore::engine::training::TrainFigures;
 use affcore::experiments::mood::{Comparison, MoodResults};
+use affcore::experiments::pretrain::PretrainResults;
 
-use crate::common::{data_path, temp_dir};
+use crate::common::{data_path, read_json, temp_dir};
 
 pub fn affcore(args: &[&str], cwd: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_affcore"))
@@ -44,11 +47,10 @@ fn gwr_train_prints_the_golden_figures_as_json() {
         save.to_str().expect("utf-8"),
     ];
     let out = ok(&affcore(&args, &dir));
-    let v: serde_json::Value = serde_json::from_str(out.trim()).expect("one JSON object");
-    assert_eq!(v["neurons"], 66);
-    assert_eq!(v["edges"], 114);
-    assert!((v["qe_train"].as_f64().expect("number") - 0.016689).abs() < 1e-6);
-    assert!((v["qe"].as_f64().expect("number") - 0.021999).abs() < 1e-6);
+    let v: TrainFigures = serde_json::from_str(out.trim()).expect("one JSON object");
+    assert_eq!((v.neurons, v.edges), (66, 114));
+    assert!((v.qe_train - 0.016689).abs() < 1e-6);
+    assert!((v.qe - 0.021999).abs() < 1e-6);
     let info = ok(&affcore(
         &["gwr", "info", "--model", save.to_str().expect("utf-8")],
         &dir,
@@ -162,9 +164,7 @@ fn the_default_run_trains_the_declared_networks() {
     let dir = temp_dir("cli-default");
     let out = ok(&affcore(&["run", "--out", "out"], &dir));
     assert!(out.contains("time-perception-patient"), "{out}");
-    let summary: RunSummary =
-        serde_json::from_slice(&std::fs::read(dir.join("out/summary.json")).expect("summary"))
-            .expect("a run summary");
+    let summary: RunSummary = read_json(&dir.join("out/summary.json"));
     let nets = &summary.networks;
     let names: Vec<&str> = nets.iter().map(|n| n.name.as_str()).collect();
     assert_eq!(
@@ -199,11 +199,12 @@ fn the_default_run_trains_the_declared_networks() {
     assert!(
         net.labels().iter().all(|v| v.abs() < 1.5) && net.labels().iter().any(|v| v.abs() > 0.3)
     );
-    let readout: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(dir.join("out/perception-gwr.readout.json")).expect("readout"),
-    )
-    .expect("json");
-    assert_eq!(readout["dim"], 200);
+    let file: ReadoutFile = read_json(&dir.join("out/perception-gwr.readout.json"));
+    assert_eq!((file.dim, file.weights.len()), (200, 400));
+    assert_eq!(
+        (file.ccc_arousal, file.ccc_valence),
+        (readout.ccc_arousal, readout.ccc_valence)
+    );
     let report = std::fs::read_to_string(dir.join("out/report.md")).expect("report");
     assert!(report.contains("| time-perception-patient |") && report.contains("## Readouts"));
     // The default run includes the mood-under-cores experiment.
@@ -302,9 +303,7 @@ pub fn same_in_both(dir: &Path, files: &[&str]) {
 fn the_mood_experiment_writes_its_table_samples_and_figures() {
     let dir = run_on_one_and_two_threads("mood-small.toml", "cli-mood");
     let out = dir.join("one");
-    let results: MoodResults =
-        serde_json::from_slice(&std::fs::read(out.join("results.json")).expect("results"))
-            .expect("the mood experiment's results");
+    let results: MoodResults = read_json(&out.join("results.json"));
     let conditions = &results.conditions;
     let names: Vec<&str> = conditions.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(
@@ -415,41 +414,27 @@ fn pretraining_writes_the_policy_the_curve_and_the_figure() {
     let dir = run_on_one_and_two_threads("pretrain-small.toml", "cli-pretrain");
     same_in_both(&dir, &["results.json", "policy.safetensors"]);
     let out = dir.join("one");
-    let results: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("results.json")).expect("results"))
-            .expect("json");
-    let f = &results["final"];
-    let offer = f["mean_offer"].as_f64().expect("offer");
-    let rounds = f["mean_rounds"].as_f64().expect("rounds");
-    let rate = f["acceptance_rate"].as_f64().expect("rate");
-    assert!((0.0..=1.0).contains(&offer) && (1.0..=20.0).contains(&rounds));
-    assert!((0.0..=1.0).contains(&rate));
+    let results: PretrainResults = read_json(&out.join("results.json"));
+    let f = &results.final_;
+    assert!((0.0..=1.0).contains(&f.mean_offer) && (1.0..=20.0).contains(&f.mean_rounds));
+    assert!((0.0..=1.0).contains(&f.acceptance_rate));
     // The policy and two replications from other seeds, each with its
     // figures and slopes.
-    let reps = results["replications"].as_array().expect("replications");
+    let reps = &results.replications;
     assert_eq!(reps.len(), 3);
-    assert_ne!(reps[1]["seed"], reps[2]["seed"]);
+    assert_ne!(reps[1].seed, reps[2].seed);
     for r in reps {
-        assert!(
-            r["final"]["mean_rounds"]
-                .as_f64()
-                .is_some_and(|x| (1.0..=20.0).contains(&x))
-        );
-        assert!(
-            r["sensitivity"]["valence"]
-                .as_f64()
-                .is_some_and(f64::is_finite)
-        );
+        assert!((1.0..=20.0).contains(&r.final_.mean_rounds));
+        assert!(r.sensitivity.valence.is_finite());
     }
-    assert_eq!(reps[0]["final"], results["final"]);
-    let curve = results["curve"].as_array().expect("curve");
+    assert_eq!(reps[0].final_, results.final_);
+    let curve = &results.curve;
     assert_eq!(curve.len(), 150);
-    assert_eq!(curve[0]["episode"], 1);
-    for key in ["reward", "rounds", "offer"] {
-        assert!(curve[149][key].is_number(), "{key}");
-    }
+    assert_eq!(curve[0].episode, 1);
+    let last = curve[149];
+    assert!(last.reward.is_finite() && last.offer.is_finite() && last.rounds >= 1);
     // 4 clips x 8 chunks x 2 winners perceived, 50 random.
-    assert_eq!(results["start_states"], serde_json::json!([64, 50]));
+    assert_eq!(results.start_states, [64, 50]);
     assert!(
         std::fs::read(out.join("learning.png"))
             .expect("figure")
@@ -463,8 +448,10 @@ fn pretraining_writes_the_policy_the_curve_and_the_figure() {
         report.contains("## Pre-training the negotiation policy"),
         "{report}"
     );
-    let summary: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary"))
-            .expect("json");
-    assert_eq!(summary["pretrain"]["final"], results["final"]);
+    let summary: RunSummary = read_json(&out.join("summary.json"));
+    let pretrain = summary
+        .experiments
+        .pretrain
+        .expect("the pre-training's summary");
+    assert_eq!(pretrain.final_, results.final_);
 }

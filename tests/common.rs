@@ -1,6 +1,6 @@
 //! Fixtures shared by the test modules.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use affcore_components::gwr::{GwrParams, Preset, Samples};
@@ -15,6 +15,13 @@ pub fn data_path(name: &str) -> PathBuf {
 /// A data file shipped with the tests, parsed by the project's CSV reader.
 pub fn data(name: &str) -> Samples<f64> {
     affcore::io::csv::read_csv(&data_path(name)).expect("test data parses")
+}
+
+/// A JSON file the engine wrote, read back as the type that wrote it (a
+/// renamed or missing field fails here, not as `Null == Null`).
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> T {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_slice(&bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 /// A fresh, empty folder under the system's temporary folder.

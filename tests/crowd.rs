@@ -2,35 +2,31 @@
 //! count and however they are sharded, the plain actor that plays them,
 //! and the errors of shards that do not belong together.
 
-use affcore::experiments::crowd::Shard;
+use affcore::experiments::crowd::{CrowdResults, Shard, ShardFile};
+use affcore_components::negotiation::Outcome;
 use affcore_components::negotiation::PlainActor;
+use affcore_components::respondents::Style;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 
 use crate::cli::{affcore, ok, run_on_one_and_two_threads, same_in_both};
-use crate::common::{data_path, temp_dir};
+use crate::common::{data_path, read_json, temp_dir};
 
 #[test]
 fn a_crowd_is_the_same_on_one_and_two_threads() {
     let dir = run_on_one_and_two_threads("crowd-small.toml", "crowd-threads");
     same_in_both(&dir, &["results.json", "sessions.csv", "report.md"]);
-    let results: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.join("one/results.json")).expect("results"))
-            .expect("json");
-    assert_eq!(results["sessions"], 60);
-    let conditions = results["conditions"].as_array().expect("conditions");
-    let names: Vec<&str> = conditions
-        .iter()
-        .map(|c| c["condition"].as_str().expect("name"))
-        .collect();
+    let results: CrowdResults = read_json(&dir.join("one/results.json"));
+    assert_eq!(results.sessions, 60);
+    let conditions = &results.conditions;
+    let names: Vec<&str> = conditions.iter().map(|c| c.condition.as_str()).collect();
     assert_eq!(
         names,
         ["no-core", "patient-excitatory", "impatient-inhibitory"]
     );
     for c in conditions {
-        assert_eq!(c["sessions"], 20);
-        let rate = c["success_rate"].as_f64().expect("rate");
-        assert!((0.0..=1.0).contains(&rate));
+        assert_eq!(c.sessions, 20);
+        assert!((0.0..=1.0).contains(&c.figures.success_rate));
     }
     let csv = std::fs::read_to_string(dir.join("one/sessions.csv")).expect("csv");
     assert_eq!(csv.lines().count(), 61);
@@ -40,20 +36,16 @@ fn a_crowd_is_the_same_on_one_and_two_threads() {
             .all(|l| l.contains(",accepted,") || l.contains(",aborted,")),
         "every session ends"
     );
-    let offers: u64 = results["offers"].as_u64().expect("offers");
-    assert!(offers >= 60);
+    assert!(results.offers >= 60);
     // The first link of the paper's chain: the personality moves the
     // robot's mood in its direction. The patient, excitatory robot ends
     // more aroused than the No Core robot, the impatient, inhibitory one
     // calmer, and the two personalities differ by a large effect (here
     // about g = -2.2; at least 1 is asked).
     let arousal = |i: usize| {
-        let e = &conditions[i]["mood_arousal"];
-        let n = e["n"].as_f64().expect("n");
-        let (m, se) = (
-            e["mean"].as_f64().expect("mean"),
-            e["se"].as_f64().expect("se"),
-        );
+        let e = &conditions[i].mood_arousal;
+        let n = e.n as f64;
+        let (m, se) = (e.mean.expect("mean"), e.se.expect("se"));
         (m, se * n.sqrt(), n)
     };
     let (none, patient, impatient) = (arousal(0), arousal(1), arousal(2));
@@ -65,11 +57,11 @@ fn a_crowd_is_the_same_on_one_and_two_threads() {
     let d = (impatient.0 - patient.0) / pooled;
     assert!(d <= -1.0, "arousal d {d}");
     // Every pair of conditions has its g.
-    let pairs = results["hedges_g"].as_array().expect("pairs");
+    let pairs = &results.hedges_g;
     assert_eq!(pairs.len(), 3);
     assert_eq!(
-        (pairs[2]["a"].as_str(), pairs[2]["b"].as_str()),
-        (Some("patient-excitatory"), Some("impatient-inhibitory"))
+        (pairs[2].a.as_str(), pairs[2].b.as_str()),
+        ("patient-excitatory", "impatient-inhibitory")
     );
 }
 
@@ -118,88 +110,75 @@ fn shards_merge_into_the_results_of_one_run() {
         "{e}"
     );
     // Shards whose records or scenario were changed: each change is named.
-    let shard: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(dir.join("shard-1/crowd-shard.json")).expect("reads"),
-    )
-    .expect("json");
-    let accepted = shard["records"]
-        .as_array()
-        .expect("records")
+    let shard: ShardFile = read_json(&dir.join("shard-1/crowd-shard.json"));
+    let accepted = shard
+        .records
         .iter()
-        .position(|r| r["outcome"] == "accepted" && r["rejections"].as_u64() > Some(0))
+        .position(|r| r.outcome == Some(Outcome::Accepted) && r.rejections > 0)
         .expect("an accepted session with rejections");
-    type Change = Box<dyn Fn(&mut serde_json::Value)>;
+    type Change = Box<dyn Fn(&mut ShardFile)>;
     let cases: Vec<(&str, Change, &str)> = vec![
         (
             "offer",
-            Box::new(|f| f["records"][0]["offers"][1] = 999.0.into()),
+            Box::new(|f| f.records[0].offers[1] = 999.0),
             "field `offers[1]` = 999",
         ),
         (
             "outcome",
-            Box::new(move |f| f["records"][accepted]["outcome"] = "aborted".into()),
+            Box::new(move |f| f.records[accepted].outcome = Some(Outcome::Aborted)),
             "field `outcome` = Some(Aborted)",
         ),
         (
             "answers",
             Box::new(move |f| {
-                let offers = f["records"][accepted]["offers"]
-                    .as_array_mut()
-                    .expect("offers");
+                let offers = &mut f.records[accepted].offers;
                 let last = offers.len() - 1;
-                offers[last] = 0.0.into();
+                offers[last] = 0.0;
             }),
             "the participant's answers",
         ),
         (
             "condition",
-            Box::new(|f| f["records"][0]["condition"] = "no-core".into()),
+            Box::new(|f| f.records[0].condition = "no-core".into()),
             "field `condition` = \"no-core\"",
         ),
         (
             "style",
             Box::new(|f| {
-                let style = if f["records"][0]["style"] == "fawning" {
-                    "commanding"
-                } else {
-                    "fawning"
+                f.records[0].style = match f.records[0].style {
+                    Style::Fawning => Style::Commanding,
+                    Style::Commanding => Style::Fawning,
                 };
-                f["records"][0]["style"] = style.into();
             }),
             "field `style`",
         ),
         (
             "first-offer",
-            Box::new(|f| f["records"][0]["offers"][0] = 50.0.into()),
+            Box::new(|f| f.records[0].offers[0] = 50.0),
             "the robot's first offer is",
         ),
         (
             "records",
             Box::new(|f| {
-                f["records"].as_array_mut().expect("records").pop();
+                f.records.pop();
             }),
             "field `records`",
         ),
         (
             "index",
-            Box::new(|f| f["records"][0]["index"] = 0.into()),
+            Box::new(|f| f.records[0].index = 0),
             "field `records[0].index` = 0",
         ),
         (
             "network",
             Box::new(|f| {
-                let text = f["scenario_text"].as_str().expect("text").replacen(
-                    "epochs = 10",
-                    "epochs = 11",
-                    1,
-                );
-                f["scenario_text"] = text.into();
+                f.scenario_text = f.scenario_text.replacen("epochs = 10", "epochs = 11", 1)
             }),
             "the scenarios differ in `network`",
         ),
         (
             "policy",
-            Box::new(|f| f["policy_digest"] = "0000000000000000".into()),
+            Box::new(|f| f.policy_digest = "0000000000000000".into()),
             "field `policy_digest`",
         ),
     ];

@@ -2,22 +2,17 @@
 //! results file's schema, the same network and labels for any thread
 //! count, the back-end choice, and the GPU's agreement where there is one.
 
-use serde_json::Value;
+use affcore::experiments::large_gwr::{BackendResult, LargeGwrResults};
 
 use crate::cli::{affcore, ok};
-use crate::common::{data_path, temp_dir};
+use crate::common::{data_path, read_json, temp_dir};
 
-fn results(dir: &std::path::Path, out: &str) -> Value {
-    let text = std::fs::read_to_string(dir.join(out).join("results.json")).expect("results.json");
-    serde_json::from_str(&text).expect("json")
+fn results(dir: &std::path::Path, out: &str) -> LargeGwrResults {
+    read_json(&dir.join(out).join("results.json"))
 }
 
-fn backend<'a>(r: &'a Value, name: &str) -> Option<&'a Value> {
-    r["backends"]
-        .as_array()
-        .expect("backends")
-        .iter()
-        .find(|b| b["name"] == name)
+fn backend<'a>(r: &'a LargeGwrResults, name: &str) -> Option<&'a BackendResult> {
+    r.backends.iter().find(|b| b.name == name)
 }
 
 #[test]
@@ -41,26 +36,25 @@ fn the_large_gwr_experiment_labels_on_every_backend() {
         ));
     }
     let (one, two) = (results(&dir, "one"), results(&dir, "two"));
-    assert_eq!(one["neurons"], 1500, "the map grows to its cap");
-    assert_eq!(one["queries"], 12000);
-    assert_eq!(one["dim"], 200);
-    for field in ["neurons", "mean_distance", "neurons_hit"] {
-        assert_eq!(
-            one[field], two[field],
-            "{field} differs between 1 and 2 threads"
-        );
-    }
-    for field in ["steps", "batched", "direct", "edges"] {
-        assert_eq!(
-            one["training"][field], two["training"][field],
-            "training.{field}"
-        );
-    }
-    assert!(one["training"]["batched"].as_u64().expect("batched") > 3000);
+    assert_eq!(one.neurons, 1500, "the map grows to its cap");
+    assert_eq!(one.queries, 12000);
+    assert_eq!(one.dim, 200);
+    assert_eq!(
+        (one.neurons, one.mean_distance, one.neurons_hit),
+        (two.neurons, two.mean_distance, two.neurons_hit),
+        "the labelling differs between 1 and 2 threads"
+    );
+    let (a, b) = (&one.training, &two.training);
+    assert_eq!(
+        (a.stats.steps, a.stats.batched, a.stats.direct, a.edges),
+        (b.stats.steps, b.stats.batched, b.stats.direct, b.edges),
+        "the training differs between 1 and 2 threads"
+    );
+    assert!(one.training.stats.batched > 3000);
     let cpu = backend(&one, "cpu").expect("a cpu entry");
-    assert_eq!(cpu["queries"], 12000);
-    assert!(cpu["queries_per_second"].as_f64().expect("qps") > 0.0);
-    assert!(cpu["gflops"].as_f64().expect("gflops") > 0.0);
+    assert_eq!(cpu.queries, 12000);
+    assert!(cpu.queries_per_second > 0.0);
+    assert!(cpu.gflops > 0.0);
     assert!(
         backend(&one, "wgpu").is_none(),
         "--backend cpu uses the CPU alone"
@@ -75,24 +69,21 @@ fn the_large_gwr_experiment_labels_on_every_backend() {
     let gpu_required = std::env::var("AFFCORE_REQUIRE_GPU").as_deref() == Ok("1");
     match backend(&auto, "wgpu") {
         Some(w) => {
-            let agreement = w["bmu_agreement_with_cpu"].as_f64().expect("agreement");
+            let agreement = w.bmu_agreement_with_cpu;
             assert!(agreement >= 0.999, "GPU agreement {agreement}");
-            assert!(w["adapter"].as_str().is_some_and(|a| !a.is_empty()));
+            assert!(!w.adapter.is_empty());
             // The GPU trains the same network.
             ok(&affcore(
                 &["run", scenario, "--out", "gpu", "--backend", "wgpu"],
                 &dir,
             ));
             let gpu = results(&dir, "gpu");
-            assert_eq!(gpu["training"]["backend"], "wgpu");
-            assert_eq!(gpu["neurons"], one["neurons"]);
-            assert_eq!(gpu["training"]["edges"], one["training"]["edges"]);
-            let (a, b) = (
-                gpu["mean_distance"].as_f64().expect("distance"),
-                one["mean_distance"].as_f64().expect("distance"),
-            );
+            assert_eq!(gpu.training.backend, "wgpu");
+            assert_eq!(gpu.neurons, one.neurons);
+            assert_eq!(gpu.training.edges, one.training.edges);
+            let (a, b) = (gpu.mean_distance, one.mean_distance);
             assert!((a - b).abs() <= 1e-6 * b, "{a} vs {b}");
-            assert_eq!(backend(&gpu, "cpu").expect("cpu check")["queries"], 500);
+            assert_eq!(backend(&gpu, "cpu").expect("cpu check").queries, 500);
         }
         None => assert!(
             !gpu_required,

@@ -10,8 +10,12 @@ use affcore::learning::mccnn::file::{load_checkpoint, load_model, parse_model, s
 use affcore::learning::mccnn::train::{Modalities, checkpoint_path, evaluate, train, untrained};
 use affcore::learning::mccnn::{Architecture, DataSplit, Mccnn, MccnnConfig};
 
+use affcore::engine::runner::RunSummary;
+use affcore::experiments::media::{MediaResults, StimulusSource};
+use affcore::experiments::mood::MoodResults;
+
 use crate::cli::{affcore, ok};
-use crate::common::temp_dir;
+use crate::common::{read_json, temp_dir};
 
 /// 80 generated clips of 1 s (two chunks each) by 4 actors.
 fn clips() -> &'static Path {
@@ -237,15 +241,13 @@ fn eval_and_features_from_the_command_line() {
         trained().to_str().expect("utf-8"),
         clips().to_str().expect("utf-8"),
     );
-    let json: serde_json::Value = serde_json::from_str(&ok(&affcore(
+    let scores: affcore::learning::mccnn::train::Scores = serde_json::from_str(&ok(&affcore(
         &["mccnn", "eval", "--model", model, "--data", data, "--json"],
         &dir,
     )))
-    .expect("json");
-    for key in ["ccc_arousal", "ccc_valence", "clips"] {
-        assert!(json.get(key).is_some(), "{json}");
-    }
-    assert_eq!(json["clips"], 16);
+    .expect("the scores as JSON");
+    assert_eq!(scores.clips, 16);
+    assert!(scores.ccc_arousal.is_finite() && scores.ccc_valence.is_finite());
     ok(&affcore(
         &[
             "mccnn", "features", "--model", model, "--data", data, "--out", "f",
@@ -418,14 +420,11 @@ fn the_mood_experiment_runs_on_media_perception() {
         ],
     );
     let out = dir.join("one");
-    let json = |f: &str| -> serde_json::Value {
-        serde_json::from_slice(&std::fs::read(out.join(f)).expect("reads")).expect("json")
-    };
-    let media = json("media/mccnn.json");
-    assert_eq!(media["clips"], serde_json::json!([24, 8, 8]));
+    let media: MediaResults = read_json(&out.join("media/mccnn.json"));
+    assert_eq!(media.clips, [24, 8, 8]);
     // The files it names are where the run's outputs went, not where the
     // run wrote them before moving them into place.
-    let model = std::path::PathBuf::from(media["model"].as_str().expect("model"));
+    let model = &media.model;
     assert!(
         model.ends_with("one/media/mccnn.safetensors") && dir.join(&model).is_file(),
         "{model:?}"
@@ -437,37 +436,34 @@ fn the_mood_experiment_runs_on_media_perception() {
             "{f} names the stage"
         );
     }
-    assert_eq!(media["epochs"][0], 4);
+    assert_eq!(media.epochs[0], 4);
     assert!(!checkpoint_path(&out.join("media/mccnn.safetensors")).exists());
     assert!(
         !out.join("media/clips/clips").exists() && out.join("media/clips/labels.csv").exists(),
         "the generated media are removed once read, their labels kept"
     );
-    let summary = json("summary.json");
-    let perception = &summary["networks"][0];
-    assert_eq!(perception["name"], "perception-gwr");
+    let summary: RunSummary = read_json(&out.join("summary.json"));
+    let perception = &summary.networks[0];
+    assert_eq!(perception.name, "perception-gwr");
     // 24 training clips of 2 s: 4 chunks each (50 frames: 4 faces of 12).
-    assert_eq!(perception["samples"], 96);
+    assert_eq!(perception.samples, 96);
     assert_eq!(
-        perception["readout"]["ccc_arousal"],
-        media["test"][0]["ccc_arousal"]
+        perception.readout.as_ref().map(|r| r.ccc_arousal),
+        Some(media.test[0].ccc_arousal)
     );
     let bands = [("excitatory", 0.0, 1.0), ("inhibitory", -1.0, 0.0)];
     for (i, (name, lo, hi)) in bands.iter().enumerate() {
-        let net = &summary["networks"][1 + i];
-        assert_eq!(net["name"], *name);
-        let a = &net["prototype_arousal"];
-        let mid = 0.5 * (a["min"].as_f64().expect("min") + a["max"].as_f64().expect("max"));
-        assert!((*lo..=*hi).contains(&mid), "{name}: {a}");
+        let net = &summary.networks[1 + i];
+        assert_eq!(net.name, *name);
+        let a = net.prototype_arousal.expect("prototype arousal");
+        let mid = 0.5 * (a.min + a.max);
+        assert!((*lo..=*hi).contains(&mid), "{name}: {a:?}");
     }
-    let results = json("results.json");
-    assert_eq!(results["source"], "media");
-    assert_eq!(results["clips"], 8, "every held-out clip");
-    assert_eq!(results["chunks"], 4);
-    assert_eq!(
-        results["conditions"].as_array().expect("conditions").len(),
-        9
-    );
+    let results: MoodResults = read_json(&out.join("results.json"));
+    assert_eq!(results.source, StimulusSource::Media);
+    assert_eq!(results.clips, 8, "every held-out clip");
+    assert_eq!(results.chunks, 4);
+    assert_eq!(results.conditions.len(), 9);
     let report = std::fs::read_to_string(out.join("report.md")).expect("report");
     assert!(report.contains("## Media perception (MCCNN)"), "{report}");
     assert!(report.contains("held-out recorded"), "{report}");

@@ -1,6 +1,7 @@
 //! NICO output: joint limits that no command leaves, the mood-to-face
 //! mapping, the configuration file's errors, and the JSON-lines sink.
 
+use affcore::experiments::study::StudyResults;
 use affcore::io::nico::{DEFAULT_LIMITS, parse_limits};
 use affcore_components::nico::{
     Cue, Face, FacePreset, Gestures, JointLimits, NicoCommand, NicoConfig, commands_for,
@@ -9,7 +10,7 @@ use affcore_components::nico::{
 use proptest::prelude::*;
 
 use crate::cli::{affcore, ok};
-use crate::common::{data_path, temp_dir};
+use crate::common::{data_path, read_json, temp_dir};
 
 fn default_limits() -> JointLimits {
     parse_limits(DEFAULT_LIMITS, "built-in").expect("the built-in limits parse")
@@ -219,13 +220,8 @@ fn commands_stream_as_json_lines_on_standard_output() {
         ]
     );
     assert!(last_session_offer.is_some());
-    let results: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.join("out/results.json")).expect("results"))
-            .expect("json");
-    assert_eq!(
-        results["command_sink"].as_u64(),
-        Some(stdout.lines().count() as u64)
-    );
+    let results: StudyResults = read_json(&dir.join("out/results.json"));
+    assert_eq!(results.command_sink, Some(stdout.lines().count()));
 }
 
 #[test]

@@ -3,11 +3,12 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use affcore::experiments::study::StudyResults;
 use affcore::io::recording::{Recorder, RunInfo, base64};
 use serde_json::json;
 
 use crate::cli::{affcore, ok};
-use crate::common::{data_path, temp_dir};
+use crate::common::{data_path, read_json, temp_dir};
 
 #[test]
 fn base64_matches_the_rfc_examples() {
@@ -72,7 +73,8 @@ fn a_study_recording_reads_back_with_every_channel() {
             // Data messages are written in simulated-clock order.
             assert!(message.log_time >= previous);
             previous = message.log_time;
-            last_mood.insert(topic.clone(), body["arousal"].clone());
+            let arousal = body["arousal"].as_f64().expect("a mood has its arousal");
+            last_mood.insert(topic.clone(), arousal);
         }
         if kind == "nico/face/image" {
             assert_eq!(body["encoding"], "mono8");
@@ -128,14 +130,9 @@ fn a_study_recording_reads_back_with_every_channel() {
             .expect("text")
             .contains("[study]")
     );
-    let results: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.join("out/results.json")).expect("results"))
-            .expect("json");
+    let results: StudyResults = read_json(&dir.join("out/results.json"));
     let total: usize = kinds.values().sum();
-    assert_eq!(
-        results["recording"]["messages"].as_u64(),
-        Some(total as u64)
-    );
+    assert_eq!(results.recording.map(|r| r.messages), Some(total as u64));
 }
 
 #[test]

@@ -1,14 +1,15 @@
 //! Sensitivity: a scenario's `[[variant]]` readings run beside it on the
 //! same networks, each running again only the experiments it reaches.
 
-use serde_json::Value;
+use affcore::experiments::crowd::CrowdResults;
+use affcore::experiments::sensitivity::Findings;
 
 use crate::cli::{affcore, run_on_one_and_two_threads, same_in_both};
-use crate::common::{data_path, temp_dir};
+use crate::common::{data_path, read_json, temp_dir};
 
-fn row<'a>(rows: &'a [Value], name: &str) -> &'a Value {
+fn row<'a>(rows: &'a [Findings], name: &str) -> &'a Findings {
     rows.iter()
-        .find(|r| r["variant"] == name)
+        .find(|r| r.variant == name)
         .unwrap_or_else(|| panic!("no row {name}"))
 }
 
@@ -17,13 +18,8 @@ fn variants_run_again_only_the_experiments_their_changes_reach() {
     let dir = run_on_one_and_two_threads("sensitivity-small.toml", "sensitivity");
     same_in_both(&dir, &["sensitivity.json", "summary.json", "report.md"]);
     let out = dir.join("one");
-    let rows: Vec<Value> =
-        serde_json::from_slice(&std::fs::read(out.join("sensitivity.json")).expect("reads"))
-            .expect("json");
-    let names: Vec<&str> = rows
-        .iter()
-        .map(|r| r["variant"].as_str().expect("name"))
-        .collect();
+    let rows: Vec<Findings> = read_json(&out.join("sensitivity.json"));
+    let names: Vec<&str> = rows.iter().map(|r| r.variant.as_str()).collect();
     assert_eq!(
         names,
         [
@@ -35,14 +31,7 @@ fn variants_run_again_only_the_experiments_their_changes_reach() {
             "robot-mood"
         ]
     );
-    let reran = |name: &str| -> Vec<String> {
-        row(&rows, name)["reran"]
-            .as_array()
-            .expect("reran")
-            .iter()
-            .map(|v| v.as_str().expect("section").to_owned())
-            .collect()
-    };
+    let reran = |name: &str| row(&rows, name).reran.clone();
     assert!(reran("default").is_empty());
     assert_eq!(reran("gamma-0.99"), ["pretrain", "study", "crowd"]);
     assert_eq!(reran("watch-6"), ["study", "crowd"]);
@@ -50,8 +39,25 @@ fn variants_run_again_only_the_experiments_their_changes_reach() {
     assert_eq!(reran("rejections-clock"), ["study", "crowd"]);
     assert_eq!(reran("robot-mood"), ["pretrain", "study", "crowd"]);
     let default = row(&rows, "default");
+    assert!(
+        default.mood.is_some()
+            && default.pretrain.is_some()
+            && default.study.is_some()
+            && default.crowd.is_some(),
+        "the default run has every experiment's findings"
+    );
     let variants = out.join("variants");
     // What a variant does not reach is the default's, figure for figure.
+    let same = |name: &str, section: &str| {
+        let r = row(&rows, name);
+        match section {
+            "mood" => r.mood == default.mood,
+            "pretrain" => r.pretrain == default.pretrain,
+            "study" => r.study == default.study,
+            "crowd" => r.crowd == default.crowd,
+            other => panic!("section {other}"),
+        }
+    };
     for (name, kept) in [
         ("gamma-0.99", &["mood"][..]),
         ("watch-6", &["mood", "pretrain"][..]),
@@ -59,31 +65,22 @@ fn variants_run_again_only_the_experiments_their_changes_reach() {
         ("rejections-clock", &["mood", "pretrain"][..]),
     ] {
         for section in kept {
-            assert_eq!(
-                row(&rows, name)[section],
-                default[section],
-                "{name}: {section}"
-            );
+            assert!(same(name, section), "{name}: {section}");
         }
     }
     // What it reaches was played again with its change: another discount
     // trains other policies, and the sessions differ with what they watch.
-    assert_ne!(row(&rows, "gamma-0.99")["pretrain"], default["pretrain"]);
-    assert_ne!(row(&rows, "robot-mood")["pretrain"], default["pretrain"]);
-    assert_ne!(row(&rows, "watch-6")["crowd"], default["crowd"]);
-    assert_ne!(row(&rows, "every-chunk")["mood"], default["mood"]);
+    assert!(!same("gamma-0.99", "pretrain"));
+    assert!(!same("robot-mood", "pretrain"));
+    assert!(!same("watch-6", "crowd"));
+    assert!(!same("every-chunk", "mood"));
     // The time core's clock reaches the impatient robots' moods (the
     // behaviour may not follow: the policy barely reads its mood).
-    let crowd = |path: std::path::PathBuf| -> Value {
-        serde_json::from_slice(&std::fs::read(path).expect("reads")).expect("json")
-    };
-    let by_chunks = crowd(out.join("crowd/results.json"));
-    let by_rejections = crowd(variants.join("rejections-clock/crowd/results.json"));
-    let arousal = |r: &Value, k: usize| r["conditions"][k]["mood_arousal"].clone();
-    assert_eq!(
-        by_chunks["conditions"][2]["condition"],
-        "impatient-inhibitory"
-    );
+    let by_chunks: CrowdResults = read_json(&out.join("crowd/results.json"));
+    let by_rejections: CrowdResults =
+        read_json(&variants.join("rejections-clock/crowd/results.json"));
+    let arousal = |r: &CrowdResults, k: usize| r.conditions[k].mood_arousal;
+    assert_eq!(by_chunks.conditions[2].condition, "impatient-inhibitory");
     assert_eq!(
         arousal(&by_chunks, 0),
         arousal(&by_rejections, 0),
@@ -91,8 +88,8 @@ fn variants_run_again_only_the_experiments_their_changes_reach() {
     );
     assert_ne!(arousal(&by_chunks, 2), arousal(&by_rejections, 2));
     assert_eq!(
-        row(&rows, "watch-6")["set"],
-        serde_json::json!(["crowd.watch = 6", "study.watch = 6"])
+        row(&rows, "watch-6").set,
+        ["crowd.watch = 6", "study.watch = 6"]
     );
     // Each variant's files, only for what it ran.
     for (name, folders) in [
@@ -120,15 +117,16 @@ fn variants_run_again_only_the_experiments_their_changes_reach() {
     assert_eq!(&png[..4], b"\x89PNG");
     // The tallies count runs: the mood experiment's 2, the policies' 2, the
     // studies' 3.
-    assert_eq!(default["mood"]["pattern_14"]["of"], 2);
-    assert_eq!(default["pretrain"]["as_the_paper"]["of"], 2);
-    for t in default["study"]["directions"]
-        .as_array()
-        .expect("directions")
-    {
-        assert!(t["of"].as_u64().expect("of") <= 3);
+    let mood = default.mood.as_ref().expect("mood findings");
+    assert_eq!(mood.pattern_14.of, 2);
+    let pretrain = default.pretrain.as_ref().expect("pre-training findings");
+    assert_eq!(pretrain.as_the_paper.of, 2);
+    let study = default.study.as_ref().expect("study findings");
+    assert!(!study.directions.is_empty());
+    for t in &study.directions {
+        assert!(t.of <= 3);
     }
-    assert_eq!(default["crowd"]["sessions"], 60);
+    assert_eq!(default.crowd.as_ref().expect("crowd findings").sessions, 60);
 }
 
 #[test]

@@ -2,7 +2,7 @@
 //! its determinism.
 
 use affcore::experiments::study::report::{
-    Estimate, chain_of, paper_implied_g_interactions, results_of,
+    Estimate, StudyResults, chain_of, paper_implied_g_interactions, results_of,
 };
 use affcore::experiments::study::{
     Group, NegotiationRecord, ParticipantRecord, StudyCondition, StudyRun, StudySpec,
@@ -15,7 +15,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 
 use crate::cli::{affcore, run_on_one_and_two_threads, same_in_both};
-use crate::common::{data_path, temp_dir};
+use crate::common::{data_path, read_json, temp_dir};
 
 #[test]
 fn an_estimate_is_the_mean_and_its_standard_error() {
@@ -132,7 +132,7 @@ fn the_tables_figures_follow_the_papers_definitions() {
             .map(|i| ParticipantRecord {
                 participant: i,
                 group: Group::PatientHighArousal,
-                acceptance: "paper",
+                acceptance: "paper".into(),
                 style: Style::Fawning,
                 expressiveness: 1.0,
                 baseline_first: true,
@@ -188,20 +188,20 @@ fn the_tables_figures_follow_the_papers_definitions() {
             .baseline_vs_impatient_low_arousal
             .is_none()
     );
+    // `results.json` writes a missing mean or error as null, and reads
+    // back as what was written.
     let json = serde_json::to_value(&r).expect("json");
-    for key in ["interactions", "first_offer", "accepted_offer"] {
-        assert!(
-            json["conditions"]["baseline"][key]["mean"].is_number(),
-            "{key}"
-        );
-        assert!(
-            json["conditions"]["baseline"][key]["se"].is_number(),
-            "{key}"
-        );
-    }
-    let rejected = &json["conditions"]["baseline"]["final_offer_if_rejected"];
-    assert!(rejected["mean"].is_number() && rejected["se"].is_null());
-    assert!(json["conditions"]["impatient_low_arousal"]["accepted_offer"]["mean"].is_null());
+    assert_eq!(
+        json["conditions"]["baseline"]["final_offer_if_rejected"],
+        serde_json::json!({"mean": 5.0, "se": null, "n": 1})
+    );
+    assert_eq!(
+        json["conditions"]["impatient_low_arousal"]["accepted_offer"],
+        serde_json::json!({"mean": null, "se": null, "n": 0})
+    );
+    let back: StudyResults = serde_json::from_value(json).expect("reads back");
+    assert_eq!(back.conditions, r.conditions);
+    assert_eq!(back.hedges_g, r.hedges_g);
 }
 
 #[test]
@@ -303,71 +303,53 @@ fn a_study_without_a_policy_or_with_a_bad_population_is_refused() {
 fn the_study_writes_its_table_and_figures_the_same_on_one_and_two_threads() {
     let dir = run_on_one_and_two_threads("study-small.toml", "cli-study");
     let out = dir.join("one");
-    let results: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("results.json")).expect("results"))
-            .expect("json");
-    assert_eq!(results["participants"], 7);
-    let conditions = &results["conditions"];
-    for (key, n) in [
-        ("baseline", 7),
-        ("patient_high_arousal", 4),
-        ("impatient_low_arousal", 3),
+    let results: StudyResults = read_json(&out.join("results.json"));
+    assert_eq!(results.participants, 7);
+    for (c, n) in [
+        (StudyCondition::Baseline, 7),
+        (StudyCondition::PatientHighArousal, 4),
+        (StudyCondition::ImpatientLowArousal, 3),
     ] {
-        let c = &conditions[key];
-        assert_eq!(c["negotiations"], n, "{key}");
-        for share in ["offered_at_least_50", "success_rate"] {
-            let v = c[share].as_f64().expect("share");
-            assert!((0.0..=1.0).contains(&v), "{key}.{share} = {v}");
+        let r = results.conditions.get(c);
+        assert_eq!(r.negotiations, n, "{c:?}");
+        for (share, v) in [
+            ("offered_at_least_50", r.offered_at_least_50),
+            ("success_rate", r.success_rate),
+        ] {
+            assert!((0.0..=1.0).contains(&v), "{c:?}.{share} = {v}");
         }
-        let first = c["first_offer"]["mean"].as_f64().expect("first offer");
-        assert!((0.0..=20.0).contains(&first), "{key}: {first}");
-    }
-    for key in [
-        "baseline_vs_patient_high_arousal",
-        "baseline_vs_impatient_low_arousal",
-        "patient_high_arousal_vs_impatient_low_arousal",
-    ] {
-        assert!(
-            results["hedges_g"]["interactions"]
-                .as_object()
-                .expect("effects")
-                .contains_key(key)
-        );
+        let first = r.first_offer.mean.expect("first offer");
+        assert!((0.0..=20.0).contains(&first), "{c:?}: {first}");
     }
     // Two more studies with new participants, each with the paper's
     // directions checked, tallied in the report.
-    let reps = results["replications"].as_array().expect("replications");
+    let reps = &results.replications;
     assert_eq!(reps.len(), 2);
-    assert_ne!(reps[0]["seed"], reps[1]["seed"]);
-    assert_ne!(reps[0]["conditions"], results["conditions"]);
-    for r in reps {
-        assert_eq!(r["directions"].as_array().map(Vec::len), Some(6));
-    }
+    assert_ne!(reps[0].seed, reps[1].seed);
+    assert_ne!(reps[0].conditions, results.conditions);
     let report = std::fs::read_to_string(out.join("report.md")).expect("report");
     assert!(report.contains("| the paper's direction | this study | holds in |"));
     assert!(report.contains("imply +0.17, -0.10 and -0.24"), "{report}");
-    let chain = &results["chain"]["mood_arousal"]["baseline"]["mean"];
-    assert!(chain.as_f64().is_some_and(|a| (-1.0..=1.0).contains(&a)));
-    let negotiations = results["negotiations"].as_array().expect("negotiations");
+    let chain = results.chain.mood_arousal.baseline.mean;
+    assert!(chain.is_some_and(|a| (-1.0..=1.0).contains(&a)));
+    let negotiations = &results.negotiations;
     assert_eq!(negotiations.len(), 14);
     for pair in negotiations.chunks(2) {
-        assert_eq!(pair[0]["participant"], pair[1]["participant"]);
-        assert_eq!(
-            (pair[0]["order"].as_u64(), pair[1]["order"].as_u64()),
-            (Some(1), Some(2))
-        );
-        let baselines = pair.iter().filter(|n| n["condition"] == "baseline").count();
+        assert_eq!(pair[0].participant, pair[1].participant);
+        assert_eq!((pair[0].order, pair[1].order), (1, 2));
+        let baselines = pair
+            .iter()
+            .filter(|n| n.condition == StudyCondition::Baseline)
+            .count();
         assert_eq!(baselines, 1, "one baseline negotiation each: {pair:?}");
     }
     for n in negotiations {
-        let offers = n["offers"].as_array().expect("offers").len() as u64;
-        let rejections = n["rejections"].as_u64().expect("rejections");
-        match n["outcome"].as_str().expect("outcome") {
-            "accepted" => assert_eq!(offers, rejections + 1, "{n}"),
-            "aborted" => assert_eq!((offers, rejections), (20, 20), "{n}"),
-            other => panic!("outcome {other}"),
+        let offers = n.offers.len();
+        match n.outcome {
+            Outcome::Accepted => assert_eq!(offers, n.rejections + 1, "{n:?}"),
+            Outcome::Aborted => assert_eq!((offers, n.rejections), (20, 20), "{n:?}"),
         }
-        assert_eq!(n["moods"].as_array().expect("moods").len() as u64, offers);
+        assert_eq!(n.moods.len(), offers);
     }
     for png in [
         "offer_trajectories.png",

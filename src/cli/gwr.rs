@@ -10,7 +10,7 @@ use affcore::components::gwr::{
     BmuOrder, ContextRule, Distance, EdgeAging, IsolatedRemoval, ParamOverrides, Preset, Pruning,
     Seeding, TrainConfig,
 };
-use affcore::engine::training::{TrainJob, train_in_world};
+use affcore::engine::training::{TrainFigures, TrainJob, train_in_world};
 use affcore::engine::{progress, threads};
 use affcore::io::{csv, netfile};
 use anyhow::{Context, Result, bail};
@@ -283,14 +283,16 @@ fn gwr_train<F: Real>(args: &TrainArgs) -> Result<()> {
     if let Some(path) = &args.save {
         netfile::save(&t.network, path)?;
     }
-    let (neurons, edges, qe_train, qe) =
-        (t.network.len(), t.network.edge_count(), t.qe_train(), t.qe);
+    let figures = t.figures();
     if args.json {
-        out!(
-            "{}",
-            serde_json::json!({"neurons": neurons, "edges": edges, "qe_train": qe_train, "qe": qe})
-        );
+        out!("{}", serde_json::to_string(&figures)?);
     } else {
+        let TrainFigures {
+            neurons,
+            edges,
+            qe_train,
+            qe,
+        } = figures;
         out!("neurons   {neurons}\nedges     {edges}\nqe_train  {qe_train:.6}\nqe        {qe:.6}");
     }
     Ok(())

@@ -262,15 +262,22 @@ pub struct ReadoutSummary {
     pub file: String,
 }
 
-/// A readout file: the 2 x dim weights and the biases.
-#[derive(Serialize)]
-struct ReadoutFile<'a> {
-    format: &'static str,
-    dim: usize,
-    weights: &'a [f64],
-    bias: [f64; 2],
-    ccc_arousal: f64,
-    ccc_valence: f64,
+/// A readout file (`<network>.readout.json`): the 2 x dim weights and the
+/// biases, with the held-out concordance they reached.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ReadoutFile {
+    /// `affcore-readout`.
+    pub format: String,
+    /// Feature dimensions.
+    pub dim: usize,
+    /// The arousal row, then the valence row.
+    pub weights: Vec<f64>,
+    /// Arousal and valence biases.
+    pub bias: [f64; 2],
+    /// Held-out concordance of the arousal read out.
+    pub ccc_arousal: f64,
+    /// Held-out concordance of the valence read out.
+    pub ccc_valence: f64,
 }
 
 /// Fits the readout of a synthetic-feature network, labels its neurons with
@@ -303,9 +310,9 @@ fn save_readout<F: Real>(
     readout.label(network);
     let file = format!("{name}.readout.json");
     let json = serde_json::to_vec(&ReadoutFile {
-        format: "affcore-readout",
+        format: "affcore-readout".into(),
         dim: readout.dim(),
-        weights: &readout.weights,
+        weights: readout.weights.clone(),
         bias: readout.bias,
         ccc_arousal,
         ccc_valence,

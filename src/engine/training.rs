@@ -17,6 +17,7 @@ use affcore_systems::gwr_step_schedule;
 use anyhow::{Context, Result};
 use bevy_ecs::world::World;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 /// One network to train.
 #[derive(Clone, Debug)]
@@ -53,6 +54,29 @@ impl<F: Real> Trained<F> {
     pub fn qe_train(&self) -> f64 {
         self.history.last().map_or(f64::NAN, |s| s.qe_train)
     }
+
+    /// Its size and errors, as `affcore gwr train --json` prints them.
+    pub fn figures(&self) -> TrainFigures {
+        TrainFigures {
+            neurons: self.network.len(),
+            edges: self.network.edge_count(),
+            qe_train: self.qe_train(),
+            qe: self.qe,
+        }
+    }
+}
+
+/// A trained network's size and errors (`affcore gwr train --json`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainFigures {
+    /// Neurons.
+    pub neurons: usize,
+    /// Edges.
+    pub edges: usize,
+    /// Mean BMU distance over the last epoch.
+    pub qe_train: f64,
+    /// Mean distance of each sample to the nearest weight after training.
+    pub qe: f64,
 }
 
 /// Mean Euclidean distance of each sample to its nearest neuron weight,

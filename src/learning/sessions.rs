@@ -18,7 +18,7 @@ use affcore_systems::negotiation::{NegotiationPolicy, Policy};
 use anyhow::Result;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::ddpg::{Actor, Ddpg, act};
 use crate::engine::world::{
@@ -80,7 +80,7 @@ impl NegotiationPolicy for LoadedPolicy {
 }
 
 /// Figures over the sessions.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SessionFigures {
     /// Sessions run.
     pub sessions: usize,

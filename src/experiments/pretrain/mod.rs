@@ -327,7 +327,7 @@ pub fn start_states<F: Real>(
 }
 
 /// One training episode's figures.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeStats {
     /// 1-based.
     pub episode: usize,
@@ -410,7 +410,7 @@ fn play_evaluation(
 /// added to the participant's share) per unit of mood arousal, of mood
 /// valence and of the participant's share already offered, by central
 /// differences of +-0.05 around each state.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Sensitivity {
     /// Points per unit of arousal.
     pub arousal: f64,
@@ -546,7 +546,7 @@ pub fn evaluate_baseline(spec: &PretrainSpec, starts: &[[f64; 2]], seed: u64) ->
 }
 
 /// One replication's figures.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Replication {
     /// The seed its start states, episodes and learner were drawn from.
     pub seed: u64,
@@ -626,7 +626,7 @@ pub fn replicate<F: Real>(
 }
 
 /// `results.json` of a pre-training run.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct PretrainResults {
     /// The trained policy on fresh episodes without noise.
     #[serde(rename = "final")]

@@ -233,7 +233,7 @@ impl StudySpec {
 }
 
 /// A condition group, and the robot its measured sub-condition uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Group {
     /// Patient time perception, excitatory social conditioning.
@@ -259,7 +259,7 @@ impl Group {
 }
 
 /// What a negotiation's robot was: the baseline or a group's measured one.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StudyCondition {
     /// No Core.
@@ -306,14 +306,14 @@ impl StudyCondition {
 }
 
 /// One participant of the study.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ParticipantRecord {
     /// Index.
     pub participant: usize,
     /// Condition group.
     pub group: Group,
     /// Acceptance model (`paper`, `logistic`, ...).
-    pub acceptance: &'static str,
+    pub acceptance: String,
     /// Commanding or fawning.
     pub style: Style,
     /// How strongly their affect shows.
@@ -325,7 +325,7 @@ pub struct ParticipantRecord {
 }
 
 /// One negotiation of the study.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct NegotiationRecord {
     /// The participant.
     pub participant: usize,
@@ -609,7 +609,7 @@ fn seat_participants<F: Real>(
         participants.push(ParticipantRecord {
             participant: i,
             group,
-            acceptance: person.model.name(),
+            acceptance: person.model.name().to_owned(),
             style: person.style,
             expressiveness: person.expressiveness,
             baseline_first,

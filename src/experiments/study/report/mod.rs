@@ -107,7 +107,7 @@ pub struct EffectSizes {
 
 /// One figure of the causal chain per condition: the mean over
 /// negotiations (one value each) and its standard error.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ChainFigure {
     /// No Core.
     pub baseline: Estimate,
@@ -124,7 +124,7 @@ pub struct ChainFigure {
 /// it updates an offer, averaged per negotiation), and how far its offer
 /// updates differ (points added per update, averaged per negotiation).
 /// The behaviour (interactions) is the table's.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Chain {
     /// Mood arousal at the robot's updates.
     pub mood_arousal: ChainFigure,
@@ -190,7 +190,7 @@ pub fn paper_directions(conditions: &Conditions) -> [Option<bool>; 6] {
 }
 
 /// One further study of a run's replications.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StudyReplication {
     /// The seed its participants were drawn from.
     pub seed: u64,
@@ -203,7 +203,7 @@ pub struct StudyReplication {
 }
 
 /// Participants per group.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Groups {
     /// Patient High-arousal.
     pub patient_high_arousal: usize,
@@ -212,7 +212,7 @@ pub struct Groups {
 }
 
 /// Everything `results.json` holds.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StudyResults {
     /// Participants.
     pub participants: usize,

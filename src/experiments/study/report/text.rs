@@ -355,7 +355,7 @@ fn aborted_by_model(results: &StudyResults) -> Vec<(&str, usize)> {
         let model = results
             .participant_records
             .get(r.participant)
-            .map_or("?", |p| p.acceptance);
+            .map_or("?", |p| p.acceptance.as_str());
         match aborted_by.iter_mut().find(|(m, _)| *m == model) {
             Some((_, n)) => *n += 1,
             None => aborted_by.push((model, 1)),
