@@ -95,11 +95,7 @@ fn fixture() -> &'static Fixture {
 }
 
 fn spec(sessions: usize) -> CrowdSpec {
-    toml::from_str(&format!(
-        "perception = \"p\"\npatient = \"a\"\nimpatient = \"b\"\nexcitatory = \"c\"\n\
-         inhibitory = \"d\"\nsessions = {sessions}\n"
-    ))
-    .expect("a crowd section")
+    toml::from_str(&format!("sessions = {sessions}\n")).expect("a crowd section")
 }
 
 fn crowd(bencher: Bencher, sessions: usize, threads: usize) {

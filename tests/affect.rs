@@ -18,8 +18,7 @@ use affcore_components::session::{AffectiveMemory, Engaged, InteractionClock, Ro
 use crate::common::{init_pools, small_cores, small_perception};
 
 fn spec(text: &str) -> MoodExperimentSpec {
-    let base = "perception = \"p\"\npatient = \"a\"\nimpatient = \"b\"\nexcitatory = \"c\"\ninhibitory = \"d\"\n";
-    toml::from_str(&format!("{base}{text}")).expect("spec parses")
+    toml::from_str(text).expect("spec parses")
 }
 
 #[test]
@@ -479,8 +478,8 @@ fn bad_experiment_settings_are_refused_with_their_field() {
         let err = format!("{:#}", spec(text).validate().expect_err(text));
         assert!(err.contains(field), "{text}: {err}");
     }
-    let err = toml::from_str::<MoodExperimentSpec>("perception = \"p\"\nclipz = 3\n")
-        .expect_err("unknown field");
+    let err =
+        toml::from_str::<MoodExperimentSpec>("clips = 4\nclipz = 3\n").expect_err("unknown field");
     assert!(err.to_string().contains("clipz"), "{err}");
 }
 
@@ -493,7 +492,7 @@ fn the_experiment_must_name_networks_that_fit_their_role() {
         )
     };
     let nets: String = ["p", "a", "b", "c", "d"].iter().map(|n| decay(n)).collect();
-    let text = |section: &str| format!("name = \"x\"\n{nets}[mood-experiment]\n{section}");
+    let text = |robot: &str| format!("name = \"x\"\n{nets}[robot]\n{robot}[mood-experiment]\n");
     let refs = "patient = \"a\"\nimpatient = \"b\"\nexcitatory = \"c\"\ninhibitory = \"d\"\n";
     let plan = |t: String| {
         affcore::engine::scenario::parse_scenario(
@@ -510,9 +509,7 @@ fn the_experiment_must_name_networks_that_fit_their_role() {
         plan(text(&format!("perception = \"nope\"\n{refs}"))).expect_err("unknown network")
     );
     assert!(
-        err.contains("s.toml")
-            && err.contains("mood-experiment.perception")
-            && err.contains("nope"),
+        err.contains("s.toml") && err.contains("robot.perception") && err.contains("nope"),
         "{err}"
     );
     let err = format!(
@@ -523,4 +520,35 @@ fn the_experiment_must_name_networks_that_fit_their_role() {
         err.contains("must be a network trained on `features`"),
         "{err}"
     );
+    // An experiment that runs the robot needs the `[robot]` section, and a
+    // scenario that names the networks in the experiment's section (as
+    // earlier versions did) is told where they go, with the line.
+    let no_robot = format!("name = \"x\"\n{nets}[mood-experiment]\nclips = 4\n");
+    let err = format!("{:#}", plan(no_robot).expect_err("no robot"));
+    assert!(
+        err.contains("s.toml")
+            && err.contains("section `mood-experiment` runs the robot")
+            && err.contains("no `[robot]` section"),
+        "{err}"
+    );
+    let parse = |t: &str| {
+        affcore::engine::scenario::parse_scenario(
+            t,
+            std::path::Path::new("s.toml"),
+            std::path::Path::new("."),
+        )
+        .map(|_| ())
+    };
+    let old = format!("name = \"x\"\n{nets}[mood-experiment]\npatient = \"a\"\n");
+    let err = format!("{:#}", parse(&old).expect_err("the fields moved"));
+    assert!(
+        err.contains("s.toml")
+            && err.contains("unknown field `patient`")
+            && err.contains("line 23")
+            && err.contains("named once, in a `[robot]` section"),
+        "{err}"
+    );
+    let typo = format!("name = \"x\"\n{nets}[mood-experiment]\nclipz = 4\n");
+    let err = format!("{:#}", parse(&typo).expect_err("a typo"));
+    assert!(err.contains("clipz") && !err.contains("`[robot]`"), "{err}");
 }

@@ -280,8 +280,7 @@ fn small_crowd_spec(
     introduction: usize,
 ) -> affcore::experiments::crowd::CrowdSpec {
     toml::from_str(&format!(
-        "perception = \"p\"\npatient = \"a\"\nimpatient = \"b\"\nexcitatory = \"c\"\n\
-         inhibitory = \"d\"\nsessions = {sessions}\nintroduction = {introduction}\n\
+        "sessions = {sessions}\nintroduction = {introduction}\n\
          missing = 0.1\n"
     ))
     .expect("a crowd section")

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use affcore::engine::runner::{RunOptions, RunSummary, run};
-use affcore::engine::scenario::{NetworkSpec, Scenario, load_scenario, parse_scenario};
+use affcore::engine::scenario::{NetworkSpec, Robot, Scenario, load_scenario, parse_scenario};
 use affcore::experiments::{Experiment, Visit, each};
 use serde::de::{self, Deserialize, Deserializer, Visitor};
 
@@ -112,9 +112,10 @@ fn every_field_of_a_scenario_section_is_documented_in_the_usage_reference() {
     use affcore::io::nico::NicoSpec;
     use affcore::io::recording::RecordingSpec;
     let sections = documented_sections();
-    let tables: [(&str, Vec<&'static str>); 11] = [
+    let tables: [(&str, Vec<&'static str>); 12] = [
         ("", fields_of::<Scenario>()),
         ("network", fields_of::<NetworkSpec>()),
+        ("robot", fields_of::<Robot>()),
         ("media", fields_of::<MediaSpec>()),
         ("mood-experiment", fields_of::<MoodExperimentSpec>()),
         ("pretrain", fields_of::<PretrainSpec>()),

@@ -426,7 +426,7 @@ fn the_mood_experiment_runs_on_media_perception() {
     // run wrote them before moving them into place.
     let model = &media.model;
     assert!(
-        model.ends_with("one/media/mccnn.safetensors") && dir.join(&model).is_file(),
+        model.ends_with("one/media/mccnn.safetensors") && dir.join(model).is_file(),
         "{model:?}"
     );
     for f in ["media/mccnn.json", "summary.json", "report.md"] {

@@ -51,11 +51,7 @@ fn record(
 }
 
 fn spec() -> StudySpec {
-    toml::from_str(
-        "perception = \"p\"\npatient = \"a\"\nimpatient = \"b\"\nexcitatory = \"c\"\n\
-         inhibitory = \"d\"\n",
-    )
-    .expect("a study section")
+    toml::from_str("").expect("a study section")
 }
 
 #[test]

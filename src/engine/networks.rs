@@ -20,7 +20,7 @@ use affcore_components::perception::{
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 
-use crate::engine::scenario::{PerceivedPlan, PlannedData, PlannedNetwork, ReadoutPlan};
+use crate::engine::scenario::{PerceivedPlan, PlannedData, PlannedNetwork, ReadoutPlan, Robot};
 use crate::engine::training::{TrainJob, Trained, train_in_world};
 use crate::experiments::media::{MediaPerception, StimulusSource};
 use crate::experiments::mood::ExperimentNetworks;
@@ -68,25 +68,15 @@ impl Networks {
         })
     }
 
-    /// The Perception-GWR and the four cores an experiment names, field by
-    /// field: perception, patient, impatient, excitatory, inhibitory.
-    pub fn for_experiment(
-        &self,
-        refs: [(&'static str, &str); 5],
-    ) -> Result<ExperimentNetworks<f32>> {
-        let [
-            (_, perception),
-            (_, patient),
-            (_, impatient),
-            (_, excitatory),
-            (_, inhibitory),
-        ] = refs;
+    /// The robot's Perception-GWR and its four cores, as its `[robot]`
+    /// section names them.
+    pub fn for_robot(&self, robot: &Robot) -> Result<ExperimentNetworks<f32>> {
         let core =
             |name: &str| -> Result<Network<f32>> { Ok(self.get(name)?.trained.network.clone()) };
         Ok(ExperimentNetworks {
-            perception: Arc::new(self.perception(perception)?),
-            time: [core(patient)?, core(impatient)?],
-            social: [core(excitatory)?, core(inhibitory)?],
+            perception: Arc::new(self.perception(&robot.perception)?),
+            time: [core(&robot.patient)?, core(&robot.impatient)?],
+            social: [core(&robot.excitatory)?, core(&robot.inhibitory)?],
         })
     }
 

@@ -56,6 +56,10 @@ pub struct Scenario {
     /// The networks to train.
     #[serde(default, rename = "network")]
     pub networks: Vec<NetworkSpec>,
+    /// The networks the robot's sessions run on (the mood experiment, the
+    /// study and the crowd), named once.
+    #[serde(default)]
+    pub robot: Option<Robot>,
     /// The mood-under-cores experiment, run on networks of this scenario.
     #[serde(default, rename = "mood-experiment")]
     pub mood_experiment: Option<crate::experiments::mood::MoodExperimentSpec>,
@@ -84,6 +88,64 @@ pub struct Scenario {
     /// scenario's own on the same networks (see [`crate::experiments::sensitivity`]).
     #[serde(default, rename = "variant")]
     pub variants: Vec<crate::experiments::sensitivity::VariantSpec>,
+}
+
+/// The `[robot]` section: the robot's Perception-GWR and its four
+/// affective cores, networks of the scenario that the mood experiment, the
+/// study and the crowd all run on.
+#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Robot {
+    /// The Perception-GWR: a network trained on `features` (the study's and
+    /// the crowd's simulated participants are rendered through the
+    /// synthetic feature space), or, for a mood experiment alone, on
+    /// `media`.
+    pub perception: String,
+    /// The patient time-perception core (2-d arousal-valence).
+    pub patient: String,
+    /// The impatient time-perception core.
+    pub impatient: String,
+    /// The excitatory social-conditioning core.
+    pub excitatory: String,
+    /// The inhibitory social-conditioning core.
+    pub inhibitory: String,
+}
+
+/// The fields of [`Robot`], in its order.
+pub const ROBOT_FIELDS: [&str; 5] = [
+    "perception",
+    "patient",
+    "impatient",
+    "excitatory",
+    "inhibitory",
+];
+
+impl Robot {
+    /// Each network with the field that names it (`robot.perception`,
+    /// `robot.patient`, ...), in the order of [`ROBOT_FIELDS`].
+    pub fn refs(&self) -> [(&'static str, &str); 5] {
+        [
+            ("robot.perception", &self.perception),
+            ("robot.patient", &self.patient),
+            ("robot.impatient", &self.impatient),
+            ("robot.excitatory", &self.excitatory),
+            ("robot.inhibitory", &self.inhibitory),
+        ]
+    }
+}
+
+impl LoadedScenario {
+    /// The `[robot]` section, which the experiment of `section` runs on.
+    pub fn robot(&self, section: &str) -> Result<&Robot> {
+        self.scenario.robot.as_ref().with_context(|| {
+            format!(
+                "{}: section `{section}` runs the robot, and the scenario has no `[robot]` \
+                 section naming its networks ({})",
+                self.source.display(),
+                ROBOT_FIELDS.join(", ")
+            )
+        })
+    }
 }
 
 /// One network of a scenario.
@@ -263,8 +325,20 @@ pub struct LoadedScenario {
 /// assert!(format!("{err:#}").contains("epoch"));
 /// ```
 pub fn parse_scenario(text: &str, source: &Path, dir: &Path) -> Result<LoadedScenario> {
-    let scenario: Scenario =
-        toml::from_str(text).with_context(|| format!("{}: invalid scenario", source.display()))?;
+    let scenario: Scenario = toml::from_str(text).map_err(|e| {
+        // Scenarios of earlier versions named the robot's networks in each
+        // experiment's section.
+        let moved = ROBOT_FIELDS
+            .iter()
+            .any(|f| e.message().starts_with(&format!("unknown field `{f}`")));
+        let hint = if moved {
+            " (the robot's networks are named once, in a `[robot]` section, not in the \
+             experiments' sections)"
+        } else {
+            ""
+        };
+        anyhow::Error::new(e).context(format!("{}: invalid scenario{hint}", source.display()))
+    })?;
     Ok(LoadedScenario {
         source: source.to_owned(),
         dir: dir.to_owned(),

@@ -26,7 +26,7 @@ use serde::de::DeserializeOwned;
 
 use crate::engine::networks::Networks;
 use crate::engine::runner::RunOptions;
-use crate::engine::scenario::{LoadedScenario, PlannedNetwork, Scenario};
+use crate::engine::scenario::{LoadedScenario, PlannedNetwork, Robot, Scenario};
 use crate::experiments::media::MediaPerception;
 use crate::experiments::sensitivity::Findings;
 
@@ -69,8 +69,12 @@ pub trait Experiment {
 
     /// Its section of `scenario`, if the scenario has one.
     fn spec(scenario: &Scenario) -> Option<&Self::Spec>;
-    /// The networks it reads, each with the field that names it.
-    fn networks(_spec: &Self::Spec) -> Vec<(&'static str, &str)> {
+    /// The networks it reads, each with the field that names it
+    /// (`pretrain.perception`, `robot.patient`, ...).
+    fn networks<'s>(
+        _scenario: &'s Scenario,
+        _spec: &'s Self::Spec,
+    ) -> Vec<(&'static str, &'s str)> {
         Vec::new()
     }
     /// The folder, inside the run's output folder, that it writes into.
@@ -214,12 +218,9 @@ pub fn check_all(plan: &Plan<'_>) -> Result<()> {
         fn visit<E: Experiment>(&mut self) -> Result<()> {
             if let Some(spec) = E::spec(&self.0.loaded.scenario) {
                 let source = self.0.loaded.source.display();
-                for (field, name) in E::networks(spec) {
+                for (field, name) in E::networks(&self.0.loaded.scenario, spec) {
                     if !self.0.planned.iter().any(|p| p.name == name) {
-                        anyhow::bail!(
-                            "{source}: field `{}.{field}` = {name:?}: no such network",
-                            E::SECTION
-                        );
+                        anyhow::bail!("{source}: field `{field}` = {name:?}: no such network");
                     }
                 }
                 E::check(spec, self.0)?;
@@ -254,19 +255,15 @@ impl Plan<'_> {
     /// arousal-valence. Sections whose simulated participants are rendered
     /// through the synthetic feature space need a Perception-GWR of that
     /// space.
-    pub fn check_roles(
-        &self,
-        section: &str,
-        refs: &[(&'static str, &str)],
-        media: bool,
-    ) -> Result<()> {
+    pub fn check_roles(&self, robot: &Robot, media: bool) -> Result<()> {
         use crate::engine::scenario::PlannedData;
         let source = self.loaded.source.display();
-        for &(field, name) in refs {
+        for (field, name) in robot.refs() {
             let Some(network) = self.planned.iter().find(|p| p.name == name) else {
-                anyhow::bail!("{source}: field `{section}.{field}` = {name:?}: no such network");
+                anyhow::bail!("{source}: field `{field}` = {name:?}: no such network");
             };
-            let fits = match (field, &network.data) {
+            let role = field.trim_start_matches("robot.");
+            let fits = match (role, &network.data) {
                 ("perception", _) => network.readout.is_some() || (media && network.labelled()),
                 (_, PlannedData::Samples(data)) => data.dim() == 2,
                 (_, PlannedData::Perceived(_)) => true,
@@ -274,10 +271,10 @@ impl Plan<'_> {
             };
             if !fits {
                 anyhow::bail!(
-                    "{source}: field `{section}.{field}` = {name:?}: {}",
-                    if field == "perception" && media {
+                    "{source}: field `{field}` = {name:?}: {}",
+                    if role == "perception" && media {
                         "must be a network trained on `features` or `media`"
-                    } else if field == "perception" {
+                    } else if role == "perception" {
                         "must be a network trained on `features` (simulated participants are \
                          rendered through the synthetic feature space)"
                     } else {

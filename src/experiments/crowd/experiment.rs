@@ -14,7 +14,7 @@ use super::{
     CrowdResults, CrowdSpec, SHARD_FORMAT, Shard, ShardFile, crowd_results, report_section,
     run_crowd, write_outputs, write_shard,
 };
-use crate::engine::scenario::Scenario;
+use crate::engine::scenario::{Robot, Scenario};
 use crate::experiments::sensitivity::{CrowdFindings, Findings};
 use crate::experiments::{Context, Experiment, Plan, Summaries};
 
@@ -61,15 +61,15 @@ impl Experiment for Crowd {
         scenario.crowd.as_ref()
     }
 
-    fn networks(spec: &CrowdSpec) -> Vec<(&'static str, &str)> {
-        spec.network_refs().to_vec()
+    fn networks<'s>(scenario: &'s Scenario, _spec: &'s CrowdSpec) -> Vec<(&'static str, &'s str)> {
+        scenario.robot.iter().flat_map(Robot::refs).collect()
     }
 
     fn check(spec: &CrowdSpec, plan: &Plan<'_>) -> Result<()> {
         let source = plan.loaded.source.display();
         spec.validate()
             .with_context(|| format!("{source}: section `crowd`"))?;
-        plan.check_roles("crowd", &spec.network_refs(), false)?;
+        plan.check_roles(plan.loaded.robot(Self::SECTION)?, false)?;
         plan.check_policy("crowd", spec.policy.as_deref())
     }
 
@@ -126,7 +126,7 @@ impl Experiment for Crowd {
 /// `policy` and writes its outputs (or the shard's records).
 fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun> {
     let (seed, out) = (cx.seed, &cx.folder);
-    let networks = cx.networks.for_experiment(spec.network_refs())?;
+    let networks = cx.networks.for_robot(cx.loaded.robot(Crowd::SECTION)?)?;
     let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
     let device = crate::learning::ddpg::learning_device();
     let actor = crate::learning::policy_file::load(&policy, &device)?.plain;

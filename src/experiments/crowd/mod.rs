@@ -105,16 +105,6 @@ fn yes() -> bool {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct CrowdSpec {
-    /// The Perception-GWR (a network trained on `features`).
-    pub perception: String,
-    /// The patient time-perception core.
-    pub patient: String,
-    /// The impatient time-perception core.
-    pub impatient: String,
-    /// The excitatory social-conditioning core.
-    pub excitatory: String,
-    /// The inhibitory social-conditioning core.
-    pub inhibitory: String,
     /// A saved policy, relative to the scenario file; without it the
     /// policy the scenario's `[pretrain]` trains.
     #[serde(default)]
@@ -208,17 +198,6 @@ impl CrowdSpec {
         }
         crate::experiments::study::validate_population("crowd", &self.population)?;
         Ok(())
-    }
-
-    /// The networks the crowd needs, with the field that names each.
-    pub fn network_refs(&self) -> [(&'static str, &str); 5] {
-        crate::experiments::mood::core_refs([
-            &self.perception,
-            &self.patient,
-            &self.impatient,
-            &self.excitatory,
-            &self.inhibitory,
-        ])
     }
 }
 

@@ -75,16 +75,6 @@ pub enum Sampling {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct MoodExperimentSpec {
-    /// The Perception-GWR (a network of the scenario trained on `features`).
-    pub perception: String,
-    /// The patient time-perception core (a network of the scenario).
-    pub patient: String,
-    /// The impatient time-perception core.
-    pub impatient: String,
-    /// The excitatory social-conditioning core.
-    pub excitatory: String,
-    /// The inhibitory social-conditioning core.
-    pub inhibitory: String,
     /// Number of clips (the paper's 40).
     #[serde(default = "forty")]
     pub clips: usize,
@@ -206,32 +196,6 @@ impl MoodExperimentSpec {
             .context("field `mood-experiment.mood-params`")?;
         Ok(())
     }
-
-    /// The names of the networks the experiment needs, with the field that
-    /// names each.
-    pub fn network_refs(&self) -> [(&'static str, &str); 5] {
-        crate::experiments::mood::core_refs([
-            &self.perception,
-            &self.patient,
-            &self.impatient,
-            &self.excitatory,
-            &self.inhibitory,
-        ])
-    }
-}
-
-/// The fields that name the Perception-GWR and the four cores (in every
-/// experiment section that uses them), each with the name it holds:
-/// perception, patient, impatient, excitatory, inhibitory.
-pub fn core_refs(names: [&str; 5]) -> [(&'static str, &str); 5] {
-    let [p, a, b, c, d] = names;
-    [
-        ("perception", p),
-        ("patient", a),
-        ("impatient", b),
-        ("excitatory", c),
-        ("inhibitory", d),
-    ]
 }
 
 /// The trained networks the experiment runs on.

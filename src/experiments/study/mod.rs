@@ -64,16 +64,6 @@ pub use report::{PAPER_TABLE, StudyResults, report_section, results_of, write_ou
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct StudySpec {
-    /// The Perception-GWR (a network trained on `features`).
-    pub perception: String,
-    /// The patient time-perception core.
-    pub patient: String,
-    /// The impatient time-perception core.
-    pub impatient: String,
-    /// The excitatory social-conditioning core.
-    pub excitatory: String,
-    /// The inhibitory social-conditioning core.
-    pub inhibitory: String,
     /// A saved policy (`policy.safetensors`), relative to the scenario
     /// file; without it the policy the scenario's `[pretrain]` trains.
     #[serde(default)]
@@ -217,18 +207,6 @@ impl StudySpec {
         }
         validate_population("study", &self.population)?;
         Ok(())
-    }
-
-    /// The names of the networks the study needs, with the field that names
-    /// each.
-    pub fn network_refs(&self) -> [(&'static str, &str); 5] {
-        crate::experiments::mood::core_refs([
-            &self.perception,
-            &self.patient,
-            &self.impatient,
-            &self.excitatory,
-            &self.inhibitory,
-        ])
     }
 }
 
