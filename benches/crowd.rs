@@ -5,7 +5,8 @@
 //! threads, and 100,000 on 2 threads, all through the session schedule
 //! that the study runs. Run with `cargo bench --bench crowd` (the 100,000
 //! take several minutes and about 17 GiB: `cargo bench --bench crowd --
-//! crowd_2` leaves the 1-thread runs out).
+//! crowd_1_thread crowd_2_threads` leaves them out, `-- crowd_100000` runs
+//! them alone).
 //!
 //! Besides divan's times, each run prints its session-chunks per second,
 //! and each crowd the heap it holds per session: live bytes once all
@@ -144,7 +145,13 @@ fn crowd_1_thread(bencher: Bencher, sessions: usize) {
     crowd(bencher, sessions, 1);
 }
 
-#[divan::bench(args = [1000, 10000, 100000], sample_count = 1, sample_size = 1)]
+#[divan::bench(args = [1000, 10000], sample_count = 1, sample_size = 1)]
 fn crowd_2_threads(bencher: Bencher, sessions: usize) {
     crowd(bencher, sessions, 2);
+}
+
+/// 100,000 sessions on 2 threads: several minutes and about 17 GiB.
+#[divan::bench(sample_count = 1, sample_size = 1)]
+fn crowd_100000(bencher: Bencher) {
+    crowd(bencher, 100_000, 2);
 }

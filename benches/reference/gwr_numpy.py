@@ -10,6 +10,7 @@ of the golden figures:
     python3 benches/reference/gwr_numpy.py --data tests/data/gwr-blobs.csv --epochs 10
     # 95 neurons, 165 edges, qe_train 0.017139, qe 0.017057
     python3 benches/reference/gwr_numpy.py --perception-size   # timing run
+    python3 benches/reference/gwr_numpy.py --perception-size --save-data blobs.csv
 
 Needs only NumPy.
 """
@@ -154,6 +155,7 @@ def main():
     ap.add_argument("--max-age", type=int)
     ap.add_argument("--perception-size", action="store_true",
                     help="20,000 x 200 samples in 150 Gaussian blobs, 50 epochs, preset paper")
+    ap.add_argument("--save-data", help="write the samples as CSV (to train affcore on them)")
     a = ap.parse_args()
     if a.perception_size:
         rng = np.random.default_rng(3)
@@ -162,6 +164,8 @@ def main():
         a.epochs, a.preset = 50, "paper"
     else:
         data = np.loadtxt(a.data, delimiter=",", ndmin=2)
+    if a.save_data:
+        np.savetxt(a.save_data, data, delimiter=",", fmt="%.9g")
     defaults = {"reference": (0.95, 0.1, 600), "paper": (0.5, 0.2, 50)}[a.preset]
     params = dict(
         contexts=a.contexts,
