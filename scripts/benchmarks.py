@@ -91,7 +91,9 @@ def commit():
     def git(*args):
         return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout
     sha = git("rev-parse", "--short", "HEAD").strip() or "unknown"
-    dirty = git("status", "--porcelain", "--untracked-files=no").strip()
+    # Changes to the docs and CI scripts do not change what is measured.
+    dirty = git("status", "--porcelain", "--untracked-files=no", "--", ".", ":!docs",
+                ":!*.md", ":!.ci").strip()
     return sha + (" with uncommitted changes" if dirty else "")
 
 
