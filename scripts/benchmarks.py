@@ -8,7 +8,8 @@
     scripts/benchmarks.py --self-test       # the parsers on recorded output
 
 Without suites it runs the default ones (all but `crowd-100000`, which
-takes several minutes and about 17 GiB, and `numpy`, which needs NumPy:
+takes several minutes and about 17 GiB; `faiss`, which installs faiss-cpu
+from PyPI into target/faiss-venv; and `numpy`, which needs NumPy:
 `--python` names an interpreter that has it). Each suite is one command;
 its figures go between the `<!-- benchmarks.py: NAME -->` and
 `<!-- /benchmarks.py: NAME -->` lines of docs/benchmarks.md, headed by the
@@ -57,6 +58,7 @@ SUITES = {
     "crowd-100000": (bench("crowd", "crowd_100000"), False, "crowd"),
     "bench-bmu": (["cargo", "run", "--release", "--quiet", "--", "gwr", "bench-bmu",
                    "--queries", "256", "--repeats", "1"], True, "text"),
+    "faiss": (["benches/faiss-compare.sh", "target/faiss-venv"], False, "text"),
     "numpy": (None, False, "numpy"),
 }
 
@@ -203,8 +205,9 @@ def numpy_suite(python):
                          f"--threads 1` (CSV reading included)", seconds, r))
         rows.append(("`benches/reference/gwr_numpy.py --perception-size` (vectorised NumPy)",
                      numpy["seconds"], numpy))
-    command = (f"{python} benches/reference/gwr_numpy.py --perception-size --save-data "
-               "blobs.csv; affcore gwr train --data blobs.csv ... (release build)")
+    command = ("python benches/reference/gwr_numpy.py --perception-size --save-data blobs.csv; "
+               "target/release/affcore gwr train --data blobs.csv --preset paper --epochs 50 "
+               "--precision f32 (and f64) --threads 1 --json")
     table = ["| implementation | time | neurons | edges | qe |", "|---|---|---|---|---|"]
     for what, seconds, r in rows:
         table.append(f"| {what} | {seconds:.1f} s | {r['neurons']} | {r['edges']} | "
@@ -214,6 +217,8 @@ def numpy_suite(python):
 
 def measure(name, python):
     cmd, _default, kind = SUITES[name]
+    # What is measured is the tree as it is when the suite starts.
+    measured = f"commit {commit()}, {datetime.date.today().isoformat()}"
     if kind == "numpy":
         command, body = numpy_suite(python)
     else:
@@ -232,8 +237,7 @@ def measure(name, python):
             elif printed:
                 body += ["", "Printed by the benchmark:", "", "```text", *printed, "```"]
     build = "bench profile" if cmd and cmd[:2] == ["cargo", "bench"] else "release build"
-    head = (f"`{command}` on {machine()}; {build}, commit {commit()}, "
-            f"{datetime.date.today().isoformat()}:")
+    head = f"`{command}` on {machine()}; {build}, {measured}:"
     return [head, ""] + body
 
 

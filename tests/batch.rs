@@ -245,3 +245,82 @@ fn batched_winners_match_on_dense_offset_features() {
         .expect("search");
     assert_direct_bmus(&got, &w, &q);
 }
+
+/// `gwr bench-bmu --peer`: a peer's timings of the same shapes give its
+/// GFLOP/s and the CPU's ratio to them; a peer's file that does not match
+/// the run is refused, naming the file and the field.
+#[test]
+fn bench_bmu_compares_with_a_peer_of_the_same_shapes() {
+    use affcore::backends::bench::BenchResults;
+    let dir = crate::common::temp_dir("bench-peer");
+    let peer = |dim: usize, sizes: &str| {
+        format!(
+            "{{\"peer\": \"FAISS IndexFlatL2, k = 2\", \"version\": \"1.0\", \"threads\": 1, \
+             \"sizes\": [{{\"neurons\": {sizes}, \"dim\": {dim}, \"queries\": 16, \
+             \"seconds\": 0.001, \"gflops\": 0.016384}}]}}"
+        )
+    };
+    std::fs::write(dir.join("peer.json"), peer(8, "64")).expect("writes");
+    let args = |file: &str| {
+        [
+            "gwr",
+            "bench-bmu",
+            "--backend",
+            "cpu",
+            "--threads",
+            "1",
+            "--sizes",
+            "64",
+            "--dim",
+            "8",
+            "--queries",
+            "16",
+            "--repeats",
+            "1",
+            "--json",
+            "--peer",
+        ]
+        .into_iter()
+        .map(str::to_owned)
+        .chain([file.to_owned()])
+        .collect::<Vec<_>>()
+    };
+    let run = |file: &str| {
+        let a = args(file);
+        crate::cli::affcore(&a.iter().map(String::as_str).collect::<Vec<_>>(), &dir)
+    };
+    let out = crate::cli::ok(&run("peer.json"));
+    let r: BenchResults = serde_json::from_str(&out).expect("bench-bmu's JSON");
+    assert_eq!(
+        r.peer.as_deref(),
+        Some("FAISS IndexFlatL2, k = 2 1.0, 1 thread(s)")
+    );
+    let size = &r.sizes[0];
+    let peer_gflops = 2.0 * 8.0 * 64.0 * 16.0 / 0.001 / 1e9;
+    assert!((size.peer_gflops.expect("the peer's GFLOP/s") - peer_gflops).abs() < 1e-12);
+    let ratio = size.ratio_to_peer.expect("a ratio");
+    assert!((ratio - size.cpu_gflops.expect("the CPU's GFLOP/s") / peer_gflops).abs() < 1e-9);
+    for (name, text, says) in [
+        (
+            "dim.json",
+            peer(4, "64"),
+            "field `sizes[0].dim` = 4: this run measures 8",
+        ),
+        (
+            "size.json",
+            peer(8, "65"),
+            "field `sizes`: no entry for 64 neurons",
+        ),
+        (
+            "junk.json",
+            "{\"peer\": 1}".to_owned(),
+            "not a peer's results file",
+        ),
+    ] {
+        std::fs::write(dir.join(name), text).expect("writes");
+        let out = run(name);
+        assert!(!out.status.success(), "{name}");
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(e.contains(name) && e.contains(says), "{name}: {e}");
+    }
+}

@@ -14,10 +14,12 @@ use std::time::Instant;
 use affcore_components::gwr::Distance;
 use affcore_components::gwr::batch::BatchIndex;
 use affcore_components::synth::derive_seed;
-use anyhow::Result;
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::backends::bmu::search_parallel;
 
@@ -36,10 +38,12 @@ pub struct BenchConfig {
     pub cpu: bool,
     /// Whether to time the GPU back-end.
     pub gpu: bool,
+    /// Another library's timings of the same shapes, to compare the CPU's with.
+    pub peer: Option<PeerResults>,
 }
 
 /// One size's timings.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SizeResult {
     /// Neurons.
     pub neurons: usize,
@@ -59,10 +63,94 @@ pub struct SizeResult {
     pub gpu_bandwidth: Option<f64>,
     /// `gpu_bandwidth` over the device's copy bandwidth.
     pub share_of_copy_bandwidth: Option<f64>,
+    /// The peer's GFLOP/s on the same shape (with `--peer`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peer_gflops: Option<f64>,
+    /// The CPU's GFLOP/s over the peer's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ratio_to_peer: Option<f64>,
+}
+
+/// Another library's timings of the same shapes, as
+/// `benches/reference/faiss_bmu.py` writes them (`bench-bmu --peer FILE`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PeerResults {
+    /// What was measured (`FAISS IndexFlatL2, k = 2`).
+    pub peer: String,
+    /// Its version.
+    pub version: String,
+    /// Threads it ran on.
+    pub threads: usize,
+    /// One entry per network size.
+    pub sizes: Vec<PeerSize>,
+}
+
+/// A peer's timing of one shape.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PeerSize {
+    /// Neurons (indexed vectors).
+    pub neurons: usize,
+    /// Values per vector.
+    pub dim: usize,
+    /// Queries of the batch.
+    pub queries: usize,
+    /// Seconds for the batch (best of its repeats).
+    pub seconds: f64,
+    /// 2 x dim x neurons x queries / seconds / 1e9.
+    pub gflops: f64,
+}
+
+impl PeerResults {
+    /// Reads a peer's file and checks it against what this run measures:
+    /// every size the run measures must be there, with the run's dim and
+    /// queries, and a positive time.
+    pub fn read(path: &Path, config: &BenchConfig) -> Result<PeerResults> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read the peer's results", path.display()))?;
+        let peer: PeerResults = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a peer's results file", path.display()))?;
+        for &n in &config.sizes {
+            let Some((i, s)) = peer.sizes.iter().enumerate().find(|(_, s)| s.neurons == n) else {
+                bail!(
+                    "{}: field `sizes`: no entry for {n} neurons, which this run measures",
+                    path.display()
+                );
+            };
+            for (field, value, want) in [
+                ("dim", s.dim, config.dim),
+                ("queries", s.queries, config.queries),
+            ] {
+                if value != want {
+                    bail!(
+                        "{}: field `sizes[{i}].{field}` = {value}: this run measures {want}",
+                        path.display()
+                    );
+                }
+            }
+            if !(s.seconds.is_finite() && s.seconds > 0.0) {
+                bail!(
+                    "{}: field `sizes[{i}].seconds` = {}: must be a positive time",
+                    path.display(),
+                    s.seconds
+                );
+            }
+        }
+        Ok(peer)
+    }
+
+    /// The peer's GFLOP/s at `neurons`, from its time.
+    fn gflops(&self, neurons: usize) -> Option<f64> {
+        self.sizes
+            .iter()
+            .find(|s| s.neurons == neurons)
+            .map(|s| 2.0 * (s.dim * s.neurons * s.queries) as f64 / s.seconds / 1e9)
+    }
 }
 
 /// The whole benchmark.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct BenchResults {
     /// The CPU and its threads.
     pub cpu: String,
@@ -82,6 +170,9 @@ pub struct BenchResults {
     pub sizes: Vec<SizeResult>,
     /// The smallest measured size at which the GPU was faster.
     pub crossover_neurons: Option<usize>,
+    /// The peer compared with: what, its version and threads.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peer: Option<String>,
 }
 
 fn random(n: usize, rng: &mut ChaCha8Rng) -> Vec<f32> {
@@ -162,16 +253,20 @@ pub fn bench(config: &BenchConfig) -> Result<BenchResults> {
         #[cfg(not(feature = "wgpu"))]
         let gpu_seconds: Option<f64> = None;
         let gpu_bandwidth = gpu_seconds.map(|s| floor_bytes / s);
+        let cpu_gflops = cpu_seconds.map(flops);
+        let peer_gflops = config.peer.as_ref().and_then(|p| p.gflops(n));
         sizes.push(SizeResult {
             neurons: n,
             work,
             cpu_seconds,
-            cpu_gflops: cpu_seconds.map(flops),
+            cpu_gflops,
             gpu_seconds,
             gpu_gflops: gpu_seconds.map(flops),
             floor_bytes,
             gpu_bandwidth,
             share_of_copy_bandwidth: gpu_bandwidth.zip(copy_bandwidth).map(|(a, c)| a / c),
+            peer_gflops,
+            ratio_to_peer: cpu_gflops.zip(peer_gflops).map(|(a, b)| a / b),
         });
     }
     let crossover_neurons = sizes
@@ -195,6 +290,10 @@ pub fn bench(config: &BenchConfig) -> Result<BenchResults> {
         queries: config.queries,
         sizes,
         crossover_neurons,
+        peer: config
+            .peer
+            .as_ref()
+            .map(|p| format!("{} {}, {} thread(s)", p.peer, p.version, p.threads)),
     })
 }
 
@@ -223,16 +322,28 @@ pub fn table(r: &BenchResults) -> String {
         let _ = writeln!(s, "device copy bandwidth: {:.1} GB/s", c / 1e9);
     }
     let _ = writeln!(s, "{} queries of {} values a batch", r.queries, r.dim);
-    let _ = writeln!(
+    if let Some(p) = &r.peer {
+        let _ = writeln!(s, "peer: {p}");
+    }
+    let _ = write!(
         s,
         "{:>9} {:>11} {:>9} {:>11} {:>9} {:>10} {:>9}",
         "neurons", "cpu ms", "GFLOP/s", "gpu ms", "GFLOP/s", "GB/s", "of copy"
+    );
+    let _ = writeln!(
+        s,
+        "{}",
+        if r.peer.is_some() {
+            format!(" {:>12} {:>8}", "peer GFLOP/s", "cpu/peer")
+        } else {
+            String::new()
+        }
     );
     let ms = |v: Option<f64>| v.map_or("-".to_owned(), |x| format!("{:.2}", 1e3 * x));
     let num =
         |v: Option<f64>, scale: f64| v.map_or("-".to_owned(), |x| format!("{:.1}", x / scale));
     for z in &r.sizes {
-        let _ = writeln!(
+        let _ = write!(
             s,
             "{:>9} {:>11} {:>9} {:>11} {:>9} {:>10} {:>9}",
             z.neurons,
@@ -244,6 +355,20 @@ pub fn table(r: &BenchResults) -> String {
                 .map_or("-".to_owned(), |x| format!("{:.2}", x / 1e9)),
             z.share_of_copy_bandwidth
                 .map_or("-".to_owned(), |x| format!("{:.1} %", 100.0 * x)),
+        );
+        let _ = writeln!(
+            s,
+            "{}",
+            if r.peer.is_some() {
+                format!(
+                    " {:>12} {:>8}",
+                    num(z.peer_gflops, 1.0),
+                    z.ratio_to_peer
+                        .map_or("-".to_owned(), |x| format!("{x:.2}"))
+                )
+            } else {
+                String::new()
+            }
         );
     }
     match (r.crossover_neurons, r.adapter.is_some()) {

@@ -56,6 +56,14 @@ pub enum GwrCommand {
         /// Time only this back-end.
         #[arg(long, value_enum)]
         backend: Option<affcore::backends::bmu::BackendChoice>,
+        /// CPU threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Another library's timings of the same shapes (JSON, as
+        /// benches/reference/faiss_bmu.py writes them): adds its GFLOP/s and
+        /// the CPU's ratio to them.
+        #[arg(long)]
+        peer: Option<PathBuf>,
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
@@ -208,21 +216,27 @@ pub fn command(command: GwrCommand) -> Result<()> {
             queries,
             repeats,
             backend,
+            threads,
+            peer,
             json,
         } => {
-            threads::init_threads(None);
+            threads::init_threads(threads);
             if dim == 0 || queries == 0 || sizes.is_empty() {
                 bail!("--dim, --queries and --sizes need at least 1");
             }
             use affcore::backends::bmu::BackendChoice as B;
-            let config = affcore::backends::bench::BenchConfig {
+            let mut config = affcore::backends::bench::BenchConfig {
                 sizes,
                 dim,
                 queries,
                 repeats,
                 cpu: backend != Some(B::Wgpu),
                 gpu: backend != Some(B::Cpu),
+                peer: None,
             };
+            if let Some(path) = &peer {
+                config.peer = Some(affcore::backends::bench::PeerResults::read(path, &config)?);
+            }
             let results = affcore::backends::bench::bench(&config)?;
             if json {
                 out!("{}", serde_json::to_string_pretty(&results)?);
