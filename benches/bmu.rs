@@ -34,7 +34,7 @@ fn queries_for(neurons: usize) -> usize {
     if neurons > 10_000 { 512 } else { 4096 }
 }
 
-#[divan::bench(args = [458, 100_000], sample_count = 10, sample_size = 1)]
+#[divan::bench(args = [458, 4000, 100_000], sample_count = 10, sample_size = 1)]
 fn search_batched(bencher: Bencher, neurons: usize) {
     let w = random(neurons * DIM, 1);
     let index = BatchIndex::new(&w, DIM, &[1.0], Distance::WeightedSumNorm).expect("index");

@@ -11,28 +11,30 @@
 //!   = || w' - g' ||^2 with w' = (sqrt a_k W_k)_k concatenated ((K+1) dim).
 //!
 //! (`sum-of-norms` needs one norm per row and is not batched.) The search
-//! then computes ||x||^2 + ||w||^2 - 2 x.w as a small matrix product: the
-//! neurons are stored in blocks of 8, dimension by dimension (one SIMD
-//! lane per neuron, so no horizontal sums), and 6 queries meet 16 neurons
-//! at a time in 12 accumulator registers, over tiles of neurons that stay
-//! in the L2 cache while every query of the batch passes; it keeps each query's four nearest candidates and
+//! then computes ||x||^2 + ||w||^2 - 2 x.w with the dot products as matrix
+//! products: blocks of 256 queries against blocks of 512 neurons through
+//! the `gemm` crate (its packed AVX2/FMA micro-kernels), each block's
+//! products then scanned once while they sit in L2, eight estimates at a
+//! time against the query's worst candidate (a block that beats none costs
+//! no branch per lane). It keeps each query's four nearest candidates and
 //! recomputes their distances directly (no cancellation), so that the
 //! winners are those of the direct search except where two candidates lie
-//! within the dot-product form's rounding of each other.
+//! within the dot-product form's rounding of each other; ties go to the
+//! lower index, as in the direct search.
 
 use super::kernel::{Winners, squared_euclidean};
 use super::params::Distance;
 
-/// Neurons per SIMD block (one lane each).
+/// Estimates compared with a query's worst candidate at a time.
 const LANES: usize = 8;
-/// Queries per register block.
-const QB: usize = 6;
-/// SIMD blocks of neurons per register block.
-const NB: usize = 2;
-/// Neurons per cache tile (a multiple of `LANES * NB`).
-const TILE: usize = 256;
 /// Candidates kept per query before the exact recomputation.
 const CANDIDATES: usize = 4;
+/// Queries per matrix product (split a batch across threads in parts of
+/// this many).
+pub const GEMM_QUERIES: usize = 256;
+/// Neurons per matrix product (the products of a block, 256 x 512 floats,
+/// stay in L2 for the scan).
+const GEMM_NEURONS: usize = 512;
 
 /// Why a network cannot be searched in batches.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -149,13 +151,9 @@ pub struct BatchIndex {
     /// Prepared length (dim, or rows x dim).
     padded: usize,
     neurons: usize,
-    /// Prepared vectors, `padded` values each, neuron by neuron (for the
-    /// exact distances).
+    /// Prepared vectors, `padded` values each, neuron by neuron.
     vectors: Vec<f32>,
-    /// The same in blocks of [`LANES`] neurons, dimension by dimension;
-    /// neurons rounded up to `LANES * NB` (padding neurons are zero with
-    /// an infinite norm).
-    lanes: Vec<f32>,
+    /// Their squared norms.
     norms: Vec<f32>,
 }
 
@@ -174,14 +172,12 @@ impl BatchIndex {
             return Err(BatchError::TooFew(neurons));
         }
         let padded = layout.len();
-        let slots = neurons.div_ceil(LANES * NB) * LANES * NB;
         let mut index = BatchIndex {
             layout,
             padded,
             neurons,
             vectors: vec![0.0; neurons * padded],
-            lanes: vec![0.0; slots * padded],
-            norms: vec![f32::INFINITY; slots],
+            norms: vec![0.0; neurons],
         };
         for (i, w) in weights.chunks_exact(raw).enumerate() {
             index.set(i, w);
@@ -221,10 +217,6 @@ impl BatchIndex {
         let mut v = vec![0.0; p];
         self.layout.prepare_into(raw, &mut v);
         self.norms[i] = v.iter().map(|x| x * x).sum();
-        let (block, lane) = (i / LANES, i % LANES);
-        for (d, &x) in v.iter().enumerate() {
-            self.lanes[(block * p + d) * LANES + lane] = x;
-        }
         self.vectors[i * p..(i + 1) * p].copy_from_slice(&v);
     }
 
@@ -232,11 +224,7 @@ impl BatchIndex {
     pub fn push(&mut self, raw: &[f32]) {
         let i = self.neurons;
         self.neurons += 1;
-        let slots = self.neurons.div_ceil(LANES * NB) * LANES * NB;
-        if slots > self.norms.len() {
-            self.lanes.resize(slots * self.padded, 0.0);
-            self.norms.resize(slots, f32::INFINITY);
-        }
+        self.norms.push(0.0);
         self.vectors.resize(self.neurons * self.padded, 0.0);
         self.set(i, raw);
     }
@@ -276,27 +264,6 @@ impl BatchIndex {
     }
 }
 
-/// Dot products of `QB` queries with `NB` blocks of `LANES` neurons:
-/// `q[i]` a query (`p` values), `w` the blocks' lanes (`NB * p * LANES`
-/// values: block, then dimension, then lane).
-#[inline(always)]
-fn dots(q: [&[f32]; QB], w: &[[f32; LANES]], p: usize) -> [[[f32; LANES]; NB]; QB] {
-    let mut acc = [[[0.0f32; LANES]; NB]; QB];
-    let (w0, w1) = w.split_at(p);
-    for d in 0..p {
-        let wv = [w0[d], w1[d]];
-        for i in 0..QB {
-            let x = q[i][d];
-            for j in 0..NB {
-                for l in 0..LANES {
-                    acc[i][j][l] = x.mul_add(wv[j][l], acc[i][j][l]);
-                }
-            }
-        }
-    }
-    acc
-}
-
 /// A query's best candidates so far (estimated squared distance, index),
 /// nearest first.
 #[derive(Clone, Copy)]
@@ -322,43 +289,46 @@ impl Top {
 fn search_inline(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
     let p = index.padded;
     let count = queries.len() / p;
-    let blocks = count.div_ceil(QB);
-    // Queries padded to whole register blocks (the padding is dropped).
-    let mut qs = vec![0.0f32; blocks * QB * p];
-    qs[..queries.len()].copy_from_slice(queries);
-    let qnorm: Vec<f32> = qs
+    let n = index.neurons;
+    let qnorm: Vec<f32> = queries
         .chunks_exact(p)
         .map(|q| q.iter().map(|v| v * v).sum())
         .collect();
-    let (wv, _) = index.lanes.as_chunks::<LANES>();
-    let slots = index.norms.len();
-    let step = LANES * NB;
-    let mut top = vec![Top::EMPTY; blocks * QB];
-    for tile in (0..slots).step_by(TILE) {
-        let end = (tile + TILE).min(slots);
-        for b in 0..blocks {
-            let q: [&[f32]; QB] =
-                std::array::from_fn(|i| &qs[(b * QB + i) * p..(b * QB + i + 1) * p]);
-            let mut j = tile;
-            while j < end {
-                let w = &wv[(j / LANES) * p..(j / LANES + NB) * p];
-                let d = dots(q, w, p);
-                for (i, di) in d.iter().enumerate() {
-                    let t = &mut top[b * QB + i];
-                    let qn = qnorm[b * QB + i];
-                    for (k, dk) in di.iter().enumerate() {
-                        for (l, &dot) in dk.iter().enumerate() {
-                            let n = j + k * LANES + l;
-                            t.offer(qn + index.norms[n] - 2.0 * dot, n as u32);
-                        }
-                    }
-                }
-                j += step;
+    let mut top = vec![Top::EMPTY; count];
+    let mut out = vec![0.0f32; GEMM_QUERIES * GEMM_NEURONS];
+    for q0 in (0..count).step_by(GEMM_QUERIES) {
+        let m = GEMM_QUERIES.min(count - q0);
+        for n0 in (0..n).step_by(GEMM_NEURONS) {
+            let nn = GEMM_NEURONS.min(n - n0);
+            products(
+                &queries[q0 * p..],
+                &index.vectors[n0 * p..],
+                m,
+                nn,
+                p,
+                &mut out,
+            );
+            let norms = &index.norms[n0..n0 + nn];
+            for i in 0..m {
+                scan(
+                    &out[i * nn..(i + 1) * nn],
+                    norms,
+                    qnorm[q0 + i],
+                    n0,
+                    &mut top[q0 + i],
+                );
             }
         }
     }
+    finish(index, queries, &top)
+}
+
+/// Each query's winners from its candidates: their distances recomputed
+/// directly, the nearest first, ties to the lower index.
+#[inline(always)]
+fn finish(index: &BatchIndex, queries: &[f32], top: &[Top]) -> Vec<Winners<f32>> {
+    let p = index.padded;
     top.iter()
-        .take(count)
         .enumerate()
         .map(|(qi, t)| {
             let q = &queries[qi * p..(qi + 1) * p];
@@ -390,4 +360,61 @@ fn search_inline(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
 #[target_feature(enable = "avx2,fma")]
 fn search_avx2(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
     search_inline(index, queries)
+}
+
+/// `out[i * n + j] = q_i . w_j` for `m` queries `q` and `n` neurons `w`
+/// (`p` values each, back to back), by the `gemm` crate on one thread.
+fn products(q: &[f32], w: &[f32], m: usize, n: usize, p: usize, out: &mut [f32]) {
+    assert!(q.len() >= m * p && w.len() >= n * p && out.len() >= m * n);
+    // SAFETY: the asserts above keep every element gemm reads (rows of `q`,
+    // columns `w_j` of the right-hand side, stride `p`) and writes (`out`,
+    // `m` rows of `n`) inside the slices; `read_dst` is false, so `out`'s
+    // contents are not read.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            p,
+            out.as_mut_ptr(),
+            1,
+            n as isize,
+            false,
+            q.as_ptr(),
+            1,
+            p as isize,
+            w.as_ptr(),
+            p as isize,
+            1,
+            0.0,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+    }
+}
+
+/// Offers a query's estimated distances `qn + norm_j - 2 dot_j` to its
+/// candidates, eight at a time: a block none of whose lanes beats the worst
+/// candidate is passed over without a branch per lane.
+#[inline(always)]
+fn scan(dots: &[f32], norms: &[f32], qn: f32, base: usize, top: &mut Top) {
+    let mut worst = top.0[CANDIDATES - 1].0;
+    let (blocks, rest) = dots.as_chunks::<LANES>();
+    let (nblocks, nrest) = norms.as_chunks::<LANES>();
+    for (b, (d, w)) in blocks.iter().zip(nblocks).enumerate() {
+        let key: [f32; LANES] = std::array::from_fn(|l| qn + w[l] - 2.0 * d[l]);
+        let beats = key.iter().fold(false, |any, &k| any | (k < worst));
+        if beats {
+            for (l, &k) in key.iter().enumerate() {
+                top.offer(k, (base + b * LANES + l) as u32);
+            }
+            worst = top.0[CANDIDATES - 1].0;
+        }
+    }
+    let at = blocks.len() * LANES;
+    for (l, (&d, &w)) in rest.iter().zip(nrest).enumerate() {
+        top.offer(qn + w - 2.0 * d, (base + at + l) as u32);
+    }
 }
