@@ -253,7 +253,10 @@ impl BatchIndex {
         Ok(search_inline(self, queries))
     }
 
-    /// The distance of prepared query `q` to neuron `i`, computed directly.
+    /// The distance of prepared query `q` to neuron `i`, computed directly
+    /// (inlined, so that the search's AVX2 + FMA build computes it with
+    /// the FMA instruction rather than a library call per value).
+    #[inline(always)]
     fn exact(&self, q: &[f32], i: usize) -> f32 {
         let key = squared_euclidean(q, &self.vectors[i * self.padded..(i + 1) * self.padded]);
         if self.layout.squared() {
@@ -290,10 +293,13 @@ fn search_inline(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
     let p = index.padded;
     let count = queries.len() / p;
     let n = index.neurons;
-    let qnorm: Vec<f32> = queries
-        .chunks_exact(p)
-        .map(|q| q.iter().map(|v| v * v).sum())
-        .collect();
+    // The queries' squared norms by the SIMD kernel (a loop, not a
+    // closure, so that it is built with the caller's AVX2 + FMA).
+    let zeros = vec![0.0f32; p];
+    let mut qnorm = Vec::with_capacity(count);
+    for q in queries.chunks_exact(p) {
+        qnorm.push(squared_euclidean(q, &zeros));
+    }
     let mut top = vec![Top::EMPTY; count];
     let mut out = vec![0.0f32; GEMM_QUERIES * GEMM_NEURONS];
     for q0 in (0..count).step_by(GEMM_QUERIES) {
@@ -327,33 +333,41 @@ fn search_inline(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
 /// directly, the nearest first, ties to the lower index.
 #[inline(always)]
 fn finish(index: &BatchIndex, queries: &[f32], top: &[Top]) -> Vec<Winners<f32>> {
+    // Loops rather than closures: a closure is compiled without the
+    // caller's AVX2 + FMA, and `exact` would call a library FMA per value.
     let p = index.padded;
-    top.iter()
-        .enumerate()
-        .map(|(qi, t)| {
-            let q = &queries[qi * p..(qi + 1) * p];
-            let mut exact: Vec<(f32, u32)> =
-                t.0.iter()
-                    .filter(|(_, i)| (*i as usize) < index.neurons)
-                    .map(|&(_, i)| (index.exact(q, i as usize), i))
-                    .collect();
-            if exact.len() < 2 {
-                // Only where the estimates were not numbers (a query of NaN).
-                exact = (0..2).map(|i| (index.exact(q, i), i as u32)).collect();
+    let mut out = Vec::with_capacity(top.len());
+    for (qi, t) in top.iter().enumerate() {
+        let q = &queries[qi * p..(qi + 1) * p];
+        let mut exact = [(f32::INFINITY, u32::MAX); CANDIDATES];
+        let mut found = 0;
+        for &(_, i) in &t.0 {
+            if (i as usize) < index.neurons {
+                exact[found] = (index.exact(q, i as usize), i);
+                found += 1;
             }
-            exact.sort_by(|a, b| {
-                a.0.partial_cmp(&b.0)
-                    .unwrap_or(std::cmp::Ordering::Equal)
-                    .then(a.1.cmp(&b.1))
-            });
-            Winners {
-                b: exact[0].1,
-                s: exact[1].1,
-                d_b: exact[0].0,
-                d_s: exact[1].0,
+        }
+        if found < 2 {
+            // Only where the estimates were not numbers (a query of NaN).
+            for (i, e) in exact.iter_mut().take(2).enumerate() {
+                *e = (index.exact(q, i), i as u32);
             }
-        })
-        .collect()
+            found = 2;
+        }
+        let exact = &mut exact[..found];
+        exact.sort_by(|a, b| {
+            a.0.partial_cmp(&b.0)
+                .unwrap_or(std::cmp::Ordering::Equal)
+                .then(a.1.cmp(&b.1))
+        });
+        out.push(Winners {
+            b: exact[0].1,
+            s: exact[1].1,
+            d_b: exact[0].0,
+            d_s: exact[1].0,
+        });
+    }
+    out
 }
 
 #[cfg(target_arch = "x86_64")]
