@@ -192,6 +192,15 @@ fn best(repeats: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
     Ok(best)
 }
 
+/// The CPU back-end's best time for one batch of `queries` against `w`.
+fn cpu_seconds(w: &[f32], dim: usize, queries: &[f32], repeats: usize) -> Result<f64> {
+    let index = BatchIndex::new(w, dim, &[1.0], Distance::WeightedSumNorm)?;
+    best(repeats, || {
+        search_parallel(&index, queries)?;
+        Ok(())
+    })
+}
+
 /// Runs the benchmark.
 pub fn bench(config: &BenchConfig) -> Result<BenchResults> {
     let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(1, "bench-bmu"));
@@ -225,11 +234,7 @@ pub fn bench(config: &BenchConfig) -> Result<BenchResults> {
         let flops = |s: f64| 2.0 * work / s / 1e9;
         let floor_bytes = (n * dim * 4 + config.queries * dim * 4 + config.queries * 16) as f64;
         let cpu_seconds = if config.cpu {
-            let index = BatchIndex::new(w, dim, &[1.0], Distance::WeightedSumNorm)?;
-            Some(best(config.repeats, || {
-                search_parallel(&index, &queries)?;
-                Ok(())
-            })?)
+            Some(cpu_seconds(w, dim, &queries, config.repeats)?)
         } else {
             None
         };
