@@ -9,13 +9,12 @@
 //! is the share of the floor reached.
 
 use std::fmt::Write as _;
+use std::path::Path;
 use std::time::Instant;
 
 use affcore_components::gwr::Distance;
 use affcore_components::gwr::batch::BatchIndex;
 use affcore_components::synth::derive_seed;
-use std::path::Path;
-
 use anyhow::{Context, Result, bail};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
@@ -140,12 +139,12 @@ impl PeerResults {
         Ok(peer)
     }
 
-    /// The peer's GFLOP/s at `neurons`, from its time.
-    fn gflops(&self, neurons: usize) -> Option<f64> {
+    /// The peer's time for a batch against `neurons`.
+    fn seconds(&self, neurons: usize) -> Option<f64> {
         self.sizes
             .iter()
             .find(|s| s.neurons == neurons)
-            .map(|s| 2.0 * (s.dim * s.neurons * s.queries) as f64 / s.seconds / 1e9)
+            .map(|s| s.seconds)
     }
 }
 
@@ -259,7 +258,8 @@ pub fn bench(config: &BenchConfig) -> Result<BenchResults> {
         let gpu_seconds: Option<f64> = None;
         let gpu_bandwidth = gpu_seconds.map(|s| floor_bytes / s);
         let cpu_gflops = cpu_seconds.map(flops);
-        let peer_gflops = config.peer.as_ref().and_then(|p| p.gflops(n));
+        // Counted as the CPU's are, from the peer's time.
+        let peer_gflops = config.peer.as_ref().and_then(|p| p.seconds(n)).map(flops);
         sizes.push(SizeResult {
             neurons: n,
             work,

@@ -59,6 +59,9 @@ pub trait Experiment {
     /// Whether a shard of a crowd (`--shard`) plays it: only what the
     /// crowd needs does.
     const IN_SHARD: bool = false;
+    /// Whether it runs the scenario's robot (its `[robot]` networks), and
+    /// on which Perception-GWRs.
+    const ROBOT: RobotUse = RobotUse::None;
     /// Its section's type.
     type Spec;
     /// What a run of it leaves in memory: its results and whatever the
@@ -69,12 +72,9 @@ pub trait Experiment {
 
     /// Its section of `scenario`, if the scenario has one.
     fn spec(scenario: &Scenario) -> Option<&Self::Spec>;
-    /// The networks it reads, each with the field that names it
-    /// (`pretrain.perception`, `robot.patient`, ...).
-    fn networks<'s>(
-        _scenario: &'s Scenario,
-        _spec: &'s Self::Spec,
-    ) -> Vec<(&'static str, &'s str)> {
+    /// The networks its section names, each with the field that names it
+    /// (the robot's are checked by [`RobotUse`]).
+    fn networks(_spec: &Self::Spec) -> Vec<(&'static str, &str)> {
         Vec::new()
     }
     /// The folder, inside the run's output folder, that it writes into.
@@ -97,6 +97,19 @@ pub trait Experiment {
     fn findings(_output: &Self::Output, _findings: &mut Findings) {}
     /// What it leaves for the experiments after it.
     fn provide(_output: Self::Output, _provided: &mut Provided) {}
+}
+
+/// Whether an experiment runs the scenario's robot, the Perception-GWR and
+/// the four cores its `[robot]` section names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RobotUse {
+    /// It does not.
+    None,
+    /// It does, with simulated participants rendered through the synthetic
+    /// feature space: the Perception-GWR must be trained on `features`.
+    Features,
+    /// It does, on clips: a Perception-GWR trained on `features` or `media`.
+    FeaturesOrMedia,
 }
 
 /// What a scenario's check reads: the scenario and its planned networks.
@@ -140,6 +153,11 @@ pub struct Provided {
 }
 
 impl Context<'_> {
+    /// The robot's trained networks, for the experiment of `section`.
+    pub fn robot(&self, section: &str) -> Result<mood::ExperimentNetworks<f32>> {
+        self.networks.for_robot(self.loaded.robot(section)?)
+    }
+
     /// The policy file an experiment plays: the one its section names
     /// (relative to the scenario's folder), else the pre-training's.
     pub fn policy(&self, named: Option<&Path>, what: &str) -> Result<PathBuf> {
@@ -218,10 +236,18 @@ pub fn check_all(plan: &Plan<'_>) -> Result<()> {
         fn visit<E: Experiment>(&mut self) -> Result<()> {
             if let Some(spec) = E::spec(&self.0.loaded.scenario) {
                 let source = self.0.loaded.source.display();
-                for (field, name) in E::networks(&self.0.loaded.scenario, spec) {
+                for (field, name) in E::networks(spec) {
                     if !self.0.planned.iter().any(|p| p.name == name) {
-                        anyhow::bail!("{source}: field `{field}` = {name:?}: no such network");
+                        anyhow::bail!(
+                            "{source}: field `{}.{field}` = {name:?}: no such network",
+                            E::SECTION
+                        );
                     }
+                }
+                if E::ROBOT != RobotUse::None {
+                    let robot = self.0.loaded.robot(E::SECTION)?;
+                    self.0
+                        .check_roles(robot, E::ROBOT == RobotUse::FeaturesOrMedia)?;
                 }
                 E::check(spec, self.0)?;
             }
@@ -255,7 +281,7 @@ impl Plan<'_> {
     /// arousal-valence. Sections whose simulated participants are rendered
     /// through the synthetic feature space need a Perception-GWR of that
     /// space.
-    pub fn check_roles(&self, robot: &Robot, media: bool) -> Result<()> {
+    fn check_roles(&self, robot: &Robot, media: bool) -> Result<()> {
         use crate::engine::scenario::PlannedData;
         let source = self.loaded.source.display();
         for (field, name) in robot.refs() {

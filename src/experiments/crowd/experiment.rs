@@ -14,9 +14,9 @@ use super::{
     CrowdResults, CrowdSpec, SHARD_FORMAT, Shard, ShardFile, crowd_results, report_section,
     run_crowd, write_outputs, write_shard,
 };
-use crate::engine::scenario::{Robot, Scenario};
+use crate::engine::scenario::Scenario;
 use crate::experiments::sensitivity::{CrowdFindings, Findings};
-use crate::experiments::{Context, Experiment, Plan, Summaries};
+use crate::experiments::{Context, Experiment, Plan, RobotUse, Summaries};
 
 /// The crowd as one of a scenario's experiments.
 pub struct Crowd;
@@ -51,6 +51,7 @@ pub struct CrowdSummary {
 
 impl Experiment for Crowd {
     const SECTION: &'static str = "crowd";
+    const ROBOT: RobotUse = RobotUse::Features;
     const FOLDER: &'static str = "crowd";
     const IN_SHARD: bool = true;
     type Spec = CrowdSpec;
@@ -61,15 +62,10 @@ impl Experiment for Crowd {
         scenario.crowd.as_ref()
     }
 
-    fn networks<'s>(scenario: &'s Scenario, _spec: &'s CrowdSpec) -> Vec<(&'static str, &'s str)> {
-        scenario.robot.iter().flat_map(Robot::refs).collect()
-    }
-
     fn check(spec: &CrowdSpec, plan: &Plan<'_>) -> Result<()> {
         let source = plan.loaded.source.display();
         spec.validate()
             .with_context(|| format!("{source}: section `crowd`"))?;
-        plan.check_roles(plan.loaded.robot(Self::SECTION)?, false)?;
         plan.check_policy("crowd", spec.policy.as_deref())
     }
 
@@ -126,7 +122,7 @@ impl Experiment for Crowd {
 /// `policy` and writes its outputs (or the shard's records).
 fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun> {
     let (seed, out) = (cx.seed, &cx.folder);
-    let networks = cx.networks.for_robot(cx.loaded.robot(Crowd::SECTION)?)?;
+    let networks = cx.robot(Crowd::SECTION)?;
     let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
     let device = crate::learning::ddpg::learning_device();
     let actor = crate::learning::policy_file::load(&policy, &device)?.plain;

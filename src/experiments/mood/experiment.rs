@@ -12,16 +12,17 @@ use super::{
     MoodExperimentSpec, MoodResults, MoodRun, Replications, report_section, results_of,
     run_sessions, write_outputs,
 };
-use crate::engine::scenario::{Robot, Scenario};
+use crate::engine::scenario::Scenario;
 use crate::experiments::media::StimulusSource;
 use crate::experiments::sensitivity::{Findings, MoodFindings};
-use crate::experiments::{Context, Experiment, Plan, Summaries};
+use crate::experiments::{Context, Experiment, Plan, RobotUse, Summaries};
 
 /// The mood experiment as one of a scenario's experiments.
 pub struct Mood;
 
 impl Experiment for Mood {
     const SECTION: &'static str = "mood-experiment";
+    const ROBOT: RobotUse = RobotUse::FeaturesOrMedia;
     const FOLDER: &'static str = "mood";
     type Spec = MoodExperimentSpec;
     type Output = MoodResults;
@@ -31,18 +32,10 @@ impl Experiment for Mood {
         scenario.mood_experiment.as_ref()
     }
 
-    fn networks<'s>(
-        scenario: &'s Scenario,
-        _spec: &'s MoodExperimentSpec,
-    ) -> Vec<(&'static str, &'s str)> {
-        scenario.robot.iter().flat_map(Robot::refs).collect()
-    }
-
     fn check(spec: &MoodExperimentSpec, plan: &Plan<'_>) -> Result<()> {
         let source = plan.loaded.source.display();
         spec.validate()
             .with_context(|| format!("{source}: section `mood-experiment`"))?;
-        plan.check_roles(plan.loaded.robot(Self::SECTION)?, true)?;
         if spec.source == StimulusSource::Media && plan.loaded.scenario.media.is_none() {
             bail!(
                 "{source}: field `mood-experiment.source` = \"media\": the scenario has no \
@@ -57,7 +50,7 @@ impl Experiment for Mood {
     /// the main run's outputs with the replications' tally.
     fn run(spec: &MoodExperimentSpec, cx: &Context<'_>) -> Result<MoodResults> {
         let run = || -> Result<MoodResults> {
-            let networks = cx.networks.for_robot(cx.loaded.robot(Self::SECTION)?)?;
+            let networks = cx.robot(Self::SECTION)?;
             let space = Arc::new(FeatureSpace::new(derive_seed(cx.seed, "feature-space")));
             let media = cx.media;
             let bar = crate::engine::progress::bar(cx.options.progress, "replications");

@@ -57,11 +57,8 @@ impl Experiment for Pretrain {
         scenario.pretrain.as_ref()
     }
 
-    fn networks<'s>(
-        _scenario: &'s Scenario,
-        spec: &'s PretrainSpec,
-    ) -> Vec<(&'static str, &'s str)> {
-        vec![("pretrain.perception", &spec.perception)]
+    fn networks(spec: &PretrainSpec) -> Vec<(&'static str, &str)> {
+        vec![("perception", &spec.perception)]
     }
 
     fn check(spec: &PretrainSpec, plan: &Plan<'_>) -> Result<()> {

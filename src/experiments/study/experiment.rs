@@ -14,10 +14,10 @@ use super::report::{
     Conditions, EffectSizes, StudyReplication, StudyResults, paper_directions, write_outputs,
 };
 use super::{NicoCounts, StudyIo, StudySpec, report_section, results_of, run_study};
-use crate::engine::scenario::{Robot, Scenario};
+use crate::engine::scenario::Scenario;
 use crate::experiments::mood::ExperimentNetworks;
 use crate::experiments::sensitivity::{Findings, StudyFindings};
-use crate::experiments::{Context, Experiment, Plan, Summaries};
+use crate::experiments::{Context, Experiment, Plan, RobotUse, Summaries};
 use crate::io::nico::CommandSink;
 use crate::io::recording::{Recorder, RecordingSummary, RunInfo};
 use crate::learning::sessions::LoadedPolicy;
@@ -51,6 +51,7 @@ pub struct StudySummary {
 
 impl Experiment for Study {
     const SECTION: &'static str = "study";
+    const ROBOT: RobotUse = RobotUse::Features;
     const FOLDER: &'static str = "study";
     type Spec = StudySpec;
     type Output = StudyRun;
@@ -60,15 +61,10 @@ impl Experiment for Study {
         scenario.study.as_ref()
     }
 
-    fn networks<'s>(scenario: &'s Scenario, _spec: &'s StudySpec) -> Vec<(&'static str, &'s str)> {
-        scenario.robot.iter().flat_map(Robot::refs).collect()
-    }
-
     fn check(spec: &StudySpec, plan: &Plan<'_>) -> Result<()> {
         let source = plan.loaded.source.display();
         spec.validate()
             .with_context(|| format!("{source}: section `study`"))?;
-        plan.check_roles(plan.loaded.robot(Self::SECTION)?, false)?;
         plan.check_policy("study", spec.policy.as_deref())
     }
 
@@ -106,7 +102,7 @@ impl Experiment for Study {
 /// when asked for).
 fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<StudyRun> {
     let (loaded, seed, out) = (cx.loaded, cx.seed, &cx.folder);
-    let networks = cx.networks.for_robot(cx.loaded.robot(Study::SECTION)?)?;
+    let networks = cx.robot(Study::SECTION)?;
     let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
     let device = crate::learning::ddpg::learning_device();
     let loaded_policy = crate::learning::policy_file::load(policy, &device)?;
