@@ -9,8 +9,9 @@
 
 Without suites it runs the default ones (all but `crowd-100000`, which
 takes several minutes and about 17 GiB; `faiss`, which installs faiss-cpu
-from PyPI into target/faiss-venv; and `numpy`, which needs NumPy:
-`--python` names an interpreter that has it). Each suite is one command;
+from PyPI into target/faiss-venv; `numpy`, which needs NumPy:
+`--python` names an interpreter that has it; and `python`, which installs
+the Python package from this checkout into target/python-venv). Each suite is one command;
 its figures go between the `<!-- benchmarks.py: NAME -->` and
 `<!-- /benchmarks.py: NAME -->` lines of docs/benchmarks.md, headed by the
 command, the machine (CPU model, cores, memory), the build and the commit,
@@ -59,6 +60,7 @@ SUITES = {
     "bench-bmu": (["cargo", "run", "--release", "--quiet", "--", "gwr", "bench-bmu",
                    "--queries", "256", "--repeats", "1"], True, "text"),
     "faiss": (["benches/faiss-compare.sh", "target/faiss-venv"], False, "text"),
+    "python": (["benches/python-compare.sh", "target/python-venv"], False, "markdown"),
     "numpy": (None, False, "numpy"),
 }
 
@@ -227,6 +229,8 @@ def measure(name, python):
         printed = printed_lines(err)
         if kind == "text":
             body = ["```text", *out.rstrip().splitlines(), "```"]
+        elif kind == "markdown":
+            body = out.rstrip().splitlines()
         else:
             rows = parse_divan(out)
             if not rows:

@@ -155,7 +155,7 @@ fn no_unit_test_hides_in_a_crate_where_it_would_never_run() {
     // The crates build with `test = false`: their tests live here.
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut found = Vec::new();
-    let mut stack: Vec<_> = ["src", "components/src", "systems/src"]
+    let mut stack: Vec<_> = ["src", "components/src", "systems/src", "python/src"]
         .iter()
         .map(|d| root.join(d))
         .collect();

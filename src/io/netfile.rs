@@ -185,15 +185,21 @@ pub fn parse<F: Real>(text: &str, path: &Path) -> Result<Network<F>, NetFileErro
 
 /// The precision recorded in a network file, without loading it whole.
 pub fn precision_of(path: &Path) -> Result<String, NetFileError> {
-    #[derive(Deserialize)]
-    struct Head {
-        precision: String,
-    }
     let text = std::fs::read_to_string(path).map_err(|e| NetFileError {
         path: path.to_owned(),
         message: e.to_string(),
     })?;
-    serde_json::from_str::<Head>(&text)
+    precision_in(&text, path)
+}
+
+/// The precision recorded in a network file's text; `path` names it in
+/// errors.
+pub fn precision_in(text: &str, path: &Path) -> Result<String, NetFileError> {
+    #[derive(Deserialize)]
+    struct Head {
+        precision: String,
+    }
+    serde_json::from_str::<Head>(text)
         .map(|h| h.precision)
         .map_err(|e| NetFileError {
             path: path.to_owned(),

@@ -736,12 +736,18 @@ impl<F: Real> Network<F> {
         self.searched(g, |neurons, query, alphas| {
             gamma_distances(neurons, self.dim, query, alphas, measure, &mut ranked);
         });
-        ranked.sort_by(|a, b| {
+        let order = |a: &(u32, F), b: &(u32, F)| {
             a.1.partial_cmp(&b.1)
                 .unwrap_or(std::cmp::Ordering::Equal)
                 .then(a.0.cmp(&b.0))
-        });
+        };
+        // A query asks for a few of hundreds: select, then sort the k.
+        let k = k.min(ranked.len());
+        if k > 0 && k < ranked.len() {
+            ranked.select_nth_unstable_by(k - 1, order);
+        }
         ranked.truncate(k);
+        ranked.sort_by(order);
         Ok(ranked)
     }
 

@@ -1,0 +1,122 @@
+"""Scenario runs from Python: ``run`` runs one as ``affcore run`` does, and
+``read_run`` reads a run's output folder back as Python objects."""
+
+import csv
+import json
+from pathlib import Path
+
+from . import _native
+
+#: The list of files a run wrote, kept in its output folder.
+MANIFEST = ".affcore-outputs.json"
+
+
+def run(scenario=None, out=None, *, seed=None, threads=None, record=None, shard=None, backend=None):
+    """Runs `scenario` (a scenario file; the default scenario, the paper end
+    to end, when None) as ``affcore run`` does and returns its outputs as a
+    :class:`Run`.
+
+    out: the output folder (default ``runs/<scenario name>/``). seed:
+    replaces the scenario's. threads: worker threads, sized by the first
+    run or fit in a process (results do not depend on them). record: an
+    MCAP file to record the study's sessions to. shard: ``"I/N"``, play part
+    I of N of the crowd. backend: ``"cpu"``, ``"wgpu"`` or ``"auto"``, the
+    batched search's back-end. The interpreter lock is released while the
+    engine runs. A scenario that cannot run raises RuntimeError with the
+    engine's message (which names the file, the field and the value); a
+    missing file raises FileNotFoundError."""
+    as_path = lambda p: None if p is None else str(p)  # noqa: E731
+    _, folder = _native.run(
+        as_path(scenario),
+        as_path(out),
+        seed,
+        threads,
+        as_path(record),
+        shard,
+        backend,
+    )
+    return read_run(folder)
+
+
+def _read_table(path):
+    try:
+        import pandas
+    except ImportError:
+        with open(path, newline="") as f:
+            return list(csv.DictReader(f))
+    return pandas.read_csv(path)
+
+
+class Run:
+    """A run's outputs, read from its folder.
+
+    Attributes
+    ----------
+    folder : pathlib.Path
+    summary : dict
+        ``summary.json``: the scenario, the seed, every network's figures
+        and each experiment's summary.
+    results : dict
+        Every other JSON file but networks, by its path in the folder
+        without ``.json`` (``"results"``, ``"pretrain/results"``, ...).
+    tables : dict
+        Every CSV file by its path without ``.csv``, as a pandas DataFrame
+        (a list of dicts of strings without pandas).
+    networks : dict
+        Every network file by network name, as a path; ``network(name)``
+        loads one.
+    files : list of str
+        Every file the run wrote (relative paths).
+    """
+
+    def __init__(self, folder):
+        self.folder = Path(folder)
+        summary = self.folder / "summary.json"
+        if not summary.is_file():
+            raise FileNotFoundError(f"{summary}: not there; is {self.folder} a run's output folder?")
+        manifest = self.folder / MANIFEST
+        if manifest.is_file():
+            files = json.loads(manifest.read_text())
+        else:
+            files = sorted(
+                str(p.relative_to(self.folder)) for p in self.folder.rglob("*") if p.is_file()
+            )
+        self.files = [f for f in files if (self.folder / f).is_file()]
+        self.summary = json.loads(summary.read_text())
+        self.results = {}
+        self.tables = {}
+        self.networks = {}
+        for name in self.files:
+            path = self.folder / name
+            if name.endswith(".gwr.json"):
+                self.networks[name[: -len(".gwr.json")]] = path
+            elif name.endswith(".json") and name != "summary.json":
+                self.results[name[: -len(".json")]] = json.loads(path.read_text())
+            elif name.endswith(".csv"):
+                self.tables[name[: -len(".csv")]] = _read_table(path)
+
+    def network(self, name):
+        """The network `name` (``"perception-gwr"``, ``"patient"``, ...) as a
+        GWR or GammaGWR."""
+        from ._gwr import load
+
+        if name not in self.networks:
+            raise KeyError(f"{name!r}: the run has networks {sorted(self.networks)}")
+        return load(self.networks[name])
+
+    @property
+    def report(self):
+        """``report.md``'s text."""
+        return (self.folder / "report.md").read_text()
+
+    def __repr__(self):
+        return (
+            f"Run({str(self.folder)!r}, scenario={self.summary.get('scenario')!r}, "
+            f"networks={sorted(self.networks)}, tables={sorted(self.tables)})"
+        )
+
+
+def read_run(folder):
+    """The outputs in `folder` (written by ``affcore run`` or ``run``) as a
+    :class:`Run`."""
+    return Run(folder)

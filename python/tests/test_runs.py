@@ -1,0 +1,66 @@
+"""Scenario runs from Python: affcore.run gives what ``affcore run`` writes,
+and read_run reads a run's folder back."""
+
+import json
+
+import numpy as np
+import pytest
+
+import affcore
+from conftest import DATA, REPO
+
+STUDY = DATA / "study-small.toml"
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    return affcore.run(STUDY, out=tmp_path_factory.mktemp("study"), threads=2)
+
+
+def test_a_run_from_python_is_the_cli_run(study, cli, tmp_path):
+    cli("run", STUDY, "--out", tmp_path / "cli", "--threads", "1")
+    for name in ["summary.json", "results.json", "negotiations.csv", "perception-gwr.gwr.json"]:
+        assert (study.folder / name).read_bytes() == (tmp_path / "cli" / name).read_bytes(), name
+
+
+def test_read_run_gives_the_outputs_as_objects(study):
+    assert study.summary["scenario"] == "study-small"
+    assert {n["name"] for n in study.summary["networks"]} == set(study.networks)
+    assert study.results["results"]["participants"] == 7
+    assert "pretrain/results" in study.results
+    table = study.tables["negotiations"]
+    pandas = pytest.importorskip("pandas")
+    assert isinstance(table, pandas.DataFrame)
+    assert set(table["condition"]) >= {"baseline"}
+    assert len(table) == 2 * study.results["results"]["participants"]
+    perception = study.network("perception-gwr")
+    assert isinstance(perception, affcore.GWR)
+    assert perception.precision == "f32" and perception.labels_.shape[1] == 2
+    summary = next(n for n in study.summary["networks"] if n["name"] == "perception-gwr")
+    assert perception.n_neurons_ == summary["neurons"]
+    assert isinstance(study.network("patient"), affcore.GammaGWR)
+    assert "# " in study.report
+    again = affcore.read_run(study.folder)
+    assert again.files == study.files and again.summary == study.summary
+    with pytest.raises(KeyError, match="the run has networks"):
+        study.network("nobody")
+
+
+def test_a_seed_replaces_the_scenarios(tmp_path):
+    run = affcore.run(DATA / "mood-small.toml", out=tmp_path / "seeded", seed=3)
+    assert run.summary["seed"] == 3
+
+
+def test_run_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match="nothing.toml"):
+        affcore.run(tmp_path / "nothing.toml", out=tmp_path / "out")
+    bad = tmp_path / "bad.toml"
+    bad.write_text((REPO / "tests/data/study-small.toml").read_text() + "\n[mystery]\nx = 1\n")
+    with pytest.raises(RuntimeError, match="bad.toml"):
+        affcore.run(bad, out=tmp_path / "out")
+    with pytest.raises(ValueError, match='backend: "gpu" is not one of'):
+        affcore.run(STUDY, backend="gpu")
+    with pytest.raises(ValueError, match="shard: "):
+        affcore.run(STUDY, shard="3")
+    with pytest.raises(FileNotFoundError, match="summary.json: not there"):
+        affcore.read_run(tmp_path)
