@@ -6,7 +6,7 @@ use affcore::engine::scenario;
 use affcore::io::{csv, netfile};
 use affcore_components::gwr::{GwrParams, Network, TrainConfig, train};
 
-use crate::common::{data, temp_dir};
+use crate::common::{data, data_path, temp_dir};
 
 fn trained(contexts: usize) -> Network<f64> {
     let params = GwrParams {
@@ -352,4 +352,132 @@ fn output_paths_stay_inside_the_output_folder() {
     )
     .expect("parses");
     loaded.plan(None).expect("plans");
+}
+
+/// mood-small.toml with the patient and excitatory cores loaded from the
+/// network files in `from` instead of trained.
+fn mood_small_with_saved_cores(from: &Path) -> String {
+    let text = std::fs::read_to_string(data_path("mood-small.toml")).expect("mood-small.toml");
+    let mut out = text.clone();
+    for (name, trained) in [
+        (
+            "patient",
+            "base = \"time-perception\"\nepochs = 10\ndata = { decay = { tau = 0.01, steps = 100 } }",
+        ),
+        (
+            "excitatory",
+            "base = \"social-conditioning\"\nepochs = 5\ndata = { perceived = { through = \"perception-gwr\", clips = 8, arousal = \"high\" } }",
+        ),
+    ] {
+        let base = trained.lines().next().expect("a base line");
+        let file = from.join(format!("{name}.gwr.json"));
+        let saved = format!(
+            "{base}\ndata = {{ network = {:?} }}",
+            file.display().to_string()
+        );
+        let block = format!("name = \"{name}\"\n{trained}");
+        assert!(out.contains(&block), "mood-small.toml changed: {name}");
+        out = out.replace(&block, &format!("name = \"{name}\"\n{saved}"));
+    }
+    out
+}
+
+#[test]
+fn a_scenario_runs_on_saved_cores_as_on_the_cores_it_trained() {
+    use affcore::engine::runner::RunSummary;
+
+    use crate::cli::{affcore, ok};
+    use crate::common::read_json;
+
+    let dir = temp_dir("saved-cores");
+    let trained = dir.join("trained");
+    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scenario = data_path("mood-small.toml");
+    let path = |p: &Path| p.display().to_string();
+    ok(&affcore(
+        &["run", &path(&scenario), "--out", &path(&trained)],
+        here,
+    ));
+    let saved_scenario = dir.join("saved.toml");
+    std::fs::write(&saved_scenario, mood_small_with_saved_cores(&trained)).expect("writes");
+    let loaded = dir.join("loaded");
+    let printed = ok(&affcore(
+        &["run", &path(&saved_scenario), "--out", &path(&loaded)],
+        here,
+    ));
+    assert!(printed.contains("loaded from"), "{printed}");
+    // The same cores give the same experiment, file for file.
+    for file in [
+        "results.json",
+        "patient.gwr.json",
+        "excitatory.gwr.json",
+        "impatient.gwr.json",
+    ] {
+        let (a, b) = (trained.join(file), loaded.join(file));
+        assert_eq!(
+            std::fs::read(&a).expect("trained run's file"),
+            std::fs::read(&b).expect("loaded run's file"),
+            "{file}"
+        );
+    }
+    let summary: RunSummary = read_json(&loaded.join("summary.json"));
+    let patient = summary
+        .networks
+        .iter()
+        .find(|n| n.name == "patient")
+        .expect("the patient core");
+    assert_eq!(
+        (
+            patient.epochs,
+            patient.samples,
+            patient.qe,
+            patient.qe_train
+        ),
+        (0, 0, None, None)
+    );
+    assert_eq!(
+        patient.loaded.as_deref(),
+        Some(path(&trained.join("patient.gwr.json")).as_str())
+    );
+    let report = std::fs::read_to_string(loaded.join("report.md")).expect("report");
+    assert!(report.contains("| loaded | loaded |"), "{report}");
+
+    // What a saved network must be.
+    let text = mood_small_with_saved_cores(&trained);
+    let mood_base = text.replacen(
+        "name = \"patient\"\nbase = \"time-perception\"",
+        "name = \"patient\"\nbase = \"mood\"",
+        1,
+    );
+    let err = scenario_error(&mood_base);
+    assert!(
+        err.contains("network `patient`: field `data.network`")
+            && err.contains("`contexts` = 5, but base \"mood\" with `params` gives 10"),
+        "{err}"
+    );
+    let trained_again = text.replacen(
+        "name = \"patient\"\nbase = \"time-perception\"",
+        "name = \"patient\"\nbase = \"time-perception\"\nepochs = 3",
+        1,
+    );
+    let err = scenario_error(&trained_again);
+    assert!(err.contains("loaded, not trained"), "{err}");
+    let missing = text.replace("patient.gwr.json", "nobody.gwr.json");
+    let err = scenario_error(&missing);
+    assert!(
+        err.contains("network `patient`: field `data.network`") && err.contains("nobody.gwr.json"),
+        "{err}"
+    );
+    let as_perception = text.replacen(
+        "perception = \"perception-gwr\"",
+        "perception = \"patient\"",
+        1,
+    );
+    let err = scenario_error(&as_perception);
+    assert!(
+        err.contains(
+            "field `robot.perception` = \"patient\": must be a network trained on `features`"
+        ),
+        "{err}"
+    );
 }

@@ -64,3 +64,26 @@ def test_run_errors(tmp_path):
         affcore.run(STUDY, shard="3")
     with pytest.raises(FileNotFoundError, match="summary.json: not there"):
         affcore.read_run(tmp_path)
+
+
+def test_a_network_trained_in_python_runs_in_a_scenario(tmp_path):
+    decay = np.loadtxt(DATA / "decay-patient.csv", delimiter=",", ndmin=2)
+    core = affcore.GammaGWR(base="time-perception", contexts=None, epochs=10, precision="f32")
+    core.fit(decay).save(tmp_path / "patient.gwr.json")
+    text = (DATA / "mood-small.toml").read_text()
+    trained = ('name = "patient"\nbase = "time-perception"\nepochs = 10\n'
+               "data = { decay = { tau = 0.01, steps = 100 } }")
+    assert trained in text
+    saved = f'name = "patient"\nbase = "time-perception"\ndata = {{ network = "patient.gwr.json" }}'
+    (tmp_path / "saved.toml").write_text(text.replace(trained, saved))
+    run = affcore.run(tmp_path / "saved.toml", out=tmp_path / "out")
+    patient = next(n for n in run.summary["networks"] if n["name"] == "patient")
+    assert patient["loaded"] == "patient.gwr.json" and patient["qe"] is None
+    assert (run.folder / "patient.gwr.json").read_bytes() == (tmp_path / "patient.gwr.json").read_bytes()
+    assert run.network("patient").network_ == core.network_
+    # A network of other parameters is refused, naming the field.
+    affcore.GammaGWR(base="time-perception", contexts=3, precision="f32").fit(decay).save(
+        tmp_path / "patient.gwr.json"
+    )
+    with pytest.raises(RuntimeError, match="`contexts` = 3, but base \"time-perception\""):
+        affcore.run(tmp_path / "saved.toml", out=tmp_path / "out2")

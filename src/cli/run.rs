@@ -86,9 +86,14 @@ pub fn command(args: RunArgs) -> Result<()> {
         Ok(())
     };
     for n in &summary.networks {
+        let errors = match (n.qe_train, n.qe, &n.loaded) {
+            (Some(qe_train), Some(qe), _) => format!("qe_train {qe_train:.6}  qe {qe:.6}"),
+            (_, _, Some(file)) => format!("loaded from {file}"),
+            _ => String::new(),
+        };
         say(format!(
-            "{:<28} neurons {:>6}  edges {:>6}  qe_train {:.6}  qe {:.6}",
-            n.name, n.neurons, n.edges, n.qe_train, n.qe
+            "{:<28} neurons {:>6}  edges {:>6}  {errors}",
+            n.name, n.neurons, n.edges
         ))?;
     }
     say(format!("outputs in {}", dir.display()))?;

@@ -89,7 +89,7 @@ impl Networks {
             netfile::save(&t.trained.network, &out.join(&file))?;
             let prototype_arousal = match p.data {
                 PlannedData::Perceived(_) => Some(arousal_range(&t.trained.network)),
-                PlannedData::Samples(_) | PlannedData::Media(_) => None,
+                PlannedData::Samples(_) | PlannedData::Media(_) | PlannedData::Saved(..) => None,
             };
             summaries.push(NetworkSummary {
                 readout: t.readout.as_ref().map(|(summary, _)| summary.clone()),
@@ -119,6 +119,19 @@ pub fn train(
         for (i, p) in planned.iter().enumerate() {
             match (&p.data, wave) {
                 (PlannedData::Samples(data), 0) => jobs.push(job(p, data)),
+                (PlannedData::Saved(network, _), 0) => {
+                    done[i] = Some(TrainedNetwork {
+                        trained: Trained {
+                            name: p.name.clone(),
+                            network: (**network).clone(),
+                            history: Vec::new(),
+                            qe: f64::NAN,
+                            samples: 0,
+                        },
+                        readout: None,
+                    });
+                    continue;
+                }
                 (PlannedData::Media(split), 0) => {
                     let data = media_ref()?.samples(*split)?;
                     if data.len() < 2 {
@@ -212,12 +225,17 @@ pub struct NetworkSummary {
     pub neurons: usize,
     /// Edges after training.
     pub edges: usize,
-    /// Mean BMU distance over the last epoch.
-    pub qe_train: f64,
-    /// Mean distance of each sample to its nearest weight after training.
-    pub qe: f64,
+    /// Mean BMU distance over the last epoch (none for a loaded network).
+    pub qe_train: Option<f64>,
+    /// Mean distance of each sample to its nearest weight after training
+    /// (none for a loaded network).
+    pub qe: Option<f64>,
     /// Neurons after each epoch.
     pub neurons_per_epoch: Vec<usize>,
+    /// The saved network it was loaded from (`data.network`), instead of
+    /// trained.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loaded: Option<String>,
     /// The saved network, relative to the output folder.
     pub file: String,
     /// The readout that labels the neurons, for networks on synthetic features.
@@ -404,13 +422,17 @@ fn summarise<F: Real>(t: &Trained<F>, p: &PlannedNetwork, file: String) -> Netwo
         name: t.name.clone(),
         base: p.base,
         contexts: p.params.contexts,
-        epochs: p.config.epochs,
+        epochs: t.history.len(),
         samples: t.samples,
         neurons: t.network.len(),
         edges: t.network.edge_count(),
-        qe_train: t.qe_train(),
-        qe: t.qe,
+        qe_train: Some(t.qe_train()).filter(|_| !t.history.is_empty()),
+        qe: Some(t.qe).filter(|_| t.samples > 0),
         neurons_per_epoch: t.history.iter().map(|h| h.neurons).collect(),
+        loaded: match &p.data {
+            PlannedData::Saved(_, file) => Some(file.display().to_string()),
+            _ => None,
+        },
         file,
         readout: None,
         prototype_arousal: None,

@@ -316,10 +316,19 @@ fn networks_section(networks: &[NetworkSummary]) -> String {
             .ok()
             .and_then(|v| v.as_str().map(str::to_owned))
             .unwrap_or_default();
+        let figure = |v: Option<f64>| v.map_or_else(|| "loaded".to_owned(), |v| format!("{v:.6}"));
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {:.6} | {:.6} |",
-            n.name, base, n.contexts, n.samples, n.epochs, n.neurons, n.edges, n.qe_train, n.qe
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            n.name,
+            base,
+            n.contexts,
+            n.samples,
+            n.epochs,
+            n.neurons,
+            n.edges,
+            figure(n.qe_train),
+            figure(n.qe)
         );
     }
     let _ = writeln!(

@@ -12,12 +12,14 @@ use std::sync::Arc;
 use affcore_components::clips::ArousalBand;
 use affcore_components::decay::{INITIAL_STATE, decay_trajectory};
 use affcore_components::gwr::{
-    GwrParams, ParamBase, ParamOverrides, Samples, Seeding, TrainConfig,
+    GwrParams, Network, ParamBase, ParamOverrides, Samples, Seeding, TrainConfig,
 };
 use affcore_components::perception::{FEATURE_DIM, FeatureSpace, labelled_features};
 use affcore_components::synth::{derive_seed, gaussian_blobs};
 use anyhow::{Context, Result, bail};
 use serde::Deserialize;
+
+use crate::io::netfile;
 
 /// The default scenario, built in so that `affcore run` works from any
 /// folder; `scenarios/paper.toml` is the same file.
@@ -197,6 +199,12 @@ pub enum DataSource {
     /// the arousal-valence labels of its winner neurons (the input of the
     /// social-conditioning core).
     Perceived(PerceivedSpec),
+    /// A saved network file (a run's `<name>.gwr.json`, `affcore gwr train
+    /// --save`, the Python package's `save`): the network is loaded, not
+    /// trained, in the run's precision. Its parameters must be the
+    /// network's (`base` with `params`), and `epochs`, `shuffle` and
+    /// `seeding` do not apply.
+    Network(PathBuf),
 }
 
 /// Which `[media]` clips a network trains on.
@@ -385,6 +393,54 @@ pub fn default_scenario() -> Result<LoadedScenario> {
     }
 }
 
+/// Refuses a saved network that is not the one `spec` describes: the
+/// file's parameters must be `params` (the spec's base with its
+/// overrides), and a loaded network is not trained.
+fn check_saved(spec: &NetworkSpec, net: &Network<f32>, params: &GwrParams) -> Result<()> {
+    if spec.epochs != 1 || spec.shuffle || spec.seeding != Seeding::FirstTwo {
+        bail!(
+            "field `epochs`, `shuffle` or `seeding`: a saved network (`data.network`) is \
+             loaded, not trained; leave them out"
+        );
+    }
+    if net.params() == params {
+        return Ok(());
+    }
+    let flat = |p: &GwrParams| -> Vec<(String, serde_json::Value)> {
+        let mut value = serde_json::to_value(p).unwrap_or_default();
+        let options = value
+            .as_object_mut()
+            .and_then(|o| o.remove("options"))
+            .unwrap_or_default();
+        let mut fields: Vec<(String, serde_json::Value)> = value
+            .as_object()
+            .cloned()
+            .unwrap_or_default()
+            .into_iter()
+            .collect();
+        fields.extend(options.as_object().cloned().unwrap_or_default());
+        fields
+    };
+    let file = flat(net.params());
+    let wanted = flat(params);
+    let (field, has, want) = wanted
+        .iter()
+        .find_map(|(k, v)| {
+            let found = file.iter().find(|(f, _)| f == k).map(|(_, f)| f.clone());
+            (found.as_ref() != Some(v)).then(|| (k.clone(), found.unwrap_or_default(), v.clone()))
+        })
+        .unwrap_or_default();
+    bail!(
+        "field `data.network`: the file's network has `{field}` = {has}, but base {:?} with \
+         `params` gives {want}; name the network's parameters in `params` (the file records \
+         them: `affcore gwr info --model FILE`)",
+        serde_json::to_value(spec.base)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_owned))
+            .unwrap_or_default()
+    )
+}
+
 /// A network ready to train: validated parameters and loaded data.
 #[derive(Clone, Debug)]
 pub struct PlannedNetwork {
@@ -413,6 +469,9 @@ pub enum PlannedData {
     /// MCCNN features of a split of the `[media]` clips (known once the
     /// MCCNN has run).
     Media(crate::learning::mccnn::DataSplit),
+    /// A saved network, loaded instead of trained, and its file as the
+    /// scenario names it.
+    Saved(Arc<Network<f32>>, PathBuf),
 }
 
 impl PlannedNetwork {
@@ -526,6 +585,9 @@ impl LoadedScenario {
             .with_context(|| format!("{}: field `params`", at()))?;
         let data_seed = derive_seed(seed, &format!("{}/data", spec.name));
         let data = self.plan_data(spec, planned, seed, data_seed)?;
+        if let PlannedData::Saved(net, _) = &data {
+            check_saved(spec, net, &params).map_err(|e| anyhow::anyhow!("{}: {e}", at()))?;
+        }
         let readout = match &spec.data {
             DataSource::Features(f) => Some(ReadoutPlan {
                 space_seed: derive_seed(seed, "feature-space"),
@@ -592,6 +654,11 @@ impl LoadedScenario {
                     space_seed: derive_seed(seed, "feature-space"),
                     seed: data_seed,
                 })
+            }
+            DataSource::Network(file) => {
+                let net = netfile::load::<f32>(&self.dir.join(file))
+                    .with_context(|| format!("{}: field `data.network`", at()))?;
+                PlannedData::Saved(Arc::new(net), file.clone())
             }
             DataSource::Media(m) => {
                 if self.scenario.media.is_none() {
@@ -743,6 +810,7 @@ impl LoadedScenario {
                 )
             }
             DataSource::Media(_) => bail!("media features need the MCCNN to run first"),
+            DataSource::Network(_) => bail!("a saved network is loaded, not trained on samples"),
             DataSource::Features(f) => {
                 if f.persons == 0 {
                     bail!("`features.persons` = 0: must be at least 1");

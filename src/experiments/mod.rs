@@ -292,6 +292,7 @@ impl Plan<'_> {
             let fits = match (role, &network.data) {
                 ("perception", _) => network.readout.is_some() || (media && network.labelled()),
                 (_, PlannedData::Samples(data)) => data.dim() == 2,
+                (_, PlannedData::Saved(network, _)) => network.dim() == 2,
                 (_, PlannedData::Perceived(_)) => true,
                 (_, PlannedData::Media(_)) => false,
             };
