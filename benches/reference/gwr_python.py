@@ -97,6 +97,8 @@ def main():
         rows.append(("`benches/reference/gwr_numpy.py --perception-size` (vectorised NumPy, "
                      "f64)", numpy["seconds"], numpy["neurons"], numpy["edges"], numpy["qe"]))
     cli_f32 = rows[0][1]
+    print("Perception size (20,000 x 200, preset `paper`, 50 epochs, one thread):")
+    print()
     print("| implementation | time | neurons | edges | qe | time / CLI f32 | NumPy / time |")
     print("|---|---|---|---|---|---|---|")
     for what, seconds, neurons, edges, qe in rows:
@@ -107,6 +109,39 @@ def main():
     print(f"Python fit / CLI: f32 {fit_f32 / rows[0][1]:.3f}, f64 {fit_f64 / rows[3][1]:.3f}; "
           f"NumPy / Python fit: f32 {numpy['seconds'] / fit_f32:.1f}x, "
           f"f64 {numpy['seconds'] / fit_f64:.1f}x")
+    small_networks(a.repeats)
+
+
+def small_networks(repeats):
+    """The golden cases' 2-d blobs (2,000 rows, 10 epochs, a_T 0.95, f64):
+    maps of 66 to 95 neurons, where a step costs little and the NumPy
+    reference's time is mostly the interpreter's."""
+    blobs = HERE.parent.parent / "tests" / "data" / "gwr-blobs.csv"
+    X = np.loadtxt(blobs, delimiter=",", ndmin=2)
+    print()
+    print("The golden cases' 2-d blobs (2,000 x 2, preset `reference`, a_T 0.95, 10 epochs, "
+          "f64):")
+    print()
+    print("| network | NumPy reference | `fit` | neurons (both) | NumPy / fit |")
+    print("|---|---|---|---|---|")
+    for contexts in (0, 5):
+        ref = subprocess.run(
+            [sys.executable, str(HERE / "gwr_numpy.py"), "--data", str(blobs), "--epochs", "10",
+             "--contexts", str(contexts)],
+            capture_output=True, text=True, check=True,
+        )
+        numpy = json.loads(ref.stdout.strip().splitlines()[-1])
+        if contexts:
+            make = lambda: affcore.GammaGWR(  # noqa: E731
+                contexts=contexts, activation_threshold=0.95, epochs=10, threads=1)
+        else:
+            make = lambda: affcore.GWR(activation_threshold=0.95, epochs=10, threads=1)  # noqa: E731
+        seconds, model = best(repeats * 5, lambda: make().fit(X))
+        if model.n_neurons_ != numpy["neurons"]:
+            sys.exit(f"K {contexts}: {model.n_neurons_} neurons, NumPy {numpy['neurons']}")
+        name = f"Gamma-GWR, K {contexts}" if contexts else "GWR"
+        print(f"| {name} | {numpy['seconds']:.3f} s | {seconds * 1000:.1f} ms | "
+              f"{model.n_neurons_} | {numpy['seconds'] / seconds:.0f} |")
 
 
 if __name__ == "__main__":
