@@ -1,33 +1,53 @@
 #!/bin/bash
-# A crowd run fanned out as a Slurm job array: task I plays shard I of N,
-# then one dependent job merges the shards into the crowd's results.
+# A crowd run fanned out as a Slurm job array: task I plays shard I of
+# SHARDS; the array's first task submits the merge (deploy/slurm-merge.sh),
+# which runs once every task has ended and merges the shards into the
+# crowd's results, or names the shards that did not finish and fails.
 #
-#   mkdir -p runs/crowd-shards && sbatch deploy/slurm-crowd.sh   # the array, then the merge
+#   sbatch --array=0-7 deploy/slurm-crowd.sh scenarios/crowd.toml 8 runs/crowd
+#   sbatch --array=3 deploy/slurm-crowd.sh scenarios/crowd.toml 8 runs/crowd   # shard 3 again
 #
+# Arguments: SCENARIO SHARDS OUT (defaults scenarios/crowd.toml, 8,
+# runs/crowd-shards); shard I goes to OUT/shard-I, the merged crowd to
+# OUT/merged, the merge's log to OUT/merge-JOBID.out. Submit from the folder
+# that holds deploy/ (or set AFFCORE_DEPLOY to it). AFFCORE names the
+# binary (default: affcore on the PATH). The directives below are a real
+# cluster's defaults; options on the sbatch command line replace them.
 #SBATCH --job-name=affcore-crowd
 #SBATCH --array=0-7
 #SBATCH --cpus-per-task=8
 #SBATCH --mem=16G
 #SBATCH --time=02:00:00
-#SBATCH --output=runs/crowd-shards/slurm-%A_%a.out
+#SBATCH --output=slurm-%x-%A_%a.out
 set -euo pipefail
 
-SHARDS=8                               # keep equal to the --array size
-SCENARIO=${SCENARIO:-scenarios/crowd.toml}
-OUT=${OUT:-runs/crowd-shards}
+SCENARIO=${1:-scenarios/crowd.toml}
+SHARDS=${2:-8}
+OUT=${3:-runs/crowd-shards}
+AFFCORE=${AFFCORE:-affcore}
+DEPLOY=${AFFCORE_DEPLOY:-${SLURM_SUBMIT_DIR:-.}/deploy}
 
 if [ -z "${SLURM_ARRAY_TASK_ID:-}" ]; then
-  echo "submit with sbatch" >&2
-  exit 1
+  echo "submit with sbatch --array=0-$((SHARDS - 1)) $0 $SCENARIO $SHARDS $OUT" >&2
+  exit 2
+fi
+task=$SLURM_ARRAY_TASK_ID
+if [ "$task" -ge "$SHARDS" ]; then
+  echo "affcore-crowd: task $task is outside shards 0..$((SHARDS - 1)) (SHARDS = $SHARDS)" >&2
+  exit 2
+fi
+mkdir -p "$OUT"
+
+# The array's first task submits the merge before playing its shard, so
+# that a failing shard (this one included) still gets a merge that says so.
+if [ "$task" = "${SLURM_ARRAY_TASK_MIN:-0}" ]; then
+  merge=$(sbatch --parsable --dependency="afterany:$SLURM_ARRAY_JOB_ID" \
+    --job-name=affcore-merge --cpus-per-task=1 --mem=2G --time=00:30:00 \
+    --output="$OUT/merge-%j.out" "$DEPLOY/slurm-merge.sh" "$SCENARIO" "$SHARDS" "$OUT")
+  echo "affcore-crowd: merge job $merge runs after array job $SLURM_ARRAY_JOB_ID"
 fi
 
-affcore run "$SCENARIO" \
-  --threads "$SLURM_CPUS_PER_TASK" \
-  --shard "$SLURM_ARRAY_TASK_ID/$SHARDS" \
-  --out "$OUT/shard-$SLURM_ARRAY_TASK_ID"
-
-# The first task submits the merge, to run once every task has succeeded.
-if [ "$SLURM_ARRAY_TASK_ID" = 0 ]; then
-  sbatch --dependency="afterok:$SLURM_ARRAY_JOB_ID" --job-name=affcore-merge \
-    --wrap "affcore merge --out $OUT/merged $OUT/shard-*"
-fi
+exec "$AFFCORE" run "$SCENARIO" \
+  --threads "${SLURM_CPUS_PER_TASK:-1}" \
+  --shard "$task/$SHARDS" \
+  --out "$OUT/shard-$task"

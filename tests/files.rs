@@ -302,6 +302,27 @@ fn sizes_the_machine_cannot_hold_are_refused_before_anything_runs() {
         let err = scenario_error(&text.replace(from, to));
         assert!(err.contains(expected), "{to}: {err}");
     }
+    // A shard needs the memory of its own sessions: a crowd too large for
+    // one machine plans in shards small enough (1e9 sessions in 1e6 shards
+    // of 1,000), and a shard still too large names the shard.
+    let huge = text.replace("sessions = 60", "sessions = 1000000000");
+    let loaded =
+        scenario::parse_scenario(&huge, Path::new("s.toml"), Path::new(".")).expect("parses");
+    let shard = |text: &str| affcore::experiments::crowd::Shard::parse(text).expect("a shard");
+    loaded
+        .plan_shard(None, shard("3/1000000"))
+        .expect("a shard of 1,000 sessions plans");
+    let err = format!(
+        "{:#}",
+        loaded
+            .plan_shard(None, shard("0/2"))
+            .expect_err("half of 1e9 sessions is refused")
+    );
+    assert!(
+        err.contains("--shard 0/2: the shard holds 500000000 of the crowd's sessions")
+            && err.contains("needs about 81.5 TiB"),
+        "{err}"
+    );
     assert_eq!(affcore::engine::resources::bytes_text(512), "512 B");
     assert_eq!(affcore::engine::resources::bytes_text(3 << 29), "1.5 GiB");
 }

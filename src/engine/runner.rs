@@ -72,7 +72,7 @@ pub struct Sensitivity {
 /// Runs a scenario and writes its outputs; returns the summary and the
 /// output folder.
 pub fn run(loaded: &LoadedScenario, options: &RunOptions) -> Result<(RunSummary, PathBuf)> {
-    let planned = loaded.plan(options.seed)?;
+    let planned = loaded.plan_shard(options.seed, options.shard.unwrap_or(Shard::WHOLE))?;
     let final_out = options
         .out
         .clone()

@@ -19,6 +19,7 @@ use affcore_components::synth::{derive_seed, gaussian_blobs};
 use anyhow::{Context, Result, bail};
 use serde::Deserialize;
 
+use crate::experiments::crowd::Shard;
 use crate::io::netfile;
 
 /// The default scenario, built in so that `affcore run` works from any
@@ -511,6 +512,12 @@ impl LoadedScenario {
     /// Validates every network and loads its data, without training.
     /// Errors name the file, the network and the field.
     pub fn plan(&self, seed: Option<u64>) -> Result<Vec<PlannedNetwork>> {
+        self.plan_shard(seed, Shard::WHOLE)
+    }
+
+    /// [`LoadedScenario::plan`] for a run that plays only `shard` of the
+    /// crowd (whose memory is then the shard's sessions').
+    pub fn plan_shard(&self, seed: Option<u64>, shard: Shard) -> Result<Vec<PlannedNetwork>> {
         let source = self.source.display();
         let seed = seed.unwrap_or(self.scenario.seed);
         self.check_output_paths()?;
@@ -529,6 +536,7 @@ impl LoadedScenario {
         crate::experiments::check_all(&crate::experiments::Plan {
             loaded: self,
             planned: &planned,
+            shard,
         })?;
         if let Some(nico) = &self.scenario.nico {
             nico.validate()
@@ -547,7 +555,7 @@ impl LoadedScenario {
             );
         }
         for variant in crate::experiments::sensitivity::variants(self)? {
-            variant.loaded.plan(Some(seed))?;
+            variant.loaded.plan_shard(Some(seed), shard)?;
         }
         Ok(planned)
     }

@@ -118,6 +118,9 @@ pub struct Plan<'a> {
     pub loaded: &'a LoadedScenario,
     /// Its networks, validated and with their data, not trained.
     pub planned: &'a [PlannedNetwork],
+    /// The part of the crowd the run plays (the whole crowd but for
+    /// `--shard`).
+    pub shard: crowd::Shard,
 }
 
 /// What an experiment reads while it runs.

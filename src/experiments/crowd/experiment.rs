@@ -65,6 +65,7 @@ impl Experiment for Crowd {
     fn check(spec: &CrowdSpec, plan: &Plan<'_>) -> Result<()> {
         let source = plan.loaded.source.display();
         spec.validate()
+            .and_then(|()| spec.check_memory(plan.shard))
             .with_context(|| format!("{source}: section `crowd`"))?;
         plan.check_policy("crowd", spec.policy.as_deref())
     }

@@ -159,20 +159,37 @@ fn three() -> usize {
 }
 
 impl CrowdSpec {
+    /// Checks that this machine can hold the sessions of `shard` (the
+    /// sessions `i` with `i % N == I`), all open at once: about 175 KiB each
+    /// at its peak (its memory and mood networks, its queues, its entities;
+    /// measured by `cargo bench --bench crowd`).
+    pub fn check_memory(&self, shard: Shard) -> Result<()> {
+        let held = self
+            .sessions
+            .saturating_sub(shard.part)
+            .div_ceil(shard.count);
+        let checked = crate::engine::resources::check_memory(
+            "crowd.sessions",
+            self.sessions as u128,
+            held as u128,
+            175 * 1024,
+        );
+        if shard.count == 1 {
+            return checked;
+        }
+        checked.with_context(|| {
+            format!(
+                "--shard {}/{}: the shard holds {held} of the crowd's sessions",
+                shard.part, shard.count
+            )
+        })
+    }
+
     /// Checks the numbers and names; errors name the field and the value.
     pub fn validate(&self) -> Result<()> {
         if self.sessions == 0 {
             bail!("field `crowd.sessions` = 0: must be at least 1");
         }
-        // Every session is open at once: about 175 KiB each at its peak
-        // (its memory and mood networks, its queues, its entities; measured
-        // by `cargo bench --bench crowd`).
-        crate::engine::resources::check_memory(
-            "crowd.sessions",
-            self.sessions as u128,
-            self.sessions as u128,
-            175 * 1024,
-        )?;
         crate::engine::resources::check_chunks("crowd.introduction", self.introduction)?;
         crate::engine::resources::check_chunks("crowd.watch", self.watch)?;
         if self.watch == 0 {
@@ -364,6 +381,7 @@ pub fn build_crowd<F: Real>(
     shard: Shard,
 ) -> Result<World> {
     spec.validate()?;
+    spec.check_memory(shard)?;
     let mut world = session_world(networks.perception.clone(), 2);
     world.insert_resource(Policy {
         policy: Box::new(actor),

@@ -1,0 +1,141 @@
+#!/usr/bin/env bash
+# A one-node Slurm cluster on this machine (Debian's slurm-wlm and munge)
+# runs deploy/slurm-crowd.sh on the small crowd as a real cluster would: the
+# job array and the merge its first task submits. One shard is made to fail
+# (its output folder is a file), and the merge must name it and fail; the
+# rerun of that shard alone (sbatch --array=1) must complete the crowd, and
+# the merged results.json and sessions.csv must be byte-identical to one
+# unsharded run.
+#
+#   .ci/slurm.sh [AFFCORE-BINARY]      # default target/debug/affcore
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$PWD
+affcore=$(realpath "${1:-target/debug/affcore}")
+scenario=tests/data/crowd-small.toml
+shards=3
+limit=300   # seconds any wait may take
+
+if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
+  apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends slurm-wlm munge
+fi
+
+work=$(mktemp -d)
+export SLURM_CONF=$work/slurm.conf
+mkdir -p "$work/state" "$work/spool" "$work/log"
+cpus=$(nproc)
+memory=$(($(awk '/MemTotal/ {print $2}' /proc/meminfo) / 1024 - 1024))
+cat >"$SLURM_CONF" <<CONF
+ClusterName=affcore-ci
+SlurmctldHost=localhost
+SlurmUser=root
+SlurmdUser=root
+AuthType=auth/munge
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+JobAcctGatherType=jobacct_gather/none
+JobCompType=jobcomp/filetxt
+JobCompLoc=$work/log/jobcomp.log
+SchedulerType=sched/backfill
+SelectType=select/cons_tres
+SelectTypeParameters=CR_Core_Memory
+ReturnToService=2
+MpiDefault=none
+StateSaveLocation=$work/state
+SlurmdSpoolDir=$work/spool
+SlurmctldPidFile=$work/slurmctld.pid
+SlurmdPidFile=$work/slurmd.pid
+SlurmctldLogFile=$work/log/slurmctld.log
+SlurmdLogFile=$work/log/slurmd.log
+NodeName=localhost NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$memory State=UNKNOWN
+PartitionName=ci Nodes=localhost Default=YES MaxTime=INFINITE State=UP
+CONF
+
+stop() {
+  scontrol shutdown >/dev/null 2>&1 || true
+  [ -f "$work/munged.pid" ] && kill "$(cat "$work/munged.pid")" 2>/dev/null || true
+  sleep 1
+  rm -rf "$work"
+}
+trap stop EXIT
+# munged as root, with its own socket and key (the package's key).
+munged --force --socket="$work/munge.socket" --pid-file="$work/munged.pid" \
+  --log-file="$work/log/munged.log" --seed-file="$work/munge.seed"
+export MUNGE_SOCKET=$work/munge.socket
+cat >>"$SLURM_CONF" <<CONF
+AuthInfo=socket=$work/munge.socket
+CONF
+slurmctld -f "$SLURM_CONF"
+slurmd -f "$SLURM_CONF" -N localhost
+
+wait_until() { # wait_until WHAT COMMAND...: polls COMMAND until it succeeds
+  local what=$1 waited=0
+  shift
+  until "$@"; do
+    if [ "$waited" -ge "$limit" ]; then
+      echo "slurm: $what: not after $limit s" >&2
+      tail -n 20 "$work"/log/*.log >&2
+      exit 1
+    fi
+    sleep 2
+    waited=$((waited + 2))
+  done
+}
+node_idle() { [ "$(sinfo -h -N -o %T 2>/dev/null)" = idle ]; }
+queue_empty() { [ -z "$(squeue -h 2>/dev/null)" ] && [ -n "$(sinfo -h 2>/dev/null)" ]; }
+wait_until "the node to come up" node_idle
+sinfo
+
+# The unsharded run the merge must reproduce.
+"$affcore" run "$scenario" --threads 1 --out "$work/single" >/dev/null
+
+out=$work/crowd
+mkdir -p "$out"
+touch "$out/shard-1" # a file where shard 1's folder goes: that shard fails
+submit() { # submit ARRAY: the array (and, through its first task, the merge)
+  AFFCORE=$affcore AFFCORE_DEPLOY=$root/deploy sbatch --parsable --array="$1" \
+    --cpus-per-task=1 --mem=1G --time=00:10:00 --output="$work/log/crowd-%A_%a.out" \
+    deploy/slurm-crowd.sh "$scenario" "$shards" "$out"
+}
+states() { # every job's final state, from Slurm's job completion log
+  awk '{ delete f
+         for (i = 1; i <= NF; i++) { n = index($i, "="); f[substr($i, 1, n - 1)] = substr($i, n + 1) }
+         what = f["ArrayJobId"] == "" ? "" : " array " f["ArrayJobId"] " task " f["ArrayTaskId"]
+         printf "slurm: job %s %s%s: %s (exit %s)\n", f["JobId"], f["Name"], what, f["JobState"], f["ExitCode"] }' \
+    "$work/log/jobcomp.log" | sort -n -k3
+}
+expect() { # expect STATE PATTERN: the job whose completion record matches PATTERN ended so
+  grep -E "$2" "$work/log/jobcomp.log" | grep -q "JobState=$1 " ||
+    { echo "slurm: no job matching '$2' ended $1" >&2; states >&2; exit 1; }
+}
+merge_of() { # merge_of ARRAYJOB: the merge job its first task submitted
+  grep -ho "merge job [0-9]* runs after array job $1\b" "$work"/log/crowd-"$1"_*.out | awk '{print $3}'
+}
+
+first=$(submit "0-$((shards - 1))")
+echo "slurm: array job $first (tasks 0-$((shards - 1)))"
+wait_until "array job $first and its merge to end" queue_empty
+states
+merge=$(merge_of "$first")
+expect COMPLETED "ArrayJobId=$first ArrayTaskId=0 "
+expect FAILED "ArrayJobId=$first ArrayTaskId=1 "
+expect COMPLETED "ArrayJobId=$first ArrayTaskId=2 "
+expect FAILED "^JobId=$merge .*Name=affcore-merge "
+[ ! -e "$out/merged" ] || { echo "slurm: a merged crowd although shard 1 failed" >&2; exit 1; }
+grep -h "shard(s) 1 of $shards did not finish" "$out/merge-$merge.out" ||
+  { echo "slurm: merge job $merge did not name the failed shard" >&2; cat "$out/merge-$merge.out" >&2; exit 1; }
+
+rm "$out/shard-1"
+again=$(submit 1)
+echo "slurm: array job $again (task 1 again)"
+wait_until "array job $again and its merge to end" queue_empty
+states
+merge=$(merge_of "$again")
+expect COMPLETED "ArrayJobId=$again ArrayTaskId=1 "
+expect COMPLETED "^JobId=$merge .*Name=affcore-merge "
+cat "$out/merge-$merge.out"
+for file in results.json sessions.csv; do
+  cmp "$work/single/$file" "$out/merged/$file"
+  echo "slurm: merged $file is byte-identical to the unsharded run's"
+done
