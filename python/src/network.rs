@@ -327,6 +327,19 @@ impl PyNetwork {
         }
     }
 
+    /// `Network(neurons=..., dim=..., contexts=..., label_dim=...,
+    /// precision=...)`.
+    fn __repr__(&self) -> String {
+        format!(
+            "Network(neurons={}, dim={}, contexts={}, label_dim={}, precision='{}')",
+            self.__len__(),
+            self.dim(),
+            self.contexts(),
+            self.label_dim(),
+            self.precision()
+        )
+    }
+
     /// Number of neurons.
     fn __len__(&self) -> usize {
         each!(&self.net, n => n.len())

@@ -48,6 +48,10 @@ def test_pickle_and_copies(model):
     network = pickle.loads(pickle.dumps(model.network_))
     assert network == model.network_
     assert network.copy() == network
+    assert repr(network) == (
+        f"Network(neurons={model.n_neurons_}, dim=2, contexts={model.network_.contexts}, "
+        f"label_dim=0, precision={model.precision!r})"
+    )
 
 
 def test_loading_picks_the_class(tmp_path):
