@@ -52,16 +52,26 @@ NodeName=localhost NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$memory State=UNKNOW
 PartitionName=ci Nodes=localhost Default=YES MaxTime=INFINITE State=UP
 CONF
 
-stop() {
+stop() { # the daemons down (each given 10 s to save its state), the folder gone
   scontrol shutdown >/dev/null 2>&1 || true
-  [ -f "$work/munged.pid" ] && kill "$(cat "$work/munged.pid")" 2>/dev/null || true
-  sleep 1
+  local pidfile pid
+  for pidfile in "$work/slurmctld.pid" "$work/slurmd.pid" "$work/munged.pid"; do
+    pid=$(cat "$pidfile" 2>/dev/null) || continue
+    [ "$pidfile" = "$work/munged.pid" ] && kill "$pid" 2>/dev/null
+    for _ in $(seq 20); do
+      kill -0 "$pid" 2>/dev/null || break
+      sleep 0.5
+    done
+    kill -9 "$pid" 2>/dev/null || true
+  done
   rm -rf "$work"
 }
 trap stop EXIT
-# munged as root, with its own socket and key (the package's key).
-munged --force --socket="$work/munge.socket" --pid-file="$work/munged.pid" \
-  --log-file="$work/log/munged.log" --seed-file="$work/munge.seed"
+# munged as root, with a socket and a key of its own.
+head -c 1024 /dev/urandom >"$work/munge.key"
+chmod 600 "$work/munge.key"
+munged --force --socket="$work/munge.socket" --key-file="$work/munge.key" \
+  --pid-file="$work/munged.pid" --log-file="$work/log/munged.log" --seed-file="$work/munge.seed"
 export MUNGE_SOCKET=$work/munge.socket
 cat >>"$SLURM_CONF" <<CONF
 AuthInfo=socket=$work/munge.socket
