@@ -147,6 +147,11 @@ class _Network(TransformerMixin, BaseEstimator):
         self._cache = {}
         self.__dict__.pop("_first_row", None)
 
+    def _forget(self):
+        for name in ("network_", "params_", "history_", "qe_", "qe_train_", "_cache",
+                     "_first_row"):
+            self.__dict__.pop(name, None)
+
     def _cached(self, key, compute):
         network = self._fitted()
         cache = self.__dict__.setdefault("_cache", {})
@@ -164,23 +169,30 @@ class _Network(TransformerMixin, BaseEstimator):
         after each and the end-of-training pass after the last. `epochs`,
         `shuffle` and `seed` replace the estimator's parameters for this
         call. `y` is ignored. The interpreter lock is released while the
-        engine trains. Returns self."""
+        engine trains; Ctrl-C (KeyboardInterrupt) stops it within a few
+        thousand samples and leaves the estimator unfitted. Returns self."""
         params = self._resolved_params()
         dtype = self._dtype()
         epochs = _check_integer("epochs", self.epochs if epochs is None else epochs, 1)
         shuffle = bool(self.shuffle if shuffle is None else shuffle)
         seed = _check_integer("seed", self.seed if seed is None else seed, 0)
         X = check_rows(self, X, dtype=dtype, reset=True, min_samples=2)
-        network, figures = _native.train(
-            json.dumps(params),
-            X,
-            self.precision,
-            epochs,
-            shuffle,
-            seed,
-            bool(self.random_seeding),
-            self._threads(),
-        )
+        try:
+            network, figures = _native.train(
+                json.dumps(params),
+                X,
+                self.precision,
+                epochs,
+                shuffle,
+                seed,
+                bool(self.random_seeding),
+                self._threads(),
+            )
+        except BaseException:
+            # A fit that did not finish (an error, Ctrl-C) leaves the
+            # estimator unfitted, not half of the new fit and half the old.
+            self._forget()
+            raise
         figures = json.loads(figures)
         self._adopt(network, figures["history"])
         self.qe_train_ = figures["qe_train"]
@@ -194,12 +206,15 @@ class _Network(TransformerMixin, BaseEstimator):
         first row waits for the second); a fitted one continues. There is
         no end-of-epoch pass (edges are pruned and neurons removed only
         where the options do it every step), as the engine's online
-        memories learn. `y` is ignored. Returns self."""
+        memories learn. Ctrl-C stops it between two rows, the rows before
+        learned. `y` is ignored. Returns self."""
         dtype = self._dtype()
         if "network_" in self.__dict__:
             X = check_rows(self, X, dtype=dtype, reset=False)
-            self.network_.learn(X)
+            # Before learning: a Ctrl-C midway leaves the rows before it
+            # learned, and nothing cached from before them.
             self._cache = {}
+            self.network_.learn(X)
             return self
         first = self.__dict__.get("_first_row")
         X = check_rows(self, X, dtype=dtype, reset=first is None)

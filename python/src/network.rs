@@ -9,7 +9,7 @@ use std::sync::Arc;
 use affcore::components::gwr::{
     GwrParams, Network, ParamBase, ParamOverrides, Samples, Seeding, TrainConfig,
 };
-use affcore::engine::training::{TrainJob, train_in_world};
+use affcore::engine::training::{TrainJob, train_in_world_until};
 use affcore::io::netfile;
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyValueError};
 use pyo3::prelude::*;
@@ -168,9 +168,23 @@ fn train_as<F: Precision>(
         data,
         config,
     };
-    let mut trained = py
-        .detach(|| with_threads(threads, || train_in_world(vec![job], |_, _| {})))?
-        .map_err(|e| value_error(format!("{e:#}")))?;
+    // Every few thousand samples the interpreter's signal handlers run, so
+    // that Ctrl-C (KeyboardInterrupt) stops a long fit.
+    let mut interrupted = None;
+    let trained = py.detach(|| {
+        with_threads(threads, || {
+            train_in_world_until(vec![job], |_, _| {
+                Python::attach(|py| py.check_signals()).map_err(|e| {
+                    interrupted = Some(e);
+                    anyhow::anyhow!("interrupted")
+                })
+            })
+        })
+    })?;
+    if let Some(e) = interrupted {
+        return Err(e);
+    }
+    let mut trained = trained.map_err(|e| value_error(format!("{e:#}")))?;
     let t = trained
         .pop()
         .ok_or_else(|| value_error("training produced no network"))?;
@@ -242,14 +256,25 @@ pub fn train(
 fn online_as<F: Precision>(py: Python<'_>, params: GwrParams, x: Matrix) -> PyResult<Network<F>> {
     let data = samples::<F>(x, None, 2)?;
     py.detach(|| {
-        let mut net = Network::from_seeds(params, 0, data.get(0), data.get(1))?;
+        let mut net =
+            Network::from_seeds(params, 0, data.get(0), data.get(1)).map_err(value_error)?;
         let mut g = Vec::new();
-        for x in data.iter() {
-            net.step(x, &mut g)?;
+        for (i, x) in data.iter().enumerate() {
+            net.step(x, &mut g).map_err(value_error)?;
+            check_signals(i)?;
         }
         Ok(net)
     })
-    .map_err(|e: affcore::components::gwr::GwrError| value_error(e))
+}
+
+/// Every 4,096 steps of a long loop, the interpreter's signal handlers run
+/// (so that Ctrl-C raises KeyboardInterrupt and stops it).
+fn check_signals(step: usize) -> PyResult<()> {
+    if step % 4096 == 4095 {
+        Python::attach(|py| py.check_signals())
+    } else {
+        Ok(())
+    }
 }
 
 /// A new network that learns the rows of `x` online, in order: seeded with
@@ -433,12 +458,12 @@ impl PyNetwork {
             let data = samples::<F>(x, Some(n.dim()), 1)?;
             py.detach(|| {
                 let mut g = Vec::new();
-                for row in data.iter() {
-                    n.step(row, &mut g)?;
+                for (i, row) in data.iter().enumerate() {
+                    n.step(row, &mut g).map_err(value_error)?;
+                    check_signals(i)?;
                 }
                 Ok(())
             })
-            .map_err(|e: affcore::components::gwr::GwrError| value_error(e))
         }
         each!(&mut self.net, n => learn(py, n, x))
     }

@@ -96,6 +96,18 @@ pub fn train_in_world<F: Real>(
     jobs: Vec<TrainJob<F>>,
     mut on_progress: impl FnMut(u64, u64),
 ) -> Result<Vec<Trained<F>>> {
+    train_in_world_until(jobs, |done, total| {
+        on_progress(done, total);
+        Ok(())
+    })
+}
+
+/// [`train_in_world`] with a progress callback that may stop the training:
+/// its error (an interrupt, a deadline) ends the run and is returned.
+pub fn train_in_world_until<F: Real>(
+    jobs: Vec<TrainJob<F>>,
+    mut on_progress: impl FnMut(u64, u64) -> Result<()>,
+) -> Result<Vec<Trained<F>>> {
     let mut world = World::new();
     let mut entities = Vec::with_capacity(jobs.len());
     let mut ticks = 0u64;
@@ -135,7 +147,7 @@ pub fn train_in_world<F: Real>(
                 .iter(&world)
                 .map(|s| (s.epoch * s.data.len() + s.cursor) as u64)
                 .sum();
-            on_progress(done, total);
+            on_progress(done, total)?;
         }
     }
     let mut out = Vec::with_capacity(entities.len());
