@@ -29,14 +29,17 @@ import affcore
 HERE = pathlib.Path(__file__).resolve().parent
 
 
+def timed(f):
+    """One call of f: its time (seconds) and its result."""
+    start = time.perf_counter()
+    result = f()
+    return time.perf_counter() - start, result
+
+
 def best(repeats, f):
     """The fastest of `repeats` calls of f (seconds) and f's last result."""
-    times, result = [], None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = f()
-        times.append(time.perf_counter() - start)
-    return min(times), result
+    runs = [timed(f) for _ in range(repeats)]
+    return min(t for t, _ in runs), runs[-1][1]
 
 
 def main():
@@ -75,14 +78,13 @@ def main():
 
             # Alternate the two, so that a slower stretch of the machine
             # falls on both.
-            cli_s, py_s, read_s = [], [], []
+            cli_s, py_s = [], []
             for _ in range(a.repeats):
-                t, figures = best(1, cli)
+                t, figures = timed(cli)
                 cli_s.append(t)
-                t, model = best(1, fit)
+                t, model = timed(fit)
                 py_s.append(t)
-            t, _ = best(1, read_and_fit)
-            read_s.append(t)
+            read_s, _ = timed(read_and_fit)
             model.save(py_file)
             same = py_file.read_bytes() == cli_file.read_bytes()
             if not same:
@@ -92,7 +94,7 @@ def main():
             rows.append((f"`affcore.GWR(precision=\"{precision}\").fit(X)` (rows in memory; "
                          "network file identical to the CLI's)",
                          min(py_s), model.n_neurons_, len(model.edges_), model.qe_))
-            rows.append((f"`np.loadtxt` + `fit` ({precision})", min(read_s), model.n_neurons_,
+            rows.append((f"`np.loadtxt` + `fit` ({precision})", read_s, model.n_neurons_,
                          len(model.edges_), model.qe_))
         rows.append(("`benches/reference/gwr_numpy.py --perception-size` (vectorised NumPy, "
                      "f64)", numpy["seconds"], numpy["neurons"], numpy["edges"], numpy["qe"]))

@@ -50,8 +50,8 @@ _REALS = (
     "beta",
     "new_node_factor",
 )
-_INTEGERS = ("contexts", "max_age", "max_nodes")
-_OPTIONS = tuple(CHOICES)
+#: The integer parameters and their smallest values.
+_INTEGERS = {"contexts": 0, "max_age": 0, "max_nodes": 2}
 _PRECISIONS = {"f64": np.float64, "f32": np.float32}
 
 
@@ -93,7 +93,7 @@ class _Network(TransformerMixin, BaseEstimator):
             value = getattr(self, name, None)
             if value is not None:
                 overrides[name] = _check_real(name, value)
-        for name, minimum in (("contexts", 0), ("max_age", 0), ("max_nodes", 2)):
+        for name, minimum in _INTEGERS.items():
             value = getattr(self, name, None)
             if value is not None:
                 overrides[name] = _check_integer(name, value, minimum)

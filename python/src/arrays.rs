@@ -24,39 +24,33 @@ pub struct Matrix {
     pub values: Values,
 }
 
-fn row_major<T: Element + Copy>(a: &PyReadonlyArray2<'_, T>) -> Vec<T> {
-    match a.as_slice() {
+/// `a`'s shape and values, row after row (a Fortran-ordered or strided
+/// array is walked in logical order by its view's iterator).
+fn read<T: Element + Copy>(a: &PyReadonlyArray2<'_, T>) -> (usize, usize, Vec<T>) {
+    let values = match a.as_slice() {
         Ok(slice) => slice.to_vec(),
-        // Fortran-ordered or strided: the view's iterator walks it in
-        // logical (row-major) order.
         Err(_) => a.as_array().iter().copied().collect(),
-    }
+    };
+    (a.shape()[0], a.shape()[1], values)
 }
 
 impl Matrix {
     /// Reads `x`, a 2-D float32 or float64 NumPy array; `name` names the
     /// argument in the error.
     pub fn extract(x: &Bound<'_, PyAny>, name: &str) -> PyResult<Matrix> {
-        if let Ok(a) = x.extract::<PyReadonlyArray2<'_, f32>>() {
-            let (rows, dim) = (a.shape()[0], a.shape()[1]);
-            return Ok(Matrix {
-                rows,
-                dim,
-                values: Values::F32(row_major(&a)),
-            });
-        }
-        if let Ok(a) = x.extract::<PyReadonlyArray2<'_, f64>>() {
-            let (rows, dim) = (a.shape()[0], a.shape()[1]);
-            return Ok(Matrix {
-                rows,
-                dim,
-                values: Values::F64(row_major(&a)),
-            });
-        }
-        Err(PyTypeError::new_err(format!(
-            "{name}: expected a 2-D NumPy array of float32 or float64, got {}",
-            x.get_type().name()?
-        )))
+        let (rows, dim, values) = if let Ok(a) = x.extract::<PyReadonlyArray2<'_, f32>>() {
+            let (rows, dim, v) = read(&a);
+            (rows, dim, Values::F32(v))
+        } else if let Ok(a) = x.extract::<PyReadonlyArray2<'_, f64>>() {
+            let (rows, dim, v) = read(&a);
+            (rows, dim, Values::F64(v))
+        } else {
+            return Err(PyTypeError::new_err(format!(
+                "{name}: expected a 2-D NumPy array of float32 or float64, got {}",
+                x.get_type().name()?
+            )));
+        };
+        Ok(Matrix { rows, dim, values })
     }
 }
 

@@ -3,13 +3,14 @@
 //! engine's World, exactly as `affcore gwr train` does, and online
 //! learning).
 
+use std::collections::HashMap;
 use std::path::Path;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use affcore::components::gwr::{
-    GwrParams, Network, ParamBase, ParamOverrides, Samples, Seeding, TrainConfig,
+    GwrParams, Network, OnlineNetwork, ParamBase, ParamOverrides, Samples, Seeding, TrainConfig,
 };
-use affcore::engine::training::{TrainJob, train_in_world_until};
+use affcore::engine::training::{TrainFigures, TrainJob, train_in_world_until};
 use affcore::io::netfile;
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyValueError};
 use pyo3::prelude::*;
@@ -93,13 +94,30 @@ pub fn with_threads<R: Send>(threads: Option<usize>, f: impl FnOnce() -> R + Sen
     }
     affcore::engine::threads::init_threads(threads);
     match threads {
-        Some(n) if n != rayon::current_num_threads() => Ok(rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(value_error)?
-            .install(f)),
+        Some(n) if n != rayon::current_num_threads() => Ok(pool(n)?.install(f)),
         _ => Ok(f()),
     }
+}
+
+/// A rayon pool of `n` threads, built once per size and kept (a query in a
+/// loop does not start threads every call).
+fn pool(n: usize) -> PyResult<Arc<rayon::ThreadPool>> {
+    static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();
+    let mut pools = POOLS
+        .get_or_init(Mutex::default)
+        .lock()
+        .map_err(|_| value_error("threads: a thread pool was poisoned"))?;
+    if let Some(pool) = pools.get(&n) {
+        return Ok(Arc::clone(pool));
+    }
+    let pool = Arc::new(
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(value_error)?,
+    );
+    pools.insert(n, Arc::clone(&pool));
+    Ok(pool)
 }
 
 /// The values of `x` in precision `F`, checked: at least `min_rows` rows of
@@ -144,12 +162,12 @@ fn check_finite<F: Precision>(values: &[F], width: usize, name: &str) -> PyResul
     }
 }
 
+/// What `train` returns beside the network: `affcore gwr train --json`'s
+/// figures and each epoch's.
 #[derive(Serialize)]
 struct Fitted {
-    neurons: usize,
-    edges: usize,
-    qe_train: f64,
-    qe: f64,
+    #[serde(flatten)]
+    figures: TrainFigures,
     history: Vec<affcore::components::gwr::EpochStats>,
 }
 
@@ -188,12 +206,8 @@ fn train_as<F: Precision>(
     let t = trained
         .pop()
         .ok_or_else(|| value_error("training produced no network"))?;
-    let figures = t.figures();
     let fitted = Fitted {
-        neurons: figures.neurons,
-        edges: figures.edges,
-        qe_train: figures.qe_train,
-        qe: figures.qe,
+        figures: t.figures(),
         history: t.history,
     };
     let text = serde_json::to_string(&fitted).map_err(value_error)?;
@@ -256,14 +270,14 @@ pub fn train(
 fn online_as<F: Precision>(py: Python<'_>, params: GwrParams, x: Matrix) -> PyResult<Network<F>> {
     let data = samples::<F>(x, None, 2)?;
     py.detach(|| {
-        let mut net =
-            Network::from_seeds(params, 0, data.get(0), data.get(1)).map_err(value_error)?;
-        let mut g = Vec::new();
+        let mut online = OnlineNetwork::new(params, 0).map_err(value_error)?;
         for (i, x) in data.iter().enumerate() {
-            net.step(x, &mut g).map_err(value_error)?;
+            online.learn(x).map_err(value_error)?;
             check_signals(i)?;
         }
-        Ok(net)
+        online
+            .into_network()
+            .ok_or_else(|| value_error("X: online learning needs at least 2 rows"))
     })
 }
 
@@ -277,10 +291,10 @@ fn check_signals(step: usize) -> PyResult<()> {
     }
 }
 
-/// A new network that learns the rows of `x` online, in order: seeded with
-/// rows 0 and 1, then one learning step on every row (the first two
-/// included), with no end-of-epoch pass, as the engine's online memories
-/// learn.
+/// A new network that learns the rows of `x` online, in order, as the
+/// engine's `OnlineNetwork` does: seeded with rows 0 and 1, then one
+/// learning step on every row (the first two included), with no
+/// end-of-epoch pass.
 #[pyfunction]
 pub fn online(
     py: Python<'_>,

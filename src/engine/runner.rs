@@ -312,10 +312,7 @@ fn networks_section(networks: &[NetworkSummary]) -> String {
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
     for n in networks {
-        let base = serde_json::to_value(n.base)
-            .ok()
-            .and_then(|v| v.as_str().map(str::to_owned))
-            .unwrap_or_default();
+        let base = n.base.name();
         let figure = |v: Option<f64>| v.map_or_else(|| "loaded".to_owned(), |v| format!("{v:.6}"));
         let _ = writeln!(
             md,

@@ -407,38 +407,31 @@ fn check_saved(spec: &NetworkSpec, net: &Network<f32>, params: &GwrParams) -> Re
     if net.params() == params {
         return Ok(());
     }
-    let flat = |p: &GwrParams| -> Vec<(String, serde_json::Value)> {
-        let mut value = serde_json::to_value(p).unwrap_or_default();
-        let options = value
-            .as_object_mut()
-            .and_then(|o| o.remove("options"))
-            .unwrap_or_default();
-        let mut fields: Vec<(String, serde_json::Value)> = value
-            .as_object()
-            .cloned()
-            .unwrap_or_default()
-            .into_iter()
-            .collect();
-        fields.extend(options.as_object().cloned().unwrap_or_default());
-        fields
+    // Every parameter and option by its file name (`options` flattened).
+    let flat = |p: &GwrParams| {
+        let mut map = match serde_json::to_value(p) {
+            Ok(serde_json::Value::Object(map)) => map,
+            _ => serde_json::Map::new(),
+        };
+        if let Some(serde_json::Value::Object(options)) = map.remove("options") {
+            map.extend(options);
+        }
+        map
     };
-    let file = flat(net.params());
-    let wanted = flat(params);
-    let (field, has, want) = wanted
+    let (file, wanted) = (flat(net.params()), flat(params));
+    let null = serde_json::Value::Null;
+    let (field, want) = wanted
         .iter()
-        .find_map(|(k, v)| {
-            let found = file.iter().find(|(f, _)| f == k).map(|(_, f)| f.clone());
-            (found.as_ref() != Some(v)).then(|| (k.clone(), found.unwrap_or_default(), v.clone()))
-        })
-        .unwrap_or_default();
+        .find(|(k, v)| file.get(*k) != Some(*v))
+        .map_or((String::new(), null.clone()), |(k, v)| {
+            (k.clone(), v.clone())
+        });
     bail!(
-        "field `data.network`: the file's network has `{field}` = {has}, but base {:?} with \
+        "field `data.network`: the file's network has `{field}` = {}, but base {:?} with \
          `params` gives {want}; name the network's parameters in `params` (the file records \
          them: `affcore gwr info --model FILE`)",
-        serde_json::to_value(spec.base)
-            .ok()
-            .and_then(|v| v.as_str().map(str::to_owned))
-            .unwrap_or_default()
+        file.get(&field).unwrap_or(&null),
+        spec.base.name()
     )
 }
 

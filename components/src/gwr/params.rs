@@ -374,6 +374,19 @@ pub enum ParamBase {
 }
 
 impl ParamBase {
+    /// The base's name as scenarios and the CLI spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            ParamBase::Reference => "reference",
+            ParamBase::Paper => "paper",
+            ParamBase::PerceptionGwr => "perception-gwr",
+            ParamBase::AffectiveMemory => "affective-memory",
+            ParamBase::TimePerception => "time-perception",
+            ParamBase::SocialConditioning => "social-conditioning",
+            ParamBase::Mood => "mood",
+        }
+    }
+
     /// The base parameters.
     pub fn params(self) -> GwrParams {
         match self {

@@ -332,4 +332,9 @@ impl<F: Real> OnlineNetwork<F> {
     pub fn network(&self) -> Option<&Network<F>> {
         self.network.as_ref()
     }
+
+    /// The map, once two samples have arrived.
+    pub fn into_network(self) -> Option<Network<F>> {
+        self.network
+    }
 }
