@@ -53,4 +53,4 @@ except Exception as e:
     print(f"the official reader's default mode stops on the cut recording after {n} messages ({type(e).__name__})")
 PY
 "$bin" recover "$partial" --out "$work/recovered.mcap"
-"$python" .ci/read_recording.py "$work/recovered.mcap"
+"$python" .ci/read_recording.py "$work/recovered.mcap" --cut

@@ -1,73 +1,194 @@
-"""Reads an affcore MCAP recording with the official Python reader (no
-engine code) and checks that every kind of channel is there and decodes.
+"""Reads an affcore MCAP recording with the robotics tools' own Python
+readers (no engine code) and checks that every kind of channel is there and
+decodes into typed messages.
 
-usage: python3 read_recording.py RECORDING.mcap
+A ROS 2 recording (profile ``ros2``, CDR) is read twice: by the official
+reader ``mcap`` with ``mcap-ros2-support``'s decoder, and by ``rosbags``
+(``AnyReader``, which builds its types from the recording's schemas); both
+must give every message, the same values, every NICO command and joint
+state, and no joint outside NICO's limits. A JSON recording is read by
+``mcap`` alone, its messages parsed as JSON.
+
+usage: python3 read_recording.py RECORDING.mcap [LIMITS.json] [--cut]
+
+--cut: the recording was recovered from a killed run, so the sessions of
+its last chunks may have commands whose joint states were never written.
 """
 
+import base64
 import json
+import math
 import sys
-from collections import Counter
+from collections import Counter, defaultdict
+from pathlib import Path
 
 from mcap.reader import make_reader
 
 REQUIRED = {
-    "perception": "affcore.Perception",
-    "memory": "affcore.Memory",
-    "core": "affcore.Core",
-    "mood": "affcore.Mood",
-    "offer": "affcore.Offer",
-    "response": "affcore.Response",
-    "nico/motion/setAngle": "nicomsg/sff",
-    "nico/faceExpression/sendFaceExpression": "nicomsg/s",
-    "nico/text_to_speech/say": "nicomsg/SayText",
-    "nico/face/image": "foxglove.RawImage",
+    "perception": "affcore_msgs/msg/Perception",
+    "memory": "affcore_msgs/msg/Memory",
+    "core": "affcore_msgs/msg/Core",
+    "mood": "affcore_msgs/msg/Mood",
+    "offer": "affcore_msgs/msg/Offer",
+    "response": "affcore_msgs/msg/Response",
+    "nico/motion/setAngle": "affcore_msgs/msg/SetAngle",
+    "nico/faceExpression/sendFaceExpression": "affcore_msgs/msg/FaceExpression",
+    "nico/text_to_speech/say": "affcore_msgs/msg/SayTextRequest",
+    "joint_states": "sensor_msgs/msg/JointState",
+    "nico/face/image": "foxglove_msgs/msg/RawImage",
+    "log": "foxglove_msgs/msg/Log",
+}
+# What the JSON encoding names Foxglove's types.
+JSON_NAMES = {
+    "foxglove_msgs/msg/RawImage": "foxglove.RawImage",
+    "foxglove_msgs/msg/Log": "foxglove.Log",
 }
 
 
-def main(path):
+def kind_of(topic):
+    if topic == "/log":
+        return "log"
+    parts = topic.split("/", 3)
+    assert parts[1] == "session", topic
+    return parts[3]
+
+
+def field(msg, name):
+    return msg[name] if isinstance(msg, dict) else getattr(msg, name)
+
+
+def read_limits(path):
+    motors = json.loads(Path(path).read_text())["motors"]
+    return {j: tuple(math.radians(a) for a in m["angle_limit"]) for j, m in motors.items()}
+
+
+def check_joint_states(topic, msg, limits, t_ns):
+    names = list(field(msg, "name"))
+    position = list(field(msg, "position"))
+    velocity = list(field(msg, "velocity"))
+    assert len(names) == len(position) == len(velocity), topic
+    assert set(names) == set(limits), (topic, sorted(set(names) ^ set(limits)))
+    for name, p in zip(names, position):
+        lo, hi = limits[name]
+        assert lo - 1e-12 <= p <= hi + 1e-12, f"{topic}: {name} at {p} rad outside [{lo}, {hi}]"
+    stamp = field(field(msg, "header"), "stamp")
+    assert field(stamp, "sec") * 1_000_000_000 + field(stamp, "nanosec") == t_ns, topic
+
+
+def read_mcap(path, decoder_factories):
+    """Every message as (topic, schema name, log time, decoded message)."""
+    out = []
     with open(path, "rb") as f:
-        reader = make_reader(f)
-        summary = reader.get_summary()
-        schemas = {s.name for s in summary.schemas.values()}
-        topics = Counter()
-        schema_of = {}
-        kinds = Counter()
+        reader = make_reader(f, decoder_factories=decoder_factories)
+        header = reader.get_header()
         last = 0
-        for schema, channel, message in reader.iter_messages(log_time_order=True):
-            assert schema.encoding == "jsonschema", schema.encoding
-            assert channel.message_encoding == "json", channel.message_encoding
-            body = json.loads(message.data)
+        if decoder_factories:
+            stream = reader.iter_decoded_messages(log_time_order=True)
+        else:
+            stream = ((s, c, m, m) for s, c, m in reader.iter_messages(log_time_order=True))
+        for schema, channel, message, decoded in stream:
             assert message.publish_time == message.log_time
             assert message.log_time >= last
             last = message.log_time
-            topics[channel.topic] += 1
-            schema_of[channel.topic] = schema.name
-            if channel.topic == "/log":
-                kinds["log"] += 1
-                assert schema.name == "foxglove.Log" and 0 <= body["level"] <= 5
-                continue
-            parts = channel.topic.split("/", 3)
-            assert parts[1] == "session", channel.topic
-            kind = parts[3]
-            assert REQUIRED[kind] == schema.name, (channel.topic, schema.name)
-            kinds[kind] += 1
-            if kind == "nico/face/image":
-                assert body["encoding"] == "mono8"
-                assert body["step"] * body["height"] == len(__import__("base64").b64decode(body["data"]))
-        metadata = {m.name for m in reader.iter_metadata()}
+            out.append((channel.topic, schema.name, message.log_time, decoded))
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
         attachments = [a.name for a in reader.iter_attachments()]
-    missing = [k for k in list(REQUIRED) + ["log"] if kinds[k] == 0]
-    assert not missing, f"no messages on {missing}"
-    assert {"run", "session"} <= metadata, metadata
+        schema_encodings = {s.encoding for s in reader.get_summary().schemas.values()}
+        channel_encodings = {c.message_encoding for c in reader.get_summary().channels.values()}
+    assert {"run", "session"} <= set(metadata), metadata
     assert attachments and attachments[0].endswith(".toml"), attachments
-    print(f"{path}: {sum(topics.values())} messages on {len(topics)} channels, "
-          f"schemas {sorted(schemas)}, metadata {sorted(metadata)}, attachments {attachments}")
+    return header.profile, schema_encodings, channel_encodings, metadata["run"], out
+
+
+def check_kinds(messages, names, limits, cut):
+    kinds = Counter()
+    moved = set()
+    stated = set()
+    for topic, schema, t_ns, msg in messages:
+        kind = kind_of(topic)
+        assert names.get(REQUIRED[kind], REQUIRED[kind]) == schema, (topic, schema)
+        kinds[kind] += 1
+        if kind == "joint_states":
+            check_joint_states(topic, msg, limits, t_ns)
+            stated.add(topic.split("/")[2])
+        elif kind == "nico/motion/setAngle":
+            lo, hi = limits[field(msg, "param1")]
+            assert lo - 1e-12 <= math.radians(field(msg, "param2")) <= hi + 1e-12, (topic, msg)
+            assert 0 <= field(msg, "param3") <= 1, (topic, msg)
+            moved.add(topic.split("/")[2])
+        elif kind == "nico/face/image":
+            assert field(msg, "encoding") == "mono8"
+            data = field(msg, "data")
+            size = len(base64.b64decode(data)) if isinstance(data, str) else len(data)
+            assert field(msg, "step") * field(msg, "height") == size, topic
+        elif kind == "log":
+            assert 0 <= field(msg, "level") <= 5
+    missing = [k for k in REQUIRED if kinds[k] == 0]
+    assert not missing, f"no messages on {missing}"
+    assert cut or moved <= stated, f"sessions moved without joint states: {sorted(moved - stated)}"
+    return kinds
+
+
+def main(path, limits_path, cut):
+    limits = read_limits(limits_path)
+    with open(path, "rb") as f:
+        profile = make_reader(f).get_header().profile
+    if profile == "ros2":
+        from mcap_ros2.decoder import DecoderFactory
+        from rosbags.highlevel import AnyReader
+
+        profile, schema_enc, channel_enc, run, messages = read_mcap(path, [DecoderFactory()])
+        assert schema_enc == {"ros2msg"} and channel_enc == {"cdr"}, (schema_enc, channel_enc)
+        assert run["encoding"] == "ros2"
+        kinds = check_kinds(messages, {}, limits, cut)
+        # rosbags: its own MCAP reader and CDR deserialiser, the types built
+        # from the recording's schemas.
+        by_topic = defaultdict(list)
+        for topic, _, t_ns, msg in messages:
+            by_topic[topic].append((t_ns, msg))
+        read = 0
+        with AnyReader([Path(path)]) as reader:
+            for connection, t_ns, raw in reader.messages():
+                msg = reader.deserialize(raw, connection.msgtype)
+                assert connection.msgtype == REQUIRED[kind_of(connection.topic)], connection
+                t_mcap, other = by_topic[connection.topic][0]
+                by_topic[connection.topic].pop(0)
+                assert t_mcap == t_ns, (connection.topic, t_mcap, t_ns)
+                if connection.msgtype == "sensor_msgs/msg/JointState":
+                    check_joint_states(connection.topic, msg, limits, t_ns)
+                    assert list(msg.position) == list(other.position), connection.topic
+                    assert list(msg.name) == list(other.name), connection.topic
+                elif connection.msgtype == "affcore_msgs/msg/SetAngle":
+                    assert (msg.param1, msg.param2, msg.param3) == (
+                        other.param1,
+                        other.param2,
+                        other.param3,
+                    )
+                elif connection.msgtype == "affcore_msgs/msg/Offer":
+                    assert (msg.round, msg.human_share) == (other.round, other.human_share)
+                read += 1
+        assert read == len(messages), (read, len(messages))
+        assert not any(by_topic.values()), "messages the second reader did not give"
+        readers = "mcap + mcap-ros2-support and rosbags"
+    else:
+        assert profile == "", profile
+        profile, schema_enc, channel_enc, run, raw = read_mcap(path, [])
+        assert schema_enc == {"jsonschema"} and channel_enc == {"json"}, (schema_enc, channel_enc)
+        assert run["encoding"] == "json"
+        messages = [(t, s, n, json.loads(m.data)) for (t, s, n, m) in raw]
+        kinds = check_kinds(messages, JSON_NAMES, limits, cut)
+        readers = "mcap (JSON)"
+    topics = Counter(topic for topic, _, _, _ in messages)
+    print(
+        f"{path}: profile {profile!r}, {len(messages)} messages on {len(topics)} channels, "
+        f"read by {readers}"
+    )
     for kind in sorted(kinds):
-        print(f"  {kind}: {kinds[kind]}")
-    print("channels:")
-    for topic in sorted(topics):
-        print(f"  {topic} [{schema_of[topic]}]: {topics[topic]} messages")
+        print(f"  {kind} [{REQUIRED[kind]}]: {kinds[kind]}")
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    args = [a for a in sys.argv[1:] if a != "--cut"]
+    here = Path(__file__).resolve().parent.parent
+    limits = args[1] if len(args) > 1 else here / "config/nico-joint-limits.json"
+    main(args[0], limits, "--cut" in sys.argv[1:])

@@ -1,11 +1,16 @@
-//! MCAP recordings: read back with the `mcap` crate, every channel listed,
-//! and a file cut short by a killed run still readable up to its last chunk.
+//! MCAP recordings: read back with the `mcap` crate and every message
+//! decoded by its schema alone (ROS 2 CDR and JSON alike), every channel
+//! listed, joint states within NICO's limits, and a file cut short by a
+//! killed run still readable up to its last chunk.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
+use std::path::Path;
 
 use affcore::experiments::study::StudyResults;
-use affcore::io::recording::{Recorder, RunInfo, base64};
-use serde_json::json;
+use affcore::io::nico::NicoSpec;
+use affcore::io::recording::{Recorder, RecordingSpec, RunInfo, base64};
+use affcore::io::ros2;
+use serde_json::Value;
 
 use crate::cli::{affcore, ok};
 use crate::common::{data_path, read_json, temp_dir};
@@ -25,9 +30,18 @@ fn base64_matches_the_rfc_examples() {
     }
 }
 
-#[test]
-fn a_study_recording_reads_back_with_every_channel() {
-    let dir = temp_dir("recording");
+/// One message of a recording, decoded.
+struct Read {
+    topic: String,
+    schema: String,
+    log_time: u64,
+    body: Value,
+}
+
+/// Records the small study in `encoding` and reads every message back by
+/// its schema alone: CDR by the definition the schema carries, JSON as
+/// JSON.
+fn record_small_study(dir: &Path, encoding: &str) -> (Vec<Read>, mcap::read::Summary, Vec<u8>) {
     let scenario = data_path("study-small.toml");
     ok(&affcore(
         &[
@@ -37,68 +51,117 @@ fn a_study_recording_reads_back_with_every_channel() {
             "out",
             "--record",
             "run.mcap",
+            "--record-encoding",
+            encoding,
         ],
-        &dir,
+        dir,
     ));
     let bytes = std::fs::read(dir.join("run.mcap")).expect("the recording");
     let summary = mcap::read::Summary::read(&bytes)
         .expect("a summary")
         .expect("the file is finished");
-    let schemas: BTreeSet<String> = summary.schemas.values().map(|s| s.name.clone()).collect();
-    for name in [
-        "foxglove.Log",
-        "foxglove.RawImage",
-        "affcore.Perception",
-        "affcore.Mood",
-        "nicomsg/sff",
-        "nicomsg/SayText",
-    ] {
-        assert!(schemas.contains(name), "{name}: {schemas:?}");
+    let mut read = Vec::new();
+    for message in mcap::MessageStream::new(&bytes).expect("a stream") {
+        let message = message.expect("a message");
+        assert_eq!(message.publish_time, message.log_time);
+        let schema = message.channel.schema.as_ref().expect("a schema");
+        let body = match encoding {
+            "ros2" => {
+                assert_eq!(message.channel.message_encoding, "cdr");
+                assert_eq!(schema.encoding, "ros2msg");
+                let text = std::str::from_utf8(&schema.data).expect("text");
+                assert_eq!(Some(text), ros2::ros2msg_schema(&schema.name).as_deref());
+                ros2::decode(&schema.name, &message.data)
+                    .unwrap_or_else(|e| panic!("{}: {e}", message.channel.topic))
+            }
+            _ => {
+                assert_eq!(message.channel.message_encoding, "json");
+                assert_eq!(schema.encoding, "jsonschema");
+                serde_json::from_slice(&message.data).expect("JSON")
+            }
+        };
+        read.push(Read {
+            topic: message.channel.topic.clone(),
+            schema: schema.name.clone(),
+            log_time: message.log_time,
+            body,
+        });
     }
-    assert!(summary.schemas.values().all(|s| s.encoding == "jsonschema"));
+    (read, summary, bytes)
+}
+
+/// A topic's kind: what follows `/session/<id>/`, or the topic.
+fn kind(topic: &str) -> String {
+    match topic.strip_prefix("/session/") {
+        Some(rest) => rest.split_once('/').expect("a kind").1.to_owned(),
+        None => topic.to_owned(),
+    }
+}
+
+#[test]
+fn a_study_recording_reads_back_with_every_channel_in_both_encodings() {
+    let dir = temp_dir("recording");
+    let (messages, summary, bytes) = record_small_study(&dir, "ros2");
+    assert_eq!(
+        summary.stats.as_ref().map(|s| s.message_count),
+        Some(messages.len() as u64)
+    );
     let mut kinds: BTreeMap<String, usize> = BTreeMap::new();
     let mut last_mood = BTreeMap::new();
     let mut previous = 0;
-    for message in mcap::MessageStream::new(&bytes).expect("a stream") {
-        let message = message.expect("a message");
-        assert_eq!(message.channel.message_encoding, "json");
-        assert_eq!(message.publish_time, message.log_time);
-        let body: serde_json::Value = serde_json::from_slice(&message.data).expect("JSON");
-        let topic = &message.channel.topic;
-        let kind = match topic.strip_prefix("/session/") {
-            Some(rest) => rest.split_once('/').expect("a kind").1.to_owned(),
-            None => topic.clone(),
-        };
+    let mut types = BTreeMap::new();
+    for m in &messages {
+        let kind = kind(&m.topic);
+        types.insert(kind.clone(), m.schema.clone());
         if kind == "mood" {
             // Data messages are written in simulated-clock order.
-            assert!(message.log_time >= previous);
-            previous = message.log_time;
-            let arousal = body["arousal"].as_f64().expect("a mood has its arousal");
-            last_mood.insert(topic.clone(), arousal);
+            assert!(m.log_time >= previous);
+            previous = m.log_time;
+            let arousal = m.body["affect"]["arousal"]
+                .as_f64()
+                .expect("a mood has its arousal");
+            last_mood.insert(m.topic.clone(), arousal);
         }
         if kind == "nico/face/image" {
-            assert_eq!(body["encoding"], "mono8");
+            assert_eq!(m.body["encoding"], "mono8");
+            let data = m.body["data"].as_array().expect("bytes");
+            assert_eq!(
+                m.body["step"].as_u64().map(|s| s as usize * 136),
+                Some(data.len())
+            );
         }
         *kinds.entry(kind).or_default() += 1;
     }
-    for kind in [
-        "perception",
-        "memory",
-        "core",
-        "mood",
-        "offer",
-        "response",
-        "nico/motion/setAngle",
-        "nico/faceExpression/sendFaceExpression",
-        "nico/text_to_speech/say",
-        "nico/face/image",
-        "/log",
-    ] {
-        assert!(kinds.get(kind).is_some_and(|&n| n > 0), "{kind}: {kinds:?}");
-    }
+    let want = [
+        ("perception", "affcore_msgs/msg/Perception"),
+        ("memory", "affcore_msgs/msg/Memory"),
+        ("core", "affcore_msgs/msg/Core"),
+        ("mood", "affcore_msgs/msg/Mood"),
+        ("offer", "affcore_msgs/msg/Offer"),
+        ("response", "affcore_msgs/msg/Response"),
+        ("nico/motion/setAngle", "affcore_msgs/msg/SetAngle"),
+        (
+            "nico/faceExpression/sendFaceExpression",
+            "affcore_msgs/msg/FaceExpression",
+        ),
+        ("nico/text_to_speech/say", "affcore_msgs/msg/SayTextRequest"),
+        ("nico/face/image", "foxglove_msgs/msg/RawImage"),
+        ("joint_states", "sensor_msgs/msg/JointState"),
+        ("/log", "foxglove_msgs/msg/Log"),
+    ];
+    assert_eq!(
+        types,
+        want.iter()
+            .map(|(k, t)| (k.to_string(), t.to_string()))
+            .collect()
+    );
     // 7 participants: an introduction and two negotiations each.
     assert_eq!(last_mood.len(), 21, "{last_mood:?}");
     assert_eq!(kinds["offer"], kinds["response"], "every offer is answered");
+    // The header record (after the magic): opcode, length, the profile.
+    assert_eq!(bytes[8], 0x01, "a header record");
+    let n = u32::from_le_bytes(bytes[17..21].try_into().expect("4 bytes")) as usize;
+    assert_eq!(&bytes[21..21 + n], b"ros2", "the ros2 profile");
     let names: Vec<(String, BTreeMap<String, String>)> = summary
         .metadata_indexes
         .iter()
@@ -114,6 +177,7 @@ fn a_study_recording_reads_back_with_every_channel() {
         .1;
     assert_eq!(run["seed"], "7");
     assert_eq!(run["scenario"], "study-small");
+    assert_eq!(run["encoding"], "ros2");
     assert!(run.contains_key("version"));
     let sessions = names.iter().filter(|(n, _)| n == "session").count();
     assert_eq!(sessions, 21);
@@ -133,6 +197,166 @@ fn a_study_recording_reads_back_with_every_channel() {
     let results: StudyResults = read_json(&dir.join("out/results.json"));
     let total: usize = kinds.values().sum();
     assert_eq!(results.recording.map(|r| r.messages), Some(total as u64));
+
+    check_layout(&messages);
+
+    // The JSON recording carries the same messages at the same times; only
+    // Foxglove's log and image types have their JSON shapes.
+    let json_dir = temp_dir("recording-json");
+    let (json_messages, json_summary, _) = record_small_study(&json_dir, "json");
+    assert_eq!(json_messages.len(), messages.len());
+    for (r, j) in messages.iter().zip(&json_messages) {
+        assert_eq!((&r.topic, r.log_time), (&j.topic, j.log_time));
+        match j.schema.as_str() {
+            "foxglove.Log" => assert_eq!(r.body["message"], j.body["message"]),
+            "foxglove.RawImage" => {
+                let pixels: Vec<u8> = r.body["data"]
+                    .as_array()
+                    .expect("bytes")
+                    .iter()
+                    .map(|b| b.as_u64().expect("a byte") as u8)
+                    .collect();
+                assert_eq!(j.body["data"], base64(&pixels));
+            }
+            other => {
+                assert_eq!(other, r.schema);
+                assert_eq!(r.body, j.body, "{} at {}", r.topic, r.log_time);
+            }
+        }
+    }
+    for schema in json_summary.schemas.values() {
+        let text: Value = serde_json::from_slice(&schema.data).expect("a JSON Schema");
+        assert_eq!(text["type"], "object", "{}", schema.name);
+    }
+}
+
+/// Every topic and field the Foxglove layout in `assets/` shows is in the
+/// recording of the small study: the topic recorded, the field path (with
+/// its indexes) present in its first message.
+fn check_layout(messages: &[Read]) {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/foxglove/session-layout.json"),
+    )
+    .expect("the layout");
+    let layout: Value = serde_json::from_str(&text).expect("JSON");
+    let mut shown = Vec::new();
+    fn walk(v: &Value, key: &str, out: &mut Vec<String>) {
+        match v {
+            Value::Object(m) => m.iter().for_each(|(k, v)| walk(v, k, out)),
+            Value::Array(a) => a.iter().for_each(|v| walk(v, key, out)),
+            Value::String(s)
+                if ["value", "imageTopic", "topicPath", "topicToRender"].contains(&key) =>
+            {
+                out.push(s.clone())
+            }
+            _ => {}
+        }
+    }
+    walk(&layout["configById"], "", &mut shown);
+    assert!(shown.len() >= 10, "{shown:?}");
+    // Every panel the tree names is configured, and every configured one
+    // is in the tree.
+    let mut panels = Vec::new();
+    fn leaves(v: &Value, out: &mut Vec<String>) {
+        match v {
+            Value::String(s) => out.push(s.clone()),
+            Value::Object(m) => ["first", "second"].iter().for_each(|k| leaves(&m[*k], out)),
+            _ => panic!("a layout node: {v}"),
+        }
+    }
+    leaves(&layout["layout"], &mut panels);
+    let mut configured: Vec<String> = layout["configById"]
+        .as_object()
+        .expect("panels")
+        .keys()
+        .cloned()
+        .collect();
+    panels.sort();
+    configured.sort();
+    assert_eq!(panels, configured);
+    for path in shown {
+        let (topic, fields) = match path.split_once('.') {
+            Some((t, f)) => (t, f),
+            None => (path.as_str(), ""),
+        };
+        let first = messages
+            .iter()
+            .find(|m| m.topic == topic)
+            .unwrap_or_else(|| panic!("{path}: topic `{topic}` is not recorded"));
+        let mut at = &first.body;
+        for part in fields.split('.').filter(|p| !p.is_empty()) {
+            let (name, index) = match part.split_once('[') {
+                Some((n, i)) => (n, i.trim_end_matches(']').parse::<usize>().ok()),
+                None => (part, None),
+            };
+            let missing = || panic!("{path}: no `{part}` in {}", first.body);
+            at = at.get(name).unwrap_or_else(missing);
+            if let Some(i) = index {
+                at = at.get(i).unwrap_or_else(missing);
+            }
+        }
+    }
+}
+
+#[test]
+fn joint_states_follow_every_motion_command_within_the_limits() {
+    let dir = temp_dir("recording-joints");
+    let (messages, _, _) = record_small_study(&dir, "ros2");
+    let limits: Value = serde_json::from_str(affcore::io::nico::DEFAULT_LIMITS).expect("JSON");
+    let limit = |joint: &str| -> (f64, f64) {
+        let l = &limits["motors"][joint]["angle_limit"];
+        (
+            l[0].as_f64().expect("lower").to_radians(),
+            l[1].as_f64().expect("upper").to_radians(),
+        )
+    };
+    let mut last_target: BTreeMap<(String, String), f64> = BTreeMap::new();
+    let mut last_state: BTreeMap<String, Value> = BTreeMap::new();
+    let mut states = 0;
+    for m in &messages {
+        let session = m.topic.split('/').nth(2).unwrap_or_default().to_owned();
+        match kind(&m.topic).as_str() {
+            "nico/motion/setAngle" => {
+                let joint = m.body["param1"].as_str().expect("a joint").to_owned();
+                let angle = m.body["param2"].as_f64().expect("degrees");
+                last_target.insert((session, joint), angle.to_radians());
+            }
+            "joint_states" => {
+                states += 1;
+                let names = m.body["name"].as_array().expect("names");
+                let positions = m.body["position"].as_array().expect("positions");
+                assert_eq!(names.len(), positions.len());
+                assert_eq!(
+                    m.body["velocity"].as_array().map(Vec::len),
+                    Some(names.len())
+                );
+                for (name, p) in names.iter().zip(positions) {
+                    let (lo, hi) = limit(name.as_str().expect("a name"));
+                    let p = p.as_f64().expect("radians");
+                    assert!(lo <= p && p <= hi, "{}: {name} at {p} rad", m.topic);
+                }
+                let stamp = &m.body["header"]["stamp"];
+                let ns = stamp["sec"].as_u64().expect("sec") * 1_000_000_000
+                    + stamp["nanosec"].as_u64().expect("nanosec");
+                assert_eq!(ns, m.log_time, "the stamp is the log time");
+                last_state.insert(session, m.body.clone());
+            }
+            _ => {}
+        }
+    }
+    assert!(states > 0);
+    // Every session's joints come to rest on their last commanded angles.
+    for ((session, joint), target) in &last_target {
+        let state = &last_state[session];
+        let names = state["name"].as_array().expect("names");
+        let i = names.iter().position(|n| n == joint).expect("the joint");
+        let at = state["position"][i].as_f64().expect("radians");
+        assert!(
+            (at - target).abs() < 1e-12,
+            "{session}: {joint} at {at}, not {target}"
+        );
+        assert_eq!(state["velocity"][i].as_f64(), Some(0.0));
+    }
 }
 
 #[test]
@@ -144,15 +368,26 @@ fn a_killed_run_leaves_a_file_readable_up_to_its_last_chunk() {
         scenario: "cut".to_owned(),
         source: ("cut.toml".to_owned(), "name = \"cut\"\n".to_owned()),
     };
-    let mut recorder = Recorder::create(&path, &info, false).expect("created");
+    let spec = RecordingSpec {
+        face_images: false,
+        ..RecordingSpec::default()
+    };
+    let limits = NicoSpec::default()
+        .load_limits(&dir)
+        .expect("the built-in limits");
+    let mut recorder = Recorder::new(Some(&path), None, &info, &spec, limits).expect("created");
+    let mood = |k: u64| ros2::Readout {
+        affect: ros2::Affect::of(Some([k as f64, 0.0])),
+        neurons: 2,
+    };
     for chunk in 0..5u64 {
         for k in 0..3 {
             recorder
-                .json(
+                .write(
                     "/session/s/mood",
-                    "affcore.Mood",
+                    "affcore_msgs/msg/Mood",
                     chunk * 500_000_000,
-                    &json!({"arousal": k, "valence": 0.0, "neurons": chunk}),
+                    &mood(k),
                 )
                 .expect("written");
         }
@@ -164,9 +399,12 @@ fn a_killed_run_leaves_a_file_readable_up_to_its_last_chunk() {
     assert!(!path.exists());
     let flushed = std::fs::read(&partial).expect("reads");
     recorder
-        .json("/session/s/mood", "affcore.Mood", 9, &json!({"arousal": 9}))
+        .write("/session/s/mood", "affcore_msgs/msg/Mood", 9, &mood(9))
         .expect("written");
-    let summary = recorder.finish(&dir, |p| p.to_owned()).expect("finished");
+    let summary = recorder
+        .finish(&dir, |p| p.to_owned())
+        .expect("finished")
+        .expect("a file");
     assert_eq!(summary.file, "cut.mcap");
     assert!(path.exists() && !partial.exists());
     let cut = dir.join("cut-copy.mcap");

@@ -15,6 +15,7 @@ pub mod ecs;
 #[cfg(feature = "ecs")]
 pub mod fault;
 pub mod gwr;
+pub mod joints;
 pub mod media;
 pub mod media_synth;
 pub mod memory;

@@ -63,6 +63,7 @@ def run(
     record: Optional[_Path] = None,
     shard: Optional[str] = None,
     backend: Optional[str] = None,
+    record_encoding: Optional[str] = None,
 ) -> Tuple[str, str]: ...
 def features(
     samples: int, persons: int = 24, first_person: int = 0, space: int = 0, seed: int = 0

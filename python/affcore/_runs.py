@@ -11,7 +11,17 @@ from . import _native
 MANIFEST = ".affcore-outputs.json"
 
 
-def run(scenario=None, out=None, *, seed=None, threads=None, record=None, shard=None, backend=None):
+def run(
+    scenario=None,
+    out=None,
+    *,
+    seed=None,
+    threads=None,
+    record=None,
+    record_encoding=None,
+    shard=None,
+    backend=None,
+):
     """Runs `scenario` (a scenario file; the default scenario, the paper end
     to end, when None) as ``affcore run`` does and returns its outputs as a
     :class:`Run`.
@@ -19,7 +29,8 @@ def run(scenario=None, out=None, *, seed=None, threads=None, record=None, shard=
     out: the output folder (default ``runs/<scenario name>/``). seed:
     replaces the scenario's. threads: worker threads, sized by the first
     run or fit in a process (results do not depend on them). record: an
-    MCAP file to record the study's sessions to. shard: ``"I/N"``, play part
+    MCAP file to record the study's sessions to; record_encoding: ``"ros2"``
+    (CDR, the default) or ``"json"``. shard: ``"I/N"``, play part
     I of N of the crowd. backend: ``"cpu"``, ``"wgpu"`` or ``"auto"``, the
     batched search's back-end. The interpreter lock is released while the
     engine runs. A scenario that cannot run raises RuntimeError with the
@@ -34,6 +45,7 @@ def run(scenario=None, out=None, *, seed=None, threads=None, record=None, shard=
         as_path(record),
         shard,
         backend,
+        record_encoding,
     )
     return read_run(folder)
 

@@ -6,6 +6,7 @@ use affcore::backends::bmu::BackendChoice;
 use affcore::engine::runner::{RunOptions, run as run_scenario};
 use affcore::engine::scenario::{default_scenario, load_scenario};
 use affcore::experiments::crowd::Shard;
+use affcore::io::recording::Encoding;
 use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
@@ -29,13 +30,14 @@ fn engine_error(e: anyhow::Error) -> PyErr {
 /// Runs `scenario` (the default scenario when None) and writes its outputs
 /// to `out` (default `runs/<scenario name>/`); `seed` replaces the
 /// scenario's, `record` records the study's sessions to an MCAP file,
-/// `shard` ("I/N") plays part of the crowd, `backend` ("cpu", "wgpu",
+/// `record_encoding` ("ros2", "json") its encoding, `shard` ("I/N") plays
+/// part of the crowd, `backend` ("cpu", "wgpu",
 /// "auto") picks the batched search's back-end. The process's worker
 /// threads are sized by its first run or fit (`threads`, default every
 /// core); results do not depend on them. Returns `summary.json`'s text and
 /// the output folder.
 #[pyfunction]
-#[pyo3(signature = (scenario=None, out=None, seed=None, threads=None, record=None, shard=None, backend=None))]
+#[pyo3(signature = (scenario=None, out=None, seed=None, threads=None, record=None, shard=None, backend=None, record_encoding=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     py: Python<'_>,
@@ -46,6 +48,7 @@ pub fn run(
     record: Option<PathBuf>,
     shard: Option<&str>,
     backend: Option<&str>,
+    record_encoding: Option<&str>,
 ) -> PyResult<(String, String)> {
     if threads == Some(0) {
         return Err(PyValueError::new_err("threads: must be at least 1"));
@@ -54,17 +57,9 @@ pub fn run(
         .map(Shard::parse)
         .transpose()
         .map_err(|e| PyValueError::new_err(format!("shard: {e}")))?;
-    let backend = backend
-        .map(|name| {
-            serde_json::from_value::<BackendChoice>(serde_json::Value::String(name.into())).map_err(
-                |_| {
-                    PyValueError::new_err(format!(
-                        "backend: {name:?} is not one of \"cpu\", \"wgpu\", \"auto\""
-                    ))
-                },
-            )
-        })
-        .transpose()?;
+    let backend = choice::<BackendChoice>("backend", backend, "\"cpu\", \"wgpu\", \"auto\"")?;
+    let record_encoding =
+        choice::<Encoding>("record_encoding", record_encoding, "\"ros2\", \"json\"")?;
     py.detach(|| {
         affcore::engine::threads::init_threads(threads);
         let loaded = match &scenario {
@@ -76,6 +71,8 @@ pub fn run(
             seed,
             progress: false,
             record,
+            record_encoding,
+            live: None,
             shard,
             backend,
         };
@@ -84,4 +81,19 @@ pub fn run(
         Ok((text, dir.display().to_string()))
     })
     .map_err(engine_error)
+}
+
+/// A keyword's value by its serde name, or a `ValueError` naming the
+/// argument, the value and the values allowed.
+fn choice<T: serde::de::DeserializeOwned>(
+    argument: &str,
+    name: Option<&str>,
+    allowed: &str,
+) -> PyResult<Option<T>> {
+    name.map(|name| {
+        serde_json::from_value::<T>(serde_json::Value::String(name.into())).map_err(|_| {
+            PyValueError::new_err(format!("{argument}: {name:?} is not one of {allowed}"))
+        })
+    })
+    .transpose()
 }

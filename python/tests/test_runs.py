@@ -51,6 +51,20 @@ def test_a_seed_replaces_the_scenarios(tmp_path):
     assert run.summary["seed"] == 3
 
 
+def test_a_recording_is_ros_2_by_default_or_json_when_asked(study, tmp_path):
+    def profile(path):
+        # The MCAP header record after the magic: opcode, length, profile.
+        data = path.read_bytes()
+        n = int.from_bytes(data[17:21], "little")
+        return data[8], data[21 : 21 + n]
+
+    run = affcore.run(STUDY, out=tmp_path / "json", record=tmp_path / "json.mcap", record_encoding="json")
+    assert profile(tmp_path / "json.mcap") == (1, b"")
+    assert run.results["results"]["recording"]["encoding"] == "json"
+    affcore.run(STUDY, out=tmp_path / "ros2", record=tmp_path / "ros2.mcap")
+    assert profile(tmp_path / "ros2.mcap") == (1, b"ros2")
+
+
 def test_run_errors(tmp_path):
     with pytest.raises(FileNotFoundError, match="nothing.toml"):
         affcore.run(tmp_path / "nothing.toml", out=tmp_path / "out")
@@ -60,6 +74,8 @@ def test_run_errors(tmp_path):
         affcore.run(bad, out=tmp_path / "out")
     with pytest.raises(ValueError, match='backend: "gpu" is not one of'):
         affcore.run(STUDY, backend="gpu")
+    with pytest.raises(ValueError, match='record_encoding: "cdr" is not one of'):
+        affcore.run(STUDY, record=tmp_path / "r.mcap", record_encoding="cdr")
     with pytest.raises(ValueError, match="shard: "):
         affcore.run(STUDY, shard="3")
     with pytest.raises(FileNotFoundError, match="summary.json: not there"):

@@ -28,6 +28,19 @@ pub struct RunArgs {
     /// Record the study's sessions to this MCAP file.
     #[arg(long)]
     pub record: Option<PathBuf>,
+    /// The recording's encoding: `ros2` (CDR, the default) or `json`
+    /// (default: the scenario's `[recording] encoding`).
+    #[arg(long, value_enum, value_name = "ENCODING")]
+    pub record_encoding: Option<affcore::io::recording::Encoding>,
+    /// Serve the study's sessions live to Foxglove (the Foxglove WebSocket
+    /// protocol) on PORT or HOST:PORT (loopback unless a host is named; 0
+    /// for any free port). Off by default: no port is opened without it.
+    #[arg(long, value_name = "ADDR")]
+    pub live: Option<affcore::io::live::LiveAddr>,
+    /// With --live: simulated seconds a wall second (1 plays sessions in
+    /// real time; 0 runs as fast as it can).
+    #[arg(long, value_name = "PACE", default_value_t = 1.0, requires = "live")]
+    pub live_pace: f64,
     /// Play only part I of N of the crowd's sessions (0 <= I < N) and
     /// write its records for `affcore merge`.
     #[arg(long, value_parser = affcore::experiments::crowd::Shard::parse, allow_hyphen_values = true)]
@@ -47,6 +60,9 @@ pub fn command(args: RunArgs) -> Result<()> {
         seed,
         threads,
         record,
+        record_encoding,
+        live,
+        live_pace,
         shard,
         backend,
     } = args;
@@ -65,6 +81,11 @@ pub fn command(args: RunArgs) -> Result<()> {
         seed,
         progress: std::io::stderr().is_terminal(),
         record,
+        record_encoding,
+        live: live.map(|addr| affcore::io::live::LiveSpec {
+            addr,
+            pace: live_pace,
+        }),
         shard,
         backend,
     };

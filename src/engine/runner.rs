@@ -35,6 +35,11 @@ pub struct RunOptions {
     /// Record the study's sessions to this MCAP file (instead of, or
     /// without, the scenario's `[recording]`).
     pub record: Option<PathBuf>,
+    /// The recording's encoding (replacing the scenario's).
+    pub record_encoding: Option<crate::io::recording::Encoding>,
+    /// Serve the study's channels live over the Foxglove WebSocket
+    /// protocol.
+    pub live: Option<crate::io::live::LiveSpec>,
     /// Play only this part of the crowd's sessions (and nothing but the
     /// networks and pre-training that the crowd needs).
     pub shard: Option<Shard>,
@@ -255,6 +260,7 @@ fn sensitivity(variants: &[Variant], main: &Play<'_>) -> Result<Vec<Findings>> {
             loaded: main.loaded,
             options: RunOptions {
                 record: None,
+                live: None,
                 ..main.options.clone()
             },
             staging: main.staging,

@@ -1,39 +1,47 @@
 //! Recording a run to MCAP, the log format of Foxglove and ROS 2 bags.
 //!
-//! Every message is JSON (schema encoding `jsonschema`, message encoding
-//! `json`); Foxglove's own types (`foxglove.Log`, `foxglove.RawImage`) by
-//! their exact schema names. Log and publish times are the simulated clock
-//! (500 ms a chunk), so the same scenario and seed give the same file. Topics
-//! per session `<id>` (the session's name, e.g. `p03-baseline`):
+//! Two encodings ([`Encoding`]): **ROS 2** (the default; MCAP profile
+//! `ros2`, schemas `ros2msg`, messages CDR, as `ros2 bag record` writes
+//! them; the types in [`crate::io::ros2`]), which rosbag tools replay and
+//! viewers decode into typed messages; or **JSON** (schemas `jsonschema`
+//! derived from the same definitions, messages `json`, Foxglove's JSON
+//! types `foxglove.Log` and `foxglove.RawImage` by their exact names).
+//! Log and publish times are the simulated clock (500 ms a chunk), so the
+//! same scenario and seed give the same file. Topics per session `<id>`
+//! (the session's name, e.g. `p03-baseline`):
 //!
-//! | topic | schema | content |
+//! | topic | type | content |
 //! |---|---|---|
-//! | `/session/<id>/perception` | `affcore.Perception` | chunk kind, the winners' arousal-valence and their mean |
-//! | `/session/<id>/memory` | `affcore.Memory` | the affective memory's read-out and size |
-//! | `/session/<id>/core` | `affcore.Core` | the condition, the cores' BMUs this chunk, the clock |
-//! | `/session/<id>/mood` | `affcore.Mood` | the mood's read-out and size |
-//! | `/session/<id>/offer` | `affcore.Offer` | round, shares, points |
-//! | `/session/<id>/response` | `affcore.Response` | round, accepted |
-//! | `/session/<id>/nico/motion/setAngle` | `nicomsg/sff` | joint, degrees, fraction of max speed |
-//! | `/session/<id>/nico/faceExpression/sendFaceExpression` | `nicomsg/s` | preset |
-//! | `/session/<id>/nico/text_to_speech/say` | `nicomsg/SayText` | text, language, pitch, speed |
-//! | `/session/<id>/nico/face/image` | `foxglove.RawImage` | the LED matrices, mono8 |
-//! | `/log` | `foxglove.Log` | the engine's log lines |
+//! | `/session/<id>/perception` | `affcore_msgs/msg/Perception` | chunk kind, the winners' arousal-valence and their mean |
+//! | `/session/<id>/memory` | `affcore_msgs/msg/Memory` | the affective memory's read-out and size |
+//! | `/session/<id>/core` | `affcore_msgs/msg/Core` | the condition, the cores' BMUs this chunk, the clock |
+//! | `/session/<id>/mood` | `affcore_msgs/msg/Mood` | the mood's read-out and size |
+//! | `/session/<id>/offer` | `affcore_msgs/msg/Offer` | round, shares, points |
+//! | `/session/<id>/response` | `affcore_msgs/msg/Response` | round, accepted |
+//! | `/session/<id>/nico/motion/setAngle` | `affcore_msgs/msg/SetAngle` (`nicomsg/sff`) | joint, degrees, fraction of max speed |
+//! | `/session/<id>/nico/faceExpression/sendFaceExpression` | `affcore_msgs/msg/FaceExpression` (`nicomsg/s`) | preset |
+//! | `/session/<id>/nico/text_to_speech/say` | `affcore_msgs/msg/SayTextRequest` (`nicomsg/SayText`'s request) | text, language, pitch, speed |
+//! | `/session/<id>/joint_states` | `sensor_msgs/msg/JointState` | every joint's position (rad) and velocity (rad/s), 10 Hz while moving |
+//! | `/session/<id>/nico/face/image` | `foxglove_msgs/msg/RawImage` (JSON: `foxglove.RawImage`) | the LED matrices, mono8 |
+//! | `/log` | `foxglove_msgs/msg/Log` (JSON: `foxglove.Log`) | the engine's log lines |
 //!
-//! Metadata records: `run` (seed, scenario, version, engine) and one
-//! `session` record per session (its name and condition); the scenario file
-//! is attached. Chunks are LZ4-compressed and closed and flushed after every
-//! simulated chunk, so a run that is killed leaves a file readable up to its
-//! last chunk; a run that fails with an error still finishes the file.
+//! Metadata records: `run` (seed, scenario, version, engine, encoding) and
+//! one `session` record per session (its name and condition); the scenario
+//! file is attached. Chunks are LZ4-compressed and closed and flushed after
+//! every simulated chunk, so a run that is killed leaves a file readable up
+//! to its last chunk; a run that fails with an error still finishes the
+//! file.
 
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use affcore_components::Real;
 use affcore_components::ecs::GwrNetwork;
-use affcore_components::nico::{FacePreset, NicoCommand, face_image};
+use affcore_components::joints::JointTrack;
+use affcore_components::nico::{FacePreset, JointLimits, NicoCommand, face_image};
 use affcore_components::perception::Chunk;
 use affcore_components::session::{
     AffectiveMemory, Cores, Engaged, InteractionClock, MoodFusion, OfferMade, Perception,
@@ -44,6 +52,30 @@ use anyhow::{Context, Result};
 use bevy_ecs::prelude::{Entity, World};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
+
+use crate::io::live::Live;
+use crate::io::ros2;
+
+/// How a recording encodes its messages.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Encoding {
+    /// ROS 2: profile `ros2`, `ros2msg` schemas, CDR messages.
+    #[default]
+    Ros2,
+    /// JSON: `jsonschema` schemas, JSON messages.
+    Json,
+}
+
+impl Encoding {
+    /// The name in scenarios and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Encoding::Ros2 => "ros2",
+            Encoding::Json => "json",
+        }
+    }
+}
 
 /// The `[recording]` section of a scenario: record the sessions of the
 /// run's study to MCAP.
@@ -56,6 +88,9 @@ pub struct RecordingSpec {
     /// Whether each face command also records the LED face as an image.
     #[serde(default = "yes")]
     pub face_images: bool,
+    /// `ros2` (the default) or `json`.
+    #[serde(default)]
+    pub encoding: Encoding,
 }
 
 fn default_file() -> PathBuf {
@@ -70,6 +105,7 @@ impl Default for RecordingSpec {
         RecordingSpec {
             file: default_file(),
             face_images: true,
+            encoding: Encoding::default(),
         }
     }
 }
@@ -85,47 +121,21 @@ pub struct RunInfo {
     pub source: (String, String),
 }
 
-/// The JSON schemas of the channels, by schema name.
-fn schema(name: &str) -> Value {
+/// Foxglove's JSON schemas of its log and image types (the JSON encoding
+/// names them as Foxglove recognises them).
+fn foxglove_json_schema(name: &str) -> Value {
     let time = json!({"type": "object", "properties": {
         "sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0}}});
-    let av = json!({"type": ["array", "null"], "items": {"type": "number"}});
     let props = match name {
         "foxglove.Log" => json!({
             "timestamp": time, "level": {"type": "integer", "enum": [0, 1, 2, 3, 4, 5]},
             "message": {"type": "string"}, "name": {"type": "string"},
             "file": {"type": "string"}, "line": {"type": "integer", "minimum": 0}}),
-        "foxglove.RawImage" => json!({
+        _ => json!({
             "timestamp": time, "frame_id": {"type": "string"},
             "width": {"type": "integer"}, "height": {"type": "integer"},
             "encoding": {"type": "string"}, "step": {"type": "integer"},
             "data": {"type": "string", "contentEncoding": "base64"}}),
-        "affcore.Perception" => json!({
-            "chunk": {"type": "string", "enum": ["feature", "missing", "ended"]},
-            "arousal": {"type": ["number", "null"]}, "valence": {"type": ["number", "null"]},
-            "winners": {"type": "array", "items": av}}),
-        "affcore.Memory" | "affcore.Mood" => json!({
-            "arousal": {"type": ["number", "null"]}, "valence": {"type": ["number", "null"]},
-            "neurons": {"type": "integer"}}),
-        "affcore.Core" => json!({
-            "condition": {"type": "string"}, "clock": {"type": "integer"},
-            "time_perception": {"type": "array", "items": av},
-            "social_conditioning": {"type": "array", "items": av}}),
-        "affcore.Offer" => json!({
-            "round": {"type": "integer"}, "robot_share": {"type": "number"},
-            "human_share": {"type": "number"}, "participant_points": {"type": "integer"}}),
-        "affcore.Response" => json!({
-            "round": {"type": "integer"}, "accepted": {"type": "boolean"},
-            "human_share": {"type": "number"}}),
-        "nicomsg/sff" => json!({
-            "param1": {"type": "string"}, "param2": {"type": "number"},
-            "param3": {"type": "number", "minimum": 0, "maximum": 1}}),
-        "nicomsg/s" => json!({"param1": {"type": "string"}}),
-        "nicomsg/SayText" => json!({
-            "text": {"type": "string"}, "language": {"type": "string"},
-            "pitch": {"type": "number"}, "speed": {"type": "number"},
-            "blocking": {"type": "boolean"}}),
-        _ => json!({}),
     };
     json!({"title": name, "type": "object", "properties": props})
 }
@@ -156,6 +166,16 @@ fn stamp(t_ns: u64) -> Value {
     json!({"sec": t_ns / 1_000_000_000, "nsec": t_ns % 1_000_000_000})
 }
 
+/// The ROS 2 type a NICO command is recorded as: NICO's ROS 1 type field
+/// for field (for the speech service, its request as a message).
+pub fn recorded_type(command: &NicoCommand) -> &'static str {
+    match command {
+        NicoCommand::SetAngle(_) => "affcore_msgs/msg/SetAngle",
+        NicoCommand::Face(_) => "affcore_msgs/msg/FaceExpression",
+        NicoCommand::Say(_) => "affcore_msgs/msg/SayTextRequest",
+    }
+}
+
 /// What a finished recording holds.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RecordingSummary {
@@ -165,6 +185,9 @@ pub struct RecordingSummary {
     pub messages: u64,
     /// Channels (topics) written.
     pub channels: usize,
+    /// The encoding (`ros2` or `json`).
+    #[serde(default)]
+    pub encoding: Encoding,
 }
 
 /// Flushes a finished MCAP writer's file and syncs it to disk.
@@ -183,33 +206,57 @@ pub fn partial_path(path: &Path) -> PathBuf {
     path.with_file_name(name)
 }
 
-/// An open recording.
+/// An open recording: an MCAP file, a live view, or both.
 pub struct Recorder {
-    writer: mcap::Writer<BufWriter<File>>,
-    path: PathBuf,
+    writer: Option<mcap::Writer<BufWriter<File>>>,
+    path: Option<PathBuf>,
+    live: Option<Live>,
+    encoding: Encoding,
+    /// Each schema's encoding and text, made on first use.
+    schema_texts: HashMap<&'static str, (&'static str, Vec<u8>)>,
+    /// The file's schema ids.
     schemas: HashMap<&'static str, u16>,
     channels: HashMap<String, (u16, u32)>,
     offers: HashSet<(Entity, usize)>,
     answers: HashSet<(Entity, usize)>,
+    /// Each session's joints, by session name.
+    joints: BTreeMap<String, JointTrack>,
+    limits: Arc<JointLimits>,
     messages: u64,
     face_images: bool,
 }
 
-const SCHEMAS: [&str; 11] = [
-    "foxglove.Log",
-    "foxglove.RawImage",
-    "affcore.Perception",
-    "affcore.Memory",
-    "affcore.Mood",
-    "affcore.Core",
-    "affcore.Offer",
-    "affcore.Response",
-    "nicomsg/sff",
-    "nicomsg/s",
-    "nicomsg/SayText",
-];
-
 impl Recorder {
+    /// A recording to `path` (if any) and the `live` view (if any), in
+    /// `spec`'s encoding; `limits` names the joints of the joint states.
+    pub fn new(
+        path: Option<&Path>,
+        live: Option<Live>,
+        info: &RunInfo,
+        spec: &RecordingSpec,
+        limits: Arc<JointLimits>,
+    ) -> Result<Recorder> {
+        let writer = match path {
+            Some(path) => Some(Recorder::create_file(path, info, spec)?),
+            None => None,
+        };
+        Ok(Recorder {
+            writer,
+            path: path.map(Path::to_owned),
+            live,
+            encoding: spec.encoding,
+            schema_texts: HashMap::new(),
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+            offers: HashSet::new(),
+            answers: HashSet::new(),
+            joints: BTreeMap::new(),
+            limits,
+            messages: 0,
+            face_images: spec.face_images,
+        })
+    }
+
     /// Creates the file, writes the run's metadata and attaches the
     /// scenario.
     ///
@@ -217,7 +264,11 @@ impl Recorder {
     /// [`Recorder::finish`], so an earlier recording at `path` stays whole
     /// until the new one is; an interrupted one opens after
     /// `affcore recover PATH.partial`.
-    pub fn create(path: &Path, info: &RunInfo, face_images: bool) -> Result<Recorder> {
+    fn create_file(
+        path: &Path,
+        info: &RunInfo,
+        spec: &RecordingSpec,
+    ) -> Result<mcap::Writer<BufWriter<File>>> {
         crate::io::output::check_writable(path)?;
         if let Some(parent) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(parent)
@@ -228,7 +279,10 @@ impl Recorder {
             .with_context(|| format!("{}: cannot create the recording", partial.display()))?;
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Lz4))
-            .profile("")
+            .profile(match spec.encoding {
+                Encoding::Ros2 => "ros2",
+                Encoding::Json => "",
+            })
             .library(format!("affcore {}", env!("CARGO_PKG_VERSION")))
             .chunk_size(Some(1 << 20));
         let mut writer = options
@@ -241,6 +295,7 @@ impl Recorder {
             ("version".to_owned(), env!("CARGO_PKG_VERSION").to_owned()),
             ("engine".to_owned(), "affcore".to_owned()),
             ("clock".to_owned(), "simulated, 500 ms per chunk".to_owned()),
+            ("encoding".to_owned(), spec.encoding.name().to_owned()),
         ]);
         writer
             .write_metadata(&mcap::records::Metadata {
@@ -257,74 +312,162 @@ impl Recorder {
                 data: std::borrow::Cow::Borrowed(info.source.1.as_bytes()),
             })
             .map_err(err)?;
-        let mut schemas = HashMap::new();
-        for name in SCHEMAS {
-            let data = serde_json::to_vec(&schema(name))?;
-            let id = writer.add_schema(name, "jsonschema", &data).map_err(err)?;
-            schemas.insert(name, id);
+        Ok(writer)
+    }
+
+    /// What errors name: the file, or the live view.
+    fn shown(&self) -> String {
+        self.path
+            .as_ref()
+            .map_or_else(|| "live view".to_owned(), |p| p.display().to_string())
+    }
+
+    /// The encoding and text of schema `name`, made on first use.
+    fn schema_text(&mut self, name: &'static str) -> Result<&(&'static str, Vec<u8>)> {
+        if self.schema_texts.contains_key(name) {
+            return Ok(&self.schema_texts[name]);
         }
-        Ok(Recorder {
-            writer,
-            path: path.to_owned(),
-            schemas,
-            channels: HashMap::new(),
-            offers: HashSet::new(),
-            answers: HashSet::new(),
-            messages: 0,
-            face_images,
-        })
+        let text = match self.encoding {
+            Encoding::Ros2 => (
+                "ros2msg",
+                ros2::ros2msg_schema(name)
+                    .with_context(|| format!("no ROS 2 definition of `{name}`"))?
+                    .into_bytes(),
+            ),
+            Encoding::Json => {
+                let schema = match name {
+                    "foxglove.Log" | "foxglove.RawImage" => foxglove_json_schema(name),
+                    _ => ros2::json_schema(name)
+                        .with_context(|| format!("no definition of `{name}`"))?,
+                };
+                ("jsonschema", serde_json::to_vec(&schema)?)
+            }
+        };
+        Ok(self.schema_texts.entry(name).or_insert(text))
     }
 
-    fn err(&self, e: mcap::McapError) -> anyhow::Error {
-        anyhow::anyhow!("{}: {e}", self.path.display())
+    /// The file's id of schema `name`, written on first use.
+    fn schema_id(&mut self, name: &'static str) -> Result<u16> {
+        if let Some(&id) = self.schemas.get(name) {
+            return Ok(id);
+        }
+        let (encoding, data) = self.schema_text(name)?.clone();
+        let Some(writer) = self.writer.as_mut() else {
+            return Ok(0);
+        };
+        let id = writer
+            .add_schema(name, encoding, &data)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", self.shown()))?;
+        self.schemas.insert(name, id);
+        Ok(id)
     }
 
-    /// Writes `value` on `topic` (schema `schema`) at `t_ns`.
-    pub fn json(
+    fn message_encoding(&self) -> &'static str {
+        match self.encoding {
+            Encoding::Ros2 => "cdr",
+            Encoding::Json => "json",
+        }
+    }
+
+    /// Writes an encoded message on `topic` (type `schema`) at `t_ns` to
+    /// the file and the live view.
+    fn write_bytes(
         &mut self,
         topic: &str,
         schema: &'static str,
         t_ns: u64,
-        value: &Value,
+        data: &[u8],
     ) -> Result<()> {
-        let channel = match self.channels.get_mut(topic) {
-            Some(c) => c,
+        if self.live.is_some() {
+            let (encoding, text) = self.schema_text(schema)?.clone();
+            let message_encoding = self.message_encoding();
+            if let Some(live) = self.live.as_mut() {
+                live.publish(
+                    topic,
+                    (schema, encoding, &text),
+                    message_encoding,
+                    t_ns,
+                    data,
+                )?;
+            }
+        }
+        let (id, sequence) = match self.channels.get_mut(topic) {
+            Some(c) => {
+                c.1 += 1;
+                (c.0, c.1 - 1)
+            }
             None => {
-                let schema_id = self.schemas.get(schema).copied().unwrap_or(0);
-                let id = self
-                    .writer
-                    .add_channel(schema_id, topic, "json", &BTreeMap::new())
-                    .map_err(|e| anyhow::anyhow!("{}: {e}", self.path.display()))?;
-                self.channels.entry(topic.to_owned()).or_insert((id, 0))
+                let schema_id = self.schema_id(schema)?;
+                let encoding = self.message_encoding();
+                let id = match self.writer.as_mut() {
+                    Some(w) => w
+                        .add_channel(schema_id, topic, encoding, &BTreeMap::new())
+                        .map_err(|e| anyhow::anyhow!("{}: {e}", self.shown()))?,
+                    None => 0,
+                };
+                self.channels.insert(topic.to_owned(), (id, 1));
+                (id, 0)
             }
         };
-        let (id, sequence) = *channel;
-        channel.1 += 1;
-        let data = serde_json::to_vec(value)?;
-        self.writer
-            .write_to_known_channel(
-                &mcap::records::MessageHeader {
-                    channel_id: id,
-                    sequence,
-                    log_time: t_ns,
-                    publish_time: t_ns,
-                },
-                &data,
-            )
-            .map_err(|e| anyhow::anyhow!("{}: {e}", self.path.display()))?;
+        if let Some(writer) = self.writer.as_mut() {
+            writer
+                .write_to_known_channel(
+                    &mcap::records::MessageHeader {
+                        channel_id: id,
+                        sequence,
+                        log_time: t_ns,
+                        publish_time: t_ns,
+                    },
+                    data,
+                )
+                .map_err(|e| anyhow::anyhow!("{}: {e}", self.shown()))?;
+        }
         self.messages += 1;
         Ok(())
     }
 
+    /// Writes `message` (of ROS 2 type `ty`) on `topic` at `t_ns`, in the
+    /// recording's encoding.
+    pub fn write<M: Serialize>(
+        &mut self,
+        topic: &str,
+        ty: &'static str,
+        t_ns: u64,
+        message: &M,
+    ) -> Result<()> {
+        let data = match self.encoding {
+            Encoding::Ros2 => {
+                ros2::cdr(message).map_err(|e| anyhow::anyhow!("{}: {topic}: {e}", self.shown()))?
+            }
+            Encoding::Json => serde_json::to_vec(message)?,
+        };
+        self.write_bytes(topic, ty, t_ns, &data)
+    }
+
     /// An engine log line on `/log` (level 2 = INFO, 3 = WARNING).
     pub fn log(&mut self, t_ns: u64, level: u8, message: &str) -> Result<()> {
-        self.json(
-            "/log",
-            "foxglove.Log",
-            t_ns,
-            &json!({"timestamp": stamp(t_ns), "level": level, "message": message,
-                    "name": "affcore", "file": "", "line": 0}),
-        )
+        match self.encoding {
+            Encoding::Ros2 => self.write(
+                "/log",
+                "foxglove_msgs/msg/Log",
+                t_ns,
+                &ros2::Log {
+                    timestamp: ros2::Time::from_ns(t_ns),
+                    level,
+                    message: message.to_owned(),
+                    name: "affcore".to_owned(),
+                    file: String::new(),
+                    line: 0,
+                },
+            ),
+            Encoding::Json => self.write(
+                "/log",
+                "foxglove.Log",
+                t_ns,
+                &json!({"timestamp": stamp(t_ns), "level": level, "message": message,
+                        "name": "affcore", "file": "", "line": 0}),
+            ),
+        }
     }
 
     /// A `session` metadata record.
@@ -333,45 +476,115 @@ impl Recorder {
         for (k, v) in fields {
             metadata.insert((*k).to_owned(), v.clone());
         }
-        self.writer
-            .write_metadata(&mcap::records::Metadata {
-                name: "session".to_owned(),
-                metadata,
-            })
-            .map_err(|e| self.err(e))
+        match self.writer.as_mut() {
+            Some(w) => w
+                .write_metadata(&mcap::records::Metadata {
+                    name: "session".to_owned(),
+                    metadata,
+                })
+                .map_err(|e| anyhow::anyhow!("{}: {e}", self.shown())),
+            None => Ok(()),
+        }
     }
 
-    /// A NICO command of session `name` (and, for a face, its image).
+    /// A NICO command of session `name` (for a face, also its image; for
+    /// a motion, the joints' track).
     pub fn nico(&mut self, name: &str, event: &NicoEvent) -> Result<()> {
         let topic = format!(
             "/session/{name}/nico{}",
             event.command.topic().trim_start_matches("/nico")
         );
-        let message = crate::io::nico::message_json(&event.command);
-        self.json(&topic, event.command.ros_type(), event.t_ns, &message)?;
+        let ty = recorded_type(&event.command);
+        match &event.command {
+            NicoCommand::SetAngle(m) => {
+                self.write(&topic, ty, event.t_ns, m)?;
+                let limits = &self.limits;
+                self.joints
+                    .entry(name.to_owned())
+                    .or_insert_with(|| JointTrack::new(limits))
+                    .command(event.t_ns, m)
+                    .with_context(|| format!("{}: session {name}", self.shown()))?;
+            }
+            NicoCommand::Face(m) => self.write(&topic, ty, event.t_ns, m)?,
+            NicoCommand::Say(m) => self.write(&topic, ty, event.t_ns, m)?,
+        }
         if self.face_images
             && let NicoCommand::Face(face) = &event.command
             && let Some(preset) = FacePreset::ALL.iter().find(|p| p.name() == face.param1)
         {
             let (w, h, pixels) = face_image(*preset, 8);
-            self.json(
-                &format!("/session/{name}/nico/face/image"),
-                "foxglove.RawImage",
-                event.t_ns,
-                &json!({"timestamp": stamp(event.t_ns), "frame_id": "nico_face",
-                        "width": w, "height": h, "encoding": "mono8", "step": w,
-                        "data": base64(&pixels)}),
-            )?;
+            let topic = format!("/session/{name}/nico/face/image");
+            match self.encoding {
+                Encoding::Ros2 => self.write(
+                    &topic,
+                    "foxglove_msgs/msg/RawImage",
+                    event.t_ns,
+                    &ros2::RawImage {
+                        timestamp: ros2::Time::from_ns(event.t_ns),
+                        frame_id: "nico_face".to_owned(),
+                        width: ros2::count(w),
+                        height: ros2::count(h),
+                        encoding: "mono8".to_owned(),
+                        step: ros2::count(w),
+                        data: pixels,
+                    },
+                )?,
+                Encoding::Json => self.write(
+                    &topic,
+                    "foxglove.RawImage",
+                    event.t_ns,
+                    &json!({"timestamp": stamp(event.t_ns), "frame_id": "nico_face",
+                            "width": w, "height": h, "encoding": "mono8", "step": w,
+                            "data": base64(&pixels)}),
+                )?,
+            }
         }
         Ok(())
     }
 
     /// Records every named session that is live (its robot is in it) after
-    /// a chunk at `t_ns`: perception, memory, cores and mood; and every
-    /// offer made or answered since the last call.
+    /// a chunk at `t_ns`: perception, memory, cores and mood; every offer
+    /// made or answered since the last call; and the joint states up to
+    /// `t_ns`.
     pub fn record_tick<F: Real>(&mut self, world: &mut World, t_ns: u64) -> Result<()> {
         self.record_sessions::<F>(world, t_ns)?;
-        self.record_offers(world, t_ns)
+        self.record_offers(world, t_ns)?;
+        self.record_joints(Some(t_ns))?;
+        if let Some(live) = self.live.as_mut() {
+            live.tick(t_ns);
+        }
+        Ok(())
+    }
+
+    /// Each session's joint states up to `until` (all of them for `None`).
+    fn record_joints(&mut self, until: Option<u64>) -> Result<()> {
+        let mut states = Vec::new();
+        for (name, track) in &mut self.joints {
+            let samples = match until {
+                Some(t) => track.advance(t),
+                None => track.finish(),
+            };
+            for s in samples {
+                states.push((
+                    format!("/session/{name}/joint_states"),
+                    ros2::JointState {
+                        header: ros2::Header {
+                            stamp: ros2::Time::from_ns(s.t_ns),
+                            frame_id: String::new(),
+                        },
+                        name: track.names().to_vec(),
+                        position: s.position,
+                        velocity: s.velocity,
+                        effort: Vec::new(),
+                    },
+                    s.t_ns,
+                ));
+            }
+        }
+        for (topic, state, t) in states {
+            self.write(&topic, "sensor_msgs/msg/JointState", t, &state)?;
+        }
+        Ok(())
     }
 
     /// Perception, memory, cores and mood of every live named session.
@@ -387,58 +600,63 @@ impl Recorder {
             .map(|(e, s, n, c)| (e, *s, n.0.clone(), c.0))
             .collect();
         let neurons = |world: &World, network: Entity| {
-            world
-                .get::<GwrNetwork<F>>(network)
-                .and_then(|n| n.network())
-                .map_or(0, |n| n.len())
+            ros2::count(
+                world
+                    .get::<GwrNetwork<F>>(network)
+                    .and_then(|n| n.network())
+                    .map_or(0, |n| n.len()),
+            )
+        };
+        let affects = |points: &[[f64; 2]]| -> Vec<ros2::Affect> {
+            points.iter().map(|&p| ros2::Affect::of(Some(p))).collect()
         };
         for (_, session, name, clock) in &live {
-            let mut messages: Vec<(&'static str, &'static str, Value)> = Vec::new();
             if let Some(p) = world.get::<Perception<F>>(session.user) {
-                let mean = p
-                    .percept
-                    .mean_affect()
-                    .filter(|_| p.chunk == Chunk::Feature);
-                messages.push((
-                    "perception",
-                    "affcore.Perception",
-                    json!({"chunk": match p.chunk {
-                            Chunk::Feature => "feature", Chunk::Missing => "missing",
-                            Chunk::Ended => "ended" },
-                           "arousal": mean.map(|m| m[0]), "valence": mean.map(|m| m[1]),
-                           "winners": if p.chunk == Chunk::Feature { p.percept.affect.clone() } else { Vec::new() }}),
-                ));
+                let feature = p.chunk == Chunk::Feature;
+                let message = ros2::Perception {
+                    chunk: match p.chunk {
+                        Chunk::Feature => 0,
+                        Chunk::Missing => 1,
+                        Chunk::Ended => 2,
+                    },
+                    mean: ros2::Affect::of(p.percept.mean_affect().filter(|_| feature)),
+                    winners: if feature {
+                        affects(&p.percept.affect)
+                    } else {
+                        Vec::new()
+                    },
+                };
+                let topic = format!("/session/{name}/perception");
+                self.write(&topic, "affcore_msgs/msg/Perception", t_ns, &message)?;
             }
             if let Some(m) = world.get::<AffectiveMemory>(session.user) {
-                messages.push((
-                    "memory",
-                    "affcore.Memory",
-                    json!({"arousal": m.affect.map(|a| a[0]), "valence": m.affect.map(|a| a[1]),
-                           "neurons": neurons(world, m.network)}),
-                ));
+                let message = ros2::Readout {
+                    affect: ros2::Affect::of(m.affect),
+                    neurons: neurons(world, m.network),
+                };
+                let topic = format!("/session/{name}/memory");
+                self.write(&topic, "affcore_msgs/msg/Memory", t_ns, &message)?;
             }
             if let (Some(cores), Some(fusion)) = (
                 world.get::<Cores<F>>(session.robot),
                 world.get::<MoodFusion>(session.robot),
             ) {
-                messages.push((
-                    "core",
-                    "affcore.Core",
-                    json!({"condition": cores.condition.name(), "clock": clock,
-                           "time_perception": fusion.inputs.time_perception,
-                           "social_conditioning": fusion.inputs.social_conditioning}),
-                ));
+                let message = ros2::Core {
+                    condition: cores.condition.name().to_owned(),
+                    clock: ros2::count(*clock),
+                    time_perception: affects(&fusion.inputs.time_perception),
+                    social_conditioning: affects(&fusion.inputs.social_conditioning),
+                };
+                let topic = format!("/session/{name}/core");
+                self.write(&topic, "affcore_msgs/msg/Core", t_ns, &message)?;
             }
             if let Some(m) = world.get::<RobotMood>(session.robot) {
-                messages.push((
-                    "mood",
-                    "affcore.Mood",
-                    json!({"arousal": m.affect.map(|a| a[0]), "valence": m.affect.map(|a| a[1]),
-                           "neurons": neurons(world, m.network)}),
-                ));
-            }
-            for (kind, schema, value) in messages {
-                self.json(&format!("/session/{name}/{kind}"), schema, t_ns, &value)?;
+                let message = ros2::Readout {
+                    affect: ros2::Affect::of(m.affect),
+                    neurons: neurons(world, m.network),
+                };
+                let topic = format!("/session/{name}/mood");
+                self.write(&topic, "affcore_msgs/msg/Mood", t_ns, &message)?;
             }
         }
         Ok(())
@@ -459,25 +677,32 @@ impl Recorder {
                 continue;
             };
             let key = (offer.session, offer.round);
+            let round = ros2::count(offer.round);
             if self.offers.insert(key) {
-                self.json(
+                self.write(
                     &format!("/session/{name}/offer"),
-                    "affcore.Offer",
+                    "affcore_msgs/msg/Offer",
                     t_ns,
-                    &json!({"round": offer.round, "robot_share": offer.split.robot,
-                            "human_share": offer.split.participant,
-                            "participant_points": offer.split.participant_points()}),
+                    &ros2::Offer {
+                        round,
+                        robot_share: offer.split.robot,
+                        human_share: offer.split.participant,
+                        participant_points: offer.split.participant_points(),
+                    },
                 )?;
             }
             if let Some(accepted) = offer.accepted
                 && self.answers.insert(key)
             {
-                self.json(
+                self.write(
                     &format!("/session/{name}/response"),
-                    "affcore.Response",
+                    "affcore_msgs/msg/Response",
                     t_ns,
-                    &json!({"round": offer.round, "accepted": accepted,
-                            "human_share": offer.split.participant}),
+                    &ros2::Response {
+                        round,
+                        accepted,
+                        human_share: offer.split.participant,
+                    },
                 )?;
                 if accepted {
                     self.log(
@@ -497,30 +722,47 @@ impl Recorder {
 
     /// Closes the current chunk and flushes it to the file.
     pub fn end_chunk(&mut self) -> Result<()> {
-        self.writer.flush().map_err(|e| self.err(e))
+        match self.writer.as_mut() {
+            Some(w) => w
+                .flush()
+                .map_err(|e| anyhow::anyhow!("{}: {e}", self.shown())),
+            None => Ok(()),
+        }
     }
 
-    /// Writes the summary, closes the file and renames it into place; the
-    /// summary names it relative to `out_dir` when inside it, else as
-    /// `shown` displays it.
+    /// Writes the joints' remaining motion, stops the live view, and
+    /// finishes the file: writes its summary, closes it and renames it
+    /// into place. What the file holds (none without a file) names it
+    /// relative to `out_dir` when inside it, else as `shown` displays it.
     pub fn finish(
         mut self,
         out_dir: &Path,
         shown: impl Fn(&Path) -> PathBuf,
-    ) -> Result<RecordingSummary> {
-        self.writer.finish().map_err(|e| self.err(e))?;
-        let partial = partial_path(&self.path);
-        sync_finished(self.writer)
-            .and_then(|()| std::fs::rename(&partial, &self.path))
-            .with_context(|| format!("{}: cannot write", self.path.display()))?;
-        let file = match self.path.strip_prefix(out_dir) {
-            Ok(rel) => rel.display().to_string(),
-            Err(_) => shown(&self.path).display().to_string(),
+    ) -> Result<Option<RecordingSummary>> {
+        let written = self.record_joints(None);
+        if let Some(live) = self.live.take() {
+            live.stop();
+        }
+        let (Some(mut writer), Some(path)) = (self.writer.take(), self.path.take()) else {
+            return written.map(|()| None);
         };
-        Ok(RecordingSummary {
+        writer
+            .finish()
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let partial = partial_path(&path);
+        sync_finished(writer)
+            .and_then(|()| std::fs::rename(&partial, &path))
+            .with_context(|| format!("{}: cannot write", path.display()))?;
+        written?;
+        let file = match path.strip_prefix(out_dir) {
+            Ok(rel) => rel.display().to_string(),
+            Err(_) => shown(&path).display().to_string(),
+        };
+        Ok(Some(RecordingSummary {
             file,
             messages: self.messages,
             channels: self.channels.len(),
-        })
+            encoding: self.encoding,
+        }))
     }
 }

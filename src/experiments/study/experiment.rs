@@ -113,15 +113,37 @@ fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<Study
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     let nico = loaded.scenario.nico.clone().unwrap_or_default();
-    let recording = loaded.scenario.recording.clone().unwrap_or_default();
+    let mut recording = loaded.scenario.recording.clone().unwrap_or_default();
+    if let Some(encoding) = cx.options.record_encoding {
+        recording.encoding = encoding;
+    }
+    let limits = nico.load_limits(&loaded.dir)?;
     let record_to = match (&cx.options.record, &loaded.scenario.recording) {
         (Some(path), _) => Some(cx.outputs.place(path)),
         (None, Some(r)) => Some(out.join(&r.file)),
         (None, None) => None,
     };
-    let recorder = match &record_to {
-        Some(path) => Some(Recorder::create(
-            path,
+    let live = match &cx.options.live {
+        Some(spec) => {
+            let live = crate::io::live::Live::start(spec)?;
+            eprintln!(
+                "live view on ws://{}:{} (Foxglove: Open connection, Foxglove WebSocket), {}",
+                spec.addr.host,
+                live.port(),
+                match spec.pace {
+                    0.0 => "unpaced".to_owned(),
+                    pace => format!("{pace}x real time"),
+                }
+            );
+            Some(live)
+        }
+        None => None,
+    };
+    let recorder = match (&record_to, live) {
+        (None, None) => None,
+        (path, live) => Some(Recorder::new(
+            path.as_deref(),
+            live,
             &RunInfo {
                 seed,
                 scenario: loaded.scenario.name.clone(),
@@ -133,13 +155,13 @@ fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<Study
                     loaded.text.clone(),
                 ),
             },
-            recording.face_images,
+            &recording,
+            limits.clone(),
         )?),
-        None => None,
     };
     let mut io = StudyIo {
         nico: nico.config(),
-        limits: nico.load_limits(&loaded.dir)?,
+        limits,
         sink: match &nico.sink {
             Some(target) => Some(CommandSink::open(target, out)?),
             None => None,
@@ -156,7 +178,7 @@ fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<Study
     );
     // The recording is finished whether or not the study succeeded.
     let recording = match io.recorder.take() {
-        Some(r) => Some(r.finish(out, |p| cx.outputs.shown(p))?),
+        Some(r) => r.finish(out, |p| cx.outputs.shown(p))?,
         None => None,
     };
     let run = run?;

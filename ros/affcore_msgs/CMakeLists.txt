@@ -1,0 +1,20 @@
+cmake_minimum_required(VERSION 3.8)
+project(affcore_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/Affect.msg"
+  "msg/Core.msg"
+  "msg/FaceExpression.msg"
+  "msg/Memory.msg"
+  "msg/Mood.msg"
+  "msg/Offer.msg"
+  "msg/Perception.msg"
+  "msg/Response.msg"
+  "msg/SayTextRequest.msg"
+  "msg/SetAngle.msg"
+)
+
+ament_package()

@@ -1,0 +1,5 @@
+# The participant's affective memory (a Gamma-GWR) after a chunk.
+# Its read-out: the mean of its neurons' labels (NaN before it is seeded).
+affcore_msgs/Affect affect
+# Its size.
+uint32 neurons

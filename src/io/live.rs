@@ -1,0 +1,170 @@
+//! The live view: a running study's channels served over the Foxglove
+//! WebSocket protocol (Foxglove's SDK), so that Foxglove, or any client of
+//! the protocol, connects while the run goes on.
+//!
+//! The view carries the same channels, types and messages as the
+//! recording (`--record`; it needs none), stamped with the simulated clock,
+//! which it also broadcasts as the server's time. It never opens a port
+//! unless asked (`--live ADDR`, loopback unless the address names another
+//! interface); a client that connects late sees the messages from then on,
+//! and one that disconnects does not disturb the run, whose outputs are the
+//! same with or without the view. The run is paced to the simulated clock
+//! (`--live-pace`, simulated seconds a wall second; 1 by default, so a
+//! session plays in real time; 0 for as fast as it runs).
+
+use std::collections::HashMap;
+use std::str::FromStr;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context as _, Result, bail};
+use foxglove::websocket::Capability;
+use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
+
+/// Where the live view listens.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LiveAddr {
+    /// The interface (127.0.0.1 unless named).
+    pub host: String,
+    /// The port (0 for any free one).
+    pub port: u16,
+}
+
+impl FromStr for LiveAddr {
+    type Err = String;
+
+    /// `PORT`, `HOST:PORT` or `[IPv6]:PORT`.
+    fn from_str(text: &str) -> Result<LiveAddr, String> {
+        let bad = |why: &str| format!("`{text}`: {why} (PORT, HOST:PORT or [IPv6]:PORT)");
+        let (host, port) = match text.rsplit_once(':') {
+            Some((host, port)) => {
+                let host = host
+                    .strip_prefix('[')
+                    .and_then(|h| h.strip_suffix(']'))
+                    .unwrap_or(host);
+                if host.is_empty() || host.contains(':') && !text.starts_with('[') {
+                    return Err(bad("not an address"));
+                }
+                (host.to_owned(), port)
+            }
+            None => ("127.0.0.1".to_owned(), text),
+        };
+        let port = port
+            .parse::<u16>()
+            .map_err(|_| bad("the port is not a number in 0..=65535"))?;
+        Ok(LiveAddr { host, port })
+    }
+}
+
+/// The live view's settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LiveSpec {
+    /// Where it listens.
+    pub addr: LiveAddr,
+    /// Simulated seconds a wall second (0: no pacing).
+    pub pace: f64,
+}
+
+impl LiveSpec {
+    /// Checks the pace; the error names the option and the value.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.pace.is_finite() && self.pace >= 0.0) {
+            bail!(
+                "--live-pace {}: must be a finite number of simulated seconds a second, at least 0",
+                self.pace
+            );
+        }
+        Ok(())
+    }
+}
+
+/// A running live view.
+pub struct Live {
+    context: Arc<Context>,
+    server: foxglove::WebSocketServerHandle,
+    channels: HashMap<String, Arc<RawChannel>>,
+    pace: f64,
+    started: Instant,
+}
+
+impl Live {
+    /// Starts the server; an address that cannot be listened on is an
+    /// error naming it.
+    pub fn start(spec: &LiveSpec) -> Result<Live> {
+        spec.validate()?;
+        let context = Context::new();
+        let server = WebSocketServer::new()
+            .name(format!("affcore {}", env!("CARGO_PKG_VERSION")))
+            .bind(spec.addr.host.clone(), spec.addr.port)
+            .capabilities([Capability::Time])
+            .context(&context)
+            .start_blocking()
+            .with_context(|| {
+                format!(
+                    "live view: cannot listen on {}:{}",
+                    spec.addr.host, spec.addr.port
+                )
+            })?;
+        Ok(Live {
+            context,
+            server,
+            channels: HashMap::new(),
+            pace: spec.pace,
+            started: Instant::now(),
+        })
+    }
+
+    /// The port it listens on.
+    pub fn port(&self) -> u16 {
+        self.server.port()
+    }
+
+    /// Publishes one encoded message on `topic`, advertising the channel
+    /// (with its schema) the first time.
+    pub fn publish(
+        &mut self,
+        topic: &str,
+        schema: (&str, &str, &[u8]),
+        message_encoding: &str,
+        t_ns: u64,
+        data: &[u8],
+    ) -> Result<()> {
+        let channel = match self.channels.get(topic) {
+            Some(c) => c,
+            None => {
+                let (name, encoding, text) = schema;
+                let channel = ChannelBuilder::new(topic)
+                    .context(&self.context)
+                    .message_encoding(message_encoding)
+                    .schema(Schema::new(name, encoding, text.to_vec()))
+                    .build_raw()
+                    .with_context(|| format!("live view: channel {topic}"))?;
+                self.channels.entry(topic.to_owned()).or_insert(channel)
+            }
+        };
+        channel.log_with_meta(
+            data,
+            PartialMetadata {
+                log_time: Some(t_ns),
+            },
+        );
+        Ok(())
+    }
+
+    /// The simulated clock reached `t_ns`: broadcast it, and wait until
+    /// the wall clock has caught up with the pace.
+    pub fn tick(&mut self, t_ns: u64) {
+        self.server.broadcast_time(t_ns);
+        if self.pace > 0.0 {
+            let due = Duration::from_secs_f64(t_ns as f64 / 1e9 / self.pace);
+            if let Some(wait) = due.checked_sub(self.started.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+    }
+
+    /// Stops the server: clients are told and disconnected.
+    pub fn stop(self) {
+        self.server.stop().wait_blocking();
+    }
+}

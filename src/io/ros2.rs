@@ -1,0 +1,502 @@
+//! The recording's messages as ROS 2 types: their definitions (the `.msg`
+//! files under `ros/`), the `ros2msg` schema text of each, a JSON Schema
+//! derived from the same definition, and CDR encoding.
+//!
+//! The engine's own messages are the package `ros/affcore_msgs` (a ROS 2
+//! interface package that colcon builds); the others are the standard and
+//! NICO types the recording uses, their field lines in `ros/interfaces/`:
+//! `builtin_interfaces/Time`, `std_msgs/Header`, `sensor_msgs/JointState`,
+//! Foxglove's `foxglove_msgs/Log` and `foxglove_msgs/RawImage`. NICO's
+//! commands are `affcore_msgs/SetAngle`, `FaceExpression` and
+//! `SayTextRequest`: NICO's ROS 1 types (`nicomsg/sff`, `nicomsg/s`, the
+//! service `nicomsg/SayText`) field for field, under names that ROS 2
+//! allows (CamelCase; `sff` and `s` are not ROS 2 type names, and a
+//! service request is not a message).
+//!
+//! A schema is written as ROS 2 bags write it: the type's definition, then
+//! every type it uses (depth first, each once) after a line of 80 `=` and a
+//! `MSG: pkg/Name` line. A message is CDR as ROS 2 sends it: the
+//! encapsulation header `00 01 00 00` (plain CDR, little-endian), then the
+//! fields in order, each aligned to its size from the end of the header,
+//! strings with their length (terminator included) and a terminating NUL,
+//! sequences with their length. [`decode`] reads a message back by its
+//! definition alone, as the tools do; the tests hold every message the
+//! recording writes to its definition with it.
+
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+
+/// A message type's full name (`pkg/msg/Name`) and its definition.
+#[derive(Clone, Copy, Debug)]
+pub struct Definition {
+    /// `pkg/msg/Name`.
+    pub name: &'static str,
+    /// The `.msg` text.
+    pub text: &'static str,
+}
+
+macro_rules! definitions {
+    ($($pkg:literal / $name:literal at $dir:literal),* $(,)?) => {
+        /// Every message type the recording uses.
+        pub const DEFINITIONS: &[Definition] = &[$(Definition {
+            name: concat!($pkg, "/msg/", $name),
+            text: include_str!(concat!("../../ros/", $dir, "/", $pkg, "/msg/", $name, ".msg")),
+        }),*];
+    };
+}
+
+definitions![
+    "affcore_msgs" / "Affect" at ".",
+    "affcore_msgs" / "Core" at ".",
+    "affcore_msgs" / "FaceExpression" at ".",
+    "affcore_msgs" / "Memory" at ".",
+    "affcore_msgs" / "Mood" at ".",
+    "affcore_msgs" / "Offer" at ".",
+    "affcore_msgs" / "Perception" at ".",
+    "affcore_msgs" / "Response" at ".",
+    "affcore_msgs" / "SayTextRequest" at ".",
+    "affcore_msgs" / "SetAngle" at ".",
+    "builtin_interfaces" / "Time" at "interfaces",
+    "foxglove_msgs" / "Log" at "interfaces",
+    "foxglove_msgs" / "RawImage" at "interfaces",
+    "sensor_msgs" / "JointState" at "interfaces",
+    "std_msgs" / "Header" at "interfaces",
+];
+
+/// The definition of `name` (`pkg/msg/Name` or `pkg/Name`).
+pub fn definition(name: &str) -> Option<&'static Definition> {
+    let full = full_name(name);
+    DEFINITIONS.iter().find(|d| d.name == full)
+}
+
+/// `pkg/Name` as `pkg/msg/Name`; a full name as it is.
+fn full_name(name: &str) -> String {
+    match name.split('/').collect::<Vec<_>>()[..] {
+        [pkg, ty] => format!("{pkg}/msg/{ty}"),
+        _ => name.to_owned(),
+    }
+}
+
+/// `pkg/msg/Name` as `pkg/Name`.
+fn short_name(name: &str) -> String {
+    match name.split('/').collect::<Vec<_>>()[..] {
+        [pkg, _, ty] => format!("{pkg}/{ty}"),
+        _ => name.to_owned(),
+    }
+}
+
+/// A field's type: a primitive or a message, alone or a sequence.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Field {
+    /// The primitive (`float64`, `string`, ...) or the message's
+    /// `pkg/msg/Name`.
+    pub ty: String,
+    /// Whether it is an unbounded sequence (`T[]`).
+    pub sequence: bool,
+    /// The field's name.
+    pub name: String,
+}
+
+/// The primitive types of ROS 2 messages.
+pub const PRIMITIVES: [&str; 14] = [
+    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
+    "uint32", "int64", "uint64", "string",
+];
+
+/// The fields of a definition, in order (comments and constants left
+/// out); a type of the same package may be named without its package.
+pub fn fields(definition: &Definition) -> Vec<Field> {
+    let package = definition.name.split('/').next().unwrap_or_default();
+    definition
+        .text
+        .lines()
+        .map(|line| line.split('#').next().unwrap_or_default().trim())
+        .filter(|line| !line.is_empty() && !line.contains('='))
+        .filter_map(|line| {
+            let mut words = line.split_whitespace();
+            let (ty, name) = (words.next()?, words.next()?);
+            let (ty, sequence) = match ty.strip_suffix("[]") {
+                Some(t) => (t, true),
+                None => (ty, false),
+            };
+            let ty = if PRIMITIVES.contains(&ty) {
+                ty.to_owned()
+            } else if ty.contains('/') {
+                full_name(ty)
+            } else {
+                format!("{package}/msg/{ty}")
+            };
+            Some(Field {
+                ty,
+                sequence,
+                name: name.to_owned(),
+            })
+        })
+        .collect()
+}
+
+/// The message types `name` uses, depth first, each once (itself not
+/// included).
+fn dependencies(name: &str, out: &mut Vec<&'static Definition>) {
+    let Some(def) = definition(name) else {
+        return;
+    };
+    for field in fields(def) {
+        if let Some(dep) = definition(&field.ty)
+            && !out.iter().any(|d| d.name == dep.name)
+            && dep.name != def.name
+        {
+            out.push(dep);
+            dependencies(dep.name, out);
+        }
+    }
+}
+
+/// The `ros2msg` schema of `name`: its definition and those of the types
+/// it uses. `None` for a type without a definition here.
+pub fn ros2msg_schema(name: &str) -> Option<String> {
+    let def = definition(name)?;
+    let mut deps = Vec::new();
+    dependencies(def.name, &mut deps);
+    let mut text = def.text.trim_end().to_owned();
+    for dep in deps {
+        text.push('\n');
+        text.push_str(&"=".repeat(80));
+        text.push_str(&format!("\nMSG: {}\n", short_name(dep.name)));
+        text.push_str(dep.text.trim_end());
+    }
+    text.push('\n');
+    Some(text)
+}
+
+/// A JSON Schema for the JSON form of `name` (what `serde_json` writes
+/// of the Rust types below): floats may be `null` (NaN), unsigned
+/// integers are at least 0, sequences are arrays.
+pub fn json_schema(name: &str) -> Option<Value> {
+    fn schema_of(ty: &str) -> Value {
+        match ty {
+            "bool" => json!({"type": "boolean"}),
+            "string" => json!({"type": "string"}),
+            "float32" | "float64" => json!({"type": ["number", "null"]}),
+            "byte" | "char" | "uint8" | "uint16" | "uint32" | "uint64" => {
+                json!({"type": "integer", "minimum": 0})
+            }
+            t if PRIMITIVES.contains(&t) => json!({"type": "integer"}),
+            t => object(t),
+        }
+    }
+    fn object(name: &str) -> Value {
+        let Some(def) = definition(name) else {
+            return json!({"type": "object"});
+        };
+        let mut properties = serde_json::Map::new();
+        let mut required = Vec::new();
+        for f in fields(def) {
+            let one = schema_of(&f.ty);
+            let value = if f.sequence {
+                json!({"type": "array", "items": one})
+            } else {
+                one
+            };
+            properties.insert(f.name.clone(), value);
+            required.push(Value::String(f.name));
+        }
+        json!({"type": "object", "properties": properties, "required": required})
+    }
+    let def = definition(name)?;
+    let mut schema = object(def.name);
+    schema["title"] = Value::String(def.name.to_owned());
+    Some(schema)
+}
+
+/// The CDR encapsulation header: plain CDR, little-endian.
+pub const CDR_LE: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
+
+/// `message` in CDR, as ROS 2 sends it.
+pub fn cdr<T: Serialize>(message: &T) -> Result<Vec<u8>, cdr_encoding::Error> {
+    let body = cdr_encoding::to_vec::<T, byteorder::LittleEndian>(message)?;
+    let mut out = Vec::with_capacity(CDR_LE.len() + body.len());
+    out.extend_from_slice(&CDR_LE);
+    out.extend_from_slice(&body);
+    Ok(out)
+}
+
+/// What goes wrong reading a CDR message back.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum DecodeError {
+    /// The type has no definition here.
+    #[error("no definition of `{0}`")]
+    Unknown(String),
+    /// The header is not plain little-endian CDR.
+    #[error("encapsulation header {0:02x?} is not plain little-endian CDR")]
+    Header(Vec<u8>),
+    /// The message ends inside a field.
+    #[error("the message ends inside field `{0}`")]
+    Short(String),
+    /// A string is not NUL-terminated UTF-8.
+    #[error("field `{0}`: not a NUL-terminated UTF-8 string")]
+    BadString(String),
+    /// More bytes are left after the last field than padding to 4 explains.
+    #[error("{0} bytes left after the last field")]
+    Trailing(usize),
+}
+
+/// Reads a CDR message of type `name` by its definition alone, into the
+/// JSON value `serde_json` writes of the same message (NaN as `null`).
+pub fn decode(name: &str, bytes: &[u8]) -> Result<Value, DecodeError> {
+    let def = definition(name).ok_or_else(|| DecodeError::Unknown(name.to_owned()))?;
+    if bytes.len() < 4 || bytes[..4] != CDR_LE {
+        return Err(DecodeError::Header(bytes[..bytes.len().min(4)].to_vec()));
+    }
+    let mut reader = Reader {
+        body: &bytes[4..],
+        at: 0,
+    };
+    let value = reader.message(def)?;
+    // A sender may pad the message to a multiple of 4 bytes.
+    let left = reader.body.len() - reader.at;
+    if left > 3 {
+        return Err(DecodeError::Trailing(left));
+    }
+    Ok(value)
+}
+
+struct Reader<'a> {
+    body: &'a [u8],
+    at: usize,
+}
+
+impl Reader<'_> {
+    fn take(&mut self, n: usize, align: usize, field: &str) -> Result<&[u8], DecodeError> {
+        self.at = self.at.div_ceil(align) * align;
+        let bytes = self
+            .body
+            .get(self.at..self.at + n)
+            .ok_or_else(|| DecodeError::Short(field.to_owned()))?;
+        self.at += n;
+        Ok(bytes)
+    }
+
+    fn u32(&mut self, field: &str) -> Result<u32, DecodeError> {
+        let b = self.take(4, 4, field)?;
+        Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    }
+
+    fn primitive(&mut self, ty: &str, field: &str) -> Result<Value, DecodeError> {
+        let size = match ty {
+            "bool" | "byte" | "char" | "int8" | "uint8" => 1,
+            "int16" | "uint16" => 2,
+            "int32" | "uint32" | "float32" => 4,
+            "string" => {
+                let n = self.u32(field)? as usize;
+                let b = self.take(n, 1, field)?;
+                let text = b
+                    .split_last()
+                    .filter(|(nul, _)| **nul == 0)
+                    .and_then(|(_, s)| std::str::from_utf8(s).ok())
+                    .ok_or_else(|| DecodeError::BadString(field.to_owned()))?;
+                return Ok(Value::String(text.to_owned()));
+            }
+            _ => 8,
+        };
+        let b = self.take(size, size, field)?;
+        let mut raw = [0u8; 8];
+        raw[..size].copy_from_slice(b);
+        let word = u64::from_le_bytes(raw);
+        Ok(match ty {
+            "bool" => Value::Bool(word != 0),
+            "float32" => json!(f32::from_bits(word as u32)),
+            "float64" => json!(f64::from_bits(word)),
+            "int8" => json!(word as u8 as i8),
+            "int16" => json!(word as u16 as i16),
+            "int32" => json!(word as u32 as i32),
+            "int64" => json!(word as i64),
+            _ => json!(word),
+        })
+    }
+
+    fn one(&mut self, ty: &str, field: &str) -> Result<Value, DecodeError> {
+        if PRIMITIVES.contains(&ty) {
+            self.primitive(ty, field)
+        } else {
+            let def = definition(ty).ok_or_else(|| DecodeError::Unknown(ty.to_owned()))?;
+            self.message(def)
+        }
+    }
+
+    fn message(&mut self, def: &Definition) -> Result<Value, DecodeError> {
+        let mut out = serde_json::Map::new();
+        for f in fields(def) {
+            let value = if f.sequence {
+                let n = self.u32(&f.name)?;
+                (0..n)
+                    .map(|_| self.one(&f.ty, &f.name))
+                    .collect::<Result<Vec<_>, _>>()
+                    .map(Value::Array)?
+            } else {
+                self.one(&f.ty, &f.name)?
+            };
+            out.insert(f.name, value);
+        }
+        Ok(Value::Object(out))
+    }
+}
+
+/// `builtin_interfaces/Time`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Time {
+    /// Seconds.
+    pub sec: i32,
+    /// Nanoseconds within the second.
+    pub nanosec: u32,
+}
+
+impl Time {
+    /// A time in nanoseconds (the simulated clock), its seconds saturating.
+    pub fn from_ns(t_ns: u64) -> Time {
+        Time {
+            sec: i32::try_from(t_ns / 1_000_000_000).unwrap_or(i32::MAX),
+            nanosec: (t_ns % 1_000_000_000) as u32,
+        }
+    }
+}
+
+/// `std_msgs/Header`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Header {
+    /// When.
+    pub stamp: Time,
+    /// The frame.
+    pub frame_id: String,
+}
+
+/// `sensor_msgs/JointState`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct JointState {
+    /// When and in which frame.
+    pub header: Header,
+    /// Joint names.
+    pub name: Vec<String>,
+    /// Positions in radians.
+    pub position: Vec<f64>,
+    /// Velocities in radians a second.
+    pub velocity: Vec<f64>,
+    /// Efforts (none recorded).
+    pub effort: Vec<f64>,
+}
+
+/// `foxglove_msgs/Log`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Log {
+    /// When.
+    pub timestamp: Time,
+    /// 0..5: unknown, debug, info, warning, error, fatal.
+    pub level: u8,
+    /// The line.
+    pub message: String,
+    /// The process.
+    pub name: String,
+    /// Source file.
+    pub file: String,
+    /// Source line.
+    pub line: u32,
+}
+
+/// `foxglove_msgs/RawImage`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RawImage {
+    /// When.
+    pub timestamp: Time,
+    /// The frame.
+    pub frame_id: String,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Pixel encoding, e.g. `mono8`.
+    pub encoding: String,
+    /// Bytes a row.
+    pub step: u32,
+    /// The pixels.
+    pub data: Vec<u8>,
+}
+
+/// `affcore_msgs/Affect`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Affect {
+    /// Arousal (NaN for none).
+    pub arousal: f64,
+    /// Valence (NaN for none).
+    pub valence: f64,
+}
+
+impl Affect {
+    /// (arousal, valence), NaN for none.
+    pub fn of(point: Option<[f64; 2]>) -> Affect {
+        let [arousal, valence] = point.unwrap_or([f64::NAN; 2]);
+        Affect { arousal, valence }
+    }
+}
+
+/// `affcore_msgs/Perception`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Perception {
+    /// 0 feature, 1 missing, 2 ended.
+    pub chunk: u8,
+    /// The winners' mean.
+    pub mean: Affect,
+    /// The winners, nearest first.
+    pub winners: Vec<Affect>,
+}
+
+/// `affcore_msgs/Memory` and `affcore_msgs/Mood`: a network's read-out
+/// and size.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Readout {
+    /// The read-out.
+    pub affect: Affect,
+    /// Neurons.
+    pub neurons: u32,
+}
+
+/// `affcore_msgs/Core`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Core {
+    /// The condition.
+    pub condition: String,
+    /// Chunks since the session began.
+    pub clock: u32,
+    /// The time-perception core's BMUs.
+    pub time_perception: Vec<Affect>,
+    /// The social-conditioning core's BMUs.
+    pub social_conditioning: Vec<Affect>,
+}
+
+/// `affcore_msgs/Offer`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Offer {
+    /// From 1.
+    pub round: u32,
+    /// The robot's share.
+    pub robot_share: f64,
+    /// The participant's share.
+    pub human_share: f64,
+    /// The participant's points.
+    pub participant_points: u32,
+}
+
+/// `affcore_msgs/Response`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Response {
+    /// From 1.
+    pub round: u32,
+    /// Accepted or not.
+    pub accepted: bool,
+    /// The participant's share answered.
+    pub human_share: f64,
+}
+
+/// A count as a `uint32` field, saturating.
+pub fn count(n: usize) -> u32 {
+    u32::try_from(n).unwrap_or(u32::MAX)
+}

@@ -1,0 +1,275 @@
+//! The live view: addresses, pace, a run served over the Foxglove WebSocket
+//! protocol to a client that subscribes and leaves mid-run, and no socket
+//! without `--live`.
+
+use std::collections::{BTreeMap, HashMap};
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use affcore::io::live::{LiveAddr, LiveSpec};
+use affcore::io::ros2;
+use serde_json::{Value, json};
+use tungstenite::Message;
+use tungstenite::client::IntoClientRequest;
+use tungstenite::stream::MaybeTlsStream;
+
+use crate::cli::{affcore, ok};
+use crate::common::{data_path, temp_dir};
+
+#[test]
+fn addresses_default_to_loopback_and_bad_ones_say_why() {
+    let at = |host: &str, port| LiveAddr {
+        host: host.to_owned(),
+        port,
+    };
+    assert_eq!("8765".parse(), Ok(at("127.0.0.1", 8765)));
+    assert_eq!("0.0.0.0:9000".parse(), Ok(at("0.0.0.0", 9000)));
+    assert_eq!("localhost:0".parse(), Ok(at("localhost", 0)));
+    assert_eq!("[::1]:8765".parse(), Ok(at("::1", 8765)));
+    for bad in ["", "x", ":80", "host:99999", "::1:80", "host:-1"] {
+        let e = bad.parse::<LiveAddr>().expect_err(bad);
+        assert!(e.contains(&format!("`{bad}`")), "{e}");
+    }
+}
+
+#[test]
+fn a_bad_pace_is_refused_by_name() {
+    for pace in [-1.0, f64::NAN, f64::INFINITY] {
+        let spec = LiveSpec {
+            addr: LiveAddr {
+                host: "127.0.0.1".into(),
+                port: 0,
+            },
+            pace,
+        };
+        let e = spec.validate().expect_err("refused").to_string();
+        assert!(e.starts_with("--live-pace"), "{e}");
+    }
+}
+
+/// The sockets a process holds (from its file descriptors).
+fn sockets(pid: u32) -> usize {
+    std::fs::read_dir(format!("/proc/{pid}/fd"))
+        .map(|fds| {
+            fds.filter_map(Result::ok)
+                .filter_map(|fd| std::fs::read_link(fd.path()).ok())
+                .filter(|target| target.to_string_lossy().starts_with("socket:"))
+                .count()
+        })
+        .unwrap_or(0)
+}
+
+#[test]
+fn without_live_a_run_opens_no_socket() {
+    let dir = temp_dir("live-none");
+    let scenario = data_path("study-small.toml");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_affcore"))
+        .args(["run", scenario.to_str().expect("utf-8"), "--out", "out"])
+        .current_dir(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("starts");
+    let (mut looks, mut most) = (0, 0);
+    while child.try_wait().expect("waits").is_none() {
+        most = most.max(sockets(child.id()));
+        looks += 1;
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    assert!(child.wait().expect("exits").success());
+    assert!(looks > 10, "the run was looked at {looks} times");
+    assert_eq!(most, 0, "a socket without --live");
+}
+
+/// What a Foxglove client saw of a live run.
+#[derive(Default)]
+struct Seen {
+    server: String,
+    channels: HashMap<u64, (String, String)>,
+    kinds: BTreeMap<String, usize>,
+    times: usize,
+    running_at_disconnect: bool,
+}
+
+/// Connects to the live view on `port`, subscribes to every channel it
+/// advertises, decodes every message by its advertised schema, and
+/// disconnects after `enough` messages with joint states and commands
+/// among them.
+fn watch(port: u16, child: &mut Child, enough: usize) -> Seen {
+    let mut request = format!("ws://127.0.0.1:{port}")
+        .into_client_request()
+        .expect("a request");
+    request.headers_mut().insert(
+        "Sec-WebSocket-Protocol",
+        "foxglove.sdk.v1".parse().expect("a header"),
+    );
+    let (mut ws, response) = tungstenite::connect(request).expect("connects");
+    assert_eq!(
+        response.headers()["Sec-WebSocket-Protocol"],
+        "foxglove.sdk.v1"
+    );
+    if let MaybeTlsStream::Plain(stream) = ws.get_mut() {
+        stream
+            .set_read_timeout(Some(Duration::from_secs(30)))
+            .expect("a timeout");
+    }
+    let mut seen = Seen::default();
+    let mut decoded = 0;
+    while decoded < enough
+        || !(seen.kinds.contains_key("joint_states")
+            && seen.kinds.contains_key("nico/motion/setAngle"))
+    {
+        match ws.read().expect("a message before the run ends") {
+            Message::Text(text) => {
+                let op: Value = serde_json::from_str(text.as_str()).expect("JSON");
+                match op["op"].as_str() {
+                    Some("serverInfo") => {
+                        seen.server = op["name"].as_str().unwrap_or_default().to_owned()
+                    }
+                    Some("advertise") => {
+                        let mut subscriptions = Vec::new();
+                        for c in op["channels"].as_array().expect("channels") {
+                            let id = c["id"].as_u64().expect("an id");
+                            assert_eq!(c["encoding"], "cdr");
+                            assert_eq!(c["schemaEncoding"], "ros2msg");
+                            let name = c["schemaName"].as_str().expect("a type").to_owned();
+                            assert_eq!(
+                                c["schema"].as_str(),
+                                ros2::ros2msg_schema(&name).as_deref(),
+                                "the recording's schema"
+                            );
+                            let topic = c["topic"].as_str().expect("a topic").to_owned();
+                            seen.channels.insert(id, (topic, name));
+                            subscriptions.push(json!({"id": id, "channelId": id}));
+                        }
+                        let subscribe = json!({"op": "subscribe", "subscriptions": subscriptions});
+                        ws.send(Message::text(subscribe.to_string()))
+                            .expect("subscribes");
+                    }
+                    _ => {}
+                }
+            }
+            Message::Binary(data) => match data[0] {
+                // Message data: subscription, log time, CDR payload.
+                1 => {
+                    let id = u32::from_le_bytes(data[1..5].try_into().expect("4 bytes"));
+                    let (topic, name) = &seen.channels[&u64::from(id)];
+                    let body =
+                        ros2::decode(name, &data[13..]).unwrap_or_else(|e| panic!("{topic}: {e}"));
+                    assert!(body.is_object());
+                    let kind = match topic.strip_prefix("/session/") {
+                        Some(rest) => rest.split_once('/').expect("a kind").1.to_owned(),
+                        None => topic.clone(),
+                    };
+                    *seen.kinds.entry(kind).or_default() += 1;
+                    decoded += 1;
+                }
+                // The server's time: the simulated clock.
+                2 => seen.times += 1,
+                op => panic!("binary op {op}"),
+            },
+            _ => {}
+        }
+    }
+    seen.running_at_disconnect = child.try_wait().expect("waits").is_none();
+    // Away mid-run, without a goodbye.
+    drop(ws);
+    seen
+}
+
+#[test]
+fn a_live_run_serves_typed_messages_and_a_client_leaving_changes_nothing() {
+    let dir = temp_dir("live");
+    let scenario = data_path("study-small.toml");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_affcore"))
+        .args([
+            "run",
+            scenario.to_str().expect("utf-8"),
+            "--out",
+            "live",
+            "--live",
+            "127.0.0.1:0",
+            "--live-pace",
+            "4",
+        ])
+        .current_dir(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("starts");
+    let stderr = child.stderr.take().expect("stderr");
+    let (tx, rx) = std::sync::mpsc::channel();
+    let reader = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in BufReader::new(stderr).lines() {
+            let line = line.expect("a line");
+            if let Some(rest) = line.strip_prefix("live view on ws://127.0.0.1:") {
+                let port: u16 = rest
+                    .split_whitespace()
+                    .next()
+                    .and_then(|p| p.parse().ok())
+                    .expect("a port");
+                tx.send(port).expect("sent");
+            }
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+    let port = rx
+        .recv_timeout(Duration::from_secs(120))
+        .expect("the run names its port");
+    assert!(sockets(child.id()) > 0, "listening");
+    let seen = watch(port, &mut child, 100);
+    let status = child.wait().expect("exits");
+    let log = reader.join().expect("stderr read");
+    assert!(status.success(), "{log}");
+    assert!(seen.running_at_disconnect, "the client left mid-run");
+    assert!(seen.server.starts_with("affcore"), "{}", seen.server);
+    assert!(seen.times > 0, "the simulated clock is broadcast");
+    for kind in [
+        "mood",
+        "perception",
+        "joint_states",
+        "nico/motion/setAngle",
+        "/log",
+    ] {
+        assert!(seen.kinds.contains_key(kind), "{kind}: {:?}", seen.kinds);
+    }
+    // The same outputs as a run without the view.
+    ok(&affcore(
+        &["run", scenario.to_str().expect("utf-8"), "--out", "plain"],
+        &dir,
+    ));
+    for name in ["results.json", "negotiations.csv", "summary.json"] {
+        let live = std::fs::read(dir.join("live").join(name)).expect("written");
+        let plain = std::fs::read(dir.join("plain").join(name)).expect("written");
+        assert!(live == plain, "{name} differs with the live view");
+    }
+}
+
+#[test]
+fn a_port_in_use_is_a_clear_error() {
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").expect("binds");
+    let port = taken.local_addr().expect("an address").port();
+    let dir = temp_dir("live-taken");
+    let scenario = data_path("study-small.toml");
+    let out = affcore(
+        &[
+            "run",
+            scenario.to_str().expect("utf-8"),
+            "--out",
+            "out",
+            "--live",
+            &port.to_string(),
+        ],
+        &dir,
+    );
+    assert!(!out.status.success());
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        text.contains(&format!("live view: cannot listen on 127.0.0.1:{port}")),
+        "{text}"
+    );
+}
