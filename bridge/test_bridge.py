@@ -1,0 +1,196 @@
+"""The bridge against the rosbridge stand-in: every command of a real run's
+sink arrives, valid against NICO's definitions, in time order, speech never
+overlapping, no joint commanded faster than the rate; bad input and a
+silent robot are errors that say what is wrong.
+
+AFFCORE_BIN names the engine's binary (default target/debug/affcore)."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+sys.path.insert(0, str(HERE))
+
+import nico_bridge  # noqa: E402
+import rosbridge_standin  # noqa: E402
+
+LIMITS = REPO / "config/nico-joint-limits.json"
+
+
+@pytest.fixture(scope="module")
+def sink(tmp_path_factory):
+    """The command sink of the small study, as the engine writes it."""
+    binary = os.environ.get("AFFCORE_BIN", str(REPO / "target/debug/affcore"))
+    out = tmp_path_factory.mktemp("study")
+    subprocess.run(
+        [binary, "run", str(REPO / "tests/data/study-small.toml"), "--out", str(out)],
+        check=True,
+        capture_output=True,
+    )
+    return out / "nico-commands.jsonl"
+
+
+def standin(**kw):
+    motors = json.loads(LIMITS.read_text())["motors"]
+    s = rosbridge_standin.StandIn({j: tuple(m["angle_limit"]) for j, m in motors.items()}, **kw)
+    return s, rosbridge_standin.serve(s)
+
+
+def test_every_command_arrives_valid_in_order_and_within_the_rates(sink):
+    s, server = standin(seconds_per_char=0.0004)
+    try:
+        code = nico_bridge.main(
+            [str(sink), "--url", f"ws://127.0.0.1:{server.port}", "--pace", "50",
+             "--joint-rate", "20", "--session", "p00-"]
+        )
+    finally:
+        server.shutdown()
+    assert code == 0
+    assert s.errors == []
+    lines = [json.loads(t) for t in sink.read_text().splitlines()]
+    want = sorted(
+        ((l["t_ns"], i), l) for i, l in enumerate(lines) if l["session"].startswith("p00-")
+    )
+    got = s.received
+    assert len(got) == len(want) > 10
+    # In time order, each as the engine wrote it.
+    for (_, line), arrived in zip(want, got):
+        assert arrived["topic"] == line["topic"] and arrived["msg"] == line["msg"]
+    times = [r["t"] for r in got]
+    assert times == sorted(times)
+    # Speech waits for the previous utterance's duration.
+    speech = [r for r in got if r["topic"] == "/nico/text_to_speech/say"]
+    assert len(speech) > 2
+    for a, b in zip(speech, speech[1:]):
+        assert b["t"] - a["t"] >= a["duration"] - 1e-3, (a, b)
+    # No joint gets more than 20 commands a second.
+    joints = {}
+    for r in got:
+        if r["topic"] == "/nico/motion/setAngle":
+            joint = r["msg"]["param1"]
+            if joint in joints:
+                assert r["t"] - joints[joint] >= 1 / 20 - 1e-3, r
+            joints[joint] = r["t"]
+    assert {"head_y", "head_z"} <= set(joints)
+
+
+def test_the_pace_spaces_commands_by_their_time_stamps(sink):
+    # Two commands 2 simulated seconds apart at pace 10 arrive >= 0.2 s apart.
+    lines = [json.loads(t) for t in sink.read_text().splitlines()]
+    first = next(l for l in lines if l["topic"] == "/nico/faceExpression/sendFaceExpression")
+    later = dict(first, t_ns=first["t_ns"] + 2_000_000_000)
+    path = sink.parent / "two.jsonl"
+    path.write_text(json.dumps(first) + "\n" + json.dumps(later) + "\n")
+    s, server = standin()
+    try:
+        assert nico_bridge.main([str(path), "--url", f"ws://127.0.0.1:{server.port}", "--pace", "10"]) == 0
+    finally:
+        server.shutdown()
+    assert len(s.received) == 2
+    assert s.received[1]["t"] - s.received[0]["t"] >= 0.2 - 1e-3
+
+
+def test_the_stand_in_catches_what_nico_would_refuse():
+    s = rosbridge_standin.StandIn({"head_y": (-89.0, 79.0)})
+    s.handle(json.dumps({"op": "advertise", "topic": "/nico/motion/setAngle", "type": "nicomsg/sff"}))
+    for msg in [
+        {"param1": "head_y", "param2": "12", "param3": 0.1},
+        {"param1": "head_y", "param2": 95.0, "param3": 0.1},
+        {"param1": "tail", "param2": 0.0, "param3": 0.1},
+        {"param1": "head_y", "param2": 0.0},
+        {"param1": "head_y", "param2": 0.0, "param3": 0.1, "param4": 1},
+    ]:
+        s.handle(json.dumps({"op": "publish", "topic": "/nico/motion/setAngle", "msg": msg}))
+    s.handle(json.dumps({"op": "advertise", "topic": "/nico/motion/setAngle", "type": "nicomsg/s"}))
+    s.handle(json.dumps({"op": "call_service", "service": "/nico/text_to_speech/say", "args": {"text": 1}}))
+    assert len(s.errors) == 7, s.errors
+    assert s.received == []
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda l: dict(l, topic="/nico/motion/setAngles"), "field `topic`"),
+        (lambda l: dict(l, type="nicomsg/s"), "field `type`"),
+        (lambda l: dict(l, msg=dict(l["msg"], param2=200.0)), "field `msg.param2` = 200.0"),
+        (lambda l: dict(l, msg=dict(l["msg"], param1="tail")), "field `msg.param1` = 'tail'"),
+        (lambda l: dict(l, msg={"param1": "head_y"}), "field `param2` is missing"),
+        (lambda l: {k: v for k, v in l.items() if k != "t_ns"}, "field `t_ns` is missing"),
+    ],
+)
+def test_a_bad_line_stops_the_bridge_before_anything_is_sent(sink, tmp_path, change, message, capsys):
+    lines = [json.loads(t) for t in sink.read_text().splitlines()]
+    motion = next(l for l in lines if l["topic"] == "/nico/motion/setAngle")
+    path = tmp_path / "bad.jsonl"
+    path.write_text(json.dumps(lines[0]) + "\n" + json.dumps(change(motion)) + "\n")
+    s, server = standin()
+    try:
+        code = nico_bridge.main([str(path), "--url", f"ws://127.0.0.1:{server.port}", "--pace", "0"])
+    finally:
+        server.shutdown()
+    assert code == 2
+    err = capsys.readouterr().err
+    assert f"{path}:2: " in err and message in err, err
+    assert s.received == []
+
+
+def test_a_robot_that_does_not_answer_is_named(sink, tmp_path, capsys):
+    lines = [json.loads(t) for t in sink.read_text().splitlines()]
+    say = next(l for l in lines if l["topic"] == "/nico/text_to_speech/say")
+    path = tmp_path / "say.jsonl"
+    path.write_text(json.dumps(say) + "\n")
+    s, server = standin(answer=False)
+    try:
+        code = nico_bridge.main(
+            [str(path), "--url", f"ws://127.0.0.1:{server.port}", "--pace", "0", "--speech-timeout", "0.5"]
+        )
+    finally:
+        server.shutdown()
+    assert code == 2
+    assert "/nico/text_to_speech/say: no answer within 0.5 s" in capsys.readouterr().err
+
+
+def test_no_robot_is_a_clear_error(sink, capsys):
+    code = nico_bridge.main([str(sink), "--url", "ws://127.0.0.1:1", "--speech-timeout", "2"])
+    assert code == 2
+    assert "cannot connect to rosbridge" in capsys.readouterr().err
+
+
+def test_commands_stream_from_a_running_engine(tmp_path):
+    """`sink = "-"`: the engine's standard output piped into the bridge."""
+    binary = os.environ.get("AFFCORE_BIN", str(REPO / "target/debug/affcore"))
+    scenario = tmp_path / "streamed.toml"
+    scenario.write_text(
+        (REPO / "tests/data/study-small.toml")
+        .read_text()
+        .replace('sink = "nico-commands.jsonl"', 'sink = "-"')
+    )
+    s, server = standin(seconds_per_char=0.0001)
+    try:
+        engine = subprocess.Popen(
+            [binary, "run", str(scenario), "--out", str(tmp_path / "out")],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+        )
+        bridge = subprocess.run(
+            [sys.executable, str(HERE / "nico_bridge.py"), "-", "--url", f"ws://127.0.0.1:{server.port}",
+             "--pace", "0", "--joint-rate", "1000", "--session", "p01-"],
+            stdin=engine.stdout,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        engine.stdout.close()
+        assert engine.wait() == 0
+    finally:
+        server.shutdown()
+    assert bridge.returncode == 0, bridge.stderr
+    assert s.errors == []
+    assert len(s.received) > 10
+    assert {r["topic"] for r in s.received} == set(nico_bridge.INTERFACES)
