@@ -124,7 +124,7 @@ fn crowd(bencher: Bencher, sessions: usize, threads: usize) {
         })
         .bench_local_values(|(mut world, before, built)| {
             let (records, timing) = pool
-                .install(|| play_crowd::<f32>(&mut world, &spec, |_, _| {}))
+                .install(|| play_crowd::<f32>(&mut world, &spec, |_| {}))
                 .expect("plays");
             let peak = PEAK.load(Ordering::Relaxed).saturating_sub(before);
             eprintln!(

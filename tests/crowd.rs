@@ -379,6 +379,7 @@ fn a_crowd_session_is_the_world_free_pipeline_and_the_rules_of_the_game() {
     let actor = drawn_actor(5);
     for introduction in [0, 3] {
         let spec = small_crowd_spec(9, introduction);
+        let mut ticks = Vec::new();
         let (records, timing) = affcore::experiments::crowd::run_crowd(
             &spec,
             &networks,
@@ -386,10 +387,24 @@ fn a_crowd_session_is_the_world_free_pipeline_and_the_rules_of_the_game() {
             actor.clone(),
             17,
             Shard::WHOLE,
-            |_, _| {},
+            |tick| ticks.push(*tick),
         )
         .expect("plays");
         assert_eq!(timing.sessions, 9);
+        // The progress after every chunk: the chunks in order, the sessions
+        // over never fewer, all of them over at the end.
+        assert!(
+            ticks
+                .windows(2)
+                .all(|w| w[1].chunk == w[0].chunk + 1 && w[1].done >= w[0].done)
+        );
+        let last = ticks.last().expect("a chunk");
+        assert_eq!((last.sessions, last.done), (9, 9));
+        let accepted = records
+            .iter()
+            .filter(|r| r.outcome == Some(Outcome::Accepted))
+            .count();
+        assert_eq!(last.accepted, accepted);
         let mut raised = false;
         for record in &records {
             let oracle = oracle_session(&spec, &networks, &space, &actor, 17, record.index);
@@ -459,7 +474,7 @@ fn a_fault_in_a_crowd_stops_it_or_skips_its_session() {
                 chunk: 0,
                 bad: 2,
             })));
-        let played = play_crowd::<f32>(&mut world, &spec, |_, _| {});
+        let played = play_crowd::<f32>(&mut world, &spec, |_| {});
         match handling {
             FaultHandling::Stop => {
                 let e = format!("{:#}", played.expect_err("stops"));

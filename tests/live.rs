@@ -90,13 +90,14 @@ struct Seen {
     kinds: BTreeMap<String, usize>,
     times: usize,
     running_at_disconnect: bool,
+    /// Each topic's last message.
+    last: HashMap<String, Value>,
 }
 
 /// Connects to the live view on `port`, subscribes to every channel it
 /// advertises, decodes every message by its advertised schema, and
-/// disconnects after `enough` messages with joint states and commands
-/// among them.
-fn watch(port: u16, child: &mut Child, enough: usize) -> Seen {
+/// disconnects once `enough` says so.
+fn watch(port: u16, child: &mut Child, enough: impl Fn(&Seen) -> bool) -> Seen {
     let mut request = format!("ws://127.0.0.1:{port}")
         .into_client_request()
         .expect("a request");
@@ -115,11 +116,7 @@ fn watch(port: u16, child: &mut Child, enough: usize) -> Seen {
             .expect("a timeout");
     }
     let mut seen = Seen::default();
-    let mut decoded = 0;
-    while decoded < enough
-        || !(seen.kinds.contains_key("joint_states")
-            && seen.kinds.contains_key("nico/motion/setAngle"))
-    {
+    while !enough(&seen) {
         match ws.read().expect("a message before the run ends") {
             Message::Text(text) => {
                 let op: Value = serde_json::from_str(text.as_str()).expect("JSON");
@@ -163,7 +160,7 @@ fn watch(port: u16, child: &mut Child, enough: usize) -> Seen {
                         None => topic.clone(),
                     };
                     *seen.kinds.entry(kind).or_default() += 1;
-                    decoded += 1;
+                    seen.last.insert(topic.clone(), body);
                 }
                 // The server's time: the simulated clock.
                 2 => seen.times += 1,
@@ -178,22 +175,21 @@ fn watch(port: u16, child: &mut Child, enough: usize) -> Seen {
     seen
 }
 
-#[test]
-fn a_live_run_serves_typed_messages_and_a_client_leaving_changes_nothing() {
-    let dir = temp_dir("live");
-    let scenario = data_path("study-small.toml");
+/// Starts `affcore run SCENARIO --out OUT --live 127.0.0.1:0 ARGS...` and
+/// returns it, the port it names, and the thread reading its standard
+/// error.
+fn start_live(
+    dir: &std::path::Path,
+    scenario: &str,
+    out: &str,
+    args: &[&str],
+) -> (Child, u16, std::thread::JoinHandle<String>) {
+    let scenario = data_path(scenario);
     let mut child = Command::new(env!("CARGO_BIN_EXE_affcore"))
-        .args([
-            "run",
-            scenario.to_str().expect("utf-8"),
-            "--out",
-            "live",
-            "--live",
-            "127.0.0.1:0",
-            "--live-pace",
-            "4",
-        ])
-        .current_dir(&dir)
+        .args(["run", scenario.to_str().expect("utf-8"), "--out", out])
+        .args(["--live", "127.0.0.1:0"])
+        .args(args)
+        .current_dir(dir)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -220,8 +216,22 @@ fn a_live_run_serves_typed_messages_and_a_client_leaving_changes_nothing() {
     let port = rx
         .recv_timeout(Duration::from_secs(120))
         .expect("the run names its port");
+    (child, port, reader)
+}
+
+#[test]
+fn a_live_run_serves_typed_messages_and_a_client_leaving_changes_nothing() {
+    let dir = temp_dir("live");
+    let scenario = data_path("study-small.toml");
+    let (mut child, port, reader) =
+        start_live(&dir, "study-small.toml", "live", &["--live-pace", "4"]);
     assert!(sockets(child.id()) > 0, "listening");
-    let seen = watch(port, &mut child, 100);
+    let seen = watch(port, &mut child, |seen| {
+        seen.kinds.values().sum::<usize>() >= 100
+            && ["joint_states", "nico/motion/setAngle", "/log"]
+                .iter()
+                .all(|k| seen.kinds.contains_key(*k))
+    });
     let status = child.wait().expect("exits");
     let log = reader.join().expect("stderr read");
     assert!(status.success(), "{log}");
@@ -272,4 +282,22 @@ fn a_port_in_use_is_a_clear_error() {
         text.contains(&format!("live view: cannot listen on 127.0.0.1:{port}")),
         "{text}"
     );
+}
+
+#[test]
+fn a_live_crowd_serves_its_progress_every_chunk() {
+    let dir = temp_dir("live-crowd");
+    let (mut child, port, reader) =
+        start_live(&dir, "crowd-small.toml", "live", &["--live-pace", "20"]);
+    let seen = watch(port, &mut child, |seen| {
+        seen.kinds.get("/crowd/progress").is_some_and(|&n| n >= 3)
+    });
+    let status = child.wait().expect("exits");
+    let log = reader.join().expect("stderr read");
+    assert!(status.success(), "{log}");
+    assert!(seen.running_at_disconnect, "the client left mid-run");
+    let progress = &seen.last["/crowd/progress"];
+    assert!(progress["chunk"].as_u64() >= Some(2), "{progress}");
+    assert!(progress["sessions"].as_u64() > Some(0), "{progress}");
+    assert!(progress["done"].as_u64() <= progress["sessions"].as_u64());
 }

@@ -180,6 +180,16 @@ fn every_message_type_decodes_by_its_definition_to_what_it_encoded() {
         }
     );
     both!(
+        "affcore_msgs/CrowdProgress",
+        CrowdProgress {
+            chunk: 12,
+            sessions: 10_000,
+            done: 9_000,
+            accepted: 6_000,
+            faulted: 1,
+        }
+    );
+    both!(
         "affcore_msgs/Response",
         Response {
             round: 1,

@@ -7,6 +7,7 @@ find_package(rosidl_default_generators REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Affect.msg"
   "msg/Core.msg"
+  "msg/CrowdProgress.msg"
   "msg/FaceExpression.msg"
   "msg/Memory.msg"
   "msg/Mood.msg"

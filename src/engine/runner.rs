@@ -98,10 +98,39 @@ pub fn run(loaded: &LoadedScenario, options: &RunOptions) -> Result<(RunSummary,
         crate::io::output::check_writable(record)
             .with_context(|| format!("--record {}", record.display()))?;
     }
+    if options.live.is_some() && loaded.scenario.study.is_none() && loaded.scenario.crowd.is_none()
+    {
+        anyhow::bail!(
+            "{}: --live: the scenario has no `[study]` or `[crowd]` to serve",
+            loaded.source.display()
+        );
+    }
+    // The live view listens from the start, so a viewer can connect while
+    // the networks train; the study and the crowd stream into it.
+    let live = match &options.live {
+        Some(spec) => {
+            let live = crate::io::live::Live::start(spec)?;
+            eprintln!(
+                "live view on ws://{}:{} (Foxglove: Open connection, Foxglove WebSocket), {}",
+                spec.addr.host,
+                live.port(),
+                match spec.pace {
+                    0.0 => "unpaced".to_owned(),
+                    pace => format!("{pace}x real time"),
+                }
+            );
+            Some(std::sync::Arc::new(live))
+        }
+        None => None,
+    };
     // Everything is written into a fresh folder and moved into place once
     // complete, so a failed or killed run leaves the earlier results whole.
     let staging = Staging::begin(&final_out)?;
-    match run_staged(loaded, options, planned, &staging) {
+    let result = run_staged(loaded, options, planned, &staging, live.as_ref());
+    if let Some(live) = &live {
+        live.stop();
+    }
+    match result {
         Ok(summary) => {
             staging.commit()?;
             Ok((summary, final_out))
@@ -121,6 +150,7 @@ fn run_staged(
     options: &RunOptions,
     planned: Vec<crate::engine::scenario::PlannedNetwork>,
     staging: &Staging,
+    live: Option<&std::sync::Arc<crate::io::live::Live>>,
 ) -> Result<RunSummary> {
     let out = staging.dir().to_owned();
     let seed = options.seed.unwrap_or(loaded.scenario.seed);
@@ -128,6 +158,7 @@ fn run_staged(
     let mut play = Play {
         loaded,
         options: options.clone(),
+        live,
         staging,
         seed,
         out: out.clone(),
@@ -191,6 +222,8 @@ fn run_staged(
 struct Play<'a> {
     loaded: &'a LoadedScenario,
     options: RunOptions,
+    /// The live view (the scenario's own run only).
+    live: Option<&'a std::sync::Arc<crate::io::live::Live>>,
     /// The run's outputs on their way into place.
     staging: &'a Staging,
     seed: u64,
@@ -228,6 +261,7 @@ impl Visit for Play<'_> {
             policy: self.provided.policy.as_deref().or(self.policy.as_deref()),
             seed: self.seed,
             options: &self.options,
+            live: self.live,
             outputs: self.staging,
             folder: self.out.join(E::folder(loaded)),
         };
@@ -263,6 +297,7 @@ fn sensitivity(variants: &[Variant], main: &Play<'_>) -> Result<Vec<Findings>> {
                 live: None,
                 ..main.options.clone()
             },
+            live: None,
             staging: main.staging,
             seed: main.seed,
             out: main.out.join("variants").join(&v.spec.name),

@@ -138,6 +138,8 @@ pub struct Context<'a> {
     pub seed: u64,
     /// The run's options.
     pub options: &'a RunOptions,
+    /// The live view, if the run serves one.
+    pub live: Option<&'a std::sync::Arc<crate::io::live::Live>>,
     /// The run's outputs on their way into place: paths the user named map
     /// into the stage the run writes into, and back for display.
     pub outputs: &'a crate::io::output::Staging,

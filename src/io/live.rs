@@ -1,10 +1,13 @@
-//! The live view: a running study's channels served over the Foxglove
-//! WebSocket protocol (Foxglove's SDK), so that Foxglove, or any client of
-//! the protocol, connects while the run goes on.
+//! The live view: a running study's or crowd's channels served over the
+//! Foxglove WebSocket protocol (Foxglove's SDK), so that Foxglove, or any
+//! client of the protocol, connects while the run goes on.
 //!
-//! The view carries the same channels, types and messages as the
-//! recording (`--record`; it needs none), stamped with the simulated clock,
-//! which it also broadcasts as the server's time. It never opens a port
+//! A study's view carries the same channels, types and messages as its
+//! recording (`--record`; it needs none); a crowd's, its progress after
+//! every chunk (`/crowd/progress`, `affcore_msgs/CrowdProgress`). Messages
+//! are stamped with the simulated clock, which the server also broadcasts
+//! as its time. The server starts with the run and stops at its end; it
+//! never opens a port
 //! unless asked (`--live ADDR`, loopback unless the address names another
 //! interface); a client that connects late sees the messages from then on,
 //! and one that disconnects does not disturb the run, whose outputs are the
@@ -14,7 +17,7 @@
 
 use std::collections::HashMap;
 use std::str::FromStr;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, Result, bail};
@@ -78,13 +81,17 @@ impl LiveSpec {
     }
 }
 
-/// A running live view.
+/// A running live view, shared by the experiments of a run.
 pub struct Live {
     context: Arc<Context>,
-    server: foxglove::WebSocketServerHandle,
-    channels: HashMap<String, Arc<RawChannel>>,
+    server: Mutex<Option<foxglove::WebSocketServerHandle>>,
+    port: u16,
+    channels: Mutex<HashMap<String, Arc<RawChannel>>>,
     pace: f64,
-    started: Instant,
+    /// The wall time and simulated time the pace counts from (set at the
+    /// first tick, and again when the clock starts over in the next
+    /// experiment).
+    origin: Mutex<Option<(Instant, u64)>>,
 }
 
 impl Live {
@@ -107,29 +114,31 @@ impl Live {
             })?;
         Ok(Live {
             context,
-            server,
-            channels: HashMap::new(),
+            port: server.port(),
+            server: Mutex::new(Some(server)),
+            channels: Mutex::new(HashMap::new()),
             pace: spec.pace,
-            started: Instant::now(),
+            origin: Mutex::new(None),
         })
     }
 
     /// The port it listens on.
     pub fn port(&self) -> u16 {
-        self.server.port()
+        self.port
     }
 
     /// Publishes one encoded message on `topic`, advertising the channel
     /// (with its schema) the first time.
     pub fn publish(
-        &mut self,
+        &self,
         topic: &str,
         schema: (&str, &str, &[u8]),
         message_encoding: &str,
         t_ns: u64,
         data: &[u8],
     ) -> Result<()> {
-        let channel = match self.channels.get(topic) {
+        let mut channels = self.channels.lock().unwrap_or_else(|e| e.into_inner());
+        let channel = match channels.get(topic) {
             Some(c) => c,
             None => {
                 let (name, encoding, text) = schema;
@@ -139,7 +148,7 @@ impl Live {
                     .schema(Schema::new(name, encoding, text.to_vec()))
                     .build_raw()
                     .with_context(|| format!("live view: channel {topic}"))?;
-                self.channels.entry(topic.to_owned()).or_insert(channel)
+                channels.entry(topic.to_owned()).or_insert(channel)
             }
         };
         channel.log_with_meta(
@@ -151,20 +160,37 @@ impl Live {
         Ok(())
     }
 
+    /// An experiment begins: the pace counts from its first tick.
+    pub fn begin(&self) {
+        *self.origin.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+
     /// The simulated clock reached `t_ns`: broadcast it, and wait until
     /// the wall clock has caught up with the pace.
-    pub fn tick(&mut self, t_ns: u64) {
-        self.server.broadcast_time(t_ns);
+    pub fn tick(&self, t_ns: u64) {
+        if let Some(server) = &*self.server.lock().unwrap_or_else(|e| e.into_inner()) {
+            server.broadcast_time(t_ns);
+        }
         if self.pace > 0.0 {
-            let due = Duration::from_secs_f64(t_ns as f64 / 1e9 / self.pace);
-            if let Some(wait) = due.checked_sub(self.started.elapsed()) {
+            let (wall, t0) = {
+                let mut origin = self.origin.lock().unwrap_or_else(|e| e.into_inner());
+                match *origin {
+                    Some((wall, t0)) if t_ns >= t0 => (wall, t0),
+                    _ => *origin.insert((Instant::now(), t_ns)),
+                }
+            };
+            let due = Duration::from_secs_f64((t_ns - t0) as f64 / 1e9 / self.pace);
+            if let Some(wait) = due.checked_sub(wall.elapsed()) {
                 std::thread::sleep(wait);
             }
         }
     }
 
     /// Stops the server: clients are told and disconnected.
-    pub fn stop(self) {
-        self.server.stop().wait_blocking();
+    pub fn stop(&self) {
+        let server = self.server.lock().unwrap_or_else(|e| e.into_inner()).take();
+        if let Some(server) = server {
+            server.stop().wait_blocking();
+        }
     }
 }

@@ -75,6 +75,43 @@ impl Encoding {
             Encoding::Json => "json",
         }
     }
+
+    /// The MCAP message encoding.
+    pub fn message_encoding(self) -> &'static str {
+        match self {
+            Encoding::Ros2 => "cdr",
+            Encoding::Json => "json",
+        }
+    }
+
+    /// The schema of type `name`: its encoding and text (`ros2msg` or
+    /// `jsonschema`).
+    pub fn schema(self, name: &str) -> Result<(&'static str, Vec<u8>)> {
+        Ok(match self {
+            Encoding::Ros2 => (
+                "ros2msg",
+                ros2::ros2msg_schema(name)
+                    .with_context(|| format!("no ROS 2 definition of `{name}`"))?
+                    .into_bytes(),
+            ),
+            Encoding::Json => {
+                let schema = match name {
+                    "foxglove.Log" | "foxglove.RawImage" => foxglove_json_schema(name),
+                    _ => ros2::json_schema(name)
+                        .with_context(|| format!("no definition of `{name}`"))?,
+                };
+                ("jsonschema", serde_json::to_vec(&schema)?)
+            }
+        })
+    }
+
+    /// `message` in this encoding.
+    pub fn encode<M: Serialize>(self, message: &M) -> Result<Vec<u8>> {
+        Ok(match self {
+            Encoding::Ros2 => ros2::cdr(message)?,
+            Encoding::Json => serde_json::to_vec(message)?,
+        })
+    }
 }
 
 /// The `[recording]` section of a scenario: record the sessions of the
@@ -210,7 +247,7 @@ pub fn partial_path(path: &Path) -> PathBuf {
 pub struct Recorder {
     writer: Option<mcap::Writer<BufWriter<File>>>,
     path: Option<PathBuf>,
-    live: Option<Live>,
+    live: Option<Arc<Live>>,
     encoding: Encoding,
     /// Each schema's encoding and text, made on first use.
     schema_texts: HashMap<&'static str, (&'static str, Vec<u8>)>,
@@ -231,7 +268,7 @@ impl Recorder {
     /// `spec`'s encoding; `limits` names the joints of the joint states.
     pub fn new(
         path: Option<&Path>,
-        live: Option<Live>,
+        live: Option<Arc<Live>>,
         info: &RunInfo,
         spec: &RecordingSpec,
         limits: Arc<JointLimits>,
@@ -240,6 +277,9 @@ impl Recorder {
             Some(path) => Some(Recorder::create_file(path, info, spec)?),
             None => None,
         };
+        if let Some(live) = &live {
+            live.begin();
+        }
         Ok(Recorder {
             writer,
             path: path.map(Path::to_owned),
@@ -327,22 +367,7 @@ impl Recorder {
         if self.schema_texts.contains_key(name) {
             return Ok(&self.schema_texts[name]);
         }
-        let text = match self.encoding {
-            Encoding::Ros2 => (
-                "ros2msg",
-                ros2::ros2msg_schema(name)
-                    .with_context(|| format!("no ROS 2 definition of `{name}`"))?
-                    .into_bytes(),
-            ),
-            Encoding::Json => {
-                let schema = match name {
-                    "foxglove.Log" | "foxglove.RawImage" => foxglove_json_schema(name),
-                    _ => ros2::json_schema(name)
-                        .with_context(|| format!("no definition of `{name}`"))?,
-                };
-                ("jsonschema", serde_json::to_vec(&schema)?)
-            }
-        };
+        let text = self.encoding.schema(name)?;
         Ok(self.schema_texts.entry(name).or_insert(text))
     }
 
@@ -362,13 +387,6 @@ impl Recorder {
         Ok(id)
     }
 
-    fn message_encoding(&self) -> &'static str {
-        match self.encoding {
-            Encoding::Ros2 => "cdr",
-            Encoding::Json => "json",
-        }
-    }
-
     /// Writes an encoded message on `topic` (type `schema`) at `t_ns` to
     /// the file and the live view.
     fn write_bytes(
@@ -380,8 +398,8 @@ impl Recorder {
     ) -> Result<()> {
         if self.live.is_some() {
             let (encoding, text) = self.schema_text(schema)?.clone();
-            let message_encoding = self.message_encoding();
-            if let Some(live) = self.live.as_mut() {
+            let message_encoding = self.encoding.message_encoding();
+            if let Some(live) = &self.live {
                 live.publish(
                     topic,
                     (schema, encoding, &text),
@@ -398,7 +416,7 @@ impl Recorder {
             }
             None => {
                 let schema_id = self.schema_id(schema)?;
-                let encoding = self.message_encoding();
+                let encoding = self.encoding.message_encoding();
                 let id = match self.writer.as_mut() {
                     Some(w) => w
                         .add_channel(schema_id, topic, encoding, &BTreeMap::new())
@@ -550,7 +568,7 @@ impl Recorder {
         self.record_sessions::<F>(world, t_ns)?;
         self.record_offers(world, t_ns)?;
         self.record_joints(Some(t_ns))?;
-        if let Some(live) = self.live.as_mut() {
+        if let Some(live) = &self.live {
             live.tick(t_ns);
         }
         Ok(())
@@ -730,8 +748,7 @@ impl Recorder {
         }
     }
 
-    /// Writes the joints' remaining motion, stops the live view, and
-    /// finishes the file: writes its summary, closes it and renames it
+    /// Writes the joints' remaining motion and finishes the file: writes its summary, closes it and renames it
     /// into place. What the file holds (none without a file) names it
     /// relative to `out_dir` when inside it, else as `shown` displays it.
     pub fn finish(
@@ -740,9 +757,6 @@ impl Recorder {
         shown: impl Fn(&Path) -> PathBuf,
     ) -> Result<Option<RecordingSummary>> {
         let written = self.record_joints(None);
-        if let Some(live) = self.live.take() {
-            live.stop();
-        }
         let (Some(mut writer), Some(path)) = (self.writer.take(), self.path.take()) else {
             return written.map(|()| None);
         };

@@ -48,6 +48,7 @@ macro_rules! definitions {
 definitions![
     "affcore_msgs" / "Affect" at ".",
     "affcore_msgs" / "Core" at ".",
+    "affcore_msgs" / "CrowdProgress" at ".",
     "affcore_msgs" / "FaceExpression" at ".",
     "affcore_msgs" / "Memory" at ".",
     "affcore_msgs" / "Mood" at ".",
@@ -494,6 +495,21 @@ pub struct Response {
     pub accepted: bool,
     /// The participant's share answered.
     pub human_share: f64,
+}
+
+/// `affcore_msgs/CrowdProgress`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CrowdProgress {
+    /// The chunk, from 0.
+    pub chunk: u32,
+    /// Sessions.
+    pub sessions: u32,
+    /// Sessions over.
+    pub done: u32,
+    /// Accepted negotiations.
+    pub accepted: u32,
+    /// Sessions a fault stopped.
+    pub faulted: u32,
 }
 
 /// A count as a `uint32` field, saturating.

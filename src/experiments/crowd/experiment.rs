@@ -129,6 +129,11 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
     let actor = crate::learning::policy_file::load(&policy, &device)?.plain;
     let shard = cx.options.shard.unwrap_or(Shard::WHOLE);
     let bar = crate::engine::progress::bar(cx.options.progress, "sessions");
+    let live = cx
+        .live
+        .map(|live| CrowdView::new(live, cx.options.record_encoding.unwrap_or_default()))
+        .transpose()?;
+    let mut failed = None;
     let (records, timing) = run_crowd(
         spec,
         &networks,
@@ -136,11 +141,19 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
         actor,
         derive_seed(seed, "crowd"),
         shard,
-        |done, total| {
-            bar.set_length(total as u64);
-            bar.set_position(done as u64);
+        |tick| {
+            bar.set_length(tick.sessions as u64);
+            bar.set_position(tick.done as u64);
+            if let Some(view) = &live
+                && failed.is_none()
+            {
+                failed = view.publish(tick).err();
+            }
         },
     )?;
+    if let Some(e) = failed {
+        return Err(e);
+    }
     bar.finish_and_clear();
     eprintln!(
         "crowd: {} sessions, {} session-chunks in {:.2} s ({:.0} session-chunks/s on {} thread(s))",
@@ -179,4 +192,51 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
     let results = crowd_results(spec, name, seed, &records);
     write_outputs(out, &results, &records)?;
     Ok(CrowdRun::Whole(results))
+}
+
+/// The crowd's progress in the live view: `/crowd/progress` after every
+/// chunk, stamped with the simulated clock.
+struct CrowdView<'a> {
+    live: &'a crate::io::live::Live,
+    encoding: crate::io::recording::Encoding,
+    schema: (&'static str, Vec<u8>),
+}
+
+impl<'a> CrowdView<'a> {
+    const TYPE: &'static str = "affcore_msgs/msg/CrowdProgress";
+
+    fn new(
+        live: &'a crate::io::live::Live,
+        encoding: crate::io::recording::Encoding,
+    ) -> Result<Self> {
+        live.begin();
+        Ok(CrowdView {
+            live,
+            encoding,
+            schema: encoding.schema(Self::TYPE)?,
+        })
+    }
+
+    fn publish(&self, tick: &crate::experiments::crowd::CrowdTick) -> Result<()> {
+        use crate::io::ros2::{CrowdProgress, count};
+        let t_ns = (tick.chunk as u64 + 1) * crate::experiments::study::CHUNK_NS;
+        let message = CrowdProgress {
+            chunk: count(tick.chunk),
+            sessions: count(tick.sessions),
+            done: count(tick.done),
+            accepted: count(tick.accepted),
+            faulted: count(tick.faulted),
+        };
+        let data = self.encoding.encode(&message)?;
+        let (encoding, text) = (&self.schema.0, &self.schema.1);
+        self.live.publish(
+            "/crowd/progress",
+            (Self::TYPE, encoding, text),
+            self.encoding.message_encoding(),
+            t_ns,
+            &data,
+        )?;
+        self.live.tick(t_ns);
+        Ok(())
+    }
 }

@@ -276,8 +276,23 @@ pub struct CrowdTiming {
     pub seconds: f64,
 }
 
+/// Where a crowd stands after a chunk.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CrowdTick {
+    /// The chunk, from 0.
+    pub chunk: usize,
+    /// The sessions played.
+    pub sessions: usize,
+    /// Sessions over (negotiation ended, or stopped by a fault).
+    pub done: usize,
+    /// Negotiations ended with an accepted offer.
+    pub accepted: usize,
+    /// Sessions a fault stopped.
+    pub faulted: usize,
+}
+
 /// Plays the crowd's sessions of `shard`; returns their records in index
-/// order and the timing. `progress(done, total)` after every chunk.
+/// order and the timing. `progress` after every chunk.
 pub fn run_crowd<F: Real>(
     spec: &CrowdSpec,
     networks: &ExperimentNetworks<F>,
@@ -285,7 +300,7 @@ pub fn run_crowd<F: Real>(
     actor: PlainActor,
     seed: u64,
     shard: Shard,
-    progress: impl Fn(usize, usize),
+    progress: impl FnMut(&CrowdTick),
 ) -> Result<(Vec<CrowdRecord>, CrowdTiming)> {
     let mut world = build_crowd(spec, networks, space, actor, seed, shard)?;
     play_crowd::<F>(&mut world, spec, progress)
@@ -496,7 +511,7 @@ fn crowd_chunk<F: Real>(world: &mut World, handling: FaultHandling) -> Result<()
 pub fn play_crowd<F: Real>(
     world: &mut World,
     spec: &CrowdSpec,
-    progress: impl Fn(usize, usize),
+    mut progress: impl FnMut(&CrowdTick),
 ) -> Result<(Vec<CrowdRecord>, CrowdTiming)> {
     let most = spec.introduction + MAX_REJECTIONS * (spec.watch + 1) + 2;
     let start = std::time::Instant::now();
@@ -519,12 +534,14 @@ pub fn play_crowd<F: Real>(
             }
         }
         crowd_chunk::<F>(world, spec.faults)?;
+        let mut accepted = 0;
         let over: HashSet<Entity> = games
             .iter(world)
             .filter(|(_, g)| g.phase == Phase::Done)
+            .inspect(|(_, g)| accepted += usize::from(g.outcome == Some(Outcome::Accepted)))
             .map(|(e, _)| e)
             .collect();
-        let mut done = 0;
+        let (mut done, mut faulted) = (0, 0);
         for (_, mut seat) in seats.iter_mut(world) {
             if !seat.done {
                 seat.chunks += 1;
@@ -532,8 +549,15 @@ pub fn play_crowd<F: Real>(
                     seat.fault.is_some() || seat.negotiation.is_some_and(|n| over.contains(&n));
             }
             done += usize::from(seat.done);
+            faulted += usize::from(seat.fault.is_some());
         }
-        progress(done, total);
+        progress(&CrowdTick {
+            chunk,
+            sessions: total,
+            done,
+            accepted,
+            faulted,
+        });
         if chunk + 1 >= spec.introduction && done == total {
             break;
         }

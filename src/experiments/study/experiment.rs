@@ -123,22 +123,7 @@ fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<Study
         (None, Some(r)) => Some(out.join(&r.file)),
         (None, None) => None,
     };
-    let live = match &cx.options.live {
-        Some(spec) => {
-            let live = crate::io::live::Live::start(spec)?;
-            eprintln!(
-                "live view on ws://{}:{} (Foxglove: Open connection, Foxglove WebSocket), {}",
-                spec.addr.host,
-                live.port(),
-                match spec.pace {
-                    0.0 => "unpaced".to_owned(),
-                    pace => format!("{pace}x real time"),
-                }
-            );
-            Some(live)
-        }
-        None => None,
-    };
+    let live = cx.live.cloned();
     let recorder = match (&record_to, live) {
         (None, None) => None,
         (path, live) => Some(Recorder::new(
