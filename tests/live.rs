@@ -1,6 +1,8 @@
 //! The live view: addresses, pace, a run served over the Foxglove WebSocket
 //! protocol to a client that subscribes and leaves mid-run, and no socket
 //! without `--live`.
+// The server tests need the `live` feature (on by default).
+#![cfg_attr(not(feature = "live"), allow(dead_code, unused_imports))]
 
 use std::collections::{BTreeMap, HashMap};
 use std::io::{BufRead, BufReader};
@@ -219,6 +221,7 @@ fn start_live(
     (child, port, reader)
 }
 
+#[cfg(feature = "live")]
 #[test]
 fn a_live_run_serves_typed_messages_and_a_client_leaving_changes_nothing() {
     let dir = temp_dir("live");
@@ -259,6 +262,7 @@ fn a_live_run_serves_typed_messages_and_a_client_leaving_changes_nothing() {
     }
 }
 
+#[cfg(feature = "live")]
 #[test]
 fn a_port_in_use_is_a_clear_error() {
     let taken = std::net::TcpListener::bind("127.0.0.1:0").expect("binds");
@@ -284,6 +288,7 @@ fn a_port_in_use_is_a_clear_error() {
     );
 }
 
+#[cfg(feature = "live")]
 #[test]
 fn a_live_crowd_serves_its_progress_every_chunk() {
     let dir = temp_dir("live-crowd");
