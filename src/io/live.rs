@@ -136,12 +136,13 @@ mod server {
             self.port
         }
 
-        /// Publishes one encoded message on `topic`, advertising the channel
-        /// (with its schema) the first time.
+        /// Publishes one encoded message on `topic`; its first message
+        /// brings the schema (name, encoding, text) the channel is
+        /// advertised with.
         pub fn publish(
             &self,
             topic: &str,
-            schema: (&str, &str, &[u8]),
+            schema: Option<(&str, &str, &[u8])>,
             message_encoding: &str,
             t_ns: u64,
             data: &[u8],
@@ -150,7 +151,9 @@ mod server {
             let channel = match channels.get(topic) {
                 Some(c) => c,
                 None => {
-                    let (name, encoding, text) = schema;
+                    let Some((name, encoding, text)) = schema else {
+                        anyhow::bail!("live view: {topic}: a first message without its schema");
+                    };
                     let channel = ChannelBuilder::new(topic)
                         .context(&self.context)
                         .message_encoding(message_encoding)
@@ -233,7 +236,7 @@ mod server {
         pub fn publish(
             &self,
             _: &str,
-            _: (&str, &str, &[u8]),
+            _: Option<(&str, &str, &[u8])>,
             _: &str,
             _: u64,
             _: &[u8],

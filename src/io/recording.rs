@@ -397,16 +397,14 @@ impl Recorder {
         data: &[u8],
     ) -> Result<()> {
         if self.live.is_some() {
-            let (encoding, text) = self.schema_text(schema)?.clone();
+            // The schema goes with a topic's first message only.
+            let new = (!self.channels.contains_key(topic))
+                .then(|| self.schema_text(schema).cloned())
+                .transpose()?;
             let message_encoding = self.encoding.message_encoding();
             if let Some(live) = &self.live {
-                live.publish(
-                    topic,
-                    (schema, encoding, &text),
-                    message_encoding,
-                    t_ns,
-                    data,
-                )?;
+                let schema = new.as_ref().map(|(e, text)| (schema, *e, text.as_slice()));
+                live.publish(topic, schema, message_encoding, t_ns, data)?;
             }
         }
         let (id, sequence) = match self.channels.get_mut(topic) {
@@ -453,12 +451,10 @@ impl Recorder {
         t_ns: u64,
         message: &M,
     ) -> Result<()> {
-        let data = match self.encoding {
-            Encoding::Ros2 => {
-                ros2::cdr(message).map_err(|e| anyhow::anyhow!("{}: {topic}: {e}", self.shown()))?
-            }
-            Encoding::Json => serde_json::to_vec(message)?,
-        };
+        let data = self
+            .encoding
+            .encode(message)
+            .with_context(|| format!("{}: {topic}", self.shown()))?;
         self.write_bytes(topic, ty, t_ns, &data)
     }
 

@@ -231,7 +231,7 @@ impl<'a> CrowdView<'a> {
         let (encoding, text) = (&self.schema.0, &self.schema.1);
         self.live.publish(
             "/crowd/progress",
-            (Self::TYPE, encoding, text),
+            Some((Self::TYPE, encoding, text)),
             self.encoding.message_encoding(),
             t_ns,
             &data,
