@@ -40,6 +40,11 @@ fn batched_winners_match_the_direct_search() {
             let prepared = index.prepare(&raw).expect("queries");
             let got = index.search(&prepared).expect("search");
             assert_eq!(got.len(), queries);
+            // The packed AVX2 kernel and the portable path find the same.
+            let portable = index.search_portable(&prepared).expect("search");
+            for (g, p) in got.iter().zip(&portable) {
+                assert_eq!((g.b, g.s, g.d_b, g.d_s), (p.b, p.s, p.d_b, p.d_s));
+            }
             for (q, g) in raw.chunks_exact(rows * dim).zip(&got) {
                 let want = winners(&w, dim, q, &a, distance);
                 let rel = |x: f32, y: f32| (x - y).abs() / y.abs().max(1e-6);

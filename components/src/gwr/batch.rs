@@ -11,18 +11,22 @@
 //!   = || w' - g' ||^2 with w' = (sqrt a_k W_k)_k concatenated ((K+1) dim).
 //!
 //! (`sum-of-norms` needs one norm per row and is not batched.) The search
-//! then computes ||x||^2 + ||w||^2 - 2 x.w with the dot products as matrix
-//! products: blocks of 256 queries against blocks of 512 neurons through
-//! the `gemm` crate (its packed AVX2/FMA micro-kernels), each block's
-//! products then scanned once while they sit in L2, eight estimates at a
-//! time against the query's worst candidate (a block that beats none costs
-//! no branch per lane). It keeps each query's four nearest candidates and
+//! then computes ||x||^2 + ||w||^2 - 2 x.w. On a CPU with AVX2 and FMA its
+//! own kernel ([`super::packed`]) does it: the neurons packed once in
+//! panels of 16, a 6 x 16 register tile of dot products over blocks of 192
+//! queries and 8 panels that stay in L2, and each tile's estimates compared
+//! with its queries' worst candidates as it leaves the registers (a mask
+//! of the lanes that beat it; no product matrix in memory). Elsewhere the
+//! dot products are matrix products through the `gemm` crate (blocks of
+//! 256 queries against 512 neurons), each block then scanned eight
+//! estimates at a time. It keeps each query's four nearest candidates and
 //! recomputes their distances directly (no cancellation), so that the
 //! winners are those of the direct search except where two candidates lie
 //! within the dot-product form's rounding of each other; ties go to the
 //! lower index, as in the direct search.
 
 use super::kernel::{Winners, squared_euclidean};
+use super::packed::{MR, NR, Panels};
 use super::params::Distance;
 
 /// Estimates compared with a query's worst candidate at a time.
@@ -35,6 +39,12 @@ pub const GEMM_QUERIES: usize = 256;
 /// Neurons per matrix product (the products of a block, 256 x 512 floats,
 /// stay in L2 for the scan).
 const GEMM_NEURONS: usize = 512;
+
+/// Queries a block of the packed kernel (with a block of panels, within
+/// L2).
+const PACKED_QUERIES: usize = 192;
+/// Panels of 16 neurons a block of the packed kernel.
+const PACKED_PANELS: usize = 8;
 
 /// Why a network cannot be searched in batches.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -155,6 +165,8 @@ pub struct BatchIndex {
     vectors: Vec<f32>,
     /// Their squared norms.
     norms: Vec<f32>,
+    /// The same, packed for the AVX2 kernel.
+    panels: Panels,
 }
 
 impl BatchIndex {
@@ -178,6 +190,7 @@ impl BatchIndex {
             neurons,
             vectors: vec![0.0; neurons * padded],
             norms: vec![0.0; neurons],
+            panels: Panels::new(padded),
         };
         for (i, w) in weights.chunks_exact(raw).enumerate() {
             index.set(i, w);
@@ -218,6 +231,7 @@ impl BatchIndex {
         self.layout.prepare_into(raw, &mut v);
         self.norms[i] = v.iter().map(|x| x * x).sum();
         self.vectors[i * p..(i + 1) * p].copy_from_slice(&v);
+        self.panels.set(i, &v, self.norms[i]);
     }
 
     /// Appends a neuron (its K + 1 rows), as an insertion adds one.
@@ -249,6 +263,19 @@ impl BatchIndex {
         {
             // SAFETY: the running CPU supports AVX2 and FMA, checked above.
             return Ok(unsafe { search_avx2(self, queries) });
+        }
+        Ok(search_inline(self, queries))
+    }
+
+    /// The same search through the portable path (matrix products by the
+    /// `gemm` crate), which CPUs without AVX2 and FMA take; the tests hold
+    /// the two to each other.
+    pub fn search_portable(&self, queries: &[f32]) -> Result<Vec<Winners<f32>>, BatchError> {
+        if !queries.len().is_multiple_of(self.padded) {
+            return Err(BatchError::QueryLength {
+                expected: self.padded,
+                got: queries.len() % self.padded,
+            });
         }
         Ok(search_inline(self, queries))
     }
@@ -373,7 +400,47 @@ fn finish(index: &BatchIndex, queries: &[f32], top: &[Top]) -> Vec<Winners<f32>>
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn search_avx2(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
-    search_inline(index, queries)
+    let p = index.padded;
+    let count = queries.len() / p;
+    let zeros = vec![0.0f32; p];
+    let mut qnorm = Vec::with_capacity(count);
+    for q in queries.chunks_exact(p) {
+        qnorm.push(squared_euclidean(q, &zeros));
+    }
+    let mut top = vec![Top::EMPTY; count];
+    let panels = index.panels.panels();
+    // Blocks of queries and of panels that fit L2 together.
+    for qb in (0..count).step_by(PACKED_QUERIES) {
+        let qe = (qb + PACKED_QUERIES).min(count);
+        for pb in (0..panels).step_by(PACKED_PANELS) {
+            let pe = (pb + PACKED_PANELS).min(panels);
+            let mut q0 = qb;
+            while q0 < qe {
+                let m = MR.min(qe - q0);
+                for panel in pb..pe {
+                    let worst: [f32; MR] =
+                        std::array::from_fn(|r| top[q0 + r.min(m - 1)].0[CANDIDATES - 1].0);
+                    // SAFETY: AVX2 and FMA (this function's features); the
+                    // tile reads `m` queries from `q0`, inside `queries`.
+                    let (keys, masks) = unsafe {
+                        index
+                            .panels
+                            .tile(&queries[q0 * p..], m, panel, &qnorm[q0..q0 + m], &worst)
+                    };
+                    for r in 0..m {
+                        let mut beats = masks[r];
+                        while beats != 0 {
+                            let l = beats.trailing_zeros() as usize;
+                            beats &= beats - 1;
+                            top[q0 + r].offer(keys[r][l], (panel * NR + l) as u32);
+                        }
+                    }
+                }
+                q0 += m;
+            }
+        }
+    }
+    finish(index, queries, &top)
 }
 
 /// `out[i * n + j] = q_i . w_j` for `m` queries `q` and `n` neurons `w`

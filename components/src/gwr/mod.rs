@@ -6,6 +6,7 @@ pub mod bulk;
 pub mod edges;
 pub mod kernel;
 pub mod network;
+pub mod packed;
 pub mod params;
 pub mod train;
 
