@@ -101,6 +101,21 @@ impl Networks {
     }
 }
 
+/// A network loaded from its file, as trained networks are kept (no
+/// history, no training error, no samples).
+fn loaded(name: &str, network: &Network<f32>) -> TrainedNetwork {
+    TrainedNetwork {
+        trained: Trained {
+            name: name.to_owned(),
+            network: network.clone(),
+            history: Vec::new(),
+            qe: f64::NAN,
+            samples: 0,
+        },
+        readout: None,
+    }
+}
+
 /// Trains the planned networks in a World, in two waves: networks with
 /// data of their own (samples, or the MCCNN features of `media`), then
 /// networks that learn what a wave-1 network perceives. Networks on
@@ -120,16 +135,7 @@ pub fn train(
             match (&p.data, wave) {
                 (PlannedData::Samples(data), 0) => jobs.push(job(p, data)),
                 (PlannedData::Saved(network, _), 0) => {
-                    done[i] = Some(TrainedNetwork {
-                        trained: Trained {
-                            name: p.name.clone(),
-                            network: (**network).clone(),
-                            history: Vec::new(),
-                            qe: f64::NAN,
-                            samples: 0,
-                        },
-                        readout: None,
-                    });
+                    done[i] = Some(loaded(&p.name, network));
                     continue;
                 }
                 (PlannedData::Media(split), 0) => {
