@@ -90,8 +90,20 @@ fn record_small_study(dir: &Path, encoding: &str) -> (Vec<Read>, mcap::read::Sum
     (read, summary, bytes)
 }
 
+/// The small study's ROS 2 recording, made once for the tests that read
+/// it: its folder, its messages and its bytes.
+fn ros2_study() -> &'static (std::path::PathBuf, Vec<Read>, Vec<u8>) {
+    static STUDY: std::sync::OnceLock<(std::path::PathBuf, Vec<Read>, Vec<u8>)> =
+        std::sync::OnceLock::new();
+    STUDY.get_or_init(|| {
+        let dir = temp_dir("recording");
+        let (messages, _, bytes) = record_small_study(&dir, "ros2");
+        (dir, messages, bytes)
+    })
+}
+
 /// A topic's kind: what follows `/session/<id>/`, or the topic.
-fn kind(topic: &str) -> String {
+pub fn kind(topic: &str) -> String {
     match topic.strip_prefix("/session/") {
         Some(rest) => rest.split_once('/').expect("a kind").1.to_owned(),
         None => topic.to_owned(),
@@ -100,8 +112,10 @@ fn kind(topic: &str) -> String {
 
 #[test]
 fn a_study_recording_reads_back_with_every_channel_in_both_encodings() {
-    let dir = temp_dir("recording");
-    let (messages, summary, bytes) = record_small_study(&dir, "ros2");
+    let (dir, messages, bytes) = ros2_study();
+    let summary = mcap::read::Summary::read(bytes)
+        .expect("a summary")
+        .expect("the file is finished");
     assert_eq!(
         summary.stats.as_ref().map(|s| s.message_count),
         Some(messages.len() as u64)
@@ -110,7 +124,7 @@ fn a_study_recording_reads_back_with_every_channel_in_both_encodings() {
     let mut last_mood = BTreeMap::new();
     let mut previous = 0;
     let mut types = BTreeMap::new();
-    for m in &messages {
+    for m in messages {
         let kind = kind(&m.topic);
         types.insert(kind.clone(), m.schema.clone());
         if kind == "mood" {
@@ -166,7 +180,7 @@ fn a_study_recording_reads_back_with_every_channel_in_both_encodings() {
         .metadata_indexes
         .iter()
         .map(|i| {
-            let m = mcap::read::metadata(&bytes, i).expect("metadata");
+            let m = mcap::read::metadata(bytes, i).expect("metadata");
             (m.name, m.metadata)
         })
         .collect();
@@ -187,7 +201,7 @@ fn a_study_recording_reads_back_with_every_channel_in_both_encodings() {
             .any(|(_, m)| m.get("condition").map(String::as_str) == Some("impatient-inhibitory"))
     );
     let attachment =
-        mcap::read::attachment(&bytes, &summary.attachment_indexes[0]).expect("the attachment");
+        mcap::read::attachment(bytes, &summary.attachment_indexes[0]).expect("the attachment");
     assert_eq!(attachment.name, "study-small.toml");
     assert!(
         std::str::from_utf8(&attachment.data)
@@ -198,7 +212,7 @@ fn a_study_recording_reads_back_with_every_channel_in_both_encodings() {
     let total: usize = kinds.values().sum();
     assert_eq!(results.recording.map(|r| r.messages), Some(total as u64));
 
-    check_layout(&messages);
+    check_layout(messages);
 
     // The JSON recording carries the same messages at the same times; only
     // Foxglove's log and image types have their JSON shapes.
@@ -300,8 +314,7 @@ fn check_layout(messages: &[Read]) {
 
 #[test]
 fn joint_states_follow_every_motion_command_within_the_limits() {
-    let dir = temp_dir("recording-joints");
-    let (messages, _, _) = record_small_study(&dir, "ros2");
+    let (_, messages, _) = ros2_study();
     let limits: Value = serde_json::from_str(affcore::io::nico::DEFAULT_LIMITS).expect("JSON");
     let limit = |joint: &str| -> (f64, f64) {
         let l = &limits["motors"][joint]["angle_limit"];
@@ -313,7 +326,7 @@ fn joint_states_follow_every_motion_command_within_the_limits() {
     let mut last_target: BTreeMap<(String, String), f64> = BTreeMap::new();
     let mut last_state: BTreeMap<String, Value> = BTreeMap::new();
     let mut states = 0;
-    for m in &messages {
+    for m in messages {
         let session = m.topic.split('/').nth(2).unwrap_or_default().to_owned();
         match kind(&m.topic).as_str() {
             "nico/motion/setAngle" => {

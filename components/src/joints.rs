@@ -76,8 +76,8 @@ impl Motion {
                 let travel = self.speed * (t.saturating_sub(self.t0)) as f64 / 1e9;
                 self.from + (self.target - self.from).signum() * travel
             }
-            _ if self.end().is_some() => self.target,
-            _ => self.from,
+            Some(_) => self.target,
+            None => self.from,
         }
     }
 

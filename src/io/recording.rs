@@ -199,8 +199,31 @@ pub fn base64(bytes: &[u8]) -> String {
     out
 }
 
-fn stamp(t_ns: u64) -> Value {
-    json!({"sec": t_ns / 1_000_000_000, "nsec": t_ns % 1_000_000_000})
+/// A message of one of Foxglove's types.
+enum Foxglove {
+    Log(ros2::Log),
+    Image(ros2::RawImage),
+}
+
+impl Foxglove {
+    /// Foxglove's JSON name and form: times as `{sec, nsec}`, bytes as
+    /// base64.
+    fn json(&self) -> (&'static str, Value) {
+        let stamp = |t: &ros2::Time| json!({"sec": t.sec, "nsec": t.nanosec});
+        match self {
+            Foxglove::Log(m) => (
+                "foxglove.Log",
+                json!({"timestamp": stamp(&m.timestamp), "level": m.level,
+                       "message": m.message, "name": m.name, "file": m.file, "line": m.line}),
+            ),
+            Foxglove::Image(m) => (
+                "foxglove.RawImage",
+                json!({"timestamp": stamp(&m.timestamp), "frame_id": m.frame_id,
+                       "width": m.width, "height": m.height, "encoding": m.encoding,
+                       "step": m.step, "data": base64(&m.data)}),
+            ),
+        }
+    }
 }
 
 /// The ROS 2 type a NICO command is recorded as: NICO's ROS 1 type field
@@ -460,27 +483,29 @@ impl Recorder {
 
     /// An engine log line on `/log` (level 2 = INFO, 3 = WARNING).
     pub fn log(&mut self, t_ns: u64, level: u8, message: &str) -> Result<()> {
+        let log = ros2::Log {
+            timestamp: ros2::Time::from_ns(t_ns),
+            level,
+            message: message.to_owned(),
+            name: "affcore".to_owned(),
+            file: String::new(),
+            line: 0,
+        };
+        self.write_foxglove("/log", t_ns, Foxglove::Log(log))
+    }
+
+    /// Writes one of Foxglove's types: as its ROS 2 message, or in JSON in
+    /// the shape and under the name Foxglove gives it.
+    fn write_foxglove(&mut self, topic: &str, t_ns: u64, message: Foxglove) -> Result<()> {
         match self.encoding {
-            Encoding::Ros2 => self.write(
-                "/log",
-                "foxglove_msgs/msg/Log",
-                t_ns,
-                &ros2::Log {
-                    timestamp: ros2::Time::from_ns(t_ns),
-                    level,
-                    message: message.to_owned(),
-                    name: "affcore".to_owned(),
-                    file: String::new(),
-                    line: 0,
-                },
-            ),
-            Encoding::Json => self.write(
-                "/log",
-                "foxglove.Log",
-                t_ns,
-                &json!({"timestamp": stamp(t_ns), "level": level, "message": message,
-                        "name": "affcore", "file": "", "line": 0}),
-            ),
+            Encoding::Ros2 => match &message {
+                Foxglove::Log(m) => self.write(topic, "foxglove_msgs/msg/Log", t_ns, m),
+                Foxglove::Image(m) => self.write(topic, "foxglove_msgs/msg/RawImage", t_ns, m),
+            },
+            Encoding::Json => {
+                let (ty, json) = message.json();
+                self.write(topic, ty, t_ns, &json)
+            }
         }
     }
 
@@ -527,31 +552,17 @@ impl Recorder {
             && let Some(preset) = FacePreset::ALL.iter().find(|p| p.name() == face.param1)
         {
             let (w, h, pixels) = face_image(*preset, 8);
+            let image = ros2::RawImage {
+                timestamp: ros2::Time::from_ns(event.t_ns),
+                frame_id: "nico_face".to_owned(),
+                width: ros2::count(w),
+                height: ros2::count(h),
+                encoding: "mono8".to_owned(),
+                step: ros2::count(w),
+                data: pixels,
+            };
             let topic = format!("/session/{name}/nico/face/image");
-            match self.encoding {
-                Encoding::Ros2 => self.write(
-                    &topic,
-                    "foxglove_msgs/msg/RawImage",
-                    event.t_ns,
-                    &ros2::RawImage {
-                        timestamp: ros2::Time::from_ns(event.t_ns),
-                        frame_id: "nico_face".to_owned(),
-                        width: ros2::count(w),
-                        height: ros2::count(h),
-                        encoding: "mono8".to_owned(),
-                        step: ros2::count(w),
-                        data: pixels,
-                    },
-                )?,
-                Encoding::Json => self.write(
-                    &topic,
-                    "foxglove.RawImage",
-                    event.t_ns,
-                    &json!({"timestamp": stamp(event.t_ns), "frame_id": "nico_face",
-                            "width": w, "height": h, "encoding": "mono8", "step": w,
-                            "data": base64(&pixels)}),
-                )?,
-            }
+            self.write_foxglove(&topic, event.t_ns, Foxglove::Image(image))?;
         }
         Ok(())
     }

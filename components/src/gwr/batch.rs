@@ -252,12 +252,7 @@ impl BatchIndex {
     /// The winners of each prepared query in `queries` (one thread; split
     /// the batch across threads for more).
     pub fn search(&self, queries: &[f32]) -> Result<Vec<Winners<f32>>, BatchError> {
-        if !queries.len().is_multiple_of(self.padded) {
-            return Err(BatchError::QueryLength {
-                expected: self.padded,
-                got: queries.len() % self.padded,
-            });
-        }
+        self.check_queries(queries)?;
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
         {
@@ -267,16 +262,23 @@ impl BatchIndex {
         Ok(search_inline(self, queries))
     }
 
+    /// Whether `queries` holds whole prepared queries.
+    fn check_queries(&self, queries: &[f32]) -> Result<(), BatchError> {
+        if queries.len().is_multiple_of(self.padded) {
+            Ok(())
+        } else {
+            Err(BatchError::QueryLength {
+                expected: self.padded,
+                got: queries.len() % self.padded,
+            })
+        }
+    }
+
     /// The same search through the portable path (matrix products by the
     /// `gemm` crate), which CPUs without AVX2 and FMA take; the tests hold
     /// the two to each other.
     pub fn search_portable(&self, queries: &[f32]) -> Result<Vec<Winners<f32>>, BatchError> {
-        if !queries.len().is_multiple_of(self.padded) {
-            return Err(BatchError::QueryLength {
-                expected: self.padded,
-                got: queries.len() % self.padded,
-            });
-        }
+        self.check_queries(queries)?;
         Ok(search_inline(self, queries))
     }
 
@@ -315,18 +317,24 @@ impl Top {
     }
 }
 
+/// The squared norms of `queries` (`p` values each), by the SIMD kernel (a
+/// loop, not a closure, so that it is built with the caller's features).
+#[inline(always)]
+fn query_norms(queries: &[f32], p: usize) -> Vec<f32> {
+    let zeros = vec![0.0f32; p];
+    let mut qnorm = Vec::with_capacity(queries.len() / p.max(1));
+    for q in queries.chunks_exact(p) {
+        qnorm.push(squared_euclidean(q, &zeros));
+    }
+    qnorm
+}
+
 #[inline(always)]
 fn search_inline(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
     let p = index.padded;
     let count = queries.len() / p;
     let n = index.neurons;
-    // The queries' squared norms by the SIMD kernel (a loop, not a
-    // closure, so that it is built with the caller's AVX2 + FMA).
-    let zeros = vec![0.0f32; p];
-    let mut qnorm = Vec::with_capacity(count);
-    for q in queries.chunks_exact(p) {
-        qnorm.push(squared_euclidean(q, &zeros));
-    }
+    let qnorm = query_norms(queries, p);
     let mut top = vec![Top::EMPTY; count];
     let mut out = vec![0.0f32; GEMM_QUERIES * GEMM_NEURONS];
     for q0 in (0..count).step_by(GEMM_QUERIES) {
@@ -402,11 +410,7 @@ fn finish(index: &BatchIndex, queries: &[f32], top: &[Top]) -> Vec<Winners<f32>>
 fn search_avx2(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
     let p = index.padded;
     let count = queries.len() / p;
-    let zeros = vec![0.0f32; p];
-    let mut qnorm = Vec::with_capacity(count);
-    for q in queries.chunks_exact(p) {
-        qnorm.push(squared_euclidean(q, &zeros));
-    }
+    let qnorm = query_norms(queries, p);
     let mut top = vec![Top::EMPTY; count];
     let panels = index.panels.panels();
     // Blocks of queries and of panels that fit L2 together.
