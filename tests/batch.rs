@@ -2,7 +2,7 @@
 //! random data of several shapes, K = 0 and K > 0, both batched distances.
 
 use affcore_components::gwr::Distance;
-use affcore_components::gwr::batch::{BatchError, BatchIndex};
+use affcore_components::gwr::batch::{BatchError, BatchIndex, Kernel};
 use affcore_components::gwr::kernel::winners;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
@@ -31,6 +31,7 @@ fn batched_winners_match_the_direct_search() {
         (101, 7, 3, 17),
         (64, 200, 6, 10),
         (1000, 16, 11, 21),
+        (300, 40, 1, 250),
     ] {
         for distance in [Distance::WeightedSumNorm, Distance::SquaredRows] {
             let a = alphas(rows);
@@ -40,10 +41,18 @@ fn batched_winners_match_the_direct_search() {
             let prepared = index.prepare(&raw).expect("queries");
             let got = index.search(&prepared).expect("search");
             assert_eq!(got.len(), queries);
-            // The packed AVX2 kernel and the portable path find the same.
-            let portable = index.search_portable(&prepared).expect("search");
-            for (g, p) in got.iter().zip(&portable) {
-                assert_eq!((g.b, g.s, g.d_b, g.d_s), (p.b, p.s, p.d_b, p.d_s));
+            // Every kernel this CPU runs finds the same, bit for bit.
+            for kernel in Kernel::ALL.into_iter().filter(|k| k.supported()) {
+                let other = index.clone().with_kernel(kernel).expect("kernel");
+                let found = other.search(&prepared).expect("search");
+                for (g, o) in got.iter().zip(&found) {
+                    assert_eq!(
+                        (g.b, g.s, g.d_b.to_bits(), g.d_s.to_bits()),
+                        (o.b, o.s, o.d_b.to_bits(), o.d_s.to_bits()),
+                        "{kernel} against {}: {neurons} neurons, {queries} queries",
+                        index.kernel()
+                    );
+                }
             }
             for (q, g) in raw.chunks_exact(rows * dim).zip(&got) {
                 let want = winners(&w, dim, q, &a, distance);
@@ -64,7 +73,7 @@ fn batched_winners_match_the_direct_search() {
             }
         }
     }
-    assert_eq!(compared, 2 * (5 + 9 + 33 + 17 + 10 + 21));
+    assert_eq!(compared, 2 * (5 + 9 + 33 + 17 + 10 + 21 + 250));
 }
 
 #[test]
@@ -249,6 +258,58 @@ fn batched_winners_match_on_dense_offset_features() {
         .search(&index.prepare(&q).expect("queries"))
         .expect("search");
     assert_direct_bmus(&got, &w, &q);
+}
+
+/// A kernel is taken only where the CPU runs it, and the fastest it runs
+/// is the default; `gwr bench-bmu --kernel` times the one asked for and
+/// names it, and refuses one that is not a kernel.
+#[test]
+fn kernels_are_chosen_by_what_the_cpu_runs() {
+    let w = random(64 * 8, &mut ChaCha8Rng::seed_from_u64(3));
+    let index = BatchIndex::new(&w, 8, &[1.0], Distance::WeightedSumNorm).expect("index");
+    assert_eq!(index.kernel(), Kernel::best());
+    assert!(Kernel::best().supported() && Kernel::Portable.supported());
+    for kernel in Kernel::ALL {
+        assert_eq!(kernel.name().parse::<Kernel>(), Ok(kernel));
+        match index.clone().with_kernel(kernel) {
+            Ok(other) => assert!(kernel.supported() && other.kernel() == kernel),
+            Err(e) => {
+                assert!(!kernel.supported());
+                assert_eq!(e, BatchError::Unsupported(kernel));
+                assert!(e.to_string().contains(kernel.name()), "{e}");
+            }
+        }
+    }
+    let dir = crate::common::temp_dir("bench-kernel");
+    let bench = |kernel: &str| {
+        crate::cli::affcore(
+            &[
+                "gwr",
+                "bench-bmu",
+                "--backend",
+                "cpu",
+                "--threads",
+                "1",
+                "--sizes",
+                "40",
+                "--dim",
+                "8",
+                "--queries",
+                "16",
+                "--repeats",
+                "1",
+                "--kernel",
+                kernel,
+            ],
+            &dir,
+        )
+    };
+    let out = crate::cli::ok(&bench("portable"));
+    assert!(out.contains("portable kernel"), "{out}");
+    let bad = bench("sse");
+    assert!(!bad.status.success());
+    let e = String::from_utf8_lossy(&bad.stderr);
+    assert!(e.contains("`sse` is not a kernel"), "{e}");
 }
 
 /// `gwr bench-bmu --peer`: a peer's timings of the same shapes give its

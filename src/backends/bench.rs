@@ -13,7 +13,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use affcore_components::gwr::Distance;
-use affcore_components::gwr::batch::BatchIndex;
+use affcore_components::gwr::batch::{BatchIndex, Kernel};
 use affcore_components::synth::derive_seed;
 use anyhow::{Context, Result, bail};
 use rand_chacha::ChaCha8Rng;
@@ -39,6 +39,8 @@ pub struct BenchConfig {
     pub gpu: bool,
     /// Another library's timings of the same shapes, to compare the CPU's with.
     pub peer: Option<PeerResults>,
+    /// The CPU kernel (the fastest this CPU supports when `None`).
+    pub kernel: Option<Kernel>,
 }
 
 /// One size's timings.
@@ -192,8 +194,14 @@ fn best(repeats: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
 }
 
 /// The CPU back-end's best time for one batch of `queries` against `w`.
-fn cpu_seconds(w: &[f32], dim: usize, queries: &[f32], repeats: usize) -> Result<f64> {
-    let index = BatchIndex::new(w, dim, &[1.0], Distance::WeightedSumNorm)?;
+fn cpu_seconds(
+    w: &[f32],
+    dim: usize,
+    queries: &[f32],
+    repeats: usize,
+    kernel: Kernel,
+) -> Result<f64> {
+    let index = BatchIndex::new(w, dim, &[1.0], Distance::WeightedSumNorm)?.with_kernel(kernel)?;
     best(repeats, || {
         search_parallel(&index, queries)?;
         Ok(())
@@ -207,6 +215,13 @@ pub fn bench(config: &BenchConfig) -> Result<BenchResults> {
     let largest = config.sizes.iter().copied().max().unwrap_or(2).max(2);
     let weights = random(largest * dim, &mut rng);
     let queries = random(config.queries * dim, &mut rng);
+    let kernel = config.kernel.unwrap_or_else(Kernel::best);
+    if !kernel.supported() {
+        bail!(
+            "--kernel {kernel}: this CPU cannot run it (it runs {})",
+            supported_kernels()
+        );
+    }
     #[cfg(feature = "wgpu")]
     let (gpu, gpu_missing) = if config.gpu {
         match crate::backends::gpu::Gpu::open() {
@@ -233,7 +248,7 @@ pub fn bench(config: &BenchConfig) -> Result<BenchResults> {
         let flops = |s: f64| 2.0 * work / s / 1e9;
         let floor_bytes = (n * dim * 4 + config.queries * dim * 4 + config.queries * 16) as f64;
         let cpu_seconds = if config.cpu {
-            Some(cpu_seconds(w, dim, &queries, config.repeats)?)
+            Some(cpu_seconds(w, dim, &queries, config.repeats, kernel)?)
         } else {
             None
         };
@@ -286,7 +301,7 @@ pub fn bench(config: &BenchConfig) -> Result<BenchResults> {
     #[cfg(not(feature = "wgpu"))]
     let (adapter, adapter_is_cpu_driver) = (None, false);
     Ok(BenchResults {
-        cpu: crate::experiments::large_gwr::cpu_name(),
+        cpu: crate::experiments::large_gwr::cpu_name(kernel),
         adapter,
         adapter_is_cpu_driver,
         gpu_missing,
@@ -300,6 +315,17 @@ pub fn bench(config: &BenchConfig) -> Result<BenchResults> {
             .as_ref()
             .map(|p| format!("{} {}, {} thread(s)", p.peer, p.version, p.threads)),
     })
+}
+
+/// The kernels the running CPU supports, fastest first (`avx512, avx2,
+/// portable`).
+fn supported_kernels() -> String {
+    let names: Vec<&str> = Kernel::ALL
+        .into_iter()
+        .filter(|k| k.supported())
+        .map(Kernel::name)
+        .collect();
+    names.join(", ")
 }
 
 /// The results as a table.

@@ -59,6 +59,10 @@ pub enum GwrCommand {
         /// CPU threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+        /// The CPU kernel: avx512, avx2 or portable (default: the fastest
+        /// this CPU supports).
+        #[arg(long)]
+        kernel: Option<affcore_components::gwr::batch::Kernel>,
         /// Another library's timings of the same shapes (JSON, as
         /// benches/reference/faiss_bmu.py writes them): adds its GFLOP/s and
         /// the CPU's ratio to them.
@@ -217,6 +221,7 @@ pub fn command(command: GwrCommand) -> Result<()> {
             repeats,
             backend,
             threads,
+            kernel,
             peer,
             json,
         } => {
@@ -233,6 +238,7 @@ pub fn command(command: GwrCommand) -> Result<()> {
                 cpu: backend != Some(B::Wgpu),
                 gpu: backend != Some(B::Cpu),
                 peer: None,
+                kernel,
             };
             if let Some(path) = &peer {
                 config.peer = Some(affcore::backends::bench::PeerResults::read(path, &config)?);

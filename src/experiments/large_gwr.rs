@@ -14,6 +14,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
+use affcore_components::gwr::batch::Kernel;
 use affcore_components::gwr::bulk::{BatchPlan, BmuSearch, BulkStats, Progress, train_batched};
 use affcore_components::gwr::{
     GwrParams, Network, ParamBase, ParamOverrides, Samples, TrainConfig, Winners,
@@ -229,7 +230,7 @@ impl Engine {
 }
 
 /// The CPU as `results.json` names it: model and worker threads.
-pub fn cpu_name() -> String {
+pub fn cpu_name(kernel: Kernel) -> String {
     let model = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|info| {
@@ -239,7 +240,10 @@ pub fn cpu_name() -> String {
                 .map(|m| m.trim().to_owned())
         })
         .unwrap_or_else(|| std::env::consts::ARCH.to_owned());
-    format!("{model}, {} thread(s)", rayon::current_num_threads())
+    format!(
+        "{model}, {} thread(s), {kernel} kernel",
+        rayon::current_num_threads()
+    )
 }
 
 impl LargeGwrSpec {
@@ -520,7 +524,7 @@ fn adapter_of(engine: &Engine, gpu: Option<&crate::backends::bmu::GpuHandle>) ->
     #[cfg(not(feature = "wgpu"))]
     let _ = gpu;
     match engine {
-        Engine::Cpu(_) => cpu_name(),
+        Engine::Cpu(_) => cpu_name(Kernel::best()),
         #[cfg(feature = "wgpu")]
         Engine::Gpu(_) => gpu.map_or_else(String::new, |g| g.adapter()),
     }

@@ -11,22 +11,24 @@
 //!   = || w' - g' ||^2 with w' = (sqrt a_k W_k)_k concatenated ((K+1) dim).
 //!
 //! (`sum-of-norms` needs one norm per row and is not batched.) The search
-//! then computes ||x||^2 + ||w||^2 - 2 x.w. On a CPU with AVX2 and FMA its
-//! own kernel ([`super::packed`]) does it: the neurons packed once in
-//! panels of 16, a 6 x 16 register tile of dot products over blocks of 192
-//! queries and 8 panels that stay in L2, and each tile's estimates compared
-//! with its queries' worst candidates as it leaves the registers (a mask
-//! of the lanes that beat it; no product matrix in memory). Elsewhere the
-//! dot products are matrix products through the `gemm` crate (blocks of
+//! then computes ||x||^2 + ||w||^2 - 2 x.w by one of three [`Kernel`]s, the
+//! fastest the CPU supports unless one is asked for: on AVX-512F and on
+//! AVX2 + FMA its own register kernels ([`super::packed`]: the neurons
+//! packed once in panels of 16, tiles of 12 x 32 or 6 x 16 dot products
+//! over blocks of 192 queries and 8 panels that stay in L2, and each tile's
+//! estimates compared with its queries' worst candidates as it leaves the
+//! registers, a mask of the lanes that beat it, no product matrix in
+//! memory); elsewhere matrix products through the `gemm` crate (blocks of
 //! 256 queries against 512 neurons), each block then scanned eight
 //! estimates at a time. It keeps each query's four nearest candidates and
 //! recomputes their distances directly (no cancellation), so that the
 //! winners are those of the direct search except where two candidates lie
 //! within the dot-product form's rounding of each other; ties go to the
-//! lower index, as in the direct search.
+//! lower index, as in the direct search. The three kernels give the same
+//! results, bit for bit.
 
 use super::kernel::{Winners, squared_euclidean};
-use super::packed::{MR, NR, Panels};
+use super::packed::{MR, MR_WIDE, NR, Panels, QueryTiles};
 use super::params::Distance;
 
 /// Estimates compared with a query's worst candidate at a time.
@@ -46,6 +48,81 @@ const PACKED_QUERIES: usize = 192;
 /// Panels of 16 neurons a block of the packed kernel.
 const PACKED_PANELS: usize = 8;
 
+/// The CPU kernels of the batched search, fastest first. Every one finds
+/// the same winners with the same distances, bit for bit (tested): they
+/// differ only in how the dot products are tiled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Kernel {
+    /// AVX-512F: tiles of 12 queries x 32 neurons (24 accumulators of 16
+    /// lanes), queries packed by tile so each broadcast is folded into its
+    /// multiply-add.
+    Avx512,
+    /// AVX2 + FMA: tiles of 6 queries x 16 neurons (12 accumulators of 8
+    /// lanes).
+    Avx2,
+    /// Any CPU: matrix products through the `gemm` crate, then a scan.
+    Portable,
+}
+
+impl Kernel {
+    /// Every kernel, fastest first.
+    pub const ALL: [Kernel; 3] = [Kernel::Avx512, Kernel::Avx2, Kernel::Portable];
+
+    /// Its name, as `--kernel` takes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::Avx512 => "avx512",
+            Kernel::Avx2 => "avx2",
+            Kernel::Portable => "portable",
+        }
+    }
+
+    /// Whether the running CPU can run it.
+    pub fn supported(self) -> bool {
+        match self {
+            Kernel::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 => {
+                std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+            }
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => {
+                std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The fastest kernel the running CPU supports.
+    pub fn best() -> Kernel {
+        Kernel::ALL
+            .into_iter()
+            .find(|k| k.supported())
+            .unwrap_or(Kernel::Portable)
+    }
+}
+
+impl std::fmt::Display for Kernel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Kernel {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Kernel, String> {
+        Kernel::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| format!("`{s}` is not a kernel: avx512, avx2 or portable"))
+    }
+}
+
 /// Why a network cannot be searched in batches.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BatchError {
@@ -63,6 +140,9 @@ pub enum BatchError {
         /// Values it has.
         got: usize,
     },
+    /// A kernel the running CPU cannot run.
+    #[error("this CPU cannot run the {0} kernel of the batched search")]
+    Unsupported(Kernel),
 }
 
 /// How raw neurons and queries (K + 1 rows of dim) become the prepared
@@ -165,8 +245,10 @@ pub struct BatchIndex {
     vectors: Vec<f32>,
     /// Their squared norms.
     norms: Vec<f32>,
-    /// The same, packed for the AVX2 kernel.
+    /// The same, packed for the AVX2 and AVX-512 kernels.
     panels: Panels,
+    /// The kernel that searches.
+    kernel: Kernel,
 }
 
 impl BatchIndex {
@@ -191,11 +273,27 @@ impl BatchIndex {
             vectors: vec![0.0; neurons * padded],
             norms: vec![0.0; neurons],
             panels: Panels::new(padded),
+            kernel: Kernel::best(),
         };
         for (i, w) in weights.chunks_exact(raw).enumerate() {
             index.set(i, w);
         }
         Ok(index)
+    }
+
+    /// The same index searched by `kernel` instead of the fastest one
+    /// this CPU supports (which [`BatchIndex::new`] picks).
+    pub fn with_kernel(mut self, kernel: Kernel) -> Result<BatchIndex, BatchError> {
+        if !kernel.supported() {
+            return Err(BatchError::Unsupported(kernel));
+        }
+        self.kernel = kernel;
+        Ok(self)
+    }
+
+    /// The kernel that searches it.
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
     }
 
     /// The preparation of its vectors.
@@ -250,16 +348,19 @@ impl BatchIndex {
     }
 
     /// The winners of each prepared query in `queries` (one thread; split
-    /// the batch across threads for more).
+    /// the batch across threads for more), by the index's kernel.
     pub fn search(&self, queries: &[f32]) -> Result<Vec<Winners<f32>>, BatchError> {
         self.check_queries(queries)?;
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            // SAFETY: the running CPU supports AVX2 and FMA, checked above.
-            return Ok(unsafe { search_avx2(self, queries) });
-        }
-        Ok(search_inline(self, queries))
+        Ok(match self.kernel {
+            // SAFETY: `with_kernel` and `new` take only a kernel the
+            // running CPU supports: AVX-512F, AVX2 and FMA for this one.
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => unsafe { search_avx512(self, queries) },
+            // SAFETY: as above, AVX2 and FMA.
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 => unsafe { search_avx2(self, queries) },
+            _ => search_inline(self, queries),
+        })
     }
 
     /// Whether `queries` holds whole prepared queries.
@@ -272,14 +373,6 @@ impl BatchIndex {
                 got: queries.len() % self.padded,
             })
         }
-    }
-
-    /// The same search through the portable path (matrix products by the
-    /// `gemm` crate), which CPUs without AVX2 and FMA take; the tests hold
-    /// the two to each other.
-    pub fn search_portable(&self, queries: &[f32]) -> Result<Vec<Winners<f32>>, BatchError> {
-        self.check_queries(queries)?;
-        Ok(search_inline(self, queries))
     }
 
     /// The distance of prepared query `q` to neuron `i`, computed directly
@@ -445,6 +538,74 @@ fn search_avx2(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
         }
     }
     finish(index, queries, &top)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+fn search_avx512(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
+    let p = index.padded;
+    let count = queries.len() / p;
+    let qnorm = query_norms(queries, p);
+    let mut top = vec![Top::EMPTY; count];
+    let panels = index.panels.panels();
+    let mut tiles = QueryTiles::new(p, PACKED_QUERIES.min(count));
+    for qb in (0..count).step_by(PACKED_QUERIES) {
+        let qe = (qb + PACKED_QUERIES).min(count);
+        let filled = tiles.pack(&queries[qb * p..qe * p]);
+        for pb in (0..panels).step_by(PACKED_PANELS) {
+            let pe = (pb + PACKED_PANELS).min(panels);
+            for t in 0..filled {
+                let q0 = qb + t * MR_WIDE;
+                let m = MR_WIDE.min(qe - q0);
+                let mut qn = [0.0f32; MR_WIDE];
+                for (r, n) in qn.iter_mut().enumerate() {
+                    *n = qnorm[q0 + r.min(m - 1)];
+                }
+                let mut panel = pb;
+                while panel < pe {
+                    let mut worst = [0.0f32; MR_WIDE];
+                    for (r, w) in worst.iter_mut().enumerate() {
+                        *w = top[q0 + r.min(m - 1)].0[CANDIDATES - 1].0;
+                    }
+                    // SAFETY: AVX-512F, AVX2 and FMA (this function's
+                    // features); the panels read are below `panels`.
+                    let step = if panel + 2 <= pe {
+                        let (keys, masks) =
+                            unsafe { index.panels.tile_wide::<2>(&tiles, t, panel, &qn, &worst) };
+                        offer_tile(&mut top[q0..q0 + m], &keys, &masks, panel);
+                        2
+                    } else {
+                        let (keys, masks) =
+                            unsafe { index.panels.tile_wide::<1>(&tiles, t, panel, &qn, &worst) };
+                        offer_tile(&mut top[q0..q0 + m], &keys, &masks, panel);
+                        1
+                    };
+                    panel += step;
+                }
+            }
+        }
+    }
+    finish(index, queries, &top)
+}
+
+/// Offers each query of a tile the estimates its mask marks, lane by lane
+/// from the tile's first panel `panel` on (the order the AVX2 kernel
+/// offers them in, so both keep the same candidates).
+#[inline(always)]
+fn offer_tile<const PANELS: usize>(
+    top: &mut [Top],
+    keys: &[[[f32; NR]; PANELS]; MR_WIDE],
+    masks: &[u32; MR_WIDE],
+    panel: usize,
+) {
+    for (r, t) in top.iter_mut().enumerate() {
+        let mut beats = masks[r];
+        while beats != 0 {
+            let l = beats.trailing_zeros() as usize;
+            beats &= beats - 1;
+            t.offer(keys[r][l / NR][l % NR], (panel * NR + l) as u32);
+        }
+    }
 }
 
 /// `out[i * n + j] = q_i . w_j` for `m` queries `q` and `n` neurons `w`

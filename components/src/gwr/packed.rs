@@ -1,10 +1,14 @@
-//! The batched search's own AVX2 + FMA kernel: neurons packed once into
-//! panels of [`NR`] (value k of the panel's 16 neurons side by side), and a
-//! 6 x 16 register tile of dot products (12 accumulators) whose estimates
+//! The batched search's own kernels, for AVX2 + FMA and for AVX-512F:
+//! neurons packed once into panels of [`NR`] (value k of the panel's 16
+//! neurons side by side), and register tiles of dot products (6 x 16 in 12
+//! accumulators of 8 lanes; 12 x 32 in 24 accumulators of 16 lanes, its
+//! queries packed by tile in [`QueryTiles`]) whose estimates
 //! `||q||^2 + ||w||^2 - 2 q.w` are compared with each query's worst
 //! candidate as the tile leaves the registers: no product matrix is
 //! written or read back. The padded lanes of the last panel have an
-//! infinite norm, so they never become candidates.
+//! infinite norm, so they never become candidates. Each lane's dot product
+//! is one chain of fused multiply-adds in k order in both, so both give
+//! the same estimates, bit for bit.
 
 /// Neurons a panel.
 pub const NR: usize = 16;
@@ -111,6 +115,114 @@ impl Panels {
                 let b0 = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(k0, wv)) as u32;
                 let b1 = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(k1, wv)) as u32;
                 masks[r] = b0 | (b1 << 8);
+            }
+        }
+        (keys, masks)
+    }
+}
+
+/// Queries a register tile of the AVX-512 kernel.
+pub const MR_WIDE: usize = 12;
+
+/// Queries packed for the AVX-512 kernel, tile by tile: for each tile of
+/// [`MR_WIDE`] queries, value k of its queries side by side (a tile short
+/// of queries repeats its last one), so that a step of the kernel reads
+/// its broadcasts from one place.
+#[derive(Clone, Debug, Default)]
+pub struct QueryTiles {
+    dim: usize,
+    values: Vec<f32>,
+}
+
+impl QueryTiles {
+    /// Room for `queries` queries of `dim` values.
+    pub fn new(dim: usize, queries: usize) -> QueryTiles {
+        QueryTiles {
+            dim,
+            values: vec![0.0; queries.div_ceil(MR_WIDE) * MR_WIDE * dim],
+        }
+    }
+
+    /// Packs `queries` (whole queries of `dim` values, at most the room
+    /// made), returning the tiles filled.
+    pub fn pack(&mut self, queries: &[f32]) -> usize {
+        let p = self.dim;
+        let count = queries.len() / p;
+        let tiles = count.div_ceil(MR_WIDE);
+        assert!(tiles * MR_WIDE * p <= self.values.len());
+        for t in 0..tiles {
+            let tile = &mut self.values[t * MR_WIDE * p..(t + 1) * MR_WIDE * p];
+            let (steps, _) = tile.as_chunks_mut::<MR_WIDE>();
+            for r in 0..MR_WIDE {
+                let q = (t * MR_WIDE + r).min(count - 1);
+                for (step, &x) in steps.iter_mut().zip(&queries[q * p..(q + 1) * p]) {
+                    step[r] = x;
+                }
+            }
+        }
+        tiles
+    }
+}
+
+impl Panels {
+    /// The estimates of the [`MR_WIDE`] queries of tile `t` of `queries`
+    /// against `PANELS` (1 or 2) panels from `panel`, and for each query
+    /// the lanes whose estimate is below its `worst` (bit `16 j + l` for
+    /// lane l of the j-th panel). `qn` are the tile's squared norms.
+    ///
+    /// # Safety
+    /// The running CPU must support AVX-512F, AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    #[inline]
+    pub unsafe fn tile_wide<const PANELS: usize>(
+        &self,
+        queries: &QueryTiles,
+        t: usize,
+        panel: usize,
+        qn: &[f32; MR_WIDE],
+        worst: &[f32; MR_WIDE],
+    ) -> ([[[f32; NR]; PANELS]; MR_WIDE], [u32; MR_WIDE]) {
+        use std::arch::x86_64::*;
+        let p = self.dim;
+        assert!(p == queries.dim && (1..=2).contains(&PANELS));
+        let q = &queries.values[t * MR_WIDE * p..(t + 1) * MR_WIDE * p];
+        let w = &self.values[panel * p * NR..(panel + PANELS) * p * NR];
+        let stride = p * NR;
+        let mut acc = [[_mm512_setzero_ps(); PANELS]; MR_WIDE];
+        for k in 0..p {
+            // SAFETY: j * stride + k * NR + 16 <= PANELS * p * NR = w.len();
+            // k * MR_WIDE + r < p * MR_WIDE = q.len().
+            unsafe {
+                let mut wv = [_mm512_setzero_ps(); PANELS];
+                for (j, v) in wv.iter_mut().enumerate() {
+                    *v = _mm512_loadu_ps(w.as_ptr().add(j * stride + k * NR));
+                }
+                for (r, row) in acc.iter_mut().enumerate() {
+                    let b = _mm512_set1_ps(*q.as_ptr().add(k * MR_WIDE + r));
+                    for (a, v) in row.iter_mut().zip(&wv) {
+                        *a = _mm512_fmadd_ps(b, *v, *a);
+                    }
+                }
+            }
+        }
+        let mut keys = [[[0.0f32; NR]; PANELS]; MR_WIDE];
+        let mut masks = [0u32; MR_WIDE];
+        // SAFETY: each panel's norms and each key row hold 16 values.
+        unsafe {
+            let two = _mm512_set1_ps(2.0);
+            for j in 0..PANELS {
+                let n = _mm512_loadu_ps(self.norms.as_ptr().add((panel + j) * NR));
+                for r in 0..MR_WIDE {
+                    // (qn + norm) - 2 dot, as the scalar scan computes it.
+                    let key = _mm512_sub_ps(
+                        _mm512_add_ps(_mm512_set1_ps(qn[r]), n),
+                        _mm512_mul_ps(two, acc[r][j]),
+                    );
+                    _mm512_storeu_ps(keys[r][j].as_mut_ptr(), key);
+                    let beats = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(key, _mm512_set1_ps(worst[r]));
+                    masks[r] |= u32::from(beats) << (NR * j);
+                }
             }
         }
         (keys, masks)
