@@ -59,8 +59,17 @@ fn the_large_gwr_experiment_labels_on_every_backend() {
         backend(&one, "wgpu").is_none(),
         "--backend cpu uses the CPU alone"
     );
+    // The batched labels are the sequential search's, distances included.
+    let seq = &one.sequential;
+    assert_eq!(seq.queries, 500);
+    assert_eq!(seq.bmu_agreement, 1.0, "{seq:?}");
+    assert!(seq.max_relative_distance_difference < 1e-6, "{seq:?}");
     let report = std::fs::read_to_string(dir.join("one").join("report.md")).expect("report");
     assert!(report.contains("## Large-scale GWR"), "{report}");
+    assert!(
+        report.contains("Against the sequential search of a GWR step, on the first 500 queries: BMU agreement 1.0000"),
+        "{report}"
+    );
 
     // Auto: the CPU labels everything unless a real GPU is found; any
     // adapter also labels the comparison sample.
@@ -84,6 +93,11 @@ fn the_large_gwr_experiment_labels_on_every_backend() {
             let (a, b) = (gpu.mean_distance, one.mean_distance);
             assert!((a - b).abs() <= 1e-6 * b, "{a} vs {b}");
             assert_eq!(backend(&gpu, "cpu").expect("cpu check").queries, 500);
+            assert!(
+                gpu.sequential.bmu_agreement >= 0.999,
+                "{:?}",
+                gpu.sequential
+            );
         }
         None => assert!(
             !gpu_required,

@@ -9,7 +9,9 @@
 For each size: `IndexFlatL2` over that many random vectors of `dim` values
 in [-1, 1), one batch of `queries` random queries, k = 2 (the GWR's best
 and second-best unit), timed best of `repeats` after a warm-up, on
-`threads` OpenMP threads. Prints JSON that `bench-bmu --peer` reads: the
+`threads` OpenMP threads (its distances are a matrix product by the
+OpenBLAS it ships with, whose kernels for this CPU the peer's name gives).
+Prints JSON that `bench-bmu --peer` reads: the
 peer, its version and threads, and per size the neurons, dim, queries and
 seconds. GFLOP/s count 2 x dim operations per query-neuron pair, as
 bench-bmu does. benches/faiss-compare.sh installs FAISS (`faiss-cpu` from
@@ -18,11 +20,28 @@ PyPI) in a virtual environment and runs both.
 Needs NumPy and FAISS.
 """
 import argparse
+import ctypes
 import json
 import time
 
 import faiss
 import numpy as np
+
+
+def blas_core():
+    """The kernels FAISS's OpenBLAS chose for this CPU (OpenBLAS's own name,
+    `Haswell`, `SkylakeX`, ...; OPENBLAS_CORETYPE overrides the choice), or
+    None where no OpenBLAS is loaded."""
+    with open("/proc/self/maps") as maps:
+        libs = {line.split()[-1] for line in maps if "openblas" in line.lower()}
+    for lib in sorted(libs):
+        try:
+            name = ctypes.CDLL(lib).openblas_get_corename
+        except (OSError, AttributeError):
+            continue
+        name.restype = ctypes.c_char_p
+        return name().decode()
+    return None
 
 
 def main():
@@ -51,8 +70,9 @@ def main():
             best = min(best, time.perf_counter() - start)
         sizes.append({"neurons": n, "dim": a.dim, "queries": a.queries, "seconds": best,
                       "gflops": 2.0 * a.dim * n * a.queries / best / 1e9})
+    core = blas_core()
     print(json.dumps({
-        "peer": f"FAISS IndexFlatL2, k = {a.k}",
+        "peer": f"FAISS IndexFlatL2, k = {a.k}" + (f", OpenBLAS {core} kernels" if core else ""),
         "version": faiss.__version__,
         "threads": a.threads,
         "sizes": sizes,

@@ -8,9 +8,9 @@ use affcore_components::gwr::bulk::BmuSearch;
 use affcore_components::gwr::{Network, Winners};
 use rayon::prelude::*;
 
-/// Queries per parallel task: one matrix product's worth of the batched
-/// search.
-const TASK_QUERIES: usize = affcore_components::gwr::batch::GEMM_QUERIES;
+/// Queries per parallel task: whole tiles of the batched search's register
+/// kernels.
+const TASK_QUERIES: usize = affcore_components::gwr::batch::TASK_QUERIES;
 
 /// The winners of each prepared query, searched on the current rayon pool.
 pub fn search_parallel(

@@ -160,6 +160,26 @@ pub struct LargeGwrResults {
     /// Back-ends that could have been compared but failed.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub skipped: Vec<Skipped>,
+    /// The chosen back-end's BMUs of the first `compare` queries against
+    /// the sequential search of a GWR step.
+    pub sequential: SequentialCheck,
+}
+
+/// The first `compare` queries searched one at a time by the search a GWR
+/// step runs (`kernel::winners`), against the chosen back-end's BMUs.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct SequentialCheck {
+    /// Queries compared.
+    pub queries: usize,
+    /// Share of them whose BMU the chosen back-end and the sequential
+    /// search agree on.
+    pub bmu_agreement: f64,
+    /// The largest difference of their BMU distances, relative to the
+    /// sequential search's.
+    pub max_relative_distance_difference: f64,
+    /// Seconds the sequential search took (one query a task, on the
+    /// rayon pool).
+    pub seconds: f64,
 }
 
 /// A compared back-end that failed, and why.
@@ -319,11 +339,13 @@ pub fn run_large_gwr(
     let compare = spec.compare.min(spec.queries).min(spec.block);
     let Labelled {
         first: primary_bmus,
+        first_distances: primary_distances,
         sample,
         hits,
         distance,
         seconds: primary_seconds,
     } = label_queries(&mut primary, &net, &space, spec, seed, compare, progress)?;
+    let sequential = sequential_check(&net, &sample, &primary_bmus, &primary_distances);
     let mut backends = vec![throughput(
         primary.name(),
         adapter_of(&primary, gpu.as_ref()),
@@ -366,6 +388,7 @@ pub fn run_large_gwr(
         training,
         backends,
         skipped,
+        sequential,
     };
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
@@ -534,6 +557,8 @@ fn adapter_of(engine: &Engine, gpu: Option<&crate::backends::bmu::GpuHandle>) ->
 struct Labelled {
     /// The BMUs of the first `compare` queries.
     first: Vec<u32>,
+    /// And their distances.
+    first_distances: Vec<f32>,
     /// Those queries, for the other back-ends.
     sample: Vec<f32>,
     /// Which neurons are some query's BMU.
@@ -557,6 +582,7 @@ fn label_queries(
     primary.load(net)?;
     let blocks = spec.queries.div_ceil(spec.block);
     let mut primary_bmus: Vec<u32> = Vec::with_capacity(compare);
+    let mut primary_distances: Vec<f32> = Vec::with_capacity(compare);
     // The first `compare` queries, kept for the other back-ends.
     let mut sample = Vec::new();
     let mut hits = vec![false; net.len()];
@@ -581,16 +607,55 @@ fn label_queries(
         if start < compare {
             let take = (compare - start).min(found.len());
             primary_bmus.extend(found[..take].iter().map(|w| w.b));
+            primary_distances.extend(found[..take].iter().map(|w| w.d_b));
         }
     }
     bar.finish_and_clear();
     Ok(Labelled {
         first: primary_bmus,
+        first_distances: primary_distances,
         sample,
         hits,
         distance,
         seconds: primary_seconds,
     })
+}
+
+/// `sample`'s queries searched by the sequential search of a GWR step,
+/// against the BMUs and distances the chosen back-end found for them.
+fn sequential_check(
+    net: &Network<f32>,
+    sample: &[f32],
+    bmus: &[u32],
+    distances: &[f32],
+) -> SequentialCheck {
+    use rayon::prelude::*;
+    let started = Instant::now();
+    let found: Vec<Winners<f32>> = sample
+        .par_chunks(FEATURE_DIM)
+        .map(|q| {
+            affcore_components::gwr::kernel::winners(
+                net.weights(),
+                FEATURE_DIM,
+                q,
+                net.alphas(),
+                net.params().options.distance,
+            )
+        })
+        .collect();
+    let seconds = started.elapsed().as_secs_f64();
+    let agree = found.iter().zip(bmus).filter(|(w, b)| w.b == **b).count();
+    let max_relative_distance_difference = found
+        .iter()
+        .zip(distances)
+        .map(|(w, &d)| (f64::from(d) - f64::from(w.d_b)).abs() / f64::from(w.d_b).max(1e-12))
+        .fold(0.0, f64::max);
+    SequentialCheck {
+        queries: found.len(),
+        bmu_agreement: agree as f64 / found.len().max(1) as f64,
+        max_relative_distance_difference,
+        seconds,
+    }
 }
 
 /// Which back-end labels the queries (`true`: the GPU), and why: the one
@@ -678,6 +743,13 @@ pub fn report_section(r: &LargeGwrResults) -> String {
     for k in &r.skipped {
         let _ = writeln!(md, "\nSkipped: {} ({}).", k.name, k.reason);
     }
+    let q = &r.sequential;
+    let _ = writeln!(
+        md,
+        "\nAgainst the sequential search of a GWR step, on the first {} queries: BMU \
+         agreement {:.4}, BMU distances within {:.1e} of each other (relative); {:.2} s.",
+        q.queries, q.bmu_agreement, q.max_relative_distance_difference, q.seconds
+    );
     md.push_str(
         "\nGFLOP/s counts 2 x dim operations per query-neuron pair. A back-end other than \
          the chosen one labels only the first queries (`compare`); agreement is measured on \

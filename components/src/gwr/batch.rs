@@ -35,9 +35,12 @@ use super::params::Distance;
 const LANES: usize = 8;
 /// Candidates kept per query before the exact recomputation.
 const CANDIDATES: usize = 4;
-/// Queries per matrix product (split a batch across threads in parts of
-/// this many).
-pub const GEMM_QUERIES: usize = 256;
+/// Queries per matrix product of the portable kernel.
+const GEMM_QUERIES: usize = 256;
+/// Queries a part of a batch split across threads: whole tiles of both
+/// register kernels (22 of 12 queries, 44 of 6), so that no part but a
+/// batch's last ends in a short tile.
+pub const TASK_QUERIES: usize = 264;
 /// Neurons per matrix product (the products of a block, 256 x 512 floats,
 /// stay in L2 for the scan).
 const GEMM_NEURONS: usize = 512;
@@ -89,6 +92,7 @@ impl Kernel {
             #[cfg(target_arch = "x86_64")]
             Kernel::Avx512 => {
                 std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx512vl")
                     && std::arch::is_x86_feature_detected!("avx2")
                     && std::arch::is_x86_feature_detected!("fma")
             }
@@ -541,12 +545,12 @@ fn search_avx2(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
 fn search_avx512(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
     let p = index.padded;
     let count = queries.len() / p;
     let qnorm = query_norms(queries, p);
-    let mut top = vec![Top::EMPTY; count];
+    let mut top = Tops::new(count);
     let panels = index.panels.panels();
     let mut tiles = QueryTiles::new(p, PACKED_QUERIES.min(count));
     for qb in (0..count).step_by(PACKED_QUERIES) {
@@ -565,46 +569,107 @@ fn search_avx512(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
                 while panel < pe {
                     let mut worst = [0.0f32; MR_WIDE];
                     for (r, w) in worst.iter_mut().enumerate() {
-                        *w = top[q0 + r.min(m - 1)].0[CANDIDATES - 1].0;
+                        *w = top.keys[q0 + r.min(m - 1)][CANDIDATES - 1];
                     }
-                    // SAFETY: AVX-512F, AVX2 and FMA (this function's
-                    // features); the panels read are below `panels`.
-                    let step = if panel + 2 <= pe {
-                        let (keys, masks) =
-                            unsafe { index.panels.tile_wide::<2>(&tiles, t, panel, &qn, &worst) };
-                        offer_tile(&mut top[q0..q0 + m], &keys, &masks, panel);
-                        2
-                    } else {
-                        let (keys, masks) =
-                            unsafe { index.panels.tile_wide::<1>(&tiles, t, panel, &qn, &worst) };
-                        offer_tile(&mut top[q0..q0 + m], &keys, &masks, panel);
-                        1
+                    // SAFETY: AVX-512F, AVX-512VL, AVX2 and FMA (this
+                    // function's features); the panels read are below
+                    // `panels`.
+                    let step = unsafe {
+                        if panel + 2 <= pe {
+                            let (keys, masks) =
+                                index.panels.tile_wide::<2>(&tiles, t, panel, &qn, &worst);
+                            top.offer_tile(q0, m, &keys, &masks, panel);
+                            2
+                        } else {
+                            let (keys, masks) =
+                                index.panels.tile_wide::<1>(&tiles, t, panel, &qn, &worst);
+                            top.offer_tile(q0, m, &keys, &masks, panel);
+                            1
+                        }
                     };
                     panel += step;
                 }
             }
         }
     }
-    finish(index, queries, &top)
+    finish(index, queries, &top.into_tops())
 }
 
-/// Offers each query of a tile the estimates its mask marks, lane by lane
-/// from the tile's first panel `panel` on (the order the AVX2 kernel
-/// offers them in, so both keep the same candidates).
-#[inline(always)]
-fn offer_tile<const PANELS: usize>(
-    top: &mut [Top],
-    keys: &[[[f32; NR]; PANELS]; MR_WIDE],
-    masks: &[u32; MR_WIDE],
-    panel: usize,
-) {
-    for (r, t) in top.iter_mut().enumerate() {
-        let mut beats = masks[r];
-        while beats != 0 {
-            let l = beats.trailing_zeros() as usize;
-            beats &= beats - 1;
-            t.offer(keys[r][l / NR][l % NR], (panel * NR + l) as u32);
+/// Each query's best candidates as the AVX-512 kernel keeps them: the
+/// four estimates, nearest first, and their neurons side by side, so that
+/// an offer is a vector insertion without a branch. It keeps what
+/// [`Top::offer`] keeps for the same offers in the same order.
+#[cfg(target_arch = "x86_64")]
+struct Tops {
+    keys: Vec<[f32; CANDIDATES]>,
+    ids: Vec<[u32; CANDIDATES]>,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Tops {
+    fn new(count: usize) -> Tops {
+        Tops {
+            keys: vec![[f32::INFINITY; CANDIDATES]; count],
+            ids: vec![[u32::MAX; CANDIDATES]; count],
         }
+    }
+
+    /// Offers each of the `m` queries from `q0` the estimates its mask
+    /// marks, lane by lane from the tile's first panel `panel` on (the
+    /// order the AVX2 kernel offers them in, so both keep the same
+    /// candidates).
+    ///
+    /// # Safety
+    /// The running CPU must support AVX-512F and AVX-512VL.
+    #[target_feature(enable = "avx512f,avx512vl")]
+    #[inline]
+    unsafe fn offer_tile<const PANELS: usize>(
+        &mut self,
+        q0: usize,
+        m: usize,
+        keys: &[[[f32; NR]; PANELS]; MR_WIDE],
+        masks: &[u32; MR_WIDE],
+        panel: usize,
+    ) {
+        use std::arch::x86_64::*;
+        for r in 0..m {
+            let mut beats = masks[r];
+            if beats == 0 {
+                continue;
+            }
+            let (tk, ti) = (&mut self.keys[q0 + r], &mut self.ids[q0 + r]);
+            // SAFETY: each of `tk` and `ti` holds four values.
+            unsafe {
+                let mut k4 = _mm_loadu_ps(tk.as_ptr());
+                let mut i4 = _mm_loadu_si128(ti.as_ptr().cast());
+                while beats != 0 {
+                    let l = beats.trailing_zeros() as usize;
+                    beats &= beats - 1;
+                    let key = _mm_set1_ps(keys[r][l / NR][l % NR]);
+                    let id = _mm_set1_epi32((panel * NR + l) as i32);
+                    // The lanes the key beats (a suffix, the candidates
+                    // being sorted): it takes the first of them, and each
+                    // one after takes the candidate before it.
+                    let at = _mm_cmp_ps_mask::<_CMP_LT_OQ>(key, k4);
+                    let after = (at << 1) & 0xF;
+                    let k_prev = _mm_permute_ps::<0x90>(k4);
+                    let i_prev = _mm_shuffle_epi32::<0x90>(i4);
+                    k4 = _mm_mask_blend_ps(at, k4, _mm_mask_blend_ps(after, key, k_prev));
+                    i4 = _mm_mask_blend_epi32(at, i4, _mm_mask_blend_epi32(after, id, i_prev));
+                }
+                _mm_storeu_ps(tk.as_mut_ptr(), k4);
+                _mm_storeu_si128(ti.as_mut_ptr().cast(), i4);
+            }
+        }
+    }
+
+    /// The candidates as the other kernels keep them.
+    fn into_tops(self) -> Vec<Top> {
+        self.keys
+            .iter()
+            .zip(&self.ids)
+            .map(|(k, i)| Top(std::array::from_fn(|c| (k[c], i[c]))))
+            .collect()
     }
 }
 
