@@ -208,6 +208,42 @@ fn cpu_seconds(
     })
 }
 
+/// The GPU back-end's best time for one batch of `queries` against `w`,
+/// where there is a GPU.
+#[cfg(feature = "wgpu")]
+fn gpu_seconds(
+    gpu: Option<&std::sync::Arc<crate::backends::gpu::Gpu>>,
+    w: &[f32],
+    dim: usize,
+    queries: &[f32],
+    repeats: usize,
+) -> Result<Option<f64>> {
+    let Some(g) = gpu else {
+        return Ok(None);
+    };
+    let layout =
+        affcore_components::gwr::batch::Layout::new(dim, &[1.0], Distance::WeightedSumNorm)?;
+    let n = w.len() / dim;
+    let mut index = crate::backends::gpu::GpuIndex::new(std::sync::Arc::clone(g), layout, w, n)?;
+    Ok(Some(best(repeats, || {
+        index.search_prepared(queries)?;
+        Ok(())
+    })?))
+}
+
+/// The kernel asked for, or the fastest this CPU runs; one it cannot run
+/// is an error naming the ones it can.
+fn chosen_kernel(asked: Option<Kernel>) -> Result<Kernel> {
+    let kernel = asked.unwrap_or_else(Kernel::best);
+    if !kernel.supported() {
+        bail!(
+            "--kernel {kernel}: this CPU cannot run it (it runs {})",
+            supported_kernels()
+        );
+    }
+    Ok(kernel)
+}
+
 /// Runs the benchmark.
 pub fn bench(config: &BenchConfig) -> Result<BenchResults> {
     let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(1, "bench-bmu"));
@@ -215,13 +251,7 @@ pub fn bench(config: &BenchConfig) -> Result<BenchResults> {
     let largest = config.sizes.iter().copied().max().unwrap_or(2).max(2);
     let weights = random(largest * dim, &mut rng);
     let queries = random(config.queries * dim, &mut rng);
-    let kernel = config.kernel.unwrap_or_else(Kernel::best);
-    if !kernel.supported() {
-        bail!(
-            "--kernel {kernel}: this CPU cannot run it (it runs {})",
-            supported_kernels()
-        );
-    }
+    let kernel = chosen_kernel(config.kernel)?;
     #[cfg(feature = "wgpu")]
     let (gpu, gpu_missing) = if config.gpu {
         match crate::backends::gpu::Gpu::open() {
@@ -253,22 +283,7 @@ pub fn bench(config: &BenchConfig) -> Result<BenchResults> {
             None
         };
         #[cfg(feature = "wgpu")]
-        let gpu_seconds = match &gpu {
-            Some(g) => {
-                let layout = affcore_components::gwr::batch::Layout::new(
-                    dim,
-                    &[1.0],
-                    Distance::WeightedSumNorm,
-                )?;
-                let mut index =
-                    crate::backends::gpu::GpuIndex::new(std::sync::Arc::clone(g), layout, w, n)?;
-                Some(best(config.repeats, || {
-                    index.search_prepared(&queries)?;
-                    Ok(())
-                })?)
-            }
-            None => None,
-        };
+        let gpu_seconds = gpu_seconds(gpu.as_ref(), w, dim, &queries, config.repeats)?;
         #[cfg(not(feature = "wgpu"))]
         let gpu_seconds: Option<f64> = None;
         let gpu_bandwidth = gpu_seconds.map(|s| floor_bytes / s);

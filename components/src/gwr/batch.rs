@@ -28,13 +28,14 @@
 //! results, bit for bit.
 
 use super::kernel::{Winners, squared_euclidean};
-use super::packed::{MR, MR_WIDE, NR, Panels, QueryTiles};
+#[cfg(target_arch = "x86_64")]
+use super::packed::Candidates;
+pub use super::packed::Kernel;
+use super::packed::{CANDIDATES, MR, MR_WIDE, NR, Panels, QueryTiles};
 use super::params::Distance;
 
 /// Estimates compared with a query's worst candidate at a time.
 const LANES: usize = 8;
-/// Candidates kept per query before the exact recomputation.
-const CANDIDATES: usize = 4;
 /// Queries per matrix product of the portable kernel.
 const GEMM_QUERIES: usize = 256;
 /// Queries a part of a batch split across threads: whole tiles of both
@@ -50,82 +51,6 @@ const GEMM_NEURONS: usize = 512;
 const PACKED_QUERIES: usize = 192;
 /// Panels of 16 neurons a block of the packed kernel.
 const PACKED_PANELS: usize = 8;
-
-/// The CPU kernels of the batched search, fastest first. Every one finds
-/// the same winners with the same distances, bit for bit (tested): they
-/// differ only in how the dot products are tiled.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Kernel {
-    /// AVX-512F: tiles of 12 queries x 32 neurons (24 accumulators of 16
-    /// lanes), queries packed by tile so each broadcast is folded into its
-    /// multiply-add.
-    Avx512,
-    /// AVX2 + FMA: tiles of 6 queries x 16 neurons (12 accumulators of 8
-    /// lanes).
-    Avx2,
-    /// Any CPU: matrix products through the `gemm` crate, then a scan.
-    Portable,
-}
-
-impl Kernel {
-    /// Every kernel, fastest first.
-    pub const ALL: [Kernel; 3] = [Kernel::Avx512, Kernel::Avx2, Kernel::Portable];
-
-    /// Its name, as `--kernel` takes it.
-    pub fn name(self) -> &'static str {
-        match self {
-            Kernel::Avx512 => "avx512",
-            Kernel::Avx2 => "avx2",
-            Kernel::Portable => "portable",
-        }
-    }
-
-    /// Whether the running CPU can run it.
-    pub fn supported(self) -> bool {
-        match self {
-            Kernel::Portable => true,
-            #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2 => {
-                std::arch::is_x86_feature_detected!("avx2")
-                    && std::arch::is_x86_feature_detected!("fma")
-            }
-            #[cfg(target_arch = "x86_64")]
-            Kernel::Avx512 => {
-                std::arch::is_x86_feature_detected!("avx512f")
-                    && std::arch::is_x86_feature_detected!("avx512vl")
-                    && std::arch::is_x86_feature_detected!("avx2")
-                    && std::arch::is_x86_feature_detected!("fma")
-            }
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => false,
-        }
-    }
-
-    /// The fastest kernel the running CPU supports.
-    pub fn best() -> Kernel {
-        Kernel::ALL
-            .into_iter()
-            .find(|k| k.supported())
-            .unwrap_or(Kernel::Portable)
-    }
-}
-
-impl std::fmt::Display for Kernel {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for Kernel {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<Kernel, String> {
-        Kernel::ALL
-            .into_iter()
-            .find(|k| k.name() == s)
-            .ok_or_else(|| format!("`{s}` is not a kernel: avx512, avx2 or portable"))
-    }
-}
 
 /// Why a network cannot be searched in batches.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -550,7 +475,7 @@ fn search_avx512(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
     let p = index.padded;
     let count = queries.len() / p;
     let qnorm = query_norms(queries, p);
-    let mut top = Tops::new(count);
+    let mut top = Candidates::new(count);
     let panels = index.panels.panels();
     let mut tiles = QueryTiles::new(p, PACKED_QUERIES.min(count));
     for qb in (0..count).step_by(PACKED_QUERIES) {
@@ -569,7 +494,7 @@ fn search_avx512(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
                 while panel < pe {
                     let mut worst = [0.0f32; MR_WIDE];
                     for (r, w) in worst.iter_mut().enumerate() {
-                        *w = top.keys[q0 + r.min(m - 1)][CANDIDATES - 1];
+                        *w = top.worst(q0 + r.min(m - 1));
                     }
                     // SAFETY: AVX-512F, AVX-512VL, AVX2 and FMA (this
                     // function's features); the panels read are below
@@ -592,85 +517,8 @@ fn search_avx512(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
             }
         }
     }
-    finish(index, queries, &top.into_tops())
-}
-
-/// Each query's best candidates as the AVX-512 kernel keeps them: the
-/// four estimates, nearest first, and their neurons side by side, so that
-/// an offer is a vector insertion without a branch. It keeps what
-/// [`Top::offer`] keeps for the same offers in the same order.
-#[cfg(target_arch = "x86_64")]
-struct Tops {
-    keys: Vec<[f32; CANDIDATES]>,
-    ids: Vec<[u32; CANDIDATES]>,
-}
-
-#[cfg(target_arch = "x86_64")]
-impl Tops {
-    fn new(count: usize) -> Tops {
-        Tops {
-            keys: vec![[f32::INFINITY; CANDIDATES]; count],
-            ids: vec![[u32::MAX; CANDIDATES]; count],
-        }
-    }
-
-    /// Offers each of the `m` queries from `q0` the estimates its mask
-    /// marks, lane by lane from the tile's first panel `panel` on (the
-    /// order the AVX2 kernel offers them in, so both keep the same
-    /// candidates).
-    ///
-    /// # Safety
-    /// The running CPU must support AVX-512F and AVX-512VL.
-    #[target_feature(enable = "avx512f,avx512vl")]
-    #[inline]
-    unsafe fn offer_tile<const PANELS: usize>(
-        &mut self,
-        q0: usize,
-        m: usize,
-        keys: &[[[f32; NR]; PANELS]; MR_WIDE],
-        masks: &[u32; MR_WIDE],
-        panel: usize,
-    ) {
-        use std::arch::x86_64::*;
-        for r in 0..m {
-            let mut beats = masks[r];
-            if beats == 0 {
-                continue;
-            }
-            let (tk, ti) = (&mut self.keys[q0 + r], &mut self.ids[q0 + r]);
-            // SAFETY: each of `tk` and `ti` holds four values.
-            unsafe {
-                let mut k4 = _mm_loadu_ps(tk.as_ptr());
-                let mut i4 = _mm_loadu_si128(ti.as_ptr().cast());
-                while beats != 0 {
-                    let l = beats.trailing_zeros() as usize;
-                    beats &= beats - 1;
-                    let key = _mm_set1_ps(keys[r][l / NR][l % NR]);
-                    let id = _mm_set1_epi32((panel * NR + l) as i32);
-                    // The lanes the key beats (a suffix, the candidates
-                    // being sorted): it takes the first of them, and each
-                    // one after takes the candidate before it.
-                    let at = _mm_cmp_ps_mask::<_CMP_LT_OQ>(key, k4);
-                    let after = (at << 1) & 0xF;
-                    let k_prev = _mm_permute_ps::<0x90>(k4);
-                    let i_prev = _mm_shuffle_epi32::<0x90>(i4);
-                    k4 = _mm_mask_blend_ps(at, k4, _mm_mask_blend_ps(after, key, k_prev));
-                    i4 = _mm_mask_blend_epi32(at, i4, _mm_mask_blend_epi32(after, id, i_prev));
-                }
-                _mm_storeu_ps(tk.as_mut_ptr(), k4);
-                _mm_storeu_si128(ti.as_mut_ptr().cast(), i4);
-            }
-        }
-    }
-
-    /// The candidates as the other kernels keep them.
-    fn into_tops(self) -> Vec<Top> {
-        self.keys
-            .iter()
-            .zip(&self.ids)
-            .map(|(k, i)| Top(std::array::from_fn(|c| (k[c], i[c]))))
-            .collect()
-    }
+    let top: Vec<Top> = top.into_pairs().into_iter().map(Top).collect();
+    finish(index, queries, &top)
 }
 
 /// `out[i * n + j] = q_i . w_j` for `m` queries `q` and `n` neurons `w`

@@ -8,7 +8,89 @@
 //! written or read back. The padded lanes of the last panel have an
 //! infinite norm, so they never become candidates. Each lane's dot product
 //! is one chain of fused multiply-adds in k order in both, so both give
-//! the same estimates, bit for bit.
+//! the same estimates, bit for bit. [`Kernel`] names the search's kernels
+//! (these two and the portable matrix products of `batch`), and
+//! [`Candidates`] is the AVX-512 kernel's branch-free keeping of each
+//! query's four best candidates.
+
+/// Candidates a query keeps before their distances are recomputed.
+pub const CANDIDATES: usize = 4;
+
+/// The CPU kernels of the batched search, fastest first. Every one finds
+/// the same winners with the same distances, bit for bit (tested): they
+/// differ only in how the dot products are tiled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Kernel {
+    /// AVX-512F: tiles of 12 queries x 32 neurons (24 accumulators of 16
+    /// lanes), queries packed by tile so each broadcast is folded into its
+    /// multiply-add.
+    Avx512,
+    /// AVX2 + FMA: tiles of 6 queries x 16 neurons (12 accumulators of 8
+    /// lanes).
+    Avx2,
+    /// Any CPU: matrix products through the `gemm` crate, then a scan.
+    Portable,
+}
+
+impl Kernel {
+    /// Every kernel, fastest first.
+    pub const ALL: [Kernel; 3] = [Kernel::Avx512, Kernel::Avx2, Kernel::Portable];
+
+    /// Its name, as `--kernel` takes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::Avx512 => "avx512",
+            Kernel::Avx2 => "avx2",
+            Kernel::Portable => "portable",
+        }
+    }
+
+    /// Whether the running CPU can run it.
+    pub fn supported(self) -> bool {
+        match self {
+            Kernel::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 => {
+                std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+            }
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => {
+                std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx512vl")
+                    && std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The fastest kernel the running CPU supports.
+    pub fn best() -> Kernel {
+        Kernel::ALL
+            .into_iter()
+            .find(|k| k.supported())
+            .unwrap_or(Kernel::Portable)
+    }
+}
+
+impl std::fmt::Display for Kernel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Kernel {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Kernel, String> {
+        Kernel::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| format!("`{s}` is not a kernel: avx512, avx2 or portable"))
+    }
+}
 
 /// Neurons a panel.
 pub const NR: usize = 16;
@@ -226,5 +308,90 @@ impl Panels {
             }
         }
         (keys, masks)
+    }
+}
+
+/// Each query's four best candidates as the AVX-512 kernel keeps them:
+/// the estimates, nearest first, and their neurons side by side, so that
+/// an offer is a vector insertion without a branch. For the same offers in
+/// the same order it keeps what the other kernels keep (the four lowest
+/// estimates, an earlier offer ahead of an equal later one).
+#[cfg(target_arch = "x86_64")]
+pub struct Candidates {
+    keys: Vec<[f32; CANDIDATES]>,
+    ids: Vec<[u32; CANDIDATES]>,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Candidates {
+    /// No candidates yet (infinite estimates) for `count` queries.
+    pub fn new(count: usize) -> Candidates {
+        Candidates {
+            keys: vec![[f32::INFINITY; CANDIDATES]; count],
+            ids: vec![[u32::MAX; CANDIDATES]; count],
+        }
+    }
+
+    /// Offers each of the `m` queries from `q0` the estimates its mask
+    /// marks, lane by lane from the tile's first panel `panel` on (the
+    /// order the AVX2 kernel offers them in, so both keep the same
+    /// candidates).
+    ///
+    /// # Safety
+    /// The running CPU must support AVX-512F and AVX-512VL.
+    #[target_feature(enable = "avx512f,avx512vl")]
+    #[inline]
+    pub unsafe fn offer_tile<const PANELS: usize>(
+        &mut self,
+        q0: usize,
+        m: usize,
+        keys: &[[[f32; NR]; PANELS]; MR_WIDE],
+        masks: &[u32; MR_WIDE],
+        panel: usize,
+    ) {
+        use std::arch::x86_64::*;
+        for r in 0..m {
+            let mut beats = masks[r];
+            if beats == 0 {
+                continue;
+            }
+            let (tk, ti) = (&mut self.keys[q0 + r], &mut self.ids[q0 + r]);
+            // SAFETY: each of `tk` and `ti` holds four values.
+            unsafe {
+                let mut k4 = _mm_loadu_ps(tk.as_ptr());
+                let mut i4 = _mm_loadu_si128(ti.as_ptr().cast());
+                while beats != 0 {
+                    let l = beats.trailing_zeros() as usize;
+                    beats &= beats - 1;
+                    let key = _mm_set1_ps(keys[r][l / NR][l % NR]);
+                    let id = _mm_set1_epi32((panel * NR + l) as i32);
+                    // The lanes the key beats (a suffix, the candidates
+                    // being sorted): it takes the first of them, and each
+                    // one after takes the candidate before it.
+                    let at = _mm_cmp_ps_mask::<_CMP_LT_OQ>(key, k4);
+                    let after = (at << 1) & 0xF;
+                    let k_prev = _mm_permute_ps::<0x90>(k4);
+                    let i_prev = _mm_shuffle_epi32::<0x90>(i4);
+                    k4 = _mm_mask_blend_ps(at, k4, _mm_mask_blend_ps(after, key, k_prev));
+                    i4 = _mm_mask_blend_epi32(at, i4, _mm_mask_blend_epi32(after, id, i_prev));
+                }
+                _mm_storeu_ps(tk.as_mut_ptr(), k4);
+                _mm_storeu_si128(ti.as_mut_ptr().cast(), i4);
+            }
+        }
+    }
+
+    /// Query `q`'s worst candidate's estimate.
+    pub fn worst(&self, q: usize) -> f32 {
+        self.keys[q][CANDIDATES - 1]
+    }
+
+    /// Each query's candidates as (estimate, neuron) pairs, nearest first.
+    pub fn into_pairs(self) -> Vec<[(f32, u32); CANDIDATES]> {
+        self.keys
+            .iter()
+            .zip(&self.ids)
+            .map(|(k, i)| std::array::from_fn(|c| (k[c], i[c])))
+            .collect()
     }
 }
