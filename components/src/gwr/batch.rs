@@ -470,6 +470,12 @@ fn search_avx2(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
 }
 
 #[cfg(target_arch = "x86_64")]
+thread_local! {
+    /// The AVX-512 kernel's packed queries, one buffer a thread.
+    static TILES: std::cell::RefCell<QueryTiles> = std::cell::RefCell::new(QueryTiles::default());
+}
+
+#[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
 fn search_avx512(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
     let p = index.padded;
@@ -477,7 +483,11 @@ fn search_avx512(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
     let qnorm = query_norms(queries, p);
     let mut top = Candidates::new(count);
     let panels = index.panels.panels();
-    let mut tiles = QueryTiles::new(p, PACKED_QUERIES.min(count));
+    // Each thread keeps its packing buffer between searches: a fresh one
+    // (192 queries of 200 values, 150 KB) was a fresh mapping every search,
+    // its pages faulted in and cleared by the kernel each time.
+    let mut tiles = TILES.with(|t| t.take());
+    tiles.reserve(p, PACKED_QUERIES.min(count));
     for qb in (0..count).step_by(PACKED_QUERIES) {
         let qe = (qb + PACKED_QUERIES).min(count);
         let filled = tiles.pack(&queries[qb * p..qe * p]);
@@ -517,6 +527,7 @@ fn search_avx512(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
             }
         }
     }
+    TILES.with(|t| t.replace(tiles));
     let top: Vec<Top> = top.into_pairs().into_iter().map(Top).collect();
     finish(index, queries, &top)
 }

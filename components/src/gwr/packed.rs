@@ -219,9 +219,18 @@ pub struct QueryTiles {
 impl QueryTiles {
     /// Room for `queries` queries of `dim` values.
     pub fn new(dim: usize, queries: usize) -> QueryTiles {
-        QueryTiles {
-            dim,
-            values: vec![0.0; queries.div_ceil(MR_WIDE) * MR_WIDE * dim],
+        let mut tiles = QueryTiles::default();
+        tiles.reserve(dim, queries);
+        tiles
+    }
+
+    /// Makes room for `queries` queries of `dim` values, keeping the
+    /// buffer it has (its values are overwritten by `pack`).
+    pub fn reserve(&mut self, dim: usize, queries: usize) {
+        self.dim = dim;
+        let len = queries.div_ceil(MR_WIDE) * MR_WIDE * dim;
+        if self.values.len() < len {
+            self.values.resize(len, 0.0);
         }
     }
 
