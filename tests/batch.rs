@@ -260,6 +260,29 @@ fn batched_winners_match_on_dense_offset_features() {
     assert_direct_bmus(&got, &w, &q);
 }
 
+/// `affcore gwr bench-bmu` on the CPU alone, one thread, a 64-neuron
+/// network of 8 values and one repeat of 16 queries, with `extra` after.
+fn bench_bmu(dir: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "gwr",
+        "bench-bmu",
+        "--backend",
+        "cpu",
+        "--threads",
+        "1",
+        "--sizes",
+        "64",
+        "--dim",
+        "8",
+        "--queries",
+        "16",
+        "--repeats",
+        "1",
+    ];
+    args.extend_from_slice(extra);
+    crate::cli::affcore(&args, dir)
+}
+
 /// A kernel is taken only where the CPU runs it, and the fastest it runs
 /// is the default; `gwr bench-bmu --kernel` times the one asked for and
 /// names it, and refuses one that is not a kernel.
@@ -281,29 +304,7 @@ fn kernels_are_chosen_by_what_the_cpu_runs() {
         }
     }
     let dir = crate::common::temp_dir("bench-kernel");
-    let bench = |kernel: &str| {
-        crate::cli::affcore(
-            &[
-                "gwr",
-                "bench-bmu",
-                "--backend",
-                "cpu",
-                "--threads",
-                "1",
-                "--sizes",
-                "40",
-                "--dim",
-                "8",
-                "--queries",
-                "16",
-                "--repeats",
-                "1",
-                "--kernel",
-                kernel,
-            ],
-            &dir,
-        )
-    };
+    let bench = |kernel: &str| bench_bmu(&dir, &["--kernel", kernel]);
     let out = crate::cli::ok(&bench("portable"));
     assert!(out.contains("portable kernel"), "{out}");
     let bad = bench("sse");
@@ -327,34 +328,7 @@ fn bench_bmu_compares_with_a_peer_of_the_same_shapes() {
         )
     };
     std::fs::write(dir.join("peer.json"), peer(8, "64")).expect("writes");
-    let args = |file: &str| {
-        [
-            "gwr",
-            "bench-bmu",
-            "--backend",
-            "cpu",
-            "--threads",
-            "1",
-            "--sizes",
-            "64",
-            "--dim",
-            "8",
-            "--queries",
-            "16",
-            "--repeats",
-            "1",
-            "--json",
-            "--peer",
-        ]
-        .into_iter()
-        .map(str::to_owned)
-        .chain([file.to_owned()])
-        .collect::<Vec<_>>()
-    };
-    let run = |file: &str| {
-        let a = args(file);
-        crate::cli::affcore(&a.iter().map(String::as_str).collect::<Vec<_>>(), &dir)
-    };
+    let run = |file: &str| bench_bmu(&dir, &["--json", "--peer", file]);
     let out = crate::cli::ok(&run("peer.json"));
     let r: BenchResults = serde_json::from_str(&out).expect("bench-bmu's JSON");
     assert_eq!(

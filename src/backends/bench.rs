@@ -13,7 +13,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use affcore_components::gwr::Distance;
-use affcore_components::gwr::batch::{BatchIndex, Kernel};
+use affcore_components::gwr::batch::{BatchError, BatchIndex, Kernel};
 use affcore_components::synth::derive_seed;
 use anyhow::{Context, Result, bail};
 use rand_chacha::ChaCha8Rng;
@@ -232,14 +232,11 @@ fn gpu_seconds(
 }
 
 /// The kernel asked for, or the fastest this CPU runs; one it cannot run
-/// is an error naming the ones it can.
+/// is the batched search's own error, naming the ones it can.
 fn chosen_kernel(asked: Option<Kernel>) -> Result<Kernel> {
     let kernel = asked.unwrap_or_else(Kernel::best);
     if !kernel.supported() {
-        bail!(
-            "--kernel {kernel}: this CPU cannot run it (it runs {})",
-            supported_kernels()
-        );
+        return Err(BatchError::Unsupported(kernel).into());
     }
     Ok(kernel)
 }
@@ -330,17 +327,6 @@ pub fn bench(config: &BenchConfig) -> Result<BenchResults> {
             .as_ref()
             .map(|p| format!("{} {}, {} thread(s)", p.peer, p.version, p.threads)),
     })
-}
-
-/// The kernels the running CPU supports, fastest first (`avx512, avx2,
-/// portable`).
-fn supported_kernels() -> String {
-    let names: Vec<&str> = Kernel::ALL
-        .into_iter()
-        .filter(|k| k.supported())
-        .map(Kernel::name)
-        .collect();
-    names.join(", ")
 }
 
 /// The results as a table.

@@ -338,14 +338,13 @@ pub fn run_large_gwr(
     // The chosen back-end labels every query.
     let compare = spec.compare.min(spec.queries).min(spec.block);
     let Labelled {
-        first: primary_bmus,
-        first_distances: primary_distances,
+        first,
         sample,
         hits,
         distance,
         seconds: primary_seconds,
     } = label_queries(&mut primary, &net, &space, spec, seed, compare, progress)?;
-    let sequential = sequential_check(&net, &sample, &primary_bmus, &primary_distances);
+    let sequential = sequential_check(&net, &sample, &first);
     let mut backends = vec![throughput(
         primary.name(),
         adapter_of(&primary, gpu.as_ref()),
@@ -357,7 +356,7 @@ pub fn run_large_gwr(
     // Every other back-end labels the first `compare` queries; agreement
     // is the share of those whose BMU the GPU and the CPU agree on.
     let mut bmus = [None, None]; // cpu, wgpu
-    bmus[usize::from(chosen_gpu)] = Some(primary_bmus);
+    bmus[usize::from(chosen_gpu)] = Some(first.iter().map(|w| w.b).collect());
     let mut others = Vec::new();
     if chosen_gpu {
         others.push(make(false));
@@ -555,10 +554,8 @@ fn adapter_of(engine: &Engine, gpu: Option<&crate::backends::bmu::GpuHandle>) ->
 
 /// What labelling every query with the chosen back-end gives.
 struct Labelled {
-    /// The BMUs of the first `compare` queries.
-    first: Vec<u32>,
-    /// And their distances.
-    first_distances: Vec<f32>,
+    /// The winners of the first `compare` queries.
+    first: Vec<Winners<f32>>,
     /// Those queries, for the other back-ends.
     sample: Vec<f32>,
     /// Which neurons are some query's BMU.
@@ -581,8 +578,7 @@ fn label_queries(
 ) -> Result<Labelled> {
     primary.load(net)?;
     let blocks = spec.queries.div_ceil(spec.block);
-    let mut primary_bmus: Vec<u32> = Vec::with_capacity(compare);
-    let mut primary_distances: Vec<f32> = Vec::with_capacity(compare);
+    let mut first = Vec::with_capacity(compare);
     // The first `compare` queries, kept for the other back-ends.
     let mut sample = Vec::new();
     let mut hits = vec![false; net.len()];
@@ -606,14 +602,12 @@ fn label_queries(
         let start = block * spec.block;
         if start < compare {
             let take = (compare - start).min(found.len());
-            primary_bmus.extend(found[..take].iter().map(|w| w.b));
-            primary_distances.extend(found[..take].iter().map(|w| w.d_b));
+            first.extend_from_slice(&found[..take]);
         }
     }
     bar.finish_and_clear();
     Ok(Labelled {
-        first: primary_bmus,
-        first_distances: primary_distances,
+        first,
         sample,
         hits,
         distance,
@@ -622,12 +616,11 @@ fn label_queries(
 }
 
 /// `sample`'s queries searched by the sequential search of a GWR step,
-/// against the BMUs and distances the chosen back-end found for them.
+/// against the winners the chosen back-end found for them (`chosen`).
 fn sequential_check(
     net: &Network<f32>,
     sample: &[f32],
-    bmus: &[u32],
-    distances: &[f32],
+    chosen: &[Winners<f32>],
 ) -> SequentialCheck {
     use rayon::prelude::*;
     let started = Instant::now();
@@ -644,11 +637,11 @@ fn sequential_check(
         })
         .collect();
     let seconds = started.elapsed().as_secs_f64();
-    let agree = found.iter().zip(bmus).filter(|(w, b)| w.b == **b).count();
+    let agree = found.iter().zip(chosen).filter(|(w, c)| w.b == c.b).count();
     let max_relative_distance_difference = found
         .iter()
-        .zip(distances)
-        .map(|(w, &d)| (f64::from(d) - f64::from(w.d_b)).abs() / f64::from(w.d_b).max(1e-12))
+        .zip(chosen)
+        .map(|(w, c)| (f64::from(c.d_b) - f64::from(w.d_b)).abs() / f64::from(w.d_b).max(1e-12))
         .fold(0.0, f64::max);
     SequentialCheck {
         queries: found.len(),

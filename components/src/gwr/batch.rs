@@ -70,7 +70,10 @@ pub enum BatchError {
         got: usize,
     },
     /// A kernel the running CPU cannot run.
-    #[error("this CPU cannot run the {0} kernel of the batched search")]
+    #[error(
+        "this CPU cannot run the {0} kernel of the batched search (it runs {runs})",
+        runs = Kernel::supported_names()
+    )]
     Unsupported(Kernel),
 }
 
@@ -282,7 +285,8 @@ impl BatchIndex {
         self.check_queries(queries)?;
         Ok(match self.kernel {
             // SAFETY: `with_kernel` and `new` take only a kernel the
-            // running CPU supports: AVX-512F, AVX2 and FMA for this one.
+            // running CPU supports: AVX-512F, AVX-512VL, AVX2 and FMA for
+            // this one.
             #[cfg(target_arch = "x86_64")]
             Kernel::Avx512 => unsafe { search_avx512(self, queries) },
             // SAFETY: as above, AVX2 and FMA.
@@ -325,6 +329,11 @@ struct Top([(f32, u32); CANDIDATES]);
 
 impl Top {
     const EMPTY: Top = Top([(f32::INFINITY, u32::MAX); CANDIDATES]);
+
+    /// Each query's candidates' neurons, as [`finish`] takes them.
+    fn neurons(top: &[Top]) -> Vec<[u32; CANDIDATES]> {
+        top.iter().map(|t| t.0.map(|(_, i)| i)).collect()
+    }
 
     #[inline(always)]
     fn offer(&mut self, key: f32, i: u32) {
@@ -383,22 +392,23 @@ fn search_inline(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
             }
         }
     }
-    finish(index, queries, &top)
+    finish(index, queries, &Top::neurons(&top))
 }
 
-/// Each query's winners from its candidates: their distances recomputed
+/// Each query's winners from its candidates' neurons (`neurons`, a
+/// query's four, unfilled ones `u32::MAX`): their distances recomputed
 /// directly, the nearest first, ties to the lower index.
 #[inline(always)]
-fn finish(index: &BatchIndex, queries: &[f32], top: &[Top]) -> Vec<Winners<f32>> {
+fn finish(index: &BatchIndex, queries: &[f32], neurons: &[[u32; CANDIDATES]]) -> Vec<Winners<f32>> {
     // Loops rather than closures: a closure is compiled without the
     // caller's AVX2 + FMA, and `exact` would call a library FMA per value.
     let p = index.padded;
-    let mut out = Vec::with_capacity(top.len());
-    for (qi, t) in top.iter().enumerate() {
+    let mut out = Vec::with_capacity(neurons.len());
+    for (qi, ids) in neurons.iter().enumerate() {
         let q = &queries[qi * p..(qi + 1) * p];
         let mut exact = [(f32::INFINITY, u32::MAX); CANDIDATES];
         let mut found = 0;
-        for &(_, i) in &t.0 {
+        for &i in ids {
             if (i as usize) < index.neurons {
                 exact[found] = (index.exact(q, i as usize), i);
                 found += 1;
@@ -466,7 +476,7 @@ fn search_avx2(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
             }
         }
     }
-    finish(index, queries, &top)
+    finish(index, queries, &Top::neurons(&top))
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -528,8 +538,7 @@ fn search_avx512(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
         }
     }
     TILES.with(|t| t.replace(tiles));
-    let top: Vec<Top> = top.into_pairs().into_iter().map(Top).collect();
-    finish(index, queries, &top)
+    finish(index, queries, top.neurons())
 }
 
 /// `out[i * n + j] = q_i . w_j` for `m` queries `q` and `n` neurons `w`

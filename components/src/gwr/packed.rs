@@ -21,9 +21,9 @@ pub const CANDIDATES: usize = 4;
 /// differ only in how the dot products are tiled.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Kernel {
-    /// AVX-512F: tiles of 12 queries x 32 neurons (24 accumulators of 16
-    /// lanes), queries packed by tile so each broadcast is folded into its
-    /// multiply-add.
+    /// AVX-512F and VL: tiles of 12 queries x 32 neurons (24 accumulators
+    /// of 16 lanes), queries packed by tile so that a step reads its twelve
+    /// broadcasts from one place.
     Avx512,
     /// AVX2 + FMA: tiles of 6 queries x 16 neurons (12 accumulators of 8
     /// lanes).
@@ -64,6 +64,17 @@ impl Kernel {
             #[cfg(not(target_arch = "x86_64"))]
             _ => false,
         }
+    }
+
+    /// The names of the kernels the running CPU supports, fastest first
+    /// (`avx512, avx2, portable`).
+    pub fn supported_names() -> String {
+        let names: Vec<&str> = Kernel::ALL
+            .into_iter()
+            .filter(|k| k.supported())
+            .map(Kernel::name)
+            .collect();
+        names.join(", ")
     }
 
     /// The fastest kernel the running CPU supports.
@@ -217,13 +228,6 @@ pub struct QueryTiles {
 }
 
 impl QueryTiles {
-    /// Room for `queries` queries of `dim` values.
-    pub fn new(dim: usize, queries: usize) -> QueryTiles {
-        let mut tiles = QueryTiles::default();
-        tiles.reserve(dim, queries);
-        tiles
-    }
-
     /// Makes room for `queries` queries of `dim` values, keeping the
     /// buffer it has (its values are overwritten by `pack`).
     pub fn reserve(&mut self, dim: usize, queries: usize) {
@@ -395,12 +399,9 @@ impl Candidates {
         self.keys[q][CANDIDATES - 1]
     }
 
-    /// Each query's candidates as (estimate, neuron) pairs, nearest first.
-    pub fn into_pairs(self) -> Vec<[(f32, u32); CANDIDATES]> {
-        self.keys
-            .iter()
-            .zip(&self.ids)
-            .map(|(k, i)| std::array::from_fn(|c| (k[c], i[c])))
-            .collect()
+    /// Each query's candidates' neurons, nearest first (`u32::MAX` where
+    /// fewer than four were offered).
+    pub fn neurons(&self) -> &[[u32; CANDIDATES]] {
+        &self.ids
     }
 }
