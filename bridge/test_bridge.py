@@ -69,15 +69,80 @@ def test_every_command_arrives_valid_in_order_and_within_the_rates(sink):
     assert len(speech) > 2
     for a, b in zip(speech, speech[1:]):
         assert b["t"] - a["t"] >= a["duration"] - 1e-3, (a, b)
-    # No joint gets more than 20 commands a second.
+    # No joint gets more than 20 commands a second. A publish is fire and
+    # forget, so an arrival is its send time plus a transit time that varies
+    # on a loaded machine (one CI run saw two commands 47.6 ms apart that
+    # were sent at least 50 ms apart): each gap may lose up to half the
+    # interval to transit, and over a joint's commands the rate holds within
+    # one transit. The sender's spacing itself is exact
+    # (test_the_rates_hold_at_the_sender).
     joints = {}
     for r in got:
         if r["topic"] == "/nico/motion/setAngle":
-            joint = r["msg"]["param1"]
-            if joint in joints:
-                assert r["t"] - joints[joint] >= 1 / 20 - 1e-3, r
-            joints[joint] = r["t"]
+            joints.setdefault(r["msg"]["param1"], []).append(r["t"])
     assert {"head_y", "head_z"} <= set(joints)
+    for joint, ts in joints.items():
+        for a, b in zip(ts, ts[1:]):
+            assert b - a >= 0.5 / 20, (joint, a, b)
+        assert ts[-1] - ts[0] >= (len(ts) - 1) / 20 - 0.025, (joint, ts)
+
+
+class FakeClock:
+    """A clock that moves only when the bridge sleeps or a call takes time."""
+
+    def __init__(self):
+        self.now = 100.0
+
+    def __call__(self):
+        return self.now
+
+    def sleep(self, seconds):
+        assert seconds > 0
+        self.now += seconds
+
+
+class FakeRobot:
+    def __init__(self, clock, call_seconds=0.01, duration=0.3):
+        self.clock, self.call_seconds, self.duration = clock, call_seconds, duration
+        self.sent = []
+
+    def publish(self, topic, ros_type, msg):
+        self.sent.append((self.clock(), topic, msg))
+
+    def call(self, service, ros_type, args):
+        self.sent.append((self.clock(), service, args))
+        self.clock.now += self.call_seconds
+        return {"duration": self.duration}
+
+
+def test_the_rates_hold_at_the_sender(sink):
+    lines = [json.loads(t) for t in sink.read_text().splitlines()]
+    lines = [l for l in lines if l["session"].startswith("p00-")]
+    queue = nico_bridge.Queue()
+    for i, line in enumerate(lines):
+        queue.put(i, line)
+    queue.finish()
+    clock = FakeClock()
+    robot = FakeRobot(clock)
+    assert nico_bridge.run(queue, robot, 50.0, 20.0, clock=clock, sleep=clock.sleep) == len(lines)
+    assert len(robot.sent) == len(lines)
+    start, t0 = robot.sent[0][0], min(l["t_ns"] for l in lines)
+    joints, speech = {}, []
+    for (t, topic, msg), line in zip(robot.sent, sorted(lines, key=lambda l: l["t_ns"])):
+        assert topic == line["topic"]
+        # Never before its time stamp at pace 50.
+        assert t >= start + (line["t_ns"] - t0) / 1e9 / 50 - 1e-9
+        if topic == "/nico/motion/setAngle":
+            joint = msg["param1"]
+            if joint in joints:
+                assert t - joints[joint] >= 1 / 20 - 1e-9, (joint, t)
+            joints[joint] = t
+        elif topic == "/nico/text_to_speech/say":
+            speech.append(t)
+    assert {"head_y", "head_z"} <= set(joints)
+    assert len(speech) > 2
+    for a, b in zip(speech, speech[1:]):
+        assert b - a >= robot.call_seconds + robot.duration - 1e-9
 
 
 def test_the_pace_spaces_commands_by_their_time_stamps(sink):
