@@ -1,16 +1,18 @@
 //! The GWR systems on a bare World with a schedule built in the test: batch
-//! streams through the phase systems, online queues through the learning
-//! system and the neuron projection.
+//! streams and online queues through their learning systems and the neuron
+//! projection.
 
 use std::collections::BTreeSet;
 use std::sync::Arc;
 
 use affcore::engine::training::{TrainJob, train_in_world};
-use affcore_components::ecs::{GwrNetwork, GwrStep, NeuronOf, NeuronSlot, Neurons, SampleQueue};
+use affcore_components::ecs::{
+    GwrNetwork, NeuronOf, NeuronSlot, Neurons, SampleQueue, TrainingStream,
+};
 use affcore_components::fault::{Fault, FaultError, FaultSite};
 use affcore_components::gwr::{GwrError, GwrParams, PaperModel, Samples, TrainConfig, train};
 use affcore_systems::gwr::{
-    NeuronEntities, PARALLEL_MIN_NETWORKS, learn_sample_queues, sync_neuron_entities,
+    NeuronEntities, PARALLEL_MIN_NETWORKS, StreamBudget, learn_sample_queues, sync_neuron_entities,
 };
 use affcore_systems::{GwrSystems, add_gwr_systems};
 use bevy_ecs::prelude::*;
@@ -43,6 +45,13 @@ fn online_schedule() -> Schedule {
 fn online_world() -> World {
     let mut world = World::new();
     world.init_resource::<Messages<Fault>>();
+    world
+}
+
+/// A World whose training streams learn `budget` samples a run.
+fn stream_world(budget: usize) -> World {
+    let mut world = online_world();
+    world.insert_resource(StreamBudget(budget));
     world
 }
 
@@ -92,7 +101,6 @@ fn spawn_stream(
     samples: &Arc<Samples<f64>>,
     epochs: usize,
 ) -> Entity {
-    use affcore_components::ecs::TrainingStream;
     use affcore_components::gwr::{EpochOrder, Seeding, seed_network};
     let mut order = EpochOrder::new(samples.len(), false, 0);
     let net = seed_network(params, 0, samples, &mut order, Seeding::FirstTwo).expect("seeds");
@@ -100,7 +108,6 @@ fn spawn_stream(
         .spawn((
             GwrNetwork::from_network(net),
             TrainingStream::new(Arc::clone(samples), epochs, order),
-            GwrStep::<f64>::default(),
         ))
         .id()
 }
@@ -311,19 +318,19 @@ fn neuron_entities_can_be_left_out() {
 fn ambiguity_detection_is_an_error() {
     init_pools();
     // The GWR systems alone are fully ordered.
-    let mut world = World::new();
+    let mut world = stream_world(1);
     let mut schedule = test_schedule();
     assert!(schedule.initialize(&mut world).is_ok());
 
     // A system that writes the networks without an order is refused.
-    fn meddle(mut networks: Query<&mut GwrStep<f64>>) {
-        for mut step in &mut networks {
-            step.active = false;
+    fn meddle(mut networks: Query<&mut GwrNetwork<f64>>) {
+        for mut network in &mut networks {
+            network.needs_spawn = true;
         }
     }
-    let mut world = World::new();
+    let mut world = stream_world(1);
     let mut schedule = test_schedule();
-    schedule.add_systems(meddle.after(GwrSystems::Feed));
+    schedule.add_systems(meddle.after(GwrSystems::Learn));
     assert!(schedule.initialize(&mut world).is_err());
 }
 
@@ -363,10 +370,7 @@ fn many_networks_in_parallel_match_each_alone() {
 
 #[test]
 fn a_trained_stream_keeps_its_entities_through_end_of_training_removal() {
-    use affcore_components::ecs::TrainingStream;
     init_pools();
-    let mut world = World::new();
-    let mut schedule = test_schedule();
     // A short max age prunes at each epoch end; the end of training then
     // removes the neurons left without an edge.
     let params = GwrParams {
@@ -374,6 +378,20 @@ fn a_trained_stream_keeps_its_entities_through_end_of_training_removal() {
         ..GwrParams::reference()
     };
     let samples = Arc::new(data("gwr-blobs.csv"));
+    let (pure, _) = train(
+        params,
+        0,
+        &samples,
+        &TrainConfig {
+            epochs: 2,
+            ..TrainConfig::default()
+        },
+        |_| {},
+    )
+    .expect("trains");
+    // One sample a run, the entities checked as the map grows and shrinks.
+    let mut world = stream_world(1);
+    let mut schedule = test_schedule();
     let entity = spawn_stream(&mut world, params, &samples, 2);
     let ticks = 2 * samples.len();
     for tick in 0..ticks {
@@ -398,37 +416,73 @@ fn a_trained_stream_keeps_its_entities_through_end_of_training_removal() {
     }
     let stream = world.get::<TrainingStream<f64>>(entity).expect("stream");
     assert!(stream.is_finished());
-    assert_eq!(stream.history.len(), 2);
-    let (pure, _) = train(
-        params,
-        0,
-        &samples,
-        &TrainConfig {
-            epochs: 2,
-            ..TrainConfig::default()
-        },
-        |_| {},
-    )
-    .expect("trains");
+    assert_eq!(stream.history().len(), 2);
     assert_eq!(
         world
             .get::<GwrNetwork<f64>>(entity)
             .and_then(|g| g.network()),
         Some(&pure)
     );
+    // Any budget learns the same map: 37 samples a run (the epoch and the
+    // end of training fall inside a run) and all of it in one run.
+    for budget in [37, 1 << 20] {
+        let mut world = stream_world(budget);
+        let mut schedule = test_schedule();
+        let entity = spawn_stream(&mut world, params, &samples, 2);
+        let mut runs = 0;
+        while !world
+            .get::<TrainingStream<f64>>(entity)
+            .expect("stream")
+            .is_finished()
+        {
+            schedule.run(&mut world);
+            assert_entities_match(&mut world, entity);
+            runs += 1;
+        }
+        assert_eq!(runs, ticks.div_ceil(budget), "budget {budget}");
+        let network = world.get::<GwrNetwork<f64>>(entity).expect("network");
+        assert_eq!(network.network(), Some(&pure), "budget {budget}");
+        let stream = world.get::<TrainingStream<f64>>(entity).expect("stream");
+        assert_eq!(
+            stream.history(),
+            pure_history(params, &samples, 2),
+            "budget {budget}"
+        );
+    }
+}
+
+/// The epoch figures of training `params` on `samples` without a World.
+fn pure_history(
+    params: GwrParams,
+    samples: &Samples<f64>,
+    epochs: usize,
+) -> Vec<affcore_components::gwr::EpochStats> {
+    let config = TrainConfig {
+        epochs,
+        ..TrainConfig::default()
+    };
+    train(params, 0, samples, &config, |_| {})
+        .expect("trains")
+        .1
 }
 
 #[test]
 fn a_network_without_input_does_not_step() {
-    use affcore_components::ecs::TrainingStream;
     init_pools();
-    let mut world = World::new();
+    let mut world = stream_world(1);
     let mut schedule = test_schedule();
     let samples = Arc::new(data("gwr-blobs.csv"));
     let entity = spawn_stream(&mut world, GwrParams::reference(), &samples, 1);
     for _ in 0..100 {
         schedule.run(&mut world);
     }
+    assert_eq!(
+        world
+            .get::<TrainingStream<f64>>(entity)
+            .expect("stream")
+            .steps(),
+        100
+    );
     // Freeze the map mid-epoch: without its stream it must not change.
     world.entity_mut(entity).remove::<TrainingStream<f64>>();
     let frozen = world
@@ -441,5 +495,50 @@ fn a_network_without_input_does_not_step() {
         .get::<GwrNetwork<f64>>(entity)
         .and_then(|g| g.network().cloned());
     assert_eq!(frozen, after);
-    assert!(!world.get::<GwrStep<f64>>(entity).expect("step").active);
+}
+
+#[test]
+fn a_refused_row_stops_batch_training_naming_the_network_and_row() {
+    init_pools();
+    // Row 7 of the data is not a number: the stream learns rows 0 to 6,
+    // writes a fault naming the row and stays on it.
+    let mut values = data("gwr-blobs.csv").values()[..2 * 40].to_vec();
+    values[2 * 7 + 1] = f64::NAN;
+    let samples = Arc::new(Samples::new(2, values).expect("rows"));
+    let mut world = stream_world(16);
+    let mut schedule = test_schedule();
+    let entity = spawn_stream(&mut world, GwrParams::reference(), &samples, 1);
+    for _ in 0..2 {
+        schedule.run(&mut world);
+        let faults: Vec<Fault> = world.resource_mut::<Messages<Fault>>().drain().collect();
+        assert_eq!(faults.len(), 1, "{faults:?}");
+        assert_eq!(faults[0].at, FaultSite::Network(entity));
+        assert!(
+            matches!(
+                faults[0].error,
+                FaultError::Row {
+                    row: 7,
+                    error: GwrError::NonFinite { index: 1, .. }
+                }
+            ),
+            "{:?}",
+            faults[0].error
+        );
+        let stream = world.get::<TrainingStream<f64>>(entity).expect("stream");
+        assert_eq!(stream.steps(), 7);
+    }
+    // The runner stops with the network and the row named.
+    let job = TrainJob {
+        name: "memory".into(),
+        params: GwrParams::reference(),
+        label_dim: 0,
+        data: samples,
+        config: TrainConfig::default(),
+    };
+    let error = train_in_world(vec![job], |_, _| {}).expect_err("refused");
+    let message = format!("{error:#}");
+    assert!(
+        message.contains("network `memory`") && message.contains("row 7 of its data set"),
+        "{message}"
+    );
 }

@@ -208,20 +208,30 @@ proptest! {
         }
     }
 
-    /// The run-time-dispatched search (AVX2 + FMA where present) and the
-    /// baseline build find the same units with bit-identical distances.
+    /// The run-time-dispatched search (AVX-512, or AVX2 + FMA, where
+    /// present) and the baseline build find the same units with
+    /// bit-identical distances, in both precisions. The dimensions cover
+    /// every split of a row (blocks of 32, up to three blocks of eight, a
+    /// tail) and the Perception-GWR's 200.
     #[test]
     fn dispatched_search_matches_the_baseline_build(
-        (neurons, dim, contexts) in (2usize..40, 1usize..70, 0usize..4),
+        (neurons, dim, contexts) in (2usize..40, prop_oneof![1usize..70, Just(200usize)], 0usize..4),
         seed in 0u64..1000,
         distance in prop_oneof![Just(Distance::WeightedSumNorm), Just(Distance::SquaredRows), Just(Distance::SumOfNorms)],
     ) {
         use affcore_components::gwr::kernel::{winners, winners_baseline};
         use affcore_components::synth::gaussian_blobs;
         let rows = contexts + 1;
-        let weights: Vec<f32> = gaussian_blobs(3, neurons * rows, dim, 0.3, seed).into_iter().map(|v| v as f32).collect();
-        let g: Vec<f32> = gaussian_blobs(1, rows, dim, 0.3, seed + 1).into_iter().map(|v| v as f32).collect();
-        let alphas: Vec<f32> = GwrParams { contexts, ..GwrParams::reference() }.alphas().into_iter().map(|a| a as f32).collect();
+        let weights = gaussian_blobs(3, neurons * rows, dim, 0.3, seed);
+        let g = gaussian_blobs(1, rows, dim, 0.3, seed + 1);
+        let alphas = GwrParams { contexts, ..GwrParams::reference() }.alphas();
+        let a = winners(&weights, dim, &g, &alphas, distance);
+        let b = winners_baseline(&weights, dim, &g, &alphas, distance);
+        prop_assert_eq!((a.b, a.s), (b.b, b.s));
+        prop_assert_eq!(a.d_b.to_bits(), b.d_b.to_bits());
+        prop_assert_eq!(a.d_s.to_bits(), b.d_s.to_bits());
+        let single = |v: &[f64]| v.iter().map(|&v| v as f32).collect::<Vec<f32>>();
+        let (weights, g, alphas) = (single(&weights), single(&g), single(&alphas));
         let a = winners(&weights, dim, &g, &alphas, distance);
         let b = winners_baseline(&weights, dim, &g, &alphas, distance);
         prop_assert_eq!((a.b, a.s), (b.b, b.s));

@@ -5,17 +5,17 @@
 //! BMU search streams; it is the one writer of every neuron value. A neuron
 //! entity carries [`NeuronOf`] (a bevy relationship to its network, whose
 //! target [`Neurons`] lists them) and its [`NeuronSlot`], the index of its
-//! rows in the storage, so neurons can be queried and recorded. The step's
-//! transient state lives in [`GwrStep`], one per network, so that the phases
-//! can run as separate systems.
+//! rows in the storage, so neurons can be queried and recorded. A network
+//! learns through [`GwrNetwork::learn_queue`] (online, a queue of samples)
+//! or [`GwrNetwork::learn_stream`] (batch, a [`TrainingStream`]), each one
+//! [`Network::step`] a sample, which keep the neuron entity list in step
+//! with the storage.
 
 use std::sync::Arc;
 
 use bevy_ecs::prelude::*;
 
-use crate::gwr::{
-    EpochOrder, EpochStats, GwrError, GwrParams, Network, Samples, StepKind, Winners,
-};
+use crate::gwr::{Course, EpochOrder, EpochStats, GwrError, GwrParams, Network, Samples};
 use crate::real::Real;
 
 /// Links a neuron entity to its network entity.
@@ -179,22 +179,98 @@ impl<F: Real> GwrNetwork<F> {
 
     /// One step of the seeded network on `x`, with its entity bookkeeping.
     fn step(&mut self, x: &[F]) -> Result<(), GwrError> {
-        let Some(net) = self.network.as_mut() else {
+        let GwrNetwork {
+            network: Some(net),
+            context,
+            ..
+        } = self
+        else {
             return Ok(());
         };
-        let report = net.step(x, &mut self.context)?;
-        if report.inserted.is_some() {
-            self.entities.push(Entity::PLACEHOLDER);
-            self.needs_spawn = true;
-        }
-        self.forget_removed(&report.removed);
+        let report = net.step(x, context)?;
+        self.follow(report.inserted, &report.removed);
         Ok(())
+    }
+
+    /// Advances `stream` by up to `budget` samples ([`Course::advance`]),
+    /// keeping the entity list in step with the storage as
+    /// [`GwrNetwork::learn_queue`] does. Returns the steps taken; at a
+    /// sample the network refuses, stops with the sample's row and the
+    /// reason (the stream stays on it). An unseeded network takes no step.
+    pub fn learn_stream(
+        &mut self,
+        stream: &mut TrainingStream<F>,
+        budget: usize,
+    ) -> Result<usize, (usize, GwrError)> {
+        let GwrNetwork {
+            network: Some(net),
+            context,
+            entities,
+            needs_spawn,
+            despawn,
+            renumbered_from,
+            ..
+        } = self
+        else {
+            return Ok(0);
+        };
+        let mut book = Book {
+            entities,
+            needs_spawn,
+            despawn,
+            renumbered_from,
+        };
+        stream
+            .course
+            .advance(net, &stream.data, budget, context, |inserted, removed| {
+                book.follow(inserted, removed)
+            })
+    }
+
+    /// The entity list after a step that inserted `inserted` and removed
+    /// `removed`.
+    fn follow(&mut self, inserted: Option<u32>, removed: &[u32]) {
+        Book {
+            entities: &mut self.entities,
+            needs_spawn: &mut self.needs_spawn,
+            despawn: &mut self.despawn,
+            renumbered_from: &mut self.renumbered_from,
+        }
+        .follow(inserted, removed);
     }
 
     /// Compacts the entity list like the storage after the neurons of slots
     /// `removed` (ascending) were removed, and queues their entities for
     /// despawning.
     pub fn forget_removed(&mut self, removed: &[u32]) {
+        self.follow(None, removed);
+    }
+
+    /// Whether the neuron entities lag behind the storage (neurons without
+    /// an entity, removed neurons' entities, renumbered slots).
+    pub fn entities_stale(&self) -> bool {
+        self.needs_spawn || !self.despawn.is_empty() || self.renumbered_from.is_some()
+    }
+}
+
+/// The entity bookkeeping of a [`GwrNetwork`], borrowed apart from its
+/// storage so that a step can report to it.
+struct Book<'a> {
+    entities: &'a mut Vec<Entity>,
+    needs_spawn: &'a mut bool,
+    despawn: &'a mut Vec<Entity>,
+    renumbered_from: &'a mut Option<u32>,
+}
+
+impl Book<'_> {
+    /// A slot for an inserted neuron; for removed ones (slots ascending) the
+    /// list compacted like the storage and their entities queued for
+    /// despawning.
+    fn follow(&mut self, inserted: Option<u32>, removed: &[u32]) {
+        if inserted.is_some() {
+            self.entities.push(Entity::PLACEHOLDER);
+            *self.needs_spawn = true;
+        }
         let Some(&first) = removed.first() else {
             return;
         };
@@ -204,14 +280,8 @@ impl<F: Real> GwrNetwork<F> {
                 .map(|&i| self.entities[i as usize])
                 .filter(|&e| e != Entity::PLACEHOLDER),
         );
-        crate::gwr::edges::remove_rows(&mut self.entities, 1, removed);
-        self.renumbered_from = Some(self.renumbered_from.map_or(first, |r| r.min(first)));
-    }
-
-    /// Whether the neuron entities lag behind the storage (neurons without
-    /// an entity, removed neurons' entities, renumbered slots).
-    pub fn entities_stale(&self) -> bool {
-        self.needs_spawn || !self.despawn.is_empty() || self.renumbered_from.is_some()
+        crate::gwr::edges::remove_rows(self.entities, 1, removed);
+        *self.renumbered_from = Some(self.renumbered_from.map_or(first, |r| r.min(first)));
     }
 }
 
@@ -261,85 +331,34 @@ impl<F: Copy> SampleQueue<F> {
     }
 }
 
-/// Batch training on a data set for a number of epochs.
+/// Batch training on a data set for a number of epochs: the data and the
+/// [`Course`] through it.
 #[derive(Component, Debug)]
 pub struct TrainingStream<F> {
     /// The data set (shared between networks that train on the same data).
     pub data: Arc<Samples<F>>,
-    /// Epochs to run.
-    pub epochs: usize,
-    /// The visiting order.
-    pub order: EpochOrder,
-    /// Epochs finished so far.
-    pub epoch: usize,
-    /// Position within the current epoch.
-    pub cursor: usize,
-    /// Sum of BMU distances so far in this epoch.
-    pub epoch_distance: f64,
-    /// One entry per finished epoch.
-    pub history: Vec<EpochStats>,
+    /// Where the training stands.
+    pub course: Course,
 }
 
-impl<F> TrainingStream<F> {
+impl<F: Real> TrainingStream<F> {
     /// A stream that starts its first epoch (the order is drawn now).
-    pub fn new(data: Arc<Samples<F>>, epochs: usize, mut order: EpochOrder) -> Self {
-        order.next_epoch();
+    pub fn new(data: Arc<Samples<F>>, epochs: usize, order: EpochOrder) -> Self {
         TrainingStream {
             data,
-            epochs,
-            order,
-            epoch: 0,
-            cursor: 0,
-            epoch_distance: 0.0,
-            history: Vec::new(),
+            course: Course::new(epochs, order),
         }
     }
     /// All epochs are done.
     pub fn is_finished(&self) -> bool {
-        self.epoch >= self.epochs
+        self.course.is_finished()
     }
-}
-
-/// The transient state of one network's current step, passed between phases.
-#[derive(Component, Debug)]
-pub struct GwrStep<F> {
-    /// The sample this step learns (valid while `active`).
-    pub input: Vec<F>,
-    /// Whether the network steps in this tick.
-    pub active: bool,
-    /// The global context G.
-    pub context: Vec<F>,
-    /// The search result.
-    pub winners: Option<Winners<F>>,
-    /// Insert or update.
-    pub outcome: StepKind,
-    /// Slot of the neuron inserted in this step.
-    pub inserted: Option<u32>,
-    /// Edges pruned in this step.
-    pub pruned: usize,
-}
-
-impl<F> Default for GwrStep<F> {
-    fn default() -> Self {
-        GwrStep {
-            input: Vec::new(),
-            active: false,
-            context: Vec::new(),
-            winners: None,
-            outcome: StepKind::Update,
-            inserted: None,
-            pruned: 0,
-        }
+    /// Steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.course.steps(self.data.len())
     }
-}
-
-impl<F> GwrStep<F> {
-    /// Clears the per-step results at the start of a tick.
-    pub fn reset(&mut self) {
-        self.active = false;
-        self.winners = None;
-        self.outcome = StepKind::Update;
-        self.inserted = None;
-        self.pruned = 0;
+    /// One entry per finished epoch.
+    pub fn history(&self) -> &[EpochStats] {
+        &self.course.history
     }
 }

@@ -49,6 +49,14 @@ pub enum FaultError {
         /// Why.
         error: GwrError,
     },
+    /// A network in batch training refused row `row` of its data set.
+    #[error("row {row} of its data set was refused: {error}")]
+    Row {
+        /// The row's index in the data set.
+        row: usize,
+        /// Why.
+        error: GwrError,
+    },
     /// An affective core refused its query.
     #[error("an affective core refused its query: {0}")]
     Core(GwrError),

@@ -1,20 +1,24 @@
 //! Batch training of networks inside a World.
 //!
-//! Each network becomes an entity with a [`TrainingStream`]; the GWR step
-//! schedule runs one tick per sample until every stream is done, and its
-//! neurons become entities as they are inserted. Networks train side by side
+//! Each network becomes an entity with a [`TrainingStream`]; each run of
+//! the GWR step schedule advances every stream by its budget of samples
+//! ([`StreamBudget`]) until every stream is done, and the neurons become
+//! entities as they are inserted. Networks train side by side
 //! and independently, so a network's result does not depend on what trains
 //! beside it nor on the thread count.
 
 use std::sync::Arc;
 
 use affcore_components::Real;
-use affcore_components::ecs::{GwrNetwork, GwrStep, NetworkName, TrainingStream};
+use affcore_components::ecs::{GwrNetwork, NetworkName, TrainingStream};
+use affcore_components::fault::Fault;
 use affcore_components::gwr::{
     EpochOrder, EpochStats, GwrParams, Network, Samples, TrainConfig, seed_network,
 };
+use affcore_systems::gwr::StreamBudget;
 use affcore_systems::gwr_step_schedule;
 use anyhow::{Context, Result};
+use bevy_ecs::message::Messages;
 use bevy_ecs::world::World;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -109,8 +113,9 @@ pub fn train_in_world_until<F: Real>(
     mut on_progress: impl FnMut(u64, u64) -> Result<()>,
 ) -> Result<Vec<Trained<F>>> {
     let mut world = World::new();
+    world.init_resource::<Messages<Fault>>();
+    world.init_resource::<StreamBudget>();
     let mut entities = Vec::with_capacity(jobs.len());
-    let mut ticks = 0u64;
     let mut total = 0u64;
     for job in jobs {
         let mut order = EpochOrder::new(job.data.len(), job.config.shuffle, job.config.seed);
@@ -122,15 +127,12 @@ pub fn train_in_world_until<F: Real>(
             job.config.seeding,
         )
         .with_context(|| format!("network `{}`", job.name))?;
-        let steps = (job.config.epochs * job.data.len()) as u64;
-        ticks = ticks.max(steps);
-        total += steps;
+        total += (job.config.epochs * job.data.len()) as u64;
         let entity = world
             .spawn((
                 NetworkName(job.name),
                 GwrNetwork::from_network(net),
                 TrainingStream::new(job.data, job.config.epochs, order),
-                GwrStep::<F>::default(),
             ))
             .id();
         entities.push(entity);
@@ -140,14 +142,19 @@ pub fn train_in_world_until<F: Real>(
         .initialize(&mut world)
         .map_err(|e| anyhow::anyhow!("building the GWR schedule: {e}"))?;
     let mut streams = world.query::<&TrainingStream<F>>();
-    for tick in 0..ticks {
+    loop {
         schedule.run(&mut world);
-        if tick % 4096 == 4095 || tick + 1 == ticks {
-            let done: u64 = streams
-                .iter(&world)
-                .map(|s| (s.epoch * s.data.len() + s.cursor) as u64)
-                .sum();
-            on_progress(done, total)?;
+        let fault = world.resource_mut::<Messages<Fault>>().drain().next();
+        if let Some(fault) = fault {
+            let name = world
+                .get::<NetworkName>(fault.at.entity())
+                .map_or_else(String::new, |n| n.0.clone());
+            anyhow::bail!("network `{name}`: {}", fault.error);
+        }
+        let done: u64 = streams.iter(&world).map(TrainingStream::steps).sum();
+        on_progress(done, total)?;
+        if streams.iter(&world).all(TrainingStream::is_finished) {
+            break;
         }
     }
     let mut out = Vec::with_capacity(entities.len());
@@ -165,7 +172,7 @@ pub fn train_in_world_until<F: Real>(
         out.push(Trained {
             name,
             network,
-            history: stream.history,
+            history: stream.course.history,
             qe,
             samples: stream.data.len(),
         });

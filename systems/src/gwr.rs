@@ -1,29 +1,34 @@
-//! The GWR step as systems, one per phase of [`crate::GwrSystems`].
-//!
-//! Each system calls the matching phase function of
-//! [`affcore_components::gwr::Network`] for every network with a sample this
-//! tick, so the ECS path and the World-free [`Network::step`] are the same
-//! math in the same order (a test holds them to bit-identical maps). The
-//! per-network work runs in parallel across networks when there are enough
-//! of them to pay for the task pool; with a handful it stays on one thread.
+//! GWR learning as systems: every network drains its input (a training
+//! stream's budget of samples, or an online queue) through the one step
+//! function, [`affcore_components::gwr::Network::step`], in parallel across
+//! networks when there are enough of them to pay for the task pool; then
+//! the neuron entities follow the storage. Fusing the phases of a step and
+//! the steps of a tick keeps one network in cache while it learns; a pass
+//! per phase over every network would stream them all from memory once per
+//! phase and sample.
 
 use affcore_components::Real;
-use affcore_components::ecs::{
-    GwrNetwork, GwrStep, NeuronOf, NeuronSlot, SampleQueue, TrainingStream,
-};
+use affcore_components::ecs::{GwrNetwork, NeuronOf, NeuronSlot, SampleQueue, TrainingStream};
 use affcore_components::fault::{Fault, FaultError, FaultSink, FaultSite};
-use affcore_components::gwr::{EpochStats, Network, StepKind};
+#[cfg(doc)]
+use affcore_components::gwr::Network;
 use bevy_ecs::prelude::*;
 
 /// Below this many networks a phase runs on one thread: the task pool's
 /// scope costs more than one small network's step.
 pub const PARALLEL_MIN_NETWORKS: usize = 16;
 
-/// Feed: clears every network's step, so that a network with no input this
-/// tick (an empty queue, a finished or removed stream: a frozen map) does
-/// not step again on an old sample.
-pub fn reset_steps<F: Real>(mut steps: Query<&mut GwrStep<F>>) {
-    for_each_network!(steps, |mut step| step.reset());
+/// How many samples each training stream learns per run of the GWR step
+/// schedule (4,096 unless a World says otherwise). The result does not
+/// depend on it: a stream's samples are learned in order whatever the
+/// split; it sets how often the runner hears progress and reads faults.
+#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StreamBudget(pub usize);
+
+impl Default for StreamBudget {
+    fn default() -> Self {
+        StreamBudget(4096)
+    }
 }
 
 /// The networks that train on a data set through a [`TrainingStream`].
@@ -34,22 +39,30 @@ pub type BatchNetworks<'w, 's, F> = Query<
         Entity,
         &'static mut GwrNetwork<F>,
         &'static mut TrainingStream<F>,
-        &'static mut GwrStep<F>,
     ),
 >;
 
-/// Feed: takes the next sample of each unfinished training stream.
-pub fn feed_training_streams<F: Real>(mut networks: BatchNetworks<F>) {
-    for_each_network!(networks, |(_, network, stream, mut step)| {
-        if stream.is_finished() || network.network().is_none() {
+/// Learn: every unfinished training stream advances by its budget of
+/// samples, one [`Network::step`] a sample with the end-of-epoch and
+/// end-of-training passes at their boundaries, the networks in parallel
+/// when there are many. A network that refuses a sample writes a [`Fault`]
+/// naming it and the sample's row, and stays on that sample.
+pub fn learn_training_streams<F: Real>(
+    mut networks: BatchNetworks<F>,
+    budget: Option<Res<StreamBudget>>,
+    mut faults: MessageWriter<Fault>,
+) {
+    let budget = budget.map_or(StreamBudget::default(), |b| *b).0;
+    let sink = FaultSink::default();
+    for_each_network!(networks, |(entity, mut network, mut stream)| {
+        if stream.is_finished() {
             return;
         }
-        let index = stream.order.current()[stream.cursor] as usize;
-        let step = &mut *step;
-        step.input.clear();
-        step.input.extend_from_slice(stream.data.get(index));
-        step.active = true;
+        if let Err((row, error)) = network.learn_stream(&mut stream, budget) {
+            sink.push(FaultSite::Network(entity), FaultError::Row { row, error });
+        }
     });
+    sink.write(&mut faults);
 }
 
 /// The networks that learn online from a [`SampleQueue`].
@@ -136,144 +149,4 @@ pub fn sync_neuron_entities<F: Real>(
             }
         }
     }
-}
-
-fn ready<'a, F: Real>(network: &'a GwrNetwork<F>, step: &GwrStep<F>) -> Option<&'a Network<F>> {
-    if step.active { network.network() } else { None }
-}
-
-/// Context: G from the sample and the previous BMU's rows.
-pub fn compute_context<F: Real>(mut networks: Query<(&GwrNetwork<F>, &mut GwrStep<F>)>) {
-    for_each_network!(networks, |(network, mut step)| {
-        if let Some(net) = ready(network, &step) {
-            let step = &mut *step;
-            net.global_context(&step.input, &mut step.context);
-        }
-    });
-}
-
-/// Search: b and s, P <- W_b, and the insert-or-update decision.
-pub fn find_bmus<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<F>)>) {
-    for_each_network!(networks, |(mut network, mut step)| {
-        if !step.active {
-            return;
-        }
-        if let Some(net) = network.network_mut() {
-            let winners = net.find_winners(&step.context);
-            step.outcome = net.remember_and_decide(&winners);
-            step.winners = Some(winners);
-        }
-    });
-}
-
-/// Age: edge aging according to the network's rule.
-pub fn age_edges<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &GwrStep<F>)>) {
-    for_each_network!(networks, |(mut network, step)| {
-        if let (Some(w), true) = (step.winners, step.active)
-            && let Some(net) = network.network_mut()
-        {
-            net.age_edges(w.b, step.outcome);
-        }
-    });
-}
-
-/// Insert: a new neuron between b and s (its entity comes at Project).
-pub fn insert_neurons<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<F>)>) {
-    for_each_network!(networks, |(mut network, mut step)| {
-        let Some(w) = step.winners else { return };
-        if !step.active || step.outcome != StepKind::Insert {
-            return;
-        }
-        let network = &mut *network;
-        if let Some(net) = network.network_mut() {
-            let r = net.insert(&w, &step.context);
-            network.entities.push(Entity::PLACEHOLDER);
-            network.needs_spawn = true;
-            step.inserted = Some(r);
-        }
-    });
-}
-
-/// Adapt: b and its neighbours move towards G and habituate.
-pub fn adapt_neurons<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &GwrStep<F>)>) {
-    for_each_network!(networks, |(mut network, step)| {
-        let Some(w) = step.winners else { return };
-        if !step.active || step.outcome != StepKind::Update {
-            return;
-        }
-        if let Some(net) = network.network_mut() {
-            net.adapt(&w, &step.context);
-        }
-    });
-}
-
-/// Prune: per-step removal of edges older than the maximum age.
-pub fn prune_edges<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &mut GwrStep<F>)>) {
-    for_each_network!(networks, |(mut network, mut step)| {
-        let Some(w) = step.winners else { return };
-        if !step.active {
-            return;
-        }
-        if let Some(net) = network.network_mut() {
-            step.pruned = net.prune_after_step(w.b);
-        }
-    });
-}
-
-/// Remove isolated: per-step removal of neurons without an edge (their
-/// entities go at Project).
-pub fn remove_isolated_neurons<F: Real>(mut networks: Query<(&mut GwrNetwork<F>, &GwrStep<F>)>) {
-    for_each_network!(networks, |(mut network, step)| {
-        if !step.active {
-            return;
-        }
-        let removed = match network.network_mut() {
-            Some(net) => net.remove_isolated_after_step(),
-            None => return,
-        };
-        network.forget_removed(&removed);
-    });
-}
-
-/// End epoch: after the last sample of an epoch, the end-of-epoch pass and
-/// the epoch's statistics; after the last epoch, the end-of-training pass
-/// (whose removed neurons' entities go at Project).
-pub fn finish_epochs<F: Real>(
-    mut networks: Query<(&mut GwrNetwork<F>, &mut TrainingStream<F>, &GwrStep<F>)>,
-) {
-    for_each_network!(networks, |(mut network, mut stream, step)| {
-        let Some(w) = step.winners else { return };
-        if !step.active {
-            return;
-        }
-        let stream = &mut *stream;
-        stream.epoch_distance += w.d_b.to_f64();
-        stream.cursor += 1;
-        if stream.cursor < stream.data.len() {
-            return;
-        }
-        let Some(net) = network.network_mut() else {
-            return;
-        };
-        net.end_epoch();
-        stream.epoch += 1;
-        let removed = if stream.is_finished() {
-            net.end_training()
-        } else {
-            Vec::new()
-        };
-        let stats = EpochStats {
-            epoch: stream.epoch,
-            neurons: net.len(),
-            edges: net.edge_count(),
-            qe_train: stream.epoch_distance / stream.data.len() as f64,
-        };
-        stream.history.push(stats);
-        stream.cursor = 0;
-        stream.epoch_distance = 0.0;
-        if !stream.is_finished() {
-            stream.order.next_epoch();
-        }
-        network.forget_removed(&removed);
-    });
 }

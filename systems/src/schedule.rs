@@ -6,73 +6,30 @@ use bevy_ecs::schedule::{LogLevel, ScheduleBuildSettings, ScheduleLabel, SingleT
 
 use crate::gwr::*;
 
-/// The phases of one GWR learning step, in order. Every network with a
-/// sample this tick takes exactly one step.
+/// The phases of a run of the GWR step schedule, in order.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum GwrSystems {
-    /// Moves each training stream's next sample into its network's step.
-    Feed,
-    /// Computes the global context G from the sample and the previous BMU.
-    Context,
-    /// Finds the BMU and second-best unit, stores P <- W_b, and decides
-    /// between insertion and update.
-    Search,
-    /// Ages edges (every edge, or the BMU's on update steps).
-    Age,
-    /// Inserts a neuron between b and s where the step decided so.
-    Insert,
-    /// Adapts and habituates b and its neighbours on update steps.
-    Adapt,
-    /// Per-step pruning of edges older than the maximum age.
-    Prune,
-    /// Per-step removal of neurons left without an edge.
-    RemoveIsolated,
-    /// Epoch and training boundaries of batch streams: end-of-epoch pruning,
-    /// end-of-training removal, epoch statistics.
-    EndEpoch,
+    /// Every training stream learns its budget of samples
+    /// ([`crate::gwr::StreamBudget`]), one step a sample.
+    Learn,
     /// The neuron entities follow the storage: new neurons get entities,
     /// removed ones lose theirs, moved ones learn their slots.
     Project,
 }
 
-/// The schedule that runs one GWR step on every network with a training
-/// stream (batch training, phase by phase; online networks learn through
-/// [`SessionSchedule`]).
+/// The schedule that advances every network with a training stream (batch
+/// training; online networks learn through [`SessionSchedule`]).
 #[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
 pub struct GwrStepSchedule;
 
 /// Adds the GWR systems for precision `F` to `schedule`, in [`GwrSystems`]
-/// order. One precision per schedule: the removal systems of two precisions
+/// order. One precision per schedule: the projections of two precisions
 /// would both write [`affcore_components::ecs::NeuronSlot`].
 pub fn add_gwr_systems<F: Real>(schedule: &mut Schedule) {
     use GwrSystems::*;
-    schedule.configure_sets(
-        (
-            Feed,
-            Context,
-            Search,
-            Age,
-            Insert,
-            Adapt,
-            Prune,
-            RemoveIsolated,
-            EndEpoch,
-            Project,
-        )
-            .chain(),
-    );
+    schedule.configure_sets((Learn, Project).chain());
     schedule.add_systems((
-        (reset_steps::<F>, feed_training_streams::<F>)
-            .chain()
-            .in_set(Feed),
-        compute_context::<F>.in_set(Context),
-        find_bmus::<F>.in_set(Search),
-        age_edges::<F>.in_set(Age),
-        insert_neurons::<F>.in_set(Insert),
-        adapt_neurons::<F>.in_set(Adapt),
-        prune_edges::<F>.in_set(Prune),
-        remove_isolated_neurons::<F>.in_set(RemoveIsolated),
-        finish_epochs::<F>.in_set(EndEpoch),
+        learn_training_streams::<F>.in_set(Learn),
         sync_neuron_entities::<F>.in_set(Project),
     ));
 }

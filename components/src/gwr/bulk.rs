@@ -325,7 +325,7 @@ pub fn train_batched<S: BmuSearch>(
             at += part.len();
             on_progress(Progress::Steps(stats.steps));
         }
-        let epoch_stats =
+        let (epoch_stats, _) =
             finish_epoch(&mut net, epoch, config.epochs, distance / data.len() as f64);
         on_progress(Progress::Epoch(&epoch_stats, &net));
         history.push(epoch_stats);

@@ -11,7 +11,9 @@
 //! time. `mul_add` rounds the same whether the CPU fuses it in hardware or
 //! the baseline build computes it in software, and the lane structure is the
 //! same in both builds, so results do not depend on the CPU's features; only
-//! the baseline build is slower.
+//! the baseline build is slower. On a CPU with AVX-512F a plain search (one
+//! row a neuron, eight values or more) runs the kernel of `wide.rs`, which
+//! keeps the same lanes in wider registers and gives the same bits.
 
 use super::params::Distance;
 use crate::real::Real;
@@ -324,11 +326,55 @@ pub fn winners<F: Real>(
 ) -> Winners<F> {
     debug_assert!(weights.len() >= 2 * alphas.len() * dim);
     #[cfg(target_arch = "x86_64")]
+    if alphas.len() == 1
+        && dim >= TAIL_LANES
+        && super::wide::supported()
+        && let Some(found) = plain_winners_avx512(weights, dim, &g[..dim])
+    {
+        return Winners {
+            d_b: key_to_distance(found.d_b, 0, distance),
+            d_s: key_to_distance(found.d_s, 0, distance),
+            ..found
+        };
+    }
+    #[cfg(target_arch = "x86_64")]
     if has_avx2_fma() {
         // SAFETY: the running CPU supports AVX2 and FMA, checked on the line above.
         return unsafe { winners_avx2(weights, dim, g, alphas, distance) };
     }
     winners_baseline(weights, dim, g, alphas, distance)
+}
+
+/// The AVX-512 path of a plain search (one row a neuron) in `f32` or
+/// `f64`: the winners and their keys, the portable kernel's bit for bit;
+/// `None` for another scalar. The caller checks the CPU.
+#[cfg(target_arch = "x86_64")]
+fn plain_winners_avx512<F: Real>(weights: &[F], dim: usize, x: &[F]) -> Option<Winners<F>> {
+    use std::any::TypeId;
+    fn cast<F: Real, G: Real>(w: Winners<G>) -> Winners<F> {
+        // Between equal types: exact.
+        Winners {
+            b: w.b,
+            s: w.s,
+            d_b: F::from_f64(w.d_b.to_f64()),
+            d_s: F::from_f64(w.d_s.to_f64()),
+        }
+    }
+    // SAFETY (both branches): F is the type the slices are viewed as
+    // (checked by its TypeId), and the caller has checked the CPU.
+    unsafe {
+        if TypeId::of::<F>() == TypeId::of::<f32>() {
+            let weights = std::slice::from_raw_parts(weights.as_ptr().cast::<f32>(), weights.len());
+            let x = std::slice::from_raw_parts(x.as_ptr().cast::<f32>(), x.len());
+            return Some(cast(super::wide::plain_winners_f32(weights, dim, x)));
+        }
+        if TypeId::of::<F>() == TypeId::of::<f64>() {
+            let weights = std::slice::from_raw_parts(weights.as_ptr().cast::<f64>(), weights.len());
+            let x = std::slice::from_raw_parts(x.as_ptr().cast::<f64>(), x.len());
+            return Some(cast(super::wide::plain_winners_f64(weights, dim, x)));
+        }
+    }
+    None
 }
 
 /// Whether the running CPU has AVX2 and FMA (detected once, then cached).

@@ -9,6 +9,8 @@ pub mod network;
 pub mod packed;
 pub mod params;
 pub mod train;
+#[cfg(target_arch = "x86_64")]
+mod wide;
 
 pub use edges::{Edge, EdgeGraph};
 pub use kernel::Winners;
@@ -18,6 +20,6 @@ pub use params::{
     IsolatedRemoval, PaperModel, ParamBase, ParamOverrides, Preset, Pruning,
 };
 pub use train::{
-    EpochOrder, EpochStats, OnlineNetwork, Samples, Seeding, TrainConfig, TrainError,
+    Course, EpochOrder, EpochStats, OnlineNetwork, Samples, Seeding, TrainConfig, TrainError,
     quantization_error, seed_network, train,
 };

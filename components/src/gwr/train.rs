@@ -210,29 +210,122 @@ pub enum TrainError {
 
 /// The end of epoch `epoch` of `epochs`: the end-of-epoch pass, after the
 /// last the end-of-training pass, and the epoch's figures (`qe_train`: the
-/// mean BMU distance over its samples).
+/// mean BMU distance over its samples). Returns the figures and the
+/// neurons the end of training removed (indices before removal,
+/// ascending).
 pub fn finish_epoch<F: Real>(
     net: &mut Network<F>,
     epoch: usize,
     epochs: usize,
     qe_train: f64,
-) -> EpochStats {
+) -> (EpochStats, Vec<u32>) {
     net.end_epoch();
-    if epoch == epochs {
-        net.end_training();
-    }
-    EpochStats {
+    let removed = if epoch == epochs {
+        net.end_training()
+    } else {
+        Vec::new()
+    };
+    let stats = EpochStats {
         epoch,
         neurons: net.len(),
         edges: net.edge_count(),
         qe_train,
+    };
+    (stats, removed)
+}
+
+/// Where batch training on a data set stands: the epochs to run, the
+/// visiting order, the position in the current epoch and the figures of
+/// the finished ones. [`Course::advance`] is the one driver of batch
+/// training: [`train()`] runs a course to its end, and a World's training
+/// streams advance theirs a budget of samples at a time.
+#[derive(Clone, Debug)]
+pub struct Course {
+    /// Epochs to run.
+    pub epochs: usize,
+    /// The visiting order.
+    pub order: EpochOrder,
+    /// Epochs finished so far.
+    pub epoch: usize,
+    /// Position within the current epoch.
+    pub cursor: usize,
+    /// Sum of BMU distances so far in this epoch.
+    pub epoch_distance: f64,
+    /// One entry per finished epoch.
+    pub history: Vec<EpochStats>,
+}
+
+impl Course {
+    /// A course that starts its first epoch (the order is drawn now).
+    pub fn new(epochs: usize, mut order: EpochOrder) -> Self {
+        order.next_epoch();
+        Course {
+            epochs,
+            order,
+            epoch: 0,
+            cursor: 0,
+            epoch_distance: 0.0,
+            history: Vec::with_capacity(epochs),
+        }
+    }
+
+    /// All epochs are done.
+    pub fn is_finished(&self) -> bool {
+        self.epoch >= self.epochs
+    }
+
+    /// Steps taken so far on a data set of `samples` rows.
+    pub fn steps(&self, samples: usize) -> u64 {
+        (self.epoch * samples + self.cursor) as u64
+    }
+
+    /// Plays up to `budget` samples of `data` (the current epoch's order
+    /// from the cursor on), one [`Network::step`] each; at the end of an
+    /// epoch the end-of-epoch pass and its figures, after the last the
+    /// end-of-training pass. `track(inserted, removed)` hears every
+    /// structural change in order: after each step its inserted neuron and
+    /// removed neurons, after the end of training the neurons it removed.
+    /// Returns the steps taken; at a sample the network refuses, stops
+    /// with the sample's row and the reason (the map keeps every step
+    /// before it, and the cursor stays on the sample).
+    pub fn advance<F: Real>(
+        &mut self,
+        net: &mut Network<F>,
+        data: &Samples<F>,
+        budget: usize,
+        g: &mut Vec<F>,
+        mut track: impl FnMut(Option<u32>, &[u32]),
+    ) -> Result<usize, (usize, GwrError)> {
+        let mut steps = 0;
+        while steps < budget && !self.is_finished() {
+            let row = self.order.current()[self.cursor] as usize;
+            let report = net.step(data.get(row), g).map_err(|e| (row, e))?;
+            track(report.inserted, &report.removed);
+            self.epoch_distance += report.winners.d_b.to_f64();
+            self.cursor += 1;
+            steps += 1;
+            if self.cursor < data.len() {
+                continue;
+            }
+            self.epoch += 1;
+            let qe_train = self.epoch_distance / data.len() as f64;
+            let (stats, removed) = finish_epoch(net, self.epoch, self.epochs, qe_train);
+            track(None, &removed);
+            self.history.push(stats);
+            self.cursor = 0;
+            self.epoch_distance = 0.0;
+            if !self.is_finished() {
+                self.order.next_epoch();
+            }
+        }
+        Ok(steps)
     }
 }
 
 /// Trains a new network on `data` without a World: seeds it, runs
 /// `config.epochs` epochs of [`Network::step`], the end-of-epoch pass after
-/// each and the end-of-training pass after the last. Calls `on_epoch` after
-/// every epoch.
+/// each and the end-of-training pass after the last (a [`Course`] run to
+/// its end). Calls `on_epoch` after every epoch.
 ///
 /// ```
 /// use affcore_components::gwr::{GwrParams, Samples, TrainConfig, train};
@@ -256,19 +349,18 @@ pub fn train<F: Real>(
 ) -> Result<(Network<F>, Vec<EpochStats>), TrainError> {
     let mut order = EpochOrder::new(data.len(), config.shuffle, config.seed);
     let mut net = seed_network(params, label_dim, data, &mut order, config.seeding)?;
+    let mut course = Course::new(config.epochs, order);
     let mut g = Vec::new();
-    let mut history = Vec::with_capacity(config.epochs);
-    for epoch in 1..=config.epochs {
-        let mut distance = 0.0;
-        for &i in order.next_epoch() {
-            let report = net.step(data.get(i as usize), &mut g)?;
-            distance += report.winners.d_b.to_f64();
+    while !course.is_finished() {
+        // From the start of an epoch, one epoch's samples end it.
+        course
+            .advance(&mut net, data, data.len(), &mut g, |_, _| {})
+            .map_err(|(_, e)| TrainError::Gwr(e))?;
+        if let Some(stats) = course.history.last() {
+            on_epoch(stats);
         }
-        let stats = finish_epoch(&mut net, epoch, config.epochs, distance / data.len() as f64);
-        on_epoch(&stats);
-        history.push(stats);
     }
-    Ok((net, history))
+    Ok((net, course.history))
 }
 
 /// Mean Euclidean distance of each sample to the nearest neuron weight (row

@@ -1,0 +1,310 @@
+//! The sequential search's AVX-512 path: the squared Euclidean keys of a
+//! plain search (one row a neuron: a GWR, or a Gamma-GWR's collapsed rows)
+//! with the arithmetic of [`super::kernel`]'s portable kernel, bit for bit.
+//!
+//! The portable kernel sums a neuron's squared differences in 32 lanes
+//! (four groups of eight, one fused multiply-add an element), adds the
+//! groups lane by lane in group order, reduces the eight lanes by a fixed
+//! pairwise tree and adds the tail of fewer than eight values, summed one by
+//! one. Here the 32 lanes are two 16-lane registers in `f32` (groups 0 and
+//! 1, then 2 and 3) and four 8-lane registers in `f64`, so every lane sees
+//! the same operations in the same order; the last blocks of eight values
+//! are masked loads (the lanes they leave out add zero), and the reduction
+//! follows the same tree. Four neurons are searched at once, sharing each
+//! load of the query.
+
+use std::arch::x86_64::*;
+
+use super::kernel::Winners;
+use crate::real::Real;
+
+/// Neurons whose keys are computed together.
+const GROUP: usize = 4;
+
+/// Where a vector of `dim` values splits: `wide` blocks of 32, then up to
+/// three blocks of eight, then a tail of fewer than eight.
+#[derive(Clone, Copy)]
+struct Shape {
+    dim: usize,
+    wide: usize,
+    mid: usize,
+    tail_at: usize,
+}
+
+impl Shape {
+    fn new(dim: usize) -> Shape {
+        let wide = dim / 32;
+        let mid = (dim % 32) / 8;
+        Shape {
+            dim,
+            wide,
+            mid,
+            tail_at: wide * 32 + mid * 8,
+        }
+    }
+
+    /// The masks of the blocks of eight after the wide blocks, as 16-lane
+    /// `f32` loads: the first register takes blocks 0 and 1, the second
+    /// block 2.
+    fn masks16(&self) -> (u16, u16) {
+        match self.mid {
+            0 => (0, 0),
+            1 => (0x00ff, 0),
+            2 => (0xffff, 0),
+            _ => (0xffff, 0x00ff),
+        }
+    }
+}
+
+/// Whether the running CPU has what the AVX-512 path needs (detected once,
+/// then cached by the standard library).
+#[inline]
+pub fn supported() -> bool {
+    std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma")
+}
+
+/// The best two of a search, offered keys in neuron order: only a strictly
+/// smaller key displaces, so ties go to the lower index.
+struct Best<F> {
+    b: u32,
+    s: u32,
+    kb: F,
+    ks: F,
+}
+
+impl<F: PartialOrd + Copy> Best<F> {
+    #[inline(always)]
+    fn new(k0: F, k1: F) -> Best<F> {
+        if k1 < k0 {
+            Best {
+                b: 1,
+                s: 0,
+                kb: k1,
+                ks: k0,
+            }
+        } else {
+            Best {
+                b: 0,
+                s: 1,
+                kb: k0,
+                ks: k1,
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn offer(&mut self, i: usize, k: F) {
+        if k < self.ks {
+            if k < self.kb {
+                self.s = self.b;
+                self.ks = self.kb;
+                self.b = i as u32;
+                self.kb = k;
+            } else {
+                self.s = i as u32;
+                self.ks = k;
+            }
+        }
+    }
+}
+
+/// Adds the tail (values `shape.tail_at..dim`) one by one from zero, as
+/// the portable kernel does.
+#[inline(always)]
+fn tail_sum<F: Real>(w: &[F], x: &[F], shape: &Shape) -> F {
+    let mut tail = F::ZERO;
+    for (a, b) in w[shape.tail_at..].iter().zip(&x[shape.tail_at..]) {
+        let d = *a - *b;
+        tail = d.mul_add(d, tail);
+    }
+    tail
+}
+
+/// Lanes 0..8 of `v`.
+#[target_feature(enable = "avx512f,avx2,fma")]
+#[inline]
+fn lower_f32(v: __m512) -> __m256 {
+    _mm512_castps512_ps256(v)
+}
+
+/// Lanes 8..16 of `v`.
+#[target_feature(enable = "avx512f,avx2,fma")]
+#[inline]
+fn upper_f32(v: __m512) -> __m256 {
+    _mm256_castpd_ps(_mm512_extractf64x4_pd::<1>(_mm512_castps_pd(v)))
+}
+
+/// The keys of neurons `i..i + N` (`f32`, rows of `shape.dim`).
+///
+/// # Safety
+/// The running CPU must support AVX-512F; `(i + N) * dim <= weights.len()`
+/// and `x.len() == dim`.
+#[target_feature(enable = "avx512f,avx2,fma")]
+#[inline]
+unsafe fn keys_f32<const N: usize>(
+    weights: &[f32],
+    i: usize,
+    x: &[f32],
+    shape: &Shape,
+) -> [f32; N] {
+    let dim = shape.dim;
+    let base = weights[i * dim..(i + N) * dim].as_ptr();
+    let xp = x.as_ptr();
+    let mut lo = [_mm512_setzero_ps(); N];
+    let mut hi = [_mm512_setzero_ps(); N];
+    // SAFETY (every load below): block c reads values 32c..32c + 32 <= dim
+    // of the query and of each of the N rows at base + j * dim; masked
+    // loads read only their mask's lanes, all below tail_at <= dim.
+    unsafe {
+        for c in 0..shape.wide {
+            let xl = _mm512_loadu_ps(xp.add(32 * c));
+            let xh = _mm512_loadu_ps(xp.add(32 * c + 16));
+            for j in 0..N {
+                let p = base.add(j * dim + 32 * c);
+                let dl = _mm512_sub_ps(_mm512_loadu_ps(p), xl);
+                lo[j] = _mm512_fmadd_ps(dl, dl, lo[j]);
+                let dh = _mm512_sub_ps(_mm512_loadu_ps(p.add(16)), xh);
+                hi[j] = _mm512_fmadd_ps(dh, dh, hi[j]);
+            }
+        }
+        let at = 32 * shape.wide;
+        let (mask_lo, mask_hi) = shape.masks16();
+        if mask_lo != 0 {
+            let xl = _mm512_maskz_loadu_ps(mask_lo, xp.add(at));
+            for (j, acc) in lo.iter_mut().enumerate() {
+                let dl = _mm512_sub_ps(_mm512_maskz_loadu_ps(mask_lo, base.add(j * dim + at)), xl);
+                *acc = _mm512_fmadd_ps(dl, dl, *acc);
+            }
+        }
+        if mask_hi != 0 {
+            let xh = _mm512_maskz_loadu_ps(mask_hi, xp.add(at + 16));
+            for (j, acc) in hi.iter_mut().enumerate() {
+                let p = base.add(j * dim + at + 16);
+                let dh = _mm512_sub_ps(_mm512_maskz_loadu_ps(mask_hi, p), xh);
+                *acc = _mm512_fmadd_ps(dh, dh, *acc);
+            }
+        }
+    }
+    let mut keys = [0.0f32; N];
+    for j in 0..N {
+        // Groups 0..3 added lane by lane in order, then the eight lanes by
+        // the pairwise tree (4, 2, 1), then the tail.
+        let (l, h) = (lo[j], hi[j]);
+        let total = _mm256_add_ps(
+            _mm256_add_ps(_mm256_add_ps(lower_f32(l), upper_f32(l)), lower_f32(h)),
+            upper_f32(h),
+        );
+        let t4 = _mm_add_ps(
+            _mm256_castps256_ps128(total),
+            _mm256_extractf128_ps::<1>(total),
+        );
+        let t2 = _mm_add_ps(t4, _mm_movehl_ps(t4, t4));
+        let t1 = _mm_cvtss_f32(_mm_add_ss(t2, _mm_movehdup_ps(t2)));
+        let row = &weights[(i + j) * dim..(i + j + 1) * dim];
+        keys[j] = t1 + tail_sum(row, x, shape);
+    }
+    keys
+}
+
+/// The keys of neurons `i..i + N` (`f64`, rows of `shape.dim`).
+///
+/// # Safety
+/// As [`keys_f32`].
+#[target_feature(enable = "avx512f,avx2,fma")]
+#[inline]
+unsafe fn keys_f64<const N: usize>(
+    weights: &[f64],
+    i: usize,
+    x: &[f64],
+    shape: &Shape,
+) -> [f64; N] {
+    let dim = shape.dim;
+    let base = weights[i * dim..(i + N) * dim].as_ptr();
+    let xp = x.as_ptr();
+    let mut acc = [[_mm512_setzero_pd(); 4]; N];
+    // SAFETY (every load below): block c reads values 32c..32c + 32 <= dim,
+    // block m of eight values at 32 * wide + 8m < tail_at <= dim, of the
+    // query and of each of the N rows at base + j * dim.
+    unsafe {
+        for c in 0..shape.wide {
+            let mut xs = [_mm512_setzero_pd(); 4];
+            for (q, v) in xs.iter_mut().enumerate() {
+                *v = _mm512_loadu_pd(xp.add(32 * c + 8 * q));
+            }
+            for (j, a) in acc.iter_mut().enumerate() {
+                let p = base.add(j * dim + 32 * c);
+                for q in 0..4 {
+                    let d = _mm512_sub_pd(_mm512_loadu_pd(p.add(8 * q)), xs[q]);
+                    a[q] = _mm512_fmadd_pd(d, d, a[q]);
+                }
+            }
+        }
+        let at = 32 * shape.wide;
+        for m in 0..shape.mid {
+            let xm = _mm512_loadu_pd(xp.add(at + 8 * m));
+            for (j, a) in acc.iter_mut().enumerate() {
+                let d = _mm512_sub_pd(_mm512_loadu_pd(base.add(j * dim + at + 8 * m)), xm);
+                a[m] = _mm512_fmadd_pd(d, d, a[m]);
+            }
+        }
+    }
+    let mut keys = [0.0f64; N];
+    for (j, a) in acc.iter().enumerate() {
+        let total = _mm512_add_pd(_mm512_add_pd(_mm512_add_pd(a[0], a[1]), a[2]), a[3]);
+        let t4 = _mm256_add_pd(
+            _mm512_castpd512_pd256(total),
+            _mm512_extractf64x4_pd::<1>(total),
+        );
+        let t2 = _mm_add_pd(_mm256_castpd256_pd128(t4), _mm256_extractf128_pd::<1>(t4));
+        let t1 = _mm_cvtsd_f64(_mm_add_sd(t2, _mm_unpackhi_pd(t2, t2)));
+        let row = &weights[(i + j) * dim..(i + j + 1) * dim];
+        keys[j] = t1 + tail_sum(row, x, shape);
+    }
+    keys
+}
+
+macro_rules! plain_winners {
+    ($name:ident, $t:ty, $keys:ident) => {
+        /// The BMU and second-best unit of `x` among the rows of `weights`
+        /// (`dim >= 8` values each, two rows or more), with the keys and
+        /// tie rule of the portable kernel, bit for bit. `d_b` and `d_s`
+        /// hold the keys (squared distances): the caller converts them.
+        ///
+        /// # Safety
+        /// The running CPU must support AVX-512F, AVX2 and FMA.
+        #[target_feature(enable = "avx512f,avx2,fma")]
+        pub unsafe fn $name(weights: &[$t], dim: usize, x: &[$t]) -> Winners<$t> {
+            assert!(dim >= 8 && x.len() == dim && weights.len() >= 2 * dim);
+            let shape = Shape::new(dim);
+            let n = weights.len() / dim;
+            // SAFETY (every call): the CPU's features are the caller's
+            // promise; each group of neurons lies below n.
+            let [k0, k1] = unsafe { $keys::<2>(weights, 0, x, &shape) };
+            let mut best = Best::new(k0, k1);
+            let mut i = 2;
+            while i + GROUP <= n {
+                let keys = unsafe { $keys::<GROUP>(weights, i, x, &shape) };
+                for (j, k) in keys.into_iter().enumerate() {
+                    best.offer(i + j, k);
+                }
+                i += GROUP;
+            }
+            while i < n {
+                let [k] = unsafe { $keys::<1>(weights, i, x, &shape) };
+                best.offer(i, k);
+                i += 1;
+            }
+            Winners {
+                b: best.b,
+                s: best.s,
+                d_b: best.kb,
+                d_s: best.ks,
+            }
+        }
+    };
+}
+
+plain_winners!(plain_winners_f32, f32, keys_f32);
+plain_winners!(plain_winners_f64, f64, keys_f64);
