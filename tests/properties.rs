@@ -239,3 +239,49 @@ proptest! {
         prop_assert_eq!(a.d_s.to_bits(), b.d_s.to_bits());
     }
 }
+
+/// The dispatched search against the baseline build on many queries of
+/// wide-ranging values, where a reordered rounding would show: 2-d rows
+/// (sixteen or eight neurons a pass), the Perception-GWR's 200 and an odd
+/// 45, in both precisions, networks of 257 and 37 neurons.
+#[test]
+fn dispatched_search_rounds_as_the_baseline_build_on_many_queries() {
+    use affcore_components::gwr::kernel::{winners, winners_baseline};
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    for (dim, neurons, queries) in [
+        (2, 257, 4000),
+        (2, 37, 2000),
+        (200, 37, 300),
+        (45, 257, 300),
+    ] {
+        let mut draw = |n: usize| -> Vec<f64> {
+            (0..n)
+                .map(|_| rng.random::<f64>() * 10f64.powi(rng.random_range(-3..3)))
+                .collect()
+        };
+        let weights = draw(neurons * dim);
+        let single: Vec<f32> = weights.iter().map(|&v| v as f32).collect();
+        for q in 0..queries {
+            let x = draw(dim);
+            for distance in [Distance::WeightedSumNorm, Distance::SquaredRows] {
+                let a = winners(&weights, dim, &x, &[1.0], distance);
+                let b = winners_baseline(&weights, dim, &x, &[1.0], distance);
+                let what = format!("dim {dim}, {neurons} neurons, query {q}");
+                assert_eq!(
+                    (a.b, a.s, a.d_b.to_bits(), a.d_s.to_bits()),
+                    (b.b, b.s, b.d_b.to_bits(), b.d_s.to_bits()),
+                    "{what}"
+                );
+                let x: Vec<f32> = x.iter().map(|&v| v as f32).collect();
+                let a = winners(&single, dim, &x, &[1.0], distance);
+                let b = winners_baseline(&single, dim, &x, &[1.0], distance);
+                assert_eq!(
+                    (a.b, a.s, a.d_b.to_bits(), a.d_s.to_bits()),
+                    (b.b, b.s, b.d_b.to_bits(), b.d_s.to_bits()),
+                    "{what} (f32)"
+                );
+            }
+        }
+    }
+}

@@ -12,8 +12,9 @@
 //! the baseline build computes it in software, and the lane structure is the
 //! same in both builds, so results do not depend on the CPU's features; only
 //! the baseline build is slower. On a CPU with AVX-512F a plain search (one
-//! row a neuron, eight values or more) runs the kernel of `wide.rs`, which
-//! keeps the same lanes in wider registers and gives the same bits.
+//! row a neuron of two values, or of eight or more) runs the kernels of
+//! `wide.rs`, which keep the same arithmetic in wider registers and give
+//! the same bits.
 
 use super::params::Distance;
 use crate::real::Real;
@@ -327,7 +328,7 @@ pub fn winners<F: Real>(
     debug_assert!(weights.len() >= 2 * alphas.len() * dim);
     #[cfg(target_arch = "x86_64")]
     if alphas.len() == 1
-        && dim >= TAIL_LANES
+        && (dim >= TAIL_LANES || dim == 2)
         && super::wide::supported()
         && let Some(found) = plain_winners_avx512(weights, dim, &g[..dim])
     {
@@ -345,8 +346,9 @@ pub fn winners<F: Real>(
     winners_baseline(weights, dim, g, alphas, distance)
 }
 
-/// The AVX-512 path of a plain search (one row a neuron) in `f32` or
-/// `f64`: the winners and their keys, the portable kernel's bit for bit;
+/// The AVX-512 path of a plain search (one row a neuron of 2, or of 8 or
+/// more, values) in `f32` or `f64`: the winners and their keys, the
+/// portable kernel's bit for bit;
 /// `None` for another scalar. The caller checks the CPU.
 #[cfg(target_arch = "x86_64")]
 fn plain_winners_avx512<F: Real>(weights: &[F], dim: usize, x: &[F]) -> Option<Winners<F>> {
@@ -366,12 +368,20 @@ fn plain_winners_avx512<F: Real>(weights: &[F], dim: usize, x: &[F]) -> Option<W
         if TypeId::of::<F>() == TypeId::of::<f32>() {
             let weights = std::slice::from_raw_parts(weights.as_ptr().cast::<f32>(), weights.len());
             let x = std::slice::from_raw_parts(x.as_ptr().cast::<f32>(), x.len());
-            return Some(cast(super::wide::plain_winners_f32(weights, dim, x)));
+            return Some(cast(if dim == 2 {
+                super::wide::plain_winners2_f32(weights, x)
+            } else {
+                super::wide::plain_winners_f32(weights, dim, x)
+            }));
         }
         if TypeId::of::<F>() == TypeId::of::<f64>() {
             let weights = std::slice::from_raw_parts(weights.as_ptr().cast::<f64>(), weights.len());
             let x = std::slice::from_raw_parts(x.as_ptr().cast::<f64>(), x.len());
-            return Some(cast(super::wide::plain_winners_f64(weights, dim, x)));
+            return Some(cast(if dim == 2 {
+                super::wide::plain_winners2_f64(weights, x)
+            } else {
+                super::wide::plain_winners_f64(weights, dim, x)
+            }));
         }
     }
     None

@@ -11,7 +11,10 @@
 //! the same operations in the same order; the last blocks of eight values
 //! are masked loads (the lanes they leave out add zero), and the reduction
 //! follows the same tree. Four neurons are searched at once, sharing each
-//! load of the query.
+//! load of the query. Two-dimensional rows (the moods', the cores') take a
+//! kernel of their own that computes sixteen neurons' keys (eight in
+//! `f64`) side by side, each the portable kernel's two fused
+//! multiply-adds.
 
 use std::arch::x86_64::*;
 
@@ -308,3 +311,129 @@ macro_rules! plain_winners {
 
 plain_winners!(plain_winners_f32, f32, keys_f32);
 plain_winners!(plain_winners_f64, f64, keys_f64);
+
+/// Lanes `0..n` set (n at most 16).
+fn lanes16(n: usize) -> u16 {
+    if n >= 16 { u16::MAX } else { (1u16 << n) - 1 }
+}
+
+/// Offers the keys of `lanes` (neurons `i..i + 16`, or `i..i + 8`) in
+/// order. Lanes outside `beats` (the keys below the second-best key when
+/// the vector was compared) cannot displace anything: the second-best key
+/// only falls.
+#[inline(always)]
+fn offer_lanes<F: PartialOrd + Copy>(best: &mut Best<F>, i: usize, keys: &[F], mut beats: u32) {
+    while beats != 0 {
+        let l = beats.trailing_zeros() as usize;
+        best.offer(i + l, keys[l]);
+        beats &= beats - 1;
+    }
+}
+
+/// The BMU and second-best unit of `x` among 2-d rows (the moods', the
+/// cores' and 2-d data's), sixteen neurons a pass: each key is the
+/// portable kernel's fma(d1, d1, fma(d0, d0, 0)), the same bits; a pass
+/// whose keys all lie at or above the second-best key offers nothing.
+/// `d_b` and `d_s` hold the keys.
+///
+/// # Safety
+/// The running CPU must support AVX-512F, AVX2 and FMA.
+#[target_feature(enable = "avx512f,avx2,fma")]
+pub unsafe fn plain_winners2_f32(weights: &[f32], x: &[f32]) -> Winners<f32> {
+    assert!(x.len() == 2 && weights.len() >= 4 && weights.len().is_multiple_of(2));
+    let n = weights.len() / 2;
+    let (x0, x1) = (_mm512_set1_ps(x[0]), _mm512_set1_ps(x[1]));
+    let even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
+    let odd = _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31);
+    let mut best: Option<Best<f32>> = None;
+    let mut keys = [0.0f32; 16];
+    let mut i = 0;
+    while i < n {
+        let valid = lanes16(n - i);
+        // SAFETY: the masks keep every load inside rows i..n.
+        let (a, b) = unsafe {
+            let p = weights.as_ptr().add(2 * i);
+            (
+                _mm512_maskz_loadu_ps(lanes16(2 * (n - i)), p),
+                _mm512_maskz_loadu_ps(lanes16((2 * (n - i)).saturating_sub(16)), p.add(16)),
+            )
+        };
+        let d0 = _mm512_sub_ps(_mm512_permutex2var_ps(a, even, b), x0);
+        let d1 = _mm512_sub_ps(_mm512_permutex2var_ps(a, odd, b), x1);
+        let k = _mm512_fmadd_ps(d1, d1, _mm512_fmadd_ps(d0, d0, _mm512_setzero_ps()));
+        // SAFETY: `keys` holds 16 values.
+        unsafe { _mm512_storeu_ps(keys.as_mut_ptr(), k) };
+        match &mut best {
+            Some(best) => {
+                let beats =
+                    _mm512_mask_cmp_ps_mask::<_CMP_LT_OQ>(valid, k, _mm512_set1_ps(best.ks));
+                offer_lanes(best, i, &keys, u32::from(beats));
+            }
+            None => {
+                let mut first_two = Best::new(keys[0], keys[1]);
+                offer_lanes(&mut first_two, i, &keys, u32::from(valid) & !0b11);
+                best = Some(first_two);
+            }
+        }
+        i += 16;
+    }
+    let best = best.expect("two neurons or more");
+    Winners {
+        b: best.b,
+        s: best.s,
+        d_b: best.kb,
+        d_s: best.ks,
+    }
+}
+
+/// [`plain_winners2_f32`] in `f64`, eight neurons a pass.
+///
+/// # Safety
+/// The running CPU must support AVX-512F, AVX2 and FMA.
+#[target_feature(enable = "avx512f,avx2,fma")]
+pub unsafe fn plain_winners2_f64(weights: &[f64], x: &[f64]) -> Winners<f64> {
+    assert!(x.len() == 2 && weights.len() >= 4 && weights.len().is_multiple_of(2));
+    let n = weights.len() / 2;
+    let (x0, x1) = (_mm512_set1_pd(x[0]), _mm512_set1_pd(x[1]));
+    let even = _mm512_setr_epi64(0, 2, 4, 6, 8, 10, 12, 14);
+    let odd = _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15);
+    let mut best: Option<Best<f64>> = None;
+    let mut keys = [0.0f64; 8];
+    let mut i = 0;
+    while i < n {
+        let valid = lanes16(n - i) as u8;
+        // SAFETY: the masks keep every load inside rows i..n.
+        let (a, b) = unsafe {
+            let p = weights.as_ptr().add(2 * i);
+            (
+                _mm512_maskz_loadu_pd(lanes16(2 * (n - i)) as u8, p),
+                _mm512_maskz_loadu_pd(lanes16((2 * (n - i)).saturating_sub(8)) as u8, p.add(8)),
+            )
+        };
+        let d0 = _mm512_sub_pd(_mm512_permutex2var_pd(a, even, b), x0);
+        let d1 = _mm512_sub_pd(_mm512_permutex2var_pd(a, odd, b), x1);
+        let k = _mm512_fmadd_pd(d1, d1, _mm512_fmadd_pd(d0, d0, _mm512_setzero_pd()));
+        // SAFETY: `keys` holds 8 values.
+        unsafe { _mm512_storeu_pd(keys.as_mut_ptr(), k) };
+        match &mut best {
+            Some(best) => {
+                let beats =
+                    _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(valid, k, _mm512_set1_pd(best.ks));
+                offer_lanes(best, i, &keys, u32::from(beats));
+            }
+            None => {
+                let mut first_two = Best::new(keys[0], keys[1]);
+                offer_lanes(&mut first_two, i, &keys, u32::from(valid) & !0b11);
+                best = Some(first_two);
+            }
+        }
+        i += 8;
+    }
+    let best = best.expect("two neurons or more");
+    Winners {
+        b: best.b,
+        s: best.s,
+        d_b: best.kb,
+        d_s: best.ks,
+    }
+}
