@@ -2,8 +2,9 @@
 //!
 //! - `bmu_search`: best and second-best unit, 458 neurons x 200 dims (the
 //!   Perception-GWR's size) and 2-d inputs with K = 5 and K = 10.
-//! - `stream_weights`: summing the same weight buffer once, the floor that a
-//!   search streaming its weights from cache cannot beat.
+//! - `stream_weights`: summing the same weight buffer once with independent
+//!   chains, the floor that a search streaming its weights from cache
+//!   cannot beat.
 //! - `train_step`: one full learning step (context, search, aging, update,
 //!   pruning, removal) without a World, and the same step through the ECS
 //!   schedule, whose difference is the ECS bookkeeping per step.
@@ -116,13 +117,15 @@ fn bmu_search(bencher: Bencher, shape: &str) {
     });
 }
 
+/// Sums the buffer in sixteen independent 8-lane chains, so that the
+/// adds' latency is hidden and the loads alone set the pace.
 #[inline(always)]
-fn sum_all(weights: &[f32]) -> [[f32; 8]; 4] {
-    let (chunks, _) = weights.as_chunks::<32>();
-    let mut acc = [[0f32; 8]; 4];
+fn sum_all(weights: &[f32]) -> [[f32; 8]; 16] {
+    let (chunks, _) = weights.as_chunks::<128>();
+    let mut acc = [[0f32; 8]; 16];
     for c in chunks {
         let (groups, _) = c.as_chunks::<8>();
-        for j in 0..4 {
+        for j in 0..16 {
             for l in 0..8 {
                 acc[j][l] += groups[j][l];
             }
@@ -132,22 +135,34 @@ fn sum_all(weights: &[f32]) -> [[f32; 8]; 4] {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn sum_all_wide(weights: &[f32]) -> [[f32; 8]; 4] {
+#[target_feature(enable = "avx512f,avx2")]
+fn sum_all_avx512(weights: &[f32]) -> [[f32; 8]; 16] {
     sum_all(weights)
 }
 
-/// Reads the 458 x 200 weights once (the L2 streaming floor of a search),
-/// with AVX2 vectors, as the search does.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn sum_all_avx2(weights: &[f32]) -> [[f32; 8]; 16] {
+    sum_all(weights)
+}
+
+/// Reads the 458 x 200 weights once (all but the last 80 values) with the
+/// widest vectors the CPU has: the cache-bandwidth floor under a search of
+/// that map.
 #[divan::bench]
 fn stream_weights(bencher: Bencher) {
     let net = fixed_network(458, 200, 0);
     let weights = net.weights();
     bencher.bench_local(|| {
         #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: AVX-512F (and so AVX2) is present, checked on the line above.
+            return black_box(unsafe { sum_all_avx512(black_box(weights)) });
+        }
+        #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: AVX2 is present, checked on the line above.
-            return black_box(unsafe { sum_all_wide(black_box(weights)) });
+            return black_box(unsafe { sum_all_avx2(black_box(weights)) });
         }
         black_box(sum_all(black_box(weights)))
     });

@@ -247,7 +247,7 @@ proptest! {
 #[test]
 fn dispatched_search_rounds_as_the_baseline_build_on_many_queries() {
     use affcore_components::gwr::kernel::{winners, winners_baseline};
-    use rand::{Rng, SeedableRng};
+    use rand::SeedableRng;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     for (dim, neurons, queries) in [
         (2, 257, 4000),
