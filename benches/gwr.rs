@@ -1,7 +1,10 @@
 //! Benchmarks of the GWR hot paths (run with `cargo bench --bench gwr`).
 //!
 //! - `bmu_search`: best and second-best unit, 458 neurons x 200 dims (the
-//!   Perception-GWR's size) and 2-d inputs with K = 5 and K = 10.
+//!   Perception-GWR's size) and 2-d inputs with K = 5 and K = 10, for
+//!   queries around the neurons (as a network's own data meets it);
+//!   `bmu_search_far`: the 458 x 200 map for queries far from every
+//!   neuron, where the search's lower bounds prune nothing.
 //! - `stream_weights`: summing the same weight buffer once with independent
 //!   chains, the floor that a search streaming its weights from cache
 //!   cannot beat.
@@ -79,7 +82,19 @@ fn fixed_network_of(
     .expect("a valid network")
 }
 
+/// `n` queries around the fixed networks' neurons (the same 16 centres,
+/// new points), as a network's own data meets it.
 fn queries(dim: usize, n: usize) -> Vec<Vec<f32>> {
+    let all = gaussian_blobs(16, 4096 + n, dim, 0.1, 1);
+    all[4096 * dim..]
+        .chunks_exact(dim)
+        .map(|c| c.iter().map(|&v| v as f32).collect())
+        .collect()
+}
+
+/// `n` queries around 16 other centres, far from every neuron of the
+/// fixed networks.
+fn far_queries(dim: usize, n: usize) -> Vec<Vec<f32>> {
     gaussian_blobs(16, n, dim, 0.1, 2)
         .chunks_exact(dim)
         .map(|c| c.iter().map(|&v| v as f32).collect())
@@ -100,8 +115,17 @@ fn shape_of(name: &str) -> (usize, usize, usize) {
 #[divan::bench(args = SHAPES.iter().map(shape_name))]
 fn bmu_search(bencher: Bencher, shape: &str) {
     let (n, dim, k) = shape_of(shape);
-    let net = fixed_network(n, dim, k);
-    let qs = queries(dim, 64);
+    search_with(bencher, fixed_network(n, dim, k), queries(dim, 64));
+}
+
+/// The search of the Perception-GWR-sized map for queries far from all
+/// its neurons, where the lower bounds prune nothing.
+#[divan::bench]
+fn bmu_search_far(bencher: Bencher) {
+    search_with(bencher, fixed_network(458, 200, 0), far_queries(200, 64));
+}
+
+fn search_with(bencher: Bencher, net: Network<f32>, qs: Vec<Vec<f32>>) {
     let contexts: Vec<Vec<f32>> = qs
         .iter()
         .map(|x| {

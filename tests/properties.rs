@@ -253,6 +253,8 @@ fn dispatched_search_rounds_as_the_baseline_build_on_many_queries() {
         (2, 257, 4000),
         (2, 37, 2000),
         (200, 37, 300),
+        (200, 257, 300),
+        (64, 100, 300),
         (45, 257, 300),
     ] {
         let mut draw = |n: usize| -> Vec<f64> {
@@ -283,5 +285,52 @@ fn dispatched_search_rounds_as_the_baseline_build_on_many_queries() {
                 );
             }
         }
+    }
+}
+
+/// The two-pass search of large rows (bounds from the first 32 values,
+/// then whole keys where a bound does not exceed the threshold) on
+/// clustered 200-d maps, where most neurons are passed over, with
+/// duplicated neurons and queries equal to a neuron, whose ties must go to
+/// the lower index as in the one-pass search.
+#[test]
+fn the_pruned_search_keeps_the_winners_and_ties_of_the_full_one() {
+    use affcore_components::gwr::kernel::{winners, winners_baseline};
+    use affcore_components::synth::gaussian_blobs;
+    for (seed, neurons) in [(1u64, 300usize), (2, 33), (3, 1000)] {
+        let dim = 200;
+        let mut weights = gaussian_blobs(12, neurons, dim, 0.05, seed);
+        // Neurons 5, 17 and the last repeat neuron 3; neuron 9 repeats 0.
+        for (copy, of) in [(5, 3), (17, 3), (neurons - 1, 3), (9, 0)] {
+            let row = weights[of * dim..(of + 1) * dim].to_vec();
+            weights[copy * dim..(copy + 1) * dim].copy_from_slice(&row);
+        }
+        let mut queries = gaussian_blobs(12, 200, dim, 0.05, seed + 10);
+        for of in [0, 3, 9, 17] {
+            queries.extend_from_slice(&weights[of * dim..(of + 1) * dim]);
+        }
+        let single: Vec<f32> = weights.iter().map(|&v| v as f32).collect();
+        for (q, x) in queries.chunks_exact(dim).enumerate() {
+            let what = format!("seed {seed}, {neurons} neurons, query {q}");
+            let a = winners(&weights, dim, x, &[1.0], Distance::WeightedSumNorm);
+            let b = winners_baseline(&weights, dim, x, &[1.0], Distance::WeightedSumNorm);
+            assert_eq!(
+                (a.b, a.s, a.d_b.to_bits(), a.d_s.to_bits()),
+                (b.b, b.s, b.d_b.to_bits(), b.d_s.to_bits()),
+                "{what}"
+            );
+            let x: Vec<f32> = x.iter().map(|&v| v as f32).collect();
+            let a = winners(&single, dim, &x, &[1.0f32], Distance::WeightedSumNorm);
+            let b = winners_baseline(&single, dim, &x, &[1.0f32], Distance::WeightedSumNorm);
+            assert_eq!(
+                (a.b, a.s, a.d_b.to_bits(), a.d_s.to_bits()),
+                (b.b, b.s, b.d_b.to_bits(), b.d_s.to_bits()),
+                "{what} (f32)"
+            );
+        }
+        // A query equal to neuron 3 has it and its first copy as winners.
+        let x = &single[3 * dim..4 * dim];
+        let w = winners(&single, dim, x, &[1.0f32], Distance::WeightedSumNorm);
+        assert_eq!((w.b, w.s, w.d_b, w.d_s), (3, 5, 0.0, 0.0), "seed {seed}");
     }
 }

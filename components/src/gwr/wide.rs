@@ -17,6 +17,7 @@
 //! multiply-adds.
 
 use std::arch::x86_64::*;
+use std::cell::Cell;
 
 use super::kernel::Winners;
 use crate::real::Real;
@@ -192,23 +193,58 @@ unsafe fn keys_f32<const N: usize>(
     }
     let mut keys = [0.0f32; N];
     for j in 0..N {
-        // Groups 0..3 added lane by lane in order, then the eight lanes by
-        // the pairwise tree (4, 2, 1), then the tail.
-        let (l, h) = (lo[j], hi[j]);
-        let total = _mm256_add_ps(
-            _mm256_add_ps(_mm256_add_ps(lower_f32(l), upper_f32(l)), lower_f32(h)),
-            upper_f32(h),
-        );
-        let t4 = _mm_add_ps(
-            _mm256_castps256_ps128(total),
-            _mm256_extractf128_ps::<1>(total),
-        );
-        let t2 = _mm_add_ps(t4, _mm_movehl_ps(t4, t4));
-        let t1 = _mm_cvtss_f32(_mm_add_ss(t2, _mm_movehdup_ps(t2)));
         let row = &weights[(i + j) * dim..(i + j + 1) * dim];
-        keys[j] = t1 + tail_sum(row, x, shape);
+        keys[j] = reduce_f32(lo[j], hi[j]) + tail_sum(row, x, shape);
     }
     keys
+}
+
+/// The 32 lanes `lo` (groups 0 and 1) and `hi` (groups 2 and 3) summed as
+/// the portable kernel sums them: the groups added lane by lane in order,
+/// then the eight lanes by the pairwise tree (4, 2, 1).
+#[target_feature(enable = "avx512f,avx2,fma")]
+#[inline]
+fn reduce_f32(lo: __m512, hi: __m512) -> f32 {
+    let total = _mm256_add_ps(
+        _mm256_add_ps(_mm256_add_ps(lower_f32(lo), upper_f32(lo)), lower_f32(hi)),
+        upper_f32(hi),
+    );
+    let t4 = _mm_add_ps(
+        _mm256_castps256_ps128(total),
+        _mm256_extractf128_ps::<1>(total),
+    );
+    let t2 = _mm_add_ps(t4, _mm_movehl_ps(t4, t4));
+    _mm_cvtss_f32(_mm_add_ss(t2, _mm_movehdup_ps(t2)))
+}
+
+/// The lower bounds of the keys of neurons `i..i + N` (`f32`): their 32
+/// lanes after the first block of 32 values, summed as [`reduce_f32`]
+/// sums the lanes of a whole row. Every later step only adds a square to
+/// a lane (or zero, a masked lane), rounding to nearest is monotone, and
+/// the tail adds a sum of squares, so a neuron's key is never below its
+/// bound.
+///
+/// # Safety
+/// The running CPU must support AVX-512F; `(i + N) * dim <= weights.len()`,
+/// `x.len() == dim` and `dim >= 32`.
+#[target_feature(enable = "avx512f,avx2,fma")]
+#[inline]
+unsafe fn bounds_f32<const N: usize>(weights: &[f32], i: usize, x: &[f32], dim: usize) -> [f32; N] {
+    let base = weights[i * dim..(i + N) * dim].as_ptr();
+    let mut bounds = [0.0f32; N];
+    // SAFETY: values 0..32 <= dim of the query and of each of the N rows.
+    unsafe {
+        let xl = _mm512_loadu_ps(x.as_ptr());
+        let xh = _mm512_loadu_ps(x.as_ptr().add(16));
+        for (j, bound) in bounds.iter_mut().enumerate() {
+            let p = base.add(j * dim);
+            let dl = _mm512_sub_ps(_mm512_loadu_ps(p), xl);
+            let dh = _mm512_sub_ps(_mm512_loadu_ps(p.add(16)), xh);
+            let zero = _mm512_setzero_ps();
+            *bound = reduce_f32(_mm512_fmadd_ps(dl, dl, zero), _mm512_fmadd_ps(dh, dh, zero));
+        }
+    }
+    bounds
 }
 
 /// The keys of neurons `i..i + N` (`f64`, rows of `shape.dim`).
@@ -255,25 +291,127 @@ unsafe fn keys_f64<const N: usize>(
     }
     let mut keys = [0.0f64; N];
     for (j, a) in acc.iter().enumerate() {
-        let total = _mm512_add_pd(_mm512_add_pd(_mm512_add_pd(a[0], a[1]), a[2]), a[3]);
-        let t4 = _mm256_add_pd(
-            _mm512_castpd512_pd256(total),
-            _mm512_extractf64x4_pd::<1>(total),
-        );
-        let t2 = _mm_add_pd(_mm256_castpd256_pd128(t4), _mm256_extractf128_pd::<1>(t4));
-        let t1 = _mm_cvtsd_f64(_mm_add_sd(t2, _mm_unpackhi_pd(t2, t2)));
         let row = &weights[(i + j) * dim..(i + j + 1) * dim];
-        keys[j] = t1 + tail_sum(row, x, shape);
+        keys[j] = reduce_f64(a) + tail_sum(row, x, shape);
     }
     keys
 }
 
+/// The 32 lanes `acc` (groups 0 to 3) summed as the portable kernel sums
+/// them (see [`reduce_f32`]).
+#[target_feature(enable = "avx512f,avx2,fma")]
+#[inline]
+fn reduce_f64(acc: &[__m512d; 4]) -> f64 {
+    let total = _mm512_add_pd(_mm512_add_pd(_mm512_add_pd(acc[0], acc[1]), acc[2]), acc[3]);
+    let t4 = _mm256_add_pd(
+        _mm512_castpd512_pd256(total),
+        _mm512_extractf64x4_pd::<1>(total),
+    );
+    let t2 = _mm_add_pd(_mm256_castpd256_pd128(t4), _mm256_extractf128_pd::<1>(t4));
+    _mm_cvtsd_f64(_mm_add_sd(t2, _mm_unpackhi_pd(t2, t2)))
+}
+
+/// [`bounds_f32`] in `f64`.
+///
+/// # Safety
+/// As [`bounds_f32`].
+#[target_feature(enable = "avx512f,avx2,fma")]
+#[inline]
+unsafe fn bounds_f64<const N: usize>(weights: &[f64], i: usize, x: &[f64], dim: usize) -> [f64; N] {
+    let base = weights[i * dim..(i + N) * dim].as_ptr();
+    let mut bounds = [0.0f64; N];
+    // SAFETY: values 0..32 <= dim of the query and of each of the N rows.
+    unsafe {
+        let mut xs = [_mm512_setzero_pd(); 4];
+        for (q, v) in xs.iter_mut().enumerate() {
+            *v = _mm512_loadu_pd(x.as_ptr().add(8 * q));
+        }
+        for (j, bound) in bounds.iter_mut().enumerate() {
+            let p = base.add(j * dim);
+            let mut acc = [_mm512_setzero_pd(); 4];
+            for (q, a) in acc.iter_mut().enumerate() {
+                let d = _mm512_sub_pd(_mm512_loadu_pd(p.add(8 * q)), xs[q]);
+                *a = _mm512_fmadd_pd(d, d, _mm512_setzero_pd());
+            }
+            *bound = reduce_f64(&acc);
+        }
+    }
+    bounds
+}
+
+/// Networks below this size are searched in one pass: the bounds' pass
+/// would cost more than it saves.
+const PRUNE_MIN: usize = 32;
+
+/// The second pass computes the kept neurons' keys one by one only when at
+/// most one neuron in this many is kept; otherwise it searches them all in
+/// groups (the same winners either way).
+const PRUNED_AT_MOST: usize = 8;
+
+thread_local! {
+    /// Each thread's buffer for the bounds of a pruned search, kept between
+    /// searches.
+    static BOUNDS_F32: Cell<Vec<f32>> = const { Cell::new(Vec::new()) };
+    static BOUNDS_F64: Cell<Vec<f64>> = const { Cell::new(Vec::new()) };
+    /// How many more large searches of this thread skip the bounds' pass
+    /// after it last kept too many neurons (it then costs about half a
+    /// one-pass search for nothing).
+    static SKIP_BOUNDS: Cell<u32> = const { Cell::new(0) };
+}
+
+/// Large searches that skip the bounds' pass after it kept too many
+/// neurons, before it is tried again.
+const SKIP_AFTER_MISS: u32 = 15;
+
+/// The second-smallest key of the distinct neurons of `keys` (neuron,
+/// key) whose keys are numbers; a neuron listed twice has the same key
+/// both times. Needs two such neurons.
+fn second_smallest<F: PartialOrd + Copy>(keys: [(usize, F); 4]) -> F {
+    let mut first: Option<F> = None;
+    let mut second: Option<F> = None;
+    for (at, &(neuron, k)) in keys.iter().enumerate() {
+        let is_number = k.partial_cmp(&k).is_some();
+        if !is_number || keys[..at].iter().any(|&(seen, _)| seen == neuron) {
+            continue;
+        }
+        match first {
+            Some(f) if k < f => {
+                second = Some(f);
+                first = Some(k);
+            }
+            Some(_) => {
+                if second.is_none_or(|s| k < s) {
+                    second = Some(k);
+                }
+            }
+            None => first = Some(k),
+        }
+    }
+    second.expect("neurons 0 and 1 have numbers as keys")
+}
+
 macro_rules! plain_winners {
-    ($name:ident, $t:ty, $keys:ident) => {
+    ($name:ident, $t:ty, $keys:ident, $bounds:ident, $buffer:ident) => {
         /// The BMU and second-best unit of `x` among the rows of `weights`
         /// (`dim >= 8` values each, two rows or more), with the keys and
         /// tie rule of the portable kernel, bit for bit. `d_b` and `d_s`
         /// hold the keys (squared distances): the caller converts them.
+        ///
+        /// A network of [`PRUNE_MIN`] neurons or more with rows of 64
+        /// values or more is searched in two passes. The first reads each
+        /// row's first 32 values: a lower bound of its key. The second
+        /// computes the whole key, and offers it in neuron order, only
+        /// where the bound does not exceed T, the second-smallest key of
+        /// neurons 0 and 1 and of the two with the smallest bounds. A
+        /// neuron it passes over has a key above T, so two others have
+        /// smaller keys: it is neither winner, and the winners are the
+        /// one-pass search's (whose offers of neurons 0 and 1 it keeps; it
+        /// runs only when their keys are numbers). Where the bounds keep
+        /// more than one neuron in [`PRUNED_AT_MOST`] (data without
+        /// clusters, a query far from the map), the second pass is the
+        /// one-pass search, and the thread's next [`SKIP_AFTER_MISS`] large
+        /// searches are one-pass searches. Which path runs changes the
+        /// time, never the winners.
         ///
         /// # Safety
         /// The running CPU must support AVX-512F, AVX2 and FMA.
@@ -286,18 +424,85 @@ macro_rules! plain_winners {
             // promise; each group of neurons lies below n.
             let [k0, k1] = unsafe { $keys::<2>(weights, 0, x, &shape) };
             let mut best = Best::new(k0, k1);
-            let mut i = 2;
-            while i + GROUP <= n {
-                let keys = unsafe { $keys::<GROUP>(weights, i, x, &shape) };
-                for (j, k) in keys.into_iter().enumerate() {
-                    best.offer(i + j, k);
-                }
-                i += GROUP;
+            let large = n >= PRUNE_MIN && shape.wide >= 2;
+            let skip = if large { SKIP_BOUNDS.get() } else { 0 };
+            if skip > 0 {
+                SKIP_BOUNDS.set(skip - 1);
             }
-            while i < n {
-                let [k] = unsafe { $keys::<1>(weights, i, x, &shape) };
-                best.offer(i, k);
-                i += 1;
+            if large && skip == 0 && !k0.is_nan() && !k1.is_nan() {
+                let mut bounds = $buffer.take();
+                bounds.clear();
+                let mut i = 0;
+                while i + GROUP <= n {
+                    // The rows' first values lie a row apart, a stride the
+                    // hardware prefetcher does not follow: ask for the
+                    // rows four groups ahead.
+                    for j in i + 4 * GROUP..(i + 5 * GROUP).min(n) {
+                        // SAFETY: prefetching reads nothing; j < n.
+                        unsafe {
+                            let p = weights.as_ptr().add(j * dim).cast::<i8>();
+                            _mm_prefetch::<_MM_HINT_T0>(p);
+                            _mm_prefetch::<_MM_HINT_T0>(p.add(64));
+                        }
+                    }
+                    bounds.extend(unsafe { $bounds::<GROUP>(weights, i, x, dim) });
+                    i += GROUP;
+                }
+                while i < n {
+                    bounds.extend(unsafe { $bounds::<1>(weights, i, x, dim) });
+                    i += 1;
+                }
+                // The two smallest bounds' neurons.
+                let (mut first, mut second) = ((<$t>::INFINITY, 0), (<$t>::INFINITY, 1));
+                for (j, &v) in bounds.iter().enumerate() {
+                    if v < second.0 {
+                        if v < first.0 {
+                            second = first;
+                            first = (v, j);
+                        } else {
+                            second = (v, j);
+                        }
+                    }
+                }
+                let [ka] = unsafe { $keys::<1>(weights, first.1, x, &shape) };
+                let [kb] = unsafe { $keys::<1>(weights, second.1, x, &shape) };
+                let t = second_smallest([(0, k0), (1, k1), (first.1, ka), (second.1, kb)]);
+                let kept = |bound: &$t| bound.partial_cmp(&t) != Some(std::cmp::Ordering::Greater);
+                if bounds.iter().filter(|b| kept(b)).count() <= n / PRUNED_AT_MOST {
+                    for (j, bound) in bounds.iter().enumerate().skip(2) {
+                        if kept(bound) {
+                            let [k] = unsafe { $keys::<1>(weights, j, x, &shape) };
+                            best.offer(j, k);
+                        }
+                    }
+                    $buffer.set(bounds);
+                    return Winners {
+                        b: best.b,
+                        s: best.s,
+                        d_b: best.kb,
+                        d_s: best.ks,
+                    };
+                }
+                // The bounds leave too many neurons: the one pass below,
+                // neuron by neuron in groups, is faster than their keys
+                // one at a time (and the next searches skip the bounds).
+                $buffer.set(bounds);
+                SKIP_BOUNDS.set(SKIP_AFTER_MISS);
+            }
+            {
+                let mut i = 2;
+                while i + GROUP <= n {
+                    let keys = unsafe { $keys::<GROUP>(weights, i, x, &shape) };
+                    for (j, k) in keys.into_iter().enumerate() {
+                        best.offer(i + j, k);
+                    }
+                    i += GROUP;
+                }
+                while i < n {
+                    let [k] = unsafe { $keys::<1>(weights, i, x, &shape) };
+                    best.offer(i, k);
+                    i += 1;
+                }
             }
             Winners {
                 b: best.b,
@@ -309,8 +514,8 @@ macro_rules! plain_winners {
     };
 }
 
-plain_winners!(plain_winners_f32, f32, keys_f32);
-plain_winners!(plain_winners_f64, f64, keys_f64);
+plain_winners!(plain_winners_f32, f32, keys_f32, bounds_f32, BOUNDS_F32);
+plain_winners!(plain_winners_f64, f64, keys_f64, bounds_f64, BOUNDS_F64);
 
 /// Lanes `0..n` set (n at most 16).
 fn lanes16(n: usize) -> u16 {
