@@ -240,6 +240,12 @@ proptest! {
     }
 }
 
+/// A search's winners and the bits of their distances (`f32` distances
+/// widened exactly).
+fn bits<F: Real>(w: &affcore_components::gwr::Winners<F>) -> (u32, u32, u64, u64) {
+    (w.b, w.s, w.d_b.to_f64().to_bits(), w.d_s.to_f64().to_bits())
+}
+
 /// The dispatched search against the baseline build on many queries of
 /// wide-ranging values, where a reordered rounding would show: 2-d rows
 /// (sixteen or eight neurons a pass), the Perception-GWR's 200 and an odd
@@ -270,19 +276,11 @@ fn dispatched_search_rounds_as_the_baseline_build_on_many_queries() {
                 let a = winners(&weights, dim, &x, &[1.0], distance);
                 let b = winners_baseline(&weights, dim, &x, &[1.0], distance);
                 let what = format!("dim {dim}, {neurons} neurons, query {q}");
-                assert_eq!(
-                    (a.b, a.s, a.d_b.to_bits(), a.d_s.to_bits()),
-                    (b.b, b.s, b.d_b.to_bits(), b.d_s.to_bits()),
-                    "{what}"
-                );
+                assert_eq!(bits(&a), bits(&b), "{what}");
                 let x: Vec<f32> = x.iter().map(|&v| v as f32).collect();
                 let a = winners(&single, dim, &x, &[1.0], distance);
                 let b = winners_baseline(&single, dim, &x, &[1.0], distance);
-                assert_eq!(
-                    (a.b, a.s, a.d_b.to_bits(), a.d_s.to_bits()),
-                    (b.b, b.s, b.d_b.to_bits(), b.d_s.to_bits()),
-                    "{what} (f32)"
-                );
+                assert_eq!(bits(&a), bits(&b), "{what} (f32)");
             }
         }
     }
@@ -314,19 +312,11 @@ fn the_pruned_search_keeps_the_winners_and_ties_of_the_full_one() {
             let what = format!("seed {seed}, {neurons} neurons, query {q}");
             let a = winners(&weights, dim, x, &[1.0], Distance::WeightedSumNorm);
             let b = winners_baseline(&weights, dim, x, &[1.0], Distance::WeightedSumNorm);
-            assert_eq!(
-                (a.b, a.s, a.d_b.to_bits(), a.d_s.to_bits()),
-                (b.b, b.s, b.d_b.to_bits(), b.d_s.to_bits()),
-                "{what}"
-            );
+            assert_eq!(bits(&a), bits(&b), "{what}");
             let x: Vec<f32> = x.iter().map(|&v| v as f32).collect();
             let a = winners(&single, dim, &x, &[1.0f32], Distance::WeightedSumNorm);
             let b = winners_baseline(&single, dim, &x, &[1.0f32], Distance::WeightedSumNorm);
-            assert_eq!(
-                (a.b, a.s, a.d_b.to_bits(), a.d_s.to_bits()),
-                (b.b, b.s, b.d_b.to_bits(), b.d_s.to_bits()),
-                "{what} (f32)"
-            );
+            assert_eq!(bits(&a), bits(&b), "{what} (f32)");
         }
         // A query equal to neuron 3 has it and its first copy as winners.
         let x = &single[3 * dim..4 * dim];

@@ -239,13 +239,6 @@ impl<F: Real> GwrNetwork<F> {
         .follow(inserted, removed);
     }
 
-    /// Compacts the entity list like the storage after the neurons of slots
-    /// `removed` (ascending) were removed, and queues their entities for
-    /// despawning.
-    pub fn forget_removed(&mut self, removed: &[u32]) {
-        self.follow(None, removed);
-    }
-
     /// Whether the neuron entities lag behind the storage (neurons without
     /// an entity, removed neurons' entities, renumbered slots).
     pub fn entities_stale(&self) -> bool {

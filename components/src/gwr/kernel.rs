@@ -352,7 +352,6 @@ pub fn winners<F: Real>(
 /// `None` for another scalar. The caller checks the CPU.
 #[cfg(target_arch = "x86_64")]
 fn plain_winners_avx512<F: Real>(weights: &[F], dim: usize, x: &[F]) -> Option<Winners<F>> {
-    use std::any::TypeId;
     fn cast<F: Real, G: Real>(w: Winners<G>) -> Winners<F> {
         // Between equal types: exact.
         Winners {
@@ -362,29 +361,35 @@ fn plain_winners_avx512<F: Real>(weights: &[F], dim: usize, x: &[F]) -> Option<W
             d_s: F::from_f64(w.d_s.to_f64()),
         }
     }
-    // SAFETY (both branches): F is the type the slices are viewed as
-    // (checked by its TypeId), and the caller has checked the CPU.
-    unsafe {
-        if TypeId::of::<F>() == TypeId::of::<f32>() {
-            let weights = std::slice::from_raw_parts(weights.as_ptr().cast::<f32>(), weights.len());
-            let x = std::slice::from_raw_parts(x.as_ptr().cast::<f32>(), x.len());
-            return Some(cast(if dim == 2 {
+    // SAFETY (both calls): the caller has checked the CPU.
+    if let (Some(weights), Some(x)) = (view::<F, f32>(weights), view::<F, f32>(x)) {
+        return Some(cast(unsafe {
+            if dim == 2 {
                 super::wide::plain_winners2_f32(weights, x)
             } else {
                 super::wide::plain_winners_f32(weights, dim, x)
-            }));
-        }
-        if TypeId::of::<F>() == TypeId::of::<f64>() {
-            let weights = std::slice::from_raw_parts(weights.as_ptr().cast::<f64>(), weights.len());
-            let x = std::slice::from_raw_parts(x.as_ptr().cast::<f64>(), x.len());
-            return Some(cast(if dim == 2 {
+            }
+        }));
+    }
+    if let (Some(weights), Some(x)) = (view::<F, f64>(weights), view::<F, f64>(x)) {
+        return Some(cast(unsafe {
+            if dim == 2 {
                 super::wide::plain_winners2_f64(weights, x)
             } else {
                 super::wide::plain_winners_f64(weights, dim, x)
-            }));
-        }
+            }
+        }));
     }
     None
+}
+
+/// `values` as a slice of `G` when `F` is `G`; `None` otherwise.
+#[cfg(target_arch = "x86_64")]
+fn view<F: 'static, G: 'static>(values: &[F]) -> Option<&[G]> {
+    (std::any::TypeId::of::<F>() == std::any::TypeId::of::<G>()).then(|| {
+        // SAFETY: F and G are the same type (their TypeIds are equal).
+        unsafe { std::slice::from_raw_parts(values.as_ptr().cast::<G>(), values.len()) }
+    })
 }
 
 /// Whether the running CPU has AVX2 and FMA (detected once, then cached).

@@ -98,6 +98,17 @@ impl<F: PartialOrd + Copy> Best<F> {
         }
     }
 
+    /// The winners, with their keys as `d_b` and `d_s`.
+    #[inline(always)]
+    fn winners(&self) -> Winners<F> {
+        Winners {
+            b: self.b,
+            s: self.s,
+            d_b: self.kb,
+            d_s: self.ks,
+        }
+    }
+
     #[inline(always)]
     fn offer(&mut self, i: usize, k: F) {
         if k < self.ks {
@@ -476,12 +487,7 @@ macro_rules! plain_winners {
                         }
                     }
                     $buffer.set(bounds);
-                    return Winners {
-                        b: best.b,
-                        s: best.s,
-                        d_b: best.kb,
-                        d_s: best.ks,
-                    };
+                    return best.winners();
                 }
                 // The bounds leave too many neurons: the one pass below,
                 // neuron by neuron in groups, is faster than their keys
@@ -504,12 +510,7 @@ macro_rules! plain_winners {
                     i += 1;
                 }
             }
-            Winners {
-                b: best.b,
-                s: best.s,
-                d_b: best.kb,
-                d_s: best.ks,
-            }
+            best.winners()
         }
     };
 }
@@ -532,6 +533,31 @@ fn offer_lanes<F: PartialOrd + Copy>(best: &mut Best<F>, i: usize, keys: &[F], m
         let l = beats.trailing_zeros() as usize;
         best.offer(i + l, keys[l]);
         beats &= beats - 1;
+    }
+}
+
+/// Offers a pass's keys (neurons `i..`, lanes `valid`). The first pass
+/// starts the search from its neurons 0 and 1 as the one-pass search does
+/// and offers its other lanes; a later pass offers the lanes that
+/// `below(ks)` finds below the second-best key.
+#[inline(always)]
+fn offer_block<F: PartialOrd + Copy>(
+    best: &mut Option<Best<F>>,
+    i: usize,
+    keys: &[F],
+    valid: u32,
+    below: impl FnOnce(F) -> u32,
+) {
+    match best {
+        Some(best) => {
+            let beats = below(best.ks);
+            offer_lanes(best, i, keys, beats);
+        }
+        None => {
+            let mut first_two = Best::new(keys[0], keys[1]);
+            offer_lanes(&mut first_two, i, keys, valid & !0b11);
+            *best = Some(first_two);
+        }
     }
 }
 
@@ -568,27 +594,16 @@ pub unsafe fn plain_winners2_f32(weights: &[f32], x: &[f32]) -> Winners<f32> {
         let k = _mm512_fmadd_ps(d1, d1, _mm512_fmadd_ps(d0, d0, _mm512_setzero_ps()));
         // SAFETY: `keys` holds 16 values.
         unsafe { _mm512_storeu_ps(keys.as_mut_ptr(), k) };
-        match &mut best {
-            Some(best) => {
-                let beats =
-                    _mm512_mask_cmp_ps_mask::<_CMP_LT_OQ>(valid, k, _mm512_set1_ps(best.ks));
-                offer_lanes(best, i, &keys, u32::from(beats));
-            }
-            None => {
-                let mut first_two = Best::new(keys[0], keys[1]);
-                offer_lanes(&mut first_two, i, &keys, u32::from(valid) & !0b11);
-                best = Some(first_two);
-            }
-        }
+        offer_block(&mut best, i, &keys, u32::from(valid), |ks| {
+            u32::from(_mm512_mask_cmp_ps_mask::<_CMP_LT_OQ>(
+                valid,
+                k,
+                _mm512_set1_ps(ks),
+            ))
+        });
         i += 16;
     }
-    let best = best.expect("two neurons or more");
-    Winners {
-        b: best.b,
-        s: best.s,
-        d_b: best.kb,
-        d_s: best.ks,
-    }
+    best.expect("two neurons or more").winners()
 }
 
 /// [`plain_winners2_f32`] in `f64`, eight neurons a pass.
@@ -620,25 +635,14 @@ pub unsafe fn plain_winners2_f64(weights: &[f64], x: &[f64]) -> Winners<f64> {
         let k = _mm512_fmadd_pd(d1, d1, _mm512_fmadd_pd(d0, d0, _mm512_setzero_pd()));
         // SAFETY: `keys` holds 8 values.
         unsafe { _mm512_storeu_pd(keys.as_mut_ptr(), k) };
-        match &mut best {
-            Some(best) => {
-                let beats =
-                    _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(valid, k, _mm512_set1_pd(best.ks));
-                offer_lanes(best, i, &keys, u32::from(beats));
-            }
-            None => {
-                let mut first_two = Best::new(keys[0], keys[1]);
-                offer_lanes(&mut first_two, i, &keys, u32::from(valid) & !0b11);
-                best = Some(first_two);
-            }
-        }
+        offer_block(&mut best, i, &keys, u32::from(valid), |ks| {
+            u32::from(_mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(
+                valid,
+                k,
+                _mm512_set1_pd(ks),
+            ))
+        });
         i += 8;
     }
-    let best = best.expect("two neurons or more");
-    Winners {
-        b: best.b,
-        s: best.s,
-        d_b: best.kb,
-        d_s: best.ks,
-    }
+    best.expect("two neurons or more").winners()
 }
