@@ -324,3 +324,106 @@ fn the_pruned_search_keeps_the_winners_and_ties_of_the_full_one() {
         assert_eq!((w.b, w.s, w.d_b, w.d_s), (3, 5, 0.0, 0.0), "seed {seed}");
     }
 }
+
+/// Trains a network on `data` for `epochs` epochs in file order and, before
+/// every step, holds its search to the baseline build's search of the rows
+/// it compares (a GWR's weights, a Gamma-GWR's collapsed rows), bit for
+/// bit, and its nearest weight to the kernel's. Returns the largest size
+/// reached, the insertions and the removals.
+fn search_as_the_baseline_through_training<F: Real>(
+    params: GwrParams,
+    dim: usize,
+    data: &[F],
+    epochs: usize,
+) -> (usize, usize, usize) {
+    use affcore_components::gwr::kernel::{nearest_weight, winners_baseline};
+    let mut net = Network::from_seeds(params, 0, &data[..dim], &data[dim..2 * dim]).expect("seeds");
+    let (mut largest, mut inserted, mut removed) = (0, 0, 0);
+    let mut g = Vec::new();
+    let distance = params.options.distance;
+    for epoch in 0..epochs {
+        for (i, x) in data.chunks_exact(dim).enumerate() {
+            let what = format!(
+                "{}, epoch {epoch}, sample {i}, {} neurons",
+                F::NAME,
+                net.len()
+            );
+            net.global_context(x, &mut g);
+            let found = net.find_winners(&g);
+            let want = if net.collapsed().is_empty() {
+                winners_baseline(net.weights(), dim, &g[..dim], &[F::ONE], distance)
+            } else {
+                let stride = net.rows() * dim;
+                winners_baseline(net.collapsed(), dim, &g[stride..], &[F::ONE], distance)
+            };
+            assert_eq!(bits(&found), bits(&want), "{what}");
+            let near = net.nearest_weight(x);
+            let want = nearest_weight(net.weights(), net.rows(), dim, x);
+            assert_eq!(
+                (near.0, near.1.to_f64().to_bits()),
+                (want.0, want.1.to_f64().to_bits()),
+                "{what}"
+            );
+            let report = net.step(x, &mut g).expect("a valid sample");
+            inserted += usize::from(report.inserted.is_some());
+            removed += report.removed.len();
+            largest = largest.max(net.len());
+        }
+    }
+    // A copy, and the same network rebuilt from its parts, search alike.
+    let parts = Network::from_parts(
+        params,
+        dim,
+        0,
+        net.weights().to_vec(),
+        net.habituation().to_vec(),
+        Vec::new(),
+        &net.edges()
+            .edges()
+            .iter()
+            .map(|e| (e.a, e.b, e.age))
+            .collect::<Vec<_>>(),
+        net.previous_bmu().to_vec(),
+    )
+    .expect("the trained network's parts");
+    for x in data.chunks_exact(dim).take(200) {
+        net.global_context(x, &mut g);
+        let want = bits(&net.find_winners(&g));
+        assert_eq!(bits(&net.clone().find_winners(&g)), want);
+        assert_eq!(bits(&parts.find_winners(&g)), want);
+    }
+    (largest, inserted, removed)
+}
+
+/// Where a network keeps transposed heads of its searched rows for the
+/// pruned search (AVX-512F, 32 neurons or more, rows of 64 values or more),
+/// they follow every move, insertion and removal: at every step of
+/// training, the network's search finds the baseline build's winners, bit
+/// for bit, for a 200-d GWR and a 64-d Gamma-GWR (K 10, collapsed rows), in
+/// both precisions; a copy and the network rebuilt from its parts too.
+#[test]
+fn a_training_network_searches_as_the_baseline_build_at_every_step() {
+    use affcore_components::gwr::PaperModel;
+    use affcore_components::synth::gaussian_blobs;
+    for (model, dim, epochs) in [
+        (PaperModel::PerceptionGwr, 200, 3),
+        (PaperModel::AffectiveMemory, 64, 2),
+    ] {
+        let mut params = model.params();
+        params.max_age = 2;
+        let data = gaussian_blobs(80, 1500, dim, 0.02, 7);
+        let single: Vec<f32> = data.iter().map(|&v| v as f32).collect();
+        for (largest, inserted, removed) in [
+            search_as_the_baseline_through_training(params, dim, &data, epochs),
+            search_as_the_baseline_through_training(params, dim, &single, epochs),
+        ] {
+            println!(
+                "{model:?}: {largest} neurons at most, {inserted} inserted, {removed} removed"
+            );
+            assert!(
+                largest >= 100 && removed > 0,
+                "{model:?}: {largest} neurons, {removed} removed"
+            );
+        }
+    }
+}

@@ -16,6 +16,7 @@
 //! `wide.rs`, which keep the same arithmetic in wider registers and give
 //! the same bits.
 
+use super::heads::{HEADS_MIN, HEADS_MIN_DIM, Heads};
 use super::params::Distance;
 use crate::real::Real;
 
@@ -346,21 +347,76 @@ pub fn winners<F: Real>(
     winners_baseline(weights, dim, g, alphas, distance)
 }
 
+/// Whether a network of `n` neurons whose searches compare one row of
+/// `dim` values a neuron keeps [`Heads`] of its rows: where the pruned
+/// search runs on this CPU (AVX-512F) and the network is large enough for it.
+pub(crate) fn keeps_heads(n: usize, dim: usize) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if dim >= HEADS_MIN_DIM && n >= HEADS_MIN {
+        return super::wide::supported();
+    }
+    let _ = (n, dim);
+    false
+}
+
+/// [`winners`] for a network that keeps `heads` of `weights` (empty
+/// `heads`: [`winners`] itself): the same winners and distances, bit for
+/// bit; the pruned search reads its bounds from the heads.
+pub(crate) fn winners_with_heads<F: Real>(
+    weights: &[F],
+    heads: &Heads<F>,
+    dim: usize,
+    g: &[F],
+    alphas: &[F],
+    distance: Distance,
+) -> Winners<F> {
+    #[cfg(target_arch = "x86_64")]
+    if !heads.is_empty() && alphas.len() == 1 && super::wide::supported() {
+        // SAFETY (both calls): the CPU supports AVX-512F, AVX2 and FMA,
+        // checked above.
+        let found = if let (Some(w), Some(h), Some(x)) =
+            (view(weights), view(heads.values()), view(&g[..dim]))
+        {
+            Some(cast(unsafe {
+                super::wide::pruned_winners_f32(w, h, dim, x)
+            }))
+        } else if let (Some(w), Some(h), Some(x)) =
+            (view(weights), view(heads.values()), view(&g[..dim]))
+        {
+            Some(cast(unsafe {
+                super::wide::pruned_winners_f64(w, h, dim, x)
+            }))
+        } else {
+            None
+        };
+        if let Some(found) = found {
+            return Winners {
+                d_b: key_to_distance(found.d_b, 0, distance),
+                d_s: key_to_distance(found.d_s, 0, distance),
+                ..found
+            };
+        }
+    }
+    winners(weights, dim, g, alphas, distance)
+}
+
+/// Winners of one precision as winners of another (between equal types:
+/// exact).
+fn cast<F: Real, G: Real>(w: Winners<G>) -> Winners<F> {
+    Winners {
+        b: w.b,
+        s: w.s,
+        d_b: F::from_f64(w.d_b.to_f64()),
+        d_s: F::from_f64(w.d_s.to_f64()),
+    }
+}
+
 /// The AVX-512 path of a plain search (one row a neuron of 2, or of 8 or
 /// more, values) in `f32` or `f64`: the winners and their keys, the
 /// portable kernel's bit for bit;
 /// `None` for another scalar. The caller checks the CPU.
 #[cfg(target_arch = "x86_64")]
 fn plain_winners_avx512<F: Real>(weights: &[F], dim: usize, x: &[F]) -> Option<Winners<F>> {
-    fn cast<F: Real, G: Real>(w: Winners<G>) -> Winners<F> {
-        // Between equal types: exact.
-        Winners {
-            b: w.b,
-            s: w.s,
-            d_b: F::from_f64(w.d_b.to_f64()),
-            d_s: F::from_f64(w.d_s.to_f64()),
-        }
-    }
     // SAFETY (both calls): the caller has checked the CPU.
     if let (Some(weights), Some(x)) = (view::<F, f32>(weights), view::<F, f32>(x)) {
         return Some(cast(unsafe {

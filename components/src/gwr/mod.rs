@@ -4,6 +4,7 @@
 pub mod batch;
 pub mod bulk;
 pub mod edges;
+pub(crate) mod heads;
 pub mod kernel;
 pub mod network;
 pub mod packed;

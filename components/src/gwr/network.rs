@@ -10,8 +10,10 @@
 //! then per-step pruning and per-step isolated removal.
 
 use super::edges::{EdgeGraph, remove_rows};
+use super::heads::Heads;
 use super::kernel::{
-    Winners, collapse, gamma_distances, nearest_weight, weight_distances, winners,
+    Winners, collapse, gamma_distances, keeps_heads, nearest_weight, weight_distances,
+    winners_with_heads,
 };
 use super::params::{
     BmuOrder, ContextRule, Distance, EdgeAging, GwrParams, InvalidParam, IsolatedRemoval, Pruning,
@@ -133,6 +135,11 @@ impl<F: Real> Constants<F> {
 /// g~ = sum_k alpha_k G_k, so a search reads `dim` values a neuron instead of
 /// (K + 1) `dim`. The collapsed rows are a function of the weights, not a
 /// stored part of the network (files and equality leave them out).
+///
+/// Where the pruned search runs (a CPU with AVX-512F, 32 neurons or more,
+/// searched rows of 64 values or more), the network also keeps the heads of
+/// its searched rows, transposed (see [`super::heads`]), rewritten whenever
+/// a searched row changes; they too are a function of the weights.
 #[derive(Clone, Debug)]
 pub struct Network<F: Real> {
     params: GwrParams,
@@ -144,6 +151,7 @@ pub struct Network<F: Real> {
     habituation: Vec<F>,
     labels: Vec<F>,
     collapsed: Vec<F>,
+    heads: Heads<F>,
     edges: EdgeGraph,
     previous_bmu: Vec<F>,
     isolated_pending: bool,
@@ -193,6 +201,19 @@ fn collapsed_rows<F: Real>(params: &GwrParams, alphas: &[F], weights: &[F], dim:
     out
 }
 
+/// The rows a search compares, `dim` values a neuron, where it compares
+/// one row a neuron: the collapsed rows (`collapsed` not empty), or a
+/// GWR's weights (`rows` 1).
+fn searched_rows<'a, F>(collapsed: &'a [F], weights: &'a [F], rows: usize) -> Option<&'a [F]> {
+    if !collapsed.is_empty() {
+        Some(collapsed)
+    } else if rows == 1 {
+        Some(weights)
+    } else {
+        None
+    }
+}
+
 /// Checks that `x` has `dim` finite values.
 pub fn check_sample<F: Real>(x: &[F], dim: usize) -> Result<(), GwrError> {
     if x.len() != dim {
@@ -200,6 +221,11 @@ pub fn check_sample<F: Real>(x: &[F], dim: usize) -> Result<(), GwrError> {
             expected: dim,
             found: x.len(),
         });
+    }
+    // Every value, without an early exit, so that the common case is a
+    // vector loop; only a bad sample is searched for its first bad value.
+    if x.iter().fold(true, |all, v| all & v.is_finite()) {
+        return Ok(());
     }
     match x.iter().position(|v| !v.is_finite()) {
         Some(index) => Err(GwrError::NonFinite {
@@ -235,6 +261,7 @@ impl<F: Real> Network<F> {
         let alphas: Vec<F> = params.alphas().into_iter().map(F::from_f64).collect();
         Ok(Network {
             collapsed: collapsed_rows(&params, &alphas, &weights, dim),
+            heads: Heads::default(),
             alphas,
             c: Constants::new(&params),
             params,
@@ -246,7 +273,8 @@ impl<F: Real> Network<F> {
             edges,
             previous_bmu: vec![F::ZERO; rows * dim],
             isolated_pending: false,
-        })
+        }
+        .with_heads())
     }
 
     /// Rebuilds a network from its parts, checking every invariant. Used by
@@ -327,6 +355,7 @@ impl<F: Real> Network<F> {
         let alphas: Vec<F> = params.alphas().into_iter().map(F::from_f64).collect();
         Ok(Network {
             collapsed: collapsed_rows(&params, &alphas, &weights, dim),
+            heads: Heads::default(),
             alphas,
             c: Constants::new(&params),
             params,
@@ -338,7 +367,39 @@ impl<F: Real> Network<F> {
             isolated_pending: !graph.isolated().is_empty(),
             edges: graph,
             previous_bmu,
-        })
+        }
+        .with_heads())
+    }
+
+    /// The network with the heads its searches read (see [`Network::heads`]).
+    fn with_heads(mut self) -> Self {
+        self.rebuild_heads();
+        self
+    }
+
+    /// Builds the heads of the searched rows anew, or drops them where the
+    /// network does not keep them (too few neurons, rows too short, a CPU
+    /// without the pruned search).
+    fn rebuild_heads(&mut self) {
+        let dim = self.dim;
+        let keep = keeps_heads(self.len(), dim);
+        self.heads = match searched_rows(&self.collapsed, &self.weights, self.rows()) {
+            Some(rows) if keep => Heads::of(rows, dim, true),
+            _ => Heads::default(),
+        };
+    }
+
+    /// Rewrites neuron `i`'s head from its searched row, where the network
+    /// keeps heads.
+    fn refresh_head(&mut self, i: u32) {
+        if self.heads.is_empty() {
+            return;
+        }
+        let dim = self.dim;
+        if let Some(rows) = searched_rows(&self.collapsed, &self.weights, self.rows()) {
+            self.heads
+                .set(i as usize, &rows[i as usize * dim..(i as usize + 1) * dim]);
+        }
     }
 
     /// The network's parameters.
@@ -488,8 +549,9 @@ impl<F: Real> Network<F> {
     /// (as [`Network::global_context`] writes it).
     pub fn find_winners(&self, g: &[F]) -> Winners<F> {
         self.searched(g, |neurons, query, alphas| {
-            winners(
+            winners_with_heads(
                 neurons,
+                &self.heads,
                 self.dim,
                 query,
                 alphas,
@@ -565,6 +627,14 @@ impl<F: Real> Network<F> {
         let label_start = w.b as usize * self.label_dim;
         self.labels
             .extend_from_within(label_start..label_start + self.label_dim);
+        if !self.heads.is_empty() {
+            let (r, dim) = (self.len() - 1, self.dim);
+            if let Some(rows) = searched_rows(&self.collapsed, &self.weights, self.rows()) {
+                self.heads.push(&rows[r * dim..(r + 1) * dim]);
+            }
+        } else if keeps_heads(self.len(), self.dim) {
+            self.rebuild_heads();
+        }
         let r = self.edges.push_neuron();
         self.edges.disconnect(w.b, w.s);
         self.edges.connect(w.b, r);
@@ -592,6 +662,7 @@ impl<F: Real> Network<F> {
         if !self.collapsed.is_empty() {
             self.recollapse(i);
         }
+        self.refresh_head(i);
     }
 
     /// Recomputes neuron `i`'s collapsed rows from its rows.
@@ -673,6 +744,7 @@ impl<F: Real> Network<F> {
         }
         self.edges.remove_isolated_neurons(&isolated);
         self.isolated_pending = false;
+        self.rebuild_heads();
         isolated
     }
 
@@ -766,6 +838,20 @@ impl<F: Real> Network<F> {
 
     /// The neuron whose weight is nearest to `x` and the Euclidean distance.
     pub fn nearest_weight(&self, x: &[F]) -> (u32, F) {
+        if self.rows() == 1 && !self.heads.is_empty() && x.len() == self.dim {
+            // A GWR's weights are its searched rows: its pruned search, on
+            // the same squared distances with the same tie rule, finds the
+            // same neuron at the same distance.
+            let w = winners_with_heads(
+                &self.weights,
+                &self.heads,
+                self.dim,
+                x,
+                &[F::ONE],
+                Distance::SquaredRows,
+            );
+            return (w.b, w.d_b.sqrt());
+        }
         nearest_weight(&self.weights, self.rows(), self.dim, x)
     }
 

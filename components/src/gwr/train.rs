@@ -298,7 +298,11 @@ impl Course {
     ) -> Result<usize, (usize, GwrError)> {
         let mut steps = 0;
         while steps < budget && !self.is_finished() {
-            let row = self.order.current()[self.cursor] as usize;
+            let order = self.order.current();
+            let row = order[self.cursor] as usize;
+            if let Some(&next) = order.get(self.cursor + 1) {
+                prefetch(data.get(next as usize));
+            }
             let report = net.step(data.get(row), g).map_err(|e| (row, e))?;
             track(report.inserted, &report.removed);
             self.epoch_distance += report.winners.d_b.to_f64();
@@ -320,6 +324,28 @@ impl Course {
         }
         Ok(steps)
     }
+}
+
+/// Asks the CPU to bring `values` into its caches. The next sample of a
+/// course lies wherever the epoch's order puts it, and a step's other reads
+/// (the heads, the winners' rows) keep the hardware prefetcher from
+/// following the samples: fetched during the current step, it is there when
+/// its own step begins.
+#[inline]
+fn prefetch<F>(values: &[F]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let bytes = std::mem::size_of_val(values);
+        let start = values.as_ptr().cast::<i8>();
+        for offset in (0..bytes).step_by(64) {
+            // SAFETY: a prefetch reads nothing; the address lies inside
+            // `values`.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(start.wrapping_add(offset)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = values;
 }
 
 /// Trains a new network on `data` without a World: seeds it, runs

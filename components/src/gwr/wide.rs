@@ -19,6 +19,7 @@
 use std::arch::x86_64::*;
 use std::cell::Cell;
 
+use super::heads::HEAD;
 use super::kernel::Winners;
 use crate::real::Real;
 
@@ -402,7 +403,7 @@ fn second_smallest<F: PartialOrd + Copy>(keys: [(usize, F); 4]) -> F {
 }
 
 macro_rules! plain_winners {
-    ($name:ident, $t:ty, $keys:ident, $bounds:ident, $buffer:ident) => {
+    ($name:ident, $one_pass:ident, $t:ty, $keys:ident, $bounds:ident, $buffer:ident) => {
         /// The BMU and second-best unit of `x` among the rows of `weights`
         /// (`dim >= 8` values each, two rows or more), with the keys and
         /// tie rule of the portable kernel, bit for bit. `d_b` and `d_s`
@@ -495,28 +496,268 @@ macro_rules! plain_winners {
                 $buffer.set(bounds);
                 SKIP_BOUNDS.set(SKIP_AFTER_MISS);
             }
-            {
-                let mut i = 2;
-                while i + GROUP <= n {
-                    let keys = unsafe { $keys::<GROUP>(weights, i, x, &shape) };
-                    for (j, k) in keys.into_iter().enumerate() {
-                        best.offer(i + j, k);
-                    }
-                    i += GROUP;
+            // SAFETY: as above.
+            unsafe { $one_pass(weights, &shape, x, best) }
+        }
+
+        /// Offers neurons `2..` of `weights` to `best` (neurons 0 and 1's
+        /// search), four at a time, and returns the winners.
+        ///
+        /// # Safety
+        /// The running CPU must support AVX-512F, AVX2 and FMA.
+        #[target_feature(enable = "avx512f,avx2,fma")]
+        unsafe fn $one_pass(
+            weights: &[$t],
+            shape: &Shape,
+            x: &[$t],
+            mut best: Best<$t>,
+        ) -> Winners<$t> {
+            let n = weights.len() / shape.dim;
+            let mut i = 2;
+            // SAFETY (every call): the CPU's features are the caller's
+            // promise; each group of neurons lies below n.
+            while i + GROUP <= n {
+                let keys = unsafe { $keys::<GROUP>(weights, i, x, shape) };
+                for (j, k) in keys.into_iter().enumerate() {
+                    best.offer(i + j, k);
                 }
-                while i < n {
-                    let [k] = unsafe { $keys::<1>(weights, i, x, &shape) };
-                    best.offer(i, k);
-                    i += 1;
-                }
+                i += GROUP;
+            }
+            while i < n {
+                let [k] = unsafe { $keys::<1>(weights, i, x, shape) };
+                best.offer(i, k);
+                i += 1;
             }
             best.winners()
         }
     };
 }
 
-plain_winners!(plain_winners_f32, f32, keys_f32, bounds_f32, BOUNDS_F32);
-plain_winners!(plain_winners_f64, f64, keys_f64, bounds_f64, BOUNDS_F64);
+plain_winners!(
+    plain_winners_f32,
+    one_pass_f32,
+    f32,
+    keys_f32,
+    bounds_f32,
+    BOUNDS_F32
+);
+plain_winners!(
+    plain_winners_f64,
+    one_pass_f64,
+    f64,
+    keys_f64,
+    bounds_f64,
+    BOUNDS_F64
+);
+
+/// The sum of the squares `square(0..32)` lane by lane, in the order of
+/// [`reduce_f32`] and [`reduce_f64`]: value `i` of each group of eight plus
+/// the next groups' value `i` in group order, then the eight sums by the
+/// pairwise tree (4, 2, 1).
+macro_rules! vertical_tree {
+    ($square:ident, $add:ident) => {{
+        let t: [_; 8] = std::array::from_fn(|i| {
+            $add(
+                $add($add($square(i), $square(8 + i)), $square(16 + i)),
+                $square(24 + i),
+            )
+        });
+        let t4: [_; 4] = std::array::from_fn(|i| $add(t[i], t[i + 4]));
+        $add($add(t4[0], t4[2]), $add(t4[1], t4[3]))
+    }};
+}
+
+/// The bounds of one block of heads (see [`super::heads`]): lane `l` is
+/// neuron `l`'s [`bounds_f32`], the same squares summed in the same order
+/// ([`reduce_f32`]'s groups, then its tree), bit for bit.
+///
+/// # Safety
+/// The running CPU must support AVX-512F; `h` points at a block of
+/// `HEAD * 16` values and `x.len() >= HEAD`.
+#[target_feature(enable = "avx512f,avx2,fma")]
+#[inline]
+unsafe fn block_bounds_f32(h: *const f32, x: &[f32]) -> __m512 {
+    // SAFETY: value k < HEAD of the block's 16 neurons lies at h + 16 k.
+    let square = |k: usize| unsafe {
+        let d = _mm512_sub_ps(_mm512_loadu_ps(h.add(16 * k)), _mm512_set1_ps(x[k]));
+        _mm512_mul_ps(d, d)
+    };
+    vertical_tree!(square, _mm512_add_ps)
+}
+
+/// [`block_bounds_f32`] in `f64`: eight neurons a block.
+///
+/// # Safety
+/// As [`block_bounds_f32`], with blocks of `HEAD * 8` values.
+#[target_feature(enable = "avx512f,avx2,fma")]
+#[inline]
+unsafe fn block_bounds_f64(h: *const f64, x: &[f64]) -> __m512d {
+    // SAFETY: value k < HEAD of the block's 8 neurons lies at h + 8 k.
+    let square = |k: usize| unsafe {
+        let d = _mm512_sub_pd(_mm512_loadu_pd(h.add(8 * k)), _mm512_set1_pd(x[k]));
+        _mm512_mul_pd(d, d)
+    };
+    vertical_tree!(square, _mm512_add_pd)
+}
+
+macro_rules! pruned_winners {
+    (
+        $name:ident, $plain:ident, $one_pass:ident, $t:ty, $keys:ident, $block:ident,
+        $buffer:ident, $lanes:literal, $mask:ty, $set1:ident, $load:ident, $store:ident,
+        $cmp:ident, $blend:ident, $iset1:ident, $iblend:ident, $int:ty
+    ) => {
+        /// [`plain_winners_f32`]'s search with its first pass read from
+        /// `heads`, the network's transposed heads of `weights` (see
+        /// [`super::heads`]): the same bounds, a block of neurons at a
+        /// time, the two smallest kept lane by lane, and the kept neurons
+        /// found by comparing blocks with T. The same winners and keys,
+        /// bit for bit.
+        ///
+        /// # Safety
+        /// The running CPU must support AVX-512F, AVX2 and FMA.
+        #[target_feature(enable = "avx512f,avx2,fma")]
+        pub unsafe fn $name(weights: &[$t], heads: &[$t], dim: usize, x: &[$t]) -> Winners<$t> {
+            const L: usize = $lanes;
+            let n = weights.len() / dim;
+            let blocks = n.div_ceil(L);
+            assert!(dim >= 64 && x.len() == dim && n >= 2 && heads.len() == blocks * HEAD * L);
+            let shape = Shape::new(dim);
+            // SAFETY (every call): the CPU's features are the caller's
+            // promise; each neuron lies below n, each block of heads inside
+            // `heads`.
+            if n < PRUNE_MIN || SKIP_BOUNDS.get() > 0 {
+                return unsafe { $plain(weights, dim, x) };
+            }
+            let [k0, k1] = unsafe { $keys::<2>(weights, 0, x, &shape) };
+            let mut best = Best::new(k0, k1);
+            if k0.is_nan() || k1.is_nan() {
+                return unsafe { $one_pass(weights, &shape, x, best) };
+            }
+            let valid = |b: usize| -> $mask {
+                let left = n - b * L;
+                if left >= L {
+                    <$mask>::MAX
+                } else {
+                    (1 << left) - 1
+                }
+            };
+            let mut bounds = $buffer.take();
+            if bounds.len() < blocks * L {
+                bounds.resize(blocks * L, 0.0);
+            }
+            // Lane by lane, the two smallest bounds and their blocks.
+            let (mut min1, mut min2) = ($set1(<$t>::INFINITY), $set1(<$t>::INFINITY));
+            let (mut at1, mut at2) = ($iset1(0), $iset1(0));
+            for b in 0..blocks {
+                let bound = unsafe { $block(heads.as_ptr().add(b * HEAD * L), x) };
+                unsafe { $store(bounds.as_mut_ptr().add(b * L), bound) };
+                let here = $iset1(b as $int);
+                let lt1 = $cmp::<_CMP_LT_OQ>(valid(b), bound, min1);
+                let lt2 = $cmp::<_CMP_LT_OQ>(valid(b), bound, min2);
+                min2 = $blend(lt1, $blend(lt2, min2, bound), min1);
+                at2 = $iblend(lt1, $iblend(lt2, at2, here), at1);
+                min1 = $blend(lt1, min1, bound);
+                at1 = $iblend(lt1, at1, here);
+            }
+            let (mut v1, mut v2) = ([0.0 as $t; L], [0.0 as $t; L]);
+            let (mut b1, mut b2) = ([0 as $int; L], [0 as $int; L]);
+            unsafe {
+                $store(v1.as_mut_ptr(), min1);
+                $store(v2.as_mut_ptr(), min2);
+                _mm512_storeu_si512(b1.as_mut_ptr().cast(), at1);
+                _mm512_storeu_si512(b2.as_mut_ptr().cast(), at2);
+            }
+            let (mut first, mut second) = ((<$t>::INFINITY, 0), (<$t>::INFINITY, 1));
+            let candidates = (0..L).flat_map(|l| {
+                [
+                    (v1[l], b1[l] as usize * L + l),
+                    (v2[l], b2[l] as usize * L + l),
+                ]
+            });
+            for (v, j) in candidates {
+                if v < second.0 {
+                    if v < first.0 {
+                        second = first;
+                        first = (v, j);
+                    } else {
+                        second = (v, j);
+                    }
+                }
+            }
+            let [ka] = unsafe { $keys::<1>(weights, first.1, x, &shape) };
+            let [kb] = unsafe { $keys::<1>(weights, second.1, x, &shape) };
+            let t = $set1(second_smallest([
+                (0, k0),
+                (1, k1),
+                (first.1, ka),
+                (second.1, kb),
+            ]));
+            // Kept: a bound that is not above T (a NaN bound is kept).
+            let kept = |b: usize| -> $mask {
+                $cmp::<_CMP_NGT_UQ>(valid(b), unsafe { $load(bounds.as_ptr().add(b * L)) }, t)
+            };
+            let count: u32 = (0..blocks).map(|b| kept(b).count_ones()).sum();
+            if count as usize > n / PRUNED_AT_MOST {
+                $buffer.set(bounds);
+                SKIP_BOUNDS.set(SKIP_AFTER_MISS);
+                return unsafe { $one_pass(weights, &shape, x, best) };
+            }
+            for b in 0..blocks {
+                let mut m = kept(b);
+                if b == 0 {
+                    m &= !0b11;
+                }
+                while m != 0 {
+                    let j = b * L + m.trailing_zeros() as usize;
+                    let [k] = unsafe { $keys::<1>(weights, j, x, &shape) };
+                    best.offer(j, k);
+                    m &= m - 1;
+                }
+            }
+            $buffer.set(bounds);
+            best.winners()
+        }
+    };
+}
+
+pruned_winners!(
+    pruned_winners_f32,
+    plain_winners_f32,
+    one_pass_f32,
+    f32,
+    keys_f32,
+    block_bounds_f32,
+    BOUNDS_F32,
+    16,
+    u16,
+    _mm512_set1_ps,
+    _mm512_loadu_ps,
+    _mm512_storeu_ps,
+    _mm512_mask_cmp_ps_mask,
+    _mm512_mask_blend_ps,
+    _mm512_set1_epi32,
+    _mm512_mask_blend_epi32,
+    i32
+);
+pruned_winners!(
+    pruned_winners_f64,
+    plain_winners_f64,
+    one_pass_f64,
+    f64,
+    keys_f64,
+    block_bounds_f64,
+    BOUNDS_F64,
+    8,
+    u8,
+    _mm512_set1_pd,
+    _mm512_loadu_pd,
+    _mm512_storeu_pd,
+    _mm512_mask_cmp_pd_mask,
+    _mm512_mask_blend_pd,
+    _mm512_set1_epi64,
+    _mm512_mask_blend_epi64,
+    i64
+);
 
 /// Lanes `0..n` set (n at most 16).
 fn lanes16(n: usize) -> u16 {
