@@ -427,3 +427,72 @@ fn a_training_network_searches_as_the_baseline_build_at_every_step() {
         }
     }
 }
+
+/// An `f64` network's heads are rounded to `f32`, and its bounds carry a
+/// margin for that rounding. Here the rounding moves the true winner's head
+/// away from the query (every value of the neuron just above
+/// 1 + 2^-24 rounds up to 1 + 2^-23, the query's just below rounds down to
+/// 1), while two decoys whose heads round onto the query's set T only a
+/// little above the winner's key: without the margin the winner's bound
+/// would exceed T and it would be passed over. Values past `f32`'s range
+/// (infinite heads, differences that overflow in `f32`) must be searched
+/// alike.
+#[test]
+fn an_f64_network_keeps_winners_that_rounding_its_heads_would_hide() {
+    use affcore_components::gwr::kernel::winners_baseline;
+    let (dim, n) = (64, 40);
+    let base = 1.0 + 2f64.powi(-24);
+    let eps = 2f64.powi(-40);
+    let x: Vec<f64> = vec![base - eps; dim];
+    let mut weights = Vec::new();
+    for i in 0..n {
+        let mut row: Vec<f64> = (0..dim)
+            .map(|k| 5.0 + (i * dim + k) as f64 * 1e-3)
+            .collect();
+        match i {
+            // Decoys: the query moved by 2^-35 in one value; their heads
+            // round onto the query's.
+            0 | 1 => {
+                row = x.clone();
+                row[40 + i] += 2f64.powi(-35);
+            }
+            // The winner: every value 2 eps above the query.
+            17 => row = vec![base + eps; dim],
+            _ => {}
+        }
+        weights.extend(row);
+    }
+    let far = |scale: f64| -> (Vec<f64>, Vec<f64>) {
+        let weights: Vec<f64> = (0..n * dim)
+            .map(|v| scale * (1.0 + (v % 97) as f64 / 97.0) * if v % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        let x: Vec<f64> = (0..dim).map(|k| -scale * (1.0 + k as f64 / 64.0)).collect();
+        (weights, x)
+    };
+    let mut cases = vec![(weights, x)];
+    // Past f32's range: infinite heads; differences that overflow in f32.
+    cases.push(far(1e39));
+    cases.push(far(3e38));
+    for (case, (weights, x)) in cases.into_iter().enumerate() {
+        let params = GwrParams::reference();
+        let net = Network::from_parts(
+            params,
+            dim,
+            0,
+            weights.clone(),
+            vec![1.0; n],
+            Vec::new(),
+            &[(0, 1, 0)],
+            vec![0.0; dim],
+        )
+        .expect("valid parts");
+        let mut g = Vec::new();
+        net.global_context(&x, &mut g);
+        let found = net.find_winners(&g);
+        let want = winners_baseline(&weights, dim, &x, &[1.0], params.options.distance);
+        assert_eq!(bits(&found), bits(&want), "case {case}");
+        if case == 0 {
+            assert_eq!((found.b, found.s), (17, 0));
+        }
+    }
+}

@@ -3,12 +3,15 @@
 //! The pruned search (see `wide.rs`) first bounds every neuron's key from
 //! the first [`HEAD`] values of its row. Read from the rows, that costs a
 //! horizontal sum per neuron and a strided read. [`Heads`] keeps those
-//! values a second time, transposed by blocks of one vector's lanes (16
-//! neurons in `f32`, 8 in `f64`): in block `b`, value `k` of the block's
-//! neurons lies side by side at `(b * HEAD + k) * lanes`. The bounds of a
-//! block are then vertical arithmetic, one lane a neuron, summed in the
-//! same order as the row-wise bound, so they are the same bounds bit for
-//! bit. A block's lanes past the last neuron hold zeros.
+//! values a second time as `f32`, transposed by blocks of 16 neurons: in
+//! block `b`, value `k` of the block's neurons lies side by side at
+//! `(b * HEAD + k) * 16`. The bounds of a block are then vertical
+//! arithmetic, one lane a neuron. For an `f32` network they are the
+//! row-wise bounds bit for bit (the values are the rows' own, summed in the
+//! same order); for an `f64` network they are `f32` arithmetic on the
+//! rounded values with a margin that covers every rounding (see
+//! `block_bounds_f64`), which needs each row's largest head magnitude, kept
+//! beside. A block's lanes past the last neuron hold zeros.
 //!
 //! The heads are a function of the rows, like the collapsed rows: the
 //! network rewrites a neuron's head whenever its searched row changes, and
@@ -27,20 +30,22 @@ pub(crate) const HEADS_MIN: usize = 32;
 /// first block of 32 must leave at least as many again to skip.
 pub(crate) const HEADS_MIN_DIM: usize = 64;
 
-/// The transposed first [`HEAD`] values of every searched row (empty where
-/// the network does not keep them).
+/// The transposed first [`HEAD`] values of every searched row, as `f32`
+/// (rounded to nearest from `f64` rows), with each row's largest such
+/// magnitude (empty where the network does not keep them).
 #[derive(Clone, Debug, Default)]
-pub(crate) struct Heads<F> {
-    values: Vec<F>,
+pub(crate) struct Heads {
+    values: Vec<f32>,
+    magnitudes: Vec<f32>,
     len: usize,
 }
 
-impl<F: Real> Heads<F> {
-    /// Neurons a block: one 64-byte vector of `F`.
-    pub(crate) const LANES: usize = 64 / std::mem::size_of::<F>();
+impl Heads {
+    /// Neurons a block: one 64-byte vector of `f32`.
+    pub(crate) const LANES: usize = 16;
 
     /// Heads of `rows` (`dim` values a row), or none where `keep` is false.
-    pub(crate) fn of(rows: &[F], dim: usize, keep: bool) -> Heads<F> {
+    pub(crate) fn of<F: Real>(rows: &[F], dim: usize, keep: bool) -> Heads {
         let mut heads = Heads::default();
         if keep {
             for row in rows.chunks_exact(dim) {
@@ -56,27 +61,42 @@ impl<F: Real> Heads<F> {
     }
 
     /// The transposed values, `ceil(len / LANES) * HEAD * LANES` of them.
-    pub(crate) fn values(&self) -> &[F] {
+    pub(crate) fn values(&self) -> &[f32] {
         &self.values
     }
 
+    /// Each neuron's largest head magnitude, `max_k |value k|` (zero in a
+    /// block's lanes past the last neuron), `ceil(len / LANES) * LANES`
+    /// of them.
+    pub(crate) fn magnitudes(&self) -> &[f32] {
+        &self.magnitudes
+    }
+
     /// Appends a neuron's head (the first [`HEAD`] values of `row`).
-    pub(crate) fn push(&mut self, row: &[F]) {
+    pub(crate) fn push<F: Real>(&mut self, row: &[F]) {
         if self.len.is_multiple_of(Self::LANES) {
             self.values
-                .resize(self.values.len() + HEAD * Self::LANES, F::ZERO);
+                .resize(self.values.len() + HEAD * Self::LANES, 0.0);
+            self.magnitudes
+                .resize(self.magnitudes.len() + Self::LANES, 0.0);
         }
         self.len += 1;
         self.set(self.len - 1, row);
     }
 
     /// Rewrites neuron `i`'s head from `row`.
-    pub(crate) fn set(&mut self, i: usize, row: &[F]) {
+    pub(crate) fn set<F: Real>(&mut self, i: usize, row: &[F]) {
         debug_assert!(i < self.len && row.len() >= HEAD);
         let (block, lane) = (i / Self::LANES, i % Self::LANES);
         let at = block * HEAD * Self::LANES + lane;
+        let mut magnitude = 0.0f32;
         for (k, &v) in row[..HEAD].iter().enumerate() {
+            // Exact for f32 rows; to nearest (infinite past f32's range)
+            // for f64 rows.
+            let v = v.to_f64() as f32;
             self.values[at + k * Self::LANES] = v;
+            magnitude = magnitude.max(v.abs());
         }
+        self.magnitudes[i] = magnitude;
     }
 }

@@ -364,7 +364,7 @@ pub(crate) fn keeps_heads(n: usize, dim: usize) -> bool {
 /// bit; the pruned search reads its bounds from the heads.
 pub(crate) fn winners_with_heads<F: Real>(
     weights: &[F],
-    heads: &Heads<F>,
+    heads: &Heads,
     dim: usize,
     g: &[F],
     alphas: &[F],
@@ -372,19 +372,16 @@ pub(crate) fn winners_with_heads<F: Real>(
 ) -> Winners<F> {
     #[cfg(target_arch = "x86_64")]
     if !heads.is_empty() && alphas.len() == 1 && super::wide::supported() {
-        // SAFETY (both calls): the CPU supports AVX-512F, AVX2 and FMA,
-        // checked above.
-        let found = if let (Some(w), Some(h), Some(x)) =
-            (view(weights), view(heads.values()), view(&g[..dim]))
-        {
+        let (h, m) = (heads.values(), heads.magnitudes());
+        // SAFETY (both calls): the CPU supports what the AVX-512 path
+        // needs, checked above.
+        let found = if let (Some(w), Some(x)) = (view(weights), view(&g[..dim])) {
             Some(cast(unsafe {
-                super::wide::pruned_winners_f32(w, h, dim, x)
+                super::wide::pruned_winners_f32(w, h, m, dim, x)
             }))
-        } else if let (Some(w), Some(h), Some(x)) =
-            (view(weights), view(heads.values()), view(&g[..dim]))
-        {
+        } else if let (Some(w), Some(x)) = (view(weights), view(&g[..dim])) {
             Some(cast(unsafe {
-                super::wide::pruned_winners_f64(w, h, dim, x)
+                super::wide::pruned_winners_f64(w, h, m, dim, x)
             }))
         } else {
             None
@@ -446,6 +443,54 @@ fn view<F: 'static, G: 'static>(values: &[F]) -> Option<&[G]> {
         // SAFETY: F and G are the same type (their TypeIds are equal).
         unsafe { std::slice::from_raw_parts(values.as_ptr().cast::<G>(), values.len()) }
     })
+}
+
+/// `rows[i] += rate * (target[i] - rows[i])` for every `i`: a neuron moved
+/// towards its target. Compiled for AVX2 as well and chosen at run time;
+/// each value is a subtraction, a multiplication and an addition, each
+/// rounded, in every build (Rust does not fuse them), so the same bits.
+pub fn move_towards<F: Real>(rows: &mut [F], rate: F, target: &[F]) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2_fma() {
+        // SAFETY: the running CPU supports AVX2 and FMA, checked above.
+        return unsafe { move_towards_avx2(rows, rate, target) };
+    }
+    move_towards_inline(rows, rate, target);
+}
+
+#[inline(always)]
+fn move_towards_inline<F: Real>(rows: &mut [F], rate: F, target: &[F]) {
+    for (w, &t) in rows.iter_mut().zip(target) {
+        *w += rate * (t - *w);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn move_towards_avx2<F: Real>(rows: &mut [F], rate: F, target: &[F]) {
+    move_towards_inline(rows, rate, target);
+}
+
+/// Whether every value of `x` is finite: every value looked at, without an
+/// early exit, so that it is a vector loop (compiled for AVX2 as well).
+pub fn all_finite<F: Real>(x: &[F]) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2_fma() {
+        // SAFETY: the running CPU supports AVX2 and FMA, checked above.
+        return unsafe { all_finite_avx2(x) };
+    }
+    all_finite_inline(x)
+}
+
+#[inline(always)]
+fn all_finite_inline<F: Real>(x: &[F]) -> bool {
+    x.iter().fold(true, |all, v| all & v.is_finite())
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn all_finite_avx2<F: Real>(x: &[F]) -> bool {
+    all_finite_inline(x)
 }
 
 /// Whether the running CPU has AVX2 and FMA (detected once, then cached).

@@ -12,8 +12,8 @@
 use super::edges::{EdgeGraph, remove_rows};
 use super::heads::Heads;
 use super::kernel::{
-    Winners, collapse, gamma_distances, keeps_heads, nearest_weight, weight_distances,
-    winners_with_heads,
+    Winners, all_finite, collapse, gamma_distances, keeps_heads, move_towards, nearest_weight,
+    weight_distances, winners_with_heads,
 };
 use super::params::{
     BmuOrder, ContextRule, Distance, EdgeAging, GwrParams, InvalidParam, IsolatedRemoval, Pruning,
@@ -151,7 +151,7 @@ pub struct Network<F: Real> {
     habituation: Vec<F>,
     labels: Vec<F>,
     collapsed: Vec<F>,
-    heads: Heads<F>,
+    heads: Heads,
     edges: EdgeGraph,
     previous_bmu: Vec<F>,
     isolated_pending: bool,
@@ -222,9 +222,8 @@ pub fn check_sample<F: Real>(x: &[F], dim: usize) -> Result<(), GwrError> {
             found: x.len(),
         });
     }
-    // Every value, without an early exit, so that the common case is a
-    // vector loop; only a bad sample is searched for its first bad value.
-    if x.iter().fold(true, |all, v| all & v.is_finite()) {
+    // Only a bad sample is searched for its first bad value.
+    if all_finite(x) {
         return Ok(());
     }
     match x.iter().position(|v| !v.is_finite()) {
@@ -656,9 +655,7 @@ impl<F: Real> Network<F> {
     fn move_towards(&mut self, i: u32, rate: F, g: &[F]) {
         let stride = self.rows() * self.dim;
         let rows = &mut self.weights[i as usize * stride..(i as usize + 1) * stride];
-        for (w, &target) in rows.iter_mut().zip(g) {
-            *w += rate * (target - *w);
-        }
+        move_towards(rows, rate, &g[..stride]);
         if !self.collapsed.is_empty() {
             self.recollapse(i);
         }

@@ -68,6 +68,7 @@ pub fn supported() -> bool {
     std::arch::is_x86_feature_detected!("avx512f")
         && std::arch::is_x86_feature_detected!("avx2")
         && std::arch::is_x86_feature_detected!("fma")
+        && std::arch::is_x86_feature_detected!("popcnt")
 }
 
 /// The best two of a search, offered keys in neuron order: only a strictly
@@ -567,37 +568,113 @@ macro_rules! vertical_tree {
     }};
 }
 
-/// The bounds of one block of heads (see [`super::heads`]): lane `l` is
-/// neuron `l`'s [`bounds_f32`], the same squares summed in the same order
-/// ([`reduce_f32`]'s groups, then its tree), bit for bit.
+/// A query's head as the bounds of [`block_bounds_f32`] and
+/// [`block_bounds_f64`] read it: its first [`HEAD`] values as `f32` (to
+/// nearest from `f64`; infinite past `f32`'s range) and their largest
+/// magnitude.
+struct QueryHead {
+    values: [f32; HEAD],
+    magnitude: f32,
+}
+
+impl QueryHead {
+    fn new<F: Real>(x: &[F]) -> QueryHead {
+        let values: [f32; HEAD] = std::array::from_fn(|k| x[k].to_f64() as f32);
+        let magnitude = values.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        QueryHead { values, magnitude }
+    }
+}
+
+/// The bounds of one block of 16 neurons' heads (see [`super::heads`])
+/// of an `f32` network: lane `l` is neuron `l`'s [`bounds_f32`], the same
+/// squares summed in the same order ([`reduce_f32`]'s groups, then its
+/// tree), bit for bit.
 ///
 /// # Safety
 /// The running CPU must support AVX-512F; `h` points at a block of
-/// `HEAD * 16` values and `x.len() >= HEAD`.
+/// `HEAD * 16` values.
 #[target_feature(enable = "avx512f,avx2,fma")]
 #[inline]
-unsafe fn block_bounds_f32(h: *const f32, x: &[f32]) -> __m512 {
+unsafe fn block_bounds_f32(h: *const f32, _magnitudes: *const f32, q: &QueryHead) -> [__m512; 1] {
     // SAFETY: value k < HEAD of the block's 16 neurons lies at h + 16 k.
     let square = |k: usize| unsafe {
-        let d = _mm512_sub_ps(_mm512_loadu_ps(h.add(16 * k)), _mm512_set1_ps(x[k]));
+        let d = _mm512_sub_ps(_mm512_loadu_ps(h.add(16 * k)), _mm512_set1_ps(q.values[k]));
         _mm512_mul_ps(d, d)
     };
-    vertical_tree!(square, _mm512_add_ps)
+    [vertical_tree!(square, _mm512_add_ps)]
 }
 
-/// [`block_bounds_f32`] in `f64`: eight neurons a block.
+/// Lower bounds of the keys of one block of 16 neurons of an `f64`
+/// network, computed in `f32` from the rounded heads `h` and their
+/// magnitudes `m` (two vectors of eight `f64` bounds).
+///
+/// With `e_k = fl32(h_k - q_k)` over the head's 32 values, `S` their
+/// squares summed (four chains of fused multiply-adds) and
+/// `r = sqrt(S) (1 - 2^-16) - (m_h + m_q) 2^-19 - 2^-60`, clamped to
+/// `[0, 2^100]` (a NaN to 0), the bound is `r^2 (1 - 2^-20)` in `f64`.
+/// Why it never exceeds the key `K` of the `f64` rows, with `u = 2^-24`:
+/// - rounding to `f32` moves each value by at most `u |h| / (1 - u)` (or
+///   `2^-150` below `f32`'s normal range), so by the triangle inequality
+///   `||w - x|| >= ||h - q|| - sqrt(32) (1.01 u (m_h + m_q) + 2^-149)`,
+///   and `(m_h + m_q) 2^-19` is five times that;
+/// - `|h_k - q_k| >= |e_k| / (1 + u)`, and `S`, at most eleven roundings a
+///   term, is at most `||e||^2 (1 + 12 u) + 2^-145`, so
+///   `||e|| >= sqrt(S) (1 - 8 u) - 2^-72`; the factor `1 - 2^-16 = 1 - 256 u`
+///   covers these and the roundings of `r` itself, `2^-60` the absolute
+///   terms;
+/// - an `f32` difference that overflows means `|h_k - q_k| > 2^127`, so
+///   `||w - x|| > 2^100`; an infinite magnitude (a value past `f32`'s range)
+///   makes `r` 0 or NaN, so 0;
+/// - the key sums the squares of the `f64` differences `fl64(w_k - x_k)`
+///   (each within `2^-53` of `w_k - x_k`) with at most `dim + 16` roundings
+///   a term, all of non-negative values, so `K >= (1 - 2^-24) ||w - x||^2`
+///   over the head for `dim` below `2^28`, and `r^2 (1 - 2^-20)` rounded
+///   twice in `f64` lies below that.
 ///
 /// # Safety
-/// As [`block_bounds_f32`], with blocks of `HEAD * 8` values.
+/// The running CPU must support AVX-512F; `h` points at a block of
+/// `HEAD * 16` values, `m` at its 16 magnitudes.
 #[target_feature(enable = "avx512f,avx2,fma")]
 #[inline]
-unsafe fn block_bounds_f64(h: *const f64, x: &[f64]) -> __m512d {
-    // SAFETY: value k < HEAD of the block's 8 neurons lies at h + 8 k.
-    let square = |k: usize| unsafe {
-        let d = _mm512_sub_pd(_mm512_loadu_pd(h.add(8 * k)), _mm512_set1_pd(x[k]));
-        _mm512_mul_pd(d, d)
-    };
-    vertical_tree!(square, _mm512_add_pd)
+unsafe fn block_bounds_f64(h: *const f32, m: *const f32, q: &QueryHead) -> [__m512d; 2] {
+    // SAFETY: value k < HEAD of the block's 16 neurons lies at h + 16 k,
+    // their magnitudes at m..m + 16.
+    unsafe {
+        let step = |k: usize, s: __m512| {
+            let e = _mm512_sub_ps(_mm512_loadu_ps(h.add(16 * k)), _mm512_set1_ps(q.values[k]));
+            _mm512_fmadd_ps(e, e, s)
+        };
+        let zero = _mm512_setzero_ps();
+        let (mut s0, mut s1, mut s2, mut s3) = (zero, zero, zero, zero);
+        for k in (0..HEAD).step_by(4) {
+            s0 = step(k, s0);
+            s1 = step(k + 1, s1);
+            s2 = step(k + 2, s2);
+            s3 = step(k + 3, s3);
+        }
+        let sum = _mm512_add_ps(_mm512_add_ps(s0, s1), _mm512_add_ps(s2, s3));
+        let root = _mm512_mul_ps(_mm512_sqrt_ps(sum), _mm512_set1_ps(1.0 - 2f32.powi(-16)));
+        let magnitude = _mm512_add_ps(_mm512_loadu_ps(m), _mm512_set1_ps(q.magnitude));
+        let r = _mm512_sub_ps(
+            _mm512_sub_ps(
+                root,
+                _mm512_mul_ps(magnitude, _mm512_set1_ps(2f32.powi(-19))),
+            ),
+            _mm512_set1_ps(2f32.powi(-60)),
+        );
+        // max(NaN, 0) is 0: the instruction returns its second operand
+        // where either is NaN.
+        let r = _mm512_min_ps(
+            _mm512_max_ps(r, _mm512_setzero_ps()),
+            _mm512_set1_ps(2f32.powi(100)),
+        );
+        let shrink = _mm512_set1_pd(1.0 - 2f64.powi(-20));
+        let square = |half: __m256| {
+            let r = _mm512_cvtps_pd(half);
+            _mm512_mul_pd(_mm512_mul_pd(r, r), shrink)
+        };
+        [square(lower_f32(r)), square(upper_f32(r))]
+    }
 }
 
 macro_rules! pruned_winners {
@@ -606,25 +683,34 @@ macro_rules! pruned_winners {
         $buffer:ident, $lanes:literal, $mask:ty, $set1:ident, $load:ident, $store:ident,
         $cmp:ident, $blend:ident, $iset1:ident, $iblend:ident, $int:ty
     ) => {
-        /// [`plain_winners_f32`]'s search with its first pass read from
-        /// `heads`, the network's transposed heads of `weights` (see
-        /// [`super::heads`]): the same bounds, a block of neurons at a
-        /// time, the two smallest kept lane by lane, and the kept neurons
-        /// found by comparing blocks with T. The same winners and keys,
-        /// bit for bit.
+        /// The pruned search of [`plain_winners_f32`] with its first pass
+        /// read from `heads` and `magnitudes`, the network's transposed
+        /// heads of `weights` (see [`super::heads`]): bounds a block of 16
+        /// neurons at a time, the two smallest kept lane by lane, and the
+        /// kept neurons found by comparing each vector of bounds with T.
+        /// The same winners and keys as the one-pass search, bit for bit.
         ///
         /// # Safety
         /// The running CPU must support AVX-512F, AVX2 and FMA.
-        #[target_feature(enable = "avx512f,avx2,fma")]
-        pub unsafe fn $name(weights: &[$t], heads: &[$t], dim: usize, x: &[$t]) -> Winners<$t> {
+        #[target_feature(enable = "avx512f,avx2,fma,popcnt")]
+        pub unsafe fn $name(
+            weights: &[$t],
+            heads: &[f32],
+            magnitudes: &[f32],
+            dim: usize,
+            x: &[$t],
+        ) -> Winners<$t> {
+            // Lanes a vector of bounds, and vectors a block of 16.
             const L: usize = $lanes;
+            const PARTS: usize = 16 / L;
             let n = weights.len() / dim;
-            let blocks = n.div_ceil(L);
-            assert!(dim >= 64 && x.len() == dim && n >= 2 && heads.len() == blocks * HEAD * L);
+            let blocks = n.div_ceil(16);
+            assert!(dim >= 64 && x.len() == dim && n >= 2);
+            assert!(heads.len() == blocks * HEAD * 16 && magnitudes.len() == blocks * 16);
             let shape = Shape::new(dim);
             // SAFETY (every call): the CPU's features are the caller's
             // promise; each neuron lies below n, each block of heads inside
-            // `heads`.
+            // `heads` and `magnitudes`.
             if n < PRUNE_MIN || SKIP_BOUNDS.get() > 0 {
                 return unsafe { $plain(weights, dim, x) };
             }
@@ -633,31 +719,43 @@ macro_rules! pruned_winners {
             if k0.is_nan() || k1.is_nan() {
                 return unsafe { $one_pass(weights, &shape, x, best) };
             }
-            let valid = |b: usize| -> $mask {
-                let left = n - b * L;
+            let vectors = blocks * PARTS;
+            // The lanes of vector v that hold neurons.
+            let valid = |v: usize| -> $mask {
+                let left = n.saturating_sub(v * L);
                 if left >= L {
                     <$mask>::MAX
                 } else {
-                    (1 << left) - 1
+                    ((1u32 << left) - 1) as $mask
                 }
             };
             let mut bounds = $buffer.take();
-            if bounds.len() < blocks * L {
-                bounds.resize(blocks * L, 0.0);
+            if bounds.len() < vectors * L {
+                bounds.resize(vectors * L, 0.0);
             }
-            // Lane by lane, the two smallest bounds and their blocks.
+            let query = QueryHead::new(x);
+            // Lane by lane, the two smallest bounds and their vectors.
             let (mut min1, mut min2) = ($set1(<$t>::INFINITY), $set1(<$t>::INFINITY));
             let (mut at1, mut at2) = ($iset1(0), $iset1(0));
             for b in 0..blocks {
-                let bound = unsafe { $block(heads.as_ptr().add(b * HEAD * L), x) };
-                unsafe { $store(bounds.as_mut_ptr().add(b * L), bound) };
-                let here = $iset1(b as $int);
-                let lt1 = $cmp::<_CMP_LT_OQ>(valid(b), bound, min1);
-                let lt2 = $cmp::<_CMP_LT_OQ>(valid(b), bound, min2);
-                min2 = $blend(lt1, $blend(lt2, min2, bound), min1);
-                at2 = $iblend(lt1, $iblend(lt2, at2, here), at1);
-                min1 = $blend(lt1, min1, bound);
-                at1 = $iblend(lt1, at1, here);
+                let parts = unsafe {
+                    $block(
+                        heads.as_ptr().add(b * HEAD * 16),
+                        magnitudes.as_ptr().add(b * 16),
+                        &query,
+                    )
+                };
+                for (p, bound) in parts.into_iter().enumerate() {
+                    let v = b * PARTS + p;
+                    unsafe { $store(bounds.as_mut_ptr().add(v * L), bound) };
+                    let here = $iset1(v as $int);
+                    let lt1 = $cmp::<_CMP_LT_OQ>(valid(v), bound, min1);
+                    let lt2 = $cmp::<_CMP_LT_OQ>(valid(v), bound, min2);
+                    min2 = $blend(lt1, $blend(lt2, min2, bound), min1);
+                    at2 = $iblend(lt1, $iblend(lt2, at2, here), at1);
+                    min1 = $blend(lt1, min1, bound);
+                    at1 = $iblend(lt1, at1, here);
+                }
             }
             let (mut v1, mut v2) = ([0.0 as $t; L], [0.0 as $t; L]);
             let (mut b1, mut b2) = ([0 as $int; L], [0 as $int; L]);
@@ -693,22 +791,22 @@ macro_rules! pruned_winners {
                 (second.1, kb),
             ]));
             // Kept: a bound that is not above T (a NaN bound is kept).
-            let kept = |b: usize| -> $mask {
-                $cmp::<_CMP_NGT_UQ>(valid(b), unsafe { $load(bounds.as_ptr().add(b * L)) }, t)
+            let kept = |v: usize| -> $mask {
+                $cmp::<_CMP_NGT_UQ>(valid(v), unsafe { $load(bounds.as_ptr().add(v * L)) }, t)
             };
-            let count: u32 = (0..blocks).map(|b| kept(b).count_ones()).sum();
+            let count: u32 = (0..vectors).map(|v| kept(v).count_ones()).sum();
             if count as usize > n / PRUNED_AT_MOST {
                 $buffer.set(bounds);
                 SKIP_BOUNDS.set(SKIP_AFTER_MISS);
                 return unsafe { $one_pass(weights, &shape, x, best) };
             }
-            for b in 0..blocks {
-                let mut m = kept(b);
-                if b == 0 {
+            for v in 0..vectors {
+                let mut m = kept(v);
+                if v == 0 {
                     m &= !0b11;
                 }
                 while m != 0 {
-                    let j = b * L + m.trailing_zeros() as usize;
+                    let j = v * L + m.trailing_zeros() as usize;
                     let [k] = unsafe { $keys::<1>(weights, j, x, &shape) };
                     best.offer(j, k);
                     m &= m - 1;
