@@ -377,11 +377,11 @@ pub(crate) fn winners_with_heads<F: Real>(
         // needs, checked above.
         let found = if let (Some(w), Some(x)) = (view(weights), view(&g[..dim])) {
             Some(cast(unsafe {
-                super::wide::pruned_winners_f32(w, h, m, dim, x)
+                super::pruned::pruned_winners_f32(w, h, m, dim, x)
             }))
         } else if let (Some(w), Some(x)) = (view(weights), view(&g[..dim])) {
             Some(cast(unsafe {
-                super::wide::pruned_winners_f64(w, h, m, dim, x)
+                super::pruned::pruned_winners_f64(w, h, m, dim, x)
             }))
         } else {
             None

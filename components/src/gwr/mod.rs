@@ -9,6 +9,8 @@ pub mod kernel;
 pub mod network;
 pub mod packed;
 pub mod params;
+#[cfg(target_arch = "x86_64")]
+mod pruned;
 pub mod train;
 #[cfg(target_arch = "x86_64")]
 mod wide;

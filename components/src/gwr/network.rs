@@ -138,8 +138,8 @@ impl<F: Real> Constants<F> {
 ///
 /// Where the pruned search runs (a CPU with AVX-512F, 32 neurons or more,
 /// searched rows of 64 values or more), the network also keeps the heads of
-/// its searched rows, transposed (see [`super::heads`]), rewritten whenever
-/// a searched row changes; they too are a function of the weights.
+/// its searched rows, transposed (`components/src/gwr/heads.rs`), rewritten
+/// whenever a searched row changes; they too are a function of the weights.
 #[derive(Clone, Debug)]
 pub struct Network<F: Real> {
     params: GwrParams,
