@@ -1,8 +1,8 @@
 //! The heads of a network's searched rows, transposed for the pruned search.
 //!
-//! The pruned search (see `wide.rs`) first bounds every neuron's key from
-//! the first [`HEAD`] values of its row. Read from the rows, that costs a
-//! horizontal sum per neuron and a strided read. [`Heads`] keeps those
+//! The pruned search (`wide.rs`, `pruned.rs`) first bounds every neuron's
+//! key from the first [`HEAD`] values of its row. Read from the rows, that
+//! costs a horizontal sum per neuron and a strided read. [`Heads`] keeps those
 //! values a second time as `f32`, transposed by blocks of 16 neurons: in
 //! block `b`, value `k` of the block's neurons lies side by side at
 //! `(b * HEAD + k) * 16`. The bounds of a block are then vertical
