@@ -44,13 +44,11 @@ impl Heads {
     /// Neurons a block: one 64-byte vector of `f32`.
     pub(crate) const LANES: usize = 16;
 
-    /// Heads of `rows` (`dim` values a row), or none where `keep` is false.
-    pub(crate) fn of<F: Real>(rows: &[F], dim: usize, keep: bool) -> Heads {
+    /// Heads of `rows` (`dim` values a row).
+    pub(crate) fn of<F: Real>(rows: &[F], dim: usize) -> Heads {
         let mut heads = Heads::default();
-        if keep {
-            for row in rows.chunks_exact(dim) {
-                heads.push(row);
-            }
+        for (i, row) in rows.chunks_exact(dim).enumerate() {
+            heads.set(i, row);
         }
         heads
     }
@@ -72,21 +70,19 @@ impl Heads {
         &self.magnitudes
     }
 
-    /// Appends a neuron's head (the first [`HEAD`] values of `row`).
-    pub(crate) fn push<F: Real>(&mut self, row: &[F]) {
-        if self.len.is_multiple_of(Self::LANES) {
-            self.values
-                .resize(self.values.len() + HEAD * Self::LANES, 0.0);
-            self.magnitudes
-                .resize(self.magnitudes.len() + Self::LANES, 0.0);
-        }
-        self.len += 1;
-        self.set(self.len - 1, row);
-    }
-
-    /// Rewrites neuron `i`'s head from `row`.
+    /// Writes neuron `i`'s head (the first [`HEAD`] values of `row`):
+    /// rewrites it, or appends it where `i` is the next neuron.
     pub(crate) fn set<F: Real>(&mut self, i: usize, row: &[F]) {
-        debug_assert!(i < self.len && row.len() >= HEAD);
+        debug_assert!(i <= self.len && row.len() >= HEAD);
+        if i == self.len {
+            if self.len.is_multiple_of(Self::LANES) {
+                self.values
+                    .resize(self.values.len() + HEAD * Self::LANES, 0.0);
+                self.magnitudes
+                    .resize(self.magnitudes.len() + Self::LANES, 0.0);
+            }
+            self.len += 1;
+        }
         let (block, lane) = (i / Self::LANES, i % Self::LANES);
         let at = block * HEAD * Self::LANES + lane;
         let mut magnitude = 0.0f32;

@@ -370,7 +370,7 @@ impl<F: Real> Network<F> {
         .with_heads())
     }
 
-    /// The network with the heads its searches read (see [`Network::heads`]).
+    /// The network with the heads its searches read, where it keeps them.
     fn with_heads(mut self) -> Self {
         self.rebuild_heads();
         self
@@ -383,13 +383,13 @@ impl<F: Real> Network<F> {
         let dim = self.dim;
         let keep = keeps_heads(self.len(), dim);
         self.heads = match searched_rows(&self.collapsed, &self.weights, self.rows()) {
-            Some(rows) if keep => Heads::of(rows, dim, true),
+            Some(rows) if keep => Heads::of(rows, dim),
             _ => Heads::default(),
         };
     }
 
-    /// Rewrites neuron `i`'s head from its searched row, where the network
-    /// keeps heads.
+    /// Writes neuron `i`'s head from its searched row (appending it for a
+    /// neuron just inserted), where the network keeps heads.
     fn refresh_head(&mut self, i: u32) {
         if self.heads.is_empty() {
             return;
@@ -626,13 +626,10 @@ impl<F: Real> Network<F> {
         let label_start = w.b as usize * self.label_dim;
         self.labels
             .extend_from_within(label_start..label_start + self.label_dim);
-        if !self.heads.is_empty() {
-            let (r, dim) = (self.len() - 1, self.dim);
-            if let Some(rows) = searched_rows(&self.collapsed, &self.weights, self.rows()) {
-                self.heads.push(&rows[r * dim..(r + 1) * dim]);
-            }
-        } else if keeps_heads(self.len(), self.dim) {
+        if self.heads.is_empty() && keeps_heads(self.len(), self.dim) {
             self.rebuild_heads();
+        } else {
+            self.refresh_head(self.len() as u32 - 1);
         }
         let r = self.edges.push_neuron();
         self.edges.disconnect(w.b, w.s);

@@ -11,7 +11,7 @@ use super::kernel::Winners;
 use super::wide::{
     BOUNDS_F32, BOUNDS_F64, Best, PRUNE_MIN, PRUNED_AT_MOST, SKIP_AFTER_MISS, SKIP_BOUNDS, Shape,
     keys_f32, keys_f64, lower_f32, one_pass_f32, one_pass_f64, plain_winners_f32,
-    plain_winners_f64, second_smallest, upper_f32,
+    plain_winners_f64, second_smallest, two_smallest, upper_f32,
 };
 use crate::real::Real;
 
@@ -229,31 +229,16 @@ macro_rules! pruned_winners {
                 _mm512_storeu_si512(b1.as_mut_ptr().cast(), at1);
                 _mm512_storeu_si512(b2.as_mut_ptr().cast(), at2);
             }
-            let (mut first, mut second) = ((<$t>::INFINITY, 0), (<$t>::INFINITY, 1));
             let candidates = (0..L).flat_map(|l| {
                 [
                     (v1[l], b1[l] as usize * L + l),
                     (v2[l], b2[l] as usize * L + l),
                 ]
             });
-            for (v, j) in candidates {
-                if v < second.0 {
-                    if v < first.0 {
-                        second = first;
-                        first = (v, j);
-                    } else {
-                        second = (v, j);
-                    }
-                }
-            }
-            let [ka] = unsafe { $keys::<1>(weights, first.1, x, &shape) };
-            let [kb] = unsafe { $keys::<1>(weights, second.1, x, &shape) };
-            let t = $set1(second_smallest([
-                (0, k0),
-                (1, k1),
-                (first.1, ka),
-                (second.1, kb),
-            ]));
+            let [a, b] = two_smallest(candidates, <$t>::INFINITY);
+            let [ka] = unsafe { $keys::<1>(weights, a, x, &shape) };
+            let [kb] = unsafe { $keys::<1>(weights, b, x, &shape) };
+            let t = $set1(second_smallest([(0, k0), (1, k1), (a, ka), (b, kb)]));
             // Kept: a bound that is not above T (a NaN bound is kept).
             let kept = |v: usize| -> $mask {
                 $cmp::<_CMP_NGT_UQ>(valid(v), unsafe { $load(bounds.as_ptr().add(v * L)) }, t)

@@ -375,6 +375,27 @@ thread_local! {
 /// neurons, before it is tried again.
 pub(super) const SKIP_AFTER_MISS: u32 = 15;
 
+/// The neurons of the two smallest of `bounds` (bound, neuron), the
+/// earlier offer first among equal bounds; neurons 0 and 1 stand in where
+/// fewer than two bounds lie below `infinity`.
+pub(super) fn two_smallest<F: PartialOrd + Copy>(
+    bounds: impl Iterator<Item = (F, usize)>,
+    infinity: F,
+) -> [usize; 2] {
+    let (mut first, mut second) = ((infinity, 0), (infinity, 1));
+    for (v, j) in bounds {
+        if v < second.0 {
+            if v < first.0 {
+                second = first;
+                first = (v, j);
+            } else {
+                second = (v, j);
+            }
+        }
+    }
+    [first.1, second.1]
+}
+
 /// The second-smallest key of the distinct neurons of `keys` (neuron,
 /// key) whose keys are numbers; a neuron listed twice has the same key
 /// both times. Needs two such neurons.
@@ -464,21 +485,10 @@ macro_rules! plain_winners {
                     bounds.extend(unsafe { $bounds::<1>(weights, i, x, dim) });
                     i += 1;
                 }
-                // The two smallest bounds' neurons.
-                let (mut first, mut second) = ((<$t>::INFINITY, 0), (<$t>::INFINITY, 1));
-                for (j, &v) in bounds.iter().enumerate() {
-                    if v < second.0 {
-                        if v < first.0 {
-                            second = first;
-                            first = (v, j);
-                        } else {
-                            second = (v, j);
-                        }
-                    }
-                }
-                let [ka] = unsafe { $keys::<1>(weights, first.1, x, &shape) };
-                let [kb] = unsafe { $keys::<1>(weights, second.1, x, &shape) };
-                let t = second_smallest([(0, k0), (1, k1), (first.1, ka), (second.1, kb)]);
+                let [a, b] = two_smallest(bounds.iter().copied().zip(0..), <$t>::INFINITY);
+                let [ka] = unsafe { $keys::<1>(weights, a, x, &shape) };
+                let [kb] = unsafe { $keys::<1>(weights, b, x, &shape) };
+                let t = second_smallest([(0, k0), (1, k1), (a, ka), (b, kb)]);
                 let kept = |bound: &$t| bound.partial_cmp(&t) != Some(std::cmp::Ordering::Greater);
                 if bounds.iter().filter(|b| kept(b)).count() <= n / PRUNED_AT_MOST {
                     for (j, bound) in bounds.iter().enumerate().skip(2) {
