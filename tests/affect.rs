@@ -552,3 +552,61 @@ fn the_experiment_must_name_networks_that_fit_their_role() {
     let err = format!("{:#}", parse(&typo).expect_err("a typo"));
     assert!(err.contains("clipz") && !err.contains("`[robot]`"), "{err}");
 }
+
+/// The readout of four neurons at once is each neuron's own readout, bit
+/// for bit, and the memory's mean adds them in neuron order: for memories
+/// of 2 to 9 neurons (whole groups of four and the rest).
+#[test]
+fn the_memory_reads_four_neurons_at_once_as_one_at_a_time() {
+    use affcore_components::gwr::{GwrParams, Network};
+    use affcore_components::perception::Readout;
+    let dim = FEATURE_DIM;
+    let value = |i: usize, scale: f64| ((i * 7919) % 1013) as f64 / 1013.0 * scale - scale / 2.0;
+    let readout = Readout {
+        weights: (0..2 * dim).map(|i| value(i, 0.3)).collect(),
+        bias: [0.125, -0.25],
+    };
+    for neurons in 2..=9 {
+        let weights: Vec<f32> = (0..neurons * 11 * dim)
+            .map(|i| value(i + neurons, 2.0) as f32)
+            .collect();
+        let memory = Network::from_parts(
+            GwrParams {
+                contexts: 10,
+                ..GwrParams::reference()
+            },
+            dim,
+            0,
+            weights.clone(),
+            vec![1.0; neurons],
+            Vec::new(),
+            &[(0, 1, 0)],
+            weights[..11 * dim].to_vec(),
+        )
+        .expect("a valid memory");
+        let rows: Vec<&[f32]> = (0..neurons as u32).map(|i| memory.weight(i)).collect();
+        for four in rows.windows(4) {
+            let at_once = readout.apply4([four[0], four[1], four[2], four[3]]);
+            for (got, row) in at_once.iter().zip(four) {
+                let one = readout.apply(row);
+                assert_eq!(
+                    got.map(f64::to_bits),
+                    one.map(f64::to_bits),
+                    "{neurons} neurons"
+                );
+            }
+        }
+        let sum = rows.iter().fold([0.0, 0.0], |s, row| {
+            let av = readout.apply(row);
+            [s[0] + av[0], s[1] + av[1]]
+        });
+        let n = neurons as f64;
+        let want = [sum[0] / n, sum[1] / n];
+        let got = memory_affect(&memory, &readout);
+        assert_eq!(
+            got.map(f64::to_bits),
+            want.map(f64::to_bits),
+            "{neurons} neurons"
+        );
+    }
+}

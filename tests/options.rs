@@ -236,3 +236,71 @@ fn nearest_returns_labels_in_distance_order() {
     let w = labelled.weight(found[0].index).to_vec();
     assert_eq!(found[0].label, &[w[0] + w[1], w[0] - w[1]]);
 }
+
+/// The one or two nearest neurons come from the network's search (a
+/// Perception-GWR's per-chunk query); they must be the first of the order
+/// by squared distance, then index, that the general path sorts by, with
+/// the same distances: on maps with and without heads, in both precisions,
+/// with duplicated neurons (ties to the lower index) and queries equal to
+/// a neuron.
+#[test]
+fn the_nearest_two_are_the_first_of_the_sorted_order() {
+    fn check<F: affcore_components::Real>(dim: usize, neurons: usize, seed: u64) {
+        use affcore_components::gwr::kernel::squared_euclidean;
+        let mut weights: Vec<F> =
+            affcore_components::synth::gaussian_blobs(6, neurons, dim, 0.05, seed)
+                .into_iter()
+                .map(F::from_f64)
+                .collect();
+        // Neuron 5 repeats neuron 3, neuron 9 repeats neuron 2.
+        for (to, from) in [(5, 3), (9, 2)] {
+            let row = weights[from * dim..(from + 1) * dim].to_vec();
+            weights[to * dim..(to + 1) * dim].copy_from_slice(&row);
+        }
+        let net = Network::from_parts(
+            GwrParams::reference(),
+            dim,
+            1,
+            weights.clone(),
+            vec![F::ONE; neurons],
+            (0..neurons).map(|i| F::from_f64(i as f64)).collect(),
+            &[(0, 1, 0)],
+            weights[..dim].to_vec(),
+        )
+        .expect("a valid map");
+        let queries = (0..neurons)
+            .map(|i| weights[i * dim..(i + 1) * dim].to_vec())
+            .chain((0..40).map(|q| {
+                (0..dim)
+                    .map(|j| F::from_f64(((q * 31 + j * 7) % 23) as f64 / 23.0 - 0.5))
+                    .collect()
+            }));
+        for (q, x) in queries.enumerate() {
+            let mut order: Vec<(F, u32)> = weights
+                .chunks_exact(dim)
+                .enumerate()
+                .map(|(i, w)| (squared_euclidean(w, &x), i as u32))
+                .collect();
+            order.sort_by(|a, b| a.0.partial_cmp(&b.0).expect("finite").then(a.1.cmp(&b.1)));
+            for k in 1..=3 {
+                let found: Vec<(u32, u64, F)> = net
+                    .nearest(&x, k)
+                    .iter()
+                    .map(|n| (n.index, n.distance.to_f64().to_bits(), n.label[0]))
+                    .collect();
+                let want: Vec<(u32, u64, F)> = order[..k]
+                    .iter()
+                    .map(|&(d, i)| (i, d.sqrt().to_f64().to_bits(), F::from_f64(f64::from(i))))
+                    .collect();
+                assert_eq!(
+                    found, want,
+                    "dim {dim}, {neurons} neurons, query {q}, k {k}"
+                );
+            }
+        }
+    }
+    for (dim, neurons, seed) in [(200, 300, 1), (200, 20, 2), (2, 50, 3), (64, 40, 4)] {
+        check::<f32>(dim, neurons, seed);
+        check::<f64>(dim, neurons, seed);
+    }
+}

@@ -15,10 +15,19 @@ use crate::perception::Readout;
 /// The memory's read-out: the mean over its neurons of the readout applied
 /// to each neuron's weight (row 0).
 pub fn memory_affect<F: Real>(memory: &Network<F>, readout: &Readout) -> [f64; 2] {
-    let n = memory.len() as f64;
-    let sum = (0..memory.len() as u32).fold([0.0, 0.0], |s, i| {
-        let av = readout.apply(memory.weight(i));
-        [s[0] + av[0], s[1] + av[1]]
-    });
-    [sum[0] / n, sum[1] / n]
+    let n = memory.len() as u32;
+    let add = |s: [f64; 2], av: [f64; 2]| [s[0] + av[0], s[1] + av[1]];
+    let mut sum = [0.0, 0.0];
+    let mut i = 0;
+    // Four neurons' readouts at a time, then added in neuron order.
+    while i + 4 <= n {
+        let w = |j: u32| memory.weight(i + j);
+        sum = readout
+            .apply4([w(0), w(1), w(2), w(3)])
+            .into_iter()
+            .fold(sum, add);
+        i += 4;
+    }
+    sum = (i..n).fold(sum, |s, i| add(s, readout.apply(memory.weight(i))));
+    [sum[0] / n as f64, sum[1] / n as f64]
 }

@@ -192,6 +192,26 @@ impl Readout {
         [self.bias[0] + sum[0], self.bias[1] + sum[1]]
     }
 
+    /// Arousal-valence of four feature vectors at once, each exactly as
+    /// [`Readout::apply`] gives it: the same eight chains of additions, each
+    /// in feature order, interleaved so that none waits on another (a
+    /// network's neurons read out in about a quarter of the time).
+    pub fn apply4<F: crate::Real>(&self, features: [&[F]; 4]) -> [[f64; 2]; 4] {
+        let (arousal, valence) = self.weights.split_at(self.dim());
+        let dim = features.iter().fold(arousal.len(), |d, f| d.min(f.len()));
+        let [f0, f1, f2, f3] = features.map(|f| &f[..dim]);
+        let mut sum = [[-0.0f64; 2]; 4];
+        for k in 0..dim {
+            let (a, v) = (arousal[k], valence[k]);
+            for (s, x) in sum.iter_mut().zip([f0[k], f1[k], f2[k], f3[k]]) {
+                let x = x.to_f64();
+                s[0] += a * x;
+                s[1] += v * x;
+            }
+        }
+        sum.map(|s| [self.bias[0] + s[0], self.bias[1] + s[1]])
+    }
+
     /// Gives every neuron of `network` the arousal-valence of its weight as
     /// its label (the Perception-GWR's labels).
     pub fn label<F: crate::Real>(&self, network: &mut crate::gwr::Network<F>) {

@@ -200,6 +200,39 @@ pub fn collapse<F: Real>(rows: &[F], alphas: &[F], dim: usize, r: &mut [F]) {
         r.copy_from_slice(&acc);
         return;
     }
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2_fma() {
+        // SAFETY: the running CPU supports AVX2 and FMA, checked above.
+        return unsafe { collapse_avx2(rows, alphas, dim, r) };
+    }
+    collapse_inline(rows, alphas, dim, r);
+}
+
+/// [`collapse`] of two neurons' 2-d rows at once: each neuron's sums in
+/// [`collapse`]'s order (the same values), the two chains interleaved.
+#[inline]
+pub fn collapse2_pair<F: Real>(a: &[F], b: &[F], alphas: &[F]) -> [[F; 2]; 2] {
+    let rows = alphas.len() * 2;
+    let (a, b) = (&a[..rows], &b[..rows]);
+    let mut r = [
+        [alphas[0] * a[0], alphas[0] * a[1]],
+        [alphas[0] * b[0], alphas[0] * b[1]],
+    ];
+    for ((x, y), &alpha) in a[2..]
+        .chunks_exact(2)
+        .zip(b[2..].chunks_exact(2))
+        .zip(&alphas[1..])
+    {
+        r[0][0] += alpha * x[0];
+        r[0][1] += alpha * x[1];
+        r[1][0] += alpha * y[0];
+        r[1][1] += alpha * y[1];
+    }
+    r
+}
+
+#[inline(always)]
+fn collapse_inline<F: Real>(rows: &[F], alphas: &[F], dim: usize, r: &mut [F]) {
     for (r, &w) in r.iter_mut().zip(&rows[..dim]) {
         *r = alphas[0] * w;
     }
@@ -208,6 +241,37 @@ pub fn collapse<F: Real>(rows: &[F], alphas: &[F], dim: usize, r: &mut [F]) {
             *r += alpha * w;
         }
     }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn collapse_avx2<F: Real>(rows: &[F], alphas: &[F], dim: usize, r: &mut [F]) {
+    collapse_inline(rows, alphas, dim, r);
+}
+
+/// `out[i] = beta * a[i] + rest * b[i]` for every `i` (a Gamma-GWR's
+/// context rows): two multiplications and an addition, each rounded, in
+/// every build, so the same bits. Compiled for AVX2 as well.
+pub fn blend<F: Real>(out: &mut [F], a: &[F], b: &[F], beta: F, rest: F) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2_fma() {
+        // SAFETY: the running CPU supports AVX2 and FMA, checked above.
+        return unsafe { blend_avx2(out, a, b, beta, rest) };
+    }
+    blend_inline(out, a, b, beta, rest);
+}
+
+#[inline(always)]
+fn blend_inline<F: Real>(out: &mut [F], a: &[F], b: &[F], beta: F, rest: F) {
+    for ((o, &a), &b) in out.iter_mut().zip(a).zip(b) {
+        *o = beta * a + rest * b;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn blend_avx2<F: Real>(out: &mut [F], a: &[F], b: &[F], beta: F, rest: F) {
+    blend_inline(out, a, b, beta, rest);
 }
 
 /// The distance key that the search compares (monotone in the distance) and

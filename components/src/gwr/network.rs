@@ -12,8 +12,8 @@
 use super::edges::{EdgeGraph, remove_rows};
 use super::heads::Heads;
 use super::kernel::{
-    Winners, all_finite, collapse, gamma_distances, keeps_heads, move_towards, nearest_weight,
-    weight_distances, winners_with_heads,
+    Winners, all_finite, blend, collapse, collapse2_pair, gamma_distances, keeps_heads,
+    move_towards, nearest_weight, weight_distances, winners_with_heads,
 };
 use super::params::{
     BmuOrder, ContextRule, Distance, EdgeAging, GwrParams, InvalidParam, IsolatedRemoval, Pruning,
@@ -524,18 +524,13 @@ impl<F: Real> Network<F> {
             // G_k = beta P_k + (1 - beta) P_{k-1}: one pass over rows 1..K.
             ContextRule::PreviousRows => {
                 let (anchor, previous) = (&p[dim..stride], &p[..stride - dim]);
-                let out = &mut context[dim..];
-                for ((o, &a), &b) in out.iter_mut().zip(anchor).zip(previous) {
-                    *o = beta * a + rest * b;
-                }
+                blend(&mut context[dim..], anchor, previous, beta, rest);
             }
             // G_k = beta P_0 + (1 - beta) P_{k-1}.
             ContextRule::PaperEq3 => {
                 for (k, out) in context.chunks_exact_mut(dim).enumerate().skip(1) {
                     let previous = &p[(k - 1) * dim..k * dim];
-                    for ((o, &a), &b) in out.iter_mut().zip(&p[..dim]).zip(previous) {
-                        *o = beta * a + rest * b;
-                    }
+                    blend(out, &p[..dim], previous, beta, rest);
                 }
             }
         }
@@ -649,14 +644,58 @@ impl<F: Real> Network<F> {
         };
     }
 
+    /// Moves neuron `i`'s rows towards G; its collapsed rows and head are
+    /// left to [`Network::refresh_moved`].
     fn move_towards(&mut self, i: u32, rate: F, g: &[F]) {
         let stride = self.rows() * self.dim;
         let rows = &mut self.weights[i as usize * stride..(i as usize + 1) * stride];
         move_towards(rows, rate, &g[..stride]);
+    }
+
+    /// Brings the collapsed rows and heads of the neurons an adaptation
+    /// moved (b and its neighbours) in line with their rows. Each neuron's
+    /// values are its own collapse's, so the order does not matter; 2-d
+    /// rows are collapsed two neurons at a time, whose chains of additions
+    /// are independent.
+    fn refresh_moved(&mut self, b: u32) {
+        let degree = self.edges.degree(b);
+        let moved = |edges: &EdgeGraph, slot: usize| match slot {
+            0 => b,
+            _ => edges.neighbour_at(b, slot - 1),
+        };
         if !self.collapsed.is_empty() {
-            self.recollapse(i);
+            let mut slot = 0;
+            if self.dim == 2 {
+                while slot < degree {
+                    let (i, j) = (moved(&self.edges, slot), moved(&self.edges, slot + 1));
+                    self.recollapse_pair(i, j);
+                    slot += 2;
+                }
+            }
+            for slot in slot..=degree {
+                self.recollapse(moved(&self.edges, slot));
+            }
         }
-        self.refresh_head(i);
+        if !self.heads.is_empty() {
+            for slot in 0..=degree {
+                self.refresh_head(moved(&self.edges, slot));
+            }
+        }
+    }
+
+    /// [`Network::recollapse`] of two different neurons of 2-d rows, their
+    /// sums interleaved (each in its own order: the same values).
+    fn recollapse_pair(&mut self, i: u32, j: u32) {
+        debug_assert!(self.dim == 2 && i != j);
+        let stride = self.rows() * 2;
+        let (wi, wj) = (i as usize * stride, j as usize * stride);
+        let r = collapse2_pair(
+            &self.weights[wi..wi + stride],
+            &self.weights[wj..wj + stride],
+            &self.alphas,
+        );
+        self.collapsed[i as usize * 2..i as usize * 2 + 2].copy_from_slice(&r[0]);
+        self.collapsed[j as usize * 2..j as usize * 2 + 2].copy_from_slice(&r[1]);
     }
 
     /// Recomputes neuron `i`'s collapsed rows from its rows.
@@ -689,6 +728,7 @@ impl<F: Real> Network<F> {
             self.move_towards(j, self.c.eps_n * self.habituation[j as usize], g);
             self.habituate(j, self.c.tau_n);
         }
+        self.refresh_moved(b);
     }
 
     /// Phase 5, per-step pruning: removes edges older than max_age (only b's
@@ -836,22 +876,42 @@ impl<F: Real> Network<F> {
             // A GWR's weights are its searched rows: its pruned search, on
             // the same squared distances with the same tie rule, finds the
             // same neuron at the same distance.
-            let w = winners_with_heads(
-                &self.weights,
-                &self.heads,
-                self.dim,
-                x,
-                &[F::ONE],
-                Distance::SquaredRows,
-            );
+            let w = self.plain_winners(x);
             return (w.b, w.d_b.sqrt());
         }
         nearest_weight(&self.weights, self.rows(), self.dim, x)
     }
 
+    /// A GWR's search for `x` on its weights, with squared distances.
+    fn plain_winners(&self, x: &[F]) -> Winners<F> {
+        winners_with_heads(
+            &self.weights,
+            &self.heads,
+            self.dim,
+            x,
+            &[F::ONE],
+            Distance::SquaredRows,
+        )
+    }
+
     /// The `k` neurons whose weights are nearest to `x`, nearest first (ties
     /// by lower index), with their labels.
     pub fn nearest(&self, x: &[F], k: usize) -> Vec<Nearest<'_, F>> {
+        let found = |(index, squared): (u32, F)| Nearest {
+            index,
+            distance: squared.sqrt(),
+            label: self.label(index),
+        };
+        if self.rows() == 1 && x.len() == self.dim && (1..=2).contains(&k) && self.len() >= 2 {
+            // The two nearest of a GWR are its search's winners: the same
+            // squared distances, ties to the lower index as in the order
+            // below (a Perception-GWR's per-chunk query).
+            let w = self.plain_winners(x);
+            return [(w.b, w.d_b), (w.s, w.d_s)][..k]
+                .iter()
+                .map(|&n| found(n))
+                .collect();
+        }
         let mut all = Vec::with_capacity(self.len());
         weight_distances(&self.weights, self.rows(), self.dim, x, &mut all);
         let k = k.min(all.len());
@@ -867,11 +927,7 @@ impl<F: Real> Network<F> {
         all.truncate(k);
         all.sort_by(order);
         all.into_iter()
-            .map(|(sq, index)| Nearest {
-                index,
-                distance: sq.sqrt(),
-                label: self.label(index),
-            })
+            .map(|(sq, index)| found((index, sq)))
             .collect()
     }
 }
