@@ -2,8 +2,8 @@
 # Runs every scenario of scenarios/ and tests/data/ with two affcore binaries
 # and compares their output folders file by file (byte for byte, and the
 # list of files), apart from lines of wall-clock timings (seconds,
-# throughput, GFLOP/s, the large-scale experiment's back-end rows and its
-# training time). Both
+# throughput, GFLOP/s, the large-scale experiment's back-end rows, its
+# training time and its sequential check's time). Both
 # runs write to the same path, so the paths inside the outputs agree. A
 # refactoring that changes no behaviour passes it.
 #
@@ -43,7 +43,7 @@ for scenario in "${scenarios[@]}"; do
     mv "$work/run/$name" "$work/$side/$name"
   done
   # A basic regular expression (GNU diff's -I): `\|` separates alternatives.
-  timings='seconds"\|queries_per_second"\|"gflops"\|trained in this run in\|^| \(cpu\|wgpu\) |\|features in [0-9.]* s on the [a-z]* back-end'
+  timings='seconds"\|queries_per_second"\|"gflops"\|trained in this run in\|^| \(cpu\|wgpu\) |\|features in [0-9.]* s on the [a-z]* back-end\|of each other (relative); [0-9.]* s\.$'
   if diff -r -I "$timings" "$work/before/$name" "$work/after/$name" >"$work/$name.diff"; then
     echo "same  $scenario ($(find "$work/after/$name" -type f | wc -l) files)"
   else
