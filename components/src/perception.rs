@@ -192,10 +192,11 @@ impl Readout {
         [self.bias[0] + sum[0], self.bias[1] + sum[1]]
     }
 
-    /// Arousal-valence of four feature vectors at once, each exactly as
-    /// [`Readout::apply`] gives it: the same eight chains of additions, each
-    /// in feature order, interleaved so that none waits on another (a
-    /// network's neurons read out in about a quarter of the time).
+    /// Arousal-valence of four feature vectors of one length (a network's
+    /// rows) at once, each exactly as [`Readout::apply`] gives it: the same
+    /// eight chains of additions, each in feature order, interleaved so
+    /// that none waits on another. Vectors of different lengths are all
+    /// read as long as the shortest.
     pub fn apply4<F: crate::Real>(&self, features: [&[F]; 4]) -> [[f64; 2]; 4] {
         let (arousal, valence) = self.weights.split_at(self.dim());
         let dim = features.iter().fold(arousal.len(), |d, f| d.min(f.len()));
