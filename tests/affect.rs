@@ -586,7 +586,7 @@ fn the_memory_reads_four_neurons_at_once_as_one_at_a_time() {
         .expect("a valid memory");
         let rows: Vec<&[f32]> = (0..neurons as u32).map(|i| memory.weight(i)).collect();
         for four in rows.windows(4) {
-            let at_once = readout.apply4([four[0], four[1], four[2], four[3]]);
+            let at_once = readout.apply_each([four[0], four[1], four[2], four[3]]);
             for (got, row) in at_once.iter().zip(four) {
                 let one = readout.apply(row);
                 assert_eq!(

@@ -23,7 +23,7 @@ pub fn memory_affect<F: Real>(memory: &Network<F>, readout: &Readout) -> [f64; 2
     while i + 4 <= n {
         let w = |j: u32| memory.weight(i + j);
         sum = readout
-            .apply4([w(0), w(1), w(2), w(3)])
+            .apply_each([w(0), w(1), w(2), w(3)])
             .into_iter()
             .fold(sum, add);
         i += 4;

@@ -179,33 +179,25 @@ impl Readout {
 
     /// Arousal-valence of a feature vector (any precision).
     pub fn apply<F: crate::Real>(&self, feature: &[F]) -> [f64; 2] {
-        let (arousal, valence) = self.weights.split_at(self.dim());
-        // Both rows in one pass: two independent chains of additions, each
-        // in feature order from -0.0 as `Iterator::sum` sums it, so the
-        // values are those of one row after the other.
-        let mut sum = [-0.0f64; 2];
-        for ((a, v), x) in arousal.iter().zip(valence).zip(feature) {
-            let x = x.to_f64();
-            sum[0] += a * x;
-            sum[1] += v * x;
-        }
-        [self.bias[0] + sum[0], self.bias[1] + sum[1]]
+        let [av] = self.apply_each([feature]);
+        av
     }
 
-    /// Arousal-valence of four feature vectors of one length (a network's
-    /// rows) at once, each exactly as [`Readout::apply`] gives it: the same
-    /// eight chains of additions, each in feature order, interleaved so
-    /// that none waits on another. Vectors of different lengths are all
-    /// read as long as the shortest.
-    pub fn apply4<F: crate::Real>(&self, features: [&[F]; 4]) -> [[f64; 2]; 4] {
+    /// Arousal-valence of `N` feature vectors of one length (a network's
+    /// rows) at once. For each, both rows in one pass: two chains of
+    /// additions, each in feature order from -0.0 as `Iterator::sum` sums
+    /// it, so the values are those of one row after the other; the
+    /// vectors' chains are interleaved, so that none waits on another.
+    /// Vectors of different lengths are all read as long as the shortest.
+    pub fn apply_each<F: crate::Real, const N: usize>(&self, features: [&[F]; N]) -> [[f64; 2]; N] {
         let (arousal, valence) = self.weights.split_at(self.dim());
         let dim = features.iter().fold(arousal.len(), |d, f| d.min(f.len()));
-        let [f0, f1, f2, f3] = features.map(|f| &f[..dim]);
-        let mut sum = [[-0.0f64; 2]; 4];
+        let features = features.map(|f| &f[..dim]);
+        let mut sum = [[-0.0f64; 2]; N];
         for k in 0..dim {
             let (a, v) = (arousal[k], valence[k]);
-            for (s, x) in sum.iter_mut().zip([f0[k], f1[k], f2[k], f3[k]]) {
-                let x = x.to_f64();
+            for (s, f) in sum.iter_mut().zip(&features) {
+                let x = f[k].to_f64();
                 s[0] += a * x;
                 s[1] += v * x;
             }

@@ -36,6 +36,35 @@ pub struct Winners<F> {
     pub d_s: F,
 }
 
+/// Defines a function written once and compiled twice, for the baseline
+/// target and for AVX2 + FMA, the build chosen at run time. Both builds
+/// inline the one body, and Rust never fuses a multiplication and an
+/// addition, so they give the same bits; only the baseline build is slower.
+macro_rules! baseline_and_avx2 {
+    (
+        $(#[$attr:meta])*
+        $vis:vis fn $name:ident<F: Real>($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block
+    ) => {
+        $(#[$attr])*
+        $vis fn $name<F: Real>($($arg: $ty),*) $(-> $ret)? {
+            #[inline(always)]
+            fn body<F: Real>($($arg: $ty),*) $(-> $ret)? $body
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2,fma")]
+            fn avx2<F: Real>($($arg: $ty),*) $(-> $ret)? {
+                body($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            if has_avx2_fma() {
+                // SAFETY: the running CPU supports AVX2 and FMA, checked on
+                // the line above.
+                return unsafe { avx2($($arg),*) };
+            }
+            body($($arg),*)
+        }
+    };
+}
+
 #[inline(always)]
 fn sum_lanes<F: Real, const N: usize>(mut acc: [F; N]) -> F {
     // A fixed pairwise tree, so that the rounding is the same on every target.
@@ -192,86 +221,52 @@ pub fn collapse<F: Real>(rows: &[F], alphas: &[F], dim: usize, r: &mut [F]) {
     debug_assert!(rows.len() >= alphas.len() * dim && r.len() == dim);
     if dim == 2 {
         // The moods' and cores' 2-d rows, unrolled (the same sums).
-        let mut acc = [alphas[0] * rows[0], alphas[0] * rows[1]];
-        for (row, &alpha) in rows[2..alphas.len() * 2].chunks_exact(2).zip(&alphas[1..]) {
-            acc[0] += alpha * row[0];
-            acc[1] += alpha * row[1];
-        }
+        let [acc] = collapse2([rows], alphas);
         r.copy_from_slice(&acc);
         return;
     }
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2_fma() {
-        // SAFETY: the running CPU supports AVX2 and FMA, checked above.
-        return unsafe { collapse_avx2(rows, alphas, dim, r) };
-    }
-    collapse_inline(rows, alphas, dim, r);
+    collapse_rows(rows, alphas, dim, r);
 }
 
-/// [`collapse`] of two neurons' 2-d rows at once: each neuron's sums in
-/// [`collapse`]'s order (the same values), the two chains interleaved.
+/// [`collapse`] of `N` neurons' 2-d rows at once: each neuron's sums in
+/// [`collapse`]'s order (the same values), their chains interleaved (for
+/// two or more, none waits on another).
 #[inline]
-pub fn collapse2_pair<F: Real>(a: &[F], b: &[F], alphas: &[F]) -> [[F; 2]; 2] {
-    let rows = alphas.len() * 2;
-    let (a, b) = (&a[..rows], &b[..rows]);
-    let mut r = [
-        [alphas[0] * a[0], alphas[0] * a[1]],
-        [alphas[0] * b[0], alphas[0] * b[1]],
-    ];
-    for ((x, y), &alpha) in a[2..]
-        .chunks_exact(2)
-        .zip(b[2..].chunks_exact(2))
-        .zip(&alphas[1..])
-    {
-        r[0][0] += alpha * x[0];
-        r[0][1] += alpha * x[1];
-        r[1][0] += alpha * y[0];
-        r[1][1] += alpha * y[1];
+pub fn collapse2<F: Real, const N: usize>(rows: [&[F]; N], alphas: &[F]) -> [[F; 2]; N] {
+    let rows = rows.map(|r| &r[..alphas.len() * 2]);
+    let mut acc = rows.map(|r| [alphas[0] * r[0], alphas[0] * r[1]]);
+    for (k, &alpha) in alphas.iter().enumerate().skip(1) {
+        for (acc, r) in acc.iter_mut().zip(&rows) {
+            acc[0] += alpha * r[2 * k];
+            acc[1] += alpha * r[2 * k + 1];
+        }
     }
-    r
+    acc
 }
 
-#[inline(always)]
-fn collapse_inline<F: Real>(rows: &[F], alphas: &[F], dim: usize, r: &mut [F]) {
-    for (r, &w) in r.iter_mut().zip(&rows[..dim]) {
-        *r = alphas[0] * w;
-    }
-    for (k, &alpha) in alphas.iter().enumerate().skip(1) {
-        for (r, &w) in r.iter_mut().zip(&rows[k * dim..(k + 1) * dim]) {
-            *r += alpha * w;
+baseline_and_avx2! {
+    /// [`collapse`]'s rows wider than 2, row after row.
+    fn collapse_rows<F: Real>(rows: &[F], alphas: &[F], dim: usize, r: &mut [F]) {
+        for (r, &w) in r.iter_mut().zip(&rows[..dim]) {
+            *r = alphas[0] * w;
+        }
+        for (k, &alpha) in alphas.iter().enumerate().skip(1) {
+            for (r, &w) in r.iter_mut().zip(&rows[k * dim..(k + 1) * dim]) {
+                *r += alpha * w;
+            }
         }
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn collapse_avx2<F: Real>(rows: &[F], alphas: &[F], dim: usize, r: &mut [F]) {
-    collapse_inline(rows, alphas, dim, r);
-}
-
-/// `out[i] = beta * a[i] + rest * b[i]` for every `i` (a Gamma-GWR's
-/// context rows): two multiplications and an addition, each rounded, in
-/// every build, so the same bits. Compiled for AVX2 as well.
-pub fn blend<F: Real>(out: &mut [F], a: &[F], b: &[F], beta: F, rest: F) {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2_fma() {
-        // SAFETY: the running CPU supports AVX2 and FMA, checked above.
-        return unsafe { blend_avx2(out, a, b, beta, rest) };
+baseline_and_avx2! {
+    /// `out[i] = beta * a[i] + rest * b[i]` for every `i` (a Gamma-GWR's
+    /// context rows): two multiplications and an addition, each rounded, in
+    /// every build, so the same bits. Compiled for AVX2 as well.
+    pub fn blend<F: Real>(out: &mut [F], a: &[F], b: &[F], beta: F, rest: F) {
+        for ((o, &a), &b) in out.iter_mut().zip(a).zip(b) {
+            *o = beta * a + rest * b;
+        }
     }
-    blend_inline(out, a, b, beta, rest);
-}
-
-#[inline(always)]
-fn blend_inline<F: Real>(out: &mut [F], a: &[F], b: &[F], beta: F, rest: F) {
-    for ((o, &a), &b) in out.iter_mut().zip(a).zip(b) {
-        *o = beta * a + rest * b;
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn blend_avx2<F: Real>(out: &mut [F], a: &[F], b: &[F], beta: F, rest: F) {
-    blend_inline(out, a, b, beta, rest);
 }
 
 /// The distance key that the search compares (monotone in the distance) and
@@ -509,52 +504,24 @@ fn view<F: 'static, G: 'static>(values: &[F]) -> Option<&[G]> {
     })
 }
 
-/// `rows[i] += rate * (target[i] - rows[i])` for every `i`: a neuron moved
-/// towards its target. Compiled for AVX2 as well and chosen at run time;
-/// each value is a subtraction, a multiplication and an addition, each
-/// rounded, in every build (Rust does not fuse them), so the same bits.
-pub fn move_towards<F: Real>(rows: &mut [F], rate: F, target: &[F]) {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2_fma() {
-        // SAFETY: the running CPU supports AVX2 and FMA, checked above.
-        return unsafe { move_towards_avx2(rows, rate, target) };
-    }
-    move_towards_inline(rows, rate, target);
-}
-
-#[inline(always)]
-fn move_towards_inline<F: Real>(rows: &mut [F], rate: F, target: &[F]) {
-    for (w, &t) in rows.iter_mut().zip(target) {
-        *w += rate * (t - *w);
+baseline_and_avx2! {
+    /// `rows[i] += rate * (target[i] - rows[i])` for every `i`: a neuron moved
+    /// towards its target. Compiled for AVX2 as well and chosen at run time;
+    /// each value is a subtraction, a multiplication and an addition, each
+    /// rounded, in every build (Rust does not fuse them), so the same bits.
+    pub fn move_towards<F: Real>(rows: &mut [F], rate: F, target: &[F]) {
+        for (w, &t) in rows.iter_mut().zip(target) {
+            *w += rate * (t - *w);
+        }
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn move_towards_avx2<F: Real>(rows: &mut [F], rate: F, target: &[F]) {
-    move_towards_inline(rows, rate, target);
-}
-
-/// Whether every value of `x` is finite: every value looked at, without an
-/// early exit, so that it is a vector loop (compiled for AVX2 as well).
-pub fn all_finite<F: Real>(x: &[F]) -> bool {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2_fma() {
-        // SAFETY: the running CPU supports AVX2 and FMA, checked above.
-        return unsafe { all_finite_avx2(x) };
+baseline_and_avx2! {
+    /// Whether every value of `x` is finite: every value looked at, without an
+    /// early exit, so that it is a vector loop (compiled for AVX2 as well).
+    pub fn all_finite<F: Real>(x: &[F]) -> bool {
+        x.iter().fold(true, |all, v| all & v.is_finite())
     }
-    all_finite_inline(x)
-}
-
-#[inline(always)]
-fn all_finite_inline<F: Real>(x: &[F]) -> bool {
-    x.iter().fold(true, |all, v| all & v.is_finite())
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn all_finite_avx2<F: Real>(x: &[F]) -> bool {
-    all_finite_inline(x)
 }
 
 /// Whether the running CPU has AVX2 and FMA (detected once, then cached).
@@ -576,125 +543,57 @@ pub fn winners_baseline<F: Real>(
     winners_inline(weights, dim, g, alphas, distance)
 }
 
-#[inline(always)]
-fn nearest_weight_inline<F: Real>(weights: &[F], rows: usize, dim: usize, x: &[F]) -> (u32, F) {
-    let stride = rows * dim;
-    let mut best = (0u32, squared_euclidean(&weights[..dim], x));
-    for (i, w) in weights.chunks_exact(stride).enumerate().skip(1) {
-        let k = squared_euclidean(&w[..dim], x);
-        if k < best.1 {
-            best = (i as u32, k);
+baseline_and_avx2! {
+    /// The neuron whose weight (row 0) is nearest to `x`, and the Euclidean
+    /// distance to it. Needs one neuron or more.
+    pub fn nearest_weight<F: Real>(weights: &[F], rows: usize, dim: usize, x: &[F]) -> (u32, F) {
+        let stride = rows * dim;
+        let mut best = (0u32, squared_euclidean(&weights[..dim], x));
+        for (i, w) in weights.chunks_exact(stride).enumerate().skip(1) {
+            let k = squared_euclidean(&w[..dim], x);
+            if k < best.1 {
+                best = (i as u32, k);
+            }
+        }
+        (best.0, best.1.sqrt())
+    }
+}
+
+baseline_and_avx2! {
+    /// The squared Euclidean distance of `x` to every neuron's weight (row 0),
+    /// as (distance, index) in neuron order, into `out` (the same values on
+    /// every CPU, faster with AVX2 and FMA).
+    pub fn weight_distances<F: Real>(
+        weights: &[F],
+        rows: usize,
+        dim: usize,
+        x: &[F],
+        out: &mut Vec<(F, u32)>,
+    ) {
+        out.clear();
+        for (i, w) in weights.chunks_exact(rows * dim).enumerate() {
+            out.push((squared_euclidean(&w[..dim], x), i as u32));
         }
     }
-    (best.0, best.1.sqrt())
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn nearest_weight_avx2<F: Real>(weights: &[F], rows: usize, dim: usize, x: &[F]) -> (u32, F) {
-    nearest_weight_inline(weights, rows, dim, x)
-}
-
-/// The neuron whose weight (row 0) is nearest to `x`, and the Euclidean
-/// distance to it. Needs one neuron or more.
-pub fn nearest_weight<F: Real>(weights: &[F], rows: usize, dim: usize, x: &[F]) -> (u32, F) {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2_fma() {
-        // SAFETY: the running CPU supports AVX2 and FMA, checked on the line above.
-        return unsafe { nearest_weight_avx2(weights, rows, dim, x) };
+baseline_and_avx2! {
+    /// The Gamma distance of the global context `g` (K + 1 rows) to every
+    /// neuron, as (index, distance) in neuron order, into `out` (the same
+    /// values on every CPU, faster with AVX2 and FMA).
+    pub fn gamma_distances<F: Real>(
+        weights: &[F],
+        dim: usize,
+        g: &[F],
+        alphas: &[F],
+        measure: Distance,
+        out: &mut Vec<(u32, F)>,
+    ) {
+        out.clear();
+        for (i, w) in weights.chunks_exact(g.len()).enumerate() {
+            out.push((i as u32, distance(w, g, alphas, dim, measure)));
+        }
     }
-    nearest_weight_inline(weights, rows, dim, x)
-}
-
-#[inline(always)]
-fn weight_distances_inline<F: Real>(
-    weights: &[F],
-    rows: usize,
-    dim: usize,
-    x: &[F],
-    out: &mut Vec<(F, u32)>,
-) {
-    out.clear();
-    for (i, w) in weights.chunks_exact(rows * dim).enumerate() {
-        out.push((squared_euclidean(&w[..dim], x), i as u32));
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn weight_distances_avx2<F: Real>(
-    weights: &[F],
-    rows: usize,
-    dim: usize,
-    x: &[F],
-    out: &mut Vec<(F, u32)>,
-) {
-    weight_distances_inline(weights, rows, dim, x, out);
-}
-
-/// The squared Euclidean distance of `x` to every neuron's weight (row 0),
-/// as (distance, index) in neuron order, into `out` (the same values on
-/// every CPU, faster with AVX2 and FMA).
-pub fn weight_distances<F: Real>(
-    weights: &[F],
-    rows: usize,
-    dim: usize,
-    x: &[F],
-    out: &mut Vec<(F, u32)>,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2_fma() {
-        // SAFETY: the running CPU supports AVX2 and FMA, checked on the line above.
-        return unsafe { weight_distances_avx2(weights, rows, dim, x, out) };
-    }
-    weight_distances_inline(weights, rows, dim, x, out);
-}
-
-#[inline(always)]
-fn gamma_distances_inline<F: Real>(
-    weights: &[F],
-    dim: usize,
-    g: &[F],
-    alphas: &[F],
-    measure: Distance,
-    out: &mut Vec<(u32, F)>,
-) {
-    out.clear();
-    for (i, w) in weights.chunks_exact(g.len()).enumerate() {
-        out.push((i as u32, distance(w, g, alphas, dim, measure)));
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn gamma_distances_avx2<F: Real>(
-    weights: &[F],
-    dim: usize,
-    g: &[F],
-    alphas: &[F],
-    measure: Distance,
-    out: &mut Vec<(u32, F)>,
-) {
-    gamma_distances_inline(weights, dim, g, alphas, measure, out);
-}
-
-/// The Gamma distance of the global context `g` (K + 1 rows) to every
-/// neuron, as (index, distance) in neuron order, into `out` (the same
-/// values on every CPU, faster with AVX2 and FMA).
-pub fn gamma_distances<F: Real>(
-    weights: &[F],
-    dim: usize,
-    g: &[F],
-    alphas: &[F],
-    measure: Distance,
-    out: &mut Vec<(u32, F)>,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2_fma() {
-        // SAFETY: the running CPU supports AVX2 and FMA, checked on the line above.
-        return unsafe { gamma_distances_avx2(weights, dim, g, alphas, measure, out) };
-    }
-    gamma_distances_inline(weights, dim, g, alphas, measure, out);
 }
 
 #[inline(always)]

@@ -12,8 +12,8 @@
 use super::edges::{EdgeGraph, remove_rows};
 use super::heads::Heads;
 use super::kernel::{
-    Winners, all_finite, blend, collapse, collapse2_pair, gamma_distances, keeps_heads,
-    move_towards, nearest_weight, weight_distances, winners_with_heads,
+    Winners, all_finite, blend, collapse, collapse2, gamma_distances, keeps_heads, move_towards,
+    nearest_weight, weight_distances, winners_with_heads,
 };
 use super::params::{
     BmuOrder, ContextRule, Distance, EdgeAging, GwrParams, InvalidParam, IsolatedRemoval, Pruning,
@@ -689,9 +689,11 @@ impl<F: Real> Network<F> {
         debug_assert!(self.dim == 2 && i != j);
         let stride = self.rows() * 2;
         let (wi, wj) = (i as usize * stride, j as usize * stride);
-        let r = collapse2_pair(
-            &self.weights[wi..wi + stride],
-            &self.weights[wj..wj + stride],
+        let r = collapse2(
+            [
+                &self.weights[wi..wi + stride],
+                &self.weights[wj..wj + stride],
+            ],
             &self.alphas,
         );
         self.collapsed[i as usize * 2..i as usize * 2 + 2].copy_from_slice(&r[0]);
