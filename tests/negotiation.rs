@@ -362,14 +362,18 @@ fn pretraining_is_deterministic_and_the_policy_file_round_trips() {
     assert!(missing.is_err_and(|e| e.to_string().contains("none.safetensors")));
 }
 
-/// A fixed policy that records what it is taught.
+type Shared<T> = std::sync::Arc<std::sync::Mutex<Vec<T>>>;
+
+/// A fixed policy that records the states it acts on and what it is taught.
 struct Fixed {
     action: f32,
-    taught: std::sync::Arc<std::sync::Mutex<Vec<affcore_components::negotiation::Transition>>>,
+    acted: Shared<[f32; 4]>,
+    taught: Shared<affcore_components::negotiation::Transition>,
 }
 
 impl affcore_systems::negotiation::NegotiationPolicy for Fixed {
-    fn act(&mut self, _state: [f32; 4]) -> f32 {
+    fn act(&mut self, state: [f32; 4]) -> f32 {
+        self.acted.lock().expect("lock").push(state);
         self.action
     }
     fn max_step(&self) -> f64 {
@@ -383,6 +387,7 @@ impl affcore_systems::negotiation::NegotiationPolicy for Fixed {
 type Played = (
     affcore::learning::sessions::SessionFigures,
     Vec<affcore_components::negotiation::Transition>,
+    Vec<[f32; 4]>,
 );
 
 fn play(action: f32, n: usize) -> Played {
@@ -397,8 +402,10 @@ fn play_with(
     use affcore::learning::sessions::{SessionSettings, run_negotiations};
     let (model, space) = crate::common::small_perception();
     let taught = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let acted = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
     let policy = Fixed {
         action,
+        acted: acted.clone(),
         taught: taught.clone(),
     };
     let figures = run_negotiations(
@@ -416,7 +423,8 @@ fn play_with(
     )
     .expect("sessions run");
     let taught = taught.lock().expect("lock").clone();
-    (figures, taught)
+    let acted = acted.lock().expect("lock").clone();
+    (figures, taught, acted)
 }
 
 #[test]
@@ -424,7 +432,7 @@ fn sessions_in_the_world_follow_the_rules_with_a_mock_policy() {
     crate::common::init_pools();
     // A robot that only lowers its offer: every session is aborted after
     // 20 rejections, 20 offer entities each, nobody gets anything.
-    let (never, taught) = play(-1.0, 4);
+    let (never, taught, _) = play(-1.0, 4);
     assert_eq!(never.acceptance_rate, 0.0);
     assert_eq!(never.mean_payoff, 0.0);
     assert_eq!(never.mean_rounds, 20.0);
@@ -438,7 +446,7 @@ fn sessions_in_the_world_follow_the_rules_with_a_mock_policy() {
     assert!(taught.iter().any(|t| t.next[0] != 0.0 || t.next[1] != 0.0));
     // A robot that raises by 10 points a round reaches 70 % within 8 offers,
     // which is always accepted.
-    let (generous, _) = play(1.0, 4);
+    let (generous, ..) = play(1.0, 4);
     assert_eq!(generous.acceptance_rate, 1.0);
     assert!(generous.mean_rounds <= 8.0, "{generous:?}");
     assert!(generous.mean_offer <= 0.9 && generous.mean_offer >= 0.4);
@@ -448,11 +456,55 @@ fn sessions_in_the_world_follow_the_rules_with_a_mock_policy() {
         target: 0.95,
         greed: 0.0,
     };
-    let (held, _) = play_with(1.0, 3, Some(holdout));
+    let (held, ..) = play_with(1.0, 3, Some(holdout));
     assert_eq!(held.acceptance_rate, 1.0);
     assert!(held.mean_offer >= 0.95, "{held:?}");
-    let (stingy, _) = play_with(-1.0, 3, Some(holdout));
+    let (stingy, ..) = play_with(-1.0, 3, Some(holdout));
     assert_eq!(stingy.acceptance_rate, 0.0);
+}
+
+#[test]
+fn a_transition_ends_at_the_state_the_policy_acts_on_next() {
+    crate::common::init_pools();
+    // One session at a time, so acts and lessons alternate: update k is
+    // taught before update k + 1 is chosen, and its next state is the state
+    // that choice is made in, with the mood the participant's reaction to
+    // the rejected offer left (the mood reward reads the same two moods).
+    for action in [-1.0, 0.3] {
+        let (_, taught, acted) = play(action, 1);
+        assert_eq!(taught.len(), acted.len(), "every update is taught once");
+        let last = taught.len() - 1;
+        for (k, t) in taught.iter().enumerate() {
+            assert_eq!(t.state, acted[k], "update {k}'s state");
+            assert_eq!(t.done, k == last, "only the last update ends it");
+            if k == last {
+                continue;
+            }
+            assert_eq!(
+                t.next,
+                acted[k + 1],
+                "update {k} ends where {} begins",
+                k + 1
+            );
+            let moods = |s: [f32; 4]| [f64::from(s[0]), f64::from(s[1])];
+            let split = |s: [f32; 4]| affcore_components::negotiation::Split {
+                robot: f64::from(s[2]),
+                participant: f64::from(s[3]),
+            };
+            let reward = affcore_components::negotiation::session_reward(
+                &RewardConfig::default(),
+                split(t.state),
+                split(t.next),
+                moods(t.state),
+                moods(t.next),
+                None,
+            );
+            assert!(
+                (f64::from(t.reward) - reward).abs() < 1e-6,
+                "update {k}'s reward"
+            );
+        }
+    }
 }
 
 #[test]

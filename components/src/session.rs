@@ -180,9 +180,24 @@ pub struct Negotiation {
     pub outcome: Option<crate::negotiation::Outcome>,
     /// Chunks the robot watches after a rejection.
     pub watch: usize,
-    /// The policy's last decision, until the answer to it gives its
-    /// reward: state, action, the offer it replaced, the mood before.
-    pub pending: Option<([f32; 4], f32, crate::negotiation::Split, [f64; 2])>,
+    /// The policy's last decision until its transition is complete: state,
+    /// action, the offer it replaced, the mood before. It is learned when
+    /// the answer ends the negotiation, or else at the next update, whose
+    /// state (the mood after watching the reaction) is its next state.
+    pub pending: Option<PendingUpdate>,
+}
+
+/// An offer update whose transition is not complete yet.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PendingUpdate {
+    /// The state the policy acted on.
+    pub state: [f32; 4],
+    /// Its action in [-1, 1].
+    pub action: f32,
+    /// The offer the update replaced.
+    pub previous: crate::negotiation::Split,
+    /// The robot's mood when it acted.
+    pub mood: [f64; 2],
 }
 
 /// One offer made in a session (an entity of its own).

@@ -14,8 +14,8 @@ use affcore_components::negotiation::{
     session_reward,
 };
 use affcore_components::session::{
-    AffectiveMemory, Departs, Engaged, InteractionClock, Negotiation, OfferMade, Perception, Phase,
-    Respondent, RobotMood, Session, Stimulus,
+    AffectiveMemory, Departs, Engaged, InteractionClock, Negotiation, OfferMade, PendingUpdate,
+    Perception, Phase, Respondent, RobotMood, Session, Stimulus,
 };
 use bevy_ecs::prelude::*;
 
@@ -96,29 +96,49 @@ pub fn answer_offers(
                 game.phase = Phase::Watching(game.watch);
             }
         }
-        if let Some((state, action, previous, mood_before)) = game.pending.take() {
-            let mood_after = robots
+        // An update that ended the negotiation is learned now; one that was
+        // rejected waits for the participant's reaction (`update_offers`).
+        if game.outcome.is_some()
+            && let Some(pending) = game.pending.take()
+        {
+            let mood = robots
                 .get(session.robot)
                 .ok()
                 .and_then(|m| m.affect)
-                .unwrap_or(mood_before);
-            let reward = session_reward(
-                &policy.rewards,
-                previous,
-                offer.split,
-                mood_before,
-                mood_after,
-                game.outcome,
-            );
-            policy.policy.learn(Transition {
-                state,
-                action,
-                reward: reward as f32,
-                next: policy_state(mood_after, offer.split),
-                done: game.outcome.is_some(),
-            });
+                .unwrap_or(pending.mood);
+            let next = policy_state(mood, offer.split);
+            learn_update(&mut policy, pending, offer.split, mood, next, game.outcome);
         }
     }
+}
+
+/// Teaches the policy one update of the offer: `pending` (the state acted
+/// on, the action, the offer it replaced, the mood then), the offer it made,
+/// the mood after the participant's answer (and, if rejected, reaction),
+/// the state that follows and how the negotiation ended, if it has.
+fn learn_update(
+    policy: &mut Policy,
+    pending: PendingUpdate,
+    offer: Split,
+    mood_after: [f64; 2],
+    next: [f32; 4],
+    outcome: Option<Outcome>,
+) {
+    let reward = session_reward(
+        &policy.rewards,
+        pending.previous,
+        offer,
+        pending.mood,
+        mood_after,
+        outcome,
+    );
+    policy.policy.learn(Transition {
+        state: pending.state,
+        action: pending.action,
+        reward: reward as f32,
+        next,
+        done: outcome.is_some(),
+    });
 }
 
 /// Update: after watching, each robot's policy updates its offer from its
@@ -145,6 +165,12 @@ pub fn update_offers(
             .and_then(|m| m.affect)
             .unwrap_or([0.0, 0.0]);
         let state = policy_state(mood, game.offer);
+        // The last update's transition ends here, at the state the policy
+        // acts on now, with the mood the participant's reaction produced
+        // (as a pre-training step does).
+        if let Some(pending) = game.pending.take() {
+            learn_update(&mut policy, pending, game.offer, mood, state, None);
+        }
         let action = policy.policy.act(state);
         if !action.is_finite() {
             faults.write(Fault {
@@ -157,7 +183,12 @@ pub fn update_offers(
         let previous = game.offer;
         game.offer =
             Split::offering(previous.participant + policy.policy.max_step() * f64::from(action));
-        game.pending = Some((state, action, previous, mood));
+        game.pending = Some(PendingUpdate {
+            state,
+            action,
+            previous,
+            mood,
+        });
         game.rounds += 1;
         game.phase = Phase::Proposing;
         commands.spawn(OfferMade {
