@@ -16,6 +16,15 @@
 //! - **hold-out**: rejects until the offer reaches a personal target, and
 //!   raises the target by `greed` times every raise it sees (people who
 //!   exhaust the 20 rounds when the robot keeps giving in).
+//! - **affect-coupled**: the feeling and the decision share a cause. Each
+//!   person has a minimum acceptable share m (drawn from N(`mas`,
+//!   `spread`) clipped to [0, 0.95]) and an anger that builds with every
+//!   unfair offer rejected (offers below m); the offer is accepted with
+//!   probability 1 / (1 + exp(-k (s - m - `anger` A))), and the reaction's
+//!   valence and arousal follow the same gap m - s and the same anger A.
+//!   The other models draw m apart from their decision, so their affect says
+//!   nothing about what they will accept (the paper's reading, kept as the
+//!   negative control).
 //!
 //! The affective reaction to a rejected offer (an arousal-valence trajectory
 //! over the chunks the robot watches): valence falls as the offer falls
@@ -69,11 +78,37 @@ pub enum AcceptanceModel {
         /// How much of each raise seen is added to the target.
         greed: f64,
     },
+    /// Affect and decision from one cause: a minimum acceptable share per
+    /// person and the anger that unfair offers build up.
+    AffectCoupled {
+        /// The population's mean minimum acceptable share.
+        mas: f64,
+        /// Its standard deviation across people (before clipping).
+        spread: f64,
+        /// Steepness of acceptance around the minimum.
+        k: f64,
+        /// How far full anger raises the bar (a share).
+        anger: f64,
+    },
 }
 
 impl AcceptanceModel {
     /// The specification's logistic calibration (s50 0.17, k 10).
     pub const LOGISTIC: AcceptanceModel = AcceptanceModel::Logistic { s50: 0.17, k: 10.0 };
+
+    /// The affect-coupled population calibrated to one-shot Ultimatum Game
+    /// data: offers of 10-20 % rejected about half of the time (Camerer
+    /// 2003) and about 16 % of offers around a mean of 40 % (Oosterbeek,
+    /// Sloof and van de Kuilen 2004), with m ~ N(0.15, 0.2) clipped and
+    /// k = 20; full anger raises the bar by 10 points (anger predicts
+    /// rejection: Pillutla and Murnighan 1996). A calibration to those two
+    /// figures, not a published fit of minimum acceptable shares.
+    pub const AFFECT_COUPLED: AcceptanceModel = AcceptanceModel::AffectCoupled {
+        mas: 0.15,
+        spread: 0.2,
+        k: 20.0,
+        anger: 0.1,
+    };
 
     /// The Fehr-Schmidt threshold share for aversion `alpha`.
     pub fn inequity_threshold(alpha: f64) -> f64 {
@@ -81,7 +116,7 @@ impl AcceptanceModel {
     }
 
     /// A short name for tables (`paper`, `logistic`, `inequity-aversion`,
-    /// `reference-dependent`, `hold-out`).
+    /// `reference-dependent`, `hold-out`, `affect-coupled`).
     pub fn name(&self) -> &'static str {
         match self {
             AcceptanceModel::Paper => "paper",
@@ -91,6 +126,7 @@ impl AcceptanceModel {
             }
             AcceptanceModel::ReferenceDependent { .. } => "reference-dependent",
             AcceptanceModel::HoldOut { .. } => "hold-out",
+            AcceptanceModel::AffectCoupled { .. } => "affect-coupled",
         }
     }
 
@@ -131,6 +167,17 @@ impl AcceptanceModel {
             AcceptanceModel::HoldOut { target, greed } => {
                 unit("target", target)?;
                 unit("greed", greed)
+            }
+            AcceptanceModel::AffectCoupled {
+                mas,
+                spread,
+                k,
+                anger,
+            } => {
+                unit("mas", mas)?;
+                unit("spread", spread)?;
+                positive("k", k)?;
+                unit("anger", anger)
             }
         }
     }
@@ -174,7 +221,10 @@ pub struct Participant {
     pub style: Style,
     /// How strongly affect shows, in [0.5, 1.2].
     pub expressiveness: f64,
-    /// The share it wants (where valence turns negative).
+    /// The share it wants (where valence turns negative): for the
+    /// affect-coupled model its minimum acceptable share, drawn from the
+    /// model's population; for the others U[0.4, 0.5], apart from how it
+    /// decides.
     pub wanted: f64,
     best_seen: Option<f64>,
     last_seen: Option<f64>,
@@ -197,16 +247,29 @@ impl Participant {
         } else {
             Style::Fawning
         };
+        let expressiveness = 0.5 + 0.7 * unit(&mut rng);
+        let mut wanted = 0.4 + 0.1 * unit(&mut rng);
+        // Drawn after the traits every model shares, so the other models'
+        // streams are what they were.
+        if let AcceptanceModel::AffectCoupled { mas, spread, .. } = model {
+            wanted = (mas + spread * normal(&mut rng)).clamp(0.0, 0.95);
+        }
         Participant {
             model,
             style,
-            expressiveness: 0.5 + 0.7 * unit(&mut rng),
-            wanted: 0.4 + 0.1 * unit(&mut rng),
+            expressiveness,
+            wanted,
             best_seen: None,
             last_seen: None,
             unfair: 0,
             rng,
         }
+    }
+
+    /// The anger A in [0, 1) that the unfair offers rejected so far built
+    /// up: 1 - exp(-0.3 n) after n of them.
+    pub fn anger(&self) -> f64 {
+        1.0 - (-0.3 * self.unfair as f64).exp()
     }
 
     /// The probability of accepting share `s` now.
@@ -227,6 +290,9 @@ impl Participant {
                 logistic(s, bar, k)
             }
             AcceptanceModel::HoldOut { target, .. } => f64::from(u8::from(s >= target)),
+            AcceptanceModel::AffectCoupled { k, anger, .. } => {
+                logistic(s, self.wanted + anger * self.anger(), k)
+            }
         }
     }
 
@@ -274,7 +340,7 @@ impl Participant {
     /// explains rejecting share `s` (answer it first).
     pub fn react(&mut self, s: f64, chunks: usize) -> Vec<[f64; 2]> {
         let gap = self.wanted - s;
-        let anger = 1.0 - (-0.3 * self.unfair as f64).exp();
+        let anger = self.anger();
         let (arousal, valence) = match self.style {
             Style::Commanding => (0.2 + 0.7 * anger, -(2.0 * gap).tanh() - 0.2 * anger),
             Style::Fawning => (-0.1 + 0.4 * anger, 0.3 - (1.2 * gap).tanh()),
