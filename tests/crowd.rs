@@ -371,12 +371,23 @@ fn oracle_session(
     }
 }
 
-#[test]
-fn a_crowd_session_is_the_world_free_pipeline_and_the_rules_of_the_game() {
+type Fixture = (
+    affcore::experiments::mood::ExperimentNetworks<f32>,
+    std::sync::Arc<affcore_components::perception::FeatureSpace>,
+    PlainActor,
+);
+
+/// The small networks, feature space and drawn actor the crowd tests play.
+fn crowd_fixture() -> Fixture {
     crate::common::init_pools();
     let networks = crate::common::small_cores();
     let (_, space) = crate::common::small_perception();
-    let actor = drawn_actor(5);
+    (networks, space, drawn_actor(5))
+}
+
+#[test]
+fn a_crowd_session_is_the_world_free_pipeline_and_the_rules_of_the_game() {
+    let (networks, space, actor) = crowd_fixture();
     for introduction in [0, 3] {
         let spec = small_crowd_spec(9, introduction);
         let mut ticks = Vec::new();
@@ -498,4 +509,75 @@ fn a_fault_in_a_crowd_stops_it_or_skips_its_session() {
             }
         }
     }
+}
+
+#[test]
+fn a_paired_crowd_seats_each_participant_with_every_robot() {
+    let (networks, space, actor) = crowd_fixture();
+    let mut spec = small_crowd_spec(12, 2);
+    spec.paired = true;
+    spec.conditions = ["no-core", "no-core", "patient-excitatory"]
+        .map(str::to_owned)
+        .to_vec();
+    let (records, _) = affcore::experiments::crowd::run_crowd(
+        &spec,
+        &networks,
+        &space,
+        actor.clone(),
+        17,
+        Shard::WHOLE,
+        |_| {},
+    )
+    .expect("plays");
+    for p in 0..4 {
+        let [a, b, c] = [&records[3 * p], &records[3 * p + 1], &records[3 * p + 2]];
+        // The same person meeting the same robot twice: the same session.
+        let twin = affcore::experiments::crowd::CrowdRecord {
+            index: a.index,
+            ..b.clone()
+        };
+        assert_eq!(a, &twin, "participant {p}");
+        // Meeting another robot: the same person and first offer.
+        assert_eq!((&a.acceptance, a.style), (&c.acceptance, c.style));
+        assert_eq!(a.offers[0], c.offers[0], "participant {p}'s first offer");
+    }
+    // Unpaired, the sessions are different people.
+    spec.paired = false;
+    let (unpaired, _) = affcore::experiments::crowd::run_crowd(
+        &spec,
+        &networks,
+        &space,
+        actor,
+        17,
+        Shard::WHOLE,
+        |_| {},
+    )
+    .expect("plays");
+    assert!(unpaired.chunks(3).any(|s| s[0].offers[0] != s[1].offers[0]));
+    // The paired effects are the participants' own differences.
+    spec.paired = true;
+    let effects = affcore::experiments::crowd::paired_effects(&spec, &records);
+    assert_eq!(effects.len(), 1);
+    let e = &effects[0];
+    assert_eq!(
+        (e.a.as_str(), e.b.as_str(), e.participants),
+        ("no-core", "patient-excitatory", 4)
+    );
+    let rounds = e.rounds_to_acceptance.expect("four pairs");
+    let by_hand: f64 = (0..4)
+        .map(|p| records[3 * p + 2].rejections as f64 - records[3 * p + 1].rejections as f64)
+        .sum::<f64>()
+        / 4.0;
+    assert!(
+        (rounds.mean - by_hand).abs() < 1e-12,
+        "{rounds:?} against {by_hand}"
+    );
+    assert!(rounds.low <= rounds.mean && rounds.mean <= rounds.high);
+    // A paired crowd needs whole participants.
+    spec.sessions = 13;
+    let err = spec.validate().expect_err("13 sessions, 3 conditions");
+    assert!(
+        err.to_string().contains("crowd.sessions") && err.to_string().contains("13"),
+        "{err}"
+    );
 }

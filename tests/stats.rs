@@ -1,5 +1,6 @@
 //! The statistics module against values computed by SciPy 1.17.1
-//! (`scipy.stats.mannwhitneyu`) and pingouin 0.7.0
+//! (`scipy.stats.mannwhitneyu`; Student's t quantiles from SciPy 1.14.1's
+//! `scipy.stats.t.ppf`) and pingouin 0.7.0
 //! (`pingouin.compute_effsize(x, y, eftype="hedges")`).
 
 use affcore_components::stats::{
@@ -214,4 +215,35 @@ fn auto_chooses_and_computes_as_scipy_at_every_size_from_3_to_12() {
     assert_eq!(cases, 600);
     // The boundary: SciPy is exact when either sample has 8 values.
     assert!(exact_at_8 > 0);
+}
+
+#[test]
+fn a_paired_difference_has_the_paired_t_interval() {
+    use affcore_components::stats::paired_difference;
+    // SciPy: scipy.stats.t.ppf(0.975, 4) = 2.7764451051977987; the
+    // differences 1..5 have mean 3 and standard error sqrt(2.5 / 5).
+    let d = paired_difference(&[1.0, 2.0, 3.0, 4.0, 5.0]).expect("five pairs");
+    let half = 2.776_445_105_197_798_7 * (2.5f64 / 5.0).sqrt();
+    assert_eq!(d.n, 5);
+    close(d.mean, 3.0);
+    assert!((d.low - (3.0 - half)).abs() < 1e-9, "{d:?}");
+    assert!((d.high - (3.0 + half)).abs() < 1e-9, "{d:?}");
+    assert!(d.excludes_zero());
+    // Large samples approach the normal interval (SciPy: t.ppf(0.975,
+    // 1999) = 1.9611514201705613).
+    let wide: Vec<f64> = (0..2000)
+        .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+        .collect();
+    let w = paired_difference(&wide).expect("2,000 pairs");
+    let se = (2000.0f64 / 1999.0).sqrt() / 2000f64.sqrt();
+    assert!(
+        ((w.high - w.mean) / se - 1.961_151_420_170_561).abs() < 1e-9,
+        "{w:?}"
+    );
+    assert!(!w.excludes_zero());
+    // No spread: the interval is the point.
+    let same = paired_difference(&[0.5, 0.5, 0.5]).expect("three pairs");
+    assert_eq!((same.low, same.high), (0.5, 0.5));
+    assert!(paired_difference(&[1.0]).is_err());
+    assert!(paired_difference(&[1.0, f64::NAN]).is_err());
 }

@@ -1,4 +1,5 @@
-//! Statistics for comparing conditions: the Mann-Whitney U test and Hedges' g.
+//! Statistics for comparing conditions: the Mann-Whitney U test, Hedges' g
+//! and the mean of paired differences with its confidence interval.
 //!
 //! The conventions follow SciPy's `mannwhitneyu`, so that figures can be
 //! checked against it: the statistic is U of the first sample (ranks with
@@ -286,4 +287,45 @@ pub fn ccc(x: &[f64], y: &[f64]) -> Result<f64, StatsError> {
     }
     let (vx, vy, cov) = (vx / n, vy / n, cov / n);
     Ok(2.0 * cov / (vx + vy + (mx - my) * (mx - my)))
+}
+
+/// The mean of paired differences (one per participant who met both
+/// conditions) with its two-sided 95 % confidence interval from Student's t
+/// with n - 1 degrees of freedom (the paired t interval).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PairedDifference {
+    /// Pairs.
+    pub n: usize,
+    /// The mean difference.
+    pub mean: f64,
+    /// The interval's lower end.
+    pub low: f64,
+    /// The interval's upper end.
+    pub high: f64,
+}
+
+impl PairedDifference {
+    /// Whether the interval excludes 0.
+    pub fn excludes_zero(&self) -> bool {
+        self.low > 0.0 || self.high < 0.0
+    }
+}
+
+/// The mean of `differences` and its 95 % paired t interval (at least two
+/// differences, all finite).
+pub fn paired_difference(differences: &[f64]) -> Result<PairedDifference, StatsError> {
+    use statrs::distribution::{ContinuousCDF, StudentsT};
+    check(1, differences, 2)?;
+    let (mean, variance) = mean_and_variance(differences);
+    let n = differences.len();
+    let t = StudentsT::new(0.0, 1.0, (n - 1) as f64)
+        .map(|d| d.inverse_cdf(0.975))
+        .unwrap_or(f64::NAN);
+    let half = t * (variance / n as f64).sqrt();
+    Ok(PairedDifference {
+        n,
+        mean,
+        low: mean - half,
+        high: mean + half,
+    })
 }

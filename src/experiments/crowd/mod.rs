@@ -6,7 +6,9 @@
 //! whose phases run over the sessions in parallel.
 //!
 //! Session `i` of the crowd draws everything from the run's seed and `i`
-//! alone, so a shard (`--shard I/N` runs the sessions with `i % N == I`)
+//! alone (with `paired = true`, from its participant `i / C`: the same
+//! person meets each of the C conditions, and effects are paired
+//! differences), so a shard (`--shard I/N` runs the sessions with `i % N == I`)
 //! produces exactly the records the whole run would, and `affcore merge`
 //! turns the shards' records into the same results as one run.
 
@@ -52,8 +54,8 @@ mod shards;
 
 pub use experiment::{Crowd, CrowdRun, CrowdSummary};
 pub use results::{
-    ConditionPair, CrowdCondition, CrowdResults, SkippedSession, crowd_results, report_section,
-    write_outputs,
+    ConditionPair, CrowdCondition, CrowdResults, PairedEffect, SkippedSession, crowd_results,
+    paired_effects, report_section, write_outputs,
 };
 pub use shards::{SHARD_FORMAT, ShardFile, merge_shards, read_shards, write_shard};
 
@@ -142,6 +144,14 @@ pub struct CrowdSpec {
     /// session.
     #[serde(default)]
     pub faults: FaultHandling,
+    /// Whether every participant meets each robot: with C conditions,
+    /// sessions pC to pC + C - 1 are participant p, the same person (the
+    /// same acceptance model and traits, answer stream, face and voice, and
+    /// first offer) meeting each condition in a session of its own, so the
+    /// conditions' effects are paired differences. `false`: every session
+    /// is a new person.
+    #[serde(default)]
+    pub paired: bool,
 }
 
 fn default_conditions() -> Vec<String> {
@@ -214,7 +224,25 @@ impl CrowdSpec {
             }
         }
         crate::experiments::study::validate_population("crowd", &self.population)?;
+        if self.paired && !self.sessions.is_multiple_of(self.conditions.len()) {
+            bail!(
+                "field `crowd.sessions` = {}: with `paired = true` it must be a multiple of the \
+                 {} conditions (each participant meets every robot)",
+                self.sessions,
+                self.conditions.len()
+            );
+        }
         Ok(())
+    }
+
+    /// The participant that session `i` seats: `i` itself, or with
+    /// `paired` the person who meets every condition in turn.
+    pub fn person(&self, i: usize) -> usize {
+        if self.paired {
+            i / self.conditions.len().max(1)
+        } else {
+            i
+        }
     }
 }
 
@@ -346,8 +374,10 @@ pub struct CrowdParticipant {
 
 /// Crowd session `i`'s participant as drawn (before its introduction) and
 /// the robot's first offer: what the session's record must agree with,
-/// which `affcore merge` replays.
+/// which `affcore merge` replays. Every draw comes from the seat's person
+/// ([`CrowdSpec::person`]).
 pub fn drawn_participant(spec: &CrowdSpec, seed: u64, i: usize) -> (Participant, Split) {
+    let i = spec.person(i);
     let mut draws = ChaCha8Rng::seed_from_u64(derive_seed(seed, &format!("crowd-participant-{i}")));
     let acceptance = draw_acceptance(&spec.population, &mut draws);
     let participant = Participant::new(
@@ -369,6 +399,7 @@ pub fn draw_participant(
     i: usize,
 ) -> CrowdParticipant {
     let (mut participant, first) = drawn_participant(spec, seed, i);
+    let i = spec.person(i);
     let mut source = SyntheticSource::new(
         space.clone(),
         crate::engine::persons::CROWD + i as u64,

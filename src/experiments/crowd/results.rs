@@ -1,6 +1,8 @@
 //! A crowd's figures from its sessions' records (the study's figures, one
 //! definition for both), its report section and its files.
 
+use affcore_components::stats::{PairedDifference, paired_difference};
+
 use super::*;
 
 /// One condition's figures over the crowd (points are the participant's).
@@ -37,6 +39,84 @@ pub struct ConditionPair {
     pub update: Option<f64>,
 }
 
+/// What the robot of condition `b` does differently from the robot of
+/// condition `a` to the same participants (a paired crowd): each figure is
+/// the mean over participants of b's value minus a's, with its 95 % paired
+/// t interval; `None` where fewer than two participants have both values.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PairedEffect {
+    /// The first condition.
+    pub a: String,
+    /// The second.
+    pub b: String,
+    /// Participants who met both robots.
+    pub participants: usize,
+    /// Points added to the participant's share per update (participants
+    /// with an update in both negotiations).
+    pub points_per_update: Option<PairedDifference>,
+    /// Rejections before acceptance with aborted negotiations censored at
+    /// the limit (20), not dropped: the restricted mean of the rounds to
+    /// acceptance.
+    pub rounds_to_acceptance: Option<PairedDifference>,
+    /// Success (1 accepted, 0 aborted).
+    pub success: Option<PairedDifference>,
+    /// The final offer of aborted negotiations, in points (participants
+    /// who rejected both robots' every offer).
+    pub final_offer_if_aborted: Option<PairedDifference>,
+}
+
+/// The paired effects between every two conditions of a paired crowd's
+/// records (finished sessions only; a participant counts for a pair when
+/// both of its sessions finished).
+pub fn paired_effects(spec: &CrowdSpec, records: &[CrowdRecord]) -> Vec<PairedEffect> {
+    let mut seats: BTreeMap<usize, BTreeMap<&str, &CrowdRecord>> = BTreeMap::new();
+    for r in records
+        .iter()
+        .filter(|r| r.fault.is_none() && r.outcome.is_some())
+    {
+        seats
+            .entry(spec.person(r.index))
+            .or_default()
+            .insert(r.condition.as_str(), r);
+    }
+    let mut names: Vec<&str> = Vec::new();
+    for c in &spec.conditions {
+        if !names.contains(&c.as_str()) {
+            names.push(c);
+        }
+    }
+    let difference = |pairs: &[(&CrowdRecord, &CrowdRecord)],
+                      f: &dyn Fn(&CrowdRecord) -> Option<f64>| {
+        let d: Vec<f64> = pairs
+            .iter()
+            .filter_map(|(a, b)| Some(f(b)? - f(a)?))
+            .collect();
+        paired_difference(&d).ok()
+    };
+    let mut effects = Vec::new();
+    for (i, a) in names.iter().enumerate() {
+        for b in &names[i + 1..] {
+            let pairs: Vec<(&CrowdRecord, &CrowdRecord)> = seats
+                .values()
+                .filter_map(|s| Some((*s.get(a)?, *s.get(b)?)))
+                .collect();
+            let accepted = |r: &CrowdRecord| r.outcome == Some(Outcome::Accepted);
+            effects.push(PairedEffect {
+                a: (*a).to_owned(),
+                b: (*b).to_owned(),
+                participants: pairs.len(),
+                points_per_update: difference(&pairs, &|r| points_per_update(&r.offers)),
+                rounds_to_acceptance: difference(&pairs, &|r| Some(r.rejections as f64)),
+                success: difference(&pairs, &|r| Some(f64::from(u8::from(accepted(r))))),
+                final_offer_if_aborted: difference(&pairs, &|r| {
+                    (!accepted(r)).then(|| r.offers.last().copied()).flatten()
+                }),
+            });
+        }
+    }
+    effects
+}
+
 /// Everything a crowd's `results.json` holds.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CrowdResults {
@@ -54,6 +134,10 @@ pub struct CrowdResults {
     pub conditions: Vec<CrowdCondition>,
     /// Hedges' g between every pair of conditions, in the scenario's order.
     pub hedges_g: Vec<ConditionPair>,
+    /// With `paired = true`: what each robot does differently to the same
+    /// participants, for every pair of conditions.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub paired: Vec<PairedEffect>,
     /// Participants per acceptance model.
     pub acceptance_models: BTreeMap<String, usize>,
     /// Sessions skipped for a fault (with `faults = "skip"`), left out of
@@ -156,6 +240,11 @@ pub fn crowd_results(
     for r in records {
         *acceptance_models.entry(r.acceptance.clone()).or_insert(0) += 1;
     }
+    let paired = if spec.paired {
+        paired_effects(spec, records)
+    } else {
+        Vec::new()
+    };
     CrowdResults {
         scenario: scenario.to_owned(),
         seed,
@@ -164,6 +253,7 @@ pub fn crowd_results(
         offers: records.iter().map(|r| r.offers.len()).sum(),
         conditions,
         hedges_g: hedges,
+        paired,
         acceptance_models,
         skipped,
     }
@@ -172,12 +262,17 @@ pub fn crowd_results(
 /// The crowd's report section.
 pub fn report_section(results: &CrowdResults) -> String {
     let mut md = String::new();
+    let who = if results.paired.is_empty() {
+        "a new simulated participant"
+    } else {
+        "a simulated participant who meets every condition's robot, each in a session of its own"
+    };
     let _ = writeln!(
         md,
-        "\n## Crowd: {} concurrent sessions\n\n{} session-chunks, {} offers. Each session: a \
-         new simulated participant (its own perception source, answers and affective memory), \
-         an introduction round, then one negotiation with a robot of the session's condition. \
-         Points are the participant's; mean ± standard error.\n",
+        "\n## Crowd: {} concurrent sessions\n\n{} session-chunks, {} offers. Each session: \
+         {who} (its own perception source, answers and affective memory), an introduction \
+         round, then one negotiation with a robot of the session's condition. Points are the \
+         participant's; mean ± standard error.\n",
         results.sessions, results.session_chunks, results.offers
     );
     let _ = writeln!(
@@ -221,6 +316,34 @@ pub fn report_section(results: &CrowdResults) -> String {
             );
         }
     }
+    if !results.paired.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nPaired effects: every participant met each robot (the same person, answers, face \
+             and voice, first offer). The second robot's figure minus the first's, mean over \
+             participants [95 % paired t interval]; rounds count aborted negotiations at the \
+             limit of 20 rejections (censored, not dropped):\n"
+        );
+        let _ = writeln!(
+            md,
+            "| conditions | participants | points per update | rounds to acceptance | success | \
+             final offer (both aborted) |"
+        );
+        let _ = writeln!(md, "|---|---|---|---|---|---|");
+        for p in &results.paired {
+            let _ = writeln!(
+                md,
+                "| {} vs {} | {} | {} | {} | {} | {} |",
+                p.a,
+                p.b,
+                p.participants,
+                paired_text(p.points_per_update.as_ref(), 2),
+                paired_text(p.rounds_to_acceptance.as_ref(), 2),
+                paired_text(p.success.as_ref(), 3),
+                paired_text(p.final_offer_if_aborted.as_ref(), 2),
+            );
+        }
+    }
     let models: Vec<String> = results
         .acceptance_models
         .iter()
@@ -245,6 +368,19 @@ pub fn report_section(results: &CrowdResults) -> String {
         }
     }
     md
+}
+
+/// A paired difference as `mean [low, high] (n)`, or `-`.
+pub fn paired_text(d: Option<&PairedDifference>, digits: usize) -> String {
+    d.map_or_else(
+        || "-".to_owned(),
+        |d| {
+            format!(
+                "{:+.digits$} [{:+.digits$}, {:+.digits$}] ({})",
+                d.mean, d.low, d.high, d.n
+            )
+        },
+    )
 }
 
 /// Writes `results.json` and `sessions.csv` of a whole crowd into `out`.
