@@ -225,6 +225,56 @@ fn a_pretraining_section_with_a_bad_reward_or_too_many_replications_is_refused()
 }
 
 #[test]
+fn a_pretraining_episode_can_be_answered_by_a_simulated_participant() {
+    use affcore_components::respondents::AcceptanceModel;
+    // A hold-out who wants half: rejects every offer below 50 points and
+    // accepts the first at or above it, where the paper's rule would accept
+    // an even split half of the time; its reactions are the participant's,
+    // not the decayed start state.
+    let env = PretrainEnvConfig {
+        respondent: Some(AcceptanceModel::HoldOut {
+            target: 0.5,
+            greed: 0.0,
+        }),
+        ..PretrainEnvConfig::default()
+    };
+    let rewards = RewardConfig::default();
+    for seed in 0..20 {
+        let mut episode = PretrainEpisode::new(env, [0.9, 0.9], seed);
+        assert_eq!(
+            episode.outcome, None,
+            "the first offer is at most 20 points"
+        );
+        let mut moods = Vec::new();
+        while episode.outcome.is_none() {
+            let t = episode.step(0.5, &rewards);
+            moods.push([t.next[0], t.next[1]]);
+        }
+        assert_eq!(episode.outcome, Some(Outcome::Accepted));
+        assert!(episode.offer.participant >= 0.5 && episode.offer.participant < 0.6);
+        // The mood after each rejection is the participant's reaction to
+        // it, which no pleasant start survives: valence below the start's.
+        assert!(
+            moods[..moods.len() - 1].iter().all(|m| m[1] < 0.9),
+            "{moods:?}"
+        );
+    }
+    // A respondent's parameters are checked, naming the field.
+    let mut spec = small_spec(10);
+    spec.env.respondent = Some(AcceptanceModel::AffectCoupled {
+        mas: 0.15,
+        spread: 0.2,
+        k: 20.0,
+        anger: 2.0,
+    });
+    let err = spec.validate().expect_err("anger 2").to_string();
+    assert!(
+        err.contains("pretrain.env.respondent") && err.contains("anger"),
+        "{err}"
+    );
+}
+
+#[test]
 fn sensitivity_recovers_the_slopes_of_a_linear_policy() {
     let states = [[0.1f32, -0.2, 0.7, 0.3], [-0.4, 0.3, 0.55, 0.45]];
     let policy = |s: [f32; 4]| 0.1 * s[0] - 0.2 * s[1] + 0.3 * s[3];

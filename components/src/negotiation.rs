@@ -232,7 +232,18 @@ pub struct PretrainEnvConfig {
     /// Which mood the policy sees in an episode.
     #[serde(default)]
     pub mood: EpisodeMoodSource,
+    /// Who answers in an episode: none, the paper's rule with the decayed
+    /// start state as the respondent's affect (the paper's environment); or
+    /// a simulated participant of this acceptance model, drawn afresh each
+    /// episode, whose own answers and reactions (over `REACTION_CHUNKS`
+    /// chunks, the last one the affect) replace both.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub respondent: Option<crate::respondents::AcceptanceModel>,
 }
+
+/// The chunks of a simulated participant's reaction in a pre-training
+/// episode (the study's and the crowd's default watch).
+pub const REACTION_CHUNKS: usize = 3;
 
 /// Which mood the policy sees in a pre-training episode. The paper builds
 /// its pre-training states from the Perception-GWR's winners on videos and
@@ -325,6 +336,7 @@ impl Default for PretrainEnvConfig {
             fairness: fairness(),
             max_step: max_step(),
             mood: EpisodeMoodSource::Respondent,
+            respondent: None,
         }
     }
 }
@@ -407,6 +419,7 @@ pub struct PretrainEpisode {
     config: PretrainEnvConfig,
     start: [f64; 2],
     watcher: Option<Watcher>,
+    participant: Option<crate::respondents::Participant>,
     /// The current (rejected) offer.
     pub offer: Split,
     /// The current mood.
@@ -448,6 +461,12 @@ impl PretrainEpisode {
     ) -> PretrainEpisode {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let offer = first_offer(&mut rng);
+        // Drawn after the first offer, and only for a simulated
+        // participant, so the paper's episodes keep their streams.
+        let participant = config.respondent.map(|model| {
+            let seed = rand_chacha::rand_core::Rng::next_u64(&mut rng);
+            crate::respondents::Participant::new(model, seed)
+        });
         let mood = match &mut watcher {
             Some(w) => w.0.watch(start),
             None => start,
@@ -456,6 +475,7 @@ impl PretrainEpisode {
             config,
             start,
             watcher,
+            participant,
             offer,
             mood,
             rounds: 0,
@@ -474,12 +494,23 @@ impl PretrainEpisode {
     /// The participant answers the current offer.
     fn respond(&mut self) {
         self.rounds += 1;
-        if unit(&mut self.rng) < paper_acceptance(self.offer.participant) {
+        let accepted = match &mut self.participant {
+            Some(p) => p.answer(self.offer.participant),
+            None => unit(&mut self.rng) < paper_acceptance(self.offer.participant),
+        };
+        if accepted {
             self.outcome = Some(Outcome::Accepted);
             return;
         }
         self.rejections += 1;
-        let affect = self.affect_after(self.rejections, self.offer);
+        let affect = match &mut self.participant {
+            Some(p) => p
+                .react(self.offer.participant, REACTION_CHUNKS)
+                .last()
+                .copied()
+                .unwrap_or(self.mood),
+            None => self.affect_after(self.rejections, self.offer),
+        };
         self.mood = match &mut self.watcher {
             Some(w) => w.0.watch(affect),
             None => affect,

@@ -245,6 +245,11 @@ impl PretrainSpec {
                 bail!("field `pretrain.env.unfair[{k}]` = {v}: must lie in [-1, 1]");
             }
         }
+        if let Some(model) = self.env.respondent
+            && let Err(e) = model.validate()
+        {
+            bail!("field `pretrain.env.respondent`: {e}");
+        }
         if self.replications > 1000 {
             bail!(
                 "field `pretrain.replications` = {}: must be at most 1,000",
