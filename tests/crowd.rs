@@ -325,6 +325,7 @@ fn oracle_session(
     }
     pipe.restart_clock();
     let mut offers = vec![100.0 * offer.participant];
+    let mut moods = Vec::new();
     let (mut rejections, mut outcome, mut watching) = (0, None, None::<usize>);
     let mut mood = None;
     for _ in 0..MAX_REJECTIONS * (spec.watch + 1) + 2 {
@@ -349,6 +350,7 @@ fn oracle_session(
             Some(left) if left > 1 => watching = Some(left - 1),
             Some(_) => {
                 let state = policy_state(mood.unwrap_or([0.0, 0.0]), offer);
+                moods.push(mood.unwrap_or([0.0, 0.0]));
                 let action = actor.act(state).clamp(-1.0, 1.0);
                 offer = Split::offering(offer.participant + actor.max_step * f64::from(action));
                 offers.push(100.0 * offer.participant);
@@ -365,6 +367,7 @@ fn oracle_session(
         outcome,
         rejections,
         offers,
+        moods,
         mood,
         chunks,
         fault: None,
@@ -579,5 +582,79 @@ fn a_paired_crowd_seats_each_participant_with_every_robot() {
     assert!(
         err.to_string().contains("crowd.sessions") && err.to_string().contains("13"),
         "{err}"
+    );
+}
+
+/// An actor whose update is tanh(`beta` arousal + 0.1) times its range: it
+/// reads the mood's arousal alone, by a slope the test knows.
+fn arousal_reader(beta: f32) -> PlainActor {
+    use affcore_components::negotiation::ACTOR_HIDDEN;
+    let mut hidden = vec![0.0; 4 * ACTOR_HIDDEN];
+    hidden[0] = beta;
+    let mut bias = vec![0.0; ACTOR_HIDDEN];
+    bias[0] = 2.0;
+    let mut out = vec![0.0; ACTOR_HIDDEN];
+    out[0] = 1.0;
+    PlainActor::new((hidden, bias), (out, vec![-1.9]), 0.1).expect("shapes")
+}
+
+#[test]
+fn the_chain_recovers_an_effect_the_policy_is_known_to_have() {
+    let (networks, space, _) = crowd_fixture();
+    let mut spec = small_crowd_spec(60, 2);
+    spec.paired = true;
+    spec.conditions = ["patient-excitatory", "impatient-inhibitory"]
+        .map(str::to_owned)
+        .to_vec();
+    let chain = |actor: PlainActor| {
+        let (records, _) = affcore::experiments::crowd::run_crowd(
+            &spec,
+            &networks,
+            &space,
+            actor.clone(),
+            23,
+            Shard::WHOLE,
+            |_| {},
+        )
+        .expect("plays");
+        let links = affcore::experiments::crowd::chain_links(&spec, &records, &actor);
+        assert_eq!(links.len(), 1);
+        links[0].clone()
+    };
+    // A policy blind to the mood: the robots' moods differ, their offers do
+    // not, and the chain says so exactly.
+    let blind = chain(arousal_reader(0.0));
+    let arousal = blind.mood_arousal.expect("moods");
+    assert!(
+        arousal.excludes_zero(),
+        "the cores move the mood: {arousal:?}"
+    );
+    for d in [blind.predicted, blind.counterfactual, blind.observed] {
+        let d = d.expect("pairs");
+        assert_eq!((d.mean, d.low, d.high), (0.0, 0.0, 0.0), "{blind:?}");
+    }
+    assert_eq!(blind.slopes_a.arousal, 0.0);
+    // A policy that reads arousal by a known slope: the measured slope is
+    // it, and the predicted difference (slope times mood difference) is the
+    // replayed one, to the curvature of tanh.
+    let reader = chain(arousal_reader(0.5));
+    let slope = 100.0 * 0.1 * 0.5 * (1.0 - 0.1f64.tanh().powi(2));
+    assert!(
+        (reader.slopes_a.arousal - slope).abs() < 0.1 * slope,
+        "{} against {slope}",
+        reader.slopes_a.arousal
+    );
+    let (predicted, replayed) = (
+        reader.predicted.expect("pairs"),
+        reader.counterfactual.expect("pairs"),
+    );
+    assert!(replayed.excludes_zero(), "{replayed:?}");
+    assert!(
+        (predicted.mean - replayed.mean).abs() < 0.1 * replayed.mean.abs(),
+        "{predicted:?} against {replayed:?}"
+    );
+    assert_eq!(
+        replayed.mean.signum(),
+        reader.mood_arousal.expect("moods").mean.signum()
     );
 }

@@ -213,6 +213,9 @@ pub struct OfferMade {
     pub chunk: usize,
     /// Whether the participant accepted it, once answered.
     pub accepted: Option<bool>,
+    /// The robot's mood (arousal, valence) in the state its policy chose
+    /// this offer in (none for the first offer, which no policy chose).
+    pub mood: Option<[f64; 2]>,
 }
 
 /// How a simulated participant answers offers and reacts to them.

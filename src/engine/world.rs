@@ -283,6 +283,7 @@ pub fn start_negotiation(
         split: offer,
         chunk: 0,
         accepted: None,
+        mood: None,
     });
     session
 }

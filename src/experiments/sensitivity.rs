@@ -23,6 +23,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use affcore_components::stats::PairedDifference;
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
@@ -402,6 +403,31 @@ pub struct CrowdFindings {
     pub g_interactions: Option<f64>,
     /// Each of the paper's directions at scale.
     pub directions: [Option<bool>; 6],
+    /// A paired crowd's chain, Patient High-arousal against Impatient
+    /// Low-arousal (none for an unpaired crowd).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chain: Option<ChainFindings>,
+}
+
+/// The paired effects of the personalities (Impatient Low-arousal minus
+/// Patient High-arousal, the same participants) and what the policy's
+/// slopes predict for them.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ChainFindings {
+    /// Participants who met both robots.
+    pub participants: usize,
+    /// The mean mood arousal at the updates.
+    pub mood_arousal: Option<PairedDifference>,
+    /// Points per update, as played.
+    pub observed: Option<PairedDifference>,
+    /// Slope times mood difference.
+    pub predicted: Option<PairedDifference>,
+    /// Patient states replayed with impatient moods.
+    pub counterfactual: Option<PairedDifference>,
+    /// Rounds to acceptance (aborted negotiations at the limit).
+    pub rounds: Option<PairedDifference>,
+    /// Success.
+    pub success: Option<PairedDifference>,
 }
 
 /// The crowd's condition names for the study's three conditions.
@@ -430,8 +456,25 @@ impl CrowdFindings {
                 .find(|g| g.a == CROWD_CONDITIONS[1] && g.b == CROWD_CONDITIONS[2])
                 .and_then(|g| g.interactions),
             directions: paper_directions(&conditions),
+            chain: chain_findings(results),
         })
     }
+}
+
+/// The personalities' paired effects and chain of a paired crowd.
+fn chain_findings(results: &CrowdResults) -> Option<ChainFindings> {
+    let is_pair = |a: &str, b: &str| a == CROWD_CONDITIONS[1] && b == CROWD_CONDITIONS[2];
+    let paired = results.paired.iter().find(|p| is_pair(&p.a, &p.b))?;
+    let link = results.chain.iter().find(|c| is_pair(&c.a, &c.b));
+    Some(ChainFindings {
+        participants: paired.participants,
+        mood_arousal: link.and_then(|l| l.mood_arousal),
+        observed: paired.points_per_update,
+        predicted: link.and_then(|l| l.predicted),
+        counterfactual: link.and_then(|l| l.counterfactual),
+        rounds: paired.rounds_to_acceptance,
+        success: paired.success,
+    })
 }
 
 /// What one reading gives.
@@ -573,6 +616,7 @@ pub fn report_section(rows: &[Findings]) -> String {
     }
     study_table(&mut md, rows);
     crowd_table(&mut md, rows);
+    chain_table(&mut md, rows);
     md
 }
 
@@ -647,6 +691,50 @@ fn crowd_table(md: &mut String, rows: &[Findings]) {
             let _ = write!(md, " {} |", yes_no(d));
         }
         let _ = writeln!(md);
+    }
+}
+
+/// The paired crowds' chain: what the personality does to the same
+/// participants under each reading, and what the slopes predict.
+fn chain_table(md: &mut String, rows: &[Findings]) {
+    if !rows
+        .iter()
+        .any(|r| r.crowd.as_ref().is_some_and(|c| c.chain.is_some()))
+    {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "\nThe chain in the paired crowd: Impatient Low-arousal minus Patient High-arousal over \
+         the same participants, mean [95 % interval]; predicted is the policy's slopes on the \
+         session states times the mood difference, counterfactual the patient robot's states \
+         replayed with the impatient robot's moods.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| reading | participants | mood arousal | points per update | predicted | \
+         counterfactual | rounds to acceptance | success |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    for r in rows {
+        let Some(c) = r.crowd.as_ref().and_then(|c| c.chain) else {
+            continue;
+        };
+        let t = |d: Option<PairedDifference>, digits| {
+            crate::experiments::crowd::paired_text(d.as_ref(), digits)
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            r.variant,
+            c.participants,
+            t(c.mood_arousal, 3),
+            t(c.observed, 3),
+            t(c.predicted, 3),
+            t(c.counterfactual, 3),
+            t(c.rounds, 3),
+            t(c.success, 3),
+        );
     }
 }
 

@@ -197,6 +197,7 @@ pub fn update_offers(
             split: game.offer,
             chunk: clock.0,
             accepted: None,
+            mood: Some(mood),
         });
     }
 }

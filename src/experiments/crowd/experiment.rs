@@ -138,7 +138,7 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
         spec,
         &networks,
         &space,
-        actor,
+        actor.clone(),
         derive_seed(seed, "crowd"),
         shard,
         |tick| {
@@ -189,7 +189,10 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
             records: path,
         });
     }
-    let results = crowd_results(spec, name, seed, &records);
+    let mut results = crowd_results(spec, name, seed, &records);
+    if spec.paired {
+        results.chain = super::chain_links(spec, &records, &actor);
+    }
     write_outputs(out, &results, &records)?;
     Ok(CrowdRun::Whole(results))
 }

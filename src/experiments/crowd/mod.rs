@@ -48,14 +48,16 @@ use crate::experiments::study::report::{
 };
 use crate::io::output::write_atomic;
 
+mod chain;
 mod experiment;
 mod results;
 mod shards;
 
+pub use chain::{ChainLink, chain_links};
 pub use experiment::{Crowd, CrowdRun, CrowdSummary};
 pub use results::{
     ConditionPair, CrowdCondition, CrowdResults, PairedEffect, SkippedSession, crowd_results,
-    paired_effects, report_section, write_outputs,
+    paired_effects, paired_text, report_section, write_outputs,
 };
 pub use shards::{SHARD_FORMAT, ShardFile, merge_shards, read_shards, write_shard};
 
@@ -77,6 +79,10 @@ pub struct CrowdRecord {
     pub rejections: usize,
     /// The participant's points of every offer.
     pub offers: Vec<f64>,
+    /// The robot's mood (arousal, valence) in the state each update was
+    /// chosen in: one for each offer after the first.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub moods: Vec<[f64; 2]>,
     /// The robot's mood at the end.
     pub mood: Option<[f64; 2]>,
     /// Chunks the session ran.
@@ -609,12 +615,14 @@ pub fn play_crowd<F: Real>(
 /// The records of a played crowd, in index order: each negotiation's
 /// outcome, its offers (from the offer entities), the robot's mood.
 fn crowd_records(world: &mut World) -> Vec<CrowdRecord> {
-    let mut offers: BTreeMap<Entity, Vec<(usize, f64)>> = BTreeMap::new();
+    type Made = (usize, f64, Option<[f64; 2]>);
+    let mut offers: BTreeMap<Entity, Vec<Made>> = BTreeMap::new();
     for offer in world.query::<&OfferMade>().iter(world) {
-        offers
-            .entry(offer.session)
-            .or_default()
-            .push((offer.round, 100.0 * offer.split.participant));
+        offers.entry(offer.session).or_default().push((
+            offer.round,
+            100.0 * offer.split.participant,
+            offer.mood,
+        ));
     }
     let mut seats = world.query::<(&CrowdSeat, &Respondent)>();
     let mut records: Vec<CrowdRecord> = seats
@@ -629,7 +637,7 @@ fn crowd_records(world: &mut World) -> Vec<CrowdRecord> {
                 .negotiation
                 .and_then(|s| offers.remove(&s))
                 .unwrap_or_default();
-            made.sort_by_key(|&(round, _)| round);
+            made.sort_by_key(|&(round, ..)| round);
             CrowdRecord {
                 index: seat.index,
                 condition: seat.condition.name(),
@@ -639,7 +647,8 @@ fn crowd_records(world: &mut World) -> Vec<CrowdRecord> {
                     .filter(|_| seat.fault.is_none())
                     .and_then(|g| g.outcome),
                 rejections: game.map_or(0, |g| g.rejections),
-                offers: made.into_iter().map(|(_, points)| points).collect(),
+                offers: made.iter().map(|&(_, points, _)| points).collect(),
+                moods: made.iter().filter_map(|&(.., mood)| mood).collect(),
                 mood: world.get::<RobotMood>(seat.robot).and_then(|m| m.affect),
                 chunks: seat.chunks,
                 fault: seat.fault.clone(),

@@ -65,10 +65,15 @@ pub struct PairedEffect {
     pub final_offer_if_aborted: Option<PairedDifference>,
 }
 
-/// The paired effects between every two conditions of a paired crowd's
-/// records (finished sessions only; a participant counts for a pair when
-/// both of its sessions finished).
-pub fn paired_effects(spec: &CrowdSpec, records: &[CrowdRecord]) -> Vec<PairedEffect> {
+/// Two conditions (a, b) and the participants' sessions with each robot.
+pub(super) type ConditionsMet<'r> = (String, String, Vec<(&'r CrowdRecord, &'r CrowdRecord)>);
+
+/// The participants of a paired crowd who finished a session with both
+/// robots, for every two conditions (a, b) in the scenario's order.
+pub(super) fn participant_pairs<'r>(
+    spec: &CrowdSpec,
+    records: &'r [CrowdRecord],
+) -> Vec<ConditionsMet<'r>> {
     let mut seats: BTreeMap<usize, BTreeMap<&str, &CrowdRecord>> = BTreeMap::new();
     for r in records
         .iter()
@@ -85,6 +90,23 @@ pub fn paired_effects(spec: &CrowdSpec, records: &[CrowdRecord]) -> Vec<PairedEf
             names.push(c);
         }
     }
+    let mut pairs = Vec::new();
+    for (i, a) in names.iter().enumerate() {
+        for b in &names[i + 1..] {
+            let met = seats
+                .values()
+                .filter_map(|s| Some((*s.get(a)?, *s.get(b)?)))
+                .collect();
+            pairs.push(((*a).to_owned(), (*b).to_owned(), met));
+        }
+    }
+    pairs
+}
+
+/// The paired effects between every two conditions of a paired crowd's
+/// records (finished sessions only; a participant counts for a pair when
+/// both of its sessions finished).
+pub fn paired_effects(spec: &CrowdSpec, records: &[CrowdRecord]) -> Vec<PairedEffect> {
     let difference = |pairs: &[(&CrowdRecord, &CrowdRecord)],
                       f: &dyn Fn(&CrowdRecord) -> Option<f64>| {
         let d: Vec<f64> = pairs
@@ -93,28 +115,21 @@ pub fn paired_effects(spec: &CrowdSpec, records: &[CrowdRecord]) -> Vec<PairedEf
             .collect();
         paired_difference(&d).ok()
     };
-    let mut effects = Vec::new();
-    for (i, a) in names.iter().enumerate() {
-        for b in &names[i + 1..] {
-            let pairs: Vec<(&CrowdRecord, &CrowdRecord)> = seats
-                .values()
-                .filter_map(|s| Some((*s.get(a)?, *s.get(b)?)))
-                .collect();
-            let accepted = |r: &CrowdRecord| r.outcome == Some(Outcome::Accepted);
-            effects.push(PairedEffect {
-                a: (*a).to_owned(),
-                b: (*b).to_owned(),
-                participants: pairs.len(),
-                points_per_update: difference(&pairs, &|r| points_per_update(&r.offers)),
-                rounds_to_acceptance: difference(&pairs, &|r| Some(r.rejections as f64)),
-                success: difference(&pairs, &|r| Some(f64::from(u8::from(accepted(r))))),
-                final_offer_if_aborted: difference(&pairs, &|r| {
-                    (!accepted(r)).then(|| r.offers.last().copied()).flatten()
-                }),
-            });
-        }
-    }
-    effects
+    let accepted = |r: &CrowdRecord| r.outcome == Some(Outcome::Accepted);
+    participant_pairs(spec, records)
+        .into_iter()
+        .map(|(a, b, pairs)| PairedEffect {
+            a,
+            b,
+            participants: pairs.len(),
+            points_per_update: difference(&pairs, &|r| points_per_update(&r.offers)),
+            rounds_to_acceptance: difference(&pairs, &|r| Some(r.rejections as f64)),
+            success: difference(&pairs, &|r| Some(f64::from(u8::from(accepted(r))))),
+            final_offer_if_aborted: difference(&pairs, &|r| {
+                (!accepted(r)).then(|| r.offers.last().copied()).flatten()
+            }),
+        })
+        .collect()
 }
 
 /// Everything a crowd's `results.json` holds.
@@ -138,6 +153,10 @@ pub struct CrowdResults {
     /// participants, for every pair of conditions.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub paired: Vec<PairedEffect>,
+    /// With `paired = true`, in a whole run (a merge has no actor): the
+    /// chain from mood to offers on the sessions' own states.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub chain: Vec<super::chain::ChainLink>,
     /// Participants per acceptance model.
     pub acceptance_models: BTreeMap<String, usize>,
     /// Sessions skipped for a fault (with `faults = "skip"`), left out of
@@ -254,6 +273,7 @@ pub fn crowd_results(
         conditions,
         hedges_g: hedges,
         paired,
+        chain: Vec::new(),
         acceptance_models,
         skipped,
     }
@@ -341,6 +361,42 @@ pub fn report_section(results: &CrowdResults) -> String {
                 paired_text(p.rounds_to_acceptance.as_ref(), 2),
                 paired_text(p.success.as_ref(), 3),
                 paired_text(p.final_offer_if_aborted.as_ref(), 2),
+            );
+        }
+    }
+    if !results.chain.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nChain: the robots' moods at their updates (second minus first), the frozen \
+             actor's slopes on each robot's own session states (points per unit of arousal / \
+             valence), and the points per update they imply: predicted (slope times mood \
+             difference, the first robot's states), counterfactual (the first robot's states \
+             replayed with the second's moods) and observed, each a paired mean [95 % \
+             interval]:\n"
+        );
+        let _ = writeln!(
+            md,
+            "| conditions | participants | mood arousal | mood valence | slopes, first | slopes, \
+             second | predicted | counterfactual | observed |"
+        );
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+        for c in &results.chain {
+            let slopes = |s: &crate::experiments::pretrain::Sensitivity| {
+                format!("{:+.2} / {:+.2}", s.arousal, s.valence)
+            };
+            let _ = writeln!(
+                md,
+                "| {} vs {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                c.a,
+                c.b,
+                c.participants,
+                paired_text(c.mood_arousal.as_ref(), 3),
+                paired_text(c.mood_valence.as_ref(), 3),
+                slopes(&c.slopes_a),
+                slopes(&c.slopes_b),
+                paired_text(c.predicted.as_ref(), 3),
+                paired_text(c.counterfactual.as_ref(), 3),
+                paired_text(c.observed.as_ref(), 3),
             );
         }
     }

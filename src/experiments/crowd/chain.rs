@@ -1,0 +1,133 @@
+//! The chain from personality to offers, measured on a paired crowd's own
+//! session states: how much the robots' moods differ at their updates, how
+//! steeply the frozen actor's update responds to the mood in those states,
+//! what that predicts for the offers, and what they did.
+//!
+//! For participant p, who met the robots of conditions a and b, update k
+//! of each negotiation was chosen in state (mood m_k, offer h_k). Over the
+//! updates both negotiations had (k < min(n_a, n_b)):
+//! - the **predicted** difference is the linear one, the actor's slopes at
+//!   a's state times the mood difference: mean_k S(m^a_k, h^a_k) . (m^b_k -
+//!   m^a_k);
+//! - the **counterfactual** difference replays a's states through the actor
+//!   with b's moods: mean_k [u(m^b_k, h^a_k) - u(m^a_k, h^a_k)], u in points;
+//! - the **observed** difference is b's points per update minus a's.
+//!
+//! The first two hold the offers as a's were, so they measure the mood's
+//! direct effect on each decision; the observed one also carries what
+//! different offers did to the rest of the negotiation. Each is a paired
+//! difference over participants with its 95 % interval.
+
+use affcore_components::negotiation::{PlainActor, Split, policy_state};
+use affcore_components::stats::{PairedDifference, paired_difference};
+use serde::{Deserialize, Serialize};
+
+use super::{CrowdRecord, CrowdSpec};
+use crate::experiments::pretrain::{Sensitivity, sensitivity};
+use crate::experiments::study::report::points_per_update;
+
+/// The chain between two conditions of a paired crowd (b against a).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ChainLink {
+    /// The first condition.
+    pub a: String,
+    /// The second.
+    pub b: String,
+    /// Participants with an update in both negotiations.
+    pub participants: usize,
+    /// The robots' mean mood arousal at their updates, b minus a.
+    pub mood_arousal: Option<PairedDifference>,
+    /// The same for valence.
+    pub mood_valence: Option<PairedDifference>,
+    /// The actor's slopes on a's session states (points per unit).
+    pub slopes_a: Sensitivity,
+    /// The actor's slopes on b's session states.
+    pub slopes_b: Sensitivity,
+    /// Slope times mood difference, in points per update.
+    pub predicted: Option<PairedDifference>,
+    /// a's states replayed with b's moods, in points per update.
+    pub counterfactual: Option<PairedDifference>,
+    /// b's points per update minus a's, as played.
+    pub observed: Option<PairedDifference>,
+}
+
+/// A negotiation's update states: (mood, offer) of each update.
+fn states(r: &CrowdRecord) -> Vec<[f32; 4]> {
+    r.moods
+        .iter()
+        .zip(&r.offers)
+        .map(|(&mood, &points)| policy_state(mood, Split::offering(points / 100.0)))
+        .collect()
+}
+
+fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
+    let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    (n > 0).then(|| sum / n as f64)
+}
+
+/// The chain between every two conditions of a paired crowd's records,
+/// through the actor the robots played (finished sessions only).
+pub fn chain_links(
+    spec: &CrowdSpec,
+    records: &[CrowdRecord],
+    actor: &PlainActor,
+) -> Vec<ChainLink> {
+    let points = |s: [f32; 4]| 100.0 * actor.max_step * f64::from(actor.act(s));
+    let pairs = super::results::participant_pairs(spec, records);
+    let mut links = Vec::new();
+    for (a, b, met) in pairs {
+        let met: Vec<_> = met
+            .into_iter()
+            .filter(|(x, y)| !x.moods.is_empty() && !y.moods.is_empty())
+            .collect();
+        let slope = |s: Vec<[f32; 4]>| sensitivity(&s, actor.max_step, |x| actor.act(x));
+        let slopes_a = slope(met.iter().flat_map(|p| states(p.0)).collect());
+        let slopes_b = slope(met.iter().flat_map(|p| states(p.1)).collect());
+        let mood = |d: usize| {
+            let diffs: Vec<f64> = met
+                .iter()
+                .filter_map(|(x, y)| {
+                    Some(mean(y.moods.iter().map(|m| m[d]))? - mean(x.moods.iter().map(|m| m[d]))?)
+                })
+                .collect();
+            paired_difference(&diffs).ok()
+        };
+        let (mut predicted, mut counterfactual, mut observed) =
+            (Vec::new(), Vec::new(), Vec::new());
+        for (x, y) in &met {
+            let (sx, sy) = (states(x), states(y));
+            let k = sx.len().min(sy.len());
+            let each = |f: &dyn Fn(usize) -> f64| mean((0..k).map(f));
+            let slopes_at = |i: usize| sensitivity(&sx[i..=i], actor.max_step, |s| actor.act(s));
+            predicted.extend(each(&|i| {
+                let s = slopes_at(i);
+                s.arousal * (y.moods[i][0] - x.moods[i][0])
+                    + s.valence * (y.moods[i][1] - x.moods[i][1])
+            }));
+            counterfactual.extend(each(&|i| {
+                let mut swapped = sx[i];
+                swapped[0] = sy[i][0];
+                swapped[1] = sy[i][1];
+                points(swapped) - points(sx[i])
+            }));
+            observed.extend(
+                points_per_update(&y.offers)
+                    .zip(points_per_update(&x.offers))
+                    .map(|(py, px)| py - px),
+            );
+        }
+        links.push(ChainLink {
+            a,
+            b,
+            participants: met.len(),
+            mood_arousal: mood(0),
+            mood_valence: mood(1),
+            slopes_a,
+            slopes_b,
+            predicted: paired_difference(&predicted).ok(),
+            counterfactual: paired_difference(&counterfactual).ok(),
+            observed: paired_difference(&observed).ok(),
+        });
+    }
+    links
+}
