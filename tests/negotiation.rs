@@ -37,6 +37,45 @@ fn the_acceptance_model_is_the_papers() {
 }
 
 #[test]
+fn first_offers_are_drawn_as_their_reading_says() {
+    use affcore_components::negotiation::FirstOffer;
+    use rand_chacha::ChaCha8Rng;
+    use rand_chacha::rand_core::SeedableRng;
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut counts = [0usize; 4];
+    let (mut uniform, n) = (0.0, 8000);
+    for _ in 0..n {
+        let points = FirstOffer::Bonbons.draw(&mut rng).participant_points();
+        assert!([5, 10, 15, 20].contains(&points), "{points}");
+        counts[(points / 5 - 1) as usize] += 1;
+        let u = FirstOffer::Uniform.draw(&mut rng).participant;
+        assert!((0.0..=0.2).contains(&u));
+        uniform += u;
+    }
+    for c in counts {
+        assert!((c as f64 / n as f64 - 0.25).abs() < 0.02, "{counts:?}");
+    }
+    assert!((100.0 * uniform / n as f64 - 10.0).abs() < 0.3);
+    // The same stream gives the same rank of offer under both readings.
+    let draw = |r: FirstOffer| r.draw(&mut ChaCha8Rng::seed_from_u64(9)).participant;
+    let (u, b) = (draw(FirstOffer::Uniform), draw(FirstOffer::Bonbons));
+    assert_eq!((u / 0.05).floor() + 1.0, (b / 0.05).round(), "{u} and {b}");
+    // An episode's first offer follows the environment's reading.
+    let env = PretrainEnvConfig {
+        first_offer: FirstOffer::Bonbons,
+        ..PretrainEnvConfig::default()
+    };
+    for seed in 0..20 {
+        let e = PretrainEpisode::new(env, [0.2, 0.1], seed);
+        let p = e.offer.participant * 100.0;
+        assert!(
+            (p / 5.0 - (p / 5.0).round()).abs() < 1e-9 && p >= 5.0,
+            "{p}"
+        );
+    }
+}
+
+#[test]
 fn a_negotiation_starts_low_and_is_aborted_after_twenty_rejections() {
     let env = PretrainEnvConfig::default();
     let rewards = RewardConfig::default();

@@ -73,9 +73,39 @@ impl Split {
 }
 
 /// The robot's first offer: at most 20 points for the participant, drawn
-/// from `rng`.
+/// from `rng` ([`FirstOffer::Uniform`]).
 pub fn first_offer(rng: &mut ChaCha8Rng) -> Split {
-    Split::offering(FIRST_OFFER_MAX * unit(rng))
+    FirstOffer::Uniform.draw(rng)
+}
+
+/// How the robot's first offer is drawn. The paper: "a random unfair offer
+/// with at the most 20 points offered to the respondent"; its Table V has
+/// first offers of 14-15 points (standard errors 0.9-1.2).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FirstOffer {
+    /// Any share up to 20 points, uniformly: mean 10 points.
+    #[default]
+    Uniform,
+    /// One to four whole bonbons (5, 10, 15 or 20 points), each equally
+    /// likely: mean 12.5 points, standard deviation 5.6. The game is played
+    /// for bonbons, and an offer of none is no offer.
+    Bonbons,
+}
+
+impl FirstOffer {
+    /// A first offer drawn from `rng` (one uniform draw either way, so the
+    /// readings share their streams).
+    pub fn draw(self, rng: &mut ChaCha8Rng) -> Split {
+        let u = unit(rng);
+        match self {
+            FirstOffer::Uniform => Split::offering(FIRST_OFFER_MAX * u),
+            FirstOffer::Bonbons => {
+                let bonbons = (1.0 + (4.0 * u).floor()).min(4.0);
+                Split::offering(bonbons * f64::from(POINTS_PER_BONBON) / f64::from(POINTS))
+            }
+        }
+    }
 }
 
 /// The paper's acceptance model: the probability that a participant accepts
@@ -239,6 +269,9 @@ pub struct PretrainEnvConfig {
     /// chunks, the last one the affect) replace both.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub respondent: Option<crate::respondents::AcceptanceModel>,
+    /// How an episode's first offer is drawn.
+    #[serde(default)]
+    pub first_offer: FirstOffer,
 }
 
 /// The chunks of a simulated participant's reaction in a pre-training
@@ -337,6 +370,7 @@ impl Default for PretrainEnvConfig {
             max_step: max_step(),
             mood: EpisodeMoodSource::Respondent,
             respondent: None,
+            first_offer: FirstOffer::Uniform,
         }
     }
 }
@@ -460,7 +494,7 @@ impl PretrainEpisode {
         mut watcher: Option<Watcher>,
     ) -> PretrainEpisode {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let offer = first_offer(&mut rng);
+        let offer = config.first_offer.draw(&mut rng);
         // Drawn after the first offer, and only for a simulated
         // participant, so the paper's episodes keep their streams.
         let participant = config.respondent.map(|model| {

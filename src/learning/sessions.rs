@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use affcore_components::Real;
 use affcore_components::negotiation::{
-    MAX_REJECTIONS, Outcome, PretrainEnvConfig, RewardConfig, Transition, first_offer,
+    MAX_REJECTIONS, Outcome, PretrainEnvConfig, RewardConfig, Transition,
 };
 use affcore_components::perception::{FeatureSpace, PerceptionModel, SyntheticSource};
 use affcore_components::respondents::{AcceptanceModel, Participant};
@@ -148,10 +148,12 @@ pub fn run_negotiations<F: Real>(
             },
             Some(model) => Respondent::Participant(Participant::new(model, respondent_seed)),
         };
-        let offer = first_offer(&mut ChaCha8Rng::seed_from_u64(derive_seed(
-            seed,
-            &format!("first-offer-{i}"),
-        )));
+        let offer = reaction
+            .first_offer
+            .draw(&mut ChaCha8Rng::seed_from_u64(derive_seed(
+                seed,
+                &format!("first-offer-{i}"),
+            )));
         let user = spawn_participant::<F>(&mut world, Box::new(source), respondent)?;
         let robot = spawn_no_core_robot::<F>(&mut world)?;
         let session = start_negotiation(&mut world, robot, user, offer, watch);

@@ -19,9 +19,7 @@ use std::sync::Arc;
 
 use affcore_components::Real;
 use affcore_components::affective_core::{CoreCondition, Plasticity};
-use affcore_components::negotiation::{
-    MAX_REJECTIONS, Outcome, PlainActor, RewardConfig, Split, first_offer,
-};
+use affcore_components::negotiation::{MAX_REJECTIONS, Outcome, PlainActor, RewardConfig, Split};
 use affcore_components::perception::{FeatureSpace, SyntheticSource};
 use affcore_components::respondents::{Participant, PopulationShare, Style, draw_acceptance};
 use affcore_components::session::{
@@ -138,6 +136,10 @@ pub struct CrowdSpec {
     /// Who the participants are (as in the study).
     #[serde(default = "default_population")]
     pub population: Vec<PopulationShare>,
+    /// How the robot's first offer is drawn: `uniform` (up to 20 points) or
+    /// `bonbons` (one to four whole bonbons).
+    #[serde(default)]
+    pub first_offer: affcore_components::negotiation::FirstOffer,
     /// The folder, inside the run's, for the crowd's files.
     #[serde(default)]
     pub folder: Option<String>,
@@ -390,10 +392,12 @@ pub fn drawn_participant(spec: &CrowdSpec, seed: u64, i: usize) -> (Participant,
         acceptance,
         derive_seed(seed, &format!("crowd-respondent-{i}")),
     );
-    let first = first_offer(&mut ChaCha8Rng::seed_from_u64(derive_seed(
-        seed,
-        &format!("crowd-first-offer-{i}"),
-    )));
+    let first = spec
+        .first_offer
+        .draw(&mut ChaCha8Rng::seed_from_u64(derive_seed(
+            seed,
+            &format!("crowd-first-offer-{i}"),
+        )));
     (participant, first)
 }
 

@@ -32,7 +32,7 @@ use affcore_components::affect::CoreClock;
 use affcore_components::affective_core::{
     CoreCondition, Plasticity, SocialConditioning, TimePerception,
 };
-use affcore_components::negotiation::{MAX_REJECTIONS, Outcome, RewardConfig, first_offer};
+use affcore_components::negotiation::{MAX_REJECTIONS, Outcome, RewardConfig};
 use affcore_components::nico::{JointLimits, NicoCommand, NicoConfig};
 use affcore_components::perception::{FeatureSpace, SyntheticSource, unit};
 use affcore_components::respondents::{
@@ -91,6 +91,10 @@ pub struct StudySpec {
     /// Who the participants are: acceptance models and their shares.
     #[serde(default = "default_population")]
     pub population: Vec<PopulationShare>,
+    /// How the robot's first offer is drawn: `uniform` (up to 20 points) or
+    /// `bonbons` (one to four whole bonbons).
+    #[serde(default)]
+    pub first_offer: affcore_components::negotiation::FirstOffer,
     /// The folder, inside the run's, for the study's files (default: the
     /// run's own folder when the study is the scenario's only experiment,
     /// `study` otherwise).
@@ -646,10 +650,12 @@ fn play_stage<F: Real>(
             spec.clock,
         )?;
         copy_mood::<F>(world, seat.intro_robot, robot)?;
-        let offer = first_offer(&mut ChaCha8Rng::seed_from_u64(derive_seed(
-            seed,
-            &format!("first-offer-{i}-{stage}"),
-        )));
+        let offer = spec
+            .first_offer
+            .draw(&mut ChaCha8Rng::seed_from_u64(derive_seed(
+                seed,
+                &format!("first-offer-{i}-{stage}"),
+            )));
         let session = start_negotiation(world, robot, seat.user, offer, spec.watch);
         ticker.name_session(
             world,
