@@ -610,3 +610,42 @@ fn the_memory_reads_four_neurons_at_once_as_one_at_a_time() {
         );
     }
 }
+
+#[test]
+fn a_sequence_clock_runs_the_time_cores_on_from_clip_to_clip() {
+    init_pools();
+    let (_, space) = small_perception();
+    let networks = small_cores();
+    let run = |clock: &str| {
+        let spec = spec(&format!("clips = 4\nchunks = 6\nclock = \"{clock}\"\n"));
+        run_sessions(&spec, &networks, &space, None, 31, |_, _| {}).expect("runs")
+    };
+    let (clip, sequence) = (run("clip"), run("sequence"));
+    for (k, condition) in clip.conditions.iter().enumerate() {
+        let moods = |r: &affcore::experiments::mood::MoodRun, first: bool| -> Vec<[f64; 2]> {
+            r.trajectory
+                .iter()
+                .filter(|s| s.condition == k && (s.clip == 0) == first)
+                .map(|s| [s.arousal, s.valence])
+                .collect()
+        };
+        // The first clip starts both clocks at zero.
+        assert_eq!(
+            moods(&clip, true),
+            moods(&sequence, true),
+            "{}",
+            condition.name()
+        );
+        let same = moods(&clip, false) == moods(&sequence, false);
+        // Only a time-perception core reads the clock; the impatient one's
+        // decay has gone far by the second clip (exp(-0.08 t), t >= 6).
+        let name = condition.name();
+        if !name.contains("patient") {
+            assert!(same, "{name}: no time core, the same moods");
+        } else if name.contains("impatient") {
+            assert!(!same, "{name}: the clock runs on");
+        }
+    }
+    let bad: Result<MoodExperimentSpec, _> = toml::from_str("clock = \"hours\"\n");
+    assert!(bad.is_err_and(|e| e.to_string().contains("hours")));
+}

@@ -25,7 +25,9 @@ use affcore_components::mood::MoodOrder;
 use affcore_components::perception::{
     FeatureSpace, PerceptionModel, PerceptionSource, RecordedSource, SyntheticSource,
 };
-use affcore_components::session::{AffectiveMemory, Engaged, RobotMood, SessionName};
+use affcore_components::session::{
+    AffectiveMemory, Engaged, InteractionClock, RobotMood, SessionName,
+};
 use affcore_components::synth::derive_seed;
 
 use crate::engine::world::{
@@ -58,6 +60,21 @@ pub enum MoodCarryover {
     Continuous,
     /// A fresh mood for every clip.
     PerClip,
+}
+
+/// What the time-perception core's clock counts in the mood experiment (the
+/// paper: impatience decays the mood "as the interaction progresses", the
+/// cores trained on "a minimum of 90 time-steps").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClipClock {
+    /// Chunks of the clip: every clip is an interaction of its own, its
+    /// clock from zero (16 chunks a clip by default).
+    #[default]
+    Clip,
+    /// Chunks of the whole sequence: the robot watches the clips as one
+    /// interaction, its clock running on from clip to clip.
+    Sequence,
 }
 
 /// Which moods the tests use.
@@ -96,6 +113,10 @@ pub struct MoodExperimentSpec {
     /// Whether the cores keep learning during the clips.
     #[serde(default)]
     pub cores: Plasticity,
+    /// What the time-perception core's clock counts: `clip` (each clip's
+    /// chunks) or `sequence` (the chunks of all the clips shown so far).
+    #[serde(default)]
+    pub clock: ClipClock,
     /// Perception-GWR winners per chunk.
     #[serde(default = "two")]
     pub winners: usize,
@@ -389,6 +410,13 @@ pub fn run_sessions<F: Real>(
             .map(|m| m.network)
             .context("a user without memory")?;
         let sessions = start_clip_sessions::<F>(&mut world, spec, &robots, &conditions, user, c)?;
+        if spec.clock == ClipClock::Sequence {
+            for &session in &sessions {
+                if let Some(mut clock) = world.get_mut::<InteractionClock>(session) {
+                    clock.0 = played as usize;
+                }
+            }
+        }
         for chunk in 0..clip.chunks.len() {
             run_chunk(&mut world).with_context(|| format!("clip {c}, chunk {chunk}"))?;
             record_moods(&world, &robots, c, chunk, &mut per_condition);
