@@ -388,6 +388,29 @@ fn crowd_fixture() -> Fixture {
     (networks, space, drawn_actor(5))
 }
 
+/// The records of a whole crowd of `spec` played by `actor` with `seed`.
+fn play(
+    spec: &affcore::experiments::crowd::CrowdSpec,
+    (networks, space): (
+        &affcore::experiments::mood::ExperimentNetworks<f32>,
+        &std::sync::Arc<affcore_components::perception::FeatureSpace>,
+    ),
+    actor: &PlainActor,
+    seed: u64,
+) -> Vec<affcore::experiments::crowd::CrowdRecord> {
+    affcore::experiments::crowd::run_crowd(
+        spec,
+        networks,
+        space,
+        actor.clone(),
+        seed,
+        Shard::WHOLE,
+        |_| {},
+    )
+    .expect("plays")
+    .0
+}
+
 #[test]
 fn a_crowd_session_is_the_world_free_pipeline_and_the_rules_of_the_game() {
     let (networks, space, actor) = crowd_fixture();
@@ -522,16 +545,7 @@ fn a_paired_crowd_seats_each_participant_with_every_robot() {
     spec.conditions = ["no-core", "no-core", "patient-excitatory"]
         .map(str::to_owned)
         .to_vec();
-    let (records, _) = affcore::experiments::crowd::run_crowd(
-        &spec,
-        &networks,
-        &space,
-        actor.clone(),
-        17,
-        Shard::WHOLE,
-        |_| {},
-    )
-    .expect("plays");
+    let records = play(&spec, (&networks, &space), &actor, 17);
     for p in 0..4 {
         let [a, b, c] = [&records[3 * p], &records[3 * p + 1], &records[3 * p + 2]];
         // The same person meeting the same robot twice: the same session.
@@ -546,16 +560,7 @@ fn a_paired_crowd_seats_each_participant_with_every_robot() {
     }
     // Unpaired, the sessions are different people.
     spec.paired = false;
-    let (unpaired, _) = affcore::experiments::crowd::run_crowd(
-        &spec,
-        &networks,
-        &space,
-        actor,
-        17,
-        Shard::WHOLE,
-        |_| {},
-    )
-    .expect("plays");
+    let unpaired = play(&spec, (&networks, &space), &actor, 17);
     assert!(unpaired.chunks(3).any(|s| s[0].offers[0] != s[1].offers[0]));
     // The paired effects are the participants' own differences.
     spec.paired = true;
@@ -607,16 +612,7 @@ fn the_chain_recovers_an_effect_the_policy_is_known_to_have() {
         .map(str::to_owned)
         .to_vec();
     let chain = |actor: PlainActor| {
-        let (records, _) = affcore::experiments::crowd::run_crowd(
-            &spec,
-            &networks,
-            &space,
-            actor.clone(),
-            23,
-            Shard::WHOLE,
-            |_| {},
-        )
-        .expect("plays");
+        let records = play(&spec, (&networks, &space), &actor, 23);
         let links = affcore::experiments::crowd::chain_links(&spec, &records, &actor);
         assert_eq!(links.len(), 1);
         links[0].clone()

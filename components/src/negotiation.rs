@@ -265,8 +265,8 @@ pub struct PretrainEnvConfig {
     /// Who answers in an episode: none, the paper's rule with the decayed
     /// start state as the respondent's affect (the paper's environment); or
     /// a simulated participant of this acceptance model, drawn afresh each
-    /// episode, whose own answers and reactions (over `REACTION_CHUNKS`
-    /// chunks, the last one the affect) replace both.
+    /// episode, whose own answers and reactions (the last of
+    /// [`REACTION_CHUNKS`] chunks) replace both.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub respondent: Option<crate::respondents::AcceptanceModel>,
     /// How an episode's first offer is drawn.
@@ -274,8 +274,8 @@ pub struct PretrainEnvConfig {
     pub first_offer: FirstOffer,
 }
 
-/// The chunks of a simulated participant's reaction in a pre-training
-/// episode (the study's and the crowd's default watch).
+/// The chunks of a respondent's reaction in a pre-training episode (the
+/// study's and the crowd's default watch); the last is the affect.
 pub const REACTION_CHUNKS: usize = 3;
 
 /// Which mood the policy sees in a pre-training episode. The paper builds
@@ -451,9 +451,8 @@ pub struct Transition {
 #[derive(Debug)]
 pub struct PretrainEpisode {
     config: PretrainEnvConfig,
-    start: [f64; 2],
     watcher: Option<Watcher>,
-    participant: Option<crate::respondents::Participant>,
+    respondent: crate::respondents::Respondent,
     /// The current (rejected) offer.
     pub offer: Split,
     /// The current mood.
@@ -464,7 +463,6 @@ pub struct PretrainEpisode {
     pub rejections: usize,
     /// How it ended, once it has.
     pub outcome: Option<Outcome>,
-    rng: ChaCha8Rng,
 }
 
 impl PretrainEpisode {
@@ -495,56 +493,55 @@ impl PretrainEpisode {
     ) -> PretrainEpisode {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let offer = config.first_offer.draw(&mut rng);
-        // Drawn after the first offer, and only for a simulated
-        // participant, so the paper's episodes keep their streams.
-        let participant = config.respondent.map(|model| {
-            let seed = rand_chacha::rand_core::Rng::next_u64(&mut rng);
-            crate::respondents::Participant::new(model, seed)
-        });
+        // The paper's respondent answers from the episode's stream after the
+        // first offer; a simulated participant is seeded from its next draw.
+        let respondent = match config.respondent {
+            None => crate::respondents::Respondent::Pretrain {
+                start,
+                reaction: config,
+                rng,
+            },
+            Some(model) => {
+                let seed = rand_chacha::rand_core::Rng::next_u64(&mut rng);
+                crate::respondents::Respondent::Participant(crate::respondents::Participant::new(
+                    model, seed,
+                ))
+            }
+        };
         let mood = match &mut watcher {
             Some(w) => w.0.watch(start),
             None => start,
         };
         let mut episode = PretrainEpisode {
             config,
-            start,
             watcher,
-            participant,
+            respondent,
             offer,
             mood,
             rounds: 0,
             rejections: 0,
             outcome: None,
-            rng,
         };
         episode.respond();
         episode
     }
 
-    fn affect_after(&self, rejections: usize, offer: Split) -> [f64; 2] {
-        respondent_affect(&self.config, self.start, rejections, offer)
-    }
-
     /// The participant answers the current offer.
     fn respond(&mut self) {
         self.rounds += 1;
-        let accepted = match &mut self.participant {
-            Some(p) => p.answer(self.offer.participant),
-            None => unit(&mut self.rng) < paper_acceptance(self.offer.participant),
-        };
-        if accepted {
+        if self.respondent.answer(self.offer) {
             self.outcome = Some(Outcome::Accepted);
             return;
         }
         self.rejections += 1;
-        let affect = match &mut self.participant {
-            Some(p) => p
-                .react(self.offer.participant, REACTION_CHUNKS)
-                .last()
-                .copied()
-                .unwrap_or(self.mood),
-            None => self.affect_after(self.rejections, self.offer),
-        };
+        // What the respondent shows once its reaction has built up (the
+        // paper's respondent: exactly `respondent_affect`).
+        let affect = self
+            .respondent
+            .react(self.offer, self.rejections, REACTION_CHUNKS)
+            .last()
+            .copied()
+            .unwrap_or(self.mood);
         self.mood = match &mut self.watcher {
             Some(w) => w.0.watch(affect),
             None => affect,

@@ -358,6 +358,57 @@ impl Participant {
     }
 }
 
+/// Who answers a negotiation's offers and reacts to them: the pre-training
+/// environment's respondent or a simulated participant. A session's user
+/// carries it (a component with the `ecs` feature), and a pre-training
+/// episode holds one.
+#[derive(Clone, Debug)]
+#[cfg_attr(feature = "ecs", derive(bevy_ecs::component::Component))]
+pub enum Respondent {
+    /// The pre-training environment's respondent: the paper's acceptance
+    /// rule, and the affect of [`crate::negotiation::respondent_affect`].
+    Pretrain {
+        /// The participant's affect when the negotiation began.
+        start: [f64; 2],
+        /// How rejections and offers move the participant's affect.
+        reaction: crate::negotiation::PretrainEnvConfig,
+        /// The participant's own random stream (answers).
+        rng: rand_chacha::ChaCha8Rng,
+    },
+    /// A simulated participant.
+    Participant(Participant),
+}
+
+impl Respondent {
+    /// Answers an offer (true: accepted).
+    pub fn answer(&mut self, offer: crate::negotiation::Split) -> bool {
+        match self {
+            Respondent::Pretrain { rng, .. } => unit(rng) < paper_acceptance(offer.participant),
+            Respondent::Participant(p) => p.answer(offer.participant),
+        }
+    }
+
+    /// What the participant shows over `chunks` chunks after rejecting
+    /// `offer`, the `rejections`-th rejection in a row.
+    pub fn react(
+        &mut self,
+        offer: crate::negotiation::Split,
+        rejections: usize,
+        chunks: usize,
+    ) -> Vec<[f64; 2]> {
+        match self {
+            Respondent::Pretrain {
+                start, reaction, ..
+            } => {
+                let target =
+                    crate::negotiation::respondent_affect(reaction, *start, rejections, offer);
+                crate::negotiation::reaction_chunks(target, chunks)
+            }
+            Respondent::Participant(p) => p.react(offer.participant, chunks),
+        }
+    }
+}
+
 /// One kind of participant in a population, and its share.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -218,52 +218,6 @@ pub struct OfferMade {
     pub mood: Option<[f64; 2]>,
 }
 
-/// How a simulated participant answers offers and reacts to them.
-#[derive(Component, Clone, Debug)]
-pub enum Respondent {
-    /// The pre-training environment's respondent: the paper's acceptance
-    /// rule, and the affect of [`crate::negotiation::respondent_affect`].
-    Pretrain {
-        /// The participant's affect when the negotiation began.
-        start: [f64; 2],
-        /// How rejections and offers move the participant's affect.
-        reaction: crate::negotiation::PretrainEnvConfig,
-        /// The participant's own random stream (answers).
-        rng: rand_chacha::ChaCha8Rng,
-    },
-    /// A simulated participant of [`crate::respondents`].
-    Participant(crate::respondents::Participant),
-}
-
-impl Respondent {
-    /// Answers an offer (true: accepted).
-    pub fn answer(&mut self, offer: crate::negotiation::Split) -> bool {
-        match self {
-            Respondent::Pretrain { rng, .. } => {
-                crate::perception::unit(rng)
-                    < crate::negotiation::paper_acceptance(offer.participant)
-            }
-            Respondent::Participant(p) => p.answer(offer.participant),
-        }
-    }
-
-    /// What the participant shows over `chunks` chunks after rejecting
-    /// `offer`, the `rejections`-th rejection in a row.
-    pub fn react(
-        &mut self,
-        offer: crate::negotiation::Split,
-        rejections: usize,
-        chunks: usize,
-    ) -> Vec<[f64; 2]> {
-        match self {
-            Respondent::Pretrain {
-                start, reaction, ..
-            } => {
-                let target =
-                    crate::negotiation::respondent_affect(reaction, *start, rejections, offer);
-                crate::negotiation::reaction_chunks(target, chunks)
-            }
-            Respondent::Participant(p) => p.react(offer.participant, chunks),
-        }
-    }
-}
+/// How a simulated participant answers offers and reacts to them (a user's
+/// component; defined with the participants, which need no ECS).
+pub use crate::respondents::Respondent;

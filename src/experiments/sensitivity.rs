@@ -453,7 +453,7 @@ impl CrowdFindings {
             g_interactions: results
                 .hedges_g
                 .iter()
-                .find(|g| g.a == CROWD_CONDITIONS[1] && g.b == CROWD_CONDITIONS[2])
+                .find(|g| personalities(&g.a, &g.b))
                 .and_then(|g| g.interactions),
             directions: paper_directions(&conditions),
             chain: chain_findings(results),
@@ -461,11 +461,16 @@ impl CrowdFindings {
     }
 }
 
+/// Whether conditions (a, b) are Patient High-arousal and Impatient
+/// Low-arousal, in that order.
+fn personalities(a: &str, b: &str) -> bool {
+    a == CROWD_CONDITIONS[1] && b == CROWD_CONDITIONS[2]
+}
+
 /// The personalities' paired effects and chain of a paired crowd.
 fn chain_findings(results: &CrowdResults) -> Option<ChainFindings> {
-    let is_pair = |a: &str, b: &str| a == CROWD_CONDITIONS[1] && b == CROWD_CONDITIONS[2];
-    let paired = results.paired.iter().find(|p| is_pair(&p.a, &p.b))?;
-    let link = results.chain.iter().find(|c| is_pair(&c.a, &c.b));
+    let paired = results.paired.iter().find(|p| personalities(&p.a, &p.b))?;
+    let link = results.chain.iter().find(|c| personalities(&c.a, &c.b));
     Some(ChainFindings {
         participants: paired.participants,
         mood_arousal: link.and_then(|l| l.mood_arousal),

@@ -76,17 +76,19 @@ pub fn chain_links(
     let pairs = super::results::participant_pairs(spec, records);
     let mut links = Vec::new();
     for (a, b, met) in pairs {
+        // Each negotiation's update states, built once.
         let met: Vec<_> = met
             .into_iter()
             .filter(|(x, y)| !x.moods.is_empty() && !y.moods.is_empty())
+            .map(|(x, y)| (x, y, states(x), states(y)))
             .collect();
         let slope = |s: Vec<[f32; 4]>| sensitivity(&s, actor.max_step, |x| actor.act(x));
-        let slopes_a = slope(met.iter().flat_map(|p| states(p.0)).collect());
-        let slopes_b = slope(met.iter().flat_map(|p| states(p.1)).collect());
+        let slopes_a = slope(met.iter().flat_map(|p| p.2.iter().copied()).collect());
+        let slopes_b = slope(met.iter().flat_map(|p| p.3.iter().copied()).collect());
         let mood = |d: usize| {
             let diffs: Vec<f64> = met
                 .iter()
-                .filter_map(|(x, y)| {
+                .filter_map(|(x, y, ..)| {
                     Some(mean(y.moods.iter().map(|m| m[d]))? - mean(x.moods.iter().map(|m| m[d]))?)
                 })
                 .collect();
@@ -94,13 +96,11 @@ pub fn chain_links(
         };
         let (mut predicted, mut counterfactual, mut observed) =
             (Vec::new(), Vec::new(), Vec::new());
-        for (x, y) in &met {
-            let (sx, sy) = (states(x), states(y));
+        for (x, y, sx, sy) in &met {
             let k = sx.len().min(sy.len());
             let each = |f: &dyn Fn(usize) -> f64| mean((0..k).map(f));
-            let slopes_at = |i: usize| sensitivity(&sx[i..=i], actor.max_step, |s| actor.act(s));
             predicted.extend(each(&|i| {
-                let s = slopes_at(i);
+                let s = sensitivity(&sx[i..=i], actor.max_step, |s| actor.act(s));
                 s.arousal * (y.moods[i][0] - x.moods[i][0])
                     + s.valence * (y.moods[i][1] - x.moods[i][1])
             }));

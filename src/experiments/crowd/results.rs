@@ -84,20 +84,36 @@ pub(super) fn participant_pairs<'r>(
             .or_default()
             .insert(r.condition.as_str(), r);
     }
+    condition_pairs(spec)
+        .into_iter()
+        .map(|(a, b)| {
+            let met = seats
+                .values()
+                .filter_map(|s| Some((*s.get(a)?, *s.get(b)?)))
+                .collect();
+            (a.to_owned(), b.to_owned(), met)
+        })
+        .collect()
+}
+
+/// The crowd's conditions, each once, in the scenario's order.
+fn distinct_conditions(spec: &CrowdSpec) -> Vec<&str> {
     let mut names: Vec<&str> = Vec::new();
     for c in &spec.conditions {
         if !names.contains(&c.as_str()) {
             names.push(c);
         }
     }
+    names
+}
+
+/// Every two distinct conditions (a before b in the scenario's order).
+fn condition_pairs(spec: &CrowdSpec) -> Vec<(&str, &str)> {
+    let names = distinct_conditions(spec);
     let mut pairs = Vec::new();
     for (i, a) in names.iter().enumerate() {
         for b in &names[i + 1..] {
-            let met = seats
-                .values()
-                .filter_map(|s| Some((*s.get(a)?, *s.get(b)?)))
-                .collect();
-            pairs.push(((*a).to_owned(), (*b).to_owned(), met));
+            pairs.push((*a, *b));
         }
     }
     pairs
@@ -197,7 +213,6 @@ pub fn crowd_results(
         .collect();
     let records = &records[..];
     let mut conditions = Vec::new();
-    let mut seen = Vec::new();
     let interactions =
         |r: &CrowdRecord| (r.outcome == Some(Outcome::Accepted)).then_some(r.rejections as f64);
     let update = |r: &CrowdRecord| points_per_update(&r.offers);
@@ -208,12 +223,8 @@ pub fn crowd_results(
             .filter_map(f)
             .collect()
     };
-    for name in &spec.conditions {
-        if seen.contains(name) {
-            continue;
-        }
-        seen.push(name.clone());
-        let of: Vec<&CrowdRecord> = records.iter().filter(|r| &r.condition == name).collect();
+    for name in distinct_conditions(spec) {
+        let of: Vec<&CrowdRecord> = records.iter().filter(|r| r.condition == name).collect();
         let games: Vec<Game<'_>> = of
             .iter()
             .map(|r| Game {
@@ -223,7 +234,7 @@ pub fn crowd_results(
             })
             .collect();
         conditions.push(CrowdCondition {
-            condition: name.clone(),
+            condition: name.to_owned(),
             sessions: of.len(),
             figures: negotiation_figures(&games),
             mood_arousal: Estimate::of(
@@ -244,17 +255,15 @@ pub fn crowd_results(
             .ok()
             .filter(|g| g.is_finite())
     };
-    let mut hedges = Vec::new();
-    for (i, a) in seen.iter().enumerate() {
-        for b in &seen[i + 1..] {
-            hedges.push(ConditionPair {
-                a: a.clone(),
-                b: b.clone(),
-                interactions: g(a, b, &interactions),
-                update: g(a, b, &update),
-            });
-        }
-    }
+    let hedges = condition_pairs(spec)
+        .into_iter()
+        .map(|(a, b)| ConditionPair {
+            a: a.to_owned(),
+            b: b.to_owned(),
+            interactions: g(a, b, &interactions),
+            update: g(a, b, &update),
+        })
+        .collect();
     let mut acceptance_models = BTreeMap::new();
     for r in records {
         *acceptance_models.entry(r.acceptance.clone()).or_insert(0) += 1;
