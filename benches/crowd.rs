@@ -113,7 +113,7 @@ fn crowd(bencher: Bencher, sessions: usize, threads: usize) {
                 &spec,
                 &f.networks,
                 &f.space,
-                f.actor.clone(),
+                &f.actor.clone().into(),
                 2020,
                 Shard::WHOLE,
             )

@@ -402,7 +402,7 @@ fn play(
         spec,
         networks,
         space,
-        actor.clone(),
+        actor.clone().into(),
         seed,
         Shard::WHOLE,
         |_| {},
@@ -421,7 +421,7 @@ fn a_crowd_session_is_the_world_free_pipeline_and_the_rules_of_the_game() {
             &spec,
             &networks,
             &space,
-            actor.clone(),
+            actor.clone().into(),
             17,
             Shard::WHOLE,
             |tick| ticks.push(*tick),
@@ -489,8 +489,15 @@ fn a_fault_in_a_crowd_stops_it_or_skips_its_session() {
     for handling in [FaultHandling::Stop, FaultHandling::Skip] {
         let mut spec = small_crowd_spec(6, 2);
         spec.faults = handling;
-        let mut world = build_crowd(&spec, &networks, &space, drawn_actor(5), 17, Shard::WHOLE)
-            .expect("builds");
+        let mut world = build_crowd(
+            &spec,
+            &networks,
+            &space,
+            &drawn_actor(5).into(),
+            17,
+            Shard::WHOLE,
+        )
+        .expect("builds");
         // Session 4's participant shows a broken feature in its second
         // chunk (of its introduction).
         let mut seats = world.query::<(
@@ -613,7 +620,8 @@ fn the_chain_recovers_an_effect_the_policy_is_known_to_have() {
         .to_vec();
     let chain = |actor: PlainActor| {
         let records = play(&spec, (&networks, &space), &actor, 23);
-        let links = affcore::experiments::crowd::chain_links(&spec, &records, &actor);
+        let links =
+            affcore::experiments::crowd::chain_links(&spec, &records, &actor.clone().into());
         assert_eq!(links.len(), 1);
         links[0].clone()
     };
@@ -652,5 +660,154 @@ fn the_chain_recovers_an_effect_the_policy_is_known_to_have() {
     assert_eq!(
         replayed.mean.signum(),
         reader.mood_arousal.expect("moods").mean.signum()
+    );
+}
+
+/// A policy that adds `points` to the participant's share at every update,
+/// whatever its state.
+fn constant_raise(points: f64) -> PlainActor {
+    use affcore_components::negotiation::ACTOR_HIDDEN;
+    let zeros = |n: usize| vec![0.0; n];
+    let b = (points / 10.0).atanh() as f32;
+    PlainActor::new(
+        (zeros(4 * ACTOR_HIDDEN), zeros(ACTOR_HIDDEN)),
+        (zeros(ACTOR_HIDDEN), vec![b]),
+        0.1,
+    )
+    .expect("shapes")
+}
+
+#[test]
+fn each_personality_plays_its_own_policy_and_the_chain_names_the_difference() {
+    use affcore::experiments::crowd::{CrowdPolicies, condition, run_crowd};
+    let (networks, space, _) = crowd_fixture();
+    let mut spec = small_crowd_spec(30, 2);
+    spec.paired = true;
+    spec.missing = 0.0;
+    spec.conditions = ["no-core", "patient-excitatory", "impatient-inhibitory"]
+        .map(str::to_owned)
+        .to_vec();
+    let policies = CrowdPolicies {
+        shared: constant_raise(1.0),
+        personal: vec![
+            (
+                condition("patient-excitatory").expect("a condition"),
+                constant_raise(2.0),
+            ),
+            (
+                condition("impatient-inhibitory").expect("a condition"),
+                constant_raise(3.0),
+            ),
+        ],
+    };
+    let (records, _) = run_crowd(
+        &spec,
+        &networks,
+        &space,
+        policies.clone(),
+        31,
+        Shard::WHOLE,
+        |_| {},
+    )
+    .expect("plays");
+    // Each robot raises by its own policy's step: No Core by the main
+    // policy's.
+    let mut updated = 0;
+    for r in &records {
+        let step = match r.condition.as_str() {
+            "no-core" => 1.0,
+            "patient-excitatory" => 2.0,
+            _ => 3.0,
+        };
+        for w in r.offers.windows(2) {
+            assert!((w[1] - w[0] - step).abs() < 1e-3, "{r:?}");
+            updated += 1;
+        }
+    }
+    assert!(updated > 30, "updates were made: {updated}");
+    // The chain names what the second robot's policy does differently on
+    // the first's states: 1 point between the personalities, and nothing
+    // of it comes from the mood (the policies ignore it).
+    let links = affcore::experiments::crowd::chain_links(&spec, &records, &policies);
+    let link = links
+        .iter()
+        .find(|l| l.a == "patient-excitatory" && l.b == "impatient-inhibitory")
+        .expect("the personalities' link");
+    for d in [link.policy, link.predicted, link.counterfactual] {
+        let d = d.expect("pairs");
+        assert!((d.mean - 1.0).abs() < 1e-4, "{link:?}");
+    }
+    // One policy for all: no policy difference to name.
+    let shared: CrowdPolicies = constant_raise(1.0).into();
+    let links = affcore::experiments::crowd::chain_links(&spec, &records, &shared);
+    assert!(links.iter().all(|l| l.policy.is_none()), "{links:?}");
+}
+
+#[test]
+fn personal_policies_come_from_pretraining_with_the_cores_end_to_end() {
+    let dir = temp_dir("crowd-personal");
+    let text = std::fs::read_to_string(data_path("crowd-small.toml")).expect("reads");
+    let text = text
+        .replace(
+            "sessions = 0\n",
+            "sessions = 0\nepisodes = 60\npersonalities = [\"impatient-inhibitory\"]\n\
+             env = { mood = \"robot\" }\nreplications = 1\n",
+        )
+        .replace("episodes = 150\n", "")
+        .replace(
+            "[crowd]\nsessions = 60\n",
+            "[crowd]\nsessions = 40\npaired = true\npersonal-policies = true\n\
+             conditions = [\"no-core\", \"impatient-inhibitory\"]\n",
+        );
+    std::fs::write(dir.join("personal.toml"), &text).expect("writes");
+    ok(&affcore(&["run", "personal.toml", "--out", "out"], &dir));
+    let out = dir.join("out");
+    let pretrained: affcore::experiments::pretrain::PretrainResults =
+        read_json(&out.join("pretrain/results.json"));
+    assert_eq!(pretrained.personalities.len(), 1);
+    let own = &pretrained.personalities[0];
+    assert_eq!(own.condition, "impatient-inhibitory");
+    assert_eq!(own.file, "policy-impatient-inhibitory.safetensors");
+    assert!(own.updates > 0);
+    // Pre-trained again on the replication's seed, as the main policy is,
+    // and the two set against each other by seed in the report.
+    assert_eq!(own.replications.len(), 1);
+    assert_eq!(own.replications[0].seed, pretrained.replications[1].seed);
+    let device = affcore::learning::ddpg::learning_device();
+    let main =
+        affcore::learning::policy_file::load(&out.join("pretrain/policy.safetensors"), &device)
+            .expect("loads")
+            .plain;
+    let personal =
+        affcore::learning::policy_file::load(&out.join("pretrain").join(&own.file), &device)
+            .expect("loads")
+            .plain;
+    assert_ne!(main, personal, "the cores change what is learned");
+    let results: CrowdResults = read_json(&out.join("results.json"));
+    let link = &results.chain[0];
+    assert_eq!(
+        (link.a.as_str(), link.b.as_str()),
+        ("no-core", "impatient-inhibitory")
+    );
+    assert!(link.policy.is_some(), "{link:?}");
+    let report = std::fs::read_to_string(out.join("report.md")).expect("report");
+    assert!(report.contains("One policy per personality"), "{report}");
+    assert!(
+        report.contains("| impatient-inhibitory minus no-core |"),
+        "{report}"
+    );
+    // Without the personality's policy the check says which field asks for
+    // it.
+    std::fs::write(
+        dir.join("missing.toml"),
+        text.replace("personalities = [\"impatient-inhibitory\"]\n", ""),
+    )
+    .expect("writes");
+    let refused = affcore(&["check", "missing.toml"], &dir);
+    assert!(!refused.status.success());
+    let e = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        e.contains("crowd.personal-policies") && e.contains("pretrain.personalities"),
+        "{e}"
     );
 }

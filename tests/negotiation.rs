@@ -672,6 +672,7 @@ fn the_robots_own_mood_follows_the_respondent_compressed() {
         model,
         space,
         watch: 3,
+        personality: None,
     };
     let rewards = RewardConfig::default();
     // A robot that never raises: twenty rejections, the respondent's
@@ -752,6 +753,7 @@ fn on_the_robots_own_mood_a_patient_discount_raises_more_the_less_pleased() {
         model,
         space,
         watch: 3,
+        personality: None,
     }));
     let (starts, trained) = pretrained(&spec);
     let a = assess(&spec, &starts, 9, &trained);
@@ -759,4 +761,104 @@ fn on_the_robots_own_mood_a_patient_discount_raises_more_the_less_pleased() {
     // At least a point more per unit of valence lost (here about 3.3).
     assert!(v.valence < -1.0, "{v:?}");
     assert!(a.rounds_last < a.rounds_first, "{a:?}");
+}
+
+#[test]
+fn a_personality_in_pretraining_gives_its_robot_its_own_mood() {
+    use affcore::experiments::crowd::condition;
+    use affcore::experiments::pretrain::{Personality, RobotMoodMaker};
+    use affcore_components::affective_core::Plasticity;
+    use affcore_components::negotiation::{EpisodeMoodMaker, EpisodeMoodSource};
+    let (model, space) = crate::common::small_perception();
+    let networks = crate::common::small_cores();
+    let env = PretrainEnvConfig {
+        mood: EpisodeMoodSource::Robot,
+        ..PretrainEnvConfig::default()
+    };
+    let maker = |name: Option<&str>| RobotMoodMaker {
+        model: model.clone(),
+        space: space.clone(),
+        watch: 3,
+        personality: name.map(|n| {
+            let condition = condition(n).expect("a condition");
+            Personality {
+                condition,
+                cores: networks.cores(condition, Plasticity::Frozen),
+            }
+        }),
+    };
+    let rewards = RewardConfig::default();
+    // The same respondent, rejecting twenty offers that never rise.
+    let moods = |maker: &RobotMoodMaker<f32>| -> Vec<[f64; 2]> {
+        let mut episode = PretrainEpisode::watched(env, [0.0, 0.6], 5, maker.make(5));
+        let mut moods = vec![episode.mood];
+        while episode.outcome.is_none() {
+            episode.step(-1.0, &rewards);
+            moods.push(episode.mood);
+        }
+        moods
+    };
+    let (none, patient, impatient) = (
+        moods(&maker(None)),
+        moods(&maker(Some("patient-excitatory"))),
+        moods(&maker(Some("impatient-inhibitory"))),
+    );
+    assert_eq!(none.len(), impatient.len(), "the same negotiation");
+    assert_ne!(none, impatient);
+    assert_ne!(patient, impatient);
+    // Each episode's robot starts from fresh cores: the same moods again.
+    assert_eq!(moods(&maker(Some("impatient-inhibitory"))), impatient);
+    // The excitatory robot is the more aroused of the two over the episode.
+    let mean_arousal = |m: &[[f64; 2]]| m.iter().map(|x| x[0]).sum::<f64>() / m.len() as f64;
+    assert!(
+        mean_arousal(&patient) > mean_arousal(&impatient),
+        "{patient:?} against {impatient:?}"
+    );
+}
+
+#[test]
+fn personalities_are_refused_without_the_robots_mood_or_with_a_bad_name() {
+    for (extra, said) in [
+        (
+            "personalities = [\"impatient\"]",
+            "field `pretrain.personalities` = [\"impatient\"]: a personality acts through",
+        ),
+        (
+            "personalities = [\"no-core\"]\nenv = { mood = \"robot\" }",
+            "field `pretrain.personalities[0]` = \"no-core\": the main policy is the No Core",
+        ),
+        (
+            "personalities = [\"patient\", \"stubborn\"]\nenv = { mood = \"robot\" }",
+            "field `pretrain.personalities[1]` = \"stubborn\": not a core condition",
+        ),
+        (
+            "personalities = [\"patient\", \"patient\"]\nenv = { mood = \"robot\" }",
+            "field `pretrain.personalities[1]` = \"patient\": listed twice",
+        ),
+    ] {
+        let spec: PretrainSpec =
+            toml::from_str(&format!("perception = \"p\"\n{extra}\n")).expect("parses");
+        let err = spec.validate().expect_err("refused").to_string();
+        assert!(err.contains(said), "{extra}: {err}");
+    }
+    let spec: PretrainSpec = toml::from_str(
+        "perception = \"p\"\npersonalities = [\"patient\"]\nenv = { mood = \"robot\" }\n",
+    )
+    .expect("parses");
+    spec.validate()
+        .expect("a personality with the robot's mood");
+}
+
+#[test]
+fn a_personal_policy_lives_beside_the_main_one() {
+    use affcore::experiments::pretrain::personal_policy_file;
+    use std::path::Path;
+    assert_eq!(
+        personal_policy_file(Path::new("runs/pretrain/policy.safetensors"), "patient"),
+        Path::new("runs/pretrain/policy-patient.safetensors")
+    );
+    assert_eq!(
+        personal_policy_file(Path::new("saved/mine.safetensors"), "impatient-inhibitory"),
+        Path::new("saved/mine-impatient-inhibitory.safetensors")
+    );
 }

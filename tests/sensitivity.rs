@@ -47,6 +47,13 @@ fn variants_run_again_only_the_experiments_their_changes_reach() {
         "the default run has every experiment's findings"
     );
     let variants = out.join("variants");
+    // Each variant's report holds the sections of what it ran again.
+    let report = std::fs::read_to_string(variants.join("watch-6/report.md")).expect("report");
+    assert!(report.contains("variant `watch-6`"), "{report}");
+    assert!(
+        report.contains("## Crowd") && !report.contains("## Pre-training"),
+        "{report}"
+    );
     // What a variant does not reach is the default's, figure for figure.
     let same = |name: &str, section: &str| {
         let r = row(&rows, name);
@@ -91,7 +98,7 @@ fn variants_run_again_only_the_experiments_their_changes_reach() {
         row(&rows, "watch-6").set,
         ["crowd.watch = 6", "study.watch = 6"]
     );
-    // Each variant's files, only for what it ran.
+    // Each variant's files, only for what it ran, and its report.
     for (name, folders) in [
         ("gamma-0.99", &["pretrain", "study", "crowd"][..]),
         ("watch-6", &["study", "crowd"][..]),
@@ -105,6 +112,7 @@ fn variants_run_again_only_the_experiments_their_changes_reach() {
             .collect();
         found.sort();
         let mut expected: Vec<String> = folders.iter().map(|f| (*f).to_owned()).collect();
+        expected.push("report.md".to_owned());
         expected.sort();
         assert_eq!(found, expected, "{name}");
     }

@@ -415,10 +415,10 @@ fn study_world(
     crate::common::init_pools();
     let (model, _) = crate::common::small_perception();
     let mut world = session_world(model, 2);
-    world.insert_resource(affcore_systems::negotiation::Policy {
+    world.insert_resource(affcore_systems::negotiation::Policy::new(
         policy,
-        rewards: RewardConfig::default(),
-    });
+        RewardConfig::default(),
+    ));
     // Someone who never accepts, so the negotiation runs on.
     let user = spawn_participant::<f32>(
         &mut world,
@@ -510,4 +510,73 @@ fn a_world_without_the_session_schedule_is_an_error_not_a_panic() {
     );
     assert!(e.contains("SessionSchedule"), "{e}");
     assert!(e.contains("session_world"), "{e}");
+}
+
+#[test]
+fn each_personality_plays_its_own_pretrained_policy_in_the_study() {
+    use affcore::experiments::study::{NegotiationRecord, StudyCondition};
+    use affcore_components::negotiation::{PlainActor, Split, policy_state};
+    let dir = crate::common::temp_dir("study-personal");
+    let text = std::fs::read_to_string(crate::common::data_path("study-small.toml"))
+        .expect("reads")
+        .replace(
+            "episodes = 150\n",
+            "episodes = 60\nenv = { mood = \"robot\" }\n\
+             personalities = [\"patient-excitatory\", \"impatient-inhibitory\"]\n",
+        )
+        .replace("replications = 2", "personal-policies = true");
+    std::fs::write(dir.join("personal.toml"), &text).expect("writes");
+    crate::cli::ok(&crate::cli::affcore(
+        &["run", "personal.toml", "--out", "out"],
+        &dir,
+    ));
+    let out = dir.join("out");
+    let device = affcore::learning::ddpg::learning_device();
+    let actor = |file: &str| -> PlainActor {
+        affcore::learning::policy_file::load(&out.join("pretrain").join(file), &device)
+            .expect("loads")
+            .plain
+    };
+    let main = actor("policy.safetensors");
+    let patient = actor("policy-patient-excitatory.safetensors");
+    let impatient = actor("policy-impatient-inhibitory.safetensors");
+    let results: serde_json::Value = crate::common::read_json(&out.join("results.json"));
+    let negotiations: Vec<NegotiationRecord> =
+        serde_json::from_value(results["negotiations"].clone()).expect("negotiations");
+    // Every update is the one its robot's own policy makes in the state it
+    // was chosen in (the mood then, the offer it replaced); somewhere the
+    // main policy would have made another.
+    let (mut updates, mut not_main) = (0, 0);
+    for n in &negotiations {
+        let plays = match n.condition {
+            StudyCondition::Baseline => &main,
+            StudyCondition::PatientHighArousal => &patient,
+            StudyCondition::ImpatientLowArousal => &impatient,
+        };
+        for k in 1..n.offers.len() {
+            let mood = n.moods[k].expect("a mood at each update");
+            let before = Split::offering(n.offers[k - 1] / 100.0);
+            let step = |a: &PlainActor| {
+                let state = policy_state(mood, before);
+                100.0
+                    * Split::offering(before.participant + a.max_step * f64::from(a.act(state)))
+                        .participant
+            };
+            assert!(
+                (step(plays) - n.offers[k]).abs() < 1e-3,
+                "{:?}, update {k}: {} against {}",
+                n.condition,
+                step(plays),
+                n.offers[k]
+            );
+            updates += 1;
+            if n.condition != StudyCondition::Baseline && (step(&main) - n.offers[k]).abs() > 1e-2 {
+                not_main += 1;
+            }
+        }
+    }
+    assert!(
+        updates > 10 && not_main > 0,
+        "{updates} updates, {not_main}"
+    );
 }

@@ -313,12 +313,43 @@ fn sensitivity(variants: &[Variant], main: &Play<'_>) -> Result<Vec<Findings>> {
         };
         crate::experiments::each(&mut play)
             .with_context(|| format!("variant `{}`", v.spec.name))?;
+        if !play.reports.is_empty() {
+            write_variant_report(main, v, &play)?;
+        }
         rows.push(play.findings);
     }
     let path = main.out.join("sensitivity.json");
     crate::io::output::write_json(&path, &rows)?;
     crate::experiments::sensitivity::figure(&main.out.join("sensitivity.png"), &rows)?;
     Ok(rows)
+}
+
+/// A variant's `report.md`, in its folder: what it changes, then the
+/// sections of the experiments it ran again.
+fn write_variant_report(main: &Play<'_>, v: &Variant, play: &Play<'_>) -> Result<()> {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "# {}: variant `{}`\n\n{} ({}).\n",
+        main.loaded.scenario.name,
+        v.spec.name,
+        v.spec.description.trim().trim_end_matches('.'),
+        v.spec.choice
+    );
+    let _ = writeln!(
+        md,
+        "Seed {}, the scenario's own networks; only the experiments the variant changes ran \
+         again, and its row of the scenario's \"Sensitivity\" section sets them beside the \
+         others.\n",
+        main.seed
+    );
+    for section in &play.reports {
+        md.push_str(section);
+    }
+    std::fs::create_dir_all(&play.out)
+        .with_context(|| format!("{}: cannot create the folder", play.out.display()))?;
+    let path = play.out.join("report.md");
+    write_atomic(&path, md.as_bytes()).with_context(|| format!("{}: cannot write", path.display()))
 }
 
 /// `report.md`: the scenario's heading, then each section in turn.

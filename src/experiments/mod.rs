@@ -172,6 +172,31 @@ impl Context<'_> {
             (None, None) => anyhow::bail!("the {what} has no policy to play"),
         }
     }
+
+    /// The personalities' own policy files beside `policy`, for the
+    /// conditions among `conditions` that play one.
+    pub fn personal_policies(
+        &self,
+        policy: &Path,
+        conditions: &[String],
+        what: &str,
+    ) -> Result<Vec<(String, PathBuf)>> {
+        personal_conditions(conditions)
+            .into_iter()
+            .map(|name| {
+                let file = pretrain::personal_policy_file(policy, name);
+                if file.is_file() {
+                    Ok((name.to_owned(), file))
+                } else {
+                    anyhow::bail!(
+                        "the {what}'s condition {name:?} has no policy of its own ({}: no such \
+                         file)",
+                        file.display()
+                    )
+                }
+            })
+            .collect()
+    }
 }
 
 /// Every experiment's figures in a run, as `summary.json` keeps them.
@@ -347,4 +372,66 @@ impl Plan<'_> {
             None => Ok(()),
         }
     }
+
+    /// Checks the personalities' own policies a section with
+    /// `personal-policies = true` plays: beside a named policy, each
+    /// condition's file (opened as the run will load it); else each
+    /// condition in `pretrain.personalities`.
+    pub fn check_personal_policies(
+        &self,
+        section: &str,
+        named: Option<&Path>,
+        conditions: &[String],
+    ) -> Result<()> {
+        use anyhow::Context as _;
+        let source = self.loaded.source.display();
+        let field = format!("field `{section}.personal-policies` = true");
+        for name in personal_conditions(conditions) {
+            match named {
+                Some(file) => {
+                    let path = pretrain::personal_policy_file(&self.loaded.dir.join(file), name);
+                    if !path.is_file() {
+                        anyhow::bail!(
+                            "{source}: {field}: condition {name:?} has no policy of its own \
+                             beside `{section}.policy` (no such file: {})",
+                            path.display()
+                        );
+                    }
+                    let device = crate::learning::ddpg::learning_device();
+                    crate::learning::policy_file::load(&path, &device)
+                        .map(|_| ())
+                        .with_context(|| format!("{field}: the policy of {name:?}"))
+                        .with_context(|| format!("{source}: section `{section}`"))?;
+                }
+                None => {
+                    let trained = self
+                        .loaded
+                        .scenario
+                        .pretrain
+                        .as_ref()
+                        .is_some_and(|p| p.personalities.iter().any(|q| q == name));
+                    if !trained {
+                        anyhow::bail!(
+                            "{source}: {field}: condition {name:?} has no policy of its own; \
+                             add it to `pretrain.personalities`, or name a saved policy with \
+                             one beside it in `{section}.policy`"
+                        );
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The conditions of `conditions` that play a policy of their own under
+/// `personal-policies = true` (all but `no-core`), each once, in order.
+pub fn personal_conditions(conditions: &[String]) -> Vec<&str> {
+    let mut out: Vec<&str> = Vec::new();
+    for c in conditions {
+        if c != "no-core" && !out.contains(&c.as_str()) {
+            out.push(c);
+        }
+    }
+    out
 }

@@ -420,9 +420,14 @@ pub struct ChainFindings {
     pub mood_arousal: Option<PairedDifference>,
     /// Points per update, as played.
     pub observed: Option<PairedDifference>,
-    /// Slope times mood difference.
+    /// The impatient robot's policy against the patient robot's on the
+    /// patient robot's states (only where each personality plays its own).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy: Option<PairedDifference>,
+    /// Slope times mood difference (plus the policy difference).
     pub predicted: Option<PairedDifference>,
-    /// Patient states replayed with impatient moods.
+    /// Patient states replayed with impatient moods (through the impatient
+    /// robot's policy).
     pub counterfactual: Option<PairedDifference>,
     /// Rounds to acceptance (aborted negotiations at the limit).
     pub rounds: Option<PairedDifference>,
@@ -475,6 +480,7 @@ fn chain_findings(results: &CrowdResults) -> Option<ChainFindings> {
         participants: paired.participants,
         mood_arousal: link.and_then(|l| l.mood_arousal),
         observed: paired.points_per_update,
+        policy: link.and_then(|l| l.policy),
         predicted: link.and_then(|l| l.predicted),
         counterfactual: link.and_then(|l| l.counterfactual),
         rounds: paired.rounds_to_acceptance,
@@ -708,19 +714,37 @@ fn chain_table(md: &mut String, rows: &[Findings]) {
     {
         return;
     }
+    // The policy difference only where some reading plays personal policies.
+    let personal = rows.iter().any(|r| {
+        r.crowd
+            .as_ref()
+            .is_some_and(|c| c.chain.is_some_and(|c| c.policy.is_some()))
+    });
     let _ = writeln!(
         md,
         "\nThe chain in the paired crowd: Impatient Low-arousal minus Patient High-arousal over \
          the same participants, mean [95 % interval]; predicted is the policy's slopes on the \
          session states times the mood difference, counterfactual the patient robot's states \
-         replayed with the impatient robot's moods.\n"
+         replayed with the impatient robot's moods.{}\n",
+        if personal {
+            " Where each personality plays its own policy, policy is the impatient robot's \
+             policy against the patient robot's on the patient robot's states (a part of \
+             predicted), and the replay goes through the impatient robot's policy."
+        } else {
+            ""
+        }
     );
     let _ = writeln!(
         md,
-        "| reading | participants | mood arousal | points per update | predicted | \
-         counterfactual | rounds to acceptance | success |"
+        "| reading | participants | mood arousal | points per update | {}predicted | \
+         counterfactual | rounds to acceptance | success |",
+        if personal { "policy | " } else { "" }
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "|---|---|---|---|---|---|---|---|{}",
+        if personal { "---|" } else { "" }
+    );
     for r in rows {
         let Some(c) = r.crowd.as_ref().and_then(|c| c.chain) else {
             continue;
@@ -728,9 +752,14 @@ fn chain_table(md: &mut String, rows: &[Findings]) {
         let t = |d: Option<PairedDifference>, digits| {
             crate::experiments::crowd::paired_text(d.as_ref(), digits)
         };
+        let policy = if personal {
+            format!("{} | ", t(c.policy, 3))
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {policy}{} | {} | {} | {} |",
             r.variant,
             c.participants,
             t(c.mood_arousal, 3),

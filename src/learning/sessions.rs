@@ -130,7 +130,7 @@ pub fn run_negotiations<F: Real>(
         participants,
     } = settings;
     let mut world = session_world(model.clone(), 2);
-    world.insert_resource(Policy { policy, rewards });
+    world.insert_resource(Policy::new(policy, rewards));
     let mut sessions = Vec::with_capacity(starts.len());
     for (i, &start) in starts.iter().enumerate() {
         let source = SyntheticSource::new(
@@ -183,9 +183,7 @@ pub fn run_negotiations<F: Real>(
         }
     }
     let offers = world.query::<&OfferMade>().iter(&world).count();
-    let policy_updates = world
-        .get_resource::<Policy>()
-        .map_or(0, |p| p.policy.updates());
+    let policy_updates = world.get_resource::<Policy>().map_or(0, Policy::updates);
     let n = sessions.len().max(1) as f64;
     Ok(SessionFigures {
         sessions: sessions.len(),

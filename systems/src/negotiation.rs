@@ -5,17 +5,20 @@
 //! updates the offer, which becomes a new offer entity.
 //!
 //! The policy is a seam ([`NegotiationPolicy`]): the learning back-end plugs
-//! a trained actor in; tests plug in fixed policies.
+//! a trained actor in; tests plug in fixed policies. A robot plays the
+//! World's policy, or the policy of its own personality where the World has
+//! one ([`Policy::with_personal`]).
 
 use affcore_components::Real;
+use affcore_components::affective_core::CoreCondition;
 use affcore_components::fault::{Fault, FaultError, FaultSite};
 use affcore_components::negotiation::{
     MAX_REJECTIONS, Outcome, PlainActor, RewardConfig, Split, Transition, policy_state,
     session_reward,
 };
 use affcore_components::session::{
-    AffectiveMemory, Departs, Engaged, InteractionClock, Negotiation, OfferMade, PendingUpdate,
-    Perception, Phase, Respondent, RobotMood, Session, Stimulus,
+    AffectiveMemory, Cores, Departs, Engaged, InteractionClock, Negotiation, OfferMade,
+    PendingUpdate, Perception, Phase, Respondent, RobotMood, Session, Stimulus,
 };
 use bevy_ecs::prelude::*;
 
@@ -49,22 +52,69 @@ impl NegotiationPolicy for PlainActor {
 }
 
 /// The policy every session's robot negotiates with, and the reward it
-/// learns from when it learns online.
+/// learns from when it learns online; robots of some personalities may
+/// play policies of their own (trained with their cores).
 #[derive(Resource)]
 pub struct Policy {
-    /// The policy.
+    /// The policy robots without a policy of their own play.
     pub policy: Box<dyn NegotiationPolicy>,
     /// The reward's weights.
     pub rewards: RewardConfig,
+    /// Policies of their own: a robot of one of these conditions plays (and
+    /// teaches) that condition's policy instead of `policy`.
+    pub personal: Vec<(CoreCondition, Box<dyn NegotiationPolicy>)>,
+}
+
+impl Policy {
+    /// One policy for every robot.
+    pub fn new(policy: Box<dyn NegotiationPolicy>, rewards: RewardConfig) -> Policy {
+        Policy {
+            policy,
+            rewards,
+            personal: Vec::new(),
+        }
+    }
+
+    /// The same, with `policy` played by robots of `condition` (replacing
+    /// any it had).
+    pub fn with_personal(
+        mut self,
+        condition: CoreCondition,
+        policy: Box<dyn NegotiationPolicy>,
+    ) -> Policy {
+        self.personal.retain(|(c, _)| *c != condition);
+        self.personal.push((condition, policy));
+        self
+    }
+
+    /// The policy a robot of `condition` plays (`None`: a robot without
+    /// cores of record plays the shared one).
+    pub fn of(&mut self, condition: Option<CoreCondition>) -> &mut dyn NegotiationPolicy {
+        let own = condition.and_then(|c| self.personal.iter().position(|(p, _)| *p == c));
+        match own {
+            Some(k) => &mut *self.personal[k].1,
+            None => &mut *self.policy,
+        }
+    }
+
+    /// Learning updates done so far, over every policy.
+    pub fn updates(&self) -> usize {
+        self.policy.updates()
+            + self
+                .personal
+                .iter()
+                .map(|(_, p)| p.updates())
+                .sum::<usize>()
+    }
 }
 
 /// Answer: each participant answers the offer that is out; a rejection
 /// starts the robot's watching and the participant's reaction.
-pub fn answer_offers(
+pub fn answer_offers<F: Real>(
     mut policy: ResMut<Policy>,
     mut sessions: Query<(&Session, &mut Negotiation)>,
     mut users: Query<(&mut Respondent, &mut Stimulus)>,
-    robots: Query<&RobotMood>,
+    robots: Query<(&RobotMood, Option<&Cores<F>>)>,
     mut offers: Query<&mut OfferMade>,
 ) {
     for mut offer in &mut offers {
@@ -101,13 +151,19 @@ pub fn answer_offers(
         if game.outcome.is_some()
             && let Some(pending) = game.pending.take()
         {
-            let mood = robots
-                .get(session.robot)
-                .ok()
-                .and_then(|m| m.affect)
-                .unwrap_or(pending.mood);
+            let (mood, condition) = robot_state(&robots, session.robot);
+            let mood = mood.unwrap_or(pending.mood);
             let next = policy_state(mood, offer.split);
-            learn_update(&mut policy, pending, offer.split, mood, next, game.outcome);
+            let rewards = policy.rewards;
+            learn_update(
+                policy.of(condition),
+                &rewards,
+                pending,
+                offer.split,
+                mood,
+                next,
+                game.outcome,
+            );
         }
     }
 }
@@ -117,7 +173,8 @@ pub fn answer_offers(
 /// the mood after the participant's answer (and, if rejected, reaction),
 /// the state that follows and how the negotiation ended, if it has.
 fn learn_update(
-    policy: &mut Policy,
+    policy: &mut dyn NegotiationPolicy,
+    rewards: &RewardConfig,
     pending: PendingUpdate,
     offer: Split,
     mood_after: [f64; 2],
@@ -125,14 +182,14 @@ fn learn_update(
     outcome: Option<Outcome>,
 ) {
     let reward = session_reward(
-        &policy.rewards,
+        rewards,
         pending.previous,
         offer,
         pending.mood,
         mood_after,
         outcome,
     );
-    policy.policy.learn(Transition {
+    policy.learn(Transition {
         state: pending.state,
         action: pending.action,
         reward: reward as f32,
@@ -144,11 +201,11 @@ fn learn_update(
 /// Update: after watching, each robot's policy updates its offer from its
 /// mood and the rejected offer; the new offer is a new entity. An action
 /// that is not a number is a fault (the offer stays as it was).
-pub fn update_offers(
+pub fn update_offers<F: Real>(
     mut commands: Commands,
     mut policy: ResMut<Policy>,
     mut sessions: Query<(Entity, &Session, &InteractionClock, &mut Negotiation)>,
-    robots: Query<&RobotMood>,
+    robots: Query<(&RobotMood, Option<&Cores<F>>)>,
     mut faults: MessageWriter<Fault>,
 ) {
     for (entity, session, clock, mut game) in &mut sessions {
@@ -159,19 +216,18 @@ pub fn update_offers(
             game.phase = Phase::Watching(left - 1);
             continue;
         }
-        let mood = robots
-            .get(session.robot)
-            .ok()
-            .and_then(|m| m.affect)
-            .unwrap_or([0.0, 0.0]);
+        let (mood, condition) = robot_state(&robots, session.robot);
+        let mood = mood.unwrap_or([0.0, 0.0]);
         let state = policy_state(mood, game.offer);
+        let rewards = policy.rewards;
+        let plays = policy.of(condition);
         // The last update's transition ends here, at the state the policy
         // acts on now, with the mood the participant's reaction produced
         // (as a pre-training step does).
         if let Some(pending) = game.pending.take() {
-            learn_update(&mut policy, pending, game.offer, mood, state, None);
+            learn_update(plays, &rewards, pending, game.offer, mood, state, None);
         }
-        let action = policy.policy.act(state);
+        let action = plays.act(state);
         if !action.is_finite() {
             faults.write(Fault {
                 at: FaultSite::Session(entity),
@@ -181,8 +237,7 @@ pub fn update_offers(
         }
         let action = action.clamp(-1.0, 1.0);
         let previous = game.offer;
-        game.offer =
-            Split::offering(previous.participant + policy.policy.max_step() * f64::from(action));
+        game.offer = Split::offering(previous.participant + plays.max_step() * f64::from(action));
         game.pending = Some(PendingUpdate {
             state,
             action,
@@ -200,6 +255,16 @@ pub fn update_offers(
             mood: Some(mood),
         });
     }
+}
+
+/// A robot's mood and personality, if it has them.
+fn robot_state<F: Real>(
+    robots: &Query<(&RobotMood, Option<&Cores<F>>)>,
+    robot: Entity,
+) -> (Option<[f64; 2]>, Option<CoreCondition>) {
+    robots.get(robot).map_or((None, None), |(mood, cores)| {
+        (mood.affect, cores.map(|c| c.condition))
+    })
 }
 
 /// End: robots whose negotiation is over leave their session; the user of

@@ -132,8 +132,8 @@ pub fn session_schedule<F: Real>() -> Schedule {
             .chain()
             .in_set(Feel),
         advance_clocks::<F>.in_set(Advance),
-        answer_offers.in_set(Answer),
-        update_offers.in_set(Offer),
+        answer_offers::<F>.in_set(Answer),
+        update_offers::<F>.in_set(Offer),
         end_negotiations::<F>.in_set(Leave),
         crate::nico::express_sessions.in_set(Express),
     ));

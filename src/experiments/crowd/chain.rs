@@ -4,25 +4,30 @@
 //! what that predicts for the offers, and what they did.
 //!
 //! For participant p, who met the robots of conditions a and b, update k
-//! of each negotiation was chosen in state (mood m_k, offer h_k). Over the
-//! updates both negotiations had (k < min(n_a, n_b)):
-//! - the **predicted** difference is the linear one, the actor's slopes at
-//!   a's state times the mood difference: mean_k S(m^a_k, h^a_k) . (m^b_k -
-//!   m^a_k);
-//! - the **counterfactual** difference replays a's states through the actor
-//!   with b's moods: mean_k [u(m^b_k, h^a_k) - u(m^a_k, h^a_k)], u in points;
+//! of each negotiation was chosen in state (mood m_k, offer h_k), by the
+//! actor u_a of a's robot (u_b of b's; the same actor unless the
+//! personalities play policies of their own). Over the updates both
+//! negotiations had (k < min(n_a, n_b)):
+//! - the **policy** difference is what b's actor does differently in a's
+//!   states: mean_k [u_b(m^a_k, h^a_k) - u_a(m^a_k, h^a_k)], u in points
+//!   (exactly 0 with one actor, and then left out);
+//! - the **predicted** difference is the linear one, a's actor's slopes at
+//!   a's state times the mood difference, plus the policy difference:
+//!   mean_k S_a(m^a_k, h^a_k) . (m^b_k - m^a_k) + policy;
+//! - the **counterfactual** difference replays a's states through b's
+//!   actor with b's moods: mean_k [u_b(m^b_k, h^a_k) - u_a(m^a_k, h^a_k)];
 //! - the **observed** difference is b's points per update minus a's.
 //!
-//! The first two hold the offers as a's were, so they measure the mood's
-//! direct effect on each decision; the observed one also carries what
-//! different offers did to the rest of the negotiation. Each is a paired
-//! difference over participants with its 95 % interval.
+//! The first three hold the offers as a's were, so they measure the mood's
+//! (and the policy's) direct effect on each decision; the observed one also
+//! carries what different offers did to the rest of the negotiation. Each
+//! is a paired difference over participants with its 95 % interval.
 
 use affcore_components::negotiation::{PlainActor, Split, policy_state};
 use affcore_components::stats::{PairedDifference, paired_difference};
 use serde::{Deserialize, Serialize};
 
-use super::{CrowdRecord, CrowdSpec};
+use super::{CrowdPolicies, CrowdRecord, CrowdSpec};
 use crate::experiments::pretrain::{Sensitivity, sensitivity};
 use crate::experiments::study::report::points_per_update;
 
@@ -43,9 +48,15 @@ pub struct ChainLink {
     pub slopes_a: Sensitivity,
     /// The actor's slopes on b's session states.
     pub slopes_b: Sensitivity,
-    /// Slope times mood difference, in points per update.
+    /// b's actor against a's on a's states, in points per update (only
+    /// where the two robots play different policies).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy: Option<PairedDifference>,
+    /// Slope times mood difference (plus the policy difference), in points
+    /// per update.
     pub predicted: Option<PairedDifference>,
-    /// a's states replayed with b's moods, in points per update.
+    /// a's states replayed through b's actor with b's moods, in points per
+    /// update.
     pub counterfactual: Option<PairedDifference>,
     /// b's points per update minus a's, as played.
     pub observed: Option<PairedDifference>,
@@ -65,26 +76,38 @@ fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
     (n > 0).then(|| sum / n as f64)
 }
 
+/// An actor's update in points.
+fn points(actor: &PlainActor, s: [f32; 4]) -> f64 {
+    100.0 * actor.max_step * f64::from(actor.act(s))
+}
+
 /// The chain between every two conditions of a paired crowd's records,
-/// through the actor the robots played (finished sessions only).
+/// through the actors the robots played (finished sessions only).
 pub fn chain_links(
     spec: &CrowdSpec,
     records: &[CrowdRecord],
-    actor: &PlainActor,
+    policies: &CrowdPolicies,
 ) -> Vec<ChainLink> {
-    let points = |s: [f32; 4]| 100.0 * actor.max_step * f64::from(actor.act(s));
     let pairs = super::results::participant_pairs(spec, records);
     let mut links = Vec::new();
     for (a, b, met) in pairs {
+        let (actor, other) = (policies.of(&a), policies.of(&b));
+        let personal = actor != other;
         // Each negotiation's update states, built once.
         let met: Vec<_> = met
             .into_iter()
             .filter(|(x, y)| !x.moods.is_empty() && !y.moods.is_empty())
             .map(|(x, y)| (x, y, states(x), states(y)))
             .collect();
-        let slope = |s: Vec<[f32; 4]>| sensitivity(&s, actor.max_step, |x| actor.act(x));
-        let slopes_a = slope(met.iter().flat_map(|p| p.2.iter().copied()).collect());
-        let slopes_b = slope(met.iter().flat_map(|p| p.3.iter().copied()).collect());
+        let slope = |s: Vec<[f32; 4]>, u: &PlainActor| sensitivity(&s, u.max_step, |x| u.act(x));
+        let slopes_a = slope(
+            met.iter().flat_map(|p| p.2.iter().copied()).collect(),
+            actor,
+        );
+        let slopes_b = slope(
+            met.iter().flat_map(|p| p.3.iter().copied()).collect(),
+            other,
+        );
         let mood = |d: usize| {
             let diffs: Vec<f64> = met
                 .iter()
@@ -94,21 +117,31 @@ pub fn chain_links(
                 .collect();
             paired_difference(&diffs).ok()
         };
-        let (mut predicted, mut counterfactual, mut observed) =
-            (Vec::new(), Vec::new(), Vec::new());
+        let (mut policy, mut predicted, mut counterfactual, mut observed) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for (x, y, sx, sy) in &met {
             let k = sx.len().min(sy.len());
             let each = |f: &dyn Fn(usize) -> f64| mean((0..k).map(f));
+            // With one actor the policy difference is exactly 0.
+            let own = |i: usize| {
+                if personal {
+                    points(other, sx[i]) - points(actor, sx[i])
+                } else {
+                    0.0
+                }
+            };
+            policy.extend(each(&own));
             predicted.extend(each(&|i| {
                 let s = sensitivity(&sx[i..=i], actor.max_step, |s| actor.act(s));
                 s.arousal * (y.moods[i][0] - x.moods[i][0])
                     + s.valence * (y.moods[i][1] - x.moods[i][1])
+                    + own(i)
             }));
             counterfactual.extend(each(&|i| {
                 let mut swapped = sx[i];
                 swapped[0] = sy[i][0];
                 swapped[1] = sy[i][1];
-                points(swapped) - points(sx[i])
+                points(other, swapped) - points(actor, sx[i])
             }));
             observed.extend(
                 points_per_update(&y.offers)
@@ -124,6 +157,7 @@ pub fn chain_links(
             mood_valence: mood(1),
             slopes_a,
             slopes_b,
+            policy: personal.then(|| paired_difference(&policy).ok()).flatten(),
             predicted: paired_difference(&predicted).ok(),
             counterfactual: paired_difference(&counterfactual).ok(),
             observed: paired_difference(&observed).ok(),

@@ -11,8 +11,8 @@ use serde::{Deserialize, Serialize};
 
 use super::shards::fnv1a_hex;
 use super::{
-    CrowdResults, CrowdSpec, SHARD_FORMAT, Shard, ShardFile, crowd_results, report_section,
-    run_crowd, write_outputs, write_shard,
+    CrowdPolicies, CrowdResults, CrowdSpec, SHARD_FORMAT, Shard, ShardFile, crowd_results,
+    report_section, run_crowd, write_outputs, write_shard,
 };
 use crate::engine::scenario::Scenario;
 use crate::experiments::sensitivity::{CrowdFindings, Findings};
@@ -67,7 +67,11 @@ impl Experiment for Crowd {
         spec.validate()
             .and_then(|()| spec.check_memory(plan.shard))
             .with_context(|| format!("{source}: section `crowd`"))?;
-        plan.check_policy("crowd", spec.policy.as_deref())
+        plan.check_policy("crowd", spec.policy.as_deref())?;
+        if spec.personal_policies {
+            plan.check_personal_policies("crowd", spec.policy.as_deref(), &spec.conditions)?;
+        }
+        Ok(())
     }
 
     fn run(spec: &CrowdSpec, cx: &Context<'_>) -> Result<CrowdRun> {
@@ -127,6 +131,18 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
     let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
     let device = crate::learning::ddpg::learning_device();
     let actor = crate::learning::policy_file::load(&policy, &device)?.plain;
+    // The files the robots play, the main policy's first.
+    let mut files = vec![policy.clone()];
+    let mut policies = CrowdPolicies::from(actor);
+    if spec.personal_policies {
+        for (name, file) in cx.personal_policies(&policy, &spec.conditions, "crowd")? {
+            let own = crate::learning::policy_file::load(&file, &device)?.plain;
+            let condition =
+                super::condition(&name).with_context(|| format!("unknown condition {name:?}"))?;
+            policies.personal.push((condition, own));
+            files.push(file);
+        }
+    }
     let shard = cx.options.shard.unwrap_or(Shard::WHOLE);
     let bar = crate::engine::progress::bar(cx.options.progress, "sessions");
     let live = cx
@@ -138,7 +154,7 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
         spec,
         &networks,
         &space,
-        actor.clone(),
+        policies.clone(),
         derive_seed(seed, "crowd"),
         shard,
         |tick| {
@@ -175,10 +191,7 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
                 crowd: spec.clone(),
                 version: env!("CARGO_PKG_VERSION").to_owned(),
                 scenario_text: cx.loaded.text.clone(),
-                policy_digest: fnv1a_hex(
-                    &std::fs::read(&policy)
-                        .with_context(|| format!("{}: cannot read the policy", policy.display()))?,
-                ),
+                policy_digest: fnv1a_hex(&policy_bytes(&files)?),
                 records,
             },
         )?;
@@ -191,10 +204,23 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
     }
     let mut results = crowd_results(spec, name, seed, &records);
     if spec.paired {
-        results.chain = super::chain_links(spec, &records, &actor);
+        results.chain = super::chain_links(spec, &records, &policies);
     }
     write_outputs(out, &results, &records)?;
     Ok(CrowdRun::Whole(results))
+}
+
+/// The bytes of the policy files a crowd played, one after another (the
+/// main policy's alone without personal policies).
+fn policy_bytes(files: &[PathBuf]) -> Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    for file in files {
+        bytes.extend(
+            std::fs::read(file)
+                .with_context(|| format!("{}: cannot read the policy", file.display()))?,
+        );
+    }
+    Ok(bytes)
 }
 
 /// The crowd's progress in the live view: `/crowd/progress` after every

@@ -160,6 +160,13 @@ pub struct CrowdSpec {
     /// is a new person.
     #[serde(default)]
     pub paired: bool,
+    /// Whether each personality plays a policy of its own: every condition
+    /// but `no-core` plays the policy pre-trained with its cores
+    /// (`pretrain.personalities`, or, beside a named `policy`, the file
+    /// `<stem>-<condition>.safetensors`), `no-core` the main policy.
+    /// `false`: every robot plays the one policy, as in the paper.
+    #[serde(default)]
+    pub personal_policies: bool,
 }
 
 fn default_conditions() -> Vec<String> {
@@ -254,6 +261,41 @@ impl CrowdSpec {
     }
 }
 
+/// The frozen actors a crowd's robots play: one for every robot, and
+/// possibly some personalities' own.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CrowdPolicies {
+    /// What robots without a policy of their own play.
+    pub shared: PlainActor,
+    /// Personalities' own policies.
+    pub personal: Vec<(CoreCondition, PlainActor)>,
+}
+
+impl From<PlainActor> for CrowdPolicies {
+    fn from(shared: PlainActor) -> Self {
+        CrowdPolicies {
+            shared,
+            personal: Vec::new(),
+        }
+    }
+}
+
+impl CrowdPolicies {
+    /// The actor the robots of the condition called `name` play.
+    pub fn of(&self, name: &str) -> &PlainActor {
+        let own = condition(name).and_then(|c| self.personal.iter().find(|(p, _)| *p == c));
+        own.map_or(&self.shared, |(_, actor)| actor)
+    }
+
+    /// The World's [`Policy`]: the shared actor and the personal ones.
+    fn policy(&self) -> Policy {
+        self.personal.iter().fold(
+            Policy::new(Box::new(self.shared.clone()), RewardConfig::default()),
+            |policy, (c, actor)| policy.with_personal(*c, Box::new(actor.clone())),
+        )
+    }
+}
+
 /// The core condition called `name`.
 pub fn condition(name: &str) -> Option<CoreCondition> {
     CoreCondition::paper_conditions()
@@ -333,12 +375,12 @@ pub fn run_crowd<F: Real>(
     spec: &CrowdSpec,
     networks: &ExperimentNetworks<F>,
     space: &Arc<FeatureSpace>,
-    actor: PlainActor,
+    policies: CrowdPolicies,
     seed: u64,
     shard: Shard,
     progress: impl FnMut(&CrowdTick),
 ) -> Result<(Vec<CrowdRecord>, CrowdTiming)> {
-    let mut world = build_crowd(spec, networks, space, actor, seed, shard)?;
+    let mut world = build_crowd(spec, networks, space, &policies, seed, shard)?;
     play_crowd::<F>(&mut world, spec, progress)
 }
 
@@ -432,17 +474,14 @@ pub fn build_crowd<F: Real>(
     spec: &CrowdSpec,
     networks: &ExperimentNetworks<F>,
     space: &Arc<FeatureSpace>,
-    actor: PlainActor,
+    policies: &CrowdPolicies,
     seed: u64,
     shard: Shard,
 ) -> Result<World> {
     spec.validate()?;
     spec.check_memory(shard)?;
     let mut world = session_world(networks.perception.clone(), 2);
-    world.insert_resource(Policy {
-        policy: Box::new(actor),
-        rewards: RewardConfig::default(),
-    });
+    world.insert_resource(policies.policy());
     world.insert_resource(NeuronEntities(spec.neuron_entities));
     let conditions: Vec<CoreCondition> = spec
         .conditions

@@ -374,6 +374,9 @@ pub fn report_section(results: &CrowdResults) -> String {
         }
     }
     if !results.chain.is_empty() {
+        // The policy difference only where the robots play policies of
+        // their own.
+        let personal = results.chain.iter().any(|c| c.policy.is_some());
         let _ = writeln!(
             md,
             "\nChain: the robots' moods at their updates (second minus first), the frozen \
@@ -381,21 +384,38 @@ pub fn report_section(results: &CrowdResults) -> String {
              valence), and the points per update they imply: predicted (slope times mood \
              difference, the first robot's states), counterfactual (the first robot's states \
              replayed with the second's moods) and observed, each a paired mean [95 % \
-             interval]:\n"
+             interval]:{}\n",
+            if personal {
+                " (each personality plays its own policy: policy is the second robot's policy \
+                 against the first's on the first robot's states, a part of predicted; the \
+                 replay goes through the second robot's policy)"
+            } else {
+                ""
+            }
         );
         let _ = writeln!(
             md,
             "| conditions | participants | mood arousal | mood valence | slopes, first | slopes, \
-             second | predicted | counterfactual | observed |"
+             second | {}predicted | counterfactual | observed |",
+            if personal { "policy | " } else { "" }
         );
-        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(
+            md,
+            "|---|---|---|---|---|---|---|---|---|{}",
+            if personal { "---|" } else { "" }
+        );
         for c in &results.chain {
             let slopes = |s: &crate::experiments::pretrain::Sensitivity| {
                 format!("{:+.2} / {:+.2}", s.arousal, s.valence)
             };
+            let policy = if personal {
+                format!("{} | ", paired_text(c.policy.as_ref(), 3))
+            } else {
+                String::new()
+            };
             let _ = writeln!(
                 md,
-                "| {} vs {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} vs {} | {} | {} | {} | {} | {} | {policy}{} | {} | {} |",
                 c.a,
                 c.b,
                 c.participants,

@@ -3,9 +3,10 @@
 //! assessed beside its replications, and the saved policy negotiating in
 //! sessions.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use affcore_components::affective_core::Plasticity;
 use affcore_components::negotiation::EpisodeMoodSource;
 use affcore_components::perception::{FeatureSpace, PerceptionModel};
 use affcore_components::synth::derive_seed;
@@ -14,12 +15,14 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    Evaluation, PretrainResults, PretrainSpec, Replication, RobotMoodMaker, assess,
-    evaluate_baseline, pretrain, replicate, report_section, start_states, write_outputs,
+    Evaluation, PersonalPolicy, Personality, PretrainResults, PretrainSpec, Pretrained,
+    Replication, RobotMoodMaker, assess, evaluate_baseline, personal_policy_file, pretrain,
+    replicate, report_section, start_states, write_outputs,
 };
 use crate::engine::scenario::Scenario;
 use crate::experiments::sensitivity::{Findings, PretrainFindings};
 use crate::experiments::{Context, Experiment, Plan, Provided, Summaries};
+use crate::learning::ddpg::Ddpg;
 use crate::learning::sessions::{LoadedPolicy, SessionSettings, run_negotiations};
 
 /// The pre-training as one of a scenario's experiments.
@@ -65,6 +68,10 @@ impl Experiment for Pretrain {
         let source = plan.loaded.source.display();
         spec.validate()
             .with_context(|| format!("{source}: section `pretrain`"))?;
+        if !spec.personalities.is_empty() {
+            let robot = plan.loaded.robot(Self::SECTION)?;
+            plan.check_roles(robot, false)?;
+        }
         let labelled = plan
             .planned
             .iter()
@@ -144,22 +151,15 @@ fn pretrain_policy(spec: &PretrainSpec, cx: &Context<'_>) -> Result<PretrainRun>
         start_states: [starts.len() - spec.random, spec.random],
         updates: trained.ddpg.updates,
         sessions: None,
+        personalities: Vec::new(),
         curve: trained.curve,
     };
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
-    if !crate::learning::policy_file::is_finite(&trained.ddpg.actor) {
-        anyhow::bail!(
-            "pre-training diverged: the actor's weights are not finite after {} updates; \
-             lower field `pretrain.ddpg.actor-lr` (= {}) or `pretrain.ddpg.critic-lr` (= {}), \
-             or the rewards' scale",
-            trained.ddpg.updates,
-            spec.ddpg.actor_lr,
-            spec.ddpg.critic_lr
-        );
-    }
-    write_outputs(out, &results, &trained.ddpg, spec.env.max_step)?;
+    diverged(&trained.ddpg, spec, "")?;
     let policy_file = out.join("policy.safetensors");
+    results.personalities = personal_policies(spec, cx, &space, &starts, seed, &policy_file)?;
+    write_outputs(out, &results, &trained.ddpg, spec.env.max_step)?;
     if spec.sessions > 0 {
         let model = Arc::new(cx.networks.perception(&spec.perception)?);
         let device = crate::learning::ddpg::learning_device();
@@ -212,7 +212,108 @@ fn with_robot_mood(
             model: Arc::new(model),
             space: space.clone(),
             watch: spec.watch,
+            personality: None,
         }));
     }
     Ok(spec)
+}
+
+/// Pre-trains one policy per personality of `spec` (the main policy's
+/// seed and start states, the personality's cores in the robot), saves
+/// each beside `policy` and returns their figures, in the spec's order;
+/// with replications, each personality's policy is pre-trained again on
+/// every replication's seed and start states, as the main policy is.
+fn personal_policies(
+    spec: &PretrainSpec,
+    cx: &Context<'_>,
+    space: &Arc<FeatureSpace>,
+    starts: &[[f64; 2]],
+    seed: u64,
+    policy: &Path,
+) -> Result<Vec<PersonalPolicy>> {
+    if spec.personalities.is_empty() {
+        return Ok(Vec::new());
+    }
+    let networks = cx.robot(Pretrain::SECTION)?;
+    let conditions = spec.personality_conditions()?;
+    let model = Arc::new(cx.networks.perception(&spec.perception)?);
+    let perception = &cx.networks.get(&spec.perception)?.trained.network;
+    let own = |condition| {
+        let mut own = spec.clone();
+        own.robot_mood = Some(Arc::new(RobotMoodMaker {
+            model: model.clone(),
+            space: space.clone(),
+            watch: spec.watch,
+            personality: Some(Personality {
+                condition,
+                cores: networks.cores(condition, Plasticity::Frozen),
+            }),
+        }));
+        own
+    };
+    let train = |name: &str, own: &PretrainSpec, starts: &[[f64; 2]], seed: u64| {
+        let trained = pretrain(own, starts, seed, |_| {})
+            .with_context(|| format!("the policy of personality {name:?}"))?;
+        diverged(&trained.ddpg, spec, &format!(" for personality {name:?}"))?;
+        let figures = assess(own, starts, seed, &trained);
+        Ok::<_, anyhow::Error>((trained, figures))
+    };
+    // Every (personality, seed) pre-training at once: the main seed, then
+    // each replication's, each drawn from its own seed.
+    let seeds: Vec<u64> = std::iter::once(seed)
+        .chain((0..spec.replications).map(|i| derive_seed(seed, &format!("replication-{i}"))))
+        .collect();
+    let jobs: Vec<(usize, usize)> = (0..conditions.len())
+        .flat_map(|p| (0..seeds.len()).map(move |k| (p, k)))
+        .collect();
+    let mut done: Vec<Option<(Pretrained, Replication)>> = jobs
+        .par_iter()
+        .map(|&(p, k)| {
+            let own = own(conditions[p]);
+            let name = &spec.personalities[p];
+            if k == 0 {
+                return train(name, &own, starts, seeds[0]);
+            }
+            let starts = start_states(&own, perception, space, seeds[k]);
+            train(name, &own, &starts, seeds[k])
+        })
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .map(Some)
+        .collect();
+    let mut out = Vec::with_capacity(conditions.len());
+    for (p, name) in spec.personalities.iter().enumerate() {
+        let mut runs = (0..seeds.len()).filter_map(|k| done[p * seeds.len() + k].take());
+        let Some((trained, figures)) = runs.next() else {
+            bail!("the policy of personality {name:?} was not pre-trained");
+        };
+        let file = personal_policy_file(policy, name);
+        crate::learning::policy_file::save(&trained.ddpg.actor, spec.env.max_step, &file)?;
+        out.push(PersonalPolicy {
+            condition: name.clone(),
+            file: file
+                .file_name()
+                .map(|f| f.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            updates: trained.ddpg.updates,
+            figures,
+            replications: runs.map(|(_, figures)| figures).collect(),
+        });
+    }
+    Ok(out)
+}
+
+/// Refuses a policy whose weights are not finite, naming what to lower.
+fn diverged(ddpg: &Ddpg, spec: &PretrainSpec, whose: &str) -> Result<()> {
+    if crate::learning::policy_file::is_finite(&ddpg.actor) {
+        return Ok(());
+    }
+    bail!(
+        "pre-training diverged{whose}: the actor's weights are not finite after {} updates; \
+         lower field `pretrain.ddpg.actor-lr` (= {}) or `pretrain.ddpg.critic-lr` (= {}), or \
+         the rewards' scale",
+        ddpg.updates,
+        spec.ddpg.actor_lr,
+        spec.ddpg.critic_lr
+    )
 }

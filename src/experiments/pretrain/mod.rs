@@ -8,6 +8,7 @@
 use std::sync::Arc;
 
 use affcore_components::Real;
+use affcore_components::affective_core::{AffectiveCores, CoreCondition};
 use affcore_components::clips::{ArousalBand, generate_clips};
 use affcore_components::gwr::{Network, PaperModel};
 use affcore_components::negotiation::{
@@ -23,7 +24,7 @@ use bevy_ecs::prelude::{Entity, World};
 use serde::{Deserialize, Serialize};
 
 use crate::engine::world::{
-    run_chunk, session_world, spawn_no_core_robot, spawn_user, start_session,
+    run_chunk, session_world, spawn_no_core_robot, spawn_paper_robot, spawn_user, start_session,
 };
 use crate::learning::ddpg::{Ddpg, DdpgConfig};
 
@@ -80,6 +81,16 @@ pub struct PretrainSpec {
     /// stay), to show how far the result rests on the seed.
     #[serde(default)]
     pub replications: usize,
+    /// Personalities (core conditions, such as `patient-excitatory`) that
+    /// get a policy of their own: pre-trained as the main one (the same
+    /// start states, episodes, initial weights and noise), the robot in
+    /// every episode carrying the condition's cores, so that its mood, and
+    /// the reward it reads from it, are that personality's. Needs
+    /// `env.mood = "robot"` and the scenario's `[robot]`; each is saved
+    /// beside `policy.safetensors` as `policy-<condition>.safetensors`,
+    /// which a crowd or study with `personal-policies = true` plays.
+    #[serde(default)]
+    pub personalities: Vec<String>,
     /// The robot's pipeline for `env.mood = "robot"`, set by the runner
     /// from the scenario's Perception-GWR (not a field of the file).
     #[serde(skip)]
@@ -99,7 +110,8 @@ impl PretrainSpec {
     }
 }
 
-/// The robot's No Core pipeline (Perception-GWR, affective memory, mood)
+/// The robot's pipeline (Perception-GWR, affective memory, mood, and the
+/// cores of a personality if it has one; without one the No Core robot)
 /// watching a pre-training respondent: `env.mood = "robot"`.
 #[derive(Debug)]
 pub struct RobotMoodMaker<F: Real> {
@@ -109,6 +121,18 @@ pub struct RobotMoodMaker<F: Real> {
     pub space: Arc<FeatureSpace>,
     /// Chunks the robot watches each reaction (`pretrain.watch`).
     pub watch: usize,
+    /// The personality whose cores every episode's robot carries (a fresh
+    /// copy each episode), or none: the No Core robot.
+    pub personality: Option<Personality<F>>,
+}
+
+/// A personality a policy is pre-trained with: its condition and cores.
+#[derive(Clone, Debug)]
+pub struct Personality<F: Real> {
+    /// The core condition.
+    pub condition: CoreCondition,
+    /// Its cores, frozen as the crowd's robots carry them.
+    pub cores: AffectiveCores<F>,
 }
 
 impl<F: Real> EpisodeMoodMaker for RobotMoodMaker<F> {
@@ -120,15 +144,20 @@ impl<F: Real> EpisodeMoodMaker for RobotMoodMaker<F> {
             0.0,
         );
         Box::new(RobotMood {
-            session: EpisodeSession::new::<F>(self.model.clone(), source).ok(),
+            session: EpisodeSession::new::<F>(
+                self.model.clone(),
+                source,
+                self.personality.as_ref(),
+            )
+            .ok(),
             watch: self.watch.max(1),
         })
     }
 }
 
 /// One episode's robot and respondent: a World with a user (the
-/// respondent's face and voice), a No Core robot and their session, run
-/// by the session schedule like every other session.
+/// respondent's face and voice), a robot (No Core, or of a personality) and
+/// their session, run by the session schedule like every other session.
 struct EpisodeSession {
     world: World,
     user: Entity,
@@ -136,14 +165,26 @@ struct EpisodeSession {
 }
 
 impl EpisodeSession {
-    fn new<F: Real>(model: Arc<PerceptionModel<F>>, source: SyntheticSource) -> Result<Self> {
+    fn new<F: Real>(
+        model: Arc<PerceptionModel<F>>,
+        source: SyntheticSource,
+        personality: Option<&Personality<F>>,
+    ) -> Result<Self> {
         let mut world = session_world(model, 2);
         let user = spawn_user::<F>(
             &mut world,
             Box::new(source),
             PaperModel::AffectiveMemory.params(),
         )?;
-        let robot = spawn_no_core_robot::<F>(&mut world)?;
+        let robot = match personality {
+            Some(p) => spawn_paper_robot::<F>(
+                &mut world,
+                p.condition,
+                p.cores.clone(),
+                affcore_components::affect::CoreClock::Chunks,
+            )?,
+            None => spawn_no_core_robot::<F>(&mut world)?,
+        };
         start_session(&mut world, robot, user);
         Ok(EpisodeSession { world, user, robot })
     }
@@ -250,6 +291,7 @@ impl PretrainSpec {
         {
             bail!("field `pretrain.env.respondent`: {e}");
         }
+        self.validate_personalities()?;
         if self.replications > 1000 {
             bail!(
                 "field `pretrain.replications` = {}: must be at most 1,000",
@@ -300,6 +342,55 @@ impl PretrainSpec {
         }
         Ok(())
     }
+}
+
+impl PretrainSpec {
+    /// The personalities' conditions, in order; errors name the entry.
+    pub fn personality_conditions(&self) -> Result<Vec<CoreCondition>> {
+        let mut seen = Vec::new();
+        for (i, name) in self.personalities.iter().enumerate() {
+            let field = format!("field `pretrain.personalities[{i}]` = {name:?}");
+            let Some(c) = crate::experiments::crowd::condition(name) else {
+                bail!(
+                    "{field}: not a core condition (patient, impatient, excitatory, inhibitory, \
+                     or time-social such as patient-excitatory)"
+                );
+            };
+            if c == CoreCondition::NO_CORE {
+                bail!(
+                    "{field}: the main policy is the No Core robot's (with `env.mood = \"robot\"`); \
+                     list only personalities with cores"
+                );
+            }
+            if seen.contains(&c) {
+                bail!("{field}: listed twice");
+            }
+            seen.push(c);
+        }
+        Ok(seen)
+    }
+
+    fn validate_personalities(&self) -> Result<()> {
+        self.personality_conditions()?;
+        if !self.personalities.is_empty() && self.env.mood != EpisodeMoodSource::Robot {
+            bail!(
+                "field `pretrain.personalities` = {:?}: a personality acts through the robot's \
+                 mood, so it needs `pretrain.env.mood = \"robot\"` (it is \"respondent\")",
+                self.personalities
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The file of the policy pre-trained for `condition`, beside `policy`:
+/// `<stem>-<condition>.safetensors` (`policy-patient-excitatory.safetensors`
+/// beside `policy.safetensors`).
+pub fn personal_policy_file(policy: &std::path::Path, condition: &str) -> std::path::PathBuf {
+    let stem = policy
+        .file_stem()
+        .map_or_else(|| "policy".into(), |s| s.to_string_lossy().into_owned());
+    policy.with_file_name(format!("{stem}-{condition}.safetensors"))
 }
 
 /// The start states: the perceived winners of generated clips, then the
@@ -653,8 +744,30 @@ pub struct PretrainResults {
     /// The main policy's figures as a replication's (seed: the run's
     /// pre-training seed), then each further replication's.
     pub replications: Vec<Replication>,
+    /// The policies pre-trained with the personalities' cores, on the
+    /// main policy's seed (`pretrain.personalities`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub personalities: Vec<PersonalPolicy>,
     /// One entry per training episode.
     pub curve: Vec<EpisodeStats>,
+}
+
+/// A policy pre-trained with a personality's cores.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PersonalPolicy {
+    /// The personality's condition.
+    pub condition: String,
+    /// Its file, beside the main policy's.
+    pub file: String,
+    /// DDPG updates done.
+    pub updates: usize,
+    /// Its figures, evaluated on the main policy's evaluation episodes
+    /// with its own cores in the robot.
+    pub figures: Replication,
+    /// The same personality's policy pre-trained on each replication's
+    /// seed (in the order of `replications` after the main policy).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub replications: Vec<Replication>,
 }
 
 /// Means of `f` over windows of `width` episodes, at each window's last
@@ -731,6 +844,9 @@ pub fn report_section(r: &PretrainResults, episodes: usize) -> String {
     if r.replications.len() > 1 {
         replications_section(&mut md, &r.replications);
     }
+    if !r.personalities.is_empty() {
+        personalities_section(&mut md, r);
+    }
     let v = &r.sensitivity;
     let _ = writeln!(
         md,
@@ -761,6 +877,105 @@ pub fn report_section(r: &PretrainResults, episodes: usize) -> String {
         smoothing(episodes)
     );
     md
+}
+
+fn personalities_section(md: &mut String, r: &PretrainResults) {
+    use std::fmt::Write as _;
+    let _ = writeln!(
+        md,
+        "\nOne policy per personality: each pre-trained from the main policy's seed (the same \
+         start states, episodes, initial weights and noise), the robot in every episode \
+         carrying that personality's cores, so its mood and the mood's reward are the \
+         personality's; evaluated on the same episodes with the same robot.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| policy | final offer | final rounds | acceptance | rounds, last training episodes | \
+         points per unit of arousal | per unit of valence | file |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let main = r.replications.first();
+    let rows = main
+        .map(|m| ("no-core (the main policy)", m, "policy.safetensors"))
+        .into_iter()
+        .chain(
+            r.personalities
+                .iter()
+                .map(|p| (p.condition.as_str(), &p.figures, p.file.as_str())),
+        );
+    for (name, f, file) in rows {
+        let _ = writeln!(
+            md,
+            "| {name} | {:.3} | {:.2} | {:.3} | {:.2} | {:+.2} | {:+.2} | `{file}` |",
+            f.final_.mean_offer,
+            f.final_.mean_rounds,
+            f.final_.acceptance_rate,
+            f.rounds_last,
+            f.sensitivity.arousal,
+            f.sensitivity.valence
+        );
+    }
+    let seeds = r.replications.len();
+    if seeds < 2
+        || r.personalities
+            .iter()
+            .any(|p| p.replications.len() + 1 != seeds)
+    {
+        return;
+    }
+    // Each policy's figures on every seed: the main policy's, then each
+    // personality's.
+    let mut policies: Vec<(&str, Vec<&Replication>)> =
+        vec![("no-core", r.replications.iter().collect())];
+    for p in &r.personalities {
+        policies.push((
+            p.condition.as_str(),
+            std::iter::once(&p.figures).chain(&p.replications).collect(),
+        ));
+    }
+    let _ = writeln!(
+        md,
+        "\nThe personalities' policies against each other over the {seeds} pre-training seeds \
+         (each pair pre-trained from one seed, so its difference is paired by seed): the \
+         second's figure minus the first's, mean [95 % t interval over seeds], and on how many \
+         seeds it is positive.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| policies | mean update (points) | final offer (points) | final rounds |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|");
+    let figures: [ReplicationFigure; 3] = [
+        |f| f.sensitivity.mean_update,
+        |f| 100.0 * f.final_.mean_offer,
+        |f| f.final_.mean_rounds,
+    ];
+    for (i, (a, fa)) in policies.iter().enumerate() {
+        for (b, fb) in &policies[i + 1..] {
+            let cells: Vec<String> = figures
+                .iter()
+                .map(|figure| {
+                    let d: Vec<f64> = fa
+                        .iter()
+                        .zip(fb)
+                        .map(|(x, y)| figure(y) - figure(x))
+                        .collect();
+                    let up = d.iter().filter(|&&v| v > 0.0).count();
+                    match affcore_components::stats::paired_difference(&d) {
+                        Ok(p) => format!(
+                            "{:+.2} [{:+.2}, {:+.2}], {up} of {}",
+                            p.mean,
+                            p.low,
+                            p.high,
+                            d.len()
+                        ),
+                        Err(_) => "-".to_owned(),
+                    }
+                })
+                .collect();
+            let _ = writeln!(md, "| {b} minus {a} | {} |", cells.join(" | "));
+        }
+    }
 }
 
 /// One figure of a replication, for the spread table.

@@ -20,7 +20,11 @@ use crate::experiments::sensitivity::{Findings, StudyFindings};
 use crate::experiments::{Context, Experiment, Plan, RobotUse, Summaries};
 use crate::io::nico::CommandSink;
 use crate::io::recording::{Recorder, RecordingSummary, RunInfo};
+use crate::learning::policy_file::PolicyFile;
 use crate::learning::sessions::LoadedPolicy;
+use affcore_components::affective_core::CoreCondition;
+use affcore_components::negotiation::RewardConfig;
+use affcore_systems::negotiation::Policy;
 
 /// The user study as one of a scenario's experiments.
 pub struct Study;
@@ -65,7 +69,15 @@ impl Experiment for Study {
         let source = plan.loaded.source.display();
         spec.validate()
             .with_context(|| format!("{source}: section `study`"))?;
-        plan.check_policy("study", spec.policy.as_deref())
+        plan.check_policy("study", spec.policy.as_deref())?;
+        if spec.personal_policies {
+            plan.check_personal_policies(
+                "study",
+                spec.policy.as_deref(),
+                &super::personality_names(),
+            )?;
+        }
+        Ok(())
     }
 
     fn run(spec: &StudySpec, cx: &Context<'_>) -> Result<StudyRun> {
@@ -106,10 +118,21 @@ fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<Study
     let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
     let device = crate::learning::ddpg::learning_device();
     let loaded_policy = crate::learning::policy_file::load(policy, &device)?;
-    let frozen = Box::new(LoadedPolicy::frozen(
-        loaded_policy.actor.clone(),
-        loaded_policy.max_step,
-    ));
+    let mut personal = Vec::new();
+    if spec.personal_policies {
+        for (name, file) in cx.personal_policies(policy, &super::personality_names(), "study")? {
+            let condition = crate::experiments::crowd::condition(&name)
+                .with_context(|| format!("unknown condition {name:?}"))?;
+            personal.push((
+                condition,
+                crate::learning::policy_file::load(&file, &device)?,
+            ));
+        }
+    }
+    let policies = StudyPolicies {
+        shared: loaded_policy,
+        personal,
+    };
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     let nico = loaded.scenario.nico.clone().unwrap_or_default();
@@ -157,7 +180,7 @@ fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<Study
         spec,
         &networks,
         &space,
-        frozen,
+        policies.frozen(),
         derive_seed(seed, "study"),
         &mut io,
     );
@@ -174,7 +197,7 @@ fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<Study
         sink: None,
         recorder: None,
     };
-    results.replications = replications(spec, &networks, &space, &loaded_policy, seed, bare_io)?;
+    results.replications = replications(spec, &networks, &space, &policies, seed, bare_io)?;
     results.recording = recording;
     results.command_sink = io.sink.as_ref().map(|s| s.lines());
     write_outputs(out, &results)?;
@@ -190,6 +213,24 @@ fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<Study
     Ok(StudyRun { results, findings })
 }
 
+/// The policy files a study plays: the main one, and the personalities'
+/// own where `personal-policies = true`.
+struct StudyPolicies {
+    shared: PolicyFile,
+    personal: Vec<(CoreCondition, PolicyFile)>,
+}
+
+impl StudyPolicies {
+    /// A fresh, frozen copy of each, as the World's policy.
+    fn frozen(&self) -> Policy {
+        let frozen = |p: &PolicyFile| Box::new(LoadedPolicy::frozen(p.actor.clone(), p.max_step));
+        self.personal.iter().fold(
+            Policy::new(frozen(&self.shared), RewardConfig::default()),
+            |policy, (c, p)| policy.with_personal(*c, frozen(p)),
+        )
+    }
+}
+
 /// The study's further runs with new participants (seeds derived from
 /// `seed`), each with the same networks and a fresh copy of the policy,
 /// NICO's commands going to a fresh `io()` (no sink, no recording).
@@ -197,15 +238,14 @@ fn replications(
     spec: &StudySpec,
     networks: &ExperimentNetworks<f32>,
     space: &Arc<FeatureSpace>,
-    policy: &crate::learning::policy_file::PolicyFile,
+    policies: &StudyPolicies,
     seed: u64,
     io: impl Fn() -> StudyIo,
 ) -> Result<Vec<StudyReplication>> {
     (0..spec.replications)
         .map(|i| {
             let seed = derive_seed(seed, &format!("study-replication-{i}"));
-            let frozen = LoadedPolicy::frozen(policy.actor.clone(), policy.max_step);
-            let run = run_study(spec, networks, space, Box::new(frozen), seed, &mut io())?;
+            let run = run_study(spec, networks, space, policies.frozen(), seed, &mut io())?;
             let r = results_of(spec, &run);
             Ok(StudyReplication {
                 seed,

@@ -32,7 +32,7 @@ use affcore_components::affect::CoreClock;
 use affcore_components::affective_core::{
     CoreCondition, Plasticity, SocialConditioning, TimePerception,
 };
-use affcore_components::negotiation::{MAX_REJECTIONS, Outcome, RewardConfig};
+use affcore_components::negotiation::{MAX_REJECTIONS, Outcome};
 use affcore_components::nico::{JointLimits, NicoCommand, NicoConfig};
 use affcore_components::perception::{FeatureSpace, SyntheticSource, unit};
 use affcore_components::respondents::{
@@ -41,7 +41,7 @@ use affcore_components::respondents::{
 use affcore_components::session::SessionName;
 use affcore_components::session::{Engaged, Negotiation, Phase, Respondent, RobotMood};
 use affcore_components::synth::derive_seed;
-use affcore_systems::negotiation::{NegotiationPolicy, Policy};
+use affcore_systems::negotiation::Policy;
 use affcore_systems::nico::{NicoCues, NicoOutput};
 use affcore_systems::{NicoSchedule, nico_schedule};
 use anyhow::{Context, Result, bail};
@@ -105,6 +105,22 @@ pub struct StudySpec {
     /// each of the paper's directions appears at its sample size.
     #[serde(default)]
     pub replications: usize,
+    /// Whether the two personalities play policies of their own, each
+    /// pre-trained with its cores (`pretrain.personalities`, or, beside a
+    /// named `policy`, `<stem>-<condition>.safetensors`); the baseline
+    /// plays the main policy. `false`: one policy, as in the paper.
+    #[serde(default)]
+    pub personal_policies: bool,
+}
+
+/// The core conditions of the study's personalities, by name: those
+/// `personal-policies = true` needs policies for.
+pub fn personality_names() -> Vec<String> {
+    StudyCondition::ALL
+        .iter()
+        .map(|c| c.cores().name())
+        .filter(|n| n != "no-core")
+        .collect()
 }
 
 fn sixteen() -> usize {
@@ -490,21 +506,19 @@ struct Seat {
 }
 
 /// Runs the study: `spec`'s participants negotiate with robots of
-/// `networks`' cores that play `policy`; everything drawn from `seed`.
+/// `networks`' cores that play `policy` (each robot its condition's own,
+/// where it has one); everything drawn from `seed`.
 pub fn run_study<F: Real>(
     spec: &StudySpec,
     networks: &ExperimentNetworks<F>,
     space: &Arc<FeatureSpace>,
-    policy: Box<dyn NegotiationPolicy>,
+    policy: Policy,
     seed: u64,
     io: &mut StudyIo,
 ) -> Result<StudyRun> {
     spec.validate()?;
     let mut world = session_world(networks.perception.clone(), 2);
-    world.insert_resource(Policy {
-        policy,
-        rewards: RewardConfig::default(),
-    });
+    world.insert_resource(policy);
     world.insert_resource(NicoOutput::new(io.nico.clone(), io.limits.clone()));
     world.add_schedule(nico_schedule());
     let mut ticker = Ticker {
