@@ -728,8 +728,9 @@ fn chain_table(md: &mut String, rows: &[Findings]) {
          replayed with the impatient robot's moods.{}\n",
         if personal {
             " Where each personality plays its own policy, policy is the impatient robot's \
-             policy against the patient robot's on the patient robot's states (a part of \
-             predicted), and the replay goes through the impatient robot's policy."
+             policy against the patient robot's on the patient robot's states; predicted adds \
+             to it the impatient robot's policy's slopes times the mood difference, and the \
+             replay goes through the impatient robot's policy."
         } else {
             ""
         }

@@ -11,9 +11,11 @@
 //! - the **policy** difference is what b's actor does differently in a's
 //!   states: mean_k [u_b(m^a_k, h^a_k) - u_a(m^a_k, h^a_k)], u in points
 //!   (exactly 0 with one actor, and then left out);
-//! - the **predicted** difference is the linear one, a's actor's slopes at
-//!   a's state times the mood difference, plus the policy difference:
-//!   mean_k S_a(m^a_k, h^a_k) . (m^b_k - m^a_k) + policy;
+//! - the **predicted** difference is the linear one, the policy difference
+//!   plus b's actor's slopes at a's state times the mood difference:
+//!   policy + mean_k S_b(m^a_k, h^a_k) . (m^b_k - m^a_k) (the linear part of
+//!   the counterfactual below, u_b(m^b, h^a) - u_b(m^a, h^a) being the
+//!   mood's);
 //! - the **counterfactual** difference replays a's states through b's
 //!   actor with b's moods: mean_k [u_b(m^b_k, h^a_k) - u_a(m^a_k, h^a_k)];
 //! - the **observed** difference is b's points per update minus a's.
@@ -131,8 +133,9 @@ pub fn chain_links(
                 }
             };
             policy.extend(each(&own));
+            // The mood's part through the actor that meets b's moods: b's.
             predicted.extend(each(&|i| {
-                let s = sensitivity(&sx[i..=i], actor.max_step, |s| actor.act(s));
+                let s = sensitivity(&sx[i..=i], other.max_step, |s| other.act(s));
                 s.arousal * (y.moods[i][0] - x.moods[i][0])
                     + s.valence * (y.moods[i][1] - x.moods[i][1])
                     + own(i)

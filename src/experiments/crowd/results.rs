@@ -387,8 +387,9 @@ pub fn report_section(results: &CrowdResults) -> String {
              interval]:{}\n",
             if personal {
                 " (each personality plays its own policy: policy is the second robot's policy \
-                 against the first's on the first robot's states, a part of predicted; the \
-                 replay goes through the second robot's policy)"
+                 against the first's on the first robot's states; predicted adds to it the \
+                 second robot's policy's slopes times the mood difference, and the replay goes \
+                 through the second robot's policy)"
             } else {
                 ""
             }
