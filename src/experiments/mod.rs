@@ -20,6 +20,7 @@ pub mod study;
 
 use std::path::{Path, PathBuf};
 
+use affcore_components::affective_core::CoreCondition;
 use anyhow::Result;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -29,6 +30,7 @@ use crate::engine::runner::RunOptions;
 use crate::engine::scenario::{LoadedScenario, PlannedNetwork, Robot, Scenario};
 use crate::experiments::media::MediaPerception;
 use crate::experiments::sensitivity::Findings;
+use crate::learning::policy_file::PolicyFile;
 
 /// When an experiment runs: before the networks are trained (its output is
 /// their data) or on the trained networks.
@@ -173,27 +175,31 @@ impl Context<'_> {
         }
     }
 
-    /// The personalities' own policy files beside `policy`, for the
-    /// conditions among `conditions` that play one.
+    /// The personalities' own policies beside `policy`, for the conditions
+    /// among `conditions` that play one: each condition, its file and the
+    /// policy loaded from it.
     pub fn personal_policies(
         &self,
         policy: &Path,
         conditions: &[String],
         what: &str,
-    ) -> Result<Vec<(String, PathBuf)>> {
+    ) -> Result<Vec<(CoreCondition, PathBuf, PolicyFile)>> {
+        let device = crate::learning::ddpg::learning_device();
         personal_conditions(conditions)
             .into_iter()
             .map(|name| {
                 let file = pretrain::personal_policy_file(policy, name);
-                if file.is_file() {
-                    Ok((name.to_owned(), file))
-                } else {
+                if !file.is_file() {
                     anyhow::bail!(
                         "the {what}'s condition {name:?} has no policy of its own ({}: no such \
                          file)",
                         file.display()
-                    )
+                    );
                 }
+                let condition = crowd::condition(name)
+                    .ok_or_else(|| anyhow::anyhow!("unknown condition {name:?}"))?;
+                let loaded = crate::learning::policy_file::load(&file, &device)?;
+                Ok((condition, file, loaded))
             })
             .collect()
     }

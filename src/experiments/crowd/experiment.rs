@@ -135,11 +135,8 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
     let mut files = vec![policy.clone()];
     let mut policies = CrowdPolicies::from(actor);
     if spec.personal_policies {
-        for (name, file) in cx.personal_policies(&policy, &spec.conditions, "crowd")? {
-            let own = crate::learning::policy_file::load(&file, &device)?.plain;
-            let condition =
-                super::condition(&name).with_context(|| format!("unknown condition {name:?}"))?;
-            policies.personal.push((condition, own));
+        for (condition, file, own) in cx.personal_policies(&policy, &spec.conditions, "crowd")? {
+            policies.personal.push((condition, own.plain));
             files.push(file);
         }
     }

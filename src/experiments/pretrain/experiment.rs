@@ -266,7 +266,7 @@ fn personal_policies(
     let jobs: Vec<(usize, usize)> = (0..conditions.len())
         .flat_map(|p| (0..seeds.len()).map(move |k| (p, k)))
         .collect();
-    let mut done: Vec<Option<(Pretrained, Replication)>> = jobs
+    let done: Vec<(Pretrained, Replication)> = jobs
         .par_iter()
         .map(|&(p, k)| {
             let own = own(conditions[p]);
@@ -277,14 +277,13 @@ fn personal_policies(
             let starts = start_states(&own, perception, space, seeds[k]);
             train(name, &own, &starts, seeds[k])
         })
-        .collect::<Result<Vec<_>>>()?
-        .into_iter()
-        .map(Some)
-        .collect();
+        .collect::<Result<_>>()?;
+    // One run per (personality, seed), the personalities in turn.
+    let mut runs = done.into_iter();
     let mut out = Vec::with_capacity(conditions.len());
-    for (p, name) in spec.personalities.iter().enumerate() {
-        let mut runs = (0..seeds.len()).filter_map(|k| done[p * seeds.len() + k].take());
-        let Some((trained, figures)) = runs.next() else {
+    for name in &spec.personalities {
+        let mut seeded = runs.by_ref().take(seeds.len());
+        let Some((trained, figures)) = seeded.next() else {
             bail!("the policy of personality {name:?} was not pre-trained");
         };
         let file = personal_policy_file(policy, name);
@@ -297,7 +296,7 @@ fn personal_policies(
                 .unwrap_or_default(),
             updates: trained.ddpg.updates,
             figures,
-            replications: runs.map(|(_, figures)| figures).collect(),
+            replications: seeded.map(|(_, figures)| figures).collect(),
         });
     }
     Ok(out)

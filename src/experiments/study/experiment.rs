@@ -118,17 +118,14 @@ fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<Study
     let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
     let device = crate::learning::ddpg::learning_device();
     let loaded_policy = crate::learning::policy_file::load(policy, &device)?;
-    let mut personal = Vec::new();
-    if spec.personal_policies {
-        for (name, file) in cx.personal_policies(policy, &super::personality_names(), "study")? {
-            let condition = crate::experiments::crowd::condition(&name)
-                .with_context(|| format!("unknown condition {name:?}"))?;
-            personal.push((
-                condition,
-                crate::learning::policy_file::load(&file, &device)?,
-            ));
-        }
-    }
+    let personal = if spec.personal_policies {
+        cx.personal_policies(policy, &super::personality_names(), "study")?
+            .into_iter()
+            .map(|(condition, _, own)| (condition, own))
+            .collect()
+    } else {
+        Vec::new()
+    };
     let policies = StudyPolicies {
         shared: loaded_policy,
         personal,
