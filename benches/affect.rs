@@ -26,8 +26,8 @@ use affcore_components::affective_core::{
     CoreCondition, Plasticity, SocialConditioning, TimePerception,
 };
 use affcore_components::clips::{ArousalBand, generate_clips};
-use affcore_components::gwr::PaperModel;
 use affcore_components::perception::{FeatureSpace, SyntheticSource};
+use affcore_gwr::PaperModel;
 use bevy_ecs::world::World;
 use divan::Bencher;
 

@@ -9,9 +9,9 @@
 //! top). `search_direct` is the one-query-at-a-time search of the training
 //! step, for comparison.
 
-use affcore_components::gwr::Distance;
-use affcore_components::gwr::batch::BatchIndex;
-use affcore_components::gwr::kernel::winners;
+use affcore_gwr::Distance;
+use affcore_gwr::search::batch::BatchIndex;
+use affcore_gwr::search::kernel::winners;
 use divan::Bencher;
 use divan::counter::ItemsCount;
 use rand_chacha::ChaCha8Rng;

@@ -24,8 +24,8 @@ use std::hint::black_box;
 
 use affcore_components::ecs::{GwrNetwork, SampleQueue};
 use affcore_components::fault::Fault;
-use affcore_components::gwr::{GwrParams, Network, PaperModel, Samples, TrainConfig, train};
-use affcore_components::synth::gaussian_blobs;
+use affcore_gwr::datasets::gaussian_blobs;
+use affcore_gwr::{GwrParams, Network, PaperModel, Samples, TrainConfig, train};
 use bevy_ecs::message::Messages;
 use bevy_ecs::schedule::{IntoScheduleConfigs, Schedule, SingleThreadedExecutor};
 use bevy_ecs::world::World;

@@ -15,4 +15,5 @@ pub mod io;
 pub mod learning;
 
 pub use affcore_components as components;
+pub use affcore_gwr as gwr;
 pub use affcore_systems as systems;

@@ -9,11 +9,11 @@ use affcore_components::affective_core::{
 };
 use affcore_components::clips::{ArousalBand, generate_clips};
 use affcore_components::ecs::{GwrNetwork, Neurons};
-use affcore_components::gwr::PaperModel;
 use affcore_components::memory::memory_affect;
 use affcore_components::mood::{MoodInput, MoodInputs, MoodOrder};
 use affcore_components::perception::{FEATURE_DIM, SyntheticSource, mean_affect};
 use affcore_components::session::{AffectiveMemory, Engaged, InteractionClock, RobotMood};
+use affcore_gwr::PaperModel;
 
 use crate::common::{init_pools, small_cores, small_perception};
 
@@ -558,8 +558,8 @@ fn the_experiment_must_name_networks_that_fit_their_role() {
 /// of 2 to 9 neurons (whole groups of four and the rest).
 #[test]
 fn the_memory_reads_four_neurons_at_once_as_one_at_a_time() {
-    use affcore_components::gwr::{GwrParams, Network};
     use affcore_components::perception::Readout;
+    use affcore_gwr::{GwrParams, Network};
     let dim = FEATURE_DIM;
     let value = |i: usize, scale: f64| ((i * 7919) % 1013) as f64 / 1013.0 * scale - scale / 2.0;
     let readout = Readout {

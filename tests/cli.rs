@@ -188,13 +188,13 @@ fn the_default_run_trains_the_declared_networks() {
     assert!(nets[0].prototype_arousal.is_none());
     for n in nets {
         let file = dir.join("out").join(&n.file);
-        affcore::io::netfile::load::<f32>(&file).expect("saved network loads");
+        affcore_gwr::file::load::<f32>(&file).expect("saved network loads");
     }
     // The Perception-GWR carries arousal-valence labels from its readout.
     let readout = nets[0].readout.as_ref().expect("a readout");
     assert!(readout.ccc_arousal > 0.8 && readout.ccc_valence > 0.8);
     let net =
-        affcore::io::netfile::load::<f32>(&dir.join("out/perception-gwr.gwr.json")).expect("loads");
+        affcore_gwr::file::load::<f32>(&dir.join("out/perception-gwr.gwr.json")).expect("loads");
     assert_eq!(net.label_dim(), 2);
     assert!(
         net.labels().iter().all(|v| v.abs() < 1.5) && net.labels().iter().any(|v| v.abs() > 0.3)

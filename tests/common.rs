@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use affcore_components::gwr::{GwrParams, Preset, Samples};
+use affcore_gwr::Samples;
 
 /// The path of a data file shipped with the tests.
 pub fn data_path(name: &str) -> PathBuf {
@@ -39,17 +39,7 @@ pub fn init_pools() {
     affcore::engine::threads::init_threads(Some(2));
 }
 
-/// The golden case of the `paper` preset on the blobs: h_T 0.2, a_T 0.95,
-/// max age 50, K 0.
-pub fn paper_blobs_params() -> GwrParams {
-    GwrParams {
-        activation_threshold: 0.95,
-        habituation_threshold: 0.2,
-        max_age: 50,
-        options: Preset::Paper.options(),
-        ..GwrParams::reference()
-    }
-}
+pub use crate::cases::paper_blobs_params;
 
 /// A small labelled Perception-GWR (3,000 features of 8 people, 3 epochs)
 /// with its readout, and the feature space it lives in; built once.

@@ -10,7 +10,7 @@ use affcore_components::ecs::{
     GwrNetwork, NeuronOf, NeuronSlot, Neurons, SampleQueue, TrainingStream,
 };
 use affcore_components::fault::{Fault, FaultError, FaultSite};
-use affcore_components::gwr::{GwrError, GwrParams, PaperModel, Samples, TrainConfig, train};
+use affcore_gwr::{GwrError, GwrParams, PaperModel, Samples, TrainConfig, train};
 use affcore_systems::gwr::{
     NeuronEntities, PARALLEL_MIN_NETWORKS, StreamBudget, learn_sample_queues, sync_neuron_entities,
 };
@@ -101,7 +101,7 @@ fn spawn_stream(
     samples: &Arc<Samples<f64>>,
     epochs: usize,
 ) -> Entity {
-    use affcore_components::gwr::{EpochOrder, Seeding, seed_network};
+    use affcore_gwr::{EpochOrder, Seeding, seed_network};
     let mut order = EpochOrder::new(samples.len(), false, 0);
     let net = seed_network(params, 0, samples, &mut order, Seeding::FirstTwo).expect("seeds");
     world
@@ -142,10 +142,7 @@ fn feed_and_drain(
     most
 }
 
-fn batch_one_epoch(
-    params: GwrParams,
-    samples: &Samples<f64>,
-) -> affcore_components::gwr::Network<f64> {
+fn batch_one_epoch(params: GwrParams, samples: &Samples<f64>) -> affcore_gwr::Network<f64> {
     let config = TrainConfig::default();
     train(params, 0, samples, &config, |_| {})
         .expect("trains")
@@ -276,8 +273,8 @@ fn many_online_networks_learn_in_parallel_as_each_alone() {
         schedule.run(&mut world);
     }
     for (i, &net) in nets.iter().enumerate() {
-        let mut alone = affcore_components::gwr::OnlineNetwork::<f64>::new(params(i), 0)
-            .expect("valid parameters");
+        let mut alone =
+            affcore_gwr::OnlineNetwork::<f64>::new(params(i), 0).expect("valid parameters");
         for tick in 0..30 {
             for k in 0..10 {
                 let row = (i * 7 + tick * 10 + k) % samples.len();
@@ -456,7 +453,7 @@ fn pure_history(
     params: GwrParams,
     samples: &Samples<f64>,
     epochs: usize,
-) -> Vec<affcore_components::gwr::EpochStats> {
+) -> Vec<affcore_gwr::EpochStats> {
     let config = TrainConfig {
         epochs,
         ..TrainConfig::default()

@@ -14,10 +14,10 @@ use std::sync::Arc;
 
 use affcore::backends::bmu::GpuSearch;
 use affcore::backends::gpu::{Gpu, GpuIndex, RaggedIndex};
-use affcore_components::gwr::batch::Layout;
-use affcore_components::gwr::bulk::{BatchPlan, train_batched};
-use affcore_components::gwr::kernel::winners;
-use affcore_components::gwr::{Distance, GwrParams, Preset, Samples, TrainConfig, Winners, train};
+use affcore_gwr::bulk::{BatchPlan, train_batched};
+use affcore_gwr::search::batch::Layout;
+use affcore_gwr::search::kernel::winners;
+use affcore_gwr::{Distance, GwrParams, Preset, Samples, TrainConfig, Winners, train};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 

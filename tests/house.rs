@@ -1,6 +1,6 @@
-//! The house rules: every scenario field documented, no unit test where it
-//! would never run, summaries that read back as their types, and the
-//! experiments behind one interface.
+//! The house rules: every scenario field documented, no unit test in a
+//! crate that never builds its tests, summaries that read back as their
+//! types, and the experiments behind one interface.
 
 use std::path::Path;
 
@@ -152,22 +152,39 @@ fn the_field_check_finds_an_undocumented_field() {
 
 #[test]
 fn no_unit_test_hides_in_a_crate_where_it_would_never_run() {
-    // The crates build with `test = false`: their tests live here.
+    // Unit tests sit at the bottom of their files; a crate whose `[lib]`
+    // says `test = false` would compile them never, so such a crate must
+    // have none.
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut found = Vec::new();
-    let mut stack: Vec<_> = ["src", "components/src", "systems/src", "python/src"]
-        .iter()
-        .map(|d| root.join(d))
-        .collect();
-    while let Some(dir) = stack.pop() {
-        for entry in std::fs::read_dir(&dir).expect("a source folder") {
-            let path = entry.expect("an entry").path();
-            if path.is_dir() {
-                stack.push(path);
-            } else if path.extension().is_some_and(|e| e == "rs") {
-                let text = std::fs::read_to_string(&path).expect("a source file");
-                if text.contains("#[test]") || text.contains("#[cfg(test)]") {
-                    found.push(path.display().to_string());
+    for (manifest, sources) in [
+        ("Cargo.toml", "src"),
+        ("gwr/Cargo.toml", "gwr/src"),
+        ("components/Cargo.toml", "components/src"),
+        ("systems/Cargo.toml", "systems/src"),
+        ("python/Cargo.toml", "python/src"),
+    ] {
+        let text = std::fs::read_to_string(root.join(manifest)).expect("a manifest");
+        let manifest: toml::Table = toml::from_str(&text).expect("a manifest parses");
+        let tested = manifest
+            .get("lib")
+            .and_then(|lib| lib.get("test"))
+            .and_then(toml::Value::as_bool)
+            .unwrap_or(true);
+        if tested {
+            continue;
+        }
+        let mut stack = vec![root.join(sources)];
+        while let Some(dir) = stack.pop() {
+            for entry in std::fs::read_dir(&dir).expect("a source folder") {
+                let path = entry.expect("an entry").path();
+                if path.is_dir() {
+                    stack.push(path);
+                } else if path.extension().is_some_and(|e| e == "rs") {
+                    let text = std::fs::read_to_string(&path).expect("a source file");
+                    if text.contains("#[test]") || text.contains("#[cfg(test)]") {
+                        found.push(path.display().to_string());
+                    }
                 }
             }
         }
@@ -247,4 +264,42 @@ fn a_double_precision_scenario_is_refused_with_the_way_to_double_precision() {
             && err.contains("gwr train"),
         "{err}"
     );
+}
+
+/// The README's layout table lists every top-level folder of the tree, and
+/// only those (a folder that `.gitignore` names, or `.git`, is not part of
+/// the tree); the README stays a front door.
+#[test]
+fn the_readme_layout_is_the_tree() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).expect("README.md");
+    assert!(
+        readme.lines().count() <= 200,
+        "README.md has {} lines: detail belongs in docs/",
+        readme.lines().count()
+    );
+    let start = readme.find("<!-- layout:").expect("a layout table");
+    let end = readme.find("<!-- /layout -->").expect("its end");
+    let mut listed: Vec<String> = readme[start..end]
+        .lines()
+        .filter_map(|line| line.strip_prefix("| `"))
+        .filter_map(|rest| rest.split_once("/` |"))
+        .map(|(name, _)| name.to_owned())
+        .collect();
+    listed.sort();
+    let ignored = std::fs::read_to_string(root.join(".gitignore")).expect(".gitignore");
+    let ignored: Vec<&str> = ignored
+        .lines()
+        .map(|l| l.trim().trim_end_matches('/'))
+        .filter(|l| !l.is_empty() && !l.contains('/') && !l.contains('*'))
+        .collect();
+    let mut tree: Vec<String> = std::fs::read_dir(root)
+        .expect("the checkout")
+        .map(|e| e.expect("an entry").path())
+        .filter(|p| p.is_dir())
+        .filter_map(|p| Some(p.file_name()?.to_string_lossy().into_owned()))
+        .filter(|name| name != ".git" && !ignored.contains(&name.as_str()))
+        .collect();
+    tree.sort();
+    assert_eq!(listed, tree, "README.md's layout table against the tree");
 }

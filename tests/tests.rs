@@ -2,6 +2,9 @@
 
 mod affect;
 mod batch;
+// The GWR's golden cases, defined once beside its own golden tests.
+#[path = "../gwr/tests/cases.rs"]
+mod cases;
 mod cli;
 mod common;
 mod crowd;
@@ -11,20 +14,14 @@ mod files;
 mod golden;
 mod gpu;
 mod house;
-mod joints;
 mod large_gwr;
 mod live;
 mod mccnn;
 mod media;
 mod negotiation;
 mod nico;
-mod options;
-mod perception;
-mod properties;
 mod recording;
-mod respondents;
 mod ros2;
 mod sensitivity;
 mod shaders;
-mod stats;
 mod study;

@@ -12,12 +12,12 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::Real;
 use crate::affective_core::AffectiveCores;
-use crate::gwr::{GwrError, GwrParams, OnlineNetwork, PaperModel};
 use crate::memory::memory_affect;
 use crate::mood::{MOOD_EPOCHS, MoodInputs, MoodOrder, mood_affect};
 use crate::perception::{Chunk, FEATURE_DIM, Percept, PerceptionModel, PerceptionSource};
+use affcore_gwr::Real;
+use affcore_gwr::{GwrError, GwrParams, OnlineNetwork, PaperModel};
 
 /// How the pipeline turns chunks into mood.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -106,7 +106,7 @@ pub fn perceive_chunk<F: Real>(
     buffers.feature.resize(FEATURE_DIM, 0.0);
     let chunk = source.next_chunk(&mut buffers.feature);
     if chunk == Chunk::Feature {
-        crate::gwr::network::check_sample(&buffers.feature, FEATURE_DIM)?;
+        affcore_gwr::network::check_sample(&buffers.feature, FEATURE_DIM)?;
         buffers.query.clear();
         buffers
             .query
@@ -218,12 +218,12 @@ impl<F: Real> AffectPipeline<F> {
     }
 
     /// The mood network, once seeded.
-    pub fn mood(&self) -> Option<&crate::gwr::Network<F>> {
+    pub fn mood(&self) -> Option<&affcore_gwr::Network<F>> {
         self.mood.network()
     }
 
     /// The affective memory, once seeded.
-    pub fn memory(&self) -> Option<&crate::gwr::Network<F>> {
+    pub fn memory(&self) -> Option<&affcore_gwr::Network<F>> {
         self.memory.network()
     }
 

@@ -39,10 +39,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::Real;
 use crate::clips::ArousalBand;
 use crate::decay::{IMPATIENT_TAU, INITIAL_STATE, PATIENT_TAU};
-use crate::gwr::{GwrError, Network};
+use affcore_gwr::Real;
+use affcore_gwr::{GwrError, Network};
 
 /// The time-perception trait of a core.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]

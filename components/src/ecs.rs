@@ -15,8 +15,8 @@ use std::sync::Arc;
 
 use bevy_ecs::prelude::*;
 
-use crate::gwr::{Course, EpochOrder, EpochStats, GwrError, GwrParams, Network, Samples};
-use crate::real::Real;
+use affcore_gwr::Real;
+use affcore_gwr::{Course, EpochOrder, EpochStats, GwrError, GwrParams, Network, Samples};
 
 /// Links a neuron entity to its network entity.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
@@ -134,7 +134,7 @@ impl<F: Real> GwrNetwork<F> {
 
     /// Learns every sample of `queue`, oldest first, one [`Network::step`]
     /// each (the first two seed an unseeded network, as
-    /// [`crate::gwr::OnlineNetwork`] does), keeping the entity list in step
+    /// [`affcore_gwr::OnlineNetwork`] does), keeping the entity list in step
     /// with the storage: a slot for every inserted neuron, the entities of
     /// removed ones queued for despawning. Returns the steps taken; at a
     /// sample the network refuses, stops with the sample's index in the
@@ -161,7 +161,7 @@ impl<F: Real> GwrNetwork<F> {
         }
         match self.seed.take() {
             None => {
-                crate::gwr::network::check_sample(x, self.dim)?;
+                affcore_gwr::network::check_sample(x, self.dim)?;
                 self.seed = Some(x.to_vec());
                 Ok(0)
             }
@@ -273,7 +273,7 @@ impl Book<'_> {
                 .map(|&i| self.entities[i as usize])
                 .filter(|&e| e != Entity::PLACEHOLDER),
         );
-        crate::gwr::edges::remove_rows(self.entities, 1, removed);
+        affcore_gwr::edges::remove_rows(self.entities, 1, removed);
         *self.renumbered_from = Some(self.renumbered_from.map_or(first, |r| r.min(first)));
     }
 }

@@ -10,7 +10,7 @@
 
 use bevy_ecs::prelude::*;
 
-use crate::gwr::GwrError;
+use affcore_gwr::GwrError;
 
 /// One thing that went wrong in a chunk.
 #[derive(Message, Clone, Debug, PartialEq)]

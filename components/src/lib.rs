@@ -1,10 +1,13 @@
-//! Data and pure math of affcore.
+//! The paper's model as data and pure math: perception, the affective
+//! memory, the affective cores, mood, negotiation, the simulated
+//! respondents, statistics, the media front ends and NICO's vocabulary.
 //!
 //! Everything here works on slices and plain structs, without a World, so
 //! that the math can be tested and benchmarked on its own and reused by any
-//! back-end (the ECS systems, the CLI, a GPU search that reads the same
-//! contiguous neuron storage). The `ecs` feature adds the component types
-//! that the systems crate schedules; this crate does no I/O.
+//! back-end (the ECS systems, the CLI, the Python package). The GWR family
+//! it is built on is its own crate, `affcore-gwr`. The `ecs` feature adds
+//! the component types that the systems crate schedules; this crate does no
+//! I/O.
 
 pub mod affect;
 pub mod affective_core;
@@ -14,7 +17,7 @@ pub mod decay;
 pub mod ecs;
 #[cfg(feature = "ecs")]
 pub mod fault;
-pub mod gwr;
+
 pub mod joints;
 pub mod media;
 pub mod media_synth;
@@ -23,11 +26,8 @@ pub mod mood;
 pub mod negotiation;
 pub mod nico;
 pub mod perception;
-pub mod real;
 pub mod respondents;
 #[cfg(feature = "ecs")]
 pub mod session;
 pub mod stats;
 pub mod synth;
-
-pub use real::Real;

@@ -8,9 +8,9 @@
 //! affective memory. A memory belongs to the user, not to a session: it
 //! carries over from one interaction to the next.
 
-use crate::Real;
-use crate::gwr::Network;
 use crate::perception::Readout;
+use affcore_gwr::Network;
+use affcore_gwr::Real;
 
 /// The memory's read-out: the mean over its neurons of the readout applied
 /// to each neuron's weight (row 0).

@@ -25,8 +25,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::Real;
-use crate::gwr::Network;
+use affcore_gwr::Network;
+use affcore_gwr::Real;
 
 /// Passes over each chunk's inputs (the paper's 10 epochs).
 pub const MOOD_EPOCHS: usize = 10;

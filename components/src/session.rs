@@ -20,11 +20,11 @@ use std::sync::Arc;
 
 use bevy_ecs::prelude::*;
 
-use crate::Real;
 use crate::affect::PerceptBuffers;
 use crate::affective_core::{AffectiveCores, CoreCondition};
 use crate::mood::{MoodInputs, MoodOrder};
 use crate::perception::{Chunk, Percept, PerceptionModel, PerceptionSource};
+use affcore_gwr::Real;
 
 /// The Perception-GWR and readout that every user is perceived through, and
 /// the number of winners per chunk.

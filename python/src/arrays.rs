@@ -1,7 +1,7 @@
 //! NumPy arrays in and out: a 2-D float32 or float64 array becomes rows of
 //! the network's precision, and results become arrays of a given shape.
 
-use affcore::components::Real;
+use affcore::gwr::Real;
 use numpy::{Element, PyArray1, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;

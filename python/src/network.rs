@@ -7,11 +7,10 @@ use std::collections::HashMap;
 use std::path::Path;
 use std::sync::{Arc, Mutex, OnceLock};
 
-use affcore::components::gwr::{
+use affcore::engine::training::{TrainFigures, TrainJob, train_in_world_until};
+use affcore::gwr::{
     GwrParams, Network, OnlineNetwork, ParamBase, ParamOverrides, Samples, Seeding, TrainConfig,
 };
-use affcore::engine::training::{TrainFigures, TrainJob, train_in_world_until};
-use affcore::io::netfile;
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyValueError};
 use pyo3::prelude::*;
 use rayon::prelude::*;
@@ -168,7 +167,7 @@ fn check_finite<F: Precision>(values: &[F], width: usize, name: &str) -> PyResul
 struct Fitted {
     #[serde(flatten)]
     figures: TrainFigures,
-    history: Vec<affcore::components::gwr::EpochStats>,
+    history: Vec<affcore::gwr::EpochStats>,
 }
 
 fn train_as<F: Precision>(
@@ -347,11 +346,15 @@ fn search_as<F: Precision>(net: &Network<F>, x: &Samples<F>, k: usize) -> (Vec<i
     (indices, distances)
 }
 
-fn file_error(e: netfile::NetFileError) -> PyErr {
-    if !e.path.as_os_str().is_empty() && !e.path.exists() {
-        PyFileNotFoundError::new_err(e.to_string())
-    } else {
-        value_error(e)
+fn file_error(e: affcore_gwr::FileError) -> PyErr {
+    match &e {
+        affcore_gwr::FileError::Io { source, .. }
+            if source.kind() == std::io::ErrorKind::NotFound =>
+        {
+            PyFileNotFoundError::new_err(e.to_string())
+        }
+        affcore_gwr::FileError::Io { .. } => PyOSError::new_err(e.to_string()),
+        _ => value_error(e),
     }
 }
 
@@ -516,8 +519,7 @@ impl PyNetwork {
 
     /// The network in the engine's network file format (JSON text).
     fn to_json(&self) -> PyResult<String> {
-        let file = each!(&self.net, n => netfile::to_file(n));
-        serde_json::to_string(&file).map_err(value_error)
+        Ok(each!(&self.net, n => affcore_gwr::file::to_json(n)))
     }
 
     /// A network from network-file text; `source` names it in errors.
@@ -525,28 +527,30 @@ impl PyNetwork {
     #[pyo3(signature = (text, source="<text>"))]
     fn from_json(text: &str, source: &str) -> PyResult<PyNetwork> {
         let path = Path::new(source);
-        let net = match netfile::precision_in(text, path)
+        let net = match affcore_gwr::file::precision_in(text, path)
             .map_err(value_error)?
             .as_str()
         {
-            "f32" => Net::F32(netfile::parse(text, path).map_err(value_error)?),
-            _ => Net::F64(netfile::parse(text, path).map_err(value_error)?),
+            "f32" => Net::F32(affcore_gwr::file::parse(text, path).map_err(value_error)?),
+            _ => Net::F64(affcore_gwr::file::parse(text, path).map_err(value_error)?),
         };
         Ok(PyNetwork { net })
     }
 
     /// Writes the network file to `path` (complete or absent).
     fn save(&self, path: std::path::PathBuf) -> PyResult<()> {
-        each!(&self.net, n => netfile::save(n, &path))
-            .map_err(|e| PyOSError::new_err(e.to_string()))
+        each!(&self.net, n => affcore_gwr::file::save(n, &path)).map_err(file_error)
     }
 
     /// Reads a network file, in the precision it records.
     #[staticmethod]
     fn load(path: std::path::PathBuf) -> PyResult<PyNetwork> {
-        let net = match netfile::precision_of(&path).map_err(file_error)?.as_str() {
-            "f32" => Net::F32(netfile::load(&path).map_err(file_error)?),
-            _ => Net::F64(netfile::load(&path).map_err(file_error)?),
+        let net = match affcore_gwr::file::precision_of(&path)
+            .map_err(file_error)?
+            .as_str()
+        {
+            "f32" => Net::F32(affcore_gwr::file::load(&path).map_err(file_error)?),
+            _ => Net::F64(affcore_gwr::file::load(&path).map_err(file_error)?),
         };
         Ok(PyNetwork { net })
     }

@@ -12,9 +12,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-use affcore_components::gwr::Distance;
-use affcore_components::gwr::batch::{BatchError, BatchIndex, Kernel};
 use affcore_components::synth::derive_seed;
+use affcore_gwr::Distance;
+use affcore_gwr::search::batch::{BatchError, BatchIndex, Kernel};
 use anyhow::{Context, Result, bail};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
@@ -221,8 +221,7 @@ fn gpu_seconds(
     let Some(g) = gpu else {
         return Ok(None);
     };
-    let layout =
-        affcore_components::gwr::batch::Layout::new(dim, &[1.0], Distance::WeightedSumNorm)?;
+    let layout = affcore_gwr::search::batch::Layout::new(dim, &[1.0], Distance::WeightedSumNorm)?;
     let n = w.len() / dim;
     let mut index = crate::backends::gpu::GpuIndex::new(std::sync::Arc::clone(g), layout, w, n)?;
     Ok(Some(best(repeats, || {

@@ -1,16 +1,16 @@
 //! The batched BMU search's CPU back-end: a batch of queries split across
 //! the rayon pool, each part searched by the one-thread kernel of
-//! [`affcore_components::gwr::batch`]. Every query's result depends on that
+//! [`affcore_gwr::search::batch`]. Every query's result depends on that
 //! query alone, so the results are the same for any thread count.
 
-use affcore_components::gwr::batch::{BatchError, BatchIndex};
-use affcore_components::gwr::bulk::BmuSearch;
-use affcore_components::gwr::{Network, Winners};
+use affcore_gwr::bulk::BmuSearch;
+use affcore_gwr::search::batch::{BatchError, BatchIndex};
+use affcore_gwr::{Network, Winners};
 use rayon::prelude::*;
 
 /// Queries per parallel task: whole tiles of the batched search's register
 /// kernels.
-const TASK_QUERIES: usize = affcore_components::gwr::batch::TASK_QUERIES;
+const TASK_QUERIES: usize = affcore_gwr::search::batch::TASK_QUERIES;
 
 /// The winners of each prepared query, searched on the current rayon pool.
 pub fn search_parallel(
@@ -160,7 +160,7 @@ impl BmuSearch for GpuSearch {
     type Error = crate::backends::gpu::GpuError;
 
     fn load(&mut self, net: &Network<f32>) -> Result<(), Self::Error> {
-        let layout = affcore_components::gwr::batch::Layout::new(
+        let layout = affcore_gwr::search::batch::Layout::new(
             net.dim(),
             net.alphas(),
             net.params().options.distance,

@@ -15,8 +15,8 @@
 
 use std::sync::{Arc, Mutex};
 
-use affcore_components::gwr::Winners;
-use affcore_components::gwr::batch::Layout;
+use affcore_gwr::Winners;
+use affcore_gwr::search::batch::Layout;
 use wgpu::util::DeviceExt as _;
 
 /// Queries per workgroup in both shaders.

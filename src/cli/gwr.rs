@@ -5,14 +5,14 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use affcore::components::Real;
-use affcore::components::gwr::{
+use affcore::engine::training::{TrainFigures, TrainJob, train_in_world};
+use affcore::engine::{progress, threads};
+use affcore::gwr::Real;
+use affcore::gwr::{
     BmuOrder, ContextRule, Distance, EdgeAging, IsolatedRemoval, ParamOverrides, Preset, Pruning,
     Seeding, TrainConfig,
 };
-use affcore::engine::training::{TrainFigures, TrainJob, train_in_world};
-use affcore::engine::{progress, threads};
-use affcore::io::{csv, netfile};
+use affcore::io::csv;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 
@@ -62,7 +62,7 @@ pub enum GwrCommand {
         /// The CPU kernel: avx512, avx2 or portable (default: the fastest
         /// this CPU supports).
         #[arg(long)]
-        kernel: Option<affcore_components::gwr::batch::Kernel>,
+        kernel: Option<affcore_gwr::search::batch::Kernel>,
         /// Another library's timings of the same shapes (JSON, as
         /// benches/reference/faiss_bmu.py writes them): adds its GFLOP/s and
         /// the CPU's ratio to them.
@@ -209,7 +209,7 @@ pub fn command(command: GwrCommand) -> Result<()> {
             json,
         } => {
             threads::init_threads(None);
-            match netfile::precision_of(&model)?.as_str() {
+            match affcore_gwr::file::precision_of(&model)?.as_str() {
                 "f32" => gwr_nearest::<f32>(&model, &data, k, json)?,
                 _ => gwr_nearest::<f64>(&model, &data, k, json)?,
             }
@@ -251,7 +251,7 @@ pub fn command(command: GwrCommand) -> Result<()> {
             }
         }
         GwrCommand::Info { model } => {
-            let net = netfile::load::<f64>(&model)?;
+            let net = affcore_gwr::file::load::<f64>(&model)?;
             let info = serde_json::json!({
                 "neurons": net.len(),
                 "edges": net.edge_count(),
@@ -301,7 +301,7 @@ fn gwr_train<F: Real>(args: &TrainArgs) -> Result<()> {
     bar.finish_and_clear();
     let t = trained.pop().context("training produced no network")?;
     if let Some(path) = &args.save {
-        netfile::save(&t.network, path)?;
+        affcore_gwr::file::save(&t.network, path)?;
     }
     let figures = t.figures();
     if args.json {
@@ -319,7 +319,7 @@ fn gwr_train<F: Real>(args: &TrainArgs) -> Result<()> {
 }
 
 fn gwr_nearest<F: Real>(model: &Path, data: &Path, k: usize, json: bool) -> Result<()> {
-    let net = netfile::load::<F>(model)?;
+    let net = affcore_gwr::file::load::<F>(model)?;
     let queries = csv::read_csv(data)?.convert::<F>();
     if queries.dim() != net.dim() {
         bail!(

@@ -11,12 +11,12 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use affcore_components::Real;
 use affcore_components::clips::generate_clips;
-use affcore_components::gwr::{Network, ParamBase, Samples};
 use affcore_components::perception::{
     FEATURE_DIM, FeatureSpace, PerceptionModel, Readout, labelled_features, perceive_clip,
 };
+use affcore_gwr::Real;
+use affcore_gwr::{Network, ParamBase, Samples};
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 
@@ -24,7 +24,6 @@ use crate::engine::scenario::{PerceivedPlan, PlannedData, PlannedNetwork, Readou
 use crate::engine::training::{TrainJob, Trained, train_in_world};
 use crate::experiments::media::{MediaPerception, StimulusSource};
 use crate::experiments::mood::ExperimentNetworks;
-use crate::io::netfile;
 use crate::io::output::write_atomic;
 
 /// A trained network and, for networks on synthetic features, its readout
@@ -86,7 +85,7 @@ impl Networks {
         let mut summaries = Vec::with_capacity(self.planned.len());
         for (p, t) in self.planned.iter().zip(&self.trained) {
             let file = format!("{}.gwr.json", p.name);
-            netfile::save(&t.trained.network, &out.join(&file))?;
+            affcore_gwr::file::save(&t.trained.network, &out.join(&file))?;
             let prototype_arousal = match p.data {
                 PlannedData::Perceived(_) => Some(arousal_range(&t.trained.network)),
                 PlannedData::Samples(_) | PlannedData::Media(_) | PlannedData::Saved(..) => None,

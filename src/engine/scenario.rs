@@ -11,16 +11,14 @@ use std::sync::Arc;
 
 use affcore_components::clips::ArousalBand;
 use affcore_components::decay::{INITIAL_STATE, decay_trajectory};
-use affcore_components::gwr::{
-    GwrParams, Network, ParamBase, ParamOverrides, Samples, Seeding, TrainConfig,
-};
 use affcore_components::perception::{FEATURE_DIM, FeatureSpace, labelled_features};
-use affcore_components::synth::{derive_seed, gaussian_blobs};
+use affcore_components::synth::derive_seed;
+use affcore_gwr::datasets::gaussian_blobs;
+use affcore_gwr::{GwrParams, Network, ParamBase, ParamOverrides, Samples, Seeding, TrainConfig};
 use anyhow::{Context, Result, bail};
 use serde::Deserialize;
 
 use crate::experiments::crowd::Shard;
-use crate::io::netfile;
 
 /// The default scenario, built in so that `affcore run` works from any
 /// folder; `scenarios/paper.toml` is the same file.
@@ -657,7 +655,7 @@ impl LoadedScenario {
                 })
             }
             DataSource::Network(file) => {
-                let net = netfile::load::<f32>(&self.dir.join(file))
+                let net = affcore_gwr::file::load::<f32>(&self.dir.join(file))
                     .with_context(|| format!("{}: field `data.network`", at()))?;
                 PlannedData::Saved(Arc::new(net), file.clone())
             }

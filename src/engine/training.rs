@@ -9,12 +9,10 @@
 
 use std::sync::Arc;
 
-use affcore_components::Real;
 use affcore_components::ecs::{GwrNetwork, NetworkName, TrainingStream};
 use affcore_components::fault::Fault;
-use affcore_components::gwr::{
-    EpochOrder, EpochStats, GwrParams, Network, Samples, TrainConfig, seed_network,
-};
+use affcore_gwr::Real;
+use affcore_gwr::{EpochOrder, EpochStats, GwrParams, Network, Samples, TrainConfig, seed_network};
 use affcore_systems::gwr::StreamBudget;
 use affcore_systems::gwr_step_schedule;
 use anyhow::{Context, Result};
@@ -183,7 +181,7 @@ pub fn train_in_world_until<F: Real>(
 /// Trains a network of one of the paper's models on `values` (rows of
 /// `dim`), without a World, in file order for `epochs` epochs.
 pub fn train_paper_model(
-    model: affcore_components::gwr::PaperModel,
+    model: affcore_gwr::PaperModel,
     dim: usize,
     values: Vec<f64>,
     epochs: usize,
@@ -193,7 +191,7 @@ pub fn train_paper_model(
         epochs,
         ..TrainConfig::default()
     };
-    let (network, _) = affcore_components::gwr::train(model.params(), 0, &data, &config, |_| {})?;
+    let (network, _) = affcore_gwr::train(model.params(), 0, &data, &config, |_| {})?;
     Ok(network)
 }
 
@@ -207,10 +205,10 @@ pub fn synthetic_perception(
     samples: usize,
     epochs: usize,
 ) -> Result<affcore_components::perception::PerceptionModel<f32>> {
-    use affcore_components::gwr::PaperModel;
     use affcore_components::perception::{
         FEATURE_DIM, PerceptionModel, Readout, labelled_features,
     };
+    use affcore_gwr::PaperModel;
     let (x, _) = labelled_features(space, 0, persons, samples, 1);
     let mut network = train_paper_model(PaperModel::PerceptionGwr, FEATURE_DIM, x, epochs)?;
     let (fx, fy) = labelled_features(space, persons, persons, samples, 2);

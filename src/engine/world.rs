@@ -5,12 +5,10 @@
 
 use std::sync::Arc;
 
-use affcore_components::Real;
 use affcore_components::affect::{AffectConfig, CoreClock};
 use affcore_components::affective_core::{AffectiveCores, CoreCondition};
 use affcore_components::ecs::{GwrNetwork, SampleQueue};
 use affcore_components::fault::{Fault, FaultSite};
-use affcore_components::gwr::{GwrParams, PaperModel};
 use affcore_components::mood::MoodInputs;
 use affcore_components::negotiation::Split;
 use affcore_components::perception::{FEATURE_DIM, PerceptionModel, PerceptionSource};
@@ -19,6 +17,8 @@ use affcore_components::session::{
     OfferMade, Perceiver, Perception, Phase, Respondent, RobotMood, Session, Stimulus,
 };
 use affcore_components::session::{ChunkCount, SessionName};
+use affcore_gwr::Real;
+use affcore_gwr::{GwrParams, PaperModel};
 use affcore_systems::{SessionSchedule, install_session_schedules};
 use anyhow::{Context, Result, anyhow};
 use bevy_ecs::prelude::{Entity, Messages, World};

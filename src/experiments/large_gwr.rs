@@ -14,13 +14,11 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-use affcore_components::gwr::batch::Kernel;
-use affcore_components::gwr::bulk::{BatchPlan, BmuSearch, BulkStats, Progress, train_batched};
-use affcore_components::gwr::{
-    GwrParams, Network, ParamBase, ParamOverrides, Samples, TrainConfig, Winners,
-};
 use affcore_components::perception::{FEATURE_DIM, FeatureSpace, labelled_features};
 use affcore_components::synth::derive_seed;
+use affcore_gwr::bulk::{BatchPlan, BmuSearch, BulkStats, Progress, train_batched};
+use affcore_gwr::search::batch::Kernel;
+use affcore_gwr::{GwrParams, Network, ParamBase, ParamOverrides, Samples, TrainConfig, Winners};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
@@ -627,7 +625,7 @@ fn sequential_check(
     let found: Vec<Winners<f32>> = sample
         .par_chunks(FEATURE_DIM)
         .map(|q| {
-            affcore_components::gwr::kernel::winners(
+            affcore_gwr::search::kernel::winners(
                 net.weights(),
                 FEATURE_DIM,
                 q,

@@ -174,14 +174,14 @@ pub struct MediaPerception {
 
 impl MediaPerception {
     /// The features of every chunk of a split, as GWR samples.
-    pub fn samples(&self, which: DataSplit) -> Result<affcore_components::gwr::Samples<f64>> {
+    pub fn samples(&self, which: DataSplit) -> Result<affcore_gwr::Samples<f64>> {
         let values: Vec<f64> = self
             .clips
             .iter()
             .filter(|c| which == DataSplit::All || c.split == which)
             .flat_map(|c| c.features.iter().flatten().copied())
             .collect();
-        Ok(affcore_components::gwr::Samples::new(FEATURE_DIM, values)?)
+        Ok(affcore_gwr::Samples::new(FEATURE_DIM, values)?)
     }
 
     /// Up to `count` clips of `splits` whose label lies in `band`, in an

@@ -12,7 +12,7 @@
 
 use std::path::{Path, PathBuf};
 
-use affcore_components::gwr::Samples;
+use affcore_gwr::Samples;
 
 /// A CSV file that cannot be used as training data.
 #[derive(Debug, thiserror::Error)]

@@ -5,7 +5,6 @@
 pub mod csv;
 pub mod live;
 pub mod media;
-pub mod netfile;
 pub mod nico;
 pub mod output;
 pub mod plots;

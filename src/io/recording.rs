@@ -38,7 +38,6 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use affcore_components::Real;
 use affcore_components::ecs::GwrNetwork;
 use affcore_components::joints::JointTrack;
 use affcore_components::nico::{FacePreset, JointLimits, NicoCommand, face_image};
@@ -47,6 +46,7 @@ use affcore_components::session::{
     AffectiveMemory, Cores, Engaged, InteractionClock, MoodFusion, OfferMade, Perception,
     RobotMood, Session, SessionName,
 };
+use affcore_gwr::Real;
 use affcore_systems::nico::NicoEvent;
 use anyhow::{Context, Result};
 use bevy_ecs::prelude::{Entity, World};

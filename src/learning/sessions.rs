@@ -6,7 +6,6 @@
 
 use std::sync::Arc;
 
-use affcore_components::Real;
 use affcore_components::negotiation::{
     MAX_REJECTIONS, Outcome, PretrainEnvConfig, RewardConfig, Transition,
 };
@@ -14,6 +13,7 @@ use affcore_components::perception::{FeatureSpace, PerceptionModel, SyntheticSou
 use affcore_components::respondents::{AcceptanceModel, Participant};
 use affcore_components::session::{Negotiation, OfferMade, Phase, Respondent};
 use affcore_components::synth::derive_seed;
+use affcore_gwr::Real;
 use affcore_systems::negotiation::{NegotiationPolicy, Policy};
 use anyhow::Result;
 use rand_chacha::ChaCha8Rng;

@@ -7,7 +7,6 @@
 //! each phase iterates them in parallel when there are many; what goes
 //! wrong is written as a [`Fault`].
 
-use affcore_components::Real;
 use affcore_components::affect::{CoreClock, perceive_chunk};
 use affcore_components::ecs::{GwrNetwork, SampleQueue};
 use affcore_components::fault::{Fault, FaultError, FaultSink, FaultSite};
@@ -18,6 +17,7 @@ use affcore_components::session::{
     AffectiveMemory, ChunkCount, Cores, Engaged, InteractionClock, MemoryOf, MoodFusion, MoodOf,
     Negotiation, Perceiver, Perception, RobotMood, Session, Stimulus,
 };
+use affcore_gwr::Real;
 use bevy_ecs::prelude::*;
 
 /// Perceive: reads each user's next chunk and finds its Perception-GWR

@@ -1,17 +1,17 @@
 //! GWR learning as systems: every network drains its input (a training
 //! stream's budget of samples, or an online queue) through the one step
-//! function, [`affcore_components::gwr::Network::step`], in parallel across
+//! function, [`affcore_gwr::Network::step`], in parallel across
 //! networks when there are enough of them to pay for the task pool; then
 //! the neuron entities follow the storage. Fusing the phases of a step and
 //! the steps of a tick keeps one network in cache while it learns; a pass
 //! per phase over every network would stream them all from memory once per
 //! phase and sample.
 
-use affcore_components::Real;
 use affcore_components::ecs::{GwrNetwork, NeuronOf, NeuronSlot, SampleQueue, TrainingStream};
 use affcore_components::fault::{Fault, FaultError, FaultSink, FaultSite};
 #[cfg(doc)]
-use affcore_components::gwr::Network;
+use affcore_gwr::Network;
+use affcore_gwr::Real;
 use bevy_ecs::prelude::*;
 
 /// Below this many networks a phase runs on one thread: the task pool's

@@ -9,7 +9,6 @@
 //! World's policy, or the policy of its own personality where the World has
 //! one ([`Policy::with_personal`]).
 
-use affcore_components::Real;
 use affcore_components::affective_core::CoreCondition;
 use affcore_components::fault::{Fault, FaultError, FaultSite};
 use affcore_components::negotiation::{
@@ -20,6 +19,7 @@ use affcore_components::session::{
     AffectiveMemory, Cores, Departs, Engaged, InteractionClock, Negotiation, OfferMade,
     PendingUpdate, Perception, Phase, Respondent, RobotMood, Session, Stimulus,
 };
+use affcore_gwr::Real;
 use bevy_ecs::prelude::*;
 
 /// Chooses offer updates from the robot's state, and may learn.

@@ -1,6 +1,6 @@
 //! The phase sets and the schedules built from them.
 
-use affcore_components::Real;
+use affcore_gwr::Real;
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::{LogLevel, ScheduleBuildSettings, ScheduleLabel, SingleThreadedExecutor};
 

@@ -17,7 +17,6 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use affcore_components::Real;
 use affcore_components::affective_core::{CoreCondition, Plasticity};
 use affcore_components::negotiation::{MAX_REJECTIONS, Outcome, PlainActor, RewardConfig, Split};
 use affcore_components::perception::{FeatureSpace, SyntheticSource};
@@ -27,6 +26,7 @@ use affcore_components::session::{
 };
 use affcore_components::stats::hedges_g;
 use affcore_components::synth::derive_seed;
+use affcore_gwr::Real;
 use affcore_systems::gwr::NeuronEntities;
 use affcore_systems::negotiation::Policy;
 use anyhow::{Context, Result, bail};

@@ -14,13 +14,11 @@
 
 use std::sync::Arc;
 
-use affcore_components::Real;
 use affcore_components::affect::AffectConfig;
 use affcore_components::affective_core::{
     AffectiveCore, AffectiveCores, CoreCondition, Plasticity, SocialConditioning, TimePerception,
 };
 use affcore_components::clips::{ArousalBand, Clip, generate_clips};
-use affcore_components::gwr::{GwrParams, Network, PaperModel, ParamOverrides};
 use affcore_components::mood::MoodOrder;
 use affcore_components::perception::{
     FeatureSpace, PerceptionModel, PerceptionSource, RecordedSource, SyntheticSource,
@@ -29,6 +27,8 @@ use affcore_components::session::{
     AffectiveMemory, Engaged, InteractionClock, RobotMood, SessionName,
 };
 use affcore_components::synth::derive_seed;
+use affcore_gwr::Real;
+use affcore_gwr::{GwrParams, Network, PaperModel, ParamOverrides};
 
 use crate::engine::world::{
     renew_mood, run_chunk, session_world, spawn_robot, spawn_user, start_session,

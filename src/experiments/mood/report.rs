@@ -1,8 +1,8 @@
 //! The experiment's report section and files: `results.json`,
 //! `mood_samples.csv` and the figures.
 
-use affcore_components::Real;
 use affcore_components::affective_core::{CoreCondition, SocialConditioning, TimePerception};
+use affcore_gwr::Real;
 use anyhow::{Context, Result};
 
 use super::analysis::{Comparison, MoodResults, Replications, findings, p_text};

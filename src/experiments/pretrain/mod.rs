@@ -7,10 +7,8 @@
 
 use std::sync::Arc;
 
-use affcore_components::Real;
 use affcore_components::affective_core::{AffectiveCores, CoreCondition};
 use affcore_components::clips::{ArousalBand, generate_clips};
-use affcore_components::gwr::{Network, PaperModel};
 use affcore_components::negotiation::{
     EpisodeMood, EpisodeMoodMaker, EpisodeMoodSource, Outcome, PretrainEnvConfig, PretrainEpisode,
     RewardConfig, fixed_increment_action, random_starts, reaction_chunks,
@@ -19,6 +17,8 @@ use affcore_components::perception::{FeatureSpace, perceive_clip};
 use affcore_components::perception::{PerceptionModel, SyntheticSource};
 use affcore_components::session::Stimulus;
 use affcore_components::synth::derive_seed;
+use affcore_gwr::Real;
+use affcore_gwr::{Network, PaperModel};
 use anyhow::{Result, bail};
 use bevy_ecs::prelude::{Entity, World};
 use serde::{Deserialize, Serialize};

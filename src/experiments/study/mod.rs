@@ -27,7 +27,6 @@ pub use experiment::{Study, StudySummary};
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use affcore_components::Real;
 use affcore_components::affect::CoreClock;
 use affcore_components::affective_core::{
     CoreCondition, Plasticity, SocialConditioning, TimePerception,
@@ -41,6 +40,7 @@ use affcore_components::respondents::{
 use affcore_components::session::SessionName;
 use affcore_components::session::{Engaged, Negotiation, Phase, Respondent, RobotMood};
 use affcore_components::synth::derive_seed;
+use affcore_gwr::Real;
 use affcore_systems::negotiation::Policy;
 use affcore_systems::nico::{NicoCues, NicoOutput};
 use affcore_systems::{NicoSchedule, nico_schedule};

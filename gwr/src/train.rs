@@ -9,8 +9,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use super::network::{GwrError, Network};
-use super::params::GwrParams;
+use crate::network::{GwrError, Network};
+use crate::params::GwrParams;
 use crate::real::Real;
 
 /// A set of samples of one dimension, row-major.
@@ -199,6 +199,7 @@ pub fn seed_network<F: Real>(
 
 /// Why training could not run.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum TrainError {
     /// Fewer than the two samples that seed a map.
     #[error("training needs at least 2 samples, got {0}")]
@@ -354,8 +355,8 @@ fn prefetch<F>(values: &[F]) {
 /// its end). Calls `on_epoch` after every epoch.
 ///
 /// ```
-/// use affcore_components::gwr::{GwrParams, Samples, TrainConfig, train};
-/// use affcore_components::synth::gaussian_blobs;
+/// use affcore_gwr::datasets::gaussian_blobs;
+/// use affcore_gwr::{GwrParams, Samples, TrainConfig, train};
 ///
 /// // 300 points around 3 centres in 2-d, 5 epochs in file order.
 /// let data = Samples::new(2, gaussian_blobs(3, 300, 2, 0.05, 7)).unwrap();
@@ -433,7 +434,7 @@ impl<F: Real> OnlineNetwork<F> {
                 if x.is_empty() {
                     return Err(GwrError::ZeroDimension);
                 }
-                super::network::check_sample(x, x.len())?;
+                crate::network::check_sample(x, x.len())?;
                 self.first = Some(x.to_vec());
             }
             Some(first) => {

@@ -1,6 +1,6 @@
 //! Every option on which the sources disagree changes what a map does.
 
-use affcore_components::gwr::{
+use affcore_gwr::{
     BmuOrder, ContextRule, Distance, EdgeAging, GwrParams, IsolatedRemoval, Network, ParamBase,
     ParamOverrides, Preset, Pruning, TrainConfig, train,
 };
@@ -245,10 +245,10 @@ fn nearest_returns_labels_in_distance_order() {
 /// a neuron.
 #[test]
 fn the_nearest_two_are_the_first_of_the_sorted_order() {
-    fn check<F: affcore_components::Real>(dim: usize, neurons: usize, seed: u64) {
-        use affcore_components::gwr::kernel::squared_euclidean;
+    fn check<F: affcore_gwr::Real>(dim: usize, neurons: usize, seed: u64) {
+        use affcore_gwr::search::kernel::squared_euclidean;
         let mut weights: Vec<F> =
-            affcore_components::synth::gaussian_blobs(6, neurons, dim, 0.05, seed)
+            affcore_gwr::datasets::gaussian_blobs(6, neurons, dim, 0.05, seed)
                 .into_iter()
                 .map(F::from_f64)
                 .collect();

@@ -32,7 +32,7 @@ use super::kernel::{Winners, squared_euclidean};
 use super::packed::Candidates;
 pub use super::packed::Kernel;
 use super::packed::{CANDIDATES, MR, MR_WIDE, NR, Panels, QueryTiles};
-use super::params::Distance;
+use crate::params::Distance;
 
 /// Estimates compared with a query's worst candidate at a time.
 const LANES: usize = 8;
@@ -54,6 +54,7 @@ const PACKED_PANELS: usize = 8;
 
 /// Why a network cannot be searched in batches.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum BatchError {
     /// `sum-of-norms` takes one norm per context row.
     #[error("the sum-of-norms distance is not batched (one norm per context row)")]
@@ -595,5 +596,120 @@ fn scan(dots: &[f32], norms: &[f32], qn: f32, base: usize, top: &mut Top) {
     let at = blocks.len() * LANES;
     for (l, (&d, &w)) in rest.iter().zip(nrest).enumerate() {
         top.offer(qn + w - 2.0 * d, (base + at + l) as u32);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand_chacha::ChaCha8Rng;
+    use rand_chacha::rand_core::{Rng, SeedableRng};
+
+    use super::*;
+    use crate::search::kernel::winners;
+
+    /// `n` values uniform in [-1, 1).
+    fn random(n: usize, rng: &mut ChaCha8Rng) -> Vec<f32> {
+        (0..n)
+            .map(|_| (2.0 * ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64) - 1.0) as f32)
+            .collect()
+    }
+
+    /// The Gamma-GWR's decaying context weights, normalised.
+    fn alphas(rows: usize) -> Vec<f32> {
+        let raw: Vec<f32> = (0..rows).map(|k| (-(k as f32)).exp()).collect();
+        let sum: f32 = raw.iter().sum();
+        raw.iter().map(|a| a / sum).collect()
+    }
+
+    #[test]
+    fn batched_winners_match_the_direct_search() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut compared = 0;
+        for &(neurons, dim, rows, queries) in &[
+            (2, 2, 1, 5),
+            (3, 200, 1, 9),
+            (458, 200, 1, 33),
+            (101, 7, 3, 17),
+            (64, 200, 6, 10),
+            (1000, 16, 11, 21),
+            (300, 40, 1, 250),
+        ] {
+            for distance in [Distance::WeightedSumNorm, Distance::SquaredRows] {
+                let a = alphas(rows);
+                let w = random(neurons * rows * dim, &mut rng);
+                let raw = random(queries * rows * dim, &mut rng);
+                let index = BatchIndex::new(&w, dim, &a, distance).expect("index");
+                let prepared = index.prepare(&raw).expect("queries");
+                let got = index.search(&prepared).expect("search");
+                assert_eq!(got.len(), queries);
+                // Every kernel this CPU runs finds the same, bit for bit.
+                for kernel in Kernel::ALL.into_iter().filter(|k| k.supported()) {
+                    let other = index.clone().with_kernel(kernel).expect("kernel");
+                    let found = other.search(&prepared).expect("search");
+                    for (g, o) in got.iter().zip(&found) {
+                        assert_eq!(
+                            (g.b, g.s, g.d_b.to_bits(), g.d_s.to_bits()),
+                            (o.b, o.s, o.d_b.to_bits(), o.d_s.to_bits()),
+                            "{kernel} against {}: {neurons} neurons, {queries} queries",
+                            index.kernel()
+                        );
+                    }
+                }
+                for (q, g) in raw.chunks_exact(rows * dim).zip(&got) {
+                    let want = winners(&w, dim, q, &a, distance);
+                    let rel = |x: f32, y: f32| (x - y).abs() / y.abs().max(1e-6);
+                    assert!(
+                        rel(g.d_b, want.d_b) < 1e-5,
+                        "{distance:?}: {g:?} vs {want:?}"
+                    );
+                    assert!(
+                        rel(g.d_s, want.d_s) < 1e-5,
+                        "{distance:?}: {g:?} vs {want:?}"
+                    );
+                    // Same units unless their distances tie to within rounding.
+                    if g.b != want.b {
+                        assert!(rel(want.d_b, want.d_s) < 1e-5, "{g:?} vs {want:?}");
+                    }
+                    compared += 1;
+                }
+            }
+        }
+        assert_eq!(compared, 2 * (5 + 9 + 33 + 17 + 10 + 21 + 250));
+    }
+    #[test]
+    fn an_updated_neuron_is_searched_as_a_fresh_index_would() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let (dim, rows) = (24, 3);
+        let a = alphas(rows);
+        let mut w = random(50 * rows * dim, &mut rng);
+        let mut index = BatchIndex::new(&w, dim, &a, Distance::WeightedSumNorm).expect("index");
+        let raw = random(12 * rows * dim, &mut rng);
+        // Move neuron 7 onto the first query: it must win that query.
+        w[7 * rows * dim..8 * rows * dim].copy_from_slice(&raw[..rows * dim]);
+        index.set(7, &raw[..rows * dim]);
+        let fresh = BatchIndex::new(&w, dim, &a, Distance::WeightedSumNorm).expect("index");
+        assert_eq!(index, fresh);
+        let got = index
+            .search(&index.prepare(&raw).expect("queries"))
+            .expect("search");
+        assert_eq!(got[0].b, 7);
+        assert!(got[0].d_b < 1e-3);
+    }
+    #[test]
+    fn what_cannot_be_batched_is_refused() {
+        let w = vec![0.0f32; 40];
+        assert_eq!(
+            BatchIndex::new(&w, 2, &[1.0], Distance::SumOfNorms),
+            Err(BatchError::SumOfNorms)
+        );
+        assert_eq!(
+            BatchIndex::new(&w[..2], 2, &[1.0], Distance::WeightedSumNorm),
+            Err(BatchError::TooFew(1))
+        );
+        let index = BatchIndex::new(&w, 2, &[1.0], Distance::WeightedSumNorm).expect("index");
+        assert!(matches!(
+            index.prepare(&[1.0, 2.0, 3.0]),
+            Err(BatchError::QueryLength { expected: 2, .. })
+        ));
     }
 }

@@ -1,5 +1,5 @@
 //! Training a large plain GWR (K = 0) with a batched best-matching-unit
-//! search, step for step the same as [`super::train()`].
+//! search, step for step the same as [`crate::train()`].
 //!
 //! A GWR step needs the winners of its sample against the network as the
 //! previous step left it, so a batch of samples cannot simply be searched
@@ -14,17 +14,17 @@
 //! searches the whole network directly. Removals renumber the snapshot's
 //! neurons without moving them, so they stay usable until the batch ends.
 //!
-//! The result is the network [`super::train()`] builds, bit for bit, except
+//! The result is the network [`crate::train()`] builds, bit for bit, except
 //! where the back-end and the sequential kernel order two neurons whose
 //! distances lie within rounding of each other. After a batch, the back-end
 //! receives only the neurons the batch moved or inserted; after a removal it
 //! is loaded again.
 
-use super::edges::renumbering;
-use super::kernel::{Winners, winners_among};
-use super::network::{GwrError, Network, StepKind};
-use super::params::GwrParams;
-use super::train::{
+use crate::edges::renumbering;
+use crate::network::{GwrError, Network, StepKind};
+use crate::params::GwrParams;
+use crate::search::kernel::{Winners, winners_among};
+use crate::train::{
     EpochOrder, EpochStats, Samples, TrainConfig, TrainError, finish_epoch, seed_network,
 };
 
@@ -67,6 +67,7 @@ pub struct BulkStats {
 
 /// Why batched training failed.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum BulkError<E: std::error::Error + 'static> {
     /// The data or the parameters.
     #[error(transparent)]
@@ -231,7 +232,7 @@ fn play(net: &mut Network<f32>, x: &[f32], w: &Winners<f32>, track: &mut Tracker
     }
 }
 
-/// [`super::train()`] with a batched search: the same seeding, epochs, order,
+/// [`crate::train()`] with a batched search: the same seeding, epochs, order,
 /// end-of-epoch and end-of-training passes, and the same network (see the
 /// module's documentation), in batches that `plan` sizes.
 pub fn train_batched<S: BmuSearch>(

@@ -17,7 +17,7 @@
 //! the same bits.
 
 use super::heads::{HEADS_MIN, HEADS_MIN_DIM, Heads};
-use super::params::Distance;
+use crate::params::Distance;
 use crate::real::Real;
 
 const LANES: usize = 32;

@@ -9,19 +9,20 @@
 //! context, distances, b and s, P <- W_b, aging, then insertion or update,
 //! then per-step pruning and per-step isolated removal.
 
-use super::edges::{EdgeGraph, remove_rows};
-use super::heads::Heads;
-use super::kernel::{
-    Winners, all_finite, blend, collapse, collapse2, gamma_distances, keeps_heads, move_towards,
-    nearest_weight, weight_distances, winners_with_heads,
-};
-use super::params::{
+use crate::edges::{EdgeGraph, remove_rows};
+use crate::params::{
     BmuOrder, ContextRule, Distance, EdgeAging, GwrParams, InvalidParam, IsolatedRemoval, Pruning,
 };
 use crate::real::Real;
+use crate::search::heads::Heads;
+use crate::search::kernel::{
+    Winners, all_finite, blend, collapse, collapse2, gamma_distances, keeps_heads, move_towards,
+    nearest_weight, weight_distances, winners_with_heads,
+};
 
 /// Why a network operation failed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum GwrError {
     /// A parameter is out of range.
     #[error(transparent)]
@@ -936,6 +937,7 @@ impl<F: Real> Network<F> {
 
 /// A stored network part that breaks an invariant.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum PartsError {
     /// The stored parameters are invalid.
     #[error("field `params`: {0}")]

@@ -241,6 +241,7 @@ impl Default for GwrParams {
 /// A parameter value that the GWR cannot run with.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("GWR parameter `{field}` = {value}: {reason}")]
+#[non_exhaustive]
 pub struct InvalidParam {
     /// The parameter's name as the CLI and scenarios spell it.
     pub field: &'static str,

@@ -2,9 +2,9 @@
 
 use std::collections::BTreeSet;
 
-use affcore_components::Real;
-use affcore_components::gwr::kernel::collapse;
-use affcore_components::gwr::{
+use affcore_gwr::Real;
+use affcore_gwr::search::kernel::collapse;
+use affcore_gwr::{
     BmuOrder, ContextRule, Distance, EdgeAging, GwrOptions, GwrParams, IsolatedRemoval, Network,
     Pruning,
 };
@@ -185,8 +185,8 @@ proptest! {
         (neurons, dim, contexts) in (2usize..40, 1usize..70, 1usize..11),
         seed in 0u64..1000,
     ) {
-        use affcore_components::gwr::kernel::winners;
-        use affcore_components::synth::gaussian_blobs;
+        use affcore_gwr::search::kernel::winners;
+        use affcore_gwr::datasets::gaussian_blobs;
         let params = GwrParams { contexts, ..GwrParams::reference() };
         let rows = contexts + 1;
         let weights: Vec<f64> = gaussian_blobs(3, neurons * rows, dim, 0.3, seed);
@@ -219,8 +219,8 @@ proptest! {
         seed in 0u64..1000,
         distance in prop_oneof![Just(Distance::WeightedSumNorm), Just(Distance::SquaredRows), Just(Distance::SumOfNorms)],
     ) {
-        use affcore_components::gwr::kernel::{winners, winners_baseline};
-        use affcore_components::synth::gaussian_blobs;
+        use affcore_gwr::search::kernel::{winners, winners_baseline};
+        use affcore_gwr::datasets::gaussian_blobs;
         let rows = contexts + 1;
         let weights = gaussian_blobs(3, neurons * rows, dim, 0.3, seed);
         let g = gaussian_blobs(1, rows, dim, 0.3, seed + 1);
@@ -242,7 +242,7 @@ proptest! {
 
 /// A search's winners and the bits of their distances (`f32` distances
 /// widened exactly).
-fn bits<F: Real>(w: &affcore_components::gwr::Winners<F>) -> (u32, u32, u64, u64) {
+fn bits<F: Real>(w: &affcore_gwr::Winners<F>) -> (u32, u32, u64, u64) {
     (w.b, w.s, w.d_b.to_f64().to_bits(), w.d_s.to_f64().to_bits())
 }
 
@@ -252,8 +252,8 @@ fn bits<F: Real>(w: &affcore_components::gwr::Winners<F>) -> (u32, u32, u64, u64
 /// 45, in both precisions, networks of 257 and 37 neurons.
 #[test]
 fn dispatched_search_rounds_as_the_baseline_build_on_many_queries() {
-    use affcore_components::gwr::kernel::{winners, winners_baseline};
-    use rand::SeedableRng;
+    use affcore_gwr::search::kernel::{winners, winners_baseline};
+    use rand_chacha::rand_core::SeedableRng;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     for (dim, neurons, queries) in [
         (2, 257, 4000),
@@ -293,8 +293,8 @@ fn dispatched_search_rounds_as_the_baseline_build_on_many_queries() {
 /// the lower index as in the one-pass search.
 #[test]
 fn the_pruned_search_keeps_the_winners_and_ties_of_the_full_one() {
-    use affcore_components::gwr::kernel::{winners, winners_baseline};
-    use affcore_components::synth::gaussian_blobs;
+    use affcore_gwr::datasets::gaussian_blobs;
+    use affcore_gwr::search::kernel::{winners, winners_baseline};
     for (seed, neurons) in [(1u64, 300usize), (2, 33), (3, 1000)] {
         let dim = 200;
         let mut weights = gaussian_blobs(12, neurons, dim, 0.05, seed);
@@ -336,7 +336,7 @@ fn search_as_the_baseline_through_training<F: Real>(
     data: &[F],
     epochs: usize,
 ) -> (usize, usize, usize) {
-    use affcore_components::gwr::kernel::{nearest_weight, winners_baseline};
+    use affcore_gwr::search::kernel::{nearest_weight, winners_baseline};
     let mut net = Network::from_seeds(params, 0, &data[..dim], &data[dim..2 * dim]).expect("seeds");
     let (mut largest, mut inserted, mut removed) = (0, 0, 0);
     let mut g = Vec::new();
@@ -403,8 +403,8 @@ fn search_as_the_baseline_through_training<F: Real>(
 /// both precisions; a copy and the network rebuilt from its parts too.
 #[test]
 fn a_training_network_searches_as_the_baseline_build_at_every_step() {
-    use affcore_components::gwr::PaperModel;
-    use affcore_components::synth::gaussian_blobs;
+    use affcore_gwr::PaperModel;
+    use affcore_gwr::datasets::gaussian_blobs;
     for (model, dim, epochs) in [
         (PaperModel::PerceptionGwr, 200, 3),
         (PaperModel::AffectiveMemory, 64, 2),
@@ -439,7 +439,7 @@ fn a_training_network_searches_as_the_baseline_build_at_every_step() {
 /// alike.
 #[test]
 fn an_f64_network_keeps_winners_that_rounding_its_heads_would_hide() {
-    use affcore_components::gwr::kernel::winners_baseline;
+    use affcore_gwr::search::kernel::winners_baseline;
     let (dim, n) = (64, 40);
     let base = 1.0 + 2f64.powi(-24);
     let eps = 2f64.powi(-40);

@@ -7,16 +7,28 @@
 //! `weights` (neuron-major, K+1 rows of `dim` values a neuron), `habituation`,
 //! `labels`, `edges` (`[a, b, age]` with a < b, sorted) and `previous_bmu`
 //! (the context state P, so that a loaded Gamma-GWR continues exactly).
-//! Values are written as `f64`, which holds an `f32` exactly. Files are written
-//! to a temporary name and renamed, so a file is complete or absent.
+//! Values are written as `f64`, which holds an `f32` exactly. [`save`]
+//! writes to a fresh temporary file beside the target and renames it into
+//! place, so a file is complete or absent.
+//!
+//! ```
+//! use affcore_gwr::{Network, Preset};
+//!
+//! let net = Network::<f64>::from_seeds(Preset::Reference.params(), 0, &[0.0, 0.0], &[1.0, 1.0])?;
+//! let text = affcore_gwr::file::to_json(&net);
+//! let back: Network<f64> = affcore_gwr::file::parse(&text, "in memory".as_ref())?;
+//! assert_eq!(back, net);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use affcore_components::Real;
-use affcore_components::gwr::{GwrParams, Network};
 use serde::{Deserialize, Serialize};
 
-use crate::io::output::write_atomic;
+use crate::network::Network;
+use crate::params::GwrParams;
+use crate::real::Real;
 
 /// The `format` field of a network file.
 pub const FORMAT: &str = "affcore-gwr";
@@ -55,12 +67,47 @@ pub struct NetworkFile {
 
 /// A network file that cannot be written or loaded.
 #[derive(Debug, thiserror::Error)]
-#[error("{path}: {message}")]
-pub struct NetFileError {
-    /// The file.
-    pub path: PathBuf,
-    /// What is wrong.
-    pub message: String,
+#[non_exhaustive]
+pub enum FileError {
+    /// The file cannot be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// The file is read but is not a valid network file.
+    #[error("{}: {message}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// Which field is wrong, and how.
+        message: String,
+    },
+}
+
+impl FileError {
+    /// The file the error is about.
+    pub fn path(&self) -> &Path {
+        match self {
+            FileError::Io { path, .. } | FileError::Invalid { path, .. } => path,
+        }
+    }
+
+    fn io(path: &Path, source: std::io::Error) -> FileError {
+        FileError::Io {
+            path: path.to_owned(),
+            source,
+        }
+    }
+
+    fn invalid(path: &Path, message: String) -> FileError {
+        FileError::Invalid {
+            path: path.to_owned(),
+            message,
+        }
+    }
 }
 
 fn to_f64<F: Real>(values: &[F]) -> Vec<f64> {
@@ -94,32 +141,62 @@ pub fn to_file<F: Real>(net: &Network<F>) -> NetworkFile {
     }
 }
 
-/// Writes `net` to `path` atomically (temporary file, then rename).
-pub fn save<F: Real>(net: &Network<F>, path: &Path) -> Result<(), NetFileError> {
-    let fail = |message: String| NetFileError {
-        path: path.to_owned(),
-        message,
+/// The file's text: one JSON object.
+pub fn to_json<F: Real>(net: &Network<F>) -> String {
+    // Plain numbers, strings and arrays: serialising them cannot fail.
+    serde_json::to_string(&to_file(net)).unwrap_or_default()
+}
+
+/// Writes `net` to `path`: to a new temporary file beside it (created
+/// exclusively, so a planted link is never followed), synced, then renamed
+/// over `path`. A crash leaves the old file or none, never half of one.
+/// A `path` that exists and is not a regular file is refused; a symbolic
+/// link is followed, and its target written.
+pub fn save<F: Real>(net: &Network<F>, path: &Path) -> Result<(), FileError> {
+    let link_target;
+    let path = match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => {
+            link_target = path.canonicalize().map_err(|e| FileError::io(path, e))?;
+            link_target.as_path()
+        }
+        _ => path,
     };
-    let json = serde_json::to_vec(&to_file(net)).map_err(|e| fail(e.to_string()))?;
-    write_atomic(path, &json).map_err(|e| fail(e.to_string()))
+    if let Ok(m) = std::fs::metadata(path)
+        && !m.is_file()
+    {
+        return Err(FileError::io(
+            path,
+            std::io::Error::other(
+                "exists and is not a regular file; a network is written only to a regular file",
+            ),
+        ));
+    }
+    let dir = match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    };
+    let io = |e| FileError::io(path, e);
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".affcore-gwr-")
+        .tempfile_in(dir)
+        .map_err(io)?;
+    tmp.write_all(to_json(net).as_bytes()).map_err(io)?;
+    tmp.as_file().sync_all().map_err(io)?;
+    tmp.persist(path).map_err(|e| io(e.error))?;
+    Ok(())
 }
 
 /// Reads a network file and checks every invariant, converting its values
 /// to precision `F`.
-pub fn load<F: Real>(path: &Path) -> Result<Network<F>, NetFileError> {
-    let text = std::fs::read_to_string(path).map_err(|e| NetFileError {
-        path: path.to_owned(),
-        message: e.to_string(),
-    })?;
+pub fn load<F: Real>(path: &Path) -> Result<Network<F>, FileError> {
+    let text = std::fs::read_to_string(path).map_err(|e| FileError::io(path, e))?;
     parse::<F>(&text, path)
 }
 
 /// Parses a network file's text; `path` names it in errors.
-pub fn parse<F: Real>(text: &str, path: &Path) -> Result<Network<F>, NetFileError> {
-    let fail = |message: String| NetFileError {
-        path: path.to_owned(),
-        message,
-    };
+pub fn parse<F: Real>(text: &str, path: &Path) -> Result<Network<F>, FileError> {
+    let fail = |message: String| FileError::invalid(path, message);
     let file: NetworkFile = serde_json::from_str(text)
         .map_err(|e| fail(format!("not an affcore network file: {e}")))?;
     if file.format != FORMAT {
@@ -184,25 +261,19 @@ pub fn parse<F: Real>(text: &str, path: &Path) -> Result<Network<F>, NetFileErro
 }
 
 /// The precision recorded in a network file, without loading it whole.
-pub fn precision_of(path: &Path) -> Result<String, NetFileError> {
-    let text = std::fs::read_to_string(path).map_err(|e| NetFileError {
-        path: path.to_owned(),
-        message: e.to_string(),
-    })?;
+pub fn precision_of(path: &Path) -> Result<String, FileError> {
+    let text = std::fs::read_to_string(path).map_err(|e| FileError::io(path, e))?;
     precision_in(&text, path)
 }
 
 /// The precision recorded in a network file's text; `path` names it in
 /// errors.
-pub fn precision_in(text: &str, path: &Path) -> Result<String, NetFileError> {
+pub fn precision_in(text: &str, path: &Path) -> Result<String, FileError> {
     #[derive(Deserialize)]
     struct Head {
         precision: String,
     }
     serde_json::from_str::<Head>(text)
         .map(|h| h.precision)
-        .map_err(|e| NetFileError {
-            path: path.to_owned(),
-            message: format!("not an affcore network file: {e}"),
-        })
+        .map_err(|e| FileError::invalid(path, format!("not an affcore network file: {e}")))
 }
