@@ -12,14 +12,14 @@
 //!   into the phases a scheduler can run apart.
 //! - [`edges`]: the edge graph (pairs with an age, kept sorted).
 //! - [`params`]: parameters, options and presets; [`params::GwrParams::validate`].
-//! - [`train`]: epochs over a sample set, seeded and deterministic;
+//! - [`mod@train`]: epochs over a sample set, seeded and deterministic;
 //!   [`bulk`] trains the same network with batched searches.
 //! - [`search`]: the best-matching-unit searches, sequential and batched,
 //!   with their SIMD kernels.
-//! - [`file`]: network files (one JSON object) written atomically.
+//! - [`mod@file`]: network files (one JSON object) written atomically.
 //! - [`datasets`]: generated data (Gaussian blobs).
 //!
-//! The crate has no ECS, no I/O beyond [`file`], and no dependency on the
+//! The crate has no ECS, no I/O beyond [`mod@file`], and no dependency on the
 //! rest of affcore: the engine's perception, memories, cores and mood are
 //! built on it, and so is the Python package's estimator.
 //!

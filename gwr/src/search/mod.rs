@@ -2,7 +2,7 @@
 //!
 //! [`kernel`] is the sequential search the training steps use: one query
 //! against a network's contiguous rows, with a SIMD path on x86-64
-//! ([`heads`] keeps a narrow copy of every row's head for a first pass that
+//! (`heads` keeps a narrow copy of every row's head for a first pass that
 //! rules most rows out; the AVX2 and AVX-512 kernels sit in `wide` and
 //! `pruned`). [`batch`] answers many queries at once, as a blocked
 //! matrix product ([`packed`] holds the panels) followed by a scan of the
