@@ -50,10 +50,10 @@ fn main() -> Result<(), Box<dyn Error>> {
     );
 
     // Saved and loaded, the network is the same, bit for bit.
-    let saved = std::env::temp_dir().join(format!("fit_csv-{}.gwr.json", std::process::id()));
+    let folder = tempfile::tempdir()?;
+    let saved = folder.path().join("fitted.gwr.json");
     affcore_gwr::file::save(&network, &saved)?;
     let loaded = affcore_gwr::file::load::<f64>(&saved)?;
-    std::fs::remove_file(&saved)?;
     assert_eq!(loaded, network);
     println!(
         "saved and loaded: the same network; error over the data {:.6}",

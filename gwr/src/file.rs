@@ -21,6 +21,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+use std::borrow::Cow;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -153,14 +154,13 @@ pub fn to_json<F: Real>(net: &Network<F>) -> String {
 /// A `path` that exists and is not a regular file is refused; a symbolic
 /// link is followed, and its target written.
 pub fn save<F: Real>(net: &Network<F>, path: &Path) -> Result<(), FileError> {
-    let link_target;
-    let path = match std::fs::symlink_metadata(path) {
+    let path: Cow<'_, Path> = match std::fs::symlink_metadata(path) {
         Ok(m) if m.file_type().is_symlink() => {
-            link_target = path.canonicalize().map_err(|e| FileError::io(path, e))?;
-            link_target.as_path()
+            Cow::Owned(path.canonicalize().map_err(|e| FileError::io(path, e))?)
         }
-        _ => path,
+        _ => Cow::Borrowed(path),
     };
+    let path = &*path;
     if let Ok(m) = std::fs::metadata(path)
         && !m.is_file()
     {

@@ -1,7 +1,6 @@
 //! Fixtures shared by the test modules.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use affcore_gwr::Samples;
 
@@ -24,17 +23,6 @@ pub fn data(name: &str) -> Samples<f64> {
         values.extend(record.iter().map(|v| v.parse::<f64>().expect("a number")));
     }
     Samples::new(dim, values).expect("rows of one width")
-}
-
-/// A fresh, empty folder under the system's temporary folder.
-pub fn temp_dir(tag: &str) -> PathBuf {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let dir =
-        std::env::temp_dir().join(format!("affcore-gwr-test-{}-{tag}-{n}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
 }
 
 /// The names in a folder, sorted.

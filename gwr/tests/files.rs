@@ -4,7 +4,7 @@ use std::path::Path;
 
 use affcore_gwr::{GwrParams, Network, TrainConfig, train};
 
-use crate::common::{data, names_in, temp_dir};
+use crate::common::{data, names_in};
 
 fn trained(contexts: usize) -> Network<f64> {
     let params = GwrParams {
@@ -22,7 +22,8 @@ fn trained(contexts: usize) -> Network<f64> {
 
 #[test]
 fn a_saved_network_loads_identically_and_continues_identically() {
-    let dir = temp_dir("save");
+    let temp = tempfile::tempdir().expect("a temporary folder");
+    let dir = temp.path();
     for contexts in [0, 3] {
         let mut original = trained(contexts);
         let path = dir.join(format!("k{contexts}.gwr.json"));
@@ -56,7 +57,7 @@ fn a_saved_network_loads_identically_and_continues_identically() {
     );
     assert_eq!(affcore_gwr::file::load::<f32>(&path).expect("loads"), net);
     assert_eq!(
-        names_in(&dir),
+        names_in(dir),
         ["f32.gwr.json", "k0.gwr.json", "k3.gwr.json"],
         "no temporary file is left behind"
     );
