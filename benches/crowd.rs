@@ -96,7 +96,8 @@ fn fixture() -> &'static Fixture {
 }
 
 fn spec(sessions: usize) -> CrowdSpec {
-    toml::from_str(&format!("sessions = {sessions}\n")).expect("a crowd section")
+    // The introduction of 4 chunks the recorded figures were measured with.
+    toml::from_str(&format!("sessions = {sessions}\nintroduction = 4\n")).expect("a crowd section")
 }
 
 fn crowd(bencher: Bencher, sessions: usize, threads: usize) {

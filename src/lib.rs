@@ -9,10 +9,12 @@
 //! point one way (components <- systems <- this crate).
 
 pub mod backends;
+pub mod defaults;
 pub mod engine;
 pub mod experiments;
 pub mod io;
 pub mod learning;
+pub mod resources;
 
 pub use affcore_components as components;
 pub use affcore_gwr as gwr;

@@ -495,7 +495,7 @@ fn the_experiment_must_name_networks_that_fit_their_role() {
     let text = |robot: &str| format!("name = \"x\"\n{nets}[robot]\n{robot}[mood-experiment]\n");
     let refs = "patient = \"a\"\nimpatient = \"b\"\nexcitatory = \"c\"\ninhibitory = \"d\"\n";
     let plan = |t: String| {
-        affcore::engine::scenario::parse_scenario(
+        affcore::experiments::parse_scenario(
             &t,
             std::path::Path::new("s.toml"),
             std::path::Path::new("."),
@@ -532,7 +532,7 @@ fn the_experiment_must_name_networks_that_fit_their_role() {
         "{err}"
     );
     let parse = |t: &str| {
-        affcore::engine::scenario::parse_scenario(
+        affcore::experiments::parse_scenario(
             t,
             std::path::Path::new("s.toml"),
             std::path::Path::new("."),

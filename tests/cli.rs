@@ -210,8 +210,8 @@ fn the_default_run_trains_the_declared_networks() {
     // The default run includes the mood-under-cores experiment.
     let mood = summary
         .experiments
-        .mood_experiment
-        .as_ref()
+        .of::<affcore::experiments::mood::Mood>()
+        .expect("reads")
         .expect("the mood experiment");
     assert_eq!(mood.conditions.len(), 9);
     assert_eq!(mood.samples_per_condition, 40);
@@ -451,7 +451,8 @@ fn pretraining_writes_the_policy_the_curve_and_the_figure() {
     let summary: RunSummary = read_json(&out.join("summary.json"));
     let pretrain = summary
         .experiments
-        .pretrain
+        .of::<affcore::experiments::pretrain::Pretrain>()
+        .expect("reads")
         .expect("the pre-training's summary");
     assert_eq!(pretrain.final_, results.final_);
 }

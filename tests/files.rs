@@ -77,7 +77,7 @@ fn every_shipped_scenario_parses_and_plans() {
     for entry in std::fs::read_dir(&dir).expect("scenarios folder") {
         let path = entry.expect("entry").path();
         if path.extension().is_some_and(|e| e == "toml") {
-            let loaded = scenario::load_scenario(&path).expect("parses");
+            let loaded = affcore::experiments::load_scenario(&path).expect("parses");
             loaded
                 .plan(None)
                 .unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
@@ -85,13 +85,14 @@ fn every_shipped_scenario_parses_and_plans() {
         }
     }
     assert!(seen >= 1);
-    let builtin = scenario::parse_scenario(scenario::DEFAULT_SCENARIO, Path::new("b"), &dir)
-        .expect("the built-in default parses");
+    let builtin =
+        affcore::experiments::parse_scenario(scenario::DEFAULT_SCENARIO, Path::new("b"), &dir)
+            .expect("the built-in default parses");
     assert!(!builtin.plan(None).expect("plans").is_empty());
 }
 
 fn scenario_error(text: &str) -> String {
-    let loaded = scenario::parse_scenario(text, Path::new("s.toml"), Path::new("."));
+    let loaded = affcore::experiments::parse_scenario(text, Path::new("s.toml"), Path::new("."));
     match loaded {
         Err(e) => format!("{e:#}"),
         Ok(l) => format!("{:#}", l.plan(None).expect_err("must be refused")),
@@ -184,8 +185,8 @@ fn sizes_the_machine_cannot_hold_are_refused_before_anything_runs() {
     // one machine plans in shards small enough (1e9 sessions in 1e6 shards
     // of 1,000), and a shard still too large names the shard.
     let huge = text.replace("sessions = 60", "sessions = 1000000000");
-    let loaded =
-        scenario::parse_scenario(&huge, Path::new("s.toml"), Path::new(".")).expect("parses");
+    let loaded = affcore::experiments::parse_scenario(&huge, Path::new("s.toml"), Path::new("."))
+        .expect("parses");
     let shard = |text: &str| affcore::experiments::crowd::Shard::parse(text).expect("a shard");
     loaded
         .plan_shard(None, shard("3/1000000"))
@@ -201,8 +202,8 @@ fn sizes_the_machine_cannot_hold_are_refused_before_anything_runs() {
             && err.contains("needs about 81.5 TiB"),
         "{err}"
     );
-    assert_eq!(affcore::engine::resources::bytes_text(512), "512 B");
-    assert_eq!(affcore::engine::resources::bytes_text(3 << 29), "1.5 GiB");
+    assert_eq!(affcore::resources::bytes_text(512), "512 B");
+    assert_eq!(affcore::resources::bytes_text(3 << 29), "1.5 GiB");
 }
 
 #[test]
@@ -244,7 +245,7 @@ fn output_paths_stay_inside_the_output_folder() {
     }
     // Standard output stays a sink.
     let ok = text.replace("sink = \"nico-commands.jsonl\"", "sink = \"-\"");
-    let loaded = affcore::engine::scenario::parse_scenario(
+    let loaded = affcore::experiments::parse_scenario(
         &ok,
         Path::new("s.toml"),
         &crate::common::data_path(""),

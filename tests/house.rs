@@ -5,8 +5,12 @@
 use std::path::Path;
 
 use affcore::engine::runner::{RunOptions, RunSummary, run};
-use affcore::engine::scenario::{NetworkSpec, Robot, Scenario, load_scenario, parse_scenario};
-use affcore::experiments::{Experiment, Visit, each};
+use affcore::engine::scenario::{NetworkSpec, Robot, Scenario};
+use affcore::experiments::crowd::Crowd;
+use affcore::experiments::mood::Mood;
+use affcore::experiments::pretrain::Pretrain;
+use affcore::experiments::study::Study;
+use affcore::experiments::{load_scenario, parse_scenario, registry};
 use serde::de::{self, Deserialize, Deserializer, Visitor};
 
 use crate::common::{data_path, temp_dir};
@@ -102,12 +106,12 @@ fn is_documented(sections: &[(String, String)], section: &str, field: &str) -> b
 
 #[test]
 fn every_field_of_a_scenario_section_is_documented_in_the_usage_reference() {
+    use affcore::engine::sensitivity::VariantSpec;
     use affcore::experiments::crowd::CrowdSpec;
     use affcore::experiments::large_gwr::LargeGwrSpec;
     use affcore::experiments::media::MediaSpec;
     use affcore::experiments::mood::MoodExperimentSpec;
     use affcore::experiments::pretrain::PretrainSpec;
-    use affcore::experiments::sensitivity::VariantSpec;
     use affcore::experiments::study::StudySpec;
     use affcore::io::nico::NicoSpec;
     use affcore::io::recording::RecordingSpec;
@@ -194,29 +198,22 @@ fn no_unit_test_hides_in_a_crate_where_it_would_never_run() {
 
 #[test]
 fn every_registered_experiment_has_a_section_and_a_folder_of_its_own() {
-    struct Names(Vec<(&'static str, &'static str)>);
-    impl Visit for Names {
-        fn visit<E: Experiment>(&mut self) -> anyhow::Result<()> {
-            self.0.push((E::SECTION, E::FOLDER));
-            Ok(())
-        }
-    }
-    let mut names = Names(Vec::new());
-    each(&mut names).expect("visits");
+    let registry = registry();
+    let sections: Vec<&str> = registry.sections().collect();
     let scenario_fields = fields_of::<Scenario>();
-    for (i, (section, folder)) in names.0.iter().enumerate() {
+    for (i, section) in sections.iter().enumerate() {
         assert!(
-            scenario_fields.contains(section),
-            "`{section}` is not a scenario section"
+            !scenario_fields.contains(section),
+            "`{section}` is a setting of the scenario, not an experiment's section"
         );
+        let folder = registry.folder(section).expect("a folder");
         assert!(
-            names.0[..i]
+            sections[..i]
                 .iter()
-                .all(|(s, f)| s != section && f != folder),
+                .all(|s| s != section && registry.folder(s) != Some(folder)),
             "`{section}` or `{folder}` registered twice"
         );
     }
-    assert_eq!(names.0.len(), 6);
 }
 
 #[test]
@@ -235,17 +232,27 @@ fn a_run_summary_reads_back_as_its_type_and_writes_the_same_bytes() {
     let read: RunSummary = serde_json::from_slice(&bytes).expect("reads back as a RunSummary");
     assert_eq!(serde_json::to_vec_pretty(&read).expect("writes"), bytes);
     let experiments = &read.experiments;
-    let study = experiments.study.as_ref().expect("the study's figures");
     assert_eq!(
-        study.participants,
-        summary
-            .experiments
-            .study
-            .as_ref()
-            .map_or(0, |s| s.participants)
+        experiments.keys().collect::<Vec<_>>(),
+        ["mood-experiment", "pretrain", "study", "crowd"],
+        "each experiment's figures under its section, in the order they ran"
     );
-    assert!(experiments.mood_experiment.is_some() && experiments.pretrain.is_some());
-    let crowd = experiments.crowd.as_ref().expect("the crowd's figures");
+    let study = experiments
+        .of::<Study>()
+        .expect("a study summary")
+        .expect("the study's figures");
+    let made = summary.experiments.of::<Study>().expect("a study summary");
+    assert_eq!(study.participants, made.map_or(0, |s| s.participants));
+    assert!(experiments.of::<Mood>().expect("reads").is_some());
+    assert!(experiments.of::<Pretrain>().expect("reads").is_some());
+    // A section's figures read as another experiment's type are an error
+    // that names the section.
+    let wrong = experiments.get::<affcore::experiments::pretrain::PretrainSummary>("study");
+    assert!(format!("{:#}", wrong.expect_err("refused")).contains("study"));
+    let crowd = experiments
+        .of::<Crowd>()
+        .expect("reads")
+        .expect("the crowd's figures");
     assert!(crowd.results.is_some() && crowd.shard.is_none());
     let rows = &read.sensitivity.as_ref().expect("the variants' rows").rows;
     assert_eq!(rows.len(), 1 + loaded.scenario.variants.len());

@@ -480,7 +480,7 @@ fn media_scenario_mistakes_are_named() {
         std::fs::write(&path, text).expect("writes");
         let e = format!(
             "{:#}",
-            affcore::engine::scenario::load_scenario(&path)
+            affcore::experiments::load_scenario(&path)
                 .and_then(|l| l.plan(None))
                 .expect_err("refused")
         );

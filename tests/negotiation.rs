@@ -474,7 +474,7 @@ impl affcore_systems::negotiation::NegotiationPolicy for Fixed {
 }
 
 type Played = (
-    affcore::learning::sessions::SessionFigures,
+    affcore::engine::sessions::SessionFigures,
     Vec<affcore_components::negotiation::Transition>,
     Vec<[f32; 4]>,
 );
@@ -488,7 +488,7 @@ fn play_with(
     n: usize,
     participants: Option<affcore_components::respondents::AcceptanceModel>,
 ) -> Played {
-    use affcore::learning::sessions::{SessionSettings, run_negotiations};
+    use affcore::engine::sessions::{SessionSettings, run_negotiations};
     let (model, space) = crate::common::small_perception();
     let taught = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
     let acted = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
@@ -598,7 +598,7 @@ fn a_transition_ends_at_the_state_the_policy_acts_on_next() {
 
 #[test]
 fn a_learning_policy_keeps_learning_in_sessions() {
-    use affcore::learning::sessions::{LoadedPolicy, SessionSettings, run_negotiations};
+    use affcore::engine::sessions::{LoadedPolicy, SessionSettings, run_negotiations};
     crate::common::init_pools();
     let spec = small_spec(60);
     let starts = random_starts(20, 5);

@@ -1,8 +1,11 @@
 //! Sensitivity: a scenario's `[[variant]]` readings run beside it on the
 //! same networks, each running again only the experiments it reaches.
 
-use affcore::experiments::crowd::CrowdResults;
-use affcore::experiments::sensitivity::Findings;
+use affcore::engine::sensitivity::Reading as Findings;
+use affcore::experiments::crowd::{Crowd, CrowdResults};
+use affcore::experiments::mood::Mood;
+use affcore::experiments::pretrain::Pretrain;
+use affcore::experiments::study::Study;
 
 use crate::cli::{affcore, run_on_one_and_two_threads, same_in_both};
 use crate::common::{data_path, read_json, temp_dir};
@@ -39,12 +42,10 @@ fn variants_run_again_only_the_experiments_their_changes_reach() {
     assert_eq!(reran("rejections-clock"), ["study", "crowd"]);
     assert_eq!(reran("robot-mood"), ["pretrain", "study", "crowd"]);
     let default = row(&rows, "default");
-    assert!(
-        default.mood.is_some()
-            && default.pretrain.is_some()
-            && default.study.is_some()
-            && default.crowd.is_some(),
-        "the default run has every experiment's findings"
+    assert_eq!(
+        default.findings.keys().collect::<Vec<_>>(),
+        ["mood-experiment", "pretrain", "study", "crowd"],
+        "the default run has every experiment's findings, keyed by section"
     );
     let variants = out.join("variants");
     // Each variant's report holds the sections of what it ran again.
@@ -57,11 +58,21 @@ fn variants_run_again_only_the_experiments_their_changes_reach() {
     // What a variant does not reach is the default's, figure for figure.
     let same = |name: &str, section: &str| {
         let r = row(&rows, name);
+        let (f, d) = (&r.findings, &default.findings);
         match section {
-            "mood" => r.mood == default.mood,
-            "pretrain" => r.pretrain == default.pretrain,
-            "study" => r.study == default.study,
-            "crowd" => r.crowd == default.crowd,
+            "mood" => {
+                f.findings_of::<Mood>().expect("reads") == d.findings_of::<Mood>().expect("reads")
+            }
+            "pretrain" => {
+                f.findings_of::<Pretrain>().expect("reads")
+                    == d.findings_of::<Pretrain>().expect("reads")
+            }
+            "study" => {
+                f.findings_of::<Study>().expect("reads") == d.findings_of::<Study>().expect("reads")
+            }
+            "crowd" => {
+                f.findings_of::<Crowd>().expect("reads") == d.findings_of::<Crowd>().expect("reads")
+            }
             other => panic!("section {other}"),
         }
     };
@@ -125,16 +136,30 @@ fn variants_run_again_only_the_experiments_their_changes_reach() {
     assert_eq!(&png[..4], b"\x89PNG");
     // The tallies count runs: the mood experiment's 2, the policies' 2, the
     // studies' 3.
-    let mood = default.mood.as_ref().expect("mood findings");
+    let findings = &default.findings;
+    let mood = findings
+        .findings_of::<Mood>()
+        .expect("reads")
+        .expect("mood findings");
     assert_eq!(mood.pattern_14.of, 2);
-    let pretrain = default.pretrain.as_ref().expect("pre-training findings");
+    let pretrain = findings
+        .findings_of::<Pretrain>()
+        .expect("reads")
+        .expect("pre-training findings");
     assert_eq!(pretrain.as_the_paper.of, 2);
-    let study = default.study.as_ref().expect("study findings");
+    let study = findings
+        .findings_of::<Study>()
+        .expect("reads")
+        .expect("study findings");
     assert!(!study.directions.is_empty());
     for t in &study.directions {
         assert!(t.of <= 3);
     }
-    assert_eq!(default.crowd.as_ref().expect("crowd findings").sessions, 60);
+    let crowd = findings
+        .findings_of::<Crowd>()
+        .expect("reads")
+        .expect("crowd findings");
+    assert_eq!(crowd.sessions, 60);
 }
 
 #[test]
@@ -209,7 +234,12 @@ fn a_bad_variant_is_refused_with_its_name_and_field() {
 
 #[test]
 fn a_path_sets_one_field_of_a_section() {
-    use affcore::experiments::sensitivity::set_path;
+    use affcore::engine::sensitivity::varying;
+    let sections = varying(&affcore::experiments::registry());
+    assert_eq!(sections, ["mood-experiment", "pretrain", "study", "crowd"]);
+    let set_path = |t: &mut toml::Table, path: &str, value| {
+        affcore::engine::sensitivity::set_path(t, path, value, &sections)
+    };
     let mut t: toml::Table = toml::from_str("[pretrain]\nepisodes = 3\n").expect("parses");
     set_path(&mut t, "pretrain.ddpg.gamma", toml::Value::Float(0.99)).expect("sets");
     assert_eq!(t["pretrain"]["ddpg"]["gamma"].as_float(), Some(0.99));

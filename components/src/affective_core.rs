@@ -237,6 +237,14 @@ impl CoreCondition {
             (Some(t), Some(s)) => format!("{}-{}", t.name(), s.name()),
         }
     }
+
+    /// The paper's condition called `name` (what [`CoreCondition::name`]
+    /// calls it).
+    pub fn named(name: &str) -> Option<CoreCondition> {
+        CoreCondition::paper_conditions()
+            .into_iter()
+            .find(|c| c.name() == name)
+    }
 }
 
 /// The cores a robot consults: its personality. Each core is the robot's own

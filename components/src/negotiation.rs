@@ -134,25 +134,20 @@ pub enum Outcome {
 
 /// The reward's weights (the paper names the terms, not their scales).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RewardConfig {
     /// Offer reward: paid when a new offer raises the participant's share
     /// while the robot keeps more than half.
-    #[serde(default = "offer_reward")]
     pub offer: f64,
     /// Mood reward: the cosine distance between the previous and the new
     /// mood, signed by the change of valence (a positive change rewarded),
     /// times this.
-    #[serde(default = "mood_reward")]
     pub mood: f64,
     /// On acceptance: the robot's share times this.
-    #[serde(default = "one")]
     pub accepted: f64,
     /// On abort: minus this.
-    #[serde(default = "one")]
     pub aborted: f64,
     /// How the offer reward is counted.
-    #[serde(default)]
     pub offer_rule: OfferRule,
 }
 
@@ -174,26 +169,19 @@ pub enum OfferRule {
     PerRaise,
 }
 
-fn offer_reward() -> f64 {
-    // Per point (the default rule): at most 0.25 over a negotiation, half
-    // of what an accepted even split pays the robot.
-    0.5
-}
-fn mood_reward() -> f64 {
-    // The cosine distance between two moods near neutral can swing by up to
-    // 2 from one chunk to the next; at weight 0.5 that noise drowns the
-    // payoff (at most 1) and training settles on over-generous offers.
-    0.1
-}
-fn one() -> f64 {
-    1.0
-}
-
 impl Default for RewardConfig {
+    /// Every field a scenario leaves out.
     fn default() -> Self {
         RewardConfig {
-            offer: offer_reward(),
-            mood: mood_reward(),
+            // Per point (the default rule): at most 0.25 over a
+            // negotiation, half of what an accepted even split pays the
+            // robot.
+            offer: 0.5,
+            // The cosine distance between two moods near neutral can swing
+            // by up to 2 from one chunk to the next; at weight 0.5 that
+            // noise drowns the payoff (at most 1) and training settles on
+            // over-generous offers.
+            mood: 0.1,
             accepted: 1.0,
             aborted: 1.0,
             offer_rule: OfferRule::PerPoint,

@@ -257,46 +257,31 @@ pub enum Gestures {
 
 /// The output system's settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
 pub struct NicoConfig {
     /// The face.
-    #[serde(default = "default_face")]
     pub face: Face,
     /// The head gestures.
-    #[serde(default = "fixed_gestures")]
     pub gestures: Gestures,
     /// Speech language.
-    #[serde(default = "english")]
     pub language: String,
     /// Speech pitch shift, octaves.
-    #[serde(default)]
     pub pitch: f64,
     /// Speech speed factor.
-    #[serde(default = "one")]
     pub speed: f64,
 }
 
-fn default_face() -> Face {
-    Face::Fixed {
-        preset: FacePreset::Happiness,
-    }
-}
-fn fixed_gestures() -> Gestures {
-    Gestures::Fixed
-}
-fn english() -> String {
-    "en-GB".to_owned()
-}
-fn one() -> f64 {
-    1.0
-}
-
 impl Default for NicoConfig {
+    /// Every field a scenario leaves out: the happy face and the same
+    /// gestures in every condition (the paper), British English at its
+    /// own pitch and speed.
     fn default() -> Self {
         NicoConfig {
-            face: default_face(),
+            face: Face::Fixed {
+                preset: FacePreset::Happiness,
+            },
             gestures: Gestures::Fixed,
-            language: english(),
+            language: "en-GB".to_owned(),
             pitch: 0.0,
             speed: 1.0,
         }

@@ -18,7 +18,7 @@ fuzz_target!(|data: &[u8]| {
     };
     let dir = std::env::temp_dir().join("affcore-fuzz-scenario");
     let Ok(loaded) =
-        affcore::engine::scenario::parse_scenario(text, Path::new("fuzz.toml"), &dir)
+        affcore::experiments::parse_scenario(text, Path::new("fuzz.toml"), &dir)
     else {
         return;
     };

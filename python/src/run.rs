@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use affcore::backends::bmu::BackendChoice;
 use affcore::engine::runner::{RunOptions, run as run_scenario};
-use affcore::engine::scenario::{default_scenario, load_scenario};
 use affcore::experiments::crowd::Shard;
+use affcore::experiments::{default_scenario, load_scenario};
 use affcore::io::recording::Encoding;
 use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;

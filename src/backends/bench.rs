@@ -312,7 +312,7 @@ pub fn bench(config: &BenchConfig) -> Result<BenchResults> {
     #[cfg(not(feature = "wgpu"))]
     let (adapter, adapter_is_cpu_driver) = (None, false);
     Ok(BenchResults {
-        cpu: crate::experiments::large_gwr::cpu_name(kernel),
+        cpu: cpu_name(kernel),
         adapter,
         adapter_is_cpu_driver,
         gpu_missing,
@@ -412,4 +412,21 @@ pub fn table(r: &BenchResults) -> String {
         (None, false) => {}
     }
     s
+}
+
+/// The CPU as `results.json` names it: model and worker threads.
+pub fn cpu_name(kernel: Kernel) -> String {
+    let model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|info| {
+            info.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_owned())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_owned());
+    format!(
+        "{model}, {} thread(s), {kernel} kernel",
+        rayon::current_num_threads()
+    )
 }

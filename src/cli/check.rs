@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use affcore::engine::scenario::load_scenario;
+use affcore::experiments::load_scenario;
 use anyhow::Result;
 use clap::Args;
 

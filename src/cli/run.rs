@@ -4,8 +4,8 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use affcore::engine::runner::{RunOptions, run};
-use affcore::engine::scenario::{default_scenario, load_scenario};
 use affcore::engine::threads;
+use affcore::experiments::{default_scenario, load_scenario};
 use anyhow::Result;
 use clap::Args;
 

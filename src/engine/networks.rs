@@ -20,11 +20,11 @@ use affcore_gwr::{Network, ParamBase, Samples};
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 
-use crate::engine::scenario::{PerceivedPlan, PlannedData, PlannedNetwork, ReadoutPlan, Robot};
+use crate::engine::scenario::StimulusSource;
+use crate::engine::scenario::{PerceivedPlan, PlannedData, PlannedNetwork, ReadoutPlan};
 use crate::engine::training::{TrainJob, Trained, train_in_world};
-use crate::experiments::media::{MediaPerception, StimulusSource};
-use crate::experiments::mood::ExperimentNetworks;
 use crate::io::output::write_atomic;
+use crate::learning::mccnn::perception::MediaPerception;
 
 /// A trained network and, for networks on synthetic features, its readout
 /// (its figures and the readout itself).
@@ -64,18 +64,6 @@ impl Networks {
         Ok(PerceptionModel {
             network: t.trained.network.clone(),
             readout,
-        })
-    }
-
-    /// The robot's Perception-GWR and its four cores, as its `[robot]`
-    /// section names them.
-    pub fn for_robot(&self, robot: &Robot) -> Result<ExperimentNetworks<f32>> {
-        let core =
-            |name: &str| -> Result<Network<f32>> { Ok(self.get(name)?.trained.network.clone()) };
-        Ok(ExperimentNetworks {
-            perception: Arc::new(self.perception(&robot.perception)?),
-            time: [core(&robot.patient)?, core(&robot.impatient)?],
-            social: [core(&robot.excitatory)?, core(&robot.inhibitory)?],
         })
     }
 

@@ -1,8 +1,8 @@
 //! The scenario runner: `affcore run`. It plans the scenario, runs the
 //! experiments that come before training (the media perception), trains
-//! the networks in a World, runs every registered experiment on them
-//! ([`crate::experiments::each`]), then the scenario's variants, and writes
-//! the outputs.
+//! the networks in a World, runs every experiment of the scenario's
+//! [`crate::engine::experiment::Registry`] on them, then the scenario's variants, and writes the
+//! outputs.
 //!
 //! Outputs go to `--out` or `runs/<scenario name>/`: one `<network>.gwr.json`
 //! per trained network, `summary.json` with every figure, `report.md`, and
@@ -15,13 +15,13 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context as _, Result};
 use serde::{Deserialize, Serialize};
 
+use crate::engine::experiment::{Context, Provided, Stage, Summaries};
 use crate::engine::networks::{NetworkSummary, Networks};
 use crate::engine::scenario::LoadedScenario;
-use crate::experiments::crowd::Shard;
-use crate::experiments::media::MediaPerception;
-use crate::experiments::sensitivity::{Findings, SECTIONS, Variant};
-use crate::experiments::{Context, Experiment, Provided, Stage, Summaries, Visit};
+use crate::engine::sensitivity::{Reading, Variant};
+use crate::engine::shard::Shard;
 use crate::io::output::{Staging, write_atomic};
+use crate::learning::mccnn::perception::MediaPerception;
 
 /// How to run a scenario.
 #[derive(Clone, Debug, Default)]
@@ -71,7 +71,7 @@ pub struct RunSummary {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Sensitivity {
     /// One row per reading, the scenario's own first.
-    pub rows: Vec<Findings>,
+    pub rows: Vec<Reading>,
 }
 
 /// Runs a scenario and writes its outputs; returns the summary and the
@@ -82,13 +82,13 @@ pub fn run(loaded: &LoadedScenario, options: &RunOptions) -> Result<(RunSummary,
         .out
         .clone()
         .unwrap_or_else(|| Path::new("runs").join(&loaded.scenario.name));
-    if options.shard.is_some() && loaded.scenario.crowd.is_none() {
+    if options.shard.is_some() && !loaded.has_section("crowd") {
         anyhow::bail!(
             "{}: --shard: the scenario has no `[crowd]` to split",
             loaded.source.display()
         );
     }
-    if options.record.is_some() && loaded.scenario.study.is_none() {
+    if options.record.is_some() && !loaded.has_section("study") {
         anyhow::bail!(
             "{}: --record: the scenario has no `[study]` whose sessions it would record",
             loaded.source.display()
@@ -98,8 +98,7 @@ pub fn run(loaded: &LoadedScenario, options: &RunOptions) -> Result<(RunSummary,
         crate::io::output::check_writable(record)
             .with_context(|| format!("--record {}", record.display()))?;
     }
-    if options.live.is_some() && loaded.scenario.study.is_none() && loaded.scenario.crowd.is_none()
-    {
+    if options.live.is_some() && !loaded.has_section("study") && !loaded.has_section("crowd") {
         anyhow::bail!(
             "{}: --live: the scenario has no `[study]` or `[crowd]` to serve",
             loaded.source.display()
@@ -163,32 +162,33 @@ fn run_staged(
         seed,
         out: out.clone(),
         networks: &untrained,
-        media: None,
-        policy: None,
         stage: Stage::BeforeNetworks,
         variant: None,
         provided: Provided::default(),
         summaries: Summaries::default(),
         reports: Vec::new(),
-        findings: Findings::default_run(),
+        findings: Reading::default_run(),
     };
-    crate::experiments::each(&mut play)?;
+    play.all()?;
     let before = std::mem::take(&mut play.reports);
-    let media = play.provided.media.take();
-    let networks = crate::engine::networks::train(planned, media.as_ref(), &out, options.progress)?;
+    let networks = crate::engine::networks::train(
+        planned,
+        play.provided.get::<MediaPerception>(),
+        &out,
+        options.progress,
+    )?;
     let mut play = Play {
         networks: &networks,
-        media: media.as_ref(),
         stage: Stage::OnNetworks,
         ..play
     };
-    crate::experiments::each(&mut play)?;
+    play.all()?;
     // The readings of the open choices, on the same networks (a shard of a
     // crowd plays none of them).
     let variants = if options.shard.is_some() {
         Vec::new()
     } else {
-        crate::experiments::sensitivity::variants(loaded)?
+        crate::engine::sensitivity::variants(loaded)?
     };
     let sensitivity = if variants.is_empty() {
         None
@@ -197,7 +197,8 @@ fn run_staged(
     };
     let sensitivity_section = sensitivity
         .as_deref()
-        .map(crate::experiments::sensitivity::report_section);
+        .map(|rows| crate::engine::sensitivity::report_section(&loaded.registry, rows))
+        .transpose()?;
     let summary = RunSummary {
         scenario: loaded.scenario.name.clone(),
         seed,
@@ -230,49 +231,57 @@ struct Play<'a> {
     /// The output folder (a variant's own).
     out: PathBuf,
     networks: &'a Networks,
-    /// The media perception of the scenario's own run.
-    media: Option<&'a MediaPerception>,
-    /// The scenario's own pre-trained policy, for a variant.
-    policy: Option<PathBuf>,
     stage: Stage,
     variant: Option<&'a Variant>,
+    /// What the experiments left (for a variant, the scenario's own run's
+    /// until the variant runs them again).
     provided: Provided,
     summaries: Summaries,
     reports: Vec<String>,
-    findings: Findings,
+    findings: Reading,
 }
 
-impl Visit for Play<'_> {
-    fn visit<E: Experiment>(&mut self) -> Result<()> {
+impl Play<'_> {
+    /// Runs each experiment of the stage whose section the scenario has, in
+    /// the registry's order.
+    fn all(&mut self) -> Result<()> {
         let loaded = self.variant.map_or(self.loaded, |v| &v.loaded);
-        let Some(spec) = E::spec(&loaded.scenario) else {
-            return Ok(());
-        };
-        let skipped = E::STAGE != self.stage
-            || (self.options.shard.is_some() && !E::IN_SHARD)
-            || self.variant.is_some_and(|v| !v.reruns(E::SECTION));
-        if skipped {
-            return Ok(());
+        for (entry, spec) in loaded.present() {
+            let skipped = entry.stage() != self.stage
+                || (self.options.shard.is_some() && !entry.in_shard())
+                || self
+                    .variant
+                    .is_some_and(|v| !v.reruns(entry.section(), entry.reads()));
+            if skipped {
+                continue;
+            }
+            let provided = self.provided.clone();
+            let cx = Context {
+                source: &loaded.source,
+                dir: &loaded.dir,
+                text: &loaded.text,
+                scenario: &loaded.scenario,
+                networks: self.networks,
+                seed: self.seed,
+                options: &self.options,
+                live: self.live,
+                outputs: self.staging,
+                folder: self.out.join(loaded.experiment_folder(entry.section())),
+                provided: &provided,
+                loaded,
+            };
+            let ran = entry.run(
+                spec,
+                &cx,
+                &mut self.summaries,
+                &mut self.findings.findings,
+                &mut self.provided,
+            )?;
+            self.reports.push(ran.report);
+            if self.variant.is_some() && entry.varies() {
+                self.findings.reran.push(entry.section().to_owned());
+            }
         }
-        let cx = Context {
-            loaded,
-            networks: self.networks,
-            media: self.media.or(self.provided.media.as_ref()),
-            policy: self.provided.policy.as_deref().or(self.policy.as_deref()),
-            seed: self.seed,
-            options: &self.options,
-            live: self.live,
-            outputs: self.staging,
-            folder: self.out.join(E::folder(loaded)),
-        };
-        let output = E::run(spec, &cx)?;
-        *E::slot(&mut self.summaries) = Some(E::summary(&output));
-        self.reports.push(E::report(&output));
-        E::findings(&output, &mut self.findings);
-        if self.variant.is_some() && SECTIONS.contains(&E::SECTION) {
-            self.findings.reran.push(E::SECTION.to_owned());
-        }
-        E::provide(output, &mut self.provided);
         Ok(())
     }
 }
@@ -280,7 +289,7 @@ impl Visit for Play<'_> {
 /// Runs every variant on the scenario's own networks, beside the scenario's
 /// own run (`main`), and writes `sensitivity.json` and `sensitivity.png`;
 /// returns the rows, the scenario's own first.
-fn sensitivity(variants: &[Variant], main: &Play<'_>) -> Result<Vec<Findings>> {
+fn sensitivity(variants: &[Variant], main: &Play<'_>) -> Result<Vec<Reading>> {
     let mut rows = vec![main.findings.clone()];
     for (k, v) in variants.iter().enumerate() {
         eprintln!(
@@ -302,16 +311,14 @@ fn sensitivity(variants: &[Variant], main: &Play<'_>) -> Result<Vec<Findings>> {
             seed: main.seed,
             out: main.out.join("variants").join(&v.spec.name),
             networks: main.networks,
-            media: main.media,
-            policy: main.provided.policy.clone(),
             stage: Stage::OnNetworks,
             variant: Some(v),
-            provided: Provided::default(),
+            provided: main.provided.clone(),
             summaries: Summaries::default(),
             reports: Vec::new(),
             findings: main.findings.for_variant(&v.spec),
         };
-        crate::experiments::each(&mut play)
+        play.all()
             .with_context(|| format!("variant `{}`", v.spec.name))?;
         if !play.reports.is_empty() {
             write_variant_report(main, v, &play)?;
@@ -320,7 +327,11 @@ fn sensitivity(variants: &[Variant], main: &Play<'_>) -> Result<Vec<Findings>> {
     }
     let path = main.out.join("sensitivity.json");
     crate::io::output::write_json(&path, &rows)?;
-    crate::experiments::sensitivity::figure(&main.out.join("sensitivity.png"), &rows)?;
+    crate::engine::sensitivity::figure(
+        &main.out.join("sensitivity.png"),
+        &main.loaded.registry,
+        &rows,
+    )?;
     Ok(rows)
 }
 

@@ -18,7 +18,9 @@ use affcore_gwr::{GwrParams, Network, ParamBase, ParamOverrides, Samples, Seedin
 use anyhow::{Context, Result, bail};
 use serde::Deserialize;
 
-use crate::experiments::crowd::Shard;
+use crate::defaults::{count, number};
+use crate::engine::experiment::{Experiment, Registry, RobotUse, Stage};
+use crate::engine::shard::Shard;
 
 /// The default scenario, built in so that `affcore run` works from any
 /// folder; `scenarios/paper.toml` is the same file.
@@ -39,7 +41,8 @@ pub enum Precision {
     F64,
 }
 
-/// A scenario file.
+/// A scenario file's settings outside its experiments' sections (each
+/// experiment's section is its own: [`LoadedScenario::spec`]).
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
@@ -61,24 +64,6 @@ pub struct Scenario {
     /// study and the crowd), named once.
     #[serde(default)]
     pub robot: Option<Robot>,
-    /// The mood-under-cores experiment, run on networks of this scenario.
-    #[serde(default, rename = "mood-experiment")]
-    pub mood_experiment: Option<crate::experiments::mood::MoodExperimentSpec>,
-    /// Offline pre-training of the negotiation policy.
-    #[serde(default)]
-    pub pretrain: Option<crate::experiments::pretrain::PretrainSpec>,
-    /// The user study with simulated participants.
-    #[serde(default)]
-    pub study: Option<crate::experiments::study::StudySpec>,
-    /// Thousands of concurrent sessions.
-    #[serde(default)]
-    pub crowd: Option<crate::experiments::crowd::CrowdSpec>,
-    /// Media perception: clips through the MCCNN.
-    #[serde(default)]
-    pub media: Option<crate::experiments::media::MediaSpec>,
-    /// The large-scale GWR experiment (batched search on every back-end).
-    #[serde(default, rename = "large-gwr")]
-    pub large_gwr: Option<crate::experiments::large_gwr::LargeGwrSpec>,
     /// NICO output of the study's sessions.
     #[serde(default)]
     pub nico: Option<crate::io::nico::NicoSpec>,
@@ -86,9 +71,34 @@ pub struct Scenario {
     #[serde(default)]
     pub recording: Option<crate::io::recording::RecordingSpec>,
     /// Other readings of the experiments' open choices, each run beside the
-    /// scenario's own on the same networks (see [`crate::experiments::sensitivity`]).
+    /// scenario's own on the same networks (see [`crate::engine::sensitivity`]).
     #[serde(default, rename = "variant")]
-    pub variants: Vec<crate::experiments::sensitivity::VariantSpec>,
+    pub variants: Vec<crate::engine::sensitivity::VariantSpec>,
+}
+
+/// The keys of [`Scenario`] in a scenario file; every other top-level key
+/// is an experiment's section.
+pub const SCENARIO_FIELDS: [&str; 9] = [
+    "name",
+    "description",
+    "seed",
+    "precision",
+    "network",
+    "robot",
+    "nico",
+    "recording",
+    "variant",
+];
+
+/// Where a scenario's stimuli come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StimulusSource {
+    /// Generated clips rendered through the synthetic feature space.
+    #[default]
+    Generated,
+    /// The `[media]` section's clips through the MCCNN.
+    Media,
 }
 
 /// The `[robot]` section: the robot's Perception-GWR and its four
@@ -161,7 +171,7 @@ pub struct NetworkSpec {
     #[serde(default)]
     pub params: ParamOverrides,
     /// Epochs.
-    #[serde(default = "one")]
+    #[serde(default = "count::<{ NetworkSpec::EPOCHS }>")]
     pub epochs: usize,
     /// Reshuffle every epoch with the network's seeded RNG.
     #[serde(default)]
@@ -173,8 +183,9 @@ pub struct NetworkSpec {
     pub data: DataSource,
 }
 
-fn one() -> usize {
-    1
+impl NetworkSpec {
+    /// Epochs when the scenario leaves them out.
+    pub const EPOCHS: usize = 1;
 }
 
 /// Where a network's training data comes from.
@@ -231,20 +242,23 @@ pub struct PerceivedSpec {
     /// The clips' arousal band: `high`, `low` or `any`.
     pub arousal: ArousalBand,
     /// Chunks of 500 ms per clip.
-    #[serde(default = "default_chunks")]
+    #[serde(default = "count::<{ PerceivedSpec::CHUNKS }>")]
     pub chunks: usize,
     /// Winner neurons per chunk (the paper uses 2).
-    #[serde(default = "two")]
+    #[serde(default = "count::<{ PerceivedSpec::WINNERS }>")]
     pub winners: usize,
     /// Generated clips (default), or `media`: recorded clips of the band
     /// from the `[media]` section's train and validation splits (their own
     /// lengths; `chunks` does not apply).
     #[serde(default)]
-    pub source: crate::experiments::media::StimulusSource,
+    pub source: StimulusSource,
 }
 
-fn default_chunks() -> usize {
-    16
+impl PerceivedSpec {
+    /// Chunks per clip: 8 s of 500 ms chunks.
+    pub const CHUNKS: usize = 16;
+    /// Winner neurons per chunk (the paper's 2).
+    pub const WINNERS: usize = 2;
 }
 
 /// Parameters of a synthetic-feature data set.
@@ -254,12 +268,13 @@ pub struct FeaturesSpec {
     /// Number of feature vectors.
     pub samples: usize,
     /// Number of people expressing them (in turn).
-    #[serde(default = "default_persons")]
+    #[serde(default = "number::<{ FeaturesSpec::PERSONS }>")]
     pub persons: u64,
 }
 
-fn default_persons() -> u64 {
-    24
+impl FeaturesSpec {
+    /// People expressing the features.
+    pub const PERSONS: u64 = 24;
 }
 
 /// Parameters of a decay trajectory.
@@ -284,14 +299,15 @@ pub struct BlobsSpec {
     /// Number of points.
     pub points: usize,
     /// Dimension.
-    #[serde(default = "two")]
+    #[serde(default = "count::<{ BlobsSpec::DIM }>")]
     pub dim: usize,
     /// Standard deviation around each centre.
     pub spread: f64,
 }
 
-fn two() -> usize {
-    2
+impl BlobsSpec {
+    /// Dimension when the scenario leaves it out.
+    pub const DIM: usize = 2;
 }
 
 /// A scenario read from a file, with the folder its paths are relative to.
@@ -301,17 +317,41 @@ pub struct LoadedScenario {
     pub source: PathBuf,
     /// The folder relative paths start from.
     pub dir: PathBuf,
-    /// The parsed file.
+    /// The file's settings outside the experiments' sections.
     pub scenario: Scenario,
     /// The file's text (attached to recordings).
     pub text: String,
+    /// The experiments' sections the file has, in the registry's order.
+    sections: Vec<Section>,
+    /// The experiments the run knows.
+    pub registry: Registry,
 }
 
-/// Parses scenario text; `source` names it in errors.
+/// One experiment's section: its TOML and the spec its experiment parsed
+/// from it.
+#[derive(Clone)]
+struct Section {
+    name: &'static str,
+    raw: toml::Value,
+    spec: Arc<dyn std::any::Any + Send + Sync>,
+}
+
+impl std::fmt::Debug for Section {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Section")
+            .field("name", &self.name)
+            .field("raw", &self.raw)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Parses scenario text with the experiments of `registry`; `source`
+/// names it in errors. Each section an experiment of `registry` owns is
+/// parsed by it; any other key must be a setting of [`Scenario`].
 ///
 /// ```
 /// use std::path::Path;
-/// use affcore::engine::scenario::parse_scenario;
+/// use affcore::experiments::{parse_scenario, registry};
 ///
 /// let text = r#"
 /// name = "blobs"
@@ -330,28 +370,171 @@ pub struct LoadedScenario {
 /// let bad = text.replace("epochs", "epoch");
 /// let err = parse_scenario(&bad, Path::new("blobs.toml"), Path::new(".")).unwrap_err();
 /// assert!(format!("{err:#}").contains("epoch"));
+///
+/// // The same with the registry named.
+/// let again = affcore::engine::scenario::parse_scenario(
+///     text, Path::new("blobs.toml"), Path::new("."), &registry()).unwrap();
+/// assert_eq!(again.scenario.name, "blobs");
 /// ```
-pub fn parse_scenario(text: &str, source: &Path, dir: &Path) -> Result<LoadedScenario> {
-    let scenario: Scenario = toml::from_str(text).map_err(|e| {
-        // Scenarios of earlier versions named the robot's networks in each
-        // experiment's section.
-        let moved = ROBOT_FIELDS
+pub fn parse_scenario(
+    text: &str,
+    source: &Path,
+    dir: &Path,
+    registry: &Registry,
+) -> Result<LoadedScenario> {
+    let invalid = |mut e: toml::de::Error| {
+        e.set_input(Some(text));
+        invalid_scenario(e, source, registry)
+    };
+    let root = toml::de::DeTable::parse(text).map_err(invalid)?;
+    let span = root.span();
+    let mut table = root.into_inner();
+    let mut found = Vec::new();
+    for entry in registry.entries() {
+        if let Some((_, value)) = table.remove_entry(entry.section()) {
+            found.push((entry, value));
+        }
+    }
+    let scenario = Scenario::deserialize(toml::de::Deserializer::from(toml::Spanned::new(
+        span, table,
+    )))
+    .map_err(invalid)?;
+    let mut sections = Vec::with_capacity(found.len());
+    for (entry, value) in found {
+        let raw = toml::Value::deserialize(toml::de::ValueDeserializer::from(value.clone()))
+            .map_err(invalid)?;
+        let spec = entry.parse_spanned(value).map_err(invalid)?;
+        sections.push(Section {
+            name: entry.section(),
+            raw,
+            spec,
+        });
+    }
+    Ok(LoadedScenario::assemble(
+        source, dir, text, scenario, sections, registry,
+    ))
+}
+
+/// A scenario's parse error, with a hint where the file names what a
+/// scenario no longer has or does not know.
+fn invalid_scenario(e: toml::de::Error, source: &Path, registry: &Registry) -> anyhow::Error {
+    // Scenarios of earlier versions named the robot's networks in each
+    // experiment's section.
+    let moved = ROBOT_FIELDS
+        .iter()
+        .any(|f| e.message().starts_with(&format!("unknown field `{f}`")));
+    let hint = if moved {
+        " (the robot's networks are named once, in a `[robot]` section, not in the \
+         experiments' sections)"
+            .to_owned()
+    } else if e.message().starts_with("unknown field")
+        && e.message().contains("expected one of `name`")
+    {
+        format!(
+            " (the experiments' sections it may have: {})",
+            registry
+                .sections()
+                .map(|s| format!("`{s}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    } else {
+        String::new()
+    };
+    anyhow::Error::new(e).context(format!("{}: invalid scenario{hint}", source.display()))
+}
+
+impl LoadedScenario {
+    /// A scenario made from a parsed table (a variant's, with its changes);
+    /// `text` is the file it came from.
+    pub fn from_table(
+        mut table: toml::Table,
+        source: &Path,
+        dir: &Path,
+        text: &str,
+        registry: &Registry,
+    ) -> Result<LoadedScenario> {
+        let mut sections = Vec::new();
+        for entry in registry.entries() {
+            if let Some(raw) = table.remove(entry.section()) {
+                let spec = entry
+                    .parse_value(raw.clone())
+                    .with_context(|| format!("section `{}`", entry.section()))?;
+                sections.push(Section {
+                    name: entry.section(),
+                    raw,
+                    spec,
+                });
+            }
+        }
+        let scenario: Scenario = toml::Value::Table(table).try_into()?;
+        Ok(LoadedScenario::assemble(
+            source, dir, text, scenario, sections, registry,
+        ))
+    }
+
+    fn assemble(
+        source: &Path,
+        dir: &Path,
+        text: &str,
+        scenario: Scenario,
+        sections: Vec<Section>,
+        registry: &Registry,
+    ) -> LoadedScenario {
+        LoadedScenario {
+            source: source.to_owned(),
+            dir: dir.to_owned(),
+            scenario,
+            text: text.to_owned(),
+            sections,
+            registry: registry.clone(),
+        }
+    }
+
+    /// The spec of experiment `E`, if the scenario has its section (and
+    /// `E` is registered).
+    pub fn spec<E: Experiment>(&self) -> Option<&E::Spec> {
+        self.sections
             .iter()
-            .any(|f| e.message().starts_with(&format!("unknown field `{f}`")));
-        let hint = if moved {
-            " (the robot's networks are named once, in a `[robot]` section, not in the \
-             experiments' sections)"
-        } else {
-            ""
-        };
-        anyhow::Error::new(e).context(format!("{}: invalid scenario{hint}", source.display()))
-    })?;
-    Ok(LoadedScenario {
-        source: source.to_owned(),
-        dir: dir.to_owned(),
-        scenario,
-        text: text.to_owned(),
-    })
+            .find(|s| s.name == E::SECTION)
+            .and_then(|s| s.spec.downcast_ref::<E::Spec>())
+    }
+
+    /// Whether the scenario has the section `section`.
+    pub fn has_section(&self, section: &str) -> bool {
+        self.sections.iter().any(|s| s.name == section)
+    }
+
+    /// The TOML of section `section`, if the scenario has it.
+    pub fn section_toml(&self, section: &str) -> Option<&toml::Value> {
+        self.sections
+            .iter()
+            .find(|s| s.name == section)
+            .map(|s| &s.raw)
+    }
+
+    /// The experiments' sections it has, in the registry's order.
+    pub fn sections(&self) -> impl Iterator<Item = &'static str> + '_ {
+        self.sections.iter().map(|s| s.name)
+    }
+
+    /// Each registered experiment whose section the scenario has, with its
+    /// spec.
+    pub(crate) fn present(
+        &self,
+    ) -> impl Iterator<
+        Item = (
+            &Arc<dyn crate::engine::experiment::Registered>,
+            &(dyn std::any::Any + Send + Sync),
+        ),
+    > + '_ {
+        self.registry.entries().iter().filter_map(|e| {
+            self.sections
+                .iter()
+                .find(|s| s.name == e.section())
+                .map(|s| (e, &*s.spec))
+        })
+    }
 }
 
 /// The largest scenario file read: 1 MiB. A scenario holds settings, and
@@ -359,8 +542,8 @@ pub fn parse_scenario(text: &str, source: &Path, dir: &Path) -> Result<LoadedSce
 /// is parsed (TOML parsing takes about 70 times a file's size in memory).
 pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
 
-/// Reads a scenario file.
-pub fn load_scenario(path: &Path) -> Result<LoadedScenario> {
+/// Reads a scenario file with the experiments of `registry`.
+pub fn load_scenario(path: &Path, registry: &Registry) -> Result<LoadedScenario> {
     let size = std::fs::metadata(path)
         .with_context(|| format!("{}: cannot read scenario", path.display()))?
         .len();
@@ -374,20 +557,21 @@ pub fn load_scenario(path: &Path) -> Result<LoadedScenario> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{}: cannot read scenario", path.display()))?;
     let dir = path.parent().unwrap_or(Path::new(".")).to_owned();
-    parse_scenario(&text, path, &dir)
+    parse_scenario(&text, path, &dir, registry)
 }
 
 /// The default scenario: `scenarios/paper.toml` if it exists here, else the
-/// built-in copy.
-pub fn default_scenario() -> Result<LoadedScenario> {
+/// built-in copy, with the experiments of `registry`.
+pub fn default_scenario(registry: &Registry) -> Result<LoadedScenario> {
     let path = Path::new(DEFAULT_SCENARIO_PATH);
     if path.exists() {
-        load_scenario(path)
+        load_scenario(path, registry)
     } else {
         parse_scenario(
             DEFAULT_SCENARIO,
             Path::new("<built-in paper.toml>"),
             Path::new("."),
+            registry,
         )
     }
 }
@@ -524,28 +708,24 @@ impl LoadedScenario {
             let network = self.plan_network(spec, &planned, seed)?;
             planned.push(network);
         }
-        crate::experiments::check_all(&crate::experiments::Plan {
-            loaded: self,
-            planned: &planned,
-            shard,
-        })?;
+        self.check_experiments(&planned, shard)?;
         if let Some(nico) = &self.scenario.nico {
             nico.validate()
                 .with_context(|| format!("{source}: section `nico`"))?;
             nico.load_limits(&self.dir)
                 .with_context(|| format!("{source}: field `nico.limits`"))?;
-            if self.scenario.study.is_none() {
+            if !self.has_section("study") {
                 bail!(
                     "{source}: section `nico`: the scenario has no `[study]` whose sessions it would drive"
                 );
             }
         }
-        if self.scenario.recording.is_some() && self.scenario.study.is_none() {
+        if self.scenario.recording.is_some() && !self.has_section("study") {
             bail!(
                 "{source}: section `recording`: the scenario has no `[study]` whose sessions it would record"
             );
         }
-        for variant in crate::experiments::sensitivity::variants(self)? {
+        for variant in crate::engine::sensitivity::variants(self)? {
             variant.loaded.plan_shard(Some(seed), shard)?;
         }
         Ok(planned)
@@ -632,9 +812,7 @@ impl LoadedScenario {
                         p.through
                     );
                 }
-                if p.source == crate::experiments::media::StimulusSource::Media
-                    && self.scenario.media.is_none()
-                {
+                if p.source == StimulusSource::Media && !self.has_section("media") {
                     bail!(
                         "{}: field `data.perceived.source` = \"media\": the scenario has no \
                          `[media]` section",
@@ -660,7 +838,7 @@ impl LoadedScenario {
                 PlannedData::Saved(Arc::new(net), file.clone())
             }
             DataSource::Media(m) => {
-                if self.scenario.media.is_none() {
+                if !self.has_section("media") {
                     bail!(
                         "{}: field `data.media`: the scenario has no `[media]` section",
                         at()
@@ -705,20 +883,19 @@ impl LoadedScenario {
                  `.` or `..`), because outputs go to runs/<name>/"
             );
         }
-        let mut paths: Vec<(&str, &Path)> = Vec::new();
-        if let Some(f) = s.study.as_ref().and_then(|st| st.folder.as_deref()) {
-            paths.push(("study.folder", Path::new(f)));
-        }
-        if let Some(f) = s.crowd.as_ref().and_then(|c| c.folder.as_deref()) {
-            paths.push(("crowd.folder", Path::new(f)));
+        let mut paths: Vec<(String, &Path)> = Vec::new();
+        for (entry, spec) in self.present() {
+            if let Some(f) = entry.named_folder(spec) {
+                paths.push((format!("{}.folder", entry.section()), Path::new(f)));
+            }
         }
         if let Some(r) = &s.recording {
-            paths.push(("recording.file", &r.file));
+            paths.push(("recording.file".to_owned(), &r.file));
         }
         if let Some(sink) = s.nico.as_ref().and_then(|n| n.sink.as_deref())
             && sink != "-"
         {
-            paths.push(("nico.sink", Path::new(sink)));
+            paths.push(("nico.sink".to_owned(), Path::new(sink)));
         }
         for (field, p) in paths {
             let path = p.display().to_string();
@@ -738,25 +915,103 @@ impl LoadedScenario {
         Ok(())
     }
 
-    /// The folder, inside the run's output folder, that `experiment`
-    /// (`mood`, `pretrain`, `study`, `crowd` or `large-gwr`) writes into: its own
-    /// sub-folder when the scenario has more than one experiment, unless
-    /// the study or the crowd names one with `folder`.
-    pub fn experiment_folder(&self, experiment: &str) -> PathBuf {
-        let s = &self.scenario;
-        let named = match experiment {
-            "study" => s.study.as_ref().and_then(|st| st.folder.as_ref()),
-            "crowd" => s.crowd.as_ref().and_then(|c| c.folder.as_ref()),
-            _ => None,
+    /// The folder, inside the run's output folder, that the experiment of
+    /// `section` writes into: its own sub-folder (its `FOLDER`) when the
+    /// scenario has more than one experiment on the networks, unless its
+    /// section names one with `folder`.
+    pub fn experiment_folder(&self, section: &str) -> PathBuf {
+        let Some(entry) = self.registry.entry(section) else {
+            return PathBuf::new();
         };
-        if let Some(folder) = named {
+        if let Some((_, spec)) = self.present().find(|(e, _)| e.section() == section)
+            && let Some(folder) = entry.named_folder(spec)
+        {
             return PathBuf::from(folder);
         }
-        if crate::experiments::count(s) > 1 {
-            PathBuf::from(experiment)
+        if entry.stage() == Stage::BeforeNetworks {
+            return PathBuf::from(entry.folder());
+        }
+        let on_networks = self
+            .present()
+            .filter(|(e, _)| e.stage() == Stage::OnNetworks)
+            .count();
+        if on_networks > 1 {
+            PathBuf::from(entry.folder())
         } else {
             PathBuf::new()
         }
+    }
+
+    /// Checks every experiment section the scenario has: the networks each
+    /// names, the robot's networks' roles, then its own check.
+    fn check_experiments(&self, planned: &[PlannedNetwork], shard: Shard) -> Result<()> {
+        let plan = crate::engine::experiment::Plan {
+            source: &self.source,
+            dir: &self.dir,
+            scenario: &self.scenario,
+            planned,
+            shard,
+            loaded: self,
+        };
+        let source = self.source.display();
+        for (entry, spec) in self.present() {
+            for (field, name) in entry.networks(spec) {
+                if !planned.iter().any(|p| p.name == name) {
+                    bail!(
+                        "{source}: field `{}.{field}` = {name:?}: no such network",
+                        entry.section()
+                    );
+                }
+            }
+            if entry.robot() != RobotUse::None {
+                let robot = self.robot(entry.section())?;
+                self.check_roles(planned, robot, entry.robot() == RobotUse::FeaturesOrMedia)?;
+            }
+            entry.check(spec, &plan)?;
+        }
+        Ok(())
+    }
+
+    /// Checks that each network of the robot fits its role: the
+    /// Perception-GWR must be trained on synthetic features (or, where
+    /// `media` allows it, on MCCNN features), the cores on 2-d
+    /// arousal-valence. Sections whose simulated participants are rendered
+    /// through the synthetic feature space need a Perception-GWR of that
+    /// space.
+    pub(crate) fn check_roles(
+        &self,
+        planned: &[PlannedNetwork],
+        robot: &Robot,
+        media: bool,
+    ) -> Result<()> {
+        let source = self.source.display();
+        for (field, name) in robot.refs() {
+            let Some(network) = planned.iter().find(|p| p.name == name) else {
+                bail!("{source}: field `{field}` = {name:?}: no such network");
+            };
+            let role = field.trim_start_matches("robot.");
+            let fits = match (role, &network.data) {
+                ("perception", _) => network.readout.is_some() || (media && network.labelled()),
+                (_, PlannedData::Samples(data)) => data.dim() == 2,
+                (_, PlannedData::Saved(network, _)) => network.dim() == 2,
+                (_, PlannedData::Perceived(_)) => true,
+                (_, PlannedData::Media(_)) => false,
+            };
+            if !fits {
+                bail!(
+                    "{source}: field `{field}` = {name:?}: {}",
+                    if role == "perception" && media {
+                        "must be a network trained on `features` or `media`"
+                    } else if role == "perception" {
+                        "must be a network trained on `features` (simulated participants are \
+                         rendered through the synthetic feature space)"
+                    } else {
+                        "must be a network of 2-d arousal-valence data"
+                    }
+                );
+            }
+        }
+        Ok(())
     }
 
     fn load_data(&self, source: &DataSource, run_seed: u64, seed: u64) -> Result<Samples<f64>> {
@@ -767,7 +1022,7 @@ impl LoadedScenario {
                 if initial.is_empty() {
                     bail!("`decay.initial` is empty");
                 }
-                crate::engine::resources::check_memory(
+                crate::resources::check_memory(
                     "data.decay.steps",
                     d.steps as u128,
                     d.steps as u128 + 1,
@@ -791,7 +1046,7 @@ impl LoadedScenario {
                         b.spread
                     );
                 }
-                crate::engine::resources::check_memory(
+                crate::resources::check_memory(
                     "data.blobs.points",
                     b.points as u128,
                     b.points as u128,
@@ -815,7 +1070,7 @@ impl LoadedScenario {
                     bail!("`features.persons` = 0: must be at least 1");
                 }
                 // The features and their labels, and the map's copy.
-                crate::engine::resources::check_memory(
+                crate::resources::check_memory(
                     "data.features.samples",
                     f.samples as u128,
                     f.samples as u128,

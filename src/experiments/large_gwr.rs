@@ -23,6 +23,8 @@ use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
 use crate::backends::bmu::{BackendChoice, CpuSearch, GpuAvailability, open_gpu};
+use crate::defaults::{count, number};
+use crate::engine::scenario::FeaturesSpec;
 
 /// The `[large-gwr]` section of a scenario.
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -37,16 +39,16 @@ pub struct LargeGwrSpec {
     /// Queries each back-end other than the chosen one labels (the first
     /// ones, at most one block), for its throughput and its agreement with
     /// the CPU.
-    #[serde(default = "default_compare")]
+    #[serde(default = "count::<{ LargeGwrSpec::COMPARE }>")]
     pub compare: usize,
     /// The parameters' base (a paper model or preset).
     #[serde(default = "default_base")]
     pub base: ParamBase,
     /// People expressing the features.
-    #[serde(default = "default_persons")]
+    #[serde(default = "number::<{ FeaturesSpec::PERSONS }>")]
     pub persons: u64,
     /// Training epochs.
-    #[serde(default = "one")]
+    #[serde(default = "count::<{ LargeGwrSpec::EPOCHS }>")]
     pub epochs: usize,
     /// Parameters: the Perception-GWR's, with these overrides (by default an
     /// insertion threshold that makes nearly every habituated winner
@@ -59,7 +61,7 @@ pub struct LargeGwrSpec {
     /// Queries generated and labelled at a time (bounds the memory a
     /// million queries take). Each block is drawn from its own seed, so
     /// another block size draws other queries.
-    #[serde(default = "default_block")]
+    #[serde(default = "count::<{ LargeGwrSpec::BLOCK }>")]
     pub block: usize,
     /// Which back-end trains and labels (`--backend` overrides it).
     #[serde(default)]
@@ -71,20 +73,16 @@ pub struct LargeGwrSpec {
     pub gpu_min_work: f64,
 }
 
-fn default_compare() -> usize {
-    1024
-}
-fn default_block() -> usize {
-    65_536
-}
 fn default_base() -> ParamBase {
     ParamBase::PerceptionGwr
 }
-fn default_persons() -> u64 {
-    24
-}
-fn one() -> usize {
-    1
+impl LargeGwrSpec {
+    /// Queries each other back-end labels.
+    pub const COMPARE: usize = 1024;
+    /// Queries generated and labelled at a time.
+    pub const BLOCK: usize = 65_536;
+    /// Training epochs.
+    pub const EPOCHS: usize = 1;
 }
 fn default_params() -> ParamOverrides {
     ParamOverrides {
@@ -247,22 +245,7 @@ impl Engine {
     }
 }
 
-/// The CPU as `results.json` names it: model and worker threads.
-pub fn cpu_name(kernel: Kernel) -> String {
-    let model = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|info| {
-            info.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_owned())
-        })
-        .unwrap_or_else(|| std::env::consts::ARCH.to_owned());
-    format!(
-        "{model}, {} thread(s), {kernel} kernel",
-        rayon::current_num_threads()
-    )
-}
+pub use crate::backends::bench::cpu_name;
 
 impl LargeGwrSpec {
     /// Checks the section and returns the network's parameters.
@@ -752,35 +735,31 @@ pub fn report_section(r: &LargeGwrResults) -> String {
 /// The large-scale GWR experiment as one of a scenario's experiments.
 pub struct LargeGwr;
 
-impl crate::experiments::Experiment for LargeGwr {
+impl crate::engine::experiment::Experiment for LargeGwr {
     const SECTION: &'static str = "large-gwr";
     const FOLDER: &'static str = "large-gwr";
     type Spec = LargeGwrSpec;
     type Output = LargeGwrResults;
     type Summary = LargeGwrResults;
+    type Findings = ();
 
-    fn spec(scenario: &crate::engine::scenario::Scenario) -> Option<&LargeGwrSpec> {
-        scenario.large_gwr.as_ref()
-    }
-
-    fn check(spec: &LargeGwrSpec, plan: &crate::experiments::Plan<'_>) -> Result<()> {
+    fn check(spec: &LargeGwrSpec, plan: &crate::engine::experiment::Plan<'_>) -> Result<()> {
         spec.params()
             .map(|_| ())
-            .with_context(|| format!("{}: section `large-gwr`", plan.loaded.source.display()))
+            .with_context(|| format!("{}: section `large-gwr`", plan.source.display()))
     }
 
-    fn run(spec: &LargeGwrSpec, cx: &crate::experiments::Context<'_>) -> Result<LargeGwrResults> {
+    fn run(
+        spec: &LargeGwrSpec,
+        cx: &crate::engine::experiment::Context<'_>,
+    ) -> Result<LargeGwrResults> {
         let backend = cx.options.backend.unwrap_or(spec.backend);
         run_large_gwr(spec, cx.seed, backend, &cx.folder, cx.options.progress)
-            .with_context(|| format!("{}: section `large-gwr`", cx.loaded.source.display()))
+            .with_context(|| format!("{}: section `large-gwr`", cx.source.display()))
     }
 
     fn summary(output: &LargeGwrResults) -> LargeGwrResults {
         output.clone()
-    }
-
-    fn slot(summaries: &mut crate::experiments::Summaries) -> &mut Option<LargeGwrResults> {
-        &mut summaries.large_gwr
     }
 
     fn report(output: &LargeGwrResults) -> String {

@@ -15,26 +15,18 @@ use std::sync::Arc;
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
-use affcore_components::clips::ArousalBand;
-use affcore_components::perception::{FEATURE_DIM, Readout};
-use affcore_components::synth::derive_seed;
+use affcore_components::perception::FEATURE_DIM;
 
+use crate::defaults::number;
+use crate::engine::experiment::{Context as ExperimentContext, Experiment, Plan, Provided, Stage};
 use crate::learning::mccnn::data::{DataSplit, Dataset};
 use crate::learning::mccnn::file::load_model;
 use crate::learning::mccnn::train::{
     Backend, Mccnn, MccnnConfig, Modalities, Scores, TrainProgress, scores, train_on,
 };
 
-/// Where a scenario's stimuli come from.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum StimulusSource {
-    /// Generated clips rendered through the synthetic feature space.
-    #[default]
-    Generated,
-    /// The `[media]` section's clips through the MCCNN.
-    Media,
-}
+pub use crate::engine::scenario::StimulusSource;
+pub use crate::learning::mccnn::perception::{ClipFeatures, MediaPerception, MediaResults};
 
 /// Generated clips for a scenario (what `affcore mccnn synth` writes).
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
@@ -46,10 +38,10 @@ pub struct SynthMedia {
     #[serde(default)]
     pub seed: u64,
     /// Synthetic actors.
-    #[serde(default = "ten")]
+    #[serde(default = "number::<{ SynthMedia::ACTORS }>")]
     pub actors: u64,
     /// Seconds per clip.
-    #[serde(default = "eight")]
+    #[serde(default = "SynthMedia::default_seconds")]
     pub seconds: f64,
     /// Keep the generated WAV and PNG files once the front ends have read
     /// them (200 clips of 8 s are about 40,000 files and 380 MB); by
@@ -58,11 +50,15 @@ pub struct SynthMedia {
     pub keep: bool,
 }
 
-fn ten() -> u64 {
-    10
-}
-fn eight() -> f64 {
-    8.0
+impl SynthMedia {
+    /// Synthetic actors.
+    pub const ACTORS: u64 = 10;
+    /// Seconds per clip.
+    pub const SECONDS: f64 = 8.0;
+
+    fn default_seconds() -> f64 {
+        SynthMedia::SECONDS
+    }
 }
 
 /// The `[media]` section.
@@ -125,82 +121,6 @@ impl MediaSpec {
             );
         }
         self.train.validate().context("field `media.train`")
-    }
-}
-
-/// One clip's features.
-#[derive(Clone, Debug)]
-pub struct ClipFeatures {
-    /// The clip's name.
-    pub name: String,
-    /// Its label (arousal, valence).
-    pub label: [f64; 2],
-    /// Its split.
-    pub split: DataSplit,
-    /// One fused feature per chunk.
-    pub features: Arc<Vec<Vec<f64>>>,
-}
-
-/// What the MCCNN made of the clips.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct MediaResults {
-    /// The clips' folder.
-    pub data: PathBuf,
-    /// The model used.
-    pub model: PathBuf,
-    /// Whether it was trained in this run.
-    pub trained_here: bool,
-    /// Seconds the training took (when trained here).
-    pub train_seconds: Option<f64>,
-    /// Epochs the model was trained for and the one it keeps.
-    pub epochs: [usize; 2],
-    /// Clips per split (train, validation, test).
-    pub clips: [usize; 3],
-    /// Chunks in all.
-    pub chunks: usize,
-    /// Held-out scores with both channels, the face alone, the voice alone.
-    pub test: [Scores; 3],
-}
-
-/// The media through the MCCNN.
-pub struct MediaPerception {
-    /// Every clip, in folder order.
-    pub clips: Vec<ClipFeatures>,
-    /// The MCCNN's output layer.
-    pub readout: Readout,
-    /// Figures for the report.
-    pub results: MediaResults,
-}
-
-impl MediaPerception {
-    /// The features of every chunk of a split, as GWR samples.
-    pub fn samples(&self, which: DataSplit) -> Result<affcore_gwr::Samples<f64>> {
-        let values: Vec<f64> = self
-            .clips
-            .iter()
-            .filter(|c| which == DataSplit::All || c.split == which)
-            .flat_map(|c| c.features.iter().flatten().copied())
-            .collect();
-        Ok(affcore_gwr::Samples::new(FEATURE_DIM, values)?)
-    }
-
-    /// Up to `count` clips of `splits` whose label lies in `band`, in an
-    /// order drawn from `seed`.
-    pub fn pick(
-        &self,
-        splits: &[DataSplit],
-        band: ArousalBand,
-        count: usize,
-        seed: u64,
-    ) -> Vec<&ClipFeatures> {
-        let mut chosen: Vec<(u64, &ClipFeatures)> = self
-            .clips
-            .iter()
-            .filter(|c| splits.contains(&c.split) && band.contains(c.label[0]))
-            .map(|c| (derive_seed(seed, &c.name), c))
-            .collect();
-        chosen.sort_by_key(|(k, _)| *k);
-        chosen.into_iter().take(count).map(|(_, c)| c).collect()
     }
 }
 
@@ -386,52 +306,37 @@ pub fn report_section(r: &MediaResults) -> String {
 /// trained, because networks on `media` data learn its features.
 pub struct Media;
 
-impl crate::experiments::Experiment for Media {
+impl Experiment for Media {
     const SECTION: &'static str = "media";
     const FOLDER: &'static str = "media";
-    const STAGE: crate::experiments::Stage = crate::experiments::Stage::BeforeNetworks;
+    const STAGE: Stage = Stage::BeforeNetworks;
     const IN_SHARD: bool = true;
     type Spec = MediaSpec;
     type Output = MediaPerception;
     type Summary = MediaResults;
+    type Findings = ();
 
-    fn spec(scenario: &crate::engine::scenario::Scenario) -> Option<&MediaSpec> {
-        scenario.media.as_ref()
+    fn check(spec: &MediaSpec, plan: &Plan<'_>) -> Result<()> {
+        spec.validate(plan.dir)
+            .with_context(|| format!("{}: section `media`", plan.source.display()))
     }
 
-    fn folder(_loaded: &crate::engine::scenario::LoadedScenario) -> std::path::PathBuf {
-        std::path::PathBuf::from("media")
-    }
-
-    fn check(spec: &MediaSpec, plan: &crate::experiments::Plan<'_>) -> Result<()> {
-        spec.validate(&plan.loaded.dir)
-            .with_context(|| format!("{}: section `media`", plan.loaded.source.display()))
-    }
-
-    fn run(spec: &MediaSpec, cx: &crate::experiments::Context<'_>) -> Result<MediaPerception> {
-        prepare(
-            spec,
-            &cx.loaded.dir,
-            &cx.folder,
-            cx.options.progress,
-            &|p| cx.outputs.shown(p),
-        )
-        .with_context(|| format!("{}: section `media`", cx.loaded.source.display()))
+    fn run(spec: &MediaSpec, cx: &ExperimentContext<'_>) -> Result<MediaPerception> {
+        prepare(spec, cx.dir, &cx.folder, cx.options.progress, &|p| {
+            cx.outputs.shown(p)
+        })
+        .with_context(|| format!("{}: section `media`", cx.source.display()))
     }
 
     fn summary(output: &MediaPerception) -> MediaResults {
         output.results.clone()
     }
 
-    fn slot(summaries: &mut crate::experiments::Summaries) -> &mut Option<MediaResults> {
-        &mut summaries.media
-    }
-
     fn report(output: &MediaPerception) -> String {
         report_section(&output.results)
     }
 
-    fn provide(output: MediaPerception, provided: &mut crate::experiments::Provided) {
-        provided.media = Some(output);
+    fn provide(output: MediaPerception, provided: &mut Provided) {
+        provided.insert(output);
     }
 }

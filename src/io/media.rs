@@ -117,13 +117,13 @@ pub fn check_synth_sizes(
     actors: u64,
 ) -> Result<()> {
     use affcore_components::media_synth::{Actor, ClipLabel};
-    crate::engine::resources::check_memory(
+    crate::resources::check_memory(
         clips_field,
         clips as u128,
         clips as u128,
         std::mem::size_of::<ClipLabel>() as u128,
     )?;
-    crate::engine::resources::check_memory(
+    crate::resources::check_memory(
         actors_field,
         u128::from(actors),
         u128::from(actors),

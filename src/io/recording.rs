@@ -117,30 +117,22 @@ impl Encoding {
 /// The `[recording]` section of a scenario: record the sessions of the
 /// run's study to MCAP.
 #[derive(Clone, Debug, serde::Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RecordingSpec {
     /// The file, relative to the study's output folder.
-    #[serde(default = "default_file")]
     pub file: PathBuf,
     /// Whether each face command also records the LED face as an image.
-    #[serde(default = "yes")]
     pub face_images: bool,
     /// `ros2` (the default) or `json`.
-    #[serde(default)]
     pub encoding: Encoding,
 }
 
-fn default_file() -> PathBuf {
-    PathBuf::from("recording.mcap")
-}
-fn yes() -> bool {
-    true
-}
-
 impl Default for RecordingSpec {
+    /// Every field a scenario leaves out: `recording.mcap` in ROS 2's
+    /// encoding, with the LED face's images.
     fn default() -> Self {
         RecordingSpec {
-            file: default_file(),
+            file: PathBuf::from("recording.mcap"),
             face_images: true,
             encoding: Encoding::default(),
         }

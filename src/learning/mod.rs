@@ -1,8 +1,7 @@
 //! The learned models besides the GWR family: the DDPG negotiation policy
-//! and its file, the negotiation sessions that train and play it, and the
-//! MCCNN.
+//! and its file, and the MCCNN. The negotiation sessions that train and
+//! play the policy run in the World: [`crate::engine::sessions`].
 
 pub mod ddpg;
 pub mod mccnn;
 pub mod policy_file;
-pub mod sessions;

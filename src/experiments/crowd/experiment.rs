@@ -9,14 +9,14 @@ use affcore_components::synth::derive_seed;
 use anyhow::{Context as _, Result};
 use serde::{Deserialize, Serialize};
 
+use super::findings::CrowdFindings;
 use super::shards::fnv1a_hex;
 use super::{
     CrowdPolicies, CrowdResults, CrowdSpec, SHARD_FORMAT, Shard, ShardFile, crowd_results,
     report_section, run_crowd, write_outputs, write_shard,
 };
-use crate::engine::scenario::Scenario;
-use crate::experiments::sensitivity::{CrowdFindings, Findings};
-use crate::experiments::{Context, Experiment, Plan, RobotUse, Summaries};
+use crate::engine::experiment::{Context, Experiment, Plan, RobotUse};
+use crate::experiments::pretrain::policies;
 
 /// The crowd as one of a scenario's experiments.
 pub struct Crowd;
@@ -54,28 +54,36 @@ impl Experiment for Crowd {
     const ROBOT: RobotUse = RobotUse::Features;
     const FOLDER: &'static str = "crowd";
     const IN_SHARD: bool = true;
+    const VARIES: bool = true;
+    const READS: &'static [&'static str] = &["pretrain"];
     type Spec = CrowdSpec;
     type Output = CrowdRun;
     type Summary = CrowdSummary;
+    type Findings = CrowdFindings;
 
-    fn spec(scenario: &Scenario) -> Option<&CrowdSpec> {
-        scenario.crowd.as_ref()
+    fn named_folder(spec: &CrowdSpec) -> Option<&str> {
+        spec.folder.as_deref()
     }
 
     fn check(spec: &CrowdSpec, plan: &Plan<'_>) -> Result<()> {
-        let source = plan.loaded.source.display();
+        let source = plan.source.display();
         spec.validate()
             .and_then(|()| spec.check_memory(plan.shard))
             .with_context(|| format!("{source}: section `crowd`"))?;
-        plan.check_policy("crowd", spec.policy.as_deref())?;
+        policies::check_policy(plan, "crowd", spec.policy.as_deref())?;
         if spec.personal_policies {
-            plan.check_personal_policies("crowd", spec.policy.as_deref(), &spec.conditions)?;
+            policies::check_personal_policies(
+                plan,
+                "crowd",
+                spec.policy.as_deref(),
+                &spec.conditions,
+            )?;
         }
         Ok(())
     }
 
     fn run(spec: &CrowdSpec, cx: &Context<'_>) -> Result<CrowdRun> {
-        let policy = cx.policy(spec.policy.as_deref(), "crowd")?;
+        let policy = policies::policy(cx, spec.policy.as_deref(), "crowd")?;
         play(spec, cx, policy).context("the crowd")
     }
 
@@ -90,10 +98,6 @@ impl Experiment for Crowd {
                 shard: Some(*shard),
             },
         }
-    }
-
-    fn slot(summaries: &mut Summaries) -> &mut Option<CrowdSummary> {
-        &mut summaries.crowd
     }
 
     fn report(output: &CrowdRun) -> String {
@@ -115,11 +119,11 @@ impl Experiment for Crowd {
         }
     }
 
-    fn findings(output: &CrowdRun, findings: &mut Findings) {
-        findings.crowd = match output {
+    fn findings(output: &CrowdRun) -> Option<CrowdFindings> {
+        match output {
             CrowdRun::Whole(results) => CrowdFindings::of(results),
             CrowdRun::Shard { .. } => None,
-        };
+        }
     }
 }
 
@@ -127,7 +131,7 @@ impl Experiment for Crowd {
 /// `policy` and writes its outputs (or the shard's records).
 fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun> {
     let (seed, out) = (cx.seed, &cx.folder);
-    let networks = cx.robot(Crowd::SECTION)?;
+    let networks = crate::experiments::mood::robot_networks(cx, Crowd::SECTION)?;
     let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
     let device = crate::learning::ddpg::learning_device();
     let actor = crate::learning::policy_file::load(&policy, &device)?.plain;
@@ -135,7 +139,9 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
     let mut files = vec![policy.clone()];
     let mut policies = CrowdPolicies::from(actor);
     if spec.personal_policies {
-        for (condition, file, own) in cx.personal_policies(&policy, &spec.conditions, "crowd")? {
+        for (condition, file, own) in
+            policies::personal_policies(&policy, &spec.conditions, "crowd")?
+        {
             policies.personal.push((condition, own.plain));
             files.push(file);
         }
@@ -176,7 +182,7 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
         timing.session_chunks as f64 / timing.seconds.max(1e-9),
         rayon::current_num_threads()
     );
-    let name = &cx.loaded.scenario.name;
+    let name = &cx.scenario.name;
     if shard.count > 1 {
         let path = write_shard(
             out,
@@ -187,7 +193,7 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
                 shard,
                 crowd: spec.clone(),
                 version: env!("CARGO_PKG_VERSION").to_owned(),
-                scenario_text: cx.loaded.text.clone(),
+                scenario_text: cx.text.to_owned(),
                 policy_digest: fnv1a_hex(&policy_bytes(&files)?),
                 records,
             },

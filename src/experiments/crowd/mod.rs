@@ -35,6 +35,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 
+use crate::defaults::{count, switch};
+use crate::engine::sessions::SessionTiming;
 use crate::engine::world::{
     describe_fault, fault_session, session_world, spawn_paper_robot, spawn_participant,
     start_negotiation, start_session, step_sessions,
@@ -48,9 +50,11 @@ use crate::io::output::write_atomic;
 
 mod chain;
 mod experiment;
+pub mod findings;
 mod results;
 mod shards;
 
+pub use crate::engine::shard::Shard;
 pub use chain::{ChainLink, chain_links};
 pub use experiment::{Crowd, CrowdRun, CrowdSummary};
 pub use results::{
@@ -103,10 +107,6 @@ pub enum FaultHandling {
     Skip,
 }
 
-fn yes() -> bool {
-    true
-}
-
 /// The `[crowd]` section of a scenario.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
@@ -120,11 +120,13 @@ pub struct CrowdSpec {
     /// The robots' core conditions, assigned to sessions in turn.
     #[serde(default = "default_conditions")]
     pub conditions: Vec<String>,
-    /// Chunks of each session's introduction round.
-    #[serde(default = "four")]
+    /// Chunks of each session's introduction round
+    /// ([`SessionTiming::INTRODUCTION`]).
+    #[serde(default = "count::<{ SessionTiming::INTRODUCTION }>")]
     pub introduction: usize,
-    /// Chunks the robot watches a participant explain a rejection.
-    #[serde(default = "three")]
+    /// Chunks the robot watches a participant explain a rejection
+    /// ([`SessionTiming::WATCH`]).
+    #[serde(default = "count::<{ SessionTiming::WATCH }>")]
     pub watch: usize,
     /// What the time-perception core's clock counts: `chunks` (since the
     /// negotiation began) or the participant's `rejections` so far.
@@ -146,7 +148,7 @@ pub struct CrowdSpec {
     /// Whether the neurons of the sessions' memories and moods are
     /// entities (queryable and recordable), as everywhere else; `false`
     /// leaves them out, which saves their bookkeeping.
-    #[serde(default = "yes")]
+    #[serde(default = "switch::<true>")]
     pub neuron_entities: bool,
     /// What a fault in one session does: `stop` the run or `skip` that
     /// session.
@@ -176,12 +178,6 @@ fn default_conditions() -> Vec<String> {
         "impatient-inhibitory".to_owned(),
     ]
 }
-fn four() -> usize {
-    4
-}
-fn three() -> usize {
-    3
-}
 
 impl CrowdSpec {
     /// Checks that this machine can hold the sessions of `shard` (the
@@ -193,7 +189,7 @@ impl CrowdSpec {
             .sessions
             .saturating_sub(shard.part)
             .div_ceil(shard.count);
-        let checked = crate::engine::resources::check_memory(
+        let checked = crate::resources::check_memory(
             "crowd.sessions",
             self.sessions as u128,
             held as u128,
@@ -210,16 +206,21 @@ impl CrowdSpec {
         })
     }
 
+    /// How its sessions' time runs.
+    pub fn timing(&self) -> SessionTiming {
+        SessionTiming {
+            introduction: self.introduction,
+            watch: self.watch,
+            clock: self.clock,
+        }
+    }
+
     /// Checks the numbers and names; errors name the field and the value.
     pub fn validate(&self) -> Result<()> {
         if self.sessions == 0 {
             bail!("field `crowd.sessions` = 0: must be at least 1");
         }
-        crate::engine::resources::check_chunks("crowd.introduction", self.introduction)?;
-        crate::engine::resources::check_chunks("crowd.watch", self.watch)?;
-        if self.watch == 0 {
-            bail!("field `crowd.watch` = 0: must be at least 1");
-        }
+        self.timing().validate("crowd")?;
         if !(0.0..1.0).contains(&self.missing) {
             bail!(
                 "field `crowd.missing` = {}: must lie in [0, 1)",
@@ -298,48 +299,7 @@ impl CrowdPolicies {
 
 /// The core condition called `name`.
 pub fn condition(name: &str) -> Option<CoreCondition> {
-    CoreCondition::paper_conditions()
-        .into_iter()
-        .find(|c| c.name() == name)
-}
-
-/// Which part of the sessions a run plays: those with `index % count ==
-/// part`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Shard {
-    /// This shard, from 0.
-    pub part: usize,
-    /// Shards in all.
-    pub count: usize,
-}
-
-impl Shard {
-    /// The whole crowd.
-    pub const WHOLE: Shard = Shard { part: 0, count: 1 };
-
-    /// Parses `I/N` (0 <= I < N).
-    pub fn parse(text: &str) -> Result<Shard, String> {
-        let (i, n) = text
-            .split_once('/')
-            .ok_or_else(|| format!("`{text}`: expected I/N, e.g. 0/4"))?;
-        let part: usize = i
-            .trim()
-            .parse()
-            .map_err(|_| format!("`{text}`: `{i}` is not a shard number"))?;
-        let count: usize = n
-            .trim()
-            .parse()
-            .map_err(|_| format!("`{text}`: `{n}` is not a shard count"))?;
-        if count == 0 || part >= count {
-            return Err(format!("`{text}`: need 0 <= I < N"));
-        }
-        Ok(Shard { part, count })
-    }
-
-    /// Whether session `index` belongs to this shard.
-    pub fn holds(&self, index: usize) -> bool {
-        index % self.count == self.part
-    }
+    CoreCondition::named(name)
 }
 
 /// Throughput of a crowd run (not part of its results: it depends on the

@@ -15,7 +15,6 @@
 //! networks, are taken as recorded.
 
 use super::*;
-use crate::engine::scenario::Scenario;
 
 /// What a shard writes (`crowd-shard.json`): its records and what must
 /// match across the shards of one crowd.
@@ -164,10 +163,15 @@ fn scenario_table(path: &Path, f: &ShardFile) -> Result<toml::Table> {
         )
     };
     let table: toml::Table = toml::from_str(&f.scenario_text).with_context(not_a_scenario)?;
-    let parsed: Scenario = toml::Value::Table(table.clone())
-        .try_into()
-        .with_context(not_a_scenario)?;
-    let same_crowd = match &parsed.crowd {
+    let parsed = crate::engine::scenario::LoadedScenario::from_table(
+        table.clone(),
+        path,
+        Path::new("."),
+        &f.scenario_text,
+        &crate::experiments::registry(),
+    )
+    .with_context(not_a_scenario)?;
+    let same_crowd = match parsed.spec::<super::Crowd>() {
         Some(c) => serde_json::to_value(c)? == serde_json::to_value(&f.crowd)?,
         None => false,
     };

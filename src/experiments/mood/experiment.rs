@@ -8,14 +8,14 @@ use affcore_components::synth::derive_seed;
 use anyhow::{Context as _, Result, bail};
 use rayon::prelude::*;
 
+use super::findings::MoodFindings;
 use super::{
     MoodExperimentSpec, MoodResults, MoodRun, Replications, report_section, results_of,
     run_sessions, write_outputs,
 };
-use crate::engine::scenario::Scenario;
-use crate::experiments::media::StimulusSource;
-use crate::experiments::sensitivity::{Findings, MoodFindings};
-use crate::experiments::{Context, Experiment, Plan, RobotUse, Summaries};
+use crate::engine::experiment::{Context, Experiment, Plan, RobotUse};
+use crate::engine::scenario::StimulusSource;
+use crate::learning::mccnn::perception::MediaPerception;
 
 /// The mood experiment as one of a scenario's experiments.
 pub struct Mood;
@@ -24,19 +24,19 @@ impl Experiment for Mood {
     const SECTION: &'static str = "mood-experiment";
     const ROBOT: RobotUse = RobotUse::FeaturesOrMedia;
     const FOLDER: &'static str = "mood";
+    const VARIES: bool = true;
     type Spec = MoodExperimentSpec;
     type Output = MoodResults;
     type Summary = MoodResults;
-
-    fn spec(scenario: &Scenario) -> Option<&MoodExperimentSpec> {
-        scenario.mood_experiment.as_ref()
-    }
+    type Findings = MoodFindings;
 
     fn check(spec: &MoodExperimentSpec, plan: &Plan<'_>) -> Result<()> {
-        let source = plan.loaded.source.display();
+        let source = plan.source.display();
         spec.validate()
             .with_context(|| format!("{source}: section `mood-experiment`"))?;
-        if spec.source == StimulusSource::Media && plan.loaded.scenario.media.is_none() {
+        if spec.source == StimulusSource::Media
+            && plan.spec::<crate::experiments::media::Media>().is_none()
+        {
             bail!(
                 "{source}: field `mood-experiment.source` = \"media\": the scenario has no \
                  `[media]` section"
@@ -50,9 +50,9 @@ impl Experiment for Mood {
     /// the main run's outputs with the replications' tally.
     fn run(spec: &MoodExperimentSpec, cx: &Context<'_>) -> Result<MoodResults> {
         let run = || -> Result<MoodResults> {
-            let networks = cx.robot(Self::SECTION)?;
+            let networks = super::robot_networks(cx, Self::SECTION)?;
             let space = Arc::new(FeatureSpace::new(derive_seed(cx.seed, "feature-space")));
-            let media = cx.media;
+            let media = cx.provided::<MediaPerception>();
             let bar = crate::engine::progress::bar(cx.options.progress, "replications");
             bar.set_length(spec.replications as u64);
             let runs: Vec<Result<(MoodRun, MoodResults)>> = (0..spec.replications)
@@ -86,15 +86,11 @@ impl Experiment for Mood {
         output.clone()
     }
 
-    fn slot(summaries: &mut Summaries) -> &mut Option<MoodResults> {
-        &mut summaries.mood_experiment
-    }
-
     fn report(output: &MoodResults) -> String {
         report_section(output)
     }
 
-    fn findings(output: &MoodResults, findings: &mut Findings) {
-        findings.mood = Some(MoodFindings::of(output));
+    fn findings(output: &MoodResults) -> Option<MoodFindings> {
+        Some(MoodFindings::of(output))
     }
 }

@@ -42,6 +42,7 @@ use serde::{Deserialize, Serialize};
 
 mod analysis;
 mod experiment;
+pub mod findings;
 mod report;
 
 pub use analysis::{
@@ -90,76 +91,67 @@ pub enum Sampling {
 
 /// The `[mood-experiment]` section of a scenario.
 #[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
 pub struct MoodExperimentSpec {
     /// Number of clips (the paper's 40).
-    #[serde(default = "forty")]
     pub clips: usize,
     /// Chunks of 500 ms per clip.
-    #[serde(default = "sixteen")]
     pub chunks: usize,
     /// Where the clips' affective targets lie.
-    #[serde(default = "any_band")]
     pub arousal: ArousalBand,
     /// Probability that a chunk has no usable feature.
-    #[serde(default)]
     pub missing: f64,
     /// Whether the mood carries over between clips.
-    #[serde(default)]
     pub mood: MoodCarryover,
     /// Which moods the tests use.
-    #[serde(default)]
     pub sampling: Sampling,
     /// Whether the cores keep learning during the clips.
-    #[serde(default)]
     pub cores: Plasticity,
     /// What the time-perception core's clock counts: `clip` (each clip's
     /// chunks) or `sequence` (the chunks of all the clips shown so far).
-    #[serde(default)]
     pub clock: ClipClock,
     /// Perception-GWR winners per chunk.
-    #[serde(default = "two")]
     pub winners: usize,
     /// Passes over each chunk's mood inputs.
-    #[serde(default = "ten")]
     pub mood_epochs: usize,
     /// Order of the mood inputs within a pass.
-    #[serde(default)]
     pub order: MoodOrder,
     /// Overrides of the affective memory's parameters.
-    #[serde(default)]
     pub memory_params: ParamOverrides,
     /// Overrides of the mood's parameters.
-    #[serde(default)]
     pub mood_params: ParamOverrides,
     /// Runs of the whole experiment, each on its own clips (the first is
     /// the main run; the others show how much a result rests on the clips).
-    #[serde(default = "one")]
     pub replications: usize,
     /// Generated clips (default), or `media`: the `[media]` section's
     /// held-out clips of the band through the MCCNN (up to `clips` of
     /// them, each its own length; `chunks` does not apply).
-    #[serde(default)]
     pub source: crate::experiments::media::StimulusSource,
 }
 
-fn one() -> usize {
-    1
-}
-fn forty() -> usize {
-    40
-}
-fn sixteen() -> usize {
-    16
-}
-fn two() -> usize {
-    2
-}
-fn ten() -> usize {
-    10
-}
-fn any_band() -> ArousalBand {
-    ArousalBand::Any
+impl Default for MoodExperimentSpec {
+    /// Every field a scenario leaves out: the paper's 40 clips of 8 s over
+    /// both arousal bands, its 2 Perception-GWR winners, 10 passes over each
+    /// chunk's mood inputs, one run.
+    fn default() -> Self {
+        MoodExperimentSpec {
+            clips: 40,
+            chunks: 16,
+            arousal: ArousalBand::Any,
+            missing: 0.0,
+            mood: MoodCarryover::default(),
+            sampling: Sampling::default(),
+            cores: Plasticity::default(),
+            clock: ClipClock::default(),
+            winners: 2,
+            mood_epochs: 10,
+            order: MoodOrder::default(),
+            memory_params: ParamOverrides::default(),
+            mood_params: ParamOverrides::default(),
+            replications: 1,
+            source: crate::experiments::media::StimulusSource::default(),
+        }
+    }
 }
 
 impl MoodExperimentSpec {
@@ -227,6 +219,22 @@ pub struct ExperimentNetworks<F: Real> {
     pub time: [Network<F>; 2],
     /// Social-conditioning cores: excitatory, inhibitory.
     pub social: [Network<F>; 2],
+}
+
+/// The robot's trained networks, as the scenario's `[robot]` section names
+/// them, for the experiment of `section`.
+pub fn robot_networks(
+    cx: &crate::engine::experiment::Context<'_>,
+    section: &str,
+) -> Result<ExperimentNetworks<f32>> {
+    let robot = cx.robot(section)?;
+    let core =
+        |name: &str| -> Result<Network<f32>> { Ok(cx.networks.get(name)?.trained.network.clone()) };
+    Ok(ExperimentNetworks {
+        perception: Arc::new(cx.networks.perception(&robot.perception)?),
+        time: [core(&robot.patient)?, core(&robot.impatient)?],
+        social: [core(&robot.excitatory)?, core(&robot.inhibitory)?],
+    })
 }
 
 impl ExperimentNetworks<f32> {

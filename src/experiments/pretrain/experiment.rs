@@ -14,16 +14,15 @@ use anyhow::{Context as _, Result, bail};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::findings::PretrainFindings;
 use super::{
     Evaluation, PersonalPolicy, Personality, PretrainResults, PretrainSpec, Pretrained,
     Replication, RobotMoodMaker, assess, evaluate_baseline, personal_policy_file, pretrain,
     replicate, report_section, start_states, write_outputs,
 };
-use crate::engine::scenario::Scenario;
-use crate::experiments::sensitivity::{Findings, PretrainFindings};
-use crate::experiments::{Context, Experiment, Plan, Provided, Summaries};
+use crate::engine::experiment::{Context, Experiment, Plan, Provided};
+use crate::engine::sessions::{LoadedPolicy, SessionSettings, run_negotiations};
 use crate::learning::ddpg::Ddpg;
-use crate::learning::sessions::{LoadedPolicy, SessionSettings, run_negotiations};
 
 /// The pre-training as one of a scenario's experiments.
 pub struct Pretrain;
@@ -52,25 +51,22 @@ impl Experiment for Pretrain {
     const SECTION: &'static str = "pretrain";
     const FOLDER: &'static str = "pretrain";
     const IN_SHARD: bool = true;
+    const VARIES: bool = true;
     type Spec = PretrainSpec;
     type Output = PretrainRun;
     type Summary = PretrainSummary;
-
-    fn spec(scenario: &Scenario) -> Option<&PretrainSpec> {
-        scenario.pretrain.as_ref()
-    }
+    type Findings = PretrainFindings;
 
     fn networks(spec: &PretrainSpec) -> Vec<(&'static str, &str)> {
         vec![("perception", &spec.perception)]
     }
 
     fn check(spec: &PretrainSpec, plan: &Plan<'_>) -> Result<()> {
-        let source = plan.loaded.source.display();
+        let source = plan.source.display();
         spec.validate()
             .with_context(|| format!("{source}: section `pretrain`"))?;
         if !spec.personalities.is_empty() {
-            let robot = plan.loaded.robot(Self::SECTION)?;
-            plan.check_roles(robot, false)?;
+            plan.check_robot(Self::SECTION, false)?;
         }
         let labelled = plan
             .planned
@@ -97,20 +93,16 @@ impl Experiment for Pretrain {
         }
     }
 
-    fn slot(summaries: &mut Summaries) -> &mut Option<PretrainSummary> {
-        &mut summaries.pretrain
-    }
-
     fn report(output: &PretrainRun) -> String {
         report_section(&output.results, output.episodes)
     }
 
-    fn findings(output: &PretrainRun, findings: &mut Findings) {
-        findings.pretrain = PretrainFindings::of(&output.results.replications);
+    fn findings(output: &PretrainRun) -> Option<PretrainFindings> {
+        PretrainFindings::of(&output.results.replications)
     }
 
     fn provide(output: PretrainRun, provided: &mut Provided) {
-        provided.policy = Some(output.policy_file);
+        provided.insert(super::policies::PretrainedPolicy(output.policy_file));
     }
 }
 
@@ -234,7 +226,7 @@ fn personal_policies(
     if spec.personalities.is_empty() {
         return Ok(Vec::new());
     }
-    let networks = cx.robot(Pretrain::SECTION)?;
+    let networks = crate::experiments::mood::robot_networks(cx, Pretrain::SECTION)?;
     let conditions = spec.personality_conditions()?;
     let model = Arc::new(cx.networks.perception(&spec.perception)?);
     let perception = &cx.networks.get(&spec.perception)?.trained.network;

@@ -23,12 +23,17 @@ use anyhow::{Result, bail};
 use bevy_ecs::prelude::{Entity, World};
 use serde::{Deserialize, Serialize};
 
+use crate::defaults::count;
+use crate::engine::scenario::PerceivedSpec;
+use crate::engine::sessions::SessionTiming;
 use crate::engine::world::{
     run_chunk, session_world, spawn_no_core_robot, spawn_paper_robot, spawn_user, start_session,
 };
 use crate::learning::ddpg::{Ddpg, DdpgConfig};
 
 mod experiment;
+pub mod findings;
+pub mod policies;
 
 pub use experiment::{Pretrain, PretrainRun, PretrainSummary};
 
@@ -40,22 +45,22 @@ pub struct PretrainSpec {
     /// scenario trained on `features`).
     pub perception: String,
     /// Clips perceived for start states (the paper's 20 videos).
-    #[serde(default = "twenty")]
+    #[serde(default = "count::<{ PretrainSpec::CLIPS }>")]
     pub clips: usize,
     /// Chunks per clip.
-    #[serde(default = "sixteen")]
+    #[serde(default = "count::<{ PerceivedSpec::CHUNKS }>")]
     pub chunks: usize,
     /// Random standard-normal start states (the paper's 500).
-    #[serde(default = "five_hundred")]
+    #[serde(default = "count::<{ PretrainSpec::RANDOM }>")]
     pub random: usize,
     /// Training episodes.
-    #[serde(default = "episodes")]
+    #[serde(default = "count::<{ PretrainSpec::EPISODES }>")]
     pub episodes: usize,
     /// Evaluation episodes (no exploration noise).
-    #[serde(default = "five_hundred")]
+    #[serde(default = "count::<{ PretrainSpec::EVALUATION }>")]
     pub evaluation: usize,
     /// The baseline policy's fixed increment of the participant's share.
-    #[serde(default = "baseline_step")]
+    #[serde(default = "PretrainSpec::default_baseline_step")]
     pub baseline_step: f64,
     /// The environment's dynamics.
     #[serde(default)]
@@ -68,10 +73,11 @@ pub struct PretrainSpec {
     pub ddpg: DdpgConfig,
     /// Negotiation sessions played in the World with the saved policy,
     /// loaded back from its file (0: none).
-    #[serde(default = "hundred")]
+    #[serde(default = "count::<{ PretrainSpec::SESSIONS }>")]
     pub sessions: usize,
-    /// Chunks the robot watches the participant after a rejection.
-    #[serde(default = "three")]
+    /// Chunks the robot watches the participant after a rejection
+    /// ([`SessionTiming::WATCH`]).
+    #[serde(default = "count::<{ SessionTiming::WATCH }>")]
     pub watch: usize,
     /// Whether the policy keeps learning during those sessions.
     #[serde(default)]
@@ -221,30 +227,24 @@ impl EpisodeMood for RobotMood {
     }
 }
 
-fn hundred() -> usize {
-    100
-}
-fn three() -> usize {
-    3
-}
-
-fn twenty() -> usize {
-    20
-}
-fn sixteen() -> usize {
-    16
-}
-fn five_hundred() -> usize {
-    500
-}
-fn episodes() -> usize {
-    3000
-}
-fn baseline_step() -> f64 {
-    0.05
-}
-
 impl PretrainSpec {
+    /// Clips perceived for start states (the paper's 20 videos).
+    pub const CLIPS: usize = 20;
+    /// Random start states (the paper's 500).
+    pub const RANDOM: usize = 500;
+    /// Training episodes.
+    pub const EPISODES: usize = 3000;
+    /// Evaluation episodes.
+    pub const EVALUATION: usize = 500;
+    /// Sessions played with the saved policy.
+    pub const SESSIONS: usize = 100;
+    /// The baseline policy's increment.
+    pub const BASELINE_STEP: f64 = 0.05;
+
+    fn default_baseline_step() -> f64 {
+        PretrainSpec::BASELINE_STEP
+    }
+
     /// Checks the numbers; errors name the field.
     pub fn validate(&self) -> Result<()> {
         for (name, value) in [
@@ -300,13 +300,13 @@ impl PretrainSpec {
         }
         // The start states (perceived chunks and random samples), and one
         // record of the learning curve per episode.
-        crate::engine::resources::check_memory(
+        crate::resources::check_memory(
             "pretrain.random",
             self.random as u128,
             self.random as u128 + (self.clips as u128) * (self.chunks as u128),
             16,
         )?;
-        crate::engine::resources::check_memory(
+        crate::resources::check_memory(
             "pretrain.episodes",
             self.episodes as u128,
             self.episodes as u128,
@@ -350,7 +350,7 @@ impl PretrainSpec {
         let mut seen = Vec::new();
         for (i, name) in self.personalities.iter().enumerate() {
             let field = format!("field `pretrain.personalities[{i}]` = {name:?}");
-            let Some(c) = crate::experiments::crowd::condition(name) else {
+            let Some(c) = CoreCondition::named(name) else {
                 bail!(
                     "{field}: not a core condition (patient, impatient, excitatory, inhibitory, \
                      or time-social such as patient-excitatory)"
@@ -740,7 +740,7 @@ pub struct PretrainResults {
     pub updates: usize,
     /// The saved policy, loaded back, negotiating in sessions in the World.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub sessions: Option<crate::learning::sessions::SessionFigures>,
+    pub sessions: Option<crate::engine::sessions::SessionFigures>,
     /// The main policy's figures as a replication's (seed: the run's
     /// pre-training seed), then each further replication's.
     pub replications: Vec<Replication>,

@@ -10,18 +10,18 @@ use affcore_components::synth::derive_seed;
 use anyhow::{Context as _, Result};
 use serde::{Deserialize, Serialize};
 
+use super::findings::StudyFindings;
 use super::report::{
     Conditions, EffectSizes, StudyReplication, StudyResults, paper_directions, write_outputs,
 };
 use super::{NicoCounts, StudyIo, StudySpec, report_section, results_of, run_study};
-use crate::engine::scenario::Scenario;
+use crate::engine::experiment::{Context, Experiment, Plan, RobotUse};
+use crate::engine::sessions::LoadedPolicy;
 use crate::experiments::mood::ExperimentNetworks;
-use crate::experiments::sensitivity::{Findings, StudyFindings};
-use crate::experiments::{Context, Experiment, Plan, RobotUse, Summaries};
+use crate::experiments::pretrain::policies;
 use crate::io::nico::CommandSink;
 use crate::io::recording::{Recorder, RecordingSummary, RunInfo};
 use crate::learning::policy_file::PolicyFile;
-use crate::learning::sessions::LoadedPolicy;
 use affcore_components::affective_core::CoreCondition;
 use affcore_components::negotiation::RewardConfig;
 use affcore_systems::negotiation::Policy;
@@ -57,21 +57,25 @@ impl Experiment for Study {
     const SECTION: &'static str = "study";
     const ROBOT: RobotUse = RobotUse::Features;
     const FOLDER: &'static str = "study";
+    const VARIES: bool = true;
+    const READS: &'static [&'static str] = &["pretrain"];
     type Spec = StudySpec;
     type Output = StudyRun;
     type Summary = StudySummary;
+    type Findings = StudyFindings;
 
-    fn spec(scenario: &Scenario) -> Option<&StudySpec> {
-        scenario.study.as_ref()
+    fn named_folder(spec: &StudySpec) -> Option<&str> {
+        spec.folder.as_deref()
     }
 
     fn check(spec: &StudySpec, plan: &Plan<'_>) -> Result<()> {
-        let source = plan.loaded.source.display();
+        let source = plan.source.display();
         spec.validate()
             .with_context(|| format!("{source}: section `study`"))?;
-        plan.check_policy("study", spec.policy.as_deref())?;
+        policies::check_policy(plan, "study", spec.policy.as_deref())?;
         if spec.personal_policies {
-            plan.check_personal_policies(
+            policies::check_personal_policies(
+                plan,
                 "study",
                 spec.policy.as_deref(),
                 &super::personality_names(),
@@ -81,7 +85,7 @@ impl Experiment for Study {
     }
 
     fn run(spec: &StudySpec, cx: &Context<'_>) -> Result<StudyRun> {
-        let policy = cx.policy(spec.policy.as_deref(), "study")?;
+        let policy = policies::policy(cx, spec.policy.as_deref(), "study")?;
         user_study(spec, cx, &policy).context("the user study")
     }
 
@@ -96,16 +100,12 @@ impl Experiment for Study {
         }
     }
 
-    fn slot(summaries: &mut Summaries) -> &mut Option<StudySummary> {
-        &mut summaries.study
-    }
-
     fn report(output: &StudyRun) -> String {
         report_section(&output.results)
     }
 
-    fn findings(output: &StudyRun, findings: &mut Findings) {
-        findings.study = Some(output.findings.clone());
+    fn findings(output: &StudyRun) -> Option<StudyFindings> {
+        Some(output.findings.clone())
     }
 }
 
@@ -113,13 +113,13 @@ impl Experiment for Study {
 /// outputs (NICO's commands to the sink and the sessions to the recording
 /// when asked for).
 fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<StudyRun> {
-    let (loaded, seed, out) = (cx.loaded, cx.seed, &cx.folder);
-    let networks = cx.robot(Study::SECTION)?;
+    let (seed, out) = (cx.seed, &cx.folder);
+    let networks = crate::experiments::mood::robot_networks(cx, Study::SECTION)?;
     let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
     let device = crate::learning::ddpg::learning_device();
     let loaded_policy = crate::learning::policy_file::load(policy, &device)?;
     let personal = if spec.personal_policies {
-        cx.personal_policies(policy, &super::personality_names(), "study")?
+        policies::personal_policies(policy, &super::personality_names(), "study")?
             .into_iter()
             .map(|(condition, _, own)| (condition, own))
             .collect()
@@ -132,13 +132,13 @@ fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<Study
     };
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
-    let nico = loaded.scenario.nico.clone().unwrap_or_default();
-    let mut recording = loaded.scenario.recording.clone().unwrap_or_default();
+    let nico = cx.scenario.nico.clone().unwrap_or_default();
+    let mut recording = cx.scenario.recording.clone().unwrap_or_default();
     if let Some(encoding) = cx.options.record_encoding {
         recording.encoding = encoding;
     }
-    let limits = nico.load_limits(&loaded.dir)?;
-    let record_to = match (&cx.options.record, &loaded.scenario.recording) {
+    let limits = nico.load_limits(cx.dir)?;
+    let record_to = match (&cx.options.record, &cx.scenario.recording) {
         (Some(path), _) => Some(cx.outputs.place(path)),
         (None, Some(r)) => Some(out.join(&r.file)),
         (None, None) => None,
@@ -151,13 +151,13 @@ fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<Study
             live,
             &RunInfo {
                 seed,
-                scenario: loaded.scenario.name.clone(),
+                scenario: cx.scenario.name.clone(),
                 source: (
-                    loaded.source.file_name().map_or_else(
+                    cx.source.file_name().map_or_else(
                         || "scenario.toml".to_owned(),
                         |n| n.to_string_lossy().into_owned(),
                     ),
-                    loaded.text.clone(),
+                    cx.text.to_owned(),
                 ),
             },
             &recording,

@@ -20,6 +20,7 @@
 //! (the paper used its pre-trained model; its cores are frozen too).
 
 mod experiment;
+pub mod findings;
 pub mod report;
 
 pub use experiment::{Study, StudySummary};
@@ -50,6 +51,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 
+use crate::defaults::count;
+use crate::engine::sessions::SessionTiming;
 use crate::engine::world::{
     copy_mood, run_chunk, session_world, spawn_paper_robot, spawn_participant, start_negotiation,
     start_session,
@@ -69,16 +72,17 @@ pub struct StudySpec {
     #[serde(default)]
     pub policy: Option<PathBuf>,
     /// Participants in the Patient High-arousal group (the paper's 16).
-    #[serde(default = "sixteen")]
+    #[serde(default = "count::<{ StudySpec::PATIENT_HIGH_AROUSAL }>")]
     pub patient_high_arousal: usize,
     /// Participants in the Impatient Low-arousal group (the paper's 15).
-    #[serde(default = "fifteen")]
+    #[serde(default = "count::<{ StudySpec::IMPATIENT_LOW_AROUSAL }>")]
     pub impatient_low_arousal: usize,
-    /// Chunks of the introduction round.
-    #[serde(default = "eight")]
+    /// Chunks of the introduction round ([`SessionTiming::INTRODUCTION`]).
+    #[serde(default = "count::<{ SessionTiming::INTRODUCTION }>")]
     pub introduction: usize,
-    /// Chunks the robot watches a participant explain a rejection.
-    #[serde(default = "three")]
+    /// Chunks the robot watches a participant explain a rejection
+    /// ([`SessionTiming::WATCH`]).
+    #[serde(default = "count::<{ SessionTiming::WATCH }>")]
     pub watch: usize,
     /// What the time-perception core's clock counts: `chunks` (since the
     /// negotiation began) or the participant's `rejections` so far.
@@ -121,19 +125,6 @@ pub fn personality_names() -> Vec<String> {
         .map(|c| c.cores().name())
         .filter(|n| n != "no-core")
         .collect()
-}
-
-fn sixteen() -> usize {
-    16
-}
-fn fifteen() -> usize {
-    15
-}
-fn eight() -> usize {
-    8
-}
-fn three() -> usize {
-    3
 }
 
 /// The default participants: the respondent specification's models, in
@@ -200,10 +191,23 @@ pub fn validate_population(section: &str, population: &[PopulationShare]) -> Res
 }
 
 impl StudySpec {
+    /// The paper's Patient High-arousal group.
+    pub const PATIENT_HIGH_AROUSAL: usize = 16;
+    /// The paper's Impatient Low-arousal group.
+    pub const IMPATIENT_LOW_AROUSAL: usize = 15;
+
+    /// How its sessions' time runs.
+    pub fn timing(&self) -> SessionTiming {
+        SessionTiming {
+            introduction: self.introduction,
+            watch: self.watch,
+            clock: self.clock,
+        }
+    }
+
     /// Checks the numbers; errors name the field and the value.
     pub fn validate(&self) -> Result<()> {
-        crate::engine::resources::check_chunks("study.introduction", self.introduction)?;
-        crate::engine::resources::check_chunks("study.watch", self.watch)?;
+        self.timing().validate("study")?;
         if self.replications > 1000 {
             bail!(
                 "field `study.replications` = {}: must be at most 1,000",
@@ -215,9 +219,6 @@ impl StudySpec {
                 "fields `study.patient-high-arousal` and `study.impatient-low-arousal` are \
                  both 0: no participants"
             );
-        }
-        if self.watch == 0 {
-            bail!("field `study.watch` = 0: must be at least 1");
         }
         if !(0.0..1.0).contains(&self.missing) {
             bail!(

@@ -5,6 +5,7 @@
 //! - [`data`]: labelled clips, their chunks, the 60/20/20 split.
 //! - [`train`](mod@train): training, evaluation and inference.
 //! - [`file`](mod@file): model and checkpoint files.
+//! - [`perception`]: the clips' features as a run keeps them.
 //!
 //! The `[media]` section of a scenario, which runs it on clips, is the
 //! experiment [`crate::experiments::media`].
@@ -12,6 +13,7 @@
 pub mod data;
 pub mod file;
 pub mod network;
+pub mod perception;
 pub mod train;
 
 pub use data::{DataSplit, Dataset, LabelledClip};

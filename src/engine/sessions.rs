@@ -20,10 +20,59 @@ use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 
-use super::ddpg::{Actor, Ddpg, act};
 use crate::engine::world::{
     run_chunk, session_world, spawn_no_core_robot, spawn_participant, start_negotiation,
 };
+use crate::learning::ddpg::{Actor, Ddpg, act};
+
+/// How a session's time runs, as the study, the crowd and the
+/// pre-training share it: the introduction round, the chunks the robot
+/// watches a participant after a rejection, and what the time-perception
+/// core's clock counts. Each section keeps these as its own fields
+/// (`study.watch`, `crowd.introduction`; serde's `flatten` would lose the
+/// line numbers of their errors), each defaulting to the one constant
+/// here.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SessionTiming {
+    /// Chunks of the introduction round, in which the robot asks the
+    /// participant about their excitement and builds its affective memory
+    /// of them and its mood.
+    pub introduction: usize,
+    /// Chunks the robot watches a participant explain a rejection.
+    pub watch: usize,
+    /// What the time-perception core's clock counts.
+    pub clock: affcore_components::affect::CoreClock,
+}
+
+impl SessionTiming {
+    /// Chunks of the introduction round: 4 s, the short greeting in which
+    /// NICO asks about the participant's excitement (the paper gives it no
+    /// length; its affective memory holds one interaction of 5 to 8 s).
+    pub const INTRODUCTION: usize = 8;
+    /// Chunks the robot watches a participant's reaction to a rejected
+    /// offer: 1.5 s.
+    pub const WATCH: usize = 3;
+
+    /// Checks the chunks; errors name `section`'s field and the value.
+    pub fn validate(&self, section: &str) -> Result<()> {
+        crate::resources::check_chunks(&format!("{section}.introduction"), self.introduction)?;
+        crate::resources::check_chunks(&format!("{section}.watch"), self.watch)?;
+        if self.watch == 0 {
+            anyhow::bail!("field `{section}.watch` = 0: must be at least 1");
+        }
+        Ok(())
+    }
+}
+
+impl Default for SessionTiming {
+    fn default() -> Self {
+        SessionTiming {
+            introduction: SessionTiming::INTRODUCTION,
+            watch: SessionTiming::WATCH,
+            clock: affcore_components::affect::CoreClock::default(),
+        }
+    }
+}
 
 /// A trained actor as a session's policy; with a learner it keeps learning
 /// from the sessions (online learning).
@@ -39,7 +88,7 @@ impl LoadedPolicy {
     pub fn frozen(actor: Actor, max_step: f64) -> LoadedPolicy {
         LoadedPolicy {
             actor,
-            device: super::ddpg::learning_device(),
+            device: crate::learning::ddpg::learning_device(),
             max_step,
             learner: None,
         }
@@ -49,7 +98,7 @@ impl LoadedPolicy {
     pub fn learning(learner: Ddpg, max_step: f64) -> LoadedPolicy {
         LoadedPolicy {
             actor: learner.actor.clone(),
-            device: super::ddpg::learning_device(),
+            device: crate::learning::ddpg::learning_device(),
             max_step,
             learner: Some(learner),
         }
