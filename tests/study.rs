@@ -1,7 +1,7 @@
 //! The user study with simulated participants: its figures, its files and
 //! its determinism.
 
-use affcore::experiments::study::report::{
+use affcore::experiments::study::{
     Estimate, StudyResults, chain_of, paper_implied_g_interactions, results_of,
 };
 use affcore::experiments::study::{

@@ -23,7 +23,6 @@ mod negotiation;
 mod nico;
 mod recording;
 mod registry;
-mod ros2;
 mod sensitivity;
 mod shaders;
 mod study;

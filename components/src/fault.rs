@@ -36,6 +36,7 @@ pub enum FaultSite {
 
 /// What went wrong.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum FaultError {
     /// A perception source delivered a feature that cannot be perceived
     /// (a value that is not a finite number).

@@ -154,6 +154,7 @@ impl NicoCommand {
 
 /// What goes wrong with a joint configuration.
 #[derive(Debug, thiserror::Error, PartialEq)]
+#[non_exhaustive]
 pub enum NicoError {
     /// A limit is not a finite interval.
     #[error("joint `{joint}`: angle limit [{lo}, {hi}] is not an interval of finite degrees")]

@@ -157,6 +157,7 @@ pub struct Readout {
 
 /// Why a readout cannot be fitted.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ReadoutError {
     /// Features and labels disagree in number, or there are none.
     #[error("{features} feature vectors but {labels} labels")]

@@ -47,6 +47,7 @@ pub struct MannWhitney {
 
 /// Input the statistics cannot work with.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum StatsError {
     /// A sample is empty or too small.
     #[error("sample {sample} has {len} values; at least {needed} are needed")]

@@ -141,6 +141,7 @@ pub fn parse_limits(text: &str, source: &str) -> Result<JointLimits> {
         NicoError::MissingJoint(joint) => anyhow::anyhow!(
             "{source}: field `motors.{joint}` is missing: the output system moves it"
         ),
+        other => anyhow::anyhow!("{source}: {other}"),
     })
 }
 

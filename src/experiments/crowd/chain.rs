@@ -31,7 +31,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{CrowdPolicies, CrowdRecord, CrowdSpec};
 use crate::experiments::pretrain::{Sensitivity, sensitivity};
-use crate::experiments::study::report::points_per_update;
+use crate::experiments::study::points_per_update;
 
 /// The chain between two conditions of a paired crowd (b against a).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -90,7 +90,7 @@ pub fn chain_links(
     records: &[CrowdRecord],
     policies: &CrowdPolicies,
 ) -> Vec<ChainLink> {
-    let pairs = super::results::participant_pairs(spec, records);
+    let pairs = super::analysis::participant_pairs(spec, records);
     let mut links = Vec::new();
     for (a, b, met) in pairs {
         let (actor, other) = (policies.of(&a), policies.of(&b));

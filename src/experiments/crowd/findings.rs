@@ -11,7 +11,7 @@ use super::CrowdResults;
 use crate::engine::experiment::{Cell, Findings};
 use crate::engine::sensitivity::yes_no;
 use crate::experiments::study::findings::DIRECTION_COLUMNS;
-use crate::experiments::study::report::{Conditions, paper_directions};
+use crate::experiments::study::{Conditions, paper_directions};
 
 /// The crowd's findings under one reading.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

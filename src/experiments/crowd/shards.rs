@@ -14,7 +14,17 @@
 //! recorded). Only the robot's later offers and mood, which need the trained
 //! networks, are taken as recorded.
 
-use super::*;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use affcore_components::negotiation::{MAX_REJECTIONS, Outcome};
+use affcore_components::synth::derive_seed;
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+
+use crate::io::output::write_atomic;
+
+use super::{CrowdRecord, CrowdSpec, Shard, drawn_participant};
 
 /// What a shard writes (`crowd-shard.json`): its records and what must
 /// match across the shards of one crowd.

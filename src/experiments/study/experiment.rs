@@ -11,7 +11,7 @@ use anyhow::{Context as _, Result};
 use serde::{Deserialize, Serialize};
 
 use super::findings::StudyFindings;
-use super::report::{
+use super::{
     Conditions, EffectSizes, StudyReplication, StudyResults, paper_directions, write_outputs,
 };
 use super::{NicoCounts, StudyIo, StudySpec, report_section, results_of, run_study};

@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 
 use serde::{Deserialize, Serialize};
 
-use super::report::{PAPER_DIRECTIONS, StudyReplication};
+use super::{PAPER_DIRECTIONS, StudyReplication};
 use crate::engine::experiment::{Cell, Findings};
 use crate::engine::sensitivity::{Spread, Tally, spread_text, tally_cell};
 

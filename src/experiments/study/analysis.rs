@@ -1,9 +1,8 @@
 //! The study's figures of merit (the paper's table "Quantitative Analysis"):
 //! the results' types and how they are computed from a run. The report
-//! section ([`report_section`]) is in `text.rs`; `results.json`,
-//! `negotiations.csv` and the figures ([`write_outputs`]) in `files.rs`.
-
-use std::fmt::Write as _;
+//! section ([`report_section`](super::report_section)) is in `report.rs`;
+//! `results.json`, `negotiations.csv` and the figures
+//! ([`write_outputs`](super::write_outputs)) in `files.rs`.
 
 use affcore_components::negotiation::Outcome;
 use affcore_components::respondents::PopulationShare;
@@ -457,9 +456,3 @@ const METHOD: &str = "Points are the participant's, out of 100. interactions: re
     negotiations in which some offer gave the participant at least 50 points; \
     success_rate: the share that ended in acceptance. Hedges' g for a_vs_b: \
     (mean b - mean a) / pooled sd, times 1 - 3 / (4 (n_a + n_b) - 9).";
-
-mod files;
-mod text;
-
-pub use files::write_outputs;
-pub use text::{estimate_text, g_text, report_section};

@@ -4,7 +4,12 @@
 
 use std::fmt::Write as _;
 
-use super::*;
+use affcore_components::negotiation::Outcome;
+
+use super::{
+    Chain, ConditionResults, Conditions, Estimate, PAPER_DIRECTIONS, PAPER_G_INTERACTIONS,
+    PAPER_TABLE, StudyCondition, StudyResults, paper_directions, paper_implied_g_interactions,
+};
 
 /// `mean ± se` with `digits` decimals (`–` without a mean).
 pub fn estimate_text(e: &Estimate, digits: usize) -> String {

@@ -4,7 +4,14 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 
-use super::*;
+use std::fmt::Write as _;
+
+use affcore_components::negotiation::Outcome;
+
+use super::{
+    EffectSizes, Effects, NegotiationRecord, PAPER_G_INTERACTIONS, StudyCondition, StudyResults,
+    paper_implied_g_interactions,
+};
 use crate::io::output::write_atomic;
 
 /// Writes `results.json`, `negotiations.csv` and the figures into `out`.

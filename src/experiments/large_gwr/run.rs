@@ -1,16 +1,7 @@
-//! The large-scale GWR experiment: a plain GWR grown on 200-d synthetic
-//! affect features to about a hundred thousand neurons with the batched
-//! search, then a million fresh features labelled with their
-//! best-matching units, on every back-end the machine has.
-//!
-//! The chosen back-end trains the network and labels every query; each
-//! other usable back-end labels the first `compare` queries, so that its
-//! throughput and its agreement with the CPU are measured on the same
-//! network. Throughput counts 2 x dim floating-point operations per
-//! query-neuron pair (the dot-product form's multiply-adds), so that the
-//! figures compare with published batched nearest-neighbour kernels.
+//! The large-scale run: the network grown with the batched search on the
+//! chosen back-end, the queries labelled in blocks, the other back-ends
+//! timed on the first queries, and the sequential check.
 
-use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
@@ -18,177 +9,18 @@ use affcore_components::perception::{FEATURE_DIM, FeatureSpace, labelled_feature
 use affcore_components::synth::derive_seed;
 use affcore_gwr::bulk::{BatchPlan, BmuSearch, BulkStats, Progress, train_batched};
 use affcore_gwr::search::batch::Kernel;
-use affcore_gwr::{GwrParams, Network, ParamBase, ParamOverrides, Samples, TrainConfig, Winners};
-use anyhow::{Context, Result, bail};
-use serde::{Deserialize, Serialize};
+use affcore_gwr::{GwrParams, Network, Samples, TrainConfig, Winners};
+use anyhow::{Context, Result};
 
 use crate::backends::bmu::{BackendChoice, CpuSearch, GpuAvailability, open_gpu};
-use crate::defaults::{count, number};
-use crate::engine::scenario::FeaturesSpec;
 
-/// The `[large-gwr]` section of a scenario.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
-pub struct LargeGwrSpec {
-    /// Training samples (synthetic 200-d features of `persons` people).
-    pub samples: usize,
-    /// The network's neuron cap (the GWR's `max-nodes`).
-    pub neurons: usize,
-    /// Queries to label (fresh features of people not seen in training).
-    pub queries: usize,
-    /// Queries each back-end other than the chosen one labels (the first
-    /// ones, at most one block), for its throughput and its agreement with
-    /// the CPU.
-    #[serde(default = "count::<{ LargeGwrSpec::COMPARE }>")]
-    pub compare: usize,
-    /// The parameters' base (a paper model or preset).
-    #[serde(default = "default_base")]
-    pub base: ParamBase,
-    /// People expressing the features.
-    #[serde(default = "number::<{ FeaturesSpec::PERSONS }>")]
-    pub persons: u64,
-    /// Training epochs.
-    #[serde(default = "count::<{ LargeGwrSpec::EPOCHS }>")]
-    pub epochs: usize,
-    /// Parameters: the Perception-GWR's, with these overrides (by default an
-    /// insertion threshold that makes nearly every habituated winner
-    /// insert, so the map grows to its cap).
-    #[serde(default = "default_params")]
-    pub params: ParamOverrides,
-    /// Batch sizing of the training search.
-    #[serde(default)]
-    pub batch: BatchPlan,
-    /// Queries generated and labelled at a time (bounds the memory a
-    /// million queries take). Each block is drawn from its own seed, so
-    /// another block size draws other queries.
-    #[serde(default = "count::<{ LargeGwrSpec::BLOCK }>")]
-    pub block: usize,
-    /// Which back-end trains and labels (`--backend` overrides it).
-    #[serde(default)]
-    pub backend: BackendChoice,
-    /// Under `auto`, a GPU is chosen when one search of the labelling
-    /// (queries per dispatch x neurons x values) reaches this many
-    /// multiply-adds.
-    #[serde(default = "default_gpu_min_work")]
-    pub gpu_min_work: f64,
-}
-
-fn default_base() -> ParamBase {
-    ParamBase::PerceptionGwr
-}
-impl LargeGwrSpec {
-    /// Queries each other back-end labels.
-    pub const COMPARE: usize = 1024;
-    /// Queries generated and labelled at a time.
-    pub const BLOCK: usize = 65_536;
-    /// Training epochs.
-    pub const EPOCHS: usize = 1;
-}
-fn default_params() -> ParamOverrides {
-    ParamOverrides {
-        activation_threshold: Some(0.9999),
-        ..ParamOverrides::default()
-    }
-}
-fn default_gpu_min_work() -> f64 {
-    // A dispatch and its read-back cost tens of microseconds; the CPU does
-    // 2^24 multiply-adds in about half a millisecond.
-    16_777_216.0
-}
-
-/// One back-end's labelling, as `results.json` stores it.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-pub struct BackendResult {
-    /// `cpu` or `wgpu`.
-    pub name: String,
-    /// The device: the CPU's model and threads, or the GPU adapter (a CPU
-    /// driver such as lavapipe says so).
-    pub adapter: String,
-    /// Queries it labelled.
-    pub queries: usize,
-    /// Wall-clock seconds of the labelling (upload, search, read-back).
-    pub seconds: f64,
-    /// Queries per second.
-    pub queries_per_second: f64,
-    /// 2 x dim x neurons x queries / seconds / 1e9.
-    pub gflops: f64,
-    /// Share of its queries whose BMU is the CPU's.
-    pub bmu_agreement_with_cpu: f64,
-}
-
-/// How the network was grown.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-pub struct TrainingResult {
-    /// The back-end that searched.
-    pub backend: String,
-    /// Training samples.
-    pub samples: usize,
-    /// Epochs.
-    pub epochs: usize,
-    /// Seconds.
-    pub seconds: f64,
-    /// What the batching did.
-    #[serde(flatten)]
-    pub stats: BulkStats,
-    /// Edges at the end.
-    pub edges: usize,
-}
-
-/// `results.json` of the experiment.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-pub struct LargeGwrResults {
-    /// Neurons of the grown network.
-    pub neurons: usize,
-    /// Queries labelled by the chosen back-end.
-    pub queries: usize,
-    /// Values per neuron and query.
-    pub dim: usize,
-    /// The back-end the run chose, and why.
-    pub chosen: String,
-    /// Mean distance of a query to its BMU (chosen back-end).
-    pub mean_distance: f64,
-    /// Share of the neurons that are some query's BMU.
-    pub neurons_hit: f64,
-    /// How the network was grown.
-    pub training: TrainingResult,
-    /// Every back-end that labelled, the chosen one first.
-    pub backends: Vec<BackendResult>,
-    /// Back-ends that could have been compared but failed.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub skipped: Vec<Skipped>,
-    /// The chosen back-end's BMUs of the first `compare` queries against
-    /// the sequential search of a GWR step.
-    pub sequential: SequentialCheck,
-}
-
-/// The first `compare` queries searched one at a time by the search a GWR
-/// step runs (`kernel::winners`), against the chosen back-end's BMUs.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-pub struct SequentialCheck {
-    /// Queries compared.
-    pub queries: usize,
-    /// Share of them whose BMU the chosen back-end and the sequential
-    /// search agree on.
-    pub bmu_agreement: f64,
-    /// The largest difference of their BMU distances, relative to the
-    /// sequential search's.
-    pub max_relative_distance_difference: f64,
-    /// Seconds the sequential search took (one query a task, on the
-    /// rayon pool).
-    pub seconds: f64,
-}
-
-/// A compared back-end that failed, and why.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-pub struct Skipped {
-    /// `cpu` or `wgpu`.
-    pub name: String,
-    /// The error.
-    pub reason: String,
-}
+use super::{
+    BackendResult, LargeGwrResults, LargeGwrSpec, SequentialCheck, Skipped, TrainingResult,
+    cpu_name,
+};
 
 /// A back-end ready to train and label.
-enum Engine {
+pub(super) enum Engine {
     Cpu(CpuSearch),
     #[cfg(feature = "wgpu")]
     Gpu(crate::backends::bmu::GpuSearch),
@@ -245,39 +77,14 @@ impl Engine {
     }
 }
 
-pub use crate::backends::bench::cpu_name;
-
-impl LargeGwrSpec {
-    /// Checks the section and returns the network's parameters.
-    pub fn params(&self) -> Result<GwrParams> {
-        if self.samples < 2 || self.neurons < 2 || self.queries == 0 || self.block == 0 {
-            bail!(
-                "fields `samples` ({}), `neurons` ({}), `queries` ({}) and `block` ({}): need at \
-                 least 2, 2, 1 and 1",
-                self.samples,
-                self.neurons,
-                self.queries,
-                self.block
-            );
-        }
-        let params = GwrParams {
-            max_nodes: Some(self.neurons),
-            ..self.params.apply(self.base.params())
-        };
-        params.validate().context("field `params`")?;
-        if params.contexts != 0 {
-            bail!(
-                "field `params.contexts` = {}: the large experiment grows a plain GWR (0)",
-                params.contexts
-            );
-        }
-        Ok(params)
-    }
-}
-
 /// Block `block` of the run's queries (fresh people, one seed per block):
 /// the same values whichever back-end asks.
-fn query_block(space: &FeatureSpace, spec: &LargeGwrSpec, seed: u64, block: usize) -> Vec<f32> {
+pub(super) fn query_block(
+    space: &FeatureSpace,
+    spec: &LargeGwrSpec,
+    seed: u64,
+    block: usize,
+) -> Vec<f32> {
     let start = block * spec.block;
     let n = spec.block.min(spec.queries - start);
     let (values, _) = labelled_features(
@@ -378,7 +185,7 @@ pub fn run_large_gwr(
 }
 
 /// Grows the network on the chosen back-end, timed.
-fn grow(
+pub(super) fn grow(
     primary: &mut Engine,
     spec: &LargeGwrSpec,
     space: &FeatureSpace,
@@ -420,7 +227,11 @@ fn grow(
 }
 
 /// The training samples: `spec.samples` features of `spec.persons` people.
-fn training_data(spec: &LargeGwrSpec, space: &FeatureSpace, seed: u64) -> Result<Samples<f32>> {
+pub(super) fn training_data(
+    spec: &LargeGwrSpec,
+    space: &FeatureSpace,
+    seed: u64,
+) -> Result<Samples<f32>> {
     let (train_values, _) = labelled_features(
         space,
         0,
@@ -436,7 +247,7 @@ fn training_data(spec: &LargeGwrSpec, space: &FeatureSpace, seed: u64) -> Result
 
 /// The GPU this run can use, if any (a warning where one was wanted and
 /// none is there).
-fn usable_gpu(backend: BackendChoice) -> Option<crate::backends::bmu::GpuHandle> {
+pub(super) fn usable_gpu(backend: BackendChoice) -> Option<crate::backends::bmu::GpuHandle> {
     match open_gpu() {
         GpuAvailability::Missing(why) => {
             if backend != BackendChoice::Cpu {
@@ -453,7 +264,7 @@ fn usable_gpu(backend: BackendChoice) -> Option<crate::backends::bmu::GpuHandle>
 /// BMUs go into `bmus` (cpu, wgpu) and its throughput into `backends`. A
 /// back-end that is only compared cannot fail the run: it is returned as
 /// skipped, with the reason.
-fn compare_others(
+pub(super) fn compare_others(
     others: Vec<Engine>,
     net: &Network<f32>,
     sample: &[f32],
@@ -490,7 +301,7 @@ fn compare_others(
 
 /// Loads `net` into `engine` (not timed, as for the chosen back-end) and
 /// times its search of `queries`.
-fn time_search(
+pub(super) fn time_search(
     engine: &mut Engine,
     net: &Network<f32>,
     queries: &[f32],
@@ -502,7 +313,7 @@ fn time_search(
 }
 
 /// A back-end's row: `queries` searched in `seconds` over `neurons`.
-fn throughput(
+pub(super) fn throughput(
     name: &str,
     adapter: String,
     neurons: usize,
@@ -523,7 +334,7 @@ fn throughput(
 }
 
 /// The name of the device an engine searches on.
-fn adapter_of(engine: &Engine, gpu: Option<&crate::backends::bmu::GpuHandle>) -> String {
+pub(super) fn adapter_of(engine: &Engine, gpu: Option<&crate::backends::bmu::GpuHandle>) -> String {
     #[cfg(not(feature = "wgpu"))]
     let _ = gpu;
     match engine {
@@ -534,7 +345,7 @@ fn adapter_of(engine: &Engine, gpu: Option<&crate::backends::bmu::GpuHandle>) ->
 }
 
 /// What labelling every query with the chosen back-end gives.
-struct Labelled {
+pub(super) struct Labelled {
     /// The winners of the first `compare` queries.
     first: Vec<Winners<f32>>,
     /// Those queries, for the other back-ends.
@@ -548,7 +359,7 @@ struct Labelled {
 }
 
 /// Labels the experiment's queries, block by block, with `primary`.
-fn label_queries(
+pub(super) fn label_queries(
     primary: &mut Engine,
     net: &Network<f32>,
     space: &FeatureSpace,
@@ -598,7 +409,7 @@ fn label_queries(
 
 /// `sample`'s queries searched by the sequential search of a GWR step,
 /// against the winners the chosen back-end found for them (`chosen`).
-fn sequential_check(
+pub(super) fn sequential_check(
     net: &Network<f32>,
     sample: &[f32],
     chosen: &[Winners<f32>],
@@ -635,7 +446,7 @@ fn sequential_check(
 /// Which back-end labels the queries (`true`: the GPU), and why: the one
 /// asked for, or with `auto` the GPU when there is a hardware adapter and
 /// a search is at least `gpu-min-work` multiply-adds.
-fn choose_backend(
+pub(super) fn choose_backend(
     spec: &LargeGwrSpec,
     backend: BackendChoice,
     gpu: Option<&crate::backends::bmu::GpuHandle>,
@@ -666,103 +477,4 @@ fn choose_backend(
         (false, "cpu: no GPU back-end in this build".to_owned())
     };
     choice
-}
-
-/// The experiment's section of `report.md`.
-pub fn report_section(r: &LargeGwrResults) -> String {
-    let mut md = String::new();
-    let t = &r.training;
-    let _ = writeln!(
-        md,
-        "\n## Large-scale GWR\n\nA plain GWR grown to {} neurons ({} edges) on {} synthetic \
-         {}-d affect features in {:.1} s on the {} back-end ({} steps: {} from batched searches \
-         corrected exactly, {} direct; {} batches; {} neurons updated incrementally, {} full \
-         loads), then {} fresh features labelled with their best-matching units (mean distance \
-         {:.4}; {:.1} % of the neurons are some query's BMU). Back-end: {}.\n",
-        r.neurons,
-        t.edges,
-        t.samples,
-        r.dim,
-        t.seconds,
-        t.backend,
-        t.stats.steps,
-        t.stats.batched,
-        t.stats.direct,
-        t.stats.batches,
-        t.stats.updated_neurons,
-        t.stats.loads,
-        r.queries,
-        r.mean_distance,
-        100.0 * r.neurons_hit,
-        r.chosen
-    );
-    let _ = writeln!(
-        md,
-        "| back-end | device | queries | seconds | queries/s | GFLOP/s | BMU agreement with CPU |"
-    );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
-    for b in &r.backends {
-        let _ = writeln!(
-            md,
-            "| {} | {} | {} | {:.2} | {:.0} | {:.1} | {:.4} |",
-            b.name,
-            b.adapter,
-            b.queries,
-            b.seconds,
-            b.queries_per_second,
-            b.gflops,
-            b.bmu_agreement_with_cpu
-        );
-    }
-    for k in &r.skipped {
-        let _ = writeln!(md, "\nSkipped: {} ({}).", k.name, k.reason);
-    }
-    let q = &r.sequential;
-    let _ = writeln!(
-        md,
-        "\nAgainst the sequential search of a GWR step, on the first {} queries: BMU \
-         agreement {:.4}, BMU distances within {:.1e} of each other (relative); {:.2} s.",
-        q.queries, q.bmu_agreement, q.max_relative_distance_difference, q.seconds
-    );
-    md.push_str(
-        "\nGFLOP/s counts 2 x dim operations per query-neuron pair. A back-end other than \
-         the chosen one labels only the first queries (`compare`); agreement is measured on \
-         those.\n",
-    );
-    md
-}
-
-/// The large-scale GWR experiment as one of a scenario's experiments.
-pub struct LargeGwr;
-
-impl crate::engine::experiment::Experiment for LargeGwr {
-    const SECTION: &'static str = "large-gwr";
-    const FOLDER: &'static str = "large-gwr";
-    type Spec = LargeGwrSpec;
-    type Output = LargeGwrResults;
-    type Summary = LargeGwrResults;
-    type Findings = ();
-
-    fn check(spec: &LargeGwrSpec, plan: &crate::engine::experiment::Plan<'_>) -> Result<()> {
-        spec.params()
-            .map(|_| ())
-            .with_context(|| format!("{}: section `large-gwr`", plan.source.display()))
-    }
-
-    fn run(
-        spec: &LargeGwrSpec,
-        cx: &crate::engine::experiment::Context<'_>,
-    ) -> Result<LargeGwrResults> {
-        let backend = cx.options.backend.unwrap_or(spec.backend);
-        run_large_gwr(spec, cx.seed, backend, &cx.folder, cx.options.progress)
-            .with_context(|| format!("{}: section `large-gwr`", cx.source.display()))
-    }
-
-    fn summary(output: &LargeGwrResults) -> LargeGwrResults {
-        output.clone()
-    }
-
-    fn report(output: &LargeGwrResults) -> String {
-        report_section(output)
-    }
 }
