@@ -11,7 +11,7 @@ fuzz_target!(|data: &[u8]| {
     static INIT: std::sync::Once = std::sync::Once::new();
     INIT.call_once(|| {
         // SAFETY: set once, before any thread of the target reads it.
-        unsafe { std::env::set_var(affcore::engine::resources::MEMORY_LIMIT_VAR, "67108864") };
+        unsafe { std::env::set_var(affcore::resources::MEMORY_LIMIT_VAR, "67108864") };
     });
     let Ok(text) = std::str::from_utf8(data) else {
         return;
