@@ -481,6 +481,7 @@ fn media_scenario_mistakes_are_named() {
         let e = format!(
             "{:#}",
             affcore::experiments::load_scenario(&path)
+                .map_err(anyhow::Error::from)
                 .and_then(|l| l.plan(None))
                 .expect_err("refused")
         );

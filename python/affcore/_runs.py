@@ -33,9 +33,11 @@ def run(
     (CDR, the default) or ``"json"``. shard: ``"I/N"``, play part
     I of N of the crowd. backend: ``"cpu"``, ``"wgpu"`` or ``"auto"``, the
     batched search's back-end. The interpreter lock is released while the
-    engine runs. A scenario that cannot run raises RuntimeError with the
-    engine's message (which names the file, the field and the value); a
-    missing file raises FileNotFoundError."""
+    engine runs. A file that is not a scenario (not TOML, an unknown
+    section or field, a value of the wrong type) raises ValueError, a
+    missing one FileNotFoundError, an unreadable one OSError; a scenario
+    that cannot run raises RuntimeError. Each message is the engine's,
+    which names the file, the field and the value."""
     as_path = lambda p: None if p is None else str(p)  # noqa: E731
     _, folder = _native.run(
         as_path(scenario),

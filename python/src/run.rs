@@ -4,22 +4,33 @@ use std::path::PathBuf;
 
 use affcore::backends::bmu::BackendChoice;
 use affcore::engine::runner::{RunOptions, run as run_scenario};
+use affcore::engine::scenario::ScenarioError;
 use affcore::experiments::crowd::Shard;
 use affcore::experiments::{default_scenario, load_scenario};
 use affcore::io::recording::Encoding;
-use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
 /// An engine error as a Python exception: a file that is not there is a
 /// `FileNotFoundError`, anything else a `RuntimeError`, both with the
 /// engine's whole message (which names the file, the field and the value).
 fn engine_error(e: anyhow::Error) -> PyErr {
+    let message = format!("{e:#}");
+    // A scenario that cannot be read is the caller's file or text.
+    if let Some(scenario) = e.downcast_ref::<ScenarioError>() {
+        return match scenario {
+            ScenarioError::Io { error, .. } if error.kind() == std::io::ErrorKind::NotFound => {
+                PyFileNotFoundError::new_err(message)
+            }
+            ScenarioError::Io { .. } => PyOSError::new_err(message),
+            _ => PyValueError::new_err(message),
+        };
+    }
     let missing = e.chain().any(|cause| {
         cause
             .downcast_ref::<std::io::Error>()
             .is_some_and(|io| io.kind() == std::io::ErrorKind::NotFound)
     });
-    let message = format!("{e:#}");
     if missing {
         PyFileNotFoundError::new_err(message)
     } else {

@@ -70,7 +70,8 @@ def test_run_errors(tmp_path):
         affcore.run(tmp_path / "nothing.toml", out=tmp_path / "out")
     bad = tmp_path / "bad.toml"
     bad.write_text((REPO / "tests/data/study-small.toml").read_text() + "\n[mystery]\nx = 1\n")
-    with pytest.raises(RuntimeError, match="bad.toml"):
+    # Not a scenario: the file's own mistake, named with its line.
+    with pytest.raises(ValueError, match="(?s)bad.toml: invalid scenario.*unknown field `mystery`"):
         affcore.run(bad, out=tmp_path / "out")
     with pytest.raises(ValueError, match='backend: "gpu" is not one of'):
         affcore.run(STUDY, backend="gpu")

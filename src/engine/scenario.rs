@@ -381,7 +381,7 @@ pub fn parse_scenario(
     source: &Path,
     dir: &Path,
     registry: &Registry,
-) -> Result<LoadedScenario> {
+) -> Result<LoadedScenario, ScenarioError> {
     let invalid = |mut e: toml::de::Error| {
         e.set_input(Some(text));
         invalid_scenario(e, source, registry)
@@ -415,9 +415,48 @@ pub fn parse_scenario(
     ))
 }
 
+/// Why a scenario file cannot be read. Each message names the file, and
+/// for an invalid one the line, the field and what is wrong.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ScenarioError {
+    /// The file cannot be read.
+    #[error("{}: cannot read scenario: {error}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        error: std::io::Error,
+    },
+    /// The file is larger than a scenario may be ([`MAX_SCENARIO_BYTES`]).
+    #[error(
+        "{}: {bytes} bytes: a scenario file holds settings, at most {MAX_SCENARIO_BYTES} \
+         bytes (1 MiB); put data in the CSV files it names",
+        path.display()
+    )]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Its size.
+        bytes: u64,
+    },
+    /// Not a scenario: not TOML, an unknown section or field, or a value of
+    /// the wrong type (the line and the field are in the message).
+    #[error("{}: invalid scenario{hint}: {message}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// Why a field is unknown, where the file names what a scenario no
+        /// longer has or does not know (empty otherwise).
+        hint: String,
+        /// The TOML reader's message, with the line.
+        message: String,
+    },
+}
+
 /// A scenario's parse error, with a hint where the file names what a
 /// scenario no longer has or does not know.
-fn invalid_scenario(e: toml::de::Error, source: &Path, registry: &Registry) -> anyhow::Error {
+fn invalid_scenario(e: toml::de::Error, source: &Path, registry: &Registry) -> ScenarioError {
     // Scenarios of earlier versions named the robot's networks in each
     // experiment's section.
     let moved = ROBOT_FIELDS
@@ -441,7 +480,11 @@ fn invalid_scenario(e: toml::de::Error, source: &Path, registry: &Registry) -> a
     } else {
         String::new()
     };
-    anyhow::Error::new(e).context(format!("{}: invalid scenario{hint}", source.display()))
+    ScenarioError::Invalid {
+        path: source.to_owned(),
+        hint,
+        message: e.to_string(),
+    }
 }
 
 impl LoadedScenario {
@@ -543,26 +586,26 @@ impl LoadedScenario {
 pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
 
 /// Reads a scenario file with the experiments of `registry`.
-pub fn load_scenario(path: &Path, registry: &Registry) -> Result<LoadedScenario> {
-    let size = std::fs::metadata(path)
-        .with_context(|| format!("{}: cannot read scenario", path.display()))?
-        .len();
-    if size > MAX_SCENARIO_BYTES {
-        bail!(
-            "{}: {size} bytes: a scenario file holds settings, at most {MAX_SCENARIO_BYTES} bytes \
-             (1 MiB); put data in the CSV files it names",
-            path.display()
-        );
+pub fn load_scenario(path: &Path, registry: &Registry) -> Result<LoadedScenario, ScenarioError> {
+    let io = |error| ScenarioError::Io {
+        path: path.to_owned(),
+        error,
+    };
+    let bytes = std::fs::metadata(path).map_err(io)?.len();
+    if bytes > MAX_SCENARIO_BYTES {
+        return Err(ScenarioError::TooLarge {
+            path: path.to_owned(),
+            bytes,
+        });
     }
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read scenario", path.display()))?;
+    let text = std::fs::read_to_string(path).map_err(io)?;
     let dir = path.parent().unwrap_or(Path::new(".")).to_owned();
     parse_scenario(&text, path, &dir, registry)
 }
 
 /// The default scenario: `scenarios/paper.toml` if it exists here, else the
 /// built-in copy, with the experiments of `registry`.
-pub fn default_scenario(registry: &Registry) -> Result<LoadedScenario> {
+pub fn default_scenario(registry: &Registry) -> Result<LoadedScenario, ScenarioError> {
     let path = Path::new(DEFAULT_SCENARIO_PATH);
     if path.exists() {
         load_scenario(path, registry)

@@ -19,10 +19,8 @@ pub mod study;
 
 use std::path::Path;
 
-use anyhow::Result;
-
 use crate::engine::experiment::Registry;
-use crate::engine::scenario::LoadedScenario;
+use crate::engine::scenario::{LoadedScenario, ScenarioError};
 
 /// The built-in experiments, in the order they run and are reported.
 ///
@@ -45,16 +43,20 @@ pub fn registry() -> Registry {
 
 /// Parses scenario text with the built-in experiments
 /// ([`crate::engine::scenario::parse_scenario`] with [`registry`]).
-pub fn parse_scenario(text: &str, source: &Path, dir: &Path) -> Result<LoadedScenario> {
+pub fn parse_scenario(
+    text: &str,
+    source: &Path,
+    dir: &Path,
+) -> Result<LoadedScenario, ScenarioError> {
     crate::engine::scenario::parse_scenario(text, source, dir, &registry())
 }
 
 /// Reads a scenario file with the built-in experiments.
-pub fn load_scenario(path: &Path) -> Result<LoadedScenario> {
+pub fn load_scenario(path: &Path) -> Result<LoadedScenario, ScenarioError> {
     crate::engine::scenario::load_scenario(path, &registry())
 }
 
 /// The default scenario with the built-in experiments.
-pub fn default_scenario() -> Result<LoadedScenario> {
+pub fn default_scenario() -> Result<LoadedScenario, ScenarioError> {
     crate::engine::scenario::default_scenario(&registry())
 }
