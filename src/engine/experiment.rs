@@ -584,12 +584,6 @@ impl Registry {
     }
 }
 
-/// What one experiment's run left: its summary, report section, findings,
-/// and what it provides for those after it.
-pub(crate) struct Ran {
-    pub report: String,
-}
-
 /// An experiment seen through its section's parsed spec.
 pub(crate) trait Registered: Send + Sync {
     fn section(&self) -> &'static str;
@@ -611,7 +605,8 @@ pub(crate) trait Registered: Send + Sync {
     fn named_folder<'s>(&self, spec: &'s (dyn Any + Send + Sync)) -> Option<&'s str>;
     fn check(&self, spec: &(dyn Any + Send + Sync), plan: &Plan<'_>) -> Result<()>;
     /// Runs it, keeps its summary in `summaries` and its findings in
-    /// `findings`, and leaves its output's part for those after it.
+    /// `findings`, leaves its output's part for those after it, and returns
+    /// its section of the report.
     fn run(
         &self,
         spec: &(dyn Any + Send + Sync),
@@ -619,7 +614,7 @@ pub(crate) trait Registered: Send + Sync {
         summaries: &mut Keyed,
         findings: &mut Keyed,
         provided: &mut Provided,
-    ) -> Result<Ran>;
+    ) -> Result<String>;
     fn columns(&self) -> &'static [&'static str];
     fn cells(&self, findings: &Keyed) -> Result<Vec<String>>;
     fn tables(&self, rows: &[(&str, &Keyed)], md: &mut String) -> Result<()>;
@@ -687,7 +682,7 @@ impl<E: Experiment> Registered for Registration<E> {
         summaries: &mut Keyed,
         findings: &mut Keyed,
         provided: &mut Provided,
-    ) -> Result<Ran> {
+    ) -> Result<String> {
         let output = E::run(Self::spec(spec), cx)?;
         summaries.set(E::SECTION, E::summary(&output));
         match E::findings(&output) {
@@ -696,7 +691,7 @@ impl<E: Experiment> Registered for Registration<E> {
         }
         let report = E::report(&output);
         E::provide(output, provided);
-        Ok(Ran { report })
+        Ok(report)
     }
     fn columns(&self) -> &'static [&'static str] {
         E::Findings::COLUMNS

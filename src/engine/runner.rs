@@ -270,14 +270,14 @@ impl Play<'_> {
                 provided: &provided,
                 loaded,
             };
-            let ran = entry.run(
+            let report = entry.run(
                 spec,
                 &cx,
                 &mut self.summaries,
                 &mut self.findings.findings,
                 &mut self.provided,
             )?;
-            self.reports.push(ran.report);
+            self.reports.push(report);
             if self.variant.is_some() && entry.varies() {
                 self.findings.reran.push(entry.section().to_owned());
             }
