@@ -19,18 +19,42 @@ fi
 export RUSTC_BOOTSTRAP=1
 cd fuzz
 cargo fuzz build -s none -a
+triple="$(rustc -vV | sed -n 's/^host: //p')"
+bin="target/$triple/release"
 work="$(mktemp -d)"
-for target in $(cargo fuzz list); do
-  mkdir -p "$work/$target"
-  echo "== $target: $(ls "corpus/$target" | wc -l) seeds, ${seconds} s"
-  status=0
-  cargo fuzz run -s none -a "$target" "$work/$target" "corpus/$target" -- \
+# Each target is one process on one core, so the targets run side by side,
+# as many at a time as there are cores: every target still gets SECONDS.
+# libFuzzer is run as `cargo fuzz run` runs it, with the artifact folder
+# that cargo-fuzz names.
+jobs="$(nproc)"
+fuzz_one() {
+  local target="$1"
+  mkdir -p "$work/$target" "artifacts/$target"
+  local status=0
+  "$bin/$target" -artifact_prefix="artifacts/$target/" "$work/$target" "corpus/$target" \
     -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
     >"$work/$target.log" 2>&1 || status=$?
-  grep -E "^(stat::number_of_executed_units|stat::peak_rss_mb|#[0-9]+ +DONE)" "$work/$target.log" || true
-  if [ "$status" -ne 0 ]; then
-    grep -v "^[[:space:]]*\[" "$work/$target.log" | grep -v "^[[:space:]]*[0-9]*: " | tail -n 25 >&2
-    echo "fuzz target $target failed; the input is in fuzz/artifacts/$target/" >&2
-    exit 1
+  echo "$status" >"$work/$target.status"
+}
+targets=$(cargo fuzz list)
+running=0
+for target in $targets; do
+  fuzz_one "$target" &
+  running=$((running + 1))
+  if [ "$running" -ge "$jobs" ]; then
+    wait -n || true
+    running=$((running - 1))
   fi
 done
+wait
+failed=0
+for target in $targets; do
+  echo "== $target: $(ls "corpus/$target" | wc -l) seeds, ${seconds} s"
+  grep -E "^(stat::number_of_executed_units|stat::peak_rss_mb|#[0-9]+ +DONE)" "$work/$target.log" || true
+  if [ "$(cat "$work/$target.status")" -ne 0 ]; then
+    grep -v "^[[:space:]]*\[" "$work/$target.log" | grep -v "^[[:space:]]*[0-9]*: " | tail -n 25 >&2
+    echo "fuzz target $target failed; the input is in fuzz/artifacts/$target/" >&2
+    failed=1
+  fi
+done
+exit "$failed"

@@ -5,7 +5,7 @@
 use std::collections::BTreeSet;
 use std::sync::Arc;
 
-use affcore::engine::training::{TrainJob, train_in_world};
+use affcore::engine::training::{TrainJob, TrainingError, train_in_world, train_in_world_until};
 use affcore_components::ecs::{
     GwrNetwork, NeuronOf, NeuronSlot, Neurons, SampleQueue, TrainingStream,
 };
@@ -532,10 +532,26 @@ fn a_refused_row_stops_batch_training_naming_the_network_and_row() {
         data: samples,
         config: TrainConfig::default(),
     };
-    let error = train_in_world(vec![job], |_, _| {}).expect_err("refused");
+    let error = train_in_world(vec![job.clone()], |_, _| {}).expect_err("refused");
+    assert!(
+        matches!(&error, TrainingError::Fault { network, .. } if network == "memory"),
+        "{error:?}"
+    );
     let message = format!("{error:#}");
     assert!(
         message.contains("network `memory`") && message.contains("row 7 of its data set"),
         "{message}"
+    );
+    // A progress callback that stops the training gets its own error back.
+    let clean = TrainJob {
+        data: Arc::new(
+            Samples::new(2, data("gwr-blobs.csv").values()[..2 * 40].to_vec()).expect("rows"),
+        ),
+        ..job
+    };
+    let stopped = train_in_world_until(vec![clean], |_, _| Err("a deadline")).expect_err("stops");
+    assert!(
+        matches!(stopped, TrainingError::Stopped("a deadline")),
+        "{stopped:?}"
     );
 }

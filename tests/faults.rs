@@ -494,3 +494,88 @@ fn inputs_the_fuzzers_found_are_refused() {
         "{err}"
     );
 }
+
+/// The library's run says what kind of failure it met: a refusal before
+/// anything is written, an output that cannot be written, or a run that
+/// started and failed (naming the experiment and where its partial outputs
+/// are), with the system's error where a file was the cause.
+#[test]
+fn a_runs_errors_say_their_kind() {
+    use affcore::engine::runner::{RunError, RunOptions, run};
+    let dir = temp_dir("faults-kinds");
+    let study = affcore::experiments::load_scenario(&data_path("study-small.toml")).expect("loads");
+    let options = |out: &str| RunOptions {
+        out: Some(dir.join(out)),
+        ..RunOptions::default()
+    };
+    // An option that the scenario has nothing for: refused, nothing written.
+    let e = run(
+        &study,
+        &RunOptions {
+            shard: Some(affcore::experiments::crowd::Shard::parse("0/2").expect("shard")),
+            ..options("shard")
+        },
+    )
+    .expect_err("refused");
+    assert!(matches!(e, RunError::Plan(_)), "{e:?}");
+    assert!(
+        e.to_string()
+            .contains("--shard: the scenario has no `[crowd]`"),
+        "{e}"
+    );
+    assert!(e.io_error().is_none());
+    assert!(!dir.join("shard").exists());
+    // An output folder that is a file.
+    std::fs::write(dir.join("a-file"), "x").expect("writes");
+    let e = run(&study, &options("a-file")).expect_err("refused");
+    assert!(
+        matches!(&e, RunError::Output { path, .. } if path.ends_with("a-file")),
+        "{e:?}"
+    );
+    // A diverged pre-training: the run started, failed in `pretrain`, and
+    // no file was the cause.
+    let text = std::fs::read_to_string(data_path("pretrain-small.toml")).expect("scenario");
+    let diverged = dir.join("diverged.toml");
+    std::fs::write(
+        &diverged,
+        text.replace(
+            "[pretrain]",
+            "[pretrain]\nddpg = { actor-lr = 1e30, critic-lr = 1e30 }",
+        ),
+    )
+    .expect("writes");
+    let loaded = affcore::experiments::load_scenario(&diverged).expect("loads");
+    let e = run(&loaded, &options("diverged")).expect_err("fails");
+    match &e {
+        RunError::Unfinished {
+            section, partial, ..
+        } => {
+            assert_eq!(*section, Some("pretrain"));
+            assert!(partial.starts_with(dir.join("diverged")), "{partial:?}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(e.io_error().is_none());
+    assert!(format!("{e:#}").contains("pre-training diverged"), "{e:#}");
+    // The recording's folder cannot be made: the study fails on a file,
+    // whose system error the run's error carries.
+    let e = run(
+        &study,
+        &RunOptions {
+            record: Some(dir.join("a-file/study.mcap")),
+            ..options("recorded")
+        },
+    )
+    .expect_err("fails");
+    assert!(
+        matches!(
+            e,
+            RunError::Unfinished {
+                section: Some("study"),
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(e.io_error().is_some(), "{e:?}");
+}

@@ -482,7 +482,7 @@ fn media_scenario_mistakes_are_named() {
             "{:#}",
             affcore::experiments::load_scenario(&path)
                 .map_err(anyhow::Error::from)
-                .and_then(|l| l.plan(None))
+                .and_then(|l| l.plan(None).map_err(anyhow::Error::from))
                 .expect_err("refused")
         );
         for n in needles {

@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use std::path::Path;
 use std::sync::{Arc, Mutex, OnceLock};
 
-use affcore::engine::training::{TrainFigures, TrainJob, train_in_world_until};
+use affcore::engine::training::{TrainFigures, TrainJob, TrainingError, train_in_world_until};
 use affcore::gwr::{
     GwrParams, Network, OnlineNetwork, ParamBase, ParamOverrides, Samples, Seeding, TrainConfig,
 };
@@ -187,21 +187,15 @@ fn train_as<F: Precision>(
     };
     // Every few thousand samples the interpreter's signal handlers run, so
     // that Ctrl-C (KeyboardInterrupt) stops a long fit.
-    let mut interrupted = None;
     let trained = py.detach(|| {
         with_threads(threads, || {
-            train_in_world_until(vec![job], |_, _| {
-                Python::attach(|py| py.check_signals()).map_err(|e| {
-                    interrupted = Some(e);
-                    anyhow::anyhow!("interrupted")
-                })
-            })
+            train_in_world_until(vec![job], |_, _| Python::attach(|py| py.check_signals()))
         })
     })?;
-    if let Some(e) = interrupted {
-        return Err(e);
-    }
-    let mut trained = trained.map_err(|e| value_error(format!("{e:#}")))?;
+    let mut trained = trained.map_err(|e| match e {
+        TrainingError::Stopped(interrupt) => interrupt,
+        other => value_error(other),
+    })?;
     let t = trained
         .pop()
         .ok_or_else(|| value_error("training produced no network"))?;

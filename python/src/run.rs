@@ -3,38 +3,57 @@
 use std::path::PathBuf;
 
 use affcore::backends::bmu::BackendChoice;
-use affcore::engine::runner::{RunOptions, run as run_scenario};
+use affcore::engine::runner::{RunError, RunOptions, run as run_scenario};
 use affcore::engine::scenario::ScenarioError;
 use affcore::experiments::crowd::Shard;
 use affcore::experiments::{default_scenario, load_scenario};
 use affcore::io::recording::Encoding;
-use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{
+    PyFileExistsError, PyFileNotFoundError, PyIsADirectoryError, PyNotADirectoryError, PyOSError,
+    PyPermissionError, PyRuntimeError, PyValueError,
+};
 use pyo3::prelude::*;
 
-/// An engine error as a Python exception: a file that is not there is a
-/// `FileNotFoundError`, anything else a `RuntimeError`, both with the
-/// engine's whole message (which names the file, the field and the value).
-fn engine_error(e: anyhow::Error) -> PyErr {
-    let message = format!("{e:#}");
-    // A scenario that cannot be read is the caller's file or text.
-    if let Some(scenario) = e.downcast_ref::<ScenarioError>() {
-        return match scenario {
-            ScenarioError::Io { error, .. } if error.kind() == std::io::ErrorKind::NotFound => {
-                PyFileNotFoundError::new_err(message)
-            }
-            ScenarioError::Io { .. } => PyOSError::new_err(message),
-            _ => PyValueError::new_err(message),
-        };
+/// A scenario that cannot be read as a Python exception: a file that is
+/// not there is a `FileNotFoundError`, one that cannot be read an
+/// `OSError`, one that is not a scenario a `ValueError`; each with the
+/// engine's message, which names the file, the line and the field.
+fn scenario_error(e: ScenarioError) -> PyErr {
+    let message = e.to_string();
+    match &e {
+        ScenarioError::Io { error, .. } => io_exception(error.kind(), message),
+        _ => PyValueError::new_err(message),
     }
-    let missing = e.chain().any(|cause| {
-        cause
-            .downcast_ref::<std::io::Error>()
-            .is_some_and(|io| io.kind() == std::io::ErrorKind::NotFound)
-    });
-    if missing {
-        PyFileNotFoundError::new_err(message)
-    } else {
-        PyRuntimeError::new_err(message)
+}
+
+/// A run that did not finish as a Python exception, with the engine's
+/// message: a scenario that does not make a run (a setting, a file of
+/// other parameters, an option it has nothing for) is a `ValueError`; a
+/// file that cannot be read or written is an `OSError` of its kind
+/// (`FileNotFoundError`, `PermissionError`, ...); a run that failed once
+/// it started, on anything else, a `RuntimeError`.
+fn run_error(e: RunError) -> PyErr {
+    let message = format!("{e:#}");
+    if let Some(io) = e.io_error() {
+        return io_exception(io.kind(), message);
+    }
+    match e {
+        RunError::Plan(_) => PyValueError::new_err(message),
+        RunError::Output { .. } | RunError::Live { .. } => PyOSError::new_err(message),
+        _ => PyRuntimeError::new_err(message),
+    }
+}
+
+/// The `OSError` subclass that Python raises for a system error of `kind`.
+fn io_exception(kind: std::io::ErrorKind, message: String) -> PyErr {
+    use std::io::ErrorKind as K;
+    match kind {
+        K::NotFound => PyFileNotFoundError::new_err(message),
+        K::PermissionDenied => PyPermissionError::new_err(message),
+        K::AlreadyExists => PyFileExistsError::new_err(message),
+        K::IsADirectory => PyIsADirectoryError::new_err(message),
+        K::NotADirectory => PyNotADirectoryError::new_err(message),
+        _ => PyOSError::new_err(message),
     }
 }
 
@@ -74,9 +93,10 @@ pub fn run(
     py.detach(|| {
         affcore::engine::threads::init_threads(threads);
         let loaded = match &scenario {
-            Some(path) => load_scenario(path)?,
-            None => default_scenario()?,
-        };
+            Some(path) => load_scenario(path),
+            None => default_scenario(),
+        }
+        .map_err(scenario_error)?;
         let options = RunOptions {
             out,
             seed,
@@ -87,11 +107,11 @@ pub fn run(
             shard,
             backend,
         };
-        let (summary, dir) = run_scenario(&loaded, &options)?;
-        let text = serde_json::to_string_pretty(&summary)?;
+        let (summary, dir) = run_scenario(&loaded, &options).map_err(run_error)?;
+        let text = serde_json::to_string_pretty(&summary)
+            .map_err(|e| PyRuntimeError::new_err(format!("summary.json: {e}")))?;
         Ok((text, dir.display().to_string()))
     })
-    .map_err(engine_error)
 }
 
 /// A keyword's value by its serde name, or a `ValueError` naming the

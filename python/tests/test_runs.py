@@ -79,6 +79,18 @@ def test_run_errors(tmp_path):
         affcore.run(STUDY, record=tmp_path / "r.mcap", record_encoding="cdr")
     with pytest.raises(ValueError, match="shard: "):
         affcore.run(STUDY, shard="3")
+    # A scenario that reads but does not make a run with these options.
+    with pytest.raises(ValueError, match="--shard: the scenario has no `\\[crowd\\]` to split"):
+        affcore.run(STUDY, out=tmp_path / "out", shard="0/2")
+    # An output folder that is a file: nothing is run.
+    (tmp_path / "a-file").write_text("x")
+    with pytest.raises(OSError, match="a-file"):
+        affcore.run(STUDY, out=tmp_path / "a-file")
+    # A recording whose folder cannot be made (a file is in its way): the
+    # run fails at the study, after training and pre-training, and says
+    # where its partial outputs are.
+    with pytest.raises(OSError, match="(?s)partial outputs are in.*a-file"):
+        affcore.run(STUDY, out=tmp_path / "out", record=tmp_path / "a-file" / "study.mcap")
     with pytest.raises(FileNotFoundError, match="summary.json: not there"):
         affcore.read_run(tmp_path)
 
@@ -102,5 +114,5 @@ def test_a_network_trained_in_python_runs_in_a_scenario(tmp_path):
     affcore.GammaGWR(base="time-perception", contexts=3, precision="f32").fit(decay).save(
         tmp_path / "patient.gwr.json"
     )
-    with pytest.raises(RuntimeError, match="`contexts` = 3, but base \"time-perception\""):
+    with pytest.raises(ValueError, match="`contexts` = 3, but base \"time-perception\""):
         affcore.run(tmp_path / "saved.toml", out=tmp_path / "out2")

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::engine::experiment::{Context, Provided, Stage, Summaries};
 use crate::engine::networks::{NetworkSummary, Networks};
-use crate::engine::scenario::LoadedScenario;
+use crate::engine::scenario::{LoadedScenario, PlanError, io_error};
 use crate::engine::sensitivity::{Reading, Variant};
 use crate::engine::shard::Shard;
 use crate::io::output::{Staging, write_atomic};
@@ -74,41 +74,133 @@ pub struct Sensitivity {
     pub rows: Vec<Reading>,
 }
 
+/// Why a run did not finish. Each message names the file, the section or
+/// network, the field and the value, as the command line prints it.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RunError {
+    /// The scenario, with the run's options, does not make a run: nothing
+    /// was written.
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    /// The output folder, or a file that the run's options name, cannot be
+    /// written; or the finished outputs could not be moved into place.
+    #[error("{error:#}")]
+    Output {
+        /// The folder or file.
+        path: PathBuf,
+        /// What went wrong, with the system's error where there is one.
+        error: anyhow::Error,
+    },
+    /// The live view cannot listen on its address.
+    #[error("{error:#}")]
+    Live {
+        /// What the server said.
+        error: anyhow::Error,
+    },
+    /// The run started and failed: training a network, an experiment, or
+    /// writing an output. The earlier results in `out` are as they were;
+    /// this run's partial outputs are in `partial`.
+    #[error(
+        "the run did not finish; the earlier results in {} are as they were, and this \
+         run's partial outputs are in {}: {error:#}",
+        out.display(),
+        partial.display()
+    )]
+    Unfinished {
+        /// The section of the experiment that failed (none when the
+        /// networks' training or the run's own outputs failed).
+        section: Option<&'static str>,
+        /// The output folder.
+        out: PathBuf,
+        /// The folder with this run's partial outputs.
+        partial: PathBuf,
+        /// What went wrong.
+        error: anyhow::Error,
+    },
+}
+
+impl RunError {
+    /// The system's error, where the run failed on a file (one that the
+    /// scenario names, an output, a recording) rather than on a setting or
+    /// in a computation.
+    pub fn io_error(&self) -> Option<&std::io::Error> {
+        match self {
+            RunError::Plan(e) => e.io_error(),
+            RunError::Output { error, .. }
+            | RunError::Live { error }
+            | RunError::Unfinished { error, .. } => io_error(error),
+        }
+    }
+}
+
+/// An experiment's error, marked with its section so that
+/// [`RunError::Unfinished`] can name it. Its message is the error's own
+/// and its sources the error's causes, so the message reads as before.
+#[derive(Debug)]
+struct InExperiment {
+    section: &'static str,
+    error: anyhow::Error,
+}
+
+impl std::fmt::Display for InExperiment {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        std::fmt::Display::fmt(&self.error, f)
+    }
+}
+
+impl std::error::Error for InExperiment {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.error.source()
+    }
+}
+
+/// A refusal of the run's options, before anything is written.
+fn refused(error: anyhow::Error) -> RunError {
+    RunError::Plan(PlanError::new(error))
+}
+
 /// Runs a scenario and writes its outputs; returns the summary and the
 /// output folder.
-pub fn run(loaded: &LoadedScenario, options: &RunOptions) -> Result<(RunSummary, PathBuf)> {
+pub fn run(
+    loaded: &LoadedScenario,
+    options: &RunOptions,
+) -> Result<(RunSummary, PathBuf), RunError> {
     let planned = loaded.plan_shard(options.seed, options.shard.unwrap_or(Shard::WHOLE))?;
     let final_out = options
         .out
         .clone()
         .unwrap_or_else(|| Path::new("runs").join(&loaded.scenario.name));
+    let source = loaded.source.display();
     if options.shard.is_some() && !loaded.has_section("crowd") {
-        anyhow::bail!(
-            "{}: --shard: the scenario has no `[crowd]` to split",
-            loaded.source.display()
-        );
+        return Err(refused(anyhow::anyhow!(
+            "{source}: --shard: the scenario has no `[crowd]` to split"
+        )));
     }
     if options.record.is_some() && !loaded.has_section("study") {
-        anyhow::bail!(
-            "{}: --record: the scenario has no `[study]` whose sessions it would record",
-            loaded.source.display()
-        );
+        return Err(refused(anyhow::anyhow!(
+            "{source}: --record: the scenario has no `[study]` whose sessions it would record"
+        )));
     }
     if let Some(record) = &options.record {
         crate::io::output::check_writable(record)
-            .with_context(|| format!("--record {}", record.display()))?;
+            .with_context(|| format!("--record {}", record.display()))
+            .map_err(|error| RunError::Output {
+                path: record.clone(),
+                error,
+            })?;
     }
     if options.live.is_some() && !loaded.has_section("study") && !loaded.has_section("crowd") {
-        anyhow::bail!(
-            "{}: --live: the scenario has no `[study]` or `[crowd]` to serve",
-            loaded.source.display()
-        );
+        return Err(refused(anyhow::anyhow!(
+            "{source}: --live: the scenario has no `[study]` or `[crowd]` to serve"
+        )));
     }
     // The live view listens from the start, so a viewer can connect while
     // the networks train; the study and the crowd stream into it.
     let live = match &options.live {
         Some(spec) => {
-            let live = crate::io::live::Live::start(spec)?;
+            let live =
+                crate::io::live::Live::start(spec).map_err(|error| RunError::Live { error })?;
             eprintln!(
                 "live view on ws://{}:{} (Foxglove: Open connection, Foxglove WebSocket), {}",
                 spec.addr.host,
@@ -124,22 +216,29 @@ pub fn run(loaded: &LoadedScenario, options: &RunOptions) -> Result<(RunSummary,
     };
     // Everything is written into a fresh folder and moved into place once
     // complete, so a failed or killed run leaves the earlier results whole.
-    let staging = Staging::begin(&final_out)?;
+    let output = |error| RunError::Output {
+        path: final_out.clone(),
+        error,
+    };
+    let staging = Staging::begin(&final_out).map_err(output)?;
     let result = run_staged(loaded, options, planned, &staging, live.as_ref());
     if let Some(live) = &live {
         live.stop();
     }
     match result {
         Ok(summary) => {
-            staging.commit()?;
+            staging.commit().map_err(output)?;
             Ok((summary, final_out))
         }
-        Err(e) => Err(e.context(format!(
-            "the run did not finish; the earlier results in {} are as they were, and this \
-             run's partial outputs are in {}",
-            final_out.display(),
-            staging.dir().display()
-        ))),
+        Err(error) => Err(RunError::Unfinished {
+            section: error
+                .chain()
+                .find_map(|cause| cause.downcast_ref::<InExperiment>())
+                .map(|e| e.section),
+            out: final_out.clone(),
+            partial: staging.dir().to_owned(),
+            error,
+        }),
     }
 }
 
@@ -270,13 +369,20 @@ impl Play<'_> {
                 provided: &provided,
                 loaded,
             };
-            let report = entry.run(
-                spec,
-                &cx,
-                &mut self.summaries,
-                &mut self.findings.findings,
-                &mut self.provided,
-            )?;
+            let report = entry
+                .run(
+                    spec,
+                    &cx,
+                    &mut self.summaries,
+                    &mut self.findings.findings,
+                    &mut self.provided,
+                )
+                .map_err(|error| {
+                    anyhow::Error::new(InExperiment {
+                        section: entry.section(),
+                        error,
+                    })
+                })?;
             self.reports.push(report);
             if self.variant.is_some() && entry.varies() {
                 self.findings.reran.push(entry.section().to_owned());

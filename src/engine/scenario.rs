@@ -454,6 +454,38 @@ pub enum ScenarioError {
     },
 }
 
+/// Why a scenario that reads does not make a run: a setting out of range,
+/// a section that names what the scenario does not have, a file it names
+/// that cannot be read, or a run's option that the scenario has nothing
+/// for. Nothing has been written. The message names the scenario's file,
+/// the section or network, the field and the value.
+#[derive(Debug, thiserror::Error)]
+#[error("{error:#}")]
+pub struct PlanError {
+    error: anyhow::Error,
+}
+
+impl PlanError {
+    /// The refusal, with the file and the field in its message.
+    pub fn new(error: anyhow::Error) -> PlanError {
+        PlanError { error }
+    }
+
+    /// The system's error, where the plan failed on a file that the
+    /// scenario names (a data set, a network, NICO's limits) and not on a
+    /// setting.
+    pub fn io_error(&self) -> Option<&std::io::Error> {
+        io_error(&self.error)
+    }
+}
+
+/// The system's error in an error's chain of causes, if there is one.
+pub(crate) fn io_error(error: &anyhow::Error) -> Option<&std::io::Error> {
+    error
+        .chain()
+        .find_map(|cause| cause.downcast_ref::<std::io::Error>())
+}
+
 /// A scenario's parse error, with a hint where the file names what a
 /// scenario no longer has or does not know.
 fn invalid_scenario(e: toml::de::Error, source: &Path, registry: &Registry) -> ScenarioError {
@@ -729,13 +761,22 @@ pub struct ReadoutPlan {
 impl LoadedScenario {
     /// Validates every network and loads its data, without training.
     /// Errors name the file, the network and the field.
-    pub fn plan(&self, seed: Option<u64>) -> Result<Vec<PlannedNetwork>> {
+    pub fn plan(&self, seed: Option<u64>) -> Result<Vec<PlannedNetwork>, PlanError> {
         self.plan_shard(seed, Shard::WHOLE)
     }
 
     /// [`LoadedScenario::plan`] for a run that plays only `shard` of the
     /// crowd (whose memory is then the shard's sessions').
-    pub fn plan_shard(&self, seed: Option<u64>, shard: Shard) -> Result<Vec<PlannedNetwork>> {
+    pub fn plan_shard(
+        &self,
+        seed: Option<u64>,
+        shard: Shard,
+    ) -> Result<Vec<PlannedNetwork>, PlanError> {
+        self.plan_all(seed, shard).map_err(PlanError::new)
+    }
+
+    /// [`LoadedScenario::plan_shard`], its variants' plans included.
+    fn plan_all(&self, seed: Option<u64>, shard: Shard) -> Result<Vec<PlannedNetwork>> {
         let source = self.source.display();
         let seed = seed.unwrap_or(self.scenario.seed);
         self.check_output_paths()?;
@@ -769,7 +810,7 @@ impl LoadedScenario {
             );
         }
         for variant in crate::engine::sensitivity::variants(self)? {
-            variant.loaded.plan_shard(Some(seed), shard)?;
+            variant.loaded.plan_all(Some(seed), shard)?;
         }
         Ok(planned)
     }

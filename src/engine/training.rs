@@ -15,7 +15,7 @@ use affcore_gwr::Real;
 use affcore_gwr::{EpochOrder, EpochStats, GwrParams, Network, Samples, TrainConfig, seed_network};
 use affcore_systems::gwr::StreamBudget;
 use affcore_systems::gwr_step_schedule;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use bevy_ecs::message::Messages;
 use bevy_ecs::world::World;
 use rayon::prelude::*;
@@ -92,12 +92,43 @@ pub fn quantization_error<F: Real>(net: &Network<F>, data: &Samples<F>) -> f64 {
     distances.iter().sum::<f64>() / data.len() as f64
 }
 
+/// Why training in a World stopped. `E` is the progress callback's error
+/// ([`train_in_world_until`]); [`train_in_world`]'s cannot fail.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum TrainingError<E = std::convert::Infallible> {
+    /// A network cannot be seeded from its data (fewer than two samples,
+    /// or too few distinct ones).
+    #[error("network `{network}`: {error}")]
+    Seed {
+        /// The network's name.
+        network: String,
+        /// Why.
+        error: affcore_gwr::TrainError,
+    },
+    /// A learning step met a value that it cannot learn (a non-finite or
+    /// overflowing feature, with its row).
+    #[error("network `{network}`: {error}")]
+    Fault {
+        /// The network's name.
+        network: String,
+        /// What the step met.
+        error: affcore_components::fault::FaultError,
+    },
+    /// The progress callback stopped the training with its error.
+    #[error("{0}")]
+    Stopped(E),
+    /// The World lost what it was given: a bug in the engine.
+    #[error("the training World is broken: {0}")]
+    Internal(String),
+}
+
 /// Trains every job in one World. `on_progress(done, total)` is called
 /// every few thousand ticks, counted in samples.
 pub fn train_in_world<F: Real>(
     jobs: Vec<TrainJob<F>>,
     mut on_progress: impl FnMut(u64, u64),
-) -> Result<Vec<Trained<F>>> {
+) -> Result<Vec<Trained<F>>, TrainingError> {
     train_in_world_until(jobs, |done, total| {
         on_progress(done, total);
         Ok(())
@@ -105,11 +136,12 @@ pub fn train_in_world<F: Real>(
 }
 
 /// [`train_in_world`] with a progress callback that may stop the training:
-/// its error (an interrupt, a deadline) ends the run and is returned.
-pub fn train_in_world_until<F: Real>(
+/// its error (an interrupt, a deadline) ends the run and is returned as
+/// [`TrainingError::Stopped`].
+pub fn train_in_world_until<F: Real, E>(
     jobs: Vec<TrainJob<F>>,
-    mut on_progress: impl FnMut(u64, u64) -> Result<()>,
-) -> Result<Vec<Trained<F>>> {
+    mut on_progress: impl FnMut(u64, u64) -> Result<(), E>,
+) -> Result<Vec<Trained<F>>, TrainingError<E>> {
     let mut world = World::new();
     world.init_resource::<Messages<Fault>>();
     world.init_resource::<StreamBudget>();
@@ -124,7 +156,10 @@ pub fn train_in_world_until<F: Real>(
             &mut order,
             job.config.seeding,
         )
-        .with_context(|| format!("network `{}`", job.name))?;
+        .map_err(|error| TrainingError::Seed {
+            network: job.name.clone(),
+            error,
+        })?;
         total += (job.config.epochs * job.data.len()) as u64;
         let entity = world
             .spawn((
@@ -138,34 +173,38 @@ pub fn train_in_world_until<F: Real>(
     let mut schedule = gwr_step_schedule::<F>();
     schedule
         .initialize(&mut world)
-        .map_err(|e| anyhow::anyhow!("building the GWR schedule: {e}"))?;
+        .map_err(|e| TrainingError::Internal(format!("building the GWR schedule: {e}")))?;
     let mut streams = world.query::<&TrainingStream<F>>();
     loop {
         schedule.run(&mut world);
         let fault = world.resource_mut::<Messages<Fault>>().drain().next();
         if let Some(fault) = fault {
-            let name = world
+            let network = world
                 .get::<NetworkName>(fault.at.entity())
                 .map_or_else(String::new, |n| n.0.clone());
-            anyhow::bail!("network `{name}`: {}", fault.error);
+            return Err(TrainingError::Fault {
+                network,
+                error: fault.error,
+            });
         }
         let done: u64 = streams.iter(&world).map(TrainingStream::steps).sum();
-        on_progress(done, total)?;
+        on_progress(done, total).map_err(TrainingError::Stopped)?;
         if streams.iter(&world).all(TrainingStream::is_finished) {
             break;
         }
     }
+    let vanished = |what: &str| TrainingError::Internal(format!("a {what} vanished"));
     let mut out = Vec::with_capacity(entities.len());
     for entity in entities {
         let mut e = world.entity_mut(entity);
         let name = e.take::<NetworkName>().map(|n| n.0).unwrap_or_default();
         let stream = e
             .take::<TrainingStream<F>>()
-            .context("a training stream vanished")?;
+            .ok_or_else(|| vanished("training stream"))?;
         let network = e
             .take::<GwrNetwork<F>>()
             .and_then(GwrNetwork::into_network)
-            .context("a network vanished")?;
+            .ok_or_else(|| vanished("network"))?;
         let qe = quantization_error(&network, &stream.data);
         out.push(Trained {
             name,
