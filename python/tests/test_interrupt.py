@@ -9,9 +9,13 @@ import time
 import pytest
 
 PROGRAM = """
+import signal
 import sys
 import numpy as np
 import affcore
+# A process started in the background by a shell (`.ci/run &`) inherits
+# SIGINT ignored, and Python then installs no handler: install Python's own.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 X = np.random.default_rng(0).normal(size=(50000, 50))
 model = affcore.GWR(activation_threshold=0.999, epochs=1000, threads=1)
 if sys.argv[1] == "partial_fit":
