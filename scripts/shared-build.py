@@ -74,10 +74,11 @@ def main():
     # unit of a package the test build has, but not shared, would be built
     # twice, and so would everything above it: name the first of these
     # (those whose own dependencies are shared, or the extension's own).
+    test_packages = {unit["pkg_id"] for unit in test_graph}
     rebuilt = {i for i, unit in enumerate(graph)
                if ids[i] not in shared_ids
                and unit["pkg_id"].rsplit("#", 1)[-1].rsplit("@", 1)[0] not in EXPECTED
-               and any(key(t) == key(unit) or t["pkg_id"] == unit["pkg_id"] for t in test_graph)}
+               and unit["pkg_id"] in test_packages}
     behind = []
     for i in sorted(rebuilt):
         unit = graph[i]

@@ -35,9 +35,13 @@ def run(
     batched search's back-end. The interpreter lock is released while the
     engine runs. A file that is not a scenario (not TOML, an unknown
     section or field, a value of the wrong type) raises ValueError, a
-    missing one FileNotFoundError, an unreadable one OSError; a scenario
-    that cannot run raises RuntimeError. Each message is the engine's,
-    which names the file, the field and the value."""
+    missing one FileNotFoundError, an unreadable one OSError. A scenario
+    that reads but does not make a run (a check that fails, a network file
+    of other parameters, shard without a crowd) raises ValueError before
+    anything is written; a file that cannot be read or written raises the
+    OSError of its kind; a run that fails once started, on anything else,
+    RuntimeError. Each message is the engine's, which names the file, the
+    field and the value."""
     as_path = lambda p: None if p is None else str(p)  # noqa: E731
     _, folder = _native.run(
         as_path(scenario),
