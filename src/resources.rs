@@ -47,7 +47,7 @@ pub fn bytes_text(bytes: u128) -> String {
 /// Refuses `field` = `value` when the memory it needs, `count` items of
 /// `bytes_each` bytes, exceeds what the machine has available (or, where
 /// the machine does not say, 2^48 bytes, far past any machine's memory).
-pub fn check_memory(field: &str, value: u128, count: u128, bytes_each: u128) -> Result<()> {
+pub(crate) fn check_memory(field: &str, value: u128, count: u128, bytes_each: u128) -> Result<()> {
     let needed = count.saturating_mul(bytes_each);
     let available = available_memory().map_or(1u128 << 48, u128::from);
     if needed > available {
@@ -65,7 +65,7 @@ pub fn check_memory(field: &str, value: u128, count: u128, bytes_each: u128) -> 
 pub const MAX_PHASE_CHUNKS: usize = 100_000;
 
 /// Refuses a phase of more than [`MAX_PHASE_CHUNKS`] chunks.
-pub fn check_chunks(field: &str, chunks: usize) -> Result<()> {
+pub(crate) fn check_chunks(field: &str, chunks: usize) -> Result<()> {
     if chunks > MAX_PHASE_CHUNKS {
         bail!(
             "field `{field}` = {chunks}: at most {MAX_PHASE_CHUNKS} chunks (about 14 hours of \

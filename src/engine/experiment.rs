@@ -231,7 +231,7 @@ impl Plan<'_> {
     /// experiment of `section` runs on, and that its networks fit their
     /// roles (the Perception-GWR on `features`, or on `media` too where
     /// `media`; the cores on 2-d arousal-valence).
-    pub fn check_robot(&self, section: &str, media: bool) -> Result<()> {
+    pub(crate) fn check_robot(&self, section: &str, media: bool) -> Result<()> {
         let robot = self.loaded.robot(section)?;
         self.loaded.check_roles(self.planned, robot, media)
     }
@@ -279,7 +279,7 @@ impl Context<'_> {
     }
 
     /// The `[robot]` section, which the experiment of `section` runs on.
-    pub fn robot(&self, section: &str) -> Result<&crate::engine::scenario::Robot> {
+    pub(crate) fn robot(&self, section: &str) -> Result<&crate::engine::scenario::Robot> {
         self.loaded.robot(section)
     }
 }

@@ -54,7 +54,7 @@ impl Networks {
 
     /// The network called `name` with its arousal-valence readout: a
     /// Perception-GWR.
-    pub fn perception(&self, name: &str) -> Result<PerceptionModel<f32>> {
+    pub(crate) fn perception(&self, name: &str) -> Result<PerceptionModel<f32>> {
         let t = self.get(name)?;
         let readout = t
             .readout
@@ -69,7 +69,7 @@ impl Networks {
 
     /// Saves every network as `<name>.gwr.json` in `out` and returns their
     /// figures, in scenario order.
-    pub fn save(&self, out: &Path) -> Result<Vec<NetworkSummary>> {
+    pub(crate) fn save(&self, out: &Path) -> Result<Vec<NetworkSummary>> {
         let mut summaries = Vec::with_capacity(self.planned.len());
         for (p, t) in self.planned.iter().zip(&self.trained) {
             let file = format!("{}.gwr.json", p.name);

@@ -147,7 +147,7 @@ impl Robot {
 
 impl LoadedScenario {
     /// The `[robot]` section, which the experiment of `section` runs on.
-    pub fn robot(&self, section: &str) -> Result<&Robot> {
+    pub(crate) fn robot(&self, section: &str) -> Result<&Robot> {
         self.scenario.robot.as_ref().with_context(|| {
             format!(
                 "{}: section `{section}` runs the robot, and the scenario has no `[robot]` \
@@ -522,7 +522,7 @@ fn invalid_scenario(e: toml::de::Error, source: &Path, registry: &Registry) -> S
 impl LoadedScenario {
     /// A scenario made from a parsed table (a variant's, with its changes);
     /// `text` is the file it came from.
-    pub fn from_table(
+    pub(crate) fn from_table(
         mut table: toml::Table,
         source: &Path,
         dir: &Path,
@@ -618,7 +618,10 @@ impl LoadedScenario {
 pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
 
 /// Reads a scenario file with the experiments of `registry`.
-pub fn load_scenario(path: &Path, registry: &Registry) -> Result<LoadedScenario, ScenarioError> {
+pub(crate) fn load_scenario(
+    path: &Path,
+    registry: &Registry,
+) -> Result<LoadedScenario, ScenarioError> {
     let io = |error| ScenarioError::Io {
         path: path.to_owned(),
         error,
@@ -637,7 +640,7 @@ pub fn load_scenario(path: &Path, registry: &Registry) -> Result<LoadedScenario,
 
 /// The default scenario: `scenarios/paper.toml` if it exists here, else the
 /// built-in copy, with the experiments of `registry`.
-pub fn default_scenario(registry: &Registry) -> Result<LoadedScenario, ScenarioError> {
+pub(crate) fn default_scenario(registry: &Registry) -> Result<LoadedScenario, ScenarioError> {
     let path = Path::new(DEFAULT_SCENARIO_PATH);
     if path.exists() {
         load_scenario(path, registry)

@@ -72,7 +72,7 @@ impl Variant {
 /// Builds every variant of `loaded` (its text with each variant's changes),
 /// checking names and paths; errors name the scenario, the variant and the
 /// key.
-pub fn variants(loaded: &LoadedScenario) -> Result<Vec<Variant>> {
+pub(crate) fn variants(loaded: &LoadedScenario) -> Result<Vec<Variant>> {
     let specs = &loaded.scenario.variants;
     if specs.is_empty() {
         return Ok(Vec::new());
@@ -338,7 +338,7 @@ pub fn tally_cell(t: Tally) -> Cell {
 
 /// The report's section: one row per reading, grouped by choice, then each
 /// varying experiment's own tables.
-pub fn report_section(registry: &Registry, rows: &[Reading]) -> Result<String> {
+pub(crate) fn report_section(registry: &Registry, rows: &[Reading]) -> Result<String> {
     let mut md = String::new();
     let _ = writeln!(
         md,
@@ -420,7 +420,7 @@ fn figure_cells(registry: &Registry, rows: &[Reading]) -> Result<(Vec<String>, V
 /// `sensitivity.png`: a grid of readings (rows) by findings (columns),
 /// each cell shaded by how often the paper's finding holds (white: never,
 /// dark green: always) and labelled with the count.
-pub fn figure(path: &Path, registry: &Registry, rows: &[Reading]) -> Result<()> {
+pub(crate) fn figure(path: &Path, registry: &Registry, rows: &[Reading]) -> Result<()> {
     use plotters::prelude::*;
     use plotters::style::text_anchor::{HPos, Pos, VPos};
     let (columns, cells) = figure_cells(registry, rows)?;

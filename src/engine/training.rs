@@ -219,7 +219,7 @@ pub fn train_in_world_until<F: Real, E>(
 
 /// Trains a network of one of the paper's models on `values` (rows of
 /// `dim`), without a World, in file order for `epochs` epochs.
-pub fn train_paper_model(
+pub(crate) fn train_paper_model(
     model: affcore_gwr::PaperModel,
     dim: usize,
     values: Vec<f64>,

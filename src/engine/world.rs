@@ -34,7 +34,7 @@ pub fn session_world<F: Real>(model: Arc<PerceptionModel<F>>, winners: usize) ->
 /// Runs one chunk of every session ([`SessionSchedule`]) and returns the
 /// faults it wrote, in the order written. A World without the schedule is
 /// an error, not a panic.
-pub fn step_sessions(world: &mut World) -> Result<Vec<Fault>> {
+pub(crate) fn step_sessions(world: &mut World) -> Result<Vec<Fault>> {
     world
         .try_run_schedule(SessionSchedule)
         .map_err(|e| anyhow!("{e}: build the World with session_world"))?;
@@ -120,7 +120,11 @@ pub fn describe_fault(world: &mut World, fault: &Fault) -> String {
 }
 
 /// Spawns an empty online network (memory or mood) as an entity.
-pub fn spawn_network<F: Real>(world: &mut World, params: GwrParams, dim: usize) -> Result<Entity> {
+pub(crate) fn spawn_network<F: Real>(
+    world: &mut World,
+    params: GwrParams,
+    dim: usize,
+) -> Result<Entity> {
     let network = GwrNetwork::<F>::new(params, dim, 0)?;
     Ok(world.spawn((network, SampleQueue::<F>::default())).id())
 }
@@ -160,7 +164,7 @@ pub fn spawn_participant<F: Real>(
 /// Spawns a robot of `condition` with `cores` and an empty mood of the
 /// paper's parameters, its time-perception core on `clock`; in no
 /// session yet.
-pub fn spawn_paper_robot<F: Real>(
+pub(crate) fn spawn_paper_robot<F: Real>(
     world: &mut World,
     condition: CoreCondition,
     cores: AffectiveCores<F>,
@@ -186,7 +190,11 @@ pub fn spawn_no_core_robot<F: Real>(world: &mut World) -> Result<Entity> {
 }
 
 /// Gives `robot` a fresh, empty mood of `params` (despawning an old one).
-pub fn renew_mood<F: Real>(world: &mut World, robot: Entity, params: GwrParams) -> Result<()> {
+pub(crate) fn renew_mood<F: Real>(
+    world: &mut World,
+    robot: Entity,
+    params: GwrParams,
+) -> Result<()> {
     if let Some(old) = world.get::<RobotMood>(robot).map(|m| m.network) {
         world.despawn(old);
     }
@@ -236,7 +244,7 @@ pub fn start_session(world: &mut World, robot: Entity, user: Entity) -> Entity {
 /// Gives `to` a mood that starts as a copy of `from`'s (the study's
 /// introduction round builds one mood that both sub-conditions start
 /// from); an unseeded mood is copied as a fresh one.
-pub fn copy_mood<F: Real>(world: &mut World, from: Entity, to: Entity) -> Result<()> {
+pub(crate) fn copy_mood<F: Real>(world: &mut World, from: Entity, to: Entity) -> Result<()> {
     let source = world
         .get::<RobotMood>(from)
         .and_then(|m| world.get::<GwrNetwork<F>>(m.network))

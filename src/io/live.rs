@@ -106,7 +106,7 @@ mod server {
     impl Live {
         /// Starts the server; an address that cannot be listened on is an
         /// error naming it.
-        pub fn start(spec: &LiveSpec) -> Result<Live> {
+        pub(crate) fn start(spec: &LiveSpec) -> Result<Live> {
             spec.validate()?;
             let context = Context::new();
             let server = WebSocketServer::new()
@@ -139,7 +139,7 @@ mod server {
         /// Publishes one encoded message on `topic`; its first message
         /// brings the schema (name, encoding, text) the channel is
         /// advertised with.
-        pub fn publish(
+        pub(crate) fn publish(
             &self,
             topic: &str,
             schema: Option<(&str, &str, &[u8])>,
@@ -220,7 +220,7 @@ mod server {
 
     impl Live {
         /// Refuses: this build has no live view.
-        pub fn start(spec: &LiveSpec) -> Result<Live> {
+        pub(crate) fn start(spec: &LiveSpec) -> Result<Live> {
             spec.validate()?;
             bail!(
                 "--live: this build of affcore has no live view (built without the `live` feature)"
@@ -233,7 +233,7 @@ mod server {
         }
 
         /// Publishes a message.
-        pub fn publish(
+        pub(crate) fn publish(
             &self,
             _: &str,
             _: Option<(&str, &str, &[u8])>,

@@ -111,7 +111,7 @@ fn frame_limits() -> image::Limits {
 /// Refuses `clips` generated clips of `actors` actors that the machine
 /// cannot hold: their labels and actors are held at once (the clips go to
 /// disk one by one); the fields name the two settings in the message.
-pub fn check_synth_sizes(
+pub(crate) fn check_synth_sizes(
     [clips_field, actors_field]: [&str; 2],
     clips: usize,
     actors: u64,
@@ -132,7 +132,7 @@ pub fn check_synth_sizes(
 }
 
 /// One image file as a frame.
-pub fn read_frame(path: &Path) -> Result<Frame> {
+pub(crate) fn read_frame(path: &Path) -> Result<Frame> {
     let bytes = std::fs::read(path)
         .with_context(|| format!("{}: cannot read the image", path.display()))?;
     decode_frame(&bytes, path)
@@ -157,7 +157,7 @@ pub fn decode_frame(bytes: &[u8], shown: &Path) -> Result<Frame> {
 }
 
 /// The image files of a folder (`.png`, `.jpg`, `.jpeg`), in name order.
-pub fn frame_files(dir: &Path) -> Result<Vec<PathBuf>> {
+pub(crate) fn frame_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("{}: cannot read the folder of frames", dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))

@@ -174,7 +174,7 @@ pub struct CommandSink {
 
 impl CommandSink {
     /// `-` is standard output; anything else a file in `out_dir`.
-    pub fn open(target: &str, out_dir: &Path) -> Result<CommandSink> {
+    pub(crate) fn open(target: &str, out_dir: &Path) -> Result<CommandSink> {
         if target == "-" {
             return Ok(CommandSink {
                 out: Box::new(std::io::stdout()),
@@ -216,7 +216,7 @@ impl CommandSink {
 
     /// Flushes what was written (after every chunk, so a bridge sees the
     /// commands as they are made).
-    pub fn flush(&mut self) -> Result<()> {
+    pub(crate) fn flush(&mut self) -> Result<()> {
         self.out
             .flush()
             .with_context(|| format!("{}: cannot write", self.name))

@@ -27,7 +27,7 @@ pub const STAGE_PREFIX: &str = ".affcore-partial-";
 pub const MANIFEST: &str = ".affcore-outputs.json";
 
 /// An error unless `path` is absent or a regular file (following links).
-pub fn check_writable(path: &Path) -> Result<()> {
+pub(crate) fn check_writable(path: &Path) -> Result<()> {
     match std::fs::metadata(path) {
         Ok(m) if !m.is_file() => bail!(
             "{}: exists and is not a regular file ({}); outputs are written only to regular \
@@ -98,7 +98,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 
 /// Writes `value` as pretty-printed JSON to `path` with [`write_atomic`];
 /// the error names the file.
-pub fn write_json<T: serde::Serialize + ?Sized>(path: &Path, value: &T) -> Result<()> {
+pub(crate) fn write_json<T: serde::Serialize + ?Sized>(path: &Path, value: &T) -> Result<()> {
     write_atomic(path, &serde_json::to_vec_pretty(value)?)
         .with_context(|| format!("{}: cannot write", path.display()))
 }

@@ -43,7 +43,7 @@ fn register_font() -> Result<()> {
 }
 
 /// Draws a `size` PNG at `path` with `draw`, through a temporary file.
-pub fn figure(
+pub(crate) fn figure(
     path: &Path,
     size: (u32, u32),
     draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<()>,
@@ -67,7 +67,7 @@ pub fn plot_err<E: std::fmt::Display>(e: E) -> anyhow::Error {
 }
 
 /// Box plots of `groups` (one per label) on one axis.
-pub fn box_plots(
+pub(crate) fn box_plots(
     path: &Path,
     caption: &str,
     y_label: &str,
@@ -160,7 +160,7 @@ pub fn bounds(
 }
 
 /// A line chart with a legend in `area`; `points` are drawn as dots on top.
-pub fn line_chart<DB: DrawingBackend>(
+pub(crate) fn line_chart<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     caption: &str,
     axes: (&str, &str),

@@ -86,7 +86,7 @@ impl Encoding {
 
     /// The schema of type `name`: its encoding and text (`ros2msg` or
     /// `jsonschema`).
-    pub fn schema(self, name: &str) -> Result<(&'static str, Vec<u8>)> {
+    pub(crate) fn schema(self, name: &str) -> Result<(&'static str, Vec<u8>)> {
         Ok(match self {
             Encoding::Ros2 => (
                 "ros2msg",
@@ -106,7 +106,7 @@ impl Encoding {
     }
 
     /// `message` in this encoding.
-    pub fn encode<M: Serialize>(self, message: &M) -> Result<Vec<u8>> {
+    pub(crate) fn encode<M: Serialize>(self, message: &M) -> Result<Vec<u8>> {
         Ok(match self {
             Encoding::Ros2 => ros2::cdr(message)?,
             Encoding::Json => serde_json::to_vec(message)?,
@@ -474,7 +474,7 @@ impl Recorder {
     }
 
     /// An engine log line on `/log` (level 2 = INFO, 3 = WARNING).
-    pub fn log(&mut self, t_ns: u64, level: u8, message: &str) -> Result<()> {
+    pub(crate) fn log(&mut self, t_ns: u64, level: u8, message: &str) -> Result<()> {
         let log = ros2::Log {
             timestamp: ros2::Time::from_ns(t_ns),
             level,
@@ -502,7 +502,7 @@ impl Recorder {
     }
 
     /// A `session` metadata record.
-    pub fn session(&mut self, name: &str, fields: &[(&str, String)]) -> Result<()> {
+    pub(crate) fn session(&mut self, name: &str, fields: &[(&str, String)]) -> Result<()> {
         let mut metadata = BTreeMap::from([("session".to_owned(), name.to_owned())]);
         for (k, v) in fields {
             metadata.insert((*k).to_owned(), v.clone());
@@ -520,7 +520,7 @@ impl Recorder {
 
     /// A NICO command of session `name` (for a face, also its image; for
     /// a motion, the joints' track).
-    pub fn nico(&mut self, name: &str, event: &NicoEvent) -> Result<()> {
+    pub(crate) fn nico(&mut self, name: &str, event: &NicoEvent) -> Result<()> {
         let topic = format!(
             "/session/{name}/nico{}",
             event.command.topic().trim_start_matches("/nico")
@@ -563,7 +563,7 @@ impl Recorder {
     /// a chunk at `t_ns`: perception, memory, cores and mood; every offer
     /// made or answered since the last call; and the joint states up to
     /// `t_ns`.
-    pub fn record_tick<F: Real>(&mut self, world: &mut World, t_ns: u64) -> Result<()> {
+    pub(crate) fn record_tick<F: Real>(&mut self, world: &mut World, t_ns: u64) -> Result<()> {
         self.record_sessions::<F>(world, t_ns)?;
         self.record_offers(world, t_ns)?;
         self.record_joints(Some(t_ns))?;

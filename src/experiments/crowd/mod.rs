@@ -30,5 +30,6 @@ pub use chain::{ChainLink, chain_links};
 pub use experiment::{Crowd, CrowdRun, CrowdSummary};
 pub use report::{paired_text, report_section, write_outputs};
 pub use run::*;
-pub use shards::{SHARD_FORMAT, ShardFile, merge_shards, read_shards, write_shard};
+pub(crate) use shards::write_shard;
+pub use shards::{SHARD_FORMAT, ShardFile, merge_shards, read_shards};
 pub use spec::*;

@@ -55,7 +55,7 @@ pub struct ShardFile {
 pub const SHARD_FORMAT: &str = "affcore-crowd-shard";
 
 /// Writes a shard's file into `out`.
-pub fn write_shard(out: &Path, file: &ShardFile) -> Result<PathBuf> {
+pub(crate) fn write_shard(out: &Path, file: &ShardFile) -> Result<PathBuf> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     let path = out.join("crowd-shard.json");

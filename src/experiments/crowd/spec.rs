@@ -104,7 +104,7 @@ impl CrowdSpec {
     /// sessions `i` with `i % N == I`), all open at once: about 175 KiB each
     /// at its peak (its memory and mood networks, its queues, its entities;
     /// measured by `cargo bench --bench crowd`).
-    pub fn check_memory(&self, shard: Shard) -> Result<()> {
+    pub(crate) fn check_memory(&self, shard: Shard) -> Result<()> {
         let held = self
             .sessions
             .saturating_sub(shard.part)

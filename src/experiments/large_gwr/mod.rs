@@ -18,5 +18,5 @@ mod spec;
 pub use crate::backends::bench::cpu_name;
 pub use experiment::LargeGwr;
 pub use report::*;
-pub use run::*;
+use run::*;
 pub use spec::*;

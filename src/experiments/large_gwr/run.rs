@@ -98,7 +98,7 @@ pub(super) fn query_block(
 }
 
 /// Runs the experiment and writes `results.json` into `out`.
-pub fn run_large_gwr(
+pub(super) fn run_large_gwr(
     spec: &LargeGwrSpec,
     seed: u64,
     backend: BackendChoice,

@@ -82,7 +82,7 @@ pub(super) fn default_gpu_min_work() -> f64 {
 
 impl LargeGwrSpec {
     /// Checks the section and returns the network's parameters.
-    pub fn params(&self) -> Result<GwrParams> {
+    pub(crate) fn params(&self) -> Result<GwrParams> {
         if self.samples < 2 || self.neurons < 2 || self.queries == 0 || self.block == 0 {
             bail!(
                 "fields `samples` ({}), `neurons` ({}), `queries` ({}) and `block` ({}): need at \

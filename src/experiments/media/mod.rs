@@ -18,5 +18,5 @@ pub use crate::engine::scenario::StimulusSource;
 pub use crate::learning::mccnn::perception::{ClipFeatures, MediaPerception, MediaResults};
 pub use experiment::Media;
 pub use report::*;
-pub use run::*;
+use run::*;
 pub use spec::*;

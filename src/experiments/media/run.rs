@@ -19,7 +19,7 @@ use super::{ClipFeatures, MediaPerception, MediaResults, MediaSpec};
 /// when generated, the model when trained, `mccnn.json`); `shown` maps a
 /// path written in `out` to the one it will have once the run's outputs
 /// are in place (the results name those).
-pub fn prepare(
+pub(super) fn prepare(
     spec: &MediaSpec,
     dir: &Path,
     out: &Path,

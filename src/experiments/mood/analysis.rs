@@ -45,7 +45,7 @@ pub struct ConditionResult {
 }
 
 /// The per-condition statistics of a run.
-pub fn compare(run: &MoodRun, sampling: Sampling) -> Result<Vec<ConditionResult>> {
+pub(crate) fn compare(run: &MoodRun, sampling: Sampling) -> Result<Vec<ConditionResult>> {
     let samples = run.samples(sampling);
     let column = |k: usize, v: usize| -> Vec<f64> {
         samples
@@ -345,7 +345,7 @@ pub fn findings(results: &MoodResults) -> Vec<Finding> {
 }
 
 /// The statistics and findings of one run (without replications).
-pub fn results_of(spec: &MoodExperimentSpec, run: &MoodRun) -> Result<MoodResults> {
+pub(crate) fn results_of(spec: &MoodExperimentSpec, run: &MoodRun) -> Result<MoodResults> {
     let conditions = compare(run, spec.sampling)?;
     let mut results = MoodResults {
         samples_per_condition: conditions.first().map_or(0, |c| c.samples),

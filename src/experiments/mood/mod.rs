@@ -19,9 +19,10 @@ mod report;
 mod run;
 mod spec;
 
+pub(crate) use analysis::results_of;
 pub use analysis::{
     Comparison, ConditionResult, ConditionTally, Finding, FindingTally, MoodResults, Replications,
-    compare, findings, results_of,
+    findings,
 };
 pub use experiment::Mood;
 pub use report::{PAPER_TABLE, report_section, write_outputs};

@@ -42,7 +42,7 @@ pub struct ExperimentNetworks<F: Real> {
 
 /// The robot's trained networks, as the scenario's `[robot]` section names
 /// them, for the experiment of `section`.
-pub fn robot_networks(
+pub(crate) fn robot_networks(
     cx: &crate::engine::experiment::Context<'_>,
     section: &str,
 ) -> Result<ExperimentNetworks<f32>> {

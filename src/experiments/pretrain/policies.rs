@@ -18,7 +18,7 @@ pub struct PretrainedPolicy(pub PathBuf);
 
 /// The policy file an experiment plays: the one its section names
 /// (relative to the scenario's folder), else the pre-training's.
-pub fn policy(cx: &Context<'_>, named: Option<&Path>, what: &str) -> Result<PathBuf> {
+pub(crate) fn policy(cx: &Context<'_>, named: Option<&Path>, what: &str) -> Result<PathBuf> {
     match (named, cx.provided::<PretrainedPolicy>()) {
         (Some(file), _) => Ok(cx.dir.join(file)),
         (None, Some(policy)) => Ok(policy.0.clone()),
@@ -29,7 +29,7 @@ pub fn policy(cx: &Context<'_>, named: Option<&Path>, what: &str) -> Result<Path
 /// The personalities' own policies beside `policy`, for the conditions
 /// among `conditions` that play one: each condition, its file and the
 /// policy loaded from it.
-pub fn personal_policies(
+pub(crate) fn personal_policies(
     policy: &Path,
     conditions: &[String],
     what: &str,
@@ -57,7 +57,7 @@ pub fn personal_policies(
 /// Checks the policy a section plays: the saved file its `policy` field
 /// names, opened and checked as the run will load it (names, shapes,
 /// values, its step), or else the scenario's `[pretrain]`.
-pub fn check_policy(plan: &Plan<'_>, section: &str, named: Option<&Path>) -> Result<()> {
+pub(crate) fn check_policy(plan: &Plan<'_>, section: &str, named: Option<&Path>) -> Result<()> {
     let source = plan.source.display();
     match named {
         Some(file) => {
@@ -87,7 +87,7 @@ pub fn check_policy(plan: &Plan<'_>, section: &str, named: Option<&Path>) -> Res
 /// `personal-policies = true` plays: beside a named policy, each
 /// condition's file (opened as the run will load it); else each
 /// condition in `pretrain.personalities`.
-pub fn check_personal_policies(
+pub(crate) fn check_personal_policies(
     plan: &Plan<'_>,
     section: &str,
     named: Option<&Path>,

@@ -345,7 +345,7 @@ pub fn evaluate_baseline(spec: &PretrainSpec, starts: &[[f64; 2]], seed: u64) ->
 
 /// Pre-trains and evaluates one policy from `seed` (start states perceived
 /// through `perception`): what a replication reports.
-pub fn replicate<F: Real>(
+pub(crate) fn replicate<F: Real>(
     spec: &PretrainSpec,
     perception: &Network<F>,
     space: &Arc<FeatureSpace>,

@@ -213,7 +213,7 @@ impl PretrainSpec {
 
 impl PretrainSpec {
     /// The personalities' conditions, in order; errors name the entry.
-    pub fn personality_conditions(&self) -> Result<Vec<CoreCondition>> {
+    pub(crate) fn personality_conditions(&self) -> Result<Vec<CoreCondition>> {
         let mut seen = Vec::new();
         for (i, name) in self.personalities.iter().enumerate() {
             let field = format!("field `pretrain.personalities[{i}]` = {name:?}");

@@ -238,7 +238,7 @@ pub(super) struct Seat {
 /// Runs the study: `spec`'s participants negotiate with robots of
 /// `networks`' cores that play `policy` (each robot its condition's own,
 /// where it has one); everything drawn from `seed`.
-pub fn run_study<F: Real>(
+pub(crate) fn run_study<F: Real>(
     spec: &StudySpec,
     networks: &ExperimentNetworks<F>,
     space: &Arc<FeatureSpace>,

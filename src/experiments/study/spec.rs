@@ -118,7 +118,7 @@ pub fn default_population() -> Vec<PopulationShare> {
 /// Checks a population (`section.population`): at least one kind with a
 /// positive share, no negative shares, valid acceptance models; errors name
 /// the field and the value.
-pub fn validate_population(section: &str, population: &[PopulationShare]) -> Result<()> {
+pub(crate) fn validate_population(section: &str, population: &[PopulationShare]) -> Result<()> {
     if population.is_empty() {
         bail!("field `{section}.population` is empty: name at least one kind of participant");
     }

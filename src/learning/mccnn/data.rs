@@ -160,7 +160,7 @@ pub struct ChunkInputs {
 /// The chunks of one clip: as many as the longer modality gives (a clip's
 /// audio and frames rarely end at the same chunk); the shorter one is
 /// missing in the chunks past its end.
-pub fn clip_chunks(
+pub(crate) fn clip_chunks(
     clip: &LabelledClip,
     index: usize,
     mel: &MelSpectrogram,

@@ -61,7 +61,7 @@ pub struct MediaPerception {
 
 impl MediaPerception {
     /// The features of every chunk of a split, as GWR samples.
-    pub fn samples(&self, which: DataSplit) -> Result<affcore_gwr::Samples<f64>> {
+    pub(crate) fn samples(&self, which: DataSplit) -> Result<affcore_gwr::Samples<f64>> {
         let values: Vec<f64> = self
             .clips
             .iter()

@@ -295,7 +295,11 @@ impl Mccnn {
 }
 
 /// The CCC of predictions for `chunks` of `data`.
-pub fn scores(data: &Dataset, chunks: &[&ChunkInputs], predicted: &[[f32; 2]]) -> Result<Scores> {
+pub(crate) fn scores(
+    data: &Dataset,
+    chunks: &[&ChunkInputs],
+    predicted: &[[f32; 2]],
+) -> Result<Scores> {
     let column = |k: usize| -> (Vec<f64>, Vec<f64>) {
         chunks
             .iter()
@@ -710,7 +714,7 @@ fn starting_state(
 
 /// The chunks a model is evaluated on: `which` of `data`; the held-out
 /// splits only when `data` is the model's training data.
-pub fn evaluation_chunks<'a>(
+pub(crate) fn evaluation_chunks<'a>(
     model: &Model,
     data: &'a Dataset,
     which: DataSplit,
