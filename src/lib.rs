@@ -11,6 +11,7 @@
 pub mod backends;
 pub mod defaults;
 pub mod engine;
+pub mod error;
 pub mod experiments;
 pub mod io;
 pub mod learning;

@@ -2,7 +2,7 @@
 //! that `check` and `run` refuse a size the machine cannot hold with the
 //! number in the message, instead of aborting on a failed allocation later.
 
-use anyhow::{Result, bail};
+use crate::error::SettingError;
 
 /// The environment variable that caps the memory a run may plan for, in
 /// bytes (for a job given less than the machine has, such as a Slurm job's
@@ -47,15 +47,23 @@ pub fn bytes_text(bytes: u128) -> String {
 /// Refuses `field` = `value` when the memory it needs, `count` items of
 /// `bytes_each` bytes, exceeds what the machine has available (or, where
 /// the machine does not say, 2^48 bytes, far past any machine's memory).
-pub(crate) fn check_memory(field: &str, value: u128, count: u128, bytes_each: u128) -> Result<()> {
+pub(crate) fn check_memory(
+    field: &str,
+    value: u128,
+    count: u128,
+    bytes_each: u128,
+) -> Result<(), SettingError> {
     let needed = count.saturating_mul(bytes_each);
     let available = available_memory().map_or(1u128 << 48, u128::from);
     if needed > available {
-        bail!(
-            "field `{field}` = {value}: needs about {} of memory; this machine has {} available",
-            bytes_text(needed),
-            bytes_text(available)
-        );
+        return Err(SettingError::TooLarge {
+            field: field.to_owned(),
+            message: format!(
+                "field `{field}` = {value}: needs about {} of memory; this machine has {} available",
+                bytes_text(needed),
+                bytes_text(available)
+            ),
+        });
     }
     Ok(())
 }
@@ -65,12 +73,15 @@ pub(crate) fn check_memory(field: &str, value: u128, count: u128, bytes_each: u1
 pub const MAX_PHASE_CHUNKS: usize = 100_000;
 
 /// Refuses a phase of more than [`MAX_PHASE_CHUNKS`] chunks.
-pub(crate) fn check_chunks(field: &str, chunks: usize) -> Result<()> {
+pub(crate) fn check_chunks(field: &str, chunks: usize) -> Result<(), SettingError> {
     if chunks > MAX_PHASE_CHUNKS {
-        bail!(
-            "field `{field}` = {chunks}: at most {MAX_PHASE_CHUNKS} chunks (about 14 hours of \
-             interaction at 500 ms a chunk)"
-        );
+        return Err(SettingError::TooLarge {
+            field: field.to_owned(),
+            message: format!(
+                "field `{field}` = {chunks}: at most {MAX_PHASE_CHUNKS} chunks (about 14 hours \
+                 of interaction at 500 ms a chunk)"
+            ),
+        });
     }
     Ok(())
 }

@@ -4,6 +4,7 @@
 //! flows through perception, memory, cores and mood) and then the
 //! negotiation systems, with a policy loaded from its file.
 
+use crate::error::{SettingError, refuse};
 use std::sync::Arc;
 
 use affcore_components::negotiation::{
@@ -54,11 +55,14 @@ impl SessionTiming {
     pub const WATCH: usize = 3;
 
     /// Checks the chunks; errors name `section`'s field and the value.
-    pub fn validate(&self, section: &str) -> Result<()> {
+    pub fn validate(&self, section: &str) -> Result<(), SettingError> {
         crate::resources::check_chunks(&format!("{section}.introduction"), self.introduction)?;
         crate::resources::check_chunks(&format!("{section}.watch"), self.watch)?;
         if self.watch == 0 {
-            anyhow::bail!("field `{section}.watch` = 0: must be at least 1");
+            refuse!(
+                format!("{section}.watch"),
+                "field `{section}.watch` = 0: must be at least 1"
+            );
         }
         Ok(())
     }

@@ -15,9 +15,10 @@
 //! (`--live-pace`, simulated seconds a wall second; 1 by default, so a
 //! session plays in real time; 0 for as fast as it runs).
 
+use crate::error::{SettingError, refuse};
 use std::str::FromStr;
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 
 pub use server::Live;
 
@@ -67,9 +68,10 @@ pub struct LiveSpec {
 
 impl LiveSpec {
     /// Checks the pace; the error names the option and the value.
-    pub fn validate(&self) -> Result<()> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         if !(self.pace.is_finite() && self.pace >= 0.0) {
-            bail!(
+            refuse!(
+                "--live-pace",
                 "--live-pace {}: must be a finite number of simulated seconds a second, at least 0",
                 self.pace
             );

@@ -115,7 +115,7 @@ pub(crate) fn check_synth_sizes(
     [clips_field, actors_field]: [&str; 2],
     clips: usize,
     actors: u64,
-) -> Result<()> {
+) -> Result<(), crate::error::SettingError> {
     use affcore_components::media_synth::{Actor, ClipLabel};
     crate::resources::check_memory(
         clips_field,

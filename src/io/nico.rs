@@ -12,6 +12,7 @@
 //! "/nico/text_to_speech/say", "type": "nicomsg/SayText", "msg": {...}}`,
 //! `msg` holding exactly the fields of the ROS message or service request.
 
+use crate::error::{SettingError, refuse};
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -76,18 +77,23 @@ impl NicoSpec {
     }
 
     /// Checks the numbers; errors name the field and the value.
-    pub fn validate(&self) -> Result<()> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         if !(self.pitch.is_finite() && (-2.0..=2.0).contains(&self.pitch)) {
-            bail!(
+            refuse!(
+                "nico.pitch",
                 "field `nico.pitch` = {}: must lie in [-2, 2] octaves",
                 self.pitch
             );
         }
         if !(self.speed.is_finite() && self.speed > 0.0 && self.speed <= 4.0) {
-            bail!("field `nico.speed` = {}: must lie in (0, 4]", self.speed);
+            refuse!(
+                "nico.speed",
+                "field `nico.speed` = {}: must lie in (0, 4]",
+                self.speed
+            );
         }
         if self.language.trim().is_empty() {
-            bail!("field `nico.language` is empty");
+            refuse!("nico.language", "field `nico.language` is empty");
         }
         Ok(())
     }

@@ -1,11 +1,12 @@
 //! The `[crowd]` section: its fields and their defaults, its checks, and
 //! the memory its sessions will take.
 
+use crate::error::{SettingError, refuse};
 use std::path::PathBuf;
 
 use affcore_components::affective_core::CoreCondition;
 use affcore_components::respondents::PopulationShare;
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 
 use crate::defaults::{count, switch};
@@ -114,7 +115,8 @@ impl CrowdSpec {
             self.sessions as u128,
             held as u128,
             175 * 1024,
-        );
+        )
+        .map_err(anyhow::Error::from);
         if shard.count == 1 {
             return checked;
         }
@@ -136,23 +138,28 @@ impl CrowdSpec {
     }
 
     /// Checks the numbers and names; errors name the field and the value.
-    pub fn validate(&self) -> Result<()> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         if self.sessions == 0 {
-            bail!("field `crowd.sessions` = 0: must be at least 1");
+            refuse!(
+                "crowd.sessions",
+                "field `crowd.sessions` = 0: must be at least 1"
+            );
         }
         self.timing().validate("crowd")?;
         if !(0.0..1.0).contains(&self.missing) {
-            bail!(
+            refuse!(
+                "crowd.missing",
                 "field `crowd.missing` = {}: must lie in [0, 1)",
                 self.missing
             );
         }
         if self.conditions.is_empty() {
-            bail!("field `crowd.conditions` is empty");
+            refuse!("crowd.conditions", "field `crowd.conditions` is empty");
         }
         for (i, name) in self.conditions.iter().enumerate() {
             if condition(name).is_none() {
-                bail!(
+                refuse!(
+                    format!("crowd.conditions[{i}]"),
                     "field `crowd.conditions[{i}]` = {name:?}: not a core condition (no-core, \
                      patient, impatient, excitatory, inhibitory, or time-social such as \
                      patient-excitatory)"
@@ -161,7 +168,8 @@ impl CrowdSpec {
         }
         crate::experiments::study::validate_population("crowd", &self.population)?;
         if self.paired && !self.sessions.is_multiple_of(self.conditions.len()) {
-            bail!(
+            refuse!(
+                "crowd.sessions",
                 "field `crowd.sessions` = {}: with `paired = true` it must be a multiple of the \
                  {} conditions (each participant meets every robot)",
                 self.sessions,

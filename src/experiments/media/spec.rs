@@ -1,9 +1,10 @@
 //! The `[media]` section: the clips (a folder, or generated), the model
 //! (a file, or trained in the run), and their checks.
 
+use crate::error::{SettingError, refuse};
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
 use crate::defaults::number;
@@ -66,18 +67,23 @@ pub struct MediaSpec {
 
 impl MediaSpec {
     /// Checks the section against the scenario folder; errors name the field.
-    pub fn validate(&self, dir: &Path) -> Result<()> {
+    pub fn validate(&self, dir: &Path) -> Result<(), SettingError> {
         match (&self.data, &self.synth) {
             (Some(_), Some(_)) | (None, None) => {
-                bail!("fields `media.data` and `media.synth`: give exactly one")
+                refuse!(
+                    "media.data",
+                    "fields `media.data` and `media.synth`: give exactly one"
+                )
             }
-            (Some(d), None) if !dir.join(d).is_dir() => bail!(
+            (Some(d), None) if !dir.join(d).is_dir() => refuse!(
+                "media.data",
                 "field `media.data` = {:?}: no such folder ({})",
                 d.display().to_string(),
                 dir.join(d).display()
             ),
             (_, Some(s)) if s.clips < 3 || s.actors == 0 || !(0.5..=600.0).contains(&s.seconds) => {
-                bail!(
+                refuse!(
+                    "media.synth",
                     "field `media.synth`: clips ({}) must be at least 3, actors ({}) at least 1, \
                      seconds ({}) 0.5 to 600",
                     s.clips,
@@ -95,12 +101,15 @@ impl MediaSpec {
         if let Some(m) = &self.model
             && !dir.join(m).is_file()
         {
-            bail!(
+            refuse!(
+                "media.model",
                 "field `media.model` = {:?}: no such file ({})",
                 m.display().to_string(),
                 dir.join(m).display()
             );
         }
-        self.train.validate().context("field `media.train`")
+        self.train
+            .validate()
+            .map_err(|e| SettingError::within("media.train", "field `media.train`", &e))
     }
 }

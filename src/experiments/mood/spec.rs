@@ -1,13 +1,14 @@
 //! The `[mood-experiment]` section: its fields and their defaults, and its
 //! checks.
 
+use crate::error::{SettingError, refuse};
 use affcore_components::affect::AffectConfig;
 use affcore_components::affective_core::Plasticity;
 use affcore_components::clips::ArousalBand;
 use affcore_components::mood::MoodOrder;
 use affcore_gwr::{GwrParams, PaperModel, ParamOverrides};
 
-use anyhow::{Context, Result, bail};
+use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
 /// Whether a robot's mood carries over from one clip to the next.
@@ -134,10 +135,13 @@ impl MoodExperimentSpec {
     }
 
     /// Checks every number and the order; errors name the field.
-    pub fn validate(&self) -> Result<()> {
-        let field = |name: &str, value: usize| -> Result<()> {
+    pub fn validate(&self) -> Result<(), SettingError> {
+        let field = |name: &str, value: usize| -> Result<(), SettingError> {
             if value == 0 {
-                bail!("field `mood-experiment.{name}` = 0: must be at least 1");
+                refuse!(
+                    format!("mood-experiment.{name}"),
+                    "field `mood-experiment.{name}` = 0: must be at least 1"
+                );
             }
             Ok(())
         };
@@ -147,24 +151,34 @@ impl MoodExperimentSpec {
         field("mood-epochs", self.mood_epochs)?;
         field("replications", self.replications)?;
         if !(0.0..=1.0).contains(&self.missing) {
-            bail!(
+            refuse!(
+                "mood-experiment.missing",
                 "field `mood-experiment.missing` = {}: must lie in [0, 1]",
                 self.missing
             );
         }
         if !self.order.is_permutation() {
-            bail!(
+            refuse!(
+                "mood-experiment.order",
                 "field `mood-experiment.order` = {:?}: must name each of perception, memory, \
                  social-conditioning and time-perception once",
                 self.order.0
             );
         }
-        self.memory()
-            .validate()
-            .context("field `mood-experiment.memory-params`")?;
-        self.mood()
-            .validate()
-            .context("field `mood-experiment.mood-params`")?;
+        self.memory().validate().map_err(|e| {
+            SettingError::within(
+                "mood-experiment.memory-params",
+                "field `mood-experiment.memory-params`",
+                &e,
+            )
+        })?;
+        self.mood().validate().map_err(|e| {
+            SettingError::within(
+                "mood-experiment.mood-params",
+                "field `mood-experiment.mood-params`",
+                &e,
+            )
+        })?;
         Ok(())
     }
 }

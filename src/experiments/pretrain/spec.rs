@@ -1,13 +1,14 @@
 //! The `[pretrain]` section: its fields and their defaults, and its
 //! checks.
 
+use crate::error::{SettingError, refuse};
 use std::sync::Arc;
 
 use affcore_components::affective_core::CoreCondition;
 use affcore_components::negotiation::{
     EpisodeMoodMaker, EpisodeMoodSource, PretrainEnvConfig, PretrainEpisode, RewardConfig,
 };
-use anyhow::{Result, bail};
+use anyhow::Result;
 use serde::Deserialize;
 
 use crate::defaults::count;
@@ -113,7 +114,7 @@ impl PretrainSpec {
     }
 
     /// Checks the numbers; errors name the field.
-    pub fn validate(&self) -> Result<()> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         for (name, value) in [
             ("episodes", self.episodes),
             ("evaluation", self.evaluation),
@@ -121,7 +122,10 @@ impl PretrainSpec {
             ("ddpg.replay", self.ddpg.replay),
         ] {
             if value == 0 {
-                bail!("field `pretrain.{name}` = 0: must be at least 1");
+                refuse!(
+                    format!("pretrain.{name}"),
+                    "field `pretrain.{name}` = 0: must be at least 1"
+                );
             }
         }
         for (name, v) in [
@@ -131,7 +135,10 @@ impl PretrainSpec {
             ("rewards.aborted", self.rewards.aborted),
         ] {
             if !v.is_finite() {
-                bail!("field `pretrain.{name}` = {v}: must be a finite number");
+                refuse!(
+                    format!("pretrain.{name}"),
+                    "field `pretrain.{name}` = {v}: must be a finite number"
+                );
             }
         }
         // Learning rates, noise and the environment's dynamics: a NaN or an
@@ -145,22 +152,32 @@ impl PretrainSpec {
             ("env.fairness", self.env.fairness),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                bail!("field `pretrain.{name}` = {v}: must be a finite number >= 0");
+                refuse!(
+                    format!("pretrain.{name}"),
+                    "field `pretrain.{name}` = {v}: must be a finite number >= 0"
+                );
             }
         }
         for (k, v) in self.env.unfair.iter().enumerate() {
             if !(-1.0..=1.0).contains(v) {
-                bail!("field `pretrain.env.unfair[{k}]` = {v}: must lie in [-1, 1]");
+                refuse!(
+                    format!("pretrain.env.unfair[{k}]"),
+                    "field `pretrain.env.unfair[{k}]` = {v}: must lie in [-1, 1]"
+                );
             }
         }
         if let Some(model) = self.env.respondent
             && let Err(e) = model.validate()
         {
-            bail!("field `pretrain.env.respondent`: {e}");
+            refuse!(
+                "pretrain.env.respondent",
+                "field `pretrain.env.respondent`: {e}"
+            );
         }
         self.validate_personalities()?;
         if self.replications > 1000 {
-            bail!(
+            refuse!(
+                "pretrain.replications",
                 "field `pretrain.replications` = {}: must be at most 1,000",
                 self.replications
             );
@@ -180,11 +197,17 @@ impl PretrainSpec {
             64,
         )?;
         if self.clips + self.random == 0 {
-            bail!("fields `pretrain.clips` and `pretrain.random` are both 0: no start states");
+            refuse!(
+                "pretrain.clips",
+                "fields `pretrain.clips` and `pretrain.random` are both 0: no start states"
+            );
         }
-        let unit = |name: &str, v: f64| -> Result<()> {
+        let unit = |name: &str, v: f64| -> Result<(), SettingError> {
             if !(0.0..=1.0).contains(&v) {
-                bail!("field `pretrain.{name}` = {v}: must lie in [0, 1]");
+                refuse!(
+                    format!("pretrain.{name}"),
+                    "field `pretrain.{name}` = {v}: must lie in [0, 1]"
+                );
             }
             Ok(())
         };
@@ -192,7 +215,8 @@ impl PretrainSpec {
         unit("ddpg.tau", f64::from(self.ddpg.tau))?;
         unit("baseline-step", self.baseline_step)?;
         if !(self.env.max_step > 0.0 && self.env.max_step <= 1.0) {
-            bail!(
+            refuse!(
+                "pretrain.env.max-step",
                 "field `pretrain.env.max-step` = {}: must lie in (0, 1]",
                 self.env.max_step
             );
@@ -204,7 +228,10 @@ impl PretrainSpec {
             ("env.fairness", self.env.fairness),
         ] {
             if !v.is_finite() || v < 0.0 {
-                bail!("field `pretrain.{name}` = {v}: must be a finite number >= 0");
+                refuse!(
+                    format!("pretrain.{name}"),
+                    "field `pretrain.{name}` = {v}: must be a finite number >= 0"
+                );
             }
         }
         Ok(())
@@ -213,34 +240,38 @@ impl PretrainSpec {
 
 impl PretrainSpec {
     /// The personalities' conditions, in order; errors name the entry.
-    pub(crate) fn personality_conditions(&self) -> Result<Vec<CoreCondition>> {
+    pub(crate) fn personality_conditions(&self) -> Result<Vec<CoreCondition>, SettingError> {
         let mut seen = Vec::new();
         for (i, name) in self.personalities.iter().enumerate() {
-            let field = format!("field `pretrain.personalities[{i}]` = {name:?}");
+            let at = format!("pretrain.personalities[{i}]");
+            let field = format!("field `{at}` = {name:?}");
             let Some(c) = CoreCondition::named(name) else {
-                bail!(
+                refuse!(
+                    at,
                     "{field}: not a core condition (patient, impatient, excitatory, inhibitory, \
                      or time-social such as patient-excitatory)"
                 );
             };
             if c == CoreCondition::NO_CORE {
-                bail!(
+                refuse!(
+                    at,
                     "{field}: the main policy is the No Core robot's (with `env.mood = \"robot\"`); \
                      list only personalities with cores"
                 );
             }
             if seen.contains(&c) {
-                bail!("{field}: listed twice");
+                refuse!(at, "{field}: listed twice");
             }
             seen.push(c);
         }
         Ok(seen)
     }
 
-    fn validate_personalities(&self) -> Result<()> {
+    fn validate_personalities(&self) -> Result<(), SettingError> {
         self.personality_conditions()?;
         if !self.personalities.is_empty() && self.env.mood != EpisodeMoodSource::Robot {
-            bail!(
+            refuse!(
+                "pretrain.personalities",
                 "field `pretrain.personalities` = {:?}: a personality acts through the robot's \
                  mood, so it needs `pretrain.env.mood = \"robot\"` (it is \"respondent\")",
                 self.personalities

@@ -2,11 +2,12 @@
 //! participants' population, the fields and their defaults, and the
 //! checks.
 
+use crate::error::{SettingError, refuse};
 use std::path::PathBuf;
 
 use affcore_components::affective_core::{CoreCondition, SocialConditioning, TimePerception};
 use affcore_components::respondents::{AcceptanceModel, PopulationShare};
-use anyhow::{Result, bail};
+use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
 use crate::defaults::count;
@@ -118,23 +119,36 @@ pub fn default_population() -> Vec<PopulationShare> {
 /// Checks a population (`section.population`): at least one kind with a
 /// positive share, no negative shares, valid acceptance models; errors name
 /// the field and the value.
-pub(crate) fn validate_population(section: &str, population: &[PopulationShare]) -> Result<()> {
+pub(crate) fn validate_population(
+    section: &str,
+    population: &[PopulationShare],
+) -> Result<(), SettingError> {
     if population.is_empty() {
-        bail!("field `{section}.population` is empty: name at least one kind of participant");
+        refuse!(
+            format!("{section}.population"),
+            "field `{section}.population` is empty: name at least one kind of participant"
+        );
     }
     for (i, p) in population.iter().enumerate() {
         if !(p.share >= 0.0 && p.share.is_finite()) {
-            bail!(
+            refuse!(
+                format!("{section}.population[{i}].share"),
                 "field `{section}.population[{i}].share` = {}: must be at least 0",
                 p.share
             );
         }
-        p.acceptance
-            .validate()
-            .map_err(|e| anyhow::anyhow!("`{section}.population[{i}].acceptance`: {e}"))?;
+        p.acceptance.validate().map_err(|e| {
+            SettingError::invalid(
+                format!("{section}.population[{i}].acceptance"),
+                format!("`{section}.population[{i}].acceptance`: {e}"),
+            )
+        })?;
     }
     if population.iter().map(|p| p.share).sum::<f64>() <= 0.0 {
-        bail!("field `{section}.population`: the shares sum to 0");
+        refuse!(
+            format!("{section}.population"),
+            "field `{section}.population`: the shares sum to 0"
+        );
     }
     Ok(())
 }
@@ -155,22 +169,25 @@ impl StudySpec {
     }
 
     /// Checks the numbers; errors name the field and the value.
-    pub fn validate(&self) -> Result<()> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         self.timing().validate("study")?;
         if self.replications > 1000 {
-            bail!(
+            refuse!(
+                "study.replications",
                 "field `study.replications` = {}: must be at most 1,000",
                 self.replications
             );
         }
         if self.patient_high_arousal + self.impatient_low_arousal == 0 {
-            bail!(
+            refuse!(
+                "study.patient-high-arousal",
                 "fields `study.patient-high-arousal` and `study.impatient-low-arousal` are \
                  both 0: no participants"
             );
         }
         if !(0.0..1.0).contains(&self.missing) {
-            bail!(
+            refuse!(
+                "study.missing",
                 "field `study.missing` = {}: must lie in [0, 1)",
                 self.missing
             );

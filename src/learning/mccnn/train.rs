@@ -14,6 +14,7 @@
 //! thread, so a run resumed from a checkpoint ends with the same model as
 //! one that never stopped.
 
+use crate::error::{SettingError, refuse};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -91,24 +92,34 @@ impl Default for MccnnConfig {
 
 impl MccnnConfig {
     /// Checks every field; errors name it.
-    pub fn validate(&self) -> Result<()> {
-        self.architecture
-            .validate()
-            .map_err(|e| anyhow::anyhow!("field `architecture`: {e}"))?;
+    pub fn validate(&self) -> Result<(), SettingError> {
+        self.architecture.validate().map_err(|e| {
+            SettingError::invalid("architecture", format!("field `architecture`: {e}"))
+        })?;
         if self.epochs == 0 || self.epochs > 100_000 {
-            bail!("field `epochs` = {}: must lie in 1..=100000", self.epochs);
+            refuse!(
+                "epochs",
+                "field `epochs` = {}: must lie in 1..=100000",
+                self.epochs
+            );
         }
         if self.batch == 0 || self.batch > 4096 {
-            bail!("field `batch` = {}: must lie in 1..=4096", self.batch);
+            refuse!(
+                "batch",
+                "field `batch` = {}: must lie in 1..=4096",
+                self.batch
+            );
         }
         if !(self.learning_rate > 0.0 && self.learning_rate <= 1.0) {
-            bail!(
+            refuse!(
+                "learning-rate",
                 "field `learning-rate` = {}: must lie in (0, 1]",
                 self.learning_rate
             );
         }
         if !(0.0..=1.0).contains(&self.modality_dropout) {
-            bail!(
+            refuse!(
+                "modality-dropout",
                 "field `modality-dropout` = {}: must lie in [0, 1]",
                 self.modality_dropout
             );
