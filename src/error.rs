@@ -44,13 +44,7 @@ impl SettingError {
         context: &str,
         error: &(dyn std::error::Error + 'static),
     ) -> SettingError {
-        let mut message = format!("{context}: {error}");
-        let mut cause = error.source();
-        while let Some(c) = cause {
-            message.push_str(&format!(": {c}"));
-            cause = c.source();
-        }
-        SettingError::invalid(field, message)
+        SettingError::invalid(field, format!("{context}: {}", chain_text(error)))
     }
 
     /// The field the refused value belongs to.
@@ -60,6 +54,34 @@ impl SettingError {
         }
     }
 }
+
+/// An error and its causes as one line, `outer: inner: innermost`, as
+/// `{:#}` of an error chain prints them.
+pub fn chain_text(error: &(dyn std::error::Error + 'static)) -> String {
+    let mut text = error.to_string();
+    let mut cause = error.source();
+    while let Some(c) = cause {
+        text.push_str(&format!(": {c}"));
+        cause = c.source();
+    }
+    text
+}
+
+/// The system's error among an error and its causes, if there is one.
+pub fn io_cause<'a>(error: &'a (dyn std::error::Error + 'static)) -> Option<&'a std::io::Error> {
+    let mut cause = Some(error);
+    while let Some(c) = cause {
+        if let Some(io) = c.downcast_ref::<std::io::Error>() {
+            return Some(io);
+        }
+        cause = c.source();
+    }
+    None
+}
+
+/// An error with its causes, from code whose failures are open-ended (an
+/// experiment's run, the live view's server).
+pub type BoxError = Box<dyn std::error::Error + Send + Sync + 'static>;
 
 /// Returns a [`SettingError::Invalid`] for `field` from the function
 /// (`refuse!("crowd.sessions", "field `crowd.sessions` = 0: ...")`).

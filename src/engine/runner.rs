@@ -17,10 +17,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::engine::experiment::{Context, Provided, Stage, Summaries};
 use crate::engine::networks::{NetworkSummary, Networks};
-use crate::engine::scenario::{LoadedScenario, PlanError, io_error};
+use crate::engine::scenario::{LoadedScenario, PlanError};
 use crate::engine::sensitivity::{Reading, Variant};
 use crate::engine::shard::Shard;
-use crate::io::output::{Staging, write_atomic};
+use crate::error::{BoxError, chain_text, io_cause};
+use crate::io::output::{OutputError, Staging, write_atomic};
 use crate::learning::mccnn::perception::MediaPerception;
 
 /// How to run a scenario.
@@ -85,27 +86,31 @@ pub enum RunError {
     Plan(#[from] PlanError),
     /// The output folder, or a file that the run's options name, cannot be
     /// written; or the finished outputs could not be moved into place.
-    #[error("{error:#}")]
+    #[error("{}{}", option.as_ref().map_or_else(String::new, |o| format!("{o}: ")), chain_text(error))]
     Output {
         /// The folder or file.
         path: PathBuf,
+        /// The run's option that names it (`--record out.mcap`), if one
+        /// does.
+        option: Option<String>,
         /// What went wrong, with the system's error where there is one.
-        error: anyhow::Error,
+        error: OutputError,
     },
     /// The live view cannot listen on its address.
-    #[error("{error:#}")]
+    #[error("{}", chain_text(error.as_ref()))]
     Live {
-        /// What the server said.
-        error: anyhow::Error,
+        /// What the server said, with its causes.
+        error: BoxError,
     },
     /// The run started and failed: training a network, an experiment, or
     /// writing an output. The earlier results in `out` are as they were;
     /// this run's partial outputs are in `partial`.
     #[error(
         "the run did not finish; the earlier results in {} are as they were, and this \
-         run's partial outputs are in {}: {error:#}",
+         run's partial outputs are in {}: {}",
         out.display(),
-        partial.display()
+        partial.display(),
+        chain_text(error.as_ref())
     )]
     Unfinished {
         /// The section of the experiment that failed (none when the
@@ -115,8 +120,8 @@ pub enum RunError {
         out: PathBuf,
         /// The folder with this run's partial outputs.
         partial: PathBuf,
-        /// What went wrong.
-        error: anyhow::Error,
+        /// What went wrong, with its causes.
+        error: BoxError,
     },
 }
 
@@ -127,9 +132,10 @@ impl RunError {
     pub fn io_error(&self) -> Option<&std::io::Error> {
         match self {
             RunError::Plan(e) => e.io_error(),
-            RunError::Output { error, .. }
-            | RunError::Live { error }
-            | RunError::Unfinished { error, .. } => io_error(error),
+            RunError::Output { error, .. } => io_cause(error),
+            RunError::Live { error } | RunError::Unfinished { error, .. } => {
+                io_cause(error.as_ref())
+            }
         }
     }
 }
@@ -183,12 +189,11 @@ pub fn run(
         )));
     }
     if let Some(record) = &options.record {
-        crate::io::output::check_writable(record)
-            .with_context(|| format!("--record {}", record.display()))
-            .map_err(|error| RunError::Output {
-                path: record.clone(),
-                error,
-            })?;
+        crate::io::output::check_writable(record).map_err(|error| RunError::Output {
+            path: record.clone(),
+            option: Some(format!("--record {}", record.display())),
+            error,
+        })?;
     }
     if options.live.is_some() && !loaded.has_section("study") && !loaded.has_section("crowd") {
         return Err(refused(anyhow::anyhow!(
@@ -199,8 +204,9 @@ pub fn run(
     // the networks train; the study and the crowd stream into it.
     let live = match &options.live {
         Some(spec) => {
-            let live =
-                crate::io::live::Live::start(spec).map_err(|error| RunError::Live { error })?;
+            let live = crate::io::live::Live::start(spec).map_err(|error| RunError::Live {
+                error: error.into(),
+            })?;
             eprintln!(
                 "live view on ws://{}:{} (Foxglove: Open connection, Foxglove WebSocket), {}",
                 spec.addr.host,
@@ -218,6 +224,7 @@ pub fn run(
     // complete, so a failed or killed run leaves the earlier results whole.
     let output = |error| RunError::Output {
         path: final_out.clone(),
+        option: None,
         error,
     };
     let staging = Staging::begin(&final_out).map_err(output)?;
@@ -237,7 +244,7 @@ pub fn run(
                 .map(|e| e.section),
             out: final_out.clone(),
             partial: staging.dir().to_owned(),
-            error,
+            error: error.into(),
         }),
     }
 }

@@ -467,7 +467,7 @@ pub struct PlanError {
 
 impl PlanError {
     /// The refusal, with the file and the field in its message.
-    pub fn new(error: anyhow::Error) -> PlanError {
+    pub(crate) fn new(error: anyhow::Error) -> PlanError {
         PlanError { error }
     }
 

@@ -4,10 +4,111 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::error::SettingError;
 use affcore_components::media::{
     Frame, SAMPLE_RATE, face_image, mean_faces, mix_to_mono, resample,
 };
-use anyhow::{Context, Result, bail};
+
+/// Why a media file or folder was refused. Each message names the file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum MediaError {
+    /// A file or folder cannot be read, created or written.
+    #[error("{}: {what}", path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// What could not be done (`cannot read the image`).
+        what: &'static str,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The bytes are not a readable WAV or image, or the WAV's samples are
+    /// damaged.
+    #[error("{}: {what}", path.display())]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What it is not (`not a readable WAV file`).
+        what: &'static str,
+        /// The decoder's error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// The file reads, but a field of it (a header's, a sample's, a clip
+    /// name's) holds a value it may not.
+    #[error("{}: {message}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// The field (`sample_rate`, `emotion`), where one is at fault.
+        field: Option<&'static str>,
+        /// What is wrong, with the value.
+        message: String,
+    },
+    /// A folder without the files it should hold.
+    #[error("{}: {what}", path.display())]
+    Empty {
+        /// The folder.
+        path: PathBuf,
+        /// What it lacks.
+        what: &'static str,
+    },
+    /// A request refused before anything is written: a count or a length
+    /// out of range, or more than the machine holds.
+    #[error(transparent)]
+    Setting(#[from] SettingError),
+}
+
+impl MediaError {
+    fn io(path: &Path, what: &'static str) -> impl FnOnce(std::io::Error) -> MediaError {
+        let path = path.to_owned();
+        move |source| MediaError::Io { path, what, source }
+    }
+
+    /// A decoder's error: the system's where it could not read, the
+    /// format's otherwise.
+    fn decoding(path: &Path, what: &'static str, error: hound::Error) -> MediaError {
+        match error {
+            hound::Error::IoError(source) => MediaError::Io {
+                path: path.to_owned(),
+                what,
+                source,
+            },
+            other => MediaError::Format {
+                path: path.to_owned(),
+                what,
+                source: Box::new(other),
+            },
+        }
+    }
+
+    fn image(path: &Path, what: &'static str, error: image::ImageError) -> MediaError {
+        match error {
+            image::ImageError::IoError(source) => MediaError::Io {
+                path: path.to_owned(),
+                what,
+                source,
+            },
+            other => MediaError::Format {
+                path: path.to_owned(),
+                what,
+                source: Box::new(other),
+            },
+        }
+    }
+
+    fn invalid(path: &Path, field: Option<&'static str>, message: String) -> MediaError {
+        MediaError::Invalid {
+            path: path.to_owned(),
+            field,
+            message,
+        }
+    }
+}
+
+type Result<T, E = MediaError> = std::result::Result<T, E>;
 
 /// The sample rates a WAV file may declare: from telephone-band 4 kHz to
 /// 768 kHz, the highest rate recording hardware offers. A header outside
@@ -21,7 +122,7 @@ pub const MAX_FLOAT_SAMPLE: f32 = 16.0;
 /// A WAV file's samples as 16 kHz mono in [-1, 1].
 pub fn read_wav(path: &Path) -> Result<Vec<f32>> {
     let reader = hound::WavReader::open(path)
-        .with_context(|| format!("{}: not a readable WAV file", path.display()))?;
+        .map_err(|e| MediaError::decoding(path, "not a readable WAV file", e))?;
     wav_samples(reader, path)
 }
 
@@ -29,68 +130,81 @@ pub fn read_wav(path: &Path) -> Result<Vec<f32>> {
 /// errors.
 pub fn decode_wav(bytes: &[u8], shown: &Path) -> Result<Vec<f32>> {
     let reader = hound::WavReader::new(std::io::Cursor::new(bytes))
-        .with_context(|| format!("{}: not a readable WAV file", shown.display()))?;
+        .map_err(|e| MediaError::decoding(shown, "not a readable WAV file", e))?;
     wav_samples(reader, shown)
 }
 
 fn wav_samples<R: std::io::Read>(mut reader: hound::WavReader<R>, path: &Path) -> Result<Vec<f32>> {
     let spec = reader.spec();
     if spec.channels == 0 {
-        bail!(
-            "{}: field `channels` = 0: at least 1 expected",
-            path.display()
-        );
+        return Err(MediaError::invalid(
+            path,
+            Some("channels"),
+            "field `channels` = 0: at least 1 expected".to_owned(),
+        ));
     }
     if !WAV_RATES.contains(&spec.sample_rate) {
-        bail!(
-            "{}: field `sample_rate` = {} Hz: {} to {} Hz expected (the rates audio is \
-             recorded at; a header outside them is damaged)",
-            path.display(),
-            spec.sample_rate,
-            WAV_RATES.start(),
-            WAV_RATES.end()
-        );
+        return Err(MediaError::invalid(
+            path,
+            Some("sample_rate"),
+            format!(
+                "field `sample_rate` = {} Hz: {} to {} Hz expected (the rates audio is \
+                 recorded at; a header outside them is damaged)",
+                spec.sample_rate,
+                WAV_RATES.start(),
+                WAV_RATES.end()
+            ),
+        ));
     }
     let samples: Vec<f32> = match spec.sample_format {
         hound::SampleFormat::Float => reader
             .samples::<f32>()
             .collect::<Result<_, _>>()
-            .with_context(|| format!("{}: damaged sample data", path.display()))?,
+            .map_err(|e| MediaError::decoding(path, "damaged sample data", e))?,
         hound::SampleFormat::Int => {
             if !(1..=32).contains(&spec.bits_per_sample) {
-                bail!(
-                    "{}: field `bits_per_sample` = {}: 1 to 32 expected",
-                    path.display(),
-                    spec.bits_per_sample
-                );
+                return Err(MediaError::invalid(
+                    path,
+                    Some("bits_per_sample"),
+                    format!(
+                        "field `bits_per_sample` = {}: 1 to 32 expected",
+                        spec.bits_per_sample
+                    ),
+                ));
             }
             let scale = 2f32.powi(i32::from(spec.bits_per_sample) - 1);
             reader
                 .samples::<i32>()
                 .map(|s| s.map(|v| v as f32 / scale))
                 .collect::<Result<_, _>>()
-                .with_context(|| format!("{}: damaged sample data", path.display()))?
+                .map_err(|e| MediaError::decoding(path, "damaged sample data", e))?
         }
     };
     // Float WAV may hold NaN, infinities or values far past full scale,
     // which would reach every feature downstream (and overflow the
     // resampler's sums).
     if let Some(i) = samples.iter().position(|v| !v.is_finite()) {
-        bail!(
-            "{}: sample {i} (channel {}) is {}: samples must be finite",
-            path.display(),
-            i % usize::from(spec.channels),
-            samples[i]
-        );
+        return Err(MediaError::invalid(
+            path,
+            None,
+            format!(
+                "sample {i} (channel {}) is {}: samples must be finite",
+                i % usize::from(spec.channels),
+                samples[i]
+            ),
+        ));
     }
     if let Some(i) = samples.iter().position(|v| v.abs() > MAX_FLOAT_SAMPLE) {
-        bail!(
-            "{}: sample {i} (channel {}) is {}: full scale is +-1, and a sample past \
-             +-{MAX_FLOAT_SAMPLE} (24 dB over it) means a damaged or unnormalised file",
-            path.display(),
-            i % usize::from(spec.channels),
-            samples[i]
-        );
+        return Err(MediaError::invalid(
+            path,
+            None,
+            format!(
+                "sample {i} (channel {}) is {}: full scale is +-1, and a sample past \
+                 +-{MAX_FLOAT_SAMPLE} (24 dB over it) means a damaged or unnormalised file",
+                i % usize::from(spec.channels),
+                samples[i]
+            ),
+        ));
     }
     let mono = mix_to_mono(&samples, usize::from(spec.channels));
     Ok(resample(&mono, spec.sample_rate, SAMPLE_RATE))
@@ -133,20 +247,24 @@ pub(crate) fn check_synth_sizes(
 
 /// One image file as a frame.
 pub(crate) fn read_frame(path: &Path) -> Result<Frame> {
-    let bytes = std::fs::read(path)
-        .with_context(|| format!("{}: cannot read the image", path.display()))?;
+    let bytes = std::fs::read(path).map_err(MediaError::io(path, "cannot read the image"))?;
     decode_frame(&bytes, path)
 }
 
 /// An image's bytes (PNG or JPEG) as a frame; `shown` names it in errors.
 pub fn decode_frame(bytes: &[u8], shown: &Path) -> Result<Frame> {
+    const NOT_AN_IMAGE: &str = "not a readable PNG or JPEG image";
     let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
-        .with_context(|| format!("{}: not a readable PNG or JPEG image", shown.display()))?;
+        .map_err(|e| MediaError::Format {
+            path: shown.to_owned(),
+            what: NOT_AN_IMAGE,
+            source: Box::new(e),
+        })?;
     reader.limits(frame_limits());
     let image = reader
         .decode()
-        .with_context(|| format!("{}: not a readable PNG or JPEG image", shown.display()))?;
+        .map_err(|e| MediaError::image(shown, NOT_AN_IMAGE, e))?;
     let rgb = image.to_rgb8();
     Ok(Frame {
         width: rgb.width() as usize,
@@ -159,7 +277,7 @@ pub fn decode_frame(bytes: &[u8], shown: &Path) -> Result<Frame> {
 /// The image files of a folder (`.png`, `.jpg`, `.jpeg`), in name order.
 pub(crate) fn frame_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .with_context(|| format!("{}: cannot read the folder of frames", dir.display()))?
+        .map_err(MediaError::io(dir, "cannot read the folder of frames"))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
             p.extension()
@@ -169,7 +287,10 @@ pub(crate) fn frame_files(dir: &Path) -> Result<Vec<PathBuf>> {
         .collect();
     files.sort();
     if files.is_empty() {
-        bail!("{}: no PNG or JPEG frames in the folder", dir.display());
+        return Err(MediaError::Empty {
+            path: dir.to_owned(),
+            what: "no PNG or JPEG frames in the folder",
+        });
     }
     Ok(files)
 }
@@ -215,9 +336,14 @@ pub fn write_synthetic(
     };
     use rayon::prelude::*;
     if clips == 0 || actors == 0 || !(0.5..=600.0).contains(&seconds) {
-        bail!(
-            "--clips ({clips}) and --actors ({actors}) must be at least 1 and --seconds ({seconds}) 0.5 to 600"
-        );
+        return Err(SettingError::invalid(
+            "--clips",
+            format!(
+                "--clips ({clips}) and --actors ({actors}) must be at least 1 and --seconds \
+                 ({seconds}) 0.5 to 600"
+            ),
+        )
+        .into());
     }
     check_synth_sizes(["--clips", "--actors"], clips, actors)?;
     let labels = clip_labels(seed, clips, actors);
@@ -226,7 +352,7 @@ pub fn write_synthetic(
         let dir = out.join("clips").join(format!("clip-{:04}", l.clip));
         let frames_dir = dir.join("frames");
         std::fs::create_dir_all(&frames_dir)
-            .with_context(|| format!("{}: cannot create", frames_dir.display()))?;
+            .map_err(MediaError::io(&frames_dir, "cannot create"))?;
         let actor = &cast[l.actor as usize];
         let mut rng = clip_rng(seed, l.clip);
         let audio = voice(actor, l.arousal, l.valence, seconds, &mut rng);
@@ -238,23 +364,26 @@ pub fn write_synthetic(
             sample_format: hound::SampleFormat::Int,
         };
         let mut writer = hound::WavWriter::create(&wav, spec)
-            .with_context(|| format!("{}: cannot write", wav.display()))?;
+            .map_err(|e| MediaError::decoding(&wav, "cannot write", e))?;
         for v in audio {
             writer
                 .write_sample((v.clamp(-1.0, 1.0) * 32_767.0) as i16)
-                .with_context(|| format!("{}: cannot write", wav.display()))?;
+                .map_err(|e| MediaError::decoding(&wav, "cannot write", e))?;
         }
         writer
             .finalize()
-            .with_context(|| format!("{}: cannot write", wav.display()))?;
+            .map_err(|e| MediaError::decoding(&wav, "cannot write", e))?;
         let frames = (seconds * f64::from(FPS)).round() as usize;
         for t in 0..frames {
             let pixels = face_frame(actor, l.arousal, l.valence, t, &mut rng);
             let path = frames_dir.join(format!("frame-{t:03}.png"));
-            image::GrayImage::from_raw(FRAME_SIDE as u32, FRAME_SIDE as u32, pixels)
-                .context("a frame of the wrong size")?
+            let image = image::GrayImage::from_raw(FRAME_SIDE as u32, FRAME_SIDE as u32, pixels)
+                .ok_or_else(|| {
+                    MediaError::invalid(&path, None, "a frame of the wrong size".to_owned())
+                })?;
+            image
                 .save(&path)
-                .with_context(|| format!("{}: cannot write", path.display()))?;
+                .map_err(|e| MediaError::image(&path, "cannot write", e))?;
         }
         Ok(())
     })?;
@@ -268,7 +397,7 @@ pub fn write_synthetic(
     }
     let path = out.join("labels.csv");
     crate::io::output::write_atomic(&path, csv.as_bytes())
-        .with_context(|| format!("{}: cannot write", path.display()))?;
+        .map_err(MediaError::io(&path, "cannot write"))?;
     Ok(SynthSummary {
         clips,
         actors,
@@ -312,11 +441,11 @@ pub fn ravdess_clips(dir: &Path) -> Result<Vec<MediaClip>> {
     let mut found: std::collections::BTreeMap<String, MediaClip> = Default::default();
     let mut pending = vec![dir.to_path_buf()];
     while let Some(d) = pending.pop() {
-        let entries = std::fs::read_dir(&d)
-            .with_context(|| format!("{}: cannot read the folder", d.display()))?;
+        let entries =
+            std::fs::read_dir(&d).map_err(MediaError::io(&d, "cannot read the folder"))?;
         for entry in entries {
             let path = entry
-                .with_context(|| format!("{}: cannot read the folder", d.display()))?
+                .map_err(MediaError::io(&d, "cannot read the folder"))?
                 .path();
             let is_dir = path.is_dir();
             let stem = if is_dir {
@@ -347,13 +476,14 @@ pub fn ravdess_clips(dir: &Path) -> Result<Vec<MediaClip>> {
             let code = |i: usize| fields[i].parse::<u32>().unwrap_or(0);
             let (emotion, intensity, actor) = (code(2), code(3), code(6));
             let Some((category, arousal, valence)) = ravdess_label(emotion, intensity) else {
-                bail!(
-                    "{}: fields `emotion` = {:02} and `intensity` = {:02}: emotions are 01 to 08, \
-                     intensities 01 or 02 (neutral only 01)",
-                    path.display(),
-                    emotion,
-                    intensity
-                );
+                return Err(MediaError::invalid(
+                    &path,
+                    Some("emotion"),
+                    format!(
+                        "fields `emotion` = {emotion:02} and `intensity` = {intensity:02}: \
+                         emotions are 01 to 08, intensities 01 or 02 (neutral only 01)"
+                    ),
+                ));
             };
             let key = fields[1..].join("-");
             let clip = found.entry(key.clone()).or_insert_with(|| MediaClip {
@@ -374,10 +504,10 @@ pub fn ravdess_clips(dir: &Path) -> Result<Vec<MediaClip>> {
         }
     }
     if found.is_empty() {
-        bail!(
-            "{}: no RAVDESS-style clips (MM-VV-EE-II-SS-RR-AA.wav or frame folders)",
-            dir.display()
-        );
+        return Err(MediaError::Empty {
+            path: dir.to_owned(),
+            what: "no RAVDESS-style clips (MM-VV-EE-II-SS-RR-AA.wav or frame folders)",
+        });
     }
     Ok(found.into_values().collect())
 }

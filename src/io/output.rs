@@ -19,7 +19,63 @@ use std::collections::BTreeSet;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+/// Why an output cannot be written. Each message names the file or folder.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum OutputError {
+    /// A file or folder cannot be created, written, moved or removed.
+    #[error("{}: {what}", path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// What could not be done (`cannot move into place`).
+        what: &'static str,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Something other than a regular file is where a file goes.
+    #[error(
+        "{}: exists and is not a regular file ({kind}); outputs are written only to regular \
+         files",
+        path.display()
+    )]
+    NotAFile {
+        /// The path.
+        path: PathBuf,
+        /// What is there (`a folder`, `a named pipe`).
+        kind: &'static str,
+    },
+    /// Something other than a folder is where the output folder goes.
+    #[error(
+        "{}: exists and is not a folder ({kind}); choose another output folder",
+        path.display()
+    )]
+    NotAFolder {
+        /// The path.
+        path: PathBuf,
+        /// What is there.
+        kind: &'static str,
+    },
+    /// A value cannot be written as JSON.
+    #[error("{}: cannot write as JSON", path.display())]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The encoder's error.
+        #[source]
+        source: serde_json::Error,
+    },
+}
+
+impl OutputError {
+    fn io(path: &Path, what: &'static str) -> impl FnOnce(std::io::Error) -> OutputError {
+        let path = path.to_owned();
+        move |source| OutputError::Io { path, what, source }
+    }
+}
+
+type Result<T, E = OutputError> = std::result::Result<T, E>;
 
 /// The hidden folder of a run in progress, inside its output folder.
 pub const STAGE_PREFIX: &str = ".affcore-partial-";
@@ -29,12 +85,10 @@ pub const MANIFEST: &str = ".affcore-outputs.json";
 /// An error unless `path` is absent or a regular file (following links).
 pub(crate) fn check_writable(path: &Path) -> Result<()> {
     match std::fs::metadata(path) {
-        Ok(m) if !m.is_file() => bail!(
-            "{}: exists and is not a regular file ({}); outputs are written only to regular \
-             files",
-            path.display(),
-            kind_of(&m)
-        ),
+        Ok(m) if !m.is_file() => Err(OutputError::NotAFile {
+            path: path.to_owned(),
+            kind: kind_of(&m),
+        }),
         _ => Ok(()),
     }
 }
@@ -99,8 +153,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// Writes `value` as pretty-printed JSON to `path` with [`write_atomic`];
 /// the error names the file.
 pub(crate) fn write_json<T: serde::Serialize + ?Sized>(path: &Path, value: &T) -> Result<()> {
-    write_atomic(path, &serde_json::to_vec_pretty(value)?)
-        .with_context(|| format!("{}: cannot write", path.display()))
+    let bytes = serde_json::to_vec_pretty(value).map_err(|source| OutputError::Json {
+        path: path.to_owned(),
+        source,
+    })?;
+    write_atomic(path, &bytes).map_err(OutputError::io(path, "cannot write"))
 }
 
 /// A run's output folder while the run writes into a fresh folder inside
@@ -118,11 +175,10 @@ impl Staging {
     pub fn begin(out: &Path) -> Result<Staging> {
         check_writable_dir(out)?;
         std::fs::create_dir_all(out)
-            .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+            .map_err(OutputError::io(&out, "cannot create the output folder"))?;
         let stage = out.join(format!("{STAGE_PREFIX}{}", std::process::id()));
         if stage.exists() {
-            std::fs::remove_dir_all(&stage)
-                .with_context(|| format!("{}: cannot clear", stage.display()))?;
+            std::fs::remove_dir_all(&stage).map_err(OutputError::io(&stage, "cannot clear"))?;
         }
         for left in interrupted(out) {
             eprintln!(
@@ -131,8 +187,7 @@ impl Staging {
                 left.display()
             );
         }
-        std::fs::create_dir(&stage)
-            .with_context(|| format!("{}: cannot create", stage.display()))?;
+        std::fs::create_dir(&stage).map_err(OutputError::io(&stage, "cannot create"))?;
         Ok(Staging {
             out: out.to_owned(),
             stage,
@@ -178,10 +233,10 @@ impl Staging {
             check_writable(&target)?;
             if let Some(parent) = target.parent() {
                 std::fs::create_dir_all(parent)
-                    .with_context(|| format!("{}: cannot create the folder", parent.display()))?;
+                    .map_err(OutputError::io(&parent, "cannot create the folder"))?;
             }
             std::fs::rename(self.stage.join(rel), &target)
-                .with_context(|| format!("{}: cannot move into place", target.display()))?;
+                .map_err(OutputError::io(&target, "cannot move into place"))?;
         }
         let manifest = self.out.join(MANIFEST);
         let earlier = read_manifest(&manifest);
@@ -197,19 +252,17 @@ impl Staging {
                 remove_empty_parents(&path, &self.out);
             }
         }
-        std::fs::remove_dir_all(&self.stage)
-            .with_context(|| format!("{}: cannot remove", self.stage.display()))
+        std::fs::remove_dir_all(&self.stage).map_err(OutputError::io(&self.stage, "cannot remove"))
     }
 }
 
 /// An error if `out` exists and is not a folder.
 fn check_writable_dir(out: &Path) -> Result<()> {
     match std::fs::metadata(out) {
-        Ok(m) if !m.is_dir() => bail!(
-            "{}: exists and is not a folder ({}); choose another output folder",
-            out.display(),
-            if m.is_file() { "a file" } else { kind_of(&m) }
-        ),
+        Ok(m) if !m.is_dir() => Err(OutputError::NotAFolder {
+            path: out.to_owned(),
+            kind: if m.is_file() { "a file" } else { kind_of(&m) },
+        }),
         _ => Ok(()),
     }
 }
@@ -253,9 +306,9 @@ fn relative_to(path: &Path, base: &Path) -> Option<PathBuf> {
 fn list_files(dir: &Path, rel: &Path, files: &mut Vec<PathBuf>) -> Result<()> {
     let here = dir.join(rel);
     let mut entries: Vec<_> = std::fs::read_dir(&here)
-        .with_context(|| format!("{}: cannot read", here.display()))?
+        .map_err(OutputError::io(&here, "cannot read"))?
         .collect::<std::io::Result<_>>()
-        .with_context(|| format!("{}: cannot read", here.display()))?;
+        .map_err(OutputError::io(&here, "cannot read"))?;
     entries.sort_by_key(|e| e.file_name());
     for e in entries {
         let path = rel.join(e.file_name());
