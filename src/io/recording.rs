@@ -48,12 +48,13 @@ use affcore_components::session::{
 };
 use affcore_gwr::Real;
 use affcore_systems::nico::NicoEvent;
-use anyhow::{Context, Result};
 use bevy_ecs::prelude::{Entity, World};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
+use crate::error::BoxError;
 use crate::io::live::Live;
+use crate::io::output::OutputError;
 use crate::io::ros2;
 
 /// How a recording encodes its messages.
@@ -91,28 +92,103 @@ impl Encoding {
             Encoding::Ros2 => (
                 "ros2msg",
                 ros2::ros2msg_schema(name)
-                    .with_context(|| format!("no ROS 2 definition of `{name}`"))?
+                    .ok_or_else(|| RecordingError::Schema {
+                        name: name.to_owned(),
+                        ros2: true,
+                    })?
                     .into_bytes(),
             ),
             Encoding::Json => {
                 let schema = match name {
                     "foxglove.Log" | "foxglove.RawImage" => foxglove_json_schema(name),
-                    _ => ros2::json_schema(name)
-                        .with_context(|| format!("no definition of `{name}`"))?,
+                    _ => ros2::json_schema(name).ok_or_else(|| RecordingError::Schema {
+                        name: name.to_owned(),
+                        ros2: false,
+                    })?,
                 };
-                ("jsonschema", serde_json::to_vec(&schema)?)
+                let text = serde_json::to_vec(&schema).map_err(|e| RecordingError::Encode {
+                    shown: "schema".to_owned(),
+                    topic: name.to_owned(),
+                    source: e.into(),
+                })?;
+                ("jsonschema", text)
             }
         })
     }
 
     /// `message` in this encoding.
-    pub(crate) fn encode<M: Serialize>(self, message: &M) -> Result<Vec<u8>> {
+    pub(crate) fn encode<M: Serialize>(self, message: &M) -> Result<Vec<u8>, BoxError> {
         Ok(match self {
             Encoding::Ros2 => ros2::cdr(message)?,
             Encoding::Json => serde_json::to_vec(message)?,
         })
     }
 }
+
+/// Why a recording cannot be written. Each message names the file (or the
+/// live view) and, where one is at fault, the topic or the session.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RecordingError {
+    /// The file or its folder cannot be created, written or moved into
+    /// place.
+    #[error("{}: {what}", path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// What could not be done.
+        what: &'static str,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is where an output cannot go.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// The MCAP writer failed.
+    #[error("{shown}: {error}")]
+    Mcap {
+        /// The file.
+        shown: String,
+        /// The writer's error.
+        error: mcap::McapError,
+    },
+    /// A message cannot be encoded in the recording's encoding.
+    #[error("{shown}: {topic}")]
+    Encode {
+        /// The file or the live view.
+        shown: String,
+        /// The message's topic.
+        topic: String,
+        /// The encoder's error.
+        #[source]
+        source: BoxError,
+    },
+    /// A message type the encoding has no schema for.
+    #[error("no {}definition of `{name}`", if *ros2 { "ROS 2 " } else { "" })]
+    Schema {
+        /// The type.
+        name: String,
+        /// Whether the encoding is ROS 2's.
+        ros2: bool,
+    },
+    /// A motion command that NICO's joints refuse.
+    #[error("{shown}: session {session}")]
+    Joints {
+        /// The file or the live view.
+        shown: String,
+        /// The session.
+        session: String,
+        /// NICO's refusal.
+        #[source]
+        source: affcore_components::nico::NicoError,
+    },
+    /// The live view cannot take the message.
+    #[error(transparent)]
+    Live(BoxError),
+}
+
+type Result<T, E = RecordingError> = std::result::Result<T, E>;
 
 /// The `[recording]` section of a scenario: record the sessions of the
 /// run's study to MCAP.
@@ -326,12 +402,18 @@ impl Recorder {
     ) -> Result<mcap::Writer<BufWriter<File>>> {
         crate::io::output::check_writable(path)?;
         if let Some(parent) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(parent)
-                .with_context(|| format!("{}: cannot create the folder", parent.display()))?;
+            std::fs::create_dir_all(parent).map_err(|source| RecordingError::Io {
+                path: parent.to_owned(),
+                what: "cannot create the folder",
+                source,
+            })?;
         }
         let partial = partial_path(path);
-        let file = File::create(&partial)
-            .with_context(|| format!("{}: cannot create the recording", partial.display()))?;
+        let file = File::create(&partial).map_err(|source| RecordingError::Io {
+            path: partial.clone(),
+            what: "cannot create the recording",
+            source,
+        })?;
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Lz4))
             .profile(match spec.encoding {
@@ -340,10 +422,11 @@ impl Recorder {
             })
             .library(format!("affcore {}", env!("CARGO_PKG_VERSION")))
             .chunk_size(Some(1 << 20));
-        let mut writer = options
-            .create(BufWriter::new(file))
-            .with_context(|| format!("{}: cannot start the recording", path.display()))?;
-        let err = |e: mcap::McapError| anyhow::anyhow!("{}: {e}", path.display());
+        let err = |error: mcap::McapError| RecordingError::Mcap {
+            shown: path.display().to_string(),
+            error,
+        };
+        let mut writer = options.create(BufWriter::new(file)).map_err(err)?;
         let metadata = BTreeMap::from([
             ("seed".to_owned(), info.seed.to_string()),
             ("scenario".to_owned(), info.scenario.clone()),
@@ -395,9 +478,13 @@ impl Recorder {
         let Some(writer) = self.writer.as_mut() else {
             return Ok(0);
         };
-        let id = writer
-            .add_schema(name, encoding, &data)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", self.shown()))?;
+        let id =
+            writer
+                .add_schema(name, encoding, &data)
+                .map_err(|error| RecordingError::Mcap {
+                    shown: self.shown(),
+                    error,
+                })?;
         self.schemas.insert(name, id);
         Ok(id)
     }
@@ -419,7 +506,8 @@ impl Recorder {
             let message_encoding = self.encoding.message_encoding();
             if let Some(live) = &self.live {
                 let schema = new.as_ref().map(|(e, text)| (schema, *e, text.as_slice()));
-                live.publish(topic, schema, message_encoding, t_ns, data)?;
+                live.publish(topic, schema, message_encoding, t_ns, data)
+                    .map_err(|e| RecordingError::Live(e.into()))?;
             }
         }
         let (id, sequence) = match self.channels.get_mut(topic) {
@@ -433,7 +521,10 @@ impl Recorder {
                 let id = match self.writer.as_mut() {
                     Some(w) => w
                         .add_channel(schema_id, topic, encoding, &BTreeMap::new())
-                        .map_err(|e| anyhow::anyhow!("{}: {e}", self.shown()))?,
+                        .map_err(|error| RecordingError::Mcap {
+                            shown: self.shown(),
+                            error,
+                        })?,
                     None => 0,
                 };
                 self.channels.insert(topic.to_owned(), (id, 1));
@@ -451,7 +542,10 @@ impl Recorder {
                     },
                     data,
                 )
-                .map_err(|e| anyhow::anyhow!("{}: {e}", self.shown()))?;
+                .map_err(|error| RecordingError::Mcap {
+                    shown: self.shown(),
+                    error,
+                })?;
         }
         self.messages += 1;
         Ok(())
@@ -469,7 +563,11 @@ impl Recorder {
         let data = self
             .encoding
             .encode(message)
-            .with_context(|| format!("{}: {topic}", self.shown()))?;
+            .map_err(|source| RecordingError::Encode {
+                shown: self.shown(),
+                topic: topic.to_owned(),
+                source,
+            })?;
         self.write_bytes(topic, ty, t_ns, &data)
     }
 
@@ -513,7 +611,10 @@ impl Recorder {
                     name: "session".to_owned(),
                     metadata,
                 })
-                .map_err(|e| anyhow::anyhow!("{}: {e}", self.shown())),
+                .map_err(|error| RecordingError::Mcap {
+                    shown: self.shown(),
+                    error,
+                }),
             None => Ok(()),
         }
     }
@@ -534,7 +635,11 @@ impl Recorder {
                     .entry(name.to_owned())
                     .or_insert_with(|| JointTrack::new(limits))
                     .command(event.t_ns, m)
-                    .with_context(|| format!("{}: session {name}", self.shown()))?;
+                    .map_err(|source| RecordingError::Joints {
+                        shown: self.shown(),
+                        session: name.to_owned(),
+                        source,
+                    })?;
             }
             NicoCommand::Face(m) => self.write(&topic, ty, event.t_ns, m)?,
             NicoCommand::Say(m) => self.write(&topic, ty, event.t_ns, m)?,
@@ -740,9 +845,10 @@ impl Recorder {
     /// Closes the current chunk and flushes it to the file.
     pub fn end_chunk(&mut self) -> Result<()> {
         match self.writer.as_mut() {
-            Some(w) => w
-                .flush()
-                .map_err(|e| anyhow::anyhow!("{}: {e}", self.shown())),
+            Some(w) => w.flush().map_err(|error| RecordingError::Mcap {
+                shown: self.shown(),
+                error,
+            }),
             None => Ok(()),
         }
     }
@@ -759,13 +865,18 @@ impl Recorder {
         let (Some(mut writer), Some(path)) = (self.writer.take(), self.path.take()) else {
             return written.map(|()| None);
         };
-        writer
-            .finish()
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        writer.finish().map_err(|error| RecordingError::Mcap {
+            shown: path.display().to_string(),
+            error,
+        })?;
         let partial = partial_path(&path);
         sync_finished(writer)
             .and_then(|()| std::fs::rename(&partial, &path))
-            .with_context(|| format!("{}: cannot write", path.display()))?;
+            .map_err(|source| RecordingError::Io {
+                path: path.clone(),
+                what: "cannot write",
+                source,
+            })?;
         written?;
         let file = match path.strip_prefix(out_dir) {
             Ok(rel) => rel.display().to_string(),

@@ -14,11 +14,73 @@
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
 use mcap::records::Record;
 use serde::Serialize;
 
-use crate::io::output::{check_writable, fresh_beside};
+use crate::io::output::{OutputError, check_writable, fresh_beside};
+
+/// Why a recording cannot be recovered. Each message names the file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RecoverError {
+    /// A file cannot be read, created or written.
+    #[error("{}: {what}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What could not be done.
+        what: &'static str,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The input does not start as an MCAP file does.
+    #[error(
+        "{}: not an MCAP recording (it does not start with the MCAP magic bytes)",
+        path.display()
+    )]
+    NotMcap {
+        /// The input.
+        path: PathBuf,
+    },
+    /// The output is the input.
+    #[error("{}: the recovered copy must go to another file than the input", path.display())]
+    SameFile {
+        /// The output.
+        path: PathBuf,
+    },
+    /// The output exists and replacing it was not asked for.
+    #[error("{}: exists; choose another output or pass --force to replace it", path.display())]
+    Exists {
+        /// The output.
+        path: PathBuf,
+    },
+    /// The output is where a file cannot go.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// The records read cannot make a recording.
+    #[error("{}: cannot recover", path.display())]
+    Unrecoverable {
+        /// The input.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: Box<RecoverError>,
+    },
+    /// The file has no MCAP header record, or another record comes first.
+    #[error("{0}")]
+    NoHeader(&'static str),
+    /// The MCAP writer failed.
+    #[error("{}: {error}", path.display())]
+    Mcap {
+        /// The output.
+        path: PathBuf,
+        /// The writer's error.
+        error: mcap::McapError,
+    },
+}
+
+type Result<T, E = RecoverError> = std::result::Result<T, E>;
 
 /// What [`recover`] kept.
 #[derive(Clone, Debug, Serialize, PartialEq, Eq)]
@@ -52,38 +114,44 @@ pub fn default_output(input: &Path) -> PathBuf {
 /// and writes what it holds up to its last complete chunk to `output` as a
 /// complete recording. `output` must not exist unless `replace`.
 pub fn recover(input: &Path, output: &Path, replace: bool) -> Result<Recovered> {
-    let bytes =
-        std::fs::read(input).with_context(|| format!("{}: cannot read", input.display()))?;
+    let bytes = std::fs::read(input).map_err(|source| RecoverError::Io {
+        path: input.to_owned(),
+        what: "cannot read",
+        source,
+    })?;
     if !bytes.starts_with(mcap::MAGIC) {
-        bail!(
-            "{}: not an MCAP recording (it does not start with the MCAP magic bytes)",
-            input.display()
-        );
+        return Err(RecoverError::NotMcap {
+            path: input.to_owned(),
+        });
     }
     if same_file(input, output) {
-        bail!(
-            "{}: the recovered copy must go to another file than the input",
-            output.display()
-        );
+        return Err(RecoverError::SameFile {
+            path: output.to_owned(),
+        });
     }
     if output.exists() && !replace {
-        bail!(
-            "{}: exists; choose another output or pass --force to replace it",
-            output.display()
-        );
+        return Err(RecoverError::Exists {
+            path: output.to_owned(),
+        });
     }
     check_writable(output)?;
     let tmp = fresh_beside(output);
     let result = copy_records(&bytes, &tmp, output);
     match result {
         Ok(recovered) => {
-            std::fs::rename(&tmp, output)
-                .with_context(|| format!("{}: cannot write", output.display()))?;
+            std::fs::rename(&tmp, output).map_err(|source| RecoverError::Io {
+                path: output.to_owned(),
+                what: "cannot write",
+                source,
+            })?;
             Ok(recovered)
         }
         Err(e) => {
             let _ = std::fs::remove_file(&tmp);
-            Err(e.context(format!("{}: cannot recover", input.display())))
+            Err(RecoverError::Unrecoverable {
+                path: input.to_owned(),
+                source: Box::new(e),
+            })
         }
     }
 }
@@ -96,9 +164,15 @@ fn same_file(a: &Path, b: &Path) -> bool {
 }
 
 fn copy_records(bytes: &[u8], tmp: &Path, output: &Path) -> Result<Recovered> {
-    let err = |e: mcap::McapError| anyhow::anyhow!("{}: {e}", output.display());
-    let file =
-        std::fs::File::create(tmp).with_context(|| format!("{}: cannot create", tmp.display()))?;
+    let err = |error: mcap::McapError| RecoverError::Mcap {
+        path: output.to_owned(),
+        error,
+    };
+    let file = std::fs::File::create(tmp).map_err(|source| RecoverError::Io {
+        path: tmp.to_owned(),
+        what: "cannot create",
+        source,
+    })?;
     let reader = mcap::read::LinearReader::new_with_options(
         bytes,
         mcap::read::Options::IgnoreEndMagic.into(),
@@ -120,7 +194,9 @@ fn copy_records(bytes: &[u8], tmp: &Path, output: &Path) -> Result<Recovered> {
             }
         };
         if copy.writer.is_none() && !matches!(record, Record::Header(_)) {
-            bail!("the first record is not the MCAP header");
+            return Err(RecoverError::NoHeader(
+                "the first record is not the MCAP header",
+            ));
         }
         match record {
             // A chunk counts only whole: every record in it read and its
@@ -152,11 +228,16 @@ fn copy_records(bytes: &[u8], tmp: &Path, output: &Path) -> Result<Recovered> {
         }
     }
     let Some(mut w) = copy.writer else {
-        bail!("no MCAP header record: nothing to recover");
+        return Err(RecoverError::NoHeader(
+            "no MCAP header record: nothing to recover",
+        ));
     };
     w.finish().map_err(err)?;
-    crate::io::recording::sync_finished(w)
-        .with_context(|| format!("{}: cannot write", tmp.display()))?;
+    crate::io::recording::sync_finished(w).map_err(|source| RecoverError::Io {
+        path: tmp.to_owned(),
+        what: "cannot write",
+        source,
+    })?;
     Ok(Recovered {
         file: output.to_owned(),
         messages: copy.messages,

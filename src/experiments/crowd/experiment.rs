@@ -260,7 +260,10 @@ impl<'a> CrowdView<'a> {
             accepted: count(tick.accepted),
             faulted: count(tick.faulted),
         };
-        let data = self.encoding.encode(&message)?;
+        let data = self
+            .encoding
+            .encode(&message)
+            .map_err(anyhow::Error::from_boxed)?;
         let (encoding, text) = (&self.schema.0, &self.schema.1);
         self.live.publish(
             "/crowd/progress",

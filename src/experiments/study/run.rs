@@ -217,7 +217,7 @@ impl Ticker<'_> {
     fn log(&mut self, message: &str) -> Result<()> {
         let now = self.now();
         match &mut self.io.recorder {
-            Some(r) => r.log(now, 2, message),
+            Some(r) => Ok(r.log(now, 2, message)?),
             None => Ok(()),
         }
     }
