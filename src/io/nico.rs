@@ -20,7 +20,6 @@ use std::sync::Arc;
 
 use affcore_components::nico::{Face, Gestures, JointLimits, NicoCommand, NicoConfig, NicoError};
 use affcore_systems::nico::NicoEvent;
-use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
 /// The built-in joint limits (`config/nico-joint-limits.json`).
@@ -103,14 +102,64 @@ impl NicoSpec {
         Ok(Arc::new(match &self.limits {
             Some(file) => {
                 let path = dir.join(file);
-                let text = std::fs::read_to_string(&path)
-                    .with_context(|| format!("{}: cannot read the joint limits", path.display()))?;
+                let text = std::fs::read_to_string(&path).map_err(|source| NicoFileError::Io {
+                    shown: path.display().to_string(),
+                    what: "cannot read the joint limits",
+                    source,
+                })?;
                 parse_limits(&text, &path.display().to_string())?
             }
             None => parse_limits(DEFAULT_LIMITS, "<built-in nico-joint-limits.json>")?,
         }))
     }
 }
+
+/// Why NICO's joint limits or its command sink were refused. Each message
+/// names the file, and for a limit the field and the value.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum NicoFileError {
+    /// The file cannot be read, created or written.
+    #[error("{shown}: {what}")]
+    Io {
+        /// The file (or `standard output`).
+        shown: String,
+        /// What could not be done.
+        what: &'static str,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The limits file is not JSON of a motor configuration's shape.
+    #[error("{shown}: not a motor configuration")]
+    Format {
+        /// The file.
+        shown: String,
+        /// The parser's error.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A field of the limits is missing or out of range.
+    #[error("{shown}: {message}")]
+    Invalid {
+        /// The file.
+        shown: String,
+        /// The field (`motors.head_z.angle_limit`).
+        field: String,
+        /// What is wrong, with the value.
+        message: String,
+    },
+}
+
+fn invalid(source: &str, field: String, message: String) -> NicoFileError {
+    NicoFileError::Invalid {
+        shown: source.to_owned(),
+        field,
+        message,
+    }
+}
+
+type Result<T, E = NicoFileError> = std::result::Result<T, E>;
 
 #[derive(Deserialize)]
 struct MotorConfig {
@@ -119,10 +168,16 @@ struct MotorConfig {
 
 /// Parses a limits file; errors name `source`, the field and the value.
 pub fn parse_limits(text: &str, source: &str) -> Result<JointLimits> {
-    let config: MotorConfig = serde_json::from_str(text)
-        .with_context(|| format!("{source}: not a motor configuration"))?;
+    let config: MotorConfig = serde_json::from_str(text).map_err(|e| NicoFileError::Format {
+        shown: source.to_owned(),
+        source: e,
+    })?;
     let Some(motors) = config.motors else {
-        bail!("{source}: field `motors` is missing");
+        return Err(invalid(
+            source,
+            "motors".to_owned(),
+            "field `motors` is missing".to_owned(),
+        ));
     };
     let mut limits = Vec::with_capacity(motors.len());
     for (joint, motor) in &motors {
@@ -132,22 +187,32 @@ pub fn parse_limits(text: &str, source: &str) -> Result<JointLimits> {
             .filter(|a| a.len() == 2)
             .and_then(|a| Some((a[0].as_f64()?, a[1].as_f64()?)));
         let Some((lo, hi)) = pair else {
-            bail!(
-                "{source}: field `motors.{joint}.angle_limit` = {limit}: must be [lower, upper] \
-                 in degrees"
-            );
+            return Err(invalid(
+                source,
+                format!("motors.{joint}.angle_limit"),
+                format!(
+                    "field `motors.{joint}.angle_limit` = {limit}: must be [lower, upper] in \
+                     degrees"
+                ),
+            ));
         };
         limits.push((joint.clone(), lo, hi));
     }
     JointLimits::new(limits).map_err(|e| match e {
-        NicoError::BadLimit { joint, lo, hi } => anyhow::anyhow!(
-            "{source}: field `motors.{joint}.angle_limit` = [{lo}, {hi}]: must be a finite \
-             interval, lower first"
+        NicoError::BadLimit { joint, lo, hi } => invalid(
+            source,
+            format!("motors.{joint}.angle_limit"),
+            format!(
+                "field `motors.{joint}.angle_limit` = [{lo}, {hi}]: must be a finite interval, \
+                 lower first"
+            ),
         ),
-        NicoError::MissingJoint(joint) => anyhow::anyhow!(
-            "{source}: field `motors.{joint}` is missing: the output system moves it"
+        NicoError::MissingJoint(joint) => invalid(
+            source,
+            format!("motors.{joint}"),
+            format!("field `motors.{joint}` is missing: the output system moves it"),
         ),
-        other => anyhow::anyhow!("{source}: {other}"),
+        other => invalid(source, "motors".to_owned(), other.to_string()),
     })
 }
 
@@ -190,11 +255,17 @@ impl CommandSink {
         }
         let path = out_dir.join(target);
         if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent)
-                .with_context(|| format!("{}: cannot create the folder", parent.display()))?;
+            std::fs::create_dir_all(parent).map_err(|source| NicoFileError::Io {
+                shown: parent.display().to_string(),
+                what: "cannot create the folder",
+                source,
+            })?;
         }
-        let file = std::fs::File::create(&path)
-            .with_context(|| format!("{}: cannot create the command sink", path.display()))?;
+        let file = std::fs::File::create(&path).map_err(|source| NicoFileError::Io {
+            shown: path.display().to_string(),
+            what: "cannot create the command sink",
+            source,
+        })?;
         Ok(CommandSink {
             out: Box::new(std::io::BufWriter::new(file)),
             name: path.display().to_string(),
@@ -212,10 +283,13 @@ impl CommandSink {
             msg: message_json(&event.command),
         };
         serde_json::to_writer(&mut self.out, &line)
-            .with_context(|| format!("{}: cannot write", self.name))?;
-        self.out
-            .write_all(b"\n")
-            .with_context(|| format!("{}: cannot write", self.name))?;
+            .map_err(std::io::Error::from)
+            .and_then(|()| self.out.write_all(b"\n"))
+            .map_err(|source| NicoFileError::Io {
+                shown: self.name.clone(),
+                what: "cannot write",
+                source,
+            })?;
         self.lines += 1;
         Ok(())
     }
@@ -223,9 +297,11 @@ impl CommandSink {
     /// Flushes what was written (after every chunk, so a bridge sees the
     /// commands as they are made).
     pub(crate) fn flush(&mut self) -> Result<()> {
-        self.out
-            .flush()
-            .with_context(|| format!("{}: cannot write", self.name))
+        self.out.flush().map_err(|source| NicoFileError::Io {
+            shown: self.name.clone(),
+            what: "cannot write",
+            source,
+        })
     }
 
     /// Lines written.
