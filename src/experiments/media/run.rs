@@ -64,7 +64,7 @@ pub(super) fn prepare(
     }
     let score = |m: Modalities| -> Result<Scores> {
         let p = net.predict_chunks(&test, m);
-        scores(&data, &test, &p.affect)
+        Ok(scores(&data, &test, &p.affect)?)
     };
     let results = MediaResults {
         data: shown(&data_dir),

@@ -9,7 +9,60 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use crate::io::media::MediaError;
+
+/// Why a data folder cannot be read. Each message names the file, and in
+/// `labels.csv` the line and the field.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum DataError {
+    /// The path is not a folder.
+    #[error("{}: not a folder", path.display())]
+    NotAFolder {
+        /// The path.
+        path: PathBuf,
+    },
+    /// A file cannot be read.
+    #[error("{}: cannot read", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A line of `labels.csv` is not a clip's labels.
+    #[error("{at}: {message}")]
+    Labels {
+        /// The file and line (`data/labels.csv:3`).
+        at: String,
+        /// The column at fault, where one is.
+        field: Option<&'static str>,
+        /// What is wrong, with the value.
+        message: String,
+    },
+    /// The folder or its labels hold nothing to learn from.
+    #[error("{}: {what}", path.display())]
+    Empty {
+        /// The folder or file.
+        path: PathBuf,
+        /// What it lacks.
+        what: String,
+    },
+    /// A clip's audio or frames cannot be read.
+    #[error(transparent)]
+    Media(#[from] MediaError),
+}
+
+fn labels(at: &str, field: Option<&'static str>, message: String) -> DataError {
+    DataError::Labels {
+        at: at.to_owned(),
+        field,
+        message,
+    }
+}
+
+type Result<T, E = DataError> = std::result::Result<T, E>;
 use rayon::prelude::*;
 
 use affcore_components::media::MelSpectrogram;
@@ -36,7 +89,9 @@ pub struct LabelledClip {
 /// RAVDESS-style files.
 pub fn read_clips(dir: &Path) -> Result<Vec<LabelledClip>> {
     if !dir.is_dir() {
-        bail!("{}: not a folder", dir.display());
+        return Err(DataError::NotAFolder {
+            path: dir.to_owned(),
+        });
     }
     let labels = dir.join("labels.csv");
     if labels.is_file() {
@@ -58,26 +113,27 @@ pub fn read_clips(dir: &Path) -> Result<Vec<LabelledClip>> {
 const COLUMNS: [&str; 6] = ["clip", "actor", "arousal", "valence", "audio", "frames"];
 
 fn read_labels(path: &Path, dir: &Path) -> Result<Vec<LabelledClip>> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let text = std::fs::read_to_string(path).map_err(|source| DataError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
     let mut lines = text
         .lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty());
     let Some((_, header)) = lines.next() else {
-        bail!(
-            "{}: empty (expected the header `{}`)",
-            path.display(),
-            COLUMNS.join(",")
-        );
+        return Err(DataError::Empty {
+            path: path.to_owned(),
+            what: format!("empty (expected the header `{}`)", COLUMNS.join(",")),
+        });
     };
     let names: Vec<&str> = header.split(',').map(str::trim).collect();
     if names != COLUMNS {
-        bail!(
-            "{}:1: header `{header}`: expected `{}`",
-            path.display(),
-            COLUMNS.join(",")
-        );
+        return Err(labels(
+            &format!("{}:1", path.display()),
+            None,
+            format!("header `{header}`: expected `{}`", COLUMNS.join(",")),
+        ));
     }
     let mut clips = Vec::new();
     let mut seen = std::collections::HashSet::new();
@@ -85,18 +141,26 @@ fn read_labels(path: &Path, dir: &Path) -> Result<Vec<LabelledClip>> {
         let at = format!("{}:{}", path.display(), i + 1);
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
         if fields.len() != COLUMNS.len() {
-            bail!("{at}: {} fields, expected {}", fields.len(), COLUMNS.len());
+            return Err(labels(
+                &at,
+                None,
+                format!("{} fields, expected {}", fields.len(), COLUMNS.len()),
+            ));
         }
         let number = |k: usize| -> Result<f64> {
             let v: f64 = fields[k].parse().map_err(|_| {
-                anyhow::anyhow!(
-                    "{at}: field `{}` = `{}`: not a number",
-                    COLUMNS[k],
-                    fields[k]
+                labels(
+                    &at,
+                    Some(COLUMNS[k]),
+                    format!("field `{}` = `{}`: not a number", COLUMNS[k], fields[k]),
                 )
             })?;
             if !(-1.0..=1.0).contains(&v) {
-                bail!("{at}: field `{}` = {v}: must lie in [-1, 1]", COLUMNS[k]);
+                return Err(labels(
+                    &at,
+                    Some(COLUMNS[k]),
+                    format!("field `{}` = {v}: must lie in [-1, 1]", COLUMNS[k]),
+                ));
             }
             Ok(v)
         };
@@ -106,12 +170,16 @@ fn read_labels(path: &Path, dir: &Path) -> Result<Vec<LabelledClip>> {
             }
             let p = dir.join(fields[k]);
             if !p.exists() {
-                bail!(
-                    "{at}: field `{}` = `{}`: {} does not exist",
-                    COLUMNS[k],
-                    fields[k],
-                    p.display()
-                );
+                return Err(labels(
+                    &at,
+                    Some(COLUMNS[k]),
+                    format!(
+                        "field `{}` = `{}`: {} does not exist",
+                        COLUMNS[k],
+                        fields[k],
+                        p.display()
+                    ),
+                ));
             }
             Ok(Some(p))
         };
@@ -124,24 +192,33 @@ fn read_labels(path: &Path, dir: &Path) -> Result<Vec<LabelledClip>> {
             frames: file(5)?,
         };
         if clip.name.is_empty() {
-            bail!("{at}: field `clip` is empty");
+            return Err(labels(
+                &at,
+                Some("clip"),
+                "field `clip` is empty".to_owned(),
+            ));
         }
         if clip.audio.is_none() && clip.frames.is_none() {
-            bail!(
-                "{at}: clip `{}` has neither `audio` nor `frames`",
-                clip.name
-            );
+            return Err(labels(
+                &at,
+                None,
+                format!("clip `{}` has neither `audio` nor `frames`", clip.name),
+            ));
         }
         if !seen.insert(clip.name.clone()) {
-            bail!(
-                "{at}: field `clip` = `{}`: a second clip of that name",
-                clip.name
-            );
+            return Err(labels(
+                &at,
+                Some("clip"),
+                format!("field `clip` = `{}`: a second clip of that name", clip.name),
+            ));
         }
         clips.push(clip);
     }
     if clips.is_empty() {
-        bail!("{}: no clips", path.display());
+        return Err(DataError::Empty {
+            path: path.to_owned(),
+            what: "no clips".to_owned(),
+        });
     }
     Ok(clips)
 }
@@ -208,10 +285,10 @@ impl Dataset {
             .collect::<Result<_>>()?;
         let chunks: Vec<ChunkInputs> = per_clip.into_iter().flatten().collect();
         if chunks.is_empty() {
-            bail!(
-                "{}: the clips hold no 500 ms chunk of audio or frames",
-                dir.display()
-            );
+            return Err(DataError::Empty {
+                path: dir.to_owned(),
+                what: "the clips hold no 500 ms chunk of audio or frames".to_owned(),
+            });
         }
         Ok(Dataset {
             dir: dir.to_path_buf(),

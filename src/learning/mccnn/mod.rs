@@ -16,7 +16,7 @@ pub mod network;
 pub mod perception;
 pub mod train;
 
-pub use data::{DataSplit, Dataset, LabelledClip};
+pub use data::{DataError, DataSplit, Dataset, LabelledClip};
 pub use file::{Model, ModelFileError, load_model};
 pub use network::Architecture;
 pub use train::{Mccnn, MccnnConfig, Modalities, Scores, train};

@@ -18,7 +18,6 @@ use crate::error::{SettingError, refuse};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
 use burn::prelude::*;
 use burn::tensor::TensorData;
 use rand_chacha::ChaCha8Rng;
@@ -29,10 +28,10 @@ use affcore_components::perception::unit;
 use affcore_components::stats::ccc;
 use affcore_components::synth::derive_seed;
 
-use super::data::{ChunkInputs, DataSplit, Dataset, SplitBy, split};
+use super::data::{ChunkInputs, DataError, DataSplit, Dataset, SplitBy, split};
 use super::file::{
-    Checkpoint, FileKind, Header, Model, TrainingInfo, VERSION, load_checkpoint, save_checkpoint,
-    save_model,
+    Checkpoint, FileKind, Header, Model, ModelFileError, TrainingInfo, VERSION, load_checkpoint,
+    save_checkpoint, save_model,
 };
 use super::network::{Architecture, Batch, Net, Normalisation, values};
 
@@ -89,6 +88,77 @@ impl Default for MccnnConfig {
         }
     }
 }
+
+/// Why the MCCNN cannot be trained, evaluated or read out. Each message
+/// names the file or folder and the setting at fault.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum MccnnError {
+    /// A setting out of range.
+    #[error(transparent)]
+    Setting(#[from] SettingError),
+    /// The data folder cannot be read.
+    #[error(transparent)]
+    Data(#[from] DataError),
+    /// A model or checkpoint file cannot be read or written.
+    #[error(transparent)]
+    File(#[from] ModelFileError),
+    /// The data do not fit what is asked: too few clips to split, a split
+    /// without chunks, data or settings other than a checkpoint's or a
+    /// model's.
+    #[error("{}: {message}", path.display())]
+    Mismatch {
+        /// The data folder or the checkpoint.
+        path: PathBuf,
+        /// What does not fit.
+        message: String,
+    },
+    /// The training loss is no longer finite.
+    #[error("epoch {epoch}: the training loss is {loss}; lower `learning-rate` ({learning_rate})")]
+    Diverged {
+        /// The epoch (1-based).
+        epoch: usize,
+        /// The loss.
+        loss: f64,
+        /// The learning rate used.
+        learning_rate: f64,
+    },
+    /// The backend's device cannot be used.
+    #[error("--backend wgpu: {message}")]
+    Device {
+        /// Why.
+        message: String,
+    },
+    /// A score cannot be computed from the predictions.
+    #[error("{what}")]
+    Score {
+        /// The score.
+        what: &'static str,
+        /// Why.
+        #[source]
+        source: affcore_components::stats::StatsError,
+    },
+    /// An output file cannot be written.
+    #[error("{}: {what}", path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// What could not be done.
+        what: &'static str,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+fn mismatch(path: &Path, message: String) -> MccnnError {
+    MccnnError::Mismatch {
+        path: path.to_owned(),
+        message,
+    }
+}
+
+type Result<T, E = MccnnError> = std::result::Result<T, E>;
 
 impl MccnnConfig {
     /// Checks every field; errors name it.
@@ -210,16 +280,21 @@ fn wgpu_device() -> Result<Device> {
     });
     match probe {
         Ok((device, sum)) if sum.first() == Some(&3.0) => Ok(device),
-        Ok((_, sum)) => bail!("--backend wgpu: the adapter computed 1 + 2 = {sum:?}"),
-        Err(_) => bail!("--backend wgpu: no usable wgpu adapter (see the message above)"),
+        Ok((_, sum)) => Err(MccnnError::Device {
+            message: format!("the adapter computed 1 + 2 = {sum:?}"),
+        }),
+        Err(_) => Err(MccnnError::Device {
+            message: "no usable wgpu adapter (see the message above)".to_owned(),
+        }),
     }
 }
 
 #[cfg(not(feature = "mccnn-wgpu"))]
 fn wgpu_device() -> Result<Device> {
-    bail!(
-        "--backend wgpu: this build has no burn wgpu backend (build with `--features mccnn-wgpu`)"
-    )
+    Err(MccnnError::Device {
+        message: "this build has no burn wgpu backend (build with `--features mccnn-wgpu`)"
+            .to_owned(),
+    })
 }
 
 /// The network ready for inference.
@@ -323,8 +398,14 @@ pub(crate) fn scores(
     let mut clips: Vec<usize> = chunks.iter().map(|c| c.clip).collect();
     clips.dedup();
     Ok(Scores {
-        ccc_arousal: ccc(&pa, &ya).context("CCC of arousal")?,
-        ccc_valence: ccc(&pv, &yv).context("CCC of valence")?,
+        ccc_arousal: ccc(&pa, &ya).map_err(|source| MccnnError::Score {
+            what: "CCC of arousal",
+            source,
+        })?,
+        ccc_valence: ccc(&pv, &yv).map_err(|source| MccnnError::Score {
+            what: "CCC of valence",
+            source,
+        })?,
         clips: clips.len(),
         chunks: chunks.len(),
     })
@@ -529,11 +610,11 @@ pub fn train_on(
         }
         let loss = loss_sum / train_set.len() as f64;
         if !loss.is_finite() {
-            bail!(
-                "epoch {}: the training loss is {loss}; lower `learning-rate` ({})",
-                epoch + 1,
-                config.learning_rate
-            );
+            return Err(MccnnError::Diverged {
+                epoch: epoch + 1,
+                loss,
+                learning_rate: config.learning_rate,
+            });
         }
         let current = Mccnn::on(
             Model {
@@ -577,15 +658,17 @@ fn three_splits<'a>(data: &'a Dataset, config: &MccnnConfig) -> Result<[Vec<&'a 
     let sets = [DataSplit::Train, DataSplit::Validation, DataSplit::Test]
         .map(|which| split_chunks(data, config, which));
     if sets.iter().any(Vec::is_empty) {
-        bail!(
-            "{}: {} clips: need at least 3 {}s (60/20/20 split into train, validation and test)",
-            data.dir.display(),
-            data.clips.len(),
-            match config.split_by {
-                SplitBy::Clip => "clip",
-                SplitBy::Actor => "actor",
-            }
-        );
+        return Err(mismatch(
+            &data.dir,
+            format!(
+                "{} clips: need at least 3 {}s (60/20/20 split into train, validation and test)",
+                data.clips.len(),
+                match config.split_by {
+                    SplitBy::Clip => "clip",
+                    SplitBy::Actor => "actor",
+                }
+            ),
+        ));
     }
     Ok(sets)
 }
@@ -672,23 +755,29 @@ fn starting_state(
         let mut expect = config.clone();
         expect.epochs = t.config.epochs;
         if t.config != expect {
-            bail!(
-                "{}: made with other settings ({}) than these ({}); train without --resume to start over",
-                ck_path.display(),
-                serde_json::to_string(&t.config)?,
-                serde_json::to_string(config)?
-            );
+            let json = |c: &MccnnConfig| serde_json::to_string(c).unwrap_or_default();
+            return Err(mismatch(
+                ck_path,
+                format!(
+                    "made with other settings ({}) than these ({}); train without --resume to \
+                     start over",
+                    json(&t.config),
+                    json(config)
+                ),
+            ));
         }
         if t.data_fingerprint != data.fingerprint() {
-            bail!(
-                "{}: made on other data (fingerprint {}, {} clips) than {} ({}, {} clips)",
-                ck_path.display(),
-                t.data_fingerprint,
-                t.clips,
-                data.dir.display(),
-                data.fingerprint(),
-                data.clips.len()
-            );
+            return Err(mismatch(
+                ck_path,
+                format!(
+                    "made on other data (fingerprint {}, {} clips) than {} ({}, {} clips)",
+                    t.data_fingerprint,
+                    t.clips,
+                    data.dir.display(),
+                    data.fingerprint(),
+                    data.clips.len()
+                ),
+            ));
         }
         let mut ck = ck;
         ck.header.training.config.epochs = config.epochs;
@@ -732,19 +821,24 @@ pub(crate) fn evaluation_chunks<'a>(
 ) -> Result<Vec<&'a ChunkInputs>> {
     let t = &model.header.training;
     if which != DataSplit::All && t.data_fingerprint != data.fingerprint() {
-        bail!(
-            "{}: not this model's training data (fingerprint {} of {} clips, the model's {} of {}), \
-             so its splits are unknown; use --split all",
-            data.dir.display(),
-            data.fingerprint(),
-            data.clips.len(),
-            t.data_fingerprint,
-            t.clips
-        );
+        return Err(mismatch(
+            &data.dir,
+            format!(
+                "not this model's training data (fingerprint {} of {} clips, the model's {} of \
+                 {}), so its splits are unknown; use --split all",
+                data.fingerprint(),
+                data.clips.len(),
+                t.data_fingerprint,
+                t.clips
+            ),
+        ));
     }
     let chunks = split_chunks(data, &t.config, which);
     if chunks.is_empty() {
-        bail!("{}: the {which:?} split holds no chunk", data.dir.display());
+        return Err(mismatch(
+            &data.dir,
+            format!("the {which:?} split holds no chunk"),
+        ));
     }
     Ok(chunks)
 }
@@ -824,7 +918,11 @@ fn write_feature_files(
     out: &Path,
 ) -> Result<usize> {
     use std::fmt::Write as _;
-    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
+    std::fs::create_dir_all(out).map_err(|source| MccnnError::Io {
+        path: out.to_owned(),
+        what: "cannot create",
+        source,
+    })?;
     let dim = affcore_components::perception::FEATURE_DIM;
     let mut features = (0..dim)
         .map(|k| format!("f{k:03}"))
@@ -858,8 +956,13 @@ fn write_feature_files(
     }
     for (name, text) in [("features.csv", features), ("chunks.csv", rows)] {
         let path = out.join(name);
-        crate::io::output::write_atomic(&path, text.as_bytes())
-            .with_context(|| format!("{}: cannot write", path.display()))?;
+        crate::io::output::write_atomic(&path, text.as_bytes()).map_err(|source| {
+            MccnnError::Io {
+                path: path.clone(),
+                what: "cannot write",
+                source,
+            }
+        })?;
     }
     Ok(chunks.len())
 }
