@@ -15,12 +15,52 @@ use std::time::Instant;
 use affcore_components::synth::derive_seed;
 use affcore_gwr::Distance;
 use affcore_gwr::search::batch::{BatchError, BatchIndex, Kernel};
-use anyhow::{Context, Result, bail};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 
 use crate::backends::bmu::search_parallel;
+
+/// Why the benchmark cannot run, or a peer's results cannot be compared.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BenchError {
+    /// The batched search refuses the sizes or the kernel.
+    #[error(transparent)]
+    Batch(#[from] BatchError),
+    /// The GPU back-end failed.
+    #[cfg(feature = "wgpu")]
+    #[error(transparent)]
+    Gpu(#[from] crate::backends::gpu::GpuError),
+    /// The peer's file cannot be read.
+    #[error("{}: cannot read the peer's results", path.display())]
+    PeerIo {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The peer's file is not a results file.
+    #[error("{}: not a peer's results file", path.display())]
+    PeerFormat {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The parser's error.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// The peer measured other sizes than this run.
+    #[error("{}: {message}", path.display())]
+    PeerMismatch {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The field (`sizes[0].dim`) and its value.
+        message: String,
+    },
+}
+
+type Result<T, E = BenchError> = std::result::Result<T, E>;
 
 /// What to measure.
 #[derive(Clone, Debug)]
@@ -108,34 +148,40 @@ impl PeerResults {
     /// every size the run measures must be there, with the run's dim and
     /// queries, and a positive time.
     pub fn read(path: &Path, config: &BenchConfig) -> Result<PeerResults> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("{}: cannot read the peer's results", path.display()))?;
-        let peer: PeerResults = serde_json::from_str(&text)
-            .with_context(|| format!("{}: not a peer's results file", path.display()))?;
+        let text = std::fs::read_to_string(path).map_err(|source| BenchError::PeerIo {
+            path: path.to_owned(),
+            source,
+        })?;
+        let peer: PeerResults =
+            serde_json::from_str(&text).map_err(|source| BenchError::PeerFormat {
+                path: path.to_owned(),
+                source,
+            })?;
+        let mismatch = |message: String| BenchError::PeerMismatch {
+            path: path.to_owned(),
+            message,
+        };
         for &n in &config.sizes {
             let Some((i, s)) = peer.sizes.iter().enumerate().find(|(_, s)| s.neurons == n) else {
-                bail!(
-                    "{}: field `sizes`: no entry for {n} neurons, which this run measures",
-                    path.display()
-                );
+                return Err(mismatch(format!(
+                    "field `sizes`: no entry for {n} neurons, which this run measures"
+                )));
             };
             for (field, value, want) in [
                 ("dim", s.dim, config.dim),
                 ("queries", s.queries, config.queries),
             ] {
                 if value != want {
-                    bail!(
-                        "{}: field `sizes[{i}].{field}` = {value}: this run measures {want}",
-                        path.display()
-                    );
+                    return Err(mismatch(format!(
+                        "field `sizes[{i}].{field}` = {value}: this run measures {want}"
+                    )));
                 }
             }
             if !(s.seconds.is_finite() && s.seconds > 0.0) {
-                bail!(
-                    "{}: field `sizes[{i}].seconds` = {}: must be a positive time",
-                    path.display(),
+                return Err(mismatch(format!(
+                    "field `sizes[{i}].seconds` = {}: must be a positive time",
                     s.seconds
-                );
+                )));
             }
         }
         Ok(peer)

@@ -454,32 +454,60 @@ impl Keyed {
     }
 
     /// What `key` holds, as a `T` (an error if it is not one).
-    pub fn get<T: DeserializeOwned + Clone + Any>(&self, key: &str) -> Result<Option<T>> {
+    pub fn get<T: DeserializeOwned + Clone + Any>(
+        &self,
+        key: &str,
+    ) -> Result<Option<T>, SummaryError> {
         match self.entries.iter().find(|(k, _)| k == key) {
             None => Ok(None),
             Some((_, Entry::Made(v))) => match v.as_any().downcast_ref::<T>() {
                 Some(t) => Ok(Some(t.clone())),
-                None => anyhow::bail!(
-                    "`{key}` holds another type than {}",
-                    std::any::type_name::<T>()
-                ),
+                None => Err(SummaryError::OtherType {
+                    key: key.to_owned(),
+                    asked: std::any::type_name::<T>(),
+                }),
             },
             Some((_, Entry::Read(v))) => serde_json::to_value(v)
                 .and_then(serde_json::from_value)
                 .map(Some)
-                .map_err(|e| anyhow::anyhow!("field `{key}`: {e}")),
+                .map_err(|error| SummaryError::Unreadable {
+                    key: key.to_owned(),
+                    error,
+                }),
         }
     }
 
     /// The summary of experiment `E`, if the run has one.
-    pub fn of<E: Experiment>(&self) -> Result<Option<E::Summary>> {
+    pub fn of<E: Experiment>(&self) -> Result<Option<E::Summary>, SummaryError> {
         self.get::<E::Summary>(E::SECTION)
     }
 
     /// The findings of experiment `E`, if the reading has them.
-    pub fn findings_of<E: Experiment>(&self) -> Result<Option<E::Findings>> {
+    pub fn findings_of<E: Experiment>(&self) -> Result<Option<E::Findings>, SummaryError> {
         self.get::<E::Findings>(E::SECTION)
     }
+}
+
+/// Why a summary's or a reading's entry is not of the type asked for.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SummaryError {
+    /// This run made the entry, of another type.
+    #[error("`{key}` holds another type than {asked}")]
+    OtherType {
+        /// The entry (the experiment's section).
+        key: String,
+        /// The type asked for.
+        asked: &'static str,
+    },
+    /// The entry, read from a file, is not a value of the type asked for.
+    #[error("field `{key}`: {error}")]
+    Unreadable {
+        /// The entry.
+        key: String,
+        /// The decoder's error.
+        error: serde_json::Error,
+    },
 }
 
 impl Serialize for Keyed {
