@@ -20,8 +20,39 @@ use affcore_components::session::{ChunkCount, SessionName};
 use affcore_gwr::Real;
 use affcore_gwr::{GwrParams, PaperModel};
 use affcore_systems::{SessionSchedule, install_session_schedules};
-use anyhow::{Context, Result, anyhow};
 use bevy_ecs::prelude::{Entity, Messages, World};
+
+/// Why a session World cannot be built or stepped.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum WorldError {
+    /// A memory or mood network's parameters are refused.
+    #[error(transparent)]
+    Network(#[from] affcore_gwr::GwrError),
+    /// The World has no session schedule.
+    #[error("{message}: build the World with session_world")]
+    Schedule {
+        /// The scheduler's message.
+        message: String,
+    },
+    /// A session faulted in the chunk: the message names the session, the
+    /// network and the chunk.
+    #[error("{message}")]
+    Fault {
+        /// The fault.
+        fault: Fault,
+        /// What it was, where.
+        message: String,
+    },
+    /// A robot has no mood network to copy.
+    #[error("robot {robot:?} has no mood network")]
+    NoMood {
+        /// The robot.
+        robot: Entity,
+    },
+}
+
+type Result<T, E = WorldError> = std::result::Result<T, E>;
 
 /// A World with the perceiver and the session schedule.
 pub fn session_world<F: Real>(model: Arc<PerceptionModel<F>>, winners: usize) -> World {
@@ -37,7 +68,9 @@ pub fn session_world<F: Real>(model: Arc<PerceptionModel<F>>, winners: usize) ->
 pub(crate) fn step_sessions(world: &mut World) -> Result<Vec<Fault>> {
     world
         .try_run_schedule(SessionSchedule)
-        .map_err(|e| anyhow!("{e}: build the World with session_world"))?;
+        .map_err(|e| WorldError::Schedule {
+            message: e.to_string(),
+        })?;
     Ok(world
         .get_resource_mut::<Messages<Fault>>()
         .map(|mut m| m.drain().collect())
@@ -49,7 +82,10 @@ pub(crate) fn step_sessions(world: &mut World) -> Result<Vec<Fault>> {
 pub fn run_chunk(world: &mut World) -> Result<()> {
     let faults = step_sessions(world)?;
     match faults.first() {
-        Some(fault) => Err(anyhow!("{}", describe_fault(world, fault))),
+        Some(fault) => Err(WorldError::Fault {
+            fault: fault.clone(),
+            message: describe_fault(world, fault),
+        }),
         None => Ok(()),
     }
 }
@@ -248,7 +284,7 @@ pub(crate) fn copy_mood<F: Real>(world: &mut World, from: Entity, to: Entity) ->
     let source = world
         .get::<RobotMood>(from)
         .and_then(|m| world.get::<GwrNetwork<F>>(m.network))
-        .with_context(|| format!("robot {from:?} has no mood network"))?;
+        .ok_or(WorldError::NoMood { robot: from })?;
     let (params, seeded) = (*source.params(), source.network().cloned());
     renew_mood::<F>(world, to, params)?;
     if let Some(network) = seeded
