@@ -19,12 +19,61 @@ use std::path::{Path, PathBuf};
 
 use affcore_components::negotiation::{MAX_REJECTIONS, Outcome};
 use affcore_components::synth::derive_seed;
-use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
 use crate::io::output::write_atomic;
 
 use super::{CrowdRecord, CrowdSpec, Shard, drawn_participant};
+
+/// Why shards cannot be read or merged. Each message names the shard's
+/// file and the field.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ShardError {
+    /// A file or folder cannot be read, created or written.
+    #[error("{}: {what}", path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// What could not be done.
+        what: &'static str,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is not a shard file's JSON.
+    #[error("{}: not a crowd shard file", path.display())]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// The parser's error.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// The shards do not make one crowd: a field out of range, a shard
+    /// of another run, a missing or doubled shard, a record that its
+    /// session cannot have.
+    #[error("{message}")]
+    Invalid {
+        /// The file, the field and the value.
+        message: String,
+    },
+}
+
+/// Returns a [`ShardError::Invalid`] from the function.
+macro_rules! refused {
+    ($($message:tt)+) => {
+        return Err(ShardError::Invalid { message: format!($($message)+) })
+    };
+}
+
+fn invalid(context: String, error: &(dyn std::error::Error + 'static)) -> ShardError {
+    ShardError::Invalid {
+        message: format!("{context}: {}", crate::error::chain_text(error)),
+    }
+}
+
+type Result<T, E = ShardError> = std::result::Result<T, E>;
 
 /// What a shard writes (`crowd-shard.json`): its records and what must
 /// match across the shards of one crowd.
@@ -56,11 +105,21 @@ pub const SHARD_FORMAT: &str = "affcore-crowd-shard";
 
 /// Writes a shard's file into `out`.
 pub(crate) fn write_shard(out: &Path, file: &ShardFile) -> Result<PathBuf> {
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    std::fs::create_dir_all(out).map_err(|source| ShardError::Io {
+        path: out.to_owned(),
+        what: "cannot create the output folder",
+        source,
+    })?;
     let path = out.join("crowd-shard.json");
-    write_atomic(&path, &serde_json::to_vec(file)?)
-        .with_context(|| format!("{}: cannot write", path.display()))?;
+    let bytes = serde_json::to_vec(file).map_err(|source| ShardError::Format {
+        path: path.clone(),
+        source,
+    })?;
+    write_atomic(&path, &bytes).map_err(|source| ShardError::Io {
+        path: path.clone(),
+        what: "cannot write",
+        source,
+    })?;
     Ok(path)
 }
 
@@ -87,10 +146,15 @@ pub fn read_shards(paths: &[PathBuf]) -> Result<(CrowdSpec, String, u64, Vec<Cro
         } else {
             p.clone()
         };
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("{}: cannot read the shard", path.display()))?;
-        let file: ShardFile = serde_json::from_str(&text)
-            .with_context(|| format!("{}: not a crowd shard file", path.display()))?;
+        let text = std::fs::read_to_string(&path).map_err(|source| ShardError::Io {
+            path: path.clone(),
+            what: "cannot read the shard",
+            source,
+        })?;
+        let file: ShardFile = serde_json::from_str(&text).map_err(|source| ShardError::Format {
+            path: path.clone(),
+            source,
+        })?;
         files.push((path, file));
     }
     merge_shards(files)
@@ -102,7 +166,7 @@ pub fn merge_shards(
 ) -> Result<(CrowdSpec, String, u64, Vec<CrowdRecord>)> {
     for (path, file) in &files {
         if file.format != SHARD_FORMAT {
-            bail!(
+            refused!(
                 "{}: field `format` = {:?}: expected {SHARD_FORMAT:?}",
                 path.display(),
                 file.format
@@ -110,14 +174,14 @@ pub fn merge_shards(
         }
         let Shard { part, count } = file.shard;
         if count == 0 || part >= count {
-            bail!(
+            refused!(
                 "{}: field `shard` = {part}/{count}: need 0 <= part < count",
                 path.display()
             );
         }
     }
     let Some((first_path, first)) = files.first() else {
-        bail!("no shards to merge");
+        refused!("no shards to merge");
     };
     let (crowd, scenario, seed) = (first.crowd.clone(), first.scenario.clone(), first.seed);
     let tables: Vec<toml::Table> = files
@@ -131,7 +195,7 @@ pub fn merge_shards(
     let mut have: BTreeMap<usize, &Path> = BTreeMap::new();
     for (path, f) in &files {
         if let Some(other) = have.insert(f.shard.part, path) {
-            bail!(
+            refused!(
                 "{} and {}: both are shard {}/{count}",
                 other.display(),
                 path.display(),
@@ -142,7 +206,7 @@ pub fn merge_shards(
     // Parts are distinct and below count: one is missing unless there are
     // count of them.
     if let Some(missing) = (0..count).find(|p| !have.contains_key(p)) {
-        bail!("shard {missing}/{count} is missing");
+        refused!("shard {missing}/{count} is missing");
     }
     let crowd_seed = derive_seed(seed, "crowd");
     for (path, f) in &files {
@@ -151,7 +215,7 @@ pub fn merge_shards(
     let mut records: Vec<CrowdRecord> = files.into_iter().flat_map(|(_, f)| f.records).collect();
     records.sort_by_key(|r| r.index);
     if records.len() != crowd.sessions || records.iter().enumerate().any(|(i, r)| r.index != i) {
-        bail!(
+        refused!(
             "the shards hold {} sessions, not the crowd's {} exactly once each",
             records.len(),
             crowd.sessions
@@ -165,14 +229,15 @@ pub fn merge_shards(
 fn scenario_table(path: &Path, f: &ShardFile) -> Result<toml::Table> {
     f.crowd
         .validate()
-        .with_context(|| format!("{}: field `crowd`", path.display()))?;
+        .map_err(|e| invalid(format!("{}: field `crowd`", path.display()), &e))?;
     let not_a_scenario = || {
         format!(
             "{}: field `scenario_text`: not a scenario file",
             path.display()
         )
     };
-    let table: toml::Table = toml::from_str(&f.scenario_text).with_context(not_a_scenario)?;
+    let table: toml::Table =
+        toml::from_str(&f.scenario_text).map_err(|e| invalid(not_a_scenario(), &e))?;
     let parsed = crate::engine::scenario::LoadedScenario::from_table(
         table.clone(),
         path,
@@ -180,13 +245,23 @@ fn scenario_table(path: &Path, f: &ShardFile) -> Result<toml::Table> {
         &f.scenario_text,
         &crate::experiments::registry(),
     )
-    .with_context(not_a_scenario)?;
+    .map_err(|e| ShardError::Invalid {
+        message: format!("{}: {e:#}", not_a_scenario()),
+    })?;
     let same_crowd = match parsed.spec::<super::Crowd>() {
-        Some(c) => serde_json::to_value(c)? == serde_json::to_value(&f.crowd)?,
+        Some(c) => {
+            let json = |c: &CrowdSpec| {
+                serde_json::to_value(c).map_err(|source| ShardError::Format {
+                    path: path.to_owned(),
+                    source,
+                })
+            };
+            json(c)? == json(&f.crowd)?
+        }
         None => false,
     };
     if !same_crowd {
-        bail!(
+        refused!(
             "{}: field `crowd` is not the `[crowd]` of the shard's own scenario",
             path.display()
         );
@@ -227,7 +302,7 @@ fn check_same(
     ];
     for (field, a, b) in fields {
         if a != b {
-            bail!("{}: field `{field}` = {a:?}, against {b:?}", against());
+            refused!("{}: field `{field}` = {a:?}, against {b:?}", against());
         }
     }
     if table != first_scenario {
@@ -239,7 +314,7 @@ fn check_same(
             .filter(|k| table.get(*k) != first_scenario.get(*k))
             .map(|k| format!("`{k}`"))
             .collect();
-        bail!(
+        refused!(
             "{}: field `scenario_text`: the scenarios differ in {}",
             against(),
             differ.join(", ")
@@ -256,7 +331,7 @@ fn check_records(path: &Path, f: &ShardFile, crowd_seed: u64) -> Result<()> {
     let mut n = 0;
     for (k, (record, i)) in f.records.iter().zip(expected.clone()).enumerate() {
         if record.index != i {
-            bail!(
+            refused!(
                 "{}: field `records[{k}].index` = {}: shard {}/{} holds session {i} there",
                 path.display(),
                 record.index,
@@ -264,14 +339,14 @@ fn check_records(path: &Path, f: &ShardFile, crowd_seed: u64) -> Result<()> {
                 f.shard.count
             );
         }
-        check_record(spec, crowd_seed, record).map_err(|e| {
-            anyhow::anyhow!("{}: session {i} (`records[{k}]`): {e}", path.display())
+        check_record(spec, crowd_seed, record).map_err(|e| ShardError::Invalid {
+            message: format!("{}: session {i} (`records[{k}]`): {e}", path.display()),
         })?;
         n += 1;
     }
     let want = expected.count();
     if n != want || f.records.len() != want {
-        bail!(
+        refused!(
             "{}: field `records`: {} records, where shard {}/{} holds {want} of the crowd's {} \
              sessions",
             path.display(),
@@ -300,28 +375,28 @@ fn check_record(spec: &CrowdSpec, crowd_seed: u64, r: &CrowdRecord) -> Result<()
     let i = r.index;
     let condition = &spec.conditions[i % spec.conditions.len()];
     if &r.condition != condition {
-        bail!(
+        refused!(
             "field `condition` = {:?}: the crowd gives it {condition:?}",
             r.condition
         );
     }
     let (mut participant, first) = drawn_participant(spec, crowd_seed, i);
     if r.acceptance != participant.model.name() {
-        bail!(
+        refused!(
             "field `acceptance` = {:?}: its participant is drawn {:?}",
             r.acceptance,
             participant.model.name()
         );
     }
     if r.style != participant.style {
-        bail!(
+        refused!(
             "field `style` = {:?}: its participant is drawn {:?}",
             r.style,
             participant.style
         );
     }
     if let Some(k) = r.offers.iter().position(|p| !(0.0..=100.0).contains(p)) {
-        bail!(
+        refused!(
             "field `offers[{k}]` = {}: points lie in [0, 100]",
             r.offers[k]
         );
@@ -329,12 +404,12 @@ fn check_record(spec: &CrowdSpec, crowd_seed: u64, r: &CrowdRecord) -> Result<()
     if let Some(m) = r.mood
         && m.iter().any(|v| !(-1.0..=1.0).contains(v))
     {
-        bail!("field `mood` = {m:?}: arousal and valence lie in [-1, 1]");
+        refused!("field `mood` = {m:?}: arousal and valence lie in [-1, 1]");
     }
     if r.fault.is_some() {
         // A skipped session stopped anywhere; only its start is known.
         if r.outcome.is_some() {
-            bail!(
+            refused!(
                 "field `outcome` = {:?}: a skipped session has none",
                 r.outcome
             );
@@ -343,7 +418,7 @@ fn check_record(spec: &CrowdSpec, crowd_seed: u64, r: &CrowdRecord) -> Result<()
     if let Some(&points) = r.offers.first()
         && points != 100.0 * first.participant
     {
-        bail!(
+        refused!(
             "field `offers[0]` = {points}: the robot's first offer is {}",
             100.0 * first.participant
         );
@@ -354,7 +429,7 @@ fn check_record(spec: &CrowdSpec, crowd_seed: u64, r: &CrowdRecord) -> Result<()
     let mut ended = None;
     for (k, &points) in r.offers.iter().enumerate() {
         if ended.is_some() {
-            bail!(
+            refused!(
                 "field `offers[{k}]` = {points}: the negotiation ended ({:?}) at offer {}",
                 ended,
                 k - 1
@@ -376,13 +451,13 @@ fn check_record(spec: &CrowdSpec, crowd_seed: u64, r: &CrowdRecord) -> Result<()
     // not the replay's to judge.
     if r.fault.is_none() {
         if r.outcome != ended {
-            bail!(
+            refused!(
                 "field `outcome` = {:?}: the participant's answers to its offers give {ended:?}",
                 r.outcome
             );
         }
         if r.rejections != rejections {
-            bail!(
+            refused!(
                 "field `rejections` = {}: the participant rejects {rejections} of its offers",
                 r.rejections
             );
