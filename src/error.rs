@@ -91,3 +91,53 @@ macro_rules! refuse {
     };
 }
 pub(crate) use refuse;
+
+/// The chain's text, the system's error found among the causes, a
+/// refusal's field.
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("cannot read the joint limits")]
+    struct Outer(#[source] std::io::Error);
+
+    #[test]
+    fn a_chain_reads_as_one_line_with_the_system_error_found() {
+        let e = Outer(std::io::Error::new(std::io::ErrorKind::NotFound, "gone"));
+        assert_eq!(chain_text(&e), "cannot read the joint limits: gone");
+        assert_eq!(
+            io_cause(&e).map(std::io::Error::kind),
+            Some(std::io::ErrorKind::NotFound)
+        );
+        let plain = SettingError::invalid("a.b", "field `a.b` = 0");
+        assert!(io_cause(&plain).is_none());
+    }
+
+    #[test]
+    fn a_refusal_names_its_field_and_keeps_the_causes_in_its_message() {
+        fn check(v: usize) -> Result<(), SettingError> {
+            if v == 0 {
+                refuse!(
+                    "crowd.sessions",
+                    "field `crowd.sessions` = {v}: must be at least 1"
+                );
+            }
+            Ok(())
+        }
+        let e = check(0).unwrap_err();
+        assert_eq!(e.field(), "crowd.sessions");
+        assert_eq!(
+            e.to_string(),
+            "field `crowd.sessions` = 0: must be at least 1"
+        );
+        assert!(check(1).is_ok());
+        let inner = Outer(std::io::Error::other("denied"));
+        let e = SettingError::within("nico.limits", "field `nico.limits`", &inner);
+        assert_eq!(e.field(), "nico.limits");
+        assert_eq!(
+            e.to_string(),
+            "field `nico.limits`: cannot read the joint limits: denied"
+        );
+    }
+}

@@ -579,3 +579,64 @@ fn a_runs_errors_say_their_kind() {
     );
     assert!(e.io_error().is_some(), "{e:?}");
 }
+
+/// The file readers' errors say their kind: the system's error where a
+/// file cannot be read, the field where one is out of range, the shard
+/// or line where the content is wrong.
+#[test]
+fn the_file_readers_errors_say_their_kind() {
+    use affcore::experiments::crowd::{ShardError, read_shards};
+    use affcore::io::nico::{NicoFileError, parse_limits};
+    use affcore::io::recover::{RecoverError, recover};
+    use affcore::learning::mccnn::{DataError, Dataset};
+    let dir = temp_dir("faults-reader-kinds");
+    // Recovery: a missing input, a file that is not MCAP, an output that
+    // exists.
+    let e = recover(&dir.join("none.mcap"), &dir.join("out.mcap"), false).expect_err("missing");
+    assert!(
+        matches!(&e, RecoverError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound),
+        "{e:?}"
+    );
+    std::fs::write(dir.join("text.mcap"), "not a recording").expect("writes");
+    let e = recover(&dir.join("text.mcap"), &dir.join("out.mcap"), false).expect_err("not mcap");
+    assert!(matches!(e, RecoverError::NotMcap { .. }), "{e:?}");
+    // NICO's limits: not JSON, and a limit out of order with its field.
+    let e = parse_limits("{", "limits.json").expect_err("not json");
+    assert!(matches!(e, NicoFileError::Format { .. }), "{e:?}");
+    let e = parse_limits(
+        r#"{"motors": {"head_z": {"angle_limit": [10, -10]}}}"#,
+        "limits.json",
+    )
+    .expect_err("reversed");
+    match &e {
+        NicoFileError::Invalid { field, .. } => assert_eq!(field, "motors.head_z.angle_limit"),
+        other => panic!("{other:?}"),
+    }
+    assert!(
+        e.to_string()
+            .starts_with("limits.json: field `motors.head_z.angle_limit` = [10, -10]"),
+        "{e}"
+    );
+    // Shards: a missing file, and a file that is not a shard.
+    let e = read_shards(&[dir.join("none.json")]).expect_err("missing");
+    assert!(matches!(e, ShardError::Io { .. }), "{e:?}");
+    std::fs::write(dir.join("bad.json"), "[1, 2]").expect("writes");
+    let e = read_shards(&[dir.join("bad.json")]).expect_err("not a shard");
+    assert!(matches!(e, ShardError::Format { .. }), "{e:?}");
+    // A data folder whose labels name a column out of range, with its line.
+    let data = dir.join("clips");
+    std::fs::create_dir_all(&data).expect("folder");
+    std::fs::write(
+        data.join("labels.csv"),
+        "clip,actor,arousal,valence,audio,frames\nc1,a,2.0,0.0,,\n",
+    )
+    .expect("writes");
+    let e = Dataset::load(&data).err().expect("refused");
+    match &e {
+        DataError::Labels { at, field, .. } => {
+            assert!(at.ends_with("labels.csv:2"), "{at}");
+            assert_eq!(*field, Some("arousal"));
+        }
+        other => panic!("{other:?}"),
+    }
+}

@@ -511,3 +511,71 @@ pub fn ravdess_clips(dir: &Path) -> Result<Vec<MediaClip>> {
     }
     Ok(found.into_values().collect())
 }
+
+/// The kinds a media file's refusal has: a missing file is the system's
+/// error, damaged bytes the decoder's, a header out of range names its
+/// field; the messages name the file.
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 16-bit mono WAV of `samples` at `rate`.
+    fn wav(rate: u32, samples: &[i16]) -> Vec<u8> {
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        let spec = hound::WavSpec {
+            channels: 1,
+            sample_rate: rate,
+            bits_per_sample: 16,
+            sample_format: hound::SampleFormat::Int,
+        };
+        let mut w = hound::WavWriter::new(&mut bytes, spec).expect("writer");
+        for &s in samples {
+            w.write_sample(s).expect("sample");
+        }
+        w.finalize().expect("finalise");
+        bytes.into_inner()
+    }
+
+    #[test]
+    fn a_missing_file_is_the_systems_error_and_damaged_bytes_the_decoders() {
+        let missing = Path::new("/nonexistent/affcore/clip.wav");
+        match read_wav(missing) {
+            Err(MediaError::Io { path, source, .. }) => {
+                assert_eq!(path, missing);
+                assert_eq!(source.kind(), std::io::ErrorKind::NotFound);
+            }
+            other => panic!("{other:?}"),
+        }
+        let e = decode_wav(b"RIFF1234", Path::new("a.wav")).unwrap_err();
+        assert!(matches!(e, MediaError::Format { .. }), "{e:?}");
+        assert_eq!(e.to_string(), "a.wav: not a readable WAV file");
+        let e = decode_frame(b"not an image", Path::new("f.png")).unwrap_err();
+        assert!(matches!(e, MediaError::Format { .. }), "{e:?}");
+    }
+
+    #[test]
+    fn a_header_out_of_range_names_its_field_and_a_good_file_reads() {
+        let e = decode_wav(&wav(1_000, &[0; 64]), Path::new("slow.wav")).unwrap_err();
+        match &e {
+            MediaError::Invalid { field, .. } => assert_eq!(*field, Some("sample_rate")),
+            other => panic!("{other:?}"),
+        }
+        assert!(
+            e.to_string()
+                .starts_with("slow.wav: field `sample_rate` = 1000 Hz: 4000 to 768000 Hz"),
+            "{e}"
+        );
+        let samples = decode_wav(&wav(16_000, &[16_384; 160]), Path::new("ok.wav")).expect("reads");
+        assert_eq!(samples.len(), 160);
+        assert!((samples[80] - 0.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn generated_clips_out_of_range_are_a_setting_refused() {
+        let e = write_synthetic(Path::new("/nonexistent"), 0, 1, 1, 1.0).unwrap_err();
+        match e {
+            MediaError::Setting(s) => assert_eq!(s.field(), "--clips"),
+            other => panic!("{other:?}"),
+        }
+    }
+}

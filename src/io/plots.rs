@@ -62,7 +62,7 @@ pub(crate) fn figure(
 }
 
 /// Converts a plotters error.
-pub fn plot_err<E: std::fmt::Display>(e: E) -> anyhow::Error {
+pub(crate) fn plot_err<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow!("drawing a figure: {e}")
 }
 
