@@ -67,9 +67,18 @@ impl MediaError {
         move |source| MediaError::Io { path, what, source }
     }
 
-    /// A decoder's error: the system's where it could not read, the
-    /// format's otherwise.
+    /// A decoder's error on bytes in memory: a read past their end is a
+    /// cut-off file, not the system's error.
     fn decoding(path: &Path, what: &'static str, error: hound::Error) -> MediaError {
+        MediaError::Format {
+            path: path.to_owned(),
+            what,
+            source: Box::new(error),
+        }
+    }
+
+    /// A WAV writer's error: the system's where it could not write.
+    fn writing(path: &Path, what: &'static str, error: hound::Error) -> MediaError {
         match error {
             hound::Error::IoError(source) => MediaError::Io {
                 path: path.to_owned(),
@@ -84,6 +93,7 @@ impl MediaError {
         }
     }
 
+    /// An image writer's error: the system's where it could not write.
     fn image(path: &Path, what: &'static str, error: image::ImageError) -> MediaError {
         match error {
             image::ImageError::IoError(source) => MediaError::Io {
@@ -121,9 +131,8 @@ pub const MAX_FLOAT_SAMPLE: f32 = 16.0;
 
 /// A WAV file's samples as 16 kHz mono in [-1, 1].
 pub fn read_wav(path: &Path) -> Result<Vec<f32>> {
-    let reader = hound::WavReader::open(path)
-        .map_err(|e| MediaError::decoding(path, "not a readable WAV file", e))?;
-    wav_samples(reader, path)
+    let bytes = std::fs::read(path).map_err(MediaError::io(path, "not a readable WAV file"))?;
+    decode_wav(&bytes, path)
 }
 
 /// A WAV file's bytes as 16 kHz mono in [-1, 1]; `shown` names it in
@@ -262,9 +271,11 @@ pub fn decode_frame(bytes: &[u8], shown: &Path) -> Result<Frame> {
             source: Box::new(e),
         })?;
     reader.limits(frame_limits());
-    let image = reader
-        .decode()
-        .map_err(|e| MediaError::image(shown, NOT_AN_IMAGE, e))?;
+    let image = reader.decode().map_err(|e| MediaError::Format {
+        path: shown.to_owned(),
+        what: NOT_AN_IMAGE,
+        source: Box::new(e),
+    })?;
     let rgb = image.to_rgb8();
     Ok(Frame {
         width: rgb.width() as usize,
@@ -364,15 +375,15 @@ pub fn write_synthetic(
             sample_format: hound::SampleFormat::Int,
         };
         let mut writer = hound::WavWriter::create(&wav, spec)
-            .map_err(|e| MediaError::decoding(&wav, "cannot write", e))?;
+            .map_err(|e| MediaError::writing(&wav, "cannot write", e))?;
         for v in audio {
             writer
                 .write_sample((v.clamp(-1.0, 1.0) * 32_767.0) as i16)
-                .map_err(|e| MediaError::decoding(&wav, "cannot write", e))?;
+                .map_err(|e| MediaError::writing(&wav, "cannot write", e))?;
         }
         writer
             .finalize()
-            .map_err(|e| MediaError::decoding(&wav, "cannot write", e))?;
+            .map_err(|e| MediaError::writing(&wav, "cannot write", e))?;
         let frames = (seconds * f64::from(FPS)).round() as usize;
         for t in 0..frames {
             let pixels = face_frame(actor, l.arousal, l.valence, t, &mut rng);
