@@ -125,7 +125,7 @@ mod tests {
             }
             Ok(())
         }
-        let e = check(0).unwrap_err();
+        let e = check(0).expect_err("refused");
         assert_eq!(e.field(), "crowd.sessions");
         assert_eq!(
             e.to_string(),

@@ -557,16 +557,16 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
-        let e = decode_wav(b"RIFF1234", Path::new("a.wav")).unwrap_err();
+        let e = decode_wav(b"RIFF1234", Path::new("a.wav")).expect_err("refused");
         assert!(matches!(e, MediaError::Format { .. }), "{e:?}");
         assert_eq!(e.to_string(), "a.wav: not a readable WAV file");
-        let e = decode_frame(b"not an image", Path::new("f.png")).unwrap_err();
+        let e = decode_frame(b"not an image", Path::new("f.png")).expect_err("refused");
         assert!(matches!(e, MediaError::Format { .. }), "{e:?}");
     }
 
     #[test]
     fn a_header_out_of_range_names_its_field_and_a_good_file_reads() {
-        let e = decode_wav(&wav(1_000, &[0; 64]), Path::new("slow.wav")).unwrap_err();
+        let e = decode_wav(&wav(1_000, &[0; 64]), Path::new("slow.wav")).expect_err("refused");
         match &e {
             MediaError::Invalid { field, .. } => assert_eq!(*field, Some("sample_rate")),
             other => panic!("{other:?}"),
@@ -583,7 +583,7 @@ mod tests {
 
     #[test]
     fn generated_clips_out_of_range_are_a_setting_refused() {
-        let e = write_synthetic(Path::new("/nonexistent"), 0, 1, 1, 1.0).unwrap_err();
+        let e = write_synthetic(Path::new("/nonexistent"), 0, 1, 1, 1.0).expect_err("refused");
         match e {
             MediaError::Setting(s) => assert_eq!(s.field(), "--clips"),
             other => panic!("{other:?}"),

@@ -175,7 +175,7 @@ impl Staging {
     pub fn begin(out: &Path) -> Result<Staging> {
         check_writable_dir(out)?;
         std::fs::create_dir_all(out)
-            .map_err(OutputError::io(&out, "cannot create the output folder"))?;
+            .map_err(OutputError::io(out, "cannot create the output folder"))?;
         let stage = out.join(format!("{STAGE_PREFIX}{}", std::process::id()));
         if stage.exists() {
             std::fs::remove_dir_all(&stage).map_err(OutputError::io(&stage, "cannot clear"))?;
@@ -233,7 +233,7 @@ impl Staging {
             check_writable(&target)?;
             if let Some(parent) = target.parent() {
                 std::fs::create_dir_all(parent)
-                    .map_err(OutputError::io(&parent, "cannot create the folder"))?;
+                    .map_err(OutputError::io(parent, "cannot create the folder"))?;
             }
             std::fs::rename(self.stage.join(rel), &target)
                 .map_err(OutputError::io(&target, "cannot move into place"))?;
