@@ -10,7 +10,7 @@
 
 use std::path::Path;
 
-use affcore::engine::experiment::{Context, Experiment, Plan};
+use affcore::engine::experiment::{Context, Experiment, ExperimentError, Plan};
 use affcore::engine::runner::{RunOptions, run};
 use affcore::engine::scenario::parse_scenario;
 use anyhow::{Result, ensure};
@@ -47,17 +47,16 @@ impl Experiment for Count {
         vec![("network", &spec.network)]
     }
 
-    fn check(spec: &CountSpec, plan: &Plan<'_>) -> Result<()> {
-        ensure!(
-            spec.edges <= 64,
-            "{}: field `count.edges` = {}: at most 64",
-            plan.source.display(),
-            spec.edges
-        );
+    fn check(spec: &CountSpec, plan: &Plan<'_>) -> Result<(), ExperimentError> {
+        if spec.edges > 64 {
+            let source = plan.source.display();
+            let edges = spec.edges;
+            return Err(format!("{source}: field `count.edges` = {edges}: at most 64").into());
+        }
         Ok(())
     }
 
-    fn run(spec: &CountSpec, cx: &Context<'_>) -> Result<Counted> {
+    fn run(spec: &CountSpec, cx: &Context<'_>) -> Result<Counted, ExperimentError> {
         let network = &cx.networks.get(&spec.network)?.trained.network;
         let with_edges = (0..network.len() as u32)
             .filter(|&i| network.edges().degree(i) >= spec.edges)

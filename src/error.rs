@@ -83,6 +83,71 @@ pub fn io_cause<'a>(error: &'a (dyn std::error::Error + 'static)) -> Option<&'a 
 /// experiment's run, the live view's server).
 pub type BoxError = Box<dyn std::error::Error + Send + Sync + 'static>;
 
+/// An experiment's error. What can fail in an experiment is open-ended (a
+/// network's training, a session's fault, a file it writes, whatever a
+/// registered experiment of another crate meets), so it carries any error
+/// with its causes, as bevy's `BevyError` does for systems: `?` takes any
+/// error into it. [`ExperimentError::io_error`] finds the system's error
+/// among the causes and [`ExperimentError::downcast_ref`] a typed one.
+/// It prints as its whole chain, `outer: inner: innermost`.
+pub struct ExperimentError {
+    error: BoxError,
+}
+
+impl<E> From<E> for ExperimentError
+where
+    BoxError: From<E>,
+{
+    fn from(error: E) -> ExperimentError {
+        ExperimentError {
+            error: BoxError::from(error),
+        }
+    }
+}
+
+impl ExperimentError {
+    /// The system's error among the causes, where the experiment failed
+    /// on a file.
+    pub fn io_error(&self) -> Option<&std::io::Error> {
+        io_cause(self.error.as_ref())
+    }
+
+    /// The first cause (the error itself included) of type `E`.
+    pub fn downcast_ref<E: std::error::Error + 'static>(&self) -> Option<&E> {
+        let mut cause: Option<&(dyn std::error::Error + 'static)> = Some(self.error.as_ref());
+        while let Some(c) = cause {
+            if let Some(e) = c.downcast_ref::<E>() {
+                return Some(e);
+            }
+            cause = c.source();
+        }
+        None
+    }
+
+    /// The error with its causes.
+    pub fn into_boxed(self) -> BoxError {
+        self.error
+    }
+
+    /// As an `anyhow` error with the same chain, for the crate's own code
+    /// that adds context to it.
+    pub(crate) fn into_anyhow(self) -> anyhow::Error {
+        anyhow::Error::from_boxed(self.error)
+    }
+}
+
+impl std::fmt::Display for ExperimentError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&chain_text(self.error.as_ref()))
+    }
+}
+
+impl std::fmt::Debug for ExperimentError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&chain_text(self.error.as_ref()))
+    }
+}
+
 /// Returns a [`SettingError::Invalid`] for `field` from the function
 /// (`refuse!("crowd.sessions", "field `crowd.sessions` = 0: ...")`).
 macro_rules! refuse {
@@ -139,5 +204,41 @@ mod tests {
             e.to_string(),
             "field `nico.limits`: cannot read the joint limits: denied"
         );
+    }
+
+    #[test]
+    fn an_experiments_error_takes_any_error_and_finds_its_causes() {
+        fn read() -> Result<(), ExperimentError> {
+            Err(Outer(std::io::Error::new(
+                std::io::ErrorKind::PermissionDenied,
+                "denied",
+            )))?;
+            Ok(())
+        }
+        let e = read().expect_err("fails");
+        assert_eq!(e.to_string(), "cannot read the joint limits: denied");
+        assert_eq!(
+            e.io_error().map(std::io::Error::kind),
+            Some(std::io::ErrorKind::PermissionDenied)
+        );
+        assert!(e.downcast_ref::<Outer>().is_some());
+        // An anyhow error keeps its context chain.
+        let with_context = ExperimentError::from(
+            anyhow::Error::new(Outer(std::io::Error::other("gone"))).context("the study"),
+        );
+        assert_eq!(
+            with_context.to_string(),
+            "the study: cannot read the joint limits: gone"
+        );
+        assert!(with_context.downcast_ref::<Outer>().is_some());
+        let back = with_context.into_anyhow();
+        assert_eq!(
+            format!("{back:#}"),
+            "the study: cannot read the joint limits: gone"
+        );
+        // A message alone has no cause.
+        let plain = ExperimentError::from("field `count.to` = 0");
+        assert!(plain.io_error().is_none());
+        assert_eq!(format!("{plain:?}"), "field `count.to` = 0");
     }
 }

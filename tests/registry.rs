@@ -6,7 +6,9 @@
 
 use std::path::Path;
 
-use affcore::engine::experiment::{Cell, Context, Experiment, Findings, Plan, Registry};
+use affcore::engine::experiment::{
+    Cell, Context, Experiment, ExperimentError, Findings, Plan, Registry,
+};
 use affcore::engine::runner::{RunOptions, RunSummary, run};
 use affcore::engine::scenario::parse_scenario;
 use affcore::engine::sensitivity::Reading;
@@ -82,16 +84,19 @@ impl Experiment for Toy {
         vec![("network", &spec.network)]
     }
 
-    fn check(spec: &ToySpec, plan: &Plan<'_>) -> anyhow::Result<()> {
-        anyhow::ensure!(
-            spec.factor > 0,
-            "{}: field `toy.factor` = 0: must be at least 1",
-            plan.source.display()
-        );
+    fn check(spec: &ToySpec, plan: &Plan<'_>) -> Result<(), ExperimentError> {
+        // An anyhow error (or any other) converts into the experiment's.
+        if spec.factor == 0 {
+            return Err(anyhow::anyhow!(
+                "{}: field `toy.factor` = 0: must be at least 1",
+                plan.source.display()
+            )
+            .into());
+        }
         Ok(())
     }
 
-    fn run(spec: &ToySpec, cx: &Context<'_>) -> anyhow::Result<ToySummary> {
+    fn run(spec: &ToySpec, cx: &Context<'_>) -> Result<ToySummary, ExperimentError> {
         let neurons = cx.networks.get(&spec.network)?.trained.network.len();
         let summary = ToySummary {
             network: spec.network.clone(),

@@ -11,7 +11,7 @@
 //! [`Registry::with`].
 //!
 //! ```
-//! use affcore::engine::experiment::{Context, Experiment, Plan};
+//! use affcore::engine::experiment::{Context, Experiment, ExperimentError, Plan};
 //! use affcore::engine::scenario::parse_scenario;
 //!
 //! /// Counts to the number its section names.
@@ -31,11 +31,14 @@
 //!     type Summary = u32;
 //!     type Findings = ();
 //!
-//!     fn check(spec: &CountSpec, plan: &Plan<'_>) -> anyhow::Result<()> {
-//!         anyhow::ensure!(spec.to > 0, "{}: field `count.to` = 0: must be at least 1", plan.source.display());
+//!     fn check(spec: &CountSpec, plan: &Plan<'_>) -> Result<(), ExperimentError> {
+//!         if spec.to == 0 {
+//!             let source = plan.source.display();
+//!             return Err(format!("{source}: field `count.to` = 0: must be at least 1").into());
+//!         }
 //!         Ok(())
 //!     }
-//!     fn run(spec: &CountSpec, _cx: &Context<'_>) -> anyhow::Result<u32> {
+//!     fn run(spec: &CountSpec, _cx: &Context<'_>) -> Result<u32, ExperimentError> {
 //!         Ok((1..=spec.to).sum())
 //!     }
 //!     fn summary(output: &u32) -> u32 {
@@ -69,6 +72,7 @@ use crate::engine::networks::Networks;
 use crate::engine::runner::RunOptions;
 use crate::engine::scenario::{LoadedScenario, PlannedNetwork, Scenario};
 use crate::engine::shard::Shard;
+pub use crate::error::ExperimentError;
 
 /// When an experiment runs: before the networks are trained (its output is
 /// their data) or on the trained networks.
@@ -143,9 +147,9 @@ pub trait Experiment: 'static {
     }
     /// Checks its section without running anything: ranges, the networks'
     /// roles, the files it names. Errors name the field and the value.
-    fn check(spec: &Self::Spec, plan: &Plan<'_>) -> Result<()>;
+    fn check(spec: &Self::Spec, plan: &Plan<'_>) -> Result<(), ExperimentError>;
     /// Runs it and writes its files.
-    fn run(spec: &Self::Spec, cx: &Context<'_>) -> Result<Self::Output>;
+    fn run(spec: &Self::Spec, cx: &Context<'_>) -> Result<Self::Output, ExperimentError>;
     /// What `summary.json` keeps of a run.
     fn summary(output: &Self::Output) -> Self::Summary;
     /// Its section of the report.
@@ -701,7 +705,7 @@ impl<E: Experiment> Registered for Registration<E> {
         E::named_folder(Self::spec(spec))
     }
     fn check(&self, spec: &(dyn Any + Send + Sync), plan: &Plan<'_>) -> Result<()> {
-        E::check(Self::spec(spec), plan)
+        E::check(Self::spec(spec), plan).map_err(ExperimentError::into_anyhow)
     }
     fn run(
         &self,
@@ -711,7 +715,7 @@ impl<E: Experiment> Registered for Registration<E> {
         findings: &mut Keyed,
         provided: &mut Provided,
     ) -> Result<String> {
-        let output = E::run(Self::spec(spec), cx)?;
+        let output = E::run(Self::spec(spec), cx).map_err(ExperimentError::into_anyhow)?;
         summaries.set(E::SECTION, E::summary(&output));
         match E::findings(&output) {
             Some(f) => findings.set(E::SECTION, f),

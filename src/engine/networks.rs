@@ -42,14 +42,26 @@ pub struct Networks {
     trained: Vec<TrainedNetwork>,
 }
 
+/// A network that the run has not trained: the scenario does not name it,
+/// or an experiment asked for it before the training.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("network `{name}` is not trained")]
+#[non_exhaustive]
+pub struct NotTrained {
+    /// The network's name.
+    pub name: String,
+}
+
 impl Networks {
     /// The trained network called `name`.
-    pub fn get(&self, name: &str) -> Result<&TrainedNetwork> {
+    pub fn get(&self, name: &str) -> Result<&TrainedNetwork, NotTrained> {
         self.planned
             .iter()
             .position(|p| p.name == name)
             .and_then(|i| self.trained.get(i))
-            .with_context(|| format!("network `{name}` is not trained"))
+            .ok_or_else(|| NotTrained {
+                name: name.to_owned(),
+            })
     }
 
     /// The network called `name` with its arousal-valence readout: a
@@ -107,7 +119,7 @@ fn loaded(name: &str, network: &Network<f32>) -> TrainedNetwork {
 /// data of their own (samples, or the MCCNN features of `media`), then
 /// networks that learn what a wave-1 network perceives. Networks on
 /// features get their readouts, written to `out`.
-pub fn train(
+pub(crate) fn train(
     planned: Vec<PlannedNetwork>,
     media: Option<&MediaPerception>,
     out: &Path,

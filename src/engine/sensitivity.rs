@@ -21,6 +21,7 @@
 //! run writes `sensitivity.json`, `sensitivity.png` and a section of the
 //! report with one row per reading.
 
+use crate::error::{SettingError, refuse};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -153,14 +154,15 @@ pub fn set_path(
     path: &str,
     value: toml::Value,
     sections: &[&str],
-) -> Result<()> {
+) -> Result<(), SettingError> {
     let keys: Vec<&str> = path.split('.').collect();
     if keys.iter().any(|k| k.is_empty()) {
-        bail!("an empty key in the path");
+        refuse!(path, "an empty key in the path");
     }
     let section = keys[0];
     if !sections.contains(&section) {
-        bail!(
+        refuse!(
+            path,
             "a variant changes the experiments only: the path must start with one of {}",
             sections
                 .iter()
@@ -170,11 +172,11 @@ pub fn set_path(
         );
     }
     if keys.len() < 2 {
-        bail!("name a field of `{section}`, not the whole section");
+        refuse!(path, "name a field of `{section}`, not the whole section");
     }
     let mut at = match table.get_mut(section) {
         Some(toml::Value::Table(t)) => t,
-        _ => bail!("the scenario has no `[{section}]` section"),
+        _ => refuse!(path, "the scenario has no `[{section}]` section"),
     };
     for key in &keys[1..keys.len() - 1] {
         at = match at
@@ -182,7 +184,7 @@ pub fn set_path(
             .or_insert_with(|| toml::Value::Table(toml::Table::new()))
         {
             toml::Value::Table(t) => t,
-            _ => bail!("`{key}` is not a table"),
+            _ => refuse!(path, "`{key}` is not a table"),
         };
     }
     at.insert(keys[keys.len() - 1].to_owned(), value);

@@ -4,6 +4,7 @@
 //! flows through perception, memory, cores and mood) and then the
 //! negotiation systems, with a policy loaded from its file.
 
+use crate::error::ExperimentError;
 use crate::error::{SettingError, refuse};
 use std::sync::Arc;
 
@@ -175,7 +176,7 @@ pub fn run_negotiations<F: Real>(
     settings: SessionSettings,
     starts: &[[f64; 2]],
     seed: u64,
-) -> Result<SessionFigures> {
+) -> Result<SessionFigures, ExperimentError> {
     let SessionSettings {
         rewards,
         reaction,

@@ -7,6 +7,7 @@
 //! and independently, so a network's result does not depend on what trains
 //! beside it nor on the thread count.
 
+use crate::error::ExperimentError;
 use std::sync::Arc;
 
 use affcore_components::ecs::{GwrNetwork, NetworkName, TrainingStream};
@@ -243,7 +244,7 @@ pub fn synthetic_perception(
     persons: u64,
     samples: usize,
     epochs: usize,
-) -> Result<affcore_components::perception::PerceptionModel<f32>> {
+) -> Result<affcore_components::perception::PerceptionModel<f32>, ExperimentError> {
     use affcore_components::perception::{
         FEATURE_DIM, PerceptionModel, Readout, labelled_features,
     };

@@ -15,7 +15,7 @@ use super::{
     CrowdPolicies, CrowdResults, CrowdSpec, SHARD_FORMAT, Shard, ShardFile, crowd_results,
     report_section, run_crowd, write_outputs, write_shard,
 };
-use crate::engine::experiment::{Context, Experiment, Plan, RobotUse};
+use crate::engine::experiment::{Context, Experiment, ExperimentError, Plan, RobotUse};
 use crate::experiments::pretrain::policies;
 
 /// The crowd as one of a scenario's experiments.
@@ -65,7 +65,7 @@ impl Experiment for Crowd {
         spec.folder.as_deref()
     }
 
-    fn check(spec: &CrowdSpec, plan: &Plan<'_>) -> Result<()> {
+    fn check(spec: &CrowdSpec, plan: &Plan<'_>) -> Result<(), ExperimentError> {
         let source = plan.source.display();
         spec.validate()
             .map_err(anyhow::Error::from)
@@ -83,9 +83,9 @@ impl Experiment for Crowd {
         Ok(())
     }
 
-    fn run(spec: &CrowdSpec, cx: &Context<'_>) -> Result<CrowdRun> {
+    fn run(spec: &CrowdSpec, cx: &Context<'_>) -> Result<CrowdRun, ExperimentError> {
         let policy = policies::policy(cx, spec.policy.as_deref(), "crowd")?;
-        play(spec, cx, policy).context("the crowd")
+        Ok(play(spec, cx, policy).context("the crowd")?)
     }
 
     fn summary(output: &CrowdRun) -> CrowdSummary {
@@ -170,7 +170,8 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
                 failed = view.publish(tick).err();
             }
         },
-    )?;
+    )
+    .map_err(ExperimentError::into_anyhow)?;
     if let Some(e) = failed {
         return Err(e);
     }

@@ -1,13 +1,14 @@
 //! The crowd's report section, its `results.json`, `sessions.csv` and
 //! figures.
 
+use crate::io::output::OutputError;
 use affcore_components::stats::PairedDifference;
 
 use std::fmt::Write as _;
 use std::path::Path;
 
 use affcore_components::negotiation::Outcome;
-use anyhow::{Context, Result};
+use anyhow::Result;
 
 use crate::experiments::study::{estimate_text, g_text};
 use crate::io::output::write_atomic;
@@ -197,9 +198,16 @@ pub fn paired_text(d: Option<&PairedDifference>, digits: usize) -> String {
 }
 
 /// Writes `results.json` and `sessions.csv` of a whole crowd into `out`.
-pub fn write_outputs(out: &Path, results: &CrowdResults, records: &[CrowdRecord]) -> Result<()> {
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+pub fn write_outputs(
+    out: &Path,
+    results: &CrowdResults,
+    records: &[CrowdRecord],
+) -> Result<(), OutputError> {
+    std::fs::create_dir_all(out).map_err(|source| OutputError::Io {
+        path: out.to_owned(),
+        what: "cannot create the output folder",
+        source,
+    })?;
     let path = out.join("results.json");
     crate::io::output::write_json(&path, results)?;
     let mut csv = String::from(
@@ -231,7 +239,10 @@ pub fn write_outputs(out: &Path, results: &CrowdResults, records: &[CrowdRecord]
         );
     }
     let path = out.join("sessions.csv");
-    write_atomic(&path, csv.as_bytes())
-        .with_context(|| format!("{}: cannot write", path.display()))?;
+    write_atomic(&path, csv.as_bytes()).map_err(|source| OutputError::Io {
+        path: path.clone(),
+        what: "cannot write",
+        source,
+    })?;
     Ok(())
 }

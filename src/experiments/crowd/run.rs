@@ -2,6 +2,7 @@
 //! World and played chunk by chunk, faults handled, and each session's
 //! record.
 
+use crate::error::ExperimentError;
 use std::collections::{BTreeMap, HashSet};
 use std::sync::Arc;
 
@@ -133,7 +134,7 @@ pub fn run_crowd<F: Real>(
     seed: u64,
     shard: Shard,
     progress: impl FnMut(&CrowdTick),
-) -> Result<(Vec<CrowdRecord>, CrowdTiming)> {
+) -> Result<(Vec<CrowdRecord>, CrowdTiming), ExperimentError> {
     let mut world = build_crowd(spec, networks, space, &policies, seed, shard)?;
     play_crowd::<F>(&mut world, spec, progress)
 }
@@ -231,7 +232,7 @@ pub fn build_crowd<F: Real>(
     policies: &CrowdPolicies,
     seed: u64,
     shard: Shard,
-) -> Result<World> {
+) -> Result<World, ExperimentError> {
     spec.validate()?;
     spec.check_memory(shard)?;
     let mut world = session_world(networks.perception.clone(), 2);
@@ -351,7 +352,7 @@ pub fn play_crowd<F: Real>(
     world: &mut World,
     spec: &CrowdSpec,
     mut progress: impl FnMut(&CrowdTick),
-) -> Result<(Vec<CrowdRecord>, CrowdTiming)> {
+) -> Result<(Vec<CrowdRecord>, CrowdTiming), ExperimentError> {
     let most = spec.introduction + MAX_REJECTIONS * (spec.watch + 1) + 2;
     let start = std::time::Instant::now();
     let mut seats = world.query::<(Entity, &mut CrowdSeat)>();

@@ -4,6 +4,7 @@
 use anyhow::{Context, Result};
 
 use super::{LargeGwrResults, LargeGwrSpec, report_section, run_large_gwr};
+use crate::engine::experiment::ExperimentError;
 
 /// The large-scale GWR experiment as one of a scenario's experiments.
 pub struct LargeGwr;
@@ -16,19 +17,24 @@ impl crate::engine::experiment::Experiment for LargeGwr {
     type Summary = LargeGwrResults;
     type Findings = ();
 
-    fn check(spec: &LargeGwrSpec, plan: &crate::engine::experiment::Plan<'_>) -> Result<()> {
+    fn check(
+        spec: &LargeGwrSpec,
+        plan: &crate::engine::experiment::Plan<'_>,
+    ) -> Result<(), ExperimentError> {
         spec.params()
-            .map(|_| ())
-            .with_context(|| format!("{}: section `large-gwr`", plan.source.display()))
+            .with_context(|| format!("{}: section `large-gwr`", plan.source.display()))?;
+        Ok(())
     }
 
     fn run(
         spec: &LargeGwrSpec,
         cx: &crate::engine::experiment::Context<'_>,
-    ) -> Result<LargeGwrResults> {
+    ) -> Result<LargeGwrResults, ExperimentError> {
         let backend = cx.options.backend.unwrap_or(spec.backend);
-        run_large_gwr(spec, cx.seed, backend, &cx.folder, cx.options.progress)
-            .with_context(|| format!("{}: section `large-gwr`", cx.source.display()))
+        Ok(
+            run_large_gwr(spec, cx.seed, backend, &cx.folder, cx.options.progress)
+                .with_context(|| format!("{}: section `large-gwr`", cx.source.display()))?,
+        )
     }
 
     fn summary(output: &LargeGwrResults) -> LargeGwrResults {

@@ -5,7 +5,9 @@
 
 use anyhow::{Context, Result};
 
-use crate::engine::experiment::{Context as ExperimentContext, Experiment, Plan, Provided, Stage};
+use crate::engine::experiment::{
+    Context as ExperimentContext, Experiment, ExperimentError, Plan, Provided, Stage,
+};
 
 use super::{MediaPerception, MediaResults, MediaSpec, prepare, report_section};
 
@@ -23,16 +25,21 @@ impl Experiment for Media {
     type Summary = MediaResults;
     type Findings = ();
 
-    fn check(spec: &MediaSpec, plan: &Plan<'_>) -> Result<()> {
+    fn check(spec: &MediaSpec, plan: &Plan<'_>) -> Result<(), ExperimentError> {
         spec.validate(plan.dir)
-            .with_context(|| format!("{}: section `media`", plan.source.display()))
+            .with_context(|| format!("{}: section `media`", plan.source.display()))?;
+        Ok(())
     }
 
-    fn run(spec: &MediaSpec, cx: &ExperimentContext<'_>) -> Result<MediaPerception> {
-        prepare(spec, cx.dir, &cx.folder, cx.options.progress, &|p| {
+    fn run(
+        spec: &MediaSpec,
+        cx: &ExperimentContext<'_>,
+    ) -> Result<MediaPerception, ExperimentError> {
+        let perception = prepare(spec, cx.dir, &cx.folder, cx.options.progress, &|p| {
             cx.outputs.shown(p)
         })
-        .with_context(|| format!("{}: section `media`", cx.source.display()))
+        .with_context(|| format!("{}: section `media`", cx.source.display()))?;
+        Ok(perception)
     }
 
     fn summary(output: &MediaPerception) -> MediaResults {

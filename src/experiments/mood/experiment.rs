@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use affcore_components::perception::FeatureSpace;
 use affcore_components::synth::derive_seed;
-use anyhow::{Context as _, Result, bail};
+use anyhow::{Context as _, Result};
 use rayon::prelude::*;
 
 use super::findings::MoodFindings;
@@ -13,7 +13,7 @@ use super::{
     MoodExperimentSpec, MoodResults, MoodRun, Replications, report_section, results_of,
     run_sessions, write_outputs,
 };
-use crate::engine::experiment::{Context, Experiment, Plan, RobotUse};
+use crate::engine::experiment::{Context, Experiment, ExperimentError, Plan, RobotUse};
 use crate::engine::scenario::StimulusSource;
 use crate::learning::mccnn::perception::MediaPerception;
 
@@ -30,17 +30,18 @@ impl Experiment for Mood {
     type Summary = MoodResults;
     type Findings = MoodFindings;
 
-    fn check(spec: &MoodExperimentSpec, plan: &Plan<'_>) -> Result<()> {
+    fn check(spec: &MoodExperimentSpec, plan: &Plan<'_>) -> Result<(), ExperimentError> {
         let source = plan.source.display();
         spec.validate()
             .with_context(|| format!("{source}: section `mood-experiment`"))?;
         if spec.source == StimulusSource::Media
             && plan.spec::<crate::experiments::media::Media>().is_none()
         {
-            bail!(
+            return Err(anyhow::anyhow!(
                 "{source}: field `mood-experiment.source` = \"media\": the scenario has no \
                  `[media]` section"
-            );
+            )
+            .into());
         }
         Ok(())
     }
@@ -48,7 +49,7 @@ impl Experiment for Mood {
     /// Runs the replications side by side (replication 0 is the main run;
     /// each other one draws its own clips, in a World of its own) and writes
     /// the main run's outputs with the replications' tally.
-    fn run(spec: &MoodExperimentSpec, cx: &Context<'_>) -> Result<MoodResults> {
+    fn run(spec: &MoodExperimentSpec, cx: &Context<'_>) -> Result<MoodResults, ExperimentError> {
         let run = || -> Result<MoodResults> {
             let networks = super::robot_networks(cx, Self::SECTION)?;
             let space = Arc::new(FeatureSpace::new(derive_seed(cx.seed, "feature-space")));
@@ -63,7 +64,8 @@ impl Experiment for Mood {
                         r => format!("mood-experiment/replication-{r}"),
                     };
                     let seed = derive_seed(cx.seed, &name);
-                    let run = run_sessions(spec, &networks, &space, media, seed, |_, _| {})?;
+                    let run = run_sessions(spec, &networks, &space, media, seed, |_, _| {})
+                        .map_err(ExperimentError::into_anyhow)?;
                     let results = results_of(spec, &run)?;
                     bar.inc(1);
                     Ok((run, results))
@@ -79,7 +81,7 @@ impl Experiment for Mood {
             write_outputs(&cx.folder, spec, &run, &results, &networks)?;
             Ok(results)
         };
-        run().context("the mood experiment")
+        Ok(run().context("the mood experiment")?)
     }
 
     fn summary(output: &MoodResults) -> MoodResults {

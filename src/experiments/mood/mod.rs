@@ -25,6 +25,7 @@ pub use analysis::{
     findings,
 };
 pub use experiment::Mood;
-pub use report::{PAPER_TABLE, report_section, write_outputs};
+pub(crate) use report::write_outputs;
+pub use report::{PAPER_TABLE, report_section};
 pub use run::*;
 pub use spec::*;

@@ -224,7 +224,7 @@ fn short(c: &CoreCondition) -> String {
 
 /// Writes `results.json`, `mood_samples.csv` and the figures of the main
 /// run into `out`.
-pub fn write_outputs<F: Real>(
+pub(crate) fn write_outputs<F: Real>(
     out: &std::path::Path,
     spec: &MoodExperimentSpec,
     run: &MoodRun,

@@ -2,6 +2,7 @@
 //! a robot of each core condition (generated, or recorded through the
 //! MCCNN), one session each, and the moods read at every chunk.
 
+use crate::error::ExperimentError;
 use std::sync::Arc;
 
 use affcore_components::affective_core::{
@@ -62,7 +63,9 @@ impl ExperimentNetworks<f32> {
     /// social conditioning on the true trajectories of 20 generated high- or
     /// low-arousal clips (no Perception-GWR in between). For tests and
     /// benchmarks that need cores without a whole scenario.
-    pub fn with_cores_on_truth(perception: Arc<PerceptionModel<f32>>) -> Result<Self> {
+    pub fn with_cores_on_truth(
+        perception: Arc<PerceptionModel<f32>>,
+    ) -> Result<Self, ExperimentError> {
         use crate::engine::training::train_paper_model;
         use affcore_components::decay::{INITIAL_STATE, decay_trajectory};
         let decay = |tau| decay_trajectory(&INITIAL_STATE, tau, 100);
@@ -202,7 +205,7 @@ pub fn run_sessions<F: Real>(
     media: Option<&MediaPerception>,
     seed: u64,
     mut on_chunk: impl FnMut(u64, u64),
-) -> Result<MoodRun> {
+) -> Result<MoodRun, ExperimentError> {
     spec.validate()?;
     let conditions = CoreCondition::paper_conditions();
     let (recorded, clips) = stimuli(spec, media, seed)?;

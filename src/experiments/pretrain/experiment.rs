@@ -10,7 +10,7 @@ use affcore_components::affective_core::Plasticity;
 use affcore_components::negotiation::EpisodeMoodSource;
 use affcore_components::perception::{FeatureSpace, PerceptionModel};
 use affcore_components::synth::derive_seed;
-use anyhow::{Context as _, Result, bail};
+use anyhow::{Context as _, Result};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -20,7 +20,7 @@ use super::{
     Replication, RobotMoodMaker, assess, evaluate_baseline, personal_policy_file, pretrain,
     replicate, report_section, start_states, write_outputs,
 };
-use crate::engine::experiment::{Context, Experiment, Plan, Provided};
+use crate::engine::experiment::{Context, Experiment, ExperimentError, Plan, Provided};
 use crate::engine::sessions::{LoadedPolicy, SessionSettings, run_negotiations};
 use crate::learning::ddpg::Ddpg;
 
@@ -61,7 +61,7 @@ impl Experiment for Pretrain {
         vec![("perception", &spec.perception)]
     }
 
-    fn check(spec: &PretrainSpec, plan: &Plan<'_>) -> Result<()> {
+    fn check(spec: &PretrainSpec, plan: &Plan<'_>) -> Result<(), ExperimentError> {
         let source = plan.source.display();
         spec.validate()
             .with_context(|| format!("{source}: section `pretrain`"))?;
@@ -73,17 +73,18 @@ impl Experiment for Pretrain {
             .iter()
             .any(|p| p.name == spec.perception && p.readout.is_some());
         if !labelled {
-            bail!(
+            return Err(anyhow::anyhow!(
                 "{source}: field `pretrain.perception` = {:?}: must name a network trained \
                  on `features`",
                 spec.perception
-            );
+            )
+            .into());
         }
         Ok(())
     }
 
-    fn run(spec: &PretrainSpec, cx: &Context<'_>) -> Result<PretrainRun> {
-        pretrain_policy(spec, cx).context("pre-training the negotiation policy")
+    fn run(spec: &PretrainSpec, cx: &Context<'_>) -> Result<PretrainRun, ExperimentError> {
+        Ok(pretrain_policy(spec, cx).context("pre-training the negotiation policy")?)
     }
 
     fn summary(output: &PretrainRun) -> PretrainSummary {
@@ -131,7 +132,8 @@ fn pretrain_policy(spec: &PretrainSpec, cx: &Context<'_>) -> Result<PretrainRun>
         .collect::<Result<_>>()?;
     let bar = crate::engine::progress::bar(cx.options.progress, "episodes");
     bar.set_length(spec.episodes as u64);
-    let trained = pretrain(spec, &starts, seed, |done| bar.set_position(done as u64))?;
+    let trained = pretrain(spec, &starts, seed, |done| bar.set_position(done as u64))
+        .map_err(ExperimentError::into_anyhow)?;
     bar.finish_and_clear();
     let main = assess(spec, &starts, seed, &trained);
     let mut results = PretrainResults {
@@ -166,19 +168,22 @@ fn pretrain_policy(spec: &PretrainSpec, cx: &Context<'_>) -> Result<PretrainRun>
                 starts[(derive_seed(seed, &format!("session-{i}")) % starts.len() as u64) as usize]
             })
             .collect();
-        results.sessions = Some(run_negotiations(
-            &model,
-            &space,
-            policy,
-            SessionSettings {
-                rewards: spec.rewards,
-                reaction: spec.env,
-                watch: spec.watch,
-                participants: None,
-            },
-            &picks,
-            derive_seed(seed, "sessions"),
-        )?);
+        results.sessions = Some(
+            run_negotiations(
+                &model,
+                &space,
+                policy,
+                SessionSettings {
+                    rewards: spec.rewards,
+                    reaction: spec.env,
+                    watch: spec.watch,
+                    participants: None,
+                },
+                &picks,
+                derive_seed(seed, "sessions"),
+            )
+            .map_err(ExperimentError::into_anyhow)?,
+        );
         // The results now include the sessions.
         let path = out.join("results.json");
         crate::io::output::write_json(&path, &results)?;
@@ -245,6 +250,7 @@ fn personal_policies(
     };
     let train = |name: &str, own: &PretrainSpec, starts: &[[f64; 2]], seed: u64| {
         let trained = pretrain(own, starts, seed, |_| {})
+            .map_err(ExperimentError::into_anyhow)
             .with_context(|| format!("the policy of personality {name:?}"))?;
         diverged(&trained.ddpg, spec, &format!(" for personality {name:?}"))?;
         let figures = assess(own, starts, seed, &trained);
@@ -276,7 +282,9 @@ fn personal_policies(
     for name in &spec.personalities {
         let mut seeded = runs.by_ref().take(seeds.len());
         let Some((trained, figures)) = seeded.next() else {
-            bail!("the policy of personality {name:?} was not pre-trained");
+            return Err(
+                anyhow::anyhow!("the policy of personality {name:?} was not pre-trained").into(),
+            );
         };
         let file = personal_policy_file(policy, name);
         crate::learning::policy_file::save(&trained.ddpg.actor, spec.env.max_step, &file)?;
@@ -299,7 +307,7 @@ fn diverged(ddpg: &Ddpg, spec: &PretrainSpec, whose: &str) -> Result<()> {
     if crate::learning::policy_file::is_finite(&ddpg.actor) {
         return Ok(());
     }
-    bail!(
+    return Err(anyhow::anyhow!(
         "pre-training diverged{whose}: the actor's weights are not finite after {} updates; \
          lower field `pretrain.ddpg.actor-lr` (= {}) or `pretrain.ddpg.critic-lr` (= {}), or \
          the rewards' scale",
@@ -307,4 +315,5 @@ fn diverged(ddpg: &Ddpg, spec: &PretrainSpec, whose: &str) -> Result<()> {
         spec.ddpg.actor_lr,
         spec.ddpg.critic_lr
     )
+    .into());
 }

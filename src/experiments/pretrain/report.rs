@@ -284,7 +284,7 @@ pub(super) fn replications_section(md: &mut String, reps: &[Replication]) {
 
 /// Writes the pre-training outputs into `out`: `policy.safetensors`,
 /// `results.json`, `learning.png`.
-pub fn write_outputs(
+pub(crate) fn write_outputs(
     out: &std::path::Path,
     r: &PretrainResults,
     ddpg: &Ddpg,

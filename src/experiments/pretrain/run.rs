@@ -4,6 +4,7 @@
 //! fixed-increment baseline on the same episodes, and further policies
 //! from other seeds.
 
+use crate::error::ExperimentError;
 use std::sync::Arc;
 
 use affcore_components::affective_core::{AffectiveCores, CoreCondition};
@@ -18,7 +19,7 @@ use affcore_components::session::Stimulus;
 use affcore_components::synth::derive_seed;
 use affcore_gwr::Real;
 use affcore_gwr::{Network, PaperModel};
-use anyhow::{Result, bail};
+use anyhow::Result;
 use bevy_ecs::prelude::{Entity, World};
 use serde::{Deserialize, Serialize};
 
@@ -273,16 +274,17 @@ pub fn pretrain(
     starts: &[[f64; 2]],
     seed: u64,
     mut on_episode: impl FnMut(usize),
-) -> Result<Pretrained> {
+) -> Result<Pretrained, ExperimentError> {
     spec.validate()?;
     if starts.is_empty() {
-        bail!("no start states");
+        return Err(anyhow::anyhow!("no start states").into());
     }
     if spec.env.mood == EpisodeMoodSource::Robot && spec.robot_mood.is_none() {
-        bail!(
+        return Err(anyhow::anyhow!(
             "field `pretrain.env.mood` = \"robot\": the robot's mood needs its Perception-GWR \
              (run the pre-training from a scenario)"
-        );
+        )
+        .into());
     }
     let mut ddpg = Ddpg::new(DdpgConfig {
         seed: derive_seed(seed, "ddpg"),
@@ -352,6 +354,6 @@ pub(crate) fn replicate<F: Real>(
     seed: u64,
 ) -> Result<Replication> {
     let starts = start_states(spec, perception, space, seed);
-    let trained = pretrain(spec, &starts, seed, |_| {})?;
+    let trained = pretrain(spec, &starts, seed, |_| {}).map_err(ExperimentError::into_anyhow)?;
     Ok(assess(spec, &starts, seed, &trained))
 }

@@ -15,7 +15,7 @@ use super::{
     Conditions, EffectSizes, StudyReplication, StudyResults, paper_directions, write_outputs,
 };
 use super::{NicoCounts, StudyIo, StudySpec, report_section, results_of, run_study};
-use crate::engine::experiment::{Context, Experiment, Plan, RobotUse};
+use crate::engine::experiment::{Context, Experiment, ExperimentError, Plan, RobotUse};
 use crate::engine::sessions::LoadedPolicy;
 use crate::experiments::mood::ExperimentNetworks;
 use crate::experiments::pretrain::policies;
@@ -68,7 +68,7 @@ impl Experiment for Study {
         spec.folder.as_deref()
     }
 
-    fn check(spec: &StudySpec, plan: &Plan<'_>) -> Result<()> {
+    fn check(spec: &StudySpec, plan: &Plan<'_>) -> Result<(), ExperimentError> {
         let source = plan.source.display();
         spec.validate()
             .with_context(|| format!("{source}: section `study`"))?;
@@ -84,9 +84,9 @@ impl Experiment for Study {
         Ok(())
     }
 
-    fn run(spec: &StudySpec, cx: &Context<'_>) -> Result<StudyRun> {
+    fn run(spec: &StudySpec, cx: &Context<'_>) -> Result<StudyRun, ExperimentError> {
         let policy = policies::policy(cx, spec.policy.as_deref(), "study")?;
-        user_study(spec, cx, &policy).context("the user study")
+        Ok(user_study(spec, cx, &policy).context("the user study")?)
     }
 
     fn summary(output: &StudyRun) -> StudySummary {

@@ -15,7 +15,7 @@ use super::{
 use crate::io::output::write_atomic;
 
 /// Writes `results.json`, `negotiations.csv` and the figures into `out`.
-pub fn write_outputs(out: &Path, results: &StudyResults) -> Result<()> {
+pub(crate) fn write_outputs(out: &Path, results: &StudyResults) -> Result<()> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     let path = out.join("results.json");

@@ -30,7 +30,7 @@ mod spec;
 pub use experiment::{Study, StudySummary};
 
 pub use analysis::*;
-pub use files::write_outputs;
+pub(crate) use files::write_outputs;
 pub use report::{estimate_text, g_text, report_section};
 pub use run::*;
 pub use spec::*;
