@@ -282,9 +282,7 @@ fn personal_policies(
     for name in &spec.personalities {
         let mut seeded = runs.by_ref().take(seeds.len());
         let Some((trained, figures)) = seeded.next() else {
-            return Err(
-                anyhow::anyhow!("the policy of personality {name:?} was not pre-trained").into(),
-            );
+            anyhow::bail!("the policy of personality {name:?} was not pre-trained");
         };
         let file = personal_policy_file(policy, name);
         crate::learning::policy_file::save(&trained.ddpg.actor, spec.env.max_step, &file)?;
@@ -307,13 +305,12 @@ fn diverged(ddpg: &Ddpg, spec: &PretrainSpec, whose: &str) -> Result<()> {
     if crate::learning::policy_file::is_finite(&ddpg.actor) {
         return Ok(());
     }
-    return Err(anyhow::anyhow!(
+    anyhow::bail!(
         "pre-training diverged{whose}: the actor's weights are not finite after {} updates; \
          lower field `pretrain.ddpg.actor-lr` (= {}) or `pretrain.ddpg.critic-lr` (= {}), or \
          the rewards' scale",
         ddpg.updates,
         spec.ddpg.actor_lr,
         spec.ddpg.critic_lr
-    )
-    .into());
+    );
 }

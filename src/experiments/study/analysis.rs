@@ -2,7 +2,7 @@
 //! the results' types and how they are computed from a run. The report
 //! section ([`report_section`](super::report_section)) is in `report.rs`;
 //! `results.json`, `negotiations.csv` and the figures
-//! ([`write_outputs`](super::write_outputs)) in `files.rs`.
+//! (`write_outputs`) in `files.rs`.
 
 use affcore_components::negotiation::Outcome;
 use affcore_components::respondents::PopulationShare;
