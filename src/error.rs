@@ -55,6 +55,33 @@ impl SettingError {
     }
 }
 
+/// A file or folder that cannot be read, created, written, moved or
+/// removed: the path, what could not be done, and the system's error.
+/// Every file format's error has it as its `Io` kind.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {what}", path.display())]
+#[non_exhaustive]
+pub struct PathError {
+    /// The file or folder.
+    pub path: std::path::PathBuf,
+    /// What could not be done (`cannot create the output folder`).
+    pub what: &'static str,
+    /// The system's error.
+    #[source]
+    pub source: std::io::Error,
+}
+
+impl PathError {
+    /// The error of `what` at `path`, for `map_err` on an I/O result.
+    pub fn at(
+        path: &std::path::Path,
+        what: &'static str,
+    ) -> impl FnOnce(std::io::Error) -> PathError {
+        let path = path.to_owned();
+        move |source| PathError { path, what, source }
+    }
+}
+
 /// An error and its causes as one line, `outer: inner: innermost`, as
 /// `{:#}` of an error chain prints them.
 pub fn chain_text(error: &(dyn std::error::Error + 'static)) -> String {

@@ -594,7 +594,7 @@ fn the_file_readers_errors_say_their_kind() {
     // exists.
     let e = recover(&dir.join("none.mcap"), &dir.join("out.mcap"), false).expect_err("missing");
     assert!(
-        matches!(&e, RecoverError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound),
+        matches!(&e, RecoverError::Io(io) if io.source.kind() == std::io::ErrorKind::NotFound),
         "{e:?}"
     );
     std::fs::write(dir.join("text.mcap"), "not a recording").expect("writes");
@@ -619,7 +619,7 @@ fn the_file_readers_errors_say_their_kind() {
     );
     // Shards: a missing file, and a file that is not a shard.
     let e = read_shards(&[dir.join("none.json")]).expect_err("missing");
-    assert!(matches!(e, ShardError::Io { .. }), "{e:?}");
+    assert!(matches!(e, ShardError::Io(_)), "{e:?}");
     std::fs::write(dir.join("bad.json"), "[1, 2]").expect("writes");
     let e = read_shards(&[dir.join("bad.json")]).expect_err("not a shard");
     assert!(matches!(e, ShardError::Format { .. }), "{e:?}");

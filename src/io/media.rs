@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::error::SettingError;
+use crate::error::{BoxError, PathError, SettingError};
 use affcore_components::media::{
     Frame, SAMPLE_RATE, face_image, mean_faces, mix_to_mono, resample,
 };
@@ -14,16 +14,8 @@ use affcore_components::media::{
 #[non_exhaustive]
 pub enum MediaError {
     /// A file or folder cannot be read, created or written.
-    #[error("{}: {what}", path.display())]
-    Io {
-        /// The file or folder.
-        path: PathBuf,
-        /// What could not be done (`cannot read the image`).
-        what: &'static str,
-        /// The system's error.
-        #[source]
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] PathError),
     /// The bytes are not a readable WAV or image, or the WAV's samples are
     /// damaged.
     #[error("{}: {what}", path.display())]
@@ -34,7 +26,7 @@ pub enum MediaError {
         what: &'static str,
         /// The decoder's error.
         #[source]
-        source: Box<dyn std::error::Error + Send + Sync>,
+        source: BoxError,
     },
     /// The file reads, but a field of it (a header's, a sample's, a clip
     /// name's) holds a value it may not.
@@ -63,49 +55,34 @@ pub enum MediaError {
 
 impl MediaError {
     fn io(path: &Path, what: &'static str) -> impl FnOnce(std::io::Error) -> MediaError {
-        let path = path.to_owned();
-        move |source| MediaError::Io { path, what, source }
+        let at = PathError::at(path, what);
+        move |source| MediaError::Io(at(source))
     }
 
-    /// A decoder's error on bytes in memory: a read past their end is a
-    /// cut-off file, not the system's error.
-    fn decoding(path: &Path, what: &'static str, error: hound::Error) -> MediaError {
+    /// A decoder's or encoder's error. On bytes in memory a read past
+    /// their end is a cut-off file, not the system's error.
+    fn format(path: &Path, what: &'static str, source: impl Into<BoxError>) -> MediaError {
         MediaError::Format {
             path: path.to_owned(),
             what,
-            source: Box::new(error),
+            source: source.into(),
         }
     }
 
-    /// A WAV writer's error: the system's where it could not write.
-    fn writing(path: &Path, what: &'static str, error: hound::Error) -> MediaError {
-        match error {
-            hound::Error::IoError(source) => MediaError::Io {
+    /// A writer's error: the system's where it could not write (`Ok` of
+    /// the split), the encoder's otherwise.
+    fn writing(
+        path: &Path,
+        what: &'static str,
+        split: std::result::Result<std::io::Error, BoxError>,
+    ) -> MediaError {
+        match split {
+            Ok(source) => MediaError::Io(PathError {
                 path: path.to_owned(),
                 what,
                 source,
-            },
-            other => MediaError::Format {
-                path: path.to_owned(),
-                what,
-                source: Box::new(other),
-            },
-        }
-    }
-
-    /// An image writer's error: the system's where it could not write.
-    fn image(path: &Path, what: &'static str, error: image::ImageError) -> MediaError {
-        match error {
-            image::ImageError::IoError(source) => MediaError::Io {
-                path: path.to_owned(),
-                what,
-                source,
-            },
-            other => MediaError::Format {
-                path: path.to_owned(),
-                what,
-                source: Box::new(other),
-            },
+            }),
+            Err(other) => MediaError::format(path, what, other),
         }
     }
 
@@ -119,6 +96,22 @@ impl MediaError {
 }
 
 type Result<T, E = MediaError> = std::result::Result<T, E>;
+
+/// A WAV writer's error, split into the system's and the encoder's.
+fn hound_split(e: hound::Error) -> std::result::Result<std::io::Error, BoxError> {
+    match e {
+        hound::Error::IoError(source) => Ok(source),
+        other => Err(other.into()),
+    }
+}
+
+/// An image writer's error, split into the system's and the encoder's.
+fn image_split(e: image::ImageError) -> std::result::Result<std::io::Error, BoxError> {
+    match e {
+        image::ImageError::IoError(source) => Ok(source),
+        other => Err(other.into()),
+    }
+}
 
 /// The sample rates a WAV file may declare: from telephone-band 4 kHz to
 /// 768 kHz, the highest rate recording hardware offers. A header outside
@@ -139,7 +132,7 @@ pub fn read_wav(path: &Path) -> Result<Vec<f32>> {
 /// errors.
 pub fn decode_wav(bytes: &[u8], shown: &Path) -> Result<Vec<f32>> {
     let reader = hound::WavReader::new(std::io::Cursor::new(bytes))
-        .map_err(|e| MediaError::decoding(shown, "not a readable WAV file", e))?;
+        .map_err(|e| MediaError::format(shown, "not a readable WAV file", e))?;
     wav_samples(reader, shown)
 }
 
@@ -169,7 +162,7 @@ fn wav_samples<R: std::io::Read>(mut reader: hound::WavReader<R>, path: &Path) -
         hound::SampleFormat::Float => reader
             .samples::<f32>()
             .collect::<Result<_, _>>()
-            .map_err(|e| MediaError::decoding(path, "damaged sample data", e))?,
+            .map_err(|e| MediaError::format(path, "damaged sample data", e))?,
         hound::SampleFormat::Int => {
             if !(1..=32).contains(&spec.bits_per_sample) {
                 return Err(MediaError::invalid(
@@ -186,7 +179,7 @@ fn wav_samples<R: std::io::Read>(mut reader: hound::WavReader<R>, path: &Path) -
                 .samples::<i32>()
                 .map(|s| s.map(|v| v as f32 / scale))
                 .collect::<Result<_, _>>()
-                .map_err(|e| MediaError::decoding(path, "damaged sample data", e))?
+                .map_err(|e| MediaError::format(path, "damaged sample data", e))?
         }
     };
     // Float WAV may hold NaN, infinities or values far past full scale,
@@ -265,17 +258,11 @@ pub fn decode_frame(bytes: &[u8], shown: &Path) -> Result<Frame> {
     const NOT_AN_IMAGE: &str = "not a readable PNG or JPEG image";
     let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
-        .map_err(|e| MediaError::Format {
-            path: shown.to_owned(),
-            what: NOT_AN_IMAGE,
-            source: Box::new(e),
-        })?;
+        .map_err(|e| MediaError::format(shown, NOT_AN_IMAGE, e))?;
     reader.limits(frame_limits());
-    let image = reader.decode().map_err(|e| MediaError::Format {
-        path: shown.to_owned(),
-        what: NOT_AN_IMAGE,
-        source: Box::new(e),
-    })?;
+    let image = reader
+        .decode()
+        .map_err(|e| MediaError::format(shown, NOT_AN_IMAGE, e))?;
     let rgb = image.to_rgb8();
     Ok(Frame {
         width: rgb.width() as usize,
@@ -375,15 +362,15 @@ pub fn write_synthetic(
             sample_format: hound::SampleFormat::Int,
         };
         let mut writer = hound::WavWriter::create(&wav, spec)
-            .map_err(|e| MediaError::writing(&wav, "cannot write", e))?;
+            .map_err(|e| MediaError::writing(&wav, "cannot write", hound_split(e)))?;
         for v in audio {
             writer
                 .write_sample((v.clamp(-1.0, 1.0) * 32_767.0) as i16)
-                .map_err(|e| MediaError::writing(&wav, "cannot write", e))?;
+                .map_err(|e| MediaError::writing(&wav, "cannot write", hound_split(e)))?;
         }
         writer
             .finalize()
-            .map_err(|e| MediaError::writing(&wav, "cannot write", e))?;
+            .map_err(|e| MediaError::writing(&wav, "cannot write", hound_split(e)))?;
         let frames = (seconds * f64::from(FPS)).round() as usize;
         for t in 0..frames {
             let pixels = face_frame(actor, l.arousal, l.valence, t, &mut rng);
@@ -394,7 +381,7 @@ pub fn write_synthetic(
                 })?;
             image
                 .save(&path)
-                .map_err(|e| MediaError::image(&path, "cannot write", e))?;
+                .map_err(|e| MediaError::writing(&path, "cannot write", image_split(e)))?;
         }
         Ok(())
     })?;
@@ -551,9 +538,9 @@ mod tests {
     fn a_missing_file_is_the_systems_error_and_damaged_bytes_the_decoders() {
         let missing = Path::new("/nonexistent/affcore/clip.wav");
         match read_wav(missing) {
-            Err(MediaError::Io { path, source, .. }) => {
-                assert_eq!(path, missing);
-                assert_eq!(source.kind(), std::io::ErrorKind::NotFound);
+            Err(MediaError::Io(io)) => {
+                assert_eq!(io.path, missing);
+                assert_eq!(io.source.kind(), std::io::ErrorKind::NotFound);
             }
             other => panic!("{other:?}"),
         }

@@ -15,6 +15,7 @@
 //! - Writes refuse anything that is not a regular file (a device node, a
 //!   folder, a socket), naming it; a symbolic link is followed to its target.
 
+use crate::error::PathError;
 use std::collections::BTreeSet;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -24,16 +25,8 @@ use std::path::{Path, PathBuf};
 #[non_exhaustive]
 pub enum OutputError {
     /// A file or folder cannot be created, written, moved or removed.
-    #[error("{}: {what}", path.display())]
-    Io {
-        /// The file or folder.
-        path: PathBuf,
-        /// What could not be done (`cannot move into place`).
-        what: &'static str,
-        /// The system's error.
-        #[source]
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] PathError),
     /// Something other than a regular file is where a file goes.
     #[error(
         "{}: exists and is not a regular file ({kind}); outputs are written only to regular \
@@ -70,8 +63,8 @@ pub enum OutputError {
 
 impl OutputError {
     fn io(path: &Path, what: &'static str) -> impl FnOnce(std::io::Error) -> OutputError {
-        let path = path.to_owned();
-        move |source| OutputError::Io { path, what, source }
+        let at = PathError::at(path, what);
+        move |source| OutputError::Io(at(source))
     }
 }
 

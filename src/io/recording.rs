@@ -52,7 +52,7 @@ use bevy_ecs::prelude::{Entity, World};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
-use crate::error::BoxError;
+use crate::error::{BoxError, PathError};
 use crate::io::live::Live;
 use crate::io::output::OutputError;
 use crate::io::ros2;
@@ -132,16 +132,8 @@ impl Encoding {
 pub enum RecordingError {
     /// The file or its folder cannot be created, written or moved into
     /// place.
-    #[error("{}: {what}", path.display())]
-    Io {
-        /// The file or folder.
-        path: PathBuf,
-        /// What could not be done.
-        what: &'static str,
-        /// The system's error.
-        #[source]
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] PathError),
     /// The file is where an output cannot go.
     #[error(transparent)]
     Output(#[from] OutputError),
@@ -402,18 +394,12 @@ impl Recorder {
     ) -> Result<mcap::Writer<BufWriter<File>>> {
         crate::io::output::check_writable(path)?;
         if let Some(parent) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(parent).map_err(|source| RecordingError::Io {
-                path: parent.to_owned(),
-                what: "cannot create the folder",
-                source,
-            })?;
+            std::fs::create_dir_all(parent)
+                .map_err(PathError::at(parent, "cannot create the folder"))?;
         }
         let partial = partial_path(path);
-        let file = File::create(&partial).map_err(|source| RecordingError::Io {
-            path: partial.clone(),
-            what: "cannot create the recording",
-            source,
-        })?;
+        let file = File::create(&partial)
+            .map_err(PathError::at(&partial, "cannot create the recording"))?;
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Lz4))
             .profile(match spec.encoding {
@@ -872,11 +858,7 @@ impl Recorder {
         let partial = partial_path(&path);
         sync_finished(writer)
             .and_then(|()| std::fs::rename(&partial, &path))
-            .map_err(|source| RecordingError::Io {
-                path: path.clone(),
-                what: "cannot write",
-                source,
-            })?;
+            .map_err(PathError::at(&path, "cannot write"))?;
         written?;
         let file = match path.strip_prefix(out_dir) {
             Ok(rel) => rel.display().to_string(),

@@ -11,6 +11,7 @@
 //! writes them as a complete recording with its summary, which every reader
 //! opens.
 
+use crate::error::PathError;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
@@ -24,16 +25,8 @@ use crate::io::output::{OutputError, check_writable, fresh_beside};
 #[non_exhaustive]
 pub enum RecoverError {
     /// A file cannot be read, created or written.
-    #[error("{}: {what}", path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// What could not be done.
-        what: &'static str,
-        /// The system's error.
-        #[source]
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] PathError),
     /// The input does not start as an MCAP file does.
     #[error(
         "{}: not an MCAP recording (it does not start with the MCAP magic bytes)",
@@ -114,11 +107,7 @@ pub fn default_output(input: &Path) -> PathBuf {
 /// and writes what it holds up to its last complete chunk to `output` as a
 /// complete recording. `output` must not exist unless `replace`.
 pub fn recover(input: &Path, output: &Path, replace: bool) -> Result<Recovered> {
-    let bytes = std::fs::read(input).map_err(|source| RecoverError::Io {
-        path: input.to_owned(),
-        what: "cannot read",
-        source,
-    })?;
+    let bytes = std::fs::read(input).map_err(PathError::at(input, "cannot read"))?;
     if !bytes.starts_with(mcap::MAGIC) {
         return Err(RecoverError::NotMcap {
             path: input.to_owned(),
@@ -139,11 +128,7 @@ pub fn recover(input: &Path, output: &Path, replace: bool) -> Result<Recovered> 
     let result = copy_records(&bytes, &tmp, output);
     match result {
         Ok(recovered) => {
-            std::fs::rename(&tmp, output).map_err(|source| RecoverError::Io {
-                path: output.to_owned(),
-                what: "cannot write",
-                source,
-            })?;
+            std::fs::rename(&tmp, output).map_err(PathError::at(output, "cannot write"))?;
             Ok(recovered)
         }
         Err(e) => {
@@ -168,11 +153,7 @@ fn copy_records(bytes: &[u8], tmp: &Path, output: &Path) -> Result<Recovered> {
         path: output.to_owned(),
         error,
     };
-    let file = std::fs::File::create(tmp).map_err(|source| RecoverError::Io {
-        path: tmp.to_owned(),
-        what: "cannot create",
-        source,
-    })?;
+    let file = std::fs::File::create(tmp).map_err(PathError::at(tmp, "cannot create"))?;
     let reader = mcap::read::LinearReader::new_with_options(
         bytes,
         mcap::read::Options::IgnoreEndMagic.into(),
@@ -233,11 +214,7 @@ fn copy_records(bytes: &[u8], tmp: &Path, output: &Path) -> Result<Recovered> {
         ));
     };
     w.finish().map_err(err)?;
-    crate::io::recording::sync_finished(w).map_err(|source| RecoverError::Io {
-        path: tmp.to_owned(),
-        what: "cannot write",
-        source,
-    })?;
+    crate::io::recording::sync_finished(w).map_err(PathError::at(tmp, "cannot write"))?;
     Ok(Recovered {
         file: output.to_owned(),
         messages: copy.messages,

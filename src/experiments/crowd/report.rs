@@ -1,6 +1,7 @@
 //! The crowd's report section, its `results.json`, `sessions.csv` and
 //! figures.
 
+use crate::error::PathError;
 use crate::io::output::OutputError;
 use affcore_components::stats::PairedDifference;
 
@@ -203,11 +204,7 @@ pub fn write_outputs(
     results: &CrowdResults,
     records: &[CrowdRecord],
 ) -> Result<(), OutputError> {
-    std::fs::create_dir_all(out).map_err(|source| OutputError::Io {
-        path: out.to_owned(),
-        what: "cannot create the output folder",
-        source,
-    })?;
+    std::fs::create_dir_all(out).map_err(PathError::at(out, "cannot create the output folder"))?;
     let path = out.join("results.json");
     crate::io::output::write_json(&path, results)?;
     let mut csv = String::from(
@@ -239,10 +236,6 @@ pub fn write_outputs(
         );
     }
     let path = out.join("sessions.csv");
-    write_atomic(&path, csv.as_bytes()).map_err(|source| OutputError::Io {
-        path: path.clone(),
-        what: "cannot write",
-        source,
-    })?;
+    write_atomic(&path, csv.as_bytes()).map_err(PathError::at(&path, "cannot write"))?;
     Ok(())
 }

@@ -14,6 +14,7 @@
 //! recorded). Only the robot's later offers and mood, which need the trained
 //! networks, are taken as recorded.
 
+use crate::error::PathError;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -31,16 +32,8 @@ use super::{CrowdRecord, CrowdSpec, Shard, drawn_participant};
 #[non_exhaustive]
 pub enum ShardError {
     /// A file or folder cannot be read, created or written.
-    #[error("{}: {what}", path.display())]
-    Io {
-        /// The file or folder.
-        path: PathBuf,
-        /// What could not be done.
-        what: &'static str,
-        /// The system's error.
-        #[source]
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] PathError),
     /// The file is not a shard file's JSON.
     #[error("{}: not a crowd shard file", path.display())]
     Format {
@@ -105,21 +98,13 @@ pub const SHARD_FORMAT: &str = "affcore-crowd-shard";
 
 /// Writes a shard's file into `out`.
 pub(crate) fn write_shard(out: &Path, file: &ShardFile) -> Result<PathBuf> {
-    std::fs::create_dir_all(out).map_err(|source| ShardError::Io {
-        path: out.to_owned(),
-        what: "cannot create the output folder",
-        source,
-    })?;
+    std::fs::create_dir_all(out).map_err(PathError::at(out, "cannot create the output folder"))?;
     let path = out.join("crowd-shard.json");
     let bytes = serde_json::to_vec(file).map_err(|source| ShardError::Format {
         path: path.clone(),
         source,
     })?;
-    write_atomic(&path, &bytes).map_err(|source| ShardError::Io {
-        path: path.clone(),
-        what: "cannot write",
-        source,
-    })?;
+    write_atomic(&path, &bytes).map_err(PathError::at(&path, "cannot write"))?;
     Ok(path)
 }
 
@@ -146,11 +131,8 @@ pub fn read_shards(paths: &[PathBuf]) -> Result<(CrowdSpec, String, u64, Vec<Cro
         } else {
             p.clone()
         };
-        let text = std::fs::read_to_string(&path).map_err(|source| ShardError::Io {
-            path: path.clone(),
-            what: "cannot read the shard",
-            source,
-        })?;
+        let text = std::fs::read_to_string(&path)
+            .map_err(PathError::at(&path, "cannot read the shard"))?;
         let file: ShardFile = serde_json::from_str(&text).map_err(|source| ShardError::Format {
             path: path.clone(),
             source,

@@ -14,7 +14,7 @@
 //! thread, so a run resumed from a checkpoint ends with the same model as
 //! one that never stopped.
 
-use crate::error::{SettingError, refuse};
+use crate::error::{PathError, SettingError, refuse};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -139,16 +139,8 @@ pub enum MccnnError {
         source: affcore_components::stats::StatsError,
     },
     /// An output file cannot be written.
-    #[error("{}: {what}", path.display())]
-    Io {
-        /// The file or folder.
-        path: PathBuf,
-        /// What could not be done.
-        what: &'static str,
-        /// The system's error.
-        #[source]
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] PathError),
 }
 
 fn mismatch(path: &Path, message: String) -> MccnnError {
@@ -918,11 +910,7 @@ fn write_feature_files(
     out: &Path,
 ) -> Result<usize> {
     use std::fmt::Write as _;
-    std::fs::create_dir_all(out).map_err(|source| MccnnError::Io {
-        path: out.to_owned(),
-        what: "cannot create",
-        source,
-    })?;
+    std::fs::create_dir_all(out).map_err(PathError::at(out, "cannot create"))?;
     let dim = affcore_components::perception::FEATURE_DIM;
     let mut features = (0..dim)
         .map(|k| format!("f{k:03}"))
@@ -957,11 +945,11 @@ fn write_feature_files(
     for (name, text) in [("features.csv", features), ("chunks.csv", rows)] {
         let path = out.join(name);
         crate::io::output::write_atomic(&path, text.as_bytes()).map_err(|source| {
-            MccnnError::Io {
+            MccnnError::Io(PathError {
                 path: path.clone(),
                 what: "cannot write",
                 source,
-            }
+            })
         })?;
     }
     Ok(chunks.len())
