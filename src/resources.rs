@@ -2,30 +2,223 @@
 //! that `check` and `run` refuse a size the machine cannot hold with the
 //! number in the message, instead of aborting on a failed allocation later.
 
+use std::path::{Path, PathBuf};
+
 use crate::error::SettingError;
 
-/// The environment variable that caps the memory a run may plan for, in
-/// bytes (for a job given less than the machine has, such as a Slurm job's
-/// `--mem`).
+/// The environment variable that caps the memory a run may plan for (for
+/// a job given less than the machine has, such as a Slurm job's `--mem`):
+/// bytes, or with a binary unit as Slurm writes it (`512M`, `16G`, `1.5T`;
+/// `K`, `M`, `G`, `T`, with or without `iB`).
 pub const MEMORY_LIMIT_VAR: &str = "AFFCORE_MEMORY_LIMIT";
 
-/// Memory the machine can give a run now (`MemAvailable` of
-/// `/proc/meminfo`, capped by `AFFCORE_MEMORY_LIMIT` bytes when set), or
-/// `None` where neither says.
-pub fn available_memory() -> Option<u64> {
-    let limit = std::env::var(MEMORY_LIMIT_VAR)
-        .ok()
-        .and_then(|v| v.trim().parse::<u64>().ok());
-    let machine = (|| {
-        let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-        let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
-        let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-        Some(kib.saturating_mul(1024))
-    })();
-    match (machine, limit) {
-        (Some(m), Some(l)) => Some(m.min(l)),
-        (m, l) => m.or(l),
+/// A size in bytes: a number, or one with a binary unit (`16G` is 16 GiB,
+/// `512M`, `64k`, `1.5T`, `16GiB`; `B` alone is bytes). `None` if it is
+/// not one, or past `u64`.
+pub fn parse_bytes(text: &str) -> Option<u64> {
+    let text = text.trim();
+    let split = text
+        .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .unwrap_or(text.len());
+    let (number, unit) = text.split_at(split);
+    let unit = unit.trim();
+    let unit = unit
+        .strip_suffix("iB")
+        .or_else(|| unit.strip_suffix('B'))
+        .unwrap_or(unit);
+    let scale: u64 = match unit.to_ascii_uppercase().as_str() {
+        "" => 1,
+        "K" => 1 << 10,
+        "M" => 1 << 20,
+        "G" => 1 << 30,
+        "T" => 1 << 40,
+        _ => return None,
+    };
+    let bytes = if number.contains('.') {
+        let value: f64 = number.parse().ok()?;
+        let bytes = (value * scale as f64).round();
+        (bytes.is_finite() && bytes < u64::MAX as f64).then_some(bytes as u64)?
+    } else {
+        number.parse::<u64>().ok()?.checked_mul(scale)?
+    };
+    Some(bytes)
+}
+
+/// The cap `AFFCORE_MEMORY_LIMIT` sets, if it is set; a value that is not
+/// a size is refused with the variable and the value.
+pub fn memory_limit_setting() -> Result<Option<u64>, SettingError> {
+    match std::env::var(MEMORY_LIMIT_VAR) {
+        Err(std::env::VarError::NotPresent) => Ok(None),
+        Err(std::env::VarError::NotUnicode(v)) => Err(SettingError::invalid(
+            MEMORY_LIMIT_VAR,
+            format!("{MEMORY_LIMIT_VAR} = {v:?}: not a size (bytes, or 512M, 16G, 1.5T)"),
+        )),
+        Ok(v) => parse_bytes(&v).map(Some).ok_or_else(|| {
+            SettingError::invalid(
+                MEMORY_LIMIT_VAR,
+                format!("{MEMORY_LIMIT_VAR} = {v:?}: not a size (bytes, or 512M, 16G, 1.5T)"),
+            )
+        }),
     }
+}
+
+/// What bounds the memory a run may still allocate, each where the
+/// process has it: the machine's available memory, the address-space
+/// limit (`ulimit -v`), the cgroup's limit (a container's, a Slurm job's)
+/// and `AFFCORE_MEMORY_LIMIT`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct MemoryBounds {
+    /// `MemAvailable` of `/proc/meminfo`.
+    pub machine: Option<u64>,
+    /// RLIMIT_AS less the address space the process already maps.
+    pub address_space: Option<u64>,
+    /// The tightest `memory.max` (cgroup v2) or `memory.limit_in_bytes`
+    /// (v1) of the process's cgroup and its parents, less what the cgroup
+    /// already uses.
+    pub cgroup: Option<u64>,
+    /// `AFFCORE_MEMORY_LIMIT`.
+    pub setting: Option<u64>,
+}
+
+impl MemoryBounds {
+    /// The bounds this process has now.
+    pub fn of_process() -> Result<MemoryBounds, SettingError> {
+        Ok(MemoryBounds {
+            machine: machine_available(),
+            address_space: address_space_left(),
+            cgroup: cgroup_left(),
+            setting: memory_limit_setting()?,
+        })
+    }
+
+    /// The smallest bound, or `None` where none is known.
+    pub fn smallest(&self) -> Option<u64> {
+        [self.machine, self.address_space, self.cgroup, self.setting]
+            .into_iter()
+            .flatten()
+            .min()
+    }
+
+    /// The smallest bound as a message says it (`this machine has 1.5 GiB
+    /// available`, `the address-space limit (ulimit -v) leaves 1.0 GiB`);
+    /// where none is known, the 2^48 bytes a check assumes.
+    pub fn smallest_text(&self) -> String {
+        let named = [
+            (self.machine, "this machine has {} available"),
+            (
+                self.address_space,
+                "the address-space limit (ulimit -v) leaves {}",
+            ),
+            (self.cgroup, "the cgroup's memory limit leaves {}"),
+            (self.setting, "AFFCORE_MEMORY_LIMIT allows {}"),
+        ];
+        let (bytes, text) = named
+            .iter()
+            .filter_map(|(v, text)| v.map(|v| (v, *text)))
+            .min_by_key(|(v, _)| *v)
+            .unwrap_or((1 << 48, "this machine has {} available"));
+        text.replace("{}", &bytes_text(u128::from(bytes)))
+    }
+}
+
+/// Memory the run can still have: the smallest of [`MemoryBounds`], or
+/// `None` where none is known. A malformed `AFFCORE_MEMORY_LIMIT` counts
+/// as unset here; the checks of a scenario refuse it.
+pub fn available_memory() -> Option<u64> {
+    MemoryBounds {
+        setting: memory_limit_setting().ok().flatten(),
+        ..MemoryBounds::of_process().unwrap_or_default()
+    }
+    .smallest()
+}
+
+fn machine_available() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib.saturating_mul(1024))
+}
+
+/// RLIMIT_AS less the process's mapped address space (`VmSize`).
+fn address_space_left() -> Option<u64> {
+    let mut limit = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: getrlimit writes one rlimit into the struct it is given.
+    if unsafe { libc::getrlimit(libc::RLIMIT_AS, &mut limit) } != 0
+        || limit.rlim_cur == libc::RLIM_INFINITY
+    {
+        return None;
+    }
+    let mapped = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| status_kib(&s, "VmSize:"))
+        .unwrap_or(0);
+    Some(u64::from(limit.rlim_cur).saturating_sub(mapped.saturating_mul(1024)))
+}
+
+fn status_kib(status: &str, key: &str) -> Option<u64> {
+    status
+        .lines()
+        .find(|l| l.starts_with(key))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()
+}
+
+/// The room the process's cgroups leave: for each of its cgroup and the
+/// cgroup's parents, the limit less the usage, the smallest of them.
+fn cgroup_left() -> Option<u64> {
+    let membership = std::fs::read_to_string("/proc/self/cgroup").ok()?;
+    cgroup_room(&membership, Path::new("/sys/fs/cgroup"))
+}
+
+/// The room of the cgroups named in `membership` (`/proc/self/cgroup`'s
+/// text) under the cgroup file system at `root`.
+fn cgroup_room(membership: &str, root: &Path) -> Option<u64> {
+    let read = |p: PathBuf| std::fs::read_to_string(p).ok();
+    let number = |t: Option<String>| t.and_then(|t| t.trim().parse::<u64>().ok());
+    let mut room: Option<u64> = None;
+    for line in membership.lines() {
+        let mut parts = line.splitn(3, ':');
+        let (Some(_), Some(controllers), Some(path)) = (parts.next(), parts.next(), parts.next())
+        else {
+            continue;
+        };
+        let (base, limit_file, usage_file) = if controllers.is_empty() {
+            // cgroup v2: at the root of the cgroup file system, or beside
+            // v1's controllers (the hybrid layout).
+            let unified = if root.join("cgroup.controllers").is_file() {
+                root.to_owned()
+            } else {
+                root.join("unified")
+            };
+            (unified, "memory.max", "memory.current")
+        } else if controllers.split(',').any(|c| c == "memory") {
+            (
+                root.join("memory"),
+                "memory.limit_in_bytes",
+                "memory.usage_in_bytes",
+            )
+        } else {
+            continue;
+        };
+        let mut dir = base.join(path.trim_start_matches('/'));
+        loop {
+            // "max" (v2) is no limit; v1 writes a number near 2^63 for none.
+            if let Some(limit) = number(read(dir.join(limit_file))).filter(|&l| l < 1 << 62) {
+                let used = number(read(dir.join(usage_file))).unwrap_or(0);
+                let left = limit.saturating_sub(used);
+                room = Some(room.map_or(left, |r| r.min(left)));
+            }
+            if dir == base || !dir.pop() || !dir.starts_with(&base) {
+                break;
+            }
+        }
+    }
+    room
 }
 
 /// A byte count as a person reads it (1.5 GiB).
@@ -54,14 +247,15 @@ pub(crate) fn check_memory(
     bytes_each: u128,
 ) -> Result<(), SettingError> {
     let needed = count.saturating_mul(bytes_each);
-    let available = available_memory().map_or(1u128 << 48, u128::from);
+    let bounds = MemoryBounds::of_process()?;
+    let available = bounds.smallest().map_or(1u128 << 48, u128::from);
     if needed > available {
         return Err(SettingError::TooLarge {
             field: field.to_owned(),
             message: format!(
-                "field `{field}` = {value}: needs about {} of memory; this machine has {} available",
+                "field `{field}` = {value}: needs about {} of memory; {}",
                 bytes_text(needed),
-                bytes_text(available)
+                bounds.smallest_text()
             ),
         });
     }
@@ -84,4 +278,107 @@ pub(crate) fn check_chunks(field: &str, chunks: usize) -> Result<(), SettingErro
         });
     }
     Ok(())
+}
+
+/// Sizes with units; the room a cgroup and its parents leave, v2 and v1,
+/// on a made-up cgroup file system; the smallest bound named.
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_read_as_slurm_writes_them() {
+        assert_eq!(parse_bytes("1024"), Some(1024));
+        assert_eq!(parse_bytes("64k"), Some(64 << 10));
+        assert_eq!(parse_bytes("512M"), Some(512 << 20));
+        assert_eq!(parse_bytes(" 16G "), Some(16 << 30));
+        assert_eq!(parse_bytes("16GiB"), Some(16 << 30));
+        assert_eq!(parse_bytes("16GB"), Some(16 << 30));
+        assert_eq!(parse_bytes("1.5T"), Some(3 << 39));
+        assert_eq!(parse_bytes("100B"), Some(100));
+        for bad in [
+            "",
+            "G",
+            "16X",
+            "-1G",
+            "1e9",
+            "16 G B",
+            "99999999999999999999",
+            "9999999999T",
+        ] {
+            assert_eq!(parse_bytes(bad), None, "{bad}");
+        }
+    }
+
+    fn write(path: &Path, text: &str) {
+        std::fs::create_dir_all(path.parent().expect("a folder")).expect("folder");
+        std::fs::write(path, text).expect("writes");
+    }
+
+    #[test]
+    fn a_cgroup_leaves_its_tightest_limit_less_its_usage() {
+        let root = std::env::temp_dir().join(format!("affcore-cgroup-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        // v2: the job's cgroup is unlimited, its parent allows 4 GiB and
+        // uses 1 GiB.
+        write(&root.join("v2/cgroup.controllers"), "memory\n");
+        write(
+            &root.join("v2/slurm/memory.max"),
+            &format!("{}\n", 4u64 << 30),
+        );
+        write(
+            &root.join("v2/slurm/memory.current"),
+            &format!("{}\n", 1u64 << 30),
+        );
+        write(&root.join("v2/slurm/job_7/memory.max"), "max\n");
+        write(&root.join("v2/slurm/job_7/memory.current"), "4096\n");
+        assert_eq!(
+            cgroup_room("0::/slurm/job_7\n", &root.join("v2")),
+            Some(3 << 30)
+        );
+        // v1 in the hybrid layout: the memory controller's own tree, a
+        // limit of 2 GiB with 512 MiB used; no limit is 2^63 less a page.
+        write(
+            &root.join("v1/memory/docker/c1/memory.limit_in_bytes"),
+            &format!("{}", 2u64 << 30),
+        );
+        write(
+            &root.join("v1/memory/docker/c1/memory.usage_in_bytes"),
+            &format!("{}", 512u64 << 20),
+        );
+        write(
+            &root.join("v1/memory/memory.limit_in_bytes"),
+            "9223372036854771712",
+        );
+        let membership = "4:memory:/docker/c1\n3:cpu,cpuacct:/docker/c1\n0::/\n";
+        assert_eq!(cgroup_room(membership, &root.join("v1")), Some(3 << 29));
+        // Unlimited everywhere, or no cgroup file system: no bound.
+        assert_eq!(cgroup_room("4:memory:/\n", &root.join("v1")), None);
+        assert_eq!(cgroup_room("0::/x\n", &root.join("none")), None);
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn the_smallest_bound_is_the_one_a_refusal_names() {
+        let bounds = MemoryBounds {
+            machine: Some(8 << 30),
+            address_space: Some(2 << 30),
+            cgroup: Some(4 << 30),
+            setting: None,
+        };
+        assert_eq!(bounds.smallest(), Some(2 << 30));
+        assert_eq!(
+            bounds.smallest_text(),
+            "the address-space limit (ulimit -v) leaves 2.0 GiB"
+        );
+        let set = MemoryBounds {
+            setting: Some(1 << 30),
+            ..bounds
+        };
+        assert_eq!(set.smallest_text(), "AFFCORE_MEMORY_LIMIT allows 1.0 GiB");
+        assert_eq!(
+            MemoryBounds::default().smallest_text(),
+            "this machine has 256.0 TiB available"
+        );
+    }
 }

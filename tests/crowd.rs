@@ -196,6 +196,30 @@ fn shards_merge_into_the_results_of_one_run() {
         let e = err(&["merge", "--out", "m5", "shard-0", &folder, "shard-2"]);
         assert!(e.contains(says) && e.contains("tampered"), "{name}: {e}");
     }
+    // An output folder that is a shard's, or lies inside one, is refused
+    // before anything is written: the merge would remove the shard's files.
+    let before = std::fs::read(dir.join("shard-0/crowd-shard.json")).expect("reads");
+    for out in ["shard-0", "shard-0/merged", "./shard-1/../shard-0"] {
+        let e = err(&["merge", "--out", out, "shard-0", "shard-1", "shard-2"]);
+        assert!(
+            e.contains(&format!("--out {out}")) && e.contains("inside it"),
+            "{out}: {e}"
+        );
+    }
+    let e = err(&[
+        "merge",
+        "--out",
+        "shard-2",
+        "shard-0",
+        "shard-1",
+        "shard-2/crowd-shard.json",
+    ]);
+    assert!(e.contains("shard-2/crowd-shard.json"), "{e}");
+    assert_eq!(
+        std::fs::read(dir.join("shard-0/crowd-shard.json")).expect("still there"),
+        before
+    );
+    assert!(!dir.join("shard-0/merged").exists());
     std::fs::write(dir.join("junk.json"), "{\"format\": 3}").expect("writes");
     let e = err(&["merge", "--out", "m4", "junk.json"]);
     assert!(

@@ -640,3 +640,64 @@ fn the_file_readers_errors_say_their_kind() {
         other => panic!("{other:?}"),
     }
 }
+
+/// The memory a check plans against is the smallest the process has: an
+/// address-space limit (`ulimit -v`) and `AFFCORE_MEMORY_LIMIT` with units
+/// refuse a crowd the machine alone would hold, naming the limit; a
+/// malformed limit is refused, not ignored.
+#[test]
+fn the_limits_the_process_has_bound_what_a_check_plans() {
+    let dir = temp_dir("faults-limits");
+    let text = std::fs::read_to_string(data_path("crowd-small.toml")).expect("reads");
+    // 20,000 sessions at about 175 KiB each: 3.3 GiB, which this machine
+    // holds but a 1 GiB limit does not.
+    let scenario = dir.join("crowd.toml");
+    std::fs::write(&scenario, text.replace("sessions = 60", "sessions = 20000")).expect("writes");
+    let s = scenario.to_str().expect("utf-8");
+    let check = |limit: Option<&str>, ulimit_kib: Option<u64>| {
+        let script = match ulimit_kib {
+            Some(kib) => format!("ulimit -v {kib} && exec \"$0\" check \"$1\""),
+            None => "exec \"$0\" check \"$1\"".to_owned(),
+        };
+        let mut command = Command::new("sh");
+        command
+            .args(["-c", &script, env!("CARGO_BIN_EXE_affcore"), s])
+            .current_dir(&dir)
+            .env_remove("AFFCORE_MEMORY_LIMIT");
+        if let Some(limit) = limit {
+            command.env("AFFCORE_MEMORY_LIMIT", limit);
+        }
+        command.output().expect("runs")
+    };
+    let out = check(None, None);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = check(Some("1G"), None);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{e}");
+    assert!(
+        e.contains("field `crowd.sessions` = 20000: needs about 3.3 GiB")
+            && e.contains("AFFCORE_MEMORY_LIMIT allows 1.0 GiB"),
+        "{e}"
+    );
+    let out = check(Some("16X"), None);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{e}");
+    assert!(
+        e.contains("AFFCORE_MEMORY_LIMIT = \"16X\": not a size"),
+        "{e}"
+    );
+    // An address space of 2.5 GiB, of which the binary maps about 1 GiB
+    // at its start.
+    let out = check(None, Some(5 << 19));
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{e}");
+    assert!(
+        e.contains("needs about 3.3 GiB")
+            && e.contains("the address-space limit (ulimit -v) leaves"),
+        "{e}"
+    );
+}

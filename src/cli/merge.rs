@@ -2,7 +2,9 @@
 
 use std::path::PathBuf;
 
-use affcore::experiments::crowd::{crowd_results, read_shards, report_section, write_outputs};
+use affcore::experiments::crowd::{
+    check_merge_out, crowd_results, read_shards, report_section, write_outputs,
+};
 use anyhow::{Context, Result};
 use clap::Args;
 
@@ -19,9 +21,11 @@ pub struct MergeArgs {
 
 /// Reads every shard (all N of them), checks that they belong together and
 /// that their records are what the scenario and seed imply, and writes the
-/// crowd's `results.json`, `sessions.csv` and `report.md`.
+/// crowd's `results.json`, `sessions.csv` and `report.md` into `--out`,
+/// which must lie outside every shard's folder.
 pub fn command(args: MergeArgs) -> Result<()> {
     let MergeArgs { out, shards } = args;
+    check_merge_out(&out, &shards)?;
     let (crowd, scenario, seed, records) = read_shards(&shards)?;
     let results = crowd_results(&crowd, &scenario, seed, &records);
     // As a run's, the files go into place together once all are written.

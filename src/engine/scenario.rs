@@ -782,6 +782,8 @@ impl LoadedScenario {
     fn plan_all(&self, seed: Option<u64>, shard: Shard) -> Result<Vec<PlannedNetwork>> {
         let source = self.source.display();
         let seed = seed.unwrap_or(self.scenario.seed);
+        // The memory cap every size below is checked against.
+        crate::resources::memory_limit_setting()?;
         self.check_output_paths()?;
         if self.scenario.precision == Precision::F64 {
             bail!(

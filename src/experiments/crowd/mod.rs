@@ -31,5 +31,5 @@ pub use experiment::{Crowd, CrowdRun, CrowdSummary};
 pub use report::{paired_text, report_section, write_outputs};
 pub use run::*;
 pub(crate) use shards::write_shard;
-pub use shards::{SHARD_FORMAT, ShardError, ShardFile, merge_shards, read_shards};
+pub use shards::{SHARD_FORMAT, ShardError, ShardFile, check_merge_out, merge_shards, read_shards};
 pub use spec::*;

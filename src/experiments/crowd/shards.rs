@@ -43,6 +43,21 @@ pub enum ShardError {
         #[source]
         source: serde_json::Error,
     },
+    /// The merge's output folder is a shard's folder or lies inside one
+    /// (or is the folder of a shard given as its file): the shard's files
+    /// would be replaced by the merged crowd's.
+    #[error(
+        "--out {}: is the folder of shard {} or inside it; merging there would remove the \
+         shard's files (choose an output folder outside every shard's)",
+        out.display(),
+        shard.display()
+    )]
+    OutIsInput {
+        /// The output folder.
+        out: PathBuf,
+        /// The shard it is or lies in.
+        shard: PathBuf,
+    },
     /// The shards do not make one crowd: a field out of range, a shard
     /// of another run, a missing or doubled shard, a record that its
     /// session cannot have.
@@ -95,6 +110,49 @@ pub struct ShardFile {
 
 /// The shard file's format tag.
 pub const SHARD_FORMAT: &str = "affcore-crowd-shard";
+
+/// Refuses a merge's output folder `out` that is a shard's folder or lies
+/// inside one, or the folder of a shard given as its file (the merge would
+/// replace the shard's files); symbolic links and `..` are resolved before
+/// the paths are compared.
+pub fn check_merge_out(out: &Path, shards: &[PathBuf]) -> Result<()> {
+    let real_out = real_path(out);
+    for shard in shards {
+        let refused = if shard.is_dir() {
+            real_out.starts_with(real_path(shard))
+        } else {
+            let folder = shard.parent().filter(|p| !p.as_os_str().is_empty());
+            real_out == real_path(folder.unwrap_or(Path::new(".")))
+        };
+        if refused {
+            return Err(ShardError::OutIsInput {
+                out: out.to_owned(),
+                shard: shard.clone(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// `path` made absolute, with its longest existing ancestor's symbolic
+/// links and `..` resolved (the rest does not exist yet).
+fn real_path(path: &Path) -> PathBuf {
+    let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_owned());
+    let mut existing = absolute.as_path();
+    let mut rest = Vec::new();
+    loop {
+        if let Ok(real) = existing.canonicalize() {
+            return rest.iter().rev().fold(real, |p, c| p.join(c));
+        }
+        match (existing.parent(), existing.file_name()) {
+            (Some(parent), Some(name)) => {
+                rest.push(name.to_owned());
+                existing = parent;
+            }
+            _ => return absolute,
+        }
+    }
+}
 
 /// Writes a shard's file into `out`.
 pub(crate) fn write_shard(out: &Path, file: &ShardFile) -> Result<PathBuf> {
