@@ -456,3 +456,47 @@ fn pretraining_writes_the_policy_the_curve_and_the_figure() {
         .expect("the pre-training's summary");
     assert_eq!(pretrain.final_, results.final_);
 }
+
+/// A negative number to a numeric option reaches the option's own check:
+/// a count says it is negative (exit 2, as clap's usage errors), a real
+/// number gets its field's range (exit 1), instead of clap's bare "unexpected
+/// argument '-1'".
+#[test]
+fn negative_numbers_to_numeric_options_name_the_option_and_its_range() {
+    let dir = temp_dir("cli-negative");
+    let blobs = data_path("gwr-blobs.csv");
+    let blobs = blobs.to_str().expect("utf-8");
+    let out = affcore(&["gwr", "train", "--data", blobs, "--epochs", "-1"], &dir);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("invalid value '-1' for '--epochs <EPOCHS>'") && e.contains("-1 is negative"),
+        "{e}"
+    );
+    let out = affcore(&["run", "--seed", "-5"], &dir);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("'--seed <SEED>'") && e.contains("-5 is negative"),
+        "{e}"
+    );
+    let out = affcore(
+        &[
+            "mccnn",
+            "train",
+            "--data",
+            ".",
+            "--out",
+            "m.json",
+            "--learning-rate",
+            "-0.5",
+        ],
+        &dir,
+    );
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{e}");
+    assert!(
+        e.contains("field `learning-rate` = -0.5: must lie in (0, 1]"),
+        "{e}"
+    );
+}

@@ -32,7 +32,7 @@ pub enum GwrCommand {
         #[arg(long)]
         data: PathBuf,
         /// Neurons per query.
-        #[arg(long, default_value_t = 2)]
+        #[arg(long, value_parser = crate::cli::whole::<usize>, default_value_t = 2)]
         k: usize,
         /// Print JSON lines instead of text.
         #[arg(long)]
@@ -42,22 +42,22 @@ pub enum GwrCommand {
     /// the crossover, and the GPU's bandwidth against its copy bandwidth.
     BenchBmu {
         /// Network sizes (neurons).
-        #[arg(long, value_delimiter = ',', default_values_t = [1000, 4000, 16000, 64000, 100000])]
+        #[arg(long, value_parser = crate::cli::whole::<usize>, value_delimiter = ',', default_values_t = [1000, 4000, 16000, 64000, 100000])]
         sizes: Vec<usize>,
         /// Values per vector.
-        #[arg(long, default_value_t = 200)]
+        #[arg(long, value_parser = crate::cli::whole::<usize>, default_value_t = 200)]
         dim: usize,
         /// Queries per batch.
-        #[arg(long, default_value_t = 1024)]
+        #[arg(long, value_parser = crate::cli::whole::<usize>, default_value_t = 1024)]
         queries: usize,
         /// Timed repetitions (the best counts).
-        #[arg(long, default_value_t = 3)]
+        #[arg(long, value_parser = crate::cli::whole::<usize>, default_value_t = 3)]
         repeats: usize,
         /// Time only this back-end.
         #[arg(long, value_enum)]
         backend: Option<affcore::backends::bmu::BackendChoice>,
         /// CPU threads (default: all cores).
-        #[arg(long)]
+        #[arg(long, value_parser = crate::cli::whole::<usize>)]
         threads: Option<usize>,
         /// The CPU kernel: avx512, avx2 or portable (default: the fastest
         /// this CPU supports).
@@ -91,7 +91,7 @@ pub struct TrainArgs {
     #[arg(long, default_value = "reference", value_parser = parse_kebab::<Preset>)]
     preset: Preset,
     /// Context descriptors K (0 = plain GWR).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::cli::whole::<usize>)]
     contexts: Option<usize>,
     /// Epochs.
     #[arg(long, default_value_t = 1, value_parser = at_least_one)]
@@ -103,10 +103,10 @@ pub struct TrainArgs {
     #[arg(long)]
     habituation_threshold: Option<f64>,
     /// Maximum edge age.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::cli::whole::<u32>)]
     max_age: Option<u32>,
     /// Largest number of neurons (default unlimited).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::cli::whole::<usize>)]
     max_nodes: Option<usize>,
     /// BMU learning rate epsilon_b.
     #[arg(long)]
@@ -148,7 +148,7 @@ pub struct TrainArgs {
     #[arg(long, default_value = "f64", value_parser = ["f32", "f64"])]
     precision: String,
     /// Seed of the network's RNG (shuffling, random seeding).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, value_parser = crate::cli::whole::<u64>, default_value_t = 0)]
     seed: u64,
     /// Reshuffle the samples every epoch.
     #[arg(long)]

@@ -16,13 +16,13 @@ pub enum MccnnCommand {
         #[arg(long)]
         out: PathBuf,
         /// Clips.
-        #[arg(long, default_value_t = 200)]
+        #[arg(long, value_parser = crate::cli::whole::<usize>, default_value_t = 200)]
         clips: usize,
         /// Seed.
-        #[arg(long, default_value_t = 0)]
+        #[arg(long, value_parser = crate::cli::whole::<u64>, default_value_t = 0)]
         seed: u64,
         /// Synthetic actors (clips go to them in turn).
-        #[arg(long, default_value_t = 10)]
+        #[arg(long, value_parser = crate::cli::whole::<u64>, default_value_t = 10)]
         actors: u64,
         /// Seconds per clip.
         #[arg(long, default_value_t = 2.0)]
@@ -84,10 +84,10 @@ pub struct MccnnTrainArgs {
     #[arg(long)]
     out: PathBuf,
     /// Passes over the training split.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, value_parser = crate::cli::whole::<usize>, default_value_t = 30)]
     epochs: usize,
     /// Chunks per minibatch.
-    #[arg(long, default_value_t = 32)]
+    #[arg(long, value_parser = crate::cli::whole::<usize>, default_value_t = 32)]
     batch: usize,
     /// Adam's learning rate.
     #[arg(long, default_value_t = 1e-3)]
@@ -96,13 +96,13 @@ pub struct MccnnTrainArgs {
     #[arg(long, default_value_t = 0.3)]
     modality_dropout: f64,
     /// Filters of the face channel's two conv layers (two numbers: 8,16).
-    #[arg(long, value_delimiter = ',', default_values_t = [8, 16])]
+    #[arg(long, value_parser = crate::cli::whole::<usize>, value_delimiter = ',', default_values_t = [8, 16])]
     face_filters: Vec<usize>,
     /// Filters of the audio channel's two conv layers (two numbers: 8,16).
-    #[arg(long, value_delimiter = ',', default_values_t = [8, 16])]
+    #[arg(long, value_parser = crate::cli::whole::<usize>, value_delimiter = ',', default_values_t = [8, 16])]
     audio_filters: Vec<usize>,
     /// Seed of the weights, the split, the shuffles and the dropouts.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, value_parser = crate::cli::whole::<u64>, default_value_t = 0)]
     seed: u64,
     /// Split clips (held-out clips by actors seen in training) or actors
     /// (held-out people).

@@ -1,7 +1,7 @@
 //! The command line: one module per command.
 
 use anyhow::Result;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use serde::de::DeserializeOwned;
 
 pub mod check;
@@ -41,9 +41,21 @@ enum Command {
     Mccnn(mccnn::MccnnCommand),
 }
 
+/// Every command, with its subcommands, takes a negative number as a
+/// value, so that `--epochs -1` reaches the option's own parser (which
+/// names the option, the value and its range) instead of being read as an
+/// unknown flag.
+fn negative_numbers(command: clap::Command) -> clap::Command {
+    command
+        .allow_negative_numbers(true)
+        .mut_subcommands(negative_numbers)
+}
+
 /// Parses the command line and runs its command.
 pub fn main() -> Result<()> {
-    match Cli::parse().command {
+    let matches = negative_numbers(Cli::command()).get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    match cli.command {
         Command::Run(args) => run::command(args),
         Command::Merge(args) => merge::command(args),
         Command::Check(args) => check::command(args),
@@ -53,11 +65,25 @@ pub fn main() -> Result<()> {
     }
 }
 
+/// A whole number of 0 or more; the message says why another is not one.
+pub(crate) fn whole<T: std::str::FromStr>(s: &str) -> Result<T, String> {
+    let t = s.trim();
+    let negative =
+        t.len() > 1 && t.starts_with('-') && t[1..].chars().all(|c| c.is_ascii_digit() || c == '.');
+    if negative {
+        return Err(format!(
+            "{t} is negative: a whole number of 0 or more is expected"
+        ));
+    }
+    t.parse::<T>()
+        .map_err(|_| "not a whole number of 0 or more (digits only), or too large".to_owned())
+}
+
+/// A whole number of 1 or more.
 pub(crate) fn at_least_one(s: &str) -> Result<usize, String> {
-    match s.parse::<usize>() {
+    match whole::<usize>(s) {
         Ok(0) => Err("must be at least 1".into()),
-        Ok(n) => Ok(n),
-        Err(e) => Err(e.to_string()),
+        other => other,
     }
 }
 

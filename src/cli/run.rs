@@ -20,7 +20,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Seed replacing the scenario's.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::cli::whole::<u64>)]
     pub seed: Option<u64>,
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, value_parser = at_least_one)]
