@@ -202,6 +202,45 @@ fn sizes_the_machine_cannot_hold_are_refused_before_anything_runs() {
             && err.contains("needs about 81.5 TiB"),
         "{err}"
     );
+    // The study seats every participant at once; the large-scale
+    // experiment holds its samples, a block of queries and the network.
+    let study =
+        std::fs::read_to_string(crate::common::data_path("study-small.toml")).expect("reads");
+    let err = scenario_error(&study.replace(
+        "patient-high-arousal = 4",
+        "patient-high-arousal = 1000000000",
+    ));
+    assert!(
+        err.contains("field `study.patient-high-arousal` = 1000000000: needs about"),
+        "{err}"
+    );
+    let large =
+        std::fs::read_to_string(crate::common::data_path("large-gwr-small.toml")).expect("reads");
+    for (from, to, field) in [
+        (
+            "samples = 6000",
+            "samples = 1000000000000",
+            "large-gwr.samples",
+        ),
+        ("block = 5000", "block = 1000000000000", "large-gwr.queries"),
+    ] {
+        let text = large.replace(from, to);
+        let text = if field == "large-gwr.queries" {
+            text.replace("queries = 12000", "queries = 1000000000000")
+        } else {
+            text
+        };
+        let err = scenario_error(&text);
+        let field = if field == "large-gwr.queries" {
+            "large-gwr.block"
+        } else {
+            field
+        };
+        assert!(
+            err.contains(&format!("field `{field}` = 1000000000000: needs about")),
+            "{err}"
+        );
+    }
     assert_eq!(affcore::resources::bytes_text(512), "512 B");
     assert_eq!(affcore::resources::bytes_text(3 << 29), "1.5 GiB");
 }

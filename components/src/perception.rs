@@ -332,7 +332,9 @@ pub fn labelled_features(
     seed: u64,
 ) -> (Vec<f64>, Vec<[f64; 2]>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let people: Vec<Person> = (first..first + persons.max(1))
+    // Sample i is person i mod `persons`: only the first `n` people are
+    // ever drawn, so no more are made (a billion people would not fit).
+    let people: Vec<Person> = (first..first.saturating_add(persons.clamp(1, n.max(1) as u64)))
         .map(Person::sample)
         .collect();
     let mut features = vec![0.0; n * FEATURE_DIM];
@@ -732,5 +734,18 @@ mod tests {
             assert!(pair.iter().all(|l| *l == [0.5, 0.0] || *l == [-0.5, 0.0]));
         }
         assert_eq!(perceived, perceive_clip(&space, clip, &net, 2, 8), "seeded");
+    }
+
+    #[test]
+    fn more_people_than_samples_makes_only_the_people_drawn() {
+        let space = FeatureSpace::new(5);
+        // A billion (or 2^64 - 1) people for 40 samples: only the first 40
+        // are made, and the features are those of the people drawn.
+        let few = labelled_features(&space, 0, 40, 40, 9);
+        assert_eq!(labelled_features(&space, 0, 1_000_000_000, 40, 9), few);
+        assert_eq!(labelled_features(&space, 0, u64::MAX, 40, 9), few);
+        // Fewer people than samples: each is drawn in turn, as before.
+        let (values, labels) = labelled_features(&space, 0, 3, 40, 9);
+        assert_eq!((values.len(), labels.len()), (40 * FEATURE_DIM, 40));
     }
 }

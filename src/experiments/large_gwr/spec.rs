@@ -93,6 +93,29 @@ impl LargeGwrSpec {
                 self.block
             );
         }
+        // Held at once: the training features (f64 as generated, their f32
+        // copy and labels), one block of queries, and the network (its
+        // weights with the search's packed and pruned copies).
+        let dim = affcore_components::perception::FEATURE_DIM as u128;
+        let per_sample = dim * (8 + 4) + 16;
+        crate::resources::check_memory(
+            "large-gwr.samples",
+            self.samples as u128,
+            self.samples as u128,
+            per_sample,
+        )?;
+        crate::resources::check_memory(
+            "large-gwr.block",
+            self.block as u128,
+            self.block.min(self.queries) as u128,
+            per_sample,
+        )?;
+        crate::resources::check_memory(
+            "large-gwr.neurons",
+            self.neurons as u128,
+            self.neurons as u128,
+            dim * 4 * 4,
+        )?;
         let params = GwrParams {
             max_nodes: Some(self.neurons),
             ..self.params.apply(self.base.params())

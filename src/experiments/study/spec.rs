@@ -171,6 +171,18 @@ impl StudySpec {
     /// Checks the numbers; errors name the field and the value.
     pub fn validate(&self) -> Result<(), SettingError> {
         self.timing().validate("study")?;
+        // Every participant is seated at once, with the robots of the
+        // introduction and the two sub-conditions: about three crowd
+        // sessions' memory (175 KiB each, measured by the crowd benchmark).
+        let seated = self
+            .patient_high_arousal
+            .saturating_add(self.impatient_low_arousal) as u128;
+        for (field, value) in [
+            ("study.patient-high-arousal", self.patient_high_arousal),
+            ("study.impatient-low-arousal", self.impatient_low_arousal),
+        ] {
+            crate::resources::check_memory(field, value as u128, seated, 3 * 175 * 1024)?;
+        }
         if self.replications > 1000 {
             refuse!(
                 "study.replications",
