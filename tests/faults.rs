@@ -669,12 +669,17 @@ fn the_limits_the_process_has_bound_what_a_check_plans() {
         }
         command.output().expect("runs")
     };
-    let out = check(None, None);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    // Without a limit of its own the machine's bound holds it (where the
+    // machine has the room: under a tighter cgroup it is refused, naming
+    // the cgroup).
+    if affcore::resources::available_memory().is_some_and(|m| m > 4 << 30) {
+        let out = check(None, None);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
     let out = check(Some("1G"), None);
     let e = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{e}");
