@@ -155,7 +155,7 @@ fn address_space_left() -> Option<u64> {
         .ok()
         .and_then(|s| status_kib(&s, "VmSize:"))
         .unwrap_or(0);
-    Some(u64::from(limit.rlim_cur).saturating_sub(mapped.saturating_mul(1024)))
+    Some(limit.rlim_cur.saturating_sub(mapped.saturating_mul(1024)))
 }
 
 fn status_kib(status: &str, key: &str) -> Option<u64> {
