@@ -142,6 +142,27 @@ pub fn parse(data: &[u8], shown: &str, device: &Device) -> Result<PolicyFile, Po
         raw.push((weight.clone(), bias.clone()));
         layers.push(linear_from(weight, bias, [inputs, outputs], device));
     }
+    // Every tensor the actor has is there; one it does not have is a file
+    // of another network (or of a later version), not one to run with
+    // part of it ignored.
+    let expected: Vec<String> = LAYERS
+        .iter()
+        .flat_map(|(name, _)| [format!("actor.{name}.weight"), format!("actor.{name}.bias")])
+        .collect();
+    if let Some(extra) = tensors
+        .names()
+        .into_iter()
+        .filter(|n| !expected.iter().any(|e| e == *n))
+        .min()
+    {
+        return Err(field(
+            extra,
+            format!(
+                "a tensor the actor does not have (a policy file holds {} only)",
+                expected.join(", ")
+            ),
+        ));
+    }
     let output_raw = raw
         .pop()
         .ok_or_else(|| field("actor", "no layers".to_owned()))?;
