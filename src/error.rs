@@ -47,6 +47,21 @@ impl SettingError {
         SettingError::invalid(field, format!("{context}: {}", chain_text(error)))
     }
 
+    /// The same refusal with `prefix` before its message (`--shard 0/2:
+    /// the shard holds ...`), of the same kind and field.
+    pub(crate) fn prefixed(self, prefix: &str) -> SettingError {
+        match self {
+            SettingError::Invalid { field, message } => SettingError::Invalid {
+                field,
+                message: format!("{prefix}: {message}"),
+            },
+            SettingError::TooLarge { field, message } => SettingError::TooLarge {
+                field,
+                message: format!("{prefix}: {message}"),
+            },
+        }
+    }
+
     /// The field the refused value belongs to.
     pub fn field(&self) -> &str {
         match self {
@@ -85,25 +100,22 @@ impl PathError {
 /// An error and its causes as one line, `outer: inner: innermost`, as
 /// `{:#}` of an error chain prints them.
 pub fn chain_text(error: &(dyn std::error::Error + 'static)) -> String {
-    let mut text = error.to_string();
-    let mut cause = error.source();
-    while let Some(c) = cause {
-        text.push_str(&format!(": {c}"));
-        cause = c.source();
-    }
-    text
+    std::iter::successors(Some(error), |e| e.source())
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join(": ")
+}
+
+/// The first of an error and its causes that is an `E`, if one is.
+pub fn find_cause<'a, E: std::error::Error + 'static>(
+    error: &'a (dyn std::error::Error + 'static),
+) -> Option<&'a E> {
+    std::iter::successors(Some(error), |e| e.source()).find_map(|e| e.downcast_ref::<E>())
 }
 
 /// The system's error among an error and its causes, if there is one.
 pub fn io_cause<'a>(error: &'a (dyn std::error::Error + 'static)) -> Option<&'a std::io::Error> {
-    let mut cause = Some(error);
-    while let Some(c) = cause {
-        if let Some(io) = c.downcast_ref::<std::io::Error>() {
-            return Some(io);
-        }
-        cause = c.source();
-    }
-    None
+    find_cause(error)
 }
 
 /// An error with its causes, from code whose failures are open-ended (an
@@ -141,14 +153,7 @@ impl ExperimentError {
 
     /// The first cause (the error itself included) of type `E`.
     pub fn downcast_ref<E: std::error::Error + 'static>(&self) -> Option<&E> {
-        let mut cause: Option<&(dyn std::error::Error + 'static)> = Some(self.error.as_ref());
-        while let Some(c) = cause {
-            if let Some(e) = c.downcast_ref::<E>() {
-                return Some(e);
-            }
-            cause = c.source();
-        }
-        None
+        find_cause(self.error.as_ref())
     }
 
     /// The error with its causes.

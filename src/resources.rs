@@ -47,18 +47,15 @@ pub fn parse_bytes(text: &str) -> Option<u64> {
 /// The cap `AFFCORE_MEMORY_LIMIT` sets, if it is set; a value that is not
 /// a size is refused with the variable and the value.
 pub fn memory_limit_setting() -> Result<Option<u64>, SettingError> {
-    match std::env::var(MEMORY_LIMIT_VAR) {
-        Err(std::env::VarError::NotPresent) => Ok(None),
-        Err(std::env::VarError::NotUnicode(v)) => Err(SettingError::invalid(
+    let Some(value) = std::env::var_os(MEMORY_LIMIT_VAR) else {
+        return Ok(None);
+    };
+    match value.to_str().and_then(parse_bytes) {
+        Some(bytes) => Ok(Some(bytes)),
+        None => Err(SettingError::invalid(
             MEMORY_LIMIT_VAR,
-            format!("{MEMORY_LIMIT_VAR} = {v:?}: not a size (bytes, or 512M, 16G, 1.5T)"),
+            format!("{MEMORY_LIMIT_VAR} = {value:?}: not a size (bytes, or 512M, 16G, 1.5T)"),
         )),
-        Ok(v) => parse_bytes(&v).map(Some).ok_or_else(|| {
-            SettingError::invalid(
-                MEMORY_LIMIT_VAR,
-                format!("{MEMORY_LIMIT_VAR} = {v:?}: not a size (bytes, or 512M, 16G, 1.5T)"),
-            )
-        }),
     }
 }
 
@@ -81,29 +78,27 @@ pub struct MemoryBounds {
 }
 
 impl MemoryBounds {
-    /// The bounds this process has now.
+    /// The bounds this process has now; a malformed
+    /// `AFFCORE_MEMORY_LIMIT` is refused.
     pub fn of_process() -> Result<MemoryBounds, SettingError> {
-        Ok(MemoryBounds {
+        Ok(MemoryBounds::measured(memory_limit_setting()?))
+    }
+
+    /// The machine's, the address space's and the cgroup's bounds, with
+    /// `setting` as `AFFCORE_MEMORY_LIMIT`'s.
+    fn measured(setting: Option<u64>) -> MemoryBounds {
+        MemoryBounds {
             machine: machine_available(),
             address_space: address_space_left(),
             cgroup: cgroup_left(),
-            setting: memory_limit_setting()?,
-        })
+            setting,
+        }
     }
 
-    /// The smallest bound, or `None` where none is known.
-    pub fn smallest(&self) -> Option<u64> {
-        [self.machine, self.address_space, self.cgroup, self.setting]
-            .into_iter()
-            .flatten()
-            .min()
-    }
-
-    /// The smallest bound as a message says it (`this machine has 1.5 GiB
-    /// available`, `the address-space limit (ulimit -v) leaves 1.0 GiB`);
-    /// where none is known, the 2^48 bytes a check assumes.
-    pub fn smallest_text(&self) -> String {
-        let named = [
+    /// The smallest bound with how a message says it (`this machine has {}
+    /// available`), or `None` where none is known.
+    fn smallest_named(&self) -> Option<(u64, &'static str)> {
+        [
             (self.machine, "this machine has {} available"),
             (
                 self.address_space,
@@ -111,11 +106,23 @@ impl MemoryBounds {
             ),
             (self.cgroup, "the cgroup's memory limit leaves {}"),
             (self.setting, "AFFCORE_MEMORY_LIMIT allows {}"),
-        ];
-        let (bytes, text) = named
-            .iter()
-            .filter_map(|(v, text)| v.map(|v| (v, *text)))
-            .min_by_key(|(v, _)| *v)
+        ]
+        .into_iter()
+        .filter_map(|(v, text)| v.map(|v| (v, text)))
+        .min_by_key(|(v, _)| *v)
+    }
+
+    /// The smallest bound, or `None` where none is known.
+    pub fn smallest(&self) -> Option<u64> {
+        self.smallest_named().map(|(bytes, _)| bytes)
+    }
+
+    /// The smallest bound as a message says it (`this machine has 1.5 GiB
+    /// available`, `the address-space limit (ulimit -v) leaves 1.0 GiB`);
+    /// where none is known, the 2^48 bytes a check assumes.
+    pub fn smallest_text(&self) -> String {
+        let (bytes, text) = self
+            .smallest_named()
             .unwrap_or((1 << 48, "this machine has {} available"));
         text.replace("{}", &bytes_text(u128::from(bytes)))
     }
@@ -123,20 +130,15 @@ impl MemoryBounds {
 
 /// Memory the run can still have: the smallest of [`MemoryBounds`], or
 /// `None` where none is known. A malformed `AFFCORE_MEMORY_LIMIT` counts
-/// as unset here; the checks of a scenario refuse it.
+/// as unset here (the other bounds still hold); the checks of a scenario
+/// refuse it.
 pub fn available_memory() -> Option<u64> {
-    MemoryBounds {
-        setting: memory_limit_setting().ok().flatten(),
-        ..MemoryBounds::of_process().unwrap_or_default()
-    }
-    .smallest()
+    MemoryBounds::measured(memory_limit_setting().ok().flatten()).smallest()
 }
 
 fn machine_available() -> Option<u64> {
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kib.saturating_mul(1024))
+    Some(status_kib(&text, "MemAvailable:")?.saturating_mul(1024))
 }
 
 /// RLIMIT_AS less the process's mapped address space (`VmSize`).
@@ -158,6 +160,8 @@ fn address_space_left() -> Option<u64> {
     Some(limit.rlim_cur.saturating_sub(mapped.saturating_mul(1024)))
 }
 
+/// The kibibytes of the `key` line of a `/proc` file (`VmSize:`,
+/// `MemAvailable:`).
 fn status_kib(status: &str, key: &str) -> Option<u64> {
     status
         .lines()

@@ -475,15 +475,8 @@ impl PlanError {
     /// scenario names (a data set, a network, NICO's limits) and not on a
     /// setting.
     pub fn io_error(&self) -> Option<&std::io::Error> {
-        io_error(&self.error)
+        crate::error::io_cause(self.error.as_ref())
     }
-}
-
-/// The system's error in an error's chain of causes, if there is one.
-pub(crate) fn io_error(error: &anyhow::Error) -> Option<&std::io::Error> {
-    error
-        .chain()
-        .find_map(|cause| cause.downcast_ref::<std::io::Error>())
 }
 
 /// A scenario's parse error, with a hint where the file names what a

@@ -54,11 +54,6 @@ pub enum MediaError {
 }
 
 impl MediaError {
-    fn io(path: &Path, what: &'static str) -> impl FnOnce(std::io::Error) -> MediaError {
-        let at = PathError::at(path, what);
-        move |source| MediaError::Io(at(source))
-    }
-
     /// A decoder's or encoder's error. On bytes in memory a read past
     /// their end is a cut-off file, not the system's error.
     fn format(path: &Path, what: &'static str, source: impl Into<BoxError>) -> MediaError {
@@ -124,7 +119,7 @@ pub const MAX_FLOAT_SAMPLE: f32 = 16.0;
 
 /// A WAV file's samples as 16 kHz mono in [-1, 1].
 pub fn read_wav(path: &Path) -> Result<Vec<f32>> {
-    let bytes = std::fs::read(path).map_err(MediaError::io(path, "not a readable WAV file"))?;
+    let bytes = std::fs::read(path).map_err(PathError::at(path, "not a readable WAV file"))?;
     decode_wav(&bytes, path)
 }
 
@@ -249,7 +244,7 @@ pub(crate) fn check_synth_sizes(
 
 /// One image file as a frame.
 pub(crate) fn read_frame(path: &Path) -> Result<Frame> {
-    let bytes = std::fs::read(path).map_err(MediaError::io(path, "cannot read the image"))?;
+    let bytes = std::fs::read(path).map_err(PathError::at(path, "cannot read the image"))?;
     decode_frame(&bytes, path)
 }
 
@@ -275,7 +270,7 @@ pub fn decode_frame(bytes: &[u8], shown: &Path) -> Result<Frame> {
 /// The image files of a folder (`.png`, `.jpg`, `.jpeg`), in name order.
 pub(crate) fn frame_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(MediaError::io(dir, "cannot read the folder of frames"))?
+        .map_err(PathError::at(dir, "cannot read the folder of frames"))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
             p.extension()
@@ -350,7 +345,7 @@ pub fn write_synthetic(
         let dir = out.join("clips").join(format!("clip-{:04}", l.clip));
         let frames_dir = dir.join("frames");
         std::fs::create_dir_all(&frames_dir)
-            .map_err(MediaError::io(&frames_dir, "cannot create"))?;
+            .map_err(PathError::at(&frames_dir, "cannot create"))?;
         let actor = &cast[l.actor as usize];
         let mut rng = clip_rng(seed, l.clip);
         let audio = voice(actor, l.arousal, l.valence, seconds, &mut rng);
@@ -395,7 +390,7 @@ pub fn write_synthetic(
     }
     let path = out.join("labels.csv");
     crate::io::output::write_atomic(&path, csv.as_bytes())
-        .map_err(MediaError::io(&path, "cannot write"))?;
+        .map_err(PathError::at(&path, "cannot write"))?;
     Ok(SynthSummary {
         clips,
         actors,
@@ -439,11 +434,10 @@ pub fn ravdess_clips(dir: &Path) -> Result<Vec<MediaClip>> {
     let mut found: std::collections::BTreeMap<String, MediaClip> = Default::default();
     let mut pending = vec![dir.to_path_buf()];
     while let Some(d) = pending.pop() {
-        let entries =
-            std::fs::read_dir(&d).map_err(MediaError::io(&d, "cannot read the folder"))?;
+        let entries = std::fs::read_dir(&d).map_err(PathError::at(&d, "cannot read the folder"))?;
         for entry in entries {
             let path = entry
-                .map_err(MediaError::io(&d, "cannot read the folder"))?
+                .map_err(PathError::at(&d, "cannot read the folder"))?
                 .path();
             let is_dir = path.is_dir();
             let stem = if is_dir {

@@ -61,13 +61,6 @@ pub enum OutputError {
     },
 }
 
-impl OutputError {
-    fn io(path: &Path, what: &'static str) -> impl FnOnce(std::io::Error) -> OutputError {
-        let at = PathError::at(path, what);
-        move |source| OutputError::Io(at(source))
-    }
-}
-
 type Result<T, E = OutputError> = std::result::Result<T, E>;
 
 /// The hidden folder of a run in progress, inside its output folder.
@@ -150,7 +143,8 @@ pub(crate) fn write_json<T: serde::Serialize + ?Sized>(path: &Path, value: &T) -
         path: path.to_owned(),
         source,
     })?;
-    write_atomic(path, &bytes).map_err(OutputError::io(path, "cannot write"))
+    write_atomic(path, &bytes).map_err(PathError::at(path, "cannot write"))?;
+    Ok(())
 }
 
 /// A run's output folder while the run writes into a fresh folder inside
@@ -168,10 +162,10 @@ impl Staging {
     pub fn begin(out: &Path) -> Result<Staging> {
         check_writable_dir(out)?;
         std::fs::create_dir_all(out)
-            .map_err(OutputError::io(out, "cannot create the output folder"))?;
+            .map_err(PathError::at(out, "cannot create the output folder"))?;
         let stage = out.join(format!("{STAGE_PREFIX}{}", std::process::id()));
         if stage.exists() {
-            std::fs::remove_dir_all(&stage).map_err(OutputError::io(&stage, "cannot clear"))?;
+            std::fs::remove_dir_all(&stage).map_err(PathError::at(&stage, "cannot clear"))?;
         }
         for left in interrupted(out) {
             eprintln!(
@@ -180,7 +174,7 @@ impl Staging {
                 left.display()
             );
         }
-        std::fs::create_dir(&stage).map_err(OutputError::io(&stage, "cannot create"))?;
+        std::fs::create_dir(&stage).map_err(PathError::at(&stage, "cannot create"))?;
         Ok(Staging {
             out: out.to_owned(),
             stage,
@@ -226,10 +220,10 @@ impl Staging {
             check_writable(&target)?;
             if let Some(parent) = target.parent() {
                 std::fs::create_dir_all(parent)
-                    .map_err(OutputError::io(parent, "cannot create the folder"))?;
+                    .map_err(PathError::at(parent, "cannot create the folder"))?;
             }
             std::fs::rename(self.stage.join(rel), &target)
-                .map_err(OutputError::io(&target, "cannot move into place"))?;
+                .map_err(PathError::at(&target, "cannot move into place"))?;
         }
         let manifest = self.out.join(MANIFEST);
         let earlier = read_manifest(&manifest);
@@ -245,7 +239,9 @@ impl Staging {
                 remove_empty_parents(&path, &self.out);
             }
         }
-        std::fs::remove_dir_all(&self.stage).map_err(OutputError::io(&self.stage, "cannot remove"))
+        std::fs::remove_dir_all(&self.stage)
+            .map_err(PathError::at(&self.stage, "cannot remove"))?;
+        Ok(())
     }
 }
 
@@ -299,9 +295,9 @@ fn relative_to(path: &Path, base: &Path) -> Option<PathBuf> {
 fn list_files(dir: &Path, rel: &Path, files: &mut Vec<PathBuf>) -> Result<()> {
     let here = dir.join(rel);
     let mut entries: Vec<_> = std::fs::read_dir(&here)
-        .map_err(OutputError::io(&here, "cannot read"))?
+        .map_err(PathError::at(&here, "cannot read"))?
         .collect::<std::io::Result<_>>()
-        .map_err(OutputError::io(&here, "cannot read"))?;
+        .map_err(PathError::at(&here, "cannot read"))?;
     entries.sort_by_key(|e| e.file_name());
     for e in entries {
         let path = rel.join(e.file_name());

@@ -68,7 +68,6 @@ impl Experiment for Crowd {
     fn check(spec: &CrowdSpec, plan: &Plan<'_>) -> Result<(), ExperimentError> {
         let source = plan.source.display();
         spec.validate()
-            .map_err(anyhow::Error::from)
             .and_then(|()| spec.check_memory(plan.shard))
             .with_context(|| format!("{source}: section `crowd`"))?;
         policies::check_policy(plan, "crowd", spec.policy.as_deref())?;

@@ -33,6 +33,26 @@ pub fn report_section(results: &CrowdResults) -> String {
          participant's; mean ± standard error.\n",
         results.sessions, results.session_chunks, results.offers
     );
+    conditions_table(&mut md, results);
+    hedges_table(&mut md, results);
+    paired_table(&mut md, results);
+    chain_table(&mut md, results);
+    let models: Vec<String> = results
+        .acceptance_models
+        .iter()
+        .map(|(m, n)| format!("{m} {n}"))
+        .collect();
+    let _ = writeln!(
+        md,
+        "\nParticipants by acceptance model: {}.",
+        models.join(", ")
+    );
+    skipped_list(&mut md, results);
+    md
+}
+
+/// Each condition's sessions, success, offers and moods.
+fn conditions_table(md: &mut String, results: &CrowdResults) {
     let _ = writeln!(
         md,
         "| condition | sessions | success | interactions | first offer | accepted offer | final \
@@ -55,6 +75,10 @@ pub fn report_section(results: &CrowdResults) -> String {
             estimate_text(&c.mood_valence, 2),
         );
     }
+}
+
+/// Hedges' g between the conditions, where there are several.
+fn hedges_table(md: &mut String, results: &CrowdResults) {
     if !results.hedges_g.is_empty() {
         let _ = writeln!(
             md,
@@ -74,6 +98,10 @@ pub fn report_section(results: &CrowdResults) -> String {
             );
         }
     }
+}
+
+/// The paired effects, where every participant met each robot.
+fn paired_table(md: &mut String, results: &CrowdResults) {
     if !results.paired.is_empty() {
         let _ = writeln!(
             md,
@@ -102,6 +130,10 @@ pub fn report_section(results: &CrowdResults) -> String {
             );
         }
     }
+}
+
+/// The chain from the robots' moods to their offers, where the run made one.
+fn chain_table(md: &mut String, results: &CrowdResults) {
     if !results.chain.is_empty() {
         // The policy difference only where the robots play policies of
         // their own.
@@ -159,16 +191,10 @@ pub fn report_section(results: &CrowdResults) -> String {
             );
         }
     }
-    let models: Vec<String> = results
-        .acceptance_models
-        .iter()
-        .map(|(m, n)| format!("{m} {n}"))
-        .collect();
-    let _ = writeln!(
-        md,
-        "\nParticipants by acceptance model: {}.",
-        models.join(", ")
-    );
+}
+
+/// The sessions skipped for a fault, the first 20 named.
+fn skipped_list(md: &mut String, results: &CrowdResults) {
     if !results.skipped.is_empty() {
         let _ = writeln!(
             md,
@@ -182,7 +208,6 @@ pub fn report_section(results: &CrowdResults) -> String {
             let _ = writeln!(md, "- ... and {} more", results.skipped.len() - 20);
         }
     }
-    md
 }
 
 /// A paired difference as `mean [low, high] (n)`, or `-`.

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use affcore_components::affective_core::CoreCondition;
 use affcore_components::respondents::PopulationShare;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
 use crate::defaults::{count, switch};
@@ -105,7 +105,7 @@ impl CrowdSpec {
     /// sessions `i` with `i % N == I`), all open at once: about 175 KiB each
     /// at its peak (its memory and mood networks, its queues, its entities;
     /// measured by `cargo bench --bench crowd`).
-    pub(crate) fn check_memory(&self, shard: Shard) -> Result<()> {
+    pub(crate) fn check_memory(&self, shard: Shard) -> Result<(), SettingError> {
         let held = self
             .sessions
             .saturating_sub(shard.part)
@@ -115,16 +115,15 @@ impl CrowdSpec {
             self.sessions as u128,
             held as u128,
             175 * 1024,
-        )
-        .map_err(anyhow::Error::from);
+        );
         if shard.count == 1 {
             return checked;
         }
-        checked.with_context(|| {
-            format!(
+        checked.map_err(|e| {
+            e.prefixed(&format!(
                 "--shard {}/{}: the shard holds {held} of the crowd's sessions",
                 shard.part, shard.count
-            )
+            ))
         })
     }
 

@@ -115,6 +115,14 @@ impl PretrainSpec {
 
     /// Checks the numbers; errors name the field.
     pub fn validate(&self) -> Result<(), SettingError> {
+        self.validate_numbers()?;
+        self.validate_personalities()?;
+        self.validate_sizes()
+    }
+
+    /// Counts at least 1, rewards finite, rates and noise finite and not
+    /// negative, the respondents' settings in range.
+    fn validate_numbers(&self) -> Result<(), SettingError> {
         for (name, value) in [
             ("episodes", self.episodes),
             ("evaluation", self.evaluation),
@@ -174,7 +182,12 @@ impl PretrainSpec {
                 "field `pretrain.env.respondent`: {e}"
             );
         }
-        self.validate_personalities()?;
+        Ok(())
+    }
+
+    /// The replications, the memory the start states and the learning
+    /// curve need, the shares of the points.
+    fn validate_sizes(&self) -> Result<(), SettingError> {
         if self.replications > 1000 {
             refuse!(
                 "pretrain.replications",
@@ -220,19 +233,6 @@ impl PretrainSpec {
                 "field `pretrain.env.max-step` = {}: must lie in (0, 1]",
                 self.env.max_step
             );
-        }
-        for (name, v) in [
-            ("ddpg.actor-lr", self.ddpg.actor_lr),
-            ("ddpg.critic-lr", self.ddpg.critic_lr),
-            ("env.decay", self.env.decay),
-            ("env.fairness", self.env.fairness),
-        ] {
-            if !v.is_finite() || v < 0.0 {
-                refuse!(
-                    format!("pretrain.{name}"),
-                    "field `pretrain.{name}` = {v}: must be a finite number >= 0"
-                );
-            }
         }
         Ok(())
     }

@@ -370,10 +370,10 @@ pub(super) fn seat_participants<F: Real>(
     Ok((seats, participants))
 }
 
-/// Negotiation `stage` (0 or 1) of every participant, with a robot of its
-/// condition for that stage that starts from the introduction's mood;
-/// returns the negotiations' records.
-pub(super) fn play_stage<F: Real>(
+/// Starts negotiation `stage` of every participant: a robot of its
+/// condition for that stage, from the introduction's mood, and the robot's
+/// first offer; returns each session, its robot and its record so far.
+fn open_sessions<F: Real>(
     world: &mut World,
     ticker: &mut Ticker<'_>,
     spec: &StudySpec,
@@ -381,10 +381,8 @@ pub(super) fn play_stage<F: Real>(
     seats: &[Seat],
     stage: usize,
     seed: u64,
-) -> Result<Vec<NegotiationRecord>> {
-    let n = seats.len();
-    let mut records = Vec::with_capacity(n);
-    let mut open = Vec::with_capacity(n);
+) -> Result<Vec<(Entity, Entity, NegotiationRecord)>> {
+    let mut open = Vec::with_capacity(seats.len());
     for (i, seat) in seats.iter().enumerate() {
         let condition = seat.order[stage];
         let robot = spawn_paper_robot::<F>(
@@ -428,6 +426,23 @@ pub(super) fn play_stage<F: Real>(
             },
         ));
     }
+    Ok(open)
+}
+
+/// Negotiation `stage` (0 or 1) of every participant, with a robot of its
+/// condition for that stage that starts from the introduction's mood;
+/// returns the negotiations' records.
+pub(super) fn play_stage<F: Real>(
+    world: &mut World,
+    ticker: &mut Ticker<'_>,
+    spec: &StudySpec,
+    networks: &ExperimentNetworks<F>,
+    seats: &[Seat],
+    stage: usize,
+    seed: u64,
+) -> Result<Vec<NegotiationRecord>> {
+    let mut open = open_sessions(world, ticker, spec, networks, seats, stage, seed)?;
+    let mut records = Vec::with_capacity(open.len());
     let most = MAX_REJECTIONS * (spec.watch + 1) + 2;
     ticker.log(&format!("negotiation {} of 2 begins", stage + 1))?;
     ticker.express::<F>(world)?;

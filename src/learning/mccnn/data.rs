@@ -9,6 +9,7 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::error::PathError;
 use crate::io::media::MediaError;
 
 /// Why a data folder cannot be read. Each message names the file, and in
@@ -23,14 +24,8 @@ pub enum DataError {
         path: PathBuf,
     },
     /// A file cannot be read.
-    #[error("{}: cannot read", path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The system's error.
-        #[source]
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] PathError),
     /// A line of `labels.csv` is not a clip's labels.
     #[error("{at}: {message}")]
     Labels {
@@ -113,10 +108,7 @@ pub fn read_clips(dir: &Path) -> Result<Vec<LabelledClip>> {
 const COLUMNS: [&str; 6] = ["clip", "actor", "arousal", "valence", "audio", "frames"];
 
 fn read_labels(path: &Path, dir: &Path) -> Result<Vec<LabelledClip>> {
-    let text = std::fs::read_to_string(path).map_err(|source| DataError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
+    let text = std::fs::read_to_string(path).map_err(PathError::at(path, "cannot read"))?;
     let mut lines = text
         .lines()
         .enumerate()
@@ -139,72 +131,7 @@ fn read_labels(path: &Path, dir: &Path) -> Result<Vec<LabelledClip>> {
     let mut seen = std::collections::HashSet::new();
     for (i, line) in lines {
         let at = format!("{}:{}", path.display(), i + 1);
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if fields.len() != COLUMNS.len() {
-            return Err(labels(
-                &at,
-                None,
-                format!("{} fields, expected {}", fields.len(), COLUMNS.len()),
-            ));
-        }
-        let number = |k: usize| -> Result<f64> {
-            let v: f64 = fields[k].parse().map_err(|_| {
-                labels(
-                    &at,
-                    Some(COLUMNS[k]),
-                    format!("field `{}` = `{}`: not a number", COLUMNS[k], fields[k]),
-                )
-            })?;
-            if !(-1.0..=1.0).contains(&v) {
-                return Err(labels(
-                    &at,
-                    Some(COLUMNS[k]),
-                    format!("field `{}` = {v}: must lie in [-1, 1]", COLUMNS[k]),
-                ));
-            }
-            Ok(v)
-        };
-        let file = |k: usize| -> Result<Option<PathBuf>> {
-            if fields[k].is_empty() {
-                return Ok(None);
-            }
-            let p = dir.join(fields[k]);
-            if !p.exists() {
-                return Err(labels(
-                    &at,
-                    Some(COLUMNS[k]),
-                    format!(
-                        "field `{}` = `{}`: {} does not exist",
-                        COLUMNS[k],
-                        fields[k],
-                        p.display()
-                    ),
-                ));
-            }
-            Ok(Some(p))
-        };
-        let clip = LabelledClip {
-            name: fields[0].to_owned(),
-            actor: fields[1].to_owned(),
-            arousal: number(2)?,
-            valence: number(3)?,
-            audio: file(4)?,
-            frames: file(5)?,
-        };
-        if clip.name.is_empty() {
-            return Err(labels(
-                &at,
-                Some("clip"),
-                "field `clip` is empty".to_owned(),
-            ));
-        }
-        if clip.audio.is_none() && clip.frames.is_none() {
-            return Err(labels(
-                &at,
-                None,
-                format!("clip `{}` has neither `audio` nor `frames`", clip.name),
-            ));
-        }
+        let clip = read_clip(&at, line, dir)?;
         if !seen.insert(clip.name.clone()) {
             return Err(labels(
                 &at,
@@ -221,6 +148,74 @@ fn read_labels(path: &Path, dir: &Path) -> Result<Vec<LabelledClip>> {
         });
     }
     Ok(clips)
+}
+
+/// One line of `labels.csv` (`at` names its file and line): labels in
+/// [-1, 1], files that exist under `dir`, a name, audio or frames.
+fn read_clip(at: &str, line: &str, dir: &Path) -> Result<LabelledClip> {
+    let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+    if fields.len() != COLUMNS.len() {
+        return Err(labels(
+            at,
+            None,
+            format!("{} fields, expected {}", fields.len(), COLUMNS.len()),
+        ));
+    }
+    let number = |k: usize| -> Result<f64> {
+        let v: f64 = fields[k].parse().map_err(|_| {
+            labels(
+                at,
+                Some(COLUMNS[k]),
+                format!("field `{}` = `{}`: not a number", COLUMNS[k], fields[k]),
+            )
+        })?;
+        if !(-1.0..=1.0).contains(&v) {
+            return Err(labels(
+                at,
+                Some(COLUMNS[k]),
+                format!("field `{}` = {v}: must lie in [-1, 1]", COLUMNS[k]),
+            ));
+        }
+        Ok(v)
+    };
+    let file = |k: usize| -> Result<Option<PathBuf>> {
+        if fields[k].is_empty() {
+            return Ok(None);
+        }
+        let p = dir.join(fields[k]);
+        if !p.exists() {
+            return Err(labels(
+                at,
+                Some(COLUMNS[k]),
+                format!(
+                    "field `{}` = `{}`: {} does not exist",
+                    COLUMNS[k],
+                    fields[k],
+                    p.display()
+                ),
+            ));
+        }
+        Ok(Some(p))
+    };
+    let clip = LabelledClip {
+        name: fields[0].to_owned(),
+        actor: fields[1].to_owned(),
+        arousal: number(2)?,
+        valence: number(3)?,
+        audio: file(4)?,
+        frames: file(5)?,
+    };
+    if clip.name.is_empty() {
+        return Err(labels(at, Some("clip"), "field `clip` is empty".to_owned()));
+    }
+    if clip.audio.is_none() && clip.frames.is_none() {
+        return Err(labels(
+            at,
+            None,
+            format!("clip `{}` has neither `audio` nor `frames`", clip.name),
+        ));
+    }
+    Ok(clip)
 }
 
 /// One 500 ms chunk's inputs (raw front-end values, not normalised).
