@@ -129,8 +129,8 @@ fn the_tables_figures_follow_the_papers_definitions() {
                 participant: i,
                 group: Group::PatientHighArousal,
                 acceptance: "paper".into(),
-                style: Style::Fawning,
-                expressiveness: 1.0,
+                style: Some(Style::Fawning),
+                expressiveness: Some(1.0),
                 baseline_first: true,
                 mood_after_introduction: None,
             })
@@ -382,7 +382,7 @@ fn the_study_writes_its_table_and_figures_the_same_on_one_and_two_threads() {
 struct Broken;
 
 /// A policy that always raises by half its range.
-struct Steady;
+pub struct Steady;
 
 impl affcore_systems::negotiation::NegotiationPolicy for Steady {
     fn act(&mut self, _state: [f32; 4]) -> f32 {

@@ -17,6 +17,8 @@ mod house;
 mod imports;
 mod large_gwr;
 mod live;
+#[cfg(feature = "serve")]
+mod live_study;
 mod mccnn;
 mod media;
 mod negotiation;

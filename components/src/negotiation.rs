@@ -517,7 +517,7 @@ impl PretrainEpisode {
     /// The participant answers the current offer.
     fn respond(&mut self) {
         self.rounds += 1;
-        if self.respondent.answer(self.offer) {
+        if self.respondent.answer(self.offer) == Some(true) {
             self.outcome = Some(Outcome::Accepted);
             return;
         }

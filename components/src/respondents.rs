@@ -377,14 +377,26 @@ pub enum Respondent {
     },
     /// A simulated participant.
     Participant(Participant),
+    /// A person answering from outside the World (a participant at the
+    /// live study's page): their answer to the offer that is out, once they
+    /// have given it. What they show comes from their camera and
+    /// microphone, so they queue no affect of their own.
+    Live {
+        /// The answer not yet taken (true: accepted).
+        answer: Option<bool>,
+    },
 }
 
 impl Respondent {
-    /// Answers an offer (true: accepted).
-    pub fn answer(&mut self, offer: crate::negotiation::Split) -> bool {
+    /// Answers an offer (true: accepted); `None` while a live person has
+    /// not answered yet (a simulated one always answers at once).
+    pub fn answer(&mut self, offer: crate::negotiation::Split) -> Option<bool> {
         match self {
-            Respondent::Pretrain { rng, .. } => unit(rng) < paper_acceptance(offer.participant),
-            Respondent::Participant(p) => p.answer(offer.participant),
+            Respondent::Pretrain { rng, .. } => {
+                Some(unit(rng) < paper_acceptance(offer.participant))
+            }
+            Respondent::Participant(p) => Some(p.answer(offer.participant)),
+            Respondent::Live { answer } => answer.take(),
         }
     }
 
@@ -405,6 +417,7 @@ impl Respondent {
                 crate::negotiation::reaction_chunks(target, chunks)
             }
             Respondent::Participant(p) => p.react(offer.participant, chunks),
+            Respondent::Live { .. } => Vec::new(),
         }
     }
 }

@@ -106,6 +106,7 @@ pub fn run(
             live: None,
             shard,
             backend,
+            serve: None,
         };
         let (summary, dir) = run_scenario(&loaded, &options).map_err(run_error)?;
         let text = serde_json::to_string_pretty(&summary)

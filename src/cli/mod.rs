@@ -10,6 +10,7 @@ pub mod mccnn;
 pub mod merge;
 pub mod recover;
 pub mod run;
+pub mod study;
 
 #[derive(Parser)]
 #[command(
@@ -33,6 +34,10 @@ enum Command {
     Recover(recover::RecoverArgs),
     /// Validate scenarios (fields, parameters, data) without running them.
     Check(check::CheckArgs),
+    /// The paper's user study with real participants: serve it in a web
+    /// browser, withdraw a participant's data.
+    #[command(subcommand)]
+    Study(study::StudyCommand),
     /// GWR tools.
     #[command(subcommand)]
     Gwr(Box<gwr::GwrCommand>),
@@ -60,6 +65,7 @@ pub fn main() -> Result<()> {
         Command::Merge(args) => merge::command(args),
         Command::Check(args) => check::command(args),
         Command::Recover(args) => recover::command(args),
+        Command::Study(command) => study::command(command),
         Command::Gwr(command) => gwr::command(*command),
         Command::Mccnn(command) => mccnn::command(command),
     }

@@ -88,6 +88,7 @@ pub fn command(args: RunArgs) -> Result<()> {
         }),
         shard,
         backend,
+        serve: None,
     };
     let (summary, dir) = run(&loaded, &options)?;
     // With NICO's commands on standard output, the summary goes to

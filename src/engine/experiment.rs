@@ -116,6 +116,10 @@ pub trait Experiment: 'static {
     /// Whether a shard of a crowd (`--shard`) plays it: only what the
     /// crowd needs does.
     const IN_SHARD: bool = false;
+    /// Whether it serves real participants when the run is a serve
+    /// (`affcore study serve`): a serve runs it and what it reads, nothing
+    /// else.
+    const SERVES: bool = false;
     /// Whether it runs the scenario's robot (its `[robot]` networks), and
     /// on which Perception-GWRs.
     const ROBOT: RobotUse = RobotUse::None;
@@ -622,6 +626,7 @@ pub(crate) trait Registered: Send + Sync {
     fn folder(&self) -> &'static str;
     fn stage(&self) -> Stage;
     fn in_shard(&self) -> bool;
+    fn serves(&self) -> bool;
     fn robot(&self) -> RobotUse;
     fn varies(&self) -> bool;
     fn reads(&self) -> &'static [&'static str];
@@ -675,6 +680,9 @@ impl<E: Experiment> Registered for Registration<E> {
     }
     fn in_shard(&self) -> bool {
         E::IN_SHARD
+    }
+    fn serves(&self) -> bool {
+        E::SERVES
     }
     fn robot(&self) -> RobotUse {
         E::ROBOT

@@ -47,6 +47,25 @@ pub struct RunOptions {
     /// The batched search's back-end for the large-scale GWR experiment
     /// (replacing the scenario's `backend`).
     pub backend: Option<crate::backends::bmu::BackendChoice>,
+    /// Serve real participants instead of simulating them (the experiment
+    /// that serves, the study, and nothing but the networks and what it
+    /// reads).
+    pub serve: Option<ServeSpec>,
+}
+
+/// How `affcore study serve` serves.
+#[derive(Clone, Debug)]
+pub struct ServeSpec {
+    /// The address (loopback unless asked otherwise; port 0: any free one).
+    pub addr: std::net::SocketAddr,
+    /// The participant's access token (made when the address is not
+    /// loopback and none is given).
+    pub token: Option<String>,
+    /// The study's data folder, written as it goes.
+    pub data: PathBuf,
+    /// A file the pages' addresses are written to once the server listens
+    /// (for scripts that start it on port 0).
+    pub urls: Option<PathBuf>,
 }
 
 /// What a run produced, as `summary.json` keeps it.
@@ -183,6 +202,11 @@ pub fn run(
             "{source}: --shard: the scenario has no `[crowd]` to split"
         )));
     }
+    if options.serve.is_some() && !loaded.present().any(|(entry, _)| entry.serves()) {
+        return Err(refused(anyhow::anyhow!(
+            "{source}: study serve: the scenario has no `[study]` to serve"
+        )));
+    }
     if options.record.is_some() && !loaded.has_section("study") {
         return Err(refused(anyhow::anyhow!(
             "{source}: --record: the scenario has no `[study]` whose sessions it would record"
@@ -291,7 +315,7 @@ fn run_staged(
     play.all()?;
     // The readings of the open choices, on the same networks (a shard of a
     // crowd plays none of them).
-    let variants = if options.shard.is_some() {
+    let variants = if options.shard.is_some() || options.serve.is_some() {
         Vec::new()
     } else {
         crate::engine::sensitivity::variants(loaded)?
@@ -355,6 +379,7 @@ impl Play<'_> {
         for (entry, spec) in loaded.present() {
             let skipped = entry.stage() != self.stage
                 || (self.options.shard.is_some() && !entry.in_shard())
+                || (self.options.serve.is_some() && !served(loaded, entry.section()))
                 || self
                     .variant
                     .is_some_and(|v| !v.reruns(entry.section(), entry.reads()));
@@ -397,6 +422,15 @@ impl Play<'_> {
         }
         Ok(())
     }
+}
+
+/// Whether a serve runs the experiment of `section`: the experiment that
+/// serves, and those it reads.
+fn served(loaded: &LoadedScenario, section: &str) -> bool {
+    loaded
+        .present()
+        .filter(|(entry, _)| entry.serves())
+        .any(|(entry, _)| entry.section() == section || entry.reads().contains(&section))
 }
 
 /// Runs every variant on the scenario's own networks, beside the scenario's

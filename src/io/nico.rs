@@ -246,6 +246,16 @@ pub struct CommandSink {
 impl CommandSink {
     /// `-` is standard output; anything else a file in `out_dir`.
     pub(crate) fn open(target: &str, out_dir: &Path) -> Result<CommandSink> {
+        CommandSink::open_with(target, out_dir, false)
+    }
+
+    /// The same, a file appended to (a live study's, which goes on over
+    /// several runs of the server).
+    pub(crate) fn open_appending(target: &str, out_dir: &Path) -> Result<CommandSink> {
+        CommandSink::open_with(target, out_dir, true)
+    }
+
+    fn open_with(target: &str, out_dir: &Path, append: bool) -> Result<CommandSink> {
         if target == "-" {
             return Ok(CommandSink {
                 out: Box::new(std::io::stdout()),
@@ -261,7 +271,13 @@ impl CommandSink {
                 source,
             })?;
         }
-        let file = std::fs::File::create(&path).map_err(|source| NicoFileError::Io {
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .append(append)
+            .truncate(!append)
+            .open(&path);
+        let file = file.map_err(|source| NicoFileError::Io {
             shown: path.display().to_string(),
             what: "cannot create the command sink",
             source,

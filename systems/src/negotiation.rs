@@ -130,7 +130,10 @@ pub fn answer_offers<F: Real>(
         let Ok((mut respondent, mut stimulus)) = users.get_mut(session.user) else {
             continue;
         };
-        let accepted = respondent.answer(offer.split);
+        // A live person who has not answered yet leaves the offer out.
+        let Some(accepted) = respondent.answer(offer.split) else {
+            continue;
+        };
         offer.accepted = Some(accepted);
         if accepted {
             game.outcome = Some(Outcome::Accepted);

@@ -433,7 +433,9 @@ pub(super) fn crowd_records(world: &mut World) -> Vec<CrowdRecord> {
         .map(|(seat, respondent)| {
             let (acceptance, style) = match respondent {
                 Respondent::Participant(p) => (p.model.name().to_owned(), p.style),
-                Respondent::Pretrain { .. } => (String::new(), Style::Commanding),
+                Respondent::Pretrain { .. } | Respondent::Live { .. } => {
+                    (String::new(), Style::Commanding)
+                }
             };
             let game = seat.negotiation.and_then(|s| world.get::<Negotiation>(s));
             let mut made = seat

@@ -58,6 +58,7 @@ impl Experiment for Study {
     const ROBOT: RobotUse = RobotUse::Features;
     const FOLDER: &'static str = "study";
     const VARIES: bool = true;
+    const SERVES: bool = true;
     const READS: &'static [&'static str] = &["pretrain"];
     type Spec = StudySpec;
     type Output = StudyRun;
@@ -86,6 +87,9 @@ impl Experiment for Study {
 
     fn run(spec: &StudySpec, cx: &Context<'_>) -> Result<StudyRun, ExperimentError> {
         let policy = policies::policy(cx, spec.policy.as_deref(), "study")?;
+        if let Some(serve) = &cx.options.serve {
+            return Ok(live_study(spec, cx, &policy, serve).context("the live study")?);
+        }
         Ok(user_study(spec, cx, &policy).context("the user study")?)
     }
 
@@ -109,15 +113,11 @@ impl Experiment for Study {
     }
 }
 
-/// Runs the user study with the policy saved at `policy` and writes its
-/// outputs (NICO's commands to the sink and the sessions to the recording
-/// when asked for).
-fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<StudyRun> {
-    let (seed, out) = (cx.seed, &cx.folder);
-    let networks = crate::experiments::mood::robot_networks(cx, Study::SECTION)?;
-    let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
+/// The study's policies from the file at `policy` (and the
+/// personalities' own beside it, where the spec asks for them).
+fn load_policies(spec: &StudySpec, policy: &Path) -> Result<StudyPolicies> {
     let device = crate::learning::ddpg::learning_device();
-    let loaded_policy = crate::learning::policy_file::load(policy, &device)?;
+    let shared = crate::learning::policy_file::load(policy, &device)?;
     let personal = if spec.personal_policies {
         policies::personal_policies(policy, &super::personality_names(), "study")?
             .into_iter()
@@ -126,52 +126,77 @@ fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<Study
     } else {
         Vec::new()
     };
-    let policies = StudyPolicies {
-        shared: loaded_policy,
-        personal,
-    };
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    Ok(StudyPolicies { shared, personal })
+}
+
+/// The run's information a recording keeps.
+fn run_info(cx: &Context<'_>) -> RunInfo {
+    RunInfo {
+        seed: cx.seed,
+        scenario: cx.scenario.name.clone(),
+        source: (
+            cx.source.file_name().map_or_else(
+                || "scenario.toml".to_owned(),
+                |n| n.to_string_lossy().into_owned(),
+            ),
+            cx.text.to_owned(),
+        ),
+    }
+}
+
+/// Where NICO's commands go: the scenario's `[nico]`, its sink opened
+/// in `out` (appended to with `append`); no recording yet.
+fn nico_io(cx: &Context<'_>, out: &Path, append: bool) -> Result<StudyIo> {
     let nico = cx.scenario.nico.clone().unwrap_or_default();
+    let limits = nico.load_limits(cx.dir)?;
+    Ok(StudyIo {
+        nico: nico.config(),
+        limits,
+        sink: match &nico.sink {
+            Some(target) if append => Some(CommandSink::open_appending(target, out)?),
+            Some(target) => Some(CommandSink::open(target, out)?),
+            None => None,
+        },
+        recorder: None,
+    })
+}
+
+/// The scenario's `[recording]` with the run's `--record-encoding`.
+fn recording_spec(cx: &Context<'_>) -> crate::io::recording::RecordingSpec {
     let mut recording = cx.scenario.recording.clone().unwrap_or_default();
     if let Some(encoding) = cx.options.record_encoding {
         recording.encoding = encoding;
     }
-    let limits = nico.load_limits(cx.dir)?;
+    recording
+}
+
+/// Runs the user study with the policy saved at `policy` and writes its
+/// outputs (NICO's commands to the sink and the sessions to the recording
+/// when asked for).
+fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<StudyRun> {
+    let (seed, out) = (cx.seed, &cx.folder);
+    let networks = crate::experiments::mood::robot_networks(cx, Study::SECTION)?;
+    let space = Arc::new(FeatureSpace::new(derive_seed(seed, "feature-space")));
+    let policies = load_policies(spec, policy)?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    let recording = recording_spec(cx);
+    let mut io = nico_io(cx, out, false)?;
     let record_to = match (&cx.options.record, &cx.scenario.recording) {
         (Some(path), _) => Some(cx.outputs.place(path)),
         (None, Some(r)) => Some(out.join(&r.file)),
         (None, None) => None,
     };
     let live = cx.live.cloned();
-    let recorder = match (&record_to, live) {
+    io.recorder = match (&record_to, live) {
         (None, None) => None,
         (path, live) => Some(Recorder::new(
             path.as_deref(),
             live,
-            &RunInfo {
-                seed,
-                scenario: cx.scenario.name.clone(),
-                source: (
-                    cx.source.file_name().map_or_else(
-                        || "scenario.toml".to_owned(),
-                        |n| n.to_string_lossy().into_owned(),
-                    ),
-                    cx.text.to_owned(),
-                ),
-            },
+            &run_info(cx),
             &recording,
-            limits.clone(),
+            io.limits.clone(),
         )?),
-    };
-    let mut io = StudyIo {
-        nico: nico.config(),
-        limits,
-        sink: match &nico.sink {
-            Some(target) => Some(CommandSink::open(target, out)?),
-            None => None,
-        },
-        recorder,
     };
     let run = run_study(
         spec,
@@ -189,7 +214,7 @@ fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<Study
     let run = run?;
     let mut results = results_of(spec, &run);
     let bare_io = || StudyIo {
-        nico: nico.config(),
+        nico: io.nico.clone(),
         limits: io.limits.clone(),
         sink: None,
         recorder: None,
@@ -208,6 +233,54 @@ fn user_study(spec: &StudySpec, cx: &Context<'_>, policy: &Path) -> Result<Study
         &results.replications,
     );
     Ok(StudyRun { results, findings })
+}
+
+/// Serves the study to real participants (`affcore study serve`), with
+/// the policy saved at `policy`, until the experimenter ends it; the
+/// participants' data go to the serve's data folder as the study goes, and
+/// the run's study folder gets the same results when it ends.
+#[cfg(feature = "serve")]
+fn live_study(
+    spec: &StudySpec,
+    cx: &Context<'_>,
+    policy: &Path,
+    serve: &crate::engine::runner::ServeSpec,
+) -> Result<StudyRun> {
+    let policies = load_policies(spec, policy)?;
+    std::fs::create_dir_all(&serve.data)
+        .with_context(|| format!("{}: cannot create the data folder", serve.data.display()))?;
+    let mut io = nico_io(cx, &serve.data, true)?;
+    let recording = (cx.scenario.recording.is_some() || cx.options.record.is_some()).then(|| {
+        super::live::engine::RecordingSetup {
+            spec: recording_spec(cx),
+            info: run_info(cx),
+        }
+    });
+    let served = super::live::serve(spec, cx, serve, policies.frozen(), &mut io, recording)?;
+    let mut results = results_of(spec, &served.run);
+    results.command_sink = io.sink.as_ref().map(|s| s.lines());
+    write_outputs(&cx.folder, &results)?;
+    let findings = StudyFindings::of(
+        &StudyReplication {
+            seed: cx.seed,
+            directions: paper_directions(&results.conditions),
+            conditions: results.conditions,
+            hedges_g: results.hedges_g,
+        },
+        &[],
+    );
+    Ok(StudyRun { results, findings })
+}
+
+/// Without the web server, a serve is refused.
+#[cfg(not(feature = "serve"))]
+fn live_study(
+    _spec: &StudySpec,
+    _cx: &Context<'_>,
+    _policy: &Path,
+    _serve: &crate::engine::runner::ServeSpec,
+) -> Result<StudyRun> {
+    anyhow::bail!("this affcore was built without the `serve` feature: `study serve` needs it")
 }
 
 /// The policy files a study plays: the main one, and the personalities'

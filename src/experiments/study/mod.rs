@@ -23,6 +23,7 @@ pub mod analysis;
 mod experiment;
 mod files;
 pub mod findings;
+pub mod live;
 mod report;
 mod run;
 mod spec;
@@ -31,6 +32,6 @@ pub use experiment::{Study, StudySummary};
 
 pub use analysis::*;
 pub(crate) use files::write_outputs;
-pub use report::{estimate_text, g_text, report_section};
+pub use report::{estimate_text, g_text, live_table_section, report_section};
 pub use run::*;
 pub use spec::*;

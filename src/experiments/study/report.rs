@@ -101,6 +101,30 @@ pub fn report_section(results: &StudyResults) -> String {
     md
 }
 
+/// Table V of a study with real participants beside the paper's, and the
+/// effect sizes of interactions.
+pub fn live_table_section(results: &StudyResults) -> String {
+    let mut md = String::from(
+        "\n## Negotiations (Table V)\n\nPoints are the participant's; mean ± standard \
+         error (this study | paper). Every negotiation is in `negotiations.csv`.\n\n",
+    );
+    table_section(&mut md, &results.conditions);
+    let g = &results.hedges_g.interactions;
+    let _ = writeln!(
+        md,
+        "\nHedges' g of interactions (this study | paper): baseline vs Patient High-arousal \
+         {} | {:+.2}; baseline vs Impatient Low-arousal {} | {:+.2}; Patient High-arousal vs \
+         Impatient Low-arousal {} | {:+.2}.",
+        g_text(g.baseline_vs_patient_high_arousal),
+        PAPER_G_INTERACTIONS[0],
+        g_text(g.baseline_vs_impatient_low_arousal),
+        PAPER_G_INTERACTIONS[1],
+        g_text(g.patient_high_arousal_vs_impatient_low_arousal),
+        PAPER_G_INTERACTIONS[2],
+    );
+    md
+}
+
 /// The simulated table beside the paper's.
 fn table_section(md: &mut String, c: &Conditions) {
     let _ = writeln!(

@@ -15,7 +15,7 @@ use affcore_components::session::{Engaged, Negotiation, Phase, Respondent, Robot
 use affcore_components::synth::derive_seed;
 use affcore_gwr::Real;
 use affcore_systems::negotiation::Policy;
-use affcore_systems::nico::{NicoCues, NicoOutput};
+use affcore_systems::nico::{NicoCues, NicoEvent, NicoOutput};
 use affcore_systems::{NicoSchedule, nico_schedule};
 use anyhow::{Context, Result, bail};
 use bevy_ecs::prelude::{Entity, World};
@@ -40,12 +40,15 @@ pub struct ParticipantRecord {
     pub participant: usize,
     /// Condition group.
     pub group: Group,
-    /// Acceptance model (`paper`, `logistic`, ...).
+    /// Acceptance model (`paper`, `logistic`, ...; `person` for a real
+    /// participant).
     pub acceptance: String,
-    /// Commanding or fawning.
-    pub style: Style,
-    /// How strongly their affect shows.
-    pub expressiveness: f64,
+    /// Commanding or fawning (a simulated participant's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub style: Option<Style>,
+    /// How strongly their affect shows (a simulated participant's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub expressiveness: Option<f64>,
     /// Whether the baseline negotiation came first.
     pub baseline_first: bool,
     /// The robot's mood after the introduction round.
@@ -123,20 +126,20 @@ pub const CHUNK_NS: u64 = 500_000_000;
 
 /// The simulated clock and the outputs each chunk goes to.
 pub(super) struct Ticker<'a> {
-    io: &'a mut StudyIo,
-    chunk: u64,
-    counts: NicoCounts,
+    pub(super) io: &'a mut StudyIo,
+    pub(super) chunk: u64,
+    pub(super) counts: NicoCounts,
 }
 
 impl Ticker<'_> {
-    fn now(&self) -> u64 {
+    pub(super) fn now(&self) -> u64 {
         self.chunk * CHUNK_NS
     }
 
     /// Runs one chunk of every session (the session schedule: affect,
     /// negotiation, NICO), then hands NICO's commands and the sessions'
-    /// state on.
-    fn tick<F: Real>(&mut self, world: &mut World) -> Result<()> {
+    /// state on; returns the commands, each with its session's name.
+    pub(super) fn tick<F: Real>(&mut self, world: &mut World) -> Result<Vec<(String, NicoEvent)>> {
         self.chunk += 1;
         self.set_clock(world);
         run_chunk(world)?;
@@ -144,7 +147,10 @@ impl Ticker<'_> {
     }
 
     /// NICO acts on the sessions as they begin (before their first chunk).
-    fn express<F: Real>(&mut self, world: &mut World) -> Result<()> {
+    pub(super) fn express<F: Real>(
+        &mut self,
+        world: &mut World,
+    ) -> Result<Vec<(String, NicoEvent)>> {
         self.set_clock(world);
         world.try_run_schedule(NicoSchedule)?;
         self.hand_on::<F>(world, false)
@@ -159,7 +165,11 @@ impl Ticker<'_> {
 
     /// NICO's commands go to the sink and the recording, and (after a
     /// chunk) the sessions' state to the recording.
-    fn hand_on<F: Real>(&mut self, world: &mut World, after_chunk: bool) -> Result<()> {
+    fn hand_on<F: Real>(
+        &mut self,
+        world: &mut World,
+        after_chunk: bool,
+    ) -> Result<Vec<(String, NicoEvent)>> {
         let now = self.now();
         let (events, error) = match world.get_resource_mut::<NicoOutput>() {
             Some(mut out) => (std::mem::take(&mut out.outbox), out.error.take()),
@@ -168,7 +178,8 @@ impl Ticker<'_> {
         if let Some(e) = error {
             bail!("NICO output: {e}");
         }
-        for event in &events {
+        let mut named = Vec::with_capacity(events.len());
+        for event in events {
             match event.command {
                 NicoCommand::Say(_) => self.counts.speech += 1,
                 NicoCommand::Face(_) => self.counts.face += 1,
@@ -178,11 +189,12 @@ impl Ticker<'_> {
                 .get::<SessionName>(event.session)
                 .map_or_else(|| format!("{:?}", event.session), |n| n.0.clone());
             if let Some(sink) = &mut self.io.sink {
-                sink.write(&name, event)?;
+                sink.write(&name, &event)?;
             }
             if let Some(recorder) = &mut self.io.recorder {
-                recorder.nico(&name, event)?;
+                recorder.nico(&name, &event)?;
             }
+            named.push((name, event));
         }
         if let Some(sink) = &mut self.io.sink {
             sink.flush()?;
@@ -193,12 +205,12 @@ impl Ticker<'_> {
             }
             recorder.end_chunk()?;
         }
-        Ok(())
+        Ok(named)
     }
 
     /// Names a session (for the sink and the recording), lets NICO act in
     /// it, and records its metadata.
-    fn name_session(
+    pub(super) fn name_session(
         &mut self,
         world: &mut World,
         session: Entity,
@@ -214,7 +226,7 @@ impl Ticker<'_> {
         Ok(())
     }
 
-    fn log(&mut self, message: &str) -> Result<()> {
+    pub(super) fn log(&mut self, message: &str) -> Result<()> {
         let now = self.now();
         match &mut self.io.recorder {
             Some(r) => Ok(r.log(now, 2, message)?),
@@ -229,10 +241,13 @@ pub(super) fn points(share: f64) -> f64 {
 }
 
 pub(super) struct Seat {
-    user: Entity,
-    intro_robot: Entity,
-    group: Group,
-    order: [StudyCondition; 2],
+    /// The participant's number in the study (names their sessions and
+    /// seeds their first offers).
+    pub(super) participant: usize,
+    pub(super) user: Entity,
+    pub(super) intro_robot: Entity,
+    pub(super) group: Group,
+    pub(super) order: [StudyCondition; 2],
 }
 
 /// Runs the study: `spec`'s participants negotiate with robots of
@@ -314,15 +329,7 @@ pub(super) fn seat_participants<F: Real>(
         let mut draws = ChaCha8Rng::seed_from_u64(derive_seed(seed, &format!("participant-{i}")));
         let acceptance = draw_acceptance(&spec.population, &mut draws);
         let baseline_first = unit(&mut draws) < 0.5;
-        let measured = match group {
-            Group::PatientHighArousal => StudyCondition::PatientHighArousal,
-            Group::ImpatientLowArousal => StudyCondition::ImpatientLowArousal,
-        };
-        let order = if baseline_first {
-            [StudyCondition::Baseline, measured]
-        } else {
-            [measured, StudyCondition::Baseline]
-        };
+        let order = group.order(baseline_first);
         let mut person =
             Participant::new(acceptance, derive_seed(seed, &format!("respondent-{i}")));
         let mut source = SyntheticSource::new(
@@ -336,8 +343,8 @@ pub(super) fn seat_participants<F: Real>(
             participant: i,
             group,
             acceptance: person.model.name().to_owned(),
-            style: person.style,
-            expressiveness: person.expressiveness,
+            style: Some(person.style),
+            expressiveness: Some(person.expressiveness),
             baseline_first,
             mood_after_introduction: None,
         });
@@ -361,6 +368,7 @@ pub(super) fn seat_participants<F: Real>(
             ],
         )?;
         seats.push(Seat {
+            participant: i,
             user,
             intro_robot,
             group,
@@ -373,7 +381,7 @@ pub(super) fn seat_participants<F: Real>(
 /// Starts negotiation `stage` of every participant: a robot of its
 /// condition for that stage, from the introduction's mood, and the robot's
 /// first offer; returns each session, its robot and its record so far.
-fn open_sessions<F: Real>(
+pub(super) fn open_sessions<F: Real>(
     world: &mut World,
     ticker: &mut Ticker<'_>,
     spec: &StudySpec,
@@ -383,8 +391,8 @@ fn open_sessions<F: Real>(
     seed: u64,
 ) -> Result<Vec<(Entity, Entity, NegotiationRecord)>> {
     let mut open = Vec::with_capacity(seats.len());
-    for (i, seat) in seats.iter().enumerate() {
-        let condition = seat.order[stage];
+    for seat in seats {
+        let (i, condition) = (seat.participant, seat.order[stage]);
         let robot = spawn_paper_robot::<F>(
             world,
             condition.cores(),

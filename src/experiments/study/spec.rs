@@ -159,6 +159,25 @@ impl StudySpec {
     /// The paper's Impatient Low-arousal group.
     pub const IMPATIENT_LOW_AROUSAL: usize = 15;
 
+    /// The section's defaults (what a study with real participants
+    /// reports its tables with: no simulated population).
+    pub fn live() -> StudySpec {
+        StudySpec {
+            policy: None,
+            patient_high_arousal: 0,
+            impatient_low_arousal: 0,
+            introduction: SessionTiming::INTRODUCTION,
+            watch: SessionTiming::WATCH,
+            clock: Default::default(),
+            missing: 0.0,
+            population: Vec::new(),
+            first_offer: Default::default(),
+            folder: None,
+            replications: 0,
+            personal_policies: false,
+        }
+    }
+
     /// How its sessions' time runs.
     pub fn timing(&self) -> SessionTiming {
         SessionTiming {
@@ -220,6 +239,23 @@ pub enum Group {
 }
 
 impl Group {
+    /// The group's measured robot.
+    pub fn measured(self) -> StudyCondition {
+        match self {
+            Group::PatientHighArousal => StudyCondition::PatientHighArousal,
+            Group::ImpatientLowArousal => StudyCondition::ImpatientLowArousal,
+        }
+    }
+
+    /// A participant's two robots in the order they meet them.
+    pub fn order(self, baseline_first: bool) -> [StudyCondition; 2] {
+        if baseline_first {
+            [StudyCondition::Baseline, self.measured()]
+        } else {
+            [self.measured(), StudyCondition::Baseline]
+        }
+    }
+
     /// The measured robot's cores.
     pub fn condition(self) -> CoreCondition {
         match self {

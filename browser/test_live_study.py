@@ -1,0 +1,224 @@
+"""The live study in a real browser: headless Chromium, driven by Selenium,
+plays whole participants on `affcore study serve` and checks what the
+engine kept.
+
+    AFFCORE_BIN=target/debug/affcore python -m pytest -q browser
+
+Needs Debian's `chromium` and `chromium-driver` and `selenium` from PyPI.
+With AFFCORE_SCREENSHOTS=DIR each page's screenshot is written there (the
+docs' images come from such a run).
+"""
+
+import json
+import os
+import pathlib
+import subprocess
+import tempfile
+import time
+import urllib.request
+
+import pytest
+from selenium import webdriver
+from selenium.webdriver.common.by import By
+from selenium.webdriver.support import expected_conditions as EC
+from selenium.webdriver.support.ui import WebDriverWait
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+BIN = os.environ.get("AFFCORE_BIN", str(ROOT / "target" / "debug" / "affcore"))
+SCENARIO = ROOT / "tests" / "data" / "live-study-small.toml"
+SHOTS = os.environ.get("AFFCORE_SCREENSHOTS")
+
+
+@pytest.fixture(scope="module")
+def study():
+    """A server on a free loopback port, its pages' addresses and folders."""
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix="affcore-live-"))
+    urls = tmp / "urls.json"
+    log = open(tmp / "server.log", "w")
+    server = subprocess.Popen(
+        [BIN, "study", "serve", str(SCENARIO), "--addr", "127.0.0.1:0", "--data", str(tmp / "data"),
+         "--out", str(tmp / "run"), "--urls", str(urls), "--threads", "2"],
+        stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
+    deadline = time.time() + 600
+    while not urls.exists():
+        if server.poll() is not None:
+            raise AssertionError("the server stopped: " + (tmp / "server.log").read_text())
+        if time.time() > deadline:
+            server.kill()
+            raise AssertionError("no server after 10 minutes")
+        time.sleep(0.5)
+    info = json.loads(urls.read_text())
+    info.update(tmp=tmp, server=server, log=tmp / "server.log")
+    yield info
+    if server.poll() is None:
+        server.kill()
+        server.wait()
+    log.close()
+
+
+def browser():
+    options = webdriver.ChromeOptions()
+    for flag in ["--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1100,1300",
+                 "--use-fake-device-for-media-stream", "--use-fake-ui-for-media-stream"]:
+        options.add_argument(flag)
+    binary = os.environ.get("CHROMIUM", "/usr/bin/chromium")
+    if os.path.exists(binary):
+        options.binary_location = binary
+    service = webdriver.ChromeService(executable_path=os.environ.get("CHROMEDRIVER", "/usr/bin/chromedriver"))
+    driver = webdriver.Chrome(options=options, service=service)
+    driver.set_page_load_timeout(30)
+    return driver
+
+
+def shot(driver, name):
+    if SHOTS:
+        pathlib.Path(SHOTS).mkdir(parents=True, exist_ok=True)
+        driver.save_screenshot(str(pathlib.Path(SHOTS) / f"live-study-{name}.png"))
+
+
+def visible(driver, section, timeout=60):
+    return WebDriverWait(driver, timeout).until(EC.visibility_of_element_located((By.ID, "stage-" + section)))
+
+
+def text_of(driver, element_id):
+    return driver.find_element(By.ID, element_id).text
+
+
+def wait_offer(driver, round_, timeout=30):
+    """Waits until offer `round_` is out and the buttons take an answer."""
+    WebDriverWait(driver, timeout).until(
+        lambda d: d.find_element(By.ID, "negotiation-status").text.startswith(f"Offer {round_}:")
+        and d.find_element(By.ID, "accept").is_enabled())
+    return int(text_of(driver, "offer-you"))
+
+
+def fill_questionnaire(driver, rating, screenshot=None):
+    visible(driver, "questionnaire")
+    WebDriverWait(driver, 10).until(lambda d: d.find_elements(By.CSS_SELECTOR, "#questionnaire-form input"))
+    names = sorted({e.get_attribute("name") for e in driver.find_elements(By.CSS_SELECTOR, "#questionnaire-form input")})
+    # Submitting with items left out is refused on the page.
+    driver.find_element(By.ID, "questionnaire-submit").click()
+    assert "Please rate every item" in text_of(driver, "questionnaire-error")
+    for name in names:
+        driver.find_element(By.CSS_SELECTOR, f'input[name="{name}"][value="{rating}"]').click()
+    if screenshot:
+        driver.execute_script("window.scrollTo(0, 0)")
+        shot(driver, screenshot)
+    driver.find_element(By.ID, "questionnaire-submit").click()
+    return names
+
+
+def control(study, action):
+    url = study["experimenter"].replace("/experimenter?", "/api/control?")
+    request = urllib.request.Request(url, data=json.dumps({"action": action}).encode(),
+                                     headers={"Content-Type": "application/json"}, method="POST")
+    with urllib.request.urlopen(request, timeout=10) as reply:
+        return json.load(reply)
+
+
+def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study):
+    driver = browser()
+    second = None
+    try:
+        driver.get(study["participant"])
+        visible(driver, "consent")
+        shot(driver, "consent")
+        # A second participant's page while one is running: kept apart.
+        second = browser()
+        second.get(study["participant"])
+        visible(second, "refused")
+        assert "another participant" in text_of(second, "refused-reason")
+        driver.find_element(By.ID, "consent-go").click()
+        visible(driver, "rules")
+        assert "answers alone" in text_of(driver, "mode")
+        WebDriverWait(driver, 10).until(lambda d: "100 points" in text_of(d, "says"))
+        shot(driver, "rules")
+        driver.find_element(By.ID, "ready").click()
+        visible(driver, "introduction")
+        visible(driver, "negotiation")
+        first = wait_offer(driver, 1)
+        assert 0 <= first <= 20 and first % 5 == 0, first
+        assert f"I offer you {first} points" in text_of(driver, "says")
+        assert "Negotiation 1 of 2" in text_of(driver, "negotiation-title")
+        shot(driver, "offer")
+        # Reject with the keyboard; NICO asks why and watches, then offers again.
+        driver.find_element(By.TAG_NAME, "body").send_keys("r")
+        WebDriverWait(driver, 10).until(lambda d: "NICO is listening" in text_of(d, "negotiation-status"))
+        second_offer = wait_offer(driver, 2)
+        # The page reloaded mid-negotiation: the session resumes where it was.
+        driver.refresh()
+        visible(driver, "negotiation")
+        assert wait_offer(driver, 2) == second_offer
+        driver.find_element(By.ID, "accept").click()
+        first_items = fill_questionnaire(driver, 4)
+        assert len(first_items) == 40
+        visible(driver, "negotiation")
+        WebDriverWait(driver, 10).until(lambda d: "Negotiation 2 of 2" in text_of(d, "negotiation-title"))
+        wait_offer(driver, 1)
+        driver.find_element(By.TAG_NAME, "body").send_keys("a")
+        fill_questionnaire(driver, 2, screenshot="questionnaire")
+        visible(driver, "debriefing")
+        pseudonym = text_of(driver, "debrief-id")
+        assert pseudonym.startswith("P-") and len(pseudonym) == 8, pseudonym
+        shot(driver, "debriefing")
+        # The experimenter's page sees them complete.
+        experimenter = browser()
+        try:
+            experimenter.get(study["experimenter"])
+            driver.find_element(By.ID, "finish").click()
+            visible(driver, "done")
+            WebDriverWait(experimenter, 10).until(
+                lambda d: "complete" in d.find_element(By.ID, "participants").text)
+            shot(experimenter, "experimenter")
+            # Without the key the experimenter's page is refused.
+            experimenter.get(study["experimenter"].split("?")[0])
+            assert "experimenter's key" in experimenter.page_source
+        finally:
+            experimenter.quit()
+        # The second page gets its turn once the first is done.
+        visible(second, "consent", timeout=20)
+    finally:
+        driver.quit()
+        if second:
+            second.quit()
+
+    assert control(study, "end") == {"ok": True}
+    assert study["server"].wait(timeout=60) == 0, study["log"].read_text()
+    data = study["tmp"] / "data"
+    records = json.loads((data / "participants.json").read_text())
+    done = [p for p in records["participants"] if p["status"] == "complete"]
+    assert len(done) == 1, records
+    p = done[0]
+    assert p["id"] == pseudonym
+    assert len(p["negotiations"]) == 2 and len(p["questionnaires"]) == 2
+    assert p["negotiations"][0]["rejections"] == 1
+    # The page shows the offer as NICO says it, in whole bonbons.
+    assert 5 * round(p["negotiations"][0]["offers"][0] / 5) == first
+    assert {q["condition"] for q in p["questionnaires"]} == {"baseline", p["group"]}
+    # The second page's participant was stopped by the end: kept, interrupted.
+    assert [q["status"] for q in records["participants"] if q["id"] != pseudonym] == ["interrupted"]
+    rows = (data / "questionnaires.csv").read_text().splitlines()
+    assert len(rows) == 1 + 80
+    negotiations = (data / "negotiations.csv").read_text().splitlines()
+    assert len(negotiations) == 1 + 2
+    report = (data / "report.md").read_text()
+    assert "Table V" in report and "## Questionnaires" in report
+    # NICO's commands: every angle within the joint limits.
+    limits = json.loads((ROOT / "config" / "nico-joint-limits.json").read_text())
+    lines = [json.loads(line) for line in (data / "nico-commands.jsonl").read_text().splitlines()]
+    assert any(c["topic"].endswith("say") for c in lines)
+    moves = [c["msg"] for c in lines if c["topic"].endswith("setAngle")]
+    assert moves
+    for m in moves:
+        low, high = limits["motors"][m["param1"]]["angle_limit"]
+        assert low <= m["param2"] <= high and 0 < m["param3"] <= 1, m
+    # The participant's recording is a complete MCAP file.
+    recording = data / p["recording"]
+    assert recording.read_bytes()[:8] == b"\x89MCAP0\r\n"
+    try:
+        from mcap.reader import make_reader
+    except ImportError:
+        return
+    with open(recording, "rb") as f:
+        summary = make_reader(f).get_summary()
+        assert summary.statistics.message_count > 0

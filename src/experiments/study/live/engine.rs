@@ -1,0 +1,1187 @@
+//! The live study's engine: one real participant at a time, in a World
+//! whose sessions run the same schedules as the simulated study's (affect,
+//! negotiation, NICO). The participant's page drives the protocol
+//! (consent, the rules, the introduction round, two negotiations, a
+//! questionnaire after each, the debriefing); the clock runs one 500 ms
+//! chunk at a time while the participant is with the robot (the
+//! introduction and the negotiations) and the page is connected, and stops
+//! while the experimenter pauses. Everything the page shows comes from
+//! here, as a numbered event log it replays when it reconnects.
+
+use std::collections::{BTreeMap, VecDeque};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
+
+use affcore_components::affect::CoreClock;
+use affcore_components::affective_core::{CoreCondition, Plasticity};
+use affcore_components::negotiation::Outcome;
+use affcore_components::nico::NicoCommand;
+use affcore_components::perception::{Chunk, FEATURE_DIM, PerceptionSource, unit};
+use affcore_components::session::{
+    AffectiveMemory, Engaged, Negotiation, Phase, Respondent, RobotMood,
+};
+use affcore_components::synth::derive_seed;
+use affcore_systems::nico::NicoEvent;
+use anyhow::{Context as _, Result};
+use bevy_ecs::prelude::{Entity, World};
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+
+use super::questionnaires::{self, Ratings};
+use super::records::{DataFolder, LiveParticipant, Status};
+use crate::engine::world::{spawn_paper_robot, spawn_participant, start_session};
+use crate::experiments::mood::ExperimentNetworks;
+use crate::experiments::study::run::{CHUNK_NS, Seat, Ticker, open_sessions, points};
+use crate::experiments::study::{Group, NegotiationRecord, StudyCondition, StudySpec};
+use crate::io::recording::{Recorder, RecordingSpec, RunInfo};
+
+/// What a participant's page asks of the engine.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Action {
+    /// The consent form: whether their face and voice may be recorded and
+    /// perceived (without, the robot runs on the answers alone).
+    Consent {
+        /// Consent to the camera and the microphone.
+        recording: bool,
+    },
+    /// The rules are read: the introduction round begins.
+    Ready,
+    /// The answer to offer `round`.
+    Answer {
+        /// The offer's round (1 for the first).
+        round: usize,
+        /// Accepted.
+        accept: bool,
+    },
+    /// A filled-in questionnaire, after negotiation `order`.
+    Questionnaire {
+        /// 1 or 2.
+        order: usize,
+        /// Every item's rating, by key.
+        ratings: BTreeMap<String, i64>,
+    },
+    /// The debriefing is read: the participant's session is complete.
+    Finish,
+}
+
+/// What the experimenter asks of the engine.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(tag = "action", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Control {
+    /// Stops the clock (and refuses new participants).
+    Pause,
+    /// Starts it again.
+    Resume,
+    /// Ends the current participant's session, kept as interrupted.
+    Abort,
+    /// Ends the study: the server stops once the current participant's
+    /// session is kept as interrupted.
+    End,
+}
+
+/// A request the engine did not carry out, with the HTTP status it maps to.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct Refusal {
+    /// 409: not now (another participant, another stage); 400: malformed;
+    /// 503: the study is paused or ended.
+    pub status: u16,
+    /// What was wrong.
+    pub error: String,
+}
+
+impl Refusal {
+    fn conflict(error: impl Into<String>) -> Refusal {
+        Refusal {
+            status: 409,
+            error: error.into(),
+        }
+    }
+}
+
+/// The answer to a request.
+pub type Reply<T> = tokio::sync::oneshot::Sender<Result<T, Refusal>>;
+
+/// A request to the engine.
+#[derive(Debug)]
+pub enum Command {
+    /// A participant's page opens (or reopens) with its page id.
+    Join {
+        /// The page's id (kept by the page across reloads).
+        page: String,
+        /// The answer.
+        reply: Reply<()>,
+    },
+    /// A participant's page acts.
+    Act {
+        /// The page's id.
+        page: String,
+        /// What it does.
+        action: Action,
+        /// The answer.
+        reply: Reply<()>,
+    },
+    /// The experimenter acts.
+    Control {
+        /// What they do.
+        control: Control,
+        /// The answer.
+        reply: Reply<()>,
+    },
+    /// A page's last event stream closed: the clock stops until it is
+    /// back.
+    Left {
+        /// The page's id.
+        page: String,
+    },
+    /// A page's event stream opened again.
+    Back {
+        /// The page's id.
+        page: String,
+    },
+}
+
+enum Kind {
+    Back,
+    Other,
+}
+
+/// What the pages read: the current participant's events and the
+/// experimenter's view, with a version that grows with every change.
+#[derive(Debug, Default)]
+pub struct Board {
+    /// The page that holds the current participant.
+    pub page: Option<String>,
+    /// The current participant's events, numbered from `first`.
+    pub events: Vec<Value>,
+    /// The number of the first of `events`.
+    pub first: u64,
+    /// The experimenter's view.
+    pub view: Value,
+    /// Whether the engine has stopped.
+    pub closed: bool,
+}
+
+/// The board the engine writes and the server reads, and the version
+/// every change bumps (what the event streams wait on).
+#[derive(Clone)]
+pub struct Shared {
+    /// The board.
+    pub board: Arc<Mutex<Board>>,
+    /// Bumped on every change.
+    pub version: Arc<tokio::sync::watch::Sender<u64>>,
+}
+
+impl Shared {
+    /// An empty board.
+    pub fn new() -> Shared {
+        Shared {
+            board: Arc::new(Mutex::new(Board::default())),
+            version: Arc::new(tokio::sync::watch::channel(0).0),
+        }
+    }
+
+    /// Changes the board and tells the streams.
+    pub fn update<T>(&self, f: impl FnOnce(&mut Board) -> T) -> T {
+        let t = f(&mut self.board.lock().unwrap_or_else(PoisonError::into_inner));
+        self.version.send_modify(|v| *v += 1);
+        t
+    }
+}
+
+impl Default for Shared {
+    fn default() -> Self {
+        Shared::new()
+    }
+}
+
+/// A live participant's perception: the features their camera and
+/// microphone give, one per 500 ms chunk as they arrive; a chunk with none
+/// is missing (no face in view, silence, no consent).
+#[derive(Clone, Debug, Default)]
+pub struct LiveSource {
+    feed: Arc<Mutex<VecDeque<Vec<f64>>>>,
+}
+
+impl LiveSource {
+    /// Queues the next chunk's feature.
+    pub fn push(&self, feature: Vec<f64>) {
+        self.feed
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .push_back(feature);
+    }
+}
+
+impl PerceptionSource for LiveSource {
+    fn next_chunk(&mut self, out: &mut [f64]) -> Chunk {
+        let next = self
+            .feed
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .pop_front();
+        match next {
+            Some(f) if f.len() == FEATURE_DIM && out.len() == FEATURE_DIM => {
+                out.copy_from_slice(&f);
+                Chunk::Feature
+            }
+            _ => Chunk::Missing,
+        }
+    }
+
+    fn pending(&self) -> usize {
+        self.feed
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .len()
+    }
+}
+
+/// Where the current participant is.
+#[derive(Debug)]
+enum Stage {
+    Consent,
+    Rules,
+    Introduction {
+        left: usize,
+    },
+    Negotiation {
+        number: usize,
+        session: Entity,
+        robot: Entity,
+        record: NegotiationRecord,
+    },
+    Questionnaire {
+        number: usize,
+    },
+    Debriefing,
+}
+
+impl Stage {
+    fn name(&self) -> &'static str {
+        match self {
+            Stage::Consent => "consent",
+            Stage::Rules => "rules",
+            Stage::Introduction { .. } => "introduction",
+            Stage::Negotiation { .. } => "negotiation",
+            Stage::Questionnaire { .. } => "questionnaire",
+            Stage::Debriefing => "debriefing",
+        }
+    }
+}
+
+struct Current {
+    id: String,
+    page: String,
+    connected: bool,
+    group: Group,
+    order: [StudyCondition; 2],
+    number: usize,
+    seat: Option<Seat>,
+    stage: Stage,
+}
+
+/// How each participant's session is recorded (one MCAP file each, in the
+/// data folder's `recordings/`).
+pub struct RecordingSetup {
+    /// The scenario's `[recording]`.
+    pub spec: RecordingSpec,
+    /// The run's seed, scenario and file.
+    pub info: RunInfo,
+}
+
+/// What an engine runs on.
+pub struct Setup<'a> {
+    /// The scenario's `[study]`.
+    pub spec: &'a StudySpec,
+    /// The robot's networks.
+    pub networks: &'a ExperimentNetworks<f32>,
+    /// The policy the robots play.
+    pub policy: affcore_systems::negotiation::Policy,
+    /// The study's seed (groups, orders, first offers).
+    pub seed: u64,
+    /// Where the participants' data go.
+    pub data: DataFolder,
+    /// What the pages read.
+    pub shared: Shared,
+    /// How each participant's session is recorded, if it is.
+    pub recording: Option<RecordingSetup>,
+    /// The Foxglove live view, if the run serves one.
+    pub live: Option<Arc<crate::io::live::Live>>,
+}
+
+/// A session World on `networks` with `policy`, NICO's output as `io`
+/// says.
+fn fresh_world(
+    networks: &ExperimentNetworks<f32>,
+    io: &crate::experiments::study::StudyIo,
+    policy: affcore_systems::negotiation::Policy,
+) -> World {
+    let mut world = crate::engine::world::session_world(networks.perception.clone(), 2);
+    world.insert_resource(policy);
+    world.insert_resource(affcore_systems::nico::NicoOutput::new(
+        io.nico.clone(),
+        io.limits.clone(),
+    ));
+    world.add_schedule(affcore_systems::nico_schedule());
+    world
+}
+
+/// The engine: the World, the data folder, the current participant.
+pub struct Engine<'a, 'io> {
+    spec: &'a StudySpec,
+    networks: &'a ExperimentNetworks<f32>,
+    world: World,
+    ticker: Ticker<'io>,
+    seed: u64,
+    data: DataFolder,
+    shared: Shared,
+    recording: Option<RecordingSetup>,
+    live: Option<Arc<crate::io::live::Live>>,
+    current: Option<Current>,
+    paused: bool,
+    ended: bool,
+    started: Instant,
+}
+
+impl<'a, 'io> Engine<'a, 'io> {
+    /// An engine for `setup`, NICO's commands going to `io`.
+    pub fn new(
+        setup: Setup<'a>,
+        io: &'io mut crate::experiments::study::StudyIo,
+    ) -> Engine<'a, 'io> {
+        let Setup {
+            spec,
+            networks,
+            policy,
+            seed,
+            data,
+            shared,
+            recording,
+            live,
+        } = setup;
+        let world = fresh_world(networks, io, policy);
+        let engine = Engine {
+            spec,
+            networks,
+            world,
+            ticker: Ticker {
+                io,
+                chunk: 0,
+                counts: crate::experiments::study::NicoCounts::default(),
+            },
+            seed,
+            data,
+            shared,
+            recording,
+            live,
+            current: None,
+            paused: false,
+            ended: false,
+            started: Instant::now(),
+        };
+        engine.publish();
+        engine
+    }
+
+    /// The study's data.
+    pub fn data(&self) -> &DataFolder {
+        &self.data
+    }
+
+    /// NICO's commands so far.
+    pub fn nico_counts(&self) -> crate::experiments::study::NicoCounts {
+        self.ticker.counts
+    }
+
+    /// Whether the clock runs: a participant is with the robot, their page
+    /// is connected, and the study is not paused.
+    pub fn ticking(&self) -> bool {
+        !self.paused
+            && self.current.as_ref().is_some_and(|c| {
+                c.connected
+                    && matches!(
+                        c.stage,
+                        Stage::Introduction { .. } | Stage::Negotiation { .. }
+                    )
+            })
+    }
+
+    /// Whether the study has ended.
+    pub fn ended(&self) -> bool {
+        self.ended
+    }
+
+    /// Serves `commands` until the study ends, ticking every 500 ms while
+    /// [`Engine::ticking`].
+    pub fn serve(&mut self, commands: &std::sync::mpsc::Receiver<Command>) -> Result<()> {
+        let chunk = Duration::from_nanos(CHUNK_NS);
+        let mut next = Instant::now() + chunk;
+        while !self.ended {
+            let was_ticking = self.ticking();
+            let wait = if was_ticking {
+                next.saturating_duration_since(Instant::now())
+            } else {
+                Duration::from_millis(250)
+            };
+            match commands.recv_timeout(wait) {
+                Ok(command) => self.handle(command)?,
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+            }
+            if !self.ticking() {
+                continue;
+            }
+            if !was_ticking {
+                // The clock starts a whole chunk after it was stopped.
+                next = Instant::now() + chunk;
+            } else if Instant::now() >= next {
+                self.tick()?;
+                next += chunk;
+            }
+        }
+        self.close()
+    }
+
+    /// Carries out one request.
+    pub fn handle(&mut self, command: Command) -> Result<()> {
+        let command_kind = match command {
+            Command::Back { .. } => Kind::Back,
+            _ => Kind::Other,
+        };
+        let (result, reply) = match command {
+            Command::Join { page, reply } => (self.join(&page), reply),
+            Command::Act {
+                page,
+                action,
+                reply,
+            } => (self.act(&page, action), reply),
+            Command::Control { control, reply } => (self.control(control), reply),
+            Command::Left { page } | Command::Back { page } => {
+                let back = matches!(command_kind, Kind::Back);
+                if let Some(c) = self.current.as_mut().filter(|c| c.page == page) {
+                    c.connected = back;
+                    self.publish();
+                }
+                return Ok(());
+            }
+        };
+        let result = match result {
+            Ok(r) => r,
+            Err(e) => {
+                let _ = reply.send(Err(Refusal {
+                    status: 500,
+                    error: format!("{e:#}"),
+                }));
+                return Err(e);
+            }
+        };
+        let _ = reply.send(result);
+        self.publish();
+        Ok(())
+    }
+
+    fn join(&mut self, page: &str) -> Answered {
+        if let Some(c) = &mut self.current {
+            if c.page == page {
+                c.connected = true;
+                return Ok(Ok(()));
+            }
+            return Ok(Err(Refusal::conflict(
+                "another participant's session is running on this study; wait until it ends",
+            )));
+        }
+        if self.ended || self.paused {
+            return Ok(Err(Refusal {
+                status: 503,
+                error: if self.ended {
+                    "the study has ended".into()
+                } else {
+                    "the study is paused; the experimenter resumes it".into()
+                },
+            }));
+        }
+        let number = self
+            .data
+            .records
+            .participants
+            .iter()
+            .map(|p| p.number + 1)
+            .max()
+            .unwrap_or(0);
+        let mut draws =
+            ChaCha8Rng::seed_from_u64(derive_seed(self.seed, &format!("participant-{number}")));
+        // Balanced assignment: the group with fewer participants so far,
+        // a fair draw between them when they have as many.
+        let [ph, il] = self.data.group_counts();
+        let coin = unit(&mut draws) < 0.5;
+        let group = match ph.cmp(&il) {
+            std::cmp::Ordering::Less => Group::PatientHighArousal,
+            std::cmp::Ordering::Greater => Group::ImpatientLowArousal,
+            std::cmp::Ordering::Equal if coin => Group::PatientHighArousal,
+            std::cmp::Ordering::Equal => Group::ImpatientLowArousal,
+        };
+        let baseline_first = unit(&mut draws) < 0.5;
+        let order = group.order(baseline_first);
+        let id = self.pseudonym(number);
+        self.data.records.participants.push(LiveParticipant {
+            id: id.clone(),
+            number,
+            group,
+            baseline_first,
+            consent_recording: false,
+            status: Status::Running,
+            mood_after_introduction: None,
+            negotiations: Vec::new(),
+            questionnaires: Vec::new(),
+            recording: None,
+        });
+        self.save()?;
+        self.current = Some(Current {
+            id,
+            page: page.to_owned(),
+            connected: true,
+            group,
+            order,
+            number,
+            seat: None,
+            stage: Stage::Consent,
+        });
+        self.shared.update(|b| {
+            b.page = Some(page.to_owned());
+            b.first += b.events.len() as u64;
+            b.events.clear();
+        });
+        self.event(json!({"type": "stage", "stage": "consent"}));
+        Ok(Ok(()))
+    }
+
+    /// A fresh pseudonym: six characters of an unambiguous alphabet, from
+    /// the clock and the participant's number (not from the seed: two
+    /// studies with one seed must not share pseudonyms).
+    fn pseudonym(&self, number: usize) -> String {
+        const ALPHABET: &[u8] = b"ABCDEFGHJKLMNPQRSTUVWXYZ23456789";
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as u64);
+        let mut salt = 0u64;
+        loop {
+            let mut h = derive_seed(
+                nanos ^ u64::from(std::process::id()).rotate_left(32),
+                &format!("pseudonym-{number}-{salt}"),
+            );
+            let id: String = std::iter::once("P-".to_owned())
+                .chain((0..6).map(|_| {
+                    let c = ALPHABET[(h % ALPHABET.len() as u64) as usize] as char;
+                    h /= ALPHABET.len() as u64;
+                    c.to_string()
+                }))
+                .collect();
+            if !self.data.records.participants.iter().any(|p| p.id == id) {
+                return id;
+            }
+            salt += 1;
+        }
+    }
+
+    fn act(&mut self, page: &str, action: Action) -> Answered {
+        let Some(current) = self.current.as_mut() else {
+            return Ok(Err(Refusal::conflict(
+                "no participant's session is running",
+            )));
+        };
+        if current.page != page {
+            return Ok(Err(Refusal::conflict(
+                "this page does not hold the running session",
+            )));
+        }
+        let stage = current.stage.name();
+        let wrong = move |want: &str| {
+            Ok(Err(Refusal::conflict(format!(
+                "the session is at its {stage} stage, not {want}"
+            ))))
+        };
+        match action {
+            Action::Consent { recording } => {
+                if !matches!(current.stage, Stage::Consent) {
+                    return wrong("consent");
+                }
+                let id = current.id.clone();
+                if let Some(p) = self.data.participant_mut(&id) {
+                    p.consent_recording = recording;
+                }
+                self.save()?;
+                self.seat()?;
+                // The camera and the microphone are not read yet: the robot
+                // perceives nothing and the page says so.
+                self.set_stage(
+                    Stage::Rules,
+                    json!({"recording": recording, "perceiving": false}),
+                );
+                Ok(Ok(()))
+            }
+            Action::Ready => {
+                if !matches!(current.stage, Stage::Rules) {
+                    return wrong("the rules");
+                }
+                let left = self.spec.introduction;
+                self.set_stage(Stage::Introduction { left }, json!({"chunks": left}));
+                if left == 0 {
+                    self.end_introduction()?;
+                }
+                Ok(Ok(()))
+            }
+            Action::Answer { round, accept } => {
+                let Stage::Negotiation { session, .. } = &current.stage else {
+                    return wrong("a negotiation");
+                };
+                let session = *session;
+                let user = current.seat.as_ref().map(|s| s.user);
+                // An answer given and not yet taken by the next chunk.
+                let pending = user
+                    .and_then(|u| self.world.get::<Respondent>(u))
+                    .is_some_and(|r| matches!(r, Respondent::Live { answer: Some(_) }));
+                let game = self.world.get::<Negotiation>(session);
+                let waiting = !pending && game.is_some_and(|g| g.phase == Phase::Proposing);
+                let out = game.map_or(0, |g| g.rounds);
+                if !waiting || round != out {
+                    return Ok(Err(Refusal::conflict(format!(
+                        "offer {round} is not waiting for an answer (offer {out} is {})",
+                        if waiting { "out" } else { "answered" }
+                    ))));
+                }
+                if let Some(mut respondent) = user.and_then(|u| self.world.get_mut::<Respondent>(u))
+                {
+                    *respondent = Respondent::Live {
+                        answer: Some(accept),
+                    };
+                }
+                self.event(json!({"type": "answered", "round": round, "accepted": accept}));
+                Ok(Ok(()))
+            }
+            Action::Questionnaire { order, ratings } => {
+                let Stage::Questionnaire { number } = current.stage else {
+                    return wrong("a questionnaire");
+                };
+                if order != number + 1 {
+                    return Ok(Err(Refusal::conflict(format!(
+                        "the questionnaire due is the one after negotiation {}, not {order}",
+                        number + 1
+                    ))));
+                }
+                let ratings = match questionnaires::check(&ratings) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        return Ok(Err(Refusal {
+                            status: 400,
+                            error: e.to_string(),
+                        }));
+                    }
+                };
+                let (id, condition) = (current.id.clone(), current.order[number]);
+                if let Some(p) = self.data.participant_mut(&id) {
+                    p.questionnaires.push(Ratings {
+                        order,
+                        condition,
+                        ratings,
+                    });
+                }
+                self.save()?;
+                if number == 0 {
+                    self.start_negotiation(1)?;
+                } else {
+                    self.debrief();
+                }
+                Ok(Ok(()))
+            }
+            Action::Finish => {
+                if !matches!(current.stage, Stage::Debriefing) {
+                    return wrong("the debriefing");
+                }
+                self.end_participant(Status::Complete)?;
+                Ok(Ok(()))
+            }
+        }
+    }
+
+    fn control(&mut self, control: Control) -> Answered {
+        match control {
+            Control::Pause => {
+                self.paused = true;
+                self.event(json!({"type": "paused", "paused": true}));
+            }
+            Control::Resume => {
+                self.paused = false;
+                self.event(json!({"type": "paused", "paused": false}));
+            }
+            Control::Abort => {
+                if self.current.is_none() {
+                    return Ok(Err(Refusal::conflict(
+                        "no participant's session is running",
+                    )));
+                }
+                self.end_participant(Status::Interrupted)?;
+            }
+            Control::End => {
+                if self.current.is_some() {
+                    self.end_participant(Status::Interrupted)?;
+                }
+                self.ended = true;
+            }
+        }
+        Ok(Ok(()))
+    }
+
+    /// Seats the current participant: a user perceived live, answering
+    /// from the page, in an introduction session with a No Core robot; the
+    /// participant's recording begins; NICO greets them (the rules).
+    fn seat(&mut self) -> Result<()> {
+        let Some(current) = self.current.as_mut() else {
+            return Ok(());
+        };
+        if let Some(setup) = &self.recording {
+            let rel = format!("recordings/{}.mcap", current.id);
+            let path = self.data.dir().join(&rel);
+            if let Some(parent) = path.parent() {
+                std::fs::create_dir_all(parent)
+                    .with_context(|| format!("{}: cannot create", parent.display()))?;
+            }
+            self.ticker.io.recorder = Some(Recorder::new(
+                Some(&path),
+                self.live.clone(),
+                &setup.info,
+                &setup.spec,
+                self.ticker.io.limits.clone(),
+            )?);
+            let id = current.id.clone();
+            if let Some(p) = self.data.participant_mut(&id) {
+                p.recording = Some(rel);
+            }
+        }
+        // The clock is not reset: NICO's time stamps grow over the whole
+        // study, as a bridge to the robot orders them.
+        let current = self.current.as_mut().context("the participant is gone")?;
+        let user = spawn_participant::<f32>(
+            &mut self.world,
+            Box::new(LiveSource::default()),
+            Respondent::Live { answer: None },
+        )?;
+        let intro_robot = spawn_paper_robot::<f32>(
+            &mut self.world,
+            CoreCondition::NO_CORE,
+            self.networks
+                .cores(CoreCondition::NO_CORE, Plasticity::Frozen),
+            CoreClock::Chunks,
+        )?;
+        let session = start_session(&mut self.world, intro_robot, user);
+        let (number, group) = (current.number, current.group);
+        self.ticker.name_session(
+            &mut self.world,
+            session,
+            format!("p{number:02}-introduction"),
+            &[
+                ("participant", number.to_string()),
+                ("group", format!("{group:?}")),
+                ("condition", CoreCondition::NO_CORE.name()),
+            ],
+        )?;
+        current.seat = Some(Seat {
+            participant: number,
+            user,
+            intro_robot,
+            group,
+            order: current.order,
+        });
+        let events = self.ticker.express::<f32>(&mut self.world)?;
+        self.forward(events);
+        self.save()
+    }
+
+    /// One chunk of the participant's session.
+    pub fn tick(&mut self) -> Result<()> {
+        let events = self.ticker.tick::<f32>(&mut self.world)?;
+        self.forward(events);
+        let Some(current) = self.current.as_mut() else {
+            return Ok(());
+        };
+        match &mut current.stage {
+            Stage::Introduction { left } => {
+                *left = left.saturating_sub(1);
+                if *left == 0 {
+                    self.end_introduction()?;
+                }
+            }
+            Stage::Negotiation {
+                session,
+                robot,
+                record,
+                ..
+            } => {
+                let (session, robot) = (*session, *robot);
+                let Some(game) = self.world.get::<Negotiation>(session) else {
+                    anyhow::bail!("the negotiation's session is gone");
+                };
+                let (rounds, phase, offer, rejections) =
+                    (game.rounds, game.phase, game.offer, game.rejections);
+                let outcome = game.outcome;
+                let mood = self.world.get::<RobotMood>(robot).and_then(|m| m.affect);
+                let mut news = Vec::new();
+                if rejections > record.rejections && matches!(phase, Phase::Watching(_)) {
+                    news.push(json!({"type": "watching", "chunks": self.spec.watch}));
+                }
+                record.rejections = rejections;
+                if rounds > record.offers.len() {
+                    record.offers.push(points(offer.participant));
+                    record.moods.push(mood);
+                    news.push(offer_event(rounds, offer.participant));
+                }
+                let done = phase == Phase::Done;
+                if done {
+                    record.outcome = outcome.unwrap_or(Outcome::Aborted);
+                    news.push(json!({
+                        "type": "outcome",
+                        "accepted": record.outcome == Outcome::Accepted,
+                        "points": offer.participant_points(),
+                        "rejections": rejections,
+                    }));
+                }
+                for e in news {
+                    self.event(e);
+                }
+                if done {
+                    self.end_negotiation()?;
+                }
+            }
+            _ => {}
+        }
+        self.publish();
+        Ok(())
+    }
+
+    fn end_introduction(&mut self) -> Result<()> {
+        let Some(current) = self.current.as_mut() else {
+            return Ok(());
+        };
+        let Some(seat) = &current.seat else {
+            return Ok(());
+        };
+        let mood = self
+            .world
+            .get::<RobotMood>(seat.intro_robot)
+            .and_then(|m| m.affect);
+        if let Some(mut engaged) = self.world.get_mut::<Engaged>(seat.intro_robot) {
+            engaged.0 = None;
+        }
+        let id = current.id.clone();
+        if let Some(p) = self.data.participant_mut(&id) {
+            p.mood_after_introduction = mood;
+        }
+        self.start_negotiation(0)
+    }
+
+    fn start_negotiation(&mut self, number: usize) -> Result<()> {
+        let Some(current) = self.current.as_mut() else {
+            return Ok(());
+        };
+        let seat = current
+            .seat
+            .as_ref()
+            .context("the participant has no seat")?;
+        let mut open = open_sessions::<f32>(
+            &mut self.world,
+            &mut self.ticker,
+            self.spec,
+            self.networks,
+            std::slice::from_ref(seat),
+            number,
+            self.seed,
+        )?;
+        let (session, robot, record) = open.pop().context("no session opened")?;
+        self.ticker.log(&format!(
+            "{}: negotiation {} of 2 begins",
+            current.id,
+            number + 1
+        ))?;
+        let first = record.offers.first().copied().unwrap_or(0.0) / 100.0;
+        current.stage = Stage::Negotiation {
+            number,
+            session,
+            robot,
+            record,
+        };
+        self.save()?;
+        self.event(json!({"type": "stage", "stage": "negotiation", "number": number + 1}));
+        let events = self.ticker.express::<f32>(&mut self.world)?;
+        self.forward(events);
+        self.event(offer_event(1, first));
+        Ok(())
+    }
+
+    fn end_negotiation(&mut self) -> Result<()> {
+        let Some(current) = self.current.as_mut() else {
+            return Ok(());
+        };
+        let Stage::Negotiation {
+            number,
+            record,
+            session,
+            ..
+        } = std::mem::replace(&mut current.stage, Stage::Consent)
+        else {
+            return Ok(());
+        };
+        if let Some(mut engaged) = self
+            .world
+            .get::<affcore_components::session::Session>(session)
+            .map(|s| s.robot)
+            .and_then(|r| self.world.get_mut::<Engaged>(r))
+        {
+            engaged.0 = None;
+        }
+        let id = current.id.clone();
+        if let Some(p) = self.data.participant_mut(&id) {
+            p.negotiations.push(record);
+        }
+        self.save()?;
+        self.set_stage(
+            Stage::Questionnaire { number },
+            json!({"number": number + 1}),
+        );
+        Ok(())
+    }
+
+    fn debrief(&mut self) {
+        let Some(current) = self.current.as_ref() else {
+            return;
+        };
+        let detail = json!({
+            "id": current.id,
+            "group": current.group,
+            "order": current.order.map(StudyCondition::title),
+        });
+        self.set_stage(Stage::Debriefing, detail);
+    }
+
+    /// Ends the current participant's session as `status`: their record
+    /// saved, their recording finished, the page told.
+    fn end_participant(&mut self, status: Status) -> Result<()> {
+        let Some(current) = self.current.take() else {
+            return Ok(());
+        };
+        if let Stage::Negotiation { record, .. } = current.stage {
+            // A negotiation cut short is kept, as it stood, with its offers.
+            if let Some(p) = self.data.participant_mut(&current.id) {
+                p.negotiations.push(NegotiationRecord {
+                    outcome: Outcome::Aborted,
+                    ..record
+                });
+            }
+        }
+        // The next participant meets robots of their own in a World of
+        // their own; the policy goes over to it.
+        self.renew_world();
+        if let Some(recorder) = self.ticker.io.recorder.take() {
+            recorder.finish(self.data.dir(), std::path::Path::to_path_buf)?;
+        }
+        if let Some(p) = self.data.participant_mut(&current.id) {
+            p.status = status;
+        }
+        self.save()?;
+        self.event(json!({"type": "stage", "stage": match status {
+            Status::Complete => "done",
+            _ => "interrupted",
+        }}));
+        self.shared.update(|b| b.page = None);
+        Ok(())
+    }
+
+    fn renew_world(&mut self) {
+        let policy = self
+            .world
+            .remove_resource::<affcore_systems::negotiation::Policy>();
+        if let Some(policy) = policy {
+            self.world = fresh_world(self.networks, self.ticker.io, policy);
+        }
+    }
+
+    /// Stops: a participant still running is kept as interrupted.
+    fn close(&mut self) -> Result<()> {
+        if self.current.is_some() {
+            self.end_participant(Status::Interrupted)?;
+        }
+        self.save()?;
+        self.shared.update(|b| b.closed = true);
+        self.publish();
+        Ok(())
+    }
+
+    fn set_stage(&mut self, stage: Stage, detail: Value) {
+        let name = stage.name();
+        if let Some(c) = self.current.as_mut() {
+            c.stage = stage;
+        }
+        let mut event = json!({"type": "stage", "stage": name});
+        if let (Some(e), Value::Object(more)) = (event.as_object_mut(), detail) {
+            e.extend(more);
+        }
+        self.event(event);
+    }
+
+    /// NICO's commands to the page (speech and face; the head's motion is
+    /// the robot's own).
+    fn forward(&self, events: Vec<(String, NicoEvent)>) {
+        for (_, e) in events {
+            match e.command {
+                NicoCommand::Say(s) => self.event(json!({
+                    "type": "say",
+                    "text": s.text,
+                    "language": s.language,
+                    "pitch": s.pitch,
+                    "speed": s.speed,
+                })),
+                NicoCommand::Face(f) => self.event(json!({"type": "face", "preset": f.param1})),
+                NicoCommand::SetAngle(_) => {}
+            }
+        }
+    }
+
+    fn event(&self, event: Value) {
+        self.shared.update(|b| b.events.push(event));
+    }
+
+    fn save(&self) -> Result<()> {
+        Ok(self.data.save(self.ticker.counts)?)
+    }
+
+    /// Writes the experimenter's view onto the board.
+    fn publish(&self) {
+        let current = self.current.as_ref().map(|c| {
+            let (robot, offers, rejections) = match &c.stage {
+                Stage::Negotiation { robot, record, .. } => {
+                    (Some(*robot), record.offers.clone(), record.rejections)
+                }
+                _ => (c.seat.as_ref().map(|s| s.intro_robot), Vec::new(), 0),
+            };
+            let mood = robot
+                .and_then(|r| self.world.get::<RobotMood>(r))
+                .and_then(|m| m.affect);
+            let memory = c
+                .seat
+                .as_ref()
+                .and_then(|s| self.world.get::<AffectiveMemory>(s.user))
+                .and_then(|m| m.affect);
+            let negotiation = match &c.stage {
+                Stage::Negotiation { number, .. } => Some(c.order[*number].title()),
+                _ => None,
+            };
+            json!({
+                "id": c.id,
+                "number": c.number,
+                "group": c.group,
+                "order": c.order.map(StudyCondition::title),
+                "stage": c.stage.name(),
+                "robot": negotiation,
+                "connected": c.connected,
+                "mood": mood,
+                "memory": memory,
+                "offers": offers,
+                "rejections": rejections,
+            })
+        });
+        let participants: Vec<Value> = self
+            .data
+            .records
+            .participants
+            .iter()
+            .map(|p| {
+                json!({
+                    "id": p.id,
+                    "number": p.number,
+                    "group": p.group,
+                    "status": p.status,
+                    "negotiations": p.negotiations.len(),
+                    "questionnaires": p.questionnaires.len(),
+                })
+            })
+            .collect();
+        let sink = self.ticker.io.sink.as_ref().map(|s| s.lines());
+        let view = json!({
+            "scenario": self.data.records.scenario,
+            "paused": self.paused,
+            "ended": self.ended,
+            "ticking": self.ticking(),
+            "chunk": self.ticker.chunk,
+            "uptime_s": self.started.elapsed().as_secs(),
+            "groups": self.data.group_counts(),
+            "planned": [self.spec.patient_high_arousal, self.spec.impatient_low_arousal],
+            "current": current,
+            "participants": participants,
+            "robot": {
+                "sink": self.ticker.io.sink.is_some(),
+                "commands": sink,
+                "speech": self.ticker.counts.speech,
+                "face": self.ticker.counts.face,
+                "motion": self.ticker.counts.motion,
+            },
+        });
+        self.shared.update(|b| b.view = view);
+    }
+}
+
+/// An offer as the page shows it: as NICO says it, in whole bonbons (the
+/// share rounded to 5 points), for each side.
+fn offer_event(round: usize, share: f64) -> Value {
+    use affcore_components::negotiation::{POINTS, POINTS_PER_BONBON, Split};
+    let participant = Split::offering(share).participant_points();
+    json!({
+        "type": "offer",
+        "round": round,
+        "participant": participant,
+        "robot": POINTS - participant,
+        "bonbons": participant / POINTS_PER_BONBON,
+        "robot_bonbons": (POINTS - participant) / POINTS_PER_BONBON,
+        "share": share,
+    })
+}
+
+/// A request's result: carried out or refused (the answer says why); an
+/// error is a fault that stops the study.
+type Answered = Result<Result<(), Refusal>>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_live_source_gives_what_was_pushed_and_a_missing_chunk_otherwise() {
+        let mut source = LiveSource::default();
+        let mut out = vec![0.0; FEATURE_DIM];
+        assert_eq!(source.next_chunk(&mut out), Chunk::Missing);
+        let feed = source.clone();
+        feed.push(vec![0.25; FEATURE_DIM]);
+        feed.push(vec![1.0; 3]);
+        assert_eq!(source.pending(), 2);
+        assert_eq!(source.next_chunk(&mut out), Chunk::Feature);
+        assert!(out.iter().all(|&v| v == 0.25));
+        // A feature of the wrong size is a missing chunk, not a panic.
+        assert_eq!(source.next_chunk(&mut out), Chunk::Missing);
+        // A live person never ends.
+        assert_eq!(source.next_chunk(&mut out), Chunk::Missing);
+    }
+
+    #[test]
+    fn offers_show_as_nico_says_them() {
+        let e = offer_event(3, 0.1093);
+        assert_eq!(
+            (e["participant"].as_u64(), e["robot"].as_u64()),
+            (Some(10), Some(90))
+        );
+        assert_eq!(
+            (e["bonbons"].as_u64(), e["robot_bonbons"].as_u64()),
+            (Some(2), Some(18))
+        );
+        assert_eq!(e["round"], 3);
+    }
+}
