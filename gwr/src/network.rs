@@ -300,26 +300,42 @@ impl<F: Real> Network<F> {
         if n < 2 {
             return bad("habituation", format!("has {n} neurons, a network needs 2"));
         }
-        if weights.len() != n * rows * dim {
+        // The sizes the fields must have; one that does not fit in memory's
+        // index (a `dim` of 2^63) is refused before anything is multiplied.
+        let Some(row_values) = rows.checked_mul(dim) else {
+            return bad("dim", format!("{dim} x {rows} rows is larger than any network"));
+        };
+        let Some(weight_values) = n.checked_mul(row_values) else {
+            return bad(
+                "dim",
+                format!("{n} neurons x {rows} rows x {dim} dims is larger than any network"),
+            );
+        };
+        let Some(label_values) = n.checked_mul(label_dim) else {
+            return bad(
+                "label_dim",
+                format!("{n} neurons x {label_dim} is larger than any network"),
+            );
+        };
+        if weights.len() != weight_values {
             return bad(
                 "weights",
                 format!(
-                    "has {} values, {n} neurons x {rows} rows x {dim} dims need {}",
+                    "has {} values, {n} neurons x {rows} rows x {dim} dims need {weight_values}",
                     weights.len(),
-                    n * rows * dim
                 ),
             );
         }
-        if labels.len() != n * label_dim {
+        if labels.len() != label_values {
             return bad(
                 "labels",
-                format!("has {} values, expected {}", labels.len(), n * label_dim),
+                format!("has {} values, expected {label_values}", labels.len()),
             );
         }
-        if previous_bmu.len() != rows * dim {
+        if previous_bmu.len() != row_values {
             return bad(
                 "previous_bmu",
-                format!("has {} values, expected {}", previous_bmu.len(), rows * dim),
+                format!("has {} values, expected {row_values}", previous_bmu.len()),
             );
         }
         for (field, values) in [

@@ -116,6 +116,16 @@ fn a_broken_network_file_is_a_clear_error() {
             with("previous_bmu", serde_json::json!([0.0])),
             "field `previous_bmu`",
         ),
+        // Sizes whose products overflow: refused, not multiplied.
+        (
+            with("dim", serde_json::json!(1u64 << 63)),
+            "x 9223372036854775808 dims is larger than any network",
+        ),
+        (with("dim", serde_json::json!(u64::MAX)), "larger than any network"),
+        (
+            with("label_dim", serde_json::json!(1u64 << 62)),
+            "field `label_dim`",
+        ),
     ];
     for (text, want) in cases {
         let err = load_error(&text);
