@@ -439,7 +439,7 @@ fn inputs_too_large_to_hold_are_refused_before_they_are_read() {
 }
 
 #[test]
-fn a_diverged_pretraining_names_the_settings_that_caused_it() {
+fn learning_rates_that_would_diverge_are_refused_by_check() {
     let dir = temp_dir("faults-diverged");
     let text = std::fs::read_to_string(data_path("pretrain-small.toml")).expect("scenario");
     let text = text.replace(
@@ -447,12 +447,16 @@ fn a_diverged_pretraining_names_the_settings_that_caused_it() {
         "[pretrain]\nddpg = { actor-lr = 1e30, critic-lr = 1e30 }",
     );
     std::fs::write(dir.join("d.toml"), text).expect("writes");
+    // Refused before anything trains (before, the run diverged minutes
+    // in); the guard against divergence is tested beside the pre-training.
     let err = refused(&["run", "d.toml", "--out", "out"], &dir);
     assert!(
-        err.contains("pre-training diverged") && err.contains("`pretrain.ddpg.actor-lr`"),
+        err.contains("field `pretrain.ddpg.actor-lr` = 1e30: must lie in [0, 1]"),
         "{err}"
     );
     assert!(!dir.join("out/pretrain").exists());
+    let err = refused(&["check", "d.toml"], &dir);
+    assert!(err.contains("`pretrain.ddpg.actor-lr`"), "{err}");
 }
 
 /// Inputs the fuzz targets found (`fuzz/`), each refused with its field.

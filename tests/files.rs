@@ -246,6 +246,25 @@ fn sizes_the_machine_cannot_hold_are_refused_before_anything_runs() {
 }
 
 #[test]
+fn a_decay_that_does_not_start_from_an_affective_state_is_refused() {
+    for (initial, want) in [
+        (
+            "[nan, 0.5]",
+            "`decay.initial[0]` = NaN: must lie in [-1, 1]",
+        ),
+        ("[0.5, 1e300]", "`decay.initial[1]` = 1e300"),
+        ("[0.5, -inf]", "`decay.initial[1]` = -inf"),
+    ] {
+        let text = format!(
+            "name = \"x\"\n[[network]]\nname = \"a\"\nbase = \"time-perception\"\n\
+             data = {{ decay = {{ tau = 0.01, steps = 9, initial = {initial} }} }}\n"
+        );
+        let err = scenario_error(&text);
+        assert!(err.contains(want), "{initial}: {err}");
+    }
+}
+
+#[test]
 fn output_paths_stay_inside_the_output_folder() {
     let net = "[[network]]\nname = \"a\"\nbase = \"mood\"\ndata = { decay = { tau = 0.01, steps = 9 } }\n";
     for name in ["../up", "/abs", "a/b", "..", ""] {

@@ -303,7 +303,10 @@ impl<F: Real> Network<F> {
         // The sizes the fields must have; one that does not fit in memory's
         // index (a `dim` of 2^63) is refused before anything is multiplied.
         let Some(row_values) = rows.checked_mul(dim) else {
-            return bad("dim", format!("{dim} x {rows} rows is larger than any network"));
+            return bad(
+                "dim",
+                format!("{dim} x {rows} rows is larger than any network"),
+            );
         };
         let Some(weight_values) = n.checked_mul(row_values) else {
             return bad(

@@ -121,7 +121,10 @@ fn a_broken_network_file_is_a_clear_error() {
             with("dim", serde_json::json!(1u64 << 63)),
             "x 9223372036854775808 dims is larger than any network",
         ),
-        (with("dim", serde_json::json!(u64::MAX)), "larger than any network"),
+        (
+            with("dim", serde_json::json!(u64::MAX)),
+            "larger than any network",
+        ),
         (
             with("label_dim", serde_json::json!(1u64 << 62)),
             "field `label_dim`",

@@ -1104,6 +1104,14 @@ impl LoadedScenario {
                 if initial.is_empty() {
                     bail!("`decay.initial` is empty");
                 }
+                // An affective state: arousal and valence lie in [-1, 1].
+                if let Some((k, v)) = initial
+                    .iter()
+                    .enumerate()
+                    .find(|(_, v)| !(-1.0..=1.0).contains(*v))
+                {
+                    bail!("`decay.initial[{k}]` = {v:?}: must lie in [-1, 1] (an affective state)");
+                }
                 crate::resources::check_memory(
                     "data.decay.steps",
                     d.steps as u128,

@@ -314,3 +314,40 @@ fn diverged(ddpg: &Ddpg, spec: &PretrainSpec, whose: &str) -> Result<()> {
         spec.ddpg.critic_lr
     );
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learning::ddpg::DdpgConfig;
+    use affcore_components::negotiation::{PretrainEpisode, random_starts};
+
+    /// Learning rates that `check` refuses, set by hand: the actor's
+    /// weights stop being finite, and the guard names what to lower.
+    #[test]
+    fn a_diverged_policy_is_refused_naming_the_learning_rates() {
+        let spec: PretrainSpec = toml::from_str("perception = \"p\"").expect("spec");
+        let mut ddpg = Ddpg::new(DdpgConfig {
+            actor_lr: 1e30,
+            critic_lr: 1e30,
+            ..DdpgConfig::default()
+        });
+        let starts = random_starts(20, 1);
+        let mut seed = 0;
+        while crate::learning::policy_file::is_finite(&ddpg.actor) && seed < 2_000 {
+            let mut e = PretrainEpisode::new(spec.env, starts[seed as usize % 20], seed);
+            while e.outcome.is_none() {
+                let a = ddpg.random_action();
+                ddpg.observe(e.step(a, &spec.rewards));
+            }
+            seed += 1;
+        }
+        let err = diverged(&ddpg, &spec, "").expect_err("diverged");
+        let text = err.to_string();
+        assert!(
+            text.contains("pre-training diverged") && text.contains("`pretrain.ddpg.actor-lr`"),
+            "{text}"
+        );
+        // A policy that learned sensibly passes.
+        assert!(diverged(&Ddpg::new(DdpgConfig::default()), &spec, "").is_ok());
+    }
+}

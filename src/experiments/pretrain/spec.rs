@@ -166,6 +166,21 @@ impl PretrainSpec {
                 );
             }
         }
+        // Adam's step is the learning rate times a normalised gradient: a
+        // rate past 1 only makes the networks diverge (1e30 did, minutes
+        // into the run); the paper's are 1e-4 and 1e-3.
+        for (name, v) in [
+            ("ddpg.actor-lr", self.ddpg.actor_lr),
+            ("ddpg.critic-lr", self.ddpg.critic_lr),
+        ] {
+            if v > 1.0 {
+                refuse!(
+                    format!("pretrain.{name}"),
+                    "field `pretrain.{name}` = {v:?}: must lie in [0, 1] (the paper's: 1e-4 for \
+                     the actor, 1e-3 for the critic)"
+                );
+            }
+        }
         for (k, v) in self.env.unfair.iter().enumerate() {
             if !(-1.0..=1.0).contains(v) {
                 refuse!(
