@@ -266,6 +266,39 @@ pub(crate) fn check_memory(
     Ok(())
 }
 
+/// A file read whole and parsed takes up to about this many times its
+/// size in memory (its bytes, and what they are parsed into).
+pub const FILE_FACTOR: u64 = 3;
+
+/// Reads `path` whole, refusing (before anything is allocated for it) a
+/// file the process could not hold [`FILE_FACTOR`] times over: an
+/// `InvalidData` error that says its size and the bound that refuses it.
+pub fn read_whole(path: &Path) -> std::io::Result<Vec<u8>> {
+    let len = std::fs::metadata(path)?.len();
+    let bounds = MemoryBounds::measured(memory_limit_setting().ok().flatten());
+    let needed = u128::from(len) * u128::from(FILE_FACTOR);
+    if let Some(limit) = bounds.smallest()
+        && needed > u128::from(limit)
+    {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "the file is {}: reading it takes about {}, and {}",
+                bytes_text(u128::from(len)),
+                bytes_text(needed),
+                bounds.smallest_text()
+            ),
+        ));
+    }
+    std::fs::read(path)
+}
+
+/// [`read_whole`] as UTF-8 text.
+pub fn read_whole_string(path: &Path) -> std::io::Result<String> {
+    String::from_utf8(read_whole(path)?)
+        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e))
+}
+
 /// The most chunks an introduction round or a watch after a rejection may
 /// last: 100,000 chunks of 500 ms are about 14 hours of interaction.
 pub const MAX_PHASE_CHUNKS: usize = 100_000;

@@ -645,6 +645,68 @@ fn the_file_readers_errors_say_their_kind() {
     }
 }
 
+/// A file read whole that the process could not hold three times over is
+/// refused before it is read, naming the file, its size and the bound: a
+/// CSV, a network file and a recording to recover, under a 4 KiB
+/// `AFFCORE_MEMORY_LIMIT`.
+#[test]
+fn files_too_large_for_the_memory_the_process_has_are_refused_before_they_are_read() {
+    let dir = temp_dir("faults-file-caps");
+    let csv = data_path("gwr-blobs.csv");
+    let net = dir.join("net.gwr.json");
+    let out = crate::cli::affcore(
+        &[
+            "gwr",
+            "train",
+            "--data",
+            csv.to_str().expect("utf-8"),
+            "--epochs",
+            "1",
+            "--save",
+            "net.gwr.json",
+        ],
+        &dir,
+    );
+    crate::cli::ok(&out);
+    let recording = dir.join("r.mcap");
+    std::fs::write(&recording, vec![0u8; 64 * 1024]).expect("writes");
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_affcore"))
+            .args(args)
+            .current_dir(&dir)
+            .env("AFFCORE_MEMORY_LIMIT", "4K")
+            .output()
+            .expect("runs")
+    };
+    for (args, file) in [
+        (
+            vec!["gwr", "train", "--data", csv.to_str().expect("utf-8")],
+            "gwr-blobs.csv",
+        ),
+        (
+            vec!["gwr", "info", "--model", net.to_str().expect("utf-8")],
+            "net.gwr.json",
+        ),
+        (
+            vec!["recover", recording.to_str().expect("utf-8")],
+            "r.mcap",
+        ),
+    ] {
+        let out = run(&args);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {e}");
+        assert!(
+            e.contains(file)
+                && e.contains("reading it takes about")
+                && e.contains("AFFCORE_MEMORY_LIMIT allows 4.0 KiB"),
+            "{args:?}: {e}"
+        );
+    }
+    // The same files read under the machine's own bound.
+    let out = crate::cli::affcore(&["gwr", "info", "--model", "net.gwr.json"], &dir);
+    crate::cli::ok(&out);
+}
+
 /// The memory a check plans against is the smallest the process has: an
 /// address-space limit (`ulimit -v`) and `AFFCORE_MEMORY_LIMIT` with units
 /// refuse a crowd the machine alone would hold, naming the limit; a

@@ -96,7 +96,8 @@ impl FileError {
         }
     }
 
-    fn io(path: &Path, source: std::io::Error) -> FileError {
+    /// The error of reading or writing `path`.
+    pub fn io(path: &Path, source: std::io::Error) -> FileError {
         FileError::Io {
             path: path.to_owned(),
             source,

@@ -539,12 +539,16 @@ impl PyNetwork {
     /// Reads a network file, in the precision it records.
     #[staticmethod]
     fn load(path: std::path::PathBuf) -> PyResult<PyNetwork> {
-        let net = match affcore_gwr::file::precision_of(&path)
+        // Read once, refused where the memory the process has cannot hold
+        // it, then parsed in the precision it records.
+        let text = affcore::resources::read_whole_string(&path)
+            .map_err(|e| file_error(affcore_gwr::file::FileError::io(&path, e)))?;
+        let net = match affcore_gwr::file::precision_in(&text, &path)
             .map_err(file_error)?
             .as_str()
         {
-            "f32" => Net::F32(affcore_gwr::file::load(&path).map_err(file_error)?),
-            _ => Net::F64(affcore_gwr::file::load(&path).map_err(file_error)?),
+            "f32" => Net::F32(affcore_gwr::file::parse(&text, &path).map_err(file_error)?),
+            _ => Net::F64(affcore_gwr::file::parse(&text, &path).map_err(file_error)?),
         };
         Ok(PyNetwork { net })
     }

@@ -251,7 +251,7 @@ pub fn command(command: GwrCommand) -> Result<()> {
             }
         }
         GwrCommand::Info { model } => {
-            let net = affcore_gwr::file::load::<f64>(&model)?;
+            let net = affcore::io::load_network::<f64>(&model)?;
             let info = serde_json::json!({
                 "neurons": net.len(),
                 "edges": net.edge_count(),
@@ -319,7 +319,7 @@ fn gwr_train<F: Real>(args: &TrainArgs) -> Result<()> {
 }
 
 fn gwr_nearest<F: Real>(model: &Path, data: &Path, k: usize, json: bool) -> Result<()> {
-    let net = affcore_gwr::file::load::<F>(model)?;
+    let net = affcore::io::load_network::<F>(model)?;
     let queries = csv::read_csv(data)?.convert::<F>();
     if queries.dim() != net.dim() {
         bail!(

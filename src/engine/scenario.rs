@@ -915,7 +915,7 @@ impl LoadedScenario {
                 })
             }
             DataSource::Network(file) => {
-                let net = affcore_gwr::file::load::<f32>(&self.dir.join(file))
+                let net = crate::io::load_network::<f32>(&self.dir.join(file))
                     .with_context(|| format!("{}: field `data.network`", at()))?;
                 PlannedData::Saved(Arc::new(net), file.clone())
             }

@@ -63,7 +63,7 @@ pub enum CsvError {
 
 /// Reads and parses a CSV file.
 pub fn read_csv(path: &Path) -> Result<Samples<f64>, CsvError> {
-    let text = std::fs::read_to_string(path).map_err(|error| CsvError::Io {
+    let text = crate::resources::read_whole_string(path).map_err(|error| CsvError::Io {
         path: path.to_owned(),
         error,
     })?;

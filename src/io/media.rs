@@ -119,7 +119,8 @@ pub const MAX_FLOAT_SAMPLE: f32 = 16.0;
 
 /// A WAV file's samples as 16 kHz mono in [-1, 1].
 pub fn read_wav(path: &Path) -> Result<Vec<f32>> {
-    let bytes = std::fs::read(path).map_err(PathError::at(path, "not a readable WAV file"))?;
+    let bytes = crate::resources::read_whole(path)
+        .map_err(PathError::at(path, "not a readable WAV file"))?;
     decode_wav(&bytes, path)
 }
 
@@ -244,7 +245,8 @@ pub(crate) fn check_synth_sizes(
 
 /// One image file as a frame.
 pub(crate) fn read_frame(path: &Path) -> Result<Frame> {
-    let bytes = std::fs::read(path).map_err(PathError::at(path, "cannot read the image"))?;
+    let bytes =
+        crate::resources::read_whole(path).map_err(PathError::at(path, "cannot read the image"))?;
     decode_frame(&bytes, path)
 }
 

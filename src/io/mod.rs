@@ -12,3 +12,14 @@ pub mod recording;
 pub mod recover;
 pub mod ros2;
 pub mod tensor_file;
+
+/// Loads a network file as `affcore_gwr::file::load` does, refusing a file
+/// too large for the memory the process has
+/// ([`crate::resources::read_whole`]).
+pub fn load_network<F: affcore_gwr::Real>(
+    path: &std::path::Path,
+) -> Result<affcore_gwr::Network<F>, affcore_gwr::file::FileError> {
+    let text = crate::resources::read_whole_string(path)
+        .map_err(|e| affcore_gwr::file::FileError::io(path, e))?;
+    affcore_gwr::file::parse::<F>(&text, path)
+}

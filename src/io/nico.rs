@@ -102,10 +102,12 @@ impl NicoSpec {
         Ok(Arc::new(match &self.limits {
             Some(file) => {
                 let path = dir.join(file);
-                let text = std::fs::read_to_string(&path).map_err(|source| NicoFileError::Io {
-                    shown: path.display().to_string(),
-                    what: "cannot read the joint limits",
-                    source,
+                let text = crate::resources::read_whole_string(&path).map_err(|source| {
+                    NicoFileError::Io {
+                        shown: path.display().to_string(),
+                        what: "cannot read the joint limits",
+                        source,
+                    }
                 })?;
                 parse_limits(&text, &path.display().to_string())?
             }

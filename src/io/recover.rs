@@ -107,7 +107,7 @@ pub fn default_output(input: &Path) -> PathBuf {
 /// and writes what it holds up to its last complete chunk to `output` as a
 /// complete recording. `output` must not exist unless `replace`.
 pub fn recover(input: &Path, output: &Path, replace: bool) -> Result<Recovered> {
-    let bytes = std::fs::read(input).map_err(PathError::at(input, "cannot read"))?;
+    let bytes = crate::resources::read_whole(input).map_err(PathError::at(input, "cannot read"))?;
     if !bytes.starts_with(mcap::MAGIC) {
         return Err(RecoverError::NotMcap {
             path: input.to_owned(),

@@ -87,7 +87,7 @@ pub fn write(
 
 /// Reads a whole file (errors name it).
 pub fn read_bytes(path: &Path) -> Result<Vec<u8>, TensorFileError> {
-    std::fs::read(path).map_err(|source| TensorFileError::Io {
+    crate::resources::read_whole(path).map_err(|source| TensorFileError::Io {
         path: path.display().to_string(),
         source,
     })

@@ -220,7 +220,7 @@ fn policy_bytes(files: &[PathBuf]) -> Result<Vec<u8>> {
     let mut bytes = Vec::new();
     for file in files {
         bytes.extend(
-            std::fs::read(file)
+            crate::resources::read_whole(file)
                 .with_context(|| format!("{}: cannot read the policy", file.display()))?,
         );
     }

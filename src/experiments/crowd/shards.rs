@@ -189,7 +189,7 @@ pub fn read_shards(paths: &[PathBuf]) -> Result<(CrowdSpec, String, u64, Vec<Cro
         } else {
             p.clone()
         };
-        let text = std::fs::read_to_string(&path)
+        let text = crate::resources::read_whole_string(&path)
             .map_err(PathError::at(&path, "cannot read the shard"))?;
         let file: ShardFile = serde_json::from_str(&text).map_err(|source| ShardError::Format {
             path: path.clone(),

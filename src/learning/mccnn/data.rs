@@ -108,7 +108,8 @@ pub fn read_clips(dir: &Path) -> Result<Vec<LabelledClip>> {
 const COLUMNS: [&str; 6] = ["clip", "actor", "arousal", "valence", "audio", "frames"];
 
 fn read_labels(path: &Path, dir: &Path) -> Result<Vec<LabelledClip>> {
-    let text = std::fs::read_to_string(path).map_err(PathError::at(path, "cannot read"))?;
+    let text =
+        crate::resources::read_whole_string(path).map_err(PathError::at(path, "cannot read"))?;
     let mut lines = text
         .lines()
         .enumerate()

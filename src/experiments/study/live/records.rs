@@ -178,7 +178,7 @@ impl DataFolder {
 
     fn read(dir: &Path) -> Result<Option<Records>, RecordsError> {
         let path = DataFolder::file(dir);
-        let bytes = match std::fs::read(&path) {
+        let bytes = match crate::resources::read_whole(&path) {
             Ok(bytes) => bytes,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
             Err(e) => return Err(PathError::at(&path, "cannot read")(e).into()),
