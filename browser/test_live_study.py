@@ -37,7 +37,7 @@ def study():
     log = open(tmp / "server.log", "w")
     server = subprocess.Popen(
         [BIN, "study", "serve", str(SCENARIO), "--addr", "127.0.0.1:0", "--data", str(tmp / "data"),
-         "--out", str(tmp / "run"), "--urls", str(urls), "--threads", "2"],
+         "--out", str(tmp / "run"), "--urls", str(urls), "--threads", "2", "--live", "127.0.0.1:0"],
         stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
     deadline = time.time() + 600
     while not urls.exists():
@@ -108,6 +108,26 @@ def fill_questionnaire(driver, rating, screenshot=None):
     return names
 
 
+def foxglove_topics(study, want, timeout=30):
+    """Connects to the run's Foxglove live view and returns the topics it
+    advertises once one starts with `want`."""
+    from websockets.sync.client import connect
+
+    log = study["log"].read_text()
+    port = int(log.split("live view on ws://127.0.0.1:")[1].split()[0])
+    topics = set()
+    with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], open_timeout=10) as ws:
+        deadline = time.time() + timeout
+        while not any(t.startswith(want) for t in topics):
+            assert time.time() < deadline, f"no {want} topic; advertised {sorted(topics)}"
+            message = ws.recv(timeout=timeout)
+            if isinstance(message, str):
+                op = json.loads(message)
+                if op.get("op") == "advertise":
+                    topics.update(c["topic"] for c in op["channels"])
+    return topics
+
+
 def control(study, action):
     url = study["experimenter"].replace("/experimenter?", "/api/control?")
     request = urllib.request.Request(url, data=json.dumps({"action": action}).encode(),
@@ -133,6 +153,10 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study):
         assert "answers alone" in text_of(driver, "mode")
         WebDriverWait(driver, 10).until(lambda d: "100 points" in text_of(d, "says"))
         shot(driver, "rules")
+        # The Foxglove live view keeps working beside the study: the
+        # participant's sessions are advertised as they begin.
+        topics = foxglove_topics(study, "/session/p00-introduction/")
+        assert "/session/p00-introduction/nico/text_to_speech/say" in topics, sorted(topics)
         driver.find_element(By.ID, "ready").click()
         visible(driver, "introduction")
         visible(driver, "negotiation")

@@ -12,7 +12,7 @@
 //! opens.
 
 use crate::error::PathError;
-use std::io::BufWriter;
+use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
 use mcap::records::Record;
@@ -149,11 +149,40 @@ fn same_file(a: &Path, b: &Path) -> bool {
 }
 
 fn copy_records(bytes: &[u8], tmp: &Path, output: &Path) -> Result<Recovered> {
+    let file = std::fs::File::create(tmp).map_err(PathError::at(tmp, "cannot create"))?;
+    let (sink, mut recovered) = copy_into(bytes, BufWriter::new(file), output)?;
+    sink.into_inner()
+        .map_err(|e| e.into_error())
+        .and_then(|f| f.sync_all())
+        .map_err(PathError::at(tmp, "cannot write"))?;
+    recovered.file = output.to_owned();
+    Ok(recovered)
+}
+
+/// Recovers the recording in `bytes` in memory: the complete recording
+/// [`recover`] would write, and what it holds. Any bytes give a complete
+/// recording or an error, never a panic (a fuzz target holds it to that).
+pub fn recover_bytes(bytes: &[u8]) -> Result<(Vec<u8>, Recovered)> {
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(RecoverError::NotMcap {
+            path: PathBuf::from("(bytes)"),
+        });
+    }
+    let (sink, recovered) = copy_into(
+        bytes,
+        std::io::Cursor::new(Vec::new()),
+        Path::new("(bytes)"),
+    )?;
+    Ok((sink.into_inner(), recovered))
+}
+
+/// Copies the records of `bytes`, up to the last whole chunk, into
+/// `sink` as a complete recording; `output` names it in errors.
+fn copy_into<W: Write + Seek>(bytes: &[u8], sink: W, output: &Path) -> Result<(W, Recovered)> {
     let err = |error: mcap::McapError| RecoverError::Mcap {
         path: output.to_owned(),
         error,
     };
-    let file = std::fs::File::create(tmp).map_err(PathError::at(tmp, "cannot create"))?;
     let reader = mcap::read::LinearReader::new_with_options(
         bytes,
         mcap::read::Options::IgnoreEndMagic.into(),
@@ -161,7 +190,7 @@ fn copy_records(bytes: &[u8], tmp: &Path, output: &Path) -> Result<Recovered> {
     .map_err(err)?;
     let mut copy = Copy {
         writer: None,
-        file: Some(file),
+        sink: Some(sink),
         messages: 0,
         channels: 0,
     };
@@ -214,37 +243,39 @@ fn copy_records(bytes: &[u8], tmp: &Path, output: &Path) -> Result<Recovered> {
         ));
     };
     w.finish().map_err(err)?;
-    crate::io::recording::sync_finished(w).map_err(PathError::at(tmp, "cannot write"))?;
-    Ok(Recovered {
-        file: output.to_owned(),
-        messages: copy.messages,
-        channels: copy.channels,
-        complete,
-        stopped,
-    })
+    Ok((
+        w.into_inner(),
+        Recovered {
+            file: output.to_owned(),
+            messages: copy.messages,
+            channels: copy.channels,
+            complete,
+            stopped,
+        },
+    ))
 }
 
 /// The recovered recording as it is written.
-struct Copy {
-    writer: Option<mcap::Writer<BufWriter<std::fs::File>>>,
-    /// The output file until the header opens the writer.
-    file: Option<std::fs::File>,
+struct Copy<W: Write + Seek> {
+    writer: Option<mcap::Writer<W>>,
+    /// The output until the header opens the writer.
+    sink: Option<W>,
     messages: u64,
     channels: u64,
 }
 
-impl Copy {
+impl<W: Write + Seek> Copy<W> {
     /// Copies one record (indexes and statistics are written anew).
     fn record(&mut self, record: Record<'_>) -> Result<(), mcap::McapError> {
         // The header comes first; it carries the profile and library.
         if let Record::Header(h) = &record {
-            if let Some(f) = self.file.take() {
+            if let Some(f) = self.sink.take() {
                 let w = mcap::WriteOptions::new()
                     .compression(Some(mcap::Compression::Lz4))
                     .profile(&h.profile)
                     .library(&h.library)
                     .chunk_size(Some(1 << 20))
-                    .create(BufWriter::new(f))?;
+                    .create(f)?;
                 self.writer = Some(w);
             }
             return Ok(());
@@ -282,5 +313,51 @@ impl Copy {
             _ => {}
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn corpus(name: &str) -> Vec<u8> {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("fuzz/corpus/recover")
+            .join(name);
+        std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    }
+
+    /// The fuzz target's property on its seeds: a cut recording gives a
+    /// complete one with what it held up to its last whole chunk, which the
+    /// reader reads whole; what is not a recording is refused.
+    #[test]
+    fn recovering_in_memory_gives_a_recording_the_reader_reads_whole() {
+        let whole = corpus("complete.mcap");
+        let (bytes, all) = recover_bytes(&whole).expect("a complete recording");
+        assert!(all.complete && all.stopped.is_none());
+        let (cut_bytes, cut) = recover_bytes(&corpus("cut.mcap")).expect("a cut recording");
+        assert!(!cut.complete && cut.stopped.is_some());
+        assert!(
+            0 < cut.messages && cut.messages < all.messages,
+            "{cut:?} {all:?}"
+        );
+        for (bytes, recovered) in [(bytes, all), (cut_bytes, cut)] {
+            let summary = mcap::Summary::read(&bytes)
+                .expect("reads")
+                .expect("a summary");
+            let stats = summary.stats.expect("statistics");
+            assert_eq!(stats.message_count, recovered.messages);
+            let read = mcap::MessageStream::new(&bytes)
+                .expect("opens")
+                .map(|m| m.expect("a message"))
+                .count();
+            assert_eq!(read as u64, recovered.messages);
+        }
+        assert!(matches!(
+            recover_bytes(b"not a recording"),
+            Err(RecoverError::NotMcap { .. })
+        ));
+        // The magic alone: no header to recover from.
+        assert!(recover_bytes(mcap::MAGIC).is_err());
     }
 }

@@ -250,11 +250,11 @@ fn live_study(
     std::fs::create_dir_all(&serve.data)
         .with_context(|| format!("{}: cannot create the data folder", serve.data.display()))?;
     let mut io = nico_io(cx, &serve.data, true)?;
-    let recording = (cx.scenario.recording.is_some() || cx.options.record.is_some()).then(|| {
-        super::live::engine::RecordingSetup {
-            spec: recording_spec(cx),
-            info: run_info(cx),
-        }
+    let file = cx.scenario.recording.is_some() || cx.options.record.is_some();
+    let recording = (file || cx.live.is_some()).then(|| super::live::engine::RecordingSetup {
+        spec: recording_spec(cx),
+        info: run_info(cx),
+        file,
     });
     let served = super::live::serve(spec, cx, serve, policies.frozen(), &mut io, recording)?;
     let mut results = results_of(spec, &served.run);

@@ -143,11 +143,6 @@ pub enum Command {
     },
 }
 
-enum Kind {
-    Back,
-    Other,
-}
-
 /// What the pages read: the current participant's events and the
 /// experimenter's view, with a version that grows with every change.
 #[derive(Debug, Default)]
@@ -284,12 +279,16 @@ struct Current {
 }
 
 /// How each participant's session is recorded (one MCAP file each, in the
-/// data folder's `recordings/`).
+/// data folder's `recordings/`, and the live view where the run serves
+/// one).
 pub struct RecordingSetup {
     /// The scenario's `[recording]`.
     pub spec: RecordingSpec,
     /// The run's seed, scenario and file.
     pub info: RunInfo,
+    /// Whether each session goes to a file (`false`: to the live view
+    /// only).
+    pub file: bool,
 }
 
 /// What an engine runs on.
@@ -417,6 +416,14 @@ impl<'a, 'io> Engine<'a, 'io> {
     /// Serves `commands` until the study ends, ticking every 500 ms while
     /// [`Engine::ticking`].
     pub fn serve(&mut self, commands: &std::sync::mpsc::Receiver<Command>) -> Result<()> {
+        let served = self.serve_until_ended(commands);
+        // Closed whether or not a fault stopped it: the participant is kept
+        // as interrupted and the pages' streams end.
+        let closed = self.close();
+        served.and(closed)
+    }
+
+    fn serve_until_ended(&mut self, commands: &std::sync::mpsc::Receiver<Command>) -> Result<()> {
         let chunk = Duration::from_nanos(CHUNK_NS);
         let mut next = Instant::now() + chunk;
         while !self.ended {
@@ -442,15 +449,11 @@ impl<'a, 'io> Engine<'a, 'io> {
                 next += chunk;
             }
         }
-        self.close()
+        Ok(())
     }
 
     /// Carries out one request.
     pub fn handle(&mut self, command: Command) -> Result<()> {
-        let command_kind = match command {
-            Command::Back { .. } => Kind::Back,
-            _ => Kind::Other,
-        };
         let (result, reply) = match command {
             Command::Join { page, reply } => (self.join(&page), reply),
             Command::Act {
@@ -459,12 +462,12 @@ impl<'a, 'io> Engine<'a, 'io> {
                 reply,
             } => (self.act(&page, action), reply),
             Command::Control { control, reply } => (self.control(control), reply),
-            Command::Left { page } | Command::Back { page } => {
-                let back = matches!(command_kind, Kind::Back);
-                if let Some(c) = self.current.as_mut().filter(|c| c.page == page) {
-                    c.connected = back;
-                    self.publish();
-                }
+            Command::Left { page } => {
+                self.connected(&page, false);
+                return Ok(());
+            }
+            Command::Back { page } => {
+                self.connected(&page, true);
                 return Ok(());
             }
         };
@@ -481,6 +484,15 @@ impl<'a, 'io> Engine<'a, 'io> {
         let _ = reply.send(result);
         self.publish();
         Ok(())
+    }
+
+    /// Whether the current participant's page is connected (their clock
+    /// waits while it is not).
+    fn connected(&mut self, page: &str, connected: bool) {
+        if let Some(c) = self.current.as_mut().filter(|c| c.page == page) {
+            c.connected = connected;
+            self.publish();
+        }
     }
 
     fn join(&mut self, page: &str) -> Answered {
@@ -742,14 +754,18 @@ impl<'a, 'io> Engine<'a, 'io> {
             return Ok(());
         };
         if let Some(setup) = &self.recording {
-            let rel = format!("recordings/{}.mcap", current.id);
-            let path = self.data.dir().join(&rel);
-            if let Some(parent) = path.parent() {
+            // A file of the participant's own, and the live view if the
+            // run serves one.
+            let rel = setup
+                .file
+                .then(|| format!("recordings/{}.mcap", current.id));
+            let path = rel.as_ref().map(|rel| self.data.dir().join(rel));
+            if let Some(parent) = path.as_deref().and_then(std::path::Path::parent) {
                 std::fs::create_dir_all(parent)
                     .with_context(|| format!("{}: cannot create", parent.display()))?;
             }
             self.ticker.io.recorder = Some(Recorder::new(
-                Some(&path),
+                path.as_deref(),
                 self.live.clone(),
                 &setup.info,
                 &setup.spec,
@@ -757,7 +773,7 @@ impl<'a, 'io> Engine<'a, 'io> {
             )?);
             let id = current.id.clone();
             if let Some(p) = self.data.participant_mut(&id) {
-                p.recording = Some(rel);
+                p.recording = rel;
             }
         }
         // The clock is not reset: NICO's time stamps grow over the whole
