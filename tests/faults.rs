@@ -536,15 +536,16 @@ fn a_runs_errors_say_their_kind() {
         matches!(&e, RunError::Output { path, .. } if path.ends_with("a-file")),
         "{e:?}"
     );
-    // A diverged pre-training: the run started, failed in `pretrain`, and
-    // no file was the cause.
+    // A diverged pre-training (rewards of 1e300: finite, so `check` takes
+    // them, but the critic's targets overflow): the run started, failed in
+    // `pretrain`, and no file was the cause.
     let text = std::fs::read_to_string(data_path("pretrain-small.toml")).expect("scenario");
     let diverged = dir.join("diverged.toml");
     std::fs::write(
         &diverged,
         text.replace(
             "[pretrain]",
-            "[pretrain]\nddpg = { actor-lr = 1e30, critic-lr = 1e30 }",
+            "[pretrain]\nrewards = { offer = 1e300, accepted = 1e300, aborted = 1e300 }",
         ),
     )
     .expect("writes");

@@ -341,10 +341,13 @@ fn request(
     stream
         .set_read_timeout(Some(Duration::from_secs(20)))
         .expect("timeout");
-    let mut text = format!(
-        "{method} {path} HTTP/1.1\r\nConnection: close\r\nContent-Length: {}\r\n",
-        body.len()
-    );
+    let mut text = format!("{method} {path} HTTP/1.1\r\nConnection: close\r\n");
+    if !headers
+        .iter()
+        .any(|(k, _)| k.eq_ignore_ascii_case("content-length"))
+    {
+        text.push_str(&format!("Content-Length: {}\r\n", body.len()));
+    }
     if !headers.iter().any(|(k, _)| k.eq_ignore_ascii_case("host")) {
         text.push_str(&format!("Host: {addr}\r\n"));
     }
@@ -372,6 +375,30 @@ fn request(
     (status, body)
 }
 
+/// Ends the study on the server at `addr` when dropped.
+struct EndOnDrop {
+    addr: SocketAddr,
+    key: String,
+}
+
+impl Drop for EndOnDrop {
+    fn drop(&mut self) {
+        // Best effort, never a panic: the server may be gone already.
+        let body = r#"{"action":"end"}"#;
+        if let Ok(mut stream) = TcpStream::connect(self.addr) {
+            let _ = write!(
+                stream,
+                "POST /api/control?token={} HTTP/1.1\r\nHost: {}\r\nConnection: close\r\n\
+                 Content-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+                self.key,
+                self.addr,
+                body.len()
+            );
+            let _ = stream.read_to_end(&mut Vec::new());
+        }
+    }
+}
+
 /// Reads a page's event stream until an event satisfies `done`.
 fn read_events(addr: SocketAddr, page: &str, mut done: impl FnMut(&Value) -> bool) -> Vec<Value> {
     let mut stream = TcpStream::connect(addr).expect("connect");
@@ -384,8 +411,15 @@ fn read_events(addr: SocketAddr, page: &str, mut done: impl FnMut(&Value) -> boo
     )
     .expect("send");
     let mut seen = Vec::new();
+    // Keep-alives come every 15 s, so a read never times out: the stream
+    // is given a minute for the event, then the test fails saying what came.
+    let started = std::time::Instant::now();
     for line in BufReader::new(stream).lines() {
         let line = line.expect("an event line");
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "no such event in a minute; seen {seen:?}"
+        );
         if let Some(data) = line
             .strip_prefix("data: ")
             .or_else(|| line.strip_prefix("data:"))
@@ -416,6 +450,12 @@ fn the_server_plays_a_participant_on_the_clock_and_refuses_what_a_page_must_not_
     let server = Server::start(addr, access, commands, shared.clone()).expect("listens");
     let addr = server.addr();
     let client = std::thread::spawn(move || {
+        // Whatever happens here, the study ends (an assertion that fails
+        // would otherwise leave the engine serving for ever).
+        let _end = EndOnDrop {
+            addr,
+            key: key.clone(),
+        };
         let post = |path: &str, body: &str| request(addr, "POST", path, &[], body);
         let (status, page) = request(addr, "GET", "/", &[], "");
         assert_eq!(status, 200);
@@ -436,10 +476,17 @@ fn the_server_plays_a_participant_on_the_clock_and_refuses_what_a_page_must_not_
         assert_eq!(status, 421);
         let (status, _) = request(addr, "GET", "/experimenter", &[], "");
         assert_eq!(status, 401);
-        let (status, _) = post(
-            "/api/join",
-            &format!(r#"{{"page":"{}"}}"#, "x".repeat(100_000)),
+        // A body one byte over the cap (so the server reads all of it, and
+        // no reset of unread data races its answer).
+        let over = format!(
+            r#"{{"page":"{}"}}"#,
+            "x".repeat(affcore::experiments::study::live::http::BODY_LIMIT + 1 - 11)
         );
+        assert_eq!(
+            over.len(),
+            affcore::experiments::study::live::http::BODY_LIMIT + 1
+        );
+        let (status, _) = post("/api/join", &over);
         assert_eq!(status, 413);
         let (status, _) = post("/api/join", "{not json");
         assert!((400..500).contains(&status), "{status}");
@@ -497,5 +544,26 @@ fn the_server_plays_a_participant_on_the_clock_and_refuses_what_a_page_must_not_
     let folder = DataFolder::open(&dir, "live-http").expect("reopen");
     assert_eq!(folder.records.participants.len(), 1);
     assert_eq!(folder.records.participants[0].questionnaires.len(), 2);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The command line: a scenario without a study, a bad address and an
+/// unknown pseudonym are refused with what is wrong, before anything runs.
+#[test]
+fn study_commands_refuse_what_they_cannot_serve() {
+    let dir = crate::common::temp_dir("live-cli");
+    let pretrain = crate::common::data_path("pretrain-small.toml");
+    let pretrain = pretrain.to_str().expect("utf-8");
+    let refused = |args: &[&str]| {
+        let out = crate::cli::affcore(args, &dir);
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let e = refused(&["study", "serve", pretrain, "--addr", "127.0.0.1:0"]);
+    assert!(e.contains("the scenario has no `[study]` to serve"), "{e}");
+    let e = refused(&["study", "serve", pretrain, "--addr", "nowhere:port"]);
+    assert!(e.contains("--addr nowhere:port"), "{e}");
+    let e = refused(&["study", "withdraw", "P-NOBODY", "--data", "missing"]);
+    assert!(e.contains("participants.json"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }

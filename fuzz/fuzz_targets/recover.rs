@@ -13,10 +13,11 @@ fuzz_target!(|data: &[u8]| {
         let stats = summary.stats.expect("with its statistics");
         assert_eq!(stats.message_count, recovered.messages);
         assert_eq!(u64::from(stats.channel_count), recovered.channels);
-        let read = mcap::MessageStream::new(&bytes)
-            .expect("the recovered recording opens")
-            .map(|m| m.expect("every recovered message reads"))
-            .count();
+        let mut read = 0;
+        for message in mcap::MessageStream::new(&bytes).expect("the recovered recording opens") {
+            message.expect("every recovered message reads");
+            read += 1;
+        }
         assert_eq!(read as u64, recovered.messages);
     }
 });

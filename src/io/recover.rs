@@ -192,7 +192,7 @@ fn copy_into<W: Write + Seek>(bytes: &[u8], sink: W, output: &Path) -> Result<(W
         writer: None,
         sink: Some(sink),
         messages: 0,
-        channels: 0,
+        channels: std::collections::BTreeSet::new(),
     };
     let (mut complete, mut stopped) = (false, None);
     for record in reader {
@@ -211,24 +211,17 @@ fn copy_into<W: Write + Seek>(bytes: &[u8], sink: W, output: &Path) -> Result<(W
         match record {
             // A chunk counts only whole: every record in it read and its
             // CRC checked before any is copied.
-            Record::Chunk { header, data } => {
-                let inner: Result<Vec<Record<'_>>, _> =
-                    match mcap::read::ChunkReader::new(header, &data) {
-                        Ok(r) => r.map(|r| r.map(Record::into_owned)).collect(),
-                        Err(e) => Err(e),
-                    };
-                match inner {
-                    Ok(records) => {
-                        for r in records {
-                            copy.record(r).map_err(err)?;
-                        }
-                    }
-                    Err(e) => {
-                        stopped = Some(format!("a damaged chunk: {e}"));
-                        break;
+            Record::Chunk { header, data } => match chunk_records(&header, &data) {
+                Ok(records) => {
+                    for r in records {
+                        copy.record(r).map_err(err)?;
                     }
                 }
-            }
+                Err(damage) => {
+                    stopped = Some(format!("a damaged chunk: {damage}"));
+                    break;
+                }
+            },
             // The data section ended: the file was complete.
             Record::DataEnd(_) | Record::Footer(_) => {
                 complete = true;
@@ -248,11 +241,87 @@ fn copy_into<W: Write + Seek>(bytes: &[u8], sink: W, output: &Path) -> Result<(W
         Recovered {
             file: output.to_owned(),
             messages: copy.messages,
-            channels: copy.channels,
+            channels: copy.channels.len() as u64,
             complete,
             stopped,
         },
     ))
+}
+
+/// The most an LZ4 block expands: 255 bytes from one (its format's bound),
+/// with a little room for the frame.
+const LZ4_MOST_RATIO: u64 = 255;
+
+/// Whether a chunk's claimed uncompressed size can come from `compressed`
+/// bytes of its compression, and fits in the memory the process has.
+fn chunk_size_holds(
+    header: &mcap::records::ChunkHeader,
+    compressed: usize,
+) -> std::result::Result<(), String> {
+    let compressed = compressed as u64;
+    let claimed = header.uncompressed_size;
+    let most = match header.compression.as_str() {
+        "" => compressed,
+        _ => compressed.saturating_mul(LZ4_MOST_RATIO).saturating_add(64),
+    };
+    if claimed > most {
+        return Err(format!(
+            "its header claims {claimed} bytes uncompressed from {compressed} ({:?})",
+            header.compression
+        ));
+    }
+    if let Some(available) = crate::resources::available_memory()
+        && claimed > available / 2
+    {
+        return Err(format!(
+            "its header claims {} uncompressed, more than the memory the process has",
+            crate::resources::bytes_text(u128::from(claimed))
+        ));
+    }
+    Ok(())
+}
+
+/// The records of a chunk, all or none: its data decompressed to exactly
+/// the size its header claims (a claim its data cannot hold, or past the
+/// memory the process has, is refused before anything is allocated), its
+/// CRC checked, its records read with lengths bounded by the data. (mcap's
+/// own chunk reader reserves whatever length a damaged record inside a
+/// chunk claims: 16 GiB, found by the fuzzer.)
+fn chunk_records(
+    header: &mcap::records::ChunkHeader,
+    data: &[u8],
+) -> std::result::Result<Vec<Record<'static>>, String> {
+    use std::io::Read as _;
+    chunk_size_holds(header, data.len())?;
+    let size = usize::try_from(header.uncompressed_size).map_err(|e| e.to_string())?;
+    let raw: std::borrow::Cow<'_, [u8]> = match header.compression.as_str() {
+        "" => data.into(),
+        "lz4" => {
+            let mut out = Vec::with_capacity(size);
+            lz4::Decoder::new(data)
+                .and_then(|d| d.take(size as u64 + 1).read_to_end(&mut out))
+                .map_err(|e| format!("its LZ4 data does not decode: {e}"))?;
+            out.into()
+        }
+        other => {
+            return Err(format!(
+                "its compression {other:?} is not one this build reads"
+            ));
+        }
+    };
+    if raw.len() != size {
+        return Err(format!(
+            "its data holds {} bytes, its header says {size}",
+            raw.len()
+        ));
+    }
+    if header.uncompressed_crc != 0 && crc32fast::hash(&raw) != header.uncompressed_crc {
+        return Err("its CRC does not match its data".to_owned());
+    }
+    mcap::read::LinearReader::sans_magic(&raw)
+        .map(|r| r.map(Record::into_owned))
+        .collect::<std::result::Result<Vec<_>, _>>()
+        .map_err(|e| e.to_string())
 }
 
 /// The recovered recording as it is written.
@@ -261,7 +330,10 @@ struct Copy<W: Write + Seek> {
     /// The output until the header opens the writer.
     sink: Option<W>,
     messages: u64,
-    channels: u64,
+    /// The channels copied (a recording may repeat a channel's record, in
+    /// every chunk that uses it: found by the fuzzer, which counted 46
+    /// channels where the recovered file has 25).
+    channels: std::collections::BTreeSet<u16>,
 }
 
 impl<W: Write + Seek> Copy<W> {
@@ -296,7 +368,7 @@ impl<W: Write + Seek> Copy<W> {
                     &c.message_encoding,
                     &c.metadata,
                 )?;
-                self.channels += 1;
+                self.channels.insert(c.id);
             }
             Record::Message { header, data } => {
                 w.write_to_known_channel(&header, &data)?;
@@ -347,10 +419,11 @@ mod tests {
                 .expect("a summary");
             let stats = summary.stats.expect("statistics");
             assert_eq!(stats.message_count, recovered.messages);
-            let read = mcap::MessageStream::new(&bytes)
-                .expect("opens")
-                .map(|m| m.expect("a message"))
-                .count();
+            let mut read = 0;
+            for message in mcap::MessageStream::new(&bytes).expect("opens") {
+                message.expect("a message");
+                read += 1;
+            }
             assert_eq!(read as u64, recovered.messages);
         }
         assert!(matches!(
@@ -359,5 +432,63 @@ mod tests {
         ));
         // The magic alone: no header to recover from.
         assert!(recover_bytes(mcap::MAGIC).is_err());
+    }
+
+    /// Found by the fuzzer: a damaged chunk made recovery allocate 16 GiB
+    /// (mcap's chunk reader reserves whatever a damaged record inside it
+    /// claims) and abort. The chunk is decoded to the size its header
+    /// claims and checked, and recovery stops there, at once.
+    #[test]
+    fn a_damaged_chunk_is_where_recovery_stops_without_allocating_its_claims() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/fuzz/recording-chunk-claims-16-gib.mcap");
+        let bytes = std::fs::read(&path).expect("the fuzzer's input");
+        let (out, recovered) = recover_bytes(&bytes).expect("what came before it");
+        let stopped = recovered.stopped.as_deref().unwrap_or_default();
+        assert!(stopped.starts_with("a damaged chunk: "), "{recovered:?}");
+        assert_eq!(recovered.messages, 0, "the first chunk is the damaged one");
+        assert!(mcap::Summary::read(&out).expect("reads").is_some());
+    }
+
+    /// Found by the fuzzer: a recording that repeats channel records
+    /// (as chunks may) was reported with every repeat counted as a channel.
+    #[test]
+    fn repeated_channel_records_count_once() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/fuzz/recording-repeated-channel-records.mcap");
+        let bytes = std::fs::read(&path).expect("the fuzzer's input");
+        let (out, recovered) = recover_bytes(&bytes).expect("recovers");
+        let summary = mcap::Summary::read(&out)
+            .expect("reads")
+            .expect("a summary");
+        let stats = summary.stats.expect("statistics");
+        assert_eq!(u64::from(stats.channel_count), recovered.channels);
+        assert_eq!(stats.message_count, recovered.messages);
+    }
+
+    #[test]
+    fn a_chunk_header_claiming_more_than_its_data_can_hold_is_refused_unread() {
+        let header = |compression: &str, uncompressed_size| mcap::records::ChunkHeader {
+            message_start_time: 0,
+            message_end_time: 0,
+            uncompressed_size,
+            uncompressed_crc: 0,
+            compression: compression.to_owned(),
+            compressed_size: 100,
+        };
+        assert!(chunk_size_holds(&header("lz4", 1000), 100).is_ok());
+        let e = chunk_size_holds(&header("lz4", 1 << 34), 100).expect_err("16 GiB from 100 B");
+        assert!(
+            e.contains("claims 17179869184 bytes uncompressed from 100"),
+            "{e}"
+        );
+        // Uncompressed: exactly its data.
+        assert!(chunk_size_holds(&header("", 100), 100).is_ok());
+        assert!(chunk_size_holds(&header("", 101), 100).is_err());
+        // What the header claims is what its data must decode to.
+        let e = chunk_records(&header("", 100), &[0u8; 99]).expect_err("short");
+        assert!(e.contains("refused") || e.contains("claims"), "{e}");
+        let e = chunk_records(&header("zstd", 10), &[0u8; 10]).expect_err("zstd");
+        assert!(e.contains("\"zstd\" is not one this build reads"), "{e}");
     }
 }
