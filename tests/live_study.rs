@@ -12,7 +12,7 @@ use std::time::Duration;
 use affcore::experiments::study::live::engine::{
     Action, Command, Control, Engine, Refusal, Setup, Shared,
 };
-use affcore::experiments::study::live::http::{Access, Server};
+use affcore::experiments::study::live::http::Server;
 use affcore::experiments::study::live::questionnaires::ITEMS;
 use affcore::experiments::study::live::records::{DataFolder, Status};
 use affcore::experiments::study::{StudyIo, StudySpec};
@@ -445,9 +445,8 @@ fn the_server_plays_a_participant_on_the_clock_and_refuses_what_a_page_must_not_
     let shared = Shared::new();
     let (commands, inbox) = std::sync::mpsc::channel();
     let addr: SocketAddr = "127.0.0.1:0".parse().expect("addr");
-    let access = Access::for_addr(addr, None).expect("keys");
-    let key = access.key.clone();
-    let server = Server::start(addr, access, commands, shared.clone()).expect("listens");
+    let server = Server::start(addr, None, commands, shared.clone()).expect("listens");
+    let key = server.access().key.clone();
     let addr = server.addr();
     let client = std::thread::spawn(move || {
         // Whatever happens here, the study ends (an assertion that fails

@@ -236,6 +236,38 @@ pub fn check_sample<F: Real>(x: &[F], dim: usize) -> Result<(), GwrError> {
     }
 }
 
+/// The values a network's parts hold (a row, the weights, the labels) for
+/// `n` neurons of `rows` rows of `dim` values and `label_dim` labels; a
+/// size that does not fit in memory's index (a `dim` of 2^63) is refused
+/// before anything is multiplied.
+fn part_sizes(
+    n: usize,
+    rows: usize,
+    dim: usize,
+    label_dim: usize,
+) -> Result<(usize, usize, usize), PartsError> {
+    let too_large = |field: &'static str, reason: String| PartsError::Field { field, reason };
+    let row = rows.checked_mul(dim).ok_or_else(|| {
+        too_large(
+            "dim",
+            format!("{dim} x {rows} rows is larger than any network"),
+        )
+    })?;
+    let weights = n.checked_mul(row).ok_or_else(|| {
+        too_large(
+            "dim",
+            format!("{n} neurons x {rows} rows x {dim} dims is larger than any network"),
+        )
+    })?;
+    let labels = n.checked_mul(label_dim).ok_or_else(|| {
+        too_large(
+            "label_dim",
+            format!("{n} neurons x {label_dim} is larger than any network"),
+        )
+    })?;
+    Ok((row, weights, labels))
+}
+
 impl<F: Real> Network<F> {
     /// A network of two neurons with weights `first` and `second`, contexts 0,
     /// h = 1, and one edge between them; P = 0.
@@ -300,26 +332,7 @@ impl<F: Real> Network<F> {
         if n < 2 {
             return bad("habituation", format!("has {n} neurons, a network needs 2"));
         }
-        // The sizes the fields must have; one that does not fit in memory's
-        // index (a `dim` of 2^63) is refused before anything is multiplied.
-        let Some(row_values) = rows.checked_mul(dim) else {
-            return bad(
-                "dim",
-                format!("{dim} x {rows} rows is larger than any network"),
-            );
-        };
-        let Some(weight_values) = n.checked_mul(row_values) else {
-            return bad(
-                "dim",
-                format!("{n} neurons x {rows} rows x {dim} dims is larger than any network"),
-            );
-        };
-        let Some(label_values) = n.checked_mul(label_dim) else {
-            return bad(
-                "label_dim",
-                format!("{n} neurons x {label_dim} is larger than any network"),
-            );
-        };
+        let (row_values, weight_values, label_values) = part_sizes(n, rows, dim, label_dim)?;
         if weights.len() != weight_values {
             return bad(
                 "weights",

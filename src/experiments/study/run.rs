@@ -138,8 +138,8 @@ impl Ticker<'_> {
 
     /// Runs one chunk of every session (the session schedule: affect,
     /// negotiation, NICO), then hands NICO's commands and the sessions'
-    /// state on; returns the commands, each with its session's name.
-    pub(super) fn tick<F: Real>(&mut self, world: &mut World) -> Result<Vec<(String, NicoEvent)>> {
+    /// state on; returns the commands.
+    pub(super) fn tick<F: Real>(&mut self, world: &mut World) -> Result<Vec<NicoEvent>> {
         self.chunk += 1;
         self.set_clock(world);
         run_chunk(world)?;
@@ -147,10 +147,7 @@ impl Ticker<'_> {
     }
 
     /// NICO acts on the sessions as they begin (before their first chunk).
-    pub(super) fn express<F: Real>(
-        &mut self,
-        world: &mut World,
-    ) -> Result<Vec<(String, NicoEvent)>> {
+    pub(super) fn express<F: Real>(&mut self, world: &mut World) -> Result<Vec<NicoEvent>> {
         self.set_clock(world);
         world.try_run_schedule(NicoSchedule)?;
         self.hand_on::<F>(world, false)
@@ -165,11 +162,7 @@ impl Ticker<'_> {
 
     /// NICO's commands go to the sink and the recording, and (after a
     /// chunk) the sessions' state to the recording.
-    fn hand_on<F: Real>(
-        &mut self,
-        world: &mut World,
-        after_chunk: bool,
-    ) -> Result<Vec<(String, NicoEvent)>> {
+    fn hand_on<F: Real>(&mut self, world: &mut World, after_chunk: bool) -> Result<Vec<NicoEvent>> {
         let now = self.now();
         let (events, error) = match world.get_resource_mut::<NicoOutput>() {
             Some(mut out) => (std::mem::take(&mut out.outbox), out.error.take()),
@@ -178,8 +171,7 @@ impl Ticker<'_> {
         if let Some(e) = error {
             bail!("NICO output: {e}");
         }
-        let mut named = Vec::with_capacity(events.len());
-        for event in events {
+        for event in &events {
             match event.command {
                 NicoCommand::Say(_) => self.counts.speech += 1,
                 NicoCommand::Face(_) => self.counts.face += 1,
@@ -189,12 +181,11 @@ impl Ticker<'_> {
                 .get::<SessionName>(event.session)
                 .map_or_else(|| format!("{:?}", event.session), |n| n.0.clone());
             if let Some(sink) = &mut self.io.sink {
-                sink.write(&name, &event)?;
+                sink.write(&name, event)?;
             }
             if let Some(recorder) = &mut self.io.recorder {
-                recorder.nico(&name, &event)?;
+                recorder.nico(&name, event)?;
             }
-            named.push((name, event));
         }
         if let Some(sink) = &mut self.io.sink {
             sink.flush()?;
@@ -205,7 +196,7 @@ impl Ticker<'_> {
             }
             recorder.end_chunk()?;
         }
-        Ok(named)
+        Ok(events)
     }
 
     /// Names a session (for the sink and the recording), lets NICO act in
@@ -262,10 +253,7 @@ pub(crate) fn run_study<F: Real>(
     io: &mut StudyIo,
 ) -> Result<StudyRun> {
     spec.validate()?;
-    let mut world = session_world(networks.perception.clone(), 2);
-    world.insert_resource(policy);
-    world.insert_resource(NicoOutput::new(io.nico.clone(), io.limits.clone()));
-    world.add_schedule(nico_schedule());
+    let mut world = study_world(networks, io, policy);
     let mut ticker = Ticker {
         io,
         chunk: 0,
@@ -348,34 +336,69 @@ pub(super) fn seat_participants<F: Real>(
             baseline_first,
             mood_after_introduction: None,
         });
-        let user =
-            spawn_participant::<F>(world, Box::new(source), Respondent::Participant(person))?;
-        let intro_robot = spawn_paper_robot::<F>(
+        seats.push(seat(
             world,
-            CoreCondition::NO_CORE,
-            networks.cores(CoreCondition::NO_CORE, Plasticity::Frozen),
-            CoreClock::Chunks,
-        )?;
-        let session = start_session(world, intro_robot, user);
-        ticker.name_session(
-            world,
-            session,
-            format!("p{i:02}-introduction"),
-            &[
-                ("participant", i.to_string()),
-                ("group", format!("{group:?}")),
-                ("condition", CoreCondition::NO_CORE.name()),
-            ],
-        )?;
-        seats.push(Seat {
-            participant: i,
-            user,
-            intro_robot,
-            group,
-            order,
-        });
+            ticker,
+            networks,
+            Box::new(source),
+            Respondent::Participant(person),
+            (i, group, order),
+        )?);
     }
     Ok((seats, participants))
+}
+
+/// Seats participant `number` of `group`, meeting the robots in `order`:
+/// a user perceived through `source` and answering as `respondent`, in an
+/// introduction session (named, so that NICO acts in it) with a No Core
+/// robot of its own.
+pub(super) fn seat<F: Real>(
+    world: &mut World,
+    ticker: &mut Ticker<'_>,
+    networks: &ExperimentNetworks<F>,
+    source: Box<dyn affcore_components::perception::PerceptionSource>,
+    respondent: Respondent,
+    (number, group, order): (usize, Group, [StudyCondition; 2]),
+) -> Result<Seat> {
+    let user = spawn_participant::<F>(world, source, respondent)?;
+    let intro_robot = spawn_paper_robot::<F>(
+        world,
+        CoreCondition::NO_CORE,
+        networks.cores(CoreCondition::NO_CORE, Plasticity::Frozen),
+        CoreClock::Chunks,
+    )?;
+    let session = start_session(world, intro_robot, user);
+    ticker.name_session(
+        world,
+        session,
+        format!("p{number:02}-introduction"),
+        &[
+            ("participant", number.to_string()),
+            ("group", format!("{group:?}")),
+            ("condition", CoreCondition::NO_CORE.name()),
+        ],
+    )?;
+    Ok(Seat {
+        participant: number,
+        user,
+        intro_robot,
+        group,
+        order,
+    })
+}
+
+/// A session World on the study's Perception-GWR whose robots play
+/// `policy`, NICO's commands made as `io` says.
+pub(super) fn study_world<F: Real>(
+    networks: &ExperimentNetworks<F>,
+    io: &StudyIo,
+    policy: Policy,
+) -> World {
+    let mut world = session_world(networks.perception.clone(), 2);
+    world.insert_resource(policy);
+    world.insert_resource(NicoOutput::new(io.nico.clone(), io.limits.clone()));
+    world.add_schedule(nico_schedule());
+    world
 }
 
 /// Starts negotiation `stage` of every participant: a robot of its

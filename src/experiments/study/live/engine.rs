@@ -12,8 +12,6 @@ use std::collections::{BTreeMap, VecDeque};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
-use affcore_components::affect::CoreClock;
-use affcore_components::affective_core::{CoreCondition, Plasticity};
 use affcore_components::negotiation::Outcome;
 use affcore_components::nico::NicoCommand;
 use affcore_components::perception::{Chunk, FEATURE_DIM, PerceptionSource, unit};
@@ -31,9 +29,10 @@ use serde_json::{Value, json};
 
 use super::questionnaires::{self, Ratings};
 use super::records::{DataFolder, LiveParticipant, Status};
-use crate::engine::world::{spawn_paper_robot, spawn_participant, start_session};
 use crate::experiments::mood::ExperimentNetworks;
-use crate::experiments::study::run::{CHUNK_NS, Seat, Ticker, open_sessions, points};
+use crate::experiments::study::run::{
+    CHUNK_NS, Seat, Ticker, open_sessions, points, seat, study_world,
+};
 use crate::experiments::study::{Group, NegotiationRecord, StudyCondition, StudySpec};
 use crate::io::recording::{Recorder, RecordingSpec, RunInfo};
 
@@ -311,23 +310,6 @@ pub struct Setup<'a> {
     pub live: Option<Arc<crate::io::live::Live>>,
 }
 
-/// A session World on `networks` with `policy`, NICO's output as `io`
-/// says.
-fn fresh_world(
-    networks: &ExperimentNetworks<f32>,
-    io: &crate::experiments::study::StudyIo,
-    policy: affcore_systems::negotiation::Policy,
-) -> World {
-    let mut world = crate::engine::world::session_world(networks.perception.clone(), 2);
-    world.insert_resource(policy);
-    world.insert_resource(affcore_systems::nico::NicoOutput::new(
-        io.nico.clone(),
-        io.limits.clone(),
-    ));
-    world.add_schedule(affcore_systems::nico_schedule());
-    world
-}
-
 /// The engine: the World, the data folder, the current participant.
 pub struct Engine<'a, 'io> {
     spec: &'a StudySpec,
@@ -361,7 +343,7 @@ impl<'a, 'io> Engine<'a, 'io> {
             recording,
             live,
         } = setup;
-        let world = fresh_world(networks, io, policy);
+        let world = study_world(networks, io, policy);
         let engine = Engine {
             spec,
             networks,
@@ -599,7 +581,7 @@ impl<'a, 'io> Engine<'a, 'io> {
     }
 
     fn act(&mut self, page: &str, action: Action) -> Answered {
-        let Some(current) = self.current.as_mut() else {
+        let Some(current) = self.current.as_ref() else {
             return Ok(Err(Refusal::conflict(
                 "no participant's session is running",
             )));
@@ -609,113 +591,141 @@ impl<'a, 'io> Engine<'a, 'io> {
                 "this page does not hold the running session",
             )));
         }
-        let stage = current.stage.name();
-        let wrong = move |want: &str| {
-            Ok(Err(Refusal::conflict(format!(
-                "the session is at its {stage} stage, not {want}"
-            ))))
+        let (due, want) = match (&action, &current.stage) {
+            (Action::Consent { .. }, stage) => (matches!(stage, Stage::Consent), "consent"),
+            (Action::Ready, stage) => (matches!(stage, Stage::Rules), "the rules"),
+            (Action::Answer { .. }, stage) => {
+                (matches!(stage, Stage::Negotiation { .. }), "a negotiation")
+            }
+            (Action::Questionnaire { .. }, stage) => (
+                matches!(stage, Stage::Questionnaire { .. }),
+                "a questionnaire",
+            ),
+            (Action::Finish, stage) => (matches!(stage, Stage::Debriefing), "the debriefing"),
         };
-        match action {
-            Action::Consent { recording } => {
-                if !matches!(current.stage, Stage::Consent) {
-                    return wrong("consent");
-                }
-                let id = current.id.clone();
-                if let Some(p) = self.data.participant_mut(&id) {
-                    p.consent_recording = recording;
-                }
-                self.save()?;
-                self.seat()?;
-                // The camera and the microphone are not read yet: the robot
-                // perceives nothing and the page says so.
-                self.set_stage(
-                    Stage::Rules,
-                    json!({"recording": recording, "perceiving": false}),
-                );
-                Ok(Ok(()))
-            }
-            Action::Ready => {
-                if !matches!(current.stage, Stage::Rules) {
-                    return wrong("the rules");
-                }
-                let left = self.spec.introduction;
-                self.set_stage(Stage::Introduction { left }, json!({"chunks": left}));
-                if left == 0 {
-                    self.end_introduction()?;
-                }
-                Ok(Ok(()))
-            }
-            Action::Answer { round, accept } => {
-                let Stage::Negotiation { session, .. } = &current.stage else {
-                    return wrong("a negotiation");
-                };
-                let session = *session;
-                let user = current.seat.as_ref().map(|s| s.user);
-                // An answer given and not yet taken by the next chunk.
-                let pending = user
-                    .and_then(|u| self.world.get::<Respondent>(u))
-                    .is_some_and(|r| matches!(r, Respondent::Live { answer: Some(_) }));
-                let game = self.world.get::<Negotiation>(session);
-                let waiting = !pending && game.is_some_and(|g| g.phase == Phase::Proposing);
-                let out = game.map_or(0, |g| g.rounds);
-                if !waiting || round != out {
-                    return Ok(Err(Refusal::conflict(format!(
-                        "offer {round} is not waiting for an answer (offer {out} is {})",
-                        if waiting { "out" } else { "answered" }
-                    ))));
-                }
-                if let Some(mut respondent) = user.and_then(|u| self.world.get_mut::<Respondent>(u))
-                {
-                    *respondent = Respondent::Live {
-                        answer: Some(accept),
-                    };
-                }
-                self.event(json!({"type": "answered", "round": round, "accepted": accept}));
-                Ok(Ok(()))
-            }
-            Action::Questionnaire { order, ratings } => {
-                let Stage::Questionnaire { number } = current.stage else {
-                    return wrong("a questionnaire");
-                };
-                if order != number + 1 {
-                    return Ok(Err(Refusal::conflict(format!(
-                        "the questionnaire due is the one after negotiation {}, not {order}",
-                        number + 1
-                    ))));
-                }
-                let ratings = match questionnaires::check(&ratings) {
-                    Ok(r) => r,
-                    Err(e) => {
-                        return Ok(Err(Refusal {
-                            status: 400,
-                            error: e.to_string(),
-                        }));
-                    }
-                };
-                let (id, condition) = (current.id.clone(), current.order[number]);
-                if let Some(p) = self.data.participant_mut(&id) {
-                    p.questionnaires.push(Ratings {
-                        order,
-                        condition,
-                        ratings,
-                    });
-                }
-                self.save()?;
-                if number == 0 {
-                    self.start_negotiation(1)?;
-                } else {
-                    self.debrief();
-                }
-                Ok(Ok(()))
-            }
-            Action::Finish => {
-                if !matches!(current.stage, Stage::Debriefing) {
-                    return wrong("the debriefing");
-                }
-                self.end_participant(Status::Complete)?;
-                Ok(Ok(()))
-            }
+        if !due {
+            return Ok(Err(Refusal::conflict(format!(
+                "the session is at its {} stage, not {want}",
+                current.stage.name()
+            ))));
         }
+        match action {
+            Action::Consent { recording } => self.consent(recording),
+            Action::Ready => self.ready(),
+            Action::Answer { round, accept } => self.answer(round, accept),
+            Action::Questionnaire { order, ratings } => self.questionnaire(order, &ratings),
+            Action::Finish => self.end_participant(Status::Complete).map(Ok),
+        }
+    }
+
+    /// The consent form: the participant is seated (NICO greets them with
+    /// the rules).
+    fn consent(&mut self, recording: bool) -> Answered {
+        if let Some(p) = self.current_record() {
+            p.consent_recording = recording;
+        }
+        // Seating saves the consent with the rest.
+        self.seat()?;
+        // The camera and the microphone are not read yet: the robot
+        // perceives nothing and the page says so.
+        self.set_stage(
+            Stage::Rules,
+            json!({"recording": recording, "perceiving": false}),
+        );
+        Ok(Ok(()))
+    }
+
+    /// The rules are read: the introduction round's clock starts.
+    fn ready(&mut self) -> Answered {
+        let left = self.spec.introduction;
+        self.set_stage(Stage::Introduction { left }, json!({"chunks": left}));
+        if left == 0 {
+            self.end_introduction()?;
+        }
+        Ok(Ok(()))
+    }
+
+    /// The answer to offer `round`, taken by the next chunk.
+    fn answer(&mut self, round: usize, accept: bool) -> Answered {
+        let Some(current) = self.current.as_ref() else {
+            return Ok(Err(Refusal::conflict(
+                "no participant's session is running",
+            )));
+        };
+        let Stage::Negotiation { session, .. } = current.stage else {
+            return Ok(Err(Refusal::conflict("no negotiation is running")));
+        };
+        let user = current.seat.as_ref().map(|s| s.user);
+        // An answer given and not yet taken by the next chunk.
+        let pending = user
+            .and_then(|u| self.world.get::<Respondent>(u))
+            .is_some_and(|r| matches!(r, Respondent::Live { answer: Some(_) }));
+        let game = self.world.get::<Negotiation>(session);
+        let waiting = !pending && game.is_some_and(|g| g.phase == Phase::Proposing);
+        let out = game.map_or(0, |g| g.rounds);
+        if !waiting || round != out {
+            return Ok(Err(Refusal::conflict(format!(
+                "offer {round} is not waiting for an answer (offer {out} is {})",
+                if waiting { "out" } else { "answered" }
+            ))));
+        }
+        if let Some(mut respondent) = user.and_then(|u| self.world.get_mut::<Respondent>(u)) {
+            *respondent = Respondent::Live {
+                answer: Some(accept),
+            };
+        }
+        self.event(json!({"type": "answered", "round": round, "accepted": accept}));
+        Ok(Ok(()))
+    }
+
+    /// A filled-in questionnaire after negotiation `order`: checked and
+    /// kept; then the next negotiation, or the debriefing.
+    fn questionnaire(&mut self, order: usize, ratings: &BTreeMap<String, i64>) -> Answered {
+        let Some(current) = self.current.as_ref() else {
+            return Ok(Err(Refusal::conflict(
+                "no participant's session is running",
+            )));
+        };
+        let Stage::Questionnaire { number } = current.stage else {
+            return Ok(Err(Refusal::conflict("no questionnaire is due")));
+        };
+        if order != number + 1 {
+            return Ok(Err(Refusal::conflict(format!(
+                "the questionnaire due is the one after negotiation {}, not {order}",
+                number + 1
+            ))));
+        }
+        let ratings = match questionnaires::check(ratings) {
+            Ok(r) => r,
+            Err(e) => {
+                return Ok(Err(Refusal {
+                    status: 400,
+                    error: e.to_string(),
+                }));
+            }
+        };
+        let condition = current.order[number];
+        if let Some(p) = self.current_record() {
+            p.questionnaires.push(Ratings {
+                order,
+                condition,
+                ratings,
+            });
+        }
+        if number == 0 {
+            // Starting the negotiation saves the questionnaire with it.
+            self.start_negotiation(1)?;
+        } else {
+            self.save()?;
+            self.debrief();
+        }
+        Ok(Ok(()))
+    }
+
+    /// The current participant's record in the data folder.
+    fn current_record(&mut self) -> Option<&mut LiveParticipant> {
+        let id = self.current.as_ref()?.id.clone();
+        self.data.participant_mut(&id)
     }
 
     fn control(&mut self, control: Control) -> Answered {
@@ -779,37 +789,14 @@ impl<'a, 'io> Engine<'a, 'io> {
         // The clock is not reset: NICO's time stamps grow over the whole
         // study, as a bridge to the robot orders them.
         let current = self.current.as_mut().context("the participant is gone")?;
-        let user = spawn_participant::<f32>(
+        current.seat = Some(seat(
             &mut self.world,
+            &mut self.ticker,
+            self.networks,
             Box::new(LiveSource::default()),
             Respondent::Live { answer: None },
-        )?;
-        let intro_robot = spawn_paper_robot::<f32>(
-            &mut self.world,
-            CoreCondition::NO_CORE,
-            self.networks
-                .cores(CoreCondition::NO_CORE, Plasticity::Frozen),
-            CoreClock::Chunks,
-        )?;
-        let session = start_session(&mut self.world, intro_robot, user);
-        let (number, group) = (current.number, current.group);
-        self.ticker.name_session(
-            &mut self.world,
-            session,
-            format!("p{number:02}-introduction"),
-            &[
-                ("participant", number.to_string()),
-                ("group", format!("{group:?}")),
-                ("condition", CoreCondition::NO_CORE.name()),
-            ],
-        )?;
-        current.seat = Some(Seat {
-            participant: number,
-            user,
-            intro_robot,
-            group,
-            order: current.order,
-        });
+            (current.number, current.group, current.order),
+        )?);
         let events = self.ticker.express::<f32>(&mut self.world)?;
         self.forward(events);
         self.save()
@@ -1018,16 +1005,18 @@ impl<'a, 'io> Engine<'a, 'io> {
             .world
             .remove_resource::<affcore_systems::negotiation::Policy>();
         if let Some(policy) = policy {
-            self.world = fresh_world(self.networks, self.ticker.io, policy);
+            self.world = study_world(self.networks, self.ticker.io, policy);
         }
     }
 
     /// Stops: a participant still running is kept as interrupted.
     fn close(&mut self) -> Result<()> {
+        // Ending a participant saves; otherwise the last counts are saved.
         if self.current.is_some() {
             self.end_participant(Status::Interrupted)?;
+        } else {
+            self.save()?;
         }
-        self.save()?;
         self.shared.update(|b| b.closed = true);
         self.publish();
         Ok(())
@@ -1047,8 +1036,8 @@ impl<'a, 'io> Engine<'a, 'io> {
 
     /// NICO's commands to the page (speech and face; the head's motion is
     /// the robot's own).
-    fn forward(&self, events: Vec<(String, NicoEvent)>) {
-        for (_, e) in events {
+    fn forward(&self, events: Vec<NicoEvent>) {
+        for e in events {
             match e.command {
                 NicoCommand::Say(s) => self.event(json!({
                     "type": "say",

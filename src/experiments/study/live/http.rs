@@ -100,14 +100,16 @@ pub struct Server {
     runtime: Option<tokio::runtime::Runtime>,
     stop: Option<tokio::sync::oneshot::Sender<()>>,
     addr: SocketAddr,
+    access: Arc<Access>,
 }
 
 impl Server {
-    /// Serves on `addr` (port 0: any free one), sending requests to
+    /// Serves on `addr` (port 0: any free one), with the participant's
+    /// `token` if given (see [`Access::for_addr`]), sending requests to
     /// `commands` and reading `shared`.
     pub fn start(
         addr: SocketAddr,
-        access: Access,
+        token: Option<String>,
         commands: std::sync::mpsc::Sender<Command>,
         shared: Shared,
     ) -> std::io::Result<Server> {
@@ -119,24 +121,13 @@ impl Server {
             .build()?;
         let listener = runtime.block_on(tokio::net::TcpListener::bind(addr))?;
         let addr = listener.local_addr()?;
-        let mut access = access;
-        if let Some(hosts) = &mut access.hosts
-            && !hosts.iter().any(|h| *h == addr.to_string())
-        {
-            // Port 0 was asked for: the hosts name the port given.
-            let port = addr.port();
-            *hosts = hosts
-                .iter()
-                .map(|h| match h.rsplit_once(':') {
-                    Some((host, "0")) => format!("{host}:{port}"),
-                    _ => h.clone(),
-                })
-                .collect();
-        }
+        // The hosts a request may name are the bound address's (the port
+        // given where 0 was asked for).
+        let access = Arc::new(Access::for_addr(addr, token)?);
         let app = App {
             commands,
             shared,
-            access: Arc::new(access),
+            access: access.clone(),
             streams: Arc::new(AtomicUsize::new(0)),
             pages: Arc::new(Mutex::new(HashMap::new())),
         };
@@ -154,7 +145,13 @@ impl Server {
             runtime: Some(runtime),
             stop: Some(stop),
             addr,
+            access,
         })
+    }
+
+    /// Who may use it: the participant's token and the experimenter's key.
+    pub fn access(&self) -> &Access {
+        &self.access
     }
 
     /// The address it listens on.
@@ -614,7 +611,7 @@ async fn events(State(app): State<App>, headers: HeaderMap, Query(q): Q) -> Resp
     };
     let stream = futures_util::stream::unfold(state, |mut st| async move {
         loop {
-            let (item, closed) = {
+            let (item, ended) = {
                 let b = st
                     .guard
                     .app
@@ -622,7 +619,8 @@ async fn events(State(app): State<App>, headers: HeaderMap, Query(q): Q) -> Resp
                     .board
                     .lock()
                     .unwrap_or_else(PoisonError::into_inner);
-                if b.page.as_deref() != Some(st.page.as_str()) && b.events.is_empty() {
+                let held = b.page.as_deref() == Some(st.page.as_str());
+                if !held && b.events.is_empty() {
                     return None;
                 }
                 let from = st.next.max(b.first);
@@ -630,24 +628,16 @@ async fn events(State(app): State<App>, headers: HeaderMap, Query(q): Q) -> Resp
                     .events
                     .get((from - b.first) as usize)
                     .map(|e| (from, e.to_string()));
-                (item, b.closed)
+                // Another participant's session, or the study's end: the
+                // stream ends once it has sent what is there.
+                (item, b.closed || !held)
             };
             if let Some((seq, data)) = item {
                 st.next = seq + 1;
                 let event = Event::default().id(seq.to_string()).data(data);
                 return Some((Ok::<_, Infallible>(event), st));
             }
-            let released = {
-                let b = st
-                    .guard
-                    .app
-                    .shared
-                    .board
-                    .lock()
-                    .unwrap_or_else(PoisonError::into_inner);
-                b.page.as_deref() != Some(st.page.as_str())
-            };
-            if closed || released {
+            if ended {
                 return None;
             }
             if st.version.changed().await.is_err() {

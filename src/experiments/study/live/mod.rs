@@ -57,11 +57,9 @@ pub(crate) fn serve(
     let data = records::DataFolder::open(&serve.data, &cx.scenario.name)?;
     let shared = engine::Shared::new();
     let (commands, inbox) = std::sync::mpsc::channel();
-    let access = http::Access::for_addr(serve.addr, serve.token.clone())
-        .context("cannot draw the access keys")?;
-    let server = http::Server::start(serve.addr, access.clone(), commands, shared.clone())
+    let server = http::Server::start(serve.addr, serve.token.clone(), commands, shared.clone())
         .with_context(|| format!("{}: cannot listen", serve.addr))?;
-    let addr = server.addr();
+    let (addr, access) = (server.addr(), server.access().clone());
     let shown = if addr.ip().is_unspecified() {
         SocketAddr::new(std::net::Ipv4Addr::LOCALHOST.into(), addr.port())
     } else {
