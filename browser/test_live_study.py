@@ -4,7 +4,10 @@ engine kept.
 
     AFFCORE_BIN=target/debug/affcore python -m pytest -q browser
 
-Needs Debian's `chromium` and `chromium-driver` and `selenium` from PyPI.
+Needs Debian's `chromium`, `chromium-driver` and `espeak-ng`, and `selenium`
+and `scikit-image` from PyPI. The camera is a real photograph of a face
+(scikit-image's `astronaut`, made into a Y4M video), the microphone speech
+from espeak-ng, through Chromium's fake media devices.
 With AFFCORE_SCREENSHOTS=DIR each page's screenshot is written there (the
 docs' images come from such a run).
 """
@@ -56,10 +59,52 @@ def study():
     log.close()
 
 
-def browser():
+@pytest.fixture(scope="module")
+def media():
+    """The fake camera (a photograph of a face) and microphone (speech)."""
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix="affcore-media-"))
+    video, speech = tmp / "face.y4m", tmp / "speech.wav"
+    write_face_video(video)
+    subprocess.run(["espeak-ng", "-w", str(speech), "I am quite excited to play this game with you, NICO."],
+                   check=True)
+    return video, speech
+
+
+def write_face_video(path, width=640, height=480):
+    """scikit-image's astronaut, scaled into a 640 x 480 frame: one frame
+    of YUV4MPEG2 (C420jpeg, BT.601 full range) that Chromium loops."""
+    import numpy as np
+    from skimage import data
+
+    face = data.astronaut().astype(np.float64)
+    side = height
+    rows = (np.arange(side) * face.shape[0] / side).astype(int)
+    cols = (np.arange(side) * face.shape[1] / side).astype(int)
+    frame = np.full((height, width, 3), 128.0)
+    left = (width - side) // 2
+    frame[:, left:left + side] = face[rows][:, cols]
+    r, g, b = frame[..., 0], frame[..., 1], frame[..., 2]
+    y = 0.299 * r + 0.587 * g + 0.114 * b
+    u = 128 - 0.168736 * r - 0.331264 * g + 0.5 * b
+    v = 128 + 0.5 * r - 0.418688 * g - 0.081312 * b
+    sub = lambda p: p.reshape(height // 2, 2, width // 2, 2).mean(axis=(1, 3))
+    planes = [np.clip(np.rint(p), 0, 255).astype(np.uint8).tobytes() for p in (y, sub(u), sub(v))]
+    with open(path, "wb") as f:
+        f.write(f"YUV4MPEG2 W{width} H{height} F15:1 Ip A1:1 C420jpeg\n".encode())
+        f.write(b"FRAME\n" + b"".join(planes))
+
+
+def browser(media=None):
+    """Headless Chromium; with `media` (video, speech), those play as the
+    camera and the microphone and the permission is granted; without, the
+    permission is refused."""
     options = webdriver.ChromeOptions()
-    for flag in ["--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1100,1300",
-                 "--use-fake-device-for-media-stream", "--use-fake-ui-for-media-stream"]:
+    flags = ["--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1100,1300",
+             "--use-fake-device-for-media-stream"]
+    if media:
+        flags += ["--use-fake-ui-for-media-stream", f"--use-file-for-fake-video-capture={media[0]}",
+                  f"--use-file-for-fake-audio-capture={media[1]}"]
+    for flag in flags:
         options.add_argument(flag)
     binary = os.environ.get("CHROMIUM", "/usr/bin/chromium")
     if os.path.exists(binary):
@@ -136,8 +181,22 @@ def control(study, action):
         return json.load(reply)
 
 
-def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study):
-    driver = browser()
+def read_topics(recording, topics):
+    """Every message on `topics` of a ROS 2 recording, decoded by the mcap
+    package's ROS 2 decoder (none of the engine's code)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    out = {t: [] for t in topics}
+    with open(recording, "rb") as f:
+        for _, channel, _, message in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                topics=list(topics)):
+            out[channel.topic].append(message)
+    return out
+
+
+def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study, media):
+    driver = browser(media)
     second = None
     try:
         driver.get(study["participant"])
@@ -148,10 +207,15 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study):
         second.get(study["participant"])
         visible(second, "refused")
         assert "another participant" in text_of(second, "refused-reason")
+        # With consent to the camera and the microphone.
+        driver.find_element(By.ID, "consent-recording").click()
         driver.find_element(By.ID, "consent-go").click()
         visible(driver, "rules")
-        assert "answers alone" in text_of(driver, "mode")
+        assert "NICO watches and listens" in text_of(driver, "mode")
         WebDriverWait(driver, 10).until(lambda d: "100 points" in text_of(d, "says"))
+        # Before the introduction the page only looks: the participant sees
+        # that NICO can see them (and the models are warm).
+        WebDriverWait(driver, 60).until(lambda d: "NICO sees your face" in text_of(d, "sees"))
         shot(driver, "rules")
         # The Foxglove live view keeps working beside the study: the
         # participant's sessions are advertised as they begin.
@@ -159,6 +223,7 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study):
         assert "/session/p00-introduction/nico/text_to_speech/say" in topics, sorted(topics)
         driver.find_element(By.ID, "ready").click()
         visible(driver, "introduction")
+        shot(driver, "introduction")
         visible(driver, "negotiation")
         first = wait_offer(driver, 1)
         assert 0 <= first <= 20 and first % 5 == 0, first
@@ -166,8 +231,16 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study):
         assert "Negotiation 1 of 2" in text_of(driver, "negotiation-title")
         shot(driver, "offer")
         # Reject with the keyboard; NICO asks why and watches, then offers again.
+        # Every status the page shows from now (the watch window is short,
+        # and a page busy with the camera may show it between two polls).
+        driver.execute_script("""
+            window.statuses = [];
+            new MutationObserver(() => statuses.push(document.getElementById("negotiation-status").textContent))
+                .observe(document.getElementById("negotiation-status"), {childList: true, characterData: true, subtree: true});
+        """)
         driver.find_element(By.TAG_NAME, "body").send_keys("r")
-        WebDriverWait(driver, 10).until(lambda d: "NICO is listening" in text_of(d, "negotiation-status"))
+        WebDriverWait(driver, 10).until(
+            lambda d: any("NICO is listening" in t for t in d.execute_script("return window.statuses")))
         second_offer = wait_offer(driver, 2)
         # The page reloaded mid-negotiation: the session resumes where it was.
         driver.refresh()
@@ -189,18 +262,31 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study):
         experimenter = browser()
         try:
             experimenter.get(study["experimenter"])
+            # The participant's state, their camera's counts and the last
+            # face's arousal-valence while they read the debriefing.
+            WebDriverWait(experimenter, 10).until(lambda d: "debriefing" in text_of(d, "c-stage"))
+            assert "camera on" in text_of(experimenter, "c-senses"), text_of(experimenter, "c-senses")
+            shot(experimenter, "experimenter")
             driver.find_element(By.ID, "finish").click()
             visible(driver, "done")
             WebDriverWait(experimenter, 10).until(
                 lambda d: "complete" in d.find_element(By.ID, "participants").text)
-            shot(experimenter, "experimenter")
+            # Nobody playing: the last participant's state is gone.
+            assert not experimenter.find_element(By.ID, "current").is_displayed()
             # Without the key the experimenter's page is refused.
             experimenter.get(study["experimenter"].split("?")[0])
             assert "experimenter's key" in experimenter.page_source
         finally:
             experimenter.quit()
-        # The second page gets its turn once the first is done.
+        # The second page gets its turn once the first is done. Its
+        # browser refuses the camera: the robot plays from the answers
+        # alone, and the page says why.
         visible(second, "consent", timeout=20)
+        second.find_element(By.ID, "consent-recording").click()
+        second.find_element(By.ID, "consent-go").click()
+        visible(second, "rules")
+        WebDriverWait(second, 10).until(lambda d: "NotAllowedError" in text_of(d, "mode"))
+        assert "answers alone" in text_of(second, "mode")
     finally:
         driver.quit()
         if second:
@@ -219,8 +305,20 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study):
     # The page shows the offer as NICO says it, in whole bonbons.
     assert 5 * round(p["negotiations"][0]["offers"][0] / 5) == first
     assert {q["condition"] for q in p["questionnaires"]} == {"baseline", p["group"]}
-    # The second page's participant was stopped by the end: kept, interrupted.
-    assert [q["status"] for q in records["participants"] if q["id"] != pseudonym] == ["interrupted"]
+    # The second page's participant was stopped by the end: kept,
+    # interrupted, with the camera refused and nothing perceived.
+    others = [q for q in records["participants"] if q["id"] != pseudonym]
+    assert [q["status"] for q in others] == ["interrupted"]
+    assert others[0]["consent_recording"] and not others[0]["perception"]["camera"], others[0]
+    assert "NotAllowedError" in others[0]["perception"]["device_error"]
+    assert others[0]["perception"]["chunks"] == 0
+    # The first participant's camera and microphone: faces found in the
+    # chunks, speech heard, chunks perceived by the robot.
+    seen = p["perception"]
+    assert seen["camera"] and seen["microphone"], seen
+    assert seen["chunks"] > 0 and seen["refused"] == 0, seen
+    assert seen["faces"] > 0 and seen["voiced"] > 0 and seen["perceived"] > 0, seen
+    assert p["mood_after_introduction"] is not None
     rows = (data / "questionnaires.csv").read_text().splitlines()
     assert len(rows) == 1 + 80
     negotiations = (data / "negotiations.csv").read_text().splitlines()
@@ -246,3 +344,21 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study):
     with open(recording, "rb") as f:
         summary = make_reader(f).get_summary()
         assert summary.statistics.message_count > 0
+    # What the page sent is in it, read by the robotics tools' readers:
+    # faces with their expressions on the circumplex, their crops, the
+    # audio; and the robot perceived features from them.
+    got = read_topics(recording, ["/participant/sensed", "/participant/face/image",
+                                  "/session/p00-introduction/perception"])
+    sensed = got["/participant/sensed"]
+    assert len(sensed) == seen["chunks"], (len(sensed), seen)
+    faces = [m for m in sensed if m.face]
+    assert len(faces) == seen["faces"]
+    for m in faces:
+        assert len(m.probabilities) == 7 and abs(sum(m.probabilities) - 1) < 1e-6
+        assert -1 <= m.affect.arousal <= 1 and -1 <= m.affect.valence <= 1
+        assert 0.5 <= m.score <= 1 and len(m.bounds) == 4
+    assert all(m.sample_rate > 0 and len(m.samples) > 0 for m in sensed)
+    images = got["/participant/face/image"]
+    assert len(images) == len(faces) and all((i.width, i.height, i.encoding) == (64, 64, "mono8") for i in images)
+    perceived = [m for m in got["/session/p00-introduction/perception"] if m.chunk == 0]
+    assert perceived, "the introduction perceived no chunk"

@@ -10,9 +10,10 @@ use std::path::Path;
 use std::time::Duration;
 
 use affcore::experiments::study::live::engine::{
-    Action, Command, Control, Engine, Refusal, Setup, Shared,
+    Action, Command, Control, Devices, Engine, Refusal, Setup, Shared,
 };
 use affcore::experiments::study::live::http::Server;
+use affcore::experiments::study::live::perception::PageChunk;
 use affcore::experiments::study::live::questionnaires::ITEMS;
 use affcore::experiments::study::live::records::{DataFolder, Status};
 use affcore::experiments::study::{StudyIo, StudySpec};
@@ -41,6 +42,7 @@ fn setup<'a>(
         shared,
         recording: None,
         live: None,
+        perceiver: affcore::experiments::study::live::perception::Perceiver::Expressions,
     }
 }
 
@@ -78,6 +80,38 @@ fn act(engine: &mut Engine<'_, '_>, page: &str, action: Action) -> Result<(), Re
     ask(engine, |reply| Command::Act {
         page: page.to_owned(),
         action,
+        reply,
+    })
+}
+
+/// A chunk from `page` with a face whose expression is `happy` (the rest
+/// neutral) and a 64 x 64 grey crop.
+fn sense(engine: &mut Engine<'_, '_>, page: &str, n: u64, happy: f64) -> Result<(), Refusal> {
+    use base64::Engine as _;
+    use image::ImageEncoder as _;
+    let mut png = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut png)
+        .write_image(&[100u8; 64 * 64], 64, 64, image::ExtendedColorType::L8)
+        .expect("a PNG");
+    let chunk: PageChunk = serde_json::from_value(serde_json::json!({
+        "page": page,
+        "chunk": n,
+        "face": {
+            "score": 0.9,
+            "box": [0.3, 0.2, 0.3, 0.4],
+            "expressions": {"neutral": 1.0 - happy, "happy": happy, "sad": 0.0, "angry": 0.0,
+                            "fearful": 0.0, "disgusted": 0.0, "surprised": 0.0},
+            "crop": base64::engine::general_purpose::STANDARD.encode(png),
+        },
+        "audio": {"rate": 16000, "samples": base64::engine::general_purpose::STANDARD.encode([0u8; 1600])},
+    }))
+    .expect("a page's chunk");
+    send_chunk(engine, chunk)
+}
+
+fn send_chunk(engine: &mut Engine<'_, '_>, chunk: PageChunk) -> Result<(), Refusal> {
+    ask(engine, |reply| Command::Sense {
+        chunk: Box::new(chunk),
         reply,
     })
 }
@@ -171,11 +205,25 @@ fn the_engine_plays_the_papers_protocol_and_keeps_every_step() {
         act(&mut engine, "b", Action::Ready).map_err(|e| e.status),
         Err(409)
     );
-    act(&mut engine, "a", Action::Consent { recording: false }).expect("consent");
+    act(
+        &mut engine,
+        "a",
+        Action::Consent {
+            recording: false,
+            devices: None,
+        },
+    )
+    .expect("consent");
     assert_eq!(stage(&shared), "rules");
     assert_eq!(
         last_of(&shared, "stage").expect("rules")["perceiving"],
         false
+    );
+    // Without consent the camera's chunks are refused, and nothing of
+    // them is kept.
+    assert_eq!(
+        sense(&mut engine, "a", 1, 1.0).map_err(|e| e.status),
+        Err(409)
     );
     // NICO greets (the rules) and shows its face.
     assert!(
@@ -282,9 +330,65 @@ fn the_engine_plays_the_papers_protocol_and_keeps_every_step() {
     // The second participant joins the other group; the experimenter
     // aborts them mid-negotiation, then ends the study.
     join(&mut engine, "b").expect("the next page joins");
-    act(&mut engine, "b", Action::Consent { recording: true }).expect("consent");
+    act(
+        &mut engine,
+        "b",
+        Action::Consent {
+            recording: true,
+            devices: Some(Devices {
+                camera: true,
+                microphone: true,
+                error: None,
+            }),
+        },
+    )
+    .expect("consent");
+    assert_eq!(
+        last_of(&shared, "stage").expect("rules")["perceiving"],
+        true
+    );
+    // Not with the robot yet: refused.
+    assert_eq!(
+        sense(&mut engine, "b", 1, 1.0).map_err(|e| e.status),
+        Err(409)
+    );
     act(&mut engine, "b", Action::Ready).expect("ready");
+    // A happy face, then a malformed chunk (refused, counted, the session
+    // goes on), then a chunk with no face: the first chunk is perceived,
+    // the second is missing.
+    sense(&mut engine, "b", 1, 1.0).expect("a face");
+    engine.tick().expect("a chunk");
+    let bad: PageChunk = serde_json::from_value(serde_json::json!({
+        "page": "b", "chunk": 2,
+        "face": {"score": 2.0, "box": [0.1, 0.1, 0.5, 0.5], "expressions": {}, "crop": ""}
+    }))
+    .expect("parses");
+    let refused = send_chunk(&mut engine, bad).expect_err("malformed");
+    assert_eq!(refused.status, 400);
+    assert!(refused.error.contains("face.score"), "{refused:?}");
+    let faceless: PageChunk =
+        serde_json::from_value(serde_json::json!({"page": "b", "chunk": 3})).expect("parses");
+    send_chunk(&mut engine, faceless).expect("no face");
     tick_until(&mut engine, &shared, "negotiation", 3);
+    // The camera is unplugged: the robot stops perceiving, the page is told.
+    act(
+        &mut engine,
+        "b",
+        Action::Devices {
+            camera: false,
+            microphone: true,
+            error: Some("video ended (unplugged or stopped)".into()),
+        },
+    )
+    .expect("devices");
+    assert_eq!(
+        last_of(&shared, "devices").expect("devices")["perceiving"],
+        false
+    );
+    assert_eq!(
+        sense(&mut engine, "b", 4, 1.0).map_err(|e| e.status),
+        Err(409)
+    );
     ask(&mut engine, |reply| Command::Control {
         control: Control::Pause,
         reply,
@@ -315,6 +419,17 @@ fn the_engine_plays_the_papers_protocol_and_keeps_every_step() {
     );
     assert_eq!(b.status, Status::Interrupted);
     assert!(b.consent_recording);
+    let seen = &b.perception;
+    assert_eq!(
+        (seen.chunks, seen.faces, seen.perceived, seen.refused),
+        (2, 1, 1, 1),
+        "{seen:?}"
+    );
+    assert!(!seen.camera && seen.microphone);
+    assert_eq!(
+        seen.device_error.as_deref(),
+        Some("video ended (unplugged or stopped)")
+    );
     // The negotiation cut short is kept as it stood.
     assert_eq!(b.negotiations.len(), 1);
     // Withdrawal removes the first participant everywhere.
@@ -499,6 +614,30 @@ fn the_server_plays_a_participant_on_the_clock_and_refuses_what_a_page_must_not_
         let act = |action: &str| post("/api/act", &format!(r#"{{"page":"p1","action":{action}}}"#));
         assert_eq!(act(r#"{"type":"consent","recording":false}"#).0, 200);
         assert_eq!(act(r#"{"type":"ready"}"#).0, 200);
+        // The camera's chunks have a larger cap of their own (a chunk over
+        // the other requests' cap is read; one over its own is not), and
+        // without consent nothing of them is taken.
+        let sense_over = |cap: usize| {
+            let body = format!(
+                r#"{{"page":"p1","chunk":1,"face":null,"audio":{{"rate":48000,"samples":"{}"}}}}"#,
+                "A".repeat(cap + 1 - 71)
+            );
+            assert_eq!(body.len(), cap + 1);
+            post("/api/sense", &body).0
+        };
+        assert_eq!(
+            sense_over(affcore::experiments::study::live::http::SENSE_LIMIT),
+            413
+        );
+        assert_eq!(
+            sense_over(affcore::experiments::study::live::http::BODY_LIMIT),
+            409
+        );
+        let (status, body) = post("/api/sense", r#"{"page":"p1","chunk":1,"video":"..."}"#);
+        assert!(
+            (400..500).contains(&status) && body.contains("video"),
+            "{status} {body}"
+        );
         for number in 1..=2 {
             let mut within = false;
             let seen = read_events(addr, "p1", |e| {
@@ -564,5 +703,19 @@ fn study_commands_refuse_what_they_cannot_serve() {
     assert!(e.contains("--addr nowhere:port"), "{e}");
     let e = refused(&["study", "withdraw", "P-NOBODY", "--data", "missing"]);
     assert!(e.contains("participants.json"), "{e}");
+    // Perceiving with the MCCNN needs a scenario with one.
+    let live = std::fs::read_to_string(crate::common::data_path("live-study-small.toml"))
+        .expect("the scenario");
+    let mccnn = dir.join("mccnn.toml");
+    std::fs::write(
+        &mccnn,
+        live.replace("[study]\n", "[study]\nlive-perception = \"mccnn\"\n"),
+    )
+    .expect("write");
+    let e = refused(&["check", mccnn.to_str().expect("utf-8")]);
+    assert!(
+        e.contains("field `study.live-perception` = \"mccnn\"") && e.contains("[media]"),
+        "{e}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -40,6 +40,13 @@ function render(view) {
     $("c-stage").textContent = c.stage;
     $("c-robot").textContent = c.robot || "–";
     $("c-connected").textContent = c.connected ? "connected" : "disconnected (the clock waits)";
+    const s = c.perception;
+    $("c-senses").textContent = !c.perceiving && !s.camera && !s.microphone
+      ? "not used" + (s.device_error ? " (" + s.device_error + ")" : "")
+      : "camera " + (s.camera ? "on" : "off") + ", microphone " + (s.microphone ? "on" : "off") +
+        (s.device_error ? " (" + s.device_error + ")" : "") + "; chunks " + s.chunks + ", faces " + s.faces +
+        ", voiced " + s.voiced + ", perceived " + s.perceived + ", refused " + s.refused;
+    $("c-face").textContent = fmt(s.face_affect) + (s.rms != null ? "; audio RMS " + s.rms.toFixed(3) : "");
     $("c-mood").textContent = fmt(c.mood);
     $("c-memory").textContent = fmt(c.memory);
     $("c-offers").textContent = c.offers.length ? c.offers.map(o => o.toFixed(0)).join(" → ") : "–";

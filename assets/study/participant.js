@@ -37,6 +37,30 @@ function act(action) {
   return post("/api/act", { page: pageId, action });
 }
 
+// The camera and the microphone, with consent: opened once (again after a
+// reload), sampled while the participant is with the robot.
+Senses.onStatus = text => { $("sees").textContent = text; };
+Senses.onDevices = devices => act({ type: "devices", ...devices }).catch(() => {});
+
+function sense() {
+  if (!state.perceiving) return;
+  if (state.stage === "introduction" || state.stage === "negotiation") {
+    Senses.run(chunk => post("/api/sense", { page: pageId, ...chunk }));
+  } else if (state.stage === "rules") {
+    Senses.preview();
+  } else {
+    Senses.pause();
+  }
+}
+
+async function reopenSenses() {
+  // A reload lost the devices the consent opened: open them again.
+  if (!state.recording || Senses.opened || state.triedDevices) return;
+  state.triedDevices = true;
+  const devices = await Senses.open();
+  await act({ type: "devices", ...devices }).catch(() => {});
+}
+
 function show(stage) {
   state.stage = stage;
   for (const section of document.querySelectorAll("main > section")) {
@@ -78,14 +102,22 @@ function answered() {
   $("reject").disabled = true;
 }
 
+function devicesChanged(e) {
+  state.perceiving = e.perceiving;
+  $("mode").textContent = e.perceiving
+    ? "NICO watches and listens to you while you play."
+    : e.recording === false
+      ? "You chose not to be recorded: NICO plays from your answers alone."
+      : "NICO cannot use this computer's camera" + (e.device_error ? " (" + e.device_error + ")" : "") +
+        ": NICO plays from your answers alone.";
+  if (!e.perceiving) Senses.pause();
+}
+
 const handlers = {
   stage(e) {
     if (e.stage === "rules") {
-      $("mode").textContent = e.perceiving
-        ? "NICO watches and listens to you while you play."
-        : e.recording
-          ? "This study runs without the camera and microphone: NICO plays from your answers alone."
-          : "You chose not to be recorded: NICO plays from your answers alone.";
+      state.recording = e.recording;
+      devicesChanged(e);
     }
     if (e.stage === "introduction") {
       const bar = $("intro-progress");
@@ -115,12 +147,15 @@ const handlers = {
       $("debrief-id").textContent = e.id;
     }
     if (e.stage === "done" || e.stage === "interrupted") {
+      Senses.close();
       sessionStorage.removeItem("affcore-page");
       sessionStorage.removeItem("affcore-spoken");
       if (state.source) state.source.close();
     }
     show(e.stage);
+    sense();
   },
+  devices(e) { devicesChanged(e); sense(); },
   say(e, seq) { say(e.text, e, seq); },
   face(e) {
     $("face").src = "/assets/face-" + encodeURIComponent(e.preset) + ".png";
@@ -150,6 +185,7 @@ function listen() {
     const event = JSON.parse(message.data);
     const handler = handlers[event.type];
     if (handler) handler(event, Number(message.lastEventId));
+    if (state.recording && !Senses.opened) reopenSenses();
   };
   source.onerror = () => {
     // Closed for good (another participant's session, the study ended):
@@ -256,8 +292,12 @@ document.addEventListener("keydown", event => {
   if (event.key === "a" || event.key === "A") answer(true);
   if (event.key === "r" || event.key === "R") answer(false);
 });
-$("consent-go").addEventListener("click", () =>
-  act({ type: "consent", recording: $("consent-recording").checked }).catch(e => alert(e.message)));
+$("consent-go").addEventListener("click", async () => {
+  const recording = $("consent-recording").checked;
+  state.triedDevices = recording;
+  const devices = recording ? await Senses.open() : undefined;
+  act({ type: "consent", recording, devices }).catch(e => alert(e.message));
+});
 $("ready").addEventListener("click", () => act({ type: "ready" }).catch(e => alert(e.message)));
 $("finish").addEventListener("click", () => act({ type: "finish" }).catch(e => alert(e.message)));
 

@@ -15,6 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Perception.msg"
   "msg/Response.msg"
   "msg/SayTextRequest.msg"
+  "msg/Sensed.msg"
   "msg/SetAngle.msg"
 )
 

@@ -23,6 +23,8 @@
 //! | `/session/<id>/nico/text_to_speech/say` | `affcore_msgs/msg/SayTextRequest` (`nicomsg/SayText`'s request) | text, language, pitch, speed |
 //! | `/session/<id>/joint_states` | `sensor_msgs/msg/JointState` | every joint's position (rad) and velocity (rad/s), 10 Hz while moving |
 //! | `/session/<id>/nico/face/image` | `foxglove_msgs/msg/RawImage` (JSON: `foxglove.RawImage`) | the LED matrices, mono8 |
+//! | `/participant/sensed` | `affcore_msgs/msg/Sensed` | a live participant's chunk: the face's score, box, expression probabilities and their arousal-valence; the audio's rate, RMS and samples |
+//! | `/participant/face/image` | `foxglove_msgs/msg/RawImage` (JSON: `foxglove.RawImage`) | a live participant's face, 64 x 64 mono8 |
 //! | `/log` | `foxglove_msgs/msg/Log` (JSON: `foxglove.Log`) | the engine's log lines |
 //!
 //! Metadata records: `run` (seed, scenario, version, engine, encoding) and
@@ -646,6 +648,36 @@ impl Recorder {
             };
             let topic = format!("/session/{name}/nico/face/image");
             self.write_foxglove(&topic, event.t_ns, Foxglove::Image(image))?;
+        }
+        Ok(())
+    }
+
+    /// What a live participant's camera and microphone gave in a chunk, at
+    /// `t_ns`: on `/participant/sensed`, and the face's grey crop
+    /// (`side` x `side`, if one was found) on `/participant/face/image`.
+    pub fn sensed(
+        &mut self,
+        t_ns: u64,
+        sensed: &ros2::Sensed,
+        crop: Option<(usize, &[u8])>,
+    ) -> Result<()> {
+        self.write(
+            "/participant/sensed",
+            "affcore_msgs/msg/Sensed",
+            t_ns,
+            sensed,
+        )?;
+        if let Some((side, pixels)) = crop {
+            let image = ros2::RawImage {
+                timestamp: ros2::Time::from_ns(t_ns),
+                frame_id: "participant_face".to_owned(),
+                width: ros2::count(side),
+                height: ros2::count(side),
+                encoding: "mono8".to_owned(),
+                step: ros2::count(side),
+                data: pixels.to_vec(),
+            };
+            self.write_foxglove("/participant/face/image", t_ns, Foxglove::Image(image))?;
         }
         Ok(())
     }

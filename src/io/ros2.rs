@@ -56,6 +56,7 @@ definitions![
     "affcore_msgs" / "Perception" at ".",
     "affcore_msgs" / "Response" at ".",
     "affcore_msgs" / "SayTextRequest" at ".",
+    "affcore_msgs" / "Sensed" at ".",
     "affcore_msgs" / "SetAngle" at ".",
     "builtin_interfaces" / "Time" at "interfaces",
     "foxglove_msgs" / "Log" at "interfaces",
@@ -495,6 +496,32 @@ pub struct Response {
     pub accepted: bool,
     /// The participant's share answered.
     pub human_share: f64,
+}
+
+/// `affcore_msgs/Sensed`: what a live participant's camera and
+/// microphone gave in one chunk.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sensed {
+    /// The page's count, from 1.
+    pub chunk: u64,
+    /// Whether a face was found.
+    pub face: bool,
+    /// The detector's score.
+    pub score: f32,
+    /// x, y, width, height as fractions of the frame.
+    pub bounds: Vec<f32>,
+    /// The expression model's categories.
+    pub categories: Vec<String>,
+    /// Their probabilities.
+    pub probabilities: Vec<f64>,
+    /// Their arousal-valence.
+    pub affect: Affect,
+    /// Samples a second.
+    pub sample_rate: u32,
+    /// The samples' RMS.
+    pub rms: f32,
+    /// The samples.
+    pub samples: Vec<i16>,
 }
 
 /// `affcore_msgs/CrowdProgress`.

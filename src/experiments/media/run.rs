@@ -99,6 +99,7 @@ pub(super) fn prepare(
     Ok(MediaPerception {
         clips,
         readout: net.readout(),
+        model: net.model,
         results,
     })
 }

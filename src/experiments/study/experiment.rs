@@ -59,7 +59,7 @@ impl Experiment for Study {
     const FOLDER: &'static str = "study";
     const VARIES: bool = true;
     const SERVES: bool = true;
-    const READS: &'static [&'static str] = &["pretrain"];
+    const READS: &'static [&'static str] = &["pretrain", "media"];
     type Spec = StudySpec;
     type Output = StudyRun;
     type Summary = StudySummary;
@@ -74,6 +74,18 @@ impl Experiment for Study {
         spec.validate()
             .with_context(|| format!("{source}: section `study`"))?;
         policies::check_policy(plan, "study", spec.policy.as_deref())?;
+        if spec.live_perception == super::LivePerception::Mccnn
+            && plan.spec::<crate::experiments::media::Media>().is_none()
+        {
+            return Err(crate::error::SettingError::invalid(
+                "study.live-perception",
+                format!(
+                    "{source}: field `study.live-perception` = \"mccnn\": the scenario has no \
+                     `[media]` whose MCCNN the live study could perceive with"
+                ),
+            )
+            .into());
+        }
         if spec.personal_policies {
             policies::check_personal_policies(
                 plan,

@@ -65,6 +65,26 @@ pub struct StudySpec {
     /// plays the main policy. `false`: one policy, as in the paper.
     #[serde(default)]
     pub personal_policies: bool,
+    /// What a live study's robot perceives a consenting participant's face
+    /// and voice with (`affcore study serve`; the simulated study's
+    /// participants are rendered, not perceived).
+    #[serde(default)]
+    pub live_perception: LivePerception,
+}
+
+/// What a live study's robot perceives a participant with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LivePerception {
+    /// The page's facial-expression model, its categories placed on the
+    /// circumplex, through the Perception-GWR's prototype labelled
+    /// nearest (meaningful on real faces with any scenario).
+    #[default]
+    Expressions,
+    /// The scenario's MCCNN (its `[media]`) on the face's 64 x 64 crop and
+    /// the chunk's audio; a chunk needs both a face and a voice. For a
+    /// robot whose Perception-GWR was trained on that MCCNN's features.
+    Mccnn,
 }
 
 /// The core conditions of the study's personalities, by name: those
@@ -175,6 +195,7 @@ impl StudySpec {
             folder: None,
             replications: 0,
             personal_policies: false,
+            live_perception: LivePerception::Expressions,
         }
     }
 

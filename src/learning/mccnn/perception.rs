@@ -55,6 +55,8 @@ pub struct MediaPerception {
     pub clips: Vec<ClipFeatures>,
     /// The MCCNN's output layer.
     pub readout: Readout,
+    /// The model (a live study perceives its participants with it).
+    pub model: super::file::Model,
     /// Figures for the report.
     pub results: MediaResults,
 }

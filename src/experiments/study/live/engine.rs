@@ -45,6 +45,20 @@ pub enum Action {
     Consent {
         /// Consent to the camera and the microphone.
         recording: bool,
+        /// The camera and the microphone the page could open (with
+        /// consent).
+        #[serde(default)]
+        devices: Option<Devices>,
+    },
+    /// The page's camera or microphone changed (unplugged, denied, back).
+    Devices {
+        /// Whether the page has a camera.
+        camera: bool,
+        /// Whether it has a microphone.
+        microphone: bool,
+        /// Why it has not, as the browser said.
+        #[serde(default)]
+        error: Option<String>,
     },
     /// The rules are read: the introduction round begins.
     Ready,
@@ -64,6 +78,19 @@ pub enum Action {
     },
     /// The debriefing is read: the participant's session is complete.
     Finish,
+}
+
+/// The camera and the microphone a participant's page could open.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Devices {
+    /// Whether the page has a camera.
+    pub camera: bool,
+    /// Whether it has a microphone.
+    pub microphone: bool,
+    /// Why it has not, as the browser said.
+    #[serde(default)]
+    pub error: Option<String>,
 }
 
 /// What the experimenter asks of the engine.
@@ -119,6 +146,13 @@ pub enum Command {
         page: String,
         /// What it does.
         action: Action,
+        /// The answer.
+        reply: Reply<()>,
+    },
+    /// A participant's page sends a chunk of its camera and microphone.
+    Sense {
+        /// The chunk (its page id inside).
+        chunk: Box<super::perception::PageChunk>,
         /// The answer.
         reply: Reply<()>,
     },
@@ -191,21 +225,22 @@ impl Default for Shared {
     }
 }
 
-/// A live participant's perception: the features their camera and
-/// microphone give, one per 500 ms chunk as they arrive; a chunk with none
-/// is missing (no face in view, silence, no consent).
+/// A live participant's perception: the feature of the newest chunk their
+/// page sent since the robot's last chunk (a page that runs ahead or
+/// behind the engine's clock neither piles chunks up nor replays them); a
+/// chunk with none is missing (no face in view, no consent, the page
+/// late).
 #[derive(Clone, Debug, Default)]
 pub struct LiveSource {
     feed: Arc<Mutex<VecDeque<Vec<f64>>>>,
 }
 
 impl LiveSource {
-    /// Queues the next chunk's feature.
+    /// Sets the next chunk's feature (in place of one not yet taken).
     pub fn push(&self, feature: Vec<f64>) {
-        self.feed
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .push_back(feature);
+        let mut feed = self.feed.lock().unwrap_or_else(PoisonError::into_inner);
+        feed.clear();
+        feed.push_back(feature);
     }
 }
 
@@ -270,6 +305,13 @@ struct Current {
     id: String,
     page: String,
     connected: bool,
+    /// Consent given and a camera open: the robot perceives the face.
+    perceiving: bool,
+    /// The participant's perception, as the robot reads it.
+    feed: LiveSource,
+    /// The last chunk the page sent: a face's arousal-valence, the audio's
+    /// RMS.
+    last: Option<(Option<[f64; 2]>, Option<f32>)>,
     group: Group,
     order: [StudyCondition; 2],
     number: usize,
@@ -308,6 +350,8 @@ pub struct Setup<'a> {
     pub recording: Option<RecordingSetup>,
     /// The Foxglove live view, if the run serves one.
     pub live: Option<Arc<crate::io::live::Live>>,
+    /// How the robot perceives a consenting participant's face and voice.
+    pub perceiver: super::perception::Perceiver,
 }
 
 /// The engine: the World, the data folder, the current participant.
@@ -321,6 +365,7 @@ pub struct Engine<'a, 'io> {
     shared: Shared,
     recording: Option<RecordingSetup>,
     live: Option<Arc<crate::io::live::Live>>,
+    perceiver: super::perception::Perceiver,
     current: Option<Current>,
     paused: bool,
     ended: bool,
@@ -342,6 +387,7 @@ impl<'a, 'io> Engine<'a, 'io> {
             shared,
             recording,
             live,
+            perceiver,
         } = setup;
         let world = study_world(networks, io, policy);
         let engine = Engine {
@@ -358,6 +404,7 @@ impl<'a, 'io> Engine<'a, 'io> {
             shared,
             recording,
             live,
+            perceiver,
             current: None,
             paused: false,
             ended: false,
@@ -444,6 +491,7 @@ impl<'a, 'io> Engine<'a, 'io> {
                 reply,
             } => (self.act(&page, action), reply),
             Command::Control { control, reply } => (self.control(control), reply),
+            Command::Sense { chunk, reply } => (self.sense(&chunk), reply),
             Command::Left { page } => {
                 self.connected(&page, false);
                 return Ok(());
@@ -531,12 +579,16 @@ impl<'a, 'io> Engine<'a, 'io> {
             negotiations: Vec::new(),
             questionnaires: Vec::new(),
             recording: None,
+            perception: Default::default(),
         });
         self.save()?;
         self.current = Some(Current {
             id,
             page: page.to_owned(),
             connected: true,
+            perceiving: false,
+            feed: LiveSource::default(),
+            last: None,
             group,
             order,
             number,
@@ -593,6 +645,7 @@ impl<'a, 'io> Engine<'a, 'io> {
         }
         let (due, want) = match (&action, &current.stage) {
             (Action::Consent { .. }, stage) => (matches!(stage, Stage::Consent), "consent"),
+            (Action::Devices { .. }, stage) => (!matches!(stage, Stage::Consent), "after consent"),
             (Action::Ready, stage) => (matches!(stage, Stage::Rules), "the rules"),
             (Action::Answer { .. }, stage) => {
                 (matches!(stage, Stage::Negotiation { .. }), "a negotiation")
@@ -610,7 +663,16 @@ impl<'a, 'io> Engine<'a, 'io> {
             ))));
         }
         match action {
-            Action::Consent { recording } => self.consent(recording),
+            Action::Consent { recording, devices } => self.consent(recording, devices),
+            Action::Devices {
+                camera,
+                microphone,
+                error,
+            } => self.devices(Devices {
+                camera,
+                microphone,
+                error,
+            }),
             Action::Ready => self.ready(),
             Action::Answer { round, accept } => self.answer(round, accept),
             Action::Questionnaire { order, ratings } => self.questionnaire(order, &ratings),
@@ -619,19 +681,133 @@ impl<'a, 'io> Engine<'a, 'io> {
     }
 
     /// The consent form: the participant is seated (NICO greets them with
-    /// the rules).
-    fn consent(&mut self, recording: bool) -> Answered {
+    /// the rules). With consent, the devices the page could open decide
+    /// whether the robot perceives them.
+    fn consent(&mut self, recording: bool, devices: Option<Devices>) -> Answered {
         if let Some(p) = self.current_record() {
             p.consent_recording = recording;
         }
+        if recording {
+            self.set_devices(devices.unwrap_or_default());
+        }
         // Seating saves the consent with the rest.
         self.seat()?;
-        // The camera and the microphone are not read yet: the robot
-        // perceives nothing and the page says so.
-        self.set_stage(
-            Stage::Rules,
-            json!({"recording": recording, "perceiving": false}),
-        );
+        let mut detail = self.devices_detail();
+        if let Value::Object(d) = &mut detail {
+            d.insert("recording".into(), json!(recording));
+        }
+        self.set_stage(Stage::Rules, detail);
+        Ok(Ok(()))
+    }
+
+    /// The page's camera or microphone changed.
+    fn devices(&mut self, devices: Devices) -> Answered {
+        if !self.current_record().is_some_and(|p| p.consent_recording) {
+            return Ok(Err(Refusal::conflict(
+                "the participant did not consent to the camera and the microphone",
+            )));
+        }
+        self.set_devices(devices);
+        self.save()?;
+        let mut detail = self.devices_detail();
+        if let Value::Object(d) = &mut detail {
+            d.insert("type".into(), json!("devices"));
+        }
+        self.event(detail);
+        Ok(Ok(()))
+    }
+
+    fn set_devices(&mut self, devices: Devices) {
+        // What the browser said, kept short.
+        let error = devices
+            .error
+            .map(|e| e.chars().take(200).collect::<String>());
+        if let Some(p) = self.current_record() {
+            p.perception.camera = devices.camera;
+            p.perception.microphone = devices.microphone;
+            p.perception.device_error = error;
+        }
+        if let Some(c) = self.current.as_mut() {
+            c.perceiving = devices.camera;
+        }
+    }
+
+    fn devices_detail(&mut self) -> Value {
+        let perceiving = self.current.as_ref().is_some_and(|c| c.perceiving);
+        let p = self
+            .current_record()
+            .map(|p| p.perception.clone())
+            .unwrap_or_default();
+        json!({
+            "perceiving": perceiving,
+            "camera": p.camera,
+            "microphone": p.microphone,
+            "device_error": p.device_error,
+        })
+    }
+
+    /// A chunk of the participant's camera and microphone: checked,
+    /// counted, recorded, and (a face found, the camera consented to) the
+    /// robot's next chunk perceives it.
+    fn sense(&mut self, chunk: &super::perception::PageChunk) -> Answered {
+        let Some(current) = self.current.as_ref() else {
+            return Ok(Err(Refusal::conflict(
+                "no participant's session is running",
+            )));
+        };
+        if current.page != chunk.page {
+            return Ok(Err(Refusal::conflict(
+                "this page does not hold the running session",
+            )));
+        }
+        if !current.perceiving {
+            return Ok(Err(Refusal::conflict(
+                "the robot does not perceive this participant (no consent or no camera): \
+                 nothing is taken",
+            )));
+        }
+        if !matches!(
+            current.stage,
+            Stage::Introduction { .. } | Stage::Negotiation { .. }
+        ) {
+            return Ok(Err(Refusal::conflict(format!(
+                "the participant is not with the robot (the {} stage)",
+                current.stage.name()
+            ))));
+        }
+        let sensed = match super::perception::check(chunk) {
+            Ok(s) => s,
+            Err(error) => {
+                if let Some(p) = self.current_record() {
+                    p.perception.refused += 1;
+                }
+                return Ok(Err(Refusal { status: 400, error }));
+            }
+        };
+        let feature = self.perceiver.feature(&self.networks.perception, &sensed);
+        if let Some(c) = self.current.as_mut() {
+            if let Some(f) = feature {
+                c.feed.push(f);
+            }
+            c.last = Some((
+                sensed.face.as_ref().map(|f| f.affect),
+                sensed.audio.as_ref().map(|a| a.rms),
+            ));
+        }
+        if let Some(p) = self.current_record() {
+            p.perception.chunks += 1;
+            p.perception.faces += u64::from(sensed.face.is_some());
+            p.perception.voiced += u64::from(sensed.audio.as_ref().is_some_and(|a| a.voiced()));
+        }
+        let now = self.ticker.now();
+        if let Some(recorder) = self.ticker.io.recorder.as_mut() {
+            let message = sensed_message(&sensed);
+            let crop = sensed
+                .face
+                .as_ref()
+                .map(|f| (affcore_components::media::FACE_SIDE, f.crop.as_slice()));
+            recorder.sensed(now, &message, crop)?;
+        }
         Ok(Ok(()))
     }
 
@@ -793,7 +969,7 @@ impl<'a, 'io> Engine<'a, 'io> {
             &mut self.world,
             &mut self.ticker,
             self.networks,
-            Box::new(LiveSource::default()),
+            Box::new(current.feed.clone()),
             Respondent::Live { answer: None },
             (current.number, current.group, current.order),
         )?);
@@ -804,6 +980,13 @@ impl<'a, 'io> Engine<'a, 'io> {
 
     /// One chunk of the participant's session.
     pub fn tick(&mut self) -> Result<()> {
+        let perceived = self
+            .current
+            .as_ref()
+            .is_some_and(|c| c.seat.is_some() && c.feed.pending() > 0);
+        if perceived && let Some(p) = self.current_record() {
+            p.perception.perceived += 1;
+        }
         let events = self.ticker.tick::<f32>(&mut self.world)?;
         self.forward(events);
         let Some(current) = self.current.as_mut() else {
@@ -1081,9 +1264,30 @@ impl<'a, 'io> Engine<'a, 'io> {
                 Stage::Negotiation { number, .. } => Some(c.order[*number].title()),
                 _ => None,
             };
+            let perception = self
+                .data
+                .records
+                .participants
+                .iter()
+                .find(|p| p.id == c.id)
+                .map(|p| p.perception.clone())
+                .unwrap_or_default();
             json!({
                 "id": c.id,
                 "number": c.number,
+                "perceiving": c.perceiving,
+                "perception": {
+                    "camera": perception.camera,
+                    "microphone": perception.microphone,
+                    "device_error": perception.device_error,
+                    "chunks": perception.chunks,
+                    "faces": perception.faces,
+                    "voiced": perception.voiced,
+                    "perceived": perception.perceived,
+                    "refused": perception.refused,
+                    "face_affect": c.last.and_then(|l| l.0),
+                    "rms": c.last.and_then(|l| l.1),
+                },
                 "group": c.group,
                 "order": c.order.map(StudyCondition::title),
                 "stage": c.stage.name(),
@@ -1114,6 +1318,7 @@ impl<'a, 'io> Engine<'a, 'io> {
         let sink = self.ticker.io.sink.as_ref().map(|s| s.lines());
         let view = json!({
             "scenario": self.data.records.scenario,
+            "perception": self.perceiver.name(),
             "paused": self.paused,
             "ended": self.ended,
             "ticking": self.ticking(),
@@ -1132,6 +1337,39 @@ impl<'a, 'io> Engine<'a, 'io> {
             },
         });
         self.shared.update(|b| b.view = view);
+    }
+}
+
+/// A checked chunk as the recording keeps it.
+fn sensed_message(sensed: &super::perception::Sensed) -> crate::io::ros2::Sensed {
+    use crate::io::ros2::{Affect, Sensed};
+    let face = sensed.face.as_ref();
+    let audio = sensed.audio.as_ref();
+    Sensed {
+        chunk: sensed.chunk,
+        face: face.is_some(),
+        score: face.map_or(0.0, |f| f.score),
+        bounds: face.map_or_else(Vec::new, |f| f.bounds.to_vec()),
+        categories: face.map_or_else(Vec::new, |_| {
+            super::perception::CATEGORIES
+                .iter()
+                .map(|c| (*c).to_owned())
+                .collect()
+        }),
+        probabilities: face.map_or_else(Vec::new, |f| f.probabilities.to_vec()),
+        affect: face.map_or(
+            Affect {
+                arousal: f64::NAN,
+                valence: f64::NAN,
+            },
+            |f| Affect {
+                arousal: f.affect[0],
+                valence: f.affect[1],
+            },
+        ),
+        sample_rate: audio.map_or(0, |a| a.rate),
+        rms: audio.map_or(f32::NAN, |a| a.rms),
+        samples: audio.map_or_else(Vec::new, |a| a.samples.clone()),
     }
 }
 
@@ -1160,17 +1398,21 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_live_source_gives_what_was_pushed_and_a_missing_chunk_otherwise() {
+    fn a_live_source_gives_the_newest_feature_once_and_a_missing_chunk_otherwise() {
         let mut source = LiveSource::default();
         let mut out = vec![0.0; FEATURE_DIM];
         assert_eq!(source.next_chunk(&mut out), Chunk::Missing);
         let feed = source.clone();
+        feed.push(vec![0.5; FEATURE_DIM]);
         feed.push(vec![0.25; FEATURE_DIM]);
-        feed.push(vec![1.0; 3]);
-        assert_eq!(source.pending(), 2);
+        // The newer replaces the one not yet taken.
+        assert_eq!(source.pending(), 1);
         assert_eq!(source.next_chunk(&mut out), Chunk::Feature);
         assert!(out.iter().all(|&v| v == 0.25));
+        // Taken once: the next chunk, with nothing new, is missing.
+        assert_eq!(source.next_chunk(&mut out), Chunk::Missing);
         // A feature of the wrong size is a missing chunk, not a panic.
+        feed.push(vec![1.0; 3]);
         assert_eq!(source.next_chunk(&mut out), Chunk::Missing);
         // A live person never ends.
         assert_eq!(source.next_chunk(&mut out), Chunk::Missing);

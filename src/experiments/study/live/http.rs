@@ -30,6 +30,10 @@ use super::questionnaires::{ITEMS, PARTS, SCALE};
 
 /// The largest request body.
 pub const BODY_LIMIT: usize = 64 * 1024;
+/// The largest chunk of camera and microphone a page may send: 600 ms of
+/// 16-bit audio at 192 kHz and a 64 x 64 PNG, in base64, with room to
+/// spare.
+pub const SENSE_LIMIT: usize = 384 * 1024;
 /// The most event streams open at once.
 pub const MAX_STREAMS: usize = 64;
 
@@ -187,6 +191,10 @@ fn router(app: App) -> Router {
         .route("/assets/{name}", get(asset))
         .route("/api/join", post(join))
         .route("/api/act", post(act))
+        .route(
+            "/api/sense",
+            post(sense).layer(DefaultBodyLimit::max(SENSE_LIMIT)),
+        )
         .route("/api/events", get(events))
         .route("/api/questionnaire", get(questionnaire))
         .route("/api/view", get(view))
@@ -320,27 +328,64 @@ async fn asset(
     if let Err(r) = same_site(&app, &headers) {
         return r;
     }
-    let (kind, body) = match name.as_str() {
+    let (kind, body): (&str, &'static [u8]) = match name.as_str() {
         "study.css" => (
             "text/css",
-            include_str!("../../../../assets/study/study.css"),
+            include_bytes!("../../../../assets/study/study.css"),
         ),
         "participant.js" => (
             "text/javascript",
-            include_str!("../../../../assets/study/participant.js"),
+            include_bytes!("../../../../assets/study/participant.js"),
         ),
         "experimenter.js" => (
             "text/javascript",
-            include_str!("../../../../assets/study/experimenter.js"),
+            include_bytes!("../../../../assets/study/experimenter.js"),
+        ),
+        "senses.js" => (
+            "text/javascript",
+            include_bytes!("../../../../assets/study/senses.js"),
         ),
         face if face.starts_with("face-") && face.ends_with(".png") => {
             return face_png(&face["face-".len()..face.len() - ".png".len()]);
         }
-        _ => return refuse(StatusCode::NOT_FOUND, format!("no asset {name:?}")),
+        other => match vendored(other) {
+            Some(file) => file,
+            None => return refuse(StatusCode::NOT_FOUND, format!("no asset {name:?}")),
+        },
     };
     let mut r = ([(header::CONTENT_TYPE, kind)], body).into_response();
     secure_headers(r.headers_mut());
     r
+}
+
+/// face-api's script and its face detector's and expression net's
+/// weights, as the npm package ships them.
+fn vendored(name: &str) -> Option<(&'static str, &'static [u8])> {
+    macro_rules! file {
+        ($file:literal) => {
+            include_bytes!(concat!("../../../../assets/study/vendor/face-api/", $file)).as_slice()
+        };
+    }
+    Some(match name {
+        "face-api.js" => ("text/javascript", file!("face-api.js")),
+        "tiny_face_detector_model-weights_manifest.json" => (
+            "application/json",
+            file!("tiny_face_detector_model-weights_manifest.json"),
+        ),
+        "tiny_face_detector_model.bin" => (
+            "application/octet-stream",
+            file!("tiny_face_detector_model.bin"),
+        ),
+        "face_expression_model-weights_manifest.json" => (
+            "application/json",
+            file!("face_expression_model-weights_manifest.json"),
+        ),
+        "face_expression_model.bin" => (
+            "application/octet-stream",
+            file!("face_expression_model.bin"),
+        ),
+        _ => return None,
+    })
 }
 
 /// NICO's LED face for a preset, as the recordings draw it.
@@ -458,6 +503,25 @@ async fn act(
         reply,
     })
     .await
+}
+
+/// A chunk of the participant's camera and microphone.
+async fn sense(
+    State(app): State<App>,
+    headers: HeaderMap,
+    Query(q): Q,
+    body: Result<Json<super::perception::PageChunk>, axum::extract::rejection::JsonRejection>,
+) -> Response {
+    match participant_body(&app, &headers, &q, body, |b| &b.page) {
+        Ok((chunk, _)) => {
+            ask(&app, |reply| Command::Sense {
+                chunk: Box::new(chunk),
+                reply,
+            })
+            .await
+        }
+        Err(r) => r,
+    }
 }
 
 async fn control(

@@ -6,6 +6,8 @@
 //!
 //! - [`engine`]: the World and the protocol, one chunk every 500 ms;
 //! - [`http`]: the pages and their requests;
+//! - [`perception`]: what the participant's camera and microphone give,
+//!   checked, placed on the circumplex and in the robot's feature space;
 //! - [`questionnaires`]: the three questionnaires and their analysis;
 //! - [`records`]: the data folder, written as the study goes, and
 //!   withdrawal.
@@ -14,6 +16,7 @@
 pub mod engine;
 #[cfg(feature = "serve")]
 pub mod http;
+pub mod perception;
 pub mod questionnaires;
 pub mod records;
 
@@ -85,6 +88,19 @@ pub(crate) fn serve(
             .with_context(|| format!("{}: cannot write", path.display()))?;
     }
     let seed = affcore_components::synth::derive_seed(cx.seed, "live-study");
+    let perceiver = match spec.live_perception {
+        crate::experiments::study::LivePerception::Expressions => {
+            perception::Perceiver::Expressions
+        }
+        crate::experiments::study::LivePerception::Mccnn => {
+            let media = cx
+                .provided::<crate::learning::mccnn::perception::MediaPerception>()
+                .context("field `study.live-perception` = \"mccnn\": the run has no MCCNN")?;
+            perception::Perceiver::Mccnn(Box::new(perception::MccnnPerceiver::new(
+                media.model.clone(),
+            )))
+        }
+    };
     let setup = engine::Setup {
         spec,
         networks: &networks,
@@ -94,6 +110,7 @@ pub(crate) fn serve(
         shared,
         recording,
         live: cx.live.cloned(),
+        perceiver,
     };
     let mut engine = engine::Engine::new(setup, io);
     let served = engine.serve(&inbox);

@@ -60,6 +60,31 @@ pub struct LiveParticipant {
     /// Their session's recording, relative to the data folder.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub recording: Option<String>,
+    /// What their camera and microphone gave (all 0 without consent).
+    #[serde(default)]
+    pub perception: PerceptionCounts,
+}
+
+/// What a participant's camera and microphone gave over their session.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PerceptionCounts {
+    /// Whether the page had a camera and a microphone, as it last said.
+    pub camera: bool,
+    /// See `camera`.
+    pub microphone: bool,
+    /// Why the page has none, as the browser said (denied, unplugged).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub device_error: Option<String>,
+    /// Chunks the page sent while the participant was with the robot.
+    pub chunks: u64,
+    /// Of those, chunks with a face found.
+    pub faces: u64,
+    /// Of those, chunks whose audio was louder than silence.
+    pub voiced: u64,
+    /// Chunks the robot perceived (a feature reached its Perception-GWR).
+    pub perceived: u64,
+    /// Chunks the page sent that were refused as malformed.
+    pub refused: u64,
 }
 
 /// The whole of `participants.json`.
@@ -260,10 +285,41 @@ impl DataFolder {
             results.groups.impatient_low_arousal,
         );
         md.push_str(&crate::experiments::study::live_table_section(&results));
+        md.push_str(&self.perception_section());
         md.push_str(&questionnaires::report_section(&tests));
         let report = self.dir.join("report.md");
         write_atomic(&report, md.as_bytes()).map_err(PathError::at(&report, "cannot write"))?;
         Ok(())
+    }
+
+    /// What the participants' cameras and microphones gave.
+    fn perception_section(&self) -> String {
+        use std::fmt::Write as _;
+        let mut md = String::from(
+            "\n## Perception\n\nChunks each participant's page sent while they were with the \
+             robot, those with a face found, those louder than silence, those the robot \
+             perceived, and those refused as malformed.\n\n| participant | consent | camera | \
+             microphone | chunks | faces | voiced | perceived | refused |\n|---|---|---|---|---|\
+             ---|---|---|---|\n",
+        );
+        let yes = |b: bool| if b { "yes" } else { "no" };
+        for p in &self.records.participants {
+            let c = &p.perception;
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                p.id,
+                yes(p.consent_recording),
+                yes(c.camera),
+                yes(c.microphone),
+                c.chunks,
+                c.faces,
+                c.voiced,
+                c.perceived,
+                c.refused
+            );
+        }
+        md
     }
 
     fn count(&self, status: Status) -> usize {
@@ -409,6 +465,7 @@ mod tests {
                 ratings: ITEMS.iter().map(|i| (i.key.to_owned(), 4)).collect(),
             }],
             recording: Some(format!("recordings/{id}.mcap")),
+            perception: PerceptionCounts::default(),
         }
     }
 
