@@ -362,3 +362,17 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study, med
     assert len(images) == len(faces) and all((i.width, i.height, i.encoding) == (64, 64, "mono8") for i in images)
     perceived = [m for m in got["/session/p00-introduction/perception"] if m.chunk == 0]
     assert perceived, "the introduction perceived no chunk"
+    # The chunks with a face and a voice, as a folder `affcore mccnn train`
+    # reads, labelled with the face's arousal-valence.
+    export = study["tmp"] / "export"
+    done = subprocess.run([BIN, "study", "export", "--data", str(data), "--out", str(export)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    speaking = [m for m in faces if m.rms >= 0.01]
+    rows = (export / "labels.csv").read_text().splitlines()
+    assert rows[0] == "clip,actor,arousal,valence,audio,frames"
+    assert len(rows) == 1 + len(speaking) and speaking, (rows, len(speaking))
+    for row in rows[1:]:
+        clip, actor, arousal, valence, audio, frames = row.split(",")
+        assert actor == pseudonym and (export / audio).is_file() and len(list((export / frames).iterdir())) == 12
+        assert -1 <= float(arousal) <= 1 and -1 <= float(valence) <= 1

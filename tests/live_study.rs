@@ -85,14 +85,29 @@ fn act(engine: &mut Engine<'_, '_>, page: &str, action: Action) -> Result<(), Re
 }
 
 /// A chunk from `page` with a face whose expression is `happy` (the rest
-/// neutral) and a 64 x 64 grey crop.
+/// neutral), a 64 x 64 grey crop and 50 ms of silence.
 fn sense(engine: &mut Engine<'_, '_>, page: &str, n: u64, happy: f64) -> Result<(), Refusal> {
+    sense_with(engine, page, n, happy, 0)
+}
+
+/// The same with 500 ms of a square wave of `amplitude` at 16 kHz.
+fn sense_with(
+    engine: &mut Engine<'_, '_>,
+    page: &str,
+    n: u64,
+    happy: f64,
+    amplitude: i16,
+) -> Result<(), Refusal> {
     use base64::Engine as _;
     use image::ImageEncoder as _;
     let mut png = Vec::new();
     image::codecs::png::PngEncoder::new(&mut png)
         .write_image(&[100u8; 64 * 64], 64, 64, image::ExtendedColorType::L8)
         .expect("a PNG");
+    let samples = if amplitude == 0 { 800 } else { 8000 };
+    let audio: Vec<u8> = (0..samples)
+        .flat_map(|i| (if i % 20 < 10 { amplitude } else { -amplitude }).to_le_bytes())
+        .collect();
     let chunk: PageChunk = serde_json::from_value(serde_json::json!({
         "page": page,
         "chunk": n,
@@ -103,7 +118,7 @@ fn sense(engine: &mut Engine<'_, '_>, page: &str, n: u64, happy: f64) -> Result<
                             "fearful": 0.0, "disgusted": 0.0, "surprised": 0.0},
             "crop": base64::engine::general_purpose::STANDARD.encode(png),
         },
-        "audio": {"rate": 16000, "samples": base64::engine::general_purpose::STANDARD.encode([0u8; 1600])},
+        "audio": {"rate": 16000, "samples": base64::engine::general_purpose::STANDARD.encode(audio)},
     }))
     .expect("a page's chunk");
     send_chunk(engine, chunk)
@@ -442,6 +457,103 @@ fn the_engine_plays_the_papers_protocol_and_keeps_every_step() {
     let csv = std::fs::read_to_string(dir.join("negotiations.csv")).expect("negotiations.csv");
     assert_eq!(csv.lines().count(), 2, "{csv}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn recorded_chunks_export_as_an_mccnn_training_folder() {
+    use affcore::io::recording::{Encoding, RecordingSpec, RunInfo};
+    crate::common::init_pools();
+    let networks = crate::common::small_cores();
+    let spec = spec("introduction = 6\nwatch = 1");
+    for encoding in [Encoding::Ros2, Encoding::Json] {
+        let dir = crate::common::temp_dir("live-export");
+        let shared = Shared::new();
+        let mut io = io();
+        let mut s = setup(
+            &spec,
+            &networks,
+            5,
+            DataFolder::open(&dir, "live-test").expect("data folder"),
+            shared.clone(),
+        );
+        s.recording = Some(affcore::experiments::study::live::engine::RecordingSetup {
+            spec: RecordingSpec {
+                encoding,
+                ..RecordingSpec::default()
+            },
+            info: RunInfo {
+                seed: 5,
+                scenario: "live-test".into(),
+                source: ("live-test.toml".into(), String::new()),
+            },
+            file: true,
+        });
+        let mut engine = Engine::new(s, &mut io);
+        ask(&mut engine, |reply| Command::Join {
+            page: "a".into(),
+            reply,
+        })
+        .expect("joins");
+        let devices = Devices {
+            camera: true,
+            microphone: true,
+            error: None,
+        };
+        act(
+            &mut engine,
+            "a",
+            Action::Consent {
+                recording: true,
+                devices: Some(devices),
+            },
+        )
+        .expect("consent");
+        act(&mut engine, "a", Action::Ready).expect("ready");
+        // A happy face speaking, a neutral face silent, a neutral face
+        // speaking, no face.
+        sense_with(&mut engine, "a", 1, 1.0, 8000).expect("chunk 1");
+        engine.tick().expect("a chunk");
+        sense_with(&mut engine, "a", 2, 0.0, 0).expect("chunk 2");
+        engine.tick().expect("a chunk");
+        sense_with(&mut engine, "a", 3, 0.0, 8000).expect("chunk 3");
+        engine.tick().expect("a chunk");
+        let faceless: PageChunk =
+            serde_json::from_value(serde_json::json!({"page": "a", "chunk": 4})).expect("parses");
+        send_chunk(&mut engine, faceless).expect("chunk 4");
+        ask(&mut engine, |reply| Command::Control {
+            control: Control::End,
+            reply,
+        })
+        .expect("end");
+        drop(engine);
+        let out = dir.join("export");
+        let e = affcore::experiments::study::live::export::export(&dir, &out).expect("exports");
+        assert_eq!((e.clips, e.participants, e.left_out), (2, 1, 2), "{e:?}");
+        let labels = std::fs::read_to_string(&e.labels).expect("labels.csv");
+        let rows: Vec<&str> = labels.lines().collect();
+        assert_eq!(rows.len(), 3, "{labels}");
+        // The happy face at Russell and Mehrabian's happy, the neutral one
+        // at the origin.
+        assert!(
+            rows[1].ends_with("-c0001/frames") && rows[1].contains(",0.510000,0.810000,"),
+            "{labels}"
+        );
+        assert!(
+            rows[2].contains("-c0003,") && rows[2].contains(",0.000000,0.000000,"),
+            "{labels}"
+        );
+        // `affcore mccnn train` reads it: every clip one chunk with a face
+        // and a voice, the crop's grey as the face.
+        let data = affcore::learning::mccnn::data::Dataset::load(&out).expect("a data set");
+        assert_eq!(data.clips.len(), 2);
+        assert_eq!(data.chunks.len(), 2);
+        for c in &data.chunks {
+            let face = c.face.as_ref().expect("a face");
+            assert!(face.iter().all(|&v| (v - 100.0 / 255.0).abs() < 1e-6));
+            assert!(c.audio.is_some());
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
 
 /// One HTTP/1.1 request; the status and the body.

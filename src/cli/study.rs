@@ -20,6 +20,21 @@ pub enum StudyCommand {
     /// Remove a participant's data from a study's data folder: their
     /// record, their rows of every table, their recording.
     Withdraw(WithdrawArgs),
+    /// Write the chunks the participants' recordings hold (a face and a
+    /// voice, labelled with the face's arousal-valence) as a folder that
+    /// `affcore mccnn train` reads.
+    Export(ExportArgs),
+}
+
+/// `affcore study export`'s arguments.
+#[derive(Args)]
+pub struct ExportArgs {
+    /// The study's data folder.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// The folder to write (`labels.csv` and `clips/`).
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// `affcore study serve`'s arguments.
@@ -82,6 +97,20 @@ pub fn command(command: StudyCommand) -> Result<()> {
                 gone.negotiations.len(),
                 gone.questionnaires.len(),
                 args.data.display()
+            );
+            Ok(())
+        }
+        StudyCommand::Export(args) => {
+            let e = affcore::experiments::study::live::export::export(&args.data, &args.out)?;
+            for unread in &e.unread {
+                eprintln!("not read: {unread}");
+            }
+            out!(
+                "{} clips from {} participants ({} chunks without a face or a voice left out): {}",
+                e.clips,
+                e.participants,
+                e.left_out,
+                e.labels.display()
             );
             Ok(())
         }

@@ -51,6 +51,14 @@ pub enum RecoverError {
     /// The output is where a file cannot go.
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// A recording read whole is damaged.
+    #[error("{}: {what}", path.display())]
+    Damaged {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        what: String,
+    },
     /// The records read cannot make a recording.
     #[error("{}: cannot recover", path.display())]
     Unrecoverable {
@@ -246,6 +254,71 @@ fn copy_into<W: Write + Seek>(bytes: &[u8], sink: W, output: &Path) -> Result<(W
             stopped,
         },
     ))
+}
+
+/// One message of a recording, with its channel's topic and encoding.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RecordedMessage {
+    /// The channel's topic.
+    pub topic: String,
+    /// The channel's message encoding (`cdr`, `json`).
+    pub encoding: String,
+    /// Its log time.
+    pub log_time: u64,
+    /// The message.
+    pub data: Vec<u8>,
+}
+
+/// Every message of a whole MCAP recording, in file order, read as
+/// recovery reads (each chunk checked whole, record lengths bounded by
+/// their data), so a damaged file is an error, never a runaway
+/// allocation; `shown` names the file in it.
+pub fn read_messages(bytes: &[u8], shown: &Path) -> Result<Vec<RecordedMessage>> {
+    let err = |what: String| RecoverError::Damaged {
+        path: shown.to_owned(),
+        what,
+    };
+    let reader = mcap::read::LinearReader::new(bytes).map_err(|e| err(e.to_string()))?;
+    let mut channels = std::collections::HashMap::new();
+    let mut out = Vec::new();
+    let mut take = |record: Record<'_>, out: &mut Vec<RecordedMessage>| -> Result<()> {
+        match record {
+            Record::Channel(c) => {
+                channels.insert(c.id, (c.topic.clone(), c.message_encoding.clone()));
+                Ok(())
+            }
+            Record::Message { header, data } => {
+                let (topic, encoding) =
+                    channels.get(&header.channel_id).cloned().ok_or_else(|| {
+                        err(format!(
+                            "a message on unknown channel {}",
+                            header.channel_id
+                        ))
+                    })?;
+                out.push(RecordedMessage {
+                    topic,
+                    encoding,
+                    log_time: header.log_time,
+                    data: data.into_owned(),
+                });
+                Ok(())
+            }
+            _ => Ok(()),
+        }
+    };
+    for record in reader {
+        match record.map_err(|e| err(e.to_string()))? {
+            Record::Chunk { header, data } => {
+                for r in chunk_records(&header, &data)
+                    .map_err(|d| err(format!("a damaged chunk: {d}")))?
+                {
+                    take(r, &mut out)?;
+                }
+            }
+            other => take(other, &mut out)?,
+        }
+    }
+    Ok(out)
 }
 
 /// The most an LZ4 block expands: 255 bytes from one (its format's bound),

@@ -5,6 +5,7 @@
 //! for each participant's session, and its command sink for the robot.
 //!
 //! - [`engine`]: the World and the protocol, one chunk every 500 ms;
+//! - [`export`]: the recorded chunks as an MCCNN training folder;
 //! - [`http`]: the pages and their requests;
 //! - [`perception`]: what the participant's camera and microphone give,
 //!   checked, placed on the circumplex and in the robot's feature space;
@@ -14,6 +15,7 @@
 
 #[cfg(feature = "serve")]
 pub mod engine;
+pub mod export;
 #[cfg(feature = "serve")]
 pub mod http;
 pub mod perception;
