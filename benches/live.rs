@@ -13,10 +13,14 @@
 //!   the engine's part of the time from the end of a 500 ms chunk to its
 //!   mood update (the page's face detection and the request's hop are the
 //!   browser's and the network's).
+//! - `sensed_chunk_mccnn`: the same with `live-perception = "mccnn"`: the
+//!   MCCNN (the paper's architecture, weights untrained: its cost is its
+//!   size's) on the crop and the audio's log-Mel spectrogram instead of the
+//!   expressions' nearest prototype.
 
 use affcore::experiments::study::StudyIo;
 use affcore::experiments::study::live::engine::{Action, Command, Devices, Engine, Setup, Shared};
-use affcore::experiments::study::live::perception::PageChunk;
+use affcore::experiments::study::live::perception::{MccnnPerceiver, PageChunk, Perceiver};
 use affcore::experiments::study::live::records::DataFolder;
 use affcore_components::negotiation::RewardConfig;
 use divan::Bencher;
@@ -87,7 +91,11 @@ fn fixture() -> Fixture {
 /// An engine whose participant is in the first negotiation, its offer
 /// unanswered (every chunk runs the whole session), perceived through the
 /// camera if `camera`.
-fn engine(f: &mut Fixture, camera: bool) -> Engine<'_, '_> {
+fn engine(
+    f: &mut Fixture,
+    camera: bool,
+    perceiver: affcore::experiments::study::live::perception::Perceiver,
+) -> Engine<'_, '_> {
     let setup = Setup {
         spec: &f.spec,
         networks: &f.networks,
@@ -100,7 +108,7 @@ fn engine(f: &mut Fixture, camera: bool) -> Engine<'_, '_> {
         shared: Shared::new(),
         recording: None,
         live: None,
-        perceiver: affcore::experiments::study::live::perception::Perceiver::Expressions,
+        perceiver,
     };
     let mut engine = Engine::new(setup, &mut f.io);
     send(&mut engine, "page", None);
@@ -127,7 +135,7 @@ fn engine(f: &mut Fixture, camera: bool) -> Engine<'_, '_> {
 #[divan::bench(sample_count = 30, sample_size = 10)]
 fn chunk(bencher: Bencher) {
     let mut f = fixture();
-    let mut engine = engine(&mut f, false);
+    let mut engine = engine(&mut f, false, Perceiver::Expressions);
     bencher.bench_local(|| engine.tick().expect("a chunk"));
 }
 
@@ -167,8 +175,22 @@ fn page_chunk() -> PageChunk {
 
 #[divan::bench(sample_count = 30, sample_size = 10)]
 fn sensed_chunk(bencher: Bencher) {
+    sensed(bencher, Perceiver::Expressions);
+}
+
+#[divan::bench(sample_count = 30, sample_size = 10)]
+fn sensed_chunk_mccnn(bencher: Bencher) {
+    use affcore::learning::mccnn::network::Architecture;
+    let model = affcore::learning::mccnn::train::untrained(Architecture::default(), 1);
+    sensed(
+        bencher,
+        Perceiver::Mccnn(Box::new(MccnnPerceiver::new(model))),
+    );
+}
+
+fn sensed(bencher: Bencher, perceiver: Perceiver) {
     let mut f = fixture();
-    let mut engine = engine(&mut f, true);
+    let mut engine = engine(&mut f, true, perceiver);
     let chunk = page_chunk();
     bencher.bench_local(|| {
         let (tx, mut rx) = tokio::sync::oneshot::channel();
