@@ -63,26 +63,29 @@ def study():
 def media():
     """The fake camera (a photograph of a face) and microphone (speech)."""
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="affcore-media-"))
-    video, speech = tmp / "face.y4m", tmp / "speech.wav"
+    video, empty, speech = tmp / "face.y4m", tmp / "empty.y4m", tmp / "speech.wav"
     write_face_video(video)
+    write_face_video(empty, face=False)
     subprocess.run(["espeak-ng", "-w", str(speech), "I am quite excited to play this game with you, NICO."],
                    check=True)
-    return video, speech
+    return {"face": (video, speech), "no_face": (empty, speech)}
 
 
-def write_face_video(path, width=640, height=480):
-    """scikit-image's astronaut, scaled into a 640 x 480 frame: one frame
-    of YUV4MPEG2 (C420jpeg, BT.601 full range) that Chromium loops."""
+def write_face_video(path, width=640, height=480, face=True):
+    """scikit-image's astronaut (or, without `face`, an empty grey room),
+    scaled into a 640 x 480 frame: one frame of YUV4MPEG2 (C420jpeg, BT.601
+    full range) that Chromium loops."""
     import numpy as np
     from skimage import data
 
-    face = data.astronaut().astype(np.float64)
-    side = height
-    rows = (np.arange(side) * face.shape[0] / side).astype(int)
-    cols = (np.arange(side) * face.shape[1] / side).astype(int)
     frame = np.full((height, width, 3), 128.0)
-    left = (width - side) // 2
-    frame[:, left:left + side] = face[rows][:, cols]
+    if face:
+        photo = data.astronaut().astype(np.float64)
+        side = height
+        rows = (np.arange(side) * photo.shape[0] / side).astype(int)
+        cols = (np.arange(side) * photo.shape[1] / side).astype(int)
+        left = (width - side) // 2
+        frame[:, left:left + side] = photo[rows][:, cols]
     r, g, b = frame[..., 0], frame[..., 1], frame[..., 2]
     y = 0.299 * r + 0.587 * g + 0.114 * b
     u = 128 - 0.168736 * r - 0.331264 * g + 0.5 * b
@@ -195,15 +198,23 @@ def read_topics(recording, topics):
     return out
 
 
+def view(study):
+    """The experimenter's view, as the engine publishes it."""
+    url = study["experimenter"].replace("/experimenter?", "/api/view?")
+    with urllib.request.urlopen(url, timeout=10) as reply:
+        return json.load(reply)
+
+
 def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study, media):
-    driver = browser(media)
+    driver = browser(media["face"])
     second = None
     try:
         driver.get(study["participant"])
         visible(driver, "consent")
         shot(driver, "consent")
         # A second participant's page while one is running: kept apart.
-        second = browser()
+        # Its camera shows an empty room.
+        second = browser(media["no_face"])
         second.get(study["participant"])
         visible(second, "refused")
         assert "another participant" in text_of(second, "refused-reason")
@@ -271,22 +282,50 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study, med
             visible(driver, "done")
             WebDriverWait(experimenter, 10).until(
                 lambda d: "complete" in d.find_element(By.ID, "participants").text)
-            # Nobody playing: the last participant's state is gone.
-            assert not experimenter.find_element(By.ID, "current").is_displayed()
+            # The participant who left is not shown as the current one (the
+            # waiting page's participant may already be).
+            WebDriverWait(experimenter, 10).until(
+                lambda d: not d.find_element(By.ID, "current").is_displayed()
+                or pseudonym not in text_of(d, "c-id"))
             # Without the key the experimenter's page is refused.
             experimenter.get(study["experimenter"].split("?")[0])
             assert "experimenter's key" in experimenter.page_source
         finally:
             experimenter.quit()
-        # The second page gets its turn once the first is done. Its
-        # browser refuses the camera: the robot plays from the answers
-        # alone, and the page says why.
+        # The second page gets its turn once the first is done. No face in
+        # view: the page asks the participant to face the camera, and its
+        # chunks are missing ones.
         visible(second, "consent", timeout=20)
         second.find_element(By.ID, "consent-recording").click()
         second.find_element(By.ID, "consent-go").click()
         visible(second, "rules")
-        WebDriverWait(second, 10).until(lambda d: "NotAllowedError" in text_of(d, "mode"))
-        assert "answers alone" in text_of(second, "mode")
+        assert "NICO watches and listens" in text_of(second, "mode")
+        WebDriverWait(second, 60).until(lambda d: "cannot see your face" in text_of(d, "sees"))
+        second.find_element(By.ID, "ready").click()
+        WebDriverWait(second, 30).until(lambda d: view(study)["current"]["perception"]["chunks"] >= 2)
+        # The camera is unplugged: the page tells the engine and the
+        # participant; the robot goes on from the answers.
+        second.execute_script("""
+            for (const t of Senses.tracks) if (t.kind === "video") t.dispatchEvent(new Event("ended"));
+        """)
+        WebDriverWait(second, 10).until(lambda d: "video ended" in text_of(d, "sees"))
+        assert "answers alone" in text_of(second, "sees")
+        WebDriverWait(second, 10).until(lambda d: not view(study)["current"]["perceiving"])
+        assert control(study, "abort") == {"ok": True}
+        visible(second, "interrupted", timeout=20)
+        # A third participant's browser refuses the camera: the robot plays
+        # from the answers alone, and the page says why.
+        third = browser()
+        try:
+            third.get(study["participant"])
+            visible(third, "consent", timeout=20)
+            third.find_element(By.ID, "consent-recording").click()
+            third.find_element(By.ID, "consent-go").click()
+            visible(third, "rules")
+            WebDriverWait(third, 10).until(lambda d: "NotAllowedError" in text_of(d, "mode"))
+            assert "answers alone" in text_of(third, "mode")
+        finally:
+            third.quit()
     finally:
         driver.quit()
         if second:
@@ -305,13 +344,17 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study, med
     # The page shows the offer as NICO says it, in whole bonbons.
     assert 5 * round(p["negotiations"][0]["offers"][0] / 5) == first
     assert {q["condition"] for q in p["questionnaires"]} == {"baseline", p["group"]}
-    # The second page's participant was stopped by the end: kept,
-    # interrupted, with the camera refused and nothing perceived.
+    # The second participant (no face in view, then the camera unplugged)
+    # was aborted, the third (the camera refused) stopped by the end: both
+    # kept, interrupted, with nothing perceived.
     others = [q for q in records["participants"] if q["id"] != pseudonym]
-    assert [q["status"] for q in others] == ["interrupted"]
-    assert others[0]["consent_recording"] and not others[0]["perception"]["camera"], others[0]
-    assert "NotAllowedError" in others[0]["perception"]["device_error"]
-    assert others[0]["perception"]["chunks"] == 0
+    assert [q["status"] for q in others] == ["interrupted", "interrupted"]
+    empty, refused = (q["perception"] for q in others)
+    assert others[0]["consent_recording"] and empty["microphone"] and not empty["camera"], empty
+    assert "video ended" in empty["device_error"]
+    assert empty["chunks"] >= 2 and empty["faces"] == 0 and empty["perceived"] == 0, empty
+    assert others[1]["consent_recording"] and not refused["camera"], refused
+    assert "NotAllowedError" in refused["device_error"] and refused["chunks"] == 0
     # The first participant's camera and microphone: faces found in the
     # chunks, speech heard, chunks perceived by the robot.
     seen = p["perception"]
@@ -322,7 +365,10 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study, med
     rows = (data / "questionnaires.csv").read_text().splitlines()
     assert len(rows) == 1 + 80
     negotiations = (data / "negotiations.csv").read_text().splitlines()
-    assert len(negotiations) == 1 + 2
+    # The first participant's two, and the second's if the abort came
+    # after their introduction (kept, aborted).
+    assert len(negotiations) == 1 + sum(len(q["negotiations"]) for q in records["participants"])
+    assert sum(line.count(",aborted,") for line in negotiations) == len(others[0]["negotiations"])
     report = (data / "report.md").read_text()
     assert "Table V" in report and "## Questionnaires" in report
     # NICO's commands: every angle within the joint limits.
@@ -347,7 +393,7 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study, med
     # What the page sent is in it, read by the robotics tools' readers:
     # faces with their expressions on the circumplex, their crops, the
     # audio; and the robot perceived features from them.
-    got = read_topics(recording, ["/participant/sensed", "/participant/face/image",
+    got = read_topics(recording, ["/participant/sensed", "/participant/face/image", "/participant/camera",
                                   "/session/p00-introduction/perception"])
     sensed = got["/participant/sensed"]
     assert len(sensed) == seen["chunks"], (len(sensed), seen)
@@ -358,6 +404,8 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study, med
         assert -1 <= m.affect.arousal <= 1 and -1 <= m.affect.valence <= 1
         assert 0.5 <= m.score <= 1 and len(m.bounds) == 4
     assert all(m.sample_rate > 0 and len(m.samples) > 0 for m in sensed)
+    frames = got["/participant/camera"]
+    assert len(frames) == len(sensed) and all(f.format == "jpeg" and bytes(f.data[:2]) == b"\xff\xd8" for f in frames)
     images = got["/participant/face/image"]
     assert len(images) == len(faces) and all((i.width, i.height, i.encoding) == (64, 64, "mono8") for i in images)
     perceived = [m for m in got["/session/p00-introduction/perception"] if m.chunk == 0]

@@ -62,6 +62,12 @@ fn spec(text: &str) -> StudySpec {
     toml::from_str(text).expect("a study section")
 }
 
+/// Consent to the study without the camera and the microphone.
+const NO_CONSENT: Action = Action::Consent {
+    recording: false,
+    devices: None,
+};
+
 fn ratings(value: i64) -> BTreeMap<String, i64> {
     ITEMS.iter().map(|i| (i.key.to_owned(), value)).collect()
 }
@@ -220,15 +226,7 @@ fn the_engine_plays_the_papers_protocol_and_keeps_every_step() {
         act(&mut engine, "b", Action::Ready).map_err(|e| e.status),
         Err(409)
     );
-    act(
-        &mut engine,
-        "a",
-        Action::Consent {
-            recording: false,
-            devices: None,
-        },
-    )
-    .expect("consent");
+    act(&mut engine, "a", NO_CONSENT).expect("consent");
     assert_eq!(stage(&shared), "rules");
     assert_eq!(
         last_of(&shared, "stage").expect("rules")["perceiving"],
@@ -456,6 +454,52 @@ fn the_engine_plays_the_papers_protocol_and_keeps_every_step() {
     }
     let csv = std::fs::read_to_string(dir.join("negotiations.csv")).expect("negotiations.csv");
     assert_eq!(csv.lines().count(), 2, "{csv}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A pipe whose reader has gone.
+struct GoneBridge;
+
+impl Write for GoneBridge {
+    fn write(&mut self, _: &[u8]) -> std::io::Result<usize> {
+        Err(std::io::ErrorKind::BrokenPipe.into())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Err(std::io::ErrorKind::BrokenPipe.into())
+    }
+}
+
+#[test]
+fn a_live_study_outlives_its_robots_bridge() {
+    crate::common::init_pools();
+    let networks = crate::common::small_cores();
+    let spec = spec("introduction = 2\nwatch = 1");
+    let dir = crate::common::temp_dir("live-bridge");
+    let shared = Shared::new();
+    let mut io = io();
+    io.sink = Some(affcore::io::nico::CommandSink::to_writer(
+        Box::new(GoneBridge),
+        "the bridge's pipe",
+    ));
+    let data = DataFolder::open(&dir, "live-test").expect("data folder");
+    let mut engine = Engine::new(setup(&spec, &networks, 5, data, shared.clone()), &mut io);
+    ask(&mut engine, |reply| Command::Join {
+        page: "a".into(),
+        reply,
+    })
+    .expect("joins");
+    // NICO's greeting finds the bridge gone: the study goes on, the page
+    // is the robot, and the experimenter sees why.
+    act(&mut engine, "a", NO_CONSENT).expect("consent");
+    assert!(last_of(&shared, "say").is_some(), "the page still speaks");
+    act(&mut engine, "a", Action::Ready).expect("ready");
+    tick_until(&mut engine, &shared, "negotiation", 4);
+    let view = shared.board.lock().expect("board").view.clone();
+    assert_eq!(view["robot"]["sink"], false);
+    let lost = view["robot"]["sink_lost"].as_str().unwrap_or_default();
+    assert!(lost.contains("the bridge's pipe"), "{view}");
+    assert!(engine.nico_counts().speech > 0);
+    drop(engine);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -52,7 +52,9 @@ function render(view) {
     $("c-offers").textContent = c.offers.length ? c.offers.map(o => o.toFixed(0)).join(" → ") : "–";
   }
   const r = view.robot;
-  $("robot").textContent = (r.sink ? "command sink: " + r.commands + " commands written" : "no command sink: the page is the robot")
+  $("robot").textContent = (r.sink ? "command sink: " + r.commands + " commands written"
+    : r.sink_lost ? "the robot's command sink failed (" + r.sink_lost + "): the page is the robot"
+    : "no command sink: the page is the robot")
     + "; speech " + r.speech + ", face " + r.face + ", head " + r.motion + ".";
   const body = $("participants");
   body.replaceChildren();

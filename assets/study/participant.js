@@ -104,13 +104,16 @@ function answered() {
 
 function devicesChanged(e) {
   state.perceiving = e.perceiving;
+  const lost = "NICO cannot use this computer's camera" + (e.device_error ? " (" + e.device_error + ")" : "") +
+    ": NICO plays from your answers alone.";
   $("mode").textContent = e.perceiving
     ? "NICO watches and listens to you while you play."
-    : e.recording === false
-      ? "You chose not to be recorded: NICO plays from your answers alone."
-      : "NICO cannot use this computer's camera" + (e.device_error ? " (" + e.device_error + ")" : "") +
-        ": NICO plays from your answers alone.";
-  if (!e.perceiving) Senses.pause();
+    : e.recording === false ? "You chose not to be recorded: NICO plays from your answers alone." : lost;
+  if (!e.perceiving) {
+    Senses.pause();
+    // Said where the participant is now, too (the camera may go mid-game).
+    if (e.recording !== false) $("sees").textContent = lost;
+  }
 }
 
 const handlers = {

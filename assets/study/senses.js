@@ -99,6 +99,16 @@ const Senses = (() => {
     return { rate: Math.round(rate), samples: base64(new Uint8Array(pcm.buffer)) };
   }
 
+  // The camera's frame now, 320 pixels wide, as a JPEG (the recording's).
+  function frameChunk() {
+    if (!s.devices.camera || !s.video || !s.video.videoWidth) return null;
+    const canvas = document.createElement("canvas");
+    canvas.width = 320;
+    canvas.height = Math.round(320 * s.video.videoHeight / s.video.videoWidth);
+    canvas.getContext("2d").drawImage(s.video, 0, 0, canvas.width, canvas.height);
+    return canvas.toDataURL("image/jpeg", 0.7).split(",")[1];
+  }
+
   // The face in the camera's frame now, if there is one.
   async function faceChunk() {
     if (!s.models || !s.devices.camera || !s.video.videoWidth) return null;
@@ -138,11 +148,14 @@ const Senses = (() => {
     try {
       const send = s.send;
       const audio = audioChunk();
+      const frame = send ? frameChunk() : null;
       const face = await faceChunk();
+      // Paused while it looked (the stage changed, the camera went).
+      if (!s.timer) return;
       status(face ? "NICO sees your face." : s.devices.camera ? "NICO cannot see your face: please face the camera." : "");
       if (!send) return;
       s.chunk += 1;
-      await send({ chunk: s.chunk, face, audio });
+      await send({ chunk: s.chunk, face, audio, frame });
     } catch (error) {
       // A chunk refused or lost is a missing chunk; the next one goes on.
       status("");
@@ -180,6 +193,8 @@ const Senses = (() => {
   return {
     open, run, preview, pause, close,
     get opened() { return s.stream !== null; },
+    // The open tracks (a test unplugs one by sending it `ended`).
+    get tracks() { return s.stream ? s.stream.getTracks() : []; },
     set onStatus(f) { s.onStatus = f; },
     set onDevices(f) { s.onDevices = f; },
   };

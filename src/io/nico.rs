@@ -291,6 +291,16 @@ impl CommandSink {
         })
     }
 
+    /// A sink writing to `out`, named `name` in its errors (a pipe, a
+    /// socket; the tests' failing writers).
+    pub fn to_writer(out: Box<dyn Write + Send>, name: &str) -> CommandSink {
+        CommandSink {
+            out,
+            name: name.to_owned(),
+            lines: 0,
+        }
+    }
+
     /// Writes one command of session `session`.
     pub fn write(&mut self, session: &str, event: &NicoEvent) -> Result<()> {
         let line = SinkLine {

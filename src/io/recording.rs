@@ -5,7 +5,8 @@
 //! them; the types in [`crate::io::ros2`]), which rosbag tools replay and
 //! viewers decode into typed messages; or **JSON** (schemas `jsonschema`
 //! derived from the same definitions, messages `json`, Foxglove's JSON
-//! types `foxglove.Log` and `foxglove.RawImage` by their exact names).
+//! types `foxglove.Log`, `foxglove.RawImage` and `foxglove.CompressedImage`
+//! by their exact names).
 //! Log and publish times are the simulated clock (500 ms a chunk), so the
 //! same scenario and seed give the same file. Topics per session `<id>`
 //! (the session's name, e.g. `p03-baseline`):
@@ -23,6 +24,7 @@
 //! | `/session/<id>/nico/text_to_speech/say` | `affcore_msgs/msg/SayTextRequest` (`nicomsg/SayText`'s request) | text, language, pitch, speed |
 //! | `/session/<id>/joint_states` | `sensor_msgs/msg/JointState` | every joint's position (rad) and velocity (rad/s), 10 Hz while moving |
 //! | `/session/<id>/nico/face/image` | `foxglove_msgs/msg/RawImage` (JSON: `foxglove.RawImage`) | the LED matrices, mono8 |
+//! | `/participant/camera` | `foxglove_msgs/msg/CompressedImage` (JSON: `foxglove.CompressedImage`) | a live participant's camera frame at the chunk's end, JPEG |
 //! | `/participant/sensed` | `affcore_msgs/msg/Sensed` | a live participant's chunk: the face's score, box, expression probabilities and their arousal-valence; the audio's rate, RMS and samples |
 //! | `/participant/face/image` | `foxglove_msgs/msg/RawImage` (JSON: `foxglove.RawImage`) | a live participant's face, 64 x 64 mono8 |
 //! | `/log` | `foxglove_msgs/msg/Log` (JSON: `foxglove.Log`) | the engine's log lines |
@@ -102,7 +104,9 @@ impl Encoding {
             ),
             Encoding::Json => {
                 let schema = match name {
-                    "foxglove.Log" | "foxglove.RawImage" => foxglove_json_schema(name),
+                    "foxglove.Log" | "foxglove.RawImage" | "foxglove.CompressedImage" => {
+                        foxglove_json_schema(name)
+                    }
                     _ => ros2::json_schema(name).ok_or_else(|| RecordingError::Schema {
                         name: name.to_owned(),
                         ros2: false,
@@ -230,6 +234,10 @@ fn foxglove_json_schema(name: &str) -> Value {
             "timestamp": time, "level": {"type": "integer", "enum": [0, 1, 2, 3, 4, 5]},
             "message": {"type": "string"}, "name": {"type": "string"},
             "file": {"type": "string"}, "line": {"type": "integer", "minimum": 0}}),
+        "foxglove.CompressedImage" => json!({
+            "timestamp": time, "frame_id": {"type": "string"},
+            "data": {"type": "string", "contentEncoding": "base64"},
+            "format": {"type": "string"}}),
         _ => json!({
             "timestamp": time, "frame_id": {"type": "string"},
             "width": {"type": "integer"}, "height": {"type": "integer"},
@@ -265,6 +273,7 @@ pub fn base64(bytes: &[u8]) -> String {
 enum Foxglove {
     Log(ros2::Log),
     Image(ros2::RawImage),
+    Compressed(ros2::CompressedImage),
 }
 
 impl Foxglove {
@@ -283,6 +292,11 @@ impl Foxglove {
                 json!({"timestamp": stamp(&m.timestamp), "frame_id": m.frame_id,
                        "width": m.width, "height": m.height, "encoding": m.encoding,
                        "step": m.step, "data": base64(&m.data)}),
+            ),
+            Foxglove::Compressed(m) => (
+                "foxglove.CompressedImage",
+                json!({"timestamp": stamp(&m.timestamp), "frame_id": m.frame_id,
+                       "data": base64(&m.data), "format": m.format}),
             ),
         }
     }
@@ -579,6 +593,9 @@ impl Recorder {
             Encoding::Ros2 => match &message {
                 Foxglove::Log(m) => self.write(topic, "foxglove_msgs/msg/Log", t_ns, m),
                 Foxglove::Image(m) => self.write(topic, "foxglove_msgs/msg/RawImage", t_ns, m),
+                Foxglove::Compressed(m) => {
+                    self.write(topic, "foxglove_msgs/msg/CompressedImage", t_ns, m)
+                }
             },
             Encoding::Json => {
                 let (ty, json) = message.json();
@@ -653,14 +670,26 @@ impl Recorder {
     }
 
     /// What a live participant's camera and microphone gave in a chunk, at
-    /// `t_ns`: on `/participant/sensed`, and the face's grey crop
-    /// (`side` x `side`, if one was found) on `/participant/face/image`.
+    /// `t_ns`: the camera's frame (a JPEG, if the page sent one) on
+    /// `/participant/camera`, the chunk on `/participant/sensed`, and the
+    /// face's grey crop (`side` x `side`, if one was found) on
+    /// `/participant/face/image`.
     pub fn sensed(
         &mut self,
         t_ns: u64,
         sensed: &ros2::Sensed,
+        frame: Option<&[u8]>,
         crop: Option<(usize, &[u8])>,
     ) -> Result<()> {
+        if let Some(jpeg) = frame {
+            let image = ros2::CompressedImage {
+                timestamp: ros2::Time::from_ns(t_ns),
+                frame_id: "participant_camera".to_owned(),
+                data: jpeg.to_vec(),
+                format: "jpeg".to_owned(),
+            };
+            self.write_foxglove("/participant/camera", t_ns, Foxglove::Compressed(image))?;
+        }
         self.write(
             "/participant/sensed",
             "affcore_msgs/msg/Sensed",

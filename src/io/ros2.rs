@@ -6,7 +6,8 @@
 //! interface package that colcon builds); the others are the standard and
 //! NICO types the recording uses, their field lines in `ros/interfaces/`:
 //! `builtin_interfaces/Time`, `std_msgs/Header`, `sensor_msgs/JointState`,
-//! Foxglove's `foxglove_msgs/Log` and `foxglove_msgs/RawImage`. NICO's
+//! Foxglove's `foxglove_msgs/Log`, `foxglove_msgs/RawImage` and
+//! `foxglove_msgs/CompressedImage`. NICO's
 //! commands are `affcore_msgs/SetAngle`, `FaceExpression` and
 //! `SayTextRequest`: NICO's ROS 1 types (`nicomsg/sff`, `nicomsg/s`, the
 //! service `nicomsg/SayText`) field for field, under names that ROS 2
@@ -59,6 +60,7 @@ definitions![
     "affcore_msgs" / "Sensed" at ".",
     "affcore_msgs" / "SetAngle" at ".",
     "builtin_interfaces" / "Time" at "interfaces",
+    "foxglove_msgs" / "CompressedImage" at "interfaces",
     "foxglove_msgs" / "Log" at "interfaces",
     "foxglove_msgs" / "RawImage" at "interfaces",
     "sensor_msgs" / "JointState" at "interfaces",
@@ -421,6 +423,19 @@ pub struct RawImage {
     pub step: u32,
     /// The pixels.
     pub data: Vec<u8>,
+}
+
+/// `foxglove_msgs/CompressedImage`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CompressedImage {
+    /// When.
+    pub timestamp: Time,
+    /// The frame.
+    pub frame_id: String,
+    /// The compressed image.
+    pub data: Vec<u8>,
+    /// Its format, e.g. `jpeg`.
+    pub format: String,
 }
 
 /// `affcore_msgs/Affect`.

@@ -129,9 +129,28 @@ pub(super) struct Ticker<'a> {
     pub(super) io: &'a mut StudyIo,
     pub(super) chunk: u64,
     pub(super) counts: NicoCounts,
+    /// What to do when the command sink fails: `false` fails the run (a
+    /// simulated study); `true` (a live study, whose robot's bridge may
+    /// go away) drops the sink, keeps why in `sink_lost`, and goes on with
+    /// the page as the robot.
+    pub(super) outlive_sink: bool,
+    /// Why the command sink was dropped, if it was.
+    pub(super) sink_lost: Option<String>,
 }
 
 impl Ticker<'_> {
+    /// A command sink that failed: the run's error, or (outliving it)
+    /// dropped.
+    fn lose_sink(&mut self, error: anyhow::Error) -> Result<()> {
+        if !self.outlive_sink {
+            return Err(error);
+        }
+        eprintln!("the robot's command sink failed ({error:#}): the study goes on without it");
+        self.sink_lost = Some(format!("{error:#}"));
+        self.io.sink = None;
+        Ok(())
+    }
+
     pub(super) fn now(&self) -> u64 {
         self.chunk * CHUNK_NS
     }
@@ -180,15 +199,19 @@ impl Ticker<'_> {
             let name = world
                 .get::<SessionName>(event.session)
                 .map_or_else(|| format!("{:?}", event.session), |n| n.0.clone());
-            if let Some(sink) = &mut self.io.sink {
-                sink.write(&name, event)?;
+            if let Some(sink) = &mut self.io.sink
+                && let Err(e) = sink.write(&name, event)
+            {
+                self.lose_sink(e.into())?;
             }
             if let Some(recorder) = &mut self.io.recorder {
                 recorder.nico(&name, event)?;
             }
         }
-        if let Some(sink) = &mut self.io.sink {
-            sink.flush()?;
+        if let Some(sink) = &mut self.io.sink
+            && let Err(e) = sink.flush()
+        {
+            self.lose_sink(e.into())?;
         }
         if let Some(recorder) = &mut self.io.recorder {
             if after_chunk {
@@ -258,6 +281,8 @@ pub(crate) fn run_study<F: Real>(
         io,
         chunk: 0,
         counts: NicoCounts::default(),
+        outlive_sink: false,
+        sink_lost: None,
     };
     let (seats, mut participants) =
         seat_participants::<F>(&mut world, &mut ticker, spec, networks, space, seed)?;

@@ -398,6 +398,10 @@ impl<'a, 'io> Engine<'a, 'io> {
                 io,
                 chunk: 0,
                 counts: crate::experiments::study::NicoCounts::default(),
+                // The robot's bridge may go; the study goes on with the
+                // page as the robot.
+                outlive_sink: true,
+                sink_lost: None,
             },
             seed,
             data,
@@ -511,8 +515,9 @@ impl<'a, 'io> Engine<'a, 'io> {
                 return Err(e);
             }
         };
-        let _ = reply.send(result);
+        // The view shows the change before the request is answered.
         self.publish();
+        let _ = reply.send(result);
         Ok(())
     }
 
@@ -806,7 +811,7 @@ impl<'a, 'io> Engine<'a, 'io> {
                 .face
                 .as_ref()
                 .map(|f| (affcore_components::media::FACE_SIDE, f.crop.as_slice()));
-            recorder.sensed(now, &message, crop)?;
+            recorder.sensed(now, &message, sensed.frame.as_deref(), crop)?;
         }
         Ok(Ok(()))
     }
@@ -1330,6 +1335,7 @@ impl<'a, 'io> Engine<'a, 'io> {
             "participants": participants,
             "robot": {
                 "sink": self.ticker.io.sink.is_some(),
+                "sink_lost": self.ticker.sink_lost,
                 "commands": sink,
                 "speech": self.ticker.counts.speech,
                 "face": self.ticker.counts.face,

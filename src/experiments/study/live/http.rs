@@ -31,9 +31,9 @@ use super::questionnaires::{ITEMS, PARTS, SCALE};
 /// The largest request body.
 pub const BODY_LIMIT: usize = 64 * 1024;
 /// The largest chunk of camera and microphone a page may send: 600 ms of
-/// 16-bit audio at 192 kHz and a 64 x 64 PNG, in base64, with room to
-/// spare.
-pub const SENSE_LIMIT: usize = 384 * 1024;
+/// 16-bit audio at 192 kHz, a 64 x 64 PNG and a 256 KiB camera frame, in
+/// base64, with room to spare.
+pub const SENSE_LIMIT: usize = 768 * 1024;
 /// The most event streams open at once.
 pub const MAX_STREAMS: usize = 64;
 

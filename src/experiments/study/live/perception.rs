@@ -75,6 +75,10 @@ pub struct PageChunk {
     /// The chunk's audio, if the page has a microphone.
     #[serde(default)]
     pub audio: Option<PageAudio>,
+    /// The camera's frame at the chunk's end, a base64 JPEG, if the page
+    /// has a camera.
+    #[serde(default)]
+    pub frame: Option<String>,
 }
 
 /// A face as the page sends it.
@@ -145,6 +149,8 @@ pub struct Sensed {
     pub face: Option<Face>,
     /// The audio, if the page has a microphone.
     pub audio: Option<Audio>,
+    /// The camera's frame, a JPEG.
+    pub frame: Option<Vec<u8>>,
 }
 
 /// The (arousal, valence) of expression probabilities: the mean of the
@@ -165,11 +171,36 @@ pub fn circumplex(probabilities: &[f64; 7]) -> [f64; 2] {
 pub fn check(chunk: &PageChunk) -> Result<Sensed, String> {
     let face = chunk.face.as_ref().map(check_face).transpose()?;
     let audio = chunk.audio.as_ref().map(check_audio).transpose()?;
+    let frame = chunk.frame.as_deref().map(decode_frame).transpose()?;
     Ok(Sensed {
         chunk: chunk.chunk,
         face,
         audio,
+        frame,
     })
+}
+
+/// The largest camera frame a page may send, in bytes.
+pub const MAX_FRAME_BYTES: usize = 256 * 1024;
+
+/// A base64 JPEG of at most 1920 x 1080 and [`MAX_FRAME_BYTES`] (its
+/// header read, its pixels not decoded: the recording keeps it as sent).
+fn decode_frame(text: &str) -> Result<Vec<u8>, String> {
+    if text.len() > MAX_FRAME_BYTES * 4 / 3 + 4 {
+        return Err(format!(
+            "field `frame`: {} characters, more than {MAX_FRAME_BYTES} bytes",
+            text.len()
+        ));
+    }
+    let bytes = decode_base64("frame", text)?;
+    let (w, h) =
+        image::ImageReader::with_format(std::io::Cursor::new(&bytes), image::ImageFormat::Jpeg)
+            .into_dimensions()
+            .map_err(|e| format!("field `frame`: not a JPEG ({e})"))?;
+    if w == 0 || h == 0 || w > 1920 || h > 1080 {
+        return Err(format!("field `frame`: {w} x {h}, not within 1920 x 1080"));
+    }
+    Ok(bytes)
 }
 
 fn unit(field: &str, v: f64) -> Result<f32, String> {
@@ -438,6 +469,43 @@ mod tests {
             chunk: 1,
             face,
             audio,
+            frame: None,
+        }
+    }
+
+    #[test]
+    fn a_camera_frame_is_a_jpeg_within_bounds() {
+        use image::ImageEncoder as _;
+        let jpeg = |w: u32, h: u32| {
+            let mut out = Vec::new();
+            image::codecs::jpeg::JpegEncoder::new(&mut out)
+                .write_image(
+                    &vec![90u8; (w * h * 3) as usize],
+                    w,
+                    h,
+                    image::ExtendedColorType::Rgb8,
+                )
+                .expect("encodes");
+            out
+        };
+        let b64 = |b: &[u8]| base64::engine::general_purpose::STANDARD.encode(b);
+        let small = jpeg(32, 24);
+        let with = |frame: String| PageChunk {
+            frame: Some(frame),
+            ..chunk(None, None)
+        };
+        assert_eq!(check(&with(b64(&small))).expect("valid").frame, Some(small));
+        for (frame, needle) in [
+            (b64(&jpeg(1921, 8)), "1921 x 8"),
+            (png(64, 1), "not a JPEG"),
+            ("%".into(), "not base64"),
+            ("A".repeat(400_000), "more than"),
+        ] {
+            let e = check(&with(frame)).expect_err("refused");
+            assert!(
+                e.contains("field `frame`") && e.contains(needle),
+                "{e:?} lacks {needle:?}"
+            );
         }
     }
 
