@@ -9,7 +9,9 @@ and `scikit-image` from PyPI. The camera is a real photograph of a face
 (scikit-image's `astronaut`, made into a Y4M video), the microphone speech
 from espeak-ng, through Chromium's fake media devices.
 With AFFCORE_SCREENSHOTS=DIR each page's screenshot is written there (the
-docs' images come from such a run).
+docs' images come from such a run); with AFFCORE_TIMINGS=FILE, how long
+after the engine made the offer that ends a reaction window the page
+showed it.
 """
 
 import json
@@ -30,6 +32,7 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 BIN = os.environ.get("AFFCORE_BIN", str(ROOT / "target" / "debug" / "affcore"))
 SCENARIO = ROOT / "tests" / "data" / "live-study-small.toml"
 SHOTS = os.environ.get("AFFCORE_SCREENSHOTS")
+TIMINGS = os.environ.get("AFFCORE_TIMINGS")
 
 
 @pytest.fixture(scope="module")
@@ -253,6 +256,13 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study, med
         WebDriverWait(driver, 10).until(
             lambda d: any("NICO is listening" in t for t in d.execute_script("return window.statuses")))
         second_offer = wait_offer(driver, 2)
+        # How long after the engine made the offer at the end of the
+        # reaction window it was on the page (AFFCORE_TIMINGS=FILE keeps it;
+        # a figure, not a test).
+        if TIMINGS:
+            lags = [s["lag_ms"] for s in driver.execute_script("return window.affcoreShown")
+                    if s["type"] == "offer" and s.get("round") == 2]
+            pathlib.Path(TIMINGS).write_text(json.dumps({"offer_after_the_window_ms": lags[0]}) + "\n")
         # The page reloaded mid-negotiation: the session resumes where it was.
         driver.refresh()
         visible(driver, "negotiation")

@@ -13,6 +13,10 @@ const pageId = sessionStorage.getItem("affcore-page") || (() => {
 })();
 const $ = id => document.getElementById(id);
 const state = { stage: "waiting", round: 0, waiting: false, questionnaire: 0, items: null, source: null };
+// How long after the engine made each event this page showed it (the
+// engine stamps them; a replayed event's lag is its age): for measuring.
+const shown = [];
+window.affcoreShown = shown;
 // Speech is only for what happens now, not for events replayed on a reload.
 let spokenUpTo = Number(sessionStorage.getItem("affcore-spoken") || "-1");
 
@@ -188,6 +192,7 @@ function listen() {
     const event = JSON.parse(message.data);
     const handler = handlers[event.type];
     if (handler) handler(event, Number(message.lastEventId));
+    if (event.t_ms) shown.push({ type: event.type, round: event.round, lag_ms: Date.now() - event.t_ms });
     if (state.recording && !Senses.opened) reopenSenses();
   };
   source.onerror = () => {

@@ -158,7 +158,6 @@ const Senses = (() => {
       await send({ chunk: s.chunk, face, audio, frame });
     } catch (error) {
       // A chunk refused or lost is a missing chunk; the next one goes on.
-      status("");
     } finally {
       s.busy = false;
     }

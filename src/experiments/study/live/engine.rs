@@ -1240,7 +1240,16 @@ impl<'a, 'io> Engine<'a, 'io> {
         }
     }
 
-    fn event(&self, event: Value) {
+    /// An event for the page, stamped with the wall clock (milliseconds
+    /// since the Unix epoch, `t_ms`: the page measures how long after it
+    /// was made it showed it).
+    fn event(&self, mut event: Value) {
+        if let Value::Object(e) = &mut event {
+            let now = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_millis() as u64);
+            e.insert("t_ms".into(), json!(now));
+        }
         self.shared.update(|b| b.events.push(event));
     }
 
