@@ -387,11 +387,11 @@ fn the_engine_plays_the_papers_protocol_and_keeps_every_step() {
     act(
         &mut engine,
         "b",
-        Action::Devices {
+        Action::Devices(Devices {
             camera: false,
             microphone: true,
             error: Some("video ended (unplugged or stopped)".into()),
-        },
+        }),
     )
     .expect("devices");
     assert_eq!(

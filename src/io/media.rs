@@ -351,23 +351,11 @@ pub fn write_synthetic(
         let actor = &cast[l.actor as usize];
         let mut rng = clip_rng(seed, l.clip);
         let audio = voice(actor, l.arousal, l.valence, seconds, &mut rng);
-        let wav = dir.join("audio.wav");
-        let spec = hound::WavSpec {
-            channels: 1,
-            sample_rate: AUDIO_RATE,
-            bits_per_sample: 16,
-            sample_format: hound::SampleFormat::Int,
-        };
-        let mut writer = hound::WavWriter::create(&wav, spec)
-            .map_err(|e| MediaError::writing(&wav, "cannot write", hound_split(e)))?;
-        for v in audio {
-            writer
-                .write_sample((v.clamp(-1.0, 1.0) * 32_767.0) as i16)
-                .map_err(|e| MediaError::writing(&wav, "cannot write", hound_split(e)))?;
-        }
-        writer
-            .finalize()
-            .map_err(|e| MediaError::writing(&wav, "cannot write", hound_split(e)))?;
+        write_wav(
+            &dir.join("audio.wav"),
+            AUDIO_RATE,
+            audio.iter().map(|v| (v.clamp(-1.0, 1.0) * 32_767.0) as i16),
+        )?;
         let frames = (seconds * f64::from(FPS)).round() as usize;
         for t in 0..frames {
             let pixels = face_frame(actor, l.arousal, l.valence, t, &mut rng);
@@ -399,6 +387,22 @@ pub fn write_synthetic(
         seconds,
         labels: path,
     })
+}
+
+/// Writes `samples` as a mono 16-bit WAV file at `rate` Hz.
+pub fn write_wav(path: &Path, rate: u32, samples: impl IntoIterator<Item = i16>) -> Result<()> {
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: rate,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    let failed = |e| MediaError::writing(path, "cannot write", hound_split(e));
+    let mut writer = hound::WavWriter::create(path, spec).map_err(failed)?;
+    for s in samples {
+        writer.write_sample(s).map_err(failed)?;
+    }
+    writer.finalize().map_err(failed)
 }
 
 /// One clip of a RAVDESS-style folder.

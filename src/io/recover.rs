@@ -203,11 +203,11 @@ fn copy_into<W: Write + Seek>(bytes: &[u8], sink: W, output: &Path) -> Result<(W
         channels: std::collections::BTreeSet::new(),
     };
     let (mut complete, mut stopped) = (false, None);
-    for record in reader {
+    for record in opened_records(reader) {
         let record = match record {
             Ok(r) => r,
             Err(e) => {
-                stopped = Some(e.to_string());
+                stopped = Some(e);
                 break;
             }
         };
@@ -217,19 +217,6 @@ fn copy_into<W: Write + Seek>(bytes: &[u8], sink: W, output: &Path) -> Result<(W
             ));
         }
         match record {
-            // A chunk counts only whole: every record in it read and its
-            // CRC checked before any is copied.
-            Record::Chunk { header, data } => match chunk_records(&header, &data) {
-                Ok(records) => {
-                    for r in records {
-                        copy.record(r).map_err(err)?;
-                    }
-                }
-                Err(damage) => {
-                    stopped = Some(format!("a damaged chunk: {damage}"));
-                    break;
-                }
-            },
             // The data section ended: the file was complete.
             Record::DataEnd(_) | Record::Footer(_) => {
                 complete = true;
@@ -281,11 +268,10 @@ pub fn read_messages(bytes: &[u8], shown: &Path) -> Result<Vec<RecordedMessage>>
     let reader = mcap::read::LinearReader::new(bytes).map_err(|e| err(e.to_string()))?;
     let mut channels = std::collections::HashMap::new();
     let mut out = Vec::new();
-    let mut take = |record: Record<'_>, out: &mut Vec<RecordedMessage>| -> Result<()> {
-        match record {
+    for record in opened_records(reader) {
+        match record.map_err(err)? {
             Record::Channel(c) => {
                 channels.insert(c.id, (c.topic.clone(), c.message_encoding.clone()));
-                Ok(())
             }
             Record::Message { header, data } => {
                 let (topic, encoding) =
@@ -301,24 +287,30 @@ pub fn read_messages(bytes: &[u8], shown: &Path) -> Result<Vec<RecordedMessage>>
                     log_time: header.log_time,
                     data: data.into_owned(),
                 });
-                Ok(())
             }
-            _ => Ok(()),
-        }
-    };
-    for record in reader {
-        match record.map_err(|e| err(e.to_string()))? {
-            Record::Chunk { header, data } => {
-                for r in chunk_records(&header, &data)
-                    .map_err(|d| err(format!("a damaged chunk: {d}")))?
-                {
-                    take(r, &mut out)?;
-                }
-            }
-            other => take(other, &mut out)?,
+            _ => {}
         }
     }
     Ok(out)
+}
+
+/// A recording's records in file order, each chunk opened in its place
+/// (whole or not at all: every record in it read and its CRC checked,
+/// [`chunk_records`], before any is given); a reader's error or a damaged
+/// chunk is the last item, as text.
+fn opened_records<'a>(
+    reader: mcap::read::LinearReader<'a>,
+) -> impl Iterator<Item = std::result::Result<Record<'a>, String>> {
+    reader.flat_map(|record| -> Vec<std::result::Result<Record<'a>, String>> {
+        match record {
+            Err(e) => vec![Err(e.to_string())],
+            Ok(Record::Chunk { header, data }) => match chunk_records(&header, &data) {
+                Ok(records) => records.into_iter().map(Ok).collect(),
+                Err(damage) => vec![Err(format!("a damaged chunk: {damage}"))],
+            },
+            Ok(other) => vec![Ok(other)],
+        }
+    })
 }
 
 /// The most an LZ4 block expands: 255 bytes from one (its format's bound),

@@ -8,7 +8,7 @@
 //! while the experimenter pauses. Everything the page shows comes from
 //! here, as a numbered event log it replays when it reconnects.
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
@@ -51,15 +51,7 @@ pub enum Action {
         devices: Option<Devices>,
     },
     /// The page's camera or microphone changed (unplugged, denied, back).
-    Devices {
-        /// Whether the page has a camera.
-        camera: bool,
-        /// Whether it has a microphone.
-        microphone: bool,
-        /// Why it has not, as the browser said.
-        #[serde(default)]
-        error: Option<String>,
-    },
+    Devices(Devices),
     /// The rules are read: the introduction round begins.
     Ready,
     /// The answer to offer `round`.
@@ -232,15 +224,13 @@ impl Default for Shared {
 /// late).
 #[derive(Clone, Debug, Default)]
 pub struct LiveSource {
-    feed: Arc<Mutex<VecDeque<Vec<f64>>>>,
+    feed: Arc<Mutex<Option<Vec<f64>>>>,
 }
 
 impl LiveSource {
     /// Sets the next chunk's feature (in place of one not yet taken).
     pub fn push(&self, feature: Vec<f64>) {
-        let mut feed = self.feed.lock().unwrap_or_else(PoisonError::into_inner);
-        feed.clear();
-        feed.push_back(feature);
+        *self.feed.lock().unwrap_or_else(PoisonError::into_inner) = Some(feature);
     }
 }
 
@@ -250,7 +240,7 @@ impl PerceptionSource for LiveSource {
             .feed
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
-            .pop_front();
+            .take();
         match next {
             Some(f) if f.len() == FEATURE_DIM && out.len() == FEATURE_DIM => {
                 out.copy_from_slice(&f);
@@ -261,10 +251,12 @@ impl PerceptionSource for LiveSource {
     }
 
     fn pending(&self) -> usize {
-        self.feed
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .len()
+        usize::from(
+            self.feed
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .is_some(),
+        )
     }
 }
 
@@ -669,15 +661,7 @@ impl<'a, 'io> Engine<'a, 'io> {
         }
         match action {
             Action::Consent { recording, devices } => self.consent(recording, devices),
-            Action::Devices {
-                camera,
-                microphone,
-                error,
-            } => self.devices(Devices {
-                camera,
-                microphone,
-                error,
-            }),
+            Action::Devices(devices) => self.devices(devices),
             Action::Ready => self.ready(),
             Action::Answer { round, accept } => self.answer(round, accept),
             Action::Questionnaire { order, ratings } => self.questionnaire(order, &ratings),
@@ -1278,14 +1262,14 @@ impl<'a, 'io> Engine<'a, 'io> {
                 Stage::Negotiation { number, .. } => Some(c.order[*number].title()),
                 _ => None,
             };
+            let none = super::records::PerceptionCounts::default();
             let perception = self
                 .data
                 .records
                 .participants
                 .iter()
                 .find(|p| p.id == c.id)
-                .map(|p| p.perception.clone())
-                .unwrap_or_default();
+                .map_or(&none, |p| &p.perception);
             json!({
                 "id": c.id,
                 "number": c.number,
@@ -1372,16 +1356,7 @@ fn sensed_message(sensed: &super::perception::Sensed) -> crate::io::ros2::Sensed
                 .collect()
         }),
         probabilities: face.map_or_else(Vec::new, |f| f.probabilities.to_vec()),
-        affect: face.map_or(
-            Affect {
-                arousal: f64::NAN,
-                valence: f64::NAN,
-            },
-            |f| Affect {
-                arousal: f.affect[0],
-                valence: f.affect[1],
-            },
-        ),
+        affect: Affect::of(face.map(|f| f.affect)),
         sample_rate: audio.map_or(0, |a| a.rate),
         rms: audio.map_or(f32::NAN, |a| a.rms),
         samples: audio.map_or_else(Vec::new, |a| a.samples.clone()),
@@ -1431,6 +1406,28 @@ mod tests {
         assert_eq!(source.next_chunk(&mut out), Chunk::Missing);
         // A live person never ends.
         assert_eq!(source.next_chunk(&mut out), Chunk::Missing);
+    }
+
+    #[test]
+    fn a_page_says_its_devices_as_the_page_script_sends_them() {
+        let a: Action = serde_json::from_value(json!({
+            "type": "devices", "camera": false, "microphone": true, "error": "video ended"
+        }))
+        .expect("parses");
+        assert_eq!(
+            a,
+            Action::Devices(Devices {
+                camera: false,
+                microphone: true,
+                error: Some("video ended".into()),
+            })
+        );
+        assert!(
+            serde_json::from_value::<Action>(
+                json!({"type": "devices", "camera": true, "microphone": true, "video": 1})
+            )
+            .is_err()
+        );
     }
 
     #[test]

@@ -211,29 +211,17 @@ fn image_bytes(v: &Value) -> Result<Vec<u8>> {
 fn write_clip(dir: &Path, c: &Chunk) -> Result<()> {
     let frames = dir.join("frames");
     std::fs::create_dir_all(&frames).map_err(PathError::at(&frames, "cannot create"))?;
-    let wav = dir.join("audio.wav");
-    let spec = hound::WavSpec {
-        channels: 1,
-        sample_rate: c.rate,
-        bits_per_sample: 16,
-        sample_format: hound::SampleFormat::Int,
-    };
-    let write = || -> Result<(), hound::Error> {
-        let mut writer = hound::WavWriter::create(&wav, spec)?;
-        for &s in &c.samples {
-            writer.write_sample(s)?;
-        }
-        writer.finalize()
-    };
-    write().with_context(|| format!("{}: cannot write", wav.display()))?;
+    crate::io::media::write_wav(&dir.join("audio.wav"), c.rate, c.samples.iter().copied())?;
+    // The face encoded once, written as every frame.
+    use image::ImageEncoder as _;
     let side = affcore_components::media::FACE_SIDE as u32;
-    let image = image::GrayImage::from_raw(side, side, c.crop.clone())
+    let mut png = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut png)
+        .write_image(&c.crop, side, side, image::ExtendedColorType::L8)
         .context("a face of the wrong size")?;
     for t in 0..FRAMES {
         let path = frames.join(format!("frame-{t:03}.png"));
-        image
-            .save(&path)
-            .with_context(|| format!("{}: cannot write", path.display()))?;
+        std::fs::write(&path, &png).map_err(PathError::at(&path, "cannot write"))?;
     }
     Ok(())
 }

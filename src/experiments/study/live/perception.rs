@@ -186,13 +186,9 @@ pub const MAX_FRAME_BYTES: usize = 256 * 1024;
 /// A base64 JPEG of at most 1920 x 1080 and [`MAX_FRAME_BYTES`] (its
 /// header read, its pixels not decoded: the recording keeps it as sent).
 fn decode_frame(text: &str) -> Result<Vec<u8>, String> {
-    if text.len() > MAX_FRAME_BYTES * 4 / 3 + 4 {
-        return Err(format!(
-            "field `frame`: {} characters, more than {MAX_FRAME_BYTES} bytes",
-            text.len()
-        ));
-    }
-    let bytes = decode_base64("frame", text)?;
+    let bytes = decode_base64("frame", text, MAX_FRAME_BYTES, || {
+        format!("{MAX_FRAME_BYTES} bytes")
+    })?;
     let (w, h) =
         image::ImageReader::with_format(std::io::Cursor::new(&bytes), image::ImageFormat::Jpeg)
             .into_dimensions()
@@ -259,35 +255,44 @@ fn check_face(face: &PageFace) -> Result<Face, String> {
     })
 }
 
-fn decode_base64(field: &str, text: &str) -> Result<Vec<u8>, String> {
+/// Field `field`'s base64 bytes, refused before decoding where its text
+/// holds more than `most` bytes (`more` says what that limit is).
+fn decode_base64(
+    field: &str,
+    text: &str,
+    most: usize,
+    more: impl FnOnce() -> String,
+) -> Result<Vec<u8>, String> {
+    if text.len() > most.div_ceil(3) * 4 + 4 {
+        return Err(format!(
+            "field `{field}`: {} characters, more than {}",
+            text.len(),
+            more()
+        ));
+    }
     base64::engine::general_purpose::STANDARD
         .decode(text)
         .map_err(|e| format!("field `{field}`: not base64 ({e})"))
 }
 
-/// A base64 PNG of exactly 64 x 64, as grey values.
+/// A base64 PNG of exactly 64 x 64, as grey values (its size read from
+/// its header before its pixels are decoded).
 fn decode_crop(text: &str) -> Result<Vec<u8>, String> {
+    use image::ImageDecoder as _;
     // A 64 x 64 PNG, even uncompressed RGBA, is under 20 KiB.
-    const MAX_BYTES: usize = 64 * 1024;
-    if text.len() > MAX_BYTES * 4 / 3 + 4 {
-        return Err(format!(
-            "field `face.crop`: {} characters, more than a 64 x 64 PNG needs",
-            text.len()
-        ));
-    }
-    let bytes = decode_base64("face.crop", text)?;
-    let reader =
-        image::ImageReader::with_format(std::io::Cursor::new(&bytes), image::ImageFormat::Png);
-    let (w, h) = reader
-        .into_dimensions()
-        .map_err(|e| format!("field `face.crop`: not a PNG ({e})"))?;
+    let bytes = decode_base64("face.crop", text, 64 * 1024, || {
+        "a 64 x 64 PNG needs".to_owned()
+    })?;
+    let not_png = |e: image::ImageError| format!("field `face.crop`: not a PNG ({e})");
+    let decoder =
+        image::codecs::png::PngDecoder::new(std::io::Cursor::new(&bytes)).map_err(not_png)?;
+    let (w, h) = decoder.dimensions();
     if (w as usize, h as usize) != (FACE_SIDE, FACE_SIDE) {
         return Err(format!(
             "field `face.crop`: {w} x {h}, not {FACE_SIDE} x {FACE_SIDE}"
         ));
     }
-    let image = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png)
-        .map_err(|e| format!("field `face.crop`: not a PNG ({e})"))?;
+    let image = image::DynamicImage::from_decoder(decoder).map_err(not_png)?;
     Ok(image.into_luma8().into_raw())
 }
 
@@ -299,14 +304,9 @@ fn check_audio(audio: &PageAudio) -> Result<Audio, String> {
         ));
     }
     let most = audio.rate as usize * 6 / 10;
-    if audio.samples.len() > (most * 2).div_ceil(3) * 4 + 4 {
-        return Err(format!(
-            "field `audio.samples`: {} characters, more than 600 ms at {} Hz",
-            audio.samples.len(),
-            audio.rate
-        ));
-    }
-    let bytes = decode_base64("audio.samples", &audio.samples)?;
+    let bytes = decode_base64("audio.samples", &audio.samples, most * 2, || {
+        format!("600 ms at {} Hz", audio.rate)
+    })?;
     if bytes.len() % 2 != 0 || bytes.is_empty() {
         return Err(format!(
             "field `audio.samples`: {} bytes are not a whole number of 16-bit samples",
