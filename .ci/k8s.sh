@@ -13,7 +13,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 venv=$1
 affcore=$(realpath "${2:-target/debug/affcore}")
-"$venv/bin/pip" install --quiet kubernetes-validate
+"$venv/bin/pip" install --quiet -c .ci/constraints.txt kubernetes-validate
 validate() { "$venv/bin/kubernetes-validate" --strict --quiet "$@"; }
 
 validate deploy/crowd-indexed-job.yaml deploy/crowd-merge-job.yaml

@@ -159,11 +159,36 @@ fn runs_are_identical_with_one_and_two_threads() {
     assert!(a != c);
 }
 
+/// The default scenario, run once on one thread and once on two (side by
+/// side, as two processes), gives the same bytes; the two-thread run's
+/// outputs are then checked for what the scenario declares.
 #[test]
-fn the_default_run_trains_the_declared_networks() {
+fn the_default_run_trains_the_declared_networks_the_same_on_one_and_two_threads() {
     let dir = temp_dir("cli-default");
-    let out = ok(&affcore(&["run", "--out", "out"], &dir));
+    let runs = [("1", "one"), ("2", "out")].map(|(threads, out)| {
+        Command::new(env!("CARGO_BIN_EXE_affcore"))
+            .args(["run", "--threads", threads, "--out", out])
+            .current_dir(&dir)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("the binary runs")
+    });
+    let [one, out] = runs.map(|run| ok(&run.wait_with_output().expect("the run ends")));
+    assert!(one.contains("time-perception-patient"), "{one}");
     assert!(out.contains("time-perception-patient"), "{out}");
+    let files = files_under(&dir.join("one"));
+    assert!(files.len() >= 8, "{files:?}");
+    assert!(
+        files
+            .iter()
+            .any(|f| f.ends_with("pretrain/policy.safetensors"))
+    );
+    for f in files {
+        let a = std::fs::read(dir.join("one").join(&f)).expect("reads");
+        let b = std::fs::read(dir.join("out").join(&f)).expect("reads");
+        assert!(a == b, "{f:?} differs between 1 and 2 threads");
+    }
     let summary: RunSummary = read_json(&dir.join("out/summary.json"));
     let nets = &summary.networks;
     let names: Vec<&str> = nets.iter().map(|n| n.name.as_str()).collect();
@@ -254,25 +279,6 @@ fn files_under(root: &Path) -> Vec<std::path::PathBuf> {
     }
     out.sort();
     out
-}
-
-#[test]
-fn the_default_run_is_identical_with_one_and_two_threads() {
-    let dir = temp_dir("cli-default-determinism");
-    ok(&affcore(&["run", "--threads", "1", "--out", "one"], &dir));
-    ok(&affcore(&["run", "--threads", "2", "--out", "two"], &dir));
-    let files = files_under(&dir.join("one"));
-    assert!(files.len() >= 8, "{files:?}");
-    assert!(
-        files
-            .iter()
-            .any(|f| f.ends_with("pretrain/policy.safetensors"))
-    );
-    for f in files {
-        let a = std::fs::read(dir.join("one").join(&f)).expect("reads");
-        let b = std::fs::read(dir.join("two").join(&f)).expect("reads");
-        assert!(a == b, "{f:?} differs between 1 and 2 threads");
-    }
 }
 
 /// Runs the test scenario `name` with 1 thread into `one/` and with 2 into
