@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# Fuzzing: every target of fuzz/ (cargo-fuzz, libFuzzer) for SECONDS
-# (default 60) on its corpus in fuzz/corpus/, new inputs kept in a
+# Fuzzing: every target of fuzz/ (cargo-fuzz, libFuzzer, under
+# AddressSanitizer) for SECONDS (default 60) on its corpus in
+# fuzz/corpus/, new inputs kept in a
 # temporary folder. A crash, a hang (10 s on one input) or more than
-# 2 GiB of memory fails the run, and libFuzzer leaves the input in
+# 2 GiB of memory, or a memory error the sanitizer finds, fails the run,
+# and libFuzzer leaves the input in
 # fuzz/artifacts/TARGET/ (make it a test, then add it to the corpus).
 #
 #   .ci/fuzz.sh [SECONDS]
@@ -13,12 +15,14 @@ if ! command -v cargo-fuzz >/dev/null; then
   cargo install cargo-fuzz --locked --version 0.13.2
 fi
 # cargo-fuzz passes -Z flags to rustc; the machine's stable toolchain takes
-# them with RUSTC_BOOTSTRAP. No sanitizer: the targets are safe Rust, and
-# what they look for is a panic, an abort, a hang or runaway memory, which
-# libFuzzer catches itself.
+# them with RUSTC_BOOTSTRAP (and ships AddressSanitizer's runtime). Under
+# AddressSanitizer: the engine's GWR kernels have `unsafe` SIMD blocks
+# (components/src/gwr/), and an out-of-bounds read or write there would
+# not panic. libFuzzer itself catches panics, aborts, hangs and runaway
+# memory.
 export RUSTC_BOOTSTRAP=1
 cd fuzz
-cargo fuzz build -s none -a
+cargo fuzz build -s address -a
 triple="$(rustc -vV | sed -n 's/^host: //p')"
 bin="target/$triple/release"
 work="$(mktemp -d)"

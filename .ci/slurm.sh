@@ -5,7 +5,10 @@
 # (its output folder is a file), and the merge must name it and fail; the
 # rerun of that shard alone (sbatch --array=1) must complete the crowd, and
 # the merged results.json and sessions.csv must be byte-identical to one
-# unsharded run.
+# unsharded run. Then preemption: a shard of a longer crowd stopped with
+# `scancel --signal=TERM` mid-crowd must exit 143 with its finished
+# sessions kept, and once requeued (`scontrol requeue`) continue from them;
+# the merged crowd must again be byte-identical to one unsharded run.
 #
 #   .ci/slurm.sh [AFFCORE-BINARY]      # default target/debug/affcore
 set -euo pipefail
@@ -148,4 +151,50 @@ cat "$out/merge-$merge.out"
 for file in results.json sessions.csv; do
   cmp "$work/single/$file" "$out/merged/$file"
   echo "slurm: merged $file is byte-identical to the unsharded run's"
+done
+
+# Preemption: shard 1 of a longer crowd gets SIGTERM once its log shows
+# finished sessions (progress lines every update), is requeued, and
+# resumes.
+long=$work/crowd-long.toml
+sed 's/^sessions = 60$/sessions = 3000/' "$scenario" >"$long"
+grep -q '^sessions = 3000$' "$long"
+"$affcore" run "$long" --threads 1 --out "$work/single-long" >/dev/null
+preempt=$work/preempt
+mkdir -p "$preempt"
+job=$(AFFCORE=$affcore AFFCORE_DEPLOY=$root/deploy AFFCORE_PROGRESS_SECONDS=0 sbatch --parsable \
+  --array=0-1 --cpus-per-task=1 --mem=1G --time=00:10:00 --output="$work/log/long-%A_%a.out" \
+  deploy/slurm-crowd.sh "$long" 2 "$preempt")
+echo "slurm: array job $job (the longer crowd, tasks 0-1)"
+log=$work/log/long-${job}_1.out
+finished_sessions() { grep -qE '^progress: [1-9][0-9]*/[0-9]+ sessions' "$log" 2>/dev/null; }
+wait_until "task 1 of $job to finish sessions" finished_sessions
+scancel --signal=TERM --full "${job}_1"
+wait_until "array job $job and its merge to end" queue_empty
+states
+expect FAILED "ArrayJobId=$job ArrayTaskId=1 "
+grep -q "ArrayJobId=$job ArrayTaskId=1 .*ExitCode=143" "$work/log/jobcomp.log" ||
+  { echo "slurm: task 1 did not exit 143 on SIGTERM" >&2; cat "$log" >&2; exit 1; }
+grep -h "stopped by SIGTERM at a chunk boundary" "$log" ||
+  { echo "slurm: task 1 did not say it was stopped" >&2; cat "$log" >&2; exit 1; }
+test -s "$preempt/shard-1/crowd-progress.json"
+scontrol requeue "${job}_1"
+# A requeued job waits out a begin time Slurm sets (minutes); the test
+# need not.
+scontrol update JobId="${job}_1" StartTime=now
+echo "slurm: task 1 of $job requeued"
+requeued_done() {
+  grep "ArrayJobId=$job ArrayTaskId=1 " "$work/log/jobcomp.log" | grep -q "JobState=COMPLETED "
+}
+wait_until "the requeued task 1 of $job to complete" requeued_done
+wait_until "the queue to empty" queue_empty
+grep -h "sessions finished before the run was stopped" "$log" ||
+  { echo "slurm: the requeued task 1 did not resume" >&2; cat "$log" >&2; exit 1; }
+test ! -e "$preempt/shard-1/crowd-progress.json"
+AFFCORE=$affcore sbatch --wait --parsable --cpus-per-task=1 --mem=1G --time=00:10:00 \
+  --output="$work/log/long-merge.out" deploy/slurm-merge.sh "$long" 2 "$preempt" >/dev/null
+cat "$work/log/long-merge.out"
+for file in results.json sessions.csv; do
+  cmp "$work/single-long/$file" "$preempt/merged/$file"
+  echo "slurm: after SIGTERM and requeue, merged $file is byte-identical to the unsharded run's"
 done

@@ -16,16 +16,22 @@ spec:
   template:
     spec:
       restartPolicy: Never
+      terminationGracePeriodSeconds: 60
       containers:
         - name: shard
           image: affcore:latest          # an image with the affcore binary and scenarios/
+          # exec: affcore gets the SIGTERM that ends a pod (preemption, a
+          # drained node), stops at its next chunk and keeps the sessions
+          # it finished in the shared volume; the retried pod continues
+          # from them (--resume).
           command: ["sh", "-c"]
           args:
             - >-
-              affcore run /opt/affcore/scenarios/crowd.toml
+              exec affcore run /opt/affcore/scenarios/crowd.toml
               --threads 4
               --shard "$JOB_COMPLETION_INDEX/8"
               --out "/runs/shard-$JOB_COMPLETION_INDEX"
+              --resume
           resources:
             requests: { cpu: "4", memory: 8Gi }
           volumeMounts:

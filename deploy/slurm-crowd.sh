@@ -13,12 +13,23 @@
 # that holds deploy/ (or set AFFCORE_DEPLOY to it). AFFCORE names the
 # binary (default: affcore on the PATH). The directives below are a real
 # cluster's defaults; options on the sbatch command line replace them.
+#
+# Preemption and time limits: Slurm sends SIGTERM before it kills a job
+# (on preemption, and here 120 s before the time limit). affcore, exec'd
+# as the batch step, stops at its next chunk, keeps the sessions the shard
+# finished (OUT/shard-I/crowd-progress.json) and exits 143; the requeued
+# job (--requeue; or `scontrol requeue JOB_I`, or the same sbatch again)
+# continues from them with --resume, and the merged crowd is the one an
+# uninterrupted run gives.
 #SBATCH --job-name=affcore-crowd
 #SBATCH --array=0-7
 #SBATCH --cpus-per-task=8
 #SBATCH --mem=16G
 #SBATCH --time=02:00:00
 #SBATCH --output=slurm-%x-%A_%a.out
+#SBATCH --open-mode=append
+#SBATCH --requeue
+#SBATCH --signal=B:TERM@120
 set -euo pipefail
 
 SCENARIO=${1:-scenarios/crowd.toml}
@@ -50,4 +61,5 @@ fi
 exec "$AFFCORE" run "$SCENARIO" \
   --threads "${SLURM_CPUS_PER_TASK:-1}" \
   --shard "$task/$SHARDS" \
-  --out "$OUT/shard-$task"
+  --out "$OUT/shard-$task" \
+  --resume

@@ -16,6 +16,7 @@ pub mod experiments;
 pub mod io;
 pub mod learning;
 pub mod resources;
+pub mod stop;
 
 pub use affcore_components as components;
 pub use affcore_gwr as gwr;

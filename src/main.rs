@@ -27,7 +27,19 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            // A run stopped by a signal says which: 128 plus its number.
+            let stopped = e.chain().find_map(|c| {
+                c.downcast_ref::<affcore::stop::Stopped>()
+                    .copied()
+                    .or_else(|| {
+                        c.downcast_ref::<affcore::engine::runner::RunError>()
+                            .and_then(affcore::engine::runner::RunError::stopped)
+                    })
+            });
+            match stopped {
+                Some(stopped) => ExitCode::from(stopped.exit_code()),
+                None => ExitCode::FAILURE,
+            }
         }
     }
 }

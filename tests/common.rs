@@ -68,3 +68,13 @@ pub fn small_cores() -> affcore::experiments::mood::ExperimentNetworks<f32> {
     affcore::experiments::mood::ExperimentNetworks::with_cores_on_truth(small_perception().0)
         .expect("cores train")
 }
+
+/// Sends SIGTERM to `child` (what Slurm and Kubernetes send before they
+/// kill a job), with the system's `kill`.
+pub fn terminate(child: &std::process::Child) {
+    let sent = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(sent.success(), "kill -TERM {}: {sent}", child.id());
+}

@@ -835,3 +835,106 @@ fn personal_policies_come_from_pretraining_with_the_cores_end_to_end() {
         "{e}"
     );
 }
+
+/// SIGTERM stops a crowd after its chunk: the exit code is 143, the
+/// finished sessions are kept in the crowd's `crowd-progress.json`, a
+/// `--resume` of another run's progress is refused naming the field, and
+/// `--resume` of its own ends with the files of an uninterrupted run and
+/// removes the progress.
+#[test]
+fn a_crowd_stopped_by_sigterm_resumes_to_the_results_of_an_uninterrupted_run() {
+    use std::io::BufRead as _;
+    let dir = temp_dir("crowd-sigterm");
+    let text = std::fs::read_to_string(data_path("crowd-small.toml")).expect("scenario");
+    assert!(text.contains("sessions = 60\n"));
+    let scenario = dir.join("crowd-long.toml");
+    std::fs::write(
+        &scenario,
+        text.replace("sessions = 60\n", "sessions = 3000\n"),
+    )
+    .expect("writes");
+    let s = scenario.to_str().expect("utf-8");
+    ok(&affcore(&["run", s, "--out", "whole"], &dir));
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_affcore"))
+        .args(["run", s, "--out", "stopped"])
+        .env("AFFCORE_PROGRESS_SECONDS", "0")
+        .current_dir(&dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("starts");
+    // Stopped once a progress line shows finished sessions.
+    let mut said = String::new();
+    let mut lines = std::io::BufReader::new(child.stderr.take().expect("stderr")).lines();
+    for line in lines.by_ref() {
+        let line = line.expect("a line");
+        said.push_str(&line);
+        said.push('\n');
+        let done = sessions_done(&line).unwrap_or(0);
+        if done > 0 {
+            crate::common::terminate(&child);
+            break;
+        }
+    }
+    for line in lines {
+        said.push_str(&line.expect("a line"));
+        said.push('\n');
+    }
+    let status = child.wait().expect("ends");
+    assert_eq!(status.code(), Some(143), "{said}");
+    let progress = dir.join("stopped/crowd-progress.json");
+    assert!(
+        said.contains("stopped by SIGTERM at a chunk boundary")
+            && said.contains("kept in stopped/crowd-progress.json")
+            && said.contains("--resume"),
+        "{said}"
+    );
+    let kept: ShardFile = read_json(&progress);
+    assert_eq!(kept.format, affcore::experiments::crowd::PROGRESS_FORMAT);
+    assert!(!kept.records.is_empty() && kept.records.len() < 3000);
+    assert!(!dir.join("stopped/results.json").exists());
+    // Another run's progress (another seed) is refused, naming the field.
+    let original = std::fs::read(&progress).expect("reads");
+    let mut other: serde_json::Value = serde_json::from_slice(&original).expect("json");
+    other["seed"] = serde_json::json!(8);
+    std::fs::write(&progress, serde_json::to_vec(&other).expect("json")).expect("writes");
+    let refused = affcore(&["run", s, "--out", "stopped", "--resume"], &dir);
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("crowd-progress.json") && err.contains("field `seed` = \"8\""),
+        "{err}"
+    );
+    std::fs::write(&progress, &original).expect("writes");
+    let resumed = affcore(&["run", s, "--out", "stopped", "--resume"], &dir);
+    let err = String::from_utf8_lossy(&resumed.stderr);
+    assert!(resumed.status.success(), "{err}");
+    assert!(
+        err.contains(&format!(
+            "{} sessions finished before the run was stopped",
+            kept.records.len()
+        )),
+        "{err}"
+    );
+    assert!(
+        !progress.exists(),
+        "the progress outlived the finished crowd"
+    );
+    for file in ["results.json", "sessions.csv", "report.md", "summary.json"] {
+        let a = std::fs::read(dir.join("whole").join(file)).expect("reads");
+        let b = std::fs::read(dir.join("stopped").join(file)).expect("reads");
+        assert!(a == b, "{file} differs from the uninterrupted run's");
+    }
+}
+
+/// The sessions done in a progress line: `progress: 1200/3000 sessions at
+/// 4 s, ...` gives 1200.
+fn sessions_done(line: &str) -> Option<usize> {
+    let (count, rest) = line.strip_prefix("progress: ")?.split_once(' ')?;
+    let (done, _) = count.split_once('/')?;
+    if rest.starts_with("sessions") {
+        done.parse().ok()
+    } else {
+        None
+    }
+}

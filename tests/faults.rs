@@ -74,6 +74,28 @@ fn stages(out: &Path) -> Vec<PathBuf> {
     v
 }
 
+/// Waits (up to 300 s) until the run `child` writes into `out` has a
+/// recording of more than `bytes` in its stage; returns the stage.
+fn recording_over(child: &mut std::process::Child, out: &Path, bytes: u64) -> PathBuf {
+    let started = Instant::now();
+    loop {
+        let found = stages(out).into_iter().find(|s| {
+            std::fs::metadata(s.join("recording.mcap.partial")).is_ok_and(|m| m.len() > bytes)
+        });
+        if let Some(stage) = found {
+            return stage;
+        }
+        if let Some(status) = child.try_wait().expect("waits") {
+            panic!("the long run ended ({status}) before its recording reached {bytes} bytes");
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(300),
+            "no recording after 300 s"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 /// Messages in a recording read strictly (footer, summary and end magic
 /// required, as the official readers' default mode does).
 fn strict_messages(path: &Path) -> Result<usize, String> {
@@ -136,24 +158,7 @@ fn a_killed_run_leaves_the_earlier_results_whole_and_its_recording_recoverable()
         .stderr(Stdio::null())
         .spawn()
         .expect("starts");
-    let started = Instant::now();
-    let partial = loop {
-        let found = stages(&out)
-            .into_iter()
-            .map(|s| s.join("recording.mcap.partial"))
-            .find(|p| std::fs::metadata(p).is_ok_and(|m| m.len() > 3 << 20));
-        if let Some(p) = found {
-            break p;
-        }
-        if let Some(status) = child.try_wait().expect("waits") {
-            panic!("the long run ended ({status}) before it could be killed");
-        }
-        assert!(
-            started.elapsed() < Duration::from_secs(300),
-            "no recording after 300 s"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let partial = recording_over(&mut child, &out, 3 << 20).join("recording.mcap.partial");
     child.kill().expect("killed");
     child.wait().expect("reaped");
     // The earlier results are byte for byte as they were.
@@ -210,6 +215,47 @@ fn a_killed_run_leaves_the_earlier_results_whole_and_its_recording_recoverable()
         before,
         "the same run again gives the same files"
     );
+}
+
+/// SIGTERM stops a study at its next chunk: the recording is closed as a
+/// complete file in the run's stage (it opens strictly, without `affcore
+/// recover`), the earlier results stay as they were, and the exit code is
+/// 143 (128 + SIGTERM).
+#[test]
+fn a_study_stopped_by_sigterm_closes_its_recording_and_exits_143() {
+    let (dir, out) = small_study_run("faults-sigterm");
+    let before = snapshot(&out);
+    let long = long_study(&dir, 2_000);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_affcore"))
+        .args([
+            "run",
+            long.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+        ])
+        .current_dir(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("starts");
+    let stage = recording_over(&mut child, &out, 1 << 20);
+    crate::common::terminate(&child);
+    let ended = child.wait_with_output().expect("ends");
+    let said = String::from_utf8_lossy(&ended.stderr);
+    assert_eq!(ended.status.code(), Some(143), "{said}");
+    assert!(
+        said.contains("stopped by SIGTERM at a chunk boundary")
+            && said.contains(&stage.display().to_string()),
+        "{said}"
+    );
+    assert_eq!(
+        snapshot(&out),
+        before,
+        "the stopped run changed the results"
+    );
+    assert!(!stage.join("recording.mcap.partial").exists());
+    let n = strict_messages(&stage.join("recording.mcap")).expect("a complete recording");
+    assert!(n > 1000, "{n} messages");
 }
 
 #[test]

@@ -105,6 +105,7 @@ pub fn run(
             record_encoding,
             live: None,
             shard,
+            resume: false,
             backend,
             serve: None,
         };

@@ -1,7 +1,6 @@
 //! `affcore gwr`: training, querying and inspecting networks, and the
 //! batched search's benchmark.
 
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -294,7 +293,7 @@ fn gwr_train<F: Real>(args: &TrainArgs) -> Result<()> {
             },
         },
     };
-    let bar = progress::bar(std::io::stderr().is_terminal(), "epochs");
+    let bar = progress::bar(true, "epochs");
     bar.set_length(args.epochs as u64);
     let samples = data.len() as u64;
     let mut trained = train_in_world(vec![job], |done, _| bar.set_position(done / samples))?;

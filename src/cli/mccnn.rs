@@ -1,6 +1,5 @@
 //! `affcore mccnn`: the MCCNN's data, training, evaluation and features.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use affcore::engine::{progress, threads};
@@ -191,6 +190,9 @@ pub fn command(command: MccnnCommand) -> Result<()> {
 /// held-out scores.
 fn train(args: &MccnnTrainArgs) -> Result<()> {
     use affcore::learning::mccnn::train::TrainProgress;
+    // SIGTERM and SIGINT stop the training at its next batch; the last
+    // epoch's checkpoint is whole for --resume.
+    affcore::stop::install_handlers()?;
     threads::init_threads(None);
     let pair = |flag: &str, v: &[usize]| -> Result<[usize; 2]> {
         match v {
@@ -221,7 +223,7 @@ fn train(args: &MccnnTrainArgs) -> Result<()> {
     let loading = std::time::Instant::now();
     let data = affcore::learning::mccnn::Dataset::load(&args.data)?;
     let load_seconds = loading.elapsed().as_secs_f64();
-    let bar = progress::bar(!args.json && std::io::stderr().is_terminal(), "batches");
+    let bar = progress::bar(!args.json, "batches");
     let trained = affcore::learning::mccnn::train::train_on(
         &data,
         &config,

@@ -1,12 +1,11 @@
 //! `affcore run`: a scenario's networks and experiments, and its outputs.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use affcore::engine::runner::{RunOptions, run};
 use affcore::engine::threads;
 use affcore::experiments::{default_scenario, load_scenario};
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 use clap::Args;
 
 use super::at_least_one;
@@ -45,6 +44,11 @@ pub struct RunArgs {
     /// write its records for `affcore merge`.
     #[arg(long, value_parser = affcore::experiments::crowd::Shard::parse, allow_hyphen_values = true)]
     pub shard: Option<affcore::experiments::crowd::Shard>,
+    /// Continue a crowd that SIGTERM or SIGINT stopped from the sessions it
+    /// finished (kept in its output folder's crowd-progress.json); without
+    /// one, run from the start. A requeued job can always pass it.
+    #[arg(long)]
+    pub resume: bool,
     /// The batched BMU search's back-end for the large-scale GWR
     /// experiment (default: the scenario's, else auto).
     #[arg(long, value_enum)]
@@ -64,8 +68,11 @@ pub fn command(args: RunArgs) -> Result<()> {
         live,
         live_pace,
         shard,
+        resume,
         backend,
     } = args;
+    // SIGTERM and SIGINT stop the run at its next chunk boundary.
+    affcore::stop::install_handlers().context("installing the signal handlers")?;
     let used = threads::init_threads(threads);
     let loaded = match scenario {
         Some(path) => load_scenario(&path)?,
@@ -79,7 +86,8 @@ pub fn command(args: RunArgs) -> Result<()> {
     let options = RunOptions {
         out,
         seed,
-        progress: std::io::stderr().is_terminal(),
+        // A bar on a terminal, plain lines in a log.
+        progress: true,
         record,
         record_encoding,
         live: live.map(|addr| affcore::io::live::LiveSpec {
@@ -87,6 +95,7 @@ pub fn command(args: RunArgs) -> Result<()> {
             pace: live_pace,
         }),
         shard,
+        resume,
         backend,
         serve: None,
     };

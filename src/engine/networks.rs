@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::engine::scenario::StimulusSource;
 use crate::engine::scenario::{PerceivedPlan, PlannedData, PlannedNetwork, ReadoutPlan};
-use crate::engine::training::{TrainJob, Trained, train_in_world};
+use crate::engine::training::{TrainJob, Trained, TrainingError, train_in_world_until};
 use crate::io::output::write_atomic;
 use crate::learning::mccnn::perception::MediaPerception;
 
@@ -174,9 +174,14 @@ pub(crate) fn train(
             continue;
         }
         let bar = crate::engine::progress::bar(progress, "samples");
-        let trained = train_in_world(jobs, |done, total| {
+        let trained = train_in_world_until(jobs, |done, total| {
             bar.set_length(total);
             bar.set_position(done);
+            crate::stop::check()
+        })
+        .map_err(|e| match e {
+            TrainingError::Stopped(stopped) => anyhow::Error::from(stopped),
+            e => e.into(),
         })?;
         bar.finish_and_clear();
         for (i, mut t) in indices.into_iter().zip(trained) {

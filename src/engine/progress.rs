@@ -1,20 +1,198 @@
-//! Progress bars on a terminal (hidden when stderr is not one).
+//! Progress: a bar on a terminal; plain lines where standard error is not
+//! one (a Slurm job's log, a Kubernetes pod's, a pipe), a line at most
+//! every [`LINE_SECONDS`] seconds (or what `AFFCORE_PROGRESS_SECONDS`
+//! sets; 0 prints every update) with the rate and the time left; nothing
+//! unless asked.
+
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-/// A bar counting `unit`; hidden unless `show` and stderr is a terminal.
-pub fn bar(show: bool, unit: &str) -> ProgressBar {
-    let bar = ProgressBar::with_draw_target(
-        None,
-        if show {
-            ProgressDrawTarget::stderr()
-        } else {
-            ProgressDrawTarget::hidden()
-        },
-    );
+/// Seconds between two progress lines by default.
+pub const LINE_SECONDS: f64 = 10.0;
+
+/// A progress display (see the module's documentation); shared across
+/// threads.
+pub struct Progress {
+    inner: Inner,
+}
+
+enum Inner {
+    Bar(ProgressBar),
+    Lines(Mutex<Lines>),
+    Hidden,
+}
+
+struct Lines {
+    unit: String,
+    length: u64,
+    position: u64,
+    started: Instant,
+    printed: Option<Instant>,
+    every: Duration,
+}
+
+/// A progress display counting `unit`: nothing unless `show`; a bar when
+/// standard error is a terminal, else plain lines.
+pub fn bar(show: bool, unit: &str) -> Progress {
+    if !show {
+        return Progress {
+            inner: Inner::Hidden,
+        };
+    }
+    if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        let every = std::env::var("AFFCORE_PROGRESS_SECONDS")
+            .ok()
+            .and_then(|s| s.trim().parse::<f64>().ok())
+            .filter(|s| s.is_finite() && *s >= 0.0)
+            .unwrap_or(LINE_SECONDS);
+        return Progress {
+            inner: Inner::Lines(Mutex::new(Lines {
+                unit: unit.to_owned(),
+                length: 0,
+                position: 0,
+                started: Instant::now(),
+                printed: None,
+                every: Duration::from_secs_f64(every),
+            })),
+        };
+    }
+    let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
     let template = format!("{{elapsed_precise}} [{{bar:40}}] {{pos}}/{{len}} {unit} (eta {{eta}})");
     if let Ok(style) = ProgressStyle::with_template(&template) {
         bar.set_style(style.progress_chars("=> "));
     }
-    bar
+    Progress {
+        inner: Inner::Bar(bar),
+    }
+}
+
+impl Progress {
+    /// The count the work ends at.
+    pub fn set_length(&self, length: u64) {
+        match &self.inner {
+            Inner::Bar(bar) => bar.set_length(length),
+            Inner::Lines(lines) => {
+                if let Ok(mut lines) = lines.lock() {
+                    lines.length = length;
+                }
+            }
+            Inner::Hidden => {}
+        }
+    }
+
+    /// The count so far.
+    pub fn set_position(&self, position: u64) {
+        self.update(|p| *p = position, |bar| bar.set_position(position));
+    }
+
+    /// Adds `delta` to the count.
+    pub fn inc(&self, delta: u64) {
+        self.update(|p| *p += delta, |bar| bar.inc(delta));
+    }
+
+    /// A line of its own (above the bar on a terminal).
+    pub fn println(&self, line: impl AsRef<str>) {
+        match &self.inner {
+            Inner::Bar(bar) => bar.println(line),
+            Inner::Lines(_) => eprintln!("{}", line.as_ref()),
+            Inner::Hidden => {}
+        }
+    }
+
+    /// Removes the bar (lines stay as printed).
+    pub fn finish_and_clear(&self) {
+        if let Inner::Bar(bar) = &self.inner {
+            bar.finish_and_clear();
+        }
+    }
+
+    fn update(&self, lines: impl FnOnce(&mut u64), bar: impl FnOnce(&ProgressBar)) {
+        match &self.inner {
+            Inner::Bar(b) => bar(b),
+            Inner::Lines(state) => {
+                let Ok(mut state) = state.lock() else {
+                    return;
+                };
+                lines(&mut state.position);
+                let now = Instant::now();
+                let due = state
+                    .printed
+                    .is_none_or(|at| now.duration_since(at) >= state.every);
+                if due {
+                    state.printed = Some(now);
+                    eprintln!("{}", state.line(now));
+                }
+            }
+            Inner::Hidden => {}
+        }
+    }
+}
+
+impl Lines {
+    /// `progress: 1200/5000 sessions, 24%, 310 sessions/s, about 12 s left`.
+    fn line(&self, now: Instant) -> String {
+        let seconds = now.duration_since(self.started).as_secs_f64();
+        let rate = self.position as f64 / seconds.max(1e-9);
+        let mut line = format!(
+            "progress: {}/{} {} at {seconds:.0} s",
+            self.position, self.length, self.unit
+        );
+        if self.length > 0 {
+            let share = 100.0 * self.position as f64 / self.length as f64;
+            line.push_str(&format!(", {share:.0}%"));
+        }
+        if self.position > 0 && seconds > 0.0 {
+            line.push_str(&format!(", {} {}/s", rate_text(rate), self.unit));
+            if self.length > self.position {
+                let left = (self.length - self.position) as f64 / rate;
+                line.push_str(&format!(", about {left:.0} s left"));
+            }
+        }
+        line
+    }
+}
+
+/// A rate with three significant figures at most.
+fn rate_text(rate: f64) -> String {
+    if rate >= 100.0 {
+        format!("{rate:.0}")
+    } else if rate >= 10.0 {
+        format!("{rate:.1}")
+    } else {
+        format!("{rate:.2}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_line_says_the_count_the_share_the_rate_and_the_time_left() {
+        let started = Instant::now();
+        let lines = Lines {
+            unit: "sessions".to_owned(),
+            length: 5000,
+            position: 1200,
+            started,
+            printed: None,
+            every: Duration::ZERO,
+        };
+        let line = lines.line(started + Duration::from_secs(4));
+        assert_eq!(
+            line,
+            "progress: 1200/5000 sessions at 4 s, 24%, 300 sessions/s, about 13 s left"
+        );
+        let unknown = Lines {
+            length: 0,
+            position: 0,
+            ..lines
+        };
+        assert_eq!(
+            unknown.line(started + Duration::from_secs(1)),
+            "progress: 0/0 sessions at 1 s"
+        );
+    }
 }

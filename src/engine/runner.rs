@@ -44,6 +44,10 @@ pub struct RunOptions {
     /// Play only this part of the crowd's sessions (and nothing but the
     /// networks and pre-training that the crowd needs).
     pub shard: Option<Shard>,
+    /// Continue a stopped crowd from the sessions it finished (the crowd
+    /// folder's `crowd-progress.json`); without one, the crowd runs from
+    /// its start.
+    pub resume: bool,
     /// The batched search's back-end for the large-scale GWR experiment
     /// (replacing the scenario's `backend`).
     pub backend: Option<crate::backends::bmu::BackendChoice>,
@@ -145,6 +149,17 @@ pub enum RunError {
 }
 
 impl RunError {
+    /// The signal that stopped the run at a chunk boundary, where one did
+    /// ([`crate::stop`]).
+    pub fn stopped(&self) -> Option<crate::stop::Stopped> {
+        match self {
+            RunError::Unfinished { error, .. } => {
+                crate::error::find_cause::<crate::stop::Stopped>(error.as_ref()).copied()
+            }
+            _ => None,
+        }
+    }
+
     /// The system's error, where the run failed on a file (one that the
     /// scenario names, an output, a recording) rather than on a setting or
     /// in a computation.

@@ -4,7 +4,7 @@
 //!   it, so it is complete or absent (the old file stays until the new one
 //!   is whole).
 //! - [`Staging`]: a run's whole output folder. The run writes into a fresh
-//!   hidden folder inside it (`.affcore-partial-<pid>/`); when every output
+//!   hidden folder inside it (`.affcore-partial-<pid>-<n>/`); when every output
 //!   is complete, [`Staging::commit`] moves them into place, file by file
 //!   (renames within one file system: milliseconds), and removes the files
 //!   an earlier run made that this one did not (listed in
@@ -153,6 +153,9 @@ pub(crate) fn write_json<T: serde::Serialize + ?Sized>(path: &Path, value: &T) -
 pub struct Staging {
     out: PathBuf,
     stage: PathBuf,
+    /// Files in the output folder that the commit removes (what this run
+    /// makes obsolete, such as a stopped crowd's progress it resumed).
+    obsolete: std::sync::Mutex<Vec<PathBuf>>,
 }
 
 impl Staging {
@@ -163,10 +166,13 @@ impl Staging {
         check_writable_dir(out)?;
         std::fs::create_dir_all(out)
             .map_err(PathError::at(out, "cannot create the output folder"))?;
-        let stage = out.join(format!("{STAGE_PREFIX}{}", std::process::id()));
-        if stage.exists() {
-            std::fs::remove_dir_all(&stage).map_err(PathError::at(&stage, "cannot clear"))?;
-        }
+        // The process's id and a fresh number: two runs in one process, or
+        // processes with one id in two containers, never share a stage.
+        let stage = out.join(format!(
+            "{STAGE_PREFIX}{}-{}",
+            std::process::id(),
+            unique_suffix()
+        ));
         for left in interrupted(out) {
             eprintln!(
                 "note: {} holds the partial outputs of an interrupted run (a recording there \
@@ -174,10 +180,13 @@ impl Staging {
                 left.display()
             );
         }
+        // `create_dir` fails on anything already there (a planted link
+        // included) rather than write into it.
         std::fs::create_dir(&stage).map_err(PathError::at(&stage, "cannot create"))?;
         Ok(Staging {
             out: out.to_owned(),
             stage,
+            obsolete: std::sync::Mutex::new(Vec::new()),
         })
     }
 
@@ -209,9 +218,18 @@ impl Staging {
         }
     }
 
+    /// Has [`Staging::commit`] remove `path`, a file in the output folder
+    /// that the finished run makes obsolete (left alone if the run does not
+    /// finish, or if it is not a regular file there by then).
+    pub fn remove_on_commit(&self, path: &Path) {
+        if let Ok(mut obsolete) = self.obsolete.lock() {
+            obsolete.push(path.to_owned());
+        }
+    }
+
     /// Moves every staged file into place, removes the files of the earlier
-    /// run that this one did not write, records this run's files and
-    /// removes the stage.
+    /// run that this one did not write and those it made obsolete, records
+    /// this run's files and removes the stage.
     pub fn commit(self) -> Result<()> {
         let mut files = Vec::new();
         list_files(&self.stage, Path::new(""), &mut files)?;
@@ -239,6 +257,19 @@ impl Staging {
                 remove_empty_parents(&path, &self.out);
             }
         }
+        let obsolete = self.obsolete.lock().map(|o| o.clone()).unwrap_or_default();
+        for path in obsolete {
+            // Only regular files inside the output folder that this run did
+            // not write itself.
+            let Some(rel) = relative_to(&path, &self.out) else {
+                continue;
+            };
+            if !now.contains(&rel.display().to_string())
+                && std::fs::symlink_metadata(&path).is_ok_and(|m| m.is_file())
+            {
+                std::fs::remove_file(&path).map_err(PathError::at(&path, "cannot remove"))?;
+            }
+        }
         std::fs::remove_dir_all(&self.stage)
             .map_err(PathError::at(&self.stage, "cannot remove"))?;
         Ok(())
@@ -256,8 +287,21 @@ fn check_writable_dir(out: &Path) -> Result<()> {
     }
 }
 
-/// Interrupted runs' stages in `out` (those whose process is gone, where
-/// that can be told).
+/// A number no other stage made by this process, or (almost surely) by
+/// another process with the same id, has: the clock's nanoseconds and a
+/// count.
+fn unique_suffix() -> String {
+    static COUNT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    let count = COUNT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    format!("{nanos:x}-{count}")
+}
+
+/// Interrupted runs' stages in `out`: those whose process is gone (where
+/// that can be told), or that have this process's id without being made by
+/// it (an earlier process with the same id, as in a restarted container).
 fn interrupted(out: &Path) -> Vec<PathBuf> {
     let Ok(entries) = std::fs::read_dir(out) else {
         return Vec::new();
@@ -267,7 +311,10 @@ fn interrupted(out: &Path) -> Vec<PathBuf> {
         .filter(|e| {
             let name = e.file_name().to_string_lossy().into_owned();
             match name.strip_prefix(STAGE_PREFIX) {
-                Some(pid) => !Path::new("/proc").join(pid).exists(),
+                Some(rest) => {
+                    let pid = rest.split('-').next().unwrap_or(rest);
+                    pid == std::process::id().to_string() || !Path::new("/proc").join(pid).exists()
+                }
                 None => false,
             }
         })
@@ -325,5 +372,65 @@ fn remove_empty_parents(path: &Path, out: &Path) {
             break;
         }
         dir = d.parent();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fresh(tag: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("affcore-output-{tag}-{}", unique_suffix()));
+        std::fs::create_dir_all(&dir).expect("a folder");
+        dir
+    }
+
+    #[test]
+    fn two_runs_in_one_process_get_stages_of_their_own() {
+        let out = fresh("stages");
+        let a = Staging::begin(&out).expect("a");
+        let b = Staging::begin(&out).expect("b");
+        assert_ne!(a.dir(), b.dir());
+        std::fs::write(a.dir().join("a.txt"), "a").expect("writes");
+        std::fs::write(b.dir().join("b.txt"), "b").expect("writes");
+        // The second commit keeps the first's file in place: they are
+        // different runs' stages, not one.
+        a.commit().expect("a commits");
+        assert!(out.join("a.txt").exists());
+        b.commit().expect("b commits");
+        assert!(out.join("b.txt").exists());
+        let _ = std::fs::remove_dir_all(&out);
+    }
+
+    #[test]
+    fn the_commit_removes_what_the_run_made_obsolete_and_nothing_else() {
+        let out = fresh("obsolete");
+        std::fs::write(out.join("progress.json"), "old").expect("writes");
+        std::fs::write(out.join("kept.json"), "kept").expect("writes");
+        let elsewhere = fresh("elsewhere").join("target.json");
+        std::fs::write(&elsewhere, "outside").expect("writes");
+        std::os::unix::fs::symlink(&elsewhere, out.join("link.json")).expect("links");
+        let stage = Staging::begin(&out).expect("begins");
+        std::fs::write(stage.dir().join("written.json"), "new").expect("writes");
+        for name in ["progress.json", "written.json", "link.json"] {
+            stage.remove_on_commit(&out.join(name));
+        }
+        stage.remove_on_commit(&elsewhere);
+        // Left alone until the commit.
+        assert!(out.join("progress.json").exists());
+        stage.commit().expect("commits");
+        assert!(!out.join("progress.json").exists());
+        assert_eq!(
+            std::fs::read_to_string(out.join("written.json")).expect("reads"),
+            "new"
+        );
+        assert!(out.join("kept.json").exists());
+        // A link is not followed, and nothing outside the folder goes.
+        assert!(std::fs::symlink_metadata(out.join("link.json")).is_ok());
+        assert_eq!(
+            std::fs::read_to_string(&elsewhere).expect("reads"),
+            "outside"
+        );
+        let _ = std::fs::remove_dir_all(&out);
     }
 }

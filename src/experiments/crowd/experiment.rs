@@ -1,7 +1,8 @@
 //! The crowd behind the [`Experiment`] interface: the whole crowd, or one
 //! shard of it whose records `affcore merge` combines.
 
-use std::path::PathBuf;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use affcore_components::perception::FeatureSpace;
@@ -12,8 +13,9 @@ use serde::{Deserialize, Serialize};
 use super::findings::CrowdFindings;
 use super::shards::fnv1a_hex;
 use super::{
-    CrowdPolicies, CrowdResults, CrowdSpec, SHARD_FORMAT, Shard, ShardFile, crowd_results,
-    report_section, run_crowd, write_outputs, write_shard,
+    CrowdPolicies, CrowdRecord, CrowdResults, CrowdSpec, CrowdStopped, PROGRESS_FILE,
+    PROGRESS_FORMAT, SHARD_FORMAT, Shard, ShardFile, build_crowd_without, crowd_results,
+    play_crowd, read_progress, report_section, write_outputs, write_progress, write_shard,
 };
 use crate::engine::experiment::{Context, Experiment, ExperimentError, Plan, RobotUse};
 use crate::experiments::pretrain::policies;
@@ -147,61 +149,79 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
         }
     }
     let shard = cx.options.shard.unwrap_or(Shard::WHOLE);
+    let name = &cx.scenario.name;
+    // What this run's shard file, and a stopped run's progress, say of it.
+    let this = ShardFile {
+        format: SHARD_FORMAT.to_owned(),
+        scenario: name.clone(),
+        seed,
+        shard,
+        crowd: spec.clone(),
+        version: env!("CARGO_PKG_VERSION").to_owned(),
+        scenario_text: cx.text.to_owned(),
+        policy_digest: fnv1a_hex(&policy_bytes(&files)?),
+        records: Vec::new(),
+    };
+    let progress_path = cx.outputs.shown(out).join(PROGRESS_FILE);
+    let resumed = resumed_records(cx, &this, &progress_path)?;
+    let finished: BTreeSet<usize> = resumed.iter().map(|r| r.index).collect();
     let bar = crate::engine::progress::bar(cx.options.progress, "sessions");
     let live = cx
         .live
         .map(|live| CrowdView::new(live, cx.options.record_encoding.unwrap_or_default()))
         .transpose()?;
     let mut failed = None;
-    let (records, timing) = run_crowd(
+    let mut world = build_crowd_without(
         spec,
         &networks,
         &space,
-        policies.clone(),
+        &policies,
         derive_seed(seed, "crowd"),
         shard,
-        |tick| {
-            bar.set_length(tick.sessions as u64);
-            bar.set_position(tick.done as u64);
-            if let Some(view) = &live
-                && failed.is_none()
-            {
-                failed = view.publish(tick).err();
-            }
-        },
+        &finished,
     )
     .map_err(ExperimentError::into_anyhow)?;
+    let played = play_crowd::<f32>(&mut world, spec, |tick| {
+        bar.set_length((tick.sessions + finished.len()) as u64);
+        bar.set_position((tick.done + finished.len()) as u64);
+        if let Some(view) = &live
+            && failed.is_none()
+        {
+            failed = view.publish(tick).err();
+        }
+    });
+    let (played, timing) = match played {
+        Ok(played) => played,
+        Err(error) => return Err(keep_progress(error, resumed, &this, &progress_path)),
+    };
     if let Some(e) = failed {
         return Err(e);
     }
     bar.finish_and_clear();
     eprintln!(
-        "crowd: {} sessions, {} session-chunks in {:.2} s ({:.0} session-chunks/s on {} thread(s))",
+        "crowd: {} sessions, {} session-chunks in {:.2} s ({:.0} session-chunks/s on {} \
+         thread(s)){}",
         timing.sessions,
         timing.session_chunks,
         timing.seconds,
         timing.session_chunks as f64 / timing.seconds.max(1e-9),
-        rayon::current_num_threads()
+        rayon::current_num_threads(),
+        match resumed.len() {
+            0 => String::new(),
+            n => format!("; {n} more finished before the run was stopped"),
+        }
     );
-    let name = &cx.scenario.name;
+    // A finished crowd makes a stopped run's progress obsolete.
+    cx.outputs.remove_on_commit(&progress_path);
+    let mut records = resumed;
+    records.extend(played);
+    records.sort_by_key(|r| r.index);
     if shard.count > 1 {
-        let path = write_shard(
-            out,
-            &ShardFile {
-                format: SHARD_FORMAT.to_owned(),
-                scenario: name.clone(),
-                seed,
-                shard,
-                crowd: spec.clone(),
-                version: env!("CARGO_PKG_VERSION").to_owned(),
-                scenario_text: cx.text.to_owned(),
-                policy_digest: fnv1a_hex(&policy_bytes(&files)?),
-                records,
-            },
-        )?;
+        let sessions = records.len();
+        let path = write_shard(out, &ShardFile { records, ..this })?;
         return Ok(CrowdRun::Shard {
             shard,
-            sessions: timing.sessions,
+            sessions,
             of: spec.sessions,
             records: path,
         });
@@ -212,6 +232,71 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
     }
     write_outputs(out, &results, &records)?;
     Ok(CrowdRun::Whole(results))
+}
+
+/// With `--resume`, the finished sessions of a stopped run of this crowd
+/// (its progress file at `path`, checked against `this`); none without
+/// one, or without `--resume` (then said, and the crowd starts over).
+fn resumed_records(cx: &Context<'_>, this: &ShardFile, path: &Path) -> Result<Vec<CrowdRecord>> {
+    if !path.exists() {
+        if cx.options.resume {
+            eprintln!(
+                "crowd: no stopped run to resume ({} is absent); playing every session",
+                path.display()
+            );
+        }
+        return Ok(Vec::new());
+    }
+    if !cx.options.resume {
+        eprintln!(
+            "note: {} holds the finished sessions of a stopped run; this run starts over \
+             (`--resume` would continue from them)",
+            path.display()
+        );
+        return Ok(Vec::new());
+    }
+    let records = read_progress(path, this).context("--resume")?;
+    eprintln!(
+        "crowd: resuming from {}: {} sessions finished before the run was stopped",
+        path.display(),
+        records.len()
+    );
+    Ok(records)
+}
+
+/// A crowd stopped at a chunk boundary keeps its finished sessions (with
+/// those it resumed) in its progress file at `path`; the error says so and
+/// carries the [`crate::stop::Stopped`] (the exit code). Any other error
+/// is returned as it is.
+fn keep_progress(
+    error: ExperimentError,
+    resumed: Vec<CrowdRecord>,
+    this: &ShardFile,
+    path: &Path,
+) -> anyhow::Error {
+    let stopped = match error.into_boxed().downcast::<CrowdStopped>() {
+        Ok(stopped) => *stopped,
+        Err(other) => return anyhow::Error::from_boxed(other),
+    };
+    let of = stopped.sessions + resumed.len();
+    let mut records = resumed;
+    records.extend(stopped.finished);
+    records.sort_by_key(|r| r.index);
+    let finished = records.len();
+    let file = ShardFile {
+        format: PROGRESS_FORMAT.to_owned(),
+        records,
+        ..this.clone()
+    };
+    let kept = match write_progress(path, &file) {
+        Ok(()) => format!(
+            "{finished} of its {of} sessions finished, kept in {}; the same command with \
+             `--resume` continues from them",
+            path.display()
+        ),
+        Err(e) => format!("{finished} of its {of} sessions finished, but could not be kept: {e}"),
+    };
+    anyhow::Error::new(stopped.stopped).context(kept)
 }
 
 /// The bytes of the policy files a crowd played, one after another (the

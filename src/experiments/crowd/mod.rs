@@ -30,6 +30,9 @@ pub use chain::{ChainLink, chain_links};
 pub use experiment::{Crowd, CrowdRun, CrowdSummary};
 pub use report::{paired_text, report_section, write_outputs};
 pub use run::*;
-pub(crate) use shards::write_shard;
-pub use shards::{SHARD_FORMAT, ShardError, ShardFile, check_merge_out, merge_shards, read_shards};
+pub use shards::{
+    PROGRESS_FILE, PROGRESS_FORMAT, SHARD_FORMAT, ShardError, ShardFile, check_merge_out,
+    merge_shards, read_shards,
+};
+pub(crate) use shards::{read_progress, write_progress, write_shard};
 pub use spec::*;

@@ -3,7 +3,7 @@
 //! record.
 
 use crate::error::ExperimentError;
-use std::collections::{BTreeMap, HashSet};
+use std::collections::{BTreeMap, BTreeSet, HashSet};
 use std::sync::Arc;
 
 use affcore_components::affective_core::{CoreCondition, Plasticity};
@@ -233,6 +233,30 @@ pub fn build_crowd<F: Real>(
     seed: u64,
     shard: Shard,
 ) -> Result<World, ExperimentError> {
+    build_crowd_without(
+        spec,
+        networks,
+        space,
+        policies,
+        seed,
+        shard,
+        &BTreeSet::new(),
+    )
+}
+
+/// [`build_crowd`] without the sessions in `finished` (those a stopped run
+/// finished, which a resumed one takes as recorded). A session's record
+/// does not depend on which others share its World, so the rest play as
+/// they would have.
+pub fn build_crowd_without<F: Real>(
+    spec: &CrowdSpec,
+    networks: &ExperimentNetworks<F>,
+    space: &Arc<FeatureSpace>,
+    policies: &CrowdPolicies,
+    seed: u64,
+    shard: Shard,
+    finished: &BTreeSet<usize>,
+) -> Result<World, ExperimentError> {
     spec.validate()?;
     spec.check_memory(shard)?;
     let mut world = session_world(networks.perception.clone(), 2);
@@ -243,7 +267,7 @@ pub fn build_crowd<F: Real>(
         .iter()
         .map(|c| condition(c).with_context(|| format!("unknown condition {c:?}")))
         .collect::<Result<_>>()?;
-    for i in (0..spec.sessions).filter(|&i| shard.holds(i)) {
+    for i in (0..spec.sessions).filter(|&i| shard.holds(i) && !finished.contains(&i)) {
         let core = conditions[i % conditions.len()];
         let CrowdParticipant {
             participant,
@@ -346,8 +370,25 @@ pub(super) fn crowd_chunk<F: Real>(world: &mut World, handling: FaultHandling) -
     Ok(())
 }
 
+/// A crowd stopped at a chunk boundary (SIGTERM, SIGINT): the records of
+/// the sessions it finished, in index order, which a resumed run takes as
+/// recorded.
+#[derive(Debug, thiserror::Error)]
+#[error("{} of the {sessions} sessions finished", finished.len())]
+pub struct CrowdStopped {
+    /// The signal.
+    #[source]
+    pub stopped: crate::stop::Stopped,
+    /// The finished sessions' records.
+    pub finished: Vec<CrowdRecord>,
+    /// The sessions played.
+    pub sessions: usize,
+}
+
 /// Runs the crowd in `world` until every session is done (on the current
-/// rayon pool); returns the records in index order and the timing.
+/// rayon pool); returns the records in index order and the timing. A stop
+/// asked for ([`crate::stop`]) ends it after the chunk with
+/// [`CrowdStopped`].
 pub fn play_crowd<F: Real>(
     world: &mut World,
     spec: &CrowdSpec,
@@ -400,6 +441,21 @@ pub fn play_crowd<F: Real>(
         });
         if chunk + 1 >= spec.introduction && done == total {
             break;
+        }
+        if let Some(stopped) = crate::stop::requested() {
+            let finished: HashSet<usize> = seats
+                .iter(world)
+                .filter(|(_, s)| s.done)
+                .map(|(_, s)| s.index)
+                .collect();
+            let mut records = crowd_records(world);
+            records.retain(|r| finished.contains(&r.index));
+            return Err(CrowdStopped {
+                stopped,
+                finished: records,
+                sessions: total,
+            }
+            .into());
         }
     }
     let seconds = start.elapsed().as_secs_f64();

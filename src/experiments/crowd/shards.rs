@@ -166,6 +166,89 @@ pub(crate) fn write_shard(out: &Path, file: &ShardFile) -> Result<PathBuf> {
     Ok(path)
 }
 
+/// The file a stopped crowd keeps its finished sessions in (in the crowd's
+/// output folder, beside its staged outputs), for `--resume`.
+pub const PROGRESS_FILE: &str = "crowd-progress.json";
+/// The progress file's format tag (a shard file's fields, with the
+/// finished sessions' records only).
+pub const PROGRESS_FORMAT: &str = "affcore-crowd-progress";
+
+/// Writes a stopped crowd's progress to `path`, complete or not at all.
+pub(crate) fn write_progress(path: &Path, file: &ShardFile) -> Result<()> {
+    let bytes = serde_json::to_vec(file).map_err(|source| ShardError::Format {
+        path: path.to_owned(),
+        source,
+    })?;
+    write_atomic(path, &bytes).map_err(PathError::at(path, "cannot write"))?;
+    Ok(())
+}
+
+/// Reads a stopped run's progress at `path` and checks it as `affcore
+/// merge` checks a shard: it must be of the run that `this` describes (the
+/// same scenario, seed, shard, engine version and policy; `this` holds no
+/// records), and each record what its session implies, in index order.
+/// Returns its records.
+pub(crate) fn read_progress(path: &Path, this: &ShardFile) -> Result<Vec<CrowdRecord>> {
+    let text = crate::resources::read_whole_string(path)
+        .map_err(PathError::at(path, "cannot read the crowd's progress"))?;
+    let file: ShardFile = serde_json::from_str(&text).map_err(|source| ShardError::Format {
+        path: path.to_owned(),
+        source,
+    })?;
+    if file.format != PROGRESS_FORMAT {
+        refused!(
+            "{}: field `format` = {:?}: expected {PROGRESS_FORMAT:?}",
+            path.display(),
+            file.format
+        );
+    }
+    let table = scenario_table(path, &file)?;
+    let this_table: toml::Table = toml::from_str(&this.scenario_text).map_err(|e| {
+        invalid(
+            format!("{}: this run's scenario", this.scenario),
+            &e as &(dyn std::error::Error + 'static),
+        )
+    })?;
+    check_same(
+        path,
+        &file,
+        &table,
+        Path::new("this run"),
+        this,
+        &this_table,
+    )?;
+    if file.shard != this.shard {
+        refused!(
+            "{}: field `shard` = {}/{}: this run plays shard {}/{}",
+            path.display(),
+            file.shard.part,
+            file.shard.count,
+            this.shard.part,
+            this.shard.count
+        );
+    }
+    let crowd_seed = derive_seed(file.seed, "crowd");
+    let mut last = None;
+    for (k, r) in file.records.iter().enumerate() {
+        let i = r.index;
+        if i >= file.crowd.sessions || !file.shard.holds(i) || last.is_some_and(|l| i <= l) {
+            refused!(
+                "{}: field `records[{k}].index` = {i}: not the next session of shard {}/{} of \
+                 the crowd's {}",
+                path.display(),
+                file.shard.part,
+                file.shard.count,
+                file.crowd.sessions
+            );
+        }
+        check_record(&file.crowd, crowd_seed, r).map_err(|e| ShardError::Invalid {
+            message: format!("{}: session {i} (`records[{k}]`): {e}", path.display()),
+        })?;
+        last = Some(i);
+    }
+    Ok(file.records)
+}
+
 /// The FNV-1a 64 digest of `bytes`, in hex.
 pub fn fnv1a_hex(bytes: &[u8]) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;

@@ -379,6 +379,7 @@ pub(super) fn label_queries(
     let bar = crate::engine::progress::bar(progress, "queries");
     bar.set_length(spec.queries as u64);
     for block in 0..blocks {
+        crate::stop::check()?;
         let q = query_block(space, spec, seed, block);
         if block == 0 {
             sample = q[..compare * FEATURE_DIM].to_vec();

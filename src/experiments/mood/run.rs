@@ -248,6 +248,7 @@ pub fn run_sessions<F: Real>(
             }
         }
         for chunk in 0..clip.chunks.len() {
+            crate::stop::check()?;
             run_chunk(&mut world).with_context(|| format!("clip {c}, chunk {chunk}"))?;
             record_moods(&world, &robots, c, chunk, &mut per_condition);
             played += 1;

@@ -293,6 +293,7 @@ pub fn pretrain(
     let mut curve = Vec::with_capacity(spec.episodes);
     let last = (spec.episodes - 1).max(1) as f64;
     for i in 0..spec.episodes {
+        crate::stop::check()?;
         let sigma = spec.ddpg.noise_start
             + (spec.ddpg.noise_end - spec.ddpg.noise_start) * (i as f64 / last);
         let s = episode_seed(seed, "train", i);

@@ -290,6 +290,7 @@ pub(crate) fn run_study<F: Real>(
     ticker.log(&format!("introduction round: {} participants", seats.len()))?;
     ticker.express::<F>(&mut world)?;
     for _ in 0..spec.introduction {
+        crate::stop::check()?;
         ticker.tick::<F>(&mut world)?;
     }
     for (seat, record) in seats.iter().zip(&mut participants) {
@@ -503,6 +504,7 @@ pub(super) fn play_stage<F: Real>(
     ticker.log(&format!("negotiation {} of 2 begins", stage + 1))?;
     ticker.express::<F>(world)?;
     for _ in 0..most {
+        crate::stop::check()?;
         ticker.tick::<F>(world)?;
         let mut running = false;
         for (session, robot, record) in &mut open {

@@ -94,6 +94,10 @@ impl Default for MccnnConfig {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum MccnnError {
+    /// A stop was asked for (SIGTERM, SIGINT); the last epoch's checkpoint
+    /// is whole, and `--resume` continues from it.
+    #[error("the training stopped after its last checkpoint")]
+    Stopped(#[from] crate::stop::Stopped),
     /// A setting out of range.
     #[error(transparent)]
     Setting(#[from] SettingError),
@@ -584,6 +588,7 @@ pub fn train_on(
         let order = shuffled(train_set.len(), &mut rng);
         let mut loss_sum = 0.0;
         for idx in order.chunks(config.batch) {
+            crate::stop::check()?;
             let (batch, target) = minibatch(idx, &train_set, &labels, config, &norm, &mut rng);
             let net = Net::new(arch, &state.params, &device, true);
             let f = net.forward(&batch, &device);
