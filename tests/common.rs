@@ -78,3 +78,19 @@ pub fn terminate(child: &std::process::Child) {
         .expect("kill runs");
     assert!(sent.success(), "kill -TERM {}: {sent}", child.id());
 }
+
+/// A safetensors file's bytes with one more tensor, `name` (one f32), and
+/// the same metadata.
+pub fn with_extra_tensor(bytes: &[u8], name: &str) -> Vec<u8> {
+    let (_, metadata) = safetensors::SafeTensors::read_metadata(bytes).expect("metadata");
+    let tensors = safetensors::SafeTensors::deserialize(bytes).expect("tensors");
+    let extra = [0u8; 4];
+    let mut views: Vec<(String, safetensors::tensor::TensorView<'_>)> =
+        tensors.tensors().into_iter().collect();
+    views.push((
+        name.to_owned(),
+        safetensors::tensor::TensorView::new(safetensors::Dtype::F32, vec![1], &extra)
+            .expect("a view"),
+    ));
+    safetensors::serialize(views, metadata.metadata().clone()).expect("serialises")
+}

@@ -159,6 +159,18 @@ fn broken_model_files_are_named() {
         e.contains("m.safetensors") && e.contains("not a safetensors"),
         "{e}"
     );
+    // A tensor the architecture does not have (a checkpoint's optimiser
+    // state in a model file).
+    let e = err(&crate::common::with_extra_tensor(
+        &bytes,
+        "adam.m.face.conv1.weight",
+    ));
+    assert!(
+        e.contains("m.safetensors")
+            && e.contains("adam.m.face.conv1.weight")
+            && e.contains("not a tensor of this architecture"),
+        "{e}"
+    );
     // Another architecture in the header than in the tensors.
     let wrong = dir.join("wrong.safetensors");
     save_model(&model, &wrong).expect("saves");

@@ -448,18 +448,7 @@ fn pretraining_is_deterministic_and_the_policy_file_round_trips() {
     let err = broken(&edit(step.as_bytes(), huge.as_bytes()));
     assert!(err.contains("max_step") && err.contains("(0, 1]"), "{err}");
     // A tensor the actor does not have: the file of another network.
-    let (_, metadata) = safetensors::SafeTensors::read_metadata(&bytes).expect("metadata");
-    let tensors = safetensors::SafeTensors::deserialize(&bytes).expect("tensors");
-    let extra = [0u8; 4];
-    let mut views: Vec<(String, safetensors::tensor::TensorView<'_>)> =
-        tensors.tensors().into_iter().collect();
-    views.push((
-        "critic.hidden.weight".to_owned(),
-        safetensors::tensor::TensorView::new(safetensors::Dtype::F32, vec![1], &extra)
-            .expect("a view"),
-    ));
-    let with_extra =
-        safetensors::serialize(views, metadata.metadata().clone()).expect("serialises");
+    let with_extra = crate::common::with_extra_tensor(&bytes, "critic.hidden.weight");
     let err = broken(&with_extra);
     assert!(
         err.contains("field `critic.hidden.weight`")
