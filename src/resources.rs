@@ -266,6 +266,53 @@ pub(crate) fn check_memory(
     Ok(())
 }
 
+/// The most multiply-adds a run's nearest-neuron searches may take:
+/// 10^16, about 28 hours at 10^11 a second (a fast GPU's pace; a machine
+/// without one is slower). A size past it would run for days, and is
+/// refused by `check` rather than left to run.
+pub const MAX_MULTIPLY_ADDS: u128 = 10_000_000_000_000_000;
+
+/// Refuses `field` = `value` when the work it asks for, `multiply_adds`,
+/// exceeds [`MAX_MULTIPLY_ADDS`].
+pub(crate) fn check_work(
+    field: &str,
+    value: u128,
+    multiply_adds: u128,
+) -> Result<(), SettingError> {
+    if multiply_adds > MAX_MULTIPLY_ADDS {
+        return Err(SettingError::TooLarge {
+            field: field.to_owned(),
+            message: format!(
+                "field `{field}` = {value}: needs about {multiply_adds:.1e} multiply-adds; a run \
+                 may take at most 1e16 (about 28 hours at 1e11 a second, a fast GPU's pace)"
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// [`check_memory`] of `bytes_each` bytes for each combination of several
+/// sizes (their product), naming the largest size's field.
+pub(crate) fn check_memory_of_product(
+    sizes: &[(&str, usize)],
+    bytes_each: u128,
+) -> Result<(), SettingError> {
+    let (field, value) = sizes
+        .iter()
+        .copied()
+        .max_by_key(|&(_, v)| v)
+        .unwrap_or(("", 0));
+    let count = product(&sizes.iter().map(|&(_, v)| v).collect::<Vec<_>>());
+    check_memory(field, value as u128, count, bytes_each)
+}
+
+/// The product of `sizes`, saturating.
+pub(crate) fn product(sizes: &[usize]) -> u128 {
+    sizes
+        .iter()
+        .fold(1u128, |p, &v| p.saturating_mul(v as u128))
+}
+
 /// A file read whole and parsed takes up to about this many times its
 /// size in memory (its bytes, and what they are parsed into).
 pub const FILE_FACTOR: u64 = 3;

@@ -241,6 +241,44 @@ fn sizes_the_machine_cannot_hold_are_refused_before_anything_runs() {
             "{err}"
         );
     }
+    // What would run for days: the labelling's searches of 1e15 queries.
+    let err = scenario_error(&large.replace("queries = 12000", "queries = 1000000000000000"));
+    assert!(
+        err.contains("field `large-gwr.queries` = 1000000000000000: needs about 3.0e20")
+            && err.contains("at most 1e16"),
+        "{err}"
+    );
+    // Perceived clips, and the mood experiment's clips, chunks and
+    // replications (kept until the tally).
+    let perceived = text.replace(
+        "clips = 8, arousal = \"high\"",
+        "clips = 1000000000000, arousal = \"high\"",
+    );
+    let err = scenario_error(&perceived);
+    assert!(
+        err.contains("field `data.perceived.clips` = 1000000000000: needs about"),
+        "{err}"
+    );
+    let mood = std::fs::read_to_string(crate::common::data_path("mood-small.toml")).expect("reads");
+    for (from, to, field) in [
+        ("clips = 8\n", "clips = 1000000000\n", "clips"),
+        ("chunks = 8\n", "chunks = 1000000000000\n", "chunks"),
+        (
+            "replications = 3\n",
+            "replications = 1000000000000\n",
+            "replications",
+        ),
+    ] {
+        assert!(mood.contains(from), "{from}");
+        let err = scenario_error(&mood.replace(from, to));
+        let value = to.trim_start_matches(|c: char| !c.is_ascii_digit()).trim();
+        assert!(
+            err.contains(&format!(
+                "field `mood-experiment.{field}` = {value}: needs about"
+            )),
+            "{to}: {err}"
+        );
+    }
     assert_eq!(affcore::resources::bytes_text(512), "512 B");
     assert_eq!(affcore::resources::bytes_text(3 << 29), "1.5 GiB");
 }

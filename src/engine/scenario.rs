@@ -907,6 +907,17 @@ impl LoadedScenario {
                         at()
                     );
                 }
+                // Every chunk's winners' labels, and their copy for training
+                // (generated clips; recorded ones are the media's).
+                crate::resources::check_memory_of_product(
+                    &[
+                        ("data.perceived.clips", p.clips),
+                        ("data.perceived.chunks", p.chunks),
+                        ("data.perceived.winners", p.winners),
+                    ],
+                    48,
+                )
+                .with_context(at)?;
                 PlannedData::Perceived(PerceivedPlan {
                     through: p.through.clone(),
                     spec: p.clone(),

@@ -96,7 +96,8 @@ impl LargeGwrSpec {
         // Held at once: the training features (f64 as generated, their f32
         // copy and labels), one block of queries, and the network (its
         // weights with the search's packed and pruned copies).
-        let dim = affcore_components::perception::FEATURE_DIM as u128;
+        use affcore_components::perception::FEATURE_DIM;
+        let dim = FEATURE_DIM as u128;
         let per_sample = dim * (8 + 4) + 16;
         crate::resources::check_memory(
             "large-gwr.samples",
@@ -115,6 +116,19 @@ impl LargeGwrSpec {
             self.neurons as u128,
             self.neurons as u128,
             dim * 4 * 4,
+        )?;
+        // The time it would take: every query and every training step
+        // searches (at most) every neuron.
+        use crate::resources::{check_work, product};
+        check_work(
+            "large-gwr.queries",
+            self.queries as u128,
+            product(&[self.queries, self.neurons, FEATURE_DIM]),
+        )?;
+        check_work(
+            "large-gwr.samples",
+            self.samples as u128,
+            product(&[self.samples, self.epochs, self.neurons, FEATURE_DIM]),
         )?;
         let params = GwrParams {
             max_nodes: Some(self.neurons),

@@ -150,6 +150,17 @@ impl MoodExperimentSpec {
         field("winners", self.winners)?;
         field("mood-epochs", self.mood_epochs)?;
         field("replications", self.replications)?;
+        // Every replication's sessions are kept until the tally: the mood
+        // of each of the nine conditions after every chunk of every clip
+        // (40 bytes each), and the clips.
+        crate::resources::check_memory_of_product(
+            &[
+                ("mood-experiment.clips", self.clips),
+                ("mood-experiment.chunks", self.chunks),
+                ("mood-experiment.replications", self.replications),
+            ],
+            9 * 40 + 32,
+        )?;
         if !(0.0..=1.0).contains(&self.missing) {
             refuse!(
                 "mood-experiment.missing",
