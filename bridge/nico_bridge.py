@@ -31,9 +31,22 @@ What it guarantees:
   sending anything), speeds must lie in
   [0, 1], and no joint gets more than ``--joint-rate`` commands a second
   (later ones wait).
+- **Everything NICO would refuse, refused first**: face presets outside
+  NICO's eight, speech with an empty or over-long text (at most
+  1,000 characters), a speed outside (0, 4], a pitch outside [-2, 2]
+  octaves or no language (the engine's own ``[nico]`` ranges), and a time
+  stamp that would be due more than 24 hours after the first command at
+  ``--pace`` (the bridge would wait for it; at pace 0 nothing waits).
+- **One robot, one run's sessions**: ``--session PREFIX`` (the sessions
+  whose name starts with it) or ``--all-sessions`` must be given, so that
+  sessions run side by side are never interleaved on one robot by default.
+- **Any line**: a line that is not a command (not UTF-8, not JSON, a field
+  of the wrong type) stops the bridge cleanly, naming ``FILE:LINE`` and the
+  field (exit 2; from standard input after the commands before it).
 
 usage: python3 nico_bridge.py [--url ws://HOST:9090] [--limits FILE]
-           [--pace P] [--joint-rate R] [--session PREFIX] COMMANDS.jsonl|-
+           [--pace P] [--joint-rate R] (--session PREFIX | --all-sessions)
+           COMMANDS.jsonl|-
 """
 
 import argparse
@@ -67,6 +80,14 @@ INTERFACES = {
         ],
     ),
 }
+
+
+#: NICO's face presets (nicoface).
+PRESETS = {"happiness", "sadness", "anger", "disgust", "surprise", "fear", "neutral", "clear"}
+#: The longest line NICO is asked to say.
+MAX_TEXT = 1000
+#: How long after the first command a command may be due, in wall seconds.
+MAX_AHEAD_SECONDS = 24 * 3600
 
 
 class BridgeError(Exception):
@@ -118,8 +139,10 @@ def parse_line(text, where, limits):
     for key in ("t_ns", "session", "topic", "type", "msg"):
         if key not in line:
             raise BridgeError(f"{where}: field `{key}` is missing")
-    if not isinstance(line["t_ns"], int) or line["t_ns"] < 0:
+    if not isinstance(line["t_ns"], int) or isinstance(line["t_ns"], bool) or line["t_ns"] < 0:
         raise BridgeError(f"{where}: field `t_ns` = {line['t_ns']!r}: not nanoseconds")
+    if not isinstance(line["session"], str):
+        raise BridgeError(f"{where}: field `session` = {line['session']!r}: not a session's name")
     topic = line["topic"]
     if topic not in INTERFACES:
         raise BridgeError(f"{where}: field `topic` = {topic!r}: not one of NICO's {sorted(INTERFACES)}")
@@ -139,6 +162,19 @@ def parse_line(text, where, limits):
             raise BridgeError(f"{where}: field `msg.param2` = {angle}: {joint} moves in [{lo}, {hi}] degrees")
         if not 0 <= speed <= 1:
             raise BridgeError(f"{where}: field `msg.param3` = {speed}: a fraction of maximum speed in [0, 1]")
+    elif ros_type == "nicomsg/s":
+        if msg["param1"] not in PRESETS:
+            raise BridgeError(f"{where}: field `msg.param1` = {msg['param1']!r}: not one of NICO's face presets {sorted(PRESETS)}")
+    elif ros_type == "nicomsg/SayText":
+        text = msg["text"]
+        if not text.strip() or len(text) > MAX_TEXT:
+            raise BridgeError(f"{where}: field `msg.text`: {len(text)} characters; a line NICO says has 1 to {MAX_TEXT}")
+        if not 0 < msg["speed"] <= 4:
+            raise BridgeError(f"{where}: field `msg.speed` = {msg['speed']}: must lie in (0, 4]")
+        if not -2 <= msg["pitch"] <= 2:
+            raise BridgeError(f"{where}: field `msg.pitch` = {msg['pitch']}: must lie in [-2, 2] octaves")
+        if not msg["language"].strip():
+            raise BridgeError(f"{where}: field `msg.language` is empty")
     return line
 
 
@@ -210,16 +246,38 @@ class Queue:
             return heapq.heappop(self.heap)[2] if self.heap else None
 
 
-def read_into(queue, stream, name, limits, session):
+def read_into(queue, stream, name, limits, session, pace=0.0):
+    """Puts the commands of `stream` (bytes, a line each) whose session
+    starts with `session` into `queue`; the first line that is not one ends
+    it with an error naming the line. Nothing escapes: a reader that died
+    would leave the sender waiting for ever."""
+    number = 0
+    first = None
     try:
-        for number, text in enumerate(stream, 1):
-            if text.strip():
-                line = parse_line(text, f"{name}:{number}", limits)
-                if line["session"].startswith(session):
-                    queue.put(number, line)
+        for number, raw in enumerate(stream, 1):
+            where = f"{name}:{number}"
+            try:
+                text = raw.decode("utf-8")
+            except UnicodeDecodeError as e:
+                raise BridgeError(f"{where}: not UTF-8 ({e})") from e
+            if not text.strip():
+                continue
+            line = parse_line(text, where, limits)
+            if first is None:
+                first = line["t_ns"]
+            elif pace > 0 and (line["t_ns"] - first) / 1e9 / pace > MAX_AHEAD_SECONDS:
+                hours = (line["t_ns"] - first) / 1e9 / pace / 3600
+                raise BridgeError(
+                    f"{where}: field `t_ns` = {line['t_ns']}: due {hours:.0f} hours after the first command "
+                    f"at --pace {pace}; at most 24"
+                )
+            if line["session"].startswith(session):
+                queue.put(number, line)
         queue.finish()
     except BridgeError as e:
         queue.finish(e)
+    except Exception as e:  # noqa: BLE001 - any fault ends the bridge, named
+        queue.finish(BridgeError(f"{name}:{number + 1}: cannot be read ({type(e).__name__}: {e})"))
 
 
 def run(queue, robot, pace, joint_rate, clock=time.monotonic, sleep=time.sleep):
@@ -264,8 +322,11 @@ def main(argv=None):
     p.add_argument("--pace", type=float, default=1.0, help="simulated seconds a wall second (0: at once)")
     p.add_argument("--joint-rate", type=float, default=10.0, help="at most this many commands a second per joint")
     p.add_argument("--speech-timeout", type=float, default=30.0, help="seconds to wait for the speech service")
-    p.add_argument("--session", default="", help="only the sessions whose name starts with this")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--session", help="only the sessions whose name starts with this (e.g. p00-)")
+    which.add_argument("--all-sessions", action="store_true", help="every session, interleaved in time order")
     args = p.parse_args(argv)
+    session = "" if args.all_sessions else args.session
     try:
         if not (math.isfinite(args.pace) and args.pace >= 0):
             raise BridgeError(f"--pace {args.pace}: must be at least 0")
@@ -275,13 +336,14 @@ def main(argv=None):
         queue = Queue()
         if args.commands == "-":
             reader = threading.Thread(
-                target=read_into, args=(queue, sys.stdin, "standard input", limits, args.session), daemon=True
+                target=read_into, args=(queue, sys.stdin.buffer, "standard input", limits, session, args.pace),
+                daemon=True,
             )
             reader.start()
         else:
             try:
-                with open(args.commands) as f:
-                    read_into(queue, f, args.commands, limits, args.session)
+                with open(args.commands, "rb") as f:
+                    read_into(queue, f, args.commands, limits, session, args.pace)
             except OSError as e:
                 raise BridgeError(f"{args.commands}: cannot read ({e.strerror})") from e
             if queue.error:

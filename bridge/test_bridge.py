@@ -154,7 +154,10 @@ def test_the_pace_spaces_commands_by_their_time_stamps(sink):
     path.write_text(json.dumps(first) + "\n" + json.dumps(later) + "\n")
     s, server = standin()
     try:
-        assert nico_bridge.main([str(path), "--url", f"ws://127.0.0.1:{server.port}", "--pace", "10"]) == 0
+        code = nico_bridge.main(
+            [str(path), "--url", f"ws://127.0.0.1:{server.port}", "--pace", "10", "--all-sessions"]
+        )
+        assert code == 0
     finally:
         server.shutdown()
     assert len(s.received) == 2
@@ -178,6 +181,13 @@ def test_the_stand_in_catches_what_nico_would_refuse():
     assert s.received == []
 
 
+def say(**changes):
+    """A speech command of the sink's kind with `changes` to its request."""
+    msg = {"text": "I offer you 3 points.", "language": "en-GB", "pitch": 0.0, "speed": 1.0, "blocking": True}
+    msg.update(changes)
+    return {"t_ns": 0, "session": "p00-x", "topic": "/nico/text_to_speech/say", "type": "nicomsg/SayText", "msg": msg}
+
+
 @pytest.mark.parametrize(
     "change, message",
     [
@@ -187,6 +197,17 @@ def test_the_stand_in_catches_what_nico_would_refuse():
         (lambda l: dict(l, msg=dict(l["msg"], param1="tail")), "field `msg.param1` = 'tail'"),
         (lambda l: dict(l, msg={"param1": "head_y"}), "field `param2` is missing"),
         (lambda l: {k: v for k, v in l.items() if k != "t_ns"}, "field `t_ns` is missing"),
+        (lambda l: dict(l, session=5), "field `session` = 5"),
+        (lambda l: dict(l, t_ns=l["t_ns"] + 25 * 3600 * 10**9), "due 25 hours after the first command at --pace 1.0"),
+        (
+            lambda l: dict(l, topic="/nico/faceExpression/sendFaceExpression", type="nicomsg/s", msg={"param1": "smile"}),
+            "field `msg.param1` = 'smile': not one of NICO's face presets",
+        ),
+        (lambda l: say(text="x" * 1001), "field `msg.text`: 1001 characters"),
+        (lambda l: say(text="  "), "field `msg.text`: 2 characters"),
+        (lambda l: say(speed=0.0), "field `msg.speed` = 0.0"),
+        (lambda l: say(pitch=3.0), "field `msg.pitch` = 3.0"),
+        (lambda l: say(language=""), "field `msg.language` is empty"),
     ],
 )
 def test_a_bad_line_stops_the_bridge_before_anything_is_sent(sink, tmp_path, change, message, capsys):
@@ -196,7 +217,10 @@ def test_a_bad_line_stops_the_bridge_before_anything_is_sent(sink, tmp_path, cha
     path.write_text(json.dumps(lines[0]) + "\n" + json.dumps(change(motion)) + "\n")
     s, server = standin()
     try:
-        code = nico_bridge.main([str(path), "--url", f"ws://127.0.0.1:{server.port}", "--pace", "0"])
+        # At pace 1, so that a far-future time stamp would be waited for.
+        code = nico_bridge.main(
+            [str(path), "--url", f"ws://127.0.0.1:{server.port}", "--pace", "1", "--all-sessions"]
+        )
     finally:
         server.shutdown()
     assert code == 2
@@ -213,7 +237,8 @@ def test_a_robot_that_does_not_answer_is_named(sink, tmp_path, capsys):
     s, server = standin(answer=False)
     try:
         code = nico_bridge.main(
-            [str(path), "--url", f"ws://127.0.0.1:{server.port}", "--pace", "0", "--speech-timeout", "0.5"]
+            [str(path), "--url", f"ws://127.0.0.1:{server.port}", "--pace", "0", "--speech-timeout", "0.5",
+             "--all-sessions"]
         )
     finally:
         server.shutdown()
@@ -222,7 +247,7 @@ def test_a_robot_that_does_not_answer_is_named(sink, tmp_path, capsys):
 
 
 def test_no_robot_is_a_clear_error(sink, capsys):
-    code = nico_bridge.main([str(sink), "--url", "ws://127.0.0.1:1", "--speech-timeout", "2"])
+    code = nico_bridge.main([str(sink), "--url", "ws://127.0.0.1:1", "--speech-timeout", "2", "--all-sessions"])
     assert code == 2
     assert "cannot connect to rosbridge" in capsys.readouterr().err
 
@@ -259,3 +284,42 @@ def test_commands_stream_from_a_running_engine(tmp_path):
     assert s.errors == []
     assert len(s.received) > 10
     assert {r["topic"] for r in s.received} == set(nico_bridge.INTERFACES)
+
+
+def test_the_sessions_must_be_named(sink, capsys):
+    """Without --session or --all-sessions, sessions run side by side would
+    be interleaved on one robot: refused with argparse's usage error."""
+    with pytest.raises(SystemExit) as ended:
+        nico_bridge.main([str(sink), "--url", "ws://127.0.0.1:1"])
+    assert ended.value.code == 2
+    assert "one of the arguments --session --all-sessions is required" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        (b'{"t_ns": 1, "session": 5, "topic": "/nico/motion/setAngle", "type": "nicomsg/sff", "msg": {}}\n',
+         "standard input:2: field `session` = 5"),
+        (b"\xff\xfe not text\n", "standard input:2: not UTF-8"),
+        (b"[1, 2]\n", "standard input:2: not a JSON object"),
+    ],
+)
+def test_any_line_from_standard_input_stops_the_bridge_cleanly(sink, bad, message):
+    """A line that is not a command, after a good one, ends the bridge with
+    exit 2 naming the line, instead of leaving it waiting for ever."""
+    first = sink.read_bytes().splitlines(keepends=True)[0]
+    s, server = standin(seconds_per_char=0.0001)
+    try:
+        bridge = subprocess.run(
+            [sys.executable, str(HERE / "nico_bridge.py"), "-", "--url", f"ws://127.0.0.1:{server.port}",
+             "--pace", "0", "--all-sessions"],
+            input=first + bad,
+            capture_output=True,
+            timeout=60,
+        )
+    finally:
+        server.shutdown()
+    err = bridge.stderr.decode()
+    assert bridge.returncode == 2, err
+    assert message in err, err
+    assert s.errors == []
