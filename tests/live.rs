@@ -44,6 +44,7 @@ fn a_bad_pace_is_refused_by_name() {
                 port: 0,
             },
             pace,
+            token: None,
         };
         let e = spec.validate().expect_err("refused").to_string();
         assert!(e.starts_with("--live-pace"), "{e}");
@@ -193,10 +194,23 @@ fn start_live(
     out: &str,
     args: &[&str],
 ) -> (Child, u16, std::thread::JoinHandle<String>) {
+    let (child, port, _, reader) = start_live_on(dir, scenario, out, "127.0.0.1", args);
+    (child, port, reader)
+}
+
+/// [`start_live`] on `HOST:0`; also returns the token in the address the
+/// run prints, if it printed one.
+fn start_live_on(
+    dir: &std::path::Path,
+    scenario: &str,
+    out: &str,
+    host: &str,
+    args: &[&str],
+) -> (Child, u16, Option<String>, std::thread::JoinHandle<String>) {
     let scenario = data_path(scenario);
     let mut child = Command::new(env!("CARGO_BIN_EXE_affcore"))
         .args(["run", scenario.to_str().expect("utf-8"), "--out", out])
-        .args(["--live", "127.0.0.1:0"])
+        .args(["--live", &format!("{host}:0")])
         .args(args)
         .current_dir(dir)
         .stdout(Stdio::null())
@@ -205,27 +219,29 @@ fn start_live(
         .expect("starts");
     let stderr = child.stderr.take().expect("stderr");
     let (tx, rx) = std::sync::mpsc::channel();
+    let prefix = format!("live view on ws://{host}:");
     let reader = std::thread::spawn(move || {
         let mut all = String::new();
         for line in BufReader::new(stderr).lines() {
             let line = line.expect("a line");
-            if let Some(rest) = line.strip_prefix("live view on ws://127.0.0.1:") {
-                let port: u16 = rest
-                    .split_whitespace()
-                    .next()
-                    .and_then(|p| p.parse().ok())
-                    .expect("a port");
-                tx.send(port).expect("sent");
+            if let Some(rest) = line.strip_prefix(&prefix) {
+                let address = rest.split_whitespace().next().expect("an address");
+                let (port, token) = match address.split_once("/?token=") {
+                    Some((port, token)) => (port, Some(token.to_owned())),
+                    None => (address, None),
+                };
+                tx.send((port.parse::<u16>().expect("a port"), token))
+                    .expect("sent");
             }
             all.push_str(&line);
             all.push('\n');
         }
         all
     });
-    let port = rx
+    let (port, token) = rx
         .recv_timeout(Duration::from_secs(120))
         .expect("the run names its port");
-    (child, port, reader)
+    (child, port, token, reader)
 }
 
 #[cfg(feature = "live")]
@@ -310,4 +326,93 @@ fn a_live_crowd_serves_its_progress_every_chunk() {
     assert!(progress["chunk"].as_u64() >= Some(2), "{progress}");
     assert!(progress["sessions"].as_u64() > Some(0), "{progress}");
     assert!(progress["done"].as_u64() <= progress["sessions"].as_u64());
+}
+
+/// The opening handshake's status: 101 when admitted, else the gate's.
+#[cfg(feature = "live")]
+fn handshake(port: u16, target: &str, origin: Option<&str>) -> u16 {
+    let mut request = format!("ws://127.0.0.1:{port}{target}")
+        .into_client_request()
+        .expect("a request");
+    request.headers_mut().insert(
+        "Sec-WebSocket-Protocol",
+        "foxglove.sdk.v1".parse().expect("a header"),
+    );
+    if let Some(origin) = origin {
+        request
+            .headers_mut()
+            .insert("Origin", origin.parse().expect("a header"));
+    }
+    match tungstenite::connect(request) {
+        Ok((_, response)) => response.status().as_u16(),
+        Err(tungstenite::Error::Http(response)) => response.status().as_u16(),
+        Err(e) => panic!("the handshake failed: {e}"),
+    }
+}
+
+/// The gate in front of the live view: on loopback a page of another
+/// origin is refused while Foxglove's web app and clients that are not
+/// browsers connect; on an address that is not loopback the run warns and
+/// shows a fresh token once, without which a client gets 401; more than
+/// 64 clients at once get 503, a handshake slower than 10 s is closed, and
+/// the view serves on after them.
+#[cfg(feature = "live")]
+#[test]
+fn the_live_view_admits_only_who_may_connect() {
+    use affcore::io::live::{HANDSHAKE_SECONDS, MAX_CLIENTS};
+    let dir = temp_dir("live-gate");
+    let (mut child, port, token, reader) = start_live_on(
+        &dir,
+        "study-small.toml",
+        "loopback",
+        "127.0.0.1",
+        &["--live-pace", "1"],
+    );
+    assert_eq!(token, None, "no token on loopback");
+    assert_eq!(handshake(port, "/", None), 101);
+    assert_eq!(handshake(port, "/", Some("https://app.foxglove.dev")), 101);
+    assert_eq!(handshake(port, "/", Some("https://evil.example")), 403);
+    // Clients that never finish their handshake fill the gate...
+    let idle: Vec<std::net::TcpStream> = (0..MAX_CLIENTS)
+        .map(|_| std::net::TcpStream::connect(("127.0.0.1", port)).expect("connects"))
+        .collect();
+    std::thread::sleep(Duration::from_millis(500));
+    assert_eq!(handshake(port, "/", None), 503);
+    // ...until their time is up; then the view serves again.
+    std::thread::sleep(Duration::from_secs(HANDSHAKE_SECONDS + 1));
+    assert_eq!(handshake(port, "/", None), 101);
+    let mut closed = idle.into_iter().next().expect("a client");
+    closed
+        .set_read_timeout(Some(Duration::from_secs(5)))
+        .expect("a timeout");
+    let mut byte = [0u8; 1];
+    assert_eq!(
+        std::io::Read::read(&mut closed, &mut byte).expect("reads"),
+        0,
+        "a slow handshake is closed"
+    );
+    child.kill().expect("stops");
+    child.wait().expect("ends");
+    let _ = reader.join();
+    // Every interface: a warning, and a token the clients need.
+    let (mut child, port, token, reader) = start_live_on(
+        &dir,
+        "study-small.toml",
+        "open",
+        "0.0.0.0",
+        &["--live-pace", "1"],
+    );
+    let token = token.expect("a token in the address the run shows");
+    assert_eq!(token.len(), 32);
+    assert_eq!(handshake(port, "/", None), 401);
+    assert_eq!(handshake(port, "/?token=wrong", None), 401);
+    assert_eq!(handshake(port, &format!("/?token={token}"), None), 101);
+    child.kill().expect("stops");
+    child.wait().expect("ends");
+    let log = reader.join().expect("stderr read");
+    assert!(
+        log.contains("warning: the live view listens on 0.0.0.0:")
+            && log.contains("other machines can reach"),
+        "{log}"
+    );
 }

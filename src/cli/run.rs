@@ -36,6 +36,16 @@ pub struct RunArgs {
     /// for any free port). Off by default: no port is opened without it.
     #[arg(long, value_name = "ADDR")]
     pub live: Option<affcore::io::live::LiveAddr>,
+    /// With --live: the access token clients must give (?token=...);
+    /// default: none on a loopback address, a fresh one (printed) on any
+    /// other.
+    #[arg(
+        long,
+        value_name = "TOKEN",
+        requires = "live",
+        env = "AFFCORE_LIVE_TOKEN"
+    )]
+    pub live_token: Option<String>,
     /// With --live: simulated seconds a wall second (1 plays sessions in
     /// real time; 0 runs as fast as it can).
     #[arg(long, value_name = "PACE", default_value_t = 1.0, requires = "live")]
@@ -67,6 +77,7 @@ pub fn command(args: RunArgs) -> Result<()> {
         record_encoding,
         live,
         live_pace,
+        live_token,
         shard,
         resume,
         backend,
@@ -93,6 +104,7 @@ pub fn command(args: RunArgs) -> Result<()> {
         live: live.map(|addr| affcore::io::live::LiveSpec {
             addr,
             pace: live_pace,
+            token: live_token,
         }),
         shard,
         resume,

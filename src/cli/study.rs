@@ -72,6 +72,15 @@ pub struct ServeArgs {
     /// Serve the sessions live to Foxglove too, on PORT or HOST:PORT.
     #[arg(long, value_name = "ADDR")]
     pub live: Option<affcore::io::live::LiveAddr>,
+    /// With --live: the access token Foxglove must give (default: none on
+    /// loopback, a fresh one, printed, on any other address).
+    #[arg(
+        long,
+        value_name = "TOKEN",
+        requires = "live",
+        env = "AFFCORE_LIVE_TOKEN"
+    )]
+    pub live_token: Option<String>,
 }
 
 /// `affcore study withdraw`'s arguments.
@@ -149,9 +158,11 @@ fn serve(args: ServeArgs) -> Result<()> {
         out: args.out,
         seed: args.seed,
         progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
-        live: args
-            .live
-            .map(|addr| affcore::io::live::LiveSpec { addr, pace: 1.0 }),
+        live: args.live.map(|addr| affcore::io::live::LiveSpec {
+            addr,
+            pace: 1.0,
+            token: args.live_token,
+        }),
         serve: Some(ServeSpec {
             addr,
             token: args.token,

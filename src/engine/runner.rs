@@ -247,9 +247,8 @@ pub fn run(
                 error: error.into(),
             })?;
             eprintln!(
-                "live view on ws://{}:{} (Foxglove: Open connection, Foxglove WebSocket), {}",
-                spec.addr.host,
-                live.port(),
+                "live view on {} (Foxglove: Open connection, Foxglove WebSocket), {}",
+                live.url(&spec.addr.host),
                 match spec.pace {
                     0.0 => "unpaced".to_owned(),
                     pace => format!("{pace}x real time"),

@@ -14,6 +14,14 @@
 //! same with or without the view. The run is paced to the simulated clock
 //! (`--live-pace`, simulated seconds a wall second; 1 by default, so a
 //! session plays in real time; 0 for as fast as it runs).
+//!
+//! Clients reach the view through a gate ([`crate::io::gate`]) on the
+//! address asked for; Foxglove's server listens on a loopback port behind
+//! it. The gate refuses a browser page of another origin than Foxglove's
+//! web app, more than 64 connections at once and a handshake slower than
+//! 10 s; on an address that is not loopback it also asks for the access
+//! token (`--live-token`, or a fresh one printed once) and the run warns
+//! that the view is reachable from other machines.
 
 use crate::error::{SettingError, refuse};
 use std::str::FromStr;
@@ -64,7 +72,20 @@ pub struct LiveSpec {
     pub addr: LiveAddr,
     /// Simulated seconds a wall second (0: no pacing).
     pub pace: f64,
+    /// The access token clients must give (none: a fresh one where the
+    /// address is not loopback, none on loopback).
+    pub token: Option<String>,
 }
+
+/// The origins whose pages may open the live view in a browser: Foxglove's
+/// web app.
+pub const FOXGLOVE_ORIGINS: [&str; 2] = ["https://app.foxglove.dev", "https://studio.foxglove.dev"];
+
+/// The most clients connected at once.
+pub const MAX_CLIENTS: usize = 64;
+
+/// The time a client has for its opening handshake.
+pub const HANDSHAKE_SECONDS: u64 = 10;
 
 impl LiveSpec {
     /// Checks the pace; the error names the option and the value.
@@ -96,6 +117,10 @@ mod server {
     pub struct Live {
         context: Arc<Context>,
         server: Mutex<Option<foxglove::WebSocketServerHandle>>,
+        /// The access token the view made (the user gave none).
+        fresh: Option<String>,
+        /// The gate's runtime (dropped at the stop: it stops accepting).
+        gate: Mutex<Option<tokio::runtime::Runtime>>,
         port: u16,
         channels: Mutex<HashMap<String, Arc<RawChannel>>>,
         pace: f64,
@@ -106,26 +131,68 @@ mod server {
     }
 
     impl Live {
-        /// Starts the server; an address that cannot be listened on is an
-        /// error naming it.
+        /// Starts the server behind its gate; an address that cannot be
+        /// listened on is an error naming it.
         pub(crate) fn start(spec: &LiveSpec) -> Result<Live> {
             spec.validate()?;
+            let shown = format!("{}:{}", spec.addr.host, spec.addr.port);
+            let listener = std::net::TcpListener::bind((spec.addr.host.as_str(), spec.addr.port))
+                .with_context(|| format!("live view: cannot listen on {shown}"))?;
+            let local = listener
+                .local_addr()
+                .with_context(|| format!("live view: {shown}"))?;
             let context = Context::new();
             let server = WebSocketServer::new()
                 .name(format!("affcore {}", env!("CARGO_PKG_VERSION")))
-                .bind(spec.addr.host.clone(), spec.addr.port)
+                .bind("127.0.0.1", 0)
                 .capabilities([Capability::Time])
                 .context(&context)
                 .start_blocking()
-                .with_context(|| {
-                    format!(
-                        "live view: cannot listen on {}:{}",
-                        spec.addr.host, spec.addr.port
-                    )
-                })?;
+                .context("live view: cannot start Foxglove's server on a loopback port")?;
+            let token = match &spec.token {
+                Some(token) => Some(token.clone()),
+                None if local.ip().is_loopback() => None,
+                None => Some(
+                    crate::io::gate::random_token()
+                        .context("live view: cannot make an access token")?,
+                ),
+            };
+            if !local.ip().is_loopback() {
+                eprintln!(
+                    "warning: the live view listens on {local}, which other machines can reach; \
+                     clients need its access token"
+                );
+            }
+            // A fresh token is shown once, in the view's address.
+            let fresh = token.clone().filter(|_| spec.token.is_none());
+            let rules = Arc::new(crate::io::gate::GateRules {
+                token,
+                origins: super::FOXGLOVE_ORIGINS.map(str::to_owned).to_vec(),
+                max_connections: super::MAX_CLIENTS,
+                head_timeout: Duration::from_secs(super::HANDSHAKE_SECONDS),
+            });
+            listener
+                .set_nonblocking(true)
+                .with_context(|| format!("live view: {shown}"))?;
+            let runtime = tokio::runtime::Builder::new_multi_thread()
+                .worker_threads(1)
+                .enable_io()
+                .enable_time()
+                .thread_name("affcore-live-gate")
+                .build()
+                .context("live view: cannot start the gate's runtime")?;
+            let upstream = std::net::SocketAddr::from(([127, 0, 0, 1], server.port()));
+            let listener = {
+                let _entered = runtime.enter();
+                tokio::net::TcpListener::from_std(listener)
+                    .with_context(|| format!("live view: {shown}"))?
+            };
+            runtime.spawn(crate::io::gate::serve(listener, upstream, rules));
             Ok(Live {
                 context,
-                port: server.port(),
+                fresh,
+                port: local.port(),
+                gate: Mutex::new(Some(runtime)),
                 server: Mutex::new(Some(server)),
                 channels: Mutex::new(HashMap::new()),
                 pace: spec.pace,
@@ -133,9 +200,18 @@ mod server {
             })
         }
 
-        /// The port it listens on.
+        /// The port it listens on (the gate's).
         pub fn port(&self) -> u16 {
             self.port
+        }
+
+        /// The address a client opens on `host`, with the token the view
+        /// made if it made one (a token the user gave is not repeated).
+        pub fn url(&self, host: &str) -> String {
+            match &self.fresh {
+                Some(token) => format!("ws://{host}:{}/?token={token}", self.port),
+                None => format!("ws://{host}:{}", self.port),
+            }
         }
 
         /// Publishes one encoded message on `topic`; its first message
@@ -206,6 +282,10 @@ mod server {
             if let Some(server) = server {
                 server.stop().wait_blocking();
             }
+            let gate = self.gate.lock().unwrap_or_else(|e| e.into_inner()).take();
+            if let Some(gate) = gate {
+                gate.shutdown_background();
+            }
         }
     }
 }
@@ -231,6 +311,11 @@ mod server {
 
         /// The port.
         pub fn port(&self) -> u16 {
+            match self.0 {}
+        }
+
+        /// The address.
+        pub fn url(&self, _: &str) -> String {
             match self.0 {}
         }
 

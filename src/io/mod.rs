@@ -3,6 +3,8 @@
 //! figures, and writing each output completely or not at all.
 
 pub mod csv;
+#[cfg(feature = "live")]
+pub mod gate;
 pub mod live;
 pub mod media;
 pub mod nico;
