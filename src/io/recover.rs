@@ -191,8 +191,9 @@ fn copy_into<W: Write + Seek>(bytes: &[u8], sink: W, output: &Path) -> Result<(W
         path: output.to_owned(),
         error,
     };
+    let (sound, damage) = sound_prefix(bytes, mcap::MAGIC.len());
     let reader = mcap::read::LinearReader::new_with_options(
-        bytes,
+        &bytes[..sound],
         mcap::read::Options::IgnoreEndMagic.into(),
     )
     .map_err(err)?;
@@ -224,6 +225,9 @@ fn copy_into<W: Write + Seek>(bytes: &[u8], sink: W, output: &Path) -> Result<(W
             }
             other => copy.record(other).map_err(err)?,
         }
+    }
+    if !complete && stopped.is_none() {
+        stopped = damage;
     }
     let Some(mut w) = copy.writer else {
         return Err(RecoverError::NoHeader(
@@ -265,7 +269,11 @@ pub fn read_messages(bytes: &[u8], shown: &Path) -> Result<Vec<RecordedMessage>>
         path: shown.to_owned(),
         what,
     };
-    let reader = mcap::read::LinearReader::new(bytes).map_err(|e| err(e.to_string()))?;
+    let (sound, damage) = sound_prefix(bytes, mcap::MAGIC.len());
+    if let Some(damage) = damage {
+        return Err(err(damage));
+    }
+    let reader = mcap::read::LinearReader::new(&bytes[..sound]).map_err(|e| err(e.to_string()))?;
     let mut channels = std::collections::HashMap::new();
     let mut out = Vec::new();
     for record in opened_records(reader) {
@@ -383,10 +391,157 @@ fn chunk_records(
     if header.uncompressed_crc != 0 && crc32fast::hash(&raw) != header.uncompressed_crc {
         return Err("its CRC does not match its data".to_owned());
     }
+    if let (_, Some(damage)) = sound_prefix(&raw, 0) {
+        return Err(damage);
+    }
     mcap::read::LinearReader::sans_magic(&raw)
         .map(|r| r.map(Record::into_owned))
         .collect::<std::result::Result<Vec<_>, _>>()
         .map_err(|e| e.to_string())
+}
+
+/// How far the records of `bytes` from `start` can be handed to mcap's
+/// parser: the end of the last record before one whose fields claim more
+/// bytes than the record holds, with what that record claims. (mcap's
+/// parser reserves a string's or an array's claimed length before it
+/// reads: 4 GiB for one damaged metadata record, found by the fuzzer
+/// under AddressSanitizer.) A record cut off by the end of the data is
+/// left to the parser, which reports it.
+fn sound_prefix(bytes: &[u8], start: usize) -> (usize, Option<String>) {
+    let mut at = start;
+    while let Some(head) = bytes.get(at..at + 9) {
+        let opcode = head[0];
+        let mut len = [0u8; 8];
+        len.copy_from_slice(&head[1..]);
+        let len = u64::from_le_bytes(len);
+        let Some(body) = usize::try_from(len)
+            .ok()
+            .and_then(|len| bytes.get(at + 9..(at + 9).checked_add(len)?))
+        else {
+            break;
+        };
+        if fields_hold(opcode, body).is_none() {
+            return (
+                at,
+                Some(format!(
+                    "the record at byte {at} (opcode {opcode:#04x}) has a field longer than \
+                     the record"
+                )),
+            );
+        }
+        at += 9 + body.len();
+    }
+    (bytes.len(), None)
+}
+
+/// Whether every length-prefixed field of a record of `opcode` (MCAP's
+/// record layouts) fits in its `body`; `None` where one does not.
+fn fields_hold(opcode: u8, body: &[u8]) -> Option<()> {
+    let mut f = Fields { bytes: body };
+    match opcode {
+        // Header: profile, library.
+        0x01 => f.string().and_then(|()| f.string()),
+        // Schema: id, name, encoding, data.
+        0x03 => f
+            .skip(2)
+            .and_then(|()| f.string())
+            .and_then(|()| f.string())
+            .and_then(|()| f.bytes32()),
+        // Channel: id, schema id, topic, message encoding, metadata.
+        0x04 => f
+            .skip(4)
+            .and_then(|()| f.string())
+            .and_then(|()| f.string())
+            .and_then(|()| f.string_map()),
+        // Chunk: times, size, CRC, compression, records.
+        0x06 => f
+            .skip(28)
+            .and_then(|()| f.string())
+            .and_then(|()| f.bytes64()),
+        // Message index: channel id, entries.
+        0x07 => f.skip(2).and_then(|()| f.bytes32()),
+        // Chunk index: times, offset, length, index offsets, index length,
+        // compression, sizes.
+        0x08 => f
+            .skip(32)
+            .and_then(|()| f.bytes32())
+            .and_then(|()| f.skip(8))
+            .and_then(|()| f.string()),
+        // Attachment: times, name, media type, data.
+        0x09 => f
+            .skip(16)
+            .and_then(|()| f.string())
+            .and_then(|()| f.string())
+            .and_then(|()| f.bytes64()),
+        // Attachment index: offsets, times, size, name, media type.
+        0x0A => f
+            .skip(40)
+            .and_then(|()| f.string())
+            .and_then(|()| f.string()),
+        // Statistics: counts, times, channel message counts.
+        0x0B => f.skip(42).and_then(|()| f.bytes32()),
+        // Metadata: name, map.
+        0x0C => f.string().and_then(|()| f.string_map()),
+        // Metadata index: offset, length, name.
+        0x0D => f.skip(16).and_then(|()| f.string()),
+        _ => Some(()),
+    }
+}
+
+/// A record's body read field by field, each length checked against what
+/// is left.
+struct Fields<'a> {
+    bytes: &'a [u8],
+}
+
+impl<'a> Fields<'a> {
+    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
+        let (taken, rest) = self.bytes.split_at_checked(n)?;
+        self.bytes = rest;
+        Some(taken)
+    }
+
+    fn skip(&mut self, n: usize) -> Option<()> {
+        self.take(n).map(|_| ())
+    }
+
+    fn len32(&mut self) -> Option<usize> {
+        let b = self.take(4)?;
+        usize::try_from(u32::from_le_bytes([b[0], b[1], b[2], b[3]])).ok()
+    }
+
+    /// A string or a byte array with a 4-byte length.
+    fn string(&mut self) -> Option<()> {
+        let n = self.len32()?;
+        self.skip(n)
+    }
+
+    fn bytes32(&mut self) -> Option<()> {
+        self.string()
+    }
+
+    /// A byte array with an 8-byte length.
+    fn bytes64(&mut self) -> Option<()> {
+        let b = self.take(8)?;
+        let mut len = [0u8; 8];
+        len.copy_from_slice(b);
+        let n = usize::try_from(u64::from_le_bytes(len)).ok()?;
+        self.skip(n)
+    }
+
+    /// A map of strings to strings: its byte length, then its entries,
+    /// each string within the map.
+    fn string_map(&mut self) -> Option<()> {
+        let n = self.len32()?;
+        let mut map = Fields {
+            bytes: self.take(n)?,
+        };
+        while !map.bytes.is_empty() {
+            map.string()?;
+            map.string()?;
+        }
+        Some(())
+    }
 }
 
 /// The recovered recording as it is written.
@@ -513,6 +668,52 @@ mod tests {
         assert!(stopped.starts_with("a damaged chunk: "), "{recovered:?}");
         assert_eq!(recovered.messages, 0, "the first chunk is the damaged one");
         assert!(mcap::Summary::read(&out).expect("reads").is_some());
+    }
+
+    /// Found by the fuzzer under AddressSanitizer: a metadata record whose
+    /// map holds a string claiming 4 GiB, which mcap's parser reserved
+    /// before reading (an abort under a memory limit). The record is found
+    /// damaged before it is parsed: recovery stops there with what came
+    /// before, and reading the recording whole is an error naming it.
+    #[test]
+    fn a_record_whose_fields_claim_more_than_it_holds_is_not_parsed() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/fuzz/recording-metadata-claims-4-gib.mcap");
+        let bytes = std::fs::read(&path).expect("the fuzzer's input");
+        let (at, damage) = sound_prefix(&bytes, mcap::MAGIC.len());
+        let damage = damage.expect("found damaged");
+        assert!(
+            damage.contains(&format!("the record at byte {at} (opcode 0x0c)"))
+                && damage.contains("a field longer than the record"),
+            "{damage}"
+        );
+        let (out, recovered) = recover_bytes(&bytes).expect("what came before it");
+        assert_eq!(recovered.stopped.as_deref(), Some(damage.as_str()));
+        assert!(mcap::Summary::read(&out).expect("reads").is_some());
+        let e = read_messages(&bytes, &path)
+            .expect_err("refused")
+            .to_string();
+        assert!(
+            e.contains("recording-metadata-claims-4-gib.mcap") && e.contains("opcode 0x0c"),
+            "{e}"
+        );
+        // Every record of a sound recording holds.
+        let (whole, _) = recover_bytes(&bytes[..at]).expect("recovers");
+        assert_eq!(sound_prefix(&whole, mcap::MAGIC.len()), (whole.len(), None));
+        // A string's length past the record, in each kind of field.
+        let mut fields = Fields {
+            bytes: &[9, 0, 0, 0, b'a'],
+        };
+        assert!(fields.string().is_none());
+        assert!(fields_hold(0x01, &[1, 0, 0, 0, b'a', 0, 0, 0, 0]).is_some());
+        assert!(fields_hold(0x01, &[1, 0, 0, 0, b'a', 5, 0, 0, 0]).is_none());
+        assert!(
+            fields_hold(
+                0x0C,
+                &[0, 0, 0, 0, 8, 0, 0, 0, 255, 255, 255, 255, 0, 0, 0, 0]
+            )
+            .is_none()
+        );
     }
 
     /// Found by the fuzzer: a recording that repeats channel records
