@@ -95,11 +95,34 @@ fn kind_of(m: &std::fs::Metadata) -> &'static str {
     }
 }
 
-/// A fresh name beside `path` for writing it before it is renamed into
-/// place (`.NAME.tmp-<pid>`).
-pub fn fresh_beside(path: &Path) -> PathBuf {
+/// A fresh temporary file beside `path` for writing it before it is
+/// renamed into place (`.NAME.<random>.tmp`): created with `O_EXCL`, so a
+/// file or a symbolic link planted under its name is never written
+/// through, and removed if it is dropped before
+/// [`tempfile::NamedTempFile::persist`]. Its mode is a new file's (0666
+/// less the umask), as `File::create` gives.
+pub fn temp_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
+    use std::os::unix::fs::PermissionsExt as _;
     let name = path.file_name().unwrap_or_default().to_string_lossy();
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    tempfile::Builder::new()
+        .prefix(&format!(".{name}."))
+        .suffix(".tmp")
+        .permissions(std::fs::Permissions::from_mode(0o666))
+        .tempfile_in(dir)
+}
+
+/// Syncs the folder `dir`, so that a rename into it survives a crash.
+pub(crate) fn sync_folder(dir: &Path) -> std::io::Result<()> {
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    std::fs::File::open(dir)?.sync_all()
 }
 
 /// Where writing `path` lands: `path` itself, or the target of the
@@ -123,17 +146,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
-    let tmp = fresh_beside(path);
-    let result = (|| {
-        let mut file = std::fs::File::create(&tmp)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    let mut tmp = temp_beside(path)?;
+    tmp.write_all(bytes)?;
+    tmp.as_file().sync_all()?;
+    tmp.persist(path).map_err(|e| e.error)?;
+    sync_folder(path.parent().unwrap_or(Path::new(".")))
 }
 
 /// Writes `value` as pretty-printed JSON to `path` with [`write_atomic`];
@@ -249,8 +266,10 @@ impl Staging {
         write_json(&manifest, &now)?;
         for stale in earlier.difference(&now) {
             let path = self.out.join(stale);
-            // Only files the earlier run listed, and only regular files.
+            // Only files the earlier run listed, only regular files, and
+            // none reached through a symbolic link.
             if relative_to(&path, &self.out).is_some()
+                && real_folders_between(&self.out, &path)
                 && std::fs::symlink_metadata(&path).is_ok_and(|m| m.is_file())
             {
                 let _ = std::fs::remove_file(&path);
@@ -265,6 +284,7 @@ impl Staging {
                 continue;
             };
             if !now.contains(&rel.display().to_string())
+                && real_folders_between(&self.out, &path)
                 && std::fs::symlink_metadata(&path).is_ok_and(|m| m.is_file())
             {
                 std::fs::remove_file(&path).map_err(PathError::at(&path, "cannot remove"))?;
@@ -272,8 +292,24 @@ impl Staging {
         }
         std::fs::remove_dir_all(&self.stage)
             .map_err(PathError::at(&self.stage, "cannot remove"))?;
+        // The renames and removals, kept through a crash.
+        sync_folder(&self.out).map_err(PathError::at(&self.out, "cannot sync"))?;
         Ok(())
     }
+}
+
+/// Whether every folder between `out` and `path` (inside it) is a real
+/// folder, not a symbolic link to one elsewhere.
+fn real_folders_between(out: &Path, path: &Path) -> bool {
+    let Some(rel) = relative_to(path, out) else {
+        return false;
+    };
+    let mut at = out.to_owned();
+    let parts: Vec<_> = rel.components().collect();
+    parts[..parts.len().saturating_sub(1)].iter().all(|part| {
+        at.push(part);
+        std::fs::symlink_metadata(&at).is_ok_and(|m| m.is_dir())
+    })
 }
 
 /// An error if `out` exists and is not a folder.
@@ -400,6 +436,48 @@ mod tests {
         b.commit().expect("b commits");
         assert!(out.join("b.txt").exists());
         let _ = std::fs::remove_dir_all(&out);
+    }
+
+    #[test]
+    fn an_atomic_write_leaves_no_temporary_file_and_the_mode_of_a_new_file() {
+        use std::os::unix::fs::PermissionsExt as _;
+        let dir = fresh("atomic");
+        let path = dir.join("out.json");
+        write_atomic(&path, b"one").expect("writes");
+        write_atomic(&path, b"two").expect("writes again");
+        assert_eq!(std::fs::read(&path).expect("reads"), b"two");
+        let names: Vec<String> = std::fs::read_dir(&dir)
+            .expect("lists")
+            .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["out.json"]);
+        std::fs::File::create(dir.join("plain")).expect("creates");
+        let mode = |p: &Path| std::fs::metadata(p).expect("metadata").permissions().mode() & 0o777;
+        assert_eq!(mode(&path), mode(&dir.join("plain")));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn stale_files_are_not_removed_through_a_linked_folder() {
+        let out = fresh("linked");
+        let elsewhere = fresh("linked-target");
+        std::fs::write(elsewhere.join("file.txt"), "not the run's").expect("writes");
+        // An earlier run wrote sub/file.txt; sub is now a link elsewhere.
+        let first = Staging::begin(&out).expect("begins");
+        std::fs::create_dir(first.dir().join("sub")).expect("a folder");
+        std::fs::write(first.dir().join("sub/file.txt"), "run").expect("writes");
+        first.commit().expect("commits");
+        std::fs::remove_dir_all(out.join("sub")).expect("removes");
+        std::os::unix::fs::symlink(&elsewhere, out.join("sub")).expect("links");
+        let second = Staging::begin(&out).expect("begins");
+        std::fs::write(second.dir().join("other.txt"), "run").expect("writes");
+        second.commit().expect("commits");
+        assert_eq!(
+            std::fs::read_to_string(elsewhere.join("file.txt")).expect("kept"),
+            "not the run's"
+        );
+        let _ = std::fs::remove_dir_all(&out);
+        let _ = std::fs::remove_dir_all(&elsewhere);
     }
 
     #[test]

@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use mcap::records::Record;
 use serde::Serialize;
 
-use crate::io::output::{OutputError, check_writable, fresh_beside};
+use crate::io::output::{OutputError, check_writable, temp_beside};
 
 /// Why a recording cannot be recovered. Each message names the file.
 #[derive(Debug, thiserror::Error)]
@@ -132,20 +132,19 @@ pub fn recover(input: &Path, output: &Path, replace: bool) -> Result<Recovered> 
         });
     }
     check_writable(output)?;
-    let tmp = fresh_beside(output);
-    let result = copy_records(&bytes, &tmp, output);
-    match result {
+    let tmp = temp_beside(output).map_err(PathError::at(output, "cannot create beside"))?;
+    // Dropped on an error: the temporary file goes with it.
+    match copy_records(&bytes, &tmp, output) {
         Ok(recovered) => {
-            std::fs::rename(&tmp, output).map_err(PathError::at(output, "cannot write"))?;
+            tmp.persist(output)
+                .map_err(|e| e.error)
+                .map_err(PathError::at(output, "cannot write"))?;
             Ok(recovered)
         }
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(RecoverError::Unrecoverable {
-                path: input.to_owned(),
-                source: Box::new(e),
-            })
-        }
+        Err(e) => Err(RecoverError::Unrecoverable {
+            path: input.to_owned(),
+            source: Box::new(e),
+        }),
     }
 }
 
@@ -156,13 +155,16 @@ fn same_file(a: &Path, b: &Path) -> bool {
     }
 }
 
-fn copy_records(bytes: &[u8], tmp: &Path, output: &Path) -> Result<Recovered> {
-    let file = std::fs::File::create(tmp).map_err(PathError::at(tmp, "cannot create"))?;
+fn copy_records(bytes: &[u8], tmp: &tempfile::NamedTempFile, output: &Path) -> Result<Recovered> {
+    let file = tmp
+        .as_file()
+        .try_clone()
+        .map_err(PathError::at(tmp.path(), "cannot write"))?;
     let (sink, mut recovered) = copy_into(bytes, BufWriter::new(file), output)?;
     sink.into_inner()
         .map_err(|e| e.into_error())
         .and_then(|f| f.sync_all())
-        .map_err(PathError::at(tmp, "cannot write"))?;
+        .map_err(PathError::at(tmp.path(), "cannot write"))?;
     recovered.file = output.to_owned();
     Ok(recovered)
 }
