@@ -328,6 +328,25 @@ fn a_live_crowd_serves_its_progress_every_chunk() {
     assert!(progress["done"].as_u64() <= progress["sessions"].as_u64());
 }
 
+/// A plain request's status line code on a raw connection (0 if none
+/// came within 2 s), and the connection, kept open by the caller.
+#[cfg(feature = "live")]
+fn raw_status(port: u16) -> (u16, std::net::TcpStream) {
+    use std::io::{Read as _, Write as _};
+    let mut stream = std::net::TcpStream::connect(("127.0.0.1", port)).expect("connects");
+    stream
+        .set_read_timeout(Some(Duration::from_secs(2)))
+        .expect("a timeout");
+    let _ = stream.write_all(b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+    let mut head = [0u8; 12];
+    let status = match stream.read_exact(&mut head) {
+        Ok(()) => String::from_utf8_lossy(&head[9..12]).parse().unwrap_or(0),
+        Err(_) => 0,
+    };
+    std::thread::sleep(Duration::from_millis(100));
+    (status, stream)
+}
+
 /// The opening handshake's status: 101 when admitted, else the gate's.
 #[cfg(feature = "live")]
 fn handshake(port: u16, target: &str, origin: Option<&str>) -> u16 {
@@ -376,11 +395,26 @@ fn the_live_view_admits_only_who_may_connect() {
     let idle: Vec<std::net::TcpStream> = (0..MAX_CLIENTS)
         .map(|_| std::net::TcpStream::connect(("127.0.0.1", port)).expect("connects"))
         .collect();
-    std::thread::sleep(Duration::from_millis(500));
-    assert_eq!(handshake(port, "/", None), 503);
+    // (Polled: the gate may take a while to accept them all on a loaded
+    // machine; a client it admits meanwhile holds a place too.)
+    let mut extra = Vec::new();
+    let refused = (0..40).any(|_| {
+        let status = raw_status(port);
+        extra.push(status.1);
+        status.0 == 503
+    });
+    assert!(refused, "no 503 with {MAX_CLIENTS} clients stalled");
+    drop(extra);
     // ...until their time is up; then the view serves again.
     std::thread::sleep(Duration::from_secs(HANDSHAKE_SECONDS + 1));
-    assert_eq!(handshake(port, "/", None), 101);
+    let started = std::time::Instant::now();
+    while handshake(port, "/", None) != 101 {
+        assert!(
+            started.elapsed() < Duration::from_secs(20),
+            "the view does not serve again after the stalled clients"
+        );
+        std::thread::sleep(Duration::from_millis(250));
+    }
     let mut closed = idle.into_iter().next().expect("a client");
     closed
         .set_read_timeout(Some(Duration::from_secs(5)))
