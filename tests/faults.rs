@@ -258,6 +258,35 @@ fn a_study_stopped_by_sigterm_closes_its_recording_and_exits_143() {
     assert!(n > 1000, "{n} messages");
 }
 
+/// A symbolic link planted where a recording's `.partial` goes (outside
+/// the output folder, where no stage protects it) is replaced, never
+/// written through.
+#[test]
+fn a_link_planted_at_a_partial_recording_is_not_written_through() {
+    let dir = temp_dir("faults-planted-partial");
+    let victim = dir.join("victim.txt");
+    std::fs::write(&victim, "not a recording").expect("writes");
+    std::os::unix::fs::symlink(&victim, dir.join("study.mcap.partial")).expect("links");
+    let small = data_path("study-small.toml");
+    ok(&affcore(
+        &[
+            "run",
+            small.to_str().expect("utf-8"),
+            "--out",
+            "out",
+            "--record",
+            "study.mcap",
+        ],
+        &dir,
+    ));
+    assert_eq!(
+        std::fs::read_to_string(&victim).expect("reads"),
+        "not a recording"
+    );
+    assert!(strict_messages(&dir.join("study.mcap")).expect("a recording") > 100);
+    assert!(std::fs::symlink_metadata(dir.join("study.mcap.partial")).is_err());
+}
+
 #[test]
 fn a_rerun_replaces_the_files_of_the_earlier_run_and_keeps_the_users() {
     let (dir, out) = small_study_run("faults-rerun");

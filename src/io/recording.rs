@@ -414,7 +414,21 @@ impl Recorder {
                 .map_err(PathError::at(parent, "cannot create the folder"))?;
         }
         let partial = partial_path(path);
-        let file = File::create(&partial)
+        // A `.partial` left by an earlier run (or planted: a symbolic link
+        // is removed, never written through) makes way; the new one is
+        // created with O_EXCL, so nothing put there in between is written.
+        if std::fs::symlink_metadata(&partial)
+            .is_ok_and(|m| m.file_type().is_file() || m.file_type().is_symlink())
+        {
+            std::fs::remove_file(&partial).map_err(PathError::at(
+                &partial,
+                "cannot replace the earlier partial recording",
+            ))?;
+        }
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&partial)
             .map_err(PathError::at(&partial, "cannot create the recording"))?;
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Lz4))
