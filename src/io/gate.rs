@@ -5,7 +5,8 @@
 //! server behind it on a loopback port, byte for byte both ways.
 //!
 //! - **Who**: with a token, the request must carry it (`?token=...` in its
-//!   target, or `Authorization: Bearer ...`), compared in constant time;
+//!   target, or `Authorization: Bearer ...`), compared in constant time
+//!   ([`crate::io::token`]);
 //!   else 401.
 //! - **Which page**: a browser names the page that opens the connection in
 //!   `Origin`; one not in the allowed list is refused with 403, so that a
@@ -26,6 +27,8 @@ use std::time::Duration;
 
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::{TcpListener, TcpStream};
+
+use crate::io::token::constant_time_eq;
 
 /// The most bytes a request's head may have.
 pub const HEAD_LIMIT: usize = 16 * 1024;
@@ -88,12 +91,12 @@ pub fn admit(head: &[u8], rules: &GateRules) -> Result<(), Refusal> {
                 query
                     .split('&')
                     .filter_map(|pair| pair.strip_prefix("token="))
-                    .any(|given| same(given.as_bytes(), token.as_bytes()))
+                    .any(|given| constant_time_eq(given, token))
             })
             .unwrap_or(false);
         let in_header = header("authorization")
             .and_then(|v| v.strip_prefix("Bearer ").map(str::to_owned))
-            .is_some_and(|given| same(given.trim().as_bytes(), token.as_bytes()));
+            .is_some_and(|given| constant_time_eq(given.trim(), token));
         if !(in_query || in_header) {
             return Err(Refusal {
                 status: "401 Unauthorized",
@@ -102,19 +105,6 @@ pub fn admit(head: &[u8], rules: &GateRules) -> Result<(), Refusal> {
         }
     }
     Ok(())
-}
-
-/// Whether `a` and `b` are equal, in a time that depends on their lengths
-/// only.
-fn same(a: &[u8], b: &[u8]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).fold(0u8, |d, (x, y)| d | (x ^ y)) == 0
-}
-
-/// A fresh access token: 128 random bits from the system, in hex.
-pub fn random_token() -> std::io::Result<String> {
-    let mut bytes = [0u8; 16];
-    getrandom::fill(&mut bytes).map_err(std::io::Error::other)?;
-    Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
 }
 
 /// Serves the gate on `listener` in front of `upstream` until the runtime
@@ -261,13 +251,5 @@ mod tests {
         }
         let garbage = admit(b"\x16\x03\x01 not http\r\n\r\n", &open).expect_err("refused");
         assert_eq!(garbage.status, "400 Bad Request");
-    }
-
-    #[test]
-    fn tokens_are_fresh_and_compared_whole() {
-        let (a, b) = (random_token().expect("a"), random_token().expect("b"));
-        assert_eq!(a.len(), 32);
-        assert_ne!(a, b);
-        assert!(same(b"abc", b"abc") && !same(b"abc", b"abd") && !same(b"abc", b"ab"));
     }
 }

@@ -153,7 +153,7 @@ mod server {
                 Some(token) => Some(token.clone()),
                 None if local.ip().is_loopback() => None,
                 None => Some(
-                    crate::io::gate::random_token()
+                    crate::io::token::random_token()
                         .context("live view: cannot make an access token")?,
                 ),
             };

@@ -14,6 +14,8 @@ pub mod recording;
 pub mod recover;
 pub mod ros2;
 pub mod tensor_file;
+#[cfg(any(feature = "live", feature = "serve"))]
+pub mod token;
 
 /// Loads a network file as `affcore_gwr::file::load` does, refusing a file
 /// too large for the memory the process has

@@ -266,27 +266,20 @@ impl Staging {
         write_json(&manifest, &now)?;
         for stale in earlier.difference(&now) {
             let path = self.out.join(stale);
-            // Only files the earlier run listed, only regular files, and
-            // none reached through a symbolic link.
-            if relative_to(&path, &self.out).is_some()
-                && real_folders_between(&self.out, &path)
-                && std::fs::symlink_metadata(&path).is_ok_and(|m| m.is_file())
-            {
+            // Only files the earlier run listed, and only its own files.
+            if own_file(&self.out, &path) {
                 let _ = std::fs::remove_file(&path);
                 remove_empty_parents(&path, &self.out);
             }
         }
         let obsolete = self.obsolete.lock().map(|o| o.clone()).unwrap_or_default();
         for path in obsolete {
-            // Only regular files inside the output folder that this run did
-            // not write itself.
+            // Only files of the output folder that this run did not write
+            // itself.
             let Some(rel) = relative_to(&path, &self.out) else {
                 continue;
             };
-            if !now.contains(&rel.display().to_string())
-                && real_folders_between(&self.out, &path)
-                && std::fs::symlink_metadata(&path).is_ok_and(|m| m.is_file())
-            {
+            if !now.contains(&rel.display().to_string()) && own_file(&self.out, &path) {
                 std::fs::remove_file(&path).map_err(PathError::at(&path, "cannot remove"))?;
             }
         }
@@ -298,18 +291,20 @@ impl Staging {
     }
 }
 
-/// Whether every folder between `out` and `path` (inside it) is a real
-/// folder, not a symbolic link to one elsewhere.
-fn real_folders_between(out: &Path, path: &Path) -> bool {
+/// Whether `path` is a regular file of the output folder `out` that a
+/// commit may remove: inside it, reached through real folders only (not a
+/// symbolic link to a folder elsewhere), and not a link itself.
+fn own_file(out: &Path, path: &Path) -> bool {
     let Some(rel) = relative_to(path, out) else {
         return false;
     };
     let mut at = out.to_owned();
     let parts: Vec<_> = rel.components().collect();
-    parts[..parts.len().saturating_sub(1)].iter().all(|part| {
+    let folders = parts[..parts.len().saturating_sub(1)].iter().all(|part| {
         at.push(part);
         std::fs::symlink_metadata(&at).is_ok_and(|m| m.is_dir())
-    })
+    });
+    folders && std::fs::symlink_metadata(path).is_ok_and(|m| m.is_file())
 }
 
 /// An error if `out` exists and is not a folder.

@@ -448,7 +448,7 @@ fn fields_hold(opcode: u8, body: &[u8]) -> Option<()> {
             .skip(2)
             .and_then(|()| f.string())
             .and_then(|()| f.string())
-            .and_then(|()| f.bytes32()),
+            .and_then(|()| f.string()),
         // Channel: id, schema id, topic, message encoding, metadata.
         0x04 => f
             .skip(4)
@@ -461,12 +461,12 @@ fn fields_hold(opcode: u8, body: &[u8]) -> Option<()> {
             .and_then(|()| f.string())
             .and_then(|()| f.bytes64()),
         // Message index: channel id, entries.
-        0x07 => f.skip(2).and_then(|()| f.bytes32()),
+        0x07 => f.skip(2).and_then(|()| f.string()),
         // Chunk index: times, offset, length, index offsets, index length,
         // compression, sizes.
         0x08 => f
             .skip(32)
-            .and_then(|()| f.bytes32())
+            .and_then(|()| f.string())
             .and_then(|()| f.skip(8))
             .and_then(|()| f.string()),
         // Attachment: times, name, media type, data.
@@ -481,7 +481,7 @@ fn fields_hold(opcode: u8, body: &[u8]) -> Option<()> {
             .and_then(|()| f.string())
             .and_then(|()| f.string()),
         // Statistics: counts, times, channel message counts.
-        0x0B => f.skip(42).and_then(|()| f.bytes32()),
+        0x0B => f.skip(42).and_then(|()| f.string()),
         // Metadata: name, map.
         0x0C => f.string().and_then(|()| f.string_map()),
         // Metadata index: offset, length, name.
@@ -516,10 +516,6 @@ impl<'a> Fields<'a> {
     fn string(&mut self) -> Option<()> {
         let n = self.len32()?;
         self.skip(n)
-    }
-
-    fn bytes32(&mut self) -> Option<()> {
-        self.string()
     }
 
     /// A byte array with an 8-byte length.

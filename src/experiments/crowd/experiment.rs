@@ -15,7 +15,7 @@ use super::shards::fnv1a_hex;
 use super::{
     CrowdPolicies, CrowdRecord, CrowdResults, CrowdSpec, CrowdStopped, PROGRESS_FILE,
     PROGRESS_FORMAT, SHARD_FORMAT, Shard, ShardFile, build_crowd_without, crowd_results,
-    play_crowd, read_progress, report_section, write_outputs, write_progress, write_shard,
+    play_crowd, read_progress, report_section, write_outputs, write_shard, write_shard_file,
 };
 use crate::engine::experiment::{Context, Experiment, ExperimentError, Plan, RobotUse};
 use crate::experiments::pretrain::policies;
@@ -288,7 +288,7 @@ fn keep_progress(
         records,
         ..this.clone()
     };
-    let kept = match write_progress(path, &file) {
+    let kept = match write_shard_file(path, &file) {
         Ok(()) => format!(
             "{finished} of its {of} sessions finished, kept in {}; the same command with \
              `--resume` continues from them",

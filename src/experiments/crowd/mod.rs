@@ -34,5 +34,5 @@ pub use shards::{
     PROGRESS_FILE, PROGRESS_FORMAT, SHARD_FORMAT, ShardError, ShardFile, check_merge_out,
     merge_shards, read_shards,
 };
-pub(crate) use shards::{read_progress, write_progress, write_shard};
+pub(crate) use shards::{read_progress, write_shard, write_shard_file};
 pub use spec::*;

@@ -158,11 +158,7 @@ fn real_path(path: &Path) -> PathBuf {
 pub(crate) fn write_shard(out: &Path, file: &ShardFile) -> Result<PathBuf> {
     std::fs::create_dir_all(out).map_err(PathError::at(out, "cannot create the output folder"))?;
     let path = out.join("crowd-shard.json");
-    let bytes = serde_json::to_vec(file).map_err(|source| ShardError::Format {
-        path: path.clone(),
-        source,
-    })?;
-    write_atomic(&path, &bytes).map_err(PathError::at(&path, "cannot write"))?;
+    write_shard_file(&path, file)?;
     Ok(path)
 }
 
@@ -173,8 +169,9 @@ pub const PROGRESS_FILE: &str = "crowd-progress.json";
 /// finished sessions' records only).
 pub const PROGRESS_FORMAT: &str = "affcore-crowd-progress";
 
-/// Writes a stopped crowd's progress to `path`, complete or not at all.
-pub(crate) fn write_progress(path: &Path, file: &ShardFile) -> Result<()> {
+/// Writes a shard file (or a stopped crowd's progress) to `path`, complete
+/// or not at all.
+pub(crate) fn write_shard_file(path: &Path, file: &ShardFile) -> Result<()> {
     let bytes = serde_json::to_vec(file).map_err(|source| ShardError::Format {
         path: path.to_owned(),
         source,

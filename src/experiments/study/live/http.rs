@@ -16,6 +16,7 @@ use std::net::SocketAddr;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
 
+use crate::io::token::{constant_time_eq, random_token};
 use axum::Router;
 use axum::extract::{DefaultBodyLimit, Json, Query, State};
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
@@ -80,13 +81,6 @@ impl Access {
             hosts,
         })
     }
-}
-
-/// 128 random bits from the operating system, as 32 hexadecimal digits.
-pub fn random_token() -> std::io::Result<String> {
-    let mut bytes = [0u8; 16];
-    getrandom::fill(&mut bytes).map_err(|e| std::io::Error::other(e.to_string()))?;
-    Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
 }
 
 #[derive(Clone)]
@@ -270,10 +264,6 @@ fn same_site(app: &App, headers: &HeaderMap) -> Result<(), Response> {
         }
     }
     Ok(())
-}
-
-fn constant_time_eq(a: &str, b: &str) -> bool {
-    a.len() == b.len() && a.bytes().zip(b.bytes()).fold(0u8, |d, (x, y)| d | (x ^ y)) == 0
 }
 
 type Q = Query<HashMap<String, String>>;
