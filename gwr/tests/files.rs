@@ -63,6 +63,23 @@ fn a_saved_network_loads_identically_and_continues_identically() {
     );
 }
 
+#[cfg(unix)]
+#[test]
+fn a_saved_network_has_a_new_files_mode_not_a_temporary_files() {
+    use std::os::unix::fs::PermissionsExt as _;
+    let temp = tempfile::tempdir().expect("a temporary folder");
+    let plain = temp.path().join("plain");
+    std::fs::File::create(&plain).expect("creates");
+    let path = temp.path().join("net.gwr.json");
+    affcore_gwr::file::save(&trained(0), &path).expect("saves");
+    let mode = |p: &Path| std::fs::metadata(p).expect("metadata").permissions().mode() & 0o777;
+    assert_eq!(
+        mode(&path),
+        mode(&plain),
+        "the umask's mode, as File::create"
+    );
+}
+
 fn load_error(text: &str) -> String {
     affcore_gwr::file::parse::<f64>(text, Path::new("net.gwr.json"))
         .expect_err("must be refused")
