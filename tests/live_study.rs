@@ -844,6 +844,55 @@ fn the_server_plays_a_participant_on_the_clock_and_refuses_what_a_page_must_not_
 /// The command line: a scenario without a study, a bad address and an
 /// unknown pseudonym are refused with what is wrong, before anything runs.
 #[test]
+fn the_server_caps_its_connections_and_closes_the_slow_and_the_idle() {
+    use affcore::experiments::study::live::http::{HEADER_SECONDS, MAX_CONNECTIONS};
+    let (commands, _inbox) = std::sync::mpsc::channel();
+    let addr: SocketAddr = "127.0.0.1:0".parse().expect("addr");
+    let server = Server::start(addr, None, commands, Shared::new()).expect("listens");
+    let addr = server.addr();
+    assert_eq!(request(addr, "GET", "/", &[], "").0, 200);
+    // As many connections as it serves, held open: half send nothing,
+    // half the start of a request's headers and no more.
+    let started = std::time::Instant::now();
+    let held: Vec<TcpStream> = (0..MAX_CONNECTIONS)
+        .map(|i| {
+            let mut stream = TcpStream::connect(addr).expect("connects");
+            if i % 2 == 1 {
+                write!(stream, "GET / HTTP/1.1\r\nHost: {addr}\r\n").expect("sends");
+            }
+            stream
+        })
+        .collect();
+    // One more is answered 503 at once, not left waiting.
+    let (status, body) = request(addr, "GET", "/", &[], "");
+    assert_eq!(status, 503, "{body}");
+    assert!(
+        started.elapsed() < Duration::from_secs(HEADER_SECONDS),
+        "the refusal came after the held connections could have been closed"
+    );
+    // Each held connection is closed once its headers are overdue.
+    for mut stream in held {
+        stream
+            .set_read_timeout(Some(Duration::from_secs(HEADER_SECONDS + 30)))
+            .expect("timeout");
+        let mut rest = Vec::new();
+        match stream.read_to_end(&mut rest) {
+            Ok(_) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::ConnectionReset => {}
+            Err(e) => panic!("a held connection was not closed: {e}"),
+        }
+    }
+    let waited = started.elapsed();
+    assert!(
+        waited >= Duration::from_secs(HEADER_SECONDS - 1),
+        "held connections closed after {waited:?}, before their {HEADER_SECONDS} s"
+    );
+    // And it serves again.
+    assert_eq!(request(addr, "GET", "/", &[], "").0, 200);
+    server.stop();
+}
+
+#[test]
 fn study_commands_refuse_what_they_cannot_serve() {
     let dir = crate::common::temp_dir("live-cli");
     let pretrain = crate::common::data_path("pretrain-small.toml");

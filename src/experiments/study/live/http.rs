@@ -8,7 +8,10 @@
 //! browser cannot act on it). On a loopback address the participant's page
 //! needs nothing more; on any other address it needs the access token,
 //! and the experimenter's page always needs the experimenter's key. Bodies
-//! are capped at 64 KiB and event streams at 64.
+//! are capped at 64 KiB, event streams at 64 and connections at 128 (one
+//! more is answered 503 and closed); a connection that takes more than
+//! 10 s to send a request's headers, or sits idle that long between
+//! requests, is closed.
 
 use std::collections::HashMap;
 use std::convert::Infallible;
@@ -37,6 +40,12 @@ pub const BODY_LIMIT: usize = 64 * 1024;
 pub const SENSE_LIMIT: usize = 768 * 1024;
 /// The most event streams open at once.
 pub const MAX_STREAMS: usize = 64;
+/// The most connections open at once: every event stream, and as many
+/// again for pages and requests. One more is answered 503 and closed.
+pub const MAX_CONNECTIONS: usize = 2 * MAX_STREAMS;
+/// The longest a connection may take to send a request's headers, or wait
+/// idle for its next request, before it is closed.
+pub const HEADER_SECONDS: u64 = 10;
 
 /// Who may use the server.
 #[derive(Clone, Debug)]
@@ -131,14 +140,7 @@ impl Server {
         };
         let router = router(app);
         let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-        runtime.spawn(async move {
-            let serve = axum::serve(listener, router).with_graceful_shutdown(async {
-                let _ = stopped.await;
-            });
-            if let Err(e) = serve.await {
-                eprintln!("study server: {e}");
-            }
-        });
+        runtime.spawn(accept(listener, router, stopped));
         Ok(Server {
             runtime: Some(runtime),
             stop: Some(stop),
@@ -176,6 +178,63 @@ impl Drop for Server {
     fn drop(&mut self) {
         self.shutdown();
     }
+}
+
+/// Serves each connection the listener accepts until `stopped`, with at
+/// most [`MAX_CONNECTIONS`] open and [`HEADER_SECONDS`] for each request's
+/// headers. An accept that fails (out of file descriptors) is retried, so
+/// no client can end the server.
+async fn accept(
+    listener: tokio::net::TcpListener,
+    router: Router,
+    stopped: tokio::sync::oneshot::Receiver<()>,
+) {
+    let permits = Arc::new(tokio::sync::Semaphore::new(MAX_CONNECTIONS));
+    let mut stopped = std::pin::pin!(stopped);
+    loop {
+        let stream = tokio::select! {
+            _ = &mut stopped => return,
+            accepted = listener.accept() => match accepted {
+                Ok((stream, _)) => stream,
+                Err(e) => {
+                    eprintln!("study server: cannot accept a connection: {e}");
+                    tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+                    continue;
+                }
+            },
+        };
+        let Ok(permit) = permits.clone().try_acquire_owned() else {
+            tokio::spawn(refuse_busy(stream));
+            continue;
+        };
+        let service = hyper_util::service::TowerToHyperService::new(router.clone());
+        tokio::spawn(async move {
+            let _permit = permit;
+            let mut http = hyper::server::conn::http1::Builder::new();
+            http.timer(hyper_util::rt::TokioTimer::new())
+                .header_read_timeout(std::time::Duration::from_secs(HEADER_SECONDS));
+            // A client that breaks off or times out ends only its own connection.
+            let _ = http
+                .serve_connection(hyper_util::rt::TokioIo::new(stream), service)
+                .await;
+        });
+    }
+}
+
+/// Answers a connection over [`MAX_CONNECTIONS`] with 503 and closes it.
+async fn refuse_busy(mut stream: tokio::net::TcpStream) {
+    use tokio::io::AsyncWriteExt as _;
+    const BODY: &str = "the study server has as many connections open as it serves\n";
+    let answer = format!(
+        "HTTP/1.1 503 Service Unavailable\r\nRetry-After: 1\r\nConnection: close\r\n\
+         Content-Type: text/plain; charset=utf-8\r\nContent-Length: {}\r\n\r\n{BODY}",
+        BODY.len()
+    );
+    let write = async {
+        stream.write_all(answer.as_bytes()).await?;
+        stream.shutdown().await
+    };
+    let _ = tokio::time::timeout(std::time::Duration::from_secs(1), write).await;
 }
 
 fn router(app: App) -> Router {
