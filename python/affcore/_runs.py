@@ -56,6 +56,30 @@ def run(
     return read_run(folder)
 
 
+def _manifest_files(manifest):
+    """The relative paths `manifest` lists, each checked to be one."""
+    try:
+        files = json.loads(manifest.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"{manifest}: not a run's list of outputs: {e}") from None
+    if not isinstance(files, list):
+        raise ValueError(f"{manifest}: a list of file names, not {type(files).__name__}")
+    for i, name in enumerate(files):
+        parts = Path(name).parts if isinstance(name, str) else ()
+        if (
+            not isinstance(name, str)
+            or not name
+            or Path(name).is_absolute()
+            or ".." in parts
+            or "\\" in name
+        ):
+            raise ValueError(
+                f"{manifest}: entry {i} = {name!r}: a path relative to the run's folder, "
+                "without `..`"
+            )
+    return files
+
+
 def _read_table(path):
     try:
         import pandas
@@ -94,11 +118,21 @@ class Run:
             raise FileNotFoundError(f"{summary}: not there; is {self.folder} a run's output folder?")
         manifest = self.folder / MANIFEST
         if manifest.is_file():
-            files = json.loads(manifest.read_text())
+            files = _manifest_files(manifest)
         else:
             files = sorted(
                 str(p.relative_to(self.folder)) for p in self.folder.rglob("*") if p.is_file()
             )
+        # Only files inside the folder are read: a name or a link that leads
+        # out of it (a manifest edited or planted, a symbolic link) is refused.
+        inside = self.folder.resolve()
+        for name in files:
+            target = (self.folder / name).resolve()
+            if target != inside and inside not in target.parents:
+                raise ValueError(
+                    f"{self.folder / name}: leads outside the run's folder (to {target}); "
+                    "a run's outputs are files inside it"
+                )
         self.files = [f for f in files if (self.folder / f).is_file()]
         self.summary = json.loads(summary.read_text())
         self.results = {}
@@ -136,5 +170,8 @@ class Run:
 
 def read_run(folder):
     """The outputs in `folder` (written by ``affcore run`` or ``run``) as a
-    :class:`Run`."""
+    :class:`Run`. Only files inside `folder` are read: a list of outputs
+    that names a path outside it (absolute, or through ``..``), or a file
+    that is a symbolic link leading out of it, raises ValueError naming
+    the entry; a folder without ``summary.json`` raises FileNotFoundError."""
     return Run(folder)

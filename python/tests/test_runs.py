@@ -46,6 +46,36 @@ def test_read_run_gives_the_outputs_as_objects(study):
         study.network("nobody")
 
 
+def test_read_run_reads_nothing_outside_the_run(study, tmp_path):
+    import shutil
+
+    outside = tmp_path / "secret.json"
+    outside.write_text('{"secret": 1}')
+    for entry, message in [
+        (str(outside), "entry 0 .* relative"),
+        ("../secret.json", "entry 0 .* without `..`"),
+        ("pretrain/../../secret.json", "entry 0 .* without `..`"),
+        (3, "entry 0 = 3"),
+    ]:
+        run = tmp_path / "planted"
+        shutil.rmtree(run, ignore_errors=True)
+        shutil.copytree(study.folder, run)
+        (run / affcore._runs.MANIFEST).write_text(json.dumps([entry, "summary.json"]))
+        with pytest.raises(ValueError, match=message):
+            affcore.read_run(run)
+    (run / affcore._runs.MANIFEST).write_text('{"files": []}')
+    with pytest.raises(ValueError, match="a list of file names"):
+        affcore.read_run(run)
+    # A link inside the folder that leads out of it, listed or not.
+    (run / affcore._runs.MANIFEST).write_text(json.dumps(["summary.json", "linked.json"]))
+    (run / "linked.json").symlink_to(outside)
+    with pytest.raises(ValueError, match="leads outside the run's folder"):
+        affcore.read_run(run)
+    (run / affcore._runs.MANIFEST).unlink()
+    with pytest.raises(ValueError, match="leads outside the run's folder"):
+        affcore.read_run(run)
+
+
 def test_a_seed_replaces_the_scenarios(tmp_path):
     run = affcore.run(DATA / "mood-small.toml", out=tmp_path / "seeded", seed=3)
     assert run.summary["seed"] == 3
