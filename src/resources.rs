@@ -320,24 +320,46 @@ pub const FILE_FACTOR: u64 = 3;
 /// Reads `path` whole, refusing (before anything is allocated for it) a
 /// file the process could not hold [`FILE_FACTOR`] times over: an
 /// `InvalidData` error that says its size and the bound that refuses it.
+/// A device or a pipe (whose size says nothing: `/dev/zero` never ends) is
+/// read up to that bound and refused past it.
 pub fn read_whole(path: &Path) -> std::io::Result<Vec<u8>> {
     let len = std::fs::metadata(path)?.len();
     let bounds = MemoryBounds::measured(memory_limit_setting().ok().flatten());
-    let needed = u128::from(len) * u128::from(FILE_FACTOR);
-    if let Some(limit) = bounds.smallest()
-        && needed > u128::from(limit)
-    {
-        return Err(std::io::Error::new(
+    let too_large = |len: u128, more: &str| {
+        let needed = len * u128::from(FILE_FACTOR);
+        std::io::Error::new(
             std::io::ErrorKind::InvalidData,
             format!(
-                "the file is {}: reading it takes about {}, and {}",
-                bytes_text(u128::from(len)),
+                "the file is {more}{}: reading it takes about {}, and {}",
+                bytes_text(len),
                 bytes_text(needed),
                 bounds.smallest_text()
             ),
-        ));
+        )
+    };
+    let limit = bounds.smallest().map(|b| b / FILE_FACTOR);
+    if let Some(limit) = limit
+        && len > limit
+    {
+        return Err(too_large(u128::from(len), ""));
     }
-    std::fs::read(path)
+    let bytes = read_at_most(path, limit.unwrap_or(u64::MAX))?;
+    match bytes {
+        Ok(bytes) => Ok(bytes),
+        Err(read) => Err(too_large(u128::from(read), "more than ")),
+    }
+}
+
+/// Reads `path` whole if it holds at most `limit` bytes (`Ok(Ok)`), else
+/// stops after `limit + 1` (`Ok(Err(bytes read))`): a file that grew, a
+/// device or a pipe never makes it read more.
+pub fn read_at_most(path: &Path, limit: u64) -> std::io::Result<Result<Vec<u8>, u64>> {
+    use std::io::Read as _;
+    let file = std::fs::File::open(path)?;
+    let mut bytes = Vec::new();
+    file.take(limit.saturating_add(1)).read_to_end(&mut bytes)?;
+    let read = bytes.len() as u64;
+    Ok(if read > limit { Err(read) } else { Ok(bytes) })
 }
 
 /// [`read_whole`] as UTF-8 text.

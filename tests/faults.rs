@@ -514,6 +514,81 @@ fn inputs_too_large_to_hold_are_refused_before_they_are_read() {
 }
 
 #[test]
+fn endless_files_endless_trainings_and_impossible_pools_are_refused() {
+    let dir = temp_dir("faults-endless");
+    // A device whose size says nothing: read up to the bound, then refused
+    // (it was read for ever).
+    let err = refused(&["check", "/dev/zero"], &dir);
+    assert!(
+        err.contains("/dev/zero") && err.contains("at most 1048576 bytes"),
+        "{err}"
+    );
+    std::fs::write(dir.join("rows.csv"), "a,b\n1,2\n3,4\n5,6\n").expect("writes");
+    // 10^12 epochs: each epoch's figures would take 32 TB (the allocation
+    // aborted), and in a scenario `check` passed them.
+    let err = refused(
+        &[
+            "gwr",
+            "train",
+            "--data",
+            "rows.csv",
+            "--epochs",
+            "1000000000000",
+        ],
+        &dir,
+    );
+    assert!(
+        err.contains("`--epochs` = 1000000000000") && err.contains("memory"),
+        "{err}"
+    );
+    let scenario = std::fs::read_to_string(data_path("crowd-small.toml")).expect("scenario");
+    assert!(scenario.contains("epochs = 3\n"));
+    for (epochs, says) in [
+        ("10000000", "multiply-adds"),
+        ("18446744073709551615", "memory"),
+    ] {
+        let text = scenario.replacen("epochs = 3\n", &format!("epochs = {epochs}\n"), 1);
+        std::fs::write(dir.join("epochs.toml"), text).expect("writes");
+        // The largest count overflowed a product and panicked in `run`.
+        for command in ["check", "run"] {
+            let args: &[&str] = if command == "run" {
+                &["run", "epochs.toml", "--out", "out"]
+            } else {
+                &["check", "epochs.toml"]
+            };
+            let err = refused(args, &dir);
+            assert!(
+                err.contains(&format!("field `epochs` = {epochs}")) && err.contains(says),
+                "{command} {epochs}: {err}"
+            );
+            assert!(!err.contains("panicked"), "{err}");
+        }
+    }
+    // 100,000 worker threads: the pool's spawn failed and aborted.
+    let err = refused(&["run", "epochs.toml", "--threads", "100000"], &dir);
+    assert!(
+        err.contains("'100000' for '--threads") && err.contains("must be 1 to 1024"),
+        "{err}"
+    );
+    // An empty or short access token let in anyone who guessed it.
+    for token in ["", "short", "has space in it!"] {
+        let err = refused(
+            &[
+                "run",
+                "epochs.toml",
+                "--live",
+                "127.0.0.1:0",
+                "--live-token",
+                token,
+            ],
+            &dir,
+        );
+        assert!(err.contains("at least 16 characters"), "{token:?}: {err}");
+    }
+    assert!(!dir.join("out").exists());
+}
+
+#[test]
 fn learning_rates_that_would_diverge_are_refused_by_check() {
     let dir = temp_dir("faults-diverged");
     let text = std::fs::read_to_string(data_path("pretrain-small.toml")).expect("scenario");

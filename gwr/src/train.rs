@@ -266,7 +266,8 @@ impl Course {
             epoch: 0,
             cursor: 0,
             epoch_distance: 0.0,
-            history: Vec::with_capacity(epochs),
+            // Grown as epochs finish: `epochs` may be far more than will run.
+            history: Vec::with_capacity(epochs.min(1024)),
         }
     }
 

@@ -88,8 +88,9 @@ pub fn resolve_params(base: &str, overrides: &str) -> PyResult<String> {
 /// count runs rayon's work on a pool of that size. Results do not depend on
 /// the count.
 pub fn with_threads<R: Send>(threads: Option<usize>, f: impl FnOnce() -> R + Send) -> PyResult<R> {
-    if threads == Some(0) {
-        return Err(value_error("threads: must be at least 1"));
+    if let Some(n) = threads {
+        affcore::engine::threads::check_threads(n)
+            .map_err(|e| value_error(format!("threads = {n}: {e}")))?;
     }
     affcore::engine::threads::init_threads(threads);
     match threads {

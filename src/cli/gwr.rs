@@ -162,7 +162,7 @@ pub struct TrainArgs {
     #[arg(long)]
     json: bool,
     /// Worker threads (default: all cores). Results do not depend on it.
-    #[arg(long, value_parser = at_least_one)]
+    #[arg(long, value_parser = crate::cli::thread_count)]
     threads: Option<usize>,
 }
 
@@ -276,6 +276,13 @@ fn gwr_train<F: Real>(args: &TrainArgs) -> Result<()> {
             data.len()
         );
     }
+    affcore::engine::training::check_training(
+        "--epochs",
+        args.epochs,
+        data.len(),
+        data.dim(),
+        params.max_nodes,
+    )?;
     let data = Arc::new(data.convert::<F>());
     let job = TrainJob {
         name: "gwr".into(),

@@ -93,6 +93,29 @@ pub(crate) fn at_least_one(s: &str) -> Result<usize, String> {
     }
 }
 
+/// A worker-thread count: a whole number of 1 to
+/// [`affcore::engine::threads::MAX_THREADS`].
+pub(crate) fn thread_count(s: &str) -> Result<usize, String> {
+    affcore::engine::threads::check_threads(whole::<usize>(s)?)
+}
+
+/// The fewest characters an access token given by hand may have.
+pub(crate) const MIN_TOKEN_CHARS: usize = 16;
+
+/// An access token given by hand (`--token`, `--live-token`): at least
+/// [`MIN_TOKEN_CHARS`] characters that a URL carries as they are (an empty
+/// or short one would let anyone in who guesses it).
+pub(crate) fn access_token(s: &str) -> Result<String, String> {
+    let url_safe = |c: char| c.is_ascii_alphanumeric() || "-_.~".contains(c);
+    if s.chars().count() < MIN_TOKEN_CHARS || !s.chars().all(url_safe) {
+        return Err(format!(
+            "an access token has at least {MIN_TOKEN_CHARS} characters, each a letter, a \
+             digit, `-`, `_`, `.` or `~` (it goes in a URL); leave it out for a fresh one"
+        ));
+    }
+    Ok(s.to_owned())
+}
+
 pub(crate) fn parse_kebab<T: DeserializeOwned>(s: &str) -> Result<T, String> {
     serde_json::from_value(serde_json::Value::String(s.to_owned())).map_err(|e| e.to_string())
 }

@@ -8,8 +8,6 @@ use affcore::experiments::{default_scenario, load_scenario};
 use anyhow::{Context as _, Result};
 use clap::Args;
 
-use super::at_least_one;
-
 /// `affcore run`'s arguments.
 #[derive(Args)]
 pub struct RunArgs {
@@ -22,7 +20,7 @@ pub struct RunArgs {
     #[arg(long, value_parser = crate::cli::whole::<u64>)]
     pub seed: Option<u64>,
     /// Worker threads (default: all cores). Results do not depend on it.
-    #[arg(long, value_parser = at_least_one)]
+    #[arg(long, value_parser = crate::cli::thread_count)]
     pub threads: Option<usize>,
     /// Record the study's sessions to this MCAP file.
     #[arg(long)]
@@ -42,6 +40,7 @@ pub struct RunArgs {
     #[arg(
         long,
         value_name = "TOKEN",
+        value_parser = crate::cli::access_token,
         requires = "live",
         env = "AFFCORE_LIVE_TOKEN"
     )]

@@ -9,8 +9,6 @@ use affcore::experiments::{default_scenario, load_scenario};
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 
-use super::at_least_one;
-
 /// `affcore study`'s subcommands.
 #[derive(Subcommand)]
 pub enum StudyCommand {
@@ -48,8 +46,9 @@ pub struct ServeArgs {
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8080")]
     pub addr: String,
     /// The participant's access token (default: none on loopback, a fresh
-    /// one on any other address).
-    #[arg(long)]
+    /// one on any other address): at least 16 letters, digits, `-`, `_`,
+    /// `.` or `~`.
+    #[arg(long, value_parser = crate::cli::access_token)]
     pub token: Option<String>,
     /// The study's data folder (default studies/<scenario name>/), written
     /// as the study goes; a folder with a study of this scenario in it
@@ -63,7 +62,7 @@ pub struct ServeArgs {
     #[arg(long, value_parser = crate::cli::whole::<u64>)]
     pub seed: Option<u64>,
     /// Worker threads for the training (default: all cores).
-    #[arg(long, value_parser = at_least_one)]
+    #[arg(long, value_parser = crate::cli::thread_count)]
     pub threads: Option<usize>,
     /// Write the pages' addresses (with their keys) to this JSON file once
     /// the server listens.
@@ -77,6 +76,7 @@ pub struct ServeArgs {
     #[arg(
         long,
         value_name = "TOKEN",
+        value_parser = crate::cli::access_token,
         requires = "live",
         env = "AFFCORE_LIVE_TOKEN"
     )]

@@ -33,6 +33,32 @@ struct Lines {
     every: Duration,
 }
 
+/// The interval between plain lines: `setting` (`AFFCORE_PROGRESS_SECONDS`)
+/// when it is a number of seconds, else [`LINE_SECONDS`], with a warning
+/// (once a process) naming the value, so that a typo is not passed over.
+fn line_interval(setting: Option<&str>) -> Duration {
+    let default = Duration::from_secs_f64(LINE_SECONDS);
+    let Some(text) = setting else {
+        return default;
+    };
+    let parsed = text
+        .trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|s| *s >= 0.0)
+        .and_then(|s| Duration::try_from_secs_f64(s).ok());
+    parsed.unwrap_or_else(|| {
+        static WARNED: std::sync::Once = std::sync::Once::new();
+        WARNED.call_once(|| {
+            eprintln!(
+                "warning: AFFCORE_PROGRESS_SECONDS = {text:?}: not a number of seconds (0 or \
+                 more); progress lines every {LINE_SECONDS} s"
+            );
+        });
+        default
+    })
+}
+
 /// A progress display counting `unit`: nothing unless `show`; a bar when
 /// standard error is a terminal, else plain lines.
 pub fn bar(show: bool, unit: &str) -> Progress {
@@ -42,11 +68,7 @@ pub fn bar(show: bool, unit: &str) -> Progress {
         };
     }
     if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-        let every = std::env::var("AFFCORE_PROGRESS_SECONDS")
-            .ok()
-            .and_then(|s| s.trim().parse::<f64>().ok())
-            .filter(|s| s.is_finite() && *s >= 0.0)
-            .unwrap_or(LINE_SECONDS);
+        let every = line_interval(std::env::var("AFFCORE_PROGRESS_SECONDS").ok().as_deref());
         return Progress {
             inner: Inner::Lines(Mutex::new(Lines {
                 unit: unit.to_owned(),
@@ -54,7 +76,7 @@ pub fn bar(show: bool, unit: &str) -> Progress {
                 position: 0,
                 started: Instant::now(),
                 printed: None,
-                every: Duration::from_secs_f64(every),
+                every,
             })),
         };
     }
@@ -194,5 +216,17 @@ mod tests {
             unknown.line(started + Duration::from_secs(1)),
             "progress: 0/0 sessions at 1 s"
         );
+    }
+
+    #[test]
+    fn the_line_interval_is_the_settings_or_the_default_for_what_is_not_seconds() {
+        assert_eq!(line_interval(None), Duration::from_secs(10));
+        assert_eq!(line_interval(Some(" 2.5 ")), Duration::from_millis(2500));
+        assert_eq!(line_interval(Some("0")), Duration::ZERO);
+        // Not seconds, negative, NaN, or past what a Duration holds (1e30
+        // made `from_secs_f64` panic): the default.
+        for bad in ["abc", "-1", "NaN", "inf", "1e30", ""] {
+            assert_eq!(line_interval(Some(bad)), Duration::from_secs(10), "{bad}");
+        }
     }
 }

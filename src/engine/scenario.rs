@@ -626,7 +626,16 @@ pub(crate) fn load_scenario(
             bytes,
         });
     }
-    let text = std::fs::read_to_string(path).map_err(io)?;
+    // Read through the same bound: a device or a pipe says nothing of its
+    // size (`/dev/zero` never ends).
+    let bytes = crate::resources::read_at_most(path, MAX_SCENARIO_BYTES)
+        .map_err(io)?
+        .map_err(|bytes| ScenarioError::TooLarge {
+            path: path.to_owned(),
+            bytes,
+        })?;
+    let text = String::from_utf8(bytes)
+        .map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
     let dir = path.parent().unwrap_or(Path::new(".")).to_owned();
     parse_scenario(&text, path, &dir, registry)
 }
@@ -846,6 +855,15 @@ impl LoadedScenario {
             .with_context(|| format!("{}: field `params`", at()))?;
         let data_seed = derive_seed(seed, &format!("{}/data", spec.name));
         let data = self.plan_data(spec, planned, seed, data_seed)?;
+        // The samples known now (generated or read); the others' count is
+        // known once what makes them has run, and only the epochs' figures
+        // are bounded here.
+        let (samples, dim) = match &data {
+            PlannedData::Samples(s) => (s.len(), s.dim()),
+            _ => (1, 1),
+        };
+        super::training::check_training("epochs", spec.epochs, samples, dim, params.max_nodes)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", at()))?;
         if let PlannedData::Saved(net, _) = &data {
             check_saved(spec, net, &params).map_err(|e| anyhow::anyhow!("{}: {e}", at()))?;
         }

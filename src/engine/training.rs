@@ -22,6 +22,33 @@ use bevy_ecs::world::World;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+/// Refuses a training of `epochs` epochs on `samples` samples of `dim`
+/// values (with at most `max_nodes` neurons) that the process could not
+/// keep each epoch's figures of, or whose nearest-neuron searches would
+/// take more than [`crate::resources::MAX_MULTIPLY_ADDS`] (taking the
+/// network as large as `max_nodes`, or as the data when unlimited).
+/// `field` names the setting in the error.
+pub fn check_training(
+    field: &str,
+    epochs: usize,
+    samples: usize,
+    dim: usize,
+    max_nodes: Option<usize>,
+) -> Result<(), crate::error::SettingError> {
+    use crate::resources::{check_memory, check_work, product};
+    check_memory(
+        field,
+        epochs as u128,
+        epochs as u128,
+        std::mem::size_of::<EpochStats>() as u128,
+    )?;
+    let neurons = max_nodes.unwrap_or(samples).max(2);
+    check_work(
+        field,
+        epochs as u128,
+        product(&[samples, epochs, neurons, dim]),
+    )
+}
 /// One network to train.
 #[derive(Clone, Debug)]
 pub struct TrainJob<F> {
@@ -161,7 +188,8 @@ pub fn train_in_world_until<F: Real, E>(
             network: job.name.clone(),
             error,
         })?;
-        total += (job.config.epochs * job.data.len()) as u64;
+        total =
+            total.saturating_add((job.config.epochs as u64).saturating_mul(job.data.len() as u64));
         let entity = world
             .spawn((
                 NetworkName(job.name),

@@ -61,7 +61,7 @@ impl Engine {
         progress: bool,
     ) -> Result<(Network<f32>, BulkStats)> {
         let bar = crate::engine::progress::bar(progress, "steps");
-        bar.set_length((data.len() * config.epochs) as u64);
+        bar.set_length((data.len() as u64).saturating_mul(config.epochs as u64));
         let show = |p: Progress<'_>| {
             if let Progress::Steps(n) = p {
                 bar.set_position(n);
