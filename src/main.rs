@@ -26,7 +26,7 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", message(&e));
             // A run stopped by a signal says which: 128 plus its number.
             let stopped = e.chain().find_map(|c| {
                 c.downcast_ref::<affcore::stop::Stopped>()
@@ -42,4 +42,22 @@ fn main() -> ExitCode {
             }
         }
     }
+}
+
+/// The error and its causes, each once: a cause whose text its error's
+/// message already holds (an error that shows its source and also gives it
+/// as its cause) is not repeated.
+fn message(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let part = cause.to_string();
+        if text.contains(&part) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&part);
+    }
+    text
 }

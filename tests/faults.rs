@@ -564,6 +564,14 @@ fn endless_files_endless_trainings_and_impossible_pools_are_refused() {
             assert!(!err.contains("panicked"), "{err}");
         }
     }
+    // An error that shows its cause and also gives it as its source says
+    // it once (it was said twice).
+    std::fs::create_dir(dir.join("folder")).expect("creates");
+    let err = refused(
+        &["gwr", "train", "--data", "rows.csv", "--save", "folder"],
+        &dir,
+    );
+    assert_eq!(err.matches("is not a regular file").count(), 1, "{err}");
     // 100,000 worker threads: the pool's spawn failed and aborted.
     let err = refused(&["run", "epochs.toml", "--threads", "100000"], &dir);
     assert!(
