@@ -16,48 +16,24 @@ macro_rules! out {
 mod cli;
 
 fn main() -> ExitCode {
-    match cli::main() {
-        Ok(()) => ExitCode::SUCCESS,
+    // A panic is an internal fault: the hook has printed it; the status
+    // says so (70) rather than Rust's 101.
+    match std::panic::catch_unwind(cli::main) {
+        Ok(Ok(())) => ExitCode::SUCCESS,
         // The reader of standard output has gone (`| head`): nothing is lost.
-        Err(e)
+        Ok(Err(e))
             if e.downcast_ref::<std::io::Error>()
                 .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe) =>
         {
             ExitCode::SUCCESS
         }
-        Err(e) => {
-            eprintln!("error: {}", message(&e));
-            // A run stopped by a signal says which: 128 plus its number.
-            let stopped = e.chain().find_map(|c| {
-                c.downcast_ref::<affcore::stop::Stopped>()
-                    .copied()
-                    .or_else(|| {
-                        c.downcast_ref::<affcore::engine::runner::RunError>()
-                            .and_then(affcore::engine::runner::RunError::stopped)
-                    })
-            });
-            match stopped {
-                Some(stopped) => ExitCode::from(stopped.exit_code()),
-                None => ExitCode::FAILURE,
-            }
+        Ok(Err(e)) => {
+            eprintln!("error: {}", cli::exit::message(&e));
+            ExitCode::from(cli::exit::code(&e))
+        }
+        Err(_) => {
+            eprintln!("error: internal error (the panic above); please report it");
+            ExitCode::from(cli::exit::SOFTWARE)
         }
     }
-}
-
-/// The error and its causes, each once: a cause whose text its error's
-/// message already holds (an error that shows its source and also gives it
-/// as its cause) is not repeated.
-fn message(e: &anyhow::Error) -> String {
-    let mut text = String::new();
-    for cause in e.chain() {
-        let part = cause.to_string();
-        if text.contains(&part) {
-            continue;
-        }
-        if !text.is_empty() {
-            text.push_str(": ");
-        }
-        text.push_str(&part);
-    }
-    text
 }

@@ -465,7 +465,7 @@ fn pretraining_writes_the_policy_the_curve_and_the_figure() {
 
 /// A negative number to a numeric option reaches the option's own check:
 /// a count says it is negative (exit 2, as clap's usage errors), a real
-/// number gets its field's range (exit 1), instead of clap's bare "unexpected
+/// number gets its field's range (exit 65), instead of clap's bare "unexpected
 /// argument '-1'".
 #[test]
 fn negative_numbers_to_numeric_options_name_the_option_and_its_range() {
@@ -500,9 +500,103 @@ fn negative_numbers_to_numeric_options_name_the_option_and_its_range() {
         &dir,
     );
     let e = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{e}");
+    assert_eq!(out.status.code(), Some(65), "{e}");
     assert!(
         e.contains("field `learning-rate` = -0.5: must lie in (0, 1]"),
         "{e}"
     );
+}
+
+#[test]
+fn exit_statuses_tell_usage_bad_input_and_failed_io_apart() {
+    let dir = temp_dir("cli-exit");
+    let status = |args: &[&str]| {
+        let out = affcore(args, &dir);
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let good = data_path("crowd-small.toml");
+    let good = good.to_str().expect("utf-8");
+    std::fs::write(
+        dir.join("bad.toml"),
+        "name = \"bad\"\nseed = 1\nnonsense = 3\n",
+    )
+    .expect("writes");
+    // Usage: an unknown option (clap's own 2).
+    assert_eq!(status(&["run", "--no-such-option"]).0, Some(2));
+    // Bad input: a scenario with an unknown field.
+    let (code, _, err) = status(&["check", "bad.toml"]);
+    assert_eq!(code, Some(65), "{err}");
+    // Input that cannot be read, and an output folder that cannot be made
+    // (not even by root: /proc takes no folders).
+    let (code, _, err) = status(&["check", "missing.toml"]);
+    assert_eq!(code, Some(74), "{err}");
+    let (code, _, err) = status(&["run", good, "--out", "/proc/affcore-cannot-be-made"]);
+    assert_eq!(code, Some(74), "{err}");
+    // `check` reports every file in one pass, and exits with the worst.
+    let (code, out, err) = status(&["check", "bad.toml", good, "missing.toml"]);
+    assert_eq!(code, Some(74), "{err}");
+    assert!(out.contains("crowd-small.toml: ok"), "{out}");
+    assert!(
+        err.contains("bad.toml") && err.contains("nonsense") && err.contains("missing.toml"),
+        "{err}"
+    );
+    assert!(err.contains("2 of 3 scenario(s) refused"), "{err}");
+}
+
+#[test]
+fn completions_and_manual_pages_come_from_the_command_line_itself() {
+    let dir = temp_dir("cli-generate");
+    let script = ok(&affcore(&["completions", "bash"], &dir));
+    for word in [
+        "_affcore",
+        "--threads",
+        "--live-token",
+        "completions",
+        "merge",
+    ] {
+        assert!(script.contains(word), "the bash completion lacks {word}");
+    }
+    std::fs::write(dir.join("affcore.bash"), &script).expect("writes");
+    let syntax = Command::new("bash")
+        .args(["-n", "affcore.bash"])
+        .current_dir(&dir)
+        .output()
+        .expect("bash runs");
+    assert!(
+        syntax.status.success(),
+        "{}",
+        String::from_utf8_lossy(&syntax.stderr)
+    );
+    for shell in ["zsh", "fish", "elvish", "powershell"] {
+        assert!(
+            !ok(&affcore(&["completions", shell], &dir)).is_empty(),
+            "{shell}"
+        );
+    }
+    assert_eq!(
+        affcore(&["completions", "tcsh"], &dir).status.code(),
+        Some(2)
+    );
+    let page = ok(&affcore(&["man"], &dir));
+    assert!(
+        page.starts_with(".ie") || page.contains(".TH affcore 1"),
+        "{page}"
+    );
+    let said = ok(&affcore(&["man", "--out", "man"], &dir));
+    for name in [
+        "affcore.1",
+        "affcore-run.1",
+        "affcore-gwr-train.1",
+        "affcore-check.1",
+    ] {
+        let text = std::fs::read_to_string(dir.join("man").join(name))
+            .unwrap_or_else(|e| panic!("{name}: {e} ({said})"));
+        assert!(text.contains(".TH"), "{name}");
+    }
+    let run = std::fs::read_to_string(dir.join("man/affcore-run.1")).expect("reads");
+    assert!(run.contains("threads") && run.contains("record"), "{run}");
 }

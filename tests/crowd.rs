@@ -900,7 +900,7 @@ fn a_crowd_stopped_by_sigterm_resumes_to_the_results_of_an_uninterrupted_run() {
     std::fs::write(&progress, serde_json::to_vec(&other).expect("json")).expect("writes");
     let refused = affcore(&["run", s, "--out", "stopped", "--resume"], &dir);
     let err = String::from_utf8_lossy(&refused.stderr);
-    assert_eq!(refused.status.code(), Some(1), "{err}");
+    assert_eq!(refused.status.code(), Some(65), "{err}");
     assert!(
         err.contains("crowd-progress.json") && err.contains("field `seed` = \"8\""),
         "{err}"

@@ -853,7 +853,7 @@ fn files_too_large_for_the_memory_the_process_has_are_refused_before_they_are_re
     ] {
         let out = run(&args);
         let e = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(1), "{args:?}: {e}");
+        assert_eq!(out.status.code(), Some(65), "{args:?}: {e}");
         assert!(
             e.contains(file)
                 && e.contains("reading it takes about")
@@ -907,7 +907,7 @@ fn the_limits_the_process_has_bound_what_a_check_plans() {
     }
     let out = check(Some("1G"), None);
     let e = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{e}");
+    assert_eq!(out.status.code(), Some(65), "{e}");
     assert!(
         e.contains("field `crowd.sessions` = 20000: needs about 3.3 GiB")
             && e.contains("AFFCORE_MEMORY_LIMIT allows 1.0 GiB"),
@@ -915,7 +915,7 @@ fn the_limits_the_process_has_bound_what_a_check_plans() {
     );
     let out = check(Some("16X"), None);
     let e = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{e}");
+    assert_eq!(out.status.code(), Some(65), "{e}");
     assert!(
         e.contains("AFFCORE_MEMORY_LIMIT = \"16X\": not a size"),
         "{e}"
@@ -924,7 +924,7 @@ fn the_limits_the_process_has_bound_what_a_check_plans() {
     // at its start.
     let out = check(None, Some(5 << 19));
     let e = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{e}");
+    assert_eq!(out.status.code(), Some(65), "{e}");
     assert!(
         e.contains("needs about 3.3 GiB")
             && e.contains("the address-space limit (ulimit -v) leaves"),

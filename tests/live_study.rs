@@ -899,7 +899,11 @@ fn study_commands_refuse_what_they_cannot_serve() {
     let pretrain = pretrain.to_str().expect("utf-8");
     let refused = |args: &[&str]| {
         let out = crate::cli::affcore(args, &dir);
-        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        assert!(
+            matches!(out.status.code(), Some(65 | 74)),
+            "{args:?}: {:?}",
+            out.status
+        );
         String::from_utf8_lossy(&out.stderr).into_owned()
     };
     let e = refused(&["study", "serve", pretrain, "--addr", "127.0.0.1:0"]);

@@ -12,7 +12,7 @@ use affcore::gwr::{
     Seeding, TrainConfig,
 };
 use affcore::io::csv;
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::{Args, Subcommand};
 
 use super::{at_least_one, parse_kebab};
@@ -305,7 +305,9 @@ fn gwr_train<F: Real>(args: &TrainArgs) -> Result<()> {
     let samples = data.len() as u64;
     let mut trained = train_in_world(vec![job], |done, _| bar.set_position(done / samples))?;
     bar.finish_and_clear();
-    let t = trained.pop().context("training produced no network")?;
+    let t = trained
+        .pop()
+        .ok_or_else(|| super::exit::Internal("training produced no network".into()))?;
     if let Some(path) = &args.save {
         affcore_gwr::file::save(&t.network, path)?;
     }

@@ -5,6 +5,8 @@ use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use serde::de::DeserializeOwned;
 
 pub mod check;
+pub mod exit;
+pub mod generate;
 pub mod gwr;
 pub mod mccnn;
 pub mod merge;
@@ -44,6 +46,17 @@ enum Command {
     /// The MCCNN: its data, training, evaluation and features.
     #[command(subcommand)]
     Mccnn(mccnn::MccnnCommand),
+    /// Print a shell's completion script (bash, zsh, fish, elvish,
+    /// powershell).
+    Completions(generate::CompletionsArgs),
+    /// Write the manual pages (affcore.1 and one a command), or print
+    /// affcore.1.
+    Man(generate::ManArgs),
+}
+
+/// The command line's definition, with every command's options.
+pub fn definition() -> clap::Command {
+    negative_numbers(Cli::command())
 }
 
 /// Every command, with its subcommands, takes a negative number as a
@@ -58,7 +71,7 @@ fn negative_numbers(command: clap::Command) -> clap::Command {
 
 /// Parses the command line and runs its command.
 pub fn main() -> Result<()> {
-    let matches = negative_numbers(Cli::command()).get_matches();
+    let matches = definition().get_matches();
     let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     match cli.command {
         Command::Run(args) => run::command(args),
@@ -68,6 +81,8 @@ pub fn main() -> Result<()> {
         Command::Study(command) => study::command(command),
         Command::Gwr(command) => gwr::command(*command),
         Command::Mccnn(command) => mccnn::command(command),
+        Command::Completions(args) => generate::completions(args),
+        Command::Man(args) => generate::man(args),
     }
 }
 

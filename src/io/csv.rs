@@ -22,7 +22,9 @@ pub enum CsvError {
     Io {
         /// The file.
         path: PathBuf,
-        /// The reason (shown in the message, so not chained as a source).
+        /// What the system said (shown in the message and chained as its
+        /// source, so that the exit status can tell failed input apart).
+        #[source]
         error: std::io::Error,
     },
     /// A row with a different number of values than the first data row.
