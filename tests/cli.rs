@@ -177,6 +177,25 @@ fn the_default_run_trains_the_declared_networks_the_same_on_one_and_two_threads(
     let [one, out] = runs.map(|run| ok(&run.wait_with_output().expect("the run ends")));
     assert!(one.contains("time-perception-patient"), "{one}");
     assert!(out.contains("time-perception-patient"), "{out}");
+    // The run ends with each experiment's finding beside the paper's, and
+    // where the report is.
+    for start in [
+        "mood-experiment: ",
+        "pretrain: the trained policy: ",
+        "study: ",
+        "report: ",
+    ] {
+        let line = |said: &str| {
+            said.lines()
+                .find(|l| l.starts_with(start))
+                .map(str::to_owned)
+        };
+        assert!(line(&out).is_some(), "no `{start}` line: {out}");
+        if start != "report: " {
+            assert_eq!(line(&one), line(&out), "differs between 1 and 2 threads");
+        }
+    }
+    assert!(out.contains("(paper 8.71 / 9.35 / 8.33)"), "{out}");
     let files = files_under(&dir.join("one"));
     assert!(files.len() >= 8, "{files:?}");
     assert!(

@@ -138,6 +138,14 @@ pub fn command(args: RunArgs) -> Result<()> {
             n.name, n.neurons, n.edges
         ))?;
     }
+    // What each experiment found, beside the paper, and where to read more.
+    for (section, line) in loaded.registry.headlines(&summary.experiments)? {
+        say(format!("{section}: {line}"))?;
+    }
+    let report = dir.join("report.md");
+    if report.is_file() {
+        say(format!("report: {}", report.display()))?;
+    }
     say(format!("outputs in {}", dir.display()))?;
     Ok(())
 }

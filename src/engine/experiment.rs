@@ -164,6 +164,11 @@ pub trait Experiment: 'static {
     }
     /// What it leaves for the experiments after it.
     fn provide(_output: Self::Output, _provided: &mut Provided) {}
+    /// Its finding in one line, beside the paper's where the paper has
+    /// one: what `affcore run` prints when it ends (none: nothing).
+    fn headline(_summary: &Self::Summary) -> Option<String> {
+        None
+    }
 }
 
 /// What the sensitivity table shows of one experiment under each reading:
@@ -611,6 +616,19 @@ impl Registry {
         self.entry(section).map(|e| e.folder())
     }
 
+    /// Each experiment's finding in one line ([`Experiment::headline`]),
+    /// in the order they ran, with its section, for those in `summaries`
+    /// that have one.
+    pub fn headlines(&self, summaries: &Summaries) -> Result<Vec<(&'static str, String)>> {
+        let mut lines = Vec::new();
+        for entry in &self.entries {
+            if let Some(line) = entry.headline(summaries)? {
+                lines.push((entry.section(), line));
+            }
+        }
+        Ok(lines)
+    }
+
     pub(crate) fn entries(&self) -> &[Arc<dyn Registered>] {
         &self.entries
     }
@@ -657,6 +675,7 @@ pub(crate) trait Registered: Send + Sync {
     fn tables(&self, rows: &[(&str, &Keyed)], md: &mut String) -> Result<()>;
     fn figure_columns(&self) -> Vec<String>;
     fn figure_cells(&self, findings: &Keyed) -> Result<Option<Vec<Cell>>>;
+    fn headline(&self, summaries: &Keyed) -> Result<Option<String>>;
 }
 
 struct Registration<E>(std::marker::PhantomData<fn() -> E>);
@@ -757,5 +776,8 @@ impl<E: Experiment> Registered for Registration<E> {
     }
     fn figure_cells(&self, findings: &Keyed) -> Result<Option<Vec<Cell>>> {
         Ok(findings.findings_of::<E>()?.map(|f| f.figure_cells()))
+    }
+    fn headline(&self, summaries: &Keyed) -> Result<Option<String>> {
+        Ok(summaries.of::<E>()?.as_ref().and_then(E::headline))
     }
 }

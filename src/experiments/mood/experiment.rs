@@ -95,4 +95,14 @@ impl Experiment for Mood {
     fn findings(output: &MoodResults) -> Option<MoodFindings> {
         Some(MoodFindings::of(output))
     }
+
+    fn headline(summary: &MoodResults) -> Option<String> {
+        let holding = summary.findings.iter().filter(|f| f.holds).count();
+        Some(format!(
+            "{holding} of the paper's {} findings hold; {} of its 16 significance cells \
+             (8 conditions, arousal and valence) as the paper's",
+            summary.findings.len(),
+            summary.pattern_matches
+        ))
+    }
 }

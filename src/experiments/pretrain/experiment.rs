@@ -102,6 +102,22 @@ impl Experiment for Pretrain {
         PretrainFindings::of(&output.results.replications)
     }
 
+    fn headline(summary: &PretrainSummary) -> Option<String> {
+        let said = |e: &super::run::Evaluation| {
+            format!(
+                "{:.0} % of negotiations accepted at {:.1} offers each, the robot keeping {:.0} %",
+                100.0 * e.acceptance_rate,
+                e.mean_rounds,
+                100.0 * e.mean_payoff
+            )
+        };
+        Some(format!(
+            "the trained policy: {} (the fixed-increment baseline: {})",
+            said(&summary.final_),
+            said(&summary.baseline)
+        ))
+    }
+
     fn provide(output: PretrainRun, provided: &mut Provided) {
         provided.insert(super::policies::PretrainedPolicy(output.policy_file));
     }

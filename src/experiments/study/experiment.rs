@@ -123,6 +123,28 @@ impl Experiment for Study {
     fn findings(output: &StudyRun) -> Option<StudyFindings> {
         Some(output.findings.clone())
     }
+
+    fn headline(summary: &StudySummary) -> Option<String> {
+        use super::analysis::PAPER_TABLE;
+        let c = &summary.conditions;
+        let rows = [
+            &c.baseline,
+            &c.patient_high_arousal,
+            &c.impatient_low_arousal,
+        ];
+        let join = |cells: Vec<String>| cells.join(" / ");
+        let mean = |m: Option<f64>| m.map_or_else(|| "-".to_owned(), |m| format!("{m:.2}"));
+        let percent = |f: f64| format!("{:.0} %", 100.0 * f);
+        Some(format!(
+            "{} participants; rejections before an acceptance {} (paper {}), negotiations \
+             accepted {} (paper {}); no core / patient-excitatory / impatient-inhibitory",
+            summary.participants,
+            join(rows.iter().map(|r| mean(r.interactions.mean)).collect()),
+            join(PAPER_TABLE.iter().map(|p| mean(Some(p.0[0].0))).collect()),
+            join(rows.iter().map(|r| percent(r.success_rate)).collect()),
+            join(PAPER_TABLE.iter().map(|p| percent(p.2)).collect()),
+        ))
+    }
 }
 
 /// The study's policies from the file at `policy` (and the
