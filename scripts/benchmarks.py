@@ -54,6 +54,7 @@ SUITES = {
     "affect": (bench("affect", "--min-time", "2"), True, "divan"),
     "negotiation": (bench("negotiation"), True, "divan"),
     "mccnn": (bench("mccnn"), True, "divan"),
+    "csv": (bench("csv"), True, "divan"),
     "live": (bench("live"), True, "divan"),
     "bmu": (bench("bmu"), True, "divan"),
     "crowd": (bench("crowd", "crowd_1_thread", "crowd_2_threads"), True, "crowd"),

@@ -85,8 +85,9 @@ pub fn code(e: &anyhow::Error) -> u8 {
     if e.chain().any(|c| c.downcast_ref::<Internal>().is_some()) {
         return SOFTWARE;
     }
-    // The system's errors among the causes, and those a run's or a plan's
-    // error holds (they show their causes in their message instead).
+    // The system's errors among the causes, and those that the engine's
+    // errors hold without chaining them (they show them in their message,
+    // as the Rust API guidelines ask of an error that does not chain).
     let io = e
         .chain()
         .filter_map(|c| {
@@ -98,6 +99,14 @@ pub fn code(e: &anyhow::Error) -> u8 {
                 .or_else(|| {
                     c.downcast_ref::<affcore::engine::scenario::PlanError>()
                         .and_then(affcore::engine::scenario::PlanError::io_error)
+                })
+                .or_else(|| match c.downcast_ref() {
+                    Some(affcore::engine::scenario::ScenarioError::Io { error, .. }) => Some(error),
+                    _ => None,
+                })
+                .or_else(|| match c.downcast_ref() {
+                    Some(affcore::io::csv::CsvError::Io { error, .. }) => Some(error),
+                    _ => None,
                 })
         })
         .any(|io| io.kind() != std::io::ErrorKind::InvalidData);

@@ -426,7 +426,6 @@ pub enum ScenarioError {
         /// The file.
         path: PathBuf,
         /// What the system said.
-        #[source]
         error: std::io::Error,
     },
     /// The file is larger than a scenario may be ([`MAX_SCENARIO_BYTES`]).

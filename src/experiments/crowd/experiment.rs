@@ -11,7 +11,7 @@ use anyhow::{Context as _, Result};
 use serde::{Deserialize, Serialize};
 
 use super::findings::CrowdFindings;
-use super::shards::fnv1a_hex;
+use super::shards::sha256_hex;
 use super::{
     CrowdPolicies, CrowdRecord, CrowdResults, CrowdSpec, CrowdStopped, PROGRESS_FILE,
     PROGRESS_FORMAT, SHARD_FORMAT, Shard, ShardFile, build_crowd_without, crowd_results,
@@ -159,7 +159,7 @@ fn play(spec: &CrowdSpec, cx: &Context<'_>, policy: PathBuf) -> Result<CrowdRun>
         crowd: spec.clone(),
         version: env!("CARGO_PKG_VERSION").to_owned(),
         scenario_text: cx.text.to_owned(),
-        policy_digest: fnv1a_hex(&policy_bytes(&files)?),
+        policy_digest: sha256_hex(&policy_bytes(&files)?),
         records: Vec::new(),
     };
     let progress_path = cx.outputs.shown(out).join(PROGRESS_FILE);

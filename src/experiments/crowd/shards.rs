@@ -4,7 +4,7 @@
 //! Merging trusts nothing it can check. Every shard must hold the same
 //! scenario (its whole text, compared as parsed TOML, so comments and
 //! layout may differ), seed, shard count, engine version and policy (the
-//! FNV-1a digest of the policy file's bytes); each shard exactly the
+//! SHA-256 digest of the policy file's bytes); each shard exactly the
 //! sessions `i % N == I`; and each record what the scenario and seed imply:
 //! the session's core condition, its participant's acceptance model and
 //! style, the robot's first offer, offers in [0, 100] points, a mood in
@@ -101,8 +101,7 @@ pub struct ShardFile {
     pub version: String,
     /// The scenario file's text.
     pub scenario_text: String,
-    /// The FNV-1a 64 digest of the policy file the crowd played, in hex
-    /// (to tell policy files apart; not a cryptographic hash).
+    /// The SHA-256 digest of the policy file the crowd played, in hex.
     pub policy_digest: String,
     /// The shard's records, in index order.
     pub records: Vec<CrowdRecord>,
@@ -246,14 +245,13 @@ pub(crate) fn read_progress(path: &Path, this: &ShardFile) -> Result<Vec<CrowdRe
     Ok(file.records)
 }
 
-/// The FNV-1a 64 digest of `bytes`, in hex.
-pub fn fnv1a_hex(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{h:016x}")
+/// The SHA-256 digest of `bytes`, in hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest as _;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// Reads shard files (each a `crowd-shard.json` or a folder holding one),
