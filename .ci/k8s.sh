@@ -11,7 +11,10 @@
 #   registry: the image has no base), the builder's context shown to hold
 #   that folder alone (.containerignore), and the image run as its own
 #   user: `affcore check` of the crowd scenario and a shard of the small
-#   crowd, which cannot write outside /tmp and /runs;
+#   crowd, which cannot write outside /tmp and /runs; then a pod's
+#   preemption: the binary as PID 1 of a PID namespace, stopped with
+#   SIGTERM, exits 143 and keeps its sessions, and the replacement resumes
+#   to the shard an uninterrupted run writes;
 # - deploy/k8s-wait.sh against Jobs that complete, fail, never finish or
 #   are missing (kubectl's own JSONPath on Job objects in files, through a
 #   stand-in for the cluster).
@@ -159,6 +162,54 @@ if ! grep -q 'Permission denied' "$work/denied.txt"; then
 fi
 echo "k8s: shard 0 of the small crowd ran in the image as $owner; writing into /opt/affcore is refused:"
 grep -m1 'Permission denied' "$work/denied.txt" | sed 's/^/k8s:   /'
+
+# A pod preempted, as far as it can be shown without a cluster: the
+# image's binary as the container's process (PID 1 of its own PID
+# namespace, where a signal without a handler would be ignored), as the
+# image's user, given the Job's arguments for shard 1 of 2 of a longer
+# crowd; SIGTERM once it has finished sessions (what the kubelet sends),
+# then the replacement pod with the same arguments. The stopped one must
+# exit 143 and keep its sessions, the replacement resume from them, and
+# the shard must be the one an uninterrupted run writes.
+sed 's/^sessions = 60$/sessions = 3000/' tests/data/crowd-small.toml >"$mount/tmp/crowd-long.toml"
+grep -q '^sessions = 3000$' "$mount/tmp/crowd-long.toml"
+pod() {
+  AFFCORE_PROGRESS_SECONDS=0 unshare --pid --fork --kill-child \
+    chroot --userspec="$user" "$mount" /usr/local/bin/affcore run /tmp/crowd-long.toml \
+    --threads=1 --shard=1/2 --out=/runs/long-1 --resume
+}
+pod >/dev/null 2>"$work/pod.txt" &
+unshared=$!
+for _ in $(seq 1 600); do
+  grep -qE '^progress: [1-9][0-9]*/[0-9]+ sessions' "$work/pod.txt" && break
+  sleep 0.5
+done
+# The pod's process: affcore, the child of unshare (run by the subshell).
+pid1=$(pgrep -P "$(pgrep -P "$unshared" -x unshare || echo 0)" -x affcore || true)
+if [ -z "$pid1" ] || ! grep -qE '^progress: [1-9][0-9]*/[0-9]+ sessions' "$work/pod.txt"; then
+  echo "k8s: the pod never finished sessions:" >&2
+  cat "$work/pod.txt" >&2
+  exit 1
+fi
+kill -TERM "$pid1"
+rc=0
+wait "$unshared" || rc=$?
+if [ "$rc" != 143 ] || ! grep -q "stopped by SIGTERM at a chunk boundary" "$work/pod.txt" ||
+  [ ! -s "$mount/runs/long-1/crowd-progress.json" ]; then
+  echo "k8s: the pod stopped by SIGTERM exited $rc (not 143), or kept no progress:" >&2
+  cat "$work/pod.txt" >&2
+  exit 1
+fi
+pod >/dev/null 2>"$work/pod-resumed.txt" || {
+  cat "$work/pod-resumed.txt" >&2
+  exit 1
+}
+grep -h "sessions finished before the run was stopped" "$work/pod-resumed.txt" | sed 's/^/k8s:   /'
+test ! -e "$mount/runs/long-1/crowd-progress.json"
+"$affcore" run "$mount/tmp/crowd-long.toml" --threads 1 --shard 1/2 --out "$work/long-1" \
+  >/dev/null 2>&1
+cmp "$work/long-1/crowd-shard.json" "$mount/runs/long-1/crowd-shard.json"
+echo "k8s: the pod as PID 1 stopped by SIGTERM exited 143 and kept its sessions; its replacement resumed to the shard an uninterrupted run writes, byte for byte"
 
 # deploy/k8s-wait.sh: a stand-in for the cluster answers `kubectl get` from
 # files with kubectl's own output (kubectl annotate --local evaluates the

@@ -258,6 +258,43 @@ fn a_study_stopped_by_sigterm_closes_its_recording_and_exits_143() {
     assert!(n > 1000, "{n} messages");
 }
 
+#[test]
+fn a_run_stopped_while_its_networks_train_exits_143() {
+    use std::io::BufRead as _;
+    let dir = temp_dir("faults-sigterm-training");
+    // Training long enough to be stopped in it (900,000 steps).
+    let text = std::fs::read_to_string(data_path("crowd-small.toml"))
+        .expect("scenario")
+        .replacen("epochs = 3\n", "epochs = 300\n", 1);
+    std::fs::write(dir.join("long.toml"), text).expect("writes");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_affcore"))
+        .args(["run", "long.toml", "--out", "out", "--threads", "1"])
+        .env("AFFCORE_PROGRESS_SECONDS", "0")
+        .current_dir(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("starts");
+    let mut stderr = std::io::BufReader::new(child.stderr.take().expect("stderr"));
+    let mut said = String::new();
+    while !said.contains(" samples at ") {
+        let mut line = String::new();
+        assert!(
+            stderr.read_line(&mut line).expect("reads") > 0,
+            "ended before training: {said}"
+        );
+        said.push_str(&line);
+    }
+    crate::common::terminate(&child);
+    std::io::Read::read_to_string(&mut stderr, &mut said).expect("reads");
+    let status = child.wait().expect("ends");
+    // Before, a stop in training was boxed where it could not be found:
+    // the run exited 1 as if it had failed.
+    assert_eq!(status.code(), Some(143), "{said}");
+    assert!(said.contains("stopped by SIGTERM"), "{said}");
+    assert!(!dir.join("out/summary.json").exists());
+}
+
 /// A symbolic link planted where a recording's `.partial` goes (outside
 /// the output folder, where no stage protects it) is replaced, never
 /// written through.

@@ -282,7 +282,13 @@ pub fn run(
                 .map(|e| e.section),
             out: final_out.clone(),
             partial: staging.dir().to_owned(),
-            error: error.into(),
+            // A stop itself is boxed as itself: anyhow's box of it could
+            // not be downcast, and the run's status would not say it was
+            // stopped (a stop while the networks trained exited 1).
+            error: match error.downcast::<crate::stop::Stopped>() {
+                Ok(stopped) => Box::new(stopped),
+                Err(error) => error.into(),
+            },
         }),
     }
 }
