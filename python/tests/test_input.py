@@ -97,6 +97,8 @@ BAD_PARAMS = [
     (dict(precision="f16"), "precision: 'f16' is not one of 'f64', 'f32'"),
     (dict(epochs=0), "epochs: 0 is not an integer >= 1"),
     (dict(threads=0), "threads: 0 is not an integer >= 1"),
+    # A pool this large could not start (the engine's spawn aborted).
+    (dict(threads=100000), "threads = 100000: must be 1 to 1024"),
 ]
 
 
