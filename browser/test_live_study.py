@@ -233,8 +233,8 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study, med
         shot(driver, "rules")
         # The Foxglove live view keeps working beside the study: the
         # participant's sessions are advertised as they begin.
-        topics = foxglove_topics(study, "/session/p00-introduction/")
-        assert "/session/p00-introduction/nico/text_to_speech/say" in topics, sorted(topics)
+        topics = foxglove_topics(study, "/session/p00_introduction/")
+        assert "/session/p00_introduction/nico/text_to_speech/say" in topics, sorted(topics)
         driver.find_element(By.ID, "ready").click()
         visible(driver, "introduction")
         shot(driver, "introduction")
@@ -404,7 +404,7 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study, med
     # faces with their expressions on the circumplex, their crops, the
     # audio; and the robot perceived features from them.
     got = read_topics(recording, ["/participant/sensed", "/participant/face/image", "/participant/camera",
-                                  "/session/p00-introduction/perception"])
+                                  "/session/p00_introduction/perception"])
     sensed = got["/participant/sensed"]
     assert len(sensed) == seen["chunks"], (len(sensed), seen)
     faces = [m for m in sensed if m.face]
@@ -418,7 +418,7 @@ def test_a_whole_participant_plays_the_papers_protocol_in_the_browser(study, med
     assert len(frames) == len(sensed) and all(f.format == "jpeg" and bytes(f.data[:2]) == b"\xff\xd8" for f in frames)
     images = got["/participant/face/image"]
     assert len(images) == len(faces) and all((i.width, i.height, i.encoding) == (64, 64, "mono8") for i in images)
-    perceived = [m for m in got["/session/p00-introduction/perception"] if m.chunk == 0]
+    perceived = [m for m in got["/session/p00_introduction/perception"] if m.chunk == 0]
     assert perceived, "the introduction perceived no chunk"
     # The chunks with a face and a voice, as a folder `affcore mccnn train`
     # reads, labelled with the face's arousal-valence.

@@ -110,6 +110,83 @@ pub fn kind(topic: &str) -> String {
     }
 }
 
+/// Whether `name` is a fully qualified ROS 2 topic name, by rcl's rules
+/// (`rcl_validate_topic_name` and `rmw_validate_full_topic_name`): `/`
+/// then tokens of letters, digits and `_` separated by single `/`, no token
+/// empty or starting with a digit, no `__`, no `/` at the end.
+fn ros2_topic_name(name: &str) -> Result<(), String> {
+    let Some(rest) = name.strip_prefix('/') else {
+        return Err("does not start with `/`".into());
+    };
+    if name.contains("__") {
+        return Err("holds repeated underscores".into());
+    }
+    for token in rest.split('/') {
+        if token.is_empty() {
+            return Err("holds an empty token (`//` or a `/` at the end)".into());
+        }
+        if token.starts_with(|c: char| c.is_ascii_digit()) {
+            return Err(format!("token `{token}` starts with a digit"));
+        }
+        if let Some(c) = token
+            .chars()
+            .find(|c| !(c.is_ascii_alphanumeric() || *c == '_'))
+        {
+            return Err(format!("token `{token}` holds `{c}`"));
+        }
+    }
+    Ok(())
+}
+
+/// Whether `name` is a ROS 2 message type, `package/msg/Type` (a package
+/// of lowercase letters, digits and `_`, a type in upper camel case).
+fn ros2_type_name(name: &str) -> bool {
+    let parts: Vec<&str> = name.split('/').collect();
+    let [package, "msg", ty] = parts[..] else {
+        return false;
+    };
+    package.starts_with(|c: char| c.is_ascii_lowercase())
+        && package
+            .chars()
+            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+        && !package.contains("__")
+        && ty.starts_with(|c: char| c.is_ascii_uppercase())
+        && ty.chars().all(|c| c.is_ascii_alphanumeric())
+}
+
+#[test]
+fn ros2_names_are_checked_by_rcls_rules() {
+    for good in [
+        "/log",
+        "/session/p00_baseline/nico/motion/setAngle",
+        "/a1/b_c",
+    ] {
+        assert_eq!(ros2_topic_name(good), Ok(()), "{good}");
+    }
+    for bad in [
+        "/session/p00-baseline/mood",
+        "/session/00p/mood",
+        "/session//mood",
+        "/session/mood/",
+        "/a__b",
+        "session/mood",
+    ] {
+        assert!(ros2_topic_name(bad).is_err(), "{bad}");
+    }
+    assert!(ros2_type_name("sensor_msgs/msg/JointState"));
+    assert!(!ros2_type_name("foxglove.Log") && !ros2_type_name("nicomsg/sff"));
+    for (id, token) in [
+        ("p00-baseline", "p00_baseline"),
+        ("p06-introduction", "p06_introduction"),
+        ("P-7F3A--x", "P_7F3A_x"),
+        ("12-a", "s12_a"),
+        ("--", "s"),
+    ] {
+        assert_eq!(affcore::io::recording::topic_token(id), token);
+        assert_eq!(ros2_topic_name(&format!("/session/{token}/mood")), Ok(()));
+    }
+}
+
 #[test]
 fn a_study_recording_reads_back_with_every_channel_in_both_encodings() {
     let (dir, messages, bytes) = ros2_study();
@@ -145,6 +222,16 @@ fn a_study_recording_reads_back_with_every_channel_in_both_encodings() {
             );
         }
         *kinds.entry(kind).or_default() += 1;
+    }
+    // Every topic a ROS 2 name and every type a ROS 2 type (the JSON
+    // recording's topics are these, checked below): `ros2 bag play` and
+    // `ros2 topic echo` refuse anything else, which the pure-Python
+    // readers do not check.
+    for m in messages {
+        if let Err(why) = ros2_topic_name(&m.topic) {
+            panic!("topic {:?}: {why}", m.topic);
+        }
+        assert!(ros2_type_name(&m.schema), "type {:?}", m.schema);
     }
     let want = [
         ("perception", "affcore_msgs/msg/Perception"),
@@ -195,6 +282,12 @@ fn a_study_recording_reads_back_with_every_channel_in_both_encodings() {
     assert!(run.contains_key("version"));
     let sessions = names.iter().filter(|(n, _)| n == "session").count();
     assert_eq!(sessions, 21);
+    // Each session's record names the id and the token its topics use.
+    for (_, m) in names.iter().filter(|(n, _)| n == "session") {
+        let token = affcore::io::recording::topic_token(&m["session"]);
+        assert_eq!(m["topic_name"], token);
+        assert!(kinds.contains_key("mood"));
+    }
     assert!(
         names
             .iter()

@@ -618,9 +618,13 @@ impl Recorder {
         }
     }
 
-    /// A `session` metadata record.
+    /// A `session` metadata record: the session's id, the name its topics
+    /// go under ([`topic_token`]) and `fields`.
     pub(crate) fn session(&mut self, name: &str, fields: &[(&str, String)]) -> Result<()> {
-        let mut metadata = BTreeMap::from([("session".to_owned(), name.to_owned())]);
+        let mut metadata = BTreeMap::from([
+            ("session".to_owned(), name.to_owned()),
+            ("topic_name".to_owned(), topic_token(name)),
+        ]);
         for (k, v) in fields {
             metadata.insert((*k).to_owned(), v.clone());
         }
@@ -642,7 +646,8 @@ impl Recorder {
     /// a motion, the joints' track).
     pub(crate) fn nico(&mut self, name: &str, event: &NicoEvent) -> Result<()> {
         let topic = format!(
-            "/session/{name}/nico{}",
+            "/session/{}/nico{}",
+            topic_token(name),
             event.command.topic().trim_start_matches("/nico")
         );
         let ty = recorded_type(&event.command);
@@ -677,7 +682,7 @@ impl Recorder {
                 step: ros2::count(w),
                 data: pixels,
             };
-            let topic = format!("/session/{name}/nico/face/image");
+            let topic = format!("/session/{}/nico/face/image", topic_token(name));
             self.write_foxglove(&topic, event.t_ns, Foxglove::Image(image))?;
         }
         Ok(())
@@ -749,7 +754,7 @@ impl Recorder {
             };
             for s in samples {
                 states.push((
-                    format!("/session/{name}/joint_states"),
+                    format!("/session/{}/joint_states", topic_token(name)),
                     ros2::JointState {
                         header: ros2::Header {
                             stamp: ros2::Time::from_ns(s.t_ns),
@@ -809,7 +814,7 @@ impl Recorder {
                         Vec::new()
                     },
                 };
-                let topic = format!("/session/{name}/perception");
+                let topic = format!("/session/{}/perception", topic_token(name));
                 self.write(&topic, "affcore_msgs/msg/Perception", t_ns, &message)?;
             }
             if let Some(m) = world.get::<AffectiveMemory>(session.user) {
@@ -817,7 +822,7 @@ impl Recorder {
                     affect: ros2::Affect::of(m.affect),
                     neurons: neurons(world, m.network),
                 };
-                let topic = format!("/session/{name}/memory");
+                let topic = format!("/session/{}/memory", topic_token(name));
                 self.write(&topic, "affcore_msgs/msg/Memory", t_ns, &message)?;
             }
             if let (Some(cores), Some(fusion)) = (
@@ -830,7 +835,7 @@ impl Recorder {
                     time_perception: affects(&fusion.inputs.time_perception),
                     social_conditioning: affects(&fusion.inputs.social_conditioning),
                 };
-                let topic = format!("/session/{name}/core");
+                let topic = format!("/session/{}/core", topic_token(name));
                 self.write(&topic, "affcore_msgs/msg/Core", t_ns, &message)?;
             }
             if let Some(m) = world.get::<RobotMood>(session.robot) {
@@ -838,7 +843,7 @@ impl Recorder {
                     affect: ros2::Affect::of(m.affect),
                     neurons: neurons(world, m.network),
                 };
-                let topic = format!("/session/{name}/mood");
+                let topic = format!("/session/{}/mood", topic_token(name));
                 self.write(&topic, "affcore_msgs/msg/Mood", t_ns, &message)?;
             }
         }
@@ -863,7 +868,7 @@ impl Recorder {
             let round = ros2::count(offer.round);
             if self.offers.insert(key) {
                 self.write(
-                    &format!("/session/{name}/offer"),
+                    &format!("/session/{}/offer", topic_token(name)),
                     "affcore_msgs/msg/Offer",
                     t_ns,
                     &ros2::Offer {
@@ -878,7 +883,7 @@ impl Recorder {
                 && self.answers.insert(key)
             {
                 self.write(
-                    &format!("/session/{name}/response"),
+                    &format!("/session/{}/response", topic_token(name)),
                     "affcore_msgs/msg/Response",
                     t_ns,
                     &ros2::Response {
@@ -946,4 +951,28 @@ impl Recorder {
             encoding: self.encoding,
         }))
     }
+}
+
+/// The name a session's topics go under: its id as one token of a ROS 2
+/// name (rcl's rules: letters, digits and `_`, not starting with a digit,
+/// no `__`), so that `ros2 bag play` and `ros2 topic echo` take them.
+/// Every other character becomes `_` (`p00-baseline` records under
+/// `/session/p00_baseline/`), repeated and outer underscores are dropped,
+/// and an id that would start with a digit (or be empty) gets an `s` in
+/// front. The `session` metadata record keeps the id and this name.
+pub fn topic_token(session: &str) -> String {
+    let mut token = String::with_capacity(session.len() + 1);
+    for c in session.chars() {
+        let c = if c.is_ascii_alphanumeric() { c } else { '_' };
+        if !(c == '_' && (token.is_empty() || token.ends_with('_'))) {
+            token.push(c);
+        }
+    }
+    while token.ends_with('_') {
+        token.pop();
+    }
+    if token.is_empty() || token.starts_with(|c: char| c.is_ascii_digit()) {
+        token.insert(0, 's');
+    }
+    token
 }
