@@ -194,15 +194,7 @@ async fn read_head(client: &mut TcpStream) -> std::io::Result<Option<Vec<u8>>> {
 }
 
 async fn refuse(client: &mut TcpStream, refusal: &Refusal) -> std::io::Result<()> {
-    let body = format!("{}\n", refusal.reason);
-    let response = format!(
-        "HTTP/1.1 {}\r\nContent-Type: text/plain; charset=utf-8\r\nContent-Length: {}\r\n\
-         Connection: close\r\n\r\n{body}",
-        refusal.status,
-        body.len()
-    );
-    client.write_all(response.as_bytes()).await?;
-    client.shutdown().await
+    super::refuse::refuse(client, refusal.status, &refusal.reason).await
 }
 
 #[cfg(test)]

@@ -12,6 +12,8 @@ pub mod output;
 pub mod plots;
 pub mod recording;
 pub mod recover;
+#[cfg(any(feature = "live", feature = "serve"))]
+pub mod refuse;
 pub mod ros2;
 pub mod tensor_file;
 #[cfg(any(feature = "live", feature = "serve"))]

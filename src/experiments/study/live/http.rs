@@ -221,20 +221,15 @@ async fn accept(
     }
 }
 
-/// Answers a connection over [`MAX_CONNECTIONS`] with 503 and closes it.
+/// Answers a connection over [`MAX_CONNECTIONS`] with 503 and closes it,
+/// giving up on a client that does not read within a second.
 async fn refuse_busy(mut stream: tokio::net::TcpStream) {
-    use tokio::io::AsyncWriteExt as _;
-    const BODY: &str = "the study server has as many connections open as it serves\n";
-    let answer = format!(
-        "HTTP/1.1 503 Service Unavailable\r\nRetry-After: 1\r\nConnection: close\r\n\
-         Content-Type: text/plain; charset=utf-8\r\nContent-Length: {}\r\n\r\n{BODY}",
-        BODY.len()
+    let refused = crate::io::refuse::refuse(
+        &mut stream,
+        "503 Service Unavailable",
+        "the study server has as many connections open as it serves",
     );
-    let write = async {
-        stream.write_all(answer.as_bytes()).await?;
-        stream.shutdown().await
-    };
-    let _ = tokio::time::timeout(std::time::Duration::from_secs(1), write).await;
+    let _ = tokio::time::timeout(std::time::Duration::from_secs(1), refused).await;
 }
 
 fn router(app: App) -> Router {
