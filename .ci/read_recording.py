@@ -6,8 +6,11 @@ A ROS 2 recording (profile ``ros2``, CDR) is read twice: by the official
 reader ``mcap`` with ``mcap-ros2-support``'s decoder, and by ``rosbags``
 (``AnyReader``, which builds its types from the recording's schemas); both
 must give every message, the same values, every NICO command and joint
-state, and no joint outside NICO's limits. A JSON recording is read by
-``mcap`` alone, its messages parsed as JSON.
+state, and no joint outside NICO's limits. Every channel must carry the
+QoS profile rosbag2 offers on playback (``offered_qos_profiles``, read with
+PyYAML), every stamp must be its message's log time, after the recording's
+epoch, and ``/clock`` must tick. A JSON recording is read by ``mcap`` alone,
+its messages parsed as JSON.
 
 usage: python3 read_recording.py RECORDING.mcap [LIMITS.json] [--cut]
 
@@ -36,8 +39,10 @@ REQUIRED = {
     "nico/text_to_speech/say": "affcore_msgs/msg/SayTextRequest",
     "joint_states": "sensor_msgs/msg/JointState",
     "nico/face/image": "foxglove_msgs/msg/RawImage",
-    "log": "foxglove_msgs/msg/Log",
+    "clock": "rosgraph_msgs/msg/Clock",
 }
+# The log: ROS 2's /rosout in ROS 2's encoding, Foxglove's /log in JSON.
+LOGS = {"ros2": ("rosout", "rcl_interfaces/msg/Log"), "json": ("log", "foxglove_msgs/msg/Log")}
 # What the JSON encoding names Foxglove's types.
 JSON_NAMES = {
     "foxglove_msgs/msg/RawImage": "foxglove.RawImage",
@@ -46,8 +51,8 @@ JSON_NAMES = {
 
 
 def kind_of(topic):
-    if topic == "/log":
-        return "log"
+    if topic in ("/log", "/rosout", "/clock"):
+        return topic[1:]
     parts = topic.split("/", 3)
     assert parts[1] == "session", topic
     return parts[3]
@@ -75,6 +80,50 @@ def check_joint_states(topic, msg, limits, t_ns):
     assert field(stamp, "sec") * 1_000_000_000 + field(stamp, "nanosec") == t_ns, topic
 
 
+def nanoseconds(stamp):
+    return field(stamp, "sec") * 1_000_000_000 + field(stamp, "nanosec")
+
+
+def check_stamps(topic, msg, t_ns, epoch_ns):
+    """A message's own stamp (a header's, an image's, a log line's or the
+    clock's) is its log time, and every time is after the epoch."""
+    assert t_ns >= epoch_ns, (topic, t_ns, epoch_ns)
+    # `clock` is the time only on /clock (Core's `clock` counts chunks).
+    names = ("clock",) if topic == "/clock" else ("header", "timestamp", "stamp")
+    for name in names:
+        try:
+            value = field(msg, name)
+        except (KeyError, AttributeError):
+            continue
+        if name == "header":
+            assert field(value, "frame_id"), (topic, "an empty frame_id")
+            value = field(value, "stamp")
+        if isinstance(value, dict) and "nsec" in value:
+            value = {"sec": value["sec"], "nanosec": value["nsec"]}
+        assert nanoseconds(value) == t_ns, (topic, name, value, t_ns)
+
+
+def check_qos(path):
+    """Every channel offers a QoS profile as rosbag2 records it."""
+    import yaml
+
+    with open(path, "rb") as f:
+        channels = make_reader(f).get_summary().channels.values()
+    for channel in channels:
+        profiles = yaml.safe_load(channel.metadata["offered_qos_profiles"])
+        assert isinstance(profiles, list) and len(profiles) == 1, channel.topic
+        qos = profiles[0]
+        keys = {
+            "history", "depth", "reliability", "durability", "deadline", "lifespan",
+            "liveliness", "liveliness_lease_duration", "avoid_ros_namespace_conventions",
+        }
+        assert set(qos) == keys, (channel.topic, sorted(qos))
+        assert qos["history"] == 1 and qos["depth"] >= 1, channel.topic
+        durability = 1 if channel.topic == "/rosout" else 2
+        reliability = 2 if channel.topic == "/clock" else 1
+        assert (qos["reliability"], qos["durability"]) == (reliability, durability), channel.topic
+
+
 def read_mcap(path, decoder_factories):
     """Every message as (topic, schema name, log time, decoded message)."""
     out = []
@@ -100,14 +149,18 @@ def read_mcap(path, decoder_factories):
     return header.profile, schema_encodings, channel_encodings, metadata["run"], out
 
 
-def check_kinds(messages, names, limits, cut):
+def check_kinds(messages, names, limits, cut, required, epoch_ns):
     kinds = Counter()
     moved = set()
     stated = set()
+    clock = []
     for topic, schema, t_ns, msg in messages:
         kind = kind_of(topic)
-        assert names.get(REQUIRED[kind], REQUIRED[kind]) == schema, (topic, schema)
+        assert names.get(required[kind], required[kind]) == schema, (topic, schema)
         kinds[kind] += 1
+        check_stamps(topic, msg, t_ns, epoch_ns)
+        if kind == "clock":
+            clock.append(t_ns)
         if kind == "joint_states":
             check_joint_states(topic, msg, limits, t_ns)
             stated.add(topic.split("/")[2])
@@ -123,16 +176,28 @@ def check_kinds(messages, names, limits, cut):
             assert field(msg, "step") * field(msg, "height") == size, topic
         elif kind == "log":
             assert 0 <= field(msg, "level") <= 5
-    missing = [k for k in REQUIRED if kinds[k] == 0]
+        elif kind == "rosout":
+            assert field(msg, "level") in (10, 20, 30, 40, 50)
+            assert field(msg, "name") == "affcore"
+    missing = [k for k in required if kinds[k] == 0]
+    assert clock == sorted(set(clock)), "the clock ticks forward"
     assert not missing, f"no messages on {missing}"
     assert cut or moved <= stated, f"sessions moved without joint states: {sorted(moved - stated)}"
     return kinds
+
+
+def epoch_of(run):
+    from datetime import datetime
+
+    return int(datetime.fromisoformat(run["epoch"].replace("Z", "+00:00")).timestamp()) * 10**9
 
 
 def main(path, limits_path, cut):
     limits = read_limits(limits_path)
     with open(path, "rb") as f:
         profile = make_reader(f).get_header().profile
+    encoding = "ros2" if profile == "ros2" else "json"
+    required = dict(REQUIRED, **dict([LOGS[encoding]]))
     if profile == "ros2":
         from mcap_ros2.decoder import DecoderFactory
         from rosbags.highlevel import AnyReader
@@ -140,7 +205,8 @@ def main(path, limits_path, cut):
         profile, schema_enc, channel_enc, run, messages = read_mcap(path, [DecoderFactory()])
         assert schema_enc == {"ros2msg"} and channel_enc == {"cdr"}, (schema_enc, channel_enc)
         assert run["encoding"] == "ros2"
-        kinds = check_kinds(messages, {}, limits, cut)
+        kinds = check_kinds(messages, {}, limits, cut, required, epoch_of(run))
+        check_qos(path)
         # rosbags: its own MCAP reader and CDR deserialiser, the types built
         # from the recording's schemas.
         by_topic = defaultdict(list)
@@ -150,7 +216,7 @@ def main(path, limits_path, cut):
         with AnyReader([Path(path)]) as reader:
             for connection, t_ns, raw in reader.messages():
                 msg = reader.deserialize(raw, connection.msgtype)
-                assert connection.msgtype == REQUIRED[kind_of(connection.topic)], connection
+                assert connection.msgtype == required[kind_of(connection.topic)], connection
                 t_mcap, other = by_topic[connection.topic][0]
                 by_topic[connection.topic].pop(0)
                 assert t_mcap == t_ns, (connection.topic, t_mcap, t_ns)
@@ -176,7 +242,7 @@ def main(path, limits_path, cut):
         assert schema_enc == {"jsonschema"} and channel_enc == {"json"}, (schema_enc, channel_enc)
         assert run["encoding"] == "json"
         messages = [(t, s, n, json.loads(m.data)) for (t, s, n, m) in raw]
-        kinds = check_kinds(messages, JSON_NAMES, limits, cut)
+        kinds = check_kinds(messages, JSON_NAMES, limits, cut, required, epoch_of(run))
         readers = "mcap (JSON)"
     topics = Counter(topic for topic, _, _, _ in messages)
     print(
@@ -184,7 +250,7 @@ def main(path, limits_path, cut):
         f"read by {readers}"
     )
     for kind in sorted(kinds):
-        print(f"  {kind} [{REQUIRED[kind]}]: {kinds[kind]}")
+        print(f"  {kind} [{required[kind]}]: {kinds[kind]}")
 
 
 if __name__ == "__main__":

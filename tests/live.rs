@@ -123,10 +123,13 @@ fn watch(port: u16, child: &mut Child, enough: impl Fn(&Seen) -> bool) -> Seen {
         let message = ws.read().unwrap_or_else(|e| {
             panic!(
                 "no message before the run ended ({e}); had {:?} on {} channels ({} advertised \
-                 /log), running: {}",
+                 /rosout), running: {}",
                 seen.kinds,
                 seen.channels.len(),
-                seen.channels.values().filter(|(t, _)| t == "/log").count(),
+                seen.channels
+                    .values()
+                    .filter(|(t, _)| t == "/rosout")
+                    .count(),
                 child.try_wait().ok().flatten().is_none()
             )
         });
@@ -270,7 +273,7 @@ fn a_live_run_serves_typed_messages_and_a_client_leaving_changes_nothing() {
     // The log is advertised with its schema (checked above); its messages
     // are sparse (17 in the run), and in the full suite the client has
     // been seen to receive none of them.
-    assert!(seen.channels.values().any(|(topic, _)| topic == "/log"));
+    assert!(seen.channels.values().any(|(topic, _)| topic == "/rosout"));
     // The same outputs as a run without the view.
     ok(&affcore(
         &["run", scenario.to_str().expect("utf-8"), "--out", "plain"],

@@ -248,7 +248,8 @@ fn a_study_recording_reads_back_with_every_channel_in_both_encodings() {
         ("nico/text_to_speech/say", "affcore_msgs/msg/SayTextRequest"),
         ("nico/face/image", "foxglove_msgs/msg/RawImage"),
         ("joint_states", "sensor_msgs/msg/JointState"),
-        ("/log", "foxglove_msgs/msg/Log"),
+        ("/rosout", "rcl_interfaces/msg/Log"),
+        ("/clock", "rosgraph_msgs/msg/Clock"),
     ];
     assert_eq!(
         types,
@@ -279,6 +280,7 @@ fn a_study_recording_reads_back_with_every_channel_in_both_encodings() {
     assert_eq!(run["seed"], "7");
     assert_eq!(run["scenario"], "study-small");
     assert_eq!(run["encoding"], "ros2");
+    assert_eq!(run["epoch"], "2020-01-01T00:00:00Z");
     assert!(run.contains_key("version"));
     let sessions = names.iter().filter(|(n, _)| n == "session").count();
     assert_eq!(sessions, 21);
@@ -308,14 +310,29 @@ fn a_study_recording_reads_back_with_every_channel_in_both_encodings() {
     check_layout(messages);
 
     // The JSON recording carries the same messages at the same times; only
-    // Foxglove's log and image types have their JSON shapes.
+    // the log (Foxglove's `/log` for ROS 2's `/rosout`) and Foxglove's image
+    // types have their JSON shapes.
     let json_dir = temp_dir("recording-json");
     let (json_messages, json_summary, _) = record_small_study(&json_dir, "json");
     assert_eq!(json_messages.len(), messages.len());
     for (r, j) in messages.iter().zip(&json_messages) {
-        assert_eq!((&r.topic, r.log_time), (&j.topic, j.log_time));
+        let topic = if r.topic == "/rosout" {
+            "/log"
+        } else {
+            &r.topic
+        };
+        assert_eq!((topic, r.log_time), (j.topic.as_str(), j.log_time));
         match j.schema.as_str() {
-            "foxglove.Log" => assert_eq!(r.body["message"], j.body["message"]),
+            "foxglove.Log" => {
+                assert_eq!(r.body["msg"], j.body["message"]);
+                // builtin_interfaces/Time's `nanosec` is Foxglove's `nsec`.
+                assert_eq!(r.body["stamp"]["sec"], j.body["timestamp"]["sec"]);
+                assert_eq!(r.body["stamp"]["nanosec"], j.body["timestamp"]["nsec"]);
+                assert_eq!(
+                    (r.body["level"].as_u64(), j.body["level"].as_u64()),
+                    (Some(20), Some(2))
+                );
+            }
             "foxglove.RawImage" => {
                 let pixels: Vec<u8> = r.body["data"]
                     .as_array()
@@ -334,6 +351,82 @@ fn a_study_recording_reads_back_with_every_channel_in_both_encodings() {
     for schema in json_summary.schemas.values() {
         let text: Value = serde_json::from_slice(&schema.data).expect("a JSON Schema");
         assert_eq!(text["type"], "object", "{}", schema.name);
+    }
+}
+
+/// A stamp's nanoseconds since the Unix epoch.
+fn stamp_ns(stamp: &Value) -> u64 {
+    let sec = stamp["sec"].as_u64().expect("seconds");
+    let nanosec = stamp["nanosec"].as_u64().expect("nanoseconds");
+    sec * 1_000_000_000 + nanosec
+}
+
+#[test]
+fn stamped_messages_carry_headers_from_the_epoch_and_rosbag2s_qos() {
+    let (_, messages, bytes) = ros2_study();
+    // 2020-01-01T00:00:00Z, the default epoch.
+    let epoch = 1_577_836_800u64 * 1_000_000_000;
+    let mut clocks = Vec::new();
+    for m in messages {
+        assert!(m.log_time >= epoch, "{} at {}", m.topic, m.log_time);
+        let kind = kind(&m.topic);
+        let stamp = if let Some(header) = m.body.get("header") {
+            let frame = header["frame_id"].as_str().expect("a frame id");
+            let token = m.topic.split('/').nth(2).expect("a session's topic");
+            let whose = match kind.as_str() {
+                "perception" | "memory" | "response" => "participant",
+                "core" | "mood" | "offer" | "joint_states" => "nico",
+                other => panic!("{other} has a header"),
+            };
+            assert_eq!(frame, format!("{token}/{whose}"), "{}", m.topic);
+            header["stamp"].clone()
+        } else {
+            match m.schema.as_str() {
+                "rcl_interfaces/msg/Log" => m.body["stamp"].clone(),
+                "rosgraph_msgs/msg/Clock" => {
+                    clocks.push(stamp_ns(&m.body["clock"]));
+                    m.body["clock"].clone()
+                }
+                "foxglove_msgs/msg/RawImage" => {
+                    let token = m.topic.split('/').nth(2).expect("a session's topic");
+                    assert_eq!(m.body["frame_id"], format!("{token}/nico_face"));
+                    m.body["timestamp"].clone()
+                }
+                // NICO's commands are its own message types, without a stamp.
+                _ => {
+                    assert!(kind.starts_with("nico/"), "{} has no stamp", m.topic);
+                    continue;
+                }
+            }
+        };
+        assert_eq!(stamp_ns(&stamp), m.log_time, "{}", m.topic);
+    }
+    // `/clock` ticks at the end of every chunk, 500 ms of simulated time,
+    // the first 500 ms after the epoch.
+    assert!(clocks.len() > 10, "{} clock messages", clocks.len());
+    assert_eq!(clocks[0], epoch + 500_000_000);
+    assert!(clocks.windows(2).all(|w| w[1] - w[0] == 500_000_000));
+    // Every channel offers a QoS profile as rosbag2 writes it.
+    let summary = mcap::read::Summary::read(bytes)
+        .expect("a summary")
+        .expect("finished");
+    for channel in summary.channels.values() {
+        let qos = &channel.metadata["offered_qos_profiles"];
+        let depth = match channel.topic.as_str() {
+            "/rosout" => "depth: 1000",
+            "/clock" => "depth: 1",
+            _ => "depth: 10",
+        };
+        assert!(
+            qos.starts_with("- history: 1\n"),
+            "{}: {qos}",
+            channel.topic
+        );
+        assert!(
+            qos.lines().any(|l| l.trim() == depth),
+            "{}: {qos}",
+            channel.topic
+        );
     }
 }
 
@@ -483,6 +576,7 @@ fn a_killed_run_leaves_a_file_readable_up_to_its_last_chunk() {
         .expect("the built-in limits");
     let mut recorder = Recorder::new(Some(&path), None, &info, &spec, limits).expect("created");
     let mood = |k: u64| ros2::Readout {
+        header: ros2::Header::default(),
         affect: ros2::Affect::of(Some([k as f64, 0.0])),
         neurons: 2,
     };

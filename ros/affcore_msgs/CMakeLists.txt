@@ -3,6 +3,7 @@ project(affcore_msgs)
 
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Affect.msg"
@@ -17,6 +18,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SayTextRequest.msg"
   "msg/Sensed.msg"
   "msg/SetAngle.msg"
+  DEPENDENCIES std_msgs
 )
 
 ament_package()

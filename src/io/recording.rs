@@ -7,29 +7,40 @@
 //! derived from the same definitions, messages `json`, Foxglove's JSON
 //! types `foxglove.Log`, `foxglove.RawImage` and `foxglove.CompressedImage`
 //! by their exact names).
-//! Log and publish times are the simulated clock (500 ms a chunk), so the
-//! same scenario and seed give the same file. Topics per session `<id>`
-//! (the session's name, e.g. `p03-baseline`):
+//! Log and publish times are the recording's [`Epoch`] (by default
+//! 2020-01-01T00:00:00Z) plus the simulated clock (500 ms a chunk), so the
+//! same scenario and seed give the same file; every engine message starts
+//! with a `std_msgs/Header` whose stamp is that time and whose `frame_id`
+//! names who it is about (`<token>/participant` for what was perceived of
+//! and answered by the participant, `<token>/nico` for the robot's core,
+//! mood, offers and joints, `<token>/nico_face` for its face). Topics per
+//! session, under its [`topic_token`] `<token>` (`p03-baseline` records as
+//! `p03_baseline`):
 //!
 //! | topic | type | content |
 //! |---|---|---|
-//! | `/session/<id>/perception` | `affcore_msgs/msg/Perception` | chunk kind, the winners' arousal-valence and their mean |
-//! | `/session/<id>/memory` | `affcore_msgs/msg/Memory` | the affective memory's read-out and size |
-//! | `/session/<id>/core` | `affcore_msgs/msg/Core` | the condition, the cores' BMUs this chunk, the clock |
-//! | `/session/<id>/mood` | `affcore_msgs/msg/Mood` | the mood's read-out and size |
-//! | `/session/<id>/offer` | `affcore_msgs/msg/Offer` | round, shares, points |
-//! | `/session/<id>/response` | `affcore_msgs/msg/Response` | round, accepted |
-//! | `/session/<id>/nico/motion/setAngle` | `affcore_msgs/msg/SetAngle` (`nicomsg/sff`) | joint, degrees, fraction of max speed |
-//! | `/session/<id>/nico/faceExpression/sendFaceExpression` | `affcore_msgs/msg/FaceExpression` (`nicomsg/s`) | preset |
-//! | `/session/<id>/nico/text_to_speech/say` | `affcore_msgs/msg/SayTextRequest` (`nicomsg/SayText`'s request) | text, language, pitch, speed |
-//! | `/session/<id>/joint_states` | `sensor_msgs/msg/JointState` | every joint's position (rad) and velocity (rad/s), 10 Hz while moving |
-//! | `/session/<id>/nico/face/image` | `foxglove_msgs/msg/RawImage` (JSON: `foxglove.RawImage`) | the LED matrices, mono8 |
+//! | `/session/<token>/perception` | `affcore_msgs/msg/Perception` | chunk kind, the winners' arousal-valence and their mean |
+//! | `/session/<token>/memory` | `affcore_msgs/msg/Memory` | the affective memory's read-out and size |
+//! | `/session/<token>/core` | `affcore_msgs/msg/Core` | the condition, the cores' BMUs this chunk, the clock |
+//! | `/session/<token>/mood` | `affcore_msgs/msg/Mood` | the mood's read-out and size |
+//! | `/session/<token>/offer` | `affcore_msgs/msg/Offer` | round, shares, points |
+//! | `/session/<token>/response` | `affcore_msgs/msg/Response` | round, accepted |
+//! | `/session/<token>/nico/motion/setAngle` | `affcore_msgs/msg/SetAngle` (`nicomsg/sff`) | joint, degrees, fraction of max speed |
+//! | `/session/<token>/nico/faceExpression/sendFaceExpression` | `affcore_msgs/msg/FaceExpression` (`nicomsg/s`) | preset |
+//! | `/session/<token>/nico/text_to_speech/say` | `affcore_msgs/msg/SayTextRequest` (`nicomsg/SayText`'s request) | text, language, pitch, speed |
+//! | `/session/<token>/joint_states` | `sensor_msgs/msg/JointState` | every joint's position (rad) and velocity (rad/s), 10 Hz while moving |
+//! | `/session/<token>/nico/face/image` | `foxglove_msgs/msg/RawImage` (JSON: `foxglove.RawImage`) | the LED matrices, mono8 |
 //! | `/participant/camera` | `foxglove_msgs/msg/CompressedImage` (JSON: `foxglove.CompressedImage`) | a live participant's camera frame at the chunk's end, JPEG |
 //! | `/participant/sensed` | `affcore_msgs/msg/Sensed` | a live participant's chunk: the face's score, box, expression probabilities and their arousal-valence; the audio's rate, RMS and samples |
 //! | `/participant/face/image` | `foxglove_msgs/msg/RawImage` (JSON: `foxglove.RawImage`) | a live participant's face, 64 x 64 mono8 |
-//! | `/log` | `foxglove_msgs/msg/Log` (JSON: `foxglove.Log`) | the engine's log lines |
+//! | `/rosout` | `rcl_interfaces/msg/Log` (JSON: `/log`, `foxglove.Log`) | the engine's log lines |
+//! | `/clock` | `rosgraph_msgs/msg/Clock` | the simulated clock, every chunk (for `ros2 bag play --clock`) |
 //!
-//! Metadata records: `run` (seed, scenario, version, engine, encoding) and
+//! In ROS 2's encoding every channel carries rosbag2's
+//! `offered_qos_profiles` metadata ([`offered_qos`]).
+//!
+//! Metadata records: `run` (seed, scenario, version, engine, encoding,
+//! epoch) and
 //! one `session` record per session (its name and condition); the scenario
 //! file is attached. Chunks are LZ4-compressed and closed and flushed after
 //! every simulated chunk, so a run that is killed leaves a file readable up
@@ -199,6 +210,148 @@ pub struct RecordingSpec {
     pub face_images: bool,
     /// `ros2` (the default) or `json`.
     pub encoding: Encoding,
+    /// When the simulated clock's 0 is: a TOML offset date-time or an RFC
+    /// 3339 string (`2020-01-01T00:00:00Z`, the default for a scenario's
+    /// study; a live study's default is the moment its server starts).
+    pub epoch: Option<Epoch>,
+}
+
+/// The wall-clock time of a recording's simulated 0, in nanoseconds since
+/// 1970-01-01T00:00:00Z (UTC). Every stamp, log time and publish time is
+/// the epoch plus the simulated clock.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Epoch {
+    unix_ns: u64,
+}
+
+impl Epoch {
+    /// The epoch of a scenario's recording unless it names one:
+    /// 2020-01-01T00:00:00Z.
+    pub const DEFAULT: Epoch = Epoch {
+        unix_ns: 1_577_836_800 * 1_000_000_000,
+    };
+
+    /// The latest epoch: stamps are `builtin_interfaces/Time`, whose
+    /// seconds are an `int32`, so an epoch leaves a year of simulated time
+    /// before 2038-01-19.
+    const LATEST_S: u64 = i32::MAX as u64 - 366 * 86_400;
+
+    /// Now, from the wall clock (a live study's default).
+    pub fn now() -> Epoch {
+        let since = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default();
+        Epoch {
+            unix_ns: u64::try_from(since.as_nanos())
+                .unwrap_or(u64::MAX)
+                .min(Epoch::LATEST_S * 1_000_000_000),
+        }
+    }
+
+    /// Nanoseconds since the Unix epoch.
+    pub fn unix_ns(self) -> u64 {
+        self.unix_ns
+    }
+
+    /// The epoch of a TOML offset date-time (a date, a time and an offset
+    /// from UTC), from 1970 to a year before 2038-01-19.
+    pub fn from_datetime(at: &toml::value::Datetime) -> Result<Epoch, String> {
+        use toml::value::Offset;
+        let (Some(date), Some(time), Some(offset)) = (at.date, at.time, at.offset) else {
+            return Err(format!(
+                "`{at}` is not an offset date-time: give a date, a time and an offset from UTC, e.g. 2020-01-01T00:00:00Z"
+            ));
+        };
+        let offset_s = match offset {
+            Offset::Z => 0,
+            Offset::Custom { minutes } => i64::from(minutes) * 60,
+        };
+        let days = days_from_civil(
+            i64::from(date.year),
+            i64::from(date.month),
+            i64::from(date.day),
+        );
+        let seconds = days * 86_400
+            + i64::from(time.hour) * 3_600
+            + i64::from(time.minute) * 60
+            + i64::from(time.second.unwrap_or(0))
+            - offset_s;
+        match u64::try_from(seconds) {
+            Ok(s) if s <= Epoch::LATEST_S => Ok(Epoch {
+                unix_ns: s * 1_000_000_000 + u64::from(time.nanosecond.unwrap_or(0)),
+            }),
+            _ => Err(format!(
+                "`{at}` is out of range: stamps are ROS 2 times (int32 seconds), so the epoch must lie from 1970-01-01T00:00:00Z to a year before 2038-01-19"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for Epoch {
+    /// RFC 3339 in UTC, e.g. `2020-01-01T00:00:00Z` (with the nanoseconds
+    /// where there are any).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = self.unix_ns / 1_000_000_000;
+        let ns = self.unix_ns % 1_000_000_000;
+        let (year, month, day) = civil_from_days((s / 86_400) as i64);
+        let t = s % 86_400;
+        write!(
+            f,
+            "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}",
+            t / 3_600,
+            t / 60 % 60,
+            t % 60
+        )?;
+        if ns > 0 {
+            write!(f, ".{ns:09}")?;
+        }
+        f.write_str("Z")
+    }
+}
+
+impl<'de> Deserialize<'de> for Epoch {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Epoch, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Given {
+            Datetime(toml::value::Datetime),
+            Text(String),
+        }
+        let at = match Given::deserialize(deserializer)? {
+            Given::Datetime(at) => at,
+            Given::Text(text) => text.parse().map_err(|e| {
+                serde::de::Error::custom(format!(
+                    "`{text}` is not an RFC 3339 date-time ({e}), e.g. 2020-01-01T00:00:00Z"
+                ))
+            })?,
+        };
+        Epoch::from_datetime(&at).map_err(serde::de::Error::custom)
+    }
+}
+
+/// Days from 1970-01-01 to a date of the proleptic Gregorian calendar
+/// (Howard Hinnant's `days_from_civil`).
+fn days_from_civil(year: i64, month: i64, day: i64) -> i64 {
+    let year = if month <= 2 { year - 1 } else { year };
+    let era = year.div_euclid(400);
+    let year_of_era = year - era * 400;
+    let day_of_year = (153 * (month + if month > 2 { -3 } else { 9 }) + 2) / 5 + day - 1;
+    let day_of_era = year_of_era * 365 + year_of_era / 4 - year_of_era / 100 + day_of_year;
+    era * 146_097 + day_of_era - 719_468
+}
+
+/// The date of a count of days from 1970-01-01 (`civil_from_days`).
+fn civil_from_days(days: i64) -> (i64, i64, i64) {
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let day_of_era = z - era * 146_097;
+    let year_of_era =
+        (day_of_era - day_of_era / 1_460 + day_of_era / 36_524 - day_of_era / 146_096) / 365;
+    let day_of_year = day_of_era - (365 * year_of_era + year_of_era / 4 - year_of_era / 100);
+    let mp = (5 * day_of_year + 2) / 153;
+    let day = day_of_year - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    (year_of_era + era * 400 + i64::from(month <= 2), month, day)
 }
 
 impl Default for RecordingSpec {
@@ -209,6 +362,7 @@ impl Default for RecordingSpec {
             file: PathBuf::from("recording.mcap"),
             face_images: true,
             encoding: Encoding::default(),
+            epoch: None,
         }
     }
 }
@@ -342,6 +496,53 @@ pub fn partial_path(path: &Path) -> PathBuf {
     path.with_file_name(name)
 }
 
+/// A log line's severity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LogLevel {
+    /// What was expected.
+    Info,
+    /// What may be wrong.
+    Warning,
+}
+
+impl LogLevel {
+    /// `rcl_interfaces/msg/Log`'s level (`INFO` 20, `WARN` 30).
+    fn ros(self) -> u8 {
+        match self {
+            LogLevel::Info => 20,
+            LogLevel::Warning => 30,
+        }
+    }
+
+    /// `foxglove.Log`'s level (`INFO` 2, `WARNING` 3).
+    fn foxglove(self) -> u8 {
+        match self {
+            LogLevel::Info => 2,
+            LogLevel::Warning => 3,
+        }
+    }
+}
+
+/// The QoS profile a channel's publisher offers, as rosbag2 writes it in
+/// the channel's `offered_qos_profiles` (a YAML list with one profile;
+/// policies as rmw's numbers, which every rosbag2 since Humble reads in a
+/// bag without rosbag2's own metadata): reliable and volatile, keep last
+/// 10, durations unspecified (0, rmw's default); `/rosout` as rcl
+/// publishes it (reliable, transient local, keep last 1000, a lifespan of
+/// 10 s), `/clock` as rclcpp's `ClockQoS` (best effort, keep last 1).
+pub fn offered_qos(topic: &str) -> String {
+    // history 1 keep last; reliability 1 reliable, 2 best effort;
+    // durability 1 transient local, 2 volatile; liveliness 1 automatic.
+    let (depth, reliability, durability, lifespan_s) = match topic {
+        "/rosout" => (1000, 1, 1, 10),
+        "/clock" => (1, 2, 2, 0),
+        _ => (10, 1, 2, 0),
+    };
+    format!(
+        "- history: 1\n  depth: {depth}\n  reliability: {reliability}\n  durability: {durability}\n  deadline:\n    sec: 0\n    nsec: 0\n  lifespan:\n    sec: {lifespan_s}\n    nsec: 0\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 0\n    nsec: 0\n  avoid_ros_namespace_conventions: false"
+    )
+}
+
 /// An open recording: an MCAP file, a live view, or both.
 pub struct Recorder {
     writer: Option<mcap::Writer<BufWriter<File>>>,
@@ -360,6 +561,8 @@ pub struct Recorder {
     limits: Arc<JointLimits>,
     messages: u64,
     face_images: bool,
+    /// The simulated clock's 0, in nanoseconds since the Unix epoch.
+    epoch_ns: u64,
 }
 
 impl Recorder {
@@ -393,6 +596,7 @@ impl Recorder {
             limits,
             messages: 0,
             face_images: spec.face_images,
+            epoch_ns: spec.epoch.unwrap_or(Epoch::DEFAULT).unix_ns(),
         })
     }
 
@@ -448,7 +652,14 @@ impl Recorder {
             ("scenario".to_owned(), info.scenario.clone()),
             ("version".to_owned(), env!("CARGO_PKG_VERSION").to_owned()),
             ("engine".to_owned(), "affcore".to_owned()),
-            ("clock".to_owned(), "simulated, 500 ms per chunk".to_owned()),
+            (
+                "clock".to_owned(),
+                "simulated, 500 ms per chunk, from the epoch".to_owned(),
+            ),
+            (
+                "epoch".to_owned(),
+                spec.epoch.unwrap_or(Epoch::DEFAULT).to_string(),
+            ),
             ("encoding".to_owned(), spec.encoding.name().to_owned()),
         ]);
         writer
@@ -459,8 +670,8 @@ impl Recorder {
             .map_err(err)?;
         writer
             .attach(&mcap::Attachment {
-                log_time: 0,
-                create_time: 0,
+                log_time: spec.epoch.unwrap_or(Epoch::DEFAULT).unix_ns(),
+                create_time: spec.epoch.unwrap_or(Epoch::DEFAULT).unix_ns(),
                 name: info.source.0.clone(),
                 media_type: "application/toml".to_owned(),
                 data: std::borrow::Cow::Borrowed(info.source.1.as_bytes()),
@@ -474,6 +685,24 @@ impl Recorder {
         self.path
             .as_ref()
             .map_or_else(|| "live view".to_owned(), |p| p.display().to_string())
+    }
+
+    /// The wall-clock time of simulated time `t_ns`: the epoch plus it.
+    fn at(&self, t_ns: u64) -> u64 {
+        self.epoch_ns.saturating_add(t_ns)
+    }
+
+    /// The stamp of simulated time `t_ns`.
+    fn stamp(&self, t_ns: u64) -> ros2::Time {
+        ros2::Time::from_ns(self.at(t_ns))
+    }
+
+    /// The header of a message of simulated time `t_ns` in `frame_id`.
+    fn header(&self, t_ns: u64, frame_id: String) -> ros2::Header {
+        ros2::Header {
+            stamp: self.stamp(t_ns),
+            frame_id,
+        }
     }
 
     /// The encoding and text of schema `name`, made on first use.
@@ -514,6 +743,7 @@ impl Recorder {
         t_ns: u64,
         data: &[u8],
     ) -> Result<()> {
+        let at = self.at(t_ns);
         if self.live.is_some() {
             // The schema goes with a topic's first message only.
             let new = (!self.channels.contains_key(topic))
@@ -522,7 +752,7 @@ impl Recorder {
             let message_encoding = self.encoding.message_encoding();
             if let Some(live) = &self.live {
                 let schema = new.as_ref().map(|(e, text)| (schema, *e, text.as_slice()));
-                live.publish(topic, schema, message_encoding, t_ns, data)
+                live.publish(topic, schema, message_encoding, at, data)
                     .map_err(|e| RecordingError::Live(e.into()))?;
             }
         }
@@ -534,9 +764,15 @@ impl Recorder {
             None => {
                 let schema_id = self.schema_id(schema)?;
                 let encoding = self.encoding.message_encoding();
+                let metadata = match self.encoding {
+                    Encoding::Ros2 => {
+                        BTreeMap::from([("offered_qos_profiles".to_owned(), offered_qos(topic))])
+                    }
+                    Encoding::Json => BTreeMap::new(),
+                };
                 let id = match self.writer.as_mut() {
                     Some(w) => w
-                        .add_channel(schema_id, topic, encoding, &BTreeMap::new())
+                        .add_channel(schema_id, topic, encoding, &metadata)
                         .map_err(|error| RecordingError::Mcap {
                             shown: self.shown(),
                             error,
@@ -553,8 +789,8 @@ impl Recorder {
                     &mcap::records::MessageHeader {
                         channel_id: id,
                         sequence,
-                        log_time: t_ns,
-                        publish_time: t_ns,
+                        log_time: at,
+                        publish_time: at,
                     },
                     data,
                 )
@@ -587,17 +823,43 @@ impl Recorder {
         self.write_bytes(topic, ty, t_ns, &data)
     }
 
-    /// An engine log line on `/log` (level 2 = INFO, 3 = WARNING).
-    pub(crate) fn log(&mut self, t_ns: u64, level: u8, message: &str) -> Result<()> {
-        let log = ros2::Log {
-            timestamp: ros2::Time::from_ns(t_ns),
-            level,
-            message: message.to_owned(),
-            name: "affcore".to_owned(),
-            file: String::new(),
-            line: 0,
+    /// An engine log line: on `/rosout` as `rcl_interfaces/msg/Log` in
+    /// ROS 2's encoding, on `/log` as `foxglove.Log` in JSON.
+    pub(crate) fn log(&mut self, t_ns: u64, level: LogLevel, message: &str) -> Result<()> {
+        match self.encoding {
+            Encoding::Ros2 => {
+                let log = ros2::RosLog {
+                    stamp: self.stamp(t_ns),
+                    level: level.ros(),
+                    name: "affcore".to_owned(),
+                    msg: message.to_owned(),
+                    file: String::new(),
+                    function: String::new(),
+                    line: 0,
+                };
+                self.write("/rosout", "rcl_interfaces/msg/Log", t_ns, &log)
+            }
+            Encoding::Json => {
+                let log = ros2::Log {
+                    timestamp: self.stamp(t_ns),
+                    level: level.foxglove(),
+                    message: message.to_owned(),
+                    name: "affcore".to_owned(),
+                    file: String::new(),
+                    line: 0,
+                };
+                self.write_foxglove("/log", t_ns, Foxglove::Log(log))
+            }
+        }
+    }
+
+    /// The simulated clock on `/clock` (`rosgraph_msgs/msg/Clock`), so
+    /// that nodes with `use_sim_time` follow a played recording.
+    fn clock(&mut self, t_ns: u64) -> Result<()> {
+        let clock = ros2::Clock {
+            clock: self.stamp(t_ns),
         };
-        self.write_foxglove("/log", t_ns, Foxglove::Log(log))
+        self.write("/clock", "rosgraph_msgs/msg/Clock", t_ns, &clock)
     }
 
     /// Writes one of Foxglove's types: as its ROS 2 message, or in JSON in
@@ -674,8 +936,8 @@ impl Recorder {
         {
             let (w, h, pixels) = face_image(*preset, 8);
             let image = ros2::RawImage {
-                timestamp: ros2::Time::from_ns(event.t_ns),
-                frame_id: "nico_face".to_owned(),
+                timestamp: self.stamp(event.t_ns),
+                frame_id: format!("{}/nico_face", topic_token(name)),
                 width: ros2::count(w),
                 height: ros2::count(h),
                 encoding: "mono8".to_owned(),
@@ -692,32 +954,33 @@ impl Recorder {
     /// `t_ns`: the camera's frame (a JPEG, if the page sent one) on
     /// `/participant/camera`, the chunk on `/participant/sensed`, and the
     /// face's grey crop (`side` x `side`, if one was found) on
-    /// `/participant/face/image`.
+    /// `/participant/face/image`; the chunk's header is the recorder's.
     pub fn sensed(
         &mut self,
         t_ns: u64,
-        sensed: &ros2::Sensed,
+        mut sensed: ros2::Sensed,
         frame: Option<&[u8]>,
         crop: Option<(usize, &[u8])>,
     ) -> Result<()> {
         if let Some(jpeg) = frame {
             let image = ros2::CompressedImage {
-                timestamp: ros2::Time::from_ns(t_ns),
+                timestamp: self.stamp(t_ns),
                 frame_id: "participant_camera".to_owned(),
                 data: jpeg.to_vec(),
                 format: "jpeg".to_owned(),
             };
             self.write_foxglove("/participant/camera", t_ns, Foxglove::Compressed(image))?;
         }
+        sensed.header = self.header(t_ns, "participant".to_owned());
         self.write(
             "/participant/sensed",
             "affcore_msgs/msg/Sensed",
             t_ns,
-            sensed,
+            &sensed,
         )?;
         if let Some((side, pixels)) = crop {
             let image = ros2::RawImage {
-                timestamp: ros2::Time::from_ns(t_ns),
+                timestamp: self.stamp(t_ns),
                 frame_id: "participant_face".to_owned(),
                 width: ros2::count(side),
                 height: ros2::count(side),
@@ -735,17 +998,20 @@ impl Recorder {
     /// made or answered since the last call; and the joint states up to
     /// `t_ns`.
     pub(crate) fn record_tick<F: Real>(&mut self, world: &mut World, t_ns: u64) -> Result<()> {
+        self.clock(t_ns)?;
         self.record_sessions::<F>(world, t_ns)?;
         self.record_offers(world, t_ns)?;
         self.record_joints(Some(t_ns))?;
+        let at = self.at(t_ns);
         if let Some(live) = &self.live {
-            live.tick(t_ns);
+            live.tick(at);
         }
         Ok(())
     }
 
     /// Each session's joint states up to `until` (all of them for `None`).
     fn record_joints(&mut self, until: Option<u64>) -> Result<()> {
+        let epoch_ns = self.epoch_ns;
         let mut states = Vec::new();
         for (name, track) in &mut self.joints {
             let samples = match until {
@@ -757,8 +1023,8 @@ impl Recorder {
                     format!("/session/{}/joint_states", topic_token(name)),
                     ros2::JointState {
                         header: ros2::Header {
-                            stamp: ros2::Time::from_ns(s.t_ns),
-                            frame_id: String::new(),
+                            stamp: ros2::Time::from_ns(epoch_ns.saturating_add(s.t_ns)),
+                            frame_id: format!("{}/nico", topic_token(name)),
                         },
                         name: track.names().to_vec(),
                         position: s.position,
@@ -799,9 +1065,13 @@ impl Recorder {
             points.iter().map(|&p| ros2::Affect::of(Some(p))).collect()
         };
         for (_, session, name, clock) in &live {
+            let token = topic_token(name);
+            let participant = self.header(t_ns, format!("{token}/participant"));
+            let nico = self.header(t_ns, format!("{token}/nico"));
             if let Some(p) = world.get::<Perception<F>>(session.user) {
                 let feature = p.chunk == Chunk::Feature;
                 let message = ros2::Perception {
+                    header: participant.clone(),
                     chunk: match p.chunk {
                         Chunk::Feature => 0,
                         Chunk::Missing => 1,
@@ -819,6 +1089,7 @@ impl Recorder {
             }
             if let Some(m) = world.get::<AffectiveMemory>(session.user) {
                 let message = ros2::Readout {
+                    header: participant.clone(),
                     affect: ros2::Affect::of(m.affect),
                     neurons: neurons(world, m.network),
                 };
@@ -830,6 +1101,7 @@ impl Recorder {
                 world.get::<MoodFusion>(session.robot),
             ) {
                 let message = ros2::Core {
+                    header: nico.clone(),
                     condition: cores.condition.name().to_owned(),
                     clock: ros2::count(*clock),
                     time_perception: affects(&fusion.inputs.time_perception),
@@ -840,6 +1112,7 @@ impl Recorder {
             }
             if let Some(m) = world.get::<RobotMood>(session.robot) {
                 let message = ros2::Readout {
+                    header: nico.clone(),
                     affect: ros2::Affect::of(m.affect),
                     neurons: neurons(world, m.network),
                 };
@@ -872,6 +1145,7 @@ impl Recorder {
                     "affcore_msgs/msg/Offer",
                     t_ns,
                     &ros2::Offer {
+                        header: self.header(t_ns, format!("{}/nico", topic_token(name))),
                         round,
                         robot_share: offer.split.robot,
                         human_share: offer.split.participant,
@@ -887,6 +1161,7 @@ impl Recorder {
                     "affcore_msgs/msg/Response",
                     t_ns,
                     &ros2::Response {
+                        header: self.header(t_ns, format!("{}/participant", topic_token(name))),
                         round,
                         accepted,
                         human_share: offer.split.participant,
@@ -895,7 +1170,7 @@ impl Recorder {
                 if accepted {
                     self.log(
                         t_ns,
-                        2,
+                        LogLevel::Info,
                         &format!(
                             "{name}: offer {} accepted ({} points for the participant)",
                             offer.round,
@@ -975,4 +1250,137 @@ pub fn topic_token(session: &str) -> String {
         token.insert(0, 's');
     }
     token
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, serde::Deserialize)]
+    struct Section {
+        epoch: Epoch,
+    }
+
+    fn epoch(toml_text: &str) -> Result<Epoch, String> {
+        toml::from_str::<Section>(toml_text)
+            .map(|s| s.epoch)
+            .map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn an_epoch_is_read_from_a_toml_date_time_or_an_rfc_3339_string() {
+        let default = epoch("epoch = 2020-01-01T00:00:00Z").expect("an epoch");
+        assert_eq!(default, Epoch::DEFAULT);
+        assert_eq!(
+            epoch(r#"epoch = "2020-01-01T00:00:00Z""#).expect("an epoch"),
+            default
+        );
+        // An offset east of UTC is earlier in UTC.
+        let east = epoch("epoch = 2020-01-01T02:00:00+02:00").expect("an epoch");
+        assert_eq!(east, default);
+        let leap = epoch("epoch = 2024-02-29T12:34:56.000000789Z").expect("an epoch");
+        assert_eq!(leap.unix_ns(), 1_709_210_096 * 1_000_000_000 + 789);
+        assert_eq!(
+            epoch("epoch = 1970-01-01T00:00:00Z")
+                .expect("an epoch")
+                .unix_ns(),
+            0
+        );
+    }
+
+    #[test]
+    fn an_epoch_writes_as_rfc_3339_in_utc_and_reads_back() {
+        for text in [
+            "2020-01-01T00:00:00Z",
+            "2024-02-29T23:59:59.000000001Z",
+            "1999-12-31T12:00:00.5Z",
+            "2036-06-30T00:00:00Z",
+        ] {
+            let at = epoch(&format!("epoch = {text}")).expect("an epoch");
+            let written = at.to_string();
+            assert_eq!(
+                epoch(&format!("epoch = {written:?}")).expect("an epoch"),
+                at,
+                "{text}"
+            );
+        }
+        assert_eq!(Epoch::DEFAULT.to_string(), "2020-01-01T00:00:00Z");
+        let half = epoch("epoch = 1999-12-31T12:00:00.5Z").expect("an epoch");
+        assert_eq!(half.to_string(), "1999-12-31T12:00:00.500000000Z");
+        let east = epoch("epoch = 2020-06-01T00:30:00+05:30").expect("an epoch");
+        assert_eq!(east.to_string(), "2020-05-31T19:00:00Z");
+    }
+
+    #[test]
+    fn epochs_ros_time_cannot_stamp_are_refused_naming_the_value() {
+        let before = epoch("epoch = 1969-12-31T23:59:59Z").expect_err("refused");
+        assert!(
+            before.contains("1969-12-31T23:59:59Z") && before.contains("out of range"),
+            "{before}"
+        );
+        let after = epoch("epoch = 2037-06-01T00:00:00Z").expect_err("refused");
+        assert!(
+            after.contains("2037-06-01T00:00:00Z") && after.contains("2038-01-19"),
+            "{after}"
+        );
+        // The latest epoch leaves a year of simulated time.
+        assert!(epoch("epoch = 2037-01-18T00:00:00Z").is_ok());
+        let local = epoch("epoch = 2020-01-01T00:00:00").expect_err("refused");
+        assert!(
+            local.contains("2020-01-01T00:00:00") && local.contains("offset"),
+            "{local}"
+        );
+        let date = epoch("epoch = 2020-01-01").expect_err("refused");
+        assert!(date.contains("not an offset date-time"), "{date}");
+        let text = epoch(r#"epoch = "next tuesday""#).expect_err("refused");
+        assert!(
+            text.contains("next tuesday") && text.contains("RFC 3339"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn the_epoch_of_now_is_after_the_default_and_stampable() {
+        let now = Epoch::now();
+        assert!(now.unix_ns() > Epoch::DEFAULT.unix_ns());
+        assert!(now.unix_ns() <= Epoch::LATEST_S * 1_000_000_000);
+    }
+
+    #[test]
+    fn qos_profiles_are_rosbag2s_yaml_with_rcls_profiles_for_rosout_and_clock() {
+        let data = offered_qos("/session/p00_baseline/mood");
+        assert!(
+            data.starts_with("- history: 1\n  depth: 10\n  reliability: 1\n  durability: 2\n"),
+            "{data}"
+        );
+        let rosout = offered_qos("/rosout");
+        assert!(
+            rosout.contains("depth: 1000") && rosout.contains("durability: 1"),
+            "{rosout}"
+        );
+        assert!(rosout.contains("lifespan:\n    sec: 10\n"), "{rosout}");
+        let clock = offered_qos("/clock");
+        assert!(
+            clock.contains("depth: 1\n") && clock.contains("reliability: 2"),
+            "{clock}"
+        );
+        for profile in [data, rosout, clock] {
+            assert_eq!(profile.lines().filter(|l| l.starts_with("- ")).count(), 1);
+            assert!(profile.ends_with("avoid_ros_namespace_conventions: false"));
+        }
+    }
+
+    #[test]
+    fn session_ids_become_one_rcl_token() {
+        for (id, token) in [
+            ("p00-baseline", "p00_baseline"),
+            ("p03_patient", "p03_patient"),
+            ("--a--b--", "a_b"),
+            ("7up", "s7up"),
+            ("", "s"),
+            ("émile", "mile"),
+        ] {
+            assert_eq!(topic_token(id), token, "{id}");
+        }
+    }
 }

@@ -63,6 +63,8 @@ definitions![
     "foxglove_msgs" / "CompressedImage" at "interfaces",
     "foxglove_msgs" / "Log" at "interfaces",
     "foxglove_msgs" / "RawImage" at "interfaces",
+    "rcl_interfaces" / "Log" at "interfaces",
+    "rosgraph_msgs" / "Clock" at "interfaces",
     "sensor_msgs" / "JointState" at "interfaces",
     "std_msgs" / "Header" at "interfaces",
 ];
@@ -347,7 +349,7 @@ impl Reader<'_> {
 }
 
 /// `builtin_interfaces/Time`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Time {
     /// Seconds.
     pub sec: i32,
@@ -366,7 +368,7 @@ impl Time {
 }
 
 /// `std_msgs/Header`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Header {
     /// When.
     pub stamp: Time,
@@ -404,6 +406,32 @@ pub struct Log {
     pub file: String,
     /// Source line.
     pub line: u32,
+}
+
+/// `rcl_interfaces/Log`: a line on `/rosout`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RosLog {
+    /// When.
+    pub stamp: Time,
+    /// 10 debug, 20 info, 30 warning, 40 error, 50 fatal.
+    pub level: u8,
+    /// The logger.
+    pub name: String,
+    /// The line.
+    pub msg: String,
+    /// Source file.
+    pub file: String,
+    /// Source function.
+    pub function: String,
+    /// Source line.
+    pub line: u32,
+}
+
+/// `rosgraph_msgs/Clock`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Clock {
+    /// The simulated time.
+    pub clock: Time,
 }
 
 /// `foxglove_msgs/RawImage`.
@@ -458,6 +486,8 @@ impl Affect {
 /// `affcore_msgs/Perception`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Perception {
+    /// When and whose.
+    pub header: Header,
     /// 0 feature, 1 missing, 2 ended.
     pub chunk: u8,
     /// The winners' mean.
@@ -468,8 +498,10 @@ pub struct Perception {
 
 /// `affcore_msgs/Memory` and `affcore_msgs/Mood`: a network's read-out
 /// and size.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Readout {
+    /// When and whose.
+    pub header: Header,
     /// The read-out.
     pub affect: Affect,
     /// Neurons.
@@ -479,6 +511,8 @@ pub struct Readout {
 /// `affcore_msgs/Core`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Core {
+    /// When and whose.
+    pub header: Header,
     /// The condition.
     pub condition: String,
     /// Chunks since the session began.
@@ -490,8 +524,10 @@ pub struct Core {
 }
 
 /// `affcore_msgs/Offer`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Offer {
+    /// When and whose.
+    pub header: Header,
     /// From 1.
     pub round: u32,
     /// The robot's share.
@@ -503,8 +539,10 @@ pub struct Offer {
 }
 
 /// `affcore_msgs/Response`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Response {
+    /// When and whose.
+    pub header: Header,
     /// From 1.
     pub round: u32,
     /// Accepted or not.
@@ -517,6 +555,8 @@ pub struct Response {
 /// microphone gave in one chunk.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sensed {
+    /// When and whose.
+    pub header: Header,
     /// The page's count, from 1.
     pub chunk: u64,
     /// Whether a face was found.
@@ -540,8 +580,10 @@ pub struct Sensed {
 }
 
 /// `affcore_msgs/CrowdProgress`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CrowdProgress {
+    /// When and whose.
+    pub header: Header,
     /// The chunk, from 0.
     pub chunk: u32,
     /// Sessions.
@@ -647,6 +689,10 @@ mod tests {
         let t = Time::from_ns(4_500_000_000);
         let a = Affect::of(Some([0.25, -0.5]));
         let none = Affect::of(None);
+        let h = Header {
+            stamp: t,
+            frame_id: "p00/nico".into(),
+        };
         let check = |name: &str, bytes: Vec<u8>, json: Value| {
             assert_eq!(decode(name, &bytes).as_ref(), Ok(&json), "{name}");
             let schema = json_schema(name).expect("a schema");
@@ -690,6 +736,19 @@ mod tests {
             }
         );
         both!(
+            "rcl_interfaces/Log",
+            RosLog {
+                stamp: t,
+                level: 20,
+                name: "affcore".into(),
+                msg: "hello".into(),
+                file: String::new(),
+                function: String::new(),
+                line: 0,
+            }
+        );
+        both!("rosgraph_msgs/Clock", Clock { clock: t });
+        both!(
             "foxglove_msgs/RawImage",
             RawImage {
                 timestamp: t,
@@ -704,6 +763,7 @@ mod tests {
         both!(
             "affcore_msgs/Perception",
             Perception {
+                header: h.clone(),
                 chunk: 0,
                 mean: a,
                 winners: vec![a, a],
@@ -712,6 +772,7 @@ mod tests {
         both!(
             "affcore_msgs/Mood",
             Readout {
+                header: h.clone(),
                 affect: none,
                 neurons: 2,
             }
@@ -719,6 +780,7 @@ mod tests {
         both!(
             "affcore_msgs/Memory",
             Readout {
+                header: h.clone(),
                 affect: a,
                 neurons: 9,
             }
@@ -726,6 +788,7 @@ mod tests {
         both!(
             "affcore_msgs/Core",
             Core {
+                header: h.clone(),
                 condition: "patient-excitatory".into(),
                 clock: 3,
                 time_perception: vec![a],
@@ -735,6 +798,7 @@ mod tests {
         both!(
             "affcore_msgs/Offer",
             Offer {
+                header: h.clone(),
                 round: 1,
                 robot_share: 0.7,
                 human_share: 0.3,
@@ -744,6 +808,7 @@ mod tests {
         both!(
             "affcore_msgs/CrowdProgress",
             CrowdProgress {
+                header: h.clone(),
                 chunk: 12,
                 sessions: 10_000,
                 done: 9_000,
@@ -754,6 +819,7 @@ mod tests {
         both!(
             "affcore_msgs/Response",
             Response {
+                header: h.clone(),
                 round: 1,
                 accepted: true,
                 human_share: 0.3,

@@ -1,5 +1,7 @@
 # Where a crowd of concurrent sessions (or a run's shard of it) stands
 # after a 500 ms chunk.
+# When (the recording's epoch plus the simulated clock); frame_id crowd.
+std_msgs/Header header
 # The chunk, from 0.
 uint32 chunk
 # The crowd's sessions (the shard's, for a shard).

@@ -1,4 +1,6 @@
 # An Ultimatum-Game offer the robot made.
+# When (the recording's epoch plus the simulated clock); frame_id <session>/nico.
+std_msgs/Header header
 # The round, from 1.
 uint32 round
 # The robot's and the participant's shares of the points, summing to 1.

@@ -4,6 +4,8 @@ uint8 FEATURE=0
 uint8 MISSING=1
 uint8 ENDED=2
 
+# When (the recording's epoch plus the simulated clock); frame_id <session>/participant.
+std_msgs/Header header
 # FEATURE: face and voice gave a feature; MISSING: no feature this chunk;
 # ENDED: the participant's clip has ended.
 uint8 chunk

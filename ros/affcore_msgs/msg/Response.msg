@@ -1,4 +1,6 @@
 # The participant's answer to an offer.
+# When (the recording's epoch plus the simulated clock); frame_id <session>/participant.
+std_msgs/Header header
 # The round, from 1.
 uint32 round
 # Whether the participant accepted.

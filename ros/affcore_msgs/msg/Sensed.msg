@@ -1,6 +1,8 @@
 # What a live participant's camera and microphone gave in one 500 ms chunk
 # (the participant's page sends it; the face is on the topic beside it as
 # an image).
+# When (the recording's epoch plus the simulated clock); frame_id participant.
+std_msgs/Header header
 # The page's count of chunks, from 1.
 uint64 chunk
 # Whether a face was found; its detector score and its box (x, y, width,

@@ -313,7 +313,8 @@ fn policy_bytes(files: &[PathBuf]) -> Result<Vec<u8>> {
 }
 
 /// The crowd's progress in the live view: `/crowd/progress` after every
-/// chunk, stamped with the simulated clock.
+/// chunk, stamped with the simulated clock from the recordings' default
+/// epoch.
 struct CrowdView<'a> {
     live: &'a crate::io::live::Live,
     encoding: crate::io::recording::Encoding,
@@ -336,9 +337,16 @@ impl<'a> CrowdView<'a> {
     }
 
     fn publish(&self, tick: &crate::experiments::crowd::CrowdTick) -> Result<()> {
-        use crate::io::ros2::{CrowdProgress, count};
-        let t_ns = (tick.chunk as u64 + 1) * crate::experiments::study::CHUNK_NS;
+        use crate::io::ros2::{CrowdProgress, Header, Time, count};
+        // The simulated clock from the recordings' default epoch.
+        let t_ns = crate::io::recording::Epoch::DEFAULT
+            .unix_ns()
+            .saturating_add((tick.chunk as u64 + 1) * crate::experiments::study::CHUNK_NS);
         let message = CrowdProgress {
+            header: Header {
+                stamp: Time::from_ns(t_ns),
+                frame_id: "crowd".to_owned(),
+            },
             chunk: count(tick.chunk),
             sessions: count(tick.sessions),
             done: count(tick.done),

@@ -285,8 +285,14 @@ fn live_study(
         .with_context(|| format!("{}: cannot create the data folder", serve.data.display()))?;
     let mut io = nico_io(cx, &serve.data, true)?;
     let file = cx.scenario.recording.is_some() || cx.options.record.is_some();
+    // Real people's sessions are stamped with real time: the epoch is the
+    // moment the server starts unless the scenario names one.
+    let mut spec_of_recording = recording_spec(cx);
+    spec_of_recording.epoch = spec_of_recording
+        .epoch
+        .or_else(|| Some(crate::io::recording::Epoch::now()));
     let recording = (file || cx.live.is_some()).then(|| super::live::engine::RecordingSetup {
-        spec: recording_spec(cx),
+        spec: spec_of_recording,
         info: run_info(cx),
         file,
     });

@@ -243,7 +243,7 @@ impl Ticker<'_> {
     pub(super) fn log(&mut self, message: &str) -> Result<()> {
         let now = self.now();
         match &mut self.io.recorder {
-            Some(r) => Ok(r.log(now, 2, message)?),
+            Some(r) => Ok(r.log(now, crate::io::recording::LogLevel::Info, message)?),
             None => Ok(()),
         }
     }

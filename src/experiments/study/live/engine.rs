@@ -795,7 +795,7 @@ impl<'a, 'io> Engine<'a, 'io> {
                 .face
                 .as_ref()
                 .map(|f| (affcore_components::media::FACE_SIDE, f.crop.as_slice()));
-            recorder.sensed(now, &message, sensed.frame.as_deref(), crop)?;
+            recorder.sensed(now, message, sensed.frame.as_deref(), crop)?;
         }
         Ok(Ok(()))
     }
@@ -1345,6 +1345,8 @@ fn sensed_message(sensed: &super::perception::Sensed) -> crate::io::ros2::Sensed
     let face = sensed.face.as_ref();
     let audio = sensed.audio.as_ref();
     Sensed {
+        // The recorder stamps it.
+        header: Default::default(),
         chunk: sensed.chunk,
         face: face.is_some(),
         score: face.map_or(0.0, |f| f.score),
