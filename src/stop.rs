@@ -66,6 +66,13 @@ pub fn request(signal: i32) {
     ASKED.store(true, Ordering::SeqCst);
 }
 
+/// Forgets a stop asked for before: a library user (Python) that stopped
+/// one run starts the next as if none had been.
+pub fn clear() {
+    SIGNAL.store(0, Ordering::SeqCst);
+    ASKED.store(false, Ordering::SeqCst);
+}
+
 /// Whether a stop was asked for, and by which signal.
 pub fn requested() -> Option<Stopped> {
     match SIGNAL.load(Ordering::SeqCst) {

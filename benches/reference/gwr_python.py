@@ -70,7 +70,7 @@ def main():
                 return json.loads(out.strip().splitlines()[-1])
 
             def fit(rows=None):
-                model = affcore.GWR(base="paper", epochs=a.epochs, precision=precision, threads=1)
+                model = affcore.GWR(base="paper", epochs=a.epochs, precision=precision, n_jobs=1)
                 return model.fit(X if rows is None else rows)
 
             def read_and_fit():
@@ -137,7 +137,7 @@ def small_networks(repeats):
             make = lambda: affcore.GammaGWR(  # noqa: E731
                 contexts=contexts, activation_threshold=0.95, epochs=10, threads=1)
         else:
-            make = lambda: affcore.GWR(activation_threshold=0.95, epochs=10, threads=1)  # noqa: E731
+            make = lambda: affcore.GWR(activation_threshold=0.95, epochs=10, n_jobs=1)  # noqa: E731
         seconds, model = best(repeats * 5, lambda: make().fit(X))
         if model.n_neurons_ != numpy["neurons"]:
             sys.exit(f"K {contexts}: {model.n_neurons_} neurons, NumPy {numpy['neurons']}")

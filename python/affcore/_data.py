@@ -1,10 +1,17 @@
 """The engine's synthetic data, for experiments without the MCCNN."""
 
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
 from . import _native
 from ._gwr import _check_integer
 
 
-def synthetic_features(samples, persons=24, *, first_person=0, space=0, seed=0):
+def synthetic_features(
+    samples: int, persons: int = 24, *, first_person: int = 0, space: int = 0, seed: int = 0
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """The engine's stand-in for the MCCNN's fused features: `samples`
     expressions of arousal-valence drawn uniformly from [-1, 1]^2, by the
     people ``first_person .. first_person + persons`` of feature space

@@ -1,9 +1,19 @@
 """Scenario runs from Python: ``run`` runs one as ``affcore run`` does, and
 ``read_run`` reads a run's output folder back as Python objects."""
 
+from __future__ import annotations
+
 import csv
 import json
+from os import PathLike
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, Union
+
+if TYPE_CHECKING:
+    from ._gwr import GWR, GammaGWR
+
+#: A path as the functions take one.
+StrPath = Union[str, "PathLike[str]"]
 
 from . import _native
 
@@ -12,16 +22,17 @@ MANIFEST = ".affcore-outputs.json"
 
 
 def run(
-    scenario=None,
-    out=None,
+    scenario: StrPath | None = None,
+    out: StrPath | None = None,
     *,
-    seed=None,
-    threads=None,
-    record=None,
-    record_encoding=None,
-    shard=None,
-    backend=None,
-):
+    seed: int | None = None,
+    threads: int | None = None,
+    record: StrPath | None = None,
+    record_encoding: str | None = None,
+    shard: str | None = None,
+    backend: str | None = None,
+    progress: bool = False,
+) -> Run:
     """Runs `scenario` (a scenario file; the default scenario, the paper end
     to end, when None) as ``affcore run`` does and returns its outputs as a
     :class:`Run`.
@@ -32,8 +43,14 @@ def run(
     MCAP file to record the study's sessions to; record_encoding: ``"ros2"``
     (CDR, the default) or ``"json"``. shard: ``"I/N"``, play part
     I of N of the crowd. backend: ``"cpu"``, ``"wgpu"`` or ``"auto"``, the
-    batched search's back-end. The interpreter lock is released while the
-    engine runs. A file that is not a scenario (not TOML, an unknown
+    batched search's back-end. progress: show each stage's progress (its
+    count, rate and time left) on standard error, as a tqdm bar when tqdm
+    is installed, else a line a second. The interpreter lock is released
+    while the engine runs. Ctrl-C (KeyboardInterrupt) stops the run at its
+    next chunk boundary, as SIGINT stops ``affcore run``: the study's
+    recording is closed whole, the outputs are staged as for any
+    unfinished run (the output folder keeps what it had), and
+    KeyboardInterrupt is raised. A file that is not a scenario (not TOML, an unknown
     section or field, a value of the wrong type) raises ValueError, a
     missing one FileNotFoundError, an unreadable one OSError. A scenario
     that reads but does not make a run (a check that fails, a network file
@@ -42,21 +59,89 @@ def run(
     OSError of its kind; a run that fails once started, on anything else,
     RuntimeError. Each message is the engine's, which names the file, the
     field and the value."""
-    as_path = lambda p: None if p is None else str(p)  # noqa: E731
-    _, folder = _native.run(
-        as_path(scenario),
-        as_path(out),
-        seed,
-        threads,
-        as_path(record),
-        shard,
-        backend,
-        record_encoding,
-    )
+
+    def as_path(p: StrPath | None) -> str | None:
+        return None if p is None else str(p)
+
+    display = _RunProgress() if progress else None
+    try:
+        _, folder = _native.run(
+            as_path(scenario),
+            as_path(out),
+            seed,
+            threads,
+            as_path(record),
+            shard,
+            backend,
+            record_encoding,
+            display,
+        )
+    finally:
+        if display is not None:
+            display.close()
     return read_run(folder)
 
 
-def _manifest_files(manifest):
+class _RunProgress:
+    """The progress of ``run(progress=True)``: one bar per stage (what the
+    engine counts: samples, sessions, episodes, ...), tqdm's when tqdm is
+    installed, else a line on standard error at most every second."""
+
+    def __init__(self) -> None:
+        try:
+            from tqdm.auto import tqdm
+        except ImportError:
+            tqdm = None
+        self._tqdm: Any = tqdm
+        self._bar: Any = None
+        self._unit: str | None = None
+        self._started = 0.0
+        self._printed = 0.0
+
+    def __call__(self, unit: str, position: int, length: int, finished: bool) -> None:
+        import sys
+        import time
+
+        if unit != self._unit:
+            self.close()
+            self._unit = unit
+            self._started = time.monotonic()
+            self._printed = 0.0
+            if self._tqdm is not None:
+                self._bar = self._tqdm(total=length or None, unit=f" {unit}", file=sys.stderr)
+        if self._bar is not None:
+            if length and self._bar.total != length:
+                self._bar.total = length
+            self._bar.update(position - self._bar.n)
+            if finished:
+                self.close()
+            return
+        now = time.monotonic()
+        if finished or now - self._printed >= 1.0:
+            self._printed = now
+            elapsed = now - self._started
+            line = f"affcore: {position:,}/{length:,} {unit}"
+            if length:
+                line += f" ({100 * position / length:.0f}%)"
+            if elapsed > 0 and position > 0:
+                rate = position / elapsed
+                line += f", {rate:,.1f} {unit}/s"
+                if length > position:
+                    line += f", about {(length - position) / rate:.0f} s left"
+            if finished:
+                line += f", done in {elapsed:.1f} s"
+            print(line, file=sys.stderr, flush=True)
+        if finished:
+            self._unit = None
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+        self._unit = None
+
+
+def _manifest_files(manifest: Path) -> list[str]:
     """The relative paths `manifest` lists, each checked to be one."""
     try:
         files = json.loads(manifest.read_text(encoding="utf-8"))
@@ -80,7 +165,7 @@ def _manifest_files(manifest):
     return files
 
 
-def _read_table(path):
+def _read_table(path: Path) -> Any:
     try:
         import pandas
     except ImportError:
@@ -111,7 +196,7 @@ class Run:
         Every file the run wrote (relative paths).
     """
 
-    def __init__(self, folder):
+    def __init__(self, folder: StrPath) -> None:
         self.folder = Path(folder)
         summary = self.folder / "summary.json"
         if not summary.is_file():
@@ -135,9 +220,9 @@ class Run:
                 )
         self.files = [f for f in files if (self.folder / f).is_file()]
         self.summary = json.loads(summary.read_text())
-        self.results = {}
-        self.tables = {}
-        self.networks = {}
+        self.results: dict[str, Any] = {}
+        self.tables: dict[str, Any] = {}
+        self.networks: dict[str, Path] = {}
         for name in self.files:
             path = self.folder / name
             if name.endswith(".gwr.json"):
@@ -147,7 +232,7 @@ class Run:
             elif name.endswith(".csv"):
                 self.tables[name[: -len(".csv")]] = _read_table(path)
 
-    def network(self, name):
+    def network(self, name: str) -> GWR | GammaGWR:
         """The network `name` (``"perception-gwr"``, ``"patient"``, ...) as a
         GWR or GammaGWR."""
         from ._gwr import load
@@ -157,18 +242,18 @@ class Run:
         return load(self.networks[name])
 
     @property
-    def report(self):
+    def report(self) -> str:
         """``report.md``'s text."""
         return (self.folder / "report.md").read_text()
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return (
             f"Run({str(self.folder)!r}, scenario={self.summary.get('scenario')!r}, "
             f"networks={sorted(self.networks)}, tables={sorted(self.tables)})"
         )
 
 
-def read_run(folder):
+def read_run(folder: StrPath) -> Run:
     """The outputs in `folder` (written by ``affcore run`` or ``run``) as a
     :class:`Run`. Only files inside `folder` are read: a list of outputs
     that names a path outside it (absolute, or through ``..``), or a file

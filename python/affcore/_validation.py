@@ -2,12 +2,16 @@
 wording (so its estimator checks and users' habits carry over), without
 scikit-learn itself."""
 
+from __future__ import annotations
+
 import warnings
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 
-def _feature_names(X):
+def _feature_names(X: Any) -> npt.NDArray[np.object_] | None:
     """The column names of a DataFrame whose columns are all strings, else
     None (as scikit-learn reads them)."""
     columns = getattr(X, "columns", None)
@@ -26,7 +30,7 @@ def _feature_names(X):
     return None
 
 
-def _listed(names):
+def _listed(names: list[Any]) -> str:
     text = ""
     for i, name in enumerate(names):
         if i >= 5:
@@ -36,7 +40,7 @@ def _listed(names):
     return text
 
 
-def _check_feature_names(estimator, X, reset):
+def _check_feature_names(estimator: Any, X: Any, reset: bool) -> None:
     names = _feature_names(X)
     if reset:
         if names is not None:
@@ -76,7 +80,15 @@ def _check_feature_names(estimator, X, reset):
     raise ValueError(message)
 
 
-def check_rows(estimator, X, *, dtype, reset, min_samples=1, name="X"):
+def check_rows(
+    estimator: Any,
+    X: Any,
+    *,
+    dtype: type[np.floating[Any]],
+    reset: bool,
+    min_samples: int = 1,
+    name: str = "X",
+) -> npt.NDArray[np.floating[Any]]:
     """`X` as a C-ordered 2-D array of `dtype` (float32 or float64), checked:
     numeric, real, finite, at least `min_samples` rows and one column; with
     `reset` its width (and DataFrame column names) become the estimator's

@@ -177,6 +177,7 @@ fn train_as<F: Precision>(
     x: Matrix,
     config: TrainConfig,
     threads: Option<usize>,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<(Network<F>, String)> {
     let data = Arc::new(samples::<F>(x, None, 2)?);
     let job = TrainJob {
@@ -187,10 +188,20 @@ fn train_as<F: Precision>(
         config,
     };
     // Every few thousand samples the interpreter's signal handlers run, so
-    // that Ctrl-C (KeyboardInterrupt) stops a long fit.
+    // that Ctrl-C (KeyboardInterrupt) stops a long fit, and `progress` is
+    // called with the samples learned and the total (an exception it
+    // raises stops the fit too).
     let trained = py.detach(|| {
         with_threads(threads, || {
-            train_in_world_until(vec![job], |_, _| Python::attach(|py| py.check_signals()))
+            train_in_world_until(vec![job], |done, total| {
+                Python::attach(|py| {
+                    py.check_signals()?;
+                    if let Some(progress) = &progress {
+                        progress.call1(py, (done, total))?;
+                    }
+                    Ok::<(), PyErr>(())
+                })
+            })
         })
     })?;
     let mut trained = trained.map_err(|e| match e {
@@ -213,9 +224,10 @@ fn train_as<F: Precision>(
 /// `seed` when `random_seeding`), `epochs` passes in row order (reshuffled
 /// each epoch when `shuffle`), the end-of-epoch and end-of-training passes.
 /// Returns the network and its figures as JSON (`neurons`, `edges`,
-/// `qe_train`, `qe`, `history`).
+/// `qe_train`, `qe`, `history`). `progress(done, total)`, if given, is
+/// called every few thousand samples.
 #[pyfunction]
-#[pyo3(signature = (params, x, precision, epochs, shuffle, seed, random_seeding, threads=None))]
+#[pyo3(signature = (params, x, precision, epochs, shuffle, seed, random_seeding, threads=None, progress=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn train(
     py: Python<'_>,
@@ -227,6 +239,7 @@ pub fn train(
     seed: u64,
     random_seeding: bool,
     threads: Option<usize>,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<(PyNetwork, String)> {
     let params = parse_params(params)?;
     if epochs == 0 {
@@ -245,11 +258,11 @@ pub fn train(
     let x = Matrix::extract(x, "X")?;
     let (net, figures) = match precision {
         "f32" => {
-            let (n, f) = train_as::<f32>(py, params, x, config, threads)?;
+            let (n, f) = train_as::<f32>(py, params, x, config, threads, progress)?;
             (Net::F32(n), f)
         }
         "f64" => {
-            let (n, f) = train_as::<f64>(py, params, x, config, threads)?;
+            let (n, f) = train_as::<f64>(py, params, x, config, threads, progress)?;
             (Net::F64(n), f)
         }
         other => {

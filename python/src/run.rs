@@ -1,6 +1,8 @@
 //! `affcore._native.run`: a scenario run, as `affcore run` does it.
 
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
 
 use affcore::backends::bmu::BackendChoice;
 use affcore::engine::runner::{RunError, RunOptions, run as run_scenario};
@@ -67,7 +69,7 @@ fn io_exception(kind: std::io::ErrorKind, message: String) -> PyErr {
 /// core); results do not depend on them. Returns `summary.json`'s text and
 /// the output folder.
 #[pyfunction]
-#[pyo3(signature = (scenario=None, out=None, seed=None, threads=None, record=None, shard=None, backend=None, record_encoding=None))]
+#[pyo3(signature = (scenario=None, out=None, seed=None, threads=None, record=None, shard=None, backend=None, record_encoding=None, progress=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     py: Python<'_>,
@@ -79,6 +81,7 @@ pub fn run(
     shard: Option<&str>,
     backend: Option<&str>,
     record_encoding: Option<&str>,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<(String, String)> {
     if threads == Some(0) {
         return Err(PyValueError::new_err("threads: must be at least 1"));
@@ -90,7 +93,8 @@ pub fn run(
     let backend = choice::<BackendChoice>("backend", backend, "\"cpu\", \"wgpu\", \"auto\"")?;
     let record_encoding =
         choice::<Encoding>("record_encoding", record_encoding, "\"ros2\", \"json\"")?;
-    py.detach(|| {
+    let show = progress.is_some();
+    let work = move || -> PyResult<(String, String)> {
         affcore::engine::threads::init_threads(threads);
         let loaded = match &scenario {
             Some(path) => load_scenario(path),
@@ -100,7 +104,7 @@ pub fn run(
         let options = RunOptions {
             out,
             seed,
-            progress: false,
+            progress: show,
             record,
             record_encoding,
             live: None,
@@ -113,7 +117,54 @@ pub fn run(
         let text = serde_json::to_string_pretty(&summary)
             .map_err(|e| PyRuntimeError::new_err(format!("summary.json: {e}")))?;
         Ok((text, dir.display().to_string()))
-    })
+    };
+    // The run goes on a thread of its own while this one, without the
+    // interpreter lock, runs the interpreter's signal handlers every
+    // 50 ms: Ctrl-C (KeyboardInterrupt) asks the run to stop at its next
+    // chunk boundary, as SIGINT does the CLI's, and is raised once it has
+    // (the study's recording closed whole, the outputs staged as for any
+    // unfinished run). Progress goes to `progress(unit, position, length,
+    // finished)` from the run's threads.
+    affcore::stop::clear();
+    let previous = progress.map(|callback| {
+        let sink: affcore::engine::progress::Sink = Arc::new(move |u| {
+            Python::attach(|py| {
+                if let Err(e) = callback.call1(py, (u.unit, u.position, u.length, u.finished)) {
+                    // A display that fails must not fail the run.
+                    e.print(py);
+                }
+            });
+        });
+        affcore::engine::progress::set_sink(Some(sink))
+    });
+    let outcome = py.detach(|| {
+        let runner = std::thread::Builder::new()
+            .name("affcore-run".into())
+            .spawn(work)
+            .map_err(|e| PyRuntimeError::new_err(format!("starting the run's thread: {e}")))?;
+        let mut interrupt = None;
+        while !runner.is_finished() {
+            std::thread::sleep(Duration::from_millis(50));
+            if interrupt.is_none()
+                && let Err(e) = Python::attach(|py| py.check_signals())
+            {
+                affcore::stop::request(libc::SIGINT);
+                interrupt = Some(e);
+            }
+        }
+        let result = runner
+            .join()
+            .map_err(|_| PyRuntimeError::new_err("the run's thread panicked"))?;
+        match interrupt {
+            Some(e) => Err(e),
+            None => result,
+        }
+    });
+    if let Some(previous) = previous {
+        affcore::engine::progress::set_sink(previous);
+    }
+    affcore::stop::clear();
+    outcome
 }
 
 /// A keyword's value by its serde name, or a `ValueError` naming the

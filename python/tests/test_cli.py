@@ -17,13 +17,13 @@ RUNS = [
     ),
     (
         ["--epochs", "2", "--contexts", "2", "--shuffle", "--seed", "11"],
-        lambda: affcore.GammaGWR(contexts=2, epochs=2, shuffle=True, seed=11),
+        lambda: affcore.GammaGWR(contexts=2, epochs=2, shuffle=True, random_state=11),
     ),
     (
         ["--preset", "paper", "--epochs", "2", "--random-seeding", "--seed", "5",
          "--precision", "f32", "--max-nodes", "40"],
         lambda: affcore.GWR(
-            base="paper", epochs=2, random_seeding=True, seed=5, precision="f32", max_nodes=40
+            base="paper", epochs=2, random_seeding=True, random_state=5, precision="f32", max_nodes=40
         ),
     ),
     (
@@ -78,7 +78,7 @@ def test_the_cli_queries_a_network_trained_in_python(cli, tmp_path):
     np.savetxt(queries, X[:50], delimiter=",", fmt="%.10f")
     lines = cli("gwr", "nearest", "--model", path, "--data", queries, "--k", "3", "--json")
     rows = [json.loads(line) for line in lines.splitlines()]
-    distances, indices = model.kneighbors(np.loadtxt(queries, delimiter=","), k=3)
+    distances, indices = model.kneighbors(np.loadtxt(queries, delimiter=","), n_neighbors=3)
     assert [[n["neuron"] for n in r["nearest"]] for r in rows] == indices.tolist()
     assert np.allclose([[n["distance"] for n in r["nearest"]] for r in rows], distances)
     assert [r["nearest"][0]["label"] for r in rows] == model.labels_[indices[:, 0]].tolist()

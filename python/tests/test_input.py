@@ -75,10 +75,12 @@ def test_bad_queries_are_refused():
         model.transform(np.array([[np.nan, 0.0]]))
     with pytest.raises(ValueError, match="Expected a 2D array"):
         model.kneighbors(np.zeros(2))
-    with pytest.raises(ValueError, match=r"k: is 100000, the network has \d+ neurons"):
-        model.kneighbors(X, k=100000)
-    with pytest.raises(ValueError, match="k: 0 is not an integer >= 1"):
-        model.kneighbors(X, k=0)
+    with pytest.raises(
+        ValueError, match=r"Expected n_neighbors <= n_neurons_, but n_neighbors = 100000, n_neurons_ = \d+"
+    ):
+        model.kneighbors(X, n_neighbors=100000)
+    with pytest.raises(ValueError, match="n_neighbors: 0 is not an integer >= 1"):
+        model.kneighbors(X, n_neighbors=0)
     with pytest.raises(ValueError, match="X has 3 features"):
         model.partial_fit(np.zeros((4, 3)))
     with pytest.raises(affcore.NotFittedError, match="not fitted yet"):
@@ -96,9 +98,13 @@ BAD_PARAMS = [
     (dict(base="patient"), r"base: 'patient' is not one of reference, paper"),
     (dict(precision="f16"), "precision: 'f16' is not one of 'f64', 'f32'"),
     (dict(epochs=0), "epochs: 0 is not an integer >= 1"),
-    (dict(threads=0), "threads: 0 is not an integer >= 1"),
+    (dict(n_jobs=0), "n_jobs: 0 is not a nonzero integer"),
+    (dict(n_jobs=1.5), "n_jobs: 1.5 is not a nonzero integer"),
     # A pool this large could not start (the engine's spawn aborted).
-    (dict(threads=100000), "threads = 100000: must be 1 to 1024"),
+    (dict(n_jobs=100000), "n_jobs: 100000 is past 1024"),
+    (dict(random_state=-1), "random_state: -1 is not an integer from 0"),
+    (dict(random_state="0"), "random_state: '0' is not an integer"),
+    (dict(verbose=-1), "verbose: -1 is not an integer >= 0"),
 ]
 
 

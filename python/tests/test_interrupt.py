@@ -17,7 +17,7 @@ import affcore
 # SIGINT ignored, and Python then installs no handler: install Python's own.
 signal.signal(signal.SIGINT, signal.default_int_handler)
 X = np.random.default_rng(0).normal(size=(50000, 50))
-model = affcore.GWR(activation_threshold=0.999, epochs=1000, threads=1)
+model = affcore.GWR(activation_threshold=0.999, epochs=1000, n_jobs=1)
 if sys.argv[1] == "partial_fit":
     model.partial_fit(X[:2])  # fitted; nearly every later row inserts a neuron
 print("ready", flush=True)

@@ -11,7 +11,7 @@ import affcore
 
 def test_other_threads_run_while_a_network_trains():
     X = np.random.default_rng(1).normal(size=(20000, 16))
-    model = affcore.GWR(activation_threshold=0.99, epochs=3, threads=1)
+    model = affcore.GWR(activation_threshold=0.99, epochs=3, n_jobs=1)
     worker = threading.Thread(target=model.fit, args=(X,))
     ticks = []
     start = time.perf_counter()
@@ -30,7 +30,7 @@ def test_other_threads_run_while_a_network_trains():
 
 def test_results_do_not_depend_on_the_thread_count():
     X = np.random.default_rng(2).normal(size=(3000, 4))
-    one = affcore.GWR(epochs=2, threads=1).fit(X)
-    two = affcore.GWR(epochs=2, threads=2).fit(X)
+    one = affcore.GWR(epochs=2, n_jobs=1).fit(X)
+    two = affcore.GWR(epochs=2, n_jobs=2).fit(X)
     assert one.network_ == two.network_
     np.testing.assert_array_equal(one.kneighbors(X, 3)[1], two.kneighbors(X, 3)[1])

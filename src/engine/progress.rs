@@ -2,9 +2,11 @@
 //! one (a Slurm job's log, a Kubernetes pod's, a pipe), a line at most
 //! every [`LINE_SECONDS`] seconds (or what `AFFCORE_PROGRESS_SECONDS`
 //! sets; 0 prints every update) with the rate and the time left; nothing
-//! unless asked.
+//! unless asked. A library that shows progress its own way (Python's
+//! `affcore.run(progress=True)`) installs a [`Sink`] with [`set_sink`]
+//! instead, which every display then calls.
 
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -21,7 +23,60 @@ pub struct Progress {
 enum Inner {
     Bar(ProgressBar),
     Lines(Mutex<Lines>),
+    Sink(Mutex<SinkState>),
     Hidden,
+}
+
+/// One update of a display, as a [`Sink`] gets it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Update<'a> {
+    /// What is counted (`sessions`, `samples`, `episodes`, ...).
+    pub unit: &'a str,
+    /// The count so far.
+    pub position: u64,
+    /// The count the work ends at (0 while unknown).
+    pub length: u64,
+    /// Whether the work is done (the display is cleared).
+    pub finished: bool,
+}
+
+/// Where a library's progress goes instead of the terminal: called from
+/// the run's threads, at most every [`SINK_INTERVAL`] per display (and at
+/// every display's end).
+pub type Sink = Arc<dyn Fn(Update<'_>) + Send + Sync>;
+
+/// The shortest time between two calls of a [`Sink`] for one display.
+pub const SINK_INTERVAL: Duration = Duration::from_millis(100);
+
+static SINK: Mutex<Option<Sink>> = Mutex::new(None);
+
+/// Makes every display shown from now on call `sink` (None: the terminal
+/// again); returns the one it replaces.
+pub fn set_sink(sink: Option<Sink>) -> Option<Sink> {
+    match SINK.lock() {
+        Ok(mut current) => std::mem::replace(&mut *current, sink),
+        Err(poisoned) => std::mem::replace(&mut *poisoned.into_inner(), sink),
+    }
+}
+
+struct SinkState {
+    sink: Sink,
+    unit: String,
+    length: u64,
+    position: u64,
+    called: Option<Instant>,
+}
+
+impl SinkState {
+    fn call(&mut self, finished: bool) {
+        self.called = Some(Instant::now());
+        (self.sink)(Update {
+            unit: &self.unit,
+            position: self.position,
+            length: self.length,
+            finished,
+        });
+    }
 }
 
 struct Lines {
@@ -67,6 +122,18 @@ pub fn bar(show: bool, unit: &str) -> Progress {
             inner: Inner::Hidden,
         };
     }
+    let sink = SINK.lock().ok().and_then(|sink| sink.clone());
+    if let Some(sink) = sink {
+        return Progress {
+            inner: Inner::Sink(Mutex::new(SinkState {
+                sink,
+                unit: unit.to_owned(),
+                length: 0,
+                position: 0,
+                called: None,
+            })),
+        };
+    }
     if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         let every = line_interval(std::env::var("AFFCORE_PROGRESS_SECONDS").ok().as_deref());
         return Progress {
@@ -100,6 +167,11 @@ impl Progress {
                     lines.length = length;
                 }
             }
+            Inner::Sink(state) => {
+                if let Ok(mut state) = state.lock() {
+                    state.length = length;
+                }
+            }
             Inner::Hidden => {}
         }
     }
@@ -118,15 +190,21 @@ impl Progress {
     pub fn println(&self, line: impl AsRef<str>) {
         match &self.inner {
             Inner::Bar(bar) => bar.println(line),
-            Inner::Lines(_) => eprintln!("{}", line.as_ref()),
+            Inner::Lines(_) | Inner::Sink(_) => eprintln!("{}", line.as_ref()),
             Inner::Hidden => {}
         }
     }
 
     /// Removes the bar (lines stay as printed).
     pub fn finish_and_clear(&self) {
-        if let Inner::Bar(bar) = &self.inner {
-            bar.finish_and_clear();
+        match &self.inner {
+            Inner::Bar(bar) => bar.finish_and_clear(),
+            Inner::Sink(state) => {
+                if let Ok(mut state) = state.lock() {
+                    state.call(true);
+                }
+            }
+            Inner::Lines(_) | Inner::Hidden => {}
         }
     }
 
@@ -145,6 +223,17 @@ impl Progress {
                 if due {
                     state.printed = Some(now);
                     eprintln!("{}", state.line(now));
+                }
+            }
+            Inner::Sink(state) => {
+                let Ok(mut state) = state.lock() else {
+                    return;
+                };
+                lines(&mut state.position);
+                let due = state.called.is_none_or(|at| at.elapsed() >= SINK_INTERVAL)
+                    || (state.length > 0 && state.position >= state.length);
+                if due {
+                    state.call(false);
                 }
             }
             Inner::Hidden => {}
@@ -216,6 +305,38 @@ mod tests {
             unknown.line(started + Duration::from_secs(1)),
             "progress: 0/0 sessions at 1 s"
         );
+    }
+
+    #[test]
+    fn a_sink_gets_the_updates_of_displays_shown_after_it_is_set() {
+        type Seen = Vec<(String, u64, u64, bool)>;
+        let got: Arc<Mutex<Seen>> = Arc::default();
+        let into = got.clone();
+        let sink: Sink = Arc::new(move |u: Update<'_>| {
+            if let Ok(mut got) = into.lock() {
+                got.push((u.unit.to_owned(), u.position, u.length, u.finished));
+            }
+        });
+        let before = set_sink(Some(sink));
+        let hidden = bar(false, "episodes");
+        let shown = bar(true, "sink-test units");
+        set_sink(before);
+        hidden.inc(5);
+        shown.set_length(3);
+        shown.inc(1); // the first update is due
+        shown.inc(1); // within the interval: not called
+        shown.inc(1); // the end: called
+        shown.finish_and_clear();
+        // Only this display's: a test beside it may show one meanwhile.
+        let got: Vec<_> = got
+            .lock()
+            .map(|g| g.clone())
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|u| u.0 == "sink-test units")
+            .collect();
+        let s = |p, f| ("sink-test units".to_owned(), p, 3, f);
+        assert_eq!(got, vec![s(1, false), s(3, false), s(3, true)]);
     }
 
     #[test]
