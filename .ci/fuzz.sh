@@ -8,6 +8,7 @@
 # fuzz/artifacts/TARGET/ (make it a test, then add it to the corpus).
 #
 #   .ci/fuzz.sh [SECONDS]
+#   .ci/fuzz.sh build       # only build the targets (CI does it ahead)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-60}"
@@ -21,10 +22,18 @@ fi
 # not panic. libFuzzer itself catches panics, aborts, hangs and runaway
 # memory.
 export RUSTC_BOOTSTRAP=1
+# The targets are built in fuzz/'s dev profile (opt-level 1, line tables,
+# debug assertions), not cargo-fuzz's default release build (opt-level 3,
+# one codegen unit, full debug information): on two cores the release
+# build was most of this step, and the targets' slower pace is absorbed
+# by the time each gets (docs/robustness.md has both builds' figures).
 cd fuzz
-cargo fuzz build -s address -a
+cargo fuzz build -s address --dev
+if [ "$seconds" = build ]; then
+  exit 0
+fi
 triple="$(rustc -vV | sed -n 's/^host: //p')"
-bin="target/$triple/release"
+bin="target/$triple/debug"
 work="$(mktemp -d)"
 # Each target is one process on one core, so the targets run side by side,
 # as many at a time as there are cores: every target still gets SECONDS.

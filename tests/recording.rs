@@ -651,3 +651,61 @@ fn a_killed_run_leaves_a_file_readable_up_to_its_last_chunk() {
         16
     );
 }
+
+#[test]
+fn a_recording_reads_back_message_for_message_with_its_metadata() {
+    use affcore::io::readback::{ReadError, read};
+    let (dir, messages, bytes) = ros2_study();
+    let path = dir.join("run.mcap");
+    let back = read(&path, None).expect("reads back");
+    assert_eq!(back.messages.len(), messages.len());
+    for (b, m) in back.messages.iter().zip(messages) {
+        assert_eq!(
+            (&b.topic, &b.schema, b.log_time, &b.body),
+            (&m.topic, &m.schema, m.log_time, &m.body)
+        );
+    }
+    assert_eq!(back.metadata["run"].len(), 1);
+    assert_eq!(back.metadata["run"][0]["epoch"], "2020-01-01T00:00:00Z");
+    assert_eq!(
+        back.metadata["session"].len(),
+        21,
+        "7 participants x 3 sessions"
+    );
+    // Only the topics asked for.
+    let wanted = ["/session/p00_baseline/mood".to_owned(), "/clock".to_owned()];
+    let some = read(&path, Some(&wanted)).expect("reads back");
+    assert!(some.messages.iter().all(|m| wanted.contains(&m.topic)));
+    let mood = messages.iter().filter(|m| m.topic == wanted[0]).count();
+    assert!(mood > 0 && some.messages.len() > mood);
+    // A file cut off is not a finished recording: the error names the file
+    // and the way to recover it.
+    let cut = dir.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).expect("writes");
+    let error = read(&cut, None).expect_err("cut off");
+    assert!(matches!(error, ReadError::NotFinished { .. }), "{error}");
+    let text = error.to_string();
+    assert!(
+        text.contains("cut.mcap") && text.contains("affcore recover"),
+        "{text}"
+    );
+    let missing = read(&dir.join("nothing.mcap"), None).expect_err("missing");
+    assert!(
+        matches!(missing, ReadError::Io { .. }) && missing.to_string().contains("nothing.mcap")
+    );
+}
+
+#[test]
+fn a_json_recording_reads_back_as_json() {
+    let dir = temp_dir("readback-json");
+    let (messages, _, _) = record_small_study(&dir, "json");
+    let back = affcore::io::readback::read(&dir.join("run.mcap"), None).expect("reads back");
+    assert_eq!(back.messages.len(), messages.len());
+    assert!(
+        back.messages
+            .iter()
+            .zip(&messages)
+            .all(|(b, m)| b.body == m.body)
+    );
+    assert!(back.messages.iter().any(|m| m.schema == "foxglove.Log"));
+}

@@ -11,12 +11,14 @@ scikit-learn estimators, and its scenario runs.
 same network, bit for bit, from the same rows and parameters) and save
 networks in the engine's file format; ``run`` runs a scenario as ``affcore
 run`` does and ``read_run`` reads a run's outputs back (its tables as pandas
-DataFrames when pandas is installed).
+DataFrames when pandas is installed), and ``read_recording`` a run's MCAP
+recording, one DataFrame per topic.
 """
 
 from ._data import synthetic_features
 from ._gwr import BASES, CHOICES, GWR, GammaGWR, NotFittedError, load
 from ._native import Network, __version__
+from ._recording import Recording, read_recording
 from ._runs import Run, read_run, run
 
 __all__ = [
@@ -26,9 +28,11 @@ __all__ = [
     "GammaGWR",
     "Network",
     "NotFittedError",
+    "Recording",
     "Run",
     "__version__",
     "load",
+    "read_recording",
     "read_run",
     "run",
     "synthetic_features",

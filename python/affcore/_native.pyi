@@ -2,12 +2,14 @@
 the functions the Python layer calls."""
 
 from os import PathLike
-from typing import Any, Callable, Optional, Tuple, Union
+from typing import Any, Callable, List, Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
 __version__: str
+#: The optional parts of this build ("wgpu": the GPU back-end).
+FEATURES: List[str]
 
 _Path = Union[str, "PathLike[str]"]
 
@@ -67,6 +69,7 @@ def run(
     record_encoding: Optional[str] = None,
     progress: Optional[Callable[[str, int, int, bool], object]] = None,
 ) -> Tuple[str, str]: ...
+def read_recording(path: _Path, topics: Optional[List[str]] = None) -> str: ...
 def features(
     samples: int, persons: int = 24, first_person: int = 0, space: int = 0, seed: int = 0
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...

@@ -12,6 +12,7 @@ use pyo3::prelude::*;
 mod arrays;
 mod data;
 mod network;
+mod recording;
 mod run;
 
 /// `affcore._native`.
@@ -22,7 +23,14 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(network::train, m)?)?;
     m.add_function(wrap_pyfunction!(network::online, m)?)?;
     m.add_function(wrap_pyfunction!(run::run, m)?)?;
+    m.add_function(wrap_pyfunction!(recording::read_recording, m)?)?;
     m.add_function(wrap_pyfunction!(data::features, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // The optional parts this build has (`maturin build --features ...`).
+    let features: Vec<&str> = [("wgpu", cfg!(feature = "wgpu"))]
+        .into_iter()
+        .filter_map(|(name, on)| on.then_some(name))
+        .collect();
+    m.add("FEATURES", features)?;
     Ok(())
 }

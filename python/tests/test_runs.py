@@ -146,3 +146,60 @@ def test_a_network_trained_in_python_runs_in_a_scenario(tmp_path):
     )
     with pytest.raises(ValueError, match="`contexts` = 3, but base \"time-perception\""):
         affcore.run(tmp_path / "saved.toml", out=tmp_path / "out2")
+
+
+def test_read_recording_gives_a_table_per_topic(tmp_path):
+    pd = pytest.importorskip("pandas")
+    for encoding, log in [("ros2", "/rosout"), ("json", "/log")]:
+        path = tmp_path / f"{encoding}.mcap"
+        affcore.run(STUDY, out=tmp_path / encoding, record=path, record_encoding=encoding)
+        recording = affcore.read_recording(path)
+        assert recording.metadata["run"][0]["epoch"] == "2020-01-01T00:00:00Z"
+        assert len(recording.metadata["session"]) == 21
+        mood = recording["/session/p00_baseline/mood"]
+        assert isinstance(mood, pd.DataFrame)
+        assert {"log_time", "affect.arousal", "affect.valence", "neurons"} <= set(mood.columns)
+        assert str(mood.index.dtype) == "datetime64[ns, UTC]"
+        assert mood.index[0] >= pd.Timestamp("2020-01-01", tz="UTC")
+        assert (mood["log_time"].diff().dropna() > 0).all()
+        assert recording.types["/session/p00_baseline/mood"] == "affcore_msgs/msg/Mood"
+        assert log in recording and "/clock" in recording
+        # A session's tables by its id or its topics' token.
+        tables = recording.session("p00-baseline")
+        assert tables["mood"] is mood and "offer" in tables
+        if encoding == "ros2":
+            assert (mood["header.frame_id"] == "p00_baseline/nico").all()
+            stamp = mood["header.stamp.sec"] * 10**9 + mood["header.stamp.nanosec"]
+            assert (stamp == mood["log_time"]).all()
+    only = affcore.read_recording(path, topics=["/clock"])
+    assert list(only.topics) == ["/clock"]
+    with pytest.raises(KeyError, match="the recording has topics"):
+        only["/session/p00_baseline/mood"]
+
+
+def test_read_recording_errors_name_the_file(tmp_path):
+    with pytest.raises(FileNotFoundError, match="nothing.mcap"):
+        affcore.read_recording(tmp_path / "nothing.mcap")
+    cut = tmp_path / "cut.mcap"
+    affcore.run(STUDY, out=tmp_path / "run", record=tmp_path / "whole.mcap")
+    data = (tmp_path / "whole.mcap").read_bytes()
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(ValueError, match="cut.mcap: not a finished MCAP recording.*affcore recover"):
+        affcore.read_recording(cut)
+    with pytest.raises(TypeError, match="a list of topic names"):
+        affcore.read_recording(tmp_path / "whole.mcap", topics="/clock")
+
+
+def test_the_package_leaves_out_the_gpu_back_end_unless_asked(tmp_path, capfd):
+    # CI builds the package as a user does, without features; a build with
+    # `--features wgpu` says so in AFFCORE_PYTHON_FEATURES.
+    import os
+
+    asked = os.environ.get("AFFCORE_PYTHON_FEATURES", "").split()
+    assert sorted(affcore._native.FEATURES) == sorted(asked)
+    if "wgpu" in asked:
+        return
+    run = affcore.run(DATA / "large-gwr-small.toml", out=tmp_path / "large", backend="wgpu")
+    err = capfd.readouterr().err
+    assert "the `wgpu` feature is off" in err and "runs on the CPU" in err, err
+    assert run.summary["scenario"] == "large-gwr-small"

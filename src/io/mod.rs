@@ -10,6 +10,7 @@ pub mod media;
 pub mod nico;
 pub mod output;
 pub mod plots;
+pub mod readback;
 pub mod recording;
 pub mod recover;
 #[cfg(any(feature = "live", feature = "serve"))]
