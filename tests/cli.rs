@@ -567,6 +567,49 @@ fn exit_statuses_tell_usage_bad_input_and_failed_io_apart() {
 }
 
 #[test]
+fn check_reports_every_bad_field_of_a_file_in_one_pass() {
+    let dir = temp_dir("cli-check-every");
+    let good = std::fs::read_to_string(data_path("mood-small.toml")).expect("reads");
+    // Four bad fields: at the top level, in two networks, and a section
+    // the scenario may not have, with fields of its own.
+    let mut bad = good
+        .replacen("seed = 7\n", "seed = \"seven\"\n", 1)
+        .replacen("epochs = 3\n", "epochs = 3\ncolour = \"blue\"\n", 1)
+        .replacen("epochs = 5\n", "epochs = -5\n", 1);
+    bad.push_str("\n[unknown-section]\na = 1\nb = 2\n");
+    assert_ne!(bad, good);
+    std::fs::write(dir.join("bad.toml"), &bad).expect("writes");
+    let out = affcore(&["check", "bad.toml"], &dir);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(65), "{err}");
+    let line_of = |needle: &str| {
+        1 + bad[..bad.find(needle).expect("in the file")]
+            .matches('\n')
+            .count()
+    };
+    for (field, needle) in [
+        ("seed", "seed = \"seven\""),
+        ("colour", "colour = \"blue\""),
+        ("epochs", "epochs = -5"),
+        ("unknown-section", "[unknown-section]"),
+    ] {
+        // Each is named with its line in the file as written.
+        let at = format!("line {}", line_of(needle));
+        assert!(
+            err.lines()
+                .any(|l| l.contains("TOML parse error") && l.contains(&at)),
+            "{field} at {at}:\n{err}"
+        );
+        assert!(err.contains(field), "{field}:\n{err}");
+    }
+    assert_eq!(err.matches("error: ").count(), 1 + 4, "{err}");
+    assert!(err.contains("1 of 1 scenario(s) refused"), "{err}");
+    // A fixed file is ok again.
+    std::fs::write(dir.join("good.toml"), &good).expect("writes");
+    ok(&affcore(&["check", "good.toml"], &dir));
+}
+
+#[test]
 fn completions_and_manual_pages_come_from_the_command_line_itself() {
     let dir = temp_dir("cli-generate");
     let script = ok(&affcore(&["completions", "bash"], &dir));

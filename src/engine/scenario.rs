@@ -451,7 +451,94 @@ pub enum ScenarioError {
         hint: String,
         /// The TOML reader's message, with the line.
         message: String,
+        /// Where in the file (bytes), when the reader said.
+        span: Option<std::ops::Range<usize>>,
     },
+}
+
+/// The most refusals [`check_scenario`] reports of one file.
+pub const MAX_REPORTED: usize = 50;
+
+/// What [`check_scenario`] found in one file.
+#[derive(Debug)]
+pub struct Checked {
+    /// Every invalid field, in the order they were found (each with its
+    /// line, as the file has it).
+    pub invalid: Vec<ScenarioError>,
+    /// The scenario with those fields left out (each takes its default),
+    /// when it then reads; planning it checks the values of the rest.
+    pub loaded: Option<LoadedScenario>,
+}
+
+/// Reads the scenario file at `path` reporting every invalid field in one
+/// pass rather than the first: each refusal that names a place in the file
+/// is kept, that field (or, for a section, the whole section) is blanked
+/// so that it takes its default, and the text is read again, until it
+/// reads, an error names no place, blanking would break the file's syntax
+/// (a value over several lines), or [`MAX_REPORTED`] are found. Blanked
+/// lines stay as empty lines, so every message's line is the file's. A
+/// file that cannot be read at all is the error.
+pub(crate) fn check_scenario(path: &Path, registry: &Registry) -> Result<Checked, ScenarioError> {
+    let mut text = scenario_text(path)?;
+    let dir = path.parent().unwrap_or(Path::new(".")).to_owned();
+    let mut invalid = Vec::new();
+    loop {
+        match parse_scenario(&text, path, &dir, registry) {
+            Ok(loaded) => {
+                return Ok(Checked {
+                    invalid,
+                    loaded: Some(loaded),
+                });
+            }
+            Err(e) => {
+                let next = match &e {
+                    ScenarioError::Invalid {
+                        span: Some(span),
+                        message,
+                        ..
+                    } if !message.contains("missing field") => blank_field(&text, span.clone()),
+                    _ => None,
+                };
+                invalid.push(e);
+                match next {
+                    Some(next)
+                        if invalid.len() < MAX_REPORTED
+                            && next != text
+                            && toml::de::DeTable::parse(&next).is_ok() =>
+                    {
+                        text = next;
+                    }
+                    _ => {
+                        return Ok(Checked {
+                            invalid,
+                            loaded: None,
+                        });
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// `text` with the field at `span` blanked: the lines of its key and value,
+/// or, where the span is a table's header, the table up to the next
+/// header. Newlines stay, so lines keep their numbers.
+fn blank_field(text: &str, span: std::ops::Range<usize>) -> Option<String> {
+    let span = span.start.min(text.len())..span.end.min(text.len());
+    let start = text.get(..span.start)?.rfind('\n').map_or(0, |i| i + 1);
+    let line_end = |from: usize| text[from..].find('\n').map_or(text.len(), |i| from + i);
+    let mut end = line_end(span.end.max(start));
+    if text[start..].trim_start().starts_with('[') {
+        while end < text.len() {
+            let next = end + 1;
+            if text[next..].trim_start().starts_with('[') {
+                break;
+            }
+            end = line_end(next);
+        }
+    }
+    let blanked: String = text[start..end].chars().filter(|&c| c == '\n').collect();
+    Some(format!("{}{blanked}{}", &text[..start], &text[end..]))
 }
 
 /// Why a scenario that reads does not make a run: a setting out of range,
@@ -492,7 +579,8 @@ fn invalid_scenario(e: toml::de::Error, source: &Path, registry: &Registry) -> S
          experiments' sections)"
             .to_owned()
     } else if e.message().starts_with("unknown field")
-        && e.message().contains("expected one of `name`")
+        && e.message()
+            .contains("expected one of `name`, `description`")
     {
         format!(
             " (the experiments' sections it may have: {})",
@@ -509,6 +597,7 @@ fn invalid_scenario(e: toml::de::Error, source: &Path, registry: &Registry) -> S
         path: source.to_owned(),
         hint,
         message: e.to_string(),
+        span: e.span(),
     }
 }
 
@@ -615,6 +704,13 @@ pub(crate) fn load_scenario(
     path: &Path,
     registry: &Registry,
 ) -> Result<LoadedScenario, ScenarioError> {
+    let text = scenario_text(path)?;
+    let dir = path.parent().unwrap_or(Path::new(".")).to_owned();
+    parse_scenario(&text, path, &dir, registry)
+}
+
+/// A scenario file's text, refused when it is too large or not UTF-8.
+fn scenario_text(path: &Path) -> Result<String, ScenarioError> {
     let io = |error| ScenarioError::Io {
         path: path.to_owned(),
         error,
@@ -634,10 +730,8 @@ pub(crate) fn load_scenario(
             path: path.to_owned(),
             bytes,
         })?;
-    let text = String::from_utf8(bytes)
-        .map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
-    let dir = path.parent().unwrap_or(Path::new(".")).to_owned();
-    parse_scenario(&text, path, &dir, registry)
+    String::from_utf8(bytes)
+        .map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))
 }
 
 /// The default scenario: `scenarios/paper.toml` if it exists here, else the

@@ -56,6 +56,12 @@ pub fn load_scenario(path: &Path) -> Result<LoadedScenario, ScenarioError> {
     crate::engine::scenario::load_scenario(path, &registry())
 }
 
+/// Every invalid field of the scenario file at `path`, in one pass, with
+/// the built-in experiments (`affcore check`).
+pub fn check_scenario(path: &Path) -> Result<crate::engine::scenario::Checked, ScenarioError> {
+    crate::engine::scenario::check_scenario(path, &registry())
+}
+
 /// The default scenario with the built-in experiments.
 pub fn default_scenario() -> Result<LoadedScenario, ScenarioError> {
     crate::engine::scenario::default_scenario(&registry())
