@@ -456,10 +456,11 @@ pub enum ScenarioError {
     },
 }
 
-/// The most refusals [`check_scenario`] reports of one file.
+/// The most refusals [`crate::experiments::check_scenario`] reports of one
+/// file.
 pub const MAX_REPORTED: usize = 50;
 
-/// What [`check_scenario`] found in one file.
+/// What [`crate::experiments::check_scenario`] found in one file.
 #[derive(Debug)]
 pub struct Checked {
     /// Every invalid field, in the order they were found (each with its
