@@ -8,16 +8,15 @@ import inspect
 import json
 import numbers
 import os
-import sys
-import time
 from collections import defaultdict
-from os import PathLike
-from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, TypeVar, Union
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, TypeVar
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _native
+from ._progress import Lines
+from ._types import FloatArray, IndexArray, RandomState, StrPath
 from ._validation import check_rows
 
 if TYPE_CHECKING:
@@ -44,15 +43,6 @@ else:
             TransformerMixin,
         )
 
-#: A float array as the networks return them (float64, or float32 for an
-#: "f32" network).
-FloatArray = npt.NDArray[np.floating[Any]]
-#: Neuron indices.
-IndexArray = npt.NDArray[np.int64]
-#: A path as the functions take one.
-StrPath = Union[str, "PathLike[str]"]
-#: What ``random_state`` takes.
-RandomState = Union[int, np.random.RandomState, np.random.Generator, None]
 _N = TypeVar("_N", bound="_Network")
 _T = TypeVar("_T")
 
@@ -118,8 +108,16 @@ def _check_real(name: str, value: object) -> float:
 _RENAMED = {"seed": "random_state", "threads": "n_jobs"}
 _RENAMED_KNEIGHBORS = {"k": "n_neighbors"}
 
-#: The most worker threads a pool may have (as ``--threads``).
-_MAX_JOBS = 1024
+#: The most worker threads a pool may have (the engine's, as ``--threads``).
+_MAX_JOBS = _native.MAX_THREADS
+
+
+def _refuse_old_names(where: str, given: Mapping[str, object]) -> None:
+    """TypeError for any parameter in `given` under its old name, naming
+    scikit-learn's (the others are left to the call)."""
+    old = {k: v for k, v in given.items() if k in _RENAMED}
+    if old:
+        _refuse_renamed(where, old)
 
 
 def _refuse_renamed(
@@ -178,35 +176,6 @@ def _threads_of(n_jobs: object) -> int | None:
     return jobs
 
 
-class _Progress:
-    """What ``verbose`` prints while a fit runs: a line at most every
-    second (every call from verbose 2) with the samples learned, the rate
-    and the time left, to standard output as scikit-learn's estimators
-    print."""
-
-    def __init__(self, name: str, verbose: int) -> None:
-        self.name = name
-        self.verbose = verbose
-        self.start = time.monotonic()
-        self.last = -1.0
-
-    def __call__(self, done: int, total: int) -> None:
-        now = time.monotonic()
-        if self.verbose < 2 and now - self.last < 1.0 and done < total:
-            return
-        self.last = now
-        elapsed = now - self.start
-        rate = done / elapsed if elapsed > 0 else 0.0
-        left = (total - done) / rate if rate > 0 else float("nan")
-        share = 100.0 * done / total if total else 100.0
-        print(
-            f"[{self.name}] {done:,}/{total:,} samples ({share:.0f}%), {rate:,.0f} samples/s, "
-            f"{left:.1f} s left",
-            file=sys.stdout,
-            flush=True,
-        )
-
-
 def _snake(params: dict[str, Any]) -> dict[str, Any]:
     """A network's parameters (the engine's nested kebab-case JSON) as one
     flat dict of the estimators' parameter names."""
@@ -230,9 +199,7 @@ class _RefusesOldNames(type):
             cls.__signature__ = init.replace(parameters=list(init.parameters.values())[1:])
 
     def __call__(cls, *args: Any, **kwargs: Any) -> Any:
-        renamed = {k: v for k, v in kwargs.items() if k in _RENAMED}
-        if renamed:
-            _refuse_renamed(cls.__name__, renamed)
+        _refuse_old_names(cls.__name__, kwargs)
         return super().__call__(*args, **kwargs)
 
 
@@ -264,9 +231,7 @@ class _Network(
     def set_params(self: _N, **params: Any) -> _N:
         """Sets parameters by name (``seed`` and ``threads`` are refused
         naming ``random_state`` and ``n_jobs``); returns self."""
-        renamed = {k: v for k, v in params.items() if k in _RENAMED}
-        if renamed:
-            _refuse_renamed(f"{type(self).__name__}.set_params", renamed)
+        _refuse_old_names(f"{type(self).__name__}.set_params", params)
         return super().set_params(**params)
 
     @property
@@ -387,7 +352,14 @@ class _Network(
         verbose = self._verbose()
         threads = self._threads()
         X = check_rows(self, X, dtype=dtype, reset=True, min_samples=2)
-        progress = _Progress(type(self).__name__, verbose) if verbose else None
+        # What ``verbose`` prints while the fit runs, to standard output as
+        # scikit-learn's estimators print: a line a second (every call from
+        # verbose 2) with the samples learned, the rate and the time left.
+        progress = (
+            Lines(f"[{type(self).__name__}]", "samples", "stdout", 0.0 if verbose >= 2 else 1.0)
+            if verbose
+            else None
+        )
         try:
             network, figures = _native.train(
                 json.dumps(params),
@@ -493,7 +465,7 @@ class _Network(
     def score(self, X: npt.ArrayLike, y: object = None) -> float:
         """Minus the mean distance of the rows of X to their best-matching
         neurons (higher is better, as scikit-learn's scores are)."""
-        return -float(np.mean(self.transform(X)))
+        return -self.quantization_error(X)
 
     # --- the map's quality and structure (as SOM and GNG users read it) --
 
@@ -503,18 +475,11 @@ class _Network(
         topographic error (MiniSom's, where the two must be neighbours on
         the grid). 0 when the map's edges keep every row's neighbourhood."""
         _, indices = self.kneighbors(X, n_neighbors=2)
-        edges = self.edges_
+        # Each pair as one key, lower index first (as edges_ stores them).
         n = self.n_neurons_
-        joined = np.zeros((n, n), dtype=bool) if n <= 4096 else None
-        if joined is not None:
-            joined[edges[:, 0], edges[:, 1]] = True
-            joined[edges[:, 1], edges[:, 0]] = True
-            linked = joined[indices[:, 0], indices[:, 1]]
-        else:
-            pairs = {(int(a), int(b)) for a, b, _ in edges}
-            linked = np.array(
-                [(min(a, b), max(a, b)) in pairs for a, b in indices.tolist()], dtype=bool
-            )
+        pairs = np.sort(indices, axis=1)
+        edges = self.edges_
+        linked = np.isin(pairs[:, 0] * n + pairs[:, 1], edges[:, 0] * n + edges[:, 1])
         return float(np.mean(~linked))
 
     def quantization_error(self, X: npt.ArrayLike) -> float:

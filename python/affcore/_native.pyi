@@ -8,6 +8,8 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
+#: The most worker threads a pool may have (the engine's limit).
+MAX_THREADS: int
 #: The optional parts of this build ("wgpu": the GPU back-end).
 FEATURES: List[str]
 

@@ -5,13 +5,11 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable
-from os import PathLike
 from pathlib import Path
-from typing import Any, Union
+from typing import Any
 
 from . import _native
-
-StrPath = Union[str, "PathLike[str]"]
+from ._types import StrPath
 
 
 def _flatten(body: dict[str, Any], prefix: str = "") -> dict[str, Any]:

@@ -5,17 +5,16 @@ from __future__ import annotations
 
 import csv
 import json
-from os import PathLike
+import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Union
+from typing import TYPE_CHECKING, Any
+
+from . import _native
+from ._progress import Lines
+from ._types import StrPath
 
 if TYPE_CHECKING:
     from ._gwr import GWR, GammaGWR
-
-#: A path as the functions take one.
-StrPath = Union[str, "PathLike[str]"]
-
-from . import _native
 
 #: The list of files a run wrote, kept in its output folder.
 MANIFEST = ".affcore-outputs.json"
@@ -94,50 +93,31 @@ class _RunProgress:
             tqdm = None
         self._tqdm: Any = tqdm
         self._bar: Any = None
+        self._lines: Lines | None = None
         self._unit: str | None = None
-        self._started = 0.0
-        self._printed = 0.0
 
     def __call__(self, unit: str, position: int, length: int, finished: bool) -> None:
-        import sys
-        import time
-
         if unit != self._unit:
             self.close()
             self._unit = unit
-            self._started = time.monotonic()
-            self._printed = 0.0
-            if self._tqdm is not None:
+            if self._tqdm is None:
+                self._lines = Lines("affcore:", unit)
+            else:
                 self._bar = self._tqdm(total=length or None, unit=f" {unit}", file=sys.stderr)
         if self._bar is not None:
             if length and self._bar.total != length:
                 self._bar.total = length
             self._bar.update(position - self._bar.n)
-            if finished:
-                self.close()
-            return
-        now = time.monotonic()
-        if finished or now - self._printed >= 1.0:
-            self._printed = now
-            elapsed = now - self._started
-            line = f"affcore: {position:,}/{length:,} {unit}"
-            if length:
-                line += f" ({100 * position / length:.0f}%)"
-            if elapsed > 0 and position > 0:
-                rate = position / elapsed
-                line += f", {rate:,.1f} {unit}/s"
-                if length > position:
-                    line += f", about {(length - position) / rate:.0f} s left"
-            if finished:
-                line += f", done in {elapsed:.1f} s"
-            print(line, file=sys.stderr, flush=True)
+        elif self._lines is not None:
+            self._lines(position, length, finished)
         if finished:
-            self._unit = None
+            self.close()
 
     def close(self) -> None:
         if self._bar is not None:
             self._bar.close()
             self._bar = None
+        self._lines = None
         self._unit = None
 
 

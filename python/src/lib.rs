@@ -26,6 +26,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(recording::read_recording, m)?)?;
     m.add_function(wrap_pyfunction!(data::features, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("MAX_THREADS", affcore::engine::threads::MAX_THREADS)?;
     // The optional parts this build has (`maturin build --features ...`).
     let features: Vec<&str> = [("wgpu", cfg!(feature = "wgpu"))]
         .into_iter()

@@ -87,12 +87,12 @@ def test_verbose_prints_progress_and_each_epoch(capsys):
 
 
 def test_an_exception_from_the_progress_stops_the_fit(monkeypatch):
-    from affcore import _gwr
+    from affcore import _progress
 
     def stop(self, done, total):
         raise RuntimeError(f"stopped at {done}")
 
-    monkeypatch.setattr(_gwr._Progress, "__call__", stop)
+    monkeypatch.setattr(_progress.Lines, "__call__", stop)
     model = affcore.GWR(epochs=2, verbose=1)
     with pytest.raises(RuntimeError, match="stopped at"):
         model.fit(X)

@@ -8,7 +8,7 @@
 //! definition, so that a recording written by another version of the
 //! engine is refused rather than misread.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
 use serde_json::Value;
@@ -103,6 +103,8 @@ pub fn read(path: &Path, topics: Option<&[String]>) -> Result<Messages, ReadErro
     }
     let stream = mcap::MessageStream::new(&bytes).map_err(|e| not_finished(e.to_string()))?;
     let mut messages = Vec::new();
+    // Each schema is checked against the engine's definition once.
+    let mut checked: HashMap<u16, bool> = HashMap::new();
     for (index, message) in stream.enumerate() {
         let message = message.map_err(|e| not_finished(e.to_string()))?;
         let topic = &message.channel.topic;
@@ -120,8 +122,13 @@ pub fn read(path: &Path, topics: Option<&[String]>) -> Result<Messages, ReadErro
         };
         let body = match (message.channel.message_encoding.as_str(), schema) {
             ("cdr", Some(schema)) if schema.encoding == "ros2msg" => {
-                let ours = ros2::ros2msg_schema(&schema.name);
-                if ours.as_deref().map(str::as_bytes) != Some(&schema.data[..]) {
+                let ours = *checked.entry(schema.id).or_insert_with(|| {
+                    ros2::ros2msg_schema(&schema.name)
+                        .as_deref()
+                        .map(str::as_bytes)
+                        == Some(&schema.data[..])
+                });
+                if !ours {
                     return Err(bad(
                         "its schema is not this engine's definition of the type (a recording of another version?)"
                             .to_owned(),

@@ -647,6 +647,7 @@ impl Recorder {
             error,
         };
         let mut writer = options.create(BufWriter::new(file)).map_err(err)?;
+        let epoch = spec.epoch.unwrap_or(Epoch::DEFAULT);
         let metadata = BTreeMap::from([
             ("seed".to_owned(), info.seed.to_string()),
             ("scenario".to_owned(), info.scenario.clone()),
@@ -656,10 +657,7 @@ impl Recorder {
                 "clock".to_owned(),
                 "simulated, 500 ms per chunk, from the epoch".to_owned(),
             ),
-            (
-                "epoch".to_owned(),
-                spec.epoch.unwrap_or(Epoch::DEFAULT).to_string(),
-            ),
+            ("epoch".to_owned(), epoch.to_string()),
             ("encoding".to_owned(), spec.encoding.name().to_owned()),
         ]);
         writer
@@ -670,8 +668,8 @@ impl Recorder {
             .map_err(err)?;
         writer
             .attach(&mcap::Attachment {
-                log_time: spec.epoch.unwrap_or(Epoch::DEFAULT).unix_ns(),
-                create_time: spec.epoch.unwrap_or(Epoch::DEFAULT).unix_ns(),
+                log_time: epoch.unix_ns(),
+                create_time: epoch.unix_ns(),
                 name: info.source.0.clone(),
                 media_type: "application/toml".to_owned(),
                 data: std::borrow::Cow::Borrowed(info.source.1.as_bytes()),
@@ -907,9 +905,9 @@ impl Recorder {
     /// A NICO command of session `name` (for a face, also its image; for
     /// a motion, the joints' track).
     pub(crate) fn nico(&mut self, name: &str, event: &NicoEvent) -> Result<()> {
+        let token = topic_token(name);
         let topic = format!(
-            "/session/{}/nico{}",
-            topic_token(name),
+            "/session/{token}/nico{}",
             event.command.topic().trim_start_matches("/nico")
         );
         let ty = recorded_type(&event.command);
@@ -937,14 +935,14 @@ impl Recorder {
             let (w, h, pixels) = face_image(*preset, 8);
             let image = ros2::RawImage {
                 timestamp: self.stamp(event.t_ns),
-                frame_id: format!("{}/nico_face", topic_token(name)),
+                frame_id: format!("{token}/nico_face"),
                 width: ros2::count(w),
                 height: ros2::count(h),
                 encoding: "mono8".to_owned(),
                 step: ros2::count(w),
                 data: pixels,
             };
-            let topic = format!("/session/{}/nico/face/image", topic_token(name));
+            let topic = format!("/session/{token}/nico/face/image");
             self.write_foxglove(&topic, event.t_ns, Foxglove::Image(image))?;
         }
         Ok(())
@@ -1018,13 +1016,14 @@ impl Recorder {
                 Some(t) => track.advance(t),
                 None => track.finish(),
             };
+            let token = topic_token(name);
             for s in samples {
                 states.push((
-                    format!("/session/{}/joint_states", topic_token(name)),
+                    format!("/session/{token}/joint_states"),
                     ros2::JointState {
                         header: ros2::Header {
                             stamp: ros2::Time::from_ns(epoch_ns.saturating_add(s.t_ns)),
-                            frame_id: format!("{}/nico", topic_token(name)),
+                            frame_id: format!("{token}/nico"),
                         },
                         name: track.names().to_vec(),
                         position: s.position,
@@ -1084,7 +1083,7 @@ impl Recorder {
                         Vec::new()
                     },
                 };
-                let topic = format!("/session/{}/perception", topic_token(name));
+                let topic = format!("/session/{token}/perception");
                 self.write(&topic, "affcore_msgs/msg/Perception", t_ns, &message)?;
             }
             if let Some(m) = world.get::<AffectiveMemory>(session.user) {
@@ -1093,7 +1092,7 @@ impl Recorder {
                     affect: ros2::Affect::of(m.affect),
                     neurons: neurons(world, m.network),
                 };
-                let topic = format!("/session/{}/memory", topic_token(name));
+                let topic = format!("/session/{token}/memory");
                 self.write(&topic, "affcore_msgs/msg/Memory", t_ns, &message)?;
             }
             if let (Some(cores), Some(fusion)) = (
@@ -1107,7 +1106,7 @@ impl Recorder {
                     time_perception: affects(&fusion.inputs.time_perception),
                     social_conditioning: affects(&fusion.inputs.social_conditioning),
                 };
-                let topic = format!("/session/{}/core", topic_token(name));
+                let topic = format!("/session/{token}/core");
                 self.write(&topic, "affcore_msgs/msg/Core", t_ns, &message)?;
             }
             if let Some(m) = world.get::<RobotMood>(session.robot) {
@@ -1116,7 +1115,7 @@ impl Recorder {
                     affect: ros2::Affect::of(m.affect),
                     neurons: neurons(world, m.network),
                 };
-                let topic = format!("/session/{}/mood", topic_token(name));
+                let topic = format!("/session/{token}/mood");
                 self.write(&topic, "affcore_msgs/msg/Mood", t_ns, &message)?;
             }
         }
@@ -1139,13 +1138,14 @@ impl Recorder {
             };
             let key = (offer.session, offer.round);
             let round = ros2::count(offer.round);
+            let token = topic_token(name);
             if self.offers.insert(key) {
                 self.write(
-                    &format!("/session/{}/offer", topic_token(name)),
+                    &format!("/session/{token}/offer"),
                     "affcore_msgs/msg/Offer",
                     t_ns,
                     &ros2::Offer {
-                        header: self.header(t_ns, format!("{}/nico", topic_token(name))),
+                        header: self.header(t_ns, format!("{token}/nico")),
                         round,
                         robot_share: offer.split.robot,
                         human_share: offer.split.participant,
@@ -1157,11 +1157,11 @@ impl Recorder {
                 && self.answers.insert(key)
             {
                 self.write(
-                    &format!("/session/{}/response", topic_token(name)),
+                    &format!("/session/{token}/response"),
                     "affcore_msgs/msg/Response",
                     t_ns,
                     &ros2::Response {
-                        header: self.header(t_ns, format!("{}/participant", topic_token(name))),
+                        header: self.header(t_ns, format!("{token}/participant")),
                         round,
                         accepted,
                         human_share: offer.split.participant,
