@@ -168,8 +168,31 @@ job=$(AFFCORE=$affcore AFFCORE_DEPLOY=$root/deploy AFFCORE_PROGRESS_SECONDS=0 sb
 echo "slurm: array job $job (the longer crowd, tasks 0-1)"
 log=$work/log/long-${job}_1.out
 finished_sessions() { grep -qE '^progress: [1-9][0-9]*/[0-9]+ sessions' "$log" 2>/dev/null; }
-wait_until "task 1 of $job to finish sessions" finished_sessions
+# The shard's sessions finish within a second or two of each other, so a
+# 2 s poll can miss them all: the first finished sessions are caught in a
+# 20 ms poll and the shard's process frozen (SIGSTOP) on the spot, Slurm's
+# SIGTERM is sent to it, and it goes on (SIGCONT) only to meet it.
+shard_process() { pgrep -f -- "--shard 1/2 --out $preempt/shard-1 " | head -n 1; }
+for ((polls = 0; ; polls++)); do
+  finished_sessions && break
+  [ "$polls" -lt $((limit * 50)) ] ||
+    { echo "slurm: task 1 of $job finished no sessions in $limit s" >&2; cat "$log" >&2; exit 1; }
+  sleep 0.02
+done
+pid=$(shard_process)
+[ -n "$pid" ] && kill -STOP "$pid" ||
+  { echo "slurm: task 1 of $job ended before it could be stopped" >&2; cat "$log" >&2; exit 1; }
+echo "slurm: task 1 of $job frozen (pid $pid) once it had finished sessions"
 scancel --signal=TERM --full "${job}_1"
+# scancel returns once slurmctld has the request; the signal reaches the
+# frozen process through slurmd.
+signalled() { # SIGTERM (15: bit 14) pending on the process
+  local pending
+  pending=$(awk '/^ShdPnd:/ {print $2}' /proc/"$pid"/status 2>/dev/null) || return 1
+  [ -n "$pending" ] && (((16#$pending >> 14) & 1))
+}
+wait_until "Slurm's SIGTERM to reach task 1 of $job" signalled
+kill -CONT "$pid"
 wait_until "array job $job and its merge to end" queue_empty
 states
 expect FAILED "ArrayJobId=$job ArrayTaskId=1 "
