@@ -12,7 +12,10 @@
 //! and each crowd the heap it holds per session: live bytes once all
 //! sessions are built, and the peak while they run (a counting allocator
 //! wraps the system's). The speed-up from 1 to 2 threads is the ratio of
-//! the two runs' times.
+//! the two runs' times. `-- crowd_census` plays 10,000 sessions up to the
+//! chunk of their largest heap and itemises what a session holds there
+//! (its memory's, mood's and cores' neurons and buffers, its sample
+//! queues, its entities).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::Arc;
@@ -100,8 +103,21 @@ fn spec(sessions: usize) -> CrowdSpec {
     toml::from_str(&format!("sessions = {sessions}\nintroduction = 4\n")).expect("a crowd section")
 }
 
-fn crowd(bencher: Bencher, sessions: usize, threads: usize) {
+/// The crowd of `spec` on the fixture's networks, every session at its start.
+fn built(spec: &CrowdSpec) -> bevy_ecs::world::World {
     let f = fixture();
+    build_crowd(
+        spec,
+        &f.networks,
+        &f.space,
+        &f.actor.clone().into(),
+        2020,
+        Shard::WHOLE,
+    )
+    .expect("builds")
+}
+
+fn crowd(bencher: Bencher, sessions: usize, threads: usize) {
     let spec = spec(sessions);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -110,15 +126,7 @@ fn crowd(bencher: Bencher, sessions: usize, threads: usize) {
     bencher
         .with_inputs(|| {
             let before = LIVE.load(Ordering::Relaxed);
-            let world = build_crowd(
-                &spec,
-                &f.networks,
-                &f.space,
-                &f.actor.clone().into(),
-                2020,
-                Shard::WHOLE,
-            )
-            .expect("builds");
+            let world = built(&spec);
             let built = LIVE.load(Ordering::Relaxed).saturating_sub(before);
             PEAK.store(LIVE.load(Ordering::Relaxed), Ordering::Relaxed);
             (world, before, built)
@@ -139,6 +147,119 @@ fn crowd(bencher: Bencher, sessions: usize, threads: usize) {
             );
             (records, world)
         });
+}
+
+/// What the sessions' networks hold once the crowd is over: neurons and
+/// heap per session of the memories, the moods and the robots' cores, by
+/// what holds it.
+fn census(world: &mut bevy_ecs::world::World, sessions: usize) {
+    use affcore_components::ecs::GwrNetwork;
+    use affcore_components::session::{Cores, MemoryOf, MoodOf};
+    use affcore_gwr::HeapBytes;
+    let line = |what: &str, nets: Vec<&affcore_gwr::Network<f32>>| {
+        let mut heap = HeapBytes::default();
+        let neurons: usize = nets.iter().map(|n| n.len()).sum();
+        for n in &nets {
+            heap += n.heap_bytes();
+        }
+        let per = |b: usize| b as f64 / sessions as f64 / 1024.0;
+        eprintln!(
+            "  {what}: {:.1} neurons a session, {:.1} KiB a session (rows {:.1}, collapsed {:.1}, \
+             heads {:.1}, habituation {:.2}, labels {:.2}, edges {:.1}, other {:.2})",
+            neurons as f64 / sessions as f64,
+            per(heap.total()),
+            per(heap.rows),
+            per(heap.collapsed),
+            per(heap.heads),
+            per(heap.habituation),
+            per(heap.labels),
+            per(heap.edges),
+            per(heap.other),
+        );
+    };
+    let mut memories = world.query::<(&MemoryOf, &GwrNetwork<f32>)>();
+    line(
+        "memories",
+        memories
+            .iter(world)
+            .filter_map(|(_, n)| n.network())
+            .collect(),
+    );
+    let mut moods = world.query::<(&MoodOf, &GwrNetwork<f32>)>();
+    line(
+        "moods",
+        moods.iter(world).filter_map(|(_, n)| n.network()).collect(),
+    );
+    let mut queues = world.query::<&affcore_components::ecs::SampleQueue<f32>>();
+    let queued: usize = queues.iter(world).map(|q| q.heap_bytes()).sum();
+    eprintln!(
+        "  sample queues: {:.1} KiB a session; entities: {:.1} a session",
+        queued as f64 / sessions as f64 / 1024.0,
+        world.entities().len() as f64 / sessions as f64,
+    );
+    let mut cores = world.query::<&Cores<f32>>();
+    line(
+        "cores",
+        cores
+            .iter(world)
+            .flat_map(|c| {
+                let time = c
+                    .cores
+                    .time_perception
+                    .as_ref()
+                    .map(|(_, core)| core.network());
+                let social = c
+                    .cores
+                    .social_conditioning
+                    .as_ref()
+                    .map(|core| core.network());
+                time.into_iter().chain(social)
+            })
+            .collect(),
+    );
+}
+
+/// What a session holds at the crowd's peak: the crowd played once with
+/// the live heap read after every chunk, then again up to the chunk of the
+/// largest heap (stopped there as a signal stops a run), and the sessions'
+/// networks counted.
+#[divan::bench(args = [10000], sample_count = 1, sample_size = 1)]
+fn crowd_census(bencher: Bencher, sessions: usize) {
+    let spec = spec(sessions);
+    let build = || built(&spec);
+    bencher.bench_local(|| {
+        let before = LIVE.load(Ordering::Relaxed);
+        let mut world = build();
+        let mut heap = Vec::new();
+        play_crowd::<f32>(&mut world, &spec, |_| {
+            heap.push(LIVE.load(Ordering::Relaxed).saturating_sub(before));
+        })
+        .expect("plays");
+        drop(world);
+        let (peak_chunk, peak) = heap
+            .iter()
+            .copied()
+            .enumerate()
+            .max_by_key(|&(_, b)| b)
+            .expect("a chunk");
+        let before = LIVE.load(Ordering::Relaxed);
+        let mut world = build();
+        let stopped = play_crowd::<f32>(&mut world, &spec, |tick| {
+            if tick.chunk == peak_chunk {
+                affcore::stop::request(15);
+            }
+        });
+        affcore::stop::clear();
+        assert!(stopped.is_err(), "the crowd stops at its peak chunk");
+        let live = LIVE.load(Ordering::Relaxed).saturating_sub(before);
+        eprintln!(
+            "crowd {sessions} sessions at chunk {peak_chunk}, its largest heap: {:.1} KiB a \
+             session ({:.1} KiB live when stopped there)",
+            peak as f64 / sessions as f64 / 1024.0,
+            live as f64 / sessions as f64 / 1024.0,
+        );
+        census(&mut world, sessions);
+    });
 }
 
 #[divan::bench(args = [1000, 10000], sample_count = 1, sample_size = 1)]

@@ -322,6 +322,11 @@ impl<F: Copy> SampleQueue<F> {
         self.values.clear();
         self.ends.clear();
     }
+    /// Bytes of heap the queue's buffers hold.
+    pub fn heap_bytes(&self) -> usize {
+        self.values.capacity() * std::mem::size_of::<F>()
+            + self.ends.capacity() * std::mem::size_of::<usize>()
+    }
 }
 
 /// Batch training on a data set for a number of epochs: the data and the

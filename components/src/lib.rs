@@ -15,6 +15,7 @@ pub mod clips;
 pub mod decay;
 #[cfg(feature = "ecs")]
 pub mod ecs;
+pub mod fastmath;
 #[cfg(feature = "ecs")]
 pub mod fault;
 

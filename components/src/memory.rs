@@ -15,6 +15,24 @@ use affcore_gwr::Real;
 /// The memory's read-out: the mean over its neurons of the readout applied
 /// to each neuron's weight (row 0).
 pub fn memory_affect<F: Real>(memory: &Network<F>, readout: &Readout) -> [f64; 2] {
+    #[cfg(target_arch = "x86_64")]
+    if crate::fastmath::avx2() {
+        // SAFETY: the running CPU has AVX2 (checked just above).
+        return unsafe { memory_affect_avx2(memory, readout) };
+    }
+    memory_affect_inline(memory, readout)
+}
+
+/// [`memory_affect`] compiled for AVX2: the same additions in the same
+/// order (Rust fuses none), eight chains in two vectors.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn memory_affect_avx2<F: Real>(memory: &Network<F>, readout: &Readout) -> [f64; 2] {
+    memory_affect_inline(memory, readout)
+}
+
+#[inline(always)]
+fn memory_affect_inline<F: Real>(memory: &Network<F>, readout: &Readout) -> [f64; 2] {
     let n = memory.len() as u32;
     let add = |s: [f64; 2], av: [f64; 2]| [s[0] + av[0], s[1] + av[1]];
     let mut sum = [0.0, 0.0];

@@ -128,6 +128,76 @@ pub fn ranks(values: &[f64]) -> (Vec<f64>, Vec<usize>) {
     (ranks, ties)
 }
 
+/// A two-sample Kolmogorov-Smirnov test.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KsTest {
+    /// D, the largest distance between the two empirical distribution
+    /// functions.
+    pub statistic: f64,
+    /// The two-sided p-value from Kolmogorov's limit distribution,
+    /// P(K >= sqrt(m n / (m + n)) D) (SciPy's `kstwobign.sf`): for the
+    /// large samples it is meant for, SciPy's `ks_2samp(method="asymp")`
+    /// to within 1/sqrt(m n / (m + n)) of the p-value's scale.
+    pub p_value: f64,
+}
+
+/// The two-sample Kolmogorov-Smirnov test of `x` against `y` (each at
+/// least one finite value; ties across the samples are handled, both
+/// distribution functions stepping together).
+pub fn ks_two_sample(x: &[f64], y: &[f64]) -> Result<KsTest, StatsError> {
+    check(1, x, 1)?;
+    check(2, y, 1)?;
+    let sorted = |v: &[f64]| {
+        let mut v = v.to_vec();
+        v.sort_unstable_by(f64::total_cmp);
+        v
+    };
+    let (x, y) = (sorted(x), sorted(y));
+    let (m, n) = (x.len() as f64, y.len() as f64);
+    let (mut i, mut j, mut d) = (0, 0, 0.0f64);
+    while i < x.len() && j < y.len() {
+        let v = x[i].min(y[j]);
+        while i < x.len() && x[i] <= v {
+            i += 1;
+        }
+        while j < y.len() && y[j] <= v {
+            j += 1;
+        }
+        d = d.max((i as f64 / m - j as f64 / n).abs());
+    }
+    let effective = m * n / (m + n);
+    Ok(KsTest {
+        statistic: d,
+        p_value: kolmogorov_sf(effective.sqrt() * d),
+    })
+}
+
+/// P(K >= lambda) for Kolmogorov's distribution: 2 sum (-1)^(k-1)
+/// exp(-2 k^2 lambda^2) where it converges fast (lambda >= 1), else 1 less
+/// the CDF's theta-function series sqrt(2 pi) / lambda sum
+/// exp(-(2k-1)^2 pi^2 / (8 lambda^2)).
+pub fn kolmogorov_sf(lambda: f64) -> f64 {
+    if lambda <= 0.0 {
+        return 1.0;
+    }
+    if lambda < 1.0 {
+        let a = -std::f64::consts::PI.powi(2) / (8.0 * lambda * lambda);
+        let cdf: f64 = (1..=8)
+            .map(|k| (a * f64::from(2 * k - 1).powi(2)).exp())
+            .sum::<f64>()
+            * (2.0 * std::f64::consts::PI).sqrt()
+            / lambda;
+        return (1.0 - cdf).clamp(0.0, 1.0);
+    }
+    let sf: f64 = (1..=100)
+        .map(|k| {
+            let sign = if k % 2 == 1 { 1.0 } else { -1.0 };
+            sign * (-2.0 * f64::from(k * k) * lambda * lambda).exp()
+        })
+        .sum();
+    (2.0 * sf).clamp(0.0, 1.0)
+}
+
 /// Upper-tail probability of the standard normal, P(Z >= z).
 pub fn normal_sf(z: f64) -> f64 {
     0.5 * libm::erfc(z / std::f64::consts::SQRT_2)
@@ -338,7 +408,10 @@ mod tests {
     //! `scipy.stats.t.ppf`) and pingouin 0.7.0
     //! (`pingouin.compute_effsize(x, y, eftype="hedges")`).
 
-    use crate::stats::{Alternative, Method, StatsError, hedges_g, mann_whitney_u, median, ranks};
+    use crate::stats::{
+        Alternative, Method, StatsError, hedges_g, kolmogorov_sf, ks_two_sample, mann_whitney_u,
+        median, ranks,
+    };
 
     const SMALL_X: [f64; 5] = [1.1, 3.4, 2.2, 5.0, 0.3];
     const SMALL_Y: [f64; 6] = [4.1, 6.2, 5.5, 7.3, 3.9, 8.8];
@@ -585,5 +658,49 @@ mod tests {
         assert_eq!((same.low, same.high), (0.5, 0.5));
         assert!(paired_difference(&[1.0]).is_err());
         assert!(paired_difference(&[1.0, f64::NAN]).is_err());
+    }
+
+    #[test]
+    fn kolmogorovs_tail_matches_scipys_kstwobign() {
+        // scipy.stats.kstwobign.sf, SciPy 1.17.1.
+        for (lambda, sf) in [
+            (0.2, 0.999999999999495),
+            (0.5, 0.9639452436648751),
+            (0.8, 0.5441424115741981),
+            (1.0, 0.26999967167735456),
+            (1.2, 0.11224966667072497),
+            (1.36, 0.049485876755377876),
+            (1.63, 0.009846364888486529),
+            (2.0, 0.0006709252557796953),
+            (3.0, 3.045995948942526e-08),
+        ] {
+            let ours = kolmogorov_sf(lambda);
+            assert!(
+                (ours - sf).abs() <= 1e-12 * sf.max(1e-3),
+                "{lambda}: {ours} vs {sf}"
+            );
+        }
+        assert_eq!(kolmogorov_sf(0.0), 1.0);
+    }
+
+    #[test]
+    fn ks_statistic_matches_scipy_with_ties_across_the_samples() {
+        // scipy.stats.ks_2samp(TIES_X, TIES_Y).statistic, SciPy 1.17.1.
+        let ks = ks_two_sample(&TIES_X, &TIES_Y).expect("a test");
+        assert!((ks.statistic - 0.5181818181818181).abs() < 1e-15, "{ks:?}");
+        let same = ks_two_sample(&TIES_X, &TIES_X).expect("a test");
+        assert_eq!((same.statistic, same.p_value), (0.0, 1.0));
+        assert!(matches!(
+            ks_two_sample(&[], &TIES_Y),
+            Err(StatsError::TooSmall { sample: 1, .. })
+        ));
+        assert!(matches!(
+            ks_two_sample(&TIES_X, &[1.0, f64::NAN]),
+            Err(StatsError::NonFinite {
+                sample: 2,
+                index: 1,
+                ..
+            })
+        ));
     }
 }

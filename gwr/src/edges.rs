@@ -46,6 +46,19 @@ pub struct EdgeGraph {
 }
 
 impl EdgeGraph {
+    /// Bytes of heap the graph holds (its buffers' capacities).
+    pub fn heap_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.links.capacity() * size_of::<Vec<Link>>()
+            + self
+                .links
+                .iter()
+                .map(|l| l.capacity() * size_of::<Link>())
+                .sum::<usize>()
+            + self.slots.capacity() * size_of::<Slot>()
+            + self.free.capacity() * size_of::<u32>()
+    }
+
     /// A graph over `neurons` neurons without edges.
     pub fn new(neurons: usize) -> EdgeGraph {
         EdgeGraph {

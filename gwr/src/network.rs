@@ -158,6 +158,51 @@ pub struct Network<F: Real> {
     isolated_pending: bool,
 }
 
+/// The heap a network holds, by what holds it: bytes of its buffers'
+/// capacities (what an allocator counts, less its own overhead).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct HeapBytes {
+    /// The neurons' K + 1 rows (weight and contexts).
+    pub rows: usize,
+    /// The collapsed rows the reference distance searches (empty otherwise).
+    pub collapsed: usize,
+    /// The pruned search's transposed heads (large networks only).
+    pub heads: usize,
+    /// Habituation counters.
+    pub habituation: usize,
+    /// Labels.
+    pub labels: usize,
+    /// The edge graph.
+    pub edges: usize,
+    /// The previous BMU's rows and the alphas.
+    pub other: usize,
+}
+
+impl HeapBytes {
+    /// Everything.
+    pub fn total(&self) -> usize {
+        self.rows
+            + self.collapsed
+            + self.heads
+            + self.habituation
+            + self.labels
+            + self.edges
+            + self.other
+    }
+}
+
+impl std::ops::AddAssign for HeapBytes {
+    fn add_assign(&mut self, o: HeapBytes) {
+        self.rows += o.rows;
+        self.collapsed += o.collapsed;
+        self.heads += o.heads;
+        self.habituation += o.habituation;
+        self.labels += o.labels;
+        self.edges += o.edges;
+        self.other += o.other;
+    }
+}
+
 impl<F: Real> PartialEq for Network<F> {
     fn eq(&self, other: &Self) -> bool {
         self.params == other.params
@@ -454,6 +499,21 @@ impl<F: Real> Network<F> {
     pub fn contexts(&self) -> usize {
         self.params.contexts
     }
+
+    /// The heap the network holds, by what holds it.
+    pub fn heap_bytes(&self) -> HeapBytes {
+        let of = |v: &Vec<F>| v.capacity() * std::mem::size_of::<F>();
+        HeapBytes {
+            rows: of(&self.weights),
+            collapsed: of(&self.collapsed),
+            heads: self.heads.heap_bytes(),
+            habituation: of(&self.habituation),
+            labels: of(&self.labels),
+            edges: self.edges.heap_bytes(),
+            other: of(&self.previous_bmu) + of(&self.alphas),
+        }
+    }
+
     /// Rows per neuron, K + 1.
     pub fn rows(&self) -> usize {
         self.params.contexts + 1

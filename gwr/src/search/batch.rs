@@ -70,6 +70,14 @@ pub enum BatchError {
         /// Values it has.
         got: usize,
     },
+    /// An output buffer of the wrong length.
+    #[error("{queries} queries need {queries} winners, not {got}")]
+    OutLength {
+        /// Queries searched.
+        queries: usize,
+        /// Winners the buffer holds.
+        got: usize,
+    },
     /// A kernel the running CPU cannot run.
     #[error(
         "this CPU cannot run the {0} kernel of the batched search (it runs {runs})",
@@ -283,18 +291,45 @@ impl BatchIndex {
     /// The winners of each prepared query in `queries` (one thread; split
     /// the batch across threads for more), by the index's kernel.
     pub fn search(&self, queries: &[f32]) -> Result<Vec<Winners<f32>>, BatchError> {
+        let unset = Winners {
+            b: 0,
+            s: 0,
+            d_b: 0.0,
+            d_s: 0.0,
+        };
+        let mut out = vec![unset; queries.len() / self.padded];
+        self.search_into(queries, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`BatchIndex::search`] into `out`, one query's winners a value
+    /// (`out` as long as `queries` has queries). The search's working
+    /// buffers are the calling thread's, kept from one search to the
+    /// next: once a thread has searched a batch this large, searching
+    /// allocates nothing.
+    pub fn search_into(&self, queries: &[f32], out: &mut [Winners<f32>]) -> Result<(), BatchError> {
         self.check_queries(queries)?;
-        Ok(match self.kernel {
+        let count = queries.len() / self.padded;
+        if out.len() != count {
+            return Err(BatchError::OutLength {
+                queries: count,
+                got: out.len(),
+            });
+        }
+        let mut scratch = SCRATCH.with(|s| s.take());
+        match self.kernel {
             // SAFETY: `with_kernel` and `new` take only a kernel the
             // running CPU supports: AVX-512F, AVX-512VL, AVX2 and FMA for
             // this one.
             #[cfg(target_arch = "x86_64")]
-            Kernel::Avx512 => unsafe { search_avx512(self, queries) },
+            Kernel::Avx512 => unsafe { search_avx512(self, queries, &mut scratch, out) },
             // SAFETY: as above, AVX2 and FMA.
             #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2 => unsafe { search_avx2(self, queries) },
-            _ => search_inline(self, queries),
-        })
+            Kernel::Avx2 => unsafe { search_avx2(self, queries, &mut scratch, out) },
+            _ => search_inline(self, queries, &mut scratch, out),
+        }
+        SCRATCH.with(|s| s.replace(scratch));
+        Ok(())
     }
 
     /// Whether `queries` holds whole prepared queries.
@@ -328,12 +363,19 @@ impl BatchIndex {
 #[derive(Clone, Copy)]
 struct Top([(f32, u32); CANDIDATES]);
 
+impl Default for Top {
+    fn default() -> Self {
+        Top::EMPTY
+    }
+}
+
 impl Top {
     const EMPTY: Top = Top([(f32::INFINITY, u32::MAX); CANDIDATES]);
 
     /// Each query's candidates' neurons, as [`finish`] takes them.
-    fn neurons(top: &[Top]) -> Vec<[u32; CANDIDATES]> {
-        top.iter().map(|t| t.0.map(|(_, i)| i)).collect()
+    fn neurons(top: &[Top], out: &mut Vec<[u32; CANDIDATES]>) {
+        out.clear();
+        out.extend(top.iter().map(|t| t.0.map(|(_, i)| i)));
     }
 
     #[inline(always)]
@@ -349,38 +391,69 @@ impl Top {
     }
 }
 
-/// The squared norms of `queries` (`p` values each), by the SIMD kernel (a
-/// loop, not a closure, so that it is built with the caller's features).
-#[inline(always)]
-fn query_norms(queries: &[f32], p: usize) -> Vec<f32> {
-    let zeros = vec![0.0f32; p];
-    let mut qnorm = Vec::with_capacity(queries.len() / p.max(1));
-    for q in queries.chunks_exact(p) {
-        qnorm.push(squared_euclidean(q, &zeros));
+/// A thread's working buffers of the search, kept between searches.
+#[derive(Default)]
+struct Scratch {
+    /// `p` zeros, what a query's norm is its distance to.
+    zeros: Vec<f32>,
+    /// The queries' squared norms.
+    qnorm: Vec<f32>,
+    /// Each query's candidates (the portable and AVX2 kernels).
+    top: Vec<Top>,
+    /// The same, the AVX-512 kernel's.
+    #[cfg(target_arch = "x86_64")]
+    candidates: Candidates,
+    /// The candidates' neurons, as [`finish`] takes them.
+    neurons: Vec<[u32; CANDIDATES]>,
+    /// A block's products (the portable kernel).
+    products: Vec<f32>,
+}
+
+thread_local! {
+    /// The search's buffers, one set a thread.
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
+}
+
+impl Scratch {
+    /// Each query's candidates emptied for `count` queries.
+    fn reset_top(&mut self, count: usize) {
+        self.top.clear();
+        self.top.resize(count, Top::EMPTY);
     }
-    qnorm
+}
+
+/// The squared norms of `queries` (`p` values each) into `scratch.qnorm`,
+/// by the SIMD kernel (a loop, not a closure, so that it is built with the
+/// caller's features).
+#[inline(always)]
+fn query_norms(queries: &[f32], p: usize, scratch: &mut Scratch) {
+    scratch.zeros.clear();
+    scratch.zeros.resize(p, 0.0);
+    scratch.qnorm.clear();
+    for q in queries.chunks_exact(p) {
+        scratch.qnorm.push(squared_euclidean(q, &scratch.zeros));
+    }
 }
 
 #[inline(always)]
-fn search_inline(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
+fn search_inline(
+    index: &BatchIndex,
+    queries: &[f32],
+    scratch: &mut Scratch,
+    winners: &mut [Winners<f32>],
+) {
     let p = index.padded;
     let count = queries.len() / p;
     let n = index.neurons;
-    let qnorm = query_norms(queries, p);
-    let mut top = vec![Top::EMPTY; count];
-    let mut out = vec![0.0f32; GEMM_QUERIES * GEMM_NEURONS];
+    query_norms(queries, p, scratch);
+    scratch.reset_top(count);
+    scratch.products.resize(GEMM_QUERIES * GEMM_NEURONS, 0.0);
+    let (qnorm, top, out) = (&scratch.qnorm, &mut scratch.top, &mut scratch.products);
     for q0 in (0..count).step_by(GEMM_QUERIES) {
         let m = GEMM_QUERIES.min(count - q0);
         for n0 in (0..n).step_by(GEMM_NEURONS) {
             let nn = GEMM_NEURONS.min(n - n0);
-            products(
-                &queries[q0 * p..],
-                &index.vectors[n0 * p..],
-                m,
-                nn,
-                p,
-                &mut out,
-            );
+            products(&queries[q0 * p..], &index.vectors[n0 * p..], m, nn, p, out);
             let norms = &index.norms[n0..n0 + nn];
             for i in 0..m {
                 scan(
@@ -393,19 +466,24 @@ fn search_inline(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
             }
         }
     }
-    finish(index, queries, &Top::neurons(&top))
+    Top::neurons(top, &mut scratch.neurons);
+    finish(index, queries, &scratch.neurons, winners);
 }
 
 /// Each query's winners from its candidates' neurons (`neurons`, a
 /// query's four, unfilled ones `u32::MAX`): their distances recomputed
 /// directly, the nearest first, ties to the lower index.
 #[inline(always)]
-fn finish(index: &BatchIndex, queries: &[f32], neurons: &[[u32; CANDIDATES]]) -> Vec<Winners<f32>> {
+fn finish(
+    index: &BatchIndex,
+    queries: &[f32],
+    neurons: &[[u32; CANDIDATES]],
+    out: &mut [Winners<f32>],
+) {
     // Loops rather than closures: a closure is compiled without the
     // caller's AVX2 + FMA, and `exact` would call a library FMA per value.
     let p = index.padded;
-    let mut out = Vec::with_capacity(neurons.len());
-    for (qi, ids) in neurons.iter().enumerate() {
+    for ((qi, ids), out) in neurons.iter().enumerate().zip(out) {
         let q = &queries[qi * p..(qi + 1) * p];
         let mut exact = [(f32::INFINITY, u32::MAX); CANDIDATES];
         let mut found = 0;
@@ -428,23 +506,28 @@ fn finish(index: &BatchIndex, queries: &[f32], neurons: &[[u32; CANDIDATES]]) ->
                 .unwrap_or(std::cmp::Ordering::Equal)
                 .then(a.1.cmp(&b.1))
         });
-        out.push(Winners {
+        *out = Winners {
             b: exact[0].1,
             s: exact[1].1,
             d_b: exact[0].0,
             d_s: exact[1].0,
-        });
+        };
     }
-    out
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn search_avx2(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
+fn search_avx2(
+    index: &BatchIndex,
+    queries: &[f32],
+    scratch: &mut Scratch,
+    winners: &mut [Winners<f32>],
+) {
     let p = index.padded;
     let count = queries.len() / p;
-    let qnorm = query_norms(queries, p);
-    let mut top = vec![Top::EMPTY; count];
+    query_norms(queries, p, scratch);
+    scratch.reset_top(count);
+    let (qnorm, top) = (&scratch.qnorm, &mut scratch.top);
     let panels = index.panels.panels();
     // Blocks of queries and of panels that fit L2 together.
     for qb in (0..count).step_by(PACKED_QUERIES) {
@@ -477,7 +560,8 @@ fn search_avx2(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
             }
         }
     }
-    finish(index, queries, &Top::neurons(&top))
+    Top::neurons(top, &mut scratch.neurons);
+    finish(index, queries, &scratch.neurons, winners);
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -488,11 +572,17 @@ thread_local! {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-fn search_avx512(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
+fn search_avx512(
+    index: &BatchIndex,
+    queries: &[f32],
+    scratch: &mut Scratch,
+    winners: &mut [Winners<f32>],
+) {
     let p = index.padded;
     let count = queries.len() / p;
-    let qnorm = query_norms(queries, p);
-    let mut top = Candidates::new(count);
+    query_norms(queries, p, scratch);
+    scratch.candidates.reset(count);
+    let (qnorm, top) = (&scratch.qnorm, &mut scratch.candidates);
     let panels = index.panels.panels();
     // Each thread keeps its packing buffer between searches: a fresh one
     // (192 queries of 200 values, 150 KB) was a fresh mapping every search,
@@ -539,7 +629,7 @@ fn search_avx512(index: &BatchIndex, queries: &[f32]) -> Vec<Winners<f32>> {
         }
     }
     TILES.with(|t| t.replace(tiles));
-    finish(index, queries, top.neurons())
+    finish(index, queries, top.neurons(), winners);
 }
 
 /// `out[i * n + j] = q_i . w_j` for `m` queries `q` and `n` neurons `w`

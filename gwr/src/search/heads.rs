@@ -41,6 +41,11 @@ pub(crate) struct Heads {
 }
 
 impl Heads {
+    /// Bytes of heap the heads hold.
+    pub(crate) fn heap_bytes(&self) -> usize {
+        (self.values.capacity() + self.magnitudes.capacity()) * std::mem::size_of::<f32>()
+    }
+
     /// Neurons a block: one 64-byte vector of `f32`.
     pub(crate) const LANES: usize = 16;
 

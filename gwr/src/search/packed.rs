@@ -330,6 +330,7 @@ impl Panels {
 /// the same order it keeps what the other kernels keep (the four lowest
 /// estimates, an earlier offer ahead of an equal later one).
 #[cfg(target_arch = "x86_64")]
+#[derive(Default)]
 pub struct Candidates {
     keys: Vec<[f32; CANDIDATES]>,
     ids: Vec<[u32; CANDIDATES]>,
@@ -339,10 +340,17 @@ pub struct Candidates {
 impl Candidates {
     /// No candidates yet (infinite estimates) for `count` queries.
     pub fn new(count: usize) -> Candidates {
-        Candidates {
-            keys: vec![[f32::INFINITY; CANDIDATES]; count],
-            ids: vec![[u32::MAX; CANDIDATES]; count],
-        }
+        let mut candidates = Candidates::default();
+        candidates.reset(count);
+        candidates
+    }
+
+    /// No candidates any more, for `count` queries (the buffers kept).
+    pub fn reset(&mut self, count: usize) {
+        self.keys.clear();
+        self.keys.resize(count, [f32::INFINITY; CANDIDATES]);
+        self.ids.clear();
+        self.ids.resize(count, [u32::MAX; CANDIDATES]);
     }
 
     /// Offers each of the `m` queries from `q0` the estimates its mask
