@@ -408,7 +408,7 @@ fn the_experiment_is_deterministic_to_the_bit() {
 
 /// The hash of the small experiment's moods; a change to any number in the
 /// pipeline changes it.
-const GOLDEN_MOOD_HASH: u64 = 3_479_678_993_052_253_312;
+const GOLDEN_MOOD_HASH: u64 = 14_792_803_256_201_998_185;
 
 #[test]
 fn a_memory_outlives_the_session_and_the_clock_restarts() {

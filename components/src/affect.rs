@@ -15,7 +15,9 @@ use serde::{Deserialize, Serialize};
 use crate::affective_core::AffectiveCores;
 use crate::memory::memory_affect;
 use crate::mood::{MOOD_EPOCHS, MoodInputs, MoodOrder, mood_affect};
-use crate::perception::{Chunk, FEATURE_DIM, Percept, PerceptionModel, PerceptionSource};
+use crate::perception::{
+    Chunk, FEATURE_DIM, Percept, PerceptionModel, PerceptionSource, WinnerIndex,
+};
 use affcore_gwr::Real;
 use affcore_gwr::{GwrError, GwrParams, OnlineNetwork, PaperModel};
 
@@ -90,19 +92,21 @@ impl<F> Default for PerceptBuffers<F> {
     }
 }
 
-/// Reads one chunk from `source` and, if it has a feature, writes the
-/// Perception-GWR's `winners` into `percept` (left empty otherwise). A
-/// feature with a value that is not a finite number is refused (the
-/// percept stays empty).
-pub fn perceive_chunk<F: Real>(
+impl<F> PerceptBuffers<F> {
+    /// The last chunk's feature as the Perception-GWR's query (what
+    /// [`read_chunk`] wrote, when it read a feature).
+    pub fn query(&self) -> &[F] {
+        &self.query
+    }
+}
+
+/// Reads one chunk from `source` into `buffers` (the feature and its
+/// query, when the chunk has one). A feature with a value that is not a
+/// finite number is refused.
+pub fn read_chunk<F: Real>(
     source: &mut dyn PerceptionSource,
-    model: &PerceptionModel<F>,
-    winners: usize,
     buffers: &mut PerceptBuffers<F>,
-    percept: &mut Percept<F>,
 ) -> Result<Chunk, GwrError> {
-    percept.prototypes.clear();
-    percept.affect.clear();
     buffers.feature.resize(FEATURE_DIM, 0.0);
     let chunk = source.next_chunk(&mut buffers.feature);
     if chunk == Chunk::Feature {
@@ -111,7 +115,26 @@ pub fn perceive_chunk<F: Real>(
         buffers
             .query
             .extend(buffers.feature.iter().map(|&v| F::from_f64(v)));
-        model.perceive(&buffers.query, winners, percept);
+    }
+    Ok(chunk)
+}
+
+/// Reads one chunk from `source` and, if it has a feature, writes the
+/// Perception-GWR's winners (`index`'s) into `percept` (left empty
+/// otherwise). A feature with a value that is not a finite number is
+/// refused (the percept stays empty).
+pub fn perceive_chunk<F: Real>(
+    source: &mut dyn PerceptionSource,
+    model: &PerceptionModel<F>,
+    index: &WinnerIndex,
+    buffers: &mut PerceptBuffers<F>,
+    percept: &mut Percept<F>,
+) -> Result<Chunk, GwrError> {
+    percept.prototypes.clear();
+    percept.affect.clear();
+    let chunk = read_chunk(source, buffers)?;
+    if chunk == Chunk::Feature {
+        index.perceive(model, &buffers.query, percept);
     }
     Ok(chunk)
 }
@@ -139,6 +162,7 @@ pub struct AffectPipeline<F: Real> {
     clock: usize,
     rejections: usize,
     mood: OnlineNetwork<F>,
+    index: WinnerIndex,
     buffers: PerceptBuffers<F>,
     percept: Percept<F>,
     inputs: MoodInputs,
@@ -171,6 +195,7 @@ impl<F: Real> AffectPipeline<F> {
         mood: GwrParams,
     ) -> Result<Self, GwrError> {
         Ok(AffectPipeline {
+            index: WinnerIndex::new(&model, config.winners),
             model,
             config,
             memory_params: memory,
@@ -240,7 +265,7 @@ impl<F: Real> AffectPipeline<F> {
         let chunk = perceive_chunk(
             source,
             &self.model,
-            self.config.winners,
+            &self.index,
             &mut self.buffers,
             &mut self.percept,
         )?;

@@ -20,9 +20,17 @@
 //! differ from others'), an expressiveness g (U[0.6, 1.2]: how strongly the
 //! person shows affect) and a noise level sigma (U[0.02, 0.08]); s is
 //! [`ACTIVATION_SCALE`]. Arousal and valence lie in [-1, 1], as in the paper.
+//!
+//! [`FeatureSpace::render`] draws e_k with rand_distr's ziggurat and takes
+//! tanh from a vectorised kernel ([`crate::fastmath::tanh`], within a few
+//! units in the last place of libm's); the mixing sums are libm-free and
+//! unchanged. [`FeatureSpace::render_libm`] is the renderer it replaced
+//! (Box-Muller noise, libm's tanh), kept as the reference the
+//! distribution checks compare it with (`examples/stimuli_ks.rs`).
 
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
+use rand_distr::{Distribution, StandardNormal};
 
 use crate::synth::derive_seed;
 
@@ -48,12 +56,24 @@ pub fn normal(rng: &mut ChaCha8Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
+/// What one rendering combines: g (a, v), cos(w_j . z + b_j), the person
+/// and the noise draws.
+struct Expression<'a> {
+    z: [f64; 2],
+    basis: [f64; COMPONENTS],
+    person: &'a Person,
+    noise: [f64; FEATURE_DIM],
+}
+
 /// The fixed map from arousal-valence to features.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FeatureSpace {
     frequencies: Vec<[f64; 2]>,
     phases: Vec<f64>,
+    /// M, row by row (FEATURE_DIM rows of COMPONENTS).
     mixing: Vec<f64>,
+    /// M, column by column: what the vectorised render reads.
+    columns: Vec<f64>,
     linear: Vec<[f64; 2]>,
 }
 
@@ -91,8 +111,11 @@ impl FeatureSpace {
             .map(|_| std::f64::consts::TAU * unit(&mut rng))
             .collect();
         let scale = 1.0 / (COMPONENTS as f64).sqrt();
-        let mixing = (0..FEATURE_DIM * COMPONENTS)
+        let mixing: Vec<f64> = (0..FEATURE_DIM * COMPONENTS)
             .map(|_| scale * normal(&mut rng))
+            .collect();
+        let columns = (0..COMPONENTS * FEATURE_DIM)
+            .map(|i| mixing[(i % FEATURE_DIM) * COMPONENTS + i / FEATURE_DIM])
             .collect();
         let linear = (0..FEATURE_DIM)
             .map(|_| [0.5 * normal(&mut rng), 0.5 * normal(&mut rng)])
@@ -101,18 +124,94 @@ impl FeatureSpace {
             frequencies,
             phases,
             mixing,
+            columns,
             linear,
         }
     }
 
     /// Renders `person`'s expression of `av` = (arousal, valence) into `out`
-    /// (200 values), drawing the noise from `rng`.
+    /// (200 values), drawing the noise from `rng` (one ziggurat draw per
+    /// value, most of them one 64-bit word).
     pub fn render(&self, av: [f64; 2], person: &Person, rng: &mut ChaCha8Rng, out: &mut [f64]) {
         let z = [person.expressiveness * av[0], person.expressiveness * av[1]];
+        let mut e = Expression {
+            z,
+            basis: self.basis(z),
+            person,
+            noise: [0.0; FEATURE_DIM],
+        };
+        for n in &mut e.noise {
+            *n = StandardNormal.sample(rng);
+        }
+        let out: &mut [f64; FEATURE_DIM] = (&mut out[..FEATURE_DIM])
+            .try_into()
+            .expect("FEATURE_DIM values");
+        #[cfg(target_arch = "x86_64")]
+        if crate::fastmath::avx2() {
+            // SAFETY: the running CPU has AVX2 (checked just above).
+            unsafe { self.activate_avx2(&e, out) };
+            return;
+        }
+        self.activate(&e, out);
+    }
+
+    /// cos(w_j . z + b_j), component by component.
+    fn basis(&self, z: [f64; 2]) -> [f64; COMPONENTS] {
         let mut basis = [0.0; COMPONENTS];
         for ((p, w), b) in basis.iter_mut().zip(&self.frequencies).zip(&self.phases) {
             *p = (w[0] * z[0] + w[1] * z[1] + b).cos();
         }
+        basis
+    }
+
+    /// [`FeatureSpace::activate`] compiled for AVX2 (the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn activate_avx2(&self, e: &Expression<'_>, out: &mut [f64; FEATURE_DIM]) {
+        self.activate(e, out);
+    }
+
+    /// The features from the basis and the noise: the mixing sums column
+    /// by column, every row's sum in component order from -0.0 (the sums
+    /// [`FeatureSpace::mix`] gives, to the bit, 200 rows in lanes), then
+    /// the activations.
+    #[inline(always)]
+    fn activate(&self, e: &Expression<'_>, out: &mut [f64; FEATURE_DIM]) {
+        let Expression {
+            z,
+            basis,
+            person,
+            noise,
+        } = e;
+        let mut mixed = [-0.0; FEATURE_DIM];
+        for (column, &p) in self.columns.chunks_exact(FEATURE_DIM).zip(basis) {
+            for (m, &c) in mixed.iter_mut().zip(column) {
+                *m += c * p;
+            }
+        }
+        let offset = &person.offset[..FEATURE_DIM];
+        let linear = &self.linear[..FEATURE_DIM];
+        for k in 0..FEATURE_DIM {
+            let lin = linear[k][0] * z[0] + linear[k][1] * z[1];
+            let activation =
+                crate::fastmath::tanh(mixed[k] + lin + offset[k]) + person.noise * noise[k];
+            out[k] = ACTIVATION_SCALE * activation;
+        }
+    }
+
+    /// The renderer [`FeatureSpace::render`] replaced: Box-Muller noise
+    /// (one of each pair) and libm's tanh. The same affect and person give
+    /// the same distribution of features; the distribution checks compare
+    /// the two.
+    pub fn render_libm(
+        &self,
+        av: [f64; 2],
+        person: &Person,
+        rng: &mut ChaCha8Rng,
+        out: &mut [f64],
+    ) {
+        let z = [person.expressiveness * av[0], person.expressiveness * av[1]];
+        let basis = self.basis(z);
         let mixed = self.mix(&basis);
         for (k, value) in out.iter_mut().enumerate().take(FEATURE_DIM) {
             let nonlinear = mixed[k];
@@ -190,6 +289,7 @@ impl Readout {
     /// it, so the values are those of one row after the other; the
     /// vectors' chains are interleaved, so that none waits on another.
     /// Vectors of different lengths are all read as long as the shortest.
+    #[inline(always)]
     pub fn apply_each<F: affcore_gwr::Real, const N: usize>(
         &self,
         features: [&[F]; N],
@@ -478,12 +578,131 @@ impl<F: affcore_gwr::Real> PerceptionModel<F> {
         percept.prototypes.clear();
         percept.affect.clear();
         for n in self.network.nearest(feature, winners) {
-            percept
-                .prototypes
-                .extend_from_slice(self.network.weight(n.index));
-            percept
-                .affect
-                .push([n.label[0].to_f64(), n.label[1].to_f64()]);
+            self.push_winner(n.index, percept);
+        }
+    }
+
+    /// Neuron `i`'s weight and label appended to `percept`.
+    pub fn push_winner(&self, i: u32, percept: &mut Percept<F>) {
+        percept.prototypes.extend_from_slice(self.network.weight(i));
+        let label = self.network.label(i);
+        percept.affect.push([label[0].to_f64(), label[1].to_f64()]);
+    }
+}
+
+/// Winners not yet searched (what a batch's output starts as).
+pub const NO_WINNERS: affcore_gwr::Winners<f32> = affcore_gwr::Winners {
+    b: 0,
+    s: 0,
+    d_b: 0.0,
+    d_s: 0.0,
+};
+
+/// The per-chunk search of a Perception-GWR (`f32`, one or two winners, at
+/// least two neurons) for many users at once: its neurons prepared once
+/// for the batched search ([`affcore_gwr::search::batch`]), which finds the
+/// same winners as the network's own search but where two neurons lie
+/// within the rounding of its dot-product form of each other, and whose
+/// winners for a query do not depend on the other queries of the batch,
+/// nor on the kernel (AVX-512, AVX2 or portable) or the thread count. A
+/// session's perception is thus the same whichever sessions share its
+/// World. Networks it cannot take (`f64`, more winners) are searched one
+/// query at a time ([`PerceptionModel::perceive`]).
+#[derive(Clone, Debug)]
+pub struct WinnerIndex {
+    index: Option<affcore_gwr::search::batch::BatchIndex>,
+    winners: usize,
+}
+
+impl WinnerIndex {
+    /// The index of `model`'s Perception-GWR for `winners` a chunk.
+    pub fn new<F: affcore_gwr::Real>(model: &PerceptionModel<F>, winners: usize) -> WinnerIndex {
+        let any: &dyn std::any::Any = &model.network;
+        let index = any
+            .downcast_ref::<affcore_gwr::Network<f32>>()
+            .filter(|n| n.rows() == 1 && (1..=2).contains(&winners) && n.len() >= 2)
+            .and_then(|n| {
+                affcore_gwr::search::batch::BatchIndex::new(
+                    n.weights(),
+                    n.dim(),
+                    &[1.0],
+                    affcore_gwr::Distance::SquaredRows,
+                )
+                .ok()
+            });
+        WinnerIndex { index, winners }
+    }
+
+    /// Whether queries are searched in batches.
+    pub fn batched(&self) -> bool {
+        self.index.is_some()
+    }
+
+    /// Winners a chunk.
+    pub fn winners(&self) -> usize {
+        self.winners
+    }
+
+    /// Values of one query (what [`WinnerIndex::search_into`] takes).
+    pub fn query_len(&self) -> usize {
+        self.index.as_ref().map_or(0, |i| i.query_len())
+    }
+
+    /// The winners of `queries` (back to back, [`WinnerIndex::query_len`]
+    /// values each) into `out`, one a query, on the calling thread; false
+    /// where the index is not batched.
+    pub fn search_into(
+        &self,
+        queries: &[f32],
+        out: &mut [affcore_gwr::Winners<f32>],
+    ) -> Result<bool, affcore_gwr::search::batch::BatchError> {
+        match &self.index {
+            Some(index) => index.search_into(queries, out).map(|()| true),
+            None => Ok(false),
+        }
+    }
+
+    /// `model`'s percept of one query: the batched search on one query
+    /// where the index is batched (the winners a batch would give it), the
+    /// network's own search otherwise.
+    pub fn perceive<F: affcore_gwr::Real>(
+        &self,
+        model: &PerceptionModel<F>,
+        query: &[F],
+        percept: &mut Percept<F>,
+    ) {
+        match &self.index {
+            // A batched index is an f32 network's: the values as they are.
+            Some(index) if query.len() == FEATURE_DIM && index.query_len() == FEATURE_DIM => {
+                let q: [f32; FEATURE_DIM] = std::array::from_fn(|k| query[k].to_f64() as f32);
+                let mut found = [NO_WINNERS];
+                percept.prototypes.clear();
+                percept.affect.clear();
+                if index.search_into(&q, &mut found).is_ok() {
+                    self.fill(model, &found[0], percept);
+                }
+            }
+            _ => model.perceive(query, self.winners, percept),
+        }
+    }
+
+    /// Appends `query` to a batch of queries (an f32 network's values as
+    /// they are).
+    pub fn push_query<F: affcore_gwr::Real>(&self, query: &[F], queries: &mut Vec<f32>) {
+        queries.extend(query.iter().map(|v| v.to_f64() as f32));
+    }
+
+    /// `percept` from one query's winners.
+    pub fn fill<F: affcore_gwr::Real>(
+        &self,
+        model: &PerceptionModel<F>,
+        found: &affcore_gwr::Winners<f32>,
+        percept: &mut Percept<F>,
+    ) {
+        percept.prototypes.clear();
+        percept.affect.clear();
+        for &i in [found.b, found.s].iter().take(self.winners) {
+            model.push_winner(i, percept);
         }
     }
 }
@@ -583,7 +802,8 @@ mod tests {
     //! The synthetic perception source and the readout.
 
     use crate::perception::{
-        ACTIVATION_SCALE, FEATURE_DIM, FeatureSpace, Person, Readout, labelled_features, unit,
+        ACTIVATION_SCALE, Expression, FEATURE_DIM, FeatureSpace, Person, Readout,
+        labelled_features, unit,
     };
     use crate::stats::ccc;
     use rand_chacha::ChaCha8Rng;
@@ -638,6 +858,49 @@ mod tests {
             other_person > 0.5 && other_affect > 0.5,
             "{other_person} {other_affect}"
         );
+    }
+
+    #[test]
+    fn the_vectorised_render_keeps_the_mixing_sums_and_changes_tanh_by_a_rounding() {
+        let space = FeatureSpace::new(2020);
+        let person = Person::sample(3);
+        let mut draws = ChaCha8Rng::seed_from_u64(1);
+        for _ in 0..200 {
+            let av = [2.0 * unit(&mut draws) - 1.0, 2.0 * unit(&mut draws) - 1.0];
+            let z = [person.expressiveness * av[0], person.expressiveness * av[1]];
+            // Without noise, the baseline build, the AVX2 build and libm's
+            // tanh over FeatureSpace::mix's sums.
+            let quiet = Person {
+                noise: 0.0,
+                ..person.clone()
+            };
+            let e = Expression {
+                z,
+                basis: space.basis(z),
+                person: &quiet,
+                noise: [0.0; FEATURE_DIM],
+            };
+            let mut baseline = [0.0; FEATURE_DIM];
+            space.activate(&e, &mut baseline);
+            #[cfg(target_arch = "x86_64")]
+            if crate::fastmath::avx2() {
+                let mut wide = [0.0; FEATURE_DIM];
+                // SAFETY: the CPU has AVX2 (checked just above).
+                unsafe { space.activate_avx2(&e, &mut wide) };
+                assert_eq!(baseline.map(f64::to_bits), wide.map(f64::to_bits));
+            }
+            let mixed = space.mix(&e.basis);
+            for k in 0..FEATURE_DIM {
+                let lin = space.linear[k][0] * z[0] + space.linear[k][1] * z[1];
+                let exact = ACTIVATION_SCALE * (mixed[k] + lin + person.offset[k]).tanh();
+                let ulps = exact.to_bits().abs_diff(baseline[k].to_bits());
+                assert!(
+                    ulps <= 4,
+                    "feature {k}: {exact} vs {} ({ulps} ulps)",
+                    baseline[k]
+                );
+            }
+        }
     }
 
     #[test]

@@ -7,12 +7,12 @@
 //! each phase iterates them in parallel when there are many; what goes
 //! wrong is written as a [`Fault`].
 
-use affcore_components::affect::{CoreClock, perceive_chunk};
+use affcore_components::affect::{CoreClock, read_chunk};
 use affcore_components::ecs::{GwrNetwork, SampleQueue};
 use affcore_components::fault::{Fault, FaultError, FaultSink, FaultSite};
 use affcore_components::memory::memory_affect;
 use affcore_components::mood::mood_affect;
-use affcore_components::perception::Chunk;
+use affcore_components::perception::{Chunk, NO_WINNERS, WinnerIndex};
 use affcore_components::session::{
     AffectiveMemory, ChunkCount, Cores, Engaged, InteractionClock, MemoryOf, MoodFusion, MoodOf,
     Negotiation, Perceiver, Perception, RobotMood, Session, Stimulus,
@@ -20,27 +20,63 @@ use affcore_components::session::{
 use affcore_gwr::Real;
 use bevy_ecs::prelude::*;
 
+/// The Perception-GWR's batched search of a chunk: the index of the
+/// network it was built for, and the chunk's queries and winners, kept
+/// from chunk to chunk so that a steady crowd allocates nothing here.
+#[derive(Default)]
+pub struct PerceptionBatch {
+    /// The model the index is of (its address) and the winners a chunk.
+    built_for: Option<(usize, usize)>,
+    index: Option<WinnerIndex>,
+    queries: Vec<f32>,
+    found: Vec<affcore_gwr::Winners<f32>>,
+}
+
 /// Perceive: reads each user's next chunk and finds its Perception-GWR
-/// winners. A feature that cannot be perceived is a fault (and the chunk
+/// winners. The users' chunks are read in parallel; the features of all
+/// of them are then searched as one batch (the sessions share the
+/// Perception-GWR), in parts of [`TASK_QUERIES`] across the threads, and
+/// each user's percept filled from its winners ([`WinnerIndex`]: a
+/// session's winners do not depend on the other sessions or the thread
+/// count). A feature that cannot be perceived is a fault (and the chunk
 /// counts as missing).
+///
+/// [`TASK_QUERIES`]: affcore_gwr::search::batch::TASK_QUERIES
 pub fn perceive_users<F: Real>(
     perceiver: Res<Perceiver<F>>,
+    mut batch: Local<PerceptionBatch>,
     mut users: Query<(Entity, &mut Stimulus, &mut Perception<F>)>,
     mut faults: MessageWriter<Fault>,
 ) {
     let model = &*perceiver.model;
     let winners = perceiver.winners;
+    let key = (std::sync::Arc::as_ptr(&perceiver.model) as usize, winners);
+    if batch.built_for != Some(key) {
+        batch.index = Some(WinnerIndex::new(model, winners));
+        batch.built_for = Some(key);
+    }
+    let PerceptionBatch {
+        index,
+        queries,
+        found,
+        ..
+    } = &mut *batch;
+    let Some(index) = index.as_ref() else {
+        return;
+    };
+    let batched = index.batched();
     let sink = FaultSink::default();
     for_each_network!(users, |(user, mut stimulus, mut perception)| {
         let perception = &mut *perception;
-        perception.chunk = match perceive_chunk(
-            &mut *stimulus.0,
-            model,
-            winners,
-            &mut perception.buffers,
-            &mut perception.percept,
-        ) {
-            Ok(chunk) => chunk,
+        perception.percept.prototypes.clear();
+        perception.percept.affect.clear();
+        perception.chunk = match read_chunk(&mut *stimulus.0, &mut perception.buffers) {
+            Ok(chunk) => {
+                if chunk == Chunk::Feature && !batched {
+                    index.perceive(model, perception.buffers.query(), &mut perception.percept);
+                }
+                chunk
+            }
             Err(e) => {
                 sink.push(FaultSite::User(user), FaultError::Feature(e));
                 Chunk::Missing
@@ -48,6 +84,41 @@ pub fn perceive_users<F: Real>(
         };
     });
     sink.write(&mut faults);
+    if !batched {
+        return;
+    }
+    queries.clear();
+    for (_, _, perception) in users.iter() {
+        if perception.chunk == Chunk::Feature {
+            index.push_query(perception.buffers.query(), queries);
+        }
+    }
+    let p = index.query_len();
+    let count = queries.len() / p.max(1);
+    found.clear();
+    found.resize(count, NO_WINNERS);
+    let part = affcore_gwr::search::batch::TASK_QUERIES;
+    let searched = if count <= part || rayon::current_num_threads() < 2 {
+        index.search_into(queries, found).map(|_| ())
+    } else {
+        use rayon::prelude::*;
+        queries
+            .par_chunks(part * p)
+            .zip(found.par_chunks_mut(part))
+            .try_for_each(|(q, f)| index.search_into(q, f).map(|_| ()))
+    };
+    // The batch is whole queries with a winner each: nothing to refuse.
+    debug_assert!(searched.is_ok(), "{searched:?}");
+    let mut next = found.iter();
+    for (_, _, mut perception) in users.iter_mut() {
+        if perception.chunk != Chunk::Feature {
+            continue;
+        }
+        if let Some(w) = next.next() {
+            let perception = &mut *perception;
+            index.fill(model, w, &mut perception.percept);
+        }
+    }
 }
 
 /// Feed memory: each memory queues its user's winner prototypes.
