@@ -11,6 +11,13 @@
 # the merged crowd must again be byte-identical to one unsharded run.
 #
 #   .ci/slurm.sh [AFFCORE-BINARY]      # default target/debug/affcore
+#
+# With AFFCORE_SLURM_CROWD="SCENARIO SESSIONS SHARDS" it runs no checks but
+# one crowd of SCENARIO with SESSIONS sessions as a job array of SHARDS
+# shards on the same cluster (one CPU each), merged by its merge job into
+# AFFCORE_SLURM_OUT (default runs/slurm-crowd); each shard's wall time and
+# peak memory (GNU time) are printed, then the merged crowd's summary.
+# Not part of CI: a million sessions take a quarter of an hour here.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
@@ -99,6 +106,34 @@ node_idle() { [ "$(sinfo -h -N -o %T 2>/dev/null)" = idle ]; }
 queue_empty() { [ -z "$(squeue -h 2>/dev/null)" ] && [ -n "$(sinfo -h 2>/dev/null)" ]; }
 wait_until "the node to come up" node_idle
 sinfo
+
+if [ -n "${AFFCORE_SLURM_CROWD:-}" ]; then
+  read -r big sessions parts <<<"$AFFCORE_SLURM_CROWD"
+  [[ "$sessions" =~ ^[0-9]+$ && "$parts" =~ ^[0-9]+$ ]] ||
+    { echo "AFFCORE_SLURM_CROWD: \"$AFFCORE_SLURM_CROWD\" is not SCENARIO SESSIONS SHARDS" >&2; exit 2; }
+  dest=$(realpath -m "${AFFCORE_SLURM_OUT:-runs/slurm-crowd}")
+  rm -rf "$dest" && mkdir -p "$dest"
+  scenario_big=$dest/crowd.toml
+  awk -v n="$sessions" '/^\[crowd\]/ {c = 1} /^\[/ && !/^\[crowd\]/ {c = 0}
+       c && /^sessions *=/ {$0 = "sessions = " n} {print}' "$big" >"$scenario_big"
+  grep -q "^sessions = $sessions$" "$scenario_big" ||
+    { echo "$big: no sessions field in its [crowd] section" >&2; exit 2; }
+  timed=$work/timed-affcore
+  printf '#!/bin/sh\nexec /usr/bin/time -f "shard time: %%e s wall, %%M KiB peak" %s "$@"\n' \
+    "$affcore" >"$timed"
+  chmod +x "$timed"
+  limit=7200
+  array=$(AFFCORE=$timed AFFCORE_DEPLOY=$root/deploy sbatch --parsable --array="0-$((parts - 1))" \
+    --cpus-per-task=1 --mem=$((memory / cpus))M --time=02:00:00 \
+    --output="$dest/shard-%a.out" deploy/slurm-crowd.sh "$scenario_big" "$parts" "$dest")
+  echo "slurm: array job $array, $sessions sessions in $parts shards"
+  wait_until "array job $array and its merge to end" queue_empty
+  states
+  grep -h "shard time" "$dest"/shard-*.out | awk '{ print "slurm: shard " NR - 1 ": " $0 }'
+  cat "$dest"/merge-*.out
+  expect COMPLETED "^JobId=[0-9]+ .*Name=affcore-merge "
+  exit 0
+fi
 
 # The unsharded run the merge must reproduce.
 "$affcore" run "$scenario" --threads 1 --out "$work/single" >/dev/null

@@ -149,14 +149,82 @@ fn crowd(bencher: Bencher, sessions: usize, threads: usize) {
         });
 }
 
+/// A session's networks at the census: mean neurons, mean edges a neuron
+/// (the BMU's neighbours an adaptation moves), and the mood's samples a
+/// chunk.
+struct Census {
+    memory_neurons: f64,
+    memory_degree: f64,
+    mood_neurons: f64,
+    mood_degree: f64,
+    mood_samples: f64,
+}
+
+/// The floating-point operations (f32, f64) and the bytes of session state
+/// from memory that one session-chunk of the model needs: the feature (the
+/// mixing, 200 tanh of about 40 operations, 48 cos and 200 normal draws of
+/// about 20 and 5, in f64); the Perception-GWR's two nearest of `p`
+/// neurons (2 p 200); the memory's two samples, each its global context
+/// (10 x 200 x 3), the query's collapse (11 x 200 x 2), the search on
+/// collapsed rows (3 x 200 a neuron) and the BMU's and its neighbours'
+/// adaptation and re-collapse (11 x 200 x 5 each); its readout (4 x 200 a
+/// neuron, f64); the mood's samples, each the same for 2-d rows. Bytes: the
+/// memory's collapsed rows, the moved neurons' rows read and written back,
+/// the pre-update copy of the BMU written and read; the mood's and the
+/// cores' networks read once.
+fn floor_work(c: &Census, p: f64) -> (f64, f64, f64) {
+    let moved = 1.0 + c.memory_degree;
+    let memory_sample = 10.0 * 200.0 * 3.0
+        + 11.0 * 200.0 * 2.0
+        + c.memory_neurons * 200.0 * 3.0
+        + moved * 11.0 * 200.0 * 5.0;
+    let mood_sample = 10.0 * 2.0 * 3.0
+        + 11.0 * 2.0 * 2.0
+        + c.mood_neurons * 2.0 * 3.0
+        + (1.0 + c.mood_degree) * 11.0 * 2.0 * 5.0;
+    let f32_ops = 2.0 * p * 200.0 + 2.0 * memory_sample + c.mood_samples * mood_sample;
+    let f64_ops = 200.0 * 48.0 * 2.0
+        + 200.0 * 40.0
+        + 48.0 * 20.0
+        + 200.0 * 5.0
+        + c.memory_neurons * 200.0 * 4.0;
+    let row = 11.0 * 200.0 * 4.0;
+    let bytes = c.memory_neurons * 200.0 * 4.0
+        + moved * row * 2.0
+        + row * 2.0
+        + c.mood_neurons * 24.0 * 4.0 * 2.0
+        + 4.0 * 1024.0;
+    (f32_ops, f64_ops, bytes)
+}
+
+/// This thread's streaming read bandwidth, bytes a second: the best of
+/// three sums of 1 GiB of f32 (eight chains, which the compiler
+/// vectorises).
+fn read_bandwidth() -> f64 {
+    let data = vec![1.0f32; 1 << 28];
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let start = std::time::Instant::now();
+        let mut acc = [0.0f32; 64];
+        for chunk in data.chunks_exact(64) {
+            for (a, &v) in acc.iter_mut().zip(chunk) {
+                *a += v;
+            }
+        }
+        std::hint::black_box(acc);
+        best = best.min(start.elapsed().as_secs_f64());
+    }
+    (data.len() * 4) as f64 / best
+}
+
 /// What the sessions' networks hold once the crowd is over: neurons and
 /// heap per session of the memories, the moods and the robots' cores, by
 /// what holds it.
-fn census(world: &mut bevy_ecs::world::World, sessions: usize) {
+fn census(world: &mut bevy_ecs::world::World, sessions: usize) -> Census {
     use affcore_components::ecs::GwrNetwork;
     use affcore_components::session::{Cores, MemoryOf, MoodOf};
     use affcore_gwr::HeapBytes;
-    let line = |what: &str, nets: Vec<&affcore_gwr::Network<f32>>| {
+    let line = |what: &str, nets: Vec<&affcore_gwr::Network<f32>>| -> (f64, f64) {
         let mut heap = HeapBytes::default();
         let neurons: usize = nets.iter().map(|n| n.len()).sum();
         for n in &nets {
@@ -176,9 +244,15 @@ fn census(world: &mut bevy_ecs::world::World, sessions: usize) {
             per(heap.edges),
             per(heap.other),
         );
+        let edges: usize = nets.iter().map(|n| n.edge_count()).sum();
+        let n = nets.len().max(1) as f64;
+        (
+            neurons as f64 / n,
+            2.0 * edges as f64 / neurons.max(1) as f64,
+        )
     };
     let mut memories = world.query::<(&MemoryOf, &GwrNetwork<f32>)>();
-    line(
+    let memory = line(
         "memories",
         memories
             .iter(world)
@@ -186,7 +260,7 @@ fn census(world: &mut bevy_ecs::world::World, sessions: usize) {
             .collect(),
     );
     let mut moods = world.query::<(&MoodOf, &GwrNetwork<f32>)>();
-    line(
+    let mood = line(
         "moods",
         moods.iter(world).filter_map(|(_, n)| n.network()).collect(),
     );
@@ -217,6 +291,27 @@ fn census(world: &mut bevy_ecs::world::World, sessions: usize) {
             })
             .collect(),
     );
+    // The mood's samples a chunk: every pass learns each present input.
+    let mut fusions = world.query::<&affcore_components::session::MoodFusion>();
+    let (mut samples, mut robots) = (0, 0);
+    for f in fusions.iter(world) {
+        let i = &f.inputs;
+        let present = i.perception.len()
+            + usize::from(i.memory.is_some())
+            + i.social_conditioning.len()
+            + i.time_perception.len();
+        if present > 0 {
+            samples += f.epochs * present;
+            robots += 1;
+        }
+    }
+    Census {
+        memory_neurons: memory.0,
+        memory_degree: memory.1,
+        mood_neurons: mood.0,
+        mood_degree: mood.1,
+        mood_samples: samples as f64 / robots.max(1) as f64,
+    }
 }
 
 /// What a session holds at the crowd's peak: the crowd played once with
@@ -231,10 +326,17 @@ fn crowd_census(bencher: Bencher, sessions: usize) {
         let before = LIVE.load(Ordering::Relaxed);
         let mut world = build();
         let mut heap = Vec::new();
-        play_crowd::<f32>(&mut world, &spec, |_| {
-            heap.push(LIVE.load(Ordering::Relaxed).saturating_sub(before));
-        })
-        .expect("plays");
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .expect("a pool");
+        let (_, timing) = one
+            .install(|| {
+                play_crowd::<f32>(&mut world, &spec, |_| {
+                    heap.push(LIVE.load(Ordering::Relaxed).saturating_sub(before));
+                })
+            })
+            .expect("plays");
         drop(world);
         let (peak_chunk, peak) = heap
             .iter()
@@ -258,8 +360,54 @@ fn crowd_census(bencher: Bencher, sessions: usize) {
             peak as f64 / sessions as f64 / 1024.0,
             live as f64 / sessions as f64 / 1024.0,
         );
-        census(&mut world, sessions);
+        let c = census(&mut world, sessions);
+        let p = fixture().networks.perception.network.len() as f64;
+        let bandwidth = read_bandwidth();
+        // One core's peak: two 512-bit FMA pipes, 64 f32 or 32 f64
+        // operations a cycle, at the clock /proc/cpuinfo gives.
+        let hz = cpu_hz();
+        let taken = timing.seconds / timing.session_chunks as f64;
+        eprintln!(
+            "  mood samples a chunk {:.1}; memory neighbours {:.2}, mood neighbours {:.2}",
+            c.mood_samples, c.memory_degree, c.mood_degree
+        );
+        for (what, neurons) in [("this crowd's", p), ("the paper's", 458.0)] {
+            let (f32_ops, f64_ops, bytes) = floor_work(&c, neurons);
+            let compute = f32_ops / (64.0 * hz) + f64_ops / (32.0 * hz);
+            let memory = bytes / bandwidth;
+            let floor = compute.max(memory);
+            eprintln!(
+                "  floor with {what} Perception-GWR ({neurons} neurons): {:.0} f32 and {:.0} f64 \
+                 operations, {:.1} KiB of state a session-chunk; {:.2} us computing at {:.2} \
+                 GHz, {:.2} us reading at {:.1} GB/s: {:.2} us; one thread took {:.2} us \
+                 ({:.1}x the floor)",
+                f32_ops,
+                f64_ops,
+                bytes / 1024.0,
+                compute * 1e6,
+                hz / 1e9,
+                memory * 1e6,
+                bandwidth / 1e9,
+                floor * 1e6,
+                taken * 1e6,
+                taken / floor,
+            );
+        }
     });
+}
+
+/// The first CPU's clock from /proc/cpuinfo (2.6 GHz where it cannot be
+/// read).
+fn cpu_hz() -> f64 {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|text| {
+            text.lines()
+                .find(|l| l.starts_with("cpu MHz"))
+                .and_then(|l| l.split(':').nth(1))
+                .and_then(|v| v.trim().parse::<f64>().ok())
+        })
+        .map_or(2.6e9, |mhz| mhz * 1e6)
 }
 
 #[divan::bench(args = [1000, 10000], sample_count = 1, sample_size = 1)]
