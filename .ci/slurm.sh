@@ -107,40 +107,6 @@ queue_empty() { [ -z "$(squeue -h 2>/dev/null)" ] && [ -n "$(sinfo -h 2>/dev/nul
 wait_until "the node to come up" node_idle
 sinfo
 
-if [ -n "${AFFCORE_SLURM_CROWD:-}" ]; then
-  read -r big sessions parts <<<"$AFFCORE_SLURM_CROWD"
-  [[ "$sessions" =~ ^[0-9]+$ && "$parts" =~ ^[0-9]+$ ]] ||
-    { echo "AFFCORE_SLURM_CROWD: \"$AFFCORE_SLURM_CROWD\" is not SCENARIO SESSIONS SHARDS" >&2; exit 2; }
-  dest=$(realpath -m "${AFFCORE_SLURM_OUT:-runs/slurm-crowd}")
-  rm -rf "$dest" && mkdir -p "$dest"
-  scenario_big=$dest/crowd.toml
-  awk -v n="$sessions" '/^\[crowd\]/ {c = 1} /^\[/ && !/^\[crowd\]/ {c = 0}
-       c && /^sessions *=/ {$0 = "sessions = " n} {print}' "$big" >"$scenario_big"
-  grep -q "^sessions = $sessions$" "$scenario_big" ||
-    { echo "$big: no sessions field in its [crowd] section" >&2; exit 2; }
-  timed=$work/timed-affcore
-  printf '#!/bin/sh\nexec /usr/bin/time -f "shard time: %%e s wall, %%M KiB peak" %s "$@"\n' \
-    "$affcore" >"$timed"
-  chmod +x "$timed"
-  limit=7200
-  array=$(AFFCORE=$timed AFFCORE_DEPLOY=$root/deploy sbatch --parsable --array="0-$((parts - 1))" \
-    --cpus-per-task=1 --mem=$((memory / cpus))M --time=02:00:00 \
-    --output="$dest/shard-%a.out" deploy/slurm-crowd.sh "$scenario_big" "$parts" "$dest")
-  echo "slurm: array job $array, $sessions sessions in $parts shards"
-  wait_until "array job $array and its merge to end" queue_empty
-  states
-  grep -h "shard time" "$dest"/shard-*.out | awk '{ print "slurm: shard " NR - 1 ": " $0 }'
-  cat "$dest"/merge-*.out
-  expect COMPLETED "^JobId=[0-9]+ .*Name=affcore-merge "
-  exit 0
-fi
-
-# The unsharded run the merge must reproduce.
-"$affcore" run "$scenario" --threads 1 --out "$work/single" >/dev/null
-
-out=$work/crowd
-mkdir -p "$out"
-touch "$out/shard-1" # a file where shard 1's folder goes: that shard fails
 submit() { # submit ARRAY: the array (and, through its first task, the merge)
   AFFCORE=$affcore AFFCORE_DEPLOY=$root/deploy sbatch --parsable --array="$1" \
     --cpus-per-task=1 --mem=1G --time=00:10:00 --output="$work/log/crowd-%A_%a.out" \
@@ -161,6 +127,42 @@ merge_of() { # merge_of ARRAYJOB: the merge job its first task submitted
   grep -ho "merge job [0-9]* runs after array job $1\b" "$work"/log/crowd-"$1"_*.out | awk '{print $3}'
 }
 
+if [ -n "${AFFCORE_SLURM_CROWD:-}" ]; then
+  read -r big sessions parts <<<"$AFFCORE_SLURM_CROWD"
+  [[ "$sessions" =~ ^[0-9]+$ && "$parts" =~ ^[0-9]+$ ]] ||
+    { echo "AFFCORE_SLURM_CROWD: \"$AFFCORE_SLURM_CROWD\" is not SCENARIO SESSIONS SHARDS" >&2; exit 2; }
+  dest=$(realpath -m "${AFFCORE_SLURM_OUT:-runs/slurm-crowd}")
+  rm -rf "$dest" && mkdir -p "$dest"
+  scenario_big=$dest/crowd.toml
+  awk -v n="$sessions" '/^\[crowd\]/ {c = 1} /^\[/ && !/^\[crowd\]/ {c = 0}
+       c && /^sessions *=/ {$0 = "sessions = " n} {print}' "$big" >"$scenario_big"
+  grep -q "^sessions = $sessions$" "$scenario_big" ||
+    { echo "$big: no sessions field in its [crowd] section" >&2; exit 2; }
+  timed=$work/timed-affcore
+  printf '#!/bin/sh\nexec /usr/bin/time -f "affcore took %%e s wall, %%M KiB peak" %s "$@"\n' \
+    "$affcore" >"$timed"
+  chmod +x "$timed"
+  limit=7200
+  array=$(AFFCORE=$timed AFFCORE_DEPLOY=$root/deploy sbatch --parsable --array="0-$((parts - 1))" \
+    --cpus-per-task=1 --mem=$((memory / cpus))M --time=02:00:00 \
+    --output="$dest/shard-%a.out" deploy/slurm-crowd.sh "$scenario_big" "$parts" "$dest")
+  echo "slurm: array job $array, $sessions sessions in $parts shards"
+  wait_until "array job $array and its merge to end" queue_empty
+  states
+  for ((i = 0; i < parts; i++)); do
+    echo "slurm: shard $i: $(grep -h "^affcore took" "$dest/shard-$i.out")"
+  done
+  cat "$dest"/merge-*.out
+  expect COMPLETED "^JobId=[0-9]+ .*Name=affcore-merge "
+  exit 0
+fi
+
+# The unsharded run the merge must reproduce.
+"$affcore" run "$scenario" --threads 1 --out "$work/single" >/dev/null
+
+out=$work/crowd
+mkdir -p "$out"
+touch "$out/shard-1" # a file where shard 1's folder goes: that shard fails
 first=$(submit "0-$((shards - 1))")
 echo "slurm: array job $first (tasks 0-$((shards - 1)))"
 wait_until "array job $first and its merge to end" queue_empty

@@ -8,7 +8,8 @@
     scripts/benchmarks.py --self-test       # the parsers on recorded output
 
 Without suites it runs the default ones (all but `crowd-100000`, which
-takes several minutes and about 17 GiB; `faiss`, which installs faiss-cpu
+takes several minutes and about 17 GiB; `crowd-census`, two crowds of
+10,000 and a 1 GiB read; `faiss`, which installs faiss-cpu
 from PyPI into target/faiss-venv; `numpy`, which needs NumPy:
 `--python` names an interpreter that has it; and `python`, which installs
 the Python package from this checkout into target/python-venv). Each suite is one command;
@@ -59,6 +60,7 @@ SUITES = {
     "bmu": (bench("bmu"), True, "divan"),
     "crowd": (bench("crowd", "crowd_1_thread", "crowd_2_threads"), True, "crowd"),
     "crowd-100000": (bench("crowd", "crowd_100000"), False, "crowd"),
+    "crowd-census": (bench("crowd", "crowd_census"), False, "divan"),
     "bench-bmu": (["cargo", "run", "--release", "--quiet", "--", "gwr", "bench-bmu",
                    "--queries", "256", "--repeats", "1"], True, "text"),
     "faiss": (["benches/faiss-compare.sh", "target/faiss-venv"], False, "text"),
