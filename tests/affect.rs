@@ -462,6 +462,52 @@ fn a_memory_outlives_the_session_and_the_clock_restarts() {
 }
 
 #[test]
+fn a_world_whose_perception_gwr_is_replaced_perceives_through_the_new_one() {
+    use affcore_components::perception::{Percept, PerceptionModel};
+    use affcore_components::session::{Perceiver, Perception};
+    use std::sync::Arc;
+    init_pools();
+    let (first, space) = small_perception();
+    // Another map of the same features (two epochs instead of three).
+    let second = Arc::new(
+        affcore::engine::training::synthetic_perception(&space, 8, 3000, 2).expect("trains"),
+    );
+    let clip = &generate_clips(1, ArousalBand::Any, 16, 900, 2)[0];
+    // Two chunks of the same user: through `models[0]`, then `models[1]`.
+    let two_chunks = |models: [&Arc<PerceptionModel<f32>>; 2]| -> Percept<f32> {
+        let mut world = affcore::engine::world::session_world(models[0].clone(), 2);
+        let mut source = SyntheticSource::new(space.clone(), clip.person, 3, 0.0);
+        source.express(&clip.chunks);
+        let user = affcore::engine::world::spawn_user::<f32>(
+            &mut world,
+            Box::new(source),
+            PaperModel::AffectiveMemory.params(),
+        )
+        .expect("user");
+        affcore::engine::world::run_chunk(&mut world).expect("a chunk");
+        world.insert_resource(Perceiver {
+            model: models[1].clone(),
+            winners: 2,
+        });
+        affcore::engine::world::run_chunk(&mut world).expect("a chunk");
+        let perception = world.get::<Perception<f32>>(user).expect("perceived");
+        perception.percept.clone()
+    };
+    let replaced = two_chunks([&first, &second]);
+    assert_eq!(replaced.affect.len(), 2);
+    assert_eq!(
+        replaced,
+        two_chunks([&second, &second]),
+        "the new map's winners"
+    );
+    assert_ne!(
+        replaced,
+        two_chunks([&first, &first]),
+        "the two maps tell this chunk apart"
+    );
+}
+
+#[test]
 fn bad_experiment_settings_are_refused_with_their_field() {
     for (text, field) in [
         ("clips = 0\n", "mood-experiment.clips"),

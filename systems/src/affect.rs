@@ -12,7 +12,7 @@ use affcore_components::ecs::{GwrNetwork, SampleQueue};
 use affcore_components::fault::{Fault, FaultError, FaultSink, FaultSite};
 use affcore_components::memory::memory_affect;
 use affcore_components::mood::mood_affect;
-use affcore_components::perception::{Chunk, NO_WINNERS, WinnerIndex};
+use affcore_components::perception::{Chunk, NO_WINNERS, PerceptionModel, WinnerIndex};
 use affcore_components::session::{
     AffectiveMemory, ChunkCount, Cores, Engaged, InteractionClock, MemoryOf, MoodFusion, MoodOf,
     Negotiation, Perceiver, Perception, RobotMood, Session, Stimulus,
@@ -23,13 +23,24 @@ use bevy_ecs::prelude::*;
 /// The Perception-GWR's batched search of a chunk: the index of the
 /// network it was built for, and the chunk's queries and winners, kept
 /// from chunk to chunk so that a steady crowd allocates nothing here.
-#[derive(Default)]
-pub struct PerceptionBatch {
-    /// The model the index is of (its address) and the winners a chunk.
-    built_for: Option<(usize, usize)>,
+pub struct PerceptionBatch<F: Real> {
+    /// The model the index is of (held, so that no other model can take
+    /// its place unseen) and the winners a chunk.
+    built_for: Option<(std::sync::Arc<PerceptionModel<F>>, usize)>,
     index: Option<WinnerIndex>,
     queries: Vec<f32>,
     found: Vec<affcore_gwr::Winners<f32>>,
+}
+
+impl<F: Real> Default for PerceptionBatch<F> {
+    fn default() -> Self {
+        PerceptionBatch {
+            built_for: None,
+            index: None,
+            queries: Vec::new(),
+            found: Vec::new(),
+        }
+    }
 }
 
 /// Perceive: reads each user's next chunk and finds its Perception-GWR
@@ -44,16 +55,19 @@ pub struct PerceptionBatch {
 /// [`TASK_QUERIES`]: affcore_gwr::search::batch::TASK_QUERIES
 pub fn perceive_users<F: Real>(
     perceiver: Res<Perceiver<F>>,
-    mut batch: Local<PerceptionBatch>,
+    mut batch: Local<PerceptionBatch<F>>,
     mut users: Query<(Entity, &mut Stimulus, &mut Perception<F>)>,
     mut faults: MessageWriter<Fault>,
 ) {
     let model = &*perceiver.model;
     let winners = perceiver.winners;
-    let key = (std::sync::Arc::as_ptr(&perceiver.model) as usize, winners);
-    if batch.built_for != Some(key) {
+    let current = batch
+        .built_for
+        .as_ref()
+        .is_some_and(|(m, w)| std::sync::Arc::ptr_eq(m, &perceiver.model) && *w == winners);
+    if !current {
         batch.index = Some(WinnerIndex::new(model, winners));
-        batch.built_for = Some(key);
+        batch.built_for = Some((perceiver.model.clone(), winners));
     }
     let PerceptionBatch {
         index,
