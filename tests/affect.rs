@@ -410,20 +410,29 @@ fn the_experiment_is_deterministic_to_the_bit() {
 /// pipeline changes it.
 const GOLDEN_MOOD_HASH: u64 = 14_792_803_256_201_998_185;
 
+/// A user in `world` expressing one generated clip (16 chunks), with the
+/// paper's affective memory.
+fn clip_user(
+    world: &mut bevy_ecs::world::World,
+    space: &std::sync::Arc<affcore_components::perception::FeatureSpace>,
+) -> bevy_ecs::entity::Entity {
+    let clip = &generate_clips(1, ArousalBand::Any, 16, 900, 2)[0];
+    let mut source = SyntheticSource::new(space.clone(), clip.person, 3, 0.0);
+    source.express(&clip.chunks);
+    affcore::engine::world::spawn_user::<f32>(
+        world,
+        Box::new(source),
+        PaperModel::AffectiveMemory.params(),
+    )
+    .expect("user")
+}
+
 #[test]
 fn a_memory_outlives_the_session_and_the_clock_restarts() {
     init_pools();
     let (model, space) = small_perception();
     let mut world = affcore::engine::world::session_world(model, 2);
-    let clip = &generate_clips(1, ArousalBand::Any, 16, 900, 2)[0];
-    let mut source = SyntheticSource::new(space, clip.person, 3, 0.0);
-    source.express(&clip.chunks);
-    let user = affcore::engine::world::spawn_user::<f32>(
-        &mut world,
-        Box::new(source),
-        PaperModel::AffectiveMemory.params(),
-    )
-    .expect("user");
+    let user = clip_user(&mut world, &space);
     let memory = world.get::<AffectiveMemory>(user).expect("memory").network;
     let robot = affcore::engine::world::spawn_no_core_robot::<f32>(&mut world).expect("robot");
     let mut sizes = Vec::new();
@@ -472,18 +481,10 @@ fn a_world_whose_perception_gwr_is_replaced_perceives_through_the_new_one() {
     let second = Arc::new(
         affcore::engine::training::synthetic_perception(&space, 8, 3000, 2).expect("trains"),
     );
-    let clip = &generate_clips(1, ArousalBand::Any, 16, 900, 2)[0];
     // Two chunks of the same user: through `models[0]`, then `models[1]`.
     let two_chunks = |models: [&Arc<PerceptionModel<f32>>; 2]| -> Percept<f32> {
         let mut world = affcore::engine::world::session_world(models[0].clone(), 2);
-        let mut source = SyntheticSource::new(space.clone(), clip.person, 3, 0.0);
-        source.express(&clip.chunks);
-        let user = affcore::engine::world::spawn_user::<f32>(
-            &mut world,
-            Box::new(source),
-            PaperModel::AffectiveMemory.params(),
-        )
-        .expect("user");
+        let user = clip_user(&mut world, &space);
         affcore::engine::world::run_chunk(&mut world).expect("a chunk");
         world.insert_resource(Perceiver {
             model: models[1].clone(),
