@@ -130,8 +130,7 @@ pub fn perceive_chunk<F: Real>(
     buffers: &mut PerceptBuffers<F>,
     percept: &mut Percept<F>,
 ) -> Result<Chunk, GwrError> {
-    percept.prototypes.clear();
-    percept.affect.clear();
+    percept.clear();
     let chunk = read_chunk(source, buffers)?;
     if chunk == Chunk::Feature {
         index.perceive(model, &buffers.query, percept);

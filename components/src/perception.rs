@@ -56,6 +56,12 @@ pub fn normal(rng: &mut ChaCha8Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
+/// A standard normal draw by rand_distr's ziggurat (most draws one 64-bit
+/// word): the renderer's noise.
+pub fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
+    StandardNormal.sample(rng)
+}
+
 /// What one rendering combines: g (a, v), cos(w_j . z + b_j), the person
 /// and the noise draws.
 struct Expression<'a> {
@@ -141,7 +147,7 @@ impl FeatureSpace {
             noise: [0.0; FEATURE_DIM],
         };
         for n in &mut e.noise {
-            *n = StandardNormal.sample(rng);
+            *n = standard_normal(rng);
         }
         let out: &mut [f64; FEATURE_DIM] = (&mut out[..FEATURE_DIM])
             .try_into()
@@ -552,6 +558,14 @@ pub struct Percept<F> {
     pub affect: Vec<[f64; 2]>,
 }
 
+impl<F> Percept<F> {
+    /// No winners.
+    pub fn clear(&mut self) {
+        self.prototypes.clear();
+        self.affect.clear();
+    }
+}
+
 impl<F: affcore_gwr::Real> Percept<F> {
     /// Mean (arousal, valence) of the winners, if there are any.
     pub fn mean_affect(&self) -> Option<[f64; 2]> {
@@ -575,8 +589,7 @@ impl<F: affcore_gwr::Real> PerceptionModel<F> {
     /// The `winners` prototypes nearest to `feature` and their affect,
     /// written into `percept` (cleared first).
     pub fn perceive(&self, feature: &[F], winners: usize, percept: &mut Percept<F>) {
-        percept.prototypes.clear();
-        percept.affect.clear();
+        percept.clear();
         for n in self.network.nearest(feature, winners) {
             self.push_winner(n.index, percept);
         }
@@ -589,14 +602,6 @@ impl<F: affcore_gwr::Real> PerceptionModel<F> {
         percept.affect.push([label[0].to_f64(), label[1].to_f64()]);
     }
 }
-
-/// Winners not yet searched (what a batch's output starts as).
-pub const NO_WINNERS: affcore_gwr::Winners<f32> = affcore_gwr::Winners {
-    b: 0,
-    s: 0,
-    d_b: 0.0,
-    d_s: 0.0,
-};
 
 /// The per-chunk search of a Perception-GWR (`f32`, one or two winners, at
 /// least two neurons) for many users at once: its neurons prepared once
@@ -633,33 +638,10 @@ impl WinnerIndex {
         WinnerIndex { index, winners }
     }
 
-    /// Whether queries are searched in batches.
-    pub fn batched(&self) -> bool {
-        self.index.is_some()
-    }
-
-    /// Winners a chunk.
-    pub fn winners(&self) -> usize {
-        self.winners
-    }
-
-    /// Values of one query (what [`WinnerIndex::search_into`] takes).
-    pub fn query_len(&self) -> usize {
-        self.index.as_ref().map_or(0, |i| i.query_len())
-    }
-
-    /// The winners of `queries` (back to back, [`WinnerIndex::query_len`]
-    /// values each) into `out`, one a query, on the calling thread; false
-    /// where the index is not batched.
-    pub fn search_into(
-        &self,
-        queries: &[f32],
-        out: &mut [affcore_gwr::Winners<f32>],
-    ) -> Result<bool, affcore_gwr::search::batch::BatchError> {
-        match &self.index {
-            Some(index) => index.search_into(queries, out).map(|()| true),
-            None => Ok(false),
-        }
+    /// The prepared neurons, where queries are searched in batches (their
+    /// values as they are: a batched index is an `f32` network's).
+    pub fn batch(&self) -> Option<&affcore_gwr::search::batch::BatchIndex> {
+        self.index.as_ref()
     }
 
     /// `model`'s percept of one query: the batched search on one query
@@ -672,24 +654,16 @@ impl WinnerIndex {
         percept: &mut Percept<F>,
     ) {
         match &self.index {
-            // A batched index is an f32 network's: the values as they are.
             Some(index) if query.len() == FEATURE_DIM && index.query_len() == FEATURE_DIM => {
                 let q: [f32; FEATURE_DIM] = std::array::from_fn(|k| query[k].to_f64() as f32);
-                let mut found = [NO_WINNERS];
-                percept.prototypes.clear();
-                percept.affect.clear();
-                if index.search_into(&q, &mut found).is_ok() {
-                    self.fill(model, &found[0], percept);
+                let mut found = [affcore_gwr::Winners::default()];
+                match index.search_into(&q, &mut found) {
+                    Ok(()) => self.fill(model, &found[0], percept),
+                    Err(_) => percept.clear(),
                 }
             }
             _ => model.perceive(query, self.winners, percept),
         }
-    }
-
-    /// Appends `query` to a batch of queries (an f32 network's values as
-    /// they are).
-    pub fn push_query<F: affcore_gwr::Real>(&self, query: &[F], queries: &mut Vec<f32>) {
-        queries.extend(query.iter().map(|v| v.to_f64() as f32));
     }
 
     /// `percept` from one query's winners.
@@ -699,8 +673,7 @@ impl WinnerIndex {
         found: &affcore_gwr::Winners<f32>,
         percept: &mut Percept<F>,
     ) {
-        percept.prototypes.clear();
-        percept.affect.clear();
+        percept.clear();
         for &i in [found.b, found.s].iter().take(self.winners) {
             model.push_winner(i, percept);
         }

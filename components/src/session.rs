@@ -55,8 +55,7 @@ impl<F> Perception<F> {
     /// The user has left: nothing more is perceived of them.
     pub fn end(&mut self) {
         self.chunk = Chunk::Ended;
-        self.percept.prototypes.clear();
-        self.percept.affect.clear();
+        self.percept.clear();
     }
 }
 

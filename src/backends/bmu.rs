@@ -1,37 +1,21 @@
 //! The batched BMU search's CPU back-end: a batch of queries split across
 //! the rayon pool, each part searched by the one-thread kernel of
-//! [`affcore_gwr::search::batch`]. Every query's result depends on that
-//! query alone, so the results are the same for any thread count.
+//! [`affcore_gwr::search::batch`] ([`affcore_systems::gwr::search_batch`],
+//! as the sessions' Perception-GWR is searched). Every query's result
+//! depends on that query alone, so the results are the same for any thread
+//! count.
 
 use affcore_gwr::bulk::BmuSearch;
 use affcore_gwr::search::batch::{BatchError, BatchIndex};
 use affcore_gwr::{Network, Winners};
-use rayon::prelude::*;
-
-/// Queries per parallel task: whole tiles of the batched search's register
-/// kernels.
-const TASK_QUERIES: usize = affcore_gwr::search::batch::TASK_QUERIES;
 
 /// The winners of each prepared query, searched on the current rayon pool.
 pub fn search_parallel(
     index: &BatchIndex,
     queries: &[f32],
 ) -> Result<Vec<Winners<f32>>, BatchError> {
-    let p = index.query_len();
-    if !queries.len().is_multiple_of(p) {
-        return Err(BatchError::QueryLength {
-            expected: p,
-            got: queries.len() % p,
-        });
-    }
-    let parts: Vec<Result<Vec<Winners<f32>>, BatchError>> = queries
-        .par_chunks(TASK_QUERIES * p)
-        .map(|part| index.search(part))
-        .collect();
-    let mut out = Vec::with_capacity(queries.len() / p);
-    for part in parts {
-        out.extend(part?);
-    }
+    let mut out = vec![Winners::default(); queries.len() / index.query_len().max(1)];
+    affcore_systems::gwr::search_batch(index, queries, &mut out)?;
     Ok(out)
 }
 

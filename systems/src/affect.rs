@@ -12,7 +12,7 @@ use affcore_components::ecs::{GwrNetwork, SampleQueue};
 use affcore_components::fault::{Fault, FaultError, FaultSink, FaultSite};
 use affcore_components::memory::memory_affect;
 use affcore_components::mood::mood_affect;
-use affcore_components::perception::{Chunk, NO_WINNERS, PerceptionModel, WinnerIndex};
+use affcore_components::perception::{Chunk, PerceptionModel, WinnerIndex};
 use affcore_components::session::{
     AffectiveMemory, ChunkCount, Cores, Engaged, InteractionClock, MemoryOf, MoodFusion, MoodOf,
     Negotiation, Perceiver, Perception, RobotMood, Session, Stimulus,
@@ -20,14 +20,12 @@ use affcore_components::session::{
 use affcore_gwr::Real;
 use bevy_ecs::prelude::*;
 
-/// The Perception-GWR's batched search of a chunk: the index of the
-/// network it was built for, and the chunk's queries and winners, kept
+/// The Perception-GWR's batched search of a chunk: the model its index was
+/// built for (held, so that no other model can take its place unseen), the
+/// winners a chunk and the index, and the chunk's queries and winners, kept
 /// from chunk to chunk so that a steady crowd allocates nothing here.
 pub struct PerceptionBatch<F: Real> {
-    /// The model the index is of (held, so that no other model can take
-    /// its place unseen) and the winners a chunk.
-    built_for: Option<(std::sync::Arc<PerceptionModel<F>>, usize)>,
-    index: Option<WinnerIndex>,
+    built: Option<(std::sync::Arc<PerceptionModel<F>>, usize, WinnerIndex)>,
     queries: Vec<f32>,
     found: Vec<affcore_gwr::Winners<f32>>,
 }
@@ -35,8 +33,7 @@ pub struct PerceptionBatch<F: Real> {
 impl<F: Real> Default for PerceptionBatch<F> {
     fn default() -> Self {
         PerceptionBatch {
-            built_for: None,
-            index: None,
+            built: None,
             queries: Vec::new(),
             found: Vec::new(),
         }
@@ -46,13 +43,11 @@ impl<F: Real> Default for PerceptionBatch<F> {
 /// Perceive: reads each user's next chunk and finds its Perception-GWR
 /// winners. The users' chunks are read in parallel; the features of all
 /// of them are then searched as one batch (the sessions share the
-/// Perception-GWR), in parts of [`TASK_QUERIES`] across the threads, and
+/// Perception-GWR; [`crate::gwr::search_batch`] across the threads), and
 /// each user's percept filled from its winners ([`WinnerIndex`]: a
 /// session's winners do not depend on the other sessions or the thread
 /// count). A feature that cannot be perceived is a fault (and the chunk
 /// counts as missing).
-///
-/// [`TASK_QUERIES`]: affcore_gwr::search::batch::TASK_QUERIES
 pub fn perceive_users<F: Real>(
     perceiver: Res<Perceiver<F>>,
     mut batch: Local<PerceptionBatch<F>>,
@@ -61,32 +56,28 @@ pub fn perceive_users<F: Real>(
 ) {
     let model = &*perceiver.model;
     let winners = perceiver.winners;
-    let current = batch
-        .built_for
-        .as_ref()
-        .is_some_and(|(m, w)| std::sync::Arc::ptr_eq(m, &perceiver.model) && *w == winners);
-    if !current {
-        batch.index = Some(WinnerIndex::new(model, winners));
-        batch.built_for = Some((perceiver.model.clone(), winners));
-    }
     let PerceptionBatch {
-        index,
+        built,
         queries,
         found,
-        ..
     } = &mut *batch;
-    let Some(index) = index.as_ref() else {
-        return;
+    let index = match built {
+        Some((m, w, index)) if std::sync::Arc::ptr_eq(m, &perceiver.model) && *w == winners => {
+            index
+        }
+        _ => {
+            let index = WinnerIndex::new(model, winners);
+            &built.insert((perceiver.model.clone(), winners, index)).2
+        }
     };
-    let batched = index.batched();
+    let batched = index.batch();
     let sink = FaultSink::default();
     for_each_network!(users, |(user, mut stimulus, mut perception)| {
         let perception = &mut *perception;
-        perception.percept.prototypes.clear();
-        perception.percept.affect.clear();
+        perception.percept.clear();
         perception.chunk = match read_chunk(&mut *stimulus.0, &mut perception.buffers) {
             Ok(chunk) => {
-                if chunk == Chunk::Feature && !batched {
+                if chunk == Chunk::Feature && batched.is_none() {
                     index.perceive(model, perception.buffers.query(), &mut perception.percept);
                 }
                 chunk
@@ -98,30 +89,20 @@ pub fn perceive_users<F: Real>(
         };
     });
     sink.write(&mut faults);
-    if !batched {
+    let Some(prepared) = batched else {
         return;
-    }
+    };
+    // A batched index is an f32 network's: the queries' values as they are.
     queries.clear();
     for (_, _, perception) in users.iter() {
         if perception.chunk == Chunk::Feature {
-            index.push_query(perception.buffers.query(), queries);
+            queries.extend(perception.buffers.query().iter().map(|v| v.to_f64() as f32));
         }
     }
-    let p = index.query_len();
-    let count = queries.len() / p.max(1);
     found.clear();
-    found.resize(count, NO_WINNERS);
-    let part = affcore_gwr::search::batch::TASK_QUERIES;
-    let searched = if count <= part || rayon::current_num_threads() < 2 {
-        index.search_into(queries, found).map(|_| ())
-    } else {
-        use rayon::prelude::*;
-        queries
-            .par_chunks(part * p)
-            .zip(found.par_chunks_mut(part))
-            .try_for_each(|(q, f)| index.search_into(q, f).map(|_| ()))
-    };
-    // The batch is whole queries with a winner each: nothing to refuse.
+    found.resize(queries.len() / prepared.query_len(), Default::default());
+    // Whole queries with a winner each: nothing for the search to refuse.
+    let searched = crate::gwr::search_batch(prepared, queries, found);
     debug_assert!(searched.is_ok(), "{searched:?}");
     let mut next = found.iter();
     for (_, _, mut perception) in users.iter_mut() {
@@ -129,7 +110,6 @@ pub fn perceive_users<F: Real>(
             continue;
         }
         if let Some(w) = next.next() {
-            let perception = &mut *perception;
             index.fill(model, w, &mut perception.percept);
         }
     }

@@ -12,11 +12,48 @@ use affcore_components::fault::{Fault, FaultError, FaultSink, FaultSite};
 #[cfg(doc)]
 use affcore_gwr::Network;
 use affcore_gwr::Real;
+use affcore_gwr::Winners;
+use affcore_gwr::search::batch::{BatchError, BatchIndex, TASK_QUERIES};
 use bevy_ecs::prelude::*;
 
 /// Below this many networks a phase runs on one thread: the task pool's
 /// scope costs more than one small network's step.
 pub const PARALLEL_MIN_NETWORKS: usize = 16;
+
+/// The winners of every prepared query in `queries` into `out` (one a
+/// query), the batch split across the current rayon pool in parts of
+/// [`TASK_QUERIES`] (whole tiles of the register kernels; one part on the
+/// calling thread when there are no more queries or no more threads). Every
+/// query's winners depend on that query alone, so the results are the same
+/// for any thread count. Nothing is allocated once each thread has searched
+/// a part.
+pub fn search_batch(
+    index: &BatchIndex,
+    queries: &[f32],
+    out: &mut [Winners<f32>],
+) -> Result<(), BatchError> {
+    let p = index.query_len();
+    if !queries.len().is_multiple_of(p) {
+        return Err(BatchError::QueryLength {
+            expected: p,
+            got: queries.len() % p,
+        });
+    }
+    if out.len() * p != queries.len() {
+        return Err(BatchError::OutLength {
+            queries: queries.len() / p,
+            got: out.len(),
+        });
+    }
+    if out.len() <= TASK_QUERIES || rayon::current_num_threads() < 2 {
+        return index.search_into(queries, out);
+    }
+    use rayon::prelude::*;
+    queries
+        .par_chunks(TASK_QUERIES * p)
+        .zip(out.par_chunks_mut(TASK_QUERIES))
+        .try_for_each(|(q, o)| index.search_into(q, o))
+}
 
 /// How many samples each training stream learns per run of the GWR step
 /// schedule (4,096 unless a World says otherwise). The result does not

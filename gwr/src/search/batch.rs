@@ -291,13 +291,7 @@ impl BatchIndex {
     /// The winners of each prepared query in `queries` (one thread; split
     /// the batch across threads for more), by the index's kernel.
     pub fn search(&self, queries: &[f32]) -> Result<Vec<Winners<f32>>, BatchError> {
-        let unset = Winners {
-            b: 0,
-            s: 0,
-            d_b: 0.0,
-            d_s: 0.0,
-        };
-        let mut out = vec![unset; queries.len() / self.padded];
+        let mut out = vec![Winners::default(); queries.len() / self.padded];
         self.search_into(queries, &mut out)?;
         Ok(out)
     }
@@ -363,12 +357,6 @@ impl BatchIndex {
 #[derive(Clone, Copy)]
 struct Top([(f32, u32); CANDIDATES]);
 
-impl Default for Top {
-    fn default() -> Self {
-        Top::EMPTY
-    }
-}
-
 impl Top {
     const EMPTY: Top = Top([(f32::INFINITY, u32::MAX); CANDIDATES]);
 
@@ -403,6 +391,11 @@ struct Scratch {
     /// The same, the AVX-512 kernel's.
     #[cfg(target_arch = "x86_64")]
     candidates: Candidates,
+    /// The AVX-512 kernel's packed queries. A fresh buffer (192 queries of
+    /// 200 values, 150 KB) was a fresh mapping every search, its pages
+    /// faulted in and cleared by the kernel each time.
+    #[cfg(target_arch = "x86_64")]
+    tiles: QueryTiles,
     /// The candidates' neurons, as [`finish`] takes them.
     neurons: Vec<[u32; CANDIDATES]>,
     /// A block's products (the portable kernel).
@@ -565,12 +558,6 @@ fn search_avx2(
 }
 
 #[cfg(target_arch = "x86_64")]
-thread_local! {
-    /// The AVX-512 kernel's packed queries, one buffer a thread.
-    static TILES: std::cell::RefCell<QueryTiles> = std::cell::RefCell::new(QueryTiles::default());
-}
-
-#[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
 fn search_avx512(
     index: &BatchIndex,
@@ -582,12 +569,8 @@ fn search_avx512(
     let count = queries.len() / p;
     query_norms(queries, p, scratch);
     scratch.candidates.reset(count);
-    let (qnorm, top) = (&scratch.qnorm, &mut scratch.candidates);
+    let (qnorm, top, tiles) = (&scratch.qnorm, &mut scratch.candidates, &mut scratch.tiles);
     let panels = index.panels.panels();
-    // Each thread keeps its packing buffer between searches: a fresh one
-    // (192 queries of 200 values, 150 KB) was a fresh mapping every search,
-    // its pages faulted in and cleared by the kernel each time.
-    let mut tiles = TILES.with(|t| t.take());
     tiles.reserve(p, PACKED_QUERIES.min(count));
     for qb in (0..count).step_by(PACKED_QUERIES) {
         let qe = (qb + PACKED_QUERIES).min(count);
@@ -613,12 +596,12 @@ fn search_avx512(
                     let step = unsafe {
                         if panel + 2 <= pe {
                             let (keys, masks) =
-                                index.panels.tile_wide::<2>(&tiles, t, panel, &qn, &worst);
+                                index.panels.tile_wide::<2>(tiles, t, panel, &qn, &worst);
                             top.offer_tile(q0, m, &keys, &masks, panel);
                             2
                         } else {
                             let (keys, masks) =
-                                index.panels.tile_wide::<1>(&tiles, t, panel, &qn, &worst);
+                                index.panels.tile_wide::<1>(tiles, t, panel, &qn, &worst);
                             top.offer_tile(q0, m, &keys, &masks, panel);
                             1
                         }
@@ -628,7 +611,6 @@ fn search_avx512(
             }
         }
     }
-    TILES.with(|t| t.replace(tiles));
     finish(index, queries, top.neurons(), winners);
 }
 

@@ -23,8 +23,9 @@ use crate::real::Real;
 const LANES: usize = 32;
 const TAIL_LANES: usize = 8;
 
-/// The BMU b and the second-best unit s of one search, with their distances.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The BMU b and the second-best unit s of one search, with their distances
+/// (neurons 0 at distance 0 before a search fills them: the default).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Winners<F> {
     /// Index of the best-matching unit.
     pub b: u32,

@@ -16,21 +16,18 @@
 //! is 1 if any corrected p is below 0.01.
 //!
 //! ```text
-//! cargo run --release -p affcore-components --example stimuli_ks -- 1000000
+//! cargo run --release --example stimuli_ks -- 1000000
 //! ```
 
 use std::time::Instant;
 
 use affcore_components::perception::{
-    FEATURE_DIM, FeatureSpace, Percept, PerceptionModel, Person, Readout, labelled_features,
-    normal, unit,
+    FEATURE_DIM, FeatureSpace, Percept, PerceptionModel, Person, normal, standard_normal, unit,
 };
 use affcore_components::respondents::{AcceptanceModel, Participant};
 use affcore_components::stats::ks_two_sample;
-use affcore_gwr::{PaperModel, Samples, TrainConfig, train};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
-use rand_distr::{Distribution, StandardNormal};
 
 /// The corrected p below which a dimension counts as moved.
 const ALPHA: f64 = 0.01;
@@ -62,30 +59,6 @@ fn features(
         }
     }
     (columns, start.elapsed().as_secs_f64())
-}
-
-/// A Perception-GWR (the paper's parameters, 3 epochs on 6,000 features
-/// of 24 people) labelled by a readout fitted on 6,000 more.
-fn perception_model(space: &FeatureSpace) -> PerceptionModel<f32> {
-    let (x, _) = labelled_features(space, 0, 24, 6_000, 1);
-    let x: Vec<f32> = x.iter().map(|&v| v as f32).collect();
-    let samples = Samples::new(FEATURE_DIM, x).expect("finite features");
-    let config = TrainConfig {
-        epochs: 3,
-        ..TrainConfig::default()
-    };
-    let (mut network, _) = train(
-        PaperModel::PerceptionGwr.params(),
-        0,
-        &samples,
-        &config,
-        |_| {},
-    )
-    .expect("trains");
-    let (fx, fy) = labelled_features(space, 24, 24, 6_000, 2);
-    let readout = Readout::fit(&fx, FEATURE_DIM, &fy, 1e-3).expect("fits");
-    readout.label(&mut network);
-    PerceptionModel { network, readout }
 }
 
 /// The two winners' (arousal, valence) of `n` chunks of respondents'
@@ -173,7 +146,10 @@ fn main() {
     // the winners' arousal and valence are compared. Each reaction is a
     // fresh respondent's to an offer drawn uniformly, as `react` renders
     // it (unchanged code: only its rendering into features differs).
-    let model = perception_model(&space);
+    // The default scenario's Perception-GWR on fewer features: 6,000 of
+    // 24 people, 3 epochs, and its readout.
+    let model = affcore::engine::training::synthetic_perception(&space, 24, 6_000, 3)
+        .expect("trains and fits");
     let reactions = (n / 10).max(100);
     let (fast_av, libm_av) = (
         perceived_reactions(&space, &people, &model, FeatureSpace::render, reactions, 4),
@@ -199,9 +175,7 @@ fn main() {
     // The samplers alone: the ziggurat against Box-Muller.
     let draws = n * FEATURE_DIM;
     let mut rng = ChaCha8Rng::seed_from_u64(3);
-    let ziggurat: Vec<f64> = (0..draws)
-        .map(|_| StandardNormal.sample(&mut rng))
-        .collect();
+    let ziggurat: Vec<f64> = (0..draws).map(|_| standard_normal(&mut rng)).collect();
     let box_muller: Vec<f64> = (0..draws).map(|_| normal(&mut rng)).collect();
     record(format!("the noise ({draws} draws)"), &ziggurat, &box_muller);
     println!(
