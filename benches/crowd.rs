@@ -167,12 +167,14 @@ struct Census {
 /// neurons (2 p 200); the memory's two samples, each its global context
 /// (10 x 200 x 3), the query's collapse (11 x 200 x 2), the search on
 /// collapsed rows (3 x 200 a neuron) and the BMU's and its neighbours'
-/// adaptation and re-collapse (11 x 200 x 5 each); its readout (4 x 200 a
-/// neuron, f64); the mood's samples, each the same for 2-d rows. Bytes: the
-/// memory's collapsed rows, the moved neurons' rows read and written back,
-/// the pre-update copy of the BMU written and read; the mood's and the
-/// cores' networks read once.
-fn floor_work(c: &Census, p: f64) -> (f64, f64, f64) {
+/// adaptation and re-collapse (11 x 200 x 5 each); the readout of the
+/// neurons the chunk moved (4 x 200 each, f64: the others' are kept); the
+/// mood's samples, each the same for 2-d rows. Bytes: the memory's
+/// collapsed rows, the rows of the distinct neurons the chunk moved
+/// (`moved`, counted by [`replay`]) read and written back once, the
+/// pre-update copy of the BMU written and read; the mood's and the cores'
+/// networks read once.
+fn floor_work(c: &Census, p: f64, moved_in_chunk: f64) -> (f64, f64, f64) {
     let moved = 1.0 + c.memory_degree;
     let memory_sample = 10.0 * 200.0 * 3.0
         + 11.0 * 200.0 * 2.0
@@ -187,14 +189,28 @@ fn floor_work(c: &Census, p: f64) -> (f64, f64, f64) {
         + 200.0 * 40.0
         + 48.0 * 20.0
         + 200.0 * 5.0
-        + c.memory_neurons * 200.0 * 4.0;
+        + moved_in_chunk * 200.0 * 4.0;
     let row = 11.0 * 200.0 * 4.0;
     let bytes = c.memory_neurons * 200.0 * 4.0
-        + moved * row * 2.0
+        + moved_in_chunk * row * 2.0
         + row * 2.0
         + c.mood_neurons * 24.0 * 4.0 * 2.0
         + 4.0 * 1024.0;
     (f32_ops, f64_ops, bytes)
+}
+
+/// The streaming read bandwidth of `threads` threads at once, each
+/// summing its own 1 GiB as [`read_bandwidth`] does (their best passes,
+/// added), bytes a second.
+fn read_bandwidth_of(threads: usize) -> f64 {
+    let each: Vec<f64> = std::thread::scope(|s| {
+        let running: Vec<_> = (0..threads).map(|_| s.spawn(read_bandwidth)).collect();
+        running
+            .into_iter()
+            .map(|t| t.join().expect("reads"))
+            .collect()
+    });
+    each.iter().sum()
 }
 
 /// This thread's streaming read bandwidth, bytes a second: the best of
@@ -314,6 +330,151 @@ fn census(world: &mut bevy_ecs::world::World, sessions: usize) -> Census {
     }
 }
 
+/// The chunk at which the census stopped, learned again World-free on
+/// copies of the sessions' networks with the inputs the World queued for it
+/// (each user's two Perception-GWR winners, each robot's mood inputs for
+/// every pass), one session after another on this thread: the time each
+/// part takes, and how many of a memory's neurons the chunk moved.
+struct Replay {
+    /// Seconds a session-chunk: the memories' learning, the moods', the
+    /// memories' readouts (every neuron's, and the kept ones'
+    /// [`MemoryReadout`] brings up to date, as the World reads them).
+    memory: f64,
+    mood: f64,
+    readout: f64,
+    readout_kept: f64,
+    /// A memory's sample: seconds from memory (the sessions in turn) and
+    /// in cache (16 memories, each learning its chunk again and again).
+    memory_sample: f64,
+    memory_sample_in_cache: f64,
+    memory_samples: f64,
+    /// Distinct memory neurons whose rows the chunk changed (inserted ones
+    /// included), over the memories whose chunk removed none.
+    memory_moved: f64,
+}
+
+fn replay(world: &mut bevy_ecs::world::World) -> Replay {
+    use affcore_components::ecs::GwrNetwork;
+    use affcore_components::memory::{MemoryReadout, memory_affect};
+    use affcore_components::session::{MemoryOf, MoodFusion, MoodOf, Perceiver, Perception};
+    use affcore_gwr::Network;
+    use std::time::Instant;
+    let dim = world.resource::<Perceiver<f32>>().model.network.dim();
+    let model = world.resource::<Perceiver<f32>>().model.clone();
+    let readout = &model.readout;
+    let mut memories = world.query::<(&MemoryOf, &GwrNetwork<f32>)>();
+    let mut chunks: Vec<(Network<f32>, Vec<f32>)> = memories
+        .iter(world)
+        .filter_map(|(of, n)| {
+            let inputs = world
+                .get::<Perception<f32>>(of.0)?
+                .percept
+                .prototypes
+                .clone();
+            Some((n.network()?.clone(), inputs))
+        })
+        .filter(|(_, inputs)| !inputs.is_empty())
+        .collect();
+    let before: Vec<Network<f32>> = chunks.iter().map(|(n, _)| n.clone()).collect();
+    // The neuron readouts each user keeps, as they stood before the chunk.
+    let mut kept: Vec<MemoryReadout> = chunks
+        .iter()
+        .map(|(n, _)| {
+            let mut kept = MemoryReadout::default();
+            kept.affect(n, &model);
+            kept
+        })
+        .collect();
+    let mut g = Vec::new();
+    let learn = |net: &mut Network<f32>, inputs: &[f32], g: &mut Vec<f32>| -> usize {
+        let mut removed = 0;
+        for x in inputs.chunks_exact(dim) {
+            removed += net.step(x, g).expect("steps").removed.len();
+        }
+        removed
+    };
+    let mut samples = 0;
+    let mut removals = Vec::with_capacity(chunks.len());
+    let start = Instant::now();
+    for (net, inputs) in &mut chunks {
+        removals.push(learn(net, inputs, &mut g));
+        samples += inputs.len() / dim;
+    }
+    let memory_time = start.elapsed().as_secs_f64();
+    let (mut moved, mut counted) = (0usize, 0usize);
+    for (((after, _), before), removed) in chunks.iter().zip(&before).zip(&removals) {
+        if *removed > 0 {
+            continue;
+        }
+        let changed = (0..before.len() as u32)
+            .filter(|&i| before.neuron_rows(i) != after.neuron_rows(i))
+            .count();
+        moved += changed + after.len() - before.len();
+        counted += 1;
+    }
+    let start = Instant::now();
+    let mut sum = 0.0;
+    for (net, _) in &chunks {
+        sum += memory_affect(net, readout)[0];
+    }
+    std::hint::black_box(sum);
+    let readout_time = start.elapsed().as_secs_f64();
+    let start = Instant::now();
+    for ((net, _), kept) in chunks.iter().zip(&mut kept) {
+        sum += kept.affect(net, &model)[0];
+    }
+    std::hint::black_box(sum);
+    let kept_time = start.elapsed().as_secs_f64();
+    // In cache: 16 memories, each learning its chunk's inputs 64 times.
+    let mut warm: Vec<(Network<f32>, Vec<f32>)> = before
+        .iter()
+        .zip(&chunks)
+        .take(16)
+        .map(|(n, (_, inputs))| (n.clone(), inputs.clone()))
+        .collect();
+    let (mut warm_samples, rounds) = (0, 64);
+    let start = Instant::now();
+    for _ in 0..rounds {
+        for (net, inputs) in &mut warm {
+            learn(net, inputs, &mut g);
+            warm_samples += inputs.len() / dim;
+        }
+    }
+    let warm_time = start.elapsed().as_secs_f64();
+    let mut moods = world.query::<(&MoodOf, &GwrNetwork<f32>)>();
+    let mut mood_chunks: Vec<(Network<f32>, Vec<f32>)> = moods
+        .iter(world)
+        .filter_map(|(of, n)| {
+            let f = world.get::<MoodFusion>(of.0)?;
+            let pass: Vec<f32> = f
+                .inputs
+                .ordered(f.order)
+                .flat_map(|av| av.map(|v| v as f32))
+                .collect();
+            Some((n.network()?.clone(), pass.repeat(f.epochs)))
+        })
+        .filter(|(_, inputs)| !inputs.is_empty())
+        .collect();
+    let start = Instant::now();
+    for (net, inputs) in &mut mood_chunks {
+        for x in inputs.chunks_exact(2) {
+            net.step(x, &mut g).expect("steps");
+        }
+    }
+    let mood_time = start.elapsed().as_secs_f64();
+    let sessions = chunks.len().max(1) as f64;
+    Replay {
+        memory: memory_time / sessions,
+        mood: mood_time / mood_chunks.len().max(1) as f64,
+        readout: readout_time / sessions,
+        readout_kept: kept_time / sessions,
+        memory_sample: memory_time / samples.max(1) as f64,
+        memory_sample_in_cache: warm_time / warm_samples.max(1) as f64,
+        memory_samples: samples as f64 / sessions,
+        memory_moved: moved as f64 / counted.max(1) as f64,
+    }
+}
+
 /// What a session holds at the crowd's peak: the crowd played once with
 /// the live heap read after every chunk, then again up to the chunk of the
 /// largest heap (stopped there as a signal stops a run), and the sessions'
@@ -361,8 +522,15 @@ fn crowd_census(bencher: Bencher, sessions: usize) {
             live as f64 / sessions as f64 / 1024.0,
         );
         let c = census(&mut world, sessions);
+        let r = replay(&mut world);
         let p = fixture().networks.perception.network.len() as f64;
         let bandwidth = read_bandwidth();
+        let bandwidth_two = read_bandwidth_of(2);
+        eprintln!(
+            "  reading 1 GiB: one thread {:.1} GB/s; two threads at once {:.1} GB/s together",
+            bandwidth / 1e9,
+            bandwidth_two / 1e9
+        );
         // One core's peak: two 512-bit FMA pipes, 64 f32 or 32 f64
         // operations a cycle, at the clock /proc/cpuinfo gives.
         let hz = cpu_hz();
@@ -371,8 +539,28 @@ fn crowd_census(bencher: Bencher, sessions: usize) {
             "  mood samples a chunk {:.1}; memory neighbours {:.2}, mood neighbours {:.2}",
             c.mood_samples, c.memory_degree, c.mood_degree
         );
+        let row = 11.0 * 200.0 * 4.0;
+        eprintln!(
+            "  the chunk learned again World-free, one session after another: memories {:.2} us \
+             a session-chunk ({:.2} samples of {:.2} us; {:.2} us on 16 memories in cache; \
+             {:.2} neurons moved, {:.1} KiB of rows read and written back, {:.2} us at {:.1} \
+             GB/s), moods {:.2} us, memory readouts {:.2} us (every neuron's {:.2} us); the rest \
+             of the chunk {:.2} us",
+            r.memory * 1e6,
+            r.memory_samples,
+            r.memory_sample * 1e6,
+            r.memory_sample_in_cache * 1e6,
+            r.memory_moved,
+            r.memory_moved * row * 2.0 / 1024.0,
+            r.memory_moved * row * 2.0 / bandwidth * 1e6,
+            bandwidth / 1e9,
+            r.mood * 1e6,
+            r.readout_kept * 1e6,
+            r.readout * 1e6,
+            (taken - r.memory - r.mood - r.readout_kept) * 1e6,
+        );
         for (what, neurons) in [("this crowd's", p), ("the paper's", 458.0)] {
-            let (f32_ops, f64_ops, bytes) = floor_work(&c, neurons);
+            let (f32_ops, f64_ops, bytes) = floor_work(&c, neurons, r.memory_moved);
             let compute = f32_ops / (64.0 * hz) + f64_ops / (32.0 * hz);
             let memory = bytes / bandwidth;
             let floor = compute.max(memory);

@@ -3,7 +3,7 @@
 //! user's affective memory, the session's affective cores, and the mood.
 //!
 //! The ECS systems run the same functions ([`perceive_chunk`],
-//! [`AffectiveCores::gather`], [`memory_affect`], [`mood_affect`]) on users and
+//! [`AffectiveCores::gather`], [`MemoryReadout::affect`], [`mood_affect`]) on users and
 //! sessions as entities, with the memory and mood networks learning through
 //! the GWR systems; this type is the reference they are tested against and
 //! what the per-chunk benchmark measures.
@@ -13,7 +13,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use crate::affective_core::AffectiveCores;
-use crate::memory::memory_affect;
+use crate::memory::MemoryReadout;
 use crate::mood::{MOOD_EPOCHS, MoodInputs, MoodOrder, mood_affect};
 use crate::perception::{
     Chunk, FEATURE_DIM, Percept, PerceptionModel, PerceptionSource, WinnerIndex,
@@ -157,6 +157,7 @@ pub struct AffectPipeline<F: Real> {
     memory_params: GwrParams,
     mood_params: GwrParams,
     memory: OnlineNetwork<F>,
+    memory_readout: MemoryReadout,
     cores: AffectiveCores<F>,
     clock: usize,
     rejections: usize,
@@ -200,6 +201,7 @@ impl<F: Real> AffectPipeline<F> {
             memory_params: memory,
             mood_params: mood,
             memory: OnlineNetwork::new(memory, 0)?,
+            memory_readout: MemoryReadout::default(),
             cores,
             clock: 0,
             rejections: 0,
@@ -278,7 +280,7 @@ impl<F: Real> AffectPipeline<F> {
         let memory = self
             .memory
             .network()
-            .map(|m| memory_affect(m, &self.model.readout));
+            .map(|m| self.memory_readout.affect(m, &self.model));
         let t = match self.config.clock {
             CoreClock::Chunks => self.clock,
             CoreClock::Rejections => self.rejections,

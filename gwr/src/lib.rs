@@ -49,7 +49,9 @@ pub mod train;
 
 pub use edges::{Edge, EdgeGraph};
 pub use file::FileError;
-pub use network::{GwrError, HeapBytes, Nearest, Network, PartsError, StepKind, StepReport};
+pub use network::{
+    GwrError, HeapBytes, Nearest, Network, PartsError, Revision, StepKind, StepReport,
+};
 pub use params::{
     BmuOrder, ContextRule, Distance, EdgeAging, GwrOptions, GwrParams, InvalidParam,
     IsolatedRemoval, PaperModel, ParamBase, ParamOverrides, Preset, Pruning,

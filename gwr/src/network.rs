@@ -156,6 +156,74 @@ pub struct Network<F: Real> {
     edges: EdgeGraph,
     previous_bmu: Vec<F>,
     isolated_pending: bool,
+    changes: Changes,
+}
+
+/// A point in a network's history of row changes ([`Network::revision`]):
+/// a cache of values computed from the neurons' rows (a readout of each
+/// neuron, a plot) keeps the revision it was computed at and asks
+/// [`Network::changed_since`] which neurons to compute again.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Revision {
+    layout: u64,
+    count: u64,
+}
+
+/// Which neurons' rows changed when: each neuron's stamp is the count of
+/// row changes at its last one. The layout names the neurons' numbering: it
+/// is new for every network built or copied and after every removal, so a
+/// revision of another network, or from before neurons were renumbered,
+/// matches no later one.
+#[derive(Debug)]
+struct Changes {
+    layout: u64,
+    count: u64,
+    stamps: Vec<u64>,
+}
+
+impl Changes {
+    fn new(neurons: usize) -> Changes {
+        Changes {
+            layout: fresh_layout(),
+            count: 0,
+            stamps: vec![0; neurons],
+        }
+    }
+
+    /// Neuron `i`'s rows have changed.
+    fn touch(&mut self, i: u32) {
+        self.count += 1;
+        self.stamps[i as usize] = self.count;
+    }
+
+    /// A neuron was added after the others.
+    fn push(&mut self) {
+        self.count += 1;
+        self.stamps.push(self.count);
+    }
+
+    /// The neurons `removed` are gone and the others renumbered.
+    fn remove(&mut self, removed: &[u32]) {
+        remove_rows(&mut self.stamps, 1, removed);
+        self.layout = fresh_layout();
+    }
+}
+
+impl Clone for Changes {
+    /// A copy is another network: its revisions are its own.
+    fn clone(&self) -> Changes {
+        Changes {
+            layout: fresh_layout(),
+            count: self.count,
+            stamps: self.stamps.clone(),
+        }
+    }
+}
+
+/// A layout no network has had.
+fn fresh_layout() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 /// The heap a network holds, by what holds it: bytes of its buffers'
@@ -350,6 +418,7 @@ impl<F: Real> Network<F> {
             edges,
             previous_bmu: vec![F::ZERO; rows * dim],
             isolated_pending: false,
+            changes: Changes::new(2),
         }
         .with_heads())
     }
@@ -430,6 +499,7 @@ impl<F: Real> Network<F> {
             graph.connect_aged(a, b, age);
         }
         let alphas: Vec<F> = params.alphas().into_iter().map(F::from_f64).collect();
+        let changes = Changes::new(habituation.len());
         Ok(Network {
             collapsed: collapsed_rows(&params, &alphas, &weights, dim),
             heads: Heads::default(),
@@ -442,6 +512,7 @@ impl<F: Real> Network<F> {
             habituation,
             labels,
             isolated_pending: !graph.isolated().is_empty(),
+            changes,
             edges: graph,
             previous_bmu,
         }
@@ -500,6 +571,29 @@ impl<F: Real> Network<F> {
         self.params.contexts
     }
 
+    /// Where the network's rows stand now (see [`Revision`]).
+    pub fn revision(&self) -> Revision {
+        Revision {
+            layout: self.changes.layout,
+            count: self.changes.count,
+        }
+    }
+
+    /// The neurons whose rows changed after `since`, ascending, new neurons
+    /// included; `None` where neurons were removed or renumbered since then,
+    /// or `since` is another network's, so that every neuron's values must be
+    /// computed again.
+    pub fn changed_since(&self, since: Revision) -> Option<impl Iterator<Item = u32> + '_> {
+        (since.layout == self.changes.layout).then(|| {
+            self.changes
+                .stamps
+                .iter()
+                .enumerate()
+                .filter(move |&(_, &stamp)| stamp > since.count)
+                .map(|(i, _)| i as u32)
+        })
+    }
+
     /// The heap the network holds, by what holds it.
     pub fn heap_bytes(&self) -> HeapBytes {
         let of = |v: &Vec<F>| v.capacity() * std::mem::size_of::<F>();
@@ -510,7 +604,9 @@ impl<F: Real> Network<F> {
             habituation: of(&self.habituation),
             labels: of(&self.labels),
             edges: self.edges.heap_bytes(),
-            other: of(&self.previous_bmu) + of(&self.alphas),
+            other: of(&self.previous_bmu)
+                + of(&self.alphas)
+                + self.changes.stamps.capacity() * std::mem::size_of::<u64>(),
         }
     }
 
@@ -705,6 +801,7 @@ impl<F: Real> Network<F> {
             *w = f * *w + rest * target;
         }
         self.habituation.push(F::ONE);
+        self.changes.push();
         if !self.collapsed.is_empty() {
             grow(&mut self.collapsed, self.dim);
             self.collapsed
@@ -743,6 +840,7 @@ impl<F: Real> Network<F> {
         let stride = self.rows() * self.dim;
         let rows = &mut self.weights[i as usize * stride..(i as usize + 1) * stride];
         move_towards(rows, rate, &g[..stride]);
+        self.changes.touch(i);
     }
 
     /// Brings the collapsed rows and heads of the neurons an adaptation
@@ -867,6 +965,7 @@ impl<F: Real> Network<F> {
         let stride = self.rows() * self.dim;
         remove_rows(&mut self.weights, stride, &isolated);
         remove_rows(&mut self.habituation, 1, &isolated);
+        self.changes.remove(&isolated);
         remove_rows(&mut self.labels, self.label_dim, &isolated);
         if !self.collapsed.is_empty() {
             remove_rows(&mut self.collapsed, self.dim, &isolated);
@@ -1042,4 +1141,77 @@ pub enum PartsError {
         /// What is wrong with it.
         reason: String,
     },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::datasets::gaussian_blobs;
+    use crate::params::PaperModel;
+
+    /// A cache of every neuron's rows brought up to date after each step
+    /// from [`Network::changed_since`] (all of them where it answers
+    /// `None`) holds the network's rows, through insertions, moves and
+    /// removals; most steps answer with a few neurons, not all.
+    #[test]
+    fn a_cache_that_follows_the_changed_neurons_keeps_every_neurons_rows() {
+        // The mood's parameters (max age 5, pruning and removal every step)
+        // on clusters visited in turn: neurons come and go.
+        let params = PaperModel::Mood.params();
+        let data = gaussian_blobs(6, 3000, 2, 0.05, 7);
+        let mut net =
+            Network::<f64>::from_seeds(params, 0, &data[..2], &data[2..4]).expect("seeds");
+        let rows = |net: &Network<f64>, i: u32| net.neuron_rows(i).to_vec();
+        let mut cache: Vec<Vec<f64>> = (0..net.len() as u32).map(|i| rows(&net, i)).collect();
+        let mut since = net.revision();
+        let (mut g, mut partial, mut whole, mut computed, mut removals) = (Vec::new(), 0, 0, 0, 0);
+        for x in data.chunks_exact(2) {
+            removals += net.step(x, &mut g).expect("steps").removed.len();
+            match net.changed_since(since) {
+                Some(changed) => {
+                    cache.resize(net.len(), Vec::new());
+                    for i in changed {
+                        cache[i as usize] = rows(&net, i);
+                        computed += 1;
+                    }
+                    partial += 1;
+                }
+                None => {
+                    cache = (0..net.len() as u32).map(|i| rows(&net, i)).collect();
+                    whole += 1;
+                }
+            }
+            since = net.revision();
+            assert_eq!(cache.len(), net.len());
+            for (i, kept) in cache.iter().enumerate() {
+                assert_eq!(kept, net.neuron_rows(i as u32), "neuron {i}");
+            }
+        }
+        assert!(
+            removals > 0 && whole > 0,
+            "{removals} removals, {whole} whole"
+        );
+        assert!(partial > 10 * whole, "{partial} partial, {whole} whole");
+        assert!(
+            computed < 4 * partial,
+            "{computed} neurons over {partial} steps"
+        );
+    }
+
+    /// A revision names one network: a copy's, or a network's from before
+    /// its neurons were renumbered, asks for every neuron.
+    #[test]
+    fn a_revision_is_one_networks() {
+        let params = PaperModel::Mood.params();
+        let net = Network::<f32>::from_seeds(params, 0, &[0.0, 0.0], &[1.0, 1.0]).expect("seeds");
+        let copy = net.clone();
+        assert!(
+            net.changed_since(net.revision())
+                .is_some_and(|mut c| c.next().is_none())
+        );
+        assert!(net.changed_since(copy.revision()).is_none());
+        assert!(copy.changed_since(net.revision()).is_none());
+        let other = Network::<f32>::from_seeds(params, 0, &[0.0, 0.0], &[1.0, 1.0]).expect("seeds");
+        assert!(other.changed_since(net.revision()).is_none());
+    }
 }

@@ -286,6 +286,54 @@ fn dispatched_search_rounds_as_the_baseline_build_on_many_queries() {
     }
 }
 
+/// The 2-d search of a small network (the moods' and the cores', one pass
+/// of sixteen or eight neurons, whose winners come from the pass's vector
+/// minimum) against the baseline build: 2 to 40 neurons with repeated
+/// neurons and queries equal to one, where ties must go to the lower index,
+/// and neurons at NaN, where the search falls back to the scan, in both
+/// precisions.
+#[test]
+fn the_small_two_d_search_keeps_the_scans_winners_and_ties() {
+    use affcore_gwr::search::kernel::{winners, winners_baseline};
+    use rand_chacha::rand_core::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+    for neurons in 2..=40usize {
+        for trial in 0..40 {
+            // Values on a coarse grid, so that equal keys are common.
+            let mut weights: Vec<f64> = (0..neurons * 2)
+                .map(|_| f64::from(rng.random_range(-3i32..=3)) * 0.25)
+                .collect();
+            if trial % 8 == 7 {
+                let at = rng.random_range(0..neurons);
+                weights[2 * at + rng.random_range(0..2)] = f64::NAN;
+            }
+            let mut queries: Vec<[f64; 2]> = (0..6)
+                .map(|_| {
+                    [
+                        0.25 * f64::from(rng.random_range(-4i32..=4)),
+                        0.1 * rng.random::<f64>(),
+                    ]
+                })
+                .collect();
+            let of = rng.random_range(0..neurons);
+            queries.push([weights[2 * of], weights[2 * of + 1]]);
+            let single: Vec<f32> = weights.iter().map(|&v| v as f32).collect();
+            for (q, x) in queries.iter().enumerate() {
+                let what = format!("{neurons} neurons, trial {trial}, query {q}");
+                for distance in [Distance::WeightedSumNorm, Distance::SquaredRows] {
+                    let a = winners(&weights, 2, x, &[1.0], distance);
+                    let b = winners_baseline(&weights, 2, x, &[1.0], distance);
+                    assert_eq!(bits(&a), bits(&b), "{what}");
+                    let x = [x[0] as f32, x[1] as f32];
+                    let a = winners(&single, 2, &x, &[1.0f32], distance);
+                    let b = winners_baseline(&single, 2, &x, &[1.0f32], distance);
+                    assert_eq!(bits(&a), bits(&b), "{what} (f32)");
+                }
+            }
+        }
+    }
+}
+
 /// The two-pass search of large rows (bounds from the first 32 values,
 /// then whole keys where a bound does not exceed the threshold) on
 /// clustered 200-d maps, where most neurons are passed over, with
