@@ -242,7 +242,7 @@ pub struct HeapBytes {
     pub labels: usize,
     /// The edge graph.
     pub edges: usize,
-    /// The previous BMU's rows and the alphas.
+    /// The previous BMU's rows, the alphas and the neurons' change counts.
     pub other: usize,
 }
 
