@@ -96,13 +96,11 @@ impl MemoryReadout {
             .revision
             .filter(|_| same_model)
             .and_then(|r| memory.changed_since(r));
+        self.values.resize(memory.len(), [0.0; 2]);
         match changed {
-            Some(changed) => {
-                self.values.resize(memory.len(), [0.0; 2]);
-                update(memory, readout, changed, &mut self.values);
-            }
+            Some(changed) => update(memory, readout, changed, &mut self.values),
             None => {
-                readouts(memory, readout, &mut self.values);
+                update(memory, readout, 0..memory.len() as u32, &mut self.values);
                 self.model = Some(model.clone());
             }
         }
@@ -116,8 +114,9 @@ impl MemoryReadout {
     }
 }
 
-/// The readouts of the neurons `changed` into their places in `values`,
-/// four at a time (a short last group repeats its first neuron).
+/// The readouts of the neurons `changed` (all of them, or those a chunk
+/// moved) into their places in `values`, four at a time (a short last group
+/// repeats its first neuron).
 fn update<F: Real>(
     memory: &Network<F>,
     readout: &Readout,
@@ -171,36 +170,6 @@ fn update_inline<F: Real>(
         group[k..].fill(first);
         flush(group, k);
     }
-}
-
-/// Every neuron's readout, in neuron order, into `values`.
-fn readouts<F: Real>(memory: &Network<F>, readout: &Readout, values: &mut Vec<[f64; 2]>) {
-    #[cfg(target_arch = "x86_64")]
-    if crate::fastmath::avx2() {
-        // SAFETY: the running CPU has AVX2 (checked just above).
-        return unsafe { readouts_avx2(memory, readout, values) };
-    }
-    readouts_inline(memory, readout, values)
-}
-
-/// [`readouts`] compiled for AVX2: the same values.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn readouts_avx2<F: Real>(memory: &Network<F>, readout: &Readout, values: &mut Vec<[f64; 2]>) {
-    readouts_inline(memory, readout, values)
-}
-
-#[inline(always)]
-fn readouts_inline<F: Real>(memory: &Network<F>, readout: &Readout, values: &mut Vec<[f64; 2]>) {
-    let n = memory.len() as u32;
-    values.clear();
-    let mut i = 0;
-    while i + 4 <= n {
-        let w = |j: u32| memory.weight(i + j);
-        values.extend(readout.apply_each([w(0), w(1), w(2), w(3)]));
-        i += 4;
-    }
-    values.extend((i..n).map(|i| readout.apply(memory.weight(i))));
 }
 
 #[cfg(test)]

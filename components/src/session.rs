@@ -22,6 +22,7 @@ use bevy_ecs::prelude::*;
 
 use crate::affect::PerceptBuffers;
 use crate::affective_core::{AffectiveCores, CoreCondition};
+use crate::memory::MemoryReadout;
 use crate::mood::{MoodInputs, MoodOrder};
 use crate::perception::{Chunk, Percept, PerceptionModel, PerceptionSource};
 use affcore_gwr::Real;
@@ -72,8 +73,10 @@ impl<F> Default for Perception<F> {
     }
 }
 
-/// A user's affective memory: its network entity and its read-out.
+/// A user's affective memory: its network entity and its read-out (each
+/// user keeps its neurons' readouts, a [`MemoryReadout`], with it).
 #[derive(Component, Clone, Copy, Debug)]
+#[require(MemoryReadout)]
 pub struct AffectiveMemory {
     /// The memory's Gamma-GWR (a network entity).
     pub network: Entity,

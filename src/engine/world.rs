@@ -9,7 +9,6 @@ use affcore_components::affect::{AffectConfig, CoreClock};
 use affcore_components::affective_core::{AffectiveCores, CoreCondition};
 use affcore_components::ecs::{GwrNetwork, SampleQueue};
 use affcore_components::fault::{Fault, FaultSite};
-use affcore_components::memory::MemoryReadout;
 use affcore_components::mood::MoodInputs;
 use affcore_components::negotiation::Split;
 use affcore_components::perception::{FEATURE_DIM, PerceptionModel, PerceptionSource};
@@ -178,13 +177,10 @@ pub fn spawn_user<F: Real>(
         .id();
     let network = spawn_network::<F>(world, memory, FEATURE_DIM)?;
     world.entity_mut(network).insert(MemoryOf(user));
-    world.entity_mut(user).insert((
-        AffectiveMemory {
-            network,
-            affect: None,
-        },
-        MemoryReadout::default(),
-    ));
+    world.entity_mut(user).insert(AffectiveMemory {
+        network,
+        affect: None,
+    });
     Ok(user)
 }
 

@@ -10,7 +10,7 @@
 use affcore_components::affect::{CoreClock, read_chunk};
 use affcore_components::ecs::{GwrNetwork, SampleQueue};
 use affcore_components::fault::{Fault, FaultError, FaultSink, FaultSite};
-use affcore_components::memory::{MemoryReadout, memory_affect};
+use affcore_components::memory::MemoryReadout;
 use affcore_components::mood::mood_affect;
 use affcore_components::perception::{Chunk, PerceptionModel, WinnerIndex};
 use affcore_components::session::{
@@ -132,20 +132,17 @@ pub fn feed_affective_memories<F: Real>(
 }
 
 /// Read memory: each user's memory mean through the readout, from the
-/// neuron readouts the user keeps (their [`MemoryReadout`]) where they keep
-/// them, only the neurons that moved computed again.
+/// neuron readouts the user keeps (their [`MemoryReadout`]), only the
+/// neurons that moved computed again.
 pub fn read_affective_memories<F: Real>(
     perceiver: Res<Perceiver<F>>,
     networks: Query<&GwrNetwork<F>>,
-    mut users: Query<(&mut AffectiveMemory, Option<&mut MemoryReadout>)>,
+    mut users: Query<(&mut AffectiveMemory, &mut MemoryReadout)>,
 ) {
     let model = &perceiver.model;
-    for_each_network!(users, |(mut memory, kept)| {
+    for_each_network!(users, |(mut memory, mut kept)| {
         let network = networks.get(memory.network).ok().and_then(|n| n.network());
-        memory.affect = network.map(|n| match kept {
-            Some(mut kept) => kept.affect(n, model),
-            None => memory_affect(n, &model.readout),
-        });
+        memory.affect = network.map(|n| kept.affect(n, model));
     });
 }
 
