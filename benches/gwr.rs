@@ -1,7 +1,8 @@
 //! Benchmarks of the GWR hot paths (run with `cargo bench --bench gwr`).
 //!
 //! - `bmu_search`: best and second-best unit, 458 neurons x 200 dims (the
-//!   Perception-GWR's size) and 2-d inputs with K = 5 and K = 10, for
+//!   Perception-GWR's size) and 2-d inputs with K = 5 and K = 10 (100
+//!   neurons, and 12 with K = 10: a mood's size), for
 //!   queries around the neurons (as a network's own data meets it);
 //!   `bmu_search_far`: the 458 x 200 map for queries far from every
 //!   neuron, where the search's lower bounds prune nothing.
@@ -43,7 +44,9 @@ fn main() {
 }
 
 /// (neurons, dim, contexts) of each benchmarked shape.
-const SHAPES: [(usize, usize, usize); 3] = [(458, 200, 0), (100, 2, 5), (100, 2, 10)];
+/// The last is a mood's size at a session's peak (12.7 neurons in the
+/// crowd's census).
+const SHAPES: [(usize, usize, usize); 4] = [(458, 200, 0), (100, 2, 5), (100, 2, 10), (12, 2, 10)];
 
 fn fixed_network(neurons: usize, dim: usize, contexts: usize) -> Network<f32> {
     fixed_network_of(PaperModel::PerceptionGwr, neurons, dim, contexts, 1)
